@@ -1,0 +1,17 @@
+//! The TurtleBot wire format, shared by the firmware and the ground station.
+//!
+//! Protocol v1 frames are `COBS(postcard(message) ‖ crc32_le) ‖ 0x00`; see `protocol/README.md`
+//! for the interface document with worked bytes. The course's older stream (`legacy`) is COBS of
+//! bare little-endian `f32`s without a CRC, kept so the station can talk to unmodified firmware.
+#![no_std]
+#![forbid(unsafe_code)]
+
+pub mod frame;
+pub mod legacy;
+mod messages;
+
+pub use frame::{Decoder, EncodeError, FrameError, MAX_BODY_LEN, MAX_FRAME_LEN, encode, encode_body};
+pub use messages::{
+    Downlink, FirmwareName, Key, LogText, Message, Motor, Params, Sample, Status, Uplink,
+    PROTOCOL_VERSION,
+};

@@ -1,0 +1,225 @@
+//! Message definitions. Variant and field order *is* the wire format: postcard encodes an enum as
+//! the variant's index (varint) followed by its fields in declaration order, so only ever append.
+
+use serde::{Deserialize, Serialize};
+
+/// Bumped whenever a variant is appended; the station refuses a robot that speaks another version.
+pub const PROTOCOL_VERSION: u16 = 1;
+
+/// Firmware name in `Hello`: at most 32 bytes of UTF-8, enforced on decode too.
+pub type FirmwareName = heapless::String<32>;
+/// Text of a `Log` message: at most 64 bytes of UTF-8.
+pub type LogText = heapless::String<64>;
+
+/// A protocol message type, with the number of variants it knows so a decoder can tell an
+/// unknown (newer) variant from a corrupted one.
+pub trait Message: Serialize + for<'de> Deserialize<'de> {
+    /// Variants `0..VARIANTS` are known.
+    const VARIANTS: u32;
+}
+
+/// Robot → station.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub enum Uplink {
+    /// Answer to `Downlink::Hello`, sent before `Params`.
+    Hello {
+        protocol: u16,
+        firmware: FirmwareName,
+        period_us: u32,
+    },
+    /// One control tick.
+    Sample(Sample),
+    /// Answer to every command carrying a `seq`.
+    Ack { seq: u16, status: Status },
+    /// Read-back of the controller state, after every accepted or refused write.
+    Params(Params),
+    /// Free text: bad frames, refusals, boot notes.
+    Log { text: LogText },
+}
+
+impl Message for Uplink {
+    const VARIANTS: u32 = 5;
+}
+
+/// One 10 ms control tick. Index 0 of every pair is motor 1 (left).
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub struct Sample {
+    /// +1 every control tick, so a gap means lost samples.
+    pub seq: u32,
+    /// Firmware time since boot; 64-bit so it never wraps.
+    pub t_us: u64,
+    /// Measured wheel speed.
+    pub speed_rad_s: [f32; 2],
+    /// PI setpoint.
+    pub reference_rad_s: [f32; 2],
+    /// Voltage applied to the motor, after the ±6 V clamp.
+    pub voltage_v: [f32; 2],
+    /// PI output before the clamp: it runs away from `voltage_v` when the integrator winds up.
+    pub command_v: [f32; 2],
+}
+
+/// Controller state as the robot holds it.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub struct Params {
+    pub kp: [f32; 2],
+    pub ki: [f32; 2],
+    pub reference_rad_s: [f32; 2],
+    pub anti_windup: bool,
+    /// The keypad's pending number (what has been typed but not yet set).
+    pub entry: i32,
+}
+
+/// Outcome of a command.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub enum Status {
+    Ok,
+    /// A value outside the firmware's limits (or NaN / infinite); nothing was changed.
+    OutOfRange,
+    /// A command this firmware does not know (a newer protocol's variant).
+    Unsupported,
+    /// The frame passed its CRC but its fields did not parse.
+    Malformed,
+}
+
+/// Station → robot. Every variant after `Hello` starts with `seq`, so a robot can acknowledge
+/// (and refuse) even a command it cannot parse.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub enum Downlink {
+    /// Robot answers `Hello` then `Params`.
+    Hello { protocol: u16 },
+    /// A keypad press, exactly as if typed on the robot.
+    Key { seq: u16, key: Key },
+    SetReference { seq: u16, motor: Motor, rad_s: f32 },
+    SetGains { seq: u16, motor: Motor, kp: f32, ki: f32 },
+    /// Switch the sample stream on or off.
+    Stream { seq: u16, on: bool },
+    SetAntiWindup { seq: u16, on: bool },
+}
+
+impl Message for Downlink {
+    const VARIANTS: u32 = 6;
+}
+
+impl Downlink {
+    /// The command's sequence number; `None` for `Hello`.
+    pub fn seq(&self) -> Option<u16> {
+        match *self {
+            Downlink::Hello { .. } => None,
+            Downlink::Key { seq, .. }
+            | Downlink::SetReference { seq, .. }
+            | Downlink::SetGains { seq, .. }
+            | Downlink::Stream { seq, .. }
+            | Downlink::SetAntiWindup { seq, .. } => Some(seq),
+        }
+    }
+}
+
+/// Which motor a command is for. Motor 1 is the left wheel.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+pub enum Motor {
+    Left,
+    Right,
+    Both,
+}
+
+impl Motor {
+    /// Whether the command applies to motor index `i` (0 = motor 1 = left).
+    pub fn includes(self, i: usize) -> bool {
+        matches!((self, i), (Motor::Both, 0 | 1) | (Motor::Left, 0) | (Motor::Right, 1))
+    }
+}
+
+/// A key of the robot's 4x4 keypad (1 2 3 A / 4 5 6 B / 7 8 9 C / * 0 # D).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+pub enum Key {
+    Digit0,
+    Digit1,
+    Digit2,
+    Digit3,
+    Digit4,
+    Digit5,
+    Digit6,
+    Digit7,
+    Digit8,
+    Digit9,
+    /// Clears the pending number.
+    Star,
+    /// Sets both references to the pending number.
+    Hash,
+    /// Sets both references to minus the pending number.
+    A,
+    /// Sets motor 1 (left).
+    B,
+    /// Sets motor 2 (right).
+    C,
+    /// Negates the pending number.
+    D,
+}
+
+impl Key {
+    /// All keys in the robot's layout order, row by row.
+    pub const LAYOUT: [[Key; 4]; 4] = [
+        [Key::Digit1, Key::Digit2, Key::Digit3, Key::A],
+        [Key::Digit4, Key::Digit5, Key::Digit6, Key::B],
+        [Key::Digit7, Key::Digit8, Key::Digit9, Key::C],
+        [Key::Star, Key::Digit0, Key::Hash, Key::D],
+    ];
+
+    /// The digit key for `d` in 0..=9.
+    pub fn digit(d: u8) -> Option<Key> {
+        const DIGITS: [Key; 10] = [
+            Key::Digit0,
+            Key::Digit1,
+            Key::Digit2,
+            Key::Digit3,
+            Key::Digit4,
+            Key::Digit5,
+            Key::Digit6,
+            Key::Digit7,
+            Key::Digit8,
+            Key::Digit9,
+        ];
+        DIGITS.get(usize::from(d)).copied()
+    }
+
+    /// The digit value of a digit key.
+    pub fn as_digit(self) -> Option<u8> {
+        let c = self.as_char();
+        c.to_digit(10).and_then(|d| u8::try_from(d).ok())
+    }
+
+    /// The character printed on the key.
+    pub fn as_char(self) -> char {
+        match self {
+            Key::Digit0 => '0',
+            Key::Digit1 => '1',
+            Key::Digit2 => '2',
+            Key::Digit3 => '3',
+            Key::Digit4 => '4',
+            Key::Digit5 => '5',
+            Key::Digit6 => '6',
+            Key::Digit7 => '7',
+            Key::Digit8 => '8',
+            Key::Digit9 => '9',
+            Key::Star => '*',
+            Key::Hash => '#',
+            Key::A => 'A',
+            Key::B => 'B',
+            Key::C => 'C',
+            Key::D => 'D',
+        }
+    }
+
+    /// The key printed with `c` (letters in either case).
+    pub fn from_char(c: char) -> Option<Key> {
+        match c.to_ascii_uppercase() {
+            '*' => Some(Key::Star),
+            '#' => Some(Key::Hash),
+            'A' => Some(Key::A),
+            'B' => Some(Key::B),
+            'C' => Some(Key::C),
+            'D' => Some(Key::D),
+            d => d.to_digit(10).and_then(|d| Key::digit(d as u8)),
+        }
+    }
+}

@@ -1,0 +1,158 @@
+//! Golden byte vectors: one per variant. If one of these fails, the wire format changed. That is
+//! only allowed by appending variants and bumping `PROTOCOL_VERSION` — never by editing a vector.
+
+use protocol::frame::{decode_body, encode_body};
+use protocol::{
+    Decoder, Downlink, Key, MAX_BODY_LEN, MAX_FRAME_LEN, Message, Motor, Params, Sample, Status, Uplink,
+    encode,
+};
+
+fn frame<M: Message>(m: &M) -> Vec<u8> {
+    let mut out = [0u8; MAX_FRAME_LEN];
+    let n = encode(m, &mut out).unwrap();
+    out[..n].to_vec()
+}
+
+fn hex(b: &[u8]) -> String {
+    b.iter().map(|x| format!("{x:02x}")).collect::<Vec<_>>().join(" ")
+}
+
+fn unhex(s: &str) -> Vec<u8> {
+    s.split_whitespace().map(|h| u8::from_str_radix(h, 16).unwrap()).collect()
+}
+
+fn sample() -> Sample {
+    Sample {
+        seq: 300,
+        t_us: 3_000_000,
+        speed_rad_s: [9.817477, -0.16362461],
+        reference_rad_s: [10.0, 0.0],
+        voltage_v: [6.0, -0.5],
+        command_v: [7.25, -0.5],
+    }
+}
+
+fn params() -> Params {
+    Params {
+        kp: [3.98, 3.6],
+        ki: [10.0, 6.9],
+        reference_rad_s: [10.0, -7.0],
+        anti_windup: true,
+        entry: -12,
+    }
+}
+
+fn uplinks() -> Vec<Uplink> {
+    vec![
+        Uplink::Hello { protocol: 1, firmware: "turtlebot 1.0".try_into().unwrap(), period_us: 10_000 },
+        Uplink::Sample(sample()),
+        Uplink::Ack { seq: 7, status: Status::OutOfRange },
+        Uplink::Params(params()),
+        Uplink::Log { text: "bad CRC".try_into().unwrap() },
+    ]
+}
+
+fn downlinks() -> Vec<Downlink> {
+    vec![
+        Downlink::Hello { protocol: 1 },
+        Downlink::Key { seq: 1, key: Key::Hash },
+        Downlink::SetReference { seq: 2, motor: Motor::Left, rad_s: 10.0 },
+        Downlink::SetGains { seq: 3, motor: Motor::Right, kp: 3.6, ki: 6.9 },
+        Downlink::Stream { seq: 4, on: false },
+        Downlink::SetAntiWindup { seq: 300, on: true },
+    ]
+}
+
+/// (message, decoded body = postcard ‖ crc32_le, frame on the wire). Verified against zlib.crc32.
+fn golden() -> Vec<(Box<dyn Fn() -> Vec<u8>>, Box<dyn Fn() -> Vec<u8>>, &'static str, &'static str)> {
+    let ups = uplinks();
+    let downs = downlinks();
+    let up_vectors = [
+        (
+            "00 01 0d 74 75 72 74 6c 65 62 6f 74 20 31 2e 30 90 4e 22 3c c8 e7",
+            "01 16 01 0d 74 75 72 74 6c 65 62 6f 74 20 31 2e 30 90 4e 22 3c c8 e7 00",
+        ),
+        (
+            "01 ac 02 c0 8d b7 01 63 14 1d 41 36 8d 27 be 00 00 20 41 00 00 00 00 00 00 c0 40 00 00 00 bf 00 00 e8 40 00 00 00 bf ca 84 b3 60",
+            "10 01 ac 02 c0 8d b7 01 63 14 1d 41 36 8d 27 be 01 03 20 41 01 01 01 01 01 03 c0 40 01 01 02 bf 01 03 e8 40 01 01 06 bf ca 84 b3 60 00",
+        ),
+        ("02 07 01 2d ab 83 c4", "08 02 07 01 2d ab 83 c4 00"),
+        (
+            "03 52 b8 7e 40 66 66 66 40 00 00 20 41 cd cc dc 40 00 00 20 41 00 00 e0 c0 01 17 55 68 0a e7",
+            "0a 03 52 b8 7e 40 66 66 66 40 01 07 20 41 cd cc dc 40 01 03 20 41 01 09 e0 c0 01 17 55 68 0a e7 00",
+        ),
+        ("04 07 62 61 64 20 43 52 43 5e af a5 b7", "0e 04 07 62 61 64 20 43 52 43 5e af a5 b7 00"),
+    ];
+    let down_vectors = [
+        ("00 01 69 22 de 36", "01 06 01 69 22 de 36 00"),
+        ("01 01 0b ec 5b 4a 70", "08 01 01 0b ec 5b 4a 70 00"),
+        ("02 02 00 00 00 20 41 f8 3a 64 d3", "03 02 02 01 01 07 20 41 f8 3a 64 d3 00"),
+        ("03 03 01 66 66 66 40 cd cc dc 40 3c 8e 56 31", "10 03 03 01 66 66 66 40 cd cc dc 40 3c 8e 56 31 00"),
+        ("04 04 00 ca b4 24 9c", "03 04 04 05 ca b4 24 9c 00"),
+        ("05 ac 02 01 3e d9 c9 83", "09 05 ac 02 01 3e d9 c9 83 00"),
+    ];
+    assert_eq!(ups.len(), Uplink::VARIANTS as usize, "a golden vector for every Uplink variant");
+    assert_eq!(downs.len(), Downlink::VARIANTS as usize, "a golden vector for every Downlink variant");
+    let mut all: Vec<(Box<dyn Fn() -> Vec<u8>>, Box<dyn Fn() -> Vec<u8>>, &'static str, &'static str)> = Vec::new();
+    for (m, (b, f)) in ups.into_iter().zip(up_vectors) {
+        let m2 = m.clone();
+        all.push((Box::new(move || body(&m)), Box::new(move || frame(&m2)), b, f));
+    }
+    for (m, (b, f)) in downs.into_iter().zip(down_vectors) {
+        all.push((Box::new(move || body(&m)), Box::new(move || frame(&m)), b, f));
+    }
+    all
+}
+
+fn body<M: Message>(m: &M) -> Vec<u8> {
+    let mut out = [0u8; MAX_BODY_LEN];
+    let n = encode_body(m, &mut out).unwrap();
+    out[..n].to_vec()
+}
+
+#[test]
+fn encoding_matches_golden_vectors() {
+    for (body, frame, b, f) in golden() {
+        assert_eq!(hex(&body()), b, "postcard body drifted");
+        assert_eq!(hex(&frame()), f, "frame drifted");
+    }
+}
+
+#[test]
+fn golden_frames_decode_to_their_messages() {
+    let mut up = Decoder::<Uplink>::new();
+    for (m, (_, f)) in uplinks().into_iter().zip(golden().into_iter().map(|g| (g.2, g.3))) {
+        let got: Vec<_> = up.feed(&unhex(f)).collect();
+        assert_eq!(got, vec![Ok(m)]);
+    }
+    let mut down = Decoder::<Downlink>::new();
+    for (m, (_, f)) in downlinks().into_iter().zip(golden().into_iter().skip(5).map(|g| (g.2, g.3))) {
+        let got: Vec<_> = down.feed(&unhex(f)).collect();
+        assert_eq!(got, vec![Ok(m)]);
+    }
+}
+
+#[test]
+fn every_message_round_trips_through_body_and_frame() {
+    for m in uplinks() {
+        assert_eq!(decode_body::<Uplink>(&body(&m)), Ok(m.clone()));
+    }
+    for m in downlinks() {
+        assert_eq!(decode_body::<Downlink>(&body(&m)), Ok(m));
+    }
+}
+
+#[test]
+fn keys_encode_as_their_documented_indices() {
+    let chars = "0123456789*#ABCD";
+    for (index, c) in chars.chars().enumerate() {
+        let key = Key::from_char(c).unwrap();
+        assert_eq!(key.as_char(), c);
+        let b = body(&Downlink::Key { seq: 0, key });
+        assert_eq!(b[2] as usize, index, "key {c}");
+    }
+    for (index, motor) in [Motor::Left, Motor::Right, Motor::Both].into_iter().enumerate() {
+        let b = body(&Downlink::SetReference { seq: 0, motor, rad_s: 0.0 });
+        assert_eq!(b[2] as usize, index);
+    }
+}
