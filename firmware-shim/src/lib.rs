@@ -1,1 +1,26 @@
-#![no_std]
+//! The TurtleBot firmware's logic, free of any hardware: the keypad state machine, the PI per
+//! wheel (shared with `model`), the command handler and the sample logger.
+//!
+//! `no_std` and heap-free so it links into the STM32CubeIDE firmware through the C API in
+//! [`ffi`] (header `include/firmware_shim.h`); with the `host` feature it also builds the
+//! `firmware-shim` binary, which runs this very logic against a simulated robot.
+#![cfg_attr(not(feature = "std"), no_std)]
+#![deny(unsafe_code)]
+
+pub mod ffi;
+pub mod firmware;
+pub mod keypad;
+
+pub use firmware::{Event, Firmware, Limits, Replies, TickOutput, FIRMWARE_NAME, PERIOD_US};
+pub use keypad::{KeyOutcome, Keypad};
+pub use model::pi::{MAX_VOLTAGE_V, Pi, PiOutput};
+
+/// On the robot the C firmware links this crate as a staticlib, which must bring its own panic
+/// handler. Nothing in the shim panics on input; this only satisfies the linker.
+#[cfg(all(not(feature = "std"), target_os = "none", not(test)))]
+#[panic_handler]
+fn panic(_info: &core::panic::PanicInfo) -> ! {
+    loop {
+        core::hint::spin_loop();
+    }
+}

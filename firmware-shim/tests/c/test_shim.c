@@ -1,0 +1,131 @@
+/* Drives the shim through its C API the way the STM32 firmware does, and checks the bytes.
+ * Built and run by tests/c_api.rs; prints "N passed, N failed" and exits non-zero on failure. */
+#include <math.h>
+#include <stdio.h>
+#include <string.h>
+
+#include "firmware_shim.h"
+
+static int passed, failed;
+
+#define CHECK(cond)                                                     \
+    do {                                                                \
+        if (cond) {                                                     \
+            passed++;                                                   \
+        } else {                                                        \
+            failed++;                                                   \
+            fprintf(stderr, "%s:%d: CHECK(%s) failed\n", __FILE__, __LINE__, #cond); \
+        }                                                               \
+    } while (0)
+
+static fs_shim_t shim;
+
+/* Golden frames from protocol/tests/golden.rs. */
+static const uint8_t HELLO[] = {0x01, 0x06, 0x01, 0x69, 0x22, 0xde, 0x36, 0x00};
+static const uint8_t KEY_HASH_SEQ1[] = {0x08, 0x01, 0x01, 0x0b, 0xec, 0x5b, 0x4a, 0x70, 0x00};
+static const uint8_t SET_REF_LEFT_10_SEQ2[] = {0x03, 0x02, 0x02, 0x01, 0x01, 0x07, 0x20, 0x41,
+                                               0xf8, 0x3a, 0x64, 0xd3, 0x00};
+static const uint8_t SET_GAINS_RIGHT_SEQ3[] = {0x10, 0x03, 0x03, 0x01, 0x66, 0x66, 0x66, 0x40, 0xcd,
+                                               0xcc, 0xdc, 0x40, 0x3c, 0x8e, 0x56, 0x31, 0x00};
+
+/* Counts 0x00 delimiters, i.e. frames, in the pending output. */
+static int drain_frames(uint8_t *buf, size_t cap, size_t *len) {
+    *len = fs_take_output(&shim, buf, cap);
+    int frames = 0;
+    for (size_t i = 0; i < *len; i++) frames += buf[i] == 0;
+    return frames;
+}
+
+int main(void) {
+    uint8_t out[4096];
+    size_t n;
+    fs_event_t ev;
+    fs_params_t p;
+
+    fs_init(&shim);
+    fs_params(&shim, &p);
+    CHECK(fabsf(p.kp[0] - 3.98f) < 1e-6f && fabsf(p.kp[1] - 3.6f) < 1e-6f);
+    CHECK(fabsf(p.ki[0] - 10.0f) < 1e-6f && fabsf(p.ki[1] - 6.9f) < 1e-6f);
+    CHECK(p.anti_windup && p.entry == 0);
+
+    /* Hello -> Hello + Params; fed one byte at a time like a UART ISR. */
+    for (size_t i = 0; i < sizeof HELLO; i++) fs_feed(&shim, &HELLO[i], 1);
+    CHECK(drain_frames(out, sizeof out, &n) == 2);
+    /* Hello first: tag 0 is COBS code 0x01, then protocol version 1. */
+    CHECK(n > 3 && out[0] == 0x01 && out[2] == 0x01);
+    CHECK(!fs_next_event(&shim, &ev));
+
+    /* Keys 1, 0 via fs_press_key (physical keypad), then '#' remotely: both references 10. */
+    CHECK(fs_press_key(&shim, 1));
+    CHECK(fs_press_key(&shim, 0));
+    CHECK(!fs_press_key(&shim, 16));
+    fs_params(&shim, &p);
+    CHECK(p.entry == 10);
+    fs_feed(&shim, KEY_HASH_SEQ1, sizeof KEY_HASH_SEQ1);
+    fs_params(&shim, &p);
+    CHECK(p.reference_rad_s[0] == 10.0f && p.reference_rad_s[1] == 10.0f && p.entry == 0);
+    CHECK(fs_next_event(&shim, &ev) && ev.kind == FS_EVENT_KEY && ev.key == 1);
+    CHECK(fs_next_event(&shim, &ev) && ev.kind == FS_EVENT_KEY && ev.key == 0);
+    CHECK(fs_next_event(&shim, &ev) && ev.kind == FS_EVENT_KEY && ev.key == 11);
+    CHECK(fs_next_event(&shim, &ev) && ev.kind == FS_EVENT_REFERENCE && ev.motor == FS_MOTOR_BOTH &&
+          ev.value_a == 10.0f);
+    CHECK(!fs_next_event(&shim, &ev));
+    /* Params after each local key (2) + Ack and Params for the remote key (2). */
+    CHECK(drain_frames(out, sizeof out, &n) == 4);
+
+    /* The same remote command again (a retry): acked, not applied twice, no new event. */
+    fs_feed(&shim, KEY_HASH_SEQ1, sizeof KEY_HASH_SEQ1);
+    CHECK(!fs_next_event(&shim, &ev));
+    CHECK(drain_frames(out, sizeof out, &n) == 2);
+
+    fs_feed(&shim, SET_REF_LEFT_10_SEQ2, sizeof SET_REF_LEFT_10_SEQ2);
+    CHECK(fs_next_event(&shim, &ev) && ev.kind == FS_EVENT_REFERENCE && ev.motor == FS_MOTOR_LEFT);
+    fs_feed(&shim, SET_GAINS_RIGHT_SEQ3, sizeof SET_GAINS_RIGHT_SEQ3);
+    CHECK(fs_next_event(&shim, &ev) && ev.kind == FS_EVENT_GAINS && ev.motor == FS_MOTOR_RIGHT &&
+          fabsf(ev.value_a - 3.6f) < 1e-6f && fabsf(ev.value_b - 6.9f) < 1e-6f);
+    drain_frames(out, sizeof out, &n);
+
+    /* Garbage: answered with a Log frame, no event, no crash. */
+    static const uint8_t garbage[] = {0x13, 0x37, 0xff, 0x00, 0x05, 0x01, 0x00};
+    fs_feed(&shim, garbage, sizeof garbage);
+    CHECK(!fs_next_event(&shim, &ev));
+    CHECK(drain_frames(out, sizeof out, &n) == 2);
+
+    /* Control tick: PI output is clamped to 6 V at a large error; a sample frame is queued. */
+    float speed[2] = {0.0f, 0.0f}, volts[2] = {0.0f, 0.0f};
+    fs_control_tick(&shim, 10000, speed, volts);
+    CHECK(volts[0] == 6.0f && volts[1] == 6.0f);
+    CHECK(drain_frames(out, sizeof out, &n) == 1);
+
+    /* fs_encode_sample gives exactly the golden Sample frame. */
+    static const uint8_t GOLDEN_SAMPLE[] = {
+        0x10, 0x01, 0xac, 0x02, 0xc0, 0x8d, 0xb7, 0x01, 0x63, 0x14, 0x1d, 0x41, 0x36, 0x8d, 0x27,
+        0xbe, 0x01, 0x03, 0x20, 0x41, 0x01, 0x01, 0x01, 0x01, 0x01, 0x03, 0xc0, 0x40, 0x01, 0x01,
+        0x02, 0xbf, 0x01, 0x03, 0xe8, 0x40, 0x01, 0x01, 0x06, 0xbf, 0xca, 0x84, 0xb3, 0x60, 0x00};
+    fs_sample_t s = {.seq = 300,
+                     .t_us = 3000000,
+                     .speed_rad_s = {9.817477f, -0.16362461f},
+                     .reference_rad_s = {10.0f, 0.0f},
+                     .voltage_v = {6.0f, -0.5f},
+                     .command_v = {7.25f, -0.5f}};
+    uint8_t frame[FS_MAX_FRAME_LEN];
+    n = fs_encode_sample(&s, frame, sizeof frame);
+    CHECK(n == sizeof GOLDEN_SAMPLE && memcmp(frame, GOLDEN_SAMPLE, n) == 0);
+    CHECK(fs_encode_sample(&s, frame, 8) == 0);
+
+    /* A full output queue drops whole frames and counts them. */
+    for (int i = 0; i < 100; i++) fs_control_tick(&shim, 20000 + i * 10000, speed, volts);
+    CHECK(fs_dropped_frames(&shim) > 0);
+    n = fs_take_output(&shim, out, sizeof out);
+    CHECK(n > 0 && out[n - 1] == 0x00);
+
+    /* NULL everywhere is harmless. */
+    fs_init(NULL);
+    fs_feed(NULL, garbage, 3);
+    fs_feed(&shim, NULL, 3);
+    CHECK(fs_take_output(NULL, out, 1) == 0);
+    CHECK(!fs_next_event(&shim, NULL));
+
+    printf("%d passed, %d failed\n", passed, failed);
+    return failed == 0 ? 0 : 1;
+}
