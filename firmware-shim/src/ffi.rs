@@ -43,7 +43,10 @@ struct Shim {
 
 const MAGIC: u32 = 0x7572_746c;
 
-const _: () = assert!(size_of::<Shim>() <= FS_SHIM_SIZE, "FS_SHIM_SIZE too small: raise it in Rust and in the header");
+const _: () = assert!(
+    size_of::<Shim>() <= FS_SHIM_SIZE,
+    "FS_SHIM_SIZE too small: raise it in Rust and in the header"
+);
 const _: () = assert!(align_of::<Shim>() <= 8);
 
 /// `fs_event_t.kind` values.
@@ -161,7 +164,9 @@ impl From<Event> for FsEvent {
 impl Shim {
     fn queue(&mut self, msg: &Uplink) {
         let mut frame = [0u8; MAX_FRAME_LEN];
-        let Ok(n) = protocol::encode(msg, &mut frame) else { return };
+        let Ok(n) = protocol::encode(msg, &mut frame) else {
+            return;
+        };
         // Whole frames or nothing: a half-queued frame would corrupt the next one on the wire.
         if self.output.capacity() - self.output.len() < n {
             self.dropped_frames = self.dropped_frames.wrapping_add(1);
@@ -174,7 +179,9 @@ impl Shim {
 
     fn feed(&mut self, bytes: &[u8]) {
         for &b in bytes {
-            let Some(result) = self.decoder.push(b) else { continue };
+            let Some(result) = self.decoder.push(b) else {
+                continue;
+            };
             let events = &mut self.events;
             let mut on_event = |e| {
                 let _ = events.push_back(e);
@@ -231,7 +238,9 @@ pub unsafe extern "C" fn fs_init(s: *mut FsShimStorage) {
 /// `s` as for `fs_init`; `data` NULL or valid for `len` bytes.
 #[unsafe(no_mangle)]
 pub unsafe extern "C" fn fs_feed(s: *mut FsShimStorage, data: *const u8, len: usize) {
-    let Some(shim) = (unsafe { shim(s) }) else { return };
+    let Some(shim) = (unsafe { shim(s) }) else {
+        return;
+    };
     if data.is_null() {
         return;
     }
@@ -247,8 +256,12 @@ pub unsafe extern "C" fn fs_feed(s: *mut FsShimStorage, data: *const u8, len: us
 /// `s` as for `fs_init`.
 #[unsafe(no_mangle)]
 pub unsafe extern "C" fn fs_press_key(s: *mut FsShimStorage, key: u8) -> bool {
-    let Some(shim) = (unsafe { shim(s) }) else { return false };
-    let Some(key) = key_from_index(key) else { return false };
+    let Some(shim) = (unsafe { shim(s) }) else {
+        return false;
+    };
+    let Some(key) = key_from_index(key) else {
+        return false;
+    };
     let events = &mut shim.events;
     shim.firmware.press_key(key, &mut |e| {
         let _ = events.push_back(e);
@@ -266,11 +279,15 @@ pub unsafe extern "C" fn fs_press_key(s: *mut FsShimStorage, key: u8) -> bool {
 /// `s` as for `fs_init`; `out` NULL or valid for writes.
 #[unsafe(no_mangle)]
 pub unsafe extern "C" fn fs_next_event(s: *mut FsShimStorage, out: *mut FsEvent) -> bool {
-    let Some(shim) = (unsafe { shim(s) }) else { return false };
+    let Some(shim) = (unsafe { shim(s) }) else {
+        return false;
+    };
     if out.is_null() {
         return false;
     }
-    let Some(e) = shim.events.pop_front() else { return false };
+    let Some(e) = shim.events.pop_front() else {
+        return false;
+    };
     // SAFETY: checked non-null; the caller guarantees it is writable.
     unsafe { out.write(e.into()) };
     true
@@ -288,7 +305,9 @@ pub unsafe extern "C" fn fs_control_tick(
     speed_rad_s: *const f32,
     voltage_out: *mut f32,
 ) {
-    let Some(shim) = (unsafe { shim(s) }) else { return };
+    let Some(shim) = (unsafe { shim(s) }) else {
+        return;
+    };
     if speed_rad_s.is_null() || voltage_out.is_null() {
         return;
     }
@@ -311,7 +330,9 @@ pub unsafe extern "C" fn fs_control_tick(
 /// `s` as for `fs_init`; `buf` NULL or valid for `cap` bytes.
 #[unsafe(no_mangle)]
 pub unsafe extern "C" fn fs_take_output(s: *mut FsShimStorage, buf: *mut u8, cap: usize) -> usize {
-    let Some(shim) = (unsafe { shim(s) }) else { return 0 };
+    let Some(shim) = (unsafe { shim(s) }) else {
+        return 0;
+    };
     if buf.is_null() {
         return 0;
     }
@@ -319,7 +340,9 @@ pub unsafe extern "C" fn fs_take_output(s: *mut FsShimStorage, buf: *mut u8, cap
     let out = unsafe { core::slice::from_raw_parts_mut(buf, cap) };
     let mut n = 0;
     while n < cap {
-        let Some(b) = shim.output.pop_front() else { break };
+        let Some(b) = shim.output.pop_front() else {
+            break;
+        };
         out[n] = b;
         n += 1;
     }
@@ -341,12 +364,20 @@ pub unsafe extern "C" fn fs_dropped_frames(s: *mut FsShimStorage) -> u32 {
 /// `s` as for `fs_init`; `out` NULL or valid for writes.
 #[unsafe(no_mangle)]
 pub unsafe extern "C" fn fs_params(s: *mut FsShimStorage, out: *mut FsParams) {
-    let Some(shim) = (unsafe { shim(s) }) else { return };
+    let Some(shim) = (unsafe { shim(s) }) else {
+        return;
+    };
     if out.is_null() {
         return;
     }
     let p = shim.firmware.params();
-    let p = FsParams { kp: p.kp, ki: p.ki, reference_rad_s: p.reference_rad_s, anti_windup: p.anti_windup, entry: p.entry };
+    let p = FsParams {
+        kp: p.kp,
+        ki: p.ki,
+        reference_rad_s: p.reference_rad_s,
+        anti_windup: p.anti_windup,
+        entry: p.entry,
+    };
     // SAFETY: checked non-null; the caller guarantees it is writable.
     unsafe { out.write(p) };
 }
@@ -357,7 +388,11 @@ pub unsafe extern "C" fn fs_params(s: *mut FsShimStorage, out: *mut FsParams) {
 /// # Safety
 /// `sample` valid for reads; `buf` valid for `cap` bytes (either may be NULL: returns 0).
 #[unsafe(no_mangle)]
-pub unsafe extern "C" fn fs_encode_sample(sample: *const FsSample, buf: *mut u8, cap: usize) -> usize {
+pub unsafe extern "C" fn fs_encode_sample(
+    sample: *const FsSample,
+    buf: *mut u8,
+    cap: usize,
+) -> usize {
     if sample.is_null() || buf.is_null() {
         return 0;
     }
@@ -382,7 +417,10 @@ mod tests {
     fn header_constants_match() {
         let header = include_str!("../include/firmware_shim.h");
         let define = |name: &str| -> usize {
-            let line = header.lines().find(|l| l.starts_with(&format!("#define {name} "))).unwrap();
+            let line = header
+                .lines()
+                .find(|l| l.starts_with(&format!("#define {name} ")))
+                .unwrap();
             line.split_whitespace().nth(2).unwrap().parse().unwrap()
         };
         assert_eq!(define("FS_SHIM_SIZE"), FS_SHIM_SIZE);

@@ -32,7 +32,13 @@ pub struct SerialLink {
 impl SerialLink {
     pub fn open(path: &str, baud: u32) -> anyhow::Result<Self> {
         let port = open_port(path, baud).with_context(|| format!("opening serial port {path}"))?;
-        Ok(SerialLink { path: path.to_owned(), baud, port: Some(port), last_attempt: Instant::now(), _keep_slave: None })
+        Ok(SerialLink {
+            path: path.to_owned(),
+            baud,
+            port: Some(port),
+            last_attempt: Instant::now(),
+            _keep_slave: None,
+        })
     }
 
     /// Creates a pty pair; returns the link (master side) and the path clients open.
@@ -50,14 +56,19 @@ impl SerialLink {
     }
 
     fn lost(&mut self, err: &io::Error) {
-        eprintln!("firmware-shim: {} lost ({err}); reopening every {:?}", self.path, REOPEN_EVERY);
+        eprintln!(
+            "firmware-shim: {} lost ({err}); reopening every {:?}",
+            self.path, REOPEN_EVERY
+        );
         self.port = None;
         self.last_attempt = Instant::now();
     }
 }
 
 fn open_port(path: &str, baud: u32) -> serialport::Result<TTYPort> {
-    let mut port = serialport::new(path, baud).timeout(WRITE_TIMEOUT).open_native()?;
+    let mut port = serialport::new(path, baud)
+        .timeout(WRITE_TIMEOUT)
+        .open_native()?;
     // A station reopening the port must not be locked out by our own exclusive flag.
     port.set_exclusive(false)?;
     Ok(port)
@@ -79,7 +90,16 @@ impl Link for SerialLink {
         port.set_timeout(timeout.max(Duration::from_micros(100)))?;
         match port.read(buf) {
             Ok(n) => Ok(n),
-            Err(e) if matches!(e.kind(), io::ErrorKind::TimedOut | io::ErrorKind::WouldBlock | io::ErrorKind::Interrupted) => Ok(0),
+            Err(e)
+                if matches!(
+                    e.kind(),
+                    io::ErrorKind::TimedOut
+                        | io::ErrorKind::WouldBlock
+                        | io::ErrorKind::Interrupted
+                ) =>
+            {
+                Ok(0)
+            }
             Err(e) => {
                 self.lost(&e);
                 Ok(0)
@@ -88,7 +108,9 @@ impl Link for SerialLink {
     }
 
     fn send(&mut self, frame: &[u8]) -> io::Result<()> {
-        let Some(port) = self.port.as_mut() else { return Ok(()) };
+        let Some(port) = self.port.as_mut() else {
+            return Ok(());
+        };
         port.set_timeout(WRITE_TIMEOUT)?;
         match port.write_all(frame) {
             Ok(()) => Ok(()),
@@ -117,10 +139,20 @@ impl UdpLink {
 
 impl Link for UdpLink {
     fn recv(&mut self, buf: &mut [u8], timeout: Duration) -> io::Result<usize> {
-        self.socket.set_read_timeout(Some(timeout.max(Duration::from_micros(100))))?;
+        self.socket
+            .set_read_timeout(Some(timeout.max(Duration::from_micros(100))))?;
         match self.socket.recv_from(buf) {
             Ok((n, _from)) => Ok(n),
-            Err(e) if matches!(e.kind(), io::ErrorKind::TimedOut | io::ErrorKind::WouldBlock | io::ErrorKind::Interrupted) => Ok(0),
+            Err(e)
+                if matches!(
+                    e.kind(),
+                    io::ErrorKind::TimedOut
+                        | io::ErrorKind::WouldBlock
+                        | io::ErrorKind::Interrupted
+                ) =>
+            {
+                Ok(0)
+            }
             // e.g. ICMP "port unreachable" surfacing from an earlier send: not fatal.
             Err(_) => Ok(0),
         }

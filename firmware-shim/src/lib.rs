@@ -11,7 +11,7 @@ pub mod ffi;
 pub mod firmware;
 pub mod keypad;
 
-pub use firmware::{Event, Firmware, Limits, Replies, TickOutput, FIRMWARE_NAME, PERIOD_US};
+pub use firmware::{Event, FIRMWARE_NAME, Firmware, Limits, PERIOD_US, Replies, TickOutput};
 pub use keypad::{KeyOutcome, Keypad};
 pub use model::pi::{MAX_VOLTAGE_V, Pi, PiOutput};
 

@@ -47,7 +47,12 @@ struct Args {
     #[arg(long, default_value_t = 1)]
     seed: u64,
     /// Reference for both motors at boot, rad/s (the course firmware has no remote commands).
-    #[arg(long, default_value_t = 0.0, value_name = "RAD_S", allow_hyphen_values = true)]
+    #[arg(
+        long,
+        default_value_t = 0.0,
+        value_name = "RAD_S",
+        allow_hyphen_values = true
+    )]
     reference: f32,
     /// Ignore the first copy of every new command, to exercise the station's resends.
     #[arg(long)]
@@ -65,7 +70,9 @@ fn main() -> anyhow::Result<()> {
     let mut link: Box<dyn Link> = if args.pty {
         let (link, path) = SerialLink::pty()?;
         let mut out = std::io::stdout().lock();
-        writeln!(out, "{path}").and_then(|()| out.flush()).context("printing the pty path")?;
+        writeln!(out, "{path}")
+            .and_then(|()| out.flush())
+            .context("printing the pty path")?;
         Box::new(link)
     } else if let Some(path) = &args.port {
         Box::new(SerialLink::open(path, args.baud)?)
@@ -76,10 +83,18 @@ fn main() -> anyhow::Result<()> {
     };
     eprintln!(
         "firmware-shim: {} robot, effects {}, seed {}{}",
-        if args.legacy { "course (legacy)" } else { "protocol v1" },
+        if args.legacy {
+            "course (legacy)"
+        } else {
+            "protocol v1"
+        },
         args.effects,
         args.seed,
-        if args.drop_first_copy { ", dropping first copies" } else { "" }
+        if args.drop_first_copy {
+            ", dropping first copies"
+        } else {
+            ""
+        }
     );
     run(link.as_mut(), &args)
 }
@@ -106,7 +121,9 @@ fn run(link: &mut dyn Link, args: &Args) -> anyhow::Result<()> {
     robot.firmware.set_reference(Motor::Both, args.reference);
     let period = Duration::from_micros(u64::from(PERIOD_US));
     let boot = Instant::now();
-    let end = args.duration.map(|s| boot + Duration::from_secs_f64(s.max(0.0)));
+    let end = args
+        .duration
+        .map(|s| boot + Duration::from_secs_f64(s.max(0.0)));
     let mut next_tick = boot + period;
     let mut buf = [0u8; 1024];
     loop {
@@ -133,7 +150,12 @@ fn run(link: &mut dyn Link, args: &Args) -> anyhow::Result<()> {
 }
 
 impl Robot {
-    fn tick(&mut self, link: &mut dyn Link, boot: Instant, legacy_mode: bool) -> anyhow::Result<()> {
+    fn tick(
+        &mut self,
+        link: &mut dyn Link,
+        boot: Instant,
+        legacy_mode: bool,
+    ) -> anyhow::Result<()> {
         let speed = self.sim.step(self.voltage_v);
         let t_us = u64::try_from(boot.elapsed().as_micros()).unwrap_or(u64::MAX);
         let out = self.firmware.tick(t_us, speed);
@@ -159,12 +181,20 @@ impl Robot {
         }
     }
 
-    fn v1_bytes(&mut self, link: &mut dyn Link, bytes: &[u8], drop_first_copy: bool) -> anyhow::Result<()> {
+    fn v1_bytes(
+        &mut self,
+        link: &mut dyn Link,
+        bytes: &[u8],
+        drop_first_copy: bool,
+    ) -> anyhow::Result<()> {
         for &b in bytes {
-            let Some(result) = self.decoder.push(b) else { continue };
+            let Some(result) = self.decoder.push(b) else {
+                continue;
+            };
             let replies = match result {
                 Ok(cmd) => {
-                    if drop_first_copy && cmd.seq().is_some() && cmd.seq() != self.last_dropped_seq {
+                    if drop_first_copy && cmd.seq().is_some() && cmd.seq() != self.last_dropped_seq
+                    {
                         self.last_dropped_seq = cmd.seq();
                         eprintln!("firmware-shim: dropping the first copy of {cmd:?}");
                         continue;

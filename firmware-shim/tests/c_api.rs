@@ -1,3 +1,4 @@
+#![allow(clippy::unwrap_used)] // test code: a panic is the failure report
 //! Compiles `tests/c/test_shim.c` with gcc against the header and the staticlib cargo built for
 //! this test run, then runs it: the C API as the STM32 firmware would use it.
 

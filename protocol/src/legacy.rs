@@ -50,9 +50,13 @@ pub enum LayoutError {
     Empty,
     TooManyFields,
     /// A token that is not `w1`…`c2` or `_`; `index` counts from 0.
-    UnknownField { index: usize },
+    UnknownField {
+        index: usize,
+    },
     /// The same field named twice; `index` of the second.
-    Duplicate { index: usize },
+    Duplicate {
+        index: usize,
+    },
 }
 
 impl fmt::Display for LayoutError {
@@ -65,7 +69,9 @@ impl fmt::Display for LayoutError {
                 "field {} is not one of w1 w2 r1 r2 u1 u2 c1 c2 _ (w = speed, r = reference, u = voltage, c = command)",
                 index + 1
             ),
-            LayoutError::Duplicate { index } => write!(f, "field {} names a value already named", index + 1),
+            LayoutError::Duplicate { index } => {
+                write!(f, "field {} names a value already named", index + 1)
+            }
         }
     }
 }
@@ -88,7 +94,12 @@ impl Layout {
     /// The course firmware's `{w1, w2, u1, u2}`.
     pub fn course() -> Self {
         let mut fields = heapless::Vec::new();
-        for f in [Field::Speed(0), Field::Speed(1), Field::Voltage(0), Field::Voltage(1)] {
+        for f in [
+            Field::Speed(0),
+            Field::Speed(1),
+            Field::Voltage(0),
+            Field::Voltage(1),
+        ] {
             let _ = fields.push(f);
         }
         Layout { fields }
@@ -106,7 +117,10 @@ impl Layout {
     /// Splits a frame body into a sample; `body` must be exactly `body_len()` bytes.
     pub fn parse_body(&self, body: &[u8]) -> Result<LegacySample, LegacyError> {
         if body.len() != self.body_len() {
-            return Err(LegacyError::WrongLength { expected: self.body_len(), got: body.len() });
+            return Err(LegacyError::WrongLength {
+                expected: self.body_len(),
+                got: body.len(),
+            });
         }
         let mut s = LegacySample::default();
         for (field, chunk) in self.fields.iter().zip(body.chunks_exact(4)) {
@@ -194,7 +208,10 @@ pub struct LegacySample {
 pub enum LegacyError {
     BadCobs,
     /// The frame holds another number of floats than the layout names: wrong layout, or bytes lost.
-    WrongLength { expected: usize, got: usize },
+    WrongLength {
+        expected: usize,
+        got: usize,
+    },
     TooLong,
 }
 
@@ -203,7 +220,10 @@ impl fmt::Display for LegacyError {
         match self {
             LegacyError::BadCobs => f.write_str("bad COBS encoding"),
             LegacyError::WrongLength { expected, got } => {
-                write!(f, "frame of {got} bytes where the layout expects {expected}")
+                write!(
+                    f,
+                    "frame of {got} bytes where the layout expects {expected}"
+                )
             }
             LegacyError::TooLong => write!(f, "frame longer than {MAX_FIELDS} floats"),
         }
@@ -242,7 +262,12 @@ pub struct LegacyDecoder {
 
 impl LegacyDecoder {
     pub fn new(layout: Layout) -> Self {
-        LegacyDecoder { layout, buf: [0; MAX_ENCODED], len: 0, overflow: false }
+        LegacyDecoder {
+            layout,
+            buf: [0; MAX_ENCODED],
+            len: 0,
+            overflow: false,
+        }
     }
 
     pub fn layout(&self) -> &Layout {

@@ -86,14 +86,34 @@ pub enum Status {
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub enum Downlink {
     /// Robot answers `Hello` then `Params`.
-    Hello { protocol: u16 },
+    Hello {
+        protocol: u16,
+    },
     /// A keypad press, exactly as if typed on the robot.
-    Key { seq: u16, key: Key },
-    SetReference { seq: u16, motor: Motor, rad_s: f32 },
-    SetGains { seq: u16, motor: Motor, kp: f32, ki: f32 },
+    Key {
+        seq: u16,
+        key: Key,
+    },
+    SetReference {
+        seq: u16,
+        motor: Motor,
+        rad_s: f32,
+    },
+    SetGains {
+        seq: u16,
+        motor: Motor,
+        kp: f32,
+        ki: f32,
+    },
     /// Switch the sample stream on or off.
-    Stream { seq: u16, on: bool },
-    SetAntiWindup { seq: u16, on: bool },
+    Stream {
+        seq: u16,
+        on: bool,
+    },
+    SetAntiWindup {
+        seq: u16,
+        on: bool,
+    },
 }
 
 impl Message for Downlink {
@@ -125,7 +145,10 @@ pub enum Motor {
 impl Motor {
     /// Whether the command applies to motor index `i` (0 = motor 1 = left).
     pub fn includes(self, i: usize) -> bool {
-        matches!((self, i), (Motor::Both, 0 | 1) | (Motor::Left, 0) | (Motor::Right, 1))
+        matches!(
+            (self, i),
+            (Motor::Both, 0 | 1) | (Motor::Left, 0) | (Motor::Right, 1)
+        )
     }
 }
 

@@ -1,10 +1,11 @@
+#![allow(clippy::unwrap_used)] // test code: a panic is the failure report
 //! Golden byte vectors: one per variant. If one of these fails, the wire format changed. That is
 //! only allowed by appending variants and bumping `PROTOCOL_VERSION` — never by editing a vector.
 
 use protocol::frame::{decode_body, encode_body};
 use protocol::{
-    Decoder, Downlink, Key, MAX_BODY_LEN, MAX_FRAME_LEN, Message, Motor, Params, Sample, Status, Uplink,
-    encode,
+    Decoder, Downlink, Key, MAX_BODY_LEN, MAX_FRAME_LEN, Message, Motor, Params, Sample, Status,
+    Uplink, encode,
 };
 
 fn frame<M: Message>(m: &M) -> Vec<u8> {
@@ -14,11 +15,16 @@ fn frame<M: Message>(m: &M) -> Vec<u8> {
 }
 
 fn hex(b: &[u8]) -> String {
-    b.iter().map(|x| format!("{x:02x}")).collect::<Vec<_>>().join(" ")
+    b.iter()
+        .map(|x| format!("{x:02x}"))
+        .collect::<Vec<_>>()
+        .join(" ")
 }
 
 fn unhex(s: &str) -> Vec<u8> {
-    s.split_whitespace().map(|h| u8::from_str_radix(h, 16).unwrap()).collect()
+    s.split_whitespace()
+        .map(|h| u8::from_str_radix(h, 16).unwrap())
+        .collect()
 }
 
 fn sample() -> Sample {
@@ -44,64 +50,111 @@ fn params() -> Params {
 
 fn uplinks() -> Vec<Uplink> {
     vec![
-        Uplink::Hello { protocol: 1, firmware: "turtlebot 1.0".try_into().unwrap(), period_us: 10_000 },
+        Uplink::Hello {
+            protocol: 1,
+            firmware: "turtlebot 1.0".try_into().unwrap(),
+            period_us: 10_000,
+        },
         Uplink::Sample(sample()),
-        Uplink::Ack { seq: 7, status: Status::OutOfRange },
+        Uplink::Ack {
+            seq: 7,
+            status: Status::OutOfRange,
+        },
         Uplink::Params(params()),
-        Uplink::Log { text: "bad CRC".try_into().unwrap() },
+        Uplink::Log {
+            text: "bad CRC".try_into().unwrap(),
+        },
     ]
 }
 
 fn downlinks() -> Vec<Downlink> {
     vec![
         Downlink::Hello { protocol: 1 },
-        Downlink::Key { seq: 1, key: Key::Hash },
-        Downlink::SetReference { seq: 2, motor: Motor::Left, rad_s: 10.0 },
-        Downlink::SetGains { seq: 3, motor: Motor::Right, kp: 3.6, ki: 6.9 },
+        Downlink::Key {
+            seq: 1,
+            key: Key::Hash,
+        },
+        Downlink::SetReference {
+            seq: 2,
+            motor: Motor::Left,
+            rad_s: 10.0,
+        },
+        Downlink::SetGains {
+            seq: 3,
+            motor: Motor::Right,
+            kp: 3.6,
+            ki: 6.9,
+        },
         Downlink::Stream { seq: 4, on: false },
         Downlink::SetAntiWindup { seq: 300, on: true },
     ]
 }
 
-/// (message, decoded body = postcard ‖ crc32_le, frame on the wire). Verified against zlib.crc32.
-fn golden() -> Vec<(Box<dyn Fn() -> Vec<u8>>, Box<dyn Fn() -> Vec<u8>>, &'static str, &'static str)> {
-    let ups = uplinks();
-    let downs = downlinks();
-    let up_vectors = [
-        (
-            "00 01 0d 74 75 72 74 6c 65 62 6f 74 20 31 2e 30 90 4e 22 3c c8 e7",
-            "01 16 01 0d 74 75 72 74 6c 65 62 6f 74 20 31 2e 30 90 4e 22 3c c8 e7 00",
-        ),
-        (
-            "01 ac 02 c0 8d b7 01 63 14 1d 41 36 8d 27 be 00 00 20 41 00 00 00 00 00 00 c0 40 00 00 00 bf 00 00 e8 40 00 00 00 bf ca 84 b3 60",
-            "10 01 ac 02 c0 8d b7 01 63 14 1d 41 36 8d 27 be 01 03 20 41 01 01 01 01 01 03 c0 40 01 01 02 bf 01 03 e8 40 01 01 06 bf ca 84 b3 60 00",
-        ),
-        ("02 07 01 2d ab 83 c4", "08 02 07 01 2d ab 83 c4 00"),
-        (
-            "03 52 b8 7e 40 66 66 66 40 00 00 20 41 cd cc dc 40 00 00 20 41 00 00 e0 c0 01 17 55 68 0a e7",
-            "0a 03 52 b8 7e 40 66 66 66 40 01 07 20 41 cd cc dc 40 01 03 20 41 01 09 e0 c0 01 17 55 68 0a e7 00",
-        ),
-        ("04 07 62 61 64 20 43 52 43 5e af a5 b7", "0e 04 07 62 61 64 20 43 52 43 5e af a5 b7 00"),
-    ];
-    let down_vectors = [
-        ("00 01 69 22 de 36", "01 06 01 69 22 de 36 00"),
-        ("01 01 0b ec 5b 4a 70", "08 01 01 0b ec 5b 4a 70 00"),
-        ("02 02 00 00 00 20 41 f8 3a 64 d3", "03 02 02 01 01 07 20 41 f8 3a 64 d3 00"),
-        ("03 03 01 66 66 66 40 cd cc dc 40 3c 8e 56 31", "10 03 03 01 66 66 66 40 cd cc dc 40 3c 8e 56 31 00"),
-        ("04 04 00 ca b4 24 9c", "03 04 04 05 ca b4 24 9c 00"),
-        ("05 ac 02 01 3e d9 c9 83", "09 05 ac 02 01 3e d9 c9 83 00"),
-    ];
-    assert_eq!(ups.len(), Uplink::VARIANTS as usize, "a golden vector for every Uplink variant");
-    assert_eq!(downs.len(), Downlink::VARIANTS as usize, "a golden vector for every Downlink variant");
-    let mut all: Vec<(Box<dyn Fn() -> Vec<u8>>, Box<dyn Fn() -> Vec<u8>>, &'static str, &'static str)> = Vec::new();
-    for (m, (b, f)) in ups.into_iter().zip(up_vectors) {
-        let m2 = m.clone();
-        all.push((Box::new(move || body(&m)), Box::new(move || frame(&m2)), b, f));
-    }
-    for (m, (b, f)) in downs.into_iter().zip(down_vectors) {
-        all.push((Box::new(move || body(&m)), Box::new(move || frame(&m)), b, f));
-    }
-    all
+/// What a message encodes to, next to what it must encode to (verified against zlib.crc32).
+struct Golden {
+    body: Vec<u8>,
+    frame: Vec<u8>,
+    want_body: &'static str,
+    want_frame: &'static str,
+}
+
+const UPLINK_VECTORS: [(&str, &str); 5] = [
+    (
+        "00 01 0d 74 75 72 74 6c 65 62 6f 74 20 31 2e 30 90 4e 22 3c c8 e7",
+        "01 16 01 0d 74 75 72 74 6c 65 62 6f 74 20 31 2e 30 90 4e 22 3c c8 e7 00",
+    ),
+    (
+        "01 ac 02 c0 8d b7 01 63 14 1d 41 36 8d 27 be 00 00 20 41 00 00 00 00 00 00 c0 40 00 00 00 bf 00 00 e8 40 00 00 00 bf ca 84 b3 60",
+        "10 01 ac 02 c0 8d b7 01 63 14 1d 41 36 8d 27 be 01 03 20 41 01 01 01 01 01 03 c0 40 01 01 02 bf 01 03 e8 40 01 01 06 bf ca 84 b3 60 00",
+    ),
+    ("02 07 01 2d ab 83 c4", "08 02 07 01 2d ab 83 c4 00"),
+    (
+        "03 52 b8 7e 40 66 66 66 40 00 00 20 41 cd cc dc 40 00 00 20 41 00 00 e0 c0 01 17 55 68 0a e7",
+        "0a 03 52 b8 7e 40 66 66 66 40 01 07 20 41 cd cc dc 40 01 03 20 41 01 09 e0 c0 01 17 55 68 0a e7 00",
+    ),
+    (
+        "04 07 62 61 64 20 43 52 43 5e af a5 b7",
+        "0e 04 07 62 61 64 20 43 52 43 5e af a5 b7 00",
+    ),
+];
+
+const DOWNLINK_VECTORS: [(&str, &str); 6] = [
+    ("00 01 69 22 de 36", "01 06 01 69 22 de 36 00"),
+    ("01 01 0b ec 5b 4a 70", "08 01 01 0b ec 5b 4a 70 00"),
+    (
+        "02 02 00 00 00 20 41 f8 3a 64 d3",
+        "03 02 02 01 01 07 20 41 f8 3a 64 d3 00",
+    ),
+    (
+        "03 03 01 66 66 66 40 cd cc dc 40 3c 8e 56 31",
+        "10 03 03 01 66 66 66 40 cd cc dc 40 3c 8e 56 31 00",
+    ),
+    ("04 04 00 ca b4 24 9c", "03 04 04 05 ca b4 24 9c 00"),
+    ("05 ac 02 01 3e d9 c9 83", "09 05 ac 02 01 3e d9 c9 83 00"),
+];
+
+fn golden() -> Vec<Golden> {
+    assert_eq!(
+        UPLINK_VECTORS.len(),
+        Uplink::VARIANTS as usize,
+        "a golden vector for every Uplink variant"
+    );
+    assert_eq!(
+        DOWNLINK_VECTORS.len(),
+        Downlink::VARIANTS as usize,
+        "a golden vector for every Downlink variant"
+    );
+    let ups = uplinks().into_iter().map(|m| (body(&m), frame(&m)));
+    let downs = downlinks().into_iter().map(|m| (body(&m), frame(&m)));
+    ups.chain(downs)
+        .zip(UPLINK_VECTORS.into_iter().chain(DOWNLINK_VECTORS))
+        .map(|((body, frame), (want_body, want_frame))| Golden {
+            body,
+            frame,
+            want_body,
+            want_frame,
+        })
+        .collect()
 }
 
 fn body<M: Message>(m: &M) -> Vec<u8> {
@@ -112,21 +165,21 @@ fn body<M: Message>(m: &M) -> Vec<u8> {
 
 #[test]
 fn encoding_matches_golden_vectors() {
-    for (body, frame, b, f) in golden() {
-        assert_eq!(hex(&body()), b, "postcard body drifted");
-        assert_eq!(hex(&frame()), f, "frame drifted");
+    for g in golden() {
+        assert_eq!(hex(&g.body), g.want_body, "postcard body drifted");
+        assert_eq!(hex(&g.frame), g.want_frame, "frame drifted");
     }
 }
 
 #[test]
 fn golden_frames_decode_to_their_messages() {
     let mut up = Decoder::<Uplink>::new();
-    for (m, (_, f)) in uplinks().into_iter().zip(golden().into_iter().map(|g| (g.2, g.3))) {
+    for (m, (_, f)) in uplinks().into_iter().zip(UPLINK_VECTORS) {
         let got: Vec<_> = up.feed(&unhex(f)).collect();
         assert_eq!(got, vec![Ok(m)]);
     }
     let mut down = Decoder::<Downlink>::new();
-    for (m, (_, f)) in downlinks().into_iter().zip(golden().into_iter().skip(5).map(|g| (g.2, g.3))) {
+    for (m, (_, f)) in downlinks().into_iter().zip(DOWNLINK_VECTORS) {
         let got: Vec<_> = down.feed(&unhex(f)).collect();
         assert_eq!(got, vec![Ok(m)]);
     }
@@ -151,8 +204,15 @@ fn keys_encode_as_their_documented_indices() {
         let b = body(&Downlink::Key { seq: 0, key });
         assert_eq!(b[2] as usize, index, "key {c}");
     }
-    for (index, motor) in [Motor::Left, Motor::Right, Motor::Both].into_iter().enumerate() {
-        let b = body(&Downlink::SetReference { seq: 0, motor, rad_s: 0.0 });
+    for (index, motor) in [Motor::Left, Motor::Right, Motor::Both]
+        .into_iter()
+        .enumerate()
+    {
+        let b = body(&Downlink::SetReference {
+            seq: 0,
+            motor,
+            rad_s: 0.0,
+        });
         assert_eq!(b[2] as usize, index);
     }
 }

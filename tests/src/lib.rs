@@ -1,1 +1,121 @@
+//! Helpers for end-to-end tests: the workspace's real binaries, started as a user would.
 
+use std::io::{BufRead, BufReader};
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
+use std::sync::Mutex;
+use std::time::{Duration, Instant};
+
+use protocol::{Decoder, Downlink, FrameError, MAX_FRAME_LEN, Uplink};
+
+/// The path of a workspace binary, built with the same profile as this test (once per process).
+///
+/// Integration tests only get `CARGO_BIN_EXE_*` for their own package, so this crate asks
+/// cargo, which releases its build lock while tests run.
+pub fn binary(package: &str, bin: &str) -> PathBuf {
+    static BUILT: Mutex<Vec<String>> = Mutex::new(Vec::new());
+    let exe = std::env::current_exe().expect("test executable path");
+    // target/<profile>/deps/<test> → target/<profile>
+    let profile_dir = exe
+        .parent()
+        .and_then(Path::parent)
+        .expect("target/<profile>/deps")
+        .to_path_buf();
+    let target_dir = profile_dir.parent().expect("target dir").to_path_buf();
+    let path = profile_dir.join(bin);
+    let mut built = BUILT.lock().unwrap_or_else(|e| e.into_inner());
+    if !built.iter().any(|b| b == bin) {
+        let profile = match profile_dir.file_name().and_then(|n| n.to_str()) {
+            Some("debug") | None => "dev".to_owned(),
+            Some(other) => other.to_owned(),
+        };
+        let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
+        let status = Command::new(cargo)
+            .args([
+                "build",
+                "--quiet",
+                "--profile",
+                &profile,
+                "-p",
+                package,
+                "--bin",
+                bin,
+            ])
+            .env("CARGO_TARGET_DIR", &target_dir)
+            .status()
+            .expect("running cargo build");
+        assert!(
+            status.success(),
+            "cargo build -p {package} --bin {bin} failed"
+        );
+        built.push(bin.to_owned());
+    }
+    path
+}
+
+/// A child process killed when the test ends, however it ends.
+#[derive(Debug)]
+pub struct Running {
+    pub child: Child,
+}
+
+impl Drop for Running {
+    fn drop(&mut self) {
+        let _ = self.child.kill();
+        let _ = self.child.wait();
+    }
+}
+
+/// Starts `firmware-shim --pty ARGS…` and returns it with the pty path it printed.
+pub fn shim_on_pty(args: &[&str]) -> (Running, String) {
+    let mut child = Command::new(binary("firmware-shim", "firmware-shim"))
+        .arg("--pty")
+        .args(args)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::inherit())
+        .spawn()
+        .expect("starting firmware-shim");
+    let stdout = child.stdout.take().expect("piped stdout");
+    let mut line = String::new();
+    BufReader::new(stdout)
+        .read_line(&mut line)
+        .expect("reading the pty path");
+    let path = line.trim().to_owned();
+    assert!(
+        path.starts_with("/dev/"),
+        "first stdout line should be the pty path, got {line:?}"
+    );
+    (Running { child }, path)
+}
+
+/// Opens a serial device the way the station does.
+pub fn open_port(path: &str) -> serialport::TTYPort {
+    serialport::new(path, 115_200)
+        .timeout(Duration::from_millis(20))
+        .open_native()
+        .expect("opening the pty")
+}
+
+/// Encodes a command as a frame.
+pub fn frame(cmd: &Downlink) -> Vec<u8> {
+    let mut out = [0u8; MAX_FRAME_LEN];
+    let n = protocol::encode(cmd, &mut out).expect("encodable");
+    out[..n].to_vec()
+}
+
+/// Reads from `read` into a decoder until `done` says so or `timeout` passes; returns all results.
+pub fn collect_until(
+    mut read: impl FnMut(&mut [u8]) -> usize,
+    timeout: Duration,
+    mut done: impl FnMut(&[Result<Uplink, FrameError>]) -> bool,
+) -> Vec<Result<Uplink, FrameError>> {
+    let mut decoder = Decoder::<Uplink>::new();
+    let mut got = Vec::new();
+    let mut buf = [0u8; 4096];
+    let deadline = Instant::now() + timeout;
+    while Instant::now() < deadline && !done(&got) {
+        let n = read(&mut buf);
+        got.extend(decoder.feed(&buf[..n]));
+    }
+    got
+}
