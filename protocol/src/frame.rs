@@ -12,7 +12,7 @@ use crate::messages::Message;
 /// Longest accepted decoded body (postcard bytes + 4 CRC bytes).
 pub const MAX_BODY_LEN: usize = 128;
 /// Longest frame on the wire, delimiter included.
-pub const MAX_FRAME_LEN: usize = cobs::max_encoding_length(MAX_BODY_LEN) + 1;
+pub const MAX_FRAME_LEN: usize = corncobs::max_encoded_len(MAX_BODY_LEN);
 const MAX_ENCODED_LEN: usize = MAX_FRAME_LEN - 1;
 const CRC_LEN: usize = 4;
 
@@ -91,12 +91,11 @@ pub fn encode<M: Message>(msg: &M, out: &mut [u8]) -> Result<usize, EncodeError>
     let mut body = [0u8; MAX_BODY_LEN];
     let n = encode_body(msg, &mut body)?;
     let body = &body[..n];
-    if out.len() < cobs::max_encoding_length(n) + 1 {
+    if out.len() < corncobs::max_encoded_len(n) {
         return Err(EncodeError::BufferTooSmall);
     }
-    let len = cobs::encode(body, out);
-    out[len] = 0;
-    Ok(len + 1)
+    // Includes the 0x00 delimiter.
+    Ok(corncobs::encode_buf(body, out))
 }
 
 /// Parses a decoded body (`postcard ‖ crc`): checks the CRC, then the variant, then the fields.
@@ -136,7 +135,7 @@ pub fn decode_frame<M: Message>(encoded: &mut [u8]) -> Result<M, FrameError> {
     if encoded.len() > MAX_ENCODED_LEN {
         return Err(FrameError::TooLong);
     }
-    let n = cobs::decode_in_place(encoded).map_err(|_| FrameError::BadCobs)?;
+    let n = corncobs::decode_in_place(encoded).map_err(|_| FrameError::BadCobs)?;
     decode_body(&encoded[..n])
 }
 
@@ -203,15 +202,27 @@ impl<M: Message> Decoder<M> {
 
     /// Takes one byte; returns a result when it ended a non-empty frame.
     pub fn push(&mut self, byte: u8) -> Option<Result<M, FrameError>> {
-        if byte != 0 {
-            if self.len < MAX_ENCODED_LEN {
-                self.buf[self.len] = byte;
-                self.len += 1;
-            } else {
-                self.overflow = true;
-            }
-            return None;
+        if byte == 0 {
+            self.end_frame()
+        } else {
+            self.extend(&[byte]);
+            None
         }
+    }
+
+    /// Appends bytes of the current frame (no delimiter among them).
+    fn extend(&mut self, chunk: &[u8]) {
+        let room = MAX_ENCODED_LEN - self.len;
+        if chunk.len() > room {
+            self.overflow = true;
+            return;
+        }
+        self.buf[self.len..self.len + chunk.len()].copy_from_slice(chunk);
+        self.len += chunk.len();
+    }
+
+    /// A delimiter arrived: decodes what was gathered since the last one.
+    fn end_frame(&mut self) -> Option<Result<M, FrameError>> {
         let (len, overflow) = (self.len, self.overflow);
         self.reset();
         if overflow {
@@ -243,10 +254,18 @@ impl<M: Message> Iterator for Feed<'_, M> {
     type Item = Result<M, FrameError>;
 
     fn next(&mut self) -> Option<Self::Item> {
-        while let Some((&b, rest)) = self.bytes.split_first() {
+        while !self.bytes.is_empty() {
+            let Some(end) = self.bytes.iter().position(|&b| b == 0) else {
+                self.decoder.extend(self.bytes);
+                self.bytes = &[];
+                return None;
+            };
+            let (frame, rest) = (&self.bytes[..end], &self.bytes[end + 1..]);
             self.bytes = rest;
-            if let Some(r) = self.decoder.push(b) {
-                return Some(r);
+            self.decoder.extend(frame);
+            let result = self.decoder.end_frame();
+            if result.is_some() {
+                return result;
             }
         }
         None

@@ -14,7 +14,7 @@ pub const STOP: u8 = 0x42;
 /// Most floats a layout may name.
 pub const MAX_FIELDS: usize = 16;
 const MAX_BODY: usize = MAX_FIELDS * 4;
-const MAX_ENCODED: usize = cobs::max_encoding_length(MAX_BODY);
+const MAX_ENCODED: usize = corncobs::max_encoded_len(MAX_BODY) - 1;
 
 /// What one float of a legacy frame means. Motor index 0 is motor 1 (left).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -243,12 +243,10 @@ pub fn encode(values: &[f32], out: &mut [u8]) -> Option<usize> {
         chunk.copy_from_slice(&v.to_le_bytes());
     }
     let body = &body[..values.len() * 4];
-    if out.len() < cobs::max_encoding_length(body.len()) + 1 {
+    if out.len() < corncobs::max_encoded_len(body.len()) {
         return None;
     }
-    let n = cobs::encode(body, out);
-    out[n] = 0;
-    Some(n + 1)
+    Some(corncobs::encode_buf(body, out))
 }
 
 /// Streaming decoder for legacy frames, same resynchronisation rules as the v1 decoder.
@@ -299,7 +297,7 @@ impl LegacyDecoder {
             return None;
         }
         let frame = &mut self.buf[..len];
-        Some(match cobs::decode_in_place(frame) {
+        Some(match corncobs::decode_in_place(frame) {
             Ok(n) => self.layout.parse_body(&frame[..n]),
             Err(_) => Err(LegacyError::BadCobs),
         })

@@ -63,9 +63,8 @@ fn unknown_variant_is_told_apart_from_corruption_and_carries_seq() {
     let mut body = payload.to_vec();
     body.extend_from_slice(&crc.to_le_bytes());
     let mut wire = vec![0u8; 16];
-    let n = cobs::encode(&body, &mut wire);
+    let n = corncobs::encode_buf(&body, &mut wire);
     wire.truncate(n);
-    wire.push(0);
     let mut d = Decoder::<Downlink>::new();
     assert_eq!(
         d.feed(&wire).collect::<Vec<_>>(),
@@ -81,9 +80,8 @@ fn unknown_variant_is_told_apart_from_corruption_and_carries_seq() {
     let mut body = payload.to_vec();
     body.extend_from_slice(&crc.to_le_bytes());
     let mut wire = vec![0u8; 16];
-    let n = cobs::encode(&body, &mut wire);
+    let n = corncobs::encode_buf(&body, &mut wire);
     wire.truncate(n);
-    wire.push(0);
     assert_eq!(
         d.feed(&wire).collect::<Vec<_>>(),
         vec![Err(FrameError::Malformed {
