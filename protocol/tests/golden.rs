@@ -216,3 +216,30 @@ fn keys_encode_as_their_documented_indices() {
         assert_eq!(b[2] as usize, index);
     }
 }
+
+#[test]
+fn the_legacy_example_in_the_readme() {
+    let mut out = [0u8; 32];
+    let n = protocol::legacy::encode(&[1.0, 2.0, 3.0, 4.0], &mut out).unwrap();
+    assert_eq!(
+        hex(&out[..n]),
+        "01 01 03 80 3f 01 01 02 40 01 03 40 40 01 03 80 40 00"
+    );
+    assert!(
+        include_str!("../README.md")
+            .contains("01 01 03 80 3f 01 01 02 40 01 03 40 40 01 03 80 40 00")
+    );
+}
+
+#[test]
+fn readme_examples_are_the_golden_vectors() {
+    let readme = include_str!("../README.md");
+    for (_, frame) in UPLINK_VECTORS.into_iter().chain(DOWNLINK_VECTORS) {
+        // The README wraps the long Sample frame over two lines; compare without whitespace.
+        let squash = |s: &str| s.split_whitespace().collect::<String>();
+        assert!(
+            squash(readme).contains(&squash(frame)),
+            "README lacks frame {frame}"
+        );
+    }
+}
