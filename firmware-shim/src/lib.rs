@@ -10,6 +10,8 @@
 pub mod ffi;
 pub mod firmware;
 pub mod keypad;
+#[cfg(feature = "std")]
+pub mod sim;
 
 pub use firmware::{Event, FIRMWARE_NAME, Firmware, Limits, PERIOD_US, Replies, TickOutput};
 pub use keypad::{KeyOutcome, Keypad};

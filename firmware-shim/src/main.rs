@@ -7,10 +7,9 @@ use std::time::{Duration, Instant};
 
 use anyhow::Context;
 use clap::{ArgGroup, Parser};
+use firmware_shim::sim::{SimOptions, SimulatedRobot};
 use firmware_shim::{Firmware, PERIOD_US};
-use model::{EffectsSpec, RobotConfig, SimRobot};
-use protocol::legacy;
-use protocol::{Decoder, Downlink, MAX_FRAME_LEN, Motor, Uplink};
+use model::EffectsSpec;
 
 mod host_link;
 use host_link::{Link, SerialLink, UdpLink};
@@ -99,26 +98,14 @@ fn main() -> anyhow::Result<()> {
     run(link.as_mut(), &args)
 }
 
-/// The simulated robot: firmware logic, plant, and what the link has half-received.
-struct Robot {
-    firmware: Firmware,
-    sim: SimRobot,
-    voltage_v: [f32; 2],
-    decoder: Decoder<Downlink>,
-    legacy_streaming: bool,
-    last_dropped_seq: Option<u16>,
-}
-
 fn run(link: &mut dyn Link, args: &Args) -> anyhow::Result<()> {
-    let mut robot = Robot {
-        firmware: Firmware::new(),
-        sim: SimRobot::new(RobotConfig::from_effects(&args.effects, args.seed)),
-        voltage_v: [0.0; 2],
-        decoder: Decoder::new(),
-        legacy_streaming: false,
-        last_dropped_seq: None,
-    };
-    robot.firmware.set_reference(Motor::Both, args.reference);
+    let mut robot = SimulatedRobot::new(&SimOptions {
+        effects: args.effects,
+        seed: args.seed,
+        legacy: args.legacy,
+        reference_rad_s: args.reference,
+        drop_first_copy: args.drop_first_copy,
+    });
     let period = Duration::from_micros(u64::from(PERIOD_US));
     let boot = Instant::now();
     let end = args
@@ -126,97 +113,32 @@ fn run(link: &mut dyn Link, args: &Args) -> anyhow::Result<()> {
         .map(|s| boot + Duration::from_secs_f64(s.max(0.0)));
     let mut next_tick = boot + period;
     let mut buf = [0u8; 1024];
+    let mut out = Vec::with_capacity(1024);
+    let (mut dropped, mut bad) = (0, 0);
     loop {
         let now = Instant::now();
         if end.is_some_and(|e| now >= e) {
             return Ok(());
         }
         if now >= next_tick {
-            robot.tick(link, boot, args.legacy)?;
+            let t_us = u64::try_from(boot.elapsed().as_micros()).unwrap_or(u64::MAX);
+            robot.tick(t_us, &mut out);
             next_tick += period;
             // Far behind (machine suspended, debugger): resume the rhythm instead of bursting.
             if now > next_tick + 10 * period {
                 next_tick = now + period;
             }
-            continue;
-        }
-        let n = link.recv(&mut buf, next_tick - now)?;
-        if args.legacy {
-            robot.legacy_bytes(&buf[..n]);
         } else {
-            robot.v1_bytes(link, &buf[..n], args.drop_first_copy)?;
+            let n = link.recv(&mut buf, next_tick - now)?;
+            robot.receive(&buf[..n], &mut out);
+        }
+        if !out.is_empty() {
+            link.send(&out).context("sending")?;
+            out.clear();
+        }
+        if robot.dropped_copies() != dropped || robot.bad_frames() != bad {
+            (dropped, bad) = (robot.dropped_copies(), robot.bad_frames());
+            eprintln!("firmware-shim: {dropped} first copies dropped on purpose, {bad} bad frames");
         }
     }
-}
-
-impl Robot {
-    fn tick(
-        &mut self,
-        link: &mut dyn Link,
-        boot: Instant,
-        legacy_mode: bool,
-    ) -> anyhow::Result<()> {
-        let speed = self.sim.step(self.voltage_v);
-        let t_us = u64::try_from(boot.elapsed().as_micros()).unwrap_or(u64::MAX);
-        let out = self.firmware.tick(t_us, speed);
-        self.voltage_v = out.voltage_v;
-        let mut frame = [0u8; MAX_FRAME_LEN];
-        if legacy_mode {
-            if self.legacy_streaming {
-                let values = [speed[0], speed[1], out.voltage_v[0], out.voltage_v[1]];
-                if let Some(n) = legacy::encode(&values, &mut frame) {
-                    link.send(&frame[..n])?;
-                }
-            }
-        } else if let Some(sample) = out.sample {
-            send(link, &Uplink::Sample(sample))?;
-        }
-        Ok(())
-    }
-
-    /// The course firmware: `A` starts the stream, any other byte stops it.
-    fn legacy_bytes(&mut self, bytes: &[u8]) {
-        for &b in bytes {
-            self.legacy_streaming = b == legacy::START;
-        }
-    }
-
-    fn v1_bytes(
-        &mut self,
-        link: &mut dyn Link,
-        bytes: &[u8],
-        drop_first_copy: bool,
-    ) -> anyhow::Result<()> {
-        for &b in bytes {
-            let Some(result) = self.decoder.push(b) else {
-                continue;
-            };
-            let replies = match result {
-                Ok(cmd) => {
-                    if drop_first_copy && cmd.seq().is_some() && cmd.seq() != self.last_dropped_seq
-                    {
-                        self.last_dropped_seq = cmd.seq();
-                        eprintln!("firmware-shim: dropping the first copy of {cmd:?}");
-                        continue;
-                    }
-                    self.firmware.handle(cmd, &mut |_| {})
-                }
-                Err(err) => {
-                    eprintln!("firmware-shim: bad frame: {err}");
-                    self.firmware.frame_error(err)
-                }
-            };
-            for m in replies {
-                send(link, &m)?;
-            }
-        }
-        Ok(())
-    }
-}
-
-fn send(link: &mut dyn Link, msg: &Uplink) -> anyhow::Result<()> {
-    let mut frame = [0u8; MAX_FRAME_LEN];
-    let n = protocol::encode(msg, &mut frame).context("encoding a frame")?;
-    link.send(&frame[..n]).context("sending a frame")?;
-    Ok(())
 }

@@ -1,0 +1,146 @@
+//! The firmware logic wired to a simulated robot at the byte level: what a real TurtleBot would
+//! put on its serial line. Used by the `firmware-shim` binary and by the station's built-in
+//! demo source, so both run exactly the same robot.
+
+use model::{EffectsSpec, RobotConfig, SimRobot};
+use protocol::legacy;
+use protocol::{Decoder, Downlink, MAX_FRAME_LEN, Motor, Uplink};
+
+use crate::firmware::Firmware;
+
+/// How to build a simulated robot.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SimOptions {
+    pub effects: EffectsSpec,
+    pub seed: u64,
+    /// Behave like the course firmware: silent until `'A'`, `{w1, w2, u1, u2}` frames, no commands.
+    pub legacy: bool,
+    /// Reference for both motors at boot (the course firmware cannot be told one).
+    pub reference_rad_s: f32,
+    /// Ignore the first copy of every new command, to exercise a station's resends.
+    pub drop_first_copy: bool,
+}
+
+impl Default for SimOptions {
+    fn default() -> Self {
+        SimOptions {
+            effects: EffectsSpec::lab(),
+            seed: 1,
+            legacy: false,
+            reference_rad_s: 0.0,
+            drop_first_copy: false,
+        }
+    }
+}
+
+/// A TurtleBot in software: bytes in, bytes out, one `tick` per 10 ms.
+#[derive(Debug, Clone)]
+pub struct SimulatedRobot {
+    firmware: Firmware,
+    plant: SimRobot,
+    voltage_v: [f32; 2],
+    decoder: Decoder<Downlink>,
+    legacy: bool,
+    legacy_streaming: bool,
+    drop_first_copy: bool,
+    last_dropped_seq: Option<u16>,
+    dropped_copies: u32,
+    bad_frames: u32,
+}
+
+impl SimulatedRobot {
+    pub fn new(options: &SimOptions) -> Self {
+        let mut firmware = Firmware::new();
+        if firmware.limits().reference_ok(options.reference_rad_s) {
+            firmware.set_reference(Motor::Both, options.reference_rad_s);
+        }
+        SimulatedRobot {
+            firmware,
+            plant: SimRobot::new(RobotConfig::from_effects(&options.effects, options.seed)),
+            voltage_v: [0.0; 2],
+            decoder: Decoder::new(),
+            legacy: options.legacy,
+            legacy_streaming: false,
+            drop_first_copy: options.drop_first_copy,
+            last_dropped_seq: None,
+            dropped_copies: 0,
+            bad_frames: 0,
+        }
+    }
+
+    pub fn firmware(&self) -> &Firmware {
+        &self.firmware
+    }
+
+    /// Commands ignored on purpose (`drop_first_copy`).
+    pub fn dropped_copies(&self) -> u32 {
+        self.dropped_copies
+    }
+
+    /// Frames that did not decode.
+    pub fn bad_frames(&self) -> u32 {
+        self.bad_frames
+    }
+
+    /// Bytes received from the station; the answers are appended to `out`.
+    pub fn receive(&mut self, bytes: &[u8], out: &mut Vec<u8>) {
+        if self.legacy {
+            // The course firmware: 'A' starts the stream, any other byte stops it.
+            if let Some(&last) = bytes.last() {
+                self.legacy_streaming = last == legacy::START;
+            }
+            return;
+        }
+        for &b in bytes {
+            let Some(result) = self.decoder.push(b) else {
+                continue;
+            };
+            let replies = match result {
+                Ok(cmd) => {
+                    if self.drop_first_copy
+                        && cmd.seq().is_some()
+                        && cmd.seq() != self.last_dropped_seq
+                    {
+                        self.last_dropped_seq = cmd.seq();
+                        self.dropped_copies += 1;
+                        continue;
+                    }
+                    self.firmware.handle(cmd, &mut |_| {})
+                }
+                Err(err) => {
+                    self.bad_frames += 1;
+                    self.firmware.frame_error(err)
+                }
+            };
+            for m in replies {
+                push_frame(&m, out);
+            }
+        }
+    }
+
+    /// One 10 ms control tick at firmware time `t_us`; the logged frame is appended to `out`.
+    pub fn tick(&mut self, t_us: u64, out: &mut Vec<u8>) {
+        let speed = self.plant.step(self.voltage_v);
+        let tick = self.firmware.tick(t_us, speed);
+        self.voltage_v = tick.voltage_v;
+        if self.legacy {
+            if self.legacy_streaming {
+                let mut frame = [0u8; MAX_FRAME_LEN];
+                let values = [speed[0], speed[1], tick.voltage_v[0], tick.voltage_v[1]];
+                if let Some(n) = legacy::encode(&values, &mut frame) {
+                    out.extend_from_slice(&frame[..n]);
+                }
+            }
+        } else if let Some(sample) = tick.sample {
+            push_frame(&Uplink::Sample(sample), out);
+        }
+    }
+}
+
+fn push_frame(msg: &Uplink, out: &mut Vec<u8>) {
+    let mut frame = [0u8; MAX_FRAME_LEN];
+    // Every Uplink the firmware builds fits a frame; an encode error would be a bug, not input.
+    if let Ok(n) = protocol::encode(msg, &mut frame) {
+        out.extend_from_slice(&frame[..n]);
+    }
+}
