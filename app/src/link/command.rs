@@ -1,0 +1,392 @@
+//! What the station asks of the robot, and the stop-and-wait tracker that gets it there.
+//!
+//! One command is in flight at a time: the robot remembers only the `seq` of the last command
+//! it handled, so with two in flight a resend of the first (whose `Ack` was lost) would be
+//! applied twice. Each command waits up to 200 ms for its `Ack`, is resent with the same `seq`
+//! up to 3 times, and then reported as timed out.
+
+use std::collections::VecDeque;
+use std::fmt;
+use std::time::{Duration, Instant};
+
+use firmware_shim::Limits;
+use protocol::{Downlink, Key, Motor, Status};
+
+/// How long to wait for an `Ack` before resending.
+pub const ACK_TIMEOUT: Duration = Duration::from_millis(200);
+/// Resends after the first copy before giving up.
+pub const MAX_RESENDS: u8 = 3;
+
+/// A write to the robot, before it has a `seq`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Command {
+    Key(Key),
+    SetReference { motor: Motor, rad_s: f32 },
+    SetGains { motor: Motor, kp: f32, ki: f32 },
+    Stream(bool),
+    SetAntiWindup(bool),
+}
+
+impl Command {
+    pub fn with_seq(self, seq: u16) -> Downlink {
+        match self {
+            Command::Key(key) => Downlink::Key { seq, key },
+            Command::SetReference { motor, rad_s } => Downlink::SetReference { seq, motor, rad_s },
+            Command::SetGains { motor, kp, ki } => Downlink::SetGains { seq, motor, kp, ki },
+            Command::Stream(on) => Downlink::Stream { seq, on },
+            Command::SetAntiWindup(on) => Downlink::SetAntiWindup { seq, on },
+        }
+    }
+
+    /// The firmware's own limits, checked before sending so an impossible value never leaves
+    /// the laptop; the error says what the range is.
+    pub fn check(&self, limits: &Limits) -> Result<(), String> {
+        match *self {
+            Command::SetReference { rad_s, .. } if !limits.reference_ok(rad_s) => Err(format!(
+                "reference {rad_s} rad/s is outside ±{} rad/s",
+                limits.max_reference_rad_s
+            )),
+            Command::SetGains { kp, ki, .. } if !limits.gains_ok(kp, ki) => Err(format!(
+                "gains kp {kp}, ki {ki} are outside kp ∈ [{}, {}], ki ∈ [{}, {}]",
+                limits.kp.0, limits.kp.1, limits.ki.0, limits.ki.1
+            )),
+            _ => Ok(()),
+        }
+    }
+}
+
+pub fn motor_name(m: Motor) -> &'static str {
+    match m {
+        Motor::Left => "left",
+        Motor::Right => "right",
+        Motor::Both => "both",
+    }
+}
+
+impl fmt::Display for Command {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match *self {
+            Command::Key(k) => write!(f, "key {}", k.as_char()),
+            Command::SetReference { motor, rad_s } => {
+                write!(f, "reference {} = {rad_s} rad/s", motor_name(motor))
+            }
+            Command::SetGains { motor, kp, ki } => {
+                write!(f, "gains {} kp = {kp}, ki = {ki}", motor_name(motor))
+            }
+            Command::Stream(on) => write!(f, "stream {}", if on { "on" } else { "off" }),
+            Command::SetAntiWindup(on) => {
+                write!(f, "anti-windup {}", if on { "on" } else { "off" })
+            }
+        }
+    }
+}
+
+/// Why a command did not get an `Ok`.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Failure {
+    /// The robot answered with this status.
+    Refused(Status),
+    /// No `Ack` after all resends.
+    TimedOut,
+    /// The link went down while it was queued or in flight: whether it was applied is unknown.
+    LinkLost,
+    /// Never sent: outside the limits, or the source takes no commands.
+    NotSent(String),
+}
+
+impl fmt::Display for Failure {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            Failure::Refused(Status::OutOfRange) => {
+                f.write_str("refused by the robot: out of range")
+            }
+            Failure::Refused(Status::Unsupported) => {
+                f.write_str("refused by the robot: not supported by its firmware")
+            }
+            Failure::Refused(Status::Malformed) => f.write_str("refused by the robot: malformed"),
+            Failure::Refused(Status::Ok) => f.write_str("ok"),
+            Failure::TimedOut => write!(
+                f,
+                "no answer after {} tries of {} ms",
+                MAX_RESENDS + 1,
+                ACK_TIMEOUT.as_millis()
+            ),
+            Failure::LinkLost => f.write_str("link lost before the robot confirmed it"),
+            Failure::NotSent(why) => write!(f, "not sent: {why}"),
+        }
+    }
+}
+
+/// What happened to a command, as the UI and the CLI report it.
+#[derive(Debug, Clone, PartialEq)]
+pub enum CommandEvent {
+    /// A copy went out; `attempt` 1 is the first, 2.. are resends.
+    Sent { seq: u16, cmd: Command, attempt: u8 },
+    /// The robot acknowledged with `Ok`.
+    Confirmed {
+        seq: u16,
+        cmd: Command,
+        attempts: u8,
+    },
+    Failed {
+        seq: Option<u16>,
+        cmd: Command,
+        failure: Failure,
+    },
+}
+
+#[derive(Debug, Clone, Copy)]
+struct InFlight {
+    seq: u16,
+    cmd: Command,
+    sent_at: Instant,
+    attempts: u8,
+}
+
+/// Stop-and-wait delivery of commands. Pure logic: the caller supplies the time.
+#[derive(Debug, Default)]
+pub struct Tracker {
+    next_seq: u16,
+    queue: VecDeque<Command>,
+    in_flight: Option<InFlight>,
+}
+
+/// What the tracker wants done now.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Action {
+    Send(Downlink, CommandEvent),
+    Report(CommandEvent),
+}
+
+impl Tracker {
+    pub fn new() -> Self {
+        Tracker {
+            next_seq: 1,
+            queue: VecDeque::new(),
+            in_flight: None,
+        }
+    }
+
+    pub fn submit(&mut self, cmd: Command) {
+        self.queue.push_back(cmd);
+    }
+
+    pub fn is_idle(&self) -> bool {
+        self.in_flight.is_none() && self.queue.is_empty()
+    }
+
+    /// The next thing to do at `now`, if any; call until `None`.
+    pub fn poll(&mut self, now: Instant) -> Option<Action> {
+        if let Some(f) = self.in_flight.as_mut() {
+            if now.duration_since(f.sent_at) < ACK_TIMEOUT {
+                return None;
+            }
+            if f.attempts > MAX_RESENDS {
+                let f = *f;
+                self.in_flight = None;
+                return Some(Action::Report(CommandEvent::Failed {
+                    seq: Some(f.seq),
+                    cmd: f.cmd,
+                    failure: Failure::TimedOut,
+                }));
+            }
+            f.attempts += 1;
+            f.sent_at = now;
+            let event = CommandEvent::Sent {
+                seq: f.seq,
+                cmd: f.cmd,
+                attempt: f.attempts,
+            };
+            return Some(Action::Send(f.cmd.with_seq(f.seq), event));
+        }
+        let cmd = self.queue.pop_front()?;
+        let seq = self.next_seq;
+        self.next_seq = self.next_seq.wrapping_add(1);
+        self.in_flight = Some(InFlight {
+            seq,
+            cmd,
+            sent_at: now,
+            attempts: 1,
+        });
+        Some(Action::Send(
+            cmd.with_seq(seq),
+            CommandEvent::Sent {
+                seq,
+                cmd,
+                attempt: 1,
+            },
+        ))
+    }
+
+    /// An `Ack` arrived; returns the event if it answers the command in flight.
+    pub fn on_ack(&mut self, seq: u16, status: Status) -> Option<CommandEvent> {
+        let f = self.in_flight.filter(|f| f.seq == seq)?;
+        self.in_flight = None;
+        Some(match status {
+            Status::Ok => CommandEvent::Confirmed {
+                seq,
+                cmd: f.cmd,
+                attempts: f.attempts,
+            },
+            other => CommandEvent::Failed {
+                seq: Some(seq),
+                cmd: f.cmd,
+                failure: Failure::Refused(other),
+            },
+        })
+    }
+
+    /// The link went down: everything pending fails, since nobody can tell whether it arrived.
+    pub fn fail_all(&mut self) -> Vec<CommandEvent> {
+        let mut out: Vec<CommandEvent> = self
+            .in_flight
+            .take()
+            .map(|f| CommandEvent::Failed {
+                seq: Some(f.seq),
+                cmd: f.cmd,
+                failure: Failure::LinkLost,
+            })
+            .into_iter()
+            .collect();
+        out.extend(self.queue.drain(..).map(|cmd| CommandEvent::Failed {
+            seq: None,
+            cmd,
+            failure: Failure::LinkLost,
+        }));
+        out
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn one_in_flight_resent_three_times_then_timed_out() {
+        let mut t = Tracker::new();
+        let t0 = Instant::now();
+        t.submit(Command::Key(Key::Digit1));
+        t.submit(Command::Key(Key::Digit0));
+        let Some(Action::Send(
+            Downlink::Key {
+                seq: 1,
+                key: Key::Digit1,
+            },
+            _,
+        )) = t.poll(t0)
+        else {
+            panic!()
+        };
+        assert_eq!(t.poll(t0), None, "the second waits for the first's Ack");
+        assert_eq!(t.poll(t0 + Duration::from_millis(199)), None);
+        for attempt in 2..=4 {
+            let at = t0 + ACK_TIMEOUT * u32::from(attempt - 1);
+            match t.poll(at) {
+                Some(Action::Send(
+                    Downlink::Key { seq: 1, .. },
+                    CommandEvent::Sent { attempt: a, .. },
+                )) => assert_eq!(a, attempt),
+                other => panic!("expected resend {attempt}, got {other:?}"),
+            }
+        }
+        let gave_up = t.poll(t0 + ACK_TIMEOUT * 4);
+        assert!(matches!(
+            gave_up,
+            Some(Action::Report(CommandEvent::Failed {
+                seq: Some(1),
+                failure: Failure::TimedOut,
+                ..
+            }))
+        ));
+        let Some(Action::Send(
+            Downlink::Key {
+                seq: 2,
+                key: Key::Digit0,
+            },
+            _,
+        )) = t.poll(t0 + ACK_TIMEOUT * 4)
+        else {
+            panic!()
+        };
+    }
+
+    #[test]
+    fn acks_confirm_or_refuse_only_the_command_in_flight() {
+        let mut t = Tracker::new();
+        let now = Instant::now();
+        t.submit(Command::SetReference {
+            motor: Motor::Left,
+            rad_s: 5.0,
+        });
+        t.poll(now);
+        assert_eq!(t.on_ack(9, Status::Ok), None, "a stray Ack is ignored");
+        let e = t.on_ack(1, Status::OutOfRange);
+        assert!(matches!(
+            e,
+            Some(CommandEvent::Failed {
+                failure: Failure::Refused(Status::OutOfRange),
+                ..
+            })
+        ));
+        assert!(t.is_idle());
+        t.submit(Command::Stream(true));
+        t.submit(Command::Stream(false));
+        t.poll(now);
+        let lost = t.fail_all();
+        assert_eq!(lost.len(), 2);
+        assert!(lost.iter().all(|e| matches!(
+            e,
+            CommandEvent::Failed {
+                failure: Failure::LinkLost,
+                ..
+            }
+        )));
+    }
+
+    #[test]
+    fn limits_are_checked_before_sending() {
+        let l = Limits::FIRMWARE;
+        assert!(
+            Command::SetReference {
+                motor: Motor::Both,
+                rad_s: 20.0
+            }
+            .check(&l)
+            .is_ok()
+        );
+        assert!(
+            Command::SetReference {
+                motor: Motor::Both,
+                rad_s: -20.5
+            }
+            .check(&l)
+            .is_err()
+        );
+        assert!(
+            Command::SetGains {
+                motor: Motor::Left,
+                kp: 3.98,
+                ki: 10.0
+            }
+            .check(&l)
+            .is_ok()
+        );
+        let e = Command::SetGains {
+            motor: Motor::Left,
+            kp: 60.0,
+            ki: 10.0,
+        }
+        .check(&l)
+        .unwrap_err();
+        assert!(e.contains("[0, 50]"), "{e}");
+        assert!(
+            Command::SetGains {
+                motor: Motor::Left,
+                kp: f32::NAN,
+                ki: 10.0
+            }
+            .check(&l)
+            .is_err()
+        );
+    }
+}

@@ -1,0 +1,509 @@
+//! The link to the robot: one named I/O thread per connection, bounded channels both ways, no
+//! egui. Everything the robot says and everything sent to it comes out as [`Inbound`] events —
+//! the one door through which live data (and, later, replayed data) enters the station.
+
+pub mod command;
+pub mod ports;
+pub mod transport;
+
+use std::net::SocketAddr;
+use std::sync::Arc;
+use std::sync::mpsc::{
+    Receiver, RecvTimeoutError, SyncSender, TryRecvError, TrySendError, sync_channel,
+};
+use std::thread::JoinHandle;
+use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
+
+use firmware_shim::Limits;
+use firmware_shim::sim::SimOptions;
+use model::EffectsSpec;
+use protocol::legacy::{Layout, LegacyDecoder, LegacySample};
+use protocol::{Decoder, Downlink, MAX_FRAME_LEN, PROTOCOL_VERSION, Uplink};
+
+use command::{Action, Tracker};
+pub use command::{Command, CommandEvent, Failure};
+pub use transport::Clock;
+use transport::Transport;
+
+/// Called after a batch of events, so the UI repaints (`ctx.request_repaint()`).
+pub type Waker = Arc<dyn Fn() + Send + Sync>;
+
+/// Events buffered between the link thread and the station: 160 s of samples at 100 Hz.
+const EVENT_CAPACITY: usize = 16_384;
+const COMMAND_CAPACITY: usize = 256;
+const READ_SLICE: Duration = Duration::from_millis(5);
+const REOPEN_EVERY: Duration = Duration::from_millis(500);
+const HELLO_EVERY: Duration = Duration::from_secs(1);
+const HELLO_TRIES: u32 = 5;
+
+/// Where the robot is.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Source {
+    /// The firmware logic and plant in process.
+    Sim {
+        effects: EffectsSpec,
+        seed: u64,
+        clock: Clock,
+    },
+    Serial {
+        path: String,
+        baud: u32,
+    },
+    Udp {
+        listen: SocketAddr,
+        robot: SocketAddr,
+    },
+}
+
+impl Source {
+    /// The built-in robot with every effect the lab measured.
+    pub fn demo() -> Self {
+        Source::Sim {
+            effects: EffectsSpec::lab(),
+            seed: 1,
+            clock: Clock::RealTime,
+        }
+    }
+}
+
+/// A source and how to read it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct LinkConfig {
+    pub source: Source,
+    /// `Some(layout)`: the course firmware's stream instead of protocol v1.
+    pub legacy: Option<Layout>,
+}
+
+/// Everything that comes out of a link, in order.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Inbound {
+    Connected {
+        description: String,
+    },
+    /// The link went down; the thread keeps trying to reopen it.
+    Lost {
+        reason: String,
+    },
+    /// The source could not be opened at all; the thread has ended.
+    OpenFailed {
+        reason: String,
+    },
+    /// The robot speaks another protocol version; the thread has stopped talking to it.
+    ProtocolMismatch {
+        robot: u16,
+    },
+    /// The robot did not answer `Hello` (the course firmware never does: try legacy).
+    NoHello,
+    Uplink {
+        msg: Uplink,
+        host_time_ns: u64,
+    },
+    /// A course-firmware frame; `seq` is counted by the station, `t_us` is host time since connect.
+    Legacy {
+        seq: u32,
+        t_us: u64,
+        sample: LegacySample,
+        host_time_ns: u64,
+    },
+    BadFrame {
+        error: String,
+        host_time_ns: u64,
+    },
+    /// A frame the station sent (also `Hello`), for the record.
+    Downlink {
+        msg: Downlink,
+        host_time_ns: u64,
+    },
+    Command(CommandEvent),
+}
+
+enum Outbound {
+    Command(Command),
+    Shutdown,
+}
+
+/// Host time in ns since the Unix epoch: what recordings stamp messages with.
+pub fn host_time_ns() -> u64 {
+    SystemTime::now()
+        .duration_since(UNIX_EPOCH)
+        .map_or(0, |d| u64::try_from(d.as_nanos()).unwrap_or(u64::MAX))
+}
+
+/// The station's end of a running link. Dropping it ends the thread (legacy: sends `'B'`).
+pub struct LinkHandle {
+    events: Receiver<Inbound>,
+    commands: SyncSender<Outbound>,
+    thread: Option<JoinHandle<()>>,
+    legacy: bool,
+}
+
+impl std::fmt::Debug for LinkHandle {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("LinkHandle")
+            .field("legacy", &self.legacy)
+            .finish_non_exhaustive()
+    }
+}
+
+impl LinkHandle {
+    /// Opens the source on a new thread named `link-<kind>`.
+    pub fn spawn(config: LinkConfig, waker: Waker) -> std::io::Result<Self> {
+        let (events_tx, events) = sync_channel(EVENT_CAPACITY);
+        let (commands, commands_rx) = sync_channel(COMMAND_CAPACITY);
+        let kind = match config.source {
+            Source::Sim { .. } => "sim",
+            Source::Serial { .. } => "serial",
+            Source::Udp { .. } => "udp",
+        };
+        let legacy = config.legacy.is_some();
+        let thread = std::thread::Builder::new()
+            .name(format!("link-{kind}"))
+            .spawn(move || Worker::run(config, events_tx, commands_rx, waker))?;
+        Ok(LinkHandle {
+            events,
+            commands,
+            thread: Some(thread),
+            legacy,
+        })
+    }
+
+    /// Whether the source is the course firmware, which takes no commands.
+    pub fn is_legacy(&self) -> bool {
+        self.legacy
+    }
+
+    /// Queues a command. Values outside the firmware's limits, and any command to the course
+    /// firmware, are refused here with the reason, before anything is sent.
+    pub fn send(&self, cmd: Command) -> Result<(), Failure> {
+        if self.legacy {
+            return Err(Failure::NotSent(
+                "the course firmware takes no commands".into(),
+            ));
+        }
+        cmd.check(&Limits::FIRMWARE).map_err(Failure::NotSent)?;
+        self.commands
+            .try_send(Outbound::Command(cmd))
+            .map_err(|e| match e {
+                TrySendError::Full(_) => Failure::NotSent("too many commands queued".into()),
+                TrySendError::Disconnected(_) => Failure::NotSent("the link has ended".into()),
+            })
+    }
+
+    /// The next event, if one is waiting.
+    pub fn try_recv(&self) -> Option<Inbound> {
+        self.events.try_recv().ok()
+    }
+
+    /// Waits up to `timeout` for the next event (CLI use; never on the UI thread).
+    pub fn recv_timeout(&self, timeout: Duration) -> Option<Inbound> {
+        match self.events.recv_timeout(timeout) {
+            Ok(e) => Some(e),
+            Err(RecvTimeoutError::Timeout | RecvTimeoutError::Disconnected) => None,
+        }
+    }
+}
+
+impl Drop for LinkHandle {
+    fn drop(&mut self) {
+        let _ = self.commands.try_send(Outbound::Shutdown);
+        // The worker wakes every few ms; drain so it is never stuck on a full channel.
+        while self.events.try_recv().is_ok() {}
+        if let Some(t) = self.thread.take() {
+            let deadline = Instant::now() + Duration::from_secs(1);
+            while !t.is_finished() && Instant::now() < deadline {
+                while self.events.try_recv().is_ok() {}
+                std::thread::sleep(Duration::from_millis(2));
+            }
+            if t.is_finished() {
+                let _ = t.join();
+            }
+        }
+    }
+}
+
+enum Codec {
+    V1(Decoder<Uplink>),
+    Legacy {
+        decoder: LegacyDecoder,
+        seq: u32,
+        since: Instant,
+    },
+}
+
+#[allow(missing_debug_implementations)]
+struct Worker {
+    transport: Box<dyn Transport>,
+    codec: Codec,
+    tracker: Tracker,
+    events: SyncSender<Inbound>,
+    commands: Receiver<Outbound>,
+    waker: Waker,
+    /// v1: when to (re)send `Hello` and how often so far; `None` once answered.
+    hello: Option<(Instant, u32)>,
+}
+
+/// The worker stops when the station hangs up.
+struct HungUp;
+
+fn open(source: &Source, legacy: bool) -> std::io::Result<Box<dyn Transport>> {
+    Ok(match source {
+        Source::Sim {
+            effects,
+            seed,
+            clock,
+        } => Box::new(transport::Sim::new(
+            SimOptions {
+                effects: *effects,
+                seed: *seed,
+                legacy,
+                ..SimOptions::default()
+            },
+            *clock,
+        )),
+        Source::Serial { path, baud } => Box::new(transport::Serial::open(path, *baud)?),
+        Source::Udp { listen, robot } => Box::new(transport::Udp::bind(*listen, *robot)?),
+    })
+}
+
+impl Worker {
+    fn run(
+        config: LinkConfig,
+        events: SyncSender<Inbound>,
+        commands: Receiver<Outbound>,
+        waker: Waker,
+    ) {
+        let transport = match open(&config.source, config.legacy.is_some()) {
+            Ok(t) => t,
+            Err(e) => {
+                let _ = events.send(Inbound::OpenFailed {
+                    reason: e.to_string(),
+                });
+                waker();
+                return;
+            }
+        };
+        let codec = match config.legacy {
+            Some(layout) => Codec::Legacy {
+                decoder: LegacyDecoder::new(layout),
+                seq: 0,
+                since: Instant::now(),
+            },
+            None => Codec::V1(Decoder::new()),
+        };
+        let mut w = Worker {
+            transport,
+            codec,
+            tracker: Tracker::new(),
+            events,
+            commands,
+            waker,
+            hello: None,
+        };
+        let _ = w.serve();
+    }
+
+    fn emit(&self, e: Inbound) -> Result<(), HungUp> {
+        self.events.send(e).map_err(|_| HungUp)
+    }
+
+    fn serve(&mut self) -> Result<(), HungUp> {
+        self.connected()?;
+        let mut buf = [0u8; 4096];
+        loop {
+            if self.take_commands()? {
+                self.goodbye();
+                return Ok(());
+            }
+            self.drive_tracker()?;
+            self.drive_hello()?;
+            match self.transport.read(&mut buf, READ_SLICE) {
+                Ok(0) => {}
+                Ok(n) => {
+                    let stop = self.decode(&buf[..n])?;
+                    (self.waker)();
+                    if stop {
+                        return Ok(());
+                    }
+                }
+                Err(e) => self.reconnect(&e.to_string())?,
+            }
+        }
+    }
+
+    /// Drains queued commands; true when the station asked to stop.
+    fn take_commands(&mut self) -> Result<bool, HungUp> {
+        loop {
+            match self.commands.try_recv() {
+                Ok(Outbound::Command(c)) => self.tracker.submit(c),
+                Ok(Outbound::Shutdown) | Err(TryRecvError::Disconnected) => return Ok(true),
+                Err(TryRecvError::Empty) => return Ok(false),
+            }
+        }
+    }
+
+    fn connected(&mut self) -> Result<(), HungUp> {
+        self.emit(Inbound::Connected {
+            description: self.transport.describe(),
+        })?;
+        match &mut self.codec {
+            Codec::V1(d) => {
+                d.reset();
+                self.hello = Some((Instant::now(), 0));
+            }
+            Codec::Legacy { decoder, since, .. } => {
+                decoder.reset();
+                *since = Instant::now();
+                // The course firmware starts streaming on 'A'.
+                let _ = self.transport.write(&[protocol::legacy::START]);
+            }
+        }
+        (self.waker)();
+        Ok(())
+    }
+
+    fn goodbye(&mut self) {
+        if matches!(self.codec, Codec::Legacy { .. }) {
+            let _ = self.transport.write(&[protocol::legacy::STOP]);
+        }
+    }
+
+    fn send_frame(&mut self, msg: Downlink) -> Result<(), HungUp> {
+        let mut frame = [0u8; MAX_FRAME_LEN];
+        let Ok(n) = protocol::encode(&msg, &mut frame) else {
+            return Ok(());
+        };
+        if let Err(e) = self.transport.write(&frame[..n]) {
+            return self.reconnect(&e.to_string());
+        }
+        self.emit(Inbound::Downlink {
+            msg,
+            host_time_ns: host_time_ns(),
+        })
+    }
+
+    fn drive_hello(&mut self) -> Result<(), HungUp> {
+        let Some((due, tries)) = self.hello else {
+            return Ok(());
+        };
+        if Instant::now() < due {
+            return Ok(());
+        }
+        if tries >= HELLO_TRIES {
+            self.hello = None;
+            return self.emit(Inbound::NoHello);
+        }
+        self.hello = Some((Instant::now() + HELLO_EVERY, tries + 1));
+        self.send_frame(Downlink::Hello {
+            protocol: PROTOCOL_VERSION,
+        })
+    }
+
+    fn drive_tracker(&mut self) -> Result<(), HungUp> {
+        while let Some(action) = self.tracker.poll(Instant::now()) {
+            match action {
+                Action::Send(msg, event) => {
+                    self.emit(Inbound::Command(event))?;
+                    self.send_frame(msg)?;
+                }
+                Action::Report(event) => self.emit(Inbound::Command(event))?,
+            }
+        }
+        Ok(())
+    }
+
+    /// Decodes received bytes into events; true when the worker must stop (protocol mismatch).
+    fn decode(&mut self, bytes: &[u8]) -> Result<bool, HungUp> {
+        let host_time_ns = host_time_ns();
+        let mut out = Vec::new();
+        match &mut self.codec {
+            Codec::V1(decoder) => {
+                for r in decoder.feed(bytes) {
+                    out.push(match r {
+                        Ok(msg) => Inbound::Uplink { msg, host_time_ns },
+                        Err(e) => Inbound::BadFrame {
+                            error: e.to_string(),
+                            host_time_ns,
+                        },
+                    });
+                }
+            }
+            Codec::Legacy {
+                decoder,
+                seq,
+                since,
+            } => {
+                for &b in bytes {
+                    let Some(r) = decoder.push(b) else { continue };
+                    out.push(match r {
+                        Ok(sample) => {
+                            let t_us =
+                                u64::try_from(since.elapsed().as_micros()).unwrap_or(u64::MAX);
+                            *seq = seq.wrapping_add(1);
+                            Inbound::Legacy {
+                                seq: *seq - 1,
+                                t_us,
+                                sample,
+                                host_time_ns,
+                            }
+                        }
+                        Err(e) => Inbound::BadFrame {
+                            error: e.to_string(),
+                            host_time_ns,
+                        },
+                    });
+                }
+            }
+        }
+        for e in out {
+            if let Inbound::Uplink { msg, .. } = &e {
+                match *msg {
+                    Uplink::Hello { protocol, .. } => {
+                        self.hello = None;
+                        if protocol != PROTOCOL_VERSION {
+                            self.emit(e)?;
+                            self.emit(Inbound::ProtocolMismatch { robot: protocol })?;
+                            for f in self.tracker.fail_all() {
+                                self.emit(Inbound::Command(f))?;
+                            }
+                            return Ok(true);
+                        }
+                    }
+                    Uplink::Ack { seq, status } => {
+                        self.emit(e)?;
+                        if let Some(ev) = self.tracker.on_ack(seq, status) {
+                            self.emit(Inbound::Command(ev))?;
+                        }
+                        continue;
+                    }
+                    _ => {}
+                }
+            }
+            self.emit(e)?;
+        }
+        Ok(false)
+    }
+
+    /// The link is down: fail what was pending, then retry until it is back or the station quits.
+    fn reconnect(&mut self, reason: &str) -> Result<(), HungUp> {
+        self.emit(Inbound::Lost {
+            reason: reason.to_owned(),
+        })?;
+        for f in self.tracker.fail_all() {
+            self.emit(Inbound::Command(f))?;
+        }
+        (self.waker)();
+        loop {
+            if self.take_commands()? {
+                return Err(HungUp);
+            }
+            // Commands typed while the link is down fail at once rather than surprise later.
+            for f in self.tracker.fail_all() {
+                self.emit(Inbound::Command(f))?;
+            }
+            if self.transport.reopen().is_ok() {
+                return self.connected();
+            }
+            std::thread::sleep(REOPEN_EVERY);
+        }
+    }
+}

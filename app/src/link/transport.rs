@@ -1,0 +1,236 @@
+//! Byte transports under the link: a serial device, UDP, or the robot simulated in process.
+
+use std::collections::VecDeque;
+use std::io::{self, Read, Write};
+use std::net::{SocketAddr, UdpSocket};
+use std::time::{Duration, Instant};
+
+use firmware_shim::sim::{SimOptions, SimulatedRobot};
+use serialport::{SerialPort, TTYPort};
+
+/// Bytes in and out with a read timeout. `read` returning `Err` means the link is down.
+pub trait Transport: Send {
+    /// Waits up to `timeout`; `Ok(0)` when nothing came.
+    fn read(&mut self, buf: &mut [u8], timeout: Duration) -> io::Result<usize>;
+    fn write(&mut self, bytes: &[u8]) -> io::Result<()>;
+    /// Tries to bring a lost link back.
+    fn reopen(&mut self) -> io::Result<()>;
+    fn describe(&self) -> String;
+}
+
+fn is_timeout(e: &io::Error) -> bool {
+    matches!(
+        e.kind(),
+        io::ErrorKind::TimedOut | io::ErrorKind::WouldBlock | io::ErrorKind::Interrupted
+    )
+}
+
+/// A serial device (the ST-LINK's virtual COM port, a USB-serial adapter, a pty).
+#[derive(Debug)]
+pub struct Serial {
+    path: String,
+    baud: u32,
+    port: Option<TTYPort>,
+}
+
+impl Serial {
+    pub fn open(path: &str, baud: u32) -> io::Result<Self> {
+        let mut s = Serial {
+            path: path.to_owned(),
+            baud,
+            port: None,
+        };
+        s.reopen()?;
+        Ok(s)
+    }
+}
+
+impl Transport for Serial {
+    fn read(&mut self, buf: &mut [u8], timeout: Duration) -> io::Result<usize> {
+        let Some(port) = self.port.as_mut() else {
+            return Err(io::Error::new(io::ErrorKind::NotConnected, "port closed"));
+        };
+        port.set_timeout(timeout.max(Duration::from_micros(100)))?;
+        match port.read(buf) {
+            // serialport reports a timeout as an error, so 0 bytes means end of file: the
+            // other end (pty master, USB device) is gone.
+            Ok(0) => {
+                self.port = None;
+                Err(io::Error::new(
+                    io::ErrorKind::UnexpectedEof,
+                    "the device closed",
+                ))
+            }
+            Ok(n) => Ok(n),
+            Err(e) if is_timeout(&e) => Ok(0),
+            Err(e) => {
+                self.port = None;
+                Err(e)
+            }
+        }
+    }
+
+    fn write(&mut self, bytes: &[u8]) -> io::Result<()> {
+        let Some(port) = self.port.as_mut() else {
+            return Err(io::Error::new(io::ErrorKind::NotConnected, "port closed"));
+        };
+        port.set_timeout(Duration::from_millis(100))?;
+        port.write_all(bytes).inspect_err(|_| self.port = None)
+    }
+
+    fn reopen(&mut self) -> io::Result<()> {
+        let port = serialport::new(&self.path, self.baud)
+            .timeout(Duration::from_millis(10))
+            .open_native()
+            .map_err(io::Error::from)?;
+        self.port = Some(port);
+        Ok(())
+    }
+
+    fn describe(&self) -> String {
+        format!("{} at {} baud", self.path, self.baud)
+    }
+}
+
+/// UDP as through the course's Wi-Fi bridge: listen where told, send to the robot.
+#[derive(Debug)]
+pub struct Udp {
+    socket: UdpSocket,
+    listen: SocketAddr,
+    robot: SocketAddr,
+}
+
+impl Udp {
+    pub fn bind(listen: SocketAddr, robot: SocketAddr) -> io::Result<Self> {
+        let socket = UdpSocket::bind(listen)?;
+        let listen = socket.local_addr()?;
+        Ok(Udp {
+            socket,
+            listen,
+            robot,
+        })
+    }
+}
+
+impl Transport for Udp {
+    fn read(&mut self, buf: &mut [u8], timeout: Duration) -> io::Result<usize> {
+        self.socket
+            .set_read_timeout(Some(timeout.max(Duration::from_micros(100))))?;
+        match self.socket.recv_from(buf) {
+            Ok((n, _from)) => Ok(n),
+            Err(e) if is_timeout(&e) => Ok(0),
+            // ICMP errors from earlier sends (robot not up yet) surface here: not a lost link.
+            Err(e) if e.kind() == io::ErrorKind::ConnectionRefused => Ok(0),
+            Err(e) => Err(e),
+        }
+    }
+
+    fn write(&mut self, bytes: &[u8]) -> io::Result<()> {
+        match self.socket.send_to(bytes, self.robot) {
+            Ok(_) => Ok(()),
+            Err(e) if e.kind() == io::ErrorKind::ConnectionRefused => Ok(()),
+            Err(e) => Err(e),
+        }
+    }
+
+    fn reopen(&mut self) -> io::Result<()> {
+        Ok(())
+    }
+
+    fn describe(&self) -> String {
+        format!("UDP {} ⇄ robot {}", self.listen, self.robot)
+    }
+}
+
+/// Whether the simulated robot follows the wall clock or one tick per read (tests).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Clock {
+    RealTime,
+    /// Each `read` runs exactly one 10 ms tick without sleeping: deterministic, for tests.
+    Stepped,
+}
+
+/// The firmware logic and plant in process: the station's built-in demo robot.
+#[derive(Debug)]
+pub struct Sim {
+    robot: SimulatedRobot,
+    clock: Clock,
+    boot: Instant,
+    ticks: u64,
+    pending: VecDeque<u8>,
+    scratch: Vec<u8>,
+    options: SimOptions,
+}
+
+impl Sim {
+    pub fn new(options: SimOptions, clock: Clock) -> Self {
+        Sim {
+            robot: SimulatedRobot::new(&options),
+            clock,
+            boot: Instant::now(),
+            ticks: 0,
+            pending: VecDeque::new(),
+            scratch: Vec::new(),
+            options,
+        }
+    }
+
+    fn tick(&mut self) {
+        self.ticks += 1;
+        self.robot.tick(self.ticks * 10_000, &mut self.scratch);
+        self.pending.extend(self.scratch.drain(..));
+    }
+}
+
+impl Transport for Sim {
+    fn read(&mut self, buf: &mut [u8], timeout: Duration) -> io::Result<usize> {
+        if self.pending.is_empty() {
+            match self.clock {
+                Clock::Stepped => self.tick(),
+                Clock::RealTime => {
+                    let due = self.boot + Duration::from_millis(10 * (self.ticks + 1));
+                    let now = Instant::now();
+                    if due > now {
+                        std::thread::sleep((due - now).min(timeout));
+                    }
+                    // Catch up at most a few ticks if the thread was descheduled.
+                    let mut caught_up = 0;
+                    while Instant::now() >= self.boot + Duration::from_millis(10 * (self.ticks + 1))
+                        && caught_up < 5
+                    {
+                        self.tick();
+                        caught_up += 1;
+                    }
+                }
+            }
+        }
+        let n = buf.len().min(self.pending.len());
+        for (slot, b) in buf.iter_mut().zip(self.pending.drain(..n)) {
+            *slot = b;
+        }
+        Ok(n)
+    }
+
+    fn write(&mut self, bytes: &[u8]) -> io::Result<()> {
+        self.robot.receive(bytes, &mut self.scratch);
+        self.pending.extend(self.scratch.drain(..));
+        Ok(())
+    }
+
+    fn reopen(&mut self) -> io::Result<()> {
+        Ok(())
+    }
+
+    fn describe(&self) -> String {
+        format!(
+            "simulated robot ({}effects {}, seed {})",
+            if self.options.legacy {
+                "course firmware, "
+            } else {
+                ""
+            },
+            self.options.effects,
+            self.options.seed
+        )
+    }
+}

@@ -1,0 +1,488 @@
+//! Everything the session has seen, kept for the whole session, with no egui in it.
+//!
+//! Samples go into columns (time, seq, eight traces: 44 B a sample plus ~4 B of decimation
+//! pyramid), so an hour at 100 Hz is ~17 MB. The store is fed only through [`Store::ingest`],
+//! live or replayed alike.
+
+pub mod decimate;
+
+use std::collections::VecDeque;
+
+use protocol::legacy::LegacySample;
+use protocol::{Params, Sample, Status, Uplink};
+
+use crate::link::{Command, CommandEvent, Failure, Inbound};
+pub use decimate::{Trace, decimate};
+
+/// The eight plotted signals. Index order is the column order.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Signal {
+    Speed(usize),
+    Reference(usize),
+    Voltage(usize),
+    Command(usize),
+}
+
+impl Signal {
+    pub const ALL: [Signal; 8] = [
+        Signal::Speed(0),
+        Signal::Speed(1),
+        Signal::Reference(0),
+        Signal::Reference(1),
+        Signal::Voltage(0),
+        Signal::Voltage(1),
+        Signal::Command(0),
+        Signal::Command(1),
+    ];
+
+    fn column(self) -> usize {
+        match self {
+            Signal::Speed(m) => m,
+            Signal::Reference(m) => 2 + m,
+            Signal::Voltage(m) => 4 + m,
+            Signal::Command(m) => 6 + m,
+        }
+    }
+
+    pub fn label(self) -> String {
+        match self {
+            Signal::Speed(m) => format!("speed {} [rad/s]", m + 1),
+            Signal::Reference(m) => format!("reference {} [rad/s]", m + 1),
+            Signal::Voltage(m) => format!("voltage {} [V]", m + 1),
+            Signal::Command(m) => format!("PI command {} [V]", m + 1),
+        }
+    }
+}
+
+/// Samples as columns; absent values (a legacy layout without them) are NaN.
+#[derive(Debug, Clone, Default)]
+pub struct Series {
+    pub t_s: Vec<f64>,
+    pub seq: Vec<u32>,
+    traces: [Trace; 8],
+}
+
+impl Series {
+    pub fn len(&self) -> usize {
+        self.t_s.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.t_s.is_empty()
+    }
+
+    pub fn trace(&self, s: Signal) -> &Trace {
+        &self.traces[s.column()]
+    }
+
+    pub fn reserve(&mut self, n: usize) {
+        self.t_s.reserve(n);
+        self.seq.reserve(n);
+        for t in &mut self.traces {
+            t.reserve(n);
+        }
+    }
+
+    pub fn memory_bytes(&self) -> usize {
+        self.t_s.capacity() * 8
+            + self.seq.capacity() * 4
+            + self.traces.iter().map(Trace::memory_bytes).sum::<usize>()
+    }
+
+    fn push(&mut self, t_s: f64, seq: u32, values: [f32; 8]) {
+        self.t_s.push(t_s);
+        self.seq.push(seq);
+        for (t, v) in self.traces.iter_mut().zip(values) {
+            t.push(v);
+        }
+    }
+
+    /// The value of `s` at the last sample at or before `t_s`.
+    pub fn value_at(&self, s: Signal, t_s: f64) -> Option<f32> {
+        let i = self.t_s.partition_point(|&t| t <= t_s).checked_sub(1)?;
+        self.trace(s).values().get(i).copied()
+    }
+}
+
+/// What the robot said about itself.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RobotInfo {
+    pub firmware: String,
+    pub protocol: u16,
+    pub period_us: u32,
+}
+
+/// The state of the link as the status bar shows it.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub enum LinkState {
+    #[default]
+    Idle,
+    Connected(String),
+    Lost(String),
+    Failed(String),
+    Mismatch {
+        robot: u16,
+    },
+}
+
+/// Something that happened at a point of the timeline: drawn as a vertical marker.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Marker {
+    pub t_s: f64,
+    pub kind: MarkerKind,
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub enum MarkerKind {
+    Reference {
+        motor: usize,
+        from: f32,
+        to: f32,
+    },
+    Gains {
+        motor: usize,
+        kp: f32,
+        ki: f32,
+    },
+    AntiWindup(bool),
+    LinkLost,
+    LinkBack,
+    /// `t_us` or `seq` went backwards: the robot rebooted (or was reflashed).
+    Reboot,
+}
+
+impl MarkerKind {
+    pub fn describe(&self) -> String {
+        match self {
+            MarkerKind::Reference { motor, from, to } => {
+                format!("reference {}: {from} → {to} rad/s", motor + 1)
+            }
+            MarkerKind::Gains { motor, kp, ki } => format!("gains {}: kp {kp}, ki {ki}", motor + 1),
+            MarkerKind::AntiWindup(on) => format!("anti-windup {}", if *on { "on" } else { "off" }),
+            MarkerKind::LinkLost => "link lost".into(),
+            MarkerKind::LinkBack => "link back".into(),
+            MarkerKind::Reboot => "robot rebooted".into(),
+        }
+    }
+}
+
+/// A command as the UI lists it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CommandRecord {
+    pub cmd: Command,
+    pub seq: Option<u16>,
+    pub state: CommandState,
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub enum CommandState {
+    Sending { attempt: u8 },
+    Confirmed { attempts: u8 },
+    Failed(Failure),
+}
+
+/// Loop timing from `t_us`: how far each tick's spacing is from the robot's period.
+#[derive(Debug, Clone, Default)]
+pub struct Jitter {
+    recent_us: VecDeque<f32>,
+}
+
+impl Jitter {
+    const WINDOW: usize = 1000;
+
+    fn push(&mut self, deviation_us: f32) {
+        if self.recent_us.len() == Self::WINDOW {
+            self.recent_us.pop_front();
+        }
+        self.recent_us.push_back(deviation_us);
+    }
+
+    /// RMS and largest deviation over the last 1000 ticks, µs.
+    pub fn rms_max_us(&self) -> Option<(f32, f32)> {
+        if self.recent_us.is_empty() {
+            return None;
+        }
+        let n = self.recent_us.len() as f32;
+        let rms = (self.recent_us.iter().map(|d| d * d).sum::<f32>() / n).sqrt();
+        let max = self.recent_us.iter().fold(0.0f32, |m, d| m.max(d.abs()));
+        Some((rms, max))
+    }
+}
+
+const MAX_LOG: usize = 500;
+const MAX_COMMANDS: usize = 200;
+
+/// The session.
+#[derive(Debug, Default)]
+pub struct Store {
+    pub series: Series,
+    pub robot: Option<RobotInfo>,
+    pub params: Option<Params>,
+    pub markers: Vec<Marker>,
+    /// Robot `Log` messages, bad frames and link notes, newest last.
+    pub log: VecDeque<(f64, String)>,
+    pub commands: VecDeque<CommandRecord>,
+    pub last_ack: Option<(u16, Status)>,
+    pub link: LinkState,
+    pub lost_samples: u64,
+    pub bad_frames: u64,
+    pub jitter: Jitter,
+    /// Robot time ↔ session time: `t_s = anchor.1 + (t_us − anchor.0)/1e6`.
+    anchor: Option<(u64, f64)>,
+    last: Option<(u64, u32, u64)>,
+    /// Host time of the first event: session time zero.
+    origin_ns: Option<u64>,
+    gap_pending: bool,
+}
+
+impl Store {
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// Session time of the last sample (0 before any).
+    pub fn last_t_s(&self) -> f64 {
+        self.series.t_s.last().copied().unwrap_or(0.0)
+    }
+
+    fn host_s(&mut self, host_time_ns: u64) -> f64 {
+        let origin = *self.origin_ns.get_or_insert(host_time_ns);
+        host_time_ns.saturating_sub(origin) as f64 * 1e-9
+    }
+
+    /// Session time for an event that is not a sample: host time, but never before the
+    /// samples already stored, so markers stay ordered.
+    fn event_t_s(&mut self, host_time_ns: u64) -> f64 {
+        let host = self.host_s(host_time_ns);
+        match self.last {
+            Some((_, _, last_host)) => {
+                self.last_t_s() + host_time_ns.saturating_sub(last_host) as f64 * 1e-9
+            }
+            None => host,
+        }
+    }
+
+    fn note(&mut self, t_s: f64, text: String) {
+        if self.log.len() == MAX_LOG {
+            self.log.pop_front();
+        }
+        self.log.push_back((t_s, text));
+    }
+
+    /// Takes one event from a link or a replay.
+    pub fn ingest(&mut self, event: Inbound) {
+        match event {
+            Inbound::Uplink { msg, host_time_ns } => self.uplink(msg, host_time_ns),
+            Inbound::Legacy {
+                seq,
+                t_us,
+                sample,
+                host_time_ns,
+            } => self.legacy(seq, t_us, &sample, host_time_ns),
+            Inbound::BadFrame {
+                error,
+                host_time_ns,
+            } => {
+                self.bad_frames += 1;
+                let t = self.event_t_s(host_time_ns);
+                self.note(t, format!("bad frame: {error}"));
+            }
+            Inbound::Connected { description } => {
+                if matches!(self.link, LinkState::Lost(_)) {
+                    let t = self.last_t_s();
+                    self.markers.push(Marker {
+                        t_s: t,
+                        kind: MarkerKind::LinkBack,
+                    });
+                }
+                self.link = LinkState::Connected(description);
+            }
+            Inbound::Lost { reason } => {
+                let t = self.last_t_s();
+                self.markers.push(Marker {
+                    t_s: t,
+                    kind: MarkerKind::LinkLost,
+                });
+                self.note(t, format!("link lost: {reason}"));
+                self.link = LinkState::Lost(reason);
+                self.gap_pending = true;
+            }
+            Inbound::OpenFailed { reason } => self.link = LinkState::Failed(reason),
+            Inbound::ProtocolMismatch { robot } => self.link = LinkState::Mismatch { robot },
+            Inbound::NoHello => {
+                let t = self.last_t_s();
+                self.note(t, "the robot does not answer Hello: is it the course firmware? Try the legacy stream.".into());
+            }
+            Inbound::Downlink { .. } => {}
+            Inbound::Command(e) => self.command(e),
+        }
+    }
+
+    fn uplink(&mut self, msg: Uplink, host_time_ns: u64) {
+        match msg {
+            Uplink::Sample(s) => self.sample(&s, host_time_ns),
+            Uplink::Hello {
+                protocol,
+                firmware,
+                period_us,
+            } => {
+                self.robot = Some(RobotInfo {
+                    firmware: firmware.as_str().to_owned(),
+                    protocol,
+                    period_us,
+                });
+            }
+            Uplink::Ack { seq, status } => self.last_ack = Some((seq, status)),
+            Uplink::Params(p) => self.params_changed(p, host_time_ns),
+            Uplink::Log { text } => {
+                let t = self.event_t_s(host_time_ns);
+                self.note(t, format!("robot: {text}"));
+            }
+        }
+    }
+
+    fn params_changed(&mut self, p: Params, host_time_ns: u64) {
+        let t_s = self.event_t_s(host_time_ns);
+        if let Some(old) = self.params {
+            for m in 0..2 {
+                if old.reference_rad_s[m] != p.reference_rad_s[m] {
+                    let kind = MarkerKind::Reference {
+                        motor: m,
+                        from: old.reference_rad_s[m],
+                        to: p.reference_rad_s[m],
+                    };
+                    self.markers.push(Marker { t_s, kind });
+                }
+                if old.kp[m] != p.kp[m] || old.ki[m] != p.ki[m] {
+                    self.markers.push(Marker {
+                        t_s,
+                        kind: MarkerKind::Gains {
+                            motor: m,
+                            kp: p.kp[m],
+                            ki: p.ki[m],
+                        },
+                    });
+                }
+            }
+            if old.anti_windup != p.anti_windup {
+                self.markers.push(Marker {
+                    t_s,
+                    kind: MarkerKind::AntiWindup(p.anti_windup),
+                });
+            }
+        }
+        self.params = Some(p);
+    }
+
+    fn sample(&mut self, s: &Sample, host_time_ns: u64) {
+        let values = [
+            s.speed_rad_s[0],
+            s.speed_rad_s[1],
+            s.reference_rad_s[0],
+            s.reference_rad_s[1],
+            s.voltage_v[0],
+            s.voltage_v[1],
+            s.command_v[0],
+            s.command_v[1],
+        ];
+        self.push_sample(s.seq, s.t_us, values, host_time_ns, true);
+    }
+
+    fn legacy(&mut self, seq: u32, t_us: u64, s: &LegacySample, host_time_ns: u64) {
+        let v = |o: Option<f32>| o.unwrap_or(f32::NAN);
+        let values = [
+            v(s.speed_rad_s[0]),
+            v(s.speed_rad_s[1]),
+            v(s.reference_rad_s[0]),
+            v(s.reference_rad_s[1]),
+            v(s.voltage_v[0]),
+            v(s.voltage_v[1]),
+            v(s.command_v[0]),
+            v(s.command_v[1]),
+        ];
+        // The station counts legacy seq itself, so gaps cannot be seen; jitter would only
+        // measure the host, so neither is tracked.
+        self.push_sample(seq, t_us, values, host_time_ns, false);
+    }
+
+    fn push_sample(
+        &mut self,
+        seq: u32,
+        t_us: u64,
+        values: [f32; 8],
+        host_time_ns: u64,
+        robot_clock: bool,
+    ) {
+        let host_s = self.host_s(host_time_ns);
+        let period_us = self.robot.as_ref().map_or(10_000, |r| r.period_us);
+        let rebooted = self
+            .last
+            .is_some_and(|(last_t, last_seq, _)| t_us < last_t || seq < last_seq);
+        if rebooted {
+            let t = self.last_t_s();
+            self.markers.push(Marker {
+                t_s: t,
+                kind: MarkerKind::Reboot,
+            });
+        }
+        match (self.last, self.anchor) {
+            (Some((last_t, last_seq, _)), Some(_)) if !rebooted => {
+                if robot_clock {
+                    if seq > last_seq + 1 {
+                        self.lost_samples += u64::from(seq - last_seq - 1);
+                    } else if !self.gap_pending {
+                        self.jitter.push((t_us - last_t) as f32 - period_us as f32);
+                    }
+                }
+            }
+            (Some((_, _, last_host)), _) => {
+                // New boot: continue the session axis at the host time that passed.
+                let t = self.last_t_s() + host_time_ns.saturating_sub(last_host) as f64 * 1e-9;
+                self.anchor = Some((t_us, t));
+            }
+            (None, _) => self.anchor = Some((t_us, host_s)),
+        }
+        self.gap_pending = false;
+        let (anchor_us, anchor_s) = self.anchor.unwrap_or((t_us, host_s));
+        let t_s = (anchor_s + t_us.saturating_sub(anchor_us) as f64 * 1e-6).max(self.last_t_s());
+        self.series.push(t_s, seq, values);
+        self.last = Some((t_us, seq, host_time_ns));
+    }
+
+    fn command(&mut self, e: CommandEvent) {
+        let (seq, cmd, state) = match e {
+            CommandEvent::Sent { seq, cmd, attempt } => {
+                (Some(seq), cmd, CommandState::Sending { attempt })
+            }
+            CommandEvent::Confirmed { seq, cmd, attempts } => {
+                (Some(seq), cmd, CommandState::Confirmed { attempts })
+            }
+            CommandEvent::Failed { seq, cmd, failure } => (seq, cmd, CommandState::Failed(failure)),
+        };
+        if let Some(r) = self
+            .commands
+            .iter_mut()
+            .rev()
+            .find(|r| seq.is_some() && r.seq == seq && r.cmd == cmd)
+        {
+            r.state = state;
+            return;
+        }
+        if self.commands.len() == MAX_COMMANDS {
+            self.commands.pop_front();
+        }
+        self.commands.push_back(CommandRecord { cmd, seq, state });
+    }
+
+    /// A command refused before it was sent (limits, legacy source), shown like any other.
+    pub fn refused_locally(&mut self, cmd: Command, failure: Failure) {
+        self.command(CommandEvent::Failed {
+            seq: None,
+            cmd,
+            failure,
+        });
+    }
+}
+
+#[cfg(test)]
+mod tests;
