@@ -1,1 +1,49 @@
-fn main() {}
+//! `groundstation`: the TurtleBot ground station.
+
+use std::process::ExitCode;
+
+use anyhow::Context;
+use groundstation::cli::{self, Cmd};
+use groundstation::ui::StationApp;
+
+fn main() -> ExitCode {
+    match run() {
+        Ok(code) => code,
+        Err(e) => {
+            eprintln!("groundstation: {e:#}");
+            ExitCode::from(2)
+        }
+    }
+}
+
+fn run() -> anyhow::Result<ExitCode> {
+    let (cli, matches) = cli::parse();
+    match cli.command {
+        None => gui(None),
+        Some(Cmd::Gui(args)) => gui(Some(args.config())),
+        Some(Cmd::Send(args)) => {
+            let sub = matches
+                .subcommand_matches("send")
+                .context("send arguments")?;
+            let code = cli::send(&args, sub)?;
+            Ok(ExitCode::from(u8::try_from(code).unwrap_or(1)))
+        }
+    }
+}
+
+fn gui(config: Option<groundstation::link::LinkConfig>) -> anyhow::Result<ExitCode> {
+    let options = eframe::NativeOptions {
+        viewport: egui::ViewportBuilder::default()
+            .with_inner_size([1280.0, 800.0])
+            .with_title("TurtleBot ground station"),
+        persist_window: true,
+        ..Default::default()
+    };
+    eframe::run_native(
+        "groundstation",
+        options,
+        Box::new(move |cc| Ok(Box::new(StationApp::from_creation_context(cc, config)))),
+    )
+    .map_err(|e| anyhow::anyhow!("the window could not open: {e}"))?;
+    Ok(ExitCode::SUCCESS)
+}

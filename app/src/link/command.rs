@@ -43,11 +43,11 @@ impl Command {
     pub fn check(&self, limits: &Limits) -> Result<(), String> {
         match *self {
             Command::SetReference { rad_s, .. } if !limits.reference_ok(rad_s) => Err(format!(
-                "reference {rad_s} rad/s is outside ±{} rad/s",
+                "outside the firmware's limit of ±{} rad/s",
                 limits.max_reference_rad_s
             )),
             Command::SetGains { kp, ki, .. } if !limits.gains_ok(kp, ki) => Err(format!(
-                "gains kp {kp}, ki {ki} are outside kp ∈ [{}, {}], ki ∈ [{}, {}]",
+                "outside the firmware's limits kp ∈ [{}, {}], ki ∈ [{}, {}]",
                 limits.kp.0, limits.kp.1, limits.ki.0, limits.ki.1
             )),
             _ => Ok(()),
@@ -378,7 +378,7 @@ mod tests {
         }
         .check(&l)
         .unwrap_err();
-        assert!(e.contains("[0, 50]"), "{e}");
+        assert!(e.contains("kp ∈ [0, 50]"), "{e}");
         assert!(
             Command::SetGains {
                 motor: Motor::Left,

@@ -55,7 +55,7 @@ impl Trace {
         // Complete the blocks this value closes, bottom up.
         let mut len = self.values.len();
         let mut level = 0;
-        while len % FAN_OUT == 0 {
+        while len.is_multiple_of(FAN_OUT) {
             let block = len / FAN_OUT - 1;
             let mm = if level == 0 {
                 self.values[block * FAN_OUT..len]

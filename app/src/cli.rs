@@ -1,0 +1,415 @@
+//! The command line: `groundstation [gui …]` opens the window, `groundstation send …` drives the
+//! robot from a script.
+
+use std::net::SocketAddr;
+use std::time::{Duration, Instant};
+
+use anyhow::{Context, bail};
+use clap::{ArgMatches, Args, CommandFactory, FromArgMatches, Parser, Subcommand};
+use model::EffectsSpec;
+use protocol::legacy::Layout;
+use protocol::{Key, Motor, Params, Uplink};
+use serde_json::json;
+
+use crate::link::command::motor_name;
+use crate::link::{Clock, Command, CommandEvent, Inbound, LinkConfig, LinkHandle, Source};
+
+/// Ground station for the TurtleBot: live plots, remote setpoints and gains.
+///
+/// With no command, opens the window on the built-in simulated robot.
+#[derive(Parser, Debug)]
+#[command(version, about, long_about = None)]
+pub struct Cli {
+    #[command(subcommand)]
+    pub command: Option<Cmd>,
+}
+
+#[derive(Subcommand, Debug)]
+pub enum Cmd {
+    /// Open the station's window on a chosen robot.
+    Gui(GuiArgs),
+    /// Send keys, setpoints and gains to the robot, wait for each to be confirmed, print the
+    /// robot's read-back. Exits non-zero if any write was refused or not confirmed.
+    Send(SendArgs),
+}
+
+/// Where the robot is.
+#[derive(Args, Debug, Clone)]
+pub struct SourceArgs {
+    /// Serial device of the robot (the ST-LINK's port, e.g. /dev/ttyACM0).
+    #[arg(long, value_name = "PATH", conflicts_with_all = ["udp", "sim"])]
+    pub port: Option<String>,
+    /// Baud rate of --port.
+    #[arg(long, value_name = "N", default_value_t = 115_200)]
+    pub baud: u32,
+    /// Listen for the robot's UDP frames on this address (the course bridge sends to port 9090).
+    #[arg(
+        long,
+        value_name = "LISTEN",
+        requires = "robot",
+        conflicts_with = "sim"
+    )]
+    pub udp: Option<SocketAddr>,
+    /// The robot's UDP address, where commands are sent (the course bridge: 192.168.4.1).
+    #[arg(long, value_name = "ADDR")]
+    pub robot: Option<SocketAddr>,
+    /// Use the built-in simulated robot (the default when no source is given).
+    #[arg(long)]
+    pub sim: bool,
+    /// Effects of the simulated robot: lab, none, or a list like dead_zone,speed_ripple=0.5.
+    #[arg(long, value_name = "lab|none|LIST", default_value = "lab")]
+    pub effects: EffectsSpec,
+    /// Seed of the simulated robot's noise.
+    #[arg(long, value_name = "N", default_value_t = 1)]
+    pub seed: u64,
+}
+
+impl SourceArgs {
+    pub fn source(&self) -> Source {
+        if let Some(path) = &self.port {
+            Source::Serial {
+                path: path.clone(),
+                baud: self.baud,
+            }
+        } else if let (Some(listen), Some(robot)) = (self.udp, self.robot) {
+            Source::Udp { listen, robot }
+        } else {
+            Source::Sim {
+                effects: self.effects,
+                seed: self.seed,
+                clock: Clock::RealTime,
+            }
+        }
+    }
+}
+
+#[derive(Args, Debug, Clone)]
+pub struct GuiArgs {
+    #[command(flatten)]
+    pub source: SourceArgs,
+    /// Read the course firmware's stream of bare floats; LAYOUT names them
+    /// (w = speed, r = reference, u = voltage, c = PI command, _ = ignore; default w1,w2,u1,u2).
+    #[arg(long, value_name = "LAYOUT", num_args = 0..=1, default_missing_value = "w1,w2,u1,u2")]
+    pub legacy: Option<Layout>,
+}
+
+impl GuiArgs {
+    pub fn config(&self) -> LinkConfig {
+        LinkConfig {
+            source: self.source.source(),
+            legacy: self.legacy.clone(),
+        }
+    }
+}
+
+#[derive(Args, Debug, Clone)]
+pub struct SendArgs {
+    #[command(flatten)]
+    pub source: SourceArgs,
+    /// Press a keypad key: 0–9, *, #, A–D (repeatable, in order).
+    #[arg(long = "key", value_name = "K", value_parser = parse_key)]
+    pub keys: Vec<Key>,
+    /// Set a reference: left|right|both=RAD_S (repeatable).
+    #[arg(long = "reference", value_name = "MOTOR=RAD_S", value_parser = parse_reference, allow_hyphen_values = true)]
+    pub references: Vec<(Motor, f32)>,
+    /// Set PI gains: left|right|both=KP,KI (repeatable).
+    #[arg(long = "gains", value_name = "MOTOR=KP,KI", value_parser = parse_gains)]
+    pub gains: Vec<(Motor, f32, f32)>,
+    /// Switch the back-calculation anti-windup.
+    #[arg(long = "anti-windup", value_name = "on|off", value_parser = parse_on_off)]
+    pub anti_windup: Option<bool>,
+    /// One JSON object per line instead of text.
+    #[arg(long)]
+    pub json: bool,
+    /// How long to wait for the robot to answer Hello.
+    #[arg(long, value_name = "SECS", default_value_t = 5.0)]
+    pub timeout: f64,
+}
+
+fn parse_key(s: &str) -> Result<Key, String> {
+    let mut chars = s.chars();
+    match (chars.next().and_then(Key::from_char), chars.next()) {
+        (Some(k), None) => Ok(k),
+        _ => Err(format!("“{s}” is not a key: use 0–9, *, #, A, B, C or D")),
+    }
+}
+
+fn parse_motor(s: &str) -> Result<Motor, String> {
+    match s.trim().to_ascii_lowercase().as_str() {
+        "left" | "1" => Ok(Motor::Left),
+        "right" | "2" => Ok(Motor::Right),
+        "both" => Ok(Motor::Both),
+        other => Err(format!("“{other}” is not a motor: use left, right or both")),
+    }
+}
+
+fn parse_number(s: &str) -> Result<f32, String> {
+    let v: f32 = s
+        .trim()
+        .parse()
+        .map_err(|_| format!("“{s}” is not a number"))?;
+    if v.is_finite() {
+        Ok(v)
+    } else {
+        Err(format!("“{s}” is not a finite number"))
+    }
+}
+
+fn parse_reference(s: &str) -> Result<(Motor, f32), String> {
+    let (m, v) = s
+        .split_once('=')
+        .ok_or_else(|| format!("“{s}”: expected MOTOR=RAD_S, e.g. left=10"))?;
+    Ok((parse_motor(m)?, parse_number(v)?))
+}
+
+fn parse_gains(s: &str) -> Result<(Motor, f32, f32), String> {
+    let (m, v) = s
+        .split_once('=')
+        .ok_or_else(|| format!("“{s}”: expected MOTOR=KP,KI, e.g. right=3.6,6.9"))?;
+    let (kp, ki) = v
+        .split_once(',')
+        .ok_or_else(|| format!("“{s}”: expected MOTOR=KP,KI, e.g. right=3.6,6.9"))?;
+    Ok((parse_motor(m)?, parse_number(kp)?, parse_number(ki)?))
+}
+
+fn parse_on_off(s: &str) -> Result<bool, String> {
+    match s {
+        "on" | "true" | "1" => Ok(true),
+        "off" | "false" | "0" => Ok(false),
+        _ => Err(format!("“{s}”: use on or off")),
+    }
+}
+
+impl SendArgs {
+    /// The writes in the order they were given on the command line.
+    fn commands(&self, matches: &ArgMatches) -> Vec<Command> {
+        let mut ordered: Vec<(usize, Command)> = Vec::new();
+        let idx = |id: &str| {
+            matches
+                .indices_of(id)
+                .map(Iterator::collect::<Vec<_>>)
+                .unwrap_or_default()
+        };
+        ordered.extend(
+            idx("keys")
+                .into_iter()
+                .zip(&self.keys)
+                .map(|(i, &k)| (i, Command::Key(k))),
+        );
+        ordered.extend(
+            idx("references")
+                .into_iter()
+                .zip(&self.references)
+                .map(|(i, &(motor, rad_s))| (i, Command::SetReference { motor, rad_s })),
+        );
+        ordered.extend(
+            idx("gains")
+                .into_iter()
+                .zip(&self.gains)
+                .map(|(i, &(motor, kp, ki))| (i, Command::SetGains { motor, kp, ki })),
+        );
+        if let Some(on) = self.anti_windup {
+            ordered.push((
+                idx("anti_windup").first().copied().unwrap_or(usize::MAX),
+                Command::SetAntiWindup(on),
+            ));
+        }
+        ordered.sort_by_key(|(i, _)| *i);
+        ordered.into_iter().map(|(_, c)| c).collect()
+    }
+}
+
+/// Parses the command line; returns the CLI and the raw matches (for argument order).
+pub fn parse() -> (Cli, ArgMatches) {
+    let matches = Cli::command().get_matches();
+    match Cli::from_arg_matches(&matches) {
+        Ok(cli) => (cli, matches),
+        Err(e) => e.exit(),
+    }
+}
+
+/// An `f32` as the shortest decimal that reads back as it (3.98, not 3.9800000190734863).
+fn num(x: f32) -> f64 {
+    x.to_string().parse().unwrap_or(f64::from(x))
+}
+
+fn params_json(p: &Params) -> serde_json::Value {
+    json!({
+        "event": "params",
+        "kp": p.kp.map(num),
+        "ki": p.ki.map(num),
+        "reference_rad_s": p.reference_rad_s.map(num),
+        "anti_windup": p.anti_windup,
+        "entry": p.entry,
+    })
+}
+
+fn command_json(c: &Command) -> serde_json::Value {
+    match *c {
+        Command::Key(k) => json!({"type": "key", "key": k.as_char().to_string()}),
+        Command::SetReference { motor, rad_s } => {
+            json!({"type": "reference", "motor": motor_name(motor), "rad_s": num(rad_s)})
+        }
+        Command::SetGains { motor, kp, ki } => {
+            json!({"type": "gains", "motor": motor_name(motor), "kp": num(kp), "ki": num(ki)})
+        }
+        Command::Stream(on) => json!({"type": "stream", "on": on}),
+        Command::SetAntiWindup(on) => json!({"type": "anti_windup", "on": on}),
+    }
+}
+
+/// `groundstation send`: returns the process exit code.
+pub fn send(args: &SendArgs, matches: &ArgMatches) -> anyhow::Result<i32> {
+    let commands = args.commands(matches);
+    for c in &commands {
+        if let Err(e) = c.check(&firmware_shim::Limits::FIRMWARE) {
+            bail!("{c}: {e}; nothing was sent");
+        }
+    }
+    let config = LinkConfig {
+        source: args.source.source(),
+        legacy: None,
+    };
+    let link =
+        LinkHandle::spawn(config, std::sync::Arc::new(|| {})).context("starting the link")?;
+    let out = |line: serde_json::Value, text: String| {
+        if args.json {
+            println!("{line}");
+        } else {
+            println!("{text}");
+        }
+    };
+
+    // Wait for the robot to introduce itself, so writes go to a robot that listens.
+    let deadline = Instant::now() + Duration::from_secs_f64(args.timeout.max(0.1));
+    let mut params: Option<Params> = None;
+    loop {
+        let left = deadline.saturating_duration_since(Instant::now());
+        if left.is_zero() {
+            bail!("the robot did not answer Hello within {} s", args.timeout);
+        }
+        match link.recv_timeout(left) {
+            Some(Inbound::OpenFailed { reason }) => bail!("cannot open the link: {reason}"),
+            Some(Inbound::ProtocolMismatch { robot }) => {
+                bail!(
+                    "the robot speaks protocol v{robot}, this station v{}",
+                    protocol::PROTOCOL_VERSION
+                )
+            }
+            Some(Inbound::Uplink {
+                msg:
+                    Uplink::Hello {
+                        protocol,
+                        firmware,
+                        period_us,
+                    },
+                ..
+            }) => {
+                out(
+                    json!({"event": "hello", "firmware": firmware.as_str(), "protocol": protocol, "period_us": period_us}),
+                    format!(
+                        "robot: {firmware}, protocol v{protocol}, {} ms loop",
+                        f64::from(period_us) / 1000.0
+                    ),
+                );
+                break;
+            }
+            _ => {}
+        }
+    }
+
+    for c in &commands {
+        link.send(*c).map_err(|f| anyhow::anyhow!("{c}: {f}"))?;
+    }
+    let mut pending = commands.len();
+    let mut failures = 0;
+    let mut settle: Option<Instant> = None;
+    loop {
+        // After the last answer, a moment more for the Params that follows it.
+        let timeout = match settle {
+            Some(until) => match until.saturating_duration_since(Instant::now()) {
+                t if t.is_zero() => break,
+                t => t,
+            },
+            None => Duration::from_secs(5),
+        };
+        let Some(event) = link.recv_timeout(timeout) else {
+            if settle.is_some() || pending == 0 {
+                break;
+            }
+            bail!("the link went quiet with {pending} writes unanswered");
+        };
+        match event {
+            Inbound::Uplink {
+                msg: Uplink::Params(p),
+                ..
+            } => {
+                params = Some(p);
+                if pending == 0 {
+                    break;
+                }
+            }
+            Inbound::Command(CommandEvent::Sent { seq, cmd, attempt })
+                if attempt > 1 && !args.json =>
+            {
+                eprintln!("#{seq} {cmd}: no ack yet, resending ({attempt}. try)");
+            }
+            Inbound::Command(CommandEvent::Confirmed { seq, cmd, attempts }) => {
+                pending -= 1;
+                let mut j =
+                    json!({"event": "ack", "seq": seq, "status": "ok", "attempts": attempts});
+                j["command"] = command_json(&cmd);
+                out(
+                    j,
+                    format!(
+                        "#{seq} {cmd}: ok{}",
+                        if attempts > 1 {
+                            format!(" (after {attempts} tries)")
+                        } else {
+                            String::new()
+                        }
+                    ),
+                );
+            }
+            Inbound::Command(CommandEvent::Failed { seq, cmd, failure }) => {
+                pending -= 1;
+                failures += 1;
+                let mut j = json!({"event": "failed", "seq": seq, "reason": failure.to_string()});
+                j["command"] = command_json(&cmd);
+                out(
+                    j,
+                    format!(
+                        "#{} {cmd}: {failure}",
+                        seq.map_or_else(|| "–".into(), |s| s.to_string())
+                    ),
+                );
+            }
+            Inbound::Lost { reason } if pending > 0 => eprintln!("link lost: {reason}"),
+            _ => {}
+        }
+        if pending == 0 && settle.is_none() {
+            settle = Some(Instant::now() + Duration::from_millis(300));
+        }
+    }
+    match params {
+        Some(p) => out(
+            params_json(&p),
+            format!(
+                "read-back: motor 1 kp {} ki {} reference {} rad/s · motor 2 kp {} ki {} reference {} rad/s · anti-windup {} · pending {}",
+                p.kp[0],
+                p.ki[0],
+                p.reference_rad_s[0],
+                p.kp[1],
+                p.ki[1],
+                p.reference_rad_s[1],
+                if p.anti_windup { "on" } else { "off" },
+                p.entry
+            ),
+        ),
+        None => {
+            eprintln!("no read-back (Params) received");
+            failures += 1;
+        }
+    }
+    Ok(if failures == 0 { 0 } else { 1 })
+}

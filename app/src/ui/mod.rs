@@ -1,0 +1,236 @@
+//! The station's window. Panels read the store and return intents; [`StationApp::apply`]
+//! carries them out. The UI thread only drains the link's channel, for a few ms a frame.
+
+pub mod connect;
+pub mod gains;
+pub mod keypad;
+pub mod plots;
+pub mod status;
+
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+
+use protocol::Key;
+use serde::{Deserialize, Serialize};
+
+use crate::link::ports::{self, PortInfo};
+use crate::link::{Command, Failure, LinkConfig, LinkHandle, Waker};
+use crate::store::Store;
+use connect::ConnectForm;
+use gains::{GainsForm, GainsState};
+use keypad::KeypadState;
+use plots::PlotView;
+
+/// What the user asked for this frame.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Intent {
+    Key(Key),
+    Send(Command),
+    Connect(LinkConfig),
+    Disconnect,
+    RefreshPorts,
+}
+
+/// What is remembered between sessions.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
+pub struct Settings {
+    pub connect: ConnectForm,
+    pub window_s: Option<f64>,
+}
+
+const SETTINGS_KEY: &str = "groundstation.settings";
+/// Most time a frame spends moving events from the link into the store.
+const DRAIN_BUDGET: Duration = Duration::from_millis(3);
+
+pub struct StationApp {
+    pub store: Store,
+    link: Option<LinkHandle>,
+    waker: Waker,
+    pub view: PlotView,
+    pub gains: GainsForm,
+    pub connect: ConnectForm,
+    ports: Vec<PortInfo>,
+}
+
+impl std::fmt::Debug for StationApp {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("StationApp")
+            .field("samples", &self.store.series.len())
+            .finish_non_exhaustive()
+    }
+}
+
+impl StationApp {
+    /// A station with no link yet; `waker` is called from the link thread to request a repaint.
+    pub fn new(waker: Waker, settings: Settings) -> Self {
+        let mut view = PlotView::default();
+        if let Some(w) = settings.window_s {
+            view.window_s = w;
+        }
+        StationApp {
+            store: Store::new(),
+            link: None,
+            waker,
+            view,
+            gains: GainsForm::default(),
+            connect: settings.connect,
+            ports: ports::list(),
+        }
+    }
+
+    /// For eframe: restores the settings and connects to `config`.
+    pub fn from_creation_context(
+        cc: &eframe::CreationContext<'_>,
+        config: Option<LinkConfig>,
+    ) -> Self {
+        let settings: Settings = cc
+            .storage
+            .and_then(|s| eframe::get_value(s, SETTINGS_KEY))
+            .unwrap_or_default();
+        let ctx = cc.egui_ctx.clone();
+        let mut app = StationApp::new(Arc::new(move || ctx.request_repaint()), settings);
+        let config = config.unwrap_or_else(|| LinkConfig {
+            source: crate::link::Source::demo(),
+            legacy: None,
+        });
+        app.connect.set_from(&config);
+        app.connect_to(config);
+        app
+    }
+
+    pub fn settings(&self) -> Settings {
+        Settings {
+            connect: self.connect.clone(),
+            window_s: Some(self.view.window_s),
+        }
+    }
+
+    /// Connects to a source; the previous link (if any) is closed first.
+    pub fn connect_to(&mut self, config: LinkConfig) {
+        self.link = None;
+        match LinkHandle::spawn(config, self.waker.clone()) {
+            Ok(h) => self.link = Some(h),
+            Err(e) => {
+                self.store.link =
+                    crate::store::LinkState::Failed(format!("cannot start the link thread: {e}"))
+            }
+        }
+    }
+
+    /// Uses an already built link (tests drive a stepped one).
+    pub fn attach(&mut self, link: LinkHandle) {
+        self.link = Some(link);
+    }
+
+    pub fn link_mut(&mut self) -> Option<&mut LinkHandle> {
+        self.link.as_mut()
+    }
+
+    /// Moves waiting events into the store, for at most `DRAIN_BUDGET`.
+    pub fn drain(&mut self) {
+        let Some(link) = &self.link else { return };
+        let start = Instant::now();
+        while let Some(e) = link.try_recv() {
+            self.store.ingest(e);
+            if start.elapsed() > DRAIN_BUDGET {
+                // More next frame; make sure there is one.
+                (self.waker)();
+                break;
+            }
+        }
+    }
+
+    pub fn apply(&mut self, intent: Intent) {
+        match intent {
+            Intent::Key(k) => self.send(Command::Key(k)),
+            Intent::Send(c) => self.send(c),
+            Intent::Connect(c) => {
+                self.store = Store::new();
+                self.gains = GainsForm::default();
+                self.connect_to(c);
+            }
+            Intent::Disconnect => {
+                self.link = None;
+                self.store.link = crate::store::LinkState::Idle;
+            }
+            Intent::RefreshPorts => self.ports = ports::list(),
+        }
+    }
+
+    fn send(&mut self, cmd: Command) {
+        let result = match &self.link {
+            Some(l) => l.send(cmd),
+            None => Err(Failure::NotSent("not connected".into())),
+        };
+        if let Err(f) = result {
+            self.store.refused_locally(cmd, f);
+        }
+    }
+
+    /// The whole window, inside `ui`.
+    pub fn show(&mut self, ui: &mut egui::Ui) {
+        self.drain();
+        let mut intents = Vec::new();
+        let can_command = self.link.as_ref().is_some_and(|l| !l.is_legacy());
+        egui::Panel::top("connect").show(ui, |ui| {
+            ui.add_space(2.0);
+            intents.extend(connect::connect_ui(
+                ui,
+                &mut self.connect,
+                &self.ports,
+                self.link.is_some(),
+            ));
+        });
+        egui::Panel::bottom("status").show(ui, |ui| status::status_ui(ui, &self.store));
+        egui::Panel::right("controls")
+            .resizable(true)
+            .default_size(330.0)
+            .show(ui, |ui| {
+                egui::ScrollArea::vertical().show(ui, |ui| {
+                    let keypad = KeypadState {
+                        entry: self.store.params.map(|p| p.entry),
+                        last_ack: self.store.last_ack,
+                        enabled: can_command,
+                    };
+                    intents.extend(keypad::keypad_ui(ui, &keypad));
+                    ui.separator();
+                    let recent: Vec<_> = self.store.commands.iter().cloned().collect();
+                    let state = GainsState {
+                        params: self.store.params.as_ref(),
+                        recent: &recent,
+                        enabled: can_command,
+                    };
+                    intents.extend(gains::gains_ui(ui, &mut self.gains, &state));
+                    if !self.store.log.is_empty() {
+                        ui.separator();
+                        ui.collapsing("Log", |ui| {
+                            for (t, line) in self.store.log.iter().rev().take(20) {
+                                ui.small(format!("{t:8.2} s  {line}"));
+                            }
+                        });
+                    }
+                });
+            });
+        egui::CentralPanel::default()
+            .show(ui, |ui| plots::plots_ui(ui, &self.store, &mut self.view));
+        for i in intents {
+            self.apply(i);
+        }
+    }
+}
+
+impl eframe::App for StationApp {
+    fn logic(&mut self, _ctx: &egui::Context, _frame: &mut eframe::Frame) {
+        // Also runs while the window is hidden, so the channel never backs up.
+        self.drain();
+    }
+
+    fn ui(&mut self, ui: &mut egui::Ui, _frame: &mut eframe::Frame) {
+        self.show(ui);
+    }
+
+    fn save(&mut self, storage: &mut dyn eframe::Storage) {
+        eframe::set_value(storage, SETTINGS_KEY, &self.settings());
+    }
+}

@@ -1,0 +1,40 @@
+//! The status bar: link, robot, and the health of the data.
+
+use egui::{Color32, Ui};
+use protocol::PROTOCOL_VERSION;
+
+use crate::store::{LinkState, Store};
+
+pub fn status_ui(ui: &mut Ui, store: &Store) {
+    ui.horizontal_wrapped(|ui| {
+        match &store.link {
+            LinkState::Idle => ui.label("not connected"),
+            LinkState::Connected(d) => ui.colored_label(Color32::from_rgb(60, 170, 60), format!("● {d}")),
+            LinkState::Lost(why) => ui.colored_label(Color32::YELLOW, format!("◌ link lost ({why}), reconnecting…")),
+            LinkState::Failed(why) => ui.colored_label(Color32::RED, format!("✖ cannot open: {why}")),
+            LinkState::Mismatch { robot } => ui.colored_label(
+                Color32::RED,
+                format!("✖ the robot speaks protocol v{robot}, this station v{PROTOCOL_VERSION}: update the older one"),
+            ),
+        };
+        ui.separator();
+        match &store.robot {
+            Some(r) => ui.label(format!("{} · protocol v{} · {} ms loop", r.firmware, r.protocol, f64::from(r.period_us) / 1000.0)),
+            None => ui.label("robot: –"),
+        };
+        ui.separator();
+        ui.label(format!("{} samples ({:.1} s)", store.series.len(), store.last_t_s()));
+        ui.separator();
+        let lost_color = if store.lost_samples > 0 { Color32::YELLOW } else { ui.visuals().text_color() };
+        ui.colored_label(lost_color, format!("lost {}", store.lost_samples));
+        ui.separator();
+        match store.jitter.rms_max_us() {
+            Some((rms, max)) => ui.label(format!("jitter {:.2} ms rms, {:.2} ms max", rms / 1000.0, max / 1000.0)),
+            None => ui.label("jitter –"),
+        };
+        if store.bad_frames > 0 {
+            ui.separator();
+            ui.colored_label(Color32::YELLOW, format!("{} bad frames", store.bad_frames));
+        }
+    });
+}
