@@ -43,12 +43,7 @@ pub struct SourceArgs {
     #[arg(long, value_name = "N", default_value_t = 115_200)]
     pub baud: u32,
     /// Listen for the robot's UDP frames on this address (the course bridge sends to port 9090).
-    #[arg(
-        long,
-        value_name = "LISTEN",
-        requires = "robot",
-        conflicts_with = "sim"
-    )]
+    #[arg(long, value_name = "LISTEN", requires = "robot", conflicts_with = "sim")]
     pub udp: Option<SocketAddr>,
     /// The robot's UDP address, where commands are sent (the course bridge: 192.168.4.1).
     #[arg(long, value_name = "ADDR")]
@@ -62,23 +57,19 @@ pub struct SourceArgs {
     /// Seed of the simulated robot's noise.
     #[arg(long, value_name = "N", default_value_t = 1)]
     pub seed: u64,
+    /// The simulated robot waits for commands instead of pressing its keypad on a demo script.
+    #[arg(long)]
+    pub no_demo: bool,
 }
 
 impl SourceArgs {
     pub fn source(&self) -> Source {
         if let Some(path) = &self.port {
-            Source::Serial {
-                path: path.clone(),
-                baud: self.baud,
-            }
+            Source::Serial { path: path.clone(), baud: self.baud }
         } else if let (Some(listen), Some(robot)) = (self.udp, self.robot) {
             Source::Udp { listen, robot }
         } else {
-            Source::Sim {
-                effects: self.effects,
-                seed: self.seed,
-                clock: Clock::RealTime,
-            }
+            Source::Sim { effects: self.effects, seed: self.seed, clock: Clock::RealTime, demo: !self.no_demo }
         }
     }
 }
@@ -95,10 +86,7 @@ pub struct GuiArgs {
 
 impl GuiArgs {
     pub fn config(&self) -> LinkConfig {
-        LinkConfig {
-            source: self.source.source(),
-            legacy: self.legacy.clone(),
-        }
+        LinkConfig { source: self.source.source(), legacy: self.legacy.clone() }
     }
 }
 
@@ -144,31 +132,18 @@ fn parse_motor(s: &str) -> Result<Motor, String> {
 }
 
 fn parse_number(s: &str) -> Result<f32, String> {
-    let v: f32 = s
-        .trim()
-        .parse()
-        .map_err(|_| format!("“{s}” is not a number"))?;
-    if v.is_finite() {
-        Ok(v)
-    } else {
-        Err(format!("“{s}” is not a finite number"))
-    }
+    let v: f32 = s.trim().parse().map_err(|_| format!("“{s}” is not a number"))?;
+    if v.is_finite() { Ok(v) } else { Err(format!("“{s}” is not a finite number")) }
 }
 
 fn parse_reference(s: &str) -> Result<(Motor, f32), String> {
-    let (m, v) = s
-        .split_once('=')
-        .ok_or_else(|| format!("“{s}”: expected MOTOR=RAD_S, e.g. left=10"))?;
+    let (m, v) = s.split_once('=').ok_or_else(|| format!("“{s}”: expected MOTOR=RAD_S, e.g. left=10"))?;
     Ok((parse_motor(m)?, parse_number(v)?))
 }
 
 fn parse_gains(s: &str) -> Result<(Motor, f32, f32), String> {
-    let (m, v) = s
-        .split_once('=')
-        .ok_or_else(|| format!("“{s}”: expected MOTOR=KP,KI, e.g. right=3.6,6.9"))?;
-    let (kp, ki) = v
-        .split_once(',')
-        .ok_or_else(|| format!("“{s}”: expected MOTOR=KP,KI, e.g. right=3.6,6.9"))?;
+    let (m, v) = s.split_once('=').ok_or_else(|| format!("“{s}”: expected MOTOR=KP,KI, e.g. right=3.6,6.9"))?;
+    let (kp, ki) = v.split_once(',').ok_or_else(|| format!("“{s}”: expected MOTOR=KP,KI, e.g. right=3.6,6.9"))?;
     Ok((parse_motor(m)?, parse_number(kp)?, parse_number(ki)?))
 }
 
@@ -184,18 +159,8 @@ impl SendArgs {
     /// The writes in the order they were given on the command line.
     fn commands(&self, matches: &ArgMatches) -> Vec<Command> {
         let mut ordered: Vec<(usize, Command)> = Vec::new();
-        let idx = |id: &str| {
-            matches
-                .indices_of(id)
-                .map(Iterator::collect::<Vec<_>>)
-                .unwrap_or_default()
-        };
-        ordered.extend(
-            idx("keys")
-                .into_iter()
-                .zip(&self.keys)
-                .map(|(i, &k)| (i, Command::Key(k))),
-        );
+        let idx = |id: &str| matches.indices_of(id).map(Iterator::collect::<Vec<_>>).unwrap_or_default();
+        ordered.extend(idx("keys").into_iter().zip(&self.keys).map(|(i, &k)| (i, Command::Key(k))));
         ordered.extend(
             idx("references")
                 .into_iter()
@@ -209,10 +174,7 @@ impl SendArgs {
                 .map(|(i, &(motor, kp, ki))| (i, Command::SetGains { motor, kp, ki })),
         );
         if let Some(on) = self.anti_windup {
-            ordered.push((
-                idx("anti_windup").first().copied().unwrap_or(usize::MAX),
-                Command::SetAntiWindup(on),
-            ));
+            ordered.push((idx("anti_windup").first().copied().unwrap_or(usize::MAX), Command::SetAntiWindup(on)));
         }
         ordered.sort_by_key(|(i, _)| *i);
         ordered.into_iter().map(|(_, c)| c).collect()
@@ -266,12 +228,8 @@ pub fn send(args: &SendArgs, matches: &ArgMatches) -> anyhow::Result<i32> {
             bail!("{c}: {e}; nothing was sent");
         }
     }
-    let config = LinkConfig {
-        source: args.source.source(),
-        legacy: None,
-    };
-    let link =
-        LinkHandle::spawn(config, std::sync::Arc::new(|| {})).context("starting the link")?;
+    let config = LinkConfig { source: args.source.source(), legacy: None };
+    let link = LinkHandle::spawn(config, std::sync::Arc::new(|| {})).context("starting the link")?;
     let out = |line: serde_json::Value, text: String| {
         if args.json {
             println!("{line}");
@@ -291,26 +249,12 @@ pub fn send(args: &SendArgs, matches: &ArgMatches) -> anyhow::Result<i32> {
         match link.recv_timeout(left) {
             Some(Inbound::OpenFailed { reason }) => bail!("cannot open the link: {reason}"),
             Some(Inbound::ProtocolMismatch { robot }) => {
-                bail!(
-                    "the robot speaks protocol v{robot}, this station v{}",
-                    protocol::PROTOCOL_VERSION
-                )
+                bail!("the robot speaks protocol v{robot}, this station v{}", protocol::PROTOCOL_VERSION)
             }
-            Some(Inbound::Uplink {
-                msg:
-                    Uplink::Hello {
-                        protocol,
-                        firmware,
-                        period_us,
-                    },
-                ..
-            }) => {
+            Some(Inbound::Uplink { msg: Uplink::Hello { protocol, firmware, period_us }, .. }) => {
                 out(
                     json!({"event": "hello", "firmware": firmware.as_str(), "protocol": protocol, "period_us": period_us}),
-                    format!(
-                        "robot: {firmware}, protocol v{protocol}, {} ms loop",
-                        f64::from(period_us) / 1000.0
-                    ),
+                    format!("robot: {firmware}, protocol v{protocol}, {} ms loop", f64::from(period_us) / 1000.0),
                 );
                 break;
             }
@@ -340,34 +284,24 @@ pub fn send(args: &SendArgs, matches: &ArgMatches) -> anyhow::Result<i32> {
             bail!("the link went quiet with {pending} writes unanswered");
         };
         match event {
-            Inbound::Uplink {
-                msg: Uplink::Params(p),
-                ..
-            } => {
+            Inbound::Uplink { msg: Uplink::Params(p), .. } => {
                 params = Some(p);
                 if pending == 0 {
                     break;
                 }
             }
-            Inbound::Command(CommandEvent::Sent { seq, cmd, attempt })
-                if attempt > 1 && !args.json =>
-            {
+            Inbound::Command(CommandEvent::Sent { seq, cmd, attempt }) if attempt > 1 && !args.json => {
                 eprintln!("#{seq} {cmd}: no ack yet, resending ({attempt}. try)");
             }
             Inbound::Command(CommandEvent::Confirmed { seq, cmd, attempts }) => {
                 pending -= 1;
-                let mut j =
-                    json!({"event": "ack", "seq": seq, "status": "ok", "attempts": attempts});
+                let mut j = json!({"event": "ack", "seq": seq, "status": "ok", "attempts": attempts});
                 j["command"] = command_json(&cmd);
                 out(
                     j,
                     format!(
                         "#{seq} {cmd}: ok{}",
-                        if attempts > 1 {
-                            format!(" (after {attempts} tries)")
-                        } else {
-                            String::new()
-                        }
+                        if attempts > 1 { format!(" (after {attempts} tries)") } else { String::new() }
                     ),
                 );
             }
@@ -376,13 +310,7 @@ pub fn send(args: &SendArgs, matches: &ArgMatches) -> anyhow::Result<i32> {
                 failures += 1;
                 let mut j = json!({"event": "failed", "seq": seq, "reason": failure.to_string()});
                 j["command"] = command_json(&cmd);
-                out(
-                    j,
-                    format!(
-                        "#{} {cmd}: {failure}",
-                        seq.map_or_else(|| "–".into(), |s| s.to_string())
-                    ),
-                );
+                out(j, format!("#{} {cmd}: {failure}", seq.map_or_else(|| "–".into(), |s| s.to_string())));
             }
             Inbound::Lost { reason } if pending > 0 => eprintln!("link lost: {reason}"),
             _ => {}
@@ -411,5 +339,6 @@ pub fn send(args: &SendArgs, matches: &ArgMatches) -> anyhow::Result<i32> {
             failures += 1;
         }
     }
+    link.close();
     Ok(if failures == 0 { 0 } else { 1 })
 }

@@ -22,9 +22,7 @@ fn run() -> anyhow::Result<ExitCode> {
         None => gui(None),
         Some(Cmd::Gui(args)) => gui(Some(args.config())),
         Some(Cmd::Send(args)) => {
-            let sub = matches
-                .subcommand_matches("send")
-                .context("send arguments")?;
+            let sub = matches.subcommand_matches("send").context("send arguments")?;
             let code = cli::send(&args, sub)?;
             Ok(ExitCode::from(u8::try_from(code).unwrap_or(1)))
         }

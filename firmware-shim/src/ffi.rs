@@ -43,10 +43,7 @@ struct Shim {
 
 const MAGIC: u32 = 0x7572_746c;
 
-const _: () = assert!(
-    size_of::<Shim>() <= FS_SHIM_SIZE,
-    "FS_SHIM_SIZE too small: raise it in Rust and in the header"
-);
+const _: () = assert!(size_of::<Shim>() <= FS_SHIM_SIZE, "FS_SHIM_SIZE too small: raise it in Rust and in the header");
 const _: () = assert!(align_of::<Shim>() <= 8);
 
 /// `fs_event_t.kind` values.
@@ -371,13 +368,8 @@ pub unsafe extern "C" fn fs_params(s: *mut FsShimStorage, out: *mut FsParams) {
         return;
     }
     let p = shim.firmware.params();
-    let p = FsParams {
-        kp: p.kp,
-        ki: p.ki,
-        reference_rad_s: p.reference_rad_s,
-        anti_windup: p.anti_windup,
-        entry: p.entry,
-    };
+    let p =
+        FsParams { kp: p.kp, ki: p.ki, reference_rad_s: p.reference_rad_s, anti_windup: p.anti_windup, entry: p.entry };
     // SAFETY: checked non-null; the caller guarantees it is writable.
     unsafe { out.write(p) };
 }
@@ -388,11 +380,7 @@ pub unsafe extern "C" fn fs_params(s: *mut FsShimStorage, out: *mut FsParams) {
 /// # Safety
 /// `sample` valid for reads; `buf` valid for `cap` bytes (either may be NULL: returns 0).
 #[unsafe(no_mangle)]
-pub unsafe extern "C" fn fs_encode_sample(
-    sample: *const FsSample,
-    buf: *mut u8,
-    cap: usize,
-) -> usize {
+pub unsafe extern "C" fn fs_encode_sample(sample: *const FsSample, buf: *mut u8, cap: usize) -> usize {
     if sample.is_null() || buf.is_null() {
         return 0;
     }
@@ -417,10 +405,7 @@ mod tests {
     fn header_constants_match() {
         let header = include_str!("../include/firmware_shim.h");
         let define = |name: &str| -> usize {
-            let line = header
-                .lines()
-                .find(|l| l.starts_with(&format!("#define {name} ")))
-                .unwrap();
+            let line = header.lines().find(|l| l.starts_with(&format!("#define {name} "))).unwrap();
             line.split_whitespace().nth(2).unwrap().parse().unwrap()
         };
         assert_eq!(define("FS_SHIM_SIZE"), FS_SHIM_SIZE);

@@ -7,9 +7,7 @@
 
 use core::fmt::Write;
 
-use protocol::{
-    Downlink, FrameError, Key, LogText, Motor, PROTOCOL_VERSION, Params, Sample, Status, Uplink,
-};
+use protocol::{Downlink, FrameError, Key, LogText, Motor, PROTOCOL_VERSION, Params, Sample, Status, Uplink};
 
 use crate::keypad::{KeyOutcome, Keypad};
 use model::pi::Pi;
@@ -33,11 +31,7 @@ pub struct Limits {
 }
 
 impl Limits {
-    pub const FIRMWARE: Limits = Limits {
-        max_reference_rad_s: 20.0,
-        kp: (0.0, 50.0),
-        ki: (0.0, 200.0),
-    };
+    pub const FIRMWARE: Limits = Limits { max_reference_rad_s: 20.0, kp: (0.0, 50.0), ki: (0.0, 200.0) };
 
     pub fn reference_ok(&self, rad_s: f32) -> bool {
         rad_s.is_finite() && rad_s.abs() <= self.max_reference_rad_s
@@ -150,11 +144,7 @@ impl Firmware {
 
     /// The `Hello` this firmware answers with.
     pub fn hello(&self) -> Uplink {
-        Uplink::Hello {
-            protocol: PROTOCOL_VERSION,
-            firmware: name(FIRMWARE_NAME),
-            period_us: PERIOD_US,
-        }
+        Uplink::Hello { protocol: PROTOCOL_VERSION, firmware: name(FIRMWARE_NAME), period_us: PERIOD_US }
     }
 
     /// A press on the robot's own keypad: the same state machine as a remote `Key`.
@@ -265,8 +255,7 @@ impl Firmware {
 
     /// One 10 ms control tick: PI on the measured speeds, and the logged sample.
     pub fn tick(&mut self, t_us: u64, speed_rad_s: [f32; 2]) -> TickOutput {
-        let out =
-            [0, 1].map(|i| self.pi[i].step(self.reference_rad_s[i], speed_rad_s[i], PERIOD_S));
+        let out = [0, 1].map(|i| self.pi[i].step(self.reference_rad_s[i], speed_rad_s[i], PERIOD_S));
         let voltage_v = out.map(|o| o.voltage_v);
         let sample = Sample {
             seq: self.tick_seq,
@@ -277,10 +266,7 @@ impl Firmware {
             command_v: out.map(|o| o.command_v),
         };
         self.tick_seq = self.tick_seq.wrapping_add(1);
-        TickOutput {
-            voltage_v,
-            sample: self.streaming.then_some(sample),
-        }
+        TickOutput { voltage_v, sample: self.streaming.then_some(sample) }
     }
 }
 
@@ -317,10 +303,7 @@ mod tests {
     #[test]
     fn hello_answers_hello_then_params() {
         let mut fw = Firmware::new();
-        let r: Vec<_> = fw
-            .handle(Downlink::Hello { protocol: 1 }, &mut no_events)
-            .into_iter()
-            .collect();
+        let r: Vec<_> = fw.handle(Downlink::Hello { protocol: 1 }, &mut no_events).into_iter().collect();
         assert!(
             matches!(&r[0], Uplink::Hello { protocol: 1, period_us: 10_000, firmware } if firmware.starts_with("turtlebot"))
         );
@@ -331,70 +314,17 @@ mod tests {
     #[test]
     fn writes_are_acked_then_read_back_and_limits_refuse() {
         let mut fw = Firmware::new();
-        let r = fw.handle(
-            Downlink::SetReference {
-                seq: 1,
-                motor: Motor::Right,
-                rad_s: -7.5,
-            },
-            &mut no_events,
-        );
+        let r = fw.handle(Downlink::SetReference { seq: 1, motor: Motor::Right, rad_s: -7.5 }, &mut no_events);
         assert_eq!(status_of(&r), Some(Status::Ok));
         assert_eq!(params_of(&r).unwrap().reference_rad_s, [0.0, -7.5]);
 
         for (seq, cmd) in [
-            (
-                2,
-                Downlink::SetReference {
-                    seq: 2,
-                    motor: Motor::Both,
-                    rad_s: 20.5,
-                },
-            ),
-            (
-                3,
-                Downlink::SetReference {
-                    seq: 3,
-                    motor: Motor::Both,
-                    rad_s: f32::NAN,
-                },
-            ),
-            (
-                4,
-                Downlink::SetGains {
-                    seq: 4,
-                    motor: Motor::Left,
-                    kp: 51.0,
-                    ki: 1.0,
-                },
-            ),
-            (
-                5,
-                Downlink::SetGains {
-                    seq: 5,
-                    motor: Motor::Left,
-                    kp: 1.0,
-                    ki: 201.0,
-                },
-            ),
-            (
-                6,
-                Downlink::SetGains {
-                    seq: 6,
-                    motor: Motor::Left,
-                    kp: -0.1,
-                    ki: 1.0,
-                },
-            ),
-            (
-                7,
-                Downlink::SetGains {
-                    seq: 7,
-                    motor: Motor::Left,
-                    kp: 1.0,
-                    ki: f32::INFINITY,
-                },
-            ),
+            (2, Downlink::SetReference { seq: 2, motor: Motor::Both, rad_s: 20.5 }),
+            (3, Downlink::SetReference { seq: 3, motor: Motor::Both, rad_s: f32::NAN }),
+            (4, Downlink::SetGains { seq: 4, motor: Motor::Left, kp: 51.0, ki: 1.0 }),
+            (5, Downlink::SetGains { seq: 5, motor: Motor::Left, kp: 1.0, ki: 201.0 }),
+            (6, Downlink::SetGains { seq: 6, motor: Motor::Left, kp: -0.1, ki: 1.0 }),
+            (7, Downlink::SetGains { seq: 7, motor: Motor::Left, kp: 1.0, ki: f32::INFINITY }),
         ] {
             let r = fw.handle(cmd, &mut no_events);
             assert_eq!(status_of(&r), Some(Status::OutOfRange), "seq {seq}");
@@ -403,21 +333,10 @@ mod tests {
             assert_eq!(p.kp, LAB_KP);
             assert_eq!(p.ki, LAB_KI);
         }
-        let r = fw.handle(
-            Downlink::SetGains {
-                seq: 8,
-                motor: Motor::Both,
-                kp: 50.0,
-                ki: 200.0,
-            },
-            &mut no_events,
-        );
+        let r = fw.handle(Downlink::SetGains { seq: 8, motor: Motor::Both, kp: 50.0, ki: 200.0 }, &mut no_events);
         assert_eq!(status_of(&r), Some(Status::Ok));
         assert_eq!(params_of(&r).unwrap().ki, [200.0, 200.0]);
-        let r = fw.handle(
-            Downlink::SetAntiWindup { seq: 9, on: false },
-            &mut no_events,
-        );
+        let r = fw.handle(Downlink::SetAntiWindup { seq: 9, on: false }, &mut no_events);
         assert!(!params_of(&r).unwrap().anti_windup);
         let r = fw.handle(Downlink::Stream { seq: 10, on: false }, &mut no_events);
         assert_eq!(r.iter().count(), 1, "Stream is acked only");
@@ -429,52 +348,22 @@ mod tests {
         let mut fw = Firmware::new();
         let mut events = Vec::new();
         for _ in 0..3 {
-            let r = fw.handle(
-                Downlink::Key {
-                    seq: 41,
-                    key: Key::Digit1,
-                },
-                &mut |e| events.push(e),
-            );
+            let r = fw.handle(Downlink::Key { seq: 41, key: Key::Digit1 }, &mut |e| events.push(e));
             assert_eq!(status_of(&r), Some(Status::Ok));
         }
         assert_eq!(fw.params().entry, 1);
         assert_eq!(events, vec![Event::Key(Key::Digit1)]);
         // A refused set key, retried, stays refused (it must not turn into "set 0").
-        fw.handle(
-            Downlink::Key {
-                seq: 42,
-                key: Key::Digit9,
-            },
-            &mut no_events,
-        );
-        fw.handle(
-            Downlink::Key {
-                seq: 43,
-                key: Key::Digit9,
-            },
-            &mut no_events,
-        );
+        fw.handle(Downlink::Key { seq: 42, key: Key::Digit9 }, &mut no_events);
+        fw.handle(Downlink::Key { seq: 43, key: Key::Digit9 }, &mut no_events);
         for _ in 0..2 {
-            let r = fw.handle(
-                Downlink::Key {
-                    seq: 44,
-                    key: Key::Hash,
-                },
-                &mut no_events,
-            );
+            let r = fw.handle(Downlink::Key { seq: 44, key: Key::Hash }, &mut no_events);
             assert_eq!(status_of(&r), Some(Status::OutOfRange));
         }
         assert_eq!(fw.params().reference_rad_s, [0.0, 0.0]);
         // Hello starts a new session: the same seq is a new command again.
         fw.handle(Downlink::Hello { protocol: 1 }, &mut no_events);
-        fw.handle(
-            Downlink::Key {
-                seq: 41,
-                key: Key::Digit1,
-            },
-            &mut no_events,
-        );
+        fw.handle(Downlink::Key { seq: 41, key: Key::Digit1 }, &mut no_events);
         assert_eq!(fw.params().entry, 1);
     }
 
@@ -486,13 +375,7 @@ mod tests {
             let mut last = None;
             for c in keys.chars() {
                 seq += 1;
-                last = status_of(&fw.handle(
-                    Downlink::Key {
-                        seq,
-                        key: Key::from_char(c).unwrap(),
-                    },
-                    &mut no_events,
-                ));
+                last = status_of(&fw.handle(Downlink::Key { seq, key: Key::from_char(c).unwrap() }, &mut no_events));
             }
             last
         };
@@ -510,21 +393,9 @@ mod tests {
     #[test]
     fn undecodable_frames_are_logged_and_refused_by_seq() {
         let mut fw = Firmware::new();
-        let r: Vec<_> = fw
-            .frame_error(FrameError::UnknownVariant {
-                tag: 7,
-                seq: Some(3),
-            })
-            .into_iter()
-            .collect();
+        let r: Vec<_> = fw.frame_error(FrameError::UnknownVariant { tag: 7, seq: Some(3) }).into_iter().collect();
         assert!(matches!(&r[0], Uplink::Log { text } if text.contains("unknown")));
-        assert_eq!(
-            r[1],
-            Uplink::Ack {
-                seq: 3,
-                status: Status::Unsupported
-            }
-        );
+        assert_eq!(r[1], Uplink::Ack { seq: 3, status: Status::Unsupported });
         let r: Vec<_> = fw.frame_error(FrameError::BadCrc).into_iter().collect();
         assert_eq!(r.len(), 1);
     }

@@ -56,19 +56,14 @@ impl SerialLink {
     }
 
     fn lost(&mut self, err: &io::Error) {
-        eprintln!(
-            "firmware-shim: {} lost ({err}); reopening every {:?}",
-            self.path, REOPEN_EVERY
-        );
+        eprintln!("firmware-shim: {} lost ({err}); reopening every {:?}", self.path, REOPEN_EVERY);
         self.port = None;
         self.last_attempt = Instant::now();
     }
 }
 
 fn open_port(path: &str, baud: u32) -> serialport::Result<TTYPort> {
-    let mut port = serialport::new(path, baud)
-        .timeout(WRITE_TIMEOUT)
-        .open_native()?;
+    let mut port = serialport::new(path, baud).timeout(WRITE_TIMEOUT).open_native()?;
     // A station reopening the port must not be locked out by our own exclusive flag.
     port.set_exclusive(false)?;
     Ok(port)
@@ -93,9 +88,7 @@ impl Link for SerialLink {
             Err(e)
                 if matches!(
                     e.kind(),
-                    io::ErrorKind::TimedOut
-                        | io::ErrorKind::WouldBlock
-                        | io::ErrorKind::Interrupted
+                    io::ErrorKind::TimedOut | io::ErrorKind::WouldBlock | io::ErrorKind::Interrupted
                 ) =>
             {
                 Ok(0)
@@ -139,16 +132,13 @@ impl UdpLink {
 
 impl Link for UdpLink {
     fn recv(&mut self, buf: &mut [u8], timeout: Duration) -> io::Result<usize> {
-        self.socket
-            .set_read_timeout(Some(timeout.max(Duration::from_micros(100))))?;
+        self.socket.set_read_timeout(Some(timeout.max(Duration::from_micros(100))))?;
         match self.socket.recv_from(buf) {
             Ok((n, _from)) => Ok(n),
             Err(e)
                 if matches!(
                     e.kind(),
-                    io::ErrorKind::TimedOut
-                        | io::ErrorKind::WouldBlock
-                        | io::ErrorKind::Interrupted
+                    io::ErrorKind::TimedOut | io::ErrorKind::WouldBlock | io::ErrorKind::Interrupted
                 ) =>
             {
                 Ok(0)

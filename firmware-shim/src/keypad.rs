@@ -24,10 +24,7 @@ pub struct Keypad {
 
 impl Keypad {
     pub const fn new(limit_rad_s: f32) -> Self {
-        Keypad {
-            entry: 0,
-            limit_rad_s,
-        }
+        Keypad { entry: 0, limit_rad_s }
     }
 
     /// The number typed so far (`Params.entry`).
@@ -77,51 +74,18 @@ mod tests {
     use super::*;
 
     fn type_keys(k: &mut Keypad, keys: &str) -> Vec<KeyOutcome> {
-        keys.chars()
-            .filter(|c| *c != ' ')
-            .map(|c| k.press(Key::from_char(c).unwrap()))
-            .collect()
+        keys.chars().filter(|c| *c != ' ').map(|c| k.press(Key::from_char(c).unwrap())).collect()
     }
 
     #[test]
     fn the_lab_sequences() {
         let mut k = Keypad::new(20.0);
-        assert_eq!(
-            type_keys(&mut k, "10#").last(),
-            Some(&KeyOutcome::Set {
-                motor: Motor::Both,
-                rad_s: 10.0
-            })
-        );
-        assert_eq!(
-            type_keys(&mut k, "5B").last(),
-            Some(&KeyOutcome::Set {
-                motor: Motor::Left,
-                rad_s: 5.0
-            })
-        );
-        assert_eq!(
-            type_keys(&mut k, "7D C").last(),
-            Some(&KeyOutcome::Set {
-                motor: Motor::Right,
-                rad_s: -7.0
-            })
-        );
-        assert_eq!(
-            type_keys(&mut k, "25#").last(),
-            Some(&KeyOutcome::Refused {
-                motor: Motor::Both,
-                value: 25
-            })
-        );
+        assert_eq!(type_keys(&mut k, "10#").last(), Some(&KeyOutcome::Set { motor: Motor::Both, rad_s: 10.0 }));
+        assert_eq!(type_keys(&mut k, "5B").last(), Some(&KeyOutcome::Set { motor: Motor::Left, rad_s: 5.0 }));
+        assert_eq!(type_keys(&mut k, "7D C").last(), Some(&KeyOutcome::Set { motor: Motor::Right, rad_s: -7.0 }));
+        assert_eq!(type_keys(&mut k, "25#").last(), Some(&KeyOutcome::Refused { motor: Motor::Both, value: 25 }));
         assert_eq!(k.entry(), 0, "a refused number is cleared");
-        assert_eq!(
-            type_keys(&mut k, "12A").last(),
-            Some(&KeyOutcome::Set {
-                motor: Motor::Both,
-                rad_s: -12.0
-            })
-        );
+        assert_eq!(type_keys(&mut k, "12A").last(), Some(&KeyOutcome::Set { motor: Motor::Both, rad_s: -12.0 }));
     }
 
     #[test]
@@ -138,16 +102,7 @@ mod tests {
         // Far too many digits saturate instead of wrapping into a valid-looking number.
         type_keys(&mut k, "*99999999999999");
         assert_eq!(k.entry(), i32::MAX);
-        assert!(matches!(
-            type_keys(&mut k, "#").last(),
-            Some(KeyOutcome::Refused { .. })
-        ));
-        assert_eq!(
-            type_keys(&mut k, "20#").last(),
-            Some(&KeyOutcome::Set {
-                motor: Motor::Both,
-                rad_s: 20.0
-            })
-        );
+        assert!(matches!(type_keys(&mut k, "#").last(), Some(KeyOutcome::Refused { .. })));
+        assert_eq!(type_keys(&mut k, "20#").last(), Some(&KeyOutcome::Set { motor: Motor::Both, rad_s: 20.0 }));
     }
 }

@@ -46,12 +46,7 @@ struct Args {
     #[arg(long, default_value_t = 1)]
     seed: u64,
     /// Reference for both motors at boot, rad/s (the course firmware has no remote commands).
-    #[arg(
-        long,
-        default_value_t = 0.0,
-        value_name = "RAD_S",
-        allow_hyphen_values = true
-    )]
+    #[arg(long, default_value_t = 0.0, value_name = "RAD_S", allow_hyphen_values = true)]
     reference: f32,
     /// Ignore the first copy of every new command, to exercise the station's resends.
     #[arg(long)]
@@ -69,9 +64,7 @@ fn main() -> anyhow::Result<()> {
     let mut link: Box<dyn Link> = if args.pty {
         let (link, path) = SerialLink::pty()?;
         let mut out = std::io::stdout().lock();
-        writeln!(out, "{path}")
-            .and_then(|()| out.flush())
-            .context("printing the pty path")?;
+        writeln!(out, "{path}").and_then(|()| out.flush()).context("printing the pty path")?;
         Box::new(link)
     } else if let Some(path) = &args.port {
         Box::new(SerialLink::open(path, args.baud)?)
@@ -82,18 +75,10 @@ fn main() -> anyhow::Result<()> {
     };
     eprintln!(
         "firmware-shim: {} robot, effects {}, seed {}{}",
-        if args.legacy {
-            "course (legacy)"
-        } else {
-            "protocol v1"
-        },
+        if args.legacy { "course (legacy)" } else { "protocol v1" },
         args.effects,
         args.seed,
-        if args.drop_first_copy {
-            ", dropping first copies"
-        } else {
-            ""
-        }
+        if args.drop_first_copy { ", dropping first copies" } else { "" }
     );
     run(link.as_mut(), &args)
 }
@@ -108,9 +93,7 @@ fn run(link: &mut dyn Link, args: &Args) -> anyhow::Result<()> {
     });
     let period = Duration::from_micros(u64::from(PERIOD_US));
     let boot = Instant::now();
-    let end = args
-        .duration
-        .map(|s| boot + Duration::from_secs_f64(s.max(0.0)));
+    let end = args.duration.map(|s| boot + Duration::from_secs_f64(s.max(0.0)));
     let mut next_tick = boot + period;
     let mut buf = [0u8; 1024];
     let mut out = Vec::with_capacity(1024);

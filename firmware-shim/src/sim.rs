@@ -23,13 +23,7 @@ pub struct SimOptions {
 
 impl Default for SimOptions {
     fn default() -> Self {
-        SimOptions {
-            effects: EffectsSpec::lab(),
-            seed: 1,
-            legacy: false,
-            reference_rad_s: 0.0,
-            drop_first_copy: false,
-        }
+        SimOptions { effects: EffectsSpec::lab(), seed: 1, legacy: false, reference_rad_s: 0.0, drop_first_copy: false }
     }
 }
 
@@ -46,6 +40,7 @@ pub struct SimulatedRobot {
     last_dropped_seq: Option<u16>,
     dropped_copies: u32,
     bad_frames: u32,
+    commands_handled: u32,
 }
 
 impl SimulatedRobot {
@@ -65,6 +60,7 @@ impl SimulatedRobot {
             last_dropped_seq: None,
             dropped_copies: 0,
             bad_frames: 0,
+            commands_handled: 0,
         }
     }
 
@@ -75,6 +71,11 @@ impl SimulatedRobot {
     /// Commands ignored on purpose (`drop_first_copy`).
     pub fn dropped_copies(&self) -> u32 {
         self.dropped_copies
+    }
+
+    /// Commands with a `seq` that were handled (every copy, retries included).
+    pub fn commands_handled(&self) -> u32 {
+        self.commands_handled
     }
 
     /// Frames that did not decode.
@@ -97,13 +98,13 @@ impl SimulatedRobot {
             };
             let replies = match result {
                 Ok(cmd) => {
-                    if self.drop_first_copy
-                        && cmd.seq().is_some()
-                        && cmd.seq() != self.last_dropped_seq
-                    {
+                    if self.drop_first_copy && cmd.seq().is_some() && cmd.seq() != self.last_dropped_seq {
                         self.last_dropped_seq = cmd.seq();
                         self.dropped_copies += 1;
                         continue;
+                    }
+                    if cmd.seq().is_some() {
+                        self.commands_handled += 1;
                     }
                     self.firmware.handle(cmd, &mut |_| {})
                 }
@@ -115,6 +116,21 @@ impl SimulatedRobot {
             for m in replies {
                 push_frame(&m, out);
             }
+        }
+    }
+
+    /// Keys pressed on the robot's own keypad (a student at the robot, or a demo script):
+    /// like the real firmware, the robot then volunteers its `Params`.
+    pub fn press_keys(&mut self, keys: &[protocol::Key], out: &mut Vec<u8>) {
+        if self.legacy {
+            for &k in keys {
+                self.firmware.press_key(k, &mut |_| {});
+            }
+            return;
+        }
+        for &k in keys {
+            self.firmware.press_key(k, &mut |_| {});
+            push_frame(&Uplink::Params(self.firmware.params()), out);
         }
     }
 

@@ -19,15 +19,7 @@ fn c_program_drives_the_shim_through_the_header() {
     };
     let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
     let built = Command::new(cargo)
-        .args([
-            "build",
-            "--quiet",
-            "--profile",
-            &profile,
-            "-p",
-            "firmware-shim",
-            "--lib",
-        ])
+        .args(["build", "--quiet", "--profile", &profile, "-p", "firmware-shim", "--lib"])
         .env("CARGO_TARGET_DIR", profile_dir.parent().unwrap())
         .status()
         .expect("running cargo build");

@@ -147,11 +147,7 @@ impl fmt::Display for EffectsError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
             EffectsError::Unknown { index } => {
-                write!(
-                    f,
-                    "item {} is not an effect; use lab, none, or a list of ",
-                    index + 1
-                )?;
+                write!(f, "item {} is not an effect; use lab, none, or a list of ", index + 1)?;
                 for (i, e) in Effect::ALL.iter().enumerate() {
                     if i > 0 {
                         f.write_str(", ")?;
@@ -161,11 +157,7 @@ impl fmt::Display for EffectsError {
                 f.write_str(" (each optionally =VALUE)")
             }
             EffectsError::BadValue { effect } => {
-                write!(
-                    f,
-                    "{effect} needs a finite, non-negative value in {}",
-                    effect.unit()
-                )
+                write!(f, "{effect} needs a finite, non-negative value in {}", effect.unit())
             }
             EffectsError::NoValueExpected { effect } => write!(f, "{effect} takes no value"),
         }

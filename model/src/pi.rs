@@ -32,12 +32,7 @@ pub struct PiOutput {
 
 impl Pi {
     pub const fn new(kp: f32, ki: f32) -> Self {
-        Pi {
-            kp,
-            ki,
-            anti_windup: true,
-            integrator_v: 0.0,
-        }
+        Pi { kp, ki, anti_windup: true, integrator_v: 0.0 }
     }
 
     /// The integrator state, in volts.
@@ -56,16 +51,9 @@ impl Pi {
         let v = self.integrator_v + self.kp * error;
         let u = v.clamp(-MAX_VOLTAGE_V, MAX_VOLTAGE_V);
         // With ki = 0 the lab's kaw = sqrt(kp/ki) is infinite; the integral term is off anyway.
-        let kaw = if self.anti_windup && self.ki > 0.0 {
-            libm::sqrtf(self.kp / self.ki)
-        } else {
-            0.0
-        };
+        let kaw = if self.anti_windup && self.ki > 0.0 { libm::sqrtf(self.kp / self.ki) } else { 0.0 };
         self.integrator_v += self.ki * (error - kaw * (v - u)) * ts_s;
-        PiOutput {
-            command_v: v,
-            voltage_v: u,
-        }
+        PiOutput { command_v: v, voltage_v: u }
     }
 }
 
@@ -78,13 +66,7 @@ mod tests {
         let mut pi = Pi::new(4.0, 16.0); // kaw = 0.5
         let out = pi.step(10.0, 0.0, 0.01);
         // v = 0 + 4·10 = 40, u = 6, I = 16·(10 − 0.5·34)·0.01 = −1.12
-        assert_eq!(
-            out,
-            PiOutput {
-                command_v: 40.0,
-                voltage_v: 6.0
-            }
-        );
+        assert_eq!(out, PiOutput { command_v: 40.0, voltage_v: 6.0 });
         assert!((pi.integrator_v() - (-1.12)).abs() < 1e-6);
         pi.anti_windup = false;
         pi.reset();

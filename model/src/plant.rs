@@ -58,8 +58,7 @@ impl MotorParams {
     /// Steady-state speed at a constant voltage, ripple averaged out, at run time `t_s`.
     pub fn steady_speed_rad_s(&self, voltage_v: f64, t_s: f64) -> f64 {
         let drive = dead_zone(voltage_v, self.breakaway_v);
-        let mut gain =
-            self.gain_rad_s_per_v * (1.0 + self.gain_drift_percent_per_min / 100.0 * t_s / 60.0);
+        let mut gain = self.gain_rad_s_per_v * (1.0 + self.gain_drift_percent_per_min / 100.0 * t_s / 60.0);
         if drive < 0.0 {
             gain *= self.reverse_gain_ratio;
         }
@@ -70,11 +69,7 @@ impl MotorParams {
 /// `sign(v)·max(|v| − threshold, 0)`.
 pub fn dead_zone(voltage_v: f64, threshold_v: f64) -> f64 {
     let excess = libm::fabs(voltage_v) - threshold_v;
-    if excess <= 0.0 {
-        0.0
-    } else {
-        libm::copysign(excess, voltage_v)
-    }
+    if excess <= 0.0 { 0.0 } else { libm::copysign(excess, voltage_v) }
 }
 
 /// A smooth saturation of `speed` towards `±max`; the identity when `max` is infinite.
@@ -146,8 +141,7 @@ impl Plant {
         let target = p.steady_speed_rad_s(delayed_v, self.t_s);
         self.lag1_rad_s += (target - self.lag1_rad_s) * alpha(self.dt_s, p.time_constant_s);
         let core = if p.second_pole_s > 0.0 {
-            self.lag2_rad_s +=
-                (self.lag1_rad_s - self.lag2_rad_s) * alpha(self.dt_s, p.second_pole_s);
+            self.lag2_rad_s += (self.lag1_rad_s - self.lag2_rad_s) * alpha(self.dt_s, p.second_pole_s);
             self.lag2_rad_s
         } else {
             self.lag1_rad_s
@@ -168,11 +162,7 @@ impl Plant {
 
 /// Exact discretisation of a first-order lag over one step.
 fn alpha(dt_s: f64, time_constant_s: f64) -> f64 {
-    if time_constant_s <= 0.0 {
-        1.0
-    } else {
-        1.0 - libm::exp(-dt_s / time_constant_s)
-    }
+    if time_constant_s <= 0.0 { 1.0 } else { 1.0 - libm::exp(-dt_s / time_constant_s) }
 }
 
 #[cfg(test)]

@@ -78,16 +78,8 @@ impl RobotConfig {
     /// lab's fitted first-order-plus-delay model (the student's simulation); with it on, the
     /// gain is the incremental one above breakaway, as the step table shows.
     pub fn from_effects(spec: &EffectsSpec, seed: u64) -> Self {
-        let lab = if spec.is_on(Effect::UnequalMotors) {
-            [LAB_MOTOR_1, LAB_MOTOR_2]
-        } else {
-            [LAB_MOTOR_1; 2]
-        };
-        let gains = if spec.is_on(Effect::UnequalMotors) {
-            LAB_FOPTD_GAIN
-        } else {
-            [LAB_FOPTD_GAIN[0]; 2]
-        };
+        let lab = if spec.is_on(Effect::UnequalMotors) { [LAB_MOTOR_1, LAB_MOTOR_2] } else { [LAB_MOTOR_1; 2] };
+        let gains = if spec.is_on(Effect::UnequalMotors) { LAB_FOPTD_GAIN } else { [LAB_FOPTD_GAIN[0]; 2] };
         let mut motors = [0, 1].map(|i| {
             let l = lab[i];
             let mut m = MotorParams::foptd(gains[i], l.time_constant_s, l.delay_s);
@@ -120,9 +112,7 @@ impl RobotConfig {
         }
         RobotConfig {
             motors,
-            noise_rms_rad_s: spec
-                .get(Effect::Noise)
-                .map_or(0.0, |v| v.unwrap_or(LAB_NOISE_RMS_RAD_S)),
+            noise_rms_rad_s: spec.get(Effect::Noise).map_or(0.0, |v| v.unwrap_or(LAB_NOISE_RMS_RAD_S)),
             counts_per_rev: spec
                 .get(Effect::Quantization)
                 .map(|v| v.map_or(COUNTS_PER_REV, |c| libm::round(c).clamp(1.0, 1e9) as u32)),
@@ -187,8 +177,7 @@ impl SimRobot {
             // a wheel at rest reads exactly zero, as the real one does.
             let noise = if self.config.noise_rms_rad_s > 0.0 {
                 let z: f64 = StandardNormal.sample(&mut self.rng);
-                z * self.config.noise_rms_rad_s
-                    * libm::tanh(libm::fabs(self.plants[i].speed_rad_s()))
+                z * self.config.noise_rms_rad_s * libm::tanh(libm::fabs(self.plants[i].speed_rad_s()))
             } else {
                 0.0
             };
@@ -231,22 +220,8 @@ mod tests {
     #[test]
     fn lab_preset_reproduces_the_step_table_within_10_percent() {
         let table: [(usize, &[(f32, f64)]); 2] = [
-            (
-                0,
-                &[
-                    (2.5, 2.2),
-                    (3.0, 4.6),
-                    (3.5, 6.9),
-                    (4.0, 9.0),
-                    (4.5, 10.3),
-                    (5.0, 12.0),
-                    (5.5, 12.3),
-                ],
-            ),
-            (
-                1,
-                &[(1.5, 3.1), (2.0, 6.0), (2.5, 9.2), (3.0, 11.8), (3.5, 11.9)],
-            ),
+            (0, &[(2.5, 2.2), (3.0, 4.6), (3.5, 6.9), (4.0, 9.0), (4.5, 10.3), (5.0, 12.0), (5.5, 12.3)]),
+            (1, &[(1.5, 3.1), (2.0, 6.0), (2.5, 9.2), (3.0, 11.8), (3.5, 11.9)]),
         ];
         for (motor, rows) in table {
             for &(v, expected) in rows {
@@ -276,10 +251,7 @@ mod tests {
         for _ in 0..300 {
             for w in robot.step([4.0, 2.5]) {
                 let n = f64::from(w) / step;
-                assert!(
-                    (n - n.round()).abs() < 1e-3,
-                    "{w} is not a multiple of {step}"
-                );
+                assert!((n - n.round()).abs() < 1e-3, "{w} is not a multiple of {step}");
             }
         }
     }
@@ -305,9 +277,7 @@ mod tests {
     fn same_seed_same_run_other_seed_other_noise() {
         let run = |seed| {
             let mut r = SimRobot::new(RobotConfig::lab(seed));
-            (0..200)
-                .map(|_| r.step([4.0, 2.0]))
-                .collect::<alloc_free::Vec200>()
+            (0..200).map(|_| r.step([4.0, 2.0])).collect::<alloc_free::Vec200>()
         };
         assert_eq!(run(5), run(5));
         assert_ne!(run(5), run(6));

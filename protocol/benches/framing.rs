@@ -20,9 +20,7 @@ fn bench(c: &mut Criterion) {
     group.throughput(Throughput::Elements(1));
     let msg = sample(123_456);
     let mut out = [0u8; MAX_FRAME_LEN];
-    group.bench_function("encode", |b| {
-        b.iter(|| encode(black_box(&msg), black_box(&mut out)).unwrap_or(0))
-    });
+    group.bench_function("encode", |b| b.iter(|| encode(black_box(&msg), black_box(&mut out)).unwrap_or(0)));
 
     // A stream of 1000 distinct frames, decoded as one chunk per iteration.
     let mut stream = Vec::new();
@@ -32,14 +30,7 @@ fn bench(c: &mut Criterion) {
     }
     group.throughput(Throughput::Elements(1000));
     let mut decoder = Decoder::<Uplink>::new();
-    group.bench_function("decode", |b| {
-        b.iter(|| {
-            decoder
-                .feed(black_box(&stream))
-                .filter(Result::is_ok)
-                .count()
-        })
-    });
+    group.bench_function("decode", |b| b.iter(|| decoder.feed(black_box(&stream)).filter(Result::is_ok).count()));
     group.finish();
 }
 

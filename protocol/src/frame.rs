@@ -18,8 +18,7 @@ const CRC_LEN: usize = 4;
 
 // Slice-by-16 tables cost 16 KiB of flash but make the CRC ~8x faster than the bytewise table;
 // the STM32F767 has 2 MiB of flash and the station decodes millions of frames when replaying.
-static CRC32: crc::Crc<u32, crc::Table<16>> =
-    crc::Crc::<u32, crc::Table<16>>::new(&crc::CRC_32_ISO_HDLC);
+static CRC32: crc::Crc<u32, crc::Table<16>> = crc::Crc::<u32, crc::Table<16>>::new(&crc::CRC_32_ISO_HDLC);
 
 /// Why a frame was rejected. The decoder reports it and carries on at the next `0x00`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -73,13 +72,8 @@ impl core::error::Error for EncodeError {}
 
 /// Serialises `msg` into `body` as `postcard ‖ crc32_le`; returns the body length.
 /// This is what `/raw/*` recordings and the golden vectors hold before COBS.
-pub fn encode_body<M: Message>(
-    msg: &M,
-    body: &mut [u8; MAX_BODY_LEN],
-) -> Result<usize, EncodeError> {
-    let n = postcard::to_slice(msg, &mut body[..MAX_BODY_LEN - CRC_LEN])
-        .map_err(|_| EncodeError::TooLong)?
-        .len();
+pub fn encode_body<M: Message>(msg: &M, body: &mut [u8; MAX_BODY_LEN]) -> Result<usize, EncodeError> {
+    let n = postcard::to_slice(msg, &mut body[..MAX_BODY_LEN - CRC_LEN]).map_err(|_| EncodeError::TooLong)?.len();
     let crc = CRC32.checksum(&body[..n]);
     body[n..n + CRC_LEN].copy_from_slice(&crc.to_le_bytes());
     Ok(n + CRC_LEN)
@@ -111,14 +105,8 @@ pub fn decode_body<M: Message>(body: &[u8]) -> Result<M, FrameError> {
     if crc != expected {
         return Err(FrameError::BadCrc);
     }
-    let (tag, rest) = read_varint(payload).ok_or(FrameError::Malformed {
-        tag: u32::MAX,
-        seq: None,
-    })?;
-    let tag = u32::try_from(tag).map_err(|_| FrameError::UnknownVariant {
-        tag: u32::MAX,
-        seq: None,
-    })?;
+    let (tag, rest) = read_varint(payload).ok_or(FrameError::Malformed { tag: u32::MAX, seq: None })?;
+    let tag = u32::try_from(tag).map_err(|_| FrameError::UnknownVariant { tag: u32::MAX, seq: None })?;
     let seq = read_varint(rest).and_then(|(s, _)| u16::try_from(s).ok());
     if tag >= M::VARIANTS {
         return Err(FrameError::UnknownVariant { tag, seq });
@@ -166,10 +154,7 @@ pub struct Decoder<M> {
 
 impl<M> fmt::Debug for Decoder<M> {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.debug_struct("Decoder")
-            .field("pending", &self.len)
-            .field("overflow", &self.overflow)
-            .finish()
+        f.debug_struct("Decoder").field("pending", &self.len).field("overflow", &self.overflow).finish()
     }
 }
 
@@ -181,12 +166,7 @@ impl<M: Message> Default for Decoder<M> {
 
 impl<M: Message> Decoder<M> {
     pub const fn new() -> Self {
-        Decoder {
-            buf: [0; MAX_ENCODED_LEN],
-            len: 0,
-            overflow: false,
-            _message: PhantomData,
-        }
+        Decoder { buf: [0; MAX_ENCODED_LEN], len: 0, overflow: false, _message: PhantomData }
     }
 
     /// Bytes held of a frame not yet ended.
@@ -236,10 +216,7 @@ impl<M: Message> Decoder<M> {
 
     /// Iterates over the results of the frames that `bytes` completes.
     pub fn feed<'a>(&'a mut self, bytes: &'a [u8]) -> Feed<'a, M> {
-        Feed {
-            decoder: self,
-            bytes,
-        }
+        Feed { decoder: self, bytes }
     }
 }
 

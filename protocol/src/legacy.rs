@@ -94,12 +94,7 @@ impl Layout {
     /// The course firmware's `{w1, w2, u1, u2}`.
     pub fn course() -> Self {
         let mut fields = heapless::Vec::new();
-        for f in [
-            Field::Speed(0),
-            Field::Speed(1),
-            Field::Voltage(0),
-            Field::Voltage(1),
-        ] {
+        for f in [Field::Speed(0), Field::Speed(1), Field::Voltage(0), Field::Voltage(1)] {
             let _ = fields.push(f);
         }
         Layout { fields }
@@ -117,10 +112,7 @@ impl Layout {
     /// Splits a frame body into a sample; `body` must be exactly `body_len()` bytes.
     pub fn parse_body(&self, body: &[u8]) -> Result<LegacySample, LegacyError> {
         if body.len() != self.body_len() {
-            return Err(LegacyError::WrongLength {
-                expected: self.body_len(),
-                got: body.len(),
-            });
+            return Err(LegacyError::WrongLength { expected: self.body_len(), got: body.len() });
         }
         let mut s = LegacySample::default();
         for (field, chunk) in self.fields.iter().zip(body.chunks_exact(4)) {
@@ -220,10 +212,7 @@ impl fmt::Display for LegacyError {
         match self {
             LegacyError::BadCobs => f.write_str("bad COBS encoding"),
             LegacyError::WrongLength { expected, got } => {
-                write!(
-                    f,
-                    "frame of {got} bytes where the layout expects {expected}"
-                )
+                write!(f, "frame of {got} bytes where the layout expects {expected}")
             }
             LegacyError::TooLong => write!(f, "frame longer than {MAX_FIELDS} floats"),
         }
@@ -260,12 +249,7 @@ pub struct LegacyDecoder {
 
 impl LegacyDecoder {
     pub fn new(layout: Layout) -> Self {
-        LegacyDecoder {
-            layout,
-            buf: [0; MAX_ENCODED],
-            len: 0,
-            overflow: false,
-        }
+        LegacyDecoder { layout, buf: [0; MAX_ENCODED], len: 0, overflow: false }
     }
 
     pub fn layout(&self) -> &Layout {

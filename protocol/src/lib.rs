@@ -10,10 +10,7 @@ pub mod frame;
 pub mod legacy;
 mod messages;
 
-pub use frame::{
-    Decoder, EncodeError, FrameError, MAX_BODY_LEN, MAX_FRAME_LEN, encode, encode_body,
-};
+pub use frame::{Decoder, EncodeError, FrameError, MAX_BODY_LEN, MAX_FRAME_LEN, encode, encode_body};
 pub use messages::{
-    Downlink, FirmwareName, Key, LogText, Message, Motor, PROTOCOL_VERSION, Params, Sample, Status,
-    Uplink,
+    Downlink, FirmwareName, Key, LogText, Message, Motor, PROTOCOL_VERSION, Params, Sample, Status, Uplink,
 };

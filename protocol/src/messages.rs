@@ -22,11 +22,7 @@ pub trait Message: Serialize + for<'de> Deserialize<'de> {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub enum Uplink {
     /// Answer to `Downlink::Hello`, sent before `Params`.
-    Hello {
-        protocol: u16,
-        firmware: FirmwareName,
-        period_us: u32,
-    },
+    Hello { protocol: u16, firmware: FirmwareName, period_us: u32 },
     /// One control tick.
     Sample(Sample),
     /// Answer to every command carrying a `seq`.
@@ -145,10 +141,7 @@ pub enum Motor {
 impl Motor {
     /// Whether the command applies to motor index `i` (0 = motor 1 = left).
     pub fn includes(self, i: usize) -> bool {
-        matches!(
-            (self, i),
-            (Motor::Both, 0 | 1) | (Motor::Left, 0) | (Motor::Right, 1)
-        )
+        matches!((self, i), (Motor::Both, 0 | 1) | (Motor::Left, 0) | (Motor::Right, 1))
     }
 }
 

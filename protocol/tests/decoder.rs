@@ -3,9 +3,7 @@
 
 use proptest::prelude::*;
 use protocol::legacy::{self, Layout, LayoutError, LegacyDecoder, LegacyError};
-use protocol::{
-    Decoder, Downlink, FrameError, Key, MAX_FRAME_LEN, Motor, Sample, Status, Uplink, encode,
-};
+use protocol::{Decoder, Downlink, FrameError, Key, MAX_FRAME_LEN, Motor, Sample, Status, Uplink, encode};
 
 fn frame(m: &Uplink) -> Vec<u8> {
     let mut out = [0u8; MAX_FRAME_LEN];
@@ -31,23 +29,14 @@ fn errors_are_typed_and_the_decoder_resynchronises() {
 
     let mut bad_crc = good.clone();
     bad_crc[5] ^= 0x01;
-    assert_eq!(
-        d.feed(&bad_crc).collect::<Vec<_>>(),
-        vec![Err(FrameError::BadCrc)]
-    );
+    assert_eq!(d.feed(&bad_crc).collect::<Vec<_>>(), vec![Err(FrameError::BadCrc)]);
 
     // A COBS code byte pointing past the end of the frame.
-    assert_eq!(
-        d.feed(&[0x05, 0x01, 0x02, 0x00]).collect::<Vec<_>>(),
-        vec![Err(FrameError::BadCobs)]
-    );
+    assert_eq!(d.feed(&[0x05, 0x01, 0x02, 0x00]).collect::<Vec<_>>(), vec![Err(FrameError::BadCobs)]);
 
     let long = vec![0x11u8; 400];
     assert_eq!(d.feed(&long).count(), 0);
-    assert_eq!(
-        d.feed(&[0]).collect::<Vec<_>>(),
-        vec![Err(FrameError::TooLong)]
-    );
+    assert_eq!(d.feed(&[0]).collect::<Vec<_>>(), vec![Err(FrameError::TooLong)]);
 
     // Empty frames (repeated delimiters) are line flushes, not errors.
     assert_eq!(d.feed(&[0, 0, 0]).count(), 0);
@@ -66,13 +55,7 @@ fn unknown_variant_is_told_apart_from_corruption_and_carries_seq() {
     let n = corncobs::encode_buf(&body, &mut wire);
     wire.truncate(n);
     let mut d = Decoder::<Downlink>::new();
-    assert_eq!(
-        d.feed(&wire).collect::<Vec<_>>(),
-        vec![Err(FrameError::UnknownVariant {
-            tag: 9,
-            seq: Some(42)
-        })]
-    );
+    assert_eq!(d.feed(&wire).collect::<Vec<_>>(), vec![Err(FrameError::UnknownVariant { tag: 9, seq: Some(42) })]);
 
     // A known variant (SetReference) with its float cut off: malformed, seq still readable.
     let payload = [2u8, 5, 0, 0x00, 0x00];
@@ -82,13 +65,7 @@ fn unknown_variant_is_told_apart_from_corruption_and_carries_seq() {
     let mut wire = vec![0u8; 16];
     let n = corncobs::encode_buf(&body, &mut wire);
     wire.truncate(n);
-    assert_eq!(
-        d.feed(&wire).collect::<Vec<_>>(),
-        vec![Err(FrameError::Malformed {
-            tag: 2,
-            seq: Some(5)
-        })]
-    );
+    assert_eq!(d.feed(&wire).collect::<Vec<_>>(), vec![Err(FrameError::Malformed { tag: 2, seq: Some(5) })]);
 }
 
 #[test]
@@ -98,32 +75,19 @@ fn over_long_strings_are_refused_on_decode() {
     payload.extend(std::iter::repeat_n(b'x', 65));
     let crc = crc::Crc::<u32>::new(&crc::CRC_32_ISO_HDLC).checksum(&payload);
     payload.extend_from_slice(&crc.to_le_bytes());
-    assert!(matches!(
-        protocol::frame::decode_body::<Uplink>(&payload),
-        Err(FrameError::Malformed { tag: 4, .. })
-    ));
+    assert!(matches!(protocol::frame::decode_body::<Uplink>(&payload), Err(FrameError::Malformed { tag: 4, .. })));
 }
 
 #[test]
 fn encode_refuses_small_buffers() {
     let mut out = [0u8; 8];
-    assert_eq!(
-        encode(&sample(1), &mut out),
-        Err(protocol::EncodeError::BufferTooSmall)
-    );
+    assert_eq!(encode(&sample(1), &mut out), Err(protocol::EncodeError::BufferTooSmall));
 }
 
 #[test]
 fn downlink_seq_is_exposed() {
     assert_eq!(Downlink::Hello { protocol: 1 }.seq(), None);
-    assert_eq!(
-        Downlink::Key {
-            seq: 9,
-            key: Key::A
-        }
-        .seq(),
-        Some(9)
-    );
+    assert_eq!(Downlink::Key { seq: 9, key: Key::A }.seq(), Some(9));
     assert!(Motor::Both.includes(0) && Motor::Both.includes(1));
     assert!(Motor::Left.includes(0) && !Motor::Left.includes(1));
     assert!(!Motor::Right.includes(0) && Motor::Right.includes(1));
@@ -142,10 +106,7 @@ fn mutation() -> impl Strategy<Value = Mutation> {
     prop_oneof![
         (any::<usize>(), 0u8..8).prop_map(|(at, bit)| Mutation::FlipBit { at, bit }),
         any::<usize>().prop_map(|at| Mutation::Truncate { at }),
-        (
-            any::<usize>(),
-            proptest::collection::vec(any::<u8>(), 1..200)
-        )
+        (any::<usize>(), proptest::collection::vec(any::<u8>(), 1..200))
             .prop_map(|(at, bytes)| Mutation::Insert { at, bytes }),
         (any::<usize>(), 1usize..40).prop_map(|(at, len)| Mutation::Delete { at, len }),
     ]
@@ -245,31 +206,16 @@ fn legacy_layouts_parse_and_name_their_errors() {
     assert_eq!(l.to_string(), "w1,w2,_,r1,r2,c1,c2,u1,u2");
     assert_eq!(l.body_len(), 36);
     assert_eq!(Layout::course().to_string(), "w1,w2,u1,u2");
-    assert_eq!(
-        "w1,x2".parse::<Layout>(),
-        Err(LayoutError::UnknownField { index: 1 })
-    );
-    assert_eq!(
-        "w1,w1".parse::<Layout>(),
-        Err(LayoutError::Duplicate { index: 1 })
-    );
+    assert_eq!("w1,x2".parse::<Layout>(), Err(LayoutError::UnknownField { index: 1 }));
+    assert_eq!("w1,w1".parse::<Layout>(), Err(LayoutError::Duplicate { index: 1 }));
     assert_eq!("".parse::<Layout>(), Err(LayoutError::Empty));
-    assert_eq!(
-        "_,_,_,_,_,_,_,_,_,_,_,_,_,_,_,_,_".parse::<Layout>(),
-        Err(LayoutError::TooManyFields)
-    );
+    assert_eq!("_,_,_,_,_,_,_,_,_,_,_,_,_,_,_,_,_".parse::<Layout>(), Err(LayoutError::TooManyFields));
 
     let mut out = [0u8; 64];
     let n = legacy::encode(&[1.0, 2.0, 3.0], &mut out).unwrap();
     let mut d = LegacyDecoder::new(Layout::course());
     let r = out[..n].iter().find_map(|&b| d.push(b));
-    assert_eq!(
-        r,
-        Some(Err(LegacyError::WrongLength {
-            expected: 16,
-            got: 12
-        }))
-    );
+    assert_eq!(r, Some(Err(LegacyError::WrongLength { expected: 16, got: 12 })));
 
     let l: Layout = "_,w2,c1,r1".parse().unwrap();
     let n = legacy::encode(&[9.0, 2.0, 80.0, 10.0], &mut out).unwrap();

@@ -4,8 +4,7 @@
 
 use protocol::frame::{decode_body, encode_body};
 use protocol::{
-    Decoder, Downlink, Key, MAX_BODY_LEN, MAX_FRAME_LEN, Message, Motor, Params, Sample, Status,
-    Uplink, encode,
+    Decoder, Downlink, Key, MAX_BODY_LEN, MAX_FRAME_LEN, Message, Motor, Params, Sample, Status, Uplink, encode,
 };
 
 fn frame<M: Message>(m: &M) -> Vec<u8> {
@@ -15,16 +14,11 @@ fn frame<M: Message>(m: &M) -> Vec<u8> {
 }
 
 fn hex(b: &[u8]) -> String {
-    b.iter()
-        .map(|x| format!("{x:02x}"))
-        .collect::<Vec<_>>()
-        .join(" ")
+    b.iter().map(|x| format!("{x:02x}")).collect::<Vec<_>>().join(" ")
 }
 
 fn unhex(s: &str) -> Vec<u8> {
-    s.split_whitespace()
-        .map(|h| u8::from_str_radix(h, 16).unwrap())
-        .collect()
+    s.split_whitespace().map(|h| u8::from_str_radix(h, 16).unwrap()).collect()
 }
 
 fn sample() -> Sample {
@@ -39,52 +33,25 @@ fn sample() -> Sample {
 }
 
 fn params() -> Params {
-    Params {
-        kp: [3.98, 3.6],
-        ki: [10.0, 6.9],
-        reference_rad_s: [10.0, -7.0],
-        anti_windup: true,
-        entry: -12,
-    }
+    Params { kp: [3.98, 3.6], ki: [10.0, 6.9], reference_rad_s: [10.0, -7.0], anti_windup: true, entry: -12 }
 }
 
 fn uplinks() -> Vec<Uplink> {
     vec![
-        Uplink::Hello {
-            protocol: 1,
-            firmware: "turtlebot 1.0".try_into().unwrap(),
-            period_us: 10_000,
-        },
+        Uplink::Hello { protocol: 1, firmware: "turtlebot 1.0".try_into().unwrap(), period_us: 10_000 },
         Uplink::Sample(sample()),
-        Uplink::Ack {
-            seq: 7,
-            status: Status::OutOfRange,
-        },
+        Uplink::Ack { seq: 7, status: Status::OutOfRange },
         Uplink::Params(params()),
-        Uplink::Log {
-            text: "bad CRC".try_into().unwrap(),
-        },
+        Uplink::Log { text: "bad CRC".try_into().unwrap() },
     ]
 }
 
 fn downlinks() -> Vec<Downlink> {
     vec![
         Downlink::Hello { protocol: 1 },
-        Downlink::Key {
-            seq: 1,
-            key: Key::Hash,
-        },
-        Downlink::SetReference {
-            seq: 2,
-            motor: Motor::Left,
-            rad_s: 10.0,
-        },
-        Downlink::SetGains {
-            seq: 3,
-            motor: Motor::Right,
-            kp: 3.6,
-            ki: 6.9,
-        },
+        Downlink::Key { seq: 1, key: Key::Hash },
+        Downlink::SetReference { seq: 2, motor: Motor::Left, rad_s: 10.0 },
+        Downlink::SetGains { seq: 3, motor: Motor::Right, kp: 3.6, ki: 6.9 },
         Downlink::Stream { seq: 4, on: false },
         Downlink::SetAntiWindup { seq: 300, on: true },
     ]
@@ -112,48 +79,26 @@ const UPLINK_VECTORS: [(&str, &str); 5] = [
         "03 52 b8 7e 40 66 66 66 40 00 00 20 41 cd cc dc 40 00 00 20 41 00 00 e0 c0 01 17 55 68 0a e7",
         "0a 03 52 b8 7e 40 66 66 66 40 01 07 20 41 cd cc dc 40 01 03 20 41 01 09 e0 c0 01 17 55 68 0a e7 00",
     ),
-    (
-        "04 07 62 61 64 20 43 52 43 5e af a5 b7",
-        "0e 04 07 62 61 64 20 43 52 43 5e af a5 b7 00",
-    ),
+    ("04 07 62 61 64 20 43 52 43 5e af a5 b7", "0e 04 07 62 61 64 20 43 52 43 5e af a5 b7 00"),
 ];
 
 const DOWNLINK_VECTORS: [(&str, &str); 6] = [
     ("00 01 69 22 de 36", "01 06 01 69 22 de 36 00"),
     ("01 01 0b ec 5b 4a 70", "08 01 01 0b ec 5b 4a 70 00"),
-    (
-        "02 02 00 00 00 20 41 f8 3a 64 d3",
-        "03 02 02 01 01 07 20 41 f8 3a 64 d3 00",
-    ),
-    (
-        "03 03 01 66 66 66 40 cd cc dc 40 3c 8e 56 31",
-        "10 03 03 01 66 66 66 40 cd cc dc 40 3c 8e 56 31 00",
-    ),
+    ("02 02 00 00 00 20 41 f8 3a 64 d3", "03 02 02 01 01 07 20 41 f8 3a 64 d3 00"),
+    ("03 03 01 66 66 66 40 cd cc dc 40 3c 8e 56 31", "10 03 03 01 66 66 66 40 cd cc dc 40 3c 8e 56 31 00"),
     ("04 04 00 ca b4 24 9c", "03 04 04 05 ca b4 24 9c 00"),
     ("05 ac 02 01 3e d9 c9 83", "09 05 ac 02 01 3e d9 c9 83 00"),
 ];
 
 fn golden() -> Vec<Golden> {
-    assert_eq!(
-        UPLINK_VECTORS.len(),
-        Uplink::VARIANTS as usize,
-        "a golden vector for every Uplink variant"
-    );
-    assert_eq!(
-        DOWNLINK_VECTORS.len(),
-        Downlink::VARIANTS as usize,
-        "a golden vector for every Downlink variant"
-    );
+    assert_eq!(UPLINK_VECTORS.len(), Uplink::VARIANTS as usize, "a golden vector for every Uplink variant");
+    assert_eq!(DOWNLINK_VECTORS.len(), Downlink::VARIANTS as usize, "a golden vector for every Downlink variant");
     let ups = uplinks().into_iter().map(|m| (body(&m), frame(&m)));
     let downs = downlinks().into_iter().map(|m| (body(&m), frame(&m)));
     ups.chain(downs)
         .zip(UPLINK_VECTORS.into_iter().chain(DOWNLINK_VECTORS))
-        .map(|((body, frame), (want_body, want_frame))| Golden {
-            body,
-            frame,
-            want_body,
-            want_frame,
-        })
+        .map(|((body, frame), (want_body, want_frame))| Golden { body, frame, want_body, want_frame })
         .collect()
 }
 
@@ -204,15 +149,8 @@ fn keys_encode_as_their_documented_indices() {
         let b = body(&Downlink::Key { seq: 0, key });
         assert_eq!(b[2] as usize, index, "key {c}");
     }
-    for (index, motor) in [Motor::Left, Motor::Right, Motor::Both]
-        .into_iter()
-        .enumerate()
-    {
-        let b = body(&Downlink::SetReference {
-            seq: 0,
-            motor,
-            rad_s: 0.0,
-        });
+    for (index, motor) in [Motor::Left, Motor::Right, Motor::Both].into_iter().enumerate() {
+        let b = body(&Downlink::SetReference { seq: 0, motor, rad_s: 0.0 });
         assert_eq!(b[2] as usize, index);
     }
 }
@@ -221,14 +159,8 @@ fn keys_encode_as_their_documented_indices() {
 fn the_legacy_example_in_the_readme() {
     let mut out = [0u8; 32];
     let n = protocol::legacy::encode(&[1.0, 2.0, 3.0, 4.0], &mut out).unwrap();
-    assert_eq!(
-        hex(&out[..n]),
-        "01 01 03 80 3f 01 01 02 40 01 03 40 40 01 03 80 40 00"
-    );
-    assert!(
-        include_str!("../README.md")
-            .contains("01 01 03 80 3f 01 01 02 40 01 03 40 40 01 03 80 40 00")
-    );
+    assert_eq!(hex(&out[..n]), "01 01 03 80 3f 01 01 02 40 01 03 40 40 01 03 80 40 00");
+    assert!(include_str!("../README.md").contains("01 01 03 80 3f 01 01 02 40 01 03 40 40 01 03 80 40 00"));
 }
 
 #[test]
@@ -237,9 +169,6 @@ fn readme_examples_are_the_golden_vectors() {
     for (_, frame) in UPLINK_VECTORS.into_iter().chain(DOWNLINK_VECTORS) {
         // The README wraps the long Sample frame over two lines; compare without whitespace.
         let squash = |s: &str| s.split_whitespace().collect::<String>();
-        assert!(
-            squash(readme).contains(&squash(frame)),
-            "README lacks frame {frame}"
-        );
+        assert!(squash(readme).contains(&squash(frame)), "README lacks frame {frame}");
     }
 }

@@ -16,11 +16,7 @@ pub fn binary(package: &str, bin: &str) -> PathBuf {
     static BUILT: Mutex<Vec<String>> = Mutex::new(Vec::new());
     let exe = std::env::current_exe().expect("test executable path");
     // target/<profile>/deps/<test> → target/<profile>
-    let profile_dir = exe
-        .parent()
-        .and_then(Path::parent)
-        .expect("target/<profile>/deps")
-        .to_path_buf();
+    let profile_dir = exe.parent().and_then(Path::parent).expect("target/<profile>/deps").to_path_buf();
     let target_dir = profile_dir.parent().expect("target dir").to_path_buf();
     let path = profile_dir.join(bin);
     let mut built = BUILT.lock().unwrap_or_else(|e| e.into_inner());
@@ -31,23 +27,11 @@ pub fn binary(package: &str, bin: &str) -> PathBuf {
         };
         let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
         let status = Command::new(cargo)
-            .args([
-                "build",
-                "--quiet",
-                "--profile",
-                &profile,
-                "-p",
-                package,
-                "--bin",
-                bin,
-            ])
+            .args(["build", "--quiet", "--profile", &profile, "-p", package, "--bin", bin])
             .env("CARGO_TARGET_DIR", &target_dir)
             .status()
             .expect("running cargo build");
-        assert!(
-            status.success(),
-            "cargo build -p {package} --bin {bin} failed"
-        );
+        assert!(status.success(), "cargo build -p {package} --bin {bin} failed");
         built.push(bin.to_owned());
     }
     path
@@ -77,23 +61,15 @@ pub fn shim_on_pty(args: &[&str]) -> (Running, String) {
         .expect("starting firmware-shim");
     let stdout = child.stdout.take().expect("piped stdout");
     let mut line = String::new();
-    BufReader::new(stdout)
-        .read_line(&mut line)
-        .expect("reading the pty path");
+    BufReader::new(stdout).read_line(&mut line).expect("reading the pty path");
     let path = line.trim().to_owned();
-    assert!(
-        path.starts_with("/dev/"),
-        "first stdout line should be the pty path, got {line:?}"
-    );
+    assert!(path.starts_with("/dev/"), "first stdout line should be the pty path, got {line:?}");
     (Running { child }, path)
 }
 
 /// Opens a serial device the way the station does.
 pub fn open_port(path: &str) -> serialport::TTYPort {
-    serialport::new(path, 115_200)
-        .timeout(Duration::from_millis(20))
-        .open_native()
-        .expect("opening the pty")
+    serialport::new(path, 115_200).timeout(Duration::from_millis(20)).open_native().expect("opening the pty")
 }
 
 /// Encodes a command as a frame.

@@ -34,9 +34,7 @@ fn hello_samples_keypad_and_garbage_over_a_pty() {
     let mut port = open_port(&path);
 
     // Streaming is on from boot: samples arrive at 100 Hz with consecutive seq.
-    let got = collect_until(reader(&mut port), Duration::from_secs(5), |g| {
-        samples(g).len() >= 50
-    });
+    let got = collect_until(reader(&mut port), Duration::from_secs(5), |g| samples(g).len() >= 50);
     let s = samples(&got);
     assert!(s.len() >= 50, "only {} samples in 5 s", s.len());
     // The first sample read may be one the pty buffered before we opened it; from there on
@@ -46,23 +44,12 @@ fn hello_samples_keypad_and_garbage_over_a_pty() {
         let dt = w[1].t_us - w[0].t_us;
         assert!((2_000..40_000).contains(&dt), "tick spacing {dt} µs");
     }
-    assert!(
-        got.iter().all(|r| r.is_ok()),
-        "clean stream, got {:?}",
-        got.iter().find(|r| r.is_err())
-    );
+    assert!(got.iter().all(|r| r.is_ok()), "clean stream, got {:?}", got.iter().find(|r| r.is_err()));
 
-    port.write_all(&frame(&Downlink::Hello { protocol: 1 }))
-        .unwrap();
-    let got = collect_until(reader(&mut port), Duration::from_secs(3), |g| {
-        last_params(g).is_some()
-    });
+    port.write_all(&frame(&Downlink::Hello { protocol: 1 })).unwrap();
+    let got = collect_until(reader(&mut port), Duration::from_secs(3), |g| last_params(g).is_some());
     let hello = got.iter().find_map(|r| match r {
-        Ok(Uplink::Hello {
-            protocol,
-            firmware,
-            period_us,
-        }) => Some((*protocol, firmware.clone(), *period_us)),
+        Ok(Uplink::Hello { protocol, firmware, period_us }) => Some((*protocol, firmware.clone(), *period_us)),
         _ => None,
     });
     let (protocol, firmware, period_us) = hello.expect("Hello answered");
@@ -85,48 +72,21 @@ fn hello_samples_keypad_and_garbage_over_a_pty() {
             _ => None,
         })
         .collect();
-    assert_eq!(
-        acks,
-        vec![(1, Status::Ok), (2, Status::Ok), (3, Status::Ok)]
-    );
+    assert_eq!(acks, vec![(1, Status::Ok), (2, Status::Ok), (3, Status::Ok)]);
     assert_eq!(last_params(&got).unwrap().entry, 0);
 
     let got = collect_until(reader(&mut port), Duration::from_secs(6), |g| {
-        samples(g)
-            .iter()
-            .filter(|s| (s.speed_rad_s[0] - 10.0).abs() < 1.0)
-            .count()
-            > 20
+        samples(g).iter().filter(|s| (s.speed_rad_s[0] - 10.0).abs() < 1.0).count() > 20
     });
     let s = samples(&got);
-    let near = s
-        .iter()
-        .filter(|s| (s.speed_rad_s[0] - 10.0).abs() < 1.0)
-        .count();
-    assert!(
-        near > 20,
-        "motor 1 never settled near 10 rad/s: last {:?}",
-        s.last()
-    );
+    let near = s.iter().filter(|s| (s.speed_rad_s[0] - 10.0).abs() < 1.0).count();
+    assert!(near > 20, "motor 1 never settled near 10 rad/s: last {:?}", s.last());
     assert!(s.iter().all(|s| s.reference_rad_s == [10.0, 10.0]));
 
     // Out of range: refused, nothing changes.
-    port.write_all(&frame(&Downlink::SetReference {
-        seq: 4,
-        motor: Motor::Left,
-        rad_s: 25.0,
-    }))
-    .unwrap();
-    let got = collect_until(reader(&mut port), Duration::from_secs(3), |g| {
-        last_params(g).is_some()
-    });
-    assert!(got.iter().any(|r| matches!(
-        r,
-        Ok(Uplink::Ack {
-            seq: 4,
-            status: Status::OutOfRange
-        })
-    )));
+    port.write_all(&frame(&Downlink::SetReference { seq: 4, motor: Motor::Left, rad_s: 25.0 })).unwrap();
+    let got = collect_until(reader(&mut port), Duration::from_secs(3), |g| last_params(g).is_some());
+    assert!(got.iter().any(|r| matches!(r, Ok(Uplink::Ack { seq: 4, status: Status::OutOfRange }))));
     assert_eq!(last_params(&got).unwrap().reference_rad_s, [10.0, 10.0]);
 
     // Garbage and a corrupted frame: the robot logs them and keeps streaming.
@@ -135,11 +95,7 @@ fn hello_samples_keypad_and_garbage_over_a_pty() {
     port.write_all(&[0x12, 0x34, 0xff, 0x00]).unwrap();
     port.write_all(&bad).unwrap();
     let got = collect_until(reader(&mut port), Duration::from_secs(3), |g| {
-        g.iter()
-            .filter(|r| matches!(r, Ok(Uplink::Log { .. })))
-            .count()
-            >= 2
-            && samples(g).len() >= 5
+        g.iter().filter(|r| matches!(r, Ok(Uplink::Log { .. }))).count() >= 2 && samples(g).len() >= 5
     });
     let logs: Vec<_> = got
         .iter()
@@ -148,26 +104,15 @@ fn hello_samples_keypad_and_garbage_over_a_pty() {
             _ => None,
         })
         .collect();
-    assert!(
-        logs.len() >= 2 && logs.iter().all(|t| t.starts_with("bad frame")),
-        "{logs:?}"
-    );
+    assert!(logs.len() >= 2 && logs.iter().all(|t| t.starts_with("bad frame")), "{logs:?}");
     assert!(!samples(&got).is_empty(), "still streaming after garbage");
 
     // Stream off is acked, then samples stop.
-    port.write_all(&frame(&Downlink::Stream { seq: 6, on: false }))
-        .unwrap();
+    port.write_all(&frame(&Downlink::Stream { seq: 6, on: false })).unwrap();
     let got = collect_until(reader(&mut port), Duration::from_secs(3), |g| {
-        g.iter()
-            .any(|r| matches!(r, Ok(Uplink::Ack { seq: 6, .. })))
+        g.iter().any(|r| matches!(r, Ok(Uplink::Ack { seq: 6, .. })))
     });
-    assert!(got.iter().any(|r| matches!(
-        r,
-        Ok(Uplink::Ack {
-            seq: 6,
-            status: Status::Ok
-        })
-    )));
+    assert!(got.iter().any(|r| matches!(r, Ok(Uplink::Ack { seq: 6, status: Status::Ok }))));
     std::thread::sleep(Duration::from_millis(100));
     let mut drain = [0u8; 8192];
     while port.read(&mut drain).unwrap_or(0) > 0 {}
@@ -181,11 +126,7 @@ fn legacy_mode_is_silent_until_a_and_stops_on_b() {
     let mut port = open_port(&path);
     let mut buf = [0u8; 4096];
     std::thread::sleep(Duration::from_millis(300));
-    assert_eq!(
-        port.read(&mut buf).unwrap_or(0),
-        0,
-        "the course firmware is silent until 'A'"
-    );
+    assert_eq!(port.read(&mut buf).unwrap_or(0), 0, "the course firmware is silent until 'A'");
 
     port.write_all(&[0x41]).unwrap();
     let mut decoder = LegacyDecoder::new(Layout::course());
@@ -202,10 +143,7 @@ fn legacy_mode_is_silent_until_a_and_stops_on_b() {
     assert_eq!(raw.len(), 18 * frames.len(), "every frame is 18 bytes");
     let frames: Vec<_> = frames.into_iter().map(Result::unwrap).collect();
     let last = frames.last().unwrap();
-    assert!(
-        last.speed_rad_s[0].unwrap() > 3.0,
-        "the PI drives towards 8 rad/s: {last:?}"
-    );
+    assert!(last.speed_rad_s[0].unwrap() > 3.0, "the PI drives towards 8 rad/s: {last:?}");
     assert!(last.voltage_v[0].unwrap().abs() <= 6.0);
     assert_eq!(last.reference_rad_s, [None, None]);
 

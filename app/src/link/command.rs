@@ -42,12 +42,11 @@ impl Command {
     /// the laptop; the error says what the range is.
     pub fn check(&self, limits: &Limits) -> Result<(), String> {
         match *self {
-            Command::SetReference { rad_s, .. } if !limits.reference_ok(rad_s) => Err(format!(
-                "outside the firmware's limit of ±{} rad/s",
-                limits.max_reference_rad_s
-            )),
+            Command::SetReference { rad_s, .. } if !limits.reference_ok(rad_s) => {
+                Err(format!("outside the firmware's limit of ±{} rad/s", limits.max_reference_rad_s))
+            }
             Command::SetGains { kp, ki, .. } if !limits.gains_ok(kp, ki) => Err(format!(
-                "outside the firmware's limits kp ∈ [{}, {}], ki ∈ [{}, {}]",
+                "outside the firmware's limits kp in [{}, {}], ki in [{}, {}]",
                 limits.kp.0, limits.kp.1, limits.ki.0, limits.ki.1
             )),
             _ => Ok(()),
@@ -97,20 +96,13 @@ pub enum Failure {
 impl fmt::Display for Failure {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
-            Failure::Refused(Status::OutOfRange) => {
-                f.write_str("refused by the robot: out of range")
-            }
-            Failure::Refused(Status::Unsupported) => {
-                f.write_str("refused by the robot: not supported by its firmware")
-            }
+            Failure::Refused(Status::OutOfRange) => f.write_str("refused by the robot: out of range"),
+            Failure::Refused(Status::Unsupported) => f.write_str("refused by the robot: not supported by its firmware"),
             Failure::Refused(Status::Malformed) => f.write_str("refused by the robot: malformed"),
             Failure::Refused(Status::Ok) => f.write_str("ok"),
-            Failure::TimedOut => write!(
-                f,
-                "no answer after {} tries of {} ms",
-                MAX_RESENDS + 1,
-                ACK_TIMEOUT.as_millis()
-            ),
+            Failure::TimedOut => {
+                write!(f, "no answer after {} tries of {} ms", MAX_RESENDS + 1, ACK_TIMEOUT.as_millis())
+            }
             Failure::LinkLost => f.write_str("link lost before the robot confirmed it"),
             Failure::NotSent(why) => write!(f, "not sent: {why}"),
         }
@@ -121,7 +113,11 @@ impl fmt::Display for Failure {
 #[derive(Debug, Clone, PartialEq)]
 pub enum CommandEvent {
     /// A copy went out; `attempt` 1 is the first, 2.. are resends.
-    Sent { seq: u16, cmd: Command, attempt: u8 },
+    Sent {
+        seq: u16,
+        cmd: Command,
+        attempt: u8,
+    },
     /// The robot acknowledged with `Ok`.
     Confirmed {
         seq: u16,
@@ -160,11 +156,7 @@ pub enum Action {
 
 impl Tracker {
     pub fn new() -> Self {
-        Tracker {
-            next_seq: 1,
-            queue: VecDeque::new(),
-            in_flight: None,
-        }
+        Tracker { next_seq: 1, queue: VecDeque::new(), in_flight: None }
     }
 
     pub fn submit(&mut self, cmd: Command) {
@@ -192,30 +184,14 @@ impl Tracker {
             }
             f.attempts += 1;
             f.sent_at = now;
-            let event = CommandEvent::Sent {
-                seq: f.seq,
-                cmd: f.cmd,
-                attempt: f.attempts,
-            };
+            let event = CommandEvent::Sent { seq: f.seq, cmd: f.cmd, attempt: f.attempts };
             return Some(Action::Send(f.cmd.with_seq(f.seq), event));
         }
         let cmd = self.queue.pop_front()?;
         let seq = self.next_seq;
         self.next_seq = self.next_seq.wrapping_add(1);
-        self.in_flight = Some(InFlight {
-            seq,
-            cmd,
-            sent_at: now,
-            attempts: 1,
-        });
-        Some(Action::Send(
-            cmd.with_seq(seq),
-            CommandEvent::Sent {
-                seq,
-                cmd,
-                attempt: 1,
-            },
-        ))
+        self.in_flight = Some(InFlight { seq, cmd, sent_at: now, attempts: 1 });
+        Some(Action::Send(cmd.with_seq(seq), CommandEvent::Sent { seq, cmd, attempt: 1 }))
     }
 
     /// An `Ack` arrived; returns the event if it answers the command in flight.
@@ -223,16 +199,8 @@ impl Tracker {
         let f = self.in_flight.filter(|f| f.seq == seq)?;
         self.in_flight = None;
         Some(match status {
-            Status::Ok => CommandEvent::Confirmed {
-                seq,
-                cmd: f.cmd,
-                attempts: f.attempts,
-            },
-            other => CommandEvent::Failed {
-                seq: Some(seq),
-                cmd: f.cmd,
-                failure: Failure::Refused(other),
-            },
+            Status::Ok => CommandEvent::Confirmed { seq, cmd: f.cmd, attempts: f.attempts },
+            other => CommandEvent::Failed { seq: Some(seq), cmd: f.cmd, failure: Failure::Refused(other) },
         })
     }
 
@@ -241,18 +209,10 @@ impl Tracker {
         let mut out: Vec<CommandEvent> = self
             .in_flight
             .take()
-            .map(|f| CommandEvent::Failed {
-                seq: Some(f.seq),
-                cmd: f.cmd,
-                failure: Failure::LinkLost,
-            })
+            .map(|f| CommandEvent::Failed { seq: Some(f.seq), cmd: f.cmd, failure: Failure::LinkLost })
             .into_iter()
             .collect();
-        out.extend(self.queue.drain(..).map(|cmd| CommandEvent::Failed {
-            seq: None,
-            cmd,
-            failure: Failure::LinkLost,
-        }));
+        out.extend(self.queue.drain(..).map(|cmd| CommandEvent::Failed { seq: None, cmd, failure: Failure::LinkLost }));
         out
     }
 }
@@ -267,45 +227,24 @@ mod tests {
         let t0 = Instant::now();
         t.submit(Command::Key(Key::Digit1));
         t.submit(Command::Key(Key::Digit0));
-        let Some(Action::Send(
-            Downlink::Key {
-                seq: 1,
-                key: Key::Digit1,
-            },
-            _,
-        )) = t.poll(t0)
-        else {
-            panic!()
-        };
+        let Some(Action::Send(Downlink::Key { seq: 1, key: Key::Digit1 }, _)) = t.poll(t0) else { panic!() };
         assert_eq!(t.poll(t0), None, "the second waits for the first's Ack");
         assert_eq!(t.poll(t0 + Duration::from_millis(199)), None);
         for attempt in 2..=4 {
             let at = t0 + ACK_TIMEOUT * u32::from(attempt - 1);
             match t.poll(at) {
-                Some(Action::Send(
-                    Downlink::Key { seq: 1, .. },
-                    CommandEvent::Sent { attempt: a, .. },
-                )) => assert_eq!(a, attempt),
+                Some(Action::Send(Downlink::Key { seq: 1, .. }, CommandEvent::Sent { attempt: a, .. })) => {
+                    assert_eq!(a, attempt)
+                }
                 other => panic!("expected resend {attempt}, got {other:?}"),
             }
         }
         let gave_up = t.poll(t0 + ACK_TIMEOUT * 4);
         assert!(matches!(
             gave_up,
-            Some(Action::Report(CommandEvent::Failed {
-                seq: Some(1),
-                failure: Failure::TimedOut,
-                ..
-            }))
+            Some(Action::Report(CommandEvent::Failed { seq: Some(1), failure: Failure::TimedOut, .. }))
         ));
-        let Some(Action::Send(
-            Downlink::Key {
-                seq: 2,
-                key: Key::Digit0,
-            },
-            _,
-        )) = t.poll(t0 + ACK_TIMEOUT * 4)
-        else {
+        let Some(Action::Send(Downlink::Key { seq: 2, key: Key::Digit0 }, _)) = t.poll(t0 + ACK_TIMEOUT * 4) else {
             panic!()
         };
     }
@@ -314,79 +253,28 @@ mod tests {
     fn acks_confirm_or_refuse_only_the_command_in_flight() {
         let mut t = Tracker::new();
         let now = Instant::now();
-        t.submit(Command::SetReference {
-            motor: Motor::Left,
-            rad_s: 5.0,
-        });
+        t.submit(Command::SetReference { motor: Motor::Left, rad_s: 5.0 });
         t.poll(now);
         assert_eq!(t.on_ack(9, Status::Ok), None, "a stray Ack is ignored");
         let e = t.on_ack(1, Status::OutOfRange);
-        assert!(matches!(
-            e,
-            Some(CommandEvent::Failed {
-                failure: Failure::Refused(Status::OutOfRange),
-                ..
-            })
-        ));
+        assert!(matches!(e, Some(CommandEvent::Failed { failure: Failure::Refused(Status::OutOfRange), .. })));
         assert!(t.is_idle());
         t.submit(Command::Stream(true));
         t.submit(Command::Stream(false));
         t.poll(now);
         let lost = t.fail_all();
         assert_eq!(lost.len(), 2);
-        assert!(lost.iter().all(|e| matches!(
-            e,
-            CommandEvent::Failed {
-                failure: Failure::LinkLost,
-                ..
-            }
-        )));
+        assert!(lost.iter().all(|e| matches!(e, CommandEvent::Failed { failure: Failure::LinkLost, .. })));
     }
 
     #[test]
     fn limits_are_checked_before_sending() {
         let l = Limits::FIRMWARE;
-        assert!(
-            Command::SetReference {
-                motor: Motor::Both,
-                rad_s: 20.0
-            }
-            .check(&l)
-            .is_ok()
-        );
-        assert!(
-            Command::SetReference {
-                motor: Motor::Both,
-                rad_s: -20.5
-            }
-            .check(&l)
-            .is_err()
-        );
-        assert!(
-            Command::SetGains {
-                motor: Motor::Left,
-                kp: 3.98,
-                ki: 10.0
-            }
-            .check(&l)
-            .is_ok()
-        );
-        let e = Command::SetGains {
-            motor: Motor::Left,
-            kp: 60.0,
-            ki: 10.0,
-        }
-        .check(&l)
-        .unwrap_err();
-        assert!(e.contains("kp ∈ [0, 50]"), "{e}");
-        assert!(
-            Command::SetGains {
-                motor: Motor::Left,
-                kp: f32::NAN,
-                ki: 10.0
-            }
-            .check(&l)
-            .is_err()
-        );
+        assert!(Command::SetReference { motor: Motor::Both, rad_s: 20.0 }.check(&l).is_ok());
+        assert!(Command::SetReference { motor: Motor::Both, rad_s: -20.5 }.check(&l).is_err());
+        assert!(Command::SetGains { motor: Motor::Left, kp: 3.98, ki: 10.0 }.check(&l).is_ok());
+        let e = Command::SetGains { motor: Motor::Left, kp: 60.0, ki: 10.0 }.check(&l).unwrap_err();
+        assert!(e.contains("kp in [0, 50]"), "{e}");
+        assert!(Command::SetGains { motor: Motor::Left, kp: f32::NAN, ki: 10.0 }.check(&l).is_err());
     }
 }

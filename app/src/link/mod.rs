@@ -37,11 +37,13 @@ const HELLO_TRIES: u32 = 5;
 /// Where the robot is.
 #[derive(Debug, Clone, PartialEq)]
 pub enum Source {
-    /// The firmware logic and plant in process.
+    /// The firmware logic and plant in process. `demo`: the robot presses its own keypad on a
+    /// script (until the station sends a command), so a first look shows it working.
     Sim {
         effects: EffectsSpec,
         seed: u64,
         clock: Clock,
+        demo: bool,
     },
     Serial {
         path: String,
@@ -56,11 +58,7 @@ pub enum Source {
 impl Source {
     /// The built-in robot with every effect the lab measured.
     pub fn demo() -> Self {
-        Source::Sim {
-            effects: EffectsSpec::lab(),
-            seed: 1,
-            clock: Clock::RealTime,
-        }
+        Source::Sim { effects: EffectsSpec::lab(), seed: 1, clock: Clock::RealTime, demo: true }
     }
 }
 
@@ -122,24 +120,26 @@ enum Outbound {
 
 /// Host time in ns since the Unix epoch: what recordings stamp messages with.
 pub fn host_time_ns() -> u64 {
-    SystemTime::now()
-        .duration_since(UNIX_EPOCH)
-        .map_or(0, |d| u64::try_from(d.as_nanos()).unwrap_or(u64::MAX))
+    SystemTime::now().duration_since(UNIX_EPOCH).map_or(0, |d| u64::try_from(d.as_nanos()).unwrap_or(u64::MAX))
 }
 
 /// The station's end of a running link. Dropping it ends the thread (legacy: sends `'B'`).
 pub struct LinkHandle {
     events: Receiver<Inbound>,
     commands: SyncSender<Outbound>,
-    thread: Option<JoinHandle<()>>,
+    runner: Runner,
     legacy: bool,
+}
+
+enum Runner {
+    Thread(Option<JoinHandle<()>>),
+    /// Driven by [`LinkHandle::pump`] on the caller's thread: deterministic, for tests.
+    Stepped(Box<Worker>),
 }
 
 impl std::fmt::Debug for LinkHandle {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("LinkHandle")
-            .field("legacy", &self.legacy)
-            .finish_non_exhaustive()
+        f.debug_struct("LinkHandle").field("legacy", &self.legacy).finish_non_exhaustive()
     }
 }
 
@@ -157,12 +157,30 @@ impl LinkHandle {
         let thread = std::thread::Builder::new()
             .name(format!("link-{kind}"))
             .spawn(move || Worker::run(config, events_tx, commands_rx, waker))?;
-        Ok(LinkHandle {
-            events,
-            commands,
-            thread: Some(thread),
-            legacy,
-        })
+        Ok(LinkHandle { events, commands, runner: Runner::Thread(Some(thread)), legacy })
+    }
+
+    /// A link with no thread: nothing happens until [`Self::pump`]. With a `Clock::Stepped`
+    /// simulated robot every pump step is one 10 ms tick, so a UI test sees the same data
+    /// on every run. Pump at most a few thousand steps between drains (the channel is bounded).
+    pub fn stepped(config: LinkConfig) -> std::io::Result<Self> {
+        let (events_tx, events) = sync_channel(EVENT_CAPACITY);
+        let (commands, commands_rx) = sync_channel(COMMAND_CAPACITY);
+        let legacy = config.legacy.is_some();
+        let mut worker = Worker::new(&config, events_tx, commands_rx, Arc::new(|| {}))?;
+        worker.connected().map_err(|HungUp| std::io::Error::other("station hung up"))?;
+        Ok(LinkHandle { events, commands, runner: Runner::Stepped(Box::new(worker)), legacy })
+    }
+
+    /// Runs `steps` rounds of a stepped link (no-op for a threaded one).
+    pub fn pump(&mut self, steps: usize) {
+        if let Runner::Stepped(w) = &mut self.runner {
+            for _ in 0..steps {
+                if !matches!(w.step(), Ok(false)) {
+                    break;
+                }
+            }
+        }
     }
 
     /// Whether the source is the course firmware, which takes no commands.
@@ -174,17 +192,13 @@ impl LinkHandle {
     /// firmware, are refused here with the reason, before anything is sent.
     pub fn send(&self, cmd: Command) -> Result<(), Failure> {
         if self.legacy {
-            return Err(Failure::NotSent(
-                "the course firmware takes no commands".into(),
-            ));
+            return Err(Failure::NotSent("the course firmware takes no commands".into()));
         }
         cmd.check(&Limits::FIRMWARE).map_err(Failure::NotSent)?;
-        self.commands
-            .try_send(Outbound::Command(cmd))
-            .map_err(|e| match e {
-                TrySendError::Full(_) => Failure::NotSent("too many commands queued".into()),
-                TrySendError::Disconnected(_) => Failure::NotSent("the link has ended".into()),
-            })
+        self.commands.try_send(Outbound::Command(cmd)).map_err(|e| match e {
+            TrySendError::Full(_) => Failure::NotSent("too many commands queued".into()),
+            TrySendError::Disconnected(_) => Failure::NotSent("the link has ended".into()),
+        })
     }
 
     /// The next event, if one is waiting.
@@ -198,14 +212,17 @@ impl LinkHandle {
     }
 }
 
-impl Drop for LinkHandle {
-    fn drop(&mut self) {
+impl LinkHandle {
+    /// Ends the link and waits (up to 1 s) until the thread has said goodbye — the course
+    /// firmware gets its `'B'`. For command-line use; the UI just drops the handle.
+    pub fn close(mut self) {
         let _ = self.commands.try_send(Outbound::Shutdown);
-        // The worker wakes every few ms; drain so it is never stuck on a full channel.
-        while self.events.try_recv().is_ok() {}
-        if let Some(t) = self.thread.take() {
+        if let Runner::Thread(slot) = &mut self.runner
+            && let Some(t) = slot.take()
+        {
             let deadline = Instant::now() + Duration::from_secs(1);
             while !t.is_finished() && Instant::now() < deadline {
+                // Drain so the worker is never stuck on a full channel.
                 while self.events.try_recv().is_ok() {}
                 std::thread::sleep(Duration::from_millis(2));
             }
@@ -216,13 +233,17 @@ impl Drop for LinkHandle {
     }
 }
 
+impl Drop for LinkHandle {
+    /// Never blocks: the worker sees the shutdown (or the closed channels) within a few ms,
+    /// says goodbye and ends by itself.
+    fn drop(&mut self) {
+        let _ = self.commands.try_send(Outbound::Shutdown);
+    }
+}
+
 enum Codec {
     V1(Decoder<Uplink>),
-    Legacy {
-        decoder: LegacyDecoder,
-        seq: u32,
-        since: Instant,
-    },
+    Legacy { decoder: LegacyDecoder, seq: u32, since: Instant },
 }
 
 #[allow(missing_debug_implementations)]
@@ -242,18 +263,10 @@ struct HungUp;
 
 fn open(source: &Source, legacy: bool) -> std::io::Result<Box<dyn Transport>> {
     Ok(match source {
-        Source::Sim {
-            effects,
-            seed,
-            clock,
-        } => Box::new(transport::Sim::new(
-            SimOptions {
-                effects: *effects,
-                seed: *seed,
-                legacy,
-                ..SimOptions::default()
-            },
+        Source::Sim { effects, seed, clock, demo } => Box::new(transport::Sim::new(
+            SimOptions { effects: *effects, seed: *seed, legacy, ..SimOptions::default() },
             *clock,
+            *demo,
         )),
         Source::Serial { path, baud } => Box::new(transport::Serial::open(path, *baud)?),
         Source::Udp { listen, robot } => Box::new(transport::Udp::bind(*listen, *robot)?),
@@ -261,40 +274,32 @@ fn open(source: &Source, legacy: bool) -> std::io::Result<Box<dyn Transport>> {
 }
 
 impl Worker {
-    fn run(
-        config: LinkConfig,
+    fn new(
+        config: &LinkConfig,
         events: SyncSender<Inbound>,
         commands: Receiver<Outbound>,
         waker: Waker,
-    ) {
-        let transport = match open(&config.source, config.legacy.is_some()) {
-            Ok(t) => t,
-            Err(e) => {
-                let _ = events.send(Inbound::OpenFailed {
-                    reason: e.to_string(),
-                });
-                waker();
-                return;
+    ) -> std::io::Result<Self> {
+        let transport = open(&config.source, config.legacy.is_some())?;
+        let codec = match &config.legacy {
+            Some(layout) => {
+                Codec::Legacy { decoder: LegacyDecoder::new(layout.clone()), seq: 0, since: Instant::now() }
             }
-        };
-        let codec = match config.legacy {
-            Some(layout) => Codec::Legacy {
-                decoder: LegacyDecoder::new(layout),
-                seq: 0,
-                since: Instant::now(),
-            },
             None => Codec::V1(Decoder::new()),
         };
-        let mut w = Worker {
-            transport,
-            codec,
-            tracker: Tracker::new(),
-            events,
-            commands,
-            waker,
-            hello: None,
-        };
-        let _ = w.serve();
+        Ok(Worker { transport, codec, tracker: Tracker::new(), events, commands, waker, hello: None })
+    }
+
+    fn run(config: LinkConfig, events: SyncSender<Inbound>, commands: Receiver<Outbound>, waker: Waker) {
+        match Worker::new(&config, events.clone(), commands, waker.clone()) {
+            Ok(mut w) => {
+                let _ = w.serve();
+            }
+            Err(e) => {
+                let _ = events.send(Inbound::OpenFailed { reason: e.to_string() });
+                waker();
+            }
+        }
     }
 
     fn emit(&self, e: Inbound) -> Result<(), HungUp> {
@@ -303,25 +308,27 @@ impl Worker {
 
     fn serve(&mut self) -> Result<(), HungUp> {
         self.connected()?;
+        while !self.step()? {}
+        Ok(())
+    }
+
+    /// One round: queued commands, resend and Hello timers, one read. True when done.
+    fn step(&mut self) -> Result<bool, HungUp> {
+        if self.take_commands()? {
+            self.goodbye();
+            return Ok(true);
+        }
+        self.drive_tracker()?;
+        self.drive_hello()?;
         let mut buf = [0u8; 4096];
-        loop {
-            if self.take_commands()? {
-                self.goodbye();
-                return Ok(());
+        match self.transport.read(&mut buf, READ_SLICE) {
+            Ok(0) => Ok(false),
+            Ok(n) => {
+                let stop = self.decode(&buf[..n])?;
+                (self.waker)();
+                Ok(stop)
             }
-            self.drive_tracker()?;
-            self.drive_hello()?;
-            match self.transport.read(&mut buf, READ_SLICE) {
-                Ok(0) => {}
-                Ok(n) => {
-                    let stop = self.decode(&buf[..n])?;
-                    (self.waker)();
-                    if stop {
-                        return Ok(());
-                    }
-                }
-                Err(e) => self.reconnect(&e.to_string())?,
-            }
+            Err(e) => self.reconnect(&e.to_string()).map(|()| false),
         }
     }
 
@@ -337,9 +344,7 @@ impl Worker {
     }
 
     fn connected(&mut self) -> Result<(), HungUp> {
-        self.emit(Inbound::Connected {
-            description: self.transport.describe(),
-        })?;
+        self.emit(Inbound::Connected { description: self.transport.describe() })?;
         match &mut self.codec {
             Codec::V1(d) => {
                 d.reset();
@@ -370,10 +375,7 @@ impl Worker {
         if let Err(e) = self.transport.write(&frame[..n]) {
             return self.reconnect(&e.to_string());
         }
-        self.emit(Inbound::Downlink {
-            msg,
-            host_time_ns: host_time_ns(),
-        })
+        self.emit(Inbound::Downlink { msg, host_time_ns: host_time_ns() })
     }
 
     fn drive_hello(&mut self) -> Result<(), HungUp> {
@@ -388,9 +390,7 @@ impl Worker {
             return self.emit(Inbound::NoHello);
         }
         self.hello = Some((Instant::now() + HELLO_EVERY, tries + 1));
-        self.send_frame(Downlink::Hello {
-            protocol: PROTOCOL_VERSION,
-        })
+        self.send_frame(Downlink::Hello { protocol: PROTOCOL_VERSION })
     }
 
     fn drive_tracker(&mut self) -> Result<(), HungUp> {
@@ -415,36 +415,20 @@ impl Worker {
                 for r in decoder.feed(bytes) {
                     out.push(match r {
                         Ok(msg) => Inbound::Uplink { msg, host_time_ns },
-                        Err(e) => Inbound::BadFrame {
-                            error: e.to_string(),
-                            host_time_ns,
-                        },
+                        Err(e) => Inbound::BadFrame { error: e.to_string(), host_time_ns },
                     });
                 }
             }
-            Codec::Legacy {
-                decoder,
-                seq,
-                since,
-            } => {
+            Codec::Legacy { decoder, seq, since } => {
                 for &b in bytes {
                     let Some(r) = decoder.push(b) else { continue };
                     out.push(match r {
                         Ok(sample) => {
-                            let t_us =
-                                u64::try_from(since.elapsed().as_micros()).unwrap_or(u64::MAX);
+                            let t_us = u64::try_from(since.elapsed().as_micros()).unwrap_or(u64::MAX);
                             *seq = seq.wrapping_add(1);
-                            Inbound::Legacy {
-                                seq: *seq - 1,
-                                t_us,
-                                sample,
-                                host_time_ns,
-                            }
+                            Inbound::Legacy { seq: *seq - 1, t_us, sample, host_time_ns }
                         }
-                        Err(e) => Inbound::BadFrame {
-                            error: e.to_string(),
-                            host_time_ns,
-                        },
+                        Err(e) => Inbound::BadFrame { error: e.to_string(), host_time_ns },
                     });
                 }
             }
@@ -480,9 +464,7 @@ impl Worker {
 
     /// The link is down: fail what was pending, then retry until it is back or the station quits.
     fn reconnect(&mut self, reason: &str) -> Result<(), HungUp> {
-        self.emit(Inbound::Lost {
-            reason: reason.to_owned(),
-        })?;
+        self.emit(Inbound::Lost { reason: reason.to_owned() })?;
         for f in self.tracker.fail_all() {
             self.emit(Inbound::Command(f))?;
         }

@@ -22,25 +22,15 @@ pub fn list() -> Vec<PortInfo> {
         .map(|p| {
             let (label, is_st_link) = match &p.port_type {
                 SerialPortType::UsbPort(usb) => {
-                    let name = usb
-                        .product
-                        .clone()
-                        .or_else(|| usb.manufacturer.clone())
-                        .unwrap_or_else(|| "USB serial".into());
-                    (
-                        format!("{name} ({:04X}:{:04X})", usb.vid, usb.pid),
-                        (usb.vid, usb.pid) == ST_LINK_VID_PID,
-                    )
+                    let name =
+                        usb.product.clone().or_else(|| usb.manufacturer.clone()).unwrap_or_else(|| "USB serial".into());
+                    (format!("{name} ({:04X}:{:04X})", usb.vid, usb.pid), (usb.vid, usb.pid) == ST_LINK_VID_PID)
                 }
                 SerialPortType::PciPort => ("PCI serial".into(), false),
                 SerialPortType::BluetoothPort => ("Bluetooth".into(), false),
                 SerialPortType::Unknown => ("serial".into(), false),
             };
-            PortInfo {
-                path: p.port_name,
-                label,
-                is_st_link,
-            }
+            PortInfo { path: p.port_name, label, is_st_link }
         })
         .collect();
     ports.sort_by_key(|p| (!p.is_st_link, p.path.clone()));

@@ -19,10 +19,7 @@ pub trait Transport: Send {
 }
 
 fn is_timeout(e: &io::Error) -> bool {
-    matches!(
-        e.kind(),
-        io::ErrorKind::TimedOut | io::ErrorKind::WouldBlock | io::ErrorKind::Interrupted
-    )
+    matches!(e.kind(), io::ErrorKind::TimedOut | io::ErrorKind::WouldBlock | io::ErrorKind::Interrupted)
 }
 
 /// A serial device (the ST-LINK's virtual COM port, a USB-serial adapter, a pty).
@@ -35,11 +32,7 @@ pub struct Serial {
 
 impl Serial {
     pub fn open(path: &str, baud: u32) -> io::Result<Self> {
-        let mut s = Serial {
-            path: path.to_owned(),
-            baud,
-            port: None,
-        };
+        let mut s = Serial { path: path.to_owned(), baud, port: None };
         s.reopen()?;
         Ok(s)
     }
@@ -56,10 +49,7 @@ impl Transport for Serial {
             // other end (pty master, USB device) is gone.
             Ok(0) => {
                 self.port = None;
-                Err(io::Error::new(
-                    io::ErrorKind::UnexpectedEof,
-                    "the device closed",
-                ))
+                Err(io::Error::new(io::ErrorKind::UnexpectedEof, "the device closed"))
             }
             Ok(n) => Ok(n),
             Err(e) if is_timeout(&e) => Ok(0),
@@ -104,18 +94,13 @@ impl Udp {
     pub fn bind(listen: SocketAddr, robot: SocketAddr) -> io::Result<Self> {
         let socket = UdpSocket::bind(listen)?;
         let listen = socket.local_addr()?;
-        Ok(Udp {
-            socket,
-            listen,
-            robot,
-        })
+        Ok(Udp { socket, listen, robot })
     }
 }
 
 impl Transport for Udp {
     fn read(&mut self, buf: &mut [u8], timeout: Duration) -> io::Result<usize> {
-        self.socket
-            .set_read_timeout(Some(timeout.max(Duration::from_micros(100))))?;
+        self.socket.set_read_timeout(Some(timeout.max(Duration::from_micros(100))))?;
         match self.socket.recv_from(buf) {
             Ok((n, _from)) => Ok(n),
             Err(e) if is_timeout(&e) => Ok(0),
@@ -138,7 +123,7 @@ impl Transport for Udp {
     }
 
     fn describe(&self) -> String {
-        format!("UDP {} ⇄ robot {}", self.listen, self.robot)
+        format!("UDP {} -> robot {}", self.listen, self.robot)
     }
 }
 
@@ -150,6 +135,13 @@ pub enum Clock {
     Stepped,
 }
 
+/// Keypad presses the demo robot makes by itself, `(tick, keys)`, repeating every 30 s: steps
+/// both ways, one motor at a time and an unreachable reference, so a first look at the station
+/// shows the PI at work, the ceiling and the markers.
+const DEMO_SCRIPT: [(u64, &str); 6] =
+    [(100, "8#"), (600, "12#"), (1100, "4B"), (1600, "6DC"), (2100, "20#"), (2600, "0#")];
+const DEMO_PERIOD_TICKS: u64 = 3000;
+
 /// The firmware logic and plant in process: the station's built-in demo robot.
 #[derive(Debug)]
 pub struct Sim {
@@ -160,10 +152,12 @@ pub struct Sim {
     pending: VecDeque<u8>,
     scratch: Vec<u8>,
     options: SimOptions,
+    /// Scripted keypad presses until the station sends its first command.
+    demo: bool,
 }
 
 impl Sim {
-    pub fn new(options: SimOptions, clock: Clock) -> Self {
+    pub fn new(options: SimOptions, clock: Clock, demo: bool) -> Self {
         Sim {
             robot: SimulatedRobot::new(&options),
             clock,
@@ -172,12 +166,25 @@ impl Sim {
             pending: VecDeque::new(),
             scratch: Vec::new(),
             options,
+            demo,
         }
     }
 
     fn tick(&mut self) {
         self.ticks += 1;
-        self.robot.tick(self.ticks * 10_000, &mut self.scratch);
+        if self.demo {
+            let phase = self.ticks % DEMO_PERIOD_TICKS;
+            if let Some((_, keys)) = DEMO_SCRIPT.iter().find(|(at, _)| *at == phase) {
+                let keys: Vec<protocol::Key> = keys.chars().filter_map(protocol::Key::from_char).collect();
+                self.robot.press_keys(&keys, &mut self.scratch);
+            }
+        }
+        // Real time reads the wall clock, so the loop's jitter is the host's, as on a robot.
+        let t_us = match self.clock {
+            Clock::RealTime => u64::try_from(self.boot.elapsed().as_micros()).unwrap_or(u64::MAX),
+            Clock::Stepped => self.ticks * 10_000,
+        };
+        self.robot.tick(t_us, &mut self.scratch);
         self.pending.extend(self.scratch.drain(..));
     }
 }
@@ -195,9 +202,7 @@ impl Transport for Sim {
                     }
                     // Catch up at most a few ticks if the thread was descheduled.
                     let mut caught_up = 0;
-                    while Instant::now() >= self.boot + Duration::from_millis(10 * (self.ticks + 1))
-                        && caught_up < 5
-                    {
+                    while Instant::now() >= self.boot + Duration::from_millis(10 * (self.ticks + 1)) && caught_up < 5 {
                         self.tick();
                         caught_up += 1;
                     }
@@ -213,6 +218,10 @@ impl Transport for Sim {
 
     fn write(&mut self, bytes: &[u8]) -> io::Result<()> {
         self.robot.receive(bytes, &mut self.scratch);
+        // The user has taken over (Hello is not a command): the demo stops pressing keys.
+        if self.robot.commands_handled() > 0 {
+            self.demo = false;
+        }
         self.pending.extend(self.scratch.drain(..));
         Ok(())
     }
@@ -224,11 +233,7 @@ impl Transport for Sim {
     fn describe(&self) -> String {
         format!(
             "simulated robot ({}effects {}, seed {})",
-            if self.options.legacy {
-                "course firmware, "
-            } else {
-                ""
-            },
+            if self.options.legacy { "course firmware, " } else { "" },
             self.options.effects,
             self.options.seed
         )

@@ -58,13 +58,9 @@ impl Trace {
         while len.is_multiple_of(FAN_OUT) {
             let block = len / FAN_OUT - 1;
             let mm = if level == 0 {
-                self.values[block * FAN_OUT..len]
-                    .iter()
-                    .fold(EMPTY, |acc, &x| merge(acc, of(x)))
+                self.values[block * FAN_OUT..len].iter().fold(EMPTY, |acc, &x| merge(acc, of(x)))
             } else {
-                self.levels[level - 1][block * FAN_OUT..len]
-                    .iter()
-                    .fold(EMPTY, |acc, &x| merge(acc, x))
+                self.levels[level - 1][block * FAN_OUT..len].iter().fold(EMPTY, |acc, &x| merge(acc, x))
             };
             if self.levels.len() == level {
                 self.levels.push(Vec::new());
@@ -87,11 +83,7 @@ impl Trace {
     /// Min/max over `[start, end)` in units of level `level` (level 0 = raw values).
     fn range_at(&self, level: usize, start: usize, end: usize) -> MinMax {
         let item = |i: usize| {
-            if level == 0 {
-                of(self.values[i])
-            } else {
-                self.levels[level - 1][i]
-            }
+            if level == 0 { of(self.values[i]) } else { self.levels[level - 1][i] }
         };
         let coarser_len = self.levels.get(level).map_or(0, Vec::len);
         // Whole coarser blocks inside the range, if any.
@@ -102,10 +94,7 @@ impl Trace {
         }
         let head = (start..first_block * FAN_OUT).fold(EMPTY, |acc, i| merge(acc, item(i)));
         let tail = (last_block * FAN_OUT..end).fold(EMPTY, |acc, i| merge(acc, item(i)));
-        merge(
-            merge(head, tail),
-            self.range_at(level + 1, first_block, last_block),
-        )
+        merge(merge(head, tail), self.range_at(level + 1, first_block, last_block))
     }
 }
 
@@ -130,11 +119,7 @@ pub fn decimate(t_s: &[f64], trace: &Trace, t0: f64, t1: f64, columns: usize) ->
     let mut start = i0;
     let mut empty_run = false;
     for c in 0..columns {
-        let edge = if c + 1 == columns {
-            f64::INFINITY
-        } else {
-            t0 + width * (c + 1) as f64
-        };
+        let edge = if c + 1 == columns { f64::INFINITY } else { t0 + width * (c + 1) as f64 };
         let end = start + t_s[start..i1].partition_point(|&t| t < edge);
         if end == start {
             empty_run = true;
@@ -171,20 +156,9 @@ mod tests {
 
     #[test]
     fn range_minmax_matches_a_scan_everywhere() {
-        let values: Vec<f32> = (0..5000)
-            .map(|i| ((i * 7919) % 1000) as f32 - 500.0)
-            .collect();
+        let values: Vec<f32> = (0..5000).map(|i| ((i * 7919) % 1000) as f32 - 500.0).collect();
         let t = trace(&values);
-        for (s, e) in [
-            (0, 5000),
-            (1, 4999),
-            (15, 17),
-            (255, 257),
-            (100, 4196),
-            (4095, 4097),
-            (3, 3),
-            (4999, 5000),
-        ] {
+        for (s, e) in [(0, 5000), (1, 4999), (15, 17), (255, 257), (100, 4196), (4095, 4097), (3, 3), (4999, 5000)] {
             let scan = values[s..e].iter().fold(EMPTY, |a, &v| merge(a, of(v)));
             assert_eq!(t.range_minmax(s, e), scan, "range {s}..{e}");
         }
@@ -204,11 +178,7 @@ mod tests {
         assert_eq!(decimate(&t_s, &tr, 0.0, 1.0, 100).len(), 100);
 
         let t_s: Vec<f64> = (0..100_000).map(|i| f64::from(i) * 0.01).collect();
-        let tr = trace(
-            &(0..100_000)
-                .map(|i| if i % 2 == 0 { 1.0 } else { -1.0 })
-                .collect::<Vec<_>>(),
-        );
+        let tr = trace(&(0..100_000).map(|i| if i % 2 == 0 { 1.0 } else { -1.0 }).collect::<Vec<_>>());
         let pts = decimate(&t_s, &tr, 0.0, 1000.0, 500);
         assert!(pts.len() <= 2 * 500 + 2);
         // Every column spans both extremes of the square wave: nothing is averaged away.

@@ -84,9 +84,7 @@ impl Series {
     }
 
     pub fn memory_bytes(&self) -> usize {
-        self.t_s.capacity() * 8
-            + self.seq.capacity() * 4
-            + self.traces.iter().map(Trace::memory_bytes).sum::<usize>()
+        self.t_s.capacity() * 8 + self.seq.capacity() * 4 + self.traces.iter().map(Trace::memory_bytes).sum::<usize>()
     }
 
     fn push(&mut self, t_s: f64, seq: u32, values: [f32; 8]) {
@@ -155,7 +153,7 @@ impl MarkerKind {
     pub fn describe(&self) -> String {
         match self {
             MarkerKind::Reference { motor, from, to } => {
-                format!("reference {}: {from} → {to} rad/s", motor + 1)
+                format!("reference {}: {from} -> {to} rad/s", motor + 1)
             }
             MarkerKind::Gains { motor, kp, ki } => format!("gains {}: kp {kp}, ki {ki}", motor + 1),
             MarkerKind::AntiWindup(on) => format!("anti-windup {}", if *on { "on" } else { "off" }),
@@ -255,9 +253,7 @@ impl Store {
     fn event_t_s(&mut self, host_time_ns: u64) -> f64 {
         let host = self.host_s(host_time_ns);
         match self.last {
-            Some((_, _, last_host)) => {
-                self.last_t_s() + host_time_ns.saturating_sub(last_host) as f64 * 1e-9
-            }
+            Some((_, _, last_host)) => self.last_t_s() + host_time_ns.saturating_sub(last_host) as f64 * 1e-9,
             None => host,
         }
     }
@@ -273,16 +269,8 @@ impl Store {
     pub fn ingest(&mut self, event: Inbound) {
         match event {
             Inbound::Uplink { msg, host_time_ns } => self.uplink(msg, host_time_ns),
-            Inbound::Legacy {
-                seq,
-                t_us,
-                sample,
-                host_time_ns,
-            } => self.legacy(seq, t_us, &sample, host_time_ns),
-            Inbound::BadFrame {
-                error,
-                host_time_ns,
-            } => {
+            Inbound::Legacy { seq, t_us, sample, host_time_ns } => self.legacy(seq, t_us, &sample, host_time_ns),
+            Inbound::BadFrame { error, host_time_ns } => {
                 self.bad_frames += 1;
                 let t = self.event_t_s(host_time_ns);
                 self.note(t, format!("bad frame: {error}"));
@@ -290,19 +278,13 @@ impl Store {
             Inbound::Connected { description } => {
                 if matches!(self.link, LinkState::Lost(_)) {
                     let t = self.last_t_s();
-                    self.markers.push(Marker {
-                        t_s: t,
-                        kind: MarkerKind::LinkBack,
-                    });
+                    self.markers.push(Marker { t_s: t, kind: MarkerKind::LinkBack });
                 }
                 self.link = LinkState::Connected(description);
             }
             Inbound::Lost { reason } => {
                 let t = self.last_t_s();
-                self.markers.push(Marker {
-                    t_s: t,
-                    kind: MarkerKind::LinkLost,
-                });
+                self.markers.push(Marker { t_s: t, kind: MarkerKind::LinkLost });
                 self.note(t, format!("link lost: {reason}"));
                 self.link = LinkState::Lost(reason);
                 self.gap_pending = true;
@@ -311,7 +293,10 @@ impl Store {
             Inbound::ProtocolMismatch { robot } => self.link = LinkState::Mismatch { robot },
             Inbound::NoHello => {
                 let t = self.last_t_s();
-                self.note(t, "the robot does not answer Hello: is it the course firmware? Try the legacy stream.".into());
+                self.note(
+                    t,
+                    "the robot does not answer Hello: is it the course firmware? Try the legacy stream.".into(),
+                );
             }
             Inbound::Downlink { .. } => {}
             Inbound::Command(e) => self.command(e),
@@ -321,16 +306,8 @@ impl Store {
     fn uplink(&mut self, msg: Uplink, host_time_ns: u64) {
         match msg {
             Uplink::Sample(s) => self.sample(&s, host_time_ns),
-            Uplink::Hello {
-                protocol,
-                firmware,
-                period_us,
-            } => {
-                self.robot = Some(RobotInfo {
-                    firmware: firmware.as_str().to_owned(),
-                    protocol,
-                    period_us,
-                });
+            Uplink::Hello { protocol, firmware, period_us } => {
+                self.robot = Some(RobotInfo { firmware: firmware.as_str().to_owned(), protocol, period_us });
             }
             Uplink::Ack { seq, status } => self.last_ack = Some((seq, status)),
             Uplink::Params(p) => self.params_changed(p, host_time_ns),
@@ -346,29 +323,16 @@ impl Store {
         if let Some(old) = self.params {
             for m in 0..2 {
                 if old.reference_rad_s[m] != p.reference_rad_s[m] {
-                    let kind = MarkerKind::Reference {
-                        motor: m,
-                        from: old.reference_rad_s[m],
-                        to: p.reference_rad_s[m],
-                    };
+                    let kind =
+                        MarkerKind::Reference { motor: m, from: old.reference_rad_s[m], to: p.reference_rad_s[m] };
                     self.markers.push(Marker { t_s, kind });
                 }
                 if old.kp[m] != p.kp[m] || old.ki[m] != p.ki[m] {
-                    self.markers.push(Marker {
-                        t_s,
-                        kind: MarkerKind::Gains {
-                            motor: m,
-                            kp: p.kp[m],
-                            ki: p.ki[m],
-                        },
-                    });
+                    self.markers.push(Marker { t_s, kind: MarkerKind::Gains { motor: m, kp: p.kp[m], ki: p.ki[m] } });
                 }
             }
             if old.anti_windup != p.anti_windup {
-                self.markers.push(Marker {
-                    t_s,
-                    kind: MarkerKind::AntiWindup(p.anti_windup),
-                });
+                self.markers.push(Marker { t_s, kind: MarkerKind::AntiWindup(p.anti_windup) });
             }
         }
         self.params = Some(p);
@@ -405,25 +369,13 @@ impl Store {
         self.push_sample(seq, t_us, values, host_time_ns, false);
     }
 
-    fn push_sample(
-        &mut self,
-        seq: u32,
-        t_us: u64,
-        values: [f32; 8],
-        host_time_ns: u64,
-        robot_clock: bool,
-    ) {
+    fn push_sample(&mut self, seq: u32, t_us: u64, values: [f32; 8], host_time_ns: u64, robot_clock: bool) {
         let host_s = self.host_s(host_time_ns);
         let period_us = self.robot.as_ref().map_or(10_000, |r| r.period_us);
-        let rebooted = self
-            .last
-            .is_some_and(|(last_t, last_seq, _)| t_us < last_t || seq < last_seq);
+        let rebooted = self.last.is_some_and(|(last_t, last_seq, _)| t_us < last_t || seq < last_seq);
         if rebooted {
             let t = self.last_t_s();
-            self.markers.push(Marker {
-                t_s: t,
-                kind: MarkerKind::Reboot,
-            });
+            self.markers.push(Marker { t_s: t, kind: MarkerKind::Reboot });
         }
         match (self.last, self.anchor) {
             (Some((last_t, last_seq, _)), Some(_)) if !rebooted => {
@@ -451,20 +403,11 @@ impl Store {
 
     fn command(&mut self, e: CommandEvent) {
         let (seq, cmd, state) = match e {
-            CommandEvent::Sent { seq, cmd, attempt } => {
-                (Some(seq), cmd, CommandState::Sending { attempt })
-            }
-            CommandEvent::Confirmed { seq, cmd, attempts } => {
-                (Some(seq), cmd, CommandState::Confirmed { attempts })
-            }
+            CommandEvent::Sent { seq, cmd, attempt } => (Some(seq), cmd, CommandState::Sending { attempt }),
+            CommandEvent::Confirmed { seq, cmd, attempts } => (Some(seq), cmd, CommandState::Confirmed { attempts }),
             CommandEvent::Failed { seq, cmd, failure } => (seq, cmd, CommandState::Failed(failure)),
         };
-        if let Some(r) = self
-            .commands
-            .iter_mut()
-            .rev()
-            .find(|r| seq.is_some() && r.seq == seq && r.cmd == cmd)
-        {
+        if let Some(r) = self.commands.iter_mut().rev().find(|r| seq.is_some() && r.seq == seq && r.cmd == cmd) {
             r.state = state;
             return;
         }
@@ -476,11 +419,7 @@ impl Store {
 
     /// A command refused before it was sent (limits, legacy source), shown like any other.
     pub fn refused_locally(&mut self, cmd: Command, failure: Failure) {
-        self.command(CommandEvent::Failed {
-            seq: None,
-            cmd,
-            failure,
-        });
+        self.command(CommandEvent::Failed { seq: None, cmd, failure });
     }
 }
 

@@ -22,11 +22,7 @@ const T0: u64 = 1_700_000_000_000_000_000;
 fn samples_are_stored_on_robot_time_and_gaps_counted_as_lost() {
     let mut s = Store::new();
     for seq in 0..10 {
-        up(
-            &mut s,
-            sample(seq, 5_000_000 + u64::from(seq) * 10_000),
-            T0 + u64::from(seq) * 10_000_000,
-        );
+        up(&mut s, sample(seq, 5_000_000 + u64::from(seq) * 10_000), T0 + u64::from(seq) * 10_000_000);
     }
     // seq 10..=14 lost on the wire.
     up(&mut s, sample(15, 5_150_000), T0 + 150_000_000);
@@ -37,10 +33,7 @@ fn samples_are_stored_on_robot_time_and_gaps_counted_as_lost() {
     assert_eq!(s.series.value_at(Signal::Speed(1), 0.05), Some(-5.0));
     assert_eq!(s.series.trace(Signal::Command(0)).values()[3], 7.0);
     let (rms, max) = s.jitter.rms_max_us().unwrap();
-    assert!(
-        rms < 1e-3 && max < 1e-3,
-        "a perfect 10 ms loop has no jitter"
-    );
+    assert!(rms < 1e-3 && max < 1e-3, "a perfect 10 ms loop has no jitter");
 }
 
 #[test]
@@ -61,12 +54,8 @@ fn a_reboot_continues_the_axis_and_is_marked() {
     let mut s = Store::new();
     up(&mut s, sample(500, 5_000_000), T0);
     up(&mut s, sample(501, 5_010_000), T0 + 10_000_000);
-    s.ingest(Inbound::Lost {
-        reason: "unplugged".into(),
-    });
-    s.ingest(Inbound::Connected {
-        description: "back".into(),
-    });
+    s.ingest(Inbound::Lost { reason: "unplugged".into() });
+    s.ingest(Inbound::Connected { description: "back".into() });
     // Reflashed: seq and t_us restart, 3 s of host time later.
     up(&mut s, sample(0, 20_000), T0 + 3_010_000_000);
     up(&mut s, sample(1, 30_000), T0 + 3_020_000_000);
@@ -74,35 +63,16 @@ fn a_reboot_continues_the_axis_and_is_marked() {
     assert!((s.series.t_s[2] - 3.01).abs() < 1e-6, "{}", s.series.t_s[2]);
     assert!((s.series.t_s[3] - 3.02).abs() < 1e-6);
     let kinds: Vec<_> = s.markers.iter().map(|m| m.kind.clone()).collect();
-    assert_eq!(
-        kinds,
-        vec![
-            MarkerKind::LinkLost,
-            MarkerKind::LinkBack,
-            MarkerKind::Reboot
-        ]
-    );
-    assert!(
-        s.series.t_s.windows(2).all(|w| w[1] >= w[0]),
-        "time is monotonic"
-    );
+    assert_eq!(kinds, vec![MarkerKind::LinkLost, MarkerKind::LinkBack, MarkerKind::Reboot]);
+    assert!(s.series.t_s.windows(2).all(|w| w[1] >= w[0]), "time is monotonic");
 }
 
 #[test]
 fn params_changes_become_markers() {
     let mut s = Store::new();
-    let mut p = Params {
-        kp: [3.98, 3.6],
-        ki: [10.0, 6.9],
-        reference_rad_s: [0.0, 0.0],
-        anti_windup: true,
-        entry: 0,
-    };
+    let mut p = Params { kp: [3.98, 3.6], ki: [10.0, 6.9], reference_rad_s: [0.0, 0.0], anti_windup: true, entry: 0 };
     up(&mut s, Uplink::Params(p), T0);
-    assert!(
-        s.markers.is_empty(),
-        "the first Params is the starting state, not a change"
-    );
+    assert!(s.markers.is_empty(), "the first Params is the starting state, not a change");
     p.reference_rad_s = [10.0, 0.0];
     p.kp[1] = 2.0;
     p.anti_windup = false;
@@ -111,16 +81,8 @@ fn params_changes_become_markers() {
     assert_eq!(
         kinds,
         vec![
-            MarkerKind::Reference {
-                motor: 0,
-                from: 0.0,
-                to: 10.0
-            },
-            MarkerKind::Gains {
-                motor: 1,
-                kp: 2.0,
-                ki: 6.9
-            },
+            MarkerKind::Reference { motor: 0, from: 0.0, to: 10.0 },
+            MarkerKind::Gains { motor: 1, kp: 2.0, ki: 6.9 },
             MarkerKind::AntiWindup(false),
         ]
     );
@@ -130,23 +92,10 @@ fn params_changes_become_markers() {
 #[test]
 fn legacy_frames_leave_absent_fields_nan() {
     let mut s = Store::new();
-    let sample = LegacySample {
-        speed_rad_s: [Some(1.0), Some(2.0)],
-        voltage_v: [Some(3.0), Some(4.0)],
-        ..Default::default()
-    };
-    s.ingest(Inbound::Legacy {
-        seq: 0,
-        t_us: 0,
-        sample,
-        host_time_ns: T0,
-    });
-    s.ingest(Inbound::Legacy {
-        seq: 1,
-        t_us: 10_000,
-        sample,
-        host_time_ns: T0 + 10_000_000,
-    });
+    let sample =
+        LegacySample { speed_rad_s: [Some(1.0), Some(2.0)], voltage_v: [Some(3.0), Some(4.0)], ..Default::default() };
+    s.ingest(Inbound::Legacy { seq: 0, t_us: 0, sample, host_time_ns: T0 });
+    s.ingest(Inbound::Legacy { seq: 1, t_us: 10_000, sample, host_time_ns: T0 + 10_000_000 });
     assert_eq!(s.series.len(), 2);
     assert!(s.series.trace(Signal::Reference(0)).values()[0].is_nan());
     assert_eq!(s.series.trace(Signal::Voltage(1)).values()[1], 4.0);
@@ -156,34 +105,13 @@ fn legacy_frames_leave_absent_fields_nan() {
 fn commands_are_tracked_by_seq() {
     let mut s = Store::new();
     let cmd = Command::Key(Key::Hash);
-    s.ingest(Inbound::Command(CommandEvent::Sent {
-        seq: 4,
-        cmd,
-        attempt: 1,
-    }));
-    s.ingest(Inbound::Command(CommandEvent::Sent {
-        seq: 4,
-        cmd,
-        attempt: 2,
-    }));
-    s.ingest(Inbound::Command(CommandEvent::Confirmed {
-        seq: 4,
-        cmd,
-        attempts: 2,
-    }));
-    s.refused_locally(
-        Command::SetReference {
-            motor: Motor::Left,
-            rad_s: 30.0,
-        },
-        Failure::NotSent("outside".into()),
-    );
+    s.ingest(Inbound::Command(CommandEvent::Sent { seq: 4, cmd, attempt: 1 }));
+    s.ingest(Inbound::Command(CommandEvent::Sent { seq: 4, cmd, attempt: 2 }));
+    s.ingest(Inbound::Command(CommandEvent::Confirmed { seq: 4, cmd, attempts: 2 }));
+    s.refused_locally(Command::SetReference { motor: Motor::Left, rad_s: 30.0 }, Failure::NotSent("outside".into()));
     assert_eq!(s.commands.len(), 2);
     assert_eq!(s.commands[0].state, CommandState::Confirmed { attempts: 2 });
-    assert!(matches!(
-        s.commands[1].state,
-        CommandState::Failed(Failure::NotSent(_))
-    ));
+    assert!(matches!(s.commands[1].state, CommandState::Failed(Failure::NotSent(_))));
 }
 
 #[test]
@@ -192,11 +120,7 @@ fn an_hour_at_100_hz_fits_in_64_bytes_a_sample() {
     let n = 360_000u32;
     s.series.reserve(n as usize);
     for seq in 0..n {
-        up(
-            &mut s,
-            sample(seq, u64::from(seq) * 10_000),
-            T0 + u64::from(seq) * 10_000_000,
-        );
+        up(&mut s, sample(seq, u64::from(seq) * 10_000), T0 + u64::from(seq) * 10_000_000);
     }
     let per_sample = s.series.memory_bytes() as f64 / f64::from(n);
     assert!(per_sample <= 64.0, "{per_sample} B per sample");

@@ -27,6 +27,8 @@ pub struct ConnectForm {
     pub layout: String,
     pub effects: String,
     pub seed: u64,
+    /// The simulated robot presses its keypad on a script until the first command.
+    pub demo: bool,
     #[serde(skip)]
     pub error: Option<String>,
 }
@@ -43,6 +45,7 @@ impl Default for ConnectForm {
             layout: "w1,w2,u1,u2".into(),
             effects: "lab".into(),
             seed: 1,
+            demo: true,
             error: None,
         }
     }
@@ -51,46 +54,44 @@ impl Default for ConnectForm {
 impl ConnectForm {
     /// The form as the config a connection needs, or what is wrong with it.
     pub fn config(&self) -> Result<LinkConfig, String> {
-        let source =
-            match self.kind {
-                SourceKind::Sim => Source::Sim {
-                    effects: self.effects.parse().map_err(|e| format!("effects: {e}"))?,
-                    seed: self.seed,
-                    clock: Clock::RealTime,
-                },
-                SourceKind::Serial => {
-                    if self.port.trim().is_empty() {
-                        return Err("choose a serial port".into());
-                    }
-                    Source::Serial {
-                        path: self.port.trim().to_owned(),
-                        baud: self.baud,
-                    }
+        let source = match self.kind {
+            SourceKind::Sim => Source::Sim {
+                effects: self.effects.parse().map_err(|e| format!("effects: {e}"))?,
+                seed: self.seed,
+                clock: Clock::RealTime,
+                demo: self.demo,
+            },
+            SourceKind::Serial => {
+                if self.port.trim().is_empty() {
+                    return Err("choose a serial port".into());
                 }
-                SourceKind::Udp => Source::Udp {
-                    listen: self.udp_listen.trim().parse().map_err(|_| {
-                        format!("listen address “{}” is not IP:PORT", self.udp_listen)
-                    })?,
-                    robot: self.udp_robot.trim().parse().map_err(|_| {
-                        format!("robot address “{}” is not IP:PORT", self.udp_robot)
-                    })?,
-                },
-            };
-        let legacy = if self.legacy {
-            Some(self.layout.parse().map_err(|e| format!("layout: {e}"))?)
-        } else {
-            None
+                Source::Serial { path: self.port.trim().to_owned(), baud: self.baud }
+            }
+            SourceKind::Udp => Source::Udp {
+                listen: self
+                    .udp_listen
+                    .trim()
+                    .parse()
+                    .map_err(|_| format!("listen address “{}” is not IP:PORT", self.udp_listen))?,
+                robot: self
+                    .udp_robot
+                    .trim()
+                    .parse()
+                    .map_err(|_| format!("robot address “{}” is not IP:PORT", self.udp_robot))?,
+            },
         };
+        let legacy = if self.legacy { Some(self.layout.parse().map_err(|e| format!("layout: {e}"))?) } else { None };
         Ok(LinkConfig { source, legacy })
     }
 
     /// Fills the form from a config given on the command line.
     pub fn set_from(&mut self, config: &LinkConfig) {
         match &config.source {
-            Source::Sim { effects, seed, .. } => {
+            Source::Sim { effects, seed, demo, .. } => {
                 self.kind = SourceKind::Sim;
                 self.effects = effects.to_string();
                 self.seed = *seed;
+                self.demo = *demo;
             }
             Source::Serial { path, baud } => {
                 self.kind = SourceKind::Serial;
@@ -112,14 +113,10 @@ impl ConnectForm {
 
 const BAUDS: [u32; 6] = [9_600, 38_400, 57_600, 115_200, 230_400, 921_600];
 
-pub fn connect_ui(
-    ui: &mut Ui,
-    form: &mut ConnectForm,
-    ports: &[PortInfo],
-    connected: bool,
-) -> Option<Intent> {
+pub fn connect_ui(ui: &mut Ui, form: &mut ConnectForm, ports: &[PortInfo], connected: bool) -> Option<Intent> {
     let mut intent = None;
     ui.horizontal_wrapped(|ui| {
+        let robot_label = ui.label("Robot:").id;
         ComboBox::from_id_salt("source")
             .selected_text(match form.kind {
                 SourceKind::Sim => "Simulated robot",
@@ -130,79 +127,54 @@ pub fn connect_ui(
                 ui.selectable_value(&mut form.kind, SourceKind::Sim, "Simulated robot");
                 ui.selectable_value(&mut form.kind, SourceKind::Serial, "Serial port");
                 ui.selectable_value(&mut form.kind, SourceKind::Udp, "UDP (Wi-Fi bridge)");
-            });
+            })
+            .response
+            .labelled_by(robot_label);
         match form.kind {
             SourceKind::Sim => {
                 ui.label("effects");
                 ui.add(
-                    TextEdit::singleline(&mut form.effects)
-                        .desired_width(120.0)
-                        .hint_text("lab | none | dead_zone,…"),
+                    TextEdit::singleline(&mut form.effects).desired_width(120.0).hint_text("lab | none | dead_zone,…"),
                 );
-                ui.label("seed");
-                ui.add(egui::DragValue::new(&mut form.seed));
+                let seed = ui.label("seed").id;
+                ui.add(egui::DragValue::new(&mut form.seed)).labelled_by(seed);
+                ui.checkbox(&mut form.demo, "demo keys")
+                    .on_hover_text("The robot presses its own keypad on a script until you send a command");
             }
             SourceKind::Serial => {
                 let selected = ports
                     .iter()
                     .find(|p| p.path == form.port)
                     .map_or(form.port.clone(), |p| format!("{} – {}", p.path, p.label));
-                ComboBox::from_id_salt("port")
-                    .selected_text(selected)
-                    .width(260.0)
-                    .show_ui(ui, |ui| {
-                        for p in ports {
-                            ui.selectable_value(
-                                &mut form.port,
-                                p.path.clone(),
-                                format!("{} – {}", p.path, p.label),
-                            );
-                        }
-                    });
-                ui.add(
-                    TextEdit::singleline(&mut form.port)
-                        .desired_width(120.0)
-                        .hint_text("/dev/ttyACM0"),
-                );
-                if ui
-                    .button("⟳")
-                    .on_hover_text("List the ports again")
-                    .clicked()
-                {
+                ComboBox::from_id_salt("port").selected_text(selected).width(260.0).show_ui(ui, |ui| {
+                    for p in ports {
+                        ui.selectable_value(&mut form.port, p.path.clone(), format!("{} – {}", p.path, p.label));
+                    }
+                });
+                ui.add(TextEdit::singleline(&mut form.port).desired_width(120.0).hint_text("/dev/ttyACM0"));
+                if ui.button("Refresh").on_hover_text("List the ports again").clicked() {
                     intent = Some(Intent::RefreshPorts);
                 }
-                ComboBox::from_id_salt("baud")
-                    .selected_text(form.baud.to_string())
-                    .show_ui(ui, |ui| {
-                        for b in BAUDS {
-                            ui.selectable_value(&mut form.baud, b, b.to_string());
-                        }
-                    });
+                ComboBox::from_id_salt("baud").selected_text(form.baud.to_string()).show_ui(ui, |ui| {
+                    for b in BAUDS {
+                        ui.selectable_value(&mut form.baud, b, b.to_string());
+                    }
+                });
             }
             SourceKind::Udp => {
                 ui.label("listen on");
-                ui.add(
-                    TextEdit::singleline(&mut form.udp_listen)
-                        .desired_width(130.0)
-                        .hint_text("e.g. 0.0.0.0:9090"),
-                );
+                ui.add(TextEdit::singleline(&mut form.udp_listen).desired_width(130.0).hint_text("e.g. 0.0.0.0:9090"));
                 ui.label("robot at");
                 ui.add(
-                    TextEdit::singleline(&mut form.udp_robot)
-                        .desired_width(130.0)
-                        .hint_text("e.g. 192.168.4.1:9090"),
+                    TextEdit::singleline(&mut form.udp_robot).desired_width(130.0).hint_text("e.g. 192.168.4.1:9090"),
                 );
             }
         }
         ui.checkbox(&mut form.legacy, "course stream")
             .on_hover_text("The course firmware's bare floats ('A' starts, 'B' stops)");
         if form.legacy {
-            ui.add(
-                TextEdit::singleline(&mut form.layout)
-                    .desired_width(110.0)
-                    .hint_text("w1,w2,u1,u2"),
-            )
-            .on_hover_text("w = speed, r = reference, u = voltage, c = PI command, _ = ignore");
+            ui.add(TextEdit::singleline(&mut form.layout).desired_width(110.0).hint_text("w1,w2,u1,u2"))
+                .on_hover_text("w = speed, r = reference, u = voltage, c = PI command, _ = ignore");
         }
         if connected {
             if ui.button("Disconnect").clicked() {

@@ -28,11 +28,7 @@ pub struct GainsState<'a> {
 const MOTORS: [Motor; 2] = [Motor::Left, Motor::Right];
 
 fn parse(field: &str, what: &str) -> Result<f32, String> {
-    field
-        .trim()
-        .replace(',', ".")
-        .parse::<f32>()
-        .map_err(|_| format!("{what}: “{field}” is not a number"))
+    field.trim().replace(',', ".").parse::<f32>().map_err(|_| format!("{what}: “{field}” is not a number"))
 }
 
 pub fn gains_ui(ui: &mut Ui, form: &mut GainsForm, state: &GainsState<'_>) -> Option<Intent> {
@@ -48,63 +44,39 @@ pub fn gains_ui(ui: &mut Ui, form: &mut GainsForm, state: &GainsState<'_>) -> Op
     ui.heading("Gains and setpoints");
     let mut error = None;
     ui.add_enabled_ui(state.enabled, |ui| {
-        egui::Grid::new("gains")
-            .num_columns(4)
-            .striped(true)
-            .show(ui, |ui| {
-                ui.label("");
-                ui.label("kp");
-                ui.label("ki");
-                ui.label("reference [rad/s]");
-                ui.end_row();
-                for (m, motor) in MOTORS.into_iter().enumerate() {
-                    ui.label(format!(
-                        "motor {} ({})",
-                        m + 1,
-                        if m == 0 { "left" } else { "right" }
-                    ));
-                    ui.add(
-                        TextEdit::singleline(&mut form.kp[m])
-                            .desired_width(56.0)
-                            .id_salt(("kp", m)),
-                    );
-                    ui.add(
-                        TextEdit::singleline(&mut form.ki[m])
-                            .desired_width(56.0)
-                            .id_salt(("ki", m)),
-                    );
-                    ui.add(
-                        TextEdit::singleline(&mut form.reference[m])
-                            .desired_width(56.0)
-                            .id_salt(("ref", m)),
-                    );
-                    ui.end_row();
-                    ui.label("");
-                    if ui.button(format!("set gains {}", m + 1)).clicked() {
-                        match (parse(&form.kp[m], "kp"), parse(&form.ki[m], "ki")) {
-                            (Ok(kp), Ok(ki)) => {
-                                intent = Some(Intent::Send(Command::SetGains { motor, kp, ki }))
-                            }
-                            (Err(e), _) | (_, Err(e)) => error = Some(e),
-                        }
-                    }
-                    ui.label("");
-                    if ui.button(format!("set reference {}", m + 1)).clicked() {
-                        match parse(&form.reference[m], "reference") {
-                            Ok(rad_s) => {
-                                intent = Some(Intent::Send(Command::SetReference { motor, rad_s }))
-                            }
-                            Err(e) => error = Some(e),
-                        }
-                    }
-                    ui.end_row();
+        egui::Grid::new("gains").num_columns(4).striped(true).show(ui, |ui| {
+            ui.label("");
+            let headers = [ui.label("kp").id, ui.label("ki").id, ui.label("reference [rad/s]").id];
+            ui.end_row();
+            for (m, motor) in MOTORS.into_iter().enumerate() {
+                let row = ui.label(format!("motor {} ({})", m + 1, if m == 0 { "left" } else { "right" })).id;
+                // Named "motor 1 (left) kp" etc. for screen readers (and UI tests).
+                let fields = [(&mut form.kp[m], "kp"), (&mut form.ki[m], "ki"), (&mut form.reference[m], "ref")];
+                for ((text, salt), header) in fields.into_iter().zip(headers) {
+                    ui.add(TextEdit::singleline(text).desired_width(56.0).id_salt((salt, m)))
+                        .labelled_by(row)
+                        .labelled_by(header);
                 }
-            });
+                ui.end_row();
+                ui.label("");
+                if ui.button(format!("set gains {}", m + 1)).clicked() {
+                    match (parse(&form.kp[m], "kp"), parse(&form.ki[m], "ki")) {
+                        (Ok(kp), Ok(ki)) => intent = Some(Intent::Send(Command::SetGains { motor, kp, ki })),
+                        (Err(e), _) | (_, Err(e)) => error = Some(e),
+                    }
+                }
+                ui.label("");
+                if ui.button(format!("set reference {}", m + 1)).clicked() {
+                    match parse(&form.reference[m], "reference") {
+                        Ok(rad_s) => intent = Some(Intent::Send(Command::SetReference { motor, rad_s })),
+                        Err(e) => error = Some(e),
+                    }
+                }
+                ui.end_row();
+            }
+        });
         let mut aw = state.params.is_none_or(|p| p.anti_windup);
-        if ui
-            .checkbox(&mut aw, "anti-windup (back-calculation)")
-            .changed()
-        {
+        if ui.checkbox(&mut aw, "anti-windup (back-calculation)").changed() {
             intent = Some(Intent::Send(Command::SetAntiWindup(aw)));
         }
     });
@@ -134,10 +106,7 @@ fn readback_ui(ui: &mut Ui, params: Option<&Params>) {
             p.reference_rad_s[m]
         ));
     }
-    ui.monospace(format!(
-        "anti-windup {}",
-        if p.anti_windup { "on" } else { "off" }
-    ));
+    ui.monospace(format!("anti-windup {}", if p.anti_windup { "on" } else { "off" }));
 }
 
 fn recent_ui(ui: &mut Ui, recent: &[CommandRecord]) {
@@ -149,13 +118,9 @@ fn recent_ui(ui: &mut Ui, recent: &[CommandRecord]) {
         let seq = r.seq.map_or_else(|| "  –".to_owned(), |s| format!("#{s}"));
         let (text, color) = match &r.state {
             CommandState::Sending { attempt: 1 } => ("waiting for ack".to_owned(), Color32::GRAY),
-            CommandState::Sending { attempt } => {
-                (format!("resent ({attempt}. try)"), Color32::YELLOW)
-            }
+            CommandState::Sending { attempt } => (format!("resent ({attempt}. try)"), Color32::YELLOW),
             CommandState::Confirmed { attempts: 1 } => ("confirmed".to_owned(), Color32::GREEN),
-            CommandState::Confirmed { attempts } => {
-                (format!("confirmed after {attempts} tries"), Color32::GREEN)
-            }
+            CommandState::Confirmed { attempts } => (format!("confirmed after {attempts} tries"), Color32::GREEN),
             CommandState::Failed(f) => (f.to_string(), Color32::RED),
         };
         ui.horizontal_wrapped(|ui| {

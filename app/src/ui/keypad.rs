@@ -30,32 +30,23 @@ pub fn keypad_ui(ui: &mut Ui, state: &KeypadState) -> Option<Intent> {
     ui.heading("Keypad");
     ui.horizontal(|ui| {
         ui.label("pending:");
-        let entry = state
-            .entry
-            .map_or_else(|| "–".to_owned(), |e| e.to_string());
+        let entry = state.entry.map_or_else(|| "–".to_owned(), |e| e.to_string());
         ui.label(RichText::new(entry).monospace().strong());
     });
     ui.add_enabled_ui(state.enabled, |ui| {
-        egui::Grid::new("keypad")
-            .spacing(vec2(4.0, 4.0))
-            .show(ui, |ui| {
-                for row in Key::LAYOUT {
-                    for key in row {
-                        let label = RichText::new(key.as_char().to_string())
-                            .monospace()
-                            .size(18.0);
-                        if ui
-                            .add(Button::new(label).min_size(vec2(40.0, 34.0)))
-                            .clicked()
-                        {
-                            intent = Some(Intent::Key(key));
-                        }
+        egui::Grid::new("keypad").spacing(vec2(4.0, 4.0)).show(ui, |ui| {
+            for row in Key::LAYOUT {
+                for key in row {
+                    let label = RichText::new(key.as_char().to_string()).monospace().size(18.0);
+                    if ui.add(Button::new(label).min_size(vec2(40.0, 34.0))).clicked() {
+                        intent = Some(Intent::Key(key));
                     }
-                    ui.end_row();
                 }
-            });
+                ui.end_row();
+            }
+        });
     });
-    ui.small("# both · A −both · B motor 1 · C motor 2 · D ± · * clear");
+    ui.small("# both · A -both · B motor 1 · C motor 2 · D ± · * clear");
     match state.last_ack {
         Some((seq, status)) => ui.small(format!("last ack: #{seq} {status:?}")),
         None => ui.small("last ack: –"),

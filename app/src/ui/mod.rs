@@ -55,9 +55,7 @@ pub struct StationApp {
 
 impl std::fmt::Debug for StationApp {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("StationApp")
-            .field("samples", &self.store.series.len())
-            .finish_non_exhaustive()
+        f.debug_struct("StationApp").field("samples", &self.store.series.len()).finish_non_exhaustive()
     }
 }
 
@@ -80,30 +78,18 @@ impl StationApp {
     }
 
     /// For eframe: restores the settings and connects to `config`.
-    pub fn from_creation_context(
-        cc: &eframe::CreationContext<'_>,
-        config: Option<LinkConfig>,
-    ) -> Self {
-        let settings: Settings = cc
-            .storage
-            .and_then(|s| eframe::get_value(s, SETTINGS_KEY))
-            .unwrap_or_default();
+    pub fn from_creation_context(cc: &eframe::CreationContext<'_>, config: Option<LinkConfig>) -> Self {
+        let settings: Settings = cc.storage.and_then(|s| eframe::get_value(s, SETTINGS_KEY)).unwrap_or_default();
         let ctx = cc.egui_ctx.clone();
         let mut app = StationApp::new(Arc::new(move || ctx.request_repaint()), settings);
-        let config = config.unwrap_or_else(|| LinkConfig {
-            source: crate::link::Source::demo(),
-            legacy: None,
-        });
+        let config = config.unwrap_or_else(|| LinkConfig { source: crate::link::Source::demo(), legacy: None });
         app.connect.set_from(&config);
         app.connect_to(config);
         app
     }
 
     pub fn settings(&self) -> Settings {
-        Settings {
-            connect: self.connect.clone(),
-            window_s: Some(self.view.window_s),
-        }
+        Settings { connect: self.connect.clone(), window_s: Some(self.view.window_s) }
     }
 
     /// Connects to a source; the previous link (if any) is closed first.
@@ -111,10 +97,7 @@ impl StationApp {
         self.link = None;
         match LinkHandle::spawn(config, self.waker.clone()) {
             Ok(h) => self.link = Some(h),
-            Err(e) => {
-                self.store.link =
-                    crate::store::LinkState::Failed(format!("cannot start the link thread: {e}"))
-            }
+            Err(e) => self.store.link = crate::store::LinkState::Failed(format!("cannot start the link thread: {e}")),
         }
     }
 
@@ -175,45 +158,32 @@ impl StationApp {
         let can_command = self.link.as_ref().is_some_and(|l| !l.is_legacy());
         egui::Panel::top("connect").show(ui, |ui| {
             ui.add_space(2.0);
-            intents.extend(connect::connect_ui(
-                ui,
-                &mut self.connect,
-                &self.ports,
-                self.link.is_some(),
-            ));
+            intents.extend(connect::connect_ui(ui, &mut self.connect, &self.ports, self.link.is_some()));
         });
         egui::Panel::bottom("status").show(ui, |ui| status::status_ui(ui, &self.store));
-        egui::Panel::right("controls")
-            .resizable(true)
-            .default_size(330.0)
-            .show(ui, |ui| {
-                egui::ScrollArea::vertical().show(ui, |ui| {
-                    let keypad = KeypadState {
-                        entry: self.store.params.map(|p| p.entry),
-                        last_ack: self.store.last_ack,
-                        enabled: can_command,
-                    };
-                    intents.extend(keypad::keypad_ui(ui, &keypad));
+        egui::Panel::right("controls").resizable(true).default_size(330.0).show(ui, |ui| {
+            egui::ScrollArea::vertical().show(ui, |ui| {
+                let keypad = KeypadState {
+                    entry: self.store.params.map(|p| p.entry),
+                    last_ack: self.store.last_ack,
+                    enabled: can_command,
+                };
+                intents.extend(keypad::keypad_ui(ui, &keypad));
+                ui.separator();
+                let recent: Vec<_> = self.store.commands.iter().cloned().collect();
+                let state = GainsState { params: self.store.params.as_ref(), recent: &recent, enabled: can_command };
+                intents.extend(gains::gains_ui(ui, &mut self.gains, &state));
+                if !self.store.log.is_empty() {
                     ui.separator();
-                    let recent: Vec<_> = self.store.commands.iter().cloned().collect();
-                    let state = GainsState {
-                        params: self.store.params.as_ref(),
-                        recent: &recent,
-                        enabled: can_command,
-                    };
-                    intents.extend(gains::gains_ui(ui, &mut self.gains, &state));
-                    if !self.store.log.is_empty() {
-                        ui.separator();
-                        ui.collapsing("Log", |ui| {
-                            for (t, line) in self.store.log.iter().rev().take(20) {
-                                ui.small(format!("{t:8.2} s  {line}"));
-                            }
-                        });
-                    }
-                });
+                    ui.collapsing("Log", |ui| {
+                        for (t, line) in self.store.log.iter().rev().take(20) {
+                            ui.small(format!("{t:8.2} s  {line}"));
+                        }
+                    });
+                }
             });
-        egui::CentralPanel::default()
-            .show(ui, |ui| plots::plots_ui(ui, &self.store, &mut self.view));
+        });
+        egui::CentralPanel::default().show(ui, |ui| plots::plots_ui(ui, &self.store, &mut self.view));
         for i in intents {
             self.apply(i);
         }

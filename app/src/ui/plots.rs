@@ -22,13 +22,7 @@ pub struct PlotView {
 
 impl Default for PlotView {
     fn default() -> Self {
-        PlotView {
-            follow: true,
-            window_s: 10.0,
-            paused: false,
-            x_range: (0.0, 10.0),
-            zoom_request: None,
-        }
+        PlotView { follow: true, window_s: 10.0, paused: false, x_range: (0.0, 10.0), zoom_request: None }
     }
 }
 
@@ -39,20 +33,10 @@ const COMMAND: Color32 = Color32::from_rgb(0xd6, 0x27, 0x28);
 
 fn controls_ui(ui: &mut Ui, view: &mut PlotView) {
     ui.horizontal(|ui| {
-        ui.toggle_value(&mut view.follow, "Follow")
-            .on_hover_text("Keep the latest seconds in view");
-        ui.add(
-            egui::Slider::new(&mut view.window_s, 1.0..=120.0)
-                .logarithmic(true)
-                .suffix(" s")
-                .text("window"),
-        );
+        ui.toggle_value(&mut view.follow, "Follow").on_hover_text("Keep the latest seconds in view");
+        ui.add(egui::Slider::new(&mut view.window_s, 1.0..=120.0).logarithmic(true).suffix(" s").text("window"));
         let pause_label = if view.paused { "Resume" } else { "Pause" };
-        if ui
-            .button(pause_label)
-            .on_hover_text("Freeze the view; recording goes on")
-            .clicked()
-        {
+        if ui.button(pause_label).on_hover_text("Freeze the view; recording goes on").clicked() {
             view.paused = !view.paused;
         }
         if ui.button("Zoom in").clicked() {
@@ -61,11 +45,7 @@ fn controls_ui(ui: &mut Ui, view: &mut PlotView) {
         if ui.button("Zoom out").clicked() {
             view.zoom_request = Some(2.0);
         }
-        if ui
-            .button("Latest")
-            .on_hover_text("Back to follow mode")
-            .clicked()
-        {
+        if ui.button("Latest").on_hover_text("Back to follow mode").clicked() {
             view.follow = true;
             view.paused = false;
         }
@@ -100,22 +80,12 @@ fn lines(
     style: LineStyle,
 ) -> Vec<Line<'static>> {
     let columns = ui_width.max(50.0) as usize;
-    let points = decimate(
-        &store.series.t_s,
-        store.series.trace(signal),
-        range.0,
-        range.1,
-        columns,
-    );
+    let points = decimate(&store.series.t_s, store.series.trace(signal), range.0, range.1, columns);
     // NaN separates segments (link gaps); each segment is its own line under one legend name.
     points
         .split(|p| p[0].is_nan())
         .filter(|seg| !seg.is_empty())
-        .map(|seg| {
-            Line::new(signal.label(), PlotPoints::from(seg.to_vec()))
-                .color(color)
-                .style(style)
-        })
+        .map(|seg| Line::new(signal.label(), PlotPoints::from(seg.to_vec())).color(color).style(style))
         .collect()
 }
 
@@ -126,25 +96,15 @@ fn markers(store: &Store, range: (f64, f64), motor: usize) -> Vec<VLine> {
         .filter(|m| m.t_s >= range.0 && m.t_s <= range.1)
         .filter_map(|m| {
             let (name, color) = match m.kind {
-                MarkerKind::Reference { motor: mm, .. } if mm == motor => {
-                    ("setpoint change", Color32::from_gray(140))
-                }
-                MarkerKind::Gains { motor: mm, .. } if mm == motor => {
-                    ("gain change", Color32::from_rgb(150, 90, 200))
-                }
-                MarkerKind::AntiWindup(_) => {
-                    ("anti-windup switched", Color32::from_rgb(150, 90, 200))
-                }
+                MarkerKind::Reference { motor: mm, .. } if mm == motor => ("setpoint change", Color32::from_gray(140)),
+                MarkerKind::Gains { motor: mm, .. } if mm == motor => ("gain change", Color32::from_rgb(150, 90, 200)),
+                MarkerKind::AntiWindup(_) => ("anti-windup switched", Color32::from_rgb(150, 90, 200)),
                 MarkerKind::LinkLost | MarkerKind::LinkBack | MarkerKind::Reboot => {
                     ("link gap", Color32::from_rgb(200, 60, 60))
                 }
                 _ => return None,
             };
-            Some(
-                VLine::new(name, m.t_s)
-                    .color(color)
-                    .style(LineStyle::dashed_loose()),
-            )
+            Some(VLine::new(name, m.t_s).color(color).style(LineStyle::dashed_loose()))
         })
         .collect()
 }
@@ -166,28 +126,21 @@ pub fn plots_ui(ui: &mut Ui, store: &Store, view: &mut PlotView) {
                     "rad/s",
                     [
                         (Signal::Speed(motor), SPEED, LineStyle::Solid),
-                        (
-                            Signal::Reference(motor),
-                            REFERENCE,
-                            LineStyle::dashed_dense(),
-                        ),
+                        (Signal::Reference(motor), REFERENCE, LineStyle::dashed_dense()),
                     ],
                 ),
                 (
                     format!("voltage{motor}"),
                     "V",
+                    // The command first, so the applied voltage is drawn over it where they agree.
                     [
-                        (Signal::Voltage(motor), VOLTAGE, LineStyle::Solid),
                         (Signal::Command(motor), COMMAND, LineStyle::dashed_dense()),
+                        (Signal::Voltage(motor), VOLTAGE, LineStyle::Solid),
                     ],
                 ),
             ];
             for (id, unit, signals) in panels {
-                ui.label(format!(
-                    "motor {} ({})",
-                    motor + 1,
-                    if motor == 0 { "left" } else { "right" }
-                ));
+                ui.label(format!("motor {} ({})", motor + 1, if motor == 0 { "left" } else { "right" }));
                 let mut plot = Plot::new(id)
                     .height(height - 18.0)
                     .legend(Legend::default())
@@ -212,10 +165,8 @@ pub fn plots_ui(ui: &mut Ui, store: &Store, view: &mut PlotView) {
                     }
                 });
                 let r = &response.response;
-                let scrolled = r.hovered()
-                    && ui.input(|i| {
-                        i.smooth_scroll_delta != egui::Vec2::ZERO || i.zoom_delta() != 1.0
-                    });
+                let scrolled =
+                    r.hovered() && ui.input(|i| i.smooth_scroll_delta != egui::Vec2::ZERO || i.zoom_delta() != 1.0);
                 user_moved |= r.dragged() || scrolled;
                 let b = response.transform.bounds();
                 shown = Some((b.min()[0], b.max()[0]));

@@ -9,17 +9,22 @@ pub fn status_ui(ui: &mut Ui, store: &Store) {
     ui.horizontal_wrapped(|ui| {
         match &store.link {
             LinkState::Idle => ui.label("not connected"),
-            LinkState::Connected(d) => ui.colored_label(Color32::from_rgb(60, 170, 60), format!("● {d}")),
-            LinkState::Lost(why) => ui.colored_label(Color32::YELLOW, format!("◌ link lost ({why}), reconnecting…")),
-            LinkState::Failed(why) => ui.colored_label(Color32::RED, format!("✖ cannot open: {why}")),
+            LinkState::Connected(d) => ui.colored_label(Color32::from_rgb(60, 170, 60), format!("connected: {d}")),
+            LinkState::Lost(why) => ui.colored_label(Color32::YELLOW, format!("link lost ({why}), reconnecting…")),
+            LinkState::Failed(why) => ui.colored_label(Color32::RED, format!("cannot open: {why}")),
             LinkState::Mismatch { robot } => ui.colored_label(
                 Color32::RED,
-                format!("✖ the robot speaks protocol v{robot}, this station v{PROTOCOL_VERSION}: update the older one"),
+                format!("the robot speaks protocol v{robot}, this station v{PROTOCOL_VERSION}: update the older one"),
             ),
         };
         ui.separator();
         match &store.robot {
-            Some(r) => ui.label(format!("{} · protocol v{} · {} ms loop", r.firmware, r.protocol, f64::from(r.period_us) / 1000.0)),
+            Some(r) => ui.label(format!(
+                "{} · protocol v{} · {} ms loop",
+                r.firmware,
+                r.protocol,
+                f64::from(r.period_us) / 1000.0
+            )),
             None => ui.label("robot: –"),
         };
         ui.separator();
