@@ -228,8 +228,6 @@ pub struct Store {
     /// Robot time ↔ session time: `t_s = anchor.1 + (t_us − anchor.0)/1e6`.
     anchor: Option<(u64, f64)>,
     last: Option<(u64, u32, u64)>,
-    /// Host time of the first event: session time zero.
-    origin_ns: Option<u64>,
     gap_pending: bool,
 }
 
@@ -243,19 +241,11 @@ impl Store {
         self.series.t_s.last().copied().unwrap_or(0.0)
     }
 
-    fn host_s(&mut self, host_time_ns: u64) -> f64 {
-        let origin = *self.origin_ns.get_or_insert(host_time_ns);
-        host_time_ns.saturating_sub(origin) as f64 * 1e-9
-    }
-
-    /// Session time for an event that is not a sample: host time, but never before the
-    /// samples already stored, so markers stay ordered.
-    fn event_t_s(&mut self, host_time_ns: u64) -> f64 {
-        let host = self.host_s(host_time_ns);
-        match self.last {
-            Some((_, _, last_host)) => self.last_t_s() + host_time_ns.saturating_sub(last_host) as f64 * 1e-9,
-            None => host,
-        }
+    /// Session time for an event that is not a sample: the time of the last sample. The robot
+    /// answers between two ticks, so this is exact to 10 ms, keeps markers in order, and does
+    /// not depend on when the host happened to read the bytes (replays and tests repeat).
+    fn event_t_s(&self, _host_time_ns: u64) -> f64 {
+        self.last_t_s()
     }
 
     fn note(&mut self, t_s: f64, text: String) {
@@ -370,7 +360,6 @@ impl Store {
     }
 
     fn push_sample(&mut self, seq: u32, t_us: u64, values: [f32; 8], host_time_ns: u64, robot_clock: bool) {
-        let host_s = self.host_s(host_time_ns);
         let period_us = self.robot.as_ref().map_or(10_000, |r| r.period_us);
         let rebooted = self.last.is_some_and(|(last_t, last_seq, _)| t_us < last_t || seq < last_seq);
         if rebooted {
@@ -392,10 +381,11 @@ impl Store {
                 let t = self.last_t_s() + host_time_ns.saturating_sub(last_host) as f64 * 1e-9;
                 self.anchor = Some((t_us, t));
             }
-            (None, _) => self.anchor = Some((t_us, host_s)),
+            // The first sample is session time zero.
+            (None, _) => self.anchor = Some((t_us, 0.0)),
         }
         self.gap_pending = false;
-        let (anchor_us, anchor_s) = self.anchor.unwrap_or((t_us, host_s));
+        let (anchor_us, anchor_s) = self.anchor.unwrap_or((t_us, 0.0));
         let t_s = (anchor_s + t_us.saturating_sub(anchor_us) as f64 * 1e-6).max(self.last_t_s());
         self.series.push(t_s, seq, values);
         self.last = Some((t_us, seq, host_time_ns));
