@@ -56,7 +56,7 @@ pub fn shim_on_pty(args: &[&str]) -> (Running, String) {
         .arg("--pty")
         .args(args)
         .stdout(Stdio::piped())
-        .stderr(Stdio::inherit())
+        .stderr(Stdio::null())
         .spawn()
         .expect("starting firmware-shim");
     let stdout = child.stdout.take().expect("piped stdout");
