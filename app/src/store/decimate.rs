@@ -98,48 +98,94 @@ impl Trace {
     }
 }
 
-/// Points to draw for `trace` against time `t_s` within `[t0, t1]` on `columns` pixel columns:
-/// the raw samples when they are few, otherwise a min and a max per column. A column without
-/// samples between two that have some becomes a NaN point, which breaks the line (a link gap).
-pub fn decimate(t_s: &[f64], trace: &Trace, t0: f64, t1: f64, columns: usize) -> Vec<[f64; 2]> {
-    let n = t_s.len().min(trace.len());
-    let t_s = &t_s[..n];
-    if n == 0 || t1 <= t0 || columns == 0 {
-        return Vec::new();
+/// How a time range falls onto pixel columns. It depends only on the time axis, so one plan
+/// serves every trace drawn over the same range and width.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Columns {
+    /// Few enough samples to draw them all: indices `start..end`.
+    Raw { start: usize, end: usize },
+    /// Per column the index range `start..end` of its samples; an empty one is a gap.
+    Bins(Vec<(usize, usize)>),
+}
+
+/// First index in `lo..hi` with `t_s[i] >= edge`, searching outward from `lo`: the next
+/// column's samples are right after this one's, so this stays in cache, unlike a binary
+/// search over the whole history for every column.
+fn gallop(t_s: &[f64], lo: usize, hi: usize, edge: f64) -> usize {
+    let mut step = 1;
+    let mut prev = lo;
+    let mut probe = lo;
+    while probe < hi && t_s[probe] < edge {
+        prev = probe;
+        probe = (lo + step).min(hi);
+        step *= 2;
     }
-    // One sample either side of the view so lines run to the edges.
+    prev + t_s[prev..probe].partition_point(|&t| t < edge)
+}
+
+/// Plans `columns` pixel columns over `[t0, t1]`, one sample beyond either edge included so
+/// lines run to the border.
+pub fn columns(t_s: &[f64], t0: f64, t1: f64, columns: usize) -> Columns {
+    let n = t_s.len();
+    if n == 0 || t1 <= t0 || columns == 0 {
+        return Columns::Raw { start: 0, end: 0 };
+    }
     let i0 = t_s.partition_point(|&t| t < t0).saturating_sub(1);
     let i1 = (t_s.partition_point(|&t| t <= t1) + 1).min(n);
-    let values = trace.values();
     if i1 - i0 <= 2 * columns {
-        return (i0..i1).map(|i| [t_s[i], f64::from(values[i])]).collect();
+        return Columns::Raw { start: i0, end: i1 };
     }
     let width = (t1 - t0) / columns as f64;
-    let mut out = Vec::with_capacity(2 * columns + 2);
+    let mut bins = Vec::with_capacity(columns);
     let mut start = i0;
-    let mut empty_run = false;
     for c in 0..columns {
-        let edge = if c + 1 == columns { f64::INFINITY } else { t0 + width * (c + 1) as f64 };
-        let end = start + t_s[start..i1].partition_point(|&t| t < edge);
-        if end == start {
-            empty_run = true;
-            continue;
-        }
-        if empty_run && !out.is_empty() {
-            out.push([f64::NAN, f64::NAN]);
-        }
-        empty_run = false;
-        let (lo, hi) = trace.range_minmax(start, end);
-        if lo <= hi {
-            let t_mid = 0.5 * (t_s[start] + t_s[end - 1]);
-            out.push([t_mid, f64::from(lo)]);
-            if hi > lo {
-                out.push([t_mid, f64::from(hi)]);
-            }
-        }
+        let end = if c + 1 == columns { i1 } else { gallop(t_s, start, i1, t0 + width * (c + 1) as f64) };
+        bins.push((start, end));
         start = end;
     }
-    out
+    Columns::Bins(bins)
+}
+
+/// Points to draw for `trace` on a column plan: the raw samples when they are few, otherwise
+/// a min and a max per column, so no spike is averaged away. Empty columns between full ones
+/// become one NaN point, which breaks the line (a link gap).
+pub fn decimate_columns(t_s: &[f64], trace: &Trace, plan: &Columns) -> Vec<[f64; 2]> {
+    let values = trace.values();
+    match plan {
+        Columns::Raw { start, end } => {
+            let end = (*end).min(values.len()).min(t_s.len());
+            (*start..end).map(|i| [t_s[i], f64::from(values[i])]).collect()
+        }
+        Columns::Bins(bins) => {
+            let mut out = Vec::with_capacity(2 * bins.len() + 2);
+            let mut empty_run = false;
+            for &(start, end) in bins {
+                if end == start {
+                    empty_run = true;
+                    continue;
+                }
+                if empty_run && !out.is_empty() {
+                    out.push([f64::NAN, f64::NAN]);
+                }
+                empty_run = false;
+                let (lo, hi) = trace.range_minmax(start, end);
+                if lo <= hi {
+                    let t_mid = 0.5 * (t_s[start] + t_s[end - 1]);
+                    out.push([t_mid, f64::from(lo)]);
+                    if hi > lo {
+                        out.push([t_mid, f64::from(hi)]);
+                    }
+                }
+            }
+            out
+        }
+    }
+}
+
+/// [`columns`] then [`decimate_columns`], for a single trace.
+pub fn decimate(t_s: &[f64], trace: &Trace, t0: f64, t1: f64, n: usize) -> Vec<[f64; 2]> {
+    let len = t_s.len().min(trace.len());
+    decimate_columns(&t_s[..len], trace, &columns(&t_s[..len], t0, t1, n))
 }
 
 #[cfg(test)]
@@ -195,6 +241,15 @@ mod tests {
         let tr = trace(&values);
         let pts = decimate(&t_s, &tr, 0.0, n as f64 * 0.01, 800);
         assert!(pts.iter().any(|p| p[1] == 42.0));
+    }
+
+    #[test]
+    fn gallop_finds_the_same_index_as_a_binary_search() {
+        let t_s: Vec<f64> = (0..10_000).map(|i| f64::from(i) * 0.01 + if i > 5000 { 3.0 } else { 0.0 }).collect();
+        for (lo, edge) in [(0, 0.0), (0, 0.005), (10, 20.0), (4990, 52.0), (0, 1e9), (9999, 1e9), (300, 2.0)] {
+            let expect = lo + t_s[lo..].partition_point(|&t| t < edge);
+            assert_eq!(gallop(&t_s, lo, t_s.len(), edge), expect, "lo {lo} edge {edge}");
+        }
     }
 
     #[test]

@@ -12,7 +12,7 @@ use protocol::legacy::LegacySample;
 use protocol::{Params, Sample, Status, Uplink};
 
 use crate::link::{Command, CommandEvent, Failure, Inbound};
-pub use decimate::{Trace, decimate};
+pub use decimate::{Columns, Trace, columns, decimate, decimate_columns};
 
 /// The eight plotted signals. Index order is the column order.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]

@@ -4,7 +4,7 @@
 use egui::{Color32, Ui, Vec2b};
 use egui_plot::{Legend, Line, LineStyle, Plot, PlotPoints, VLine};
 
-use crate::store::{MarkerKind, Signal, Store, decimate};
+use crate::store::{Columns, MarkerKind, Signal, Store, columns, decimate_columns};
 
 /// How the plots look at the data; survives frames, not sessions.
 #[derive(Debug, Clone, PartialEq)]
@@ -71,16 +71,16 @@ fn target_range(store: &Store, view: &mut PlotView) -> Option<(f64, f64)> {
     None
 }
 
-fn lines(
-    ui_width: f32,
-    store: &Store,
-    range: (f64, f64),
-    signal: Signal,
-    color: Color32,
-    style: LineStyle,
-) -> Vec<Line<'static>> {
-    let columns = ui_width.max(50.0) as usize;
-    let points = decimate(&store.series.t_s, store.series.trace(signal), range.0, range.1, columns);
+/// The column plan for a plot `ui_width` pixels wide showing `range`: one per plot width,
+/// shared by all its traces.
+pub fn plan(ui_width: f32, store: &Store, range: (f64, f64)) -> Columns {
+    columns(&store.series.t_s, range.0, range.1, ui_width.max(50.0) as usize)
+}
+
+/// The lines of one signal on a column plan: min/max decimated per pixel column, so the cost
+/// of a frame does not grow with the history.
+pub fn lines(plan: &Columns, store: &Store, signal: Signal, color: Color32, style: LineStyle) -> Vec<Line<'static>> {
+    let points = decimate_columns(&store.series.t_s, store.series.trace(signal), plan);
     // NaN separates segments (link gaps); each segment is its own line under one legend name.
     points
         .split(|p| p[0].is_nan())
@@ -118,8 +118,8 @@ pub fn plots_ui(ui: &mut Ui, store: &Store, view: &mut PlotView) {
     let mut user_moved = false;
     ui.columns(2, |cols| {
         for (motor, ui) in cols.iter_mut().enumerate() {
-            let width = ui.available_width();
             let range = target.unwrap_or(view.x_range);
+            let plan = plan(ui.available_width(), store, range);
             let panels = [
                 (
                     format!("speed{motor}"),
@@ -156,7 +156,7 @@ pub fn plots_ui(ui: &mut Ui, store: &Store, view: &mut PlotView) {
                         plot_ui.set_plot_bounds_x(a..=b);
                     }
                     for (signal, color, style) in signals {
-                        for line in lines(width, store, range, signal, color, style) {
+                        for line in lines(&plan, store, signal, color, style) {
                             plot_ui.line(line);
                         }
                     }

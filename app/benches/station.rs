@@ -1,0 +1,78 @@
+//! Station budgets: store ingest ≥ 1 M samples/s; decimation plus plot preparation for 8
+//! traces with 10 M samples stored ≤ 4 ms per frame.
+
+use std::hint::black_box;
+
+use criterion::{BatchSize, Criterion, Throughput, criterion_group, criterion_main};
+use egui::Color32;
+use egui_plot::LineStyle;
+use groundstation::link::Inbound;
+use groundstation::store::{Signal, Store};
+use groundstation::ui::plots::{lines, plan};
+use protocol::{Sample, Uplink};
+
+fn event(seq: u32) -> Inbound {
+    let x = seq as f32 * 1e-3;
+    Inbound::Uplink {
+        msg: Uplink::Sample(Sample {
+            seq,
+            t_us: u64::from(seq) * 10_000,
+            speed_rad_s: [x.sin() * 10.0, x.cos() * 10.0],
+            reference_rad_s: [10.0, 10.0],
+            voltage_v: [x.sin() * 6.0, x.cos() * 6.0],
+            command_v: [x.sin() * 8.0, x.cos() * 8.0],
+        }),
+        host_time_ns: u64::from(seq) * 10_000_000,
+    }
+}
+
+fn ingest(c: &mut Criterion) {
+    let mut g = c.benchmark_group("store");
+    const N: u32 = 100_000;
+    g.throughput(Throughput::Elements(u64::from(N)));
+    g.bench_function("ingest_100k_samples", |b| {
+        b.iter_batched(
+            || (Store::new(), (0..N).map(event).collect::<Vec<_>>()),
+            |(mut store, events)| {
+                for e in events {
+                    store.ingest(e);
+                }
+                store
+            },
+            BatchSize::LargeInput,
+        )
+    });
+    g.finish();
+}
+
+fn frame(c: &mut Criterion) {
+    const N: u32 = 10_000_000;
+    let mut store = Store::new();
+    store.series.reserve(N as usize);
+    for seq in 0..N {
+        store.ingest(event(seq));
+    }
+    let end = store.last_t_s();
+    let mut g = c.benchmark_group("frame_8_traces_10M_samples");
+    g.sample_size(30);
+    for (name, range) in
+        [("whole_history", (0.0, end)), ("last_10_s", (end - 10.0, end)), ("middle_hour", (40_000.0, 43_600.0))]
+    {
+        g.bench_function(name, |b| {
+            b.iter(|| {
+                // What a frame does: a column plan per plot width, then the lines of each trace.
+                let plan = plan(900.0, black_box(&store), range);
+                let mut n = 0;
+                for s in Signal::ALL {
+                    n += lines(&plan, &store, s, Color32::WHITE, LineStyle::Solid).len();
+                }
+                n
+            })
+        });
+    }
+    g.finish();
+    eprintln!("store memory: {:.1} B/sample", store.series.memory_bytes() as f64 / f64::from(N));
+}
+
+criterion_group!(benches, ingest, frame);
+criterion_main!(benches);
