@@ -12,6 +12,11 @@ use serialport::{SerialPort, TTYPort};
 const WRITE_TIMEOUT: Duration = Duration::from_millis(20);
 const REOPEN_EVERY: Duration = Duration::from_millis(500);
 
+/// A read that found nothing in time (or was interrupted): not an error for a polling loop.
+fn is_timeout(e: &io::Error) -> bool {
+    matches!(e.kind(), io::ErrorKind::TimedOut | io::ErrorKind::WouldBlock | io::ErrorKind::Interrupted)
+}
+
 pub trait Link {
     /// Waits up to `timeout` for bytes; `Ok(0)` when none came.
     fn recv(&mut self, buf: &mut [u8], timeout: Duration) -> io::Result<usize>;
@@ -85,14 +90,7 @@ impl Link for SerialLink {
         port.set_timeout(timeout.max(Duration::from_micros(100)))?;
         match port.read(buf) {
             Ok(n) => Ok(n),
-            Err(e)
-                if matches!(
-                    e.kind(),
-                    io::ErrorKind::TimedOut | io::ErrorKind::WouldBlock | io::ErrorKind::Interrupted
-                ) =>
-            {
-                Ok(0)
-            }
+            Err(e) if is_timeout(&e) => Ok(0),
             Err(e) => {
                 self.lost(&e);
                 Ok(0)
@@ -135,14 +133,7 @@ impl Link for UdpLink {
         self.socket.set_read_timeout(Some(timeout.max(Duration::from_micros(100))))?;
         match self.socket.recv_from(buf) {
             Ok((n, _from)) => Ok(n),
-            Err(e)
-                if matches!(
-                    e.kind(),
-                    io::ErrorKind::TimedOut | io::ErrorKind::WouldBlock | io::ErrorKind::Interrupted
-                ) =>
-            {
-                Ok(0)
-            }
+            Err(e) if is_timeout(&e) => Ok(0),
             // e.g. ICMP "port unreachable" surfacing from an earlier send: not fatal.
             Err(_) => Ok(0),
         }
