@@ -185,3 +185,32 @@ fn a_lost_first_copy_is_resent_and_applied_once() {
     assert!(run_until(&link, &mut store, &mut seen, Duration::from_secs(2), |s, _| s.params.unwrap().entry == 12));
     assert_eq!(store.params.unwrap().entry, 12, "1 then 2, each applied once");
 }
+
+#[test]
+fn a_robot_speaking_another_protocol_is_refused_with_a_clear_message() {
+    // A hand-made robot on loopback that answers Hello as a protocol v2 firmware would.
+    let robot = UdpSocket::bind("127.0.0.1:0").unwrap();
+    robot.set_read_timeout(Some(Duration::from_secs(5))).unwrap();
+    let station_addr = UdpSocket::bind("127.0.0.1:0").unwrap().local_addr().unwrap();
+    let config =
+        LinkConfig { source: Source::Udp { listen: station_addr, robot: robot.local_addr().unwrap() }, legacy: None };
+    let link = LinkHandle::spawn(config, Arc::new(|| {})).unwrap();
+    let mut buf = [0u8; 256];
+    let (n, from) = robot.recv_from(&mut buf).unwrap();
+    let mut d = protocol::Decoder::<protocol::Downlink>::new();
+    assert_eq!(d.feed(&buf[..n]).next(), Some(Ok(protocol::Downlink::Hello { protocol: 1 })));
+    let hello = Uplink::Hello { protocol: 2, firmware: "turtlebot 2.0".try_into().unwrap(), period_us: 10_000 };
+    let mut frame = [0u8; protocol::MAX_FRAME_LEN];
+    let len = protocol::encode(&hello, &mut frame).unwrap();
+    robot.send_to(&frame[..len], from).unwrap();
+
+    let (mut store, mut seen) = (Store::new(), Vec::new());
+    assert!(run_until(&link, &mut store, &mut seen, Duration::from_secs(5), |_, seen| {
+        seen.iter().any(|e| matches!(e, Inbound::ProtocolMismatch { robot: 2 }))
+    }));
+    assert_eq!(store.link, groundstation::store::LinkState::Mismatch { robot: 2 });
+    // The station stops talking to it: a command is not delivered.
+    let _ = link.send(Cmd::Key(Key::Digit1));
+    robot.set_read_timeout(Some(Duration::from_millis(500))).unwrap();
+    assert!(robot.recv_from(&mut buf).is_err(), "nothing is sent to a robot of another protocol");
+}
