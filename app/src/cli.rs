@@ -31,6 +31,50 @@ pub enum Cmd {
     /// Send keys, setpoints and gains to the robot, wait for each to be confirmed, print the
     /// robot's read-back. Exits non-zero if any write was refused or not confirmed.
     Send(SendArgs),
+    /// Record a session to MCAP until the duration, Ctrl-C or SIGTERM (the file is finished
+    /// cleanly in every case; a killed recorder loses at most the last second).
+    Record(RecordArgs),
+    /// Summarise a recording: duration, messages per topic, samples, lost samples, and whether
+    /// it is complete or was cut short (and how much of it was recovered).
+    Info(InfoArgs),
+    /// Copy every readable message of a damaged or unfinished recording into a clean, indexed one.
+    Recover(RecoverArgs),
+    /// Export a recording's samples as CSV, one row per sample.
+    Export(ExportArgs),
+}
+
+#[derive(Args, Debug, Clone)]
+pub struct RecordArgs {
+    #[command(flatten)]
+    pub gui: GuiArgs,
+    /// The MCAP file to write.
+    #[arg(long, value_name = "FILE.mcap")]
+    pub out: std::path::PathBuf,
+    /// Stop after this many seconds.
+    #[arg(long, value_name = "SECS")]
+    pub duration: Option<f64>,
+}
+
+#[derive(Args, Debug, Clone)]
+pub struct InfoArgs {
+    pub file: std::path::PathBuf,
+    /// One JSON object: duration_s, topics, samples, lost_samples, complete, recovered_messages.
+    #[arg(long)]
+    pub json: bool,
+}
+
+#[derive(Args, Debug, Clone)]
+pub struct RecoverArgs {
+    pub input: std::path::PathBuf,
+    pub output: std::path::PathBuf,
+}
+
+#[derive(Args, Debug, Clone)]
+pub struct ExportArgs {
+    pub file: std::path::PathBuf,
+    /// Where to write the CSV.
+    #[arg(long, value_name = "OUT.csv")]
+    pub csv: std::path::PathBuf,
 }
 
 /// Where the robot is.
@@ -341,4 +385,123 @@ pub fn send(args: &SendArgs, matches: &ArgMatches) -> anyhow::Result<i32> {
     }
     link.close();
     Ok(if failures == 0 { 0 } else { 1 })
+}
+
+/// `groundstation record`.
+pub fn record(args: &RecordArgs) -> anyhow::Result<()> {
+    use std::sync::atomic::{AtomicBool, Ordering};
+    let stop = std::sync::Arc::new(AtomicBool::new(false));
+    let flag = stop.clone();
+    ctrlc::set_handler(move || flag.store(true, Ordering::SeqCst)).context("installing the Ctrl-C/SIGTERM handler")?;
+    let config = args.gui.config();
+    let mut recorder = crate::record::Recorder::create(&args.out, &config)?;
+    let link = LinkHandle::spawn(config, std::sync::Arc::new(|| {})).context("starting the link")?;
+    let end = args.duration.map(|s| Instant::now() + Duration::from_secs_f64(s.max(0.0)));
+    eprintln!("recording to {} (Ctrl-C to stop)", args.out.display());
+    let mut samples = 0u64;
+    while !stop.load(Ordering::SeqCst) && end.is_none_or(|e| Instant::now() < e) {
+        let Some(event) = link.recv_timeout(Duration::from_millis(50)) else {
+            recorder.tick()?;
+            continue;
+        };
+        match &event {
+            Inbound::OpenFailed { reason } => bail!("cannot open the link: {reason}"),
+            Inbound::Lost { reason } => eprintln!("link lost ({reason}); reconnecting, still recording"),
+            Inbound::ProtocolMismatch { robot } => {
+                eprintln!("the robot speaks protocol v{robot}, this station v{}", protocol::PROTOCOL_VERSION);
+            }
+            Inbound::Uplink { msg: Uplink::Sample(_), .. } | Inbound::Legacy { .. } => samples += 1,
+            _ => {}
+        }
+        recorder.record(&event)?;
+    }
+    for event in link.finish() {
+        recorder.record(&event)?;
+    }
+    let messages = recorder.finish().context("finishing the recording (its summary and index)")?;
+    eprintln!("wrote {} ({samples} samples, {messages} messages)", args.out.display());
+    Ok(())
+}
+
+/// `groundstation info`.
+pub fn info(args: &InfoArgs) -> anyhow::Result<()> {
+    let (info, _) = crate::record::read::info(&args.file)?;
+    if args.json {
+        println!("{}", serde_json::to_string(&info)?);
+        return Ok(());
+    }
+    println!("{}", args.file.display());
+    println!("  duration  {:.2} s", info.duration_s);
+    println!("  samples   {} ({} lost)", info.samples, info.lost_samples);
+    for (topic, n) in &info.topics {
+        println!("  {topic:<16} {n}");
+    }
+    if info.complete {
+        println!("  complete");
+    } else {
+        println!(
+            "  INCOMPLETE: {} messages recovered{}; `groundstation recover` writes a clean copy",
+            info.recovered_messages,
+            info.damage.as_ref().map(|d| format!(" (stopped at: {d})")).unwrap_or_default()
+        );
+    }
+    Ok(())
+}
+
+/// `groundstation recover`.
+pub fn recover(args: &RecoverArgs) -> anyhow::Result<()> {
+    let n = crate::record::read::recover(&args.input, &args.output)?;
+    eprintln!("wrote {} with {n} messages", args.output.display());
+    Ok(())
+}
+
+/// `groundstation export --csv`.
+pub fn export(args: &ExportArgs) -> anyhow::Result<()> {
+    use crate::store::Signal;
+    use std::io::Write;
+    let (info, store) = crate::record::read::info(&args.file)?;
+    if !info.complete {
+        eprintln!(
+            "{} is incomplete: exporting the {} messages that could be read",
+            args.file.display(),
+            info.recovered_messages
+        );
+    }
+    let file = std::fs::File::create(&args.csv).with_context(|| format!("creating {}", args.csv.display()))?;
+    let mut out = std::io::BufWriter::new(file);
+    writeln!(
+        out,
+        "t_s,seq,speed1_rad_s,speed2_rad_s,reference1_rad_s,reference2_rad_s,voltage1_v,voltage2_v,command1_v,command2_v"
+    )?;
+    let s = &store.series;
+    let n = s.len();
+    let bar = indicatif::ProgressBar::new(n as u64);
+    if n < 100_000 {
+        bar.set_draw_target(indicatif::ProgressDrawTarget::hidden());
+    }
+    let columns = [
+        Signal::Speed(0),
+        Signal::Speed(1),
+        Signal::Reference(0),
+        Signal::Reference(1),
+        Signal::Voltage(0),
+        Signal::Voltage(1),
+        Signal::Command(0),
+        Signal::Command(1),
+    ];
+    for i in 0..n {
+        write!(out, "{:.6},{}", s.t_s[i], s.seq[i])?;
+        for c in columns {
+            let v = s.trace(c).values()[i];
+            if v.is_nan() { write!(out, ",")? } else { write!(out, ",{v}")? }
+        }
+        writeln!(out)?;
+        if i % 10_000 == 0 {
+            bar.set_position(i as u64);
+        }
+    }
+    bar.finish_and_clear();
+    out.flush()?;
+    eprintln!("wrote {} ({n} samples)", args.csv.display());
+    Ok(())
 }

@@ -5,5 +5,6 @@
 
 pub mod cli;
 pub mod link;
+pub mod record;
 pub mod store;
 pub mod ui;

@@ -26,6 +26,10 @@ fn run() -> anyhow::Result<ExitCode> {
             let code = cli::send(&args, sub)?;
             Ok(ExitCode::from(u8::try_from(code).unwrap_or(1)))
         }
+        Some(Cmd::Record(args)) => cli::record(&args).map(|()| ExitCode::SUCCESS),
+        Some(Cmd::Info(args)) => cli::info(&args).map(|()| ExitCode::SUCCESS),
+        Some(Cmd::Recover(args)) => cli::recover(&args).map(|()| ExitCode::SUCCESS),
+        Some(Cmd::Export(args)) => cli::export(&args).map(|()| ExitCode::SUCCESS),
     }
 }
 

@@ -203,15 +203,40 @@ impl<M: Message> Decoder<M> {
 
     /// A delimiter arrived: decodes what was gathered since the last one.
     fn end_frame(&mut self) -> Option<Result<M, FrameError>> {
+        self.end_frame_with_body().map(|(r, _)| r)
+    }
+
+    /// Like `end_frame`, also returning how many decoded body bytes `buf` now holds (0 when the
+    /// frame was too long or not COBS).
+    fn end_frame_with_body(&mut self) -> Option<(Result<M, FrameError>, usize)> {
         let (len, overflow) = (self.len, self.overflow);
         self.reset();
         if overflow {
-            return Some(Err(FrameError::TooLong));
+            return Some((Err(FrameError::TooLong), 0));
         }
         if len == 0 {
             return None;
         }
-        Some(decode_frame(&mut self.buf[..len]))
+        Some(match corncobs::decode_in_place(&mut self.buf[..len]) {
+            Ok(n) => (decode_body(&self.buf[..n]), n),
+            Err(_) => (Err(FrameError::BadCobs), 0),
+        })
+    }
+
+    /// Like [`Self::feed`], but hands `f` each frame's decoded body — postcard ‖ CRC exactly as
+    /// received — with its result, for a recorder that keeps the raw bytes.
+    pub fn feed_each(&mut self, mut bytes: &[u8], mut f: impl FnMut(Result<M, FrameError>, &[u8])) {
+        while !bytes.is_empty() {
+            let Some(end) = bytes.iter().position(|&b| b == 0) else {
+                self.extend(bytes);
+                return;
+            };
+            self.extend(&bytes[..end]);
+            bytes = &bytes[end + 1..];
+            if let Some((result, n)) = self.end_frame_with_body() {
+                f(result, &self.buf[..n]);
+            }
+        }
     }
 
     /// Iterates over the results of the frames that `bytes` completes.

@@ -245,11 +245,13 @@ pub struct LegacyDecoder {
     buf: [u8; MAX_ENCODED],
     len: usize,
     overflow: bool,
+    /// Decoded bytes of the last completed frame, still in `buf`.
+    last_len: usize,
 }
 
 impl LegacyDecoder {
     pub fn new(layout: Layout) -> Self {
-        LegacyDecoder { layout, buf: [0; MAX_ENCODED], len: 0, overflow: false }
+        LegacyDecoder { layout, buf: [0; MAX_ENCODED], len: 0, overflow: false, last_len: 0 }
     }
 
     pub fn layout(&self) -> &Layout {
@@ -281,9 +283,17 @@ impl LegacyDecoder {
             return None;
         }
         let frame = &mut self.buf[..len];
-        Some(match corncobs::decode_in_place(frame) {
+        let result = corncobs::decode_in_place(frame);
+        self.last_len = *result.as_ref().unwrap_or(&0);
+        Some(match result {
             Ok(n) => self.layout.parse_body(&frame[..n]),
             Err(_) => Err(LegacyError::BadCobs),
         })
+    }
+
+    /// The decoded bytes (the floats) of the frame the last `push` completed, for recorders
+    /// that keep the exact bytes; valid until the next `push`.
+    pub fn last_body(&self) -> &[u8] {
+        &self.buf[..self.last_len]
     }
 }

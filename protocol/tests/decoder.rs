@@ -225,3 +225,21 @@ fn legacy_layouts_parse_and_name_their_errors() {
     assert_eq!(s.command_v, [Some(80.0), None]);
     assert_eq!(s.reference_rad_s, [Some(10.0), None]);
 }
+
+#[test]
+fn feed_each_hands_over_the_exact_body() {
+    let m = sample(9);
+    let mut body = [0u8; protocol::MAX_BODY_LEN];
+    let n = protocol::encode_body(&m, &mut body).unwrap();
+    let mut wire = frame(&m);
+    wire.extend_from_slice(&[0x05, 0x01, 0x00]);
+    let mut d = Decoder::<Uplink>::new();
+    let mut got = Vec::new();
+    // Split mid-frame to check the body survives chunking.
+    let (a, b) = wire.split_at(7);
+    d.feed_each(a, |r, raw| got.push((r, raw.to_vec())));
+    d.feed_each(b, |r, raw| got.push((r, raw.to_vec())));
+    assert_eq!(got.len(), 2);
+    assert_eq!(got[0], (Ok(m), body[..n].to_vec()));
+    assert_eq!(got[1].0, Err(FrameError::BadCobs));
+}

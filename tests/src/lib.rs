@@ -8,10 +8,13 @@ use std::time::{Duration, Instant};
 
 use protocol::{Decoder, Downlink, FrameError, MAX_FRAME_LEN, Uplink};
 
-/// The path of a workspace binary, built with the same profile as this test (once per process).
+/// The path of a workspace binary of the same profile as this test.
 ///
-/// Integration tests only get `CARGO_BIN_EXE_*` for their own package, so this crate asks
-/// cargo, which releases its build lock while tests run.
+/// Integration tests only get `CARGO_BIN_EXE_*` for their own package. `cargo test --workspace`
+/// (what `./test` runs) builds every member's binaries with the test build's features, so they
+/// are normally there; when one is missing (`cargo test -p e2e-tests` on a fresh tree) this asks
+/// cargo for it, which releases its build lock while tests run. Run the whole workspace's tests
+/// after changing a binary, or a stale one may be used.
 pub fn binary(package: &str, bin: &str) -> PathBuf {
     static BUILT: Mutex<Vec<String>> = Mutex::new(Vec::new());
     let exe = std::env::current_exe().expect("test executable path");
@@ -20,7 +23,7 @@ pub fn binary(package: &str, bin: &str) -> PathBuf {
     let target_dir = profile_dir.parent().expect("target dir").to_path_buf();
     let path = profile_dir.join(bin);
     let mut built = BUILT.lock().unwrap_or_else(|e| e.into_inner());
-    if !built.iter().any(|b| b == bin) {
+    if !path.exists() && !built.iter().any(|b| b == bin) {
         let profile = match profile_dir.file_name().and_then(|n| n.to_str()) {
             Some("debug") | None => "dev".to_owned(),
             Some(other) => other.to_owned(),

@@ -105,6 +105,12 @@ pub enum Inbound {
         error: String,
         host_time_ns: u64,
     },
+    /// The decoded bytes of each received frame, exactly as they came (postcard ‖ CRC for v1,
+    /// the floats for the course stream), just before what they decoded to.
+    RawUplink {
+        body: Vec<u8>,
+        host_time_ns: u64,
+    },
     /// A frame the station sent (also `Hello`), for the record.
     Downlink {
         msg: Downlink,
@@ -230,6 +236,20 @@ impl LinkHandle {
                 let _ = t.join();
             }
         }
+    }
+}
+
+impl LinkHandle {
+    /// Ends the link and returns the events it produced up to its end (waiting up to 1 s), so
+    /// a recorder stops on a whole message, never between a raw body and its decoding.
+    pub fn finish(self) -> Vec<Inbound> {
+        let _ = self.commands.try_send(Outbound::Shutdown);
+        let deadline = Instant::now() + Duration::from_secs(1);
+        let mut out = Vec::new();
+        while let Ok(e) = self.events.recv_timeout(deadline.saturating_duration_since(Instant::now())) {
+            out.push(e);
+        }
+        out
     }
 }
 
@@ -412,16 +432,18 @@ impl Worker {
         let mut out = Vec::new();
         match &mut self.codec {
             Codec::V1(decoder) => {
-                for r in decoder.feed(bytes) {
+                decoder.feed_each(bytes, |r, body| {
+                    out.push(Inbound::RawUplink { body: body.to_vec(), host_time_ns });
                     out.push(match r {
                         Ok(msg) => Inbound::Uplink { msg, host_time_ns },
                         Err(e) => Inbound::BadFrame { error: e.to_string(), host_time_ns },
                     });
-                }
+                });
             }
             Codec::Legacy { decoder, seq, since } => {
                 for &b in bytes {
                     let Some(r) = decoder.push(b) else { continue };
+                    out.push(Inbound::RawUplink { body: decoder.last_body().to_vec(), host_time_ns });
                     out.push(match r {
                         Ok(sample) => {
                             let t_us = u64::try_from(since.elapsed().as_micros()).unwrap_or(u64::MAX);

@@ -288,7 +288,7 @@ impl Store {
                     "the robot does not answer Hello: is it the course firmware? Try the legacy stream.".into(),
                 );
             }
-            Inbound::Downlink { .. } => {}
+            Inbound::Downlink { .. } | Inbound::RawUplink { .. } => {}
             Inbound::Command(e) => self.command(e),
         }
     }

@@ -1,0 +1,214 @@
+//! Recording sessions to MCAP, and reading them back however damaged. No egui in here.
+//!
+//! Every received message and every sent command goes into its own JSON topic (with a JSON
+//! Schema, so Foxglove and PlotJuggler plot it) and, byte for byte, into `/raw/*`. Chunks are
+//! zstd-compressed and closed at least once a second, so a killed recorder loses at most the
+//! last second.
+
+pub mod read;
+pub mod schema;
+
+use std::collections::BTreeMap;
+use std::fs::File;
+use std::io::{BufWriter, Seek, Write};
+use std::path::{Path, PathBuf};
+use std::time::{Duration, Instant};
+
+use protocol::frame::encode_body;
+use protocol::{MAX_BODY_LEN, PROTOCOL_VERSION, Uplink};
+
+use crate::link::{Inbound, LinkConfig, Source};
+use schema::{AckJson, HelloJson, LogJson, SampleJson};
+
+/// How often a chunk is closed at the latest: what a kill can lose.
+pub const CHUNK_EVERY: Duration = Duration::from_secs(1);
+
+#[derive(Debug, thiserror::Error)]
+pub enum RecordError {
+    #[error("cannot create {path}: {source}")]
+    Create { path: PathBuf, source: std::io::Error },
+    #[error("cannot open {path}: {source}")]
+    Open { path: PathBuf, source: std::io::Error },
+    #[error("writing the recording: {0}")]
+    Write(#[from] mcap::McapError),
+    #[error("encoding a message: {0}")]
+    Json(#[from] serde_json::Error),
+    #[error("{path} is not an MCAP recording this station can read: {reason}")]
+    Unreadable { path: PathBuf, reason: String },
+}
+
+/// What the metadata record says about a session.
+pub fn describe_source(config: &LinkConfig) -> String {
+    match &config.source {
+        Source::Sim { effects, seed, .. } => format!("simulated robot (effects {effects}, seed {seed})"),
+        Source::Serial { path, baud } => format!("serial {path} at {baud} baud"),
+        Source::Udp { listen, robot } => format!("udp listen {listen}, robot {robot}"),
+    }
+}
+
+struct Channels {
+    ids: BTreeMap<&'static str, u16>,
+}
+
+/// Writes one session.
+pub struct Recorder<W: Write + Seek> {
+    writer: mcap::Writer<W>,
+    channels: Channels,
+    sequence: u32,
+    last_chunk: Instant,
+    messages: u64,
+    firmware_noted: bool,
+}
+
+impl<W: Write + Seek> std::fmt::Debug for Recorder<W> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Recorder").field("messages", &self.messages).finish_non_exhaustive()
+    }
+}
+
+impl Recorder<BufWriter<File>> {
+    /// Creates `path` (replacing it) for a session from `config`.
+    pub fn create(path: &Path, config: &LinkConfig) -> Result<Self, RecordError> {
+        let file = File::create(path).map_err(|source| RecordError::Create { path: path.to_owned(), source })?;
+        Recorder::new(BufWriter::new(file), config)
+    }
+}
+
+/// The session metadata record for a live link.
+pub fn session_metadata(config: &LinkConfig) -> BTreeMap<String, String> {
+    let mut session = BTreeMap::new();
+    session.insert("protocol_version".to_owned(), PROTOCOL_VERSION.to_string());
+    session.insert("station_version".to_owned(), env!("CARGO_PKG_VERSION").to_owned());
+    session.insert("source".to_owned(), describe_source(config));
+    session.insert(
+        "layout".to_owned(),
+        config.legacy.as_ref().map_or_else(|| "protocol v1".to_owned(), |l| format!("legacy {l}")),
+    );
+    session
+}
+
+impl<W: Write + Seek> Recorder<W> {
+    pub fn new(w: W, config: &LinkConfig) -> Result<Self, RecordError> {
+        Recorder::with_metadata(w, config.legacy.is_some(), session_metadata(config))
+    }
+
+    /// A recorder whose session metadata is given (a recovered copy keeps the original's).
+    pub fn with_metadata(w: W, legacy: bool, session: BTreeMap<String, String>) -> Result<Self, RecordError> {
+        let options = mcap::WriteOptions::new()
+            .compression(Some(mcap::Compression::Zstd))
+            .profile("")
+            .library(concat!("groundstation ", env!("CARGO_PKG_VERSION")))
+            // Large enough that chunks close on time, not size, at 100 Hz.
+            .chunk_size(Some(4 * 1024 * 1024));
+        let mut writer = options.create(w)?;
+        let mut ids = BTreeMap::new();
+        for topic in [schema::HELLO, schema::SAMPLE, schema::ACK, schema::PARAMS, schema::LOG, schema::DOWNLINK] {
+            let name = topic.trim_start_matches('/').replace('/', ".");
+            let schema_id = writer.add_schema(&name, "jsonschema", schema::schema(topic).as_bytes())?;
+            ids.insert(topic, writer.add_channel(schema_id, topic, "json", &BTreeMap::new())?);
+        }
+        for topic in [schema::RAW_UPLINK, schema::RAW_DOWNLINK] {
+            let mut meta = BTreeMap::new();
+            let what = if legacy && topic == schema::RAW_UPLINK {
+                "course frame: the COBS-decoded floats, little-endian"
+            } else {
+                "protocol v1 body: postcard bytes then their CRC-32 (little-endian)"
+            };
+            meta.insert("content".to_owned(), what.to_owned());
+            ids.insert(topic, writer.add_channel(0, topic, "application/octet-stream", &meta)?);
+        }
+        writer.write_metadata(&mcap::records::Metadata { name: "groundstation".into(), metadata: session })?;
+        // The schemas and channels go out at once, so even a file killed in its first second
+        // tells what it holds.
+        writer.flush()?;
+        Ok(Recorder {
+            writer,
+            channels: Channels { ids },
+            sequence: 0,
+            last_chunk: Instant::now(),
+            messages: 0,
+            firmware_noted: false,
+        })
+    }
+
+    /// Messages written so far.
+    pub fn messages(&self) -> u64 {
+        self.messages
+    }
+
+    /// Writes a message to one of the recording's topics; an unknown topic is skipped.
+    pub fn put(&mut self, topic: &str, log_time: u64, data: &[u8]) -> Result<(), RecordError> {
+        let Some(&channel_id) = self.channels.ids.get(topic) else { return Ok(()) };
+        self.sequence = self.sequence.wrapping_add(1);
+        let header =
+            mcap::records::MessageHeader { channel_id, sequence: self.sequence, log_time, publish_time: log_time };
+        self.writer.write_to_known_channel(&header, data)?;
+        self.messages += 1;
+        Ok(())
+    }
+
+    fn json(&mut self, topic: &'static str, log_time: u64, value: &impl serde::Serialize) -> Result<(), RecordError> {
+        let bytes = serde_json::to_vec(value)?;
+        self.put(topic, log_time, &bytes)
+    }
+
+    /// Records one event of a live link; events that carry no message are skipped.
+    pub fn record(&mut self, event: &Inbound) -> Result<(), RecordError> {
+        match event {
+            Inbound::Uplink { msg, host_time_ns: t } => match msg {
+                Uplink::Hello { protocol, firmware, period_us } => {
+                    if !self.firmware_noted {
+                        self.firmware_noted = true;
+                        let mut robot = BTreeMap::new();
+                        robot.insert("firmware".to_owned(), firmware.as_str().to_owned());
+                        robot.insert("protocol".to_owned(), protocol.to_string());
+                        robot.insert("period_us".to_owned(), period_us.to_string());
+                        self.writer
+                            .write_metadata(&mcap::records::Metadata { name: "robot".into(), metadata: robot })?;
+                    }
+                    let hello = HelloJson {
+                        protocol: *protocol,
+                        firmware: firmware.as_str().to_owned(),
+                        period_us: *period_us,
+                    };
+                    self.json(schema::HELLO, *t, &hello)?;
+                }
+                Uplink::Sample(s) => self.json(schema::SAMPLE, *t, &SampleJson::from_sample(s))?,
+                Uplink::Ack { seq, status } => self.json(schema::ACK, *t, &AckJson { seq: *seq, status: *status })?,
+                Uplink::Params(p) => self.json(schema::PARAMS, *t, p)?,
+                Uplink::Log { text } => self.json(schema::LOG, *t, &LogJson { text: text.as_str().to_owned() })?,
+            },
+            Inbound::Legacy { seq, t_us, sample, host_time_ns } => {
+                self.json(schema::SAMPLE, *host_time_ns, &SampleJson::from_legacy(*seq, *t_us, sample))?;
+            }
+            // No chunk closes right after a raw body: its decoding follows, and a file cut at a
+            // chunk boundary should hold both or neither.
+            Inbound::RawUplink { body, host_time_ns } => return self.put(schema::RAW_UPLINK, *host_time_ns, body),
+            Inbound::Downlink { msg, host_time_ns } => {
+                self.json(schema::DOWNLINK, *host_time_ns, msg)?;
+                let mut body = [0u8; MAX_BODY_LEN];
+                if let Ok(n) = encode_body(msg, &mut body) {
+                    self.put(schema::RAW_DOWNLINK, *host_time_ns, &body[..n])?;
+                }
+            }
+            _ => {}
+        }
+        self.tick()
+    }
+
+    /// Closes the chunk if it is a second old; call this now and then even when idle.
+    pub fn tick(&mut self) -> Result<(), RecordError> {
+        if self.last_chunk.elapsed() >= CHUNK_EVERY {
+            self.writer.flush()?;
+            self.last_chunk = Instant::now();
+        }
+        Ok(())
+    }
+
+    /// Writes the summary and index so indexed readers (PlotJuggler, Python's reader) open the
+    /// file. Without this the file is still readable, and recoverable, up to its last chunk.
+    pub fn finish(mut self) -> Result<u64, RecordError> {
+        self.writer.finish()?;
+        Ok(self.messages)
+    }
+}

@@ -1,0 +1,183 @@
+//! Reading recordings — complete, cut short, or hostile — without ever trusting their sizes.
+//!
+//! mcap's default readers can abort the process on a corrupted compressed chunk; this reads
+//! with the streaming `io::MessageReader` and a record-length limit, stops at the first damage
+//! and keeps every complete message before it.
+
+use std::collections::BTreeMap;
+use std::fs::File;
+use std::io::{BufReader, Read, Seek, SeekFrom};
+use std::path::Path;
+
+use mcap::sans_io::LinearReaderOptions;
+use protocol::{Downlink, Uplink};
+use serde::Serialize;
+
+use super::RecordError;
+use super::schema::{self, AckJson, HelloJson, LogJson, ParamsJson, SampleJson};
+use crate::link::Inbound;
+use crate::store::Store;
+
+/// No record of ours comes near this: a chunk closes every second at 100 Hz (a few hundred kB).
+pub const RECORD_LENGTH_LIMIT: usize = 64 * 1024 * 1024;
+const MAGIC: &[u8; 8] = b"\x89MCAP0\r\n";
+
+/// One message as stored.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RawMessage {
+    pub topic: String,
+    pub log_time: u64,
+    pub data: Vec<u8>,
+}
+
+/// Every message that could be read, in file order.
+#[derive(Debug, Clone, Default)]
+pub struct Messages {
+    pub messages: Vec<RawMessage>,
+    /// The file ends with a footer and read cleanly to it.
+    pub complete: bool,
+    /// What stopped the reading early, if anything.
+    pub damage: Option<String>,
+}
+
+/// Reads every message that is whole, stopping at the first damage.
+pub fn read_messages(path: &Path) -> Result<Messages, RecordError> {
+    let open = |p: &Path| File::open(p).map_err(|source| RecordError::Open { path: p.to_owned(), source });
+    let mut file = open(path)?;
+    let ends_with_magic = file_ends_with_magic(&mut file);
+    file.seek(SeekFrom::Start(0)).map_err(|source| RecordError::Open { path: path.to_owned(), source })?;
+    let options = LinearReaderOptions::default().with_record_length_limit(RECORD_LENGTH_LIMIT);
+    let reader = mcap::io::MessageReader::new_with_options(BufReader::new(file), options);
+    let mut out = Messages::default();
+    for m in reader {
+        match m {
+            Ok(m) => out.messages.push(RawMessage {
+                topic: m.channel.topic.clone(),
+                log_time: m.log_time,
+                data: m.data.into_owned(),
+            }),
+            Err(e) => {
+                out.damage = Some(e.to_string());
+                break;
+            }
+        }
+    }
+    if out.messages.is_empty() && out.damage.is_some() && !starts_with_magic(path) {
+        return Err(RecordError::Unreadable { path: path.to_owned(), reason: "no MCAP header".into() });
+    }
+    out.complete = out.damage.is_none() && ends_with_magic;
+    Ok(out)
+}
+
+fn file_ends_with_magic(file: &mut File) -> bool {
+    let mut tail = [0u8; 8];
+    file.seek(SeekFrom::End(-8)).is_ok() && file.read_exact(&mut tail).is_ok() && &tail == MAGIC
+}
+
+fn starts_with_magic(path: &Path) -> bool {
+    let mut head = [0u8; 8];
+    File::open(path).and_then(|mut f| f.read_exact(&mut head)).is_ok() && &head == MAGIC
+}
+
+/// A recorded message as the event a live link would have produced: replay and analysis go
+/// through the same door as live data. Unknown or unparsable messages give `None`.
+pub fn to_inbound(m: &RawMessage) -> Option<Inbound> {
+    let t = m.log_time;
+    let up = |msg| Some(Inbound::Uplink { msg, host_time_ns: t });
+    match m.topic.as_str() {
+        schema::SAMPLE => {
+            let s: SampleJson = serde_json::from_slice(&m.data).ok()?;
+            match s.to_sample() {
+                Some(full) => up(Uplink::Sample(full)),
+                None => Some(Inbound::Legacy { seq: s.seq, t_us: s.t_us, sample: s.to_legacy(), host_time_ns: t }),
+            }
+        }
+        schema::HELLO => {
+            let h: HelloJson = serde_json::from_slice(&m.data).ok()?;
+            let firmware = h.firmware.chars().take(32).collect::<String>();
+            let mut name = protocol::FirmwareName::new();
+            for c in firmware.chars() {
+                if name.push(c).is_err() {
+                    break;
+                }
+            }
+            up(Uplink::Hello { protocol: h.protocol, firmware: name, period_us: h.period_us })
+        }
+        schema::ACK => {
+            let a: AckJson = serde_json::from_slice(&m.data).ok()?;
+            up(Uplink::Ack { seq: a.seq, status: a.status })
+        }
+        schema::PARAMS => up(Uplink::Params(serde_json::from_slice::<ParamsJson>(&m.data).ok()?)),
+        schema::LOG => {
+            let l: LogJson = serde_json::from_slice(&m.data).ok()?;
+            let mut text = protocol::LogText::new();
+            for c in l.text.chars() {
+                if text.push(c).is_err() {
+                    break;
+                }
+            }
+            up(Uplink::Log { text })
+        }
+        schema::DOWNLINK => {
+            Some(Inbound::Downlink { msg: serde_json::from_slice::<Downlink>(&m.data).ok()?, host_time_ns: t })
+        }
+        schema::RAW_UPLINK => Some(Inbound::RawUplink { body: m.data.clone(), host_time_ns: t }),
+        _ => None,
+    }
+}
+
+/// What `groundstation info` reports.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Info {
+    pub duration_s: f64,
+    pub topics: BTreeMap<String, u64>,
+    pub samples: u64,
+    pub lost_samples: u64,
+    pub complete: bool,
+    pub recovered_messages: u64,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub damage: Option<String>,
+}
+
+/// Summarises a recording; a damaged one is summarised up to its damage.
+pub fn info(path: &Path) -> Result<(Info, Store), RecordError> {
+    let m = read_messages(path)?;
+    let mut topics: BTreeMap<String, u64> = BTreeMap::new();
+    let mut store = Store::new();
+    for msg in &m.messages {
+        *topics.entry(msg.topic.clone()).or_default() += 1;
+        if let Some(e) = to_inbound(msg) {
+            store.ingest(e);
+        }
+    }
+    let first = m.messages.iter().map(|x| x.log_time).min().unwrap_or(0);
+    let last = m.messages.iter().map(|x| x.log_time).max().unwrap_or(0);
+    let info = Info {
+        duration_s: (last - first) as f64 * 1e-9,
+        samples: topics.get(schema::SAMPLE).copied().unwrap_or(0),
+        topics,
+        lost_samples: store.lost_samples,
+        complete: m.complete,
+        recovered_messages: if m.complete { 0 } else { m.messages.len() as u64 },
+        damage: m.damage,
+    };
+    Ok((info, store))
+}
+
+/// Writes every readable message of `input` to a clean, indexed `output`; returns how many.
+pub fn recover(input: &Path, output: &Path) -> Result<u64, RecordError> {
+    let m = read_messages(input)?;
+    let legacy = m.messages.iter().any(|x| {
+        x.topic == schema::SAMPLE
+            && serde_json::from_slice::<SampleJson>(&x.data).is_ok_and(|s| s.to_sample().is_none())
+    });
+    let mut meta = BTreeMap::new();
+    meta.insert("recovered_from".to_owned(), input.display().to_string());
+    meta.insert("complete_original".to_owned(), m.complete.to_string());
+    let file = File::create(output).map_err(|source| RecordError::Create { path: output.to_owned(), source })?;
+    let mut rec = super::Recorder::with_metadata(std::io::BufWriter::new(file), legacy, meta)?;
+    for msg in &m.messages {
+        rec.put(&msg.topic, msg.log_time, &msg.data)?;
+    }
+    rec.finish()
+}
