@@ -16,7 +16,8 @@ use model::EffectsSpec;
 fn app(seed: u64) -> StationApp {
     let mut app = StationApp::new(Arc::new(|| {}), Settings::default());
     let source = Source::Sim { effects: EffectsSpec::lab(), seed, clock: Clock::Stepped, demo: false };
-    app.attach(LinkHandle::stepped(LinkConfig { source, legacy: None }).unwrap());
+    let config = LinkConfig { source, legacy: None };
+    app.attach(LinkHandle::stepped(config.clone()).unwrap(), config);
     app
 }
 
@@ -142,4 +143,30 @@ fn pause_freezes_the_view_and_zoom_narrows_it() {
     h.get_by_role_and_label(Role::Button, "Latest").click();
     h.run_steps(2);
     assert!(h.state().view.follow);
+}
+
+#[test]
+fn the_record_toggle_writes_the_session_to_mcap() {
+    let dir = std::env::temp_dir().join(format!("gs-ui-rec-{}", std::process::id()));
+    let mut app = app(7);
+    app.recordings_dir = dir.clone();
+    let mut h = harness(app);
+    advance(&mut h, 10);
+    h.get_by_role_and_label(Role::Button, "Record").click();
+    h.run_steps(1);
+    let path = h.state().recording().expect("recording").to_owned();
+    advance(&mut h, 200);
+    press(&mut h, "5");
+    press(&mut h, "B");
+    advance(&mut h, 100);
+    h.get_by_role_and_label(Role::Button, "Stop recording").click();
+    h.run_steps(2);
+    assert!(h.state().recording().is_none());
+    h.get_by_label_contains("saved ");
+    let (info, store) = groundstation::record::read::info(&path).unwrap();
+    assert!(info.complete);
+    assert!(info.samples >= 290, "{info:?}");
+    assert_eq!(info.topics.get("/downlink").copied(), Some(2), "the two keys sent");
+    assert_eq!(store.params.unwrap().reference_rad_s, [5.0, 0.0]);
+    let _ = std::fs::remove_dir_all(dir);
 }

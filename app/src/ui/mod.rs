@@ -15,6 +15,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::link::ports::{self, PortInfo};
 use crate::link::{Command, Failure, LinkConfig, LinkHandle, Waker};
+use crate::record::live::LiveRecorder;
 use crate::store::Store;
 use connect::ConnectForm;
 use gains::{GainsForm, GainsState};
@@ -29,6 +30,8 @@ pub enum Intent {
     Connect(LinkConfig),
     Disconnect,
     RefreshPorts,
+    StartRecording,
+    StopRecording,
 }
 
 /// What is remembered between sessions.
@@ -51,6 +54,12 @@ pub struct StationApp {
     pub gains: GainsForm,
     pub connect: ConnectForm,
     ports: Vec<PortInfo>,
+    config: Option<LinkConfig>,
+    recorder: Option<LiveRecorder>,
+    /// Where recordings go (`recordings/` under the working directory by default).
+    pub recordings_dir: std::path::PathBuf,
+    /// The outcome of the last recording, for the status line.
+    pub record_note: Option<String>,
 }
 
 impl std::fmt::Debug for StationApp {
@@ -74,6 +83,10 @@ impl StationApp {
             gains: GainsForm::default(),
             connect: settings.connect,
             ports: ports::list(),
+            config: None,
+            recorder: None,
+            recordings_dir: "recordings".into(),
+            record_note: None,
         }
     }
 
@@ -95,6 +108,7 @@ impl StationApp {
     /// Connects to a source; the previous link (if any) is closed first.
     pub fn connect_to(&mut self, config: LinkConfig) {
         self.link = None;
+        self.config = Some(config.clone());
         match LinkHandle::spawn(config, self.waker.clone()) {
             Ok(h) => self.link = Some(h),
             Err(e) => self.store.link = crate::store::LinkState::Failed(format!("cannot start the link thread: {e}")),
@@ -102,8 +116,44 @@ impl StationApp {
     }
 
     /// Uses an already built link (tests drive a stepped one).
-    pub fn attach(&mut self, link: LinkHandle) {
+    pub fn attach(&mut self, link: LinkHandle, config: LinkConfig) {
         self.link = Some(link);
+        self.config = Some(config);
+    }
+
+    /// The file being recorded to, if any.
+    pub fn recording(&self) -> Option<&std::path::Path> {
+        self.recorder.as_ref().map(LiveRecorder::path)
+    }
+
+    fn start_recording(&mut self) {
+        let Some(config) = &self.config else {
+            self.record_note = Some("connect first: a recording belongs to a session".into());
+            return;
+        };
+        if let Err(e) = std::fs::create_dir_all(&self.recordings_dir) {
+            self.record_note = Some(format!("cannot create {}: {e}", self.recordings_dir.display()));
+            return;
+        }
+        let path = self.recordings_dir.join(format!("turtlebot-{}.mcap", utc_stamp()));
+        match LiveRecorder::start(&path, config) {
+            Ok(r) => {
+                self.recorder = Some(r);
+                self.record_note = None;
+            }
+            Err(e) => self.record_note = Some(e.to_string()),
+        }
+    }
+
+    fn stop_recording(&mut self) {
+        let Some(r) = self.recorder.take() else { return };
+        let path = r.path().display().to_string();
+        let dropped = r.dropped;
+        self.record_note = Some(match r.stop() {
+            Ok(n) if dropped == 0 => format!("saved {path} ({n} messages)"),
+            Ok(n) => format!("saved {path} ({n} messages; {dropped} events could not be queued)"),
+            Err(e) => format!("recording {path} failed: {e}"),
+        });
     }
 
     pub fn link_mut(&mut self) -> Option<&mut LinkHandle> {
@@ -115,6 +165,9 @@ impl StationApp {
         let Some(link) = &self.link else { return };
         let start = Instant::now();
         while let Some(e) = link.try_recv() {
+            if let Some(r) = &mut self.recorder {
+                r.record(&e);
+            }
             self.store.ingest(e);
             if start.elapsed() > DRAIN_BUDGET {
                 // More next frame; make sure there is one.
@@ -129,15 +182,20 @@ impl StationApp {
             Intent::Key(k) => self.send(Command::Key(k)),
             Intent::Send(c) => self.send(c),
             Intent::Connect(c) => {
+                // A new session gets its own recording.
+                self.stop_recording();
                 self.store = Store::new();
                 self.gains = GainsForm::default();
                 self.connect_to(c);
             }
             Intent::Disconnect => {
+                self.stop_recording();
                 self.link = None;
                 self.store.link = crate::store::LinkState::Idle;
             }
             Intent::RefreshPorts => self.ports = ports::list(),
+            Intent::StartRecording => self.start_recording(),
+            Intent::StopRecording => self.stop_recording(),
         }
     }
 
@@ -158,7 +216,11 @@ impl StationApp {
         let can_command = self.link.as_ref().is_some_and(|l| !l.is_legacy());
         egui::Panel::top("connect").show(ui, |ui| {
             ui.add_space(2.0);
-            intents.extend(connect::connect_ui(ui, &mut self.connect, &self.ports, self.link.is_some()));
+            ui.horizontal(|ui| {
+                intents.extend(connect::connect_ui(ui, &mut self.connect, &self.ports, self.link.is_some()));
+                ui.separator();
+                intents.extend(record_ui(ui, self.recording(), self.record_note.as_deref()));
+            });
         });
         egui::Panel::bottom("status").show(ui, |ui| status::status_ui(ui, &self.store));
         egui::Panel::right("controls").resizable(true).default_size(330.0).show(ui, |ui| {
@@ -188,6 +250,45 @@ impl StationApp {
             self.apply(i);
         }
     }
+}
+
+/// The record toggle and what became of the last recording.
+fn record_ui(ui: &mut egui::Ui, recording: Option<&std::path::Path>, note: Option<&str>) -> Option<Intent> {
+    let mut intent = None;
+    match recording {
+        Some(path) => {
+            if ui.button("Stop recording").clicked() {
+                intent = Some(Intent::StopRecording);
+            }
+            ui.colored_label(egui::Color32::from_rgb(220, 60, 60), format!("REC {}", path.display()));
+        }
+        None => {
+            if ui.button("Record").on_hover_text("Record this session to MCAP (recordings/)").clicked() {
+                intent = Some(Intent::StartRecording);
+            }
+            if let Some(n) = note {
+                ui.small(n);
+            }
+        }
+    }
+    intent
+}
+
+/// `YYYYMMDD-HHMMSS` in UTC, for recording names that sort by time.
+fn utc_stamp() -> String {
+    let secs = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map_or(0, |d| d.as_secs());
+    let (days, rem) = ((secs / 86_400) as i64, secs % 86_400);
+    // Civil date from days since 1970-01-01 (Howard Hinnant's algorithm).
+    let z = days + 719_468;
+    let era = z.div_euclid(146_097);
+    let doe = z - era * 146_097;
+    let yoe = (doe - doe / 1460 + doe / 36_524 - doe / 146_096) / 365;
+    let doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
+    let mp = (5 * doy + 2) / 153;
+    let day = doy - (153 * mp + 2) / 5 + 1;
+    let month = if mp < 10 { mp + 3 } else { mp - 9 };
+    let year = yoe + era * 400 + i64::from(month <= 2);
+    format!("{year:04}{month:02}{day:02}-{:02}{:02}{:02}", rem / 3600, rem % 3600 / 60, rem % 60)
 }
 
 impl eframe::App for StationApp {
