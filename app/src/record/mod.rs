@@ -59,6 +59,8 @@ pub struct Recorder<W: Write + Seek> {
     last_chunk: Instant,
     messages: u64,
     firmware_noted: bool,
+    /// Reused for every JSON message, so recording does not allocate per message.
+    json_buf: Vec<u8>,
 }
 
 impl<W: Write + Seek> std::fmt::Debug for Recorder<W> {
@@ -100,7 +102,10 @@ impl<W: Write + Seek> Recorder<W> {
             .profile("")
             .library(concat!("groundstation ", env!("CARGO_PKG_VERSION")))
             // Large enough that chunks close on time, not size, at 100 Hz.
-            .chunk_size(Some(4 * 1024 * 1024));
+            .chunk_size(Some(4 * 1024 * 1024))
+            // zstd's fastest level: JSON samples still shrink ~5x, and recording stays far
+            // ahead of any link (the 500 k samples/s budget).
+            .compression_level(1);
         let mut writer = options.create(w)?;
         let mut ids = BTreeMap::new();
         for topic in [schema::HELLO, schema::SAMPLE, schema::ACK, schema::PARAMS, schema::LOG, schema::DOWNLINK] {
@@ -129,6 +134,7 @@ impl<W: Write + Seek> Recorder<W> {
             last_chunk: Instant::now(),
             messages: 0,
             firmware_noted: false,
+            json_buf: Vec::with_capacity(512),
         })
     }
 
@@ -149,8 +155,13 @@ impl<W: Write + Seek> Recorder<W> {
     }
 
     fn json(&mut self, topic: &'static str, log_time: u64, value: &impl serde::Serialize) -> Result<(), RecordError> {
-        let bytes = serde_json::to_vec(value)?;
-        self.put(topic, log_time, &bytes)
+        let mut buf = std::mem::take(&mut self.json_buf);
+        buf.clear();
+        let written = serde_json::to_writer(&mut buf, value)
+            .map_err(RecordError::from)
+            .and_then(|()| self.put(topic, log_time, &buf));
+        self.json_buf = buf;
+        written
     }
 
     /// Records one event of a live link; events that carry no message are skipped.
