@@ -479,19 +479,10 @@ pub fn export(args: &ExportArgs) -> anyhow::Result<()> {
     if n < 100_000 {
         bar.set_draw_target(indicatif::ProgressDrawTarget::hidden());
     }
-    let columns = [
-        Signal::Speed(0),
-        Signal::Speed(1),
-        Signal::Reference(0),
-        Signal::Reference(1),
-        Signal::Voltage(0),
-        Signal::Voltage(1),
-        Signal::Command(0),
-        Signal::Command(1),
-    ];
     for i in 0..n {
         write!(out, "{:.6},{}", s.t_s[i], s.seq[i])?;
-        for c in columns {
+        // Signal::ALL is the CSV's column order: speed, reference, voltage, command; motor 1 first.
+        for c in Signal::ALL {
             let v = s.trace(c).values()[i];
             if v.is_nan() { write!(out, ",")? } else { write!(out, ",{v}")? }
         }
