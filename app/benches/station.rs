@@ -61,10 +61,10 @@ fn frame(c: &mut Criterion) {
         g.bench_function(name, |b| {
             b.iter(|| {
                 // What a frame does: a column plan per plot width, then the lines of each trace.
-                let plan = plan(900.0, black_box(&store), range);
+                let plan = plan(900.0, black_box(&store.series.t_s), range);
                 let mut n = 0;
                 for s in Signal::ALL {
-                    n += lines(&plan, &store, s, Color32::WHITE, LineStyle::Solid).len();
+                    n += lines(&plan, &store.series.t_s, &store, s, Color32::WHITE, LineStyle::Solid).len();
                 }
                 n
             })

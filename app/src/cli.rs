@@ -26,8 +26,8 @@ pub struct Cli {
 
 #[derive(Subcommand, Debug)]
 pub enum Cmd {
-    /// Open the station's window on a chosen robot.
-    Gui(GuiArgs),
+    /// Open the station's window on a chosen robot, or on a recording (`--replay`).
+    Gui(GuiCmd),
     /// Send keys, setpoints and gains to the robot, wait for each to be confirmed, print the
     /// robot's read-back. Exits non-zero if any write was refused or not confirmed.
     Send(SendArgs),
@@ -41,6 +41,15 @@ pub enum Cmd {
     Recover(RecoverArgs),
     /// Export a recording's samples as CSV, one row per sample.
     Export(ExportArgs),
+}
+
+#[derive(Args, Debug, Clone)]
+pub struct GuiCmd {
+    #[command(flatten)]
+    pub gui: GuiArgs,
+    /// Replay this recording instead of connecting (the window can connect afterwards).
+    #[arg(long, value_name = "FILE.mcap")]
+    pub replay: Option<std::path::PathBuf>,
 }
 
 #[derive(Args, Debug, Clone)]

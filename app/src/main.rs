@@ -19,8 +19,8 @@ fn main() -> ExitCode {
 fn run() -> anyhow::Result<ExitCode> {
     let (cli, matches) = cli::parse();
     match cli.command {
-        None => gui(None),
-        Some(Cmd::Gui(args)) => gui(Some(args.config())),
+        None => gui(None, None),
+        Some(Cmd::Gui(args)) => gui(Some(args.gui.config()), args.replay),
         Some(Cmd::Send(args)) => {
             let sub = matches.subcommand_matches("send").context("send arguments")?;
             let code = cli::send(&args, sub)?;
@@ -33,7 +33,14 @@ fn run() -> anyhow::Result<ExitCode> {
     }
 }
 
-fn gui(config: Option<groundstation::link::LinkConfig>) -> anyhow::Result<ExitCode> {
+fn gui(
+    config: Option<groundstation::link::LinkConfig>,
+    replay: Option<std::path::PathBuf>,
+) -> anyhow::Result<ExitCode> {
+    if let Some(path) = &replay {
+        // Say so here rather than in an empty window.
+        anyhow::ensure!(path.is_file(), "cannot replay {}: no such file", path.display());
+    }
     let options = eframe::NativeOptions {
         viewport: egui::ViewportBuilder::default()
             .with_inner_size([1280.0, 800.0])
@@ -44,7 +51,7 @@ fn gui(config: Option<groundstation::link::LinkConfig>) -> anyhow::Result<ExitCo
     eframe::run_native(
         "groundstation",
         options,
-        Box::new(move |cc| Ok(Box::new(StationApp::from_creation_context(cc, config)))),
+        Box::new(move |cc| Ok(Box::new(StationApp::from_creation_context(cc, config, replay)))),
     )
     .map_err(|e| anyhow::anyhow!("the window could not open: {e}"))?;
     Ok(ExitCode::SUCCESS)

@@ -9,7 +9,7 @@ use egui::accesskit::Role;
 use egui_kittest::Harness;
 use egui_kittest::kittest::Queryable;
 use groundstation::link::{Clock, LinkConfig, LinkHandle, Source};
-use groundstation::store::Signal;
+use groundstation::store::{LinkState, Signal};
 use groundstation::ui::{Settings, StationApp};
 use model::EffectsSpec;
 
@@ -168,5 +168,150 @@ fn the_record_toggle_writes_the_session_to_mcap() {
     assert!(info.samples >= 290, "{info:?}");
     assert_eq!(info.topics.get("/downlink").copied(), Some(2), "the two keys sent");
     assert_eq!(store.params.unwrap().reference_rad_s, [5.0, 0.0]);
+    let _ = std::fs::remove_dir_all(dir);
+}
+
+/// Records a session with two setpoint changes through the UI: motor 1 to 5 rad/s at ~2 s,
+/// both to 10 rad/s at ~11 s, 18 s in all. Returns the file.
+fn record_two_changes(dir: &std::path::Path) -> std::path::PathBuf {
+    let mut app = app(11);
+    app.recordings_dir = dir.to_owned();
+    let mut h = harness(app);
+    h.get_by_role_and_label(Role::Button, "Record").click();
+    h.run_steps(1);
+    let path = h.state().recording().expect("recording").to_owned();
+    advance(&mut h, 200);
+    press(&mut h, "5");
+    press(&mut h, "B");
+    advance(&mut h, 890);
+    for key in ["1", "0", "#"] {
+        press(&mut h, key);
+    }
+    advance(&mut h, 690);
+    h.get_by_role_and_label(Role::Button, "Stop recording").click();
+    h.run_steps(2);
+    path
+}
+
+/// Draws frames until the replay thread has delivered the whole file (at most 10 s).
+fn wait_loaded(h: &mut Harness<'static, StationApp>) {
+    let deadline = std::time::Instant::now() + std::time::Duration::from_secs(10);
+    while !matches!(h.state().store.link, LinkState::Replay { loading: false, .. }) {
+        assert!(std::time::Instant::now() < deadline, "replay did not load: {:?}", h.state().store.link);
+        std::thread::sleep(std::time::Duration::from_millis(5));
+        h.run_steps(1);
+    }
+    h.run_steps(2);
+}
+
+fn cursor(h: &Harness<'static, StationApp>) -> f64 {
+    h.state().shown_moment_t_s().expect("replaying")
+}
+
+/// The readout under the timeline names the plotted values at the cursor: check them against
+/// the store, and the read-only panels against the moment.
+fn assert_shows_moment(h: &Harness<'static, StationApp>, reference: [f32; 2]) {
+    let t = cursor(h);
+    let store = &h.state().store;
+    let speed_1 = store.series.value_at(Signal::Speed(0), t).unwrap();
+    h.get_by_label_contains(&format!("t {t:.2} s  speed 1 [rad/s] {speed_1:.2}"));
+    h.get_by_label_contains(&format!("motor 1: kp 3.980  ki 10.000  reference {:.2} rad/s", reference[0]));
+    h.get_by_label_contains(&format!("motor 2: kp 3.600  ki 6.900  reference {:.2} rad/s", reference[1]));
+    assert_eq!(store.series.value_at(Signal::Reference(0), t), Some(reference[0]), "at {t}");
+}
+
+#[derive(Debug)]
+struct Dropped(std::path::PathBuf);
+
+impl egui::DroppedFile for Dropped {
+    fn path(&self) -> &std::path::Path {
+        &self.0
+    }
+    fn bytes(&self) -> Result<Vec<u8>, String> {
+        std::fs::read(&self.0).map_err(|e| e.to_string())
+    }
+}
+
+#[test]
+fn a_recording_replays_with_timeline_jumps_and_scrubbing() {
+    let dir = std::env::temp_dir().join(format!("gs-ui-replay-{}", std::process::id()));
+    let path = record_two_changes(&dir);
+
+    // Open it the way a user does: the dialog lists the recordings folder.
+    let mut app = StationApp::new(Arc::new(|| {}), Settings::default());
+    app.recordings_dir = dir.clone();
+    let mut h = harness(app);
+    h.get_by_role_and_label(Role::Button, "Open recording").click();
+    h.run_steps(3);
+    let name = path.file_name().unwrap().to_string_lossy().into_owned();
+    h.get_by_label_contains(&name).click();
+    h.run_steps(1);
+    wait_loaded(&mut h);
+    let end = h.state().store.last_t_s();
+    assert!((17.5..19.0).contains(&end), "18 s recorded, {end}");
+    // It opens paused on the first window: the panels show the robot before any change.
+    assert!((cursor(&h) - 10.0).abs() < 1e-9);
+    // Before the second change, motor 2 was still at 0.
+    assert_shows_moment(&h, [5.0, 0.0]);
+    h.get_by_label_contains("Replay: the panels show the robot as it was at the cursor.");
+    // Commands are off during replay; the writes list shows what was sent by then.
+    let sent = h.state().store.history.sent.len();
+    h.get_by_role_and_label(Role::Button, "#").click();
+    h.run_steps(2);
+    assert_eq!(h.state().store.history.sent.len(), sent);
+    assert!(h.state().store.commands.is_empty(), "nothing was sent or refused: the button is off");
+    h.get_by_label_contains("key B");
+    assert!(h.query_by_label_contains("key #").is_none(), "# was sent later");
+
+    // Jump to each change: the change lands in the middle of the 10 s window.
+    h.get_by_role_and_label(Role::Button, "Previous change").click();
+    h.run_steps(2);
+    let first = h.state().store.markers.iter().find(|m| groundstation::record::replay::is_jump_target(m)).unwrap().t_s;
+    assert!((cursor(&h) - (first + 5.0)).abs() < 1e-9, "cursor {} first change {first}", cursor(&h));
+    h.get_by_role_and_label(Role::Button, "Next change").click();
+    h.run_steps(2);
+    assert!(cursor(&h) > 15.0, "second change at ~11 s: {}", cursor(&h));
+    assert_shows_moment(&h, [10.0, 10.0]);
+    h.get_by_label_contains("key #");
+
+    // Seek with the position slider (accessibility action), then scrub it with the mouse.
+    h.get_by_role_and_label(Role::Slider, "position").set_value_accesskit(1.0);
+    h.run_steps(2);
+    assert!((cursor(&h) - 1.0).abs() < 0.01, "{}", cursor(&h));
+    assert_shows_moment(&h, [0.0, 0.0]);
+    let rail = h.get_by_role_and_label(Role::Slider, "position").rect();
+    h.drag_at(rail.left_center() + egui::vec2(0.15 * rail.width(), 0.0));
+    h.run_steps(1);
+    h.drop_at(rail.left_center() + egui::vec2(0.6 * rail.width(), 0.0));
+    h.run_steps(2);
+    let scrubbed = cursor(&h);
+    assert!(scrubbed > 4.0 && scrubbed < end, "scrubbed to {scrubbed}");
+    // The plots end at the cursor: a replay does not show what has not happened yet.
+    let shown = groundstation::ui::plots::shown_t_s(&h.state().store, Some(scrubbed));
+    assert!(shown.last().is_some_and(|&t| t <= scrubbed && t > scrubbed - 0.02));
+
+    // Play at 8x: the cursor moves on by itself.
+    h.get_by_role_and_label(Role::Button, "Play").click();
+    h.state_mut().timeline.as_mut().unwrap().speed = 8.0;
+    h.run_steps(10);
+    assert!(cursor(&h) > scrubbed, "playing moves the cursor");
+    h.get_by_role_and_label(Role::Button, "Pause replay").click();
+    h.run_steps(1);
+    let paused = cursor(&h);
+    h.run_steps(5);
+    assert_eq!(cursor(&h), paused);
+
+    // A file dropped on the window replays too; a broken one says why instead of crashing.
+    let junk = dir.join("junk.mcap");
+    std::fs::write(&junk, b"not an mcap file").unwrap();
+    h.input_mut().dropped_files.push(Arc::new(Dropped(junk)));
+    h.run_steps(3);
+    std::thread::sleep(std::time::Duration::from_millis(50));
+    h.run_steps(2);
+    h.get_by_label_contains("no MCAP header");
+    h.input_mut().dropped_files.push(Arc::new(Dropped(path)));
+    h.run_steps(1);
+    wait_loaded(&mut h);
+    assert!((h.state().store.last_t_s() - end).abs() < 1e-9);
     let _ = std::fs::remove_dir_all(dir);
 }

@@ -38,6 +38,18 @@ impl Command {
         }
     }
 
+    /// The command a sent frame carried, with its `seq` (`None` for `Hello`).
+    pub fn from_downlink(msg: &Downlink) -> Option<(u16, Command)> {
+        Some(match *msg {
+            Downlink::Hello { .. } => return None,
+            Downlink::Key { seq, key } => (seq, Command::Key(key)),
+            Downlink::SetReference { seq, motor, rad_s } => (seq, Command::SetReference { motor, rad_s }),
+            Downlink::SetGains { seq, motor, kp, ki } => (seq, Command::SetGains { motor, kp, ki }),
+            Downlink::Stream { seq, on } => (seq, Command::Stream(on)),
+            Downlink::SetAntiWindup { seq, on } => (seq, Command::SetAntiWindup(on)),
+        })
+    }
+
     /// The firmware's own limits, checked before sending so an impossible value never leaves
     /// the laptop; the error says what the range is.
     pub fn check(&self, limits: &Limits) -> Result<(), String> {

@@ -117,6 +117,14 @@ pub enum Inbound {
         host_time_ns: u64,
     },
     Command(CommandEvent),
+    /// A replay began reading `file`; what follows is the recording, in order.
+    ReplayStarted {
+        file: String,
+    },
+    /// The whole file is in; `note` says what was wrong with it, if anything.
+    ReplayLoaded {
+        note: Option<String>,
+    },
 }
 
 enum Outbound {
@@ -135,6 +143,8 @@ pub struct LinkHandle {
     commands: SyncSender<Outbound>,
     runner: Runner,
     legacy: bool,
+    /// A replay: events come from a file, nothing can be sent.
+    read_only: bool,
 }
 
 enum Runner {
@@ -163,7 +173,7 @@ impl LinkHandle {
         let thread = std::thread::Builder::new()
             .name(format!("link-{kind}"))
             .spawn(move || Worker::run(config, events_tx, commands_rx, waker))?;
-        Ok(LinkHandle { events, commands, runner: Runner::Thread(Some(thread)), legacy })
+        Ok(LinkHandle { events, commands, runner: Runner::Thread(Some(thread)), legacy, read_only: false })
     }
 
     /// A link with no thread: nothing happens until [`Self::pump`]. With a `Clock::Stepped`
@@ -175,7 +185,28 @@ impl LinkHandle {
         let legacy = config.legacy.is_some();
         let mut worker = Worker::new(&config, events_tx, commands_rx, Arc::new(|| {}))?;
         worker.connected().map_err(|HungUp| std::io::Error::other("station hung up"))?;
-        Ok(LinkHandle { events, commands, runner: Runner::Stepped(Box::new(worker)), legacy })
+        Ok(LinkHandle { events, commands, runner: Runner::Stepped(Box::new(worker)), legacy, read_only: false })
+    }
+
+    /// A source that only produces events (a replay), on a thread named `name`. `produce`
+    /// sends into the bounded channel and should stop when a send fails (the station hung up).
+    pub fn produce(
+        name: &str,
+        produce: impl FnOnce(&SyncSender<Inbound>, &Waker) + Send + 'static,
+        waker: Waker,
+    ) -> std::io::Result<Self> {
+        let (events_tx, events) = sync_channel(EVENT_CAPACITY);
+        let (commands, _) = sync_channel(1);
+        let thread = std::thread::Builder::new().name(name.to_owned()).spawn(move || {
+            produce(&events_tx, &waker);
+            waker();
+        })?;
+        Ok(LinkHandle { events, commands, runner: Runner::Thread(Some(thread)), legacy: false, read_only: true })
+    }
+
+    /// Whether this is a replay, which takes no commands.
+    pub fn is_read_only(&self) -> bool {
+        self.read_only
     }
 
     /// Runs `steps` rounds of a stepped link (no-op for a threaded one).
@@ -197,6 +228,9 @@ impl LinkHandle {
     /// Queues a command. Values outside the firmware's limits, and any command to the course
     /// firmware, are refused here with the reason, before anything is sent.
     pub fn send(&self, cmd: Command) -> Result<(), Failure> {
+        if self.read_only {
+            return Err(Failure::NotSent("a replay takes no commands".into()));
+        }
         if self.legacy {
             return Err(Failure::NotSent("the course firmware takes no commands".into()));
         }

@@ -7,6 +7,7 @@
 
 pub mod live;
 pub mod read;
+pub mod replay;
 pub mod schema;
 
 use std::collections::BTreeMap;

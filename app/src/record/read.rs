@@ -40,33 +40,73 @@ pub struct Messages {
     pub damage: Option<String>,
 }
 
-/// Reads every message that is whole, stopping at the first damage.
-pub fn read_messages(path: &Path) -> Result<Messages, RecordError> {
-    let open = |p: &Path| File::open(p).map_err(|source| RecordError::Open { path: p.to_owned(), source });
-    let mut file = open(path)?;
-    let ends_with_magic = file_ends_with_magic(&mut file);
-    file.seek(SeekFrom::Start(0)).map_err(|source| RecordError::Open { path: path.to_owned(), source })?;
-    let options = LinearReaderOptions::default().with_record_length_limit(RECORD_LENGTH_LIMIT);
-    let reader = mcap::io::MessageReader::new_with_options(BufReader::new(file), options);
-    let mut out = Messages::default();
-    for m in reader {
-        match m {
-            Ok(m) => out.messages.push(RawMessage {
-                topic: m.channel.topic.clone(),
-                log_time: m.log_time,
-                data: m.data.into_owned(),
-            }),
+/// The messages of a file one at a time, in file order, stopping at the first damage: a
+/// replay streams an hour-long recording without holding it in memory twice.
+pub struct MessageStream {
+    path: std::path::PathBuf,
+    reader: mcap::io::MessageReader<BufReader<File>>,
+    ends_with_magic: bool,
+    any: bool,
+    /// What stopped the reading early, once it has.
+    pub damage: Option<String>,
+}
+
+impl std::fmt::Debug for MessageStream {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("MessageStream").field("path", &self.path).finish_non_exhaustive()
+    }
+}
+
+impl MessageStream {
+    pub fn open(path: &Path) -> Result<Self, RecordError> {
+        let open = |p: &Path| File::open(p).map_err(|source| RecordError::Open { path: p.to_owned(), source });
+        let mut file = open(path)?;
+        if !starts_with_magic(path) {
+            return Err(RecordError::Unreadable { path: path.to_owned(), reason: "no MCAP header".into() });
+        }
+        let ends_with_magic = file_ends_with_magic(&mut file);
+        file.seek(SeekFrom::Start(0)).map_err(|source| RecordError::Open { path: path.to_owned(), source })?;
+        let options = LinearReaderOptions::default().with_record_length_limit(RECORD_LENGTH_LIMIT);
+        let reader = mcap::io::MessageReader::new_with_options(BufReader::new(file), options);
+        Ok(MessageStream { path: path.to_owned(), reader, ends_with_magic, any: false, damage: None })
+    }
+
+    /// The file ended with a footer and read cleanly to it (meaningful once exhausted).
+    pub fn complete(&self) -> bool {
+        self.damage.is_none() && self.ends_with_magic
+    }
+
+    /// Whether any message has been read yet.
+    pub fn any(&self) -> bool {
+        self.any
+    }
+}
+
+impl Iterator for MessageStream {
+    type Item = RawMessage;
+
+    fn next(&mut self) -> Option<RawMessage> {
+        if self.damage.is_some() {
+            return None;
+        }
+        match self.reader.next()? {
+            Ok(m) => {
+                self.any = true;
+                Some(RawMessage { topic: m.channel.topic.clone(), log_time: m.log_time, data: m.data.into_owned() })
+            }
             Err(e) => {
-                out.damage = Some(e.to_string());
-                break;
+                self.damage = Some(e.to_string());
+                None
             }
         }
     }
-    if out.messages.is_empty() && out.damage.is_some() && !starts_with_magic(path) {
-        return Err(RecordError::Unreadable { path: path.to_owned(), reason: "no MCAP header".into() });
-    }
-    out.complete = out.damage.is_none() && ends_with_magic;
-    Ok(out)
+}
+
+/// Reads every message that is whole, stopping at the first damage.
+pub fn read_messages(path: &Path) -> Result<Messages, RecordError> {
+    let mut stream = MessageStream::open(path)?;
+    let messages: Vec<RawMessage> = stream.by_ref().collect();
+    Ok(Messages { messages, complete: stream.complete(), damage: stream.damage })
 }
 
 fn file_ends_with_magic(file: &mut File) -> bool {

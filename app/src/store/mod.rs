@@ -9,7 +9,7 @@ pub mod decimate;
 use std::collections::VecDeque;
 
 use protocol::legacy::LegacySample;
-use protocol::{Params, Sample, Status, Uplink};
+use protocol::{Downlink, Params, Sample, Status, Uplink};
 
 use crate::link::{Command, CommandEvent, Failure, Inbound};
 pub use decimate::{Columns, Trace, columns, decimate, decimate_columns};
@@ -121,6 +121,12 @@ pub enum LinkState {
     Mismatch {
         robot: u16,
     },
+    /// Replaying a recording; `loading` until the whole file is in.
+    Replay {
+        file: String,
+        loading: bool,
+        note: Option<String>,
+    },
 }
 
 /// Something that happened at a point of the timeline: drawn as a vertical marker.
@@ -161,6 +167,59 @@ impl MarkerKind {
             MarkerKind::LinkBack => "link back".into(),
             MarkerKind::Reboot => "robot rebooted".into(),
         }
+    }
+}
+
+/// What the panels need to show a moment of the session.
+#[derive(Debug, Clone, Default)]
+pub struct History {
+    pub params: Vec<(f64, Params)>,
+    pub sent: Vec<(f64, Downlink)>,
+    pub acks: Vec<(f64, u16, Status)>,
+}
+
+/// The panels' state at one moment: the robot's read-back, its last ack and the writes sent
+/// until then, each with what became of it.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Moment {
+    pub params: Option<Params>,
+    pub last_ack: Option<(u16, Status)>,
+    pub commands: Vec<CommandRecord>,
+}
+
+/// The last entry at or before `t_s` of a time-ordered list.
+fn last_until<T>(items: &[T], t_s: f64, time: impl Fn(&T) -> f64) -> usize {
+    items.partition_point(|x| time(x) <= t_s)
+}
+
+impl History {
+    /// The panels as they were at `t_s`. Writes are the sent frames (a resend, same `seq`,
+    /// counts as another try), confirmed when their ack had come by then.
+    pub fn at(&self, t_s: f64) -> Moment {
+        let params = self.params[..last_until(&self.params, t_s, |x| x.0)].last().map(|x| x.1);
+        let acks = &self.acks[..last_until(&self.acks, t_s, |x| x.0)];
+        let mut commands: Vec<CommandRecord> = Vec::new();
+        for (_, msg) in &self.sent[..last_until(&self.sent, t_s, |x| x.0)] {
+            let Some((seq, cmd)) = Command::from_downlink(msg) else { continue };
+            if let Some(r) = commands.iter_mut().rev().find(|r| r.seq == Some(seq) && r.cmd == cmd) {
+                if let CommandState::Sending { attempt } = &mut r.state {
+                    *attempt += 1;
+                }
+                continue;
+            }
+            commands.push(CommandRecord { cmd, seq: Some(seq), state: CommandState::Sending { attempt: 1 } });
+        }
+        for r in &mut commands {
+            let (Some(seq), CommandState::Sending { attempt }) = (r.seq, &r.state) else { continue };
+            if let Some((_, _, status)) = acks.iter().rev().find(|a| a.1 == seq) {
+                r.state = match status {
+                    Status::Ok => CommandState::Confirmed { attempts: *attempt },
+                    other => CommandState::Failed(Failure::Refused(*other)),
+                };
+            }
+        }
+        let last_ack = acks.last().map(|a| (a.1, a.2));
+        Moment { params, last_ack, commands }
     }
 }
 
@@ -225,6 +284,9 @@ pub struct Store {
     pub lost_samples: u64,
     pub bad_frames: u64,
     pub jitter: Jitter,
+    /// Every read-back, sent frame and ack with its session time, so a replay can show the
+    /// panels as they were at any moment (a few per user action: small).
+    pub history: History,
     /// Robot time ↔ session time: `t_s = anchor.1 + (t_us − anchor.0)/1e6`.
     anchor: Option<(u64, f64)>,
     last: Option<(u64, u32, u64)>,
@@ -288,7 +350,20 @@ impl Store {
                     "the robot does not answer Hello: is it the course firmware? Try the legacy stream.".into(),
                 );
             }
-            Inbound::Downlink { .. } | Inbound::RawUplink { .. } => {}
+            Inbound::Downlink { msg, host_time_ns } => {
+                let t = self.event_t_s(host_time_ns);
+                self.history.sent.push((t, msg));
+            }
+            Inbound::RawUplink { .. } => {}
+            Inbound::ReplayStarted { file } => {
+                self.link = LinkState::Replay { file, loading: true, note: None };
+            }
+            Inbound::ReplayLoaded { note } => {
+                if let LinkState::Replay { loading, note: n, .. } = &mut self.link {
+                    *loading = false;
+                    *n = note;
+                }
+            }
             Inbound::Command(e) => self.command(e),
         }
     }
@@ -299,7 +374,11 @@ impl Store {
             Uplink::Hello { protocol, firmware, period_us } => {
                 self.robot = Some(RobotInfo { firmware: firmware.as_str().to_owned(), protocol, period_us });
             }
-            Uplink::Ack { seq, status } => self.last_ack = Some((seq, status)),
+            Uplink::Ack { seq, status } => {
+                self.last_ack = Some((seq, status));
+                let t = self.event_t_s(host_time_ns);
+                self.history.acks.push((t, seq, status));
+            }
             Uplink::Params(p) => self.params_changed(p, host_time_ns),
             Uplink::Log { text } => {
                 let t = self.event_t_s(host_time_ns);
@@ -326,6 +405,19 @@ impl Store {
             }
         }
         self.params = Some(p);
+        self.history.params.push((t_s, p));
+    }
+
+    /// The panels now (`None`) or at a moment of a replay.
+    pub fn moment(&self, t_s: Option<f64>) -> Moment {
+        match t_s {
+            Some(t) => self.history.at(t),
+            None => Moment {
+                params: self.params,
+                last_ack: self.last_ack,
+                commands: self.commands.iter().cloned().collect(),
+            },
+        }
     }
 
     fn sample(&mut self, s: &Sample, host_time_ns: u64) {

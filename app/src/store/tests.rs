@@ -125,3 +125,48 @@ fn an_hour_at_100_hz_fits_in_64_bytes_a_sample() {
     let per_sample = s.series.memory_bytes() as f64 / f64::from(n);
     assert!(per_sample <= 64.0, "{per_sample} B per sample");
 }
+
+#[test]
+fn the_history_shows_the_panels_as_they_were_at_any_moment() {
+    let mut s = Store::new();
+    let params =
+        |r: f32| Params { kp: [3.98, 3.6], ki: [10.0, 6.9], reference_rad_s: [r, 0.0], entry: 0, anti_windup: true };
+    let down = |s: &mut Store, msg| s.ingest(Inbound::Downlink { msg, host_time_ns: T0 });
+    up(&mut s, Uplink::Params(params(0.0)), T0);
+    for seq in 0..100 {
+        up(&mut s, sample(seq, u64::from(seq) * 10_000), T0);
+        if seq == 30 {
+            // Sent twice (the first ack was lost), then confirmed.
+            let msg = Downlink::SetReference { seq: 7, motor: Motor::Left, rad_s: 4.0 };
+            down(&mut s, msg);
+            down(&mut s, msg);
+        }
+        if seq == 31 {
+            up(&mut s, Uplink::Ack { seq: 7, status: Status::Ok }, T0);
+            up(&mut s, Uplink::Params(params(4.0)), T0);
+        }
+        if seq == 60 {
+            down(&mut s, Downlink::Key { seq: 8, key: Key::Hash });
+        }
+    }
+    let before = s.history.at(0.2);
+    assert_eq!(before.params.map(|p| p.reference_rad_s[0]), Some(0.0));
+    assert!(before.commands.is_empty() && before.last_ack.is_none());
+
+    let sending = s.history.at(0.305);
+    assert_eq!(sending.commands.len(), 1);
+    assert_eq!(sending.commands[0].state, CommandState::Sending { attempt: 2 });
+    assert_eq!(sending.params.map(|p| p.reference_rad_s[0]), Some(0.0));
+
+    let after = s.history.at(0.5);
+    assert_eq!(after.commands[0].state, CommandState::Confirmed { attempts: 2 });
+    assert_eq!(after.params.map(|p| p.reference_rad_s[0]), Some(4.0));
+    assert_eq!(after.last_ack, Some((7, Status::Ok)));
+
+    let end = s.history.at(1.0);
+    assert_eq!(end.commands.len(), 2);
+    assert_eq!(end.commands[1].cmd, Command::Key(Key::Hash));
+    assert_eq!(end.commands[1].state, CommandState::Sending { attempt: 1 }, "never acked");
+    // Live, the moment is the store's present.
+    assert_eq!(s.moment(None).params, s.params);
+}

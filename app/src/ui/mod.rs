@@ -5,22 +5,26 @@ pub mod connect;
 pub mod gains;
 pub mod keypad;
 pub mod plots;
+pub mod replay;
 pub mod status;
 
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
+use egui::RichText;
 use protocol::Key;
 use serde::{Deserialize, Serialize};
 
 use crate::link::ports::{self, PortInfo};
 use crate::link::{Command, Failure, LinkConfig, LinkHandle, Waker};
 use crate::record::live::LiveRecorder;
+use crate::record::replay::Timeline;
 use crate::store::Store;
 use connect::ConnectForm;
 use gains::{GainsForm, GainsState};
 use keypad::KeypadState;
 use plots::PlotView;
+use replay::OpenDialog;
 
 /// What the user asked for this frame.
 #[derive(Debug, Clone, PartialEq)]
@@ -32,6 +36,9 @@ pub enum Intent {
     RefreshPorts,
     StartRecording,
     StopRecording,
+    /// Replay a recording (dialog, drag-and-drop, `gui --replay`).
+    OpenReplay(std::path::PathBuf),
+    ShowOpenDialog,
 }
 
 /// What is remembered between sessions.
@@ -60,6 +67,9 @@ pub struct StationApp {
     pub recordings_dir: std::path::PathBuf,
     /// The outcome of the last recording, for the status line.
     pub record_note: Option<String>,
+    /// `Some` while replaying: which moment is shown.
+    pub timeline: Option<Timeline>,
+    pub open_dialog: OpenDialog,
 }
 
 impl std::fmt::Debug for StationApp {
@@ -87,18 +97,45 @@ impl StationApp {
             recorder: None,
             recordings_dir: "recordings".into(),
             record_note: None,
+            timeline: None,
+            open_dialog: OpenDialog::default(),
         }
     }
 
     /// For eframe: restores the settings and connects to `config`.
-    pub fn from_creation_context(cc: &eframe::CreationContext<'_>, config: Option<LinkConfig>) -> Self {
+    pub fn from_creation_context(
+        cc: &eframe::CreationContext<'_>,
+        config: Option<LinkConfig>,
+        replay: Option<std::path::PathBuf>,
+    ) -> Self {
         let settings: Settings = cc.storage.and_then(|s| eframe::get_value(s, SETTINGS_KEY)).unwrap_or_default();
         let ctx = cc.egui_ctx.clone();
         let mut app = StationApp::new(Arc::new(move || ctx.request_repaint()), settings);
         let config = config.unwrap_or_else(|| LinkConfig { source: crate::link::Source::demo(), legacy: None });
         app.connect.set_from(&config);
-        app.connect_to(config);
+        match replay {
+            Some(path) => app.open_replay(&path),
+            None => app.connect_to(config),
+        }
         app
+    }
+
+    /// Replays a recording through the same door as a live link; the session so far (and its
+    /// recording, if any) ends first.
+    pub fn open_replay(&mut self, path: &std::path::Path) {
+        self.stop_recording();
+        self.store = Store::new();
+        self.gains = GainsForm::default();
+        self.config = None;
+        self.link = None;
+        match crate::record::replay::open(path, self.waker.clone()) {
+            Ok(h) => self.link = Some(h),
+            Err(e) => self.store.link = crate::store::LinkState::Failed(format!("cannot start the replay thread: {e}")),
+        }
+        // The first window is in view at once; the user presses Play or scrubs.
+        self.timeline = Some(Timeline { cursor_t_s: self.view.window_s, ..Timeline::default() });
+        self.view.follow = true;
+        self.view.paused = false;
     }
 
     pub fn settings(&self) -> Settings {
@@ -108,6 +145,7 @@ impl StationApp {
     /// Connects to a source; the previous link (if any) is closed first.
     pub fn connect_to(&mut self, config: LinkConfig) {
         self.link = None;
+        self.timeline = None;
         self.config = Some(config.clone());
         match LinkHandle::spawn(config, self.waker.clone()) {
             Ok(h) => self.link = Some(h),
@@ -191,11 +229,14 @@ impl StationApp {
             Intent::Disconnect => {
                 self.stop_recording();
                 self.link = None;
+                self.timeline = None;
                 self.store.link = crate::store::LinkState::Idle;
             }
             Intent::RefreshPorts => self.ports = ports::list(),
             Intent::StartRecording => self.start_recording(),
             Intent::StopRecording => self.stop_recording(),
+            Intent::OpenReplay(path) => self.open_replay(&path),
+            Intent::ShowOpenDialog => self.open_dialog.show(&self.recordings_dir),
         }
     }
 
@@ -209,43 +250,84 @@ impl StationApp {
         }
     }
 
+    /// The moment the panels show: the cursor in a replay, now when live.
+    pub fn shown_moment_t_s(&self) -> Option<f64> {
+        self.timeline.as_ref().map(|t| replay::shown_cursor(t, &self.store))
+    }
+
+    /// Moves the replay on by this frame's time and keeps frames coming while it plays.
+    fn play(&mut self, ui: &egui::Ui) {
+        let Some(tl) = &mut self.timeline else { return };
+        if tl.playing {
+            let dt_s = ui.input(|i| f64::from(i.stable_dt)).min(0.1);
+            tl.advance(dt_s, self.store.last_t_s());
+            ui.ctx().request_repaint();
+        }
+    }
+
     /// The whole window, inside `ui`.
     pub fn show(&mut self, ui: &mut egui::Ui) {
         self.drain();
+        self.play(ui);
         let mut intents = Vec::new();
-        let can_command = self.link.as_ref().is_some_and(|l| !l.is_legacy());
+        if let Some(path) = ui.ctx().input(|i| i.raw.dropped_files.iter().map(|f| f.path().to_owned()).next()) {
+            intents.push(Intent::OpenReplay(path));
+        }
+        let replaying = self.timeline.is_some();
+        let can_command = !replaying && self.link.as_ref().is_some_and(|l| !l.is_legacy());
         egui::Panel::top("connect").show(ui, |ui| {
             ui.add_space(2.0);
             ui.horizontal(|ui| {
                 intents.extend(connect::connect_ui(ui, &mut self.connect, &self.ports, self.link.is_some()));
                 ui.separator();
-                intents.extend(record_ui(ui, self.recording(), self.record_note.as_deref()));
+                if ui.button("Open recording").on_hover_text("Replay an MCAP file (or drop one here)").clicked() {
+                    intents.push(Intent::ShowOpenDialog);
+                }
+                if !replaying {
+                    ui.separator();
+                    intents.extend(record_ui(ui, self.recording(), self.record_note.as_deref()));
+                }
             });
         });
+        intents.extend(replay::open_dialog_ui(ui.ctx(), &mut self.open_dialog, &self.recordings_dir));
         egui::Panel::bottom("status").show(ui, |ui| status::status_ui(ui, &self.store));
+        if let Some(tl) = &mut self.timeline {
+            let window_s = self.view.window_s;
+            egui::Panel::bottom("timeline").show(ui, |ui| replay::timeline_ui(ui, tl, &self.store, window_s));
+        }
+        let at = self.shown_moment_t_s();
+        let moment = self.store.moment(at);
         egui::Panel::right("controls").resizable(true).default_size(330.0).show(ui, |ui| {
             egui::ScrollArea::vertical().show(ui, |ui| {
+                if replaying {
+                    ui.label(RichText::new("Replay: the panels show the robot as it was at the cursor.").italics());
+                }
                 let keypad = KeypadState {
-                    entry: self.store.params.map(|p| p.entry),
-                    last_ack: self.store.last_ack,
+                    entry: moment.params.map(|p| p.entry),
+                    last_ack: moment.last_ack,
                     enabled: can_command,
                 };
                 intents.extend(keypad::keypad_ui(ui, &keypad));
                 ui.separator();
-                let recent: Vec<_> = self.store.commands.iter().cloned().collect();
-                let state = GainsState { params: self.store.params.as_ref(), recent: &recent, enabled: can_command };
+                let state =
+                    GainsState { params: moment.params.as_ref(), recent: &moment.commands, enabled: can_command };
                 intents.extend(gains::gains_ui(ui, &mut self.gains, &state));
                 if !self.store.log.is_empty() {
                     ui.separator();
                     ui.collapsing("Log", |ui| {
-                        for (t, line) in self.store.log.iter().rev().take(20) {
+                        for (t, line) in self.store.log.iter().rev().filter(|l| at.is_none_or(|a| l.0 <= a)).take(20) {
                             ui.small(format!("{t:8.2} s  {line}"));
                         }
                     });
                 }
             });
         });
-        egui::CentralPanel::default().show(ui, |ui| plots::plots_ui(ui, &self.store, &mut self.view));
+        if ui.ctx().input(|i| !i.raw.hovered_files.is_empty()) {
+            egui::Area::new(egui::Id::unique("drop_hint"))
+                .anchor(egui::Align2::CENTER_CENTER, [0.0, 0.0])
+                .show(ui.ctx(), |ui| ui.heading("Drop the recording to replay it"));
+        }
+        egui::CentralPanel::default().show(ui, |ui| plots::plots_ui(ui, &self.store, &mut self.view, at));
         for i in intents {
             self.apply(i);
         }

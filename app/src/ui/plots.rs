@@ -52,8 +52,9 @@ fn controls_ui(ui: &mut Ui, view: &mut PlotView) {
     });
 }
 
-/// The x range to show this frame.
-fn target_range(store: &Store, view: &mut PlotView) -> Option<(f64, f64)> {
+/// The x range to show this frame; `end_t_s` is the newest moment shown (the last sample live,
+/// the cursor in a replay).
+fn target_range(end_t_s: f64, view: &mut PlotView) -> Option<(f64, f64)> {
     if let Some(factor) = view.zoom_request.take() {
         let (a, b) = view.x_range;
         let mid = 0.5 * (a + b);
@@ -62,7 +63,7 @@ fn target_range(store: &Store, view: &mut PlotView) -> Option<(f64, f64)> {
         return Some((mid - half, mid + half));
     }
     if view.follow && !view.paused {
-        let end = store.last_t_s().max(view.window_s);
+        let end = end_t_s.max(view.window_s);
         return Some((end - view.window_s, end));
     }
     if view.paused {
@@ -73,14 +74,30 @@ fn target_range(store: &Store, view: &mut PlotView) -> Option<(f64, f64)> {
 
 /// The column plan for a plot `ui_width` pixels wide showing `range`: one per plot width,
 /// shared by all its traces.
-pub fn plan(ui_width: f32, store: &Store, range: (f64, f64)) -> Columns {
-    columns(&store.series.t_s, range.0, range.1, ui_width.max(50.0) as usize)
+pub fn plan(ui_width: f32, t_s: &[f64], range: (f64, f64)) -> Columns {
+    columns(t_s, range.0, range.1, ui_width.max(50.0) as usize)
+}
+
+/// The samples up to `until_t_s` (all of them live): a replay hides what has not happened yet.
+pub fn shown_t_s(store: &Store, until_t_s: Option<f64>) -> &[f64] {
+    let t_s = &store.series.t_s;
+    match until_t_s {
+        Some(until) => &t_s[..t_s.partition_point(|&t| t <= until)],
+        None => t_s,
+    }
 }
 
 /// The lines of one signal on a column plan: min/max decimated per pixel column, so the cost
 /// of a frame does not grow with the history.
-pub fn lines(plan: &Columns, store: &Store, signal: Signal, color: Color32, style: LineStyle) -> Vec<Line<'static>> {
-    let points = decimate_columns(&store.series.t_s, store.series.trace(signal), plan);
+pub fn lines(
+    plan: &Columns,
+    t_s: &[f64],
+    store: &Store,
+    signal: Signal,
+    color: Color32,
+    style: LineStyle,
+) -> Vec<Line<'static>> {
+    let points = decimate_columns(t_s, store.series.trace(signal), plan);
     // NaN separates segments (link gaps); each segment is its own line under one legend name.
     points
         .split(|p| p[0].is_nan())
@@ -89,11 +106,11 @@ pub fn lines(plan: &Columns, store: &Store, signal: Signal, color: Color32, styl
         .collect()
 }
 
-fn markers(store: &Store, range: (f64, f64), motor: usize) -> Vec<VLine> {
+fn markers(store: &Store, range: (f64, f64), until_t_s: f64, motor: usize) -> Vec<VLine> {
     store
         .markers
         .iter()
-        .filter(|m| m.t_s >= range.0 && m.t_s <= range.1)
+        .filter(|m| m.t_s >= range.0 && m.t_s <= range.1 && m.t_s <= until_t_s)
         .filter_map(|m| {
             let (name, color) = match m.kind {
                 MarkerKind::Reference { motor: mm, .. } if mm == motor => ("setpoint change", Color32::from_gray(140)),
@@ -109,9 +126,12 @@ fn markers(store: &Store, range: (f64, f64), motor: usize) -> Vec<VLine> {
         .collect()
 }
 
-pub fn plots_ui(ui: &mut Ui, store: &Store, view: &mut PlotView) {
+/// The plots, showing the session up to `until_t_s` (`None`: everything, live).
+pub fn plots_ui(ui: &mut Ui, store: &Store, view: &mut PlotView, until_t_s: Option<f64>) {
     controls_ui(ui, view);
-    let target = target_range(store, view);
+    let t_s = shown_t_s(store, until_t_s);
+    let end_t_s = until_t_s.unwrap_or_else(|| store.last_t_s());
+    let target = target_range(end_t_s, view);
     let group = ui.scope_id().with("linked_x");
     let height = ((ui.available_height() - 8.0) / 2.0).max(80.0);
     let mut shown = None;
@@ -119,7 +139,7 @@ pub fn plots_ui(ui: &mut Ui, store: &Store, view: &mut PlotView) {
     ui.columns(2, |cols| {
         for (motor, ui) in cols.iter_mut().enumerate() {
             let range = target.unwrap_or(view.x_range);
-            let plan = plan(ui.available_width(), store, range);
+            let plan = plan(ui.available_width(), t_s, range);
             let panels = [
                 (
                     format!("speed{motor}"),
@@ -156,11 +176,11 @@ pub fn plots_ui(ui: &mut Ui, store: &Store, view: &mut PlotView) {
                         plot_ui.set_plot_bounds_x(a..=b);
                     }
                     for (signal, color, style) in signals {
-                        for line in lines(&plan, store, signal, color, style) {
+                        for line in lines(&plan, t_s, store, signal, color, style) {
                             plot_ui.line(line);
                         }
                     }
-                    for v in markers(store, range, motor) {
+                    for v in markers(store, range, end_t_s, motor) {
                         plot_ui.vline(v);
                     }
                 });

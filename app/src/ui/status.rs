@@ -16,6 +16,13 @@ pub fn status_ui(ui: &mut Ui, store: &Store) {
                 Color32::RED,
                 format!("the robot speaks protocol v{robot}, this station v{PROTOCOL_VERSION}: update the older one"),
             ),
+            LinkState::Replay { file, loading, note } => {
+                let r = ui.label(format!("replay: {file}{}", if *loading { " (loading...)" } else { "" }));
+                if let Some(n) = note {
+                    ui.colored_label(Color32::YELLOW, n);
+                }
+                r
+            }
         };
         ui.separator();
         match &store.robot {

@@ -1,0 +1,151 @@
+//! The replay's timeline (play/pause, speed, scrub, jump to changes, the values at the cursor)
+//! and the dialog that opens a recording.
+
+use std::path::{Path, PathBuf};
+
+use egui::{RichText, Ui};
+
+use super::Intent;
+use crate::record::replay::{SPEEDS, Timeline, is_jump_target};
+use crate::store::{Signal, Store};
+
+/// The cursor as shown: never past the data loaded so far.
+pub fn shown_cursor(timeline: &Timeline, store: &Store) -> f64 {
+    timeline.cursor_t_s.min(store.last_t_s())
+}
+
+/// The values at the cursor, as one line: what the plots end on.
+pub fn readout(store: &Store, t_s: f64) -> String {
+    let mut out = format!("t {t_s:.2} s");
+    for s in Signal::ALL {
+        if let Some(v) = store.series.value_at(s, t_s).filter(|v| v.is_finite()) {
+            out.push_str(&format!("  {} {v:.2}", s.label()));
+        }
+    }
+    out
+}
+
+pub fn timeline_ui(ui: &mut Ui, timeline: &mut Timeline, store: &Store, window_s: f64) {
+    let end = store.last_t_s();
+    ui.horizontal(|ui| {
+        let play = if timeline.playing { "Pause replay" } else { "Play" };
+        if ui.button(play).clicked() {
+            timeline.toggle_play(end);
+        }
+        let speed_label = ui.label("speed").id;
+        egui::ComboBox::from_id_salt("replay_speed")
+            .selected_text(format!("{}x", timeline.speed))
+            .show_ui(ui, |ui| {
+                for s in SPEEDS {
+                    ui.selectable_value(&mut timeline.speed, s, format!("{s}x"));
+                }
+            })
+            .response
+            .labelled_by(speed_label);
+        if ui.button("Previous change").clicked()
+            && let Some(m) = timeline.neighbour(&store.markers, window_s, false)
+        {
+            let t = m.t_s;
+            timeline.jump_to(t, window_s, end);
+        }
+        if ui.button("Next change").clicked()
+            && let Some(m) = timeline.neighbour(&store.markers, window_s, true)
+        {
+            let t = m.t_s;
+            timeline.jump_to(t, window_s, end);
+        }
+        let jump_label = ui.label("jump to").id;
+        let mut jump = None;
+        egui::ComboBox::from_id_salt("replay_jump")
+            .selected_text(format!("{} changes", store.markers.iter().filter(|m| is_jump_target(m)).count()))
+            .show_ui(ui, |ui| {
+                for m in store.markers.iter().filter(|m| is_jump_target(m)) {
+                    if ui.selectable_label(false, format!("{:8.2} s  {}", m.t_s, m.kind.describe())).clicked() {
+                        jump = Some(m.t_s);
+                    }
+                }
+            })
+            .response
+            .labelled_by(jump_label);
+        if let Some(t) = jump {
+            timeline.jump_to(t, window_s, end);
+        }
+    });
+    ui.horizontal(|ui| {
+        let mut t = shown_cursor(timeline, store);
+        let label = ui.label("position").id;
+        ui.spacing_mut().slider_width = (ui.available_width() - 120.0).max(100.0);
+        let r =
+            ui.add(egui::Slider::new(&mut t, 0.0..=end.max(0.01)).suffix(" s").fixed_decimals(2)).labelled_by(label);
+        if r.changed() {
+            timeline.seek(t, end);
+        }
+    });
+    ui.monospace(readout(store, shown_cursor(timeline, store)));
+}
+
+/// The "Open recording" dialog: the recordings folder, newest first, and a path field.
+#[derive(Debug, Clone, Default)]
+pub struct OpenDialog {
+    pub open: bool,
+    pub path: String,
+    files: Vec<(PathBuf, String)>,
+}
+
+impl OpenDialog {
+    pub fn show(&mut self, dir: &Path) {
+        self.open = true;
+        self.files = list_recordings(dir);
+    }
+}
+
+/// `*.mcap` files in `dir`, newest first, each with its size and age for the list.
+pub fn list_recordings(dir: &Path) -> Vec<(PathBuf, String)> {
+    let Ok(entries) = std::fs::read_dir(dir) else { return Vec::new() };
+    let mut files: Vec<(PathBuf, std::time::SystemTime, u64)> = entries
+        .filter_map(Result::ok)
+        .filter(|e| e.path().extension().is_some_and(|x| x == "mcap"))
+        .filter_map(|e| {
+            let meta = e.metadata().ok()?;
+            Some((e.path(), meta.modified().ok()?, meta.len()))
+        })
+        .collect();
+    files.sort_by_key(|f| std::cmp::Reverse(f.1));
+    files
+        .into_iter()
+        .map(|(p, _, len)| {
+            let name = p.file_name().map_or_else(String::new, |n| n.to_string_lossy().into_owned());
+            (p, format!("{name}  ({:.1} MB)", len as f64 / 1e6))
+        })
+        .collect()
+}
+
+pub fn open_dialog_ui(ctx: &egui::Context, dialog: &mut OpenDialog, dir: &Path) -> Option<Intent> {
+    let mut intent = None;
+    let mut open = dialog.open;
+    egui::Window::new("Open recording").open(&mut open).collapsible(false).show(ctx, |ui| {
+        ui.label(RichText::new(format!("In {}:", dir.display())).strong());
+        if dialog.files.is_empty() {
+            ui.label("no recordings yet");
+        }
+        egui::ScrollArea::vertical().max_height(240.0).show(ui, |ui| {
+            for (path, text) in &dialog.files {
+                if ui.selectable_label(false, text).clicked() {
+                    intent = Some(Intent::OpenReplay(path.clone()));
+                }
+            }
+        });
+        ui.separator();
+        ui.horizontal(|ui| {
+            let label = ui.label("file").id;
+            let r = ui.add(egui::TextEdit::singleline(&mut dialog.path).desired_width(320.0)).labelled_by(label);
+            let enter = r.lost_focus() && ui.input(|i| i.key_pressed(egui::Key::Enter));
+            if (ui.button("Open").clicked() || enter) && !dialog.path.trim().is_empty() {
+                intent = Some(Intent::OpenReplay(PathBuf::from(dialog.path.trim())));
+            }
+        });
+        ui.small("Or drop an .mcap file on the window.");
+    });
+    dialog.open = open && intent.is_none();
+    intent
+}
