@@ -6,25 +6,12 @@ use std::hint::black_box;
 use criterion::{BatchSize, Criterion, Throughput, criterion_group, criterion_main};
 use egui::Color32;
 use egui_plot::LineStyle;
-use groundstation::link::Inbound;
 use groundstation::store::{Signal, Store};
 use groundstation::ui::plots::{lines, plan};
-use protocol::{Sample, Uplink};
 
-fn event(seq: u32) -> Inbound {
-    let x = seq as f32 * 1e-3;
-    Inbound::Uplink {
-        msg: Uplink::Sample(Sample {
-            seq,
-            t_us: u64::from(seq) * 10_000,
-            speed_rad_s: [x.sin() * 10.0, x.cos() * 10.0],
-            reference_rad_s: [10.0, 10.0],
-            voltage_v: [x.sin() * 6.0, x.cos() * 6.0],
-            command_v: [x.sin() * 8.0, x.cos() * 8.0],
-        }),
-        host_time_ns: u64::from(seq) * 10_000_000,
-    }
-}
+mod common;
+
+use common::event;
 
 fn ingest(c: &mut Criterion) {
     let mut g = c.benchmark_group("store");

@@ -114,6 +114,10 @@ fn a_killed_recorder_loses_at_most_the_last_second() {
     let samples = info["samples"].as_u64().unwrap() as f64;
     // Start-up (process, port, Hello) takes a few hundred ms; beyond that, at most 1 s is lost.
     assert!(samples >= (ran_s - 1.0 - 0.6) * 100.0, "{samples} samples kept of {ran_s:.1} s");
+    // The replay recovers the same samples and says the file was cut short.
+    let (store, note) = replay(&file).unwrap();
+    assert_eq!(store.series.len() as f64, samples);
+    assert!(note.as_deref().is_some_and(|n| n.contains("recovered")), "{note:?}");
 
     let clean = tmp("recovered.mcap");
     assert!(
@@ -124,6 +128,22 @@ fn a_killed_recorder_loses_at_most_the_last_second() {
     assert_eq!(check["samples"].as_u64().unwrap() as f64, samples);
     let (_, again, _) = run_info(&clean);
     assert_eq!(again.unwrap()["complete"], true);
+}
+
+/// Replays `file` the way the window does (the replay thread, `Store::ingest`) to its end:
+/// the store and the replay's note, or why it could not open.
+fn replay(file: &Path) -> Result<(groundstation::store::Store, Option<String>), String> {
+    use groundstation::link::Inbound;
+    let link = groundstation::record::replay::open(file, std::sync::Arc::new(|| {})).unwrap();
+    let mut store = groundstation::store::Store::new();
+    loop {
+        match link.recv_timeout(Duration::from_secs(10)) {
+            Some(Inbound::OpenFailed { reason }) => return Err(reason),
+            Some(Inbound::ReplayLoaded { note }) => return Ok((store, note)),
+            Some(e) => store.ingest(e),
+            None => panic!("the replay of {} ended without saying so (a panic in its thread?)", file.display()),
+        }
+    }
 }
 
 /// A tiny deterministic generator for the corpus.
@@ -185,7 +205,25 @@ fn mutated_files_give_an_error_or_a_partial_recovery_never_a_crash() {
             assert!(stderr.starts_with("groundstation: "), "mutation {i}: a clear error, got {stderr}");
             outcomes[0] += 1;
         }
+        // The window's replay survives the same file: it opens it or says why, never panics.
+        match replay(&mutated) {
+            Ok((store, _)) if code == 0 => {
+                let samples = json.as_ref().and_then(|j| j["samples"].as_u64()).unwrap_or(0);
+                // A damaged message can still be whole to MCAP yet not parse: replay skips it.
+                assert!(store.series.len() as u64 <= samples, "mutation {i}: replay shows no sample info lacks");
+            }
+            Ok(_) => {}
+            Err(reason) => assert!(!reason.is_empty()),
+        }
         let _ = std::fs::remove_file(&mutated);
     }
     assert!(outcomes[1] > 0, "most damage still leaves something to recover: {outcomes:?}");
+}
+
+#[test]
+fn gui_replay_of_a_missing_file_says_so_before_opening_a_window() {
+    let out = Command::new(station()).args(["gui", "--replay", "/nonexistent/run.mcap"]).output().unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(stderr.contains("cannot replay /nonexistent/run.mcap: no such file"), "{stderr}");
 }
