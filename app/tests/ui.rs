@@ -218,6 +218,8 @@ fn assert_shows_moment(h: &Harness<'static, StationApp>, reference: [f32; 2]) {
     h.get_by_label_contains(&format!("motor 1: kp 3.980  ki 10.000  reference {:.2} rad/s", reference[0]));
     h.get_by_label_contains(&format!("motor 2: kp 3.600  ki 6.900  reference {:.2} rad/s", reference[1]));
     assert_eq!(store.series.value_at(Signal::Reference(0), t), Some(reference[0]), "at {t}");
+    let field = h.get_by_role_and_label(Role::TextInput, "motor 2 (right) reference [rad/s]");
+    assert_eq!(field.value().as_deref(), Some(reference[1].to_string().as_str()), "the form shows the moment");
 }
 
 #[derive(Debug)]

@@ -297,6 +297,10 @@ impl StationApp {
         }
         let at = self.shown_moment_t_s();
         let moment = self.store.moment(at);
+        if replaying {
+            // The (read-only) fields show the values of the moment, not the first read-back.
+            self.gains = GainsForm::default();
+        }
         egui::Panel::right("controls").resizable(true).default_size(330.0).show(ui, |ui| {
             egui::ScrollArea::vertical().show(ui, |ui| {
                 if replaying {
