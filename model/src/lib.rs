@@ -1,4 +1,4 @@
-//! Motor models of the TurtleBot, their simulation, and (later) identification.
+//! Motor models of the TurtleBot, their simulation, identification and gap analysis.
 //!
 //! Pure maths: no I/O, no allocation in the simulation path, `no_std` so the firmware runs the
 //! very same PI code ([`pi`]) that the station's closed-loop simulation uses. Every
@@ -7,7 +7,13 @@
 #![cfg_attr(not(feature = "std"), no_std)]
 #![forbid(unsafe_code)]
 
+#[cfg(feature = "std")]
+extern crate alloc;
+
 pub mod effects;
+/// Identification and gap analysis (allocates: host only).
+#[cfg(feature = "std")]
+pub mod ident;
 pub mod pi;
 pub mod plant;
 pub mod robot;

@@ -1,0 +1,360 @@
+//! Fitting models on simulation error: a coarse grid for the baseline's delay and time
+//! constant, then Nelder–Mead on every continuous parameter. Ripple coefficients are linear
+//! and projected out inside the objective (variable projection), so the search never sees them.
+
+use alloc::vec::Vec;
+
+use super::sim::{MotorModel, Ripple, Segment, Series, fit_ripple, residual, simulate_core, simulate_core_from};
+
+/// A model term the selection can add to the baseline.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]
+pub enum Term {
+    DeadZone,
+    Saturation,
+    SpeedRipple,
+    SecondPole,
+    GainDrift,
+    DirectionAsymmetry,
+    /// A ripple at a fixed time frequency: the look-alike of `SpeedRipple`, outside the catalogue.
+    TimeRipple,
+}
+
+impl Term {
+    pub const ALL: [Term; 7] = [
+        Term::DeadZone,
+        Term::Saturation,
+        Term::SpeedRipple,
+        Term::SecondPole,
+        Term::GainDrift,
+        Term::DirectionAsymmetry,
+        Term::TimeRipple,
+    ];
+
+    /// The name reports use (the simulator's effect names).
+    pub fn name(self) -> &'static str {
+        match self {
+            Term::DeadZone => "dead_zone",
+            Term::Saturation => "saturation",
+            Term::SpeedRipple => "speed_ripple",
+            Term::SecondPole => "second_pole",
+            Term::GainDrift => "gain_drift",
+            Term::DirectionAsymmetry => "direction_asymmetry",
+            Term::TimeRipple => "periodic_disturbance",
+        }
+    }
+}
+
+/// Parts of some runs to fit on (or score on): `(run index, segment)`.
+pub type Data<'a> = [(&'a Series, Segment)];
+
+/// Sum of squared simulation errors and the number of samples.
+pub fn sse(m: &MotorModel, data: &Data<'_>, scratch: &mut Vec<f64>) -> (f64, usize) {
+    let mut total = 0.0;
+    let mut n = 0;
+    for (s, seg) in data {
+        let r = residual(m, s, *seg, false, scratch);
+        total += r.iter().map(|e| e * e).sum::<f64>();
+        n += r.len();
+    }
+    (total, n)
+}
+
+/// Which parameters a term set frees, as a vector Nelder–Mead can move (logs for the positive
+/// ones, so steps are relative and signs cannot flip).
+fn to_vector(m: &MotorModel, terms: &[Term], fit_delay: bool) -> Vec<f64> {
+    let mut x = alloc::vec![libm::log(m.gain_rad_s_per_v.max(1e-6)), libm::log(m.time_constant_s.max(1e-3))];
+    if fit_delay {
+        x.push(m.delay_s * 10.0);
+    }
+    for t in terms {
+        match t {
+            Term::DeadZone => x.push(m.threshold_v),
+            Term::Saturation => x.push(libm::log(m.max_speed_rad_s)),
+            Term::SecondPole => x.push(libm::log(m.second_pole_s.max(1e-3))),
+            Term::GainDrift => x.push(m.drift_percent_per_min / 10.0),
+            Term::DirectionAsymmetry => x.push(libm::log(m.reverse_gain_ratio)),
+            Term::SpeedRipple | Term::TimeRipple => {}
+        }
+    }
+    x
+}
+
+/// The model a vector stands for; `None` outside the plausible region.
+fn from_vector(base: &MotorModel, terms: &[Term], fit_delay: bool, x: &[f64]) -> Option<MotorModel> {
+    let mut m = base.clone();
+    let mut it = x.iter().copied();
+    m.gain_rad_s_per_v = libm::exp(it.next()?);
+    m.time_constant_s = libm::exp(it.next()?);
+    if fit_delay {
+        m.delay_s = it.next()? / 10.0;
+    }
+    for t in terms {
+        match t {
+            Term::DeadZone => m.threshold_v = it.next()?,
+            Term::Saturation => m.max_speed_rad_s = libm::exp(it.next()?),
+            Term::SecondPole => m.second_pole_s = libm::exp(it.next()?),
+            Term::GainDrift => m.drift_percent_per_min = it.next()? * 10.0,
+            Term::DirectionAsymmetry => m.reverse_gain_ratio = libm::exp(it.next()?),
+            Term::SpeedRipple | Term::TimeRipple => {}
+        }
+    }
+    let plausible = (0.01..=10.0).contains(&m.time_constant_s)
+        && (0.0..=0.5).contains(&m.delay_s)
+        && (1e-3..=1e3).contains(&m.gain_rad_s_per_v)
+        && (0.0..=6.0).contains(&m.threshold_v)
+        && (m.max_speed_rad_s.is_infinite() || (0.5..=1e4).contains(&m.max_speed_rad_s))
+        && m.second_pole_s <= 3.0
+        && m.drift_percent_per_min.abs() <= 100.0
+        && (0.1..=10.0).contains(&m.reverse_gain_ratio);
+    plausible.then_some(m)
+}
+
+/// Minimises `f` from `x0` (steps `step` per coordinate) for at most `max_evals` evaluations.
+pub fn nelder_mead(f: &mut dyn FnMut(&[f64]) -> f64, x0: &[f64], step: &[f64], max_evals: usize) -> (Vec<f64>, f64) {
+    let n = x0.len();
+    let mut simplex: Vec<(Vec<f64>, f64)> = Vec::with_capacity(n + 1);
+    simplex.push((x0.to_vec(), f(x0)));
+    for i in 0..n {
+        let mut x = x0.to_vec();
+        x[i] += step[i];
+        let v = f(&x);
+        simplex.push((x, v));
+    }
+    let mut evals = n + 1;
+    while evals < max_evals {
+        simplex.sort_by(|a, b| a.1.total_cmp(&b.1));
+        let best = simplex[0].1;
+        let worst = simplex[n].1;
+        if (worst - best).abs() <= 1e-10 * (best.abs() + 1e-12) {
+            break;
+        }
+        let centroid: Vec<f64> = (0..n).map(|j| simplex[..n].iter().map(|p| p.0[j]).sum::<f64>() / n as f64).collect();
+        let along =
+            |t: f64| -> Vec<f64> { (0..n).map(|j| centroid[j] + t * (simplex[n].0[j] - centroid[j])).collect() };
+        let xr = along(-1.0);
+        let fr = f(&xr);
+        evals += 1;
+        if fr < simplex[0].1 {
+            let xe = along(-2.0);
+            let fe = f(&xe);
+            evals += 1;
+            simplex[n] = if fe < fr { (xe, fe) } else { (xr, fr) };
+        } else if fr < simplex[n - 1].1 {
+            simplex[n] = (xr, fr);
+        } else {
+            let (xc, fc) = if fr < simplex[n].1 {
+                let x = along(-0.5);
+                let v = f(&x);
+                (x, v)
+            } else {
+                let x = along(0.5);
+                let v = f(&x);
+                (x, v)
+            };
+            evals += 1;
+            if fc < simplex[n].1.min(fr) {
+                simplex[n] = (xc, fc);
+            } else {
+                // Shrink towards the best.
+                let x_best = simplex[0].0.clone();
+                for p in simplex.iter_mut().skip(1) {
+                    for (x, b) in p.0.iter_mut().zip(&x_best) {
+                        *x = b + 0.5 * (*x - b);
+                    }
+                    p.1 = f(&p.0);
+                }
+                evals += n;
+            }
+        }
+    }
+    simplex.sort_by(|a, b| a.1.total_cmp(&b.1));
+    let (x, v) = simplex.swap_remove(0);
+    (x, v)
+}
+
+/// Fits the continuous parameters of `terms` (and the core's) from `init` on `data`.
+pub fn fit(init: &MotorModel, terms: &[Term], data: &Data<'_>, max_evals: usize) -> MotorModel {
+    let fit_delay = true;
+    let x0 = to_vector(init, terms, fit_delay);
+    let step: Vec<f64> = x0.iter().enumerate().map(|(i, _)| if i < 2 { 0.1 } else { 0.05 }).collect();
+    let step: Vec<f64> =
+        step.iter().zip(to_vector_steps(terms, fit_delay)).map(|(a, b)| if b > 0.0 { b } else { *a }).collect();
+    let mut scratch = Vec::new();
+    let mut objective = |x: &[f64]| match from_vector(init, terms, fit_delay, x) {
+        Some(m) => sse(&m, data, &mut scratch).0,
+        None => f64::INFINITY,
+    };
+    // A restart from the first result with a fresh simplex: Nelder–Mead can stall on a
+    // collapsed simplex, and a stalled fit would make any extra term look like an improvement.
+    let (x, _) = nelder_mead(&mut objective, &x0, &step, max_evals * 2 / 3);
+    let small: Vec<f64> = step.iter().map(|s| s * 0.2).collect();
+    let (x, _) = nelder_mead(&mut objective, &x, &small, max_evals / 3);
+    let mut m = from_vector(init, terms, fit_delay, &x).unwrap_or_else(|| init.clone());
+    set_ripple_amplitudes(&mut m, data);
+    m
+}
+
+fn to_vector_steps(terms: &[Term], fit_delay: bool) -> Vec<f64> {
+    let mut s = alloc::vec![0.1, 0.1];
+    if fit_delay {
+        s.push(0.1);
+    }
+    for t in terms {
+        match t {
+            Term::DeadZone => s.push(0.2),
+            Term::Saturation => s.push(0.1),
+            Term::SecondPole => s.push(0.7),
+            Term::GainDrift => s.push(0.1),
+            Term::DirectionAsymmetry => s.push(0.1),
+            Term::SpeedRipple | Term::TimeRipple => {}
+        }
+    }
+    s
+}
+
+/// The shared amplitude of each ripple: the mean of the per-run amplitudes, weighted by length.
+pub fn set_ripple_amplitudes(m: &mut MotorModel, data: &Data<'_>) {
+    let mut scratch = Vec::new();
+    for angle_locked in [true, false] {
+        let order = match (angle_locked, &m.ripple, &m.disturbance) {
+            (true, Some(r), _) | (false, _, Some(r)) => r.order,
+            _ => continue,
+        };
+        let (mut sum, mut n) = (0.0, 0usize);
+        for (s, seg) in data {
+            simulate_core(m, s, *seg, &mut scratch);
+            let mut r: Vec<f64> = scratch.iter().enumerate().map(|(i, yh)| s.speed_rad_s[seg.start + i] - yh).collect();
+            // The other ripple first, so each amplitude is its own.
+            let other = if angle_locked { &m.disturbance } else { &m.ripple };
+            if let Some(o) = other {
+                fit_ripple(s, *seg, &mut r, o.order, !angle_locked);
+            }
+            let (a, b) = fit_ripple(s, *seg, &mut r, order, angle_locked);
+            sum += libm::hypot(a, b) * r.len() as f64;
+            n += r.len();
+        }
+        let amplitude_rad_s = if n > 0 { sum / n as f64 } else { 0.0 };
+        let rip = Some(Ripple { order, amplitude_rad_s });
+        if angle_locked {
+            m.ripple = rip;
+        } else {
+            m.disturbance = rip;
+        }
+    }
+}
+
+/// The baseline: first order plus delay, gain from least squares on a grid of delays and
+/// time constants, then every parameter polished together.
+pub fn fit_baseline(data: &Data<'_>) -> MotorModel {
+    let mut scratch = Vec::new();
+    let mut best = (f64::INFINITY, MotorModel::foptd(1.0, 0.5, 0.05));
+    for d in 0..=20 {
+        for t in [0.05, 0.08, 0.12, 0.18, 0.27, 0.4, 0.6, 0.9, 1.3, 2.0, 3.0] {
+            let unit = MotorModel::foptd(1.0, t, f64::from(d) * 0.01);
+            let (mut sy, mut ss) = (0.0, 0.0);
+            for (s, seg) in data {
+                // Starting from rest with unit gain, the response is linear in the gain.
+                simulate_core_from(&unit, s, *seg, 0.0, &mut scratch);
+                for (i, yh) in scratch.iter().enumerate() {
+                    sy += s.speed_rad_s[seg.start + i] * yh;
+                    ss += yh * yh;
+                }
+            }
+            if ss <= 0.0 {
+                continue;
+            }
+            let m = MotorModel { gain_rad_s_per_v: (sy / ss).max(1e-3), ..unit };
+            let e = sse(&m, data, &mut scratch).0;
+            if e < best.0 {
+                best = (e, m);
+            }
+        }
+    }
+    let m = fit(&best.1, &[], data, 600);
+    fit(&m, &[], data, 300)
+}
+
+/// Initial value of a term's parameters, from the model so far and the data.
+pub fn with_term(m: &MotorModel, term: Term, data: &Data<'_>) -> MotorModel {
+    let mut m = m.clone();
+    let max_speed =
+        data.iter().flat_map(|(s, seg)| s.speed_rad_s[seg.start..seg.end].iter()).fold(0.0f64, |a, w| a.max(w.abs()));
+    match term {
+        Term::DeadZone => m.threshold_v = 0.5,
+        Term::Saturation => m.max_speed_rad_s = (1.2 * max_speed).max(1.0),
+        Term::SecondPole => m.second_pole_s = 0.05,
+        Term::GainDrift => m.drift_percent_per_min = 0.0,
+        Term::DirectionAsymmetry => m.reverse_gain_ratio = 1.0,
+        Term::SpeedRipple => m.ripple = Some(Ripple { order: best_order(&m, data, true), amplitude_rad_s: 0.0 }),
+        Term::TimeRipple => m.disturbance = Some(Ripple { order: best_order(&m, data, false), amplitude_rad_s: 0.0 }),
+    }
+    m
+}
+
+/// The ripple order (angle-locked: per revolution) or frequency (time-locked: Hz) that explains
+/// most of the model's residual.
+fn best_order(m: &MotorModel, data: &Data<'_>, angle_locked: bool) -> f64 {
+    let mut scratch = Vec::new();
+    let residuals: Vec<Vec<f64>> = data.iter().map(|(s, seg)| residual(m, s, *seg, false, &mut scratch)).collect();
+    if !angle_locked {
+        return peak_frequency_hz(data, &residuals);
+    }
+    let mut best = (f64::NEG_INFINITY, 1.0);
+    for order in [1.0, 2.0, 3.0, 4.0] {
+        let mut explained = 0.0;
+        for ((s, seg), r) in data.iter().zip(&residuals) {
+            let before: f64 = r.iter().map(|e| e * e).sum();
+            let mut copy = r.clone();
+            fit_ripple(s, *seg, &mut copy, order, angle_locked);
+            explained += before - copy.iter().map(|e| e * e).sum::<f64>();
+        }
+        if explained > best.0 {
+            best = (explained, order);
+        }
+    }
+    best.1
+}
+
+/// The strongest frequency (0.1–15 Hz) of the residuals, summed over runs: a periodogram by
+/// phasor rotation (no trigonometry per sample), refined around its peak.
+fn peak_frequency_hz(data: &Data<'_>, residuals: &[Vec<f64>]) -> f64 {
+    let power = |f_hz: f64| -> f64 {
+        let mut total = 0.0;
+        for ((s, seg), r) in data.iter().zip(residuals) {
+            let w = core::f64::consts::TAU * f_hz * s.dt_s;
+            let (c1, s1) = (libm::cos(w), libm::sin(w));
+            let (mut c, mut sn) = (1.0, 0.0);
+            let (mut re, mut im) = (0.0, 0.0);
+            for (i, e) in r.iter().enumerate() {
+                let x = e * s.fade[seg.start + i];
+                re += x * c;
+                im += x * sn;
+                let c_next = c * c1 - sn * s1;
+                sn = sn * c1 + c * s1;
+                c = c_next;
+            }
+            total += (re * re + im * im) / r.len().max(1) as f64;
+        }
+        total
+    };
+    let mut best = (f64::NEG_INFINITY, 1.0);
+    let mut f = 0.1;
+    while f <= 15.0 {
+        let p = power(f);
+        if p > best.0 {
+            best = (p, f);
+        }
+        f += 0.02;
+    }
+    let mut step = 0.01;
+    for _ in 0..6 {
+        for cand in [best.1 - step, best.1 + step] {
+            let p = power(cand);
+            if p > best.0 {
+                best = (p, cand);
+            }
+        }
+        step /= 2.0;
+    }
+    best.1
+}

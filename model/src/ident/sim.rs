@@ -1,0 +1,306 @@
+//! The models the analysis fits, simulated on recorded voltages: first order plus delay and
+//! the catalogue's terms around it.
+//!
+//! The simulation matches how the robot measures: a speed sample is the encoder's count
+//! difference over the last period, i.e. the *average* speed over it, and the voltage logged
+//! with a sample is held until the next. So each period is integrated exactly (the delay may
+//! split it in two constant-input pieces) and averaged, rather than sampling a discrete model
+//! at the ticks — otherwise the averaging itself would look like a second pole.
+
+use alloc::vec::Vec;
+
+use crate::plant::dead_zone;
+
+/// How sharp the fitted ceiling's knee is (the `n` of [`crate::plant::soft_ceiling`]).
+pub const CEILING_SHARPNESS: f64 = 6.0;
+
+/// A ripple: `tanh(|ω|)·(a·sin(n·φ) + b·cos(n·φ))`, per run `(a, b)` since each run starts with
+/// the wheel at another angle. `φ` is the wheel angle (angle-locked) or `2π·f·t` (time-locked).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Ripple {
+    /// Ripples per revolution, or per second for a time-locked one.
+    pub order: f64,
+    /// The shared amplitude, rad/s.
+    pub amplitude_rad_s: f64,
+}
+
+/// One motor's model: the core FOPTD and its terms (each off at its neutral value).
+#[derive(Debug, Clone, PartialEq)]
+pub struct MotorModel {
+    pub gain_rad_s_per_v: f64,
+    pub time_constant_s: f64,
+    pub delay_s: f64,
+    /// Dead zone (0 = off).
+    pub threshold_v: f64,
+    /// Speed ceiling (infinity = off).
+    pub max_speed_rad_s: f64,
+    /// Second lag (0 = off).
+    pub second_pole_s: f64,
+    /// Gain change over a run.
+    pub drift_percent_per_min: f64,
+    /// Reverse gain over forward gain (1 = symmetric).
+    pub reverse_gain_ratio: f64,
+    /// Angle-locked ripple.
+    pub ripple: Option<Ripple>,
+    /// A ripple at a fixed time frequency (not in the catalogue: it names the look-alike).
+    pub disturbance: Option<Ripple>,
+}
+
+impl MotorModel {
+    pub fn foptd(gain_rad_s_per_v: f64, time_constant_s: f64, delay_s: f64) -> Self {
+        MotorModel {
+            gain_rad_s_per_v,
+            time_constant_s,
+            delay_s,
+            threshold_v: 0.0,
+            max_speed_rad_s: f64::INFINITY,
+            second_pole_s: 0.0,
+            drift_percent_per_min: 0.0,
+            reverse_gain_ratio: 1.0,
+            ripple: None,
+            disturbance: None,
+        }
+    }
+
+    /// Speed the core settles at under `voltage_v`, `t_s` into a run.
+    fn target(&self, voltage_v: f64, t_s: f64) -> f64 {
+        let drive = dead_zone(voltage_v, self.threshold_v);
+        let mut gain = self.gain_rad_s_per_v * (1.0 + self.drift_percent_per_min / 100.0 * t_s / 60.0);
+        if drive < 0.0 {
+            gain *= self.reverse_gain_ratio;
+        }
+        let w = gain * drive;
+        if !self.max_speed_rad_s.is_finite() {
+            return w;
+        }
+        // soft_ceiling with n = 6, without pow: this runs for every sample of every fit.
+        let x = w / self.max_speed_rad_s;
+        let x2 = x * x;
+        w / libm::cbrt(libm::sqrt(1.0 + x2 * x2 * x2))
+    }
+}
+
+/// One motor's data over one run.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Series {
+    pub dt_s: f64,
+    pub voltage_v: Vec<f64>,
+    pub speed_rad_s: Vec<f64>,
+    /// Wheel angle mid-period, from the integral of the measured speed.
+    pub angle_rad: Vec<f64>,
+    /// `tanh(|ω|)`: ripples fade out at standstill (a wheel at rest does not wobble).
+    pub(crate) fade: Vec<f64>,
+    /// `sin` and `cos` of `n·angle` for orders `n = 1..=MAX_ORDER`, computed once: the fit
+    /// evaluates ripple terms thousands of times.
+    harmonics: Vec<[(f64, f64); MAX_ORDER]>,
+}
+
+/// Highest angle-locked ripple order considered (per revolution).
+pub const MAX_ORDER: usize = 4;
+
+impl Series {
+    pub fn new(dt_s: f64, voltage_v: Vec<f64>, speed_rad_s: Vec<f64>) -> Self {
+        let mut angle = 0.0;
+        let angle_rad: Vec<f64> = speed_rad_s
+            .iter()
+            .map(|w| {
+                angle += w * dt_s;
+                angle - 0.5 * w * dt_s
+            })
+            .collect();
+        let fade = speed_rad_s.iter().map(|w| libm::tanh(libm::fabs(*w))).collect();
+        let harmonics = angle_rad.iter().map(|a| core::array::from_fn(|i| libm::sincos((i + 1) as f64 * a))).collect();
+        Series { dt_s, voltage_v, speed_rad_s, angle_rad, fade, harmonics }
+    }
+
+    pub fn len(&self) -> usize {
+        self.speed_rad_s.len().min(self.voltage_v.len())
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+}
+
+/// A part of a series to simulate: from `start` (state taken from the measured speed there,
+/// earlier voltages as the delay's history) to `end`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Segment {
+    pub start: usize,
+    pub end: usize,
+}
+
+/// `exp(−h/τ)`: how much of a first-order lag's distance to its target remains after `h_s`.
+fn decay(h_s: f64, tau_s: f64) -> f64 {
+    if tau_s <= 0.0 { 0.0 } else { libm::exp(-h_s / tau_s) }
+}
+
+/// The core's simulated speed (no ripples) over `seg`; `out[i]` is for sample `seg.start + i`.
+pub fn simulate_core(m: &MotorModel, s: &Series, seg: Segment, out: &mut Vec<f64>) {
+    let x0 = s.speed_rad_s.get(seg.start).copied().unwrap_or(0.0);
+    simulate_core_from(m, s, seg, x0, out);
+}
+
+/// [`simulate_core`] from the state `x0_rad_s` instead of the measured speed.
+pub fn simulate_core_from(m: &MotorModel, s: &Series, seg: Segment, x0_rad_s: f64, out: &mut Vec<f64>) {
+    out.clear();
+    let end = seg.end.min(s.len());
+    if seg.start >= end {
+        return;
+    }
+    let dt = s.dt_s;
+    let delay_samples = (m.delay_s / dt).max(0.0);
+    let whole = libm::floor(delay_samples) as usize;
+    let frac = delay_samples - whole as f64;
+    let u = |j: isize| -> f64 { s.voltage_v[j.clamp(0, end as isize - 1) as usize] };
+    let mut x1 = x0_rad_s;
+    let mut x2 = x1;
+    out.push(x1);
+    let two = m.second_pole_s > 0.0;
+    let decays = [frac * dt, (1.0 - frac) * dt].map(|h| (decay(h, m.time_constant_s), decay(h, m.second_pole_s)));
+    for k in seg.start + 1..end {
+        let t_s = k as f64 * dt;
+        // Over the period ending at tick k the motor sees u[k−2−whole] for frac·dt, then u[k−1−whole].
+        let pieces = [
+            (u(k as isize - 2 - whole as isize), frac * dt, decays[0]),
+            (u(k as isize - 1 - whole as isize), (1.0 - frac) * dt, decays[1]),
+        ];
+        let mut area = 0.0;
+        for (v, h, (d1, d2)) in pieces {
+            if h <= 0.0 {
+                continue;
+            }
+            let target = m.target(v, t_s);
+            let x1_new = target + (x1 - target) * d1;
+            if two {
+                let mid = 0.5 * (x1 + x1_new);
+                let x2_new = mid + (x2 - mid) * d2;
+                area += 0.5 * (x2 + x2_new) * h;
+                x2 = x2_new;
+            } else {
+                area += 0.5 * (x1 + x1_new) * h;
+            }
+            x1 = x1_new;
+        }
+        out.push(area / dt);
+    }
+}
+
+/// The two regressors `(fade·sin φ, fade·cos φ)` of a ripple over `seg`, in order. Angle-locked
+/// orders come from the table; time-locked ones by phasor rotation (no trigonometry per sample).
+pub fn regressors(s: &Series, seg: Segment, order: f64, angle_locked: bool) -> impl Iterator<Item = (f64, f64)> + '_ {
+    let table = angle_locked.then(|| (libm::round(order) as usize).clamp(1, MAX_ORDER) - 1);
+    let w = core::f64::consts::TAU * order * s.dt_s;
+    let (s1, c1) = libm::sincos(w);
+    let (mut sn, mut cs) = libm::sincos(w * seg.start as f64);
+    (seg.start..seg.end.min(s.len())).map(move |k| {
+        let f = s.fade[k];
+        match table {
+            Some(i) => {
+                let (a, b) = s.harmonics[k][i];
+                (f * a, f * b)
+            }
+            None => {
+                let out = (f * sn, f * cs);
+                let sn_next = sn * c1 + cs * s1;
+                cs = cs * c1 - sn * s1;
+                sn = sn_next;
+                out
+            }
+        }
+    })
+}
+
+/// Least-squares `(a, b)` of one ripple on `residual` over `seg`, and the residual left.
+pub fn fit_ripple(s: &Series, seg: Segment, residual: &mut [f64], order: f64, angle_locked: bool) -> (f64, f64) {
+    let (mut ss, mut sc, mut cc, mut rs, mut rc) = (0.0, 0.0, 0.0, 0.0, 0.0);
+    for (r, (sn, cs)) in residual.iter().zip(regressors(s, seg, order, angle_locked)) {
+        ss += sn * sn;
+        sc += sn * cs;
+        cc += cs * cs;
+        rs += r * sn;
+        rc += r * cs;
+    }
+    let det = ss * cc - sc * sc;
+    if det.abs() < 1e-12 {
+        return (0.0, 0.0);
+    }
+    let a = (rs * cc - rc * sc) / det;
+    let b = (rc * ss - rs * sc) / det;
+    for (r, (sn, cs)) in residual.iter_mut().zip(regressors(s, seg, order, angle_locked)) {
+        *r -= a * sn + b * cs;
+    }
+    (a, b)
+}
+
+/// Simulation error `y − ŷ` of the whole model over `seg`. Ripple phases are the run's own
+/// (fitted on this segment); with `fixed_amplitude` their amplitude is the model's, so a
+/// held-out run only lends the phase, as an initial condition would.
+pub fn residual(m: &MotorModel, s: &Series, seg: Segment, fixed_amplitude: bool, scratch: &mut Vec<f64>) -> Vec<f64> {
+    simulate_core(m, s, seg, scratch);
+    let mut r: Vec<f64> = scratch.iter().enumerate().map(|(i, yh)| s.speed_rad_s[seg.start + i] - yh).collect();
+    for (term, angle_locked) in [(&m.ripple, true), (&m.disturbance, false)] {
+        let Some(rip) = term else { continue };
+        let mut copy = r.clone();
+        let (a, b) = fit_ripple(s, seg, &mut copy, rip.order, angle_locked);
+        if !fixed_amplitude {
+            r = copy;
+            continue;
+        }
+        let amp = libm::hypot(a, b);
+        let scale = if amp > 1e-12 { rip.amplitude_rad_s / amp } else { 0.0 };
+        for (x, (sn, cs)) in r.iter_mut().zip(regressors(s, seg, rip.order, angle_locked)) {
+            *x -= scale * (a * sn + b * cs);
+        }
+    }
+    r
+}
+
+/// MATLAB `compare`'s fit: `100·(1 − ‖y − ŷ‖/‖y − mean(y)‖)`, from the measured `y` and the
+/// simulation error `y − ŷ`.
+pub fn fit_percent(y: &[f64], error: &[f64]) -> f64 {
+    let n = y.len().min(error.len());
+    if n == 0 {
+        return 0.0;
+    }
+    let mean = y[..n].iter().sum::<f64>() / n as f64;
+    let spread: f64 = y[..n].iter().map(|v| (v - mean) * (v - mean)).sum();
+    let err: f64 = error[..n].iter().map(|e| e * e).sum();
+    if spread <= 0.0 {
+        return if err <= 0.0 { 100.0 } else { f64::NEG_INFINITY };
+    }
+    100.0 * (1.0 - libm::sqrt(err / spread))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn fit_percent_is_matlabs() {
+        let y = [1.0, 2.0, 3.0, 4.0];
+        assert_eq!(fit_percent(&y, &[0.0; 4]), 100.0);
+        // ‖y − mean‖ = √5; an error of the same norm scores 0, half of it 50.
+        let e = [libm::sqrt(5.0) / 2.0; 4];
+        assert!(fit_percent(&y, &e).abs() < 1e-12);
+        let half = e.map(|x| x / 2.0);
+        assert!((fit_percent(&y, &half) - 50.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn a_step_reaches_63_percent_one_time_constant_after_the_delay() {
+        let dt = 0.01;
+        let u: Vec<f64> = (0..300).map(|k| if k >= 10 { 2.0 } else { 0.0 }).collect();
+        let s = Series::new(dt, u, alloc::vec![0.0; 300]);
+        let m = MotorModel::foptd(3.0, 0.5, 0.05);
+        let mut y = Vec::new();
+        simulate_core(&m, &s, Segment { start: 0, end: 300 }, &mut y);
+        // The step at tick 10 acts from 0.10 + 0.05 s; sample k averages (k−1, k]·dt.
+        assert_eq!(y[15], 0.0);
+        let at = |t: f64| 6.0 * (1.0 - libm::exp(-(t - 0.15).max(0.0) / 0.5));
+        let k = 65; // average over (0.64, 0.65] s
+        let exact = (at(0.64) + at(0.65)) / 2.0;
+        assert!((y[k] - exact).abs() < 1e-4, "{} vs {exact}", y[k]);
+        assert!((y[299] - 6.0 * (1.0 - libm::exp(-(2.985 - 0.15) / 0.5))).abs() < 1e-3);
+    }
+}
