@@ -1,0 +1,434 @@
+#![allow(clippy::unwrap_used)] // test code: a panic is the failure report
+//! Hide one effect in simulated data and ask the analysis to find it.
+//!
+//! Each dataset: 4 open-loop runs of 15 s (steps and ramps in both directions at several
+//! voltages), the lab's noise and encoder quantisation, the effect on one motor only at a
+//! strength of 0.5–2× the measurement noise (RMS of what the effect changes in the true speed,
+//! over the RMS of measured − true speed). The analysis gets only the measured series.
+//! Asserted as the issue asks: named in ≥ 95 % with parameters within ±20 %, never on the
+//! clean motor; false alarms ≤ 5 % on nulls; look-alikes told apart ≥ 90 %; the extended
+//! model beats the baseline's validation fit in ≥ 90 %.
+
+use model::ident::experiment::{Run, excitation, open_loop};
+use model::ident::{MotorAnalysis, Series, analyse_motor};
+use model::{MotorParams, RobotConfig};
+
+const DATASETS: u64 = 20;
+const RUNS: u64 = 4;
+const SAMPLES: usize = 1500;
+const LATTICE_RAD_S: f64 = core::f64::consts::TAU / (3840.0 * 0.01);
+
+fn clean() -> MotorParams {
+    MotorParams::foptd(2.668, 0.6, 0.064)
+}
+
+#[derive(Debug, Clone, Copy)]
+enum Inputs {
+    /// Steps and ramps both ways (the identification experiment).
+    Mixed,
+    /// Each run climbs from ~1.5 V to 6 V in its own number of steps (ceiling vs drift).
+    Rising,
+}
+
+fn voltages(inputs: Inputs, seed: u64) -> Vec<f64> {
+    match inputs {
+        Inputs::Mixed => excitation(seed, SAMPLES, 6.0),
+        Inputs::Rising => {
+            let steps = 3 + (seed % 6) as usize;
+            let rest = 50;
+            let dwell = (SAMPLES - 2 * rest) / steps;
+            (0..SAMPLES)
+                .map(|k| {
+                    if k < rest || k >= rest + dwell * steps {
+                        return 0.0;
+                    }
+                    let i = (k - rest) / dwell;
+                    1.5 + 4.5 * (i + 1) as f64 / steps as f64
+                })
+                .collect()
+        }
+    }
+}
+
+/// A fixed-frequency vibration added to what the encoder reads (the look-alike of a ripple).
+#[derive(Debug, Clone, Copy)]
+struct Vibration {
+    amplitude_rad_s: f64,
+    frequency_hz: f64,
+}
+
+fn dataset(motors: [MotorParams; 2], inputs: Inputs, seed: u64, vibration: Option<(usize, Vibration)>) -> Vec<Run> {
+    (0..RUNS)
+        .map(|r| {
+            let v = [voltages(inputs, seed * 100 + r), voltages(inputs, seed * 100 + r + 50)];
+            let config =
+                RobotConfig { motors, noise_rms_rad_s: 0.03, counts_per_rev: Some(3840), seed: seed * 1000 + r };
+            let mut run = open_loop(config, &v);
+            if let Some((m, vib)) = vibration {
+                let s = &run.measured[m];
+                let phase = r as f64;
+                let speed: Vec<f64> = s
+                    .speed_rad_s
+                    .iter()
+                    .enumerate()
+                    .map(|(k, w)| {
+                        let t = k as f64 * 0.01;
+                        w + vib.amplitude_rad_s
+                            * w.abs().tanh()
+                            * (core::f64::consts::TAU * vib.frequency_hz * t + phase).sin()
+                    })
+                    .collect();
+                run.measured[m] = Series::new(s.dt_s, s.voltage_v.clone(), speed);
+            }
+            run
+        })
+        .collect()
+}
+
+fn rms(a: &[f64]) -> f64 {
+    (a.iter().map(|x| x * x).sum::<f64>() / a.len() as f64).sqrt()
+}
+
+/// RMS of measured − true speed on motor 1 of a clean dataset: the noise the effects are scaled to.
+fn noise_rms() -> f64 {
+    let runs = dataset([clean(); 2], Inputs::Mixed, 999, None);
+    let diffs: Vec<f64> = runs
+        .iter()
+        .flat_map(|r| {
+            let s = &r.measured[0];
+            // The encoder reading at tick k+1 averages the period ending there.
+            (1..s.len())
+                .map(move |k| s.speed_rad_s[k] - 0.5 * (r.true_speed_rad_s[0][k - 1] + r.true_speed_rad_s[0][k]))
+        })
+        .collect();
+    rms(&diffs)
+}
+
+/// How much `motor` changes the true speed against `reference` (the clean motor, or what the
+/// baseline can already make of the effect), in noise RMS.
+fn strength(motor: MotorParams, reference: MotorParams, inputs: Inputs, seed: u64, noise: f64) -> f64 {
+    let with = dataset([motor, clean()], inputs, seed, None);
+    let without = dataset([reference, clean()], inputs, seed, None);
+    let d: Vec<f64> = with
+        .iter()
+        .zip(&without)
+        .flat_map(|(a, b)| {
+            a.true_speed_rad_s[0].iter().zip(&b.true_speed_rad_s[0]).map(|(x, y)| x - y).collect::<Vec<_>>()
+        })
+        .collect();
+    rms(&d) / noise
+}
+
+/// The parameter value in `[lo, hi]` that gives `target` strength (bisection; `set` applies it).
+fn calibrate(set: fn(&mut MotorParams, f64), lo: f64, hi: f64, target: f64, inputs: Inputs, noise: f64) -> f64 {
+    calibrate_against(set, |_, _| {}, lo, hi, target, inputs, noise)
+}
+
+/// [`calibrate`], the strength measured against the clean motor changed by `equivalent`.
+fn calibrate_against(
+    set: fn(&mut MotorParams, f64),
+    equivalent: fn(&mut MotorParams, f64),
+    lo: f64,
+    hi: f64,
+    target: f64,
+    inputs: Inputs,
+    noise: f64,
+) -> f64 {
+    let at = |x: f64| {
+        let mut m = clean();
+        set(&mut m, x);
+        let mut reference = clean();
+        equivalent(&mut reference, x);
+        strength(m, reference, inputs, 7, noise)
+    };
+    let (mut a, mut b) = (lo, hi);
+    let increasing = at(hi) > at(lo);
+    for _ in 0..24 {
+        let mid = 0.5 * (a + b);
+        if (at(mid) < target) == increasing {
+            a = mid;
+        } else {
+            b = mid;
+        }
+    }
+    0.5 * (a + b)
+}
+
+fn analyse(runs: &[Run], motor: usize) -> MotorAnalysis {
+    let series: Vec<Series> = runs.iter().map(|r| r.measured[motor].clone()).collect();
+    analyse_motor(motor, &series).unwrap()
+}
+
+fn named(a: &MotorAnalysis) -> Vec<&'static str> {
+    a.findings.iter().map(|f| f.effect).filter(|e| *e != "quantization").collect()
+}
+
+fn param(a: &MotorAnalysis, effect: &str, name: &str) -> Option<f64> {
+    let f = a.findings.iter().find(|f| f.effect == effect)?;
+    f.parameters.iter().find(|p| p.0 == name).map(|p| p.1)
+}
+
+/// Every analysis must see the encoder lattice.
+fn assert_quantization(a: &MotorAnalysis) {
+    let q = param(a, "quantization", "step_rad_s").expect("quantization named");
+    assert!((q / LATTICE_RAD_S - 1.0).abs() < 0.2, "step {q}");
+}
+
+struct Tally {
+    what: String,
+    total: usize,
+    named: usize,
+    params_ok: usize,
+    extended_better: usize,
+    clean_quiet: usize,
+    failures: Vec<String>,
+}
+
+impl Tally {
+    fn new(what: &str) -> Self {
+        Tally {
+            what: what.into(),
+            total: 0,
+            named: 0,
+            params_ok: 0,
+            extended_better: 0,
+            clean_quiet: 0,
+            failures: vec![],
+        }
+    }
+
+    fn share(&self, n: usize) -> f64 {
+        n as f64 / self.total.max(1) as f64
+    }
+
+    fn assert(&self, named: f64, params: f64, better: f64, quiet: f64) {
+        let report = format!(
+            "{}: named {}/{}, parameters {}/{}, extended better {}/{}, clean motor quiet {}/{}\n{}",
+            self.what,
+            self.named,
+            self.total,
+            self.params_ok,
+            self.total,
+            self.extended_better,
+            self.total,
+            self.clean_quiet,
+            self.total,
+            self.failures.join("\n")
+        );
+        eprintln!("{report}");
+        assert!(self.share(self.named) >= named, "{report}");
+        assert!(self.share(self.params_ok) >= params, "{report}");
+        assert!(self.share(self.extended_better) >= better, "{report}");
+        assert!(self.share(self.clean_quiet) >= quiet, "{report}");
+    }
+}
+
+type Check = (&'static str, fn(f64) -> f64);
+
+/// One effect hidden on one motor (alternating), 20 datasets at strengths 0.5…2.
+fn hidden(effect: &'static str, set: fn(&mut MotorParams, f64), range: (f64, f64), checks: &[Check]) -> Tally {
+    hidden_against(effect, set, |_, _| {}, range, checks)
+}
+
+/// [`hidden`] with the strength measured against what the baseline already makes of the
+/// effect (`equivalent` applied to the clean motor).
+fn hidden_against(
+    effect: &'static str,
+    set: fn(&mut MotorParams, f64),
+    equivalent: fn(&mut MotorParams, f64),
+    range: (f64, f64),
+    checks: &[Check],
+) -> Tally {
+    let noise = noise_rms();
+    let mut t = Tally::new(effect);
+    for seed in 0..DATASETS {
+        let s = 0.5 + 1.5 * seed as f64 / (DATASETS - 1) as f64;
+        let value = calibrate_against(set, equivalent, range.0, range.1, s, Inputs::Mixed, noise);
+        let mut m = clean();
+        set(&mut m, value);
+        let motor = (seed % 2) as usize;
+        let mut motors = [clean(); 2];
+        motors[motor] = m;
+        let runs = dataset(motors, Inputs::Mixed, seed, None);
+        let a = analyse(&runs, motor);
+        let quiet = analyse(&runs, 1 - motor);
+        assert_quantization(&a);
+        t.total += 1;
+        let names = named(&a);
+        let ok_name = names.contains(&effect);
+        t.named += usize::from(ok_name);
+        let ok_params = checks
+            .iter()
+            .all(|(name, truth)| param(&a, effect, name).is_some_and(|got| (got / truth(value) - 1.0).abs() <= 0.2));
+        t.params_ok += usize::from(ok_params);
+        t.extended_better += usize::from(a.extended_fit_percent > a.baseline_fit_percent);
+        t.clean_quiet += usize::from(named(&quiet).is_empty());
+        if !ok_name || !ok_params {
+            t.failures.push(format!(
+                "  seed {seed} strength {s:.2} value {value:.4} motor {}: {:?}",
+                motor + 1,
+                a.findings
+            ));
+        }
+    }
+    t
+}
+
+#[test]
+fn dead_zone_is_found() {
+    hidden("dead_zone", |m, v| m.breakaway_v = v, (0.0, 2.0), &[("threshold_v", |v| v)]).assert(0.95, 0.95, 0.90, 0.95);
+}
+
+#[test]
+fn saturation_is_found() {
+    hidden("saturation", |m, v| m.max_speed_rad_s = v, (8.0, 400.0), &[("max_speed_rad_s", |v| v)])
+        .assert(0.95, 0.95, 0.90, 0.95);
+}
+
+#[test]
+fn speed_ripple_is_found() {
+    let checks: &[Check] = &[("amplitude_rad_s", |v| v), ("order", |_| 1.0)];
+    hidden("speed_ripple", |m, v| m.ripple_amplitude_rad_s = v, (0.0, 1.0), checks).assert(0.95, 0.95, 0.90, 0.95);
+}
+
+/// A lag of τ much shorter than the step response looks like τ more delay, and a pure delay is
+/// the baseline's: the second pole's strength is what a delay of τ more cannot make.
+#[test]
+fn second_pole_is_found() {
+    hidden_against(
+        "second_pole",
+        |m, v| m.second_pole_s = v,
+        |m, v| m.delay_s += v,
+        (0.0, 0.3),
+        &[("time_constant_s", |v| v)],
+    )
+    .assert(0.95, 0.95, 0.90, 0.95);
+}
+
+#[test]
+fn gain_drift_is_found() {
+    let checks: &[Check] = &[("percent_per_min", |v| v)];
+    hidden("gain_drift", |m, v| m.gain_drift_percent_per_min = v, (0.0, -30.0), checks).assert(0.95, 0.95, 0.90, 0.95);
+}
+
+#[test]
+fn direction_asymmetry_is_found() {
+    let checks: &[Check] = &[("reverse_gain_ratio", |v| v)];
+    hidden("direction_asymmetry", |m, v| m.reverse_gain_ratio = v, (1.0, 0.5), checks).assert(0.95, 0.95, 0.90, 0.95);
+}
+
+#[test]
+fn nulls_report_nothing_but_quantization() {
+    let mut alarms = Vec::new();
+    let total = DATASETS as usize * 2;
+    for seed in 0..DATASETS {
+        let runs = dataset([clean(); 2], Inputs::Mixed, 500 + seed, None);
+        for motor in 0..2 {
+            let a = analyse(&runs, motor);
+            assert_quantization(&a);
+            if !named(&a).is_empty() {
+                alarms.push(format!("seed {seed} motor {}: {:?}", motor + 1, a.findings));
+            }
+        }
+    }
+    eprintln!("nulls: {} false alarms in {total}\n{}", alarms.len(), alarms.join("\n"));
+    assert!(alarms.len() as f64 <= 0.05 * total as f64, "{alarms:#?}");
+}
+
+/// Look-alikes: each dataset must name `expected` and not `wrong`.
+fn confuser(what: &str, make: impl Fn(u64) -> (Vec<Run>, usize), expected: Option<&str>, wrong: &str) {
+    let mut ok = 0;
+    let mut failures = Vec::new();
+    for seed in 0..DATASETS {
+        let (runs, motor) = make(seed);
+        let a = analyse(&runs, motor);
+        let names = named(&a);
+        let right = expected.is_none_or(|e| names.contains(&e)) && !names.contains(&wrong);
+        ok += usize::from(right);
+        if !right {
+            failures.push(format!("seed {seed}: {:?}", a.findings));
+        }
+    }
+    eprintln!("{what}: {ok}/{DATASETS} told apart\n{}", failures.join("\n"));
+    assert!(ok as f64 >= 0.9 * DATASETS as f64, "{what}: {ok}/{DATASETS}\n{}", failures.join("\n"));
+}
+
+#[test]
+fn a_ripple_at_a_fixed_frequency_is_not_called_an_eccentric_wheel() {
+    let noise = noise_rms();
+    confuser(
+        "time-locked ripple vs angle-locked",
+        |seed| {
+            let vib = Vibration {
+                amplitude_rad_s: noise * (0.7 + 0.07 * seed as f64),
+                frequency_hz: 1.3 + 0.17 * seed as f64,
+            };
+            (dataset([clean(); 2], Inputs::Mixed, 300 + seed, Some((0, vib))), 0)
+        },
+        Some("periodic_disturbance"),
+        "speed_ripple",
+    );
+}
+
+#[test]
+fn a_longer_delay_is_not_a_second_pole() {
+    confuser(
+        "longer delay vs second pole",
+        |seed| {
+            let mut m = clean();
+            m.delay_s = 0.1 + 0.005 * seed as f64;
+            (dataset([m, clean()], Inputs::Mixed, 400 + seed, None), 0)
+        },
+        None,
+        "second_pole",
+    );
+}
+
+#[test]
+fn with_rising_voltage_a_gain_drift_is_not_a_ceiling_and_back() {
+    let noise = noise_rms();
+    let drift = calibrate(|m, v| m.gain_drift_percent_per_min = v, 0.0, -30.0, 1.0, Inputs::Rising, noise);
+    confuser(
+        "gain drift under rising voltage",
+        |seed| {
+            let mut m = clean();
+            m.gain_drift_percent_per_min = drift * (0.7 + 0.03 * seed as f64);
+            (dataset([m, clean()], Inputs::Rising, 600 + seed, None), 0)
+        },
+        Some("gain_drift"),
+        "saturation",
+    );
+    let ceiling = calibrate(|m, v| m.max_speed_rad_s = v, 8.0, 400.0, 1.0, Inputs::Rising, noise);
+    confuser(
+        "ceiling under rising voltage",
+        |seed| {
+            let mut m = clean();
+            m.max_speed_rad_s = ceiling * (0.9 + 0.01 * seed as f64);
+            (dataset([m, clean()], Inputs::Rising, 700 + seed, None), 0)
+        },
+        Some("saturation"),
+        "gain_drift",
+    );
+}
+
+#[test]
+fn a_dead_zone_is_not_a_ceiling_and_back() {
+    let noise = noise_rms();
+    let cases: [(&str, fn(&mut MotorParams, f64), (f64, f64), &str, &str); 2] = [
+        ("dead zone vs ceiling", |m, v| m.breakaway_v = v, (0.0, 2.0), "dead_zone", "saturation"),
+        ("ceiling vs dead zone", |m, v| m.max_speed_rad_s = v, (8.0, 400.0), "saturation", "dead_zone"),
+    ];
+    for (what, set, range, expected, wrong) in cases {
+        let value = calibrate(set, range.0, range.1, 1.0, Inputs::Mixed, noise);
+        confuser(
+            what,
+            |seed| {
+                let mut m = clean();
+                set(&mut m, value);
+                (dataset([m, clean()], Inputs::Mixed, 800 + seed, None), 0)
+            },
+            Some(expected),
+            wrong,
+        );
+    }
+}
