@@ -6,6 +6,7 @@
 //! held-out runs; candidates compete, so look-alikes (an angle-locked ripple and one at a fixed
 //! time frequency, a ceiling and a gain drift) are told apart by which explains the data.
 
+pub mod closed_loop;
 pub mod experiment;
 pub mod fit;
 pub mod sim;

@@ -148,41 +148,67 @@ pub fn simulate_core_from(m: &MotorModel, s: &Series, seg: Segment, x0_rad_s: f6
     if seg.start >= end {
         return;
     }
-    let dt = s.dt_s;
-    let delay_samples = (m.delay_s / dt).max(0.0);
-    let whole = libm::floor(delay_samples) as usize;
-    let frac = delay_samples - whole as f64;
+    let mut core = Core::new(m, s.dt_s, x0_rad_s);
+    out.push(x0_rad_s);
     let u = |j: isize| -> f64 { s.voltage_v[j.clamp(0, end as isize - 1) as usize] };
-    let mut x1 = x0_rad_s;
-    let mut x2 = x1;
-    out.push(x1);
-    let two = m.second_pole_s > 0.0;
-    let decays = [frac * dt, (1.0 - frac) * dt].map(|h| (decay(h, m.time_constant_s), decay(h, m.second_pole_s)));
     for k in seg.start + 1..end {
+        out.push(core.period(k, |j| u(j)));
+    }
+}
+
+/// The core's state between ticks, advanced one period at a time: open loop over recorded
+/// voltages, or closed loop with a controller choosing each voltage from the last speed.
+#[derive(Debug, Clone)]
+pub struct Core<'a> {
+    m: &'a MotorModel,
+    dt_s: f64,
+    whole: isize,
+    frac: f64,
+    decays: [(f64, f64); 2],
+    x1: f64,
+    x2: f64,
+}
+
+impl<'a> Core<'a> {
+    pub fn new(m: &'a MotorModel, dt_s: f64, x0_rad_s: f64) -> Self {
+        let delay_samples = (m.delay_s / dt_s).max(0.0);
+        let whole = libm::floor(delay_samples);
+        let frac = delay_samples - whole;
+        let decays =
+            [frac * dt_s, (1.0 - frac) * dt_s].map(|h| (decay(h, m.time_constant_s), decay(h, m.second_pole_s)));
+        Core { m, dt_s, whole: whole as isize, frac, decays, x1: x0_rad_s, x2: x0_rad_s }
+    }
+
+    /// The average speed over the period ending at tick `k`; `u(j)` is the voltage logged at
+    /// tick `j` (only `j < k` is asked for).
+    pub fn period(&mut self, k: usize, u: impl Fn(isize) -> f64) -> f64 {
+        let dt = self.dt_s;
         let t_s = k as f64 * dt;
+        let k = k as isize;
         // Over the period ending at tick k the motor sees u[k−2−whole] for frac·dt, then u[k−1−whole].
         let pieces = [
-            (u(k as isize - 2 - whole as isize), frac * dt, decays[0]),
-            (u(k as isize - 1 - whole as isize), (1.0 - frac) * dt, decays[1]),
+            (u(k - 2 - self.whole), self.frac * dt, self.decays[0]),
+            (u(k - 1 - self.whole), (1.0 - self.frac) * dt, self.decays[1]),
         ];
+        let two = self.m.second_pole_s > 0.0;
         let mut area = 0.0;
         for (v, h, (d1, d2)) in pieces {
             if h <= 0.0 {
                 continue;
             }
-            let target = m.target(v, t_s);
-            let x1_new = target + (x1 - target) * d1;
+            let target = self.m.target(v, t_s);
+            let x1_new = target + (self.x1 - target) * d1;
             if two {
-                let mid = 0.5 * (x1 + x1_new);
-                let x2_new = mid + (x2 - mid) * d2;
-                area += 0.5 * (x2 + x2_new) * h;
-                x2 = x2_new;
+                let mid = 0.5 * (self.x1 + x1_new);
+                let x2_new = mid + (self.x2 - mid) * d2;
+                area += 0.5 * (self.x2 + x2_new) * h;
+                self.x2 = x2_new;
             } else {
-                area += 0.5 * (x1 + x1_new) * h;
+                area += 0.5 * (self.x1 + x1_new) * h;
             }
-            x1 = x1_new;
+            self.x1 = x1_new;
         }
-        out.push(area / dt);
+        area / dt
     }
 }
 

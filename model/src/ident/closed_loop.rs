@@ -1,0 +1,80 @@
+//! Closed loop: reference → the firmware's PI (anti-windup, ±6 V clamp) → a fitted model.
+//! Says how a controller tuned on the model behaves, and replays the lab's windup.
+
+use alloc::vec::Vec;
+
+use super::sim::{Core, MotorModel};
+use crate::pi::Pi;
+
+/// What a closed-loop simulation produced, per tick.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct ClosedLoop {
+    pub speed_rad_s: Vec<f64>,
+    /// PI output before the clamp (what the lab saw run past 80 V without anti-windup).
+    pub command_v: Vec<f64>,
+    /// What the motor got.
+    pub voltage_v: Vec<f64>,
+}
+
+/// Runs `pi` on `model` against `reference_rad_s` sampled every `dt_s`, from rest.
+pub fn simulate(model: &MotorModel, mut pi: Pi, reference_rad_s: &[f64], dt_s: f64) -> ClosedLoop {
+    let n = reference_rad_s.len();
+    let mut out = ClosedLoop {
+        speed_rad_s: Vec::with_capacity(n),
+        command_v: Vec::with_capacity(n),
+        voltage_v: Vec::with_capacity(n),
+    };
+    let mut core = Core::new(model, dt_s, 0.0);
+    for (k, r) in reference_rad_s.iter().enumerate() {
+        let speed = if k == 0 {
+            0.0
+        } else {
+            let v = &out.voltage_v;
+            core.period(k, |j| if j < 0 { 0.0 } else { v[(j as usize).min(v.len() - 1)] })
+        };
+        let o = pi.step(*r as f32, speed as f32, dt_s as f32);
+        out.speed_rad_s.push(speed);
+        out.command_v.push(f64::from(o.command_v));
+        out.voltage_v.push(f64::from(o.voltage_v));
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The lab's windup experiment replayed: motor 1's model with its ceiling, a reference the
+    /// motor cannot reach for 5 s, then back to 5 rad/s.
+    fn windup(anti_windup: bool) -> ClosedLoop {
+        let mut model = MotorModel::foptd(4.6, 0.6, 0.064);
+        model.threshold_v = 2.02;
+        model.max_speed_rad_s = 12.6;
+        let reference: Vec<f64> = (0..1000).map(|k| if k < 500 { 15.0 } else { 5.0 }).collect();
+        let mut pi = Pi::new(3.98, 10.0);
+        pi.anti_windup = anti_windup;
+        simulate(&model, pi, &reference, 0.01)
+    }
+
+    /// Seconds after the reference drops until the speed is within 1 rad/s of 5 for good.
+    fn recovery_s(c: &ClosedLoop) -> f64 {
+        let last_off = (500..1000).rev().find(|&k| (c.speed_rad_s[k] - 5.0).abs() > 1.0).unwrap_or(500);
+        (last_off + 1 - 500) as f64 * 0.01
+    }
+
+    #[test]
+    fn without_anti_windup_the_command_runs_past_80_v_and_recovery_is_slow() {
+        let off = windup(false);
+        let peak = off.command_v.iter().copied().fold(0.0, f64::max);
+        assert!(peak > 80.0, "peak command {peak} V");
+        assert!(off.voltage_v.iter().all(|v| v.abs() <= 6.0), "the clamp holds");
+        let on = windup(true);
+        // The first tick's proportional kick (kp·15 ≈ 60 V) is there either way; what winds up
+        // is the integral while the motor sits at its ceiling.
+        let (held_off, held_on) = (off.command_v[499], on.command_v[499]);
+        assert!(held_off > 80.0, "without anti-windup, after 5 s at the ceiling: {held_off} V");
+        assert!(held_on < 15.0, "with anti-windup the command stays near the clamp: {held_on} V");
+        let (slow, fast) = (recovery_s(&off), recovery_s(&on));
+        assert!(slow > 3.0 * fast && slow > 1.0, "recovery without {slow} s, with {fast} s");
+    }
+}
