@@ -152,7 +152,7 @@ pub fn simulate_core_from(m: &MotorModel, s: &Series, seg: Segment, x0_rad_s: f6
     out.push(x0_rad_s);
     let u = |j: isize| -> f64 { s.voltage_v[j.clamp(0, end as isize - 1) as usize] };
     for k in seg.start + 1..end {
-        out.push(core.period(k, &u));
+        out.push(core.period(k, u));
     }
 }
 
