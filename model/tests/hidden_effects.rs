@@ -414,7 +414,8 @@ fn with_rising_voltage_a_gain_drift_is_not_a_ceiling_and_back() {
 #[test]
 fn a_dead_zone_is_not_a_ceiling_and_back() {
     let noise = noise_rms();
-    let cases: [(&str, fn(&mut MotorParams, f64), (f64, f64), &str, &str); 2] = [
+    type Case = (&'static str, fn(&mut MotorParams, f64), (f64, f64), &'static str, &'static str);
+    let cases: [Case; 2] = [
         ("dead zone vs ceiling", |m, v| m.breakaway_v = v, (0.0, 2.0), "dead_zone", "saturation"),
         ("ceiling vs dead zone", |m, v| m.max_speed_rad_s = v, (8.0, 400.0), "saturation", "dead_zone"),
     ];
