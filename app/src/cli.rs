@@ -41,6 +41,19 @@ pub enum Cmd {
     Recover(RecoverArgs),
     /// Export a recording's samples as CSV, one row per sample.
     Export(ExportArgs),
+    /// Fit each motor, find what the first-order model misses and why, and score the extended
+    /// model on runs it was not fitted on. Each FILE is one run (MCAP or CSV).
+    Analyze(AnalyzeArgs),
+}
+
+#[derive(Args, Debug, Clone)]
+pub struct AnalyzeArgs {
+    /// Runs: MCAP recordings or CSV files with a header (t, w1, w2, u1, u2[, r1, r2] or the export's names).
+    #[arg(required = true, value_name = "FILE")]
+    pub files: Vec<std::path::PathBuf>,
+    /// Print one JSON object instead of text.
+    #[arg(long)]
+    pub json: bool,
 }
 
 #[derive(Args, Debug, Clone)]
@@ -503,5 +516,19 @@ pub fn export(args: &ExportArgs) -> anyhow::Result<()> {
     bar.finish_and_clear();
     out.flush()?;
     eprintln!("wrote {} ({n} samples)", args.csv.display());
+    Ok(())
+}
+
+pub fn analyze(args: &AnalyzeArgs) -> anyhow::Result<()> {
+    let runs = args.files.iter().map(|f| crate::analysis::load(f)).collect::<Result<Vec<_>, _>>()?;
+    let report = crate::analysis::analyse(runs);
+    if report.motors.is_empty() {
+        anyhow::bail!("no motor's voltage varies in these runs: nothing to identify");
+    }
+    if args.json {
+        println!("{}", report.to_json());
+    } else {
+        print!("{}", report.to_text());
+    }
     Ok(())
 }

@@ -3,6 +3,7 @@
 //! `link` and `store` know nothing of egui; the UI reads the store and returns intents, which
 //! the app applies.
 
+pub mod analysis;
 pub mod cli;
 pub mod link;
 pub mod record;

@@ -30,6 +30,7 @@ fn run() -> anyhow::Result<ExitCode> {
         Some(Cmd::Info(args)) => cli::info(&args).map(|()| ExitCode::SUCCESS),
         Some(Cmd::Recover(args)) => cli::recover(&args).map(|()| ExitCode::SUCCESS),
         Some(Cmd::Export(args)) => cli::export(&args).map(|()| ExitCode::SUCCESS),
+        Some(Cmd::Analyze(args)) => cli::analyze(&args).map(|()| ExitCode::SUCCESS),
     }
 }
 

@@ -315,7 +315,7 @@ fn best_order(m: &MotorModel, data: &Data<'_>, angle_locked: bool) -> f64 {
     best.1
 }
 
-/// The strongest frequency (0.1–15 Hz) of the residuals, summed over runs: a periodogram by
+/// The strongest frequency (0.5–15 Hz) of the residuals, summed over runs: a periodogram by
 /// phasor rotation (no trigonometry per sample), refined around its peak.
 fn peak_frequency_hz(data: &Data<'_>, residuals: &[Vec<f64>]) -> f64 {
     let power = |f_hz: f64| -> f64 {
@@ -337,8 +337,10 @@ fn peak_frequency_hz(data: &Data<'_>, residuals: &[Vec<f64>]) -> f64 {
         }
         total
     };
-    let mut best = (f64::NEG_INFINITY, 1.0);
-    let mut f = 0.1;
+    // At least four cycles in the shortest run: slower "ripples" are model error, not vibration.
+    let shortest_s = data.iter().map(|(s, seg)| (seg.end - seg.start) as f64 * s.dt_s).fold(f64::INFINITY, f64::min);
+    let mut f = (4.0 / shortest_s).max(0.5);
+    let mut best = (f64::NEG_INFINITY, f);
     while f <= 15.0 {
         let p = power(f);
         if p > best.0 {

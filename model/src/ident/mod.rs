@@ -27,6 +27,8 @@ const BIC_MARGIN: f64 = 10.0;
 const MAX_TERMS: usize = 4;
 /// Nelder–Mead budgets: a fit from scratch, a refit per validation fold (warm started).
 const SCREEN_EVALS: usize = 150;
+/// Runs the candidates are ranked on.
+const SCREEN_RUNS: usize = 4;
 const FIT_EVALS: usize = 300;
 const FOLD_EVALS: usize = 120;
 
@@ -146,7 +148,10 @@ fn fold_scores(full: &MotorModel, terms: &[Term], folds: &[Fold<'_>]) -> Vec<f64
     folds
         .iter()
         .map(|f| {
-            let m = fit_model(full, terms, &f.train, FOLD_EVALS);
+            // Each fold holds out one run of many: its optimum is next to the full fit's, so
+            // the warm start needs fewer steps the more folds there are.
+            let evals = (FOLD_EVALS * 4 / folds.len().max(1)).clamp(40, FOLD_EVALS);
+            let m = fit_model(full, terms, &f.train, evals);
             let (s, seg) = f.test;
             let r = sim::residual(&m, s, seg, true, &mut scratch);
             fit_percent(&s.speed_rad_s[seg.start..seg.end], &r)
@@ -190,8 +195,13 @@ pub fn analyse_motor(motor: usize, runs: &[Series]) -> Option<MotorAnalysis> {
     let mut model = baseline.clone();
     let mut scores = baseline_scores.clone();
     let mut current_bic = bic(&model, &terms, &all, n_runs);
+    // Candidates are ranked on at most four runs (spread over the set), then the chosen one
+    // is fitted and judged on everything.
+    let step = all.len().div_ceil(SCREEN_RUNS);
+    let sample: Vec<(&Series, Segment)> = all.iter().step_by(step.max(1)).copied().collect();
     let mut findings = Vec::new();
     while terms.len() < MAX_TERMS {
+        let sample_bic = bic(&model, &terms, &sample, sample.len());
         let mut candidates: Vec<(f64, Term, MotorModel)> = Term::ALL
             .iter()
             .filter(|t| !terms.contains(t))
@@ -199,10 +209,10 @@ pub fn analyse_motor(motor: usize, runs: &[Series]) -> Option<MotorAnalysis> {
             .map(|&t| {
                 let mut with: Vec<Term> = terms.clone();
                 with.push(t);
-                let m = screen(&model, t, &with, &all);
-                (bic(&m, &with, &all, n_runs), t, m)
+                let m = screen(&model, t, &with, &sample);
+                (bic(&m, &with, &sample, sample.len()), t, m)
             })
-            .filter(|(b, _, _)| *b < current_bic - BIC_MARGIN)
+            .filter(|(b, _, _)| *b < sample_bic - BIC_MARGIN)
             .collect();
         candidates.sort_by(|a, b| a.0.total_cmp(&b.0));
         let mut accepted = false;
@@ -212,6 +222,9 @@ pub fn analyse_motor(motor: usize, runs: &[Series]) -> Option<MotorAnalysis> {
             with.push(t);
             let m = fit_model(&m, &with, &all, FIT_EVALS);
             let b = bic(&m, &with, &all, n_runs);
+            if b >= current_bic - BIC_MARGIN {
+                continue;
+            }
             let new_scores = fold_scores(&m, &with, &folds);
             let wins = new_scores.iter().zip(&scores).filter(|(n, o)| n > o).count();
             if 2 * wins > folds.len() {

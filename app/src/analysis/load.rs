@@ -1,0 +1,180 @@
+//! Runs for the analysis, from CSV (any header naming the columns) or MCAP recordings.
+
+use std::path::{Path, PathBuf};
+
+use crate::record::read::{read_messages, to_inbound};
+use crate::store::{Signal, Store};
+
+/// Why a file could not be analysed; each names the file (and the line, for CSV).
+#[derive(Debug, thiserror::Error)]
+pub enum AnalysisError {
+    #[error("cannot read {path}: {source}")]
+    Io { path: PathBuf, source: std::io::Error },
+    #[error("{path}:{line}: {reason}")]
+    Csv { path: PathBuf, line: usize, reason: String },
+    #[error("{path}: no column for {what} (expected one named {names})")]
+    MissingColumn { path: PathBuf, what: &'static str, names: &'static str },
+    #[error("{path}: {reason}")]
+    Unusable { path: PathBuf, reason: String },
+    #[error(transparent)]
+    Record(#[from] crate::record::RecordError),
+}
+
+/// One run as the analysis takes it: per motor (index 0 = motor 1) speed, voltage and, where
+/// recorded, reference; NaN where a sample lacks a value.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RunData {
+    pub name: String,
+    pub t_s: Vec<f64>,
+    pub speed_rad_s: [Vec<f64>; 2],
+    pub voltage_v: [Vec<f64>; 2],
+    pub reference_rad_s: [Vec<f64>; 2],
+    /// The PI gains and anti-windup the robot reported, if the recording has them.
+    pub gains: Option<([f32; 2], [f32; 2], bool)>,
+    /// What was wrong with the file but did not stop the analysis.
+    pub note: Option<String>,
+}
+
+impl RunData {
+    /// The sample period: the median spacing of `t_s`.
+    pub fn dt_s(&self) -> Option<f64> {
+        let mut d: Vec<f64> = self.t_s.windows(2).map(|w| w[1] - w[0]).filter(|d| *d > 0.0).collect();
+        if d.is_empty() {
+            return None;
+        }
+        d.sort_by(f64::total_cmp);
+        Some(d[d.len() / 2])
+    }
+
+    pub fn duration_s(&self) -> f64 {
+        match (self.t_s.first(), self.t_s.last()) {
+            (Some(a), Some(b)) => b - a,
+            _ => 0.0,
+        }
+    }
+
+    /// Closed loop when references were recorded and not all zero.
+    pub fn closed_loop(&self) -> bool {
+        self.reference_rad_s.iter().any(|r| r.iter().any(|v| v.is_finite() && *v != 0.0))
+    }
+}
+
+/// Loads a run from an `.mcap` recording or a CSV file (by content, not name).
+pub fn load(path: &Path) -> Result<RunData, AnalysisError> {
+    let mut head = [0u8; 8];
+    let is_mcap = std::fs::File::open(path)
+        .and_then(|mut f| std::io::Read::read_exact(&mut f, &mut head))
+        .is_ok_and(|()| &head == b"\x89MCAP0\r\n");
+    let run = if is_mcap { load_mcap(path)? } else { load_csv(path)? };
+    if run.t_s.len() < 50 {
+        return Err(AnalysisError::Unusable {
+            path: path.to_owned(),
+            reason: format!("{} samples: too short to analyse (50 at least)", run.t_s.len()),
+        });
+    }
+    Ok(run)
+}
+
+fn name_of(path: &Path) -> String {
+    path.file_stem().map_or_else(|| path.display().to_string(), |s| s.to_string_lossy().into_owned())
+}
+
+fn load_mcap(path: &Path) -> Result<RunData, AnalysisError> {
+    let m = read_messages(path)?;
+    let mut store = Store::new();
+    for msg in &m.messages {
+        if let Some(e) = to_inbound(msg) {
+            store.ingest(e);
+        }
+    }
+    let s = &store.series;
+    let col = |sig: Signal| s.trace(sig).values().iter().map(|v| f64::from(*v)).collect::<Vec<f64>>();
+    let note = (!m.complete).then(|| format!("incomplete recording: {} messages recovered", m.messages.len()));
+    Ok(RunData {
+        name: name_of(path),
+        t_s: s.t_s.clone(),
+        speed_rad_s: [col(Signal::Speed(0)), col(Signal::Speed(1))],
+        voltage_v: [col(Signal::Voltage(0)), col(Signal::Voltage(1))],
+        reference_rad_s: [col(Signal::Reference(0)), col(Signal::Reference(1))],
+        gains: store.params.map(|p| (p.kp, p.ki, p.anti_windup)),
+        note,
+    })
+}
+
+/// Column names the CSV reader accepts, per quantity.
+const COLUMNS: [(&str, &[&str]); 7] = [
+    ("time", &["t", "t_s"]),
+    ("speed 1", &["w1", "speed1_rad_s"]),
+    ("speed 2", &["w2", "speed2_rad_s"]),
+    ("voltage 1", &["u1", "voltage1_v"]),
+    ("voltage 2", &["u2", "voltage2_v"]),
+    ("reference 1", &["r1", "reference1_rad_s"]),
+    ("reference 2", &["r2", "reference2_rad_s"]),
+];
+
+fn load_csv(path: &Path) -> Result<RunData, AnalysisError> {
+    let text = std::fs::read_to_string(path).map_err(|source| AnalysisError::Io { path: path.to_owned(), source })?;
+    let mut lines = text.lines().enumerate().filter(|(_, l)| !l.trim().is_empty());
+    let Some((_, header)) = lines.next() else {
+        return Err(AnalysisError::Csv { path: path.to_owned(), line: 1, reason: "empty file".into() });
+    };
+    let names: Vec<String> = header.split(',').map(|h| h.trim().trim_matches('"').to_ascii_lowercase()).collect();
+    let index: Vec<Option<usize>> =
+        COLUMNS.iter().map(|(_, aliases)| names.iter().position(|n| aliases.contains(&n.as_str()))).collect();
+    for (i, (what, aliases)) in COLUMNS.iter().enumerate().take(5) {
+        if index[i].is_none() {
+            return Err(AnalysisError::MissingColumn { path: path.to_owned(), what, names: aliases_text(aliases) });
+        }
+    }
+    let mut cols: Vec<Vec<f64>> = vec![Vec::new(); COLUMNS.len()];
+    for (n, line) in lines {
+        let cells: Vec<&str> = line.split(',').collect();
+        for (c, idx) in index.iter().enumerate() {
+            let Some(i) = idx else {
+                cols[c].push(f64::NAN);
+                continue;
+            };
+            let cell = cells.get(*i).map_or("", |s| s.trim());
+            let v = if cell.is_empty() {
+                f64::NAN
+            } else {
+                cell.parse::<f64>().map_err(|_| AnalysisError::Csv {
+                    path: path.to_owned(),
+                    line: n + 1,
+                    reason: format!("column {}: {cell:?} is not a number", names[*i]),
+                })?
+            };
+            cols[c].push(v);
+        }
+    }
+    if let Some(k) = cols[0].windows(2).position(|w| w[1].partial_cmp(&w[0]) != Some(std::cmp::Ordering::Greater)) {
+        return Err(AnalysisError::Unusable {
+            path: path.to_owned(),
+            reason: format!("time does not increase after sample {} (data line {})", k + 1, k + 2),
+        });
+    }
+    let mut it = cols.into_iter();
+    let mut next = || it.next().unwrap_or_default();
+    let t_s = next();
+    let (w1, w2, u1, u2, r1, r2) = (next(), next(), next(), next(), next(), next());
+    Ok(RunData {
+        name: name_of(path),
+        t_s,
+        speed_rad_s: [w1, w2],
+        voltage_v: [u1, u2],
+        reference_rad_s: [r1, r2],
+        gains: None,
+        note: None,
+    })
+}
+
+fn aliases_text(aliases: &[&str]) -> &'static str {
+    match aliases.first().copied() {
+        Some("t") => "t or t_s",
+        Some("w1") => "w1 or speed1_rad_s",
+        Some("w2") => "w2 or speed2_rad_s",
+        Some("u1") => "u1 or voltage1_v",
+        Some("u2") => "u2 or voltage2_v",
+        _ => "?",
+    }
+}

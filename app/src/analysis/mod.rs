@@ -1,0 +1,292 @@
+//! `groundstation analyze`: runs in, the gap between simulation and robot out — baseline per
+//! motor, named effects with evidence, the extended model, all scored on held-out data.
+//! The maths is `model::ident`; this gathers runs, adds the closed-loop check, and reports.
+
+pub mod load;
+
+use model::Pi;
+use model::ident::{MotorAnalysis, MotorModel, Series, analyse_motor, closed_loop, fit_percent};
+use serde_json::{Value, json};
+
+pub use load::{AnalysisError, RunData, load};
+
+/// The firmware's gains, for closed-loop runs whose file does not say (CSV).
+const FIRMWARE_GAINS: ([f32; 2], [f32; 2], bool) = ([3.98, 3.6], [10.0, 6.9], true);
+
+/// Closed-loop check of one motor: reference → PI → model against the measured speed.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ClosedLoopFit {
+    pub motor: usize,
+    pub baseline_fit_percent: f64,
+    pub extended_fit_percent: f64,
+}
+
+/// The whole analysis.
+#[derive(Debug, Clone)]
+pub struct Report {
+    pub runs: Vec<RunData>,
+    pub motors: Vec<MotorAnalysis>,
+    pub closed_loop: Vec<ClosedLoopFit>,
+}
+
+/// The motor's usable series in `run`: every value present.
+fn series(run: &RunData, motor: usize) -> Option<Series> {
+    let dt = run.dt_s()?;
+    let (u, w) = (&run.voltage_v[motor], &run.speed_rad_s[motor]);
+    if u.iter().chain(w).any(|v| !v.is_finite()) {
+        return None;
+    }
+    Some(Series::new(dt, u.clone(), w.clone()))
+}
+
+/// Analyses both motors, each on its own named thread (they share nothing).
+pub fn analyse(runs: Vec<RunData>) -> Report {
+    let per_motor: [Vec<Series>; 2] = [0, 1].map(|m| runs.iter().filter_map(|r| series(r, m)).collect());
+    let motors: Vec<MotorAnalysis> = std::thread::scope(|scope| {
+        let handles: Vec<_> = per_motor
+            .iter()
+            .enumerate()
+            .map(|(m, s)| {
+                std::thread::Builder::new()
+                    .name(format!("analyse-motor-{}", m + 1))
+                    .spawn_scoped(scope, move || analyse_motor(m, s))
+            })
+            .collect();
+        handles
+            .into_iter()
+            .zip(&per_motor)
+            .enumerate()
+            .filter_map(|(m, (h, s))| match h {
+                Ok(h) => h.join().ok().flatten(),
+                // No thread to be had: do it here.
+                Err(_) => analyse_motor(m, s),
+            })
+            .collect()
+    });
+    let closed_loop = motors.iter().filter_map(|a| closed_loop_fit(&runs, a)).collect();
+    Report { runs, motors, closed_loop }
+}
+
+fn simulate_closed(model: &MotorModel, run: &RunData, motor: usize) -> Option<Vec<f64>> {
+    let r = &run.reference_rad_s[motor];
+    if !r.iter().all(|v| v.is_finite()) {
+        return None;
+    }
+    let (kp, ki, aw) = run.gains.unwrap_or(FIRMWARE_GAINS);
+    let mut pi = Pi::new(kp[motor], ki[motor]);
+    pi.anti_windup = aw;
+    Some(closed_loop::simulate(model, pi, r, run.dt_s()?).speed_rad_s)
+}
+
+fn closed_loop_fit(runs: &[RunData], a: &MotorAnalysis) -> Option<ClosedLoopFit> {
+    let (mut base, mut ext, mut n) = (0.0, 0.0, 0);
+    for run in runs.iter().filter(|r| r.closed_loop()) {
+        let y = &run.speed_rad_s[a.motor];
+        let (Some(b), Some(e)) =
+            (simulate_closed(&a.baseline, run, a.motor), simulate_closed(&a.extended, run, a.motor))
+        else {
+            continue;
+        };
+        let err = |yh: &[f64]| y.iter().zip(yh).map(|(m, s)| m - s).collect::<Vec<f64>>();
+        base += fit_percent(y, &err(&b));
+        ext += fit_percent(y, &err(&e));
+        n += 1;
+    }
+    (n > 0).then(|| ClosedLoopFit {
+        motor: a.motor,
+        baseline_fit_percent: base / f64::from(n),
+        extended_fit_percent: ext / f64::from(n),
+    })
+}
+
+fn model_json(m: &MotorModel) -> Value {
+    json!({"gain_rad_s_per_v": m.gain_rad_s_per_v, "time_constant_s": m.time_constant_s, "delay_s": m.delay_s})
+}
+
+/// Gains, time constants and delays of the two fitted motors side by side.
+fn comparison(motors: &[MotorAnalysis]) -> Option<(Value, String)> {
+    let [a, b] = motors else { return None };
+    let (ga, gb) = (a.baseline.gain_rad_s_per_v, b.baseline.gain_rad_s_per_v);
+    let ratio = gb / ga;
+    let text = format!(
+        "Motor 2 (right) has {:.0} % of motor 1's (left) gain, a time constant of {:.2} s against {:.2} s, \
+         and a delay of {:.0} ms against {:.0} ms{}.",
+        ratio * 100.0,
+        b.baseline.time_constant_s,
+        a.baseline.time_constant_s,
+        b.baseline.delay_s * 1000.0,
+        a.baseline.delay_s * 1000.0,
+        if (ratio - 1.0).abs() > 0.1 {
+            ": unequal motors, so the same voltage drives the robot in a curve"
+        } else {
+            ""
+        }
+    );
+    let json = json!({
+        "gain_ratio_right_to_left": ratio,
+        "time_constant_s": [a.baseline.time_constant_s, b.baseline.time_constant_s],
+        "delay_s": [a.baseline.delay_s, b.baseline.delay_s],
+        "summary": text,
+    });
+    Some((json, text))
+}
+
+impl Report {
+    pub fn validation(&self) -> &'static str {
+        self.motors.first().map_or("time-split", |m| m.validation.name())
+    }
+
+    /// The `--json` object (keys as the issue names them, plus `comparison`, `closed_loop`,
+    /// `residuals` and the tangent estimates).
+    pub fn to_json(&self) -> Value {
+        let runs: Vec<Value> = self
+            .runs
+            .iter()
+            .map(|r| {
+                json!({"name": r.name, "samples": r.t_s.len(), "duration_s": r.duration_s(),
+                       "loop": if r.closed_loop() { "closed" } else { "open" }, "note": r.note})
+            })
+            .collect();
+        let baseline: Vec<Value> = self
+            .motors
+            .iter()
+            .map(|a| {
+                let mut v = model_json(&a.baseline);
+                v["motor"] = json!(a.motor + 1);
+                v["fit_percent"] = json!(a.baseline_fit_percent);
+                v["tangent_method"] = a.tangent.as_ref().map_or(Value::Null, model_json);
+                v
+            })
+            .collect();
+        let findings: Vec<Value> = self
+            .motors
+            .iter()
+            .flat_map(|a| {
+                a.findings.iter().map(move |f| {
+                    let params: serde_json::Map<String, Value> =
+                        f.parameters.iter().map(|(k, v)| ((*k).to_owned(), json!(v))).collect();
+                    json!({"effect": f.effect, "motor": a.motor + 1, "parameters": params, "evidence": f.evidence,
+                           "fit_before_percent": f.fit_before_percent, "fit_after_percent": f.fit_after_percent})
+                })
+            })
+            .collect();
+        let extended: Vec<Value> = self
+            .motors
+            .iter()
+            .map(|a| {
+                let terms: Vec<&str> = a.terms.iter().map(|t| t.name()).collect();
+                json!({"motor": a.motor + 1, "terms": terms, "fit_percent": a.extended_fit_percent})
+            })
+            .collect();
+        let residuals: Vec<Value> = self
+            .motors
+            .iter()
+            .map(|a| {
+                let r = |x: &model::ident::Residuals| {
+                    json!({"rms_rad_s": x.rms_rad_s, "autocorrelation_outside_99": x.autocorrelation_outside,
+                           "cross_correlation_outside_99": x.cross_correlation_outside,
+                           "ljung_box_q": x.ljung_box_q, "white": !x.ljung_box_rejects_white,
+                           "angle_spectrum": x.angle_spectrum})
+                };
+                json!({"motor": a.motor + 1, "before": r(&a.residuals_before), "after": r(&a.residuals_after)})
+            })
+            .collect();
+        let closed: Vec<Value> = self
+            .closed_loop
+            .iter()
+            .map(|c| {
+                json!({"motor": c.motor + 1, "baseline_fit_percent": c.baseline_fit_percent,
+                       "extended_fit_percent": c.extended_fit_percent})
+            })
+            .collect();
+        json!({
+            "runs": runs,
+            "validation": self.validation(),
+            "baseline": {"model": "foptd", "motors": baseline},
+            "findings": findings,
+            "extended": {"motors": extended},
+            "comparison": comparison(&self.motors).map(|c| c.0),
+            "closed_loop": closed,
+            "residuals": residuals,
+        })
+    }
+
+    /// The same as readable text.
+    pub fn to_text(&self) -> String {
+        use std::fmt::Write;
+        let mut out = String::new();
+        let _ = writeln!(out, "{} run(s), fit figures by {} validation:", self.runs.len(), self.validation());
+        for r in &self.runs {
+            let lp = if r.closed_loop() { "closed loop" } else { "open loop" };
+            let _ = writeln!(out, "  {}: {} samples, {:.1} s, {lp}", r.name, r.t_s.len(), r.duration_s());
+            if let Some(n) = &r.note {
+                let _ = writeln!(out, "    note: {n}");
+            }
+        }
+        for a in &self.motors {
+            let b = &a.baseline;
+            let _ = writeln!(
+                out,
+                "\nMotor {} baseline (first order plus delay): gain {:.3} rad/s/V, T {:.3} s, delay {:.0} ms, fit {:.1} %",
+                a.motor + 1,
+                b.gain_rad_s_per_v,
+                b.time_constant_s,
+                b.delay_s * 1000.0,
+                a.baseline_fit_percent
+            );
+            if let Some(t) = &a.tangent {
+                let _ = writeln!(
+                    out,
+                    "  lab's tangent method: gain {:.3} rad/s/V, T {:.3} s, delay {:.0} ms",
+                    t.gain_rad_s_per_v,
+                    t.time_constant_s,
+                    t.delay_s * 1000.0
+                );
+            }
+            let r = &a.residuals_before;
+            let _ = writeln!(
+                out,
+                "  residuals: {:.3} rad/s rms, {}; {:.0} % of autocorrelation lags outside the 99 % bounds",
+                r.rms_rad_s,
+                if r.ljung_box_rejects_white { "not white (Ljung-Box)" } else { "white (Ljung-Box)" },
+                r.autocorrelation_outside * 100.0
+            );
+            if a.findings.is_empty() {
+                let _ = writeln!(out, "  nothing found beyond noise");
+            }
+            for f in &a.findings {
+                let params: Vec<String> = f.parameters.iter().map(|(k, v)| format!("{k} = {v:.4}")).collect();
+                let _ = writeln!(
+                    out,
+                    "  * {} ({}): fit {:.1} % -> {:.1} %\n    {}",
+                    f.effect,
+                    params.join(", "),
+                    f.fit_before_percent,
+                    f.fit_after_percent,
+                    f.evidence
+                );
+            }
+            let terms: Vec<&str> = a.terms.iter().map(|t| t.name()).collect();
+            let _ = writeln!(
+                out,
+                "  extended model: foptd{}{} -> fit {:.1} %",
+                if terms.is_empty() { "" } else { " + " },
+                terms.join(" + "),
+                a.extended_fit_percent
+            );
+        }
+        for c in &self.closed_loop {
+            let _ = writeln!(
+                out,
+                "\nMotor {} in closed loop (reference -> PI -> model): baseline fit {:.1} %, extended {:.1} %",
+                c.motor + 1,
+                c.baseline_fit_percent,
+                c.extended_fit_percent
+            );
+        }
+        if let Some((_, text)) = comparison(&self.motors) {
+            let _ = writeln!(out, "\n{text}");
+        }
+        out
+    }
+}
