@@ -29,7 +29,7 @@ const MAX_TERMS: usize = 4;
 const SCREEN_EVALS: usize = 150;
 /// Runs the candidates are ranked on.
 const SCREEN_RUNS: usize = 4;
-const FIT_EVALS: usize = 300;
+const FIT_EVALS: usize = 200;
 const FOLD_EVALS: usize = 120;
 
 /// How fit figures were obtained.
@@ -150,7 +150,7 @@ fn fold_scores(full: &MotorModel, terms: &[Term], folds: &[Fold<'_>]) -> Vec<f64
         .map(|f| {
             // Each fold holds out one run of many: its optimum is next to the full fit's, so
             // the warm start needs fewer steps the more folds there are.
-            let evals = (FOLD_EVALS * 4 / folds.len().max(1)).clamp(40, FOLD_EVALS);
+            let evals = (FOLD_EVALS * 4 / folds.len().max(1)).clamp(25, FOLD_EVALS);
             let m = fit_model(full, terms, &f.train, evals);
             let (s, seg) = f.test;
             let r = sim::residual(&m, s, seg, true, &mut scratch);
@@ -187,7 +187,12 @@ pub fn analyse_motor(motor: usize, runs: &[Series]) -> Option<MotorAnalysis> {
         Validation::TimeSplit => folds.iter().flat_map(|f| f.train.iter().copied()).collect(),
     };
     let n_runs = all.len();
-    let baseline = fit_baseline(&all);
+    // Candidates are ranked on at most four runs (spread over the set), then the chosen one
+    // is fitted and judged on everything; the baseline is found the same way.
+    let step = all.len().div_ceil(SCREEN_RUNS);
+    let sample: Vec<(&Series, Segment)> = all.iter().step_by(step.max(1)).copied().collect();
+    let baseline = fit_baseline(&sample);
+    let baseline = if sample.len() < all.len() { fit_model(&baseline, &[], &all, FIT_EVALS) } else { baseline };
     let baseline_scores = fold_scores(&baseline, &[], &folds);
     let baseline_fit = mean(&baseline_scores);
 
@@ -195,10 +200,6 @@ pub fn analyse_motor(motor: usize, runs: &[Series]) -> Option<MotorAnalysis> {
     let mut model = baseline.clone();
     let mut scores = baseline_scores.clone();
     let mut current_bic = bic(&model, &terms, &all, n_runs);
-    // Candidates are ranked on at most four runs (spread over the set), then the chosen one
-    // is fitted and judged on everything.
-    let step = all.len().div_ceil(SCREEN_RUNS);
-    let sample: Vec<(&Series, Segment)> = all.iter().step_by(step.max(1)).copied().collect();
     let mut findings = Vec::new();
     while terms.len() < MAX_TERMS {
         let sample_bic = bic(&model, &terms, &sample, sample.len());

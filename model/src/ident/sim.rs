@@ -76,7 +76,7 @@ impl MotorModel {
         // soft_ceiling with n = 6, without pow: this runs for every sample of every fit.
         let x = w / self.max_speed_rad_s;
         let x2 = x * x;
-        w / libm::cbrt(libm::sqrt(1.0 + x2 * x2 * x2))
+        w / (1.0 + x2 * x2 * x2).sqrt().cbrt()
     }
 }
 
@@ -167,6 +167,9 @@ pub struct Core<'a> {
     decays: [(f64, f64); 2],
     x1: f64,
     x2: f64,
+    /// The last voltage and its target: inputs hold for many periods, and without drift the
+    /// target depends on the voltage alone (this saves most of the fit's time).
+    last_target: Option<(f64, f64)>,
 }
 
 impl<'a> Core<'a> {
@@ -176,7 +179,7 @@ impl<'a> Core<'a> {
         let frac = delay_samples - whole;
         let decays =
             [frac * dt_s, (1.0 - frac) * dt_s].map(|h| (decay(h, m.time_constant_s), decay(h, m.second_pole_s)));
-        Core { m, dt_s, whole: whole as isize, frac, decays, x1: x0_rad_s, x2: x0_rad_s }
+        Core { m, dt_s, whole: whole as isize, frac, decays, x1: x0_rad_s, x2: x0_rad_s, last_target: None }
     }
 
     /// The average speed over the period ending at tick `k`; `u(j)` is the voltage logged at
@@ -196,7 +199,14 @@ impl<'a> Core<'a> {
             if h <= 0.0 {
                 continue;
             }
-            let target = self.m.target(v, t_s);
+            let target = match self.last_target {
+                Some((lv, lt)) if lv == v && self.m.drift_percent_per_min == 0.0 => lt,
+                _ => {
+                    let t = self.m.target(v, t_s);
+                    self.last_target = Some((v, t));
+                    t
+                }
+            };
             let x1_new = target + (self.x1 - target) * d1;
             if two {
                 let mid = 0.5 * (self.x1 + x1_new);

@@ -1,0 +1,37 @@
+//! Analysis budget: 16 runs of 1500 samples (both motors, the lab's effects) ≤ 2 s, release —
+//! through `analysis::analyse`, as `groundstation analyze` runs it (one thread per motor).
+
+use criterion::{Criterion, criterion_group, criterion_main};
+use groundstation::analysis::{RunData, analyse};
+use model::RobotConfig;
+use model::ident::experiment::{excitation, open_loop};
+
+fn runs() -> Vec<RunData> {
+    (0..16u64)
+        .map(|r| {
+            let v = [excitation(r, 1500, 6.0), excitation(r + 50, 1500, 6.0)];
+            let run = open_loop(RobotConfig::lab(r), &v);
+            let n = v[0].len();
+            RunData {
+                name: format!("run{r}"),
+                t_s: (0..n).map(|k| k as f64 * 0.01).collect(),
+                speed_rad_s: [run.measured[0].speed_rad_s.clone(), run.measured[1].speed_rad_s.clone()],
+                voltage_v: v,
+                reference_rad_s: [vec![f64::NAN; n], vec![f64::NAN; n]],
+                gains: None,
+                note: None,
+            }
+        })
+        .collect()
+}
+
+fn analysis(c: &mut Criterion) {
+    let runs = runs();
+    let mut g = c.benchmark_group("analyze");
+    g.sample_size(10);
+    g.bench_function("16_runs_1500_samples_both_motors", |b| b.iter(|| analyse(runs.clone()).motors.len()));
+    g.finish();
+}
+
+criterion_group!(benches, analysis);
+criterion_main!(benches);
