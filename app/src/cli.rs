@@ -54,6 +54,9 @@ pub struct AnalyzeArgs {
     /// Print one JSON object instead of text.
     #[arg(long)]
     pub json: bool,
+    /// Also write an HTML report with PNG plots to DIR (DIR/index.html).
+    #[arg(long, value_name = "DIR")]
+    pub report: Option<std::path::PathBuf>,
 }
 
 #[derive(Args, Debug, Clone)]
@@ -529,6 +532,10 @@ pub fn analyze(args: &AnalyzeArgs) -> anyhow::Result<()> {
         println!("{}", report.to_json());
     } else {
         print!("{}", report.to_text());
+    }
+    if let Some(dir) = &args.report {
+        let page = crate::analysis::report::write(&report, dir)?;
+        eprintln!("report: {}", page.display());
     }
     Ok(())
 }

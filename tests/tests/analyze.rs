@@ -100,6 +100,23 @@ fn a_hidden_dead_zone_is_named_on_its_motor_from_csv_runs() {
     assert!(text.contains("* dead_zone (threshold_v = 0."), "{text}");
     assert!(text.contains("Motor 2 baseline (first order plus delay)"), "{text}");
 
+    // The HTML report: the findings table and, per motor, the three plots as real PNGs.
+    let dir = tmp("report");
+    let out = Command::new(station()).arg("analyze").args(&refs).arg("--report").arg(&dir).output().unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let html = std::fs::read_to_string(dir.join("index.html")).unwrap();
+    assert!(html.contains("<td>1</td><td>dead_zone</td><td>threshold_v = 0."), "{html}");
+    assert!(!html.contains("<td>2</td><td>dead_zone</td>"));
+    for motor in [1, 2] {
+        for plot in ["fit", "residuals", "angle_spectrum"] {
+            let name = format!("motor{motor}_{plot}.png");
+            assert!(html.contains(&format!("<img src=\"{name}\"")), "{name} linked");
+            let png = std::fs::read(dir.join(&name)).unwrap();
+            assert_eq!(&png[..8], b"\x89PNG\r\n\x1a\n", "{name}");
+            assert!(png.len() > 2000, "{name} has a picture in it");
+        }
+    }
+
     // One run: the last 30 % is held out.
     let (code, stdout, stderr) = analyze(&refs[..1], true);
     assert_eq!(code, 0, "{stderr}");

@@ -3,6 +3,8 @@
 //! The maths is `model::ident`; this gathers runs, adds the closed-loop check, and reports.
 
 pub mod load;
+pub mod plot;
+pub mod report;
 
 use model::Pi;
 use model::ident::{MotorAnalysis, MotorModel, Series, analyse_motor, closed_loop, fit_percent};

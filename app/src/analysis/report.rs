@@ -1,0 +1,178 @@
+//! `analyze --report DIR`: an HTML page with PNG plots — measured vs baseline vs extended per
+//! motor, residuals before and after, the residual spectrum against wheel angle — and the
+//! findings table. Self-contained: open `DIR/index.html` in any browser.
+
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+
+use model::ident::{MotorAnalysis, MotorModel, Segment, Series, sim};
+
+use super::plot::{Extent, Trace, lines};
+use super::{AnalysisError, Report, series};
+
+const MEASURED: [u8; 3] = [120, 120, 120];
+const BASELINE: [u8; 3] = [230, 120, 20];
+const EXTENDED: [u8; 3] = [30, 110, 200];
+
+fn escape(s: &str) -> String {
+    s.replace('&', "&amp;").replace('<', "&lt;").replace('>', "&gt;").replace('"', "&quot;")
+}
+
+fn swatch(rgb: [u8; 3], label: &str) -> String {
+    format!("<span class=sw style=\"background:rgb({},{},{})\"></span>{}", rgb[0], rgb[1], rgb[2], escape(label))
+}
+
+fn caption(e: &Extent, x_unit: &str, y_unit: &str) -> String {
+    format!(
+        "x {:.3}…{:.3} {x_unit}, y {:.3}…{:.3} {y_unit}; grid every {} {x_unit} and {} {y_unit}",
+        e.x.0, e.x.1, e.y.0, e.y.1, e.grid.0, e.grid.1
+    )
+}
+
+/// The model's simulated output on a whole run (ripple phases fitted to the run).
+fn predicted(m: &MotorModel, s: &Series) -> Vec<f64> {
+    let r = sim::residual(m, s, Segment { start: 0, end: s.len() }, false, &mut Vec::new());
+    s.speed_rad_s.iter().zip(&r).map(|(y, e)| y - e).collect()
+}
+
+fn write_png(dir: &Path, name: &str, png: &[u8]) -> Result<(), AnalysisError> {
+    let path = dir.join(name);
+    std::fs::write(&path, png).map_err(|source| AnalysisError::Io { path, source })
+}
+
+fn motor_section(out: &mut String, dir: &Path, report: &Report, a: &MotorAnalysis) -> Result<(), AnalysisError> {
+    let n = a.motor + 1;
+    let _ = writeln!(out, "<h2>Motor {n} ({})</h2>", if a.motor == 0 { "left" } else { "right" });
+    let Some((run, s)) = report.runs.iter().find_map(|r| series(r, a.motor).map(|s| (r, s))) else {
+        return Ok(());
+    };
+    let t: Vec<f64> = (0..s.len()).map(|k| k as f64 * s.dt_s).collect();
+    let base = predicted(&a.baseline, &s);
+    let ext = predicted(&a.extended, &s);
+    let name = format!("motor{n}_fit.png");
+    if let Some((png, e)) = lines(
+        &[
+            Trace { x: &t, y: &s.speed_rad_s, rgb: MEASURED, width: 1.0 },
+            Trace { x: &t, y: &base, rgb: BASELINE, width: 1.5 },
+            Trace { x: &t, y: &ext, rgb: EXTENDED, width: 1.5 },
+        ],
+        900,
+        320,
+    ) {
+        write_png(dir, &name, &png)?;
+        let _ = writeln!(
+            out,
+            "<figure><img src=\"{name}\" alt=\"motor {n}: measured and simulated speed\"><figcaption>Run {}: {} {} {} &mdash; {}</figcaption></figure>",
+            escape(&run.name),
+            swatch(MEASURED, "measured"),
+            swatch(BASELINE, &format!("baseline (fit {:.1} %)", a.baseline_fit_percent)),
+            swatch(EXTENDED, &format!("extended (fit {:.1} %)", a.extended_fit_percent)),
+            caption(&e, "s", "rad/s")
+        );
+    }
+    let rb: Vec<f64> = s.speed_rad_s.iter().zip(&base).map(|(y, p)| y - p).collect();
+    let re: Vec<f64> = s.speed_rad_s.iter().zip(&ext).map(|(y, p)| y - p).collect();
+    let name = format!("motor{n}_residuals.png");
+    if let Some((png, e)) = lines(
+        &[Trace { x: &t, y: &rb, rgb: BASELINE, width: 1.0 }, Trace { x: &t, y: &re, rgb: EXTENDED, width: 1.0 }],
+        900,
+        220,
+    ) {
+        write_png(dir, &name, &png)?;
+        let _ = writeln!(
+            out,
+            "<figure><img src=\"{name}\" alt=\"motor {n}: residuals\"><figcaption>Simulation error: {} {} &mdash; {}</figcaption></figure>",
+            swatch(BASELINE, "baseline"),
+            swatch(EXTENDED, "extended"),
+            caption(&e, "s", "rad/s")
+        );
+    }
+    let orders: Vec<f64> = a.residuals_before.angle_spectrum.iter().map(|p| p.0).collect();
+    let before: Vec<f64> = a.residuals_before.angle_spectrum.iter().map(|p| p.1).collect();
+    let after: Vec<f64> = a.residuals_after.angle_spectrum.iter().map(|p| p.1).collect();
+    let name = format!("motor{n}_angle_spectrum.png");
+    if let Some((png, e)) = lines(
+        &[
+            Trace { x: &orders, y: &before, rgb: BASELINE, width: 2.0 },
+            Trace { x: &orders, y: &after, rgb: EXTENDED, width: 2.0 },
+        ],
+        450,
+        220,
+    ) {
+        write_png(dir, &name, &png)?;
+        let _ = writeln!(
+            out,
+            "<figure><img src=\"{name}\" alt=\"motor {n}: residual spectrum against wheel angle\"><figcaption>Residual amplitude per ripple order (per wheel revolution), held-out data: {} {} &mdash; {}</figcaption></figure>",
+            swatch(BASELINE, "baseline"),
+            swatch(EXTENDED, "extended"),
+            caption(&e, "per rev", "rad/s")
+        );
+    }
+    let b = &a.baseline;
+    let _ = writeln!(
+        out,
+        "<p>Baseline: gain {:.3} rad/s/V, T {:.3} s, delay {:.0} ms. Residuals {:.3} rad/s rms, {}.</p>",
+        b.gain_rad_s_per_v,
+        b.time_constant_s,
+        b.delay_s * 1000.0,
+        a.residuals_before.rms_rad_s,
+        if a.residuals_before.ljung_box_rejects_white {
+            "not white (Ljung–Box, 99 %)"
+        } else {
+            "white (Ljung–Box, 99 %)"
+        }
+    );
+    Ok(())
+}
+
+/// Writes `dir/index.html` and its PNGs; returns the page's path.
+pub fn write(report: &Report, dir: &Path) -> Result<PathBuf, AnalysisError> {
+    std::fs::create_dir_all(dir).map_err(|source| AnalysisError::Io { path: dir.to_owned(), source })?;
+    let mut out = String::from(
+        "<!doctype html><html><head><meta charset=utf-8><title>TurtleBot analysis</title><style>\
+         body{font-family:sans-serif;max-width:960px;margin:2em auto;color:#222}\
+         table{border-collapse:collapse}td,th{border:1px solid #ccc;padding:4px 8px;vertical-align:top}\
+         .sw{display:inline-block;width:12px;height:12px;margin:0 4px 0 10px}figure{margin:1em 0}\
+         </style></head><body><h1>Why the simulation disagrees with the robot</h1>\n",
+    );
+    let _ = writeln!(
+        out,
+        "<p>{} run(s); every fit figure is {} validation.</p><ul>",
+        report.runs.len(),
+        report.validation()
+    );
+    for r in &report.runs {
+        let lp = if r.closed_loop() { "closed loop" } else { "open loop" };
+        let _ = writeln!(out, "<li>{}: {} samples, {:.1} s, {lp}</li>", escape(&r.name), r.t_s.len(), r.duration_s());
+    }
+    let _ = writeln!(
+        out,
+        "</ul><h2>Findings</h2><table><tr><th>motor</th><th>effect</th><th>parameters</th><th>evidence</th><th>fit before</th><th>fit after</th></tr>"
+    );
+    for a in &report.motors {
+        for f in &a.findings {
+            let params: Vec<String> = f.parameters.iter().map(|(k, v)| format!("{k} = {v:.4}")).collect();
+            let _ = writeln!(
+                out,
+                "<tr><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{:.1} %</td><td>{:.1} %</td></tr>",
+                a.motor + 1,
+                f.effect,
+                params.join("<br>"),
+                escape(&f.evidence),
+                f.fit_before_percent,
+                f.fit_after_percent
+            );
+        }
+    }
+    let _ = writeln!(out, "</table>");
+    for a in &report.motors {
+        motor_section(&mut out, dir, report, a)?;
+    }
+    if let Some((_, text)) = super::comparison(&report.motors) {
+        let _ = writeln!(out, "<h2>Left and right</h2><p>{}</p>", escape(&text));
+    }
+    out.push_str("</body></html>\n");
+    let page = dir.join("index.html");
+    std::fs::write(&page, out).map_err(|source| AnalysisError::Io { path: page.clone(), source })?;
+    Ok(page)
+}
