@@ -317,3 +317,53 @@ fn a_recording_replays_with_timeline_jumps_and_scrubbing() {
     assert!((h.state().store.last_t_s() - end).abs() < 1e-9);
     let _ = std::fs::remove_dir_all(dir);
 }
+
+#[test]
+fn the_analysis_view_analyses_the_session_and_overlays_the_models() {
+    let mut h = harness(app(21));
+    advance(&mut h, 50);
+    // Steps both ways on both motors, as an identification run should have.
+    for (keys, ticks) in
+        [(&["1", "0", "#"][..], 300), (&["5", "#"][..], 300), (&["8", "A"][..], 300), (&["0", "#"][..], 200)]
+    {
+        for k in keys {
+            press(&mut h, k);
+        }
+        advance(&mut h, ticks);
+    }
+    h.get_by_role_and_label(Role::Button, "Analysis").click();
+    h.run_steps(2);
+    h.get_by_role_and_label(Role::Button, "Analyse this session").click();
+    h.run_steps(1);
+    let deadline = std::time::Instant::now() + std::time::Duration::from_secs(60);
+    while h.state().analysis.outcome.is_none() {
+        assert!(h.state().analysis.error.is_none(), "{:?}", h.state().analysis.error);
+        assert!(std::time::Instant::now() < deadline, "the analysis did not finish");
+        std::thread::sleep(std::time::Duration::from_millis(20));
+        h.run_steps(1);
+    }
+    h.run_steps(2);
+    h.get_by_label_contains("fit figures by time-split validation");
+    assert_eq!(h.query_all_by_label_contains("baseline: gain").count(), 2, "one line per motor");
+    h.get_by_label_contains("quantization (motor 1)");
+    h.get_by_label_contains("quantization (motor 2)");
+    let report = &h.state().analysis.outcome.as_ref().unwrap().report;
+    assert_eq!(report.motors.len(), 2);
+    for a in &report.motors {
+        assert!(a.extended_fit_percent >= a.baseline_fit_percent - 1e-9, "{a:?}");
+        assert!(a.baseline_fit_percent > 50.0, "the baseline follows the session: {}", a.baseline_fit_percent);
+    }
+    // The lab robot has a dead zone and a ceiling: the extended model must add something.
+    assert!(
+        report.motors.iter().any(|a| !a.terms.is_empty()),
+        "{:?}",
+        report.motors.iter().map(|a| &a.findings).collect::<Vec<_>>()
+    );
+    assert_eq!(h.query_all_by_label_contains("extended: foptd").count(), 2);
+    let overlays = &h.state().analysis.outcome.as_ref().unwrap().overlays;
+    assert_eq!(overlays.len(), 2);
+    assert_eq!(overlays[0].t_s.len(), overlays[0].extended.len());
+    h.get_by_role_and_label(Role::Button, "Back to plots").click();
+    h.run_steps(2);
+    assert!(!h.state().analysis.show);
+}

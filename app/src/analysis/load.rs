@@ -87,18 +87,27 @@ fn load_mcap(path: &Path) -> Result<RunData, AnalysisError> {
             store.ingest(e);
         }
     }
-    let s = &store.series;
-    let col = |sig: Signal| s.trace(sig).values().iter().map(|v| f64::from(*v)).collect::<Vec<f64>>();
     let note = (!m.complete).then(|| format!("incomplete recording: {} messages recovered", m.messages.len()));
-    Ok(RunData {
-        name: name_of(path),
-        t_s: s.t_s.clone(),
-        speed_rad_s: [col(Signal::Speed(0)), col(Signal::Speed(1))],
-        voltage_v: [col(Signal::Voltage(0)), col(Signal::Voltage(1))],
-        reference_rad_s: [col(Signal::Reference(0)), col(Signal::Reference(1))],
-        gains: store.params.map(|p| (p.kp, p.ki, p.anti_windup)),
-        note,
-    })
+    Ok(RunData::from_store(&store, name_of(path), 0, note))
+}
+
+impl RunData {
+    /// The session in a store as one run, from sample `from` on (the live session and a replay
+    /// are analysed this way).
+    pub fn from_store(store: &Store, name: String, from: usize, note: Option<String>) -> Self {
+        let s = &store.series;
+        let from = from.min(s.len());
+        let col = |sig: Signal| s.trace(sig).values()[from..].iter().map(|v| f64::from(*v)).collect::<Vec<f64>>();
+        RunData {
+            name,
+            t_s: s.t_s[from..].to_vec(),
+            speed_rad_s: [col(Signal::Speed(0)), col(Signal::Speed(1))],
+            voltage_v: [col(Signal::Voltage(0)), col(Signal::Voltage(1))],
+            reference_rad_s: [col(Signal::Reference(0)), col(Signal::Reference(1))],
+            gains: store.params.map(|p| (p.kp, p.ki, p.anti_windup)),
+            note,
+        }
+    }
 }
 
 /// Column names the CSV reader accepts, per quantity.

@@ -5,6 +5,7 @@
 pub mod load;
 pub mod plot;
 pub mod report;
+pub mod session;
 
 use model::Pi;
 use model::ident::{MotorAnalysis, MotorModel, Series, analyse_motor, closed_loop, fit_percent};
@@ -32,7 +33,7 @@ pub struct Report {
 }
 
 /// The motor's usable series in `run`: every value present.
-fn series(run: &RunData, motor: usize) -> Option<Series> {
+pub(crate) fn series(run: &RunData, motor: usize) -> Option<Series> {
     let dt = run.dt_s()?;
     let (u, w) = (&run.voltage_v[motor], &run.speed_rad_s[motor]);
     if u.iter().chain(w).any(|v| !v.is_finite()) {

@@ -30,7 +30,7 @@ fn caption(e: &Extent, x_unit: &str, y_unit: &str) -> String {
 }
 
 /// The model's simulated output on a whole run (ripple phases fitted to the run).
-fn predicted(m: &MotorModel, s: &Series) -> Vec<f64> {
+pub(crate) fn predicted(m: &MotorModel, s: &Series) -> Vec<f64> {
     let r = sim::residual(m, s, Segment { start: 0, end: s.len() }, false, &mut Vec::new());
     s.speed_rad_s.iter().zip(&r).map(|(y, e)| y - e).collect()
 }

@@ -1,6 +1,7 @@
 //! The station's window. Panels read the store and return intents; [`StationApp::apply`]
 //! carries them out. The UI thread only drains the link's channel, for a few ms a frame.
 
+pub mod analysis;
 pub mod connect;
 pub mod gains;
 pub mod keypad;
@@ -39,6 +40,10 @@ pub enum Intent {
     /// Replay a recording (dialog, drag-and-drop, `gui --replay`).
     OpenReplay(std::path::PathBuf),
     ShowOpenDialog,
+    /// Switch the central view between plots and analysis.
+    ShowAnalysis(bool),
+    /// Analyse the session so far (on its own thread).
+    RunAnalysis,
 }
 
 /// What is remembered between sessions.
@@ -70,6 +75,7 @@ pub struct StationApp {
     /// `Some` while replaying: which moment is shown.
     pub timeline: Option<Timeline>,
     pub open_dialog: OpenDialog,
+    pub analysis: analysis::AnalysisState,
 }
 
 impl std::fmt::Debug for StationApp {
@@ -99,6 +105,7 @@ impl StationApp {
             record_note: None,
             timeline: None,
             open_dialog: OpenDialog::default(),
+            analysis: analysis::AnalysisState::default(),
         }
     }
 
@@ -124,6 +131,7 @@ impl StationApp {
     /// recording, if any) ends first.
     pub fn open_replay(&mut self, path: &std::path::Path) {
         self.stop_recording();
+        self.forget_analysis();
         self.store = Store::new();
         self.gains = GainsForm::default();
         self.config = None;
@@ -220,8 +228,9 @@ impl StationApp {
             Intent::Key(k) => self.send(Command::Key(k)),
             Intent::Send(c) => self.send(c),
             Intent::Connect(c) => {
-                // A new session gets its own recording.
+                // A new session gets its own recording and its own analysis.
                 self.stop_recording();
+                self.forget_analysis();
                 self.store = Store::new();
                 self.gains = GainsForm::default();
                 self.connect_to(c);
@@ -237,6 +246,8 @@ impl StationApp {
             Intent::StopRecording => self.stop_recording(),
             Intent::OpenReplay(path) => self.open_replay(&path),
             Intent::ShowOpenDialog => self.open_dialog.show(&self.recordings_dir),
+            Intent::ShowAnalysis(on) => self.analysis.show = on,
+            Intent::RunAnalysis => self.run_analysis(),
         }
     }
 
@@ -247,6 +258,27 @@ impl StationApp {
         };
         if let Err(f) = result {
             self.store.refused_locally(cmd, f);
+        }
+    }
+
+    /// An analysis belongs to the session it was made on.
+    fn forget_analysis(&mut self) {
+        self.analysis.job = None;
+        self.analysis.outcome = None;
+        self.analysis.error = None;
+    }
+
+    fn run_analysis(&mut self) {
+        let name = match &self.store.link {
+            crate::store::LinkState::Replay { file, .. } => file.clone(),
+            _ => "this session".to_owned(),
+        };
+        match crate::analysis::session::Job::start(&self.store, &name, self.waker.clone()) {
+            Ok(job) => {
+                self.analysis.job = Some(job);
+                self.analysis.error = None;
+            }
+            Err(e) => self.analysis.error = Some(format!("cannot start the analysis thread: {e}")),
         }
     }
 
@@ -269,6 +301,7 @@ impl StationApp {
     pub fn show(&mut self, ui: &mut egui::Ui) {
         self.drain();
         self.play(ui);
+        self.analysis.poll();
         let mut intents = Vec::new();
         if let Some(path) = ui.ctx().input(|i| i.raw.dropped_files.iter().map(|f| f.path().to_owned()).next()) {
             intents.push(Intent::OpenReplay(path));
@@ -282,6 +315,14 @@ impl StationApp {
                 ui.separator();
                 if ui.button("Open recording").on_hover_text("Replay an MCAP file (or drop one here)").clicked() {
                     intents.push(Intent::ShowOpenDialog);
+                }
+                let mut show = self.analysis.show;
+                if ui
+                    .toggle_value(&mut show, "Analysis")
+                    .on_hover_text("Why the simulation disagrees with the robot")
+                    .changed()
+                {
+                    intents.push(Intent::ShowAnalysis(show));
                 }
                 if !replaying {
                     ui.separator();
@@ -331,7 +372,13 @@ impl StationApp {
                 .anchor(egui::Align2::CENTER_CENTER, [0.0, 0.0])
                 .show(ui.ctx(), |ui| ui.heading("Drop the recording to replay it"));
         }
-        egui::CentralPanel::default().show(ui, |ui| plots::plots_ui(ui, &self.store, &mut self.view, at));
+        egui::CentralPanel::default().show(ui, |ui| {
+            if self.analysis.show {
+                intents.extend(analysis::analysis_ui(ui, &self.analysis, self.store.series.len()));
+            } else {
+                plots::plots_ui(ui, &self.store, &mut self.view, at);
+            }
+        });
         for i in intents {
             self.apply(i);
         }

@@ -1,0 +1,92 @@
+//! The GUI's analysis: the session (live or replayed) analysed on a named thread, so the
+//! window never waits; the result comes back through a bounded channel with the overlays
+//! already computed and thinned for drawing.
+
+use std::sync::mpsc::{Receiver, TryRecvError, sync_channel};
+
+use super::report::predicted;
+use super::{Report, RunData, analyse, series};
+use crate::link::Waker;
+use crate::store::Store;
+
+/// Most samples analysed: the last 10 minutes at 100 Hz. The fit is then a few seconds.
+pub const MAX_SAMPLES: usize = 60_000;
+/// Points per overlay line: enough for a full-width plot.
+const OVERLAY_POINTS: usize = 4_000;
+
+/// Measured and simulated speed of one motor over the analysed samples.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Overlay {
+    pub motor: usize,
+    pub t_s: Vec<f64>,
+    pub measured: Vec<f64>,
+    pub baseline: Vec<f64>,
+    pub extended: Vec<f64>,
+}
+
+/// What the Analysis view shows.
+#[derive(Debug, Clone)]
+pub struct Outcome {
+    pub report: Report,
+    pub overlays: Vec<Overlay>,
+}
+
+/// A running analysis.
+#[derive(Debug)]
+pub struct Job {
+    rx: Receiver<Result<Outcome, String>>,
+}
+
+fn thin(v: &[f64], stride: usize) -> Vec<f64> {
+    v.iter().step_by(stride.max(1)).copied().collect()
+}
+
+fn outcome(run: RunData) -> Result<Outcome, String> {
+    let t0 = run.t_s.first().copied().unwrap_or(0.0);
+    let report = analyse(vec![run]);
+    if report.motors.is_empty() {
+        return Err("no motor's voltage varies in this session yet: drive the robot (steps both ways) first".into());
+    }
+    let run = &report.runs[0];
+    let overlays = report
+        .motors
+        .iter()
+        .filter_map(|a| {
+            let s = series(run, a.motor)?;
+            let stride = s.len().div_ceil(OVERLAY_POINTS);
+            let t: Vec<f64> = (0..s.len()).map(|k| t0 + k as f64 * s.dt_s).collect();
+            Some(Overlay {
+                motor: a.motor,
+                t_s: thin(&t, stride),
+                measured: thin(&s.speed_rad_s, stride),
+                baseline: thin(&predicted(&a.baseline, &s), stride),
+                extended: thin(&predicted(&a.extended, &s), stride),
+            })
+        })
+        .collect();
+    Ok(Outcome { report, overlays })
+}
+
+impl Job {
+    /// Analyses the last [`MAX_SAMPLES`] of `store` on a thread named `analysis`.
+    pub fn start(store: &Store, name: &str, waker: Waker) -> std::io::Result<Job> {
+        let from = store.series.len().saturating_sub(MAX_SAMPLES);
+        let note = (from > 0).then(|| format!("the last {MAX_SAMPLES} samples of {}", store.series.len()));
+        let run = RunData::from_store(store, name.to_owned(), from, note);
+        let (tx, rx) = sync_channel(1);
+        std::thread::Builder::new().name("analysis".into()).spawn(move || {
+            let _ = tx.send(outcome(run));
+            waker();
+        })?;
+        Ok(Job { rx })
+    }
+
+    /// The result once it is there; an analysis thread that died says so.
+    pub fn poll(&self) -> Option<Result<Outcome, String>> {
+        match self.rx.try_recv() {
+            Ok(r) => Some(r),
+            Err(TryRecvError::Empty) => None,
+            Err(TryRecvError::Disconnected) => Some(Err("the analysis stopped unexpectedly".into())),
+        }
+    }
+}

@@ -1,0 +1,122 @@
+//! The Analysis view: the session (live or replayed) analysed like `groundstation analyze`,
+//! with measured vs baseline vs extended overlaid per motor and the findings listed.
+
+use egui::{Color32, RichText, Ui};
+use egui_plot::{Legend, Line, Plot, PlotPoints};
+
+use super::Intent;
+use crate::analysis::session::{Job, Outcome, Overlay};
+
+/// Where the analysis stands; the app owns it and applies the intents.
+#[derive(Debug, Default)]
+pub struct AnalysisState {
+    pub show: bool,
+    pub job: Option<Job>,
+    pub outcome: Option<Outcome>,
+    pub error: Option<String>,
+}
+
+impl AnalysisState {
+    /// Takes the result of a finished job (called every frame; never waits).
+    pub fn poll(&mut self) {
+        let Some(job) = &self.job else { return };
+        if let Some(result) = job.poll() {
+            self.job = None;
+            match result {
+                Ok(o) => {
+                    self.outcome = Some(o);
+                    self.error = None;
+                }
+                Err(e) => self.error = Some(e),
+            }
+        }
+    }
+}
+
+const MEASURED: Color32 = Color32::from_rgb(150, 150, 150);
+const BASELINE: Color32 = Color32::from_rgb(0xff, 0x7f, 0x0e);
+const EXTENDED: Color32 = Color32::from_rgb(0x1f, 0x77, 0xb4);
+
+fn pts(t: &[f64], y: &[f64]) -> PlotPoints<'static> {
+    PlotPoints::from(t.iter().zip(y).map(|(a, b)| [*a, *b]).collect::<Vec<_>>())
+}
+
+fn overlay_ui(ui: &mut Ui, o: &Overlay, height: f32) {
+    Plot::new(("analysis_overlay", o.motor)).height(height).legend(Legend::default()).y_axis_label("rad/s").show(
+        ui,
+        |p| {
+            p.line(Line::new("measured", pts(&o.t_s, &o.measured)).color(MEASURED));
+            p.line(Line::new("baseline (FOPTD)", pts(&o.t_s, &o.baseline)).color(BASELINE));
+            p.line(Line::new("extended", pts(&o.t_s, &o.extended)).color(EXTENDED));
+        },
+    );
+}
+
+pub fn analysis_ui(ui: &mut Ui, state: &AnalysisState, samples: usize) -> Option<Intent> {
+    let mut intent = None;
+    ui.horizontal(|ui| {
+        ui.heading("Analysis");
+        let running = state.job.is_some();
+        let label = if state.outcome.is_some() { "Analyse again" } else { "Analyse this session" };
+        if ui.add_enabled(!running, egui::Button::new(label)).clicked() {
+            intent = Some(Intent::RunAnalysis);
+        }
+        if running {
+            ui.spinner();
+            ui.label(format!("analysing {samples} samples..."));
+        }
+        if ui.button("Back to plots").clicked() {
+            intent = Some(Intent::ShowAnalysis(false));
+        }
+    });
+    if let Some(e) = &state.error {
+        ui.colored_label(Color32::RED, e);
+    }
+    let Some(o) = &state.outcome else {
+        if state.job.is_none() && state.error.is_none() {
+            ui.label("Fits each motor's first-order-plus-delay model on simulation error, names what it misses, and scores every model on data it was not fitted on.");
+        }
+        return intent;
+    };
+    let r = &o.report;
+    ui.label(format!(
+        "{} samples, fit figures by {} validation",
+        r.runs.iter().map(|x| x.t_s.len()).sum::<usize>(),
+        r.validation()
+    ));
+    egui::ScrollArea::vertical().show(ui, |ui| {
+        for a in &r.motors {
+            let b = &a.baseline;
+            ui.label(RichText::new(format!("Motor {}", a.motor + 1)).strong());
+            ui.label(format!(
+                "baseline: gain {:.3} rad/s/V, T {:.3} s, delay {:.0} ms, fit {:.1} %",
+                b.gain_rad_s_per_v,
+                b.time_constant_s,
+                b.delay_s * 1000.0,
+                a.baseline_fit_percent
+            ));
+            for f in &a.findings {
+                ui.label(format!(
+                    "{} (motor {}): fit {:.1} % -> {:.1} %",
+                    f.effect,
+                    a.motor + 1,
+                    f.fit_before_percent,
+                    f.fit_after_percent
+                ));
+                ui.small(&f.evidence);
+            }
+            let terms: Vec<&str> = a.terms.iter().map(|t| t.name()).collect();
+            ui.label(format!(
+                "extended: foptd{}{}, fit {:.1} %",
+                if terms.is_empty() { "" } else { " + " },
+                terms.join(" + "),
+                a.extended_fit_percent
+            ));
+            if let Some(ov) = o.overlays.iter().find(|x| x.motor == a.motor) {
+                overlay_ui(ui, ov, 200.0);
+            }
+            ui.separator();
+        }
+    });
+    intent
+}
