@@ -81,16 +81,22 @@ fn simulate_closed(model: &MotorModel, run: &RunData, motor: usize) -> Option<Ve
     Some(closed_loop::simulate(model, pi, r, run.dt_s()?).speed_rad_s)
 }
 
+/// Closed-loop fit on held-out data: each fold's models (fitted without its test run, or
+/// without the last 30 %) replay that run's references; scored where they were held out.
 fn closed_loop_fit(runs: &[RunData], a: &MotorAnalysis) -> Option<ClosedLoopFit> {
+    // analyse_motor saw the runs that have this motor's series, in order.
+    let with_series: Vec<&RunData> = runs.iter().filter(|r| series(r, a.motor).is_some()).collect();
     let (mut base, mut ext, mut n) = (0.0, 0.0, 0);
-    for run in runs.iter().filter(|r| r.closed_loop()) {
-        let y = &run.speed_rad_s[a.motor];
+    for h in &a.held_out {
+        let Some(run) = with_series.get(h.run).filter(|r| r.closed_loop()) else { continue };
         let (Some(b), Some(e)) =
-            (simulate_closed(&a.baseline, run, a.motor), simulate_closed(&a.extended, run, a.motor))
+            (simulate_closed(&h.baseline, run, a.motor), simulate_closed(&h.extended, run, a.motor))
         else {
             continue;
         };
-        let err = |yh: &[f64]| y.iter().zip(yh).map(|(m, s)| m - s).collect::<Vec<f64>>();
+        let range = h.segment.start..h.segment.end.min(b.len());
+        let y = &run.speed_rad_s[a.motor][range.clone()];
+        let err = |yh: &[f64]| y.iter().zip(&yh[range.clone()]).map(|(m, s)| m - s).collect::<Vec<f64>>();
         base += fit_percent(y, &err(&b));
         ext += fit_percent(y, &err(&e));
         n += 1;
@@ -189,7 +195,7 @@ impl Report {
                     json!({"rms_rad_s": x.rms_rad_s, "autocorrelation_outside_99": x.autocorrelation_outside,
                            "cross_correlation_outside_99": x.cross_correlation_outside,
                            "ljung_box_q": x.ljung_box_q, "white": !x.ljung_box_rejects_white,
-                           "angle_spectrum": x.angle_spectrum})
+                           "angle_spectrum": x.angle_spectrum, "time_spectrum": x.time_spectrum})
                 };
                 json!({"motor": a.motor + 1, "before": r(&a.residuals_before), "after": r(&a.residuals_after)})
             })

@@ -108,6 +108,27 @@ fn motor_section(out: &mut String, dir: &Path, report: &Report, a: &MotorAnalysi
             caption(&e, "per rev", "rad/s")
         );
     }
+    let freqs: Vec<f64> = a.residuals_before.time_spectrum.iter().map(|p| p.0).collect();
+    let before: Vec<f64> = a.residuals_before.time_spectrum.iter().map(|p| p.1).collect();
+    let after: Vec<f64> = a.residuals_after.time_spectrum.iter().map(|p| p.1).collect();
+    let name = format!("motor{n}_time_spectrum.png");
+    if let Some((png, e)) = lines(
+        &[
+            Trace { x: &freqs, y: &before, rgb: BASELINE, width: 1.5 },
+            Trace { x: &freqs, y: &after, rgb: EXTENDED, width: 1.5 },
+        ],
+        450,
+        220,
+    ) {
+        write_png(dir, &name, &png)?;
+        let _ = writeln!(
+            out,
+            "<figure><img src=\"{name}\" alt=\"motor {n}: residual spectrum in time\"><figcaption>Residual amplitude per frequency in time, held-out data: {} {} &mdash; {}</figcaption></figure>",
+            swatch(BASELINE, "baseline"),
+            swatch(EXTENDED, "extended"),
+            caption(&e, "Hz", "rad/s")
+        );
+    }
     let b = &a.baseline;
     let _ = writeln!(
         out,

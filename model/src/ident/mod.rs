@@ -50,11 +50,23 @@ impl Validation {
     }
 }
 
-/// One fold: what to fit on and what to score on.
+/// One fold: what to fit on and what to score on (`run`: index of the test run).
 #[derive(Debug, Clone)]
 struct Fold<'a> {
     train: Vec<(&'a Series, Segment)>,
     test: (&'a Series, Segment),
+    run: usize,
+}
+
+/// The models fitted without one fold's test data, and where that data is: for scoring
+/// anything else (the closed loop, the residuals) on data the models did not see.
+#[derive(Debug, Clone, PartialEq)]
+pub struct HeldOut {
+    /// Index into the runs given to [`analyse_motor`].
+    pub run: usize,
+    pub segment: Segment,
+    pub baseline: MotorModel,
+    pub extended: MotorModel,
 }
 
 fn whole(s: &Series) -> Segment {
@@ -67,6 +79,7 @@ fn folds(runs: &[Series]) -> (Validation, Vec<Fold<'_>>) {
             .map(|k| Fold {
                 train: runs.iter().enumerate().filter(|(i, _)| *i != k).map(|(_, s)| (s, whole(s))).collect(),
                 test: (&runs[k], whole(&runs[k])),
+                run: k,
             })
             .collect();
         return (Validation::LeaveOneRunOut, folds);
@@ -76,6 +89,7 @@ fn folds(runs: &[Series]) -> (Validation, Vec<Fold<'_>>) {
     let fold = Fold {
         train: alloc::vec![(s, Segment { start: 0, end: split })],
         test: (s, Segment { start: split, end: s.len() }),
+        run: 0,
     };
     (Validation::TimeSplit, alloc::vec![fold])
 }
@@ -103,6 +117,9 @@ pub struct Residuals {
     pub ljung_box_rejects_white: bool,
     /// Residual amplitude (rad/s) per ripple order against wheel angle, orders 1..=8.
     pub angle_spectrum: Vec<(f64, f64)>,
+    /// Residual amplitude (rad/s) per frequency in time, 0.1..=10 Hz: a peak here that the
+    /// angle spectrum lacks is a vibration, not the wheel.
+    pub time_spectrum: Vec<(f64, f64)>,
     pub rms_rad_s: f64,
 }
 
@@ -122,6 +139,8 @@ pub struct MotorAnalysis {
     pub extended_fit_percent: f64,
     /// Per held-out run (or the held-out 30 %): baseline and extended fit.
     pub fold_fits: Vec<(f64, f64)>,
+    /// Per fold, the models fitted without its test data.
+    pub held_out: Vec<HeldOut>,
     pub residuals_before: Residuals,
     pub residuals_after: Residuals,
 }
@@ -142,8 +161,8 @@ fn bic(m: &MotorModel, terms: &[Term], data: &Data<'_>, runs: usize) -> f64 {
     n * libm::log((e / n).max(1e-300)) + param_count(terms, runs) as f64 * libm::log(n)
 }
 
-/// Validation fit per fold of `terms`, each fold refitted from `full`.
-fn fold_scores(full: &MotorModel, terms: &[Term], folds: &[Fold<'_>]) -> Vec<f64> {
+/// Validation fit per fold of `terms`, each fold refitted from `full`, with the fold's model.
+fn fold_scores(full: &MotorModel, terms: &[Term], folds: &[Fold<'_>]) -> Vec<(f64, MotorModel)> {
     let mut scratch = Vec::new();
     folds
         .iter()
@@ -154,9 +173,13 @@ fn fold_scores(full: &MotorModel, terms: &[Term], folds: &[Fold<'_>]) -> Vec<f64
             let m = fit_model(full, terms, &f.train, evals);
             let (s, seg) = f.test;
             let r = sim::residual(&m, s, seg, true, &mut scratch);
-            fit_percent(&s.speed_rad_s[seg.start..seg.end], &r)
+            (fit_percent(&s.speed_rad_s[seg.start..seg.end], &r), m)
         })
         .collect()
+}
+
+fn fits(scored: &[(f64, MotorModel)]) -> Vec<f64> {
+    scored.iter().map(|x| x.0).collect()
 }
 
 fn mean(v: &[f64]) -> f64 {
@@ -176,7 +199,8 @@ pub fn voltage_varies(voltage_v: &[f64]) -> bool {
 
 /// Analyses one motor over its runs (each a [`Series`]); `None` without usable data.
 pub fn analyse_motor(motor: usize, runs: &[Series]) -> Option<MotorAnalysis> {
-    let runs: Vec<Series> = runs.iter().filter(|s| voltage_varies(&s.voltage_v)).cloned().collect();
+    let kept: Vec<usize> = (0..runs.len()).filter(|&i| voltage_varies(&runs[i].voltage_v)).collect();
+    let runs: Vec<Series> = kept.iter().map(|&i| runs[i].clone()).collect();
     if runs.is_empty() {
         return None;
     }
@@ -193,8 +217,10 @@ pub fn analyse_motor(motor: usize, runs: &[Series]) -> Option<MotorAnalysis> {
     let sample: Vec<(&Series, Segment)> = all.iter().step_by(step.max(1)).copied().collect();
     let baseline = fit_baseline(&sample);
     let baseline = if sample.len() < all.len() { fit_model(&baseline, &[], &all, FIT_EVALS) } else { baseline };
-    let baseline_scores = fold_scores(&baseline, &[], &folds);
+    let baseline_folds = fold_scores(&baseline, &[], &folds);
+    let baseline_scores = fits(&baseline_folds);
     let baseline_fit = mean(&baseline_scores);
+    let mut extended_folds = baseline_folds.clone();
 
     let mut terms: Vec<Term> = Vec::new();
     let mut model = baseline.clone();
@@ -226,13 +252,15 @@ pub fn analyse_motor(motor: usize, runs: &[Series]) -> Option<MotorAnalysis> {
             if b >= current_bic - BIC_MARGIN {
                 continue;
             }
-            let new_scores = fold_scores(&m, &with, &folds);
+            let new_folds = fold_scores(&m, &with, &folds);
+            let new_scores = fits(&new_folds);
             let wins = new_scores.iter().zip(&scores).filter(|(n, o)| n > o).count();
             if 2 * wins > folds.len() {
                 findings.push(finding(motor, t, &m, mean(&scores), mean(&new_scores)));
                 terms = with;
                 model = m;
                 scores = new_scores;
+                extended_folds = new_folds;
                 current_bic = b;
                 accepted = true;
                 break;
@@ -258,12 +286,24 @@ pub fn analyse_motor(motor: usize, runs: &[Series]) -> Option<MotorAnalysis> {
     }
     let extended_fit = mean(&scores);
     let fold_fits = baseline_scores.iter().copied().zip(scores.iter().copied()).collect();
+    let held_out: Vec<HeldOut> = folds
+        .iter()
+        .zip(baseline_folds.iter().zip(&extended_folds))
+        .map(|(f, (b, e))| HeldOut {
+            run: kept[f.run],
+            segment: f.test.1,
+            baseline: b.1.clone(),
+            extended: e.1.clone(),
+        })
+        .collect();
     let (s0, seg0) = folds.first().map_or((&runs[0], whole(&runs[0])), |f| f.test);
+    let (b0, e0) = held_out.first().map_or((&baseline, &model), |h| (&h.baseline, &h.extended));
     Some(MotorAnalysis {
         motor,
         validation,
-        residuals_before: residuals(&baseline, s0, seg0),
-        residuals_after: residuals(&model, s0, seg0),
+        residuals_before: residuals(b0, s0, seg0),
+        residuals_after: residuals(e0, s0, seg0),
+        held_out,
         tangent: runs.iter().find_map(stats::tangent_method),
         baseline,
         baseline_fit_percent: baseline_fit,
@@ -323,6 +363,7 @@ fn residuals(m: &MotorModel, s: &Series, seg: Segment) -> Residuals {
         ljung_box_q: q,
         ljung_box_rejects_white: rejects,
         angle_spectrum: stats::angle_spectrum(&part, &r, 8),
+        time_spectrum: stats::time_spectrum(s.dt_s, &r, 10.0, 0.1),
         rms_rad_s: libm::sqrt(r.iter().map(|e| e * e).sum::<f64>() / n.max(1) as f64),
     }
 }
