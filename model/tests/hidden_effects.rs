@@ -433,3 +433,28 @@ fn a_dead_zone_is_not_a_ceiling_and_back() {
         );
     }
 }
+
+/// The lab's own robot (every effect it measured, unequal motors): each motor shows the dead
+/// zone, the ceiling and the eccentric wheel, and nothing the lab did not see.
+#[test]
+fn the_lab_robot_shows_what_the_lab_measured() {
+    let runs: Vec<Run> = (0..4)
+        .map(|r| {
+            let v = [excitation(900 + r, SAMPLES, 6.0), excitation(950 + r, SAMPLES, 6.0)];
+            open_loop(RobotConfig::lab(90 + r), &v)
+        })
+        .collect();
+    let ceilings = [12.6, 12.2];
+    for motor in 0..2 {
+        let a = analyse(&runs, motor);
+        let mut names = named(&a);
+        names.sort_unstable();
+        assert_eq!(names, ["dead_zone", "saturation", "speed_ripple"], "motor {}: {:?}", motor + 1, a.findings);
+        assert_quantization(&a);
+        let ceiling = param(&a, "saturation", "max_speed_rad_s").unwrap();
+        assert!((ceiling / ceilings[motor] - 1.0).abs() < 0.2, "motor {} ceiling {ceiling}", motor + 1);
+        let ripple = param(&a, "speed_ripple", "amplitude_rad_s").unwrap();
+        assert!((ripple / 0.3 - 1.0).abs() < 0.2, "motor {} ripple {ripple}", motor + 1);
+        assert!(a.extended_fit_percent > a.baseline_fit_percent + 5.0, "{a:?}");
+    }
+}

@@ -174,8 +174,13 @@ impl Report {
                 a.findings.iter().map(move |f| {
                     let params: serde_json::Map<String, Value> =
                         f.parameters.iter().map(|(k, v)| ((*k).to_owned(), json!(v))).collect();
+                    let statistic = f.statistic.map_or(
+                        Value::Null,
+                        |s| json!({"delta_bic": s.delta_bic, "folds_improved": s.folds_improved, "folds": s.folds}),
+                    );
                     json!({"effect": f.effect, "motor": a.motor + 1, "parameters": params, "evidence": f.evidence,
-                           "fit_before_percent": f.fit_before_percent, "fit_after_percent": f.fit_after_percent})
+                           "fit_before_percent": f.fit_before_percent, "fit_after_percent": f.fit_after_percent,
+                           "statistic": statistic})
                 })
             })
             .collect();
@@ -265,9 +270,12 @@ impl Report {
             }
             for f in &a.findings {
                 let params: Vec<String> = f.parameters.iter().map(|(k, v)| format!("{k} = {v:.4}")).collect();
+                let why = f.statistic.map_or(String::new(), |s| {
+                    format!("; BIC {:+.0}, better on {}/{} held-out", s.delta_bic, s.folds_improved, s.folds)
+                });
                 let _ = writeln!(
                     out,
-                    "  * {} ({}): fit {:.1} % -> {:.1} %\n    {}",
+                    "  * {} ({}): fit {:.1} % -> {:.1} %{why}\n    {}",
                     f.effect,
                     params.join(", "),
                     f.fit_before_percent,

@@ -104,6 +104,17 @@ pub struct Finding {
     pub evidence: String,
     pub fit_before_percent: f64,
     pub fit_after_percent: f64,
+    /// The test statistic: how far the term lowered BIC (on all fitting data), and on how many
+    /// held-out folds it improved the fit. `None` for quantization, which is read off the data.
+    pub statistic: Option<Statistic>,
+}
+
+/// Why a term was accepted.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Statistic {
+    pub delta_bic: f64,
+    pub folds_improved: usize,
+    pub folds: usize,
 }
 
 /// Residual diagnostics of a model on its validation data.
@@ -210,7 +221,6 @@ pub fn analyse_motor(motor: usize, runs: &[Series]) -> Option<MotorAnalysis> {
         // With one run the selection itself sees only the fitting part.
         Validation::TimeSplit => folds.iter().flat_map(|f| f.train.iter().copied()).collect(),
     };
-    let n_runs = all.len();
     // Candidates are ranked on at most four runs (spread over the set), then the chosen one
     // is fitted and judged on everything; the baseline is found the same way.
     let step = all.len().div_ceil(SCREEN_RUNS);
@@ -220,69 +230,13 @@ pub fn analyse_motor(motor: usize, runs: &[Series]) -> Option<MotorAnalysis> {
     let baseline_folds = fold_scores(&baseline, &[], &folds);
     let baseline_scores = fits(&baseline_folds);
     let baseline_fit = mean(&baseline_scores);
-    let mut extended_folds = baseline_folds.clone();
 
-    let mut terms: Vec<Term> = Vec::new();
-    let mut model = baseline.clone();
-    let mut scores = baseline_scores.clone();
-    let mut current_bic = bic(&model, &terms, &all, n_runs);
-    let mut findings = Vec::new();
-    while terms.len() < MAX_TERMS {
-        let sample_bic = bic(&model, &terms, &sample, sample.len());
-        let mut candidates: Vec<(f64, Term, MotorModel)> = Term::ALL
-            .iter()
-            .filter(|t| !terms.contains(t))
-            .filter(|t| **t != Term::DirectionAsymmetry || has_both_directions(&all))
-            .map(|&t| {
-                let mut with: Vec<Term> = terms.clone();
-                with.push(t);
-                let m = screen(&model, t, &with, &sample);
-                (bic(&m, &with, &sample, sample.len()), t, m)
-            })
-            .filter(|(b, _, _)| *b < sample_bic - BIC_MARGIN)
-            .collect();
-        candidates.sort_by(|a, b| a.0.total_cmp(&b.0));
-        let mut accepted = false;
-        // The best by BIC first; a runner-up only if the best fails validation.
-        for (_, t, m) in candidates.into_iter().take(2) {
-            let mut with = terms.clone();
-            with.push(t);
-            let m = fit_model(&m, &with, &all, FIT_EVALS);
-            let b = bic(&m, &with, &all, n_runs);
-            if b >= current_bic - BIC_MARGIN {
-                continue;
-            }
-            let new_folds = fold_scores(&m, &with, &folds);
-            let new_scores = fits(&new_folds);
-            let wins = new_scores.iter().zip(&scores).filter(|(n, o)| n > o).count();
-            if 2 * wins > folds.len() {
-                findings.push(finding(motor, t, &m, mean(&scores), mean(&new_scores)));
-                terms = with;
-                model = m;
-                scores = new_scores;
-                extended_folds = new_folds;
-                current_bic = b;
-                accepted = true;
-                break;
-            }
-        }
-        if !accepted {
-            break;
-        }
-    }
+    let chosen = select_terms(motor, &baseline, &baseline_folds, &all, &sample, &folds);
+    let scores = fits(&chosen.folds);
+    let extended_folds = chosen.folds;
+    let (terms, model, mut findings) = (chosen.terms, chosen.model, chosen.findings);
     if let Some(q) = quantization_step(&runs) {
-        let fit = mean(&scores);
-        findings.push(Finding {
-            effect: "quantization",
-            parameters: alloc::vec![("step_rad_s", q)],
-            evidence: format!(
-                "Motor {}'s speeds sit on a lattice of {q:.4} rad/s (one encoder count per sample period): \
-                 below that step no model can follow the measurement.",
-                motor + 1
-            ),
-            fit_before_percent: fit,
-            fit_after_percent: fit,
-        });
+        findings.push(quantization_finding(motor, q, mean(&scores)));
     }
     let extended_fit = mean(&scores);
     let fold_fits = baseline_scores.iter().copied().zip(scores.iter().copied()).collect();
@@ -313,6 +267,111 @@ pub fn analyse_motor(motor: usize, runs: &[Series]) -> Option<MotorAnalysis> {
         extended_fit_percent: extended_fit,
         fold_fits,
     })
+}
+
+/// What forward selection settled on: the terms, the model, each fold's refit and score.
+struct Chosen {
+    terms: Vec<Term>,
+    model: MotorModel,
+    folds: Vec<(f64, MotorModel)>,
+    findings: Vec<Finding>,
+}
+
+/// Forward selection from the baseline: each round ranks every remaining term on `sample`,
+/// refits the best (or the runner-up) on `all`, and keeps it only if BIC falls by
+/// [`BIC_MARGIN`] and most folds fit better.
+fn select_terms(
+    motor: usize,
+    baseline: &MotorModel,
+    baseline_folds: &[(f64, MotorModel)],
+    all: &Data<'_>,
+    sample: &Data<'_>,
+    folds: &[Fold<'_>],
+) -> Chosen {
+    let n_runs = all.len();
+    let mut chosen =
+        Chosen { terms: Vec::new(), model: baseline.clone(), folds: baseline_folds.to_vec(), findings: Vec::new() };
+    let mut current_bic = bic(baseline, &[], all, n_runs);
+    while chosen.terms.len() < MAX_TERMS {
+        let (terms, model) = (&chosen.terms, &chosen.model);
+        let sample_bic = bic(model, terms, sample, sample.len());
+        let mut candidates: Vec<(f64, Term, MotorModel)> = Term::ALL
+            .iter()
+            .filter(|t| !terms.contains(t))
+            .filter(|t| **t != Term::DirectionAsymmetry || has_both_directions(all))
+            .map(|&t| {
+                let mut with: Vec<Term> = terms.clone();
+                with.push(t);
+                let m = screen(model, t, &with, sample);
+                (bic(&m, &with, sample, sample.len()), t, m)
+            })
+            .filter(|(b, _, _)| *b < sample_bic - BIC_MARGIN)
+            .collect();
+        candidates.sort_by(|a, b| a.0.total_cmp(&b.0));
+        let scores = fits(&chosen.folds);
+        let mut accepted = false;
+        // The best by BIC first; a runner-up only if the best fails validation.
+        for (_, t, m) in candidates.into_iter().take(2) {
+            let mut with = chosen.terms.clone();
+            with.push(t);
+            let m = fit_model(&m, &with, all, FIT_EVALS);
+            let b = bic(&m, &with, all, n_runs);
+            // The term itself must carry the gain: a refit can also polish the other
+            // parameters, and that alone must not put a name on the data.
+            let own = bic(&neutral(&m, t), &chosen.terms, all, n_runs) - b;
+            if b >= current_bic - BIC_MARGIN || own < BIC_MARGIN {
+                continue;
+            }
+            let new_folds = fold_scores(&m, &with, folds);
+            let new_scores = fits(&new_folds);
+            let wins = new_scores.iter().zip(&scores).filter(|(n, o)| n > o).count();
+            if 2 * wins > folds.len() {
+                let mut f = finding(motor, t, &m, mean(&scores), mean(&new_scores));
+                f.statistic = Some(Statistic { delta_bic: b - current_bic, folds_improved: wins, folds: folds.len() });
+                chosen.findings.push(f);
+                chosen.terms = with;
+                chosen.model = m;
+                chosen.folds = new_folds;
+                current_bic = b;
+                accepted = true;
+                break;
+            }
+        }
+        if !accepted {
+            break;
+        }
+    }
+    chosen
+}
+
+/// `m` with term `t` switched off, everything else as fitted.
+fn neutral(m: &MotorModel, t: Term) -> MotorModel {
+    let mut m = m.clone();
+    match t {
+        Term::DeadZone => m.threshold_v = 0.0,
+        Term::Saturation => m.max_speed_rad_s = f64::INFINITY,
+        Term::SpeedRipple => m.ripple = None,
+        Term::SecondPole => m.second_pole_s = 0.0,
+        Term::GainDrift => m.drift_percent_per_min = 0.0,
+        Term::DirectionAsymmetry => m.reverse_gain_ratio = 1.0,
+        Term::TimeRipple => m.disturbance = None,
+    }
+    m
+}
+
+fn quantization_finding(motor: usize, step_rad_s: f64, fit: f64) -> Finding {
+    Finding {
+        effect: "quantization",
+        parameters: alloc::vec![("step_rad_s", step_rad_s)],
+        evidence: format!(
+            "Motor {}'s speeds sit on a lattice of {step_rad_s:.4} rad/s (one encoder count per sample period): \
+             below that step no model can follow the measurement.",
+            motor + 1
+        ),
+        fit_before_percent: fit,
+        fit_after_percent: fit,
+        statistic: None,
+    }
 }
 
 /// A quick fit of one candidate term. The second pole trades off against the delay, so it
@@ -444,5 +503,12 @@ fn finding(motor: usize, t: Term, m: &MotorModel, before: f64, after: f64) -> Fi
             )
         }
     };
-    Finding { effect: t.name(), parameters, evidence, fit_before_percent: before, fit_after_percent: after }
+    Finding {
+        effect: t.name(),
+        parameters,
+        evidence,
+        fit_before_percent: before,
+        fit_after_percent: after,
+        statistic: None,
+    }
 }
