@@ -444,15 +444,14 @@ fn the_lab_robot_shows_what_the_lab_measured() {
             open_loop(RobotConfig::lab(90 + r), &v)
         })
         .collect();
-    let ceilings = [12.6, 12.2];
-    for motor in 0..2 {
+    for (motor, expected_ceiling) in [12.6, 12.2].into_iter().enumerate() {
         let a = analyse(&runs, motor);
         let mut names = named(&a);
         names.sort_unstable();
         assert_eq!(names, ["dead_zone", "saturation", "speed_ripple"], "motor {}: {:?}", motor + 1, a.findings);
         assert_quantization(&a);
         let ceiling = param(&a, "saturation", "max_speed_rad_s").unwrap();
-        assert!((ceiling / ceilings[motor] - 1.0).abs() < 0.2, "motor {} ceiling {ceiling}", motor + 1);
+        assert!((ceiling / expected_ceiling - 1.0).abs() < 0.2, "motor {} ceiling {ceiling}", motor + 1);
         let ripple = param(&a, "speed_ripple", "amplitude_rad_s").unwrap();
         assert!((ripple / 0.3 - 1.0).abs() < 0.2, "motor {} ripple {ripple}", motor + 1);
         assert!(a.extended_fit_percent > a.baseline_fit_percent + 5.0, "{a:?}");
