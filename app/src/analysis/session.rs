@@ -24,6 +24,13 @@ pub struct Overlay {
     pub extended: Vec<f64>,
 }
 
+impl Overlay {
+    /// Simulation error of a model's line: what the residual plot shows.
+    pub fn residual(&self, model: &[f64]) -> Vec<f64> {
+        self.measured.iter().zip(model).map(|(y, p)| y - p).collect()
+    }
+}
+
 /// What the Analysis view shows.
 #[derive(Debug, Clone)]
 pub struct Outcome {

@@ -41,15 +41,30 @@ fn pts(t: &[f64], y: &[f64]) -> PlotPoints<'static> {
     PlotPoints::from(t.iter().zip(y).map(|(a, b)| [*a, *b]).collect::<Vec<_>>())
 }
 
+fn residual_ui(ui: &mut Ui, o: &Overlay, height: f32) {
+    let (before, after) = (o.residual(&o.baseline), o.residual(&o.extended));
+    Plot::new(("analysis_residual", o.motor))
+        .height(height)
+        .legend(Legend::default())
+        .y_axis_label("error rad/s")
+        .link_axis(egui::Id::unique(("analysis_x", o.motor)), egui::Vec2b::new(true, false))
+        .show(ui, |p| {
+            p.line(Line::new("baseline error", pts(&o.t_s, &before)).color(BASELINE));
+            p.line(Line::new("extended error", pts(&o.t_s, &after)).color(EXTENDED));
+        });
+}
+
 fn overlay_ui(ui: &mut Ui, o: &Overlay, height: f32) {
-    Plot::new(("analysis_overlay", o.motor)).height(height).legend(Legend::default()).y_axis_label("rad/s").show(
-        ui,
-        |p| {
+    Plot::new(("analysis_overlay", o.motor))
+        .height(height)
+        .legend(Legend::default())
+        .y_axis_label("rad/s")
+        .link_axis(egui::Id::unique(("analysis_x", o.motor)), egui::Vec2b::new(true, false))
+        .show(ui, |p| {
             p.line(Line::new("measured", pts(&o.t_s, &o.measured)).color(MEASURED));
             p.line(Line::new("baseline (FOPTD)", pts(&o.t_s, &o.baseline)).color(BASELINE));
             p.line(Line::new("extended", pts(&o.t_s, &o.extended)).color(EXTENDED));
-        },
-    );
+        });
 }
 
 pub fn analysis_ui(ui: &mut Ui, state: &AnalysisState, samples: usize) -> Option<Intent> {
@@ -114,6 +129,7 @@ pub fn analysis_ui(ui: &mut Ui, state: &AnalysisState, samples: usize) -> Option
             ));
             if let Some(ov) = o.overlays.iter().find(|x| x.motor == a.motor) {
                 overlay_ui(ui, ov, 200.0);
+                residual_ui(ui, ov, 110.0);
             }
             ui.separator();
         }
