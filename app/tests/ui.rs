@@ -315,6 +315,12 @@ fn a_recording_replays_with_timeline_jumps_and_scrubbing() {
     h.run_steps(1);
     wait_loaded(&mut h);
     assert!((h.state().store.last_t_s() - end).abs() < 1e-9);
+    // A replay is closed, not disconnected; the plots keep what was shown.
+    assert!(h.query_by_label("Disconnect").is_none());
+    h.get_by_role_and_label(Role::Button, "Close replay").click();
+    h.run_steps(2);
+    assert!(h.state().timeline.is_none() && h.state_mut().link_mut().is_none());
+    h.get_by_role_and_label(Role::Button, "Connect");
     let _ = std::fs::remove_dir_all(dir);
 }
 

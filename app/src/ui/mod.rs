@@ -311,10 +311,15 @@ impl StationApp {
         egui::Panel::top("connect").show(ui, |ui| {
             ui.add_space(2.0);
             ui.horizontal(|ui| {
-                intents.extend(connect::connect_ui(ui, &mut self.connect, &self.ports, self.link.is_some()));
+                // During a replay the form offers Connect (which ends the replay), not Disconnect.
+                let live = self.link.is_some() && !replaying;
+                intents.extend(connect::connect_ui(ui, &mut self.connect, &self.ports, live));
                 ui.separator();
                 if ui.button("Open recording").on_hover_text("Replay an MCAP file (or drop one here)").clicked() {
                     intents.push(Intent::ShowOpenDialog);
+                }
+                if replaying && ui.button("Close replay").clicked() {
+                    intents.push(Intent::Disconnect);
                 }
                 let mut show = self.analysis.show;
                 if ui
