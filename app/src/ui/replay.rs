@@ -75,9 +75,12 @@ pub fn timeline_ui(ui: &mut Ui, timeline: &mut Timeline, store: &Store, window_s
         let mut t = shown_cursor(timeline, store);
         let label = ui.label("position").id;
         ui.spacing_mut().slider_width = (ui.available_width() - 120.0).max(100.0);
-        let r =
-            ui.add(egui::Slider::new(&mut t, 0.0..=end.max(0.01)).suffix(" s").fixed_decimals(2)).labelled_by(label);
-        if r.changed() {
+        let shown = t;
+        let r = ui.add(egui::Slider::new(&mut t, 0.0..=end.max(0.01)).suffix(" s").max_decimals(2)).labelled_by(label);
+        // Only a move by the user seeks: the slider may round the value it shows (to 2
+        // decimals) or re-clamp it while the file is still loading, and that must not move
+        // the cursor.
+        if r.changed() && (t - shown).abs() > 0.005 {
             timeline.seek(t, end);
         }
     });
