@@ -40,6 +40,38 @@ fn write_png(dir: &Path, name: &str, png: &[u8]) -> Result<(), AnalysisError> {
     std::fs::write(&path, png).map_err(|source| AnalysisError::Io { path, source })
 }
 
+/// One plot of a motor: drawn, saved as `motor{N}_{name}.png`, and linked with its caption.
+#[derive(Debug, Clone, Copy)]
+struct Figure<'a> {
+    dir: &'a Path,
+    motor: usize,
+    size: (u32, u32),
+    /// x and y units, for the caption.
+    units: (&'a str, &'a str),
+}
+
+impl Figure<'_> {
+    fn write(
+        &self,
+        out: &mut String,
+        name: &str,
+        alt: &str,
+        traces: &[Trace<'_>],
+        legend: &str,
+    ) -> Result<(), AnalysisError> {
+        let Some((png, e)) = lines(traces, self.size.0, self.size.1) else { return Ok(()) };
+        let file = format!("motor{}_{name}.png", self.motor);
+        write_png(self.dir, &file, &png)?;
+        let _ = writeln!(
+            out,
+            "<figure><img src=\"{file}\" alt=\"motor {}: {alt}\"><figcaption>{legend} &mdash; {}</figcaption></figure>",
+            self.motor,
+            caption(&e, self.units.0, self.units.1)
+        );
+        Ok(())
+    }
+}
+
 fn motor_section(out: &mut String, dir: &Path, report: &Report, a: &MotorAnalysis) -> Result<(), AnalysisError> {
     let n = a.motor + 1;
     let _ = writeln!(out, "<h2>Motor {n} ({})</h2>", if a.motor == 0 { "left" } else { "right" });
@@ -49,85 +81,63 @@ fn motor_section(out: &mut String, dir: &Path, report: &Report, a: &MotorAnalysi
     let t: Vec<f64> = (0..s.len()).map(|k| k as f64 * s.dt_s).collect();
     let base = predicted(&a.baseline, &s);
     let ext = predicted(&a.extended, &s);
-    let name = format!("motor{n}_fit.png");
-    if let Some((png, e)) = lines(
-        &[
-            Trace { x: &t, y: &s.speed_rad_s, rgb: MEASURED, width: 1.0 },
-            Trace { x: &t, y: &base, rgb: BASELINE, width: 1.5 },
-            Trace { x: &t, y: &ext, rgb: EXTENDED, width: 1.5 },
-        ],
-        900,
-        320,
-    ) {
-        write_png(dir, &name, &png)?;
-        let _ = writeln!(
-            out,
-            "<figure><img src=\"{name}\" alt=\"motor {n}: measured and simulated speed\"><figcaption>Run {}: {} {} {} &mdash; {}</figcaption></figure>",
-            escape(&run.name),
-            swatch(MEASURED, "measured"),
-            swatch(BASELINE, &format!("baseline (fit {:.1} %)", a.baseline_fit_percent)),
-            swatch(EXTENDED, &format!("extended (fit {:.1} %)", a.extended_fit_percent)),
-            caption(&e, "s", "rad/s")
-        );
-    }
+    let fits = [
+        Trace { x: &t, y: &s.speed_rad_s, rgb: MEASURED, width: 1.0 },
+        Trace { x: &t, y: &base, rgb: BASELINE, width: 1.5 },
+        Trace { x: &t, y: &ext, rgb: EXTENDED, width: 1.5 },
+    ];
+    let legend = format!(
+        "Run {}: {} {} {}",
+        escape(&run.name),
+        swatch(MEASURED, "measured"),
+        swatch(BASELINE, &format!("baseline (fit {:.1} %)", a.baseline_fit_percent)),
+        swatch(EXTENDED, &format!("extended (fit {:.1} %)", a.extended_fit_percent))
+    );
+    let figure = Figure { dir, motor: n, size: (900, 320), units: ("s", "rad/s") };
+    figure.write(out, "fit", "measured and simulated speed", &fits, &legend)?;
+
     let rb: Vec<f64> = s.speed_rad_s.iter().zip(&base).map(|(y, p)| y - p).collect();
     let re: Vec<f64> = s.speed_rad_s.iter().zip(&ext).map(|(y, p)| y - p).collect();
-    let name = format!("motor{n}_residuals.png");
-    if let Some((png, e)) = lines(
+    let before_after = format!("{} {}", swatch(BASELINE, "baseline"), swatch(EXTENDED, "extended"));
+    let figure = Figure { size: (900, 220), ..figure };
+    figure.write(
+        out,
+        "residuals",
+        "residuals",
         &[Trace { x: &t, y: &rb, rgb: BASELINE, width: 1.0 }, Trace { x: &t, y: &re, rgb: EXTENDED, width: 1.0 }],
-        900,
-        220,
-    ) {
-        write_png(dir, &name, &png)?;
-        let _ = writeln!(
+        &format!("Simulation error: {before_after}"),
+    )?;
+
+    let spectra = [
+        (
+            "angle_spectrum",
+            "residual spectrum against wheel angle",
+            "per ripple order (per wheel revolution)",
+            "per rev",
+            &a.residuals_before.angle_spectrum,
+            &a.residuals_after.angle_spectrum,
+        ),
+        (
+            "time_spectrum",
+            "residual spectrum in time",
+            "per frequency in time",
+            "Hz",
+            &a.residuals_before.time_spectrum,
+            &a.residuals_after.time_spectrum,
+        ),
+    ];
+    for (name, alt, per, unit, before, after) in spectra {
+        let x: Vec<f64> = before.iter().map(|p| p.0).collect();
+        let (yb, ya): (Vec<f64>, Vec<f64>) =
+            (before.iter().map(|p| p.1).collect(), after.iter().map(|p| p.1).collect());
+        let figure = Figure { size: (450, 220), units: (unit, "rad/s"), ..figure };
+        figure.write(
             out,
-            "<figure><img src=\"{name}\" alt=\"motor {n}: residuals\"><figcaption>Simulation error: {} {} &mdash; {}</figcaption></figure>",
-            swatch(BASELINE, "baseline"),
-            swatch(EXTENDED, "extended"),
-            caption(&e, "s", "rad/s")
-        );
-    }
-    let orders: Vec<f64> = a.residuals_before.angle_spectrum.iter().map(|p| p.0).collect();
-    let before: Vec<f64> = a.residuals_before.angle_spectrum.iter().map(|p| p.1).collect();
-    let after: Vec<f64> = a.residuals_after.angle_spectrum.iter().map(|p| p.1).collect();
-    let name = format!("motor{n}_angle_spectrum.png");
-    if let Some((png, e)) = lines(
-        &[
-            Trace { x: &orders, y: &before, rgb: BASELINE, width: 2.0 },
-            Trace { x: &orders, y: &after, rgb: EXTENDED, width: 2.0 },
-        ],
-        450,
-        220,
-    ) {
-        write_png(dir, &name, &png)?;
-        let _ = writeln!(
-            out,
-            "<figure><img src=\"{name}\" alt=\"motor {n}: residual spectrum against wheel angle\"><figcaption>Residual amplitude per ripple order (per wheel revolution), held-out data: {} {} &mdash; {}</figcaption></figure>",
-            swatch(BASELINE, "baseline"),
-            swatch(EXTENDED, "extended"),
-            caption(&e, "per rev", "rad/s")
-        );
-    }
-    let freqs: Vec<f64> = a.residuals_before.time_spectrum.iter().map(|p| p.0).collect();
-    let before: Vec<f64> = a.residuals_before.time_spectrum.iter().map(|p| p.1).collect();
-    let after: Vec<f64> = a.residuals_after.time_spectrum.iter().map(|p| p.1).collect();
-    let name = format!("motor{n}_time_spectrum.png");
-    if let Some((png, e)) = lines(
-        &[
-            Trace { x: &freqs, y: &before, rgb: BASELINE, width: 1.5 },
-            Trace { x: &freqs, y: &after, rgb: EXTENDED, width: 1.5 },
-        ],
-        450,
-        220,
-    ) {
-        write_png(dir, &name, &png)?;
-        let _ = writeln!(
-            out,
-            "<figure><img src=\"{name}\" alt=\"motor {n}: residual spectrum in time\"><figcaption>Residual amplitude per frequency in time, held-out data: {} {} &mdash; {}</figcaption></figure>",
-            swatch(BASELINE, "baseline"),
-            swatch(EXTENDED, "extended"),
-            caption(&e, "Hz", "rad/s")
-        );
+            name,
+            alt,
+            &[Trace { x: &x, y: &yb, rgb: BASELINE, width: 1.5 }, Trace { x: &x, y: &ya, rgb: EXTENDED, width: 1.5 }],
+            &format!("Residual amplitude {per}, held-out data: {before_after}"),
+        )?;
     }
     let b = &a.baseline;
     let _ = writeln!(
