@@ -2,7 +2,6 @@
 
 use std::path::{Path, PathBuf};
 
-use crate::record::read::{read_messages, to_inbound};
 use crate::store::{Signal, Store};
 
 /// Why a file could not be analysed; each names the file (and the line, for CSV).
@@ -13,7 +12,7 @@ pub enum AnalysisError {
     #[error("{path}:{line}: {reason}")]
     Csv { path: PathBuf, line: usize, reason: String },
     #[error("{path}: no column for {what} (expected one named {names})")]
-    MissingColumn { path: PathBuf, what: &'static str, names: &'static str },
+    MissingColumn { path: PathBuf, what: &'static str, names: String },
     #[error("{path}: {reason}")]
     Unusable { path: PathBuf, reason: String },
     #[error(transparent)]
@@ -80,14 +79,10 @@ fn name_of(path: &Path) -> String {
 }
 
 fn load_mcap(path: &Path) -> Result<RunData, AnalysisError> {
-    let m = read_messages(path)?;
-    let mut store = Store::new();
-    for msg in &m.messages {
-        if let Some(e) = to_inbound(msg) {
-            store.ingest(e);
-        }
-    }
-    let note = (!m.complete).then(|| format!("incomplete recording: {} messages recovered", m.messages.len()));
+    // `info` already reads a recording (damaged ones up to the damage) into a store.
+    let (info, store) = crate::record::read::info(path)?;
+    let note =
+        (!info.complete).then(|| format!("incomplete recording: {} messages recovered", info.recovered_messages));
     Ok(RunData::from_store(&store, name_of(path), 0, note))
 }
 
@@ -132,7 +127,7 @@ fn load_csv(path: &Path) -> Result<RunData, AnalysisError> {
         COLUMNS.iter().map(|(_, aliases)| names.iter().position(|n| aliases.contains(&n.as_str()))).collect();
     for (i, (what, aliases)) in COLUMNS.iter().enumerate().take(5) {
         if index[i].is_none() {
-            return Err(AnalysisError::MissingColumn { path: path.to_owned(), what, names: aliases_text(aliases) });
+            return Err(AnalysisError::MissingColumn { path: path.to_owned(), what, names: aliases.join(" or ") });
         }
     }
     let mut cols: Vec<Vec<f64>> = vec![Vec::new(); COLUMNS.len()];
@@ -175,15 +170,4 @@ fn load_csv(path: &Path) -> Result<RunData, AnalysisError> {
         gains: None,
         note: None,
     })
-}
-
-fn aliases_text(aliases: &[&str]) -> &'static str {
-    match aliases.first().copied() {
-        Some("t") => "t or t_s",
-        Some("w1") => "w1 or speed1_rad_s",
-        Some("w2") => "w2 or speed2_rad_s",
-        Some("u1") => "u1 or voltage1_v",
-        Some("u2") => "u2 or voltage2_v",
-        _ => "?",
-    }
 }
