@@ -22,7 +22,11 @@ fn main() {
             "delay" => m.delay_s = value,
             _ => {}
         }
-        let config = RobotConfig { motors: [m, m], noise_rms_rad_s: 0.03, counts_per_rev: Some(3840), seed };
+        let config = if effect == "lab" {
+            RobotConfig::lab(seed)
+        } else {
+            RobotConfig { motors: [m, m], noise_rms_rad_s: 0.03, counts_per_rev: Some(3840), seed }
+        };
         let runs: Vec<_> = (0..4)
             .map(|r| {
                 let v = [
@@ -39,17 +43,37 @@ fn main() {
             continue;
         };
         println!(
-            "seed {seed}: {:?} base K {:.3} T {:.3} D {:.3} fit {:.2} -> ext {:.2} [{:.0} ms]",
+            "seed {seed}: {:?} base K {:.3} T {:.3} D {:.3} fit {} -> ext {} floor {:.3} n_eff {:.0}/{} [{:.0} ms]",
             a.terms,
             a.baseline.gain_rad_s_per_v,
             a.baseline.time_constant_s,
             a.baseline.delay_s,
-            a.baseline_fit_percent,
-            a.extended_fit_percent,
+            fit(a.baseline_fit_percent),
+            fit(a.extended_fit_percent),
+            a.floor_rad_s,
+            a.effective_samples,
+            a.samples,
             t.elapsed().as_secs_f64() * 1000.0
         );
         for f in &a.findings {
-            println!("   {} {:?} {:.2}->{:.2}", f.effect, f.parameters, f.fit_before_percent, f.fit_after_percent);
+            println!(
+                "   {} {:?} {:?} {}->{}",
+                f.effect,
+                f.parameters,
+                f.intervals,
+                fit(f.fit_before_percent),
+                fit(f.fit_after_percent)
+            );
+            if let Some(s) = f.statistic {
+                println!("      {s:?}");
+            }
+        }
+        for u in &a.undecided {
+            println!("   undecided {}: {} ({})", u.effect, u.reason, u.suggestion);
         }
     }
+}
+
+fn fit(x: Option<f64>) -> String {
+    x.map_or_else(|| "-".into(), |v| format!("{v:.2}"))
 }

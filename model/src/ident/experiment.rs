@@ -14,22 +14,28 @@ fn uniform(rng: &mut ChaCha8Rng, lo: f64, hi: f64) -> f64 {
     lo + (hi - lo) * ((rng.next_u64() >> 11) as f64 / (1u64 << 53) as f64)
 }
 
-/// `samples` voltages at the 10 ms period: holds and ramps of 1–3 s to levels of 1.5–`max_v`
-/// volts, alternating direction every two moves, starting and ending at rest.
+/// `samples` voltages at the 10 ms period: a slow ramp (1 V/s) to half of `max_v`, then holds
+/// and ramps of 1–3 s to levels of 0.3–`max_v` volts, alternating direction every two moves,
+/// starting and ending at rest. The slow ramp and the low levels are there on purpose: a
+/// breakaway voltage is only seen where the voltage dwells near it.
 pub fn excitation(seed: u64, samples: usize, max_v: f64) -> Vec<f64> {
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     let mut out = Vec::with_capacity(samples);
     let rest = (0.5 / PERIOD_S) as usize;
     out.resize(rest.min(samples), 0.0);
-    let mut level = 0.0f64;
     let mut sign = if rng.next_u64() & 1 == 0 { 1.0 } else { -1.0 };
+    // First a slow ramp (1 V/s) to half the maximum: the breakaway is seen only where the
+    // voltage passes it slowly.
+    let ramp = (0.5 * max_v / PERIOD_S) as usize;
+    out.extend((1..=ramp).map(|i| sign * 0.5 * max_v * i as f64 / ramp as f64));
+    let mut level = sign * 0.5 * max_v;
     let mut moves = 0;
     while out.len() < samples.saturating_sub(rest) {
         if moves % 2 == 0 && moves > 0 {
             sign = -sign;
         }
         moves += 1;
-        let target = sign * uniform(&mut rng, 1.5, max_v);
+        let target = sign * uniform(&mut rng, 0.3, max_v);
         let hold = (uniform(&mut rng, 1.2, 2.5) / PERIOD_S) as usize;
         let ramp = if rng.next_u64() % 3 == 0 { (uniform(&mut rng, 0.8, 2.0) / PERIOD_S) as usize } else { 0 };
         for i in 0..ramp {

@@ -69,11 +69,17 @@ fn to_vector(m: &MotorModel, terms: &[Term], fit_delay: bool) -> Vec<f64> {
     for t in terms {
         match t {
             Term::DeadZone => x.push(m.threshold_v),
-            Term::Saturation => x.push(libm::log(m.max_speed_rad_s)),
+            Term::Saturation => {
+                x.push(libm::log(m.max_speed_rad_s));
+                x.push(libm::log(m.ceiling_sharpness));
+            }
             Term::SecondPole => x.push(libm::log(m.second_pole_s.max(1e-3))),
             Term::GainDrift => x.push(m.drift_percent_per_min / 10.0),
             Term::DirectionAsymmetry => x.push(libm::log(m.reverse_gain_ratio)),
-            Term::SpeedRipple | Term::TimeRipple => {}
+            // A vibration's frequency is refined with everything else (its phase and amplitude
+            // are projected out), so each fold's refit says how well the runs know it.
+            Term::TimeRipple => x.push(libm::log(m.disturbance.as_ref().map_or(1.0, |r| r.order))),
+            Term::SpeedRipple => {}
         }
     }
     x
@@ -91,18 +97,32 @@ fn from_vector(base: &MotorModel, terms: &[Term], fit_delay: bool, x: &[f64]) ->
     for t in terms {
         match t {
             Term::DeadZone => m.threshold_v = it.next()?,
-            Term::Saturation => m.max_speed_rad_s = libm::exp(it.next()?),
+            Term::Saturation => {
+                m.max_speed_rad_s = libm::exp(it.next()?);
+                m.ceiling_sharpness = libm::exp(it.next()?);
+            }
             Term::SecondPole => m.second_pole_s = libm::exp(it.next()?),
             Term::GainDrift => m.drift_percent_per_min = it.next()? * 10.0,
             Term::DirectionAsymmetry => m.reverse_gain_ratio = libm::exp(it.next()?),
-            Term::SpeedRipple | Term::TimeRipple => {}
+            Term::TimeRipple => {
+                let f = libm::exp(it.next()?);
+                if !(0.2..=20.0).contains(&f) {
+                    return None;
+                }
+                if let Some(r) = m.disturbance.as_mut() {
+                    r.order = f;
+                }
+            }
+            Term::SpeedRipple => {}
         }
     }
     let plausible = (0.01..=10.0).contains(&m.time_constant_s)
         && (0.0..=0.5).contains(&m.delay_s)
         && (1e-3..=1e3).contains(&m.gain_rad_s_per_v)
         && (0.0..=6.0).contains(&m.threshold_v)
+        && (0.0..=1.0).contains(&m.friction_braking)
         && (m.max_speed_rad_s.is_infinite() || (0.5..=1e4).contains(&m.max_speed_rad_s))
+        && (1.5..=40.0).contains(&m.ceiling_sharpness)
         && m.second_pole_s <= 3.0
         && m.drift_percent_per_min.abs() <= 100.0
         && (0.1..=10.0).contains(&m.reverse_gain_ratio);
@@ -174,11 +194,17 @@ pub fn nelder_mead(f: &mut dyn FnMut(&[f64]) -> f64, x0: &[f64], step: &[f64], m
 
 /// Fits the continuous parameters of `terms` (and the core's) from `init` on `data`.
 pub fn fit(init: &MotorModel, terms: &[Term], data: &Data<'_>, max_evals: usize) -> MotorModel {
+    fit_near(init, terms, data, max_evals, 1.0)
+}
+
+/// [`fit`] with the first simplex scaled by `step_scale`: a refit that starts next to its
+/// optimum (a fold without one run of many) converges with small steps, where large ones
+/// would spend the budget finding the way back — and a refit that stops near its start makes
+/// every fold agree and every jackknife interval too narrow.
+pub fn fit_near(init: &MotorModel, terms: &[Term], data: &Data<'_>, max_evals: usize, step_scale: f64) -> MotorModel {
     let fit_delay = true;
     let x0 = to_vector(init, terms, fit_delay);
-    let step: Vec<f64> = x0.iter().enumerate().map(|(i, _)| if i < 2 { 0.1 } else { 0.05 }).collect();
-    let step: Vec<f64> =
-        step.iter().zip(to_vector_steps(terms, fit_delay)).map(|(a, b)| if b > 0.0 { b } else { *a }).collect();
+    let step: Vec<f64> = to_vector_steps(terms, fit_delay).iter().map(|s| s * step_scale).collect();
     let mut scratch = Vec::new();
     let mut objective = |x: &[f64]| match from_vector(init, terms, fit_delay, x) {
         Some(m) => sse(&m, data, &mut scratch).0,
@@ -202,11 +228,15 @@ fn to_vector_steps(terms: &[Term], fit_delay: bool) -> Vec<f64> {
     for t in terms {
         match t {
             Term::DeadZone => s.push(0.2),
-            Term::Saturation => s.push(0.1),
+            Term::Saturation => {
+                s.push(0.1);
+                s.push(0.3);
+            }
             Term::SecondPole => s.push(0.7),
             Term::GainDrift => s.push(0.1),
             Term::DirectionAsymmetry => s.push(0.1),
-            Term::SpeedRipple | Term::TimeRipple => {}
+            Term::TimeRipple => s.push(0.01),
+            Term::SpeedRipple => {}
         }
     }
     s
@@ -230,7 +260,7 @@ pub fn set_ripple_amplitudes(m: &mut MotorModel, data: &Data<'_>) {
                 fit_ripple(s, *seg, &mut r, o.order, !angle_locked);
             }
             let (a, b) = fit_ripple(s, *seg, &mut r, order, angle_locked);
-            sum += libm::hypot(a, b) * r.len() as f64;
+            sum += debiased_amplitude(s, *seg, &r, (a, b), order, angle_locked) * r.len() as f64;
             n += r.len();
         }
         let amplitude_rad_s = if n > 0 { sum / n as f64 } else { 0.0 };
@@ -241,6 +271,35 @@ pub fn set_ripple_amplitudes(m: &mut MotorModel, data: &Data<'_>) {
             m.disturbance = rip;
         }
     }
+}
+
+/// `|(a, b)|` less what noise adds to it: a sine fitted to noise has an amplitude too, so
+/// `E[a² + b²] = A² + var a + var b`, with the variances of the least-squares fit counted with
+/// the residual's effective sample size (the noise is correlated). Without this a ripple's
+/// amplitude comes out a few percent high, more than its interval is wide.
+fn debiased_amplitude(
+    s: &Series,
+    seg: Segment,
+    residual: &[f64],
+    (a, b): (f64, f64),
+    order: f64,
+    angle_locked: bool,
+) -> f64 {
+    let (mut ss, mut sc, mut cc) = (0.0, 0.0, 0.0);
+    for (sn, cs) in super::sim::regressors(s, seg, order, angle_locked) {
+        ss += sn * sn;
+        sc += sn * cs;
+        cc += cs * cs;
+    }
+    let det = ss * cc - sc * sc;
+    let n = residual.len();
+    if det <= 1e-12 || n < 10 {
+        return libm::hypot(a, b);
+    }
+    let sigma2 = residual.iter().map(|e| e * e).sum::<f64>() / (n - 2) as f64;
+    let tau = n as f64 / super::stats::effective_samples_up_to(&[residual.to_vec()], 100).max(1.0);
+    let noise = sigma2 * tau * (ss + cc) / det;
+    libm::sqrt((a * a + b * b - noise).max(0.0))
 }
 
 /// The baseline: first order plus delay, gain from least squares on a grid of delays and
@@ -281,7 +340,10 @@ pub fn with_term(m: &MotorModel, term: Term, data: &Data<'_>) -> MotorModel {
         data.iter().flat_map(|(s, seg)| s.speed_rad_s[seg.start..seg.end].iter()).fold(0.0f64, |a, w| a.max(w.abs()));
     match term {
         Term::DeadZone => m.threshold_v = 0.5,
-        Term::Saturation => m.max_speed_rad_s = (1.2 * max_speed).max(1.0),
+        Term::Saturation => {
+            m.max_speed_rad_s = (1.2 * max_speed).max(1.0);
+            m.ceiling_sharpness = super::sim::CEILING_SHARPNESS;
+        }
         Term::SecondPole => m.second_pole_s = 0.05,
         Term::GainDrift => m.drift_percent_per_min = 0.0,
         Term::DirectionAsymmetry => m.reverse_gain_ratio = 1.0,

@@ -9,9 +9,8 @@
 
 use alloc::vec::Vec;
 
-use crate::plant::dead_zone;
-
-/// How sharp the fitted ceiling's knee is (the `n` of [`crate::plant::soft_ceiling`]).
+/// How sharp the fitted ceiling's knee starts (the `n` of [`crate::plant::soft_ceiling`]); it
+/// is fitted with the ceiling, since a knee of the wrong shape biases everything else.
 pub const CEILING_SHARPNESS: f64 = 6.0;
 
 /// A ripple: `tanh(|ω|)·(a·sin(n·φ) + b·cos(n·φ))`, per run `(a, b)` since each run starts with
@@ -32,8 +31,14 @@ pub struct MotorModel {
     pub delay_s: f64,
     /// Dead zone (0 = off).
     pub threshold_v: f64,
+    /// How static friction acts on a turning wheel whose voltage is below the threshold: 1 =
+    /// Coulomb friction (braked towards `K·(v − threshold)`, stopping at zero), 0 = it coasts
+    /// down on its time constant. The selection tries both shapes with the dead zone.
+    pub friction_braking: f64,
     /// Speed ceiling (infinity = off).
     pub max_speed_rad_s: f64,
+    /// The knee's sharpness `n` in `w / (1 + |w/max|^n)^(1/n)`.
+    pub ceiling_sharpness: f64,
     /// Second lag (0 = off).
     pub second_pole_s: f64,
     /// Gain change over a run.
@@ -53,7 +58,9 @@ impl MotorModel {
             time_constant_s,
             delay_s,
             threshold_v: 0.0,
+            friction_braking: 0.0,
             max_speed_rad_s: f64::INFINITY,
+            ceiling_sharpness: CEILING_SHARPNESS,
             second_pole_s: 0.0,
             drift_percent_per_min: 0.0,
             reverse_gain_ratio: 1.0,
@@ -63,8 +70,22 @@ impl MotorModel {
     }
 
     /// Speed the core settles at under `voltage_v`, `t_s` into a run.
-    fn target(&self, voltage_v: f64, t_s: f64) -> f64 {
-        let drive = dead_zone(voltage_v, self.threshold_v);
+    pub fn target(&self, voltage_v: f64, t_s: f64) -> f64 {
+        let dir = if libm::fabs(voltage_v) > self.threshold_v { libm::copysign(1.0, voltage_v) } else { 0.0 };
+        if dir == 0.0 { 0.0 } else { self.target_turning(voltage_v, t_s, dir) }
+    }
+
+    /// Speed the core heads for under `voltage_v` while the wheel turns in `dir` (±1). Above
+    /// the threshold this is the dead zone, `K·(|v| − threshold)`. Below it a coasting wheel
+    /// heads for zero on its time constant; with Coulomb friction
+    /// ([`MotorModel::friction_braking`] = 1) it is braked towards `K·(v − threshold·dir)`, a
+    /// speed of the other sign, and stops at zero.
+    pub fn target_turning(&self, voltage_v: f64, t_s: f64, dir: f64) -> f64 {
+        let drive = if self.friction_braking > 0.0 {
+            voltage_v - self.threshold_v * dir
+        } else {
+            crate::plant::dead_zone(voltage_v, self.threshold_v)
+        };
         let mut gain = self.gain_rad_s_per_v * (1.0 + self.drift_percent_per_min / 100.0 * t_s / 60.0);
         if drive < 0.0 {
             gain *= self.reverse_gain_ratio;
@@ -73,10 +94,13 @@ impl MotorModel {
         if !self.max_speed_rad_s.is_finite() {
             return w;
         }
-        // soft_ceiling with n = 6, without pow: this runs for every sample of every fit.
         let x = w / self.max_speed_rad_s;
-        let x2 = x * x;
-        w / (1.0 + x2 * x2 * x2).sqrt().cbrt()
+        if self.ceiling_sharpness == CEILING_SHARPNESS {
+            // soft_ceiling with n = 6, without pow: this runs for every sample of every fit.
+            let x2 = x * x;
+            return w / (1.0 + x2 * x2 * x2).sqrt().cbrt();
+        }
+        crate::plant::soft_ceiling(w, self.max_speed_rad_s, self.ceiling_sharpness)
     }
 }
 
@@ -169,7 +193,7 @@ pub struct Core<'a> {
     x2: f64,
     /// The last voltage and its target: inputs hold for many periods, and without drift the
     /// target depends on the voltage alone (this saves most of the fit's time).
-    last_target: Option<(f64, f64)>,
+    last_target: Option<(f64, f64, f64)>,
 }
 
 impl<'a> Core<'a> {
@@ -199,26 +223,63 @@ impl<'a> Core<'a> {
             if h <= 0.0 {
                 continue;
             }
-            let target = match self.last_target {
-                Some((lv, lt)) if lv == v && self.m.drift_percent_per_min == 0.0 => lt,
-                _ => {
-                    let t = self.m.target(v, t_s);
-                    self.last_target = Some((v, t));
-                    t
-                }
-            };
-            let x1_new = target + (self.x1 - target) * d1;
+            let (x1_new, x1_area) = self.first_lag(v, h, d1, t_s);
             if two {
-                let mid = 0.5 * (self.x1 + x1_new);
+                let mid = x1_area / h;
                 let x2_new = mid + (self.x2 - mid) * d2;
                 area += 0.5 * (self.x2 + x2_new) * h;
                 self.x2 = x2_new;
             } else {
-                area += 0.5 * (self.x1 + x1_new) * h;
+                area += x1_area;
             }
             self.x1 = x1_new;
         }
         area / dt
+    }
+
+    /// The target under `v` while turning in `dir` (cached: inputs hold for many periods, and
+    /// without drift the target depends on the voltage and direction alone).
+    fn target(&mut self, v: f64, t_s: f64, dir: f64) -> f64 {
+        match self.last_target {
+            Some((lv, ld, lt)) if lv == v && ld == dir && self.m.drift_percent_per_min == 0.0 => lt,
+            _ => {
+                let t = self.m.target_turning(v, t_s, dir);
+                self.last_target = Some((v, dir, t));
+                t
+            }
+        }
+    }
+
+    /// The first lag over `h_s` under `v` (`d1` = its decay over `h_s`): the new state and the
+    /// area under it. With static friction a wheel that reaches zero stops there, and stays
+    /// stuck unless `|v|` exceeds the threshold (then it starts the other way).
+    fn first_lag(&mut self, v: f64, h_s: f64, d1: f64, t_s: f64) -> (f64, f64) {
+        let x0 = self.x1;
+        let threshold = self.m.threshold_v;
+        let dir = if x0 != 0.0 {
+            libm::copysign(1.0, x0)
+        } else if libm::fabs(v) > threshold {
+            libm::copysign(1.0, v)
+        } else {
+            return (0.0, 0.0);
+        };
+        let target = self.target(v, t_s, dir);
+        let x = target + (x0 - target) * d1;
+        if threshold <= 0.0 || self.m.friction_braking <= 0.0 || x * dir >= 0.0 {
+            return (x, 0.5 * (x0 + x) * h_s);
+        }
+        // Braked through zero within the piece: stops at t_c, where x(t_c) = 0.
+        let tau = self.m.time_constant_s;
+        let t_c = (tau * libm::log((x0 - target) / -target)).clamp(0.0, h_s);
+        let mut area = 0.5 * x0 * t_c;
+        let rest = h_s - t_c;
+        if libm::fabs(v) <= threshold || rest <= 0.0 {
+            return (0.0, area);
+        }
+        let back = self.target(v, t_s, -dir);
+        let x = back * (1.0 - decay(rest, tau));
+        area += 0.5 * x * rest;
+        (x, area)
     }
 }
 
@@ -269,24 +330,36 @@ pub fn fit_ripple(s: &Series, seg: Segment, residual: &mut [f64], order: f64, an
     (a, b)
 }
 
-/// Simulation error `y − ŷ` of the whole model over `seg`. Ripple phases are the run's own
-/// (fitted on this segment); with `fixed_amplitude` their amplitude is the model's, so a
-/// held-out run only lends the phase, as an initial condition would.
+/// Simulation error `y − ŷ` of the whole model over `seg`. Ripple phases are the run's own,
+/// since each run starts with the wheel at another angle. Fitting: phases and amplitudes
+/// fitted on the segment itself. With `fixed_amplitude` (held-out scoring) the amplitude is
+/// the model's and the phase is *cross-fitted*: each half of the segment gets the phase read
+/// off the other half, so no sample is predicted with a parameter fitted on it — otherwise two
+/// free parameters per held-out run would let a ripple "explain" any structured residual.
 pub fn residual(m: &MotorModel, s: &Series, seg: Segment, fixed_amplitude: bool, scratch: &mut Vec<f64>) -> Vec<f64> {
     simulate_core(m, s, seg, scratch);
     let mut r: Vec<f64> = scratch.iter().enumerate().map(|(i, yh)| s.speed_rad_s[seg.start + i] - yh).collect();
     for (term, angle_locked) in [(&m.ripple, true), (&m.disturbance, false)] {
         let Some(rip) = term else { continue };
-        let mut copy = r.clone();
-        let (a, b) = fit_ripple(s, seg, &mut copy, rip.order, angle_locked);
         if !fixed_amplitude {
-            r = copy;
+            fit_ripple(s, seg, &mut r, rip.order, angle_locked);
             continue;
         }
-        let amp = libm::hypot(a, b);
-        let scale = if amp > 1e-12 { rip.amplitude_rad_s / amp } else { 0.0 };
-        for (x, (sn, cs)) in r.iter_mut().zip(regressors(s, seg, rip.order, angle_locked)) {
-            *x -= scale * (a * sn + b * cs);
+        let mid = (r.len() / 2).max(1).min(r.len());
+        let halves =
+            [Segment { start: seg.start, end: seg.start + mid }, Segment { start: seg.start + mid, end: seg.end }];
+        let phase = |h: Segment, r: &[f64]| {
+            let mut copy = r[h.start - seg.start..h.end - seg.start].to_vec();
+            fit_ripple(s, h, &mut copy, rip.order, angle_locked)
+        };
+        let (p0, p1) = (phase(halves[0], &r), phase(halves[1], &r));
+        for (h, (a, b)) in [(halves[0], p1), (halves[1], p0)] {
+            let amp = libm::hypot(a, b);
+            let scale = if amp > 1e-12 { rip.amplitude_rad_s / amp } else { 0.0 };
+            let part = &mut r[h.start - seg.start..h.end - seg.start];
+            for (x, (sn, cs)) in part.iter_mut().zip(regressors(s, h, rip.order, angle_locked)) {
+                *x -= scale * (a * sn + b * cs);
+            }
         }
     }
     r

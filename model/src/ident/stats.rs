@@ -167,6 +167,105 @@ pub fn tangent_method(s: &Series) -> Option<MotorModel> {
     Some(MotorModel::foptd(mean(|x| x.0), mean(|x| x.1), mean(|x| x.2)))
 }
 
+/// How many independent samples a set of residual series is worth: `n / (1 + 2·Σρ_k)`, the
+/// autocorrelations pooled over the series and summed while they stay positive (Geyer's initial
+/// positive sequence, simplified). Real motors leave residuals correlated over tens of samples;
+/// counting each 10 ms sample as independent evidence is what let tiny terms pass BIC.
+pub fn effective_samples(residuals: &[Vec<f64>]) -> f64 {
+    effective_samples_up_to(residuals, 400)
+}
+
+/// [`effective_samples`] summing lags up to `lags` at most.
+pub fn effective_samples_up_to(residuals: &[Vec<f64>], lags: usize) -> f64 {
+    let n: usize = residuals.iter().map(Vec::len).sum();
+    if n == 0 {
+        return 0.0;
+    }
+    let max_lag = residuals.iter().map(Vec::len).max().unwrap_or(0).saturating_sub(1).min(lags);
+    // Pooled autocovariance: each series about its own mean, lags within a series only.
+    let centred: Vec<Vec<f64>> = residuals
+        .iter()
+        .map(|r| {
+            let m = r.iter().sum::<f64>() / r.len().max(1) as f64;
+            r.iter().map(|x| x - m).collect()
+        })
+        .collect();
+    let c0: f64 = centred.iter().flat_map(|r| r.iter().map(|x| x * x)).sum();
+    if c0 <= 0.0 {
+        return n as f64;
+    }
+    let mut tau = 1.0;
+    for lag in 1..=max_lag {
+        let c: f64 = centred
+            .iter()
+            .filter(|r| r.len() > lag)
+            .map(|r| (lag..r.len()).map(|k| r[k] * r[k - lag]).sum::<f64>())
+            .sum();
+        let rho = c / c0;
+        if rho <= 0.0 {
+            break;
+        }
+        tau += 2.0 * rho;
+    }
+    (n as f64 / tau).clamp(1.0, n as f64)
+}
+
+/// Student's t quantile for `dof` degrees of freedom at two-sided 95 % (`one_sided: false`, the
+/// 0.975 quantile) or one-sided 95 % (the 0.95 quantile). Tabulated to 10, Cornish–Fisher beyond.
+pub fn t_quantile(dof: usize, one_sided: bool) -> f64 {
+    const T975: [f64; 10] = [12.706, 4.303, 3.182, 2.776, 2.571, 2.447, 2.365, 2.306, 2.262, 2.228];
+    const T95: [f64; 10] = [6.314, 2.920, 2.353, 2.132, 2.015, 1.943, 1.895, 1.860, 1.833, 1.812];
+    let (table, z) = if one_sided { (&T95, 1.645) } else { (&T975, 1.960) };
+    match dof {
+        0 => f64::INFINITY,
+        1..=10 => table[dof - 1],
+        _ => {
+            let d = dof as f64;
+            z + (z * z * z + z) / (4.0 * d) + (5.0 * z.powi(5) + 16.0 * z * z * z + 3.0 * z) / (96.0 * d * d)
+        }
+    }
+}
+
+/// Delete-a-group jackknife 95 % interval around `full` from the estimates `without` made with
+/// each group of runs left out: `full ± t(K−1)·√((K−1)/K·Σ(θᵢ − θ̄)²)`. Runs are independent
+/// even when the samples inside them are not, so this stays honest for correlated residuals.
+/// With `log` the interval is built on `ln θ` (for ratios and scales, which cannot flip sign).
+pub fn jackknife_interval(full: f64, without: &[f64], log: bool) -> [f64; 2] {
+    let k = without.len();
+    if k < 2 || !full.is_finite() {
+        return [f64::NEG_INFINITY, f64::INFINITY];
+    }
+    let tf = |x: f64| if log { libm::log(x.max(1e-300)) } else { x };
+    let xs: Vec<f64> = without.iter().map(|&x| tf(x)).collect();
+    if xs.iter().any(|x| !x.is_finite()) {
+        return [f64::NEG_INFINITY, f64::INFINITY];
+    }
+    let mean = xs.iter().sum::<f64>() / k as f64;
+    let var = (k - 1) as f64 / k as f64 * xs.iter().map(|x| (x - mean) * (x - mean)).sum::<f64>();
+    let half = t_quantile(k - 1, false) * libm::sqrt(var);
+    let c = tf(full);
+    if log { [libm::exp(c - half), libm::exp(c + half)] } else { [c - half, c + half] }
+}
+
+/// The smallest speed error the measurement can resolve, RMS: the encoder step over √12 (the
+/// error of rounding to the lattice; `step_rad_s` = 0 without one) combined with the white
+/// noise beyond it. The noise is read from the residuals' first differences, where smooth
+/// model error vanishes, trimmed of the largest 1 % (the edges of steps). A speed from count
+/// differences carries two roundings, so its `Δe` holds `q²/4` of quantisation; what is
+/// beyond that is the noise.
+pub fn resolution_floor(residuals: &[Vec<f64>], step_rad_s: f64) -> f64 {
+    let quantisation = step_rad_s * step_rad_s / 12.0;
+    let mut d2: Vec<f64> = residuals.iter().flat_map(|r| r.windows(2).map(|w| (w[1] - w[0]) * (w[1] - w[0]))).collect();
+    if d2.is_empty() {
+        return libm::sqrt(quantisation);
+    }
+    d2.sort_by(f64::total_cmp);
+    let kept = &d2[..(d2.len() * 99).div_ceil(100)];
+    let half_diff = kept.iter().sum::<f64>() / kept.len().max(1) as f64 / 2.0;
+    let noise = (half_diff - 3.0 * quantisation).max(0.0);
+    libm::sqrt(quantisation + noise)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -210,5 +309,63 @@ mod tests {
         assert!((m.gain_rad_s_per_v - 3.0).abs() < 0.1, "{m:?}");
         assert!((m.time_constant_s - 0.5).abs() < 0.05, "{m:?}");
         assert!((m.delay_s - 0.05).abs() < 0.02, "{m:?}");
+    }
+
+    #[test]
+    fn effective_samples_of_white_and_of_ar1_noise() {
+        let mut x = 987654321u64;
+        let mut white = || {
+            x = x.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            (x >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+        };
+        let w: Vec<f64> = (0..20000).map(|_| white()).collect();
+        let n_w = effective_samples(&[w]);
+        assert!(n_w > 15000.0, "white: {n_w}");
+        // AR(1) with φ = 0.9: τ = (1 + φ)/(1 − φ) = 19.
+        let mut y = 0.0;
+        let ar: Vec<f64> = (0..20000)
+            .map(|_| {
+                y = 0.9 * y + white();
+                y
+            })
+            .collect();
+        let n_ar = effective_samples(&[ar]);
+        assert!((n_ar / (20000.0 / 19.0) - 1.0).abs() < 0.3, "AR(1): {n_ar}");
+    }
+
+    #[test]
+    fn t_quantiles_and_jackknife() {
+        assert!((t_quantile(3, false) - 3.182).abs() < 1e-9);
+        assert!((t_quantile(30, false) - 2.042).abs() < 0.01);
+        assert!((t_quantile(30, true) - 1.697).abs() < 0.01);
+        // Four leave-one-out means of 1, 2, 3, 4: the jackknife SE is the SE of the mean.
+        let data = [1.0, 2.0, 3.0, 4.0];
+        let without: Vec<f64> = (0..4).map(|i| (10.0 - data[i]) / 3.0).collect();
+        let [lo, hi] = jackknife_interval(2.5, &without, false);
+        let se = (1.25f64 / 3.0).sqrt() * (3.0f64 / 4.0f64).sqrt() * (4.0f64 / 3.0).sqrt();
+        assert!((hi - 2.5 - 3.182 * se).abs() < 1e-3, "{lo} {hi} {se}");
+        assert!((2.5 - lo - (hi - 2.5)).abs() < 1e-9);
+    }
+
+    #[test]
+    fn the_floor_is_the_lattice_over_root_12_without_noise() {
+        let q = core::f64::consts::TAU / (3840.0 * 0.01);
+        let smooth: Vec<f64> = (0..1000).map(|k| 0.001 * k as f64).collect();
+        assert!((resolution_floor(&[smooth], q) - q / 12f64.sqrt()).abs() < 1e-9);
+        // A speed sweeping slowly across the lattice, read through counts: the error is the
+        // difference of two roundings; none of it is noise.
+        let speed = |k: usize| (3.0 + 0.00137 * k as f64) * q;
+        let mut angle = 0.0;
+        let counts: Vec<f64> = (0..4000)
+            .map(|k| {
+                angle += speed(k) / q;
+                f64::floor(angle)
+            })
+            .collect();
+        let e: Vec<f64> = (1..counts.len()).map(|k| (counts[k] - counts[k - 1]) * q - speed(k)).collect();
+        let f = resolution_floor(&[e], q);
+        assert!((f / (q / 12f64.sqrt()) - 1.0).abs() < 0.15, "{f}");
+        let alternating: Vec<f64> = (0..1000).map(|k| if k % 2 == 0 { 0.1 } else { -0.1 }).collect();
+        assert!((resolution_floor(&[alternating], 0.0) - 0.2 / 2f64.sqrt()).abs() < 1e-9);
     }
 }

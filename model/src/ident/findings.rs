@@ -1,0 +1,440 @@
+//! What a term's fit means in words: its parameters with their intervals, whether the runs can
+//! pin them down at all, and the sentence a student reads. A finding must agree with its
+//! numbers; where the data cannot decide, it says which experiment would.
+
+use alloc::format;
+use alloc::string::String;
+use alloc::vec::Vec;
+
+use super::fit::Term;
+use super::sim::{MotorModel, Ripple, Series};
+use super::stats::jackknife_interval;
+
+/// One reported parameter: value, 95 % interval, and the value that means "no effect".
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Param {
+    pub name: &'static str,
+    pub value: f64,
+    pub interval: [f64; 2],
+    /// `None` where the parameter has no neutral value (a ripple's order).
+    pub neutral: Option<f64>,
+}
+
+impl Param {
+    /// Whether the interval holds the neutral value (∞ for a ceiling counts as held when the
+    /// interval is unbounded above).
+    pub fn holds_neutral(&self) -> bool {
+        let [lo, hi] = self.interval;
+        match self.neutral {
+            None => false,
+            Some(n) if n.is_infinite() => hi.is_infinite() || !hi.is_finite(),
+            Some(n) => !(lo.is_finite() && hi.is_finite()) || (lo <= n && n <= hi),
+        }
+    }
+}
+
+/// `(name, value, log scale, neutral)` of one parameter.
+type RawParam = (&'static str, f64, bool, Option<f64>);
+
+/// Each parameter a term adds.
+fn raw(t: Term, m: &MotorModel) -> Vec<RawParam> {
+    let ripple = |r: &Option<Ripple>| r.clone().unwrap_or(Ripple { order: 1.0, amplitude_rad_s: 0.0 });
+    match t {
+        Term::DeadZone => alloc::vec![("threshold_v", m.threshold_v, false, Some(0.0))],
+        Term::Saturation => alloc::vec![
+            ("max_speed_rad_s", m.max_speed_rad_s, true, Some(f64::INFINITY)),
+            ("knee_sharpness", m.ceiling_sharpness, true, None)
+        ],
+        Term::SpeedRipple => {
+            let r = ripple(&m.ripple);
+            alloc::vec![
+                ("amplitude_rad_s", r.amplitude_rad_s, false, Some(0.0)),
+                ("order", libm::round(r.order), false, None)
+            ]
+        }
+        Term::SecondPole => alloc::vec![("time_constant_s", m.second_pole_s, false, Some(0.0))],
+        Term::GainDrift => alloc::vec![("percent_per_min", m.drift_percent_per_min, false, Some(0.0))],
+        Term::DirectionAsymmetry => alloc::vec![("reverse_gain_ratio", m.reverse_gain_ratio, true, Some(1.0))],
+        Term::TimeRipple => {
+            let r = ripple(&m.disturbance);
+            alloc::vec![("amplitude_rad_s", r.amplitude_rad_s, false, Some(0.0)), ("frequency_hz", r.order, true, None)]
+        }
+    }
+}
+
+/// The term's parameters in `full` with jackknife intervals from the fold refits `without`.
+/// A ripple's order is chosen, not fitted, so its interval is the value itself.
+pub fn parameters(t: Term, full: &MotorModel, without: &[MotorModel]) -> Vec<Param> {
+    let per_fold: Vec<Vec<RawParam>> = without.iter().map(|m| raw(t, m)).collect();
+    raw(t, full)
+        .into_iter()
+        .enumerate()
+        .map(|(i, (name, value, log, neutral))| {
+            let interval = match name {
+                "order" => [value, value],
+                _ => {
+                    let xs: Vec<f64> = per_fold.iter().map(|p| p[i].1).collect();
+                    jackknife_interval(value, &xs, log)
+                }
+            };
+            Param { name, value, interval, neutral }
+        })
+        .collect()
+}
+
+/// What the runs cover, for deciding whether they can pin a term down.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Coverage {
+    pub max_speed_rad_s: f64,
+    pub max_voltage_v: f64,
+    /// Shares of samples moving forward and in reverse (beyond two resolution floors).
+    pub forward_share: f64,
+    pub reverse_share: f64,
+    pub longest_run_s: f64,
+    pub dt_s: f64,
+    /// Per run, `|v|` of each sample and whether it was held or changed slowly (≤
+    /// [`SLOW_V_PER_TICK`] since the last): where the motor had time to show what a voltage does.
+    pub held_voltages_v: Vec<Vec<(f64, bool)>>,
+}
+
+/// A voltage changing by at most this per sample counts as held (a slow ramp included; a PI
+/// reacting to each encoder count jumps by `kp·0.16 V`, more than this).
+pub const SLOW_V_PER_TICK: f64 = 0.25;
+/// Held samples needed on each side of a fitted threshold to pin it: a fifth of a second, as
+/// a slow ramp (1 V/s) gives in passing.
+const NEAR_THRESHOLD_SAMPLES: usize = 20;
+/// Only stretches of this many consecutive held samples count: a PI's voltage passes through
+/// the band in closed loop too, but never dwells there long enough to show the breakaway.
+const DWELL_SAMPLES: usize = 15;
+/// Each side of the threshold spans half of it, and at least this much.
+const MIN_BAND_V: f64 = 0.3;
+
+impl Coverage {
+    pub fn of(runs: &[Series], floor_rad_s: f64) -> Self {
+        let speeds = || runs.iter().flat_map(|s| s.speed_rad_s.iter().copied());
+        let n = speeds().count().max(1) as f64;
+        let moving = 2.0 * floor_rad_s.max(0.05);
+        Coverage {
+            max_speed_rad_s: speeds().fold(0.0, |a, w| a.max(w.abs())),
+            max_voltage_v: runs.iter().flat_map(|s| s.voltage_v.iter()).fold(0.0, |a: f64, v| a.max(v.abs())),
+            forward_share: speeds().filter(|w| *w > moving).count() as f64 / n,
+            reverse_share: speeds().filter(|w| *w < -moving).count() as f64 / n,
+            longest_run_s: runs.iter().map(|s| s.len() as f64 * s.dt_s).fold(0.0, f64::max),
+            dt_s: runs.first().map_or(0.01, |s| s.dt_s),
+            held_voltages_v: runs
+                .iter()
+                .map(|s| {
+                    let v = &s.voltage_v;
+                    (0..v.len()).map(|k| (v[k].abs(), k > 0 && (v[k] - v[k - 1]).abs() <= SLOW_V_PER_TICK)).collect()
+                })
+                .collect(),
+        }
+    }
+
+    /// Held samples with `|v|` in `[lo, hi]`, counted only in stretches of at least
+    /// [`DWELL_SAMPLES`] in a row.
+    pub fn held_between(&self, lo: f64, hi: f64) -> usize {
+        let mut total = 0;
+        for run in &self.held_voltages_v {
+            let mut stretch = 0;
+            for &(v, slow) in run.iter().chain(core::iter::once(&(f64::NAN, false))) {
+                if slow && lo <= v && v <= hi {
+                    stretch += 1;
+                } else {
+                    if stretch >= DWELL_SAMPLES {
+                        total += stretch;
+                    }
+                    stretch = 0;
+                }
+            }
+        }
+        total
+    }
+
+    /// Enough motion both ways to compare them: 5 % of the samples each.
+    pub fn both_directions(&self) -> bool {
+        self.forward_share >= 0.05 && self.reverse_share >= 0.05
+    }
+}
+
+/// A run long enough to show a battery's drift.
+const MIN_DRIFT_RUN_S: f64 = 60.0;
+
+/// Why the runs cannot pin `t` down as fitted, or `None` if they can. Checked on top of the
+/// interval, for what an interval cannot see: a parameter outside what was measured.
+pub fn unpinned(t: Term, m: &MotorModel, params: &[Param], c: &Coverage) -> Option<String> {
+    let upper = |name: &str| params.iter().find(|p| p.name == name).map_or(f64::INFINITY, |p| p.interval[1]);
+    // A fit that runs into the edge of what the model allows has found no value, only a
+    // direction: the data would have gone further, so the term stands for something else.
+    let (name, value, lo, hi) = match t {
+        Term::DeadZone => ("threshold_v", m.threshold_v, f64::NEG_INFINITY, 6.0),
+        Term::SecondPole => ("time_constant_s", m.second_pole_s, f64::NEG_INFINITY, 3.0),
+        Term::GainDrift => ("percent_per_min", m.drift_percent_per_min, -100.0, 100.0),
+        Term::DirectionAsymmetry => ("reverse_gain_ratio", m.reverse_gain_ratio, 0.1, 10.0),
+        _ => ("", 0.0, f64::NEG_INFINITY, f64::INFINITY),
+    };
+    let at_lo = lo.is_finite() && value <= lo + 0.01 * lo.abs();
+    let at_hi = hi.is_finite() && value >= hi - 0.01 * hi.abs();
+    if at_lo || at_hi {
+        return Some(format!(
+            "the fit runs to the edge of what the model allows ({name} = {value:.3}): the runs do not pin it down, \
+             something else is at work"
+        ));
+    }
+    match t {
+        Term::Saturation => {
+            // The fitted ceiling is an asymptote: the data must run into the knee (the linear
+            // model at the highest voltage well past it) and the asymptote must sit at the
+            // speeds measured, not above them.
+            let fastest = c.max_speed_rad_s;
+            let linear = MotorModel { max_speed_rad_s: f64::INFINITY, ..m.clone() }.target(c.max_voltage_v, 0.0).abs();
+            let reached = linear >= m.max_speed_rad_s;
+            (!reached || m.max_speed_rad_s > 1.25 * fastest || upper("max_speed_rad_s") > 1.5 * fastest).then(|| {
+                format!(
+                    "no run reached a ceiling: the fitted one ({:.1} rad/s) is not where the measured speeds level off \
+                     (the fastest is {fastest:.1} rad/s)",
+                    m.max_speed_rad_s
+                )
+            })
+        }
+        Term::DirectionAsymmetry => (!c.both_directions()).then(|| {
+            format!(
+                "too little motion to compare directions ({:.0} % forward, {:.0} % in reverse)",
+                c.forward_share * 100.0,
+                c.reverse_share * 100.0
+            )
+        }),
+        Term::SecondPole => (m.second_pole_s < c.dt_s).then(|| {
+            format!(
+                "the second lag comes out at {:.0} ms, shorter than one {:.0} ms sample period: the measurement cannot \
+                 resolve it",
+                m.second_pole_s * 1000.0,
+                c.dt_s * 1000.0
+            )
+        }),
+        Term::DeadZone => {
+            // A threshold is seen where the voltage dwells on both sides of it (the wheel
+            // stays put below, creeps above); from levels far above it is only extrapolated,
+            // and in closed loop it then trades against the gain and the ceiling.
+            let th = m.threshold_v;
+            let w = (0.5 * th).max(MIN_BAND_V);
+            let (below, above) = (c.held_between(th - w, th), c.held_between(th, th + w));
+            (below < NEAR_THRESHOLD_SAMPLES || above < NEAR_THRESHOLD_SAMPLES).then(|| {
+                format!(
+                    "no run dwells at a voltage on both sides of the fitted threshold ({th:.2} V): {below} held samples \
+                     between {:.2} and {th:.2} V, {above} between {th:.2} and {:.2} V, {NEAR_THRESHOLD_SAMPLES} needed on \
+                     each side, so the threshold is only extrapolated",
+                    (th - w).max(0.0),
+                    th + w
+                )
+            })
+        }
+        // A drift on runs too short for it shows as an interval holding 0 (then undecided).
+        Term::SpeedRipple | Term::TimeRipple | Term::GainDrift => None,
+    }
+}
+
+/// The experiment that would decide `t` on motor `n` (1-based).
+pub fn suggestion(t: Term, n: usize, c: &Coverage) -> String {
+    match t {
+        Term::DeadZone => format!(
+            "run a slow voltage ramp through 0-3 V on motor {n}, both ways, so the runs hold samples between rest and \
+             the first motion"
+        ),
+        Term::Saturation => {
+            if c.max_voltage_v < 5.5 {
+                format!("drive motor {n} above {:.1} V (up to 6 V) for a few seconds to see a ceiling", c.max_voltage_v)
+            } else {
+                format!("hold motor {n} at 6 V for a few seconds, open loop, to see where the speed levels off")
+            }
+        }
+        Term::SpeedRipple => format!("hold motor {n} at a few steady speeds for 10 s each to average the ripple"),
+        Term::SecondPole => {
+            format!("record open-loop voltage steps on motor {n} (rest, step, hold 3 s) to show the start of each step")
+        }
+        Term::GainDrift => {
+            format!("record one run of at least {MIN_DRIFT_RUN_S:.0} s on motor {n} at a steady voltage or setpoint")
+        }
+        Term::DirectionAsymmetry => format!(
+            "drive motor {n} in reverse as long as forward (negative setpoints, e.g. 8 then `A` on the keypad, or \
+             open-loop steps both ways)"
+        ),
+        Term::TimeRipple => {
+            format!("hold motor {n} at two different steady speeds: a ripple that keeps its frequency is in time")
+        }
+    }
+}
+
+fn ordinal(order: f64) -> String {
+    match libm::round(order) as i64 {
+        1 => String::from("once"),
+        2 => String::from("twice"),
+        k => format!("{k} times"),
+    }
+}
+
+fn span(p: &Param, scale: f64, decimals: usize) -> String {
+    let [lo, hi] = p.interval;
+    format!("{:.*}–{:.*}", decimals, lo * scale, decimals, hi * scale)
+}
+
+/// One sentence that agrees with the numbers, intervals included.
+pub fn evidence(t: Term, motor: usize, m: &MotorModel, params: &[Param], c: &Coverage) -> String {
+    let n = motor + 1;
+    let p = |i: usize| &params[i];
+    match t {
+        Term::DeadZone => format!(
+            "Motor {n} does not move below about {:.2} V ({} V), and above it the speed grows faster than the voltage \
+             (static friction): the first-order model predicts motion from the first volt.",
+            m.threshold_v,
+            span(p(0), 1.0, 2)
+        ),
+        Term::Saturation => format!(
+            "Motor {n}'s speed levels off: at {:.1} V it reaches {:.1} rad/s where the first-order model keeps rising \
+             in proportion; the fitted ceiling it approaches is {:.1} rad/s ({} rad/s).",
+            c.max_voltage_v,
+            m.target(c.max_voltage_v, 0.0).abs().min(c.max_speed_rad_s),
+            m.max_speed_rad_s,
+            span(p(0), 1.0, 1)
+        ),
+        Term::SpeedRipple => {
+            let r = m.ripple.clone().unwrap_or(Ripple { order: 1.0, amplitude_rad_s: 0.0 });
+            format!(
+                "Motor {n}'s speed wobbles by ±{:.2} rad/s ({}) {} per wheel revolution, following the wheel's angle \
+                 rather than the clock: an eccentric wheel or a rotating unbalance.",
+                r.amplitude_rad_s,
+                span(p(0), 1.0, 2),
+                ordinal(r.order)
+            )
+        }
+        Term::SecondPole => format!(
+            "Motor {n} starts each step with an S-shaped curve that a first-order model cannot make, however long its \
+             delay: a second lag of about {:.0} ms ({} ms).",
+            m.second_pole_s * 1000.0,
+            span(p(0), 1000.0, 0)
+        ),
+        Term::GainDrift => format!(
+            "Motor {n}'s gain {} by {:.1} % per minute ({} %/min) during a run, so the same voltage gives {} speed \
+             later (a sagging battery or a supply mismatch).",
+            if m.drift_percent_per_min < 0.0 { "falls" } else { "rises" },
+            m.drift_percent_per_min.abs(),
+            span(p(0), 1.0, 1),
+            if m.drift_percent_per_min < 0.0 { "less" } else { "more" }
+        ),
+        Term::DirectionAsymmetry => {
+            let ratio = m.reverse_gain_ratio;
+            let (lo, hi) = (p(0).interval[0], p(0).interval[1]);
+            if ratio < 1.0 {
+                format!(
+                    "Motor {n} in reverse reaches {:.0} % ({:.0}–{:.0} %) of the speed it reaches forward at the same \
+                     voltage.",
+                    ratio * 100.0,
+                    lo * 100.0,
+                    hi * 100.0
+                )
+            } else {
+                format!(
+                    "Motor {n} forward reaches {:.0} % ({:.0}–{:.0} %) of the speed it reaches in reverse at the same \
+                     voltage.",
+                    100.0 / ratio,
+                    100.0 / hi,
+                    100.0 / lo
+                )
+            }
+        }
+        Term::TimeRipple => {
+            let r = m.disturbance.clone().unwrap_or(Ripple { order: 1.0, amplitude_rad_s: 0.0 });
+            format!(
+                "Motor {n}'s speed ripples by ±{:.2} rad/s ({}) at a steady {:.2} Hz whatever the wheel's speed: not \
+                 the wheel's eccentricity (that would follow the angle) but something periodic in time.",
+                r.amplitude_rad_s,
+                span(p(0), 1.0, 2),
+                r.order
+            )
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn param(value: f64, interval: [f64; 2], neutral: f64) -> Param {
+        Param { name: "x", value, interval, neutral: Some(neutral) }
+    }
+
+    #[test]
+    fn an_interval_holding_the_neutral_value_is_no_finding() {
+        assert!(param(1.0025, [0.98, 1.03], 1.0).holds_neutral());
+        assert!(!param(0.78, [0.74, 0.82], 1.0).holds_neutral());
+        assert!(param(0.3, [f64::NEG_INFINITY, f64::INFINITY], 0.0).holds_neutral());
+        assert!(param(23.0, [15.0, f64::INFINITY], f64::INFINITY).holds_neutral());
+        assert!(!param(12.0, [11.5, 12.6], f64::INFINITY).holds_neutral());
+    }
+
+    #[test]
+    fn a_ceiling_above_every_measured_speed_is_unpinned() {
+        let c = Coverage {
+            max_speed_rad_s: 12.0,
+            max_voltage_v: 4.0,
+            forward_share: 0.5,
+            reverse_share: 0.0,
+            longest_run_s: 15.0,
+            dt_s: 0.01,
+            held_voltages_v: vec![vec![(0.0, true); 100]],
+        };
+        let mut m = MotorModel::foptd(2.0, 0.5, 0.05);
+        m.max_speed_rad_s = 23.1;
+        let p = [param(23.1, [20.0, 27.0], f64::INFINITY)];
+        let why = unpinned(Term::Saturation, &m, &p, &c).unwrap();
+        assert!(why.contains("no run reached a ceiling"), "{why}");
+        assert!(suggestion(Term::Saturation, 1, &c).contains("above 4.0 V"));
+        // 2 rad/s/V at 4 V would be 8 rad/s: a ceiling at 12 is never reached, however tight.
+        m.max_speed_rad_s = 11.8;
+        let ceiling = Param { name: "max_speed_rad_s", ..param(11.8, [11.5, 12.2], f64::INFINITY) };
+        assert!(unpinned(Term::Saturation, &m, &[ceiling], &c).is_some());
+        // 4 rad/s/V would be 16 rad/s: the data ran into the knee.
+        m.gain_rad_s_per_v = 4.0;
+        assert_eq!(unpinned(Term::Saturation, &m, &[ceiling], &c), None);
+        let loose = Param { interval: [11.0, 25.0], ..ceiling };
+        assert!(unpinned(Term::Saturation, &m, &[loose], &c).is_some(), "an interval reaching far above the data");
+        let mut drifting = m.clone();
+        drifting.drift_percent_per_min = 99.9;
+        let why = unpinned(Term::GainDrift, &drifting, &[], &c).unwrap();
+        assert!(why.contains("edge of what the model allows"), "{why}");
+        // A dead zone with no voltage held near it is only extrapolated.
+        let mut sticky = MotorModel::foptd(2.0, 0.5, 0.05);
+        sticky.threshold_v = 1.0;
+        let why = unpinned(Term::DeadZone, &sticky, &[], &c).unwrap();
+        assert!(why.contains("only extrapolated"), "{why}");
+        let ramped =
+            Coverage { held_voltages_v: vec![(0..200).map(|k| (f64::from(k) * 0.01, true)).collect()], ..c.clone() };
+        assert_eq!(unpinned(Term::DeadZone, &sticky, &[], &ramped), None);
+        // The same voltages jumping about, as a PI's do, never dwell.
+        let jittery = Coverage {
+            held_voltages_v: vec![(0..200).map(|k| (f64::from(k) * 0.01, k % 10 != 0)).collect()],
+            ..c.clone()
+        };
+        assert!(unpinned(Term::DeadZone, &sticky, &[], &jittery).is_some());
+        // Forward only: no asymmetry can be decided.
+        assert!(unpinned(Term::DirectionAsymmetry, &m, &[], &c).is_some());
+    }
+
+    #[test]
+    fn the_asymmetry_sentence_never_says_100_percent_for_a_real_one() {
+        let mut m = MotorModel::foptd(2.0, 0.5, 0.05);
+        m.reverse_gain_ratio = 0.78;
+        let p = [param(0.78, [0.74, 0.82], 1.0)];
+        let c = Coverage {
+            max_speed_rad_s: 8.0,
+            max_voltage_v: 6.0,
+            forward_share: 0.4,
+            reverse_share: 0.4,
+            longest_run_s: 15.0,
+            dt_s: 0.01,
+            held_voltages_v: vec![],
+        };
+        let s = evidence(Term::DirectionAsymmetry, 0, &m, &p, &c);
+        assert!(s.contains("reaches 78 % (74–82 %) of the speed it reaches forward"), "{s}");
+    }
+}
