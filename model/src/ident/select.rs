@@ -257,6 +257,20 @@ pub fn select_terms(ctx: &Context<'_, '_>, baseline: &MotorModel, baseline_folds
     chosen
 }
 
+/// Why `t` cannot be told from a term the model holds but the runs cannot pin: a dead zone
+/// that was only extrapolated shapes the start of each step and the gain in each direction,
+/// so a second lag or an asymmetry fitted beside it may be standing in for it.
+fn confounded(t: Term, chosen: &Chosen) -> Option<String> {
+    let unpinned_dead_zone =
+        chosen.terms.contains(&Term::DeadZone) && !chosen.findings.iter().any(|f| f.effect == Term::DeadZone.name());
+    (unpinned_dead_zone && matches!(t, Term::SecondPole | Term::DirectionAsymmetry)).then(|| {
+        String::from(
+            "it may stand in for the dead zone, which these runs cannot pin: both shape the start of each step and the \
+             speed reached in each direction",
+        )
+    })
+}
+
 /// Restates every finding on the final model: its parameters were fitted again with every
 /// later term, so the values, intervals and sentence are those of the model reported. A term
 /// whose parameters the final fit no longer pins down becomes undecided but stays in the
@@ -272,6 +286,10 @@ fn finalise(ctx: &Context<'_, '_>, chosen: &mut Chosen) {
             let Some(t) = Term::ALL.iter().copied().find(|t| t.name() == f.effect) else { continue };
             let params = findings::parameters(t, m, &without);
             if let Some(reason) = findings::unpinned(t, m, &params, &ctx.coverage) {
+                demoted = Some((t, reason, false));
+                break;
+            }
+            if let Some(reason) = confounded(t, chosen) {
                 demoted = Some((t, reason, false));
                 break;
             }
