@@ -57,6 +57,11 @@ pub struct AnalyzeArgs {
     /// Also write an HTML report with PNG plots to DIR (DIR/index.html).
     #[arg(long, value_name = "DIR")]
     pub report: Option<std::path::PathBuf>,
+    /// What the files' voltage columns hold: `applied` (what the motor got), `command` (the PI
+    /// output before the ±6 V clamp, as some course builds log it), or `auto` (the command if
+    /// any value lies beyond the clamp).
+    #[arg(long, value_name = "auto|applied|command", default_value = "auto")]
+    pub voltage: crate::analysis::VoltageColumn,
 }
 
 #[derive(Args, Debug, Clone)]
@@ -523,7 +528,10 @@ pub fn export(args: &ExportArgs) -> anyhow::Result<()> {
 }
 
 pub fn analyze(args: &AnalyzeArgs) -> anyhow::Result<()> {
-    let runs = args.files.iter().map(|f| crate::analysis::load(f)).collect::<Result<Vec<_>, _>>()?;
+    let mut runs = args.files.iter().map(|f| crate::analysis::load(f)).collect::<Result<Vec<_>, _>>()?;
+    for r in &mut runs {
+        r.interpret_voltage(args.voltage);
+    }
     let report = crate::analysis::analyse(runs);
     if report.motors.is_empty() {
         anyhow::bail!("no motor's voltage varies in these runs: nothing to identify");

@@ -349,15 +349,17 @@ fn the_analysis_view_analyses_the_session_and_overlays_the_models() {
         h.run_steps(1);
     }
     h.run_steps(2);
-    h.get_by_label_contains("fit figures by time-split validation");
+    h.get_by_label_contains("fit figures by leave-one-block-out validation");
     assert_eq!(h.query_all_by_label_contains("baseline: gain").count(), 2, "one line per motor");
     h.get_by_label_contains("quantization (motor 1)");
     h.get_by_label_contains("quantization (motor 2)");
     let report = &h.state().analysis.outcome.as_ref().unwrap().report;
     assert_eq!(report.motors.len(), 2);
     for a in &report.motors {
-        assert!(a.extended_fit_percent >= a.baseline_fit_percent - 1e-9, "{a:?}");
-        assert!(a.baseline_fit_percent > 50.0, "the baseline follows the session: {}", a.baseline_fit_percent);
+        // A session of steps moves enough for every held-out block to be scored.
+        let (ext, base) = (a.extended_fit_percent.unwrap(), a.baseline_fit_percent.unwrap());
+        assert!(ext >= base - 1e-9, "{a:?}");
+        assert!(base > 50.0, "the baseline follows the session: {base}");
     }
     // The lab robot has a dead zone and a ceiling: the extended model must add something.
     assert!(
@@ -366,6 +368,19 @@ fn the_analysis_view_analyses_the_session_and_overlays_the_models() {
         report.motors.iter().map(|a| &a.findings).collect::<Vec<_>>()
     );
     assert_eq!(h.query_all_by_label_contains("extended: foptd").count(), 2);
+    // Each finding shows its parameters with their 95 % intervals, each undecided effect the
+    // experiment that would decide it.
+    for a in &report.motors {
+        for f in &a.findings {
+            let shown = groundstation::analysis::parameters_text(f).join(", ");
+            assert!(shown.contains('–'), "an interval: {shown}");
+            assert!(h.query_all_by_label_contains(&shown).count() >= 1, "{shown} shown");
+        }
+        for u in &a.undecided {
+            let line = format!("To decide: {}", u.suggestion);
+            assert!(h.query_all_by_label_contains(&line).count() >= 1, "{line} shown");
+        }
+    }
     let overlays = &h.state().analysis.outcome.as_ref().unwrap().overlays;
     assert_eq!(overlays.len(), 2);
     assert_eq!(overlays[0].t_s.len(), overlays[0].extended.len());

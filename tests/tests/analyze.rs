@@ -98,6 +98,7 @@ fn a_hidden_dead_zone_is_named_on_its_motor_from_csv_runs() {
     assert_eq!(code, 0);
     assert!(text.contains("fit figures by leave-one-run-out validation"), "{text}");
     assert!(text.contains("* dead_zone (threshold_v = 0."), "{text}");
+    assert!(text.contains("effective samples"), "the evidence says what it counted: {text}");
     assert!(text.contains("Motor 2 baseline (first order plus delay)"), "{text}");
 
     // The HTML report: the findings table and, per motor, the three plots as real PNGs.
@@ -117,11 +118,19 @@ fn a_hidden_dead_zone_is_named_on_its_motor_from_csv_runs() {
         }
     }
 
-    // One run: the last 30 % is held out.
+    // The finding gives its interval, and the interval holds the truth.
+    // (Whether such intervals hold the truth 95 % of the time is for the suites in `model`,
+    // over hundreds of datasets; one dataset can only show that the interval is there.)
+    let [lo, hi] = [0, 1].map(|i| dz["intervals"]["threshold_v"][i].as_f64().unwrap());
+    assert!(lo < threshold && threshold < hi && lo > 0.0, "{lo}..{hi}");
+    assert!(hi - lo < 0.2 * threshold, "{lo}..{hi} is an interval, not a shrug");
+    assert!(json["undecided"].is_array(), "{stdout}");
+
+    // One run: cut into blocks, each held out once.
     let (code, stdout, stderr) = analyze(&refs[..1], true);
     assert_eq!(code, 0, "{stderr}");
     let json: Value = serde_json::from_str(&stdout).unwrap();
-    assert_eq!(json["validation"], "time-split");
+    assert_eq!(json["validation"], "leave-one-block-out");
 }
 
 #[test]
@@ -139,10 +148,13 @@ fn a_recording_of_the_simulated_robot_is_analysed_in_closed_loop() {
     assert_eq!(code, 0, "{stderr}");
     let json: Value = serde_json::from_str(&stdout).unwrap();
     assert_eq!(json["runs"][0]["loop"], "closed", "the demo script sets references");
-    assert_eq!(json["validation"], "time-split");
+    assert_eq!(json["validation"], "leave-one-block-out");
     let closed = json["closed_loop"].as_array().unwrap();
     assert!(!closed.is_empty(), "{stdout}");
-    assert!(closed[0]["extended_fit_percent"].as_f64().unwrap().is_finite());
+    // Six seconds of the demo script: each held-out block is a short stretch, scored only
+    // where it moves; either way the figure is a number or an explained absence.
+    let ext = &closed[0]["extended_fit_percent"];
+    assert!(ext.is_null() || ext.as_f64().unwrap().is_finite(), "{stdout}");
     assert!(json["comparison"]["summary"].as_str().unwrap().contains("Motor 2 (right)"));
 }
 
@@ -175,4 +187,155 @@ fn bad_files_get_an_error_naming_file_and_line() {
     let (code, _, stderr) = analyze(&[Path::new("/nonexistent/run.csv")], false);
     assert_eq!(code, 2);
     assert!(stderr.contains("/nonexistent/run.csv"), "{stderr}");
+}
+
+/// The lab preset through the station, as a student would record it: a minute of the demo
+/// script's setpoint steps (closed loop), then `analyze`. Dead zone, ceiling and ripple on
+/// both motors and nothing else; the dead zone's interval holds the preset's breakaway, or it
+/// is undecided with the experiment that would pin it.
+#[test]
+fn the_lab_robot_recorded_in_closed_loop_shows_what_the_lab_measured() {
+    let file = tmp("lab-closed.mcap");
+    let ok = Command::new(station())
+        .args(["record", "--sim", "--effects", "lab", "--seed", "3", "--out"])
+        .arg(&file)
+        .args(["--duration", "60"])
+        .stderr(std::process::Stdio::null())
+        .status()
+        .unwrap();
+    assert!(ok.success());
+    let (code, stdout, stderr) = analyze(&[&file], true);
+    assert_eq!(code, 0, "{stderr}");
+    let json: Value = serde_json::from_str(&stdout).unwrap();
+    assert_eq!(json["runs"][0]["loop"], "closed");
+    let undecided = json["undecided"].as_array().unwrap();
+    for (motor, breakaway_v) in [(1u64, 2.02), (2, 0.98)] {
+        let mut names = findings_of(&json, motor);
+        names.retain(|n| n != "quantization");
+        names.sort();
+        let allowed = ["dead_zone", "saturation", "speed_ripple"];
+        assert!(names.iter().all(|n| allowed.contains(&n.as_str())), "motor {motor}: {names:?}\n{stdout}");
+        for effect in ["saturation", "speed_ripple"] {
+            assert!(names.iter().any(|n| n == effect), "motor {motor} lacks {effect}: {names:?}\n{stdout}");
+        }
+        let dz =
+            json["findings"].as_array().unwrap().iter().find(|f| f["motor"] == motor && f["effect"] == "dead_zone");
+        match dz {
+            Some(f) => {
+                let [lo, hi] = [0, 1].map(|i| f["intervals"]["threshold_v"][i].as_f64().unwrap());
+                assert!(lo <= breakaway_v && breakaway_v <= hi, "motor {motor}: {lo}..{hi} vs {breakaway_v}\n{stdout}");
+            }
+            None => {
+                let u = undecided.iter().find(|u| u["motor"] == motor && u["effect"] == "dead_zone");
+                let u = u.unwrap_or_else(|| panic!("motor {motor}: dead zone neither found nor undecided\n{stdout}"));
+                assert!(u["suggestion"].as_str().unwrap().contains("ramp"), "{u}");
+            }
+        }
+    }
+}
+
+/// Writes a closed-loop run of the lab robot as the course's PI-tuning builds log it: speeds
+/// and the PI output *before* the clamp as "voltage", nothing else.
+fn write_command_log(path: &Path, anti_windup: bool, seed: u64) -> f64 {
+    let mut robot = model::SimRobot::new(RobotConfig::lab(seed));
+    let mut pi = [model::Pi::new(3.98, 10.0), model::Pi::new(3.6, 6.9)];
+    for p in &mut pi {
+        p.anti_windup = anti_windup;
+    }
+    let mut csv = String::from("t,w1,w2,u1,u2\n");
+    let mut speed = [0.0f32; 2];
+    let mut peak = 0.0f64;
+    for k in 0..3000 {
+        // Steps both ways, one beyond the ceiling for 6 s.
+        let r = match k / 500 {
+            0 => 6.0,
+            1 | 2 => 15.0,
+            3 => 4.0,
+            4 => -6.0,
+            _ => 0.0,
+        };
+        let out = [0, 1].map(|m| pi[m].step(r, speed[m], 0.01));
+        peak = peak.max(f64::from(out[0].command_v.abs()));
+        csv.push_str(&format!(
+            "{:.2},{},{},{},{}\n",
+            k as f64 * 0.01,
+            speed[0],
+            speed[1],
+            out[0].command_v,
+            out[1].command_v
+        ));
+        speed = robot.step([out[0].voltage_v, out[1].voltage_v]);
+    }
+    std::fs::write(path, csv).unwrap();
+    peak
+}
+
+/// A log whose "voltage" is the PI command: the analysis says so, clamps it to what the motor
+/// got, and reports no ceiling above the speeds measured and no negative fit without a word.
+#[test]
+fn a_log_of_the_pi_command_is_clamped_and_said_so() {
+    let with = tmp("command-aw.csv");
+    let without = tmp("command-no-aw.csv");
+    let peak_aw = write_command_log(&with, true, 5);
+    let peak = write_command_log(&without, false, 6);
+    assert!(peak_aw > 30.0 && peak > 100.0, "the logs are in the course's shape: {peak_aw} V, {peak} V");
+    let (code, stdout, stderr) = analyze(&[&with, &without], true);
+    assert_eq!(code, 0, "{stderr}");
+    let json: Value = serde_json::from_str(&stdout).unwrap();
+    for run in json["runs"].as_array().unwrap() {
+        let note = run["note"].as_str().unwrap_or_default();
+        assert!(note.contains("PI command before the clamp") && note.contains("clamped to ±6 V"), "{run}");
+    }
+    let fastest = 13.0;
+    let lab = ["dead_zone", "saturation", "speed_ripple", "quantization"];
+    for f in json["findings"].as_array().unwrap() {
+        assert!(lab.contains(&f["effect"].as_str().unwrap()), "the lab robot has no {}: {f}", f["effect"]);
+        if f["effect"] == "saturation" {
+            let c = f["parameters"]["max_speed_rad_s"].as_f64().unwrap();
+            assert!(c < fastest * 1.25, "no ceiling quoted above the data: {f}");
+        }
+    }
+    for m in json["baseline"]["motors"].as_array().unwrap() {
+        let fit = &m["fit_percent"];
+        assert!(fit.is_null() || fit.as_f64().unwrap() > 0.0, "motor {}: {fit}\n{stdout}", m["motor"]);
+    }
+    let (code, text, _) = analyze(&[&with, &without], false);
+    assert_eq!(code, 0);
+    assert!(text.contains("it is the PI command before the clamp"), "{text}");
+
+    // Told the column is applied, the station believes it, and says that it did.
+    let out =
+        Command::new(station()).arg("analyze").arg(&with).args(["--voltage", "applied", "--json"]).output().unwrap();
+    assert!(out.status.success());
+    let json: Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert!(json["runs"][0]["note"].as_str().unwrap().contains("taken as applied as asked"), "{json}");
+    let out = Command::new(station()).arg("analyze").arg(&with).args(["--voltage", "bogus"]).output().unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("expected auto, applied or command"));
+}
+
+/// A run whose held-out parts hold one level: no fit figure, and a sentence instead.
+#[test]
+fn a_steady_run_gets_no_fit_figure_but_a_sentence() {
+    let path = tmp("steady.csv");
+    let plain = MotorParams::foptd(2.668, 0.6, 0.064);
+    let config = RobotConfig { motors: [plain, plain], noise_rms_rad_s: 0.03, counts_per_rev: Some(3840), seed: 9 };
+    // Barely off one level for 40 s (0.42 / 0.58 V, a second each): the voltage varies, but no
+    // held-out block moves by more than a few resolution floors.
+    let v: Vec<f64> = (0..4000).map(|k| if (k / 100) % 2 == 0 { 0.42 } else { 0.58 }).collect();
+    let run = open_loop(config, &[v.clone(), v.clone()]);
+    let mut csv = String::from("t,w1,w2,u1,u2\n");
+    for (k, u) in v.iter().enumerate() {
+        let (w1, w2) = (run.measured[0].speed_rad_s[k], run.measured[1].speed_rad_s[k]);
+        csv.push_str(&format!("{:.2},{w1},{w2},{u},{u}\n", k as f64 * 0.01));
+    }
+    std::fs::write(&path, csv).unwrap();
+    let (code, stdout, stderr) = analyze(&[&path], true);
+    assert_eq!(code, 0, "{stderr}");
+    let json: Value = serde_json::from_str(&stdout).unwrap();
+    let m = &json["baseline"]["motors"][0];
+    assert!(m["fit_percent"].is_null(), "{m}");
+    assert!(m["fit_note"].as_str().unwrap().contains("no held-out part moves enough"), "{m}");
+    let (_, text, _) = analyze(&[&path], false);
+    assert!(text.contains("fit not scored") && text.contains("no held-out part moves enough"), "{text}");
 }

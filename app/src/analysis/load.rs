@@ -58,6 +58,78 @@ impl RunData {
     }
 }
 
+/// What a file's voltage column holds. The course's PI-tuning builds log the PI output
+/// *before* the ±6 V clamp (tens to hundreds of volts while the integrator winds up); the
+/// motor only ever got the clamped value.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum VoltageColumn {
+    /// The command if any value lies beyond the clamp, else the applied voltage.
+    #[default]
+    Auto,
+    /// What the motor got: taken as it is.
+    Applied,
+    /// The PI output before the clamp: clamped to ±6 V, as the firmware does.
+    Command,
+}
+
+impl std::str::FromStr for VoltageColumn {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        match s {
+            "auto" => Ok(Self::Auto),
+            "applied" => Ok(Self::Applied),
+            "command" => Ok(Self::Command),
+            other => Err(format!("{other:?}: expected auto, applied or command")),
+        }
+    }
+}
+
+/// Beyond this a logged voltage cannot be what the motor got (the clamp, and float noise).
+const CLAMP_TOLERANCE_V: f64 = 0.05;
+
+impl RunData {
+    /// Reads the voltage columns as `how` says, clamping a command to what the motor got, and
+    /// notes what was done.
+    pub fn interpret_voltage(&mut self, how: VoltageColumn) {
+        let clamp = f64::from(model::MAX_VOLTAGE_V);
+        for motor in 0..2 {
+            let peak = self.voltage_v[motor].iter().filter(|v| v.is_finite()).fold(0.0f64, |a, v| a.max(v.abs()));
+            let beyond = peak > clamp + CLAMP_TOLERANCE_V;
+            let note = match (how, beyond) {
+                (VoltageColumn::Applied, true) => format!(
+                    "motor {}'s voltage reaches {peak:.1} V, beyond the firmware's ±{clamp:.0} V clamp, but is taken as \
+                     applied as asked",
+                    motor + 1
+                ),
+                (VoltageColumn::Applied, false) | (VoltageColumn::Auto, false) => continue,
+                (VoltageColumn::Auto, true) => format!(
+                    "motor {}'s voltage column reaches {peak:.1} V, beyond the firmware's ±{clamp:.0} V clamp: it is the \
+                     PI command before the clamp, so it was clamped to ±{clamp:.0} V, what the motor got \
+                     (--voltage applied takes it as it is)",
+                    motor + 1
+                ),
+                (VoltageColumn::Command, _) => format!(
+                    "motor {}'s voltage column is the PI command (peak {peak:.1} V), clamped to ±{clamp:.0} V",
+                    motor + 1
+                ),
+            };
+            if how != VoltageColumn::Applied {
+                for v in &mut self.voltage_v[motor] {
+                    *v = v.clamp(-clamp, clamp);
+                }
+            }
+            self.add_note(note);
+        }
+    }
+
+    fn add_note(&mut self, note: String) {
+        self.note = Some(match self.note.take() {
+            Some(n) => format!("{n}; {note}"),
+            None => note,
+        });
+    }
+}
+
 /// Loads a run from an `.mcap` recording or a CSV file (by content, not name).
 pub fn load(path: &Path) -> Result<RunData, AnalysisError> {
     let mut head = [0u8; 8];

@@ -8,10 +8,11 @@ pub mod report;
 pub mod session;
 
 use model::Pi;
-use model::ident::{MotorAnalysis, MotorModel, Series, analyse_motor, closed_loop, fit_percent};
+use model::ident::folds::scoreable;
+use model::ident::{Finding, MotorAnalysis, MotorModel, Series, Statistic, analyse_motor, closed_loop, fit_percent};
 use serde_json::{Value, json};
 
-pub use load::{AnalysisError, RunData, load};
+pub use load::{AnalysisError, RunData, VoltageColumn, load};
 
 /// The firmware's gains, for closed-loop runs whose file does not say (CSV).
 const FIRMWARE_GAINS: ([f32; 2], [f32; 2], bool) = ([3.98, 3.6], [10.0, 6.9], true);
@@ -20,8 +21,9 @@ const FIRMWARE_GAINS: ([f32; 2], [f32; 2], bool) = ([3.98, 3.6], [10.0, 6.9], tr
 #[derive(Debug, Clone, PartialEq)]
 pub struct ClosedLoopFit {
     pub motor: usize,
-    pub baseline_fit_percent: f64,
-    pub extended_fit_percent: f64,
+    /// `None` when no held-out part moves enough to be scored.
+    pub baseline_fit_percent: Option<f64>,
+    pub extended_fit_percent: Option<f64>,
 }
 
 /// The whole analysis.
@@ -86,7 +88,7 @@ fn simulate_closed(model: &MotorModel, run: &RunData, motor: usize) -> Option<Ve
 fn closed_loop_fit(runs: &[RunData], a: &MotorAnalysis) -> Option<ClosedLoopFit> {
     // analyse_motor saw the runs that have this motor's series, in order.
     let with_series: Vec<&RunData> = runs.iter().filter(|r| series(r, a.motor).is_some()).collect();
-    let (mut base, mut ext, mut n) = (0.0, 0.0, 0);
+    let (mut base, mut ext, mut n, mut any) = (0.0, 0.0, 0, false);
     for h in &a.held_out {
         let Some(run) = with_series.get(h.run).filter(|r| r.closed_loop()) else { continue };
         let (Some(b), Some(e)) =
@@ -96,16 +98,47 @@ fn closed_loop_fit(runs: &[RunData], a: &MotorAnalysis) -> Option<ClosedLoopFit>
         };
         let range = h.segment.start..h.segment.end.min(b.len());
         let y = &run.speed_rad_s[a.motor][range.clone()];
+        any = true;
+        if !scoreable(y, a.floor_rad_s) {
+            continue;
+        }
         let err = |yh: &[f64]| y.iter().zip(&yh[range.clone()]).map(|(m, s)| m - s).collect::<Vec<f64>>();
         base += fit_percent(y, &err(&b));
         ext += fit_percent(y, &err(&e));
         n += 1;
     }
-    (n > 0).then(|| ClosedLoopFit {
-        motor: a.motor,
-        baseline_fit_percent: base / f64::from(n),
-        extended_fit_percent: ext / f64::from(n),
-    })
+    let mean = |x: f64| (n > 0).then(|| x / f64::from(n));
+    any.then(|| ClosedLoopFit { motor: a.motor, baseline_fit_percent: mean(base), extended_fit_percent: mean(ext) })
+}
+
+/// A fit figure for people: `98.8 %`, or why there is none. A negative figure gets its word:
+/// the model is further from the measurement than the measurement's own mean.
+pub fn percent(fit: Option<f64>) -> String {
+    match fit {
+        None => String::from("not scored"),
+        Some(v) if v < 0.0 => format!("{v:.1} % (worse than a constant: the model does not follow this motor)"),
+        Some(v) => format!("{v:.1} %"),
+    }
+}
+
+/// `name = value (lo–hi)` for each parameter of a finding.
+pub fn parameters_text(f: &Finding) -> Vec<String> {
+    f.parameters
+        .iter()
+        .map(|(k, v)| match f.intervals.iter().find(|(n, _)| n == k) {
+            Some((_, [lo, hi])) if lo != hi => format!("{k} = {v:.4} ({lo:.4}–{hi:.4})"),
+            _ => format!("{k} = {v:.4}"),
+        })
+        .collect()
+}
+
+/// How a finding's statistic reads: `BIC −77 (n_eff 34), better on 4/4 held out (t 4.6), explains 0.36 rad/s rms > floor 0.047`.
+pub fn statistic_text(s: &Statistic) -> String {
+    format!(
+        "BIC {:+.0} counted on {:.0} effective samples, better on {}/{} held-out folds (t = {:.1}), explains {:.3} rad/s RMS \
+         against a floor of {:.3}",
+        s.delta_bic, s.effective_samples, s.folds_improved, s.folds, s.t, s.explained_rms_rad_s, s.floor_rad_s
+    )
 }
 
 fn model_json(m: &MotorModel) -> Value {
@@ -163,6 +196,10 @@ impl Report {
                 let mut v = model_json(&a.baseline);
                 v["motor"] = json!(a.motor + 1);
                 v["fit_percent"] = json!(a.baseline_fit_percent);
+                v["fit_note"] = json!(a.unscored);
+                v["resolution_floor_rad_s"] = json!(a.floor_rad_s);
+                v["effective_samples"] = json!(a.effective_samples);
+                v["samples"] = json!(a.samples);
                 v["tangent_method"] = a.tangent.as_ref().map_or(Value::Null, model_json);
                 v
             })
@@ -174,13 +211,25 @@ impl Report {
                 a.findings.iter().map(move |f| {
                     let params: serde_json::Map<String, Value> =
                         f.parameters.iter().map(|(k, v)| ((*k).to_owned(), json!(v))).collect();
-                    let statistic = f.statistic.map_or(
-                        Value::Null,
-                        |s| json!({"delta_bic": s.delta_bic, "folds_improved": s.folds_improved, "folds": s.folds}),
-                    );
-                    json!({"effect": f.effect, "motor": a.motor + 1, "parameters": params, "evidence": f.evidence,
-                           "fit_before_percent": f.fit_before_percent, "fit_after_percent": f.fit_after_percent,
-                           "statistic": statistic})
+                    let intervals: serde_json::Map<String, Value> =
+                        f.intervals.iter().map(|(k, v)| ((*k).to_owned(), json!(v))).collect();
+                    let statistic = f.statistic.map_or(Value::Null, |s| {
+                        json!({"delta_bic": s.delta_bic, "effective_samples": s.effective_samples,
+                               "folds_improved": s.folds_improved, "folds": s.folds, "t": s.t,
+                               "explained_rms_rad_s": s.explained_rms_rad_s, "floor_rad_s": s.floor_rad_s})
+                    });
+                    json!({"effect": f.effect, "motor": a.motor + 1, "parameters": params, "intervals": intervals,
+                           "evidence": f.evidence, "fit_before_percent": f.fit_before_percent,
+                           "fit_after_percent": f.fit_after_percent, "statistic": statistic})
+                })
+            })
+            .collect();
+        let undecided: Vec<Value> = self
+            .motors
+            .iter()
+            .flat_map(|a| {
+                a.undecided.iter().map(|u| {
+                    json!({"effect": u.effect, "motor": u.motor + 1, "reason": u.reason, "suggestion": u.suggestion})
                 })
             })
             .collect();
@@ -218,6 +267,7 @@ impl Report {
             "validation": self.validation(),
             "baseline": {"model": "foptd", "motors": baseline},
             "findings": findings,
+            "undecided": undecided,
             "extended": {"motors": extended},
             "comparison": comparison(&self.motors).map(|c| c.0),
             "closed_loop": closed,
@@ -241,13 +291,16 @@ impl Report {
             let b = &a.baseline;
             let _ = writeln!(
                 out,
-                "\nMotor {} baseline (first order plus delay): gain {:.3} rad/s/V, T {:.3} s, delay {:.0} ms, fit {:.1} %",
+                "\nMotor {} baseline (first order plus delay): gain {:.3} rad/s/V, T {:.3} s, delay {:.0} ms, fit {}",
                 a.motor + 1,
                 b.gain_rad_s_per_v,
                 b.time_constant_s,
                 b.delay_s * 1000.0,
-                a.baseline_fit_percent
+                percent(a.baseline_fit_percent)
             );
+            if let Some(why) = &a.unscored {
+                let _ = writeln!(out, "  ({why})");
+            }
             if let Some(t) = &a.tangent {
                 let _ = writeln!(
                     out,
@@ -260,45 +313,56 @@ impl Report {
             let r = &a.residuals_before;
             let _ = writeln!(
                 out,
-                "  residuals: {:.3} rad/s rms, {}; {:.0} % of autocorrelation lags outside the 99 % bounds",
+                "  residuals: {:.3} rad/s rms, {}; {:.0} % of autocorrelation lags outside the 99 % bounds, so the {} \
+                 samples count as {:.0} independent ones; the measurement resolves {:.3} rad/s rms",
                 r.rms_rad_s,
                 if r.ljung_box_rejects_white { "not white (Ljung-Box)" } else { "white (Ljung-Box)" },
-                r.autocorrelation_outside * 100.0
+                r.autocorrelation_outside * 100.0,
+                a.samples,
+                a.effective_samples,
+                a.floor_rad_s
             );
             if a.findings.is_empty() {
                 let _ = writeln!(out, "  nothing found beyond noise");
             }
             for f in &a.findings {
-                let params: Vec<String> = f.parameters.iter().map(|(k, v)| format!("{k} = {v:.4}")).collect();
-                let why = f.statistic.map_or(String::new(), |s| {
-                    format!("; BIC {:+.0}, better on {}/{} held-out", s.delta_bic, s.folds_improved, s.folds)
-                });
+                let why = f.statistic.map_or(String::new(), |s| format!("\n    ({})", statistic_text(&s)));
                 let _ = writeln!(
                     out,
-                    "  * {} ({}): fit {:.1} % -> {:.1} %{why}\n    {}",
+                    "  * {} ({}): fit {} -> {}\n    {}{why}",
                     f.effect,
-                    params.join(", "),
-                    f.fit_before_percent,
-                    f.fit_after_percent,
+                    parameters_text(f).join(", "),
+                    percent(f.fit_before_percent),
+                    percent(f.fit_after_percent),
                     f.evidence
                 );
             }
-            let terms: Vec<&str> = a.terms.iter().map(|t| t.name()).collect();
+            for u in &a.undecided {
+                let _ = writeln!(out, "  ? {} undecided: {}.\n    To decide: {}.", u.effect, u.reason, u.suggestion);
+            }
+            let terms: Vec<String> = a
+                .terms
+                .iter()
+                .map(|t| {
+                    let undecided = a.undecided.iter().any(|u| u.effect == t.name());
+                    if undecided { format!("{} (undecided)", t.name()) } else { t.name().to_owned() }
+                })
+                .collect();
             let _ = writeln!(
                 out,
-                "  extended model: foptd{}{} -> fit {:.1} %",
+                "  extended model: foptd{}{} -> fit {}",
                 if terms.is_empty() { "" } else { " + " },
                 terms.join(" + "),
-                a.extended_fit_percent
+                percent(a.extended_fit_percent)
             );
         }
         for c in &self.closed_loop {
             let _ = writeln!(
                 out,
-                "\nMotor {} in closed loop (reference -> PI -> model): baseline fit {:.1} %, extended {:.1} %",
+                "\nMotor {} in closed loop (reference -> PI -> model): baseline fit {}, extended {}",
                 c.motor + 1,
-                c.baseline_fit_percent,
-                c.extended_fit_percent
+                percent(c.baseline_fit_percent),
+                percent(c.extended_fit_percent)
             );
         }
         if let Some((_, text)) = comparison(&self.motors) {

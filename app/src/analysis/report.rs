@@ -90,8 +90,8 @@ fn motor_section(out: &mut String, dir: &Path, report: &Report, a: &MotorAnalysi
         "Run {}: {} {} {}",
         escape(&run.name),
         swatch(MEASURED, "measured"),
-        swatch(BASELINE, &format!("baseline (fit {:.1} %)", a.baseline_fit_percent)),
-        swatch(EXTENDED, &format!("extended (fit {:.1} %)", a.extended_fit_percent))
+        swatch(BASELINE, &format!("baseline (fit {})", super::percent(a.baseline_fit_percent))),
+        swatch(EXTENDED, &format!("extended (fit {})", super::percent(a.extended_fit_percent)))
     );
     let figure = Figure { dir, motor: n, size: (900, 320), units: ("s", "rad/s") };
     figure.write(out, "fit", "measured and simulated speed", &fits, &legend)?;
@@ -178,24 +178,46 @@ pub fn write(report: &Report, dir: &Path) -> Result<PathBuf, AnalysisError> {
     }
     let _ = writeln!(
         out,
-        "</ul><h2>Findings</h2><table><tr><th>motor</th><th>effect</th><th>parameters</th><th>evidence</th><th>fit before</th><th>fit after</th></tr>"
+        "</ul><h2>Findings</h2><p>Parameters with their 95 % intervals (jackknife over held-out runs).</p>\
+         <table><tr><th>motor</th><th>effect</th><th>parameters</th><th>evidence</th><th>fit before</th><th>fit after</th></tr>"
     );
     for a in &report.motors {
         for f in &a.findings {
-            let params: Vec<String> = f.parameters.iter().map(|(k, v)| format!("{k} = {v:.4}")).collect();
+            let why = f
+                .statistic
+                .map_or(String::new(), |s| format!("<br><small>{}</small>", escape(&super::statistic_text(&s))));
             let _ = writeln!(
                 out,
-                "<tr><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{:.1} %</td><td>{:.1} %</td></tr>",
+                "<tr><td>{}</td><td>{}</td><td>{}</td><td>{}{why}</td><td>{}</td><td>{}</td></tr>",
                 a.motor + 1,
                 f.effect,
-                params.join("<br>"),
+                escape(&super::parameters_text(f).join("<br>")).replace("&lt;br&gt;", "<br>"),
                 escape(&f.evidence),
-                f.fit_before_percent,
-                f.fit_after_percent
+                super::percent(f.fit_before_percent),
+                super::percent(f.fit_after_percent)
             );
         }
     }
     let _ = writeln!(out, "</table>");
+    let undecided: Vec<&model::ident::Undecided> = report.motors.iter().flat_map(|a| &a.undecided).collect();
+    if !undecided.is_empty() {
+        let _ = writeln!(
+            out,
+            "<h2>Undecided</h2><p>Effects these runs can neither confirm nor rule out, and the experiment that would \
+             decide each.</p><table><tr><th>motor</th><th>effect</th><th>why undecided</th><th>to decide</th></tr>"
+        );
+        for u in undecided {
+            let _ = writeln!(
+                out,
+                "<tr><td>{}</td><td>{}</td><td>{}</td><td>{}</td></tr>",
+                u.motor + 1,
+                u.effect,
+                escape(&u.reason),
+                escape(&u.suggestion)
+            );
+        }
+        let _ = writeln!(out, "</table>");
+    }
     for a in &report.motors {
         motor_section(&mut out, dir, report, a)?;
     }

@@ -5,7 +5,10 @@ use egui::{Color32, RichText, Ui};
 use egui_plot::{Legend, Line, Plot, PlotPoints};
 
 use super::Intent;
-use crate::analysis::session::{Job, Outcome, Overlay};
+use crate::analysis::{
+    self,
+    session::{Job, Outcome, Overlay},
+};
 
 /// Where the analysis stands; the app owns it and applies the intents.
 #[derive(Debug, Default)]
@@ -104,28 +107,37 @@ pub fn analysis_ui(ui: &mut Ui, state: &AnalysisState, samples: usize) -> Option
             let b = &a.baseline;
             ui.label(RichText::new(format!("Motor {}", a.motor + 1)).strong());
             ui.label(format!(
-                "baseline: gain {:.3} rad/s/V, T {:.3} s, delay {:.0} ms, fit {:.1} %",
+                "baseline: gain {:.3} rad/s/V, T {:.3} s, delay {:.0} ms, fit {}",
                 b.gain_rad_s_per_v,
                 b.time_constant_s,
                 b.delay_s * 1000.0,
-                a.baseline_fit_percent
+                analysis::percent(a.baseline_fit_percent)
             ));
+            if let Some(why) = &a.unscored {
+                ui.small(why);
+            }
             for f in &a.findings {
                 ui.label(format!(
-                    "{} (motor {}): fit {:.1} % -> {:.1} %",
+                    "{} (motor {}): fit {} -> {}",
                     f.effect,
                     a.motor + 1,
-                    f.fit_before_percent,
-                    f.fit_after_percent
+                    analysis::percent(f.fit_before_percent),
+                    analysis::percent(f.fit_after_percent)
                 ));
+                ui.small(analysis::parameters_text(f).join(", "));
                 ui.small(&f.evidence);
+            }
+            for u in &a.undecided {
+                ui.label(RichText::new(format!("{} (motor {}): undecided", u.effect, a.motor + 1)).italics());
+                ui.small(format!("{}.", u.reason));
+                ui.small(format!("To decide: {}.", u.suggestion));
             }
             let terms: Vec<&str> = a.terms.iter().map(|t| t.name()).collect();
             ui.label(format!(
-                "extended: foptd{}{}, fit {:.1} %",
+                "extended: foptd{}{}, fit {}",
                 if terms.is_empty() { "" } else { " + " },
                 terms.join(" + "),
-                a.extended_fit_percent
+                analysis::percent(a.extended_fit_percent)
             ));
             if let Some(ov) = o.overlays.iter().find(|x| x.motor == a.motor) {
                 overlay_ui(ui, ov, 200.0);
