@@ -10,13 +10,9 @@ use alloc::vec::Vec;
 use super::fit::{Term, fit_near};
 use super::sim::{self, MotorModel, Segment, Series, fit_percent};
 
-/// Most folds: more parts are grouped, so 16 runs cost 8 refits, not 16.
-pub const MAX_FOLDS: usize = 8;
-/// With fewer runs than this, each run is held out by halves: a jackknife over 4 folds has
-/// 3 degrees of freedom (t = 3.18) and a variance estimate from 4 numbers; over 8 halves of
-/// runs it has 7. Halves of a run are seconds apart, far beyond the noise's correlation time
-/// (a second at most on these motors), so they are as good as independent.
-const SPLIT_BELOW_RUNS: usize = 2;
+/// Most folds: more runs are grouped (run `i` in fold `i % 4`), so 16 runs cost 4 refits per
+/// model, not 16; a delete-a-group jackknife over 4 groups is as honest as over 16 runs.
+pub const MAX_FOLDS: usize = 4;
 /// A single run is cut into blocks of at least this many samples (10 s), 2 to 4 of them.
 const MIN_BLOCK: usize = 1000;
 /// Nelder–Mead budget per fold refit (warm started from the fit on all data). The jackknife
@@ -34,8 +30,6 @@ pub const SCORE_SPREAD: f64 = 8.0;
 pub enum Validation {
     /// Fitted without a group of runs, scored on it; every run is held out once.
     LeaveRunsOut,
-    /// Each run cut in halves, fitted without a group of halves, scored on it.
-    LeaveHalfRunsOut,
     /// One run cut into blocks: fitted without a block, scored on it.
     LeaveBlockOut,
 }
@@ -44,7 +38,6 @@ impl Validation {
     pub fn name(self) -> &'static str {
         match self {
             Validation::LeaveRunsOut => "leave-one-run-out",
-            Validation::LeaveHalfRunsOut => "leave-half-a-run-out",
             Validation::LeaveBlockOut => "leave-one-block-out",
         }
     }
@@ -63,14 +56,12 @@ fn cut(s: &Series, parts: usize) -> Vec<Segment> {
     (0..parts).map(|b| Segment { start: edge(b), end: edge(b + 1) }).collect()
 }
 
-/// The folds for `runs`. The units held out are whole runs (6 runs or more), halves of runs
-/// (2 to 5 runs) or 2–4 blocks of a single run; unit `i` is held out in fold `i % K`, with
-/// `K` = min(units, [`MAX_FOLDS`]).
+/// The folds for `runs`. The units held out are whole runs, or 2–4 blocks of a single run;
+/// unit `i` is held out in fold `i % K`, with `K` = min(units, [`MAX_FOLDS`]).
 pub fn folds(runs: &[Series]) -> (Validation, Vec<Fold<'_>>) {
     let (validation, per_run) = match runs.len() {
         0 => return (Validation::LeaveBlockOut, Vec::new()),
         1 => (Validation::LeaveBlockOut, (runs[0].len() / MIN_BLOCK).clamp(2, 4)),
-        n if n < SPLIT_BELOW_RUNS => (Validation::LeaveHalfRunsOut, 2),
         _ => (Validation::LeaveRunsOut, 1),
     };
     let units: Vec<(usize, &Series, Segment)> =
@@ -120,7 +111,10 @@ pub fn fold_scores(full: &MotorModel, terms: &[Term], folds: &[Fold<'_>], floor_
     folds
         .iter()
         .map(|f| {
-            let model = fit_near(full, terms, &f.train, FOLD_EVALS, FOLD_STEP);
+            // With many runs a fold leaves out a small share and its optimum is next to the
+            // full fit's: fewer steps reach it.
+            let evals = (FOLD_EVALS * 6 / (f.train.len() + 3)).clamp(60, FOLD_EVALS);
+            let model = fit_near(full, terms, &f.train, evals, FOLD_STEP);
             let (mut sse, mut n, mut fits) = (0.0, 0, Vec::with_capacity(f.test.len()));
             for &(_, s, seg) in &f.test {
                 let r = sim::residual(&model, s, seg, true, &mut scratch);

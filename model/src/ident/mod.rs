@@ -43,7 +43,6 @@ pub use sim::{MotorModel, Ripple, Segment, Series, fit_percent};
 
 /// Runs the candidates are ranked on.
 const SCREEN_RUNS: usize = 4;
-const FIT_EVALS: usize = 200;
 
 /// The models fitted without one held-out part, and where that part is: for scoring anything
 /// else (the closed loop, the residuals) on data the models did not see.
@@ -181,7 +180,11 @@ pub fn analyse_motor(motor: usize, runs: &[Series]) -> Option<MotorAnalysis> {
     let step = all.len().div_ceil(SCREEN_RUNS);
     let sample: Vec<(&Series, Segment)> = all.iter().step_by(step.max(1)).copied().collect();
     let baseline = fit_baseline(&sample);
-    let baseline = if sample.len() < all.len() { fit_model(&baseline, &[], &all, FIT_EVALS) } else { baseline };
+    let baseline = if sample.len() < all.len() {
+        fit_model(&baseline, &[], &all, select::refit_evals(all.len()))
+    } else {
+        baseline
+    };
 
     let lattice = quantization_step(&runs);
     let base_residuals: Vec<Vec<f64>> =

@@ -10,7 +10,7 @@ use alloc::vec::Vec;
 use super::findings::{self, Coverage, Param};
 use super::fit::{Data, Term, fit as fit_model, sse, with_term};
 use super::folds::{Fold, FoldScore, fold_scores, improvement, mean_fit};
-use super::sim::{self, MotorModel};
+use super::sim::{self, MotorModel, Segment, Series};
 use super::stats;
 use super::{Finding, Statistic, Undecided};
 
@@ -21,6 +21,12 @@ const MAX_TERMS: usize = 5;
 const TRIES: usize = 3;
 const SCREEN_EVALS: usize = 150;
 const FIT_EVALS: usize = 200;
+
+/// The budget of a refit on all runs, warm started: many runs pin the optimum near the start
+/// (the screen's, on a few of them), so they need fewer steps for the same precision.
+pub fn refit_evals(runs: usize) -> usize {
+    (FIT_EVALS * 8 / (runs + 4)).clamp(90, FIT_EVALS)
+}
 
 /// What the selection works on.
 pub struct Context<'a, 'b> {
@@ -137,6 +143,22 @@ fn round1(x: Option<f64>) -> Option<i64> {
     x.map(|v| libm::round(v * 10.0) as i64)
 }
 
+/// RMS of what `better` explains over `worse` on the folds' test parts, both as fitted on
+/// everything: an upper bound, roughly, on the held-out gain.
+fn in_sample_gain(worse: &MotorModel, better: &MotorModel, folds: &[Fold<'_>]) -> f64 {
+    let test: Vec<(&Series, Segment)> = folds.iter().flat_map(|f| f.test.iter().map(|&(_, s, seg)| (s, seg))).collect();
+    let mut scratch = Vec::new();
+    let (mut e0, mut e1, mut n) = (0.0, 0.0, 0);
+    for (s, seg) in &test {
+        let r0 = sim::residual(worse, s, *seg, true, &mut scratch);
+        let r1 = sim::residual(better, s, *seg, true, &mut scratch);
+        e0 += r0.iter().map(|e| e * e).sum::<f64>();
+        e1 += r1.iter().map(|e| e * e).sum::<f64>();
+        n += r0.len();
+    }
+    libm::sqrt(((e0 - e1) / n.max(1) as f64).max(0.0))
+}
+
 /// RMS of what `better` explains over `worse` on `data` (0 if it explains nothing).
 fn explained(worse: &MotorModel, better: &MotorModel, data: &Data<'_>) -> f64 {
     let mut scratch = Vec::new();
@@ -151,10 +173,15 @@ fn explained(worse: &MotorModel, better: &MotorModel, data: &Data<'_>) -> f64 {
 fn judge(ctx: &Context<'_, '_>, chosen: &Chosen, t: Term, m: MotorModel) -> Verdict {
     let mut with = chosen.terms.clone();
     with.push(t);
-    let m = fit_model(&m, &with, ctx.all, FIT_EVALS);
+    let m = fit_model(&m, &with, ctx.all, refit_evals(ctx.all.len()));
     // The term itself must carry the gain: a refit can also polish the other parameters, and
     // that alone must not put a name on the data.
     if explained(&neutral(&m, t), &m, ctx.all) < ctx.floor_rad_s {
+        return Verdict::Reject;
+    }
+    // A necessary condition first, without refits: the model fitted on everything must gain
+    // that much on the folds' test parts, or the honest held-out gain cannot.
+    if in_sample_gain(&chosen.model, &m, ctx.folds) < ctx.floor_rad_s {
         return Verdict::Reject;
     }
     let new_folds = fold_scores(&m, &with, ctx.folds, ctx.floor_rad_s);
