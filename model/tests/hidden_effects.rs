@@ -2,11 +2,11 @@
 //! Hide one effect in simulated data and ask the analysis to find it.
 //!
 //! Each dataset: 4 open-loop runs of 15 s (steps and ramps in both directions at several
-//! voltages), the lab's noise and encoder quantisation, the effect on one motor only at a
-//! strength of 1–3× the measurement error (RMS of what the effect changes in the true speed,
-//! over the RMS of measured − true speed, ≈ 0.075 rad/s; so 1.6–5× the resolution floor of
-//! ≈ 0.047 rad/s below which the analysis must not name anything). The analysis gets only the
-//! measured series. Asserted: named in ≥ 95 % with parameters within ±20 % and 95 % intervals
+//! voltages), the lab's noise and encoder quantisation, the effect on one motor only at values
+//! big enough to matter (a dead zone of 0.3–1.5 V, a ripple of 0.12–0.4 rad/s, …: the
+//! analysis must not name what is below the resolution floor of ≈ 0.047 rad/s, so effects the
+//! baseline can absorb to within it are not hidden here). The analysis gets only the measured
+//! series. Asserted: named in ≥ 95 % with parameters within ±20 % and 95 % intervals
 //! holding the true value in ≥ 90 %; ≤ 5 % false alarms on the clean motor and on nulls;
 //! look-alikes told apart ≥ 90 %; the extended model beats the baseline's validation fit in
 //! ≥ 90 %; the lab's combination (dead zone, ceiling, ripple) named exactly in ≥ 90 %.
@@ -187,7 +187,7 @@ impl Tally {
 type Check = (&'static str, fn(f64) -> f64);
 
 /// One effect hidden on one motor (alternating), 20 datasets with values spread over `range`
-/// (each big enough to matter: what the baseline cannot absorb of it is 1.5–5× the floor).
+/// (each big enough to matter beyond what the baseline absorbs of it).
 fn hidden(effect: &'static str, set: fn(&mut MotorParams, f64), range: (f64, f64), checks: &[Check]) -> Tally {
     let mut t = Tally::new(effect);
     for seed in 0..DATASETS {
