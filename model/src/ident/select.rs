@@ -22,6 +22,12 @@ const TRIES: usize = 3;
 const SCREEN_EVALS: usize = 150;
 const FIT_EVALS: usize = 200;
 
+/// The screen's budget: it only ranks candidates on a few runs. With many runs the chosen one
+/// is refitted on all of them, which pins it down from a rougher start.
+fn screen_evals(runs: usize) -> usize {
+    (SCREEN_EVALS * 8 / (runs + 4)).clamp(80, SCREEN_EVALS)
+}
+
 /// The budget of a refit on all runs, warm started: many runs pin the optimum near the start
 /// (the screen's, on a few of them), so they need fewer steps for the same precision.
 pub fn refit_evals(runs: usize) -> usize {
@@ -104,7 +110,7 @@ fn neutral(m: &MotorModel, t: Term) -> MotorModel {
 /// fitted both ways a turning wheel can meet static friction below its threshold — coasting
 /// down, or braked to a stop (Coulomb) — and keeps the one the data prefers: a choice of two
 /// shapes, not a free parameter that could bend to anything.
-fn screen(model: &MotorModel, t: Term, with: &[Term], data: &Data<'_>) -> MotorModel {
+fn screen(model: &MotorModel, t: Term, with: &[Term], data: &Data<'_>, evals: usize) -> MotorModel {
     let start = with_term(model, t, data);
     let starts: Vec<MotorModel> = match t {
         Term::SecondPole => [0.01, 0.03, 0.08]
@@ -112,13 +118,13 @@ fn screen(model: &MotorModel, t: Term, with: &[Term], data: &Data<'_>) -> MotorM
             .map(|&tau2| MotorModel { second_pole_s: tau2, delay_s: (model.delay_s - tau2).max(0.0), ..start.clone() })
             .collect(),
         Term::DeadZone => [0.0, 1.0].iter().map(|&b| MotorModel { friction_braking: b, ..start.clone() }).collect(),
-        _ => return fit_model(&start, with, data, SCREEN_EVALS),
+        _ => return fit_model(&start, with, data, evals),
     };
     let mut scratch = Vec::new();
     starts
         .into_iter()
         .map(|init| {
-            let m = fit_model(&init, with, data, SCREEN_EVALS);
+            let m = fit_model(&init, with, data, evals);
             (sse(&m, data, &mut scratch).0, m)
         })
         .min_by(|a, b| a.0.total_cmp(&b.0))
@@ -244,7 +250,7 @@ pub fn select_terms(ctx: &Context<'_, '_>, baseline: &MotorModel, baseline_folds
             .map(|&t| {
                 let mut with = chosen.terms.clone();
                 with.push(t);
-                let m = screen(&chosen.model, t, &with, ctx.sample);
+                let m = screen(&chosen.model, t, &with, ctx.sample, screen_evals(ctx.all.len()));
                 (explained(&chosen.model, &m, ctx.sample), t, m)
             })
             .filter(|(gain, _, _)| *gain >= ctx.floor_rad_s)
