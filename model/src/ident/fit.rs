@@ -4,7 +4,9 @@
 
 use alloc::vec::Vec;
 
-use super::sim::{MotorModel, Ripple, Segment, Series, fit_ripple, residual, simulate_core, simulate_core_from};
+use super::sim::{
+    MotorModel, Ripple, Segment, Series, fit_ripple, fit_ripple_normal, residual, simulate_core, simulate_core_from,
+};
 
 /// A model term the selection can add to the baseline.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]
@@ -259,8 +261,8 @@ pub fn set_ripple_amplitudes(m: &mut MotorModel, data: &Data<'_>) {
             if let Some(o) = other {
                 fit_ripple(s, *seg, &mut r, o.order, !angle_locked);
             }
-            let (a, b) = fit_ripple(s, *seg, &mut r, order, angle_locked);
-            sum += debiased_amplitude(s, *seg, &r, (a, b), order, angle_locked) * r.len() as f64;
+            let (ab, normal) = fit_ripple_normal(s, *seg, &mut r, order, angle_locked);
+            sum += debiased_amplitude(&r, ab, normal) * r.len() as f64;
             n += r.len();
         }
         let amplitude_rad_s = if n > 0 { sum / n as f64 } else { 0.0 };
@@ -277,20 +279,7 @@ pub fn set_ripple_amplitudes(m: &mut MotorModel, data: &Data<'_>) {
 /// `E[a² + b²] = A² + var a + var b`, with the variances of the least-squares fit counted with
 /// the residual's effective sample size (the noise is correlated). Without this a ripple's
 /// amplitude comes out a few percent high, more than its interval is wide.
-fn debiased_amplitude(
-    s: &Series,
-    seg: Segment,
-    residual: &[f64],
-    (a, b): (f64, f64),
-    order: f64,
-    angle_locked: bool,
-) -> f64 {
-    let (mut ss, mut sc, mut cc) = (0.0, 0.0, 0.0);
-    for (sn, cs) in super::sim::regressors(s, seg, order, angle_locked) {
-        ss += sn * sn;
-        sc += sn * cs;
-        cc += cs * cs;
-    }
+fn debiased_amplitude(residual: &[f64], (a, b): (f64, f64), (ss, sc, cc): (f64, f64, f64)) -> f64 {
     let det = ss * cc - sc * sc;
     let n = residual.len();
     if det <= 1e-12 || n < 10 {

@@ -150,26 +150,30 @@ fn round1(x: Option<f64>) -> Option<i64> {
 }
 
 /// RMS of what `better` explains over `worse` on the folds' test parts, both as fitted on
-/// everything: an upper bound, roughly, on the held-out gain.
+/// everything (ripple phases cross-fitted, as held out): an upper bound, roughly, on the
+/// held-out gain.
 fn in_sample_gain(worse: &MotorModel, better: &MotorModel, folds: &[Fold<'_>]) -> f64 {
     let test: Vec<(&Series, Segment)> = folds.iter().flat_map(|f| f.test.iter().map(|&(_, s, seg)| (s, seg))).collect();
+    explained_as(worse, better, &test, true)
+}
+
+/// RMS of what `better` explains over `worse` on `data` (0 if it explains nothing), ripple
+/// phases fitted on the data itself.
+fn explained(worse: &MotorModel, better: &MotorModel, data: &Data<'_>) -> f64 {
+    explained_as(worse, better, data, false)
+}
+
+/// [`explained`], with `held_out` scoring ripples as [`sim::residual`] does for held-out data.
+fn explained_as(worse: &MotorModel, better: &MotorModel, data: &Data<'_>, held_out: bool) -> f64 {
     let mut scratch = Vec::new();
     let (mut e0, mut e1, mut n) = (0.0, 0.0, 0);
-    for (s, seg) in &test {
-        let r0 = sim::residual(worse, s, *seg, true, &mut scratch);
-        let r1 = sim::residual(better, s, *seg, true, &mut scratch);
+    for (s, seg) in data {
+        let r0 = sim::residual(worse, s, *seg, held_out, &mut scratch);
+        let r1 = sim::residual(better, s, *seg, held_out, &mut scratch);
         e0 += r0.iter().map(|e| e * e).sum::<f64>();
         e1 += r1.iter().map(|e| e * e).sum::<f64>();
         n += r0.len();
     }
-    libm::sqrt(((e0 - e1) / n.max(1) as f64).max(0.0))
-}
-
-/// RMS of what `better` explains over `worse` on `data` (0 if it explains nothing).
-fn explained(worse: &MotorModel, better: &MotorModel, data: &Data<'_>) -> f64 {
-    let mut scratch = Vec::new();
-    let (e0, n) = sse(worse, data, &mut scratch);
-    let (e1, _) = sse(better, data, &mut scratch);
     libm::sqrt(((e0 - e1) / n.max(1) as f64).max(0.0))
 }
 

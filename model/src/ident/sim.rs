@@ -310,6 +310,18 @@ pub fn regressors(s: &Series, seg: Segment, order: f64, angle_locked: bool) -> i
 
 /// Least-squares `(a, b)` of one ripple on `residual` over `seg`, and the residual left.
 pub fn fit_ripple(s: &Series, seg: Segment, residual: &mut [f64], order: f64, angle_locked: bool) -> (f64, f64) {
+    fit_ripple_normal(s, seg, residual, order, angle_locked).0
+}
+
+/// [`fit_ripple`], also returning the normal-equation sums `(Σsin², Σsin·cos, Σcos²)` of the
+/// regressors, from which the fit's variances follow.
+pub fn fit_ripple_normal(
+    s: &Series,
+    seg: Segment,
+    residual: &mut [f64],
+    order: f64,
+    angle_locked: bool,
+) -> ((f64, f64), (f64, f64, f64)) {
     let (mut ss, mut sc, mut cc, mut rs, mut rc) = (0.0, 0.0, 0.0, 0.0, 0.0);
     for (r, (sn, cs)) in residual.iter().zip(regressors(s, seg, order, angle_locked)) {
         ss += sn * sn;
@@ -320,14 +332,14 @@ pub fn fit_ripple(s: &Series, seg: Segment, residual: &mut [f64], order: f64, an
     }
     let det = ss * cc - sc * sc;
     if det.abs() < 1e-12 {
-        return (0.0, 0.0);
+        return ((0.0, 0.0), (ss, sc, cc));
     }
     let a = (rs * cc - rc * sc) / det;
     let b = (rc * ss - rs * sc) / det;
     for (r, (sn, cs)) in residual.iter_mut().zip(regressors(s, seg, order, angle_locked)) {
         *r -= a * sn + b * cs;
     }
-    (a, b)
+    ((a, b), (ss, sc, cc))
 }
 
 /// Simulation error `y − ŷ` of the whole model over `seg`. Ripple phases are the run's own,
