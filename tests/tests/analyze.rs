@@ -50,6 +50,25 @@ fn analyze(files: &[&Path], json: bool) -> (i32, String, String) {
     )
 }
 
+/// Records `seconds` of the built-in robot (`sim_args` choose it) with `record --sim`, then
+/// runs `analyze --json` on the file: the JSON and its text.
+fn record_and_analyze(name: &str, sim_args: &[&str], seconds: u32) -> (Value, String) {
+    let file = tmp(name);
+    let ok = Command::new(station())
+        .args(["record", "--sim"])
+        .args(sim_args)
+        .arg("--out")
+        .arg(&file)
+        .args(["--duration", &seconds.to_string()])
+        .stderr(std::process::Stdio::null())
+        .status()
+        .unwrap();
+    assert!(ok.success());
+    let (code, stdout, stderr) = analyze(&[&file], true);
+    assert_eq!(code, 0, "{stderr}");
+    (serde_json::from_str(&stdout).unwrap(), stdout)
+}
+
 fn findings_of(json: &Value, motor: u64) -> Vec<String> {
     json["findings"]
         .as_array()
@@ -135,18 +154,7 @@ fn a_hidden_dead_zone_is_named_on_its_motor_from_csv_runs() {
 
 #[test]
 fn a_recording_of_the_simulated_robot_is_analysed_in_closed_loop() {
-    let file = tmp("sim.mcap");
-    let ok = Command::new(station())
-        .args(["record", "--sim", "--out"])
-        .arg(&file)
-        .args(["--duration", "6"])
-        .stderr(std::process::Stdio::null())
-        .status()
-        .unwrap();
-    assert!(ok.success());
-    let (code, stdout, stderr) = analyze(&[&file], true);
-    assert_eq!(code, 0, "{stderr}");
-    let json: Value = serde_json::from_str(&stdout).unwrap();
+    let (json, stdout) = record_and_analyze("sim.mcap", &[], 6);
     assert_eq!(json["runs"][0]["loop"], "closed", "the demo script sets references");
     assert_eq!(json["validation"], "leave-one-block-out");
     let closed = json["closed_loop"].as_array().unwrap();
@@ -195,18 +203,7 @@ fn bad_files_get_an_error_naming_file_and_line() {
 /// is undecided with the experiment that would pin it.
 #[test]
 fn the_lab_robot_recorded_in_closed_loop_shows_what_the_lab_measured() {
-    let file = tmp("lab-closed.mcap");
-    let ok = Command::new(station())
-        .args(["record", "--sim", "--effects", "lab", "--seed", "3", "--out"])
-        .arg(&file)
-        .args(["--duration", "60"])
-        .stderr(std::process::Stdio::null())
-        .status()
-        .unwrap();
-    assert!(ok.success());
-    let (code, stdout, stderr) = analyze(&[&file], true);
-    assert_eq!(code, 0, "{stderr}");
-    let json: Value = serde_json::from_str(&stdout).unwrap();
+    let (json, stdout) = record_and_analyze("lab-closed.mcap", &["--effects", "lab", "--seed", "3"], 60);
     assert_eq!(json["runs"][0]["loop"], "closed");
     let undecided = json["undecided"].as_array().unwrap();
     for (motor, breakaway_v) in [(1u64, 2.02), (2, 0.98)] {
