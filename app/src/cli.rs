@@ -11,8 +11,8 @@ use protocol::legacy::Layout;
 use protocol::{Key, Motor, Params, Uplink};
 use serde_json::json;
 
-use crate::link::command::motor_name;
-use crate::link::{Clock, Command, CommandEvent, Inbound, LinkConfig, LinkHandle, Source};
+use station::link::command::motor_name;
+use station::link::{Clock, Command, CommandEvent, Inbound, LinkConfig, LinkHandle, Source};
 
 /// Ground station for the TurtleBot: live plots, remote setpoints and gains.
 ///
@@ -61,7 +61,7 @@ pub struct AnalyzeArgs {
     /// output before the ±6 V clamp, as some course builds log it), or `auto` (the command if
     /// any value lies beyond the clamp).
     #[arg(long, value_name = "auto|applied|command", default_value = "auto")]
-    pub voltage: crate::analysis::VoltageColumn,
+    pub voltage: station::analysis::VoltageColumn,
 }
 
 #[derive(Args, Debug, Clone)]
@@ -298,7 +298,7 @@ fn command_json(c: &Command) -> serde_json::Value {
 pub fn send(args: &SendArgs, matches: &ArgMatches) -> anyhow::Result<i32> {
     let commands = args.commands(matches);
     for c in &commands {
-        if let Err(e) = c.check(&firmware_shim::Limits::FIRMWARE) {
+        if let Err(e) = c.check(&protocol::Limits::FIRMWARE) {
             bail!("{c}: {e}; nothing was sent");
         }
     }
@@ -424,7 +424,7 @@ pub fn record(args: &RecordArgs) -> anyhow::Result<()> {
     let flag = stop.clone();
     ctrlc::set_handler(move || flag.store(true, Ordering::SeqCst)).context("installing the Ctrl-C/SIGTERM handler")?;
     let config = args.gui.config();
-    let mut recorder = crate::record::Recorder::create(&args.out, &config)?;
+    let mut recorder = station::record::Recorder::create(&args.out, &config)?;
     let link = LinkHandle::spawn(config, std::sync::Arc::new(|| {})).context("starting the link")?;
     let end = args.duration.map(|s| Instant::now() + Duration::from_secs_f64(s.max(0.0)));
     eprintln!("recording to {} (Ctrl-C to stop)", args.out.display());
@@ -455,7 +455,7 @@ pub fn record(args: &RecordArgs) -> anyhow::Result<()> {
 
 /// `groundstation info`.
 pub fn info(args: &InfoArgs) -> anyhow::Result<()> {
-    let (info, _) = crate::record::read::info(&args.file)?;
+    let (info, _) = station::record::read::info(&args.file)?;
     if args.json {
         println!("{}", serde_json::to_string(&info)?);
         return Ok(());
@@ -480,16 +480,16 @@ pub fn info(args: &InfoArgs) -> anyhow::Result<()> {
 
 /// `groundstation recover`.
 pub fn recover(args: &RecoverArgs) -> anyhow::Result<()> {
-    let n = crate::record::read::recover(&args.input, &args.output)?;
+    let n = station::record::read::recover(&args.input, &args.output)?;
     eprintln!("wrote {} with {n} messages", args.output.display());
     Ok(())
 }
 
 /// `groundstation export --csv`.
 pub fn export(args: &ExportArgs) -> anyhow::Result<()> {
-    use crate::store::Signal;
+    use station::store::Signal;
     use std::io::Write;
-    let (info, store) = crate::record::read::info(&args.file)?;
+    let (info, store) = station::record::read::info(&args.file)?;
     if !info.complete {
         eprintln!(
             "{} is incomplete: exporting the {} messages that could be read",
@@ -528,11 +528,11 @@ pub fn export(args: &ExportArgs) -> anyhow::Result<()> {
 }
 
 pub fn analyze(args: &AnalyzeArgs) -> anyhow::Result<()> {
-    let mut runs = args.files.iter().map(|f| crate::analysis::load(f)).collect::<Result<Vec<_>, _>>()?;
+    let mut runs = args.files.iter().map(|f| station::analysis::load(f)).collect::<Result<Vec<_>, _>>()?;
     for r in &mut runs {
         r.interpret_voltage(args.voltage);
     }
-    let report = crate::analysis::analyse(runs);
+    let report = station::analysis::analyse(runs);
     if report.motors.is_empty() {
         anyhow::bail!("no motor's voltage varies in these runs: nothing to identify");
     }
@@ -542,7 +542,7 @@ pub fn analyze(args: &AnalyzeArgs) -> anyhow::Result<()> {
         print!("{}", report.to_text());
     }
     if let Some(dir) = &args.report {
-        let page = crate::analysis::report::write(&report, dir)?;
+        let page = station::analysis::report::write(&report, dir)?;
         eprintln!("report: {}", page.display());
     }
     Ok(())

@@ -1,11 +1,7 @@
-//! The TurtleBot ground station: link, store, UI and command line.
+//! The TurtleBot ground station's window and command line, on top of the [`station`] core.
 //!
-//! `link` and `store` know nothing of egui; the UI reads the store and returns intents, which
-//! the app applies.
+//! Everything that is not drawing or argument parsing lives in `station`, which has no egui:
+//! panels read the session's store and return intents, which the session applies.
 
-pub mod analysis;
 pub mod cli;
-pub mod link;
-pub mod record;
-pub mod store;
 pub mod ui;

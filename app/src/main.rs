@@ -34,10 +34,7 @@ fn run() -> anyhow::Result<ExitCode> {
     }
 }
 
-fn gui(
-    config: Option<groundstation::link::LinkConfig>,
-    replay: Option<std::path::PathBuf>,
-) -> anyhow::Result<ExitCode> {
+fn gui(config: Option<station::link::LinkConfig>, replay: Option<std::path::PathBuf>) -> anyhow::Result<ExitCode> {
     if let Some(path) = &replay {
         // Say so here rather than in an empty window.
         anyhow::ensure!(path.is_file(), "cannot replay {}: no such file", path.display());

@@ -8,10 +8,10 @@ use std::sync::Arc;
 use egui::accesskit::Role;
 use egui_kittest::Harness;
 use egui_kittest::kittest::Queryable;
-use groundstation::link::{Clock, LinkConfig, LinkHandle, Source};
-use groundstation::store::{LinkState, Signal};
 use groundstation::ui::{Settings, StationApp};
 use model::EffectsSpec;
+use station::link::{Clock, LinkConfig, LinkHandle, Source};
+use station::store::{LinkState, Signal};
 
 fn app(seed: u64) -> StationApp {
     let mut app = StationApp::new(Arc::new(|| {}), Settings::default());
@@ -66,9 +66,7 @@ fn keypad_10_hash_sets_both_references_and_the_speed_follows() {
     let speed_1 = store.series.value_at(Signal::Speed(0), t).unwrap();
     let speed_2 = store.series.value_at(Signal::Speed(1), t).unwrap();
     assert!((speed_1 - 10.0).abs() < 1.0 && (speed_2 - 10.0).abs() < 1.0, "speeds {speed_1}, {speed_2}");
-    assert!(
-        store.markers.iter().any(|m| matches!(m.kind, groundstation::store::MarkerKind::Reference { to: 10.0, .. }))
-    );
+    assert!(store.markers.iter().any(|m| matches!(m.kind, station::store::MarkerKind::Reference { to: 10.0, .. })));
     h.snapshot("main_view");
 }
 
@@ -163,7 +161,7 @@ fn the_record_toggle_writes_the_session_to_mcap() {
     h.run_steps(2);
     assert!(h.state().recording().is_none());
     h.get_by_label_contains("saved ");
-    let (info, store) = groundstation::record::read::info(&path).unwrap();
+    let (info, store) = station::record::read::info(&path).unwrap();
     assert!(info.complete);
     assert!(info.samples >= 290, "{info:?}");
     assert_eq!(info.topics.get("/downlink").copied(), Some(2), "the two keys sent");
@@ -268,7 +266,7 @@ fn a_recording_replays_with_timeline_jumps_and_scrubbing() {
     // Jump to each change: the change lands in the middle of the 10 s window.
     h.get_by_role_and_label(Role::Button, "Previous change").click();
     h.run_steps(2);
-    let first = h.state().store.markers.iter().find(|m| groundstation::record::replay::is_jump_target(m)).unwrap().t_s;
+    let first = h.state().store.markers.iter().find(|m| station::record::replay::is_jump_target(m)).unwrap().t_s;
     assert!((cursor(&h) - (first + 5.0)).abs() < 1e-9, "cursor {} first change {first}", cursor(&h));
     h.get_by_role_and_label(Role::Button, "Next change").click();
     h.run_steps(2);
@@ -289,7 +287,7 @@ fn a_recording_replays_with_timeline_jumps_and_scrubbing() {
     let scrubbed = cursor(&h);
     assert!(scrubbed > 4.0 && scrubbed < end, "scrubbed to {scrubbed}");
     // The plots end at the cursor: a replay does not show what has not happened yet.
-    let shown = groundstation::ui::plots::shown_t_s(&h.state().store, Some(scrubbed));
+    let shown = station::store::shown_t_s(&h.state().store, Some(scrubbed));
     assert!(shown.last().is_some_and(|&t| t <= scrubbed && t > scrubbed - 0.02));
 
     // Play at 8x: the cursor moves on by itself.
@@ -372,7 +370,7 @@ fn the_analysis_view_analyses_the_session_and_overlays_the_models() {
     // experiment that would decide it.
     for a in &report.motors {
         for f in &a.findings {
-            let shown = groundstation::analysis::parameters_text(f).join(", ");
+            let shown = station::analysis::parameters_text(f).join(", ");
             assert!(shown.contains('–'), "an interval: {shown}");
             assert!(h.query_all_by_label_contains(&shown).count() >= 1, "{shown} shown");
         }

@@ -7,41 +7,20 @@
 
 use core::fmt::Write;
 
-use protocol::{Downlink, FrameError, Key, LogText, Motor, PROTOCOL_VERSION, Params, Sample, Status, Uplink};
+use protocol::{
+    Downlink, FrameError, Key, Limits, LogText, Motor, PERIOD_S, PERIOD_US, PROTOCOL_VERSION, Params, Sample, Status,
+    Uplink,
+};
 
 use crate::keypad::{KeyOutcome, Keypad};
 use model::pi::Pi;
 
 /// What `Hello` reports as the firmware name.
 pub const FIRMWARE_NAME: &str = concat!("turtlebot-shim ", env!("CARGO_PKG_VERSION"));
-/// Control period: the firmware's TIM6 interrupt.
-pub const PERIOD_US: u32 = 10_000;
-const PERIOD_S: f32 = 0.01;
 
 /// The gains the lab's robot runs (report, Table 6 after final tuning).
 pub const LAB_KP: [f32; 2] = [3.98, 3.6];
 pub const LAB_KI: [f32; 2] = [10.0, 6.9];
-
-/// What the firmware accepts; anything else is refused with `OutOfRange` and changes nothing.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Limits {
-    pub max_reference_rad_s: f32,
-    pub kp: (f32, f32),
-    pub ki: (f32, f32),
-}
-
-impl Limits {
-    pub const FIRMWARE: Limits = Limits { max_reference_rad_s: 20.0, kp: (0.0, 50.0), ki: (0.0, 200.0) };
-
-    pub fn reference_ok(&self, rad_s: f32) -> bool {
-        rad_s.is_finite() && rad_s.abs() <= self.max_reference_rad_s
-    }
-
-    pub fn gains_ok(&self, kp: f32, ki: f32) -> bool {
-        let within = |x: f32, (lo, hi): (f32, f32)| x.is_finite() && x >= lo && x <= hi;
-        within(kp, self.kp) && within(ki, self.ki)
-    }
-}
 
 /// A change the firmware applied, for a C firmware that keeps state of its own.
 #[derive(Debug, Clone, Copy, PartialEq)]

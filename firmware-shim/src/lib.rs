@@ -13,9 +13,13 @@ pub mod keypad;
 #[cfg(feature = "std")]
 pub mod sim;
 
-pub use firmware::{Event, FIRMWARE_NAME, Firmware, Limits, PERIOD_US, Replies, TickOutput};
+pub use firmware::{Event, FIRMWARE_NAME, Firmware, Replies, TickOutput};
 pub use keypad::{KeyOutcome, Keypad};
-pub use model::pi::{MAX_VOLTAGE_V, Pi, PiOutput};
+pub use model::pi::{Pi, PiOutput};
+
+// The PI (from `model`, pure math with no wire format in it) clamps with its own constant; the
+// contract's clamp is the protocol's. They must be one number, or the build stops here.
+const _: () = assert!(model::pi::MAX_VOLTAGE_V == protocol::MAX_VOLTAGE_V);
 
 /// On the robot the C firmware links this crate as a staticlib, which must bring its own panic
 /// handler. Nothing in the shim panics on input; this only satisfies the linker.

@@ -7,9 +7,10 @@ use std::time::{Duration, Instant};
 
 use anyhow::Context;
 use clap::{ArgGroup, Parser};
+use firmware_shim::Firmware;
 use firmware_shim::sim::{SimOptions, SimulatedRobot};
-use firmware_shim::{Firmware, PERIOD_US};
 use model::EffectsSpec;
+use protocol::PERIOD_US;
 
 mod host_link;
 use host_link::{Link, SerialLink, UdpLink};

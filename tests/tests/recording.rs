@@ -132,10 +132,10 @@ fn a_killed_recorder_loses_at_most_the_last_second() {
 
 /// Replays `file` the way the window does (the replay thread, `Store::ingest`) to its end:
 /// the store and the replay's note, or why it could not open.
-fn replay(file: &Path) -> Result<(groundstation::store::Store, Option<String>), String> {
-    use groundstation::link::Inbound;
-    let link = groundstation::record::replay::open(file, std::sync::Arc::new(|| {})).unwrap();
-    let mut store = groundstation::store::Store::new();
+fn replay(file: &Path) -> Result<(station::store::Store, Option<String>), String> {
+    use station::link::Inbound;
+    let link = station::record::replay::open(file, std::sync::Arc::new(|| {})).unwrap();
+    let mut store = station::store::Store::new();
     loop {
         match link.recv_timeout(Duration::from_secs(10)) {
             Some(Inbound::OpenFailed { reason }) => return Err(reason),

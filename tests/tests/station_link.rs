@@ -9,10 +9,10 @@ use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 use e2e_tests::{Running, binary, shim_on_pty};
-use groundstation::link::Command as Cmd;
-use groundstation::link::{CommandEvent, Failure, Inbound, LinkConfig, LinkHandle, Source};
-use groundstation::store::{MarkerKind, Signal, Store};
 use protocol::{Key, Motor, Uplink};
+use station::link::Command as Cmd;
+use station::link::{CommandEvent, Failure, Inbound, LinkConfig, LinkHandle, Source};
+use station::store::{MarkerKind, Signal, Store};
 
 fn serial(path: &str, legacy: bool) -> LinkConfig {
     LinkConfig {
@@ -208,7 +208,7 @@ fn a_robot_speaking_another_protocol_is_refused_with_a_clear_message() {
     assert!(run_until(&link, &mut store, &mut seen, Duration::from_secs(5), |_, seen| {
         seen.iter().any(|e| matches!(e, Inbound::ProtocolMismatch { robot: 2 }))
     }));
-    assert_eq!(store.link, groundstation::store::LinkState::Mismatch { robot: 2 });
+    assert_eq!(store.link, station::store::LinkState::Mismatch { robot: 2 });
     // The station stops talking to it: a command is not delivered.
     let _ = link.send(Cmd::Key(Key::Digit1));
     robot.set_read_timeout(Some(Duration::from_millis(500))).unwrap();

@@ -5,7 +5,7 @@ use egui::{Color32, RichText, Ui};
 use egui_plot::{Legend, Line, Plot, PlotPoints};
 
 use super::Intent;
-use crate::analysis::{
+use station::analysis::{
     self,
     session::{Job, Outcome, Overlay},
 };

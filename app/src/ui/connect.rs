@@ -4,8 +4,8 @@ use egui::{Color32, ComboBox, TextEdit, Ui};
 use serde::{Deserialize, Serialize};
 
 use super::Intent;
-use crate::link::ports::PortInfo;
-use crate::link::{Clock, LinkConfig, Source};
+use station::link::ports::PortInfo;
+use station::link::{Clock, LinkConfig, Source};
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 pub enum SourceKind {

@@ -4,8 +4,8 @@ use egui::{Color32, RichText, TextEdit, Ui};
 use protocol::{Motor, Params};
 
 use super::Intent;
-use crate::link::Command;
-use crate::store::{CommandRecord, CommandState};
+use station::link::Command;
+use station::store::{CommandRecord, CommandState};
 
 /// What the user is typing, per motor (index 0 = motor 1 = left).
 #[derive(Debug, Clone, Default, PartialEq)]

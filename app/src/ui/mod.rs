@@ -16,16 +16,16 @@ use egui::RichText;
 use protocol::Key;
 use serde::{Deserialize, Serialize};
 
-use crate::link::ports::{self, PortInfo};
-use crate::link::{Command, Failure, LinkConfig, LinkHandle, Waker};
-use crate::record::live::LiveRecorder;
-use crate::record::replay::Timeline;
-use crate::store::Store;
 use connect::ConnectForm;
 use gains::{GainsForm, GainsState};
 use keypad::KeypadState;
 use plots::PlotView;
 use replay::OpenDialog;
+use station::link::ports::{self, PortInfo};
+use station::link::{Command, Failure, LinkConfig, LinkHandle, Waker};
+use station::record::live::LiveRecorder;
+use station::record::replay::Timeline;
+use station::store::Store;
 
 /// What the user asked for this frame.
 #[derive(Debug, Clone, PartialEq)]
@@ -118,7 +118,7 @@ impl StationApp {
         let settings: Settings = cc.storage.and_then(|s| eframe::get_value(s, SETTINGS_KEY)).unwrap_or_default();
         let ctx = cc.egui_ctx.clone();
         let mut app = StationApp::new(Arc::new(move || ctx.request_repaint()), settings);
-        let config = config.unwrap_or_else(|| LinkConfig { source: crate::link::Source::demo(), legacy: None });
+        let config = config.unwrap_or_else(|| LinkConfig { source: station::link::Source::demo(), legacy: None });
         app.connect.set_from(&config);
         match replay {
             Some(path) => app.open_replay(&path),
@@ -136,9 +136,11 @@ impl StationApp {
         self.gains = GainsForm::default();
         self.config = None;
         self.link = None;
-        match crate::record::replay::open(path, self.waker.clone()) {
+        match station::record::replay::open(path, self.waker.clone()) {
             Ok(h) => self.link = Some(h),
-            Err(e) => self.store.link = crate::store::LinkState::Failed(format!("cannot start the replay thread: {e}")),
+            Err(e) => {
+                self.store.link = station::store::LinkState::Failed(format!("cannot start the replay thread: {e}"))
+            }
         }
         // The first window is in view at once; the user presses Play or scrubs.
         self.timeline = Some(Timeline { cursor_t_s: self.view.window_s, ..Timeline::default() });
@@ -157,7 +159,7 @@ impl StationApp {
         self.config = Some(config.clone());
         match LinkHandle::spawn(config, self.waker.clone()) {
             Ok(h) => self.link = Some(h),
-            Err(e) => self.store.link = crate::store::LinkState::Failed(format!("cannot start the link thread: {e}")),
+            Err(e) => self.store.link = station::store::LinkState::Failed(format!("cannot start the link thread: {e}")),
         }
     }
 
@@ -239,7 +241,7 @@ impl StationApp {
                 self.stop_recording();
                 self.link = None;
                 self.timeline = None;
-                self.store.link = crate::store::LinkState::Idle;
+                self.store.link = station::store::LinkState::Idle;
             }
             Intent::RefreshPorts => self.ports = ports::list(),
             Intent::StartRecording => self.start_recording(),
@@ -270,10 +272,10 @@ impl StationApp {
 
     fn run_analysis(&mut self) {
         let name = match &self.store.link {
-            crate::store::LinkState::Replay { file, .. } => file.clone(),
+            station::store::LinkState::Replay { file, .. } => file.clone(),
             _ => "this session".to_owned(),
         };
-        match crate::analysis::session::Job::start(&self.store, &name, self.waker.clone()) {
+        match station::analysis::session::Job::start(&self.store, &name, self.waker.clone()) {
             Ok(job) => {
                 self.analysis.job = Some(job);
                 self.analysis.error = None;

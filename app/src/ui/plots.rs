@@ -4,7 +4,7 @@
 use egui::{Color32, Ui, Vec2b};
 use egui_plot::{Legend, Line, LineStyle, Plot, PlotPoints, VLine};
 
-use crate::store::{Columns, MarkerKind, Signal, Store, columns, decimate_columns};
+use station::store::{Columns, MarkerKind, Signal, Store, decimate_columns, plan, shown_t_s};
 
 /// How the plots look at the data; survives frames, not sessions.
 #[derive(Debug, Clone, PartialEq)]
@@ -70,21 +70,6 @@ fn target_range(end_t_s: f64, view: &mut PlotView) -> Option<(f64, f64)> {
         return Some(view.x_range);
     }
     None
-}
-
-/// The column plan for a plot `ui_width` pixels wide showing `range`: one per plot width,
-/// shared by all its traces.
-pub fn plan(ui_width: f32, t_s: &[f64], range: (f64, f64)) -> Columns {
-    columns(t_s, range.0, range.1, ui_width.max(50.0) as usize)
-}
-
-/// The samples up to `until_t_s` (all of them live): a replay hides what has not happened yet.
-pub fn shown_t_s(store: &Store, until_t_s: Option<f64>) -> &[f64] {
-    let t_s = &store.series.t_s;
-    match until_t_s {
-        Some(until) => &t_s[..t_s.partition_point(|&t| t <= until)],
-        None => t_s,
-    }
 }
 
 /// The lines of one signal on a column plan: min/max decimated per pixel column, so the cost

@@ -6,8 +6,8 @@ use std::path::{Path, PathBuf};
 use egui::{RichText, Ui};
 
 use super::Intent;
-use crate::record::replay::{SPEEDS, Timeline, is_jump_target};
-use crate::store::{Signal, Store};
+use station::record::replay::{SPEEDS, Timeline, is_jump_target};
+use station::store::{Signal, Store};
 
 /// The cursor as shown: never past the data loaded so far.
 pub fn shown_cursor(timeline: &Timeline, store: &Store) -> f64 {

@@ -3,7 +3,7 @@
 use egui::{Color32, Ui};
 use protocol::PROTOCOL_VERSION;
 
-use crate::store::{LinkState, Store};
+use station::store::{LinkState, Store};
 
 pub fn status_ui(ui: &mut Ui, store: &Store) {
     ui.horizontal_wrapped(|ui| {

@@ -6,10 +6,10 @@
 //! replay winds up the same way and recovers slowly; with it, it does not.
 
 use firmware_shim::sim::{SimOptions, SimulatedRobot};
-use groundstation::analysis::{RunData, analyse};
 use model::ident::closed_loop;
 use model::{EffectsSpec, Pi};
 use protocol::{Decoder, Downlink, Motor, Sample, Uplink};
+use station::analysis::{RunData, analyse};
 
 fn send(robot: &mut SimulatedRobot, msg: Downlink, out: &mut Vec<u8>) {
     let mut frame = [0u8; protocol::MAX_FRAME_LEN];

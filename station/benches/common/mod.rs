@@ -3,9 +3,9 @@
 
 #![allow(dead_code)] // each bench uses its own part
 
-use groundstation::link::Inbound;
 use protocol::frame::encode_body;
 use protocol::{Downlink, MAX_BODY_LEN, Motor, Params, Sample, Status, Uplink};
+use station::link::Inbound;
 
 pub const T0_NS: u64 = 1_700_000_000_000_000_000;
 

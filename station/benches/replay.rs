@@ -8,13 +8,10 @@ use std::sync::Arc;
 use std::time::Duration;
 
 use criterion::{Criterion, criterion_group, criterion_main};
-use egui::Color32;
-use egui_plot::LineStyle;
-use groundstation::link::{Inbound, LinkConfig, LinkHandle, Source};
-use groundstation::record::Recorder;
-use groundstation::record::replay::{self, Timeline};
-use groundstation::store::{Signal, Store};
-use groundstation::ui::plots::{lines, plan, shown_t_s};
+use station::link::{Inbound, LinkConfig, LinkHandle, Source};
+use station::record::Recorder;
+use station::record::replay::{self, Timeline};
+use station::store::{Signal, Store, decimate_columns, plan, shown_t_s};
 
 mod common;
 
@@ -41,7 +38,7 @@ fn frame(store: &Store, cursor: f64) -> usize {
     for motor in 0..2 {
         let plan = plan(450.0, t_s, range);
         for s in [Signal::Speed(motor), Signal::Reference(motor), Signal::Voltage(motor), Signal::Command(motor)] {
-            n += lines(&plan, t_s, store, s, Color32::WHITE, LineStyle::Solid).len();
+            n += decimate_columns(t_s, store.series.trace(s), &plan).len();
         }
     }
     n
@@ -66,7 +63,7 @@ fn replay(c: &mut Criterion) {
     std::fs::create_dir_all(&dir).unwrap_or_else(|e| panic!("{e}"));
     let path = dir.join("hour.mcap");
     write_hour(&path);
-    let waker: groundstation::link::Waker = Arc::new(|| {});
+    let waker: station::link::Waker = Arc::new(|| {});
     let mut g = c.benchmark_group("replay_1h_100hz");
     g.sample_size(20);
     g.bench_function("open_and_first_frame", |b| {

@@ -2,9 +2,9 @@
 //! through `analysis::analyse`, as `groundstation analyze` runs it (one thread per motor).
 
 use criterion::{Criterion, criterion_group, criterion_main};
-use groundstation::analysis::{RunData, analyse};
 use model::RobotConfig;
 use model::ident::experiment::{excitation, open_loop};
+use station::analysis::{RunData, analyse};
 
 fn runs() -> Vec<RunData> {
     (0..16u64)

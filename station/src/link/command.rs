@@ -9,7 +9,7 @@ use std::collections::VecDeque;
 use std::fmt;
 use std::time::{Duration, Instant};
 
-use firmware_shim::Limits;
+use protocol::Limits;
 use protocol::{Downlink, Key, Motor, Status};
 
 /// How long to wait for an `Ack` before resending.

@@ -3,8 +3,8 @@
 use std::io::Cursor;
 
 use criterion::{BatchSize, Criterion, Throughput, criterion_group, criterion_main};
-use groundstation::link::{LinkConfig, Source};
-use groundstation::record::Recorder;
+use station::link::{LinkConfig, Source};
+use station::record::Recorder;
 
 mod common;
 

@@ -12,9 +12,9 @@ use std::sync::mpsc::{Receiver, SyncSender, TryRecvError, TrySendError, sync_cha
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
 
-use firmware_shim::Limits;
 use firmware_shim::sim::SimOptions;
 use model::EffectsSpec;
+use protocol::Limits;
 use protocol::legacy::{Layout, LegacyDecoder, LegacySample};
 use protocol::{Decoder, Downlink, MAX_FRAME_LEN, PROTOCOL_VERSION, Uplink};
 

@@ -188,6 +188,12 @@ pub fn decimate(t_s: &[f64], trace: &Trace, t0: f64, t1: f64, n: usize) -> Vec<[
     decimate_columns(&t_s[..len], trace, &columns(&t_s[..len], t0, t1, n))
 }
 
+/// The column plan for a plot `ui_width` pixels wide showing `range`: one per plot width,
+/// shared by all its traces.
+pub fn plan(ui_width: f32, t_s: &[f64], range: (f64, f64)) -> Columns {
+    columns(t_s, range.0, range.1, ui_width.max(50.0) as usize)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -12,7 +12,7 @@ use protocol::legacy::LegacySample;
 use protocol::{Downlink, Params, Sample, Status, Uplink};
 
 use crate::link::{Command, CommandEvent, Failure, Inbound};
-pub use decimate::{Columns, Trace, columns, decimate, decimate_columns};
+pub use decimate::{Columns, Trace, columns, decimate, decimate_columns, plan};
 
 /// The eight plotted signals. Index order is the column order.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
@@ -502,6 +502,15 @@ impl Store {
     /// A command refused before it was sent (limits, legacy source), shown like any other.
     pub fn refused_locally(&mut self, cmd: Command, failure: Failure) {
         self.command(CommandEvent::Failed { seq: None, cmd, failure });
+    }
+}
+
+/// The samples up to `until_t_s` (all of them live): a replay hides what has not happened yet.
+pub fn shown_t_s(store: &Store, until_t_s: Option<f64>) -> &[f64] {
+    let t_s = &store.series.t_s;
+    match until_t_s {
+        Some(until) => &t_s[..t_s.partition_point(|&t| t <= until)],
+        None => t_s,
     }
 }
 

@@ -1,0 +1,123 @@
+//! The robot's side of the contract that is not bytes: the firmware's limits, timing, link
+//! settings and the names the station and the docs use. The firmware checks commands against
+//! [`Limits::FIRMWARE`]; the station checks them before sending, with the same numbers.
+
+use crate::Motor;
+
+/// Control period: the firmware's TIM6 interrupt, one sample per tick.
+pub const PERIOD_US: u32 = 10_000;
+/// [`PERIOD_US`] in seconds.
+pub const PERIOD_S: f32 = 0.01;
+/// The ST-LINK virtual COM port's rate, as the course firmware sets it.
+pub const BAUD_RATE: u32 = 115_200;
+/// Where the course Wi-Fi bridge sends the robot's UDP frames.
+pub const UDP_PORT: u16 = 9090;
+/// The motor driver's supply: the PI output is clamped to ±this.
+pub const MAX_VOLTAGE_V: f32 = 6.0;
+/// Encoder counts per wheel revolution (after the gearbox).
+pub const COUNTS_PER_REV: u32 = 3840;
+/// The speed one encoder count per period stands for: counts·2π/(3840·0.01).
+pub const SPEED_STEP_RAD_S: f32 = 2.0 * core::f32::consts::PI / (COUNTS_PER_REV as f32 * PERIOD_S);
+
+/// What the firmware accepts; anything else is refused with `OutOfRange` and changes nothing.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Limits {
+    pub max_reference_rad_s: f32,
+    pub kp: (f32, f32),
+    pub ki: (f32, f32),
+}
+
+impl Limits {
+    pub const FIRMWARE: Limits = Limits { max_reference_rad_s: 20.0, kp: (0.0, 50.0), ki: (0.0, 200.0) };
+
+    pub fn reference_ok(&self, rad_s: f32) -> bool {
+        rad_s.is_finite() && rad_s.abs() <= self.max_reference_rad_s
+    }
+
+    pub fn gains_ok(&self, kp: f32, ki: f32) -> bool {
+        let within = |x: f32, (lo, hi): (f32, f32)| x.is_finite() && x >= lo && x <= hi;
+        within(kp, self.kp) && within(ki, self.ki)
+    }
+}
+
+/// Message names, for the recording's topics and schemas (`turtlebot.<name>`).
+pub mod names {
+    pub const HELLO: &str = "Hello";
+    pub const SAMPLE: &str = "Sample";
+    pub const ACK: &str = "Ack";
+    pub const PARAMS: &str = "Params";
+    pub const LOG: &str = "Log";
+    pub const DOWNLINK: &str = "Downlink";
+    /// Prefix of every schema name.
+    pub const SCHEMA_PREFIX: &str = "turtlebot.";
+}
+
+/// A motor word the user typed is none of `left`, `right`, `both`, `1`, `2`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct UnknownMotor;
+
+impl core::fmt::Display for UnknownMotor {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        f.write_str("not a motor: use left (1), right (2) or both")
+    }
+}
+
+impl Motor {
+    /// The word the CLI, the docs and the recordings use.
+    pub fn name(self) -> &'static str {
+        match self {
+            Motor::Left => "left",
+            Motor::Right => "right",
+            Motor::Both => "both",
+        }
+    }
+
+    /// `left`/`1`, `right`/`2` or `both`, in any case, with spaces around.
+    pub fn parse(s: &str) -> Result<Motor, UnknownMotor> {
+        let s = s.trim();
+        for (m, words) in
+            [(Motor::Left, ["left", "1"]), (Motor::Right, ["right", "2"]), (Motor::Both, ["both", "both"])]
+        {
+            if words.iter().any(|w| s.eq_ignore_ascii_case(w)) {
+                return Ok(m);
+            }
+        }
+        Err(UnknownMotor)
+    }
+
+    /// "motor 1 (left)" for index 0, "motor 2 (right)" for index 1.
+    pub fn label(index: usize) -> &'static str {
+        match index {
+            0 => "motor 1 (left)",
+            _ => "motor 2 (right)",
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_speed_step_is_the_encoders() {
+        assert!((SPEED_STEP_RAD_S - 0.163_624).abs() < 1e-5);
+    }
+
+    #[test]
+    fn motors_parse_as_typed() {
+        assert_eq!(Motor::parse(" Left "), Ok(Motor::Left));
+        assert_eq!(Motor::parse("2"), Ok(Motor::Right));
+        assert_eq!(Motor::parse("BOTH"), Ok(Motor::Both));
+        assert_eq!(Motor::parse("middle"), Err(UnknownMotor));
+        for m in [Motor::Left, Motor::Right, Motor::Both] {
+            assert_eq!(Motor::parse(m.name()), Ok(m));
+        }
+    }
+
+    #[test]
+    fn limits_refuse_what_the_firmware_refuses() {
+        let l = Limits::FIRMWARE;
+        assert!(l.reference_ok(20.0) && !l.reference_ok(20.01) && !l.reference_ok(f32::NAN));
+        assert!(l.gains_ok(0.0, 200.0) && !l.gains_ok(-0.1, 1.0) && !l.gains_ok(1.0, f32::INFINITY));
+    }
+}

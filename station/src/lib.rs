@@ -1,0 +1,11 @@
+//! The TurtleBot ground station without a window: the link to the robot, the store of
+//! everything seen, recording and replay, analysis and the session that drives them.
+//!
+//! No egui here, and Cargo proves it: this crate does not depend on egui, eframe, winit or wgpu
+//! (`.ci/run` checks the dependency tree). The window (`app/`) and the command line both drive
+//! a [`session::Session`].
+
+pub mod analysis;
+pub mod link;
+pub mod record;
+pub mod store;
