@@ -11,7 +11,6 @@ use protocol::legacy::Layout;
 use protocol::{Key, Motor, Params, Uplink};
 use serde_json::json;
 
-use station::link::command::motor_name;
 use station::link::{Clock, Command, CommandEvent, Inbound, LinkConfig, LinkHandle, Source};
 
 /// Ground station for the TurtleBot: live plots, remote setpoints and gains.
@@ -114,7 +113,7 @@ pub struct SourceArgs {
     #[arg(long, value_name = "PATH", conflicts_with_all = ["udp", "sim"])]
     pub port: Option<String>,
     /// Baud rate of --port.
-    #[arg(long, value_name = "N", default_value_t = 115_200)]
+    #[arg(long, value_name = "N", default_value_t = protocol::BAUD_RATE)]
     pub baud: u32,
     /// Listen for the robot's UDP frames on this address (the course bridge sends to port 9090).
     #[arg(long, value_name = "LISTEN", requires = "robot", conflicts_with = "sim")]
@@ -197,12 +196,7 @@ fn parse_key(s: &str) -> Result<Key, String> {
 }
 
 fn parse_motor(s: &str) -> Result<Motor, String> {
-    match s.trim().to_ascii_lowercase().as_str() {
-        "left" | "1" => Ok(Motor::Left),
-        "right" | "2" => Ok(Motor::Right),
-        "both" => Ok(Motor::Both),
-        other => Err(format!("“{other}” is not a motor: use left, right or both")),
-    }
+    Motor::parse(s).map_err(|e| format!("“{}” is {e}", s.trim()))
 }
 
 fn parse_number(s: &str) -> Result<f32, String> {
@@ -284,10 +278,10 @@ fn command_json(c: &Command) -> serde_json::Value {
     match *c {
         Command::Key(k) => json!({"type": "key", "key": k.as_char().to_string()}),
         Command::SetReference { motor, rad_s } => {
-            json!({"type": "reference", "motor": motor_name(motor), "rad_s": num(rad_s)})
+            json!({"type": "reference", "motor": motor.name(), "rad_s": num(rad_s)})
         }
         Command::SetGains { motor, kp, ki } => {
-            json!({"type": "gains", "motor": motor_name(motor), "kp": num(kp), "ki": num(ki)})
+            json!({"type": "gains", "motor": motor.name(), "kp": num(kp), "ki": num(ki)})
         }
         Command::Stream(on) => json!({"type": "stream", "on": on}),
         Command::SetAntiWindup(on) => json!({"type": "anti_windup", "on": on}),

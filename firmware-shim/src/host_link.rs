@@ -52,7 +52,7 @@ impl SerialLink {
         let path = slave.name().context("the pty has no path")?;
         let link = SerialLink {
             path: path.clone(),
-            baud: 115_200,
+            baud: protocol::BAUD_RATE,
             port: Some(master),
             last_attempt: Instant::now(),
             _keep_slave: Some(slave),

@@ -27,7 +27,7 @@ struct Args {
     #[arg(long, value_name = "PATH")]
     port: Option<String>,
     /// Baud rate for --port.
-    #[arg(long, default_value_t = 115_200, value_name = "N")]
+    #[arg(long, default_value_t = protocol::BAUD_RATE, value_name = "N")]
     baud: u32,
     /// Listen for frames on this UDP address (like the Wi-Fi bridge); needs --station.
     #[arg(long, value_name = "LISTEN_ADDR", requires = "station")]

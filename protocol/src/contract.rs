@@ -40,16 +40,27 @@ impl Limits {
     }
 }
 
-/// Message names, for the recording's topics and schemas (`turtlebot.<name>`).
+/// The names recordings use: one topic per message type, and its schema's name.
 pub mod names {
-    pub const HELLO: &str = "Hello";
-    pub const SAMPLE: &str = "Sample";
-    pub const ACK: &str = "Ack";
-    pub const PARAMS: &str = "Params";
-    pub const LOG: &str = "Log";
-    pub const DOWNLINK: &str = "Downlink";
+    /// Topic and schema name of each message type; the schema is named `turtlebot.<Name>`.
+    pub const TOPICS: [(&str, &str); 6] =
+        [(HELLO, "Hello"), (SAMPLE, "Sample"), (ACK, "Ack"), (PARAMS, "Params"), (LOG, "Log"), (DOWNLINK, "Downlink")];
+    pub const HELLO: &str = "/uplink/hello";
+    pub const SAMPLE: &str = "/uplink/sample";
+    pub const ACK: &str = "/uplink/ack";
+    pub const PARAMS: &str = "/uplink/params";
+    pub const LOG: &str = "/uplink/log";
+    pub const DOWNLINK: &str = "/downlink";
+    /// The exact bytes of each frame: postcard ‖ CRC for v1, the floats for the course stream.
+    pub const RAW_UPLINK: &str = "/raw/uplink";
+    pub const RAW_DOWNLINK: &str = "/raw/downlink";
     /// Prefix of every schema name.
     pub const SCHEMA_PREFIX: &str = "turtlebot.";
+
+    /// The schema name of a JSON topic, e.g. `turtlebot.Sample`; `None` for the raw topics.
+    pub fn schema_name(topic: &str) -> Option<&'static str> {
+        TOPICS.iter().find(|(t, _)| *t == topic).map(|(_, n)| *n)
+    }
 }
 
 /// A motor word the user typed is none of `left`, `right`, `both`, `1`, `2`.

@@ -6,11 +6,13 @@
 #![no_std]
 #![forbid(unsafe_code)]
 
+mod command;
 pub mod contract;
 pub mod frame;
 pub mod legacy;
 mod messages;
 
+pub use command::{Command, OutOfRange};
 pub use contract::{BAUD_RATE, Limits, MAX_VOLTAGE_V, PERIOD_S, PERIOD_US, SPEED_STEP_RAD_S, UDP_PORT};
 pub use frame::{Decoder, EncodeError, FrameError, MAX_BODY_LEN, MAX_FRAME_LEN, encode, encode_body};
 pub use messages::{

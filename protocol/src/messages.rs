@@ -56,6 +56,7 @@ pub struct Sample {
 
 /// Controller state as the robot holds it.
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 pub struct Params {
     pub kp: [f32; 2],
     pub ki: [f32; 2],
@@ -67,6 +68,7 @@ pub struct Params {
 
 /// Outcome of a command.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 pub enum Status {
     Ok,
     /// A value outside the firmware's limits (or NaN / infinite); nothing was changed.
@@ -80,6 +82,7 @@ pub enum Status {
 /// Station → robot. Every variant after `Hello` starts with `seq`, so a robot can acknowledge
 /// (and refuse) even a command it cannot parse.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 pub enum Downlink {
     /// Robot answers `Hello` then `Params`.
     Hello {
@@ -132,6 +135,7 @@ impl Downlink {
 
 /// Which motor a command is for. Motor 1 is the left wheel.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 pub enum Motor {
     Left,
     Right,
@@ -147,6 +151,7 @@ impl Motor {
 
 /// A key of the robot's 4x4 keypad (1 2 3 A / 4 5 6 B / 7 8 9 C / * 0 # D).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 pub enum Key {
     Digit0,
     Digit1,

@@ -2,8 +2,9 @@
 """Independent check of a station recording with the PyPI `mcap` reader.
 
 Decodes every protocol v1 body on /raw/uplink by hand (postcard varints, little-endian f32,
-zlib CRC-32) and checks that /uplink/sample holds exactly the samples those bytes carried.
-Prints a JSON summary; exits 1 on any mismatch.
+zlib CRC-32) and checks that /uplink/sample holds exactly the samples those bytes carried. Validates every
+JSON message against the JSON Schema its channel names (PyPI `jsonschema`).
+Prints a JSON summary; exits 1 on any mismatch or schema violation.
 
 usage: check_recording.py FILE.mcap [--indexed]   (--indexed: read through the summary/index)
 """
@@ -12,6 +13,7 @@ import struct
 import sys
 import zlib
 
+import jsonschema
 from mcap.reader import make_reader
 
 
@@ -55,6 +57,7 @@ def main():
     path = sys.argv[1]
     indexed = "--indexed" in sys.argv
     raw, json_samples, topics = [], [], {}
+    validators, schema_errors, first_error = {}, 0, None
     with open(path, "rb") as f:
         reader = make_reader(f)
         if indexed and reader.get_summary() is None:
@@ -62,6 +65,19 @@ def main():
             return 1
         for _schema, channel, message in reader.iter_messages(log_time_order=False):
             topics[channel.topic] = topics.get(channel.topic, 0) + 1
+            if channel.message_encoding == "json":
+                if _schema is None or _schema.encoding != "jsonschema":
+                    schema_errors += 1
+                    first_error = first_error or f"{channel.topic}: no JSON Schema"
+                    continue
+                v = validators.get(_schema.id)
+                if v is None:
+                    spec = json.loads(_schema.data)
+                    v = jsonschema.validators.validator_for(spec)(spec)
+                    validators[_schema.id] = v
+                for e in v.iter_errors(json.loads(message.data)):
+                    schema_errors += 1
+                    first_error = first_error or f"{channel.topic}: {e.message}"
             if channel.topic == "/raw/uplink":
                 s = decode_sample(message.data)
                 if s is not None:
@@ -82,9 +98,12 @@ def main():
         "mismatches": mismatches + abs(len(raw) - len(json_samples)),
         "seq_gaps": gaps,
         "topics": topics,
+        "schemas": len(validators),
+        "schema_errors": schema_errors,
+        "first_schema_error": first_error,
     }
     print(json.dumps(result))
-    return 0 if result["mismatches"] == 0 else 1
+    return 0 if result["mismatches"] == 0 and schema_errors == 0 else 1
 
 
 if __name__ == "__main__":

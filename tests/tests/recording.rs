@@ -58,6 +58,9 @@ fn a_recording_over_a_pty_holds_every_sample_the_robot_sent() {
     let samples = check["samples"].as_u64().unwrap();
     assert!(samples >= 250, "{samples} samples in 3 s");
     assert_eq!(check["topics"]["/uplink/hello"], 1);
+    // Every JSON message holds to the schema derived from its type (hello, sample, params, downlink at least).
+    assert_eq!(check["schema_errors"], 0, "{check}");
+    assert!(check["schemas"].as_u64().unwrap() >= 4, "{check}");
     assert!(check["topics"]["/downlink"].as_u64().unwrap() >= 1, "the Hello sent is recorded");
     let (code, info, _) = run_info(&file);
     assert_eq!(code, 0);

@@ -38,7 +38,7 @@ impl Default for ConnectForm {
         ConnectForm {
             kind: SourceKind::Sim,
             port: String::new(),
-            baud: 115_200,
+            baud: protocol::BAUD_RATE,
             udp_listen: String::new(),
             udp_robot: String::new(),
             legacy: false,

@@ -49,7 +49,7 @@ pub fn gains_ui(ui: &mut Ui, form: &mut GainsForm, state: &GainsState<'_>) -> Op
             let headers = [ui.label("kp").id, ui.label("ki").id, ui.label("reference [rad/s]").id];
             ui.end_row();
             for (m, motor) in MOTORS.into_iter().enumerate() {
-                let row = ui.label(format!("motor {} ({})", m + 1, if m == 0 { "left" } else { "right" })).id;
+                let row = ui.label(protocol::Motor::label(m)).id;
                 // Named "motor 1 (left) kp" etc. for screen readers (and UI tests).
                 let fields = [(&mut form.kp[m], "kp"), (&mut form.ki[m], "ki"), (&mut form.reference[m], "ref")];
                 for ((text, salt), header) in fields.into_iter().zip(headers) {

@@ -3,6 +3,7 @@
 
 use egui::{Color32, Ui, Vec2b};
 use egui_plot::{Legend, Line, LineStyle, Plot, PlotPoints, VLine};
+use protocol::Motor;
 
 use station::store::{Columns, MarkerKind, Signal, Store, decimate_columns, plan, shown_t_s};
 
@@ -145,7 +146,7 @@ pub fn plots_ui(ui: &mut Ui, store: &Store, view: &mut PlotView, until_t_s: Opti
                 ),
             ];
             for (id, unit, signals) in panels {
-                ui.label(format!("motor {} ({})", motor + 1, if motor == 0 { "left" } else { "right" }));
+                ui.label(Motor::label(motor));
                 let mut plot = Plot::new(id)
                     .height(height - 18.0)
                     .legend(Legend::default())

@@ -9,88 +9,14 @@ use std::collections::VecDeque;
 use std::fmt;
 use std::time::{Duration, Instant};
 
-use protocol::Limits;
-use protocol::{Downlink, Key, Motor, Status};
+use protocol::{Downlink, Status};
 
 /// How long to wait for an `Ack` before resending.
 pub const ACK_TIMEOUT: Duration = Duration::from_millis(200);
 /// Resends after the first copy before giving up.
 pub const MAX_RESENDS: u8 = 3;
 
-/// A write to the robot, before it has a `seq`.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub enum Command {
-    Key(Key),
-    SetReference { motor: Motor, rad_s: f32 },
-    SetGains { motor: Motor, kp: f32, ki: f32 },
-    Stream(bool),
-    SetAntiWindup(bool),
-}
-
-impl Command {
-    pub fn with_seq(self, seq: u16) -> Downlink {
-        match self {
-            Command::Key(key) => Downlink::Key { seq, key },
-            Command::SetReference { motor, rad_s } => Downlink::SetReference { seq, motor, rad_s },
-            Command::SetGains { motor, kp, ki } => Downlink::SetGains { seq, motor, kp, ki },
-            Command::Stream(on) => Downlink::Stream { seq, on },
-            Command::SetAntiWindup(on) => Downlink::SetAntiWindup { seq, on },
-        }
-    }
-
-    /// The command a sent frame carried, with its `seq` (`None` for `Hello`).
-    pub fn from_downlink(msg: &Downlink) -> Option<(u16, Command)> {
-        Some(match *msg {
-            Downlink::Hello { .. } => return None,
-            Downlink::Key { seq, key } => (seq, Command::Key(key)),
-            Downlink::SetReference { seq, motor, rad_s } => (seq, Command::SetReference { motor, rad_s }),
-            Downlink::SetGains { seq, motor, kp, ki } => (seq, Command::SetGains { motor, kp, ki }),
-            Downlink::Stream { seq, on } => (seq, Command::Stream(on)),
-            Downlink::SetAntiWindup { seq, on } => (seq, Command::SetAntiWindup(on)),
-        })
-    }
-
-    /// The firmware's own limits, checked before sending so an impossible value never leaves
-    /// the laptop; the error says what the range is.
-    pub fn check(&self, limits: &Limits) -> Result<(), String> {
-        match *self {
-            Command::SetReference { rad_s, .. } if !limits.reference_ok(rad_s) => {
-                Err(format!("outside the firmware's limit of ±{} rad/s", limits.max_reference_rad_s))
-            }
-            Command::SetGains { kp, ki, .. } if !limits.gains_ok(kp, ki) => Err(format!(
-                "outside the firmware's limits kp in [{}, {}], ki in [{}, {}]",
-                limits.kp.0, limits.kp.1, limits.ki.0, limits.ki.1
-            )),
-            _ => Ok(()),
-        }
-    }
-}
-
-pub fn motor_name(m: Motor) -> &'static str {
-    match m {
-        Motor::Left => "left",
-        Motor::Right => "right",
-        Motor::Both => "both",
-    }
-}
-
-impl fmt::Display for Command {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        match *self {
-            Command::Key(k) => write!(f, "key {}", k.as_char()),
-            Command::SetReference { motor, rad_s } => {
-                write!(f, "reference {} = {rad_s} rad/s", motor_name(motor))
-            }
-            Command::SetGains { motor, kp, ki } => {
-                write!(f, "gains {} kp = {kp}, ki = {ki}", motor_name(motor))
-            }
-            Command::Stream(on) => write!(f, "stream {}", if on { "on" } else { "off" }),
-            Command::SetAntiWindup(on) => {
-                write!(f, "anti-windup {}", if on { "on" } else { "off" })
-            }
-        }
-    }
-}
+pub use protocol::Command;
 
 /// Why a command did not get an `Ok`.
 #[derive(Debug, Clone, PartialEq)]
@@ -101,7 +27,9 @@ pub enum Failure {
     TimedOut,
     /// The link went down while it was queued or in flight: whether it was applied is unknown.
     LinkLost,
-    /// Never sent: outside the limits, or the source takes no commands.
+    /// Never sent: outside the firmware's limits, checked here first.
+    OutOfLimits(protocol::OutOfRange),
+    /// Never sent: the source takes no commands, or there is no link.
     NotSent(String),
 }
 
@@ -116,6 +44,7 @@ impl fmt::Display for Failure {
                 write!(f, "no answer after {} tries of {} ms", MAX_RESENDS + 1, ACK_TIMEOUT.as_millis())
             }
             Failure::LinkLost => f.write_str("link lost before the robot confirmed it"),
+            Failure::OutOfLimits(why) => write!(f, "not sent: {why}"),
             Failure::NotSent(why) => write!(f, "not sent: {why}"),
         }
     }
@@ -232,6 +161,7 @@ impl Tracker {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use protocol::{Key, Motor};
 
     #[test]
     fn one_in_flight_resent_three_times_then_timed_out() {
@@ -277,16 +207,5 @@ mod tests {
         let lost = t.fail_all();
         assert_eq!(lost.len(), 2);
         assert!(lost.iter().all(|e| matches!(e, CommandEvent::Failed { failure: Failure::LinkLost, .. })));
-    }
-
-    #[test]
-    fn limits_are_checked_before_sending() {
-        let l = Limits::FIRMWARE;
-        assert!(Command::SetReference { motor: Motor::Both, rad_s: 20.0 }.check(&l).is_ok());
-        assert!(Command::SetReference { motor: Motor::Both, rad_s: -20.5 }.check(&l).is_err());
-        assert!(Command::SetGains { motor: Motor::Left, kp: 3.98, ki: 10.0 }.check(&l).is_ok());
-        let e = Command::SetGains { motor: Motor::Left, kp: 60.0, ki: 10.0 }.check(&l).unwrap_err();
-        assert!(e.contains("kp in [0, 50]"), "{e}");
-        assert!(Command::SetGains { motor: Motor::Left, kp: f32::NAN, ki: 10.0 }.check(&l).is_err());
     }
 }

@@ -234,7 +234,7 @@ impl LinkHandle {
         if self.legacy {
             return Err(Failure::NotSent("the course firmware takes no commands".into()));
         }
-        cmd.check(&Limits::FIRMWARE).map_err(Failure::NotSent)?;
+        cmd.check(&Limits::FIRMWARE).map_err(Failure::OutOfLimits)?;
         self.commands.try_send(Outbound::Command(cmd)).map_err(|e| match e {
             TrySendError::Full(_) => Failure::NotSent("too many commands queued".into()),
             TrySendError::Disconnected(_) => Failure::NotSent("the link has ended".into()),

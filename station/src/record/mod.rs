@@ -110,7 +110,11 @@ impl<W: Write + Seek> Recorder<W> {
         let mut writer = options.create(w)?;
         let mut ids = BTreeMap::new();
         for topic in [schema::HELLO, schema::SAMPLE, schema::ACK, schema::PARAMS, schema::LOG, schema::DOWNLINK] {
-            let name = topic.trim_start_matches('/').replace('/', ".");
+            let name = format!(
+                "{}{}",
+                protocol::contract::names::SCHEMA_PREFIX,
+                protocol::contract::names::schema_name(topic).unwrap_or("Downlink")
+            );
             let schema_id = writer.add_schema(&name, "jsonschema", schema::schema(topic).as_bytes())?;
             ids.insert(topic, writer.add_channel(schema_id, topic, "json", &BTreeMap::new())?);
         }

@@ -3,31 +3,34 @@
 //! Field names are the protocol's (serde's) names, so a recording reads the same in Foxglove,
 //! PlotJuggler, Python and this station.
 
+use protocol::Downlink;
+use protocol::contract::names;
 use protocol::legacy::LegacySample;
 use protocol::{Params, Sample, Status};
+use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
 
-pub const HELLO: &str = "/uplink/hello";
-pub const SAMPLE: &str = "/uplink/sample";
-pub const ACK: &str = "/uplink/ack";
-pub const PARAMS: &str = "/uplink/params";
-pub const LOG: &str = "/uplink/log";
-pub const DOWNLINK: &str = "/downlink";
-pub const RAW_UPLINK: &str = "/raw/uplink";
-pub const RAW_DOWNLINK: &str = "/raw/downlink";
+pub use protocol::contract::names::{ACK, DOWNLINK, HELLO, LOG, PARAMS, RAW_DOWNLINK, RAW_UPLINK, SAMPLE};
 
-/// A sample as recorded. A course-firmware frame leaves out what its layout does not carry;
-/// a pair with only one motor's value has `null` for the other.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+/// One 10 ms control tick. Index 0 of every pair is motor 1 (left). A course-firmware frame
+/// leaves out what its layout does not carry; a pair with only one motor's value has `null`
+/// for the other.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, JsonSchema)]
 pub struct SampleJson {
+    /// +1 every control tick; gaps are lost samples.
     pub seq: u32,
+    /// Firmware time since boot, µs.
     pub t_us: u64,
+    /// Measured wheel speed, rad/s.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub speed_rad_s: Option<[Option<f32>; 2]>,
+    /// PI setpoint, rad/s.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub reference_rad_s: Option<[Option<f32>; 2]>,
+    /// Voltage applied to the motor after the ±6 V clamp, V.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub voltage_v: Option<[Option<f32>; 2]>,
+    /// PI output before the clamp, V: it runs away from `voltage_v` when the integrator winds up.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub command_v: Option<[Option<f32>; 2]>,
 }
@@ -91,62 +94,60 @@ impl SampleJson {
     }
 }
 
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+/// The robot's answer to `Hello`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
 pub struct HelloJson {
     pub protocol: u16,
     pub firmware: String,
     pub period_us: u32,
 }
 
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+/// The robot's answer to a command with this `seq`.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, JsonSchema)]
 pub struct AckJson {
     pub seq: u16,
     pub status: Status,
 }
 
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+/// Free text from the robot.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
 pub struct LogJson {
     pub text: String,
 }
 
 pub type ParamsJson = Params;
 
-const PAIR: &str = r#"{"type": "array", "items": {"type": ["number", "null"]}, "minItems": 2, "maxItems": 2}"#;
-
-/// The JSON Schema of each JSON topic.
+/// The JSON Schema of each JSON topic, derived from the type its messages are written from
+/// (`Downlink` externally tagged, as serde writes it), titled with the protocol's name for it.
 pub fn schema(topic: &str) -> String {
-    let pair = PAIR;
-    match topic {
-        SAMPLE => format!(
-            r#"{{"title": "turtlebot.Sample", "type": "object",
- "description": "One 10 ms control tick. Index 0 of every pair is motor 1 (left).",
- "properties": {{
-  "seq": {{"type": "integer", "description": "+1 every control tick; gaps are lost samples"}},
-  "t_us": {{"type": "integer", "description": "firmware time since boot, µs"}},
-  "speed_rad_s": {pair}, "reference_rad_s": {pair}, "voltage_v": {pair}, "command_v": {pair}}},
- "required": ["seq", "t_us"]}}"#
-        ),
-        HELLO => r#"{"title": "turtlebot.Hello", "type": "object",
- "properties": {"protocol": {"type": "integer"}, "firmware": {"type": "string"}, "period_us": {"type": "integer"}},
- "required": ["protocol", "firmware", "period_us"]}"#
-            .into(),
-        ACK => r#"{"title": "turtlebot.Ack", "type": "object",
- "properties": {"seq": {"type": "integer"}, "status": {"enum": ["Ok", "OutOfRange", "Unsupported", "Malformed"]}},
- "required": ["seq", "status"]}"#
-            .into(),
-        PARAMS => format!(
-            r#"{{"title": "turtlebot.Params", "type": "object",
- "properties": {{"kp": {pair}, "ki": {pair}, "reference_rad_s": {pair}, "anti_windup": {{"type": "boolean"}},
-  "entry": {{"type": "integer", "description": "the keypad's pending number"}}}},
- "required": ["kp", "ki", "reference_rad_s", "anti_windup", "entry"]}}"#
-        ),
-        LOG => r#"{"title": "turtlebot.Log", "type": "object", "properties": {"text": {"type": "string"}}, "required": ["text"]}"#
-            .into(),
-        _ => r#"{"title": "turtlebot.Downlink", "type": "object",
- "description": "What the station sent, externally tagged: {\"Key\": {\"seq\": 1, \"key\": \"Digit1\"}}",
- "minProperties": 1, "maxProperties": 1,
- "properties": {"Hello": {"type": "object"}, "Key": {"type": "object"}, "SetReference": {"type": "object"},
-  "SetGains": {"type": "object"}, "Stream": {"type": "object"}, "SetAntiWindup": {"type": "object"}}}"#
-            .into(),
+    let mut schema = match topic {
+        SAMPLE => schemars::schema_for!(SampleJson),
+        HELLO => schemars::schema_for!(HelloJson),
+        ACK => schemars::schema_for!(AckJson),
+        PARAMS => schemars::schema_for!(ParamsJson),
+        LOG => schemars::schema_for!(LogJson),
+        _ => schemars::schema_for!(Downlink),
+    };
+    let name = names::schema_name(topic).unwrap_or("Downlink");
+    schema.insert("title".into(), format!("{}{name}", names::SCHEMA_PREFIX).into());
+    schema.to_value().to_string()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn schemas_name_the_types_fields_and_variants() {
+        let sample: serde_json::Value = serde_json::from_str(&schema(SAMPLE)).expect("JSON");
+        assert_eq!(sample["title"], "turtlebot.Sample");
+        assert!(sample["properties"]["speed_rad_s"].is_object());
+        assert_eq!(sample["required"], serde_json::json!(["seq", "t_us"]));
+        let downlink = schema(DOWNLINK);
+        for variant in ["Hello", "Key", "SetReference", "SetGains", "Stream", "SetAntiWindup"] {
+            assert!(downlink.contains(&format!("\"{variant}\"")), "{variant} in {downlink}");
+        }
+        let ack = schema(ACK);
+        assert!(ack.contains("OutOfRange") && ack.contains("Malformed"), "{ack}");
     }
 }

@@ -1,0 +1,122 @@
+//! A downlink write before it has a `seq`: what the user (keypad, window, CLI) asks for. The
+//! station's tracker gives it a `seq`; the firmware checks it against the same [`Limits`].
+//!
+//! It sits beside [`Downlink`] so that a new command is one variant here, one there and one arm
+//! in each mapping below, all in this crate.
+
+use core::fmt;
+
+use crate::{Downlink, Key, Limits, Motor};
+
+/// A write to the robot, before it has a `seq`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Command {
+    Key(Key),
+    SetReference { motor: Motor, rad_s: f32 },
+    SetGains { motor: Motor, kp: f32, ki: f32 },
+    Stream(bool),
+    SetAntiWindup(bool),
+}
+
+/// A value outside the firmware's limits (NaN and ∞ included): nothing is sent or changed.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum OutOfRange {
+    Reference { max_rad_s: f32 },
+    Gains { kp: (f32, f32), ki: (f32, f32) },
+}
+
+impl fmt::Display for OutOfRange {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match *self {
+            OutOfRange::Reference { max_rad_s } => write!(f, "outside the firmware's limit of ±{max_rad_s} rad/s"),
+            OutOfRange::Gains { kp, ki } => {
+                write!(f, "outside the firmware's limits kp in [{}, {}], ki in [{}, {}]", kp.0, kp.1, ki.0, ki.1)
+            }
+        }
+    }
+}
+
+impl Command {
+    pub fn with_seq(self, seq: u16) -> Downlink {
+        match self {
+            Command::Key(key) => Downlink::Key { seq, key },
+            Command::SetReference { motor, rad_s } => Downlink::SetReference { seq, motor, rad_s },
+            Command::SetGains { motor, kp, ki } => Downlink::SetGains { seq, motor, kp, ki },
+            Command::Stream(on) => Downlink::Stream { seq, on },
+            Command::SetAntiWindup(on) => Downlink::SetAntiWindup { seq, on },
+        }
+    }
+
+    /// The command a frame carries, with its `seq` (`None` for `Hello`).
+    pub fn from_downlink(msg: &Downlink) -> Option<(u16, Command)> {
+        Some(match *msg {
+            Downlink::Hello { .. } => return None,
+            Downlink::Key { seq, key } => (seq, Command::Key(key)),
+            Downlink::SetReference { seq, motor, rad_s } => (seq, Command::SetReference { motor, rad_s }),
+            Downlink::SetGains { seq, motor, kp, ki } => (seq, Command::SetGains { motor, kp, ki }),
+            Downlink::Stream { seq, on } => (seq, Command::Stream(on)),
+            Downlink::SetAntiWindup { seq, on } => (seq, Command::SetAntiWindup(on)),
+        })
+    }
+
+    /// Whether the firmware would accept it; the station checks before sending, the firmware
+    /// on receipt, with the same numbers.
+    pub fn check(&self, limits: &Limits) -> Result<(), OutOfRange> {
+        match *self {
+            Command::SetReference { rad_s, .. } if !limits.reference_ok(rad_s) => {
+                Err(OutOfRange::Reference { max_rad_s: limits.max_reference_rad_s })
+            }
+            Command::SetGains { kp, ki, .. } if !limits.gains_ok(kp, ki) => {
+                Err(OutOfRange::Gains { kp: limits.kp, ki: limits.ki })
+            }
+            _ => Ok(()),
+        }
+    }
+}
+
+impl fmt::Display for Command {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let on_off = |on: bool| if on { "on" } else { "off" };
+        match *self {
+            Command::Key(k) => write!(f, "key {}", k.as_char()),
+            Command::SetReference { motor, rad_s } => write!(f, "reference {} = {rad_s} rad/s", motor.name()),
+            Command::SetGains { motor, kp, ki } => write!(f, "gains {} kp = {kp}, ki = {ki}", motor.name()),
+            Command::Stream(on) => write!(f, "stream {}", on_off(on)),
+            Command::SetAntiWindup(on) => write!(f, "anti-windup {}", on_off(on)),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    extern crate std;
+    use std::string::ToString;
+
+    use super::*;
+
+    #[test]
+    fn limits_are_checked_before_sending() {
+        let l = Limits::FIRMWARE;
+        assert!(Command::SetReference { motor: Motor::Both, rad_s: 20.0 }.check(&l).is_ok());
+        assert!(Command::SetReference { motor: Motor::Both, rad_s: -20.5 }.check(&l).is_err());
+        assert!(Command::SetGains { motor: Motor::Left, kp: 3.98, ki: 10.0 }.check(&l).is_ok());
+        let e = Command::SetGains { motor: Motor::Left, kp: 60.0, ki: 10.0 }.check(&l).unwrap_err();
+        assert!(e.to_string().contains("kp in [0, 50]"), "{e}");
+        assert!(Command::SetGains { motor: Motor::Left, kp: f32::NAN, ki: 10.0 }.check(&l).is_err());
+    }
+
+    #[test]
+    fn every_command_survives_a_seq() {
+        let all = [
+            Command::Key(Key::Hash),
+            Command::SetReference { motor: Motor::Right, rad_s: -3.5 },
+            Command::SetGains { motor: Motor::Both, kp: 1.0, ki: 2.0 },
+            Command::Stream(true),
+            Command::SetAntiWindup(false),
+        ];
+        for c in all {
+            assert_eq!(Command::from_downlink(&c.with_seq(7)), Some((7, c)));
+        }
+        assert_eq!(Command::from_downlink(&Downlink::Hello { protocol: 1 }), None);
+    }
+}
