@@ -8,6 +8,18 @@
  * The shim speaks protocol v1 (see protocol/README.md): COBS(postcard ‖ crc32) frames ended by 0x00.
  * Nothing is allocated: the caller owns one fs_shim_t. Every function ignores NULL pointers.
  * Index 0 of every pair is motor 1 (left).
+ *
+ * CONTEXTS. The shim has two, and each function belongs to one:
+ *   receive context  fs_feed only, from ONE place (typically the UART receive interrupt). It
+ *                    copies bytes into a lock-free single-producer/single-consumer ring and
+ *                    returns; it may preempt the owner context at any instruction.
+ *   owner context    every other function, from ONE context: the main loop, or the TIM6
+ *                    interrupt, but not both (if the TIM6 ISR ticks, run fs_take_output etc.
+ *                    from it too, or mask TIM6 around them). Owner calls must not preempt
+ *                    each other. Each owner call first handles the bytes received so far, so
+ *                    commands take effect between ticks, never inside one.
+ *   fs_rx_overflow   may be read from anywhere.
+ * fs_init runs before the receive interrupt is enabled.
  */
 #ifndef FIRMWARE_SHIM_H
 #define FIRMWARE_SHIM_H
@@ -21,7 +33,7 @@ extern "C" {
 #endif
 
 /* Storage for the shim; the Rust side checks at compile time that its state fits. */
-#define FS_SHIM_SIZE 2048
+#define FS_SHIM_SIZE 4096
 /* Longest protocol v1 frame, delimiter included. */
 #define FS_MAX_FRAME_LEN 130
 
@@ -67,12 +79,19 @@ typedef struct {
     int32_t entry;
 } fs_params_t;
 
-/* Boot state: lab gains kp {3.98, 3.6}, ki {10, 6.9}, anti-windup on, references 0, streaming on. */
+/* Boot state: lab gains kp {3.98, 3.6}, ki {10, 6.9}, anti-windup on, references 0, streaming on.
+ * Before the receive interrupt is enabled; nothing else may run on s meanwhile. */
 void fs_init(fs_shim_t *s);
 
-/* Received bytes, any chunking. Commands are applied at once; replies go to fs_take_output,
- * applied changes to fs_next_event. Garbage is answered with a Log message, never a fault. */
-void fs_feed(fs_shim_t *s, const uint8_t *data, size_t len);
+/* RECEIVE CONTEXT. Received bytes, any chunking: stored for the owner context, which decodes
+ * and applies them (replies to fs_take_output, applied changes to fs_next_event). Returns how
+ * many bytes were stored; the rest did not fit (fs_rx_overflow counts them) and their frame is
+ * answered with a Log when it fails its CRC. Garbage is answered with a Log, never a fault. */
+size_t fs_feed(fs_shim_t *s, const uint8_t *data, size_t len);
+
+/* OWNER CONTEXT, as are all below except fs_rx_overflow and fs_encode_sample.
+ * Handles the bytes received so far (every owner call does this first). */
+void fs_poll(fs_shim_t *s);
 
 /* A press on the physical keypad, through the same state machine as remote keys. */
 bool fs_press_key(fs_shim_t *s, uint8_t key);
@@ -90,10 +109,14 @@ size_t fs_take_output(fs_shim_t *s, uint8_t *buf, size_t cap);
 /* Frames dropped because the output queue was full. */
 uint32_t fs_dropped_frames(fs_shim_t *s);
 
+/* ANY CONTEXT. Received bytes fs_feed could not store (the owner had not caught up). */
+uint32_t fs_rx_overflow(fs_shim_t *s);
+
 /* Current controller state, as Params reports it. */
 void fs_params(fs_shim_t *s, fs_params_t *out);
 
-/* Frames a sample built by C; returns its length or 0 when cap is too small. */
+/* ANY CONTEXT (touches no shim). Frames a sample built by C; returns its length or 0 when cap
+ * is too small. */
 size_t fs_encode_sample(const fs_sample_t *sample, uint8_t *buf, size_t cap);
 
 #ifdef __cplusplus

@@ -1,28 +1,35 @@
 //! C API for the STM32CubeIDE firmware (header: `include/firmware_shim.h`).
 //!
 //! The C side owns the storage (`fs_shim_t`, a static of `FS_SHIM_SIZE` bytes) so nothing is
-//! allocated. Typical use in the firmware:
+//! allocated. Two contexts, and what each may call:
 //!
-//! * UART/UDP receive ISR or task → `fs_feed(&shim, bytes, n)`;
-//! * `while (fs_next_event(&shim, &ev))` → apply references / gains if C keeps its own PI;
-//! * TIM6 callback → `fs_control_tick(&shim, t_us, speeds, volts)` runs the PI and logs a sample,
-//!   or `fs_encode_sample` to frame a sample the C code built itself;
-//! * transmit whatever `fs_take_output(&shim, buf, cap)` returns.
+//! * the **receive context** (the UART/UDP receive interrupt) calls only `fs_feed`. It copies
+//!   the bytes into a lock-free single-producer/single-consumer ring and returns: it never
+//!   touches the firmware state, so it may preempt anything else;
+//! * the **owner context** (the main loop, or the TIM6 interrupt — one of them, not both) calls
+//!   everything else. Each owner call first handles the bytes received so far (decode → apply →
+//!   queue replies), so commands are applied between control ticks, never inside one.
 //!
 //! Every function tolerates a NULL pointer (does nothing, returns 0/false) so a wiring mistake
-//! in C is a dead link, not a hard fault.
+//! in C is a dead link, not a hard fault; the magic is checked before any reference to the
+//! state is formed, so storage `fs_init` never saw is refused too.
 #![allow(unsafe_code)]
 
+use core::cell::UnsafeCell;
 use core::mem::{align_of, size_of};
+use core::sync::atomic::{AtomicU32, AtomicUsize, Ordering};
 
-use protocol::{Decoder, Downlink, Key, MAX_FRAME_LEN, Motor, Sample, Uplink};
+use protocol::{Decoder, Downlink, Key, Motor, Sample, Uplink};
 
-use crate::firmware::{Event, Firmware};
+use crate::firmware::{Event, Firmware, Port, encode_frame};
 
 /// Bytes the C side reserves for the shim; checked against the real size at compile time.
-pub const FS_SHIM_SIZE: usize = 2048;
+pub const FS_SHIM_SIZE: usize = 4096;
 const OUTPUT_CAPACITY: usize = 1024;
 const EVENT_CAPACITY: usize = 16;
+/// Received bytes waiting for the owner context: 44 ms of a saturated 115200 baud line, so
+/// a main loop that runs every 10 ms tick never lets it fill. A power of two (see [`RxRing`]).
+const RX_CAPACITY: usize = 512;
 
 /// Opaque storage as C declares it: `typedef struct { uint64_t opaque[FS_SHIM_SIZE/8]; } fs_shim_t;`
 #[repr(C, align(8))]
@@ -31,14 +38,89 @@ pub struct FsShimStorage {
     opaque: [u64; FS_SHIM_SIZE / 8],
 }
 
-/// What lives inside the storage.
+/// What lives inside the storage. `repr(C)` with `magic` first, so the magic can be read
+/// through a raw pointer at a known place before anything else is trusted.
+#[repr(C)]
 struct Shim {
     magic: u32,
+    /// Written by the receive context, read by the owner: atomics and cells only.
+    rx: RxRing,
+    /// Touched by the owner context only (the header's contract).
+    owner: UnsafeCell<Owner>,
+}
+
+/// The firmware state, reached from the owner context only.
+struct Owner {
     firmware: Firmware,
     decoder: Decoder<Downlink>,
     output: heapless::Deque<u8, OUTPUT_CAPACITY>,
     events: heapless::Deque<Event, EVENT_CAPACITY>,
     dropped_frames: u32,
+}
+
+/// A single-producer/single-consumer byte ring. `tail` is written only by the producer
+/// (`fs_feed`), `head` only by the consumer (the owner); both count bytes ever pushed/popped and
+/// wrap, which a power-of-two capacity keeps consistent. Hand-written rather than
+/// `heapless::spsc` because that queue hands out its producer and consumer only through a
+/// `&mut` split, which two contexts sharing storage that C owns cannot both hold.
+struct RxRing {
+    buf: [UnsafeCell<u8>; RX_CAPACITY],
+    head: AtomicUsize,
+    tail: AtomicUsize,
+    /// Bytes `fs_feed` could not store because the ring was full.
+    overflow: AtomicU32,
+}
+
+const _: () = assert!(RX_CAPACITY.is_power_of_two());
+
+impl RxRing {
+    const fn new() -> Self {
+        RxRing {
+            buf: [const { UnsafeCell::new(0) }; RX_CAPACITY],
+            head: AtomicUsize::new(0),
+            tail: AtomicUsize::new(0),
+            overflow: AtomicU32::new(0),
+        }
+    }
+
+    /// Producer side: stores as many bytes as fit, returns how many.
+    fn push(&self, bytes: &[u8]) -> usize {
+        let head = self.head.load(Ordering::Acquire);
+        let mut tail = self.tail.load(Ordering::Relaxed);
+        let mut n = 0;
+        for &b in bytes {
+            if tail.wrapping_sub(head) >= RX_CAPACITY {
+                break;
+            }
+            // SAFETY: slot `tail` is outside [head, tail), which only the consumer reads; the
+            // consumer cannot reach it before the Release store below publishes it.
+            unsafe { *self.buf[tail % RX_CAPACITY].get() = b };
+            tail = tail.wrapping_add(1);
+            n += 1;
+        }
+        self.tail.store(tail, Ordering::Release);
+        if n < bytes.len() {
+            let lost = u32::try_from(bytes.len() - n).unwrap_or(u32::MAX);
+            self.overflow.fetch_add(lost, Ordering::Relaxed);
+        }
+        n
+    }
+
+    /// Consumer side: moves up to `out.len()` bytes out, returns how many.
+    fn pop(&self, out: &mut [u8]) -> usize {
+        let tail = self.tail.load(Ordering::Acquire);
+        let mut head = self.head.load(Ordering::Relaxed);
+        let mut n = 0;
+        while head != tail && n < out.len() {
+            // SAFETY: slot `head` is in [head, tail), published by the producer's Release store
+            // and not written again until the Release store below hands it back.
+            out[n] = unsafe { *self.buf[head % RX_CAPACITY].get() };
+            head = head.wrapping_add(1);
+            n += 1;
+        }
+        self.head.store(head, Ordering::Release);
+        n
+    }
 }
 
 const MAGIC: u32 = 0x7572_746c;
@@ -158,59 +240,88 @@ impl From<Event> for FsEvent {
     }
 }
 
-impl Shim {
+impl Owner {
     fn queue(&mut self, msg: &Uplink) {
-        let mut frame = [0u8; MAX_FRAME_LEN];
-        let Ok(n) = protocol::encode(msg, &mut frame) else {
-            return;
-        };
-        // Whole frames or nothing: a half-queued frame would corrupt the next one on the wire.
-        if self.output.capacity() - self.output.len() < n {
-            self.dropped_frames = self.dropped_frames.wrapping_add(1);
+        let Owner { output, events, dropped_frames, .. } = self;
+        encode_frame(msg, |f| OwnerPort { output, events, dropped_frames }.frame(f));
+    }
+
+    /// Handles every byte the receive context has stored so far.
+    fn poll(&mut self, rx: &RxRing) {
+        let mut chunk = [0u8; 64];
+        loop {
+            let n = rx.pop(&mut chunk);
+            if n == 0 {
+                return;
+            }
+            let Owner { firmware, decoder, output, events, dropped_frames } = self;
+            let mut port = OwnerPort { output, events, dropped_frames };
+            firmware.receive(decoder, &chunk[..n], &mut port);
+        }
+    }
+}
+
+/// The owner's queues, as [`Firmware::receive`] fills them.
+struct OwnerPort<'a> {
+    output: &'a mut heapless::Deque<u8, OUTPUT_CAPACITY>,
+    events: &'a mut heapless::Deque<Event, EVENT_CAPACITY>,
+    dropped_frames: &'a mut u32,
+}
+
+impl Port for OwnerPort<'_> {
+    fn event(&mut self, e: Event) {
+        let _ = self.events.push_back(e);
+    }
+
+    /// Queues a frame whole or not at all: a half-queued frame would corrupt the next one on
+    /// the wire.
+    fn frame(&mut self, frame: &[u8]) {
+        if self.output.capacity() - self.output.len() < frame.len() {
+            *self.dropped_frames = self.dropped_frames.wrapping_add(1);
             return;
         }
-        for &b in &frame[..n] {
+        for &b in frame {
             let _ = self.output.push_back(b);
         }
     }
-
-    fn feed(&mut self, bytes: &[u8]) {
-        for &b in bytes {
-            let Some(result) = self.decoder.push(b) else {
-                continue;
-            };
-            let events = &mut self.events;
-            let mut on_event = |e| {
-                let _ = events.push_back(e);
-            };
-            let replies = match result {
-                Ok(cmd) => self.firmware.handle(cmd, &mut on_event),
-                Err(err) => self.firmware.frame_error(err),
-            };
-            for m in replies {
-                self.queue(&m);
-            }
-        }
-    }
 }
 
+/// The shim in `s`, shared: what the receive context may use.
+///
 /// # Safety
-/// `s` must be NULL or point to storage initialised by `fs_init`.
-unsafe fn shim<'a>(s: *mut FsShimStorage) -> Option<&'a mut Shim> {
+/// `s` must be NULL or point to `FS_SHIM_SIZE` readable bytes, 8-aligned.
+unsafe fn shim<'a>(s: *mut FsShimStorage) -> Option<&'a Shim> {
     if s.is_null() {
         return None;
     }
-    // SAFETY: the caller passes storage of FS_SHIM_SIZE bytes, 8-aligned (repr(align(8))),
-    // which `fs_init` filled with a `Shim`; the magic check catches a missing `fs_init`.
-    let shim = unsafe { &mut *s.cast::<Shim>() };
-    (shim.magic == MAGIC).then_some(shim)
+    let p = s.cast::<Shim>();
+    // SAFETY: `magic` is the first field of a repr(C) struct inside the caller's storage; it is
+    // read in place through a raw pointer, so no reference to a possibly uninitialised `Shim`
+    // exists before the check. Volatile: the storage is the C side's and may be reused.
+    let magic = unsafe { (&raw const (*p).magic).read_volatile() };
+    // SAFETY: `fs_init` wrote a `Shim` here (the magic says so); every part the two contexts
+    // share is an atomic or a cell, so a shared reference is sound from either.
+    (magic == MAGIC).then(|| unsafe { &*p })
+}
+
+/// The firmware state, after handling what has been received.
+///
+/// # Safety
+/// As [`shim`], and the caller is in the owner context: no other owner call runs at the same
+/// time (the header's contract), so this is the only reference to `Owner`.
+unsafe fn owner<'a>(s: *mut FsShimStorage) -> Option<(&'a Shim, &'a mut Owner)> {
+    let shim = unsafe { shim(s) }?;
+    // SAFETY: only owner-context calls reach `owner`, and they do not overlap.
+    let owner = unsafe { &mut *shim.owner.get() };
+    owner.poll(&shim.rx);
+    Some((shim, owner))
 }
 
 /// Initialises the shim in caller-provided storage: lab gains, anti-windup on, references 0,
-/// streaming on — the firmware at boot.
+/// streaming on — the firmware at boot. Call it before enabling the receive interrupt.
 ///
 /// # Safety
-/// `s` must be NULL or valid for writes of `FS_SHIM_SIZE` bytes.
+/// `s` must be NULL or valid for writes of `FS_SHIM_SIZE` bytes, and no other call on it may run.
 #[unsafe(no_mangle)]
 pub unsafe extern "C" fn fs_init(s: *mut FsShimStorage) {
     if s.is_null() {
@@ -218,71 +329,87 @@ pub unsafe extern "C" fn fs_init(s: *mut FsShimStorage) {
     }
     let shim = Shim {
         magic: MAGIC,
-        firmware: Firmware::new(),
-        decoder: Decoder::new(),
-        output: heapless::Deque::new(),
-        events: heapless::Deque::new(),
-        dropped_frames: 0,
+        rx: RxRing::new(),
+        owner: UnsafeCell::new(Owner {
+            firmware: Firmware::new(),
+            decoder: Decoder::new(),
+            output: heapless::Deque::new(),
+            events: heapless::Deque::new(),
+            dropped_frames: 0,
+        }),
     };
     // SAFETY: size and alignment are asserted at compile time; the storage is writable.
     unsafe { s.cast::<Shim>().write(shim) };
 }
 
-/// Feeds received bytes (any chunking). Commands are applied at once; their `Ack`/`Params`
-/// replies are queued for `fs_take_output`, the changes for `fs_next_event`.
+/// Receive context (the UART/UDP receive interrupt): stores received bytes, any chunking, for
+/// the owner context to handle. Returns how many were stored; the rest did not fit (see
+/// `fs_rx_overflow`) and the frame they belonged to will fail its CRC and be answered with a
+/// `Log`, so the station resends.
 ///
 /// # Safety
-/// `s` as for `fs_init`; `data` NULL or valid for `len` bytes.
+/// `s` as for `fs_init`; `data` NULL or valid for `len` bytes; one receive context only.
 #[unsafe(no_mangle)]
-pub unsafe extern "C" fn fs_feed(s: *mut FsShimStorage, data: *const u8, len: usize) {
+pub unsafe extern "C" fn fs_feed(s: *mut FsShimStorage, data: *const u8, len: usize) -> usize {
     let Some(shim) = (unsafe { shim(s) }) else {
-        return;
+        return 0;
     };
     if data.is_null() {
-        return;
+        return 0;
     }
     // SAFETY: the caller guarantees `data` is valid for `len` bytes.
     let bytes = unsafe { core::slice::from_raw_parts(data, len) };
-    shim.feed(bytes);
+    shim.rx.push(bytes)
 }
 
-/// A press on the robot's physical keypad, through the same state machine as remote keys (so
-/// `Params.entry` stays true). `key` is the protocol's key index. Returns false for a bad index.
+/// Owner context: handles the bytes received so far. Every other owner call does this first;
+/// call it on its own to apply commands without waiting for the next tick.
 ///
 /// # Safety
-/// `s` as for `fs_init`.
+/// `s` as for `fs_init`; owner context.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn fs_poll(s: *mut FsShimStorage) {
+    let _ = unsafe { owner(s) };
+}
+
+/// Owner context: a press on the robot's physical keypad, through the same state machine as
+/// remote keys (so `Params.entry` stays true). `key` is the protocol's key index. Returns false
+/// for a bad index.
+///
+/// # Safety
+/// `s` as for `fs_init`; owner context.
 #[unsafe(no_mangle)]
 pub unsafe extern "C" fn fs_press_key(s: *mut FsShimStorage, key: u8) -> bool {
-    let Some(shim) = (unsafe { shim(s) }) else {
+    let Some((_, owner)) = (unsafe { owner(s) }) else {
         return false;
     };
     let Some(key) = key_from_index(key) else {
         return false;
     };
-    let events = &mut shim.events;
-    shim.firmware.press_key(key, &mut |e| {
+    let events = &mut owner.events;
+    owner.firmware.press_key(key, &mut |e| {
         let _ = events.push_back(e);
     });
-    let params = Uplink::Params(shim.firmware.params());
-    shim.queue(&params);
+    let params = Uplink::Params(owner.firmware.params());
+    owner.queue(&params);
     true
 }
 
-/// Pops the oldest applied change into `out`; false when there is none. A `Key` that set a
-/// reference yields a KEY event and then a REFERENCE event: a C firmware keeping its own PI
-/// applies REFERENCE/GAINS/ANTI_WINDUP and may show KEY.
+/// Owner context: pops the oldest applied change into `out`; false when there is none. A `Key`
+/// that set a reference yields a KEY event and then a REFERENCE event: a C firmware keeping its
+/// own PI applies REFERENCE/GAINS/ANTI_WINDUP and may show KEY.
 ///
 /// # Safety
-/// `s` as for `fs_init`; `out` NULL or valid for writes.
+/// `s` as for `fs_init`; `out` NULL or valid for writes; owner context.
 #[unsafe(no_mangle)]
 pub unsafe extern "C" fn fs_next_event(s: *mut FsShimStorage, out: *mut FsEvent) -> bool {
-    let Some(shim) = (unsafe { shim(s) }) else {
+    let Some((_, owner)) = (unsafe { owner(s) }) else {
         return false;
     };
     if out.is_null() {
         return false;
     }
-    let Some(e) = shim.events.pop_front() else {
+    let Some(e) = owner.events.pop_front() else {
         return false;
     };
     // SAFETY: checked non-null; the caller guarantees it is writable.
@@ -290,11 +417,12 @@ pub unsafe extern "C" fn fs_next_event(s: *mut FsShimStorage, out: *mut FsEvent)
     true
 }
 
-/// Runs one 10 ms control tick with the shim's PI: writes the voltages to apply into
-/// `voltage_out[2]` and queues the sample frame while streaming is on.
+/// Owner context: runs one 10 ms control tick with the shim's PI: writes the voltages to apply
+/// into `voltage_out[2]` and queues the sample frame while streaming is on.
 ///
 /// # Safety
-/// `s` as for `fs_init`; `speed_rad_s` valid for 2 reads, `voltage_out` for 2 writes (or NULL).
+/// `s` as for `fs_init`; `speed_rad_s` valid for 2 reads, `voltage_out` for 2 writes (or NULL);
+/// owner context.
 #[unsafe(no_mangle)]
 pub unsafe extern "C" fn fs_control_tick(
     s: *mut FsShimStorage,
@@ -302,7 +430,7 @@ pub unsafe extern "C" fn fs_control_tick(
     speed_rad_s: *const f32,
     voltage_out: *mut f32,
 ) {
-    let Some(shim) = (unsafe { shim(s) }) else {
+    let Some((_, owner)) = (unsafe { owner(s) }) else {
         return;
     };
     if speed_rad_s.is_null() || voltage_out.is_null() {
@@ -310,24 +438,25 @@ pub unsafe extern "C" fn fs_control_tick(
     }
     // SAFETY: the caller guarantees two readable floats.
     let speed = unsafe { [speed_rad_s.read(), speed_rad_s.add(1).read()] };
-    let out = shim.firmware.tick(t_us, speed);
+    let out = owner.firmware.tick(t_us, speed);
     // SAFETY: the caller guarantees two writable floats.
     unsafe {
         voltage_out.write(out.voltage_v[0]);
         voltage_out.add(1).write(out.voltage_v[1]);
     }
     if let Some(sample) = out.sample {
-        shim.queue(&Uplink::Sample(sample));
+        owner.queue(&Uplink::Sample(sample));
     }
 }
 
-/// Copies up to `cap` queued bytes (whole frames, in order) into `buf`; returns how many.
+/// Owner context: copies up to `cap` queued bytes (whole frames, in order) into `buf`; returns
+/// how many.
 ///
 /// # Safety
-/// `s` as for `fs_init`; `buf` NULL or valid for `cap` bytes.
+/// `s` as for `fs_init`; `buf` NULL or valid for `cap` bytes; owner context.
 #[unsafe(no_mangle)]
 pub unsafe extern "C" fn fs_take_output(s: *mut FsShimStorage, buf: *mut u8, cap: usize) -> usize {
-    let Some(shim) = (unsafe { shim(s) }) else {
+    let Some((_, owner)) = (unsafe { owner(s) }) else {
         return 0;
     };
     if buf.is_null() {
@@ -337,7 +466,7 @@ pub unsafe extern "C" fn fs_take_output(s: *mut FsShimStorage, buf: *mut u8, cap
     let out = unsafe { core::slice::from_raw_parts_mut(buf, cap) };
     let mut n = 0;
     while n < cap {
-        let Some(b) = shim.output.pop_front() else {
+        let Some(b) = owner.output.pop_front() else {
             break;
         };
         out[n] = b;
@@ -346,28 +475,39 @@ pub unsafe extern "C" fn fs_take_output(s: *mut FsShimStorage, buf: *mut u8, cap
     n
 }
 
-/// Frames dropped because the output queue was full (the link is slower than the logger).
+/// Owner context: frames dropped because the output queue was full (the link is slower than
+/// the logger).
+///
+/// # Safety
+/// `s` as for `fs_init`; owner context.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn fs_dropped_frames(s: *mut FsShimStorage) -> u32 {
+    unsafe { owner(s) }.map_or(0, |(_, owner)| owner.dropped_frames)
+}
+
+/// Any context: received bytes `fs_feed` could not store because the owner context had not
+/// handled the earlier ones yet.
 ///
 /// # Safety
 /// `s` as for `fs_init`.
 #[unsafe(no_mangle)]
-pub unsafe extern "C" fn fs_dropped_frames(s: *mut FsShimStorage) -> u32 {
-    unsafe { shim(s) }.map_or(0, |shim| shim.dropped_frames)
+pub unsafe extern "C" fn fs_rx_overflow(s: *mut FsShimStorage) -> u32 {
+    unsafe { shim(s) }.map_or(0, |shim| shim.rx.overflow.load(Ordering::Relaxed))
 }
 
-/// Reads the controller state into `out`.
+/// Owner context: reads the controller state into `out`.
 ///
 /// # Safety
-/// `s` as for `fs_init`; `out` NULL or valid for writes.
+/// `s` as for `fs_init`; `out` NULL or valid for writes; owner context.
 #[unsafe(no_mangle)]
 pub unsafe extern "C" fn fs_params(s: *mut FsShimStorage, out: *mut FsParams) {
-    let Some(shim) = (unsafe { shim(s) }) else {
+    let Some((_, owner)) = (unsafe { owner(s) }) else {
         return;
     };
     if out.is_null() {
         return;
     }
-    let p = shim.firmware.params();
+    let p = owner.firmware.params();
     let p =
         FsParams { kp: p.kp, ki: p.ki, reference_rad_s: p.reference_rad_s, anti_windup: p.anti_windup, entry: p.entry };
     // SAFETY: checked non-null; the caller guarantees it is writable.
@@ -400,6 +540,7 @@ pub unsafe extern "C" fn fs_encode_sample(sample: *const FsSample, buf: *mut u8,
 #[cfg(test)]
 mod tests {
     use super::*;
+    use protocol::MAX_FRAME_LEN;
 
     #[test]
     fn header_constants_match() {
@@ -414,5 +555,31 @@ mod tests {
         assert_eq!(define("FS_EVENT_STREAM"), usize::from(FS_EVENT_STREAM));
         assert_eq!(size_of::<FsSample>(), 48);
         assert_eq!(size_of::<FsEvent>(), 12);
+    }
+
+    /// The header is written by hand, for its comments on contexts; this keeps it honest:
+    /// every exported function is declared, and nothing else is.
+    #[test]
+    fn header_declares_every_exported_function() {
+        let header = include_str!("../include/firmware_shim.h");
+        let source = include_str!("ffi.rs");
+        let exported: Vec<&str> = source
+            .lines()
+            .filter_map(|l| l.strip_prefix("pub unsafe extern \"C\" fn "))
+            .map(|l| l.split('(').next().unwrap_or_default())
+            .collect();
+        let declared: Vec<&str> = header
+            .lines()
+            .filter(|l| {
+                !l.starts_with(' ')
+                    && !l.starts_with('#')
+                    && !l.starts_with("/*")
+                    && l.contains("fs_")
+                    && l.contains('(')
+            })
+            .filter_map(|l| l.split('(').next()?.rsplit([' ', '*']).next())
+            .collect();
+        assert!(exported.len() >= 11, "{exported:?}");
+        assert_eq!(exported, declared, "header and ffi.rs declare different functions");
     }
 }

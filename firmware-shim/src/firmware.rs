@@ -8,8 +8,8 @@
 use core::fmt::Write;
 
 use protocol::{
-    Downlink, FrameError, Key, Limits, LogText, Motor, PERIOD_S, PERIOD_US, PROTOCOL_VERSION, Params, Sample, Status,
-    Uplink,
+    Decoder, Downlink, FrameError, Key, Limits, LogText, MAX_FRAME_LEN, Motor, PERIOD_S, PERIOD_US, PROTOCOL_VERSION,
+    Params, Sample, Status, Uplink,
 };
 
 use crate::keypad::{KeyOutcome, Keypad};
@@ -21,6 +21,31 @@ pub const FIRMWARE_NAME: &str = concat!("turtlebot-shim ", env!("CARGO_PKG_VERSI
 /// The gains the lab's robot runs (report, Table 6 after final tuning).
 pub const LAB_KP: [f32; 2] = [3.98, 3.6];
 pub const LAB_KI: [f32; 2] = [10.0, 6.9];
+
+/// Where [`Firmware::receive`] delivers what a command did.
+pub trait Port {
+    /// Called with each decoded command before it is handled; `false` skips it (a test robot
+    /// that ignores first copies to exercise the station's resends).
+    fn admit(&mut self, _cmd: &Downlink) -> bool {
+        true
+    }
+    /// A change the command applied.
+    fn event(&mut self, _event: Event) {}
+    /// A frame that did not decode (it is answered with a `Log`).
+    fn bad_frame(&mut self) {}
+    /// One encoded reply frame, delimiter included.
+    fn frame(&mut self, frame: &[u8]);
+}
+
+/// Encodes `msg` as one frame and hands it to `out`. Every `Uplink` the firmware builds fits a
+/// frame, so an encode error would be a bug, not input: the frame is then dropped, not sent
+/// half-made.
+pub fn encode_frame(msg: &Uplink, out: impl FnOnce(&[u8])) {
+    let mut frame = [0u8; MAX_FRAME_LEN];
+    if let Ok(n) = protocol::encode(msg, &mut frame) {
+        out(&frame[..n]);
+    }
+}
 
 /// A change the firmware applied, for a C firmware that keeps state of its own.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -230,6 +255,28 @@ impl Firmware {
             replies.push(Uplink::Ack { seq, status });
         }
         replies
+    }
+
+    /// Decode → handle → encode for every byte received: the one path a command takes through
+    /// the firmware, for the C API and the simulated robot alike. `port` sees each decoded
+    /// command first (and may skip it), hears the applied changes and gets each reply frame.
+    pub fn receive(&mut self, decoder: &mut Decoder<Downlink>, bytes: &[u8], port: &mut impl Port) {
+        for &b in bytes {
+            let Some(result) = decoder.push(b) else {
+                continue;
+            };
+            let replies = match result {
+                Ok(cmd) if !port.admit(&cmd) => continue,
+                Ok(cmd) => self.handle(cmd, &mut |e| port.event(e)),
+                Err(err) => {
+                    port.bad_frame();
+                    self.frame_error(err)
+                }
+            };
+            for m in replies {
+                encode_frame(&m, |frame| port.frame(frame));
+            }
+        }
     }
 
     /// One 10 ms control tick: PI on the measured speeds, and the logged sample.

@@ -6,7 +6,7 @@ use model::{EffectsSpec, RobotConfig, SimRobot};
 use protocol::legacy;
 use protocol::{Decoder, Downlink, MAX_FRAME_LEN, Motor, Uplink};
 
-use crate::firmware::Firmware;
+use crate::firmware::{Firmware, Port, encode_frame};
 
 /// How to build a simulated robot.
 #[derive(Debug, Clone, PartialEq)]
@@ -92,31 +92,15 @@ impl SimulatedRobot {
             }
             return;
         }
-        for &b in bytes {
-            let Some(result) = self.decoder.push(b) else {
-                continue;
-            };
-            let replies = match result {
-                Ok(cmd) => {
-                    if self.drop_first_copy && cmd.seq().is_some() && cmd.seq() != self.last_dropped_seq {
-                        self.last_dropped_seq = cmd.seq();
-                        self.dropped_copies += 1;
-                        continue;
-                    }
-                    if cmd.seq().is_some() {
-                        self.commands_handled += 1;
-                    }
-                    self.firmware.handle(cmd, &mut |_| {})
-                }
-                Err(err) => {
-                    self.bad_frames += 1;
-                    self.firmware.frame_error(err)
-                }
-            };
-            for m in replies {
-                push_frame(&m, out);
-            }
-        }
+        let mut port = SimPort {
+            out,
+            drop_first_copy: self.drop_first_copy,
+            last_dropped_seq: &mut self.last_dropped_seq,
+            dropped_copies: &mut self.dropped_copies,
+            bad_frames: &mut self.bad_frames,
+            commands_handled: &mut self.commands_handled,
+        };
+        self.firmware.receive(&mut self.decoder, bytes, &mut port);
     }
 
     /// Keys pressed on the robot's own keypad (a student at the robot, or a demo script):
@@ -154,9 +138,37 @@ impl SimulatedRobot {
 }
 
 fn push_frame(msg: &Uplink, out: &mut Vec<u8>) {
-    let mut frame = [0u8; MAX_FRAME_LEN];
-    // Every Uplink the firmware builds fits a frame; an encode error would be a bug, not input.
-    if let Ok(n) = protocol::encode(msg, &mut frame) {
-        out.extend_from_slice(&frame[..n]);
+    encode_frame(msg, |f| out.extend_from_slice(f));
+}
+
+/// The simulated robot's counters and its resend test hook, around the firmware's one
+/// receive path.
+struct SimPort<'a> {
+    out: &'a mut Vec<u8>,
+    drop_first_copy: bool,
+    last_dropped_seq: &'a mut Option<u16>,
+    dropped_copies: &'a mut u32,
+    bad_frames: &'a mut u32,
+    commands_handled: &'a mut u32,
+}
+
+impl Port for SimPort<'_> {
+    fn admit(&mut self, cmd: &Downlink) -> bool {
+        let Some(seq) = cmd.seq() else { return true };
+        if self.drop_first_copy && Some(seq) != *self.last_dropped_seq {
+            *self.last_dropped_seq = Some(seq);
+            *self.dropped_copies += 1;
+            return false;
+        }
+        *self.commands_handled += 1;
+        true
+    }
+
+    fn bad_frame(&mut self) {
+        *self.bad_frames += 1;
+    }
+
+    fn frame(&mut self, frame: &[u8]) {
+        self.out.extend_from_slice(frame);
     }
 }
