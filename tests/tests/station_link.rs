@@ -72,7 +72,7 @@ fn protocol_v1_over_a_pty_keys_confirmed_and_applied() {
     }));
     assert_eq!(store.lost_samples, 0, "a pty loses nothing");
     // Out of range: refused here, before anything is sent.
-    assert!(matches!(link.send(Cmd::SetReference { motor: Motor::Left, rad_s: 25.0 }), Err(Failure::NotSent(_))));
+    assert!(matches!(link.send(Cmd::SetReference { motor: Motor::Left, rad_s: 25.0 }), Err(Failure::OutOfLimits(_))));
 }
 
 #[test]
