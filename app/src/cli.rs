@@ -481,8 +481,6 @@ pub fn recover(args: &RecoverArgs) -> anyhow::Result<()> {
 
 /// `groundstation export --csv`.
 pub fn export(args: &ExportArgs) -> anyhow::Result<()> {
-    use station::store::Signal;
-    use std::io::Write;
     let (info, store) = station::record::read::info(&args.file)?;
     if !info.complete {
         eprintln!(
@@ -492,31 +490,15 @@ pub fn export(args: &ExportArgs) -> anyhow::Result<()> {
         );
     }
     let file = std::fs::File::create(&args.csv).with_context(|| format!("creating {}", args.csv.display()))?;
-    let mut out = std::io::BufWriter::new(file);
-    writeln!(
-        out,
-        "t_s,seq,speed1_rad_s,speed2_rad_s,reference1_rad_s,reference2_rad_s,voltage1_v,voltage2_v,command1_v,command2_v"
-    )?;
-    let s = &store.series;
-    let n = s.len();
+    let n = store.series.len();
     let bar = indicatif::ProgressBar::new(n as u64);
     if n < 100_000 {
         bar.set_draw_target(indicatif::ProgressDrawTarget::hidden());
     }
-    for i in 0..n {
-        write!(out, "{:.6},{}", s.t_s[i], s.seq[i])?;
-        // Signal::ALL is the CSV's column order: speed, reference, voltage, command; motor 1 first.
-        for c in Signal::ALL {
-            let v = s.trace(c).values()[i];
-            if v.is_nan() { write!(out, ",")? } else { write!(out, ",{v}")? }
-        }
-        writeln!(out)?;
-        if i % 10_000 == 0 {
-            bar.set_position(i as u64);
-        }
-    }
+    let written = station::record::export::csv(&store, std::io::BufWriter::new(file), |i| bar.set_position(i as u64))
+        .with_context(|| format!("writing {}", args.csv.display()))?;
     bar.finish_and_clear();
-    out.flush()?;
+    debug_assert_eq!(written, n);
     eprintln!("wrote {} ({n} samples)", args.csv.display());
     Ok(())
 }

@@ -9,3 +9,4 @@ pub mod analysis;
 pub mod link;
 pub mod record;
 pub mod store;
+pub mod table;

@@ -152,6 +152,36 @@ fn a_hidden_dead_zone_is_named_on_its_motor_from_csv_runs() {
     assert_eq!(json["validation"], "leave-one-block-out");
 }
 
+/// The same run as Excel saves it in a decimal-comma locale: a BOM, a `sep=;` line, quoted
+/// headers, `;` between cells, decimal commas and CRLF.
+fn as_excel(csv: &str) -> String {
+    let mut out = String::from("\u{feff}sep=;\r\n");
+    for (i, line) in csv.lines().enumerate() {
+        let cells: Vec<String> = line
+            .split(',')
+            .map(|c| if i == 0 { format!("\"{}\"", c.to_uppercase()) } else { c.replace('.', ",") })
+            .collect();
+        out.push_str(&cells.join(";"));
+        out.push_str("\r\n");
+    }
+    out
+}
+
+#[test]
+fn an_excel_csv_in_a_decimal_comma_locale_is_analysed_as_the_plain_one() {
+    let (plain, excel) = (tmp("plain.csv"), tmp("excel.csv"));
+    write_run(&plain, 44);
+    std::fs::write(&excel, as_excel(&std::fs::read_to_string(&plain).unwrap())).unwrap();
+    let (code, a, stderr) = analyze(&[&plain], true);
+    assert_eq!(code, 0, "{stderr}");
+    let (code, b, stderr) = analyze(&[&excel], true);
+    assert_eq!(code, 0, "the Excel file: {stderr}");
+    let (a, b): (Value, Value) = (serde_json::from_str(&a).unwrap(), serde_json::from_str(&b).unwrap());
+    assert_eq!(b["runs"][0]["samples"], 1500);
+    assert_eq!(a["baseline"], b["baseline"]);
+    assert_eq!(a["findings"], b["findings"]);
+}
+
 #[test]
 fn a_recording_of_the_simulated_robot_is_analysed_in_closed_loop() {
     let (json, stdout) = record_and_analyze("sim.mcap", &[], 6);

@@ -189,12 +189,20 @@ const COLUMNS: [(&str, &[&str]); 7] = [
 ];
 
 fn load_csv(path: &Path) -> Result<RunData, AnalysisError> {
-    let text = std::fs::read_to_string(path).map_err(|source| AnalysisError::Io { path: path.to_owned(), source })?;
-    let mut lines = text.lines().enumerate().filter(|(_, l)| !l.trim().is_empty());
-    let Some((_, header)) = lines.next() else {
-        return Err(AnalysisError::Csv { path: path.to_owned(), line: 1, reason: "empty file".into() });
+    let bytes = std::fs::read(path).map_err(|source| AnalysisError::Io { path: path.to_owned(), source })?;
+    let csv_error = |e: crate::table::TableError| AnalysisError::Csv {
+        path: path.to_owned(),
+        line: usize::try_from(e.line()).unwrap_or(usize::MAX),
+        reason: match &e {
+            crate::table::TableError::Empty => "empty file".into(),
+            crate::table::TableError::Csv { source, .. } => source.to_string(),
+            crate::table::TableError::NotANumber { column, cell, .. } => {
+                format!("column {column}: {cell:?} is not a number")
+            }
+        },
     };
-    let names: Vec<String> = header.split(',').map(|h| h.trim().trim_matches('"').to_ascii_lowercase()).collect();
+    let table = crate::table::read(&bytes).map_err(csv_error)?;
+    let names = &table.names;
     let index: Vec<Option<usize>> =
         COLUMNS.iter().map(|(_, aliases)| names.iter().position(|n| aliases.contains(&n.as_str()))).collect();
     for (i, (what, aliases)) in COLUMNS.iter().enumerate().take(5) {
@@ -202,27 +210,11 @@ fn load_csv(path: &Path) -> Result<RunData, AnalysisError> {
             return Err(AnalysisError::MissingColumn { path: path.to_owned(), what, names: aliases.join(" or ") });
         }
     }
-    let mut cols: Vec<Vec<f64>> = vec![Vec::new(); COLUMNS.len()];
-    for (n, line) in lines {
-        let cells: Vec<&str> = line.split(',').collect();
-        for (c, idx) in index.iter().enumerate() {
-            let Some(i) = idx else {
-                cols[c].push(f64::NAN);
-                continue;
-            };
-            let cell = cells.get(*i).map_or("", |s| s.trim());
-            let v = if cell.is_empty() {
-                f64::NAN
-            } else {
-                cell.parse::<f64>().map_err(|_| AnalysisError::Csv {
-                    path: path.to_owned(),
-                    line: n + 1,
-                    reason: format!("column {}: {cell:?} is not a number", names[*i]),
-                })?
-            };
-            cols[c].push(v);
-        }
-    }
+    let cols = index
+        .iter()
+        .map(|i| i.map_or_else(|| Ok(vec![f64::NAN; table.len()]), |i| table.numbers(i)))
+        .collect::<Result<Vec<_>, _>>()
+        .map_err(csv_error)?;
     if let Some(k) = cols[0].windows(2).position(|w| w[1].partial_cmp(&w[0]) != Some(std::cmp::Ordering::Greater)) {
         return Err(AnalysisError::Unusable {
             path: path.to_owned(),

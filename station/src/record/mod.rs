@@ -5,6 +5,7 @@
 //! zstd-compressed and closed at least once a second, so a killed recorder loses at most the
 //! last second.
 
+pub mod export;
 pub mod live;
 pub mod read;
 pub mod replay;
