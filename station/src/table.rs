@@ -108,7 +108,7 @@ pub fn read(bytes: &[u8]) -> Result<Table, TableError> {
         .delimiter(dialect.delimiter)
         .flexible(true)
         .trim(csv::Trim::All)
-        .from_reader(text[skip..].as_bytes());
+        .from_reader(&text.as_bytes()[skip..]);
     let at = |pos: Option<&csv::Position>| pos.map_or(1, csv::Position::line) + line_offset;
     let names: Vec<String> = reader
         .headers()
