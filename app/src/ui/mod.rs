@@ -183,7 +183,7 @@ impl StationApp {
             self.record_note = Some(format!("cannot create {}: {e}", self.recordings_dir.display()));
             return;
         }
-        let path = self.recordings_dir.join(format!("turtlebot-{}.mcap", utc_stamp()));
+        let path = self.recordings_dir.join(station::record::live::file_name(jiff::Timestamp::now()));
         match LiveRecorder::start(&path, config) {
             Ok(r) => {
                 self.recorder = Some(r);
@@ -412,23 +412,6 @@ fn record_ui(ui: &mut egui::Ui, recording: Option<&std::path::Path>, note: Optio
         }
     }
     intent
-}
-
-/// `YYYYMMDD-HHMMSS` in UTC, for recording names that sort by time.
-fn utc_stamp() -> String {
-    let secs = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map_or(0, |d| d.as_secs());
-    let (days, rem) = ((secs / 86_400) as i64, secs % 86_400);
-    // Civil date from days since 1970-01-01 (Howard Hinnant's algorithm).
-    let z = days + 719_468;
-    let era = z.div_euclid(146_097);
-    let doe = z - era * 146_097;
-    let yoe = (doe - doe / 1460 + doe / 36_524 - doe / 146_096) / 365;
-    let doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
-    let mp = (5 * doy + 2) / 153;
-    let day = doy - (153 * mp + 2) / 5 + 1;
-    let month = if mp < 10 { mp + 3 } else { mp - 9 };
-    let year = yoe + era * 400 + i64::from(month <= 2);
-    format!("{year:04}{month:02}{day:02}-{:02}{:02}{:02}", rem / 3600, rem % 3600 / 60, rem % 60)
 }
 
 impl eframe::App for StationApp {

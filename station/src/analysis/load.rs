@@ -135,7 +135,7 @@ pub fn load(path: &Path) -> Result<RunData, AnalysisError> {
     let mut head = [0u8; 8];
     let is_mcap = std::fs::File::open(path)
         .and_then(|mut f| std::io::Read::read_exact(&mut f, &mut head))
-        .is_ok_and(|()| &head == b"\x89MCAP0\r\n");
+        .is_ok_and(|()| head == mcap::MAGIC);
     let run = if is_mcap { load_mcap(path)? } else { load_csv(path)? };
     if run.t_s.len() < 50 {
         return Err(AnalysisError::Unusable {

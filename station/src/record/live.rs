@@ -67,3 +67,17 @@ fn run(mut recorder: Recorder<std::io::BufWriter<std::fs::File>>, rx: Receiver<I
         }
     }
 }
+
+/// `turtlebot-YYYYMMDD-HHMMSS.mcap` in UTC: recording names that sort by time.
+pub fn file_name(now: jiff::Timestamp) -> String {
+    format!("turtlebot-{}.mcap", now.strftime("%Y%m%d-%H%M%S"))
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn names_sort_by_utc_time() {
+        let t: jiff::Timestamp = "2026-12-14T21:05:09Z".parse().expect("a timestamp");
+        assert_eq!(super::file_name(t), "turtlebot-20261214-210509.mcap");
+    }
+}

@@ -20,7 +20,6 @@ use crate::store::Store;
 
 /// No record of ours comes near this: a chunk closes every second at 100 Hz (a few hundred kB).
 pub const RECORD_LENGTH_LIMIT: usize = 64 * 1024 * 1024;
-const MAGIC: &[u8; 8] = b"\x89MCAP0\r\n";
 
 /// One message as stored.
 #[derive(Debug, Clone, PartialEq)]
@@ -111,12 +110,12 @@ pub fn read_messages(path: &Path) -> Result<Messages, RecordError> {
 
 fn file_ends_with_magic(file: &mut File) -> bool {
     let mut tail = [0u8; 8];
-    file.seek(SeekFrom::End(-8)).is_ok() && file.read_exact(&mut tail).is_ok() && &tail == MAGIC
+    file.seek(SeekFrom::End(-8)).is_ok() && file.read_exact(&mut tail).is_ok() && tail == mcap::MAGIC
 }
 
 fn starts_with_magic(path: &Path) -> bool {
     let mut head = [0u8; 8];
-    File::open(path).and_then(|mut f| f.read_exact(&mut head)).is_ok() && &head == MAGIC
+    File::open(path).and_then(|mut f| f.read_exact(&mut head)).is_ok() && head == mcap::MAGIC
 }
 
 /// A recorded message as the event a live link would have produced: replay and analysis go
