@@ -11,7 +11,10 @@ use protocol::legacy::Layout;
 use protocol::{Key, Motor, Params, Uplink};
 use serde_json::json;
 
-use station::link::{Clock, Command, CommandEvent, Inbound, LinkConfig, LinkHandle, Source};
+use station::link::{Command, CommandEvent, Inbound, LinkConfig, LinkHandle};
+use station::session::Session;
+use station::settings::{SettingsError, SourceKind, SourceSettings};
+use station::store::LinkState;
 
 /// Ground station for the TurtleBot: live plots, remote setpoints and gains.
 ///
@@ -112,9 +115,9 @@ pub struct SourceArgs {
     /// Serial device of the robot (the ST-LINK's port, e.g. /dev/ttyACM0).
     #[arg(long, value_name = "PATH", conflicts_with_all = ["udp", "sim"])]
     pub port: Option<String>,
-    /// Baud rate of --port.
-    #[arg(long, value_name = "N", default_value_t = protocol::BAUD_RATE)]
-    pub baud: u32,
+    /// Baud rate of --port [default: 115200].
+    #[arg(long, value_name = "N")]
+    pub baud: Option<u32>,
     /// Listen for the robot's UDP frames on this address (the course bridge sends to port 9090).
     #[arg(long, value_name = "LISTEN", requires = "robot", conflicts_with = "sim")]
     pub udp: Option<SocketAddr>,
@@ -124,26 +127,47 @@ pub struct SourceArgs {
     /// Use the built-in simulated robot (the default when no source is given).
     #[arg(long)]
     pub sim: bool,
-    /// Effects of the simulated robot: lab, none, or a list like dead_zone,speed_ripple=0.5.
-    #[arg(long, value_name = "lab|none|LIST", default_value = "lab")]
-    pub effects: EffectsSpec,
-    /// Seed of the simulated robot's noise.
-    #[arg(long, value_name = "N", default_value_t = 1)]
-    pub seed: u64,
+    /// Effects of the simulated robot: lab, none, or a list like dead_zone,speed_ripple=0.5 [default: lab].
+    #[arg(long, value_name = "lab|none|LIST")]
+    pub effects: Option<EffectsSpec>,
+    /// Seed of the simulated robot's noise [default: 1].
+    #[arg(long, value_name = "N")]
+    pub seed: Option<u64>,
     /// The simulated robot waits for commands instead of pressing its keypad on a demo script.
     #[arg(long)]
     pub no_demo: bool,
 }
 
 impl SourceArgs {
-    pub fn source(&self) -> Source {
+    /// The flags given, over the settings' own defaults (the window's form starts from the
+    /// same ones).
+    pub fn settings(&self, legacy: Option<&Layout>) -> SourceSettings {
+        let mut s = SourceSettings::default();
         if let Some(path) = &self.port {
-            Source::Serial { path: path.clone(), baud: self.baud }
+            s.kind = SourceKind::Serial;
+            s.port.clone_from(path);
         } else if let (Some(listen), Some(robot)) = (self.udp, self.robot) {
-            Source::Udp { listen, robot }
-        } else {
-            Source::Sim { effects: self.effects, seed: self.seed, clock: Clock::RealTime, demo: !self.no_demo }
+            s.kind = SourceKind::Udp;
+            s.udp_listen = listen.to_string();
+            s.udp_robot = robot.to_string();
         }
+        s.baud = self.baud.unwrap_or(s.baud);
+        if let Some(e) = self.effects {
+            s.effects = e.to_string();
+        }
+        s.seed = self.seed.unwrap_or(s.seed);
+        s.demo = !self.no_demo;
+        s.legacy = legacy.is_some();
+        if let Some(l) = legacy {
+            s.layout = l.to_string();
+        }
+        s
+    }
+
+    /// The link these flags describe. Clap has already checked each value, so the settings
+    /// are valid; an error here would name the flag's value.
+    pub fn config(&self, legacy: Option<&Layout>) -> Result<LinkConfig, SettingsError> {
+        self.settings(legacy).config()
     }
 }
 
@@ -158,8 +182,8 @@ pub struct GuiArgs {
 }
 
 impl GuiArgs {
-    pub fn config(&self) -> LinkConfig {
-        LinkConfig { source: self.source.source(), legacy: self.legacy.clone() }
+    pub fn config(&self) -> Result<LinkConfig, SettingsError> {
+        self.source.config(self.legacy.as_ref())
     }
 }
 
@@ -296,7 +320,7 @@ pub fn send(args: &SendArgs, matches: &ArgMatches) -> anyhow::Result<i32> {
             bail!("{c}: {e}; nothing was sent");
         }
     }
-    let config = LinkConfig { source: args.source.source(), legacy: None };
+    let config = args.source.config(None)?;
     let link = LinkHandle::spawn(config, std::sync::Arc::new(|| {})).context("starting the link")?;
     let out = |line: serde_json::Value, text: String| {
         if args.json {
@@ -417,33 +441,37 @@ pub fn record(args: &RecordArgs) -> anyhow::Result<()> {
     let stop = std::sync::Arc::new(AtomicBool::new(false));
     let flag = stop.clone();
     ctrlc::set_handler(move || flag.store(true, Ordering::SeqCst)).context("installing the Ctrl-C/SIGTERM handler")?;
-    let config = args.gui.config();
-    let mut recorder = station::record::Recorder::create(&args.out, &config)?;
-    let link = LinkHandle::spawn(config, std::sync::Arc::new(|| {})).context("starting the link")?;
+    let mut session = Session::new(std::sync::Arc::new(|| {}));
+    session.connect(args.gui.config()?);
+    session.start_recording_to(&args.out);
+    if session.recording().is_none() {
+        bail!("{}", session.record_note.take().unwrap_or_else(|| "the recording did not start".into()));
+    }
     let end = args.duration.map(|s| Instant::now() + Duration::from_secs_f64(s.max(0.0)));
     eprintln!("recording to {} (Ctrl-C to stop)", args.out.display());
-    let mut samples = 0u64;
+    let mut state = session.store.link.clone();
     while !stop.load(Ordering::SeqCst) && end.is_none_or(|e| Instant::now() < e) {
-        let Some(event) = link.recv_timeout(Duration::from_millis(50)) else {
-            recorder.tick()?;
+        session.wait_and_drain(Duration::from_millis(50), Duration::from_millis(20));
+        if session.store.link == state {
             continue;
-        };
-        match &event {
-            Inbound::OpenFailed { reason } => bail!("cannot open the link: {reason}"),
-            Inbound::Lost { reason } => eprintln!("link lost ({reason}); reconnecting, still recording"),
-            Inbound::ProtocolMismatch { robot } => {
+        }
+        state = session.store.link.clone();
+        match &state {
+            LinkState::Failed(reason) => bail!("cannot open the link: {reason}"),
+            LinkState::Lost(reason) => eprintln!("link lost ({reason}); reconnecting, still recording"),
+            LinkState::Mismatch { robot } => {
                 eprintln!("the robot speaks protocol v{robot}, this station v{}", protocol::PROTOCOL_VERSION);
             }
-            Inbound::Uplink { msg: Uplink::Sample(_), .. } | Inbound::Legacy { .. } => samples += 1,
             _ => {}
         }
-        recorder.record(&event)?;
     }
-    for event in link.finish() {
-        recorder.record(&event)?;
+    session.close();
+    let samples = session.store.series.len();
+    match session.record_note.take() {
+        Some(note) if note.starts_with("saved") => eprintln!("{note}, {samples} samples"),
+        Some(note) => bail!("{note}"),
+        None => bail!("the recording ended without a word"),
     }
-    let messages = recorder.finish().context("finishing the recording (its summary and index)")?;
-    eprintln!("wrote {} ({samples} samples, {messages} messages)", args.out.display());
     Ok(())
 }
 

@@ -20,7 +20,7 @@ fn run() -> anyhow::Result<ExitCode> {
     let (cli, matches) = cli::parse();
     match cli.command {
         None => gui(None, None),
-        Some(Cmd::Gui(args)) => gui(Some(args.gui.config()), args.replay),
+        Some(Cmd::Gui(args)) => gui(Some(args.gui.config()?), args.replay),
         Some(Cmd::Send(args)) => {
             let sub = matches.subcommand_matches("send").context("send arguments")?;
             let code = cli::send(&args, sub)?;

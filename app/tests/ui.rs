@@ -17,7 +17,7 @@ fn app(seed: u64) -> StationApp {
     let mut app = StationApp::new(Arc::new(|| {}), Settings::default());
     let source = Source::Sim { effects: EffectsSpec::lab(), seed, clock: Clock::Stepped, demo: false };
     let config = LinkConfig { source, legacy: None };
-    app.attach(LinkHandle::stepped(config.clone()).unwrap(), config);
+    app.session.attach(LinkHandle::stepped(config.clone()).unwrap(), config);
     app
 }
 
@@ -28,7 +28,7 @@ fn harness(app: StationApp) -> Harness<'static, StationApp> {
 /// Lets the robot run `ticks` × 10 ms, then draws a few frames so the UI takes it in.
 fn advance(h: &mut Harness<'static, StationApp>, ticks: usize) {
     for _ in 0..ticks.div_ceil(100) {
-        h.state_mut().link_mut().unwrap().pump(ticks.min(100));
+        h.state_mut().session.link_mut().unwrap().pump(ticks.min(100));
         h.run_steps(1);
     }
     h.run_steps(2);
@@ -44,15 +44,15 @@ fn press(h: &mut Harness<'static, StationApp>, key: &str) {
 fn keypad_10_hash_sets_both_references_and_the_speed_follows() {
     let mut h = harness(app(3));
     advance(&mut h, 50);
-    assert!(h.state().store.robot.is_some(), "Hello answered");
+    assert!(h.state().session.store.robot.is_some(), "Hello answered");
     h.get_by_label_contains("turtlebot-shim");
 
     for key in ["1", "0"] {
         press(&mut h, key);
     }
-    assert_eq!(h.state().store.params.unwrap().entry, 10, "the robot's pending number");
+    assert_eq!(h.state().session.store.params.unwrap().entry, 10, "the robot's pending number");
     press(&mut h, "#");
-    let p = h.state().store.params.unwrap();
+    let p = h.state().session.store.params.unwrap();
     assert_eq!(p.reference_rad_s, [10.0, 10.0]);
     assert_eq!(p.entry, 0);
     // The read-back panel shows what the robot now holds.
@@ -61,7 +61,7 @@ fn keypad_10_hash_sets_both_references_and_the_speed_follows() {
     h.get_by_label_contains("last ack: #3 Ok");
 
     advance(&mut h, 400);
-    let store = &h.state().store;
+    let store = &h.state().session.store;
     let t = store.last_t_s();
     let speed_1 = store.series.value_at(Signal::Speed(0), t).unwrap();
     let speed_2 = store.series.value_at(Signal::Speed(1), t).unwrap();
@@ -83,7 +83,7 @@ fn keys_typed_on_the_keyboard_press_the_keypad() {
     h.event(egui::Event::Text("c".into()));
     h.run_steps(1);
     advance(&mut h, 5);
-    assert_eq!(h.state().store.params.unwrap().reference_rad_s, [0.0, -7.0]);
+    assert_eq!(h.state().session.store.params.unwrap().reference_rad_s, [0.0, -7.0]);
 }
 
 #[test]
@@ -100,14 +100,14 @@ fn out_of_range_gains_are_refused_before_sending_and_by_the_robot() {
     h.run_steps(1);
     advance(&mut h, 10);
     h.get_by_label_contains("not sent: outside the firmware's limits kp in [0, 50]");
-    assert_eq!(h.state().store.params.unwrap().kp, [3.98, 3.6], "nothing changed on the robot");
+    assert_eq!(h.state().session.store.params.unwrap().kp, [3.98, 3.6], "nothing changed on the robot");
 
     // A number only the robot can refuse: 25 typed on the keypad.
     for key in ["2", "5", "#"] {
         press(&mut h, key);
     }
     h.get_by_label_contains("refused by the robot: out of range");
-    assert_eq!(h.state().store.params.unwrap().reference_rad_s, [0.0, 0.0]);
+    assert_eq!(h.state().session.store.params.unwrap().reference_rad_s, [0.0, 0.0]);
 }
 
 #[test]
@@ -116,16 +116,16 @@ fn pause_freezes_the_view_and_zoom_narrows_it() {
     advance(&mut h, 1500);
     assert!(h.state().view.follow);
     let following = h.state().view.x_range;
-    let last = h.state().store.last_t_s();
+    let last = h.state().session.store.last_t_s();
     assert!((following.1 - last).abs() < 0.2, "follow ends at the latest sample: {following:?} vs {last}");
     assert!((following.1 - following.0 - 10.0).abs() < 0.1, "the default window is 10 s");
 
     h.get_by_role_and_label(Role::Button, "Pause").click();
     h.run_steps(2);
     let frozen = h.state().view.x_range;
-    let samples = h.state().store.series.len();
+    let samples = h.state().session.store.series.len();
     advance(&mut h, 300);
-    assert!(h.state().store.series.len() > samples + 250, "data keeps arriving while paused");
+    assert!(h.state().session.store.series.len() > samples + 250, "data keeps arriving while paused");
     let still = h.state().view.x_range;
     assert!((still.0 - frozen.0).abs() < 1e-6 && (still.1 - frozen.1).abs() < 1e-6, "{still:?} vs {frozen:?}");
 
@@ -147,19 +147,19 @@ fn pause_freezes_the_view_and_zoom_narrows_it() {
 fn the_record_toggle_writes_the_session_to_mcap() {
     let dir = std::env::temp_dir().join(format!("gs-ui-rec-{}", std::process::id()));
     let mut app = app(7);
-    app.recordings_dir = dir.clone();
+    app.session.recordings_dir = dir.clone();
     let mut h = harness(app);
     advance(&mut h, 10);
     h.get_by_role_and_label(Role::Button, "Record").click();
     h.run_steps(1);
-    let path = h.state().recording().expect("recording").to_owned();
+    let path = h.state().session.recording().expect("recording").to_owned();
     advance(&mut h, 200);
     press(&mut h, "5");
     press(&mut h, "B");
     advance(&mut h, 100);
     h.get_by_role_and_label(Role::Button, "Stop recording").click();
     h.run_steps(2);
-    assert!(h.state().recording().is_none());
+    assert!(h.state().session.recording().is_none());
     h.get_by_label_contains("saved ");
     let (info, store) = station::record::read::info(&path).unwrap();
     assert!(info.complete);
@@ -173,11 +173,11 @@ fn the_record_toggle_writes_the_session_to_mcap() {
 /// both to 10 rad/s at ~11 s, 18 s in all. Returns the file.
 fn record_two_changes(dir: &std::path::Path) -> std::path::PathBuf {
     let mut app = app(11);
-    app.recordings_dir = dir.to_owned();
+    app.session.recordings_dir = dir.to_owned();
     let mut h = harness(app);
     h.get_by_role_and_label(Role::Button, "Record").click();
     h.run_steps(1);
-    let path = h.state().recording().expect("recording").to_owned();
+    let path = h.state().session.recording().expect("recording").to_owned();
     advance(&mut h, 200);
     press(&mut h, "5");
     press(&mut h, "B");
@@ -194,8 +194,8 @@ fn record_two_changes(dir: &std::path::Path) -> std::path::PathBuf {
 /// Draws frames until the replay thread has delivered the whole file (at most 10 s).
 fn wait_loaded(h: &mut Harness<'static, StationApp>) {
     let deadline = std::time::Instant::now() + std::time::Duration::from_secs(10);
-    while !matches!(h.state().store.link, LinkState::Replay { loading: false, .. }) {
-        assert!(std::time::Instant::now() < deadline, "replay did not load: {:?}", h.state().store.link);
+    while !matches!(h.state().session.store.link, LinkState::Replay { loading: false, .. }) {
+        assert!(std::time::Instant::now() < deadline, "replay did not load: {:?}", h.state().session.store.link);
         std::thread::sleep(std::time::Duration::from_millis(5));
         h.run_steps(1);
     }
@@ -203,14 +203,14 @@ fn wait_loaded(h: &mut Harness<'static, StationApp>) {
 }
 
 fn cursor(h: &Harness<'static, StationApp>) -> f64 {
-    h.state().shown_moment_t_s().expect("replaying")
+    h.state().session.shown_moment_t_s().expect("replaying")
 }
 
 /// The readout under the timeline names the plotted values at the cursor: check them against
 /// the store, and the read-only panels against the moment.
 fn assert_shows_moment(h: &Harness<'static, StationApp>, reference: [f32; 2]) {
     let t = cursor(h);
-    let store = &h.state().store;
+    let store = &h.state().session.store;
     let speed_1 = store.series.value_at(Signal::Speed(0), t).unwrap();
     h.get_by_label_contains(&format!("t {t:.2} s  speed 1 [rad/s] {speed_1:.2}"));
     h.get_by_label_contains(&format!("motor 1: kp 3.980  ki 10.000  reference {:.2} rad/s", reference[0]));
@@ -239,7 +239,7 @@ fn a_recording_replays_with_timeline_jumps_and_scrubbing() {
 
     // Open it the way a user does: the dialog lists the recordings folder.
     let mut app = StationApp::new(Arc::new(|| {}), Settings::default());
-    app.recordings_dir = dir.clone();
+    app.session.recordings_dir = dir.clone();
     let mut h = harness(app);
     h.get_by_role_and_label(Role::Button, "Open recording").click();
     h.run_steps(3);
@@ -247,7 +247,7 @@ fn a_recording_replays_with_timeline_jumps_and_scrubbing() {
     h.get_by_label_contains(&name).click();
     h.run_steps(1);
     wait_loaded(&mut h);
-    let end = h.state().store.last_t_s();
+    let end = h.state().session.store.last_t_s();
     assert!((17.5..19.0).contains(&end), "18 s recorded, {end}");
     // It opens paused on the first window: the panels show the robot before any change.
     assert!((cursor(&h) - 10.0).abs() < 1e-9);
@@ -255,18 +255,19 @@ fn a_recording_replays_with_timeline_jumps_and_scrubbing() {
     assert_shows_moment(&h, [5.0, 0.0]);
     h.get_by_label_contains("Replay: the panels show the robot as it was at the cursor.");
     // Commands are off during replay; the writes list shows what was sent by then.
-    let sent = h.state().store.history.sent.len();
+    let sent = h.state().session.store.history.sent.len();
     h.get_by_role_and_label(Role::Button, "#").click();
     h.run_steps(2);
-    assert_eq!(h.state().store.history.sent.len(), sent);
-    assert!(h.state().store.commands.is_empty(), "nothing was sent or refused: the button is off");
+    assert_eq!(h.state().session.store.history.sent.len(), sent);
+    assert!(h.state().session.store.commands.is_empty(), "nothing was sent or refused: the button is off");
     h.get_by_label_contains("key B");
     assert!(h.query_by_label_contains("key #").is_none(), "# was sent later");
 
     // Jump to each change: the change lands in the middle of the 10 s window.
     h.get_by_role_and_label(Role::Button, "Previous change").click();
     h.run_steps(2);
-    let first = h.state().store.markers.iter().find(|m| station::record::replay::is_jump_target(m)).unwrap().t_s;
+    let first =
+        h.state().session.store.markers.iter().find(|m| station::record::replay::is_jump_target(m)).unwrap().t_s;
     assert!((cursor(&h) - (first + 5.0)).abs() < 1e-9, "cursor {} first change {first}", cursor(&h));
     h.get_by_role_and_label(Role::Button, "Next change").click();
     h.run_steps(2);
@@ -287,12 +288,12 @@ fn a_recording_replays_with_timeline_jumps_and_scrubbing() {
     let scrubbed = cursor(&h);
     assert!(scrubbed > 4.0 && scrubbed < end, "scrubbed to {scrubbed}");
     // The plots end at the cursor: a replay does not show what has not happened yet.
-    let shown = station::store::shown_t_s(&h.state().store, Some(scrubbed));
+    let shown = station::store::shown_t_s(&h.state().session.store, Some(scrubbed));
     assert!(shown.last().is_some_and(|&t| t <= scrubbed && t > scrubbed - 0.02));
 
     // Play at 8x: the cursor moves on by itself.
     h.get_by_role_and_label(Role::Button, "Play").click();
-    h.state_mut().timeline.as_mut().unwrap().speed = 8.0;
+    h.state_mut().session.timeline.as_mut().unwrap().speed = 8.0;
     h.run_steps(10);
     assert!(cursor(&h) > scrubbed, "playing moves the cursor");
     h.get_by_role_and_label(Role::Button, "Pause replay").click();
@@ -312,12 +313,12 @@ fn a_recording_replays_with_timeline_jumps_and_scrubbing() {
     h.input_mut().dropped_files.push(Arc::new(Dropped(path)));
     h.run_steps(1);
     wait_loaded(&mut h);
-    assert!((h.state().store.last_t_s() - end).abs() < 1e-9);
+    assert!((h.state().session.store.last_t_s() - end).abs() < 1e-9);
     // A replay is closed, not disconnected; the plots keep what was shown.
     assert!(h.query_by_label("Disconnect").is_none());
     h.get_by_role_and_label(Role::Button, "Close replay").click();
     h.run_steps(2);
-    assert!(h.state().timeline.is_none() && h.state_mut().link_mut().is_none());
+    assert!(h.state().session.timeline.is_none() && h.state_mut().session.link_mut().is_none());
     h.get_by_role_and_label(Role::Button, "Connect");
     let _ = std::fs::remove_dir_all(dir);
 }
@@ -340,8 +341,8 @@ fn the_analysis_view_analyses_the_session_and_overlays_the_models() {
     h.get_by_role_and_label(Role::Button, "Analyse this session").click();
     h.run_steps(1);
     let deadline = std::time::Instant::now() + std::time::Duration::from_secs(60);
-    while h.state().analysis.outcome.is_none() {
-        assert!(h.state().analysis.error.is_none(), "{:?}", h.state().analysis.error);
+    while h.state().session.analysis.outcome.is_none() {
+        assert!(h.state().session.analysis.error.is_none(), "{:?}", h.state().session.analysis.error);
         assert!(std::time::Instant::now() < deadline, "the analysis did not finish");
         std::thread::sleep(std::time::Duration::from_millis(20));
         h.run_steps(1);
@@ -351,7 +352,7 @@ fn the_analysis_view_analyses_the_session_and_overlays_the_models() {
     assert_eq!(h.query_all_by_label_contains("baseline: gain").count(), 2, "one line per motor");
     h.get_by_label_contains("quantization (motor 1)");
     h.get_by_label_contains("quantization (motor 2)");
-    let report = &h.state().analysis.outcome.as_ref().unwrap().report;
+    let report = &h.state().session.analysis.outcome.as_ref().unwrap().report;
     assert_eq!(report.motors.len(), 2);
     for a in &report.motors {
         // A session of steps moves enough for every held-out block to be scored.
@@ -379,7 +380,7 @@ fn the_analysis_view_analyses_the_session_and_overlays_the_models() {
             assert!(h.query_all_by_label_contains(&line).count() >= 1, "{line} shown");
         }
     }
-    let overlays = &h.state().analysis.outcome.as_ref().unwrap().overlays;
+    let overlays = &h.state().session.analysis.outcome.as_ref().unwrap().overlays;
     assert_eq!(overlays.len(), 2);
     assert_eq!(overlays[0].t_s.len(), overlays[0].extended.len());
     h.get_by_role_and_label(Role::Button, "Back to plots").click();

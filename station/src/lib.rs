@@ -8,5 +8,7 @@
 pub mod analysis;
 pub mod link;
 pub mod record;
+pub mod session;
+pub mod settings;
 pub mod store;
 pub mod table;

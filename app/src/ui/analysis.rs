@@ -5,35 +5,13 @@ use egui::{Color32, RichText, Ui};
 use egui_plot::{Legend, Line, Plot, PlotPoints};
 
 use super::Intent;
-use station::analysis::{
-    self,
-    session::{Job, Outcome, Overlay},
-};
+use station::analysis::{self, session::Overlay};
+use station::session::AnalysisRun;
 
-/// Where the analysis stands; the app owns it and applies the intents.
+/// Whether the central view shows the analysis; the analysis itself is the session's.
 #[derive(Debug, Default)]
-pub struct AnalysisState {
+pub struct AnalysisView {
     pub show: bool,
-    pub job: Option<Job>,
-    pub outcome: Option<Outcome>,
-    pub error: Option<String>,
-}
-
-impl AnalysisState {
-    /// Takes the result of a finished job (called every frame; never waits).
-    pub fn poll(&mut self) {
-        let Some(job) = &self.job else { return };
-        if let Some(result) = job.poll() {
-            self.job = None;
-            match result {
-                Ok(o) => {
-                    self.outcome = Some(o);
-                    self.error = None;
-                }
-                Err(e) => self.error = Some(e),
-            }
-        }
-    }
 }
 
 const MEASURED: Color32 = Color32::from_rgb(150, 150, 150);
@@ -70,7 +48,7 @@ fn overlay_ui(ui: &mut Ui, o: &Overlay, height: f32) {
         });
 }
 
-pub fn analysis_ui(ui: &mut Ui, state: &AnalysisState, samples: usize) -> Option<Intent> {
+pub fn analysis_ui(ui: &mut Ui, state: &AnalysisRun, samples: usize) -> Option<Intent> {
     let mut intent = None;
     ui.horizontal(|ui| {
         ui.heading("Analysis");

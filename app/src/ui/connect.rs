@@ -5,116 +5,24 @@ use serde::{Deserialize, Serialize};
 
 use super::Intent;
 use station::link::ports::PortInfo;
-use station::link::{Clock, LinkConfig, Source};
-
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-pub enum SourceKind {
-    Sim,
-    Serial,
-    Udp,
-}
+use station::settings::{SourceKind, SourceSettings};
 
 /// The connection form; remembered between sessions (last port, baud, layout…).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 #[serde(default)]
 pub struct ConnectForm {
-    pub kind: SourceKind,
-    pub port: String,
-    pub baud: u32,
-    pub udp_listen: String,
-    pub udp_robot: String,
-    pub legacy: bool,
-    pub layout: String,
-    pub effects: String,
-    pub seed: u64,
-    /// The simulated robot presses its keypad on a script until the first command.
-    pub demo: bool,
+    /// What the user typed: the same settings type the command line fills.
+    #[serde(flatten)]
+    pub source: SourceSettings,
     #[serde(skip)]
     pub error: Option<String>,
-}
-
-impl Default for ConnectForm {
-    fn default() -> Self {
-        ConnectForm {
-            kind: SourceKind::Sim,
-            port: String::new(),
-            baud: protocol::BAUD_RATE,
-            udp_listen: String::new(),
-            udp_robot: String::new(),
-            legacy: false,
-            layout: "w1,w2,u1,u2".into(),
-            effects: "lab".into(),
-            seed: 1,
-            demo: true,
-            error: None,
-        }
-    }
-}
-
-impl ConnectForm {
-    /// The form as the config a connection needs, or what is wrong with it.
-    pub fn config(&self) -> Result<LinkConfig, String> {
-        let source = match self.kind {
-            SourceKind::Sim => Source::Sim {
-                effects: self.effects.parse().map_err(|e| format!("effects: {e}"))?,
-                seed: self.seed,
-                clock: Clock::RealTime,
-                demo: self.demo,
-            },
-            SourceKind::Serial => {
-                if self.port.trim().is_empty() {
-                    return Err("choose a serial port".into());
-                }
-                Source::Serial { path: self.port.trim().to_owned(), baud: self.baud }
-            }
-            SourceKind::Udp => Source::Udp {
-                listen: self
-                    .udp_listen
-                    .trim()
-                    .parse()
-                    .map_err(|_| format!("listen address “{}” is not IP:PORT", self.udp_listen))?,
-                robot: self
-                    .udp_robot
-                    .trim()
-                    .parse()
-                    .map_err(|_| format!("robot address “{}” is not IP:PORT", self.udp_robot))?,
-            },
-        };
-        let legacy = if self.legacy { Some(self.layout.parse().map_err(|e| format!("layout: {e}"))?) } else { None };
-        Ok(LinkConfig { source, legacy })
-    }
-
-    /// Fills the form from a config given on the command line.
-    pub fn set_from(&mut self, config: &LinkConfig) {
-        match &config.source {
-            Source::Sim { effects, seed, demo, .. } => {
-                self.kind = SourceKind::Sim;
-                self.effects = effects.to_string();
-                self.seed = *seed;
-                self.demo = *demo;
-            }
-            Source::Serial { path, baud } => {
-                self.kind = SourceKind::Serial;
-                self.port.clone_from(path);
-                self.baud = *baud;
-            }
-            Source::Udp { listen, robot } => {
-                self.kind = SourceKind::Udp;
-                self.udp_listen = listen.to_string();
-                self.udp_robot = robot.to_string();
-            }
-        }
-        self.legacy = config.legacy.is_some();
-        if let Some(l) = &config.legacy {
-            self.layout = l.to_string();
-        }
-    }
 }
 
 const BAUDS: [u32; 6] = [9_600, 38_400, 57_600, 115_200, 230_400, 921_600];
 
 pub fn connect_ui(ui: &mut Ui, form: &mut ConnectForm, ports: &[PortInfo], connected: bool) -> Option<Intent> {
     let mut intent = None;
+    let ConnectForm { source: form, error } = form;
     ui.horizontal_wrapped(|ui| {
         let robot_label = ui.label("Robot:").id;
         ComboBox::from_id_salt("source")
@@ -183,14 +91,14 @@ pub fn connect_ui(ui: &mut Ui, form: &mut ConnectForm, ports: &[PortInfo], conne
         } else if ui.button("Connect").clicked() {
             match form.config() {
                 Ok(c) => {
-                    form.error = None;
+                    *error = None;
                     intent = Some(Intent::Connect(c));
                 }
-                Err(e) => form.error = Some(e),
+                Err(e) => *error = Some(e.to_string()),
             }
         }
     });
-    if let Some(e) = &form.error {
+    if let Some(e) = error {
         ui.colored_label(Color32::RED, e);
     }
     intent

@@ -10,7 +10,7 @@ pub mod replay;
 pub mod status;
 
 use std::sync::Arc;
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
 use egui::RichText;
 use protocol::Key;
@@ -22,10 +22,9 @@ use keypad::KeypadState;
 use plots::PlotView;
 use replay::OpenDialog;
 use station::link::ports::{self, PortInfo};
-use station::link::{Command, Failure, LinkConfig, LinkHandle, Waker};
-use station::record::live::LiveRecorder;
-use station::record::replay::Timeline;
-use station::store::Store;
+use station::link::{Command, LinkConfig, Waker};
+use station::session::Session;
+use station::settings::SourceSettings;
 
 /// What the user asked for this frame.
 #[derive(Debug, Clone, PartialEq)]
@@ -58,29 +57,20 @@ const SETTINGS_KEY: &str = "groundstation.settings";
 /// Most time a frame spends moving events from the link into the store.
 const DRAIN_BUDGET: Duration = Duration::from_millis(3);
 
+/// The window: panel state (forms, plot view, dialogs) around the [`Session`] it drives.
 pub struct StationApp {
-    pub store: Store,
-    link: Option<LinkHandle>,
-    waker: Waker,
+    pub session: Session,
     pub view: PlotView,
     pub gains: GainsForm,
     pub connect: ConnectForm,
     ports: Vec<PortInfo>,
-    config: Option<LinkConfig>,
-    recorder: Option<LiveRecorder>,
-    /// Where recordings go (`recordings/` under the working directory by default).
-    pub recordings_dir: std::path::PathBuf,
-    /// The outcome of the last recording, for the status line.
-    pub record_note: Option<String>,
-    /// `Some` while replaying: which moment is shown.
-    pub timeline: Option<Timeline>,
     pub open_dialog: OpenDialog,
-    pub analysis: analysis::AnalysisState,
+    pub analysis: analysis::AnalysisView,
 }
 
 impl std::fmt::Debug for StationApp {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("StationApp").field("samples", &self.store.series.len()).finish_non_exhaustive()
+        f.debug_struct("StationApp").field("session", &self.session).finish_non_exhaustive()
     }
 }
 
@@ -92,20 +82,13 @@ impl StationApp {
             view.window_s = w;
         }
         StationApp {
-            store: Store::new(),
-            link: None,
-            waker,
+            session: Session::new(waker),
             view,
             gains: GainsForm::default(),
             connect: settings.connect,
             ports: ports::list(),
-            config: None,
-            recorder: None,
-            recordings_dir: "recordings".into(),
-            record_note: None,
-            timeline: None,
             open_dialog: OpenDialog::default(),
-            analysis: analysis::AnalysisState::default(),
+            analysis: analysis::AnalysisView::default(),
         }
     }
 
@@ -119,182 +102,54 @@ impl StationApp {
         let ctx = cc.egui_ctx.clone();
         let mut app = StationApp::new(Arc::new(move || ctx.request_repaint()), settings);
         let config = config.unwrap_or_else(|| LinkConfig { source: station::link::Source::demo(), legacy: None });
-        app.connect.set_from(&config);
+        app.connect.source = SourceSettings::from_config(&config);
         match replay {
-            Some(path) => app.open_replay(&path),
-            None => app.connect_to(config),
+            Some(path) => app.apply(Intent::OpenReplay(path)),
+            None => app.apply(Intent::Connect(config)),
         }
         app
-    }
-
-    /// Replays a recording through the same door as a live link; the session so far (and its
-    /// recording, if any) ends first.
-    pub fn open_replay(&mut self, path: &std::path::Path) {
-        self.stop_recording();
-        self.forget_analysis();
-        self.store = Store::new();
-        self.gains = GainsForm::default();
-        self.config = None;
-        self.link = None;
-        match station::record::replay::open(path, self.waker.clone()) {
-            Ok(h) => self.link = Some(h),
-            Err(e) => {
-                self.store.link = station::store::LinkState::Failed(format!("cannot start the replay thread: {e}"))
-            }
-        }
-        // The first window is in view at once; the user presses Play or scrubs.
-        self.timeline = Some(Timeline { cursor_t_s: self.view.window_s, ..Timeline::default() });
-        self.view.follow = true;
-        self.view.paused = false;
     }
 
     pub fn settings(&self) -> Settings {
         Settings { connect: self.connect.clone(), window_s: Some(self.view.window_s) }
     }
 
-    /// Connects to a source; the previous link (if any) is closed first.
-    pub fn connect_to(&mut self, config: LinkConfig) {
-        self.link = None;
-        self.timeline = None;
-        self.config = Some(config.clone());
-        match LinkHandle::spawn(config, self.waker.clone()) {
-            Ok(h) => self.link = Some(h),
-            Err(e) => self.store.link = station::store::LinkState::Failed(format!("cannot start the link thread: {e}")),
-        }
-    }
-
-    /// Uses an already built link (tests drive a stepped one).
-    pub fn attach(&mut self, link: LinkHandle, config: LinkConfig) {
-        self.link = Some(link);
-        self.config = Some(config);
-    }
-
-    /// The file being recorded to, if any.
-    pub fn recording(&self) -> Option<&std::path::Path> {
-        self.recorder.as_ref().map(LiveRecorder::path)
-    }
-
-    fn start_recording(&mut self) {
-        let Some(config) = &self.config else {
-            self.record_note = Some("connect first: a recording belongs to a session".into());
-            return;
-        };
-        if let Err(e) = std::fs::create_dir_all(&self.recordings_dir) {
-            self.record_note = Some(format!("cannot create {}: {e}", self.recordings_dir.display()));
-            return;
-        }
-        let path = self.recordings_dir.join(station::record::live::file_name(jiff::Timestamp::now()));
-        match LiveRecorder::start(&path, config) {
-            Ok(r) => {
-                self.recorder = Some(r);
-                self.record_note = None;
-            }
-            Err(e) => self.record_note = Some(e.to_string()),
-        }
-    }
-
-    fn stop_recording(&mut self) {
-        let Some(r) = self.recorder.take() else { return };
-        let path = r.path().display().to_string();
-        let dropped = r.dropped;
-        self.record_note = Some(match r.stop() {
-            Ok(n) if dropped == 0 => format!("saved {path} ({n} messages)"),
-            Ok(n) => format!("saved {path} ({n} messages; {dropped} events could not be queued)"),
-            Err(e) => format!("recording {path} failed: {e}"),
-        });
-    }
-
-    pub fn link_mut(&mut self) -> Option<&mut LinkHandle> {
-        self.link.as_mut()
-    }
-
     /// Moves waiting events into the store, for at most `DRAIN_BUDGET`.
     pub fn drain(&mut self) {
-        let Some(link) = &self.link else { return };
-        let start = Instant::now();
-        while let Some(e) = link.try_recv() {
-            if let Some(r) = &mut self.recorder {
-                r.record(&e);
-            }
-            self.store.ingest(e);
-            if start.elapsed() > DRAIN_BUDGET {
-                // More next frame; make sure there is one.
-                (self.waker)();
-                break;
-            }
-        }
+        self.session.drain(DRAIN_BUDGET);
     }
 
     pub fn apply(&mut self, intent: Intent) {
         match intent {
-            Intent::Key(k) => self.send(Command::Key(k)),
-            Intent::Send(c) => self.send(c),
+            Intent::Key(k) => self.session.send(Command::Key(k)),
+            Intent::Send(c) => self.session.send(c),
             Intent::Connect(c) => {
-                // A new session gets its own recording and its own analysis.
-                self.stop_recording();
-                self.forget_analysis();
-                self.store = Store::new();
                 self.gains = GainsForm::default();
-                self.connect_to(c);
+                self.session.connect(c);
             }
-            Intent::Disconnect => {
-                self.stop_recording();
-                self.link = None;
-                self.timeline = None;
-                self.store.link = station::store::LinkState::Idle;
-            }
+            Intent::Disconnect => self.session.disconnect(),
             Intent::RefreshPorts => self.ports = ports::list(),
-            Intent::StartRecording => self.start_recording(),
-            Intent::StopRecording => self.stop_recording(),
-            Intent::OpenReplay(path) => self.open_replay(&path),
-            Intent::ShowOpenDialog => self.open_dialog.show(&self.recordings_dir),
-            Intent::ShowAnalysis(on) => self.analysis.show = on,
-            Intent::RunAnalysis => self.run_analysis(),
-        }
-    }
-
-    fn send(&mut self, cmd: Command) {
-        let result = match &self.link {
-            Some(l) => l.send(cmd),
-            None => Err(Failure::NotSent("not connected".into())),
-        };
-        if let Err(f) = result {
-            self.store.refused_locally(cmd, f);
-        }
-    }
-
-    /// An analysis belongs to the session it was made on.
-    fn forget_analysis(&mut self) {
-        self.analysis.job = None;
-        self.analysis.outcome = None;
-        self.analysis.error = None;
-    }
-
-    fn run_analysis(&mut self) {
-        let name = match &self.store.link {
-            station::store::LinkState::Replay { file, .. } => file.clone(),
-            _ => "this session".to_owned(),
-        };
-        match station::analysis::session::Job::start(&self.store, &name, self.waker.clone()) {
-            Ok(job) => {
-                self.analysis.job = Some(job);
-                self.analysis.error = None;
+            Intent::StartRecording => self.session.start_recording(),
+            Intent::StopRecording => self.session.stop_recording(),
+            Intent::OpenReplay(path) => {
+                self.gains = GainsForm::default();
+                self.session.open_replay(&path, self.view.window_s);
+                self.view.follow = true;
+                self.view.paused = false;
             }
-            Err(e) => self.analysis.error = Some(format!("cannot start the analysis thread: {e}")),
+            Intent::ShowOpenDialog => self.open_dialog.show(&self.session.recordings_dir),
+            Intent::ShowAnalysis(on) => self.analysis.show = on,
+            Intent::RunAnalysis => self.session.run_analysis(),
         }
-    }
-
-    /// The moment the panels show: the cursor in a replay, now when live.
-    pub fn shown_moment_t_s(&self) -> Option<f64> {
-        self.timeline.as_ref().map(|t| replay::shown_cursor(t, &self.store))
     }
 
     /// Moves the replay on by this frame's time and keeps frames coming while it plays.
     fn play(&mut self, ui: &egui::Ui) {
-        let Some(tl) = &mut self.timeline else { return };
+        let last_t_s = self.session.store.last_t_s();
+        let Some(tl) = &mut self.session.timeline else { return };
         if tl.playing {
             let dt_s = ui.input(|i| f64::from(i.stable_dt)).min(0.1);
-            tl.advance(dt_s, self.store.last_t_s());
+            tl.advance(dt_s, last_t_s);
             ui.ctx().request_repaint();
         }
     }
@@ -303,18 +158,18 @@ impl StationApp {
     pub fn show(&mut self, ui: &mut egui::Ui) {
         self.drain();
         self.play(ui);
-        self.analysis.poll();
+        self.session.analysis.poll();
         let mut intents = Vec::new();
         if let Some(path) = ui.ctx().input(|i| i.raw.dropped_files.iter().map(|f| f.path().to_owned()).next()) {
             intents.push(Intent::OpenReplay(path));
         }
-        let replaying = self.timeline.is_some();
-        let can_command = !replaying && self.link.as_ref().is_some_and(|l| !l.is_legacy());
+        let replaying = self.session.replaying();
+        let can_command = self.session.can_command();
         egui::Panel::top("connect").show(ui, |ui| {
             ui.add_space(2.0);
             ui.horizontal(|ui| {
                 // During a replay the form offers Connect (which ends the replay), not Disconnect.
-                let live = self.link.is_some() && !replaying;
+                let live = self.session.link().is_some() && !replaying;
                 intents.extend(connect::connect_ui(ui, &mut self.connect, &self.ports, live));
                 ui.separator();
                 if ui.button("Open recording").on_hover_text("Replay an MCAP file (or drop one here)").clicked() {
@@ -333,18 +188,20 @@ impl StationApp {
                 }
                 if !replaying {
                     ui.separator();
-                    intents.extend(record_ui(ui, self.recording(), self.record_note.as_deref()));
+                    intents.extend(record_ui(ui, self.session.recording(), self.session.record_note.as_deref()));
                 }
             });
         });
-        intents.extend(replay::open_dialog_ui(ui.ctx(), &mut self.open_dialog, &self.recordings_dir));
-        egui::Panel::bottom("status").show(ui, |ui| status::status_ui(ui, &self.store));
-        if let Some(tl) = &mut self.timeline {
+        intents.extend(replay::open_dialog_ui(ui.ctx(), &mut self.open_dialog, &self.session.recordings_dir));
+        let session = &mut self.session;
+        egui::Panel::bottom("status").show(ui, |ui| status::status_ui(ui, &session.store));
+        if let Some(tl) = &mut session.timeline {
             let window_s = self.view.window_s;
-            egui::Panel::bottom("timeline").show(ui, |ui| replay::timeline_ui(ui, tl, &self.store, window_s));
+            egui::Panel::bottom("timeline").show(ui, |ui| replay::timeline_ui(ui, tl, &session.store, window_s));
         }
-        let at = self.shown_moment_t_s();
-        let moment = self.store.moment(at);
+        let at = self.session.shown_moment_t_s();
+        let store = &self.session.store;
+        let moment = store.moment(at);
         if replaying {
             // The (read-only) fields show the values of the moment, not the first read-back.
             self.gains = GainsForm::default();
@@ -364,10 +221,10 @@ impl StationApp {
                 let state =
                     GainsState { params: moment.params.as_ref(), recent: &moment.commands, enabled: can_command };
                 intents.extend(gains::gains_ui(ui, &mut self.gains, &state));
-                if !self.store.log.is_empty() {
+                if !store.log.is_empty() {
                     ui.separator();
                     ui.collapsing("Log", |ui| {
-                        for (t, line) in self.store.log.iter().rev().filter(|l| at.is_none_or(|a| l.0 <= a)).take(20) {
+                        for (t, line) in store.log.iter().rev().filter(|l| at.is_none_or(|a| l.0 <= a)).take(20) {
                             ui.small(format!("{t:8.2} s  {line}"));
                         }
                     });
@@ -381,9 +238,9 @@ impl StationApp {
         }
         egui::CentralPanel::default().show(ui, |ui| {
             if self.analysis.show {
-                intents.extend(analysis::analysis_ui(ui, &self.analysis, self.store.series.len()));
+                intents.extend(analysis::analysis_ui(ui, &self.session.analysis, store.series.len()));
             } else {
-                plots::plots_ui(ui, &self.store, &mut self.view, at);
+                plots::plots_ui(ui, store, &mut self.view, at);
             }
         });
         for i in intents {

@@ -1,0 +1,282 @@
+//! The station's controller: one session of connecting, sending, recording, replaying and
+//! analysing. The window and the command line both drive a [`Session`]; the window only lays
+//! out panels and turns their intents into calls here.
+
+use std::path::{Path, PathBuf};
+use std::time::{Duration, Instant};
+
+use crate::analysis::session::{Job, Outcome};
+use crate::link::{Command, Failure, LinkConfig, LinkHandle, Waker};
+use crate::record::live::{self, LiveRecorder};
+use crate::record::replay::Timeline;
+use crate::store::{LinkState, Store};
+
+/// An analysis of the session: running, done, or failed.
+#[derive(Debug, Default)]
+pub struct AnalysisRun {
+    pub job: Option<Job>,
+    pub outcome: Option<Outcome>,
+    pub error: Option<String>,
+}
+
+impl AnalysisRun {
+    pub fn running(&self) -> bool {
+        self.job.is_some()
+    }
+
+    /// Takes the result of a finished job; never waits.
+    pub fn poll(&mut self) -> bool {
+        let Some(job) = &self.job else { return false };
+        let Some(result) = job.poll() else { return false };
+        self.job = None;
+        match result {
+            Ok(o) => {
+                self.outcome = Some(o);
+                self.error = None;
+            }
+            Err(e) => self.error = Some(e),
+        }
+        true
+    }
+}
+
+/// Everything one session holds. A new connection or a replay starts a new session: its own
+/// store, recording and analysis.
+pub struct Session {
+    pub store: Store,
+    link: Option<LinkHandle>,
+    waker: Waker,
+    config: Option<LinkConfig>,
+    recorder: Option<LiveRecorder>,
+    /// Where recordings go (`recordings/` under the working directory by default).
+    pub recordings_dir: PathBuf,
+    /// What became of the last recording, for the status line.
+    pub record_note: Option<String>,
+    /// `Some` while replaying: which moment is shown.
+    pub timeline: Option<Timeline>,
+    pub analysis: AnalysisRun,
+}
+
+impl std::fmt::Debug for Session {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Session")
+            .field("samples", &self.store.series.len())
+            .field("config", &self.config)
+            .field("recording", &self.recording())
+            .finish_non_exhaustive()
+    }
+}
+
+impl Session {
+    /// A session with no link yet; `waker` is called from I/O threads when there is news.
+    pub fn new(waker: Waker) -> Self {
+        Session {
+            store: Store::new(),
+            link: None,
+            waker,
+            config: None,
+            recorder: None,
+            recordings_dir: "recordings".into(),
+            record_note: None,
+            timeline: None,
+            analysis: AnalysisRun::default(),
+        }
+    }
+
+    /// Connects to a source as a new session; the previous link (and its recording) ends first.
+    pub fn connect(&mut self, config: LinkConfig) {
+        self.end();
+        self.config = Some(config.clone());
+        match LinkHandle::spawn(config, self.waker.clone()) {
+            Ok(h) => self.link = Some(h),
+            Err(e) => self.store.link = LinkState::Failed(format!("cannot start the link thread: {e}")),
+        }
+    }
+
+    /// Uses an already built link (tests drive a stepped one); the store is kept.
+    pub fn attach(&mut self, link: LinkHandle, config: LinkConfig) {
+        self.link = Some(link);
+        self.config = Some(config);
+        self.timeline = None;
+    }
+
+    /// Closes the link (or the replay) and its recording; the data stays in view.
+    pub fn disconnect(&mut self) {
+        self.stop_recording();
+        self.link = None;
+        self.timeline = None;
+        self.store.link = LinkState::Idle;
+    }
+
+    /// Replays a recording through the same door as a live link, as a new session; the first
+    /// `window_s` seconds are in view at once.
+    pub fn open_replay(&mut self, path: &Path, window_s: f64) {
+        self.end();
+        match crate::record::replay::open(path, self.waker.clone()) {
+            Ok(h) => self.link = Some(h),
+            Err(e) => self.store.link = LinkState::Failed(format!("cannot start the replay thread: {e}")),
+        }
+        self.timeline = Some(Timeline { cursor_t_s: window_s, ..Timeline::default() });
+    }
+
+    /// Ends the session so far: recording saved, link closed, store and analysis forgotten.
+    fn end(&mut self) {
+        self.stop_recording();
+        self.link = None;
+        self.timeline = None;
+        self.config = None;
+        self.store = Store::new();
+        self.analysis = AnalysisRun::default();
+    }
+
+    pub fn link(&self) -> Option<&LinkHandle> {
+        self.link.as_ref()
+    }
+
+    pub fn link_mut(&mut self) -> Option<&mut LinkHandle> {
+        self.link.as_mut()
+    }
+
+    pub fn config(&self) -> Option<&LinkConfig> {
+        self.config.as_ref()
+    }
+
+    pub fn replaying(&self) -> bool {
+        self.timeline.is_some()
+    }
+
+    /// Whether commands can go out: a live protocol-v1 link.
+    pub fn can_command(&self) -> bool {
+        !self.replaying() && self.link.as_ref().is_some_and(|l| !l.is_legacy())
+    }
+
+    /// The moment the panels show: the cursor in a replay, `None` (now) when live.
+    pub fn shown_moment_t_s(&self) -> Option<f64> {
+        self.timeline.as_ref().map(|t| t.cursor_t_s.min(self.store.last_t_s()))
+    }
+
+    /// Sends a command; a refusal before it leaves (no link, out of limits, a replay) goes
+    /// into the store's command list at once, as the robot's answers do.
+    pub fn send(&mut self, cmd: Command) {
+        let result = match &self.link {
+            Some(l) => l.send(cmd),
+            None => Err(Failure::NotSent("not connected".into())),
+        };
+        if let Err(f) = result {
+            self.store.refused_locally(cmd, f);
+        }
+    }
+
+    /// Moves waiting events into the store (and the recording) for at most `budget`; returns
+    /// how many moved. When the budget runs out with events left, the waker is called so the
+    /// caller comes back.
+    pub fn drain(&mut self, budget: Duration) -> usize {
+        let Some(link) = &self.link else { return 0 };
+        let start = Instant::now();
+        let mut n = 0;
+        while let Some(e) = link.try_recv() {
+            if let Some(r) = &mut self.recorder {
+                r.record(&e);
+            }
+            self.store.ingest(e);
+            n += 1;
+            if start.elapsed() > budget {
+                (self.waker)();
+                break;
+            }
+        }
+        n
+    }
+
+    /// As [`drain`](Self::drain), but first waits up to `timeout` for an event: for a caller
+    /// with nothing else to do (the command line).
+    pub fn wait_and_drain(&mut self, timeout: Duration, budget: Duration) -> usize {
+        let Some(e) = self.link.as_ref().and_then(|l| l.recv_timeout(timeout)) else { return 0 };
+        self.take(e);
+        1 + self.drain(budget)
+    }
+
+    fn take(&mut self, e: crate::link::Inbound) {
+        if let Some(r) = &mut self.recorder {
+            r.record(&e);
+        }
+        self.store.ingest(e);
+    }
+
+    /// Ends the link in order: it says goodbye (the course firmware gets its `'B'`), its last
+    /// events are stored and recorded, then the recording is finished. Waits up to a second.
+    pub fn close(&mut self) {
+        if let Some(link) = self.link.take() {
+            for e in link.finish() {
+                self.take(e);
+            }
+        }
+        self.stop_recording();
+        self.timeline = None;
+        self.store.link = LinkState::Idle;
+    }
+
+    /// The file being recorded to, if any.
+    pub fn recording(&self) -> Option<&Path> {
+        self.recorder.as_ref().map(LiveRecorder::path)
+    }
+
+    /// Starts recording the session into `recordings_dir`, named by the UTC time.
+    pub fn start_recording(&mut self) {
+        if let Err(e) = std::fs::create_dir_all(&self.recordings_dir) {
+            self.record_note = Some(format!("cannot create {}: {e}", self.recordings_dir.display()));
+            return;
+        }
+        let path = self.recordings_dir.join(live::file_name(jiff::Timestamp::now()));
+        self.start_recording_to(&path);
+    }
+
+    /// Starts recording the session into `path`.
+    pub fn start_recording_to(&mut self, path: &Path) {
+        let Some(config) = &self.config else {
+            self.record_note = Some("connect first: a recording belongs to a session".into());
+            return;
+        };
+        match LiveRecorder::start(path, config) {
+            Ok(r) => {
+                self.recorder = Some(r);
+                self.record_note = None;
+            }
+            Err(e) => self.record_note = Some(e.to_string()),
+        }
+    }
+
+    /// Stops recording and says what was saved.
+    pub fn stop_recording(&mut self) {
+        let Some(r) = self.recorder.take() else { return };
+        let path = r.path().display().to_string();
+        let dropped = r.dropped;
+        self.record_note = Some(match r.stop() {
+            Ok(n) if dropped == 0 => format!("saved {path} ({n} messages)"),
+            Ok(n) => format!("saved {path} ({n} messages; {dropped} events could not be queued)"),
+            Err(e) => format!("recording {path} failed: {e}"),
+        });
+    }
+
+    /// Analyses the session so far, on its own thread.
+    pub fn run_analysis(&mut self) {
+        let name = match &self.store.link {
+            LinkState::Replay { file, .. } => file.clone(),
+            _ => "this session".to_owned(),
+        };
+        match Job::start(&self.store, &name, self.waker.clone()) {
+            Ok(job) => {
+                self.analysis.job = Some(job);
+                self.analysis.error = None;
+            }
+            Err(e) => self.analysis.error = Some(format!("cannot start the analysis thread: {e}")),
+        }
+    }
+}
+
+impl Drop for Session {
+    /// A window closed or a CLI ended mid-recording still leaves a finished, indexed file.
+    fn drop(&mut self) {
+        self.stop_recording();
+    }
+}
