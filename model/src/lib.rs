@@ -1,4 +1,5 @@
-//! Motor models of the TurtleBot, their simulation, identification and gap analysis.
+//! Motor models of the TurtleBot and their simulation, open and closed loop. Identification
+//! (host only, allocating) lives in the `ident` crate on top of this one.
 //!
 //! Pure maths: no I/O, no allocation in the simulation path, `no_std` so the firmware runs the
 //! very same PI code ([`pi`]) that the station's closed-loop simulation uses. Every
@@ -11,9 +12,6 @@
 extern crate alloc;
 
 pub mod effects;
-/// Identification and gap analysis (allocates: host only).
-#[cfg(feature = "std")]
-pub mod ident;
 pub mod pi;
 pub mod plant;
 pub mod robot;

@@ -7,6 +7,7 @@
 use core::fmt;
 use core::marker::PhantomData;
 
+use crate::cobs::{Accumulator, FrameEnd};
 use crate::messages::Message;
 
 /// Longest accepted decoded body (postcard bytes + 4 CRC bytes).
@@ -146,15 +147,13 @@ fn read_varint(bytes: &[u8]) -> Option<(u64, &[u8])> {
 /// delimiters in a row, as senders use to flush a line) is skipped silently.
 #[derive(Clone)]
 pub struct Decoder<M> {
-    buf: [u8; MAX_ENCODED_LEN],
-    len: usize,
-    overflow: bool,
+    frames: Accumulator<MAX_ENCODED_LEN>,
     _message: PhantomData<fn() -> M>,
 }
 
 impl<M> fmt::Debug for Decoder<M> {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.debug_struct("Decoder").field("pending", &self.len).field("overflow", &self.overflow).finish()
+        f.debug_struct("Decoder").field("pending", &self.frames.pending()).finish()
     }
 }
 
@@ -166,18 +165,17 @@ impl<M: Message> Default for Decoder<M> {
 
 impl<M: Message> Decoder<M> {
     pub const fn new() -> Self {
-        Decoder { buf: [0; MAX_ENCODED_LEN], len: 0, overflow: false, _message: PhantomData }
+        Decoder { frames: Accumulator::new(), _message: PhantomData }
     }
 
     /// Bytes held of a frame not yet ended.
     pub fn pending(&self) -> usize {
-        self.len
+        self.frames.pending()
     }
 
     /// Drops a partial frame (after a reconnect, say, when its start belongs to another stream).
     pub fn reset(&mut self) {
-        self.len = 0;
-        self.overflow = false;
+        self.frames.reset();
     }
 
     /// Takes one byte; returns a result when it ended a non-empty frame.
@@ -190,15 +188,8 @@ impl<M: Message> Decoder<M> {
         }
     }
 
-    /// Appends bytes of the current frame (no delimiter among them).
     fn extend(&mut self, chunk: &[u8]) {
-        let room = MAX_ENCODED_LEN - self.len;
-        if chunk.len() > room {
-            self.overflow = true;
-            return;
-        }
-        self.buf[self.len..self.len + chunk.len()].copy_from_slice(chunk);
-        self.len += chunk.len();
+        self.frames.extend(chunk);
     }
 
     /// A delimiter arrived: decodes what was gathered since the last one.
@@ -206,20 +197,13 @@ impl<M: Message> Decoder<M> {
         self.end_frame_with_body().map(|(r, _)| r)
     }
 
-    /// Like `end_frame`, also returning how many decoded body bytes `buf` now holds (0 when the
-    /// frame was too long or not COBS).
+    /// Like `end_frame`, also returning how many decoded body bytes the accumulator now holds
+    /// (0 when the frame was too long or not COBS).
     fn end_frame_with_body(&mut self) -> Option<(Result<M, FrameError>, usize)> {
-        let (len, overflow) = (self.len, self.overflow);
-        self.reset();
-        if overflow {
-            return Some((Err(FrameError::TooLong), 0));
-        }
-        if len == 0 {
-            return None;
-        }
-        Some(match corncobs::decode_in_place(&mut self.buf[..len]) {
-            Ok(n) => (decode_body(&self.buf[..n]), n),
-            Err(_) => (Err(FrameError::BadCobs), 0),
+        Some(match self.frames.end()? {
+            FrameEnd::TooLong => (Err(FrameError::TooLong), 0),
+            FrameEnd::BadCobs => (Err(FrameError::BadCobs), 0),
+            FrameEnd::Body(n) => (decode_body(self.frames.body(n)), n),
         })
     }
 
@@ -234,7 +218,7 @@ impl<M: Message> Decoder<M> {
             self.extend(&bytes[..end]);
             bytes = &bytes[end + 1..];
             if let Some((result, n)) = self.end_frame_with_body() {
-                f(result, &self.buf[..n]);
+                f(result, self.frames.body(n));
             }
         }
     }

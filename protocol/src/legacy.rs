@@ -7,6 +7,8 @@
 use core::fmt;
 use core::str::FromStr;
 
+use crate::cobs::{Accumulator, FrameEnd};
+
 /// Byte that makes the course firmware start streaming (`'A'`).
 pub const START: u8 = 0x41;
 /// Byte that makes it stop (`'B'`).
@@ -242,16 +244,14 @@ pub fn encode(values: &[f32], out: &mut [u8]) -> Option<usize> {
 #[derive(Debug, Clone)]
 pub struct LegacyDecoder {
     layout: Layout,
-    buf: [u8; MAX_ENCODED],
-    len: usize,
-    overflow: bool,
-    /// Decoded bytes of the last completed frame, still in `buf`.
+    frames: Accumulator<MAX_ENCODED>,
+    /// Decoded bytes of the last completed frame, still in the accumulator.
     last_len: usize,
 }
 
 impl LegacyDecoder {
     pub fn new(layout: Layout) -> Self {
-        LegacyDecoder { layout, buf: [0; MAX_ENCODED], len: 0, overflow: false, last_len: 0 }
+        LegacyDecoder { layout, frames: Accumulator::new(), last_len: 0 }
     }
 
     pub fn layout(&self) -> &Layout {
@@ -259,41 +259,29 @@ impl LegacyDecoder {
     }
 
     pub fn reset(&mut self) {
-        self.len = 0;
-        self.overflow = false;
+        self.frames.reset();
     }
 
     /// Takes one byte; returns a result when it ended a non-empty frame.
     pub fn push(&mut self, byte: u8) -> Option<Result<LegacySample, LegacyError>> {
         if byte != 0 {
-            if self.len < MAX_ENCODED {
-                self.buf[self.len] = byte;
-                self.len += 1;
-            } else {
-                self.overflow = true;
+            self.frames.extend(&[byte]);
+            return None;
+        }
+        self.last_len = 0;
+        Some(match self.frames.end()? {
+            FrameEnd::TooLong => Err(LegacyError::TooLong),
+            FrameEnd::BadCobs => Err(LegacyError::BadCobs),
+            FrameEnd::Body(n) => {
+                self.last_len = n;
+                self.layout.parse_body(self.frames.body(n))
             }
-            return None;
-        }
-        let (len, overflow) = (self.len, self.overflow);
-        self.reset();
-        if overflow {
-            return Some(Err(LegacyError::TooLong));
-        }
-        if len == 0 {
-            return None;
-        }
-        let frame = &mut self.buf[..len];
-        let result = corncobs::decode_in_place(frame);
-        self.last_len = *result.as_ref().unwrap_or(&0);
-        Some(match result {
-            Ok(n) => self.layout.parse_body(&frame[..n]),
-            Err(_) => Err(LegacyError::BadCobs),
         })
     }
 
     /// The decoded bytes (the floats) of the frame the last `push` completed, for recorders
     /// that keep the exact bytes; valid until the next `push`.
     pub fn last_body(&self) -> &[u8] {
-        &self.buf[..self.last_len]
+        self.frames.body(self.last_len)
     }
 }

@@ -6,6 +6,7 @@
 #![no_std]
 #![forbid(unsafe_code)]
 
+pub mod cobs;
 mod command;
 pub mod contract;
 pub mod frame;

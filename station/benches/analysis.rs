@@ -2,8 +2,8 @@
 //! through `analysis::analyse`, as `groundstation analyze` runs it (one thread per motor).
 
 use criterion::{Criterion, criterion_group, criterion_main};
+use ident::experiment::{excitation, open_loop};
 use model::RobotConfig;
-use model::ident::experiment::{excitation, open_loop};
 use station::analysis::{RunData, analyse};
 
 fn runs() -> Vec<RunData> {

@@ -6,7 +6,7 @@
 //! replay winds up the same way and recovers slowly; with it, it does not.
 
 use firmware_shim::sim::{SimOptions, SimulatedRobot};
-use model::ident::closed_loop;
+use ident::closed_loop;
 use model::{EffectsSpec, Pi};
 use protocol::{Decoder, Downlink, Motor, Sample, Uplink};
 use station::analysis::{RunData, analyse};

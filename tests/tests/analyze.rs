@@ -6,7 +6,7 @@ use std::path::{Path, PathBuf};
 use std::process::Command;
 
 use e2e_tests::binary;
-use model::ident::experiment::{excitation, open_loop};
+use ident::experiment::{excitation, open_loop};
 use model::{MotorParams, RobotConfig};
 use serde_json::Value;
 

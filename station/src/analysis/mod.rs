@@ -1,15 +1,15 @@
 //! `groundstation analyze`: runs in, the gap between simulation and robot out — baseline per
 //! motor, named effects with evidence, the extended model, all scored on held-out data.
-//! The maths is `model::ident`; this gathers runs, adds the closed-loop check, and reports.
+//! The maths is `ident`; this gathers runs, adds the closed-loop check, and reports.
 
 pub mod load;
 pub mod plot;
 pub mod report;
 pub mod session;
 
+use ident::folds::scoreable;
+use ident::{Finding, MotorAnalysis, MotorModel, Series, Statistic, analyse_motor, closed_loop, fit_percent};
 use model::Pi;
-use model::ident::folds::scoreable;
-use model::ident::{Finding, MotorAnalysis, MotorModel, Series, Statistic, analyse_motor, closed_loop, fit_percent};
 use serde_json::{Value, json};
 
 pub use load::{AnalysisError, RunData, VoltageColumn, load};
@@ -245,7 +245,7 @@ impl Report {
             .motors
             .iter()
             .map(|a| {
-                let r = |x: &model::ident::Residuals| {
+                let r = |x: &ident::Residuals| {
                     json!({"rms_rad_s": x.rms_rad_s, "autocorrelation_outside_99": x.autocorrelation_outside,
                            "cross_correlation_outside_99": x.cross_correlation_outside,
                            "ljung_box_q": x.ljung_box_q, "white": !x.ljung_box_rejects_white,

@@ -5,7 +5,7 @@
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
-use model::ident::{MotorAnalysis, MotorModel, Segment, Series, sim};
+use ident::{MotorAnalysis, MotorModel, Segment, Series, sim};
 
 use super::plot::{Extent, Trace, lines};
 use super::{AnalysisError, Report, series};
@@ -199,7 +199,7 @@ pub fn write(report: &Report, dir: &Path) -> Result<PathBuf, AnalysisError> {
         }
     }
     let _ = writeln!(out, "</table>");
-    let undecided: Vec<&model::ident::Undecided> = report.motors.iter().flat_map(|a| &a.undecided).collect();
+    let undecided: Vec<&ident::Undecided> = report.motors.iter().flat_map(|a| &a.undecided).collect();
     if !undecided.is_empty() {
         let _ = writeln!(
             out,

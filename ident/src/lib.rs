@@ -21,6 +21,8 @@
 //! beside each finding. Candidates that pass 1–2 but fail 3 or 4 are reported as undecided,
 //! with the experiment that would decide them.
 
+extern crate alloc;
+
 pub mod closed_loop;
 pub mod experiment;
 pub mod findings;

@@ -21,8 +21,8 @@
 //! apart in ≥ 90 %; the real robot's combination (dead zone, ceiling, ripple) named exactly,
 //! nothing else, in ≥ 90 %. Every tally is printed (`--nocapture`) for the README.
 
+use ident::{MotorAnalysis, Series, analyse_motor};
 use model::Pi;
-use model::ident::{MotorAnalysis, Series, analyse_motor};
 
 const DATASETS: u64 = 20;
 const RUNS: usize = 4;

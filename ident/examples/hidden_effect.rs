@@ -2,7 +2,7 @@
 //! `cargo run --release -p model --example hidden_effect -- speed_ripple 0.07 5`
 //! (effect, its value, how many seeded datasets).
 
-use model::ident::{analyse_motor, experiment};
+use ident::{analyse_motor, experiment};
 use model::{MotorParams, RobotConfig};
 
 fn main() {

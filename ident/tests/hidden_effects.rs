@@ -14,8 +14,8 @@
 //! This generator is `model`'s own plant, the one the analysis fits: it proves the analysis
 //! finds what is there. `independent_generator.rs` proves it on data it did not make.
 
-use model::ident::experiment::{Run, excitation, open_loop};
-use model::ident::{MotorAnalysis, Series, analyse_motor};
+use ident::experiment::{Run, excitation, open_loop};
+use ident::{MotorAnalysis, Series, analyse_motor};
 use model::{MotorParams, RobotConfig};
 
 const DATASETS: u64 = 20;

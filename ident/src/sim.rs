@@ -9,7 +9,7 @@
 
 use alloc::vec::Vec;
 
-/// How sharp the fitted ceiling's knee starts (the `n` of [`crate::plant::soft_ceiling`]); it
+/// How sharp the fitted ceiling's knee starts (the `n` of [`model::plant::soft_ceiling`]); it
 /// is fitted with the ceiling, since a knee of the wrong shape biases everything else.
 pub const CEILING_SHARPNESS: f64 = 6.0;
 
@@ -84,7 +84,7 @@ impl MotorModel {
         let drive = if self.friction_braking > 0.0 {
             voltage_v - self.threshold_v * dir
         } else {
-            crate::plant::dead_zone(voltage_v, self.threshold_v)
+            model::plant::dead_zone(voltage_v, self.threshold_v)
         };
         let mut gain = self.gain_rad_s_per_v * (1.0 + self.drift_percent_per_min / 100.0 * t_s / 60.0);
         if drive < 0.0 {
@@ -100,7 +100,7 @@ impl MotorModel {
             let x2 = x * x;
             return w / (1.0 + x2 * x2 * x2).sqrt().cbrt();
         }
-        crate::plant::soft_ceiling(w, self.max_speed_rad_s, self.ceiling_sharpness)
+        model::plant::soft_ceiling(w, self.max_speed_rad_s, self.ceiling_sharpness)
     }
 }
 

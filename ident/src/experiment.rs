@@ -8,7 +8,7 @@ use rand_chacha::ChaCha8Rng;
 use rand_core::{Rng, SeedableRng};
 
 use super::sim::Series;
-use crate::robot::{PERIOD_S, RobotConfig, SimRobot};
+use model::robot::{PERIOD_S, RobotConfig, SimRobot};
 
 fn uniform(rng: &mut ChaCha8Rng, lo: f64, hi: f64) -> f64 {
     lo + (hi - lo) * ((rng.next_u64() >> 11) as f64 / (1u64 << 53) as f64)

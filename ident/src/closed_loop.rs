@@ -4,7 +4,7 @@
 use alloc::vec::Vec;
 
 use super::sim::{Core, MotorModel};
-use crate::pi::Pi;
+use model::pi::Pi;
 
 /// What a closed-loop simulation produced, per tick.
 #[derive(Debug, Clone, Default, PartialEq)]
