@@ -185,6 +185,8 @@ impl Session {
                 break;
             }
         }
+        self.store.link_queued = link.backlog().queued();
+        self.store.link_dropped = link.backlog().dropped();
         n
     }
 

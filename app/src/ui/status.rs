@@ -44,6 +44,18 @@ pub fn status_ui(ui: &mut Ui, store: &Store) {
             Some((rms, max)) => ui.label(format!("jitter {:.2} ms rms, {:.2} ms max", rms / 1000.0, max / 1000.0)),
             None => ui.label("jitter –"),
         };
+        if store.link_dropped > 0 {
+            ui.separator();
+            ui.colored_label(
+                Color32::YELLOW,
+                format!("{} samples dropped: the window fell behind", store.link_dropped),
+            )
+            .on_hover_text("The link kept reading the port; the window could not take the samples in time");
+        }
+        if store.link_queued > 1_000 {
+            ui.separator();
+            ui.label(format!("{} events queued", store.link_queued));
+        }
         if store.bad_frames > 0 {
             ui.separator();
             ui.colored_label(Color32::YELLOW, format!("{} bad frames", store.bad_frames));

@@ -6,8 +6,11 @@ pub mod command;
 pub mod ports;
 pub mod transport;
 
+use std::cell::RefCell;
+use std::collections::VecDeque;
 use std::net::SocketAddr;
 use std::sync::Arc;
+use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::mpsc::{Receiver, SyncSender, TryRecvError, TrySendError, sync_channel};
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
@@ -22,6 +25,33 @@ use command::{Action, Tracker};
 pub use command::{Command, CommandEvent, Failure};
 pub use transport::Clock;
 use transport::Transport;
+
+/// What waits between the link thread and the station, and what a slow station cost. The link
+/// thread never blocks on a full channel (it would stop reading the port, and the OS would
+/// drop bytes there, silently): when the channel is full, samples and raw frames are dropped
+/// and counted here, and every other event waits in the thread's own backlog, in order.
+#[derive(Debug, Default)]
+pub struct Backlog {
+    sent: AtomicU64,
+    received: AtomicU64,
+    dropped: AtomicU64,
+}
+
+impl Backlog {
+    /// Events in the channel, not yet taken by the station.
+    pub fn queued(&self) -> u64 {
+        self.sent.load(Ordering::Relaxed).saturating_sub(self.received.load(Ordering::Relaxed))
+    }
+
+    /// Samples and raw frames dropped because the station did not keep up.
+    pub fn dropped(&self) -> u64 {
+        self.dropped.load(Ordering::Relaxed)
+    }
+}
+
+/// Events held back in the link thread while the channel is full (commands' outcomes, link
+/// state): more than this and they are dropped too, and counted.
+const HELD_CAPACITY: usize = 4096;
 
 /// Called after a batch of events, so the UI repaints (`ctx.request_repaint()`).
 pub type Waker = Arc<dyn Fn() + Send + Sync>;
@@ -140,6 +170,7 @@ pub fn host_time_ns() -> u64 {
 /// The station's end of a running link. Dropping it ends the thread (legacy: sends `'B'`).
 pub struct LinkHandle {
     events: Receiver<Inbound>,
+    backlog: Arc<Backlog>,
     commands: SyncSender<Outbound>,
     runner: Runner,
     legacy: bool,
@@ -170,10 +201,12 @@ impl LinkHandle {
             Source::Udp { .. } => "udp",
         };
         let legacy = config.legacy.is_some();
+        let backlog = Arc::new(Backlog::default());
+        let shared = backlog.clone();
         let thread = std::thread::Builder::new()
             .name(format!("link-{kind}"))
-            .spawn(move || Worker::run(config, events_tx, commands_rx, waker))?;
-        Ok(LinkHandle { events, commands, runner: Runner::Thread(Some(thread)), legacy, read_only: false })
+            .spawn(move || Worker::run(config, events_tx, commands_rx, waker, shared))?;
+        Ok(LinkHandle { events, backlog, commands, runner: Runner::Thread(Some(thread)), legacy, read_only: false })
     }
 
     /// A link with no thread: nothing happens until [`Self::pump`]. With a `Clock::Stepped`
@@ -183,9 +216,17 @@ impl LinkHandle {
         let (events_tx, events) = sync_channel(EVENT_CAPACITY);
         let (commands, commands_rx) = sync_channel(COMMAND_CAPACITY);
         let legacy = config.legacy.is_some();
-        let mut worker = Worker::new(&config, events_tx, commands_rx, Arc::new(|| {}))?;
+        let backlog = Arc::new(Backlog::default());
+        let mut worker = Worker::new(&config, events_tx, commands_rx, Arc::new(|| {}), backlog.clone())?;
         worker.connected().map_err(|HungUp| std::io::Error::other("station hung up"))?;
-        Ok(LinkHandle { events, commands, runner: Runner::Stepped(Box::new(worker)), legacy, read_only: false })
+        Ok(LinkHandle {
+            events,
+            backlog,
+            commands,
+            runner: Runner::Stepped(Box::new(worker)),
+            legacy,
+            read_only: false,
+        })
     }
 
     /// A source that only produces events (a replay), on a thread named `name`. `produce`
@@ -201,7 +242,16 @@ impl LinkHandle {
             produce(&events_tx, &waker);
             waker();
         })?;
-        Ok(LinkHandle { events, commands, runner: Runner::Thread(Some(thread)), legacy: false, read_only: true })
+        // A replay blocks on a full channel (a file loses nothing by waiting): no backlog to count.
+        let backlog = Arc::new(Backlog::default());
+        Ok(LinkHandle {
+            events,
+            backlog,
+            commands,
+            runner: Runner::Thread(Some(thread)),
+            legacy: false,
+            read_only: true,
+        })
     }
 
     /// Whether this is a replay, which takes no commands.
@@ -243,12 +293,21 @@ impl LinkHandle {
 
     /// The next event, if one is waiting.
     pub fn try_recv(&self) -> Option<Inbound> {
-        self.events.try_recv().ok()
+        let e = self.events.try_recv().ok()?;
+        self.backlog.received.fetch_add(1, Ordering::Relaxed);
+        Some(e)
     }
 
     /// Waits up to `timeout` for the next event (CLI use; never on the UI thread).
     pub fn recv_timeout(&self, timeout: Duration) -> Option<Inbound> {
-        self.events.recv_timeout(timeout).ok()
+        let e = self.events.recv_timeout(timeout).ok()?;
+        self.backlog.received.fetch_add(1, Ordering::Relaxed);
+        Some(e)
+    }
+
+    /// What is queued for the station and what a slow station cost.
+    pub fn backlog(&self) -> &Backlog {
+        &self.backlog
     }
 }
 
@@ -306,6 +365,9 @@ struct Worker {
     codec: Codec,
     tracker: Tracker,
     events: SyncSender<Inbound>,
+    /// Events waiting for room in `events`, oldest first (see [`Backlog`]).
+    held: RefCell<VecDeque<Inbound>>,
+    backlog: Arc<Backlog>,
     commands: Receiver<Outbound>,
     waker: Waker,
     /// v1: when to (re)send `Hello` and how often so far; `None` once answered.
@@ -333,6 +395,7 @@ impl Worker {
         events: SyncSender<Inbound>,
         commands: Receiver<Outbound>,
         waker: Waker,
+        backlog: Arc<Backlog>,
     ) -> std::io::Result<Self> {
         let transport = open(&config.source, config.legacy.is_some())?;
         let codec = match &config.legacy {
@@ -341,11 +404,27 @@ impl Worker {
             }
             None => Codec::V1(Decoder::new()),
         };
-        Ok(Worker { transport, codec, tracker: Tracker::new(), events, commands, waker, hello: None })
+        Ok(Worker {
+            transport,
+            codec,
+            tracker: Tracker::new(),
+            events,
+            held: RefCell::new(VecDeque::new()),
+            backlog,
+            commands,
+            waker,
+            hello: None,
+        })
     }
 
-    fn run(config: LinkConfig, events: SyncSender<Inbound>, commands: Receiver<Outbound>, waker: Waker) {
-        match Worker::new(&config, events.clone(), commands, waker.clone()) {
+    fn run(
+        config: LinkConfig,
+        events: SyncSender<Inbound>,
+        commands: Receiver<Outbound>,
+        waker: Waker,
+        backlog: Arc<Backlog>,
+    ) {
+        match Worker::new(&config, events.clone(), commands, waker.clone(), backlog) {
             Ok(mut w) => {
                 let _ = w.serve();
             }
@@ -356,8 +435,49 @@ impl Worker {
         }
     }
 
+    /// Hands an event to the station without ever waiting (see [`Backlog`]).
     fn emit(&self, e: Inbound) -> Result<(), HungUp> {
-        self.events.send(e).map_err(|_| HungUp)
+        let mut held = self.held.borrow_mut();
+        self.flush(&mut held)?;
+        let e = if held.is_empty() {
+            match self.events.try_send(e) {
+                Ok(()) => {
+                    self.backlog.sent.fetch_add(1, Ordering::Relaxed);
+                    return Ok(());
+                }
+                Err(TrySendError::Full(e)) => e,
+                Err(TrySendError::Disconnected(_)) => return Err(HungUp),
+            }
+        } else {
+            e
+        };
+        let droppable = matches!(
+            e,
+            Inbound::Uplink { msg: Uplink::Sample(_), .. } | Inbound::Legacy { .. } | Inbound::RawUplink { .. }
+        );
+        if droppable || held.len() >= HELD_CAPACITY {
+            self.backlog.dropped.fetch_add(1, Ordering::Relaxed);
+        } else {
+            held.push_back(e);
+        }
+        Ok(())
+    }
+
+    /// Moves held-back events into the channel while there is room.
+    fn flush(&self, held: &mut VecDeque<Inbound>) -> Result<(), HungUp> {
+        while let Some(h) = held.pop_front() {
+            match self.events.try_send(h) {
+                Ok(()) => {
+                    self.backlog.sent.fetch_add(1, Ordering::Relaxed);
+                }
+                Err(TrySendError::Full(h)) => {
+                    held.push_front(h);
+                    break;
+                }
+                Err(TrySendError::Disconnected(_)) => return Err(HungUp),
+            }
+        }
+        Ok(())
     }
 
     fn serve(&mut self) -> Result<(), HungUp> {
@@ -368,6 +488,7 @@ impl Worker {
 
     /// One round: queued commands, resend and Hello timers, one read. True when done.
     fn step(&mut self) -> Result<bool, HungUp> {
+        self.flush(&mut self.held.borrow_mut())?;
         if self.take_commands()? {
             self.goodbye();
             return Ok(true);
@@ -538,5 +659,44 @@ impl Worker {
             }
             std::thread::sleep(REOPEN_EVERY);
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A station that stops draining: the link goes on reading, drops samples (counted) and
+    /// keeps every command outcome, in order, for when the station catches up.
+    #[test]
+    fn a_stalled_station_costs_samples_never_a_blocked_port() {
+        let source = Source::Sim { effects: EffectsSpec::none(), seed: 3, clock: Clock::Stepped, demo: false };
+        let mut link = LinkHandle::stepped(LinkConfig { source, legacy: None }).expect("a stepped link");
+        link.pump(50);
+        for k in [protocol::Key::Digit1, protocol::Key::Digit2, protocol::Key::Hash] {
+            link.send(Command::Key(k)).expect("queued");
+        }
+        // Four times the channel's capacity in ticks, with nobody draining.
+        link.pump(EVENT_CAPACITY * 4);
+        assert!(link.backlog().dropped() > 0, "samples were dropped, and counted");
+        assert!(link.backlog().queued() as usize >= EVENT_CAPACITY - 1, "{}", link.backlog().queued());
+        let mut acked = Vec::new();
+        let mut samples = 0;
+        loop {
+            while let Some(e) = link.try_recv() {
+                match e {
+                    Inbound::Command(CommandEvent::Confirmed { seq, .. }) => acked.push(seq),
+                    Inbound::Uplink { msg: Uplink::Sample(_), .. } => samples += 1,
+                    _ => {}
+                }
+            }
+            if acked.len() == 3 {
+                break;
+            }
+            link.pump(10);
+            assert!(samples < 10 * EVENT_CAPACITY, "the acks never came");
+        }
+        assert_eq!(acked, [1, 2, 3], "every command's outcome, in order");
+        assert_eq!(link.backlog().queued(), 0);
     }
 }

@@ -283,6 +283,10 @@ pub struct Store {
     pub link: LinkState,
     pub lost_samples: u64,
     pub bad_frames: u64,
+    /// Events waiting in the link's channel, and samples it dropped because the station did
+    /// not keep up (not lost on the link: see `link::Backlog`).
+    pub link_queued: u64,
+    pub link_dropped: u64,
     pub jitter: Jitter,
     /// Every read-back, sent frame and ack with its session time, so a replay can show the
     /// panels as they were at any moment (a few per user action: small).
