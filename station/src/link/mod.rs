@@ -100,6 +100,15 @@ pub struct LinkConfig {
     pub legacy: Option<Layout>,
 }
 
+/// Why a received frame was rejected: the protocol's typed errors, kept as themselves.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, thiserror::Error)]
+pub enum BadFrame {
+    #[error(transparent)]
+    V1(#[from] protocol::FrameError),
+    #[error(transparent)]
+    Legacy(#[from] protocol::legacy::LegacyError),
+}
+
 /// Everything that comes out of a link, in order.
 #[derive(Debug, Clone, PartialEq)]
 pub enum Inbound {
@@ -131,8 +140,9 @@ pub enum Inbound {
         sample: LegacySample,
         host_time_ns: u64,
     },
+    /// A frame that did not decode, with the decoder's own error.
     BadFrame {
-        error: String,
+        error: BadFrame,
         host_time_ns: u64,
     },
     /// The decoded bytes of each received frame, exactly as they came (postcard ‖ CRC for v1,
@@ -591,7 +601,7 @@ impl Worker {
                     out.push(Inbound::RawUplink { body: body.to_vec(), host_time_ns });
                     out.push(match r {
                         Ok(msg) => Inbound::Uplink { msg, host_time_ns },
-                        Err(e) => Inbound::BadFrame { error: e.to_string(), host_time_ns },
+                        Err(e) => Inbound::BadFrame { error: BadFrame::V1(e), host_time_ns },
                     });
                 });
             }
@@ -605,7 +615,7 @@ impl Worker {
                             *seq = seq.wrapping_add(1);
                             Inbound::Legacy { seq: *seq - 1, t_us, sample, host_time_ns }
                         }
-                        Err(e) => Inbound::BadFrame { error: e.to_string(), host_time_ns },
+                        Err(e) => Inbound::BadFrame { error: BadFrame::Legacy(e), host_time_ns },
                     });
                 }
             }
