@@ -12,6 +12,8 @@ pub mod firmware;
 pub mod keypad;
 #[cfg(feature = "std")]
 pub mod sim;
+#[cfg(feature = "transport")]
+pub mod transport;
 
 pub use firmware::{Event, FIRMWARE_NAME, Firmware, Replies, TickOutput};
 pub use keypad::{KeyOutcome, Keypad};

@@ -12,8 +12,10 @@ use firmware_shim::sim::{SimOptions, SimulatedRobot};
 use model::EffectsSpec;
 use protocol::PERIOD_US;
 
-mod host_link;
-use host_link::{Link, SerialLink, UdpLink};
+use firmware_shim::transport::{OnStall, Serial, Transport, Udp};
+
+/// How often a lost serial device is tried again (USB unplugged, pty closed).
+const REOPEN_EVERY: Duration = Duration::from_millis(500);
 
 /// The TurtleBot firmware logic against a simulated robot, in real time (100 Hz).
 #[derive(Parser, Debug)]
@@ -62,15 +64,15 @@ fn main() -> anyhow::Result<()> {
     if !Firmware::new().limits().reference_ok(args.reference) {
         anyhow::bail!("--reference {} is outside ±20 rad/s", args.reference);
     }
-    let mut link: Box<dyn Link> = if args.pty {
-        let (link, path) = SerialLink::pty()?;
+    let mut link: Box<dyn Transport> = if args.pty {
+        let (link, path) = Serial::pty(OnStall::Drop).context("creating a pty pair")?;
         let mut out = std::io::stdout().lock();
         writeln!(out, "{path}").and_then(|()| out.flush()).context("printing the pty path")?;
         Box::new(link)
     } else if let Some(path) = &args.port {
-        Box::new(SerialLink::open(path, args.baud)?)
+        Box::new(Serial::open(path, args.baud, OnStall::Drop).with_context(|| format!("opening serial port {path}"))?)
     } else if let (Some(listen), Some(station)) = (args.udp, args.station) {
-        Box::new(UdpLink::bind(listen, station)?)
+        Box::new(Udp::bind(listen, station, OnStall::Drop).with_context(|| format!("binding UDP {listen}"))?)
     } else {
         anyhow::bail!("choose one of --pty, --port PATH, --udp LISTEN --station ADDR");
     };
@@ -84,7 +86,52 @@ fn main() -> anyhow::Result<()> {
     run(link.as_mut(), &args)
 }
 
-fn run(link: &mut dyn Link, args: &Args) -> anyhow::Result<()> {
+/// The link as the robot keeps it: a lost device is reported once and tried again every
+/// `REOPEN_EVERY` while the control loop runs on, as a robot whose cable is pulled does.
+struct Kept<'a> {
+    link: &'a mut dyn Transport,
+    down_since: Option<Instant>,
+}
+
+impl Kept<'_> {
+    fn lost(&mut self, e: &std::io::Error) {
+        if self.down_since.is_none() {
+            eprintln!("firmware-shim: {} lost ({e}); reopening every {REOPEN_EVERY:?}", self.link.describe());
+        }
+        self.down_since = Some(Instant::now());
+    }
+
+    fn recv(&mut self, buf: &mut [u8], timeout: Duration) -> usize {
+        if let Some(since) = self.down_since {
+            if since.elapsed() >= REOPEN_EVERY {
+                match self.link.reopen() {
+                    Ok(()) => {
+                        eprintln!("firmware-shim: {} is back", self.link.describe());
+                        self.down_since = None;
+                    }
+                    Err(_) => self.down_since = Some(Instant::now()),
+                }
+            }
+            std::thread::sleep(timeout);
+            return 0;
+        }
+        self.link.read(buf, timeout).unwrap_or_else(|e| {
+            self.lost(&e);
+            0
+        })
+    }
+
+    fn send(&mut self, frame: &[u8]) {
+        if self.down_since.is_none()
+            && let Err(e) = self.link.write(frame)
+        {
+            self.lost(&e);
+        }
+    }
+}
+
+fn run(link: &mut dyn Transport, args: &Args) -> anyhow::Result<()> {
+    let mut link = Kept { link, down_since: None };
     let mut robot = SimulatedRobot::new(&SimOptions {
         effects: args.effects,
         seed: args.seed,
@@ -113,11 +160,11 @@ fn run(link: &mut dyn Link, args: &Args) -> anyhow::Result<()> {
                 next_tick = now + period;
             }
         } else {
-            let n = link.recv(&mut buf, next_tick - now)?;
+            let n = link.recv(&mut buf, next_tick - now);
             robot.receive(&buf[..n], &mut out);
         }
         if !out.is_empty() {
-            link.send(&out).context("sending")?;
+            link.send(&out);
             out.clear();
         }
         if robot.dropped_copies() != dropped || robot.bad_frames() != bad {

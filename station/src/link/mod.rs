@@ -24,7 +24,7 @@ use protocol::{Decoder, Downlink, MAX_FRAME_LEN, PROTOCOL_VERSION, Uplink};
 use command::{Action, Tracker};
 pub use command::{Command, CommandEvent, Failure};
 pub use transport::Clock;
-use transport::Transport;
+use transport::{OnStall, Transport};
 
 /// What waits between the link thread and the station, and what a slow station cost. The link
 /// thread never blocks on a full channel (it would stop reading the port, and the OS would
@@ -394,8 +394,8 @@ fn open(source: &Source, legacy: bool) -> std::io::Result<Box<dyn Transport>> {
             *clock,
             *demo,
         )),
-        Source::Serial { path, baud } => Box::new(transport::Serial::open(path, *baud)?),
-        Source::Udp { listen, robot } => Box::new(transport::Udp::bind(*listen, *robot)?),
+        Source::Serial { path, baud } => Box::new(transport::Serial::open(path, *baud, OnStall::Fail)?),
+        Source::Udp { listen, robot } => Box::new(transport::Udp::bind(*listen, *robot, OnStall::Fail)?),
     })
 }
 

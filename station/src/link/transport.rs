@@ -1,131 +1,13 @@
-//! Byte transports under the link: a serial device, UDP, or the robot simulated in process.
+//! Byte transports under the link: a serial device or UDP (the transports the robot's host
+//! binary uses too, from `firmware_shim::transport`), or the robot simulated in process.
 
 use std::collections::VecDeque;
-use std::io::{self, Read, Write};
-use std::net::{SocketAddr, UdpSocket};
+use std::io;
 use std::time::{Duration, Instant};
 
 use firmware_shim::sim::{SimOptions, SimulatedRobot};
-use serialport::{SerialPort, TTYPort};
 
-/// Bytes in and out with a read timeout. `read` returning `Err` means the link is down.
-pub trait Transport: Send {
-    /// Waits up to `timeout`; `Ok(0)` when nothing came.
-    fn read(&mut self, buf: &mut [u8], timeout: Duration) -> io::Result<usize>;
-    fn write(&mut self, bytes: &[u8]) -> io::Result<()>;
-    /// Tries to bring a lost link back.
-    fn reopen(&mut self) -> io::Result<()>;
-    fn describe(&self) -> String;
-}
-
-fn is_timeout(e: &io::Error) -> bool {
-    matches!(e.kind(), io::ErrorKind::TimedOut | io::ErrorKind::WouldBlock | io::ErrorKind::Interrupted)
-}
-
-/// A serial device (the ST-LINK's virtual COM port, a USB-serial adapter, a pty).
-#[derive(Debug)]
-pub struct Serial {
-    path: String,
-    baud: u32,
-    port: Option<TTYPort>,
-}
-
-impl Serial {
-    pub fn open(path: &str, baud: u32) -> io::Result<Self> {
-        let mut s = Serial { path: path.to_owned(), baud, port: None };
-        s.reopen()?;
-        Ok(s)
-    }
-}
-
-impl Transport for Serial {
-    fn read(&mut self, buf: &mut [u8], timeout: Duration) -> io::Result<usize> {
-        let Some(port) = self.port.as_mut() else {
-            return Err(io::Error::new(io::ErrorKind::NotConnected, "port closed"));
-        };
-        port.set_timeout(timeout.max(Duration::from_micros(100)))?;
-        match port.read(buf) {
-            // serialport reports a timeout as an error, so 0 bytes means end of file: the
-            // other end (pty master, USB device) is gone.
-            Ok(0) => {
-                self.port = None;
-                Err(io::Error::new(io::ErrorKind::UnexpectedEof, "the device closed"))
-            }
-            Ok(n) => Ok(n),
-            Err(e) if is_timeout(&e) => Ok(0),
-            Err(e) => {
-                self.port = None;
-                Err(e)
-            }
-        }
-    }
-
-    fn write(&mut self, bytes: &[u8]) -> io::Result<()> {
-        let Some(port) = self.port.as_mut() else {
-            return Err(io::Error::new(io::ErrorKind::NotConnected, "port closed"));
-        };
-        port.set_timeout(Duration::from_millis(100))?;
-        port.write_all(bytes).inspect_err(|_| self.port = None)
-    }
-
-    fn reopen(&mut self) -> io::Result<()> {
-        let port = serialport::new(&self.path, self.baud)
-            .timeout(Duration::from_millis(10))
-            .open_native()
-            .map_err(io::Error::from)?;
-        self.port = Some(port);
-        Ok(())
-    }
-
-    fn describe(&self) -> String {
-        format!("{} at {} baud", self.path, self.baud)
-    }
-}
-
-/// UDP as through the course's Wi-Fi bridge: listen where told, send to the robot.
-#[derive(Debug)]
-pub struct Udp {
-    socket: UdpSocket,
-    listen: SocketAddr,
-    robot: SocketAddr,
-}
-
-impl Udp {
-    pub fn bind(listen: SocketAddr, robot: SocketAddr) -> io::Result<Self> {
-        let socket = UdpSocket::bind(listen)?;
-        let listen = socket.local_addr()?;
-        Ok(Udp { socket, listen, robot })
-    }
-}
-
-impl Transport for Udp {
-    fn read(&mut self, buf: &mut [u8], timeout: Duration) -> io::Result<usize> {
-        self.socket.set_read_timeout(Some(timeout.max(Duration::from_micros(100))))?;
-        match self.socket.recv_from(buf) {
-            Ok((n, _from)) => Ok(n),
-            Err(e) if is_timeout(&e) => Ok(0),
-            // ICMP errors from earlier sends (robot not up yet) surface here: not a lost link.
-            Err(e) if e.kind() == io::ErrorKind::ConnectionRefused => Ok(0),
-            Err(e) => Err(e),
-        }
-    }
-
-    fn write(&mut self, bytes: &[u8]) -> io::Result<()> {
-        match self.socket.send_to(bytes, self.robot) {
-            Ok(_) => Ok(()),
-            Err(e) if e.kind() == io::ErrorKind::ConnectionRefused => Ok(()),
-            Err(e) => Err(e),
-        }
-    }
-
-    fn reopen(&mut self) -> io::Result<()> {
-        Ok(())
-    }
-
-    fn describe(&self) -> String {
-        format!("UDP {} -> robot {}", self.listen, self.robot)
-    }
-}
+pub use firmware_shim::transport::{OnStall, Serial, Transport, Udp};
 
 /// Whether the simulated robot follows the wall clock or one tick per read (tests).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
