@@ -48,7 +48,7 @@ mod tests {
     /// motor cannot reach for 5 s, then back to 5 rad/s.
     fn windup(anti_windup: bool) -> ClosedLoop {
         let mut model = MotorModel::foptd(4.6, 0.6, 0.064);
-        model.threshold_v = 2.02;
+        model.breakaway_v = 2.02;
         model.max_speed_rad_s = 12.6;
         let reference: Vec<f64> = (0..1000).map(|k| if k < 500 { 15.0 } else { 5.0 }).collect();
         let mut pi = Pi::new(3.98, 10.0);

@@ -40,7 +40,7 @@ type RawParam = (&'static str, f64, bool, Option<f64>);
 fn raw(t: Term, m: &MotorModel) -> Vec<RawParam> {
     let ripple = |r: &Option<Ripple>| r.clone().unwrap_or(Ripple { order: 1.0, amplitude_rad_s: 0.0 });
     match t {
-        Term::DeadZone => alloc::vec![("threshold_v", m.threshold_v, false, Some(0.0))],
+        Term::DeadZone => alloc::vec![("breakaway_v", m.breakaway_v, false, Some(0.0))],
         Term::Saturation => alloc::vec![
             ("max_speed_rad_s", m.max_speed_rad_s, true, Some(f64::INFINITY)),
             ("knee_sharpness", m.ceiling_sharpness, true, None)
@@ -53,7 +53,7 @@ fn raw(t: Term, m: &MotorModel) -> Vec<RawParam> {
             ]
         }
         Term::SecondPole => alloc::vec![("time_constant_s", m.second_pole_s, false, Some(0.0))],
-        Term::GainDrift => alloc::vec![("percent_per_min", m.drift_percent_per_min, false, Some(0.0))],
+        Term::GainDrift => alloc::vec![("percent_per_min", m.gain_drift_percent_per_min, false, Some(0.0))],
         Term::DirectionAsymmetry => alloc::vec![("reverse_gain_ratio", m.reverse_gain_ratio, true, Some(1.0))],
         Term::TimeRipple => {
             let r = ripple(&m.disturbance);
@@ -167,9 +167,9 @@ pub fn unpinned(t: Term, m: &MotorModel, params: &[Param], c: &Coverage) -> Opti
     // A fit that runs into the edge of what the model allows has found no value, only a
     // direction: the data would have gone further, so the term stands for something else.
     let (name, value, lo, hi) = match t {
-        Term::DeadZone => ("threshold_v", m.threshold_v, f64::NEG_INFINITY, 6.0),
+        Term::DeadZone => ("breakaway_v", m.breakaway_v, f64::NEG_INFINITY, 6.0),
         Term::SecondPole => ("time_constant_s", m.second_pole_s, f64::NEG_INFINITY, 3.0),
-        Term::GainDrift => ("percent_per_min", m.drift_percent_per_min, -100.0, 100.0),
+        Term::GainDrift => ("percent_per_min", m.gain_drift_percent_per_min, -100.0, 100.0),
         Term::DirectionAsymmetry => ("reverse_gain_ratio", m.reverse_gain_ratio, 0.1, 10.0),
         _ => ("", 0.0, f64::NEG_INFINITY, f64::INFINITY),
     };
@@ -216,7 +216,7 @@ pub fn unpinned(t: Term, m: &MotorModel, params: &[Param], c: &Coverage) -> Opti
             // A threshold is seen where the voltage dwells on both sides of it (the wheel
             // stays put below, creeps above); from levels far above it is only extrapolated,
             // and in closed loop it then trades against the gain and the ceiling.
-            let th = m.threshold_v;
+            let th = m.breakaway_v;
             let w = (0.5 * th).max(MIN_BAND_V);
             let (below, above) = (c.held_between(th - w, th), c.held_between(th, th + w));
             (below < NEAR_THRESHOLD_SAMPLES || above < NEAR_THRESHOLD_SAMPLES).then(|| {
@@ -286,7 +286,7 @@ pub fn evidence(t: Term, motor: usize, m: &MotorModel, params: &[Param], c: &Cov
         Term::DeadZone => format!(
             "Motor {n} does not move below about {:.2} V ({} V), and above it the speed grows faster than the voltage \
              (static friction): the first-order model predicts motion from the first volt.",
-            m.threshold_v,
+            m.breakaway_v,
             span(p(0), 1.0, 2)
         ),
         Term::Saturation => format!(
@@ -316,10 +316,10 @@ pub fn evidence(t: Term, motor: usize, m: &MotorModel, params: &[Param], c: &Cov
         Term::GainDrift => format!(
             "Motor {n}'s gain {} by {:.1} % per minute ({} %/min) during a run, so the same voltage gives {} speed \
              later (a sagging battery or a supply mismatch).",
-            if m.drift_percent_per_min < 0.0 { "falls" } else { "rises" },
-            m.drift_percent_per_min.abs(),
+            if m.gain_drift_percent_per_min < 0.0 { "falls" } else { "rises" },
+            m.gain_drift_percent_per_min.abs(),
             span(p(0), 1.0, 1),
-            if m.drift_percent_per_min < 0.0 { "less" } else { "more" }
+            if m.gain_drift_percent_per_min < 0.0 { "less" } else { "more" }
         ),
         Term::DirectionAsymmetry => {
             let ratio = m.reverse_gain_ratio;
@@ -399,12 +399,12 @@ mod tests {
         let loose = Param { interval: [11.0, 25.0], ..ceiling };
         assert!(unpinned(Term::Saturation, &m, &[loose], &c).is_some(), "an interval reaching far above the data");
         let mut drifting = m.clone();
-        drifting.drift_percent_per_min = 99.9;
+        drifting.gain_drift_percent_per_min = 99.9;
         let why = unpinned(Term::GainDrift, &drifting, &[], &c).unwrap();
         assert!(why.contains("edge of what the model allows"), "{why}");
         // A dead zone with no voltage held near it is only extrapolated.
         let mut sticky = MotorModel::foptd(2.0, 0.5, 0.05);
-        sticky.threshold_v = 1.0;
+        sticky.breakaway_v = 1.0;
         let why = unpinned(Term::DeadZone, &sticky, &[], &c).unwrap();
         assert!(why.contains("only extrapolated"), "{why}");
         let ramped =

@@ -4,6 +4,8 @@
 
 use alloc::vec::Vec;
 
+use model::Effect;
+
 use super::sim::{
     MotorModel, Ripple, Segment, Series, fit_ripple, fit_ripple_normal, residual, simulate_core, simulate_core_from,
 };
@@ -32,17 +34,23 @@ impl Term {
         Term::TimeRipple,
     ];
 
-    /// The name reports use (the simulator's effect names).
+    /// The catalogue effect this term models; `None` for the look-alike outside it.
+    pub fn effect(self) -> Option<Effect> {
+        Some(match self {
+            Term::DeadZone => Effect::DeadZone,
+            Term::Saturation => Effect::Saturation,
+            Term::SpeedRipple => Effect::SpeedRipple,
+            Term::SecondPole => Effect::SecondPole,
+            Term::GainDrift => Effect::GainDrift,
+            Term::DirectionAsymmetry => Effect::DirectionAsymmetry,
+            Term::TimeRipple => return None,
+        })
+    }
+
+    /// The name reports use: the effect's own name (one vocabulary with the simulator's
+    /// `--effects`), or `periodic_disturbance` for the look-alike.
     pub fn name(self) -> &'static str {
-        match self {
-            Term::DeadZone => "dead_zone",
-            Term::Saturation => "saturation",
-            Term::SpeedRipple => "speed_ripple",
-            Term::SecondPole => "second_pole",
-            Term::GainDrift => "gain_drift",
-            Term::DirectionAsymmetry => "direction_asymmetry",
-            Term::TimeRipple => "periodic_disturbance",
-        }
+        self.effect().map_or("periodic_disturbance", Effect::name)
     }
 }
 
@@ -70,13 +78,13 @@ fn to_vector(m: &MotorModel, terms: &[Term], fit_delay: bool) -> Vec<f64> {
     }
     for t in terms {
         match t {
-            Term::DeadZone => x.push(m.threshold_v),
+            Term::DeadZone => x.push(m.breakaway_v),
             Term::Saturation => {
                 x.push(libm::log(m.max_speed_rad_s));
                 x.push(libm::log(m.ceiling_sharpness));
             }
             Term::SecondPole => x.push(libm::log(m.second_pole_s.max(1e-3))),
-            Term::GainDrift => x.push(m.drift_percent_per_min / 10.0),
+            Term::GainDrift => x.push(m.gain_drift_percent_per_min / 10.0),
             Term::DirectionAsymmetry => x.push(libm::log(m.reverse_gain_ratio)),
             // A vibration's frequency is refined with everything else (its phase and amplitude
             // are projected out), so each fold's refit says how well the runs know it.
@@ -98,13 +106,13 @@ fn from_vector(base: &MotorModel, terms: &[Term], fit_delay: bool, x: &[f64]) ->
     }
     for t in terms {
         match t {
-            Term::DeadZone => m.threshold_v = it.next()?,
+            Term::DeadZone => m.breakaway_v = it.next()?,
             Term::Saturation => {
                 m.max_speed_rad_s = libm::exp(it.next()?);
                 m.ceiling_sharpness = libm::exp(it.next()?);
             }
             Term::SecondPole => m.second_pole_s = libm::exp(it.next()?),
-            Term::GainDrift => m.drift_percent_per_min = it.next()? * 10.0,
+            Term::GainDrift => m.gain_drift_percent_per_min = it.next()? * 10.0,
             Term::DirectionAsymmetry => m.reverse_gain_ratio = libm::exp(it.next()?),
             Term::TimeRipple => {
                 let f = libm::exp(it.next()?);
@@ -121,12 +129,12 @@ fn from_vector(base: &MotorModel, terms: &[Term], fit_delay: bool, x: &[f64]) ->
     let plausible = (0.01..=10.0).contains(&m.time_constant_s)
         && (0.0..=0.5).contains(&m.delay_s)
         && (1e-3..=1e3).contains(&m.gain_rad_s_per_v)
-        && (0.0..=6.0).contains(&m.threshold_v)
+        && (0.0..=6.0).contains(&m.breakaway_v)
         && (0.0..=1.0).contains(&m.friction_braking)
         && (m.max_speed_rad_s.is_infinite() || (0.5..=1e4).contains(&m.max_speed_rad_s))
         && (1.5..=40.0).contains(&m.ceiling_sharpness)
         && m.second_pole_s <= 3.0
-        && m.drift_percent_per_min.abs() <= 100.0
+        && m.gain_drift_percent_per_min.abs() <= 100.0
         && (0.1..=10.0).contains(&m.reverse_gain_ratio);
     plausible.then_some(m)
 }
@@ -328,13 +336,13 @@ pub fn with_term(m: &MotorModel, term: Term, data: &Data<'_>) -> MotorModel {
     let max_speed =
         data.iter().flat_map(|(s, seg)| s.speed_rad_s[seg.start..seg.end].iter()).fold(0.0f64, |a, w| a.max(w.abs()));
     match term {
-        Term::DeadZone => m.threshold_v = 0.5,
+        Term::DeadZone => m.breakaway_v = 0.5,
         Term::Saturation => {
             m.max_speed_rad_s = (1.2 * max_speed).max(1.0);
             m.ceiling_sharpness = super::sim::CEILING_SHARPNESS;
         }
         Term::SecondPole => m.second_pole_s = 0.05,
-        Term::GainDrift => m.drift_percent_per_min = 0.0,
+        Term::GainDrift => m.gain_drift_percent_per_min = 0.0,
         Term::DirectionAsymmetry => m.reverse_gain_ratio = 1.0,
         Term::SpeedRipple => m.ripple = Some(Ripple { order: best_order(&m, data, true), amplitude_rad_s: 0.0 }),
         Term::TimeRipple => m.disturbance = Some(Ripple { order: best_order(&m, data, false), amplitude_rad_s: 0.0 }),

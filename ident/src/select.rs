@@ -92,13 +92,13 @@ fn neutral(m: &MotorModel, t: Term) -> MotorModel {
     let mut m = m.clone();
     match t {
         Term::DeadZone => {
-            m.threshold_v = 0.0;
+            m.breakaway_v = 0.0;
             m.friction_braking = 0.0;
         }
         Term::Saturation => m.max_speed_rad_s = f64::INFINITY,
         Term::SpeedRipple => m.ripple = None,
         Term::SecondPole => m.second_pole_s = 0.0,
-        Term::GainDrift => m.drift_percent_per_min = 0.0,
+        Term::GainDrift => m.gain_drift_percent_per_min = 0.0,
         Term::DirectionAsymmetry => m.reverse_gain_ratio = 1.0,
         Term::TimeRipple => m.disturbance = None,
     }

@@ -30,7 +30,7 @@ pub struct MotorModel {
     pub time_constant_s: f64,
     pub delay_s: f64,
     /// Dead zone (0 = off).
-    pub threshold_v: f64,
+    pub breakaway_v: f64,
     /// How static friction acts on a turning wheel whose voltage is below the threshold: 1 =
     /// Coulomb friction (braked towards `K·(v − threshold)`, stopping at zero), 0 = it coasts
     /// down on its time constant. The selection tries both shapes with the dead zone.
@@ -42,7 +42,7 @@ pub struct MotorModel {
     /// Second lag (0 = off).
     pub second_pole_s: f64,
     /// Gain change over a run.
-    pub drift_percent_per_min: f64,
+    pub gain_drift_percent_per_min: f64,
     /// Reverse gain over forward gain (1 = symmetric).
     pub reverse_gain_ratio: f64,
     /// Angle-locked ripple.
@@ -57,12 +57,12 @@ impl MotorModel {
             gain_rad_s_per_v,
             time_constant_s,
             delay_s,
-            threshold_v: 0.0,
+            breakaway_v: 0.0,
             friction_braking: 0.0,
             max_speed_rad_s: f64::INFINITY,
             ceiling_sharpness: CEILING_SHARPNESS,
             second_pole_s: 0.0,
-            drift_percent_per_min: 0.0,
+            gain_drift_percent_per_min: 0.0,
             reverse_gain_ratio: 1.0,
             ripple: None,
             disturbance: None,
@@ -71,7 +71,7 @@ impl MotorModel {
 
     /// Speed the core settles at under `voltage_v`, `t_s` into a run.
     pub fn target(&self, voltage_v: f64, t_s: f64) -> f64 {
-        let dir = if libm::fabs(voltage_v) > self.threshold_v { libm::copysign(1.0, voltage_v) } else { 0.0 };
+        let dir = if libm::fabs(voltage_v) > self.breakaway_v { libm::copysign(1.0, voltage_v) } else { 0.0 };
         if dir == 0.0 { 0.0 } else { self.target_turning(voltage_v, t_s, dir) }
     }
 
@@ -82,11 +82,11 @@ impl MotorModel {
     /// speed of the other sign, and stops at zero.
     pub fn target_turning(&self, voltage_v: f64, t_s: f64, dir: f64) -> f64 {
         let drive = if self.friction_braking > 0.0 {
-            voltage_v - self.threshold_v * dir
+            voltage_v - self.breakaway_v * dir
         } else {
-            model::plant::dead_zone(voltage_v, self.threshold_v)
+            model::plant::dead_zone(voltage_v, self.breakaway_v)
         };
-        let mut gain = self.gain_rad_s_per_v * (1.0 + self.drift_percent_per_min / 100.0 * t_s / 60.0);
+        let mut gain = self.gain_rad_s_per_v * (1.0 + self.gain_drift_percent_per_min / 100.0 * t_s / 60.0);
         if drive < 0.0 {
             gain *= self.reverse_gain_ratio;
         }
@@ -241,7 +241,7 @@ impl<'a> Core<'a> {
     /// without drift the target depends on the voltage and direction alone).
     fn target(&mut self, v: f64, t_s: f64, dir: f64) -> f64 {
         match self.last_target {
-            Some((lv, ld, lt)) if lv == v && ld == dir && self.m.drift_percent_per_min == 0.0 => lt,
+            Some((lv, ld, lt)) if lv == v && ld == dir && self.m.gain_drift_percent_per_min == 0.0 => lt,
             _ => {
                 let t = self.m.target_turning(v, t_s, dir);
                 self.last_target = Some((v, dir, t));
@@ -255,7 +255,7 @@ impl<'a> Core<'a> {
     /// stuck unless `|v|` exceeds the threshold (then it starts the other way).
     fn first_lag(&mut self, v: f64, h_s: f64, d1: f64, t_s: f64) -> (f64, f64) {
         let x0 = self.x1;
-        let threshold = self.m.threshold_v;
+        let threshold = self.m.breakaway_v;
         let dir = if x0 != 0.0 {
             libm::copysign(1.0, x0)
         } else if libm::fabs(v) > threshold {

@@ -235,7 +235,7 @@ fn hidden(effect: &'static str, set: fn(&mut MotorParams, f64), range: (f64, f64
 
 #[test]
 fn dead_zone_is_found() {
-    hidden("dead_zone", |m, v| m.breakaway_v = v, (0.3, 1.5), &[("threshold_v", |v| v)]).assert(0.95, 0.95, 0.90, 0.95);
+    hidden("dead_zone", |m, v| m.breakaway_v = v, (0.3, 1.5), &[("breakaway_v", |v| v)]).assert(0.95, 0.95, 0.90, 0.95);
 }
 
 #[test]
@@ -403,7 +403,7 @@ fn the_lab_robot_shows_what_the_lab_measured() {
         let (ext, base) = (a.extended_fit_percent.unwrap(), a.baseline_fit_percent.unwrap());
         assert!(ext > base + 5.0, "{a:?}");
         for (effect, name, truth) in
-            [("dead_zone", "threshold_v", [2.02, 0.98][motor]), ("saturation", "max_speed_rad_s", expected_ceiling)]
+            [("dead_zone", "breakaway_v", [2.02, 0.98][motor]), ("saturation", "max_speed_rad_s", expected_ceiling)]
         {
             let [lo, hi] = interval(&a, effect, name).unwrap();
             assert!(lo <= truth && truth <= hi, "motor {} {effect} {name}: {lo}..{hi} vs {truth}", motor + 1);

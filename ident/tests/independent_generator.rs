@@ -420,7 +420,7 @@ fn effect(which: &str) -> Hidden {
             effect: "dead_zone",
             range: (0.4, 1.8),
             set: |m, v| m.friction_v = v,
-            param: "threshold_v",
+            param: "breakaway_v",
             truth: |_, v| v,
         },
         "saturation" => Hidden {

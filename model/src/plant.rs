@@ -67,8 +67,8 @@ impl MotorParams {
 }
 
 /// `sign(v)·max(|v| − threshold, 0)`.
-pub fn dead_zone(voltage_v: f64, threshold_v: f64) -> f64 {
-    let excess = libm::fabs(voltage_v) - threshold_v;
+pub fn dead_zone(voltage_v: f64, breakaway_v: f64) -> f64 {
+    let excess = libm::fabs(voltage_v) - breakaway_v;
     if excess <= 0.0 { 0.0 } else { libm::copysign(excess, voltage_v) }
 }
 

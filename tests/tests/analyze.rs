@@ -105,7 +105,7 @@ fn a_hidden_dead_zone_is_named_on_its_motor_from_csv_runs() {
     assert_eq!(findings_of(&json, 1), ["dead_zone", "quantization"], "{stdout}");
     assert_eq!(findings_of(&json, 2), ["quantization"], "the clean motor: {stdout}");
     let dz = json["findings"].as_array().unwrap().iter().find(|f| f["effect"] == "dead_zone").unwrap();
-    let threshold = dz["parameters"]["threshold_v"].as_f64().unwrap();
+    let threshold = dz["parameters"]["breakaway_v"].as_f64().unwrap();
     assert!((threshold / 0.4 - 1.0).abs() < 0.2, "{threshold}");
     assert!(dz["evidence"].as_str().unwrap().starts_with("Motor 1 does not move below about"));
     assert!(dz["fit_after_percent"].as_f64().unwrap() > dz["fit_before_percent"].as_f64().unwrap());
@@ -116,7 +116,7 @@ fn a_hidden_dead_zone_is_named_on_its_motor_from_csv_runs() {
     let (code, text, _) = analyze(&refs, false);
     assert_eq!(code, 0);
     assert!(text.contains("fit figures by leave-one-run-out validation"), "{text}");
-    assert!(text.contains("* dead_zone (threshold_v = 0."), "{text}");
+    assert!(text.contains("* dead_zone (breakaway_v = 0."), "{text}");
     assert!(text.contains("effective samples"), "the evidence says what it counted: {text}");
     assert!(text.contains("Motor 2 baseline (first order plus delay)"), "{text}");
 
@@ -125,7 +125,7 @@ fn a_hidden_dead_zone_is_named_on_its_motor_from_csv_runs() {
     let out = Command::new(station()).arg("analyze").args(&refs).arg("--report").arg(&dir).output().unwrap();
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     let html = std::fs::read_to_string(dir.join("index.html")).unwrap();
-    assert!(html.contains("<td>1</td><td>dead_zone</td><td>threshold_v = 0."), "{html}");
+    assert!(html.contains("<td>1</td><td>dead_zone</td><td>breakaway_v = 0."), "{html}");
     assert!(!html.contains("<td>2</td><td>dead_zone</td>"));
     for motor in [1, 2] {
         for plot in ["fit", "residuals", "angle_spectrum"] {
@@ -140,7 +140,7 @@ fn a_hidden_dead_zone_is_named_on_its_motor_from_csv_runs() {
     // The finding gives its interval, and the interval holds the truth.
     // (Whether such intervals hold the truth 95 % of the time is for the suites in `model`,
     // over hundreds of datasets; one dataset can only show that the interval is there.)
-    let [lo, hi] = [0, 1].map(|i| dz["intervals"]["threshold_v"][i].as_f64().unwrap());
+    let [lo, hi] = [0, 1].map(|i| dz["intervals"]["breakaway_v"][i].as_f64().unwrap());
     assert!(lo < threshold && threshold < hi && lo > 0.0, "{lo}..{hi}");
     assert!(hi - lo < 0.2 * threshold, "{lo}..{hi} is an interval, not a shrug");
     assert!(json["undecided"].is_array(), "{stdout}");
@@ -249,7 +249,7 @@ fn the_lab_robot_recorded_in_closed_loop_shows_what_the_lab_measured() {
             json["findings"].as_array().unwrap().iter().find(|f| f["motor"] == motor && f["effect"] == "dead_zone");
         match dz {
             Some(f) => {
-                let [lo, hi] = [0, 1].map(|i| f["intervals"]["threshold_v"][i].as_f64().unwrap());
+                let [lo, hi] = [0, 1].map(|i| f["intervals"]["breakaway_v"][i].as_f64().unwrap());
                 assert!(lo <= breakaway_v && breakaway_v <= hi, "motor {motor}: {lo}..{hi} vs {breakaway_v}\n{stdout}");
             }
             None => {
