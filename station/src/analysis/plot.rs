@@ -1,15 +1,28 @@
-//! Small PNG plots for the analysis report: lines over a frame with grid lines at round
-//! values. Text stays in the HTML around them (ranges, legend), so no font is needed here.
+//! The report's PNG plots, drawn with plotters: labelled axes with units, tick numbers, a
+//! legend. The text is set in a font compiled into the binary (Ubuntu Light, from
+//! `epaint_default_fonts`), so a report looks the same on a machine without fonts.
 
-use tiny_skia::{Color, Paint, PathBuilder, Pixmap, Rect, Stroke, Transform};
+use std::sync::OnceLock;
 
-/// One line: points and an RGB colour.
+use plotters::prelude::*;
+use plotters::style::{FontStyle, register_font};
+use tiny_skia::Pixmap;
+
+/// One line: points, an RGB colour and its name in the legend.
 #[derive(Debug, Clone)]
 pub struct Trace<'a> {
     pub x: &'a [f64],
     pub y: &'a [f64],
     pub rgb: [u8; 3],
     pub width: f32,
+    pub label: &'a str,
+}
+
+/// The axes' names, units included: `t [s]`, `speed [rad/s]`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Axes<'a> {
+    pub x: &'a str,
+    pub y: &'a str,
 }
 
 /// What the picture spans, for the caption.
@@ -17,11 +30,18 @@ pub struct Trace<'a> {
 pub struct Extent {
     pub x: (f64, f64),
     pub y: (f64, f64),
-    /// Spacing of the grid lines in x and y.
+    /// Spacing of round values over x and y (the caption says it).
     pub grid: (f64, f64),
 }
 
-const MARGIN: f32 = 8.0;
+const FONT: &str = "sans-serif";
+
+/// Registers the compiled-in font once; false if it could not be read (then no plot is drawn
+/// rather than one without its text).
+fn font_ready() -> bool {
+    static READY: OnceLock<bool> = OnceLock::new();
+    *READY.get_or_init(|| register_font(FONT, FontStyle::Normal, epaint_default_fonts::UBUNTU_LIGHT).is_ok())
+}
 
 /// A round spacing giving about 5–10 grid lines over `span`.
 fn nice_step(span: f64) -> f64 {
@@ -42,74 +62,78 @@ fn range(values: impl Iterator<Item = f64>) -> (f64, f64) {
     if hi - lo < 1e-9 { (lo - 0.5, hi + 0.5) } else { (lo, hi) }
 }
 
-/// Draws `traces` into a `w`×`h` PNG; `None` if the canvas cannot be made.
-pub fn lines(traces: &[Trace<'_>], w: u32, h: u32) -> Option<(Vec<u8>, Extent)> {
+/// Draws `traces` into a `w`×`h` PNG with `axes` named and a legend; `None` if it cannot be
+/// drawn.
+pub fn lines(traces: &[Trace<'_>], w: u32, h: u32, axes: Axes<'_>) -> Option<(Vec<u8>, Extent)> {
+    if !font_ready() {
+        return None;
+    }
     let x = range(traces.iter().flat_map(|t| t.x.iter().copied()));
     let (y0, y1) = range(traces.iter().flat_map(|t| t.y.iter().copied()));
     let pad = 0.05 * (y1 - y0);
     let y = (y0 - pad, y1 + pad);
-    let mut pm = Pixmap::new(w, h)?;
-    pm.fill(Color::WHITE);
-    let (fw, fh) = (w as f32 - 2.0 * MARGIN, h as f32 - 2.0 * MARGIN);
-    let px = |v: f64| MARGIN + ((v - x.0) / (x.1 - x.0)) as f32 * fw;
-    let py = |v: f64| MARGIN + (1.0 - ((v - y.0) / (y.1 - y.0)) as f32) * fh;
     let grid = (nice_step(x.1 - x.0), nice_step(y.1 - y.0));
-    let mut paint = Paint { anti_alias: true, ..Paint::default() };
-    let thin = Stroke { width: 1.0, ..Stroke::default() };
-    // Grid, the zero line darker, then the frame.
-    let mut g = PathBuilder::new();
-    let mut v = (x.0 / grid.0).ceil() * grid.0;
-    while v <= x.1 {
-        g.move_to(px(v), MARGIN);
-        g.line_to(px(v), MARGIN + fh);
-        v += grid.0;
-    }
-    let mut v = (y.0 / grid.1).ceil() * grid.1;
-    while v <= y.1 {
-        g.move_to(MARGIN, py(v));
-        g.line_to(MARGIN + fw, py(v));
-        v += grid.1;
-    }
-    if let Some(path) = g.finish() {
-        paint.set_color_rgba8(225, 225, 225, 255);
-        pm.stroke_path(&path, &paint, &thin, Transform::identity(), None);
-    }
-    if y.0 < 0.0 && y.1 > 0.0 {
-        let mut z = PathBuilder::new();
-        z.move_to(MARGIN, py(0.0));
-        z.line_to(MARGIN + fw, py(0.0));
-        if let Some(path) = z.finish() {
-            paint.set_color_rgba8(150, 150, 150, 255);
-            pm.stroke_path(&path, &paint, &thin, Transform::identity(), None);
-        }
-    }
-    if let Some(frame) = Rect::from_xywh(MARGIN, MARGIN, fw, fh).map(PathBuilder::from_rect) {
-        paint.set_color_rgba8(90, 90, 90, 255);
-        pm.stroke_path(&frame, &paint, &thin, Transform::identity(), None);
-    }
-    for t in traces {
-        let mut b = PathBuilder::new();
-        let mut pen_down = false;
-        for (&xv, &yv) in t.x.iter().zip(t.y) {
-            if !xv.is_finite() || !yv.is_finite() {
-                pen_down = false;
-                continue;
-            }
-            if pen_down {
-                b.line_to(px(xv), py(yv));
-            } else {
-                b.move_to(px(xv), py(yv));
-                pen_down = true;
-            }
-        }
-        if let Some(path) = b.finish() {
-            paint.set_color_rgba8(t.rgb[0], t.rgb[1], t.rgb[2], 255);
-            let stroke = Stroke { width: t.width, ..Stroke::default() };
-            pm.stroke_path(&path, &paint, &stroke, Transform::identity(), None);
-        }
+    let mut rgb = vec![255u8; usize::try_from(w).ok()? * usize::try_from(h).ok()? * 3];
+    draw(&mut rgb, (w, h), traces, x, y, axes).ok()?;
+    let mut pm = Pixmap::new(w, h)?;
+    for (px, c) in pm.pixels_mut().iter_mut().zip(rgb.chunks_exact(3)) {
+        *px = tiny_skia::PremultipliedColorU8::from_rgba(c[0], c[1], c[2], 255)?;
     }
     let png = pm.encode_png().ok()?;
     Some((png, Extent { x, y, grid }))
+}
+
+type DrawResult = Result<(), Box<dyn std::error::Error>>;
+
+fn draw(
+    rgb: &mut [u8],
+    size: (u32, u32),
+    traces: &[Trace<'_>],
+    x: (f64, f64),
+    y: (f64, f64),
+    axes: Axes<'_>,
+) -> DrawResult {
+    let root = BitMapBackend::with_buffer(rgb, size).into_drawing_area();
+    root.fill(&WHITE)?;
+    let mut chart = ChartBuilder::on(&root)
+        .margin(8)
+        .x_label_area_size(34)
+        .y_label_area_size(58)
+        .build_cartesian_2d(x.0..x.1, y.0..y.1)?;
+    chart
+        .configure_mesh()
+        .x_desc(axes.x)
+        .y_desc(axes.y)
+        .label_style((FONT, 13))
+        .axis_desc_style((FONT, 14))
+        .light_line_style(RGBColor(238, 238, 238))
+        .bold_line_style(RGBColor(215, 215, 215))
+        .draw()?;
+    for t in traces {
+        let color = RGBColor(t.rgb[0], t.rgb[1], t.rgb[2]);
+        let style = color.stroke_width(t.width.round().max(1.0) as u32);
+        // NaN separates segments (gaps); the first one carries the legend entry.
+        let mut labelled = false;
+        for seg in t.x.iter().zip(t.y).collect::<Vec<_>>().split(|(a, b)| !a.is_finite() || !b.is_finite()) {
+            if seg.is_empty() {
+                continue;
+            }
+            let series = chart.draw_series(LineSeries::new(seg.iter().map(|(a, b)| (**a, **b)), style))?;
+            if !labelled && !t.label.is_empty() {
+                series.label(t.label).legend(move |(lx, ly)| PathElement::new([(lx, ly), (lx + 18, ly)], style));
+                labelled = true;
+            }
+        }
+    }
+    chart
+        .configure_series_labels()
+        .position(SeriesLabelPosition::UpperRight)
+        .label_font((FONT, 13))
+        .background_style(WHITE.mix(0.85))
+        .border_style(RGBColor(150, 150, 150))
+        .draw()?;
+    root.present()?;
+    Ok(())
 }
 
 #[cfg(test)]
@@ -127,12 +151,23 @@ mod tests {
     fn a_plot_is_a_png_of_the_asked_size_with_the_line_drawn() {
         let x: Vec<f64> = (0..100).map(f64::from).collect();
         let y: Vec<f64> = x.iter().map(|v| v * 0.1).collect();
-        let (png, extent) = lines(&[Trace { x: &x, y: &y, rgb: [200, 0, 0], width: 2.0 }], 300, 200).unwrap();
+        let axes = Axes { x: "t [s]", y: "speed [rad/s]" };
+        let trace = Trace { x: &x, y: &y, rgb: [200, 0, 0], width: 2.0, label: "measured" };
+        let (png, extent) = lines(&[trace], 300, 200, axes).unwrap();
         assert_eq!(&png[1..4], b"PNG");
         assert_eq!(extent.x, (0.0, 99.0));
         let pm = Pixmap::decode_png(&png).unwrap();
         assert_eq!((pm.width(), pm.height()), (300, 200));
         let red = pm.pixels().iter().filter(|p| p.red() > 150 && p.green() < 80).count();
         assert!(red > 200, "the line is there: {red} red pixels");
+        // The axis names are set in the font: the same plot without them has fewer dark pixels.
+        let dark = |png: &[u8]| {
+            let pm = Pixmap::decode_png(png).unwrap();
+            pm.pixels().iter().filter(|p| p.red() < 100 && p.green() < 100 && p.blue() < 100).count()
+        };
+        let unnamed = Trace { x: &x, y: &y, rgb: [200, 0, 0], width: 2.0, label: "" };
+        let (bare, _) = lines(&[unnamed], 300, 200, Axes { x: "", y: "" }).unwrap();
+        assert!(dark(&png) > dark(&bare) + 50, "named {} vs bare {} dark pixels", dark(&png), dark(&bare));
+        assert!(dark(&bare) > 100, "tick numbers are drawn even so: {}", dark(&bare));
     }
 }

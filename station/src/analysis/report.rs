@@ -7,7 +7,7 @@ use std::path::{Path, PathBuf};
 
 use ident::{MotorAnalysis, MotorModel, Segment, Series, sim};
 
-use super::plot::{Extent, Trace, lines};
+use super::plot::{Axes, Extent, Trace, lines};
 use super::{AnalysisError, Report, series};
 
 const MEASURED: [u8; 3] = [120, 120, 120];
@@ -48,6 +48,8 @@ struct Figure<'a> {
     size: (u32, u32),
     /// x and y units, for the caption.
     units: (&'a str, &'a str),
+    /// The axes' names with their units.
+    axes: Axes<'a>,
 }
 
 impl Figure<'_> {
@@ -59,7 +61,7 @@ impl Figure<'_> {
         traces: &[Trace<'_>],
         legend: &str,
     ) -> Result<(), AnalysisError> {
-        let Some((png, e)) = lines(traces, self.size.0, self.size.1) else { return Ok(()) };
+        let Some((png, e)) = lines(traces, self.size.0, self.size.1, self.axes) else { return Ok(()) };
         let file = format!("motor{}_{name}.png", self.motor);
         write_png(self.dir, &file, &png)?;
         let _ = writeln!(
@@ -82,9 +84,9 @@ fn motor_section(out: &mut String, dir: &Path, report: &Report, a: &MotorAnalysi
     let base = predicted(&a.baseline, &s);
     let ext = predicted(&a.extended, &s);
     let fits = [
-        Trace { x: &t, y: &s.speed_rad_s, rgb: MEASURED, width: 1.0 },
-        Trace { x: &t, y: &base, rgb: BASELINE, width: 1.5 },
-        Trace { x: &t, y: &ext, rgb: EXTENDED, width: 1.5 },
+        Trace { x: &t, y: &s.speed_rad_s, rgb: MEASURED, width: 1.0, label: "measured" },
+        Trace { x: &t, y: &base, rgb: BASELINE, width: 1.5, label: "baseline" },
+        Trace { x: &t, y: &ext, rgb: EXTENDED, width: 1.5, label: "extended" },
     ];
     let legend = format!(
         "Run {}: {} {} {}",
@@ -93,18 +95,22 @@ fn motor_section(out: &mut String, dir: &Path, report: &Report, a: &MotorAnalysi
         swatch(BASELINE, &format!("baseline (fit {})", super::percent(a.baseline_fit_percent))),
         swatch(EXTENDED, &format!("extended (fit {})", super::percent(a.extended_fit_percent)))
     );
-    let figure = Figure { dir, motor: n, size: (900, 320), units: ("s", "rad/s") };
+    let axes = Axes { x: "t [s]", y: "speed [rad/s]" };
+    let figure = Figure { dir, motor: n, size: (900, 320), units: ("s", "rad/s"), axes };
     figure.write(out, "fit", "measured and simulated speed", &fits, &legend)?;
 
     let rb: Vec<f64> = s.speed_rad_s.iter().zip(&base).map(|(y, p)| y - p).collect();
     let re: Vec<f64> = s.speed_rad_s.iter().zip(&ext).map(|(y, p)| y - p).collect();
     let before_after = format!("{} {}", swatch(BASELINE, "baseline"), swatch(EXTENDED, "extended"));
-    let figure = Figure { size: (900, 220), ..figure };
+    let figure = Figure { size: (900, 240), axes: Axes { x: "t [s]", y: "error [rad/s]" }, ..figure };
     figure.write(
         out,
         "residuals",
         "residuals",
-        &[Trace { x: &t, y: &rb, rgb: BASELINE, width: 1.0 }, Trace { x: &t, y: &re, rgb: EXTENDED, width: 1.0 }],
+        &[
+            Trace { x: &t, y: &rb, rgb: BASELINE, width: 1.0, label: "baseline" },
+            Trace { x: &t, y: &re, rgb: EXTENDED, width: 1.0, label: "extended" },
+        ],
         &format!("Simulation error: {before_after}"),
     )?;
 
@@ -114,6 +120,7 @@ fn motor_section(out: &mut String, dir: &Path, report: &Report, a: &MotorAnalysi
             "residual spectrum against wheel angle",
             "per ripple order (per wheel revolution)",
             "per rev",
+            "ripple order [per wheel revolution]",
             &a.residuals_before.angle_spectrum,
             &a.residuals_after.angle_spectrum,
         ),
@@ -122,20 +129,25 @@ fn motor_section(out: &mut String, dir: &Path, report: &Report, a: &MotorAnalysi
             "residual spectrum in time",
             "per frequency in time",
             "Hz",
+            "frequency [Hz]",
             &a.residuals_before.time_spectrum,
             &a.residuals_after.time_spectrum,
         ),
     ];
-    for (name, alt, per, unit, before, after) in spectra {
+    for (name, alt, per, unit, x_axis, before, after) in spectra {
         let x: Vec<f64> = before.iter().map(|p| p.0).collect();
         let (yb, ya): (Vec<f64>, Vec<f64>) =
             (before.iter().map(|p| p.1).collect(), after.iter().map(|p| p.1).collect());
-        let figure = Figure { size: (450, 220), units: (unit, "rad/s"), ..figure };
+        let axes = Axes { x: x_axis, y: "amplitude [rad/s]" };
+        let figure = Figure { size: (450, 260), units: (unit, "rad/s"), axes, ..figure };
         figure.write(
             out,
             name,
             alt,
-            &[Trace { x: &x, y: &yb, rgb: BASELINE, width: 1.5 }, Trace { x: &x, y: &ya, rgb: EXTENDED, width: 1.5 }],
+            &[
+                Trace { x: &x, y: &yb, rgb: BASELINE, width: 1.5, label: "baseline" },
+                Trace { x: &x, y: &ya, rgb: EXTENDED, width: 1.5, label: "extended" },
+            ],
             &format!("Residual amplitude {per}, held-out data: {before_after}"),
         )?;
     }
