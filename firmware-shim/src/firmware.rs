@@ -8,8 +8,8 @@
 use core::fmt::Write;
 
 use protocol::{
-    Decoder, Downlink, FrameError, Key, Limits, LogText, MAX_FRAME_LEN, Motor, PERIOD_S, PERIOD_US, PROTOCOL_VERSION,
-    Params, Sample, Status, Uplink,
+    Decoder, Downlink, FrameError, Key, Limits, LogText, Motor, PERIOD_S, PERIOD_US, PROTOCOL_VERSION, Params, Sample,
+    Status, Uplink,
 };
 
 use crate::keypad::{KeyOutcome, Keypad};
@@ -41,10 +41,7 @@ pub trait Port {
 /// frame, so an encode error would be a bug, not input: the frame is then dropped, not sent
 /// half-made.
 pub fn encode_frame(msg: &Uplink, out: impl FnOnce(&[u8])) {
-    let mut frame = [0u8; MAX_FRAME_LEN];
-    if let Ok(n) = protocol::encode(msg, &mut frame) {
-        out(&frame[..n]);
-    }
+    let _ = protocol::with_frame(msg, out);
 }
 
 /// A change the firmware applied, for a C firmware that keeps state of its own.

@@ -62,7 +62,8 @@ struct Args {
 fn main() -> anyhow::Result<()> {
     let args = Args::parse();
     if !Firmware::new().limits().reference_ok(args.reference) {
-        anyhow::bail!("--reference {} is outside ±20 rad/s", args.reference);
+        let max = protocol::Limits::FIRMWARE.max_reference_rad_s;
+        anyhow::bail!("--reference {} is outside the firmware's limit of ±{max} rad/s", args.reference);
     }
     let mut link: Box<dyn Transport> = if args.pty {
         let (link, path) = Serial::pty(OnStall::Drop).context("creating a pty pair")?;

@@ -93,6 +93,15 @@ pub fn encode<M: Message>(msg: &M, out: &mut [u8]) -> Result<usize, EncodeError>
     Ok(corncobs::encode_buf(body, out))
 }
 
+/// Encodes `msg` as one frame on the stack and hands it to `send`: what every sender does
+/// (firmware replies, samples, the station's commands), written once. An error means the
+/// message does not fit a frame, which no protocol message does; callers drop it.
+pub fn with_frame<M: Message, R>(msg: &M, send: impl FnOnce(&[u8]) -> R) -> Result<R, EncodeError> {
+    let mut frame = [0u8; MAX_FRAME_LEN];
+    let n = encode(msg, &mut frame)?;
+    Ok(send(&frame[..n]))
+}
+
 /// Parses a decoded body (`postcard ‖ crc`): checks the CRC, then the variant, then the fields.
 pub fn decode_body<M: Message>(body: &[u8]) -> Result<M, FrameError> {
     if body.len() > MAX_BODY_LEN {

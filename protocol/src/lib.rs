@@ -15,7 +15,7 @@ mod messages;
 
 pub use command::{Command, OutOfRange};
 pub use contract::{BAUD_RATE, Limits, MAX_VOLTAGE_V, PERIOD_S, PERIOD_US, SPEED_STEP_RAD_S, UDP_PORT};
-pub use frame::{Decoder, EncodeError, FrameError, MAX_BODY_LEN, MAX_FRAME_LEN, encode, encode_body};
+pub use frame::{Decoder, EncodeError, FrameError, MAX_BODY_LEN, MAX_FRAME_LEN, encode, encode_body, with_frame};
 pub use messages::{
     Downlink, FirmwareName, Key, LogText, Message, Motor, PROTOCOL_VERSION, Params, Sample, Status, Uplink,
 };

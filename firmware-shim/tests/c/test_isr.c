@@ -86,15 +86,20 @@ int main(int argc, char **argv) {
     long reference_events = 0;
     int idle_rounds = 0, timed_out = 0;
     uint64_t deadline = now_ns() + 30ull * 1000000000u; /* a corrupted shim may never finish */
+    uint64_t next_tick_ns = 0;
     for (long round = 0; idle_rounds < 1000; round++) {
-        if (round % 1024 == 0 && now_ns() > deadline) {
+        if (round % 1024 == 0 && now_ns() > deadline) { /* checked now and then: clock reads cost */
             timed_out = 1;
             break;
         }
-        /* A tick now and then; in between the owner polls and drains, as a main loop does. */
-        if (round % 16 == 0) {
+        /* A tick every 200 us of wall time (50 times the robot's rate, so the output stays
+         * bounded however slow the machine); in between the owner polls and drains, as a main
+         * loop does. */
+        uint64_t now = now_ns();
+        if (now >= next_tick_ns) {
             fs_control_tick(&shim, t_us, speed, volts);
             t_us += 10000;
+            next_tick_ns = now + 200000;
         } else {
             fs_poll(&shim);
         }

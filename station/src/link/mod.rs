@@ -19,7 +19,7 @@ use firmware_shim::sim::SimOptions;
 use model::EffectsSpec;
 use protocol::Limits;
 use protocol::legacy::{Layout, LegacyDecoder, LegacySample};
-use protocol::{Decoder, Downlink, MAX_FRAME_LEN, PROTOCOL_VERSION, Uplink};
+use protocol::{Decoder, Downlink, PROTOCOL_VERSION, Uplink};
 
 use command::{Action, Tracker};
 pub use command::{Command, CommandEvent, Failure};
@@ -553,11 +553,11 @@ impl Worker {
     }
 
     fn send_frame(&mut self, msg: Downlink) -> Result<(), HungUp> {
-        let mut frame = [0u8; MAX_FRAME_LEN];
-        let Ok(n) = protocol::encode(&msg, &mut frame) else {
+        // A Downlink always fits a frame; one that did not would be dropped, not sent half-made.
+        let Ok(written) = protocol::with_frame(&msg, |frame| self.transport.write(frame)) else {
             return Ok(());
         };
-        if let Err(e) = self.transport.write(&frame[..n]) {
+        if let Err(e) = written {
             return self.reconnect(&e.to_string());
         }
         self.emit(Inbound::Downlink { msg, host_time_ns: host_time_ns() })
