@@ -2,7 +2,9 @@
 //! egui. Everything the robot says and everything sent to it comes out as [`Inbound`] events —
 //! the one door through which live data (and, later, replayed data) enters the station.
 
+mod backlog;
 pub mod command;
+mod event;
 pub mod ports;
 pub mod transport;
 
@@ -10,7 +12,7 @@ use std::cell::RefCell;
 use std::collections::VecDeque;
 use std::net::SocketAddr;
 use std::sync::Arc;
-use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::atomic::Ordering;
 use std::sync::mpsc::{Receiver, SyncSender, TryRecvError, TrySendError, sync_channel};
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
@@ -18,40 +20,16 @@ use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
 use firmware_shim::sim::SimOptions;
 use model::EffectsSpec;
 use protocol::Limits;
-use protocol::legacy::{Layout, LegacyDecoder, LegacySample};
+use protocol::legacy::{Layout, LegacyDecoder};
 use protocol::{Decoder, Downlink, PROTOCOL_VERSION, Uplink};
 
+pub use backlog::Backlog;
+use backlog::HELD_CAPACITY;
 use command::{Action, Tracker};
 pub use command::{Command, CommandEvent, Failure};
+pub use event::{BadFrame, Inbound};
 pub use transport::Clock;
 use transport::{OnStall, Transport};
-
-/// What waits between the link thread and the station, and what a slow station cost. The link
-/// thread never blocks on a full channel (it would stop reading the port, and the OS would
-/// drop bytes there, silently): when the channel is full, samples and raw frames are dropped
-/// and counted here, and every other event waits in the thread's own backlog, in order.
-#[derive(Debug, Default)]
-pub struct Backlog {
-    sent: AtomicU64,
-    received: AtomicU64,
-    dropped: AtomicU64,
-}
-
-impl Backlog {
-    /// Events in the channel, not yet taken by the station.
-    pub fn queued(&self) -> u64 {
-        self.sent.load(Ordering::Relaxed).saturating_sub(self.received.load(Ordering::Relaxed))
-    }
-
-    /// Samples and raw frames dropped because the station did not keep up.
-    pub fn dropped(&self) -> u64 {
-        self.dropped.load(Ordering::Relaxed)
-    }
-}
-
-/// Events held back in the link thread while the channel is full (commands' outcomes, link
-/// state): more than this and they are dropped too, and counted.
-const HELD_CAPACITY: usize = 4096;
 
 /// Called after a batch of events, so the UI repaints (`ctx.request_repaint()`).
 pub type Waker = Arc<dyn Fn() + Send + Sync>;
@@ -98,73 +76,6 @@ pub struct LinkConfig {
     pub source: Source,
     /// `Some(layout)`: the course firmware's stream instead of protocol v1.
     pub legacy: Option<Layout>,
-}
-
-/// Why a received frame was rejected: the protocol's typed errors, kept as themselves.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, thiserror::Error)]
-pub enum BadFrame {
-    #[error(transparent)]
-    V1(#[from] protocol::FrameError),
-    #[error(transparent)]
-    Legacy(#[from] protocol::legacy::LegacyError),
-}
-
-/// Everything that comes out of a link, in order.
-#[derive(Debug, Clone, PartialEq)]
-pub enum Inbound {
-    Connected {
-        description: String,
-    },
-    /// The link went down; the thread keeps trying to reopen it.
-    Lost {
-        reason: String,
-    },
-    /// The source could not be opened at all; the thread has ended.
-    OpenFailed {
-        reason: String,
-    },
-    /// The robot speaks another protocol version; the thread has stopped talking to it.
-    ProtocolMismatch {
-        robot: u16,
-    },
-    /// The robot did not answer `Hello` (the course firmware never does: try legacy).
-    NoHello,
-    Uplink {
-        msg: Uplink,
-        host_time_ns: u64,
-    },
-    /// A course-firmware frame; `seq` is counted by the station, `t_us` is host time since connect.
-    Legacy {
-        seq: u32,
-        t_us: u64,
-        sample: LegacySample,
-        host_time_ns: u64,
-    },
-    /// A frame that did not decode, with the decoder's own error.
-    BadFrame {
-        error: BadFrame,
-        host_time_ns: u64,
-    },
-    /// The decoded bytes of each received frame, exactly as they came (postcard ‖ CRC for v1,
-    /// the floats for the course stream), just before what they decoded to.
-    RawUplink {
-        body: Vec<u8>,
-        host_time_ns: u64,
-    },
-    /// A frame the station sent (also `Hello`), for the record.
-    Downlink {
-        msg: Downlink,
-        host_time_ns: u64,
-    },
-    Command(CommandEvent),
-    /// A replay began reading `file`; what follows is the recording, in order.
-    ReplayStarted {
-        file: String,
-    },
-    /// The whole file is in; `note` says what was wrong with it, if anything.
-    ReplayLoaded {
-        note: Option<String>,
-    },
 }
 
 enum Outbound {
@@ -673,40 +584,4 @@ impl Worker {
 }
 
 #[cfg(test)]
-mod tests {
-    use super::*;
-
-    /// A station that stops draining: the link goes on reading, drops samples (counted) and
-    /// keeps every command outcome, in order, for when the station catches up.
-    #[test]
-    fn a_stalled_station_costs_samples_never_a_blocked_port() {
-        let source = Source::Sim { effects: EffectsSpec::none(), seed: 3, clock: Clock::Stepped, demo: false };
-        let mut link = LinkHandle::stepped(LinkConfig { source, legacy: None }).expect("a stepped link");
-        link.pump(50);
-        for k in [protocol::Key::Digit1, protocol::Key::Digit2, protocol::Key::Hash] {
-            link.send(Command::Key(k)).expect("queued");
-        }
-        // Four times the channel's capacity in ticks, with nobody draining.
-        link.pump(EVENT_CAPACITY * 4);
-        assert!(link.backlog().dropped() > 0, "samples were dropped, and counted");
-        assert!(link.backlog().queued() as usize >= EVENT_CAPACITY - 1, "{}", link.backlog().queued());
-        let mut acked = Vec::new();
-        let mut samples = 0;
-        loop {
-            while let Some(e) = link.try_recv() {
-                match e {
-                    Inbound::Command(CommandEvent::Confirmed { seq, .. }) => acked.push(seq),
-                    Inbound::Uplink { msg: Uplink::Sample(_), .. } => samples += 1,
-                    _ => {}
-                }
-            }
-            if acked.len() == 3 {
-                break;
-            }
-            link.pump(10);
-            assert!(samples < 10 * EVENT_CAPACITY, "the acks never came");
-        }
-        assert_eq!(acked, [1, 2, 3], "every command's outcome, in order");
-        assert_eq!(link.backlog().queued(), 0);
-    }
-}
+mod tests;

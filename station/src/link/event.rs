@@ -1,0 +1,73 @@
+//! What comes out of a link: the one door through which live data and replays enter the station.
+
+use protocol::legacy::LegacySample;
+use protocol::{Downlink, Uplink};
+
+use super::CommandEvent;
+
+/// Why a received frame was rejected: the protocol's typed errors, kept as themselves.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, thiserror::Error)]
+pub enum BadFrame {
+    #[error(transparent)]
+    V1(#[from] protocol::FrameError),
+    #[error(transparent)]
+    Legacy(#[from] protocol::legacy::LegacyError),
+}
+
+/// Everything that comes out of a link, in order.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Inbound {
+    Connected {
+        description: String,
+    },
+    /// The link went down; the thread keeps trying to reopen it.
+    Lost {
+        reason: String,
+    },
+    /// The source could not be opened at all; the thread has ended.
+    OpenFailed {
+        reason: String,
+    },
+    /// The robot speaks another protocol version; the thread has stopped talking to it.
+    ProtocolMismatch {
+        robot: u16,
+    },
+    /// The robot did not answer `Hello` (the course firmware never does: try legacy).
+    NoHello,
+    Uplink {
+        msg: Uplink,
+        host_time_ns: u64,
+    },
+    /// A course-firmware frame; `seq` is counted by the station, `t_us` is host time since connect.
+    Legacy {
+        seq: u32,
+        t_us: u64,
+        sample: LegacySample,
+        host_time_ns: u64,
+    },
+    /// A frame that did not decode, with the decoder's own error.
+    BadFrame {
+        error: BadFrame,
+        host_time_ns: u64,
+    },
+    /// The decoded bytes of each received frame, exactly as they came (postcard ‖ CRC for v1,
+    /// the floats for the course stream), just before what they decoded to.
+    RawUplink {
+        body: Vec<u8>,
+        host_time_ns: u64,
+    },
+    /// A frame the station sent (also `Hello`), for the record.
+    Downlink {
+        msg: Downlink,
+        host_time_ns: u64,
+    },
+    Command(CommandEvent),
+    /// A replay began reading `file`; what follows is the recording, in order.
+    ReplayStarted {
+        file: String,
+    },
+    /// The whole file is in; `note` says what was wrong with it, if anything.
+    ReplayLoaded {
+        note: Option<String>,
+    },
+}
