@@ -58,7 +58,7 @@ fn keypad_10_hash_sets_both_references_and_the_speed_follows() {
     // The read-back panel shows what the robot now holds.
     h.get_by_label_contains("motor 1: kp 3.980  ki 10.000  reference 10.00 rad/s");
     h.get_by_label_contains("motor 2: kp 3.600  ki 6.900  reference 10.00 rad/s");
-    h.get_by_label_contains("last ack: #3 Ok");
+    h.get_by_label_contains("last answer: #3 ok");
 
     advance(&mut h, 400);
     let store = &h.state().session.store;
@@ -84,6 +84,31 @@ fn keys_typed_on_the_keyboard_press_the_keypad() {
     h.run_steps(1);
     advance(&mut h, 5);
     assert_eq!(h.state().session.store.params.unwrap().reference_rad_s, [0.0, -7.0]);
+}
+
+/// Keys typed faster than the window draws: several arrive in one frame, and every one is sent,
+/// in order, and confirmed. `8 # 4 #` in one burst, then `1 2 #` one 20 ms frame apart.
+#[test]
+fn keys_typed_quickly_are_all_sent_in_order() {
+    let mut h = harness(app(5));
+    advance(&mut h, 20);
+    for k in ["8", "#", "4", "#"] {
+        h.event(egui::Event::Text(k.into()));
+    }
+    h.run_steps(1);
+    advance(&mut h, 20);
+    assert_eq!(h.state().session.store.params.unwrap().reference_rad_s, [4.0, 4.0], "the last # set 4, not 84");
+    for k in ["1", "2", "#"] {
+        h.event(egui::Event::Text(k.into()));
+        h.run_steps(1);
+        h.state_mut().session.link_mut().unwrap().pump(2); // 20 ms of robot time per key
+    }
+    advance(&mut h, 20);
+    let store = &h.state().session.store;
+    assert_eq!(store.params.unwrap().reference_rad_s, [12.0, 12.0], "12, not 1");
+    let confirmed =
+        store.commands.iter().filter(|c| matches!(c.state, station::store::CommandState::Confirmed { .. })).count();
+    assert_eq!(confirmed, 7, "every key sent and confirmed: {:?}", store.commands);
 }
 
 #[test]

@@ -158,9 +158,13 @@ impl Session {
     /// Sends a command; a refusal before it leaves (no link, out of limits, a replay) goes
     /// into the store's command list at once, as the robot's answers do.
     pub fn send(&mut self, cmd: Command) {
-        let result = match &self.link {
-            Some(l) => l.send(cmd),
-            None => Err(Failure::NotSent("not connected".into())),
+        let result = match (&self.link, &self.store.link) {
+            // A link still opening (`Idle` with a link) takes commands: they wait for it.
+            (None, _) | (Some(_), LinkState::Failed(_)) => Err(Failure::NotSent("not connected".into())),
+            (Some(_), LinkState::Lost(_)) => {
+                Err(Failure::NotSent("not connected: the link is down, reconnecting".into()))
+            }
+            (Some(l), _) => l.send(cmd),
         };
         if let Err(f) = result {
             self.store.refused_locally(cmd, f);
@@ -280,5 +284,36 @@ impl Drop for Session {
     /// A window closed or a CLI ended mid-recording still leaves a finished, indexed file.
     fn drop(&mut self) {
         self.stop_recording();
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::link::{Clock, Source};
+    use crate::store::CommandState;
+    use protocol::Key;
+
+    /// A key pressed while the link is down is refused at once, in words, never queued for a
+    /// robot that is not there.
+    #[test]
+    fn a_key_while_the_link_is_down_is_not_sent_and_says_so_at_once() {
+        let mut s = Session::new(std::sync::Arc::new(|| {}));
+        s.send(Command::Key(Key::Digit1));
+        let source = Source::Sim { effects: model::EffectsSpec::none(), seed: 1, clock: Clock::Stepped, demo: false };
+        let config = LinkConfig { source, legacy: None };
+        s.attach(LinkHandle::stepped(config.clone()).expect("a stepped link"), config);
+        s.store.link = LinkState::Lost("unplugged".into());
+        s.send(Command::Key(Key::Digit2));
+        let said: Vec<String> = s
+            .store
+            .commands
+            .iter()
+            .map(|c| match &c.state {
+                CommandState::Failed(f) => f.to_string(),
+                other => format!("{other:?}"),
+            })
+            .collect();
+        assert_eq!(said, ["not sent: not connected", "not sent: not connected: the link is down, reconnecting"]);
     }
 }

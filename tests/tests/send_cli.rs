@@ -71,4 +71,7 @@ fn send_exits_non_zero_when_a_write_fails() {
     let (code, _, stderr) = send(&["--port", "/dev/does-not-exist", "--key", "1"]);
     assert_eq!(code, 2);
     assert!(stderr.contains("cannot open"), "{stderr}");
+    assert!(stderr.contains("/dev/does-not-exist"), "the error names the port it tried: {stderr}");
+    assert!(stderr.contains("ports present") || stderr.contains("no serial ports"), "and what exists: {stderr}");
+    assert_eq!(stderr.lines().count(), 1, "said once: {stderr}");
 }

@@ -15,6 +15,20 @@ pub struct KeypadState {
     pub enabled: bool,
 }
 
+/// A robot's answer in words, with the allowed range where a value was refused.
+pub fn ack_words(status: Status) -> String {
+    let l = protocol::Limits::FIRMWARE;
+    match status {
+        Status::Ok => "ok".into(),
+        Status::OutOfRange => format!(
+            "refused: out of range (references within ±{} rad/s, kp {}–{}, ki {}–{})",
+            l.max_reference_rad_s, l.kp.0, l.kp.1, l.ki.0, l.ki.1
+        ),
+        Status::Unsupported => "refused: the robot's firmware does not know this command".into(),
+        Status::Malformed => "refused: the robot could not read the command".into(),
+    }
+}
+
 /// The physical key a typed character means, for typing on the laptop's keyboard.
 fn key_for_text(text: &str) -> Option<Key> {
     let mut chars = text.chars();
@@ -25,8 +39,10 @@ fn key_for_text(text: &str) -> Option<Key> {
     Key::from_char(c)
 }
 
-pub fn keypad_ui(ui: &mut Ui, state: &KeypadState) -> Option<Intent> {
-    let mut intent = None;
+/// The keypad panel. Returns every key pressed this frame, in order: a frame can carry several
+/// typed keys (a fast typist, or a window that repaints only on input), and each one counts.
+pub fn keypad_ui(ui: &mut Ui, state: &KeypadState) -> Vec<Intent> {
+    let mut intents = Vec::new();
     ui.heading("Keypad");
     ui.horizontal(|ui| {
         ui.label("pending:");
@@ -39,7 +55,7 @@ pub fn keypad_ui(ui: &mut Ui, state: &KeypadState) -> Option<Intent> {
                 for key in row {
                     let label = RichText::new(key.as_char().to_string()).monospace().size(18.0);
                     if ui.add(Button::new(label).min_size(vec2(40.0, 34.0))).clicked() {
-                        intent = Some(Intent::Key(key));
+                        intents.push(Intent::Key(key));
                     }
                 }
                 ui.end_row();
@@ -48,20 +64,20 @@ pub fn keypad_ui(ui: &mut Ui, state: &KeypadState) -> Option<Intent> {
     });
     ui.small("# both · A -both · B motor 1 · C motor 2 · D ± · * clear");
     match state.last_ack {
-        Some((seq, status)) => ui.small(format!("last ack: #{seq} {status:?}")),
-        None => ui.small("last ack: –"),
+        Some((seq, status)) => ui.small(format!("last answer: #{seq} {}", ack_words(status))),
+        None => ui.small("last answer: –"),
     };
     // Typing on the keyboard presses keys too, unless a text field has the focus.
     let typing_elsewhere = ui.ctx().memory(|m| m.focused().is_some());
-    if state.enabled && !typing_elsewhere && intent.is_none() {
-        intent = ui.input(|i| {
-            i.events.iter().find_map(|e| match e {
+    if state.enabled && !typing_elsewhere {
+        ui.input(|i| {
+            intents.extend(i.events.iter().filter_map(|e| match e {
                 egui::Event::Text(t) => key_for_text(t).map(Intent::Key),
                 _ => None,
-            })
+            }));
         });
     }
-    intent
+    intents
 }
 
 #[cfg(test)]
@@ -75,5 +91,14 @@ mod tests {
         assert_eq!(key_for_text("b"), Some(Key::B));
         assert_eq!(key_for_text("x"), None);
         assert_eq!(key_for_text("12"), None);
+    }
+
+    #[test]
+    fn answers_are_words_with_the_range() {
+        assert_eq!(ack_words(Status::Ok), "ok");
+        assert_eq!(
+            ack_words(Status::OutOfRange),
+            "refused: out of range (references within ±20 rad/s, kp 0–50, ki 0–200)"
+        );
     }
 }

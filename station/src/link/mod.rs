@@ -305,8 +305,22 @@ fn open(source: &Source, legacy: bool) -> std::io::Result<Box<dyn Transport>> {
             *clock,
             *demo,
         )),
-        Source::Serial { path, baud } => Box::new(transport::Serial::open(path, *baud, OnStall::Fail)?),
-        Source::Udp { listen, robot } => Box::new(transport::Udp::bind(*listen, *robot, OnStall::Fail)?),
+        Source::Serial { path, baud } => {
+            Box::new(transport::Serial::open(path, *baud, OnStall::Fail).map_err(|e| {
+                let here: Vec<String> = ports::list().into_iter().map(|p| p.path).collect();
+                let hint = if here.is_empty() {
+                    "no serial ports are present: is the robot plugged in?".to_owned()
+                } else {
+                    format!("ports present: {}", here.join(", "))
+                };
+                std::io::Error::new(e.kind(), format!("serial port {path}: {e} ({hint})"))
+            })?)
+        }
+        Source::Udp { listen, robot } => {
+            Box::new(transport::Udp::bind(*listen, *robot, OnStall::Fail).map_err(|e| {
+                std::io::Error::new(e.kind(), format!("UDP {listen}: {e} (is another program listening there?)"))
+            })?)
+        }
     })
 }
 
@@ -568,17 +582,34 @@ impl Worker {
         }
         (self.waker)();
         loop {
-            if self.take_commands()? {
-                return Err(HungUp);
-            }
-            // Commands typed while the link is down fail at once rather than surprise later.
-            for f in self.tracker.fail_all() {
-                self.emit(Inbound::Command(f))?;
+            // Commands typed while the link is down were never sent: say so at once (within a
+            // slice), not half a second later as if the robot had lost them.
+            let retry_at = Instant::now() + REOPEN_EVERY;
+            while Instant::now() < retry_at {
+                if self.refuse_commands_while_down()? {
+                    return Err(HungUp);
+                }
+                std::thread::sleep(READ_SLICE);
             }
             if self.transport.reopen().is_ok() {
                 return self.connected();
             }
-            std::thread::sleep(REOPEN_EVERY);
+        }
+    }
+
+    /// Answers every queued command with "not sent: not connected"; true when the station
+    /// asked to stop.
+    fn refuse_commands_while_down(&mut self) -> Result<bool, HungUp> {
+        loop {
+            match self.commands.try_recv() {
+                Ok(Outbound::Command(cmd)) => {
+                    let failure = Failure::NotSent("not connected: the link is down, reconnecting".into());
+                    self.emit(Inbound::Command(CommandEvent::Failed { seq: None, cmd, failure }))?;
+                    (self.waker)();
+                }
+                Ok(Outbound::Shutdown) | Err(TryRecvError::Disconnected) => return Ok(true),
+                Err(TryRecvError::Empty) => return Ok(false),
+            }
         }
     }
 }
