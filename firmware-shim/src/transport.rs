@@ -57,6 +57,10 @@ fn open_port(path: &str, baud: u32) -> io::Result<TTYPort> {
     let mut port = serialport::new(path, baud).timeout(Duration::from_millis(10)).open_native()?;
     // Whoever opens the port next (a station reconnecting) must not be locked out by us.
     port.set_exclusive(false)?;
+    // What the driver buffered before we opened was sent to nobody: start from what comes
+    // now, or a robot that streamed for a minute shows a burst of stale samples and a seq gap
+    // that no link lost.
+    port.clear(serialport::ClearBuffer::Input)?;
     Ok(port)
 }
 

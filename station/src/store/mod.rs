@@ -464,10 +464,12 @@ impl Store {
         }
         match (self.last, self.anchor) {
             (Some((last_t, last_seq, _)), Some(_)) if !rebooted => {
-                if robot_clock {
+                // Across a reconnect the robot's samples went nowhere: that gap is marked, not
+                // counted as lost on the link, and counting starts again from this sample.
+                if robot_clock && !self.gap_pending {
                     if seq > last_seq + 1 {
                         self.lost_samples += u64::from(seq - last_seq - 1);
-                    } else if !self.gap_pending {
+                    } else {
                         self.jitter.push((t_us - last_t) as f32 - period_us as f32);
                     }
                 }

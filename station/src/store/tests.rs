@@ -36,6 +36,24 @@ fn samples_are_stored_on_robot_time_and_gaps_counted_as_lost() {
     assert!(rms < 1e-3 && max < 1e-3, "a perfect 10 ms loop has no jitter");
 }
 
+/// Samples the robot sent while the link was down were lost to nobody's link: after a
+/// reconnect counting starts again, and only gaps after it count.
+#[test]
+fn a_reconnect_restarts_the_lost_count() {
+    let mut s = Store::new();
+    up(&mut s, sample(100, 1_000_000), T0);
+    up(&mut s, sample(101, 1_010_000), T0 + 10_000_000);
+    s.ingest(Inbound::Lost { reason: "unplugged".into() });
+    s.ingest(Inbound::Connected { description: "back".into() });
+    // 35 s later the robot is still streaming: seq jumped by 3500 while nobody listened.
+    up(&mut s, sample(3601, 36_010_000), T0 + 35_010_000_000);
+    up(&mut s, sample(3602, 36_020_000), T0 + 35_020_000_000);
+    assert_eq!(s.lost_samples, 0, "the gap is marked, not counted");
+    // A gap on the live link after that counts.
+    up(&mut s, sample(3605, 36_050_000), T0 + 35_050_000_000);
+    assert_eq!(s.lost_samples, 2);
+}
+
 #[test]
 fn jitter_measures_tick_spacing() {
     let mut s = Store::new();
