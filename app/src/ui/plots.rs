@@ -5,7 +5,7 @@ use egui::{Color32, Ui, Vec2b};
 use egui_plot::{Legend, Line, LineStyle, Plot, PlotPoints, VLine};
 use protocol::Motor;
 
-use station::store::{Columns, MarkerKind, Signal, Store, decimate_columns, plan, shown_t_s};
+use station::store::{MarkerKind, Signal, Store, decimate_columns, plan, shown_t_s};
 
 /// How the plots look at the data; survives frames, not sessions.
 #[derive(Debug, Clone, PartialEq)]
@@ -19,12 +19,53 @@ pub struct PlotView {
     pub x_range: (f64, f64),
     /// Set to zoom the x range by this factor around its centre next frame (buttons, tests).
     pub zoom_request: Option<f64>,
+    /// Autoscale (with a minimum span, so steady-state ripple does not fill the plot) or the
+    /// robot's whole range.
+    pub fixed_y: bool,
 }
 
 impl Default for PlotView {
     fn default() -> Self {
-        PlotView { follow: true, window_s: 10.0, paused: false, x_range: (0.0, 10.0), zoom_request: None }
+        PlotView {
+            follow: true,
+            window_s: 10.0,
+            paused: false,
+            x_range: (0.0, 10.0),
+            zoom_request: None,
+            fixed_y: false,
+        }
     }
+}
+
+/// Autoscale never shows less than this much of an axis: 2 rad/s of speed, 2 V of voltage.
+const MIN_SPAN: f64 = 2.0;
+/// The fixed ranges: the ceiling is near 12 rad/s, the clamp at 6 V.
+const FIXED_SPEED_RAD_S: f64 = 13.0;
+const FIXED_VOLTAGE_V: f64 = 6.5;
+
+/// Grid steps of 1, 2 or 5 × 10ⁿ giving about six labelled lines over `span`, with finer and
+/// coarser lines around them: ticks every 1–2 s on a 10 s window.
+pub fn nice_steps(span: f64) -> [f64; 3] {
+    if !span.is_finite() || span <= 0.0 {
+        return [0.1, 1.0, 10.0];
+    }
+    let raw = span / 6.0;
+    let p = 10f64.powf(raw.log10().floor());
+    let major = [1.0, 2.0, 5.0, 10.0].iter().map(|m| m * p).find(|s| *s >= raw).unwrap_or(10.0 * p);
+    [major / 5.0, major, major * 5.0]
+}
+
+/// The y values a panel must show: the data's extent widened to `MIN_SPAN`, or the fixed range.
+pub fn y_extent(lo: f64, hi: f64, fixed: Option<f64>) -> (f64, f64) {
+    if let Some(r) = fixed {
+        let below = if lo.is_finite() && lo < 0.0 { -r } else { 0.0 };
+        return (below.min(lo.max(-r * 10.0)), r.max(hi.min(r * 10.0)));
+    }
+    if !lo.is_finite() || !hi.is_finite() {
+        return (-MIN_SPAN / 2.0, MIN_SPAN / 2.0);
+    }
+    let mid = 0.5 * (lo + hi);
+    (lo.min(mid - MIN_SPAN / 2.0), hi.max(mid + MIN_SPAN / 2.0))
 }
 
 const SPEED: Color32 = Color32::from_rgb(0x1f, 0x77, 0xb4);
@@ -46,6 +87,8 @@ fn controls_ui(ui: &mut Ui, view: &mut PlotView) {
         if ui.button("Zoom out").clicked() {
             view.zoom_request = Some(2.0);
         }
+        ui.toggle_value(&mut view.fixed_y, "Fixed y")
+            .on_hover_text("0–13 rad/s and ±6.5 V instead of autoscale (autoscale never shows less than 2 units)");
         if ui.button("Latest").on_hover_text("Back to follow mode").clicked() {
             view.follow = true;
             view.paused = false;
@@ -73,18 +116,9 @@ fn target_range(end_t_s: f64, view: &mut PlotView) -> Option<(f64, f64)> {
     None
 }
 
-/// The lines of one signal on a column plan: min/max decimated per pixel column, so the cost
-/// of a frame does not grow with the history.
-pub fn lines(
-    plan: &Columns,
-    t_s: &[f64],
-    store: &Store,
-    signal: Signal,
-    color: Color32,
-    style: LineStyle,
-) -> Vec<Line<'static>> {
-    let points = decimate_columns(t_s, store.series.trace(signal), plan);
-    // NaN separates segments (link gaps); each segment is its own line under one legend name.
+/// The lines of one signal from its decimated points: NaN separates segments (link gaps);
+/// each segment is its own line under one legend name.
+fn lines(points: &[[f64; 2]], signal: Signal, color: Color32, style: LineStyle) -> Vec<Line<'static>> {
     points
         .split(|p| p[0].is_nan())
         .filter(|seg| !seg.is_empty())
@@ -129,7 +163,7 @@ pub fn plots_ui(ui: &mut Ui, store: &Store, view: &mut PlotView, until_t_s: Opti
             let panels = [
                 (
                     format!("speed{motor}"),
-                    "rad/s",
+                    "speed [rad/s]",
                     [
                         (Signal::Speed(motor), SPEED, LineStyle::Solid),
                         (Signal::Reference(motor), REFERENCE, LineStyle::dashed_dense()),
@@ -137,7 +171,7 @@ pub fn plots_ui(ui: &mut Ui, store: &Store, view: &mut PlotView, until_t_s: Opti
                 ),
                 (
                     format!("voltage{motor}"),
-                    "V",
+                    "voltage [V]",
                     // The command first, so the applied voltage is drawn over it where they agree.
                     [
                         (Signal::Command(motor), COMMAND, LineStyle::dashed_dense()),
@@ -145,26 +179,39 @@ pub fn plots_ui(ui: &mut Ui, store: &Store, view: &mut PlotView, until_t_s: Opti
                     ],
                 ),
             ];
-            for (id, unit, signals) in panels {
-                ui.label(Motor::label(motor));
-                let mut plot = Plot::new(id)
+            for (id, axis, signals) in panels {
+                let voltage = axis.starts_with("voltage");
+                ui.label(format!("{} — {}", Motor::label(motor), if voltage { "voltage" } else { "speed" }));
+                let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+                let mut drawn = Vec::new();
+                for (signal, color, style) in signals {
+                    let points = decimate_columns(t_s, store.series.trace(signal), &plan);
+                    for p in points.iter().filter(|p| p[1].is_finite()) {
+                        (lo, hi) = (lo.min(p[1]), hi.max(p[1]));
+                    }
+                    drawn.extend(lines(&points, signal, color, style));
+                }
+                let fixed = view.fixed_y.then_some(if voltage { FIXED_VOLTAGE_V } else { FIXED_SPEED_RAD_S });
+                let (y0, y1) = y_extent(lo, hi, fixed);
+                let plot = Plot::new(id)
                     .height(height - 18.0)
                     .legend(Legend::default())
                     .link_axis(group, Vec2b::new(true, false))
                     .link_cursor(group, Vec2b::new(true, false))
-                    .y_axis_label(unit)
+                    .x_axis_label("t [s]")
+                    .y_axis_label(axis)
+                    .y_axis_min_width(44.0)
+                    .x_grid_spacer(egui_plot::uniform_grid_spacer(|g| nice_steps(g.bounds.1 - g.bounds.0)))
+                    .y_grid_spacer(egui_plot::uniform_grid_spacer(|g| nice_steps(g.bounds.1 - g.bounds.0)))
+                    .include_y(y0)
+                    .include_y(y1)
                     .auto_bounds(Vec2b::new(false, true));
-                if unit == "V" {
-                    plot = plot.include_y(-6.5).include_y(6.5);
-                }
                 let response = plot.show(ui, |plot_ui| {
                     if let Some((a, b)) = target {
                         plot_ui.set_plot_bounds_x(a..=b);
                     }
-                    for (signal, color, style) in signals {
-                        for line in lines(&plan, t_s, store, signal, color, style) {
-                            plot_ui.line(line);
-                        }
+                    for line in drawn {
+                        plot_ui.line(line);
                     }
                     for v in markers(store, range, end_t_s, motor) {
                         plot_ui.vline(v);
@@ -185,5 +232,27 @@ pub fn plots_ui(ui: &mut Ui, store: &Store, view: &mut PlotView, until_t_s: Opti
     }
     if let Some(r) = shown {
         view.x_range = r;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_ten_second_window_gets_two_second_ticks() {
+        assert_eq!(nice_steps(10.0)[1], 2.0);
+        assert_eq!(nice_steps(6.0)[1], 1.0);
+        assert_eq!(nice_steps(13.0)[1], 5.0);
+    }
+
+    #[test]
+    fn autoscale_keeps_a_minimum_span_and_fixed_ranges_hold() {
+        // Steady state: 8 ± 0.2 rad/s of ripple does not fill the plot.
+        assert_eq!(y_extent(7.8, 8.2, None), (7.0, 9.0));
+        assert_eq!(y_extent(0.0, 12.0, None), (0.0, 12.0));
+        assert_eq!(y_extent(1.0, 9.0, Some(13.0)), (0.0, 13.0));
+        assert_eq!(y_extent(-3.0, 5.0, Some(6.5)), (-6.5, 6.5));
+        assert_eq!(y_extent(f64::INFINITY, f64::NEG_INFINITY, None), (-1.0, 1.0));
     }
 }
