@@ -161,9 +161,7 @@ impl Session {
         let result = match (&self.link, &self.store.link) {
             // A link still opening (`Idle` with a link) takes commands: they wait for it.
             (None, _) | (Some(_), LinkState::Failed(_)) => Err(Failure::NotSent("not connected".into())),
-            (Some(_), LinkState::Lost(_)) => {
-                Err(Failure::NotSent("not connected: the link is down, reconnecting".into()))
-            }
+            (Some(_), LinkState::Lost(_)) => Err(Failure::NotSent(crate::link::LINK_DOWN.into())),
             (Some(l), _) => l.send(cmd),
         };
         if let Err(f) = result {
@@ -175,22 +173,20 @@ impl Session {
     /// how many moved. When the budget runs out with events left, the waker is called so the
     /// caller comes back.
     pub fn drain(&mut self, budget: Duration) -> usize {
-        let Some(link) = &self.link else { return 0 };
         let start = Instant::now();
         let mut n = 0;
-        while let Some(e) = link.try_recv() {
-            if let Some(r) = &mut self.recorder {
-                r.record(&e);
-            }
-            self.store.ingest(e);
+        while let Some(e) = self.link.as_ref().and_then(LinkHandle::try_recv) {
+            self.take(e);
             n += 1;
             if start.elapsed() > budget {
                 (self.waker)();
                 break;
             }
         }
-        self.store.link_queued = link.backlog().queued();
-        self.store.link_dropped = link.backlog().dropped();
+        if let Some(link) = &self.link {
+            self.store.link_queued = link.backlog().queued();
+            self.store.link_dropped = link.backlog().dropped();
+        }
         n
     }
 

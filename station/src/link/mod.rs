@@ -31,6 +31,10 @@ pub use event::{BadFrame, Inbound};
 pub use transport::Clock;
 use transport::{OnStall, Transport};
 
+/// Why a command was not sent while the link is down: said by the session at once, and by the
+/// link thread for commands that reached it while it reconnects.
+pub const LINK_DOWN: &str = "not connected: the link is down, reconnecting";
+
 /// Called after a batch of events, so the UI repaints (`ctx.request_repaint()`).
 pub type Waker = Arc<dyn Fn() + Send + Sync>;
 
@@ -603,7 +607,7 @@ impl Worker {
         loop {
             match self.commands.try_recv() {
                 Ok(Outbound::Command(cmd)) => {
-                    let failure = Failure::NotSent("not connected: the link is down, reconnecting".into());
+                    let failure = Failure::NotSent(LINK_DOWN.into());
                     self.emit(Inbound::Command(CommandEvent::Failed { seq: None, cmd, failure }))?;
                     (self.waker)();
                 }
