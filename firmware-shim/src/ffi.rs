@@ -216,18 +216,18 @@ impl From<Event> for FsEvent {
                 out.kind = FS_EVENT_KEY;
                 out.key = key_index(k);
             }
-            Event::Reference { motor, rad_s } => {
+            Event::SetReference { motor, rad_s } => {
                 out.kind = FS_EVENT_REFERENCE;
                 out.motor = motor_index(motor);
                 out.value_a = rad_s;
             }
-            Event::Gains { motor, kp, ki } => {
+            Event::SetGains { motor, kp, ki } => {
                 out.kind = FS_EVENT_GAINS;
                 out.motor = motor_index(motor);
                 out.value_a = kp;
                 out.value_b = ki;
             }
-            Event::AntiWindup(on) => {
+            Event::SetAntiWindup(on) => {
                 out.kind = FS_EVENT_ANTI_WINDUP;
                 out.on = on;
             }

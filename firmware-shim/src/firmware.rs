@@ -44,15 +44,10 @@ pub fn encode_frame(msg: &Uplink, out: impl FnOnce(&[u8])) {
     let _ = protocol::with_frame(msg, out);
 }
 
-/// A change the firmware applied, for a C firmware that keeps state of its own.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub enum Event {
-    Key(Key),
-    Reference { motor: Motor, rad_s: f32 },
-    Gains { motor: Motor, kp: f32, ki: f32 },
-    AntiWindup(bool),
-    Stream(bool),
-}
+/// A change the firmware applied, for a C firmware that keeps state of its own: the
+/// (seq-less) command it amounts to, so the firmware and the wire share one vocabulary. A
+/// keypad `#` that sets both references yields `Key(Hash)` and then `SetReference`.
+pub type Event = protocol::Command;
 
 /// The (at most two) messages a command is answered with, in order.
 #[derive(Debug, Clone, Default, PartialEq)]
@@ -155,7 +150,7 @@ impl Firmware {
             KeyOutcome::Entry(_) => Status::Ok,
             KeyOutcome::Set { motor, rad_s } => {
                 self.set_reference(motor, rad_s);
-                events(Event::Reference { motor, rad_s });
+                events(Event::SetReference { motor, rad_s });
                 Status::Ok
             }
             KeyOutcome::Refused { .. } => Status::OutOfRange,
@@ -205,7 +200,7 @@ impl Firmware {
                     return Status::OutOfRange;
                 }
                 self.set_reference(motor, rad_s);
-                events(Event::Reference { motor, rad_s });
+                events(Event::SetReference { motor, rad_s });
                 Status::Ok
             }
             Downlink::SetGains { motor, kp, ki, .. } => {
@@ -218,7 +213,7 @@ impl Firmware {
                         pi.ki = ki;
                     }
                 }
-                events(Event::Gains { motor, kp, ki });
+                events(Event::SetGains { motor, kp, ki });
                 Status::Ok
             }
             Downlink::Stream { on, .. } => {
@@ -230,7 +225,7 @@ impl Firmware {
                 for pi in &mut self.pi {
                     pi.anti_windup = on;
                 }
-                events(Event::AntiWindup(on));
+                events(Event::SetAntiWindup(on));
                 Status::Ok
             }
         }
