@@ -379,13 +379,9 @@ impl Worker {
         let mut held = self.held.borrow_mut();
         self.flush(&mut held)?;
         let e = if held.is_empty() {
-            match self.events.try_send(e) {
-                Ok(()) => {
-                    self.backlog.sent.fetch_add(1, Ordering::Relaxed);
-                    return Ok(());
-                }
-                Err(TrySendError::Full(e)) => e,
-                Err(TrySendError::Disconnected(_)) => return Err(HungUp),
+            match self.deliver(e)? {
+                None => return Ok(()),
+                Some(e) => e,
             }
         } else {
             e
@@ -405,18 +401,24 @@ impl Worker {
     /// Moves held-back events into the channel while there is room.
     fn flush(&self, held: &mut VecDeque<Inbound>) -> Result<(), HungUp> {
         while let Some(h) = held.pop_front() {
-            match self.events.try_send(h) {
-                Ok(()) => {
-                    self.backlog.sent.fetch_add(1, Ordering::Relaxed);
-                }
-                Err(TrySendError::Full(h)) => {
-                    held.push_front(h);
-                    break;
-                }
-                Err(TrySendError::Disconnected(_)) => return Err(HungUp),
+            if let Some(h) = self.deliver(h)? {
+                held.push_front(h);
+                break;
             }
         }
         Ok(())
+    }
+
+    /// One event into the channel without waiting, counted; the event back when it is full.
+    fn deliver(&self, e: Inbound) -> Result<Option<Inbound>, HungUp> {
+        match self.events.try_send(e) {
+            Ok(()) => {
+                self.backlog.sent.fetch_add(1, Ordering::Relaxed);
+                Ok(None)
+            }
+            Err(TrySendError::Full(e)) => Ok(Some(e)),
+            Err(TrySendError::Disconnected(_)) => Err(HungUp),
+        }
     }
 
     fn serve(&mut self) -> Result<(), HungUp> {
