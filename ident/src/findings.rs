@@ -64,7 +64,12 @@ fn raw(t: Term, m: &MotorModel) -> Vec<RawParam> {
 
 /// The term's parameters in `full` with jackknife intervals from the fold refits `without`.
 /// A ripple's order is chosen, not fitted, so its interval is the value itself.
-pub fn parameters(t: Term, full: &MotorModel, without: &[MotorModel]) -> Vec<Param> {
+///
+/// `amplitude_se` is the standard error the noise alone puts on a ripple amplitude (see
+/// `select::amplitude_se`): a jackknife over four folds has three degrees of freedom, so it
+/// comes out narrower than the noise allows now and then; the amplitude's interval is never
+/// narrower than ±1.96 of that.
+pub fn parameters(t: Term, full: &MotorModel, without: &[MotorModel], amplitude_se: Option<f64>) -> Vec<Param> {
     let per_fold: Vec<Vec<RawParam>> = without.iter().map(|m| raw(t, m)).collect();
     raw(t, full)
         .into_iter()
@@ -74,7 +79,11 @@ pub fn parameters(t: Term, full: &MotorModel, without: &[MotorModel]) -> Vec<Par
                 "order" => [value, value],
                 _ => {
                     let xs: Vec<f64> = per_fold.iter().map(|p| p[i].1).collect();
-                    jackknife_interval(value, &xs, log)
+                    let [lo, hi] = jackknife_interval(value, &xs, log);
+                    match amplitude_se {
+                        Some(se) if name == "amplitude_rad_s" => [lo.min(value - 1.96 * se), hi.max(value + 1.96 * se)],
+                        _ => [lo, hi],
+                    }
                 }
             };
             Param { name, value, interval, neutral }

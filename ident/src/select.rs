@@ -87,6 +87,27 @@ fn effective_ratio(m: &MotorModel, data: &Data<'_>) -> (f64, f64) {
     (n_eff / n.max(1) as f64, n_eff)
 }
 
+/// The standard error the residual noise alone puts on the amplitude of a vibration (a ripple
+/// at a fixed frequency `f`): `√(2·S(ω)/Σ fade²)`, with `S(ω)` the residuals' spectral density
+/// at `ω = 2π·f·dt` — the long-run variance a sine regressor sees, so a wandering load counts
+/// only as far as it reaches that frequency. `None` for other terms: a wheel-locked ripple's
+/// frequency in time moves with the speed.
+pub fn amplitude_se(t: Term, m: &MotorModel, data: &Data<'_>) -> Option<f64> {
+    let r = match t {
+        Term::TimeRipple => m.disturbance.as_ref()?,
+        _ => return None,
+    };
+    let dt_s = data.first()?.0.dt_s;
+    let mut scratch = Vec::new();
+    let res: Vec<Vec<f64>> = data.iter().map(|(s, seg)| sim::residual(m, s, *seg, false, &mut scratch)).collect();
+    let fade2: f64 = data.iter().flat_map(|(s, seg)| s.fade[seg.start..seg.end.min(s.len())].iter().map(|f| f * f)).sum();
+    if fade2 <= 0.0 {
+        return None;
+    }
+    let density = stats::spectral_density_at(&res, core::f64::consts::TAU * r.order * dt_s, 100);
+    Some(libm::sqrt(2.0 * density / fade2))
+}
+
 /// `m` with term `t` switched off, everything else as fitted.
 fn neutral(m: &MotorModel, t: Term) -> MotorModel {
     let mut m = m.clone();
@@ -210,7 +231,7 @@ fn judge(ctx: &Context<'_, '_>, chosen: &Chosen, t: Term, m: MotorModel) -> Verd
         return Verdict::Reject;
     }
     let without: Vec<MotorModel> = new_folds.iter().map(|f| f.model.clone()).collect();
-    let params: Vec<Param> = findings::parameters(t, &m, &without);
+    let params: Vec<Param> = findings::parameters(t, &m, &without, amplitude_se(t, &m, ctx.all));
     if let Some(why) = findings::unpinned(t, &m, &params, &ctx.coverage) {
         return Verdict::Nuisance(Box::new((why, m, new_folds)));
     }
@@ -321,7 +342,7 @@ fn finalise(ctx: &Context<'_, '_>, chosen: &mut Chosen) {
         let mut restated = Vec::with_capacity(chosen.findings.len());
         for f in &chosen.findings {
             let Some(t) = Term::ALL.iter().copied().find(|t| t.name() == f.effect) else { continue };
-            let params = findings::parameters(t, m, &without);
+            let params = findings::parameters(t, m, &without, amplitude_se(t, m, ctx.all));
             if let Some(reason) = findings::unpinned(t, m, &params, &ctx.coverage) {
                 demoted = Some((t, reason, false));
                 break;

@@ -100,7 +100,15 @@ impl MotorModel {
             let x2 = x * x;
             return w / (1.0 + x2 * x2 * x2).sqrt().cbrt();
         }
-        model::plant::soft_ceiling(w, self.max_speed_rad_s, self.ceiling_sharpness)
+        // `model::plant::soft_ceiling`, `w/(1 + |x|ⁿ)^(1/n)`, through std's `exp`/`ln` rather
+        // than two `libm::pow`, which took 40 % of an analysis: the ceiling's sharpness is
+        // fitted, so this runs for every sample of every fit.
+        if x == 0.0 {
+            return w;
+        }
+        let n = self.ceiling_sharpness;
+        let r = (n * x.abs().ln()).exp();
+        w * (-r.ln_1p() / n).exp()
     }
 }
 
@@ -191,9 +199,12 @@ pub struct Core<'a> {
     decays: [(f64, f64); 2],
     x1: f64,
     x2: f64,
-    /// The last voltage and its target: inputs hold for many periods, and without drift the
-    /// target depends on the voltage alone (this saves most of the fit's time).
-    last_target: Option<(f64, f64, f64)>,
+    /// The last two `(voltage, direction, target)`: inputs hold for many periods, and without
+    /// drift the target depends on the voltage alone (this saves most of the fit's time). Two,
+    /// because a period with a fractional delay spans two inputs, the first of which was the
+    /// second of the period before: where the input moves every tick, one entry would miss
+    /// every time.
+    last_target: [Option<(f64, f64, f64)>; 2],
 }
 
 impl<'a> Core<'a> {
@@ -203,7 +214,7 @@ impl<'a> Core<'a> {
         let frac = delay_samples - whole;
         let decays =
             [frac * dt_s, (1.0 - frac) * dt_s].map(|h| (decay(h, m.time_constant_s), decay(h, m.second_pole_s)));
-        Core { m, dt_s, whole: whole as isize, frac, decays, x1: x0_rad_s, x2: x0_rad_s, last_target: None }
+        Core { m, dt_s, whole: whole as isize, frac, decays, x1: x0_rad_s, x2: x0_rad_s, last_target: [None; 2] }
     }
 
     /// The average speed over the period ending at tick `k`; `u(j)` is the voltage logged at
@@ -240,14 +251,16 @@ impl<'a> Core<'a> {
     /// The target under `v` while turning in `dir` (cached: inputs hold for many periods, and
     /// without drift the target depends on the voltage and direction alone).
     fn target(&mut self, v: f64, t_s: f64, dir: f64) -> f64 {
-        match self.last_target {
-            Some((lv, ld, lt)) if lv == v && ld == dir && self.m.gain_drift_percent_per_min == 0.0 => lt,
-            _ => {
-                let t = self.m.target_turning(v, t_s, dir);
-                self.last_target = Some((v, dir, t));
-                t
+        if self.m.gain_drift_percent_per_min == 0.0 {
+            for (lv, ld, lt) in self.last_target.iter().flatten() {
+                if *lv == v && *ld == dir {
+                    return *lt;
+                }
             }
         }
+        let t = self.m.target_turning(v, t_s, dir);
+        self.last_target = [Some((v, dir, t)), self.last_target[0]];
+        t
     }
 
     /// The first lag over `h_s` under `v` (`d1` = its decay over `h_s`): the new state and the
@@ -396,6 +409,20 @@ pub fn fit_percent(y: &[f64], error: &[f64]) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_fast_ceiling_is_the_plants() {
+        let mut m = MotorModel::foptd(2.0, 0.2, 0.0);
+        m.max_speed_rad_s = 12.0;
+        for n in [1.5, 3.7, 6.0, 11.0, 40.0] {
+            m.ceiling_sharpness = n;
+            for v in [-6.0, -2.5, -0.1, 0.0, 0.3, 3.0, 5.9, 6.0] {
+                let want = model::plant::soft_ceiling(2.0 * v, 12.0, n);
+                let got = m.target(v, 0.0);
+                assert!((got - want).abs() <= 1e-12 * want.abs().max(1.0), "n {n} v {v}: {got} vs {want}");
+            }
+        }
+    }
 
     #[test]
     fn fit_percent_is_matlabs() {

@@ -210,6 +210,37 @@ pub fn effective_samples_up_to(residuals: &[Vec<f64>], lags: usize) -> f64 {
     (n as f64 / tau).clamp(1.0, n as f64)
 }
 
+/// Spectral density of the pooled residuals at `omega_rad` per sample (the long-run variance a
+/// sine regressor at that frequency sees): `γ₀ + 2·Σ w_l·γ_l·cos(ω·l)`, with a Bartlett window
+/// over `lags` so the estimate stays positive. Each series is centred on its own mean.
+pub fn spectral_density_at(residuals: &[Vec<f64>], omega_rad: f64, lags: usize) -> f64 {
+    let n: usize = residuals.iter().map(Vec::len).sum();
+    if n == 0 {
+        return 0.0;
+    }
+    let centred: Vec<Vec<f64>> = residuals
+        .iter()
+        .map(|r| {
+            let m = r.iter().sum::<f64>() / r.len().max(1) as f64;
+            r.iter().map(|x| x - m).collect()
+        })
+        .collect();
+    let gamma = |lag: usize| -> f64 {
+        centred
+            .iter()
+            .filter(|r| r.len() > lag)
+            .map(|r| (lag..r.len()).map(|k| r[k] * r[k - lag]).sum::<f64>())
+            .sum::<f64>()
+            / n as f64
+    };
+    let mut s = gamma(0);
+    for lag in 1..=lags {
+        let w = 1.0 - lag as f64 / (lags + 1) as f64;
+        s += 2.0 * w * gamma(lag) * libm::cos(omega_rad * lag as f64);
+    }
+    s.max(0.0)
+}
+
 /// Student's t quantile for `dof` degrees of freedom at two-sided 95 % (`one_sided: false`, the
 /// 0.975 quantile) or one-sided 95 % (the 0.95 quantile). Tabulated to 10, Cornish–Fisher beyond.
 pub fn t_quantile(dof: usize, one_sided: bool) -> f64 {
@@ -331,6 +362,33 @@ mod tests {
             .collect();
         let n_ar = effective_samples(&[ar]);
         assert!((n_ar / (20000.0 / 19.0) - 1.0).abs() < 0.3, "AR(1): {n_ar}");
+    }
+
+    #[test]
+    fn spectral_density_of_white_noise_is_its_variance_and_of_ar1_follows_the_formula() {
+        let mut x = 24680u64;
+        let mut uniform = || {
+            x = x.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            (x >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+        };
+        // Uniform on ±0.5: variance 1/12 at every frequency.
+        let w: Vec<f64> = (0..40_000).map(|_| uniform()).collect();
+        let s_w = spectral_density_at(core::slice::from_ref(&w), 1.0, 50);
+        assert!((s_w * 12.0 - 1.0).abs() < 0.1, "white: {s_w}");
+        // AR(1) with φ = 0.8: S(ω) = σ²/(1 − 2φ·cos ω + φ²).
+        let mut y = 0.0;
+        let ar: Vec<f64> = w
+            .iter()
+            .map(|e| {
+                y = 0.8 * y + e;
+                y
+            })
+            .collect();
+        for omega in [0.1, 0.8, 2.0] {
+            let want = (1.0 / 12.0) / (1.0 - 1.6 * libm::cos(omega) + 0.64);
+            let got = spectral_density_at(core::slice::from_ref(&ar), omega, 200);
+            assert!((got / want - 1.0).abs() < 0.25, "ω {omega}: {got} vs {want}");
+        }
     }
 
     #[test]

@@ -400,16 +400,12 @@ fn hide(h: &Hidden, lp: Loop, seed0: u64) -> Tally {
 }
 
 fn assert_tally(what: &str, t: &Tally) {
-    assert_tally_covering(what, t, 0.90);
-}
-
-fn assert_tally_covering(what: &str, t: &Tally, coverage: f64) {
     let line = t.line(what);
     eprintln!("{line}\n{}", t.failures.join("\n"));
     let fail = format!("{line}\n{}", t.failures.join("\n"));
     assert!(at_least(t.named, t.total, 0.95), "{fail}");
     assert!(at_least(t.params_ok, t.total, 0.95), "{fail}");
-    assert!(at_least(t.covered, t.total, coverage), "{fail}");
+    assert!(at_least(t.covered, t.total, 0.90), "{fail}");
     assert!(at_least(t.exact, t.total, 0.90), "look-alikes: {fail}");
     assert!(at_least(t.clean_quiet, t.total, 0.95), "{fail}");
 }
@@ -483,13 +479,13 @@ fn independent_speed_ripple_not_a_vibration() {
     assert_tally("speed_ripple", &hide(&effect("speed_ripple"), Loop::Open, 12_000));
 }
 
-/// The look-alike outside the catalogue. It is told apart every time, but its amplitude
-/// interval is too narrow: 17/20 hold the truth when last run, the estimate biased by a few
-/// percent either way (the fade of a vibration at low speed is not the model's `tanh`), more
-/// than the jackknife's spread. Asserted at what it does, not at the 90 % the catalogue meets.
+/// The look-alike outside the catalogue, told apart from the eccentric wheel. Its fade at low
+/// speed is not the model's `tanh`, and a four-fold jackknife has three degrees of freedom, so
+/// the amplitude's interval is held to at least what the noise at the vibration's frequency
+/// allows (`select::amplitude_se`); without that floor 17/20 held the truth.
 #[test]
 fn independent_vibration_not_an_eccentric_wheel() {
-    assert_tally_covering("periodic_disturbance", &hide(&effect("periodic_disturbance"), Loop::Open, 13_000), 0.8);
+    assert_tally("periodic_disturbance", &hide(&effect("periodic_disturbance"), Loop::Open, 13_000));
 }
 
 #[test]
