@@ -47,6 +47,10 @@ typedef struct {
 #define FS_EVENT_GAINS 3       /* motor, value_a = kp, value_b = ki */
 #define FS_EVENT_ANTI_WINDUP 4 /* on */
 #define FS_EVENT_STREAM 5      /* on */
+/* v2: motor runs open loop at value_a volts (on = true), its PI held, until a REFERENCE event
+ * for it closes the loop. The watchdog's stop (500 ms without a valid frame) arrives as one of
+ * these with 0 V per motor; the loop stays open at 0 V. */
+#define FS_EVENT_VOLTAGE 6
 
 /* fs_event_t.motor */
 #define FS_MOTOR_LEFT 0
@@ -96,11 +100,16 @@ void fs_poll(fs_shim_t *s);
 /* A press on the physical keypad, through the same state machine as remote keys. */
 bool fs_press_key(fs_shim_t *s, uint8_t key);
 
+/* v2: which motors run open loop: bit 0 motor 1, bit 1 motor 2. */
+uint8_t fs_open_loop(fs_shim_t *s);
+
 /* Oldest applied change; false when none. A key that sets a reference gives KEY then REFERENCE. */
 bool fs_next_event(fs_shim_t *s, fs_event_t *out);
 
-/* One 10 ms tick of the shim's PI (back-calculation anti-windup, output clamped to +-6 V):
- * reads speed_rad_s[2], writes voltage_out[2], queues the sample frame while streaming. */
+/* One 10 ms tick of the shim's PI (back-calculation anti-windup, output clamped to +-6 V), or
+ * of the open-loop voltage: reads speed_rad_s[2], writes voltage_out[2], queues the sample
+ * frame while streaming. Runs the watchdog: 50 ticks without a valid frame set every open-loop
+ * motor to 0 V (queued: a Log per motor and a Mode; events: VOLTAGE 0 per motor). */
 void fs_control_tick(fs_shim_t *s, uint64_t t_us, const float *speed_rad_s, float *voltage_out);
 
 /* Copies queued bytes to transmit (whole frames, in order); returns how many. */

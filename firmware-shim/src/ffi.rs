@@ -134,6 +134,10 @@ pub const FS_EVENT_REFERENCE: u8 = 2;
 pub const FS_EVENT_GAINS: u8 = 3;
 pub const FS_EVENT_ANTI_WINDUP: u8 = 4;
 pub const FS_EVENT_STREAM: u8 = 5;
+/// v2: motor `motor` runs open loop at `value_a` volts (its PI held, integrator reset) until a
+/// REFERENCE event for it closes the loop again. The watchdog's stop arrives as one of these
+/// with 0 V, per motor.
+pub const FS_EVENT_VOLTAGE: u8 = 6;
 
 /// A change the shim applied. `motor`: 0 left (motor 1), 1 right (motor 2), 2 both.
 /// `key`: the protocol's key index (0–9 digits, 10 `*`, 11 `#`, 12–15 `A`–`D`).
@@ -144,7 +148,7 @@ pub struct FsEvent {
     pub motor: u8,
     pub key: u8,
     pub on: bool,
-    /// Reference in rad/s, or kp.
+    /// Reference in rad/s, kp, or the open-loop voltage.
     pub value_a: f32,
     /// ki.
     pub value_b: f32,
@@ -234,6 +238,12 @@ impl From<Event> for FsEvent {
             Event::Stream(on) => {
                 out.kind = FS_EVENT_STREAM;
                 out.on = on;
+            }
+            Event::SetVoltage { motor, voltage_v } => {
+                out.kind = FS_EVENT_VOLTAGE;
+                out.motor = motor_index(motor);
+                out.value_a = voltage_v;
+                out.on = true;
             }
         }
         out
@@ -392,7 +402,23 @@ pub unsafe extern "C" fn fs_press_key(s: *mut FsShimStorage, key: u8) -> bool {
     });
     let params = Uplink::Params(owner.firmware.params());
     owner.queue(&params);
+    if let Some(mode) = owner.firmware.mode() {
+        owner.queue(&mode);
+    }
     true
+}
+
+/// Owner context: which motors run open loop, as bits (bit 0 = motor 1, bit 1 = motor 2).
+///
+/// # Safety
+/// `s` as for `fs_init`; owner context.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn fs_open_loop(s: *mut FsShimStorage) -> u8 {
+    let Some((_, owner)) = (unsafe { owner(s) }) else {
+        return 0;
+    };
+    let [a, b] = owner.firmware.open_loop();
+    u8::from(a) | (u8::from(b) << 1)
 }
 
 /// Owner context: pops the oldest applied change into `out`; false when there is none. A `Key`
@@ -443,6 +469,14 @@ pub unsafe extern "C" fn fs_control_tick(
     unsafe {
         voltage_out.write(out.voltage_v[0]);
         voltage_out.add(1).write(out.voltage_v[1]);
+    }
+    for (i, motor) in [Motor::Left, Motor::Right].into_iter().enumerate() {
+        if out.stopped[i] {
+            let _ = owner.events.push_back(Event::SetVoltage { motor, voltage_v: 0.0 });
+        }
+    }
+    for notice in out.notices.iter() {
+        owner.queue(notice);
     }
     if let Some(sample) = out.sample {
         owner.queue(&Uplink::Sample(sample));

@@ -4,12 +4,17 @@
 //! `Params`, so the station always sees what the robot now holds. A command repeating the last
 //! handled `seq` is a station's retry after a lost `Ack`: it is acknowledged again with the
 //! same status but not applied twice (two presses of `1` would make 11).
+//!
+//! Protocol v2 adds open loop: `SetVoltage` holds a motor's PI and drives it at a voltage until
+//! a reference closes the loop again, and a watchdog stops an open-loop motor when the station
+//! goes quiet for 500 ms. The firmware speaks the version its station said in `Hello` (at most
+//! its own), so a v1 station never receives a `Mode` it cannot decode.
 
 use core::fmt::Write;
 
 use protocol::{
-    Decoder, Downlink, FrameError, Key, Limits, LogText, Motor, PERIOD_S, PERIOD_US, PROTOCOL_VERSION, Params, Sample,
-    Status, Uplink,
+    Decoder, Downlink, FrameError, Key, Limits, LogText, MAX_VOLTAGE_V, MIN_PROTOCOL_VERSION, Motor, PERIOD_S,
+    PERIOD_US, PROTOCOL_VERSION, Params, Sample, Status, Uplink, WATCHDOG_MS, WATCHDOG_TICKS,
 };
 
 use crate::keypad::{KeyOutcome, Keypad};
@@ -49,10 +54,10 @@ pub fn encode_frame(msg: &Uplink, out: impl FnOnce(&[u8])) {
 /// keypad `#` that sets both references yields `Key(Hash)` and then `SetReference`.
 pub type Event = protocol::Command;
 
-/// The (at most two) messages a command is answered with, in order.
+/// The (at most three) messages a command or a tick is answered with, in order.
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct Replies {
-    msgs: [Option<Uplink>; 2],
+    msgs: [Option<Uplink>; 3],
 }
 
 impl Replies {
@@ -69,7 +74,7 @@ impl Replies {
 
 impl IntoIterator for Replies {
     type Item = Uplink;
-    type IntoIter = core::iter::Flatten<core::array::IntoIter<Option<Uplink>, 2>>;
+    type IntoIter = core::iter::Flatten<core::array::IntoIter<Option<Uplink>, 3>>;
 
     fn into_iter(self) -> Self::IntoIter {
         self.msgs.into_iter().flatten()
@@ -77,12 +82,16 @@ impl IntoIterator for Replies {
 }
 
 /// Result of one control tick.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct TickOutput {
     /// Voltage to apply to each motor until the next tick.
     pub voltage_v: [f32; 2],
     /// The logged sample, when streaming is on.
     pub sample: Option<Sample>,
+    /// Motors the watchdog stopped on this tick (their open-loop voltage is now 0).
+    pub stopped: [bool; 2],
+    /// What the tick has to say besides the sample: the watchdog's `Log`s and `Mode`.
+    pub notices: Replies,
 }
 
 /// The firmware's state.
@@ -96,6 +105,15 @@ pub struct Firmware {
     /// `seq` and status of the last handled command, for safe retries.
     last: Option<(u16, Status)>,
     tick_seq: u32,
+    /// Per motor: `Some(voltage)` while it runs open loop.
+    open_loop_v: [Option<f32>; 2],
+    /// Control ticks since the last valid downlink frame (the watchdog's clock).
+    quiet_ticks: u32,
+    /// The version agreed in the last `Hello` (v1 until a station says more).
+    peer_protocol: u16,
+    /// The newest version this firmware speaks: [`PROTOCOL_VERSION`], or less to stand in for
+    /// an older robot in tests.
+    own_protocol: u16,
 }
 
 impl Default for Firmware {
@@ -116,7 +134,32 @@ impl Firmware {
             streaming: true,
             last: None,
             tick_seq: 0,
+            open_loop_v: [None; 2],
+            quiet_ticks: 0,
+            peer_protocol: MIN_PROTOCOL_VERSION,
+            own_protocol: PROTOCOL_VERSION,
         }
+    }
+
+    /// A firmware that speaks at most `version`: a v1 robot answers `Hello` with 1 and refuses
+    /// `SetVoltage` as `Unsupported`, as the real v1 firmware's decoder does.
+    pub fn speaking(version: u16) -> Self {
+        Firmware { own_protocol: version.clamp(MIN_PROTOCOL_VERSION, PROTOCOL_VERSION), ..Self::new() }
+    }
+
+    /// Which motors run open loop (index 0 = motor 1).
+    pub fn open_loop(&self) -> [bool; 2] {
+        self.open_loop_v.map(|v| v.is_some())
+    }
+
+    /// The protocol version agreed with the station in its last `Hello`.
+    pub fn peer_protocol(&self) -> u16 {
+        self.peer_protocol
+    }
+
+    /// The `Mode` message, for a station that speaks v2; `None` for a v1 station.
+    pub fn mode(&self) -> Option<Uplink> {
+        (self.peer_protocol >= 2).then(|| Uplink::Mode { open_loop: self.open_loop() })
     }
 
     pub fn limits(&self) -> &Limits {
@@ -138,9 +181,9 @@ impl Firmware {
         }
     }
 
-    /// The `Hello` this firmware answers with.
+    /// The `Hello` this firmware answers with: the version agreed with the station.
     pub fn hello(&self) -> Uplink {
-        Uplink::Hello { protocol: PROTOCOL_VERSION, firmware: name(FIRMWARE_NAME), period_us: PERIOD_US }
+        Uplink::Hello { protocol: self.peer_protocol, firmware: name(FIRMWARE_NAME), period_us: PERIOD_US }
     }
 
     /// A press on the robot's own keypad: the same state machine as a remote `Key`.
@@ -157,11 +200,13 @@ impl Firmware {
         }
     }
 
-    /// Sets a reference directly (boot configuration, tests); the caller checks limits.
+    /// Sets a reference directly (boot configuration, tests); the caller checks limits. A
+    /// reference closes an open loop again: the PI, held with its integrator at 0, takes over.
     pub fn set_reference(&mut self, motor: Motor, rad_s: f32) {
         for (i, r) in self.reference_rad_s.iter_mut().enumerate() {
             if motor.includes(i) {
                 *r = rad_s;
+                self.open_loop_v[i] = None;
             }
         }
     }
@@ -169,11 +214,19 @@ impl Firmware {
     /// Handles one decoded command; `events` hears what was applied.
     pub fn handle(&mut self, cmd: Downlink, events: &mut impl FnMut(Event)) -> Replies {
         let mut replies = Replies::default();
+        self.quiet_ticks = 0;
         let Some(seq) = cmd.seq() else {
-            // Hello opens a new session: a new station may start its seq from 1 again.
+            // Hello opens a new session: a new station may start its seq from 1 again, and
+            // says which version it speaks.
+            if let Downlink::Hello { protocol } = cmd {
+                self.peer_protocol = protocol.clamp(MIN_PROTOCOL_VERSION, self.own_protocol);
+            }
             self.last = None;
             replies.push(self.hello());
             replies.push(Uplink::Params(self.params()));
+            if let Some(m) = self.mode() {
+                replies.push(m);
+            }
             return replies;
         };
         let status = match self.last {
@@ -187,6 +240,9 @@ impl Firmware {
         replies.push(Uplink::Ack { seq, status });
         if !matches!(cmd, Downlink::Stream { .. }) {
             replies.push(Uplink::Params(self.params()));
+            if let Some(m) = self.mode() {
+                replies.push(m);
+            }
         }
         replies
     }
@@ -226,6 +282,20 @@ impl Firmware {
                     pi.anti_windup = on;
                 }
                 events(Event::SetAntiWindup(on));
+                Status::Ok
+            }
+            Downlink::SetVoltage { .. } if self.own_protocol < cmd.since_version() => Status::Unsupported,
+            Downlink::SetVoltage { motor, voltage_v, .. } => {
+                if !self.limits.voltage_ok(voltage_v) {
+                    return Status::OutOfRange;
+                }
+                for i in 0..2 {
+                    if motor.includes(i) {
+                        self.pi[i].reset();
+                        self.open_loop_v[i] = Some(voltage_v);
+                    }
+                }
+                events(Event::SetVoltage { motor, voltage_v });
                 Status::Ok
             }
         }
@@ -271,20 +341,58 @@ impl Firmware {
         }
     }
 
-    /// One 10 ms control tick: PI on the measured speeds, and the logged sample.
+    /// One 10 ms control tick: the watchdog, PI on the measured speeds (or the open-loop
+    /// voltage), and the logged sample.
     pub fn tick(&mut self, t_us: u64, speed_rad_s: [f32; 2]) -> TickOutput {
-        let out = [0, 1].map(|i| self.pi[i].step(self.reference_rad_s[i], speed_rad_s[i], PERIOD_S));
-        let voltage_v = out.map(|o| o.voltage_v);
+        let (stopped, notices) = self.watchdog();
+        let out = [0, 1].map(|i| match self.open_loop_v[i] {
+            // Held: the PI does not run (its integrator stays at 0 for a bumpless return).
+            Some(v) => (v.clamp(-MAX_VOLTAGE_V, MAX_VOLTAGE_V), v),
+            None => {
+                let o = self.pi[i].step(self.reference_rad_s[i], speed_rad_s[i], PERIOD_S);
+                (o.voltage_v, o.command_v)
+            }
+        });
+        let voltage_v = out.map(|o| o.0);
         let sample = Sample {
             seq: self.tick_seq,
             t_us,
             speed_rad_s,
             reference_rad_s: self.reference_rad_s,
             voltage_v,
-            command_v: out.map(|o| o.command_v),
+            command_v: out.map(|o| o.1),
         };
         self.tick_seq = self.tick_seq.wrapping_add(1);
-        TickOutput { voltage_v, sample: self.streaming.then_some(sample) }
+        TickOutput { voltage_v, sample: self.streaming.then_some(sample), stopped, notices }
+    }
+
+    /// Counts a tick without a valid frame; at [`WATCHDOG_TICKS`] every open-loop motor still
+    /// driven is set to 0 V (its loop stays open: nothing starts moving on its own), logged,
+    /// and the new mode sent.
+    fn watchdog(&mut self) -> ([bool; 2], Replies) {
+        let mut stopped = [false; 2];
+        let mut notices = Replies::default();
+        self.quiet_ticks = self.quiet_ticks.saturating_add(1);
+        if self.quiet_ticks < WATCHDOG_TICKS {
+            return (stopped, notices);
+        }
+        for (i, v) in self.open_loop_v.iter_mut().enumerate() {
+            if let Some(volts) = v
+                && *volts != 0.0
+            {
+                *volts = 0.0;
+                stopped[i] = true;
+                let mut text = LogText::new();
+                let _ = write!(text, "watchdog: no station for {WATCHDOG_MS} ms, motor {} stopped", i + 1);
+                notices.push(Uplink::Log { text });
+            }
+        }
+        if stopped.iter().any(|s| *s)
+            && let Some(m) = self.mode()
+        {
+            notices.push(m);
+        }
+        (stopped, notices)
     }
 }
 
@@ -416,6 +524,91 @@ mod tests {
         assert_eq!(r[1], Uplink::Ack { seq: 3, status: Status::Unsupported });
         let r: Vec<_> = fw.frame_error(FrameError::BadCrc).into_iter().collect();
         assert_eq!(r.len(), 1);
+    }
+
+    #[test]
+    fn hello_agrees_on_the_lower_version_and_a_v1_station_never_gets_a_mode() {
+        let mut fw = Firmware::new();
+        let r: Vec<_> = fw.handle(Downlink::Hello { protocol: 1 }, &mut no_events).into_iter().collect();
+        assert!(matches!(r[0], Uplink::Hello { protocol: 1, .. }) && r.len() == 2, "{r:?}");
+        let r: Vec<_> = fw.handle(Downlink::Key { seq: 1, key: Key::Digit1 }, &mut no_events).into_iter().collect();
+        assert!(r.iter().all(|m| m.since_version() == 1), "{r:?}");
+        let r: Vec<_> = fw.handle(Downlink::Hello { protocol: 2 }, &mut no_events).into_iter().collect();
+        assert!(matches!(r[0], Uplink::Hello { protocol: 2, .. }));
+        assert_eq!(r[2], Uplink::Mode { open_loop: [false, false] });
+        // A newer station gets this firmware's own version.
+        let r: Vec<_> = fw.handle(Downlink::Hello { protocol: 9 }, &mut no_events).into_iter().collect();
+        assert!(matches!(r[0], Uplink::Hello { protocol: PROTOCOL_VERSION, .. }));
+    }
+
+    #[test]
+    fn set_voltage_opens_the_loop_and_a_reference_closes_it_without_a_bump() {
+        let mut fw = Firmware::new();
+        fw.handle(Downlink::Hello { protocol: 2 }, &mut no_events);
+        fw.set_reference(Motor::Both, 8.0);
+        for k in 0..30 {
+            fw.tick(k * 10_000, [2.0, 2.0]); // winds the integrators up
+        }
+        let mut events = Vec::new();
+        let r: Vec<_> = fw
+            .handle(Downlink::SetVoltage { seq: 1, motor: Motor::Left, voltage_v: 2.5 }, &mut |e| events.push(e))
+            .into_iter()
+            .collect();
+        assert_eq!(r[0], Uplink::Ack { seq: 1, status: Status::Ok });
+        assert!(matches!(r[1], Uplink::Params(_)));
+        assert_eq!(r[2], Uplink::Mode { open_loop: [true, false] });
+        assert_eq!(events, vec![Event::SetVoltage { motor: Motor::Left, voltage_v: 2.5 }]);
+        let s = fw.tick(400_000, [3.0, 3.0]).sample.unwrap();
+        assert_eq!((s.voltage_v[0], s.command_v[0]), (2.5, 2.5));
+        assert!(s.voltage_v[1] > 2.5, "motor 2 stays closed loop: {s:?}");
+        // Out of range and NaN are refused and change nothing.
+        for (seq, v) in [(2, 6.5), (3, f32::NAN), (4, f32::NEG_INFINITY)] {
+            let r = fw.handle(Downlink::SetVoltage { seq, motor: Motor::Both, voltage_v: v }, &mut no_events);
+            assert_eq!(status_of(&r), Some(Status::OutOfRange));
+        }
+        assert_eq!(fw.open_loop(), [true, false]);
+        // Closing: the integrator was reset, so the first closed-loop output is kp·error alone.
+        let r: Vec<_> = fw
+            .handle(Downlink::SetReference { seq: 5, motor: Motor::Left, rad_s: 4.0 }, &mut no_events)
+            .into_iter()
+            .collect();
+        assert_eq!(r[2], Uplink::Mode { open_loop: [false, false] });
+        let s = fw.tick(410_000, [3.0, 3.0]).sample.unwrap();
+        let kp_error = LAB_KP[0] * (4.0 - 3.0);
+        assert!((s.command_v[0] - kp_error).abs() < 0.2, "{s:?}");
+    }
+
+    #[test]
+    fn the_watchdog_stops_an_open_loop_motor_after_500_ms_of_silence() {
+        let mut fw = Firmware::new();
+        fw.handle(Downlink::Hello { protocol: 2 }, &mut no_events);
+        fw.handle(Downlink::SetVoltage { seq: 1, motor: Motor::Right, voltage_v: -3.0 }, &mut no_events);
+        let mut t = 0;
+        let mut tick = |fw: &mut Firmware| {
+            t += 10_000;
+            fw.tick(t, [0.0; 2])
+        };
+        // A frame every 40 ticks keeps it running.
+        for k in 1..=120 {
+            assert_eq!(tick(&mut fw).voltage_v[1], -3.0, "tick {k}");
+            if k % 40 == 0 {
+                fw.handle(Downlink::Stream { seq: 100 + k as u16, on: true }, &mut no_events);
+            }
+        }
+        let outs: Vec<TickOutput> = (0..60).map(|_| tick(&mut fw)).collect();
+        let stop = outs.iter().position(|o| o.stopped[1]).unwrap();
+        assert_eq!(stop, 49, "50 ticks after the last frame");
+        assert!(outs[..stop].iter().all(|o| o.voltage_v[1] == -3.0));
+        assert!(outs[stop..].iter().all(|o| o.voltage_v[1] == 0.0 && !o.stopped[0]));
+        let notes: Vec<_> = outs[stop].notices.iter().cloned().collect();
+        assert!(
+            matches!(&notes[0], Uplink::Log { text } if text == "watchdog: no station for 500 ms, motor 2 stopped")
+        );
+        assert_eq!(notes[1], Uplink::Mode { open_loop: [false, true] });
+        assert_eq!(outs.iter().filter(|o| o.notices.iter().count() > 0).count(), 1, "said once");
+        // A closed-loop robot has nothing to stop.
+        let mut fw = Firmware::new();
+        assert!((0..200).all(|k| !fw.tick(k * 10_000, [0.0; 2]).stopped.iter().any(|s| *s)));
     }
 
     #[test]

@@ -54,6 +54,10 @@ struct Args {
     /// Ignore the first copy of every new command, to exercise the station's resends.
     #[arg(long)]
     drop_first_copy: bool,
+    /// The newest protocol version to speak: 1 behaves as a robot not yet reflashed for v2
+    /// (no open loop, no watchdog).
+    #[arg(long, default_value_t = protocol::PROTOCOL_VERSION, value_name = "N")]
+    protocol: u16,
     /// Stop after this many seconds (default: run until killed).
     #[arg(long, value_name = "SECS")]
     duration: Option<f64>,
@@ -79,7 +83,7 @@ fn main() -> anyhow::Result<()> {
     };
     eprintln!(
         "firmware-shim: {} robot, effects {}, seed {}{}",
-        if args.legacy { "course (legacy)" } else { "protocol v1" },
+        if args.legacy { "course (legacy)".to_owned() } else { format!("protocol v{}", args.protocol) },
         args.effects,
         args.seed,
         if args.drop_first_copy { ", dropping first copies" } else { "" }
@@ -139,6 +143,7 @@ fn run(link: &mut dyn Transport, args: &Args) -> anyhow::Result<()> {
         legacy: args.legacy,
         reference_rad_s: args.reference,
         drop_first_copy: args.drop_first_copy,
+        protocol: args.protocol,
     });
     let period = Duration::from_micros(u64::from(PERIOD_US));
     let boot = Instant::now();

@@ -19,11 +19,20 @@ pub struct SimOptions {
     pub reference_rad_s: f32,
     /// Ignore the first copy of every new command, to exercise a station's resends.
     pub drop_first_copy: bool,
+    /// The newest protocol version the robot speaks (1 stands in for a robot not yet reflashed).
+    pub protocol: u16,
 }
 
 impl Default for SimOptions {
     fn default() -> Self {
-        SimOptions { effects: EffectsSpec::lab(), seed: 1, legacy: false, reference_rad_s: 0.0, drop_first_copy: false }
+        SimOptions {
+            effects: EffectsSpec::lab(),
+            seed: 1,
+            legacy: false,
+            reference_rad_s: 0.0,
+            drop_first_copy: false,
+            protocol: protocol::PROTOCOL_VERSION,
+        }
     }
 }
 
@@ -45,7 +54,7 @@ pub struct SimulatedRobot {
 
 impl SimulatedRobot {
     pub fn new(options: &SimOptions) -> Self {
-        let mut firmware = Firmware::new();
+        let mut firmware = Firmware::speaking(options.protocol);
         if firmware.limits().reference_ok(options.reference_rad_s) {
             firmware.set_reference(Motor::Both, options.reference_rad_s);
         }
@@ -115,6 +124,9 @@ impl SimulatedRobot {
         for &k in keys {
             self.firmware.press_key(k, &mut |_| {});
             push_frame(&Uplink::Params(self.firmware.params()), out);
+            if let Some(mode) = self.firmware.mode() {
+                push_frame(&mode, out);
+            }
         }
     }
 
@@ -131,8 +143,13 @@ impl SimulatedRobot {
                     out.extend_from_slice(&frame[..n]);
                 }
             }
-        } else if let Some(sample) = tick.sample {
-            push_frame(&Uplink::Sample(sample), out);
+        } else {
+            for notice in tick.notices.iter() {
+                push_frame(notice, out);
+            }
+            if let Some(sample) = tick.sample {
+                push_frame(&Uplink::Sample(sample), out);
+            }
         }
     }
 }

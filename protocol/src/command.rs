@@ -12,10 +12,22 @@ use crate::{Downlink, Key, Limits, Motor};
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Command {
     Key(Key),
-    SetReference { motor: Motor, rad_s: f32 },
-    SetGains { motor: Motor, kp: f32, ki: f32 },
+    SetReference {
+        motor: Motor,
+        rad_s: f32,
+    },
+    SetGains {
+        motor: Motor,
+        kp: f32,
+        ki: f32,
+    },
     Stream(bool),
     SetAntiWindup(bool),
+    /// v2: open loop at this voltage.
+    SetVoltage {
+        motor: Motor,
+        voltage_v: f32,
+    },
 }
 
 /// A value outside the firmware's limits (NaN and ∞ included): nothing is sent or changed.
@@ -23,6 +35,7 @@ pub enum Command {
 pub enum OutOfRange {
     Reference { max_rad_s: f32 },
     Gains { kp: (f32, f32), ki: (f32, f32) },
+    Voltage { max_v: f32 },
 }
 
 impl fmt::Display for OutOfRange {
@@ -32,11 +45,17 @@ impl fmt::Display for OutOfRange {
             OutOfRange::Gains { kp, ki } => {
                 write!(f, "outside the firmware's limits kp in [{}, {}], ki in [{}, {}]", kp.0, kp.1, ki.0, ki.1)
             }
+            OutOfRange::Voltage { max_v } => write!(f, "outside the motor driver's ±{max_v} V"),
         }
     }
 }
 
 impl Command {
+    /// The protocol version a robot must speak to take it.
+    pub fn since_version(&self) -> u16 {
+        self.with_seq(0).since_version()
+    }
+
     pub fn with_seq(self, seq: u16) -> Downlink {
         match self {
             Command::Key(key) => Downlink::Key { seq, key },
@@ -44,6 +63,7 @@ impl Command {
             Command::SetGains { motor, kp, ki } => Downlink::SetGains { seq, motor, kp, ki },
             Command::Stream(on) => Downlink::Stream { seq, on },
             Command::SetAntiWindup(on) => Downlink::SetAntiWindup { seq, on },
+            Command::SetVoltage { motor, voltage_v } => Downlink::SetVoltage { seq, motor, voltage_v },
         }
     }
 
@@ -56,6 +76,7 @@ impl Command {
             Downlink::SetGains { seq, motor, kp, ki } => (seq, Command::SetGains { motor, kp, ki }),
             Downlink::Stream { seq, on } => (seq, Command::Stream(on)),
             Downlink::SetAntiWindup { seq, on } => (seq, Command::SetAntiWindup(on)),
+            Downlink::SetVoltage { seq, motor, voltage_v } => (seq, Command::SetVoltage { motor, voltage_v }),
         })
     }
 
@@ -68,6 +89,9 @@ impl Command {
             }
             Command::SetGains { kp, ki, .. } if !limits.gains_ok(kp, ki) => {
                 Err(OutOfRange::Gains { kp: limits.kp, ki: limits.ki })
+            }
+            Command::SetVoltage { voltage_v, .. } if !limits.voltage_ok(voltage_v) => {
+                Err(OutOfRange::Voltage { max_v: crate::MAX_VOLTAGE_V })
             }
             _ => Ok(()),
         }
@@ -83,6 +107,7 @@ impl fmt::Display for Command {
             Command::SetGains { motor, kp, ki } => write!(f, "gains {} kp = {kp}, ki = {ki}", motor.name()),
             Command::Stream(on) => write!(f, "stream {}", on_off(on)),
             Command::SetAntiWindup(on) => write!(f, "anti-windup {}", on_off(on)),
+            Command::SetVoltage { motor, voltage_v } => write!(f, "open-loop voltage {} = {voltage_v} V", motor.name()),
         }
     }
 }
@@ -103,6 +128,12 @@ mod tests {
         let e = Command::SetGains { motor: Motor::Left, kp: 60.0, ki: 10.0 }.check(&l).unwrap_err();
         assert!(e.to_string().contains("kp in [0, 50]"), "{e}");
         assert!(Command::SetGains { motor: Motor::Left, kp: f32::NAN, ki: 10.0 }.check(&l).is_err());
+        assert!(Command::SetVoltage { motor: Motor::Both, voltage_v: -6.0 }.check(&l).is_ok());
+        let e = Command::SetVoltage { motor: Motor::Both, voltage_v: 6.5 }.check(&l).unwrap_err();
+        assert_eq!(e.to_string(), "outside the motor driver's ±6 V");
+        assert!(Command::SetVoltage { motor: Motor::Both, voltage_v: f32::NAN }.check(&l).is_err());
+        assert_eq!(Command::SetVoltage { motor: Motor::Both, voltage_v: 1.0 }.since_version(), 2);
+        assert_eq!(Command::Stream(true).since_version(), 1);
     }
 
     #[test]
@@ -113,6 +144,7 @@ mod tests {
             Command::SetGains { motor: Motor::Both, kp: 1.0, ki: 2.0 },
             Command::Stream(true),
             Command::SetAntiWindup(false),
+            Command::SetVoltage { motor: Motor::Left, voltage_v: -2.5 },
         ];
         for c in all {
             assert_eq!(Command::from_downlink(&c.with_seq(7)), Some((7, c)));

@@ -14,6 +14,14 @@ pub const BAUD_RATE: u32 = 115_200;
 pub const UDP_PORT: u16 = 9090;
 /// The motor driver's supply: the PI output is clamped to ±this.
 pub const MAX_VOLTAGE_V: f32 = 6.0;
+/// While a motor runs open loop (`SetVoltage`), this long without a valid downlink frame stops
+/// it: a laptop that goes away must not leave a motor running.
+pub const WATCHDOG_MS: u32 = 500;
+/// [`WATCHDOG_MS`] in control ticks.
+pub const WATCHDOG_TICKS: u32 = WATCHDOG_MS * 1000 / PERIOD_US;
+/// During an experiment the station sends a command at least this often (well inside the
+/// watchdog, so one lost frame does not stop the motor).
+pub const KEEPALIVE_MS: u32 = 200;
 /// Encoder counts per wheel revolution (after the gearbox).
 pub const COUNTS_PER_REV: u32 = 3840;
 /// The speed one encoder count per period stands for: counts·2π/(3840·0.01).
@@ -34,6 +42,11 @@ impl Limits {
         rad_s.is_finite() && rad_s.abs() <= self.max_reference_rad_s
     }
 
+    /// An open-loop voltage: finite and within the driver's ±[`MAX_VOLTAGE_V`].
+    pub fn voltage_ok(&self, voltage_v: f32) -> bool {
+        voltage_v.is_finite() && voltage_v.abs() <= MAX_VOLTAGE_V
+    }
+
     pub fn gains_ok(&self, kp: f32, ki: f32) -> bool {
         let within = |x: f32, (lo, hi): (f32, f32)| x.is_finite() && x >= lo && x <= hi;
         within(kp, self.kp) && within(ki, self.ki)
@@ -43,13 +56,22 @@ impl Limits {
 /// The names recordings use: one topic per message type, and its schema's name.
 pub mod names {
     /// Topic and schema name of each message type; the schema is named `turtlebot.<Name>`.
-    pub const TOPICS: [(&str, &str); 6] =
-        [(HELLO, "Hello"), (SAMPLE, "Sample"), (ACK, "Ack"), (PARAMS, "Params"), (LOG, "Log"), (DOWNLINK, "Downlink")];
+    pub const TOPICS: [(&str, &str); 7] = [
+        (HELLO, "Hello"),
+        (SAMPLE, "Sample"),
+        (ACK, "Ack"),
+        (PARAMS, "Params"),
+        (LOG, "Log"),
+        (MODE, "Mode"),
+        (DOWNLINK, "Downlink"),
+    ];
     pub const HELLO: &str = "/uplink/hello";
     pub const SAMPLE: &str = "/uplink/sample";
     pub const ACK: &str = "/uplink/ack";
     pub const PARAMS: &str = "/uplink/params";
     pub const LOG: &str = "/uplink/log";
+    /// Protocol v2: which motors run open loop.
+    pub const MODE: &str = "/uplink/mode";
     pub const DOWNLINK: &str = "/downlink";
     /// The exact bytes of each frame: postcard ‖ CRC for v1, the floats for the course stream.
     pub const RAW_UPLINK: &str = "/raw/uplink";
@@ -130,5 +152,7 @@ mod tests {
         let l = Limits::FIRMWARE;
         assert!(l.reference_ok(20.0) && !l.reference_ok(20.01) && !l.reference_ok(f32::NAN));
         assert!(l.gains_ok(0.0, 200.0) && !l.gains_ok(-0.1, 1.0) && !l.gains_ok(1.0, f32::INFINITY));
+        assert!(l.voltage_ok(-6.0) && !l.voltage_ok(6.01) && !l.voltage_ok(f32::NAN) && !l.voltage_ok(f32::INFINITY));
+        assert_eq!(WATCHDOG_TICKS, 50);
     }
 }

@@ -14,8 +14,12 @@ pub mod legacy;
 mod messages;
 
 pub use command::{Command, OutOfRange};
-pub use contract::{BAUD_RATE, Limits, MAX_VOLTAGE_V, PERIOD_S, PERIOD_US, SPEED_STEP_RAD_S, UDP_PORT};
+pub use contract::{
+    BAUD_RATE, KEEPALIVE_MS, Limits, MAX_VOLTAGE_V, PERIOD_S, PERIOD_US, SPEED_STEP_RAD_S, UDP_PORT, WATCHDOG_MS,
+    WATCHDOG_TICKS,
+};
 pub use frame::{Decoder, EncodeError, FrameError, MAX_BODY_LEN, MAX_FRAME_LEN, encode, encode_body, with_frame};
 pub use messages::{
-    Downlink, FirmwareName, Key, LogText, Message, Motor, PROTOCOL_VERSION, Params, Sample, Status, Uplink,
+    Downlink, FirmwareName, Key, LogText, MIN_PROTOCOL_VERSION, Message, Motor, PROTOCOL_VERSION, Params, Sample,
+    Status, Uplink,
 };

@@ -3,8 +3,16 @@
 
 use serde::{Deserialize, Serialize};
 
-/// Bumped whenever a variant is appended; the station refuses a robot that speaks another version.
-pub const PROTOCOL_VERSION: u16 = 1;
+/// Bumped whenever a variant is appended. Peers agree on the lower of their two versions: a
+/// robot answers `Hello { protocol: p }` with `min(p, PROTOCOL_VERSION)` and then sends nothing
+/// a version-`p` station cannot decode.
+///
+/// - 1: `Hello`, `Key`, `SetReference`, `SetGains`, `Stream`, `SetAntiWindup`; uplink `Hello`,
+///   `Sample`, `Ack`, `Params`, `Log`.
+/// - 2: downlink `SetVoltage` (open loop, with the watchdog), uplink `Mode`.
+pub const PROTOCOL_VERSION: u16 = 2;
+/// The oldest version this crate still speaks.
+pub const MIN_PROTOCOL_VERSION: u16 = 1;
 
 /// Firmware name in `Hello`: at most 32 bytes of UTF-8, enforced on decode too.
 pub type FirmwareName = heapless::String<32>;
@@ -31,10 +39,24 @@ pub enum Uplink {
     Params(Params),
     /// Free text: bad frames, refusals, boot notes.
     Log { text: LogText },
+    /// v2: which motors run open loop (index 0 = motor 1). Sent after every `Params` and
+    /// whenever the mode changes (a `SetVoltage`, a reference that closes the loop again, the
+    /// watchdog).
+    Mode { open_loop: [bool; 2] },
 }
 
 impl Message for Uplink {
-    const VARIANTS: u32 = 5;
+    const VARIANTS: u32 = 6;
+}
+
+impl Uplink {
+    /// The protocol version that introduced this message.
+    pub fn since_version(&self) -> u16 {
+        match self {
+            Uplink::Mode { .. } => 2,
+            _ => 1,
+        }
+    }
 }
 
 /// One 10 ms control tick. Index 0 of every pair is motor 1 (left).
@@ -113,10 +135,19 @@ pub enum Downlink {
         seq: u16,
         on: bool,
     },
+    /// v2: open loop. The motor's PI is held (its integrator reset, so closing the loop again
+    /// does not bump) and `voltage_v` goes through the ±6 V clamp to the motor. A
+    /// `SetReference` or a keypad set key on that motor closes its loop again. The watchdog
+    /// stops an open-loop motor after [`crate::contract::WATCHDOG_MS`] without a valid frame.
+    SetVoltage {
+        seq: u16,
+        motor: Motor,
+        voltage_v: f32,
+    },
 }
 
 impl Message for Downlink {
-    const VARIANTS: u32 = 6;
+    const VARIANTS: u32 = 7;
 }
 
 impl Downlink {
@@ -128,7 +159,17 @@ impl Downlink {
             | Downlink::SetReference { seq, .. }
             | Downlink::SetGains { seq, .. }
             | Downlink::Stream { seq, .. }
-            | Downlink::SetAntiWindup { seq, .. } => Some(seq),
+            | Downlink::SetAntiWindup { seq, .. }
+            | Downlink::SetVoltage { seq, .. } => Some(seq),
+        }
+    }
+
+    /// The protocol version that introduced this command: a peer older than that cannot
+    /// decode it.
+    pub fn since_version(&self) -> u16 {
+        match self {
+            Downlink::SetVoltage { .. } => 2,
+            _ => 1,
         }
     }
 }

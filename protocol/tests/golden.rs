@@ -43,6 +43,7 @@ fn uplinks() -> Vec<Uplink> {
         Uplink::Ack { seq: 7, status: Status::OutOfRange },
         Uplink::Params(params()),
         Uplink::Log { text: "bad CRC".try_into().unwrap() },
+        Uplink::Mode { open_loop: [true, false] },
     ]
 }
 
@@ -54,6 +55,7 @@ fn downlinks() -> Vec<Downlink> {
         Downlink::SetGains { seq: 3, motor: Motor::Right, kp: 3.6, ki: 6.9 },
         Downlink::Stream { seq: 4, on: false },
         Downlink::SetAntiWindup { seq: 300, on: true },
+        Downlink::SetVoltage { seq: 6, motor: Motor::Both, voltage_v: -2.5 },
     ]
 }
 
@@ -65,7 +67,7 @@ struct Golden {
     want_frame: &'static str,
 }
 
-const UPLINK_VECTORS: [(&str, &str); 5] = [
+const UPLINK_VECTORS: [(&str, &str); 6] = [
     (
         "00 01 0d 74 75 72 74 6c 65 62 6f 74 20 31 2e 30 90 4e 22 3c c8 e7",
         "01 16 01 0d 74 75 72 74 6c 65 62 6f 74 20 31 2e 30 90 4e 22 3c c8 e7 00",
@@ -80,15 +82,19 @@ const UPLINK_VECTORS: [(&str, &str); 5] = [
         "0a 03 52 b8 7e 40 66 66 66 40 01 07 20 41 cd cc dc 40 01 03 20 41 01 09 e0 c0 01 17 55 68 0a e7 00",
     ),
     ("04 07 62 61 64 20 43 52 43 5e af a5 b7", "0e 04 07 62 61 64 20 43 52 43 5e af a5 b7 00"),
+    // v2
+    ("05 01 00 b8 2a 91 e0", "03 05 01 05 b8 2a 91 e0 00"),
 ];
 
-const DOWNLINK_VECTORS: [(&str, &str); 6] = [
+const DOWNLINK_VECTORS: [(&str, &str); 7] = [
     ("00 01 69 22 de 36", "01 06 01 69 22 de 36 00"),
     ("01 01 0b ec 5b 4a 70", "08 01 01 0b ec 5b 4a 70 00"),
     ("02 02 00 00 00 20 41 f8 3a 64 d3", "03 02 02 01 01 07 20 41 f8 3a 64 d3 00"),
     ("03 03 01 66 66 66 40 cd cc dc 40 3c 8e 56 31", "10 03 03 01 66 66 66 40 cd cc dc 40 3c 8e 56 31 00"),
     ("04 04 00 ca b4 24 9c", "03 04 04 05 ca b4 24 9c 00"),
     ("05 ac 02 01 3e d9 c9 83", "09 05 ac 02 01 3e d9 c9 83 00"),
+    // v2
+    ("06 06 02 00 00 20 c0 2b bc c5 5c", "04 06 06 02 01 07 20 c0 2b bc c5 5c 00"),
 ];
 
 fn golden() -> Vec<Golden> {

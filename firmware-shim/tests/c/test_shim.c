@@ -28,6 +28,11 @@ static const uint8_t SET_REF_LEFT_10_SEQ2[] = {0x03, 0x02, 0x02, 0x01, 0x01, 0x0
 static const uint8_t SET_GAINS_RIGHT_SEQ3[] = {0x10, 0x03, 0x03, 0x01, 0x66, 0x66, 0x66, 0x40, 0xcd,
                                                0xcc, 0xdc, 0x40, 0x3c, 0x8e, 0x56, 0x31, 0x00};
 
+/* v2: Hello { protocol: 2 } and SetVoltage { seq: 6, motor: Both, voltage_v: -2.5 }. */
+static const uint8_t HELLO_V2[] = {0x01, 0x06, 0x02, 0xd3, 0x73, 0xd7, 0xaf, 0x00};
+static const uint8_t SET_VOLTAGE_BOTH_M2_5_SEQ6[] = {0x04, 0x06, 0x06, 0x02, 0x01, 0x07, 0x20,
+                                                     0xc0, 0x2b, 0xbc, 0xc5, 0x5c, 0x00};
+
 /* Counts 0x00 delimiters, i.e. frames, in the pending output. */
 static int drain_frames(uint8_t *buf, size_t cap, size_t *len) {
     *len = fs_take_output(&shim, buf, cap);
@@ -118,6 +123,37 @@ int main(void) {
     CHECK(fs_dropped_frames(&shim) > 0);
     n = fs_take_output(&shim, out, sizeof out);
     CHECK(n > 0 && out[n - 1] == 0x00);
+
+    /* v2: open loop, then the watchdog. Hello v2 is answered Hello (protocol 2), Params, Mode. */
+    fs_feed(&shim, HELLO_V2, sizeof HELLO_V2);
+    CHECK(drain_frames(out, sizeof out, &n) == 3);
+    CHECK(out[0] == 0x01 && out[2] == 0x02);
+    fs_feed(&shim, SET_VOLTAGE_BOTH_M2_5_SEQ6, sizeof SET_VOLTAGE_BOTH_M2_5_SEQ6);
+    CHECK(fs_next_event(&shim, &ev) && ev.kind == FS_EVENT_VOLTAGE && ev.motor == FS_MOTOR_BOTH &&
+          ev.value_a == -2.5f && ev.on);
+    CHECK(fs_open_loop(&shim) == 3);
+    CHECK(drain_frames(out, sizeof out, &n) == 3); /* Ack, Params, Mode */
+    /* The station goes quiet: -2.5 V for 49 ticks (490 ms), then 0 V on both at the 50th. */
+    int ticks_driven = 0;
+    for (int i = 0; i < 60; i++) {
+        fs_control_tick(&shim, 2000000 + i * 10000, speed, volts);
+        if (volts[0] == -2.5f && volts[1] == -2.5f) ticks_driven++;
+        else CHECK(volts[0] == 0.0f && volts[1] == 0.0f);
+        /* The 50th tick queues a Log per motor, the Mode and its sample; the others a sample. */
+        int frames = drain_frames(out, sizeof out, &n);
+        CHECK(frames == (i == 49 ? 4 : 1));
+    }
+    CHECK(ticks_driven == 49);
+    CHECK(fs_next_event(&shim, &ev) && ev.kind == FS_EVENT_VOLTAGE && ev.motor == FS_MOTOR_LEFT &&
+          ev.value_a == 0.0f);
+    CHECK(fs_next_event(&shim, &ev) && ev.kind == FS_EVENT_VOLTAGE && ev.motor == FS_MOTOR_RIGHT &&
+          ev.value_a == 0.0f);
+    CHECK(!fs_next_event(&shim, &ev));
+    /* Still open loop (at 0 V: nothing starts moving); a reference closes the loop again. */
+    CHECK(fs_open_loop(&shim) == 3);
+    fs_feed(&shim, SET_REF_LEFT_10_SEQ2, sizeof SET_REF_LEFT_10_SEQ2);
+    CHECK(fs_open_loop(&shim) == 2);
+    drain_frames(out, sizeof out, &n);
 
     /* NULL everywhere is harmless. */
     fs_init(NULL);
