@@ -46,6 +46,10 @@ pub enum Cmd {
     /// Fit each motor, find what the first-order model misses and why, and score the extended
     /// model on runs it was not fitted on. Each FILE is one run (MCAP or CSV).
     Analyze(AnalyzeArgs),
+    /// Run an identification experiment from the laptop (protocol v2): the plan is shown,
+    /// recorded, and always ended with 0 V and the references held before, confirmed.
+    /// Exits 2 when the robot cannot run it (nothing is sent), 1 when it stopped early.
+    Experiment(crate::experiment_cli::ExperimentArgs),
 }
 
 #[derive(Args, Debug, Clone)]
@@ -309,6 +313,9 @@ fn command_json(c: &Command) -> serde_json::Value {
         }
         Command::Stream(on) => json!({"type": "stream", "on": on}),
         Command::SetAntiWindup(on) => json!({"type": "anti_windup", "on": on}),
+        Command::SetVoltage { motor, voltage_v } => {
+            json!({"type": "voltage", "motor": motor.name(), "voltage_v": num(voltage_v)})
+        }
     }
 }
 

@@ -4,4 +4,5 @@
 //! panels read the session's store and return intents, which the session applies.
 
 pub mod cli;
+pub mod experiment_cli;
 pub mod ui;

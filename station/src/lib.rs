@@ -6,6 +6,7 @@
 //! a [`session::Session`].
 
 pub mod analysis;
+pub mod experiment;
 pub mod link;
 pub mod record;
 pub mod session;

@@ -218,6 +218,13 @@ impl Session {
         self.store.link = LinkState::Idle;
     }
 
+    /// Adds a named metadata record to the recording (nothing without one).
+    pub fn add_metadata(&mut self, name: &str, entries: std::collections::BTreeMap<String, String>) {
+        if let Some(r) = &mut self.recorder {
+            r.record(&crate::link::Inbound::Metadata { name: name.to_owned(), entries });
+        }
+    }
+
     /// The file being recorded to, if any.
     pub fn recording(&self) -> Option<&Path> {
         self.recorder.as_ref().map(LiveRecorder::path)

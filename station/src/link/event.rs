@@ -70,4 +70,9 @@ pub enum Inbound {
     ReplayLoaded {
         note: Option<String>,
     },
+    /// A named metadata record for the recording (an experiment's plan), from the station.
+    Metadata {
+        name: String,
+        entries: std::collections::BTreeMap<String, String>,
+    },
 }

@@ -12,7 +12,7 @@ use std::cell::RefCell;
 use std::collections::VecDeque;
 use std::net::SocketAddr;
 use std::sync::Arc;
-use std::sync::atomic::Ordering;
+use std::sync::atomic::{AtomicU16, Ordering};
 use std::sync::mpsc::{Receiver, SyncSender, TryRecvError, TrySendError, sync_channel};
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
@@ -101,6 +101,8 @@ pub struct LinkHandle {
     legacy: bool,
     /// A replay: events come from a file, nothing can be sent.
     read_only: bool,
+    /// The protocol version the robot answered `Hello` with; 0 until it has.
+    robot_protocol: Arc<AtomicU16>,
 }
 
 enum Runner {
@@ -127,11 +129,20 @@ impl LinkHandle {
         };
         let legacy = config.legacy.is_some();
         let backlog = Arc::new(Backlog::default());
-        let shared = backlog.clone();
+        let robot_protocol = Arc::new(AtomicU16::new(0));
+        let shared = (backlog.clone(), robot_protocol.clone());
         let thread = std::thread::Builder::new()
             .name(format!("link-{kind}"))
             .spawn(move || Worker::run(config, events_tx, commands_rx, waker, shared))?;
-        Ok(LinkHandle { events, backlog, commands, runner: Runner::Thread(Some(thread)), legacy, read_only: false })
+        Ok(LinkHandle {
+            events,
+            backlog,
+            commands,
+            runner: Runner::Thread(Some(thread)),
+            legacy,
+            read_only: false,
+            robot_protocol,
+        })
     }
 
     /// A link with no thread: nothing happens until [`Self::pump`]. With a `Clock::Stepped`
@@ -142,7 +153,9 @@ impl LinkHandle {
         let (commands, commands_rx) = sync_channel(COMMAND_CAPACITY);
         let legacy = config.legacy.is_some();
         let backlog = Arc::new(Backlog::default());
-        let mut worker = Worker::new(&config, events_tx, commands_rx, Arc::new(|| {}), backlog.clone())?;
+        let robot_protocol = Arc::new(AtomicU16::new(0));
+        let shared = (backlog.clone(), robot_protocol.clone());
+        let mut worker = Worker::new(&config, events_tx, commands_rx, Arc::new(|| {}), shared)?;
         worker.connected().map_err(|HungUp| std::io::Error::other("station hung up"))?;
         Ok(LinkHandle {
             events,
@@ -151,6 +164,7 @@ impl LinkHandle {
             runner: Runner::Stepped(Box::new(worker)),
             legacy,
             read_only: false,
+            robot_protocol,
         })
     }
 
@@ -176,6 +190,7 @@ impl LinkHandle {
             runner: Runner::Thread(Some(thread)),
             legacy: false,
             read_only: true,
+            robot_protocol: Arc::new(AtomicU16::new(0)),
         })
     }
 
@@ -200,14 +215,37 @@ impl LinkHandle {
         self.legacy
     }
 
-    /// Queues a command. Values outside the firmware's limits, and any command to the course
-    /// firmware, are refused here with the reason, before anything is sent.
+    /// The protocol version the robot agreed in its `Hello`; `None` until it has answered
+    /// (and for the course firmware and a replay).
+    pub fn robot_protocol(&self) -> Option<u16> {
+        Some(self.robot_protocol.load(Ordering::Acquire)).filter(|v| *v != 0)
+    }
+
+    /// Queues a command. Values outside the firmware's limits, any command to the course
+    /// firmware, and a command newer than the robot's protocol are refused here with the
+    /// reason, before anything is sent.
     pub fn send(&self, cmd: Command) -> Result<(), Failure> {
         if self.read_only {
             return Err(Failure::NotSent("a replay takes no commands".into()));
         }
         if self.legacy {
             return Err(Failure::NotSent("the course firmware takes no commands".into()));
+        }
+        let needs = cmd.since_version();
+        if needs > protocol::MIN_PROTOCOL_VERSION {
+            match self.robot_protocol() {
+                None => {
+                    return Err(Failure::NotSent(format!(
+                        "{cmd} needs protocol v{needs}, and the robot has not yet said which version it speaks"
+                    )));
+                }
+                Some(v) if v < needs => {
+                    return Err(Failure::NotSent(format!(
+                        "{cmd} needs protocol v{needs}; the robot's firmware speaks v{v} (update it)"
+                    )));
+                }
+                Some(_) => {}
+            }
         }
         cmd.check(&Limits::FIRMWARE).map_err(Failure::OutOfLimits)?;
         self.commands.try_send(Outbound::Command(cmd)).map_err(|e| match e {
@@ -297,6 +335,8 @@ struct Worker {
     waker: Waker,
     /// v1: when to (re)send `Hello` and how often so far; `None` once answered.
     hello: Option<(Instant, u32)>,
+    /// What the robot's `Hello` said, for [`LinkHandle::robot_protocol`]; 0 while unknown.
+    robot_protocol: Arc<AtomicU16>,
 }
 
 /// The worker stops when the station hangs up.
@@ -334,7 +374,7 @@ impl Worker {
         events: SyncSender<Inbound>,
         commands: Receiver<Outbound>,
         waker: Waker,
-        backlog: Arc<Backlog>,
+        (backlog, robot_protocol): (Arc<Backlog>, Arc<AtomicU16>),
     ) -> std::io::Result<Self> {
         let transport = open(&config.source, config.legacy.is_some())?;
         let codec = match &config.legacy {
@@ -353,6 +393,7 @@ impl Worker {
             commands,
             waker,
             hello: None,
+            robot_protocol,
         })
     }
 
@@ -361,9 +402,9 @@ impl Worker {
         events: SyncSender<Inbound>,
         commands: Receiver<Outbound>,
         waker: Waker,
-        backlog: Arc<Backlog>,
+        shared: (Arc<Backlog>, Arc<AtomicU16>),
     ) {
-        match Worker::new(&config, events.clone(), commands, waker.clone(), backlog) {
+        match Worker::new(&config, events.clone(), commands, waker.clone(), shared) {
             Ok(mut w) => {
                 let _ = w.serve();
             }
@@ -460,6 +501,8 @@ impl Worker {
     }
 
     fn connected(&mut self) -> Result<(), HungUp> {
+        // A reconnected robot may have been reflashed: its version is asked again.
+        self.robot_protocol.store(0, Ordering::Release);
         self.emit(Inbound::Connected { description: self.transport.describe() })?;
         match &mut self.codec {
             Codec::V1(d) => {
@@ -556,7 +599,9 @@ impl Worker {
                 match *msg {
                     Uplink::Hello { protocol, .. } => {
                         self.hello = None;
-                        if protocol != PROTOCOL_VERSION {
+                        if (protocol::MIN_PROTOCOL_VERSION..=PROTOCOL_VERSION).contains(&protocol) {
+                            self.robot_protocol.store(protocol, Ordering::Release);
+                        } else {
                             self.emit(e)?;
                             self.emit(Inbound::ProtocolMismatch { robot: protocol })?;
                             for f in self.tracker.fail_all() {

@@ -21,7 +21,7 @@ use protocol::frame::encode_body;
 use protocol::{MAX_BODY_LEN, PROTOCOL_VERSION, Uplink};
 
 use crate::link::{Inbound, LinkConfig, Source};
-use schema::{AckJson, HelloJson, LogJson, SampleJson};
+use schema::{AckJson, HelloJson, LogJson, ModeJson, SampleJson};
 
 /// How often a chunk is closed at the latest: what a kill can lose.
 pub const CHUNK_EVERY: Duration = Duration::from_secs(1);
@@ -110,7 +110,9 @@ impl<W: Write + Seek> Recorder<W> {
             .compression_level(1);
         let mut writer = options.create(w)?;
         let mut ids = BTreeMap::new();
-        for topic in [schema::HELLO, schema::SAMPLE, schema::ACK, schema::PARAMS, schema::LOG, schema::DOWNLINK] {
+        for topic in
+            [schema::HELLO, schema::SAMPLE, schema::ACK, schema::PARAMS, schema::LOG, schema::MODE, schema::DOWNLINK]
+        {
             let name = format!(
                 "{}{}",
                 protocol::contract::names::SCHEMA_PREFIX,
@@ -195,7 +197,12 @@ impl<W: Write + Seek> Recorder<W> {
                 Uplink::Ack { seq, status } => self.json(schema::ACK, *t, &AckJson { seq: *seq, status: *status })?,
                 Uplink::Params(p) => self.json(schema::PARAMS, *t, p)?,
                 Uplink::Log { text } => self.json(schema::LOG, *t, &LogJson { text: text.as_str().to_owned() })?,
+                Uplink::Mode { open_loop } => self.json(schema::MODE, *t, &ModeJson { open_loop: *open_loop })?,
             },
+            Inbound::Metadata { name, entries } => {
+                self.writer
+                    .write_metadata(&mcap::records::Metadata { name: name.clone(), metadata: entries.clone() })?;
+            }
             Inbound::Legacy { seq, t_us, sample, host_time_ns } => {
                 self.json(schema::SAMPLE, *host_time_ns, &SampleJson::from_legacy(*seq, *t_us, sample))?;
             }

@@ -14,7 +14,7 @@ use protocol::{Downlink, Uplink};
 use serde::Serialize;
 
 use super::RecordError;
-use super::schema::{self, AckJson, HelloJson, LogJson, ParamsJson, SampleJson};
+use super::schema::{self, AckJson, HelloJson, LogJson, ModeJson, ParamsJson, SampleJson};
 use crate::link::Inbound;
 use crate::store::Store;
 
@@ -157,6 +157,7 @@ pub fn to_inbound(m: &RawMessage) -> Option<Inbound> {
             }
             up(Uplink::Log { text })
         }
+        schema::MODE => up(Uplink::Mode { open_loop: serde_json::from_slice::<ModeJson>(&m.data).ok()?.open_loop }),
         schema::DOWNLINK => {
             Some(Inbound::Downlink { msg: serde_json::from_slice::<Downlink>(&m.data).ok()?, host_time_ns: t })
         }

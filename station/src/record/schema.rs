@@ -10,7 +10,7 @@ use protocol::{Params, Sample, Status};
 use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
 
-pub use protocol::contract::names::{ACK, DOWNLINK, HELLO, LOG, PARAMS, RAW_DOWNLINK, RAW_UPLINK, SAMPLE};
+pub use protocol::contract::names::{ACK, DOWNLINK, HELLO, LOG, MODE, PARAMS, RAW_DOWNLINK, RAW_UPLINK, SAMPLE};
 
 /// One 10 ms control tick. Index 0 of every pair is motor 1 (left). A course-firmware frame
 /// leaves out what its layout does not carry; a pair with only one motor's value has `null`
@@ -117,6 +117,12 @@ pub struct LogJson {
 
 pub type ParamsJson = Params;
 
+/// Protocol v2: which motors run open loop (index 0 = motor 1).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, JsonSchema)]
+pub struct ModeJson {
+    pub open_loop: [bool; 2],
+}
+
 /// The JSON Schema of each JSON topic, derived from the type its messages are written from
 /// (`Downlink` externally tagged, as serde writes it), titled with the protocol's name for it.
 pub fn schema(topic: &str) -> String {
@@ -126,6 +132,7 @@ pub fn schema(topic: &str) -> String {
         ACK => schemars::schema_for!(AckJson),
         PARAMS => schemars::schema_for!(ParamsJson),
         LOG => schemars::schema_for!(LogJson),
+        MODE => schemars::schema_for!(ModeJson),
         _ => schemars::schema_for!(Downlink),
     };
     let name = names::schema_name(topic).unwrap_or("Downlink");

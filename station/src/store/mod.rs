@@ -275,11 +275,18 @@ pub struct Store {
     pub series: Series,
     pub robot: Option<RobotInfo>,
     pub params: Option<Params>,
+    /// Protocol v2: which motors the robot last said run open loop.
+    pub open_loop: [bool; 2],
     pub markers: Vec<Marker>,
     /// Robot `Log` messages, bad frames and link notes, newest last.
     pub log: VecDeque<(f64, String)>,
     pub commands: VecDeque<CommandRecord>,
     pub last_ack: Option<(u16, Status)>,
+    /// Commands that ended, each counted once (the list above keeps only the latest): a
+    /// caller that sent N commands knows they are all answered when these grew by N.
+    pub commands_confirmed: u64,
+    pub commands_failed: u64,
+    pub last_failure: Option<(Command, Failure)>,
     pub link: LinkState,
     pub lost_samples: u64,
     pub bad_frames: u64,
@@ -358,7 +365,7 @@ impl Store {
                 let t = self.event_t_s(host_time_ns);
                 self.history.sent.push((t, msg));
             }
-            Inbound::RawUplink { .. } => {}
+            Inbound::RawUplink { .. } | Inbound::Metadata { .. } => {}
             Inbound::ReplayStarted { file } => {
                 self.link = LinkState::Replay { file, loading: true, note: None };
             }
@@ -387,6 +394,18 @@ impl Store {
             Uplink::Log { text } => {
                 let t = self.event_t_s(host_time_ns);
                 self.note(t, format!("robot: {text}"));
+            }
+            Uplink::Mode { open_loop } => {
+                if open_loop != self.open_loop {
+                    let t = self.event_t_s(host_time_ns);
+                    let changed: Vec<(usize, bool)> =
+                        (0..2).filter(|&m| open_loop[m] != self.open_loop[m]).map(|m| (m, open_loop[m])).collect();
+                    for (m, open) in changed {
+                        let how = if open { "open loop (voltage set directly)" } else { "closed loop again" };
+                        self.note(t, format!("{}: {how}", protocol::Motor::label(m)));
+                    }
+                    self.open_loop = open_loop;
+                }
             }
         }
     }
@@ -495,6 +514,14 @@ impl Store {
             CommandEvent::Confirmed { seq, cmd, attempts } => (Some(seq), cmd, CommandState::Confirmed { attempts }),
             CommandEvent::Failed { seq, cmd, failure } => (seq, cmd, CommandState::Failed(failure)),
         };
+        match &state {
+            CommandState::Sending { .. } => {}
+            CommandState::Confirmed { .. } => self.commands_confirmed += 1,
+            CommandState::Failed(f) => {
+                self.commands_failed += 1;
+                self.last_failure = Some((cmd, f.clone()));
+            }
+        }
         if let Some(r) = self.commands.iter_mut().rev().find(|r| seq.is_some() && r.seq == seq && r.cmd == cmd) {
             r.state = state;
             return;

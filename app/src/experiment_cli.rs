@@ -1,0 +1,191 @@
+//! `groundstation experiment`: runs an identification plan on the robot from the laptop, with
+//! a preview first, a progress line while it runs, and a safe end in every case.
+
+use std::io::Write;
+use std::path::PathBuf;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::Duration;
+
+use anyhow::{Context, bail};
+use clap::Args;
+use protocol::Motor;
+use station::experiment::plan::{Action, Plan, PlanKind};
+use station::experiment::{self, Pace};
+use station::link::{Clock, LinkHandle, Source};
+use station::session::Session;
+
+use crate::cli::{AnalyzeArgs, SourceArgs};
+
+#[derive(Args, Debug, Clone)]
+pub struct ExperimentArgs {
+    #[command(flatten)]
+    pub source: SourceArgs,
+    /// staircase | ramp | prbs | chirp | step-response | lab (staircase, ramp and prbs).
+    #[arg(long, value_name = "PLAN")]
+    pub plan: PlanKind,
+    /// Which motor: 1 (left), 2 (right) or both.
+    #[arg(long, default_value = "both", value_parser = parse_motor)]
+    pub motor: Motor,
+    /// The highest voltage the plan applies (at most the driver's 6 V).
+    #[arg(long, value_name = "V", default_value_t = 6.0)]
+    pub max_voltage: f64,
+    /// The recording to write.
+    #[arg(long, value_name = "F.mcap")]
+    pub out: PathBuf,
+    /// Analyse the recording afterwards and print the findings.
+    #[arg(long)]
+    pub analyze: bool,
+    /// With --analyze: the findings as JSON.
+    #[arg(long)]
+    pub json: bool,
+    /// With --sim: run at the robot's pace instead of as fast as the simulation goes.
+    #[arg(long)]
+    pub realtime: bool,
+    /// End the plan early after this many seconds (0 V and the old references all the same).
+    #[arg(long, value_name = "SECS")]
+    pub stop_after: Option<f64>,
+    /// Show the plan and exit without connecting.
+    #[arg(long)]
+    pub preview: bool,
+}
+
+fn parse_motor(s: &str) -> Result<Motor, String> {
+    Motor::parse(s).map_err(|e| format!("“{}” is {e}", s.trim()))
+}
+
+/// The plan as a table: each phase, when it starts, its levels.
+fn preview(plan: &Plan, motor: Motor) -> String {
+    let mut out = format!(
+        "plan {} on motor {} up to {} V: {} ({:.0} s, {} commands)\n",
+        plan.kind,
+        motor.name(),
+        plan.max_voltage_v,
+        plan.kind.purpose(),
+        plan.duration_s,
+        plan.setpoints.len()
+    );
+    out.push_str(&format!("  {:<20} {:>8} {:>8}   levels\n", "phase", "start s", "length s"));
+    for (i, (name, start)) in plan.phases.iter().enumerate() {
+        let end = plan.phases.get(i + 1).map_or(plan.duration_s, |p| p.1);
+        let levels: Vec<f64> = plan
+            .setpoints
+            .iter()
+            .filter(|s| s.phase == i)
+            .map(|s| match s.action {
+                Action::Voltage(v) | Action::Reference(v) => f64::from(v),
+            })
+            .collect();
+        let (lo, hi) = levels.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &v| (a.min(v), b.max(v)));
+        let unit = if plan.open_loop() { "V" } else { "rad/s" };
+        out.push_str(&format!(
+            "  {name:<20} {start:>8.1} {:>8.1}   {} changes, {lo:.2} to {hi:.2} {unit}\n",
+            end - start,
+            levels.len()
+        ));
+    }
+    out
+}
+
+/// `groundstation experiment`; returns the exit code (2: refused before anything was sent).
+pub fn run(args: &ExperimentArgs) -> anyhow::Result<i32> {
+    if !(args.max_voltage.is_finite() && args.max_voltage > 0.0 && args.max_voltage <= 6.0) {
+        bail!("--max-voltage {} is outside the motor driver's 0-6 V; nothing was sent", args.max_voltage);
+    }
+    let plan = Plan::new(args.plan, args.max_voltage);
+    eprint!("{}", preview(&plan, args.motor));
+    if args.preview {
+        return Ok(0);
+    }
+    let abort = Arc::new(AtomicBool::new(false));
+    let flag = abort.clone();
+    ctrlc::set_handler(move || flag.store(true, Ordering::SeqCst)).context("installing the Ctrl-C/SIGTERM handler")?;
+
+    let mut config = args.source.config(None)?;
+    let mut session = Session::new(Arc::new(|| {}));
+    let pace = match &mut config.source {
+        Source::Sim { clock, demo, .. } if !args.realtime => {
+            *clock = Clock::Stepped;
+            *demo = false;
+            let link = LinkHandle::stepped(config.clone()).context("starting the simulated robot")?;
+            session.attach(link, config);
+            Pace::Stepped
+        }
+        Source::Sim { demo, .. } => {
+            *demo = false;
+            session.connect(config);
+            Pace::Live
+        }
+        _ => {
+            session.connect(config);
+            Pace::Live
+        }
+    };
+    experiment::wait_for_robot(&mut session, pace, Duration::from_secs(5));
+    if let Err(why) = experiment::preflight(&session, &plan) {
+        eprintln!("groundstation: {why}; nothing was sent");
+        session.close();
+        return Ok(2);
+    }
+    session.start_recording_to(&args.out);
+    if session.recording().is_none() {
+        bail!("{}", session.record_note.take().unwrap_or_else(|| "the recording did not start".into()));
+    }
+    session.add_metadata("experiment", experiment::metadata(&plan, args.motor));
+    let mut last_print = -1.0;
+    let outcome = experiment::run(&mut session, &plan, args.motor, pace, &abort, args.stop_after, |p| {
+        if p.elapsed_s - last_print >= 1.0 {
+            last_print = p.elapsed_s;
+            let done = (p.elapsed_s / p.total_s).clamp(0.0, 1.0);
+            let bar: String = (0..30).map(|i| if f64::from(i) < done * 30.0 { '#' } else { '.' }).collect();
+            eprint!(
+                "\r[{bar}] {:>5.1}/{:.0} s  {:<20} {:.0} s left ",
+                p.elapsed_s,
+                p.total_s,
+                p.phase,
+                p.total_s - p.elapsed_s
+            );
+            let _ = std::io::stderr().flush();
+        }
+    });
+    eprintln!();
+    session.close();
+    let note = session.record_note.take().unwrap_or_default();
+    eprintln!("{note}");
+    match (&outcome.stopped_because, outcome.restored) {
+        (None, true) => eprintln!("done: the plan ran to its end; 0 V and the references before it were confirmed"),
+        (Some(why), true) => eprintln!("stopped: {why}; 0 V and the references before it were confirmed"),
+        (why, false) => {
+            eprintln!(
+                "{}the robot did not confirm the return to 0 V and its references: check it (its watchdog stops an \
+                 open-loop motor 500 ms after the station goes quiet)",
+                why.as_ref().map(|w| format!("stopped: {w}; ")).unwrap_or_default()
+            );
+        }
+    }
+    if args.analyze && note.starts_with("saved") {
+        let analyze = AnalyzeArgs {
+            files: vec![args.out.clone()],
+            json: args.json,
+            report: None,
+            voltage: station::analysis::VoltageColumn::Auto,
+        };
+        crate::cli::analyze(&analyze)?;
+    }
+    Ok(if outcome.completed && outcome.restored { 0 } else { 1 })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_preview_names_every_phase_with_its_length() {
+        let p = Plan::new(PlanKind::Lab, 6.0);
+        let text = preview(&p, Motor::Both);
+        for (name, _) in &p.phases {
+            assert!(text.contains(name.as_str()), "{text}");
+        }
+        assert!(text.contains("staircase forward") && text.contains("0.25 to 6.00 V"), "{text}");
+    }
+}
