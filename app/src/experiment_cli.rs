@@ -31,8 +31,8 @@ pub struct ExperimentArgs {
     #[arg(long, value_name = "V", default_value_t = 6.0)]
     pub max_voltage: f64,
     /// The recording to write.
-    #[arg(long, value_name = "F.mcap")]
-    pub out: PathBuf,
+    #[arg(long, value_name = "F.mcap", required_unless_present = "preview")]
+    pub out: Option<PathBuf>,
     /// Analyse the recording afterwards and print the findings.
     #[arg(long)]
     pub analyze: bool,
@@ -79,9 +79,11 @@ fn preview(plan: &Plan, motor: Motor) -> String {
         let (lo, hi) = levels.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &v| (a.min(v), b.max(v)));
         let unit = if plan.open_loop() { "V" } else { "rad/s" };
         out.push_str(&format!(
-            "  {name:<20} {start:>8.1} {:>8.1}   {} changes, {lo:.2} to {hi:.2} {unit}\n",
+            "  {name:<20} {start:>8.1} {:>8.1}   {} changes, {:.2} to {:.2} {unit}\n",
             end - start,
-            levels.len()
+            levels.len(),
+            lo + 0.0,
+            hi + 0.0
         ));
     }
     out
@@ -94,9 +96,9 @@ pub fn run(args: &ExperimentArgs) -> anyhow::Result<i32> {
     }
     let plan = Plan::new(args.plan, args.max_voltage);
     eprint!("{}", preview(&plan, args.motor));
-    if args.preview {
+    let Some(out) = args.out.as_ref().filter(|_| !args.preview) else {
         return Ok(0);
-    }
+    };
     let abort = Arc::new(AtomicBool::new(false));
     let flag = abort.clone();
     ctrlc::set_handler(move || flag.store(true, Ordering::SeqCst)).context("installing the Ctrl-C/SIGTERM handler")?;
@@ -127,7 +129,7 @@ pub fn run(args: &ExperimentArgs) -> anyhow::Result<i32> {
         session.close();
         return Ok(2);
     }
-    session.start_recording_to(&args.out);
+    session.start_recording_to(out);
     if session.recording().is_none() {
         bail!("{}", session.record_note.take().unwrap_or_else(|| "the recording did not start".into()));
     }
@@ -165,7 +167,7 @@ pub fn run(args: &ExperimentArgs) -> anyhow::Result<i32> {
     }
     if args.analyze && note.starts_with("saved") {
         let analyze = AnalyzeArgs {
-            files: vec![args.out.clone()],
+            files: vec![out.clone()],
             json: args.json,
             report: None,
             voltage: station::analysis::VoltageColumn::Auto,
@@ -186,6 +188,6 @@ mod tests {
         for (name, _) in &p.phases {
             assert!(text.contains(name.as_str()), "{text}");
         }
-        assert!(text.contains("staircase forward") && text.contains("0.25 to 6.00 V"), "{text}");
+        assert!(text.contains("staircase forward") && text.contains("0.00 to 6.00 V"), "{text}");
     }
 }

@@ -100,7 +100,8 @@ pub fn amplitude_se(t: Term, m: &MotorModel, data: &Data<'_>) -> Option<f64> {
     let dt_s = data.first()?.0.dt_s;
     let mut scratch = Vec::new();
     let res: Vec<Vec<f64>> = data.iter().map(|(s, seg)| sim::residual(m, s, *seg, false, &mut scratch)).collect();
-    let fade2: f64 = data.iter().flat_map(|(s, seg)| s.fade[seg.start..seg.end.min(s.len())].iter().map(|f| f * f)).sum();
+    let fade2: f64 =
+        data.iter().flat_map(|(s, seg)| s.fade[seg.start..seg.end.min(s.len())].iter().map(|f| f * f)).sum();
     if fade2 <= 0.0 {
         return None;
     }
