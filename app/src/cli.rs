@@ -50,6 +50,9 @@ pub enum Cmd {
     /// recorded, and always ended with 0 V and the references held before, confirmed.
     /// Exits 2 when the robot cannot run it (nothing is sent), 1 when it stopped early.
     Experiment(crate::experiment_cli::ExperimentArgs),
+    /// Measure every reference step of recordings: rise, overshoot, settling, steady-state
+    /// error, peak voltage, time on the clamp, peak PI command, IAE.
+    Steps(crate::steps_cli::StepsArgs),
 }
 
 #[derive(Args, Debug, Clone)]

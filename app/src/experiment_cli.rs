@@ -124,18 +124,13 @@ pub fn run(args: &ExperimentArgs) -> anyhow::Result<i32> {
         }
     };
     experiment::wait_for_robot(&mut session, pace, Duration::from_secs(5));
-    if let Err(why) = experiment::preflight(&session, &plan) {
+    if let Err(why) = session.start_experiment(plan, args.motor, args.stop_after, Some(out)) {
         eprintln!("groundstation: {why}; nothing was sent");
         session.close();
         return Ok(2);
     }
-    session.start_recording_to(out);
-    if session.recording().is_none() {
-        bail!("{}", session.record_note.take().unwrap_or_else(|| "the recording did not start".into()));
-    }
-    session.add_metadata("experiment", experiment::metadata(&plan, args.motor));
     let mut last_print = -1.0;
-    let outcome = experiment::run(&mut session, &plan, args.motor, pace, &abort, args.stop_after, |p| {
+    let outcome = experiment::run_to_end(&mut session, pace, &abort, |p| {
         if p.elapsed_s - last_print >= 1.0 {
             last_print = p.elapsed_s;
             let done = (p.elapsed_s / p.total_s).clamp(0.0, 1.0);
@@ -145,26 +140,20 @@ pub fn run(args: &ExperimentArgs) -> anyhow::Result<i32> {
                 p.elapsed_s,
                 p.total_s,
                 p.phase,
-                p.total_s - p.elapsed_s
+                (p.total_s - p.elapsed_s).max(0.0)
             );
             let _ = std::io::stderr().flush();
         }
     });
     eprintln!();
-    session.close();
-    let note = session.record_note.take().unwrap_or_default();
-    eprintln!("{note}");
-    match (&outcome.stopped_because, outcome.restored) {
-        (None, true) => eprintln!("done: the plan ran to its end; 0 V and the references before it were confirmed"),
-        (Some(why), true) => eprintln!("stopped: {why}; 0 V and the references before it were confirmed"),
-        (why, false) => {
-            eprintln!(
-                "{}the robot did not confirm the return to 0 V and its references: check it (its watchdog stops an \
-                 open-loop motor 500 ms after the station goes quiet)",
-                why.as_ref().map(|w| format!("stopped: {w}; ")).unwrap_or_default()
-            );
-        }
+    let saved = session.record_note.take().unwrap_or_default();
+    eprintln!("{saved}");
+    if let Some(note) = session.experiment_note.take() {
+        eprintln!("{note}");
     }
+    session.close();
+    let Some(outcome) = outcome else { bail!("the experiment ended without an outcome") };
+    let note = saved;
     if args.analyze && note.starts_with("saved") {
         let analyze = AnalyzeArgs {
             files: vec![out.clone()],

@@ -5,4 +5,5 @@
 
 pub mod cli;
 pub mod experiment_cli;
+pub mod steps_cli;
 pub mod ui;

@@ -34,6 +34,14 @@ fn advance(h: &mut Harness<'static, StationApp>, ticks: usize) {
     h.run_steps(2);
 }
 
+/// As [`advance`], drawing a frame every `step` ticks.
+fn advance_by(h: &mut Harness<'static, StationApp>, ticks: usize, step: usize) {
+    for _ in 0..ticks.div_ceil(step) {
+        h.state_mut().session.link_mut().unwrap().pump(step);
+        h.run_steps(1);
+    }
+}
+
 fn press(h: &mut Harness<'static, StationApp>, key: &str) {
     h.get_by_role_and_label(Role::Button, key).click();
     h.run_steps(1);
@@ -331,9 +339,14 @@ fn a_recording_replays_with_timeline_jumps_and_scrubbing() {
     let junk = dir.join("junk.mcap");
     std::fs::write(&junk, b"not an mcap file").unwrap();
     h.input_mut().dropped_files.push(Arc::new(Dropped(junk)));
-    h.run_steps(3);
-    std::thread::sleep(std::time::Duration::from_millis(50));
-    h.run_steps(2);
+    // The replay thread reports the bad file; give it time on a busy machine.
+    for _ in 0..100 {
+        h.run_steps(1);
+        if h.query_by_label_contains("no MCAP header").is_some() {
+            break;
+        }
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
     h.get_by_label_contains("no MCAP header");
     h.input_mut().dropped_files.push(Arc::new(Dropped(path)));
     h.run_steps(1);
@@ -411,4 +424,49 @@ fn the_analysis_view_analyses_the_session_and_overlays_the_models() {
     h.get_by_role_and_label(Role::Button, "Back to plots").click();
     h.run_steps(2);
     assert!(!h.state().analysis.show);
+}
+
+/// The Experiment panel: Start runs the ramp open loop (recorded, with the plan in the file),
+/// the big Abort shows the phase, Escape aborts, and the robot is back at 0 V and its earlier
+/// references, confirmed, before the panel says so and offers the analysis.
+#[test]
+fn an_experiment_starts_from_the_panel_and_escape_aborts_it_safely() {
+    let dir = std::env::temp_dir().join(format!("gs-ui-exp-{}", std::process::id()));
+    let mut app = app(8);
+    app.session.recordings_dir = dir.clone();
+    // Tall enough that the panel's Experiment section is on screen without scrolling.
+    let mut h =
+        Harness::builder().with_size([1280.0, 1300.0]).build_ui_state(|ui, app: &mut StationApp| app.show(ui), app);
+    advance(&mut h, 20);
+    h.get_by_label("Experiment").click();
+    h.run_steps(2);
+    h.get_by_label_contains("slow voltage ramp");
+    h.get_by_role_and_label(Role::Button, "Start").click();
+    h.run_steps(1);
+    assert!(h.state().session.experiment.is_some(), "{:?}", h.state().session.experiment_note);
+    let path = h.state().session.recording().expect("the experiment records").to_owned();
+    // A frame every 10 ticks: the station keeps the watchdog fed as a window drawing at the
+    // sample rate does (one frame per 100 ticks would be a station gone quiet for a second).
+    advance_by(&mut h, 400, 10);
+    h.get_by_label_contains("ramp forward");
+    h.get_by_role_and_label(Role::Button, "ABORT (Esc)");
+    let store = &h.state().session.store;
+    let v = store.series.value_at(Signal::Voltage(0), store.last_t_s()).unwrap();
+    assert!(v > 0.5 && v < 3.0, "4 s into the ramp: {v} V");
+
+    assert_eq!(store.open_loop, [true, true]);
+    h.key_press(egui::Key::Escape);
+    advance_by(&mut h, 30, 10);
+    let s = &h.state().session;
+    assert!(s.experiment.is_none());
+    assert_eq!(s.store.open_loop, [false, false], "the references closed the loops again");
+    assert_eq!(s.store.params.unwrap().reference_rad_s, [0.0, 0.0]);
+    h.get_by_label_contains("stopped (aborted); 0 V and the references before it were confirmed");
+    h.get_by_role_and_label(Role::Button, "Analyse the experiment");
+    assert!(s.recording().is_none(), "the recording it started is finished");
+    let (info, _) = station::record::read::info(&path).unwrap();
+    assert!(info.complete && info.topics.get("/uplink/mode").copied().unwrap_or(0) >= 2, "{info:?}");
+    let messages = station::record::read::read_messages(&path).unwrap();
+    assert!(messages.messages.iter().any(|m| m.topic == "/downlink" && m.data.starts_with(b"{\"SetVoltage\"")));
+    let _ = std::fs::remove_dir_all(dir);
 }

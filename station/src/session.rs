@@ -55,6 +55,13 @@ pub struct Session {
     /// `Some` while replaying: which moment is shown.
     pub timeline: Option<Timeline>,
     pub analysis: AnalysisRun,
+    /// The experiment running now (see [`crate::experiment`]).
+    pub experiment: Option<crate::experiment::Run>,
+    /// How the last experiment ended, and the sentence that says so.
+    pub last_experiment: Option<crate::experiment::Outcome>,
+    pub experiment_note: Option<String>,
+    /// Whether the running experiment started the recording (and so stops it).
+    pub(crate) experiment_recording: bool,
 }
 
 impl std::fmt::Debug for Session {
@@ -80,6 +87,10 @@ impl Session {
             record_note: None,
             timeline: None,
             analysis: AnalysisRun::default(),
+            experiment: None,
+            last_experiment: None,
+            experiment_note: None,
+            experiment_recording: false,
         }
     }
 
@@ -102,6 +113,7 @@ impl Session {
 
     /// Closes the link (or the replay) and its recording; the data stays in view.
     pub fn disconnect(&mut self) {
+        self.drop_experiment();
         self.stop_recording();
         self.link = None;
         self.timeline = None;
@@ -121,6 +133,7 @@ impl Session {
 
     /// Ends the session so far: recording saved, link closed, store and analysis forgotten.
     fn end(&mut self) {
+        self.drop_experiment();
         self.stop_recording();
         self.link = None;
         self.timeline = None;

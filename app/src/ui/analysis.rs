@@ -12,6 +12,8 @@ use station::session::AnalysisRun;
 #[derive(Debug, Default)]
 pub struct AnalysisView {
     pub show: bool,
+    /// The session's step metrics, when last measured.
+    pub steps: Option<Vec<station::analysis::steps::StepMetrics>>,
 }
 
 const MEASURED: Color32 = Color32::from_rgb(150, 150, 150);

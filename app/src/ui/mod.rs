@@ -3,11 +3,13 @@
 
 pub mod analysis;
 pub mod connect;
+pub mod experiment;
 pub mod gains;
 pub mod keypad;
 pub mod plots;
 pub mod replay;
 pub mod status;
+pub mod steps;
 
 use std::sync::Arc;
 use std::time::Duration;
@@ -43,6 +45,14 @@ pub enum Intent {
     ShowAnalysis(bool),
     /// Analyse the session so far (on its own thread).
     RunAnalysis,
+    /// Run an identification experiment (protocol v2).
+    StartExperiment {
+        plan: station::experiment::plan::Plan,
+        motor: protocol::Motor,
+    },
+    AbortExperiment,
+    /// Measure every reference step of the session.
+    MeasureSteps,
 }
 
 /// What is remembered between sessions.
@@ -66,6 +76,7 @@ pub struct StationApp {
     ports: Vec<PortInfo>,
     pub open_dialog: OpenDialog,
     pub analysis: analysis::AnalysisView,
+    pub experiment: experiment::ExperimentForm,
 }
 
 impl std::fmt::Debug for StationApp {
@@ -89,6 +100,7 @@ impl StationApp {
             ports: ports::list(),
             open_dialog: OpenDialog::default(),
             analysis: analysis::AnalysisView::default(),
+            experiment: experiment::ExperimentForm::default(),
         }
     }
 
@@ -114,9 +126,10 @@ impl StationApp {
         Settings { connect: self.connect.clone(), window_s: Some(self.view.window_s) }
     }
 
-    /// Moves waiting events into the store, for at most `DRAIN_BUDGET`.
+    /// Moves waiting events into the store, for at most `DRAIN_BUDGET`, and the experiment on.
     pub fn drain(&mut self) {
         self.session.drain(DRAIN_BUDGET);
+        self.session.poll_experiment();
     }
 
     pub fn apply(&mut self, intent: Intent) {
@@ -139,7 +152,19 @@ impl StationApp {
             }
             Intent::ShowOpenDialog => self.open_dialog.show(&self.session.recordings_dir),
             Intent::ShowAnalysis(on) => self.analysis.show = on,
-            Intent::RunAnalysis => self.session.run_analysis(),
+            Intent::RunAnalysis => {
+                self.analysis.show = true;
+                self.session.run_analysis();
+            }
+            Intent::StartExperiment { plan, motor } => {
+                if let Err(why) = self.session.start_experiment(plan, motor, None, None) {
+                    self.session.experiment_note = Some(format!("not started: {why}; nothing was sent"));
+                }
+            }
+            Intent::AbortExperiment => self.session.abort_experiment(),
+            Intent::MeasureSteps => {
+                self.analysis.steps = Some(station::analysis::steps::of_store(&self.session.store));
+            }
         }
     }
 
@@ -165,6 +190,9 @@ impl StationApp {
         }
         let replaying = self.session.replaying();
         let can_command = self.session.can_command();
+        if self.session.experiment.is_some() && ui.ctx().input(|i| i.key_pressed(egui::Key::Escape)) {
+            intents.push(Intent::AbortExperiment);
+        }
         egui::Panel::top("connect").show(ui, |ui| {
             ui.add_space(2.0);
             ui.horizontal(|ui| {
@@ -211,6 +239,10 @@ impl StationApp {
                 if replaying {
                     ui.label(RichText::new("Replay: the panels show the robot as it was at the cursor.").italics());
                 }
+                if let Some(run) = &self.session.experiment {
+                    intents.extend(experiment::running_ui(ui, run));
+                    ui.separator();
+                }
                 let keypad = KeypadState {
                     entry: moment.params.map(|p| p.entry),
                     last_ack: moment.last_ack,
@@ -221,6 +253,16 @@ impl StationApp {
                 let state =
                     GainsState { params: moment.params.as_ref(), recent: &moment.commands, enabled: can_command };
                 intents.extend(gains::gains_ui(ui, &mut self.gains, &state));
+                ui.separator();
+                let blocked = experiment_blocked(&self.session, self.experiment.plan());
+                let state = experiment::ExperimentState {
+                    running: self.session.experiment.as_ref(),
+                    blocked: blocked.as_deref(),
+                    note: self.session.experiment_note.as_deref(),
+                };
+                egui::CollapsingHeader::new("Experiment").default_open(false).show(ui, |ui| {
+                    intents.extend(experiment::experiment_ui(ui, &mut self.experiment, &state));
+                });
                 if !store.log.is_empty() {
                     ui.separator();
                     ui.collapsing("Log", |ui| {
@@ -238,6 +280,7 @@ impl StationApp {
         }
         egui::CentralPanel::default().show(ui, |ui| {
             if self.analysis.show {
+                intents.extend(steps::steps_ui(ui, self.analysis.steps.as_deref()));
                 intents.extend(analysis::analysis_ui(ui, &self.session.analysis, store.series.len()));
             } else {
                 plots::plots_ui(ui, store, &mut self.view, at);
@@ -247,6 +290,14 @@ impl StationApp {
             self.apply(i);
         }
     }
+}
+
+/// Why an experiment cannot start now, in words (`None`: it can).
+fn experiment_blocked(session: &Session, plan: &station::experiment::plan::Plan) -> Option<String> {
+    if session.experiment.is_some() {
+        return Some("an experiment is running".into());
+    }
+    station::experiment::preflight(session, plan).err().map(|e| e.to_string())
 }
 
 /// The record toggle and what became of the last recording.

@@ -6,6 +6,7 @@ pub mod load;
 pub mod plot;
 pub mod report;
 pub mod session;
+pub mod steps;
 
 use ident::folds::scoreable;
 use ident::{Finding, MotorAnalysis, MotorModel, Series, Statistic, analyse_motor, closed_loop, fit_percent};

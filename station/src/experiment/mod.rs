@@ -129,68 +129,176 @@ pub fn metadata(plan: &Plan, motor: Motor) -> BTreeMap<String, String> {
     m
 }
 
-/// Runs `plan` on `motor` until it ends, `abort` is set, `stop_after_s` of it has run, or a
-/// command fails; then brings the robot back (see the module doc). `progress` hears each round.
-pub fn run(
-    session: &mut Session,
-    plan: &Plan,
+/// A plan being run, a step at a time: [`Run::poll`] after every drain sends what is due and
+/// notices the end, so the window (once a frame) and the command line (in a loop) run the
+/// same code. See the module doc for how it ends.
+#[derive(Debug, Clone)]
+pub struct Run {
+    plan: Plan,
     motor: Motor,
+    /// The references before the experiment, restored after it.
+    held: [f32; 2],
+    /// The store's command counters when it started.
+    base: (u64, u64),
+    sent: u64,
+    next: usize,
+    start_t_s: Option<f64>,
+    last_cmd_t_s: f64,
+    end_s: f64,
+    elapsed_s: f64,
+    abort: Option<String>,
+    state: RunState,
+}
+
+#[derive(Debug, Clone)]
+enum RunState {
+    Running,
+    /// 0 V and the old references are out; waiting for their answers until `deadline`.
+    Restoring {
+        deadline: Instant,
+        failed_before: u64,
+        stopped_because: Option<String>,
+    },
+    Done(Outcome),
+}
+
+/// How long the robot has to confirm the return to 0 V and its references.
+const RESTORE_TIMEOUT: Duration = Duration::from_secs(3);
+
+impl Run {
+    /// Starts `plan` on `motor` (checked with [`preflight`] first); it ends after `stop_after_s`
+    /// of it if given.
+    pub fn start(session: &Session, plan: Plan, motor: Motor, stop_after_s: Option<f64>) -> Run {
+        let end_s = stop_after_s.map_or(plan.duration_s, |s| s.clamp(0.0, plan.duration_s));
+        Run {
+            held: session.store.params.map_or([0.0; 2], |p| p.reference_rad_s),
+            base: (session.store.commands_confirmed, session.store.commands_failed),
+            plan,
+            motor,
+            sent: 0,
+            next: 0,
+            start_t_s: None,
+            last_cmd_t_s: f64::NEG_INFINITY,
+            end_s,
+            elapsed_s: 0.0,
+            abort: None,
+            state: RunState::Running,
+        }
+    }
+
+    pub fn plan(&self) -> &Plan {
+        &self.plan
+    }
+
+    pub fn motor(&self) -> Motor {
+        self.motor
+    }
+
+    /// Ends the plan at the next poll, for `why` (the user's abort).
+    pub fn abort(&mut self, why: &str) {
+        self.abort.get_or_insert_with(|| why.to_owned());
+    }
+
+    /// Where the run is.
+    pub fn progress(&self) -> Progress {
+        let phase = match &self.state {
+            RunState::Running => self.plan.phase_at(self.elapsed_s).to_owned(),
+            RunState::Restoring { .. } => "returning to 0 V and the references".to_owned(),
+            RunState::Done(_) => "done".to_owned(),
+        };
+        Progress { phase, elapsed_s: self.elapsed_s, total_s: self.end_s }
+    }
+
+    /// How it ended, once it has.
+    pub fn outcome(&self) -> Option<&Outcome> {
+        match &self.state {
+            RunState::Done(o) => Some(o),
+            _ => None,
+        }
+    }
+
+    /// Sends what is due by the robot's time, feeds the watchdog, and moves on to the restore
+    /// and the end; returns the outcome once it has ended.
+    pub fn poll(&mut self, session: &mut Session) -> Option<&Outcome> {
+        match &self.state {
+            RunState::Running => self.drive(session),
+            RunState::Restoring { deadline, failed_before, stopped_because } => {
+                let done = session.store.commands_confirmed - self.base.0 + session.store.commands_failed - self.base.1;
+                if done >= self.sent || Instant::now() >= *deadline {
+                    let restored = done >= self.sent && session.store.commands_failed == *failed_before;
+                    let outcome = Outcome {
+                        completed: stopped_because.is_none(),
+                        stopped_because: stopped_because.clone(),
+                        restored,
+                        commands_sent: self.sent,
+                    };
+                    self.state = RunState::Done(outcome);
+                }
+            }
+            RunState::Done(_) => {}
+        }
+        self.outcome()
+    }
+
+    fn drive(&mut self, session: &mut Session) {
+        let now = session.store.last_t_s();
+        let t0 = *self.start_t_s.get_or_insert(now);
+        self.elapsed_s = now - t0;
+        let stop = if let Some(why) = self.abort.take() {
+            Some(Some(why))
+        } else if session.store.commands_failed > self.base.1 {
+            let why = session.store.last_failure.as_ref().map_or_else(String::new, |(c, f)| format!("{c}: {f}"));
+            Some(Some(format!("a command failed ({why})")))
+        } else if let LinkState::Lost(why) | LinkState::Failed(why) = &session.store.link {
+            Some(Some(format!("the link went down ({why})")))
+        } else if self.elapsed_s >= self.end_s {
+            Some(None)
+        } else {
+            None
+        };
+        if let Some(stopped_because) = stop {
+            let failed_before = session.store.commands_failed;
+            for c in restore_commands(&self.plan, self.motor, self.held) {
+                session.send(c);
+                self.sent += 1;
+            }
+            self.state =
+                RunState::Restoring { deadline: Instant::now() + RESTORE_TIMEOUT, failed_before, stopped_because };
+            return;
+        }
+        while self.next < self.plan.setpoints.len() && self.plan.setpoints[self.next].t_s <= self.elapsed_s {
+            session.send(command(self.plan.setpoints[self.next].action, self.motor));
+            self.sent += 1;
+            self.last_cmd_t_s = self.elapsed_s;
+            self.next += 1;
+        }
+        if self.elapsed_s - self.last_cmd_t_s >= f64::from(KEEPALIVE_MS) / 1000.0 {
+            session.send(Command::Stream(true));
+            self.sent += 1;
+            self.last_cmd_t_s = self.elapsed_s;
+        }
+    }
+}
+
+/// Runs the session's experiment to its end on the calling thread (the command line): a round
+/// of the link, then a poll, until it ends; `abort` stops it; `progress` hears each round.
+pub fn run_to_end(
+    session: &mut Session,
     pace: Pace,
     abort: &AtomicBool,
-    stop_after_s: Option<f64>,
     mut progress: impl FnMut(&Progress),
-) -> Outcome {
-    let held = session.store.params.map_or([0.0; 2], |p| p.reference_rad_s);
-    let base = (session.store.commands_confirmed, session.store.commands_failed);
-    let mut sent = 0u64;
-    let mut next = 0;
-    let mut start_t_s = None;
-    let mut last_cmd_t_s = f64::NEG_INFINITY;
-    let end_s = stop_after_s.map_or(plan.duration_s, |s| s.min(plan.duration_s));
-    let mut stopped_because = None;
+) -> Option<Outcome> {
     loop {
         step(session, pace);
-        let now = session.store.last_t_s();
-        let t0 = *start_t_s.get_or_insert(now);
-        let elapsed = now - t0;
         if abort.load(Ordering::SeqCst) {
-            stopped_because = Some("aborted".to_owned());
-            break;
+            session.abort_experiment();
         }
-        if session.store.commands_failed > base.1 {
-            let why = session.store.last_failure.as_ref().map_or_else(String::new, |(c, f)| format!("{c}: {f}"));
-            stopped_because = Some(format!("a command failed ({why})"));
-            break;
+        session.poll_experiment();
+        match &session.experiment {
+            Some(run) => progress(&run.progress()),
+            None => return session.last_experiment.clone(),
         }
-        if let LinkState::Lost(why) | LinkState::Failed(why) = &session.store.link {
-            stopped_because = Some(format!("the link went down ({why})"));
-            break;
-        }
-        if elapsed >= end_s {
-            break;
-        }
-        while next < plan.setpoints.len() && plan.setpoints[next].t_s <= elapsed {
-            session.send(command(plan.setpoints[next].action, motor));
-            sent += 1;
-            last_cmd_t_s = elapsed;
-            next += 1;
-        }
-        if elapsed - last_cmd_t_s >= f64::from(KEEPALIVE_MS) / 1000.0 {
-            session.send(Command::Stream(true));
-            sent += 1;
-            last_cmd_t_s = elapsed;
-        }
-        progress(&Progress { phase: plan.phase_at(elapsed).to_owned(), elapsed_s: elapsed, total_s: end_s });
     }
-    let completed = stopped_because.is_none();
-    let failed_before_restore = session.store.commands_failed;
-    for c in restore_commands(plan, motor, held) {
-        session.send(c);
-        sent += 1;
-    }
-    let restored = wait_answered(session, pace, base, sent, Duration::from_secs(3))
-        && session.store.commands_failed == failed_before_restore;
-    Outcome { completed, stopped_because, restored, commands_sent: sent }
 }
 
 /// 0 V on the experiment's motor(s) (if it ran open loop), then the references held before
@@ -208,18 +316,84 @@ pub fn restore_commands(plan: &Plan, motor: Motor, held: [f32; 2]) -> Vec<Comman
     out
 }
 
-/// Waits until every command sent since `base` has ended (confirmed or failed).
-fn wait_answered(session: &mut Session, pace: Pace, base: (u64, u64), sent: u64, timeout: Duration) -> bool {
-    let deadline = Instant::now() + timeout;
-    loop {
-        let done = session.store.commands_confirmed - base.0 + session.store.commands_failed - base.1;
-        if done >= sent {
-            return true;
+impl Session {
+    /// Starts `plan` on `motor`, after [`preflight`]: nothing is sent or recorded when it is
+    /// refused. Records to `record_to`, or (if nothing is being recorded) into the recordings
+    /// folder; the plan goes into the recording's metadata.
+    pub fn start_experiment(
+        &mut self,
+        plan: Plan,
+        motor: Motor,
+        stop_after_s: Option<f64>,
+        record_to: Option<&std::path::Path>,
+    ) -> Result<(), Refusal> {
+        if self.experiment.is_some() {
+            return Err(Refusal::NotConnected("an experiment is already running".into()));
         }
-        if Instant::now() >= deadline {
-            return false;
+        preflight(self, &plan)?;
+        match record_to {
+            Some(path) => {
+                self.stop_recording();
+                self.start_recording_to(path);
+                self.experiment_recording = true;
+            }
+            None if self.recording().is_none() => {
+                self.start_recording();
+                self.experiment_recording = true;
+            }
+            None => self.experiment_recording = false,
         }
-        step(session, pace);
+        if self.recording().is_none() {
+            let why = self.record_note.clone().unwrap_or_else(|| "the recording did not start".into());
+            return Err(Refusal::NotConnected(why));
+        }
+        self.add_metadata("experiment", metadata(&plan, motor));
+        self.experiment_note = None;
+        self.experiment = Some(Run::start(self, plan, motor, stop_after_s));
+        Ok(())
+    }
+
+    /// Ends the running experiment at the next poll (0 V and the old references follow).
+    pub fn abort_experiment(&mut self) {
+        if let Some(run) = &mut self.experiment {
+            run.abort("aborted");
+        }
+    }
+
+    /// Moves the running experiment on (call after each drain); when it has ended, stops the
+    /// recording it started and says how it went.
+    pub fn poll_experiment(&mut self) {
+        let Some(mut run) = self.experiment.take() else { return };
+        let Some(outcome) = run.poll(self).cloned() else {
+            self.experiment = Some(run);
+            return;
+        };
+        if std::mem::take(&mut self.experiment_recording) {
+            self.stop_recording();
+        }
+        let plan = run.plan().kind;
+        self.experiment_note = Some(match (&outcome.stopped_because, outcome.restored) {
+            (None, true) => format!("{plan}: ran to its end; 0 V and the references before it were confirmed"),
+            (Some(why), true) => format!("{plan}: stopped ({why}); 0 V and the references before it were confirmed"),
+            (why, false) => format!(
+                "{plan}: {}the robot did not confirm the return to 0 V and its references: check it (its watchdog \
+                 stops an open-loop motor 500 ms after the station goes quiet)",
+                why.as_ref().map(|w| format!("stopped ({w}); ")).unwrap_or_default()
+            ),
+        });
+        self.last_experiment = Some(outcome);
+    }
+
+    /// The link is going away under a running experiment: nothing more can be sent, so the
+    /// robot's watchdog stops an open-loop motor within 500 ms.
+    pub(crate) fn drop_experiment(&mut self) {
+        if let Some(run) = self.experiment.take() {
+            self.experiment_note = Some(format!(
+                "{}: ended by closing the link; the robot's watchdog stops an open-loop motor within 500 ms",
+                run.plan().kind
+            ));
+            self.experiment_recording = false;
+        }
     }
 }
 

@@ -1,0 +1,141 @@
+//! The Experiment panel: pick a plan, motor and maximum voltage, see the plan drawn with its
+//! length, Start; while it runs, a big Abort (Escape too) and the phase with the time left;
+//! afterwards, how it ended and an offer to analyse it.
+
+use egui::{Color32, RichText, Ui};
+use egui_plot::{Line, Plot, PlotPoints};
+use protocol::Motor;
+use station::experiment::plan::{Action, Plan, PlanKind};
+use station::experiment::{Progress, Run};
+
+use super::Intent;
+
+/// The user's choices.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ExperimentForm {
+    pub plan: PlanKind,
+    pub motor: Motor,
+    pub max_voltage_v: f64,
+    /// The plan as drawn, rebuilt when a choice changes.
+    preview: Option<Plan>,
+}
+
+impl Default for ExperimentForm {
+    fn default() -> Self {
+        ExperimentForm { plan: PlanKind::Ramp, motor: Motor::Both, max_voltage_v: 6.0, preview: None }
+    }
+}
+
+impl ExperimentForm {
+    /// The plan the choices describe.
+    pub fn plan(&mut self) -> &Plan {
+        let stale = self.preview.as_ref().is_none_or(|p| p.kind != self.plan || p.max_voltage_v != self.max_voltage_v);
+        if stale {
+            self.preview = Some(Plan::new(self.plan, self.max_voltage_v));
+        }
+        self.preview.get_or_insert_with(|| Plan::new(self.plan, self.max_voltage_v))
+    }
+}
+
+/// What the panel shows besides the form.
+#[derive(Debug, Clone, Copy)]
+pub struct ExperimentState<'a> {
+    pub running: Option<&'a Run>,
+    /// Why Start is not possible now (`None`: it is).
+    pub blocked: Option<&'a str>,
+    pub note: Option<&'a str>,
+}
+
+/// The running experiment: a progress bar and the big Abort button. Shown above everything
+/// else in the side panel, so it cannot be missed.
+pub fn running_ui(ui: &mut Ui, run: &Run) -> Option<Intent> {
+    let Progress { phase, elapsed_s, total_s } = run.progress();
+    ui.label(RichText::new(format!("Experiment: {} on motor {}", run.plan().kind, run.motor().name())).strong());
+    ui.add(
+        egui::ProgressBar::new((elapsed_s / total_s.max(1e-9)).clamp(0.0, 1.0) as f32)
+            .text(format!("{phase} · {:.0} s left", (total_s - elapsed_s).max(0.0))),
+    );
+    let abort = egui::Button::new(RichText::new("ABORT (Esc)").size(22.0).color(Color32::WHITE).strong())
+        .fill(Color32::from_rgb(190, 30, 30))
+        .min_size(egui::vec2(ui.available_width(), 44.0));
+    ui.add(abort)
+        .on_hover_text("0 V, then the references before the experiment")
+        .clicked()
+        .then_some(Intent::AbortExperiment)
+}
+
+/// The form, the preview and Start.
+pub fn experiment_ui(ui: &mut Ui, form: &mut ExperimentForm, state: &ExperimentState<'_>) -> Option<Intent> {
+    let mut intent = None;
+    ui.add_enabled_ui(state.running.is_none(), |ui| {
+        ui.horizontal(|ui| {
+            egui::ComboBox::from_id_salt("experiment plan").selected_text(form.plan.name()).show_ui(ui, |ui| {
+                for k in PlanKind::ALL {
+                    ui.selectable_value(&mut form.plan, k, k.name()).on_hover_text(k.purpose());
+                }
+            });
+            egui::ComboBox::from_id_salt("experiment motor").selected_text(motor_text(form.motor)).show_ui(ui, |ui| {
+                for m in [Motor::Left, Motor::Right, Motor::Both] {
+                    ui.selectable_value(&mut form.motor, m, motor_text(m));
+                }
+            });
+        });
+        ui.horizontal(|ui| {
+            ui.label("max");
+            ui.add(egui::DragValue::new(&mut form.max_voltage_v).range(0.25..=6.0).speed(0.05).suffix(" V"));
+        });
+        let plan = form.plan().clone();
+        ui.small(format!("{} — {:.0} s, {} commands", plan.kind.purpose(), plan.duration_s, plan.setpoints.len()));
+        preview_plot(ui, &plan);
+        match state.blocked {
+            Some(why) => {
+                ui.add_enabled(false, egui::Button::new("Start"));
+                ui.colored_label(Color32::from_rgb(230, 160, 40), why);
+            }
+            None => {
+                if ui.button("Start").on_hover_text("Records into recordings/; Escape aborts").clicked() {
+                    intent = Some(Intent::StartExperiment { plan, motor: form.motor });
+                }
+            }
+        }
+    });
+    if let Some(note) = state.note {
+        ui.label(note);
+        if state.running.is_none() && ui.button("Analyse the experiment").clicked() {
+            intent = Some(Intent::RunAnalysis);
+        }
+    }
+    intent
+}
+
+fn motor_text(m: Motor) -> &'static str {
+    match m {
+        Motor::Left => "motor 1 (left)",
+        Motor::Right => "motor 2 (right)",
+        Motor::Both => "both motors",
+    }
+}
+
+/// The plan's voltage (or reference) against time, as steps.
+fn preview_plot(ui: &mut Ui, plan: &Plan) {
+    let mut points = Vec::with_capacity(plan.setpoints.len() * 2 + 1);
+    let mut last = 0.0;
+    for s in &plan.setpoints {
+        let v = match s.action {
+            Action::Voltage(v) | Action::Reference(v) => f64::from(v),
+        };
+        points.push([s.t_s, last]);
+        points.push([s.t_s, v]);
+        last = v;
+    }
+    points.push([plan.duration_s, last]);
+    let unit = if plan.open_loop() { "voltage [V]" } else { "reference [rad/s]" };
+    Plot::new(("experiment preview", plan.kind.name()))
+        .height(110.0)
+        .allow_drag(false)
+        .allow_zoom(false)
+        .allow_scroll(false)
+        .x_axis_label("t [s]")
+        .y_axis_label(unit)
+        .show(ui, |p| p.line(Line::new(plan.kind.name(), PlotPoints::from(points))));
+}
