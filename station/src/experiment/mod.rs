@@ -146,6 +146,8 @@ pub struct Run {
     last_cmd_t_s: f64,
     end_s: f64,
     elapsed_s: f64,
+    /// Plan time skipped by levels that became steady early: plan time = elapsed + this.
+    skipped_s: f64,
     abort: Option<String>,
     state: RunState,
 }
@@ -181,6 +183,7 @@ impl Run {
             last_cmd_t_s: f64::NEG_INFINITY,
             end_s,
             elapsed_s: 0.0,
+            skipped_s: 0.0,
             abort: None,
             state: RunState::Running,
         }
@@ -199,14 +202,41 @@ impl Run {
         self.abort.get_or_insert_with(|| why.to_owned());
     }
 
-    /// Where the run is.
+    /// Where the run is (in plan time: levels that ended early count as done).
     pub fn progress(&self) -> Progress {
+        let t = self.elapsed_s + self.skipped_s;
         let phase = match &self.state {
-            RunState::Running => self.plan.phase_at(self.elapsed_s).to_owned(),
+            RunState::Running => self.plan.phase_at(t).to_owned(),
             RunState::Restoring { .. } => "returning to 0 V and the references".to_owned(),
             RunState::Done(_) => "done".to_owned(),
         };
-        Progress { phase, elapsed_s: self.elapsed_s, total_s: self.end_s }
+        Progress { phase, elapsed_s: t, total_s: self.end_s }
+    }
+
+    /// Whether the level in force is held until steady, has been held its minimum, and the
+    /// speed of every motor it drives has stopped moving: the mean of the last 0.5 s within
+    /// two encoder steps (or 3 %) of the 0.5 s before.
+    fn steady_early(&self, session: &Session, plan_t: f64) -> bool {
+        let Some(cur) = self.next.checked_sub(1).map(|i| self.plan.setpoints[i]) else { return false };
+        let Some(min_s) = cur.until_steady_s else { return false };
+        if plan_t - cur.t_s < min_s {
+            return false;
+        }
+        let s = &session.store.series;
+        let now = session.store.last_t_s();
+        let mean = |m: usize, from: f64, to: f64| {
+            let (a, b) = (s.t_s.partition_point(|&t| t <= from), s.t_s.partition_point(|&t| t <= to));
+            let v = &s.trace(crate::store::Signal::Speed(m)).values()[a..b];
+            (!v.is_empty()).then(|| v.iter().map(|x| f64::from(*x)).sum::<f64>() / v.len() as f64)
+        };
+        (0..2).filter(|&m| self.motor.includes(m)).all(|m| {
+            match (mean(m, now - 1.0, now - 0.5), mean(m, now - 0.5, now)) {
+                (Some(a), Some(b)) => {
+                    (b - a).abs() <= (2.0 * f64::from(protocol::SPEED_STEP_RAD_S)).max(0.03 * b.abs())
+                }
+                _ => false,
+            }
+        })
     }
 
     /// How it ended, once it has.
@@ -251,7 +281,7 @@ impl Run {
             Some(Some(format!("a command failed ({why})")))
         } else if let LinkState::Lost(why) | LinkState::Failed(why) = &session.store.link {
             Some(Some(format!("the link went down ({why})")))
-        } else if self.elapsed_s >= self.end_s {
+        } else if self.elapsed_s + self.skipped_s >= self.end_s {
             Some(None)
         } else {
             None
@@ -266,7 +296,12 @@ impl Run {
                 RunState::Restoring { deadline: Instant::now() + RESTORE_TIMEOUT, failed_before, stopped_because };
             return;
         }
-        while self.next < self.plan.setpoints.len() && self.plan.setpoints[self.next].t_s <= self.elapsed_s {
+        if self.next < self.plan.setpoints.len() && self.steady_early(session, self.elapsed_s + self.skipped_s) {
+            self.skipped_s = self.plan.setpoints[self.next].t_s - self.elapsed_s;
+        }
+        while self.next < self.plan.setpoints.len()
+            && self.plan.setpoints[self.next].t_s <= self.elapsed_s + self.skipped_s
+        {
             session.send(command(self.plan.setpoints[self.next].action, self.motor));
             self.sent += 1;
             self.last_cmd_t_s = self.elapsed_s;
@@ -401,5 +436,53 @@ fn command(action: Action, motor: Motor) -> Command {
     match action {
         Action::Voltage(voltage_v) => Command::SetVoltage { motor, voltage_v },
         Action::Reference(rad_s) => Command::SetReference { motor, rad_s },
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::link::{Clock, LinkConfig, LinkHandle, Source};
+    use model::EffectsSpec;
+
+    fn session() -> Session {
+        let source = Source::Sim { effects: EffectsSpec::lab(), seed: 9, clock: Clock::Stepped, demo: false };
+        let config = LinkConfig { source, legacy: None };
+        let mut s = Session::new(std::sync::Arc::new(|| {}));
+        s.attach(LinkHandle::stepped(config.clone()).unwrap(), config);
+        s.recordings_dir = std::env::temp_dir().join(format!("gs-exp-unit-{}", std::process::id()));
+        wait_for_robot(&mut s, Pace::Stepped, Duration::from_secs(5));
+        s
+    }
+
+    /// The staircase moves on once a level is steady (after 1.5 s), so the run is shorter
+    /// than its 3 s-per-level bound, every level still held its minimum, and the end is safe.
+    #[test]
+    fn staircase_levels_end_once_steady_but_not_before_their_minimum() {
+        let mut s = session();
+        let plan = Plan::new(plan::PlanKind::Staircase, 3.0);
+        let bound_s = plan.duration_s;
+        s.start_experiment(plan, Motor::Left, None, None).unwrap();
+        let start = s.store.last_t_s();
+        let never = AtomicBool::new(false);
+        let outcome = run_to_end(&mut s, Pace::Stepped, &never, |_| {}).unwrap();
+        assert!(outcome.completed && outcome.restored, "{outcome:?}");
+        let took_s = s.store.last_t_s() - start;
+        assert!(took_s < 0.9 * bound_s, "{took_s} s of at most {bound_s}");
+        // Level changes on the wire: every non-zero level lasted at least 1.5 s.
+        let u = s.store.series.trace(crate::store::Signal::Voltage(0)).values();
+        let t = &s.store.series.t_s;
+        let mut runs: Vec<(f32, f64)> = Vec::new();
+        for (k, v) in u.iter().enumerate() {
+            match runs.last_mut() {
+                Some((lv, len)) if lv == v => *len += t[k] - t[k.saturating_sub(1)],
+                _ => runs.push((*v, 0.0)),
+            }
+        }
+        // The plan's levels (multiples of 0.25 V), not the PI's output once the loop closed.
+        let levels: Vec<&(f32, f64)> = runs.iter().filter(|(v, _)| *v != 0.0 && (v * 4.0).fract() == 0.0).collect();
+        assert_eq!(levels.len(), 24, "12 levels each way: {runs:?}");
+        assert!(levels.iter().all(|(_, len)| *len >= plan::STAIR_MIN_HOLD_S - 0.05), "{levels:?}");
+        let _ = std::fs::remove_dir_all(&s.recordings_dir);
     }
 }

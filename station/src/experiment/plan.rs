@@ -13,10 +13,11 @@ use protocol::MAX_VOLTAGE_V;
 
 /// How often a moving signal gets a new level.
 pub const UPDATE_S: f64 = 0.05;
-/// Staircase: increment, how long each level is held, and the rest at 0 V between levels
-/// (the motor settles within about a second on the lab's robot).
+/// Staircase: increment, how long each level is held at most (it moves on once the speed is
+/// steady, but not before the minimum), and the rest at 0 V between levels.
 pub const STAIR_STEP_V: f64 = 0.25;
-pub const STAIR_HOLD_S: f64 = 2.5;
+pub const STAIR_HOLD_S: f64 = 3.0;
+pub const STAIR_MIN_HOLD_S: f64 = 1.5;
 pub const STAIR_REST_S: f64 = 1.0;
 /// Ramp: 0 → 3 V → 0 in each direction, slowly enough that every voltage is held (≤ 0.25 V
 /// a tick): the breakaway voltage shows where the wheel starts and stops.
@@ -106,6 +107,9 @@ pub struct Setpoint {
     pub t_s: f64,
     pub phase: usize,
     pub action: Action,
+    /// Held until the speed is steady, but at least this long (and at most until the next
+    /// setpoint): the runner then moves the rest of the plan earlier.
+    pub until_steady_s: Option<f64>,
 }
 
 /// A plan laid out in time.
@@ -171,8 +175,16 @@ impl Builder {
 
     /// `action` from `at_s` after the current end; the end moves to `at_s + hold_s`.
     fn hold(&mut self, phase: usize, action: Action, hold_s: f64) {
-        self.plan.setpoints.push(Setpoint { t_s: self.plan.duration_s, phase, action });
+        self.plan.setpoints.push(Setpoint { t_s: self.plan.duration_s, phase, action, until_steady_s: None });
         self.plan.duration_s += hold_s;
+    }
+
+    /// As [`Self::hold`], ending early once the speed is steady (after `min_s`).
+    fn hold_until_steady(&mut self, phase: usize, action: Action, min_s: f64, max_s: f64) {
+        self.hold(phase, action, max_s);
+        if let Some(s) = self.plan.setpoints.last_mut() {
+            s.until_steady_s = Some(min_s);
+        }
     }
 
     fn volts(v: f64) -> Action {
@@ -184,7 +196,8 @@ impl Builder {
         for sign in [1.0, -1.0] {
             let p = self.phase(format!("staircase {}", if sign > 0.0 { "forward" } else { "reverse" }));
             for k in 1..=levels {
-                self.hold(p, Self::volts(sign * k as f64 * STAIR_STEP_V), STAIR_HOLD_S);
+                let v = Self::volts(sign * k as f64 * STAIR_STEP_V);
+                self.hold_until_steady(p, v, STAIR_MIN_HOLD_S, STAIR_HOLD_S);
                 self.hold(p, Self::volts(0.0), STAIR_REST_S);
             }
         }
@@ -276,6 +289,12 @@ mod tests {
         assert!(v.chunks(2).all(|c| c[0] != 0.0 && c[1] == 0.0));
         assert!((p.duration_s - 48.0 * (STAIR_HOLD_S + STAIR_REST_S)).abs() < 1e-9);
         assert!(p.open_loop());
+        // Each level may end early once steady, never before 1.5 s; rests are fixed.
+        assert!(
+            p.setpoints
+                .iter()
+                .all(|s| s.until_steady_s.is_some() == matches!(s.action, Action::Voltage(v) if v != 0.0))
+        );
         // The lab's motor-1 voltages are all on the staircase.
         for lab in [2.5, 3.0, 3.5, 4.0, 4.5, 5.0, 5.5] {
             assert!(levels.contains(&lab), "{lab}");
