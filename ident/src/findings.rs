@@ -65,11 +65,12 @@ fn raw(t: Term, m: &MotorModel) -> Vec<RawParam> {
 /// The term's parameters in `full` with jackknife intervals from the fold refits `without`.
 /// A ripple's order is chosen, not fitted, so its interval is the value itself.
 ///
-/// `amplitude_se` is the standard error the noise alone puts on a ripple amplitude (see
-/// `select::amplitude_se`): a jackknife over four folds has three degrees of freedom, so it
-/// comes out narrower than the noise allows now and then; the amplitude's interval is never
-/// narrower than ±1.96 of that.
-pub fn parameters(t: Term, full: &MotorModel, without: &[MotorModel], amplitude_se: Option<f64>) -> Vec<Param> {
+/// `floor_se` is the standard error the measurement alone puts on the term's main parameter
+/// (see `select::floor_se`: the noise at a vibration's frequency, the voltage step that probes
+/// a breakaway): a jackknife over four folds has three degrees of freedom, and on one run it
+/// only sees blocks of that run, so it comes out narrower than that now and then; the
+/// parameter's interval is never narrower than ±1.96 of it.
+pub fn parameters(t: Term, full: &MotorModel, without: &[MotorModel], floor_se: Option<f64>) -> Vec<Param> {
     let per_fold: Vec<Vec<RawParam>> = without.iter().map(|m| raw(t, m)).collect();
     raw(t, full)
         .into_iter()
@@ -80,8 +81,10 @@ pub fn parameters(t: Term, full: &MotorModel, without: &[MotorModel], amplitude_
                 _ => {
                     let xs: Vec<f64> = per_fold.iter().map(|p| p[i].1).collect();
                     let [lo, hi] = jackknife_interval(value, &xs, log);
-                    match amplitude_se {
-                        Some(se) if name == "amplitude_rad_s" => [lo.min(value - 1.96 * se), hi.max(value + 1.96 * se)],
+                    match floor_se {
+                        Some(se) if matches!(name, "amplitude_rad_s" | "breakaway_v") => {
+                            [lo.min(value - 1.96 * se), hi.max(value + 1.96 * se)]
+                        }
                         _ => [lo, hi],
                     }
                 }

@@ -97,6 +97,44 @@ pub fn amplitude_se(t: Term, m: &MotorModel, data: &Data<'_>) -> Option<f64> {
         Term::TimeRipple => m.disturbance.as_ref()?,
         _ => return None,
     };
+    amplitude_se_of(r, m, data)
+}
+
+/// The standard error the measurement alone puts on a term's main parameter: a vibration's
+/// amplitude ([`amplitude_se`]) or a breakaway voltage ([`breakaway_se`]); `None` for others.
+pub fn floor_se(t: Term, m: &MotorModel, data: &Data<'_>) -> Option<f64> {
+    match t {
+        Term::TimeRipple => amplitude_se(t, m, data),
+        Term::DeadZone => breakaway_se(m, data),
+        _ => None,
+    }
+}
+
+/// A breakaway voltage is only located as finely as the voltage moves near it: the median
+/// change between samples within the threshold's band (a ramp's increment, a staircase's
+/// step), spread uniformly, `step/√12`. However well the model fits, a threshold probed in
+/// 0.25 V steps is not known to 0.001 V.
+pub fn breakaway_se(m: &MotorModel, data: &Data<'_>) -> Option<f64> {
+    let th = m.breakaway_v;
+    let band = (0.5 * th).max(0.3);
+    let mut steps: Vec<f64> = data
+        .iter()
+        .flat_map(|(s, seg)| {
+            let v = &s.voltage_v;
+            (seg.start + 1..seg.end.min(v.len())).filter_map(move |k| {
+                let (a, b) = (libm::fabs(v[k - 1]), libm::fabs(v[k]));
+                (libm::fabs(b - th) <= band && a != b).then(|| libm::fabs(b - a))
+            })
+        })
+        .collect();
+    if steps.is_empty() {
+        return None;
+    }
+    steps.sort_by(f64::total_cmp);
+    Some(steps[steps.len() / 2] / libm::sqrt(12.0))
+}
+
+fn amplitude_se_of(r: &sim::Ripple, m: &MotorModel, data: &Data<'_>) -> Option<f64> {
     let dt_s = data.first()?.0.dt_s;
     let mut scratch = Vec::new();
     let res: Vec<Vec<f64>> = data.iter().map(|(s, seg)| sim::residual(m, s, *seg, false, &mut scratch)).collect();
@@ -232,7 +270,7 @@ fn judge(ctx: &Context<'_, '_>, chosen: &Chosen, t: Term, m: MotorModel) -> Verd
         return Verdict::Reject;
     }
     let without: Vec<MotorModel> = new_folds.iter().map(|f| f.model.clone()).collect();
-    let params: Vec<Param> = findings::parameters(t, &m, &without, amplitude_se(t, &m, ctx.all));
+    let params: Vec<Param> = findings::parameters(t, &m, &without, floor_se(t, &m, ctx.all));
     if let Some(why) = findings::unpinned(t, &m, &params, &ctx.coverage) {
         return Verdict::Nuisance(Box::new((why, m, new_folds)));
     }
@@ -343,7 +381,7 @@ fn finalise(ctx: &Context<'_, '_>, chosen: &mut Chosen) {
         let mut restated = Vec::with_capacity(chosen.findings.len());
         for f in &chosen.findings {
             let Some(t) = Term::ALL.iter().copied().find(|t| t.name() == f.effect) else { continue };
-            let params = findings::parameters(t, m, &without, amplitude_se(t, m, ctx.all));
+            let params = findings::parameters(t, m, &without, floor_se(t, m, ctx.all));
             if let Some(reason) = findings::unpinned(t, m, &params, &ctx.coverage) {
                 demoted = Some((t, reason, false));
                 break;
