@@ -53,6 +53,9 @@ pub enum Cmd {
     /// Measure every reference step of recordings: rise, overshoot, settling, steady-state
     /// error, peak voltage, time on the clamp, peak PI command, IAE.
     Steps(crate::steps_cli::StepsArgs),
+    /// Propose PI gains per motor, designed on the nonlinear model of this robot, with what
+    /// they, the gains in use and a linear design are predicted to do. Sends nothing.
+    Tune(crate::tune_cli::TuneArgs),
 }
 
 #[derive(Args, Debug, Clone)]

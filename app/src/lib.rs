@@ -6,4 +6,5 @@
 pub mod cli;
 pub mod experiment_cli;
 pub mod steps_cli;
+pub mod tune_cli;
 pub mod ui;

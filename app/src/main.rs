@@ -31,6 +31,7 @@ fn run() -> anyhow::Result<ExitCode> {
         Some(Cmd::Recover(args)) => cli::recover(&args).map(|()| ExitCode::SUCCESS),
         Some(Cmd::Export(args)) => cli::export(&args).map(|()| ExitCode::SUCCESS),
         Some(Cmd::Analyze(args)) => cli::analyze(&args).map(|()| ExitCode::SUCCESS),
+        Some(Cmd::Tune(args)) => groundstation::tune_cli::run(&args).map(|()| ExitCode::SUCCESS),
         Some(Cmd::Steps(args)) => groundstation::steps_cli::run(&args).map(|()| ExitCode::SUCCESS),
         Some(Cmd::Experiment(args)) => {
             let code = groundstation::experiment_cli::run(&args)?;

@@ -40,6 +40,51 @@ pub fn simulate(model: &MotorModel, mut pi: Pi, reference_rad_s: &[f64], dt_s: f
     out
 }
 
+/// As [`simulate`], but the PI sees (and the result reports) the speed as the encoder
+/// measures it: whole counts per period, `step_rad_s` apart, the fraction carried over (as
+/// counting edges does). This is what a gain design must live with: a PI reacting to single
+/// counts.
+pub fn simulate_measured(
+    model: &MotorModel,
+    mut pi: Pi,
+    reference_rad_s: &[f64],
+    dt_s: f64,
+    step_rad_s: f64,
+) -> ClosedLoop {
+    let n = reference_rad_s.len();
+    let mut out = ClosedLoop {
+        speed_rad_s: Vec::with_capacity(n),
+        command_v: Vec::with_capacity(n),
+        voltage_v: Vec::with_capacity(n),
+    };
+    let mut core = Core::new(model, dt_s, 0.0);
+    // Angle in units of one count per period's worth of speed, and the counts seen so far.
+    let mut counts_f = 0.0_f64;
+    let mut counted = 0.0_f64;
+    for (k, r) in reference_rad_s.iter().enumerate() {
+        let speed = if k == 0 {
+            0.0
+        } else {
+            let v = &out.voltage_v;
+            core.period(k, |j| if j < 0 { 0.0 } else { v[(j as usize).min(v.len() - 1)] })
+        };
+        let measured = if step_rad_s > 0.0 {
+            counts_f += speed / step_rad_s;
+            let whole = libm::floor(counts_f);
+            let m = (whole - counted) * step_rad_s;
+            counted = whole;
+            m
+        } else {
+            speed
+        };
+        let o = pi.step(*r as f32, measured as f32, dt_s as f32);
+        out.speed_rad_s.push(measured);
+        out.command_v.push(f64::from(o.command_v));
+        out.voltage_v.push(f64::from(o.voltage_v));
+    }
+    out
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -60,6 +105,18 @@ mod tests {
     fn recovery_s(c: &ClosedLoop) -> f64 {
         let last_off = (500..1000).rev().find(|&k| (c.speed_rad_s[k] - 5.0).abs() > 1.0).unwrap_or(500);
         (last_off + 1 - 500) as f64 * 0.01
+    }
+
+    #[test]
+    fn the_measured_loop_sees_whole_counts_and_keeps_the_average() {
+        let model = MotorModel::foptd(2.0, 0.3, 0.0);
+        let reference = vec![5.0; 400];
+        let q = 2.0 * core::f64::consts::PI / (3840.0 * 0.01);
+        let c = simulate_measured(&model, Pi::new(1.0, 5.0), &reference, 0.01, q);
+        assert!(c.speed_rad_s.iter().all(|w| (w / q - libm::round(w / q)).abs() < 1e-9), "on the lattice");
+        let tail = &c.speed_rad_s[200..];
+        let mean = tail.iter().sum::<f64>() / tail.len() as f64;
+        assert!((mean - 5.0).abs() < 0.1, "the PI holds the average at the reference: {mean}");
     }
 
     #[test]

@@ -7,6 +7,7 @@ pub mod plot;
 pub mod report;
 pub mod session;
 pub mod steps;
+pub mod tune;
 
 use ident::folds::scoreable;
 use ident::{Finding, MotorAnalysis, MotorModel, Series, Statistic, analyse_motor, closed_loop, fit_percent};

@@ -1,0 +1,268 @@
+//! From the model to gains (`groundstation tune`): search kp and ki on the *nonlinear*
+//! closed-loop simulation — the extended model (dead zone, ceiling, …) behind the firmware's
+//! PI with its ±6 V clamp and back-calculation anti-windup, fed the speed as the encoder
+//! measures it — for a target step, and predict what the gains in use and a linear
+//! first-order-plus-delay design (SIMC rules) would do on the same model. Then replay the
+//! recording's own references through the model: predicted against recorded, per step.
+
+use ident::{MotorAnalysis, MotorModel, closed_loop};
+use model::Pi;
+use protocol::{Limits, SPEED_STEP_RAD_S};
+use serde::Serialize;
+
+use super::steps::{StepInput, StepMetrics, steps};
+
+/// What the design aims for: a step `from → to`, settle fastest with at most this overshoot.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Target {
+    pub from_rad_s: f64,
+    pub to_rad_s: f64,
+    pub overshoot_pct: f64,
+    /// If given, any gains that settle within this are good enough; the least IAE wins.
+    pub settle_s: Option<f64>,
+}
+
+impl Default for Target {
+    fn default() -> Self {
+        Target { from_rad_s: 0.0, to_rad_s: 8.0, overshoot_pct: 5.0, settle_s: None }
+    }
+}
+
+/// `settle_s=0.8,overshoot_pct=2,step=0:8` (any subset), over the default.
+pub fn parse_target(s: &str) -> Result<Target, String> {
+    let mut t = Target::default();
+    for part in s.split(',').map(str::trim).filter(|p| !p.is_empty()) {
+        let (k, v) = part.split_once('=').ok_or_else(|| format!("“{part}”: expected KEY=VALUE"))?;
+        let num = |x: &str| {
+            x.trim().parse::<f64>().ok().filter(|v| v.is_finite()).ok_or_else(|| format!("“{x}” is not a number"))
+        };
+        match k.trim() {
+            "settle_s" => t.settle_s = Some(num(v)?),
+            "overshoot_pct" => t.overshoot_pct = num(v)?,
+            "step" => {
+                let (a, b) = v.split_once(':').ok_or_else(|| format!("“{v}”: expected FROM:TO, e.g. 0:8"))?;
+                t.from_rad_s = num(a)?;
+                t.to_rad_s = num(b)?;
+            }
+            other => return Err(format!("“{other}” is not a target key: use settle_s, overshoot_pct or step")),
+        }
+    }
+    if t.from_rad_s == t.to_rad_s || t.from_rad_s.abs() > 20.0 || t.to_rad_s.abs() > 20.0 {
+        return Err("the target step must change, within the firmware's ±20 rad/s".into());
+    }
+    Ok(t)
+}
+
+/// A pair of gains and what the model predicts for the target step with them.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Gains {
+    pub kp: f64,
+    pub ki: f64,
+    pub predicted: Option<StepMetrics>,
+}
+
+/// One recorded step replayed through the model.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Tried {
+    pub t_s: f64,
+    pub from_rad_s: f64,
+    pub to_rad_s: f64,
+    pub recorded: StepMetrics,
+    /// The model with the gains in use: how well it predicts the recording.
+    pub current: Option<StepMetrics>,
+    pub proposed: Option<StepMetrics>,
+}
+
+/// The design for one motor.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct MotorTune {
+    pub motor: usize,
+    pub terms: Vec<&'static str>,
+    pub proposed: Gains,
+    pub current: Gains,
+    pub linear: Gains,
+    /// What the linear model itself predicts for its own design (what `pidtune` would show).
+    pub linear_on_its_model: Option<StepMetrics>,
+    #[serde(rename = "try")]
+    pub tried: Vec<Tried>,
+}
+
+const DT_S: f64 = 0.01;
+const REST_S: f64 = 0.5;
+const HOLD_S: f64 = 3.0;
+
+/// The target step through `model` with `kp`, `ki`: its metrics.
+pub fn predict(model: &MotorModel, kp: f64, ki: f64, target: &Target) -> Option<StepMetrics> {
+    let n0 = (REST_S / DT_S) as usize;
+    let n = n0 + (HOLD_S / DT_S) as usize;
+    let reference: Vec<f64> = (0..n).map(|k| if k < n0 { target.from_rad_s } else { target.to_rad_s }).collect();
+    run(model, kp, ki, &reference).into_iter().find(|m| (m.to_rad_s - target.to_rad_s).abs() < 1e-9)
+}
+
+/// Every step of `reference` through `model` with `kp`, `ki` (from rest at its first value).
+fn run(model: &MotorModel, kp: f64, ki: f64, reference: &[f64]) -> Vec<StepMetrics> {
+    let c = closed_loop::simulate_measured(
+        model,
+        Pi::new(kp as f32, ki as f32),
+        reference,
+        DT_S,
+        f64::from(SPEED_STEP_RAD_S),
+    );
+    let t: Vec<f64> = (0..reference.len()).map(|k| k as f64 * DT_S).collect();
+    steps(&StepInput {
+        motor: 0,
+        t_s: &t,
+        speed_rad_s: &c.speed_rad_s,
+        reference_rad_s: reference,
+        voltage_v: &c.voltage_v,
+        command_v: Some(&c.command_v),
+    })
+}
+
+/// How good a prediction is for `target`: lower is better; gains that overshoot too much or
+/// never settle are ranked after every gain that meets the target.
+fn score(m: &Option<StepMetrics>, target: &Target) -> (u8, f64) {
+    let Some(m) = m else { return (3, f64::INFINITY) };
+    let over = m.overshoot_percent.unwrap_or(f64::INFINITY);
+    match (m.settled, m.settling_s) {
+        (true, Some(s)) if over <= target.overshoot_pct => match target.settle_s {
+            Some(limit) if s <= limit => (0, m.iae),
+            Some(_) => (1, s),
+            None => (0, s + 1e-3 * m.iae),
+        },
+        _ if over <= target.overshoot_pct => (2, m.iae),
+        _ => (3, m.iae + over),
+    }
+}
+
+fn logspace(lo: f64, hi: f64, n: usize) -> impl Iterator<Item = f64> {
+    (0..n).map(move |i| lo * (hi / lo).powf(i as f64 / (n - 1) as f64))
+}
+
+/// The best gains for `target` on `model`, within the firmware's limits: a coarse log grid,
+/// then a finer one around the best.
+pub fn design(model: &MotorModel, target: &Target) -> Gains {
+    let limits = Limits::FIRMWARE;
+    let (kp_max, ki_max) = (f64::from(limits.kp.1).min(30.0), f64::from(limits.ki.1).min(120.0));
+    let mut best = (0.5, 1.0, (u8::MAX, f64::INFINITY), None);
+    let consider = |kp: f64, ki: f64, best: &mut (f64, f64, (u8, f64), Option<StepMetrics>)| {
+        let p = predict(model, kp, ki, target);
+        let s = score(&p, target);
+        if s.0 < best.2.0 || (s.0 == best.2.0 && s.1 < best.2.1) {
+            *best = (kp, ki, s, p);
+        }
+    };
+    for kp in logspace(0.1, kp_max, 18) {
+        for ki in logspace(0.3, ki_max, 18) {
+            consider(kp, ki, &mut best);
+        }
+    }
+    let (kp0, ki0) = (best.0, best.1);
+    for kp in logspace(kp0 / 1.4, (kp0 * 1.4).min(kp_max), 9) {
+        for ki in logspace(ki0 / 1.4, (ki0 * 1.4).min(ki_max), 9) {
+            consider(kp, ki, &mut best);
+        }
+    }
+    Gains { kp: round3(best.0), ki: round3(best.1), predicted: best.3 }
+}
+
+fn round3(x: f64) -> f64 {
+    (x * 1000.0).round() / 1000.0
+}
+
+/// SIMC rules on a first-order-plus-delay model (Skogestad 2003, closed-loop time constant
+/// equal to the delay, at least 50 ms): `kp = τ/(K(τc+θ))`, `ki = kp/min(τ, 4(τc+θ))`.
+pub fn simc(baseline: &MotorModel) -> (f64, f64) {
+    let (k, tau, theta) = (baseline.gain_rad_s_per_v, baseline.time_constant_s, baseline.delay_s);
+    let tc = theta.max(0.05);
+    let kp = tau / (k * (tc + theta));
+    (round3(kp), round3(kp / tau.min(4.0 * (tc + theta))))
+}
+
+/// The whole design for one analysed motor. `current` are the gains the recording ran with;
+/// `recorded` the recording's own signals for this motor (for try-before-send).
+pub fn tune_motor(
+    a: &MotorAnalysis,
+    current: (f64, f64),
+    target: &Target,
+    recorded: Option<&StepInput<'_>>,
+) -> MotorTune {
+    let model = &a.extended;
+    let proposed = design(model, target);
+    let (lkp, lki) = simc(&a.baseline);
+    let mut tried = Vec::new();
+    if let Some(rec) = recorded {
+        let measured = steps(rec);
+        let reference = rec.reference_rad_s;
+        let current_run = run(model, current.0, current.1, reference);
+        let proposed_run = run(model, proposed.kp, proposed.ki, reference);
+        let near = |ms: &[StepMetrics], t: f64| ms.iter().find(|m| (m.t_s - t).abs() < 0.015).cloned();
+        let t0 = rec.t_s.first().copied().unwrap_or(0.0);
+        for m in measured {
+            tried.push(Tried {
+                t_s: m.t_s,
+                from_rad_s: m.from_rad_s,
+                to_rad_s: m.to_rad_s,
+                current: near(&current_run, m.t_s - t0),
+                proposed: near(&proposed_run, m.t_s - t0),
+                recorded: m,
+            });
+        }
+    }
+    MotorTune {
+        motor: a.motor + 1,
+        terms: a.terms.iter().map(|t| t.name()).collect(),
+        current: Gains { kp: current.0, ki: current.1, predicted: predict(model, current.0, current.1, target) },
+        linear: Gains { kp: lkp, ki: lki, predicted: predict(model, lkp, lki, target) },
+        linear_on_its_model: predict(&a.baseline, lkp, lki, target),
+        proposed,
+        tried,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn targets_parse_and_bad_ones_say_why() {
+        assert_eq!(parse_target("").unwrap(), Target::default());
+        let t = parse_target("settle_s=0.8, overshoot_pct=2, step=-4:4").unwrap();
+        assert_eq!((t.settle_s, t.overshoot_pct, t.from_rad_s, t.to_rad_s), (Some(0.8), 2.0, -4.0, 4.0));
+        assert!(parse_target("speed=3").unwrap_err().contains("not a target key"));
+        assert!(parse_target("step=4:4").is_err());
+        assert!(parse_target("overshoot_pct=abc").unwrap_err().contains("not a number"));
+    }
+
+    #[test]
+    fn simc_on_a_known_model() {
+        // K = 2, τ = 0.5, θ = 0.1: τc = 0.1, kp = 0.5/(2·0.2) = 1.25, ki = 1.25/min(0.5, 0.8).
+        let (kp, ki) = simc(&MotorModel::foptd(2.0, 0.5, 0.1));
+        assert_eq!((kp, ki), (1.25, 2.5));
+    }
+
+    /// On the lab's motor 1 (dead zone 2.02 V, ceiling 12.6 rad/s), the design meets the
+    /// default target, settles faster than the linear design, and the linear design's own
+    /// model promises what the nonlinear one does not deliver.
+    #[test]
+    fn on_a_motor_with_a_dead_zone_the_search_beats_the_linear_rules() {
+        let mut m = MotorModel::foptd(4.6, 0.6, 0.064);
+        m.breakaway_v = 2.02;
+        m.max_speed_rad_s = 12.6;
+        let target = Target::default();
+        let g = design(&m, &target);
+        let p = g.predicted.clone().unwrap();
+        assert!(p.settled && p.overshoot_percent.unwrap() <= 5.0, "{g:?}");
+        // The linear design on the FOPTD the lab fitted (gain 1.4 rad/s/V, T 0.44 s, 0.2 s).
+        let lin = MotorModel::foptd(1.44, 0.436, 0.206);
+        let (kp, ki) = simc(&lin);
+        let on_robot = predict(&m, kp, ki, &target).unwrap();
+        let promised = predict(&lin, kp, ki, &target).unwrap();
+        let settle = |x: &StepMetrics| if x.settled { x.settling_s.unwrap() } else { f64::INFINITY };
+        assert!(settle(&p) < settle(&on_robot), "proposed {p:?} vs linear on the robot {on_robot:?}");
+        assert!(
+            (settle(&promised) - settle(&on_robot)).abs() > 0.1 || on_robot.iae > 1.2 * promised.iae,
+            "the linear model mispredicts its own design: {promised:?} vs {on_robot:?}"
+        );
+    }
+}
