@@ -470,3 +470,24 @@ fn an_experiment_starts_from_the_panel_and_escape_aborts_it_safely() {
     assert!(messages.messages.iter().any(|m| m.topic == "/downlink" && m.data.starts_with(b"{\"SetVoltage\"")));
     let _ = std::fs::remove_dir_all(dir);
 }
+
+/// The Path view integrates the wheel speeds: after `10#` and 3 s, the robot has driven
+/// forward (+x), the readout says where it is, and the plot is the track.
+#[test]
+fn the_path_view_shows_where_the_robot_went() {
+    let mut h = harness(app(12));
+    advance(&mut h, 20);
+    for key in ["1", "0", "#"] {
+        press(&mut h, key);
+    }
+    advance(&mut h, 300);
+    h.get_by_role_and_label(Role::Button, "Path").click();
+    h.run_steps(2);
+    let poses = groundstation::ui::path::poses(&h.state().session.store, None);
+    let end = *poses.last().unwrap();
+    assert!(end.x_m > 0.5 && end.x_m < 1.2, "{end:?}");
+    // Both wheels at 10 rad/s, but unequal motors start unequally: it turns, a little.
+    assert!(end.heading_rad.abs() > 0.01 && end.heading_rad.abs() < 1.0, "{end:?}");
+    h.get_by_label_contains(&format!("x {:.3} m, y {:.3} m", end.x_m, end.y_m));
+    h.snapshot("path_view");
+}

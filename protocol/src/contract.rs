@@ -22,6 +22,9 @@ pub const WATCHDOG_TICKS: u32 = WATCHDOG_MS * 1000 / PERIOD_US;
 /// During an experiment the station sends a command at least this often (well inside the
 /// watchdog, so one lost frame does not stop the motor).
 pub const KEEPALIVE_MS: u32 = 200;
+/// Wheel radius and track width (distance between the wheels' contact points), for odometry.
+pub const WHEEL_RADIUS_M: f64 = 0.034;
+pub const TRACK_M: f64 = 0.165;
 /// Encoder counts per wheel revolution (after the gearbox).
 pub const COUNTS_PER_REV: u32 = 3840;
 /// The speed one encoder count per period stands for: counts·2π/(3840·0.01).

@@ -8,6 +8,7 @@
 pub mod analysis;
 pub mod experiment;
 pub mod link;
+pub mod odometry;
 pub mod record;
 pub mod session;
 pub mod settings;

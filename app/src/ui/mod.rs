@@ -6,6 +6,7 @@ pub mod connect;
 pub mod experiment;
 pub mod gains;
 pub mod keypad;
+pub mod path;
 pub mod plots;
 pub mod replay;
 pub mod status;
@@ -77,6 +78,7 @@ pub struct StationApp {
     pub open_dialog: OpenDialog,
     pub analysis: analysis::AnalysisView,
     pub experiment: experiment::ExperimentForm,
+    pub path: path::PathView,
 }
 
 impl std::fmt::Debug for StationApp {
@@ -101,6 +103,7 @@ impl StationApp {
             open_dialog: OpenDialog::default(),
             analysis: analysis::AnalysisView::default(),
             experiment: experiment::ExperimentForm::default(),
+            path: path::PathView::default(),
         }
     }
 
@@ -151,7 +154,12 @@ impl StationApp {
                 self.view.paused = false;
             }
             Intent::ShowOpenDialog => self.open_dialog.show(&self.session.recordings_dir),
-            Intent::ShowAnalysis(on) => self.analysis.show = on,
+            Intent::ShowAnalysis(on) => {
+                self.analysis.show = on;
+                if on {
+                    self.path.show = false;
+                }
+            }
             Intent::RunAnalysis => {
                 self.analysis.show = true;
                 self.session.run_analysis();
@@ -213,6 +221,14 @@ impl StationApp {
                     .changed()
                 {
                     intents.push(Intent::ShowAnalysis(show));
+                }
+                if ui
+                    .toggle_value(&mut self.path.show, "Path")
+                    .on_hover_text("Where the robot went (odometry)")
+                    .changed()
+                    && self.path.show
+                {
+                    intents.push(Intent::ShowAnalysis(false));
                 }
                 if !replaying {
                     ui.separator();
@@ -282,6 +298,8 @@ impl StationApp {
             if self.analysis.show {
                 intents.extend(steps::steps_ui(ui, self.analysis.steps.as_deref()));
                 intents.extend(analysis::analysis_ui(ui, &self.session.analysis, store.series.len()));
+            } else if self.path.show {
+                path::path_ui(ui, store, &mut self.path, at);
             } else {
                 plots::plots_ui(ui, store, &mut self.view, at);
             }

@@ -1,0 +1,97 @@
+//! Where the robot went: the wheel speeds integrated into its track (differential-drive
+//! odometry), live or up to the replay's cursor, coloured by time or by speed, with the pose
+//! at the cursor marked.
+
+use egui::{Color32, Ui};
+use egui_plot::{Legend, Line, Plot, PlotPoints, Points};
+use station::odometry::{self, Pose};
+use station::store::{Signal, Store};
+
+/// The view's state.
+#[derive(Debug, Default, Clone, PartialEq)]
+pub struct PathView {
+    pub show: bool,
+    /// Colour by speed instead of by time.
+    pub by_speed: bool,
+}
+
+/// Points drawn at most: a long session is thinned evenly (the pose itself is exact).
+const MAX_POINTS: usize = 4000;
+const CHUNKS: usize = 24;
+
+/// The poses of the session up to `until_t_s` (all of it live).
+pub fn poses(store: &Store, until_t_s: Option<f64>) -> Vec<Pose> {
+    let s = &store.series;
+    let n = until_t_s.map_or(s.t_s.len(), |t| s.t_s.partition_point(|&x| x <= t));
+    let col = |sig: Signal| s.trace(sig).values()[..n].iter().map(|v| f64::from(*v)).collect::<Vec<f64>>();
+    odometry::integrate(&s.t_s[..n], &col(Signal::Speed(0)), &col(Signal::Speed(1)))
+}
+
+/// Blue → orange along `x` in 0..=1.
+fn gradient(x: f64) -> Color32 {
+    let x = x.clamp(0.0, 1.0) as f32;
+    let lerp = |a: u8, b: u8| (f32::from(a) + (f32::from(b) - f32::from(a)) * x) as u8;
+    Color32::from_rgb(lerp(0x1f, 0xff), lerp(0x77, 0x7f), lerp(0xb4, 0x0e))
+}
+
+pub fn path_ui(ui: &mut Ui, store: &Store, view: &mut PathView, until_t_s: Option<f64>) {
+    let poses = poses(store, until_t_s);
+    ui.horizontal(|ui| {
+        ui.heading("Path");
+        ui.selectable_value(&mut view.by_speed, false, "colour by time");
+        ui.selectable_value(&mut view.by_speed, true, "colour by speed");
+        match poses.last() {
+            Some(p) => {
+                let distance: f64 = poses.windows(2).map(|w| (w[1].x_m - w[0].x_m).hypot(w[1].y_m - w[0].y_m)).sum();
+                ui.label(format!(
+                    "at {:.2} s: x {:.3} m, y {:.3} m, heading {:.1}°, {:.2} m driven",
+                    p.t_s,
+                    p.x_m,
+                    p.y_m,
+                    p.heading_rad.to_degrees(),
+                    distance
+                ));
+            }
+            None => {
+                ui.label("no samples yet");
+            }
+        }
+    });
+    ui.small("odometry from the wheel speeds (r = 0.034 m, track 0.165 m): it drifts as wheels slip");
+    let step = poses.len().div_ceil(MAX_POINTS).max(1);
+    let thin: Vec<&Pose> = poses.iter().step_by(step).chain(poses.last()).collect();
+    let speed_of = |p: &Pose| {
+        let s = &store.series;
+        let t = p.t_s;
+        let w = |m| s.value_at(Signal::Speed(m), t).map_or(0.0, f64::from);
+        0.034 * (w(0) + w(1)) / 2.0
+    };
+    let top_speed = thin.iter().map(|p| speed_of(p).abs()).fold(1e-9, f64::max);
+    let (t0, t1) = (thin.first().map_or(0.0, |p| p.t_s), thin.last().map_or(1.0, |p| p.t_s));
+    Plot::new("path").data_aspect(1.0).legend(Legend::default()).x_axis_label("x [m]").y_axis_label("y [m]").show(
+        ui,
+        |plot| {
+            let per = thin.len().div_ceil(CHUNKS).max(2);
+            for chunk in thin.chunks(per).enumerate().map(|(i, c)| (i, c, thin.get((i + 1) * per))) {
+                let (_, points, next) = chunk;
+                let mut pts: Vec<[f64; 2]> = points.iter().map(|p| [p.x_m, p.y_m]).collect();
+                if let Some(n) = next {
+                    pts.push([n.x_m, n.y_m]);
+                }
+                let mid = points[points.len() / 2];
+                let c = if view.by_speed {
+                    gradient(speed_of(mid).abs() / top_speed)
+                } else {
+                    gradient((mid.t_s - t0) / (t1 - t0).max(1e-9))
+                };
+                plot.line(Line::new("track", PlotPoints::from(pts)).color(c).width(2.0));
+            }
+            if let Some(p) = poses.last() {
+                plot.points(Points::new("robot", vec![[p.x_m, p.y_m]]).radius(5.0).color(Color32::WHITE));
+                let nose = 0.08;
+                let tip = [p.x_m + nose * p.heading_rad.cos(), p.y_m + nose * p.heading_rad.sin()];
+                plot.line(Line::new("heading", vec![[p.x_m, p.y_m], tip]).color(Color32::WHITE).width(2.5));
+            }
+        },
+    );
+}
