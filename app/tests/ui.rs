@@ -491,3 +491,67 @@ fn the_path_view_shows_where_the_robot_went() {
     h.get_by_label_contains(&format!("x {:.3} m, y {:.3} m", end.x_m, end.y_m));
     h.snapshot("path_view");
 }
+
+/// The Tune panel: after the analysis, Propose fills in gains designed on the model, the
+/// predictions for them and for the gains in use are shown, typing changes the prediction, and
+/// Send gains writes them through the acknowledged path.
+#[test]
+fn the_tune_panel_proposes_predicts_and_sends_gains() {
+    let app = app(22);
+    let mut h =
+        Harness::builder().with_size([1280.0, 1500.0]).build_ui_state(|ui, app: &mut StationApp| app.show(ui), app);
+    advance(&mut h, 50);
+    for (keys, ticks) in
+        [(&["1", "0", "#"][..], 300), (&["5", "#"][..], 300), (&["8", "A"][..], 300), (&["0", "#"][..], 200)]
+    {
+        for k in keys {
+            press(&mut h, k);
+        }
+        advance(&mut h, ticks);
+    }
+    h.get_by_label("Tune").click();
+    h.run_steps(2);
+    h.get_by_label_contains("needs the fitted model");
+    h.state_mut().apply(groundstation::ui::Intent::RunAnalysis);
+    let deadline = std::time::Instant::now() + std::time::Duration::from_secs(60);
+    while h.state().session.analysis.outcome.is_none() {
+        assert!(std::time::Instant::now() < deadline, "the analysis did not finish");
+        std::thread::sleep(std::time::Duration::from_millis(20));
+        h.run_steps(1);
+    }
+    h.state_mut().analysis.show = false;
+    h.run_steps(2);
+    h.get_by_role_and_label(Role::Button, "Propose gains").click();
+    h.run_steps(2);
+    let (kp, ki) = h.state().tune.proposed[0].expect("a proposal for motor 1");
+    h.get_by_label_contains(&format!("proposed kp {kp:.3} ki {ki:.3}: overshoot"));
+    h.get_by_label_contains("in use kp 3.980 ki 10.000");
+    // Typing other gains adds their prediction.
+    h.state_mut().tune.kp = "2.5".into();
+    h.run_steps(2);
+    h.get_by_label_contains("typed kp 2.500");
+    h.get_by_role_and_label(Role::Button, "Send gains").click();
+    h.run_steps(1);
+    advance(&mut h, 20);
+    let p = h.state().session.store.params.unwrap();
+    assert_eq!((p.kp[0], p.ki[0]), (2.5, ki as f32), "the robot holds what was sent");
+}
+
+/// Measure steps in the Analysis view: the session's reference steps, one row per motor.
+#[test]
+fn measure_steps_lists_the_sessions_steps() {
+    let mut h = harness(app(23));
+    advance(&mut h, 20);
+    for key in ["8", "#"] {
+        press(&mut h, key);
+    }
+    advance(&mut h, 300);
+    h.get_by_role_and_label(Role::Button, "Analysis").click();
+    h.run_steps(2);
+    h.get_by_role_and_label(Role::Button, "Measure steps").click();
+    h.run_steps(2);
+    let steps = h.state().analysis.steps.clone().unwrap();
+    assert_eq!(steps.len(), 2, "{steps:?}");
+    assert!(steps.iter().all(|s| s.from_rad_s == 0.0 && s.to_rad_s == 8.0 && s.rise_s.is_some()));
+    assert_eq!(h.query_all_by_label("0.00 -> 8.00").count(), 2);
+}

@@ -11,6 +11,7 @@ pub mod plots;
 pub mod replay;
 pub mod status;
 pub mod steps;
+pub mod tune;
 
 use std::sync::Arc;
 use std::time::Duration;
@@ -79,6 +80,7 @@ pub struct StationApp {
     pub analysis: analysis::AnalysisView,
     pub experiment: experiment::ExperimentForm,
     pub path: path::PathView,
+    pub tune: tune::TuneForm,
 }
 
 impl std::fmt::Debug for StationApp {
@@ -104,6 +106,7 @@ impl StationApp {
             analysis: analysis::AnalysisView::default(),
             experiment: experiment::ExperimentForm::default(),
             path: path::PathView::default(),
+            tune: tune::TuneForm::default(),
         }
     }
 
@@ -270,6 +273,14 @@ impl StationApp {
                     GainsState { params: moment.params.as_ref(), recent: &moment.commands, enabled: can_command };
                 intents.extend(gains::gains_ui(ui, &mut self.gains, &state));
                 ui.separator();
+                let tune_state = tune::TuneState {
+                    motors: self.session.analysis.outcome.as_ref().map(|o| o.report.motors.as_slice()),
+                    params: store.params.as_ref(),
+                    can_send: can_command,
+                };
+                egui::CollapsingHeader::new("Tune").default_open(false).show(ui, |ui| {
+                    intents.extend(tune::tune_ui(ui, &mut self.tune, &tune_state));
+                });
                 let blocked = experiment_blocked(&self.session, self.experiment.plan());
                 let state = experiment::ExperimentState {
                     running: self.session.experiment.as_ref(),

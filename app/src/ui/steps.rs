@@ -29,7 +29,7 @@ pub fn steps_ui(ui: &mut Ui, steps: Option<&[StepMetrics]>) -> Option<Intent> {
                 for h in [
                     "t s",
                     "motor",
-                    "from → to",
+                    "from -> to",
                     "rise s",
                     "over %",
                     "settle s",
@@ -45,7 +45,7 @@ pub fn steps_ui(ui: &mut Ui, steps: Option<&[StepMetrics]>) -> Option<Intent> {
                 for m in steps {
                     ui.label(format!("{:.2}", m.t_s));
                     ui.label(m.motor.to_string());
-                    ui.label(format!("{:.2} → {:.2}", m.from_rad_s, m.to_rad_s));
+                    ui.label(format!("{:.2} -> {:.2}", m.from_rad_s, m.to_rad_s));
                     ui.label(opt(m.rise_s, 3));
                     ui.label(opt(m.overshoot_percent, 1));
                     ui.label(if m.settled { opt(m.settling_s, 3) } else { "never".to_owned() });

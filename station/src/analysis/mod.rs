@@ -10,10 +10,11 @@ pub mod steps;
 pub mod tune;
 
 use ident::folds::scoreable;
-use ident::{Finding, MotorAnalysis, MotorModel, Series, Statistic, analyse_motor, closed_loop, fit_percent};
+use ident::{Finding, MotorModel, Series, Statistic, analyse_motor, closed_loop, fit_percent};
 use model::Pi;
 use serde_json::{Value, json};
 
+pub use ident::MotorAnalysis;
 pub use load::{AnalysisError, RunData, VoltageColumn, load};
 
 /// The firmware's gains, for closed-loop runs whose file does not say (CSV).

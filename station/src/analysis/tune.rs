@@ -99,6 +99,21 @@ pub fn predict(model: &MotorModel, kp: f64, ki: f64, target: &Target) -> Option<
     run(model, kp, ki, &reference).into_iter().find(|m| (m.to_rad_s - target.to_rad_s).abs() < 1e-9)
 }
 
+/// The target step's simulated speed (as measured) against time, for plotting a prediction.
+pub fn predict_trace(model: &MotorModel, kp: f64, ki: f64, target: &Target) -> (Vec<f64>, Vec<f64>) {
+    let n0 = (REST_S / DT_S) as usize;
+    let n = n0 + (HOLD_S / DT_S) as usize;
+    let reference: Vec<f64> = (0..n).map(|k| if k < n0 { target.from_rad_s } else { target.to_rad_s }).collect();
+    let c = closed_loop::simulate_measured(
+        model,
+        Pi::new(kp as f32, ki as f32),
+        &reference,
+        DT_S,
+        f64::from(SPEED_STEP_RAD_S),
+    );
+    ((0..n).map(|k| k as f64 * DT_S - REST_S).collect(), c.speed_rad_s)
+}
+
 /// Every step of `reference` through `model` with `kp`, `ki` (from rest at its first value).
 fn run(model: &MotorModel, kp: f64, ki: f64, reference: &[f64]) -> Vec<StepMetrics> {
     let c = closed_loop::simulate_measured(

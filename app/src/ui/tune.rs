@@ -1,0 +1,144 @@
+//! The Tune panel: the fitted model of each motor, a target, and the predicted step for the
+//! proposed gains, the gains in use and whatever is being typed (updated as it is typed), then
+//! Send gains through the same acknowledged write as the gains panel.
+
+use egui::{Color32, Ui};
+use egui_plot::{Legend, Line, Plot, PlotPoints};
+use protocol::{Motor, Params};
+use station::analysis::MotorAnalysis;
+use station::analysis::steps::StepMetrics;
+use station::analysis::tune::{self, Target};
+use station::link::Command;
+
+use super::Intent;
+
+/// What is typed, and the last proposal per motor.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct TuneForm {
+    pub motor: usize,
+    pub to_rad_s: String,
+    pub overshoot_pct: String,
+    pub kp: String,
+    pub ki: String,
+    pub proposed: [Option<(f64, f64)>; 2],
+}
+
+/// What the panel reads.
+#[derive(Debug, Clone, Copy)]
+pub struct TuneState<'a> {
+    /// The analysed motors (`None`: not analysed yet).
+    pub motors: Option<&'a [MotorAnalysis]>,
+    pub params: Option<&'a Params>,
+    pub can_send: bool,
+}
+
+fn target_of(form: &TuneForm) -> Target {
+    let mut t = Target::default();
+    if let Ok(v) = form.to_rad_s.trim().parse::<f64>()
+        && v.is_finite()
+        && v != 0.0
+        && v.abs() <= 20.0
+    {
+        t.to_rad_s = v;
+    }
+    if let Ok(v) = form.overshoot_pct.trim().parse::<f64>()
+        && v.is_finite()
+        && v >= 0.0
+    {
+        t.overshoot_pct = v;
+    }
+    t
+}
+
+fn summary(m: Option<&StepMetrics>) -> String {
+    let Some(m) = m else { return "—".into() };
+    let o = |x: Option<f64>, d: usize| x.map_or_else(|| "—".to_owned(), |v| format!("{v:.d$}"));
+    format!(
+        "overshoot {} %, settling {}, IAE {:.2}",
+        o(m.overshoot_percent, 1),
+        if m.settled { format!("{} s", o(m.settling_s, 2)) } else { "never".into() },
+        m.iae
+    )
+}
+
+pub fn tune_ui(ui: &mut Ui, form: &mut TuneForm, state: &TuneState<'_>) -> Option<Intent> {
+    let mut intent = None;
+    let Some(motors) = state.motors.filter(|m| !m.is_empty()) else {
+        ui.label("The design needs the fitted model of each motor.");
+        if ui.button("Analyse this session").clicked() {
+            intent = Some(Intent::RunAnalysis);
+        }
+        return intent;
+    };
+    if !motors.iter().any(|a| a.motor == form.motor) {
+        form.motor = motors[0].motor;
+    }
+    ui.horizontal(|ui| {
+        for a in motors {
+            ui.selectable_value(&mut form.motor, a.motor, Motor::label(a.motor));
+        }
+    });
+    let Some(a) = motors.iter().find(|a| a.motor == form.motor) else { return intent };
+    let terms: Vec<&str> = a.terms.iter().map(|t| t.name()).collect();
+    ui.small(format!("model: foptd{}{}", if terms.is_empty() { "" } else { " + " }, terms.join(" + ")));
+    ui.horizontal(|ui| {
+        ui.label("step 0 to");
+        ui.add(egui::TextEdit::singleline(&mut form.to_rad_s).desired_width(36.0).hint_text("8"));
+        ui.label("rad/s, overshoot at most");
+        ui.add(egui::TextEdit::singleline(&mut form.overshoot_pct).desired_width(28.0).hint_text("5"));
+        ui.label("%");
+    });
+    let target = target_of(form);
+    let m = form.motor;
+    if ui.button("Propose gains").on_hover_text("Searched on the nonlinear closed loop").clicked() {
+        let g = tune::design(&a.extended, &target);
+        form.proposed[m] = Some((g.kp, g.ki));
+        form.kp = g.kp.to_string();
+        form.ki = g.ki.to_string();
+    }
+    ui.horizontal(|ui| {
+        ui.label("kp");
+        ui.add(egui::TextEdit::singleline(&mut form.kp).desired_width(52.0));
+        ui.label("ki");
+        ui.add(egui::TextEdit::singleline(&mut form.ki).desired_width(52.0));
+    });
+    let typed = match (form.kp.trim().parse::<f64>(), form.ki.trim().parse::<f64>()) {
+        (Ok(kp), Ok(ki)) if kp.is_finite() && ki.is_finite() => Some((kp, ki)),
+        _ => None,
+    };
+    let in_use = state.params.map(|p| (f64::from(p.kp[m]), f64::from(p.ki[m])));
+    let curves = [
+        ("proposed", form.proposed[m], Color32::from_rgb(0x2c, 0xa0, 0x2c)),
+        ("in use", in_use, Color32::from_rgb(150, 150, 150)),
+        ("typed", typed.filter(|t| Some(*t) != form.proposed[m]), Color32::from_rgb(0x1f, 0x77, 0xb4)),
+    ];
+    for (name, gains, _) in &curves {
+        if let Some((kp, ki)) = gains {
+            ui.small(format!(
+                "{name} kp {kp:.3} ki {ki:.3}: {}",
+                summary(tune::predict(&a.extended, *kp, *ki, &target).as_ref())
+            ));
+        }
+    }
+    Plot::new(("tune prediction", m)).height(140.0).legend(Legend::default()).x_axis_label("t [s]").show(ui, |p| {
+        for (name, gains, color) in curves {
+            if let Some((kp, ki)) = gains {
+                let (t, w) = tune::predict_trace(&a.extended, kp, ki, &target);
+                let pts: Vec<[f64; 2]> = t.into_iter().zip(w).map(|(a, b)| [a, b]).collect();
+                p.line(Line::new(name, PlotPoints::from(pts)).color(color));
+            }
+        }
+    });
+    if typed.is_none() && !(form.kp.is_empty() && form.ki.is_empty()) {
+        ui.colored_label(Color32::from_rgb(230, 160, 40), "kp and ki must be numbers");
+    }
+    let motor = if m == 0 { Motor::Left } else { Motor::Right };
+    ui.add_enabled_ui(state.can_send && typed.is_some(), |ui| {
+        if ui.button("Send gains").on_hover_text("Acknowledged write, as the gains panel").clicked()
+            && let Some((kp, ki)) = typed
+        {
+            intent = Some(Intent::Send(Command::SetGains { motor, kp: kp as f32, ki: ki as f32 }));
+        }
+    });
+    intent
+}
