@@ -1,11 +1,21 @@
 //! `groundstation tune`: gains designed on the nonlinear model of this robot, next to the gains
 //! in use and a linear design, and tried on the recording before anything is sent.
 
-use anyhow::bail;
+use std::sync::Arc;
+use std::sync::atomic::AtomicBool;
+use std::time::Duration;
+
+use anyhow::{Context, bail};
 use clap::Args;
-use protocol::Motor;
-use station::analysis::steps::{StepInput, StepMetrics};
+use protocol::{Command, Motor};
+use station::analysis::steps::{self, StepInput, StepMetrics};
 use station::analysis::tune::{self, Gains, MotorTune, Target};
+use station::experiment::plan::Plan;
+use station::experiment::{self, Pace};
+use station::link::{Clock, LinkHandle, Source};
+use station::session::Session;
+
+use crate::cli::SourceArgs;
 
 #[derive(Args, Debug, Clone)]
 pub struct TuneArgs {
@@ -20,6 +30,121 @@ pub struct TuneArgs {
     pub target: Option<Target>,
     #[arg(long)]
     pub json: bool,
+    /// Then apply the proposed gains on the robot (acked), run the target step (a rest, the
+    /// step, back), record and measure it, and print predicted against measured.
+    #[arg(long)]
+    pub verify: bool,
+    /// Where the robot is, for --verify.
+    #[command(flatten)]
+    pub source: SourceArgs,
+    /// With --verify: the recording of the verification step.
+    #[arg(long, value_name = "F.mcap", requires = "verify")]
+    pub out: Option<std::path::PathBuf>,
+    /// With --verify: put the previous gains back afterwards.
+    #[arg(long, requires = "verify")]
+    pub restore: bool,
+}
+
+/// Predicted against measured, per motor, after --verify.
+#[derive(Debug, Clone, serde::Serialize)]
+struct Verified {
+    predicted: Option<StepMetrics>,
+    measured: Option<StepMetrics>,
+}
+
+/// Sends `cmds` and waits until the robot has answered each; true when every one was confirmed.
+fn send_all(session: &mut Session, pace: Pace, cmds: &[Command]) -> bool {
+    let (c0, f0) = (session.store.commands_confirmed, session.store.commands_failed);
+    for c in cmds {
+        session.send(*c);
+    }
+    let deadline = std::time::Instant::now() + Duration::from_secs(3);
+    while std::time::Instant::now() < deadline {
+        match pace {
+            Pace::Stepped => {
+                if let Some(l) = session.link_mut() {
+                    l.pump(2);
+                }
+                session.drain(Duration::from_millis(20));
+            }
+            Pace::Live => {
+                session.wait_and_drain(Duration::from_millis(10), Duration::from_millis(20));
+            }
+        }
+        let done = session.store.commands_confirmed - c0 + session.store.commands_failed - f0;
+        if done >= cmds.len() as u64 {
+            return session.store.commands_failed == f0;
+        }
+    }
+    false
+}
+
+/// --verify: the proposed gains on the robot, the target step run and measured.
+fn verify(args: &TuneArgs, target: &Target, tuned: &[MotorTune]) -> anyhow::Result<(Vec<Verified>, bool)> {
+    let mut config = args.source.config(None)?;
+    let mut session = Session::new(Arc::new(|| {}));
+    let pace = match &mut config.source {
+        Source::Sim { clock, demo, .. } => {
+            *clock = Clock::Stepped;
+            *demo = false;
+            session.attach(LinkHandle::stepped(config.clone()).context("starting the simulated robot")?, config);
+            Pace::Stepped
+        }
+        _ => {
+            session.connect(config);
+            Pace::Live
+        }
+    };
+    experiment::wait_for_robot(&mut session, pace, Duration::from_secs(5));
+    let Some(before) = session.store.params else { bail!("the robot did not answer with its gains (Params)") };
+    let motor_of = |m: usize| if m == 1 { Motor::Left } else { Motor::Right };
+    let writes: Vec<Command> = tuned
+        .iter()
+        .map(|t| Command::SetGains { motor: motor_of(t.motor), kp: t.proposed.kp as f32, ki: t.proposed.ki as f32 })
+        .collect();
+    let acked = send_all(&mut session, pace, &writes);
+    if !acked {
+        session.close();
+        bail!("the robot did not confirm the gains; nothing was verified");
+    }
+    let both = if tuned.len() == 2 { Motor::Both } else { tuned.first().map_or(Motor::Both, |t| motor_of(t.motor)) };
+    let plan = Plan::step(target.from_rad_s, target.to_rad_s, 1.0, 3.0);
+    let out = args.out.clone().unwrap_or_else(|| std::env::temp_dir().join("groundstation-verify.mcap"));
+    if let Err(why) = session.start_experiment(plan, both, None, Some(&out)) {
+        session.close();
+        bail!("cannot run the verification step: {why}");
+    }
+    let never = AtomicBool::new(false);
+    let outcome = experiment::run_to_end(&mut session, pace, &never, |_| {});
+    let measured = steps::of_store(&session.store);
+    if args.restore {
+        let back: Vec<Command> = tuned
+            .iter()
+            .map(|t| {
+                let i = t.motor - 1;
+                Command::SetGains { motor: motor_of(t.motor), kp: before.kp[i], ki: before.ki[i] }
+            })
+            .collect();
+        if !send_all(&mut session, pace, &back) {
+            eprintln!("the robot did not confirm the previous gains: check it");
+        }
+    }
+    session.close();
+    if let Some(note) = session.record_note.take() {
+        eprintln!("{note}");
+    }
+    let restored = outcome.is_some_and(|o| o.restored);
+    let verified = tuned
+        .iter()
+        .map(|t| Verified {
+            predicted: t.proposed.predicted.clone(),
+            measured: measured
+                .iter()
+                .find(|m| m.motor == t.motor && (m.to_rad_s - target.to_rad_s).abs() < 1e-6)
+                .cloned(),
+        })
+        .collect();
+    Ok((verified, restored))
 }
 
 fn line(name: &str, g: &Gains) -> String {
@@ -107,16 +232,34 @@ pub fn run(args: &TuneArgs) -> anyhow::Result<()> {
         let dec = |x: f32| x.to_string().parse::<f64>().unwrap_or(f64::from(x));
         out.push(tune::tune_motor(a, (dec(gains.0[m]), dec(gains.1[m])), &target, recorded.as_ref()));
     }
+    let verified = if args.verify { Some(verify(args, &target, &out)?) } else { None };
     if args.json {
-        println!("{}", serde_json::json!({ "target": target, "motors": out }));
+        let mut motors = serde_json::to_value(&out)?;
+        if let (Some((v, _)), Some(list)) = (&verified, motors.as_array_mut()) {
+            for (m, v) in list.iter_mut().zip(v) {
+                m["verify"] = serde_json::to_value(v)?;
+            }
+        }
+        println!("{}", serde_json::json!({ "target": target, "motors": motors }));
     } else {
         for t in &out {
             text(t, &target);
         }
+        if let Some((v, _)) = &verified {
+            for (t, v) in out.iter().zip(v) {
+                println!("Motor {} on the robot with kp {:.3} ki {:.3}:", t.motor, t.proposed.kp, t.proposed.ki);
+                println!("  predicted  {}", metrics(v.predicted.as_ref()));
+                println!("  measured   {}", metrics(v.measured.as_ref()));
+            }
+        }
         println!(
             "Designed on the nonlinear closed loop: the extended model behind the firmware's PI (±6 V clamp, \
-             back-calculation anti-windup) fed the encoder's whole counts; nothing was sent to the robot."
+             back-calculation anti-windup) fed the encoder's whole counts, without the wheel's ripple.{}",
+            if verified.is_some() { "" } else { " Nothing was sent to the robot." }
         );
+    }
+    if let Some((_, false)) = verified {
+        eprintln!("the verification step did not end with its references confirmed: check the robot");
     }
     Ok(())
 }

@@ -52,3 +52,49 @@ fn tune_proposes_gains_that_meet_the_target_and_tries_them_on_the_recording() {
     assert!(String::from_utf8_lossy(&out.stderr).contains("not a target key"));
     let _ = std::fs::remove_dir_all(dir);
 }
+
+/// Over a pty against the real `firmware-shim` (dead zone, ceiling, encoder, unequal motors;
+/// no ripple, which no gain removes and which keeps any step from settling into one count):
+/// tune on a `lab` experiment of that robot (the same effects and seed on the built-in
+/// simulator, which runs it in seconds rather than four minutes of real time), then
+/// `--verify` on the shim over the pty. What the robot does with the proposed gains is what
+/// the model predicted.
+#[test]
+fn verify_on_the_robot_measures_what_the_model_predicted() {
+    let effects = "dead_zone,saturation,quantization,unequal_motors";
+    let (_shim, path) = e2e_tests::shim_on_pty(&["--effects", effects, "--seed", "3"]);
+    let dir = std::env::temp_dir().join(format!("gs-verify-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let rec = dir.join("lab.mcap");
+    let run = station()
+        .args(["experiment", "--sim", "--effects", effects, "--seed", "3", "--plan", "lab", "--out"])
+        .arg(&rec)
+        .output()
+        .unwrap();
+    assert!(run.status.success(), "{}", String::from_utf8_lossy(&run.stderr));
+    let out = station()
+        .args(["tune", "--json", "--verify", "--restore", "--port", &path])
+        .arg(&rec)
+        .arg("--out")
+        .arg(dir.join("verify.mcap"))
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    for m in v["motors"].as_array().unwrap() {
+        let (p, meas) = (&m["verify"]["predicted"], &m["verify"]["measured"]);
+        assert!(meas.is_object(), "the target step was measured: {m}");
+        assert_eq!((&p["motor"], &meas["motor"]), (&m["motor"], &m["motor"]));
+        let f = |x: &serde_json::Value, k: &str| x[k].as_f64().unwrap();
+        assert!((f(meas, "overshoot_percent") - f(p, "overshoot_percent")).abs() <= 2.0, "{p} vs {meas}");
+        assert!((f(meas, "iae") / f(p, "iae") - 1.0).abs() <= 0.2, "{p} vs {meas}");
+        assert_eq!(meas["settled"], p["settled"], "{p} vs {meas}");
+        if p["settled"] == true {
+            assert!((f(meas, "settling_s") / f(p, "settling_s") - 1.0).abs() <= 0.2, "{p} vs {meas}");
+        }
+        // The proposal beats the gains in use on the target, as predicted.
+        assert!(f(p, "iae") < f(&m["current"]["predicted"], "iae"), "{m}");
+    }
+    assert!(dir.join("verify.mcap").exists());
+    let _ = std::fs::remove_dir_all(dir);
+}

@@ -224,12 +224,21 @@ pub fn tune_motor(
             });
         }
     }
+    // Simulations run one motor as motor index 0; the metrics say which motor they are for.
+    let motor = a.motor + 1;
+    let mine = |m: Option<StepMetrics>| m.map(|m| StepMetrics { motor, ..m });
+    let mut proposed = proposed;
+    proposed.predicted = mine(proposed.predicted.take());
+    for t in &mut tried {
+        t.current = mine(t.current.take());
+        t.proposed = mine(t.proposed.take());
+    }
     MotorTune {
-        motor: a.motor + 1,
+        motor,
         terms: a.terms.iter().map(|t| t.name()).collect(),
-        current: Gains { kp: current.0, ki: current.1, predicted: predict(model, current.0, current.1, target) },
-        linear: Gains { kp: lkp, ki: lki, predicted: predict(model, lkp, lki, target) },
-        linear_on_its_model: predict(&a.baseline, lkp, lki, target),
+        current: Gains { kp: current.0, ki: current.1, predicted: mine(predict(model, current.0, current.1, target)) },
+        linear: Gains { kp: lkp, ki: lki, predicted: mine(predict(model, lkp, lki, target)) },
+        linear_on_its_model: mine(predict(&a.baseline, lkp, lki, target)),
         proposed,
         tried,
     }

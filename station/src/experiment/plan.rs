@@ -145,6 +145,25 @@ impl Plan {
         b.plan
     }
 
+    /// One closed-loop reference step, as `tune --verify` runs it: `rest_s` at `from`, `hold_s`
+    /// at `to`, then `rest_s` back at `from`.
+    pub fn step(from_rad_s: f64, to_rad_s: f64, rest_s: f64, hold_s: f64) -> Plan {
+        let mut b = Builder {
+            plan: Plan {
+                kind: PlanKind::StepResponse,
+                max_voltage_v: f64::from(MAX_VOLTAGE_V),
+                phases: vec![],
+                setpoints: vec![],
+                duration_s: 0.0,
+            },
+        };
+        let p = b.phase(format!("step {from_rad_s} to {to_rad_s} rad/s"));
+        b.hold(p, Action::Reference(from_rad_s as f32), rest_s);
+        b.hold(p, Action::Reference(to_rad_s as f32), hold_s);
+        b.hold(p, Action::Reference(from_rad_s as f32), rest_s);
+        b.plan
+    }
+
     /// Whether the plan drives the motor open loop (and so needs protocol v2 and the watchdog).
     pub fn open_loop(&self) -> bool {
         self.setpoints.iter().any(|s| matches!(s.action, Action::Voltage(_)))
