@@ -43,12 +43,40 @@ pub struct TuneArgs {
     /// With --verify: put the previous gains back afterwards.
     #[arg(long, requires = "verify")]
     pub restore: bool,
+    /// With --verify: which design to try on the robot (the linear one shows how far its own
+    /// model's promise is from what the robot does).
+    #[arg(long, value_name = "proposed|linear|current", default_value = "proposed", requires = "verify")]
+    pub verify_gains: Design,
+}
+
+/// Which of the three designs `--verify` sends.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum Design {
+    Proposed,
+    Linear,
+    Current,
+}
+
+impl Design {
+    fn of(self, t: &MotorTune) -> &Gains {
+        match self {
+            Design::Proposed => &t.proposed,
+            Design::Linear => &t.linear,
+            Design::Current => &t.current,
+        }
+    }
 }
 
 /// Predicted against measured, per motor, after --verify.
 #[derive(Debug, Clone, serde::Serialize)]
 struct Verified {
+    kp: f64,
+    ki: f64,
+    /// On the extended model.
     predicted: Option<StepMetrics>,
+    /// For the linear design: what its own first-order model promised.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    promised_by_linear_model: Option<StepMetrics>,
     measured: Option<StepMetrics>,
 }
 
@@ -100,7 +128,10 @@ fn verify(args: &TuneArgs, target: &Target, tuned: &[MotorTune]) -> anyhow::Resu
     let motor_of = |m: usize| if m == 1 { Motor::Left } else { Motor::Right };
     let writes: Vec<Command> = tuned
         .iter()
-        .map(|t| Command::SetGains { motor: motor_of(t.motor), kp: t.proposed.kp as f32, ki: t.proposed.ki as f32 })
+        .map(|t| {
+            let g = args.verify_gains.of(t);
+            Command::SetGains { motor: motor_of(t.motor), kp: g.kp as f32, ki: g.ki as f32 }
+        })
         .collect();
     let acked = send_all(&mut session, pace, &writes);
     if !acked {
@@ -137,7 +168,12 @@ fn verify(args: &TuneArgs, target: &Target, tuned: &[MotorTune]) -> anyhow::Resu
     let verified = tuned
         .iter()
         .map(|t| Verified {
-            predicted: t.proposed.predicted.clone(),
+            kp: args.verify_gains.of(t).kp,
+            ki: args.verify_gains.of(t).ki,
+            predicted: args.verify_gains.of(t).predicted.clone(),
+            promised_by_linear_model: (args.verify_gains == Design::Linear)
+                .then(|| t.linear_on_its_model.clone())
+                .flatten(),
             measured: measured
                 .iter()
                 .find(|m| m.motor == t.motor && (m.to_rad_s - target.to_rad_s).abs() < 1e-6)
@@ -247,8 +283,11 @@ pub fn run(args: &TuneArgs) -> anyhow::Result<()> {
         }
         if let Some((v, _)) = &verified {
             for (t, v) in out.iter().zip(v) {
-                println!("Motor {} on the robot with kp {:.3} ki {:.3}:", t.motor, t.proposed.kp, t.proposed.ki);
+                println!("Motor {} on the robot with kp {:.3} ki {:.3}:", t.motor, v.kp, v.ki);
                 println!("  predicted  {}", metrics(v.predicted.as_ref()));
+                if let Some(p) = &v.promised_by_linear_model {
+                    println!("  promised   {} (by the linear model)", metrics(Some(p)));
+                }
                 println!("  measured   {}", metrics(v.measured.as_ref()));
             }
         }

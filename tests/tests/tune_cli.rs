@@ -96,5 +96,22 @@ fn verify_on_the_robot_measures_what_the_model_predicted() {
         assert!(f(p, "iae") < f(&m["current"]["predicted"], "iae"), "{m}");
     }
     assert!(dir.join("verify.mcap").exists());
+    // The linear design on the same robot: its own model's promise misses what the robot does
+    // by far more than the extended model's prediction of the same gains.
+    let out = station()
+        .args(["tune", "--json", "--verify", "--verify-gains", "linear", "--restore", "--port", &path])
+        .arg(&rec)
+        .arg("--out")
+        .arg(dir.join("linear.mcap"))
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    for m in v["motors"].as_array().unwrap() {
+        let ver = &m["verify"];
+        let iae = |k: &str| ver[k]["iae"].as_f64().unwrap();
+        let (measured, extended, linear) = (iae("measured"), iae("predicted"), iae("promised_by_linear_model"));
+        assert!((linear - measured).abs() > 3.0 * (extended - measured).abs(), "{ver}");
+    }
     let _ = std::fs::remove_dir_all(dir);
 }
