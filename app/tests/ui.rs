@@ -530,11 +530,38 @@ fn the_tune_panel_proposes_predicts_and_sends_gains() {
     h.state_mut().tune.kp = "2.5".into();
     h.run_steps(2);
     h.get_by_label_contains("typed kp 2.500");
+    let dir = std::env::temp_dir().join(format!("gs-ui-tune-{}", std::process::id()));
+    h.state_mut().session.recordings_dir = dir.clone();
+    h.state_mut().apply(groundstation::ui::Intent::StartRecording);
     h.get_by_role_and_label(Role::Button, "Send gains").click();
     h.run_steps(1);
     advance(&mut h, 20);
     let p = h.state().session.store.params.unwrap();
     assert_eq!((p.kp[0], p.ki[0]), (2.5, ki as f32), "the robot holds what was sent");
+    // The next setpoint change is predicted, then drawn under the measured step.
+    press(&mut h, "5");
+    press(&mut h, "B");
+    advance_by(&mut h, 350, 10);
+    let preds = &h.state().session.store.predictions;
+    assert_eq!(preds.len(), 1, "{preds:?}");
+    assert_eq!((preds[0].motor, preds[0].from_rad_s, preds[0].to_rad_s, preds[0].kp), (1, 0.0, 5.0, 2.5));
+    h.get_by_label_contains("step 0.00 to 5.00 rad/s");
+    let measured =
+        station::analysis::steps::window(&h.state().session.store, 0, preds[0].t_s - 0.5, preds[0].t_s + 3.0);
+    let (pi, mi) = (preds[0].predicted.as_ref().unwrap().iae, measured[0].iae);
+    assert!((mi / pi - 1.0).abs() < 0.3, "predicted IAE {pi}, measured {mi}");
+    // Recorded on /station/prediction, so a replay has it too.
+    let path = h.state().session.recording().unwrap().to_owned();
+    h.state_mut().apply(groundstation::ui::Intent::StopRecording);
+    let messages = station::record::read::read_messages(&path).unwrap();
+    let recorded: Vec<_> = messages
+        .messages
+        .iter()
+        .filter(|m| m.topic == "/station/prediction")
+        .filter_map(station::record::read::to_inbound)
+        .collect();
+    assert!(matches!(&recorded[..], [station::link::Inbound::Prediction(p)] if p.to_rad_s == 5.0), "{recorded:?}");
+    let _ = std::fs::remove_dir_all(dir);
 }
 
 /// Measure steps in the Analysis view: the session's reference steps, one row per motor.

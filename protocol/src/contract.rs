@@ -59,7 +59,7 @@ impl Limits {
 /// The names recordings use: one topic per message type, and its schema's name.
 pub mod names {
     /// Topic and schema name of each message type; the schema is named `turtlebot.<Name>`.
-    pub const TOPICS: [(&str, &str); 7] = [
+    pub const TOPICS: [(&str, &str); 8] = [
         (HELLO, "Hello"),
         (SAMPLE, "Sample"),
         (ACK, "Ack"),
@@ -67,6 +67,7 @@ pub mod names {
         (LOG, "Log"),
         (MODE, "Mode"),
         (DOWNLINK, "Downlink"),
+        (PREDICTION, "Prediction"),
     ];
     pub const HELLO: &str = "/uplink/hello";
     pub const SAMPLE: &str = "/uplink/sample";
@@ -76,6 +77,8 @@ pub mod names {
     /// Protocol v2: which motors run open loop.
     pub const MODE: &str = "/uplink/mode";
     pub const DOWNLINK: &str = "/downlink";
+    /// The station's own: what its model predicted for a step (not on the wire).
+    pub const PREDICTION: &str = "/station/prediction";
     /// The exact bytes of each frame: postcard ‖ CRC for v1, the floats for the course stream.
     pub const RAW_UPLINK: &str = "/raw/uplink";
     pub const RAW_DOWNLINK: &str = "/raw/downlink";

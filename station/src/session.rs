@@ -62,6 +62,18 @@ pub struct Session {
     pub experiment_note: Option<String>,
     /// Whether the running experiment started the recording (and so stops it).
     pub(crate) experiment_recording: bool,
+    /// Per motor: gains sent from the Tune panel, waiting for the next step to predict.
+    pending_predictions: [Option<PendingPrediction>; 2],
+}
+
+/// Gains sent with a model, waiting for the next reference step of that motor.
+#[derive(Debug, Clone)]
+struct PendingPrediction {
+    since_t_s: f64,
+    model: ident::MotorModel,
+    terms: Vec<String>,
+    kp: f64,
+    ki: f64,
 }
 
 impl std::fmt::Debug for Session {
@@ -91,6 +103,33 @@ impl Session {
             last_experiment: None,
             experiment_note: None,
             experiment_recording: false,
+            pending_predictions: [None, None],
+        }
+    }
+
+    /// Gains `kp`, `ki` were sent to motor index `motor` from a design on `model`: the next
+    /// reference step of that motor gets a prediction (stored, recorded, drawn under the step).
+    pub fn expect_step(&mut self, motor: usize, model: ident::MotorModel, terms: Vec<String>, kp: f64, ki: f64) {
+        if let Some(slot) = self.pending_predictions.get_mut(motor) {
+            *slot = Some(PendingPrediction { since_t_s: self.store.last_t_s(), model, terms, kp, ki });
+        }
+    }
+
+    /// Predicts each awaited step once it has begun (call after each drain).
+    pub fn poll_predictions(&mut self) {
+        for m in 0..2 {
+            let Some(p) = &self.pending_predictions[m] else { continue };
+            let step = self.store.markers.iter().find_map(|mk| match mk.kind {
+                crate::store::MarkerKind::Reference { motor, from, to } if motor == m && mk.t_s > p.since_t_s => {
+                    Some((mk.t_s, f64::from(from), f64::from(to)))
+                }
+                _ => None,
+            });
+            let Some((t_s, from, to)) = step else { continue };
+            let pred =
+                crate::analysis::tune::prediction(&p.model, p.terms.clone(), m + 1, (t_s, from, to), (p.kp, p.ki));
+            self.pending_predictions[m] = None;
+            self.take(crate::link::Inbound::Prediction(Box::new(pred)));
         }
     }
 

@@ -55,6 +55,12 @@ pub enum Intent {
     AbortExperiment,
     /// Measure every reference step of the session.
     MeasureSteps,
+    /// Gains from the Tune panel for motor index `motor`: sent, and the next step predicted.
+    SendTuned {
+        motor: usize,
+        kp: f64,
+        ki: f64,
+    },
 }
 
 /// What is remembered between sessions.
@@ -136,6 +142,7 @@ impl StationApp {
     pub fn drain(&mut self) {
         self.session.drain(DRAIN_BUDGET);
         self.session.poll_experiment();
+        self.session.poll_predictions();
     }
 
     pub fn apply(&mut self, intent: Intent) {
@@ -173,6 +180,19 @@ impl StationApp {
                 }
             }
             Intent::AbortExperiment => self.session.abort_experiment(),
+            Intent::SendTuned { motor, kp, ki } => {
+                let which = if motor == 0 { protocol::Motor::Left } else { protocol::Motor::Right };
+                self.session.send(Command::SetGains { motor: which, kp: kp as f32, ki: ki as f32 });
+                let model =
+                    self.session.analysis.outcome.as_ref().and_then(|o| {
+                        o.report.motors.iter().find(|a| a.motor == motor).map(|a| {
+                            (a.extended.clone(), a.terms.iter().map(|t| t.name().to_owned()).collect::<Vec<_>>())
+                        })
+                    });
+                if let Some((model, terms)) = model {
+                    self.session.expect_step(motor, model, terms, kp, ki);
+                }
+            }
             Intent::MeasureSteps => {
                 self.analysis.steps = Some(station::analysis::steps::of_store(&self.session.store));
             }
@@ -277,6 +297,7 @@ impl StationApp {
                     motors: self.session.analysis.outcome.as_ref().map(|o| o.report.motors.as_slice()),
                     params: store.params.as_ref(),
                     can_send: can_command,
+                    store,
                 };
                 egui::CollapsingHeader::new("Tune").default_open(false).show(ui, |ui| {
                     intents.extend(tune::tune_ui(ui, &mut self.tune, &tune_state));

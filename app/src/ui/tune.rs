@@ -8,7 +8,6 @@ use protocol::{Motor, Params};
 use station::analysis::MotorAnalysis;
 use station::analysis::steps::StepMetrics;
 use station::analysis::tune::{self, Target};
-use station::link::Command;
 
 use super::Intent;
 
@@ -30,6 +29,8 @@ pub struct TuneState<'a> {
     pub motors: Option<&'a [MotorAnalysis]>,
     pub params: Option<&'a Params>,
     pub can_send: bool,
+    /// The session, for the measured step under its prediction.
+    pub store: &'a station::store::Store,
 }
 
 fn target_of(form: &TuneForm) -> Target {
@@ -132,13 +133,43 @@ pub fn tune_ui(ui: &mut Ui, form: &mut TuneForm, state: &TuneState<'_>) -> Optio
     if typed.is_none() && !(form.kp.is_empty() && form.ki.is_empty()) {
         ui.colored_label(Color32::from_rgb(230, 160, 40), "kp and ki must be numbers");
     }
-    let motor = if m == 0 { Motor::Left } else { Motor::Right };
     ui.add_enabled_ui(state.can_send && typed.is_some(), |ui| {
         if ui.button("Send gains").on_hover_text("Acknowledged write, as the gains panel").clicked()
             && let Some((kp, ki)) = typed
         {
-            intent = Some(Intent::Send(Command::SetGains { motor, kp: kp as f32, ki: ki as f32 }));
+            intent = Some(Intent::SendTuned { motor: m, kp, ki });
         }
     });
+    if let Some(p) = state.store.predictions.iter().rev().find(|p| p.motor == m + 1) {
+        measured_ui(ui, p, state.store);
+    } else if state.can_send {
+        ui.small("After Send gains, the next setpoint change is drawn over its prediction.");
+    }
     intent
+}
+
+/// The step the robot made after gains were sent, over what the model predicted for it.
+fn measured_ui(ui: &mut Ui, p: &station::analysis::tune::Prediction, store: &station::store::Store) {
+    let m = p.motor - 1;
+    let measured = station::analysis::steps::window(store, m, p.t_s - 0.5, p.t_s + 3.0)
+        .into_iter()
+        .find(|s| (s.t_s - p.t_s).abs() < 0.05);
+    ui.label(format!(
+        "step {:.2} to {:.2} rad/s at {:.2} s with kp {:.3} ki {:.3}:",
+        p.from_rad_s, p.to_rad_s, p.t_s, p.kp, p.ki
+    ));
+    ui.small(format!("predicted: {}", summary(p.predicted.as_ref())));
+    ui.small(format!("measured:  {}", measured.as_ref().map_or_else(|| "still running".into(), |x| summary(Some(x)))));
+    let s = &store.series;
+    let (a, b) = (s.t_s.partition_point(|&t| t < p.t_s - 0.5), s.t_s.partition_point(|&t| t <= p.t_s + 3.0));
+    let w = s.trace(station::store::Signal::Speed(m)).values();
+    let meas: Vec<[f64; 2]> = (a..b).map(|k| [s.t_s[k] - p.t_s, f64::from(w[k])]).collect();
+    let pred: Vec<[f64; 2]> = p.trace_t_s.iter().zip(&p.trace_speed_rad_s).map(|(t, v)| [*t, *v]).collect();
+    Plot::new(("tune measured", m)).height(120.0).legend(Legend::default()).x_axis_label("t [s] from the step").show(
+        ui,
+        |pl| {
+            pl.line(Line::new("predicted", PlotPoints::from(pred)).color(Color32::from_rgb(0x2c, 0xa0, 0x2c)));
+            pl.line(Line::new("measured", PlotPoints::from(meas)).color(Color32::from_rgb(0x1f, 0x77, 0xb4)));
+        },
+    );
 }

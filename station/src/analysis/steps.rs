@@ -10,7 +10,7 @@
 use std::path::Path;
 
 use protocol::{MAX_VOLTAGE_V, SPEED_STEP_RAD_S};
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 use super::{AnalysisError, RunData};
 use crate::store::{Signal, Store};
@@ -33,7 +33,7 @@ pub struct StepInput<'a> {
 }
 
 /// What one reference step did (`groundstation steps --json` prints these).
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 pub struct StepMetrics {
     /// 1 or 2.
     pub motor: usize,
@@ -162,6 +162,28 @@ pub fn of_store(store: &Store) -> Vec<StepMetrics> {
     }
     out.sort_by(|a, b| a.t_s.total_cmp(&b.t_s).then(a.motor.cmp(&b.motor)));
     out
+}
+
+/// The steps of motor `motor` (index) between `from_t_s` and `to_t_s` of a session: cheap
+/// enough for a panel to measure the step it predicted on every frame.
+pub fn window(store: &Store, motor: usize, from_t_s: f64, to_t_s: f64) -> Vec<StepMetrics> {
+    let s = &store.series;
+    let (a, b) = (s.t_s.partition_point(|&t| t < from_t_s), s.t_s.partition_point(|&t| t <= to_t_s));
+    let col = |sig: Signal| s.trace(sig).values()[a..b].iter().map(|v| f64::from(*v)).collect::<Vec<f64>>();
+    let (w, r, u, c) = (
+        col(Signal::Speed(motor)),
+        col(Signal::Reference(motor)),
+        col(Signal::Voltage(motor)),
+        col(Signal::Command(motor)),
+    );
+    steps(&StepInput {
+        motor,
+        t_s: &s.t_s[a..b],
+        speed_rad_s: &w,
+        reference_rad_s: &r,
+        voltage_v: &u,
+        command_v: c.iter().any(|x| x.is_finite()).then_some(&c[..]),
+    })
 }
 
 /// The steps in a recording (MCAP) or a CSV file with reference columns. A file without

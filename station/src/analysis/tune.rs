@@ -53,6 +53,52 @@ pub fn parse_target(s: &str) -> Result<Target, String> {
     Ok(t)
 }
 
+/// What the model predicted for a step the robot then made, recorded on
+/// `/station/prediction` so a replay can draw the measured step over it.
+#[derive(Debug, Clone, PartialEq, Serialize, serde::Deserialize, schemars::JsonSchema)]
+pub struct Prediction {
+    /// 1 or 2.
+    pub motor: usize,
+    /// Session time of the step.
+    pub t_s: f64,
+    pub from_rad_s: f64,
+    pub to_rad_s: f64,
+    pub kp: f64,
+    pub ki: f64,
+    /// The model's terms beyond first order plus delay.
+    pub terms: Vec<String>,
+    pub predicted: Option<StepMetrics>,
+    /// The predicted speed, from 0.5 s before the step, every 10 ms.
+    pub trace_t_s: Vec<f64>,
+    pub trace_speed_rad_s: Vec<f64>,
+}
+
+/// The prediction for motor `motor` (1 or 2) of a step `(t_s, from, to)` (session time, rad/s)
+/// with gains `(kp, ki)` on `model`.
+pub fn prediction(
+    model: &MotorModel,
+    terms: Vec<String>,
+    motor: usize,
+    (t_s, from, to): (f64, f64, f64),
+    (kp, ki): (f64, f64),
+) -> Prediction {
+    let target = Target { from_rad_s: from, to_rad_s: to, ..Target::default() };
+    let (t, w) = predict_trace(model, kp, ki, &target);
+    let predicted = predict(model, kp, ki, &target).map(|m| StepMetrics { motor, t_s, ..m });
+    Prediction {
+        motor,
+        t_s,
+        from_rad_s: from,
+        to_rad_s: to,
+        kp,
+        ki,
+        terms,
+        predicted,
+        trace_t_s: t,
+        trace_speed_rad_s: w,
+    }
+}
+
 /// A pair of gains and what the model predicts for the target step with them.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Gains {

@@ -70,6 +70,8 @@ pub enum Inbound {
     ReplayLoaded {
         note: Option<String>,
     },
+    /// What the station's model predicted for a step (recorded on `/station/prediction`).
+    Prediction(Box<crate::analysis::tune::Prediction>),
     /// A named metadata record for the recording (an experiment's plan), from the station.
     Metadata {
         name: String,

@@ -110,9 +110,16 @@ impl<W: Write + Seek> Recorder<W> {
             .compression_level(1);
         let mut writer = options.create(w)?;
         let mut ids = BTreeMap::new();
-        for topic in
-            [schema::HELLO, schema::SAMPLE, schema::ACK, schema::PARAMS, schema::LOG, schema::MODE, schema::DOWNLINK]
-        {
+        for topic in [
+            schema::HELLO,
+            schema::SAMPLE,
+            schema::ACK,
+            schema::PARAMS,
+            schema::LOG,
+            schema::MODE,
+            schema::DOWNLINK,
+            schema::PREDICTION,
+        ] {
             let name = format!(
                 "{}{}",
                 protocol::contract::names::SCHEMA_PREFIX,
@@ -199,6 +206,7 @@ impl<W: Write + Seek> Recorder<W> {
                 Uplink::Log { text } => self.json(schema::LOG, *t, &LogJson { text: text.as_str().to_owned() })?,
                 Uplink::Mode { open_loop } => self.json(schema::MODE, *t, &ModeJson { open_loop: *open_loop })?,
             },
+            Inbound::Prediction(p) => self.json(schema::PREDICTION, crate::link::host_time_ns(), p.as_ref())?,
             Inbound::Metadata { name, entries } => {
                 self.writer
                     .write_metadata(&mcap::records::Metadata { name: name.clone(), metadata: entries.clone() })?;

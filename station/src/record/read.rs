@@ -157,6 +157,7 @@ pub fn to_inbound(m: &RawMessage) -> Option<Inbound> {
             }
             up(Uplink::Log { text })
         }
+        schema::PREDICTION => Some(Inbound::Prediction(Box::new(serde_json::from_slice(&m.data).ok()?))),
         schema::MODE => up(Uplink::Mode { open_loop: serde_json::from_slice::<ModeJson>(&m.data).ok()?.open_loop }),
         schema::DOWNLINK => {
             Some(Inbound::Downlink { msg: serde_json::from_slice::<Downlink>(&m.data).ok()?, host_time_ns: t })

@@ -10,7 +10,9 @@ use protocol::{Params, Sample, Status};
 use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
 
-pub use protocol::contract::names::{ACK, DOWNLINK, HELLO, LOG, MODE, PARAMS, RAW_DOWNLINK, RAW_UPLINK, SAMPLE};
+pub use protocol::contract::names::{
+    ACK, DOWNLINK, HELLO, LOG, MODE, PARAMS, PREDICTION, RAW_DOWNLINK, RAW_UPLINK, SAMPLE,
+};
 
 /// One 10 ms control tick. Index 0 of every pair is motor 1 (left). A course-firmware frame
 /// leaves out what its layout does not carry; a pair with only one motor's value has `null`
@@ -133,6 +135,7 @@ pub fn schema(topic: &str) -> String {
         PARAMS => schemars::schema_for!(ParamsJson),
         LOG => schemars::schema_for!(LogJson),
         MODE => schemars::schema_for!(ModeJson),
+        PREDICTION => schemars::schema_for!(crate::analysis::tune::Prediction),
         _ => schemars::schema_for!(Downlink),
     };
     let name = names::schema_name(topic).unwrap_or("Downlink");

@@ -277,6 +277,8 @@ pub struct Store {
     pub params: Option<Params>,
     /// Protocol v2: which motors the robot last said run open loop.
     pub open_loop: [bool; 2],
+    /// What the station's model predicted for steps of this session (live or replayed).
+    pub predictions: Vec<crate::analysis::tune::Prediction>,
     pub markers: Vec<Marker>,
     /// Robot `Log` messages, bad frames and link notes, newest last.
     pub log: VecDeque<(f64, String)>,
@@ -366,6 +368,7 @@ impl Store {
                 self.history.sent.push((t, msg));
             }
             Inbound::RawUplink { .. } | Inbound::Metadata { .. } => {}
+            Inbound::Prediction(p) => self.predictions.push(*p),
             Inbound::ReplayStarted { file } => {
                 self.link = LinkState::Replay { file, loading: true, note: None };
             }
