@@ -69,6 +69,10 @@ pub fn tune_ui(ui: &mut Ui, form: &mut TuneForm, state: &TuneState<'_>) -> Optio
         if ui.button("Analyse this session").clicked() {
             intent = Some(Intent::RunAnalysis);
         }
+        // A replay shows the predictions it recorded, analysed or not.
+        for p in &state.store.predictions {
+            measured_ui(ui, p, state.store);
+        }
         return intent;
     };
     if !motors.iter().any(|a| a.motor == form.motor) {
