@@ -293,7 +293,8 @@ pub fn run(args: &TuneArgs) -> anyhow::Result<()> {
         }
         println!(
             "Designed on the nonlinear closed loop: the extended model behind the firmware's PI (±6 V clamp, \
-             back-calculation anti-windup) fed the encoder's whole counts, without the wheel's ripple.{}",
+             back-calculation anti-windup) fed the encoder's whole counts, with the model's ripple from phase 0 (where the \
+             wheel stands at the step moves a ripple's peak: overshoot varies by up to the ripple over the step).{}",
             if verified.is_some() { "" } else { " Nothing was sent to the robot." }
         );
     }

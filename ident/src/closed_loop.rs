@@ -42,8 +42,9 @@ pub fn simulate(model: &MotorModel, mut pi: Pi, reference_rad_s: &[f64], dt_s: f
 
 /// As [`simulate`], but the PI sees (and the result reports) the speed as the encoder
 /// measures it: whole counts per period, `step_rad_s` apart, the fraction carried over (as
-/// counting edges does). This is what a gain design must live with: a PI reacting to single
-/// counts.
+/// counting edges does), with the model's wheel-locked ripple (an eccentric wheel) on top,
+/// starting at phase 0. This is what a gain design must live with: a PI reacting to single
+/// counts and to a wobble no gain removes.
 pub fn simulate_measured(
     model: &MotorModel,
     mut pi: Pi,
@@ -61,12 +62,21 @@ pub fn simulate_measured(
     // Angle in units of one count per period's worth of speed, and the counts seen so far.
     let mut counts_f = 0.0_f64;
     let mut counted = 0.0_f64;
+    let mut angle_rad = 0.0_f64;
     for (k, r) in reference_rad_s.iter().enumerate() {
         let speed = if k == 0 {
             0.0
         } else {
             let v = &out.voltage_v;
             core.period(k, |j| if j < 0 { 0.0 } else { v[(j as usize).min(v.len() - 1)] })
+        };
+        // The wheel's own speed: the core's, with the eccentric wheel's wobble (fading at rest).
+        let speed = match &model.ripple {
+            Some(r) => {
+                angle_rad += speed * dt_s;
+                speed + r.amplitude_rad_s * libm::tanh(libm::fabs(speed)) * libm::sin(r.order * angle_rad)
+            }
+            None => speed,
         };
         let measured = if step_rad_s > 0.0 {
             counts_f += speed / step_rad_s;

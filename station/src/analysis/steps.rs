@@ -289,6 +289,39 @@ mod tests {
     }
 
     #[test]
+    fn a_staircase_on_the_encoder_lattice_gives_one_row_per_step() {
+        // References 0 → 2 → 4 → 6 rad/s every 2 s; a first-order wheel (τ 0.15 s) measured
+        // in whole counts: every step is found, rises, and settles into the one-count band.
+        let q = f64::from(SPEED_STEP_RAD_S);
+        let n = 800;
+        let t: Vec<f64> = (0..n).map(|k| k as f64 * 0.01).collect();
+        let r: Vec<f64> = t.iter().map(|&t| 2.0 * (t / 2.0).floor().min(3.0)).collect();
+        let mut x = 0.0;
+        let mut counts = 0.0_f64;
+        let mut counted = 0.0;
+        let w: Vec<f64> = r
+            .iter()
+            .map(|&target| {
+                x += (target - x) * (1.0 - (-0.01f64 / 0.15).exp());
+                counts += x / q;
+                let m = (counts.floor() - counted) * q;
+                counted = counts.floor();
+                m
+            })
+            .collect();
+        let u = vec![2.0; n];
+        let s = steps(&input(&t, &w, &r, &u));
+        let pairs: Vec<(f64, f64)> = s.iter().map(|m| (m.from_rad_s, m.to_rad_s)).collect();
+        assert_eq!(pairs, [(0.0, 2.0), (2.0, 4.0), (4.0, 6.0)]);
+        for m in &s {
+            assert!(m.settled, "{m:?}");
+            // τ·ln 9 = 0.33 s, to within the lattice's jitter.
+            assert!((m.rise_s.unwrap() - 0.15 * 9f64.ln()).abs() < 0.06, "{m:?}");
+            assert!(m.steady_error_rad_s.unwrap().abs() < q, "{m:?}");
+        }
+    }
+
+    #[test]
     fn a_step_that_never_gets_there_says_so_instead_of_inventing_numbers() {
         // Up to 8 rad/s but the wheel stops at 5 (a ceiling): never 90 %, never settled.
         let (t, w, r) = first_order(0.2, 5.0, 4.0);
