@@ -100,6 +100,20 @@ fn verify_on_the_robot_measures_what_the_model_predicted() {
         assert!(f(p, "iae") < f(&m["current"]["predicted"], "iae"), "{m}");
     }
     assert!(dir.join("verify.mcap").exists());
+    // The gains in use, measured the same way: the proposal beats them on the robot too.
+    let out = station()
+        .args(["tune", "--json", "--verify", "--verify-gains", "current", "--restore", "--port", &path])
+        .arg(&rec)
+        .arg("--out")
+        .arg(dir.join("current.mcap"))
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let cur: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    for (m, c) in v["motors"].as_array().unwrap().iter().zip(cur["motors"].as_array().unwrap()) {
+        let measured = |x: &serde_json::Value| x["verify"]["measured"]["iae"].as_f64().unwrap();
+        assert!(measured(m) < measured(c), "proposed {} vs in use {}", m["verify"], c["verify"]);
+    }
     // The linear design on the same robot: its own model's promise misses what the robot does
     // by far more than the extended model's prediction of the same gains.
     let out = station()
