@@ -293,7 +293,7 @@ pub fn parse() -> (Cli, ArgMatches) {
 }
 
 /// An `f32` as the shortest decimal that reads back as it (3.98, not 3.9800000190734863).
-fn num(x: f32) -> f64 {
+pub(crate) fn num(x: f32) -> f64 {
     x.to_string().parse().unwrap_or(f64::from(x))
 }
 

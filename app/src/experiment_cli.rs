@@ -10,9 +10,8 @@ use std::time::Duration;
 use anyhow::{Context, bail};
 use clap::Args;
 use protocol::Motor;
+use station::experiment;
 use station::experiment::plan::{Action, Plan, PlanKind};
-use station::experiment::{self, Pace};
-use station::link::{Clock, LinkHandle, Source};
 use station::session::Session;
 
 use crate::cli::{AnalyzeArgs, SourceArgs};
@@ -103,26 +102,9 @@ pub fn run(args: &ExperimentArgs) -> anyhow::Result<i32> {
     let flag = abort.clone();
     ctrlc::set_handler(move || flag.store(true, Ordering::SeqCst)).context("installing the Ctrl-C/SIGTERM handler")?;
 
-    let mut config = args.source.config(None)?;
+    let config = args.source.config(None)?;
     let mut session = Session::new(Arc::new(|| {}));
-    let pace = match &mut config.source {
-        Source::Sim { clock, demo, .. } if !args.realtime => {
-            *clock = Clock::Stepped;
-            *demo = false;
-            let link = LinkHandle::stepped(config.clone()).context("starting the simulated robot")?;
-            session.attach(link, config);
-            Pace::Stepped
-        }
-        Source::Sim { demo, .. } => {
-            *demo = false;
-            session.connect(config);
-            Pace::Live
-        }
-        _ => {
-            session.connect(config);
-            Pace::Live
-        }
-    };
+    let pace = experiment::connect(&mut session, config, args.realtime).context("starting the simulated robot")?;
     experiment::wait_for_robot(&mut session, pace, Duration::from_secs(5));
     if let Err(why) = session.start_experiment(plan, args.motor, args.stop_after, Some(out)) {
         eprintln!("groundstation: {why}; nothing was sent");

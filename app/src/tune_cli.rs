@@ -12,10 +12,9 @@ use station::analysis::steps::{self, StepInput, StepMetrics};
 use station::analysis::tune::{self, Gains, MotorTune, Target};
 use station::experiment::plan::Plan;
 use station::experiment::{self, Pace};
-use station::link::{Clock, LinkHandle, Source};
 use station::session::Session;
 
-use crate::cli::SourceArgs;
+use crate::cli::{SourceArgs, num};
 
 #[derive(Args, Debug, Clone)]
 pub struct TuneArgs {
@@ -88,17 +87,7 @@ fn send_all(session: &mut Session, pace: Pace, cmds: &[Command]) -> bool {
     }
     let deadline = std::time::Instant::now() + Duration::from_secs(3);
     while std::time::Instant::now() < deadline {
-        match pace {
-            Pace::Stepped => {
-                if let Some(l) = session.link_mut() {
-                    l.pump(2);
-                }
-                session.drain(Duration::from_millis(20));
-            }
-            Pace::Live => {
-                session.wait_and_drain(Duration::from_millis(10), Duration::from_millis(20));
-            }
-        }
+        experiment::step(session, pace);
         let done = session.store.commands_confirmed - c0 + session.store.commands_failed - f0;
         if done >= cmds.len() as u64 {
             return session.store.commands_failed == f0;
@@ -109,20 +98,9 @@ fn send_all(session: &mut Session, pace: Pace, cmds: &[Command]) -> bool {
 
 /// --verify: the proposed gains on the robot, the target step run and measured.
 fn verify(args: &TuneArgs, target: &Target, tuned: &[MotorTune]) -> anyhow::Result<(Vec<Verified>, bool)> {
-    let mut config = args.source.config(None)?;
+    let config = args.source.config(None)?;
     let mut session = Session::new(Arc::new(|| {}));
-    let pace = match &mut config.source {
-        Source::Sim { clock, demo, .. } => {
-            *clock = Clock::Stepped;
-            *demo = false;
-            session.attach(LinkHandle::stepped(config.clone()).context("starting the simulated robot")?, config);
-            Pace::Stepped
-        }
-        _ => {
-            session.connect(config);
-            Pace::Live
-        }
-    };
+    let pace = experiment::connect(&mut session, config, false).context("starting the simulated robot")?;
     experiment::wait_for_robot(&mut session, pace, Duration::from_secs(5));
     let Some(before) = session.store.params else { bail!("the robot did not answer with its gains (Params)") };
     let motor_of = |m: usize| if m == 1 { Motor::Left } else { Motor::Right };
@@ -252,21 +230,12 @@ pub fn run(args: &TuneArgs) -> anyhow::Result<()> {
     if report.motors.is_empty() {
         bail!("no motor's voltage varies in these runs: nothing to fit a model on");
     }
-    let gains = first.gains.unwrap_or(([3.98, 3.6], [10.0, 6.9], true));
+    let gains = first.gains.unwrap_or(station::analysis::FIRMWARE_GAINS);
     let mut out = Vec::new();
     for a in report.motors.iter().filter(|a| args.motor.includes(a.motor)) {
         let m = a.motor;
-        let recorded = first.reference_rad_s[m].iter().any(|r| r.is_finite()).then(|| StepInput {
-            motor: m,
-            t_s: &first.t_s,
-            speed_rad_s: &first.speed_rad_s[m],
-            reference_rad_s: &first.reference_rad_s[m],
-            voltage_v: &first.voltage_v[m],
-            command_v: None,
-        });
-        // The f32 as the decimal it was typed as (3.98, not 3.9800000190734863).
-        let dec = |x: f32| x.to_string().parse::<f64>().unwrap_or(f64::from(x));
-        out.push(tune::tune_motor(a, (dec(gains.0[m]), dec(gains.1[m])), &target, recorded.as_ref()));
+        let recorded = first.reference_rad_s[m].iter().any(|r| r.is_finite()).then(|| StepInput::of_run(&first, m));
+        out.push(tune::tune_motor(a, (num(gains.0[m]), num(gains.1[m])), &target, recorded.as_ref()));
     }
     let verified = if args.verify { Some(verify(args, &target, &out)?) } else { None };
     if args.json {

@@ -17,27 +17,8 @@ pub struct ClosedLoop {
 }
 
 /// Runs `pi` on `model` against `reference_rad_s` sampled every `dt_s`, from rest.
-pub fn simulate(model: &MotorModel, mut pi: Pi, reference_rad_s: &[f64], dt_s: f64) -> ClosedLoop {
-    let n = reference_rad_s.len();
-    let mut out = ClosedLoop {
-        speed_rad_s: Vec::with_capacity(n),
-        command_v: Vec::with_capacity(n),
-        voltage_v: Vec::with_capacity(n),
-    };
-    let mut core = Core::new(model, dt_s, 0.0);
-    for (k, r) in reference_rad_s.iter().enumerate() {
-        let speed = if k == 0 {
-            0.0
-        } else {
-            let v = &out.voltage_v;
-            core.period(k, |j| if j < 0 { 0.0 } else { v[(j as usize).min(v.len() - 1)] })
-        };
-        let o = pi.step(*r as f32, speed as f32, dt_s as f32);
-        out.speed_rad_s.push(speed);
-        out.command_v.push(f64::from(o.command_v));
-        out.voltage_v.push(f64::from(o.voltage_v));
-    }
-    out
+pub fn simulate(model: &MotorModel, pi: Pi, reference_rad_s: &[f64], dt_s: f64) -> ClosedLoop {
+    run(model, pi, reference_rad_s, dt_s, |speed| speed)
 }
 
 /// As [`simulate`], but the PI sees (and the result reports) the speed as the encoder
@@ -47,29 +28,16 @@ pub fn simulate(model: &MotorModel, mut pi: Pi, reference_rad_s: &[f64], dt_s: f
 /// counts and to a wobble no gain removes.
 pub fn simulate_measured(
     model: &MotorModel,
-    mut pi: Pi,
+    pi: Pi,
     reference_rad_s: &[f64],
     dt_s: f64,
     step_rad_s: f64,
 ) -> ClosedLoop {
-    let n = reference_rad_s.len();
-    let mut out = ClosedLoop {
-        speed_rad_s: Vec::with_capacity(n),
-        command_v: Vec::with_capacity(n),
-        voltage_v: Vec::with_capacity(n),
-    };
-    let mut core = Core::new(model, dt_s, 0.0);
     // Angle in units of one count per period's worth of speed, and the counts seen so far.
     let mut counts_f = 0.0_f64;
     let mut counted = 0.0_f64;
     let mut angle_rad = 0.0_f64;
-    for (k, r) in reference_rad_s.iter().enumerate() {
-        let speed = if k == 0 {
-            0.0
-        } else {
-            let v = &out.voltage_v;
-            core.period(k, |j| if j < 0 { 0.0 } else { v[(j as usize).min(v.len() - 1)] })
-        };
+    run(model, pi, reference_rad_s, dt_s, |speed| {
         // The wheel's own speed: the core's, with the eccentric wheel's wobble (fading at rest).
         let speed = match &model.ripple {
             Some(r) => {
@@ -78,7 +46,7 @@ pub fn simulate_measured(
             }
             None => speed,
         };
-        let measured = if step_rad_s > 0.0 {
+        if step_rad_s > 0.0 {
             counts_f += speed / step_rad_s;
             let whole = libm::floor(counts_f);
             let m = (whole - counted) * step_rad_s;
@@ -86,7 +54,33 @@ pub fn simulate_measured(
             m
         } else {
             speed
+        }
+    })
+}
+
+/// The loop both share: the core's speed each tick, through `measure`, to the PI.
+fn run(
+    model: &MotorModel,
+    mut pi: Pi,
+    reference_rad_s: &[f64],
+    dt_s: f64,
+    mut measure: impl FnMut(f64) -> f64,
+) -> ClosedLoop {
+    let n = reference_rad_s.len();
+    let mut out = ClosedLoop {
+        speed_rad_s: Vec::with_capacity(n),
+        command_v: Vec::with_capacity(n),
+        voltage_v: Vec::with_capacity(n),
+    };
+    let mut core = Core::new(model, dt_s, 0.0);
+    for (k, r) in reference_rad_s.iter().enumerate() {
+        let speed = if k == 0 {
+            0.0
+        } else {
+            let v = &out.voltage_v;
+            core.period(k, |j| if j < 0 { 0.0 } else { v[(j as usize).min(v.len() - 1)] })
         };
+        let measured = measure(speed);
         let o = pi.step(*r as f32, measured as f32, dt_s as f32);
         out.speed_rad_s.push(measured);
         out.command_v.push(f64::from(o.command_v));

@@ -167,6 +167,17 @@ pub fn tangent_method(s: &Series) -> Option<MotorModel> {
     Some(MotorModel::foptd(mean(|x| x.0), mean(|x| x.1), mean(|x| x.2)))
 }
 
+/// Each series about its own mean.
+fn centred(residuals: &[Vec<f64>]) -> Vec<Vec<f64>> {
+    residuals
+        .iter()
+        .map(|r| {
+            let m = r.iter().sum::<f64>() / r.len().max(1) as f64;
+            r.iter().map(|x| x - m).collect()
+        })
+        .collect()
+}
+
 /// How many independent samples a set of residual series is worth: `n / (1 + 2·Σρ_k)`, the
 /// autocorrelations pooled over the series and summed while they stay positive (Geyer's initial
 /// positive sequence, simplified). Real motors leave residuals correlated over tens of samples;
@@ -183,13 +194,7 @@ pub fn effective_samples_up_to(residuals: &[Vec<f64>], lags: usize) -> f64 {
     }
     let max_lag = residuals.iter().map(Vec::len).max().unwrap_or(0).saturating_sub(1).min(lags);
     // Pooled autocovariance: each series about its own mean, lags within a series only.
-    let centred: Vec<Vec<f64>> = residuals
-        .iter()
-        .map(|r| {
-            let m = r.iter().sum::<f64>() / r.len().max(1) as f64;
-            r.iter().map(|x| x - m).collect()
-        })
-        .collect();
+    let centred = centred(residuals);
     let c0: f64 = centred.iter().flat_map(|r| r.iter().map(|x| x * x)).sum();
     if c0 <= 0.0 {
         return n as f64;
@@ -218,13 +223,7 @@ pub fn spectral_density_at(residuals: &[Vec<f64>], omega_rad: f64, lags: usize) 
     if n == 0 {
         return 0.0;
     }
-    let centred: Vec<Vec<f64>> = residuals
-        .iter()
-        .map(|r| {
-            let m = r.iter().sum::<f64>() / r.len().max(1) as f64;
-            r.iter().map(|x| x - m).collect()
-        })
-        .collect();
+    let centred = centred(residuals);
     let gamma = |lag: usize| -> f64 {
         centred
             .iter()

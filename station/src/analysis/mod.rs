@@ -18,7 +18,7 @@ pub use ident::MotorAnalysis;
 pub use load::{AnalysisError, RunData, VoltageColumn, load};
 
 /// The firmware's gains, for closed-loop runs whose file does not say (CSV).
-const FIRMWARE_GAINS: ([f32; 2], [f32; 2], bool) = ([3.98, 3.6], [10.0, 6.9], true);
+pub const FIRMWARE_GAINS: ([f32; 2], [f32; 2], bool) = ([3.98, 3.6], [10.0, 6.9], true);
 
 /// Closed-loop check of one motor: reference → PI → model against the measured speed.
 #[derive(Debug, Clone, PartialEq)]

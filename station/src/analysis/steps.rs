@@ -144,24 +144,28 @@ fn measure(input: &StepInput<'_>, k0: usize, k1: usize) -> Option<StepMetrics> {
 
 /// The steps of both motors of a session (live, replayed, or read from a recording).
 pub fn of_store(store: &Store) -> Vec<StepMetrics> {
-    let s = &store.series;
-    let col = |sig: Signal| s.trace(sig).values().iter().map(|v| f64::from(*v)).collect::<Vec<f64>>();
-    let mut out = Vec::new();
-    for m in 0..2 {
-        let (w, r, u, c) =
-            (col(Signal::Speed(m)), col(Signal::Reference(m)), col(Signal::Voltage(m)), col(Signal::Command(m)));
-        let has_command = c.iter().any(|x| x.is_finite());
-        out.extend(steps(&StepInput {
-            motor: m,
-            t_s: &s.t_s,
-            speed_rad_s: &w,
-            reference_rad_s: &r,
-            voltage_v: &u,
-            command_v: has_command.then_some(&c[..]),
-        }));
-    }
-    out.sort_by(|a, b| a.t_s.total_cmp(&b.t_s).then(a.motor.cmp(&b.motor)));
+    let mut out: Vec<StepMetrics> = (0..2).flat_map(|m| window(store, m, f64::NEG_INFINITY, f64::INFINITY)).collect();
+    by_time(&mut out);
     out
+}
+
+/// In time order, motor 1 before motor 2 at the same moment.
+fn by_time(steps: &mut [StepMetrics]) {
+    steps.sort_by(|a, b| a.t_s.total_cmp(&b.t_s).then(a.motor.cmp(&b.motor)));
+}
+
+impl<'a> StepInput<'a> {
+    /// Motor index `motor` of a run read from a file (no PI command column there).
+    pub fn of_run(run: &'a RunData, motor: usize) -> Self {
+        StepInput {
+            motor,
+            t_s: &run.t_s,
+            speed_rad_s: &run.speed_rad_s[motor],
+            reference_rad_s: &run.reference_rad_s[motor],
+            voltage_v: &run.voltage_v[motor],
+            command_v: None,
+        }
+    }
 }
 
 /// The steps of motor `motor` (index) between `from_t_s` and `to_t_s` of a session: cheap
@@ -204,19 +208,8 @@ pub fn of_file(path: &Path) -> Result<Vec<StepMetrics>, AnalysisError> {
                 reason: "no reference column (r1, r2): no steps to measure".into(),
             });
         }
-        let mut out: Vec<StepMetrics> = (0..2)
-            .flat_map(|m| {
-                steps(&StepInput {
-                    motor: m,
-                    t_s: &run.t_s,
-                    speed_rad_s: &run.speed_rad_s[m],
-                    reference_rad_s: &run.reference_rad_s[m],
-                    voltage_v: &run.voltage_v[m],
-                    command_v: None,
-                })
-            })
-            .collect();
-        out.sort_by(|a, b| a.t_s.total_cmp(&b.t_s).then(a.motor.cmp(&b.motor)));
+        let mut out: Vec<StepMetrics> = (0..2).flat_map(|m| steps(&StepInput::of_run(&run, m))).collect();
+        by_time(&mut out);
         out
     };
     Ok(out)

@@ -12,6 +12,7 @@ use std::time::{Duration, Instant};
 
 use protocol::{Command, KEEPALIVE_MS, Motor};
 
+use crate::link::{Clock, LinkConfig, LinkHandle, Source};
 use crate::session::Session;
 use crate::store::LinkState;
 use plan::{Action, Plan};
@@ -103,8 +104,30 @@ fn is_legacy(session: &Session) -> bool {
     session.link().is_some_and(|l| l.is_legacy())
 }
 
+/// Connects `session` for a run from the command line: the built-in robot without its demo
+/// script, stepped (as fast as it computes) unless `realtime`; any other source live.
+pub fn connect(session: &mut Session, mut config: LinkConfig, realtime: bool) -> std::io::Result<Pace> {
+    Ok(match &mut config.source {
+        Source::Sim { clock, demo, .. } => {
+            *demo = false;
+            if realtime {
+                session.connect(config);
+                Pace::Live
+            } else {
+                *clock = Clock::Stepped;
+                session.attach(LinkHandle::stepped(config.clone())?, config);
+                Pace::Stepped
+            }
+        }
+        _ => {
+            session.connect(config);
+            Pace::Live
+        }
+    })
+}
+
 /// One round of the link: a few ticks of a stepped robot, or up to 10 ms of waiting.
-fn step(session: &mut Session, pace: Pace) {
+pub fn step(session: &mut Session, pace: Pace) {
     match pace {
         Pace::Stepped => {
             if let Some(l) = session.link_mut() {
