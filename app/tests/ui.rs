@@ -22,7 +22,24 @@ fn app(seed: u64) -> StationApp {
 }
 
 fn harness(app: StationApp) -> Harness<'static, StationApp> {
-    Harness::builder().with_size([1280.0, 760.0]).build_ui_state(|ui, app: &mut StationApp| app.show(ui), app)
+    tall_harness(app, 760.0)
+}
+
+/// A window `height` px tall, so a side-panel section is on screen without scrolling.
+fn tall_harness(app: StationApp, height: f32) -> Harness<'static, StationApp> {
+    Harness::builder().with_size([1280.0, height]).build_ui_state(|ui, app: &mut StationApp| app.show(ui), app)
+}
+
+/// Steps both ways on both motors, as an identification run should have.
+fn identification_steps(h: &mut Harness<'static, StationApp>) {
+    for (keys, ticks) in
+        [(&["1", "0", "#"][..], 300), (&["5", "#"][..], 300), (&["8", "A"][..], 300), (&["0", "#"][..], 200)]
+    {
+        for k in keys {
+            press(h, k);
+        }
+        advance(h, ticks);
+    }
 }
 
 /// Lets the robot run `ticks` × 10 ms, then draws a few frames so the UI takes it in.
@@ -365,15 +382,7 @@ fn a_recording_replays_with_timeline_jumps_and_scrubbing() {
 fn the_analysis_view_analyses_the_session_and_overlays_the_models() {
     let mut h = harness(app(21));
     advance(&mut h, 50);
-    // Steps both ways on both motors, as an identification run should have.
-    for (keys, ticks) in
-        [(&["1", "0", "#"][..], 300), (&["5", "#"][..], 300), (&["8", "A"][..], 300), (&["0", "#"][..], 200)]
-    {
-        for k in keys {
-            press(&mut h, k);
-        }
-        advance(&mut h, ticks);
-    }
+    identification_steps(&mut h);
     h.get_by_role_and_label(Role::Button, "Analysis").click();
     h.run_steps(2);
     h.get_by_role_and_label(Role::Button, "Analyse this session").click();
@@ -435,8 +444,7 @@ fn an_experiment_starts_from_the_panel_and_escape_aborts_it_safely() {
     let mut app = app(8);
     app.session.recordings_dir = dir.clone();
     // Tall enough that the panel's Experiment section is on screen without scrolling.
-    let mut h =
-        Harness::builder().with_size([1280.0, 1300.0]).build_ui_state(|ui, app: &mut StationApp| app.show(ui), app);
+    let mut h = tall_harness(app, 1300.0);
     advance(&mut h, 20);
     h.get_by_label("Experiment").click();
     h.run_steps(2);
@@ -498,17 +506,9 @@ fn the_path_view_shows_where_the_robot_went() {
 #[test]
 fn the_tune_panel_proposes_predicts_and_sends_gains() {
     let app = app(22);
-    let mut h =
-        Harness::builder().with_size([1280.0, 1500.0]).build_ui_state(|ui, app: &mut StationApp| app.show(ui), app);
+    let mut h = tall_harness(app, 1500.0);
     advance(&mut h, 50);
-    for (keys, ticks) in
-        [(&["1", "0", "#"][..], 300), (&["5", "#"][..], 300), (&["8", "A"][..], 300), (&["0", "#"][..], 200)]
-    {
-        for k in keys {
-            press(&mut h, k);
-        }
-        advance(&mut h, ticks);
-    }
+    identification_steps(&mut h);
     h.get_by_label("Tune").click();
     h.run_steps(2);
     h.get_by_label_contains("needs the fitted model");
