@@ -57,6 +57,19 @@ fn tune_proposes_gains_that_meet_the_target_and_tries_them_on_the_recording() {
     let _ = std::fs::remove_dir_all(dir);
 }
 
+/// `tune --verify` of one design on the robot at `port`, tuned on `rec`, recorded to `out`.
+fn verify(port: &str, rec: &std::path::Path, design: &str, out: &std::path::Path) -> serde_json::Value {
+    let run = station()
+        .args(["tune", "--json", "--verify", "--verify-gains", design, "--restore", "--port", port])
+        .arg(rec)
+        .arg("--out")
+        .arg(out)
+        .output()
+        .unwrap();
+    assert!(run.status.success(), "{}", String::from_utf8_lossy(&run.stderr));
+    serde_json::from_slice(&run.stdout).unwrap()
+}
+
 /// Over a pty against the real `firmware-shim` (dead zone, ceiling, encoder, unequal motors;
 /// no ripple, which no gain removes and which keeps any step from settling into one count):
 /// tune on a `lab` experiment of that robot (the same effects and seed on the built-in
@@ -76,15 +89,7 @@ fn verify_on_the_robot_measures_what_the_model_predicted() {
         .output()
         .unwrap();
     assert!(run.status.success(), "{}", String::from_utf8_lossy(&run.stderr));
-    let out = station()
-        .args(["tune", "--json", "--verify", "--restore", "--port", &path])
-        .arg(&rec)
-        .arg("--out")
-        .arg(dir.join("verify.mcap"))
-        .output()
-        .unwrap();
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
-    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let v = verify(&path, &rec, "proposed", &dir.join("verify.mcap"));
     for m in v["motors"].as_array().unwrap() {
         let (p, meas) = (&m["verify"]["predicted"], &m["verify"]["measured"]);
         assert!(meas.is_object(), "the target step was measured: {m}");
@@ -101,30 +106,14 @@ fn verify_on_the_robot_measures_what_the_model_predicted() {
     }
     assert!(dir.join("verify.mcap").exists());
     // The gains in use, measured the same way: the proposal beats them on the robot too.
-    let out = station()
-        .args(["tune", "--json", "--verify", "--verify-gains", "current", "--restore", "--port", &path])
-        .arg(&rec)
-        .arg("--out")
-        .arg(dir.join("current.mcap"))
-        .output()
-        .unwrap();
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
-    let cur: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let cur = verify(&path, &rec, "current", &dir.join("current.mcap"));
     for (m, c) in v["motors"].as_array().unwrap().iter().zip(cur["motors"].as_array().unwrap()) {
         let measured = |x: &serde_json::Value| x["verify"]["measured"]["iae"].as_f64().unwrap();
         assert!(measured(m) < measured(c), "proposed {} vs in use {}", m["verify"], c["verify"]);
     }
     // The linear design on the same robot: its own model's promise misses what the robot does
     // by far more than the extended model's prediction of the same gains.
-    let out = station()
-        .args(["tune", "--json", "--verify", "--verify-gains", "linear", "--restore", "--port", &path])
-        .arg(&rec)
-        .arg("--out")
-        .arg(dir.join("linear.mcap"))
-        .output()
-        .unwrap();
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
-    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let v = verify(&path, &rec, "linear", &dir.join("linear.mcap"));
     for m in v["motors"].as_array().unwrap() {
         let ver = &m["verify"];
         let iae = |k: &str| ver[k]["iae"].as_f64().unwrap();
