@@ -171,3 +171,33 @@ fn a_killed_station_leaves_the_watchdog_to_stop_the_motor() {
     assert!(msgs[stop..].iter().any(|m| matches!(m, Uplink::Mode { open_loop: [false, true] })));
     let _ = std::fs::remove_dir_all(out.parent().unwrap());
 }
+
+/// Ctrl-C (SIGINT) in the middle of a plan: 0 V and the references before it are sent and
+/// confirmed before the command exits, the file is finished, and it carries the plan.
+#[test]
+fn ctrl_c_ends_the_plan_safely_and_the_file_holds_the_plan() {
+    let out = tmp("sigint");
+    let child = station()
+        .args(["experiment", "--sim", "--realtime", "--plan", "ramp", "--motor", "left", "--out"])
+        .arg(&out)
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    std::thread::sleep(Duration::from_millis(2000));
+    let pid = child.id().to_string();
+    assert!(Command::new("kill").args(["-INT", &pid]).status().unwrap().success());
+    let done = child.wait_with_output().unwrap();
+    let stderr = String::from_utf8_lossy(&done.stderr);
+    assert_eq!(done.status.code(), Some(1), "stopped early: {stderr}");
+    assert!(stderr.contains("stopped (aborted); 0 V and the references before it were confirmed"), "{stderr}");
+    let messages = read_messages(&out).unwrap();
+    assert!(messages.complete);
+    let zero = messages.messages.iter().filter_map(to_inbound).any(|e| {
+        matches!(e, Inbound::Downlink { msg: Downlink::SetVoltage { motor: Motor::Left, voltage_v, .. }, .. } if voltage_v == 0.0)
+    });
+    assert!(zero, "0 V was sent");
+    // The plan is in the file's metadata (MCAP keeps metadata records outside the chunks).
+    let bytes = std::fs::read(&out).unwrap();
+    assert!(bytes.windows(16).any(|w| w == b"ramp forward@0.0"), "the experiment metadata");
+    let _ = std::fs::remove_dir_all(out.parent().unwrap());
+}
