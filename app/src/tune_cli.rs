@@ -9,7 +9,7 @@ use anyhow::{Context, bail};
 use clap::Args;
 use protocol::{Command, Motor};
 use station::analysis::steps::{self, StepInput, StepMetrics};
-use station::analysis::tune::{self, Gains, MotorTune, Target};
+use station::analysis::tune::{self, Gains, MotorTune, Spread, Target};
 use station::experiment::plan::Plan;
 use station::experiment::{self, Pace};
 use station::session::Session;
@@ -71,8 +71,13 @@ impl Design {
 struct Verified {
     kp: f64,
     ki: f64,
-    /// On the extended model.
+    /// On the extended model, from the median of the wheel's starting places.
     predicted: Option<StepMetrics>,
+    /// What the prediction spans over those places.
+    spread: Option<Spread>,
+    /// Whether the measurement lies within the spread, give or take 2 points (or one encoder count)
+    /// of overshoot and 20 % of IAE and settling time: the prediction held, whatever the phase was.
+    within_prediction: Option<bool>,
     /// For the linear design: what its own first-order model promised.
     #[serde(skip_serializing_if = "Option::is_none")]
     promised_by_linear_model: Option<StepMetrics>,
@@ -145,17 +150,21 @@ fn verify(args: &TuneArgs, target: &Target, tuned: &[MotorTune]) -> anyhow::Resu
     let restored = outcome.is_some_and(|o| o.restored);
     let verified = tuned
         .iter()
-        .map(|t| Verified {
-            kp: args.verify_gains.of(t).kp,
-            ki: args.verify_gains.of(t).ki,
-            predicted: args.verify_gains.of(t).predicted.clone(),
-            promised_by_linear_model: (args.verify_gains == Design::Linear)
-                .then(|| t.linear_on_its_model.clone())
-                .flatten(),
-            measured: measured
-                .iter()
-                .find(|m| m.motor == t.motor && (m.to_rad_s - target.to_rad_s).abs() < 1e-6)
-                .cloned(),
+        .map(|t| {
+            let g = args.verify_gains.of(t);
+            let measured =
+                measured.iter().find(|m| m.motor == t.motor && (m.to_rad_s - target.to_rad_s).abs() < 1e-6).cloned();
+            Verified {
+                kp: g.kp,
+                ki: g.ki,
+                predicted: g.predicted.clone(),
+                within_prediction: g.spread.as_ref().zip(measured.as_ref()).map(|(s, m)| s.holds(m, 2.0, 0.2)),
+                spread: g.spread.clone(),
+                promised_by_linear_model: (args.verify_gains == Design::Linear)
+                    .then(|| t.linear_on_its_model.clone())
+                    .flatten(),
+                measured,
+            }
         })
         .collect();
     Ok((verified, restored))
@@ -257,13 +266,23 @@ pub fn run(args: &TuneArgs) -> anyhow::Result<()> {
                 if let Some(p) = &v.promised_by_linear_model {
                     println!("  promised   {} (by the linear model)", metrics(Some(p)));
                 }
+                if let Some(s) = &v.spread {
+                    println!("  over {} places on the wheel: {}", s.phases, s.describe());
+                }
                 println!("  measured   {}", metrics(v.measured.as_ref()));
+                match v.within_prediction {
+                    Some(true) => println!("  the measurement is within the prediction"),
+                    Some(false) => println!("  the measurement is OUTSIDE the prediction: the model misses this robot"),
+                    None => {}
+                }
             }
         }
         println!(
             "Designed on the nonlinear closed loop: the extended model behind the firmware's PI (±6 V clamp, \
-             back-calculation anti-windup) fed the encoder's whole counts, with the model's ripple from phase 0 (where the \
-             wheel stands at the step moves a ripple's peak: overshoot varies by up to the ripple over the step).{}",
+             back-calculation anti-windup) fed the encoder's whole counts, with the model's ripple from {} places on the wheel \
+             (where the wheel stands at the step moves a ripple's peak onto the overshoot or off it). Each prediction is the \
+             median place; a proposal meets the target from all of them.{}",
+            tune::RIPPLE_PHASES,
             if verified.is_some() { "" } else { " Nothing was sent to the robot." }
         );
     }

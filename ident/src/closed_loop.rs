@@ -24,14 +24,15 @@ pub fn simulate(model: &MotorModel, pi: Pi, reference_rad_s: &[f64], dt_s: f64) 
 /// As [`simulate`], but the PI sees (and the result reports) the speed as the encoder
 /// measures it: whole counts per period, `step_rad_s` apart, the fraction carried over (as
 /// counting edges does), with the model's wheel-locked ripple (an eccentric wheel) on top,
-/// starting at phase 0. This is what a gain design must live with: a PI reacting to single
-/// counts and to a wobble no gain removes.
+/// the wheel standing at `phase_rad` of the ripple at the start. This is what a gain design
+/// must live with: a PI reacting to single counts and to a wobble no gain removes.
 pub fn simulate_measured(
     model: &MotorModel,
     pi: Pi,
     reference_rad_s: &[f64],
     dt_s: f64,
     step_rad_s: f64,
+    phase_rad: f64,
 ) -> ClosedLoop {
     // Angle in units of one count per period's worth of speed, and the counts seen so far.
     let mut counts_f = 0.0_f64;
@@ -42,7 +43,7 @@ pub fn simulate_measured(
         let speed = match &model.ripple {
             Some(r) => {
                 angle_rad += speed * dt_s;
-                speed + r.amplitude_rad_s * libm::tanh(libm::fabs(speed)) * libm::sin(r.order * angle_rad)
+                speed + r.amplitude_rad_s * libm::tanh(libm::fabs(speed)) * libm::sin(r.order * angle_rad + phase_rad)
             }
             None => speed,
         };
@@ -116,7 +117,7 @@ mod tests {
         let model = MotorModel::foptd(2.0, 0.3, 0.0);
         let reference = vec![5.0; 400];
         let q = 2.0 * core::f64::consts::PI / (3840.0 * 0.01);
-        let c = simulate_measured(&model, Pi::new(1.0, 5.0), &reference, 0.01, q);
+        let c = simulate_measured(&model, Pi::new(1.0, 5.0), &reference, 0.01, q, 0.0);
         assert!(c.speed_rad_s.iter().all(|w| (w / q - libm::round(w / q)).abs() < 1e-9), "on the lattice");
         let tail = &c.speed_rad_s[200..];
         let mean = tail.iter().sum::<f64>() / tail.len() as f64;

@@ -57,6 +57,44 @@ fn tune_proposes_gains_that_meet_the_target_and_tries_them_on_the_recording() {
     let _ = std::fs::remove_dir_all(dir);
 }
 
+/// The `firmware-shim` on a pty with `effects` (seed 3), a scratch folder, and a `lab`
+/// experiment of that robot recorded in it (on the built-in simulator: seconds, not minutes).
+fn robot_and_its_recording(effects: &str) -> (e2e_tests::Running, String, std::path::PathBuf, std::path::PathBuf) {
+    let (shim, path) = e2e_tests::shim_on_pty(&["--effects", effects, "--seed", "3"]);
+    let dir = std::env::temp_dir().join(format!("gs-verify-{}-{}", std::process::id(), effects.len()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let rec = dir.join("lab.mcap");
+    let run = station()
+        .args(["experiment", "--sim", "--effects", effects, "--seed", "3", "--plan", "lab", "--out"])
+        .arg(&rec)
+        .output()
+        .unwrap();
+    assert!(run.status.success(), "{}", String::from_utf8_lossy(&run.stderr));
+    (shim, path, dir, rec)
+}
+
+/// The lab robot whole, its eccentric wheels included. Where a wheel stands when the step
+/// starts is the robot's business, so the prediction spans the places it could stand; the
+/// measured step must fall within that span (give or take 2 points of overshoot, 20 % of IAE),
+/// for the proposal and for the gains in use, and the proposal still wins on the robot.
+#[test]
+fn on_the_whole_lab_robot_the_measurement_is_within_the_predicted_span() {
+    let (_shim, path, dir, rec) = robot_and_its_recording("lab");
+    let v = verify(&path, &rec, "proposed", &dir.join("verify.mcap"));
+    let cur = verify(&path, &rec, "current", &dir.join("current.mcap"));
+    for (m, c) in v["motors"].as_array().unwrap().iter().zip(cur["motors"].as_array().unwrap()) {
+        for x in [m, c] {
+            let ver = &x["verify"];
+            assert!(ver["spread"]["phases"].as_u64().unwrap() > 1, "the ripple was in the model: {ver}");
+            assert_eq!(ver["within_prediction"], true, "{ver}");
+        }
+        let iae = |x: &serde_json::Value, k: &str| x["verify"][k]["iae"].as_f64().unwrap();
+        assert!(iae(m, "predicted") < iae(c, "predicted"), "{} vs {}", m["verify"], c["verify"]);
+        assert!(iae(m, "measured") < iae(c, "measured"), "{} vs {}", m["verify"], c["verify"]);
+    }
+    let _ = std::fs::remove_dir_all(dir);
+}
+
 /// `tune --verify` of one design on the robot at `port`, tuned on `rec`, recorded to `out`.
 fn verify(port: &str, rec: &std::path::Path, design: &str, out: &std::path::Path) -> serde_json::Value {
     let run = station()
@@ -78,17 +116,7 @@ fn verify(port: &str, rec: &std::path::Path, design: &str, out: &std::path::Path
 /// the model predicted.
 #[test]
 fn verify_on_the_robot_measures_what_the_model_predicted() {
-    let effects = "dead_zone,saturation,quantization,unequal_motors";
-    let (_shim, path) = e2e_tests::shim_on_pty(&["--effects", effects, "--seed", "3"]);
-    let dir = std::env::temp_dir().join(format!("gs-verify-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    let rec = dir.join("lab.mcap");
-    let run = station()
-        .args(["experiment", "--sim", "--effects", effects, "--seed", "3", "--plan", "lab", "--out"])
-        .arg(&rec)
-        .output()
-        .unwrap();
-    assert!(run.status.success(), "{}", String::from_utf8_lossy(&run.stderr));
+    let (_shim, path, dir, rec) = robot_and_its_recording("dead_zone,saturation,quantization,unequal_motors");
     let v = verify(&path, &rec, "proposed", &dir.join("verify.mcap"));
     for m in v["motors"].as_array().unwrap() {
         let (p, meas) = (&m["verify"]["predicted"], &m["verify"]["measured"]);

@@ -163,7 +163,17 @@ fn measured_ui(ui: &mut Ui, p: &station::analysis::tune::Prediction, store: &sta
         p.from_rad_s, p.to_rad_s, p.t_s, p.kp, p.ki
     ));
     ui.small(format!("predicted: {}", summary(p.predicted.as_ref())));
+    if let Some(s) = &p.spread.as_ref().filter(|s| s.phases > 1) {
+        ui.small(format!("  from {} places on the wheel: {}", s.phases, s.describe()));
+    }
     ui.small(format!("measured:  {}", measured.as_ref().map_or_else(|| "still running".into(), |x| summary(Some(x)))));
+    if let (Some(s), Some(x)) = (&p.spread, &measured) {
+        if s.holds(x, 2.0, 0.2) {
+            ui.small("the measurement is within the prediction");
+        } else {
+            ui.colored_label(Color32::from_rgb(230, 160, 40), "the measurement is outside the prediction");
+        }
+    }
     let s = &store.series;
     let (a, b) = (s.t_s.partition_point(|&t| t < p.t_s - 0.5), s.t_s.partition_point(|&t| t <= p.t_s + 3.0));
     let w = s.trace(station::store::Signal::Speed(m)).values();

@@ -68,6 +68,10 @@ pub struct Prediction {
     /// The model's terms beyond first order plus delay.
     pub terms: Vec<String>,
     pub predicted: Option<StepMetrics>,
+    /// What the prediction spans over where the wheel stands at the step (recordings made
+    /// before it was predicted over phases have none).
+    #[serde(default)]
+    pub spread: Option<Spread>,
     /// The predicted speed, from 0.5 s before the step, every 10 ms.
     pub trace_t_s: Vec<f64>,
     pub trace_speed_rad_s: Vec<f64>,
@@ -84,7 +88,8 @@ pub fn prediction(
 ) -> Prediction {
     let target = Target { from_rad_s: from, to_rad_s: to, ..Target::default() };
     let (t, w) = predict_trace(model, kp, ki, &target);
-    let predicted = predict(model, kp, ki, &target).map(|m| StepMetrics { motor, t_s, ..m });
+    let (predicted, spread) = predict_spread(model, kp, ki, &target);
+    let predicted = predicted.map(|m| StepMetrics { motor, t_s, ..m });
     Prediction {
         motor,
         t_s,
@@ -94,6 +99,7 @@ pub fn prediction(
         ki,
         terms,
         predicted,
+        spread,
         trace_t_s: t,
         trace_speed_rad_s: w,
     }
@@ -105,6 +111,8 @@ pub struct Gains {
     pub kp: f64,
     pub ki: f64,
     pub predicted: Option<StepMetrics>,
+    /// What the prediction spans over where the wheel stands at the step (with a ripple).
+    pub spread: Option<Spread>,
 }
 
 /// One recorded step replayed through the model.
@@ -137,37 +145,151 @@ const DT_S: f64 = 0.01;
 const REST_S: f64 = 0.5;
 const HOLD_S: f64 = 3.0;
 
-/// The target step through `model` with `kp`, `ki`: its metrics.
-pub fn predict(model: &MotorModel, kp: f64, ki: f64, target: &Target) -> Option<StepMetrics> {
-    let n0 = (REST_S / DT_S) as usize;
-    let n = n0 + (HOLD_S / DT_S) as usize;
-    let reference: Vec<f64> = (0..n).map(|k| if k < n0 { target.from_rad_s } else { target.to_rad_s }).collect();
-    run(model, kp, ki, &reference).into_iter().find(|m| (m.to_rad_s - target.to_rad_s).abs() < 1e-9)
+/// How many places on the wheel a step is predicted from when the model has a ripple. Where
+/// the wheel stands at the step is unknown (the robot's own wheel, not the model's, decides),
+/// and it moves a ripple peak onto the overshoot or away from it: a prediction that picked one
+/// place would be right only by luck.
+pub const RIPPLE_PHASES: usize = 8;
+
+/// What the prediction spans over the wheel's unknown starting place ([`RIPPLE_PHASES`] of
+/// them): `[lowest, highest]` of each metric. `None` where some phase has no such number (a
+/// step that never settles in one of them).
+#[derive(Debug, Clone, PartialEq, Serialize, serde::Deserialize, schemars::JsonSchema)]
+pub struct Spread {
+    pub phases: usize,
+    pub rise_s: Option<[f64; 2]>,
+    pub overshoot_percent: Option<[f64; 2]>,
+    pub settling_s: Option<[f64; 2]>,
+    pub iae: [f64; 2],
 }
 
-/// The target step's simulated speed (as measured) against time, for plotting a prediction.
-pub fn predict_trace(model: &MotorModel, kp: f64, ki: f64, target: &Target) -> (Vec<f64>, Vec<f64>) {
+impl Spread {
+    /// Whether `m` lies within this spread, widened by `slack_pct` points of overshoot and
+    /// `rel` (a fraction) of the IAE and settling time: what a measurement must do to
+    /// confirm the prediction, whatever the phase was. The overshoot's slack is never less
+    /// than one encoder count (2.04 points on an 8 rad/s step): the measurement cannot tell
+    /// finer, and the places swept can miss the one where the peak gains a count.
+    pub fn holds(&self, m: &StepMetrics, slack_pct: f64, rel: f64) -> bool {
+        let delta = (m.to_rad_s - m.from_rad_s).abs().max(f64::EPSILON);
+        let one_count_pct = 100.0 * f64::from(SPEED_STEP_RAD_S) / delta * (1.0 + 1e-6);
+        let slack_pct = slack_pct.max(one_count_pct);
+        let overshoot = match (m.overshoot_percent, self.overshoot_percent) {
+            (Some(v), Some([a, b])) => v >= a - slack_pct && v <= b + slack_pct,
+            (None, None) => true,
+            _ => false,
+        };
+        let settling = match (m.settling_s.filter(|_| m.settled), self.settling_s) {
+            (Some(v), Some([a, b])) => v >= a * (1.0 - rel) && v <= b * (1.0 + rel),
+            (None, None) => true,
+            _ => false,
+        };
+        let [ia, ib] = self.iae;
+        overshoot && settling && m.iae >= ia * (1.0 - rel) && m.iae <= ib * (1.0 + rel)
+    }
+
+    /// As ranges: `overshoot 2.1–6.3 %, IAE 2.80–2.95, settling 0.61–0.80 s`.
+    pub fn describe(&self) -> String {
+        let r = |[a, b]: [f64; 2], d: usize| format!("{a:.d$}–{b:.d$}");
+        format!(
+            "overshoot {} %, IAE {}, settling {}",
+            self.overshoot_percent.map_or_else(|| "—".to_owned(), |x| r(x, 1)),
+            r(self.iae, 2),
+            self.settling_s.map_or_else(|| "never (from some place)".to_owned(), |x| format!("{} s", r(x, 2)))
+        )
+    }
+}
+
+/// The target step's reference: a rest at `from`, then `to` for [`HOLD_S`].
+fn target_reference(target: &Target) -> Vec<f64> {
     let n0 = (REST_S / DT_S) as usize;
     let n = n0 + (HOLD_S / DT_S) as usize;
-    let reference: Vec<f64> = (0..n).map(|k| if k < n0 { target.from_rad_s } else { target.to_rad_s }).collect();
+    (0..n).map(|k| if k < n0 { target.from_rad_s } else { target.to_rad_s }).collect()
+}
+
+/// The phases a prediction on `model` runs from: one without a ripple, else evenly spaced.
+fn phases(model: &MotorModel) -> impl Iterator<Item = f64> {
+    let n = if model.ripple.is_some() { RIPPLE_PHASES } else { 1 };
+    (0..n).map(move |i| i as f64 * core::f64::consts::TAU / n as f64)
+}
+
+/// The target step through `model` with `kp`, `ki`, from every phase: (phase, metrics).
+fn predict_phases(model: &MotorModel, kp: f64, ki: f64, target: &Target) -> Vec<(f64, Option<StepMetrics>)> {
+    let reference = target_reference(target);
+    phases(model)
+        .map(|ph| {
+            let m =
+                run(model, kp, ki, &reference, ph).into_iter().find(|m| (m.to_rad_s - target.to_rad_s).abs() < 1e-9);
+            (ph, m)
+        })
+        .collect()
+}
+
+/// The phase whose overshoot is the median, its metrics, and the spread over all phases.
+fn summarise(all: Vec<(f64, Option<StepMetrics>)>) -> (f64, Option<StepMetrics>, Option<Spread>) {
+    let n = all.len();
+    let got: Vec<(f64, StepMetrics)> = all.into_iter().filter_map(|(p, m)| m.map(|m| (p, m))).collect();
+    if got.len() < n || got.is_empty() {
+        return (0.0, None, None);
+    }
+    let range = |f: &dyn Fn(&StepMetrics) -> Option<f64>| -> Option<[f64; 2]> {
+        let v: Option<Vec<f64>> = got.iter().map(|(_, m)| f(m)).collect();
+        v.map(|v| {
+            [v.iter().copied().fold(f64::INFINITY, f64::min), v.iter().copied().fold(f64::NEG_INFINITY, f64::max)]
+        })
+    };
+    let spread = Spread {
+        phases: n,
+        rise_s: range(&|m| m.rise_s),
+        overshoot_percent: range(&|m| m.overshoot_percent),
+        settling_s: range(&|m| m.settling_s.filter(|_| m.settled)),
+        iae: range(&|m| Some(m.iae)).unwrap_or([0.0, 0.0]),
+    };
+    let mut order: Vec<usize> = (0..n).collect();
+    order.sort_by(|&a, &b| {
+        let o = |i: usize| got[i].1.overshoot_percent.unwrap_or(f64::INFINITY);
+        o(a).total_cmp(&o(b)).then(got[a].1.iae.total_cmp(&got[b].1.iae))
+    });
+    let (phase, median) = got[order[n / 2]].clone();
+    (phase, Some(median), Some(spread))
+}
+
+/// The target step through `model` with `kp`, `ki`: the metrics from the median phase.
+pub fn predict(model: &MotorModel, kp: f64, ki: f64, target: &Target) -> Option<StepMetrics> {
+    predict_spread(model, kp, ki, target).0
+}
+
+/// As [`predict`], with what the prediction spans over where the wheel stands at the step.
+pub fn predict_spread(model: &MotorModel, kp: f64, ki: f64, target: &Target) -> (Option<StepMetrics>, Option<Spread>) {
+    let (_, m, s) = summarise(predict_phases(model, kp, ki, target));
+    (m, s)
+}
+
+/// The target step's simulated speed (as measured) against time from the median phase, for
+/// plotting a prediction.
+pub fn predict_trace(model: &MotorModel, kp: f64, ki: f64, target: &Target) -> (Vec<f64>, Vec<f64>) {
+    let (phase, _, _) = summarise(predict_phases(model, kp, ki, target));
+    let reference = target_reference(target);
     let c = closed_loop::simulate_measured(
         model,
         Pi::new(kp as f32, ki as f32),
         &reference,
         DT_S,
         f64::from(SPEED_STEP_RAD_S),
+        phase,
     );
-    ((0..n).map(|k| k as f64 * DT_S - REST_S).collect(), c.speed_rad_s)
+    ((0..reference.len()).map(|k| k as f64 * DT_S - REST_S).collect(), c.speed_rad_s)
 }
 
-/// Every step of `reference` through `model` with `kp`, `ki` (from rest at its first value).
-fn run(model: &MotorModel, kp: f64, ki: f64, reference: &[f64]) -> Vec<StepMetrics> {
+/// Every step of `reference` through `model` with `kp`, `ki` (from rest at its first value,
+/// the wheel at `phase_rad` of its ripple).
+fn run(model: &MotorModel, kp: f64, ki: f64, reference: &[f64], phase_rad: f64) -> Vec<StepMetrics> {
     let c = closed_loop::simulate_measured(
         model,
         Pi::new(kp as f32, ki as f32),
         reference,
         DT_S,
         f64::from(SPEED_STEP_RAD_S),
+        phase_rad,
     );
     let t: Vec<f64> = (0..reference.len()).map(|k| k as f64 * DT_S).collect();
     steps(&StepInput {
@@ -207,10 +329,10 @@ pub fn design(model: &MotorModel, target: &Target) -> Gains {
     let (kp_max, ki_max) = (f64::from(limits.kp.1).min(30.0), f64::from(limits.ki.1).min(120.0));
     let mut best = (0.5, 1.0, (u8::MAX, f64::INFINITY), None);
     let consider = |kp: f64, ki: f64, best: &mut (f64, f64, (u8, f64), Option<StepMetrics>)| {
-        let p = predict(model, kp, ki, target);
-        let s = score(&p, target);
+        let all = predict_phases(model, kp, ki, target);
+        let s = score(&worst(&all), target);
         if s.0 < best.2.0 || (s.0 == best.2.0 && s.1 < best.2.1) {
-            *best = (kp, ki, s, p);
+            *best = (kp, ki, s, None);
         }
     };
     for kp in logspace(0.1, kp_max, 18) {
@@ -224,7 +346,27 @@ pub fn design(model: &MotorModel, target: &Target) -> Gains {
             consider(kp, ki, &mut best);
         }
     }
-    Gains { kp: round3(best.0), ki: round3(best.1), predicted: best.3 }
+    gains(model, round3(best.0), round3(best.1), target)
+}
+
+/// `kp`, `ki` with their prediction for `target` on `model`.
+pub fn gains(model: &MotorModel, kp: f64, ki: f64, target: &Target) -> Gains {
+    let (predicted, spread) = predict_spread(model, kp, ki, target);
+    Gains { kp, ki, predicted, spread }
+}
+
+/// The step as the design must take it, whatever the phase: the highest overshoot, the
+/// latest settling (never, if some phase never settles), the mean IAE.
+fn worst(all: &[(f64, Option<StepMetrics>)]) -> Option<StepMetrics> {
+    let got: Option<Vec<&StepMetrics>> = all.iter().map(|(_, m)| m.as_ref()).collect();
+    let got = got.filter(|g| !g.is_empty())?;
+    let mut w = got[0].clone();
+    w.overshoot_percent =
+        got.iter().map(|m| m.overshoot_percent).try_fold(f64::NEG_INFINITY, |a, o| o.map(|o| a.max(o)));
+    w.settled = got.iter().all(|m| m.settled);
+    w.settling_s = if w.settled { got.iter().filter_map(|m| m.settling_s).reduce(f64::max) } else { None };
+    w.iae = got.iter().map(|m| m.iae).sum::<f64>() / got.len() as f64;
+    Some(w)
 }
 
 fn round3(x: f64) -> f64 {
@@ -255,8 +397,8 @@ pub fn tune_motor(
     if let Some(rec) = recorded {
         let measured = steps(rec);
         let reference = rec.reference_rad_s;
-        let current_run = run(model, current.0, current.1, reference);
-        let proposed_run = run(model, proposed.kp, proposed.ki, reference);
+        let current_run = run(model, current.0, current.1, reference, 0.0);
+        let proposed_run = run(model, proposed.kp, proposed.ki, reference, 0.0);
         let near = |ms: &[StepMetrics], t: f64| ms.iter().find(|m| (m.t_s - t).abs() < 0.015).cloned();
         let t0 = rec.t_s.first().copied().unwrap_or(0.0);
         for m in measured {
@@ -273,8 +415,8 @@ pub fn tune_motor(
     // Simulations run one motor as motor index 0; the metrics say which motor they are for.
     let motor = a.motor + 1;
     let mine = |m: Option<StepMetrics>| m.map(|m| StepMetrics { motor, ..m });
-    let mut proposed = proposed;
-    proposed.predicted = mine(proposed.predicted.take());
+    let mine_gains = |g: Gains| Gains { predicted: mine(g.predicted.clone()), ..g };
+    let proposed = mine_gains(proposed);
     for t in &mut tried {
         t.current = mine(t.current.take());
         t.proposed = mine(t.proposed.take());
@@ -282,8 +424,8 @@ pub fn tune_motor(
     MotorTune {
         motor,
         terms: a.terms.iter().map(|t| t.name()).collect(),
-        current: Gains { kp: current.0, ki: current.1, predicted: mine(predict(model, current.0, current.1, target)) },
-        linear: Gains { kp: lkp, ki: lki, predicted: mine(predict(model, lkp, lki, target)) },
+        current: mine_gains(gains(model, current.0, current.1, target)),
+        linear: mine_gains(gains(model, lkp, lki, target)),
         linear_on_its_model: mine(predict(&a.baseline, lkp, lki, target)),
         proposed,
         tried,
@@ -334,5 +476,39 @@ mod tests {
             (settle(&promised) - settle(&on_robot)).abs() > 0.1 || on_robot.iae > 1.2 * promised.iae,
             "the linear model mispredicts its own design: {promised:?} vs {on_robot:?}"
         );
+    }
+
+    /// With a ripple the prediction spans the wheel's starting places, and the design meets
+    /// the target from every one of them; without, there is one place and no span.
+    #[test]
+    fn a_ripple_spreads_the_prediction_and_the_design_holds_over_it() {
+        let mut m = MotorModel::foptd(4.6, 0.6, 0.064);
+        m.breakaway_v = 2.02;
+        m.max_speed_rad_s = 12.6;
+        let target = Target::default();
+        let (_, flat) = predict_spread(&m, 3.98, 10.0, &target);
+        let flat = flat.unwrap();
+        assert_eq!(flat.phases, 1);
+        assert_eq!(flat.iae[0], flat.iae[1]);
+        m.ripple = Some(ident::Ripple { amplitude_rad_s: 0.3, order: 1.0 });
+        let (median, spread) = predict_spread(&m, 3.98, 10.0, &target);
+        let (median, spread) = (median.unwrap(), spread.unwrap());
+        assert_eq!(spread.phases, RIPPLE_PHASES);
+        assert!(spread.iae[0] < spread.iae[1], "{spread:?}");
+        assert!(spread.holds(&median, 0.0, 0.0), "the median is inside its own span");
+        for (_, one) in predict_phases(&m, 3.98, 10.0, &target) {
+            assert!(spread.holds(&one.unwrap(), 0.0, 0.0));
+        }
+        let far = StepMetrics { iae: spread.iae[1] * 1.5, ..median.clone() };
+        assert!(!spread.holds(&far, 2.0, 0.2), "a step 50 % worse is outside");
+        // One count more overshoot than any place predicted is within; two are not.
+        let count_pct = 100.0 * f64::from(SPEED_STEP_RAD_S) / 8.0;
+        let top = spread.overshoot_percent.unwrap()[1];
+        let one = StepMetrics { overshoot_percent: Some(top + count_pct), ..median.clone() };
+        let two = StepMetrics { overshoot_percent: Some(top + 2.0 * count_pct), ..median };
+        assert!(spread.holds(&one, 2.0, 0.2) && !spread.holds(&two, 2.0, 0.2));
+        let g = design(&m, &target);
+        let worst_overshoot = g.spread.unwrap().overshoot_percent.unwrap()[1];
+        assert!(worst_overshoot <= target.overshoot_pct, "{worst_overshoot}");
     }
 }
