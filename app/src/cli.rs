@@ -43,6 +43,9 @@ pub enum Cmd {
     Recover(RecoverArgs),
     /// Export a recording's samples as CSV, one row per sample.
     Export(ExportArgs),
+    /// Convert the lab's MATLAB recordings (DataLogTest .mat files) into the station's MCAP
+    /// recordings, with metadata saying where each came from and which layout was read.
+    Import(ImportArgs),
     /// Fit each motor, find what the first-order model misses and why, and score the extended
     /// model on runs it was not fitted on. Each FILE is one run (MCAP or CSV).
     Analyze(AnalyzeArgs),
@@ -58,11 +61,41 @@ pub enum Cmd {
     Tune(crate::tune_cli::TuneArgs),
 }
 
+/// How to read the lab's MATLAB files, wherever a recording is opened.
+#[derive(Args, Debug, Clone, Default)]
+pub struct MatArgs {
+    /// What a MATLAB file's second pair of rows holds: w1,w2,u1,u2 (the applied voltages, the
+    /// course build) or w1,w2,r1,r2 (the wheel-speed references, the yaw-controller build).
+    /// Guessed from the values when not given; the layout used is always said.
+    #[arg(long, value_name = "w1,w2,u1,u2|w1,w2,r1,r2")]
+    pub layout: Option<Layout>,
+}
+
+#[derive(Args, Debug, Clone)]
+pub struct ImportArgs {
+    /// The lab's MATLAB files (MAT v5/v7; a v7.3 file is refused with how to re-save it).
+    #[arg(required = true, value_name = "FILE.mat")]
+    pub files: Vec<std::path::PathBuf>,
+    /// A folder (created if need be; one FILE.mcap per run), or one FILE.mcap for a single run.
+    #[arg(long, value_name = "DIR|FILE.mcap")]
+    pub out: std::path::PathBuf,
+    #[command(flatten)]
+    pub mat: MatArgs,
+}
+
 #[derive(Args, Debug, Clone)]
 pub struct AnalyzeArgs {
-    /// Runs: MCAP recordings or CSV files with a header (t, w1, w2, u1, u2[, r1, r2] or the export's names).
+    /// Runs: MCAP recordings, the lab's MATLAB files, or CSV files with a header (t, w1, w2,
+    /// u1, u2[, r1, r2] or the export's names).
     #[arg(required = true, value_name = "FILE")]
     pub files: Vec<std::path::PathBuf>,
+    #[command(flatten)]
+    pub mat: MatArgs,
+    /// The PI gains a run without voltages ran with, to rebuild its voltages from its
+    /// references (KP1,KI1,KP2,KI2). The recording's own gains come first; the course's
+    /// (3.98,10,3.6,6.9) are the default.
+    #[arg(long, value_name = "KP1,KI1,KP2,KI2", value_parser = parse_four_gains)]
+    pub gains: Option<([f32; 2], [f32; 2])>,
     /// Print one JSON object instead of text.
     #[arg(long)]
     pub json: bool,
@@ -80,9 +113,12 @@ pub struct AnalyzeArgs {
 pub struct GuiCmd {
     #[command(flatten)]
     pub gui: GuiArgs,
-    /// Replay this recording instead of connecting (the window can connect afterwards).
-    #[arg(long, value_name = "FILE.mcap")]
+    /// Replay this recording (MCAP, or the lab's MATLAB file) instead of connecting (the
+    /// window can connect afterwards).
+    #[arg(long, value_name = "FILE.mcap|FILE.mat")]
     pub replay: Option<std::path::PathBuf>,
+    #[command(flatten)]
+    pub mat: MatArgs,
 }
 
 #[derive(Args, Debug, Clone)]
@@ -99,10 +135,13 @@ pub struct RecordArgs {
 
 #[derive(Args, Debug, Clone)]
 pub struct InfoArgs {
+    /// An MCAP recording, or the lab's MATLAB file.
     pub file: std::path::PathBuf,
     /// One JSON object: duration_s, topics, samples, lost_samples, complete, recovered_messages.
     #[arg(long)]
     pub json: bool,
+    #[command(flatten)]
+    pub mat: MatArgs,
 }
 
 #[derive(Args, Debug, Clone)]
@@ -113,10 +152,13 @@ pub struct RecoverArgs {
 
 #[derive(Args, Debug, Clone)]
 pub struct ExportArgs {
+    /// An MCAP recording, or the lab's MATLAB file.
     pub file: std::path::PathBuf,
     /// Where to write the CSV.
     #[arg(long, value_name = "OUT.csv")]
     pub csv: std::path::PathBuf,
+    #[command(flatten)]
+    pub mat: MatArgs,
 }
 
 /// Where the robot is.
@@ -249,6 +291,14 @@ fn parse_gains(s: &str) -> Result<(Motor, f32, f32), String> {
     Ok((parse_motor(m)?, parse_number(kp)?, parse_number(ki)?))
 }
 
+fn parse_four_gains(s: &str) -> Result<([f32; 2], [f32; 2]), String> {
+    let v: Vec<f32> = s.split(',').map(parse_number).collect::<Result<_, _>>()?;
+    match v[..] {
+        [kp1, ki1, kp2, ki2] => Ok(([kp1, kp2], [ki1, ki2])),
+        _ => Err(format!("“{s}”: expected four numbers KP1,KI1,KP2,KI2, e.g. 3.98,10,3.6,6.9")),
+    }
+}
+
 fn parse_on_off(s: &str) -> Result<bool, String> {
     match s {
         "on" | "true" | "1" => Ok(true),
@@ -293,6 +343,20 @@ pub fn parse() -> (Cli, ArgMatches) {
 }
 
 /// An `f32` as the shortest decimal that reads back as it (3.98, not 3.9800000190734863).
+/// An error and its causes, each said once: a cause whose text the message already holds (a
+/// library error that prints its source, under a context that repeats it) is left out.
+pub fn describe(e: &anyhow::Error) -> String {
+    let mut out = e.to_string();
+    for cause in e.chain().skip(1) {
+        let c = cause.to_string();
+        if !out.contains(&c) {
+            out.push_str(": ");
+            out.push_str(&c);
+        }
+    }
+    out
+}
+
 pub(crate) fn num(x: f32) -> f64 {
     x.to_string().parse().unwrap_or(f64::from(x))
 }
@@ -490,7 +554,7 @@ pub fn record(args: &RecordArgs) -> anyhow::Result<()> {
 
 /// `groundstation info`.
 pub fn info(args: &InfoArgs) -> anyhow::Result<()> {
-    let (info, _) = station::record::read::info(&args.file)?;
+    let (info, _) = station::record::read::info_with(&args.file, args.mat.layout.as_ref())?;
     if args.json {
         println!("{}", serde_json::to_string(&info)?);
         return Ok(());
@@ -498,6 +562,9 @@ pub fn info(args: &InfoArgs) -> anyhow::Result<()> {
     println!("{}", args.file.display());
     println!("  duration  {:.2} s", info.duration_s);
     println!("  samples   {} ({} lost)", info.samples, info.lost_samples);
+    if let Some(how) = &info.imported {
+        println!("  imported  {how}");
+    }
     for (topic, n) in &info.topics {
         println!("  {topic:<16} {n}");
     }
@@ -522,7 +589,10 @@ pub fn recover(args: &RecoverArgs) -> anyhow::Result<()> {
 
 /// `groundstation export --csv`.
 pub fn export(args: &ExportArgs) -> anyhow::Result<()> {
-    let (info, store) = station::record::read::info(&args.file)?;
+    let (info, store) = station::record::read::info_with(&args.file, args.mat.layout.as_ref())?;
+    if let Some(how) = &info.imported {
+        eprintln!("read {how}");
+    }
     if !info.complete {
         eprintln!(
             "{} is incomplete: exporting the {} messages that could be read",
@@ -544,8 +614,33 @@ pub fn export(args: &ExportArgs) -> anyhow::Result<()> {
     Ok(())
 }
 
+/// `groundstation import`: every run converted, or a sentence naming the file that was not.
+/// Exits 1 (through the error) when any file failed, after converting the rest.
+pub fn import(args: &ImportArgs) -> anyhow::Result<()> {
+    let results = station::record::mat::import(&args.files, &args.out, args.mat.layout.as_ref())?;
+    let mut failed = 0;
+    for r in results {
+        match r {
+            Ok(i) => eprintln!("{} -> {} ({} samples); {}", i.from.display(), i.to.display(), i.samples, i.note),
+            Err(e) => {
+                failed += 1;
+                eprintln!("{e}");
+            }
+        }
+    }
+    if failed > 0 {
+        bail!("{failed} of the {} files could not be converted (see above); the others were", args.files.len());
+    }
+    Ok(())
+}
+
 pub fn analyze(args: &AnalyzeArgs) -> anyhow::Result<()> {
-    let mut runs = args.files.iter().map(|f| station::analysis::load(f)).collect::<Result<Vec<_>, _>>()?;
+    let options = station::analysis::LoadOptions {
+        mat_layout: args.mat.layout.clone(),
+        gains: args.gains.map(|(kp, ki)| (kp, ki, true)),
+    };
+    let mut runs =
+        args.files.iter().map(|f| station::analysis::load_with(f, &options)).collect::<Result<Vec<_>, _>>()?;
     for r in &mut runs {
         r.interpret_voltage(args.voltage);
     }

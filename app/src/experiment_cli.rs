@@ -142,6 +142,8 @@ pub fn run(args: &ExperimentArgs) -> anyhow::Result<i32> {
             json: args.json,
             report: None,
             voltage: station::analysis::VoltageColumn::Auto,
+            mat: crate::cli::MatArgs::default(),
+            gains: None,
         };
         crate::cli::analyze(&analyze)?;
     }

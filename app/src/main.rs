@@ -10,7 +10,7 @@ fn main() -> ExitCode {
     match run() {
         Ok(code) => code,
         Err(e) => {
-            eprintln!("groundstation: {e:#}");
+            eprintln!("groundstation: {}", groundstation::cli::describe(&e));
             ExitCode::from(2)
         }
     }
@@ -19,8 +19,8 @@ fn main() -> ExitCode {
 fn run() -> anyhow::Result<ExitCode> {
     let (cli, matches) = cli::parse();
     match cli.command {
-        None => gui(None, None),
-        Some(Cmd::Gui(args)) => gui(Some(args.gui.config()?), args.replay),
+        None => gui(None, None, None),
+        Some(Cmd::Gui(args)) => gui(Some(args.gui.config()?), args.replay, args.mat.layout),
         Some(Cmd::Send(args)) => {
             let sub = matches.subcommand_matches("send").context("send arguments")?;
             let code = cli::send(&args, sub)?;
@@ -30,6 +30,7 @@ fn run() -> anyhow::Result<ExitCode> {
         Some(Cmd::Info(args)) => cli::info(&args).map(|()| ExitCode::SUCCESS),
         Some(Cmd::Recover(args)) => cli::recover(&args).map(|()| ExitCode::SUCCESS),
         Some(Cmd::Export(args)) => cli::export(&args).map(|()| ExitCode::SUCCESS),
+        Some(Cmd::Import(args)) => cli::import(&args).map(|()| ExitCode::SUCCESS),
         Some(Cmd::Analyze(args)) => cli::analyze(&args).map(|()| ExitCode::SUCCESS),
         Some(Cmd::Tune(args)) => groundstation::tune_cli::run(&args).map(|()| ExitCode::SUCCESS),
         Some(Cmd::Steps(args)) => groundstation::steps_cli::run(&args).map(|()| ExitCode::SUCCESS),
@@ -40,7 +41,11 @@ fn run() -> anyhow::Result<ExitCode> {
     }
 }
 
-fn gui(config: Option<station::link::LinkConfig>, replay: Option<std::path::PathBuf>) -> anyhow::Result<ExitCode> {
+fn gui(
+    config: Option<station::link::LinkConfig>,
+    replay: Option<std::path::PathBuf>,
+    mat_layout: Option<protocol::legacy::Layout>,
+) -> anyhow::Result<ExitCode> {
     if let Some(path) = &replay {
         // Say so here rather than in an empty window.
         anyhow::ensure!(path.is_file(), "cannot replay {}: no such file", path.display());
@@ -55,7 +60,7 @@ fn gui(config: Option<station::link::LinkConfig>, replay: Option<std::path::Path
     eframe::run_native(
         "groundstation",
         options,
-        Box::new(move |cc| Ok(Box::new(StationApp::from_creation_context(cc, config, replay)))),
+        Box::new(move |cc| Ok(Box::new(StationApp::from_creation_context(cc, config, replay, mat_layout)))),
     )
     .map_err(|e| anyhow::anyhow!("the window could not open: {e}"))?;
     Ok(ExitCode::SUCCESS)

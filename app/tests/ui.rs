@@ -582,3 +582,31 @@ fn measure_steps_lists_the_sessions_steps() {
     assert!(steps.iter().all(|s| s.from_rad_s == 0.0 && s.to_rad_s == 8.0 && s.rise_s.is_some()));
     assert_eq!(h.query_all_by_label("0.00 -> 8.00").count(), 2);
 }
+
+/// The lab's MATLAB file (written by SciPy as DataLogTest saves it: a `data` struct, NaN
+/// padded, the second pair holding references), dropped on the window, replays like a
+/// recording, and the status bar says which layout was read.
+#[test]
+fn a_dropped_matlab_file_replays_and_says_its_layout() {
+    let dir = std::env::temp_dir().join(format!("gs-ui-mat-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let mat = dir.join("lap.mat");
+    let script = "import sys, numpy as np, scipy.io as sio\n\
+        N, n = 100000, 600\n\
+        t = np.full((1, N), np.nan); t[0, :n] = np.arange(1, n + 1) * 0.01\n\
+        r = np.where(np.arange(n) < 100, 0.0, 6.0)\n\
+        w = np.full((2, N), np.nan); w[0, :n] = r * (1 - np.exp(-np.maximum(np.arange(n) - 100, 0) * 0.05)); w[1, :n] = w[0, :n]\n\
+        x = np.full((2, N), np.nan); x[0, :n] = r; x[1, :n] = r\n\
+        c = np.empty((2, 1), dtype=object); c[0, 0] = w; c[1, 0] = x\n\
+        sio.savemat(sys.argv[1], {'data': {'time': t, 'signals': c, 'size': np.array([[2.0, 2.0]])}}, do_compression=True)\n";
+    let out = std::process::Command::new("python3").args(["-c", script]).arg(&mat).output().unwrap();
+    assert!(out.status.success(), "python3 with scipy: {}", String::from_utf8_lossy(&out.stderr));
+    let mut h = harness(StationApp::new(Arc::new(|| {}), Settings::default()));
+    h.input_mut().dropped_files.push(Arc::new(Dropped(mat)));
+    h.run_steps(1);
+    wait_loaded(&mut h);
+    assert_eq!(h.state().session.store.series.len(), 600, "the padding is not replayed");
+    assert_eq!(h.state().session.store.series.value_at(Signal::Reference(0), 5.0), Some(6.0));
+    h.get_by_label_contains("layout w1,w2,r1,r2");
+    let _ = std::fs::remove_dir_all(dir);
+}

@@ -63,7 +63,24 @@ struct Args {
     duration: Option<f64>,
 }
 
-fn main() -> anyhow::Result<()> {
+/// Errors print as one line, each cause once (not anyhow's `Caused by:` list and backtrace).
+fn main() -> std::process::ExitCode {
+    match start() {
+        Ok(()) => std::process::ExitCode::SUCCESS,
+        Err(e) => {
+            let mut text = e.to_string();
+            for cause in e.chain().skip(1).map(ToString::to_string) {
+                if !text.contains(&cause) {
+                    text = format!("{text}: {cause}");
+                }
+            }
+            eprintln!("firmware-shim: {text}");
+            std::process::ExitCode::from(2)
+        }
+    }
+}
+
+fn start() -> anyhow::Result<()> {
     let args = Args::parse();
     if !Firmware::new().limits().reference_ok(args.reference) {
         let max = protocol::Limits::FIRMWARE.max_reference_rad_s;

@@ -64,6 +64,8 @@ pub struct Session {
     pub(crate) experiment_recording: bool,
     /// Per motor: gains sent from the Tune panel, waiting for the next step to predict.
     pending_predictions: [Option<PendingPrediction>; 2],
+    /// How a replayed MATLAB file's rows are laid out (`--layout`); guessed when `None`.
+    pub mat_layout: Option<protocol::legacy::Layout>,
 }
 
 /// Gains sent with a model, waiting for the next reference step of that motor.
@@ -104,6 +106,7 @@ impl Session {
             experiment_note: None,
             experiment_recording: false,
             pending_predictions: [None, None],
+            mat_layout: None,
         }
     }
 
@@ -163,7 +166,7 @@ impl Session {
     /// `window_s` seconds are in view at once.
     pub fn open_replay(&mut self, path: &Path, window_s: f64) {
         self.end();
-        match crate::record::replay::open(path, self.waker.clone()) {
+        match crate::record::replay::open_with(path, self.mat_layout.clone(), self.waker.clone()) {
             Ok(h) => self.link = Some(h),
             Err(e) => self.store.link = LinkState::Failed(format!("cannot start the replay thread: {e}")),
         }

@@ -121,12 +121,14 @@ impl StationApp {
         cc: &eframe::CreationContext<'_>,
         config: Option<LinkConfig>,
         replay: Option<std::path::PathBuf>,
+        mat_layout: Option<protocol::legacy::Layout>,
     ) -> Self {
         let settings: Settings = cc.storage.and_then(|s| eframe::get_value(s, SETTINGS_KEY)).unwrap_or_default();
         let ctx = cc.egui_ctx.clone();
         let mut app = StationApp::new(Arc::new(move || ctx.request_repaint()), settings);
         let config = config.unwrap_or_else(|| LinkConfig { source: station::link::Source::demo(), legacy: None });
         app.connect.source = SourceSettings::from_config(&config);
+        app.session.mat_layout = mat_layout;
         match replay {
             Some(path) => app.apply(Intent::OpenReplay(path)),
             None => app.apply(Intent::Connect(config)),

@@ -102,12 +102,15 @@ impl OpenDialog {
     }
 }
 
-/// `*.mcap` files in `dir`, newest first, each with its size and age for the list.
+/// Recordings in `dir` (`*.mcap`, and the lab's MATLAB `*.mat`), newest first, each with its
+/// size for the list.
 pub fn list_recordings(dir: &Path) -> Vec<(PathBuf, String)> {
     let Ok(entries) = std::fs::read_dir(dir) else { return Vec::new() };
     let mut files: Vec<(PathBuf, std::time::SystemTime, u64)> = entries
         .filter_map(Result::ok)
-        .filter(|e| e.path().extension().is_some_and(|x| x == "mcap"))
+        .filter(|e| {
+            e.path().extension().is_some_and(|x| x.eq_ignore_ascii_case("mcap") || x.eq_ignore_ascii_case("mat"))
+        })
         .filter_map(|e| {
             let meta = e.metadata().ok()?;
             Some((e.path(), meta.modified().ok()?, meta.len()))

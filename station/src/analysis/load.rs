@@ -122,6 +122,50 @@ impl RunData {
         }
     }
 
+    /// Where a motor has references but no voltage (a lap recording logs speeds and
+    /// references only), rebuilds the voltage the firmware applied: its PI with `gains` (the
+    /// recording's own `Params` first, else these, else the course's), anti-windup and the
+    /// ±6 V clamp, fed the recorded speed. Notes that it did.
+    pub fn rebuild_voltage(&mut self, gains: Option<([f32; 2], [f32; 2], bool)>) {
+        let Some(dt_s) = self.dt_s() else { return };
+        let (kp, ki, aw) = self.gains.or(gains).unwrap_or(super::FIRMWARE_GAINS);
+        let from = if self.gains.is_some() {
+            "the recording's gains"
+        } else if gains.is_some() {
+            "the given gains"
+        } else {
+            "the course's gains"
+        };
+        for m in 0..2 {
+            let has = |v: &[f64]| v.iter().any(|x| x.is_finite());
+            if has(&self.voltage_v[m]) || !has(&self.reference_rad_s[m]) {
+                continue;
+            }
+            let mut pi = model::Pi::new(kp[m], ki[m]);
+            pi.anti_windup = aw;
+            let (r, w) = (&self.reference_rad_s[m], &self.speed_rad_s[m]);
+            self.voltage_v[m] = r
+                .iter()
+                .zip(w)
+                .map(|(r, w)| {
+                    if r.is_finite() && w.is_finite() {
+                        f64::from(pi.step(*r as f32, *w as f32, dt_s as f32).voltage_v)
+                    } else {
+                        f64::NAN
+                    }
+                })
+                .collect();
+            self.add_note(format!(
+                "motor {}'s voltage was not recorded: rebuilt from its references and speeds with the firmware's PI \
+                 (kp {}, ki {}, {}, ±6 V clamp; {from})",
+                m + 1,
+                kp[m],
+                ki[m],
+                if aw { "anti-windup" } else { "no anti-windup" }
+            ));
+        }
+    }
+
     fn add_note(&mut self, note: String) {
         self.note = Some(match self.note.take() {
             Some(n) => format!("{n}; {note}"),
@@ -130,13 +174,32 @@ impl RunData {
     }
 }
 
-/// Loads a run from an `.mcap` recording or a CSV file (by content, not name).
+/// How to read files that do not say everything themselves.
+#[derive(Debug, Clone, Default)]
+pub struct LoadOptions {
+    /// The layout of a MATLAB file's rows; guessed from the values when not given.
+    pub mat_layout: Option<protocol::legacy::Layout>,
+    /// The PI gains to rebuild voltages with, where a run has references and no voltages and
+    /// its recording does not say which gains it ran (default: the course's).
+    pub gains: Option<([f32; 2], [f32; 2], bool)>,
+}
+
+/// Loads a run from an `.mcap` recording, a MATLAB `.mat` file or a CSV file (by content, not
+/// name).
 pub fn load(path: &Path) -> Result<RunData, AnalysisError> {
+    load_with(path, &LoadOptions::default())
+}
+
+/// As [`load`], with `options`. A run with references and no voltages (the lab's lap
+/// recordings) gets its applied voltage rebuilt with the firmware's PI and clamp, and says so.
+pub fn load_with(path: &Path, options: &LoadOptions) -> Result<RunData, AnalysisError> {
     let mut head = [0u8; 8];
     let is_mcap = std::fs::File::open(path)
         .and_then(|mut f| std::io::Read::read_exact(&mut f, &mut head))
         .is_ok_and(|()| head == mcap::MAGIC);
-    let run = if is_mcap { load_mcap(path)? } else { load_csv(path)? };
+    let mat = crate::record::mat::is_mat(path) || crate::record::mat::named_mat(path);
+    let mut run = if is_mcap || mat { load_mcap(path, options.mat_layout.as_ref())? } else { load_csv(path)? };
+    run.rebuild_voltage(options.gains);
     if run.t_s.len() < 50 {
         return Err(AnalysisError::Unusable {
             path: path.to_owned(),
@@ -150,12 +213,16 @@ fn name_of(path: &Path) -> String {
     path.file_stem().map_or_else(|| path.display().to_string(), |s| s.to_string_lossy().into_owned())
 }
 
-fn load_mcap(path: &Path) -> Result<RunData, AnalysisError> {
+fn load_mcap(path: &Path, mat_layout: Option<&protocol::legacy::Layout>) -> Result<RunData, AnalysisError> {
     // `info` already reads a recording (damaged ones up to the damage) into a store.
-    let (info, store) = crate::record::read::info(path)?;
-    let note =
+    let (info, store) = crate::record::read::info_with(path, mat_layout)?;
+    let damaged =
         (!info.complete).then(|| format!("incomplete recording: {} messages recovered", info.recovered_messages));
-    Ok(RunData::from_store(&store, name_of(path), 0, note))
+    let mut run = RunData::from_store(&store, name_of(path), 0, damaged);
+    if let Some(how) = info.imported {
+        run.add_note(format!("read {how}"));
+    }
+    Ok(run)
 }
 
 impl RunData {
@@ -201,12 +268,20 @@ fn load_csv(path: &Path) -> Result<RunData, AnalysisError> {
             }
         },
     };
+    if bytes.iter().take(4096).any(|b| *b == 0) {
+        return Err(AnalysisError::Unusable {
+            path: path.to_owned(),
+            reason: "binary data: not a CSV file, an MCAP recording or a MATLAB file".into(),
+        });
+    }
     let table = crate::table::read(&bytes).map_err(csv_error)?;
     let names = &table.names;
     let index: Vec<Option<usize>> =
         COLUMNS.iter().map(|(_, aliases)| names.iter().position(|n| aliases.contains(&n.as_str()))).collect();
+    // Voltages may be missing where references are there: they are rebuilt (`rebuild_voltage`).
     for (i, (what, aliases)) in COLUMNS.iter().enumerate().take(5) {
-        if index[i].is_none() {
+        let rebuildable = (3..5).contains(&i) && index[i + 2].is_some();
+        if index[i].is_none() && !rebuildable {
             return Err(AnalysisError::MissingColumn { path: path.to_owned(), what, names: aliases.join(" or ") });
         }
     }

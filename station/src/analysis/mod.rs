@@ -15,7 +15,7 @@ use model::Pi;
 use serde_json::{Value, json};
 
 pub use ident::MotorAnalysis;
-pub use load::{AnalysisError, RunData, VoltageColumn, load};
+pub use load::{AnalysisError, LoadOptions, RunData, VoltageColumn, load, load_with};
 
 /// The firmware's gains, for closed-loop runs whose file does not say (CSV).
 pub const FIRMWARE_GAINS: ([f32; 2], [f32; 2], bool) = ([3.98, 3.6], [10.0, 6.9], true);

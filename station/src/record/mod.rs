@@ -7,6 +7,7 @@
 
 pub mod export;
 pub mod live;
+pub mod mat;
 pub mod read;
 pub mod replay;
 pub mod schema;
@@ -38,6 +39,8 @@ pub enum RecordError {
     Json(#[from] serde_json::Error),
     #[error("{path} is not an MCAP recording this station can read: {reason}")]
     Unreadable { path: PathBuf, reason: String },
+    #[error(transparent)]
+    Mat(#[from] mat::MatError),
 }
 
 /// What the metadata record says about a session.
@@ -243,5 +246,11 @@ impl<W: Write + Seek> Recorder<W> {
     pub fn finish(mut self) -> Result<u64, RecordError> {
         self.writer.finish()?;
         Ok(self.messages)
+    }
+
+    /// As [`Recorder::finish`], handing back the writer (an in-memory recording's bytes).
+    pub fn finish_into(mut self) -> Result<W, RecordError> {
+        self.writer.finish()?;
+        Ok(self.writer.into_inner())
     }
 }

@@ -37,17 +37,21 @@ pub struct Messages {
     pub complete: bool,
     /// What stopped the reading early, if anything.
     pub damage: Option<String>,
+    /// For a MATLAB file: what was made of it, and how.
+    pub import_note: Option<String>,
 }
 
 /// The messages of a file one at a time, in file order, stopping at the first damage: a
 /// replay streams an hour-long recording without holding it in memory twice.
 pub struct MessageStream {
     path: std::path::PathBuf,
-    reader: mcap::io::MessageReader<BufReader<File>>,
+    reader: mcap::io::MessageReader<Box<dyn Read + Send>>,
     ends_with_magic: bool,
     any: bool,
     /// What stopped the reading early, once it has.
     pub damage: Option<String>,
+    /// For a file that was not an MCAP (a MATLAB file): what was made of it, and how.
+    pub import_note: Option<String>,
 }
 
 impl std::fmt::Debug for MessageStream {
@@ -57,17 +61,52 @@ impl std::fmt::Debug for MessageStream {
 }
 
 impl MessageStream {
+    /// Opens an MCAP recording, or a MATLAB file as the recording it converts to (its second
+    /// pair's layout guessed: see [`MessageStream::open_with`]).
     pub fn open(path: &Path) -> Result<Self, RecordError> {
+        MessageStream::open_with(path, None)
+    }
+
+    /// As [`MessageStream::open`], with the layout of a MATLAB file's rows given.
+    pub fn open_with(path: &Path, mat_layout: Option<&protocol::legacy::Layout>) -> Result<Self, RecordError> {
         let open = |p: &Path| File::open(p).map_err(|source| RecordError::Open { path: p.to_owned(), source });
         let mut file = open(path)?;
+        if super::mat::is_mat(path) || super::mat::named_mat(path) {
+            return MessageStream::from_mat(path, mat_layout);
+        }
         if !starts_with_magic(path) {
-            return Err(RecordError::Unreadable { path: path.to_owned(), reason: "no MCAP header".into() });
+            return Err(RecordError::Unreadable {
+                path: path.to_owned(),
+                reason: "it is neither an MCAP recording nor a MATLAB file".into(),
+            });
         }
         let ends_with_magic = file_ends_with_magic(&mut file);
         file.seek(SeekFrom::Start(0)).map_err(|source| RecordError::Open { path: path.to_owned(), source })?;
+        Ok(MessageStream::over(path, Box::new(BufReader::new(file)), ends_with_magic, None))
+    }
+
+    /// A MATLAB file's first run, as the station's recording of it (made in memory). Further
+    /// runs in the file are named in the note: `groundstation import` converts each.
+    fn from_mat(path: &Path, layout: Option<&protocol::legacy::Layout>) -> Result<Self, RecordError> {
+        let runs = super::mat::read_runs(path)?;
+        let Some(run) = runs.first() else {
+            return Err(RecordError::Unreadable { path: path.to_owned(), reason: "it holds no run".into() });
+        };
+        let (bytes, mut note) = super::mat::to_mcap(path, run, layout)?;
+        if runs.len() > 1 {
+            let rest: Vec<&str> = runs[1..].iter().map(|r| r.variable.as_str()).collect();
+            note.push_str(&format!(
+                "; the file also holds {} (groundstation import converts every run)",
+                rest.join(", ")
+            ));
+        }
+        Ok(MessageStream::over(path, Box::new(std::io::Cursor::new(bytes)), true, Some(note)))
+    }
+
+    fn over(path: &Path, r: Box<dyn Read + Send>, ends_with_magic: bool, import_note: Option<String>) -> Self {
         let options = LinearReaderOptions::default().with_record_length_limit(RECORD_LENGTH_LIMIT);
-        let reader = mcap::io::MessageReader::new_with_options(BufReader::new(file), options);
-        Ok(MessageStream { path: path.to_owned(), reader, ends_with_magic, any: false, damage: None })
+        let reader = mcap::io::MessageReader::new_with_options(r, options);
+        MessageStream { path: path.to_owned(), reader, ends_with_magic, any: false, damage: None, import_note }
     }
 
     /// The file ended with a footer and read cleanly to it (meaningful once exhausted).
@@ -103,9 +142,14 @@ impl Iterator for MessageStream {
 
 /// Reads every message that is whole, stopping at the first damage.
 pub fn read_messages(path: &Path) -> Result<Messages, RecordError> {
-    let mut stream = MessageStream::open(path)?;
+    read_messages_with(path, None)
+}
+
+/// As [`read_messages`], with the layout of a MATLAB file's rows given.
+pub fn read_messages_with(path: &Path, mat_layout: Option<&protocol::legacy::Layout>) -> Result<Messages, RecordError> {
+    let mut stream = MessageStream::open_with(path, mat_layout)?;
     let messages: Vec<RawMessage> = stream.by_ref().collect();
-    Ok(Messages { messages, complete: stream.complete(), damage: stream.damage })
+    Ok(Messages { messages, complete: stream.complete(), damage: stream.damage, import_note: stream.import_note })
 }
 
 fn file_ends_with_magic(file: &mut File) -> bool {
@@ -178,11 +222,19 @@ pub struct Info {
     pub recovered_messages: u64,
     #[serde(skip_serializing_if = "Option::is_none")]
     pub damage: Option<String>,
+    /// For a MATLAB file: which run and layout were read, and why that layout.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub imported: Option<String>,
 }
 
 /// Summarises a recording; a damaged one is summarised up to its damage.
 pub fn info(path: &Path) -> Result<(Info, Store), RecordError> {
-    let m = read_messages(path)?;
+    info_with(path, None)
+}
+
+/// As [`info`], with the layout of a MATLAB file's rows given.
+pub fn info_with(path: &Path, mat_layout: Option<&protocol::legacy::Layout>) -> Result<(Info, Store), RecordError> {
+    let m = read_messages_with(path, mat_layout)?;
     let mut topics: BTreeMap<String, u64> = BTreeMap::new();
     let mut store = Store::new();
     for msg in &m.messages {
@@ -201,6 +253,7 @@ pub fn info(path: &Path) -> Result<(Info, Store), RecordError> {
         complete: m.complete,
         recovered_messages: if m.complete { 0 } else { m.messages.len() as u64 },
         damage: m.damage,
+        imported: m.import_note,
     };
     Ok((info, store))
 }

@@ -5,6 +5,8 @@
 use std::path::{Path, PathBuf};
 use std::sync::mpsc::SyncSender;
 
+use protocol::legacy::Layout;
+
 use super::read::{MessageStream, to_inbound};
 use super::schema;
 use crate::link::{Inbound, LinkHandle, Waker};
@@ -16,13 +18,18 @@ const WAKE_EVERY: usize = 2048;
 /// Starts reading `path` on a thread named `replay`. A file that cannot be opened gives an
 /// `OpenFailed` event (shown in the status bar), not an error here.
 pub fn open(path: &Path, waker: Waker) -> std::io::Result<LinkHandle> {
-    let path: PathBuf = path.to_owned();
-    LinkHandle::produce("replay", move |tx, waker| load(&path, tx, waker), waker)
+    open_with(path, None, waker)
 }
 
-fn load(path: &Path, tx: &SyncSender<Inbound>, waker: &Waker) {
+/// As [`open`], with the layout of a MATLAB file's rows given (guessed when `None`).
+pub fn open_with(path: &Path, mat_layout: Option<Layout>, waker: Waker) -> std::io::Result<LinkHandle> {
+    let path: PathBuf = path.to_owned();
+    LinkHandle::produce("replay", move |tx, waker| load(&path, mat_layout.as_ref(), tx, waker), waker)
+}
+
+fn load(path: &Path, mat_layout: Option<&Layout>, tx: &SyncSender<Inbound>, waker: &Waker) {
     let file = path.display().to_string();
-    let mut stream = match MessageStream::open(path) {
+    let mut stream = match MessageStream::open_with(path, mat_layout) {
         Ok(s) => s,
         Err(e) => {
             let _ = tx.send(Inbound::OpenFailed { reason: e.to_string() });
@@ -50,12 +57,17 @@ fn load(path: &Path, tx: &SyncSender<Inbound>, waker: &Waker) {
             waker();
         }
     }
-    let note = match (&stream.damage, stream.complete()) {
+    let damage = match (&stream.damage, stream.complete()) {
         (_, true) => None,
         (Some(why), false) => {
             Some(format!("damaged file, read up to the damage ({why}): {messages} messages recovered"))
         }
         (None, false) => Some(format!("incomplete recording (no summary): {messages} messages recovered")),
+    };
+    // A MATLAB file says what was made of it: which run, which layout and why.
+    let note = match (stream.import_note.take().map(|n| format!("imported {n}")), damage) {
+        (Some(a), Some(b)) => Some(format!("{a}; {b}")),
+        (a, b) => a.or(b),
     };
     let _ = tx.send(Inbound::ReplayLoaded { note });
 }

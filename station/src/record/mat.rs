@@ -1,0 +1,498 @@
+//! The lab's MATLAB recordings (DataLogTest's `.mat` files), read with the `matrw` crate and
+//! turned into the station's own recording, so every door that opens an MCAP opens them too.
+//!
+//! A file holds one struct `data` (or several, `data_01`, `data_02`, … when a script saved
+//! more than one run) with `time` (1×N, s), `signals` (a 2×1 cell: the two speeds, then a
+//! second pair the firmware logged) and `size`, sometimes `sampleIndex`. The buffer is
+//! preallocated and NaN-padded after the run: the run is where `time` is a number. The second
+//! pair is the applied voltages in the course build and the wheel-speed references in the
+//! yaw-controller build; [`guess_layout`] tells them apart where the values allow, and the
+//! layout used is always said.
+
+use std::collections::BTreeMap;
+use std::io::Cursor;
+use std::path::{Path, PathBuf};
+
+use protocol::legacy::Layout;
+
+use super::{RecordError, Recorder};
+use crate::link::Inbound;
+
+/// Why a MAT file could not be read: one sentence, naming the file.
+#[derive(Debug, thiserror::Error)]
+pub enum MatError {
+    #[error("cannot read {path}: {source}")]
+    Io { path: PathBuf, source: std::io::Error },
+    #[error("{path} is not a MATLAB MAT-file (it does not begin with \"MATLAB 5.0 MAT-file\")")]
+    NotMat { path: PathBuf },
+    #[error(
+        "{path} is a MATLAB v7.3 (HDF5) file, which the station cannot read: in MATLAB, load it and save it as v7 \
+         with save('{name}', 'data', '-v7')"
+    )]
+    V73 { path: PathBuf, name: String },
+    #[error("{path} is damaged or cut short, so it cannot be read ({reason})")]
+    Damaged { path: PathBuf, reason: String },
+    #[error("{path} holds no DataLogTest recording: no variable named data or data_NN (it has: {found})")]
+    NoData { path: PathBuf, found: String },
+    #[error("{path}: variable {variable} is not laid out as DataLogTest saves it: {reason}")]
+    Shape { path: PathBuf, variable: String, reason: String },
+    #[error("{path}: --layout {layout} does not fit a MAT file, which holds four rows (w1,w2 then the second pair)")]
+    Layout { path: PathBuf, layout: String },
+}
+
+/// One run of a MAT file: the valid (not NaN-padded) samples.
+#[derive(Debug, Clone, PartialEq)]
+pub struct MatRun {
+    /// `data`, or `data_NN`.
+    pub variable: String,
+    pub t_s: Vec<f64>,
+    /// `sampleIndex` where the file has it, else 1, 2, 3, …
+    pub seq: Vec<u32>,
+    /// Cell 1: the wheel speeds, rad/s (index 0 = motor 1).
+    pub speed_rad_s: [Vec<f64>; 2],
+    /// Cell 2: the second pair, as logged.
+    pub second: [Vec<f64>; 2],
+}
+
+/// Whether `path` begins as a MAT file does (v5/v7 or v7.3).
+pub fn is_mat(path: &Path) -> bool {
+    let mut head = [0u8; 10];
+    std::fs::File::open(path).and_then(|mut f| std::io::Read::read_exact(&mut f, &mut head)).is_ok()
+        && (head == *b"MATLAB 5.0" || head == *b"MATLAB 7.3")
+}
+
+/// Named `.mat`: what the user means it to be, whatever it holds.
+pub fn named_mat(path: &Path) -> bool {
+    path.extension().is_some_and(|e| e.eq_ignore_ascii_case("mat"))
+}
+
+/// No lab recording comes near this (100 000 samples × 5 rows of doubles is 4 MB).
+const MAX_FILE_BYTES: u64 = 512 * 1024 * 1024;
+
+/// Every run in `path`, in the order of their names.
+pub fn read_runs(path: &Path) -> Result<Vec<MatRun>, MatError> {
+    let io = |source| MatError::Io { path: path.to_owned(), source };
+    let len = std::fs::metadata(path).map_err(io)?.len();
+    if len > MAX_FILE_BYTES {
+        return Err(MatError::Damaged { path: path.to_owned(), reason: format!("{len} bytes is not a lab recording") });
+    }
+    let mut bytes = std::fs::read(path).map_err(io)?;
+    if bytes.starts_with(b"MATLAB 7.3") {
+        let name = path.file_name().map_or_else(|| "run.mat".into(), |n| n.to_string_lossy().into_owned());
+        return Err(MatError::V73 { path: path.to_owned(), name });
+    }
+    if !bytes.starts_with(b"MATLAB 5.0 MAT-file") {
+        return Err(MatError::NotMat { path: path.to_owned() });
+    }
+    if bytes.len() < 128 {
+        return Err(MatError::Damaged { path: path.to_owned(), reason: "it ends inside its header".into() });
+    }
+    normalise_header_text(&mut bytes);
+    let file = parse(&bytes).map_err(|reason| MatError::Damaged { path: path.to_owned(), reason })?;
+    let mut names: Vec<&String> = file.iter().map(|(k, _)| k).filter(|k| is_data_name(k)).collect();
+    names.sort();
+    if names.is_empty() {
+        let found: Vec<&str> = file.iter().map(|(k, _)| k.as_str()).collect();
+        let found = if found.is_empty() { "nothing".to_owned() } else { found.join(", ") };
+        return Err(MatError::NoData { path: path.to_owned(), found });
+    }
+    names
+        .into_iter()
+        .map(|name| {
+            let var = file
+                .iter()
+                .find(|(k, _)| *k == name)
+                .map(|(_, v)| v)
+                .ok_or_else(|| MatError::NoData { path: path.to_owned(), found: name.clone() })?;
+            run_of(var, name).map_err(|reason| MatError::Shape {
+                path: path.to_owned(),
+                variable: name.clone(),
+                reason,
+            })
+        })
+        .collect()
+}
+
+fn is_data_name(name: &str) -> bool {
+    name == "data" || name.strip_prefix("data_").is_some_and(|n| !n.is_empty() && n.bytes().all(|b| b.is_ascii_digit()))
+}
+
+/// MATLAB writes `MATLAB 5.0 MAT-file, Platform: …`; SciPy and Octave leave out the comma.
+/// The text is free-form by the format's own definition, but `matrw` matches it with the
+/// comma: give it MATLAB's wording.
+fn normalise_header_text(bytes: &mut [u8]) {
+    const MATLAB: &[u8] = b"MATLAB 5.0 MAT-file, ";
+    if bytes.len() >= 116 && bytes[19] != b',' {
+        let mut text = MATLAB.to_vec();
+        text.extend_from_slice(&bytes[20..116]);
+        bytes[..116].copy_from_slice(&text[..116]);
+    }
+}
+
+/// `matrw` unwraps some errors on damaged input (an incomplete deflate stream panics): a
+/// damaged file must give an error, not end the station. The panic is caught, and its message
+/// kept from stderr on this thread only.
+fn parse(bytes: &[u8]) -> Result<matrw::MatFile, String> {
+    quiet_panics_here();
+    QUIET.with(|q| q.set(true));
+    let got = std::panic::catch_unwind(|| matrw::load_matfile_from_u8(bytes));
+    QUIET.with(|q| q.set(false));
+    match got {
+        Ok(Ok(file)) => Ok(file),
+        Ok(Err(e)) => Err(first_line(&e.to_string())),
+        Err(panic) => Err(panic
+            .downcast_ref::<String>()
+            .map(|s| first_line(s))
+            .or_else(|| panic.downcast_ref::<&str>().map(|s| first_line(s)))
+            .unwrap_or_else(|| "the reader gave up".into())),
+    }
+}
+
+/// The reader's complaint in the user's words: its own text is a backtrace or a Rust panic.
+fn first_line(s: &str) -> String {
+    if s.contains("UnexpectedEof") || s.contains("incomplete") || s.contains("end of file") {
+        "it ends before its data does".into()
+    } else {
+        "its contents do not parse as MAT data".into()
+    }
+}
+
+thread_local! {
+    static QUIET: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
+}
+
+/// Installs, once, a panic hook that says nothing for a panic inside [`parse`] on its thread
+/// and hands every other panic to the hook that was there before.
+fn quiet_panics_here() {
+    static ONCE: std::sync::Once = std::sync::Once::new();
+    ONCE.call_once(|| {
+        let previous = std::panic::take_hook();
+        std::panic::set_hook(Box::new(move |info| {
+            if !QUIET.with(std::cell::Cell::get) {
+                previous(info);
+            }
+        }));
+    });
+}
+
+/// The valid samples of one `data` struct.
+fn run_of(var: &matrw::MatVariable, name: &str) -> Result<MatRun, String> {
+    let fields = var.fieldnames().ok_or("it is not a struct")?;
+    for need in ["time", "signals"] {
+        if !fields.iter().any(|f| f == need) {
+            return Err(format!("it has no field {need} (it has {})", fields.join(", ")));
+        }
+    }
+    let time = var["time"].to_vec_f64().ok_or("time is not an array of doubles")?;
+    let signals = &var["signals"];
+    let rows = |i: usize| -> Result<[Vec<f64>; 2], String> {
+        let cell = &signals[i];
+        let dim = cell.dim();
+        let v = cell.to_vec_f64().ok_or_else(|| format!("signals{{{}}} is not an array of doubles", i + 1))?;
+        if dim.first() != Some(&2) || v.len() != 2 * time.len() {
+            return Err(format!(
+                "signals{{{}}} is {} where 2×{} was expected (two rows, one per motor)",
+                i + 1,
+                dim.iter().map(usize::to_string).collect::<Vec<_>>().join("×"),
+                time.len()
+            ));
+        }
+        // Column-major, as MATLAB stores it: row 1 is every other value from the first.
+        Ok([v.iter().step_by(2).copied().collect(), v.iter().skip(1).step_by(2).copied().collect()])
+    };
+    if signals.dim().iter().product::<usize>() < 2 {
+        return Err("signals is not a 2×1 cell (the speeds, then the second pair)".into());
+    }
+    let (speed, second) = (rows(0)?, rows(1)?);
+    let index = var["sampleIndex"].to_vec_f64().filter(|s| s.len() == time.len());
+    let keep: Vec<usize> = (0..time.len()).filter(|&k| time[k].is_finite()).collect();
+    if keep.is_empty() {
+        return Err("time holds no number: the run is empty".into());
+    }
+    if let Some(k) = keep.windows(2).position(|w| time[w[1]] <= time[w[0]]) {
+        return Err(format!("time does not increase after sample {}", keep[k] + 1));
+    }
+    let pick = |v: &Vec<f64>| keep.iter().map(|&k| v[k]).collect::<Vec<f64>>();
+    Ok(MatRun {
+        variable: name.to_owned(),
+        t_s: pick(&time),
+        seq: keep
+            .iter()
+            .map(|&k| {
+                index.as_ref().map(|s| s[k]).filter(|s| s.is_finite() && *s >= 0.0).map_or(k as u32 + 1, |s| s as u32)
+            })
+            .collect(),
+        speed_rad_s: [pick(&speed[0]), pick(&speed[1])],
+        second: [pick(&second[0]), pick(&second[1])],
+    })
+}
+
+/// The course stream's layout, `w1,w2,u1,u2`.
+pub fn voltages() -> Layout {
+    Layout::course()
+}
+
+/// The yaw-controller build's layout, `w1,w2,r1,r2`.
+pub fn references() -> Layout {
+    "w1,w2,r1,r2".parse().unwrap_or_default()
+}
+
+/// A change of less than this is no change (a reference is written once and held).
+const SAME: f64 = 1e-9;
+
+/// Which layout the second pair follows, and why: references are held steps the speeds
+/// follow; voltages move with the controller on nearly every sample (or, in open-loop steps,
+/// are held but the speeds do not follow them). Where the values cannot tell, the course
+/// layout, and the reason says so.
+pub fn guess_layout(run: &MatRun) -> (Layout, String) {
+    let n = run.t_s.len();
+    let x = &run.second;
+    if n < 20 {
+        return (voltages(), format!("{n} samples are too few to tell voltages from references: assumed voltages"));
+    }
+    let changes = |v: &[f64]| v.windows(2).filter(|w| (w[1] - w[0]).abs() > SAME).count() as f64 / (n - 1) as f64;
+    let changing = changes(&x[0]).max(changes(&x[1]));
+    let peak = x.iter().flatten().filter(|v| v.is_finite()).fold(0.0f64, |a, v| a.max(v.abs()));
+    if peak == 0.0 {
+        return (voltages(), "the second pair is zero throughout, which cannot tell voltages from references: assumed voltages (give --layout to say)".into());
+    }
+    if changing > 0.05 {
+        let clamp = if peak > 6.05 {
+            format!(", and reaches {peak:.1} V: the PI command before the ±6 V clamp")
+        } else {
+            String::new()
+        };
+        return (
+            voltages(),
+            format!(
+                "the second pair changes on {:.0} % of the samples, as a controller's output does{clamp}: voltages u1,u2",
+                100.0 * changing
+            ),
+        );
+    }
+    let miss = tracking_miss(run);
+    if peak > 6.05 || miss < 0.1 {
+        let why = if miss < 0.1 {
+            format!("the speeds settle on it (within {:.0} % over each hold's second half)", 100.0 * miss)
+        } else {
+            format!("it reaches {peak:.1}, which no applied voltage does")
+        };
+        (references(), format!("the second pair is held steps and {why}: references r1,r2"))
+    } else {
+        (
+            voltages(),
+            format!(
+                "the second pair is held steps the speeds do not settle on (they miss by {:.0} %): open-loop voltage steps u1,u2",
+                100.0 * miss
+            ),
+        )
+    }
+}
+
+/// Over the second half of every hold of a nonzero value: mean |speed − value| / mean |value|.
+fn tracking_miss(run: &MatRun) -> f64 {
+    let (mut err, mut size) = (0.0, 0.0);
+    for m in 0..2 {
+        let (x, w) = (&run.second[m], &run.speed_rad_s[m]);
+        let mut start = 0;
+        for k in 1..=x.len() {
+            if k == x.len() || (x[k] - x[k - 1]).abs() > SAME {
+                for j in (start + (k - start) / 2)..k {
+                    if x[j] != 0.0 && x[j].is_finite() && w[j].is_finite() {
+                        err += (w[j] - x[j]).abs();
+                        size += x[j].abs();
+                    }
+                }
+                start = k;
+            }
+        }
+    }
+    if size > 0.0 { err / size } else { f64::INFINITY }
+}
+
+/// A run as a recording: the station's MCAP, in memory, with a metadata record `import`
+/// saying where it came from and which layout was used. Returns the bytes and that note.
+pub fn to_mcap(path: &Path, run: &MatRun, layout: Option<&Layout>) -> Result<(Vec<u8>, String), MatError> {
+    let (layout, reason) = match layout {
+        Some(l) => (l.clone(), "as given (--layout)".to_owned()),
+        None => guess_layout(run),
+    };
+    if layout.fields().len() != 4 {
+        return Err(MatError::Layout { path: path.to_owned(), layout: layout.to_string() });
+    }
+    let note = format!("{} ({}): layout {layout}, {reason}", path.display(), run.variable);
+    let mut session = BTreeMap::new();
+    session.insert("protocol_version".to_owned(), "none (imported)".to_owned());
+    session.insert("station_version".to_owned(), env!("CARGO_PKG_VERSION").to_owned());
+    session.insert("source".to_owned(), format!("MATLAB file {} (variable {})", path.display(), run.variable));
+    session.insert("layout".to_owned(), format!("legacy {layout}"));
+    let write = |e: RecordError| MatError::Damaged { path: path.to_owned(), reason: e.to_string() };
+    let mut rec = Recorder::with_metadata(Cursor::new(Vec::new()), true, session).map_err(write)?;
+    let mut entries = BTreeMap::new();
+    entries.insert("source_file".to_owned(), path.display().to_string());
+    entries.insert("variable".to_owned(), run.variable.clone());
+    entries.insert("layout".to_owned(), layout.to_string());
+    entries.insert("layout_reason".to_owned(), reason);
+    entries.insert("samples".to_owned(), run.t_s.len().to_string());
+    rec.record(&Inbound::Metadata { name: "import".into(), entries }).map_err(write)?;
+    let mut body = [0u8; 16];
+    for k in 0..run.t_s.len() {
+        let values = [run.speed_rad_s[0][k], run.speed_rad_s[1][k], run.second[0][k], run.second[1][k]];
+        for (chunk, v) in body.chunks_exact_mut(4).zip(values) {
+            chunk.copy_from_slice(&(v as f32).to_le_bytes());
+        }
+        let Ok(sample) = layout.parse_body(&body) else { continue };
+        let t_us = (run.t_s[k] * 1e6).round().max(0.0) as u64;
+        let event = Inbound::Legacy { seq: run.seq[k], t_us, sample, host_time_ns: t_us * 1000 };
+        rec.record(&event).map_err(write)?;
+    }
+    rec.finish_into().map(|c| (c.into_inner(), note)).map_err(write)
+}
+
+/// One run converted by [`import`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct Imported {
+    pub from: PathBuf,
+    pub variable: String,
+    pub to: PathBuf,
+    pub samples: usize,
+    /// Which layout was read, and why.
+    pub note: String,
+}
+
+/// Why a conversion failed, beyond the file's own trouble.
+#[derive(Debug, thiserror::Error)]
+pub enum ImportError {
+    #[error(transparent)]
+    Mat(#[from] MatError),
+    #[error("{out} is one file but {runs} runs were given: name a folder with --out")]
+    OutIsAFile { out: PathBuf, runs: usize },
+    #[error("cannot write {path}: {source}")]
+    Write { path: PathBuf, source: std::io::Error },
+}
+
+/// Converts every run of `files` into the station's MCAP: into the folder `out` (one
+/// `STEM.mcap` per file, `STEM_data_NN.mcap` where a file holds several runs), or into `out`
+/// itself when it ends in `.mcap` and there is one run. One result per run (or per file that
+/// could not be read), so a batch goes on past a bad file; an `Err` when nothing can be
+/// written at all.
+#[allow(clippy::type_complexity)]
+pub fn import(
+    files: &[PathBuf],
+    out: &Path,
+    layout: Option<&Layout>,
+) -> Result<Vec<Result<Imported, ImportError>>, ImportError> {
+    let read: Vec<(PathBuf, Result<Vec<MatRun>, MatError>)> = files.iter().map(|f| (f.clone(), read_runs(f))).collect();
+    let runs: usize = read.iter().map(|(_, r)| r.as_ref().map_or(0, Vec::len)).sum();
+    let one_file = out.extension().is_some_and(|e| e.eq_ignore_ascii_case("mcap"));
+    if one_file && runs > 1 {
+        return Err(ImportError::OutIsAFile { out: out.to_owned(), runs });
+    }
+    if !one_file {
+        std::fs::create_dir_all(out).map_err(|source| ImportError::Write { path: out.to_owned(), source })?;
+    }
+    let mut results = Vec::new();
+    for (path, got) in read {
+        let list = match got {
+            Ok(list) => list,
+            Err(e) => {
+                results.push(Err(e.into()));
+                continue;
+            }
+        };
+        let several = list.len() > 1;
+        for run in &list {
+            let to = if one_file {
+                out.to_owned()
+            } else {
+                let stem = path.file_stem().map_or_else(|| "run".into(), |s| s.to_string_lossy().into_owned());
+                let name = if several { format!("{stem}_{}.mcap", run.variable) } else { format!("{stem}.mcap") };
+                out.join(name)
+            };
+            results.push(to_mcap(&path, run, layout).map_err(ImportError::from).and_then(|(bytes, note)| {
+                std::fs::write(&to, bytes).map_err(|source| ImportError::Write { path: to.clone(), source })?;
+                Ok(Imported { from: path.clone(), variable: run.variable.clone(), to, samples: run.t_s.len(), note })
+            }));
+        }
+    }
+    Ok(results)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// `n` samples at 100 Hz: speeds `w(k)`, second pair `x(k)` on both motors.
+    fn run(n: usize, w: impl Fn(usize) -> f64, x: impl Fn(usize) -> f64) -> MatRun {
+        let col = |f: &dyn Fn(usize) -> f64| (0..n).map(f).collect::<Vec<f64>>();
+        MatRun {
+            variable: "data".into(),
+            t_s: (1..=n).map(|k| k as f64 * 0.01).collect(),
+            seq: (1..=n as u32).collect(),
+            speed_rad_s: [col(&w), col(&w)],
+            second: [col(&x), col(&x)],
+        }
+    }
+
+    /// A speed that follows held steps of `level(k)` with a 0.2 s lag.
+    fn follows(level: fn(usize) -> f64) -> impl Fn(usize) -> f64 {
+        move |k| {
+            let start = k - k % 200;
+            level(k) * (1.0 - (-((k - start) as f64) * 0.01 / 0.2).exp())
+        }
+    }
+
+    fn steps(k: usize) -> f64 {
+        [0.0, 4.0, 8.0, 2.0, 10.0][(k / 200) % 5]
+    }
+
+    #[test]
+    fn held_steps_the_speeds_settle_on_are_references() {
+        let (layout, why) = guess_layout(&run(1000, follows(steps), steps));
+        assert_eq!(layout.to_string(), "w1,w2,r1,r2", "{why}");
+    }
+
+    #[test]
+    fn a_controllers_output_is_voltages_and_a_wound_up_command_says_so() {
+        let pi_like = |k: usize| 3.0 + (k as f64 * 0.7).sin();
+        let (layout, why) = guess_layout(&run(1000, |k| k as f64 * 0.01, pi_like));
+        assert_eq!(layout.to_string(), "w1,w2,u1,u2", "{why}");
+        let wound = |k: usize| 40.0 * (k as f64 * 0.01).sin();
+        let (layout, why) = guess_layout(&run(1000, |_| 12.0, wound));
+        assert_eq!(layout.to_string(), "w1,w2,u1,u2");
+        assert!(why.contains("before the ±6 V clamp"), "{why}");
+    }
+
+    #[test]
+    fn held_voltage_steps_the_speeds_do_not_settle_on_are_voltages() {
+        // Open loop: 2 rad/s per volt, so a 3 V step settles at 6 rad/s, not at 3.
+        let volts = |k: usize| [1.0, 3.0, 5.0][(k / 200) % 3];
+        let (layout, why) = guess_layout(&run(600, |k| 2.0 * volts(k), volts));
+        assert_eq!(layout.to_string(), "w1,w2,u1,u2", "{why}");
+        assert!(why.contains("open-loop"), "{why}");
+    }
+
+    #[test]
+    fn what_cannot_be_told_is_assumed_and_said() {
+        let (layout, why) = guess_layout(&run(500, |_| 0.0, |_| 0.0));
+        assert_eq!(layout.to_string(), "w1,w2,u1,u2");
+        assert!(why.contains("cannot tell") && why.contains("--layout"), "{why}");
+        let (_, why) = guess_layout(&run(5, |_| 1.0, |_| 1.0));
+        assert!(why.contains("too few"), "{why}");
+    }
+
+    #[test]
+    fn only_data_and_data_nn_are_runs() {
+        assert!(is_data_name("data") && is_data_name("data_01") && is_data_name("data_7"));
+        assert!(!is_data_name("data_") && !is_data_name("data_x1") && !is_data_name("mydata"));
+    }
+
+    #[test]
+    fn scipys_header_wording_is_given_matlabs_comma() {
+        let mut h = b"MATLAB 5.0 MAT-file Platform: posix, Created on: today".to_vec();
+        h.resize(128, b' ');
+        normalise_header_text(&mut h);
+        assert!(h.starts_with(b"MATLAB 5.0 MAT-file, Platform: posix"));
+        assert_eq!(h.len(), 128);
+    }
+}
