@@ -231,6 +231,11 @@ pub struct GuiArgs {
     /// (w = speed, r = reference, u = voltage, c = PI command, _ = ignore; default w1,w2,u1,u2).
     #[arg(long, value_name = "LAYOUT", num_args = 0..=1, default_missing_value = "w1,w2,u1,u2")]
     pub legacy: Option<Layout>,
+    /// Serve the session over the Foxglove WebSocket protocol (foxglove.websocket.v1) at
+    /// ADDR, e.g. 127.0.0.1:8765, with the recording's topics and schemas. Nothing listens
+    /// without it.
+    #[arg(long, value_name = "ADDR")]
+    pub foxglove: Option<String>,
 }
 
 impl GuiArgs {
@@ -519,6 +524,10 @@ pub fn record(args: &RecordArgs) -> anyhow::Result<()> {
     let flag = stop.clone();
     ctrlc::set_handler(move || flag.store(true, Ordering::SeqCst)).context("installing the Ctrl-C/SIGTERM handler")?;
     let mut session = Session::new(std::sync::Arc::new(|| {}));
+    if let Some(addr) = &args.gui.foxglove {
+        let at = session.serve_foxglove(addr)?;
+        eprintln!("serving Foxglove on ws://{at} (foxglove.websocket.v1)");
+    }
     session.connect(args.gui.config()?);
     session.start_recording_to(&args.out);
     if session.recording().is_none() {
@@ -543,6 +552,12 @@ pub fn record(args: &RecordArgs) -> anyhow::Result<()> {
         }
     }
     session.close();
+    if let Some(f) = session.foxglove.take() {
+        for c in f.clients() {
+            eprintln!("foxglove client {}: {} messages sent, {} dropped (too slow)", c.peer, c.sent, c.dropped);
+        }
+        eprintln!("foxglove: {} messages dropped for slow clients in all", f.dropped_total());
+    }
     let samples = session.store.series.len();
     match session.record_note.take() {
         Some(note) if note.starts_with("saved") => eprintln!("{note}, {samples} samples"),

@@ -19,8 +19,8 @@ fn main() -> ExitCode {
 fn run() -> anyhow::Result<ExitCode> {
     let (cli, matches) = cli::parse();
     match cli.command {
-        None => gui(None, None, None),
-        Some(Cmd::Gui(args)) => gui(Some(args.gui.config()?), args.replay, args.mat.layout),
+        None => gui(None, None, None, None),
+        Some(Cmd::Gui(args)) => gui(Some(args.gui.config()?), args.replay, args.mat.layout, args.gui.foxglove),
         Some(Cmd::Send(args)) => {
             let sub = matches.subcommand_matches("send").context("send arguments")?;
             let code = cli::send(&args, sub)?;
@@ -45,11 +45,14 @@ fn gui(
     config: Option<station::link::LinkConfig>,
     replay: Option<std::path::PathBuf>,
     mat_layout: Option<protocol::legacy::Layout>,
+    foxglove: Option<String>,
 ) -> anyhow::Result<ExitCode> {
     if let Some(path) = &replay {
         // Say so here rather than in an empty window.
         anyhow::ensure!(path.is_file(), "cannot replay {}: no such file", path.display());
     }
+    // Bind before the window opens, so a taken port is said here, once.
+    let server = foxglove.map(|a| station::foxglove::FoxgloveServer::start(&a)).transpose()?;
     let options = eframe::NativeOptions {
         viewport: egui::ViewportBuilder::default()
             .with_inner_size([1280.0, 800.0])
@@ -60,7 +63,11 @@ fn gui(
     eframe::run_native(
         "groundstation",
         options,
-        Box::new(move |cc| Ok(Box::new(StationApp::from_creation_context(cc, config, replay, mat_layout)))),
+        Box::new(move |cc| {
+            let mut app = StationApp::from_creation_context(cc, config, replay, mat_layout);
+            app.session.foxglove = server;
+            Ok(Box::new(app))
+        }),
     )
     .map_err(|e| anyhow::anyhow!("the window could not open: {e}"))?;
     Ok(ExitCode::SUCCESS)

@@ -359,12 +359,12 @@ fn a_recording_replays_with_timeline_jumps_and_scrubbing() {
     // The replay thread reports the bad file; give it time on a busy machine.
     for _ in 0..100 {
         h.run_steps(1);
-        if h.query_by_label_contains("no MCAP header").is_some() {
+        if h.query_by_label_contains("neither an MCAP recording nor a MATLAB file").is_some() {
             break;
         }
         std::thread::sleep(std::time::Duration::from_millis(20));
     }
-    h.get_by_label_contains("no MCAP header");
+    h.get_by_label_contains("neither an MCAP recording nor a MATLAB file");
     h.input_mut().dropped_files.push(Arc::new(Dropped(path)));
     h.run_steps(1);
     wait_loaded(&mut h);
@@ -609,4 +609,28 @@ fn a_dropped_matlab_file_replays_and_says_its_layout() {
     assert_eq!(h.state().session.store.series.value_at(Signal::Reference(0), 5.0), Some(6.0));
     h.get_by_label_contains("layout w1,w2,r1,r2");
     let _ = std::fs::remove_dir_all(dir);
+}
+
+/// The Foxglove switch serves the session where the user says, and the status bar shows the
+/// address and the clients.
+#[test]
+fn the_foxglove_switch_serves_and_the_status_bar_says_where() {
+    let mut h = harness(app(3));
+    h.state_mut().foxglove.addr = "127.0.0.1:0".into();
+    h.get_by_role_and_label(Role::Button, "Serve Foxglove").click();
+    h.run_steps(2);
+    let addr = h.state().session.foxglove.as_ref().expect("serving").addr();
+    assert!(addr.ip().is_loopback() && addr.port() != 0);
+    h.get_by_label_contains(&format!("Foxglove ws://{addr} · 0 clients"));
+    let _client = std::net::TcpStream::connect(addr).unwrap();
+    h.get_by_role_and_label(Role::Button, "Stop Foxglove").click();
+    h.run_steps(2);
+    assert!(h.state().session.foxglove.is_none());
+    assert!(std::net::TcpListener::bind(addr).is_ok(), "the port is free again");
+    // A taken address is said beside the switch.
+    let taken = std::net::TcpListener::bind("127.0.0.1:0").unwrap();
+    h.state_mut().foxglove.addr = taken.local_addr().unwrap().to_string();
+    h.get_by_role_and_label(Role::Button, "Serve Foxglove").click();
+    h.run_steps(2);
+    h.get_by_label_contains("cannot serve Foxglove on");
 }

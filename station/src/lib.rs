@@ -7,6 +7,7 @@
 
 pub mod analysis;
 pub mod experiment;
+pub mod foxglove;
 pub mod link;
 pub mod odometry;
 pub mod record;

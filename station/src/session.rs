@@ -66,6 +66,10 @@ pub struct Session {
     pending_predictions: [Option<PendingPrediction>; 2],
     /// How a replayed MATLAB file's rows are laid out (`--layout`); guessed when `None`.
     pub mat_layout: Option<protocol::legacy::Layout>,
+    /// The Foxglove WebSocket server, when asked for: it serves what the store takes.
+    pub foxglove: Option<crate::foxglove::FoxgloveServer>,
+    /// Why the last attempt to serve Foxglove failed, for the status bar.
+    pub foxglove_note: Option<String>,
 }
 
 /// Gains sent with a model, waiting for the next reference step of that motor.
@@ -107,7 +111,32 @@ impl Session {
             experiment_recording: false,
             pending_predictions: [None, None],
             mat_layout: None,
+            foxglove: None,
+            foxglove_note: None,
         }
+    }
+
+    /// Serves the session (live or replayed) over the Foxglove WebSocket protocol on `addr`,
+    /// from now on. Listens nowhere unless asked, and only where it is told.
+    pub fn serve_foxglove(&mut self, addr: &str) -> Result<std::net::SocketAddr, crate::foxglove::FoxgloveError> {
+        self.foxglove = None;
+        match crate::foxglove::FoxgloveServer::start(addr) {
+            Ok(s) => {
+                let at = s.addr();
+                self.foxglove = Some(s);
+                self.foxglove_note = None;
+                Ok(at)
+            }
+            Err(e) => {
+                self.foxglove_note = Some(e.to_string());
+                Err(e)
+            }
+        }
+    }
+
+    /// Stops serving Foxglove; its clients are disconnected.
+    pub fn stop_foxglove(&mut self) {
+        self.foxglove = None;
     }
 
     /// Gains `kp`, `ki` were sent to motor index `motor` from a design on `model`: the next
@@ -256,6 +285,9 @@ impl Session {
     fn take(&mut self, e: crate::link::Inbound) {
         if let Some(r) = &mut self.recorder {
             r.record(&e);
+        }
+        if let Some(f) = &mut self.foxglove {
+            f.publish(&e);
         }
         self.store.ingest(e);
     }

@@ -4,6 +4,7 @@
 pub mod analysis;
 pub mod connect;
 pub mod experiment;
+pub mod foxglove;
 pub mod gains;
 pub mod keypad;
 pub mod path;
@@ -61,6 +62,8 @@ pub enum Intent {
         kp: f64,
         ki: f64,
     },
+    /// Serve the session over the Foxglove WebSocket protocol at this address, or stop.
+    Foxglove(Option<String>),
 }
 
 /// What is remembered between sessions.
@@ -87,6 +90,7 @@ pub struct StationApp {
     pub experiment: experiment::ExperimentForm,
     pub path: path::PathView,
     pub tune: tune::TuneForm,
+    pub foxglove: foxglove::FoxgloveForm,
 }
 
 impl std::fmt::Debug for StationApp {
@@ -113,6 +117,7 @@ impl StationApp {
             experiment: experiment::ExperimentForm::default(),
             path: path::PathView::default(),
             tune: tune::TuneForm::default(),
+            foxglove: foxglove::FoxgloveForm::default(),
         }
     }
 
@@ -195,6 +200,11 @@ impl StationApp {
                     self.session.expect_step(motor, model, terms, kp, ki);
                 }
             }
+            Intent::Foxglove(Some(addr)) => {
+                // A failure is shown beside the switch (the session keeps the reason).
+                let _ = self.session.serve_foxglove(&addr);
+            }
+            Intent::Foxglove(None) => self.session.stop_foxglove(),
             Intent::MeasureSteps => {
                 self.analysis.steps = Some(station::analysis::steps::of_store(&self.session.store));
             }
@@ -263,7 +273,17 @@ impl StationApp {
         });
         intents.extend(replay::open_dialog_ui(ui.ctx(), &mut self.open_dialog, &self.session.recordings_dir));
         let session = &mut self.session;
-        egui::Panel::bottom("status").show(ui, |ui| status::status_ui(ui, &session.store));
+        let fox = foxglove::FoxgloveState {
+            serving: session.foxglove.as_ref().map(station::foxglove::FoxgloveServer::addr),
+            clients: session.foxglove.as_ref().map(station::foxglove::FoxgloveServer::clients).unwrap_or_default(),
+            dropped: session.foxglove.as_ref().map_or(0, station::foxglove::FoxgloveServer::dropped_total),
+            note: session.foxglove_note.clone(),
+        };
+        let fox_form = &mut self.foxglove;
+        egui::Panel::bottom("status").show(ui, |ui| {
+            status::status_ui(ui, &session.store);
+            ui.horizontal(|ui| intents.extend(foxglove::foxglove_ui(ui, fox_form, &fox)));
+        });
         if let Some(tl) = &mut session.timeline {
             let window_s = self.view.window_s;
             egui::Panel::bottom("timeline").show(ui, |ui| replay::timeline_ui(ui, tl, &session.store, window_s));

@@ -43,6 +43,28 @@ pub enum RecordError {
     Mat(#[from] mat::MatError),
 }
 
+/// The topics whose messages are JSON with a JSON Schema: the recording's, and what the
+/// Foxglove server advertises.
+pub const JSON_TOPICS: [&str; 8] = [
+    schema::HELLO,
+    schema::SAMPLE,
+    schema::ACK,
+    schema::PARAMS,
+    schema::LOG,
+    schema::MODE,
+    schema::DOWNLINK,
+    schema::PREDICTION,
+];
+
+/// The schema name of a JSON topic, e.g. `turtlebot.Sample`.
+pub fn schema_name(topic: &str) -> String {
+    format!(
+        "{}{}",
+        protocol::contract::names::SCHEMA_PREFIX,
+        protocol::contract::names::schema_name(topic).unwrap_or("Downlink")
+    )
+}
+
 /// What the metadata record says about a session.
 pub fn describe_source(config: &LinkConfig) -> String {
     match &config.source {
@@ -113,22 +135,8 @@ impl<W: Write + Seek> Recorder<W> {
             .compression_level(1);
         let mut writer = options.create(w)?;
         let mut ids = BTreeMap::new();
-        for topic in [
-            schema::HELLO,
-            schema::SAMPLE,
-            schema::ACK,
-            schema::PARAMS,
-            schema::LOG,
-            schema::MODE,
-            schema::DOWNLINK,
-            schema::PREDICTION,
-        ] {
-            let name = format!(
-                "{}{}",
-                protocol::contract::names::SCHEMA_PREFIX,
-                protocol::contract::names::schema_name(topic).unwrap_or("Downlink")
-            );
-            let schema_id = writer.add_schema(&name, "jsonschema", schema::schema(topic).as_bytes())?;
+        for topic in JSON_TOPICS {
+            let schema_id = writer.add_schema(&schema_name(topic), "jsonschema", schema::schema(topic).as_bytes())?;
             ids.insert(topic, writer.add_channel(schema_id, topic, "json", &BTreeMap::new())?);
         }
         for topic in [schema::RAW_UPLINK, schema::RAW_DOWNLINK] {
@@ -172,62 +180,39 @@ impl<W: Write + Seek> Recorder<W> {
         Ok(())
     }
 
-    fn json(&mut self, topic: &'static str, log_time: u64, value: &impl serde::Serialize) -> Result<(), RecordError> {
-        let mut buf = std::mem::take(&mut self.json_buf);
-        buf.clear();
-        let written = serde_json::to_writer(&mut buf, value)
-            .map_err(RecordError::from)
-            .and_then(|()| self.put(topic, log_time, &buf));
-        self.json_buf = buf;
-        written
-    }
-
     /// Records one event of a live link; events that carry no message are skipped.
     pub fn record(&mut self, event: &Inbound) -> Result<(), RecordError> {
         match event {
-            Inbound::Uplink { msg, host_time_ns: t } => match msg {
-                Uplink::Hello { protocol, firmware, period_us } => {
-                    if !self.firmware_noted {
-                        self.firmware_noted = true;
-                        let mut robot = BTreeMap::new();
-                        robot.insert("firmware".to_owned(), firmware.as_str().to_owned());
-                        robot.insert("protocol".to_owned(), protocol.to_string());
-                        robot.insert("period_us".to_owned(), period_us.to_string());
-                        self.writer
-                            .write_metadata(&mcap::records::Metadata { name: "robot".into(), metadata: robot })?;
-                    }
-                    let hello = HelloJson {
-                        protocol: *protocol,
-                        firmware: firmware.as_str().to_owned(),
-                        period_us: *period_us,
-                    };
-                    self.json(schema::HELLO, *t, &hello)?;
-                }
-                Uplink::Sample(s) => self.json(schema::SAMPLE, *t, &SampleJson::from_sample(s))?,
-                Uplink::Ack { seq, status } => self.json(schema::ACK, *t, &AckJson { seq: *seq, status: *status })?,
-                Uplink::Params(p) => self.json(schema::PARAMS, *t, p)?,
-                Uplink::Log { text } => self.json(schema::LOG, *t, &LogJson { text: text.as_str().to_owned() })?,
-                Uplink::Mode { open_loop } => self.json(schema::MODE, *t, &ModeJson { open_loop: *open_loop })?,
-            },
-            Inbound::Prediction(p) => self.json(schema::PREDICTION, crate::link::host_time_ns(), p.as_ref())?,
+            Inbound::Uplink { msg: Uplink::Hello { protocol, firmware, period_us }, .. } if !self.firmware_noted => {
+                self.firmware_noted = true;
+                let mut robot = BTreeMap::new();
+                robot.insert("firmware".to_owned(), firmware.as_str().to_owned());
+                robot.insert("protocol".to_owned(), protocol.to_string());
+                robot.insert("period_us".to_owned(), period_us.to_string());
+                self.writer.write_metadata(&mcap::records::Metadata { name: "robot".into(), metadata: robot })?;
+            }
             Inbound::Metadata { name, entries } => {
                 self.writer
                     .write_metadata(&mcap::records::Metadata { name: name.clone(), metadata: entries.clone() })?;
             }
-            Inbound::Legacy { seq, t_us, sample, host_time_ns } => {
-                self.json(schema::SAMPLE, *host_time_ns, &SampleJson::from_legacy(*seq, *t_us, sample))?;
-            }
             // No chunk closes right after a raw body: its decoding follows, and a file cut at a
             // chunk boundary should hold both or neither.
             Inbound::RawUplink { body, host_time_ns } => return self.put(schema::RAW_UPLINK, *host_time_ns, body),
-            Inbound::Downlink { msg, host_time_ns } => {
-                self.json(schema::DOWNLINK, *host_time_ns, msg)?;
-                let mut body = [0u8; MAX_BODY_LEN];
-                if let Ok(n) = encode_body(msg, &mut body) {
-                    self.put(schema::RAW_DOWNLINK, *host_time_ns, &body[..n])?;
-                }
-            }
             _ => {}
+        }
+        let mut buf = std::mem::take(&mut self.json_buf);
+        let written = match json_message(event, &mut buf) {
+            Ok(Some((topic, t))) => self.put(topic, t, &buf),
+            Ok(None) => Ok(()),
+            Err(e) => Err(e.into()),
+        };
+        self.json_buf = buf;
+        written?;
+        if let Inbound::Downlink { msg, host_time_ns } = event {
+            let mut body = [0u8; MAX_BODY_LEN];
+            if let Ok(n) = encode_body(msg, &mut body) {
+                self.put(schema::RAW_DOWNLINK, *host_time_ns, &body[..n])?;
+            }
         }
         self.tick()
     }
@@ -253,4 +238,61 @@ impl<W: Write + Seek> Recorder<W> {
         self.writer.finish()?;
         Ok(self.writer.into_inner())
     }
+}
+
+/// The JSON message an event makes on its topic, as the recording writes it and the Foxglove
+/// server serves it (one encoding for both, so they cannot disagree): written into `buf`,
+/// returning the topic and log time. Events that carry no JSON message give `None`.
+pub fn json_message(event: &Inbound, buf: &mut Vec<u8>) -> Result<Option<(&'static str, u64)>, serde_json::Error> {
+    buf.clear();
+    let (topic, t) = match event {
+        Inbound::Uplink { msg, host_time_ns: t } => {
+            let t = *t;
+            match msg {
+                Uplink::Hello { protocol, firmware, period_us } => {
+                    let h = HelloJson {
+                        protocol: *protocol,
+                        firmware: firmware.as_str().to_owned(),
+                        period_us: *period_us,
+                    };
+                    serde_json::to_writer(&mut *buf, &h)?;
+                    (schema::HELLO, t)
+                }
+                Uplink::Sample(s) => {
+                    serde_json::to_writer(&mut *buf, &SampleJson::from_sample(s))?;
+                    (schema::SAMPLE, t)
+                }
+                Uplink::Ack { seq, status } => {
+                    serde_json::to_writer(&mut *buf, &AckJson { seq: *seq, status: *status })?;
+                    (schema::ACK, t)
+                }
+                Uplink::Params(p) => {
+                    serde_json::to_writer(&mut *buf, p)?;
+                    (schema::PARAMS, t)
+                }
+                Uplink::Log { text } => {
+                    serde_json::to_writer(&mut *buf, &LogJson { text: text.as_str().to_owned() })?;
+                    (schema::LOG, t)
+                }
+                Uplink::Mode { open_loop } => {
+                    serde_json::to_writer(&mut *buf, &ModeJson { open_loop: *open_loop })?;
+                    (schema::MODE, t)
+                }
+            }
+        }
+        Inbound::Prediction(p) => {
+            serde_json::to_writer(&mut *buf, p.as_ref())?;
+            (schema::PREDICTION, crate::link::host_time_ns())
+        }
+        Inbound::Legacy { seq, t_us, sample, host_time_ns } => {
+            serde_json::to_writer(&mut *buf, &SampleJson::from_legacy(*seq, *t_us, sample))?;
+            (schema::SAMPLE, *host_time_ns)
+        }
+        Inbound::Downlink { msg, host_time_ns } => {
+            serde_json::to_writer(&mut *buf, msg)?;
+            (schema::DOWNLINK, *host_time_ns)
+        }
+        _ => return Ok(None),
+    };
+    Ok(Some((topic, t)))
 }
