@@ -172,6 +172,7 @@ fn pause_freezes_the_view_and_zoom_narrows_it() {
 
     h.get_by_role_and_label(Role::Button, "Pause").click();
     h.run_steps(2);
+    assert!(!h.state().view.follow, "a paused view does not claim to follow");
     let frozen = h.state().view.x_range;
     let samples = h.state().session.store.series.len();
     advance(&mut h, 300);
@@ -181,6 +182,7 @@ fn pause_freezes_the_view_and_zoom_narrows_it() {
 
     h.get_by_role_and_label(Role::Button, "Resume").click();
     h.run_steps(2);
+    assert!(h.state().view.follow, "resuming follows again");
     h.get_by_role_and_label(Role::Button, "Zoom in").click();
     h.run_steps(2);
     let zoomed = h.state().view.x_range;
@@ -341,11 +343,16 @@ fn a_recording_replays_with_timeline_jumps_and_scrubbing() {
     let shown = station::store::shown_t_s(&h.state().session.store, Some(scrubbed));
     assert!(shown.last().is_some_and(|&t| t <= scrubbed && t > scrubbed - 0.02));
 
-    // Play at 8x: the cursor moves on by itself.
+    // Play at 2x: the cursor moves on by itself, by twice the clock's time, frame rate or not.
     h.get_by_role_and_label(Role::Button, "Play").click();
-    h.state_mut().session.timeline.as_mut().unwrap().speed = 8.0;
-    h.run_steps(10);
-    assert!(cursor(&h) > scrubbed, "playing moves the cursor");
+    h.state_mut().session.timeline.as_mut().unwrap().speed = 2.0;
+    // The click lands after this frame's play step; the next frame starts the clock.
+    h.run_steps(2);
+    let (c0, t0) = (cursor(&h), h.ctx.input(|i| i.time));
+    h.run_steps(3);
+    let (c1, t1) = (cursor(&h), h.ctx.input(|i| i.time));
+    assert!(c1 > scrubbed, "playing moves the cursor");
+    assert!(((c1 - c0) - 2.0 * (t1 - t0)).abs() < 1e-6, "2x: {} s of replay in {} s", c1 - c0, t1 - t0);
     h.get_by_role_and_label(Role::Button, "Pause replay").click();
     h.run_steps(1);
     let paused = cursor(&h);

@@ -28,6 +28,8 @@ fn residual_ui(ui: &mut Ui, o: &Overlay, height: f32) {
     let (before, after) = (o.residual(&o.baseline), o.residual(&o.extended));
     Plot::new(("analysis_residual", o.motor))
         .height(height)
+        // The wheel scrolls the page; Ctrl+wheel zooms, drag pans, double-click resets.
+        .allow_scroll(false)
         .legend(Legend::default())
         .y_axis_label("error rad/s")
         .link_axis(egui::Id::unique(("analysis_x", o.motor)), egui::Vec2b::new(true, false))
@@ -40,6 +42,8 @@ fn residual_ui(ui: &mut Ui, o: &Overlay, height: f32) {
 fn overlay_ui(ui: &mut Ui, o: &Overlay, height: f32) {
     Plot::new(("analysis_overlay", o.motor))
         .height(height)
+        // The wheel scrolls the page; Ctrl+wheel zooms, drag pans, double-click resets.
+        .allow_scroll(false)
         .legend(Legend::default())
         .y_axis_label("rad/s")
         .link_axis(egui::Id::unique(("analysis_x", o.motor)), egui::Vec2b::new(true, false))
@@ -120,6 +124,7 @@ pub fn analysis_ui(ui: &mut Ui, state: &AnalysisRun, samples: usize) -> Option<I
                 analysis::percent(a.extended_fit_percent)
             ));
             if let Some(ov) = o.overlays.iter().find(|x| x.motor == a.motor) {
+                ui.small("Wheel: scroll the page · Ctrl+wheel: zoom · drag: pan · double-click: reset");
                 overlay_ui(ui, ov, 200.0);
                 residual_ui(ui, ov, 110.0);
             }

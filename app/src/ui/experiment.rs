@@ -131,6 +131,7 @@ fn preview_plot(ui: &mut Ui, plan: &Plan) {
     points.push([plan.duration_s, last]);
     let unit = if plan.open_loop() { "voltage [V]" } else { "reference [rad/s]" };
     Plot::new(("experiment preview", plan.kind.name()))
+        .allow_scroll(false)
         .height(110.0)
         .allow_drag(false)
         .allow_zoom(false)

@@ -91,6 +91,8 @@ pub struct StationApp {
     pub path: path::PathView,
     pub tune: tune::TuneForm,
     pub foxglove: foxglove::FoxgloveForm,
+    /// When the last frame of a playing replay was drawn (egui's clock, s).
+    last_play_s: Option<f64>,
 }
 
 impl std::fmt::Debug for StationApp {
@@ -118,6 +120,7 @@ impl StationApp {
             path: path::PathView::default(),
             tune: tune::TuneForm::default(),
             foxglove: foxglove::FoxgloveForm::default(),
+            last_play_s: None,
         }
     }
 
@@ -215,8 +218,12 @@ impl StationApp {
     fn play(&mut self, ui: &egui::Ui) {
         let last_t_s = self.session.store.last_t_s();
         let Some(tl) = &mut self.session.timeline else { return };
+        // The wall-clock time since the last frame, not egui's smoothed frame time: frames
+        // come when they come, and 1x must be real time however few there are.
+        let now_s = ui.input(|i| i.time);
+        let dt_s = self.last_play_s.map_or(0.0, |t| (now_s - t).clamp(0.0, 0.25));
+        self.last_play_s = tl.playing.then_some(now_s);
         if tl.playing {
-            let dt_s = ui.input(|i| f64::from(i.stable_dt)).min(0.1);
             tl.advance(dt_s, last_t_s);
             ui.ctx().request_repaint();
         }

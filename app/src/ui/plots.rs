@@ -75,11 +75,17 @@ const COMMAND: Color32 = Color32::from_rgb(0xd6, 0x27, 0x28);
 
 fn controls_ui(ui: &mut Ui, view: &mut PlotView) {
     ui.horizontal(|ui| {
-        ui.toggle_value(&mut view.follow, "Follow").on_hover_text("Keep the latest seconds in view");
+        if ui.toggle_value(&mut view.follow, "Follow").on_hover_text("Keep the latest seconds in view").changed()
+            && view.follow
+        {
+            view.paused = false;
+        }
         ui.add(egui::Slider::new(&mut view.window_s, 1.0..=120.0).logarithmic(true).suffix(" s").text("window"));
         let pause_label = if view.paused { "Resume" } else { "Pause" };
         if ui.button(pause_label).on_hover_text("Freeze the view; recording goes on").clicked() {
+            // A paused view does not follow; resuming follows again.
             view.paused = !view.paused;
+            view.follow = !view.paused;
         }
         if ui.button("Zoom in").clicked() {
             view.zoom_request = Some(0.5);
