@@ -641,3 +641,46 @@ fn the_foxglove_switch_serves_and_the_status_bar_says_where() {
     h.run_steps(2);
     h.get_by_label_contains("cannot serve Foxglove on");
 }
+
+/// Live, the values under the mouse are read out, and two cursors placed by clicking give Δt
+/// and each trace's mean, RMS, min and max between them.
+#[test]
+fn live_plots_read_values_under_the_mouse_and_between_two_cursors() {
+    let mut h = harness(app(8));
+    advance(&mut h, 600);
+    h.get_by_role_and_label(Role::Button, "Pause").click();
+    h.run_steps(2);
+    let title = h.get_by_label("motor 1 (left) — speed").rect();
+    let (p1, p2) = (title.left_bottom() + egui::vec2(120.0, 90.0), title.left_bottom() + egui::vec2(300.0, 90.0));
+    h.hover_at(p1);
+    h.run_steps(2);
+    let t = h.state().view.cursors.hover_t_s.expect("the mouse is over a plot");
+    let speed = h.state().session.store.series.value_at(Signal::Speed(0), t).unwrap();
+    h.get_by_label_contains(&format!("t {t:.2} s  speed 1 [rad/s] {speed:.2}"));
+
+    h.get_by_role_and_label(Role::Button, "A/B cursors").click();
+    h.run_steps(1);
+    for p in [p1, p2] {
+        h.hover_at(p);
+        h.run_steps(1);
+        h.drag_at(p);
+        h.run_steps(1);
+        h.event(egui::Event::PointerButton {
+            pos: p,
+            button: egui::PointerButton::Primary,
+            pressed: false,
+            modifiers: egui::Modifiers::NONE,
+        });
+        h.run_steps(2);
+    }
+    let c = h.state().view.cursors.clone();
+    let (a, b) = (c.a_t_s.expect("A placed"), c.b_t_s.expect("B placed"));
+    assert!(b > a + 0.5, "B right of A: {a} {b}");
+    h.get_by_label_contains(&format!("Δt {:.3} s", b - a));
+    let st = h.state().session.store.series.stats_between(Signal::Speed(0), a, b).unwrap();
+    assert!(st.samples > 50);
+    for v in [st.mean, st.rms, st.min, st.max] {
+        assert!(h.query_all_by_label(&format!("{v:.3}")).count() >= 1, "{v:.3} shown");
+    }
+    assert!(h.query_all_by_label(&st.samples.to_string()).count() >= 1);
+}

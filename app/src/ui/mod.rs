@@ -3,6 +3,7 @@
 
 pub mod analysis;
 pub mod connect;
+pub mod cursors;
 pub mod experiment;
 pub mod foxglove;
 pub mod gains;

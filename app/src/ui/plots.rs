@@ -22,6 +22,8 @@ pub struct PlotView {
     /// Autoscale (with a minimum span, so steady-state ripple does not fill the plot) or the
     /// robot's whole range.
     pub fixed_y: bool,
+    /// The values under the mouse, and the A/B cursors.
+    pub cursors: super::cursors::Cursors,
 }
 
 impl Default for PlotView {
@@ -33,6 +35,7 @@ impl Default for PlotView {
             x_range: (0.0, 10.0),
             zoom_request: None,
             fixed_y: false,
+            cursors: super::cursors::Cursors::default(),
         }
     }
 }
@@ -155,6 +158,7 @@ fn markers(store: &Store, range: (f64, f64), until_t_s: f64, motor: usize) -> Ve
 /// The plots, showing the session up to `until_t_s` (`None`: everything, live).
 pub fn plots_ui(ui: &mut Ui, store: &Store, view: &mut PlotView, until_t_s: Option<f64>) {
     controls_ui(ui, view);
+    super::cursors::cursors_ui(ui, &mut view.cursors, store);
     let t_s = shown_t_s(store, until_t_s);
     let end_t_s = until_t_s.unwrap_or_else(|| store.last_t_s());
     let target = target_range(end_t_s, view);
@@ -162,6 +166,9 @@ pub fn plots_ui(ui: &mut Ui, store: &Store, view: &mut PlotView, until_t_s: Opti
     let height = ((ui.available_height() - 8.0) / 2.0).max(80.0);
     let mut shown = None;
     let mut user_moved = false;
+    let mut hover = None;
+    let mut clicked_at = None;
+    let cursor_lines = view.cursors.lines();
     ui.columns(2, |cols| {
         for (motor, ui) in cols.iter_mut().enumerate() {
             let range = target.unwrap_or(view.x_range);
@@ -222,7 +229,19 @@ pub fn plots_ui(ui: &mut Ui, store: &Store, view: &mut PlotView, until_t_s: Opti
                     for v in markers(store, range, end_t_s, motor) {
                         plot_ui.vline(v);
                     }
+                    for v in &cursor_lines {
+                        plot_ui.vline(v.clone());
+                    }
+                    plot_ui.pointer_coordinate().map(|p| p.x)
                 });
+                // Every plot knows where the pointer is in its own coordinates; only the one
+                // it is over says what it points at.
+                if let Some(x) = response.inner.filter(|_| response.response.contains_pointer()) {
+                    hover = Some(x);
+                    if response.response.clicked() {
+                        clicked_at = Some(x);
+                    }
+                }
                 let r = &response.response;
                 let scrolled =
                     r.hovered() && ui.input(|i| i.smooth_scroll_delta != egui::Vec2::ZERO || i.zoom_delta() != 1.0);
@@ -232,6 +251,10 @@ pub fn plots_ui(ui: &mut Ui, store: &Store, view: &mut PlotView, until_t_s: Opti
             }
         }
     });
+    view.cursors.hover_t_s = hover.map(|t| t.min(end_t_s));
+    if let Some(t) = clicked_at {
+        view.cursors.click(t.min(end_t_s));
+    }
     // Dragging or zooming means the user wants to look somewhere: stop following.
     if user_moved {
         view.follow = false;

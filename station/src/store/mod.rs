@@ -100,6 +100,33 @@ impl Series {
         let i = self.t_s.partition_point(|&t| t <= t_s).checked_sub(1)?;
         self.trace(s).values().get(i).copied()
     }
+
+    /// What a signal did between two moments (either order), over the samples that hold it:
+    /// what the plots' A/B cursors report. `None` when no sample in between has a value.
+    pub fn stats_between(&self, s: Signal, a_t_s: f64, b_t_s: f64) -> Option<TraceStats> {
+        let (lo, hi) = if a_t_s <= b_t_s { (a_t_s, b_t_s) } else { (b_t_s, a_t_s) };
+        let (i, j) = (self.t_s.partition_point(|&t| t < lo), self.t_s.partition_point(|&t| t <= hi));
+        let values = self.trace(s).values().get(i..j)?;
+        let (mut n, mut sum, mut sq, mut min, mut max) = (0usize, 0.0f64, 0.0f64, f64::INFINITY, f64::NEG_INFINITY);
+        for v in values.iter().map(|v| f64::from(*v)).filter(|v| v.is_finite()) {
+            n += 1;
+            sum += v;
+            sq += v * v;
+            min = min.min(v);
+            max = max.max(v);
+        }
+        (n > 0).then(|| TraceStats { samples: n, mean: sum / n as f64, rms: (sq / n as f64).sqrt(), min, max })
+    }
+}
+
+/// Mean, RMS, min and max of a signal over a stretch of samples.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TraceStats {
+    pub samples: usize,
+    pub mean: f64,
+    pub rms: f64,
+    pub min: f64,
+    pub max: f64,
 }
 
 /// What the robot said about itself.

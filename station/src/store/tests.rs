@@ -188,3 +188,20 @@ fn the_history_shows_the_panels_as_they_were_at_any_moment() {
     // Live, the moment is the store's present.
     assert_eq!(s.moment(None).params, s.params);
 }
+
+/// Speeds 0, 1, …, 9 at 10 ms: between 0.02 s and 0.05 s (either order) lie 2, 3, 4, 5.
+#[test]
+fn stats_between_two_cursors_are_mean_rms_min_max_of_the_samples_between() {
+    let mut s = Store::new();
+    for seq in 0..10 {
+        up(&mut s, sample(seq, u64::from(seq) * 10_000), T0 + u64::from(seq) * 10_000_000);
+    }
+    let t = |k: usize| s.series.t_s[k];
+    let st = s.series.stats_between(Signal::Speed(0), t(5), t(2)).unwrap();
+    assert_eq!(st.samples, 4);
+    assert!((st.mean - 3.5).abs() < 1e-9);
+    assert!((st.rms - (54.0f64 / 4.0).sqrt()).abs() < 1e-9, "sqrt((4+9+16+25)/4)");
+    assert_eq!((st.min, st.max), (2.0, 5.0));
+    assert_eq!(s.series.stats_between(Signal::Voltage(1), t(0), t(9)).unwrap().rms, 5.0);
+    assert!(s.series.stats_between(Signal::Speed(0), 100.0, 200.0).is_none(), "nothing there");
+}
