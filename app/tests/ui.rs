@@ -684,3 +684,35 @@ fn live_plots_read_values_under_the_mouse_and_between_two_cursors() {
     }
     assert!(h.query_all_by_label(&st.samples.to_string()).count() >= 1);
 }
+
+/// New data asks for a frame at most 30 times a second (the setting), and a paused live view
+/// only once a second, to move data on (it redraws on input).
+#[test]
+fn new_data_repaints_at_the_set_pace_and_a_paused_view_hardly_at_all() {
+    let mut h = harness(app(9));
+    advance(&mut h, 50);
+    assert_eq!(h.state().repaint_pace(), 33, "30 Hz by default");
+    h.state_mut().max_repaint_hz = 10.0;
+    h.run_steps(1);
+    assert_eq!(h.state().repaint_pace_ms.load(std::sync::atomic::Ordering::Relaxed), 100);
+    h.get_by_role_and_label(Role::Button, "Pause").click();
+    h.run_steps(2);
+    assert_eq!(h.state().repaint_pace_ms.load(std::sync::atomic::Ordering::Relaxed), 1000);
+    // Paused for 30 s of robot time: every sample still reaches the store.
+    let before = h.state().session.store.series.len();
+    advance(&mut h, 3000);
+    assert!(h.state().session.store.series.len() >= before + 2990, "nothing lost while paused");
+    assert_eq!(h.state().session.store.link_dropped, 0);
+}
+
+/// After Disconnect the firmware name is shown as the last robot seen, not as the current one.
+#[test]
+fn after_disconnect_the_robot_is_history() {
+    let mut h = harness(app(10));
+    advance(&mut h, 50);
+    h.get_by_label_contains("turtlebot-shim 0.1.0 · protocol v2");
+    h.get_by_role_and_label(Role::Button, "Disconnect").click();
+    h.run_steps(3);
+    h.get_by_label_contains("last robot: turtlebot-shim 0.1.0 (not connected)");
+    assert!(h.query_by_label_contains("turtlebot-shim 0.1.0 · protocol v2").is_none());
+}

@@ -73,11 +73,19 @@ pub enum Intent {
 pub struct Settings {
     pub connect: ConnectForm,
     pub window_s: Option<f64>,
+    /// At most this many repaints a second for new data (default 30): 100 Hz data need not
+    /// be drawn 100 times a second.
+    pub max_repaint_hz: Option<f64>,
 }
 
 const SETTINGS_KEY: &str = "groundstation.settings";
 /// Most time a frame spends moving events from the link into the store.
 const DRAIN_BUDGET: Duration = Duration::from_millis(3);
+/// Repaints a second for new data unless the settings say otherwise.
+pub const DEFAULT_REPAINT_HZ: f64 = 30.0;
+/// A paused live view still wakes this often, only to move data into the store and the
+/// recording (the link's queue holds a minute and more); it redraws on input.
+const PAUSED_WAKE_MS: u64 = 1000;
 
 /// The window: panel state (forms, plot view, dialogs) around the [`Session`] it drives.
 pub struct StationApp {
@@ -94,6 +102,10 @@ pub struct StationApp {
     pub foxglove: foxglove::FoxgloveForm,
     /// When the last frame of a playing replay was drawn (egui's clock, s).
     last_play_s: Option<f64>,
+    /// The fewest milliseconds between repaints that new data asks for, read by the waker
+    /// the link threads call: set every frame from the view (following, or paused).
+    pub repaint_pace_ms: Arc<std::sync::atomic::AtomicU64>,
+    pub max_repaint_hz: f64,
 }
 
 impl std::fmt::Debug for StationApp {
@@ -122,6 +134,11 @@ impl StationApp {
             tune: tune::TuneForm::default(),
             foxglove: foxglove::FoxgloveForm::default(),
             last_play_s: None,
+            repaint_pace_ms: Arc::new(std::sync::atomic::AtomicU64::new(33)),
+            max_repaint_hz: settings
+                .max_repaint_hz
+                .filter(|h| h.is_finite() && *h >= 1.0)
+                .unwrap_or(DEFAULT_REPAINT_HZ),
         }
     }
 
@@ -134,7 +151,14 @@ impl StationApp {
     ) -> Self {
         let settings: Settings = cc.storage.and_then(|s| eframe::get_value(s, SETTINGS_KEY)).unwrap_or_default();
         let ctx = cc.egui_ctx.clone();
-        let mut app = StationApp::new(Arc::new(move || ctx.request_repaint()), settings);
+        let pace = Arc::new(std::sync::atomic::AtomicU64::new(33));
+        let paced = pace.clone();
+        // New data asks for a frame no sooner than the pace allows; egui merges the requests.
+        let waker: Waker = Arc::new(move || {
+            ctx.request_repaint_after(Duration::from_millis(paced.load(std::sync::atomic::Ordering::Relaxed)));
+        });
+        let mut app = StationApp::new(waker, settings);
+        app.repaint_pace_ms = pace;
         let config = config.unwrap_or_else(|| LinkConfig { source: station::link::Source::demo(), legacy: None });
         app.connect.source = SourceSettings::from_config(&config);
         app.session.mat_layout = mat_layout;
@@ -146,7 +170,11 @@ impl StationApp {
     }
 
     pub fn settings(&self) -> Settings {
-        Settings { connect: self.connect.clone(), window_s: Some(self.view.window_s) }
+        Settings {
+            connect: self.connect.clone(),
+            window_s: Some(self.view.window_s),
+            max_repaint_hz: Some(self.max_repaint_hz),
+        }
     }
 
     /// Moves waiting events into the store, for at most `DRAIN_BUDGET`, and the experiment on.
@@ -215,6 +243,13 @@ impl StationApp {
         }
     }
 
+    /// How long new data waits for a frame: 1/max rate while data is in view, a second for a
+    /// paused live view (which redraws on input).
+    pub fn repaint_pace(&self) -> u64 {
+        let live_paused = self.view.paused && !self.session.replaying();
+        if live_paused { PAUSED_WAKE_MS } else { (1000.0 / self.max_repaint_hz).round() as u64 }
+    }
+
     /// Moves the replay on by this frame's time and keeps frames coming while it plays.
     fn play(&mut self, ui: &egui::Ui) {
         let last_t_s = self.session.store.last_t_s();
@@ -226,7 +261,7 @@ impl StationApp {
         self.last_play_s = tl.playing.then_some(now_s);
         if tl.playing {
             tl.advance(dt_s, last_t_s);
-            ui.ctx().request_repaint();
+            ui.ctx().request_repaint_after(Duration::from_secs_f64(1.0 / self.max_repaint_hz));
         }
     }
 
@@ -234,6 +269,7 @@ impl StationApp {
     pub fn show(&mut self, ui: &mut egui::Ui) {
         self.drain();
         self.play(ui);
+        self.repaint_pace_ms.store(self.repaint_pace(), std::sync::atomic::Ordering::Relaxed);
         self.session.analysis.poll();
         let mut intents = Vec::new();
         if let Some(path) = ui.ctx().input(|i| i.raw.dropped_files.iter().map(|f| f.path().to_owned()).next()) {
@@ -288,9 +324,16 @@ impl StationApp {
             note: session.foxglove_note.clone(),
         };
         let fox_form = &mut self.foxglove;
+        let hz = &mut self.max_repaint_hz;
         egui::Panel::bottom("status").show(ui, |ui| {
             status::status_ui(ui, &session.store);
-            ui.horizontal(|ui| intents.extend(foxglove::foxglove_ui(ui, fox_form, &fox)));
+            ui.horizontal(|ui| {
+                intents.extend(foxglove::foxglove_ui(ui, fox_form, &fox));
+                ui.separator();
+                ui.label("redraw at most");
+                ui.add(egui::DragValue::new(hz).range(1.0..=120.0).speed(1.0).suffix(" Hz"))
+                    .on_hover_text("Most redraws a second for new data; a paused view redraws on input only");
+            });
         });
         if let Some(tl) = &mut session.timeline {
             let window_s = self.view.window_s;

@@ -25,13 +25,16 @@ pub fn status_ui(ui: &mut Ui, store: &Store) {
             }
         };
         ui.separator();
+        let current = matches!(store.link, LinkState::Connected(_) | LinkState::Replay { .. });
         match &store.robot {
-            Some(r) => ui.label(format!(
+            // What the robot said while connected; once the link is gone it is history.
+            Some(r) if current => ui.label(format!(
                 "{} · protocol v{} · {} ms loop",
                 r.firmware,
                 r.protocol,
                 f64::from(r.period_us) / 1000.0
             )),
+            Some(r) => ui.weak(format!("last robot: {} (not connected)", r.firmware)),
             None => ui.label("robot: –"),
         };
         ui.separator();

@@ -371,6 +371,8 @@ impl Store {
                 if matches!(self.link, LinkState::Lost(_)) {
                     let t = self.last_t_s();
                     self.markers.push(Marker { t_s: t, kind: MarkerKind::LinkBack });
+                    // The log says the gap ended, not only that it began.
+                    self.note(t, format!("reconnected: {description}"));
                 }
                 self.link = LinkState::Connected(description);
             }

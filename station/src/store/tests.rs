@@ -45,6 +45,8 @@ fn a_reconnect_restarts_the_lost_count() {
     up(&mut s, sample(101, 1_010_000), T0 + 10_000_000);
     s.ingest(Inbound::Lost { reason: "unplugged".into() });
     s.ingest(Inbound::Connected { description: "back".into() });
+    let said: Vec<&str> = s.log.iter().map(|(_, t)| t.as_str()).collect();
+    assert!(said.contains(&"link lost: unplugged") && said.contains(&"reconnected: back"), "{said:?}");
     // 35 s later the robot is still streaming: seq jumped by 3500 while nobody listened.
     up(&mut s, sample(3601, 36_010_000), T0 + 35_010_000_000);
     up(&mut s, sample(3602, 36_020_000), T0 + 35_020_000_000);
