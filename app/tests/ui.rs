@@ -149,8 +149,12 @@ fn out_of_range_gains_are_refused_before_sending_and_by_the_robot() {
     h.get_by_role_and_label(Role::Button, "set gains 1").click();
     h.run_steps(1);
     advance(&mut h, 10);
-    h.get_by_label_contains("not sent: outside the firmware's limits kp in [0, 50]");
+    // In the writes list, and beside the field, which keeps what was typed, marked edited.
+    h.get_by_label_contains("motor 1 (left): gains not sent: outside the firmware's limits kp in [0, 50]");
+    assert_eq!(h.query_all_by_label_contains("not sent: outside the firmware's limits kp in [0, 50]").count(), 2);
     assert_eq!(h.state().session.store.params.unwrap().kp, [3.98, 3.6], "nothing changed on the robot");
+    assert_eq!(h.state().gains.kp[0], "60");
+    assert!(h.state().gains.edited[0][0]);
 
     // A number only the robot can refuse: 25 typed on the keypad.
     for key in ["2", "5", "#"] {
@@ -158,6 +162,46 @@ fn out_of_range_gains_are_refused_before_sending_and_by_the_robot() {
     }
     h.get_by_label_contains("refused by the robot: out of range");
     assert_eq!(h.state().session.store.params.unwrap().reference_rad_s, [0.0, 0.0]);
+}
+
+/// The fields show the robot's read-back until the user types; a typed field keeps its text
+/// (marked) until the robot takes it; "abc" says why at once.
+#[test]
+fn the_form_follows_the_robot_until_edited() {
+    let mut h = harness(app(13));
+    advance(&mut h, 20);
+    for key in ["8", "#"] {
+        press(&mut h, key);
+    }
+    advance(&mut h, 20);
+    assert_eq!(h.state().gains.reference, ["8".to_owned(), "8".to_owned()], "the keypad's 8 shows in the fields");
+    let field = h.get_by_role_and_label(Role::TextInput, "motor 2 (right) reference [rad/s]");
+    field.focus();
+    h.run_steps(1);
+    h.key_press_modifiers(egui::Modifiers::COMMAND, egui::Key::A);
+    h.get_by_role_and_label(Role::TextInput, "motor 2 (right) reference [rad/s]").type_text("abc");
+    h.run_steps(2);
+    h.get_by_label_contains("motor 2 (right): reference: “abc” is not a number");
+    assert!(h.state().gains.edited[1][2]);
+    // The robot moves on (keypad 4 #); the edited field keeps its text, the other follows.
+    for key in ["4", "#"] {
+        press(&mut h, key);
+    }
+    advance(&mut h, 20);
+    assert_eq!(h.state().gains.reference, ["4".to_owned(), "abc".to_owned()]);
+    // Typed and sent: once the robot holds it, the field follows the robot again.
+    h.get_by_role_and_label(Role::TextInput, "motor 2 (right) reference [rad/s]").focus();
+    h.run_steps(1);
+    h.key_press_modifiers(egui::Modifiers::COMMAND, egui::Key::A);
+    h.get_by_role_and_label(Role::TextInput, "motor 2 (right) reference [rad/s]").type_text("6");
+    h.run_steps(1);
+    h.run_steps(1);
+    h.get_by_role_and_label(Role::Button, "set reference 2").click();
+    h.run_steps(1);
+    advance(&mut h, 30);
+    assert_eq!(h.state().session.store.params.unwrap().reference_rad_s, [4.0, 6.0]);
+    assert!(!h.state().gains.edited[1][2], "taken by the robot");
+    assert!(h.query_by_label_contains("is not a number").is_none());
 }
 
 #[test]

@@ -13,8 +13,12 @@ pub struct GainsForm {
     pub kp: [String; 2],
     pub ki: [String; 2],
     pub reference: [String; 2],
-    /// Fields are seeded once from the first read-back, then left to the user.
-    seeded: bool,
+    /// Fields typed in and not yet taken by the robot, `[motor][kp, ki, reference]`: they keep
+    /// what was typed; the others show the robot's read-back as it changes.
+    pub edited: [[bool; 3]; 2],
+    /// The value sent from an edited field, until the read-back shows it (then the field
+    /// follows the robot again) or the write fails (then it stays, with the reason).
+    sent: [[Option<f32>; 3]; 2],
 }
 
 /// What the panel shows.
@@ -26,23 +30,62 @@ pub struct GainsState<'a> {
 }
 
 const MOTORS: [Motor; 2] = [Motor::Left, Motor::Right];
+const EDITED: Color32 = Color32::from_rgb(240, 200, 80);
 
 fn parse(field: &str, what: &str) -> Result<f32, String> {
-    field.trim().replace(',', ".").parse::<f32>().map_err(|_| format!("{what}: “{field}” is not a number"))
+    field.trim().replace(',', ".").parse::<f32>().map_err(|_| format!("{what}: “{}” is not a number", field.trim()))
+}
+
+/// Why the last write of this row (gains, or the reference) failed, if it did.
+fn refusal(recent: &[CommandRecord], motor: Motor, gains: bool) -> Option<String> {
+    let last = recent.iter().rev().find(|r| match r.cmd {
+        Command::SetGains { motor: m, .. } => gains && m == motor,
+        Command::SetReference { motor: m, .. } => !gains && m == motor,
+        _ => false,
+    })?;
+    match &last.state {
+        CommandState::Failed(f) => Some(f.to_string()),
+        _ => None,
+    }
+}
+
+impl GainsForm {
+    /// Fields nobody is editing show the robot's values; a sent value that the robot now
+    /// holds ends its field's editing.
+    fn follow(&mut self, p: &Params, recent: &[CommandRecord]) {
+        for m in 0..2 {
+            let robot = [p.kp[m], p.ki[m], p.reference_rad_s[m]];
+            let failed = [refusal(recent, MOTORS[m], true), refusal(recent, MOTORS[m], false)];
+            for i in 0..3 {
+                if let Some(v) = self.sent[m][i] {
+                    if (v - robot[i]).abs() <= 1e-6 * v.abs().max(1.0) {
+                        self.edited[m][i] = false;
+                        self.sent[m][i] = None;
+                    } else if failed[usize::from(i == 2)].is_some() {
+                        self.sent[m][i] = None;
+                    }
+                }
+                if !self.edited[m][i] {
+                    let field = match i {
+                        0 => &mut self.kp[m],
+                        1 => &mut self.ki[m],
+                        _ => &mut self.reference[m],
+                    };
+                    *field = robot[i].to_string();
+                }
+            }
+        }
+    }
 }
 
 pub fn gains_ui(ui: &mut Ui, form: &mut GainsForm, state: &GainsState<'_>) -> Option<Intent> {
     let mut intent = None;
-    if let (false, Some(p)) = (form.seeded, state.params) {
-        for m in 0..2 {
-            form.kp[m] = p.kp[m].to_string();
-            form.ki[m] = p.ki[m].to_string();
-            form.reference[m] = p.reference_rad_s[m].to_string();
-        }
-        form.seeded = true;
+    if let Some(p) = state.params {
+        form.follow(p, state.recent);
     }
     ui.heading("Gains and setpoints");
     let mut error = None;
+    let mut notes = Vec::new();
     ui.add_enabled_ui(state.enabled, |ui| {
         egui::Grid::new("gains").num_columns(4).striped(true).show(ui, |ui| {
             ui.label("");
@@ -51,30 +94,66 @@ pub fn gains_ui(ui: &mut Ui, form: &mut GainsForm, state: &GainsState<'_>) -> Op
             for (m, motor) in MOTORS.into_iter().enumerate() {
                 let row = ui.label(protocol::Motor::label(m)).id;
                 // Named "motor 1 (left) kp" etc. for screen readers (and UI tests).
+                let edited = form.edited[m];
                 let fields = [(&mut form.kp[m], "kp"), (&mut form.ki[m], "ki"), (&mut form.reference[m], "ref")];
-                for ((text, salt), header) in fields.into_iter().zip(headers) {
-                    ui.add(TextEdit::singleline(text).desired_width(56.0).id_salt((salt, m)))
-                        .labelled_by(row)
-                        .labelled_by(header);
+                let mut changed = [false; 3];
+                for (i, ((text, salt), header)) in fields.into_iter().zip(headers).enumerate() {
+                    let mut edit = TextEdit::singleline(text).desired_width(56.0).id_salt((salt, m));
+                    if edited[i] {
+                        edit = edit.text_color(EDITED);
+                    }
+                    let r = ui.add(edit).labelled_by(row).labelled_by(header);
+                    let r = if edited[i] { r.on_hover_text("edited: not yet taken by the robot") } else { r };
+                    changed[i] = r.changed();
+                }
+                for (i, c) in changed.into_iter().enumerate() {
+                    form.edited[m][i] |= c;
                 }
                 ui.end_row();
                 ui.label("");
                 if ui.button(format!("set gains {}", m + 1)).clicked() {
                     match (parse(&form.kp[m], "kp"), parse(&form.ki[m], "ki")) {
-                        (Ok(kp), Ok(ki)) => intent = Some(Intent::Send(Command::SetGains { motor, kp, ki })),
+                        (Ok(kp), Ok(ki)) => {
+                            intent = Some(Intent::Send(Command::SetGains { motor, kp, ki }));
+                            form.sent[m][0] = form.edited[m][0].then_some(kp);
+                            form.sent[m][1] = form.edited[m][1].then_some(ki);
+                        }
                         (Err(e), _) | (_, Err(e)) => error = Some(e),
                     }
                 }
                 ui.label("");
                 if ui.button(format!("set reference {}", m + 1)).clicked() {
                     match parse(&form.reference[m], "reference") {
-                        Ok(rad_s) => intent = Some(Intent::Send(Command::SetReference { motor, rad_s })),
+                        Ok(rad_s) => {
+                            intent = Some(Intent::Send(Command::SetReference { motor, rad_s }));
+                            form.sent[m][2] = form.edited[m][2].then_some(rad_s);
+                        }
                         Err(e) => error = Some(e),
                     }
                 }
                 ui.end_row();
+                // What is wrong with this row, beside it: a field that is not a number (as
+                // it is typed), or the reason the robot or the station refused the last write.
+                let typed = [("kp", &form.kp[m], 0), ("ki", &form.ki[m], 1), ("reference", &form.reference[m], 2)];
+                let bad: Vec<String> = typed
+                    .iter()
+                    .filter(|(_, t, i)| form.edited[m][*i] && parse(t, "").is_err())
+                    .map(|(w, t, _)| format!("{w}: “{}” is not a number", t.trim()))
+                    .collect();
+                let refused: Vec<String> = [("gains", true), ("reference", false)]
+                    .into_iter()
+                    .filter(|(_, g)| form.edited[m][if *g { 0 } else { 2 }] || form.edited[m][1] && *g)
+                    .filter_map(|(w, g)| refusal(state.recent, motor, g).map(|why| format!("{w} {why}")))
+                    .collect();
+                if !bad.is_empty() || !refused.is_empty() {
+                    let all: Vec<String> = bad.into_iter().chain(refused).collect();
+                    notes.push(format!("{}: {}", protocol::Motor::label(m), all.join("; ")));
+                }
             }
         });
+        for n in &notes {
+            ui.colored_label(Color32::RED, n);
+        }
         let mut aw = state.params.is_none_or(|p| p.anti_windup);
         if ui.checkbox(&mut aw, "anti-windup (back-calculation)").changed() {
             intent = Some(Intent::Send(Command::SetAntiWindup(aw)));
