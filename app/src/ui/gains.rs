@@ -53,9 +53,9 @@ impl GainsForm {
     /// Fields nobody is editing show the robot's values; a sent value that the robot now
     /// holds ends its field's editing.
     fn follow(&mut self, p: &Params, recent: &[CommandRecord]) {
-        for m in 0..2 {
+        for (m, motor) in MOTORS.into_iter().enumerate() {
             let robot = [p.kp[m], p.ki[m], p.reference_rad_s[m]];
-            let failed = [refusal(recent, MOTORS[m], true), refusal(recent, MOTORS[m], false)];
+            let failed = [refusal(recent, motor, true), refusal(recent, motor, false)];
             for i in 0..3 {
                 if let Some(v) = self.sent[m][i] {
                     if (v - robot[i]).abs() <= 1e-6 * v.abs().max(1.0) {
