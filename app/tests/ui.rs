@@ -760,3 +760,18 @@ fn after_disconnect_the_robot_is_history() {
     h.get_by_label_contains("last robot: turtlebot-shim 0.1.0 (not connected)");
     assert!(h.query_by_label_contains("turtlebot-shim 0.1.0 · protocol v2").is_none());
 }
+
+/// At 1024×700 every control is on screen: the top bar's buttons, the status bar, and the
+/// side panel's sections (by scrolling).
+#[test]
+fn a_small_screen_shows_everything() {
+    let mut h =
+        Harness::builder().with_size([1024.0, 700.0]).build_ui_state(|ui, app: &mut StationApp| app.show(ui), app(14));
+    advance(&mut h, 100);
+    let screen = egui::Rect::from_min_size(egui::Pos2::ZERO, egui::vec2(1024.0, 700.0));
+    for button in ["Open recording", "Analysis", "Path", "Record", "Serve Foxglove", "Pause", "A/B cursors"] {
+        let r = h.get_by_role_and_label(Role::Button, button).rect();
+        assert!(screen.contains_rect(r), "{button} at {r:?} is off screen");
+    }
+    h.snapshot("small_screen");
+}

@@ -41,9 +41,17 @@ pub fn connect_ui(ui: &mut Ui, form: &mut ConnectForm, ports: &[PortInfo], conne
         match form.kind {
             SourceKind::Sim => {
                 ui.label("effects");
+                // Wide enough for the list typed (the top bar wraps), the whole list on hover.
+                let width = (form.effects.chars().count() as f32 * 7.5).clamp(120.0, 320.0);
+                let hover = if form.effects.is_empty() {
+                    "lab | none | dead_zone,…".to_owned()
+                } else {
+                    form.effects.clone()
+                };
                 ui.add(
-                    TextEdit::singleline(&mut form.effects).desired_width(120.0).hint_text("lab | none | dead_zone,…"),
-                );
+                    TextEdit::singleline(&mut form.effects).desired_width(width).hint_text("lab | none | dead_zone,…"),
+                )
+                .on_hover_text(hover);
                 let seed = ui.label("seed").id;
                 ui.add(egui::DragValue::new(&mut form.seed)).labelled_by(seed);
                 ui.checkbox(&mut form.demo, "demo keys")

@@ -282,7 +282,8 @@ impl StationApp {
         }
         egui::Panel::top("connect").show(ui, |ui| {
             ui.add_space(2.0);
-            ui.horizontal(|ui| {
+            // Wraps on a narrow window rather than pushing Record off the edge.
+            ui.horizontal_wrapped(|ui| {
                 // During a replay the form offers Connect (which ends the replay), not Disconnect.
                 let live = self.session.link().is_some() && !replaying;
                 intents.extend(connect::connect_ui(ui, &mut self.connect, &self.ports, live));
