@@ -243,6 +243,32 @@ impl StationApp {
         }
     }
 
+    /// Open recording, Close replay, Analysis, Path, Record.
+    fn view_buttons_ui(&mut self, ui: &mut egui::Ui, replaying: bool) -> Vec<Intent> {
+        let mut intents = Vec::new();
+        if ui.button("Open recording").on_hover_text("Replay an MCAP or MATLAB file (or drop one here)").clicked() {
+            intents.push(Intent::ShowOpenDialog);
+        }
+        if replaying && ui.button("Close replay").clicked() {
+            intents.push(Intent::Disconnect);
+        }
+        let mut show = self.analysis.show;
+        if ui.toggle_value(&mut show, "Analysis").on_hover_text("Why the simulation disagrees with the robot").changed()
+        {
+            intents.push(Intent::ShowAnalysis(show));
+        }
+        if ui.toggle_value(&mut self.path.show, "Path").on_hover_text("Where the robot went (odometry)").changed()
+            && self.path.show
+        {
+            intents.push(Intent::ShowAnalysis(false));
+        }
+        if !replaying {
+            ui.separator();
+            intents.extend(record_ui(ui, self.session.recording(), self.session.record_note.as_deref()));
+        }
+        intents
+    }
+
     /// How long new data waits for a frame: 1/max rate while data is in view, a second for a
     /// paused live view (which redraws on input).
     pub fn repaint_pace(&self) -> u64 {
@@ -282,39 +308,20 @@ impl StationApp {
         }
         egui::Panel::top("connect").show(ui, |ui| {
             ui.add_space(2.0);
-            // Wraps on a narrow window rather than pushing Record off the edge.
-            ui.horizontal_wrapped(|ui| {
-                // During a replay the form offers Connect (which ends the replay), not Disconnect.
-                let live = self.session.link().is_some() && !replaying;
-                intents.extend(connect::connect_ui(ui, &mut self.connect, &self.ports, live));
-                ui.separator();
-                if ui.button("Open recording").on_hover_text("Replay an MCAP file (or drop one here)").clicked() {
-                    intents.push(Intent::ShowOpenDialog);
-                }
-                if replaying && ui.button("Close replay").clicked() {
-                    intents.push(Intent::Disconnect);
-                }
-                let mut show = self.analysis.show;
-                if ui
-                    .toggle_value(&mut show, "Analysis")
-                    .on_hover_text("Why the simulation disagrees with the robot")
-                    .changed()
-                {
-                    intents.push(Intent::ShowAnalysis(show));
-                }
-                if ui
-                    .toggle_value(&mut self.path.show, "Path")
-                    .on_hover_text("Where the robot went (odometry)")
-                    .changed()
-                    && self.path.show
-                {
-                    intents.push(Intent::ShowAnalysis(false));
-                }
-                if !replaying {
+            // On a narrow window the view buttons take a second row rather than fall off the edge.
+            let narrow = ui.available_width() < 1180.0;
+            let live = self.session.link().is_some() && !replaying;
+            if narrow {
+                ui.horizontal(|ui| intents.extend(connect::connect_ui(ui, &mut self.connect, &self.ports, live)));
+                ui.horizontal(|ui| intents.extend(self.view_buttons_ui(ui, replaying)));
+            } else {
+                ui.horizontal(|ui| {
+                    // During a replay the form offers Connect (which ends the replay), not Disconnect.
+                    intents.extend(connect::connect_ui(ui, &mut self.connect, &self.ports, live));
                     ui.separator();
-                    intents.extend(record_ui(ui, self.session.recording(), self.session.record_note.as_deref()));
-                }
-            });
+                    intents.extend(self.view_buttons_ui(ui, replaying));
+                });
+            }
         });
         intents.extend(replay::open_dialog_ui(ui.ctx(), &mut self.open_dialog, &self.session.recordings_dir));
         let session = &mut self.session;
