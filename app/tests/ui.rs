@@ -730,7 +730,7 @@ fn live_plots_read_values_under_the_mouse_and_between_two_cursors() {
 }
 
 /// New data asks for a frame at most 30 times a second (the setting), and a paused live view
-/// only once a second, to move data on (it redraws on input).
+/// only every 5 s, to move data on (it redraws on input).
 #[test]
 fn new_data_repaints_at_the_set_pace_and_a_paused_view_hardly_at_all() {
     let mut h = harness(app(9));
@@ -741,7 +741,7 @@ fn new_data_repaints_at_the_set_pace_and_a_paused_view_hardly_at_all() {
     assert_eq!(h.state().repaint_pace_ms.load(std::sync::atomic::Ordering::Relaxed), 100);
     h.get_by_role_and_label(Role::Button, "Pause").click();
     h.run_steps(2);
-    assert_eq!(h.state().repaint_pace_ms.load(std::sync::atomic::Ordering::Relaxed), 1000);
+    assert_eq!(h.state().repaint_pace_ms.load(std::sync::atomic::Ordering::Relaxed), 5000);
     // Paused for 30 s of robot time: every sample still reaches the store.
     let before = h.state().session.store.series.len();
     advance(&mut h, 3000);

@@ -85,7 +85,7 @@ const DRAIN_BUDGET: Duration = Duration::from_millis(3);
 pub const DEFAULT_REPAINT_HZ: f64 = 30.0;
 /// A paused live view still wakes this often, only to move data into the store and the
 /// recording (the link's queue holds a minute and more); it redraws on input.
-const PAUSED_WAKE_MS: u64 = 1000;
+const PAUSED_WAKE_MS: u64 = 5000;
 
 /// The window: panel state (forms, plot view, dialogs) around the [`Session`] it drives.
 pub struct StationApp {
@@ -461,9 +461,29 @@ impl eframe::App for StationApp {
 
     fn ui(&mut self, ui: &mut egui::Ui, _frame: &mut eframe::Frame) {
         self.show(ui);
+        frame_rate_log(ui.ctx());
     }
 
     fn save(&mut self, storage: &mut dyn eframe::Storage) {
         eframe::set_value(storage, SETTINGS_KEY, &self.settings());
+    }
+}
+
+/// With `GROUNDSTATION_FPS=1`, prints the frames drawn per second to stderr every 5 s: how the
+/// README's CPU figures were checked against the redraw pace.
+fn frame_rate_log(ctx: &egui::Context) {
+    use std::sync::atomic::{AtomicU64, Ordering};
+    static FRAMES: AtomicU64 = AtomicU64::new(0);
+    static SINCE_MS: AtomicU64 = AtomicU64::new(0);
+    if std::env::var_os("GROUNDSTATION_FPS").is_none() {
+        return;
+    }
+    let now_ms = (ctx.input(|i| i.time) * 1000.0) as u64;
+    let n = FRAMES.fetch_add(1, Ordering::Relaxed) + 1;
+    let since = SINCE_MS.load(Ordering::Relaxed);
+    if now_ms >= since + 5000 {
+        eprintln!("groundstation: {:.1} frames/s", n as f64 * 1000.0 / (now_ms - since) as f64);
+        FRAMES.store(0, Ordering::Relaxed);
+        SINCE_MS.store(now_ms, Ordering::Relaxed);
     }
 }
