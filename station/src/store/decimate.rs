@@ -149,12 +149,23 @@ pub fn columns(t_s: &[f64], t0: f64, t1: f64, columns: usize) -> Columns {
 /// Points to draw for `trace` on a column plan: the raw samples when they are few, otherwise
 /// a min and a max per column, so no spike is averaged away. Empty columns between full ones
 /// become one NaN point, which breaks the line (a link gap).
+/// Between two samples drawn one by one, more than this is a link gap (ten control periods).
+const RAW_GAP_S: f64 = 10.0 * protocol::PERIOD_S as f64;
+
 pub fn decimate_columns(t_s: &[f64], trace: &Trace, plan: &Columns) -> Vec<[f64; 2]> {
     let values = trace.values();
     match plan {
         Columns::Raw { start, end } => {
             let end = (*end).min(values.len()).min(t_s.len());
-            (*start..end).map(|i| [t_s[i], f64::from(values[i])]).collect()
+            let mut out = Vec::with_capacity(end.saturating_sub(*start) + 4);
+            for i in *start..end {
+                // Ten periods without a sample is a gap, not a slope: break the line there.
+                if i > *start && t_s[i] - t_s[i - 1] > RAW_GAP_S {
+                    out.push([f64::NAN, f64::NAN]);
+                }
+                out.push([t_s[i], f64::from(values[i])]);
+            }
+            out
         }
         Columns::Bins(bins) => {
             let mut out = Vec::with_capacity(2 * bins.len() + 2);
@@ -256,6 +267,15 @@ mod tests {
             let expect = lo + t_s[lo..].partition_point(|&t| t < edge);
             assert_eq!(gallop(&t_s, lo, t_s.len(), edge), expect, "lo {lo} edge {edge}");
         }
+    }
+
+    #[test]
+    fn a_gap_breaks_the_line_when_samples_are_drawn_one_by_one_too() {
+        let t_s = [0.0, 0.01, 0.02, 31.0, 31.01];
+        let tr = trace(&[1.0; 5]);
+        let pts = decimate_columns(&t_s, &tr, &Columns::Raw { start: 0, end: 5 });
+        assert_eq!(pts.len(), 6);
+        assert!(pts[3][0].is_nan(), "{pts:?}");
     }
 
     #[test]
