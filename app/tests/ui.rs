@@ -775,3 +775,28 @@ fn a_small_screen_shows_everything() {
     }
     h.snapshot("small_screen");
 }
+
+/// Opening a recording while live asks before the live session ends; "Stay live" keeps it.
+#[test]
+fn opening_a_recording_while_live_asks_first() {
+    let dir = std::env::temp_dir().join(format!("gs-ui-ask-{}", std::process::id()));
+    let path = record_two_changes(&dir);
+    let mut h = harness(app(15));
+    advance(&mut h, 50);
+    h.input_mut().dropped_files.push(Arc::new(Dropped(path.clone())));
+    h.run_steps(4);
+    h.get_by_label_contains("This ends the live session");
+    h.get_by_role_and_label(Role::Button, "Stay live").click();
+    h.run_steps(2);
+    assert!(h.query_by_label_contains("This ends the live session").is_none());
+    assert!(!h.state().session.replaying(), "still live");
+    advance(&mut h, 50);
+    assert!(matches!(h.state().session.store.link, LinkState::Connected(_)));
+    h.input_mut().dropped_files.push(Arc::new(Dropped(path)));
+    h.run_steps(4);
+    h.get_by_role_and_label(Role::Button, "End live session and open").click();
+    h.run_steps(1);
+    wait_loaded(&mut h);
+    assert!(h.state().session.replaying());
+    let _ = std::fs::remove_dir_all(dir);
+}

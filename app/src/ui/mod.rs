@@ -42,8 +42,11 @@ pub enum Intent {
     RefreshPorts,
     StartRecording,
     StopRecording,
-    /// Replay a recording (dialog, drag-and-drop, `gui --replay`).
+    /// Replay a recording (dialog, drag-and-drop, `gui --replay`); asks first if it would end
+    /// a live session.
     OpenReplay(std::path::PathBuf),
+    /// Replay it, the user having agreed to end the live session.
+    OpenReplayConfirmed(std::path::PathBuf),
     ShowOpenDialog,
     /// Switch the central view between plots and analysis.
     ShowAnalysis(bool),
@@ -102,6 +105,8 @@ pub struct StationApp {
     pub foxglove: foxglove::FoxgloveForm,
     /// When the last frame of a playing replay was drawn (egui's clock, s).
     last_play_s: Option<f64>,
+    /// A recording the user asked to open while live, waiting for "end the live session?".
+    pub confirm_replay: Option<std::path::PathBuf>,
     /// The fewest milliseconds between repaints that new data asks for, read by the waker
     /// the link threads call: set every frame from the view (following, or paused).
     pub repaint_pace_ms: Arc<std::sync::atomic::AtomicU64>,
@@ -134,6 +139,7 @@ impl StationApp {
             tune: tune::TuneForm::default(),
             foxglove: foxglove::FoxgloveForm::default(),
             last_play_s: None,
+            confirm_replay: None,
             repaint_pace_ms: Arc::new(std::sync::atomic::AtomicU64::new(33)),
             max_repaint_hz: settings
                 .max_repaint_hz
@@ -196,7 +202,11 @@ impl StationApp {
             Intent::RefreshPorts => self.ports = ports::list(),
             Intent::StartRecording => self.session.start_recording(),
             Intent::StopRecording => self.session.stop_recording(),
-            Intent::OpenReplay(path) => {
+            Intent::OpenReplay(path) if self.session.link().is_some() && !self.session.replaying() => {
+                self.confirm_replay = Some(path);
+            }
+            Intent::OpenReplay(path) | Intent::OpenReplayConfirmed(path) => {
+                self.confirm_replay = None;
                 self.gains = GainsForm::default();
                 self.session.open_replay(&path, self.view.window_s);
                 self.view.follow = true;
@@ -241,6 +251,32 @@ impl StationApp {
                 self.analysis.steps = Some(station::analysis::steps::of_store(&self.session.store));
             }
         }
+    }
+
+    /// "Open this recording and end the live session?" — the live link is not dropped unasked.
+    fn confirm_replay_ui(&mut self, ctx: &egui::Context, path: &std::path::Path) -> Option<Intent> {
+        let mut intent = None;
+        let name = path.file_name().map_or_else(|| path.display().to_string(), |n| n.to_string_lossy().into_owned());
+        let recording = self.session.recording().is_some();
+        let modal = egui::Modal::new(egui::Id::unique("confirm replay")).show(ctx, |ui| {
+            ui.heading(format!("Open {name}?"));
+            ui.label("This ends the live session: the link to the robot is closed.");
+            if recording {
+                ui.label("The recording in progress is finished and saved first.");
+            }
+            ui.horizontal(|ui| {
+                if ui.button("End live session and open").clicked() {
+                    intent = Some(Intent::OpenReplayConfirmed(path.to_owned()));
+                }
+                if ui.button("Stay live").clicked() {
+                    self.confirm_replay = None;
+                }
+            });
+        });
+        if modal.should_close() && intent.is_none() {
+            self.confirm_replay = None;
+        }
+        intent
     }
 
     /// Open recording, Close replay, Analysis, Path, Record.
@@ -324,6 +360,9 @@ impl StationApp {
             }
         });
         intents.extend(replay::open_dialog_ui(ui.ctx(), &mut self.open_dialog, &self.session.recordings_dir));
+        if let Some(path) = self.confirm_replay.clone() {
+            intents.extend(self.confirm_replay_ui(ui.ctx(), &path));
+        }
         let session = &mut self.session;
         let fox = foxglove::FoxgloveState {
             serving: session.foxglove.as_ref().map(station::foxglove::FoxgloveServer::addr),
