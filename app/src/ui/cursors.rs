@@ -58,11 +58,15 @@ pub fn cursors_ui(ui: &mut Ui, c: &mut Cursors, store: &Store) {
         if (c.a_t_s.is_some() || c.b_t_s.is_some()) && ui.button("Clear A/B").clicked() {
             (c.a_t_s, c.b_t_s) = (None, None);
         }
-        match c.hover_t_s {
-            Some(t) => ui.monospace(super::replay::readout(store, t)),
-            None => ui.weak("hover a plot to read its values"),
-        };
     });
+    // Its own row, always there so the plots do not jump when the mouse enters them, and
+    // truncated to the width there is so a long readout cannot widen the plots' area.
+    let text = match c.hover_t_s {
+        Some(t) => RichText::new(super::replay::readout(store, t)).monospace(),
+        None => RichText::new("hover a plot to read its values").weak(),
+    };
+    let full = text.text().to_owned();
+    ui.add(egui::Label::new(text).truncate()).on_hover_text(full);
     if c.placing && c.a_t_s.is_none() {
         ui.small("click a plot to place cursor A");
     } else if c.placing && c.b_t_s.is_none() {
