@@ -9,7 +9,17 @@ pub fn status_ui(ui: &mut Ui, store: &Store) {
     ui.horizontal_wrapped(|ui| {
         match &store.link {
             LinkState::Idle => ui.label("not connected"),
-            LinkState::Connected(d) => ui.colored_label(Color32::from_rgb(60, 170, 60), format!("connected: {d}")),
+            LinkState::Connected(d) => {
+                // A long source (every effect of the simulator) is cut so the bar keeps one
+                // line at 1280 px; the whole of it is on hover.
+                let full = format!("connected: {d}");
+                let short: String = if full.chars().count() > 64 {
+                    full.chars().take(63).chain(std::iter::once('…')).collect()
+                } else {
+                    full.clone()
+                };
+                ui.colored_label(Color32::from_rgb(60, 170, 60), short).on_hover_text(full)
+            }
             LinkState::Lost(why) => ui.colored_label(Color32::YELLOW, format!("link lost ({why}), reconnecting…")),
             LinkState::Failed(why) => ui.colored_label(Color32::RED, format!("cannot open: {why}")),
             LinkState::Mismatch { robot } => ui.colored_label(
