@@ -158,7 +158,7 @@ fn verify(args: &TuneArgs, target: &Target, tuned: &[MotorTune]) -> anyhow::Resu
                 kp: g.kp,
                 ki: g.ki,
                 predicted: g.predicted.clone(),
-                within_prediction: g.spread.as_ref().zip(measured.as_ref()).map(|(s, m)| s.holds(m, 2.0, 0.2)),
+                within_prediction: g.spread.as_ref().zip(measured.as_ref()).map(|(s, m)| s.confirms(m)),
                 spread: g.spread.clone(),
                 promised_by_linear_model: (args.verify_gains == Design::Linear)
                     .then(|| t.linear_on_its_model.clone())

@@ -117,26 +117,26 @@ pub fn tune_ui(ui: &mut Ui, form: &mut TuneForm, state: &TuneState<'_>) -> Optio
         ("in use", in_use, Color32::from_rgb(150, 150, 150)),
         ("typed", typed.filter(|t| Some(*t) != form.proposed[m]), Color32::from_rgb(0x1f, 0x77, 0xb4)),
     ];
-    for (name, gains, _) in &curves {
-        if let Some((kp, ki)) = gains {
-            ui.small(format!(
-                "{name} kp {kp:.3} ki {ki:.3}: {}",
-                summary(tune::predict(&a.extended, *kp, *ki, &target).as_ref())
-            ));
-        }
-    }
+    // One prediction per curve serves both its line of figures and its plotted step.
+    let predicted: Vec<(&str, Color32, tune::Predicted)> = curves
+        .iter()
+        .filter_map(|(name, gains, color)| {
+            let (kp, ki) = (*gains)?;
+            let p = tune::predict_step(&a.extended, kp, ki, &target);
+            ui.small(format!("{name} kp {kp:.3} ki {ki:.3}: {}", summary(p.metrics.as_ref())));
+            Some((*name, *color, p))
+        })
+        .collect();
     Plot::new(("tune prediction", m))
         .height(140.0)
         .allow_scroll(false)
         .legend(Legend::default())
         .x_axis_label("t [s]")
-        .show(ui, |p| {
-            for (name, gains, color) in curves {
-                if let Some((kp, ki)) = gains {
-                    let (t, w) = tune::predict_trace(&a.extended, kp, ki, &target);
-                    let pts: Vec<[f64; 2]> = t.into_iter().zip(w).map(|(a, b)| [a, b]).collect();
-                    p.line(Line::new(name, PlotPoints::from(pts)).color(color));
-                }
+        .show(ui, |plot| {
+            for (name, color, p) in predicted {
+                let pts: Vec<[f64; 2]> =
+                    p.trace_t_s.into_iter().zip(p.trace_speed_rad_s).map(|(a, b)| [a, b]).collect();
+                plot.line(Line::new(name, PlotPoints::from(pts)).color(color));
             }
         });
     if typed.is_none() && !(form.kp.is_empty() && form.ki.is_empty()) {
@@ -173,7 +173,7 @@ fn measured_ui(ui: &mut Ui, p: &station::analysis::tune::Prediction, store: &sta
     }
     ui.small(format!("measured:  {}", measured.as_ref().map_or_else(|| "still running".into(), |x| summary(Some(x)))));
     if let (Some(s), Some(x)) = (&p.spread, &measured) {
-        if s.holds(x, 2.0, 0.2) {
+        if s.confirms(x) {
             ui.small("the measurement is within the prediction");
         } else {
             ui.colored_label(Color32::from_rgb(230, 160, 40), "the measurement is outside the prediction");

@@ -87,9 +87,8 @@ pub fn prediction(
     (kp, ki): (f64, f64),
 ) -> Prediction {
     let target = Target { from_rad_s: from, to_rad_s: to, ..Target::default() };
-    let (t, w) = predict_trace(model, kp, ki, &target);
-    let (predicted, spread) = predict_spread(model, kp, ki, &target);
-    let predicted = predicted.map(|m| StepMetrics { motor, t_s, ..m });
+    let p = predict_step(model, kp, ki, &target);
+    let predicted = p.metrics.map(|m| StepMetrics { motor, t_s, ..m });
     Prediction {
         motor,
         t_s,
@@ -99,9 +98,9 @@ pub fn prediction(
         ki,
         terms,
         predicted,
-        spread,
-        trace_t_s: t,
-        trace_speed_rad_s: w,
+        spread: p.spread,
+        trace_t_s: p.trace_t_s,
+        trace_speed_rad_s: p.trace_speed_rad_s,
     }
 }
 
@@ -187,6 +186,13 @@ impl Spread {
         overshoot && settling && m.iae >= ia * (1.0 - rel) && m.iae <= ib * (1.0 + rel)
     }
 
+    /// Whether a measured step confirms this prediction, with the tolerances `--verify` and
+    /// the Tune panel both judge by: 2 points of overshoot (never less than one count), and
+    /// 20 % of IAE and settling time.
+    pub fn confirms(&self, m: &StepMetrics) -> bool {
+        self.holds(m, 2.0, 0.2)
+    }
+
     /// As ranges: `overshoot 2.1–6.3 %, IAE 2.80–2.95, settling 0.61–0.80 s`.
     pub fn describe(&self) -> String {
         let r = |[a, b]: [f64; 2], d: usize| format!("{a:.d$}–{b:.d$}");
@@ -212,27 +218,43 @@ fn phases(model: &MotorModel) -> impl Iterator<Item = f64> {
     (0..n).map(move |i| i as f64 * core::f64::consts::TAU / n as f64)
 }
 
-/// The target step through `model` with `kp`, `ki`, from every phase: (phase, metrics).
-fn predict_phases(model: &MotorModel, kp: f64, ki: f64, target: &Target) -> Vec<(f64, Option<StepMetrics>)> {
+/// The target step from one place on the wheel: its metrics and the speed as measured.
+struct Phase {
+    metrics: Option<StepMetrics>,
+    speed_rad_s: Vec<f64>,
+}
+
+/// The target step through `model` with `kp`, `ki`, from every phase.
+fn predict_phases(model: &MotorModel, kp: f64, ki: f64, target: &Target) -> Vec<Phase> {
     let reference = target_reference(target);
     phases(model)
         .map(|ph| {
-            let m =
-                run(model, kp, ki, &reference, ph).into_iter().find(|m| (m.to_rad_s - target.to_rad_s).abs() < 1e-9);
-            (ph, m)
+            let c = simulate(model, kp, ki, &reference, ph);
+            let metrics = metrics_of(&reference, &c).into_iter().find(|m| (m.to_rad_s - target.to_rad_s).abs() < 1e-9);
+            Phase { metrics, speed_rad_s: c.speed_rad_s }
         })
         .collect()
 }
 
-/// The phase whose overshoot is the median, its metrics, and the spread over all phases.
-fn summarise(all: Vec<(f64, Option<StepMetrics>)>) -> (f64, Option<StepMetrics>, Option<Spread>) {
+/// A prediction of the target step: the metrics from the phase whose overshoot is the median,
+/// the spread over all phases, and that median phase's speed from [`REST_S`] before the step.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Predicted {
+    pub metrics: Option<StepMetrics>,
+    pub spread: Option<Spread>,
+    pub trace_t_s: Vec<f64>,
+    pub trace_speed_rad_s: Vec<f64>,
+}
+
+fn summarise(all: Vec<Phase>) -> Predicted {
     let n = all.len();
-    let got: Vec<(f64, StepMetrics)> = all.into_iter().filter_map(|(p, m)| m.map(|m| (p, m))).collect();
+    let got: Vec<(StepMetrics, Vec<f64>)> =
+        all.into_iter().filter_map(|p| p.metrics.map(|m| (m, p.speed_rad_s))).collect();
     if got.len() < n || got.is_empty() {
-        return (0.0, None, None);
+        return Predicted { metrics: None, spread: None, trace_t_s: Vec::new(), trace_speed_rad_s: Vec::new() };
     }
     let range = |f: &dyn Fn(&StepMetrics) -> Option<f64>| -> Option<[f64; 2]> {
-        let v: Option<Vec<f64>> = got.iter().map(|(_, m)| f(m)).collect();
+        let v: Option<Vec<f64>> = got.iter().map(|(m, _)| f(m)).collect();
         v.map(|v| {
             [v.iter().copied().fold(f64::INFINITY, f64::min), v.iter().copied().fold(f64::NEG_INFINITY, f64::max)]
         })
@@ -246,51 +268,44 @@ fn summarise(all: Vec<(f64, Option<StepMetrics>)>) -> (f64, Option<StepMetrics>,
     };
     let mut order: Vec<usize> = (0..n).collect();
     order.sort_by(|&a, &b| {
-        let o = |i: usize| got[i].1.overshoot_percent.unwrap_or(f64::INFINITY);
-        o(a).total_cmp(&o(b)).then(got[a].1.iae.total_cmp(&got[b].1.iae))
+        let o = |i: usize| got[i].0.overshoot_percent.unwrap_or(f64::INFINITY);
+        o(a).total_cmp(&o(b)).then(got[a].0.iae.total_cmp(&got[b].0.iae))
     });
-    let (phase, median) = got[order[n / 2]].clone();
-    (phase, Some(median), Some(spread))
+    let mut got = got;
+    let (median, speed) = got.swap_remove(order[n / 2]);
+    Predicted {
+        metrics: Some(median),
+        spread: Some(spread),
+        trace_t_s: (0..speed.len()).map(|k| k as f64 * DT_S - REST_S).collect(),
+        trace_speed_rad_s: speed,
+    }
+}
+
+/// The target step through `model` with `kp`, `ki`: metrics, spread and the curve to plot,
+/// from one set of simulations.
+pub fn predict_step(model: &MotorModel, kp: f64, ki: f64, target: &Target) -> Predicted {
+    summarise(predict_phases(model, kp, ki, target))
 }
 
 /// The target step through `model` with `kp`, `ki`: the metrics from the median phase.
 pub fn predict(model: &MotorModel, kp: f64, ki: f64, target: &Target) -> Option<StepMetrics> {
-    predict_spread(model, kp, ki, target).0
+    predict_step(model, kp, ki, target).metrics
 }
 
-/// As [`predict`], with what the prediction spans over where the wheel stands at the step.
-pub fn predict_spread(model: &MotorModel, kp: f64, ki: f64, target: &Target) -> (Option<StepMetrics>, Option<Spread>) {
-    let (_, m, s) = summarise(predict_phases(model, kp, ki, target));
-    (m, s)
-}
-
-/// The target step's simulated speed (as measured) against time from the median phase, for
-/// plotting a prediction.
-pub fn predict_trace(model: &MotorModel, kp: f64, ki: f64, target: &Target) -> (Vec<f64>, Vec<f64>) {
-    let (phase, _, _) = summarise(predict_phases(model, kp, ki, target));
-    let reference = target_reference(target);
-    let c = closed_loop::simulate_measured(
-        model,
-        Pi::new(kp as f32, ki as f32),
-        &reference,
-        DT_S,
-        f64::from(SPEED_STEP_RAD_S),
-        phase,
-    );
-    ((0..reference.len()).map(|k| k as f64 * DT_S - REST_S).collect(), c.speed_rad_s)
-}
-
-/// Every step of `reference` through `model` with `kp`, `ki` (from rest at its first value,
-/// the wheel at `phase_rad` of its ripple).
-fn run(model: &MotorModel, kp: f64, ki: f64, reference: &[f64], phase_rad: f64) -> Vec<StepMetrics> {
-    let c = closed_loop::simulate_measured(
+/// The closed loop on `reference` from rest, the wheel at `phase_rad` of its ripple.
+fn simulate(model: &MotorModel, kp: f64, ki: f64, reference: &[f64], phase_rad: f64) -> closed_loop::ClosedLoop {
+    closed_loop::simulate_measured(
         model,
         Pi::new(kp as f32, ki as f32),
         reference,
         DT_S,
         f64::from(SPEED_STEP_RAD_S),
         phase_rad,
-    );
+    )
+}
+
+/// Every step of `reference` in a simulated run of it.
+fn metrics_of(reference: &[f64], c: &closed_loop::ClosedLoop) -> Vec<StepMetrics> {
     let t: Vec<f64> = (0..reference.len()).map(|k| k as f64 * DT_S).collect();
     steps(&StepInput {
         motor: 0,
@@ -300,6 +315,12 @@ fn run(model: &MotorModel, kp: f64, ki: f64, reference: &[f64], phase_rad: f64) 
         voltage_v: &c.voltage_v,
         command_v: Some(&c.command_v),
     })
+}
+
+/// Every step of `reference` through `model` with `kp`, `ki` (from rest at its first value,
+/// the wheel at `phase_rad` of its ripple).
+fn run(model: &MotorModel, kp: f64, ki: f64, reference: &[f64], phase_rad: f64) -> Vec<StepMetrics> {
+    metrics_of(reference, &simulate(model, kp, ki, reference, phase_rad))
 }
 
 /// How good a prediction is for `target`: lower is better; gains that overshoot too much or
@@ -327,12 +348,12 @@ fn logspace(lo: f64, hi: f64, n: usize) -> impl Iterator<Item = f64> {
 pub fn design(model: &MotorModel, target: &Target) -> Gains {
     let limits = Limits::FIRMWARE;
     let (kp_max, ki_max) = (f64::from(limits.kp.1).min(30.0), f64::from(limits.ki.1).min(120.0));
-    let mut best = (0.5, 1.0, (u8::MAX, f64::INFINITY), None);
-    let consider = |kp: f64, ki: f64, best: &mut (f64, f64, (u8, f64), Option<StepMetrics>)| {
-        let all = predict_phases(model, kp, ki, target);
-        let s = score(&worst(&all), target);
+    // (kp, ki, score): the prediction is made once more for the rounded winner, below.
+    let mut best = (0.5, 1.0, (u8::MAX, f64::INFINITY));
+    let consider = |kp: f64, ki: f64, best: &mut (f64, f64, (u8, f64))| {
+        let s = score(&worst(&predict_phases(model, kp, ki, target)), target);
         if s.0 < best.2.0 || (s.0 == best.2.0 && s.1 < best.2.1) {
-            *best = (kp, ki, s, None);
+            *best = (kp, ki, s);
         }
     };
     for kp in logspace(0.1, kp_max, 18) {
@@ -351,14 +372,14 @@ pub fn design(model: &MotorModel, target: &Target) -> Gains {
 
 /// `kp`, `ki` with their prediction for `target` on `model`.
 pub fn gains(model: &MotorModel, kp: f64, ki: f64, target: &Target) -> Gains {
-    let (predicted, spread) = predict_spread(model, kp, ki, target);
-    Gains { kp, ki, predicted, spread }
+    let p = predict_step(model, kp, ki, target);
+    Gains { kp, ki, predicted: p.metrics, spread: p.spread }
 }
 
 /// The step as the design must take it, whatever the phase: the highest overshoot, the
 /// latest settling (never, if some phase never settles), the mean IAE.
-fn worst(all: &[(f64, Option<StepMetrics>)]) -> Option<StepMetrics> {
-    let got: Option<Vec<&StepMetrics>> = all.iter().map(|(_, m)| m.as_ref()).collect();
+fn worst(all: &[Phase]) -> Option<StepMetrics> {
+    let got: Option<Vec<&StepMetrics>> = all.iter().map(|p| p.metrics.as_ref()).collect();
     let got = got.filter(|g| !g.is_empty())?;
     let mut w = got[0].clone();
     w.overshoot_percent =
@@ -486,18 +507,18 @@ mod tests {
         m.breakaway_v = 2.02;
         m.max_speed_rad_s = 12.6;
         let target = Target::default();
-        let (_, flat) = predict_spread(&m, 3.98, 10.0, &target);
-        let flat = flat.unwrap();
+        let flat = predict_step(&m, 3.98, 10.0, &target).spread.unwrap();
         assert_eq!(flat.phases, 1);
         assert_eq!(flat.iae[0], flat.iae[1]);
         m.ripple = Some(ident::Ripple { amplitude_rad_s: 0.3, order: 1.0 });
-        let (median, spread) = predict_spread(&m, 3.98, 10.0, &target);
-        let (median, spread) = (median.unwrap(), spread.unwrap());
+        let p = predict_step(&m, 3.98, 10.0, &target);
+        let (median, spread) = (p.metrics.unwrap(), p.spread.unwrap());
+        assert_eq!(p.trace_speed_rad_s.len(), p.trace_t_s.len(), "the median phase's curve comes with it");
         assert_eq!(spread.phases, RIPPLE_PHASES);
         assert!(spread.iae[0] < spread.iae[1], "{spread:?}");
         assert!(spread.holds(&median, 0.0, 0.0), "the median is inside its own span");
-        for (_, one) in predict_phases(&m, 3.98, 10.0, &target) {
-            assert!(spread.holds(&one.unwrap(), 0.0, 0.0));
+        for one in predict_phases(&m, 3.98, 10.0, &target) {
+            assert!(spread.holds(&one.metrics.unwrap(), 0.0, 0.0));
         }
         let far = StepMetrics { iae: spread.iae[1] * 1.5, ..median.clone() };
         assert!(!spread.holds(&far, 2.0, 0.2), "a step 50 % worse is outside");
