@@ -129,7 +129,8 @@ impl FoxgloveServer {
 
     /// Messages dropped for slow clients, those gone included.
     pub fn dropped_total(&self) -> u64 {
-        let now: u64 = self.clients().iter().map(|c| c.dropped).sum();
+        let clients = self.shared.clients.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
+        let now: u64 = clients.values().map(|c| c.dropped).sum();
         now + self.shared.dropped_gone.load(std::sync::atomic::Ordering::Relaxed)
     }
 

@@ -140,11 +140,14 @@ pub fn gains_ui(ui: &mut Ui, form: &mut GainsForm, state: &GainsState<'_>) -> Op
                     .filter(|(_, t, i)| form.edited[m][*i] && parse(t, "").is_err())
                     .map(|(w, t, _)| format!("{w}: “{}” is not a number", t.trim()))
                     .collect();
-                let refused: Vec<String> = [("gains", true), ("reference", false)]
-                    .into_iter()
-                    .filter(|(_, g)| form.edited[m][if *g { 0 } else { 2 }] || form.edited[m][1] && *g)
-                    .filter_map(|(w, g)| refusal(state.recent, motor, g).map(|why| format!("{w} {why}")))
-                    .collect();
+                // A refusal is shown while its fields still hold the refused (edited) value.
+                let [kp_edited, ki_edited, reference_edited] = form.edited[m];
+                let refused: Vec<String> =
+                    [("gains", true, kp_edited || ki_edited), ("reference", false, reference_edited)]
+                        .into_iter()
+                        .filter(|(_, _, edited)| *edited)
+                        .filter_map(|(w, g, _)| refusal(state.recent, motor, g).map(|why| format!("{w} {why}")))
+                        .collect();
                 if !bad.is_empty() || !refused.is_empty() {
                     let all: Vec<String> = bad.into_iter().chain(refused).collect();
                     notes.push(format!("{}: {}", protocol::Motor::label(m), all.join("; ")));

@@ -193,12 +193,9 @@ pub fn load(path: &Path) -> Result<RunData, AnalysisError> {
 /// As [`load`], with `options`. A run with references and no voltages (the lab's lap
 /// recordings) gets its applied voltage rebuilt with the firmware's PI and clamp, and says so.
 pub fn load_with(path: &Path, options: &LoadOptions) -> Result<RunData, AnalysisError> {
-    let mut head = [0u8; 8];
-    let is_mcap = std::fs::File::open(path)
-        .and_then(|mut f| std::io::Read::read_exact(&mut f, &mut head))
-        .is_ok_and(|()| head == mcap::MAGIC);
-    let mat = crate::record::mat::is_mat(path) || crate::record::mat::named_mat(path);
-    let mut run = if is_mcap || mat { load_mcap(path, options.mat_layout.as_ref())? } else { load_csv(path)? };
+    // Recordings, MCAP or MATLAB, go through the recording reader; anything else is a table.
+    let recording = crate::record::read::starts_with_magic(path) || crate::record::mat::meant_as_mat(path);
+    let mut run = if recording { load_mcap(path, options.mat_layout.as_ref())? } else { load_csv(path)? };
     run.rebuild_voltage(options.gains);
     if run.t_s.len() < 50 {
         return Err(AnalysisError::Unusable {

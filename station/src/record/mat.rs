@@ -66,6 +66,12 @@ pub fn named_mat(path: &Path) -> bool {
     path.extension().is_some_and(|e| e.eq_ignore_ascii_case("mat"))
 }
 
+/// To be read as a MATLAB file: it begins as one, or is named as one (and then, if it is not
+/// one, says so in those words rather than as a bad CSV or MCAP).
+pub fn meant_as_mat(path: &Path) -> bool {
+    is_mat(path) || named_mat(path)
+}
+
 /// No lab recording comes near this (100 000 samples × 5 rows of doubles is 4 MB).
 const MAX_FILE_BYTES: u64 = 512 * 1024 * 1024;
 
@@ -139,17 +145,17 @@ fn parse(bytes: &[u8]) -> Result<matrw::MatFile, String> {
     QUIET.with(|q| q.set(false));
     match got {
         Ok(Ok(file)) => Ok(file),
-        Ok(Err(e)) => Err(first_line(&e.to_string())),
+        Ok(Err(e)) => Err(in_words(&e.to_string())),
         Err(panic) => Err(panic
             .downcast_ref::<String>()
-            .map(|s| first_line(s))
-            .or_else(|| panic.downcast_ref::<&str>().map(|s| first_line(s)))
+            .map(|s| in_words(s))
+            .or_else(|| panic.downcast_ref::<&str>().map(|s| in_words(s)))
             .unwrap_or_else(|| "the reader gave up".into())),
     }
 }
 
 /// The reader's complaint in the user's words: its own text is a backtrace or a Rust panic.
-fn first_line(s: &str) -> String {
+fn in_words(s: &str) -> String {
     if s.contains("UnexpectedEof") || s.contains("incomplete") || s.contains("end of file") {
         "it ends before its data does".into()
     } else {

@@ -71,7 +71,7 @@ impl MessageStream {
     pub fn open_with(path: &Path, mat_layout: Option<&protocol::legacy::Layout>) -> Result<Self, RecordError> {
         let open = |p: &Path| File::open(p).map_err(|source| RecordError::Open { path: p.to_owned(), source });
         let mut file = open(path)?;
-        if super::mat::is_mat(path) || super::mat::named_mat(path) {
+        if super::mat::meant_as_mat(path) {
             return MessageStream::from_mat(path, mat_layout);
         }
         if !starts_with_magic(path) {
@@ -157,7 +157,8 @@ fn file_ends_with_magic(file: &mut File) -> bool {
     file.seek(SeekFrom::End(-8)).is_ok() && file.read_exact(&mut tail).is_ok() && tail == mcap::MAGIC
 }
 
-fn starts_with_magic(path: &Path) -> bool {
+/// Whether `path` begins with the MCAP magic.
+pub(crate) fn starts_with_magic(path: &Path) -> bool {
     let mut head = [0u8; 8];
     File::open(path).and_then(|mut f| f.read_exact(&mut head)).is_ok() && head == mcap::MAGIC
 }
