@@ -119,6 +119,16 @@ pub struct GuiCmd {
     pub replay: Option<std::path::PathBuf>,
     #[command(flatten)]
     pub mat: MatArgs,
+    /// How the window is drawn: OpenGL (glow), or wgpu (Vulkan, Metal, DirectX). On Mesa's
+    /// software drivers glow costs about a third of wgpu's CPU per frame.
+    #[arg(long, value_enum, default_value_t = Renderer::Glow)]
+    pub renderer: Renderer,
+}
+
+#[derive(clap::ValueEnum, Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Renderer {
+    Glow,
+    Wgpu,
 }
 
 #[derive(Args, Debug, Clone)]

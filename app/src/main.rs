@@ -19,8 +19,10 @@ fn main() -> ExitCode {
 fn run() -> anyhow::Result<ExitCode> {
     let (cli, matches) = cli::parse();
     match cli.command {
-        None => gui(None, None, None, None),
-        Some(Cmd::Gui(args)) => gui(Some(args.gui.config()?), args.replay, args.mat.layout, args.gui.foxglove),
+        None => gui(None, None, None, None, cli::Renderer::Glow),
+        Some(Cmd::Gui(args)) => {
+            gui(Some(args.gui.config()?), args.replay, args.mat.layout, args.gui.foxglove, args.renderer)
+        }
         Some(Cmd::Send(args)) => {
             let sub = matches.subcommand_matches("send").context("send arguments")?;
             let code = cli::send(&args, sub)?;
@@ -46,6 +48,7 @@ fn gui(
     replay: Option<std::path::PathBuf>,
     mat_layout: Option<protocol::legacy::Layout>,
     foxglove: Option<String>,
+    renderer: cli::Renderer,
 ) -> anyhow::Result<ExitCode> {
     if let Some(path) = &replay {
         // Say so here rather than in an empty window.
@@ -58,6 +61,13 @@ fn gui(
             .with_inner_size([1280.0, 800.0])
             .with_title("TurtleBot ground station"),
         persist_window: true,
+        // Dithering hides banding in gradients, which this window has none of; on a software
+        // renderer it is a fifth of the CPU a frame costs.
+        dithering: false,
+        renderer: match renderer {
+            cli::Renderer::Glow => eframe::Renderer::Glow,
+            cli::Renderer::Wgpu => eframe::Renderer::Wgpu,
+        },
         ..Default::default()
     };
     eframe::run_native(
@@ -69,6 +79,9 @@ fn gui(
             Ok(Box::new(app))
         }),
     )
-    .map_err(|e| anyhow::anyhow!("the window could not open: {e}"))?;
+    .map_err(|e| {
+        let other = if renderer == cli::Renderer::Glow { "wgpu" } else { "glow" };
+        anyhow::anyhow!("the window could not open: {e}; try `groundstation gui --renderer {other}`")
+    })?;
     Ok(ExitCode::SUCCESS)
 }

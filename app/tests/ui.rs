@@ -729,15 +729,26 @@ fn live_plots_read_values_under_the_mouse_and_between_two_cursors() {
     assert!(h.query_all_by_label(&st.samples.to_string()).count() >= 1);
 }
 
-/// New data asks for a frame at most 30 times a second (the setting), and a paused live view
-/// only every 5 s, to move data on (it redraws on input).
+/// New data asks for a frame at most 30 times a second (10 on a software renderer; a setting),
+/// and a paused live view only every 5 s, to move data on (it redraws on input).
 #[test]
 fn new_data_repaints_at_the_set_pace_and_a_paused_view_hardly_at_all() {
     let mut h = harness(app(9));
     advance(&mut h, 50);
     assert_eq!(h.state().repaint_pace(), 33, "30 Hz by default");
-    h.state_mut().max_repaint_hz = 10.0;
+    // On a software renderer the automatic pace is 10 Hz, and the settings row says why.
+    h.state_mut().redraw.software = Some("llvmpipe (LLVM 15.0.6, 256 bits)".into());
     h.run_steps(1);
+    assert_eq!(h.state().repaint_pace_ms.load(std::sync::atomic::Ordering::Relaxed), 100);
+    h.get_by_label("(software renderer)");
+    // The user's choice wins, is remembered, and "auto" gives it back to the renderer.
+    h.state_mut().redraw.chosen_hz = Some(20.0);
+    h.run_steps(1);
+    assert_eq!(h.state().repaint_pace_ms.load(std::sync::atomic::Ordering::Relaxed), 50);
+    assert_eq!(h.state().settings().max_repaint_hz, Some(20.0));
+    h.get_by_role_and_label(Role::Button, "auto").click();
+    h.run_steps(2);
+    assert_eq!(h.state().settings().max_repaint_hz, None);
     assert_eq!(h.state().repaint_pace_ms.load(std::sync::atomic::Ordering::Relaxed), 100);
     h.get_by_role_and_label(Role::Button, "Pause").click();
     h.run_steps(2);

@@ -10,6 +10,7 @@ pub mod gains;
 pub mod keypad;
 pub mod path;
 pub mod plots;
+pub mod redraw;
 pub mod replay;
 pub mod status;
 pub mod steps;
@@ -76,16 +77,14 @@ pub enum Intent {
 pub struct Settings {
     pub connect: ConnectForm,
     pub window_s: Option<f64>,
-    /// At most this many repaints a second for new data (default 30): 100 Hz data need not
-    /// be drawn 100 times a second.
+    /// At most this many repaints a second for new data, if the user chose it; otherwise
+    /// [`redraw::GPU_HZ`], or [`redraw::SOFTWARE_HZ`] on a software renderer.
     pub max_repaint_hz: Option<f64>,
 }
 
 const SETTINGS_KEY: &str = "groundstation.settings";
 /// Most time a frame spends moving events from the link into the store.
 const DRAIN_BUDGET: Duration = Duration::from_millis(3);
-/// Repaints a second for new data unless the settings say otherwise.
-pub const DEFAULT_REPAINT_HZ: f64 = 30.0;
 /// A paused live view still wakes this often, only to move data into the store and the
 /// recording (the link's queue holds a minute and more); it redraws on input.
 const PAUSED_WAKE_MS: u64 = 5000;
@@ -110,7 +109,7 @@ pub struct StationApp {
     /// The fewest milliseconds between repaints that new data asks for, read by the waker
     /// the link threads call: set every frame from the view (following, or paused).
     pub repaint_pace_ms: Arc<std::sync::atomic::AtomicU64>,
-    pub max_repaint_hz: f64,
+    pub redraw: redraw::Redraw,
 }
 
 impl std::fmt::Debug for StationApp {
@@ -141,10 +140,10 @@ impl StationApp {
             last_play_s: None,
             confirm_replay: None,
             repaint_pace_ms: Arc::new(std::sync::atomic::AtomicU64::new(33)),
-            max_repaint_hz: settings
-                .max_repaint_hz
-                .filter(|h| h.is_finite() && *h >= 1.0)
-                .unwrap_or(DEFAULT_REPAINT_HZ),
+            redraw: redraw::Redraw {
+                chosen_hz: settings.max_repaint_hz.filter(|h| h.is_finite() && *h >= 1.0),
+                software: None,
+            },
         }
     }
 
@@ -165,6 +164,7 @@ impl StationApp {
         });
         let mut app = StationApp::new(waker, settings);
         app.repaint_pace_ms = pace;
+        app.redraw.software = software_renderer(cc);
         let config = config.unwrap_or_else(|| LinkConfig { source: station::link::Source::demo(), legacy: None });
         app.connect.source = SourceSettings::from_config(&config);
         app.session.mat_layout = mat_layout;
@@ -179,7 +179,7 @@ impl StationApp {
         Settings {
             connect: self.connect.clone(),
             window_s: Some(self.view.window_s),
-            max_repaint_hz: Some(self.max_repaint_hz),
+            max_repaint_hz: self.redraw.chosen_hz,
         }
     }
 
@@ -309,7 +309,7 @@ impl StationApp {
     /// paused live view (which redraws on input).
     pub fn repaint_pace(&self) -> u64 {
         let live_paused = self.view.paused && !self.session.replaying();
-        if live_paused { PAUSED_WAKE_MS } else { (1000.0 / self.max_repaint_hz).round() as u64 }
+        if live_paused { PAUSED_WAKE_MS } else { (1000.0 / self.redraw.hz()).round() as u64 }
     }
 
     /// Moves the replay on by this frame's time and keeps frames coming while it plays.
@@ -323,7 +323,7 @@ impl StationApp {
         self.last_play_s = tl.playing.then_some(now_s);
         if tl.playing {
             tl.advance(dt_s, last_t_s);
-            ui.ctx().request_repaint_after(Duration::from_secs_f64(1.0 / self.max_repaint_hz));
+            ui.ctx().request_repaint_after(Duration::from_secs_f64(1.0 / self.redraw.hz()));
         }
     }
 
@@ -371,15 +371,13 @@ impl StationApp {
             note: session.foxglove_note.clone(),
         };
         let fox_form = &mut self.foxglove;
-        let hz = &mut self.max_repaint_hz;
+        let redraw = &mut self.redraw;
         egui::Panel::bottom("status").show(ui, |ui| {
             status::status_ui(ui, &session.store);
             ui.horizontal(|ui| {
                 intents.extend(foxglove::foxglove_ui(ui, fox_form, &fox));
                 ui.separator();
-                ui.label("redraw at most");
-                ui.add(egui::DragValue::new(hz).range(1.0..=120.0).speed(1.0).suffix(" Hz"))
-                    .on_hover_text("Most redraws a second for new data; a paused view redraws on input only");
+                redraw::redraw_ui(ui, redraw);
             });
         });
         if let Some(tl) = &mut session.timeline {
@@ -460,6 +458,24 @@ impl StationApp {
             self.apply(i);
         }
     }
+}
+
+/// The renderer's name if it draws on the CPU, so the redraw pace can suit it.
+fn software_renderer(cc: &eframe::CreationContext<'_>) -> Option<String> {
+    use eframe::glow::HasContext as _;
+    let name = if let Some(gl) = &cc.gl {
+        // SAFETY: a plain string query on the context eframe made current for this call.
+        unsafe { gl.get_parameter_string(eframe::glow::RENDERER) }
+    } else if let Some(state) = &cc.wgpu_render_state {
+        let info = state.adapter.get_info();
+        if info.device_type == eframe::wgpu::DeviceType::Cpu {
+            return Some(info.name);
+        }
+        info.name
+    } else {
+        return None;
+    };
+    redraw::is_software(&name).then_some(name)
 }
 
 /// Why an experiment cannot start now, in words (`None`: it can).
