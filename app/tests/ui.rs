@@ -359,12 +359,21 @@ fn a_recording_replays_with_timeline_jumps_and_scrubbing() {
     h.get_by_label_contains("key B");
     assert!(h.query_by_label_contains("key #").is_none(), "# was sent later");
 
-    // Jump to each change: the change lands in the middle of the 10 s window.
-    h.get_by_role_and_label(Role::Button, "Previous change").click();
+    // Jump to each change: the change lands in the middle of the 10 s window, even when the
+    // plots had been zoomed elsewhere, and the row says where it is.
+    h.get_by_role_and_label(Role::Button, "Zoom in").click();
     h.run_steps(2);
+    h.get_by_role_and_label(Role::Button, "Zoom in").click();
+    h.run_steps(2);
+    assert!(!h.state().view.follow);
+    h.get_by_role_and_label(Role::Button, "Previous change").click();
+    h.run_steps(3);
     let first =
         h.state().session.store.markers.iter().find(|m| station::record::replay::is_jump_target(m)).unwrap().t_s;
     assert!((cursor(&h) - (first + 5.0)).abs() < 1e-9, "cursor {} first change {first}", cursor(&h));
+    let (x0, x1) = h.state().view.x_range;
+    assert!(x0 <= first - 1.0 && first < x1 && x1 - x0 > 9.9, "the change in view: {x0}..{x1}, change {first}");
+    h.get_by_label_contains(&format!("the change at {first:.2} s is in view, 5.00 s before the cursor"));
     h.get_by_role_and_label(Role::Button, "Next change").click();
     h.run_steps(2);
     assert!(cursor(&h) > 15.0, "second change at ~11 s: {}", cursor(&h));
@@ -376,6 +385,7 @@ fn a_recording_replays_with_timeline_jumps_and_scrubbing() {
     h.run_steps(2);
     assert!((cursor(&h) - 1.0).abs() < 0.01, "{}", cursor(&h));
     assert_shows_moment(&h, [0.0, 0.0]);
+    assert!(h.query_by_label_contains("s before the cursor").is_none(), "the jump's note goes with the jump");
     let rail = h.get_by_role_and_label(Role::Slider, "position").rect();
     h.drag_at(rail.left_center() + egui::vec2(0.15 * rail.width(), 0.0));
     h.run_steps(1);

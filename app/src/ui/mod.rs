@@ -382,7 +382,14 @@ impl StationApp {
         });
         if let Some(tl) = &mut session.timeline {
             let window_s = self.view.window_s;
-            egui::Panel::bottom("timeline").show(ui, |ui| replay::timeline_ui(ui, tl, &session.store, window_s));
+            let moved = egui::Panel::bottom("timeline")
+                .show(ui, |ui| replay::timeline_ui(ui, tl, &session.store, window_s))
+                .inner;
+            if moved && !tl.playing {
+                // Show the cursor, wherever the plots had been zoomed or dragged to.
+                self.view.follow = true;
+                self.view.paused = false;
+            }
         }
         let at = self.session.shown_moment_t_s();
         let store = &self.session.store;

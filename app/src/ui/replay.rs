@@ -25,8 +25,14 @@ pub fn readout(store: &Store, t_s: f64) -> String {
     out
 }
 
-pub fn timeline_ui(ui: &mut Ui, timeline: &mut Timeline, store: &Store, window_s: f64) {
+/// The timeline row; returns true when the user moved the cursor (a jump or a seek), so the
+/// plots follow it again even if they were zoomed or dragged elsewhere.
+pub fn timeline_ui(ui: &mut Ui, timeline: &mut Timeline, store: &Store, window_s: f64) -> bool {
     let end = store.last_t_s();
+    let before = timeline.cursor_t_s;
+    // The change last jumped to, so the row can say where it is while the cursor stays put.
+    let jumped_id = egui::Id::new("replay_jumped_to");
+    let mut jumped: Option<f64> = None;
     ui.horizontal(|ui| {
         let play = if timeline.playing { "Pause replay" } else { "Play" };
         if ui.button(play).clicked() {
@@ -45,14 +51,12 @@ pub fn timeline_ui(ui: &mut Ui, timeline: &mut Timeline, store: &Store, window_s
         if ui.button("Previous change").clicked()
             && let Some(m) = timeline.neighbour(&store.markers, window_s, false)
         {
-            let t = m.t_s;
-            timeline.jump_to(t, window_s, end);
+            jumped = Some(m.t_s);
         }
         if ui.button("Next change").clicked()
             && let Some(m) = timeline.neighbour(&store.markers, window_s, true)
         {
-            let t = m.t_s;
-            timeline.jump_to(t, window_s, end);
+            jumped = Some(m.t_s);
         }
         let jump_label = ui.label("jump to").id;
         let mut jump = None;
@@ -68,7 +72,11 @@ pub fn timeline_ui(ui: &mut Ui, timeline: &mut Timeline, store: &Store, window_s
             .response
             .labelled_by(jump_label);
         if let Some(t) = jump {
+            jumped = Some(t);
+        }
+        if let Some(t) = jumped {
             timeline.jump_to(t, window_s, end);
+            ui.data_mut(|d| d.insert_temp(jumped_id, t));
         }
     });
     ui.horizontal(|ui| {
@@ -85,6 +93,21 @@ pub fn timeline_ui(ui: &mut Ui, timeline: &mut Timeline, store: &Store, window_s
         }
     });
     ui.monospace(readout(store, shown_cursor(timeline, store)));
+    // Said while the cursor stays where the jump put it: the plots end at the cursor, so it
+    // sits half a window after the change, and the panels show that later moment.
+    let last_jump: Option<f64> = ui.data(|d| d.get_temp(jumped_id));
+    if let Some(t) = last_jump {
+        if (timeline.cursor_t_s - (t + 0.5 * window_s).min(end)).abs() < 1e-6 {
+            let c = timeline.cursor_t_s;
+            ui.small(format!(
+                "the change at {t:.2} s is in view, {:.2} s before the cursor: the panels show the robot at {c:.2} s",
+                c - t
+            ));
+        } else {
+            ui.data_mut(|d| d.remove::<f64>(jumped_id));
+        }
+    }
+    timeline.cursor_t_s != before
 }
 
 /// The "Open recording" dialog: the recordings folder, newest first, and a path field.
