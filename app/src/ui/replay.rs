@@ -31,7 +31,7 @@ pub fn timeline_ui(ui: &mut Ui, timeline: &mut Timeline, store: &Store, window_s
     let end = store.last_t_s();
     let before = timeline.cursor_t_s;
     // The change last jumped to, so the row can say where it is while the cursor stays put.
-    let jumped_id = egui::Id::new("replay_jumped_to");
+    let jumped_id = egui::Id::unique("replay_jumped_to");
     let mut jumped: Option<f64> = None;
     ui.horizontal(|ui| {
         let play = if timeline.playing { "Pause replay" } else { "Play" };
