@@ -491,9 +491,48 @@ fn the_analysis_view_analyses_the_session_and_overlays_the_models() {
     let overlays = &h.state().session.analysis.outcome.as_ref().unwrap().overlays;
     assert_eq!(overlays.len(), 2);
     assert_eq!(overlays[0].t_s.len(), overlays[0].extended.len());
+    wheel_scrolls_the_page_and_ctrl_wheel_zooms(&mut h);
     h.get_by_role_and_label(Role::Button, "Back to plots").click();
     h.run_steps(2);
     assert!(!h.state().analysis.show);
+}
+
+fn wheel(h: &mut Harness<'static, StationApp>, at: egui::Pos2, dy: f32, modifiers: egui::Modifiers) {
+    h.hover_at(at);
+    h.run_steps(1);
+    h.event(egui::Event::MouseWheel {
+        unit: egui::MouseWheelUnit::Point,
+        delta: egui::vec2(0.0, dy),
+        phase: egui::TouchPhase::Move,
+        source: egui::MouseWheelSource::Unknown,
+        modifiers,
+    });
+    // egui spreads a wheel step over a few frames.
+    h.run_steps(20);
+}
+
+/// Issue #14: on the Analysis page the wheel over a plot scrolls the page and leaves the plot
+/// alone; Ctrl+wheel zooms it, and then a button (not only a double-click) resets it.
+fn wheel_scrolls_the_page_and_ctrl_wheel_zooms(h: &mut Harness<'static, StationApp>) {
+    let hint = "Wheel: scroll the page";
+    let y = |h: &Harness<'static, StationApp>| h.query_all_by_label_contains(hint).next().unwrap().rect().top();
+    let top = y(h);
+    // Just below the hint: the first motor's overlay plot.
+    let over_plot = h.query_all_by_label_contains(hint).next().unwrap().rect().left_bottom() + egui::vec2(150.0, 60.0);
+    wheel(h, over_plot, -120.0, egui::Modifiers::NONE);
+    let scrolled = y(h);
+    assert!(scrolled < top - 50.0, "the page scrolled: {top} -> {scrolled}");
+    assert!(h.query_by_label("Reset zoom").is_none(), "the plot did not zoom or pan");
+    assert_eq!(h.state().analysis.zoomed, [false, false]);
+
+    let over_plot = h.query_all_by_label_contains(hint).next().unwrap().rect().left_bottom() + egui::vec2(150.0, 60.0);
+    wheel(h, over_plot, -120.0, egui::Modifiers::CTRL);
+    assert!((y(h) - scrolled).abs() < 1.0, "Ctrl+wheel leaves the page where it was");
+    assert_eq!(h.state().analysis.zoomed, [true, false], "motor 1's plots zoomed");
+    h.get_by_role_and_label(Role::Button, "Reset zoom").click();
+    h.run_steps(3);
+    assert_eq!(h.state().analysis.zoomed, [false, false]);
+    assert!(h.query_by_label("Reset zoom").is_none());
 }
 
 /// The Experiment panel: Start runs the ramp open loop (recorded, with the plan in the file),

@@ -14,6 +14,10 @@ pub struct AnalysisView {
     pub show: bool,
     /// The session's step metrics, when last measured.
     pub steps: Option<Vec<station::analysis::steps::StepMetrics>>,
+    /// Per motor: whether its plots were zoomed or panned last frame (they offer a reset).
+    pub zoomed: [bool; 2],
+    /// Per motor: give its plots back their whole data next frame.
+    pub reset: [bool; 2],
 }
 
 const MEASURED: Color32 = Color32::from_rgb(150, 150, 150);
@@ -24,7 +28,15 @@ fn pts(t: &[f64], y: &[f64]) -> PlotPoints<'static> {
     PlotPoints::from(t.iter().zip(y).map(|(a, b)| [*a, *b]).collect::<Vec<_>>())
 }
 
-fn residual_ui(ui: &mut Ui, o: &Overlay, height: f32) {
+/// Resets the plot if asked; says whether the user has zoomed or panned it.
+fn zoom_state(p: &mut egui_plot::PlotUi<'_>, reset: bool) -> bool {
+    if reset {
+        p.set_auto_bounds(true);
+    }
+    !p.auto_bounds().all()
+}
+
+fn residual_ui(ui: &mut Ui, o: &Overlay, height: f32, reset: bool) -> bool {
     let (before, after) = (o.residual(&o.baseline), o.residual(&o.extended));
     Plot::new(("analysis_residual", o.motor))
         .height(height)
@@ -36,10 +48,12 @@ fn residual_ui(ui: &mut Ui, o: &Overlay, height: f32) {
         .show(ui, |p| {
             p.line(Line::new("baseline error", pts(&o.t_s, &before)).color(BASELINE));
             p.line(Line::new("extended error", pts(&o.t_s, &after)).color(EXTENDED));
-        });
+            zoom_state(p, reset)
+        })
+        .inner
 }
 
-fn overlay_ui(ui: &mut Ui, o: &Overlay, height: f32) {
+fn overlay_ui(ui: &mut Ui, o: &Overlay, height: f32, reset: bool) -> bool {
     Plot::new(("analysis_overlay", o.motor))
         .height(height)
         // The wheel scrolls the page; Ctrl+wheel zooms, drag pans, double-click resets.
@@ -51,10 +65,12 @@ fn overlay_ui(ui: &mut Ui, o: &Overlay, height: f32) {
             p.line(Line::new("measured", pts(&o.t_s, &o.measured)).color(MEASURED));
             p.line(Line::new("baseline (FOPTD)", pts(&o.t_s, &o.baseline)).color(BASELINE));
             p.line(Line::new("extended", pts(&o.t_s, &o.extended)).color(EXTENDED));
-        });
+            zoom_state(p, reset)
+        })
+        .inner
 }
 
-pub fn analysis_ui(ui: &mut Ui, state: &AnalysisRun, samples: usize) -> Option<Intent> {
+pub fn analysis_ui(ui: &mut Ui, view: &mut AnalysisView, state: &AnalysisRun, samples: usize) -> Option<Intent> {
     let mut intent = None;
     ui.horizontal(|ui| {
         ui.heading("Analysis");
@@ -124,9 +140,16 @@ pub fn analysis_ui(ui: &mut Ui, state: &AnalysisRun, samples: usize) -> Option<I
                 analysis::percent(a.extended_fit_percent)
             ));
             if let Some(ov) = o.overlays.iter().find(|x| x.motor == a.motor) {
-                ui.small("Wheel: scroll the page · Ctrl+wheel: zoom · drag: pan · double-click: reset");
-                overlay_ui(ui, ov, 200.0);
-                residual_ui(ui, ov, 110.0);
+                let m = a.motor.min(1);
+                ui.horizontal(|ui| {
+                    ui.small("Wheel: scroll the page · Ctrl+wheel: zoom · drag: pan · double-click: reset");
+                    if view.zoomed[m] && ui.small_button("Reset zoom").clicked() {
+                        view.reset[m] = true;
+                    }
+                });
+                let reset = std::mem::take(&mut view.reset[m]);
+                let zoomed = overlay_ui(ui, ov, 200.0, reset);
+                view.zoomed[m] = residual_ui(ui, ov, 110.0, reset) || zoomed;
             }
             ui.separator();
         }

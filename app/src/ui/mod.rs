@@ -454,7 +454,12 @@ impl StationApp {
         egui::CentralPanel::default().show(ui, |ui| {
             if self.analysis.show {
                 intents.extend(steps::steps_ui(ui, self.analysis.steps.as_deref()));
-                intents.extend(analysis::analysis_ui(ui, &self.session.analysis, store.series.len()));
+                intents.extend(analysis::analysis_ui(
+                    ui,
+                    &mut self.analysis,
+                    &self.session.analysis,
+                    store.series.len(),
+                ));
             } else if self.path.show {
                 path::path_ui(ui, store, &mut self.path, at);
             } else {
