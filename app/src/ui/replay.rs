@@ -92,7 +92,9 @@ pub fn timeline_ui(ui: &mut Ui, timeline: &mut Timeline, store: &Store, window_s
             timeline.seek(t, end);
         }
     });
-    ui.monospace(readout(store, shown_cursor(timeline, store)));
+    // One line, so the panel does not grow and shrink as the values' widths change.
+    let line = readout(store, shown_cursor(timeline, store));
+    ui.add(egui::Label::new(RichText::new(&line).monospace()).truncate()).on_hover_text(line);
     // Said while the cursor stays where the jump put it: the plots end at the cursor, so it
     // sits half a window after the change, and the panels show that later moment.
     let last_jump: Option<f64> = ui.data(|d| d.get_temp(jumped_id));
