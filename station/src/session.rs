@@ -70,6 +70,8 @@ pub struct Session {
     pub foxglove: Option<crate::foxglove::FoxgloveServer>,
     /// Why the last attempt to serve Foxglove failed, for the status bar.
     pub foxglove_note: Option<String>,
+    /// A replay's events, served to Foxglove as the cursor passes them.
+    paced: crate::foxglove::paced::PacedReplay,
 }
 
 /// Gains sent with a model, waiting for the next reference step of that motor.
@@ -113,6 +115,7 @@ impl Session {
             mat_layout: None,
             foxglove: None,
             foxglove_note: None,
+            paced: Default::default(),
         }
     }
 
@@ -180,6 +183,7 @@ impl Session {
         self.link = Some(link);
         self.config = Some(config);
         self.timeline = None;
+        self.paced = Default::default();
     }
 
     /// Closes the link (or the replay) and its recording; the data stays in view.
@@ -188,6 +192,7 @@ impl Session {
         self.stop_recording();
         self.link = None;
         self.timeline = None;
+        self.paced = Default::default();
         self.store.link = LinkState::Idle;
     }
 
@@ -211,6 +216,7 @@ impl Session {
         self.config = None;
         self.store = Store::new();
         self.analysis = AnalysisRun::default();
+        self.paced = Default::default();
     }
 
     pub fn link(&self) -> Option<&LinkHandle> {
@@ -271,6 +277,7 @@ impl Session {
             self.store.link_queued = link.backlog().queued();
             self.store.link_dropped = link.backlog().dropped();
         }
+        self.serve_replay();
         n
     }
 
@@ -286,10 +293,28 @@ impl Session {
         if let Some(r) = &mut self.recorder {
             r.record(&e);
         }
+        if self.timeline.is_some() {
+            // A replay goes to Foxglove at its cursor's pace (`serve_replay`), kept whether or
+            // not a server runs now, so one started later serves it all the same.
+            let kept = crate::foxglove::paced::servable(&e).then(|| e.clone());
+            self.store.ingest(e);
+            if let Some(k) = kept {
+                self.paced.push(self.store.last_t_s(), k);
+            }
+            return;
+        }
         if let Some(f) = &mut self.foxglove {
             f.publish(&e);
         }
         self.store.ingest(e);
+    }
+
+    /// Serves Foxglove the replayed events the cursor has passed since the last call.
+    fn serve_replay(&mut self) {
+        let (Some(tl), Some(f)) = (&self.timeline, &mut self.foxglove) else { return };
+        for e in self.paced.due(tl.cursor_t_s) {
+            f.publish(e);
+        }
     }
 
     /// Ends the link in order: it says goodbye (the course firmware gets its `'B'`), its last

@@ -189,3 +189,76 @@ fn the_shipped_layout_plots_fields_the_server_serves() {
     }
     assert!(checked >= 9, "{checked} paths");
 }
+
+/// The samples that arrive within `quiet` of each other, as seqs (each checked against the
+/// recording, byte for byte and at its log time).
+fn drain_samples(
+    ws: &mut WebSocket<TcpStream>,
+    stored: &std::collections::BTreeMap<u64, (u64, Vec<u8>)>,
+    quiet: Duration,
+) -> Vec<u64> {
+    ws.get_ref().set_read_timeout(Some(quiet)).unwrap();
+    let mut seqs = Vec::new();
+    loop {
+        match ws.read() {
+            Ok(Message::Binary(b)) => {
+                let (t, bytes) = (u64::from_le_bytes(b[5..13].try_into().unwrap()), b[13..].to_vec());
+                let seq = serde_json::from_slice::<Value>(&bytes).unwrap()["seq"].as_u64().unwrap();
+                assert_eq!(stored[&seq], (t, bytes), "sample {seq} served as recorded");
+                seqs.push(seq);
+            }
+            Ok(_) => {}
+            Err(tungstenite::Error::Io(e))
+                if matches!(e.kind(), std::io::ErrorKind::WouldBlock | std::io::ErrorKind::TimedOut) =>
+            {
+                return seqs;
+            }
+            Err(e) => panic!("{e}"),
+        }
+    }
+}
+
+/// A replay goes to Foxglove as its cursor moves, not in one burst as the file loads: the
+/// samples the cursor passes, in order; after a jump, the last 2 s before the cursor; after a
+/// seek back, from 2 s before the new cursor again.
+#[test]
+fn a_replay_is_served_as_its_cursor_moves_not_as_it_loads() {
+    let out = tmp("replayed.mcap");
+    let (mut child, _, rest) = record(&out, "5");
+    assert!(child.wait().unwrap().success(), "{}", rest.join().unwrap());
+    let stored = recorded(&out);
+    let s0 = *stored.keys().next().unwrap();
+
+    let mut session = station::session::Session::new(std::sync::Arc::new(|| {}));
+    let addr = session.serve_foxglove("127.0.0.1:0").unwrap().to_string();
+    let mut ws = connect(&addr, TcpStream::connect(&addr).unwrap());
+    subscribe_samples(&mut ws);
+    let deadline = Instant::now() + Duration::from_secs(10);
+    while session.foxglove.as_ref().unwrap().clients().first().is_none_or(|c| c.subscriptions == 0) {
+        assert!(Instant::now() < deadline, "the subscription never arrived");
+        std::thread::sleep(Duration::from_millis(5));
+    }
+
+    session.open_replay(&out, 1.005);
+    let deadline = Instant::now() + Duration::from_secs(20);
+    while !matches!(session.store.link, station::store::LinkState::Replay { loading: false, .. }) {
+        assert!(Instant::now() < deadline, "the replay never finished loading");
+        session.wait_and_drain(Duration::from_millis(20), Duration::from_millis(50));
+    }
+    assert!(session.store.series.len() >= 450, "the whole file is in: {}", session.store.series.len());
+    let quiet = Duration::from_millis(300);
+    let first = drain_samples(&mut ws, &stored, quiet);
+    assert_eq!(first, (s0..=s0 + 100).collect::<Vec<_>>(), "only the first second, not the file");
+
+    let seek = |session: &mut station::session::Session, t_s: f64| {
+        session.timeline.as_mut().unwrap().cursor_t_s = t_s;
+        session.drain(Duration::from_millis(5));
+    };
+    seek(&mut session, 1.505);
+    assert_eq!(drain_samples(&mut ws, &stored, quiet), (s0 + 101..=s0 + 150).collect::<Vec<_>>(), "played on");
+    seek(&mut session, 4.005);
+    assert_eq!(drain_samples(&mut ws, &stored, quiet), (s0 + 201..=s0 + 400).collect::<Vec<_>>(), "a jump: 2 s");
+    seek(&mut session, 0.505);
+    assert_eq!(drain_samples(&mut ws, &stored, quiet), (s0..=s0 + 50).collect::<Vec<_>>(), "a seek back");
+    assert_eq!(session.foxglove.as_ref().unwrap().dropped_total(), 0, "nothing dropped on the way");
+}

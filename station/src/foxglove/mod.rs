@@ -11,6 +11,10 @@
 //! PlotJuggler's bridge and older Foxglove clients do not offer, and it drops a slow client's
 //! messages without counting them; the protocol's few messages are written here instead, on
 //! tokio-tungstenite.
+//!
+//! A replay is served as its cursor moves ([`paced`]), not as fast as the file loads.
+
+pub mod paced;
 
 use std::collections::HashMap;
 use std::net::SocketAddr;
@@ -54,6 +58,8 @@ pub struct ClientStats {
     pub sent: u64,
     /// Messages it was too slow for.
     pub dropped: u64,
+    /// Topics it has subscribed to.
+    pub subscriptions: usize,
 }
 
 struct Client {
@@ -121,8 +127,15 @@ impl FoxgloveServer {
     /// The clients connected now.
     pub fn clients(&self) -> Vec<ClientStats> {
         let clients = self.shared.clients.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
-        let mut v: Vec<ClientStats> =
-            clients.values().map(|c| ClientStats { peer: c.peer, sent: c.sent, dropped: c.dropped }).collect();
+        let mut v: Vec<ClientStats> = clients
+            .values()
+            .map(|c| ClientStats {
+                peer: c.peer,
+                sent: c.sent,
+                dropped: c.dropped,
+                subscriptions: c.subscriptions.len(),
+            })
+            .collect();
         v.sort_by_key(|c| c.peer);
         v
     }
