@@ -794,10 +794,13 @@ fn new_data_repaints_at_the_set_pace_and_a_paused_view_hardly_at_all() {
     h.state_mut().redraw.chosen_hz = Some(20.0);
     h.run_steps(1);
     assert_eq!(h.state().repaint_pace_ms.load(std::sync::atomic::Ordering::Relaxed), 50);
-    assert_eq!(h.state().settings().max_repaint_hz, Some(20.0));
+    assert_eq!(h.state().settings().redraw_hz, Some(20.0));
     h.get_by_role_and_label(Role::Button, "auto").click();
     h.run_steps(2);
-    assert_eq!(h.state().settings().max_repaint_hz, None);
+    assert_eq!(h.state().settings().redraw_hz, None);
+    // An older build's saved 30 Hz (saved whether chosen or not) leaves the pace automatic.
+    let old: Settings = serde_json::from_str(r#"{"window_s": 10.0, "max_repaint_hz": 30.0}"#).unwrap();
+    assert_eq!(StationApp::new(Arc::new(|| {}), old).redraw.chosen_hz, None);
     assert_eq!(h.state().repaint_pace_ms.load(std::sync::atomic::Ordering::Relaxed), 100);
     h.get_by_role_and_label(Role::Button, "Pause").click();
     h.run_steps(2);

@@ -78,8 +78,10 @@ pub struct Settings {
     pub connect: ConnectForm,
     pub window_s: Option<f64>,
     /// At most this many repaints a second for new data, if the user chose it; otherwise
-    /// [`redraw::GPU_HZ`], or [`redraw::SOFTWARE_HZ`] on a software renderer.
-    pub max_repaint_hz: Option<f64>,
+    /// [`redraw::GPU_HZ`], or [`redraw::SOFTWARE_HZ`] on a software renderer. Builds before
+    /// the software pace saved their 30 Hz as `max_repaint_hz` whether chosen or not; that
+    /// key is no longer read, so it cannot pin a software renderer at 30 Hz.
+    pub redraw_hz: Option<f64>,
 }
 
 const SETTINGS_KEY: &str = "groundstation.settings";
@@ -141,7 +143,7 @@ impl StationApp {
             confirm_replay: None,
             repaint_pace_ms: Arc::new(std::sync::atomic::AtomicU64::new(33)),
             redraw: redraw::Redraw {
-                chosen_hz: settings.max_repaint_hz.filter(|h| h.is_finite() && *h >= 1.0),
+                chosen_hz: settings.redraw_hz.filter(|h| h.is_finite() && *h >= 1.0),
                 software: None,
             },
         }
@@ -176,11 +178,7 @@ impl StationApp {
     }
 
     pub fn settings(&self) -> Settings {
-        Settings {
-            connect: self.connect.clone(),
-            window_s: Some(self.view.window_s),
-            max_repaint_hz: self.redraw.chosen_hz,
-        }
+        Settings { connect: self.connect.clone(), window_s: Some(self.view.window_s), redraw_hz: self.redraw.chosen_hz }
     }
 
     /// Moves waiting events into the store, for at most `DRAIN_BUDGET`, and the experiment on.
