@@ -23,14 +23,13 @@ pub struct PacedReplay {
 }
 
 /// Whether the event goes out on a topic: only these are kept (about one per sample).
-pub fn servable(e: &Inbound) -> bool {
-    matches!(e, Inbound::Uplink { .. } | Inbound::Downlink { .. } | Inbound::Prediction(_))
-}
+pub use crate::record::has_json_message as servable;
 
-/// A sample: the one kind a jump may skip, because the plots only need the last seconds of
-/// them. Settings, acks and logs passed on the way are served whatever their age.
+/// A sample (the robot's, or the course firmware's bare floats): the one kind a jump may skip,
+/// because the plots only need the last seconds of them. Settings, acks and logs passed on the
+/// way are served whatever their age.
 fn bulk(e: &Inbound) -> bool {
-    matches!(e, Inbound::Uplink { msg: Uplink::Sample(_), .. })
+    matches!(e, Inbound::Uplink { msg: Uplink::Sample(_), .. } | Inbound::Legacy { .. })
 }
 
 impl PacedReplay {
@@ -126,6 +125,19 @@ mod tests {
         assert_eq!(s[0], u32::MAX);
         assert_eq!(&s[1..], (1000..=1200).collect::<Vec<_>>());
         assert!(due.len() < CLIENT_QUEUE, "{} fit a client's queue", due.len());
+    }
+
+    #[test]
+    fn the_course_firmwares_samples_are_kept_and_skipped_like_the_robots() {
+        let mut r = PacedReplay::default();
+        for seq in 0..1000u32 {
+            let sample = protocol::legacy::LegacySample::default();
+            let e = Inbound::Legacy { seq, t_us: u64::from(seq) * 10_000, sample, host_time_ns: 0 };
+            r.push(f64::from(seq) * 0.01, e);
+        }
+        assert_eq!(r.len(), 1000, "a course-stream replay is served too");
+        r.due(0.5);
+        assert_eq!(r.due(8.005).len(), 200, "a jump serves its last 2 s: 6.01 s to 8.00 s");
     }
 
     #[test]

@@ -240,6 +240,12 @@ impl<W: Write + Seek> Recorder<W> {
     }
 }
 
+/// Whether [`json_message`] makes a message of `event`, without writing it: its twin, kept
+/// beside it so the two cannot disagree (a unit test holds them together).
+pub fn has_json_message(event: &Inbound) -> bool {
+    matches!(event, Inbound::Uplink { .. } | Inbound::Prediction(_) | Inbound::Legacy { .. } | Inbound::Downlink { .. })
+}
+
 /// The JSON message an event makes on its topic, as the recording writes it and the Foxglove
 /// server serves it (one encoding for both, so they cannot disagree): written into `buf`,
 /// returning the topic and log time. Events that carry no JSON message give `None`.
@@ -295,4 +301,28 @@ pub fn json_message(event: &Inbound, buf: &mut Vec<u8>) -> Result<Option<(&'stat
         _ => return Ok(None),
     };
     Ok(Some((topic, t)))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// `has_json_message` says yes exactly where `json_message` writes a message.
+    #[test]
+    fn the_cheap_check_agrees_with_the_encoder() {
+        let events = [
+            Inbound::Uplink { msg: Uplink::Sample(protocol::Sample::default()), host_time_ns: 1 },
+            Inbound::Uplink { msg: Uplink::Mode { open_loop: [false; 2] }, host_time_ns: 1 },
+            Inbound::Legacy { seq: 0, t_us: 0, sample: protocol::legacy::LegacySample::default(), host_time_ns: 1 },
+            Inbound::Downlink { msg: protocol::Downlink::Hello { protocol: 2 }, host_time_ns: 1 },
+            Inbound::RawUplink { body: vec![1, 2], host_time_ns: 1 },
+            Inbound::Connected { description: "x".into() },
+            Inbound::NoHello,
+            Inbound::ReplayLoaded { note: None },
+        ];
+        let mut buf = Vec::new();
+        for e in &events {
+            assert_eq!(has_json_message(e), json_message(e, &mut buf).unwrap().is_some(), "{e:?}");
+        }
+    }
 }
