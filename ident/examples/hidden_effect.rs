@@ -1,5 +1,5 @@
 //! Hides one effect in simulated runs and prints what the analysis finds:
-//! `cargo run --release -p model --example hidden_effect -- speed_ripple 0.07 5`
+//! `cargo run --release -p ident --example hidden_effect -- speed_ripple 0.07 5`
 //! (effect, its value, how many seeded datasets).
 
 use ident::{analyse_motor, experiment};

@@ -1,6 +1,7 @@
 //! Identification experiments on the simulated robot: an excitation of steps and ramps in
-//! both directions at several voltages (what a student should run on the real robot too), and
-//! open-loop runs of it. The analysis never sees how the data was made, only the series.
+//! both directions at several voltages (what a student should run on the real robot too),
+//! open-loop runs of it, and closed-loop runs through the firmware's PI on reference steps.
+//! The analysis never sees how the data was made, only the series.
 
 use alloc::vec::Vec;
 
@@ -8,6 +9,7 @@ use rand_chacha::ChaCha8Rng;
 use rand_core::{Rng, SeedableRng};
 
 use super::sim::Series;
+use model::Pi;
 use model::robot::{PERIOD_S, RobotConfig, SimRobot};
 
 fn uniform(rng: &mut ChaCha8Rng, lo: f64, hi: f64) -> f64 {
@@ -82,4 +84,50 @@ pub fn open_loop(config: RobotConfig, voltages: &[Vec<f64>; 2]) -> Run {
         ],
         true_speed_rad_s: truth,
     }
+}
+
+/// `samples` speed references at the 10 ms period: holds of 1.5–3 s at 2–14 rad/s (some past
+/// a ceiling), alternating direction every two holds, rests between, starting at rest — the
+/// lab's PI tests with the keypad's setpoints.
+pub fn reference_steps(seed: u64, samples: usize) -> Vec<f64> {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed ^ 0x5e7);
+    let mut out = Vec::with_capacity(samples);
+    out.extend(core::iter::repeat_n(0.0, 30.min(samples)));
+    let mut k = 0u32;
+    while out.len() < samples {
+        let sign = if (k / 2).is_multiple_of(2) { 1.0 } else { -1.0 };
+        let level = if k % 5 == 4 { 0.0 } else { sign * uniform(&mut rng, 2.0, 14.0) };
+        let hold = (uniform(&mut rng, 1.5, 3.0) / PERIOD_S) as usize;
+        out.extend(core::iter::repeat_n(level, hold));
+        k += 1;
+    }
+    out.truncate(samples);
+    out
+}
+
+/// Drives a fresh robot through the firmware's PI (`gains[m]` = `(kp, ki)`, anti-windup on)
+/// following `references` per motor; logs as the firmware does: the speed read at tick k and
+/// the voltage the PI applied from then on.
+pub fn closed_loop(config: RobotConfig, references: &[Vec<f64>; 2], gains: [(f32, f32); 2]) -> Run {
+    let n = references[0].len().min(references[1].len());
+    let mut robot = SimRobot::new(config);
+    let mut pi = gains.map(|(kp, ki)| Pi::new(kp, ki));
+    let mut measured = [Vec::with_capacity(n), Vec::with_capacity(n)];
+    let mut volts = [Vec::with_capacity(n), Vec::with_capacity(n)];
+    let mut truth = [Vec::with_capacity(n), Vec::with_capacity(n)];
+    let mut speed = [0.0f32; 2];
+    for (r0, r1) in references[0][..n].iter().zip(&references[1][..n]) {
+        let reference = [*r0, *r1];
+        let mut v = [0.0f32; 2];
+        for m in 0..2 {
+            v[m] = pi[m].step(reference[m] as f32, speed[m], PERIOD_S as f32).voltage_v;
+            measured[m].push(f64::from(speed[m]));
+            volts[m].push(f64::from(v[m]));
+            truth[m].push(robot.true_speed_rad_s()[m]);
+        }
+        speed = robot.step(v);
+    }
+    let [m0, m1] = measured;
+    let [v0, v1] = volts;
+    Run { measured: [Series::new(PERIOD_S, v0, m0), Series::new(PERIOD_S, v1, m1)], true_speed_rad_s: truth }
 }

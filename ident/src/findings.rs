@@ -48,7 +48,7 @@ fn raw(t: Term, m: &MotorModel) -> Vec<RawParam> {
         Term::SpeedRipple => {
             let r = ripple(&m.ripple);
             alloc::vec![
-                ("amplitude_rad_s", r.amplitude_rad_s, false, Some(0.0)),
+                ("amplitude_rad_s", r.amplitude_rad_s, true, Some(0.0)),
                 ("order", libm::round(r.order), false, None)
             ]
         }
@@ -107,6 +107,53 @@ pub struct Coverage {
     /// Per run, `|v|` of each sample and whether it was held or changed slowly (≤
     /// [`SLOW_V_PER_TICK`] since the last): where the motor had time to show what a voltage does.
     pub held_voltages_v: Vec<Vec<(f64, bool)>>,
+    /// Steady levels `(|v|, |ω|)`: half seconds in which the speed had settled and the voltage's
+    /// mean held, open loop or under a PI (whose voltage jitters about the mean the motor's
+    /// static curve asks for). Levels at several voltages pin the static curve — a dead zone's
+    /// threshold by extrapolation, as the lab found it — where no voltage dwells near it.
+    pub levels: Vec<Level>,
+}
+
+/// One steady level: the means of `|v|` and `|ω|` over half a second, and how much the voltage
+/// jittered about its mean there (0 for a held step, the PI's swing in closed loop).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Level {
+    pub voltage_v: f64,
+    pub speed_rad_s: f64,
+    pub voltage_sd_v: f64,
+}
+
+/// One steady level is the mean over this many samples (0.5 s at 10 ms): a PI holding a
+/// reference for a second or two still gives one after its transient.
+const LEVEL_SAMPLES: usize = 50;
+/// Levels whose voltages differ by less than this are the same level.
+const LEVEL_SPACING_V: f64 = 0.3;
+
+/// Each half second of `s` in which the speed had settled (its mean within three floors, or
+/// 2 %, of the half second before, and the wheel turning) and the voltage's mean held (within
+/// 0.15 V or 3 %). Either may also move by half its own spread inside the half second: under a
+/// PI the voltage jumps with every encoder count and swings against the wheel's ripple (±1 V
+/// at 1–2 Hz), so half-second means wander by that much while the level holds; a step or a
+/// ramp moves the mean by more than it spreads.
+pub fn steady_levels(s: &Series, floor_rad_s: f64) -> Vec<Level> {
+    let n = s.len() / LEVEL_SAMPLES;
+    let stats = |x: &[f64], k: usize| {
+        let part = &x[k * LEVEL_SAMPLES..(k + 1) * LEVEL_SAMPLES];
+        let m = part.iter().sum::<f64>() / LEVEL_SAMPLES as f64;
+        let sd = libm::sqrt(part.iter().map(|y| (y - m) * (y - m)).sum::<f64>() / LEVEL_SAMPLES as f64);
+        (m, sd)
+    };
+    let v: Vec<(f64, f64)> = (0..n).map(|k| stats(&s.voltage_v, k)).collect();
+    let w: Vec<(f64, f64)> = (0..n).map(|k| stats(&s.speed_rad_s, k)).collect();
+    (1..n)
+        .filter(|&k| {
+            let (wk, wj, vk, vj) = (w[k].0, w[k - 1].0, v[k].0, v[k - 1].0);
+            let w_tol = (3.0 * floor_rad_s).max(0.02 * wk.abs()).max(0.5 * w[k].1.max(w[k - 1].1));
+            let v_tol = (0.15f64).max(0.03 * vk.abs()).max(0.5 * v[k].1.max(v[k - 1].1));
+            (wk - wj).abs() <= w_tol && (vk - vj).abs() <= v_tol && wk.abs() > 4.0 * floor_rad_s.max(0.05)
+        })
+        .map(|k| Level { voltage_v: v[k].0.abs(), speed_rad_s: w[k].0.abs(), voltage_sd_v: v[k].1 })
+        .collect()
 }
 
 /// A voltage changing by at most this per sample counts as held (a slow ramp included; a PI
@@ -140,7 +187,30 @@ impl Coverage {
                     (0..v.len()).map(|k| (v[k].abs(), k > 0 && (v[k] - v[k - 1]).abs() <= SLOW_V_PER_TICK)).collect()
                 })
                 .collect(),
+            levels: runs.iter().flat_map(|s| steady_levels(s, floor_rad_s)).collect(),
         }
+    }
+
+    /// The distinct voltages (at least [`LEVEL_SPACING_V`] apart) of steady levels above `v`,
+    /// lowest first, with the speed held there.
+    pub fn levels_above(&self, v: f64) -> Vec<Level> {
+        let mut above: Vec<Level> = self.levels.iter().copied().filter(|l| l.voltage_v > v).collect();
+        above.sort_by(|a, b| a.voltage_v.total_cmp(&b.voltage_v));
+        let mut distinct: Vec<Level> = Vec::new();
+        for l in above {
+            if distinct.last().is_none_or(|d| l.voltage_v - d.voltage_v >= LEVEL_SPACING_V) {
+                distinct.push(l);
+            }
+        }
+        distinct
+    }
+
+    /// Whether a threshold at `th` is seen where the voltage dwells on both sides of it (the
+    /// wheel stays put below, creeps above), rather than extrapolated from levels above it.
+    pub fn dwells_around(&self, th: f64) -> bool {
+        let w = (0.5 * th).max(MIN_BAND_V);
+        self.held_between(th - w, th) >= NEAR_THRESHOLD_SAMPLES
+            && self.held_between(th, th + w) >= NEAR_THRESHOLD_SAMPLES
     }
 
     /// Held samples with `|v|` in `[lo, hi]`, counted only in stretches of at least
@@ -163,19 +233,81 @@ impl Coverage {
         total
     }
 
+    /// Where the speeds level off, as measured: the mean speed of the steady levels at the
+    /// highest voltage held, with a 95 % interval from how those half seconds spread (each
+    /// one observation, Student's t). What a reference can get at most, whatever the fitted
+    /// knee's asymptote; `None` without a steady level.
+    pub fn level_off(&self) -> Option<Param> {
+        let top = self.top_held_v();
+        let at: Vec<f64> =
+            self.levels.iter().filter(|l| top - l.voltage_v < LEVEL_SPACING_V).map(|l| l.speed_rad_s).collect();
+        let n = at.len();
+        if n == 0 {
+            return None;
+        }
+        let mean = at.iter().sum::<f64>() / n as f64;
+        let sd = if n > 1 {
+            libm::sqrt(at.iter().map(|w| (w - mean) * (w - mean)).sum::<f64>() / (n - 1) as f64)
+        } else {
+            0.0
+        };
+        // One half second alone says nothing of its spread: then the level is known to the
+        // encoder's step.
+        let half = if n > 1 { super::stats::t_quantile(n - 1, false) * sd / libm::sqrt(n as f64) } else { 0.16 };
+        Some(Param { name: "level_off_rad_s", value: mean, interval: [mean - half, mean + half], neutral: None })
+    }
+
+    /// The highest voltage of a steady level, or the highest voltage applied without one.
+    pub fn top_held_v(&self) -> f64 {
+        let top = self.levels.iter().map(|l| l.voltage_v).fold(0.0, f64::max);
+        if top > 0.0 { top } else { self.max_voltage_v }
+    }
+
     /// Enough motion both ways to compare them: 5 % of the samples each.
     pub fn both_directions(&self) -> bool {
         self.forward_share >= 0.05 && self.reverse_share >= 0.05
     }
 }
 
+/// How far an extrapolated threshold is trusted: to within this share of the distance the
+/// line is extended over (from the lowest steady level down to the threshold). The static
+/// curve of a real motor bends near its breakaway (friction falls once the wheel turns), so a
+/// line through the levels above says where the threshold is, not how sharp: on the lab's
+/// motors the line through the two lowest levels and the one through all of them land about
+/// that far apart.
+pub const EXTRAPOLATION_SHARE: f64 = 0.5;
+/// The most a normal voltage swing of σ moves a threshold read off mean levels, over σ: `φ(0)`.
+const JITTER_SHARE: f64 = 0.398_942_280_401_432_7;
+
+/// For a threshold `th` the runs only extrapolate to (no dwell around it, two or more steady
+/// levels above it): the half-width its interval needs at least, and the lowest voltage of a
+/// steady level, where the wheel was seen turning. `None` where the threshold is observed, or
+/// cannot be extrapolated.
+pub fn extrapolated_breakaway(th: f64, c: &Coverage) -> Option<(f64, f64)> {
+    if c.dwells_around(th) {
+        return None;
+    }
+    let levels = c.levels_above(th);
+    let lowest = levels.first()?;
+    // Under a PI the voltage swings about its mean (σ), and where a swing dips below the
+    // threshold the motor still gets the part above it: the mean speed against the mean
+    // voltage bends towards zero near the threshold, so the line through the levels lands low.
+    // For a normal swing `E[max(v − th, 0)] − (E[v] − th)` is at most `σ·φ(0) ≈ 0.4·σ`: the
+    // interval widens by that, and the lowest level bounds the threshold only that far above.
+    let jitter = JITTER_SHARE * lowest.voltage_sd_v;
+    (levels.len() >= 2).then_some((EXTRAPOLATION_SHARE * (lowest.voltage_v - th) + jitter, lowest.voltage_v + jitter))
+}
+
+/// A ceiling is seen where, at the highest voltage held, it takes at least this share off
+/// the speed the straight line would reach.
+const MIN_BEND: f64 = 0.05;
+
 /// A run long enough to show a battery's drift.
 const MIN_DRIFT_RUN_S: f64 = 60.0;
 
 /// Why the runs cannot pin `t` down as fitted, or `None` if they can. Checked on top of the
 /// interval, for what an interval cannot see: a parameter outside what was measured.
-pub fn unpinned(t: Term, m: &MotorModel, params: &[Param], c: &Coverage) -> Option<String> {
-    let upper = |name: &str| params.iter().find(|p| p.name == name).map_or(f64::INFINITY, |p| p.interval[1]);
+pub fn unpinned(t: Term, m: &MotorModel, c: &Coverage) -> Option<String> {
     // A fit that runs into the edge of what the model allows has found no value, only a
     // direction: the data would have gone further, so the term stands for something else.
     let (name, value, lo, hi) = match t {
@@ -195,17 +327,21 @@ pub fn unpinned(t: Term, m: &MotorModel, params: &[Param], c: &Coverage) -> Opti
     }
     match t {
         Term::Saturation => {
-            // The fitted ceiling is an asymptote: the data must run into the knee (the linear
-            // model at the highest voltage well past it) and the asymptote must sit at the
-            // speeds measured, not above them.
-            let fastest = c.max_speed_rad_s;
-            let linear = MotorModel { max_speed_rad_s: f64::INFINITY, ..m.clone() }.target(c.max_voltage_v, 0.0).abs();
-            let reached = linear >= m.max_speed_rad_s;
-            (!reached || m.max_speed_rad_s > 1.25 * fastest || upper("max_speed_rad_s") > 1.5 * fastest).then(|| {
+            // The data must run into the knee: at the highest voltage applied, the model with
+            // the ceiling reaches clearly less than the straight line would. Where the knee's
+            // asymptote lies is not asked — a soft knee's sits above every speed measured, and
+            // the speeds still level off (the lab's 11.96 and 12.32 rad/s at 5 and 5.5 V).
+            let top = c.max_voltage_v;
+            let linear = MotorModel { max_speed_rad_s: f64::INFINITY, ..m.clone() }.target(top, 0.0).abs();
+            let level = m.target(top, 0.0).abs();
+            (linear < (1.0 + MIN_BEND) * level || level > 1.25 * c.max_speed_rad_s).then(|| {
                 format!(
-                    "no run reached a ceiling: the fitted one ({:.1} rad/s) is not where the measured speeds level off \
-                     (the fastest is {fastest:.1} rad/s)",
-                    m.max_speed_rad_s
+                    "no run reached a ceiling: at {top:.1} V, the highest voltage applied, the fitted knee ({:.1} rad/s) \
+                     takes the speed to {level:.1} rad/s, against {linear:.1} rad/s without it, less than {:.0} % apart \
+                     (the fastest measured is {:.1} rad/s)",
+                    m.max_speed_rad_s,
+                    MIN_BEND * 100.0,
+                    c.max_speed_rad_s
                 )
             })
         }
@@ -226,18 +362,25 @@ pub fn unpinned(t: Term, m: &MotorModel, params: &[Param], c: &Coverage) -> Opti
         }),
         Term::DeadZone => {
             // A threshold is seen where the voltage dwells on both sides of it (the wheel
-            // stays put below, creeps above); from levels far above it is only extrapolated,
-            // and in closed loop it then trades against the gain and the ceiling.
+            // stays put below, creeps above), or extrapolated from steady levels at two or more
+            // voltages above it (the static curve's intercept, as the lab found it). One level
+            // pins no line: the threshold then trades against the gain and the ceiling.
             let th = m.breakaway_v;
-            let w = (0.5 * th).max(MIN_BAND_V);
-            let (below, above) = (c.held_between(th - w, th), c.held_between(th, th + w));
-            (below < NEAR_THRESHOLD_SAMPLES || above < NEAR_THRESHOLD_SAMPLES).then(|| {
+            let levels = c.levels_above(th);
+            (!c.dwells_around(th) && levels.len() < 2).then(|| {
+                let w = (0.5 * th).max(MIN_BAND_V);
+                let seen = match levels.first() {
+                    Some(Level { voltage_v: v, speed_rad_s: speed, .. }) => {
+                        format!("only one steady level above it ({speed:.1} rad/s at {v:.2} V), and a line through one level has no intercept")
+                    }
+                    None => String::from("no steady level above it to extrapolate from"),
+                };
                 format!(
-                    "no run dwells at a voltage on both sides of the fitted threshold ({th:.2} V): {below} held samples \
-                     between {:.2} and {th:.2} V, {above} between {th:.2} and {:.2} V, {NEAR_THRESHOLD_SAMPLES} needed on \
-                     each side, so the threshold is only extrapolated",
+                    "no run dwells at a voltage on both sides of the fitted threshold ({th:.2} V: {} held samples \
+                     between {:.2} and {th:.2} V, {} above), and {seen}, so the threshold is not pinned",
+                    c.held_between(th - w, th),
                     (th - w).max(0.0),
-                    th + w
+                    c.held_between(th, th + w),
                 )
             })
         }
@@ -295,6 +438,19 @@ pub fn evidence(t: Term, motor: usize, m: &MotorModel, params: &[Param], c: &Cov
     let n = motor + 1;
     let p = |i: usize| &params[i];
     match t {
+        Term::DeadZone if !c.dwells_around(m.breakaway_v) => {
+            let levels = c.levels_above(m.breakaway_v);
+            let (lo, hi) = (levels.first().map_or(0.0, |l| l.voltage_v), levels.last().map_or(0.0, |l| l.voltage_v));
+            format!(
+                "Motor {n} needs about {:.2} V ({} V) to move (static friction): extrapolated from the steady speeds \
+                 it holds at {} voltages between {lo:.1} and {hi:.1} V, which grow faster than the voltage; no run \
+                 holds a voltage below {lo:.1} V, so the threshold itself is not observed. The first-order model \
+                 predicts motion from the first volt.",
+                m.breakaway_v,
+                span(p(0), 1.0, 2),
+                levels.len()
+            )
+        }
         Term::DeadZone => format!(
             "Motor {n} does not move below about {:.2} V ({} V), and above it the speed grows faster than the voltage \
              (static friction): the first-order model predicts motion from the first volt.",
@@ -302,10 +458,12 @@ pub fn evidence(t: Term, motor: usize, m: &MotorModel, params: &[Param], c: &Cov
             span(p(0), 1.0, 2)
         ),
         Term::Saturation => format!(
-            "Motor {n}'s speed levels off: at {:.1} V it reaches {:.1} rad/s where the first-order model keeps rising \
-             in proportion; the fitted ceiling it approaches is {:.1} rad/s ({} rad/s).",
-            c.max_voltage_v,
-            m.target(c.max_voltage_v, 0.0).abs().min(c.max_speed_rad_s),
+            "Motor {n}'s speed levels off: at {:.1} V it reaches {:.1} rad/s ({} rad/s) where the first-order model \
+             keeps rising in proportion; no reference above that is reached. The fitted knee approaches {:.1} rad/s \
+             ({} rad/s).",
+            c.top_held_v(),
+            params.get(2).map_or(m.target(c.top_held_v(), 0.0).abs(), |l| l.value),
+            params.get(2).map_or_else(|| String::from("not held long enough for an interval"), |l| span(l, 1.0, 1)),
             m.max_speed_rad_s,
             span(p(0), 1.0, 1)
         ),
@@ -394,42 +552,60 @@ mod tests {
             longest_run_s: 15.0,
             dt_s: 0.01,
             held_voltages_v: vec![vec![(0.0, true); 100]],
+            levels: vec![],
         };
         let mut m = MotorModel::foptd(2.0, 0.5, 0.05);
         m.max_speed_rad_s = 23.1;
-        let p = [param(23.1, [20.0, 27.0], f64::INFINITY)];
-        let why = unpinned(Term::Saturation, &m, &p, &c).unwrap();
+        let why = unpinned(Term::Saturation, &m, &c).unwrap();
         assert!(why.contains("no run reached a ceiling"), "{why}");
         assert!(suggestion(Term::Saturation, 1, &c).contains("above 4.0 V"));
         // 2 rad/s/V at 4 V would be 8 rad/s: a ceiling at 12 is never reached, however tight.
         m.max_speed_rad_s = 11.8;
-        let ceiling = Param { name: "max_speed_rad_s", ..param(11.8, [11.5, 12.2], f64::INFINITY) };
-        assert!(unpinned(Term::Saturation, &m, &[ceiling], &c).is_some());
+        assert!(unpinned(Term::Saturation, &m, &c).is_some());
         // 4 rad/s/V would be 16 rad/s: the data ran into the knee.
         m.gain_rad_s_per_v = 4.0;
-        assert_eq!(unpinned(Term::Saturation, &m, &[ceiling], &c), None);
-        let loose = Param { interval: [11.0, 25.0], ..ceiling };
-        assert!(unpinned(Term::Saturation, &m, &[loose], &c).is_some(), "an interval reaching far above the data");
+        assert_eq!(unpinned(Term::Saturation, &m, &c), None);
+        // A soft knee whose asymptote sits far above every speed measured still bends the
+        // speeds at the highest voltage held: that is a ceiling, as on the lab's motors.
+        let mut soft = m.clone();
+        soft.max_speed_rad_s = 14.0;
+        soft.ceiling_sharpness = 2.0;
+        assert_eq!(unpinned(Term::Saturation, &soft, &c), None, "a soft knee that bends the speeds");
         let mut drifting = m.clone();
         drifting.gain_drift_percent_per_min = 99.9;
-        let why = unpinned(Term::GainDrift, &drifting, &[], &c).unwrap();
+        let why = unpinned(Term::GainDrift, &drifting, &c).unwrap();
         assert!(why.contains("edge of what the model allows"), "{why}");
-        // A dead zone with no voltage held near it is only extrapolated.
+        // A dead zone with no voltage held near it and no steady level above it is not pinned.
         let mut sticky = MotorModel::foptd(2.0, 0.5, 0.05);
         sticky.breakaway_v = 1.0;
-        let why = unpinned(Term::DeadZone, &sticky, &[], &c).unwrap();
-        assert!(why.contains("only extrapolated"), "{why}");
+        let why = unpinned(Term::DeadZone, &sticky, &c).unwrap();
+        assert!(why.contains("no steady level above it"), "{why}");
+        // One steady level pins no line; two at voltages apart pin its intercept, extrapolated
+        // and trusted to half the distance down to it, never above the lowest level.
+        let level = |voltage_v, speed_rad_s| Level { voltage_v, speed_rad_s, voltage_sd_v: 0.0 };
+        let one = Coverage { levels: vec![level(2.5, 3.0), level(2.55, 3.1)], ..c.clone() };
+        let why = unpinned(Term::DeadZone, &sticky, &one).unwrap();
+        assert!(why.contains("only one steady level above it"), "{why}");
+        assert_eq!(extrapolated_breakaway(1.0, &one), None);
+        let two = Coverage { levels: vec![level(2.5, 3.0), level(3.5, 6.0)], ..c.clone() };
+        assert_eq!(unpinned(Term::DeadZone, &sticky, &two), None);
+        assert_eq!(extrapolated_breakaway(1.0, &two), Some((0.75, 2.5)));
+        // A PI's swing of σ = 1 V about the lowest level widens the interval by φ(0)·σ ≈ 0.4 V.
+        let swinging =
+            Coverage { levels: vec![Level { voltage_sd_v: 1.0, ..level(2.5, 3.0) }, level(3.5, 6.0)], ..c.clone() };
+        let (half, cap) = extrapolated_breakaway(1.0, &swinging).unwrap();
+        assert!((half - 1.1489).abs() < 1e-4 && (cap - 2.8989).abs() < 1e-4, "{half} {cap}");
         let ramped =
             Coverage { held_voltages_v: vec![(0..200).map(|k| (f64::from(k) * 0.01, true)).collect()], ..c.clone() };
-        assert_eq!(unpinned(Term::DeadZone, &sticky, &[], &ramped), None);
+        assert_eq!(unpinned(Term::DeadZone, &sticky, &ramped), None);
         // The same voltages jumping about, as a PI's do, never dwell.
         let jittery = Coverage {
             held_voltages_v: vec![(0..200).map(|k| (f64::from(k) * 0.01, k % 10 != 0)).collect()],
             ..c.clone()
         };
-        assert!(unpinned(Term::DeadZone, &sticky, &[], &jittery).is_some());
+        assert!(unpinned(Term::DeadZone, &sticky, &jittery).is_some());
         // Forward only: no asymmetry can be decided.
-        assert!(unpinned(Term::DirectionAsymmetry, &m, &[], &c).is_some());
+        assert!(unpinned(Term::DirectionAsymmetry, &m, &c).is_some());
     }
 
     #[test]
@@ -445,6 +621,7 @@ mod tests {
             longest_run_s: 15.0,
             dt_s: 0.01,
             held_voltages_v: vec![],
+            levels: vec![],
         };
         let s = evidence(Term::DirectionAsymmetry, 0, &m, &p, &c);
         assert!(s.contains("reaches 78 % (74–82 %) of the speed it reaches forward"), "{s}");

@@ -7,8 +7,8 @@
 
 use alloc::vec::Vec;
 
-use super::fit::{Term, fit_near};
-use super::sim::{self, MotorModel, Segment, Series, fit_percent};
+use super::fit::{Term, fit_near, set_ripple_amplitudes};
+use super::sim::{self, MotorModel, Ripple, Segment, Series, fit_percent};
 
 /// Most folds: more runs are grouped (run `i` in fold `i % 4`), so 16 runs cost 4 refits per
 /// model, not 16; a delete-a-group jackknife over 4 groups is as honest as over 16 runs.
@@ -105,25 +105,49 @@ pub fn scoreable(y: &[f64], floor_rad_s: f64) -> bool {
     sd >= SCORE_SPREAD * floor_rad_s
 }
 
+/// Each fold's model as it was, with `ripple` added (its amplitude read off the fold's
+/// training runs), scored on its held-out data. A wheel-locked ripple is added to a speed the
+/// core already predicts: refitting everything else with it would score the refit's noise —
+/// three runs' refits move the dead zone and the ceiling by more than the ripple explains —
+/// rather than the ripple.
+pub fn fold_scores_adding(old: &[FoldScore], ripple: &Ripple, folds: &[Fold<'_>], floor_rad_s: f64) -> Vec<FoldScore> {
+    old.iter()
+        .zip(folds)
+        .map(|(o, f)| {
+            let mut model = MotorModel { ripple: Some(ripple.clone()), ..o.model.clone() };
+            set_ripple_amplitudes(&mut model, &f.train);
+            score(model, f, floor_rad_s)
+        })
+        .collect()
+}
+
+/// `model`, fitted without fold `f`'s test data, scored there.
+fn score(model: MotorModel, f: &Fold<'_>, floor_rad_s: f64) -> FoldScore {
+    // A model fitted only on parts that hold one level has seen no dynamics (a steady state
+    // pins no time constant): its score on a part that moves would judge the split, not the
+    // model, so that part gets no figure either.
+    let trained_on_motion = f.train.iter().any(|(s, seg)| scoreable(&s.speed_rad_s[seg.start..seg.end], floor_rad_s));
+    let mut scratch = Vec::new();
+    let (mut sse, mut n, mut fits) = (0.0, 0, Vec::with_capacity(f.test.len()));
+    for &(_, s, seg) in &f.test {
+        let r = sim::residual(&model, s, seg, true, &mut scratch);
+        sse += r.iter().map(|e| e * e).sum::<f64>();
+        n += r.len();
+        let y = &s.speed_rad_s[seg.start..seg.end];
+        fits.push((trained_on_motion && scoreable(y, floor_rad_s)).then(|| fit_percent(y, &r)));
+    }
+    FoldScore { model, sse, n, fits }
+}
+
 /// Each fold refitted from `full` with `terms`, and scored on its held-out data.
 pub fn fold_scores(full: &MotorModel, terms: &[Term], folds: &[Fold<'_>], floor_rad_s: f64) -> Vec<FoldScore> {
-    let mut scratch = Vec::new();
     folds
         .iter()
         .map(|f| {
             // With many runs a fold leaves out a small share and its optimum is next to the
             // full fit's: fewer steps reach it.
             let evals = (FOLD_EVALS * 6 / (f.train.len() + 3)).clamp(60, FOLD_EVALS);
-            let model = fit_near(full, terms, &f.train, evals, FOLD_STEP);
-            let (mut sse, mut n, mut fits) = (0.0, 0, Vec::with_capacity(f.test.len()));
-            for &(_, s, seg) in &f.test {
-                let r = sim::residual(&model, s, seg, true, &mut scratch);
-                sse += r.iter().map(|e| e * e).sum::<f64>();
-                n += r.len();
-                let y = &s.speed_rad_s[seg.start..seg.end];
-                fits.push(scoreable(y, floor_rad_s).then(|| fit_percent(y, &r)));
-            }
-            FoldScore { model, sse, n, fits }
+            score(fit_near(full, terms, &f.train, evals, FOLD_STEP), f, floor_rad_s)
         })
         .collect()
 }

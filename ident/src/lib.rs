@@ -31,6 +31,7 @@ pub mod folds;
 mod select;
 pub mod sim;
 pub mod stats;
+mod verdicts;
 
 use alloc::format;
 use alloc::string::String;
@@ -42,6 +43,8 @@ use fit::{fit as fit_model, fit_baseline};
 pub use folds::Validation;
 use folds::{FoldScore, fold_scores, folds, mean_fit};
 pub use sim::{MotorModel, Ripple, Segment, Series, fit_percent};
+pub use verdicts::{Considered, Disagreement, Verdict, disagreements};
+use verdicts::{considered, one_speed_lookalike};
 
 /// Runs the candidates are ranked on.
 const SCREEN_RUNS: usize = 4;
@@ -131,11 +134,23 @@ pub struct MotorAnalysis {
     pub tangent: Option<MotorModel>,
     pub findings: Vec<Finding>,
     pub undecided: Vec<Undecided>,
+    /// Every effect of the catalogue (and the look-alike vibration) with its verdict.
+    pub considered: Vec<Considered>,
+    /// Runs that held the same voltage and settled at clearly different speeds: the robot
+    /// changed between them (battery, load, another session), which no single model fits.
+    pub disagreements: Vec<Disagreement>,
     pub extended: MotorModel,
     pub terms: Vec<Term>,
     pub extended_fit_percent: Option<f64>,
     /// Why there is no fit figure, when there is none.
     pub unscored: Option<String>,
+    /// The same models' fit on the data they were fitted on (mean over the runs that move
+    /// enough to score): the figure a least-squares fit in MATLAB or SciPy shows. Reported
+    /// beside the held-out figure, never instead of it.
+    pub baseline_in_sample_percent: Option<f64>,
+    pub extended_in_sample_percent: Option<f64>,
+    /// Why the held-out figure is well below the in-sample one, when it is.
+    pub fit_gap: Option<String>,
     /// Per held-out part: baseline and extended fit (`None`: not scored).
     pub fold_fits: Vec<(Option<f64>, Option<f64>)>,
     /// Per held-out part, the models fitted without it.
@@ -201,10 +216,12 @@ pub fn analyse_motor(motor: usize, runs: &[Series]) -> Option<MotorAnalysis> {
         select::Context { motor, all: &all, sample: &sample, folds: &folds, floor_rad_s, coverage: coverage.clone() };
     let chosen = select::select_terms(&context, &baseline, &baseline_folds);
     let extended_fit = mean_fit(&chosen.folds);
+    let rejected = chosen.rejected;
     let (terms, model, mut findings, mut undecided) = (chosen.terms, chosen.model, chosen.findings, chosen.undecided);
     if let Some(q) = lattice {
         findings.push(quantization_finding(motor, q, extended_fit));
     }
+    one_speed_lookalike(motor, &runs, &mut findings, &mut undecided);
     if !terms.contains(&Term::DirectionAsymmetry)
         && !coverage.both_directions()
         && !undecided.iter().any(|u| u.effect == Term::DirectionAsymmetry.name())
@@ -212,19 +229,41 @@ pub fn analyse_motor(motor: usize, runs: &[Series]) -> Option<MotorAnalysis> {
         undecided.push(select::undecided_for(
             Term::DirectionAsymmetry,
             motor,
-            findings::unpinned(Term::DirectionAsymmetry, &model, &[], &coverage).unwrap_or_default(),
+            findings::unpinned(Term::DirectionAsymmetry, &model, &coverage).unwrap_or_default(),
             &coverage,
         ));
     }
+    let considered = considered(motor, &findings, &undecided, &rejected, &coverage, floor_rad_s);
+    let disagreements = disagreements(&runs, floor_rad_s)
+        .into_iter()
+        .map(|d| Disagreement { runs: d.runs.map(|r| kept[r]), ..d })
+        .collect();
     let held_out = held_out_models(&folds, &baseline_folds, &chosen.folds, &kept);
     let fold_fits = fold_fits(&baseline_folds, &chosen.folds);
     let baseline_fit = mean_fit(&baseline_folds);
+    let baseline_in_sample = in_sample_fit(&baseline, &all, floor_rad_s);
+    let extended_in_sample = in_sample_fit(&model, &all, floor_rad_s);
+    let moving_test = folds
+        .iter()
+        .flat_map(|f| &f.test)
+        .any(|&(_, s, seg)| folds::scoreable(&s.speed_rad_s[seg.start..seg.end], floor_rad_s));
+    let in_sample_note = baseline_in_sample
+        .map_or(String::new(), |b| format!("; fitted on all of it, the baseline follows it at {b:.1} % in-sample"));
     let unscored = baseline_fit.is_none().then(|| {
-        String::from(
-            "no held-out part moves enough to score a model (a steady state or a single level): the fit figures are left \
-             out, the findings rest on the held-out error",
-        )
+        if moving_test {
+            format!(
+                "no held-out part can be scored: the part that moves (the start of the run) was predicted by models \
+                 fitted only on parts that hold one level, which pin no time constant, so a held-out figure would judge \
+                 the split, not the model{in_sample_note}"
+            )
+        } else {
+            format!(
+                "no held-out part moves enough to score a model (a steady state or a single level): the fit figures are \
+                 left out, the findings rest on the held-out error{in_sample_note}"
+            )
+        }
     });
+    let fit_gap = fit_gap(baseline_fit, baseline_in_sample, validation);
     let (s0, seg0) = folds.first().and_then(|f| f.test.first()).map_or((&runs[0], whole(&runs[0])), |t| (t.1, t.2));
     let (b0, e0) = held_out.first().map_or((&baseline, &model), |h| (&h.baseline, &h.extended));
     Some(MotorAnalysis {
@@ -238,14 +277,52 @@ pub fn analyse_motor(motor: usize, runs: &[Series]) -> Option<MotorAnalysis> {
         baseline_fit_percent: baseline_fit,
         findings,
         undecided,
+        considered,
+        disagreements,
         extended: model,
         terms,
         extended_fit_percent: extended_fit,
         unscored,
+        baseline_in_sample_percent: baseline_in_sample,
+        extended_in_sample_percent: extended_in_sample,
+        fit_gap,
         fold_fits,
         floor_rad_s,
         effective_samples,
         samples,
+    })
+}
+
+/// Points by which a held-out figure may fall short of the in-sample one before it is explained.
+const FIT_GAP_POINTS: f64 = 15.0;
+
+/// MATLAB's fit of `m` on each run that moves enough to score, fitted there (ripple phases
+/// included), averaged.
+fn in_sample_fit(m: &MotorModel, all: &[(&Series, Segment)], floor_rad_s: f64) -> Option<f64> {
+    let fits: Vec<f64> = all
+        .iter()
+        .filter(|(s, seg)| folds::scoreable(&s.speed_rad_s[seg.start..seg.end], floor_rad_s))
+        .map(|(s, seg)| {
+            fit_percent(&s.speed_rad_s[seg.start..seg.end], &sim::residual(m, s, *seg, false, &mut Vec::new()))
+        })
+        .collect();
+    (!fits.is_empty()).then(|| mean(&fits))
+}
+
+/// The sentence a held-out figure far below the in-sample one needs: the same model, scored
+/// on what it was not fitted on, does worse because the parts differ.
+fn fit_gap(held_out: Option<f64>, in_sample: Option<f64>, validation: Validation) -> Option<String> {
+    let (h, i) = (held_out?, in_sample?);
+    (h < i - FIT_GAP_POINTS).then(|| match validation {
+        Validation::LeaveBlockOut => format!(
+            "held out, the baseline fits {h:.1} % against {i:.1} % in-sample: each block was predicted by a model \
+             fitted on the other blocks of the same run, which hold other levels or none of its start-up, so the \
+             held-out figure says how far the model carries, the in-sample one how well it can follow"
+        ),
+        Validation::LeaveRunsOut => format!(
+            "held out, the baseline fits {h:.1} % against {i:.1} % in-sample: each run was predicted by a model fitted \
+             on the others, at other levels, so the linear model's error between levels shows there, not in-sample"
+        ),
     })
 }
 

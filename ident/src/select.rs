@@ -3,13 +3,12 @@
 //! held-out improvement above the resolution floor, parameters the runs pin down, and
 //! intervals that exclude "no effect".
 
-use alloc::boxed::Box;
 use alloc::string::String;
 use alloc::vec::Vec;
 
 use super::findings::{self, Coverage, Param};
 use super::fit::{Data, Term, fit as fit_model, sse, with_term};
-use super::folds::{Fold, FoldScore, fold_scores, improvement, mean_fit};
+use super::folds::{Fold, FoldScore, fold_scores, fold_scores_adding, improvement, mean_fit};
 use super::sim::{self, MotorModel, Segment, Series};
 use super::stats;
 use super::{Finding, Statistic, Undecided};
@@ -51,6 +50,20 @@ pub struct Chosen {
     pub folds: Vec<FoldScore>,
     pub findings: Vec<Finding>,
     pub undecided: Vec<Undecided>,
+    /// Why each term left out of the model was: the last test it failed, with what it explained.
+    pub rejected: Vec<(Term, Rejection)>,
+}
+
+/// The test a term failed, and by how much: what "not seen" says.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Rejection {
+    /// What the term explained where it failed, rad/s RMS, against `floor_rad_s`.
+    pub explained_rms_rad_s: f64,
+    pub floor_rad_s: f64,
+    pub reason: String,
+    /// Fitted on the runs it explained more than the floor, but not on held-out data: too close
+    /// to the resolution to say it is absent.
+    pub borderline: bool,
 }
 
 /// The parameter count: the core's three, one per term, and a ripple's phase per run.
@@ -110,6 +123,33 @@ pub fn floor_se(t: Term, m: &MotorModel, data: &Data<'_>) -> Option<f64> {
     }
 }
 
+/// A term's parameters with their intervals as reported. A breakaway extrapolated from steady
+/// levels above it (no voltage dwells near it) is not probed by voltage steps, so the step
+/// floor does not apply; its interval is widened by the extrapolation instead
+/// ([`findings::extrapolated_breakaway`]) and never reaches above the lowest voltage at which
+/// the wheel turned.
+fn params_of(t: Term, m: &MotorModel, without: &[MotorModel], ctx: &Context<'_, '_>) -> Vec<Param> {
+    let extrapolated = (t == Term::DeadZone).then(|| findings::extrapolated_breakaway(m.breakaway_v, &ctx.coverage));
+    match extrapolated.flatten() {
+        Some((half_width_v, lowest_v)) => findings::parameters(t, m, without, None)
+            .into_iter()
+            .map(|mut p| {
+                let [lo, hi] = p.interval;
+                p.interval = [lo.min(p.value - half_width_v), hi.max(p.value + half_width_v).min(lowest_v)];
+                p
+            })
+            .collect(),
+        None => {
+            let mut params = findings::parameters(t, m, without, floor_se(t, m, ctx.all));
+            // A ceiling is reported where the speeds were measured to level off, beside the knee.
+            if t == Term::Saturation {
+                params.extend(ctx.coverage.level_off());
+            }
+            params
+        }
+    }
+}
+
 /// A breakaway voltage is only located as finely as the voltage moves near it: the median
 /// change between samples within the threshold's band (a ramp's increment, a staircase's
 /// step), spread uniformly, `step/√12`. However well the model fits, a threshold probed in
@@ -165,20 +205,22 @@ fn neutral(m: &MotorModel, t: Term) -> MotorModel {
     m
 }
 
-/// A quick fit of one candidate term. The second pole trades off against the delay, so it
-/// starts from a few splits of the baseline's delay and keeps the best. The dead zone is
-/// fitted both ways a turning wheel can meet static friction below its threshold — coasting
-/// down, or braked to a stop (Coulomb) — and keeps the one the data prefers: a choice of two
-/// shapes, not a free parameter that could bend to anything.
-fn screen(model: &MotorModel, t: Term, with: &[Term], data: &Data<'_>, evals: usize) -> MotorModel {
-    let start = with_term(model, t, data);
-    let starts: Vec<MotorModel> = match t {
-        Term::SecondPole => [0.01, 0.03, 0.08]
+/// A quick fit of one candidate (one term, or the static curve's pair). The second pole trades
+/// off against the delay, so it starts from a few splits of the baseline's delay and keeps the
+/// best. The dead zone is fitted both ways a turning wheel can meet static friction below its
+/// threshold — coasting down, or braked to a stop (Coulomb) — and keeps the one the data
+/// prefers: a choice of two shapes, not a free parameter that could bend to anything.
+fn screen(model: &MotorModel, group: &[Term], with: &[Term], data: &Data<'_>, evals: usize) -> MotorModel {
+    let start = group.iter().fold(model.clone(), |m, &t| with_term(&m, t, data));
+    let starts: Vec<MotorModel> = if group.contains(&Term::SecondPole) {
+        [0.01, 0.03, 0.08]
             .iter()
             .map(|&tau2| MotorModel { second_pole_s: tau2, delay_s: (model.delay_s - tau2).max(0.0), ..start.clone() })
-            .collect(),
-        Term::DeadZone => [0.0, 1.0].iter().map(|&b| MotorModel { friction_braking: b, ..start.clone() }).collect(),
-        _ => return fit_model(&start, with, data, evals),
+            .collect()
+    } else if group.contains(&Term::DeadZone) {
+        [0.0, 1.0].iter().map(|&b| MotorModel { friction_braking: b, ..start.clone() }).collect()
+    } else {
+        return fit_model(&start, with, data, evals);
     };
     let mut scratch = Vec::new();
     starts
@@ -195,14 +237,15 @@ pub fn undecided_for(t: Term, motor: usize, reason: String, c: &Coverage) -> Und
     Undecided { effect: t.name(), motor, reason, suggestion: findings::suggestion(t, motor + 1, c) }
 }
 
-/// What became of one candidate.
-enum Verdict {
-    Accept(Box<(Finding, MotorModel, Vec<FoldScore>)>),
-    /// The term clearly improves the model, but the runs cannot pin its parameters: it stays
-    /// in the model (so that the other effects are judged with it) and is reported undecided.
-    Nuisance(Box<(String, MotorModel, Vec<FoldScore>)>),
-    /// No evidence, or too small to matter.
-    Reject,
+/// What became of one candidate: the terms it adds to the model, with a finding for each the
+/// runs pin down and a reason for each they cannot. A term that clearly improves the model but
+/// whose parameters the runs cannot pin stays in the model (so that the other effects are
+/// judged with it) and is reported undecided.
+struct Accepted {
+    findings: Vec<Finding>,
+    nuisances: Vec<(Term, String)>,
+    model: MotorModel,
+    folds: Vec<FoldScore>,
 }
 
 fn round1(x: Option<f64>) -> Option<i64> {
@@ -219,8 +262,14 @@ fn in_sample_gain(worse: &MotorModel, better: &MotorModel, folds: &[Fold<'_>]) -
 
 /// RMS of what `better` explains over `worse` on `data` (0 if it explains nothing), ripple
 /// phases fitted on the data itself.
-fn explained(worse: &MotorModel, better: &MotorModel, data: &Data<'_>) -> f64 {
+pub(crate) fn explained(worse: &MotorModel, better: &MotorModel, data: &Data<'_>) -> f64 {
     explained_as(worse, better, data, false)
+}
+
+/// What term `t` itself carries in `m`: what switching it off, everything else kept as
+/// fitted, loses. This, not what a refit gained, is what a finding says the term explains.
+pub(crate) fn carried(m: &MotorModel, t: Term, data: &Data<'_>) -> f64 {
+    explained(&neutral(m, t), m, data)
 }
 
 /// [`explained`], with `held_out` scoring ripples as [`sim::residual`] does for held-out data.
@@ -237,28 +286,66 @@ fn explained_as(worse: &MotorModel, better: &MotorModel, data: &Data<'_>, held_o
     libm::sqrt(((e0 - e1) / n.max(1) as f64).max(0.0))
 }
 
-/// Judges candidate `t` (already screened into `m`) against the current choice. The evidence
-/// is run-level: what the term gains on held-out runs, fold by fold, and (in [`finalise`])
-/// intervals from the spread of the fold refits; the effective-sample BIC is reported beside.
-fn judge(ctx: &Context<'_, '_>, chosen: &Chosen, t: Term, m: MotorModel) -> Verdict {
+/// Judges candidate `group` (already screened into `m`) against the current choice. The
+/// evidence is run-level: what the group gains on held-out runs, fold by fold, and (in
+/// [`finalise`]) intervals from the spread of the fold refits; the effective-sample BIC is
+/// reported beside. Every term of a group must carry the floor itself.
+fn judge(ctx: &Context<'_, '_>, chosen: &Chosen, group: &[Term], m: MotorModel) -> Result<Accepted, Rejection> {
     let mut with = chosen.terms.clone();
-    with.push(t);
+    with.extend_from_slice(group);
     let m = fit_model(&m, &with, ctx.all, refit_evals(ctx.all.len()));
     // The term itself must carry the gain: a refit can also polish the other parameters, and
     // that alone must not put a name on the data.
-    if explained(&neutral(&m, t), &m, ctx.all) < ctx.floor_rad_s {
-        return Verdict::Reject;
+    let floor = ctx.floor_rad_s;
+    // Failing a held-out test while explaining at least half the floor there is too close to
+    // the resolution to call the effect absent.
+    let reject = |explained: f64, reason: String, held_out: bool| {
+        let borderline = held_out && explained >= 0.5 * floor;
+        Err(Rejection { explained_rms_rad_s: explained, floor_rad_s: floor, reason, borderline })
+    };
+    let least = group.iter().map(|&t| carried(&m, t, ctx.all)).fold(f64::INFINITY, f64::min);
+    if least < floor {
+        return reject(
+            least,
+            alloc::format!(
+                "fitted with the rest, the term itself carries {least:.3} rad/s RMS, below the floor of {floor:.3}"
+            ),
+            false,
+        );
     }
     // A necessary condition first, without refits: the model fitted on everything must gain
     // that much on the folds' test parts, or the honest held-out gain cannot.
-    if in_sample_gain(&chosen.model, &m, ctx.folds) < ctx.floor_rad_s {
-        return Verdict::Reject;
+    let cross = in_sample_gain(&chosen.model, &m, ctx.folds);
+    if cross < floor {
+        return reject(
+            cross,
+            alloc::format!(
+                "on the held-out parts (ripple phases read off the other half of each) it explains {cross:.3} rad/s \
+                 RMS, below the floor of {floor:.3}"
+            ),
+            true,
+        );
     }
-    let new_folds = fold_scores(&m, &with, ctx.folds, ctx.floor_rad_s);
+    let new_folds = match (group, &m.ripple) {
+        ([Term::SpeedRipple], Some(r)) => fold_scores_adding(&chosen.folds, r, ctx.folds, ctx.floor_rad_s),
+        _ => fold_scores(&m, &with, ctx.folds, ctx.floor_rad_s),
+    };
     let gain = improvement(&chosen.folds, &new_folds);
     let (before, after) = (mean_fit(&chosen.folds), mean_fit(&new_folds));
+    // The student must see it: the mean fit rises at one decimal, or the fit of most scored
+    // held-out parts does. A mean alone can fall by one part's loss — a run at a low level
+    // has a small spread, so a ripple slightly too large for it costs that run points that
+    // the runs where it is right do not give back.
+    let pairs: Vec<(i64, i64)> = chosen
+        .folds
+        .iter()
+        .zip(&new_folds)
+        .flat_map(|(o, n)| o.fits.iter().zip(&n.fits))
+        .filter_map(|(o, n)| Some((round1(*o)?, round1(*n)?)))
+        .collect();
+    let most_parts = 2 * pairs.iter().filter(|(o, n)| n > o).count() > pairs.len();
     let visible = match (round1(before), round1(after)) {
-        (Some(b), Some(a)) => a > b,
+        (Some(b), Some(a)) => a > b || most_parts,
         _ => true,
     };
     // Big enough to matter: one floor even one standard error below the mean gain (the
@@ -267,36 +354,72 @@ fn judge(ctx: &Context<'_, '_>, chosen: &Chosen, t: Term, m: MotorModel) -> Verd
     let big_enough =
         gain.explained_lower_rms_rad_s >= ctx.floor_rad_s || gain.explained_rms_rad_s >= 2.0 * ctx.floor_rad_s;
     if !big_enough || !visible || 2 * gain.folds_improved <= gain.folds {
-        return Verdict::Reject;
+        return reject(
+            gain.explained_rms_rad_s,
+            alloc::format!(
+                "on the held-out parts, by models fitted without them, it explains {:.3} rad/s RMS ({:.3} one \
+                 standard error down), better on {}/{} folds, fit {} -> {}: needed the floor of {floor:.3} on most \
+                 folds and a visible change of fit",
+                gain.explained_rms_rad_s,
+                gain.explained_lower_rms_rad_s,
+                gain.folds_improved,
+                gain.folds,
+                before.map_or_else(|| String::from("not scored"), |v| alloc::format!("{v:.1} %")),
+                after.map_or_else(|| String::from("not scored"), |v| alloc::format!("{v:.1} %")),
+            ),
+            true,
+        );
     }
     let without: Vec<MotorModel> = new_folds.iter().map(|f| f.model.clone()).collect();
-    let params: Vec<Param> = findings::parameters(t, &m, &without, floor_se(t, &m, ctx.all));
-    if let Some(why) = findings::unpinned(t, &m, &params, &ctx.coverage) {
-        return Verdict::Nuisance(Box::new((why, m, new_folds)));
-    }
     let (ratio, n_eff) = effective_ratio(&m, ctx.all);
-    let finding = Finding {
-        effect: t.name(),
-        parameters: params.iter().map(|p| (p.name, p.value)).collect(),
-        intervals: params.iter().map(|p| (p.name, p.interval)).collect(),
-        evidence: findings::evidence(t, ctx.motor, &m, &params, &ctx.coverage),
-        fit_before_percent: before,
-        fit_after_percent: after,
-        statistic: Some(Statistic {
-            delta_bic: bic(&m, &with, ctx.all, ratio) - bic(&chosen.model, &chosen.terms, ctx.all, ratio),
-            effective_samples: n_eff,
-            folds_improved: gain.folds_improved,
-            folds: gain.folds,
-            t: gain.t,
-            explained_rms_rad_s: gain.explained_rms_rad_s,
-            floor_rad_s: ctx.floor_rad_s,
-        }),
-    };
-    Verdict::Accept(Box::new((finding, m, new_folds)))
+    let delta_bic = bic(&m, &with, ctx.all, ratio) - bic(&chosen.model, &chosen.terms, ctx.all, ratio);
+    let mut accepted = Accepted { findings: Vec::new(), nuisances: Vec::new(), model: m, folds: new_folds };
+    for &t in group {
+        let m = &accepted.model;
+        let params: Vec<Param> = params_of(t, m, &without, ctx);
+        if let Some(why) = findings::unpinned(t, m, &ctx.coverage) {
+            accepted.nuisances.push((t, why));
+            continue;
+        }
+        accepted.findings.push(Finding {
+            effect: t.name(),
+            parameters: params.iter().map(|p| (p.name, p.value)).collect(),
+            intervals: params.iter().map(|p| (p.name, p.interval)).collect(),
+            evidence: findings::evidence(t, ctx.motor, m, &params, &ctx.coverage),
+            fit_before_percent: before,
+            fit_after_percent: after,
+            statistic: Some(Statistic {
+                delta_bic,
+                effective_samples: n_eff,
+                folds_improved: gain.folds_improved,
+                folds: gain.folds,
+                t: gain.t,
+                explained_rms_rad_s: carried(m, t, ctx.all),
+                floor_rad_s: ctx.floor_rad_s,
+            }),
+        });
+    }
+    Ok(accepted)
 }
 
-/// Forward selection from the baseline: each round ranks every remaining term on the sample,
-/// then judges the best few in turn on everything; the first accepted joins the model.
+/// The candidates of one round: every remaining term alone, and the static curve's pair (dead
+/// zone and ceiling) while neither is in. The pair is needed on real motors: steps at a few
+/// levels through a curve that starts late and levels off are fitted worse by either term
+/// alone than by a straight line — a dead zone alone steepens the line and overshoots the
+/// highest level, a ceiling alone cannot lift the lowest — so one at a time neither is ever
+/// taken, though together they explain most of what the line misses.
+fn groups(chosen: &[Term]) -> Vec<Vec<Term>> {
+    let mut g: Vec<Vec<Term>> = Term::ALL.iter().filter(|t| !chosen.contains(t)).map(|&t| alloc::vec![t]).collect();
+    if !chosen.contains(&Term::DeadZone) && !chosen.contains(&Term::Saturation) {
+        g.push(alloc::vec![Term::DeadZone, Term::Saturation]);
+    }
+    g
+}
+
+/// Forward selection from the baseline: each round ranks every remaining candidate on the
+/// sample, then judges the best few in turn on everything; the first accepted joins the model.
+/// A pair is ranked only by what its second term adds over the better of its two alone, so
+/// that it never outranks a single term it merely contains.
 pub fn select_terms(ctx: &Context<'_, '_>, baseline: &MotorModel, baseline_folds: &[FoldScore]) -> Chosen {
     let mut chosen = Chosen {
         terms: Vec::new(),
@@ -304,66 +427,110 @@ pub fn select_terms(ctx: &Context<'_, '_>, baseline: &MotorModel, baseline_folds
         folds: baseline_folds.to_vec(),
         findings: Vec::new(),
         undecided: Vec::new(),
+        rejected: Vec::new(),
     };
     while chosen.terms.len() < MAX_TERMS {
         // Each candidate is ranked by what it explains on the sample, and judged only if
         // that is above the resolution floor.
-        let mut candidates: Vec<(f64, Term, MotorModel)> = Term::ALL
-            .iter()
-            .filter(|t| !chosen.terms.contains(t))
-            .map(|&t| {
+        let screened: Vec<(f64, Vec<Term>, MotorModel)> = groups(&chosen.terms)
+            .into_iter()
+            .map(|group| {
                 let mut with = chosen.terms.clone();
-                with.push(t);
-                let m = screen(&chosen.model, t, &with, ctx.sample, screen_evals(ctx.all.len()));
-                (explained(&chosen.model, &m, ctx.sample), t, m)
+                with.extend_from_slice(&group);
+                let m = screen(&chosen.model, &group, &with, ctx.sample, screen_evals(ctx.all.len()));
+                (explained(&chosen.model, &m, ctx.sample), group, m)
             })
-            .filter(|(gain, _, _)| *gain >= ctx.floor_rad_s)
+            .collect();
+        let alone = |t: Term| screened.iter().find(|(_, g, _)| g[..] == [t]).map_or(0.0, |c| c.0);
+        let mut candidates: Vec<(f64, Vec<Term>, MotorModel)> = screened
+            .iter()
+            .filter(|(gain, group, _)| {
+                let best_alone = group.iter().map(|&t| alone(t)).fold(0.0, f64::max);
+                let more = libm::sqrt((gain * gain - best_alone * best_alone).max(0.0));
+                *gain >= ctx.floor_rad_s && (group.len() == 1 || more >= ctx.floor_rad_s)
+            })
+            .cloned()
             .collect();
         candidates.sort_by(|a, b| b.0.total_cmp(&a.0));
+        let floor = ctx.floor_rad_s;
+        chosen.rejected = screened
+            .iter()
+            .filter_map(|(gain, group, _)| match group[..] {
+                [t] => Some((
+                    t,
+                    Rejection {
+                        explained_rms_rad_s: *gain,
+                        floor_rad_s: floor,
+                        borderline: *gain >= floor,
+                        reason: if *gain < floor {
+                            alloc::format!(
+                                "fitted on the runs, it explains {gain:.3} rad/s RMS, below the floor of {floor:.3}"
+                            )
+                        } else {
+                            alloc::format!(
+                                "fitted on the runs, it explains {gain:.3} rad/s RMS (floor {floor:.3}), but {TRIES} \
+                             stronger candidates failed on held-out data before it and it was not tested there"
+                            )
+                        },
+                    },
+                )),
+                _ => None,
+            })
+            .collect();
         let mut accepted = false;
-        for (_, t, m) in candidates.into_iter().take(TRIES) {
-            match judge(ctx, &chosen, t, m) {
-                Verdict::Accept(accepted_term) => {
-                    let (finding, model, folds) = *accepted_term;
-                    chosen.undecided.retain(|u| u.effect != t.name());
-                    chosen.findings.push(finding);
-                    chosen.terms.push(t);
-                    chosen.model = model;
-                    chosen.folds = folds;
-                    accepted = true;
-                    break;
+        for (_, group, m) in candidates.into_iter().take(TRIES) {
+            let a = match judge(ctx, &chosen, &group, m) {
+                Ok(a) => a,
+                Err(why) => {
+                    for t in &group {
+                        if let Some(r) = chosen.rejected.iter_mut().find(|r| r.0 == *t) {
+                            r.1 = why.clone();
+                        }
+                    }
+                    continue;
                 }
-                Verdict::Nuisance(kept) => {
-                    let (reason, model, folds) = *kept;
-                    chosen.undecided.retain(|u| u.effect != t.name());
-                    chosen.undecided.push(undecided_for(t, ctx.motor, reason, &ctx.coverage));
-                    chosen.terms.push(t);
-                    chosen.model = model;
-                    chosen.folds = folds;
-                    accepted = true;
-                    break;
-                }
-                Verdict::Reject => {}
+            };
+            for &t in &group {
+                chosen.undecided.retain(|u| u.effect != t.name());
             }
+            for (t, reason) in a.nuisances {
+                chosen.undecided.push(undecided_for(t, ctx.motor, reason, &ctx.coverage));
+            }
+            chosen.findings.extend(a.findings);
+            chosen.terms.extend_from_slice(&group);
+            chosen.model = a.model;
+            chosen.folds = a.folds;
+            accepted = true;
+            break;
         }
         if !accepted {
             break;
         }
     }
+    if chosen.terms.len() >= MAX_TERMS {
+        for (_, r) in &mut chosen.rejected {
+            r.reason =
+                alloc::format!("not tried: the model already holds the most terms one motor may have ({MAX_TERMS})");
+        }
+    }
+    chosen.rejected.retain(|(t, _)| !chosen.terms.contains(t));
     finalise(ctx, &mut chosen);
     chosen
 }
 
-/// Why `t` cannot be told from a term the model holds but the runs cannot pin: a dead zone
-/// that was only extrapolated shapes the start of each step and the gain in each direction,
-/// so a second lag or an asymmetry fitted beside it may be standing in for it.
-fn confounded(t: Term, chosen: &Chosen) -> Option<String> {
-    let unpinned_dead_zone =
-        chosen.terms.contains(&Term::DeadZone) && !chosen.findings.iter().any(|f| f.effect == Term::DeadZone.name());
-    (unpinned_dead_zone && matches!(t, Term::SecondPole | Term::DirectionAsymmetry)).then(|| {
+/// Why `t` cannot be told from a dead zone the model holds but the runs do not observe: a
+/// threshold that was only extrapolated (or not pinned at all) shapes the start of each step
+/// and the gain in each direction, so a second lag or an asymmetry fitted beside it may be
+/// standing in for its error — under a PI, whose swing blurs the threshold, a 30 ms "second
+/// lag" appeared beside an extrapolated dead zone on a plant that has none.
+fn confounded(t: Term, chosen: &Chosen, coverage: &Coverage) -> Option<String> {
+    let observed = chosen.findings.iter().any(|f| f.effect == Term::DeadZone.name())
+        && coverage.dwells_around(chosen.model.breakaway_v);
+    let unobserved_dead_zone = chosen.terms.contains(&Term::DeadZone) && !observed;
+    (unobserved_dead_zone && matches!(t, Term::SecondPole | Term::DirectionAsymmetry)).then(|| {
         String::from(
-            "it may stand in for the dead zone, which these runs cannot pin: both shape the start of each step and the \
-             speed reached in each direction",
+            "it may stand in for the dead zone, whose threshold these runs do not observe (no voltage dwells near \
+             it): both shape the start of each step and the speed reached in each direction",
         )
     })
 }
@@ -381,27 +548,55 @@ fn finalise(ctx: &Context<'_, '_>, chosen: &mut Chosen) {
         let mut restated = Vec::with_capacity(chosen.findings.len());
         for f in &chosen.findings {
             let Some(t) = Term::ALL.iter().copied().find(|t| t.name() == f.effect) else { continue };
-            let params = findings::parameters(t, m, &without, floor_se(t, m, ctx.all));
-            if let Some(reason) = findings::unpinned(t, m, &params, &ctx.coverage) {
+            let params = params_of(t, m, &without, ctx);
+            if let Some(reason) = findings::unpinned(t, m, &ctx.coverage) {
                 demoted = Some((t, reason, false));
                 break;
             }
-            if let Some(reason) = confounded(t, chosen) {
+            if let Some(reason) = confounded(t, chosen, &ctx.coverage) {
                 demoted = Some((t, reason, false));
                 break;
             }
             if let Some(p) = params.iter().find(|p| p.holds_neutral()) {
+                // An extrapolated threshold whose interval reaches 0 is not one the runs
+                // disagree about: the levels want it, but they lie too far above it (or a PI's
+                // swing blurs it). It stays in the model, undecided.
+                let extrapolated =
+                    t == Term::DeadZone && findings::extrapolated_breakaway(m.breakaway_v, &ctx.coverage).is_some();
+                let reason = if extrapolated {
+                    alloc::format!(
+                        "extrapolated from steady levels well above it (or blurred by a PI's voltage swing), its \
+                         95 % interval ({:.2} to {:.2} V) reaches no threshold at all",
+                        p.interval[0],
+                        p.interval[1]
+                    )
+                } else {
+                    alloc::format!(
+                        "the runs disagree about it: {} = {:.3}, but its 95 % interval ({:.3} to {:.3}) holds no effect",
+                        p.name,
+                        p.value,
+                        p.interval[0],
+                        p.interval[1]
+                    )
+                };
+                demoted = Some((t, reason, !extrapolated));
+                break;
+            }
+            // Refitted with every later term, the term must still carry the floor itself: a
+            // ripple whose amplitude the final fit took to nothing is no finding.
+            let carries = carried(m, t, ctx.all);
+            if carries < ctx.floor_rad_s {
                 let reason = alloc::format!(
-                    "the runs disagree about it: {} = {:.3}, but its 95 % interval ({:.3} to {:.3}) holds no effect",
-                    p.name,
-                    p.value,
-                    p.interval[0],
-                    p.interval[1]
+                    "refitted with every other term, it carries {carries:.3} rad/s RMS itself, below the floor of {:.3}",
+                    ctx.floor_rad_s
                 );
                 demoted = Some((t, reason, true));
                 break;
             }
+            // What the term explains in the model reported: switched off there, all else kept.
+            let statistic = f.statistic.map(|s| Statistic { explained_rms_rad_s: carries, ..s });
             restated.push(Finding {
+                statistic,
                 parameters: params.iter().map(|p| (p.name, p.value)).collect(),
                 intervals: params.iter().map(|p| (p.name, p.interval)).collect(),
                 evidence: findings::evidence(t, ctx.motor, m, &params, &ctx.coverage),

@@ -14,7 +14,7 @@
 //! This generator is `model`'s own plant, the one the analysis fits: it proves the analysis
 //! finds what is there. `independent_generator.rs` proves it on data it did not make.
 
-use ident::experiment::{Run, excitation, open_loop};
+use ident::experiment::{Run, closed_loop, excitation, open_loop, reference_steps};
 use ident::{MotorAnalysis, Series, analyse_motor};
 use model::{MotorParams, RobotConfig};
 
@@ -442,4 +442,77 @@ fn combined_effects_are_named_exactly() {
     eprintln!("combined: exact {exact}/{DATASETS}, clean motor quiet {quiet}/{DATASETS}\n{}", failures.join("\n"));
     assert!(exact as f64 >= 0.9 * DATASETS as f64, "{}", failures.join("\n"));
     assert!(quiet as f64 >= 0.95 * DATASETS as f64);
+}
+
+/// The lab robot's combination through the firmware's PI on reference steps (the lab's Lab 3
+/// with the keypad's setpoints). The steady levels the PI holds pin the static curve, but the
+/// PI's swing (σ of 1–3 V at a level) widens an extrapolated breakaway's interval so far that
+/// low thresholds stay undecided: what must hold is that a breakaway named there is right
+/// (its interval holds the truth), that every hidden effect is named or undecided rather than
+/// "not seen", and that nothing else is named. The share named exactly is printed.
+#[test]
+fn combined_effects_in_closed_loop_are_named_or_undecided_never_wrong() {
+    let mut exact = 0;
+    let (mut dz_named, mut dz_right) = (0, 0);
+    let mut accounted = 0;
+    let mut extra = 0;
+    let mut quiet = 0;
+    let mut failures = Vec::new();
+    let hidden = ["dead_zone", "saturation", "speed_ripple"];
+    for seed in 0..DATASETS {
+        let f = seed as f64 / (DATASETS - 1) as f64;
+        let mut m = clean();
+        m.breakaway_v = 0.6 + 1.2 * f;
+        m.max_speed_rad_s = 11.0 - 2.0 * f;
+        m.ripple_amplitude_rad_s = 0.15 + 0.2 * (1.0 - f);
+        let motor = (seed % 2) as usize;
+        let mut motors = [clean(); 2];
+        motors[motor] = m;
+        let config = RobotConfig { motors, noise_rms_rad_s: 0.03, counts_per_rev: Some(3840), seed: 1300 + seed };
+        let runs: Vec<Run> = (0..RUNS)
+            .map(|r| {
+                let refs = [reference_steps(seed * 100 + r, SAMPLES), reference_steps(seed * 100 + r + 50, SAMPLES)];
+                closed_loop(RobotConfig { seed: config.seed * 1000 + r, ..config }, &refs, [(3.98, 10.0), (3.6, 6.9)])
+            })
+            .collect();
+        let a = analyse(&runs, motor);
+        let mut names = named(&a);
+        names.sort_unstable();
+        exact += usize::from(names == hidden);
+        extra += usize::from(names.iter().any(|n| !hidden.contains(n)));
+        let said = |e: &&str| a.considered.iter().any(|c| c.effect == *e && c.verdict != ident::Verdict::NotSeen);
+        let all_said = hidden.iter().all(said);
+        accounted += usize::from(all_said);
+        let dz = interval(&a, "dead_zone", "breakaway_v");
+        let right = dz.is_none_or(|[lo, hi]| lo <= m.breakaway_v && m.breakaway_v <= hi);
+        dz_named += usize::from(dz.is_some());
+        dz_right += usize::from(dz.is_some() && right);
+        let clean_motor = analyse(&runs, 1 - motor);
+        quiet += usize::from(named(&clean_motor).is_empty());
+        if !right || !all_said {
+            let verdicts: Vec<String> = a
+                .considered
+                .iter()
+                .filter(|c| hidden.contains(&c.effect) && c.verdict != ident::Verdict::Named)
+                .map(|c| format!("{} {}: {}", c.effect, c.verdict.name(), c.reason))
+                .collect();
+            failures.push(format!(
+                "seed {seed}: breakaway {:.2} got {:?} {dz:?}, named {names:?}\n    {}",
+                m.breakaway_v,
+                param(&a, "dead_zone", "breakaway_v"),
+                verdicts.join("\n    ")
+            ));
+        }
+    }
+    eprintln!(
+        "combined, closed loop: exactly the three {exact}/{DATASETS}; a breakaway named {dz_named}/{DATASETS}, its \
+         interval holding the truth {dz_right}/{dz_named}; each named or undecided {accounted}/{DATASETS}; a term not \
+         there named {extra}/{DATASETS}; clean motor quiet {quiet}/{DATASETS}\n{}",
+        failures.join("\n")
+    );
+    let fail = failures.join("\n");
+    assert!(dz_right as f64 >= 0.95 * dz_named as f64, "{fail}");
+    assert!(accounted as f64 >= 0.9 * DATASETS as f64, "{fail}");
+    assert!(extra as f64 <= 0.05 * DATASETS as f64, "{fail}");
+    assert!(quiet as f64 >= 0.95 * DATASETS as f64, "{fail}");
 }

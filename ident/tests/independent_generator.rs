@@ -21,290 +21,10 @@
 //! apart in ≥ 90 %; the real robot's combination (dead zone, ceiling, ripple) named exactly,
 //! nothing else, in ≥ 90 %. Every tally is printed (`--nocapture`) for the README.
 
-use ident::{MotorAnalysis, Series, analyse_motor};
-use model::Pi;
+mod generator;
 
-const DATASETS: u64 = 20;
-const RUNS: usize = 4;
-const TICK_S: f64 = 0.01;
-const SUBSTEPS: usize = 20;
-const COUNTS_PER_REV: f64 = 3840.0;
-const LATTICE_RAD_S: f64 = core::f64::consts::TAU / (COUNTS_PER_REV * TICK_S);
-/// RMS error of a speed read from count differences: two roundings of q/√12 each.
-const MEASUREMENT_RMS: f64 = LATTICE_RAD_S / 2.449_489_742_783_178;
-
-/// SplitMix64 and Box–Muller: this file's own randomness.
-struct Rng(u64);
-
-impl Rng {
-    fn next(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^ (z >> 31)
-    }
-    fn uniform(&mut self, lo: f64, hi: f64) -> f64 {
-        lo + (hi - lo) * ((self.next() >> 11) as f64 / (1u64 << 53) as f64)
-    }
-    fn normal(&mut self) -> f64 {
-        let u1 = self.uniform(1e-12, 1.0);
-        let u2 = self.uniform(0.0, 1.0);
-        (-2.0 * u1.ln()).sqrt() * (core::f64::consts::TAU * u2).cos()
-    }
-    fn sign(&mut self) -> f64 {
-        if self.next() & 1 == 0 { 1.0 } else { -1.0 }
-    }
-}
-
-/// One motor as this generator builds it; every effect off at its neutral value.
-#[derive(Debug, Clone, Copy)]
-struct Motor {
-    gain_rad_s_per_v: f64,
-    tau_s: f64,
-    delay_s: f64,
-    friction_v: f64,
-    drive_limit_v: f64,
-    driver_lag_s: f64,
-    supply_drift_percent_per_min: f64,
-    reverse_scale: f64,
-    eccentric_rad_s: f64,
-    vibration: Option<(f64, f64)>,
-}
-
-impl Motor {
-    fn plain(seed: u64) -> Self {
-        // Each dataset's motor is a little different: the analysis must not know the core.
-        let mut r = Rng(seed ^ 0xA5A5);
-        Motor {
-            gain_rad_s_per_v: r.uniform(2.2, 3.2),
-            tau_s: r.uniform(0.35, 0.8),
-            delay_s: r.uniform(0.03, 0.08),
-            friction_v: 0.0,
-            drive_limit_v: f64::INFINITY,
-            driver_lag_s: 0.0,
-            supply_drift_percent_per_min: 0.0,
-            reverse_scale: 1.0,
-            eccentric_rad_s: 0.0,
-            vibration: None,
-        }
-    }
-
-    /// The ceiling the analysis should find: the speed at the driver's limit.
-    fn ceiling_rad_s(&self) -> f64 {
-        self.gain_rad_s_per_v * (self.drive_limit_v - self.friction_v)
-    }
-}
-
-/// The motor's state between substeps.
-struct State {
-    m: Motor,
-    speed: f64,
-    driver_v: f64,
-    load: f64,
-    angle: f64,
-    t: f64,
-    queue: Vec<f64>,
-    head: usize,
-    load_a: f64,
-    load_b: f64,
-    phase: f64,
-}
-
-impl State {
-    fn new(m: Motor, load_rms: f64, load_corr_s: f64, rng: &mut Rng) -> Self {
-        let h = TICK_S / SUBSTEPS as f64;
-        let depth = ((m.delay_s / h).round() as usize).max(1);
-        // An OU load of variance σ² seen through the lag τ moves the speed by σ²·c/(c + τ).
-        let sigma = load_rms * ((load_corr_s + m.tau_s) / load_corr_s).sqrt();
-        let a = (-h / load_corr_s).exp();
-        State {
-            m,
-            speed: 0.0,
-            driver_v: 0.0,
-            load: 0.0,
-            angle: rng.uniform(0.0, core::f64::consts::TAU),
-            t: 0.0,
-            queue: vec![0.0; depth],
-            head: 0,
-            load_a: a,
-            load_b: sigma * (1.0 - a * a).sqrt(),
-            phase: rng.uniform(0.0, core::f64::consts::TAU),
-        }
-    }
-
-    fn substep(&mut self, command_v: f64, rng: &mut Rng) {
-        let h = TICK_S / SUBSTEPS as f64;
-        let m = self.m;
-        let delayed = std::mem::replace(&mut self.queue[self.head], command_v);
-        self.head = (self.head + 1) % self.queue.len();
-        if m.driver_lag_s > 0.0 {
-            self.driver_v = delayed + (self.driver_v - delayed) * (-h / m.driver_lag_s).exp();
-        } else {
-            self.driver_v = delayed;
-        }
-        let mut v = self.driver_v * (1.0 + m.supply_drift_percent_per_min / 100.0 * self.t / 60.0);
-        if v < 0.0 {
-            v *= m.reverse_scale;
-        }
-        v = v.clamp(-m.drive_limit_v, m.drive_limit_v);
-        self.load = self.load * self.load_a + self.load_b * rng.normal();
-        let push = m.gain_rad_s_per_v * v - self.load;
-        let friction = m.gain_rad_s_per_v * m.friction_v;
-        let decay = (-h / m.tau_s).exp();
-        if self.speed == 0.0 && push.abs() <= friction {
-            // Stuck.
-        } else {
-            let dir = if self.speed != 0.0 { self.speed.signum() } else { push.signum() };
-            let target = push - friction * dir;
-            let next = target + (self.speed - target) * decay;
-            // Friction stops the wheel rather than reversing it.
-            self.speed = if friction > 0.0 && next * dir < 0.0 { 0.0 } else { next };
-        }
-        let fade = self.speed.abs().min(1.0);
-        let mut wheel = self.speed + m.eccentric_rad_s * fade * (self.angle + self.phase).sin();
-        if let Some((amp, hz)) = m.vibration {
-            wheel += amp * fade * (core::f64::consts::TAU * hz * self.t + self.phase).sin();
-        }
-        self.angle += wheel * h;
-        self.t += h;
-    }
-
-    fn counts(&self) -> f64 {
-        (self.angle * COUNTS_PER_REV / core::f64::consts::TAU).floor()
-    }
-}
-
-/// What drives a run: voltages per tick, or references for the firmware's PI.
-enum Drive {
-    Open(Vec<f64>),
-    Closed { reference_rad_s: Vec<f64>, kp: f32, ki: f32 },
-}
-
-/// Random steps and ramps of both signs with rests between, `seconds` long.
-fn open_excitation(rng: &mut Rng, seconds: f64, max_v: f64) -> Vec<f64> {
-    let n = (seconds / TICK_S) as usize;
-    let mut out = Vec::with_capacity(n);
-    let mut level = 0.0;
-    while out.len() < n {
-        let roll = rng.uniform(0.0, 1.0);
-        let target = if roll < 0.2 { 0.0 } else { rng.sign() * rng.uniform(0.4, max_v) };
-        let ramp = if rng.uniform(0.0, 1.0) < 0.35 { (rng.uniform(0.5, 2.5) / TICK_S) as usize } else { 0 };
-        for i in 0..ramp {
-            out.push(level + (target - level) * (i + 1) as f64 / ramp as f64);
-        }
-        level = target;
-        let hold = (rng.uniform(0.8, 3.0) / TICK_S) as usize;
-        out.extend(std::iter::repeat_n(level, hold));
-    }
-    out.truncate(n);
-    // Start and end at rest.
-    for v in out.iter_mut().take(30) {
-        *v = 0.0;
-    }
-    let len = out.len();
-    for v in out.iter_mut().skip(len.saturating_sub(50)) {
-        *v = 0.0;
-    }
-    out
-}
-
-/// Random reference steps of both signs (some unreachable), rests between.
-fn closed_excitation(rng: &mut Rng, seconds: f64) -> Vec<f64> {
-    let n = (seconds / TICK_S) as usize;
-    let mut out = Vec::with_capacity(n);
-    while out.len() < n {
-        let r = if rng.uniform(0.0, 1.0) < 0.25 { 0.0 } else { rng.sign() * rng.uniform(1.0, 14.0) };
-        let hold = (rng.uniform(1.0, 3.0) / TICK_S) as usize;
-        out.extend(std::iter::repeat_n(r, hold));
-    }
-    out.truncate(n);
-    for v in out.iter_mut().take(30) {
-        *v = 0.0;
-    }
-    out
-}
-
-/// One run, logged as the firmware logs: at tick k the speed read then (counts over the last
-/// period) and the voltage applied from then on.
-fn run(m: Motor, drive: &Drive, load_rms: f64, load_corr_s: f64, rng: &mut Rng) -> Series {
-    let mut st = State::new(m, load_rms, load_corr_s, rng);
-    let n = match drive {
-        Drive::Open(v) => v.len(),
-        Drive::Closed { reference_rad_s, .. } => reference_rad_s.len(),
-    };
-    let mut pi = match drive {
-        Drive::Closed { kp, ki, .. } => Some(Pi::new(*kp, *ki)),
-        Drive::Open(_) => None,
-    };
-    let (mut speeds, mut volts) = (Vec::with_capacity(n), Vec::with_capacity(n));
-    let mut last = st.counts();
-    for k in 0..n {
-        let c = st.counts();
-        let speed = (c - last) * LATTICE_RAD_S;
-        last = c;
-        let v = match (drive, pi.as_mut()) {
-            (Drive::Open(v), _) => v[k],
-            (Drive::Closed { reference_rad_s, .. }, Some(pi)) => {
-                f64::from(pi.step(reference_rad_s[k] as f32, speed as f32, TICK_S as f32).voltage_v)
-            }
-            (Drive::Closed { .. }, None) => 0.0,
-        };
-        speeds.push(speed);
-        volts.push(v);
-        for _ in 0..SUBSTEPS {
-            st.substep(v, rng);
-        }
-    }
-    Series::new(TICK_S, volts, speeds)
-}
-
-#[derive(Debug, Clone, Copy, PartialEq)]
-enum Loop {
-    Open,
-    Closed,
-}
-
-/// A dataset: `RUNS` runs of 8–40 s of both motors, each with its own load noise.
-fn dataset(motors: [Motor; 2], lp: Loop, seed: u64) -> [Vec<Series>; 2] {
-    let mut rng = Rng(seed.wrapping_mul(0x1234_5678_9ABC_DEF1) ^ 77);
-    let mut out = [Vec::new(), Vec::new()];
-    for _ in 0..RUNS {
-        let seconds = rng.uniform(8.0, 40.0);
-        for (i, m) in motors.iter().enumerate() {
-            let load_rms = MEASUREMENT_RMS * rng.uniform(0.5, 2.0);
-            let load_corr_s = rng.uniform(0.2, 1.0);
-            let drive = match lp {
-                Loop::Open => Drive::Open(open_excitation(&mut rng, seconds, 6.0)),
-                Loop::Closed => Drive::Closed {
-                    reference_rad_s: closed_excitation(&mut rng, seconds),
-                    kp: [3.98, 3.6][i],
-                    ki: [10.0, 6.9][i],
-                },
-            };
-            out[i].push(run(*m, &drive, load_rms, load_corr_s, &mut rng));
-        }
-    }
-    out
-}
-
-fn named(a: &MotorAnalysis) -> Vec<&'static str> {
-    let mut v: Vec<&'static str> = a.findings.iter().map(|f| f.effect).filter(|e| *e != "quantization").collect();
-    v.sort_unstable();
-    v
-}
-
-fn found(a: &MotorAnalysis, effect: &str, name: &str) -> Option<(f64, [f64; 2])> {
-    let f = a.findings.iter().find(|f| f.effect == effect)?;
-    let v = f.parameters.iter().find(|p| p.0 == name)?.1;
-    let i = f.intervals.iter().find(|p| p.0 == name)?.1;
-    Some((v, i))
-}
-
-/// Nothing named beyond `hidden`.
-fn extra_free(a: &MotorAnalysis, hidden: &[&str]) -> bool {
-    named(a).iter().all(|n| hidden.contains(n))
-}
+use generator::*;
+use ident::analyse_motor;
 
 /// An effect to hide: its name, what it does to a motor at a value, and the parameter the
 /// analysis should report with its true value.
@@ -349,10 +69,6 @@ impl Tally {
             self.total
         )
     }
-}
-
-fn at_least(n: usize, total: usize, share: f64) -> bool {
-    n as f64 >= share * total as f64 - 1e-9
 }
 
 /// Hides `h` on one motor (alternating) in `DATASETS` datasets and tallies what is found.
@@ -566,17 +282,23 @@ fn independent_combined_open_and_closed_loop() {
             exact += usize::from(ok);
             let hidden = ["dead_zone", "saturation", "speed_ripple"];
             extra += usize::from(named(&a).iter().any(|n| !hidden.contains(n)));
-            let said = |e: &&str| named(&a).contains(e) || a.undecided.iter().any(|u| u.effect == *e);
+            let said = |e: &&str| a.considered.iter().any(|c| c.effect == *e && c.verdict != ident::Verdict::NotSeen);
             accounted += usize::from(hidden.iter().all(said) && extra_free(&a, &hidden));
             let clean = analyse_motor(1 - motor, &data[1 - motor]).unwrap();
             quiet += usize::from(named(&clean).is_empty());
             if !ok || !named(&clean).is_empty() {
+                let missed: Vec<String> = a
+                    .considered
+                    .iter()
+                    .filter(|c| hidden.contains(&c.effect) && !named(&a).contains(&c.effect))
+                    .map(|c| format!("{} {}: {}", c.effect, c.verdict.name(), c.reason))
+                    .collect();
                 failures.push(format!(
-                    "  dataset {k} motor {}: {:?} clean {:?} undecided {:?}",
+                    "  dataset {k} motor {}: {:?} clean {:?}\n    {}",
                     motor + 1,
                     named(&a),
                     named(&clean),
-                    a.undecided.iter().map(|u| (u.effect, u.reason.as_str())).collect::<Vec<_>>()
+                    missed.join("\n    ")
                 ));
             }
         }
@@ -585,14 +307,16 @@ fn independent_combined_open_and_closed_loop() {
              else {accounted}/{DATASETS}, a term not there named {extra}/{DATASETS}, clean motor quiet {quiet}/{DATASETS}\n{}",
             failures.join("\n")
         );
-        // Open loop: exactly the three. Closed loop through the PI the voltage jumps past the
-        // threshold and never dwells near it, so a dead zone (or a ceiling the references did
-        // not reach) is rightly *undecided* there; what must hold is that every hidden effect
-        // is named or undecided, and that what is named is there.
+        // Open loop: exactly the three. Closed loop the steady levels the PI holds pin the
+        // static curve as open-loop steps do (the dead zone by extrapolation), but the PI
+        // fights the ripple, so now and then it stays undecided near the floor: there every
+        // hidden effect must be named or undecided, nothing else named, and exactly the three
+        // in ≥ 80 %.
         if lp == Loop::Open {
             assert!(at_least(exact, DATASETS as usize, 0.9), "{lp:?}: {}", failures.join("\n"));
         } else {
-            assert!(at_least(accounted, DATASETS as usize, 0.75), "{lp:?}: {}", failures.join("\n"));
+            assert!(at_least(exact, DATASETS as usize, 0.8), "{lp:?}: {}", failures.join("\n"));
+            assert!(at_least(accounted, DATASETS as usize, 0.95), "{lp:?}: {}", failures.join("\n"));
         }
         assert!(at_least(quiet, DATASETS as usize, 0.95), "{lp:?}: {}", failures.join("\n"));
         assert!(

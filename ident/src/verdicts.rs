@@ -1,0 +1,239 @@
+//! Every effect's verdict (named, undecided, not seen), the runs that disagree with each other,
+//! and the look-alike that one steady speed cannot tell apart: what the analysis says about
+//! what it did *not* name, so that no effect is dropped in silence.
+
+use alloc::format;
+use alloc::string::String;
+use alloc::vec::Vec;
+
+use super::findings::{self, Coverage};
+use super::fit::Term;
+use super::select::Rejection;
+use super::sim::Series;
+use super::{Finding, Undecided};
+
+/// What the analysis concluded about one effect of the catalogue on one motor: every effect
+/// gets one, so none is dropped in silence.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Verdict {
+    /// A finding, with its interval (see [`MotorAnalysis::findings`]).
+    Named,
+    /// The runs could neither confirm nor rule it out; the reason says what would decide it.
+    Undecided,
+    /// Tested and not there: the reason gives the statistic that rules it out.
+    NotSeen,
+}
+
+impl Verdict {
+    pub fn name(self) -> &'static str {
+        match self {
+            Verdict::Named => "named",
+            Verdict::Undecided => "undecided",
+            Verdict::NotSeen => "not seen",
+        }
+    }
+}
+
+/// One effect's verdict on one motor, with the reason and the number behind it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Considered {
+    pub effect: &'static str,
+    /// 0 = motor 1 (left).
+    pub motor: usize,
+    pub verdict: Verdict,
+    /// For a named effect its evidence; otherwise why it is undecided, or the test that rules it out.
+    pub reason: String,
+    /// For an undecided effect, the experiment that would decide it.
+    pub suggestion: Option<String>,
+    /// What the effect explains, rad/s RMS (where it was measured), against the floor.
+    pub explained_rms_rad_s: Option<f64>,
+    pub floor_rad_s: f64,
+}
+
+/// Two runs at one voltage that settled at different speeds.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Disagreement {
+    pub voltage_v: f64,
+    /// Indices into the runs given to [`analyse_motor`], and the speed each settled at.
+    pub runs: [usize; 2],
+    pub speeds_rad_s: [f64; 2],
+}
+
+impl Disagreement {
+    /// What a student reads, with the runs' names.
+    pub fn sentence(&self, motor: usize, names: [&str; 2]) -> String {
+        format!(
+            "these runs disagree: motor {} at {:.1} V reached {:.1} rad/s in {} and {:.1} rad/s in {} — the battery or \
+             the load changed between them (another session?), so no one model fits both: analyse each session's runs \
+             apart",
+            motor + 1,
+            self.voltage_v,
+            self.speeds_rad_s[0],
+            names[0],
+            self.speeds_rad_s[1],
+            names[1]
+        )
+    }
+}
+
+/// Voltages this close are the same level.
+const SAME_LEVEL_V: f64 = 0.15;
+/// Settled speeds differing by more than this share (and five floors) disagree.
+const DISAGREE_SHARE: f64 = 0.1;
+
+/// Each run's settled levels `(|v|, |ω|)`: its steady seconds, grouped by voltage.
+fn settled_levels(s: &Series, floor_rad_s: f64) -> Vec<(f64, f64)> {
+    let mut groups: Vec<(f64, f64, usize)> = Vec::new();
+    for findings::Level { voltage_v: v, speed_rad_s: w, .. } in findings::steady_levels(s, floor_rad_s) {
+        match groups.iter_mut().find(|g| (g.0 / g.2 as f64 - v).abs() <= SAME_LEVEL_V) {
+            Some(g) => {
+                g.0 += v;
+                g.1 += w;
+                g.2 += 1;
+            }
+            None => groups.push((v, w, 1)),
+        }
+    }
+    groups.into_iter().filter(|g| g.2 >= 2).map(|(v, w, n)| (v / n as f64, w / n as f64)).collect()
+}
+
+/// Pairs of runs that held one voltage and settled at clearly different speeds.
+pub fn disagreements(runs: &[Series], floor_rad_s: f64) -> Vec<Disagreement> {
+    let levels: Vec<Vec<(f64, f64)>> = runs.iter().map(|s| settled_levels(s, floor_rad_s)).collect();
+    let mut out: Vec<Disagreement> = Vec::new();
+    for i in 0..runs.len() {
+        for j in i + 1..runs.len() {
+            for &(vi, wi) in &levels[i] {
+                for &(vj, wj) in &levels[j] {
+                    let gap = (wi - wj).abs();
+                    let same = (vi - vj).abs() <= SAME_LEVEL_V;
+                    if !same || gap <= DISAGREE_SHARE * wi.max(wj) || gap <= 5.0 * floor_rad_s {
+                        continue;
+                    }
+                    let v = 0.5 * (vi + vj);
+                    if out.iter().any(|d| (d.voltage_v - v).abs() <= SAME_LEVEL_V && d.runs[0] == i) {
+                        continue;
+                    }
+                    out.push(Disagreement { voltage_v: v, runs: [i, j], speeds_rad_s: [wi, wj] });
+                }
+            }
+        }
+    }
+    out
+}
+
+/// A vibration is told from the eccentric wheel only where the wheel turns at speeds whose
+/// rotation frequencies differ from it by more than this share.
+const LOOKALIKE_SHARE: f64 = 0.1;
+
+/// At one steady speed a ripple locked to the wheel's angle and one locked to the clock are the
+/// same signal. Where a vibration was named at a frequency the wheel turns at for most of the
+/// runs (its rotation frequency, or twice it, within [`LOOKALIKE_SHARE`]), the finding says
+/// that it may be the eccentric wheel, and the eccentric wheel is undecided with the
+/// experiment that tells them apart — rather than a confident "not the wheel".
+pub(crate) fn one_speed_lookalike(
+    motor: usize,
+    runs: &[Series],
+    findings: &mut [Finding],
+    undecided: &mut Vec<Undecided>,
+) {
+    let Some(f) = findings.iter_mut().find(|f| f.effect == Term::TimeRipple.name()) else { return };
+    let Some(&(_, hz)) = f.parameters.iter().find(|p| p.0 == "frequency_hz") else { return };
+    let moving: Vec<f64> = runs
+        .iter()
+        .flat_map(|s| s.speed_rad_s.iter().map(|w| w.abs() / core::f64::consts::TAU))
+        .filter(|rev_hz| *rev_hz > 0.05)
+        .collect();
+    let near =
+        |order: f64| moving.iter().filter(|rev_hz| (order * **rev_hz - hz).abs() <= LOOKALIKE_SHARE * hz).count();
+    let (order, count) = [(1.0, near(1.0)), (2.0, near(2.0))].into_iter().max_by_key(|c| c.1).unwrap_or((1.0, 0));
+    if moving.is_empty() || (count as f64) < 0.7 * moving.len() as f64 {
+        return;
+    }
+    let speed_rad_s = hz / order * core::f64::consts::TAU;
+    let n = motor + 1;
+    let amplitude = f.parameters.iter().find(|p| p.0 == "amplitude_rad_s").map_or(0.0, |p| p.1);
+    f.evidence = format!(
+        "Motor {n}'s speed ripples by ±{amplitude:.2} rad/s at {hz:.2} Hz, {} the wheel's rotation frequency at the \
+         {speed_rad_s:.1} rad/s these runs hold: a ripple at the wheel's rotation frequency — the eccentric wheel, or a \
+         fixed-frequency vibration. At one speed the two are the same signal: hold two speeds to tell.",
+        if order == 1.0 { "exactly" } else { "twice" }
+    );
+    if !findings.iter().any(|f| f.effect == Term::SpeedRipple.name()) {
+        undecided.retain(|u| u.effect != Term::SpeedRipple.name());
+        undecided.push(Undecided {
+            effect: Term::SpeedRipple.name(),
+            motor,
+            reason: format!(
+                "at the one speed these runs hold ({speed_rad_s:.1} rad/s) the ripple at {hz:.2} Hz is locked to the \
+                 wheel's angle and to the clock alike, so it may be the eccentric wheel"
+            ),
+            suggestion: format!(
+                "hold motor {n} at two different steady speeds for 10 s each (or analyse this run with the open-loop \
+                 steps): a ripple whose frequency follows the speed is the wheel"
+            ),
+        });
+    }
+}
+
+/// Every term's verdict, in catalogue order, then quantization: named from the findings,
+/// undecided from the undecided list, otherwise not seen with the test it failed.
+pub(crate) fn considered(
+    motor: usize,
+    findings: &[Finding],
+    undecided: &[Undecided],
+    rejected: &[(Term, Rejection)],
+    coverage: &Coverage,
+    floor_rad_s: f64,
+) -> Vec<Considered> {
+    let entry = |effect: &'static str, verdict, reason: String, explained| Considered {
+        effect,
+        motor,
+        verdict,
+        reason,
+        suggestion: None,
+        explained_rms_rad_s: explained,
+        floor_rad_s,
+    };
+    let mut out: Vec<Considered> = Term::ALL
+        .iter()
+        .map(|&t| {
+            let name = t.name();
+            if let Some(f) = findings.iter().find(|f| f.effect == name) {
+                let explained = f.statistic.map(|s| s.explained_rms_rad_s);
+                return entry(name, Verdict::Named, f.evidence.clone(), explained);
+            }
+            if let Some(u) = undecided.iter().find(|u| u.effect == name) {
+                let suggestion = Some(u.suggestion.clone());
+                return Considered { suggestion, ..entry(name, Verdict::Undecided, u.reason.clone(), None) };
+            }
+            match rejected.iter().find(|r| r.0 == t) {
+                Some((_, r)) if r.borderline => Considered {
+                    suggestion: Some(findings::suggestion(t, motor + 1, coverage)),
+                    ..entry(
+                        name,
+                        Verdict::Undecided,
+                        if r.explained_rms_rad_s < r.floor_rad_s {
+                            format!("near the measurement's resolution: {}", r.reason)
+                        } else {
+                            r.reason.clone()
+                        },
+                        Some(r.explained_rms_rad_s),
+                    )
+                },
+                Some((_, r)) => entry(name, Verdict::NotSeen, r.reason.clone(), Some(r.explained_rms_rad_s)),
+                None => entry(name, Verdict::NotSeen, String::from("not tested on these runs"), None),
+            }
+        })
+        .collect();
+    out.push(match findings.iter().find(|f| f.effect == "quantization") {
+        Some(f) => entry("quantization", Verdict::Named, f.evidence.clone(), None),
+        None => entry(
+            "quantization",
+            Verdict::NotSeen,
+            String::from("the speeds do not sit on one lattice (not an encoder's count differences, or resampled)"),
+            None,
+        ),
+    });
+    out
+}
