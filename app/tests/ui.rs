@@ -487,6 +487,16 @@ fn the_analysis_view_analyses_the_session_and_overlays_the_models() {
             let line = format!("To decide: {}", u.suggestion);
             assert!(h.query_all_by_label_contains(&line).count() >= 1, "{line} shown");
         }
+        // Every effect of the catalogue has its verdict on the page, not only the findings.
+        assert!(a.considered.len() >= 8, "{:?}", a.considered);
+        for c in &a.considered {
+            let line = format!("{} (motor {})", c.effect, a.motor + 1);
+            assert!(h.query_all_by_label_contains(&line).count() >= 1, "{line} shown");
+        }
+        for c in a.considered.iter().filter(|c| !station::analysis::listed(a, c)) {
+            let line = format!("{} (motor {}): {}", c.effect, a.motor + 1, c.verdict.name());
+            assert!(h.query_all_by_label_contains(&line).count() >= 1, "{line} shown");
+        }
     }
     let overlays = &h.state().session.analysis.outcome.as_ref().unwrap().overlays;
     assert_eq!(overlays.len(), 2);

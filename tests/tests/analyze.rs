@@ -126,7 +126,8 @@ fn a_hidden_dead_zone_is_named_on_its_motor_from_csv_runs() {
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     let html = std::fs::read_to_string(dir.join("index.html")).unwrap();
     assert!(html.contains("<td>1</td><td>dead_zone</td><td>breakaway_v = 0."), "{html}");
-    assert!(!html.contains("<td>2</td><td>dead_zone</td>"));
+    // Motor 2's dead zone is no finding (it stands among the effects not seen, further down).
+    assert!(!html.contains("<td>2</td><td>dead_zone</td><td>breakaway_v"), "{html}");
     for motor in [1, 2] {
         for plot in ["fit", "residuals", "angle_spectrum"] {
             let name = format!("motor{motor}_{plot}.png");
@@ -144,6 +145,35 @@ fn a_hidden_dead_zone_is_named_on_its_motor_from_csv_runs() {
     assert!(lo < threshold && threshold < hi && lo > 0.0, "{lo}..{hi}");
     assert!(hi - lo < 0.2 * threshold, "{lo}..{hi} is an interval, not a shrug");
     assert!(json["undecided"].is_array(), "{stdout}");
+    // No effect is dropped in silence: each of the catalogue's gets a verdict per motor, the
+    // text says the same, and a "not seen" carries the number that rules it out.
+    let considered = json["considered"].as_array().unwrap();
+    for motor in [1, 2] {
+        for effect in [
+            "dead_zone",
+            "saturation",
+            "speed_ripple",
+            "second_pole",
+            "gain_drift",
+            "direction_asymmetry",
+            "periodic_disturbance",
+            "quantization",
+        ] {
+            let c = considered.iter().find(|c| c["motor"] == motor && c["effect"] == effect);
+            let c = c.unwrap_or_else(|| panic!("motor {motor}: no verdict on {effect}\n{stdout}"));
+            let verdict = c["verdict"].as_str().unwrap();
+            assert!(["named", "undecided", "not seen"].contains(&verdict), "{c}");
+            assert!(!c["reason"].as_str().unwrap().is_empty(), "{c}");
+            if verdict == "not seen" && effect != "quantization" {
+                assert!(c["statistic"]["explained_rms_rad_s"].is_f64(), "{c}");
+                assert!(c["statistic"]["floor_rad_s"].is_f64(), "{c}");
+            }
+        }
+        let dz = considered.iter().find(|c| c["motor"] == motor && c["effect"] == "dead_zone").unwrap();
+        assert_eq!(dz["verdict"], if motor == 1 { "named" } else { "not seen" }, "{dz}");
+    }
+    assert!(text.contains("second_pole not seen: "), "{text}");
+    assert!(html.contains("<h2>Undecided and not seen</h2>") && html.contains("<td>not seen</td>"), "{html}");
 
     // One run: cut into blocks, each held out once.
     let (code, stdout, stderr) = analyze(&refs[..1], true);

@@ -107,14 +107,18 @@ pub fn analysis_ui(ui: &mut Ui, view: &mut AnalysisView, state: &AnalysisRun, sa
             let b = &a.baseline;
             ui.label(RichText::new(format!("Motor {}", a.motor + 1)).strong());
             ui.label(format!(
-                "baseline: gain {:.3} rad/s/V, T {:.3} s, delay {:.0} ms, fit {}",
+                "baseline: gain {:.3} rad/s/V, T {:.3} s, delay {:.0} ms, fit {}{}",
                 b.gain_rad_s_per_v,
                 b.time_constant_s,
                 b.delay_s * 1000.0,
-                analysis::percent(a.baseline_fit_percent)
+                analysis::percent(a.baseline_fit_percent),
+                analysis::in_sample_text(a.baseline_in_sample_percent)
             ));
-            if let Some(why) = &a.unscored {
+            if let Some(why) = a.unscored.as_ref().or(a.fit_gap.as_ref()) {
                 ui.small(why);
+            }
+            for d in r.disagreements(a) {
+                ui.colored_label(Color32::from_rgb(0xd0, 0x70, 0x00), d);
             }
             for f in &a.findings {
                 ui.label(format!(
@@ -132,12 +136,20 @@ pub fn analysis_ui(ui: &mut Ui, view: &mut AnalysisView, state: &AnalysisRun, sa
                 ui.small(format!("{}.", u.reason));
                 ui.small(format!("To decide: {}.", u.suggestion));
             }
+            for c in a.considered.iter().filter(|c| !analysis::listed(a, c)) {
+                ui.label(RichText::new(format!("{} (motor {}): {}", c.effect, a.motor + 1, c.verdict.name())).weak());
+                ui.small(format!("{}.", c.reason));
+                if let Some(s) = &c.suggestion {
+                    ui.small(format!("To decide: {s}."));
+                }
+            }
             let terms: Vec<&str> = a.terms.iter().map(|t| t.name()).collect();
             ui.label(format!(
-                "extended: foptd{}{}, fit {}",
+                "extended: foptd{}{}, fit {}{}",
                 if terms.is_empty() { "" } else { " + " },
                 terms.join(" + "),
-                analysis::percent(a.extended_fit_percent)
+                analysis::percent(a.extended_fit_percent),
+                analysis::in_sample_text(a.extended_in_sample_percent)
             ));
             if let Some(ov) = o.overlays.iter().find(|x| x.motor == a.motor) {
                 let m = a.motor.min(1);

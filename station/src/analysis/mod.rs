@@ -37,14 +37,18 @@ pub struct Report {
     pub closed_loop: Vec<ClosedLoopFit>,
 }
 
+/// Whether `run` has a usable series of `motor`: a sample period and every value present.
+fn has_series(run: &RunData, motor: usize) -> bool {
+    let (u, w) = (&run.voltage_v[motor], &run.speed_rad_s[motor]);
+    run.dt_s().is_some() && u.iter().chain(w).all(|v| v.is_finite())
+}
+
 /// The motor's usable series in `run`: every value present.
 pub(crate) fn series(run: &RunData, motor: usize) -> Option<Series> {
-    let dt = run.dt_s()?;
-    let (u, w) = (&run.voltage_v[motor], &run.speed_rad_s[motor]);
-    if u.iter().chain(w).any(|v| !v.is_finite()) {
+    if !has_series(run, motor) {
         return None;
     }
-    Some(Series::new(dt, u.clone(), w.clone()))
+    Some(Series::new(run.dt_s()?, run.voltage_v[motor].clone(), run.speed_rad_s[motor].clone()))
 }
 
 /// Analyses both motors, each on its own named thread (they share nothing).
@@ -114,6 +118,16 @@ fn closed_loop_fit(runs: &[RunData], a: &MotorAnalysis) -> Option<ClosedLoopFit>
     any.then(|| ClosedLoopFit { motor: a.motor, baseline_fit_percent: mean(base), extended_fit_percent: mean(ext) })
 }
 
+/// `" (97.1 % in-sample)"` beside a held-out figure, or nothing.
+pub fn in_sample_text(fit: Option<f64>) -> String {
+    fit.map_or(String::new(), |v| format!(" ({v:.1} % in-sample)"))
+}
+
+/// Whether `c` is already shown as a finding or in the undecided list.
+pub fn listed(a: &MotorAnalysis, c: &ident::Considered) -> bool {
+    a.findings.iter().any(|f| f.effect == c.effect) || a.undecided.iter().any(|u| u.effect == c.effect)
+}
+
 /// A fit figure for people: `98.8 %`, or why there is none. A negative figure gets its word:
 /// the model is further from the measurement than the measurement's own mean.
 pub fn percent(fit: Option<f64>) -> String {
@@ -177,6 +191,14 @@ fn comparison(motors: &[MotorAnalysis]) -> Option<(Value, String)> {
 }
 
 impl Report {
+    /// Each disagreement between `a`'s runs in words, the runs by name.
+    pub fn disagreements(&self, a: &MotorAnalysis) -> Vec<String> {
+        // analyse_motor saw the runs that have this motor's series, in order.
+        let names: Vec<&str> = self.runs.iter().filter(|r| has_series(r, a.motor)).map(|r| r.name.as_str()).collect();
+        let name = |i: usize| names.get(i).copied().unwrap_or("?");
+        a.disagreements.iter().map(|d| d.sentence(a.motor, d.runs.map(name))).collect()
+    }
+
     pub fn validation(&self) -> &'static str {
         self.motors.first().map_or("time-split", |m| m.validation.name())
     }
@@ -199,7 +221,8 @@ impl Report {
                 let mut v = model_json(&a.baseline);
                 v["motor"] = json!(a.motor + 1);
                 v["fit_percent"] = json!(a.baseline_fit_percent);
-                v["fit_note"] = json!(a.unscored);
+                v["fit_note"] = json!(a.unscored.as_ref().or(a.fit_gap.as_ref()));
+                v["in_sample_fit_percent"] = json!(a.baseline_in_sample_percent);
                 v["resolution_floor_rad_s"] = json!(a.floor_rad_s);
                 v["effective_samples"] = json!(a.effective_samples);
                 v["samples"] = json!(a.samples);
@@ -236,12 +259,24 @@ impl Report {
                 })
             })
             .collect();
+        let considered: Vec<Value> = self
+            .motors
+            .iter()
+            .flat_map(|a| {
+                a.considered.iter().map(|c| {
+                    json!({"effect": c.effect, "motor": c.motor + 1, "verdict": c.verdict.name(), "reason": c.reason,
+                           "suggestion": c.suggestion,
+                           "statistic": {"explained_rms_rad_s": c.explained_rms_rad_s, "floor_rad_s": c.floor_rad_s}})
+                })
+            })
+            .collect();
         let extended: Vec<Value> = self
             .motors
             .iter()
             .map(|a| {
                 let terms: Vec<&str> = a.terms.iter().map(|t| t.name()).collect();
-                json!({"motor": a.motor + 1, "terms": terms, "fit_percent": a.extended_fit_percent})
+                json!({"motor": a.motor + 1, "terms": terms, "fit_percent": a.extended_fit_percent,
+                       "in_sample_fit_percent": a.extended_in_sample_percent})
             })
             .collect();
         let residuals: Vec<Value> = self
@@ -271,6 +306,13 @@ impl Report {
             "baseline": {"model": "foptd", "motors": baseline},
             "findings": findings,
             "undecided": undecided,
+            "considered": considered,
+            "disagreements": self.motors.iter().flat_map(|a| {
+                a.disagreements.iter().zip(self.disagreements(a)).map(move |(d, sentence)| {
+                    json!({"motor": a.motor + 1, "voltage_v": d.voltage_v, "speeds_rad_s": d.speeds_rad_s,
+                           "sentence": sentence})
+                })
+            }).collect::<Vec<Value>>(),
             "extended": {"motors": extended},
             "comparison": comparison(&self.motors).map(|c| c.0),
             "closed_loop": closed,
@@ -294,14 +336,15 @@ impl Report {
             let b = &a.baseline;
             let _ = writeln!(
                 out,
-                "\nMotor {} baseline (first order plus delay): gain {:.3} rad/s/V, T {:.3} s, delay {:.0} ms, fit {}",
+                "\nMotor {} baseline (first order plus delay): gain {:.3} rad/s/V, T {:.3} s, delay {:.0} ms, fit {}{}",
                 a.motor + 1,
                 b.gain_rad_s_per_v,
                 b.time_constant_s,
                 b.delay_s * 1000.0,
-                percent(a.baseline_fit_percent)
+                percent(a.baseline_fit_percent),
+                in_sample_text(a.baseline_in_sample_percent)
             );
-            if let Some(why) = &a.unscored {
+            if let Some(why) = a.unscored.as_ref().or(a.fit_gap.as_ref()) {
                 let _ = writeln!(out, "  ({why})");
             }
             if let Some(t) = &a.tangent {
@@ -325,6 +368,9 @@ impl Report {
                 a.effective_samples,
                 a.floor_rad_s
             );
+            for d in self.disagreements(a) {
+                let _ = writeln!(out, "  ! {d}");
+            }
             if a.findings.is_empty() {
                 let _ = writeln!(out, "  nothing found beyond noise");
             }
@@ -343,6 +389,17 @@ impl Report {
             for u in &a.undecided {
                 let _ = writeln!(out, "  ? {} undecided: {}.\n    To decide: {}.", u.effect, u.reason, u.suggestion);
             }
+            // The rest of the catalogue, so that no effect goes unmentioned.
+            for c in a.considered.iter().filter(|c| !listed(a, c)) {
+                match &c.suggestion {
+                    Some(s) => {
+                        let _ = writeln!(out, "  ? {} undecided: {}.\n    To decide: {s}.", c.effect, c.reason);
+                    }
+                    None => {
+                        let _ = writeln!(out, "  - {} not seen: {}.", c.effect, c.reason);
+                    }
+                }
+            }
             let terms: Vec<String> = a
                 .terms
                 .iter()
@@ -353,10 +410,11 @@ impl Report {
                 .collect();
             let _ = writeln!(
                 out,
-                "  extended model: foptd{}{} -> fit {}",
+                "  extended model: foptd{}{} -> fit {}{}",
                 if terms.is_empty() { "" } else { " + " },
                 terms.join(" + "),
-                percent(a.extended_fit_percent)
+                percent(a.extended_fit_percent),
+                in_sample_text(a.extended_in_sample_percent)
             );
         }
         for c in &self.closed_loop {

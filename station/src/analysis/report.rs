@@ -211,21 +211,25 @@ pub fn write(report: &Report, dir: &Path) -> Result<PathBuf, AnalysisError> {
         }
     }
     let _ = writeln!(out, "</table>");
-    let undecided: Vec<&ident::Undecided> = report.motors.iter().flat_map(|a| &a.undecided).collect();
-    if !undecided.is_empty() {
+    // Every effect of the catalogue gets a verdict: what is not named above is listed here.
+    let rest: Vec<&ident::Considered> =
+        report.motors.iter().flat_map(|a| &a.considered).filter(|c| c.verdict != ident::Verdict::Named).collect();
+    if !rest.is_empty() {
         let _ = writeln!(
             out,
-            "<h2>Undecided</h2><p>Effects these runs can neither confirm nor rule out, and the experiment that would \
-             decide each.</p><table><tr><th>motor</th><th>effect</th><th>why undecided</th><th>to decide</th></tr>"
+            "<h2>Undecided and not seen</h2><p>Every other effect of the catalogue: undecided where these runs can \
+             neither confirm nor rule it out (with the experiment that would decide it), not seen where a test rules \
+             it out.</p><table><tr><th>motor</th><th>effect</th><th>verdict</th><th>why</th><th>to decide</th></tr>"
         );
-        for u in undecided {
+        for c in rest {
             let _ = writeln!(
                 out,
-                "<tr><td>{}</td><td>{}</td><td>{}</td><td>{}</td></tr>",
-                u.motor + 1,
-                u.effect,
-                escape(&u.reason),
-                escape(&u.suggestion)
+                "<tr><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td></tr>",
+                c.motor + 1,
+                c.effect,
+                c.verdict.name(),
+                escape(&c.reason),
+                escape(c.suggestion.as_deref().unwrap_or(""))
             );
         }
         let _ = writeln!(out, "</table>");
