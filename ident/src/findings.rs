@@ -66,7 +66,7 @@ fn raw(t: Term, m: &MotorModel) -> Vec<RawParam> {
 /// A ripple's order is chosen, not fitted, so its interval is the value itself.
 ///
 /// `floor_se` is the standard error the measurement alone puts on the term's main parameter
-/// (see `select::floor_se`: the noise at a vibration's frequency, the voltage step that probes
+/// (see `floors::floor_se`: the noise at a vibration's frequency, the voltage step that probes
 /// a breakaway): a jackknife over four folds has three degrees of freedom, and on one run it
 /// only sees blocks of that run, so it comes out narrower than that now and then; the
 /// parameter's interval is never narrower than ±1.96 of it.

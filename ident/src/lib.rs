@@ -27,6 +27,7 @@ pub mod closed_loop;
 pub mod experiment;
 pub mod findings;
 pub mod fit;
+pub mod floors;
 pub mod folds;
 mod select;
 pub mod sim;

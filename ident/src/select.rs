@@ -8,6 +8,7 @@ use alloc::vec::Vec;
 
 use super::findings::{self, Coverage, Param};
 use super::fit::{Data, Term, fit as fit_model, sse, with_term};
+use super::floors::floor_se;
 use super::folds::{Fold, FoldScore, fold_scores, fold_scores_adding, improvement, mean_fit};
 use super::sim::{self, MotorModel, Segment, Series};
 use super::stats;
@@ -100,29 +101,6 @@ fn effective_ratio(m: &MotorModel, data: &Data<'_>) -> (f64, f64) {
     (n_eff / n.max(1) as f64, n_eff)
 }
 
-/// The standard error the residual noise alone puts on the amplitude of a vibration (a ripple
-/// at a fixed frequency `f`): `√(2·S(ω)/Σ fade²)`, with `S(ω)` the residuals' spectral density
-/// at `ω = 2π·f·dt` — the long-run variance a sine regressor sees, so a wandering load counts
-/// only as far as it reaches that frequency. `None` for other terms: a wheel-locked ripple's
-/// frequency in time moves with the speed.
-pub fn amplitude_se(t: Term, m: &MotorModel, data: &Data<'_>) -> Option<f64> {
-    let r = match t {
-        Term::TimeRipple => m.disturbance.as_ref()?,
-        _ => return None,
-    };
-    amplitude_se_of(r, m, data)
-}
-
-/// The standard error the measurement alone puts on a term's main parameter: a vibration's
-/// amplitude ([`amplitude_se`]) or a breakaway voltage ([`breakaway_se`]); `None` for others.
-pub fn floor_se(t: Term, m: &MotorModel, data: &Data<'_>) -> Option<f64> {
-    match t {
-        Term::TimeRipple => amplitude_se(t, m, data),
-        Term::DeadZone => breakaway_se(m, data),
-        _ => None,
-    }
-}
-
 /// A term's parameters with their intervals as reported. A breakaway extrapolated from steady
 /// levels above it (no voltage dwells near it) is not probed by voltage steps, so the step
 /// floor does not apply; its interval is widened by the extrapolation instead
@@ -148,43 +126,6 @@ fn params_of(t: Term, m: &MotorModel, without: &[MotorModel], ctx: &Context<'_, 
             params
         }
     }
-}
-
-/// A breakaway voltage is only located as finely as the voltage moves near it: the median
-/// change between samples within the threshold's band (a ramp's increment, a staircase's
-/// step), spread uniformly, `step/√12`. However well the model fits, a threshold probed in
-/// 0.25 V steps is not known to 0.001 V.
-pub fn breakaway_se(m: &MotorModel, data: &Data<'_>) -> Option<f64> {
-    let th = m.breakaway_v;
-    let band = (0.5 * th).max(0.3);
-    let mut steps: Vec<f64> = data
-        .iter()
-        .flat_map(|(s, seg)| {
-            let v = &s.voltage_v;
-            (seg.start + 1..seg.end.min(v.len())).filter_map(move |k| {
-                let (a, b) = (libm::fabs(v[k - 1]), libm::fabs(v[k]));
-                (libm::fabs(b - th) <= band && a != b).then(|| libm::fabs(b - a))
-            })
-        })
-        .collect();
-    if steps.is_empty() {
-        return None;
-    }
-    steps.sort_by(f64::total_cmp);
-    Some(steps[steps.len() / 2] / libm::sqrt(12.0))
-}
-
-fn amplitude_se_of(r: &sim::Ripple, m: &MotorModel, data: &Data<'_>) -> Option<f64> {
-    let dt_s = data.first()?.0.dt_s;
-    let mut scratch = Vec::new();
-    let res: Vec<Vec<f64>> = data.iter().map(|(s, seg)| sim::residual(m, s, *seg, false, &mut scratch)).collect();
-    let fade2: f64 =
-        data.iter().flat_map(|(s, seg)| s.fade[seg.start..seg.end.min(s.len())].iter().map(|f| f * f)).sum();
-    if fade2 <= 0.0 {
-        return None;
-    }
-    let density = stats::spectral_density_at(&res, core::f64::consts::TAU * r.order * dt_s, 100);
-    Some(libm::sqrt(2.0 * density / fade2))
 }
 
 /// `m` with term `t` switched off, everything else as fitted.

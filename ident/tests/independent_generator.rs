@@ -198,7 +198,7 @@ fn independent_speed_ripple_not_a_vibration() {
 /// The look-alike outside the catalogue, told apart from the eccentric wheel. Its fade at low
 /// speed is not the model's `tanh`, and a four-fold jackknife has three degrees of freedom, so
 /// the amplitude's interval is held to at least what the noise at the vibration's frequency
-/// allows (`select::amplitude_se`); without that floor 17/20 held the truth.
+/// allows (`floors::amplitude_se`); without that floor 17/20 held the truth.
 #[test]
 fn independent_vibration_not_an_eccentric_wheel() {
     assert_tally("periodic_disturbance", &hide(&effect("periodic_disturbance"), Loop::Open, 13_000));
