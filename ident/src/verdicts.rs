@@ -16,7 +16,7 @@ use super::{Finding, Undecided};
 /// gets one, so none is dropped in silence.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Verdict {
-    /// A finding, with its interval (see [`MotorAnalysis::findings`]).
+    /// A finding, with its interval (see [`crate::MotorAnalysis::findings`]).
     Named,
     /// The runs could neither confirm nor rule it out; the reason says what would decide it.
     Undecided,
@@ -54,7 +54,7 @@ pub struct Considered {
 #[derive(Debug, Clone, PartialEq)]
 pub struct Disagreement {
     pub voltage_v: f64,
-    /// Indices into the runs given to [`analyse_motor`], and the speed each settled at.
+    /// Indices into the runs given to [`crate::analyse_motor`], and the speed each settled at.
     pub runs: [usize; 2],
     pub speeds_rad_s: [f64; 2],
 }
@@ -236,4 +236,32 @@ pub(crate) fn considered(
         ),
     });
     out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A step to `v` held 8 s whose speed settles at `w` (with the encoder's lattice on it).
+    fn step(v: f64, w: f64) -> Series {
+        let q = 0.1636;
+        let speed: Vec<f64> =
+            (0..800).map(|k| if k < 50 { 0.0 } else { q * libm::round(w / q + 0.4 * libm::sin(k as f64)) }).collect();
+        let volts: Vec<f64> = (0..800).map(|k| if k < 50 { 0.0 } else { v }).collect();
+        Series::new(0.01, volts, speed)
+    }
+
+    #[test]
+    fn runs_at_one_voltage_that_settle_apart_disagree_and_others_do_not() {
+        let floor = 0.047;
+        // Motor 2 at 3.5 V in two sessions: 11.9 and 8.7 rad/s.
+        let d = disagreements(&[step(3.5, 11.9), step(2.5, 9.2), step(3.5, 8.7)], floor);
+        assert_eq!(d.len(), 1, "{d:?}");
+        assert_eq!(d[0].runs, [0, 2]);
+        assert!((d[0].voltage_v - 3.5).abs() < 0.05 && (d[0].speeds_rad_s[0] - 11.9).abs() < 0.2, "{d:?}");
+        let s = d[0].sentence(1, ["a.mat", "b.mat"]);
+        assert!(s.contains("motor 2 at 3.5 V reached 11.9 rad/s in a.mat and 8.7 rad/s in b.mat"), "{s}");
+        // The same voltage, the same speed to within the ripple: no disagreement.
+        assert!(disagreements(&[step(3.5, 11.9), step(3.5, 11.7)], floor).is_empty());
+    }
 }
