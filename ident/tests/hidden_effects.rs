@@ -413,20 +413,28 @@ fn the_lab_robot_shows_what_the_lab_measured() {
 
 /// The real robot's combination on one motor (dead zone, ceiling and ripple at once, each at
 /// its own value), the other motor clean: exactly those three named, on that motor only.
+/// The lab robot's combination (dead zone 0.6–1.8 V, a ceiling from `ceiling_rad_s` down by
+/// 2 rad/s, ripple 0.35–0.15 rad/s) on one motor, alternating, at dataset `seed`'s place in
+/// those ranges; the other motor clean.
+fn lab_combination(seed: u64, ceiling_rad_s: f64) -> ([MotorParams; 2], usize) {
+    let f = seed as f64 / (DATASETS - 1) as f64;
+    let mut m = clean();
+    m.breakaway_v = 0.6 + 1.2 * f;
+    m.max_speed_rad_s = ceiling_rad_s - 2.0 * f;
+    m.ripple_amplitude_rad_s = 0.15 + 0.2 * (1.0 - f);
+    let motor = (seed % 2) as usize;
+    let mut motors = [clean(); 2];
+    motors[motor] = m;
+    (motors, motor)
+}
+
 #[test]
 fn combined_effects_are_named_exactly() {
     let mut exact = 0;
     let mut quiet = 0;
     let mut failures = Vec::new();
     for seed in 0..DATASETS {
-        let f = seed as f64 / (DATASETS - 1) as f64;
-        let mut m = clean();
-        m.breakaway_v = 0.6 + 1.2 * f;
-        m.max_speed_rad_s = 9.0 - 2.0 * f;
-        m.ripple_amplitude_rad_s = 0.15 + 0.2 * (1.0 - f);
-        let motor = (seed % 2) as usize;
-        let mut motors = [clean(); 2];
-        motors[motor] = m;
+        let (motors, motor) = lab_combination(seed, 9.0);
         let runs = dataset(motors, Inputs::Mixed, 1100 + seed, None);
         let a = analyse(&runs, motor);
         let mut names = named(&a);
@@ -460,14 +468,8 @@ fn combined_effects_in_closed_loop_are_named_or_undecided_never_wrong() {
     let mut failures = Vec::new();
     let hidden = ["dead_zone", "saturation", "speed_ripple"];
     for seed in 0..DATASETS {
-        let f = seed as f64 / (DATASETS - 1) as f64;
-        let mut m = clean();
-        m.breakaway_v = 0.6 + 1.2 * f;
-        m.max_speed_rad_s = 11.0 - 2.0 * f;
-        m.ripple_amplitude_rad_s = 0.15 + 0.2 * (1.0 - f);
-        let motor = (seed % 2) as usize;
-        let mut motors = [clean(); 2];
-        motors[motor] = m;
+        let (motors, motor) = lab_combination(seed, 11.0);
+        let m = motors[motor];
         let config = RobotConfig { motors, noise_rms_rad_s: 0.03, counts_per_rev: Some(3840), seed: 1300 + seed };
         let runs: Vec<Run> = (0..RUNS)
             .map(|r| {
