@@ -105,7 +105,7 @@ fn effective_ratio(m: &MotorModel, data: &Data<'_>) -> (f64, f64) {
 /// levels above it (no voltage dwells near it) is not probed by voltage steps, so the step
 /// floor does not apply; its interval is widened by the extrapolation instead
 /// ([`findings::extrapolated_breakaway`]) and never reaches above the lowest voltage at which
-/// the wheel turned.
+/// the wheel turned steadily (plus what a PI's voltage swing there allows).
 fn params_of(t: Term, m: &MotorModel, without: &[MotorModel], ctx: &Context<'_, '_>) -> Vec<Param> {
     let extrapolated = (t == Term::DeadZone).then(|| findings::extrapolated_breakaway(m.breakaway_v, &ctx.coverage));
     match extrapolated.flatten() {
@@ -203,13 +203,13 @@ fn in_sample_gain(worse: &MotorModel, better: &MotorModel, folds: &[Fold<'_>]) -
 
 /// RMS of what `better` explains over `worse` on `data` (0 if it explains nothing), ripple
 /// phases fitted on the data itself.
-pub(crate) fn explained(worse: &MotorModel, better: &MotorModel, data: &Data<'_>) -> f64 {
+fn explained(worse: &MotorModel, better: &MotorModel, data: &Data<'_>) -> f64 {
     explained_as(worse, better, data, false)
 }
 
 /// What term `t` itself carries in `m`: what switching it off, everything else kept as
 /// fitted, loses. This, not what a refit gained, is what a finding says the term explains.
-pub(crate) fn carried(m: &MotorModel, t: Term, data: &Data<'_>) -> f64 {
+fn carried(m: &MotorModel, t: Term, data: &Data<'_>) -> f64 {
     explained(&neutral(m, t), m, data)
 }
 
@@ -244,7 +244,9 @@ fn judge(ctx: &Context<'_, '_>, chosen: &Chosen, group: &[Term], m: MotorModel) 
         let borderline = held_out && explained >= 0.5 * floor;
         Err(Rejection { explained_rms_rad_s: explained, floor_rad_s: floor, reason, borderline })
     };
-    let least = group.iter().map(|&t| carried(&m, t, ctx.all)).fold(f64::INFINITY, f64::min);
+    // What each term carries as first fitted; the finding reports it for the model kept.
+    let carries: Vec<f64> = group.iter().map(|&t| carried(&m, t, ctx.all)).collect();
+    let least = carries.iter().copied().fold(f64::INFINITY, f64::min);
     if least < floor {
         return reject(
             least,
@@ -315,13 +317,13 @@ fn judge(ctx: &Context<'_, '_>, chosen: &Chosen, group: &[Term], m: MotorModel) 
     let (ratio, n_eff) = effective_ratio(&m, ctx.all);
     let delta_bic = bic(&m, &with, ctx.all, ratio) - bic(&chosen.model, &chosen.terms, ctx.all, ratio);
     let mut accepted = Accepted { findings: Vec::new(), nuisances: Vec::new(), model: m, folds: new_folds };
-    for &t in group {
+    for (&t, &explained_rms_rad_s) in group.iter().zip(&carries) {
         let m = &accepted.model;
-        let params: Vec<Param> = params_of(t, m, &without, ctx);
         if let Some(why) = findings::unpinned(t, m, &ctx.coverage) {
             accepted.nuisances.push((t, why));
             continue;
         }
+        let params: Vec<Param> = params_of(t, m, &without, ctx);
         accepted.findings.push(Finding {
             effect: t.name(),
             parameters: params.iter().map(|p| (p.name, p.value)).collect(),
@@ -335,7 +337,7 @@ fn judge(ctx: &Context<'_, '_>, chosen: &Chosen, group: &[Term], m: MotorModel) 
                 folds_improved: gain.folds_improved,
                 folds: gain.folds,
                 t: gain.t,
-                explained_rms_rad_s: carried(m, t, ctx.all),
+                explained_rms_rad_s,
                 floor_rad_s: ctx.floor_rad_s,
             }),
         });
