@@ -546,8 +546,8 @@ fn wheel_scrolls_the_page_and_ctrl_wheel_zooms(h: &mut Harness<'static, StationA
 }
 
 /// The Experiment panel: Start runs the ramp open loop (recorded, with the plan in the file),
-/// the big Abort shows the phase, Escape aborts, and the robot is back at 0 V and its earlier
-/// references, confirmed, before the panel says so and offers the analysis.
+/// the big Abort shows the phase, Escape aborts, and the robot is back at 0 V and references
+/// 0, confirmed, before the panel says so and offers the analysis.
 #[test]
 fn an_experiment_starts_from_the_panel_and_escape_aborts_it_safely() {
     let dir = std::env::temp_dir().join(format!("gs-ui-exp-{}", std::process::id()));
@@ -579,13 +579,62 @@ fn an_experiment_starts_from_the_panel_and_escape_aborts_it_safely() {
     assert!(s.experiment.is_none());
     assert_eq!(s.store.open_loop, [false, false], "the references closed the loops again");
     assert_eq!(s.store.params.unwrap().reference_rad_s, [0.0, 0.0]);
-    h.get_by_label_contains("stopped (aborted); 0 V and the references before it were confirmed");
+    h.get_by_label_contains("stopped (aborted); 0 V and references 0 were confirmed");
+    assert!(h.query_by_label_contains("Restore references").is_none(), "they were 0 before it too");
     h.get_by_role_and_label(Role::Button, "Analyse the experiment");
     assert!(s.recording().is_none(), "the recording it started is finished");
     let (info, _) = station::record::read::info(&path).unwrap();
     assert!(info.complete && info.topics.get("/uplink/mode").copied().unwrap_or(0) >= 2, "{info:?}");
     let messages = station::record::read::read_messages(&path).unwrap();
     assert!(messages.messages.iter().any(|m| m.topic == "/downlink" && m.data.starts_with(b"{\"SetVoltage\"")));
+    let _ = std::fs::remove_dir_all(dir);
+}
+
+/// Issue #23 items 4 and 5, at 1024×700: with the side panel scrolled to its end (where
+/// Start is), the running experiment's ABORT is on screen in its own bar; pressing it leaves
+/// the robot still (references 0, not the 12 rad/s held before), says so, and the old
+/// references go back only through "Restore references".
+#[test]
+fn abort_is_on_screen_however_scrolled_and_leaves_the_robot_still() {
+    let dir = std::env::temp_dir().join(format!("gs-ui-abort-{}", std::process::id()));
+    let mut app = app(16);
+    app.session.recordings_dir = dir.clone();
+    let mut h =
+        Harness::builder().with_size([1024.0, 700.0]).build_ui_state(|ui, app: &mut StationApp| app.show(ui), app);
+    advance(&mut h, 20);
+    for key in ["1", "2", "#"] {
+        press(&mut h, key);
+    }
+    advance(&mut h, 100);
+    assert_eq!(h.state().session.store.params.unwrap().reference_rad_s, [12.0, 12.0]);
+    // Scroll the side panel down to the Experiment section, open it, and on to Start.
+    h.get_by_label("Experiment").scroll_to_me();
+    h.run_steps(3);
+    h.get_by_label("Experiment").click();
+    h.run_steps(2);
+    h.get_by_role_and_label(Role::Button, "Start").scroll_to_me();
+    h.run_steps(3);
+    let start = h.get_by_role_and_label(Role::Button, "Start").rect();
+    let screen = egui::Rect::from_min_size(egui::Pos2::ZERO, egui::vec2(1024.0, 700.0));
+    assert!(screen.contains_rect(start), "Start at {start:?}");
+    h.get_by_role_and_label(Role::Button, "Start").click();
+    h.run_steps(1);
+    advance_by(&mut h, 200, 10);
+    let abort = h.get_by_role_and_label(Role::Button, "ABORT (Esc)").rect();
+    assert!(screen.contains_rect(abort) && abort.top() < 150.0, "ABORT at {abort:?}: in the bar under the top bar");
+    h.get_by_role_and_label(Role::Button, "ABORT (Esc)").click();
+    advance_by(&mut h, 40, 10);
+    let s = &h.state().session;
+    assert!(s.experiment.is_none());
+    assert_eq!(s.store.params.unwrap().reference_rad_s, [0.0, 0.0], "the robot is left still");
+    h.get_by_label_contains("0 V and references 0 were confirmed, so the wheels stay still");
+    h.get_by_role_and_label(Role::Button, "Restore references (12.0, 12.0 rad/s)").scroll_to_me();
+    h.run_steps(3);
+    h.get_by_role_and_label(Role::Button, "Restore references (12.0, 12.0 rad/s)").click();
+    h.run_steps(1);
+    advance(&mut h, 30);
+    assert_eq!(h.state().session.store.params.unwrap().reference_rad_s, [12.0, 12.0]);
+    assert!(h.query_by_label_contains("Restore references").is_none(), "restored once");
     let _ = std::fs::remove_dir_all(dir);
 }
 

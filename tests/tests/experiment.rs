@@ -172,8 +172,8 @@ fn a_killed_station_leaves_the_watchdog_to_stop_the_motor() {
     let _ = std::fs::remove_dir_all(out.parent().unwrap());
 }
 
-/// Ctrl-C (SIGINT) in the middle of a plan: 0 V and the references before it are sent and
-/// confirmed before the command exits, the file is finished, and it carries the plan.
+/// Ctrl-C (SIGINT) in the middle of a plan: 0 V and references 0 are sent and confirmed
+/// before the command exits, the file is finished, and it carries the plan.
 #[test]
 fn ctrl_c_ends_the_plan_safely_and_the_file_holds_the_plan() {
     let out = tmp("sigint");
@@ -189,7 +189,7 @@ fn ctrl_c_ends_the_plan_safely_and_the_file_holds_the_plan() {
     let done = child.wait_with_output().unwrap();
     let stderr = String::from_utf8_lossy(&done.stderr);
     assert_eq!(done.status.code(), Some(1), "stopped early: {stderr}");
-    assert!(stderr.contains("stopped (aborted); 0 V and the references before it were confirmed"), "{stderr}");
+    assert!(stderr.contains("stopped (aborted); 0 V and references 0 were confirmed"), "{stderr}");
     let messages = read_messages(&out).unwrap();
     assert!(messages.complete);
     let zero = messages.messages.iter().filter_map(to_inbound).any(|e| {

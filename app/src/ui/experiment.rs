@@ -1,6 +1,7 @@
 //! The Experiment panel: pick a plan, motor and maximum voltage, see the plan drawn with its
-//! length, Start; while it runs, a big Abort (Escape too) and the phase with the time left;
-//! afterwards, how it ended and an offer to analyse it.
+//! length, Start; while it runs, a big Abort in the top bar (Escape too) and the phase with the
+//! time left; afterwards, how it ended, the references to restore after an abort (on request
+//! only: an abort leaves references 0) and an offer to analyse it.
 
 use egui::{Color32, RichText, Ui};
 use egui_plot::{Line, Plot, PlotPoints};
@@ -44,24 +45,32 @@ pub struct ExperimentState<'a> {
     /// Why Start is not possible now (`None`: it is).
     pub blocked: Option<&'a str>,
     pub note: Option<&'a str>,
+    /// The references held before an experiment that stopped early (which left them 0).
+    pub restorable: Option<[f32; 2]>,
 }
 
-/// The running experiment: a progress bar and the big Abort button. Shown above everything
-/// else in the side panel, so it cannot be missed.
+/// The running experiment, as a bar of its own under the top bar: the big Abort button, the
+/// plan and its progress. Outside every scrolled panel, so it is on screen wherever the side
+/// panel was scrolled to reach Start.
 pub fn running_ui(ui: &mut Ui, run: &Run) -> Option<Intent> {
     let Progress { phase, elapsed_s, total_s } = run.progress();
-    ui.label(RichText::new(format!("Experiment: {} on motor {}", run.plan().kind, run.motor().name())).strong());
-    ui.add(
-        egui::ProgressBar::new((elapsed_s / total_s.max(1e-9)).clamp(0.0, 1.0) as f32)
-            .text(format!("{phase} · {:.0} s left", (total_s - elapsed_s).max(0.0))),
-    );
-    let abort = egui::Button::new(RichText::new("ABORT (Esc)").size(22.0).color(Color32::WHITE).strong())
-        .fill(Color32::from_rgb(190, 30, 30))
-        .min_size(egui::vec2(ui.available_width(), 44.0));
-    ui.add(abort)
-        .on_hover_text("0 V, then the references before the experiment")
-        .clicked()
-        .then_some(Intent::AbortExperiment)
+    ui.horizontal(|ui| {
+        let abort = egui::Button::new(RichText::new("ABORT (Esc)").size(22.0).color(Color32::WHITE).strong())
+            .fill(Color32::from_rgb(190, 30, 30))
+            .min_size(egui::vec2(220.0, 44.0));
+        let clicked = ui.add(abort).on_hover_text("0 V and references 0: the robot stops").clicked();
+        ui.vertical(|ui| {
+            ui.label(
+                RichText::new(format!("Experiment: {} on motor {}", run.plan().kind, run.motor().name())).strong(),
+            );
+            ui.add(
+                egui::ProgressBar::new((elapsed_s / total_s.max(1e-9)).clamp(0.0, 1.0) as f32)
+                    .text(format!("{phase} · {:.0} s left", (total_s - elapsed_s).max(0.0))),
+            );
+        });
+        clicked.then_some(Intent::AbortExperiment)
+    })
+    .inner
 }
 
 /// The form, the preview and Start.
@@ -101,8 +110,17 @@ pub fn experiment_ui(ui: &mut Ui, form: &mut ExperimentForm, state: &ExperimentS
     });
     if let Some(note) = state.note {
         ui.label(note);
-        if state.running.is_none() && ui.button("Analyse the experiment").clicked() {
-            intent = Some(Intent::RunAnalysis);
+        if state.running.is_none() {
+            if let Some([r1, r2]) = state.restorable {
+                let text = format!("Restore references ({r1:.1}, {r2:.1} rad/s)");
+                let hover = "Sends the references held before the experiment: the wheels spin up to them";
+                if ui.button(text).on_hover_text(hover).clicked() {
+                    intent = Some(Intent::RestoreReferences);
+                }
+            }
+            if ui.button("Analyse the experiment").clicked() {
+                intent = Some(Intent::RunAnalysis);
+            }
         }
     }
     intent

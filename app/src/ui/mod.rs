@@ -59,6 +59,8 @@ pub enum Intent {
         motor: protocol::Motor,
     },
     AbortExperiment,
+    /// Send the references held before an experiment that stopped early (it left them 0).
+    RestoreReferences,
     /// Measure every reference step of the session.
     MeasureSteps,
     /// Gains from the Tune panel for motor index `motor`: sent, and the next step predicted.
@@ -227,6 +229,9 @@ impl StationApp {
                 }
             }
             Intent::AbortExperiment => self.session.abort_experiment(),
+            Intent::RestoreReferences => {
+                self.session.restore_references();
+            }
             Intent::SendTuned { motor, kp, ki } => {
                 let which = if motor == 0 { protocol::Motor::Left } else { protocol::Motor::Right };
                 self.session.send(Command::SetGains { motor: which, kp: kp as f32, ki: ki as f32 });
@@ -357,6 +362,9 @@ impl StationApp {
                 });
             }
         });
+        if let Some(run) = &self.session.experiment {
+            egui::Panel::top("experiment running").show(ui, |ui| intents.extend(experiment::running_ui(ui, run)));
+        }
         intents.extend(replay::open_dialog_ui(ui.ctx(), &mut self.open_dialog, &self.session.recordings_dir));
         if let Some(path) = self.confirm_replay.clone() {
             intents.extend(self.confirm_replay_ui(ui.ctx(), &path));
@@ -401,10 +409,6 @@ impl StationApp {
                 if replaying {
                     ui.label(RichText::new("Replay: the panels show the robot as it was at the cursor.").italics());
                 }
-                if let Some(run) = &self.session.experiment {
-                    intents.extend(experiment::running_ui(ui, run));
-                    ui.separator();
-                }
                 let keypad = KeypadState {
                     entry: moment.params.map(|p| p.entry),
                     last_ack: moment.last_ack,
@@ -430,6 +434,7 @@ impl StationApp {
                     running: self.session.experiment.as_ref(),
                     blocked: blocked.as_deref(),
                     note: self.session.experiment_note.as_deref(),
+                    restorable: self.session.restorable_references(),
                 };
                 egui::CollapsingHeader::new("Experiment").default_open(false).show(ui, |ui| {
                     intents.extend(experiment::experiment_ui(ui, &mut self.experiment, &state));

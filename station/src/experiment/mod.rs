@@ -53,9 +53,16 @@ pub struct Outcome {
     pub completed: bool,
     /// Why it stopped early (abort, a refused command, the link).
     pub stopped_because: Option<String>,
-    /// 0 V and the old references were acknowledged by the robot.
+    /// 0 V and the references it ended with ([`Outcome::references_rad_s`]) were
+    /// acknowledged by the robot.
     pub restored: bool,
     pub commands_sent: u64,
+    /// The references each motor had before the run (index 0 = motor 1).
+    pub held_rad_s: [f32; 2],
+    /// The references it ended with: those held before after a complete run, 0 on the run's
+    /// motors after one stopped early (an abort wants the robot still, not the wheels spun
+    /// back up); [`Session::restore_references`] sends the old ones on request.
+    pub references_rad_s: [f32; 2],
 }
 
 /// How the run advances: a threaded link in real time, or a stepped simulated robot as fast
@@ -178,11 +185,12 @@ pub struct Run {
 #[derive(Debug, Clone)]
 enum RunState {
     Running,
-    /// 0 V and the old references are out; waiting for their answers until `deadline`.
+    /// 0 V and the final references are out; waiting for their answers until `deadline`.
     Restoring {
         deadline: Instant,
         failed_before: u64,
         stopped_because: Option<String>,
+        references_rad_s: [f32; 2],
     },
     Done(Outcome),
 }
@@ -230,6 +238,7 @@ impl Run {
         let t = self.elapsed_s + self.skipped_s;
         let phase = match &self.state {
             RunState::Running => self.plan.phase_at(t).to_owned(),
+            RunState::Restoring { stopped_because: Some(_), .. } => "returning to 0 V and references 0".to_owned(),
             RunState::Restoring { .. } => "returning to 0 V and the references".to_owned(),
             RunState::Done(_) => "done".to_owned(),
         };
@@ -275,7 +284,7 @@ impl Run {
     pub fn poll(&mut self, session: &mut Session) -> Option<&Outcome> {
         match &self.state {
             RunState::Running => self.drive(session),
-            RunState::Restoring { deadline, failed_before, stopped_because } => {
+            RunState::Restoring { deadline, failed_before, stopped_because, references_rad_s } => {
                 let done = session.store.commands_confirmed - self.base.0 + session.store.commands_failed - self.base.1;
                 if done >= self.sent || Instant::now() >= *deadline {
                     let restored = done >= self.sent && session.store.commands_failed == *failed_before;
@@ -284,6 +293,8 @@ impl Run {
                         stopped_because: stopped_because.clone(),
                         restored,
                         commands_sent: self.sent,
+                        held_rad_s: self.held,
+                        references_rad_s: *references_rad_s,
                     };
                     self.state = RunState::Done(outcome);
                 }
@@ -311,12 +322,17 @@ impl Run {
         };
         if let Some(stopped_because) = stop {
             let failed_before = session.store.commands_failed;
-            for c in restore_commands(&self.plan, self.motor, self.held) {
+            let references_rad_s = final_references(self.motor, self.held, stopped_because.is_some());
+            for c in restore_commands(&self.plan, self.motor, references_rad_s) {
                 session.send(c);
                 self.sent += 1;
             }
-            self.state =
-                RunState::Restoring { deadline: Instant::now() + RESTORE_TIMEOUT, failed_before, stopped_because };
+            self.state = RunState::Restoring {
+                deadline: Instant::now() + RESTORE_TIMEOUT,
+                failed_before,
+                stopped_because,
+                references_rad_s,
+            };
             return;
         }
         if self.next < self.plan.setpoints.len() && self.steady_early(session, self.elapsed_s + self.skipped_s) {
@@ -359,7 +375,14 @@ pub fn run_to_end(
     }
 }
 
-/// 0 V on the experiment's motor(s) (if it ran open loop), then the references held before
+/// The references a run ends with: those `held` before it after a complete run; 0 on the
+/// run's motors after one `stopped_early` (the user's abort, a refused command, the link), so
+/// the wheels stay still rather than spin back up to a speed set long ago.
+pub fn final_references(motor: Motor, held: [f32; 2], stopped_early: bool) -> [f32; 2] {
+    core::array::from_fn(|i| if stopped_early && motor.includes(i) { 0.0 } else { held[i] })
+}
+
+/// 0 V on the experiment's motor(s) (if it ran open loop), then the references `held`
 /// (which close the loop again).
 pub fn restore_commands(plan: &Plan, motor: Motor, held: [f32; 2]) -> Vec<Command> {
     let mut out = Vec::new();
@@ -411,7 +434,7 @@ impl Session {
         Ok(())
     }
 
-    /// Ends the running experiment at the next poll (0 V and the old references follow).
+    /// Ends the running experiment at the next poll (0 V and references 0 follow).
     pub fn abort_experiment(&mut self) {
         if let Some(run) = &mut self.experiment {
             run.abort("aborted");
@@ -432,7 +455,10 @@ impl Session {
         let plan = run.plan().kind;
         self.experiment_note = Some(match (&outcome.stopped_because, outcome.restored) {
             (None, true) => format!("{plan}: ran to its end; 0 V and the references before it were confirmed"),
-            (Some(why), true) => format!("{plan}: stopped ({why}); 0 V and the references before it were confirmed"),
+            (Some(why), true) => format!(
+                "{plan}: stopped ({why}); 0 V and references 0 were confirmed, so the wheels stay still{}",
+                restorable(&outcome).map(|r| format!(" (not restored: {r}, as before it)")).unwrap_or_default()
+            ),
             (why, false) => format!(
                 "{plan}: {}the robot did not confirm the return to 0 V and its references: check it (its watchdog \
                  stops an open-loop motor 500 ms after the station goes quiet)",
@@ -440,6 +466,29 @@ impl Session {
             ),
         });
         self.last_experiment = Some(outcome);
+    }
+
+    /// The references the last experiment found, if it ended with others (an early stop sets
+    /// 0): what [`Session::restore_references`] would send.
+    pub fn restorable_references(&self) -> Option<[f32; 2]> {
+        self.last_experiment.as_ref().filter(|o| o.held_rad_s != o.references_rad_s).map(|o| o.held_rad_s)
+    }
+
+    /// Sends the references held before the last experiment, on the user's explicit request
+    /// after an early stop; `false` (nothing sent) when there is nothing to restore or no
+    /// robot to command.
+    pub fn restore_references(&mut self) -> bool {
+        let Some(held) = self.restorable_references() else { return false };
+        if !self.can_command() {
+            return false;
+        }
+        for (i, m) in [Motor::Left, Motor::Right].into_iter().enumerate() {
+            self.send(Command::SetReference { motor: m, rad_s: held[i] });
+        }
+        if let Some(o) = &mut self.last_experiment {
+            o.references_rad_s = held;
+        }
+        true
     }
 
     /// The link is going away under a running experiment: nothing more can be sent, so the
@@ -453,6 +502,15 @@ impl Session {
             self.experiment_recording = false;
         }
     }
+}
+
+/// "motor 1 12.0 rad/s, motor 2 8.0 rad/s" for the references an early stop set to 0.
+fn restorable(o: &Outcome) -> Option<String> {
+    let changed: Vec<String> = (0..2)
+        .filter(|&i| o.held_rad_s[i] != o.references_rad_s[i])
+        .map(|i| format!("motor {} {:.1} rad/s", i + 1, o.held_rad_s[i]))
+        .collect();
+    (!changed.is_empty()).then(|| changed.join(", "))
 }
 
 fn command(action: Action, motor: Motor) -> Command {
@@ -476,6 +534,47 @@ mod tests {
         s.recordings_dir = std::env::temp_dir().join(format!("gs-exp-unit-{}", std::process::id()));
         wait_for_robot(&mut s, Pace::Stepped, Duration::from_secs(5));
         s
+    }
+
+    /// Pumps the stepped robot until `done` holds (at most a few seconds of robot time).
+    fn pump_until(s: &mut Session, done: impl Fn(&Session) -> bool) {
+        for _ in 0..400 {
+            if done(s) {
+                return;
+            }
+            step(s, Pace::Stepped);
+        }
+        panic!("the robot never got there: {:?}", s.store.params);
+    }
+
+    /// An abort leaves the robot still: 0 V, then references 0 on the run's motor (not the
+    /// 8 rad/s held before, which would spin the wheel straight back up); the other motor
+    /// keeps its reference; the old one goes back only when asked.
+    #[test]
+    fn an_abort_ends_with_references_zero_and_restoring_is_asked_for() {
+        let mut s = session();
+        s.send(Command::SetReference { motor: Motor::Both, rad_s: 8.0 });
+        pump_until(&mut s, |s| s.store.params.is_some_and(|p| p.reference_rad_s == [8.0, 8.0]));
+        s.start_experiment(Plan::new(plan::PlanKind::Ramp, 3.0), Motor::Left, None, None).unwrap();
+        for _ in 0..20 {
+            step(&mut s, Pace::Stepped);
+            s.poll_experiment();
+        }
+        s.abort_experiment();
+        let never = AtomicBool::new(false);
+        let outcome = run_to_end(&mut s, Pace::Stepped, &never, |_| {}).unwrap();
+        assert!(!outcome.completed && outcome.restored, "{outcome:?}");
+        assert_eq!(outcome.references_rad_s, [0.0, 8.0]);
+        assert_eq!(outcome.held_rad_s, [8.0, 8.0]);
+        pump_until(&mut s, |s| s.store.params.is_some_and(|p| p.reference_rad_s == [0.0, 8.0]));
+        let note = s.experiment_note.clone().unwrap_or_default();
+        assert!(note.contains("references 0") && note.contains("motor 1 8.0 rad/s"), "{note}");
+        assert_eq!(s.restorable_references(), Some([8.0, 8.0]));
+        assert!(s.restore_references());
+        pump_until(&mut s, |s| s.store.params.is_some_and(|p| p.reference_rad_s == [8.0, 8.0]));
+        assert_eq!(s.restorable_references(), None, "restored once, nothing left to restore");
+        assert!(!s.restore_references());
+        let _ = std::fs::remove_dir_all(&s.recordings_dir);
     }
 
     /// The staircase moves on once a level is steady (after 1.5 s), so the run is shorter
