@@ -71,7 +71,7 @@ impl MotorModel {
 
     /// Speed the core settles at under `voltage_v`, `t_s` into a run.
     pub fn target(&self, voltage_v: f64, t_s: f64) -> f64 {
-        let dir = if libm::fabs(voltage_v) > self.breakaway_v { libm::copysign(1.0, voltage_v) } else { 0.0 };
+        let dir = if f64::abs(voltage_v) > self.breakaway_v { f64::copysign(1.0, voltage_v) } else { 0.0 };
         if dir == 0.0 { 0.0 } else { self.target_turning(voltage_v, t_s, dir) }
     }
 
@@ -80,6 +80,7 @@ impl MotorModel {
     /// heads for zero on its time constant; with Coulomb friction
     /// ([`MotorModel::friction_braking`] = 1) it is braked towards `K·(v − threshold·dir)`, a
     /// speed of the other sign, and stops at zero.
+    #[inline]
     pub fn target_turning(&self, voltage_v: f64, t_s: f64, dir: f64) -> f64 {
         let drive = if self.friction_braking > 0.0 {
             voltage_v - self.breakaway_v * dir
@@ -140,7 +141,7 @@ impl Series {
                 angle - 0.5 * w * dt_s
             })
             .collect();
-        let fade = speed_rad_s.iter().map(|w| libm::tanh(libm::fabs(*w))).collect();
+        let fade = speed_rad_s.iter().map(|w| libm::tanh(f64::abs(*w))).collect();
         let harmonics = angle_rad.iter().map(|a| core::array::from_fn(|i| libm::sincos((i + 1) as f64 * a))).collect();
         Series { dt_s, voltage_v, speed_rad_s, angle_rad, fade, harmonics }
     }
@@ -219,6 +220,7 @@ impl<'a> Core<'a> {
 
     /// The average speed over the period ending at tick `k`; `u(j)` is the voltage logged at
     /// tick `j` (only `j < k` is asked for).
+    #[inline]
     pub fn period(&mut self, k: usize, u: impl Fn(isize) -> f64) -> f64 {
         let dt = self.dt_s;
         let t_s = k as f64 * dt;
@@ -270,9 +272,9 @@ impl<'a> Core<'a> {
         let x0 = self.x1;
         let threshold = self.m.breakaway_v;
         let dir = if x0 != 0.0 {
-            libm::copysign(1.0, x0)
-        } else if libm::fabs(v) > threshold {
-            libm::copysign(1.0, v)
+            f64::copysign(1.0, x0)
+        } else if f64::abs(v) > threshold {
+            f64::copysign(1.0, v)
         } else {
             return (0.0, 0.0);
         };
@@ -286,7 +288,7 @@ impl<'a> Core<'a> {
         let t_c = (tau * libm::log((x0 - target) / -target)).clamp(0.0, h_s);
         let mut area = 0.5 * x0 * t_c;
         let rest = h_s - t_c;
-        if libm::fabs(v) <= threshold || rest <= 0.0 {
+        if f64::abs(v) <= threshold || rest <= 0.0 {
             return (0.0, area);
         }
         let back = self.target(v, t_s, -dir);

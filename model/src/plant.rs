@@ -67,9 +67,10 @@ impl MotorParams {
 }
 
 /// `sign(v)·max(|v| − threshold, 0)`.
+#[inline]
 pub fn dead_zone(voltage_v: f64, breakaway_v: f64) -> f64 {
-    let excess = libm::fabs(voltage_v) - breakaway_v;
-    if excess <= 0.0 { 0.0 } else { libm::copysign(excess, voltage_v) }
+    let excess = f64::abs(voltage_v) - breakaway_v;
+    if excess <= 0.0 { 0.0 } else { f64::copysign(excess, voltage_v) }
 }
 
 /// A smooth saturation of `speed` towards `±max`; the identity when `max` is infinite.
@@ -77,7 +78,7 @@ pub fn soft_ceiling(speed: f64, max: f64, sharpness: f64) -> f64 {
     if !max.is_finite() || speed == 0.0 {
         return speed;
     }
-    let r = libm::pow(libm::fabs(speed / max), sharpness);
+    let r = libm::pow(f64::abs(speed / max), sharpness);
     speed / libm::pow(1.0 + r, 1.0 / sharpness)
 }
 
@@ -150,7 +151,7 @@ impl Plant {
         // or a wheel at rest would creep; tanh fades it in over the first rad/s.
         let ripple = if p.ripple_amplitude_rad_s > 0.0 {
             let phase = f64::from(p.ripple_order) * self.angle_rad + p.ripple_phase_rad;
-            p.ripple_amplitude_rad_s * libm::tanh(libm::fabs(core)) * libm::sin(phase)
+            p.ripple_amplitude_rad_s * libm::tanh(f64::abs(core)) * libm::sin(phase)
         } else {
             0.0
         };
