@@ -38,13 +38,13 @@ fn zoom_state(p: &mut egui_plot::PlotUi<'_>, reset: bool) -> bool {
 
 fn residual_ui(ui: &mut Ui, o: &Overlay, height: f32, reset: bool) -> bool {
     let (before, after) = (o.residual(&o.baseline), o.residual(&o.extended));
-    Plot::new(("analysis_residual", o.motor))
+    let plot = Plot::new(("analysis_residual", o.motor))
         .height(height)
         // The wheel scrolls the page; Ctrl+wheel zooms, drag pans, double-click resets.
         .allow_scroll(false)
         .legend(Legend::default())
-        .y_axis_label("error rad/s")
-        .link_axis(egui::Id::unique(("analysis_x", o.motor)), egui::Vec2b::new(true, false))
+        .link_axis(egui::Id::unique(("analysis_x", o.motor)), egui::Vec2b::new(true, false));
+    super::axes::with_axes(plot, "t [s]", "error [rad/s]", 44.0)
         .show(ui, |p| {
             p.line(Line::new("baseline error", pts(&o.t_s, &before)).color(BASELINE));
             p.line(Line::new("extended error", pts(&o.t_s, &after)).color(EXTENDED));
@@ -54,13 +54,13 @@ fn residual_ui(ui: &mut Ui, o: &Overlay, height: f32, reset: bool) -> bool {
 }
 
 fn overlay_ui(ui: &mut Ui, o: &Overlay, height: f32, reset: bool) -> bool {
-    Plot::new(("analysis_overlay", o.motor))
+    let plot = Plot::new(("analysis_overlay", o.motor))
         .height(height)
         // The wheel scrolls the page; Ctrl+wheel zooms, drag pans, double-click resets.
         .allow_scroll(false)
         .legend(Legend::default())
-        .y_axis_label("rad/s")
-        .link_axis(egui::Id::unique(("analysis_x", o.motor)), egui::Vec2b::new(true, false))
+        .link_axis(egui::Id::unique(("analysis_x", o.motor)), egui::Vec2b::new(true, false));
+    super::axes::with_axes(plot, "t [s]", "speed [rad/s]", 44.0)
         .show(ui, |p| {
             p.line(Line::new("measured", pts(&o.t_s, &o.measured)).color(MEASURED));
             p.line(Line::new("baseline (FOPTD)", pts(&o.t_s, &o.baseline)).color(BASELINE));

@@ -148,13 +148,11 @@ fn preview_plot(ui: &mut Ui, plan: &Plan) {
     }
     points.push([plan.duration_s, last]);
     let unit = if plan.open_loop() { "voltage [V]" } else { "reference [rad/s]" };
-    Plot::new(("experiment preview", plan.kind.name()))
-        .allow_scroll(false)
+    let plot = Plot::new(("experiment preview", plan.kind.name()))
         .height(110.0)
         .allow_drag(false)
         .allow_zoom(false)
-        .allow_scroll(false)
-        .x_axis_label("t [s]")
-        .y_axis_label(unit)
+        .allow_scroll(false);
+    super::axes::with_axes(plot, "t [s]", unit, 44.0)
         .show(ui, |p| p.line(Line::new(plan.kind.name(), PlotPoints::from(points))));
 }

@@ -2,6 +2,7 @@
 //! carries them out. The UI thread only drains the link's channel, for a few ms a frame.
 
 pub mod analysis;
+pub mod axes;
 pub mod connect;
 pub mod cursors;
 pub mod experiment;

@@ -46,18 +46,6 @@ const MIN_SPAN: f64 = 2.0;
 const FIXED_SPEED_RAD_S: f64 = 13.0;
 const FIXED_VOLTAGE_V: f64 = 6.5;
 
-/// Grid steps of 1, 2 or 5 × 10ⁿ giving about six labelled lines over `span`, with finer and
-/// coarser lines around them: ticks every 1–2 s on a 10 s window.
-pub fn nice_steps(span: f64) -> [f64; 3] {
-    if !span.is_finite() || span <= 0.0 {
-        return [0.1, 1.0, 10.0];
-    }
-    let raw = span / 6.0;
-    let p = 10f64.powf(raw.log10().floor());
-    let major = [1.0, 2.0, 5.0, 10.0].iter().map(|m| m * p).find(|s| *s >= raw).unwrap_or(10.0 * p);
-    [major / 5.0, major, major * 5.0]
-}
-
 /// The y values a panel must show: the data's extent widened to `MIN_SPAN`, or the fixed range.
 pub fn y_extent(lo: f64, hi: f64, fixed: Option<f64>) -> (f64, f64) {
     if let Some(r) = fixed {
@@ -206,19 +194,19 @@ pub fn plots_ui(ui: &mut Ui, store: &Store, view: &mut PlotView, until_t_s: Opti
                 }
                 let fixed = view.fixed_y.then_some(if voltage { FIXED_VOLTAGE_V } else { FIXED_SPEED_RAD_S });
                 let (y0, y1) = y_extent(lo, hi, fixed);
-                let plot = Plot::new(id)
-                    .height(height - 18.0)
-                    .legend(Legend::default())
-                    .link_axis(group, Vec2b::new(true, false))
-                    .link_cursor(group, Vec2b::new(true, false))
-                    .x_axis_label("t [s]")
-                    .y_axis_label(axis)
-                    .y_axis_min_width(44.0)
-                    .x_grid_spacer(egui_plot::uniform_grid_spacer(|g| nice_steps(g.bounds.1 - g.bounds.0)))
-                    .y_grid_spacer(egui_plot::uniform_grid_spacer(|g| nice_steps(g.bounds.1 - g.bounds.0)))
-                    .include_y(y0)
-                    .include_y(y1)
-                    .auto_bounds(Vec2b::new(false, true));
+                let plot = super::axes::with_axes(
+                    Plot::new(id)
+                        .height(height - 18.0)
+                        .legend(Legend::default())
+                        .link_axis(group, Vec2b::new(true, false))
+                        .link_cursor(group, Vec2b::new(true, false)),
+                    "t [s]",
+                    axis,
+                    44.0,
+                )
+                .include_y(y0)
+                .include_y(y1)
+                .auto_bounds(Vec2b::new(false, true));
                 let response = plot.show(ui, |plot_ui| {
                     if let Some((a, b)) = target {
                         plot_ui.set_plot_bounds_x(a..=b);
@@ -267,13 +255,6 @@ pub fn plots_ui(ui: &mut Ui, store: &Store, view: &mut PlotView, until_t_s: Opti
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn a_ten_second_window_gets_two_second_ticks() {
-        assert_eq!(nice_steps(10.0)[1], 2.0);
-        assert_eq!(nice_steps(6.0)[1], 1.0);
-        assert_eq!(nice_steps(13.0)[1], 5.0);
-    }
 
     #[test]
     fn autoscale_keeps_a_minimum_span_and_fixed_ranges_hold() {

@@ -127,18 +127,13 @@ pub fn tune_ui(ui: &mut Ui, form: &mut TuneForm, state: &TuneState<'_>) -> Optio
             Some((*name, *color, p))
         })
         .collect();
-    Plot::new(("tune prediction", m))
-        .height(140.0)
-        .allow_scroll(false)
-        .legend(Legend::default())
-        .x_axis_label("t [s]")
-        .show(ui, |plot| {
-            for (name, color, p) in predicted {
-                let pts: Vec<[f64; 2]> =
-                    p.trace_t_s.into_iter().zip(p.trace_speed_rad_s).map(|(a, b)| [a, b]).collect();
-                plot.line(Line::new(name, PlotPoints::from(pts)).color(color));
-            }
-        });
+    let plot = Plot::new(("tune prediction", m)).height(140.0).allow_scroll(false).legend(Legend::default());
+    super::axes::with_axes(plot, "t [s] from the step", "speed [rad/s]", 44.0).show(ui, |plot| {
+        for (name, color, p) in predicted {
+            let pts: Vec<[f64; 2]> = p.trace_t_s.into_iter().zip(p.trace_speed_rad_s).map(|(a, b)| [a, b]).collect();
+            plot.line(Line::new(name, PlotPoints::from(pts)).color(color));
+        }
+    });
     if typed.is_none() && !(form.kp.is_empty() && form.ki.is_empty()) {
         ui.colored_label(Color32::from_rgb(230, 160, 40), "kp and ki must be numbers");
     }
@@ -184,13 +179,9 @@ fn measured_ui(ui: &mut Ui, p: &station::analysis::tune::Prediction, store: &sta
     let w = s.trace(station::store::Signal::Speed(m)).values();
     let meas: Vec<[f64; 2]> = (a..b).map(|k| [s.t_s[k] - p.t_s, f64::from(w[k])]).collect();
     let pred: Vec<[f64; 2]> = p.trace_t_s.iter().zip(&p.trace_speed_rad_s).map(|(t, v)| [*t, *v]).collect();
-    Plot::new(("tune measured", m))
-        .height(120.0)
-        .allow_scroll(false)
-        .legend(Legend::default())
-        .x_axis_label("t [s] from the step")
-        .show(ui, |pl| {
-            pl.line(Line::new("predicted", PlotPoints::from(pred)).color(Color32::from_rgb(0x2c, 0xa0, 0x2c)));
-            pl.line(Line::new("measured", PlotPoints::from(meas)).color(Color32::from_rgb(0x1f, 0x77, 0xb4)));
-        });
+    let plot = Plot::new(("tune measured", m)).height(120.0).allow_scroll(false).legend(Legend::default());
+    super::axes::with_axes(plot, "t [s] from the step", "speed [rad/s]", 44.0).show(ui, |pl| {
+        pl.line(Line::new("predicted", PlotPoints::from(pred)).color(Color32::from_rgb(0x2c, 0xa0, 0x2c)));
+        pl.line(Line::new("measured", PlotPoints::from(meas)).color(Color32::from_rgb(0x1f, 0x77, 0xb4)));
+    });
 }
