@@ -143,6 +143,15 @@ pub struct MotorTune {
 const DT_S: f64 = 0.01;
 const REST_S: f64 = 0.5;
 const HOLD_S: f64 = 3.0;
+/// A step from a turning wheel is predicted after this long at its `from` reference first
+/// (from rest), so it starts where the measured step starts — settled at `from` — rather than
+/// from a wheel still spinning up [`REST_S`] before the step. Cut off the trace shown.
+const PREROLL_S: f64 = 3.0;
+
+/// The samples simulated at `from` before the trace shown starts.
+fn preroll_samples(target: &Target) -> usize {
+    if target.from_rad_s == 0.0 { 0 } else { (PREROLL_S / DT_S) as usize }
+}
 
 /// How many places on the wheel a step is predicted from when the model has a ripple. Where
 /// the wheel stands at the step is unknown (the robot's own wheel, not the model's, decides),
@@ -205,9 +214,10 @@ impl Spread {
     }
 }
 
-/// The target step's reference: a rest at `from`, then `to` for [`HOLD_S`].
+/// The target step's reference: a rest at `from` (after the pre-roll at it, for a turning
+/// wheel), then `to` for [`HOLD_S`].
 fn target_reference(target: &Target) -> Vec<f64> {
-    let n0 = (REST_S / DT_S) as usize;
+    let n0 = preroll_samples(target) + (REST_S / DT_S) as usize;
     let n = n0 + (HOLD_S / DT_S) as usize;
     (0..n).map(|k| if k < n0 { target.from_rad_s } else { target.to_rad_s }).collect()
 }
@@ -246,7 +256,7 @@ pub struct Predicted {
     pub trace_speed_rad_s: Vec<f64>,
 }
 
-fn summarise(all: Vec<Phase>) -> Predicted {
+fn summarise(all: Vec<Phase>, skip: usize) -> Predicted {
     let n = all.len();
     let got: Vec<(StepMetrics, Vec<f64>)> =
         all.into_iter().filter_map(|p| p.metrics.map(|m| (m, p.speed_rad_s))).collect();
@@ -272,7 +282,8 @@ fn summarise(all: Vec<Phase>) -> Predicted {
         o(a).total_cmp(&o(b)).then(got[a].0.iae.total_cmp(&got[b].0.iae))
     });
     let mut got = got;
-    let (median, speed) = got.swap_remove(order[n / 2]);
+    let (median, mut speed) = got.swap_remove(order[n / 2]);
+    speed.drain(..skip.min(speed.len()));
     Predicted {
         metrics: Some(median),
         spread: Some(spread),
@@ -284,7 +295,7 @@ fn summarise(all: Vec<Phase>) -> Predicted {
 /// The target step through `model` with `kp`, `ki`: metrics, spread and the curve to plot,
 /// from one set of simulations.
 pub fn predict_step(model: &MotorModel, kp: f64, ki: f64, target: &Target) -> Predicted {
-    summarise(predict_phases(model, kp, ki, target))
+    summarise(predict_phases(model, kp, ki, target), preroll_samples(target))
 }
 
 /// The target step through `model` with `kp`, `ki`: the metrics from the median phase.
@@ -465,6 +476,31 @@ mod tests {
         assert!(parse_target("speed=3").unwrap_err().contains("not a target key"));
         assert!(parse_target("step=4:4").is_err());
         assert!(parse_target("overshoot_pct=abc").unwrap_err().contains("not a number"));
+    }
+
+    /// Issue #23 item 6: "Send gains" at 12 rad/s predicts the next step from 12, where the
+    /// measured one starts, not from a wheel spinning up from rest half a second before it.
+    #[test]
+    fn a_step_from_a_turning_wheel_starts_where_the_wheel_is() {
+        let mut m = MotorModel::foptd(4.6, 0.6, 0.064);
+        m.breakaway_v = 2.02;
+        m.max_speed_rad_s = 14.0;
+        let target = Target { from_rad_s: 10.0, to_rad_s: 4.0, ..Target::default() };
+        let p = predict_step(&m, 3.98, 10.0, &target);
+        assert!((p.trace_t_s[0] + REST_S).abs() < 1e-9, "the trace starts {REST_S} s before the step");
+        // As measured (in encoder counts, 0.16 rad/s; the PI hunts a few counts about the
+        // reference against the dead zone): the half second before the step holds 10 on average
+        // and never strays far, where a start from rest would climb from 0.
+        let before = &p.trace_speed_rad_s[..(REST_S / DT_S) as usize];
+        let mean = before.iter().sum::<f64>() / before.len() as f64;
+        assert!((mean - 10.0).abs() < 0.2, "mean {mean} rad/s before the step");
+        assert!(before.iter().all(|w| (w - 10.0).abs() < 1.0), "{before:?}");
+        let metrics = p.metrics.unwrap();
+        assert_eq!((metrics.from_rad_s, metrics.to_rad_s), (10.0, 4.0));
+        // From rest the trace still starts at rest.
+        let rest = predict_step(&m, 3.98, 10.0, &Target { from_rad_s: 0.0, to_rad_s: 8.0, ..Target::default() });
+        assert_eq!(rest.trace_speed_rad_s[0], 0.0);
+        assert_eq!(rest.trace_t_s.len(), p.trace_t_s.len());
     }
 
     #[test]
