@@ -253,10 +253,20 @@ fn the_record_toggle_writes_the_session_to_mcap() {
     press(&mut h, "5");
     press(&mut h, "B");
     advance(&mut h, 100);
+    // Issue #23 item 3: while recording, a red REC with the file's name, time and size, on
+    // screen (in the status bar), and the Stop button.
+    let name = path.file_name().unwrap().to_string_lossy().into_owned();
+    let rec = h.get_by_label_contains(&format!(" REC  {name} · 0:0")).rect();
+    let screen = egui::Rect::from_min_size(egui::Pos2::ZERO, egui::vec2(1280.0, 760.0));
+    assert!(screen.contains_rect(rec), "REC at {rec:?}");
+    let stop = h.get_by_role_and_label(Role::Button, "Stop recording").rect();
+    assert!(screen.contains_rect(stop), "Stop at {stop:?}");
     h.get_by_role_and_label(Role::Button, "Stop recording").click();
     h.run_steps(2);
     assert!(h.state().session.recording().is_none());
     h.get_by_label_contains("saved ");
+    h.get_by_role_and_label(Role::Button, "Open folder");
+    assert_eq!(h.state().session.last_saved.as_deref(), Some(path.as_path()));
     let (info, store) = station::record::read::info(&path).unwrap();
     assert!(info.complete);
     assert!(info.samples >= 290, "{info:?}");

@@ -52,6 +52,8 @@ pub struct Session {
     pub recordings_dir: PathBuf,
     /// What became of the last recording, for the status line.
     pub record_note: Option<String>,
+    /// The file the last recording was saved to (its folder can be opened from the window).
+    pub last_saved: Option<std::path::PathBuf>,
     /// `Some` while replaying: which moment is shown.
     pub timeline: Option<Timeline>,
     pub analysis: AnalysisRun,
@@ -105,6 +107,7 @@ impl Session {
             recorder: None,
             recordings_dir: "recordings".into(),
             record_note: None,
+            last_saved: None,
             timeline: None,
             analysis: AnalysisRun::default(),
             experiment: None,
@@ -342,6 +345,11 @@ impl Session {
         self.recorder.as_ref().map(LiveRecorder::path)
     }
 
+    /// The recording in progress: file, time since it started, size on disk.
+    pub fn recording_status(&mut self) -> Option<crate::record::live::RecordingStatus> {
+        self.recorder.as_mut().map(LiveRecorder::status)
+    }
+
     /// Starts recording the session into `recordings_dir`, named by the UTC time.
     pub fn start_recording(&mut self) {
         if let Err(e) = std::fs::create_dir_all(&self.recordings_dir) {
@@ -372,7 +380,10 @@ impl Session {
         let Some(r) = self.recorder.take() else { return };
         let path = r.path().display().to_string();
         let dropped = r.dropped;
-        self.record_note = Some(match r.stop() {
+        let file = r.path().to_owned();
+        let result = r.stop();
+        self.last_saved = result.is_ok().then_some(file);
+        self.record_note = Some(match result {
             Ok(n) if dropped == 0 => format!("saved {path} ({n} messages)"),
             Ok(n) => format!("saved {path} ({n} messages; {dropped} events could not be queued)"),
             Err(e) => format!("recording {path} failed: {e}"),

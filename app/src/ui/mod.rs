@@ -70,6 +70,8 @@ pub enum Intent {
         kp: f64,
         ki: f64,
     },
+    /// Show this folder (where a recording was saved) in the file manager.
+    OpenFolder(std::path::PathBuf),
     /// Serve the session over the Foxglove WebSocket protocol at this address, or stop.
     Foxglove(Option<String>),
 }
@@ -203,6 +205,11 @@ impl StationApp {
             Intent::RefreshPorts => self.ports = ports::list(),
             Intent::StartRecording => self.session.start_recording(),
             Intent::StopRecording => self.session.stop_recording(),
+            Intent::OpenFolder(folder) => {
+                if let Err(e) = open_folder(&folder) {
+                    self.session.record_note = Some(format!("cannot open {}: {e}", folder.display()));
+                }
+            }
             Intent::OpenReplay(path) if self.session.link().is_some() && !self.session.replaying() => {
                 self.confirm_replay = Some(path);
             }
@@ -304,7 +311,7 @@ impl StationApp {
         }
         if !replaying {
             ui.separator();
-            intents.extend(record_ui(ui, self.session.recording(), self.session.record_note.as_deref()));
+            intents.extend(record_ui(ui, self.session.recording().is_some()));
         }
         intents
     }
@@ -379,7 +386,16 @@ impl StationApp {
         };
         let fox_form = &mut self.foxglove;
         let redraw = &mut self.redraw;
+        let recording = session.recording_status();
+        let saved_note = session.record_note.clone().filter(|_| !replaying);
         egui::Panel::bottom("status").show(ui, |ui| {
+            // The recording in progress (or what was saved) first: the bar is always on
+            // screen, and a row added here moves no control above it.
+            if let Some(status) = &recording {
+                ui.horizontal(|ui| rec_ui(ui, status));
+            } else if let Some(note) = &saved_note {
+                ui.horizontal(|ui| intents.extend(saved_ui(ui, note, session.last_saved.as_deref())));
+            }
             status::status_ui(ui, &session.store);
             ui.horizontal(|ui| {
                 intents.extend(foxglove::foxglove_ui(ui, fox_form, &fox));
@@ -502,26 +518,58 @@ fn experiment_blocked(session: &Session, plan: &station::experiment::plan::Plan)
     station::experiment::preflight(session, plan).err().map(|e| e.to_string())
 }
 
-/// The record toggle and what became of the last recording.
-fn record_ui(ui: &mut egui::Ui, recording: Option<&std::path::Path>, note: Option<&str>) -> Option<Intent> {
-    let mut intent = None;
-    match recording {
-        Some(path) => {
-            if ui.button("Stop recording").clicked() {
-                intent = Some(Intent::StopRecording);
-            }
-            ui.colored_label(egui::Color32::from_rgb(220, 60, 60), format!("REC {}", path.display()));
-        }
-        None => {
-            if ui.button("Record").on_hover_text("Record this session to MCAP (recordings/)").clicked() {
-                intent = Some(Intent::StartRecording);
-            }
-            if let Some(n) = note {
-                ui.small(n);
-            }
-        }
+/// The record toggle. What is being recorded, or what was saved, is on a row of its own
+/// ([`rec_ui`], [`saved_ui`]).
+fn record_ui(ui: &mut egui::Ui, recording: bool) -> Option<Intent> {
+    if recording {
+        ui.button("Stop recording").clicked().then_some(Intent::StopRecording)
+    } else {
+        ui.button("Record")
+            .on_hover_text("Record this session to MCAP (recordings/)")
+            .clicked()
+            .then_some(Intent::StartRecording)
     }
-    intent
+}
+
+/// What became of the last recording (saved where, or why not), and a button that opens the
+/// folder it was saved in.
+fn saved_ui(ui: &mut egui::Ui, note: &str, saved: Option<&std::path::Path>) -> Option<Intent> {
+    ui.small(note);
+    let folder = saved.and_then(std::path::Path::parent)?;
+    ui.small_button("Open folder")
+        .on_hover_text(folder.display().to_string())
+        .clicked()
+        .then(|| Intent::OpenFolder(folder.to_owned()))
+}
+
+/// A recording in progress, on a row of its own in the status bar (where a narrow window
+/// cannot push it off the edge, as the top bar's row did): a red REC, the file's name, the time and the size so far,
+/// the full path on hover.
+fn rec_ui(ui: &mut egui::Ui, status: &station::record::live::RecordingStatus) {
+    // A red "REC" block (the UI font has no ● glyph), then file, time and size.
+    let red = egui::Color32::from_rgb(210, 40, 40);
+    let mut job = egui::text::LayoutJob::default();
+    let (style, font, align) = (ui.style(), egui::FontSelection::Default, egui::Align::Center);
+    RichText::new(" REC ").strong().color(egui::Color32::WHITE).background_color(red).append_to(
+        &mut job,
+        style,
+        font.clone(),
+        align,
+    );
+    RichText::new(format!(" {}", status.describe())).color(red).strong().append_to(&mut job, style, font, align);
+    ui.label(job).on_hover_text(status.path.display().to_string());
+}
+
+/// Opens `folder` in the desktop's file manager.
+fn open_folder(folder: &std::path::Path) -> std::io::Result<()> {
+    let opener = if cfg!(target_os = "macos") {
+        "open"
+    } else if cfg!(target_os = "windows") {
+        "explorer"
+    } else {
+        "xdg-open"
+    };
+    std::process::Command::new(opener).arg(folder).spawn().map(drop)
 }
 
 impl eframe::App for StationApp {

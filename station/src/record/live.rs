@@ -4,7 +4,7 @@
 use std::path::{Path, PathBuf};
 use std::sync::mpsc::{Receiver, RecvTimeoutError, SyncSender, TrySendError, sync_channel};
 use std::thread::JoinHandle;
-use std::time::Duration;
+use std::time::{Duration, Instant};
 
 use super::{RecordError, Recorder};
 use crate::link::{Inbound, LinkConfig};
@@ -20,6 +20,43 @@ pub struct LiveRecorder {
     thread: Option<JoinHandle<Result<u64, RecordError>>>,
     /// Events that found the channel full (reported, never silent).
     pub dropped: u64,
+    started: Instant,
+    /// The file's size on disk and when it was last read (at most once a second: the recorder
+    /// thread writes a chunk a second, and the window asks every frame).
+    size: Option<(Instant, u64)>,
+}
+
+/// What the window shows of a recording in progress: which file, for how long, how big.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RecordingStatus {
+    pub path: PathBuf,
+    pub elapsed_s: f64,
+    /// Bytes on disk so far (the chunks written; the last second is still in memory).
+    pub bytes: u64,
+}
+
+impl RecordingStatus {
+    /// `run.mcap · 1:05 · 1.2 MB`.
+    pub fn describe(&self) -> String {
+        let name =
+            self.path.file_name().map_or_else(|| self.path.display().to_string(), |n| n.to_string_lossy().into());
+        let secs = self.elapsed_s.max(0.0) as u64;
+        format!("{name} · {}:{:02} · {}", secs / 60, secs % 60, human_bytes(self.bytes))
+    }
+}
+
+/// `512 B`, `12.3 kB`, `4.5 MB`, `1.20 GB` (powers of 1000, as file managers show).
+pub fn human_bytes(n: u64) -> String {
+    let n = n as f64;
+    if n < 1e3 {
+        format!("{n} B")
+    } else if n < 1e6 {
+        format!("{:.1} kB", n / 1e3)
+    } else if n < 1e9 {
+        format!("{:.1} MB", n / 1e6)
+    } else {
+        format!("{:.2} GB", n / 1e9)
+    }
 }
 
 impl LiveRecorder {
@@ -31,11 +68,33 @@ impl LiveRecorder {
             .name("recorder".into())
             .spawn(move || run(recorder, rx))
             .map_err(|source| RecordError::Create { path: path.to_owned(), source })?;
-        Ok(LiveRecorder { path: path.to_owned(), tx: Some(tx), thread: Some(thread), dropped: 0 })
+        Ok(LiveRecorder {
+            path: path.to_owned(),
+            tx: Some(tx),
+            thread: Some(thread),
+            dropped: 0,
+            started: Instant::now(),
+            size: None,
+        })
     }
 
     pub fn path(&self) -> &Path {
         &self.path
+    }
+
+    /// The file, the time since it started and its size on disk (read at most once a second).
+    pub fn status(&mut self) -> RecordingStatus {
+        let now = Instant::now();
+        let stale = self.size.is_none_or(|(at, _)| now.duration_since(at) >= Duration::from_secs(1));
+        if stale {
+            let bytes = std::fs::metadata(&self.path).map_or(0, |m| m.len());
+            self.size = Some((now, bytes));
+        }
+        RecordingStatus {
+            path: self.path.clone(),
+            elapsed_s: now.duration_since(self.started).as_secs_f64(),
+            bytes: self.size.map_or(0, |(_, b)| b),
+        }
     }
 
     /// Hands an event to the recorder thread without waiting.
@@ -54,6 +113,21 @@ impl LiveRecorder {
             Some(Ok(result)) => result,
             _ => Err(RecordError::Unreadable { path: self.path.clone(), reason: "the recorder thread died".into() }),
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn sizes_and_times_read_as_a_file_manager_shows_them() {
+        assert_eq!(human_bytes(512), "512 B");
+        assert_eq!(human_bytes(12_345), "12.3 kB");
+        assert_eq!(human_bytes(4_500_000), "4.5 MB");
+        assert_eq!(human_bytes(1_200_000_000), "1.20 GB");
+        let s = RecordingStatus { path: PathBuf::from("/tmp/rec/run.mcap"), elapsed_s: 65.7, bytes: 1_234_567 };
+        assert_eq!(s.describe(), "run.mcap · 1:05 · 1.2 MB");
     }
 }
 
