@@ -804,6 +804,41 @@ fn the_foxglove_switch_serves_and_the_status_bar_says_where() {
     h.get_by_label_contains("cannot serve Foxglove on");
 }
 
+/// Issue #23 item 2: every value under the pointer — speed, reference, voltage and PI command
+/// of both motors — has a label inside the window, with its column's name and unit.
+fn every_value_is_on_screen(h: &Harness<'static, StationApp>, t: f64, size: [f32; 2]) {
+    let screen = egui::Rect::from_min_size(egui::Pos2::ZERO, egui::vec2(size[0], size[1]));
+    for name in ["speed [rad/s]", "reference [rad/s]", "voltage [V]", "PI command [V]", "motor 1", "motor 2"] {
+        assert!(h.query_all_by_label(name).any(|n| screen.contains_rect(n.rect())), "{name} is not on screen");
+    }
+    let store = &h.state().session.store;
+    for s in Signal::ALL {
+        let v = format!("{:.2}", store.series.value_at(s, t).unwrap());
+        let on_screen = h.query_all_by_label(&v).any(|n| screen.contains_rect(n.rect()));
+        assert!(on_screen, "{} = {v} at {t} s is not on screen", s.label());
+    }
+}
+
+/// At 1024×700 the readout's values are all there too (one line of them showed four).
+#[test]
+fn the_readout_fits_a_small_window() {
+    let mut h =
+        Harness::builder().with_size([1024.0, 700.0]).build_ui_state(|ui, app: &mut StationApp| app.show(ui), app(9));
+    advance(&mut h, 20);
+    for key in ["8", "#"] {
+        press(&mut h, key);
+    }
+    advance(&mut h, 300);
+    h.get_by_role_and_label(Role::Button, "Pause").click();
+    h.run_steps(2);
+    h.get_by_label("hover a plot");
+    let title = h.get_by_label("motor 1 (left) — speed").rect();
+    h.hover_at(title.left_bottom() + egui::vec2(150.0, 60.0));
+    h.run_steps(2);
+    let t = h.state().view.cursors.hover_t_s.expect("the mouse is over a plot");
+    every_value_is_on_screen(&h, t, [1024.0, 700.0]);
+}
+
 /// Live, the values under the mouse are read out, and two cursors placed by clicking give Δt
 /// and each trace's mean, RMS, min and max between them.
 #[test]
@@ -817,8 +852,8 @@ fn live_plots_read_values_under_the_mouse_and_between_two_cursors() {
     h.hover_at(p1);
     h.run_steps(2);
     let t = h.state().view.cursors.hover_t_s.expect("the mouse is over a plot");
-    let speed = h.state().session.store.series.value_at(Signal::Speed(0), t).unwrap();
-    h.get_by_label_contains(&format!("t {t:.2} s  speed 1 [rad/s] {speed:.2}"));
+    h.get_by_label(&format!("t {t:.2} s"));
+    every_value_is_on_screen(&h, t, [1280.0, 760.0]);
 
     h.get_by_role_and_label(Role::Button, "A/B cursors").click();
     h.run_steps(1);

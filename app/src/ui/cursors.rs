@@ -59,14 +59,7 @@ pub fn cursors_ui(ui: &mut Ui, c: &mut Cursors, store: &Store) {
             (c.a_t_s, c.b_t_s) = (None, None);
         }
     });
-    // Its own row, always there so the plots do not jump when the mouse enters them, and
-    // truncated to the width there is so a long readout cannot widen the plots' area.
-    let text = match c.hover_t_s {
-        Some(t) => RichText::new(super::replay::readout(store, t)).monospace(),
-        None => RichText::new("hover a plot to read its values").weak(),
-    };
-    let full = text.text().to_owned();
-    ui.add(egui::Label::new(text).truncate()).on_hover_text(full);
+    readout_ui(ui, store, c.hover_t_s);
     if c.placing && c.a_t_s.is_none() {
         ui.small("click a plot to place cursor A");
     } else if c.placing && c.b_t_s.is_none() {
@@ -86,6 +79,39 @@ pub fn cursors_ui(ui: &mut Ui, c: &mut Cursors, store: &Store) {
                 ui.monospace(format!("{v:.3}"));
             }
             ui.monospace(st.samples.to_string());
+            ui.end_row();
+        }
+    });
+}
+
+/// The quantities of the readout, in its columns (with their units).
+const READOUT: [(&str, fn(usize) -> Signal); 4] = [
+    ("speed [rad/s]", Signal::Speed),
+    ("reference [rad/s]", Signal::Reference),
+    ("voltage [V]", Signal::Voltage),
+    ("PI command [V]", Signal::Command),
+];
+
+/// The values under the pointer as a compact table — a row per motor, a column per quantity —
+/// so all of them are readable on a 1024 px window (one line of them was cut off after four).
+/// Always the same three rows, with dashes when no plot is hovered, so the plots below do
+/// not jump when the pointer enters them.
+fn readout_ui(ui: &mut Ui, store: &Store, hover_t_s: Option<f64>) {
+    egui::Grid::new("hover readout").num_columns(READOUT.len() + 1).spacing([14.0, 1.0]).show(ui, |ui| {
+        match hover_t_s {
+            Some(t) => ui.monospace(format!("t {t:.2} s")),
+            None => ui.weak("hover a plot"),
+        };
+        for (name, _) in READOUT {
+            ui.small(name);
+        }
+        ui.end_row();
+        for m in 0..2 {
+            ui.small(format!("motor {}", m + 1));
+            for (_, signal) in READOUT {
+                let v = hover_t_s.and_then(|t| store.series.value_at(signal(m), t)).filter(|v| v.is_finite());
+                ui.monospace(v.map_or_else(|| "—".to_owned(), |v| format!("{v:.2}")));
+            }
             ui.end_row();
         }
     });
