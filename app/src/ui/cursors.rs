@@ -84,8 +84,11 @@ pub fn cursors_ui(ui: &mut Ui, c: &mut Cursors, store: &Store) {
     });
 }
 
-/// The quantities of the readout, in its columns (with their units).
-const READOUT: [(&str, fn(usize) -> Signal); 4] = [
+/// A column of the readout: its name (with the unit) and its signal for a motor index.
+type Column = (&'static str, fn(usize) -> Signal);
+
+/// The quantities of the readout, in its columns.
+const READOUT: [Column; 4] = [
     ("speed [rad/s]", Signal::Speed),
     ("reference [rad/s]", Signal::Reference),
     ("voltage [V]", Signal::Voltage),

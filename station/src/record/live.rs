@@ -116,21 +116,6 @@ impl LiveRecorder {
     }
 }
 
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn sizes_and_times_read_as_a_file_manager_shows_them() {
-        assert_eq!(human_bytes(512), "512 B");
-        assert_eq!(human_bytes(12_345), "12.3 kB");
-        assert_eq!(human_bytes(4_500_000), "4.5 MB");
-        assert_eq!(human_bytes(1_200_000_000), "1.20 GB");
-        let s = RecordingStatus { path: PathBuf::from("/tmp/rec/run.mcap"), elapsed_s: 65.7, bytes: 1_234_567 };
-        assert_eq!(s.describe(), "run.mcap · 1:05 · 1.2 MB");
-    }
-}
-
 fn run(mut recorder: Recorder<std::io::BufWriter<std::fs::File>>, rx: Receiver<Inbound>) -> Result<u64, RecordError> {
     loop {
         match rx.recv_timeout(Duration::from_millis(100)) {
@@ -149,6 +134,18 @@ pub fn file_name(now: jiff::Timestamp) -> String {
 
 #[cfg(test)]
 mod tests {
+    use super::*;
+
+    #[test]
+    fn sizes_and_times_read_as_a_file_manager_shows_them() {
+        assert_eq!(human_bytes(512), "512 B");
+        assert_eq!(human_bytes(12_345), "12.3 kB");
+        assert_eq!(human_bytes(4_500_000), "4.5 MB");
+        assert_eq!(human_bytes(1_200_000_000), "1.20 GB");
+        let s = RecordingStatus { path: PathBuf::from("/tmp/rec/run.mcap"), elapsed_s: 65.7, bytes: 1_234_567 };
+        assert_eq!(s.describe(), "run.mcap · 1:05 · 1.2 MB");
+    }
+
     #[test]
     fn names_sort_by_utc_time() {
         let t: jiff::Timestamp = "2026-12-14T21:05:09Z".parse().expect("a timestamp");
