@@ -279,6 +279,18 @@ pub const EXTRAPOLATION_SHARE: f64 = 0.5;
 /// The most a normal voltage swing of σ moves a threshold read off mean levels, over σ: `φ(0)`.
 const JITTER_SHARE: f64 = 0.398_942_280_401_432_7;
 
+/// How far a normal voltage swing of σ about a mean `z·σ` above a threshold pulls the mean
+/// speed there below the straight line, over `K·σ`: the part of the swing that dips below
+/// the threshold, `E[max(th − v, 0)]/σ = φ(z) − z·(1 − Φ(z))`. `φ(0)` at the threshold, it
+/// falls off fast above it (0.08 at z = 1, 0.008 at z = 2): a level a swing seldom takes
+/// below the threshold sits on the line.
+pub fn swing_shortfall(z: f64) -> f64 {
+    let z = z.max(0.0);
+    let pdf = JITTER_SHARE * libm::exp(-0.5 * z * z);
+    let upper = 0.5 * libm::erfc(z / core::f64::consts::SQRT_2);
+    (pdf - z * upper).max(0.0)
+}
+
 /// For a threshold `th` the runs only extrapolate to (no dwell around it, two or more steady
 /// levels above it): the half-width its interval needs at least, and the lowest voltage of a
 /// steady level, where the wheel was seen turning. `None` where the threshold is observed, or
@@ -292,10 +304,15 @@ pub fn extrapolated_breakaway(th: f64, c: &Coverage) -> Option<(f64, f64)> {
     // Under a PI the voltage swings about its mean (σ), and where a swing dips below the
     // threshold the motor still gets the part above it: the mean speed against the mean
     // voltage bends towards zero near the threshold, so the line through the levels lands low.
-    // For a normal swing `E[max(v − th, 0)] − (E[v] − th)` is at most `σ·φ(0) ≈ 0.4·σ`: the
-    // interval widens by that, and the lowest level bounds the threshold only that far above.
-    let jitter = JITTER_SHARE * lowest.voltage_sd_v;
-    (levels.len() >= 2).then_some((EXTRAPOLATION_SHARE * (lowest.voltage_v - th) + jitter, lowest.voltage_v + jitter))
+    // For a normal swing about a level `z·σ` above the threshold that bend is
+    // `σ·(φ(z) − z·(1 − Φ(z)))` ([`swing_shortfall`]): the interval widens by it. The lowest
+    // level bounds the threshold from above only to within `σ·φ(0)`, the most a swing about a
+    // mean at or just below the threshold still turns the wheel by.
+    let sd = lowest.voltage_sd_v;
+    let z = if sd > 0.0 { (lowest.voltage_v - th) / sd } else { f64::INFINITY };
+    let jitter = sd * swing_shortfall(z);
+    (levels.len() >= 2)
+        .then_some((EXTRAPOLATION_SHARE * (lowest.voltage_v - th) + jitter, lowest.voltage_v + JITTER_SHARE * sd))
 }
 
 /// A ceiling is seen where, at the highest voltage held, it takes at least this share off
@@ -590,11 +607,17 @@ mod tests {
         let two = Coverage { levels: vec![level(2.5, 3.0), level(3.5, 6.0)], ..c.clone() };
         assert_eq!(unpinned(Term::DeadZone, &sticky, &two), None);
         assert_eq!(extrapolated_breakaway(1.0, &two), Some((0.75, 2.5)));
-        // A PI's swing of σ = 1 V about the lowest level widens the interval by φ(0)·σ ≈ 0.4 V.
+        // A PI's swing of σ = 1 V about the lowest level, 1.5 σ above the threshold, widens
+        // the interval by σ·(φ(1.5) − 1.5·(1 − Φ(1.5))) = 0.0293 V; the cap by φ(0)·σ ≈ 0.4 V.
         let swinging =
             Coverage { levels: vec![Level { voltage_sd_v: 1.0, ..level(2.5, 3.0) }, level(3.5, 6.0)], ..c.clone() };
         let (half, cap) = extrapolated_breakaway(1.0, &swinging).unwrap();
-        assert!((half - 1.1489).abs() < 1e-4 && (cap - 2.8989).abs() < 1e-4, "{half} {cap}");
+        assert!((half - 0.7793).abs() < 1e-4 && (cap - 2.8989).abs() < 1e-4, "{half} {cap}");
+        // Just above the threshold the swing costs φ(0)·σ.
+        let at =
+            Coverage { levels: vec![Level { voltage_sd_v: 1.0, ..level(1.001, 0.5) }, level(3.5, 6.0)], ..c.clone() };
+        let (half, _) = extrapolated_breakaway(1.0, &at).unwrap();
+        assert!((half - JITTER_SHARE).abs() < 1e-3, "{half}");
         let ramped =
             Coverage { held_voltages_v: vec![(0..200).map(|k| (f64::from(k) * 0.01, true)).collect()], ..c.clone() };
         assert_eq!(unpinned(Term::DeadZone, &sticky, &ramped), None);

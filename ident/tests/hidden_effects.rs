@@ -491,7 +491,7 @@ fn combined_effects_in_closed_loop_are_named_or_undecided_never_wrong() {
         dz_right += usize::from(dz.is_some() && right);
         let clean_motor = analyse(&runs, 1 - motor);
         quiet += usize::from(named(&clean_motor).is_empty());
-        if !right || !all_said {
+        if !right || !all_said || names != hidden {
             let verdicts: Vec<String> = a
                 .considered
                 .iter()
