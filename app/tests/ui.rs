@@ -369,8 +369,9 @@ fn a_recording_replays_with_timeline_jumps_and_scrubbing() {
     h.get_by_label_contains("key B");
     assert!(h.query_by_label_contains("key #").is_none(), "# was sent later");
 
-    // Jump to each change: the change lands in the middle of the 10 s window, even when the
-    // plots had been zoomed elsewhere, and the row says where it is.
+    // Jump to each change: the cursor lands on the change (the panels show the robot then),
+    // the change in the middle of the 10 s window, even when the plots had been zoomed
+    // elsewhere, and the row says where it is.
     h.get_by_role_and_label(Role::Button, "Zoom in").click();
     h.run_steps(2);
     h.get_by_role_and_label(Role::Button, "Zoom in").click();
@@ -380,13 +381,24 @@ fn a_recording_replays_with_timeline_jumps_and_scrubbing() {
     h.run_steps(3);
     let first =
         h.state().session.store.markers.iter().find(|m| station::record::replay::is_jump_target(m)).unwrap().t_s;
-    assert!((cursor(&h) - (first + 5.0)).abs() < 1e-9, "cursor {} first change {first}", cursor(&h));
+    assert!((cursor(&h) - first).abs() < 1e-9, "cursor {} first change {first}", cursor(&h));
     let (x0, x1) = h.state().view.x_range;
-    assert!(x0 <= first - 1.0 && first < x1 && x1 - x0 > 9.9, "the change in view: {x0}..{x1}, change {first}");
-    h.get_by_label_contains(&format!("the change at {first:.2} s is in view, 5.00 s before the cursor"));
+    assert!(x0 <= first - 1.0 && first + 4.0 < x1 && x1 - x0 > 9.9, "the change in view: {x0}..{x1}, change {first}");
+    h.get_by_label_contains(&format!("the cursor is on the change at {first:.2} s: the panels show the robot then"));
     h.get_by_role_and_label(Role::Button, "Next change").click();
     h.run_steps(2);
-    assert!(cursor(&h) > 15.0, "second change at ~11 s: {}", cursor(&h));
+    let second = h.state().session.store.markers.iter().filter(|m| station::record::replay::is_jump_target(m)).nth(1);
+    let second = second.unwrap().t_s;
+    assert!((cursor(&h) - second).abs() < 1e-9 && second > 10.0, "on the second change at ~11 s: {}", cursor(&h));
+    // "Next" went strictly forward; "Previous" from here goes back to the first.
+    h.get_by_role_and_label(Role::Button, "Previous change").click();
+    h.run_steps(2);
+    assert!((cursor(&h) - first).abs() < 1e-9, "back on the first: {}", cursor(&h));
+    h.get_by_role_and_label(Role::Button, "Next change").click();
+    h.run_steps(2);
+    // Just after the second change the robot holds what it set.
+    h.get_by_role_and_label(Role::Slider, "position").set_value_accesskit(second + 0.5);
+    h.run_steps(2);
     assert_shows_moment(&h, [10.0, 10.0]);
     h.get_by_label_contains("key #");
 

@@ -248,6 +248,12 @@ impl Session {
         self.timeline.as_ref().map(|t| t.cursor_t_s.min(self.store.last_t_s()))
     }
 
+    /// The newest moment a replay's plots show (after a jump, half a window past the
+    /// cursor); `None` live.
+    pub fn shown_until_t_s(&self) -> Option<f64> {
+        self.timeline.as_ref().map(|t| t.view_end_t_s(self.store.last_t_s()))
+    }
+
     /// Sends a command; a refusal before it leaves (no link, out of limits, a replay) goes
     /// into the store's command list at once, as the robot's answers do.
     pub fn send(&mut self, cmd: Command) {

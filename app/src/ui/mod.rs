@@ -483,7 +483,7 @@ impl StationApp {
             } else if self.path.show {
                 path::path_ui(ui, store, &mut self.path, at);
             } else {
-                plots::plots_ui(ui, store, &mut self.view, at);
+                plots::plots_ui(ui, store, &mut self.view, self.session.shown_until_t_s(), at);
             }
         });
         for i in intents {

@@ -143,13 +143,17 @@ fn markers(store: &Store, range: (f64, f64), until_t_s: f64, motor: usize) -> Ve
         .collect()
 }
 
-/// The plots, showing the session up to `until_t_s` (`None`: everything, live).
-pub fn plots_ui(ui: &mut Ui, store: &Store, view: &mut PlotView, until_t_s: Option<f64>) {
+/// The plots, showing the session up to `until_t_s` (`None`: everything, live); a replay's
+/// cursor, where it is before that (after a jump to a change), is drawn as a line.
+pub fn plots_ui(ui: &mut Ui, store: &Store, view: &mut PlotView, until_t_s: Option<f64>, cursor_t_s: Option<f64>) {
     controls_ui(ui, view);
     super::cursors::cursors_ui(ui, &mut view.cursors, store);
     let t_s = shown_t_s(store, until_t_s);
     let end_t_s = until_t_s.unwrap_or_else(|| store.last_t_s());
     let target = target_range(end_t_s, view);
+    let replay_cursor = cursor_t_s
+        .filter(|c| *c < end_t_s - 1e-9)
+        .map(|c| VLine::new("replay cursor", c).color(Color32::from_rgb(230, 200, 60)).width(1.5));
     let group = ui.scope_id().with("linked_x");
     let height = ((ui.available_height() - 8.0) / 2.0).max(80.0);
     let mut shown = None;
@@ -216,6 +220,9 @@ pub fn plots_ui(ui: &mut Ui, store: &Store, view: &mut PlotView, until_t_s: Opti
                     }
                     for v in markers(store, range, end_t_s, motor) {
                         plot_ui.vline(v);
+                    }
+                    if let Some(c) = &replay_cursor {
+                        plot_ui.vline(c.clone());
                     }
                     for v in &cursor_lines {
                         plot_ui.vline(v.clone());

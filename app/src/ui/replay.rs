@@ -49,12 +49,12 @@ pub fn timeline_ui(ui: &mut Ui, timeline: &mut Timeline, store: &Store, window_s
             .response
             .labelled_by(speed_label);
         if ui.button("Previous change").clicked()
-            && let Some(m) = timeline.neighbour(&store.markers, window_s, false)
+            && let Some(m) = timeline.neighbour(&store.markers, false)
         {
             jumped = Some(m.t_s);
         }
         if ui.button("Next change").clicked()
-            && let Some(m) = timeline.neighbour(&store.markers, window_s, true)
+            && let Some(m) = timeline.neighbour(&store.markers, true)
         {
             jumped = Some(m.t_s);
         }
@@ -95,15 +95,14 @@ pub fn timeline_ui(ui: &mut Ui, timeline: &mut Timeline, store: &Store, window_s
     // One line, so the panel does not grow and shrink as the values' widths change.
     let line = readout(store, shown_cursor(timeline, store));
     ui.add(egui::Label::new(RichText::new(&line).monospace()).truncate()).on_hover_text(line);
-    // Said while the cursor stays where the jump put it: the plots end at the cursor, so it
-    // sits half a window after the change, and the panels show that later moment.
+    // Said while the cursor stays where the jump put it: on the change, the panels showing
+    // the robot then, the plots running on past it.
     let last_jump: Option<f64> = ui.data(|d| d.get_temp(jumped_id));
     if let Some(t) = last_jump {
-        if (timeline.cursor_t_s - (t + 0.5 * window_s).min(end)).abs() < 1e-6 {
-            let c = timeline.cursor_t_s;
+        if timeline.lookahead_s > 0.0 && (timeline.cursor_t_s - t.min(end)).abs() < 1e-6 {
+            let past = timeline.view_end_t_s(end) - timeline.cursor_t_s;
             ui.small(format!(
-                "the change at {t:.2} s is in view, {:.2} s before the cursor: the panels show the robot at {c:.2} s",
-                c - t
+                "the cursor is on the change at {t:.2} s: the panels show the robot then, the plots {past:.2} s past it"
             ));
         } else {
             ui.data_mut(|d| d.remove::<f64>(jumped_id));

@@ -83,11 +83,15 @@ pub struct Timeline {
     pub playing: bool,
     /// Playback speed, one of [`SPEEDS`].
     pub speed: f64,
+    /// After a jump, how far past the cursor the plots show (half a window, so the change is
+    /// in the middle with what followed it) while the panels show the robot at the change
+    /// itself; 0 once the user plays or seeks.
+    pub lookahead_s: f64,
 }
 
 impl Default for Timeline {
     fn default() -> Self {
-        Timeline { cursor_t_s: 0.0, playing: false, speed: 1.0 }
+        Timeline { cursor_t_s: 0.0, playing: false, speed: 1.0, lookahead_s: 0.0 }
     }
 }
 
@@ -110,6 +114,7 @@ impl Timeline {
 
     pub fn seek(&mut self, t_s: f64, end_t_s: f64) {
         self.cursor_t_s = t_s.clamp(0.0, end_t_s.max(0.0));
+        self.lookahead_s = 0.0;
     }
 
     /// Play from the start once the end is reached, like any player.
@@ -118,21 +123,28 @@ impl Timeline {
             self.cursor_t_s = 0.0;
         }
         self.playing = !self.playing;
+        self.lookahead_s = 0.0;
     }
 
-    /// The cursor that puts a marker at `t_s` in the middle of a `window_s` view, so the change
-    /// and what followed are both in sight.
+    /// Puts the cursor on the change at `t_s` (the panels show the robot then), and the
+    /// plots half a `window_s` past it, so the change sits in the middle with what followed.
     pub fn jump_to(&mut self, t_s: f64, window_s: f64, end_t_s: f64) {
         self.playing = false;
-        self.seek(t_s + 0.5 * window_s, end_t_s);
+        self.seek(t_s, end_t_s);
+        self.lookahead_s = 0.5 * window_s.max(0.0);
     }
 
-    /// The first jump target after the marker the view is centred on (or before it).
-    pub fn neighbour<'a>(&self, markers: &'a [Marker], window_s: f64, forward: bool) -> Option<&'a Marker> {
-        let centre = self.cursor_t_s - 0.5 * window_s;
+    /// The newest moment the plots show: the cursor, or after a jump half a window past it.
+    pub fn view_end_t_s(&self, last_t_s: f64) -> f64 {
+        (self.cursor_t_s + self.lookahead_s).min(last_t_s).max(self.cursor_t_s.min(last_t_s))
+    }
+
+    /// The first jump target strictly after the cursor (or strictly before it).
+    pub fn neighbour<'a>(&self, markers: &'a [Marker], forward: bool) -> Option<&'a Marker> {
         let eps = 1e-6;
+        let c = self.cursor_t_s;
         let mut targets = markers.iter().filter(|m| is_jump_target(m));
-        if forward { targets.find(|m| m.t_s > centre + eps) } else { targets.rfind(|m| m.t_s < centre - eps) }
+        if forward { targets.find(|m| m.t_s > c + eps) } else { targets.rfind(|m| m.t_s < c - eps) }
     }
 }
 
@@ -173,14 +185,23 @@ mod tests {
         let markers = [marker(2.0), Marker { t_s: 3.0, kind: MarkerKind::LinkLost }, marker(5.0), marker(9.0)];
         let mut tl = Timeline::default();
         let window = 4.0;
-        let next = tl.neighbour(&markers, window, true).map(|m| m.t_s);
+        let next = tl.neighbour(&markers, true).map(|m| m.t_s);
         assert_eq!(next, Some(2.0));
         tl.jump_to(2.0, window, 100.0);
-        assert_eq!(tl.cursor_t_s, 4.0);
+        // On the change; the plots run half a window past it.
+        assert_eq!((tl.cursor_t_s, tl.view_end_t_s(100.0)), (2.0, 4.0));
         // The link gap is not a change the user made: skipped.
-        assert_eq!(tl.neighbour(&markers, window, true).map(|m| m.t_s), Some(5.0));
+        assert_eq!(tl.neighbour(&markers, true).map(|m| m.t_s), Some(5.0));
         tl.jump_to(9.0, window, 100.0);
-        assert_eq!(tl.neighbour(&markers, window, false).map(|m| m.t_s), Some(5.0));
-        assert_eq!(tl.neighbour(&markers, window, true), None);
+        assert_eq!(tl.neighbour(&markers, false).map(|m| m.t_s), Some(5.0));
+        assert_eq!(tl.neighbour(&markers, true), None);
+        // Strictly after and before the cursor, wherever it was put: from 5.5, back is 5.
+        tl.seek(5.5, 100.0);
+        assert_eq!(tl.view_end_t_s(100.0), 5.5, "a seek shows up to the cursor");
+        assert_eq!(tl.neighbour(&markers, false).map(|m| m.t_s), Some(5.0));
+        assert_eq!(tl.neighbour(&markers, true).map(|m| m.t_s), Some(9.0));
+        // Near the end the plots stop at the data.
+        tl.jump_to(9.0, window, 10.0);
+        assert_eq!(tl.view_end_t_s(10.0), 10.0);
     }
 }
