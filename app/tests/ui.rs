@@ -660,6 +660,37 @@ fn abort_is_on_screen_however_scrolled_and_leaves_the_robot_still() {
     let _ = std::fs::remove_dir_all(dir);
 }
 
+/// Issue #23 item 8: what belongs to a session goes when another starts — the step table,
+/// Tune's proposed gains, the experiment's note with its "Analyse the experiment", the
+/// analysis.
+#[test]
+fn a_new_session_forgets_the_old_ones_state() {
+    let dir = std::env::temp_dir().join(format!("gs-ui-forget-{}", std::process::id()));
+    let path = record_two_changes(&dir);
+    let mut h = harness(app(17));
+    advance(&mut h, 50);
+    for key in ["5", "#"] {
+        press(&mut h, key);
+    }
+    advance(&mut h, 200);
+    h.state_mut().apply(groundstation::ui::Intent::MeasureSteps);
+    h.state_mut().tune.proposed[0] = Some((1.5, 2.5));
+    h.state_mut().tune.kp = "1.5".into();
+    h.state_mut().session.experiment_note = Some("ramp: ran to its end".into());
+    h.run_steps(2);
+    assert!(h.state().analysis.steps.as_ref().is_some_and(|s| !s.is_empty()));
+    h.state_mut().apply(groundstation::ui::Intent::OpenReplayConfirmed(path));
+    wait_loaded(&mut h);
+    let s = h.state();
+    assert!(s.analysis.steps.is_none(), "the step table was the live session's");
+    assert_eq!(s.tune.proposed, [None, None]);
+    assert!(s.tune.kp.is_empty());
+    assert!(s.session.experiment_note.is_none());
+    assert!(s.session.analysis.outcome.is_none());
+    assert!(h.query_by_label("Analyse the experiment").is_none());
+    let _ = std::fs::remove_dir_all(dir);
+}
+
 /// The Path view integrates the wheel speeds: after `10#` and 3 s, the robot has driven
 /// forward (+x), the readout says where it is, and the plot is the track.
 #[test]

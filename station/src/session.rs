@@ -220,6 +220,11 @@ impl Session {
         self.store = Store::new();
         self.analysis = AnalysisRun::default();
         self.paced = Default::default();
+        // What was said about the old session's experiment, and steps awaited in it, are not
+        // the new one's ("Analyse the experiment" would analyse another file).
+        self.experiment_note = None;
+        self.last_experiment = None;
+        self.pending_predictions = [None, None];
     }
 
     pub fn link(&self) -> Option<&LinkHandle> {

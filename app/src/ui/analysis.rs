@@ -18,6 +18,9 @@ pub struct AnalysisView {
     pub zoomed: [bool; 2],
     /// Per motor: give its plots back their whole data next frame.
     pub reset: [bool; 2],
+    /// Counts the sessions shown, so a new one starts the page at its top (the scroll
+    /// position is egui's, kept per id).
+    pub epoch: u64,
 }
 
 const MEASURED: Color32 = Color32::from_rgb(150, 150, 150);
@@ -102,7 +105,7 @@ pub fn analysis_ui(ui: &mut Ui, view: &mut AnalysisView, state: &AnalysisRun, sa
         r.runs.iter().map(|x| x.t_s.len()).sum::<usize>(),
         r.validation()
     ));
-    egui::ScrollArea::vertical().show(ui, |ui| {
+    egui::ScrollArea::vertical().id_salt(("analysis page", view.epoch)).show(ui, |ui| {
         for a in &r.motors {
             let b = &a.baseline;
             ui.label(RichText::new(format!("Motor {}", a.motor + 1)).strong());

@@ -198,8 +198,8 @@ impl StationApp {
             Intent::Key(k) => self.session.send(Command::Key(k)),
             Intent::Send(c) => self.session.send(c),
             Intent::Connect(c) => {
-                self.gains = GainsForm::default();
                 self.session.connect(c);
+                self.forget_session();
             }
             Intent::Disconnect => self.session.disconnect(),
             Intent::RefreshPorts => self.ports = ports::list(),
@@ -215,8 +215,8 @@ impl StationApp {
             }
             Intent::OpenReplay(path) | Intent::OpenReplayConfirmed(path) => {
                 self.confirm_replay = None;
-                self.gains = GainsForm::default();
                 self.session.open_replay(&path, self.view.window_s);
+                self.forget_session();
                 self.view.follow = true;
                 self.view.paused = false;
             }
@@ -262,6 +262,17 @@ impl StationApp {
                 self.analysis.steps = Some(station::analysis::steps::of_store(&self.session.store));
             }
         }
+    }
+
+    /// A new session (a connection, a replay) replaced the store: what the panels kept of the
+    /// old one goes with it — the step table, Tune's proposed and typed gains, the gains
+    /// form, the Analysis page's zoom and scroll position. (The session itself forgets its
+    /// analysis, experiment note and pending predictions.)
+    fn forget_session(&mut self) {
+        self.gains = GainsForm::default();
+        self.tune = tune::TuneForm::default();
+        let epoch = self.analysis.epoch + 1;
+        self.analysis = analysis::AnalysisView { show: self.analysis.show, epoch, ..Default::default() };
     }
 
     /// "Open this recording and end the live session?" — the live link is not dropped unasked.
