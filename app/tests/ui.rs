@@ -823,6 +823,41 @@ fn a_dropped_matlab_file_replays_and_says_its_layout() {
     let _ = std::fs::remove_dir_all(dir);
 }
 
+/// Issue #23 item 7: a lab file whose second pair is the PI command before the clamp (40 V
+/// while the integrator winds up) is read once, the same way for the window and `analyze`:
+/// the voltage plotted and analysed is the command clamped to ±6 V, the raw command is the PI
+/// command trace, and the window says so.
+#[test]
+fn a_pi_command_log_is_clamped_in_the_window_as_on_the_command_line() {
+    let dir = std::env::temp_dir().join(format!("gs-ui-matpi-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let mat = dir.join("windup.mat");
+    let script = "import sys, numpy as np, scipy.io as sio\n\
+        N, n = 5000, 800\n\
+        k = np.arange(n)\n\
+        t = np.full((1, N), np.nan); t[0, :n] = (k + 1) * 0.01\n\
+        w = np.full((2, N), np.nan); w[0, :n] = 12 * (1 - np.exp(-k * 0.02)); w[1, :n] = w[0, :n]\n\
+        x = np.full((2, N), np.nan); x[0, :n] = 40 * np.cos(k * 0.01) + 0.3 * np.sin(k * 0.7); x[1, :n] = x[0, :n] / 2\n\
+        c = np.empty((2, 1), dtype=object); c[0, 0] = w; c[1, 0] = x\n\
+        sio.savemat(sys.argv[1], {'data': {'time': t, 'signals': c, 'size': np.array([[2.0, 2.0]])}})\n";
+    let out = std::process::Command::new("python3").args(["-c", script]).arg(&mat).output().unwrap();
+    assert!(out.status.success(), "python3 with scipy: {}", String::from_utf8_lossy(&out.stderr));
+    let mut h = harness(StationApp::new(Arc::new(|| {}), Settings::default()));
+    h.input_mut().dropped_files.push(Arc::new(Dropped(mat.clone())));
+    h.run_steps(1);
+    wait_loaded(&mut h);
+    h.get_by_label_contains("commands c1,c2; the voltage is that command clamped to ±6 V");
+    let store = &h.state().session.store;
+    let (u, c) = (store.series.trace(Signal::Voltage(0)).values(), store.series.trace(Signal::Command(0)).values());
+    assert!(c.iter().any(|v| *v > 39.0), "the raw command is kept as the PI command");
+    assert!(u.iter().all(|v| v.abs() <= 6.0) && u.contains(&6.0), "the voltage is clamped");
+    // The command line's loader reads the same voltages.
+    let run = station::analysis::load_with(&mat, &station::analysis::LoadOptions::default()).unwrap();
+    let window: Vec<f64> = u.iter().map(|v| f64::from(*v)).collect();
+    assert_eq!(run.voltage_v[0], window, "analyze and the window read one voltage");
+    let _ = std::fs::remove_dir_all(dir);
+}
+
 /// The Foxglove switch serves the session where the user says, and the status bar shows the
 /// address and the clients.
 #[test]

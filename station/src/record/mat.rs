@@ -243,6 +243,13 @@ pub fn references() -> Layout {
     "w1,w2,r1,r2".parse().unwrap_or_default()
 }
 
+/// The PI-tuning builds' layout, `w1,w2,c1,c2`: the PI command before the clamp. The
+/// applied voltage is then the command clamped to ±6 V (the store derives it), so the window
+/// and `analyze` both plot and fit what the motor got, from this one reading of the file.
+pub fn commands() -> Layout {
+    "w1,w2,c1,c2".parse().unwrap_or_default()
+}
+
 /// A change of less than this is no change (a reference is written once and held).
 const SAME: f64 = 1e-9;
 
@@ -263,16 +270,21 @@ pub fn guess_layout(run: &MatRun) -> (Layout, String) {
         return (voltages(), "the second pair is zero throughout, which cannot tell voltages from references: assumed voltages (give --layout to say)".into());
     }
     if changing > 0.05 {
-        let clamp = if peak > 6.05 {
-            format!(", and reaches {peak:.1} V: the PI command before the ±6 V clamp")
-        } else {
-            String::new()
-        };
+        let share = 100.0 * changing;
+        if peak > 6.05 {
+            return (
+                commands(),
+                format!(
+                    "the second pair changes on {share:.0} % of the samples, as a controller's output does, and reaches \
+                     {peak:.1} V: the PI command before the ±6 V clamp, commands c1,c2; the voltage is that command \
+                     clamped to ±6 V, what the motor got"
+                ),
+            );
+        }
         return (
             voltages(),
             format!(
-                "the second pair changes on {:.0} % of the samples, as a controller's output does{clamp}: voltages u1,u2",
-                100.0 * changing
+                "the second pair changes on {share:.0} % of the samples, as a controller's output does: voltages u1,u2"
             ),
         );
     }
@@ -465,8 +477,8 @@ mod tests {
         assert_eq!(layout.to_string(), "w1,w2,u1,u2", "{why}");
         let wound = |k: usize| 40.0 * (k as f64 * 0.01).sin();
         let (layout, why) = guess_layout(&run(1000, |_| 12.0, wound));
-        assert_eq!(layout.to_string(), "w1,w2,u1,u2");
-        assert!(why.contains("before the ±6 V clamp"), "{why}");
+        assert_eq!(layout.to_string(), "w1,w2,c1,c2");
+        assert!(why.contains("before the ±6 V clamp") && why.contains("clamped to ±6 V"), "{why}");
     }
 
     #[test]

@@ -491,13 +491,17 @@ impl Store {
 
     fn legacy(&mut self, seq: u32, t_us: u64, s: &LegacySample, host_time_ns: u64) {
         let v = |o: Option<f32>| o.unwrap_or(f32::NAN);
+        // A layout with the PI command and no voltage (a PI-tuning build's log): the motor got
+        // the command clamped to ±6 V, as the firmware clamps it.
+        let max = protocol::MAX_VOLTAGE_V;
+        let applied = |m: usize| s.voltage_v[m].or(s.command_v[m].map(|c| c.clamp(-max, max)));
         let values = [
             v(s.speed_rad_s[0]),
             v(s.speed_rad_s[1]),
             v(s.reference_rad_s[0]),
             v(s.reference_rad_s[1]),
-            v(s.voltage_v[0]),
-            v(s.voltage_v[1]),
+            v(applied(0)),
+            v(applied(1)),
             v(s.command_v[0]),
             v(s.command_v[1]),
         ];
