@@ -36,6 +36,24 @@ fn parse(field: &str, what: &str) -> Result<f32, String> {
     field.trim().replace(',', ".").parse::<f32>().map_err(|_| format!("{what}: “{}” is not a number", field.trim()))
 }
 
+/// Why the last write of this row failed, while its fields still hold the refused values:
+/// once the user has typed another value, the old reason no longer applies to it.
+fn stale_free_refusal(recent: &[CommandRecord], motor: Motor, gains: bool, fields: [&str; 3]) -> Option<String> {
+    let why = refusal(recent, motor, gains)?;
+    let last = recent.iter().rev().find(|r| match r.cmd {
+        Command::SetGains { motor: m, .. } => gains && m == motor,
+        Command::SetReference { motor: m, .. } => !gains && m == motor,
+        _ => false,
+    })?;
+    let holds = |text: &str, v: f32| parse(text, "").is_ok_and(|x| x == v);
+    let still = match last.cmd {
+        Command::SetGains { kp, ki, .. } => holds(fields[0], kp) && holds(fields[1], ki),
+        Command::SetReference { rad_s, .. } => holds(fields[2], rad_s),
+        _ => false,
+    };
+    still.then_some(why)
+}
+
 /// Why the last write of this row (gains, or the reference) failed, if it did.
 fn refusal(recent: &[CommandRecord], motor: Motor, gains: bool) -> Option<String> {
     let last = recent.iter().rev().find(|r| match r.cmd {
@@ -146,7 +164,10 @@ pub fn gains_ui(ui: &mut Ui, form: &mut GainsForm, state: &GainsState<'_>) -> Op
                     [("gains", true, kp_edited || ki_edited), ("reference", false, reference_edited)]
                         .into_iter()
                         .filter(|(_, _, edited)| *edited)
-                        .filter_map(|(w, g, _)| refusal(state.recent, motor, g).map(|why| format!("{w} {why}")))
+                        .filter_map(|(w, g, _)| {
+                            let fields = [form.kp[m].as_str(), form.ki[m].as_str(), form.reference[m].as_str()];
+                            stale_free_refusal(state.recent, motor, g, fields).map(|why| format!("{w} {why}"))
+                        })
                         .collect();
                 if !bad.is_empty() || !refused.is_empty() {
                     let all: Vec<String> = bad.into_iter().chain(refused).collect();
@@ -191,23 +212,107 @@ fn readback_ui(ui: &mut Ui, params: Option<&Params>) {
     ui.monospace(format!("anti-windup {}", if p.anti_windup { "on" } else { "off" }));
 }
 
-fn recent_ui(ui: &mut Ui, recent: &[CommandRecord]) {
-    ui.label(RichText::new("Writes").strong());
-    if recent.is_empty() {
-        ui.label("–");
-    }
-    for r in recent.iter().rev().take(6) {
-        let seq = r.seq.map_or_else(|| "  –".to_owned(), |s| format!("#{s}"));
-        let (text, color) = match &r.state {
+/// One line of the Writes list: a command and what became of it, with the repeats folded in
+/// (an experiment's keep-alive "stream on" every 200 ms would otherwise push everything else
+/// down the panel).
+#[derive(Debug, Clone, PartialEq)]
+pub struct WriteRow {
+    /// The seq of the newest and the oldest write the row stands for.
+    pub seqs: (Option<u16>, Option<u16>),
+    pub cmd: String,
+    pub outcome: String,
+    pub color: Color32,
+    pub count: usize,
+}
+
+/// The newest `rows` lines of `recent` (newest first), consecutive writes of the same
+/// command with the same outcome folded into one.
+pub fn write_rows(recent: &[CommandRecord], rows: usize) -> Vec<WriteRow> {
+    let mut out: Vec<WriteRow> = Vec::new();
+    for r in recent.iter().rev() {
+        let (outcome, color) = match &r.state {
             CommandState::Sending { attempt: 1 } => ("waiting for ack".to_owned(), Color32::GRAY),
             CommandState::Sending { attempt } => (format!("resent ({attempt}. try)"), Color32::YELLOW),
             CommandState::Confirmed { attempts: 1 } => ("confirmed".to_owned(), Color32::GREEN),
             CommandState::Confirmed { attempts } => (format!("confirmed after {attempts} tries"), Color32::GREEN),
             CommandState::Failed(f) => (f.to_string(), Color32::RED),
         };
+        let cmd = r.cmd.to_string();
+        if let Some(last) = out.last_mut().filter(|l| l.cmd == cmd && l.outcome == outcome) {
+            last.count += 1;
+            last.seqs.1 = r.seq;
+            continue;
+        }
+        if out.len() == rows {
+            break;
+        }
+        out.push(WriteRow { seqs: (r.seq, r.seq), cmd, outcome, color, count: 1 });
+    }
+    out
+}
+
+fn recent_ui(ui: &mut Ui, recent: &[CommandRecord]) {
+    ui.label(RichText::new("Writes").strong());
+    if recent.is_empty() {
+        ui.label("–");
+    }
+    for row in write_rows(recent, 6) {
+        let seq = |s: Option<u16>| s.map_or_else(|| "–".to_owned(), |s| format!("#{s}"));
+        let seqs = if row.count > 1 {
+            format!("{}–{}", seq(row.seqs.1), seq(row.seqs.0))
+        } else {
+            format!("{:>3}", seq(row.seqs.0))
+        };
         ui.horizontal_wrapped(|ui| {
-            ui.monospace(format!("{seq} {}", r.cmd));
-            ui.colored_label(color, text);
+            ui.monospace(format!("{seqs} {}", row.cmd));
+            ui.colored_label(row.color, row.outcome);
+            if row.count > 1 {
+                ui.weak(format!("×{}", row.count));
+            }
         });
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn write(seq: u16, cmd: Command, state: CommandState) -> CommandRecord {
+        CommandRecord { cmd, seq: Some(seq), state }
+    }
+
+    /// Issue #23 item 10: 30 keep-alives during an experiment fold into one line, so the gain
+    /// written before them is still in the list.
+    #[test]
+    fn repeated_writes_fold_into_one_line() {
+        let ok = CommandState::Confirmed { attempts: 1 };
+        let mut recent = vec![write(1, Command::SetGains { motor: Motor::Left, kp: 2.0, ki: 3.0 }, ok.clone())];
+        recent.extend((2..32).map(|s| write(s, Command::Stream(true), ok.clone())));
+        recent.push(write(32, Command::Stream(true), CommandState::Sending { attempt: 1 }));
+        let rows = write_rows(&recent, 6);
+        assert_eq!(rows.len(), 3, "{rows:?}");
+        assert_eq!((rows[0].count, rows[0].outcome.as_str()), (1, "waiting for ack"));
+        assert_eq!((rows[1].count, rows[1].seqs, rows[1].outcome.as_str()), (30, (Some(31), Some(2)), "confirmed"));
+        assert!(rows[2].cmd.contains("gains") || rows[2].cmd.contains("kp"), "{:?}", rows[2]);
+        // Different commands are never folded, and the list stops at its length.
+        let keys: Vec<CommandRecord> = (0..10)
+            .map(|s| {
+                let k = if s % 2 == 0 { protocol::Key::Digit1 } else { protocol::Key::Digit2 };
+                write(s, Command::Key(k), ok.clone())
+            })
+            .collect();
+        assert_eq!(write_rows(&keys, 6).len(), 6);
+    }
+
+    /// Issue #23 item 10: a refused gain's reason shows while the field holds the refused
+    /// value, and goes once the user has typed another.
+    #[test]
+    fn a_refusal_is_said_only_while_the_refused_value_is_there() {
+        let refused = CommandState::Failed(station::link::Failure::Refused(protocol::Status::OutOfRange));
+        let recent = [write(3, Command::SetGains { motor: Motor::Left, kp: 500.0, ki: 1.0 }, refused)];
+        let why = stale_free_refusal(&recent, Motor::Left, true, ["500", "1", "0"]);
+        assert!(why.is_some());
+        assert_eq!(stale_free_refusal(&recent, Motor::Left, true, ["5", "1", "0"]), None, "fixed: no stale reason");
+        assert_eq!(stale_free_refusal(&recent, Motor::Right, true, ["500", "1", "0"]), None, "another motor");
     }
 }

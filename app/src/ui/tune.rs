@@ -86,6 +86,9 @@ pub fn tune_ui(ui: &mut Ui, form: &mut TuneForm, state: &TuneState<'_>) -> Optio
     let Some(a) = motors.iter().find(|a| a.motor == form.motor) else { return intent };
     let terms: Vec<&str> = a.terms.iter().map(|t| t.name()).collect();
     ui.small(format!("model: foptd{}{}", if terms.is_empty() { "" } else { " + " }, terms.join(" + ")));
+    if let Some(why) = untrusted(a) {
+        ui.colored_label(Color32::from_rgb(230, 160, 40), why);
+    }
     ui.horizontal(|ui| {
         ui.label("step 0 to");
         ui.add(egui::TextEdit::singleline(&mut form.to_rad_s).desired_width(36.0).hint_text("8"));
@@ -184,4 +187,51 @@ fn measured_ui(ui: &mut Ui, p: &station::analysis::tune::Prediction, store: &sta
         pl.line(Line::new("predicted", PlotPoints::from(pred)).color(Color32::from_rgb(0x2c, 0xa0, 0x2c)));
         pl.line(Line::new("measured", PlotPoints::from(meas)).color(Color32::from_rgb(0x1f, 0x77, 0xb4)));
     });
+}
+
+/// Why gains designed on `a`'s model are not to be trusted, if they are not: a model that
+/// follows the motor worse than a constant would (a negative fit, held out where scored, else
+/// in-sample) designs for another motor.
+pub fn untrusted(a: &MotorAnalysis) -> Option<String> {
+    let fit = a.extended_fit_percent.or(a.extended_in_sample_percent)?;
+    (fit < 0.0).then(|| {
+        format!(
+            "the model fits motor {} worse than a constant ({fit:.1} %): gains proposed on it design for another \
+             motor — run an identification experiment (Experiment: lab) and analyse it first",
+            a.motor + 1
+        )
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use station::analysis::{RunData, analyse};
+
+    /// Issue #23 item 10: Propose gains on a model that fits worse than a constant warns.
+    #[test]
+    fn a_model_worse_than_a_constant_is_not_trusted_for_design() {
+        // A first-order motor (2 rad/s/V, 0.4 s) on voltage steps, as the robot would log it.
+        let n = 1500;
+        let v: Vec<f64> = (0..n).map(|k| [1.0, 3.0, -2.0, 4.0, 0.0][(k / 300) % 5]).collect();
+        let mut w = vec![0.0; n];
+        for k in 1..n {
+            w[k] = w[k - 1] + 0.01 / 0.4 * (2.0 * v[k - 1] - w[k - 1]);
+        }
+        let run = RunData {
+            name: "steps".into(),
+            t_s: (0..n).map(|k| k as f64 * 0.01).collect(),
+            speed_rad_s: [w.clone(), w],
+            voltage_v: [v.clone(), v],
+            reference_rad_s: [vec![f64::NAN; n], vec![f64::NAN; n]],
+            gains: None,
+            note: None,
+        };
+        let report = analyse(vec![run]);
+        let mut a = report.motors[0].clone();
+        assert_eq!(untrusted(&a), None, "a model that follows the motor: {:?}", a.extended_fit_percent);
+        a.extended_fit_percent = Some(-12.0);
+        let why = untrusted(&a).unwrap();
+        assert!(why.contains("worse than a constant (-12.0 %)"), "{why}");
+    }
 }
