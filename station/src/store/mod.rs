@@ -265,6 +265,34 @@ pub enum CommandState {
     Failed(Failure),
 }
 
+/// The traces' breaks that no lost sample explains (see [`Store::quiet_gaps`]).
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct QuietGaps {
+    pub count: u64,
+    pub longest_s: f64,
+    /// Whether the stream numbers its samples (protocol v1/v2): then "none missing by seq"
+    /// is known; the course stream cannot tell a quiet link from lost frames.
+    pub counted: bool,
+}
+
+impl QuietGaps {
+    /// "2 gaps in the traces (longest 0.35 s): no sample missing by seq, the robot sent none".
+    pub fn describe(&self) -> Option<String> {
+        (self.count > 0).then(|| {
+            let why = if self.counted {
+                "no sample missing by seq: the robot sent none for that long"
+            } else {
+                "the link was quiet (the course stream has no seq, so lost frames cannot be told apart)"
+            };
+            let s = if self.count == 1 { "" } else { "s" };
+            format!("{} gap{s} in the traces (longest {:.2} s): {why}", self.count, self.longest_s)
+        })
+    }
+}
+
+/// A break in the traces: ten control periods without a sample (as the plots break lines).
+const GAP_S: f64 = 10.0 * protocol::PERIOD_S as f64;
+
 /// Loop timing from `t_us`: how far each tick's spacing is from the robot's period.
 #[derive(Debug, Clone, Default)]
 pub struct Jitter {
@@ -323,6 +351,10 @@ pub struct Store {
     /// not keep up (not lost on the link: see `link::Backlog`).
     pub link_queued: u64,
     pub link_dropped: u64,
+    /// Breaks in the traces (ten periods or more between two samples) that no lost sample
+    /// explains: the robot sent nothing for that long, or (the course stream, which has no
+    /// seq) the link was quiet. How many, the longest, and what they were.
+    pub quiet_gaps: QuietGaps,
     pub jitter: Jitter,
     /// Every read-back, sent frame and ack with its session time, so a replay can show the
     /// panels as they were at any moment (a few per user action: small).
@@ -517,10 +549,12 @@ impl Store {
             let t = self.last_t_s();
             self.markers.push(Marker { t_s: t, kind: MarkerKind::Reboot });
         }
+        let mut missing = false;
         match (self.last, self.anchor) {
             (Some((last_t, last_seq, _)), Some(_)) if !rebooted => {
                 // Across a reconnect the robot's samples went nowhere: that gap is marked, not
                 // counted as lost on the link, and counting starts again from this sample.
+                missing = seq > last_seq + 1;
                 if robot_clock && !self.gap_pending {
                     if seq > last_seq + 1 {
                         self.lost_samples += u64::from(seq - last_seq - 1);
@@ -537,9 +571,22 @@ impl Store {
             // The first sample is session time zero.
             (None, _) => self.anchor = Some((t_us, 0.0)),
         }
-        self.gap_pending = false;
         let (anchor_us, anchor_s) = self.anchor.unwrap_or((t_us, 0.0));
         let t_s = (anchor_s + t_us.saturating_sub(anchor_us) as f64 * 1e-6).max(self.last_t_s());
+        // A break in the traces that neither a lost sample, a reboot nor a marked link gap
+        // explains is said in the status bar and the log, so "lost 0" beside a gap is not a
+        // riddle.
+        let dt_s = t_s - self.last_t_s();
+        if !self.series.t_s.is_empty() && dt_s > GAP_S && !missing && !rebooted && !self.gap_pending {
+            let g = &mut self.quiet_gaps;
+            g.count += 1;
+            g.longest_s = g.longest_s.max(dt_s);
+            g.counted = robot_clock;
+            let what = if robot_clock { "none missing by seq" } else { "the link was quiet" };
+            let at = self.last_t_s();
+            self.note(at, format!("no sample for {dt_s:.2} s ({what})"));
+        }
+        self.gap_pending = false;
         self.series.push(t_s, seq, values);
         self.last = Some((t_us, seq, host_time_ns));
     }

@@ -56,6 +56,34 @@ fn a_reconnect_restarts_the_lost_count() {
     assert_eq!(s.lost_samples, 2);
 }
 
+/// Issue #23 item 10: a break in the traces that no lost sample explains is said, with what
+/// it was; one that lost samples explain (or a reconnect) is not counted twice.
+#[test]
+fn a_gap_without_lost_samples_is_said() {
+    let mut s = Store::new();
+    for seq in 0..5 {
+        up(&mut s, sample(seq, 1_000_000 + u64::from(seq) * 10_000), T0 + u64::from(seq) * 10_000_000);
+    }
+    // The robot's clock moves on 0.3 s with the next seq: it sent nothing in between.
+    up(&mut s, sample(5, 1_340_000), T0 + 340_000_000);
+    assert_eq!((s.lost_samples, s.quiet_gaps.count), (0, 1));
+    assert!((s.quiet_gaps.longest_s - 0.3).abs() < 1e-9, "{:?}", s.quiet_gaps);
+    let said = s.quiet_gaps.describe().unwrap();
+    assert!(said.contains("1 gap in the traces (longest 0.30 s): no sample missing by seq"), "{said}");
+    assert!(s.log.iter().any(|(_, t)| t == "no sample for 0.30 s (none missing by seq)"), "{:?}", s.log);
+    // Lost samples explain the next break: counted as lost, not as a quiet gap.
+    up(&mut s, sample(40, 1_690_000), T0 + 690_000_000);
+    assert_eq!((s.lost_samples, s.quiet_gaps.count), (34, 1));
+    // The course stream has no seq: a break there is a quiet link, said so.
+    let mut legacy = Store::new();
+    let frame = LegacySample { speed_rad_s: [Some(1.0), Some(2.0)], ..Default::default() };
+    for (k, t_us) in [0u64, 10_000, 20_000, 520_000].into_iter().enumerate() {
+        legacy.ingest(Inbound::Legacy { seq: k as u32, t_us, sample: frame, host_time_ns: T0 + t_us * 1000 });
+    }
+    assert_eq!(legacy.quiet_gaps.count, 1);
+    assert!(legacy.quiet_gaps.describe().unwrap().contains("the link was quiet"));
+}
+
 #[test]
 fn jitter_measures_tick_spacing() {
     let mut s = Store::new();
