@@ -11,6 +11,7 @@ pub mod foxglove;
 pub mod link;
 pub mod odometry;
 pub mod record;
+pub mod recorded;
 pub mod session;
 pub mod settings;
 pub mod store;

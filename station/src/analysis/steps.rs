@@ -10,7 +10,6 @@
 use std::path::Path;
 
 use protocol::{MAX_VOLTAGE_V, SPEED_STEP_RAD_S};
-use serde::{Deserialize, Serialize};
 
 use super::{AnalysisError, RunData};
 use crate::store::{Signal, Store};
@@ -32,32 +31,7 @@ pub struct StepInput<'a> {
     pub command_v: Option<&'a [f64]>,
 }
 
-/// What one reference step did (`groundstation steps --json` prints these).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
-pub struct StepMetrics {
-    /// 1 or 2.
-    pub motor: usize,
-    pub t_s: f64,
-    pub from_rad_s: f64,
-    pub to_rad_s: f64,
-    /// 10 % to 90 % of the step.
-    pub rise_s: Option<f64>,
-    pub overshoot_percent: Option<f64>,
-    /// From the step to the last sample outside the band, if it then stayed inside.
-    pub settling_s: Option<f64>,
-    pub settled: bool,
-    /// Reference minus speed over the last second, mean and sd (steps held 2 s or more).
-    pub steady_error_rad_s: Option<f64>,
-    pub steady_sd_rad_s: Option<f64>,
-    /// The applied voltage of largest magnitude, with its sign.
-    pub peak_voltage_v: Option<f64>,
-    /// Time spent on the ±6 V clamp.
-    pub clamped_s: Option<f64>,
-    /// The PI command of largest magnitude (before the clamp: shows windup).
-    pub peak_command_v: Option<f64>,
-    /// ∫|reference − speed| dt over the step.
-    pub iae: f64,
-}
+pub use crate::recorded::StepMetrics;
 
 /// The settling band of a step of `delta_rad_s`: 2 %, or one encoder step where that is wider.
 pub fn band_rad_s(delta_rad_s: f64) -> f64 {

@@ -53,29 +53,7 @@ pub fn parse_target(s: &str) -> Result<Target, String> {
     Ok(t)
 }
 
-/// What the model predicted for a step the robot then made, recorded on
-/// `/station/prediction` so a replay can draw the measured step over it.
-#[derive(Debug, Clone, PartialEq, Serialize, serde::Deserialize, schemars::JsonSchema)]
-pub struct Prediction {
-    /// 1 or 2.
-    pub motor: usize,
-    /// Session time of the step.
-    pub t_s: f64,
-    pub from_rad_s: f64,
-    pub to_rad_s: f64,
-    pub kp: f64,
-    pub ki: f64,
-    /// The model's terms beyond first order plus delay.
-    pub terms: Vec<String>,
-    pub predicted: Option<StepMetrics>,
-    /// What the prediction spans over where the wheel stands at the step (recordings made
-    /// before it was predicted over phases have none).
-    #[serde(default)]
-    pub spread: Option<Spread>,
-    /// The predicted speed, from 0.5 s before the step, every 10 ms.
-    pub trace_t_s: Vec<f64>,
-    pub trace_speed_rad_s: Vec<f64>,
-}
+pub use crate::recorded::{Prediction, Spread};
 
 /// The prediction for motor `motor` (1 or 2) of a step `(t_s, from, to)` (session time, rad/s)
 /// with gains `(kp, ki)` on `model`.
@@ -158,61 +136,6 @@ fn preroll_samples(target: &Target) -> usize {
 /// and it moves a ripple peak onto the overshoot or away from it: a prediction that picked one
 /// place would be right only by luck.
 pub const RIPPLE_PHASES: usize = 8;
-
-/// What the prediction spans over the wheel's unknown starting place ([`RIPPLE_PHASES`] of
-/// them): `[lowest, highest]` of each metric. `None` where some phase has no such number (a
-/// step that never settles in one of them).
-#[derive(Debug, Clone, PartialEq, Serialize, serde::Deserialize, schemars::JsonSchema)]
-pub struct Spread {
-    pub phases: usize,
-    pub rise_s: Option<[f64; 2]>,
-    pub overshoot_percent: Option<[f64; 2]>,
-    pub settling_s: Option<[f64; 2]>,
-    pub iae: [f64; 2],
-}
-
-impl Spread {
-    /// Whether `m` lies within this spread, widened by `slack_pct` points of overshoot and
-    /// `rel` (a fraction) of the IAE and settling time: what a measurement must do to
-    /// confirm the prediction, whatever the phase was. The overshoot's slack is never less
-    /// than one encoder count (2.04 points on an 8 rad/s step): the measurement cannot tell
-    /// finer, and the places swept can miss the one where the peak gains a count.
-    pub fn holds(&self, m: &StepMetrics, slack_pct: f64, rel: f64) -> bool {
-        let delta = (m.to_rad_s - m.from_rad_s).abs().max(f64::EPSILON);
-        let one_count_pct = 100.0 * f64::from(SPEED_STEP_RAD_S) / delta * (1.0 + 1e-6);
-        let slack_pct = slack_pct.max(one_count_pct);
-        let overshoot = match (m.overshoot_percent, self.overshoot_percent) {
-            (Some(v), Some([a, b])) => v >= a - slack_pct && v <= b + slack_pct,
-            (None, None) => true,
-            _ => false,
-        };
-        let settling = match (m.settling_s.filter(|_| m.settled), self.settling_s) {
-            (Some(v), Some([a, b])) => v >= a * (1.0 - rel) && v <= b * (1.0 + rel),
-            (None, None) => true,
-            _ => false,
-        };
-        let [ia, ib] = self.iae;
-        overshoot && settling && m.iae >= ia * (1.0 - rel) && m.iae <= ib * (1.0 + rel)
-    }
-
-    /// Whether a measured step confirms this prediction, with the tolerances `--verify` and
-    /// the Tune panel both judge by: 2 points of overshoot (never less than one count), and
-    /// 20 % of IAE and settling time.
-    pub fn confirms(&self, m: &StepMetrics) -> bool {
-        self.holds(m, 2.0, 0.2)
-    }
-
-    /// As ranges: `overshoot 2.1–6.3 %, IAE 2.80–2.95, settling 0.61–0.80 s`.
-    pub fn describe(&self) -> String {
-        let r = |[a, b]: [f64; 2], d: usize| format!("{a:.d$}–{b:.d$}");
-        format!(
-            "overshoot {} %, IAE {}, settling {}",
-            self.overshoot_percent.map_or_else(|| "—".to_owned(), |x| r(x, 1)),
-            r(self.iae, 2),
-            self.settling_s.map_or_else(|| "never (from some place)".to_owned(), |x| format!("{} s", r(x, 2)))
-        )
-    }
-}
 
 /// The target step's reference: a rest at `from` (after the pre-roll at it, for a turning
 /// wheel), then `to` for [`HOLD_S`].

@@ -71,7 +71,7 @@ pub enum Inbound {
         note: Option<String>,
     },
     /// What the station's model predicted for a step (recorded on `/station/prediction`).
-    Prediction(Box<crate::analysis::tune::Prediction>),
+    Prediction(Box<crate::recorded::Prediction>),
     /// A named metadata record for the recording (an experiment's plan), from the station.
     Metadata {
         name: String,

@@ -135,7 +135,7 @@ pub fn schema(topic: &str) -> String {
         PARAMS => schemars::schema_for!(ParamsJson),
         LOG => schemars::schema_for!(LogJson),
         MODE => schemars::schema_for!(ModeJson),
-        PREDICTION => schemars::schema_for!(crate::analysis::tune::Prediction),
+        PREDICTION => schemars::schema_for!(crate::recorded::Prediction),
         _ => schemars::schema_for!(Downlink),
     };
     let name = names::schema_name(topic).unwrap_or("Downlink");

@@ -333,7 +333,7 @@ pub struct Store {
     /// Protocol v2: which motors the robot last said run open loop.
     pub open_loop: [bool; 2],
     /// What the station's model predicted for steps of this session (live or replayed).
-    pub predictions: Vec<crate::analysis::tune::Prediction>,
+    pub predictions: Vec<crate::recorded::Prediction>,
     pub markers: Vec<Marker>,
     /// Robot `Log` messages, bad frames and link notes, newest last.
     pub log: VecDeque<(f64, String)>,
