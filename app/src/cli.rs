@@ -569,9 +569,9 @@ pub fn record(args: &RecordArgs) -> anyhow::Result<()> {
         eprintln!("foxglove: {} messages dropped for slow clients in all", f.dropped_total());
     }
     let samples = session.store.series.len();
-    match session.record_note.take() {
-        Some(note) if note.starts_with("saved") => eprintln!("{note}, {samples} samples"),
-        Some(note) => bail!("{note}"),
+    match session.last_recording.take() {
+        Some(Ok(saved)) => eprintln!("{}, {samples} samples", saved.describe()),
+        Some(Err(e)) => return Err(anyhow::Error::new(e).context(format!("recording {}", args.out.display()))),
         None => bail!("the recording ended without a word"),
     }
     Ok(())

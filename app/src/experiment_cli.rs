@@ -128,15 +128,16 @@ pub fn run(args: &ExperimentArgs) -> anyhow::Result<i32> {
         }
     });
     eprintln!();
-    let saved = session.record_note.take().unwrap_or_default();
-    eprintln!("{saved}");
+    if let Some(note) = session.record_note.take() {
+        eprintln!("{note}");
+    }
+    let saved = matches!(session.last_recording, Some(Ok(_)));
     if let Some(note) = session.experiment_note.take() {
         eprintln!("{note}");
     }
     session.close();
     let Some(outcome) = outcome else { bail!("the experiment ended without an outcome") };
-    let note = saved;
-    if args.analyze && note.starts_with("saved") {
+    if args.analyze && saved {
         let analyze = AnalyzeArgs {
             files: vec![out.clone()],
             json: args.json,

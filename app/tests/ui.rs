@@ -266,7 +266,7 @@ fn the_record_toggle_writes_the_session_to_mcap() {
     assert!(h.state().session.recording().is_none());
     h.get_by_label_contains("saved ");
     h.get_by_role_and_label(Role::Button, "Open folder");
-    assert_eq!(h.state().session.last_saved.as_deref(), Some(path.as_path()));
+    assert_eq!(h.state().session.last_saved(), Some(path.as_path()));
     let (info, store) = station::record::read::info(&path).unwrap();
     assert!(info.complete);
     assert!(info.samples >= 290, "{info:?}");

@@ -52,8 +52,9 @@ pub struct Session {
     pub recordings_dir: PathBuf,
     /// What became of the last recording, for the status line.
     pub record_note: Option<String>,
-    /// The file the last recording was saved to (its folder can be opened from the window).
-    pub last_saved: Option<std::path::PathBuf>,
+    /// How the last recording ended: saved (where, how much) or why not. `record_note` says
+    /// the same in words for the window.
+    pub last_recording: Option<Result<crate::record::live::Saved, crate::record::RecordError>>,
     /// `Some` while replaying: which moment is shown.
     pub timeline: Option<Timeline>,
     pub analysis: AnalysisRun,
@@ -107,7 +108,7 @@ impl Session {
             recorder: None,
             recordings_dir: "recordings".into(),
             record_note: None,
-            last_saved: None,
+            last_recording: None,
             timeline: None,
             analysis: AnalysisRun::default(),
             experiment: None,
@@ -386,19 +387,26 @@ impl Session {
         }
     }
 
-    /// Stops recording and says what was saved.
+    /// Stops recording: how it ended goes into [`Session::last_recording`] (typed) and
+    /// `record_note` (in words).
     pub fn stop_recording(&mut self) {
         let Some(r) = self.recorder.take() else { return };
-        let path = r.path().display().to_string();
+        let path = r.path().to_owned();
         let dropped = r.dropped;
-        let file = r.path().to_owned();
-        let result = r.stop();
-        self.last_saved = result.is_ok().then_some(file);
-        self.record_note = Some(match result {
-            Ok(n) if dropped == 0 => format!("saved {path} ({n} messages)"),
-            Ok(n) => format!("saved {path} ({n} messages; {dropped} events could not be queued)"),
-            Err(e) => format!("recording {path} failed: {e}"),
+        let result = r.stop().map(|messages| crate::record::live::Saved { path: path.clone(), messages, dropped });
+        self.record_note = Some(match &result {
+            Ok(saved) => saved.describe(),
+            Err(e) => format!("recording {} failed: {e}", path.display()),
         });
+        self.last_recording = Some(result);
+    }
+
+    /// The file the last recording was saved to, if it was.
+    pub fn last_saved(&self) -> Option<&Path> {
+        match &self.last_recording {
+            Some(Ok(saved)) => Some(&saved.path),
+            _ => None,
+        }
     }
 
     /// Analyses the session so far, on its own thread.

@@ -405,7 +405,7 @@ impl StationApp {
             if let Some(status) = &recording {
                 ui.horizontal(|ui| rec_ui(ui, status));
             } else if let Some(note) = &saved_note {
-                ui.horizontal(|ui| intents.extend(saved_ui(ui, note, session.last_saved.as_deref())));
+                ui.horizontal(|ui| intents.extend(saved_ui(ui, note, session.last_saved())));
             }
             status::status_ui(ui, &session.store);
             ui.horizontal(|ui| {

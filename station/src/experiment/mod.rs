@@ -36,6 +36,10 @@ pub enum Refusal {
          reflash it with the v2 firmware-shim"
     )]
     OldRobot { robot: u16 },
+    #[error("an experiment is already running")]
+    AlreadyRunning,
+    #[error("the recording did not start: {reason}")]
+    NotRecording { reason: String },
 }
 
 /// Where a run is, for a progress bar.
@@ -409,7 +413,7 @@ impl Session {
         record_to: Option<&std::path::Path>,
     ) -> Result<(), Refusal> {
         if self.experiment.is_some() {
-            return Err(Refusal::NotConnected("an experiment is already running".into()));
+            return Err(Refusal::AlreadyRunning);
         }
         preflight(self, &plan)?;
         match record_to {
@@ -425,8 +429,8 @@ impl Session {
             None => self.experiment_recording = false,
         }
         if self.recording().is_none() {
-            let why = self.record_note.clone().unwrap_or_else(|| "the recording did not start".into());
-            return Err(Refusal::NotConnected(why));
+            let reason = self.record_note.clone().unwrap_or_else(|| "no reason given".into());
+            return Err(Refusal::NotRecording { reason });
         }
         self.add_metadata("experiment", metadata(&plan, motor));
         self.experiment_note = None;
@@ -574,6 +578,27 @@ mod tests {
         pump_until(&mut s, |s| s.store.params.is_some_and(|p| p.reference_rad_s == [8.0, 8.0]));
         assert_eq!(s.restorable_references(), None, "restored once, nothing left to restore");
         assert!(!s.restore_references());
+        let _ = std::fs::remove_dir_all(&s.recordings_dir);
+    }
+
+    /// Typed outcomes (#22): a second start is refused as such, and the recording the run
+    /// made ends as a typed `Saved` the command line checks, not a sentence it parses.
+    #[test]
+    fn a_second_start_is_refused_and_the_recording_ends_typed() {
+        let mut s = session();
+        s.start_experiment(Plan::new(plan::PlanKind::Ramp, 2.0), Motor::Left, None, None).unwrap();
+        let again = s.start_experiment(Plan::new(plan::PlanKind::Ramp, 2.0), Motor::Left, None, None);
+        assert!(matches!(again, Err(Refusal::AlreadyRunning)), "{again:?}");
+        s.abort_experiment();
+        let never = AtomicBool::new(false);
+        run_to_end(&mut s, Pace::Stepped, &never, |_| {}).unwrap();
+        match &s.last_recording {
+            Some(Ok(saved)) => {
+                assert!(saved.messages > 0 && saved.path.exists(), "{saved:?}");
+                assert_eq!(s.last_saved(), Some(saved.path.as_path()));
+            }
+            other => panic!("{other:?}"),
+        }
         let _ = std::fs::remove_dir_all(&s.recordings_dir);
     }
 

@@ -26,6 +26,26 @@ pub struct LiveRecorder {
     size: Option<(Instant, u64)>,
 }
 
+/// A recording that was finished: where, how many messages, and the events that found the
+/// recorder's queue full (reported, never silent).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Saved {
+    pub path: PathBuf,
+    pub messages: u64,
+    pub dropped: u64,
+}
+
+impl Saved {
+    /// `saved run.mcap (1200 messages)`, with the dropped events if any.
+    pub fn describe(&self) -> String {
+        let path = self.path.display();
+        match self.dropped {
+            0 => format!("saved {path} ({} messages)", self.messages),
+            d => format!("saved {path} ({} messages; {d} events could not be queued)", self.messages),
+        }
+    }
+}
+
 /// What the window shows of a recording in progress: which file, for how long, how big.
 #[derive(Debug, Clone, PartialEq)]
 pub struct RecordingStatus {
@@ -111,7 +131,7 @@ impl LiveRecorder {
         drop(self.tx.take());
         match self.thread.take().map(JoinHandle::join) {
             Some(Ok(result)) => result,
-            _ => Err(RecordError::Unreadable { path: self.path.clone(), reason: "the recorder thread died".into() }),
+            _ => Err(RecordError::RecorderDied { path: self.path.clone() }),
         }
     }
 }

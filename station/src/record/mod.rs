@@ -41,6 +41,10 @@ pub enum RecordError {
     Unreadable { path: PathBuf, reason: String },
     #[error(transparent)]
     Mat(#[from] mat::MatError),
+    /// The recorder thread panicked or vanished: the file may lack its summary and index
+    /// (`groundstation recover` makes a clean copy of what it holds).
+    #[error("the recorder thread for {path} died before finishing it")]
+    RecorderDied { path: PathBuf },
 }
 
 /// The topics whose messages are JSON with a JSON Schema: the recording's, and what the
