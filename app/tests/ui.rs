@@ -1006,6 +1006,19 @@ fn after_disconnect_the_robot_is_history() {
     assert!(h.query_by_label_contains("turtlebot-shim 0.1.0 · protocol v2").is_none());
 }
 
+/// Issue #23 item 10: the ki fields are as wide as the kp and reference fields (the ki
+/// column used to stay at its first frame's width, clipping them).
+#[test]
+fn the_gain_fields_are_not_clipped() {
+    let mut h = harness(app(18));
+    advance(&mut h, 30);
+    for m in ["motor 1 (left)", "motor 2 (right)"] {
+        let width = |what: &str| h.get_by_role_and_label(Role::TextInput, &format!("{m} {what}")).rect().width();
+        let (kp, ki, r) = (width("kp"), width("ki"), width("reference [rad/s]"));
+        assert!((ki - kp).abs() < 1.0 && (ki - r).abs() < 1.0, "{m}: kp {kp} ki {ki} reference {r}");
+    }
+}
+
 /// At 1024×700 every control is on screen: the top bar's buttons, the status bar, and the
 /// side panel's sections (by scrolling).
 #[test]

@@ -31,6 +31,8 @@ pub struct GainsState<'a> {
 
 const MOTORS: [Motor; 2] = [Motor::Left, Motor::Right];
 const EDITED: Color32 = Color32::from_rgb(240, 200, 80);
+/// A gain or reference field's width: room for "10.000" and a sign.
+const FIELD_W: f32 = 56.0;
 
 fn parse(field: &str, what: &str) -> Result<f32, String> {
     field.trim().replace(',', ".").parse::<f32>().map_err(|_| format!("{what}: “{}” is not a number", field.trim()))
@@ -105,7 +107,10 @@ pub fn gains_ui(ui: &mut Ui, form: &mut GainsForm, state: &GainsState<'_>) -> Op
     let mut error = None;
     let mut notes = Vec::new();
     ui.add_enabled_ui(state.enabled, |ui| {
-        egui::Grid::new("gains").num_columns(4).striped(true).show(ui, |ui| {
+        // Every column at least a field's width: a grid column takes the width its widgets
+        // used the frame before, and the ki column (fields only, no button under them) never
+        // grew past its first frame's, which clipped the ki fields.
+        egui::Grid::new("gains").num_columns(4).striped(true).min_col_width(FIELD_W + 4.0).show(ui, |ui| {
             ui.label("");
             let headers = [ui.label("kp").id, ui.label("ki").id, ui.label("reference [rad/s]").id];
             ui.end_row();
@@ -116,7 +121,7 @@ pub fn gains_ui(ui: &mut Ui, form: &mut GainsForm, state: &GainsState<'_>) -> Op
                 let fields = [(&mut form.kp[m], "kp"), (&mut form.ki[m], "ki"), (&mut form.reference[m], "ref")];
                 let mut changed = [false; 3];
                 for (i, ((text, salt), header)) in fields.into_iter().zip(headers).enumerate() {
-                    let mut edit = TextEdit::singleline(text).desired_width(56.0).id_salt((salt, m));
+                    let mut edit = TextEdit::singleline(text).desired_width(FIELD_W).id_salt((salt, m));
                     if edited[i] {
                         edit = edit.text_color(EDITED);
                     }
