@@ -795,28 +795,47 @@ fn measure_steps_lists_the_sessions_steps() {
     assert_eq!(h.query_all_by_label("0.00 -> 8.00").count(), 2);
 }
 
+/// Writes a lab `.mat` file with SciPy as the course's DataLogTest saves it: a `data` struct
+/// whose `signals` is a 2×1 cell, NaN padded far beyond the run's `n` samples. `rows` is
+/// Python that fills `w` (speeds) and `x` (the second pair), each 2×N, from `k = arange(n)`.
+fn lab_mat(dir: &std::path::Path, name: &str, n: usize, rows: &str) -> std::path::PathBuf {
+    std::fs::create_dir_all(dir).unwrap();
+    let mat = dir.join(name);
+    let script = format!(
+        "import sys, numpy as np, scipy.io as sio\n\
+         N, n = 100000, {n}\n\
+         k = np.arange(n)\n\
+         t = np.full((1, N), np.nan); t[0, :n] = (k + 1) * 0.01\n\
+         w = np.full((2, N), np.nan); x = np.full((2, N), np.nan)\n\
+         {rows}\
+         c = np.empty((2, 1), dtype=object); c[0, 0] = w; c[1, 0] = x\n\
+         sio.savemat(sys.argv[1], {{'data': {{'time': t, 'signals': c, 'size': np.array([[2.0, 2.0]])}}}}, \
+         do_compression=True)\n"
+    );
+    let out = std::process::Command::new("python3").args(["-c", &script]).arg(&mat).output().unwrap();
+    assert!(out.status.success(), "python3 with scipy: {}", String::from_utf8_lossy(&out.stderr));
+    mat
+}
+
+/// A window with no link, `file` dropped on it and read to its end.
+fn dropped_on_the_window(file: std::path::PathBuf) -> Harness<'static, StationApp> {
+    let mut h = harness(StationApp::new(Arc::new(|| {}), Settings::default()));
+    h.input_mut().dropped_files.push(Arc::new(Dropped(file)));
+    h.run_steps(1);
+    wait_loaded(&mut h);
+    h
+}
+
 /// The lab's MATLAB file (written by SciPy as DataLogTest saves it: a `data` struct, NaN
 /// padded, the second pair holding references), dropped on the window, replays like a
 /// recording, and the status bar says which layout was read.
 #[test]
 fn a_dropped_matlab_file_replays_and_says_its_layout() {
     let dir = std::env::temp_dir().join(format!("gs-ui-mat-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    let mat = dir.join("lap.mat");
-    let script = "import sys, numpy as np, scipy.io as sio\n\
-        N, n = 100000, 600\n\
-        t = np.full((1, N), np.nan); t[0, :n] = np.arange(1, n + 1) * 0.01\n\
-        r = np.where(np.arange(n) < 100, 0.0, 6.0)\n\
-        w = np.full((2, N), np.nan); w[0, :n] = r * (1 - np.exp(-np.maximum(np.arange(n) - 100, 0) * 0.05)); w[1, :n] = w[0, :n]\n\
-        x = np.full((2, N), np.nan); x[0, :n] = r; x[1, :n] = r\n\
-        c = np.empty((2, 1), dtype=object); c[0, 0] = w; c[1, 0] = x\n\
-        sio.savemat(sys.argv[1], {'data': {'time': t, 'signals': c, 'size': np.array([[2.0, 2.0]])}}, do_compression=True)\n";
-    let out = std::process::Command::new("python3").args(["-c", script]).arg(&mat).output().unwrap();
-    assert!(out.status.success(), "python3 with scipy: {}", String::from_utf8_lossy(&out.stderr));
-    let mut h = harness(StationApp::new(Arc::new(|| {}), Settings::default()));
-    h.input_mut().dropped_files.push(Arc::new(Dropped(mat)));
-    h.run_steps(1);
-    wait_loaded(&mut h);
+    let rows = "r = np.where(k < 100, 0.0, 6.0)\n\
+        w[0, :n] = r * (1 - np.exp(-np.maximum(k - 100, 0) * 0.05)); w[1, :n] = w[0, :n]\n\
+        x[0, :n] = r; x[1, :n] = r\n";
+    let h = dropped_on_the_window(lab_mat(&dir, "lap.mat", 600, rows));
     assert_eq!(h.state().session.store.series.len(), 600, "the padding is not replayed");
     assert_eq!(h.state().session.store.series.value_at(Signal::Reference(0), 5.0), Some(6.0));
     h.get_by_label_contains("layout w1,w2,r1,r2");
@@ -830,22 +849,10 @@ fn a_dropped_matlab_file_replays_and_says_its_layout() {
 #[test]
 fn a_pi_command_log_is_clamped_in_the_window_as_on_the_command_line() {
     let dir = std::env::temp_dir().join(format!("gs-ui-matpi-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    let mat = dir.join("windup.mat");
-    let script = "import sys, numpy as np, scipy.io as sio\n\
-        N, n = 5000, 800\n\
-        k = np.arange(n)\n\
-        t = np.full((1, N), np.nan); t[0, :n] = (k + 1) * 0.01\n\
-        w = np.full((2, N), np.nan); w[0, :n] = 12 * (1 - np.exp(-k * 0.02)); w[1, :n] = w[0, :n]\n\
-        x = np.full((2, N), np.nan); x[0, :n] = 40 * np.cos(k * 0.01) + 0.3 * np.sin(k * 0.7); x[1, :n] = x[0, :n] / 2\n\
-        c = np.empty((2, 1), dtype=object); c[0, 0] = w; c[1, 0] = x\n\
-        sio.savemat(sys.argv[1], {'data': {'time': t, 'signals': c, 'size': np.array([[2.0, 2.0]])}})\n";
-    let out = std::process::Command::new("python3").args(["-c", script]).arg(&mat).output().unwrap();
-    assert!(out.status.success(), "python3 with scipy: {}", String::from_utf8_lossy(&out.stderr));
-    let mut h = harness(StationApp::new(Arc::new(|| {}), Settings::default()));
-    h.input_mut().dropped_files.push(Arc::new(Dropped(mat.clone())));
-    h.run_steps(1);
-    wait_loaded(&mut h);
+    let rows = "w[0, :n] = 12 * (1 - np.exp(-k * 0.02)); w[1, :n] = w[0, :n]\n\
+        x[0, :n] = 40 * np.cos(k * 0.01) + 0.3 * np.sin(k * 0.7); x[1, :n] = x[0, :n] / 2\n";
+    let mat = lab_mat(&dir, "windup.mat", 800, rows);
+    let h = dropped_on_the_window(mat.clone());
     h.get_by_label_contains("commands c1,c2; the voltage is that command clamped to ±6 V");
     let store = &h.state().session.store;
     let (u, c) = (store.series.trace(Signal::Voltage(0)).values(), store.series.trace(Signal::Command(0)).values());
