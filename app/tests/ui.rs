@@ -27,7 +27,12 @@ fn harness(app: StationApp) -> Harness<'static, StationApp> {
 
 /// A window `height` px tall, so a side-panel section is on screen without scrolling.
 fn tall_harness(app: StationApp, height: f32) -> Harness<'static, StationApp> {
-    Harness::builder().with_size([1280.0, height]).build_ui_state(|ui, app: &mut StationApp| app.show(ui), app)
+    sized_harness(app, [1280.0, height])
+}
+
+/// The window at `size` px (the small screen is 1024×700).
+fn sized_harness(app: StationApp, size: [f32; 2]) -> Harness<'static, StationApp> {
+    Harness::builder().with_size(size).build_ui_state(|ui, app: &mut StationApp| app.show(ui), app)
 }
 
 /// Steps both ways on both motors, as an identification run should have.
@@ -621,8 +626,7 @@ fn abort_is_on_screen_however_scrolled_and_leaves_the_robot_still() {
     let dir = std::env::temp_dir().join(format!("gs-ui-abort-{}", std::process::id()));
     let mut app = app(16);
     app.session.recordings_dir = dir.clone();
-    let mut h =
-        Harness::builder().with_size([1024.0, 700.0]).build_ui_state(|ui, app: &mut StationApp| app.show(ui), app);
+    let mut h = sized_harness(app, [1024.0, 700.0]);
     advance(&mut h, 20);
     for key in ["1", "2", "#"] {
         press(&mut h, key);
@@ -907,8 +911,7 @@ fn every_value_is_on_screen(h: &Harness<'static, StationApp>, t: f64, size: [f32
 /// At 1024×700 the readout's values are all there too (one line of them showed four).
 #[test]
 fn the_readout_fits_a_small_window() {
-    let mut h =
-        Harness::builder().with_size([1024.0, 700.0]).build_ui_state(|ui, app: &mut StationApp| app.show(ui), app(9));
+    let mut h = sized_harness(app(9), [1024.0, 700.0]);
     advance(&mut h, 20);
     for key in ["8", "#"] {
         press(&mut h, key);
@@ -1030,8 +1033,7 @@ fn the_gain_fields_are_not_clipped() {
 /// side panel's sections (by scrolling).
 #[test]
 fn a_small_screen_shows_everything() {
-    let mut h =
-        Harness::builder().with_size([1024.0, 700.0]).build_ui_state(|ui, app: &mut StationApp| app.show(ui), app(14));
+    let mut h = sized_harness(app(14), [1024.0, 700.0]);
     advance(&mut h, 100);
     let screen = egui::Rect::from_min_size(egui::Pos2::ZERO, egui::vec2(1024.0, 700.0));
     for button in ["Open recording", "Analysis", "Path", "Record", "Serve Foxglove", "Pause", "A/B cursors"] {

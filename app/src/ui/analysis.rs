@@ -47,7 +47,7 @@ fn residual_ui(ui: &mut Ui, o: &Overlay, height: f32, reset: bool) -> bool {
         .allow_scroll(false)
         .legend(Legend::default())
         .link_axis(egui::Id::unique(("analysis_x", o.motor)), egui::Vec2b::new(true, false));
-    super::axes::with_axes(plot, "t [s]", "error [rad/s]", 44.0)
+    super::axes::with_axes(plot, "t [s]", "error [rad/s]")
         .show(ui, |p| {
             p.line(Line::new("baseline error", pts(&o.t_s, &before)).color(BASELINE));
             p.line(Line::new("extended error", pts(&o.t_s, &after)).color(EXTENDED));
@@ -63,7 +63,7 @@ fn overlay_ui(ui: &mut Ui, o: &Overlay, height: f32, reset: bool) -> bool {
         .allow_scroll(false)
         .legend(Legend::default())
         .link_axis(egui::Id::unique(("analysis_x", o.motor)), egui::Vec2b::new(true, false));
-    super::axes::with_axes(plot, "t [s]", "speed [rad/s]", 44.0)
+    super::axes::with_axes(plot, "t [s]", "speed [rad/s]")
         .show(ui, |p| {
             p.line(Line::new("measured", pts(&o.t_s, &o.measured)).color(MEASURED));
             p.line(Line::new("baseline (FOPTD)", pts(&o.t_s, &o.baseline)).color(BASELINE));

@@ -17,6 +17,8 @@ const MOST_LABELS: f64 = 8.0;
 /// Least room between two labels: a line of text on the y axis, a label's width on x.
 const Y_LABEL_PX: f64 = 18.0;
 const X_LABEL_PX: f64 = 40.0;
+/// The y axis's least width, so the plots side by side line up whatever their labels.
+const Y_AXIS_MIN_PX: f32 = 44.0;
 /// egui_plot's default `grid_spacing.min`, which scales `GridInput::base_step_size`.
 const GRID_MIN_PX: f64 = 8.0;
 
@@ -57,7 +59,7 @@ pub fn tick_label(value: f64, step: f64) -> String {
 /// `plot` with the window's axes: `x_name` and `y_name` (each with its unit), the ticks of
 /// [`tick_steps`] for the plot's size, and labels by [`tick_label`] on the labelled step's
 /// lines only, all with its decimals.
-pub fn with_axes<'a>(plot: Plot<'a>, x_name: &str, y_name: &str, y_min_width: f32) -> Plot<'a> {
+pub fn with_axes<'a>(plot: Plot<'a>, x_name: &str, y_name: &str) -> Plot<'a> {
     // The spacer decides the labelled step for the plot's size; the formatter (called after
     // it, each frame) labels those lines and the coarser ones, and leaves the fine grid lines
     // unlabelled — egui_plot would label any line with room for text, so a tall plot read
@@ -86,7 +88,7 @@ pub fn with_axes<'a>(plot: Plot<'a>, x_name: &str, y_name: &str, y_min_width: f3
     let y = AxisHints::new_y()
         .label(y_name)
         .formatter(formatter(labelled[1].clone()))
-        .min_thickness(y_min_width)
+        .min_thickness(Y_AXIS_MIN_PX)
         .label_spacing(Y_LABEL_PX as f32..=Y_LABEL_PX as f32 + 6.0);
     plot.custom_x_axes(vec![x])
         .custom_y_axes(vec![y])

@@ -153,6 +153,6 @@ fn preview_plot(ui: &mut Ui, plan: &Plan) {
         .allow_drag(false)
         .allow_zoom(false)
         .allow_scroll(false);
-    super::axes::with_axes(plot, "t [s]", unit, 44.0)
+    super::axes::with_axes(plot, "t [s]", unit)
         .show(ui, |p| p.line(Line::new(plan.kind.name(), PlotPoints::from(points))));
 }

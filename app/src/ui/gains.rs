@@ -38,35 +38,35 @@ fn parse(field: &str, what: &str) -> Result<f32, String> {
     field.trim().replace(',', ".").parse::<f32>().map_err(|_| format!("{what}: “{}” is not a number", field.trim()))
 }
 
-/// Why the last write of this row failed, while its fields still hold the refused values:
-/// once the user has typed another value, the old reason no longer applies to it.
-fn stale_free_refusal(recent: &[CommandRecord], motor: Motor, gains: bool, fields: [&str; 3]) -> Option<String> {
-    let why = refusal(recent, motor, gains)?;
-    let last = recent.iter().rev().find(|r| match r.cmd {
+/// The last write of this row: its gains (`gains`) or its reference.
+fn last_write(recent: &[CommandRecord], motor: Motor, gains: bool) -> Option<&CommandRecord> {
+    recent.iter().rev().find(|r| match r.cmd {
         Command::SetGains { motor: m, .. } => gains && m == motor,
         Command::SetReference { motor: m, .. } => !gains && m == motor,
         _ => false,
-    })?;
+    })
+}
+
+/// Why the last write of this row (gains, or the reference) failed, if it did.
+fn refusal(recent: &[CommandRecord], motor: Motor, gains: bool) -> Option<String> {
+    match &last_write(recent, motor, gains)?.state {
+        CommandState::Failed(f) => Some(f.to_string()),
+        _ => None,
+    }
+}
+
+/// [`refusal`], while the row's fields still hold the refused values: once the user has
+/// typed another value, the old reason no longer applies to it.
+fn stale_free_refusal(recent: &[CommandRecord], motor: Motor, gains: bool, fields: [&str; 3]) -> Option<String> {
+    let last = last_write(recent, motor, gains)?;
+    let CommandState::Failed(f) = &last.state else { return None };
     let holds = |text: &str, v: f32| parse(text, "").is_ok_and(|x| x == v);
     let still = match last.cmd {
         Command::SetGains { kp, ki, .. } => holds(fields[0], kp) && holds(fields[1], ki),
         Command::SetReference { rad_s, .. } => holds(fields[2], rad_s),
         _ => false,
     };
-    still.then_some(why)
-}
-
-/// Why the last write of this row (gains, or the reference) failed, if it did.
-fn refusal(recent: &[CommandRecord], motor: Motor, gains: bool) -> Option<String> {
-    let last = recent.iter().rev().find(|r| match r.cmd {
-        Command::SetGains { motor: m, .. } => gains && m == motor,
-        Command::SetReference { motor: m, .. } => !gains && m == motor,
-        _ => false,
-    })?;
-    match &last.state {
-        CommandState::Failed(f) => Some(f.to_string()),
-        _ => None,
-    }
+    still.then(|| f.to_string())
 }
 
 impl GainsForm {

@@ -68,7 +68,7 @@ pub fn path_ui(ui: &mut Ui, store: &Store, view: &mut PathView, until_t_s: Optio
     };
     let top_speed = thin.iter().map(|p| speed_of(p).abs()).fold(1e-9, f64::max);
     let (t0, t1) = (thin.first().map_or(0.0, |p| p.t_s), thin.last().map_or(1.0, |p| p.t_s));
-    super::axes::with_axes(Plot::new("path").data_aspect(1.0).legend(Legend::default()), "x [m]", "y [m]", 44.0).show(
+    super::axes::with_axes(Plot::new("path").data_aspect(1.0).legend(Legend::default()), "x [m]", "y [m]").show(
         ui,
         |plot| {
             let per = thin.len().div_ceil(CHUNKS).max(2);

@@ -206,7 +206,6 @@ pub fn plots_ui(ui: &mut Ui, store: &Store, view: &mut PlotView, until_t_s: Opti
                         .link_cursor(group, Vec2b::new(true, false)),
                     "t [s]",
                     axis,
-                    44.0,
                 )
                 .include_y(y0)
                 .include_y(y1)

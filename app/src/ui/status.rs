@@ -65,13 +65,9 @@ pub fn status_ui(ui: &mut Ui, store: &Store) {
             )
             .on_hover_text("The link kept reading the port; the window could not take the samples in time");
         }
-        if let Some(gaps) = store.quiet_gaps.describe() {
+        if let (Some(short), Some(long)) = (store.quiet_gaps.short(), store.quiet_gaps.describe()) {
             ui.separator();
-            let g = &store.quiet_gaps;
-            let s = if g.count == 1 { "" } else { "s" };
-            let why = if g.counted { "none missing by seq" } else { "link quiet" };
-            ui.colored_label(Color32::YELLOW, format!("{} gap{s}, longest {:.2} s ({why})", g.count, g.longest_s))
-                .on_hover_text(gaps);
+            ui.colored_label(Color32::YELLOW, short).on_hover_text(long);
         }
         if store.link_queued > 1_000 {
             ui.separator();

@@ -131,7 +131,7 @@ pub fn tune_ui(ui: &mut Ui, form: &mut TuneForm, state: &TuneState<'_>) -> Optio
         })
         .collect();
     let plot = Plot::new(("tune prediction", m)).height(140.0).allow_scroll(false).legend(Legend::default());
-    super::axes::with_axes(plot, "t [s] from the step", "speed [rad/s]", 44.0).show(ui, |plot| {
+    super::axes::with_axes(plot, "t [s] from the step", "speed [rad/s]").show(ui, |plot| {
         for (name, color, p) in predicted {
             let pts: Vec<[f64; 2]> = p.trace_t_s.into_iter().zip(p.trace_speed_rad_s).map(|(a, b)| [a, b]).collect();
             plot.line(Line::new(name, PlotPoints::from(pts)).color(color));
@@ -183,7 +183,7 @@ fn measured_ui(ui: &mut Ui, p: &station::analysis::tune::Prediction, store: &sta
     let meas: Vec<[f64; 2]> = (a..b).map(|k| [s.t_s[k] - p.t_s, f64::from(w[k])]).collect();
     let pred: Vec<[f64; 2]> = p.trace_t_s.iter().zip(&p.trace_speed_rad_s).map(|(t, v)| [*t, *v]).collect();
     let plot = Plot::new(("tune measured", m)).height(120.0).allow_scroll(false).legend(Legend::default());
-    super::axes::with_axes(plot, "t [s] from the step", "speed [rad/s]", 44.0).show(ui, |pl| {
+    super::axes::with_axes(plot, "t [s] from the step", "speed [rad/s]").show(ui, |pl| {
         pl.line(Line::new("predicted", PlotPoints::from(pred)).color(Color32::from_rgb(0x2c, 0xa0, 0x2c)));
         pl.line(Line::new("measured", PlotPoints::from(meas)).color(Color32::from_rgb(0x1f, 0x77, 0xb4)));
     });

@@ -136,7 +136,7 @@ impl Timeline {
 
     /// The newest moment the plots show: the cursor, or after a jump half a window past it.
     pub fn view_end_t_s(&self, last_t_s: f64) -> f64 {
-        (self.cursor_t_s + self.lookahead_s).min(last_t_s).max(self.cursor_t_s.min(last_t_s))
+        (self.cursor_t_s + self.lookahead_s).min(last_t_s)
     }
 
     /// The first jump target strictly after the cursor (or strictly before it).

@@ -150,7 +150,7 @@ pub fn columns(t_s: &[f64], t0: f64, t1: f64, columns: usize) -> Columns {
 /// a min and a max per column, so no spike is averaged away. Empty columns between full ones
 /// become one NaN point, which breaks the line (a link gap).
 /// Between two samples drawn one by one, more than this is a link gap (ten control periods).
-const RAW_GAP_S: f64 = 10.0 * protocol::PERIOD_S as f64;
+pub(crate) const RAW_GAP_S: f64 = 10.0 * protocol::PERIOD_S as f64;
 
 pub fn decimate_columns(t_s: &[f64], trace: &Trace, plan: &Columns) -> Vec<[f64; 2]> {
     let values = trace.values();

@@ -276,6 +276,15 @@ pub struct QuietGaps {
 }
 
 impl QuietGaps {
+    /// For the status bar: "1 gap, longest 0.30 s (none missing by seq)"; `None` without one.
+    pub fn short(&self) -> Option<String> {
+        (self.count > 0).then(|| {
+            let why = if self.counted { "none missing by seq" } else { "link quiet" };
+            let s = if self.count == 1 { "" } else { "s" };
+            format!("{} gap{s}, longest {:.2} s ({why})", self.count, self.longest_s)
+        })
+    }
+
     /// "2 gaps in the traces (longest 0.35 s): no sample missing by seq, the robot sent none".
     pub fn describe(&self) -> Option<String> {
         (self.count > 0).then(|| {
@@ -289,9 +298,6 @@ impl QuietGaps {
         })
     }
 }
-
-/// A break in the traces: ten control periods without a sample (as the plots break lines).
-const GAP_S: f64 = 10.0 * protocol::PERIOD_S as f64;
 
 /// Loop timing from `t_us`: how far each tick's spacing is from the robot's period.
 #[derive(Debug, Clone, Default)]
@@ -577,7 +583,7 @@ impl Store {
         // explains is said in the status bar and the log, so "lost 0" beside a gap is not a
         // riddle.
         let dt_s = t_s - self.last_t_s();
-        if !self.series.t_s.is_empty() && dt_s > GAP_S && !missing && !rebooted && !self.gap_pending {
+        if !self.series.t_s.is_empty() && dt_s > decimate::RAW_GAP_S && !missing && !rebooted && !self.gap_pending {
             let g = &mut self.quiet_gaps;
             g.count += 1;
             g.longest_s = g.longest_s.max(dt_s);

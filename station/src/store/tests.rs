@@ -70,6 +70,7 @@ fn a_gap_without_lost_samples_is_said() {
     assert!((s.quiet_gaps.longest_s - 0.3).abs() < 1e-9, "{:?}", s.quiet_gaps);
     let said = s.quiet_gaps.describe().unwrap();
     assert!(said.contains("1 gap in the traces (longest 0.30 s): no sample missing by seq"), "{said}");
+    assert_eq!(s.quiet_gaps.short().as_deref(), Some("1 gap, longest 0.30 s (none missing by seq)"));
     assert!(s.log.iter().any(|(_, t)| t == "no sample for 0.30 s (none missing by seq)"), "{:?}", s.log);
     // Lost samples explain the next break: counted as lost, not as a quiet gap.
     up(&mut s, sample(40, 1_690_000), T0 + 690_000_000);
