@@ -4,7 +4,4 @@
 //! panels read the session's store and return intents, which the session applies.
 
 pub mod cli;
-pub mod experiment_cli;
-pub mod steps_cli;
-pub mod tune_cli;
 pub mod ui;

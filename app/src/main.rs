@@ -25,19 +25,19 @@ fn run() -> anyhow::Result<ExitCode> {
         }
         Some(Cmd::Send(args)) => {
             let sub = matches.subcommand_matches("send").context("send arguments")?;
-            let code = cli::send(&args, sub)?;
+            let code = cli::send::send(&args, sub)?;
             Ok(ExitCode::from(u8::try_from(code).unwrap_or(1)))
         }
-        Some(Cmd::Record(args)) => cli::record(&args).map(|()| ExitCode::SUCCESS),
-        Some(Cmd::Info(args)) => cli::info(&args).map(|()| ExitCode::SUCCESS),
-        Some(Cmd::Recover(args)) => cli::recover(&args).map(|()| ExitCode::SUCCESS),
-        Some(Cmd::Export(args)) => cli::export(&args).map(|()| ExitCode::SUCCESS),
-        Some(Cmd::Import(args)) => cli::import(&args).map(|()| ExitCode::SUCCESS),
-        Some(Cmd::Analyze(args)) => cli::analyze(&args).map(|()| ExitCode::SUCCESS),
-        Some(Cmd::Tune(args)) => groundstation::tune_cli::run(&args).map(|()| ExitCode::SUCCESS),
-        Some(Cmd::Steps(args)) => groundstation::steps_cli::run(&args).map(|()| ExitCode::SUCCESS),
+        Some(Cmd::Record(args)) => cli::record::record(&args).map(|()| ExitCode::SUCCESS),
+        Some(Cmd::Info(args)) => cli::files::info(&args).map(|()| ExitCode::SUCCESS),
+        Some(Cmd::Recover(args)) => cli::files::recover(&args).map(|()| ExitCode::SUCCESS),
+        Some(Cmd::Export(args)) => cli::files::export(&args).map(|()| ExitCode::SUCCESS),
+        Some(Cmd::Import(args)) => cli::files::import(&args).map(|()| ExitCode::SUCCESS),
+        Some(Cmd::Analyze(args)) => cli::analyze::analyze(&args).map(|()| ExitCode::SUCCESS),
+        Some(Cmd::Tune(args)) => cli::tune::run(&args).map(|()| ExitCode::SUCCESS),
+        Some(Cmd::Steps(args)) => cli::steps::run(&args).map(|()| ExitCode::SUCCESS),
         Some(Cmd::Experiment(args)) => {
-            let code = groundstation::experiment_cli::run(&args)?;
+            let code = cli::experiment::run(&args)?;
             Ok(ExitCode::from(u8::try_from(code).unwrap_or(1)))
         }
     }
@@ -54,8 +54,6 @@ fn gui(
         // Say so here rather than in an empty window.
         anyhow::ensure!(path.is_file(), "cannot replay {}: no such file", path.display());
     }
-    // Bind before the window opens, so a taken port is said here, once.
-    let server = foxglove.map(|a| station::foxglove::FoxgloveServer::start(&a)).transpose()?;
     let options = eframe::NativeOptions {
         viewport: egui::ViewportBuilder::default()
             .with_inner_size([1280.0, 800.0])
@@ -75,13 +73,19 @@ fn gui(
         options,
         Box::new(move |cc| {
             let mut app = StationApp::from_creation_context(cc, config, replay, mat_layout);
-            app.session.foxglove = server;
+            // A taken port ends the start here, said once, rather than in a corner of the bar.
+            if let Some(addr) = &foxglove {
+                app.session.serve_foxglove(addr)?;
+            }
             Ok(Box::new(app))
         }),
     )
-    .map_err(|e| {
-        let other = if renderer == cli::Renderer::Glow { "wgpu" } else { "glow" };
-        anyhow::anyhow!("the window could not open: {e}; try `groundstation gui --renderer {other}`")
+    .map_err(|e| match e {
+        eframe::Error::AppCreation(why) => anyhow::anyhow!("{why}"),
+        e => {
+            let other = if renderer == cli::Renderer::Glow { "wgpu" } else { "glow" };
+            anyhow::anyhow!("the window could not open: {e}; try `groundstation gui --renderer {other}`")
+        }
     })?;
     Ok(ExitCode::SUCCESS)
 }

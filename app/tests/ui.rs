@@ -74,15 +74,15 @@ fn press(h: &mut Harness<'static, StationApp>, key: &str) {
 fn keypad_10_hash_sets_both_references_and_the_speed_follows() {
     let mut h = harness(app(3));
     advance(&mut h, 50);
-    assert!(h.state().session.store.robot.is_some(), "Hello answered");
+    assert!(h.state().session.store().robot.is_some(), "Hello answered");
     h.get_by_label_contains("turtlebot-shim");
 
     for key in ["1", "0"] {
         press(&mut h, key);
     }
-    assert_eq!(h.state().session.store.params.unwrap().entry, 10, "the robot's pending number");
+    assert_eq!(h.state().session.store().params.unwrap().entry, 10, "the robot's pending number");
     press(&mut h, "#");
-    let p = h.state().session.store.params.unwrap();
+    let p = h.state().session.store().params.unwrap();
     assert_eq!(p.reference_rad_s, [10.0, 10.0]);
     assert_eq!(p.entry, 0);
     // The read-back panel shows what the robot now holds.
@@ -91,7 +91,7 @@ fn keypad_10_hash_sets_both_references_and_the_speed_follows() {
     h.get_by_label_contains("last answer: #3 ok");
 
     advance(&mut h, 400);
-    let store = &h.state().session.store;
+    let store = h.state().session.store();
     let t = store.last_t_s();
     let speed_1 = store.series.value_at(Signal::Speed(0), t).unwrap();
     let speed_2 = store.series.value_at(Signal::Speed(1), t).unwrap();
@@ -113,7 +113,7 @@ fn keys_typed_on_the_keyboard_press_the_keypad() {
     h.event(egui::Event::Text("c".into()));
     h.run_steps(1);
     advance(&mut h, 5);
-    assert_eq!(h.state().session.store.params.unwrap().reference_rad_s, [0.0, -7.0]);
+    assert_eq!(h.state().session.store().params.unwrap().reference_rad_s, [0.0, -7.0]);
 }
 
 /// Keys typed faster than the window draws: several arrive in one frame, and every one is sent,
@@ -127,14 +127,14 @@ fn keys_typed_quickly_are_all_sent_in_order() {
     }
     h.run_steps(1);
     advance(&mut h, 20);
-    assert_eq!(h.state().session.store.params.unwrap().reference_rad_s, [4.0, 4.0], "the last # set 4, not 84");
+    assert_eq!(h.state().session.store().params.unwrap().reference_rad_s, [4.0, 4.0], "the last # set 4, not 84");
     for k in ["1", "2", "#"] {
         h.event(egui::Event::Text(k.into()));
         h.run_steps(1);
         h.state_mut().session.link_mut().unwrap().pump(2); // 20 ms of robot time per key
     }
     advance(&mut h, 20);
-    let store = &h.state().session.store;
+    let store = h.state().session.store();
     assert_eq!(store.params.unwrap().reference_rad_s, [12.0, 12.0], "12, not 1");
     let confirmed =
         store.commands.iter().filter(|c| matches!(c.state, station::store::CommandState::Confirmed { .. })).count();
@@ -157,7 +157,7 @@ fn out_of_range_gains_are_refused_before_sending_and_by_the_robot() {
     // In the writes list, and beside the field, which keeps what was typed, marked edited.
     h.get_by_label_contains("motor 1 (left): gains not sent: outside the firmware's limits kp in [0, 50]");
     assert_eq!(h.query_all_by_label_contains("not sent: outside the firmware's limits kp in [0, 50]").count(), 2);
-    assert_eq!(h.state().session.store.params.unwrap().kp, [3.98, 3.6], "nothing changed on the robot");
+    assert_eq!(h.state().session.store().params.unwrap().kp, [3.98, 3.6], "nothing changed on the robot");
     assert_eq!(h.state().gains.kp[0], "60");
     assert!(h.state().gains.edited[0][0]);
 
@@ -166,7 +166,7 @@ fn out_of_range_gains_are_refused_before_sending_and_by_the_robot() {
         press(&mut h, key);
     }
     h.get_by_label_contains("refused by the robot: out of range");
-    assert_eq!(h.state().session.store.params.unwrap().reference_rad_s, [0.0, 0.0]);
+    assert_eq!(h.state().session.store().params.unwrap().reference_rad_s, [0.0, 0.0]);
 }
 
 /// The fields show the robot's read-back until the user types; a typed field keeps its text
@@ -204,7 +204,7 @@ fn the_form_follows_the_robot_until_edited() {
     h.get_by_role_and_label(Role::Button, "set reference 2").click();
     h.run_steps(1);
     advance(&mut h, 30);
-    assert_eq!(h.state().session.store.params.unwrap().reference_rad_s, [4.0, 6.0]);
+    assert_eq!(h.state().session.store().params.unwrap().reference_rad_s, [4.0, 6.0]);
     assert!(!h.state().gains.edited[1][2], "taken by the robot");
     assert!(h.query_by_label_contains("is not a number").is_none());
 }
@@ -215,7 +215,7 @@ fn pause_freezes_the_view_and_zoom_narrows_it() {
     advance(&mut h, 1500);
     assert!(h.state().view.follow);
     let following = h.state().view.x_range;
-    let last = h.state().session.store.last_t_s();
+    let last = h.state().session.store().last_t_s();
     assert!((following.1 - last).abs() < 0.2, "follow ends at the latest sample: {following:?} vs {last}");
     assert!((following.1 - following.0 - 10.0).abs() < 0.1, "the default window is 10 s");
 
@@ -223,9 +223,9 @@ fn pause_freezes_the_view_and_zoom_narrows_it() {
     h.run_steps(2);
     assert!(!h.state().view.follow, "a paused view does not claim to follow");
     let frozen = h.state().view.x_range;
-    let samples = h.state().session.store.series.len();
+    let samples = h.state().session.store().series.len();
     advance(&mut h, 300);
-    assert!(h.state().session.store.series.len() > samples + 250, "data keeps arriving while paused");
+    assert!(h.state().session.store().series.len() > samples + 250, "data keeps arriving while paused");
     let still = h.state().view.x_range;
     assert!((still.0 - frozen.0).abs() < 1e-6 && (still.1 - frozen.1).abs() < 1e-6, "{still:?} vs {frozen:?}");
 
@@ -248,7 +248,7 @@ fn pause_freezes_the_view_and_zoom_narrows_it() {
 fn the_record_toggle_writes_the_session_to_mcap() {
     let dir = std::env::temp_dir().join(format!("gs-ui-rec-{}", std::process::id()));
     let mut app = app(7);
-    app.session.recordings_dir = dir.clone();
+    app.session.set_recordings_dir(dir.clone());
     let mut h = harness(app);
     advance(&mut h, 10);
     h.get_by_role_and_label(Role::Button, "Record").click();
@@ -284,7 +284,7 @@ fn the_record_toggle_writes_the_session_to_mcap() {
 /// both to 10 rad/s at ~11 s, 18 s in all. Returns the file.
 fn record_two_changes(dir: &std::path::Path) -> std::path::PathBuf {
     let mut app = app(11);
-    app.session.recordings_dir = dir.to_owned();
+    app.session.set_recordings_dir(dir.to_owned());
     let mut h = harness(app);
     h.get_by_role_and_label(Role::Button, "Record").click();
     h.run_steps(1);
@@ -305,8 +305,8 @@ fn record_two_changes(dir: &std::path::Path) -> std::path::PathBuf {
 /// Draws frames until the replay thread has delivered the whole file (at most 10 s).
 fn wait_loaded(h: &mut Harness<'static, StationApp>) {
     let deadline = std::time::Instant::now() + std::time::Duration::from_secs(10);
-    while !matches!(h.state().session.store.link, LinkState::Replay { loading: false, .. }) {
-        assert!(std::time::Instant::now() < deadline, "replay did not load: {:?}", h.state().session.store.link);
+    while !matches!(h.state().session.store().link, LinkState::Replay { loading: false, .. }) {
+        assert!(std::time::Instant::now() < deadline, "replay did not load: {:?}", h.state().session.store().link);
         std::thread::sleep(std::time::Duration::from_millis(5));
         h.run_steps(1);
     }
@@ -321,7 +321,7 @@ fn cursor(h: &Harness<'static, StationApp>) -> f64 {
 /// the store, and the read-only panels against the moment.
 fn assert_shows_moment(h: &Harness<'static, StationApp>, reference: [f32; 2]) {
     let t = cursor(h);
-    let store = &h.state().session.store;
+    let store = h.state().session.store();
     let speed_1 = store.series.value_at(Signal::Speed(0), t).unwrap();
     h.get_by_label_contains(&format!("t {t:.2} s  speed 1 [rad/s] {speed_1:.2}"));
     h.get_by_label_contains(&format!("motor 1: kp 3.980  ki 10.000  reference {:.2} rad/s", reference[0]));
@@ -350,7 +350,7 @@ fn a_recording_replays_with_timeline_jumps_and_scrubbing() {
 
     // Open it the way a user does: the dialog lists the recordings folder.
     let mut app = StationApp::new(Arc::new(|| {}), Settings::default());
-    app.session.recordings_dir = dir.clone();
+    app.session.set_recordings_dir(dir.clone());
     let mut h = harness(app);
     h.get_by_role_and_label(Role::Button, "Open recording").click();
     h.run_steps(3);
@@ -358,7 +358,7 @@ fn a_recording_replays_with_timeline_jumps_and_scrubbing() {
     h.get_by_label_contains(&name).click();
     h.run_steps(1);
     wait_loaded(&mut h);
-    let end = h.state().session.store.last_t_s();
+    let end = h.state().session.store().last_t_s();
     assert!((17.5..19.0).contains(&end), "18 s recorded, {end}");
     // It opens paused on the first window: the panels show the robot before any change.
     assert!((cursor(&h) - 10.0).abs() < 1e-9);
@@ -366,11 +366,11 @@ fn a_recording_replays_with_timeline_jumps_and_scrubbing() {
     assert_shows_moment(&h, [5.0, 0.0]);
     h.get_by_label_contains("Replay: the panels show the robot as it was at the cursor.");
     // Commands are off during replay; the writes list shows what was sent by then.
-    let sent = h.state().session.store.history.sent.len();
+    let sent = h.state().session.store().history.sent.len();
     h.get_by_role_and_label(Role::Button, "#").click();
     h.run_steps(2);
-    assert_eq!(h.state().session.store.history.sent.len(), sent);
-    assert!(h.state().session.store.commands.is_empty(), "nothing was sent or refused: the button is off");
+    assert_eq!(h.state().session.store().history.sent.len(), sent);
+    assert!(h.state().session.store().commands.is_empty(), "nothing was sent or refused: the button is off");
     h.get_by_label_contains("key B");
     assert!(h.query_by_label_contains("key #").is_none(), "# was sent later");
 
@@ -385,14 +385,14 @@ fn a_recording_replays_with_timeline_jumps_and_scrubbing() {
     h.get_by_role_and_label(Role::Button, "Previous change").click();
     h.run_steps(3);
     let first =
-        h.state().session.store.markers.iter().find(|m| station::record::replay::is_jump_target(m)).unwrap().t_s;
+        h.state().session.store().markers.iter().find(|m| station::record::replay::is_jump_target(m)).unwrap().t_s;
     assert!((cursor(&h) - first).abs() < 1e-9, "cursor {} first change {first}", cursor(&h));
     let (x0, x1) = h.state().view.x_range;
     assert!(x0 <= first - 1.0 && first + 4.0 < x1 && x1 - x0 > 9.9, "the change in view: {x0}..{x1}, change {first}");
     h.get_by_label_contains(&format!("the cursor is on the change at {first:.2} s: the panels show the robot then"));
     h.get_by_role_and_label(Role::Button, "Next change").click();
     h.run_steps(2);
-    let second = h.state().session.store.markers.iter().filter(|m| station::record::replay::is_jump_target(m)).nth(1);
+    let second = h.state().session.store().markers.iter().filter(|m| station::record::replay::is_jump_target(m)).nth(1);
     let second = second.unwrap().t_s;
     assert!((cursor(&h) - second).abs() < 1e-9 && second > 10.0, "on the second change at ~11 s: {}", cursor(&h));
     // "Next" went strictly forward; "Previous" from here goes back to the first.
@@ -421,12 +421,14 @@ fn a_recording_replays_with_timeline_jumps_and_scrubbing() {
     let scrubbed = cursor(&h);
     assert!(scrubbed > 4.0 && scrubbed < end, "scrubbed to {scrubbed}");
     // The plots end at the cursor: a replay does not show what has not happened yet.
-    let shown = station::store::shown_t_s(&h.state().session.store, Some(scrubbed));
+    let shown = station::store::shown_t_s(h.state().session.store(), Some(scrubbed));
     assert!(shown.last().is_some_and(|&t| t <= scrubbed && t > scrubbed - 0.02));
 
     // Play at 2x: the cursor moves on by itself, by twice the clock's time, frame rate or not.
     h.get_by_role_and_label(Role::Button, "Play").click();
-    h.state_mut().session.timeline.as_mut().unwrap().speed = 2.0;
+    let mut tl = h.state().session.timeline().unwrap().clone();
+    tl.speed = 2.0;
+    h.state_mut().session.set_timeline(tl);
     // The click lands after this frame's play step; the next frame starts the clock.
     h.run_steps(2);
     let (c0, t0) = (cursor(&h), h.ctx.input(|i| i.time));
@@ -456,12 +458,12 @@ fn a_recording_replays_with_timeline_jumps_and_scrubbing() {
     h.input_mut().dropped_files.push(Arc::new(Dropped(path)));
     h.run_steps(1);
     wait_loaded(&mut h);
-    assert!((h.state().session.store.last_t_s() - end).abs() < 1e-9);
+    assert!((h.state().session.store().last_t_s() - end).abs() < 1e-9);
     // A replay is closed, not disconnected; the plots keep what was shown.
     assert!(h.query_by_label("Disconnect").is_none());
     h.get_by_role_and_label(Role::Button, "Close replay").click();
     h.run_steps(2);
-    assert!(h.state().session.timeline.is_none() && h.state_mut().session.link_mut().is_none());
+    assert!(h.state().session.timeline().is_none() && h.state_mut().session.link_mut().is_none());
     h.get_by_role_and_label(Role::Button, "Connect");
     let _ = std::fs::remove_dir_all(dir);
 }
@@ -476,8 +478,8 @@ fn the_analysis_view_analyses_the_session_and_overlays_the_models() {
     h.get_by_role_and_label(Role::Button, "Analyse this session").click();
     h.run_steps(1);
     let deadline = std::time::Instant::now() + std::time::Duration::from_secs(60);
-    while h.state().session.analysis.outcome.is_none() {
-        assert!(h.state().session.analysis.error.is_none(), "{:?}", h.state().session.analysis.error);
+    while h.state().session.analysis().outcome().is_none() {
+        assert!(h.state().session.analysis().error().is_none(), "{:?}", h.state().session.analysis().error());
         assert!(std::time::Instant::now() < deadline, "the analysis did not finish");
         std::thread::sleep(std::time::Duration::from_millis(20));
         h.run_steps(1);
@@ -487,7 +489,7 @@ fn the_analysis_view_analyses_the_session_and_overlays_the_models() {
     assert_eq!(h.query_all_by_label_contains("baseline: gain").count(), 2, "one line per motor");
     h.get_by_label_contains("quantization (motor 1)");
     h.get_by_label_contains("quantization (motor 2)");
-    let report = &h.state().session.analysis.outcome.as_ref().unwrap().report;
+    let report = &h.state().session.analysis().outcome().unwrap().report;
     assert_eq!(report.motors.len(), 2);
     for a in &report.motors {
         // A session of steps moves enough for every held-out block to be scored.
@@ -525,7 +527,7 @@ fn the_analysis_view_analyses_the_session_and_overlays_the_models() {
             assert!(h.query_all_by_label_contains(&line).count() >= 1, "{line} shown");
         }
     }
-    let overlays = &h.state().session.analysis.outcome.as_ref().unwrap().overlays;
+    let overlays = &h.state().session.analysis().outcome().unwrap().overlays;
     assert_eq!(overlays.len(), 2);
     assert_eq!(overlays[0].t_s.len(), overlays[0].extended.len());
     wheel_scrolls_the_page_and_ctrl_wheel_zooms(&mut h);
@@ -579,7 +581,7 @@ fn wheel_scrolls_the_page_and_ctrl_wheel_zooms(h: &mut Harness<'static, StationA
 fn an_experiment_starts_from_the_panel_and_escape_aborts_it_safely() {
     let dir = std::env::temp_dir().join(format!("gs-ui-exp-{}", std::process::id()));
     let mut app = app(8);
-    app.session.recordings_dir = dir.clone();
+    app.session.set_recordings_dir(dir.clone());
     // Tall enough that the panel's Experiment section is on screen without scrolling.
     let mut h = tall_harness(app, 1300.0);
     advance(&mut h, 20);
@@ -588,14 +590,14 @@ fn an_experiment_starts_from_the_panel_and_escape_aborts_it_safely() {
     h.get_by_label_contains("slow voltage ramp");
     h.get_by_role_and_label(Role::Button, "Start").click();
     h.run_steps(1);
-    assert!(h.state().session.experiment.is_some(), "{:?}", h.state().session.experiment_note);
+    assert!(h.state().session.experiment().is_some(), "{:?}", h.state().session.experiment_note());
     let path = h.state().session.recording().expect("the experiment records").to_owned();
     // A frame every 10 ticks: the station keeps the watchdog fed as a window drawing at the
     // sample rate does (one frame per 100 ticks would be a station gone quiet for a second).
     advance_by(&mut h, 400, 10);
     h.get_by_label_contains("ramp forward");
     h.get_by_role_and_label(Role::Button, "ABORT (Esc)");
-    let store = &h.state().session.store;
+    let store = h.state().session.store();
     let v = store.series.value_at(Signal::Voltage(0), store.last_t_s()).unwrap();
     assert!(v > 0.5 && v < 3.0, "4 s into the ramp: {v} V");
 
@@ -603,9 +605,9 @@ fn an_experiment_starts_from_the_panel_and_escape_aborts_it_safely() {
     h.key_press(egui::Key::Escape);
     advance_by(&mut h, 30, 10);
     let s = &h.state().session;
-    assert!(s.experiment.is_none());
-    assert_eq!(s.store.open_loop, [false, false], "the references closed the loops again");
-    assert_eq!(s.store.params.unwrap().reference_rad_s, [0.0, 0.0]);
+    assert!(s.experiment().is_none());
+    assert_eq!(s.store().open_loop, [false, false], "the references closed the loops again");
+    assert_eq!(s.store().params.unwrap().reference_rad_s, [0.0, 0.0]);
     h.get_by_label_contains("stopped (aborted); 0 V and references 0 were confirmed");
     assert!(h.query_by_label_contains("Restore references").is_none(), "they were 0 before it too");
     h.get_by_role_and_label(Role::Button, "Analyse the experiment");
@@ -625,14 +627,14 @@ fn an_experiment_starts_from_the_panel_and_escape_aborts_it_safely() {
 fn abort_is_on_screen_however_scrolled_and_leaves_the_robot_still() {
     let dir = std::env::temp_dir().join(format!("gs-ui-abort-{}", std::process::id()));
     let mut app = app(16);
-    app.session.recordings_dir = dir.clone();
+    app.session.set_recordings_dir(dir.clone());
     let mut h = sized_harness(app, [1024.0, 700.0]);
     advance(&mut h, 20);
     for key in ["1", "2", "#"] {
         press(&mut h, key);
     }
     advance(&mut h, 100);
-    assert_eq!(h.state().session.store.params.unwrap().reference_rad_s, [12.0, 12.0]);
+    assert_eq!(h.state().session.store().params.unwrap().reference_rad_s, [12.0, 12.0]);
     // Scroll the side panel down to the Experiment section, open it, and on to Start.
     h.get_by_label("Experiment").scroll_to_me();
     h.run_steps(3);
@@ -651,15 +653,15 @@ fn abort_is_on_screen_however_scrolled_and_leaves_the_robot_still() {
     h.get_by_role_and_label(Role::Button, "ABORT (Esc)").click();
     advance_by(&mut h, 40, 10);
     let s = &h.state().session;
-    assert!(s.experiment.is_none());
-    assert_eq!(s.store.params.unwrap().reference_rad_s, [0.0, 0.0], "the robot is left still");
+    assert!(s.experiment().is_none());
+    assert_eq!(s.store().params.unwrap().reference_rad_s, [0.0, 0.0], "the robot is left still");
     h.get_by_label_contains("0 V and references 0 were confirmed, so the wheels stay still");
     h.get_by_role_and_label(Role::Button, "Restore references (12.0, 12.0 rad/s)").scroll_to_me();
     h.run_steps(3);
     h.get_by_role_and_label(Role::Button, "Restore references (12.0, 12.0 rad/s)").click();
     h.run_steps(1);
     advance(&mut h, 30);
-    assert_eq!(h.state().session.store.params.unwrap().reference_rad_s, [12.0, 12.0]);
+    assert_eq!(h.state().session.store().params.unwrap().reference_rad_s, [12.0, 12.0]);
     assert!(h.query_by_label_contains("Restore references").is_none(), "restored once");
     let _ = std::fs::remove_dir_all(dir);
 }
@@ -680,8 +682,13 @@ fn a_new_session_forgets_the_old_ones_state() {
     h.state_mut().apply(groundstation::ui::Intent::MeasureSteps);
     h.state_mut().tune.proposed[0] = Some((1.5, 2.5));
     h.state_mut().tune.kp = "1.5".into();
-    h.state_mut().session.experiment_note = Some("ramp: ran to its end".into());
+    // A real experiment, running when the replay opens: what is said of it is the live
+    // session's.
+    h.state_mut().session.set_recordings_dir(dir.join("live"));
+    let plan = station::experiment::plan::Plan::step(0.0, 4.0, 1.0, 3.0);
+    h.state_mut().apply(groundstation::ui::Intent::StartExperiment { plan, motor: protocol::Motor::Left });
     h.run_steps(2);
+    assert!(h.state().session.experiment().is_some(), "{:?}", h.state().session.experiment_note());
     assert!(h.state().analysis.steps.as_ref().is_some_and(|s| !s.is_empty()));
     h.state_mut().apply(groundstation::ui::Intent::OpenReplayConfirmed(path));
     wait_loaded(&mut h);
@@ -689,8 +696,8 @@ fn a_new_session_forgets_the_old_ones_state() {
     assert!(s.analysis.steps.is_none(), "the step table was the live session's");
     assert_eq!(s.tune.proposed, [None, None]);
     assert!(s.tune.kp.is_empty());
-    assert!(s.session.experiment_note.is_none());
-    assert!(s.session.analysis.outcome.is_none());
+    assert!(s.session.experiment_note().is_none());
+    assert!(s.session.analysis().outcome().is_none());
     assert!(h.query_by_label("Analyse the experiment").is_none());
     let _ = std::fs::remove_dir_all(dir);
 }
@@ -707,7 +714,7 @@ fn the_path_view_shows_where_the_robot_went() {
     advance(&mut h, 300);
     h.get_by_role_and_label(Role::Button, "Path").click();
     h.run_steps(2);
-    let poses = groundstation::ui::path::poses(&h.state().session.store, None);
+    let poses = groundstation::ui::path::poses(h.state().session.store(), None);
     let end = *poses.last().unwrap();
     assert!(end.x_m > 0.5 && end.x_m < 1.2, "{end:?}");
     // Both wheels at 10 rad/s, but unequal motors start unequally: it turns, a little.
@@ -730,7 +737,7 @@ fn the_tune_panel_proposes_predicts_and_sends_gains() {
     h.get_by_label_contains("needs the fitted model");
     h.state_mut().apply(groundstation::ui::Intent::RunAnalysis);
     let deadline = std::time::Instant::now() + std::time::Duration::from_secs(60);
-    while h.state().session.analysis.outcome.is_none() {
+    while h.state().session.analysis().outcome().is_none() {
         assert!(std::time::Instant::now() < deadline, "the analysis did not finish");
         std::thread::sleep(std::time::Duration::from_millis(20));
         h.run_steps(1);
@@ -747,23 +754,23 @@ fn the_tune_panel_proposes_predicts_and_sends_gains() {
     h.run_steps(2);
     h.get_by_label_contains("typed kp 2.500");
     let dir = std::env::temp_dir().join(format!("gs-ui-tune-{}", std::process::id()));
-    h.state_mut().session.recordings_dir = dir.clone();
+    h.state_mut().session.set_recordings_dir(dir.clone());
     h.state_mut().apply(groundstation::ui::Intent::StartRecording);
     h.get_by_role_and_label(Role::Button, "Send gains").click();
     h.run_steps(1);
     advance(&mut h, 20);
-    let p = h.state().session.store.params.unwrap();
+    let p = h.state().session.store().params.unwrap();
     assert_eq!((p.kp[0], p.ki[0]), (2.5, ki as f32), "the robot holds what was sent");
     // The next setpoint change is predicted, then drawn under the measured step.
     press(&mut h, "5");
     press(&mut h, "B");
     advance_by(&mut h, 350, 10);
-    let preds = &h.state().session.store.predictions;
+    let preds = &h.state().session.store().predictions;
     assert_eq!(preds.len(), 1, "{preds:?}");
     assert_eq!((preds[0].motor, preds[0].from_rad_s, preds[0].to_rad_s, preds[0].kp), (1, 0.0, 5.0, 2.5));
     h.get_by_label_contains("step 0.00 to 5.00 rad/s");
     let measured =
-        station::analysis::steps::window(&h.state().session.store, 0, preds[0].t_s - 0.5, preds[0].t_s + 3.0);
+        station::analysis::steps::window(h.state().session.store(), 0, preds[0].t_s - 0.5, preds[0].t_s + 3.0);
     let (pi, mi) = (preds[0].predicted.as_ref().unwrap().iae, measured[0].iae);
     assert!((mi / pi - 1.0).abs() < 0.3, "predicted IAE {pi}, measured {mi}");
     // Recorded on /station/prediction, so a replay has it too.
@@ -840,8 +847,8 @@ fn a_dropped_matlab_file_replays_and_says_its_layout() {
         w[0, :n] = r * (1 - np.exp(-np.maximum(k - 100, 0) * 0.05)); w[1, :n] = w[0, :n]\n\
         x[0, :n] = r; x[1, :n] = r\n";
     let h = dropped_on_the_window(lab_mat(&dir, "lap.mat", 600, rows));
-    assert_eq!(h.state().session.store.series.len(), 600, "the padding is not replayed");
-    assert_eq!(h.state().session.store.series.value_at(Signal::Reference(0), 5.0), Some(6.0));
+    assert_eq!(h.state().session.store().series.len(), 600, "the padding is not replayed");
+    assert_eq!(h.state().session.store().series.value_at(Signal::Reference(0), 5.0), Some(6.0));
     h.get_by_label_contains("layout w1,w2,r1,r2");
     let _ = std::fs::remove_dir_all(dir);
 }
@@ -858,7 +865,7 @@ fn a_pi_command_log_is_clamped_in_the_window_as_on_the_command_line() {
     let mat = lab_mat(&dir, "windup.mat", 800, rows);
     let h = dropped_on_the_window(mat.clone());
     h.get_by_label_contains("commands c1,c2; the voltage is that command clamped to ±6 V");
-    let store = &h.state().session.store;
+    let store = h.state().session.store();
     let (u, c) = (store.series.trace(Signal::Voltage(0)).values(), store.series.trace(Signal::Command(0)).values());
     assert!(c.iter().any(|v| *v > 39.0), "the raw command is kept as the PI command");
     assert!(u.iter().all(|v| v.abs() <= 6.0) && u.contains(&6.0), "the voltage is clamped");
@@ -877,13 +884,13 @@ fn the_foxglove_switch_serves_and_the_status_bar_says_where() {
     h.state_mut().foxglove.addr = "127.0.0.1:0".into();
     h.get_by_role_and_label(Role::Button, "Serve Foxglove").click();
     h.run_steps(2);
-    let addr = h.state().session.foxglove.as_ref().expect("serving").addr();
+    let addr = h.state().session.foxglove().expect("serving").addr();
     assert!(addr.ip().is_loopback() && addr.port() != 0);
     h.get_by_label_contains(&format!("Foxglove ws://{addr} · 0 clients"));
     let _client = std::net::TcpStream::connect(addr).unwrap();
     h.get_by_role_and_label(Role::Button, "Stop Foxglove").click();
     h.run_steps(2);
-    assert!(h.state().session.foxglove.is_none());
+    assert!(h.state().session.foxglove().is_none());
     assert!(std::net::TcpListener::bind(addr).is_ok(), "the port is free again");
     // A taken address is said beside the switch.
     let taken = std::net::TcpListener::bind("127.0.0.1:0").unwrap();
@@ -900,7 +907,7 @@ fn every_value_is_on_screen(h: &Harness<'static, StationApp>, t: f64, size: [f32
     for name in ["speed [rad/s]", "reference [rad/s]", "voltage [V]", "PI command [V]", "motor 1", "motor 2"] {
         assert!(h.query_all_by_label(name).any(|n| screen.contains_rect(n.rect())), "{name} is not on screen");
     }
-    let store = &h.state().session.store;
+    let store = h.state().session.store();
     for s in Signal::ALL {
         let v = format!("{:.2}", store.series.value_at(s, t).unwrap());
         let on_screen = h.query_all_by_label(&v).any(|n| screen.contains_rect(n.rect()));
@@ -962,7 +969,7 @@ fn live_plots_read_values_under_the_mouse_and_between_two_cursors() {
     let (a, b) = (c.a_t_s.expect("A placed"), c.b_t_s.expect("B placed"));
     assert!(b > a + 0.5, "B right of A: {a} {b}");
     h.get_by_label_contains(&format!("Δt {:.3} s", b - a));
-    let st = h.state().session.store.series.stats_between(Signal::Speed(0), a, b).unwrap();
+    let st = h.state().session.store().series.stats_between(Signal::Speed(0), a, b).unwrap();
     assert!(st.samples > 50);
     for v in [st.mean, st.rms, st.min, st.max] {
         assert!(h.query_all_by_label(&format!("{v:.3}")).count() >= 1, "{v:.3} shown");
@@ -998,10 +1005,10 @@ fn new_data_repaints_at_the_set_pace_and_a_paused_view_hardly_at_all() {
     h.run_steps(2);
     assert_eq!(h.state().repaint_pace_ms.load(std::sync::atomic::Ordering::Relaxed), 5000);
     // Paused for 30 s of robot time: every sample still reaches the store.
-    let before = h.state().session.store.series.len();
+    let before = h.state().session.store().series.len();
     advance(&mut h, 3000);
-    assert!(h.state().session.store.series.len() >= before + 2990, "nothing lost while paused");
-    assert_eq!(h.state().session.store.link_dropped, 0);
+    assert!(h.state().session.store().series.len() >= before + 2990, "nothing lost while paused");
+    assert_eq!(h.state().session.store().link_dropped, 0);
 }
 
 /// After Disconnect the firmware name is shown as the last robot seen, not as the current one.
@@ -1058,7 +1065,7 @@ fn opening_a_recording_while_live_asks_first() {
     assert!(h.query_by_label_contains("This ends the live session").is_none());
     assert!(!h.state().session.replaying(), "still live");
     advance(&mut h, 50);
-    assert!(matches!(h.state().session.store.link, LinkState::Connected(_)));
+    assert!(matches!(h.state().session.store().link, LinkState::Connected(_)));
     h.input_mut().dropped_files.push(Arc::new(Dropped(path)));
     h.run_steps(4);
     h.get_by_role_and_label(Role::Button, "End live session and open").click();

@@ -234,24 +234,24 @@ fn a_replay_is_served_as_its_cursor_moves_not_as_it_loads() {
     let mut ws = connect(&addr, TcpStream::connect(&addr).unwrap());
     subscribe_samples(&mut ws);
     let deadline = Instant::now() + Duration::from_secs(10);
-    while session.foxglove.as_ref().unwrap().clients().first().is_none_or(|c| c.subscriptions == 0) {
+    while session.foxglove().unwrap().clients().first().is_none_or(|c| c.subscriptions == 0) {
         assert!(Instant::now() < deadline, "the subscription never arrived");
         std::thread::sleep(Duration::from_millis(5));
     }
 
     session.open_replay(&out, 1.005);
     let deadline = Instant::now() + Duration::from_secs(20);
-    while !matches!(session.store.link, station::store::LinkState::Replay { loading: false, .. }) {
+    while !matches!(session.store().link, station::store::LinkState::Replay { loading: false, .. }) {
         assert!(Instant::now() < deadline, "the replay never finished loading");
         session.wait_and_drain(Duration::from_millis(20), Duration::from_millis(50));
     }
-    assert!(session.store.series.len() >= 450, "the whole file is in: {}", session.store.series.len());
+    assert!(session.store().series.len() >= 450, "the whole file is in: {}", session.store().series.len());
     let quiet = Duration::from_millis(300);
     let first = drain_samples(&mut ws, &stored, quiet);
     assert_eq!(first, (s0..=s0 + 100).collect::<Vec<_>>(), "only the first second, not the file");
 
     let seek = |session: &mut station::session::Session, t_s: f64| {
-        session.timeline.as_mut().unwrap().cursor_t_s = t_s;
+        session.seek(t_s);
         session.drain(Duration::from_millis(5));
     };
     seek(&mut session, 1.505);
@@ -260,5 +260,5 @@ fn a_replay_is_served_as_its_cursor_moves_not_as_it_loads() {
     assert_eq!(drain_samples(&mut ws, &stored, quiet), (s0 + 201..=s0 + 400).collect::<Vec<_>>(), "a jump: 2 s");
     seek(&mut session, 0.505);
     assert_eq!(drain_samples(&mut ws, &stored, quiet), (s0..=s0 + 50).collect::<Vec<_>>(), "a seek back");
-    assert_eq!(session.foxglove.as_ref().unwrap().dropped_total(), 0, "nothing dropped on the way");
+    assert_eq!(session.foxglove().unwrap().dropped_total(), 0, "nothing dropped on the way");
 }

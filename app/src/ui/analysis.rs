@@ -77,8 +77,8 @@ pub fn analysis_ui(ui: &mut Ui, view: &mut AnalysisView, state: &AnalysisRun, sa
     let mut intent = None;
     ui.horizontal(|ui| {
         ui.heading("Analysis");
-        let running = state.job.is_some();
-        let label = if state.outcome.is_some() { "Analyse again" } else { "Analyse this session" };
+        let running = state.running();
+        let label = if state.outcome().is_some() { "Analyse again" } else { "Analyse this session" };
         if ui.add_enabled(!running, egui::Button::new(label)).clicked() {
             intent = Some(Intent::RunAnalysis);
         }
@@ -90,11 +90,11 @@ pub fn analysis_ui(ui: &mut Ui, view: &mut AnalysisView, state: &AnalysisRun, sa
             intent = Some(Intent::ShowAnalysis(false));
         }
     });
-    if let Some(e) = &state.error {
-        ui.colored_label(Color32::RED, e);
+    if let Some(e) = state.error() {
+        ui.colored_label(Color32::RED, e.to_string());
     }
-    let Some(o) = &state.outcome else {
-        if state.job.is_none() && state.error.is_none() {
+    let Some(o) = state.outcome() else {
+        if !state.running() && state.error().is_none() {
             ui.label("Fits each motor's first-order-plus-delay model on simulation error, names what it misses, and scores every model on data it was not fitted on.");
         }
         return intent;

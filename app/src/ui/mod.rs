@@ -111,6 +111,8 @@ pub struct StationApp {
     pub foxglove: foxglove::FoxgloveForm,
     /// When the last frame of a playing replay was drawn (egui's clock, s).
     last_play_s: Option<f64>,
+    /// Why "Open folder" failed, shown in place of what was saved until the next recording.
+    folder_error: Option<String>,
     /// A recording the user asked to open while live, waiting for "end the live session?".
     pub confirm_replay: Option<std::path::PathBuf>,
     /// The fewest milliseconds between repaints that new data asks for, read by the waker
@@ -145,6 +147,7 @@ impl StationApp {
             tune: tune::TuneForm::default(),
             foxglove: foxglove::FoxgloveForm::default(),
             last_play_s: None,
+            folder_error: None,
             confirm_replay: None,
             repaint_pace_ms: Arc::new(std::sync::atomic::AtomicU64::new(33)),
             redraw: redraw::Redraw {
@@ -174,7 +177,7 @@ impl StationApp {
         app.redraw.software = software_renderer(cc);
         let config = config.unwrap_or_else(|| LinkConfig { source: station::link::Source::demo(), legacy: None });
         app.connect.source = SourceSettings::from_config(&config);
-        app.session.mat_layout = mat_layout;
+        app.session.set_mat_layout(mat_layout);
         match replay {
             Some(path) => app.apply(Intent::OpenReplay(path)),
             None => app.apply(Intent::Connect(config)),
@@ -203,11 +206,17 @@ impl StationApp {
             }
             Intent::Disconnect => self.session.disconnect(),
             Intent::RefreshPorts => self.ports = ports::list(),
-            Intent::StartRecording => self.session.start_recording(),
-            Intent::StopRecording => self.session.stop_recording(),
+            Intent::StartRecording => {
+                self.folder_error = None;
+                self.session.start_recording();
+            }
+            Intent::StopRecording => {
+                self.folder_error = None;
+                self.session.stop_recording();
+            }
             Intent::OpenFolder(folder) => {
                 if let Err(e) = open_folder(&folder) {
-                    self.session.record_note = Some(format!("cannot open {}: {e}", folder.display()));
+                    self.folder_error = Some(format!("cannot open {}: {e}", folder.display()));
                 }
             }
             Intent::OpenReplay(path) if self.session.link().is_some() && !self.session.replaying() => {
@@ -220,7 +229,7 @@ impl StationApp {
                 self.view.follow = true;
                 self.view.paused = false;
             }
-            Intent::ShowOpenDialog => self.open_dialog.show(&self.session.recordings_dir),
+            Intent::ShowOpenDialog => self.open_dialog.show(self.session.recordings_dir()),
             Intent::ShowAnalysis(on) => {
                 self.analysis.show = on;
                 if on {
@@ -232,9 +241,8 @@ impl StationApp {
                 self.session.run_analysis();
             }
             Intent::StartExperiment { plan, motor } => {
-                if let Err(why) = self.session.start_experiment(plan, motor, None, None) {
-                    self.session.experiment_note = Some(format!("not started: {why}; nothing was sent"));
-                }
+                // A refusal is said in the experiment panel (the session keeps the reason).
+                let _ = self.session.start_experiment(plan, motor, None, None);
             }
             Intent::AbortExperiment => self.session.abort_experiment(),
             Intent::RestoreReferences => {
@@ -244,7 +252,7 @@ impl StationApp {
                 let which = if motor == 0 { protocol::Motor::Left } else { protocol::Motor::Right };
                 self.session.send(Command::SetGains { motor: which, kp: kp as f32, ki: ki as f32 });
                 let model =
-                    self.session.analysis.outcome.as_ref().and_then(|o| {
+                    self.session.analysis().outcome().and_then(|o| {
                         o.report.motors.iter().find(|a| a.motor == motor).map(|a| {
                             (a.extended.clone(), a.terms.iter().map(|t| t.name().to_owned()).collect::<Vec<_>>())
                         })
@@ -259,7 +267,7 @@ impl StationApp {
             }
             Intent::Foxglove(None) => self.session.stop_foxglove(),
             Intent::MeasureSteps => {
-                self.analysis.steps = Some(station::analysis::steps::of_store(&self.session.store));
+                self.analysis.steps = Some(station::analysis::steps::of_store(self.session.store()));
             }
         }
     }
@@ -336,15 +344,13 @@ impl StationApp {
 
     /// Moves the replay on by this frame's time and keeps frames coming while it plays.
     fn play(&mut self, ui: &egui::Ui) {
-        let last_t_s = self.session.store.last_t_s();
-        let Some(tl) = &mut self.session.timeline else { return };
         // The wall-clock time since the last frame, not egui's smoothed frame time: frames
         // come when they come, and 1x must be real time however few there are.
         let now_s = ui.input(|i| i.time);
         let dt_s = self.last_play_s.map_or(0.0, |t| (now_s - t).clamp(0.0, 0.25));
-        self.last_play_s = tl.playing.then_some(now_s);
-        if tl.playing {
-            tl.advance(dt_s, last_t_s);
+        let playing = self.session.advance_replay(dt_s);
+        self.last_play_s = playing.then_some(now_s);
+        if playing {
             ui.ctx().request_repaint_after(Duration::from_secs_f64(1.0 / self.redraw.hz()));
         }
     }
@@ -354,14 +360,14 @@ impl StationApp {
         self.drain();
         self.play(ui);
         self.repaint_pace_ms.store(self.repaint_pace(), std::sync::atomic::Ordering::Relaxed);
-        self.session.analysis.poll();
+        self.session.poll_analysis();
         let mut intents = Vec::new();
         if let Some(path) = ui.ctx().input(|i| i.raw.dropped_files.iter().map(|f| f.path().to_owned()).next()) {
             intents.push(Intent::OpenReplay(path));
         }
         let replaying = self.session.replaying();
         let can_command = self.session.can_command();
-        if self.session.experiment.is_some() && ui.ctx().input(|i| i.key_pressed(egui::Key::Escape)) {
+        if self.session.experiment().is_some() && ui.ctx().input(|i| i.key_pressed(egui::Key::Escape)) {
             intents.push(Intent::AbortExperiment);
         }
         egui::Panel::top("connect").show(ui, |ui| {
@@ -381,24 +387,25 @@ impl StationApp {
                 });
             }
         });
-        if let Some(run) = &self.session.experiment {
+        if let Some(run) = self.session.experiment() {
             egui::Panel::top("experiment running").show(ui, |ui| intents.extend(experiment::running_ui(ui, run)));
         }
-        intents.extend(replay::open_dialog_ui(ui.ctx(), &mut self.open_dialog, &self.session.recordings_dir));
+        intents.extend(replay::open_dialog_ui(ui.ctx(), &mut self.open_dialog, self.session.recordings_dir()));
         if let Some(path) = self.confirm_replay.clone() {
             intents.extend(self.confirm_replay_ui(ui.ctx(), &path));
         }
         let session = &mut self.session;
         let fox = foxglove::FoxgloveState {
-            serving: session.foxglove.as_ref().map(station::foxglove::FoxgloveServer::addr),
-            clients: session.foxglove.as_ref().map(station::foxglove::FoxgloveServer::clients).unwrap_or_default(),
-            dropped: session.foxglove.as_ref().map_or(0, station::foxglove::FoxgloveServer::dropped_total),
-            note: session.foxglove_note.clone(),
+            serving: session.foxglove().map(station::foxglove::FoxgloveServer::addr),
+            clients: session.foxglove().map(station::foxglove::FoxgloveServer::clients).unwrap_or_default(),
+            dropped: session.foxglove().map_or(0, station::foxglove::FoxgloveServer::dropped_total),
+            note: session.foxglove_note().map(str::to_owned),
         };
         let fox_form = &mut self.foxglove;
         let redraw = &mut self.redraw;
         let recording = session.recording_status();
-        let saved_note = session.record_note.clone().filter(|_| !replaying);
+        let saved_note =
+            self.folder_error.clone().or_else(|| session.record_note().map(str::to_owned)).filter(|_| !replaying);
         egui::Panel::bottom("status").show(ui, |ui| {
             // The recording in progress (or what was saved) first: the bar is always on
             // screen, and a row added here moves no control above it.
@@ -407,26 +414,28 @@ impl StationApp {
             } else if let Some(note) = &saved_note {
                 ui.horizontal(|ui| intents.extend(saved_ui(ui, note, session.last_saved())));
             }
-            status::status_ui(ui, &session.store);
+            status::status_ui(ui, session.store());
             ui.horizontal(|ui| {
                 intents.extend(foxglove::foxglove_ui(ui, fox_form, &fox));
                 ui.separator();
                 redraw::redraw_ui(ui, redraw);
             });
         });
-        if let Some(tl) = &mut session.timeline {
+        if let Some(mut tl) = session.timeline().cloned() {
             let window_s = self.view.window_s;
             let moved = egui::Panel::bottom("timeline")
-                .show(ui, |ui| replay::timeline_ui(ui, tl, &session.store, window_s))
+                .show(ui, |ui| replay::timeline_ui(ui, &mut tl, session.store(), window_s))
                 .inner;
-            if moved && !tl.playing {
+            let playing = tl.playing;
+            session.set_timeline(tl);
+            if moved && !playing {
                 // Show the cursor, wherever the plots had been zoomed or dragged to.
                 self.view.follow = true;
                 self.view.paused = false;
             }
         }
         let at = self.session.shown_moment_t_s();
-        let store = &self.session.store;
+        let store = self.session.store();
         let moment = store.moment(at);
         if replaying {
             // The (read-only) fields show the values of the moment, not the first read-back.
@@ -449,7 +458,7 @@ impl StationApp {
                 intents.extend(gains::gains_ui(ui, &mut self.gains, &state));
                 ui.separator();
                 let tune_state = tune::TuneState {
-                    motors: self.session.analysis.outcome.as_ref().map(|o| o.report.motors.as_slice()),
+                    motors: self.session.analysis().outcome().map(|o| o.report.motors.as_slice()),
                     params: store.params.as_ref(),
                     can_send: can_command,
                     store,
@@ -459,9 +468,9 @@ impl StationApp {
                 });
                 let blocked = experiment_blocked(&self.session, self.experiment.plan());
                 let state = experiment::ExperimentState {
-                    running: self.session.experiment.as_ref(),
+                    running: self.session.experiment(),
                     blocked: blocked.as_deref(),
-                    note: self.session.experiment_note.as_deref(),
+                    note: self.session.experiment_note(),
                     restorable: self.session.restorable_references(),
                 };
                 egui::CollapsingHeader::new("Experiment").default_open(false).show(ui, |ui| {
@@ -488,7 +497,7 @@ impl StationApp {
                 intents.extend(analysis::analysis_ui(
                     ui,
                     &mut self.analysis,
-                    &self.session.analysis,
+                    self.session.analysis(),
                     store.series.len(),
                 ));
             } else if self.path.show {
@@ -523,7 +532,7 @@ fn software_renderer(cc: &eframe::CreationContext<'_>) -> Option<String> {
 
 /// Why an experiment cannot start now, in words (`None`: it can).
 fn experiment_blocked(session: &Session, plan: &station::experiment::plan::Plan) -> Option<String> {
-    if session.experiment.is_some() {
+    if session.experiment().is_some() {
         return Some("an experiment is running".into());
     }
     station::experiment::preflight(session, plan).err().map(|e| e.to_string())

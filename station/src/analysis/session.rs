@@ -41,18 +41,29 @@ pub struct Outcome {
 /// A running analysis.
 #[derive(Debug)]
 pub struct Job {
-    rx: Receiver<Result<Outcome, String>>,
+    rx: Receiver<Result<Outcome, AnalysisError>>,
+}
+
+/// Why an analysis gave no report.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum AnalysisError {
+    #[error("no motor's voltage varies in this session yet: drive the robot (steps both ways) first")]
+    NothingVaries,
+    #[error("the analysis stopped unexpectedly")]
+    Died,
+    #[error("cannot start the analysis thread: {reason}")]
+    CannotStart { reason: String },
 }
 
 fn thin(v: &[f64], stride: usize) -> Vec<f64> {
     v.iter().step_by(stride.max(1)).copied().collect()
 }
 
-fn outcome(run: RunData) -> Result<Outcome, String> {
+fn outcome(run: RunData) -> Result<Outcome, AnalysisError> {
     let t0 = run.t_s.first().copied().unwrap_or(0.0);
     let report = analyse(vec![run]);
     if report.motors.is_empty() {
-        return Err("no motor's voltage varies in this session yet: drive the robot (steps both ways) first".into());
+        return Err(AnalysisError::NothingVaries);
     }
     let run = &report.runs[0];
     let overlays = report
@@ -89,11 +100,11 @@ impl Job {
     }
 
     /// The result once it is there; an analysis thread that died says so.
-    pub fn poll(&self) -> Option<Result<Outcome, String>> {
+    pub fn poll(&self) -> Option<Result<Outcome, AnalysisError>> {
         match self.rx.try_recv() {
             Ok(r) => Some(r),
             Err(TryRecvError::Empty) => None,
-            Err(TryRecvError::Disconnected) => Some(Err("the analysis stopped unexpectedly".into())),
+            Err(TryRecvError::Disconnected) => Some(Err(AnalysisError::Died)),
         }
     }
 }

@@ -86,7 +86,7 @@ pub fn preflight(session: &Session, plan: &Plan) -> Result<(), Refusal> {
     if link.is_legacy() {
         return Err(Refusal::Legacy);
     }
-    match &session.store.link {
+    match &session.store().link {
         LinkState::Failed(why) | LinkState::Lost(why) => return Err(Refusal::NotConnected(why.clone())),
         LinkState::Mismatch { robot } => return Err(Refusal::OldRobot { robot: *robot }),
         _ => {}
@@ -104,8 +104,11 @@ pub fn wait_for_robot(session: &mut Session, pace: Pace, timeout: Duration) {
     while Instant::now() < deadline {
         step(session, pace);
         let answered = session.link().is_some_and(|l| l.robot_protocol().is_some());
-        let dead = matches!(session.store.link, LinkState::Failed(_) | LinkState::Mismatch { .. });
-        if (answered && session.store.params.is_some()) || dead || session.store.robot.is_none() && is_legacy(session) {
+        let dead = matches!(session.store().link, LinkState::Failed(_) | LinkState::Mismatch { .. });
+        if (answered && session.store().params.is_some())
+            || dead
+            || session.store().robot.is_none() && is_legacy(session)
+        {
             return;
         }
     }
@@ -172,9 +175,8 @@ pub struct Run {
     motor: Motor,
     /// The references before the experiment, restored after it.
     held: [f32; 2],
-    /// The store's command counters when it started.
-    base: (u64, u64),
-    sent: u64,
+    /// Every command the run sent, awaited: a failure stops it, the end waits for them.
+    sent: crate::session::Awaited,
     next: usize,
     start_t_s: Option<f64>,
     last_cmd_t_s: f64,
@@ -192,7 +194,8 @@ enum RunState {
     /// 0 V and the final references are out; waiting for their answers until `deadline`.
     Restoring {
         deadline: Instant,
-        failed_before: u64,
+        /// The restore's own commands: none of them may fail.
+        restore: crate::session::Awaited,
         stopped_because: Option<String>,
         references_rad_s: [f32; 2],
     },
@@ -208,11 +211,10 @@ impl Run {
     pub fn start(session: &Session, plan: Plan, motor: Motor, stop_after_s: Option<f64>) -> Run {
         let end_s = stop_after_s.map_or(plan.duration_s, |s| s.clamp(0.0, plan.duration_s));
         Run {
-            held: session.store.params.map_or([0.0; 2], |p| p.reference_rad_s),
-            base: (session.store.commands_confirmed, session.store.commands_failed),
+            held: session.store().params.map_or([0.0; 2], |p| p.reference_rad_s),
+            sent: session.await_answers(),
             plan,
             motor,
-            sent: 0,
             next: 0,
             start_t_s: None,
             last_cmd_t_s: f64::NEG_INFINITY,
@@ -258,8 +260,8 @@ impl Run {
         if plan_t - cur.t_s < min_s {
             return false;
         }
-        let s = &session.store.series;
-        let now = session.store.last_t_s();
+        let s = &session.store().series;
+        let now = session.store().last_t_s();
         let mean = |m: usize, from: f64, to: f64| {
             let (a, b) = (s.t_s.partition_point(|&t| t <= from), s.t_s.partition_point(|&t| t <= to));
             let v = &s.trace(crate::store::Signal::Speed(m)).values()[a..b];
@@ -288,15 +290,15 @@ impl Run {
     pub fn poll(&mut self, session: &mut Session) -> Option<&Outcome> {
         match &self.state {
             RunState::Running => self.drive(session),
-            RunState::Restoring { deadline, failed_before, stopped_because, references_rad_s } => {
-                let done = session.store.commands_confirmed - self.base.0 + session.store.commands_failed - self.base.1;
-                if done >= self.sent || Instant::now() >= *deadline {
-                    let restored = done >= self.sent && session.store.commands_failed == *failed_before;
+            RunState::Restoring { deadline, restore, stopped_because, references_rad_s } => {
+                let done = session.answers(&self.sent).done();
+                if done || Instant::now() >= *deadline {
+                    let restored = done && session.answers(restore).failed == 0;
                     let outcome = Outcome {
                         completed: stopped_because.is_none(),
                         stopped_because: stopped_because.clone(),
                         restored,
-                        commands_sent: self.sent,
+                        commands_sent: self.sent.count(),
                         held_rad_s: self.held,
                         references_rad_s: *references_rad_s,
                     };
@@ -309,15 +311,15 @@ impl Run {
     }
 
     fn drive(&mut self, session: &mut Session) {
-        let now = session.store.last_t_s();
+        let now = session.store().last_t_s();
         let t0 = *self.start_t_s.get_or_insert(now);
         self.elapsed_s = now - t0;
         let stop = if let Some(why) = self.abort.take() {
             Some(Some(why))
-        } else if session.store.commands_failed > self.base.1 {
-            let why = session.store.last_failure.as_ref().map_or_else(String::new, |(c, f)| format!("{c}: {f}"));
+        } else if session.answers(&self.sent).failed > 0 {
+            let why = session.store().last_failure.as_ref().map_or_else(String::new, |(c, f)| format!("{c}: {f}"));
             Some(Some(format!("a command failed ({why})")))
-        } else if let LinkState::Lost(why) | LinkState::Failed(why) = &session.store.link {
+        } else if let LinkState::Lost(why) | LinkState::Failed(why) = &session.store().link {
             Some(Some(format!("the link went down ({why})")))
         } else if self.elapsed_s + self.skipped_s >= self.end_s {
             Some(None)
@@ -325,15 +327,15 @@ impl Run {
             None
         };
         if let Some(stopped_because) = stop {
-            let failed_before = session.store.commands_failed;
+            let mut restore = session.await_answers();
             let references_rad_s = final_references(self.motor, self.held, stopped_because.is_some());
             for c in restore_commands(&self.plan, self.motor, references_rad_s) {
-                session.send(c);
-                self.sent += 1;
+                session.send_awaited(&mut restore, c);
+                self.sent.add(1);
             }
             self.state = RunState::Restoring {
                 deadline: Instant::now() + RESTORE_TIMEOUT,
-                failed_before,
+                restore,
                 stopped_because,
                 references_rad_s,
             };
@@ -345,14 +347,12 @@ impl Run {
         while self.next < self.plan.setpoints.len()
             && self.plan.setpoints[self.next].t_s <= self.elapsed_s + self.skipped_s
         {
-            session.send(command(self.plan.setpoints[self.next].action, self.motor));
-            self.sent += 1;
+            session.send_awaited(&mut self.sent, command(self.plan.setpoints[self.next].action, self.motor));
             self.last_cmd_t_s = self.elapsed_s;
             self.next += 1;
         }
         if self.elapsed_s - self.last_cmd_t_s >= f64::from(KEEPALIVE_MS) / 1000.0 {
-            session.send(Command::Stream(true));
-            self.sent += 1;
+            session.send_awaited(&mut self.sent, Command::Stream(true));
             self.last_cmd_t_s = self.elapsed_s;
         }
     }
@@ -372,9 +372,9 @@ pub fn run_to_end(
             session.abort_experiment();
         }
         session.poll_experiment();
-        match &session.experiment {
+        match session.experiment() {
             Some(run) => progress(&run.progress()),
-            None => return session.last_experiment.clone(),
+            None => return session.last_experiment().cloned(),
         }
     }
 }
@@ -401,122 +401,6 @@ pub fn restore_commands(plan: &Plan, motor: Motor, held: [f32; 2]) -> Vec<Comman
     out
 }
 
-impl Session {
-    /// Starts `plan` on `motor`, after [`preflight`]: nothing is sent or recorded when it is
-    /// refused. Records to `record_to`, or (if nothing is being recorded) into the recordings
-    /// folder; the plan goes into the recording's metadata.
-    pub fn start_experiment(
-        &mut self,
-        plan: Plan,
-        motor: Motor,
-        stop_after_s: Option<f64>,
-        record_to: Option<&std::path::Path>,
-    ) -> Result<(), Refusal> {
-        if self.experiment.is_some() {
-            return Err(Refusal::AlreadyRunning);
-        }
-        preflight(self, &plan)?;
-        match record_to {
-            Some(path) => {
-                self.stop_recording();
-                self.start_recording_to(path);
-                self.experiment_recording = true;
-            }
-            None if self.recording().is_none() => {
-                self.start_recording();
-                self.experiment_recording = true;
-            }
-            None => self.experiment_recording = false,
-        }
-        if self.recording().is_none() {
-            let reason = self.record_note.clone().unwrap_or_else(|| "no reason given".into());
-            return Err(Refusal::NotRecording { reason });
-        }
-        self.add_metadata("experiment", metadata(&plan, motor));
-        self.experiment_note = None;
-        self.experiment = Some(Run::start(self, plan, motor, stop_after_s));
-        Ok(())
-    }
-
-    /// Ends the running experiment at the next poll (0 V and references 0 follow).
-    pub fn abort_experiment(&mut self) {
-        if let Some(run) = &mut self.experiment {
-            run.abort("aborted");
-        }
-    }
-
-    /// Moves the running experiment on (call after each drain); when it has ended, stops the
-    /// recording it started and says how it went.
-    pub fn poll_experiment(&mut self) {
-        let Some(mut run) = self.experiment.take() else { return };
-        let Some(outcome) = run.poll(self).cloned() else {
-            self.experiment = Some(run);
-            return;
-        };
-        if std::mem::take(&mut self.experiment_recording) {
-            self.stop_recording();
-        }
-        let plan = run.plan().kind;
-        self.experiment_note = Some(match (&outcome.stopped_because, outcome.restored) {
-            (None, true) => format!("{plan}: ran to its end; 0 V and the references before it were confirmed"),
-            (Some(why), true) => format!(
-                "{plan}: stopped ({why}); 0 V and references 0 were confirmed, so the wheels stay still{}",
-                restorable(&outcome).map(|r| format!(" (not restored: {r}, as before it)")).unwrap_or_default()
-            ),
-            (why, false) => format!(
-                "{plan}: {}the robot did not confirm the return to 0 V and its references: check it (its watchdog \
-                 stops an open-loop motor 500 ms after the station goes quiet)",
-                why.as_ref().map(|w| format!("stopped ({w}); ")).unwrap_or_default()
-            ),
-        });
-        self.last_experiment = Some(outcome);
-    }
-
-    /// The references the last experiment found, if it ended with others (an early stop sets
-    /// 0): what [`Session::restore_references`] would send.
-    pub fn restorable_references(&self) -> Option<[f32; 2]> {
-        self.last_experiment.as_ref().filter(|o| o.held_rad_s != o.references_rad_s).map(|o| o.held_rad_s)
-    }
-
-    /// Sends the references held before the last experiment, on the user's explicit request
-    /// after an early stop; `false` (nothing sent) when there is nothing to restore or no
-    /// robot to command.
-    pub fn restore_references(&mut self) -> bool {
-        let Some(held) = self.restorable_references() else { return false };
-        if !self.can_command() {
-            return false;
-        }
-        for (i, m) in [Motor::Left, Motor::Right].into_iter().enumerate() {
-            self.send(Command::SetReference { motor: m, rad_s: held[i] });
-        }
-        if let Some(o) = &mut self.last_experiment {
-            o.references_rad_s = held;
-        }
-        true
-    }
-
-    /// The link is going away under a running experiment: nothing more can be sent, so the
-    /// robot's watchdog stops an open-loop motor within 500 ms.
-    pub(crate) fn drop_experiment(&mut self) {
-        if let Some(run) = self.experiment.take() {
-            self.experiment_note = Some(format!(
-                "{}: ended by closing the link; the robot's watchdog stops an open-loop motor within 500 ms",
-                run.plan().kind
-            ));
-            self.experiment_recording = false;
-        }
-    }
-}
-
-/// "motor 1 12.0 rad/s, motor 2 8.0 rad/s" for the references an early stop set to 0.
-fn restorable(o: &Outcome) -> Option<String> {
-    let changed: Vec<String> = (0..2)
-        .filter(|&i| o.held_rad_s[i] != o.references_rad_s[i])
-        .map(|i| format!("motor {} {:.1} rad/s", i + 1, o.held_rad_s[i]))
-        .collect();
-    (!changed.is_empty()).then(|| changed.join(", "))
-}
-
 fn command(action: Action, motor: Motor) -> Command {
     match action {
         Action::Voltage(voltage_v) => Command::SetVoltage { motor, voltage_v },
@@ -535,7 +419,7 @@ mod tests {
         let config = LinkConfig { source, legacy: None };
         let mut s = Session::new(std::sync::Arc::new(|| {}));
         s.attach(LinkHandle::stepped(config.clone()).unwrap(), config);
-        s.recordings_dir = std::env::temp_dir().join(format!("gs-exp-unit-{}", std::process::id()));
+        s.set_recordings_dir(std::env::temp_dir().join(format!("gs-exp-unit-{}", std::process::id())));
         wait_for_robot(&mut s, Pace::Stepped, Duration::from_secs(5));
         s
     }
@@ -548,7 +432,7 @@ mod tests {
             }
             step(s, Pace::Stepped);
         }
-        panic!("the robot never got there: {:?}", s.store.params);
+        panic!("the robot never got there: {:?}", s.store().params);
     }
 
     /// An abort leaves the robot still: 0 V, then references 0 on the run's motor (not the
@@ -558,7 +442,7 @@ mod tests {
     fn an_abort_ends_with_references_zero_and_restoring_is_asked_for() {
         let mut s = session();
         s.send(Command::SetReference { motor: Motor::Both, rad_s: 8.0 });
-        pump_until(&mut s, |s| s.store.params.is_some_and(|p| p.reference_rad_s == [8.0, 8.0]));
+        pump_until(&mut s, |s| s.store().params.is_some_and(|p| p.reference_rad_s == [8.0, 8.0]));
         s.start_experiment(Plan::new(plan::PlanKind::Ramp, 3.0), Motor::Left, None, None).unwrap();
         for _ in 0..20 {
             step(&mut s, Pace::Stepped);
@@ -570,15 +454,15 @@ mod tests {
         assert!(!outcome.completed && outcome.restored, "{outcome:?}");
         assert_eq!(outcome.references_rad_s, [0.0, 8.0]);
         assert_eq!(outcome.held_rad_s, [8.0, 8.0]);
-        pump_until(&mut s, |s| s.store.params.is_some_and(|p| p.reference_rad_s == [0.0, 8.0]));
-        let note = s.experiment_note.clone().unwrap_or_default();
+        pump_until(&mut s, |s| s.store().params.is_some_and(|p| p.reference_rad_s == [0.0, 8.0]));
+        let note = s.experiment_note().unwrap_or_default().to_owned();
         assert!(note.contains("references 0") && note.contains("motor 1 8.0 rad/s"), "{note}");
         assert_eq!(s.restorable_references(), Some([8.0, 8.0]));
         assert!(s.restore_references());
-        pump_until(&mut s, |s| s.store.params.is_some_and(|p| p.reference_rad_s == [8.0, 8.0]));
+        pump_until(&mut s, |s| s.store().params.is_some_and(|p| p.reference_rad_s == [8.0, 8.0]));
         assert_eq!(s.restorable_references(), None, "restored once, nothing left to restore");
         assert!(!s.restore_references());
-        let _ = std::fs::remove_dir_all(&s.recordings_dir);
+        let _ = std::fs::remove_dir_all(s.recordings_dir());
     }
 
     /// Typed outcomes (#22): a second start is refused as such, and the recording the run
@@ -592,14 +476,14 @@ mod tests {
         s.abort_experiment();
         let never = AtomicBool::new(false);
         run_to_end(&mut s, Pace::Stepped, &never, |_| {}).unwrap();
-        match &s.last_recording {
+        match s.last_recording() {
             Some(Ok(saved)) => {
                 assert!(saved.messages > 0 && saved.path.exists(), "{saved:?}");
                 assert_eq!(s.last_saved(), Some(saved.path.as_path()));
             }
             other => panic!("{other:?}"),
         }
-        let _ = std::fs::remove_dir_all(&s.recordings_dir);
+        let _ = std::fs::remove_dir_all(s.recordings_dir());
     }
 
     /// The staircase moves on once a level is steady (after 1.5 s), so the run is shorter
@@ -610,15 +494,15 @@ mod tests {
         let plan = Plan::new(plan::PlanKind::Staircase, 3.0);
         let bound_s = plan.duration_s;
         s.start_experiment(plan, Motor::Left, None, None).unwrap();
-        let start = s.store.last_t_s();
+        let start = s.store().last_t_s();
         let never = AtomicBool::new(false);
         let outcome = run_to_end(&mut s, Pace::Stepped, &never, |_| {}).unwrap();
         assert!(outcome.completed && outcome.restored, "{outcome:?}");
-        let took_s = s.store.last_t_s() - start;
+        let took_s = s.store().last_t_s() - start;
         assert!(took_s < 0.9 * bound_s, "{took_s} s of at most {bound_s}");
         // Level changes on the wire: every non-zero level lasted at least 1.5 s.
-        let u = s.store.series.trace(crate::store::Signal::Voltage(0)).values();
-        let t = &s.store.series.t_s;
+        let u = s.store().series.trace(crate::store::Signal::Voltage(0)).values();
+        let t = &s.store().series.t_s;
         let mut runs: Vec<(f32, f64)> = Vec::new();
         for (k, v) in u.iter().enumerate() {
             match runs.last_mut() {
@@ -630,6 +514,6 @@ mod tests {
         let levels: Vec<&(f32, f64)> = runs.iter().filter(|(v, _)| *v != 0.0 && (v * 4.0).fract() == 0.0).collect();
         assert_eq!(levels.len(), 24, "12 levels each way: {runs:?}");
         assert!(levels.iter().all(|(_, len)| *len >= plan::STAIR_MIN_HOLD_S - 0.05), "{levels:?}");
-        let _ = std::fs::remove_dir_all(&s.recordings_dir);
+        let _ = std::fs::remove_dir_all(s.recordings_dir());
     }
 }

@@ -2,56 +2,17 @@
 //! a preview first, a progress line while it runs, and a safe end in every case.
 
 use std::io::Write;
-use std::path::PathBuf;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Duration;
 
 use anyhow::{Context, bail};
-use clap::Args;
 use protocol::Motor;
 use station::experiment;
-use station::experiment::plan::{Action, Plan, PlanKind};
+use station::experiment::plan::{Action, Plan};
 use station::session::Session;
 
-use crate::cli::{AnalyzeArgs, SourceArgs};
-
-#[derive(Args, Debug, Clone)]
-pub struct ExperimentArgs {
-    #[command(flatten)]
-    pub source: SourceArgs,
-    /// staircase | ramp | prbs | chirp | step-response | lab (staircase, ramp and prbs).
-    #[arg(long, value_name = "PLAN")]
-    pub plan: PlanKind,
-    /// Which motor: 1 (left), 2 (right) or both.
-    #[arg(long, default_value = "both", value_parser = parse_motor)]
-    pub motor: Motor,
-    /// The highest voltage the plan applies (at most the driver's 6 V).
-    #[arg(long, value_name = "V", default_value_t = 6.0)]
-    pub max_voltage: f64,
-    /// The recording to write.
-    #[arg(long, value_name = "F.mcap", required_unless_present = "preview")]
-    pub out: Option<PathBuf>,
-    /// Analyse the recording afterwards and print the findings.
-    #[arg(long)]
-    pub analyze: bool,
-    /// With --analyze: the findings as JSON.
-    #[arg(long)]
-    pub json: bool,
-    /// With --sim: run at the robot's pace instead of as fast as the simulation goes.
-    #[arg(long)]
-    pub realtime: bool,
-    /// End the plan early after this many seconds (0 V and the old references all the same).
-    #[arg(long, value_name = "SECS")]
-    pub stop_after: Option<f64>,
-    /// Show the plan and exit without connecting.
-    #[arg(long)]
-    pub preview: bool,
-}
-
-fn parse_motor(s: &str) -> Result<Motor, String> {
-    Motor::parse(s).map_err(|e| format!("“{}” is {e}", s.trim()))
-}
+use super::args::{AnalyzeArgs, ExperimentArgs};
 
 /// The plan as a table: each phase, when it starts, its levels.
 fn preview(plan: &Plan, motor: Motor) -> String {
@@ -128,11 +89,11 @@ pub fn run(args: &ExperimentArgs) -> anyhow::Result<i32> {
         }
     });
     eprintln!();
-    if let Some(note) = session.record_note.take() {
+    if let Some(note) = session.record_note() {
         eprintln!("{note}");
     }
-    let saved = matches!(session.last_recording, Some(Ok(_)));
-    if let Some(note) = session.experiment_note.take() {
+    let saved = matches!(session.last_recording(), Some(Ok(_)));
+    if let Some(note) = session.experiment_note() {
         eprintln!("{note}");
     }
     session.close();
@@ -146,7 +107,7 @@ pub fn run(args: &ExperimentArgs) -> anyhow::Result<i32> {
             mat: crate::cli::MatArgs::default(),
             gains: None,
         };
-        crate::cli::analyze(&analyze)?;
+        super::analyze::analyze(&analyze)?;
     }
     Ok(if outcome.completed && outcome.restored { 0 } else { 1 })
 }
@@ -154,6 +115,7 @@ pub fn run(args: &ExperimentArgs) -> anyhow::Result<i32> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use station::experiment::plan::PlanKind;
 
     #[test]
     fn the_preview_names_every_phase_with_its_length() {

@@ -6,7 +6,6 @@ use std::sync::atomic::AtomicBool;
 use std::time::Duration;
 
 use anyhow::{Context, bail};
-use clap::Args;
 use protocol::{Command, Motor};
 use station::analysis::steps::{self, StepInput, StepMetrics};
 use station::analysis::tune::{self, Gains, MotorTune, Spread, Target};
@@ -14,47 +13,8 @@ use station::experiment::plan::Plan;
 use station::experiment::{self, Pace};
 use station::session::Session;
 
-use crate::cli::{SourceArgs, num};
-
-#[derive(Args, Debug, Clone)]
-pub struct TuneArgs {
-    /// Recordings (MCAP) or CSV files, as for `analyze`.
-    #[arg(required = true, value_name = "FILE")]
-    pub files: Vec<std::path::PathBuf>,
-    /// Which motor: 1 (left), 2 (right) or both.
-    #[arg(long, default_value = "both", value_parser = |s: &str| Motor::parse(s).map_err(|e| e.to_string()))]
-    pub motor: Motor,
-    /// settle_s=S,overshoot_pct=P,step=FROM:TO (default: fastest settling with ≤ 5 % overshoot on 0:8).
-    #[arg(long, value_name = "SPEC", value_parser = tune::parse_target)]
-    pub target: Option<Target>,
-    #[arg(long)]
-    pub json: bool,
-    /// Then apply the proposed gains on the robot (acked), run the target step (a rest, the
-    /// step, back), record and measure it, and print predicted against measured.
-    #[arg(long)]
-    pub verify: bool,
-    /// Where the robot is, for --verify.
-    #[command(flatten)]
-    pub source: SourceArgs,
-    /// With --verify: the recording of the verification step.
-    #[arg(long, value_name = "F.mcap", requires = "verify")]
-    pub out: Option<std::path::PathBuf>,
-    /// With --verify: put the previous gains back afterwards.
-    #[arg(long, requires = "verify")]
-    pub restore: bool,
-    /// With --verify: which design to try on the robot (the linear one shows how far its own
-    /// model's promise is from what the robot does).
-    #[arg(long, value_name = "proposed|linear|current", default_value = "proposed", requires = "verify")]
-    pub verify_gains: Design,
-}
-
-/// Which of the three designs `--verify` sends.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
-pub enum Design {
-    Proposed,
-    Linear,
-    Current,
-}
+use super::args::{Design, TuneArgs};
+use super::num;
 
 impl Design {
     fn of(self, t: &MotorTune) -> &Gains {
@@ -64,6 +24,21 @@ impl Design {
             Design::Current => &t.current,
         }
     }
+}
+
+/// `tune --json`: the target and each motor's designs, with what `--verify` measured.
+#[derive(serde::Serialize)]
+struct TuneJson<'a> {
+    target: &'a Target,
+    motors: Vec<Tuned<'a>>,
+}
+
+#[derive(serde::Serialize)]
+struct Tuned<'a> {
+    #[serde(flatten)]
+    tune: &'a MotorTune,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    verify: Option<&'a Verified>,
 }
 
 /// Predicted against measured, per motor, after --verify.
@@ -86,19 +61,7 @@ struct Verified {
 
 /// Sends `cmds` and waits until the robot has answered each; true when every one was confirmed.
 fn send_all(session: &mut Session, pace: Pace, cmds: &[Command]) -> bool {
-    let (c0, f0) = (session.store.commands_confirmed, session.store.commands_failed);
-    for c in cmds {
-        session.send(*c);
-    }
-    let deadline = std::time::Instant::now() + Duration::from_secs(3);
-    while std::time::Instant::now() < deadline {
-        experiment::step(session, pace);
-        let done = session.store.commands_confirmed - c0 + session.store.commands_failed - f0;
-        if done >= cmds.len() as u64 {
-            return session.store.commands_failed == f0;
-        }
-    }
-    false
+    session.send_and_await(cmds, Duration::from_secs(3), |s| experiment::step(s, pace)).all_confirmed()
 }
 
 /// --verify: the proposed gains on the robot, the target step run and measured.
@@ -107,7 +70,7 @@ fn verify(args: &TuneArgs, target: &Target, tuned: &[MotorTune]) -> anyhow::Resu
     let mut session = Session::new(Arc::new(|| {}));
     let pace = experiment::connect(&mut session, config, false).context("starting the simulated robot")?;
     experiment::wait_for_robot(&mut session, pace, Duration::from_secs(5));
-    let Some(before) = session.store.params else { bail!("the robot did not answer with its gains (Params)") };
+    let Some(before) = session.store().params else { bail!("the robot did not answer with its gains (Params)") };
     let motor_of = |m: usize| if m == 1 { Motor::Left } else { Motor::Right };
     let writes: Vec<Command> = tuned
         .iter()
@@ -130,7 +93,7 @@ fn verify(args: &TuneArgs, target: &Target, tuned: &[MotorTune]) -> anyhow::Resu
     }
     let never = AtomicBool::new(false);
     let outcome = experiment::run_to_end(&mut session, pace, &never, |_| {});
-    let measured = steps::of_store(&session.store);
+    let measured = steps::of_store(session.store());
     if args.restore {
         let back: Vec<Command> = tuned
             .iter()
@@ -144,7 +107,7 @@ fn verify(args: &TuneArgs, target: &Target, tuned: &[MotorTune]) -> anyhow::Resu
         }
     }
     session.close();
-    if let Some(note) = session.record_note.take() {
+    if let Some(note) = session.record_note() {
         eprintln!("{note}");
     }
     let restored = outcome.is_some_and(|o| o.restored);
@@ -248,13 +211,9 @@ pub fn run(args: &TuneArgs) -> anyhow::Result<()> {
     }
     let verified = if args.verify { Some(verify(args, &target, &out)?) } else { None };
     if args.json {
-        let mut motors = serde_json::to_value(&out)?;
-        if let (Some((v, _)), Some(list)) = (&verified, motors.as_array_mut()) {
-            for (m, v) in list.iter_mut().zip(v) {
-                m["verify"] = serde_json::to_value(v)?;
-            }
-        }
-        println!("{}", serde_json::json!({ "target": target, "motors": motors }));
+        let checks = verified.as_ref().map(|(v, _)| v.as_slice()).unwrap_or_default();
+        let motors = out.iter().enumerate().map(|(i, tune)| Tuned { tune, verify: checks.get(i) }).collect();
+        println!("{}", serde_json::to_string(&TuneJson { target: &target, motors })?);
     } else {
         for t in &out {
             text(t, &target);

@@ -5,23 +5,35 @@
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
-use crate::analysis::session::{Job, Outcome};
+use crate::analysis::session::{AnalysisError, Job, Outcome};
 use crate::link::{Command, Failure, LinkConfig, LinkHandle, Waker};
 use crate::record::live::{self, LiveRecorder};
 use crate::record::replay::Timeline;
 use crate::store::{LinkState, Store};
 
+mod experiment;
+
 /// An analysis of the session: running, done, or failed.
 #[derive(Debug, Default)]
 pub struct AnalysisRun {
-    pub job: Option<Job>,
-    pub outcome: Option<Outcome>,
-    pub error: Option<String>,
+    job: Option<Job>,
+    outcome: Option<Outcome>,
+    error: Option<AnalysisError>,
 }
 
 impl AnalysisRun {
     pub fn running(&self) -> bool {
         self.job.is_some()
+    }
+
+    /// The last finished analysis of this session.
+    pub fn outcome(&self) -> Option<&Outcome> {
+        self.outcome.as_ref()
+    }
+
+    /// Why the last analysis gave no report.
+    pub fn error(&self) -> Option<&AnalysisError> {
+        self.error.as_ref()
     }
 
     /// Takes the result of a finished job; never waits.
@@ -43,38 +55,80 @@ impl AnalysisRun {
 /// Everything one session holds. A new connection or a replay starts a new session: its own
 /// store, recording and analysis.
 pub struct Session {
-    pub store: Store,
+    store: Store,
     link: Option<LinkHandle>,
     waker: Waker,
     config: Option<LinkConfig>,
     recorder: Option<LiveRecorder>,
     /// Where recordings go (`recordings/` under the working directory by default).
-    pub recordings_dir: PathBuf,
+    recordings_dir: PathBuf,
     /// What became of the last recording, for the status line.
-    pub record_note: Option<String>,
+    record_note: Option<String>,
     /// How the last recording ended: saved (where, how much) or why not. `record_note` says
-    /// the same in words for the window.
-    pub last_recording: Option<Result<crate::record::live::Saved, crate::record::RecordError>>,
+    /// the same in words for the window, and also why one did not start.
+    last_recording: Option<Result<crate::record::live::Saved, crate::record::RecordError>>,
     /// `Some` while replaying: which moment is shown.
-    pub timeline: Option<Timeline>,
-    pub analysis: AnalysisRun,
+    timeline: Option<Timeline>,
+    analysis: AnalysisRun,
     /// The experiment running now (see [`crate::experiment`]).
-    pub experiment: Option<crate::experiment::Run>,
+    experiment: Option<crate::experiment::Run>,
     /// How the last experiment ended, and the sentence that says so.
-    pub last_experiment: Option<crate::experiment::Outcome>,
-    pub experiment_note: Option<String>,
+    last_experiment: Option<crate::experiment::Outcome>,
+    experiment_note: Option<String>,
     /// Whether the running experiment started the recording (and so stops it).
-    pub(crate) experiment_recording: bool,
+    experiment_recording: bool,
     /// Per motor: gains sent from the Tune panel, waiting for the next step to predict.
     pending_predictions: [Option<PendingPrediction>; 2],
     /// How a replayed MATLAB file's rows are laid out (`--layout`); guessed when `None`.
-    pub mat_layout: Option<protocol::legacy::Layout>,
+    mat_layout: Option<protocol::legacy::Layout>,
     /// The Foxglove WebSocket server, when asked for: it serves what the store takes.
-    pub foxglove: Option<crate::foxglove::FoxgloveServer>,
+    foxglove: Option<crate::foxglove::FoxgloveServer>,
     /// Why the last attempt to serve Foxglove failed, for the status bar.
-    pub foxglove_note: Option<String>,
+    foxglove_note: Option<String>,
     /// A replay's events, served to Foxglove as the cursor passes them.
     paced: crate::foxglove::paced::PacedReplay,
+}
+
+/// Commands sent together and awaited: the robot's answers are counted from the moment the
+/// first went out, so a batch is answered when as many answers came as commands left.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Awaited {
+    confirmed_before: u64,
+    failed_before: u64,
+    sent: u64,
+}
+
+/// How far the robot has answered an [`Awaited`] batch.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Answers {
+    pub sent: u64,
+    pub confirmed: u64,
+    /// Refused by the robot, given up after resends, or refused before leaving.
+    pub failed: u64,
+}
+
+impl Awaited {
+    /// How many commands the batch holds.
+    pub fn count(&self) -> u64 {
+        self.sent
+    }
+
+    /// Counts `n` more commands sent by another batch as part of this one too.
+    pub fn add(&mut self, n: u64) {
+        self.sent += n;
+    }
+}
+
+impl Answers {
+    /// Every command answered, one way or the other.
+    pub fn done(&self) -> bool {
+        self.confirmed + self.failed >= self.sent
+    }
+
+    /// Every command confirmed, none failed.
+    pub fn all_confirmed(&self) -> bool {
+        self.failed == 0 && self.confirmed >= self.sent
+    }
 }
 
 /// Gains sent with a model, waiting for the next reference step of that motor.
@@ -228,6 +282,105 @@ impl Session {
         self.pending_predictions = [None, None];
     }
 
+    /// What the session holds: samples, markers, the robot's answers (the store).
+    pub fn store(&self) -> &Store {
+        &self.store
+    }
+
+    /// Where [`start_recording`](Self::start_recording) puts its files.
+    pub fn recordings_dir(&self) -> &Path {
+        &self.recordings_dir
+    }
+
+    pub fn set_recordings_dir(&mut self, dir: impl Into<PathBuf>) {
+        self.recordings_dir = dir.into();
+    }
+
+    /// What became of the last recording (or of the attempt to start one), in words.
+    pub fn record_note(&self) -> Option<&str> {
+        self.record_note.as_deref()
+    }
+
+    /// How the last recording ended, typed; `None` before any ended.
+    pub fn last_recording(&self) -> Option<&Result<crate::record::live::Saved, crate::record::RecordError>> {
+        self.last_recording.as_ref()
+    }
+
+    /// Takes how the last recording ended, to hand its error on (the command line's end).
+    pub fn take_last_recording(&mut self) -> Option<Result<crate::record::live::Saved, crate::record::RecordError>> {
+        self.last_recording.take()
+    }
+
+    /// Which moment of a replay is shown; `None` live.
+    pub fn timeline(&self) -> Option<&Timeline> {
+        self.timeline.as_ref()
+    }
+
+    /// Moves a replay's timeline to `timeline` (a seek, play or pause, a speed); nothing live.
+    pub fn set_timeline(&mut self, timeline: Timeline) {
+        if let Some(tl) = &mut self.timeline {
+            *tl = timeline;
+        }
+    }
+
+    /// Puts a replay's cursor at `t_s` (a seek: the plots follow the cursor again).
+    pub fn seek(&mut self, t_s: f64) {
+        if let Some(tl) = &mut self.timeline {
+            tl.cursor_t_s = t_s;
+            tl.lookahead_s = 0.0;
+        }
+    }
+
+    /// Moves a playing replay on by `dt_s` of wall-clock time; true while it plays.
+    pub fn advance_replay(&mut self, dt_s: f64) -> bool {
+        let last_t_s = self.store.last_t_s();
+        let Some(tl) = &mut self.timeline else { return false };
+        if tl.playing {
+            tl.advance(dt_s, last_t_s);
+        }
+        tl.playing
+    }
+
+    /// The session's analysis: running, done or failed.
+    pub fn analysis(&self) -> &AnalysisRun {
+        &self.analysis
+    }
+
+    /// Takes a finished analysis' result; true when one came in. Never waits.
+    pub fn poll_analysis(&mut self) -> bool {
+        self.analysis.poll()
+    }
+
+    /// The experiment running now.
+    pub fn experiment(&self) -> Option<&crate::experiment::Run> {
+        self.experiment.as_ref()
+    }
+
+    /// How the last experiment ended (typed).
+    pub fn last_experiment(&self) -> Option<&crate::experiment::Outcome> {
+        self.last_experiment.as_ref()
+    }
+
+    /// What became of the last experiment, or why one did not start, in words.
+    pub fn experiment_note(&self) -> Option<&str> {
+        self.experiment_note.as_deref()
+    }
+
+    /// How a replayed MATLAB file's rows are laid out (`--layout`); `None` guesses.
+    pub fn set_mat_layout(&mut self, layout: Option<protocol::legacy::Layout>) {
+        self.mat_layout = layout;
+    }
+
+    /// The Foxglove server, while one serves.
+    pub fn foxglove(&self) -> Option<&crate::foxglove::FoxgloveServer> {
+        self.foxglove.as_ref()
+    }
+
+    /// Why the last attempt to serve Foxglove failed.
+    pub fn foxglove_note(&self) -> Option<&str> {
+        self.foxglove_note.as_deref()
+    }
+
     pub fn link(&self) -> Option<&LinkHandle> {
         self.link.as_ref()
     }
@@ -271,6 +424,56 @@ impl Session {
         };
         if let Err(f) = result {
             self.store.refused_locally(cmd, f);
+        }
+    }
+
+    /// A batch to send into with [`send_awaited`](Self::send_awaited): answers from now on
+    /// count for it.
+    pub fn await_answers(&self) -> Awaited {
+        Awaited { confirmed_before: self.store.commands_confirmed, failed_before: self.store.commands_failed, sent: 0 }
+    }
+
+    /// Sends `cmd` as part of `batch`.
+    pub fn send_awaited(&mut self, batch: &mut Awaited, cmd: Command) {
+        self.send(cmd);
+        batch.sent += 1;
+    }
+
+    /// How far the robot has answered `batch`.
+    pub fn answers(&self, batch: &Awaited) -> Answers {
+        Answers {
+            sent: batch.sent,
+            confirmed: self.store.commands_confirmed - batch.confirmed_before,
+            failed: self.store.commands_failed - batch.failed_before,
+        }
+    }
+
+    /// Sends `cmds` as one batch and returns it, to await with [`answers`](Self::answers).
+    pub fn send_all(&mut self, cmds: &[Command]) -> Awaited {
+        let mut batch = self.await_answers();
+        for c in cmds {
+            self.send_awaited(&mut batch, *c);
+        }
+        batch
+    }
+
+    /// Sends `cmds` and runs `round` (a round of the link: a drain, a stepped robot's ticks)
+    /// until each is answered or `timeout` passes; how far they were answered. The one way
+    /// the command line, the experiments and verification wait for the robot.
+    pub fn send_and_await(
+        &mut self,
+        cmds: &[Command],
+        timeout: Duration,
+        mut round: impl FnMut(&mut Session),
+    ) -> Answers {
+        let batch = self.send_all(cmds);
+        let deadline = Instant::now() + timeout;
+        loop {
+            let answers = self.answers(&batch);
+            if answers.done() || Instant::now() >= deadline {
+                return answers;
+            }
+            round(self);
         }
     }
 
@@ -420,7 +623,7 @@ impl Session {
                 self.analysis.job = Some(job);
                 self.analysis.error = None;
             }
-            Err(e) => self.analysis.error = Some(format!("cannot start the analysis thread: {e}")),
+            Err(e) => self.analysis.error = Some(AnalysisError::CannotStart { reason: e.to_string() }),
         }
     }
 }

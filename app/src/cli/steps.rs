@@ -1,17 +1,7 @@
 //! `groundstation steps`: the step metrics of recordings, as a table or JSON.
 
-use clap::Args;
+use super::args::StepsArgs;
 use station::analysis::steps::{self, StepMetrics};
-
-#[derive(Args, Debug, Clone)]
-pub struct StepsArgs {
-    /// Recordings (MCAP) or CSV files with reference columns (r1, r2).
-    #[arg(required = true, value_name = "FILE")]
-    pub files: Vec<std::path::PathBuf>,
-    /// Print `{"steps": [...]}` instead of a table.
-    #[arg(long)]
-    pub json: bool,
-}
 
 fn opt(x: Option<f64>, digits: usize, unit: &str) -> String {
     x.map_or_else(|| "—".to_owned(), |v| format!("{v:.digits$}{unit}"))
@@ -56,7 +46,11 @@ pub fn run(args: &StepsArgs) -> anyhow::Result<()> {
         all.extend(found);
     }
     if args.json {
-        println!("{}", serde_json::json!({ "steps": all }));
+        #[derive(serde::Serialize)]
+        struct StepsJson<'a> {
+            steps: &'a [StepMetrics],
+        }
+        println!("{}", serde_json::to_string(&StepsJson { steps: &all })?);
     } else {
         println!(
             "Measured on the speed as recorded (the encoder's {:.4} rad/s lattice, ripple and all); settling band: 2 % \

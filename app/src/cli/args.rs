@@ -1,0 +1,323 @@
+//! The command line's definitions: every subcommand and flag, as clap reads them. The values
+//! are parsed by [`super::values`] (so a bad one is said before anything runs); what the
+//! flags mean together is in [`super::hiargs`]; each command's body has its own file.
+
+use std::net::SocketAddr;
+use std::path::PathBuf;
+
+use clap::{Args, Parser, Subcommand};
+use model::EffectsSpec;
+use protocol::legacy::Layout;
+use protocol::{Key, Motor};
+use station::analysis::tune::Target;
+use station::experiment::plan::PlanKind;
+
+use super::values::{
+    parse_four_gains, parse_gains, parse_key, parse_motor, parse_on_off, parse_reference, parse_target,
+};
+
+/// Ground station for the TurtleBot: live plots, remote setpoints and gains.
+///
+/// With no command, opens the window on the built-in simulated robot.
+#[derive(Parser, Debug)]
+#[command(version, about, long_about = None)]
+pub struct Cli {
+    #[command(subcommand)]
+    pub command: Option<Cmd>,
+}
+
+#[derive(Subcommand, Debug)]
+pub enum Cmd {
+    /// Open the station's window on a chosen robot, or on a recording (`--replay`).
+    Gui(GuiCmd),
+    /// Send keys, setpoints and gains to the robot, wait for each to be confirmed, print the
+    /// robot's read-back. Exits non-zero if any write was refused or not confirmed.
+    Send(SendArgs),
+    /// Record a session to MCAP until the duration, Ctrl-C or SIGTERM (the file is finished
+    /// cleanly in every case; a killed recorder loses at most the last second).
+    Record(RecordArgs),
+    /// Summarise a recording: duration, messages per topic, samples, lost samples, and whether
+    /// it is complete or was cut short (and how much of it was recovered).
+    Info(InfoArgs),
+    /// Copy every readable message of a damaged or unfinished recording into a clean, indexed one.
+    Recover(RecoverArgs),
+    /// Export a recording's samples as CSV, one row per sample.
+    Export(ExportArgs),
+    /// Convert the lab's MATLAB recordings (DataLogTest .mat files) into the station's MCAP
+    /// recordings, with metadata saying where each came from and which layout was read.
+    Import(ImportArgs),
+    /// Fit each motor, find what the first-order model misses and why, and score the extended
+    /// model on runs it was not fitted on. Each FILE is one run (MCAP or CSV).
+    Analyze(AnalyzeArgs),
+    /// Run an identification experiment from the laptop (protocol v2): the plan is shown,
+    /// recorded, and always ended with 0 V and the references held before, confirmed.
+    /// Exits 2 when the robot cannot run it (nothing is sent), 1 when it stopped early.
+    Experiment(ExperimentArgs),
+    /// Measure every reference step of recordings: rise, overshoot, settling, steady-state
+    /// error, peak voltage, time on the clamp, peak PI command, IAE.
+    Steps(StepsArgs),
+    /// Propose PI gains per motor, designed on the nonlinear model of this robot, with what
+    /// they, the gains in use and a linear design are predicted to do. Sends nothing.
+    Tune(TuneArgs),
+}
+
+/// How to read the lab's MATLAB files, wherever a recording is opened.
+#[derive(Args, Debug, Clone, Default)]
+pub struct MatArgs {
+    /// What a MATLAB file's second pair of rows holds: w1,w2,u1,u2 (the applied voltages, the
+    /// course build) or w1,w2,r1,r2 (the wheel-speed references, the yaw-controller build).
+    /// Guessed from the values when not given; the layout used is always said.
+    #[arg(long, value_name = "w1,w2,u1,u2|w1,w2,r1,r2")]
+    pub layout: Option<Layout>,
+}
+
+#[derive(Args, Debug, Clone)]
+pub struct ImportArgs {
+    /// The lab's MATLAB files (MAT v5/v7; a v7.3 file is refused with how to re-save it).
+    #[arg(required = true, value_name = "FILE.mat")]
+    pub files: Vec<std::path::PathBuf>,
+    /// A folder (created if need be; one FILE.mcap per run), or one FILE.mcap for a single run.
+    #[arg(long, value_name = "DIR|FILE.mcap")]
+    pub out: std::path::PathBuf,
+    #[command(flatten)]
+    pub mat: MatArgs,
+}
+
+#[derive(Args, Debug, Clone)]
+pub struct AnalyzeArgs {
+    /// Runs: MCAP recordings, the lab's MATLAB files, or CSV files with a header (t, w1, w2,
+    /// u1, u2[, r1, r2] or the export's names).
+    #[arg(required = true, value_name = "FILE")]
+    pub files: Vec<std::path::PathBuf>,
+    #[command(flatten)]
+    pub mat: MatArgs,
+    /// The PI gains a run without voltages ran with, to rebuild its voltages from its
+    /// references (KP1,KI1,KP2,KI2). The recording's own gains come first; the course's
+    /// (3.98,10,3.6,6.9) are the default.
+    #[arg(long, value_name = "KP1,KI1,KP2,KI2", value_parser = parse_four_gains)]
+    pub gains: Option<([f32; 2], [f32; 2])>,
+    /// Print one JSON object instead of text.
+    #[arg(long)]
+    pub json: bool,
+    /// Also write an HTML report with PNG plots to DIR (DIR/index.html).
+    #[arg(long, value_name = "DIR")]
+    pub report: Option<std::path::PathBuf>,
+    /// What the files' voltage columns hold: `applied` (what the motor got), `command` (the PI
+    /// output before the ±6 V clamp, as some course builds log it), or `auto` (the command if
+    /// any value lies beyond the clamp).
+    #[arg(long, value_name = "auto|applied|command", default_value = "auto")]
+    pub voltage: station::analysis::VoltageColumn,
+}
+
+#[derive(Args, Debug, Clone)]
+pub struct GuiCmd {
+    #[command(flatten)]
+    pub gui: GuiArgs,
+    /// Replay this recording (MCAP, or the lab's MATLAB file) instead of connecting (the
+    /// window can connect afterwards).
+    #[arg(long, value_name = "FILE.mcap|FILE.mat")]
+    pub replay: Option<std::path::PathBuf>,
+    #[command(flatten)]
+    pub mat: MatArgs,
+    /// How the window is drawn: OpenGL (glow), or wgpu (Vulkan, Metal, DirectX). On Mesa's
+    /// software drivers glow costs about a third of wgpu's CPU per frame.
+    #[arg(long, value_enum, default_value_t = Renderer::Glow)]
+    pub renderer: Renderer,
+}
+
+#[derive(clap::ValueEnum, Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Renderer {
+    Glow,
+    Wgpu,
+}
+
+#[derive(Args, Debug, Clone)]
+pub struct RecordArgs {
+    #[command(flatten)]
+    pub gui: GuiArgs,
+    /// The MCAP file to write.
+    #[arg(long, value_name = "FILE.mcap")]
+    pub out: std::path::PathBuf,
+    /// Stop after this many seconds.
+    #[arg(long, value_name = "SECS")]
+    pub duration: Option<f64>,
+}
+
+#[derive(Args, Debug, Clone)]
+pub struct InfoArgs {
+    /// An MCAP recording, or the lab's MATLAB file.
+    pub file: std::path::PathBuf,
+    /// One JSON object: duration_s, topics, samples, lost_samples, complete, recovered_messages.
+    #[arg(long)]
+    pub json: bool,
+    #[command(flatten)]
+    pub mat: MatArgs,
+}
+
+#[derive(Args, Debug, Clone)]
+pub struct RecoverArgs {
+    pub input: std::path::PathBuf,
+    pub output: std::path::PathBuf,
+}
+
+#[derive(Args, Debug, Clone)]
+pub struct ExportArgs {
+    /// An MCAP recording, or the lab's MATLAB file.
+    pub file: std::path::PathBuf,
+    /// Where to write the CSV.
+    #[arg(long, value_name = "OUT.csv")]
+    pub csv: std::path::PathBuf,
+    #[command(flatten)]
+    pub mat: MatArgs,
+}
+
+/// Where the robot is.
+#[derive(Args, Debug, Clone)]
+pub struct SourceArgs {
+    /// Serial device of the robot (the ST-LINK's port, e.g. /dev/ttyACM0).
+    #[arg(long, value_name = "PATH", conflicts_with_all = ["udp", "sim"])]
+    pub port: Option<String>,
+    /// Baud rate of --port [default: 115200].
+    #[arg(long, value_name = "N")]
+    pub baud: Option<u32>,
+    /// Listen for the robot's UDP frames on this address (the course bridge sends to port 9090).
+    #[arg(long, value_name = "LISTEN", requires = "robot", conflicts_with = "sim")]
+    pub udp: Option<SocketAddr>,
+    /// The robot's UDP address, where commands are sent (the course bridge: 192.168.4.1).
+    #[arg(long, value_name = "ADDR")]
+    pub robot: Option<SocketAddr>,
+    /// Use the built-in simulated robot (the default when no source is given).
+    #[arg(long)]
+    pub sim: bool,
+    /// Effects of the simulated robot: lab, none, or a list like dead_zone,speed_ripple=0.5 [default: lab].
+    #[arg(long, value_name = "lab|none|LIST")]
+    pub effects: Option<EffectsSpec>,
+    /// Seed of the simulated robot's noise [default: 1].
+    #[arg(long, value_name = "N")]
+    pub seed: Option<u64>,
+    /// The simulated robot waits for commands instead of pressing its keypad on a demo script.
+    #[arg(long)]
+    pub no_demo: bool,
+}
+
+#[derive(Args, Debug, Clone)]
+pub struct GuiArgs {
+    #[command(flatten)]
+    pub source: SourceArgs,
+    /// Read the course firmware's stream of bare floats; LAYOUT names them
+    /// (w = speed, r = reference, u = voltage, c = PI command, _ = ignore; default w1,w2,u1,u2).
+    #[arg(long, value_name = "LAYOUT", num_args = 0..=1, default_missing_value = "w1,w2,u1,u2")]
+    pub legacy: Option<Layout>,
+    /// Serve the session over the Foxglove WebSocket protocol (foxglove.websocket.v1) at
+    /// ADDR, e.g. 127.0.0.1:8765, with the recording's topics and schemas. Nothing listens
+    /// without it.
+    #[arg(long, value_name = "ADDR")]
+    pub foxglove: Option<String>,
+}
+
+#[derive(Args, Debug, Clone)]
+pub struct SendArgs {
+    #[command(flatten)]
+    pub source: SourceArgs,
+    /// Press a keypad key: 0–9, *, #, A–D (repeatable, in order).
+    #[arg(long = "key", value_name = "K", value_parser = parse_key)]
+    pub keys: Vec<Key>,
+    /// Set a reference: left|right|both=RAD_S (repeatable).
+    #[arg(long = "reference", value_name = "MOTOR=RAD_S", value_parser = parse_reference, allow_hyphen_values = true)]
+    pub references: Vec<(Motor, f32)>,
+    /// Set PI gains: left|right|both=KP,KI (repeatable).
+    #[arg(long = "gains", value_name = "MOTOR=KP,KI", value_parser = parse_gains)]
+    pub gains: Vec<(Motor, f32, f32)>,
+    /// Switch the back-calculation anti-windup.
+    #[arg(long = "anti-windup", value_name = "on|off", value_parser = parse_on_off)]
+    pub anti_windup: Option<bool>,
+    /// One JSON object per line instead of text.
+    #[arg(long)]
+    pub json: bool,
+    /// How long to wait for the robot to answer Hello.
+    #[arg(long, value_name = "SECS", default_value_t = 5.0)]
+    pub timeout: f64,
+}
+
+#[derive(Args, Debug, Clone)]
+pub struct ExperimentArgs {
+    #[command(flatten)]
+    pub source: SourceArgs,
+    /// staircase | ramp | prbs | chirp | step-response | lab (staircase, ramp and prbs).
+    #[arg(long, value_name = "PLAN")]
+    pub plan: PlanKind,
+    /// Which motor: 1 (left), 2 (right) or both.
+    #[arg(long, default_value = "both", value_parser = parse_motor)]
+    pub motor: Motor,
+    /// The highest voltage the plan applies (at most the driver's 6 V).
+    #[arg(long, value_name = "V", default_value_t = 6.0)]
+    pub max_voltage: f64,
+    /// The recording to write.
+    #[arg(long, value_name = "F.mcap", required_unless_present = "preview")]
+    pub out: Option<PathBuf>,
+    /// Analyse the recording afterwards and print the findings.
+    #[arg(long)]
+    pub analyze: bool,
+    /// With --analyze: the findings as JSON.
+    #[arg(long)]
+    pub json: bool,
+    /// With --sim: run at the robot's pace instead of as fast as the simulation goes.
+    #[arg(long)]
+    pub realtime: bool,
+    /// End the plan early after this many seconds (0 V and the old references all the same).
+    #[arg(long, value_name = "SECS")]
+    pub stop_after: Option<f64>,
+    /// Show the plan and exit without connecting.
+    #[arg(long)]
+    pub preview: bool,
+}
+
+#[derive(Args, Debug, Clone)]
+pub struct TuneArgs {
+    /// Recordings (MCAP) or CSV files, as for `analyze`.
+    #[arg(required = true, value_name = "FILE")]
+    pub files: Vec<std::path::PathBuf>,
+    /// Which motor: 1 (left), 2 (right) or both.
+    #[arg(long, default_value = "both", value_parser = parse_motor)]
+    pub motor: Motor,
+    /// settle_s=S,overshoot_pct=P,step=FROM:TO (default: fastest settling with ≤ 5 % overshoot on 0:8).
+    #[arg(long, value_name = "SPEC", value_parser = parse_target)]
+    pub target: Option<Target>,
+    #[arg(long)]
+    pub json: bool,
+    /// Then apply the proposed gains on the robot (acked), run the target step (a rest, the
+    /// step, back), record and measure it, and print predicted against measured.
+    #[arg(long)]
+    pub verify: bool,
+    /// Where the robot is, for --verify.
+    #[command(flatten)]
+    pub source: SourceArgs,
+    /// With --verify: the recording of the verification step.
+    #[arg(long, value_name = "F.mcap", requires = "verify")]
+    pub out: Option<std::path::PathBuf>,
+    /// With --verify: put the previous gains back afterwards.
+    #[arg(long, requires = "verify")]
+    pub restore: bool,
+    /// With --verify: which design to try on the robot (the linear one shows how far its own
+    /// model's promise is from what the robot does).
+    #[arg(long, value_name = "proposed|linear|current", default_value = "proposed", requires = "verify")]
+    pub verify_gains: Design,
+}
+
+/// Which of the three designs `tune --verify` sends.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum Design {
+    Proposed,
+    Linear,
+    Current,
+}
+
+#[derive(Args, Debug, Clone)]
+pub struct StepsArgs {
+    /// Recordings (MCAP) or CSV files with reference columns (r1, r2).
+    #[arg(required = true, value_name = "FILE")]
+    pub files: Vec<std::path::PathBuf>,
+    /// Print `{"steps": [...]}` instead of a table.
+    #[arg(long)]
+    pub json: bool,
+}

@@ -1,0 +1,53 @@
+//! Value parsers clap calls for the flags: each says what it expected, with an example.
+
+use protocol::{Key, Motor};
+use station::analysis::tune::Target;
+
+pub fn parse_key(s: &str) -> Result<Key, String> {
+    let mut chars = s.chars();
+    match (chars.next().and_then(Key::from_char), chars.next()) {
+        (Some(k), None) => Ok(k),
+        _ => Err(format!("“{s}” is not a key: use 0–9, *, #, A, B, C or D")),
+    }
+}
+
+pub fn parse_motor(s: &str) -> Result<Motor, String> {
+    Motor::parse(s).map_err(|e| format!("“{}” is {e}", s.trim()))
+}
+
+pub fn parse_number(s: &str) -> Result<f32, String> {
+    let v: f32 = s.trim().parse().map_err(|_| format!("“{s}” is not a number"))?;
+    if v.is_finite() { Ok(v) } else { Err(format!("“{s}” is not a finite number")) }
+}
+
+pub fn parse_reference(s: &str) -> Result<(Motor, f32), String> {
+    let (m, v) = s.split_once('=').ok_or_else(|| format!("“{s}”: expected MOTOR=RAD_S, e.g. left=10"))?;
+    Ok((parse_motor(m)?, parse_number(v)?))
+}
+
+pub fn parse_gains(s: &str) -> Result<(Motor, f32, f32), String> {
+    let (m, v) = s.split_once('=').ok_or_else(|| format!("“{s}”: expected MOTOR=KP,KI, e.g. right=3.6,6.9"))?;
+    let (kp, ki) = v.split_once(',').ok_or_else(|| format!("“{s}”: expected MOTOR=KP,KI, e.g. right=3.6,6.9"))?;
+    Ok((parse_motor(m)?, parse_number(kp)?, parse_number(ki)?))
+}
+
+pub fn parse_four_gains(s: &str) -> Result<([f32; 2], [f32; 2]), String> {
+    let v: Vec<f32> = s.split(',').map(parse_number).collect::<Result<_, _>>()?;
+    match v[..] {
+        [kp1, ki1, kp2, ki2] => Ok(([kp1, kp2], [ki1, ki2])),
+        _ => Err(format!("“{s}”: expected four numbers KP1,KI1,KP2,KI2, e.g. 3.98,10,3.6,6.9")),
+    }
+}
+
+pub fn parse_on_off(s: &str) -> Result<bool, String> {
+    match s {
+        "on" | "true" | "1" => Ok(true),
+        "off" | "false" | "0" => Ok(false),
+        _ => Err(format!("“{s}”: use on or off")),
+    }
+}
+
+/// `settle_s=S,overshoot_pct=P,step=FROM:TO`, as [`station::analysis::tune::parse_target`].
+pub fn parse_target(s: &str) -> Result<Target, String> {
+    station::analysis::tune::parse_target(s).map_err(|e| e.to_string())
+}
