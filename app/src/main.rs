@@ -43,6 +43,24 @@ fn run() -> anyhow::Result<ExitCode> {
     }
 }
 
+/// glibc hands the top of the heap back to the kernel whenever 128 kB of it is free, and the
+/// window frees about that much at the end of every frame: the next frame faults the pages back
+/// in, zeroed. On a software renderer that was a fifth of the window's CPU (`scripts/window-cpu`:
+/// following 49 % → 36 % of a core at the same 9.1 frames/s). Freed memory up to 64 MB now
+/// stays with the process, and the heap grows 16 MB at a time.
+#[cfg(all(target_os = "linux", target_env = "gnu"))]
+fn keep_freed_heap() {
+    // SAFETY: mallopt only sets the allocator's parameters, and runs before the window starts
+    // any thread; it takes plain integers.
+    unsafe {
+        libc::mallopt(libc::M_TRIM_THRESHOLD, 64 << 20);
+        libc::mallopt(libc::M_TOP_PAD, 16 << 20);
+    }
+}
+
+#[cfg(not(all(target_os = "linux", target_env = "gnu")))]
+fn keep_freed_heap() {}
+
 fn gui(
     config: Option<station::link::LinkConfig>,
     replay: Option<std::path::PathBuf>,
@@ -50,6 +68,7 @@ fn gui(
     foxglove: Option<String>,
     renderer: cli::Renderer,
 ) -> anyhow::Result<ExitCode> {
+    keep_freed_heap();
     if let Some(path) = &replay {
         // Say so here rather than in an empty window.
         anyhow::ensure!(path.is_file(), "cannot replay {}: no such file", path.display());

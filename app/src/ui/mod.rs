@@ -175,6 +175,11 @@ impl StationApp {
         let mut app = StationApp::new(waker, settings);
         app.repaint_pace_ms = pace;
         app.redraw.software = software_renderer(cc);
+        if app.redraw.software.is_some() {
+            // The panels' backgrounds are the window's clear colour instead (`clear_color`):
+            // the same pixels, without a window's worth of shading on the CPU every frame.
+            cc.egui_ctx.all_styles_mut(|s| s.visuals.panel_fill = egui::Color32::TRANSPARENT);
+        }
         let config = config.unwrap_or_else(|| LinkConfig { source: station::link::Source::demo(), legacy: None });
         app.connect.source = SourceSettings::from_config(&config);
         app.session.set_mat_layout(mat_layout);
@@ -601,6 +606,12 @@ impl eframe::App for StationApp {
     fn ui(&mut self, ui: &mut egui::Ui, _frame: &mut eframe::Frame) {
         self.show(ui);
         frame_rate_log(ui.ctx());
+    }
+
+    /// The panels' own colour, so a software renderer can leave them unfilled.
+    fn clear_color(&self, visuals: &egui::Visuals) -> [f32; 4] {
+        let theme = if visuals.dark_mode { egui::Visuals::dark() } else { egui::Visuals::light() };
+        theme.panel_fill.to_normalized_gamma_f32()
     }
 
     fn save(&mut self, storage: &mut dyn eframe::Storage) {
