@@ -746,7 +746,19 @@ fn the_tune_panel_proposes_predicts_and_sends_gains() {
     h.run_steps(2);
     h.get_by_role_and_label(Role::Button, "Propose gains").click();
     h.run_steps(2);
+    // The design runs in the background: the frames go on meanwhile.
+    h.get_by_label_contains("designing for motor 1");
+    let deadline = std::time::Instant::now() + std::time::Duration::from_secs(30);
+    while h.state().tune.proposed[0].is_none() {
+        assert!(std::time::Instant::now() < deadline, "the design did not finish");
+        std::thread::sleep(std::time::Duration::from_millis(20));
+        h.run_steps(1);
+    }
     let (kp, ki) = h.state().tune.proposed[0].expect("a proposal for motor 1");
+    // Each prediction is made once for its gains, not on every frame.
+    let computed = h.state().tune.cache.computed;
+    h.run_steps(5);
+    assert_eq!(h.state().tune.cache.computed, computed, "no prediction made again for the same inputs");
     h.get_by_label_contains(&format!("proposed kp {kp:.3} ki {ki:.3}: overshoot"));
     h.get_by_label_contains("in use kp 3.980 ki 10.000");
     // Typing other gains adds their prediction.

@@ -64,6 +64,11 @@ pub enum Intent {
     RestoreReferences,
     /// Measure every reference step of the session.
     MeasureSteps,
+    /// Design gains for motor index `motor` (in the background; the Tune panel fills in).
+    ProposeGains {
+        motor: usize,
+        target: station::analysis::tune::Target,
+    },
     /// Gains from the Tune panel for motor index `motor`: sent, and the next step predicted.
     SendTuned {
         motor: usize,
@@ -199,6 +204,9 @@ impl StationApp {
         self.session.drain(DRAIN_BUDGET);
         self.session.poll_experiment();
         self.session.poll_predictions();
+        if let Some((motor, g)) = self.session.poll_design() {
+            self.tune.proposed(motor, g.kp, g.ki);
+        }
     }
 
     pub fn apply(&mut self, intent: Intent) {
@@ -253,18 +261,9 @@ impl StationApp {
             Intent::RestoreReferences => {
                 self.session.restore_references();
             }
-            Intent::SendTuned { motor, kp, ki } => {
-                let which = if motor == 0 { protocol::Motor::Left } else { protocol::Motor::Right };
-                self.session.send(Command::SetGains { motor: which, kp: kp as f32, ki: ki as f32 });
-                let model =
-                    self.session.analysis().outcome().and_then(|o| {
-                        o.report.motors.iter().find(|a| a.motor == motor).map(|a| {
-                            (a.extended.clone(), a.terms.iter().map(|t| t.name().to_owned()).collect::<Vec<_>>())
-                        })
-                    });
-                if let Some((model, terms)) = model {
-                    self.session.expect_step(motor, model, terms, kp, ki);
-                }
+            Intent::SendTuned { motor, kp, ki } => self.session.send_tuned(motor, kp, ki),
+            Intent::ProposeGains { motor, target } => {
+                self.session.propose_gains(motor, target);
             }
             Intent::Foxglove(Some(addr)) => {
                 // A failure is shown beside the switch (the session keeps the reason).
@@ -467,6 +466,8 @@ impl StationApp {
                     params: store.params.as_ref(),
                     can_send: can_command,
                     store,
+                    designing: self.session.designing(),
+                    model_generation: self.session.analysis().generation(),
                 };
                 egui::CollapsingHeader::new("Tune").default_open(false).show(ui, |ui| {
                     intents.extend(tune::tune_ui(ui, &mut self.tune, &tune_state));

@@ -20,6 +20,65 @@ pub struct TuneForm {
     pub kp: String,
     pub ki: String,
     pub proposed: [Option<(f64, f64)>; 2],
+    /// The predictions drawn last frame: made again only when their gains, target or model
+    /// change, not on every frame.
+    pub cache: PredictionCache,
+}
+
+impl TuneForm {
+    /// A design for motor index `motor` came back: it is proposed and put in the fields.
+    pub fn proposed(&mut self, motor: usize, kp: f64, ki: f64) {
+        if let Some(p) = self.proposed.get_mut(motor) {
+            *p = Some((kp, ki));
+            self.kp = kp.to_string();
+            self.ki = ki.to_string();
+        }
+    }
+}
+
+/// What a prediction was made from: motor, gains, target, and the analysis' generation.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct PredictionKey {
+    motor: usize,
+    kp: f64,
+    ki: f64,
+    target: Target,
+    model_generation: u64,
+}
+
+/// Step predictions by what they were made from, kept while they are drawn.
+#[derive(Debug, Clone, Default)]
+pub struct PredictionCache {
+    entries: Vec<(PredictionKey, tune::Predicted)>,
+    /// How many predictions were computed (not found): the tests count them.
+    pub computed: u64,
+}
+
+impl PartialEq for PredictionCache {
+    /// A cache says nothing about the form: two forms are alike whatever they cached.
+    fn eq(&self, _: &Self) -> bool {
+        true
+    }
+}
+
+impl PredictionCache {
+    /// The prediction for `key`, made on `model` if it was not kept; only this frame's keys are
+    /// kept for the next.
+    fn get(
+        &mut self,
+        key: PredictionKey,
+        model: &station::analysis::MotorModel,
+        kept: &mut Vec<(PredictionKey, tune::Predicted)>,
+    ) {
+        let p = match self.entries.iter().position(|(k, _)| *k == key) {
+            Some(i) => self.entries.swap_remove(i).1,
+            None => {
+                self.computed += 1;
+                tune::predict_step(model, key.kp, key.ki, &key.target)
+            }
+        };
+        kept.push((key, p));
+    }
 }
 
 /// What the panel reads.
@@ -31,6 +90,10 @@ pub struct TuneState<'a> {
     pub can_send: bool,
     /// The session, for the measured step under its prediction.
     pub store: &'a station::store::Store,
+    /// The motor index a gain design runs for (in the background).
+    pub designing: Option<usize>,
+    /// Which analysis the models are from (predictions made on an older one are stale).
+    pub model_generation: u64,
 }
 
 fn target_of(form: &TuneForm) -> Target {
@@ -98,12 +161,17 @@ pub fn tune_ui(ui: &mut Ui, form: &mut TuneForm, state: &TuneState<'_>) -> Optio
     });
     let target = target_of(form);
     let m = form.motor;
-    if ui.button("Propose gains").on_hover_text("Searched on the nonlinear closed loop").clicked() {
-        let g = tune::design(&a.extended, &target);
-        form.proposed[m] = Some((g.kp, g.ki));
-        form.kp = g.kp.to_string();
-        form.ki = g.ki.to_string();
-    }
+    ui.horizontal(|ui| {
+        let button = egui::Button::new("Propose gains");
+        let hover = "Searched on the nonlinear closed loop, in the background";
+        if ui.add_enabled(state.designing.is_none(), button).on_hover_text(hover).clicked() {
+            intent = Some(Intent::ProposeGains { motor: m, target });
+        }
+        if let Some(d) = state.designing {
+            ui.spinner();
+            ui.small(format!("designing for motor {}…", d + 1));
+        }
+    });
     ui.horizontal(|ui| {
         ui.label("kp");
         ui.add(egui::TextEdit::singleline(&mut form.kp).desired_width(52.0));
@@ -120,23 +188,27 @@ pub fn tune_ui(ui: &mut Ui, form: &mut TuneForm, state: &TuneState<'_>) -> Optio
         ("in use", in_use, Color32::from_rgb(150, 150, 150)),
         ("typed", typed.filter(|t| Some(*t) != form.proposed[m]), Color32::from_rgb(0x1f, 0x77, 0xb4)),
     ];
-    // One prediction per curve serves both its line of figures and its plotted step.
-    let predicted: Vec<(&str, Color32, tune::Predicted)> = curves
-        .iter()
-        .filter_map(|(name, gains, color)| {
-            let (kp, ki) = (*gains)?;
-            let p = tune::predict_step(&a.extended, kp, ki, &target);
+    // One prediction per curve serves both its line of figures and its plotted step; each is
+    // made once for its inputs, not every frame.
+    let mut kept = Vec::new();
+    let mut shown: Vec<(&str, Color32)> = Vec::new();
+    for (name, gains, color) in &curves {
+        let Some((kp, ki)) = *gains else { continue };
+        let key = PredictionKey { motor: m, kp, ki, target, model_generation: state.model_generation };
+        form.cache.get(key, &a.extended, &mut kept);
+        if let Some((_, p)) = kept.last() {
             ui.small(format!("{name} kp {kp:.3} ki {ki:.3}: {}", summary(p.metrics.as_ref())));
-            Some((*name, *color, p))
-        })
-        .collect();
+        }
+        shown.push((name, *color));
+    }
     let plot = Plot::new(("tune prediction", m)).height(140.0).allow_scroll(false).legend(Legend::default());
     super::axes::with_axes(plot, "t [s] from the step", "speed [rad/s]").show(ui, |plot| {
-        for (name, color, p) in predicted {
-            let pts: Vec<[f64; 2]> = p.trace_t_s.into_iter().zip(p.trace_speed_rad_s).map(|(a, b)| [a, b]).collect();
-            plot.line(Line::new(name, PlotPoints::from(pts)).color(color));
+        for ((name, color), (_, p)) in shown.iter().zip(&kept) {
+            let pts: Vec<[f64; 2]> = p.trace_t_s.iter().zip(&p.trace_speed_rad_s).map(|(&a, &b)| [a, b]).collect();
+            plot.line(Line::new(*name, PlotPoints::from(pts)).color(*color));
         }
     });
+    form.cache.entries = kept;
     if typed.is_none() && !(form.kp.is_empty() && form.ki.is_empty()) {
         ui.colored_label(Color32::from_rgb(230, 160, 40), "kp and ki must be numbers");
     }

@@ -10,11 +10,11 @@ pub mod steps;
 pub mod tune;
 
 use ident::folds::scoreable;
-use ident::{Finding, MotorModel, Series, Statistic, analyse_motor, closed_loop, fit_percent};
+use ident::{Finding, Series, Statistic, analyse_motor, closed_loop, fit_percent};
 use model::Pi;
 use serde_json::{Value, json};
 
-pub use ident::MotorAnalysis;
+pub use ident::{MotorAnalysis, MotorModel};
 pub use load::{AnalysisError, LoadOptions, RunData, VoltageColumn, load, load_with};
 
 /// The firmware's gains, for closed-loop runs whose file does not say (CSV).

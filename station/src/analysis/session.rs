@@ -108,3 +108,43 @@ impl Job {
         }
     }
 }
+
+/// A gain design running on its own thread (a search of some 100 closed-loop simulations,
+/// too long for a frame): the Tune panel asks, the frame goes on, the result comes back.
+#[derive(Debug)]
+pub struct DesignJob {
+    motor: usize,
+    rx: Receiver<crate::analysis::tune::Gains>,
+}
+
+impl DesignJob {
+    /// Designs gains for motor index `motor` on `model` for `target`, on a thread named
+    /// `design`; `waker` is called when they are there.
+    pub fn start(
+        motor: usize,
+        model: ident::MotorModel,
+        target: crate::analysis::tune::Target,
+        waker: Waker,
+    ) -> std::io::Result<DesignJob> {
+        let (tx, rx) = sync_channel(1);
+        std::thread::Builder::new().name("design".into()).spawn(move || {
+            let _ = tx.send(crate::analysis::tune::design(&model, &target));
+            waker();
+        })?;
+        Ok(DesignJob { motor, rx })
+    }
+
+    /// The motor index being designed for.
+    pub fn motor(&self) -> usize {
+        self.motor
+    }
+
+    /// The gains once they are there; `Err` when the design thread died.
+    pub fn poll(&self) -> Option<Result<crate::analysis::tune::Gains, AnalysisError>> {
+        match self.rx.try_recv() {
+            Ok(g) => Some(Ok(g)),
+            Err(TryRecvError::Empty) => None,
+            Err(TryRecvError::Disconnected) => Some(Err(AnalysisError::Died)),
+        }
+    }
+}

@@ -5,7 +5,7 @@
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
-use crate::analysis::session::{AnalysisError, Job, Outcome};
+use crate::analysis::session::{AnalysisError, DesignJob, Job, Outcome};
 use crate::link::{Command, Failure, LinkConfig, LinkHandle, Waker};
 use crate::record::live::{self, LiveRecorder};
 use crate::record::replay::Timeline;
@@ -19,6 +19,8 @@ pub struct AnalysisRun {
     job: Option<Job>,
     outcome: Option<Outcome>,
     error: Option<AnalysisError>,
+    /// Counts the outcomes taken, so what was computed from one is known stale.
+    generation: u64,
 }
 
 impl AnalysisRun {
@@ -29,6 +31,11 @@ impl AnalysisRun {
     /// The last finished analysis of this session.
     pub fn outcome(&self) -> Option<&Outcome> {
         self.outcome.as_ref()
+    }
+
+    /// Which outcome this is: a new analysis, a new number.
+    pub fn generation(&self) -> u64 {
+        self.generation
     }
 
     /// Why the last analysis gave no report.
@@ -44,6 +51,7 @@ impl AnalysisRun {
         match result {
             Ok(o) => {
                 self.outcome = Some(o);
+                self.generation += 1;
                 self.error = None;
             }
             Err(e) => self.error = Some(e),
@@ -87,6 +95,8 @@ pub struct Session {
     foxglove_note: Option<String>,
     /// A replay's events, served to Foxglove as the cursor passes them.
     paced: crate::foxglove::paced::PacedReplay,
+    /// The gain design running for the Tune panel, if any.
+    design: Option<DesignJob>,
 }
 
 /// Commands sent together and awaited: the robot's answers are counted from the moment the
@@ -174,6 +184,7 @@ impl Session {
             foxglove: None,
             foxglove_note: None,
             paced: Default::default(),
+            design: None,
         }
     }
 
@@ -205,6 +216,63 @@ impl Session {
     pub fn expect_step(&mut self, motor: usize, model: ident::MotorModel, terms: Vec<String>, kp: f64, ki: f64) {
         if let Some(slot) = self.pending_predictions.get_mut(motor) {
             *slot = Some(PendingPrediction { since_t_s: self.store.last_t_s(), model, terms, kp, ki });
+        }
+    }
+
+    /// Designs gains for motor index `motor` on its fitted extended model, on a thread of its
+    /// own; [`poll_design`](Self::poll_design) takes the result. `false` (nothing started)
+    /// without an analysis of that motor, or while another design runs.
+    pub fn propose_gains(&mut self, motor: usize, target: crate::analysis::tune::Target) -> bool {
+        if self.design.is_some() {
+            return false;
+        }
+        let Some(a) = self.analysis.outcome().and_then(|o| o.report.motors.iter().find(|a| a.motor == motor)) else {
+            return false;
+        };
+        match DesignJob::start(motor, a.extended.clone(), target, self.waker.clone()) {
+            Ok(job) => {
+                self.design = Some(job);
+                true
+            }
+            Err(e) => {
+                self.analysis.error = Some(AnalysisError::CannotStart { reason: e.to_string() });
+                false
+            }
+        }
+    }
+
+    /// The motor index a design runs for now.
+    pub fn designing(&self) -> Option<usize> {
+        self.design.as_ref().map(DesignJob::motor)
+    }
+
+    /// The gains of a design that has just finished, with its motor index; never waits.
+    pub fn poll_design(&mut self) -> Option<(usize, crate::analysis::tune::Gains)> {
+        let result = self.design.as_ref()?.poll()?;
+        let job = self.design.take()?;
+        match result {
+            Ok(g) => Some((job.motor(), g)),
+            Err(e) => {
+                self.analysis.error = Some(e);
+                None
+            }
+        }
+    }
+
+    /// Sends gains from the Tune panel to motor index `motor` and, when the session has a
+    /// model of it, awaits its next reference step to predict it.
+    pub fn send_tuned(&mut self, motor: usize, kp: f64, ki: f64) {
+        let which = if motor == 0 { protocol::Motor::Left } else { protocol::Motor::Right };
+        self.send(Command::SetGains { motor: which, kp: kp as f32, ki: ki as f32 });
+        let model = self.analysis.outcome().and_then(|o| {
+            o.report
+                .motors
+                .iter()
+                .find(|a| a.motor == motor)
+                .map(|a| (a.extended.clone(), a.terms.iter().map(|t| t.name().to_owned()).collect::<Vec<_>>()))
+        });
+        if let Some((model, terms)) = model {
+            self.expect_step(motor, model, terms, kp, ki);
         }
     }
 
@@ -280,6 +348,7 @@ impl Session {
         self.experiment_note = None;
         self.last_experiment = None;
         self.pending_predictions = [None, None];
+        self.design = None;
     }
 
     /// What the session holds: samples, markers, the robot's answers (the store).
