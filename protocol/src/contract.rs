@@ -58,17 +58,7 @@ impl Limits {
 
 /// The names recordings use: one topic per message type, and its schema's name.
 pub mod names {
-    /// Topic and schema name of each message type; the schema is named `turtlebot.<Name>`.
-    pub const TOPICS: [(&str, &str); 8] = [
-        (HELLO, "Hello"),
-        (SAMPLE, "Sample"),
-        (ACK, "Ack"),
-        (PARAMS, "Params"),
-        (LOG, "Log"),
-        (MODE, "Mode"),
-        (DOWNLINK, "Downlink"),
-        (PREDICTION, "Prediction"),
-    ];
+    // The JSON topics' table (path, type, schema) is the station's `record::Topic`.
     pub const HELLO: &str = "/uplink/hello";
     pub const SAMPLE: &str = "/uplink/sample";
     pub const ACK: &str = "/uplink/ack";
@@ -84,11 +74,6 @@ pub mod names {
     pub const RAW_DOWNLINK: &str = "/raw/downlink";
     /// Prefix of every schema name.
     pub const SCHEMA_PREFIX: &str = "turtlebot.";
-
-    /// The schema name of a JSON topic, e.g. `turtlebot.Sample`; `None` for the raw topics.
-    pub fn schema_name(topic: &str) -> Option<&'static str> {
-        TOPICS.iter().find(|(t, _)| *t == topic).map(|(_, n)| *n)
-    }
 }
 
 /// A motor word the user typed is none of `left`, `right`, `both`, `1`, `2`.

@@ -178,10 +178,11 @@ fn the_shipped_layout_plots_fields_the_server_serves() {
         };
         for p in paths {
             let (topic, field) = p.split_once('.').map_or((p.as_str(), None), |(t, f)| (t, Some(f)));
-            assert!(station::record::JSON_TOPICS.contains(&topic), "{id}: {topic} is not served");
+            let served = station::record::Topic::of_path(topic);
+            assert!(served.is_some(), "{id}: {topic} is not served");
             if let Some(f) = field {
                 let name = f.split('[').next().unwrap();
-                let schema: Value = serde_json::from_str(&station::record::schema::schema(topic)).unwrap();
+                let schema: Value = serde_json::from_str(&served.unwrap().schema()).unwrap();
                 assert!(schema["properties"][name].is_object(), "{id}: {topic} has no field {name}");
             }
             checked += 1;

@@ -31,7 +31,7 @@ use tokio_tungstenite::tungstenite::handshake::server::{ErrorResponse, Request, 
 use tokio_tungstenite::tungstenite::http::HeaderValue;
 
 use crate::link::Inbound;
-use crate::record::{JSON_TOPICS, json_message, schema, schema_name};
+use crate::record::{Topic, json_message};
 
 /// The subprotocols spoken: the protocol's name, and the SDK's name for the same v1.
 const SUBPROTOCOLS: [&str; 2] = ["foxglove.websocket.v1", "foxglove.sdk.v1"];
@@ -93,11 +93,6 @@ impl std::fmt::Debug for FoxgloveServer {
     }
 }
 
-/// Channel ids: 1 + the topic's place in [`JSON_TOPICS`].
-fn channel_of(topic: &str) -> Option<u64> {
-    JSON_TOPICS.iter().position(|t| *t == topic).map(|i| i as u64 + 1)
-}
-
 impl FoxgloveServer {
     /// Listens on `addr` (only there: a loopback address keeps it on this machine) and serves.
     /// Binding happens here, so a taken port is an error now, not a silent thread.
@@ -155,7 +150,7 @@ impl FoxgloveServer {
             return;
         }
         let Ok(Some((topic, log_time_ns))) = json_message(event, &mut self.buf) else { return };
-        let Some(channel) = channel_of(topic) else { return };
+        let channel = topic.channel_id();
         for c in clients.values_mut() {
             let Some(&sub) = c.subscriptions.get(&channel) else { continue };
             match c.tx.try_send(Message::Binary(message_data(sub, log_time_ns, &self.buf).into())) {
@@ -197,16 +192,16 @@ fn greeting() -> [String; 2] {
         "metadata": {},
         "sessionId": format!("{}", crate::link::host_time_ns()),
     });
-    let channels: Vec<serde_json::Value> = JSON_TOPICS
+    let channels: Vec<serde_json::Value> = Topic::ALL
         .iter()
         .map(|t| {
             json!({
-                "id": channel_of(t),
-                "topic": t,
+                "id": t.channel_id(),
+                "topic": t.path(),
                 "encoding": "json",
-                "schemaName": schema_name(t),
+                "schemaName": t.schema_name(),
                 "schemaEncoding": "jsonschema",
-                "schema": schema::schema(t),
+                "schema": t.schema(),
             })
         })
         .collect();
@@ -316,7 +311,7 @@ fn handle(shared: &Shared, id: u64, text: &str) {
     match op {
         ClientOp::Subscribe { subscriptions } => {
             for s in subscriptions {
-                if (1..=JSON_TOPICS.len() as u64).contains(&s.channel_id) {
+                if Topic::of_channel(s.channel_id).is_some() {
                     c.subscriptions.insert(s.channel_id, s.id);
                 }
             }
@@ -342,9 +337,9 @@ mod tests {
         assert_eq!(info["op"], "serverInfo");
         let adv: serde_json::Value = serde_json::from_str(&adv).unwrap_or_default();
         let channels = adv["channels"].as_array().cloned().unwrap_or_default();
-        assert_eq!(channels.len(), JSON_TOPICS.len());
-        let sample = channels.iter().find(|c| c["topic"] == schema::SAMPLE).cloned().unwrap_or_default();
+        assert_eq!(channels.len(), Topic::ALL.len());
+        let sample = channels.iter().find(|c| c["topic"] == Topic::Sample.path()).cloned().unwrap_or_default();
         assert_eq!(sample["schemaName"], "turtlebot.Sample");
-        assert_eq!(sample["schema"], schema::schema(schema::SAMPLE));
+        assert_eq!(sample["schema"], Topic::Sample.schema());
     }
 }

@@ -23,7 +23,10 @@ pub struct PacedReplay {
 }
 
 /// Whether the event goes out on a topic: only these are kept (about one per sample).
-pub use crate::record::has_json_message as servable;
+/// Whether an event is served (it makes a JSON message on a topic).
+pub fn servable(event: &crate::link::Inbound) -> bool {
+    crate::record::Topic::of_event(event).is_some()
+}
 
 /// A sample (the robot's, or the course firmware's bare floats): the one kind a jump may skip,
 /// because the plots only need the last seconds of them. Settings, acks and logs passed on the

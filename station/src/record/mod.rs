@@ -11,6 +11,7 @@ pub mod mat;
 pub mod read;
 pub mod replay;
 pub mod schema;
+pub mod topic;
 
 use std::collections::BTreeMap;
 use std::fs::File;
@@ -22,7 +23,6 @@ use protocol::frame::encode_body;
 use protocol::{MAX_BODY_LEN, PROTOCOL_VERSION, Uplink};
 
 use crate::link::{Inbound, LinkConfig, Source};
-use schema::{AckJson, HelloJson, LogJson, ModeJson, SampleJson};
 
 /// How often a chunk is closed at the latest: what a kill can lose.
 pub const CHUNK_EVERY: Duration = Duration::from_secs(1);
@@ -47,27 +47,7 @@ pub enum RecordError {
     RecorderDied { path: PathBuf },
 }
 
-/// The topics whose messages are JSON with a JSON Schema: the recording's, and what the
-/// Foxglove server advertises.
-pub const JSON_TOPICS: [&str; 8] = [
-    schema::HELLO,
-    schema::SAMPLE,
-    schema::ACK,
-    schema::PARAMS,
-    schema::LOG,
-    schema::MODE,
-    schema::DOWNLINK,
-    schema::PREDICTION,
-];
-
-/// The schema name of a JSON topic, e.g. `turtlebot.Sample`.
-pub fn schema_name(topic: &str) -> String {
-    format!(
-        "{}{}",
-        protocol::contract::names::SCHEMA_PREFIX,
-        protocol::contract::names::schema_name(topic).unwrap_or("Downlink")
-    )
-}
+pub use topic::{Topic, json_message};
 
 /// What the metadata record says about a session.
 pub fn describe_source(config: &LinkConfig) -> String {
@@ -139,9 +119,9 @@ impl<W: Write + Seek> Recorder<W> {
             .compression_level(1);
         let mut writer = options.create(w)?;
         let mut ids = BTreeMap::new();
-        for topic in JSON_TOPICS {
-            let schema_id = writer.add_schema(&schema_name(topic), "jsonschema", schema::schema(topic).as_bytes())?;
-            ids.insert(topic, writer.add_channel(schema_id, topic, "json", &BTreeMap::new())?);
+        for topic in Topic::ALL {
+            let schema_id = writer.add_schema(&topic.schema_name(), "jsonschema", topic.schema().as_bytes())?;
+            ids.insert(topic.path(), writer.add_channel(schema_id, topic.path(), "json", &BTreeMap::new())?);
         }
         for topic in [schema::RAW_UPLINK, schema::RAW_DOWNLINK] {
             let mut meta = BTreeMap::new();
@@ -206,7 +186,7 @@ impl<W: Write + Seek> Recorder<W> {
         }
         let mut buf = std::mem::take(&mut self.json_buf);
         let written = match json_message(event, &mut buf) {
-            Ok(Some((topic, t))) => self.put(topic, t, &buf),
+            Ok(Some((topic, t))) => self.put(topic.path(), t, &buf),
             Ok(None) => Ok(()),
             Err(e) => Err(e.into()),
         };
@@ -244,76 +224,13 @@ impl<W: Write + Seek> Recorder<W> {
     }
 }
 
-/// Whether [`json_message`] makes a message of `event`, without writing it: its twin, kept
-/// beside it so the two cannot disagree (a unit test holds them together).
-pub fn has_json_message(event: &Inbound) -> bool {
-    matches!(event, Inbound::Uplink { .. } | Inbound::Prediction(_) | Inbound::Legacy { .. } | Inbound::Downlink { .. })
-}
-
-/// The JSON message an event makes on its topic, as the recording writes it and the Foxglove
-/// server serves it (one encoding for both, so they cannot disagree): written into `buf`,
-/// returning the topic and log time. Events that carry no JSON message give `None`.
-pub fn json_message(event: &Inbound, buf: &mut Vec<u8>) -> Result<Option<(&'static str, u64)>, serde_json::Error> {
-    buf.clear();
-    let (topic, t) = match event {
-        Inbound::Uplink { msg, host_time_ns: t } => {
-            let t = *t;
-            match msg {
-                Uplink::Hello { protocol, firmware, period_us } => {
-                    let h = HelloJson {
-                        protocol: *protocol,
-                        firmware: firmware.as_str().to_owned(),
-                        period_us: *period_us,
-                    };
-                    serde_json::to_writer(&mut *buf, &h)?;
-                    (schema::HELLO, t)
-                }
-                Uplink::Sample(s) => {
-                    serde_json::to_writer(&mut *buf, &SampleJson::from_sample(s))?;
-                    (schema::SAMPLE, t)
-                }
-                Uplink::Ack { seq, status } => {
-                    serde_json::to_writer(&mut *buf, &AckJson { seq: *seq, status: *status })?;
-                    (schema::ACK, t)
-                }
-                Uplink::Params(p) => {
-                    serde_json::to_writer(&mut *buf, p)?;
-                    (schema::PARAMS, t)
-                }
-                Uplink::Log { text } => {
-                    serde_json::to_writer(&mut *buf, &LogJson { text: text.as_str().to_owned() })?;
-                    (schema::LOG, t)
-                }
-                Uplink::Mode { open_loop } => {
-                    serde_json::to_writer(&mut *buf, &ModeJson { open_loop: *open_loop })?;
-                    (schema::MODE, t)
-                }
-            }
-        }
-        Inbound::Prediction(p) => {
-            serde_json::to_writer(&mut *buf, p.as_ref())?;
-            (schema::PREDICTION, crate::link::host_time_ns())
-        }
-        Inbound::Legacy { seq, t_us, sample, host_time_ns } => {
-            serde_json::to_writer(&mut *buf, &SampleJson::from_legacy(*seq, *t_us, sample))?;
-            (schema::SAMPLE, *host_time_ns)
-        }
-        Inbound::Downlink { msg, host_time_ns } => {
-            serde_json::to_writer(&mut *buf, msg)?;
-            (schema::DOWNLINK, *host_time_ns)
-        }
-        _ => return Ok(None),
-    };
-    Ok(Some((topic, t)))
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
 
-    /// `has_json_message` says yes exactly where `json_message` writes a message.
+    /// Exactly the events with a topic make a JSON message.
     #[test]
-    fn the_cheap_check_agrees_with_the_encoder() {
+    fn the_events_with_a_topic_are_the_ones_with_a_message() {
         let events = [
             Inbound::Uplink { msg: Uplink::Sample(protocol::Sample::default()), host_time_ns: 1 },
             Inbound::Uplink { msg: Uplink::Mode { open_loop: [false; 2] }, host_time_ns: 1 },
@@ -326,7 +243,9 @@ mod tests {
         ];
         let mut buf = Vec::new();
         for e in &events {
-            assert_eq!(has_json_message(e), json_message(e, &mut buf).unwrap().is_some(), "{e:?}");
+            let written = json_message(e, &mut buf).unwrap().map(|(t, _)| t);
+            assert_eq!(Topic::of_event(e), written, "{e:?}");
         }
+        assert_eq!(events.iter().filter(|e| Topic::of_event(e).is_some()).count(), 4);
     }
 }

@@ -10,11 +10,11 @@ use std::io::{BufReader, Read, Seek, SeekFrom};
 use std::path::Path;
 
 use mcap::sans_io::LinearReaderOptions;
-use protocol::{Downlink, Uplink};
+
 use serde::Serialize;
 
 use super::RecordError;
-use super::schema::{self, AckJson, HelloJson, LogJson, ModeJson, ParamsJson, SampleJson};
+use super::schema::{self, SampleJson};
 use crate::link::Inbound;
 use crate::store::Store;
 
@@ -166,50 +166,10 @@ pub(crate) fn starts_with_magic(path: &Path) -> bool {
 /// A recorded message as the event a live link would have produced: replay and analysis go
 /// through the same door as live data. Unknown or unparsable messages give `None`.
 pub fn to_inbound(m: &RawMessage) -> Option<Inbound> {
-    let t = m.log_time;
-    let up = |msg| Some(Inbound::Uplink { msg, host_time_ns: t });
-    match m.topic.as_str() {
-        schema::SAMPLE => {
-            let s: SampleJson = serde_json::from_slice(&m.data).ok()?;
-            match s.to_sample() {
-                Some(full) => up(Uplink::Sample(full)),
-                None => Some(Inbound::Legacy { seq: s.seq, t_us: s.t_us, sample: s.to_legacy(), host_time_ns: t }),
-            }
-        }
-        schema::HELLO => {
-            let h: HelloJson = serde_json::from_slice(&m.data).ok()?;
-            let firmware = h.firmware.chars().take(32).collect::<String>();
-            let mut name = protocol::FirmwareName::new();
-            for c in firmware.chars() {
-                if name.push(c).is_err() {
-                    break;
-                }
-            }
-            up(Uplink::Hello { protocol: h.protocol, firmware: name, period_us: h.period_us })
-        }
-        schema::ACK => {
-            let a: AckJson = serde_json::from_slice(&m.data).ok()?;
-            up(Uplink::Ack { seq: a.seq, status: a.status })
-        }
-        schema::PARAMS => up(Uplink::Params(serde_json::from_slice::<ParamsJson>(&m.data).ok()?)),
-        schema::LOG => {
-            let l: LogJson = serde_json::from_slice(&m.data).ok()?;
-            let mut text = protocol::LogText::new();
-            for c in l.text.chars() {
-                if text.push(c).is_err() {
-                    break;
-                }
-            }
-            up(Uplink::Log { text })
-        }
-        schema::PREDICTION => Some(Inbound::Prediction(Box::new(serde_json::from_slice(&m.data).ok()?))),
-        schema::MODE => up(Uplink::Mode { open_loop: serde_json::from_slice::<ModeJson>(&m.data).ok()?.open_loop }),
-        schema::DOWNLINK => {
-            Some(Inbound::Downlink { msg: serde_json::from_slice::<Downlink>(&m.data).ok()?, host_time_ns: t })
-        }
-        schema::RAW_UPLINK => Some(Inbound::RawUplink { body: m.data.clone(), host_time_ns: t }),
-        _ => None,
+    if let Some(topic) = super::Topic::of_path(&m.topic) {
+        return topic.read(&m.data, m.log_time);
     }
+    (m.topic == schema::RAW_UPLINK).then(|| Inbound::RawUplink { body: m.data.clone(), host_time_ns: m.log_time })
 }
 
 /// What `groundstation info` reports.

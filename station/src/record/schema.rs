@@ -3,8 +3,6 @@
 //! Field names are the protocol's (serde's) names, so a recording reads the same in Foxglove,
 //! PlotJuggler, Python and this station.
 
-use protocol::Downlink;
-use protocol::contract::names;
 use protocol::legacy::LegacySample;
 use protocol::{Params, Sample, Status};
 use schemars::JsonSchema;
@@ -125,39 +123,21 @@ pub struct ModeJson {
     pub open_loop: [bool; 2],
 }
 
-/// The JSON Schema of each JSON topic, derived from the type its messages are written from
-/// (`Downlink` externally tagged, as serde writes it), titled with the protocol's name for it.
-pub fn schema(topic: &str) -> String {
-    let mut schema = match topic {
-        SAMPLE => schemars::schema_for!(SampleJson),
-        HELLO => schemars::schema_for!(HelloJson),
-        ACK => schemars::schema_for!(AckJson),
-        PARAMS => schemars::schema_for!(ParamsJson),
-        LOG => schemars::schema_for!(LogJson),
-        MODE => schemars::schema_for!(ModeJson),
-        PREDICTION => schemars::schema_for!(crate::recorded::Prediction),
-        _ => schemars::schema_for!(Downlink),
-    };
-    let name = names::schema_name(topic).unwrap_or("Downlink");
-    schema.insert("title".into(), format!("{}{name}", names::SCHEMA_PREFIX).into());
-    schema.to_value().to_string()
-}
-
 #[cfg(test)]
 mod tests {
-    use super::*;
+    use crate::record::Topic;
 
     #[test]
     fn schemas_name_the_types_fields_and_variants() {
-        let sample: serde_json::Value = serde_json::from_str(&schema(SAMPLE)).expect("JSON");
+        let sample: serde_json::Value = serde_json::from_str(&Topic::Sample.schema()).expect("JSON");
         assert_eq!(sample["title"], "turtlebot.Sample");
         assert!(sample["properties"]["speed_rad_s"].is_object());
         assert_eq!(sample["required"], serde_json::json!(["seq", "t_us"]));
-        let downlink = schema(DOWNLINK);
+        let downlink = Topic::Downlink.schema();
         for variant in ["Hello", "Key", "SetReference", "SetGains", "Stream", "SetAntiWindup"] {
             assert!(downlink.contains(&format!("\"{variant}\"")), "{variant} in {downlink}");
         }
-        let ack = schema(ACK);
+        let ack = Topic::Ack.schema();
         assert!(ack.contains("OutOfRange") && ack.contains("Malformed"), "{ack}");
     }
 }
