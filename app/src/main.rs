@@ -7,6 +7,8 @@ use groundstation::cli::{self, Cmd};
 use groundstation::ui::StationApp;
 
 fn main() -> ExitCode {
+    // A damaged MAT file is an error naming it, not a Rust panic message on stderr.
+    station::record::mat::quiet_reader_panics();
     match run() {
         Ok(code) => code,
         Err(e) => {

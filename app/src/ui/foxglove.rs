@@ -6,7 +6,7 @@ use egui::{Color32, Ui};
 
 use super::Intent;
 
-/// The address being typed, and whether the server is on.
+/// The address being typed (whether the server is on is the session's: [`FoxgloveState`]).
 #[derive(Debug, Clone, PartialEq)]
 pub struct FoxgloveForm {
     pub addr: String,

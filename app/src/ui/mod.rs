@@ -339,8 +339,8 @@ impl StationApp {
         intents
     }
 
-    /// How long new data waits for a frame: 1/max rate while data is in view, a second for a
-    /// paused live view (which redraws on input).
+    /// How long new data waits for a frame: 1/max rate while data is in view, five seconds
+    /// (`PAUSED_WAKE_MS`) for a paused live view, which redraws on input.
     pub fn repaint_pace(&self) -> u64 {
         let live_paused = self.view.paused && !self.session.replaying();
         if live_paused { PAUSED_WAKE_MS } else { (1000.0 / self.redraw.hz()).round() as u64 }

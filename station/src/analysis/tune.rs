@@ -28,27 +28,48 @@ impl Default for Target {
     }
 }
 
+/// Why a `--target` does not parse.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum TargetError {
+    #[error("“{part}”: expected KEY=VALUE")]
+    NotKeyValue { part: String },
+    #[error("“{text}” is not a number")]
+    NotANumber { text: String },
+    #[error("“{text}”: expected FROM:TO, e.g. 0:8")]
+    NotAStep { text: String },
+    #[error("“{key}” is not a target key: use settle_s, overshoot_pct or step")]
+    UnknownKey { key: String },
+    #[error("the target step must change, within the firmware's ±{max_rad_s} rad/s")]
+    BadStep { max_rad_s: f32 },
+}
+
 /// `settle_s=0.8,overshoot_pct=2,step=0:8` (any subset), over the default.
-pub fn parse_target(s: &str) -> Result<Target, String> {
+pub fn parse_target(s: &str) -> Result<Target, TargetError> {
     let mut t = Target::default();
     for part in s.split(',').map(str::trim).filter(|p| !p.is_empty()) {
-        let (k, v) = part.split_once('=').ok_or_else(|| format!("“{part}”: expected KEY=VALUE"))?;
+        let (k, v) = part.split_once('=').ok_or_else(|| TargetError::NotKeyValue { part: part.to_owned() })?;
         let num = |x: &str| {
-            x.trim().parse::<f64>().ok().filter(|v| v.is_finite()).ok_or_else(|| format!("“{x}” is not a number"))
+            x.trim()
+                .parse::<f64>()
+                .ok()
+                .filter(|v| v.is_finite())
+                .ok_or_else(|| TargetError::NotANumber { text: x.to_owned() })
         };
         match k.trim() {
             "settle_s" => t.settle_s = Some(num(v)?),
             "overshoot_pct" => t.overshoot_pct = num(v)?,
             "step" => {
-                let (a, b) = v.split_once(':').ok_or_else(|| format!("“{v}”: expected FROM:TO, e.g. 0:8"))?;
+                let (a, b) = v.split_once(':').ok_or_else(|| TargetError::NotAStep { text: v.to_owned() })?;
                 t.from_rad_s = num(a)?;
                 t.to_rad_s = num(b)?;
             }
-            other => return Err(format!("“{other}” is not a target key: use settle_s, overshoot_pct or step")),
+            other => return Err(TargetError::UnknownKey { key: other.to_owned() }),
         }
     }
-    if t.from_rad_s == t.to_rad_s || t.from_rad_s.abs() > 20.0 || t.to_rad_s.abs() > 20.0 {
-        return Err("the target step must change, within the firmware's ±20 rad/s".into());
+    let max_rad_s = Limits::FIRMWARE.max_reference_rad_s;
+    let within = |x: f64| x.abs() <= f64::from(max_rad_s);
+    if t.from_rad_s == t.to_rad_s || !within(t.from_rad_s) || !within(t.to_rad_s) {
+        return Err(TargetError::BadStep { max_rad_s });
     }
     Ok(t)
 }
@@ -396,9 +417,9 @@ mod tests {
         assert_eq!(parse_target("").unwrap(), Target::default());
         let t = parse_target("settle_s=0.8, overshoot_pct=2, step=-4:4").unwrap();
         assert_eq!((t.settle_s, t.overshoot_pct, t.from_rad_s, t.to_rad_s), (Some(0.8), 2.0, -4.0, 4.0));
-        assert!(parse_target("speed=3").unwrap_err().contains("not a target key"));
+        assert!(parse_target("speed=3").unwrap_err().to_string().contains("not a target key"));
         assert!(parse_target("step=4:4").is_err());
-        assert!(parse_target("overshoot_pct=abc").unwrap_err().contains("not a number"));
+        assert!(parse_target("overshoot_pct=abc").unwrap_err().to_string().contains("not a number"));
     }
 
     /// Issue #23 item 6: "Send gains" at 12 rad/s predicts the next step from 12, where the

@@ -30,7 +30,28 @@ pub enum Failure {
     /// Never sent: outside the firmware's limits, checked here first.
     OutOfLimits(protocol::OutOfRange),
     /// Never sent: the source takes no commands, or there is no link.
-    NotSent(String),
+    NotSent(NotSent),
+}
+
+/// Why a command never left the station.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum NotSent {
+    #[error("not connected")]
+    NotConnected,
+    #[error("not connected: the link is down, reconnecting")]
+    LinkDown,
+    #[error("a replay takes no commands")]
+    Replay,
+    #[error("the course firmware takes no commands")]
+    CourseFirmware,
+    #[error("{cmd} needs protocol v{needs}, and the robot has not yet said which version it speaks")]
+    VersionUnknown { cmd: Command, needs: u16 },
+    #[error("{cmd} needs protocol v{needs}; the robot's firmware speaks v{robot} (update it)")]
+    OldRobot { cmd: Command, needs: u16, robot: u16 },
+    #[error("too many commands queued")]
+    QueueFull,
+    #[error("the link has ended")]
+    LinkEnded,
 }
 
 impl fmt::Display for Failure {

@@ -1,6 +1,7 @@
 //! The link to the robot: one named I/O thread per connection, bounded channels both ways, no
 //! egui. Everything the robot says and everything sent to it comes out as [`Inbound`] events —
-//! the one door through which live data (and, later, replayed data) enters the station.
+//! the one door through which live data and replayed recordings (`record::replay` builds the
+//! same handle) enter the station.
 
 mod backlog;
 pub mod command;
@@ -26,14 +27,10 @@ use protocol::{Decoder, Downlink, PROTOCOL_VERSION, Uplink};
 pub use backlog::Backlog;
 use backlog::HELD_CAPACITY;
 use command::{Action, Tracker};
-pub use command::{Command, CommandEvent, Failure};
+pub use command::{Command, CommandEvent, Failure, NotSent};
 pub use event::{BadFrame, Inbound};
 pub use transport::Clock;
 use transport::{OnStall, Transport};
-
-/// Why a command was not sent while the link is down: said by the session at once, and by the
-/// link thread for commands that reached it while it reconnects.
-pub const LINK_DOWN: &str = "not connected: the link is down, reconnecting";
 
 /// Called after a batch of events, so the UI repaints (`ctx.request_repaint()`).
 pub type Waker = Arc<dyn Fn() + Send + Sync>;
@@ -226,31 +223,27 @@ impl LinkHandle {
     /// reason, before anything is sent.
     pub fn send(&self, cmd: Command) -> Result<(), Failure> {
         if self.read_only {
-            return Err(Failure::NotSent("a replay takes no commands".into()));
+            return Err(Failure::NotSent(NotSent::Replay));
         }
         if self.legacy {
-            return Err(Failure::NotSent("the course firmware takes no commands".into()));
+            return Err(Failure::NotSent(NotSent::CourseFirmware));
         }
         let needs = cmd.since_version();
         if needs > protocol::MIN_PROTOCOL_VERSION {
             match self.robot_protocol() {
                 None => {
-                    return Err(Failure::NotSent(format!(
-                        "{cmd} needs protocol v{needs}, and the robot has not yet said which version it speaks"
-                    )));
+                    return Err(Failure::NotSent(NotSent::VersionUnknown { cmd, needs }));
                 }
                 Some(v) if v < needs => {
-                    return Err(Failure::NotSent(format!(
-                        "{cmd} needs protocol v{needs}; the robot's firmware speaks v{v} (update it)"
-                    )));
+                    return Err(Failure::NotSent(NotSent::OldRobot { cmd, needs, robot: v }));
                 }
                 Some(_) => {}
             }
         }
         cmd.check(&Limits::FIRMWARE).map_err(Failure::OutOfLimits)?;
         self.commands.try_send(Outbound::Command(cmd)).map_err(|e| match e {
-            TrySendError::Full(_) => Failure::NotSent("too many commands queued".into()),
-            TrySendError::Disconnected(_) => Failure::NotSent("the link has ended".into()),
+            TrySendError::Full(_) => Failure::NotSent(NotSent::QueueFull),
+            TrySendError::Disconnected(_) => Failure::NotSent(NotSent::LinkEnded),
         })
     }
 
@@ -654,7 +647,7 @@ impl Worker {
         loop {
             match self.commands.try_recv() {
                 Ok(Outbound::Command(cmd)) => {
-                    let failure = Failure::NotSent(LINK_DOWN.into());
+                    let failure = Failure::NotSent(NotSent::LinkDown);
                     self.emit(Inbound::Command(CommandEvent::Failed { seq: None, cmd, failure }))?;
                     (self.waker)();
                 }

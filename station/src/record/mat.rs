@@ -136,10 +136,9 @@ fn normalise_header_text(bytes: &mut [u8]) {
 }
 
 /// `matrw` unwraps some errors on damaged input (an incomplete deflate stream panics): a
-/// damaged file must give an error, not end the station. The panic is caught, and its message
-/// kept from stderr on this thread only.
+/// damaged file must give an error, not end the station. The panic is caught here; whether its
+/// message also reaches stderr is the program's choice ([`quiet_reader_panics`]).
 fn parse(bytes: &[u8]) -> Result<matrw::MatFile, String> {
-    quiet_panics_here();
     QUIET.with(|q| q.set(true));
     let got = std::panic::catch_unwind(|| matrw::load_matfile_from_u8(bytes));
     QUIET.with(|q| q.set(false));
@@ -167,9 +166,11 @@ thread_local! {
     static QUIET: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
 }
 
-/// Installs, once, a panic hook that says nothing for a panic inside [`parse`] on its thread
-/// and hands every other panic to the hook that was there before.
-fn quiet_panics_here() {
+/// For a program (not a library) to call at its start: installs, once, a panic hook that says
+/// nothing for a panic caught inside the MAT reader on its thread (a damaged file, reported as
+/// an error naming it) and hands every other panic to the hook that was there before. The
+/// library never changes the process' panic hook by itself.
+pub fn quiet_reader_panics() {
     static ONCE: std::sync::Once = std::sync::Once::new();
     ONCE.call_once(|| {
         let previous = std::panic::take_hook();
@@ -352,6 +353,10 @@ pub fn to_mcap(path: &Path, run: &MatRun, layout: Option<&Layout>) -> Result<(Ve
     entries.insert("layout".to_owned(), layout.to_string());
     entries.insert("layout_reason".to_owned(), reason);
     entries.insert("samples".to_owned(), run.t_s.len().to_string());
+    entries.insert(
+        "log_time".to_owned(),
+        "the run's own clock (its time column, from 0 s): the MAT file holds no wall-clock time".to_owned(),
+    );
     rec.record(&Inbound::Metadata { name: "import".into(), entries }).map_err(write)?;
     let mut body = [0u8; 16];
     for k in 0..run.t_s.len() {
@@ -361,6 +366,8 @@ pub fn to_mcap(path: &Path, run: &MatRun, layout: Option<&Layout>) -> Result<(Ve
         }
         let Ok(sample) = layout.parse_body(&body) else { continue };
         let t_us = (run.t_s[k] * 1e6).round().max(0.0) as u64;
+        // The file has no wall-clock time: messages are logged on the run's own clock (its
+        // time column, from 0), and the metadata says so.
         let event = Inbound::Legacy { seq: run.seq[k], t_us, sample, host_time_ns: t_us * 1000 };
         rec.record(&event).map_err(write)?;
     }

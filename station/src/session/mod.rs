@@ -6,7 +6,7 @@ use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
 use crate::analysis::session::{AnalysisError, DesignJob, Job, Outcome};
-use crate::link::{Command, Failure, LinkConfig, LinkHandle, Waker};
+use crate::link::{Command, Failure, LinkConfig, LinkHandle, NotSent, Waker};
 use crate::record::live::{self, LiveRecorder};
 use crate::record::replay::Timeline;
 use crate::store::{LinkState, Store};
@@ -487,8 +487,8 @@ impl Session {
     pub fn send(&mut self, cmd: Command) {
         let result = match (&self.link, &self.store.link) {
             // A link still opening (`Idle` with a link) takes commands: they wait for it.
-            (None, _) | (Some(_), LinkState::Failed(_)) => Err(Failure::NotSent("not connected".into())),
-            (Some(_), LinkState::Lost(_)) => Err(Failure::NotSent(crate::link::LINK_DOWN.into())),
+            (None, _) | (Some(_), LinkState::Failed(_)) => Err(Failure::NotSent(NotSent::NotConnected)),
+            (Some(_), LinkState::Lost(_)) => Err(Failure::NotSent(NotSent::LinkDown)),
             (Some(l), _) => l.send(cmd),
         };
         if let Err(f) = result {

@@ -157,7 +157,10 @@ fn commands_are_tracked_by_seq() {
     s.ingest(Inbound::Command(CommandEvent::Sent { seq: 4, cmd, attempt: 1 }));
     s.ingest(Inbound::Command(CommandEvent::Sent { seq: 4, cmd, attempt: 2 }));
     s.ingest(Inbound::Command(CommandEvent::Confirmed { seq: 4, cmd, attempts: 2 }));
-    s.refused_locally(Command::SetReference { motor: Motor::Left, rad_s: 30.0 }, Failure::NotSent("outside".into()));
+    s.refused_locally(
+        Command::SetReference { motor: Motor::Left, rad_s: 30.0 },
+        Failure::NotSent(crate::link::NotSent::NotConnected),
+    );
     assert_eq!(s.commands.len(), 2);
     assert_eq!(s.commands[0].state, CommandState::Confirmed { attempts: 2 });
     assert!(matches!(s.commands[1].state, CommandState::Failed(Failure::NotSent(_))));
