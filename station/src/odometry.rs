@@ -20,6 +20,26 @@ pub fn integrate(t_s: &[f64], left_rad_s: &[f64], right_rad_s: &[f64]) -> Vec<Po
     integrate_with(t_s, left_rad_s, right_rad_s, WHEEL_RADIUS_M, TRACK_M)
 }
 
+/// The poses of a session's samples up to `until_t_s` (all of them live): what the path
+/// view draws.
+pub fn of_store(store: &crate::store::Store, until_t_s: Option<f64>) -> Vec<Pose> {
+    use crate::store::Signal;
+    let s = &store.series;
+    let n = until_t_s.map_or(s.t_s.len(), |t| s.t_s.partition_point(|&x| x <= t));
+    let col = |sig: Signal| s.trace(sig).values()[..n].iter().map(|v| f64::from(*v)).collect::<Vec<f64>>();
+    integrate(&s.t_s[..n], &col(Signal::Speed(0)), &col(Signal::Speed(1)))
+}
+
+/// The robot's forward speed, m/s, from its wheel speeds (rad/s).
+pub fn forward_speed_m_s(left_rad_s: f64, right_rad_s: f64) -> f64 {
+    WHEEL_RADIUS_M * (left_rad_s + right_rad_s) / 2.0
+}
+
+/// How far the poses went, m: the length of the path through them.
+pub fn distance_m(poses: &[Pose]) -> f64 {
+    poses.windows(2).map(|w| (w[1].x_m - w[0].x_m).hypot(w[1].y_m - w[0].y_m)).sum()
+}
+
 /// [`integrate`] for another robot's wheel radius and track.
 pub fn integrate_with(t_s: &[f64], left: &[f64], right: &[f64], radius_m: f64, track_m: f64) -> Vec<Pose> {
     let n = t_s.len().min(left.len()).min(right.len());
@@ -84,7 +104,7 @@ mod tests {
     #[test]
     fn a_steady_turn_closes_a_circle_of_the_right_radius() {
         // Left 4, right 6 rad/s: v = 0.17 m/s, ω = 0.034·2/0.165; radius v/ω = 0.4125 m.
-        let omega = 0.034 * 2.0 / 0.165;
+        let omega = WHEEL_RADIUS_M * 2.0 / TRACK_M;
         let period = std::f64::consts::TAU / omega;
         let n = (period / 0.001).round() as usize;
         let t: Vec<f64> = (0..=n).map(|k| k as f64 * period / n as f64).collect();
@@ -93,5 +113,15 @@ mod tests {
         assert!(end.x_m.abs() < 1e-6 && end.y_m.abs() < 1e-6, "back where it started: {end:?}");
         let far = poses.iter().map(|p| p.y_m).fold(0.0, f64::max);
         assert!((far - 2.0 * 0.4125).abs() < 1e-3, "diameter {far}");
+    }
+
+    #[test]
+    fn a_straight_run_goes_as_far_as_its_wheels_roll() {
+        // Both wheels at 10 rad/s for 2 s: 0.34 m/s, 0.68 m straight ahead.
+        let t: Vec<f64> = (0..=200).map(|k| f64::from(k) * 0.01).collect();
+        let poses = integrate(&t, &vec![10.0; t.len()], &vec![10.0; t.len()]);
+        assert!((forward_speed_m_s(10.0, 10.0) - 0.34).abs() < 1e-12);
+        assert!((distance_m(&poses) - 0.68).abs() < 1e-9, "{}", distance_m(&poses));
+        assert_eq!(forward_speed_m_s(5.0, -5.0), 0.0, "turning on the spot goes nowhere");
     }
 }

@@ -20,11 +20,9 @@ const MAX_POINTS: usize = 4000;
 const CHUNKS: usize = 24;
 
 /// The poses of the session up to `until_t_s` (all of it live).
+/// The poses the view draws (see [`odometry::of_store`]).
 pub fn poses(store: &Store, until_t_s: Option<f64>) -> Vec<Pose> {
-    let s = &store.series;
-    let n = until_t_s.map_or(s.t_s.len(), |t| s.t_s.partition_point(|&x| x <= t));
-    let col = |sig: Signal| s.trace(sig).values()[..n].iter().map(|v| f64::from(*v)).collect::<Vec<f64>>();
-    odometry::integrate(&s.t_s[..n], &col(Signal::Speed(0)), &col(Signal::Speed(1)))
+    odometry::of_store(store, until_t_s)
 }
 
 /// Blue → orange along `x` in 0..=1.
@@ -42,7 +40,7 @@ pub fn path_ui(ui: &mut Ui, store: &Store, view: &mut PathView, until_t_s: Optio
         ui.selectable_value(&mut view.by_speed, true, "colour by speed");
         match poses.last() {
             Some(p) => {
-                let distance: f64 = poses.windows(2).map(|w| (w[1].x_m - w[0].x_m).hypot(w[1].y_m - w[0].y_m)).sum();
+                let distance = odometry::distance_m(&poses);
                 ui.label(format!(
                     "at {:.2} s: x {:.3} m, y {:.3} m, heading {:.1}°, {:.2} m driven",
                     p.t_s,
@@ -57,14 +55,18 @@ pub fn path_ui(ui: &mut Ui, store: &Store, view: &mut PathView, until_t_s: Optio
             }
         }
     });
-    ui.small("odometry from the wheel speeds (r = 0.034 m, track 0.165 m): it drifts as wheels slip");
+    ui.small(format!(
+        "odometry from the wheel speeds (r = {} m, track {} m): it drifts as wheels slip",
+        protocol::contract::WHEEL_RADIUS_M,
+        protocol::contract::TRACK_M
+    ));
     let step = poses.len().div_ceil(MAX_POINTS).max(1);
     let thin: Vec<&Pose> = poses.iter().step_by(step).chain(poses.last()).collect();
     let speed_of = |p: &Pose| {
         let s = &store.series;
         let t = p.t_s;
         let w = |m| s.value_at(Signal::Speed(m), t).map_or(0.0, f64::from);
-        0.034 * (w(0) + w(1)) / 2.0
+        odometry::forward_speed_m_s(w(0), w(1))
     };
     let top_speed = thin.iter().map(|p| speed_of(p).abs()).fold(1e-9, f64::max);
     let (t0, t1) = (thin.first().map_or(0.0, |p| p.t_s), thin.last().map_or(1.0, |p| p.t_s));

@@ -42,9 +42,9 @@ impl Default for PlotView {
 
 /// Autoscale never shows less than this much of an axis: 2 rad/s of speed, 2 V of voltage.
 const MIN_SPAN: f64 = 2.0;
-/// The fixed ranges: the ceiling is near 12 rad/s, the clamp at 6 V.
+/// The fixed ranges: the ceiling is near 12 rad/s; the clamp (±6 V) with half a volt to spare.
 const FIXED_SPEED_RAD_S: f64 = 13.0;
-const FIXED_VOLTAGE_V: f64 = 6.5;
+const FIXED_VOLTAGE_V: f64 = protocol::MAX_VOLTAGE_V as f64 + 0.5;
 
 /// The y values a panel must show: the data's extent widened to `MIN_SPAN`, or the fixed range.
 pub fn y_extent(lo: f64, hi: f64, fixed: Option<f64>) -> (f64, f64) {

@@ -101,7 +101,7 @@ fn target_of(form: &TuneForm) -> Target {
     if let Ok(v) = form.to_rad_s.trim().parse::<f64>()
         && v.is_finite()
         && v != 0.0
-        && v.abs() <= 20.0
+        && v.abs() <= f64::from(protocol::Limits::FIRMWARE.max_reference_rad_s)
     {
         t.to_rad_s = v;
     }

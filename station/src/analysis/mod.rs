@@ -17,8 +17,10 @@ use serde_json::{Value, json};
 pub use ident::{MotorAnalysis, MotorModel};
 pub use load::{AnalysisError, LoadOptions, RunData, VoltageColumn, load, load_with};
 
-/// The firmware's gains, for closed-loop runs whose file does not say (CSV).
-pub const FIRMWARE_GAINS: ([f32; 2], [f32; 2], bool) = ([3.98, 3.6], [10.0, 6.9], true);
+/// The firmware's gains (the lab's, as `firmware-shim` starts with them), with anti-windup on:
+/// for closed-loop runs whose file does not say (CSV).
+pub const FIRMWARE_GAINS: ([f32; 2], [f32; 2], bool) =
+    (firmware_shim::firmware::LAB_KP, firmware_shim::firmware::LAB_KI, true);
 
 /// Closed-loop check of one motor: reference → PI → model against the measured speed.
 #[derive(Debug, Clone, PartialEq)]

@@ -41,12 +41,12 @@ pub struct Outcome {
 /// A running analysis.
 #[derive(Debug)]
 pub struct Job {
-    rx: Receiver<Result<Outcome, AnalysisError>>,
+    rx: Receiver<Result<Outcome, JobError>>,
 }
 
 /// Why an analysis gave no report.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
-pub enum AnalysisError {
+pub enum JobError {
     #[error("no motor's voltage varies in this session yet: drive the robot (steps both ways) first")]
     NothingVaries,
     #[error("the analysis stopped unexpectedly")]
@@ -59,11 +59,11 @@ fn thin(v: &[f64], stride: usize) -> Vec<f64> {
     v.iter().step_by(stride.max(1)).copied().collect()
 }
 
-fn outcome(run: RunData) -> Result<Outcome, AnalysisError> {
+fn outcome(run: RunData) -> Result<Outcome, JobError> {
     let t0 = run.t_s.first().copied().unwrap_or(0.0);
     let report = analyse(vec![run]);
     if report.motors.is_empty() {
-        return Err(AnalysisError::NothingVaries);
+        return Err(JobError::NothingVaries);
     }
     let run = &report.runs[0];
     let overlays = report
@@ -100,11 +100,11 @@ impl Job {
     }
 
     /// The result once it is there; an analysis thread that died says so.
-    pub fn poll(&self) -> Option<Result<Outcome, AnalysisError>> {
+    pub fn poll(&self) -> Option<Result<Outcome, JobError>> {
         match self.rx.try_recv() {
             Ok(r) => Some(r),
             Err(TryRecvError::Empty) => None,
-            Err(TryRecvError::Disconnected) => Some(Err(AnalysisError::Died)),
+            Err(TryRecvError::Disconnected) => Some(Err(JobError::Died)),
         }
     }
 }
@@ -140,11 +140,11 @@ impl DesignJob {
     }
 
     /// The gains once they are there; `Err` when the design thread died.
-    pub fn poll(&self) -> Option<Result<crate::analysis::tune::Gains, AnalysisError>> {
+    pub fn poll(&self) -> Option<Result<crate::analysis::tune::Gains, JobError>> {
         match self.rx.try_recv() {
             Ok(g) => Some(Ok(g)),
             Err(TryRecvError::Empty) => None,
-            Err(TryRecvError::Disconnected) => Some(Err(AnalysisError::Died)),
+            Err(TryRecvError::Disconnected) => Some(Err(JobError::Died)),
         }
     }
 }

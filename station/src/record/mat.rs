@@ -135,6 +135,10 @@ fn normalise_header_text(bytes: &mut [u8]) {
     }
 }
 
+/// A value past the ±6 V clamp by more than a logged float's rounding: only a PI command
+/// (before the clamp) reaches it, never an applied voltage.
+const BEYOND_CLAMP_V: f64 = protocol::MAX_VOLTAGE_V as f64 + 0.05;
+
 /// `matrw` unwraps some errors on damaged input (an incomplete deflate stream panics): a
 /// damaged file must give an error, not end the station. The panic is caught here; whether its
 /// message also reaches stderr is the program's choice ([`quiet_reader_panics`]).
@@ -272,7 +276,7 @@ pub fn guess_layout(run: &MatRun) -> (Layout, String) {
     }
     if changing > 0.05 {
         let share = 100.0 * changing;
-        if peak > 6.05 {
+        if peak > BEYOND_CLAMP_V {
             return (
                 commands(),
                 format!(
@@ -290,7 +294,7 @@ pub fn guess_layout(run: &MatRun) -> (Layout, String) {
         );
     }
     let miss = tracking_miss(run);
-    if peak > 6.05 || miss < 0.1 {
+    if peak > BEYOND_CLAMP_V || miss < 0.1 {
         let why = if miss < 0.1 {
             format!("the speeds settle on it (within {:.0} % over each hold's second half)", 100.0 * miss)
         } else {

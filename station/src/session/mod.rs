@@ -5,7 +5,7 @@
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
-use crate::analysis::session::{AnalysisError, DesignJob, Job, Outcome};
+use crate::analysis::session::{DesignJob, Job, JobError, Outcome};
 use crate::link::{Command, Failure, LinkConfig, LinkHandle, NotSent, Waker};
 use crate::record::live::{self, LiveRecorder};
 use crate::record::replay::Timeline;
@@ -18,7 +18,7 @@ mod experiment;
 pub struct AnalysisRun {
     job: Option<Job>,
     outcome: Option<Outcome>,
-    error: Option<AnalysisError>,
+    error: Option<JobError>,
     /// Counts the outcomes taken, so what was computed from one is known stale.
     generation: u64,
 }
@@ -39,7 +39,7 @@ impl AnalysisRun {
     }
 
     /// Why the last analysis gave no report.
-    pub fn error(&self) -> Option<&AnalysisError> {
+    pub fn error(&self) -> Option<&JobError> {
         self.error.as_ref()
     }
 
@@ -235,7 +235,7 @@ impl Session {
                 true
             }
             Err(e) => {
-                self.analysis.error = Some(AnalysisError::CannotStart { reason: e.to_string() });
+                self.analysis.error = Some(JobError::CannotStart { reason: e.to_string() });
                 false
             }
         }
@@ -692,7 +692,7 @@ impl Session {
                 self.analysis.job = Some(job);
                 self.analysis.error = None;
             }
-            Err(e) => self.analysis.error = Some(AnalysisError::CannotStart { reason: e.to_string() }),
+            Err(e) => self.analysis.error = Some(JobError::CannotStart { reason: e.to_string() }),
         }
     }
 }
