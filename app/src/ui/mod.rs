@@ -9,6 +9,7 @@ pub mod experiment;
 pub mod foxglove;
 pub mod gains;
 pub mod keypad;
+mod layout;
 pub mod path;
 pub mod plots;
 pub mod redraw;
@@ -25,8 +26,7 @@ use protocol::Key;
 use serde::{Deserialize, Serialize};
 
 use connect::ConnectForm;
-use gains::{GainsForm, GainsState};
-use keypad::KeypadState;
+use gains::GainsForm;
 use plots::PlotView;
 use replay::OpenDialog;
 use station::link::ports::{self, PortInfo};
@@ -359,159 +359,21 @@ impl StationApp {
         }
     }
 
-    /// The whole window, inside `ui`.
+    /// The whole window, inside `ui`: the session moves on, each bar and panel adds what the
+    /// user asked for, and the session applies it.
     pub fn show(&mut self, ui: &mut egui::Ui) {
         self.drain();
         self.play(ui);
         self.repaint_pace_ms.store(self.repaint_pace(), std::sync::atomic::Ordering::Relaxed);
         self.session.poll_analysis();
-        let mut intents = Vec::new();
-        if let Some(path) = ui.ctx().input(|i| i.raw.dropped_files.iter().map(|f| f.path().to_owned()).next()) {
-            intents.push(Intent::OpenReplay(path));
-        }
-        let replaying = self.session.replaying();
-        let can_command = self.session.can_command();
-        if self.session.experiment().is_some() && ui.ctx().input(|i| i.key_pressed(egui::Key::Escape)) {
-            intents.push(Intent::AbortExperiment);
-        }
-        egui::Panel::top("connect").show(ui, |ui| {
-            ui.add_space(2.0);
-            // On a narrow window the view buttons take a second row rather than fall off the edge.
-            let narrow = ui.available_width() < 1180.0;
-            let live = self.session.link().is_some() && !replaying;
-            if narrow {
-                ui.horizontal(|ui| intents.extend(connect::connect_ui(ui, &mut self.connect, &self.ports, live)));
-                ui.horizontal(|ui| intents.extend(self.view_buttons_ui(ui, replaying)));
-            } else {
-                ui.horizontal(|ui| {
-                    // During a replay the form offers Connect (which ends the replay), not Disconnect.
-                    intents.extend(connect::connect_ui(ui, &mut self.connect, &self.ports, live));
-                    ui.separator();
-                    intents.extend(self.view_buttons_ui(ui, replaying));
-                });
-            }
-        });
-        if let Some(run) = self.session.experiment() {
-            egui::Panel::top("experiment running").show(ui, |ui| intents.extend(experiment::running_ui(ui, run)));
-        }
-        intents.extend(replay::open_dialog_ui(ui.ctx(), &mut self.open_dialog, self.session.recordings_dir()));
-        if let Some(path) = self.confirm_replay.clone() {
-            intents.extend(self.confirm_replay_ui(ui.ctx(), &path));
-        }
-        let session = &mut self.session;
-        let fox = foxglove::FoxgloveState {
-            serving: session.foxglove().map(station::foxglove::FoxgloveServer::addr),
-            clients: session.foxglove().map(station::foxglove::FoxgloveServer::clients).unwrap_or_default(),
-            dropped: session.foxglove().map_or(0, station::foxglove::FoxgloveServer::dropped_total),
-            note: session.foxglove_note().map(str::to_owned),
-        };
-        let fox_form = &mut self.foxglove;
-        let redraw = &mut self.redraw;
-        let recording = session.recording_status();
-        let saved_note =
-            self.folder_error.clone().or_else(|| session.record_note().map(str::to_owned)).filter(|_| !replaying);
-        egui::Panel::bottom("status").show(ui, |ui| {
-            // The recording in progress (or what was saved) first: the bar is always on
-            // screen, and a row added here moves no control above it.
-            if let Some(status) = &recording {
-                ui.horizontal(|ui| rec_ui(ui, status));
-            } else if let Some(note) = &saved_note {
-                ui.horizontal(|ui| intents.extend(saved_ui(ui, note, session.last_saved())));
-            }
-            status::status_ui(ui, session.store());
-            ui.horizontal(|ui| {
-                intents.extend(foxglove::foxglove_ui(ui, fox_form, &fox));
-                ui.separator();
-                redraw::redraw_ui(ui, redraw);
-            });
-        });
-        if let Some(mut tl) = session.timeline().cloned() {
-            let window_s = self.view.window_s;
-            let moved = egui::Panel::bottom("timeline")
-                .show(ui, |ui| replay::timeline_ui(ui, &mut tl, session.store(), window_s))
-                .inner;
-            let playing = tl.playing;
-            session.set_timeline(tl);
-            if moved && !playing {
-                // Show the cursor, wherever the plots had been zoomed or dragged to.
-                self.view.follow = true;
-                self.view.paused = false;
-            }
-        }
-        let at = self.session.shown_moment_t_s();
-        let store = self.session.store();
-        let moment = store.moment(at);
-        if replaying {
-            // The (read-only) fields show the values of the moment, not the first read-back.
-            self.gains = GainsForm::default();
-        }
-        egui::Panel::right("controls").resizable(true).default_size(330.0).show(ui, |ui| {
-            egui::ScrollArea::vertical().show(ui, |ui| {
-                if replaying {
-                    ui.label(RichText::new("Replay: the panels show the robot as it was at the cursor.").italics());
-                }
-                let keypad = KeypadState {
-                    entry: moment.params.map(|p| p.entry),
-                    last_ack: moment.last_ack,
-                    enabled: can_command,
-                };
-                intents.extend(keypad::keypad_ui(ui, &keypad));
-                ui.separator();
-                let state =
-                    GainsState { params: moment.params.as_ref(), recent: &moment.commands, enabled: can_command };
-                intents.extend(gains::gains_ui(ui, &mut self.gains, &state));
-                ui.separator();
-                let tune_state = tune::TuneState {
-                    motors: self.session.analysis().outcome().map(|o| o.report.motors.as_slice()),
-                    params: store.params.as_ref(),
-                    can_send: can_command,
-                    store,
-                    designing: self.session.designing(),
-                    model_generation: self.session.analysis().generation(),
-                };
-                egui::CollapsingHeader::new("Tune").default_open(false).show(ui, |ui| {
-                    intents.extend(tune::tune_ui(ui, &mut self.tune, &tune_state));
-                });
-                let blocked = experiment_blocked(&self.session, self.experiment.plan());
-                let state = experiment::ExperimentState {
-                    running: self.session.experiment(),
-                    blocked: blocked.as_deref(),
-                    note: self.session.experiment_note(),
-                    restorable: self.session.restorable_references(),
-                };
-                egui::CollapsingHeader::new("Experiment").default_open(false).show(ui, |ui| {
-                    intents.extend(experiment::experiment_ui(ui, &mut self.experiment, &state));
-                });
-                if !store.log.is_empty() {
-                    ui.separator();
-                    ui.collapsing("Log", |ui| {
-                        for (t, line) in store.log.iter().rev().filter(|l| at.is_none_or(|a| l.0 <= a)).take(20) {
-                            ui.small(format!("{t:8.2} s  {line}"));
-                        }
-                    });
-                }
-            });
-        });
-        if ui.ctx().input(|i| !i.raw.hovered_files.is_empty()) {
-            egui::Area::new(egui::Id::unique("drop_hint"))
-                .anchor(egui::Align2::CENTER_CENTER, [0.0, 0.0])
-                .show(ui.ctx(), |ui| ui.heading("Drop the recording to replay it"));
-        }
-        egui::CentralPanel::default().show(ui, |ui| {
-            if self.analysis.show {
-                intents.extend(steps::steps_ui(ui, self.analysis.steps.as_deref()));
-                intents.extend(analysis::analysis_ui(
-                    ui,
-                    &mut self.analysis,
-                    self.session.analysis(),
-                    store.series.len(),
-                ));
-            } else if self.path.show {
-                path::path_ui(ui, store, &mut self.path, at);
-            } else {
-                plots::plots_ui(ui, store, &mut self.view, self.session.shown_until_t_s(), at);
-            }
-        });
+        let mut intents = self.window_input(ui);
+        intents.extend(self.top_bar(ui));
+        intents.extend(self.dialogs(ui));
+        intents.extend(self.status_bar(ui));
+        self.timeline_bar(ui);
+        intents.extend(self.side_panel(ui));
+        self.drop_hint(ui);
+        intents.extend(self.central_panel(ui));
         for i in intents {
             self.apply(i);
         }

@@ -1,0 +1,210 @@
+//! The window's bars and panels, each a method that lays out its part of the frame and
+//! returns what the user asked for: [`StationApp::show`] is the list of them.
+
+use egui::RichText;
+
+use super::gains::{GainsForm, GainsState};
+use super::keypad::KeypadState;
+use super::{
+    Intent, StationApp, analysis, experiment, experiment_blocked, foxglove, gains, keypad, path, plots, rec_ui, redraw,
+    replay, saved_ui, status, steps, tune,
+};
+
+impl StationApp {
+    /// Input for the whole window: a file dropped on it, Escape while an experiment runs.
+    pub(super) fn window_input(&self, ui: &egui::Ui) -> Vec<Intent> {
+        let mut intents = Vec::new();
+        if let Some(path) = ui.ctx().input(|i| i.raw.dropped_files.iter().map(|f| f.path().to_owned()).next()) {
+            intents.push(Intent::OpenReplay(path));
+        }
+        if self.session.experiment().is_some() && ui.ctx().input(|i| i.key_pressed(egui::Key::Escape)) {
+            intents.push(Intent::AbortExperiment);
+        }
+        intents
+    }
+
+    /// The source form and the view's buttons; under them, while an experiment runs, ABORT.
+    pub(super) fn top_bar(&mut self, ui: &mut egui::Ui) -> Vec<Intent> {
+        let mut intents = Vec::new();
+        let replaying = self.session.replaying();
+        egui::Panel::top("connect").show(ui, |ui| {
+            ui.add_space(2.0);
+            // On a narrow window the view buttons take a second row rather than fall off the edge.
+            let narrow = ui.available_width() < 1180.0;
+            let live = self.session.link().is_some() && !replaying;
+            if narrow {
+                ui.horizontal(|ui| {
+                    intents.extend(super::connect::connect_ui(ui, &mut self.connect, &self.ports, live))
+                });
+                ui.horizontal(|ui| intents.extend(self.view_buttons_ui(ui, replaying)));
+            } else {
+                ui.horizontal(|ui| {
+                    // During a replay the form offers Connect (which ends the replay), not Disconnect.
+                    intents.extend(super::connect::connect_ui(ui, &mut self.connect, &self.ports, live));
+                    ui.separator();
+                    intents.extend(self.view_buttons_ui(ui, replaying));
+                });
+            }
+        });
+        if let Some(run) = self.session.experiment() {
+            egui::Panel::top("experiment running").show(ui, |ui| intents.extend(experiment::running_ui(ui, run)));
+        }
+        intents
+    }
+
+    /// The open-file dialog and the "end the live session?" question, when they are up.
+    pub(super) fn dialogs(&mut self, ui: &egui::Ui) -> Vec<Intent> {
+        let mut intents: Vec<Intent> =
+            replay::open_dialog_ui(ui.ctx(), &mut self.open_dialog, self.session.recordings_dir())
+                .into_iter()
+                .collect();
+        if let Some(path) = self.confirm_replay.clone() {
+            intents.extend(self.confirm_replay_ui(ui.ctx(), &path));
+        }
+        intents
+    }
+
+    /// The bottom bar: the recording (or what was saved), the link's state, Foxglove, the
+    /// redraw pace.
+    pub(super) fn status_bar(&mut self, ui: &mut egui::Ui) -> Vec<Intent> {
+        let mut intents = Vec::new();
+        let replaying = self.session.replaying();
+        let session = &mut self.session;
+        let fox = foxglove::FoxgloveState {
+            serving: session.foxglove().map(station::foxglove::FoxgloveServer::addr),
+            clients: session.foxglove().map(station::foxglove::FoxgloveServer::clients).unwrap_or_default(),
+            dropped: session.foxglove().map_or(0, station::foxglove::FoxgloveServer::dropped_total),
+            note: session.foxglove_note().map(str::to_owned),
+        };
+        let recording = session.recording_status();
+        let saved_note =
+            self.folder_error.clone().or_else(|| session.record_note().map(str::to_owned)).filter(|_| !replaying);
+        let (fox_form, redraw) = (&mut self.foxglove, &mut self.redraw);
+        egui::Panel::bottom("status").show(ui, |ui| {
+            // The recording in progress (or what was saved) first: the bar is always on
+            // screen, and a row added here moves no control above it.
+            if let Some(status) = &recording {
+                ui.horizontal(|ui| rec_ui(ui, status));
+            } else if let Some(note) = &saved_note {
+                ui.horizontal(|ui| intents.extend(saved_ui(ui, note, session.last_saved())));
+            }
+            status::status_ui(ui, session.store());
+            ui.horizontal(|ui| {
+                intents.extend(foxglove::foxglove_ui(ui, fox_form, &fox));
+                ui.separator();
+                redraw::redraw_ui(ui, redraw);
+            });
+        });
+        intents
+    }
+
+    /// A replay's timeline: a seek, play or speed goes to the session at once.
+    pub(super) fn timeline_bar(&mut self, ui: &mut egui::Ui) {
+        let Some(mut tl) = self.session.timeline().cloned() else { return };
+        let window_s = self.view.window_s;
+        let store = self.session.store();
+        let moved =
+            egui::Panel::bottom("timeline").show(ui, |ui| replay::timeline_ui(ui, &mut tl, store, window_s)).inner;
+        let playing = tl.playing;
+        self.session.set_timeline(tl);
+        if moved && !playing {
+            // Show the cursor, wherever the plots had been zoomed or dragged to.
+            self.view.follow = true;
+            self.view.paused = false;
+        }
+    }
+
+    /// The controls on the right: keypad, gains, Tune, Experiment, the robot's log.
+    pub(super) fn side_panel(&mut self, ui: &mut egui::Ui) -> Vec<Intent> {
+        let mut intents = Vec::new();
+        let replaying = self.session.replaying();
+        let can_command = self.session.can_command();
+        let at = self.session.shown_moment_t_s();
+        if replaying {
+            // The (read-only) fields show the values of the moment, not the first read-back.
+            self.gains = GainsForm::default();
+        }
+        let store = self.session.store();
+        let moment = store.moment(at);
+        egui::Panel::right("controls").resizable(true).default_size(330.0).show(ui, |ui| {
+            egui::ScrollArea::vertical().show(ui, |ui| {
+                if replaying {
+                    ui.label(RichText::new("Replay: the panels show the robot as it was at the cursor.").italics());
+                }
+                let keypad = KeypadState {
+                    entry: moment.params.map(|p| p.entry),
+                    last_ack: moment.last_ack,
+                    enabled: can_command,
+                };
+                intents.extend(keypad::keypad_ui(ui, &keypad));
+                ui.separator();
+                let state =
+                    GainsState { params: moment.params.as_ref(), recent: &moment.commands, enabled: can_command };
+                intents.extend(gains::gains_ui(ui, &mut self.gains, &state));
+                ui.separator();
+                let tune_state = tune::TuneState {
+                    motors: self.session.analysis().outcome().map(|o| o.report.motors.as_slice()),
+                    params: store.params.as_ref(),
+                    can_send: can_command,
+                    store,
+                    designing: self.session.designing(),
+                    model_generation: self.session.analysis().generation(),
+                };
+                egui::CollapsingHeader::new("Tune").default_open(false).show(ui, |ui| {
+                    intents.extend(tune::tune_ui(ui, &mut self.tune, &tune_state));
+                });
+                let blocked = experiment_blocked(&self.session, self.experiment.plan());
+                let state = experiment::ExperimentState {
+                    running: self.session.experiment(),
+                    blocked: blocked.as_deref(),
+                    note: self.session.experiment_note(),
+                    restorable: self.session.restorable_references(),
+                };
+                egui::CollapsingHeader::new("Experiment").default_open(false).show(ui, |ui| {
+                    intents.extend(experiment::experiment_ui(ui, &mut self.experiment, &state));
+                });
+                if !store.log.is_empty() {
+                    ui.separator();
+                    ui.collapsing("Log", |ui| {
+                        for (t, line) in store.log.iter().rev().filter(|l| at.is_none_or(|a| l.0 <= a)).take(20) {
+                            ui.small(format!("{t:8.2} s  {line}"));
+                        }
+                    });
+                }
+            });
+        });
+        intents
+    }
+
+    /// "Drop the recording to replay it" while a file is dragged over the window.
+    pub(super) fn drop_hint(&self, ui: &egui::Ui) {
+        if ui.ctx().input(|i| !i.raw.hovered_files.is_empty()) {
+            egui::Area::new(egui::Id::unique("drop_hint"))
+                .anchor(egui::Align2::CENTER_CENTER, [0.0, 0.0])
+                .show(ui.ctx(), |ui| ui.heading("Drop the recording to replay it"));
+        }
+    }
+
+    /// The middle: the Analysis page, the path, or the plots.
+    pub(super) fn central_panel(&mut self, ui: &mut egui::Ui) -> Vec<Intent> {
+        let mut intents = Vec::new();
+        let at = self.session.shown_moment_t_s();
+        let store = self.session.store();
+        egui::CentralPanel::default().show(ui, |ui| {
+            if self.analysis.show {
+                intents.extend(steps::steps_ui(ui, self.analysis.steps.as_deref()));
+                intents.extend(analysis::analysis_ui(
+                    ui,
+                    &mut self.analysis,
+                    self.session.analysis(),
+                    store.series.len(),
+                ));
+            } else if self.path.show {
+                path::path_ui(ui, store, &mut self.path, at);
+            } else {
+                plots::plots_ui(ui, store, &mut self.view, self.session.shown_until_t_s(), at);
+            }
+        });
+        intents
+    }
+}
