@@ -2,6 +2,7 @@
 //! motor, named effects with evidence, the extended model, all scored on held-out data.
 //! The maths is `ident`; this gathers runs, adds the closed-loop check, and reports.
 
+mod json;
 pub mod load;
 pub mod plot;
 pub mod report;
@@ -12,7 +13,7 @@ pub mod tune;
 use ident::folds::scoreable;
 use ident::{Finding, Series, Statistic, analyse_motor, closed_loop, fit_percent};
 use model::Pi;
-use serde_json::{Value, json};
+use serde_json::Value;
 
 pub use ident::{MotorAnalysis, MotorModel};
 pub use load::{AnalysisError, LoadOptions, RunData, VoltageColumn, load, load_with};
@@ -160,12 +161,8 @@ pub fn statistic_text(s: &Statistic) -> String {
     )
 }
 
-fn model_json(m: &MotorModel) -> Value {
-    json!({"gain_rad_s_per_v": m.gain_rad_s_per_v, "time_constant_s": m.time_constant_s, "delay_s": m.delay_s})
-}
-
 /// Gains, time constants and delays of the two fitted motors side by side.
-fn comparison(motors: &[MotorAnalysis]) -> Option<(Value, String)> {
+fn comparison(motors: &[MotorAnalysis]) -> Option<(json::ComparisonJson, String)> {
     let [a, b] = motors else { return None };
     let (ga, gb) = (a.baseline.gain_rad_s_per_v, b.baseline.gain_rad_s_per_v);
     let ratio = gb / ga;
@@ -183,12 +180,12 @@ fn comparison(motors: &[MotorAnalysis]) -> Option<(Value, String)> {
             ""
         }
     );
-    let json = json!({
-        "gain_ratio_right_to_left": ratio,
-        "time_constant_s": [a.baseline.time_constant_s, b.baseline.time_constant_s],
-        "delay_s": [a.baseline.delay_s, b.baseline.delay_s],
-        "summary": text,
-    });
+    let json = json::ComparisonJson {
+        gain_ratio_right_to_left: ratio,
+        time_constant_s: [a.baseline.time_constant_s, b.baseline.time_constant_s],
+        delay_s: [a.baseline.delay_s, b.baseline.delay_s],
+        summary: text.clone(),
+    };
     Some((json, text))
 }
 
@@ -208,118 +205,7 @@ impl Report {
     /// The `--json` object (keys as the issue names them, plus `comparison`, `closed_loop`,
     /// `residuals` and the tangent estimates).
     pub fn to_json(&self) -> Value {
-        let runs: Vec<Value> = self
-            .runs
-            .iter()
-            .map(|r| {
-                json!({"name": r.name, "samples": r.t_s.len(), "duration_s": r.duration_s(),
-                       "loop": if r.closed_loop() { "closed" } else { "open" }, "note": r.note})
-            })
-            .collect();
-        let baseline: Vec<Value> = self
-            .motors
-            .iter()
-            .map(|a| {
-                let mut v = model_json(&a.baseline);
-                v["motor"] = json!(a.motor + 1);
-                v["fit_percent"] = json!(a.baseline_fit_percent);
-                v["fit_note"] = json!(a.unscored.as_ref().or(a.fit_gap.as_ref()));
-                v["in_sample_fit_percent"] = json!(a.baseline_in_sample_percent);
-                v["resolution_floor_rad_s"] = json!(a.floor_rad_s);
-                v["effective_samples"] = json!(a.effective_samples);
-                v["samples"] = json!(a.samples);
-                v["tangent_method"] = a.tangent.as_ref().map_or(Value::Null, model_json);
-                v
-            })
-            .collect();
-        let findings: Vec<Value> = self
-            .motors
-            .iter()
-            .flat_map(|a| {
-                a.findings.iter().map(move |f| {
-                    let params: serde_json::Map<String, Value> =
-                        f.parameters.iter().map(|(k, v)| ((*k).to_owned(), json!(v))).collect();
-                    let intervals: serde_json::Map<String, Value> =
-                        f.intervals.iter().map(|(k, v)| ((*k).to_owned(), json!(v))).collect();
-                    let statistic = f.statistic.map_or(Value::Null, |s| {
-                        json!({"delta_bic": s.delta_bic, "effective_samples": s.effective_samples,
-                               "folds_improved": s.folds_improved, "folds": s.folds, "t": s.t,
-                               "explained_rms_rad_s": s.explained_rms_rad_s, "floor_rad_s": s.floor_rad_s})
-                    });
-                    json!({"effect": f.effect, "motor": a.motor + 1, "parameters": params, "intervals": intervals,
-                           "evidence": f.evidence, "fit_before_percent": f.fit_before_percent,
-                           "fit_after_percent": f.fit_after_percent, "statistic": statistic})
-                })
-            })
-            .collect();
-        let undecided: Vec<Value> = self
-            .motors
-            .iter()
-            .flat_map(|a| {
-                a.undecided.iter().map(|u| {
-                    json!({"effect": u.effect, "motor": u.motor + 1, "reason": u.reason, "suggestion": u.suggestion})
-                })
-            })
-            .collect();
-        let considered: Vec<Value> = self
-            .motors
-            .iter()
-            .flat_map(|a| {
-                a.considered.iter().map(|c| {
-                    json!({"effect": c.effect, "motor": c.motor + 1, "verdict": c.verdict.name(), "reason": c.reason,
-                           "suggestion": c.suggestion,
-                           "statistic": {"explained_rms_rad_s": c.explained_rms_rad_s, "floor_rad_s": c.floor_rad_s}})
-                })
-            })
-            .collect();
-        let extended: Vec<Value> = self
-            .motors
-            .iter()
-            .map(|a| {
-                let terms: Vec<&str> = a.terms.iter().map(|t| t.name()).collect();
-                json!({"motor": a.motor + 1, "terms": terms, "fit_percent": a.extended_fit_percent,
-                       "in_sample_fit_percent": a.extended_in_sample_percent})
-            })
-            .collect();
-        let residuals: Vec<Value> = self
-            .motors
-            .iter()
-            .map(|a| {
-                let r = |x: &ident::Residuals| {
-                    json!({"rms_rad_s": x.rms_rad_s, "autocorrelation_outside_99": x.autocorrelation_outside,
-                           "cross_correlation_outside_99": x.cross_correlation_outside,
-                           "ljung_box_q": x.ljung_box_q, "white": !x.ljung_box_rejects_white,
-                           "angle_spectrum": x.angle_spectrum, "time_spectrum": x.time_spectrum})
-                };
-                json!({"motor": a.motor + 1, "before": r(&a.residuals_before), "after": r(&a.residuals_after)})
-            })
-            .collect();
-        let closed: Vec<Value> = self
-            .closed_loop
-            .iter()
-            .map(|c| {
-                json!({"motor": c.motor + 1, "baseline_fit_percent": c.baseline_fit_percent,
-                       "extended_fit_percent": c.extended_fit_percent})
-            })
-            .collect();
-        json!({
-            "runs": runs,
-            "validation": self.validation(),
-            "baseline": {"model": "foptd", "motors": baseline},
-            "findings": findings,
-            "undecided": undecided,
-            "considered": considered,
-            "disagreements": self.motors.iter().flat_map(|a| {
-                a.disagreements.iter().zip(self.disagreements(a)).map(move |(d, sentence)| {
-                    json!({"motor": a.motor + 1, "voltage_v": d.voltage_v, "speeds_rad_s": d.speeds_rad_s,
-                           "sentence": sentence})
-                })
-            }).collect::<Vec<Value>>(),
-            "extended": {"motors": extended},
-            "comparison": comparison(&self.motors).map(|c| c.0),
-            "closed_loop": closed,
-            "residuals": residuals,
-        })
+        serde_json::to_value(self.json()).unwrap_or_default()
     }
 
     /// The same as readable text.
