@@ -779,10 +779,17 @@ fn the_tune_panel_proposes_predicts_and_sends_gains() {
     advance_by(&mut h, 350, 10);
     let preds = &h.state().session.store().predictions;
     assert_eq!(preds.len(), 1, "{preds:?}");
-    assert_eq!((preds[0].motor, preds[0].from_rad_s, preds[0].to_rad_s, preds[0].kp), (1, 0.0, 5.0, 2.5));
+    assert_eq!(
+        (preds[0].motor, preds[0].from_rad_s, preds[0].to_rad_s, preds[0].kp),
+        (protocol::Wheel::Left, 0.0, 5.0, 2.5)
+    );
     h.get_by_label_contains("step 0.00 to 5.00 rad/s");
-    let measured =
-        station::analysis::steps::window(h.state().session.store(), 0, preds[0].t_s - 0.5, preds[0].t_s + 3.0);
+    let measured = station::analysis::steps::window(
+        h.state().session.store(),
+        protocol::Wheel::Left,
+        preds[0].t_s - 0.5,
+        preds[0].t_s + 3.0,
+    );
     let (pi, mi) = (preds[0].predicted.as_ref().unwrap().iae, measured[0].iae);
     assert!((mi / pi - 1.0).abs() < 0.3, "predicted IAE {pi}, measured {mi}");
     // Recorded on /station/prediction, so a replay has it too.

@@ -6,12 +6,16 @@
 #![no_std]
 #![forbid(unsafe_code)]
 
+#[cfg(feature = "schema")]
+extern crate alloc;
+
 pub mod cobs;
 mod command;
 pub mod contract;
 pub mod frame;
 pub mod legacy;
 mod messages;
+mod wheel;
 
 pub use command::{Command, OutOfRange};
 pub use contract::{
@@ -23,3 +27,4 @@ pub use messages::{
     Downlink, FirmwareName, Key, LogText, MIN_PROTOCOL_VERSION, Message, Motor, PROTOCOL_VERSION, Params, Sample,
     Status, Uplink,
 };
+pub use wheel::Wheel;

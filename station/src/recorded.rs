@@ -9,8 +9,8 @@ use serde::{Deserialize, Serialize};
 /// What one reference step did (`groundstation steps --json` prints these).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 pub struct StepMetrics {
-    /// 1 or 2.
-    pub motor: usize,
+    /// Recorded as its number, 1 or 2.
+    pub motor: protocol::Wheel,
     pub t_s: f64,
     pub from_rad_s: f64,
     pub to_rad_s: f64,
@@ -92,8 +92,8 @@ impl Spread {
 /// `/station/prediction` so a replay can draw the measured step over it.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 pub struct Prediction {
-    /// 1 or 2.
-    pub motor: usize,
+    /// Recorded as its number, 1 or 2.
+    pub motor: protocol::Wheel,
     /// Session time of the step.
     pub t_s: f64,
     pub from_rad_s: f64,

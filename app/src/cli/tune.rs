@@ -71,12 +71,11 @@ fn verify(args: &TuneArgs, target: &Target, tuned: &[MotorTune]) -> anyhow::Resu
     let pace = experiment::connect(&mut session, config, false).context("starting the simulated robot")?;
     experiment::wait_for_robot(&mut session, pace, Duration::from_secs(5));
     let Some(before) = session.store().params else { bail!("the robot did not answer with its gains (Params)") };
-    let motor_of = |m: usize| if m == 1 { Motor::Left } else { Motor::Right };
     let writes: Vec<Command> = tuned
         .iter()
         .map(|t| {
             let g = args.verify_gains.of(t);
-            Command::SetGains { motor: motor_of(t.motor), kp: g.kp as f32, ki: g.ki as f32 }
+            Command::SetGains { motor: t.motor.into(), kp: g.kp as f32, ki: g.ki as f32 }
         })
         .collect();
     let acked = send_all(&mut session, pace, &writes);
@@ -84,7 +83,7 @@ fn verify(args: &TuneArgs, target: &Target, tuned: &[MotorTune]) -> anyhow::Resu
         session.close();
         bail!("the robot did not confirm the gains; nothing was verified");
     }
-    let both = if tuned.len() == 2 { Motor::Both } else { tuned.first().map_or(Motor::Both, |t| motor_of(t.motor)) };
+    let both = if tuned.len() == 2 { Motor::Both } else { tuned.first().map_or(Motor::Both, |t| t.motor.into()) };
     let plan = Plan::step(target.from_rad_s, target.to_rad_s, 1.0, 3.0);
     let out = args.out.clone().unwrap_or_else(|| std::env::temp_dir().join("groundstation-verify.mcap"));
     if let Err(why) = session.start_experiment(plan, both, None, Some(&out)) {
@@ -98,8 +97,8 @@ fn verify(args: &TuneArgs, target: &Target, tuned: &[MotorTune]) -> anyhow::Resu
         let back: Vec<Command> = tuned
             .iter()
             .map(|t| {
-                let i = t.motor - 1;
-                Command::SetGains { motor: motor_of(t.motor), kp: before.kp[i], ki: before.ki[i] }
+                let i = t.motor.index();
+                Command::SetGains { motor: t.motor.into(), kp: before.kp[i], ki: before.ki[i] }
             })
             .collect();
         if !send_all(&mut session, pace, &back) {
@@ -206,7 +205,10 @@ pub fn run(args: &TuneArgs) -> anyhow::Result<()> {
     let mut out = Vec::new();
     for a in report.motors.iter().filter(|a| args.motor.includes(a.motor)) {
         let m = a.motor;
-        let recorded = first.reference_rad_s[m].iter().any(|r| r.is_finite()).then(|| StepInput::of_run(&first, m));
+        let recorded = first.reference_rad_s[m]
+            .iter()
+            .any(|r| r.is_finite())
+            .then(|| StepInput::of_run(&first, tune::wheel_of(m)));
         out.push(tune::tune_motor(a, (num(gains.0[m]), num(gains.1[m])), &target, recorded.as_ref()));
     }
     let verified = if args.verify { Some(verify(args, &target, &out)?) } else { None };

@@ -64,14 +64,14 @@ pub enum Intent {
     RestoreReferences,
     /// Measure every reference step of the session.
     MeasureSteps,
-    /// Design gains for motor index `motor` (in the background; the Tune panel fills in).
+    /// Design gains for `motor` (in the background; the Tune panel fills in).
     ProposeGains {
-        motor: usize,
+        motor: protocol::Wheel,
         target: station::analysis::tune::Target,
     },
-    /// Gains from the Tune panel for motor index `motor`: sent, and the next step predicted.
+    /// Gains from the Tune panel for `motor`: sent, and the next step predicted.
     SendTuned {
-        motor: usize,
+        motor: protocol::Wheel,
         kp: f64,
         ki: f64,
     },
@@ -205,7 +205,7 @@ impl StationApp {
         self.session.poll_experiment();
         self.session.poll_predictions();
         if let Some((motor, g)) = self.session.poll_design() {
-            self.tune.proposed(motor, g.kp, g.ki);
+            self.tune.proposed(motor.index(), g.kp, g.ki);
         }
     }
 

@@ -90,8 +90,8 @@ pub struct TuneState<'a> {
     pub can_send: bool,
     /// The session, for the measured step under its prediction.
     pub store: &'a station::store::Store,
-    /// The motor index a gain design runs for (in the background).
-    pub designing: Option<usize>,
+    /// The motor a gain design runs for (in the background).
+    pub designing: Option<protocol::Wheel>,
     /// Which analysis the models are from (predictions made on an older one are stale).
     pub model_generation: u64,
 }
@@ -161,15 +161,16 @@ pub fn tune_ui(ui: &mut Ui, form: &mut TuneForm, state: &TuneState<'_>) -> Optio
     });
     let target = target_of(form);
     let m = form.motor;
+    let wheel = station::analysis::tune::wheel_of(m);
     ui.horizontal(|ui| {
         let button = egui::Button::new("Propose gains");
         let hover = "Searched on the nonlinear closed loop, in the background";
         if ui.add_enabled(state.designing.is_none(), button).on_hover_text(hover).clicked() {
-            intent = Some(Intent::ProposeGains { motor: m, target });
+            intent = Some(Intent::ProposeGains { motor: wheel, target });
         }
         if let Some(d) = state.designing {
             ui.spinner();
-            ui.small(format!("designing for motor {}…", d + 1));
+            ui.small(format!("designing for motor {}…", d.number()));
         }
     });
     ui.horizontal(|ui| {
@@ -216,10 +217,10 @@ pub fn tune_ui(ui: &mut Ui, form: &mut TuneForm, state: &TuneState<'_>) -> Optio
         if ui.button("Send gains").on_hover_text("Acknowledged write, as the gains panel").clicked()
             && let Some((kp, ki)) = typed
         {
-            intent = Some(Intent::SendTuned { motor: m, kp, ki });
+            intent = Some(Intent::SendTuned { motor: wheel, kp, ki });
         }
     });
-    if let Some(p) = state.store.predictions.iter().rev().find(|p| p.motor == m + 1) {
+    if let Some(p) = state.store.predictions.iter().rev().find(|p| p.motor == wheel) {
         measured_ui(ui, p, state.store);
     } else if state.can_send {
         ui.small("After Send gains, the next setpoint change is drawn over its prediction.");
@@ -229,8 +230,8 @@ pub fn tune_ui(ui: &mut Ui, form: &mut TuneForm, state: &TuneState<'_>) -> Optio
 
 /// The step the robot made after gains were sent, over what the model predicted for it.
 fn measured_ui(ui: &mut Ui, p: &station::analysis::tune::Prediction, store: &station::store::Store) {
-    let m = p.motor - 1;
-    let measured = station::analysis::steps::window(store, m, p.t_s - 0.5, p.t_s + 3.0)
+    let m = p.motor.index();
+    let measured = station::analysis::steps::window(store, p.motor, p.t_s - 0.5, p.t_s + 3.0)
         .into_iter()
         .find(|s| (s.t_s - p.t_s).abs() < 0.05);
     ui.label(format!(

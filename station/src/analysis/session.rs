@@ -113,15 +113,15 @@ impl Job {
 /// too long for a frame): the Tune panel asks, the frame goes on, the result comes back.
 #[derive(Debug)]
 pub struct DesignJob {
-    motor: usize,
+    motor: protocol::Wheel,
     rx: Receiver<crate::analysis::tune::Gains>,
 }
 
 impl DesignJob {
-    /// Designs gains for motor index `motor` on `model` for `target`, on a thread named
-    /// `design`; `waker` is called when they are there.
+    /// Designs gains for `motor` on `model` for `target`, on a thread named `design`;
+    /// `waker` is called when they are there.
     pub fn start(
-        motor: usize,
+        motor: protocol::Wheel,
         model: ident::MotorModel,
         target: crate::analysis::tune::Target,
         waker: Waker,
@@ -134,8 +134,8 @@ impl DesignJob {
         Ok(DesignJob { motor, rx })
     }
 
-    /// The motor index being designed for.
-    pub fn motor(&self) -> usize {
+    /// The motor being designed for.
+    pub fn motor(&self) -> protocol::Wheel {
         self.motor
     }
 

@@ -23,7 +23,7 @@ pub const STEADY_S: f64 = 1.0;
 /// before the clamp, where the recording has it.
 #[derive(Debug, Clone, Copy)]
 pub struct StepInput<'a> {
-    pub motor: usize,
+    pub motor: protocol::Wheel,
     pub t_s: &'a [f64],
     pub speed_rad_s: &'a [f64],
     pub reference_rad_s: &'a [f64],
@@ -99,7 +99,7 @@ fn measure(input: &StepInput<'_>, k0: usize, k1: usize) -> Option<StepMetrics> {
     let peak_command_v = input.command_v.and_then(peak_of);
     let iae = (k0..k1).map(|k| (to - w[k]).abs() * dt(k)).sum();
     Some(StepMetrics {
-        motor: input.motor + 1,
+        motor: input.motor,
         t_s: t0,
         from_rad_s: from,
         to_rad_s: to,
@@ -118,7 +118,8 @@ fn measure(input: &StepInput<'_>, k0: usize, k1: usize) -> Option<StepMetrics> {
 
 /// The steps of both motors of a session (live, replayed, or read from a recording).
 pub fn of_store(store: &Store) -> Vec<StepMetrics> {
-    let mut out: Vec<StepMetrics> = (0..2).flat_map(|m| window(store, m, f64::NEG_INFINITY, f64::INFINITY)).collect();
+    let mut out: Vec<StepMetrics> =
+        protocol::Wheel::ALL.into_iter().flat_map(|m| window(store, m, f64::NEG_INFINITY, f64::INFINITY)).collect();
     by_time(&mut out);
     out
 }
@@ -129,31 +130,29 @@ fn by_time(steps: &mut [StepMetrics]) {
 }
 
 impl<'a> StepInput<'a> {
-    /// Motor index `motor` of a run read from a file (no PI command column there).
-    pub fn of_run(run: &'a RunData, motor: usize) -> Self {
+    /// `motor` of a run read from a file (no PI command column there).
+    pub fn of_run(run: &'a RunData, motor: protocol::Wheel) -> Self {
+        let i = motor.index();
         StepInput {
             motor,
             t_s: &run.t_s,
-            speed_rad_s: &run.speed_rad_s[motor],
-            reference_rad_s: &run.reference_rad_s[motor],
-            voltage_v: &run.voltage_v[motor],
+            speed_rad_s: &run.speed_rad_s[i],
+            reference_rad_s: &run.reference_rad_s[i],
+            voltage_v: &run.voltage_v[i],
             command_v: None,
         }
     }
 }
 
-/// The steps of motor `motor` (index) between `from_t_s` and `to_t_s` of a session: cheap
-/// enough for a panel to measure the step it predicted on every frame.
-pub fn window(store: &Store, motor: usize, from_t_s: f64, to_t_s: f64) -> Vec<StepMetrics> {
+/// The steps of `motor` between `from_t_s` and `to_t_s` of a session: cheap enough for a
+/// panel to measure the step it predicted on every frame.
+pub fn window(store: &Store, motor: protocol::Wheel, from_t_s: f64, to_t_s: f64) -> Vec<StepMetrics> {
     let s = &store.series;
+    let i = motor.index();
     let (a, b) = (s.t_s.partition_point(|&t| t < from_t_s), s.t_s.partition_point(|&t| t <= to_t_s));
     let col = |sig: Signal| s.trace(sig).values()[a..b].iter().map(|v| f64::from(*v)).collect::<Vec<f64>>();
-    let (w, r, u, c) = (
-        col(Signal::Speed(motor)),
-        col(Signal::Reference(motor)),
-        col(Signal::Voltage(motor)),
-        col(Signal::Command(motor)),
-    );
+    let (w, r, u, c) =
+        (col(Signal::Speed(i)), col(Signal::Reference(i)), col(Signal::Voltage(i)), col(Signal::Command(i)));
     steps(&StepInput {
         motor,
         t_s: &s.t_s[a..b],
@@ -182,7 +181,8 @@ pub fn of_file(path: &Path) -> Result<Vec<StepMetrics>, AnalysisError> {
                 reason: "no reference column (r1, r2): no steps to measure".into(),
             });
         }
-        let mut out: Vec<StepMetrics> = (0..2).flat_map(|m| steps(&StepInput::of_run(&run, m))).collect();
+        let mut out: Vec<StepMetrics> =
+            protocol::Wheel::ALL.into_iter().flat_map(|m| steps(&StepInput::of_run(&run, m))).collect();
         by_time(&mut out);
         out
     };
@@ -204,7 +204,14 @@ mod tests {
     }
 
     fn input<'a>(t: &'a [f64], w: &'a [f64], r: &'a [f64], u: &'a [f64]) -> StepInput<'a> {
-        StepInput { motor: 0, t_s: t, speed_rad_s: w, reference_rad_s: r, voltage_v: u, command_v: None }
+        StepInput {
+            motor: protocol::Wheel::Left,
+            t_s: t,
+            speed_rad_s: w,
+            reference_rad_s: r,
+            voltage_v: u,
+            command_v: None,
+        }
     }
 
     #[test]
@@ -214,7 +221,7 @@ mod tests {
         let s = steps(&input(&t, &w, &r, &u));
         assert_eq!(s.len(), 1);
         let m = &s[0];
-        assert_eq!((m.t_s, m.from_rad_s, m.to_rad_s, m.motor), (1.0, 0.0, 8.0, 1));
+        assert_eq!((m.t_s, m.from_rad_s, m.to_rad_s, m.motor), (1.0, 0.0, 8.0, protocol::Wheel::Left));
         // Rise 10-90 % is τ·ln 9 = 0.439 s; no overshoot.
         assert!((m.rise_s.unwrap() - 0.2 * 9f64.ln()).abs() < 0.015, "{m:?}");
         assert_eq!(m.overshoot_percent, Some(0.0));

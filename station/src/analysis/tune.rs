@@ -76,12 +76,12 @@ pub fn parse_target(s: &str) -> Result<Target, TargetError> {
 
 pub use crate::recorded::{Prediction, Spread};
 
-/// The prediction for motor `motor` (1 or 2) of a step `(t_s, from, to)` (session time, rad/s)
-/// with gains `(kp, ki)` on `model`.
+/// The prediction for `motor` of a step `(t_s, from, to)` (session time, rad/s) with gains
+/// `(kp, ki)` on `model`.
 pub fn prediction(
     model: &MotorModel,
     terms: Vec<String>,
-    motor: usize,
+    motor: protocol::Wheel,
     (t_s, from, to): (f64, f64, f64),
     (kp, ki): (f64, f64),
 ) -> Prediction {
@@ -125,10 +125,16 @@ pub struct Tried {
     pub proposed: Option<StepMetrics>,
 }
 
+/// The wheel of an analysed motor (ident numbers its motors by index, 0 = left).
+pub fn wheel_of(index: usize) -> protocol::Wheel {
+    protocol::Wheel::from_index(index).unwrap_or(protocol::Wheel::Right)
+}
+
 /// The design for one motor.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct MotorTune {
-    pub motor: usize,
+    /// Printed as its number, 1 or 2.
+    pub motor: protocol::Wheel,
     pub terms: Vec<&'static str>,
     pub proposed: Gains,
     pub current: Gains,
@@ -263,7 +269,7 @@ fn simulate(model: &MotorModel, kp: f64, ki: f64, reference: &[f64], phase_rad: 
 fn metrics_of(reference: &[f64], c: &closed_loop::ClosedLoop) -> Vec<StepMetrics> {
     let t: Vec<f64> = (0..reference.len()).map(|k| k as f64 * DT_S).collect();
     steps(&StepInput {
-        motor: 0,
+        motor: protocol::Wheel::Left,
         t_s: &t,
         speed_rad_s: &c.speed_rad_s,
         reference_rad_s: reference,
@@ -389,7 +395,7 @@ pub fn tune_motor(
         }
     }
     // Simulations run one motor as motor index 0; the metrics say which motor they are for.
-    let motor = a.motor + 1;
+    let motor = wheel_of(a.motor);
     let mine = |m: Option<StepMetrics>| m.map(|m| StepMetrics { motor, ..m });
     let mine_gains = |g: Gains| Gains { predicted: mine(g.predicted.clone()), ..g };
     let proposed = mine_gains(proposed);

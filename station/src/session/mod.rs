@@ -211,22 +211,30 @@ impl Session {
         self.foxglove = None;
     }
 
-    /// Gains `kp`, `ki` were sent to motor index `motor` from a design on `model`: the next
-    /// reference step of that motor gets a prediction (stored, recorded, drawn under the step).
-    pub fn expect_step(&mut self, motor: usize, model: ident::MotorModel, terms: Vec<String>, kp: f64, ki: f64) {
-        if let Some(slot) = self.pending_predictions.get_mut(motor) {
+    /// Gains `kp`, `ki` were sent to `motor` from a design on `model`: the next reference step
+    /// of that motor gets a prediction (stored, recorded, drawn under the step).
+    pub fn expect_step(
+        &mut self,
+        motor: protocol::Wheel,
+        model: ident::MotorModel,
+        terms: Vec<String>,
+        kp: f64,
+        ki: f64,
+    ) {
+        if let Some(slot) = self.pending_predictions.get_mut(motor.index()) {
             *slot = Some(PendingPrediction { since_t_s: self.store.last_t_s(), model, terms, kp, ki });
         }
     }
 
-    /// Designs gains for motor index `motor` on its fitted extended model, on a thread of its
-    /// own; [`poll_design`](Self::poll_design) takes the result. `false` (nothing started)
-    /// without an analysis of that motor, or while another design runs.
-    pub fn propose_gains(&mut self, motor: usize, target: crate::analysis::tune::Target) -> bool {
+    /// Designs gains for `motor` on its fitted extended model, on a thread of its own;
+    /// [`poll_design`](Self::poll_design) takes the result. `false` (nothing started) without
+    /// an analysis of that motor, or while another design runs.
+    pub fn propose_gains(&mut self, motor: protocol::Wheel, target: crate::analysis::tune::Target) -> bool {
         if self.design.is_some() {
             return false;
         }
-        let Some(a) = self.analysis.outcome().and_then(|o| o.report.motors.iter().find(|a| a.motor == motor)) else {
+        let analysed = self.analysis.outcome().and_then(|o| o.report.motors.iter().find(|a| a.motor == motor.index()));
+        let Some(a) = analysed else {
             return false;
         };
         match DesignJob::start(motor, a.extended.clone(), target, self.waker.clone()) {
@@ -241,13 +249,13 @@ impl Session {
         }
     }
 
-    /// The motor index a design runs for now.
-    pub fn designing(&self) -> Option<usize> {
+    /// The motor a design runs for now.
+    pub fn designing(&self) -> Option<protocol::Wheel> {
         self.design.as_ref().map(DesignJob::motor)
     }
 
-    /// The gains of a design that has just finished, with its motor index; never waits.
-    pub fn poll_design(&mut self) -> Option<(usize, crate::analysis::tune::Gains)> {
+    /// The gains of a design that has just finished, with its motor; never waits.
+    pub fn poll_design(&mut self) -> Option<(protocol::Wheel, crate::analysis::tune::Gains)> {
         let result = self.design.as_ref()?.poll()?;
         let job = self.design.take()?;
         match result {
@@ -259,16 +267,15 @@ impl Session {
         }
     }
 
-    /// Sends gains from the Tune panel to motor index `motor` and, when the session has a
-    /// model of it, awaits its next reference step to predict it.
-    pub fn send_tuned(&mut self, motor: usize, kp: f64, ki: f64) {
-        let which = if motor == 0 { protocol::Motor::Left } else { protocol::Motor::Right };
-        self.send(Command::SetGains { motor: which, kp: kp as f32, ki: ki as f32 });
+    /// Sends gains from the Tune panel to `motor` and, when the session has a model of it,
+    /// awaits its next reference step to predict it.
+    pub fn send_tuned(&mut self, motor: protocol::Wheel, kp: f64, ki: f64) {
+        self.send(Command::SetGains { motor: motor.into(), kp: kp as f32, ki: ki as f32 });
         let model = self.analysis.outcome().and_then(|o| {
             o.report
                 .motors
                 .iter()
-                .find(|a| a.motor == motor)
+                .find(|a| a.motor == motor.index())
                 .map(|a| (a.extended.clone(), a.terms.iter().map(|t| t.name().to_owned()).collect::<Vec<_>>()))
         });
         if let Some((model, terms)) = model {
@@ -278,7 +285,8 @@ impl Session {
 
     /// Predicts each awaited step once it has begun (call after each drain).
     pub fn poll_predictions(&mut self) {
-        for m in 0..2 {
+        for wheel in protocol::Wheel::ALL {
+            let m = wheel.index();
             let Some(p) = &self.pending_predictions[m] else { continue };
             let step = self.store.markers.iter().find_map(|mk| match mk.kind {
                 crate::store::MarkerKind::Reference { motor, from, to } if motor == m && mk.t_s > p.since_t_s => {
@@ -288,7 +296,7 @@ impl Session {
             });
             let Some((t_s, from, to)) = step else { continue };
             let pred =
-                crate::analysis::tune::prediction(&p.model, p.terms.clone(), m + 1, (t_s, from, to), (p.kp, p.ki));
+                crate::analysis::tune::prediction(&p.model, p.terms.clone(), wheel, (t_s, from, to), (p.kp, p.ki));
             self.pending_predictions[m] = None;
             self.take(crate::link::Inbound::Prediction(Box::new(pred)));
         }
