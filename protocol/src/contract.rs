@@ -108,14 +108,6 @@ impl Motor {
         }
         Err(UnknownMotor)
     }
-
-    /// "motor 1 (left)" for index 0, "motor 2 (right)" for index 1.
-    pub fn label(index: usize) -> &'static str {
-        match index {
-            0 => "motor 1 (left)",
-            _ => "motor 2 (right)",
-        }
-    }
 }
 
 #[cfg(test)]

@@ -125,8 +125,8 @@ mod tests {
             assert!(Motor::from(w).includes(w.index()));
             assert!(!Motor::from(w).includes(w.other().index()));
         }
-        assert_eq!(Wheel::Left.label(), Motor::label(0));
-        assert_eq!(Wheel::Right.label(), Motor::label(1));
+        assert_eq!(Wheel::Left.label(), "motor 1 (left)");
+        assert_eq!(Wheel::Right.label(), "motor 2 (right)");
         assert_eq!(Wheel::from_index(2), None);
         assert_eq!(Wheel::from_number(0), None);
     }

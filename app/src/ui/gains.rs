@@ -115,7 +115,7 @@ pub fn gains_ui(ui: &mut Ui, form: &mut GainsForm, state: &GainsState<'_>) -> Op
             let headers = [ui.label("kp").id, ui.label("ki").id, ui.label("reference [rad/s]").id];
             ui.end_row();
             for (m, motor) in MOTORS.into_iter().enumerate() {
-                let row = ui.label(protocol::Motor::label(m)).id;
+                let row = ui.label(protocol::Wheel::from_index(m).map_or("motor", protocol::Wheel::label)).id;
                 // Named "motor 1 (left) kp" etc. for screen readers (and UI tests).
                 let edited = form.edited[m];
                 let fields = [(&mut form.kp[m], "kp"), (&mut form.ki[m], "ki"), (&mut form.reference[m], "ref")];
@@ -176,7 +176,11 @@ pub fn gains_ui(ui: &mut Ui, form: &mut GainsForm, state: &GainsState<'_>) -> Op
                         .collect();
                 if !bad.is_empty() || !refused.is_empty() {
                     let all: Vec<String> = bad.into_iter().chain(refused).collect();
-                    notes.push(format!("{}: {}", protocol::Motor::label(m), all.join("; ")));
+                    notes.push(format!(
+                        "{}: {}",
+                        protocol::Wheel::from_index(m).map_or("motor", protocol::Wheel::label),
+                        all.join("; ")
+                    ));
                 }
             }
         });

@@ -3,7 +3,6 @@
 
 use egui::{Color32, Ui, Vec2b};
 use egui_plot::{Legend, Line, LineStyle, Plot, PlotPoints, VLine};
-use protocol::Motor;
 
 use station::store::{MarkerKind, Signal, Store, decimate_columns, plan, shown_t_s};
 
@@ -130,8 +129,12 @@ fn markers(store: &Store, range: (f64, f64), until_t_s: f64, motor: usize) -> Ve
         .filter(|m| m.t_s >= range.0 && m.t_s <= range.1 && m.t_s <= until_t_s)
         .filter_map(|m| {
             let (name, color) = match m.kind {
-                MarkerKind::Reference { motor: mm, .. } if mm == motor => ("setpoint change", Color32::from_gray(140)),
-                MarkerKind::Gains { motor: mm, .. } if mm == motor => ("gain change", Color32::from_rgb(150, 90, 200)),
+                MarkerKind::Reference { motor: mm, .. } if mm.index() == motor => {
+                    ("setpoint change", Color32::from_gray(140))
+                }
+                MarkerKind::Gains { motor: mm, .. } if mm.index() == motor => {
+                    ("gain change", Color32::from_rgb(150, 90, 200))
+                }
                 MarkerKind::AntiWindup(_) => ("anti-windup switched", Color32::from_rgb(150, 90, 200)),
                 MarkerKind::LinkLost | MarkerKind::LinkBack | MarkerKind::Reboot => {
                     ("link gap", Color32::from_rgb(200, 60, 60))
@@ -186,7 +189,11 @@ pub fn plots_ui(ui: &mut Ui, store: &Store, view: &mut PlotView, until_t_s: Opti
             ];
             for (id, axis, signals) in panels {
                 let voltage = axis.starts_with("voltage");
-                ui.label(format!("{} — {}", Motor::label(motor), if voltage { "voltage" } else { "speed" }));
+                ui.label(format!(
+                    "{} — {}",
+                    protocol::Wheel::from_index(motor).map_or("motor", protocol::Wheel::label),
+                    if voltage { "voltage" } else { "speed" }
+                ));
                 let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
                 let mut drawn = Vec::new();
                 for (signal, color, style) in signals {

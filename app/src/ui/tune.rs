@@ -4,7 +4,7 @@
 
 use egui::{Color32, Ui};
 use egui_plot::{Legend, Line, Plot, PlotPoints};
-use protocol::{Motor, Params};
+use protocol::Params;
 use station::analysis::MotorAnalysis;
 use station::analysis::steps::StepMetrics;
 use station::analysis::tune::{self, Target};
@@ -143,7 +143,7 @@ pub fn tune_ui(ui: &mut Ui, form: &mut TuneForm, state: &TuneState<'_>) -> Optio
     }
     ui.horizontal(|ui| {
         for a in motors {
-            ui.selectable_value(&mut form.motor, a.motor, Motor::label(a.motor));
+            ui.selectable_value(&mut form.motor, a.motor, station::analysis::tune::wheel_of(a.motor).label());
         }
     });
     let Some(a) = motors.iter().find(|a| a.motor == form.motor) else { return intent };

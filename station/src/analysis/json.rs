@@ -1,8 +1,11 @@
 //! The `analyze --json` object as types: each key is a field, so the shape is written down
-//! once and serialised, not assembled by hand. Motors are numbered from 1 here, as a student
-//! names them (motor 1 = left).
+//! once and serialised, not assembled by hand. Motors are [`Wheel`]s, printed as the number a
+//! student names them by (motor 1 = left).
 
+use protocol::Wheel;
 use serde::Serialize;
+
+use super::tune::wheel_of;
 
 use super::{MotorAnalysis, Report};
 use ident::{MotorModel, Residuals};
@@ -56,7 +59,7 @@ impl From<&MotorModel> for ModelJson {
 struct BaselineMotorJson<'a> {
     #[serde(flatten)]
     model: ModelJson,
-    motor: usize,
+    motor: Wheel,
     fit_percent: Option<f64>,
     fit_note: Option<&'a String>,
     in_sample_fit_percent: Option<f64>,
@@ -69,7 +72,7 @@ struct BaselineMotorJson<'a> {
 #[derive(Debug, Serialize)]
 struct FindingJson<'a> {
     effect: &'static str,
-    motor: usize,
+    motor: Wheel,
     parameters: serde_json::Map<String, serde_json::Value>,
     intervals: serde_json::Map<String, serde_json::Value>,
     evidence: &'a str,
@@ -92,7 +95,7 @@ struct StatisticJson {
 #[derive(Debug, Serialize)]
 struct UndecidedJson<'a> {
     effect: &'static str,
-    motor: usize,
+    motor: Wheel,
     reason: &'a str,
     suggestion: &'a str,
 }
@@ -100,7 +103,7 @@ struct UndecidedJson<'a> {
 #[derive(Debug, Serialize)]
 struct ConsideredJson<'a> {
     effect: &'static str,
-    motor: usize,
+    motor: Wheel,
     verdict: &'static str,
     reason: &'a str,
     suggestion: &'a Option<String>,
@@ -115,7 +118,7 @@ struct ConsideredStatisticJson {
 
 #[derive(Debug, Serialize)]
 struct DisagreementJson {
-    motor: usize,
+    motor: Wheel,
     voltage_v: f64,
     speeds_rad_s: [f64; 2],
     sentence: String,
@@ -128,7 +131,7 @@ struct ExtendedJson {
 
 #[derive(Debug, Serialize)]
 struct ExtendedMotorJson {
-    motor: usize,
+    motor: Wheel,
     terms: Vec<&'static str>,
     fit_percent: Option<f64>,
     in_sample_fit_percent: Option<f64>,
@@ -145,14 +148,14 @@ pub(super) struct ComparisonJson {
 
 #[derive(Debug, Serialize)]
 struct ClosedLoopJson {
-    motor: usize,
+    motor: Wheel,
     baseline_fit_percent: Option<f64>,
     extended_fit_percent: Option<f64>,
 }
 
 #[derive(Debug, Serialize)]
 struct ResidualsJson<'a> {
-    motor: usize,
+    motor: Wheel,
     before: ResidualJson<'a>,
     after: ResidualJson<'a>,
 }
@@ -190,7 +193,7 @@ fn named<T: Serialize>(pairs: &[(&'static str, T)]) -> serde_json::Map<String, s
 fn baseline(a: &MotorAnalysis) -> BaselineMotorJson<'_> {
     BaselineMotorJson {
         model: (&a.baseline).into(),
-        motor: a.motor + 1,
+        motor: wheel_of(a.motor),
         fit_percent: a.baseline_fit_percent,
         fit_note: a.unscored.as_ref().or(a.fit_gap.as_ref()),
         in_sample_fit_percent: a.baseline_in_sample_percent,
@@ -204,7 +207,7 @@ fn baseline(a: &MotorAnalysis) -> BaselineMotorJson<'_> {
 fn findings(a: &MotorAnalysis) -> impl Iterator<Item = FindingJson<'_>> {
     a.findings.iter().map(move |f| FindingJson {
         effect: f.effect,
-        motor: a.motor + 1,
+        motor: wheel_of(a.motor),
         parameters: named(&f.parameters),
         intervals: named(&f.intervals),
         evidence: &f.evidence,
@@ -246,7 +249,7 @@ impl Report {
                 .flat_map(|a| a.undecided.iter())
                 .map(|u| UndecidedJson {
                     effect: u.effect,
-                    motor: u.motor + 1,
+                    motor: wheel_of(u.motor),
                     reason: &u.reason,
                     suggestion: &u.suggestion,
                 })
@@ -256,7 +259,7 @@ impl Report {
                 .flat_map(|a| a.considered.iter())
                 .map(|c| ConsideredJson {
                     effect: c.effect,
-                    motor: c.motor + 1,
+                    motor: wheel_of(c.motor),
                     verdict: c.verdict.name(),
                     reason: &c.reason,
                     suggestion: &c.suggestion,
@@ -270,7 +273,7 @@ impl Report {
                 .iter()
                 .flat_map(|a| {
                     a.disagreements.iter().zip(self.disagreements(a)).map(move |(d, sentence)| DisagreementJson {
-                        motor: a.motor + 1,
+                        motor: wheel_of(a.motor),
                         voltage_v: d.voltage_v,
                         speeds_rad_s: d.speeds_rad_s,
                         sentence,
@@ -281,7 +284,7 @@ impl Report {
                 motors: motors
                     .iter()
                     .map(|a| ExtendedMotorJson {
-                        motor: a.motor + 1,
+                        motor: wheel_of(a.motor),
                         terms: a.terms.iter().map(|t| t.name()).collect(),
                         fit_percent: a.extended_fit_percent,
                         in_sample_fit_percent: a.extended_in_sample_percent,
@@ -293,7 +296,7 @@ impl Report {
                 .closed_loop
                 .iter()
                 .map(|c| ClosedLoopJson {
-                    motor: c.motor + 1,
+                    motor: wheel_of(c.motor),
                     baseline_fit_percent: c.baseline_fit_percent,
                     extended_fit_percent: c.extended_fit_percent,
                 })
@@ -301,7 +304,7 @@ impl Report {
             residuals: motors
                 .iter()
                 .map(|a| ResidualsJson {
-                    motor: a.motor + 1,
+                    motor: wheel_of(a.motor),
                     before: (&a.residuals_before).into(),
                     after: (&a.residuals_after).into(),
                 })

@@ -76,7 +76,7 @@ impl Figure<'_> {
 
 fn motor_section(out: &mut String, dir: &Path, report: &Report, a: &MotorAnalysis) -> Result<(), AnalysisError> {
     let n = a.motor + 1;
-    let _ = writeln!(out, "<h2>{}</h2>", protocol::Motor::label(a.motor).replacen('m', "M", 1));
+    let _ = writeln!(out, "<h2>{}</h2>", super::tune::wheel_of(a.motor).label().replacen('m', "M", 1));
     let Some((run, s)) = report.runs.iter().find_map(|r| series(r, a.motor).map(|s| (r, s))) else {
         return Ok(());
     };

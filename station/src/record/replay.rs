@@ -153,7 +153,7 @@ mod tests {
     use super::*;
 
     fn marker(t_s: f64) -> Marker {
-        Marker { t_s, kind: MarkerKind::Reference { motor: 0, from: 0.0, to: 1.0 } }
+        Marker { t_s, kind: MarkerKind::Reference { motor: protocol::Wheel::Left, from: 0.0, to: 1.0 } }
     }
 
     #[test]

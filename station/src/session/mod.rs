@@ -289,7 +289,7 @@ impl Session {
             let m = wheel.index();
             let Some(p) = &self.pending_predictions[m] else { continue };
             let step = self.store.markers.iter().find_map(|mk| match mk.kind {
-                crate::store::MarkerKind::Reference { motor, from, to } if motor == m && mk.t_s > p.since_t_s => {
+                crate::store::MarkerKind::Reference { motor, from, to } if motor == wheel && mk.t_s > p.since_t_s => {
                     Some((mk.t_s, f64::from(from), f64::from(to)))
                 }
                 _ => None,

@@ -166,12 +166,12 @@ pub struct Marker {
 #[derive(Debug, Clone, PartialEq)]
 pub enum MarkerKind {
     Reference {
-        motor: usize,
+        motor: protocol::Wheel,
         from: f32,
         to: f32,
     },
     Gains {
-        motor: usize,
+        motor: protocol::Wheel,
         kp: f32,
         ki: f32,
     },
@@ -186,9 +186,9 @@ impl MarkerKind {
     pub fn describe(&self) -> String {
         match self {
             MarkerKind::Reference { motor, from, to } => {
-                format!("reference {}: {from} -> {to} rad/s", motor + 1)
+                format!("reference {}: {from} -> {to} rad/s", motor.number())
             }
-            MarkerKind::Gains { motor, kp, ki } => format!("gains {}: kp {kp}, ki {ki}", motor + 1),
+            MarkerKind::Gains { motor, kp, ki } => format!("gains {}: kp {kp}, ki {ki}", motor.number()),
             MarkerKind::AntiWindup(on) => format!("anti-windup {}", if *on { "on" } else { "off" }),
             MarkerKind::LinkLost => "link lost".into(),
             MarkerKind::LinkBack => "link back".into(),
@@ -468,11 +468,14 @@ impl Store {
             Uplink::Mode { open_loop } => {
                 if open_loop != self.open_loop {
                     let t = self.event_t_s(host_time_ns);
-                    let changed: Vec<(usize, bool)> =
-                        (0..2).filter(|&m| open_loop[m] != self.open_loop[m]).map(|m| (m, open_loop[m])).collect();
-                    for (m, open) in changed {
+                    let changed: Vec<(protocol::Wheel, bool)> = protocol::Wheel::ALL
+                        .into_iter()
+                        .filter(|w| open_loop[w.index()] != self.open_loop[w.index()])
+                        .map(|w| (w, open_loop[w.index()]))
+                        .collect();
+                    for (w, open) in changed {
                         let how = if open { "open loop (voltage set directly)" } else { "closed loop again" };
-                        self.note(t, format!("{}: {how}", protocol::Motor::label(m)));
+                        self.note(t, format!("{}: {how}", w.label()));
                     }
                     self.open_loop = open_loop;
                 }
@@ -483,14 +486,15 @@ impl Store {
     fn params_changed(&mut self, p: Params, host_time_ns: u64) {
         let t_s = self.event_t_s(host_time_ns);
         if let Some(old) = self.params {
-            for m in 0..2 {
+            for w in protocol::Wheel::ALL {
+                let m = w.index();
                 if old.reference_rad_s[m] != p.reference_rad_s[m] {
                     let kind =
-                        MarkerKind::Reference { motor: m, from: old.reference_rad_s[m], to: p.reference_rad_s[m] };
+                        MarkerKind::Reference { motor: w, from: old.reference_rad_s[m], to: p.reference_rad_s[m] };
                     self.markers.push(Marker { t_s, kind });
                 }
                 if old.kp[m] != p.kp[m] || old.ki[m] != p.ki[m] {
-                    self.markers.push(Marker { t_s, kind: MarkerKind::Gains { motor: m, kp: p.kp[m], ki: p.ki[m] } });
+                    self.markers.push(Marker { t_s, kind: MarkerKind::Gains { motor: w, kp: p.kp[m], ki: p.ki[m] } });
                 }
             }
             if old.anti_windup != p.anti_windup {

@@ -130,8 +130,8 @@ fn params_changes_become_markers() {
     assert_eq!(
         kinds,
         vec![
-            MarkerKind::Reference { motor: 0, from: 0.0, to: 10.0 },
-            MarkerKind::Gains { motor: 1, kp: 2.0, ki: 6.9 },
+            MarkerKind::Reference { motor: protocol::Wheel::Left, from: 0.0, to: 10.0 },
+            MarkerKind::Gains { motor: protocol::Wheel::Right, kp: 2.0, ki: 6.9 },
             MarkerKind::AntiWindup(false),
         ]
     );
