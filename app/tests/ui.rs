@@ -802,7 +802,11 @@ fn the_tune_panel_proposes_predicts_and_sends_gains() {
         .filter(|m| m.topic == "/station/prediction")
         .filter_map(station::record::read::to_inbound)
         .collect();
-    assert!(matches!(&recorded[..], [station::link::Inbound::Prediction(p)] if p.to_rad_s == 5.0), "{recorded:?}");
+    use station::recorded::StationRecord;
+    assert!(
+        matches!(&recorded[..], [station::link::Inbound::Recorded(StationRecord::Prediction(p))] if p.to_rad_s == 5.0),
+        "{recorded:?}"
+    );
     let _ = std::fs::remove_dir_all(dir);
 }
 

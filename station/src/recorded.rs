@@ -111,3 +111,15 @@ pub struct Prediction {
     pub trace_t_s: Vec<f64>,
     pub trace_speed_rad_s: Vec<f64>,
 }
+
+/// What the station itself adds to a session, beside what the link carries: it reaches the
+/// store, the recording and Foxglove by its own way ([`crate::session::Session`]), never as a
+/// link event. Read back from a recording it comes through the replay's door as
+/// [`crate::link::Inbound::Recorded`].
+#[derive(Debug, Clone, PartialEq)]
+pub enum StationRecord {
+    /// What the station's model predicted for a step (`/station/prediction`).
+    Prediction(Box<Prediction>),
+    /// A named metadata record for the recording (an experiment's plan, an import's source).
+    Metadata { name: String, entries: std::collections::BTreeMap<String, String> },
+}

@@ -31,7 +31,9 @@ use tokio_tungstenite::tungstenite::handshake::server::{ErrorResponse, Request, 
 use tokio_tungstenite::tungstenite::http::HeaderValue;
 
 use crate::link::Inbound;
+use crate::record::topic::station_message;
 use crate::record::{Topic, json_message};
+use crate::recorded::StationRecord;
 
 /// The subprotocols spoken: the protocol's name, and the SDK's name for the same v1.
 const SUBPROTOCOLS: [&str; 2] = ["foxglove.websocket.v1", "foxglove.sdk.v1"];
@@ -144,12 +146,33 @@ impl FoxgloveServer {
 
     /// Serves `event` to every client subscribed to its topic, without waiting for any.
     pub fn publish(&mut self, event: &Inbound) {
-        let mut clients = self.shared.clients.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
-        // Nobody listening: not even the JSON is made.
-        if clients.values().all(|c| c.subscriptions.is_empty()) {
+        if self.nobody_listens() {
             return;
         }
-        let Ok(Some((topic, log_time_ns))) = json_message(event, &mut self.buf) else { return };
+        if let Ok(Some((topic, log_time_ns))) = json_message(event, &mut self.buf) {
+            self.serve(topic, log_time_ns);
+        }
+    }
+
+    /// Serves a record the station made (a prediction) as [`publish`](Self::publish) does.
+    pub fn publish_station(&mut self, record: &StationRecord) {
+        if self.nobody_listens() {
+            return;
+        }
+        if let Ok(Some((topic, log_time_ns))) = station_message(record, &mut self.buf) {
+            self.serve(topic, log_time_ns);
+        }
+    }
+
+    /// Nobody subscribed to anything: not even the JSON is made.
+    fn nobody_listens(&self) -> bool {
+        let clients = self.shared.clients.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
+        clients.values().all(|c| c.subscriptions.is_empty())
+    }
+
+    /// Sends the message in `buf` on `topic` to its subscribers.
+    fn serve(&mut self, topic: Topic, log_time_ns: u64) {
+        let mut clients = self.shared.clients.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
         let channel = topic.channel_id();
         for c in clients.values_mut() {
             let Some(&sub) = c.subscriptions.get(&channel) else { continue };

@@ -70,11 +70,7 @@ pub enum Inbound {
     ReplayLoaded {
         note: Option<String>,
     },
-    /// What the station's model predicted for a step (recorded on `/station/prediction`).
-    Prediction(Box<crate::recorded::Prediction>),
-    /// A named metadata record for the recording (an experiment's plan), from the station.
-    Metadata {
-        name: String,
-        entries: std::collections::BTreeMap<String, String>,
-    },
+    /// A record the station made, read back from a recording (a replay only: live, the
+    /// station's own records never pass through the link).
+    Recorded(crate::recorded::StationRecord),
 }

@@ -8,15 +8,23 @@ use std::time::{Duration, Instant};
 
 use super::{RecordError, Recorder};
 use crate::link::{Inbound, LinkConfig};
+use crate::recorded::StationRecord;
 
 /// 160 s of samples at 100 Hz: far more than a disk hiccup.
 const CAPACITY: usize = 32_768;
+
+/// What the recorder thread is handed: a link's event, or a record the station made.
+#[derive(Debug)]
+enum ToRecorder {
+    Event(Inbound),
+    Station(StationRecord),
+}
 
 /// A recording in progress.
 #[derive(Debug)]
 pub struct LiveRecorder {
     path: PathBuf,
-    tx: Option<SyncSender<Inbound>>,
+    tx: Option<SyncSender<ToRecorder>>,
     thread: Option<JoinHandle<Result<u64, RecordError>>>,
     /// Events that found the channel full (reported, never silent).
     pub dropped: u64,
@@ -119,8 +127,17 @@ impl LiveRecorder {
 
     /// Hands an event to the recorder thread without waiting.
     pub fn record(&mut self, event: &Inbound) {
+        self.hand(ToRecorder::Event(event.clone()));
+    }
+
+    /// Hands a record the station made to the recorder thread without waiting.
+    pub fn record_station(&mut self, record: &StationRecord) {
+        self.hand(ToRecorder::Station(record.clone()));
+    }
+
+    fn hand(&mut self, item: ToRecorder) {
         let Some(tx) = &self.tx else { return };
-        if let Err(TrySendError::Full(_) | TrySendError::Disconnected(_)) = tx.try_send(event.clone()) {
+        if let Err(TrySendError::Full(_) | TrySendError::Disconnected(_)) = tx.try_send(item) {
             self.dropped += 1;
         }
     }
@@ -136,10 +153,14 @@ impl LiveRecorder {
     }
 }
 
-fn run(mut recorder: Recorder<std::io::BufWriter<std::fs::File>>, rx: Receiver<Inbound>) -> Result<u64, RecordError> {
+fn run(
+    mut recorder: Recorder<std::io::BufWriter<std::fs::File>>,
+    rx: Receiver<ToRecorder>,
+) -> Result<u64, RecordError> {
     loop {
         match rx.recv_timeout(Duration::from_millis(100)) {
-            Ok(e) => recorder.record(&e)?,
+            Ok(ToRecorder::Event(e)) => recorder.record(&e)?,
+            Ok(ToRecorder::Station(r)) => recorder.record_station(&r)?,
             // Idle links still get their chunk closed every second.
             Err(RecvTimeoutError::Timeout) => recorder.tick()?,
             Err(RecvTimeoutError::Disconnected) => return recorder.finish(),

@@ -361,7 +361,7 @@ pub fn to_mcap(path: &Path, run: &MatRun, layout: Option<&Layout>) -> Result<(Ve
         "log_time".to_owned(),
         "the run's own clock (its time column, from 0 s): the MAT file holds no wall-clock time".to_owned(),
     );
-    rec.record(&Inbound::Metadata { name: "import".into(), entries }).map_err(write)?;
+    rec.record_station(&crate::recorded::StationRecord::Metadata { name: "import".into(), entries }).map_err(write)?;
     let mut body = [0u8; 16];
     for k in 0..run.t_s.len() {
         let values = [run.speed_rad_s[0][k], run.speed_rad_s[1][k], run.second[0][k], run.second[1][k]];

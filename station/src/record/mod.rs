@@ -23,6 +23,7 @@ use protocol::frame::encode_body;
 use protocol::{MAX_BODY_LEN, PROTOCOL_VERSION, Uplink};
 
 use crate::link::{Inbound, LinkConfig, Source};
+use crate::recorded::StationRecord;
 
 /// How often a chunk is closed at the latest: what a kill can lose.
 pub const CHUNK_EVERY: Duration = Duration::from_secs(1);
@@ -164,6 +165,24 @@ impl<W: Write + Seek> Recorder<W> {
         Ok(())
     }
 
+    /// Records what the station itself adds: a prediction as a message, a metadata record as
+    /// the recording's metadata.
+    pub fn record_station(&mut self, record: &StationRecord) -> Result<(), RecordError> {
+        if let StationRecord::Metadata { name, entries } = record {
+            self.writer.write_metadata(&mcap::records::Metadata { name: name.clone(), metadata: entries.clone() })?;
+            return self.tick();
+        }
+        let mut buf = std::mem::take(&mut self.json_buf);
+        let written = match topic::station_message(record, &mut buf) {
+            Ok(Some((topic, t))) => self.put(topic.path(), t, &buf),
+            Ok(None) => Ok(()),
+            Err(e) => Err(e.into()),
+        };
+        self.json_buf = buf;
+        written?;
+        self.tick()
+    }
+
     /// Records one event of a live link; events that carry no message are skipped.
     pub fn record(&mut self, event: &Inbound) -> Result<(), RecordError> {
         match event {
@@ -174,10 +193,6 @@ impl<W: Write + Seek> Recorder<W> {
                 robot.insert("protocol".to_owned(), protocol.to_string());
                 robot.insert("period_us".to_owned(), period_us.to_string());
                 self.writer.write_metadata(&mcap::records::Metadata { name: "robot".into(), metadata: robot })?;
-            }
-            Inbound::Metadata { name, entries } => {
-                self.writer
-                    .write_metadata(&mcap::records::Metadata { name: name.clone(), metadata: entries.clone() })?;
             }
             // No chunk closes right after a raw body: its decoding follows, and a file cut at a
             // chunk boundary should hold both or neither.

@@ -11,6 +11,7 @@ use serde::Serialize;
 
 use super::schema::{AckJson, HelloJson, LogJson, ModeJson, ParamsJson, SampleJson};
 use crate::link::Inbound;
+use crate::recorded::StationRecord;
 
 /// A JSON topic of the recording (and of the Foxglove server).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
@@ -149,7 +150,10 @@ impl Topic {
                 }
                 up(Uplink::Log { text })
             }
-            Topic::Prediction => Some(Inbound::Prediction(Box::new(serde_json::from_slice(data).ok()?))),
+            Topic::Prediction => {
+                let p = serde_json::from_slice(data).ok()?;
+                Some(Inbound::Recorded(StationRecord::Prediction(Box::new(p))))
+            }
             Topic::Mode => up(Uplink::Mode { open_loop: serde_json::from_slice::<ModeJson>(data).ok()?.open_loop }),
             Topic::Downlink => {
                 Some(Inbound::Downlink { msg: serde_json::from_slice::<Downlink>(data).ok()?, host_time_ns: t_ns })
@@ -192,7 +196,7 @@ impl<'a> Message<'a> {
                 Uplink::Log { text } => (Topic::Log, *t, Message::Log(LogJson { text: text.as_str().to_owned() })),
                 Uplink::Mode { open_loop } => (Topic::Mode, *t, Message::Mode(ModeJson { open_loop: *open_loop })),
             },
-            Inbound::Prediction(p) => (Topic::Prediction, crate::link::host_time_ns(), Message::Prediction(p)),
+            Inbound::Recorded(r) => return Message::of_station(r),
             Inbound::Legacy { seq, t_us, sample, host_time_ns } => {
                 (Topic::Sample, *host_time_ns, Message::Sample(SampleJson::from_legacy(*seq, *t_us, sample)))
             }
@@ -200,6 +204,27 @@ impl<'a> Message<'a> {
             _ => return None,
         })
     }
+}
+
+impl<'a> Message<'a> {
+    /// The topic, log time (ns) and message of a station record; `None` for a metadata record
+    /// (the recording's metadata, not a message).
+    fn of_station(record: &'a StationRecord) -> Option<(Topic, u64, Message<'a>)> {
+        match record {
+            StationRecord::Prediction(p) => {
+                Some((Topic::Prediction, crate::link::host_time_ns(), Message::Prediction(p)))
+            }
+            StationRecord::Metadata { .. } => None,
+        }
+    }
+}
+
+/// The JSON message a station record makes, as [`json_message`] for a link event.
+pub fn station_message(record: &StationRecord, buf: &mut Vec<u8>) -> Result<Option<(Topic, u64)>, serde_json::Error> {
+    buf.clear();
+    let Some((topic, t, message)) = Message::of_station(record) else { return Ok(None) };
+    serde_json::to_writer(&mut *buf, &message)?;
+    Ok(Some((topic, t)))
 }
 
 /// The JSON message an event makes on its topic, as the recording writes it and the Foxglove

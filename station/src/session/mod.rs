@@ -298,7 +298,7 @@ impl Session {
             let pred =
                 crate::analysis::tune::prediction(&p.model, p.terms.clone(), wheel, (t_s, from, to), (p.kp, p.ki));
             self.pending_predictions[m] = None;
-            self.take(crate::link::Inbound::Prediction(Box::new(pred)));
+            self.take_station(crate::recorded::StationRecord::Prediction(Box::new(pred)));
         }
     }
 
@@ -604,6 +604,18 @@ impl Session {
         self.store.ingest(e);
     }
 
+    /// What the station itself adds (a prediction): to the recording, to Foxglove and to the
+    /// store, by its own way rather than as a link event.
+    fn take_station(&mut self, record: crate::recorded::StationRecord) {
+        if let Some(r) = &mut self.recorder {
+            r.record_station(&record);
+        }
+        if let Some(f) = &mut self.foxglove {
+            f.publish_station(&record);
+        }
+        self.store.ingest_station(record);
+    }
+
     /// Serves Foxglove the replayed events the cursor has passed since the last call.
     fn serve_replay(&mut self) {
         let (Some(tl), Some(f)) = (&self.timeline, &mut self.foxglove) else { return };
@@ -628,7 +640,7 @@ impl Session {
     /// Adds a named metadata record to the recording (nothing without one).
     pub fn add_metadata(&mut self, name: &str, entries: std::collections::BTreeMap<String, String>) {
         if let Some(r) = &mut self.recorder {
-            r.record(&crate::link::Inbound::Metadata { name: name.to_owned(), entries });
+            r.record_station(&crate::recorded::StationRecord::Metadata { name: name.to_owned(), entries });
         }
     }
 

@@ -434,8 +434,8 @@ impl Store {
                 let t = self.event_t_s(host_time_ns);
                 self.history.sent.push((t, msg));
             }
-            Inbound::RawUplink { .. } | Inbound::Metadata { .. } => {}
-            Inbound::Prediction(p) => self.predictions.push(*p),
+            Inbound::RawUplink { .. } => {}
+            Inbound::Recorded(r) => self.ingest_station(r),
             Inbound::ReplayStarted { file } => {
                 self.link = LinkState::Replay { file, loading: true, note: None };
             }
@@ -623,6 +623,14 @@ impl Store {
             self.commands.pop_front();
         }
         self.commands.push_back(CommandRecord { cmd, seq, state });
+    }
+
+    /// What the station itself adds to the session (live, or read back in a replay).
+    pub fn ingest_station(&mut self, record: crate::recorded::StationRecord) {
+        match record {
+            crate::recorded::StationRecord::Prediction(p) => self.predictions.push(*p),
+            crate::recorded::StationRecord::Metadata { .. } => {}
+        }
     }
 
     /// A command refused before it was sent (limits, legacy source), shown like any other.
