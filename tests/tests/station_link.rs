@@ -11,7 +11,7 @@ use std::time::{Duration, Instant};
 use e2e_tests::{Running, binary, shim_on_pty};
 use protocol::{Key, Motor, Uplink};
 use station::link::Command as Cmd;
-use station::link::{CommandEvent, Failure, Inbound, LinkConfig, LinkHandle, Source};
+use station::link::{CommandEvent, Failure, Inbound, Lifecycle, LinkConfig, LinkHandle, Source};
 use station::store::{MarkerKind, Signal, Store};
 
 fn serial(path: &str, legacy: bool) -> LinkConfig {
@@ -145,7 +145,7 @@ fn a_port_that_vanishes_and_comes_back_is_reopened_and_the_gap_marked() {
     drop(shim1); // USB unplugged: the pty's other end is gone.
     assert!(
         run_until(&link, &mut store, &mut seen, Duration::from_secs(5), |_, seen| {
-            seen.iter().any(|e| matches!(e, Inbound::Lost { .. }))
+            seen.iter().any(|e| matches!(e, Inbound::Link(Lifecycle::Lost { .. })))
         }),
         "the station notices the port is gone"
     );
@@ -158,7 +158,7 @@ fn a_port_that_vanishes_and_comes_back_is_reopened_and_the_gap_marked() {
         run_until(&link, &mut store, &mut seen, Duration::from_secs(8), |s, _| s.series.len() > before + 100),
         "samples resume"
     );
-    let connects = seen.iter().filter(|e| matches!(e, Inbound::Connected { .. })).count();
+    let connects = seen.iter().filter(|e| matches!(e, Inbound::Link(Lifecycle::Connected { .. }))).count();
     assert_eq!(connects, 2);
     let hellos = seen.iter().filter(|e| matches!(e, Inbound::Uplink { msg: Uplink::Hello { .. }, .. })).count();
     assert!(hellos >= 2, "Hello again after reconnecting");
@@ -210,7 +210,7 @@ fn a_robot_speaking_another_protocol_is_refused_with_a_clear_message() {
 
     let (mut store, mut seen) = (Store::new(), Vec::new());
     assert!(run_until(&link, &mut store, &mut seen, Duration::from_secs(5), |_, seen| {
-        seen.iter().any(|e| matches!(e, Inbound::ProtocolMismatch { robot: 3 }))
+        seen.iter().any(|e| matches!(e, Inbound::Link(Lifecycle::ProtocolMismatch { robot: 3 })))
     }));
     assert_eq!(store.link, station::store::LinkState::Mismatch { robot: 3 });
     // The station stops talking to it: a command is not delivered.

@@ -17,23 +17,8 @@ pub enum BadFrame {
 /// Everything that comes out of a link, in order.
 #[derive(Debug, Clone, PartialEq)]
 pub enum Inbound {
-    Connected {
-        description: String,
-    },
-    /// The link went down; the thread keeps trying to reopen it.
-    Lost {
-        reason: String,
-    },
-    /// The source could not be opened at all; the thread has ended.
-    OpenFailed {
-        reason: String,
-    },
-    /// The robot speaks another protocol version; the thread has stopped talking to it.
-    ProtocolMismatch {
-        robot: u16,
-    },
-    /// The robot did not answer `Hello` (the course firmware never does: try legacy).
-    NoHello,
+    /// The link's own state: opened, lost, refused; a replay's start and end.
+    Link(Lifecycle),
     Uplink {
         msg: Uplink,
         host_time_ns: u64,
@@ -62,6 +47,31 @@ pub enum Inbound {
         host_time_ns: u64,
     },
     Command(CommandEvent),
+    /// A record the station made, read back from a recording (a replay only: live, the
+    /// station's own records never pass through the link).
+    Recorded(crate::recorded::StationRecord),
+}
+
+/// What happened to the link itself, in order with its data.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Lifecycle {
+    Connected {
+        description: String,
+    },
+    /// The link went down; the thread keeps trying to reopen it.
+    Lost {
+        reason: String,
+    },
+    /// The source could not be opened at all; the thread has ended.
+    OpenFailed {
+        reason: String,
+    },
+    /// The robot speaks another protocol version; the thread has stopped talking to it.
+    ProtocolMismatch {
+        robot: u16,
+    },
+    /// The robot did not answer `Hello` (the course firmware never does: try legacy).
+    NoHello,
     /// A replay began reading `file`; what follows is the recording, in order.
     ReplayStarted {
         file: String,
@@ -70,7 +80,4 @@ pub enum Inbound {
     ReplayLoaded {
         note: Option<String>,
     },
-    /// A record the station made, read back from a recording (a replay only: live, the
-    /// station's own records never pass through the link).
-    Recorded(crate::recorded::StationRecord),
 }

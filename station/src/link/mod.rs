@@ -28,7 +28,7 @@ pub use backlog::Backlog;
 use backlog::HELD_CAPACITY;
 use command::{Action, Tracker};
 pub use command::{Command, CommandEvent, Failure, NotSent};
-pub use event::{BadFrame, Inbound};
+pub use event::{BadFrame, Inbound, Lifecycle};
 pub use transport::Clock;
 use transport::{OnStall, Transport};
 
@@ -402,7 +402,7 @@ impl Worker {
                 let _ = w.serve();
             }
             Err(e) => {
-                let _ = events.send(Inbound::OpenFailed { reason: e.to_string() });
+                let _ = events.send(Inbound::Link(Lifecycle::OpenFailed { reason: e.to_string() }));
                 waker();
             }
         }
@@ -496,7 +496,7 @@ impl Worker {
     fn connected(&mut self) -> Result<(), HungUp> {
         // A reconnected robot may have been reflashed: its version is asked again.
         self.robot_protocol.store(0, Ordering::Release);
-        self.emit(Inbound::Connected { description: self.transport.describe() })?;
+        self.emit(Inbound::Link(Lifecycle::Connected { description: self.transport.describe() }))?;
         match &mut self.codec {
             Codec::V1(d) => {
                 d.reset();
@@ -539,7 +539,7 @@ impl Worker {
         }
         if tries >= HELLO_TRIES {
             self.hello = None;
-            return self.emit(Inbound::NoHello);
+            return self.emit(Inbound::Link(Lifecycle::NoHello));
         }
         self.hello = Some((Instant::now() + HELLO_EVERY, tries + 1));
         self.send_frame(Downlink::Hello { protocol: PROTOCOL_VERSION })
@@ -596,7 +596,7 @@ impl Worker {
                             self.robot_protocol.store(protocol, Ordering::Release);
                         } else {
                             self.emit(e)?;
-                            self.emit(Inbound::ProtocolMismatch { robot: protocol })?;
+                            self.emit(Inbound::Link(Lifecycle::ProtocolMismatch { robot: protocol }))?;
                             for f in self.tracker.fail_all() {
                                 self.emit(Inbound::Command(f))?;
                             }
@@ -620,7 +620,7 @@ impl Worker {
 
     /// The link is down: fail what was pending, then retry until it is back or the station quits.
     fn reconnect(&mut self, reason: &str) -> Result<(), HungUp> {
-        self.emit(Inbound::Lost { reason: reason.to_owned() })?;
+        self.emit(Inbound::Link(Lifecycle::Lost { reason: reason.to_owned() }))?;
         for f in self.tracker.fail_all() {
             self.emit(Inbound::Command(f))?;
         }

@@ -242,6 +242,7 @@ impl<W: Write + Seek> Recorder<W> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::link::Lifecycle;
 
     /// Exactly the events with a topic make a JSON message.
     #[test]
@@ -252,9 +253,9 @@ mod tests {
             Inbound::Legacy { seq: 0, t_us: 0, sample: protocol::legacy::LegacySample::default(), host_time_ns: 1 },
             Inbound::Downlink { msg: protocol::Downlink::Hello { protocol: 2 }, host_time_ns: 1 },
             Inbound::RawUplink { body: vec![1, 2], host_time_ns: 1 },
-            Inbound::Connected { description: "x".into() },
-            Inbound::NoHello,
-            Inbound::ReplayLoaded { note: None },
+            Inbound::Link(Lifecycle::Connected { description: "x".into() }),
+            Inbound::Link(Lifecycle::NoHello),
+            Inbound::Link(Lifecycle::ReplayLoaded { note: None }),
         ];
         let mut buf = Vec::new();
         for e in &events {

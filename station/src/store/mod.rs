@@ -11,7 +11,7 @@ use std::collections::VecDeque;
 use protocol::legacy::LegacySample;
 use protocol::{Downlink, Params, Sample, Status, Uplink};
 
-use crate::link::{Command, CommandEvent, Failure, Inbound};
+use crate::link::{Command, CommandEvent, Failure, Inbound, Lifecycle};
 pub use decimate::{Columns, Trace, columns, decimate, decimate_columns, plan};
 
 /// The eight plotted signals. Index order is the column order.
@@ -405,7 +405,7 @@ impl Store {
                 let t = self.event_t_s(host_time_ns);
                 self.note(t, format!("bad frame: {error}"));
             }
-            Inbound::Connected { description } => {
+            Inbound::Link(Lifecycle::Connected { description }) => {
                 if matches!(self.link, LinkState::Lost(_)) {
                     let t = self.last_t_s();
                     self.markers.push(Marker { t_s: t, kind: MarkerKind::LinkBack });
@@ -414,16 +414,16 @@ impl Store {
                 }
                 self.link = LinkState::Connected(description);
             }
-            Inbound::Lost { reason } => {
+            Inbound::Link(Lifecycle::Lost { reason }) => {
                 let t = self.last_t_s();
                 self.markers.push(Marker { t_s: t, kind: MarkerKind::LinkLost });
                 self.note(t, format!("link lost: {reason}"));
                 self.link = LinkState::Lost(reason);
                 self.gap_pending = true;
             }
-            Inbound::OpenFailed { reason } => self.link = LinkState::Failed(reason),
-            Inbound::ProtocolMismatch { robot } => self.link = LinkState::Mismatch { robot },
-            Inbound::NoHello => {
+            Inbound::Link(Lifecycle::OpenFailed { reason }) => self.link = LinkState::Failed(reason),
+            Inbound::Link(Lifecycle::ProtocolMismatch { robot }) => self.link = LinkState::Mismatch { robot },
+            Inbound::Link(Lifecycle::NoHello) => {
                 let t = self.last_t_s();
                 self.note(
                     t,
@@ -436,10 +436,10 @@ impl Store {
             }
             Inbound::RawUplink { .. } => {}
             Inbound::Recorded(r) => self.ingest_station(r),
-            Inbound::ReplayStarted { file } => {
+            Inbound::Link(Lifecycle::ReplayStarted { file }) => {
                 self.link = LinkState::Replay { file, loading: true, note: None };
             }
-            Inbound::ReplayLoaded { note } => {
+            Inbound::Link(Lifecycle::ReplayLoaded { note }) => {
                 if let LinkState::Replay { loading, note: n, .. } = &mut self.link {
                     *loading = false;
                     *n = note;

@@ -43,8 +43,8 @@ fn a_reconnect_restarts_the_lost_count() {
     let mut s = Store::new();
     up(&mut s, sample(100, 1_000_000), T0);
     up(&mut s, sample(101, 1_010_000), T0 + 10_000_000);
-    s.ingest(Inbound::Lost { reason: "unplugged".into() });
-    s.ingest(Inbound::Connected { description: "back".into() });
+    s.ingest(Inbound::Link(Lifecycle::Lost { reason: "unplugged".into() }));
+    s.ingest(Inbound::Link(Lifecycle::Connected { description: "back".into() }));
     let said: Vec<&str> = s.log.iter().map(|(_, t)| t.as_str()).collect();
     assert!(said.contains(&"link lost: unplugged") && said.contains(&"reconnected: back"), "{said:?}");
     // 35 s later the robot is still streaming: seq jumped by 3500 while nobody listened.
@@ -103,8 +103,8 @@ fn a_reboot_continues_the_axis_and_is_marked() {
     let mut s = Store::new();
     up(&mut s, sample(500, 5_000_000), T0);
     up(&mut s, sample(501, 5_010_000), T0 + 10_000_000);
-    s.ingest(Inbound::Lost { reason: "unplugged".into() });
-    s.ingest(Inbound::Connected { description: "back".into() });
+    s.ingest(Inbound::Link(Lifecycle::Lost { reason: "unplugged".into() }));
+    s.ingest(Inbound::Link(Lifecycle::Connected { description: "back".into() }));
     // Reflashed: seq and t_us restart, 3 s of host time later.
     up(&mut s, sample(0, 20_000), T0 + 3_010_000_000);
     up(&mut s, sample(1, 30_000), T0 + 3_020_000_000);
