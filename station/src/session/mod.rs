@@ -145,6 +145,8 @@ impl Answers {
 #[derive(Debug, Clone)]
 struct PendingPrediction {
     since_t_s: f64,
+    /// The gain write, awaited: a step is predicted only once the robot confirmed the gains.
+    sent: Awaited,
     model: ident::MotorModel,
     terms: Vec<String>,
     kp: f64,
@@ -211,18 +213,20 @@ impl Session {
         self.foxglove = None;
     }
 
-    /// Gains `kp`, `ki` were sent to `motor` from a design on `model`: the next reference step
-    /// of that motor gets a prediction (stored, recorded, drawn under the step).
-    pub fn expect_step(
+    /// Gains `kp`, `ki` went to `motor` (the write `sent`) from a design on `model`: once the
+    /// robot confirms them, the next reference step of that motor gets a prediction (stored,
+    /// recorded, drawn under the step).
+    fn expect_step(
         &mut self,
         motor: protocol::Wheel,
+        sent: Awaited,
         model: ident::MotorModel,
         terms: Vec<String>,
-        kp: f64,
-        ki: f64,
+        gains: (f64, f64),
     ) {
+        let (kp, ki) = gains;
         if let Some(slot) = self.pending_predictions.get_mut(motor.index()) {
-            *slot = Some(PendingPrediction { since_t_s: self.store.last_t_s(), model, terms, kp, ki });
+            *slot = Some(PendingPrediction { since_t_s: self.store.last_t_s(), sent, model, terms, kp, ki });
         }
     }
 
@@ -270,7 +274,7 @@ impl Session {
     /// Sends gains from the Tune panel to `motor` and, when the session has a model of it,
     /// awaits its next reference step to predict it.
     pub fn send_tuned(&mut self, motor: protocol::Wheel, kp: f64, ki: f64) {
-        self.send(Command::SetGains { motor: motor.into(), kp: kp as f32, ki: ki as f32 });
+        let sent = self.send_all(&[Command::SetGains { motor: motor.into(), kp: kp as f32, ki: ki as f32 }]);
         let model = self.analysis.outcome().and_then(|o| {
             o.report
                 .motors
@@ -279,7 +283,7 @@ impl Session {
                 .map(|a| (a.extended.clone(), a.terms.iter().map(|t| t.name().to_owned()).collect::<Vec<_>>()))
         });
         if let Some((model, terms)) = model {
-            self.expect_step(motor, model, terms, kp, ki);
+            self.expect_step(motor, sent, model, terms, (kp, ki));
         }
     }
 
@@ -288,6 +292,18 @@ impl Session {
         for wheel in protocol::Wheel::ALL {
             let m = wheel.index();
             let Some(p) = &self.pending_predictions[m] else { continue };
+            let answers = self.answers(&p.sent);
+            if answers.failed > 0 {
+                // Gains the robot did not take predict nothing it will do.
+                self.pending_predictions[m] = None;
+                let t = self.store.last_t_s();
+                self.store
+                    .note_at(t, format!("{}: the gains were not confirmed, so no step is predicted", wheel.label()));
+                continue;
+            }
+            if !answers.all_confirmed() {
+                continue;
+            }
             let step = self.store.markers.iter().find_map(|mk| match mk.kind {
                 crate::store::MarkerKind::Reference { motor, from, to } if motor == wheel && mk.t_s > p.since_t_s => {
                     Some((mk.t_s, f64::from(from), f64::from(to)))
@@ -752,5 +768,22 @@ mod tests {
             })
             .collect();
         assert_eq!(said, ["not sent: not connected", "not sent: not connected: the link is down, reconnecting"]);
+    }
+
+    /// Gains the robot never took get no prediction, and the log says why.
+    #[test]
+    fn a_step_is_predicted_only_for_gains_the_robot_confirmed() {
+        let mut s = Session::new(std::sync::Arc::new(|| {}));
+        let source = Source::Sim { effects: model::EffectsSpec::none(), seed: 1, clock: Clock::Stepped, demo: false };
+        let config = LinkConfig { source, legacy: None };
+        s.attach(LinkHandle::stepped(config.clone()).expect("a stepped link"), config);
+        // kp 60 is past the firmware's limit: refused before it leaves.
+        let refused = s.send_all(&[Command::SetGains { motor: protocol::Motor::Left, kp: 60.0, ki: 1.0 }]);
+        let model = ident::MotorModel::foptd(2.0, 0.4, 0.0);
+        s.expect_step(protocol::Wheel::Left, refused, model, Vec::new(), (60.0, 1.0));
+        s.poll_predictions();
+        assert!(s.pending_predictions[0].is_none(), "nothing awaited for gains that were refused");
+        assert!(s.store.log.iter().any(|(_, l)| l.contains("not confirmed")), "{:?}", s.store.log);
+        assert!(s.store.predictions.is_empty());
     }
 }
