@@ -804,7 +804,7 @@ fn the_tune_panel_proposes_predicts_and_sends_gains() {
         .collect();
     use station::recorded::StationRecord;
     assert!(
-        matches!(&recorded[..], [station::link::Inbound::Recorded(StationRecord::Prediction(p))] if p.to_rad_s == 5.0),
+        matches!(&recorded[..], [station::link::Inbound { event: station::link::Event::Recorded(StationRecord::Prediction(p)), .. }] if p.to_rad_s == 5.0),
         "{recorded:?}"
     );
     let _ = std::fs::remove_dir_all(dir);

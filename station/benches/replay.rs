@@ -8,7 +8,7 @@ use std::sync::Arc;
 use std::time::Duration;
 
 use criterion::{Criterion, criterion_group, criterion_main};
-use station::link::{Inbound, Lifecycle, LinkConfig, LinkHandle, Source};
+use station::link::{Event, Inbound, Lifecycle, LinkConfig, LinkHandle, Source};
 use station::record::Recorder;
 use station::record::replay::{self, Timeline};
 use station::store::{Signal, Store, decimate_columns, plan, shown_t_s};
@@ -48,7 +48,7 @@ fn frame(store: &Store, cursor: f64) -> usize {
 fn drain_until(link: &LinkHandle, store: &mut Store, done: impl Fn(&Store) -> bool) {
     while !done(store) {
         match link.recv_timeout(Duration::from_secs(5)) {
-            Some(Inbound::Link(Lifecycle::ReplayLoaded { note })) => {
+            Some(Inbound { event: Event::Link(Lifecycle::ReplayLoaded { note }), .. }) => {
                 assert!(note.is_none(), "{note:?}");
                 return;
             }

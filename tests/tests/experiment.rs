@@ -8,7 +8,7 @@ use std::time::Duration;
 
 use e2e_tests::{Running, binary, collect_until, open_port, shim_on_pty};
 use protocol::{Downlink, Motor, Status, Uplink};
-use station::link::Inbound;
+use station::link::{Event, Inbound};
 use station::record::read::{read_messages, to_inbound};
 
 fn station() -> Command {
@@ -96,7 +96,7 @@ fn over_a_pty_the_samples_follow_the_plan_within_one_tick() {
     let events: Vec<Inbound> = messages.messages.iter().filter_map(to_inbound).collect();
     let mut sent = std::collections::HashMap::new();
     for e in &events {
-        if let Inbound::Downlink { msg: msg @ Downlink::SetVoltage { seq, motor: Motor::Left, voltage_v }, .. } = e {
+        if let Event::Downlink(msg @ Downlink::SetVoltage { seq, motor: Motor::Left, voltage_v }) = &e.event {
             sent.insert(*seq, *voltage_v);
             // The exact bytes: tag 6, seq, motor 0, the f32, then the CRC.
             let mut body = [0u8; protocol::MAX_BODY_LEN];
@@ -110,12 +110,12 @@ fn over_a_pty_the_samples_follow_the_plan_within_one_tick() {
     // previous tick's).
     let mut checked = 0;
     for (i, e) in events.iter().enumerate() {
-        let Inbound::Uplink { msg: Uplink::Ack { seq, status: Status::Ok }, .. } = e else { continue };
+        let Event::Uplink(Uplink::Ack { seq, status: Status::Ok }) = &e.event else { continue };
         let Some(&v) = sent.get(seq) else { continue };
         let samples: Vec<f32> = events[i..]
             .iter()
-            .filter_map(|e| match e {
-                Inbound::Uplink { msg: Uplink::Sample(s), .. } => Some(s.voltage_v[0]),
+            .filter_map(|e| match &e.event {
+                Event::Uplink(Uplink::Sample(s)) => Some(s.voltage_v[0]),
                 _ => None,
             })
             .take(2)
@@ -193,7 +193,7 @@ fn ctrl_c_ends_the_plan_safely_and_the_file_holds_the_plan() {
     let messages = read_messages(&out).unwrap();
     assert!(messages.complete);
     let zero = messages.messages.iter().filter_map(to_inbound).any(|e| {
-        matches!(e, Inbound::Downlink { msg: Downlink::SetVoltage { motor: Motor::Left, voltage_v, .. }, .. } if voltage_v == 0.0)
+        matches!(e.event, Event::Downlink(Downlink::SetVoltage { motor: Motor::Left, voltage_v, .. }) if voltage_v == 0.0)
     });
     assert!(zero, "0 V was sent");
     // The plan is in the file's metadata (MCAP keeps metadata records outside the chunks).

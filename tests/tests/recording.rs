@@ -136,13 +136,13 @@ fn a_killed_recorder_loses_at_most_the_last_second() {
 /// Replays `file` the way the window does (the replay thread, `Store::ingest`) to its end:
 /// the store and the replay's note, or why it could not open.
 fn replay(file: &Path) -> Result<(station::store::Store, Option<String>), String> {
-    use station::link::{Inbound, Lifecycle};
+    use station::link::{Event, Inbound, Lifecycle};
     let link = station::record::replay::open(file, std::sync::Arc::new(|| {})).unwrap();
     let mut store = station::store::Store::new();
     loop {
         match link.recv_timeout(Duration::from_secs(10)) {
-            Some(Inbound::Link(Lifecycle::OpenFailed { reason })) => return Err(reason),
-            Some(Inbound::Link(Lifecycle::ReplayLoaded { note })) => return Ok((store, note)),
+            Some(Inbound { event: Event::Link(Lifecycle::OpenFailed { reason }), .. }) => return Err(reason),
+            Some(Inbound { event: Event::Link(Lifecycle::ReplayLoaded { note }), .. }) => return Ok((store, note)),
             Some(e) => store.ingest(e),
             None => panic!("the replay of {} ended without saying so (a panic in its thread?)", file.display()),
         }

@@ -11,7 +11,7 @@ use std::time::{Duration, Instant};
 use e2e_tests::{Running, binary, shim_on_pty};
 use protocol::{Key, Motor, Uplink};
 use station::link::Command as Cmd;
-use station::link::{CommandEvent, Failure, Inbound, Lifecycle, LinkConfig, LinkHandle, Source};
+use station::link::{CommandEvent, Event, Failure, Inbound, Lifecycle, LinkConfig, LinkHandle, Source};
 use station::store::{MarkerKind, Signal, Store};
 
 fn serial(path: &str, legacy: bool) -> LinkConfig {
@@ -43,7 +43,7 @@ fn run_until(
 }
 
 fn confirmed(seen: &[Inbound]) -> usize {
-    seen.iter().filter(|e| matches!(e, Inbound::Command(CommandEvent::Confirmed { .. }))).count()
+    seen.iter().filter(|e| matches!(e.event, Event::Command(CommandEvent::Confirmed { .. }))).count()
 }
 
 #[test]
@@ -64,8 +64,8 @@ fn protocol_v1_over_a_pty_keys_confirmed_and_applied() {
     assert_eq!(store.params.unwrap().reference_rad_s, [10.0, 10.0]);
     // The Hello is on record among what the station sent.
     assert!(seen.iter().any(|e| matches!(
-        e,
-        Inbound::Downlink { msg: protocol::Downlink::Hello { protocol: protocol::PROTOCOL_VERSION }, .. }
+        e.event,
+        Event::Downlink(protocol::Downlink::Hello { protocol: protocol::PROTOCOL_VERSION })
     )));
 
     let n = store.series.len();
@@ -86,7 +86,7 @@ fn legacy_stream_over_a_pty_starts_with_a_and_stops_with_b() {
     assert!(run_until(&link, &mut store, &mut seen, Duration::from_secs(8), |s, _| {
         s.series.len() > 300 && s.series.value_at(Signal::Speed(0), s.last_t_s()).is_some_and(|w| w > 5.0)
     }));
-    assert!(seen.iter().all(|e| !matches!(e, Inbound::BadFrame { .. })), "the course frames decode cleanly");
+    assert!(seen.iter().all(|e| !matches!(e.event, Event::BadFrame(_))), "the course frames decode cleanly");
     assert!(store.robot.is_none(), "the course firmware never says Hello");
     assert!(
         store.series.trace(Signal::Reference(0)).values().iter().all(|v| v.is_nan()),
@@ -145,7 +145,7 @@ fn a_port_that_vanishes_and_comes_back_is_reopened_and_the_gap_marked() {
     drop(shim1); // USB unplugged: the pty's other end is gone.
     assert!(
         run_until(&link, &mut store, &mut seen, Duration::from_secs(5), |_, seen| {
-            seen.iter().any(|e| matches!(e, Inbound::Link(Lifecycle::Lost { .. })))
+            seen.iter().any(|e| matches!(e.event, Event::Link(Lifecycle::Lost { .. })))
         }),
         "the station notices the port is gone"
     );
@@ -158,9 +158,9 @@ fn a_port_that_vanishes_and_comes_back_is_reopened_and_the_gap_marked() {
         run_until(&link, &mut store, &mut seen, Duration::from_secs(8), |s, _| s.series.len() > before + 100),
         "samples resume"
     );
-    let connects = seen.iter().filter(|e| matches!(e, Inbound::Link(Lifecycle::Connected { .. }))).count();
+    let connects = seen.iter().filter(|e| matches!(e.event, Event::Link(Lifecycle::Connected { .. }))).count();
     assert_eq!(connects, 2);
-    let hellos = seen.iter().filter(|e| matches!(e, Inbound::Uplink { msg: Uplink::Hello { .. }, .. })).count();
+    let hellos = seen.iter().filter(|e| matches!(e.event, Event::Uplink(Uplink::Hello { .. }))).count();
     assert!(hellos >= 2, "Hello again after reconnecting");
     let kinds: Vec<_> = store.markers.iter().map(|m| m.kind.clone()).collect();
     assert!(
@@ -182,9 +182,10 @@ fn a_lost_first_copy_is_resent_and_applied_once() {
     link.send(Cmd::Key(Key::Digit1)).unwrap();
     link.send(Cmd::Key(Key::Digit2)).unwrap();
     assert!(run_until(&link, &mut store, &mut seen, Duration::from_secs(5), |_, seen| confirmed(seen) == 2));
-    let resends = seen.iter().filter(|e| matches!(e, Inbound::Command(CommandEvent::Sent { attempt: 2, .. }))).count();
+    let resends =
+        seen.iter().filter(|e| matches!(e.event, Event::Command(CommandEvent::Sent { attempt: 2, .. }))).count();
     assert_eq!(resends, 2, "each command's first copy was lost and resent");
-    assert!(seen.iter().all(|e| !matches!(e, Inbound::Command(CommandEvent::Confirmed { attempts: 1, .. }))));
+    assert!(seen.iter().all(|e| !matches!(e.event, Event::Command(CommandEvent::Confirmed { attempts: 1, .. }))));
     assert!(run_until(&link, &mut store, &mut seen, Duration::from_secs(2), |s, _| s.params.unwrap().entry == 12));
     assert_eq!(store.params.unwrap().entry, 12, "1 then 2, each applied once");
 }
@@ -210,7 +211,7 @@ fn a_robot_speaking_another_protocol_is_refused_with_a_clear_message() {
 
     let (mut store, mut seen) = (Store::new(), Vec::new());
     assert!(run_until(&link, &mut store, &mut seen, Duration::from_secs(5), |_, seen| {
-        seen.iter().any(|e| matches!(e, Inbound::Link(Lifecycle::ProtocolMismatch { robot: 3 })))
+        seen.iter().any(|e| matches!(e.event, Event::Link(Lifecycle::ProtocolMismatch { robot: 3 })))
     }));
     assert_eq!(store.link, station::store::LinkState::Mismatch { robot: 3 });
     // The station stops talking to it: a command is not delivered.

@@ -5,7 +5,7 @@
 
 use protocol::frame::encode_body;
 use protocol::{Downlink, MAX_BODY_LEN, Motor, Params, Sample, Status, Uplink};
-use station::link::Inbound;
+use station::link::{Event, Inbound};
 
 pub const T0_NS: u64 = 1_700_000_000_000_000_000;
 
@@ -27,13 +27,13 @@ pub fn host_time_ns(seq: u32) -> u64 {
 
 /// The store's view of sample `seq`.
 pub fn event(seq: u32) -> Inbound {
-    Inbound::Uplink { msg: sample(seq), host_time_ns: host_time_ns(seq) }
+    Inbound::at(host_time_ns(seq), Event::Uplink(sample(seq)))
 }
 
 fn raw(msg: &Uplink, host_time_ns: u64) -> Inbound {
     let mut body = [0u8; MAX_BODY_LEN];
     let len = encode_body(msg, &mut body).unwrap_or(0);
-    Inbound::RawUplink { body: body[..len].to_vec(), host_time_ns }
+    Inbound::at(host_time_ns, Event::RawUplink(body[..len].to_vec()))
 }
 
 /// What a link emits for `n` samples: each raw body then its decoding, and every 6000
@@ -44,14 +44,11 @@ pub fn session(n: u32) -> Vec<Inbound> {
         let t = host_time_ns(seq);
         let msg = sample(seq);
         out.push(raw(&msg, t));
-        out.push(Inbound::Uplink { msg, host_time_ns: t });
+        out.push(Inbound::at(t, Event::Uplink(msg)));
         if seq % 6000 == 3000 {
             let k = (seq / 6000) as u16;
             let rad_s = f32::from(k % 12);
-            out.push(Inbound::Downlink {
-                msg: Downlink::SetReference { seq: k, motor: Motor::Both, rad_s },
-                host_time_ns: t,
-            });
+            out.push(Inbound::at(t, Event::Downlink(Downlink::SetReference { seq: k, motor: Motor::Both, rad_s })));
             for up in [
                 Uplink::Ack { seq: k, status: Status::Ok },
                 Uplink::Params(Params {
@@ -63,7 +60,7 @@ pub fn session(n: u32) -> Vec<Inbound> {
                 }),
             ] {
                 out.push(raw(&up, t));
-                out.push(Inbound::Uplink { msg: up, host_time_ns: t });
+                out.push(Inbound::at(t, Event::Uplink(up)));
             }
         }
     }

@@ -6,7 +6,7 @@
 //! session time, and each frame serves those the cursor has passed since the last frame.
 
 use super::CLIENT_QUEUE;
-use crate::link::Inbound;
+use crate::link::{Event, Inbound};
 use protocol::Uplink;
 
 /// After a jump, the samples of at most this many seconds before the cursor are served: fewer
@@ -22,8 +22,8 @@ pub struct PacedReplay {
     next: usize,
 }
 
-/// Whether the event goes out on a topic: only these are kept (about one per sample).
-/// Whether an event is served (it makes a JSON message on a topic).
+/// Whether the event goes out on a topic (it makes a JSON message there): only these are kept
+/// (about one per sample).
 pub fn servable(event: &crate::link::Inbound) -> bool {
     crate::record::Topic::of_event(event).is_some()
 }
@@ -32,7 +32,7 @@ pub fn servable(event: &crate::link::Inbound) -> bool {
 /// because the plots only need the last seconds of them. Settings, acks and logs passed on the
 /// way are served whatever their age.
 fn bulk(e: &Inbound) -> bool {
-    matches!(e, Inbound::Uplink { msg: Uplink::Sample(_), .. } | Inbound::Legacy { .. })
+    matches!(e.event, Event::Uplink(Uplink::Sample(_)) | Event::Legacy { .. })
 }
 
 impl PacedReplay {
@@ -74,13 +74,13 @@ mod tests {
 
     fn sample(seq: u32) -> Inbound {
         let s = Sample { seq, t_us: u64::from(seq) * 10_000, ..Sample::default() };
-        Inbound::Uplink { msg: Uplink::Sample(s), host_time_ns: u64::from(seq) * 10_000_000 }
+        Inbound::at(u64::from(seq) * 10_000_000, Event::Uplink(Uplink::Sample(s)))
     }
 
     fn seqs(due: &[&Inbound]) -> Vec<u32> {
         due.iter()
-            .map(|e| match e {
-                Inbound::Uplink { msg: Uplink::Sample(s), .. } => s.seq,
+            .map(|e| match &e.event {
+                Event::Uplink(Uplink::Sample(s)) => s.seq,
                 _ => u32::MAX,
             })
             .collect()
@@ -91,12 +91,12 @@ mod tests {
         let mut r = PacedReplay::default();
         for seq in 0..2000 {
             let t = f64::from(seq) * 0.01;
-            r.push(t, Inbound::RawUplink { body: vec![0; 8], host_time_ns: 0 });
+            r.push(t, Inbound::at(0, Event::RawUplink(vec![0; 8])));
             r.push(t, sample(seq));
             if seq == 500 {
                 let mut text = protocol::LogText::new();
                 text.push_str("hi").unwrap();
-                r.push(t, Inbound::Uplink { msg: Uplink::Log { text }, host_time_ns: 0 });
+                r.push(t, Inbound::at(0, Event::Uplink(Uplink::Log { text })));
             }
         }
         r
@@ -135,7 +135,7 @@ mod tests {
         let mut r = PacedReplay::default();
         for seq in 0..1000u32 {
             let sample = protocol::legacy::LegacySample::default();
-            let e = Inbound::Legacy { seq, t_us: u64::from(seq) * 10_000, sample, host_time_ns: 0 };
+            let e = Inbound::at(0, Event::Legacy { seq, t_us: u64::from(seq) * 10_000, sample });
             r.push(f64::from(seq) * 0.01, e);
         }
         assert_eq!(r.len(), 1000, "a course-stream replay is served too");

@@ -14,38 +14,45 @@ pub enum BadFrame {
     Legacy(#[from] protocol::legacy::LegacyError),
 }
 
-/// Everything that comes out of a link, in order.
+/// Everything that comes out of a link, in order, each stamped once with the host time it
+/// happened at (ns since the Unix epoch; a replay's log time): the time, then what happened.
 #[derive(Debug, Clone, PartialEq)]
-pub enum Inbound {
+pub struct Inbound {
+    pub host_time_ns: u64,
+    pub event: Event,
+}
+
+impl Inbound {
+    /// `event`, which happened at `host_time_ns`.
+    pub fn at(host_time_ns: u64, event: Event) -> Inbound {
+        Inbound { host_time_ns, event }
+    }
+
+    /// `event`, happening now.
+    pub fn now(event: Event) -> Inbound {
+        Inbound::at(super::host_time_ns(), event)
+    }
+}
+
+/// What came out of a link.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Event {
     /// The link's own state: opened, lost, refused; a replay's start and end.
     Link(Lifecycle),
-    Uplink {
-        msg: Uplink,
-        host_time_ns: u64,
-    },
+    Uplink(Uplink),
     /// A course-firmware frame; `seq` is counted by the station, `t_us` is host time since connect.
     Legacy {
         seq: u32,
         t_us: u64,
         sample: LegacySample,
-        host_time_ns: u64,
     },
     /// A frame that did not decode, with the decoder's own error.
-    BadFrame {
-        error: BadFrame,
-        host_time_ns: u64,
-    },
+    BadFrame(BadFrame),
     /// The decoded bytes of each received frame, exactly as they came (postcard ‖ CRC for v1,
     /// the floats for the course stream), just before what they decoded to.
-    RawUplink {
-        body: Vec<u8>,
-        host_time_ns: u64,
-    },
+    RawUplink(Vec<u8>),
     /// A frame the station sent (also `Hello`), for the record.
-    Downlink {
-        msg: Downlink,
-        host_time_ns: u64,
-    },
+    Downlink(Downlink),
     Command(CommandEvent),
     /// A record the station made, read back from a recording (a replay only: live, the
     /// station's own records never pass through the link).

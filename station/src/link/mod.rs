@@ -28,7 +28,7 @@ pub use backlog::Backlog;
 use backlog::HELD_CAPACITY;
 use command::{Action, Tracker};
 pub use command::{Command, CommandEvent, Failure, NotSent};
-pub use event::{BadFrame, Inbound, Lifecycle};
+pub use event::{BadFrame, Event, Inbound, Lifecycle};
 pub use transport::Clock;
 use transport::{OnStall, Transport};
 
@@ -402,7 +402,7 @@ impl Worker {
                 let _ = w.serve();
             }
             Err(e) => {
-                let _ = events.send(Inbound::Link(Lifecycle::OpenFailed { reason: e.to_string() }));
+                let _ = events.send(Inbound::now(Event::Link(Lifecycle::OpenFailed { reason: e.to_string() })));
                 waker();
             }
         }
@@ -420,10 +420,8 @@ impl Worker {
         } else {
             e
         };
-        let droppable = matches!(
-            e,
-            Inbound::Uplink { msg: Uplink::Sample(_), .. } | Inbound::Legacy { .. } | Inbound::RawUplink { .. }
-        );
+        let droppable =
+            matches!(e.event, Event::Uplink(Uplink::Sample(_)) | Event::Legacy { .. } | Event::RawUplink(_));
         if droppable || held.len() >= HELD_CAPACITY {
             self.backlog.dropped.fetch_add(1, Ordering::Relaxed);
         } else {
@@ -496,7 +494,7 @@ impl Worker {
     fn connected(&mut self) -> Result<(), HungUp> {
         // A reconnected robot may have been reflashed: its version is asked again.
         self.robot_protocol.store(0, Ordering::Release);
-        self.emit(Inbound::Link(Lifecycle::Connected { description: self.transport.describe() }))?;
+        self.emit(Inbound::now(Event::Link(Lifecycle::Connected { description: self.transport.describe() })))?;
         match &mut self.codec {
             Codec::V1(d) => {
                 d.reset();
@@ -527,7 +525,7 @@ impl Worker {
         if let Err(e) = written {
             return self.reconnect(&e.to_string());
         }
-        self.emit(Inbound::Downlink { msg, host_time_ns: host_time_ns() })
+        self.emit(Inbound::now(Event::Downlink(msg)))
     }
 
     fn drive_hello(&mut self) -> Result<(), HungUp> {
@@ -539,7 +537,7 @@ impl Worker {
         }
         if tries >= HELLO_TRIES {
             self.hello = None;
-            return self.emit(Inbound::Link(Lifecycle::NoHello));
+            return self.emit(Inbound::now(Event::Link(Lifecycle::NoHello)));
         }
         self.hello = Some((Instant::now() + HELLO_EVERY, tries + 1));
         self.send_frame(Downlink::Hello { protocol: PROTOCOL_VERSION })
@@ -549,10 +547,10 @@ impl Worker {
         while let Some(action) = self.tracker.poll(Instant::now()) {
             match action {
                 Action::Send(msg, event) => {
-                    self.emit(Inbound::Command(event))?;
+                    self.emit(Inbound::now(Event::Command(event)))?;
                     self.send_frame(msg)?;
                 }
-                Action::Report(event) => self.emit(Inbound::Command(event))?,
+                Action::Report(event) => self.emit(Inbound::now(Event::Command(event)))?,
             }
         }
         Ok(())
@@ -565,30 +563,30 @@ impl Worker {
         match &mut self.codec {
             Codec::V1(decoder) => {
                 decoder.feed_each(bytes, |r, body| {
-                    out.push(Inbound::RawUplink { body: body.to_vec(), host_time_ns });
+                    out.push(Inbound::at(host_time_ns, Event::RawUplink(body.to_vec())));
                     out.push(match r {
-                        Ok(msg) => Inbound::Uplink { msg, host_time_ns },
-                        Err(e) => Inbound::BadFrame { error: BadFrame::V1(e), host_time_ns },
+                        Ok(msg) => Inbound::at(host_time_ns, Event::Uplink(msg)),
+                        Err(e) => Inbound::at(host_time_ns, Event::BadFrame(BadFrame::V1(e))),
                     });
                 });
             }
             Codec::Legacy { decoder, seq, since } => {
                 for &b in bytes {
                     let Some(r) = decoder.push(b) else { continue };
-                    out.push(Inbound::RawUplink { body: decoder.last_body().to_vec(), host_time_ns });
+                    out.push(Inbound::at(host_time_ns, Event::RawUplink(decoder.last_body().to_vec())));
                     out.push(match r {
                         Ok(sample) => {
                             let t_us = u64::try_from(since.elapsed().as_micros()).unwrap_or(u64::MAX);
                             *seq = seq.wrapping_add(1);
-                            Inbound::Legacy { seq: *seq - 1, t_us, sample, host_time_ns }
+                            Inbound::at(host_time_ns, Event::Legacy { seq: *seq - 1, t_us, sample })
                         }
-                        Err(e) => Inbound::BadFrame { error: BadFrame::Legacy(e), host_time_ns },
+                        Err(e) => Inbound::at(host_time_ns, Event::BadFrame(BadFrame::Legacy(e))),
                     });
                 }
             }
         }
         for e in out {
-            if let Inbound::Uplink { msg, .. } = &e {
+            if let Event::Uplink(msg) = &e.event {
                 match *msg {
                     Uplink::Hello { protocol, .. } => {
                         self.hello = None;
@@ -596,9 +594,9 @@ impl Worker {
                             self.robot_protocol.store(protocol, Ordering::Release);
                         } else {
                             self.emit(e)?;
-                            self.emit(Inbound::Link(Lifecycle::ProtocolMismatch { robot: protocol }))?;
+                            self.emit(Inbound::now(Event::Link(Lifecycle::ProtocolMismatch { robot: protocol })))?;
                             for f in self.tracker.fail_all() {
-                                self.emit(Inbound::Command(f))?;
+                                self.emit(Inbound::now(Event::Command(f)))?;
                             }
                             return Ok(true);
                         }
@@ -606,7 +604,7 @@ impl Worker {
                     Uplink::Ack { seq, status } => {
                         self.emit(e)?;
                         if let Some(ev) = self.tracker.on_ack(seq, status) {
-                            self.emit(Inbound::Command(ev))?;
+                            self.emit(Inbound::now(Event::Command(ev)))?;
                         }
                         continue;
                     }
@@ -620,9 +618,9 @@ impl Worker {
 
     /// The link is down: fail what was pending, then retry until it is back or the station quits.
     fn reconnect(&mut self, reason: &str) -> Result<(), HungUp> {
-        self.emit(Inbound::Link(Lifecycle::Lost { reason: reason.to_owned() }))?;
+        self.emit(Inbound::now(Event::Link(Lifecycle::Lost { reason: reason.to_owned() })))?;
         for f in self.tracker.fail_all() {
-            self.emit(Inbound::Command(f))?;
+            self.emit(Inbound::now(Event::Command(f)))?;
         }
         (self.waker)();
         loop {
@@ -648,7 +646,7 @@ impl Worker {
             match self.commands.try_recv() {
                 Ok(Outbound::Command(cmd)) => {
                     let failure = Failure::NotSent(NotSent::LinkDown);
-                    self.emit(Inbound::Command(CommandEvent::Failed { seq: None, cmd, failure }))?;
+                    self.emit(Inbound::now(Event::Command(CommandEvent::Failed { seq: None, cmd, failure })))?;
                     (self.waker)();
                 }
                 Ok(Outbound::Shutdown) | Err(TryRecvError::Disconnected) => return Ok(true),

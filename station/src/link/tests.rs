@@ -20,9 +20,9 @@ fn a_stalled_station_costs_samples_never_a_blocked_port() {
     let mut samples = 0;
     loop {
         while let Some(e) = link.try_recv() {
-            match e {
-                Inbound::Command(CommandEvent::Confirmed { seq, .. }) => acked.push(seq),
-                Inbound::Uplink { msg: Uplink::Sample(_), .. } => samples += 1,
+            match e.event {
+                Event::Command(CommandEvent::Confirmed { seq, .. }) => acked.push(seq),
+                Event::Uplink(Uplink::Sample(_)) => samples += 1,
                 _ => {}
             }
         }
@@ -56,9 +56,9 @@ fn set_voltage_waits_for_a_v2_robot_and_its_limits() {
     for _ in 0..20 {
         link.pump(1);
         while let Some(e) = link.try_recv() {
-            match e {
-                Inbound::Command(CommandEvent::Confirmed { cmd, .. }) => confirmed = cmd == volts(1.5),
-                Inbound::Uplink { msg: Uplink::Mode { open_loop }, .. } => mode = Some(open_loop),
+            match e.event {
+                Event::Command(CommandEvent::Confirmed { cmd, .. }) => confirmed = cmd == volts(1.5),
+                Event::Uplink(Uplink::Mode { open_loop }) => mode = Some(open_loop),
                 _ => {}
             }
         }

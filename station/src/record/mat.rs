@@ -372,7 +372,7 @@ pub fn to_mcap(path: &Path, run: &MatRun, layout: Option<&Layout>) -> Result<(Ve
         let t_us = (run.t_s[k] * 1e6).round().max(0.0) as u64;
         // The file has no wall-clock time: messages are logged on the run's own clock (its
         // time column, from 0), and the metadata says so.
-        let event = Inbound::Legacy { seq: run.seq[k], t_us, sample, host_time_ns: t_us * 1000 };
+        let event = Inbound::at(t_us * 1000, crate::link::Event::Legacy { seq: run.seq[k], t_us, sample });
         rec.record(&event).map_err(write)?;
     }
     rec.finish_into().map(|c| (c.into_inner(), note)).map_err(write)

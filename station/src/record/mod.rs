@@ -22,7 +22,7 @@ use std::time::{Duration, Instant};
 use protocol::frame::encode_body;
 use protocol::{MAX_BODY_LEN, PROTOCOL_VERSION, Uplink};
 
-use crate::link::{Inbound, LinkConfig, Source};
+use crate::link::{Event, Inbound, LinkConfig, Source};
 use crate::recorded::StationRecord;
 
 /// How often a chunk is closed at the latest: what a kill can lose.
@@ -185,8 +185,9 @@ impl<W: Write + Seek> Recorder<W> {
 
     /// Records one event of a live link; events that carry no message are skipped.
     pub fn record(&mut self, event: &Inbound) -> Result<(), RecordError> {
-        match event {
-            Inbound::Uplink { msg: Uplink::Hello { protocol, firmware, period_us }, .. } if !self.firmware_noted => {
+        let host_time_ns = event.host_time_ns;
+        match &event.event {
+            Event::Uplink(Uplink::Hello { protocol, firmware, period_us }) if !self.firmware_noted => {
                 self.firmware_noted = true;
                 let mut robot = BTreeMap::new();
                 robot.insert("firmware".to_owned(), firmware.as_str().to_owned());
@@ -196,7 +197,7 @@ impl<W: Write + Seek> Recorder<W> {
             }
             // No chunk closes right after a raw body: its decoding follows, and a file cut at a
             // chunk boundary should hold both or neither.
-            Inbound::RawUplink { body, host_time_ns } => return self.put(schema::RAW_UPLINK, *host_time_ns, body),
+            Event::RawUplink(body) => return self.put(schema::RAW_UPLINK, host_time_ns, body),
             _ => {}
         }
         let mut buf = std::mem::take(&mut self.json_buf);
@@ -207,10 +208,10 @@ impl<W: Write + Seek> Recorder<W> {
         };
         self.json_buf = buf;
         written?;
-        if let Inbound::Downlink { msg, host_time_ns } = event {
+        if let Event::Downlink(msg) = &event.event {
             let mut body = [0u8; MAX_BODY_LEN];
             if let Ok(n) = encode_body(msg, &mut body) {
-                self.put(schema::RAW_DOWNLINK, *host_time_ns, &body[..n])?;
+                self.put(schema::RAW_DOWNLINK, host_time_ns, &body[..n])?;
             }
         }
         self.tick()
@@ -248,14 +249,14 @@ mod tests {
     #[test]
     fn the_events_with_a_topic_are_the_ones_with_a_message() {
         let events = [
-            Inbound::Uplink { msg: Uplink::Sample(protocol::Sample::default()), host_time_ns: 1 },
-            Inbound::Uplink { msg: Uplink::Mode { open_loop: [false; 2] }, host_time_ns: 1 },
-            Inbound::Legacy { seq: 0, t_us: 0, sample: protocol::legacy::LegacySample::default(), host_time_ns: 1 },
-            Inbound::Downlink { msg: protocol::Downlink::Hello { protocol: 2 }, host_time_ns: 1 },
-            Inbound::RawUplink { body: vec![1, 2], host_time_ns: 1 },
-            Inbound::Link(Lifecycle::Connected { description: "x".into() }),
-            Inbound::Link(Lifecycle::NoHello),
-            Inbound::Link(Lifecycle::ReplayLoaded { note: None }),
+            Inbound::at(1, Event::Uplink(Uplink::Sample(protocol::Sample::default()))),
+            Inbound::at(1, Event::Uplink(Uplink::Mode { open_loop: [false; 2] })),
+            Inbound::at(1, Event::Legacy { seq: 0, t_us: 0, sample: protocol::legacy::LegacySample::default() }),
+            Inbound::at(1, Event::Downlink(protocol::Downlink::Hello { protocol: 2 })),
+            Inbound::at(1, Event::RawUplink(vec![1, 2])),
+            Inbound::at(1, Event::Link(Lifecycle::Connected { description: "x".into() })),
+            Inbound::at(1, Event::Link(Lifecycle::NoHello)),
+            Inbound::at(1, Event::Link(Lifecycle::ReplayLoaded { note: None })),
         ];
         let mut buf = Vec::new();
         for e in &events {

@@ -169,7 +169,7 @@ pub fn to_inbound(m: &RawMessage) -> Option<Inbound> {
     if let Some(topic) = super::Topic::of_path(&m.topic) {
         return topic.read(&m.data, m.log_time);
     }
-    (m.topic == schema::RAW_UPLINK).then(|| Inbound::RawUplink { body: m.data.clone(), host_time_ns: m.log_time })
+    (m.topic == schema::RAW_UPLINK).then(|| Inbound::at(m.log_time, crate::link::Event::RawUplink(m.data.clone())))
 }
 
 /// What `groundstation info` reports.

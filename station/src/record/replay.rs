@@ -9,7 +9,7 @@ use protocol::legacy::Layout;
 
 use super::read::{MessageStream, to_inbound};
 use super::schema;
-use crate::link::{Inbound, Lifecycle, LinkHandle, Waker};
+use crate::link::{Event, Inbound, Lifecycle, LinkHandle, Waker};
 use crate::store::{Marker, MarkerKind};
 
 /// Wake the UI after this many events, so the first window shows before the file is in.
@@ -32,11 +32,11 @@ fn load(path: &Path, mat_layout: Option<&Layout>, tx: &SyncSender<Inbound>, wake
     let mut stream = match MessageStream::open_with(path, mat_layout) {
         Ok(s) => s,
         Err(e) => {
-            let _ = tx.send(Inbound::Link(Lifecycle::OpenFailed { reason: e.to_string() }));
+            let _ = tx.send(Inbound::now(Event::Link(Lifecycle::OpenFailed { reason: e.to_string() })));
             return;
         }
     };
-    if tx.send(Inbound::Link(Lifecycle::ReplayStarted { file })).is_err() {
+    if tx.send(Inbound::now(Event::Link(Lifecycle::ReplayStarted { file }))).is_err() {
         return;
     }
     let mut messages = 0u64;
@@ -69,7 +69,7 @@ fn load(path: &Path, mat_layout: Option<&Layout>, tx: &SyncSender<Inbound>, wake
         (Some(a), Some(b)) => Some(format!("{a}; {b}")),
         (a, b) => a.or(b),
     };
-    let _ = tx.send(Inbound::Link(Lifecycle::ReplayLoaded { note }));
+    let _ = tx.send(Inbound::now(Event::Link(Lifecycle::ReplayLoaded { note })));
 }
 
 /// Replay speeds the timeline offers.

@@ -10,7 +10,7 @@ use protocol::{Downlink, Uplink};
 use serde::Serialize;
 
 use super::schema::{AckJson, HelloJson, LogJson, ModeJson, ParamsJson, SampleJson};
-use crate::link::Inbound;
+use crate::link::{Event, Inbound};
 use crate::recorded::StationRecord;
 
 /// A JSON topic of the recording (and of the Foxglove server).
@@ -114,15 +114,14 @@ impl Topic {
     /// The event a recorded message of this topic stands for (logged at `t_ns`), as a live
     /// link would have produced it; `None` when the JSON does not parse.
     pub fn read(self, data: &[u8], t_ns: u64) -> Option<Inbound> {
-        let up = |msg| Some(Inbound::Uplink { msg, host_time_ns: t_ns });
+        let at = |event| Some(Inbound::at(t_ns, event));
+        let up = |msg| at(Event::Uplink(msg));
         match self {
             Topic::Sample => {
                 let s: SampleJson = serde_json::from_slice(data).ok()?;
                 match s.to_sample() {
                     Some(full) => up(Uplink::Sample(full)),
-                    None => {
-                        Some(Inbound::Legacy { seq: s.seq, t_us: s.t_us, sample: s.to_legacy(), host_time_ns: t_ns })
-                    }
+                    None => at(Event::Legacy { seq: s.seq, t_us: s.t_us, sample: s.to_legacy() }),
                 }
             }
             Topic::Hello => {
@@ -152,12 +151,10 @@ impl Topic {
             }
             Topic::Prediction => {
                 let p = serde_json::from_slice(data).ok()?;
-                Some(Inbound::Recorded(StationRecord::Prediction(Box::new(p))))
+                at(Event::Recorded(StationRecord::Prediction(Box::new(p))))
             }
             Topic::Mode => up(Uplink::Mode { open_loop: serde_json::from_slice::<ModeJson>(data).ok()?.open_loop }),
-            Topic::Downlink => {
-                Some(Inbound::Downlink { msg: serde_json::from_slice::<Downlink>(data).ok()?, host_time_ns: t_ns })
-            }
+            Topic::Downlink => at(Event::Downlink(serde_json::from_slice::<Downlink>(data).ok()?)),
         }
     }
 }
@@ -179,9 +176,10 @@ enum Message<'a> {
 
 impl<'a> Message<'a> {
     /// The topic, log time (ns) and message of `event`; `None` for events that make none.
-    fn of(event: &'a Inbound) -> Option<(Topic, u64, Message<'a>)> {
-        Some(match event {
-            Inbound::Uplink { msg, host_time_ns: t } => match msg {
+    fn of(inbound: &'a Inbound) -> Option<(Topic, u64, Message<'a>)> {
+        let t = &inbound.host_time_ns;
+        Some(match &inbound.event {
+            Event::Uplink(msg) => match msg {
                 Uplink::Hello { protocol, firmware, period_us } => {
                     let h = HelloJson {
                         protocol: *protocol,
@@ -196,11 +194,11 @@ impl<'a> Message<'a> {
                 Uplink::Log { text } => (Topic::Log, *t, Message::Log(LogJson { text: text.as_str().to_owned() })),
                 Uplink::Mode { open_loop } => (Topic::Mode, *t, Message::Mode(ModeJson { open_loop: *open_loop })),
             },
-            Inbound::Recorded(r) => return Message::of_station(r),
-            Inbound::Legacy { seq, t_us, sample, host_time_ns } => {
-                (Topic::Sample, *host_time_ns, Message::Sample(SampleJson::from_legacy(*seq, *t_us, sample)))
+            Event::Recorded(r) => return Message::of_station(r),
+            Event::Legacy { seq, t_us, sample } => {
+                (Topic::Sample, *t, Message::Sample(SampleJson::from_legacy(*seq, *t_us, sample)))
             }
-            Inbound::Downlink { msg, host_time_ns } => (Topic::Downlink, *host_time_ns, Message::Downlink(msg)),
+            Event::Downlink(msg) => (Topic::Downlink, *t, Message::Downlink(msg)),
             _ => return None,
         })
     }
@@ -264,9 +262,9 @@ mod tests {
     #[test]
     fn a_message_reads_back_as_the_event_it_was_written_from() {
         let events = [
-            Inbound::Uplink { msg: Uplink::Ack { seq: 7, status: protocol::Status::Ok }, host_time_ns: 5 },
-            Inbound::Uplink { msg: Uplink::Mode { open_loop: [true, false] }, host_time_ns: 6 },
-            Inbound::Downlink { msg: Downlink::Stream { seq: 3, on: true }, host_time_ns: 9 },
+            Inbound::at(5, Event::Uplink(Uplink::Ack { seq: 7, status: protocol::Status::Ok })),
+            Inbound::at(6, Event::Uplink(Uplink::Mode { open_loop: [true, false] })),
+            Inbound::at(9, Event::Downlink(Downlink::Stream { seq: 3, on: true })),
         ];
         let mut buf = Vec::new();
         for e in events {

@@ -11,7 +11,7 @@ use std::collections::VecDeque;
 use protocol::legacy::LegacySample;
 use protocol::{Downlink, Params, Sample, Status, Uplink};
 
-use crate::link::{Command, CommandEvent, Failure, Inbound, Lifecycle};
+use crate::link::{Command, CommandEvent, Event, Failure, Inbound, Lifecycle};
 pub use decimate::{Columns, Trace, columns, decimate, decimate_columns, plan};
 
 /// The eight plotted signals. Index order is the column order.
@@ -401,16 +401,17 @@ impl Store {
     }
 
     /// Takes one event from a link or a replay.
-    pub fn ingest(&mut self, event: Inbound) {
-        match event {
-            Inbound::Uplink { msg, host_time_ns } => self.uplink(msg, host_time_ns),
-            Inbound::Legacy { seq, t_us, sample, host_time_ns } => self.legacy(seq, t_us, &sample, host_time_ns),
-            Inbound::BadFrame { error, host_time_ns } => {
+    pub fn ingest(&mut self, inbound: Inbound) {
+        let host_time_ns = inbound.host_time_ns;
+        match inbound.event {
+            Event::Uplink(msg) => self.uplink(msg, host_time_ns),
+            Event::Legacy { seq, t_us, sample } => self.legacy(seq, t_us, &sample, host_time_ns),
+            Event::BadFrame(error) => {
                 self.bad_frames += 1;
                 let t = self.event_t_s(host_time_ns);
                 self.note(t, format!("bad frame: {error}"));
             }
-            Inbound::Link(Lifecycle::Connected { description }) => {
+            Event::Link(Lifecycle::Connected { description }) => {
                 if matches!(self.link, LinkState::Lost(_)) {
                     let t = self.last_t_s();
                     self.markers.push(Marker { t_s: t, kind: MarkerKind::LinkBack });
@@ -419,38 +420,38 @@ impl Store {
                 }
                 self.link = LinkState::Connected(description);
             }
-            Inbound::Link(Lifecycle::Lost { reason }) => {
+            Event::Link(Lifecycle::Lost { reason }) => {
                 let t = self.last_t_s();
                 self.markers.push(Marker { t_s: t, kind: MarkerKind::LinkLost });
                 self.note(t, format!("link lost: {reason}"));
                 self.link = LinkState::Lost(reason);
                 self.gap_pending = true;
             }
-            Inbound::Link(Lifecycle::OpenFailed { reason }) => self.link = LinkState::Failed(reason),
-            Inbound::Link(Lifecycle::ProtocolMismatch { robot }) => self.link = LinkState::Mismatch { robot },
-            Inbound::Link(Lifecycle::NoHello) => {
+            Event::Link(Lifecycle::OpenFailed { reason }) => self.link = LinkState::Failed(reason),
+            Event::Link(Lifecycle::ProtocolMismatch { robot }) => self.link = LinkState::Mismatch { robot },
+            Event::Link(Lifecycle::NoHello) => {
                 let t = self.last_t_s();
                 self.note(
                     t,
                     "the robot does not answer Hello: is it the course firmware? Try the legacy stream.".into(),
                 );
             }
-            Inbound::Downlink { msg, host_time_ns } => {
+            Event::Downlink(msg) => {
                 let t = self.event_t_s(host_time_ns);
                 self.history.sent.push((t, msg));
             }
-            Inbound::RawUplink { .. } => {}
-            Inbound::Recorded(r) => self.ingest_station(r),
-            Inbound::Link(Lifecycle::ReplayStarted { file }) => {
+            Event::RawUplink(_) => {}
+            Event::Recorded(r) => self.ingest_station(r),
+            Event::Link(Lifecycle::ReplayStarted { file }) => {
                 self.link = LinkState::Replay { file, loading: true, note: None };
             }
-            Inbound::Link(Lifecycle::ReplayLoaded { note }) => {
+            Event::Link(Lifecycle::ReplayLoaded { note }) => {
                 if let LinkState::Replay { loading, note: n, .. } = &mut self.link {
                     *loading = false;
                     *n = note;
                 }
             }
-            Inbound::Command(e) => self.command(e),
+            Event::Command(e) => self.command(e),
         }
     }
 

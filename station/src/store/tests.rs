@@ -13,7 +13,7 @@ fn sample(seq: u32, t_us: u64) -> Uplink {
 }
 
 fn up(store: &mut Store, msg: Uplink, host_time_ns: u64) {
-    store.ingest(Inbound::Uplink { msg, host_time_ns });
+    store.ingest(Inbound::at(host_time_ns, Event::Uplink(msg)));
 }
 
 const T0: u64 = 1_700_000_000_000_000_000;
@@ -43,8 +43,8 @@ fn a_reconnect_restarts_the_lost_count() {
     let mut s = Store::new();
     up(&mut s, sample(100, 1_000_000), T0);
     up(&mut s, sample(101, 1_010_000), T0 + 10_000_000);
-    s.ingest(Inbound::Link(Lifecycle::Lost { reason: "unplugged".into() }));
-    s.ingest(Inbound::Link(Lifecycle::Connected { description: "back".into() }));
+    s.ingest(Inbound::at(T0, Event::Link(Lifecycle::Lost { reason: "unplugged".into() })));
+    s.ingest(Inbound::at(T0, Event::Link(Lifecycle::Connected { description: "back".into() })));
     let said: Vec<&str> = s.log.iter().map(|(_, t)| t.as_str()).collect();
     assert!(said.contains(&"link lost: unplugged") && said.contains(&"reconnected: back"), "{said:?}");
     // 35 s later the robot is still streaming: seq jumped by 3500 while nobody listened.
@@ -79,7 +79,7 @@ fn a_gap_without_lost_samples_is_said() {
     let mut legacy = Store::new();
     let frame = LegacySample { speed_rad_s: [Some(1.0), Some(2.0)], ..Default::default() };
     for (k, t_us) in [0u64, 10_000, 20_000, 520_000].into_iter().enumerate() {
-        legacy.ingest(Inbound::Legacy { seq: k as u32, t_us, sample: frame, host_time_ns: T0 + t_us * 1000 });
+        legacy.ingest(Inbound::at(T0 + t_us * 1000, Event::Legacy { seq: k as u32, t_us, sample: frame }));
     }
     assert_eq!(legacy.quiet_gaps.count, 1);
     assert!(legacy.quiet_gaps.describe().unwrap().contains("the link was quiet"));
@@ -103,8 +103,8 @@ fn a_reboot_continues_the_axis_and_is_marked() {
     let mut s = Store::new();
     up(&mut s, sample(500, 5_000_000), T0);
     up(&mut s, sample(501, 5_010_000), T0 + 10_000_000);
-    s.ingest(Inbound::Link(Lifecycle::Lost { reason: "unplugged".into() }));
-    s.ingest(Inbound::Link(Lifecycle::Connected { description: "back".into() }));
+    s.ingest(Inbound::at(T0, Event::Link(Lifecycle::Lost { reason: "unplugged".into() })));
+    s.ingest(Inbound::at(T0, Event::Link(Lifecycle::Connected { description: "back".into() })));
     // Reflashed: seq and t_us restart, 3 s of host time later.
     up(&mut s, sample(0, 20_000), T0 + 3_010_000_000);
     up(&mut s, sample(1, 30_000), T0 + 3_020_000_000);
@@ -143,8 +143,8 @@ fn legacy_frames_leave_absent_fields_nan() {
     let mut s = Store::new();
     let sample =
         LegacySample { speed_rad_s: [Some(1.0), Some(2.0)], voltage_v: [Some(3.0), Some(4.0)], ..Default::default() };
-    s.ingest(Inbound::Legacy { seq: 0, t_us: 0, sample, host_time_ns: T0 });
-    s.ingest(Inbound::Legacy { seq: 1, t_us: 10_000, sample, host_time_ns: T0 + 10_000_000 });
+    s.ingest(Inbound::at(T0, Event::Legacy { seq: 0, t_us: 0, sample }));
+    s.ingest(Inbound::at(T0 + 10_000_000, Event::Legacy { seq: 1, t_us: 10_000, sample }));
     assert_eq!(s.series.len(), 2);
     assert!(s.series.trace(Signal::Reference(0)).values()[0].is_nan());
     assert_eq!(s.series.trace(Signal::Voltage(1)).values()[1], 4.0);
@@ -154,9 +154,9 @@ fn legacy_frames_leave_absent_fields_nan() {
 fn commands_are_tracked_by_seq() {
     let mut s = Store::new();
     let cmd = Command::Key(Key::Hash);
-    s.ingest(Inbound::Command(CommandEvent::Sent { seq: 4, cmd, attempt: 1 }));
-    s.ingest(Inbound::Command(CommandEvent::Sent { seq: 4, cmd, attempt: 2 }));
-    s.ingest(Inbound::Command(CommandEvent::Confirmed { seq: 4, cmd, attempts: 2 }));
+    s.ingest(Inbound::at(T0, Event::Command(CommandEvent::Sent { seq: 4, cmd, attempt: 1 })));
+    s.ingest(Inbound::at(T0, Event::Command(CommandEvent::Sent { seq: 4, cmd, attempt: 2 })));
+    s.ingest(Inbound::at(T0, Event::Command(CommandEvent::Confirmed { seq: 4, cmd, attempts: 2 })));
     s.refused_locally(
         Command::SetReference { motor: Motor::Left, rad_s: 30.0 },
         Failure::NotSent(crate::link::NotSent::NotConnected),
@@ -183,7 +183,7 @@ fn the_history_shows_the_panels_as_they_were_at_any_moment() {
     let mut s = Store::new();
     let params =
         |r: f32| Params { kp: [3.98, 3.6], ki: [10.0, 6.9], reference_rad_s: [r, 0.0], entry: 0, anti_windup: true };
-    let down = |s: &mut Store, msg| s.ingest(Inbound::Downlink { msg, host_time_ns: T0 });
+    let down = |s: &mut Store, msg| s.ingest(Inbound::at(T0, Event::Downlink(msg)));
     up(&mut s, Uplink::Params(params(0.0)), T0);
     for seq in 0..100 {
         up(&mut s, sample(seq, u64::from(seq) * 10_000), T0);
