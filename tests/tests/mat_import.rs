@@ -205,3 +205,49 @@ fn bad_files_get_one_clear_sentence_naming_them() {
     assert!(dir().join("batch/good.mcap").exists());
     assert!(String::from_utf8_lossy(&out.stderr).contains("cut.mat is damaged"));
 }
+
+/// Writes one of the line-following shapes (`lap` or `line`) with SciPy, under `name`.
+fn write_synthetic(out: &Path, kind: &str, name: Option<&str>) {
+    let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("python/write_mat.py");
+    let mut cmd = Command::new("python3");
+    cmd.arg(script).arg(out).args(["--synthetic", kind, "--pad", "2500"]);
+    if let Some(n) = name {
+        cmd.args(["--name", n]);
+    }
+    ok(cmd.output().expect("python3 with scipy (scripts/install-deps installs it)"));
+}
+
+/// The lab's lap files (Lab 4): a struct named `data_02_FB` is a run as any DataLogTest
+/// struct is, whatever the name; a second pair that moves on many samples but always adds up
+/// to twice the base speed, with the speeds following it, is the yaw controller's
+/// references, not a PI command.
+#[test]
+fn a_lap_file_under_any_name_is_read_as_the_yaw_controllers_references() {
+    let mat = dir().join("lap.mat");
+    write_synthetic(&mat, "lap", Some("data_02_FB"));
+    let i = info(&mat, &[]);
+    assert_eq!(i["samples"], 2000, "{i}");
+    let how = i["imported"].as_str().unwrap();
+    assert!(how.contains("(data_02_FB)"), "the run is the renamed struct: {how}");
+    assert!(how.contains("layout w1,w2,r1,r2"), "references: {how}");
+    assert!(how.contains("add up to 15.00") && how.contains("base speed of 7.50 rad/s"), "and why: {how}");
+    // The stray variable beside it is no run, and a file with no run says what it has.
+    let csv = dir().join("lap.csv");
+    ok(station().arg("export").arg(&mat).arg("--csv").arg(&csv).output().unwrap());
+    assert_eq!(csv_rows(&csv), 2000);
+}
+
+/// The line sensor's byte in the second pair is said to be one, not read as references (its
+/// values reach 224, which no voltage does) nor as voltages: the speeds are read and the note
+/// says why.
+#[test]
+fn a_line_byte_is_said_not_taken_for_references() {
+    let mat = dir().join("line.mat");
+    write_synthetic(&mat, "line", None);
+    let how = info(&mat, &[])["imported"].as_str().unwrap().to_owned();
+    assert!(how.contains("layout w1,w2,_,_"), "{how}");
+    assert!(how.contains("line sensor") && how.contains("12, 14, 24"), "{how}");
+    // Asked for, another reading is still given.
+    let forced = info(&mat, &["--layout", "w1,w2,r1,r2"]);
+    assert!(forced["imported"].as_str().unwrap().contains("as given"), "{forced}");
+}

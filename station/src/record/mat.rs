@@ -32,7 +32,7 @@ pub enum MatError {
     V73 { path: PathBuf, name: String },
     #[error("{path} is damaged or cut short, so it cannot be read ({reason})")]
     Damaged { path: PathBuf, reason: String },
-    #[error("{path} holds no DataLogTest recording: no variable named data or data_NN (it has: {found})")]
+    #[error("{path} holds no DataLogTest recording: no struct with its fields time and signals (it has: {found})")]
     NoData { path: PathBuf, found: String },
     #[error("{path}: variable {variable} is not laid out as DataLogTest saves it: {reason}")]
     Shape { path: PathBuf, variable: String, reason: String },
@@ -43,7 +43,7 @@ pub enum MatError {
 /// One run of a MAT file: the valid (not NaN-padded) samples.
 #[derive(Debug, Clone, PartialEq)]
 pub struct MatRun {
-    /// `data`, or `data_NN`.
+    /// The struct's name: `data`, `data_NN`, or any other (`data_02_FB`).
     pub variable: String,
     pub t_s: Vec<f64>,
     /// `sampleIndex` where the file has it, else 1, 2, 3, …
@@ -95,7 +95,9 @@ pub fn read_runs(path: &Path) -> Result<Vec<MatRun>, MatError> {
     }
     normalise_header_text(&mut bytes);
     let file = parse(&bytes).map_err(|reason| MatError::Damaged { path: path.to_owned(), reason })?;
-    let mut names: Vec<&String> = file.iter().map(|(k, _)| k).filter(|k| is_data_name(k)).collect();
+    // A run is a struct with DataLogTest's fields, whatever it is called: the lab renamed them
+    // (`data_02_FB`), and a variable of another kind in the file is not a run.
+    let mut names: Vec<&String> = file.iter().filter(|(_, v)| is_run(v)).map(|(k, _)| k).collect();
     names.sort();
     if names.is_empty() {
         let found: Vec<&str> = file.iter().map(|(k, _)| k.as_str()).collect();
@@ -119,8 +121,10 @@ pub fn read_runs(path: &Path) -> Result<Vec<MatRun>, MatError> {
         .collect()
 }
 
-fn is_data_name(name: &str) -> bool {
-    name == "data" || name.strip_prefix("data_").is_some_and(|n| !n.is_empty() && n.bytes().all(|b| b.is_ascii_digit()))
+/// Whether a variable is laid out as DataLogTest saves a run: a struct with `time` and
+/// `signals` (its shape is checked when it is read, and said if wrong).
+fn is_run(var: &matrw::MatVariable) -> bool {
+    var.fieldnames().is_some_and(|f| ["time", "signals"].iter().all(|need| f.iter().any(|x| x == need)))
 }
 
 /// MATLAB writes `MATLAB 5.0 MAT-file, Platform: …`; SciPy and Octave leave out the comma.
@@ -274,6 +278,14 @@ pub fn guess_layout(run: &MatRun) -> (Layout, String) {
     if peak == 0.0 {
         return (voltages(), "the second pair is zero throughout, which cannot tell voltages from references: assumed voltages (give --layout to say)".into());
     }
+    if let Some(why) = line_byte(run) {
+        return (speeds_only(), why);
+    }
+    if changing > 0.05
+        && let Some(why) = steering(run, changing)
+    {
+        return (references(), why);
+    }
     if changing > 0.05 {
         let share = 100.0 * changing;
         if peak > BEYOND_CLAMP_V {
@@ -310,6 +322,95 @@ pub fn guess_layout(run: &MatRun) -> (Layout, String) {
             ),
         )
     }
+}
+
+/// The speeds alone, `w1,w2,_,_`: for a second pair this station does not show yet.
+pub fn speeds_only() -> Layout {
+    "w1,w2,_,_".parse().unwrap_or_default()
+}
+
+/// The line sensor's byte, if that is what the second pair holds: nearly all whole numbers
+/// 0..=255 (a few stray values are tolerated: the lab's own file has some) whose lit bits sit
+/// side by side, as photodiodes over a line do. Said, with what is done about it.
+fn line_byte(run: &MatRun) -> Option<String> {
+    let bytes: Vec<u32> = run.second.iter().flatten().filter(|v| v.is_finite()).filter_map(|&v| as_byte(v)).collect();
+    let finite = run.second.iter().flatten().filter(|v| v.is_finite()).count();
+    // Nearly every value a byte, and many of them lit (a pair of zeros is not a sensor).
+    let lit: Vec<u32> = bytes.iter().copied().filter(|&b| b != 0).collect();
+    if finite == 0 || bytes.len() * 100 < finite * 95 || lit.len() * 10 < finite {
+        return None;
+    }
+    // Adjacent photodiodes over a line: one run of set bits (allowing one stray bit).
+    let contiguous = lit.iter().filter(|&&b| bit_runs(b) == 1).count();
+    if contiguous * 10 < lit.len() * 8 {
+        return None;
+    }
+    let mut seen: Vec<u32> = lit.clone();
+    seen.sort_unstable();
+    seen.dedup();
+    // A line moves under the sensor: several patterns, some past what a voltage reaches
+    // (a motor held at the 6 V clamp logs a steady 6, which is no sensor).
+    if seen.len() < 3 || seen.iter().all(|&b| f64::from(b) <= BEYOND_CLAMP_V) {
+        return None;
+    }
+    let shown: Vec<String> = seen.iter().take(8).map(u32::to_string).collect();
+    Some(format!(
+        "the second pair holds bytes whose lit bits sit side by side ({}{}), as the 8-photodiode line sensor \
+         gives them: the line byte, which this station does not plot yet, so only the speeds w1,w2 are read",
+        shown.join(", "),
+        if seen.len() > 8 { ", …" } else { "" }
+    ))
+}
+
+/// `v` as a byte: a whole number 0..=255.
+fn as_byte(v: f64) -> Option<u32> {
+    (v.fract() == 0.0 && (0.0..=255.0).contains(&v)).then_some(v as u32)
+}
+
+/// How many separate runs of set bits `b` has.
+fn bit_runs(b: u32) -> u32 {
+    (b & !(b << 1)).count_ones()
+}
+
+/// References a yaw controller wrote, if that is what a pair that moves on many samples is:
+/// its two values always add up to the same speed (twice the base speed) while they part to
+/// steer, and the wheel speeds follow them. A PI's two outputs never keep one sum.
+fn steering(run: &MatRun, changing: f64) -> Option<String> {
+    let sums: Vec<f64> =
+        run.second[0].iter().zip(&run.second[1]).map(|(a, b)| a + b).filter(|s| s.is_finite()).collect();
+    if sums.len() < 20 {
+        return None;
+    }
+    let mean = sums.iter().sum::<f64>() / sums.len() as f64;
+    let sd = (sums.iter().map(|s| (s - mean) * (s - mean)).sum::<f64>() / sums.len() as f64).sqrt();
+    if mean.abs() < 0.5 || sd > 0.01 * mean.abs() {
+        return None;
+    }
+    let miss = follow_miss(run);
+    (miss < 0.5).then(|| {
+        format!(
+            "the second pair changes on {:.0} % of the samples, yet its two values always add up to {mean:.2} \
+             (twice a base speed of {:.2} rad/s) while they part to steer, and the speeds follow them (within {:.0} \
+             %): a yaw controller's wheel-speed references r1,r2",
+            100.0 * changing,
+            mean / 2.0,
+            100.0 * miss
+        )
+    })
+}
+
+/// Sample by sample: mean |speed − value| / mean |value| over both motors.
+fn follow_miss(run: &MatRun) -> f64 {
+    let (mut err, mut size) = (0.0, 0.0);
+    for m in 0..2 {
+        for (w, x) in run.speed_rad_s[m].iter().zip(&run.second[m]) {
+            if w.is_finite() && x.is_finite() {
+                err += (w - x).abs();
+                size += x.abs();
+            }
+        }
+    }
+    if size > 0.0 { err / size } else { f64::INFINITY }
 }
 
 /// Over the second half of every hold of a nonzero value: mean |speed − value| / mean |value|.
@@ -511,17 +612,38 @@ mod tests {
     }
 
     #[test]
-    fn only_data_and_data_nn_are_runs() {
-        assert!(is_data_name("data") && is_data_name("data_01") && is_data_name("data_7"));
-        assert!(!is_data_name("data_") && !is_data_name("data_x1") && !is_data_name("mydata"));
-    }
-
-    #[test]
     fn scipys_header_wording_is_given_matlabs_comma() {
         let mut h = b"MATLAB 5.0 MAT-file Platform: posix, Created on: today".to_vec();
         h.resize(128, b' ');
         normalise_header_text(&mut h);
         assert!(h.starts_with(b"MATLAB 5.0 MAT-file, Platform: posix"));
         assert_eq!(h.len(), 128);
+    }
+
+    #[test]
+    fn adjacent_photodiodes_are_one_run_of_bits() {
+        assert_eq!(bit_runs(0b0001_1000), 1);
+        assert_eq!(bit_runs(0b1110_0000), 1);
+        assert_eq!(bit_runs(0b0111_0001), 2);
+        assert_eq!(bit_runs(0), 0);
+        assert_eq!(as_byte(224.0), Some(224));
+        assert_eq!(as_byte(2.4e-41), None, "a stray float is no byte");
+        assert_eq!(as_byte(256.0), None);
+    }
+
+    /// References that part to steer but keep their sum are the yaw controller's; a PI's two
+    /// outputs, which move apart without keeping a sum, are not.
+    #[test]
+    fn a_pair_that_keeps_its_sum_while_it_steers_is_references() {
+        let steer = |k: usize| [0.0, 2.1, -3.3, 4.1, -0.8][(k / 6) % 5];
+        let mut lap = run(600, |_| 7.5, |_| 7.5);
+        lap.second = [(0..600).map(|k| 7.5 + steer(k)).collect(), (0..600).map(|k| 7.5 - steer(k)).collect()];
+        lap.speed_rad_s = [lap.second[0].clone(), lap.second[1].clone()];
+        let (layout, why) = guess_layout(&lap);
+        assert_eq!(layout, references(), "{why}");
+        assert!(why.contains("add up to 15.00"), "{why}");
+        let mut pi = lap.clone();
+        pi.second[1] = (0..600).map(|k| 7.5 + 0.5 * steer(k + 3)).collect();
+        assert_ne!(guess_layout(&pi).0, references());
     }
 }
