@@ -7,6 +7,7 @@ pub fn analyze(args: &AnalyzeArgs) -> anyhow::Result<()> {
     let options = station::analysis::LoadOptions {
         mat_layout: args.mat.layout.clone(),
         gains: args.gains.map(|(kp, ki)| (kp, ki, true)),
+        recorded_only: false,
     };
     let mut runs =
         args.files.iter().map(|f| station::analysis::load_with(f, &options)).collect::<Result<Vec<_>, _>>()?;

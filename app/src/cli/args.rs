@@ -59,6 +59,10 @@ pub enum Cmd {
     /// Propose PI gains per motor, designed on the nonlinear model of this robot, with what
     /// they, the gains in use and a linear design are predicted to do. Sends nothing.
     Tune(TuneArgs),
+    /// Laps of line-following runs, found where odometry closes on itself, and each whole run
+    /// in the form of the lab's Table 7: duration, mean wheel speed ω̄, r·ω̄, distance r·ω̄·T
+    /// beside odometry's.
+    Laps(LapsArgs),
 }
 
 /// How to read the lab's MATLAB files, wherever a recording is opened.
@@ -318,6 +322,18 @@ pub struct StepsArgs {
     #[arg(required = true, value_name = "FILE")]
     pub files: Vec<std::path::PathBuf>,
     /// Print `{"steps": [...]}` instead of a table.
+    #[arg(long)]
+    pub json: bool,
+}
+
+#[derive(Args, Debug, Clone)]
+pub struct LapsArgs {
+    /// Recordings (MCAP), the lab's MATLAB files, or CSV files.
+    #[arg(required = true, value_name = "FILE")]
+    pub files: Vec<PathBuf>,
+    #[command(flatten)]
+    pub mat: MatArgs,
+    /// Print `{"runs": [...]}` instead of a table.
     #[arg(long)]
     pub json: bool,
 }

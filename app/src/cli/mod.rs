@@ -10,6 +10,7 @@ pub mod args;
 pub mod experiment;
 pub mod files;
 pub mod hiargs;
+pub mod laps;
 pub mod record;
 pub mod send;
 pub mod steps;

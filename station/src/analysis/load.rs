@@ -182,6 +182,9 @@ pub struct LoadOptions {
     /// The PI gains to rebuild voltages with, where a run has references and no voltages and
     /// its recording does not say which gains it ran (default: the course's).
     pub gains: Option<([f32; 2], [f32; 2], bool)>,
+    /// Leave a voltage that was not recorded unknown (NaN) rather than rebuild it: for figures
+    /// that must be measured, such as a lap's time on the clamp.
+    pub recorded_only: bool,
 }
 
 /// Loads a run from an `.mcap` recording, a MATLAB `.mat` file or a CSV file (by content, not
@@ -196,7 +199,9 @@ pub fn load_with(path: &Path, options: &LoadOptions) -> Result<RunData, Analysis
     // Recordings, MCAP or MATLAB, go through the recording reader; anything else is a table.
     let recording = crate::record::read::starts_with_magic(path) || crate::record::mat::meant_as_mat(path);
     let mut run = if recording { load_mcap(path, options.mat_layout.as_ref())? } else { load_csv(path)? };
-    run.rebuild_voltage(options.gains);
+    if !options.recorded_only {
+        run.rebuild_voltage(options.gains);
+    }
     if run.t_s.len() < 50 {
         return Err(AnalysisError::Unusable {
             path: path.to_owned(),

@@ -3,6 +3,7 @@
 //! The maths is `ident`; this gathers runs, adds the closed-loop check, and reports.
 
 mod json;
+pub mod laps;
 pub mod load;
 pub mod plot;
 pub mod report;

@@ -1,0 +1,88 @@
+//! `groundstation laps`: each run's laps (where odometry closes on itself) and the whole run
+//! as the lab's Table 7 gives it.
+
+use serde::Serialize;
+use station::analysis::laps::{self, Lap, RunFigures};
+use station::analysis::{LoadOptions, load_with};
+
+use super::args::LapsArgs;
+
+/// One run of `laps --json`.
+#[derive(Debug, Serialize)]
+struct RunJson {
+    file: String,
+    /// How the file was read (a MAT file's layout and why), where it says.
+    layout: Option<String>,
+    #[serde(flatten)]
+    whole: RunFigures,
+    laps: Vec<Lap>,
+}
+
+#[derive(Debug, Serialize)]
+struct LapsJson {
+    runs: Vec<RunJson>,
+}
+
+/// `groundstation laps`.
+pub fn run(args: &LapsArgs) -> anyhow::Result<()> {
+    // A lap's time on the clamp must be measured: a voltage the file lacks stays unknown.
+    let options = LoadOptions { mat_layout: args.mat.layout.clone(), gains: None, recorded_only: true };
+    let mut runs = Vec::new();
+    for file in &args.files {
+        let run = load_with(file, &options)?;
+        let w = [run.speed_rad_s[0].as_slice(), run.speed_rad_s[1].as_slice()];
+        let v = [run.voltage_v[0].as_slice(), run.voltage_v[1].as_slice()];
+        runs.push(RunJson {
+            file: file.display().to_string(),
+            layout: run.note.clone(),
+            whole: laps::whole_run(&run.t_s, w),
+            laps: laps::laps(&run.t_s, w, Some(v)),
+        });
+    }
+    if args.json {
+        println!("{}", serde_json::to_string(&LapsJson { runs })?);
+        return Ok(());
+    }
+    for r in &runs {
+        print_run(r);
+    }
+    Ok(())
+}
+
+fn print_run(r: &RunJson) {
+    let w = &r.whole;
+    println!("{}", r.file);
+    if let Some(how) = &r.layout {
+        println!("  {how}");
+    }
+    println!(
+        "  whole run (Table 7's form): {:.2} s, mean wheel speed {:.2} rad/s, {:.2} m/s, {:.2} m (r·ω̄·T; odometry {:.2} m)",
+        w.duration_s, w.mean_wheel_speed_rad_s, w.mean_speed_m_s, w.distance_m, w.odometry_distance_m
+    );
+    if r.laps.is_empty() {
+        println!(
+            "  no lap: the odometry path never came back within {:.0} cm of where it started; its heading turned \
+             {:.0}° in all, where a lap turns 360° (a run shorter than a lap, or odometry drifting: wheels slip, and \
+             the track width that turns the robot is not quite {} m)",
+            laps::CLOSE_M * 100.0,
+            w.heading_turned_deg,
+            protocol::contract::TRACK_M
+        );
+        return;
+    }
+    println!("  lap   start      time   ω̄ rad/s   r·ω̄·T m   odometry m   on clamp");
+    for l in &r.laps {
+        println!(
+            "  {:>3}{} {:>7.2} s {:>7.2} s {:>9.2} {:>10.2} {:>12.2} {:>10}",
+            l.lap,
+            if l.best { "*" } else { " " },
+            l.start_s,
+            l.time_s,
+            l.mean_wheel_speed_rad_s,
+            l.distance_m,
+            l.odometry_distance_m,
+            l.clamped_s.map_or_else(|| "—".to_owned(), |s| format!("{s:.2} s"))
+        );
+    }
+    println!("  * best lap");
+}

@@ -1,0 +1,236 @@
+//! Laps of a line-following run, and the whole run in the form of the lab's Table 7: duration,
+//! mean wheel speed ω̄, mean speed `r·ω̄`, and the distance by the lab's method (`r·ω̄·T`)
+//! beside the odometry's. Pure: a run's samples in, figures out.
+//!
+//! A lap is found from odometry closing on itself: the path leaves the lap's start by more
+//! than [`AWAY_M`] and comes back within [`CLOSE_M`] of it. On a real track odometry drifts
+//! (the lab's laps turn about 310° where the track turns 360°), so a run whose path never
+//! closes gets the whole-run figures alone, and says why.
+
+use protocol::contract::WHEEL_RADIUS_M;
+use serde::Serialize;
+
+use crate::odometry::{self, Pose};
+
+/// How far the path must leave a lap's start before a return counts as closing it, m.
+pub const AWAY_M: f64 = 0.5;
+/// How near the start a return must come to close the lap, m.
+pub const CLOSE_M: f64 = 0.10;
+
+/// The whole run, as the lab's Table 7 gives a lap.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct RunFigures {
+    pub duration_s: f64,
+    /// The mean over time of the two wheels' mean speed, rad/s.
+    pub mean_wheel_speed_rad_s: f64,
+    /// `r·ω̄`, m/s.
+    pub mean_speed_m_s: f64,
+    /// The lab's distance, `r·ω̄·T`, m.
+    pub distance_m: f64,
+    /// The length of the odometry path, m (it counts a wheel spinning back and forth).
+    pub odometry_distance_m: f64,
+    /// How far odometry's heading turned over the run, degrees (counter-clockwise positive):
+    /// a closed lap of a track turns ±360°.
+    pub heading_turned_deg: f64,
+}
+
+/// One lap.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Lap {
+    /// 1, 2, …
+    pub lap: usize,
+    pub start_s: f64,
+    pub time_s: f64,
+    /// The fastest lap of the run.
+    pub best: bool,
+    pub mean_wheel_speed_rad_s: f64,
+    pub distance_m: f64,
+    pub odometry_distance_m: f64,
+    /// Line-sensor figures, where the run has the line byte (`None` otherwise).
+    pub line_lost: Option<usize>,
+    pub line_lost_s: Option<f64>,
+    pub yaw_error_rms: Option<f64>,
+    /// Time either motor spent on the ±6 V clamp, where the voltage is known.
+    pub clamped_s: Option<f64>,
+}
+
+/// The figures of samples `a..b` (times `t_s`, wheel speeds in rad/s).
+fn figures(t_s: &[f64], w: [&[f64]; 2], poses: &[Pose], a: usize, b: usize) -> RunFigures {
+    let b = b.min(t_s.len()).min(w[0].len()).min(w[1].len());
+    if b <= a + 1 {
+        return RunFigures {
+            duration_s: 0.0,
+            mean_wheel_speed_rad_s: 0.0,
+            mean_speed_m_s: 0.0,
+            distance_m: 0.0,
+            odometry_distance_m: 0.0,
+            heading_turned_deg: 0.0,
+        };
+    }
+    let duration_s = t_s[b - 1] - t_s[a];
+    // Time-weighted, so a gap in the samples does not count as time at the speed before it.
+    let (mut area, mut span) = (0.0, 0.0);
+    for k in a + 1..b {
+        let dt = t_s[k] - t_s[k - 1];
+        let mean = 0.5 * (w[0][k - 1] + w[1][k - 1]);
+        if dt > 0.0 && mean.is_finite() {
+            area += mean * dt;
+            span += dt;
+        }
+    }
+    let omega = if span > 0.0 { area / span } else { 0.0 };
+    let v = odometry::forward_speed_m_s(omega, omega);
+    RunFigures {
+        duration_s,
+        mean_wheel_speed_rad_s: omega,
+        mean_speed_m_s: v,
+        distance_m: WHEEL_RADIUS_M * omega * duration_s,
+        odometry_distance_m: odometry::distance_m(&poses[a.min(poses.len())..b.min(poses.len())]),
+        heading_turned_deg: match (poses.get(a), poses.get(b - 1)) {
+            (Some(p0), Some(p1)) => (p1.heading_rad - p0.heading_rad).to_degrees(),
+            _ => 0.0,
+        },
+    }
+}
+
+/// The whole run's figures.
+pub fn whole_run(t_s: &[f64], w: [&[f64]; 2]) -> RunFigures {
+    let poses = odometry::integrate(t_s, w[0], w[1]);
+    figures(t_s, w, &poses, 0, t_s.len())
+}
+
+/// The sample indices at which the odometry path closes on each lap's start: after leaving
+/// it by [`AWAY_M`], the nearest approach within [`CLOSE_M`] of it (not the first sample
+/// inside, which would cut every lap short by the time it takes to cross that circle).
+pub fn closings(poses: &[Pose]) -> Vec<usize> {
+    let mut out = Vec::new();
+    let Some(mut start) = poses.first().copied() else { return out };
+    let mut left = false;
+    let mut nearest: Option<(usize, f64)> = None;
+    for (k, p) in poses.iter().enumerate() {
+        let d = (p.x_m - start.x_m).hypot(p.y_m - start.y_m);
+        match nearest {
+            Some((_, best)) if d < best => nearest = Some((k, d)),
+            Some((at, _)) => {
+                // Moving away again: the lap closed at the nearest approach.
+                out.push(at);
+                start = poses[at];
+                left = false;
+                nearest = None;
+            }
+            None if left && d < CLOSE_M => nearest = Some((k, d)),
+            None if d > AWAY_M => left = true,
+            None => {}
+        }
+    }
+    if let Some((at, _)) = nearest {
+        out.push(at);
+    }
+    out
+}
+
+/// The laps odometry finds in a run, each with its figures; the fastest is marked. Voltages,
+/// where known (finite), give each lap's time on the clamp.
+pub fn laps(t_s: &[f64], w: [&[f64]; 2], voltage_v: Option<[&[f64]; 2]>) -> Vec<Lap> {
+    let poses = odometry::integrate(t_s, w[0], w[1]);
+    let mut bounds = vec![0];
+    bounds.extend(closings(&poses));
+    let mut out: Vec<Lap> = bounds
+        .windows(2)
+        .enumerate()
+        .map(|(i, ab)| {
+            let (a, b) = (ab[0], ab[1] + 1);
+            let f = figures(t_s, w, &poses, a, b);
+            Lap {
+                lap: i + 1,
+                start_s: t_s[a],
+                time_s: f.duration_s,
+                best: false,
+                mean_wheel_speed_rad_s: f.mean_wheel_speed_rad_s,
+                distance_m: f.distance_m,
+                odometry_distance_m: f.odometry_distance_m,
+                line_lost: None,
+                line_lost_s: None,
+                yaw_error_rms: None,
+                clamped_s: voltage_v.and_then(|v| clamped_s(t_s, v, a, b)),
+            }
+        })
+        .collect();
+    // The fastest (the first of equals) is the best.
+    let best = out.iter().enumerate().min_by(|a, b| a.1.time_s.total_cmp(&b.1.time_s)).map(|(i, _)| i);
+    if let Some(l) = best.and_then(|i| out.get_mut(i)) {
+        l.best = true;
+    }
+    out
+}
+
+/// Time either motor spent at the ±6 V clamp over samples `a..b`; `None` when a voltage is
+/// not known there.
+fn clamped_s(t_s: &[f64], v: [&[f64]; 2], a: usize, b: usize) -> Option<f64> {
+    let b = b.min(t_s.len()).min(v[0].len()).min(v[1].len());
+    let at_clamp = f64::from(protocol::MAX_VOLTAGE_V) - 1e-3;
+    let mut total = 0.0;
+    for k in a + 1..b {
+        let (v0, v1) = (v[0][k - 1], v[1][k - 1]);
+        if !v0.is_finite() || !v1.is_finite() {
+            return None;
+        }
+        if v0.abs() >= at_clamp || v1.abs() >= at_clamp {
+            total += t_s[k] - t_s[k - 1];
+        }
+    }
+    Some(total)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn times(n: usize) -> Vec<f64> {
+        (0..n).map(|k| k as f64 * 0.01).collect()
+    }
+
+    /// The lab's Table 7 by its own method: ω̄ 5.87 rad/s over 19.38 s is 0.20 m/s and 3.87 m.
+    #[test]
+    fn the_whole_run_is_the_labs_table_7_by_its_method() {
+        let t = times(1939);
+        let (w1, w2) = (vec![6.37; t.len()], vec![5.37; t.len()]);
+        let f = whole_run(&t, [&w1, &w2]);
+        assert!((f.duration_s - 19.38).abs() < 1e-9);
+        assert!((f.mean_wheel_speed_rad_s - 5.87).abs() < 1e-9);
+        assert!((f.mean_speed_m_s - 0.19958).abs() < 1e-5, "{}", f.mean_speed_m_s);
+        assert!((f.distance_m - 3.868).abs() < 1e-3, "{}", f.distance_m);
+    }
+
+    /// A steady turn closes a circle every period: each lap is one period long and as long as
+    /// the circle; no lap is found in a straight run.
+    #[test]
+    fn a_steady_turn_closes_a_lap_every_period() {
+        // Left 4, right 6 rad/s: ω = 0.034·2/0.165 rad/s, a circle of radius 0.4125 m.
+        let omega = WHEEL_RADIUS_M * 2.0 / protocol::contract::TRACK_M;
+        let period_s = std::f64::consts::TAU / omega;
+        let t = times((3.5 * period_s / 0.01) as usize);
+        let (w1, w2) = (vec![4.0; t.len()], vec![6.0; t.len()]);
+        let laps = laps(&t, [&w1, &w2], None);
+        assert_eq!(laps.len(), 3, "{laps:?}");
+        for l in &laps {
+            assert!((l.time_s - period_s).abs() < 0.03, "lap {} took {} s, not {period_s}", l.lap, l.time_s);
+            let circumference = std::f64::consts::TAU * 0.4125;
+            assert!((l.odometry_distance_m - circumference).abs() < 0.02 * circumference, "{l:?}");
+            assert!((l.distance_m - circumference).abs() < 0.02 * circumference, "{l:?}");
+        }
+        assert_eq!(laps.iter().filter(|l| l.best).count(), 1);
+        let straight = super::laps(&t, [&w2, &w2], None);
+        assert!(straight.is_empty(), "a straight run never closes");
+    }
+
+    #[test]
+    fn time_on_the_clamp_counts_either_motor_and_needs_both_voltages() {
+        let t = times(101);
+        let v1: Vec<f64> = (0..101).map(|k| if k < 50 { 6.0 } else { 2.0 }).collect();
+        let v2 = vec![1.0; 101];
+        assert!((clamped_s(&t, [&v1, &v2], 0, 101).unwrap() - 0.5).abs() < 1e-9);
+        let unknown = vec![f64::NAN; 101];
+        assert_eq!(clamped_s(&t, [&v1, &unknown], 0, 101), None);
+    }
+}
