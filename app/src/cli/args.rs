@@ -63,6 +63,10 @@ pub enum Cmd {
     /// in the form of the lab's Table 7: duration, mean wheel speed ω̄, r·ω̄, distance r·ω̄·T
     /// beside odometry's.
     Laps(LapsArgs),
+    /// The measured frequency response from voltage to wheel speed (H1, Welch) with its
+    /// coherence, 95 % band, −3 dB bandwidth and delay, from runs that excite the motor
+    /// (chirp, PRBS): `experiment --plan chirp|prbs` records them.
+    Frf(FrfArgs),
 }
 
 /// How to read the lab's MATLAB files, wherever a recording is opened.
@@ -334,6 +338,23 @@ pub struct LapsArgs {
     #[command(flatten)]
     pub mat: MatArgs,
     /// Print `{"runs": [...]}` instead of a table.
+    #[arg(long)]
+    pub json: bool,
+}
+
+#[derive(Args, Debug, Clone)]
+pub struct FrfArgs {
+    /// Runs: MCAP recordings, the lab's MATLAB files, or CSV files (their segments are averaged).
+    #[arg(required = true, value_name = "FILE")]
+    pub files: Vec<PathBuf>,
+    /// Which motor: 1 (left), 2 (right) or both.
+    #[arg(long, default_value = "both", value_parser = parse_motor)]
+    pub motor: Motor,
+    /// Samples per Welch segment (a longer one resolves lower frequencies, with fewer averages).
+    #[arg(long, value_name = "N", default_value_t = 512)]
+    pub segment: usize,
+    #[command(flatten)]
+    pub mat: MatArgs,
     #[arg(long)]
     pub json: bool,
 }

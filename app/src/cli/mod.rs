@@ -9,6 +9,7 @@ pub mod analyze;
 pub mod args;
 pub mod experiment;
 pub mod files;
+pub mod frf;
 pub mod hiargs;
 pub mod laps;
 pub mod record;
