@@ -40,6 +40,20 @@ fn a_prbs_run_gives_a_coherent_response_with_its_bandwidth_and_delay() {
     assert!(lo <= bw && bw <= hi);
     let delay = m["delay_s"].as_f64().unwrap();
     assert!((0.0..0.2).contains(&delay), "{delay}");
+    // The fitted models beside it, at the same frequencies: the extended one (simulated at
+    // this run's amplitude) nearer the measurement than the linear baseline below 2 Hz.
+    let (base, ext) = (m["models"]["baseline"].as_array().unwrap(), m["models"]["extended"].as_array().unwrap());
+    assert_eq!(base.len(), points.len());
+    assert_eq!(ext.len(), points.len());
+    let miss = |model: &[Value]| -> f64 {
+        points
+            .iter()
+            .zip(model)
+            .filter(|(p, _)| p["hz"].as_f64().unwrap() < 2.0)
+            .map(|(p, q)| (p["magnitude_db"].as_f64().unwrap() - q["magnitude_db"].as_f64().unwrap()).abs())
+            .sum()
+    };
+    assert!(miss(ext) < miss(base), "extended {} against baseline {}", miss(ext), miss(base));
 
     // A run that holds one voltage excites nothing: said, not a table of noise.
     let still = std::env::temp_dir().join(format!("gs-frf-still-{}.csv", std::process::id()));

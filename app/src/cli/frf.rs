@@ -3,8 +3,8 @@
 use anyhow::bail;
 use protocol::Wheel;
 use serde::Serialize;
-use station::analysis::frf::{self, Frf, FrfPoint};
-use station::analysis::{LoadOptions, load_with};
+use station::analysis::frf::{self, Frf, FrfPoint, ModelPoint};
+use station::analysis::{LoadOptions, analyse, load_with};
 
 use super::args::FrfArgs;
 
@@ -21,6 +21,18 @@ struct MotorJson {
     bandwidth_interval_hz: Option<[f64; 2]>,
     delay_s: Option<f64>,
     delay_interval_s: Option<[f64; 2]>,
+    /// The fitted models' responses at the same frequencies, where `analyze` fits the motor.
+    models: Option<ModelsJson>,
+}
+
+/// The baseline's response (analytic) and the extended model's at the runs' own amplitude
+/// (simulated on their voltages, through the same estimate).
+#[derive(Debug, Serialize)]
+struct ModelsJson {
+    baseline: Vec<ModelPoint>,
+    extended: Vec<ModelPoint>,
+    /// The extended model's terms.
+    terms: Vec<&'static str>,
 }
 
 #[derive(Debug, Serialize)]
@@ -34,6 +46,8 @@ pub fn run(args: &FrfArgs) -> anyhow::Result<()> {
     let options = LoadOptions { mat_layout: args.mat.layout.clone(), gains: None, recorded_only: true };
     let runs = args.files.iter().map(|f| load_with(f, &options)).collect::<Result<Vec<_>, _>>()?;
     let Some(dt_s) = runs.first().and_then(|r| r.dt_s()) else { bail!("no run has a sample period") };
+    // The models fitted on the same runs, to lay beside the measurement.
+    let report = analyse(runs.clone());
     let mut motors = Vec::new();
     for wheel in Wheel::ALL.into_iter().filter(|w| args.motor.includes(w.index())) {
         let m = wheel.index();
@@ -55,7 +69,13 @@ pub fn run(args: &FrfArgs) -> anyhow::Result<()> {
         }
         let refs: Vec<(&[f64], &[f64])> = pairs.iter().map(|(u, w)| (u.as_slice(), w.as_slice())).collect();
         let f = frf::h1_runs(&refs, dt_s, args.segment, MAX_HZ);
-        motors.push(motor_json(wheel, f));
+        let hz: Vec<f64> = f.points.iter().map(|p| p.hz).collect();
+        let models = report.motors.iter().find(|a| a.motor == m).map(|a| ModelsJson {
+            baseline: frf::foptd_response(&a.baseline, &hz),
+            extended: frf::simulated_response(&a.extended, &report.runs, m, args.segment, MAX_HZ),
+            terms: a.terms.iter().map(|t| t.name()).collect(),
+        });
+        motors.push(motor_json(wheel, f, models));
     }
     if motors.is_empty() {
         bail!(
@@ -72,7 +92,7 @@ pub fn run(args: &FrfArgs) -> anyhow::Result<()> {
     Ok(())
 }
 
-fn motor_json(motor: Wheel, f: Frf) -> MotorJson {
+fn motor_json(motor: Wheel, f: Frf, models: Option<ModelsJson>) -> MotorJson {
     MotorJson {
         motor,
         points: f.points,
@@ -82,6 +102,7 @@ fn motor_json(motor: Wheel, f: Frf) -> MotorJson {
         bandwidth_interval_hz: f.bandwidth_interval_hz,
         delay_s: f.delay_s,
         delay_interval_s: f.delay_interval_s,
+        models,
     }
 }
 
@@ -94,14 +115,26 @@ fn print_motor(m: &MotorJson) {
     println!("{} ({} averaged segments)", m.motor.label(), m.averages);
     println!("  −3 dB bandwidth {}", interval(m.bandwidth_hz, m.bandwidth_interval_hz, "Hz", 1.0));
     println!("  delay from the phase slope {}", interval(m.delay_s, m.delay_interval_s, "ms", 1000.0));
-    println!("      Hz   gain dB   phase °   coherence");
+    let model = |list: Option<&Vec<ModelPoint>>, hz: f64| {
+        list.and_then(|l| l.iter().find(|q| (q.hz - hz).abs() < 1e-9))
+            .map_or_else(|| "      —".to_owned(), |q| format!("{:>7.2}", q.magnitude_db))
+    };
+    if let Some(ms) = &m.models {
+        println!(
+            "  models: baseline (first order plus delay) and extended (foptd + {}) at these runs' amplitude",
+            ms.terms.join(" + ")
+        );
+    }
+    println!("      Hz   gain dB   phase °   coherence   baseline dB   extended dB");
     for p in &m.points {
         println!(
-            "  {:>6.2}  {:>8.2}  {:>8.1}   {:>8.3}{}",
+            "  {:>6.2}  {:>8.2}  {:>8.1}   {:>8.3}      {}       {}{}",
             p.hz,
             p.magnitude_db,
             p.phase_deg,
             p.coherence,
+            model(m.models.as_ref().map(|x| &x.baseline), p.hz),
+            model(m.models.as_ref().map(|x| &x.extended), p.hz),
             if p.flagged { "  low coherence: not the input's doing" } else { "" }
         );
     }

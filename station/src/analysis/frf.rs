@@ -34,6 +34,51 @@ pub struct Frf {
     pub delay_interval_s: Option<[f64; 2]>,
 }
 
+/// A model's response at one frequency.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct ModelPoint {
+    pub hz: f64,
+    pub magnitude_db: f64,
+    pub phase_deg: f64,
+}
+
+/// The first-order-plus-delay response `K·e^(−jωθ)/(1 + jωT)` of `m`'s core at `hz`: what the
+/// baseline model promises, at any amplitude.
+pub fn foptd_response(m: &ident::MotorModel, hz: &[f64]) -> Vec<ModelPoint> {
+    hz.iter()
+        .map(|&f| {
+            let w = core::f64::consts::TAU * f;
+            let mag = m.gain_rad_s_per_v / (1.0 + (w * m.time_constant_s).powi(2)).sqrt();
+            let phase = -(w * m.time_constant_s).atan() - w * m.delay_s;
+            ModelPoint { hz: f, magnitude_db: 20.0 * mag.max(1e-12).log10(), phase_deg: phase.to_degrees() }
+        })
+        .collect()
+}
+
+/// A model's response at the runs' own amplitude: the model simulated on each run's recorded
+/// voltage, through the same H1 as the measurement. The dead zone and the ceiling make the
+/// extended model's response depend on the amplitude, so only this compares like with like.
+pub fn simulated_response(
+    model: &ident::MotorModel,
+    runs: &[super::RunData],
+    motor: usize,
+    segment: usize,
+    max_hz: f64,
+) -> Vec<ModelPoint> {
+    let sims: Vec<(Vec<f64>, Vec<f64>)> = runs
+        .iter()
+        .filter_map(|r| super::series(r, motor))
+        .map(|s| (s.voltage_v.clone(), super::report::predicted(model, &s)))
+        .collect();
+    let Some(dt_s) = runs.iter().find_map(super::RunData::dt_s) else { return Vec::new() };
+    let pairs: Vec<(&[f64], &[f64])> = sims.iter().map(|(u, y)| (u.as_slice(), y.as_slice())).collect();
+    h1_runs(&pairs, dt_s, segment, max_hz)
+        .points
+        .into_iter()
+        .map(|p| ModelPoint { hz: p.hz, magnitude_db: p.magnitude_db, phase_deg: p.phase_deg })
+        .collect()
+}
+
 /// Auto and cross spectra of one segment at bin `k` of `n`: (Suu, Syy, Suy re, Suy im).
 fn segment_bin(u: &[f64], y: &[f64], window: &[f64], k: usize) -> (f64, f64, f64, f64) {
     let n = u.len();
@@ -224,6 +269,19 @@ mod tests {
         let truth = (delay_samples as f64 + 1.0) * dt;
         assert!((d - truth).abs() < 0.02, "{d} against {truth}");
         assert!(f.points.iter().take(20).all(|p| p.coherence > 0.95), "noise-free: coherent");
+    }
+
+    /// The baseline's promise: K at low frequency, 3 dB down at the corner, 45° plus the
+    /// delay's phase there.
+    #[test]
+    fn the_first_order_response_is_the_textbook_one() {
+        let m = ident::MotorModel::foptd(2.0, 0.4, 0.05);
+        let corner = 1.0 / (core::f64::consts::TAU * 0.4);
+        let r = foptd_response(&m, &[1e-6, corner]);
+        assert!((r[0].magnitude_db - 20.0 * 2.0_f64.log10()).abs() < 1e-6);
+        assert!((r[0].magnitude_db - r[1].magnitude_db - 3.0103).abs() < 1e-3);
+        let phase = -45.0 - (core::f64::consts::TAU * corner * 0.05).to_degrees();
+        assert!((r[1].phase_deg - phase).abs() < 1e-9, "{}", r[1].phase_deg);
     }
 
     /// Output that is not the input's doing has low coherence there, and is flagged.
