@@ -25,6 +25,7 @@ fn a_prbs_run_gives_a_coherent_response_with_its_bandwidth_and_delay() {
     let j: Value = serde_json::from_slice(&res.stdout).unwrap();
     let m = &j["motors"][0];
     assert_eq!(m["motor"], 1);
+    assert!(m["warning"].is_null(), "an open-loop PRBS needs no closed-loop warning: {}", m["warning"]);
     let points = m["points"].as_array().unwrap();
     assert!(points.len() >= 20, "{}", points.len());
     for key in ["hz", "magnitude_db", "phase_deg", "coherence", "flagged"] {

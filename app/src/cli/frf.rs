@@ -23,6 +23,8 @@ struct MotorJson {
     delay_interval_s: Option<[f64; 2]>,
     /// The fitted models' responses at the same frequencies, where `analyze` fits the motor.
     models: Option<ModelsJson>,
+    /// Some runs were closed loop (references recorded): said, with what it means.
+    warning: Option<String>,
 }
 
 /// The baseline's response (analytic) and the extended model's at the runs' own amplitude
@@ -75,7 +77,21 @@ pub fn run(args: &FrfArgs) -> anyhow::Result<()> {
             extended: frf::simulated_response(&a.extended, &report.runs, m, args.segment, MAX_HZ),
             terms: a.terms.iter().map(|t| t.name()).collect(),
         });
-        motors.push(motor_json(wheel, f, models));
+        // References recorded, or a voltage that moves on most samples as a controller's does.
+        let moves_each_tick = |r: &station::analysis::RunData| {
+            let v = &r.voltage_v[m];
+            let changes = v.windows(2).filter(|w| (w[1] - w[0]).abs() > 1e-9).count();
+            2 * changes > v.len()
+        };
+        let closed = runs.iter().any(|r| r.closed_loop() || moves_each_tick(r));
+        let warning = closed.then(|| {
+            "closed loop (references recorded, or a voltage that moves on most samples as a controller's \
+             does): the PI's voltage also answers the speed's own noise and ripple, so the estimate leans \
+             away from the motor's response where those, not the references, drive the loop (low coherence); \
+             open-loop chirp or PRBS runs measure the motor alone"
+                .to_owned()
+        });
+        motors.push(MotorJson { warning, ..motor_json(wheel, f, models) });
     }
     if motors.is_empty() {
         bail!(
@@ -103,6 +119,7 @@ fn motor_json(motor: Wheel, f: Frf, models: Option<ModelsJson>) -> MotorJson {
         delay_s: f.delay_s,
         delay_interval_s: f.delay_interval_s,
         models,
+        warning: None,
     }
 }
 
@@ -119,11 +136,16 @@ fn print_motor(m: &MotorJson) {
         list.and_then(|l| l.iter().find(|q| (q.hz - hz).abs() < 1e-9))
             .map_or_else(|| "      —".to_owned(), |q| format!("{:>7.2}", q.magnitude_db))
     };
+    if let Some(w) = &m.warning {
+        println!("  note: {w}");
+    }
     if let Some(ms) = &m.models {
-        println!(
-            "  models: baseline (first order plus delay) and extended (foptd + {}) at these runs' amplitude",
-            ms.terms.join(" + ")
-        );
+        let extended = if ms.terms.is_empty() {
+            "the baseline itself".to_owned()
+        } else {
+            format!("foptd + {}", ms.terms.join(" + "))
+        };
+        println!("  models: baseline (first order plus delay) and extended ({extended}) at these runs' amplitude");
     }
     println!("      Hz   gain dB   phase °   coherence   baseline dB   extended dB");
     for p in &m.points {
