@@ -250,15 +250,24 @@ mod tests {
             let uj = if j > delay_samples { u[j - 1 - delay_samples] } else { 0.0 };
             y[j] = a * y[j - 1] + (1.0 - a) * k * uj;
         }
-        let f = h1(&u, &y, dt, 1024, 5.0);
+        let f = h1(&u, &y, dt, 1024, 10.0);
         assert!(f.averages >= 20, "{}", f.averages);
-        // Against the analytic K/(1 + jωT)·e^(−jωθ) from the second bin up (the first shares
-        // the window's leakage with the mean taken out).
-        for p in f.points.iter().skip(1).filter(|p| p.hz < 3.0) {
-            let w = core::f64::consts::TAU * p.hz;
-            let analytic_db = 20.0 * (k / (1.0 + (w * tau).powi(2)).sqrt()).log10();
-            assert!((p.magnitude_db - analytic_db).abs() < 0.5, "{p:?} against {analytic_db}");
+        // Against the simulated plant's exact response, K(1−a)·z^−(d+1)/(1 − a·z^−1) at
+        // z = e^(jω·dt), within 1 dB and 5° wherever the coherence is above 0.9, up to 10 Hz
+        // (from the second bin: the first shares the window's leakage with the mean taken out).
+        let mut compared = 0;
+        for p in f.points.iter().skip(1).filter(|p| p.coherence > 0.9) {
+            let w = core::f64::consts::TAU * p.hz * dt;
+            // 1 − a·e^(−jw), and the delay's phase −w·(d+1).
+            let (re, im) = (1.0 - a * w.cos(), a * w.sin());
+            let mag = k * (1.0 - a) / re.hypot(im);
+            let phase = -(im.atan2(re)) - w * (delay_samples as f64 + 1.0);
+            let (db, deg) = (20.0 * mag.log10(), phase.to_degrees());
+            assert!((p.magnitude_db - db).abs() < 1.0, "{p:?}: {db:.2} dB");
+            assert!((p.phase_deg - deg).abs() < 5.0, "{p:?}: {deg:.1}°");
+            compared += 1;
         }
+        assert!(compared >= 90, "{compared} points compared");
         let corner_hz = 1.0 / (core::f64::consts::TAU * tau);
         let bw = f.bandwidth_hz.expect("a bandwidth");
         assert!((bw - corner_hz).abs() < 0.05, "{bw} against {corner_hz}");
