@@ -5,20 +5,9 @@ use criterion::{Criterion, criterion_group, criterion_main};
 use station::analysis::frf::h1;
 
 fn run() -> (Vec<f64>, Vec<f64>) {
-    let n = 6000;
-    let mut state = 0x2545_F491_4F6C_DD1D_u64;
-    let mut level = 3.0;
-    let u: Vec<f64> = (0..n)
-        .map(|j| {
-            if j % 5 == 0 {
-                state ^= state << 13;
-                state ^= state >> 7;
-                state ^= state << 17;
-                level = if state & 1 == 0 { 3.0 } else { -3.0 };
-            }
-            level
-        })
-        .collect();
+    // The analysis bench's excitation: ramps, holds and steps both ways, 60 s of it.
+    let u = ident::experiment::excitation(1, 6000, 6.0);
+    let n = u.len();
     let a = (-0.01f64 / 0.4).exp();
     let mut y = vec![0.0; n];
     for j in 1..n {

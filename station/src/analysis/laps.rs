@@ -10,6 +10,7 @@
 use protocol::contract::WHEEL_RADIUS_M;
 use serde::Serialize;
 
+use super::steps::AT_CLAMP_V;
 use crate::odometry::{self, Pose};
 
 /// How far the path must leave a lap's start before a return counts as closing it, m.
@@ -18,7 +19,7 @@ pub const AWAY_M: f64 = 0.5;
 pub const CLOSE_M: f64 = 0.10;
 
 /// The whole run, as the lab's Table 7 gives a lap.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, Default, PartialEq, Serialize)]
 pub struct RunFigures {
     pub duration_s: f64,
     /// The mean over time of the two wheels' mean speed, rad/s.
@@ -58,14 +59,7 @@ pub struct Lap {
 fn figures(t_s: &[f64], w: [&[f64]; 2], poses: &[Pose], a: usize, b: usize) -> RunFigures {
     let b = b.min(t_s.len()).min(w[0].len()).min(w[1].len());
     if b <= a + 1 {
-        return RunFigures {
-            duration_s: 0.0,
-            mean_wheel_speed_rad_s: 0.0,
-            mean_speed_m_s: 0.0,
-            distance_m: 0.0,
-            odometry_distance_m: 0.0,
-            heading_turned_deg: 0.0,
-        };
+        return RunFigures::default();
     }
     let duration_s = t_s[b - 1] - t_s[a];
     // Time-weighted, so a gap in the samples does not count as time at the speed before it.
@@ -168,14 +162,13 @@ pub fn laps(t_s: &[f64], w: [&[f64]; 2], voltage_v: Option<[&[f64]; 2]>) -> Vec<
 /// not known there.
 fn clamped_s(t_s: &[f64], v: [&[f64]; 2], a: usize, b: usize) -> Option<f64> {
     let b = b.min(t_s.len()).min(v[0].len()).min(v[1].len());
-    let at_clamp = f64::from(protocol::MAX_VOLTAGE_V) - 1e-3;
     let mut total = 0.0;
     for k in a + 1..b {
         let (v0, v1) = (v[0][k - 1], v[1][k - 1]);
         if !v0.is_finite() || !v1.is_finite() {
             return None;
         }
-        if v0.abs() >= at_clamp || v1.abs() >= at_clamp {
+        if v0.abs() >= AT_CLAMP_V || v1.abs() >= AT_CLAMP_V {
             total += t_s[k] - t_s[k - 1];
         }
     }

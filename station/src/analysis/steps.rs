@@ -93,7 +93,7 @@ fn measure(input: &StepInput<'_>, k0: usize, k1: usize) -> Option<StepMetrics> {
             .fold(None, |best: Option<f64>, x| Some(best.map_or(x, |b| if x.abs() > b.abs() { x } else { b })))
     };
     let peak_voltage_v = peak_of(input.voltage_v);
-    let clamp = f64::from(MAX_VOLTAGE_V) - 1e-3;
+    let clamp = AT_CLAMP_V;
     let clamped_s = peak_voltage_v
         .map(|_| (k0..k1.min(input.voltage_v.len())).filter(|&k| input.voltage_v[k].abs() >= clamp).map(dt).sum());
     let peak_command_v = input.command_v.and_then(peak_of);
@@ -123,6 +123,9 @@ pub fn of_store(store: &Store) -> Vec<StepMetrics> {
     by_time(&mut out);
     out
 }
+
+/// A voltage this close to ±6 V is on the clamp (a logged f32 of 6.0 reads back a hair off).
+pub const AT_CLAMP_V: f64 = MAX_VOLTAGE_V as f64 - 1e-3;
 
 /// In time order, motor 1 before motor 2 at the same moment.
 fn by_time(steps: &mut [StepMetrics]) {

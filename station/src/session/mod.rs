@@ -297,8 +297,7 @@ impl Session {
                 // Gains the robot did not take predict nothing it will do.
                 self.pending_predictions[m] = None;
                 let t = self.store.last_t_s();
-                self.store
-                    .note_at(t, format!("{}: the gains were not confirmed, so no step is predicted", wheel.label()));
+                self.store.note(t, format!("{}: the gains were not confirmed, so no step is predicted", wheel.label()));
                 continue;
             }
             if !answers.all_confirmed() {

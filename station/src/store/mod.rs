@@ -388,12 +388,8 @@ impl Store {
         self.last_t_s()
     }
 
-    /// A line in the session's log at `t_s` (what the station itself has to say).
-    pub fn note_at(&mut self, t_s: f64, text: String) {
-        self.note(t_s, text);
-    }
-
-    fn note(&mut self, t_s: f64, text: String) {
+    /// A line in the session's log at `t_s`.
+    pub(crate) fn note(&mut self, t_s: f64, text: String) {
         if self.log.len() == MAX_LOG {
             self.log.pop_front();
         }
