@@ -146,33 +146,23 @@ impl FoxgloveServer {
 
     /// Serves `event` to every client subscribed to its topic, without waiting for any.
     pub fn publish(&mut self, event: &Inbound) {
-        if self.nobody_listens() {
-            return;
-        }
-        if let Ok(Some((topic, log_time_ns))) = json_message(event, &mut self.buf) {
-            self.serve(topic, log_time_ns);
-        }
+        self.serve(|buf| json_message(event, buf));
     }
 
     /// Serves a record the station made (a prediction) as [`publish`](Self::publish) does.
     pub fn publish_station(&mut self, record: &StationRecord) {
-        if self.nobody_listens() {
+        self.serve(|buf| station_message(record, buf));
+    }
+
+    /// Encodes a message with `encode` into the buffer and sends it to the subscribers of its
+    /// topic, under one lock of the client table; with nobody subscribed to anything, not even
+    /// the JSON is made.
+    fn serve(&mut self, encode: impl FnOnce(&mut Vec<u8>) -> Result<Option<(Topic, u64)>, serde_json::Error>) {
+        let mut clients = self.shared.clients.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
+        if clients.values().all(|c| c.subscriptions.is_empty()) {
             return;
         }
-        if let Ok(Some((topic, log_time_ns))) = station_message(record, &mut self.buf) {
-            self.serve(topic, log_time_ns);
-        }
-    }
-
-    /// Nobody subscribed to anything: not even the JSON is made.
-    fn nobody_listens(&self) -> bool {
-        let clients = self.shared.clients.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
-        clients.values().all(|c| c.subscriptions.is_empty())
-    }
-
-    /// Sends the message in `buf` on `topic` to its subscribers.
-    fn serve(&mut self, topic: Topic, log_time_ns: u64) {
-        let mut clients = self.shared.clients.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
+        let Ok(Some((topic, log_time_ns))) = encode(&mut self.buf) else { return };
         let channel = topic.channel_id();
         for c in clients.values_mut() {
             let Some(&sub) = c.subscriptions.get(&channel) else { continue };
