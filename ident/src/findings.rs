@@ -112,6 +112,8 @@ pub struct Coverage {
     /// static curve asks for). Levels at several voltages pin the static curve — a dead zone's
     /// threshold by extrapolation, as the lab found it — where no voltage dwells near it.
     pub levels: Vec<Level>,
+    /// The measurement's resolution floor (rad/s RMS per sample) the coverage was read with.
+    pub resolution_rad_s: f64,
 }
 
 /// One steady level: the means of `|v|` and `|ω|` over half a second, and how much the voltage
@@ -188,6 +190,7 @@ impl Coverage {
                 })
                 .collect(),
             levels: runs.iter().flat_map(|s| steady_levels(s, floor_rad_s)).collect(),
+            resolution_rad_s: floor_rad_s,
         }
     }
 
@@ -486,12 +489,22 @@ pub fn evidence(t: Term, motor: usize, m: &MotorModel, params: &[Param], c: &Cov
         ),
         Term::SpeedRipple => {
             let r = m.ripple.clone().unwrap_or(Ripple { order: 1.0, amplitude_rad_s: 0.0 });
+            let small = r.amplitude_rad_s / core::f64::consts::SQRT_2 < c.resolution_rad_s;
             format!(
                 "Motor {n}'s speed wobbles by ±{:.2} rad/s ({}) {} per wheel revolution, following the wheel's angle \
-                 rather than the clock: an eccentric wheel or a rotating unbalance.",
+                 rather than the clock: an eccentric wheel or a rotating unbalance.{}",
                 r.amplitude_rad_s,
                 span(p(0), 1.0, 2),
-                ordinal(r.order)
+                ordinal(r.order),
+                if small {
+                    format!(
+                        " It is smaller than what one sample resolves ({:.3} rad/s RMS, an encoder count's \
+                         lattice): it shows over many revolutions, not in one, and barely changes the fit.",
+                        c.resolution_rad_s
+                    )
+                } else {
+                    String::new()
+                }
             )
         }
         Term::SecondPole => format!(
@@ -502,11 +515,16 @@ pub fn evidence(t: Term, motor: usize, m: &MotorModel, params: &[Param], c: &Cov
         ),
         Term::GainDrift => format!(
             "Motor {n}'s gain {} by {:.1} % per minute ({} %/min) during a run, so the same voltage gives {} speed \
-             later (a sagging battery or a supply mismatch).",
+             later ({}).",
             if m.gain_drift_percent_per_min < 0.0 { "falls" } else { "rises" },
             m.gain_drift_percent_per_min.abs(),
             span(p(0), 1.0, 1),
-            if m.gain_drift_percent_per_min < 0.0 { "less" } else { "more" }
+            if m.gain_drift_percent_per_min < 0.0 { "less" } else { "more" },
+            if m.gain_drift_percent_per_min < 0.0 {
+                "a sagging battery or a supply mismatch"
+            } else {
+                "friction easing as the gearbox warms up, or a supply recovering"
+            }
         ),
         Term::DirectionAsymmetry => {
             let ratio = m.reverse_gain_ratio;
@@ -570,6 +588,7 @@ mod tests {
             dt_s: 0.01,
             held_voltages_v: vec![vec![(0.0, true); 100]],
             levels: vec![],
+            resolution_rad_s: 0.047,
         };
         let mut m = MotorModel::foptd(2.0, 0.5, 0.05);
         m.max_speed_rad_s = 23.1;
@@ -645,6 +664,7 @@ mod tests {
             dt_s: 0.01,
             held_voltages_v: vec![],
             levels: vec![],
+            resolution_rad_s: 0.047,
         };
         let s = evidence(Term::DirectionAsymmetry, 0, &m, &p, &c);
         assert!(s.contains("reaches 78 % (74–82 %) of the speed it reaches forward"), "{s}");

@@ -270,7 +270,12 @@ pub fn set_ripple_amplitudes(m: &mut MotorModel, data: &Data<'_>) {
                 fit_ripple(s, *seg, &mut r, o.order, !angle_locked);
             }
             let (ab, normal) = fit_ripple_normal(s, *seg, &mut r, order, angle_locked);
-            sum += debiased_amplitude(&r, ab, normal) * r.len() as f64;
+            // A wheel-locked ripple is read against the noise at its own frequency; a vibration
+            // at a fixed frequency keeps the residual's long-run variance (`None`), which on
+            // the independent generator holds its amplitude's bias inside its interval (the
+            // noise at its frequency alone left it 2–4 % high, outside the interval, in 7 of 20).
+            let omega = angle_locked.then(|| core::f64::consts::TAU * order * s.dt_s * mean_turns_per_s(s, *seg));
+            sum += debiased_amplitude(&r, ab, normal, omega) * r.len() as f64;
             n += r.len();
         }
         let amplitude_rad_s = if n > 0 { sum / n as f64 } else { 0.0 };
@@ -283,19 +288,44 @@ pub fn set_ripple_amplitudes(m: &mut MotorModel, data: &Data<'_>) {
     }
 }
 
+/// Wheel revolutions per second over `seg`, from the mean speed where the wheel turns: a
+/// wheel-locked ripple's frequency in time in that run.
+fn mean_turns_per_s(s: &Series, seg: Segment) -> f64 {
+    let moving: Vec<f64> =
+        s.speed_rad_s[seg.start..seg.end.min(s.len())].iter().map(|w| libm::fabs(*w)).filter(|w| *w > 0.5).collect();
+    if moving.is_empty() {
+        return 0.0;
+    }
+    moving.iter().sum::<f64>() / moving.len() as f64 / core::f64::consts::TAU
+}
+
 /// `|(a, b)|` less what noise adds to it: a sine fitted to noise has an amplitude too, so
-/// `E[a² + b²] = A² + var a + var b`, with the variances of the least-squares fit counted with
-/// the residual's effective sample size (the noise is correlated). Without this a ripple's
-/// amplitude comes out a few percent high, more than its interval is wide.
-fn debiased_amplitude(residual: &[f64], (a, b): (f64, f64), (ss, sc, cc): (f64, f64, f64)) -> f64 {
+/// `E[a² + b²] = A² + var a + var b`. The variances are those of the least-squares fit with
+/// the noise the regressors see: with `omega_rad` (per sample), the residual's spectral density
+/// at the ripple's frequency; without, its long-run variance (σ² times the correlation time).
+/// Without this a ripple's amplitude comes out a few percent high, more than its interval is
+/// wide. For a wheel-locked ripple the long-run variance would not do: where a step's start-up
+/// error dominates the residual, it is slow, and counted at the ripple's frequency it had taken
+/// the lab's motor 2 ripple (±0.06 rad/s at 9 and 12 rad/s) to zero.
+fn debiased_amplitude(
+    residual: &[f64],
+    (a, b): (f64, f64),
+    (ss, sc, cc): (f64, f64, f64),
+    omega_rad: Option<f64>,
+) -> f64 {
     let det = ss * cc - sc * sc;
     let n = residual.len();
     if det <= 1e-12 || n < 10 {
         return libm::hypot(a, b);
     }
-    let sigma2 = residual.iter().map(|e| e * e).sum::<f64>() / (n - 2) as f64;
-    let tau = n as f64 / super::stats::effective_samples_up_to(&[residual.to_vec()], 100).max(1.0);
-    let noise = sigma2 * tau * (ss + cc) / det;
+    let density = match omega_rad {
+        Some(w) => super::stats::spectral_density_at(&[residual.to_vec()], w, 100),
+        None => {
+            let sigma2 = residual.iter().map(|e| e * e).sum::<f64>() / (n - 2) as f64;
+            sigma2 * n as f64 / super::stats::effective_samples_up_to(&[residual.to_vec()], 100).max(1.0)
+        }
+    };
+    let noise = density * (ss + cc) / det;
     libm::sqrt((a * a + b * b - noise).max(0.0))
 }
 
@@ -418,4 +448,51 @@ fn peak_frequency_hz(data: &Data<'_>, residuals: &[Vec<f64>]) -> f64 {
         step /= 2.0;
     }
     best.1
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A ±0.06 rad/s sine at 1.5 Hz beside a slow start-up error ten times its size: the
+    /// debiasing must take off what noise at 1.5 Hz adds, not what the slow error's long-run
+    /// variance would (that had taken the lab's motor 2 ripple to zero).
+    #[test]
+    fn a_small_ripple_beside_a_slow_error_keeps_its_amplitude() {
+        let dt_s = 0.01;
+        let n = 1000;
+        let omega = core::f64::consts::TAU * 1.5 * dt_s;
+        let mut state = 12345u64;
+        let mut noise = || {
+            state = state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            ((state >> 11) as f64 / (1u64 << 53) as f64 - 0.5) * 0.16
+        };
+        let mut r: Vec<f64> = (0..n)
+            .map(|k| {
+                let t = k as f64 * dt_s;
+                0.06 * libm::sin(omega * k as f64) + 0.6 * libm::exp(-t / 0.8) + noise()
+            })
+            .collect();
+        let (mut ss, mut sc, mut cc, mut rs, mut rc) = (0.0, 0.0, 0.0, 0.0, 0.0);
+        for (k, x) in r.iter().enumerate() {
+            let (s, c) = libm::sincos(omega * k as f64);
+            ss += s * s;
+            sc += s * c;
+            cc += c * c;
+            rs += x * s;
+            rc += x * c;
+        }
+        let det = ss * cc - sc * sc;
+        let (a, b) = ((rs * cc - rc * sc) / det, (rc * ss - rs * sc) / det);
+        for (k, x) in r.iter_mut().enumerate() {
+            let (s, c) = libm::sincos(omega * k as f64);
+            *x -= a * s + b * c;
+        }
+        let amp = debiased_amplitude(&r, (a, b), (ss, sc, cc), Some(omega));
+        // The raw fit carries a little of the slow error too (they are not orthogonal over 10 s).
+        assert!((amp - 0.06).abs() < 0.015 && amp <= libm::hypot(a, b), "debiased amplitude {amp}");
+        // The long-run variance counts the slow error at 1.5 Hz and takes it all.
+        let old = debiased_amplitude(&r, (a, b), (ss, sc, cc), None);
+        assert!(old < 0.5 * amp, "the long-run variance left {old}");
+    }
 }

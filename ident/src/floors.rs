@@ -23,10 +23,13 @@ pub fn amplitude_se(t: Term, m: &MotorModel, data: &Data<'_>) -> Option<f64> {
 }
 
 /// The standard error the measurement alone puts on a term's main parameter: a vibration's
-/// amplitude ([`amplitude_se`]) or a breakaway voltage ([`breakaway_se`]); `None` for others.
+/// amplitude ([`amplitude_se`]), a wheel-locked ripple's ([`wheel_ripple_se`]: two runs'
+/// jackknife had put the lab's ±0.30 rad/s at 0.302–0.304) or a breakaway voltage
+/// ([`breakaway_se`]); `None` for others.
 pub fn floor_se(t: Term, m: &MotorModel, data: &Data<'_>) -> Option<f64> {
     match t {
         Term::TimeRipple => amplitude_se(t, m, data),
+        Term::SpeedRipple => wheel_ripple_se(m, data),
         Term::DeadZone => breakaway_se(m, data),
         _ => None,
     }
@@ -67,4 +70,35 @@ fn amplitude_se_of(r: &sim::Ripple, m: &MotorModel, data: &Data<'_>) -> Option<f
     }
     let density = stats::spectral_density_at(&res, core::f64::consts::TAU * r.order * dt_s, 100);
     Some(libm::sqrt(2.0 * density / fade2))
+}
+
+/// The standard error the residual noise puts on a wheel-locked ripple's shared amplitude.
+/// Its frequency in time is the run's own (`order · |ω̄| / 2π`), so each run's residual is
+/// read at its own frequency, `var_run = 2·S_run(ω_run)/Σ fade²`, and the runs combine as
+/// independent estimates of one amplitude (inverse-variance). A ripple well above this is
+/// seen by averaging over many revolutions even where it is smaller than one encoder step.
+pub fn wheel_ripple_se(m: &MotorModel, data: &Data<'_>) -> Option<f64> {
+    let r = m.ripple.as_ref()?;
+    let mut scratch = Vec::new();
+    let mut information = 0.0;
+    for (s, seg) in data {
+        let end = seg.end.min(s.len());
+        if end <= seg.start + 20 {
+            continue;
+        }
+        let fade2: f64 = s.fade[seg.start..end].iter().map(|f| f * f).sum();
+        let moving: Vec<f64> =
+            s.speed_rad_s[seg.start..end].iter().map(|w| libm::fabs(*w)).filter(|w| *w > 0.5).collect();
+        if fade2 <= 0.0 || moving.is_empty() {
+            continue;
+        }
+        let mean_speed = moving.iter().sum::<f64>() / moving.len() as f64;
+        let res = sim::residual(m, s, *seg, false, &mut scratch);
+        let omega = r.order * mean_speed * s.dt_s;
+        let density = stats::spectral_density_at(&[res], omega, 100);
+        if density > 0.0 {
+            information += fade2 / (2.0 * density);
+        }
+    }
+    (information > 0.0).then(|| libm::sqrt(1.0 / information))
 }

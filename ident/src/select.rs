@@ -8,7 +8,7 @@ use alloc::vec::Vec;
 
 use super::findings::{self, Coverage, Param};
 use super::fit::{Data, Term, fit as fit_model, sse, with_term};
-use super::floors::floor_se;
+use super::floors::{floor_se, wheel_ripple_se};
 use super::folds::{Fold, FoldScore, fold_scores, fold_scores_adding, improvement, mean_fit};
 use super::sim::{self, MotorModel, Segment, Series};
 use super::stats;
@@ -227,6 +227,23 @@ fn explained_as(worse: &MotorModel, better: &MotorModel, data: &Data<'_>, held_o
     libm::sqrt(((e0 - e1) / n.max(1) as f64).max(0.0))
 }
 
+/// The floor a group's gain is held to: the measurement's resolution, except for a ripple
+/// locked to the wheel's angle alone. That is one frequency per run, and averaging over many
+/// revolutions sees it below one encoder step (the lab saw ±0.06 rad/s on motor 2, under the
+/// 0.047 rad/s RMS the encoder's counts resolve per sample): its floor is what four standard
+/// errors of its amplitude would explain — the noise at the wheel's frequency in each run,
+/// [`wheel_ripple_se`] — but never below half the resolution, so a ripple a student could not
+/// see in any plot is still not named.
+fn group_floor(ctx: &Context<'_, '_>, group: &[Term], m: &MotorModel) -> f64 {
+    match group {
+        [Term::SpeedRipple] => match wheel_ripple_se(m, ctx.all) {
+            Some(se) => (4.0 * se / core::f64::consts::SQRT_2).clamp(0.5 * ctx.floor_rad_s, ctx.floor_rad_s),
+            None => ctx.floor_rad_s,
+        },
+        _ => ctx.floor_rad_s,
+    }
+}
+
 /// Judges candidate `group` (already screened into `m`) against the current choice. The
 /// evidence is run-level: what the group gains on held-out runs, fold by fold, and (in
 /// [`finalise`]) intervals from the spread of the fold refits; the effective-sample BIC is
@@ -237,7 +254,7 @@ fn judge(ctx: &Context<'_, '_>, chosen: &Chosen, group: &[Term], m: MotorModel) 
     let m = fit_model(&m, &with, ctx.all, refit_evals(ctx.all.len()));
     // The term itself must carry the gain: a refit can also polish the other parameters, and
     // that alone must not put a name on the data.
-    let floor = ctx.floor_rad_s;
+    let floor = group_floor(ctx, group, &m);
     // Failing a held-out test while explaining at least half the floor there is too close to
     // the resolution to call the effect absent.
     let reject = |explained: f64, reason: String, held_out: bool| {
@@ -294,9 +311,15 @@ fn judge(ctx: &Context<'_, '_>, chosen: &Chosen, group: &[Term], m: MotorModel) 
     // Big enough to matter: one floor even one standard error below the mean gain (the
     // one-standard-error rule), or two floors on average where the runs disagree on how much
     // (runs excite an effect unevenly; a marginal term cannot reach two floors).
-    let big_enough =
-        gain.explained_lower_rms_rad_s >= ctx.floor_rad_s || gain.explained_rms_rad_s >= 2.0 * ctx.floor_rad_s;
-    if !big_enough || !visible || 2 * gain.folds_improved <= gain.folds {
+    let big_enough = gain.explained_lower_rms_rad_s >= floor || gain.explained_rms_rad_s >= 2.0 * floor;
+    // A wheel-locked ripple below the resolution can pass the cross-fitted test (each half of
+    // every run predicts the other's) yet carry from run to run too weakly to move a fit:
+    // its amplitude differs between runs (motor 2's in the lab's runs: ±0.13 at 3 rad/s,
+    // ±0.06 at 9 and 12). Held-out runs must still gain on most folds, by half its floor.
+    let seen_by_averaging =
+        matches!(group, [Term::SpeedRipple]) && cross >= floor && gain.explained_rms_rad_s >= 0.5 * floor;
+    let shown = seen_by_averaging || (big_enough && visible);
+    if !shown || 2 * gain.folds_improved <= gain.folds {
         return reject(
             gain.explained_rms_rad_s,
             alloc::format!(
@@ -338,7 +361,7 @@ fn judge(ctx: &Context<'_, '_>, chosen: &Chosen, group: &[Term], m: MotorModel) 
                 folds: gain.folds,
                 t: gain.t,
                 explained_rms_rad_s,
-                floor_rad_s: ctx.floor_rad_s,
+                floor_rad_s: floor,
             }),
         });
     }
@@ -528,10 +551,10 @@ fn finalise(ctx: &Context<'_, '_>, chosen: &mut Chosen) {
             // Refitted with every later term, the term must still carry the floor itself: a
             // ripple whose amplitude the final fit took to nothing is no finding.
             let carries = carried(m, t, ctx.all);
-            if carries < ctx.floor_rad_s {
+            let floor = group_floor(ctx, &[t], m);
+            if carries < floor {
                 let reason = alloc::format!(
-                    "refitted with every other term, it carries {carries:.3} rad/s RMS itself, below the floor of {:.3}",
-                    ctx.floor_rad_s
+                    "refitted with every other term, it carries {carries:.3} rad/s RMS itself, below the floor of {floor:.3}"
                 );
                 demoted = Some((t, reason, true));
                 break;
