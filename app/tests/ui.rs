@@ -15,7 +15,7 @@ use station::store::{LinkState, Signal};
 
 fn app(seed: u64) -> StationApp {
     let mut app = StationApp::new(Arc::new(|| {}), Settings::default());
-    let source = Source::Sim { effects: EffectsSpec::lab(), seed, clock: Clock::Stepped, demo: false };
+    let source = Source::Sim { effects: EffectsSpec::lab(), seed, clock: Clock::Stepped, demo: false, track: None };
     let config = LinkConfig { source, legacy: None };
     app.session.attach(LinkHandle::stepped(config.clone()).unwrap(), config);
     app
@@ -1039,11 +1039,12 @@ fn new_data_repaints_at_the_set_pace_and_a_paused_view_hardly_at_all() {
 fn after_disconnect_the_robot_is_history() {
     let mut h = harness(app(10));
     advance(&mut h, 50);
-    h.get_by_label_contains("turtlebot-shim 0.1.0 · protocol v2");
+    let said = format!("turtlebot-shim 0.1.0 · protocol v{}", protocol::PROTOCOL_VERSION);
+    h.get_by_label_contains(&said);
     h.get_by_role_and_label(Role::Button, "Disconnect").click();
     h.run_steps(3);
     h.get_by_label_contains("last robot: turtlebot-shim 0.1.0 (not connected)");
-    assert!(h.query_by_label_contains("turtlebot-shim 0.1.0 · protocol v2").is_none());
+    assert!(h.query_by_label_contains(&said).is_none());
 }
 
 /// Issue #23 item 10: the ki fields are as wide as the kp and reference fields (the ki

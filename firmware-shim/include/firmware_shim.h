@@ -5,7 +5,7 @@
  *     cargo build -p firmware-shim --lib --release --target thumbv7em-none-eabihf --no-default-features
  * (target/thumbv7em-none-eabihf/release/libfirmware_shim.a) into the STM32CubeIDE project.
  *
- * The shim speaks protocol v1 (see protocol/README.md): COBS(postcard ‖ crc32) frames ended by 0x00.
+ * The shim speaks protocol v3 (see protocol/README.md), and v1/v2 to older stations: COBS(postcard ‖ crc32) frames ended by 0x00.
  * Nothing is allocated: the caller owns one fs_shim_t. Every function ignores NULL pointers.
  * Index 0 of every pair is motor 1 (left).
  *
@@ -51,6 +51,10 @@ typedef struct {
  * for it closes the loop. The watchdog's stop (500 ms without a valid frame) arrives as one of
  * these with 0 V per motor; the loop stays open at 0 V. */
 #define FS_EVENT_VOLTAGE 6
+/* v3: line following on (on), base speed value_a rad/s, gain K value_b: from the station's
+ * SetLineFollow or the keypad's A / # while following. While on, fs_control_tick sets both
+ * references from the byte given to fs_line_sensor. */
+#define FS_EVENT_LINE 7
 
 /* fs_event_t.motor */
 #define FS_MOTOR_LEFT 0
@@ -100,6 +104,10 @@ void fs_poll(fs_shim_t *s);
 /* A press on the physical keypad, through the same state machine as remote keys. */
 bool fs_press_key(fs_shim_t *s, uint8_t key);
 
+/* v3: the line sensor's byte for the coming tick: bit n = photodiode n, bit 0 the rightmost,
+ * 1 = line under it. Call it before fs_control_tick every tick; it matters while following. */
+void fs_line_sensor(fs_shim_t *s, uint8_t line);
+
 /* v2: which motors run open loop: bit 0 motor 1, bit 1 motor 2. */
 uint8_t fs_open_loop(fs_shim_t *s);
 
@@ -109,7 +117,9 @@ bool fs_next_event(fs_shim_t *s, fs_event_t *out);
 /* One 10 ms tick of the shim's PI (back-calculation anti-windup, output clamped to +-6 V), or
  * of the open-loop voltage: reads speed_rad_s[2], writes voltage_out[2], queues the sample
  * frame while streaming. Runs the watchdog: 50 ticks without a valid frame set every open-loop
- * motor to 0 V (queued: a Log per motor and a Mode; events: VOLTAGE 0 per motor). */
+ * motor to 0 V (queued: a Log per motor and a Mode; events: VOLTAGE 0 per motor). While line
+ * following (v3), the references come from the line sensor and a Line frame follows the
+ * sample. */
 void fs_control_tick(fs_shim_t *s, uint64_t t_us, const float *speed_rad_s, float *voltage_out);
 
 /* Copies queued bytes to transmit (whole frames, in order); returns how many. */

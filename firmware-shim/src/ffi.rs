@@ -138,6 +138,9 @@ pub const FS_EVENT_STREAM: u8 = 5;
 /// REFERENCE event for it closes the loop again. The watchdog's stop arrives as one of these
 /// with 0 V, per motor.
 pub const FS_EVENT_VOLTAGE: u8 = 6;
+/// v3: line following `on`, base speed `value_a` rad/s, gain K `value_b` (from the station or
+/// the keypad's `A`/`#` while following).
+pub const FS_EVENT_LINE: u8 = 7;
 
 /// A change the shim applied. `motor`: 0 left (motor 1), 1 right (motor 2), 2 both.
 /// `key`: the protocol's key index (0–9 digits, 10 `*`, 11 `#`, 12–15 `A`–`D`).
@@ -244,6 +247,12 @@ impl From<Event> for FsEvent {
                 out.motor = motor_index(motor);
                 out.value_a = voltage_v;
                 out.on = true;
+            }
+            Event::SetLineFollow { following, base_speed_rad_s, k } => {
+                out.kind = FS_EVENT_LINE;
+                out.on = following;
+                out.value_a = base_speed_rad_s;
+                out.value_b = k;
             }
         }
         out
@@ -405,7 +414,22 @@ pub unsafe extern "C" fn fs_press_key(s: *mut FsShimStorage, key: u8) -> bool {
     if let Some(mode) = owner.firmware.mode() {
         owner.queue(&mode);
     }
+    if let Some(line) = owner.firmware.line_params() {
+        owner.queue(&line);
+    }
     true
+}
+
+/// Owner context: the line sensor's byte for the coming tick (bit n = photodiode n, bit 0 the
+/// rightmost; 1 = the line under it). Read by `fs_control_tick` while line following.
+///
+/// # Safety
+/// `s` as for `fs_init`; owner context.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn fs_line_sensor(s: *mut FsShimStorage, line: u8) {
+    if let Some((_, owner)) = unsafe { owner(s) } {
+        owner.firmware.sense_line(line);
+    }
 }
 
 /// Owner context: which motors run open loop, as bits (bit 0 = motor 1, bit 1 = motor 2).
@@ -480,6 +504,9 @@ pub unsafe extern "C" fn fs_control_tick(
     }
     if let Some(sample) = out.sample {
         owner.queue(&Uplink::Sample(sample));
+    }
+    if let Some(line) = out.line {
+        owner.queue(&Uplink::Line(line));
     }
 }
 

@@ -9,15 +9,20 @@
 //! a reference closes the loop again, and a watchdog stops an open-loop motor when the station
 //! goes quiet for 500 ms. The firmware speaks the version its station said in `Hello` (at most
 //! its own), so a v1 station never receives a `Mode` it cannot decode.
+//!
+//! Protocol v3 adds the lab's line follower ([`crate::line`]): `SetLineFollow` lets the line
+//! sensor set both references every tick, a `Line` message follows each tick's `Sample`, and
+//! `LineParams` reads its state back.
 
 use core::fmt::Write;
 
 use protocol::{
-    Decoder, Downlink, FrameError, Key, Limits, LogText, MAX_VOLTAGE_V, MIN_PROTOCOL_VERSION, Motor, PERIOD_S,
-    PERIOD_US, PROTOCOL_VERSION, Params, Sample, Status, Uplink, WATCHDOG_MS, WATCHDOG_TICKS,
+    Decoder, Downlink, FrameError, Key, Limits, LineSample, LogText, MAX_VOLTAGE_V, MIN_PROTOCOL_VERSION, Motor,
+    PERIOD_S, PERIOD_US, PROTOCOL_VERSION, Params, Sample, Status, Uplink, WATCHDOG_MS, WATCHDOG_TICKS,
 };
 
 use crate::keypad::{KeyOutcome, Keypad};
+use crate::line::LineFollower;
 use model::pi::Pi;
 
 /// What `Hello` reports as the firmware name.
@@ -54,10 +59,10 @@ pub fn encode_frame(msg: &Uplink, out: impl FnOnce(&[u8])) {
 /// keypad `#` that sets both references yields `Key(Hash)` and then `SetReference`.
 pub type Event = protocol::Command;
 
-/// The (at most three) messages a command or a tick is answered with, in order.
+/// The (at most four) messages a command or a tick is answered with, in order.
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct Replies {
-    msgs: [Option<Uplink>; 3],
+    msgs: [Option<Uplink>; 4],
 }
 
 impl Replies {
@@ -74,7 +79,7 @@ impl Replies {
 
 impl IntoIterator for Replies {
     type Item = Uplink;
-    type IntoIter = core::iter::Flatten<core::array::IntoIter<Option<Uplink>, 3>>;
+    type IntoIter = core::iter::Flatten<core::array::IntoIter<Option<Uplink>, 4>>;
 
     fn into_iter(self) -> Self::IntoIter {
         self.msgs.into_iter().flatten()
@@ -88,6 +93,9 @@ pub struct TickOutput {
     pub voltage_v: [f32; 2],
     /// The logged sample, when streaming is on.
     pub sample: Option<Sample>,
+    /// v3: the line follower's tick, to send right after `sample` (streaming, following, and a
+    /// v3 station).
+    pub line: Option<LineSample>,
     /// Motors the watchdog stopped on this tick (their open-loop voltage is now 0).
     pub stopped: [bool; 2],
     /// What the tick has to say besides the sample: the watchdog's `Log`s and `Mode`.
@@ -114,6 +122,9 @@ pub struct Firmware {
     /// The newest version this firmware speaks: [`PROTOCOL_VERSION`], or less to stand in for
     /// an older robot in tests.
     own_protocol: u16,
+    /// v3: the line follower, and the sensor byte of the coming tick.
+    line: LineFollower,
+    line_byte: u8,
 }
 
 impl Default for Firmware {
@@ -138,6 +149,8 @@ impl Firmware {
             quiet_ticks: 0,
             peer_protocol: MIN_PROTOCOL_VERSION,
             own_protocol: PROTOCOL_VERSION,
+            line: LineFollower::default(),
+            line_byte: 0,
         }
     }
 
@@ -160,6 +173,33 @@ impl Firmware {
     /// The `Mode` message, for a station that speaks v2; `None` for a v1 station.
     pub fn mode(&self) -> Option<Uplink> {
         (self.peer_protocol >= 2).then(|| Uplink::Mode { open_loop: self.open_loop() })
+    }
+
+    /// The `LineParams` message, for a station that speaks v3; `None` for an older one.
+    pub fn line_params(&self) -> Option<Uplink> {
+        (self.peer_protocol >= 3).then(|| Uplink::LineParams(self.line.params()))
+    }
+
+    /// The line follower's state.
+    pub fn line_follower(&self) -> &LineFollower {
+        &self.line
+    }
+
+    /// Listing 19's turn when the line stays lost (off at boot; the lab used it on one track).
+    pub fn set_lost_turn(&mut self, on: bool) {
+        self.line.lost_turn = on;
+    }
+
+    /// Starts or stops line following at the follower's current base speed and K: the robot's
+    /// own start button (a C firmware's, or the simulated robot's demo).
+    pub fn follow_line(&mut self, following: bool) {
+        let LineFollower { base_speed_rad_s, k, .. } = self.line;
+        self.set_line_follow(following, base_speed_rad_s, k);
+    }
+
+    /// The line sensor's byte for the coming tick (bit n = photodiode n, bit 0 the rightmost).
+    pub fn sense_line(&mut self, line: u8) {
+        self.line_byte = line;
     }
 
     pub fn limits(&self) -> &Limits {
@@ -189,6 +229,9 @@ impl Firmware {
     /// A press on the robot's own keypad: the same state machine as a remote `Key`.
     pub fn press_key(&mut self, key: Key, events: &mut impl FnMut(Event)) -> Status {
         events(Event::Key(key));
+        if self.line.following && matches!(key, Key::A | Key::Hash) {
+            return self.line_key(key, events);
+        }
         match self.keypad.press(key) {
             KeyOutcome::Entry(_) => Status::Ok,
             KeyOutcome::Set { motor, rad_s } => {
@@ -200,9 +243,39 @@ impl Firmware {
         }
     }
 
+    /// The lab's keypad while line following (report §4.4.4): `A` sets the base speed to the
+    /// typed number, `#` sets `K = base speed · number / 10`. Out of the limits: refused, and
+    /// the number cleared as a set key clears it.
+    fn line_key(&mut self, key: Key, events: &mut impl FnMut(Event)) -> Status {
+        let entry = self.keypad.take_entry() as f32;
+        let (base, k) = match key {
+            Key::A => (entry, self.line.k),
+            _ => (self.line.base_speed_rad_s, self.line.base_speed_rad_s * entry / 10.0),
+        };
+        if !self.limits.line_ok(base, k) {
+            return Status::OutOfRange;
+        }
+        self.line.set(true, base, k);
+        events(Event::SetLineFollow { following: true, base_speed_rad_s: base, k });
+        Status::Ok
+    }
+
+    /// Starts or stops line following. Starting closes both loops (the PI takes over from an
+    /// open-loop voltage); stopping sets both references to 0, so the robot stops.
+    fn set_line_follow(&mut self, following: bool, base_speed_rad_s: f32, k: f32) {
+        self.line.set(following, base_speed_rad_s, k);
+        if following {
+            self.open_loop_v = [None; 2];
+        } else {
+            self.reference_rad_s = [0.0; 2];
+        }
+    }
+
     /// Sets a reference directly (boot configuration, tests); the caller checks limits. A
     /// reference closes an open loop again: the PI, held with its integrator at 0, takes over.
+    /// It also ends line following: the student took the wheels over.
     pub fn set_reference(&mut self, motor: Motor, rad_s: f32) {
+        self.line.following = false;
         for (i, r) in self.reference_rad_s.iter_mut().enumerate() {
             if motor.includes(i) {
                 *r = rad_s;
@@ -227,6 +300,9 @@ impl Firmware {
             if let Some(m) = self.mode() {
                 replies.push(m);
             }
+            if let Some(l) = self.line_params() {
+                replies.push(l);
+            }
             return replies;
         };
         let status = match self.last {
@@ -242,6 +318,9 @@ impl Firmware {
             replies.push(Uplink::Params(self.params()));
             if let Some(m) = self.mode() {
                 replies.push(m);
+            }
+            if let Some(l) = self.line_params() {
+                replies.push(l);
             }
         }
         replies
@@ -289,6 +368,7 @@ impl Firmware {
                 if !self.limits.voltage_ok(voltage_v) {
                     return Status::OutOfRange;
                 }
+                self.line.following = false;
                 for i in 0..2 {
                     if motor.includes(i) {
                         self.pi[i].reset();
@@ -296,6 +376,15 @@ impl Firmware {
                     }
                 }
                 events(Event::SetVoltage { motor, voltage_v });
+                Status::Ok
+            }
+            Downlink::SetLineFollow { .. } if self.own_protocol < cmd.since_version() => Status::Unsupported,
+            Downlink::SetLineFollow { following, base_speed_rad_s, k, .. } => {
+                if !self.limits.line_ok(base_speed_rad_s, k) {
+                    return Status::OutOfRange;
+                }
+                self.set_line_follow(following, base_speed_rad_s, k);
+                events(Event::SetLineFollow { following, base_speed_rad_s, k });
                 Status::Ok
             }
         }
@@ -345,6 +434,12 @@ impl Firmware {
     /// voltage), and the logged sample.
     pub fn tick(&mut self, t_us: u64, speed_rad_s: [f32; 2]) -> TickOutput {
         let (stopped, notices) = self.watchdog();
+        let line = self.line.following.then(|| {
+            let step = self.line.step(self.line_byte);
+            let max = self.limits.max_reference_rad_s;
+            self.reference_rad_s = step.reference_rad_s.map(|r| r.clamp(-max, max));
+            LineFollower::sample(self.tick_seq, self.line_byte, &step)
+        });
         let out = [0, 1].map(|i| match self.open_loop_v[i] {
             // Held: the PI does not run (its integrator stays at 0 for a bumpless return).
             Some(v) => (v.clamp(-MAX_VOLTAGE_V, MAX_VOLTAGE_V), v),
@@ -363,7 +458,8 @@ impl Firmware {
             command_v: out.map(|o| o.1),
         };
         self.tick_seq = self.tick_seq.wrapping_add(1);
-        TickOutput { voltage_v, sample: self.streaming.then_some(sample), stopped, notices }
+        let line = line.filter(|_| self.streaming && self.peer_protocol >= 3);
+        TickOutput { voltage_v, sample: self.streaming.then_some(sample), line, stopped, notices }
     }
 
     /// Counts a tick without a valid frame; at [`WATCHDOG_TICKS`] every open-loop motor still

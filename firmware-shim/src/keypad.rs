@@ -32,6 +32,12 @@ impl Keypad {
         self.entry
     }
 
+    /// The number typed so far, cleared: what a key the caller handles itself (the line
+    /// follower's `A` and `#`) consumes, as a set key would.
+    pub fn take_entry(&mut self) -> i32 {
+        core::mem::take(&mut self.entry)
+    }
+
     /// Applies one key press. A set key clears the pending number whether it set or refused,
     /// as the lab's firmware did, so the next number starts from zero.
     pub fn press(&mut self, key: Key) -> KeyOutcome {

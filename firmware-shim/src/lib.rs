@@ -10,6 +10,7 @@
 pub mod ffi;
 pub mod firmware;
 pub mod keypad;
+pub mod line;
 #[cfg(feature = "std")]
 pub mod sim;
 #[cfg(feature = "transport")]
@@ -17,6 +18,7 @@ pub mod transport;
 
 pub use firmware::{Event, FIRMWARE_NAME, Firmware, Replies, TickOutput};
 pub use keypad::{KeyOutcome, Keypad};
+pub use line::LineFollower;
 pub use model::pi::{Pi, PiOutput};
 
 // The PI (from `model`, pure math with no wire format in it) clamps with its own constant; the

@@ -58,6 +58,13 @@ struct Args {
     /// (no open loop, no watchdog).
     #[arg(long, default_value_t = protocol::PROTOCOL_VERSION, value_name = "N")]
     protocol: u16,
+    /// Put the robot on a line-following track: `oval`, `circuit-a`, `circuit-b`,
+    /// `oval-dashed`, or a track file (`straight M`, `arc RADIUS_M ANGLE_DEG`, per line).
+    #[arg(long, value_name = "NAME|FILE", value_parser = firmware_shim::sim::track_from_arg)]
+    track: Option<model::track::Track>,
+    /// The lab's Lab 5 recovery (report, Listing 19): after 40 ticks without a line, turn.
+    #[arg(long)]
+    lost_turn: bool,
     /// Stop after this many seconds (default: run until killed).
     #[arg(long, value_name = "SECS")]
     duration: Option<f64>,
@@ -99,11 +106,12 @@ fn start() -> anyhow::Result<()> {
         anyhow::bail!("choose one of --pty, --port PATH, --udp LISTEN --station ADDR");
     };
     eprintln!(
-        "firmware-shim: {} robot, effects {}, seed {}{}",
+        "firmware-shim: {} robot, effects {}, seed {}{}{}",
         if args.legacy { "course (legacy)".to_owned() } else { format!("protocol v{}", args.protocol) },
         args.effects,
         args.seed,
-        if args.drop_first_copy { ", dropping first copies" } else { "" }
+        if args.drop_first_copy { ", dropping first copies" } else { "" },
+        args.track.as_ref().map_or_else(String::new, |t| format!(", on track {} ({:.2} m)", t.name, t.length_m()))
     );
     run(link.as_mut(), &args)
 }
@@ -161,7 +169,9 @@ fn run(link: &mut dyn Transport, args: &Args) -> anyhow::Result<()> {
         reference_rad_s: args.reference,
         drop_first_copy: args.drop_first_copy,
         protocol: args.protocol,
+        track: args.track.clone(),
     });
+    robot.firmware_mut().set_lost_turn(args.lost_turn);
     let period = Duration::from_micros(u64::from(PERIOD_US));
     let boot = Instant::now();
     let end = args.duration.map(|s| boot + Duration::from_secs_f64(s.max(0.0)));

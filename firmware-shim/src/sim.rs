@@ -2,6 +2,7 @@
 //! put on its serial line. Used by the `firmware-shim` binary and by the station's built-in
 //! demo source, so both run exactly the same robot.
 
+use model::track::{Track, TrackRobot};
 use model::{EffectsSpec, RobotConfig, SimRobot};
 use protocol::legacy;
 use protocol::{Decoder, Downlink, MAX_FRAME_LEN, Motor, Uplink};
@@ -21,7 +22,13 @@ pub struct SimOptions {
     pub drop_first_copy: bool,
     /// The newest protocol version the robot speaks (1 stands in for a robot not yet reflashed).
     pub protocol: u16,
+    /// A line-following track to put the robot on (its line sensor then reads it), starting
+    /// [`START_BEFORE_M`] before the start line.
+    pub track: Option<Track>,
 }
+
+/// Where a robot on a track starts: this far before the start line, on the centreline.
+pub const START_BEFORE_M: f64 = 0.15;
 
 impl Default for SimOptions {
     fn default() -> Self {
@@ -32,6 +39,7 @@ impl Default for SimOptions {
             reference_rad_s: 0.0,
             drop_first_copy: false,
             protocol: protocol::PROTOCOL_VERSION,
+            track: None,
         }
     }
 }
@@ -50,6 +58,7 @@ pub struct SimulatedRobot {
     dropped_copies: u32,
     bad_frames: u32,
     commands_handled: u32,
+    body: Option<TrackRobot>,
 }
 
 impl SimulatedRobot {
@@ -70,7 +79,23 @@ impl SimulatedRobot {
             dropped_copies: 0,
             bad_frames: 0,
             commands_handled: 0,
+            body: options.track.clone().map(|t| TrackRobot::new(t, START_BEFORE_M)),
         }
+    }
+
+    /// The robot's body on its track (pose, distance, lap crossings): the ground truth.
+    pub fn on_track(&self) -> Option<&TrackRobot> {
+        self.body.as_ref()
+    }
+
+    /// Mutable access, for a test that sets slip or moves the robot.
+    pub fn on_track_mut(&mut self) -> Option<&mut TrackRobot> {
+        self.body.as_mut()
+    }
+
+    /// The firmware itself, for what the keypad or a C firmware would set (the line-loss turn).
+    pub fn firmware_mut(&mut self) -> &mut Firmware {
+        &mut self.firmware
     }
 
     pub fn firmware(&self) -> &Firmware {
@@ -127,12 +152,35 @@ impl SimulatedRobot {
             if let Some(mode) = self.firmware.mode() {
                 push_frame(&mode, out);
             }
+            if let Some(line) = self.firmware.line_params() {
+                push_frame(&line, out);
+            }
+        }
+    }
+
+    /// The robot's own start button for line following (a student starting it on the track):
+    /// like a keypad press, the robot then volunteers its read-back.
+    pub fn start_line_following(&mut self, out: &mut Vec<u8>) {
+        self.firmware.follow_line(true);
+        if self.legacy {
+            return;
+        }
+        push_frame(&Uplink::Params(self.firmware.params()), out);
+        if let Some(mode) = self.firmware.mode() {
+            push_frame(&mode, out);
+        }
+        if let Some(line) = self.firmware.line_params() {
+            push_frame(&line, out);
         }
     }
 
     /// One 10 ms control tick at firmware time `t_us`; the logged frame is appended to `out`.
     pub fn tick(&mut self, t_us: u64, out: &mut Vec<u8>) {
         let speed = self.plant.step(self.voltage_v);
+        if let Some(body) = &mut self.body {
+            let line = body.step(self.plant.true_angle_rad());
+            self.firmware.sense_line(line);
+        }
         let tick = self.firmware.tick(t_us, speed);
         self.voltage_v = tick.voltage_v;
         if self.legacy {
@@ -149,6 +197,9 @@ impl SimulatedRobot {
             }
             if let Some(sample) = tick.sample {
                 push_frame(&Uplink::Sample(sample), out);
+            }
+            if let Some(line) = tick.line {
+                push_frame(&Uplink::Line(line), out);
             }
         }
     }
@@ -188,4 +239,33 @@ impl Port for SimPort<'_> {
     fn frame(&mut self, frame: &[u8]) {
         self.out.extend_from_slice(frame);
     }
+}
+
+/// A `--track` argument that names no built-in track and no readable, valid track file.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TrackArgError(pub String);
+
+impl std::fmt::Display for TrackArgError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(&self.0)
+    }
+}
+
+impl std::error::Error for TrackArgError {}
+
+/// The track `arg` names: a built-in one (`oval`, `circuit-a`, `circuit-b`, `oval-dashed`) or a
+/// track file (see [`Track::parse`]).
+pub fn track_from_arg(arg: &str) -> Result<Track, TrackArgError> {
+    if let Some(t) = Track::built_in(arg) {
+        return Ok(t);
+    }
+    let path = std::path::Path::new(arg);
+    let text = std::fs::read_to_string(path).map_err(|e| {
+        TrackArgError(format!(
+            "track `{arg}` is neither a built-in track ({}) nor a readable file: {e}",
+            model::track::BUILT_IN.join(", ")
+        ))
+    })?;
+    let name = path.file_stem().map_or_else(|| arg.to_owned(), |s| s.to_string_lossy().into_owned());
+    Track::parse(&name, &text).map_err(|e| TrackArgError(format!("track file {arg}: {e}")))
 }

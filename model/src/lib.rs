@@ -15,6 +15,8 @@ pub mod effects;
 pub mod pi;
 pub mod plant;
 pub mod robot;
+#[cfg(feature = "std")]
+pub mod track;
 
 pub use effects::{Effect, EffectsError, EffectsSpec};
 pub use pi::{MAX_VOLTAGE_V, Pi, PiOutput};

@@ -156,6 +156,12 @@ impl SimRobot {
     }
 
     /// The true (unmeasured) wheel speeds now.
+    /// True wheel angles since start (left, right): what the wheels rolled, for a body on a
+    /// track.
+    pub fn true_angle_rad(&self) -> [f64; 2] {
+        [self.plants[0].angle_rad(), self.plants[1].angle_rad()]
+    }
+
     pub fn true_speed_rad_s(&self) -> [f64; 2] {
         [self.plants[0].speed_rad_s(), self.plants[1].speed_rad_s()]
     }

@@ -28,6 +28,12 @@ pub enum Command {
         motor: Motor,
         voltage_v: f32,
     },
+    /// v3: line following on or off, with its base speed and gain.
+    SetLineFollow {
+        following: bool,
+        base_speed_rad_s: f32,
+        k: f32,
+    },
 }
 
 /// A value outside the firmware's limits (NaN and ∞ included): nothing is sent or changed.
@@ -36,6 +42,7 @@ pub enum OutOfRange {
     Reference { max_rad_s: f32 },
     Gains { kp: (f32, f32), ki: (f32, f32) },
     Voltage { max_v: f32 },
+    LineFollow { max_base_rad_s: f32, max_k: f32 },
 }
 
 impl fmt::Display for OutOfRange {
@@ -46,6 +53,12 @@ impl fmt::Display for OutOfRange {
                 write!(f, "outside the firmware's limits kp in [{}, {}], ki in [{}, {}]", kp.0, kp.1, ki.0, ki.1)
             }
             OutOfRange::Voltage { max_v } => write!(f, "outside the motor driver's ±{max_v} V"),
+            OutOfRange::LineFollow { max_base_rad_s, max_k } => {
+                write!(
+                    f,
+                    "outside the line follower's limits: base speed in [0, {max_base_rad_s}] rad/s, K in [0, {max_k}]"
+                )
+            }
         }
     }
 }
@@ -64,6 +77,9 @@ impl Command {
             Command::Stream(on) => Downlink::Stream { seq, on },
             Command::SetAntiWindup(on) => Downlink::SetAntiWindup { seq, on },
             Command::SetVoltage { motor, voltage_v } => Downlink::SetVoltage { seq, motor, voltage_v },
+            Command::SetLineFollow { following, base_speed_rad_s, k } => {
+                Downlink::SetLineFollow { seq, following, base_speed_rad_s, k }
+            }
         }
     }
 
@@ -77,6 +93,9 @@ impl Command {
             Downlink::Stream { seq, on } => (seq, Command::Stream(on)),
             Downlink::SetAntiWindup { seq, on } => (seq, Command::SetAntiWindup(on)),
             Downlink::SetVoltage { seq, motor, voltage_v } => (seq, Command::SetVoltage { motor, voltage_v }),
+            Downlink::SetLineFollow { seq, following, base_speed_rad_s, k } => {
+                (seq, Command::SetLineFollow { following, base_speed_rad_s, k })
+            }
         })
     }
 
@@ -93,6 +112,9 @@ impl Command {
             Command::SetVoltage { voltage_v, .. } if !limits.voltage_ok(voltage_v) => {
                 Err(OutOfRange::Voltage { max_v: crate::MAX_VOLTAGE_V })
             }
+            Command::SetLineFollow { base_speed_rad_s, k, .. } if !limits.line_ok(base_speed_rad_s, k) => {
+                Err(OutOfRange::LineFollow { max_base_rad_s: limits.max_reference_rad_s, max_k: limits.max_line_k })
+            }
             _ => Ok(()),
         }
     }
@@ -108,6 +130,9 @@ impl fmt::Display for Command {
             Command::Stream(on) => write!(f, "stream {}", on_off(on)),
             Command::SetAntiWindup(on) => write!(f, "anti-windup {}", on_off(on)),
             Command::SetVoltage { motor, voltage_v } => write!(f, "open-loop voltage {} = {voltage_v} V", motor.name()),
+            Command::SetLineFollow { following, base_speed_rad_s, k } => {
+                write!(f, "line following {}, base speed {base_speed_rad_s} rad/s, K = {k}", on_off(following))
+            }
         }
     }
 }
@@ -134,6 +159,12 @@ mod tests {
         assert!(Command::SetVoltage { motor: Motor::Both, voltage_v: f32::NAN }.check(&l).is_err());
         assert_eq!(Command::SetVoltage { motor: Motor::Both, voltage_v: 1.0 }.since_version(), 2);
         assert_eq!(Command::Stream(true).since_version(), 1);
+        let line = |b: f32, k: f32| Command::SetLineFollow { following: true, base_speed_rad_s: b, k };
+        assert!(line(12.0, 14.4).check(&l).is_ok());
+        assert_eq!(line(12.0, 14.4).since_version(), 3);
+        let e = line(25.0, 14.4).check(&l).unwrap_err();
+        assert_eq!(e.to_string(), "outside the line follower's limits: base speed in [0, 20] rad/s, K in [0, 100]");
+        assert!(line(-1.0, 14.4).check(&l).is_err() && line(12.0, f32::NAN).check(&l).is_err());
     }
 
     #[test]
@@ -145,6 +176,7 @@ mod tests {
             Command::Stream(true),
             Command::SetAntiWindup(false),
             Command::SetVoltage { motor: Motor::Left, voltage_v: -2.5 },
+            Command::SetLineFollow { following: true, base_speed_rad_s: 12.0, k: 14.4 },
         ];
         for c in all {
             assert_eq!(Command::from_downlink(&c.with_seq(7)), Some((7, c)));

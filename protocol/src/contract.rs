@@ -36,10 +36,20 @@ pub struct Limits {
     pub max_reference_rad_s: f32,
     pub kp: (f32, f32),
     pub ki: (f32, f32),
+    /// v3: the line follower's largest P gain (yaw command per unit of yaw error).
+    pub max_line_k: f32,
 }
 
 impl Limits {
-    pub const FIRMWARE: Limits = Limits { max_reference_rad_s: 20.0, kp: (0.0, 50.0), ki: (0.0, 200.0) };
+    pub const FIRMWARE: Limits =
+        Limits { max_reference_rad_s: 20.0, kp: (0.0, 50.0), ki: (0.0, 200.0), max_line_k: 100.0 };
+
+    /// v3: a base speed in `[0, max_reference]` (the line follower drives forward) and a gain
+    /// in `[0, max_line_k]`, both finite.
+    pub fn line_ok(&self, base_speed_rad_s: f32, k: f32) -> bool {
+        let within = |x: f32, hi: f32| x.is_finite() && (0.0..=hi).contains(&x);
+        within(base_speed_rad_s, self.max_reference_rad_s) && within(k, self.max_line_k)
+    }
 
     pub fn reference_ok(&self, rad_s: f32) -> bool {
         rad_s.is_finite() && rad_s.abs() <= self.max_reference_rad_s
@@ -66,9 +76,14 @@ pub mod names {
     pub const LOG: &str = "/uplink/log";
     /// Protocol v2: which motors run open loop.
     pub const MODE: &str = "/uplink/mode";
+    /// Protocol v3: the line follower's tick and its read-back.
+    pub const LINE: &str = "/uplink/line";
+    pub const LINE_PARAMS: &str = "/uplink/line_params";
     pub const DOWNLINK: &str = "/downlink";
     /// The station's own: what its model predicted for a step (not on the wire).
     pub const PREDICTION: &str = "/station/prediction";
+    /// The station's own: a mark the student made (a lap with the `L` key).
+    pub const MARK: &str = "/station/mark";
     /// The exact bytes of each frame: postcard ‖ CRC for v1, the floats for the course stream.
     pub const RAW_UPLINK: &str = "/raw/uplink";
     pub const RAW_DOWNLINK: &str = "/raw/downlink";

@@ -24,7 +24,7 @@ pub use contract::{
 };
 pub use frame::{Decoder, EncodeError, FrameError, MAX_BODY_LEN, MAX_FRAME_LEN, encode, encode_body, with_frame};
 pub use messages::{
-    Downlink, FirmwareName, Key, LogText, MIN_PROTOCOL_VERSION, Message, Motor, PROTOCOL_VERSION, Params, Sample,
-    Status, Uplink,
+    Downlink, FirmwareName, Key, LineParams, LineSample, LogText, MIN_PROTOCOL_VERSION, Message, Motor,
+    PROTOCOL_VERSION, Params, Sample, Status, Uplink,
 };
 pub use wheel::Wheel;

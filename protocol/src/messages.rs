@@ -10,7 +10,9 @@ use serde::{Deserialize, Serialize};
 /// - 1: `Hello`, `Key`, `SetReference`, `SetGains`, `Stream`, `SetAntiWindup`; uplink `Hello`,
 ///   `Sample`, `Ack`, `Params`, `Log`.
 /// - 2: downlink `SetVoltage` (open loop, with the watchdog), uplink `Mode`.
-pub const PROTOCOL_VERSION: u16 = 2;
+/// - 3: line following: downlink `SetLineFollow`, uplink `Line` (each tick while following) and
+///   `LineParams` (the read-back).
+pub const PROTOCOL_VERSION: u16 = 3;
 /// The oldest version this crate still speaks.
 pub const MIN_PROTOCOL_VERSION: u16 = 1;
 
@@ -43,10 +45,16 @@ pub enum Uplink {
     /// whenever the mode changes (a `SetVoltage`, a reference that closes the loop again, the
     /// watchdog).
     Mode { open_loop: [bool; 2] },
+    /// v3: what the line-following controller did on one tick, sent right after that tick's
+    /// `Sample` (same `seq`) while line following is on.
+    Line(LineSample),
+    /// v3: read-back of the line follower, after `Params` to a v3 station and after every
+    /// line-following write or keypad change.
+    LineParams(LineParams),
 }
 
 impl Message for Uplink {
-    const VARIANTS: u32 = 6;
+    const VARIANTS: u32 = 8;
 }
 
 impl Uplink {
@@ -54,9 +62,38 @@ impl Uplink {
     pub fn since_version(&self) -> u16 {
         match self {
             Uplink::Mode { .. } => 2,
+            Uplink::Line(_) | Uplink::LineParams(_) => 3,
             _ => 1,
         }
     }
+}
+
+/// v3: one tick of the lab's line follower (report §4.2, Listing 15).
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
+pub struct LineSample {
+    /// The `Sample.seq` of the same tick.
+    pub seq: u32,
+    /// The 8-photodiode line sensor: bit n is photodiode n (1 = the line under it); bit 0 is
+    /// the rightmost, so a line to the right gives a positive lateral error.
+    pub line: u8,
+    /// The lateral error over the sensor's distance ahead of the axle, `esl / 0.085 m`
+    /// (after the lab's ×1.5 branch and line-loss turn, when they apply).
+    pub yaw_error: f32,
+    /// The P controller's output, `K · yaw_error` (positive turns right, clockwise).
+    pub yaw_command: f32,
+}
+
+/// v3: the line follower's state as the robot holds it.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
+pub struct LineParams {
+    /// Whether the line sensor drives the wheel references.
+    pub following: bool,
+    /// The lab's `MAXSPEED`: both wheels' reference on a straight.
+    pub base_speed_rad_s: f32,
+    /// The P gain from yaw error to yaw command (the lab's `controller`).
+    pub k: f32,
 }
 
 /// One 10 ms control tick. Index 0 of every pair is motor 1 (left).
@@ -144,10 +181,18 @@ pub enum Downlink {
         motor: Motor,
         voltage_v: f32,
     },
+    /// v3: line following on or off, with its base speed and gain. On, the line sensor sets
+    /// both wheel references every tick; off, both references go to 0 (the robot stops).
+    SetLineFollow {
+        seq: u16,
+        following: bool,
+        base_speed_rad_s: f32,
+        k: f32,
+    },
 }
 
 impl Message for Downlink {
-    const VARIANTS: u32 = 7;
+    const VARIANTS: u32 = 8;
 }
 
 impl Downlink {
@@ -160,7 +205,8 @@ impl Downlink {
             | Downlink::SetGains { seq, .. }
             | Downlink::Stream { seq, .. }
             | Downlink::SetAntiWindup { seq, .. }
-            | Downlink::SetVoltage { seq, .. } => Some(seq),
+            | Downlink::SetVoltage { seq, .. }
+            | Downlink::SetLineFollow { seq, .. } => Some(seq),
         }
     }
 
@@ -169,6 +215,7 @@ impl Downlink {
     pub fn since_version(&self) -> u16 {
         match self {
             Downlink::SetVoltage { .. } => 2,
+            Downlink::SetLineFollow { .. } => 3,
             _ => 1,
         }
     }

@@ -4,7 +4,8 @@
 
 use protocol::frame::{decode_body, encode_body};
 use protocol::{
-    Decoder, Downlink, Key, MAX_BODY_LEN, MAX_FRAME_LEN, Message, Motor, Params, Sample, Status, Uplink, encode,
+    Decoder, Downlink, Key, LineParams, LineSample, MAX_BODY_LEN, MAX_FRAME_LEN, Message, Motor, Params, Sample,
+    Status, Uplink, encode,
 };
 
 fn frame<M: Message>(m: &M) -> Vec<u8> {
@@ -44,6 +45,8 @@ fn uplinks() -> Vec<Uplink> {
         Uplink::Params(params()),
         Uplink::Log { text: "bad CRC".try_into().unwrap() },
         Uplink::Mode { open_loop: [true, false] },
+        Uplink::Line(LineSample { seq: 300, line: 0b0000_1100, yaw_error: 0.094_117_65, yaw_command: 1.355_294_1 }),
+        Uplink::LineParams(LineParams { following: true, base_speed_rad_s: 12.0, k: 14.4 }),
     ]
 }
 
@@ -56,6 +59,7 @@ fn downlinks() -> Vec<Downlink> {
         Downlink::Stream { seq: 4, on: false },
         Downlink::SetAntiWindup { seq: 300, on: true },
         Downlink::SetVoltage { seq: 6, motor: Motor::Both, voltage_v: -2.5 },
+        Downlink::SetLineFollow { seq: 7, following: true, base_speed_rad_s: 12.0, k: 14.4 },
     ]
 }
 
@@ -67,7 +71,7 @@ struct Golden {
     want_frame: &'static str,
 }
 
-const UPLINK_VECTORS: [(&str, &str); 6] = [
+const UPLINK_VECTORS: [(&str, &str); 8] = [
     (
         "00 01 0d 74 75 72 74 6c 65 62 6f 74 20 31 2e 30 90 4e 22 3c c8 e7",
         "01 16 01 0d 74 75 72 74 6c 65 62 6f 74 20 31 2e 30 90 4e 22 3c c8 e7 00",
@@ -84,9 +88,12 @@ const UPLINK_VECTORS: [(&str, &str); 6] = [
     ("04 07 62 61 64 20 43 52 43 5e af a5 b7", "0e 04 07 62 61 64 20 43 52 43 5e af a5 b7 00"),
     // v2
     ("05 01 00 b8 2a 91 e0", "03 05 01 05 b8 2a 91 e0 00"),
+    // v3
+    ("06 ac 02 0c c1 c0 c0 3d 47 7a ad 3f 13 b0 6c 4d", "11 06 ac 02 0c c1 c0 c0 3d 47 7a ad 3f 13 b0 6c 4d 00"),
+    ("07 01 00 00 40 41 66 66 66 41 b3 be 8d 1c", "03 07 01 01 0b 40 41 66 66 66 41 b3 be 8d 1c 00"),
 ];
 
-const DOWNLINK_VECTORS: [(&str, &str); 7] = [
+const DOWNLINK_VECTORS: [(&str, &str); 8] = [
     ("00 01 69 22 de 36", "01 06 01 69 22 de 36 00"),
     ("01 01 0b ec 5b 4a 70", "08 01 01 0b ec 5b 4a 70 00"),
     ("02 02 00 00 00 20 41 f8 3a 64 d3", "03 02 02 01 01 07 20 41 f8 3a 64 d3 00"),
@@ -95,6 +102,8 @@ const DOWNLINK_VECTORS: [(&str, &str); 7] = [
     ("05 ac 02 01 3e d9 c9 83", "09 05 ac 02 01 3e d9 c9 83 00"),
     // v2
     ("06 06 02 00 00 20 c0 2b bc c5 5c", "04 06 06 02 01 07 20 c0 2b bc c5 5c 00"),
+    // v3
+    ("07 07 01 00 00 40 41 66 66 66 41 aa 72 bb bd", "04 07 07 01 01 0b 40 41 66 66 66 41 aa 72 bb bd 00"),
 ];
 
 fn golden() -> Vec<Golden> {

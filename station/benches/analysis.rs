@@ -20,6 +20,8 @@ fn runs() -> Vec<RunData> {
                 reference_rad_s: [vec![f64::NAN; n], vec![f64::NAN; n]],
                 gains: None,
                 note: None,
+                line: Default::default(),
+                lap_marks: Vec::new(),
             }
         })
         .collect()

@@ -8,6 +8,7 @@
 pub mod analysis;
 pub mod experiment;
 pub mod foxglove;
+pub mod line;
 pub mod link;
 pub mod odometry;
 pub mod record;

@@ -122,4 +122,20 @@ pub enum StationRecord {
     Prediction(Box<Prediction>),
     /// A named metadata record for the recording (an experiment's plan, an import's source).
     Metadata { name: String, entries: std::collections::BTreeMap<String, String> },
+    /// A mark the student made at this moment (`/station/mark`).
+    Mark(Mark),
+}
+
+/// A mark the student made: where a lap starts (the `L` key or the Lap button), timed by the
+/// session's clock at the moment it was made.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, schemars::JsonSchema)]
+pub struct Mark {
+    pub kind: MarkKind,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, schemars::JsonSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum MarkKind {
+    /// A lap starts (and the last one ends) here.
+    Lap,
 }

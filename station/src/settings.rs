@@ -31,6 +31,9 @@ pub struct SourceSettings {
     pub seed: u64,
     /// The simulated robot presses its keypad on a script until the first command.
     pub demo: bool,
+    /// The simulated robot's line-following track: a built-in name or a track file; empty for
+    /// none.
+    pub track: String,
 }
 
 /// The course stream's layout when none is named.
@@ -49,6 +52,7 @@ impl Default for SourceSettings {
             effects: "lab".into(),
             seed: 1,
             demo: true,
+            track: String::new(),
         }
     }
 }
@@ -64,6 +68,8 @@ pub enum SettingsError {
     Address { which: &'static str, text: String },
     #[error("layout: {0}")]
     Layout(String),
+    #[error("{0}")]
+    Track(String),
 }
 
 impl SourceSettings {
@@ -78,6 +84,12 @@ impl SourceSettings {
                 seed: self.seed,
                 clock: Clock::RealTime,
                 demo: self.demo,
+                track: match self.track.trim() {
+                    "" => None,
+                    t => Some(Box::new(
+                        firmware_shim::sim::track_from_arg(t).map_err(|e| SettingsError::Track(e.to_string()))?,
+                    )),
+                },
             },
             SourceKind::Serial => {
                 if self.port.trim().is_empty() {
@@ -107,11 +119,17 @@ impl SourceSettings {
     /// Takes over what `config` says, keeping the rest (the last port, the last layout…).
     pub fn set_from(&mut self, config: &LinkConfig) {
         match &config.source {
-            Source::Sim { effects, seed, demo, .. } => {
+            Source::Sim { effects, seed, demo, track, .. } => {
                 self.kind = SourceKind::Sim;
                 self.effects = effects.to_string();
                 self.seed = *seed;
                 self.demo = *demo;
+                // A built-in track is remembered by name; a file's keeps the path as typed.
+                match track {
+                    None => self.track.clear(),
+                    Some(t) if model::track::BUILT_IN.contains(&t.name.as_str()) => self.track.clone_from(&t.name),
+                    Some(_) => {}
+                }
             }
             Source::Serial { path, baud } => {
                 self.kind = SourceKind::Serial;

@@ -50,6 +50,8 @@ fn as_run(samples: &[Sample]) -> RunData {
         reference_rad_s: [col(&|s| s.reference_rad_s[0]), col(&|s| s.reference_rad_s[1])],
         gains: Some(([3.98, 3.6], [10.0, 6.9], false)),
         note: None,
+        line: Default::default(),
+        lap_marks: Vec::new(),
     }
 }
 

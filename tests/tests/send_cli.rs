@@ -75,3 +75,33 @@ fn send_exits_non_zero_when_a_write_fails() {
     assert!(stderr.contains("ports present") || stderr.contains("no serial ports"), "and what exists: {stderr}");
     assert_eq!(stderr.lines().count(), 1, "said once: {stderr}");
 }
+
+#[test]
+fn send_starts_the_line_follower_and_prints_its_read_back() {
+    let (_shim, path) = shim_on_pty(&["--track", "oval"]);
+    let (code, lines, stderr) =
+        send(&["--port", &path, "--json", "--line-follow", "on", "--base-speed", "6", "--line-k", "7.2"]);
+    assert_eq!(code, 0, "{stderr}");
+    let events: Vec<&str> = lines.iter().map(|l| l["event"].as_str().unwrap()).collect();
+    assert_eq!(events, ["hello", "ack", "params", "line_params"]);
+    assert_eq!(lines[1]["command"]["type"], "line_follow");
+    let l = &lines[3];
+    assert_eq!(l["following"], Value::Bool(true));
+    assert_eq!(l["base_speed_rad_s"], serde_json::json!(6.0));
+    assert!((l["k"].as_f64().unwrap() - 7.2).abs() < 1e-6);
+    // A base speed beyond the firmware's 20 rad/s: refused before connecting.
+    let (code, _, stderr) = send(&["--port", &path, "--line-follow", "on", "--base-speed", "25"]);
+    assert_eq!(code, 2);
+    assert!(stderr.contains("line follower's limits"), "{stderr}");
+}
+
+#[test]
+fn a_v2_robot_refuses_the_line_follower_before_anything_is_sent() {
+    let (_shim, path) = shim_on_pty(&["--protocol", "2"]);
+    let (code, lines, stderr) = send(&["--port", &path, "--json", "--line-follow", "on"]);
+    assert_eq!(code, 1, "{stderr}");
+    let failed: Vec<_> = lines.iter().filter(|l| l["event"] == "failed").collect();
+    assert_eq!(failed.len(), 1, "{lines:?}");
+    let reason = failed[0]["reason"].as_str().unwrap();
+    assert!(reason.contains("v3") || reason.contains("protocol"), "{reason}");
+}

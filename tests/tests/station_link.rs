@@ -193,7 +193,7 @@ fn a_lost_first_copy_is_resent_and_applied_once() {
 #[test]
 fn a_robot_speaking_another_protocol_is_refused_with_a_clear_message() {
     // A hand-made robot on loopback that answers Hello with a version newer than it was asked
-    // for (a v3 firmware that ignores the rule of answering the lower one).
+    // for (a firmware one version ahead that ignores the rule of answering the lower one).
     let robot = UdpSocket::bind("127.0.0.1:0").unwrap();
     robot.set_read_timeout(Some(Duration::from_secs(5))).unwrap();
     let station_addr = UdpSocket::bind("127.0.0.1:0").unwrap().local_addr().unwrap();
@@ -203,17 +203,18 @@ fn a_robot_speaking_another_protocol_is_refused_with_a_clear_message() {
     let mut buf = [0u8; 256];
     let (n, from) = robot.recv_from(&mut buf).unwrap();
     let mut d = protocol::Decoder::<protocol::Downlink>::new();
-    assert_eq!(d.feed(&buf[..n]).next(), Some(Ok(protocol::Downlink::Hello { protocol: 2 })));
-    let hello = Uplink::Hello { protocol: 3, firmware: "turtlebot 3.0".try_into().unwrap(), period_us: 10_000 };
+    let ahead = protocol::PROTOCOL_VERSION + 1;
+    assert_eq!(d.feed(&buf[..n]).next(), Some(Ok(protocol::Downlink::Hello { protocol: protocol::PROTOCOL_VERSION })));
+    let hello = Uplink::Hello { protocol: ahead, firmware: "turtlebot 9.0".try_into().unwrap(), period_us: 10_000 };
     let mut frame = [0u8; protocol::MAX_FRAME_LEN];
     let len = protocol::encode(&hello, &mut frame).unwrap();
     robot.send_to(&frame[..len], from).unwrap();
 
     let (mut store, mut seen) = (Store::new(), Vec::new());
     assert!(run_until(&link, &mut store, &mut seen, Duration::from_secs(5), |_, seen| {
-        seen.iter().any(|e| matches!(e.event, Event::Link(Lifecycle::ProtocolMismatch { robot: 3 })))
+        seen.iter().any(|e| e.event == Event::Link(Lifecycle::ProtocolMismatch { robot: ahead }))
     }));
-    assert_eq!(store.link, station::store::LinkState::Mismatch { robot: 3 });
+    assert_eq!(store.link, station::store::LinkState::Mismatch { robot: ahead });
     // The station stops talking to it: a command is not delivered.
     let _ = link.send(Cmd::Key(Key::Digit1));
     robot.set_read_timeout(Some(Duration::from_millis(500))).unwrap();

@@ -146,9 +146,23 @@ pub struct RecordArgs {
     /// The MCAP file to write.
     #[arg(long, value_name = "FILE.mcap")]
     pub out: std::path::PathBuf,
-    /// Stop after this many seconds.
+    /// Stop after this many seconds (of the robot's time with --fast).
     #[arg(long, value_name = "SECS")]
     pub duration: Option<f64>,
+    /// With the built-in robot: run it as fast as it computes instead of in real time (needs
+    /// --duration; the recording's clock is the robot's, so it reads as a real-time run).
+    #[arg(long, requires = "duration", conflicts_with_all = ["port", "udp"])]
+    pub fast: bool,
+    /// Start the robot's line follower once it answers (protocol v3): a lap run. With
+    /// --base-speed and --line-k [defaults: 7.5 rad/s, K 9].
+    #[arg(long)]
+    pub line_follow: bool,
+    /// The line follower's base speed, rad/s.
+    #[arg(long, value_name = "RAD_S", requires = "line_follow")]
+    pub base_speed: Option<f32>,
+    /// The line follower's P gain K.
+    #[arg(long, value_name = "K", requires = "line_follow")]
+    pub line_k: Option<f32>,
 }
 
 #[derive(Args, Debug, Clone)]
@@ -206,6 +220,10 @@ pub struct SourceArgs {
     /// The simulated robot waits for commands instead of pressing its keypad on a demo script.
     #[arg(long)]
     pub no_demo: bool,
+    /// Put the simulated robot on a line-following track: oval, circuit-a, circuit-b,
+    /// oval-dashed, or a track file (`straight M`, `arc RADIUS_M ANGLE_DEG` per line).
+    #[arg(long, value_name = "NAME|FILE", conflicts_with_all = ["port", "udp"])]
+    pub track: Option<String>,
 }
 
 #[derive(Args, Debug, Clone)]
@@ -239,6 +257,16 @@ pub struct SendArgs {
     /// Switch the back-calculation anti-windup.
     #[arg(long = "anti-windup", value_name = "on|off", value_parser = parse_on_off)]
     pub anti_windup: Option<bool>,
+    /// Protocol v3: switch the lab's line follower (the line sensor then sets both references;
+    /// off stops the robot), with --base-speed and --line-k [defaults: 7.5 rad/s, K 9].
+    #[arg(long = "line-follow", value_name = "on|off", value_parser = parse_on_off)]
+    pub line_follow: Option<bool>,
+    /// The line follower's base speed (the lab's MAXSPEED), rad/s.
+    #[arg(long, value_name = "RAD_S", requires = "line_follow")]
+    pub base_speed: Option<f32>,
+    /// The line follower's P gain K (yaw command per unit of yaw error).
+    #[arg(long, value_name = "K", requires = "line_follow")]
+    pub line_k: Option<f32>,
     /// One JSON object per line instead of text.
     #[arg(long)]
     pub json: bool,

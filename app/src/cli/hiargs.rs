@@ -27,6 +27,9 @@ impl SourceArgs {
         }
         s.seed = self.seed.unwrap_or(s.seed);
         s.demo = !self.no_demo;
+        if let Some(t) = &self.track {
+            s.track.clone_from(t);
+        }
         s.legacy = legacy.is_some();
         if let Some(l) = legacy {
             s.layout = l.to_string();
@@ -67,6 +70,14 @@ impl SendArgs {
         );
         if let Some(on) = self.anti_windup {
             ordered.push((idx("anti_windup").first().copied().unwrap_or(usize::MAX), Command::SetAntiWindup(on)));
+        }
+        if let Some(following) = self.line_follow {
+            let cmd = Command::SetLineFollow {
+                following,
+                base_speed_rad_s: self.base_speed.unwrap_or(station::line::LAB_BASE_SPEED_RAD_S),
+                k: self.line_k.unwrap_or(station::line::LAB_K),
+            };
+            ordered.push((idx("line_follow").first().copied().unwrap_or(usize::MAX), cmd));
         }
         ordered.sort_by_key(|(i, _)| *i);
         ordered.into_iter().map(|(_, c)| c).collect()

@@ -1,8 +1,9 @@
-//! `groundstation laps`: each run's laps (where odometry closes on itself) and the whole run
-//! as the lab's Table 7 gives it.
+//! `groundstation laps`: each run's laps (from the start line in the line byte, the student's
+//! lap marks, or where odometry closes on itself) and the whole run as the lab's Table 7 gives
+//! it.
 
 use serde::Serialize;
-use station::analysis::laps::{self, Lap, RunFigures};
+use station::analysis::laps::{self, Lap, LapSource, RunFigures};
 use station::analysis::{LoadOptions, load_with};
 
 use super::args::LapsArgs;
@@ -15,6 +16,8 @@ struct RunJson {
     layout: Option<String>,
     #[serde(flatten)]
     whole: RunFigures,
+    /// How the laps were found: `start_line`, `marks` or `odometry`.
+    laps_from: LapSource,
     laps: Vec<Lap>,
 }
 
@@ -32,11 +35,13 @@ pub fn run(args: &LapsArgs) -> anyhow::Result<()> {
         let run = load_with(file, &options)?;
         let w = [run.speed_rad_s[0].as_slice(), run.speed_rad_s[1].as_slice()];
         let v = [run.voltage_v[0].as_slice(), run.voltage_v[1].as_slice()];
+        let (laps_from, found) = laps::laps_of(&run.t_s, w, Some(v), &run.line, &run.lap_marks);
         runs.push(RunJson {
             file: file.display().to_string(),
             layout: run.note.clone(),
             whole: laps::whole_run(&run.t_s, w),
-            laps: laps::laps(&run.t_s, w, Some(v)),
+            laps_from,
+            laps: found,
         });
     }
     if args.json {
@@ -70,10 +75,12 @@ fn print_run(r: &RunJson) {
         );
         return;
     }
-    println!("  lap   start      time   ω̄ rad/s   r·ω̄·T m   odometry m   on clamp");
+    println!("  laps {}:", r.laps_from.describe());
+    println!("  lap   start      time   ω̄ rad/s   r·ω̄·T m   odometry m   on clamp   line lost   yaw err RMS");
+    let dash = || "—".to_owned();
     for l in &r.laps {
         println!(
-            "  {:>3}{} {:>7.2} s {:>7.2} s {:>9.2} {:>10.2} {:>12.2} {:>10}",
+            "  {:>3}{} {:>7.2} s {:>7.2} s {:>9.2} {:>10.2} {:>12.2} {:>10} {:>11} {:>13}",
             l.lap,
             if l.best { "*" } else { " " },
             l.start_s,
@@ -81,7 +88,12 @@ fn print_run(r: &RunJson) {
             l.mean_wheel_speed_rad_s,
             l.distance_m,
             l.odometry_distance_m,
-            l.clamped_s.map_or_else(|| "—".to_owned(), |s| format!("{s:.2} s"))
+            l.clamped_s.map_or_else(dash, |s| format!("{s:.2} s")),
+            match (l.line_lost, l.line_lost_s) {
+                (Some(n), Some(s)) => format!("{n}× {s:.2} s"),
+                _ => dash(),
+            },
+            l.yaw_error_rms.map_or_else(dash, |e| format!("{e:.3}")),
         );
     }
     println!("  * best lap");

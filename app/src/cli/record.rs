@@ -3,6 +3,8 @@
 use std::time::{Duration, Instant};
 
 use anyhow::{Context, bail};
+use station::experiment::{self, Pace};
+use station::link::Command;
 use station::session::Session;
 use station::store::LinkState;
 
@@ -19,16 +21,36 @@ pub fn record(args: &RecordArgs) -> anyhow::Result<()> {
         let at = session.serve_foxglove(addr)?;
         eprintln!("serving Foxglove on ws://{at} (foxglove.websocket.v1)");
     }
-    session.connect(args.gui.config()?);
+    let config = args.gui.config()?;
+    let pace = if args.fast {
+        // Stepped, the built-in robot keeps no demo script: a lap run needs --line-follow.
+        experiment::connect(&mut session, config, false).context("starting the simulated robot")?
+    } else {
+        session.connect(config);
+        Pace::Live
+    };
     session.start_recording_to(&args.out);
     if session.recording().is_none() {
         bail!("{}", session.record_note().unwrap_or("the recording did not start"));
     }
+    if args.line_follow {
+        start_line_following(&mut session, pace, args)?;
+    }
     let end = args.duration.map(|s| Instant::now() + Duration::from_secs_f64(s.max(0.0)));
+    let robot_end_s = args.duration.map(|s| session.store().last_t_s() + s.max(0.0));
     eprintln!("recording to {} (Ctrl-C to stop)", args.out.display());
     let mut state = session.store().link.clone();
-    while !stop.load(Ordering::SeqCst) && end.is_none_or(|e| Instant::now() < e) {
-        session.wait_and_drain(Duration::from_millis(50), Duration::from_millis(20));
+    let running = |session: &Session| match pace {
+        Pace::Live => end.is_none_or(|e| Instant::now() < e),
+        Pace::Stepped => robot_end_s.is_none_or(|e| session.store().last_t_s() < e),
+    };
+    while !stop.load(Ordering::SeqCst) && running(&session) {
+        match pace {
+            Pace::Live => {
+                session.wait_and_drain(Duration::from_millis(50), Duration::from_millis(20));
+            }
+            Pace::Stepped => experiment::step(&mut session, pace),
+        }
         if session.store().link == state {
             continue;
         }
@@ -55,5 +77,25 @@ pub fn record(args: &RecordArgs) -> anyhow::Result<()> {
         Some(Err(e)) => return Err(anyhow::Error::new(e).context(format!("recording {}", args.out.display()))),
         None => bail!("the recording ended without a word"),
     }
+    Ok(())
+}
+
+/// Waits for the robot's `Hello`, then starts its line follower and waits for the answer.
+fn start_line_following(session: &mut Session, pace: Pace, args: &RecordArgs) -> anyhow::Result<()> {
+    experiment::wait_for_robot(session, pace, Duration::from_secs(5));
+    let cmd = Command::SetLineFollow {
+        following: true,
+        base_speed_rad_s: args.base_speed.unwrap_or(station::line::LAB_BASE_SPEED_RAD_S),
+        k: args.line_k.unwrap_or(station::line::LAB_K),
+    };
+    if let Err(e) = cmd.check(&protocol::Limits::FIRMWARE) {
+        bail!("{cmd}: {e}; nothing was sent");
+    }
+    let answers = session.send_and_await(&[cmd], Duration::from_secs(5), |s| experiment::step(s, pace));
+    if answers.confirmed != 1 {
+        let why = session.store().last_failure.as_ref().map_or_else(|| "no answer".to_owned(), |(_, f)| f.to_string());
+        bail!("{cmd}: {why}");
+    }
+    eprintln!("{cmd}: ok");
     Ok(())
 }

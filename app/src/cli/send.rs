@@ -24,6 +24,7 @@ enum Event<'a> {
     Ack { seq: Option<u16>, status: &'static str, attempts: u8, command: CommandJson },
     Failed { seq: Option<u16>, reason: String, command: CommandJson },
     Params { kp: [f64; 2], ki: [f64; 2], reference_rad_s: [f64; 2], anti_windup: bool, entry: i32 },
+    LineParams { following: bool, base_speed_rad_s: f64, k: f64 },
 }
 
 /// A write, as `--json` names it.
@@ -36,6 +37,7 @@ enum CommandJson {
     Stream { on: bool },
     AntiWindup { on: bool },
     Voltage { motor: &'static str, voltage_v: f64 },
+    LineFollow { following: bool, base_speed_rad_s: f64, k: f64 },
 }
 
 impl From<&Command> for CommandJson {
@@ -48,6 +50,9 @@ impl From<&Command> for CommandJson {
             Command::SetAntiWindup(on) => CommandJson::AntiWindup { on },
             Command::SetVoltage { motor, voltage_v } => {
                 CommandJson::Voltage { motor: motor.name(), voltage_v: num(voltage_v) }
+            }
+            Command::SetLineFollow { following, base_speed_rad_s, k } => {
+                CommandJson::LineFollow { following, base_speed_rad_s: num(base_speed_rad_s), k: num(k) }
             }
         }
     }
@@ -194,6 +199,25 @@ pub fn send(args: &SendArgs, matches: &ArgMatches) -> anyhow::Result<i32> {
             eprintln!("no read-back (Params) received");
             failures += 1;
         }
+    }
+    let line_written = commands.iter().any(|c| matches!(c, Command::SetLineFollow { .. }));
+    // The line follower's read-back is said when the batch wrote to it, as `Params` is always.
+    match session.store().line.params.filter(|_| line_written) {
+        Some(l) => out(
+            args.json,
+            &Event::LineParams { following: l.following, base_speed_rad_s: num(l.base_speed_rad_s), k: num(l.k) },
+            format!(
+                "line follower: {} · base speed {} rad/s · K {}",
+                if l.following { "following" } else { "off" },
+                l.base_speed_rad_s,
+                l.k
+            ),
+        ),
+        None if line_written => {
+            eprintln!("no read-back of the line follower (LineParams) received");
+            failures += 1;
+        }
+        None => {}
     }
     session.close();
     Ok(if failures == 0 { 0 } else { 1 })

@@ -299,6 +299,8 @@ mod tests {
             reference_rad_s: [vec![f64::NAN; n], vec![f64::NAN; n]],
             gains: None,
             note: None,
+            line: Default::default(),
+            lap_marks: Vec::new(),
         };
         let report = analyse(vec![run]);
         let mut a = report.motors[0].clone();

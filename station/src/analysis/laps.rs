@@ -2,16 +2,46 @@
 //! mean wheel speed ω̄, mean speed `r·ω̄`, and the distance by the lab's method (`r·ω̄·T`)
 //! beside the odometry's. Pure: a run's samples in, figures out.
 //!
-//! A lap is found from odometry closing on itself: the path leaves the lap's start by more
-//! than [`AWAY_M`] and comes back within [`CLOSE_M`] of it. On a real track odometry drifts
-//! (the lab's laps turn about 310° where the track turns 360°), so a run whose path never
-//! closes gets the whole-run figures alone, and says why.
+//! Laps are found, best first: from the start line in the line byte (every photodiode lit for
+//! [`START_LINE_TICKS`] ticks or more); from the lap marks the student made (the `L` key); or,
+//! failing both, from odometry closing on itself: the path leaves the lap's start by more than
+//! [`AWAY_M`] and comes back within [`CLOSE_M`] of it. On a real track odometry drifts (the
+//! lab's laps turn about 310° where the track turns 360°), so a run whose path never closes and
+//! that has neither gets the whole-run figures alone, and says why.
 
 use protocol::contract::WHEEL_RADIUS_M;
 use serde::Serialize;
 
 use super::steps::AT_CLAMP_V;
 use crate::odometry::{self, Pose};
+use crate::store::LineSeries;
+
+/// Consecutive ticks on the start line that make a crossing (one is a glint).
+pub const START_LINE_TICKS: usize = 2;
+/// Two start-line crossings closer than this are the same one (the robot weaving over it).
+pub const MIN_LAP_S: f64 = 2.0;
+
+/// How a run's laps were found.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum LapSource {
+    /// The start line in the line byte.
+    StartLine,
+    /// The student's lap marks (the `L` key).
+    Marks,
+    /// Odometry closing on itself.
+    Odometry,
+}
+
+impl LapSource {
+    pub fn describe(self) -> &'static str {
+        match self {
+            LapSource::StartLine => "from the start line in the line byte (six photodiodes lit or more)",
+            LapSource::Marks => "from the lap marks (the L key)",
+            LapSource::Odometry => "where odometry closes on itself",
+        }
+    }
+}
 
 /// How far the path must leave a lap's start before a return counts as closing it, m.
 pub const AWAY_M: f64 = 0.5;
@@ -123,18 +153,98 @@ pub fn closings(poses: &[Pose]) -> Vec<usize> {
     out
 }
 
-/// The laps odometry finds in a run, each with its figures; the fastest is marked. Voltages,
-/// where known (finite), give each lap's time on the clamp.
+/// The times at which the sensor bar's centre crossed the start line, [`MIN_LAP_S`] apart at
+/// least: the middle of each run of [`START_LINE_TICKS`] ticks or more on it
+/// ([`crate::line::is_start_line`]), its ends placed between ticks by the number of lit
+/// photodiodes either side (a bar meeting the line askew lights them one after another, so
+/// the count tells how far into a tick the threshold was passed). On the simulated tracks this
+/// puts each crossing within 4 ms of the ground truth's spread, where the ticks alone give 10.
+pub fn start_line_crossings(line: &LineSeries) -> Vec<f64> {
+    let mut out: Vec<f64> = Vec::new();
+    let mut k = 0;
+    let n = line.line.len();
+    while k < n {
+        if !crate::line::is_start_line(line.line[k]) {
+            k += 1;
+            continue;
+        }
+        let first = k;
+        while k < n && crate::line::is_start_line(line.line[k]) {
+            k += 1;
+        }
+        let t = crossing_within(line, first, k - 1);
+        if k - first >= START_LINE_TICKS && out.last().is_none_or(|last| t - last >= MIN_LAP_S) {
+            out.push(t);
+        }
+    }
+    out
+}
+
+/// The middle of the run of ticks `first..=last` on the start line, each end placed within its
+/// tick by how the lit count passed the threshold (linearly between the ticks either side).
+fn crossing_within(line: &LineSeries, first: usize, last: usize) -> f64 {
+    let count = |k: usize| f64::from(line.line[k].count_ones());
+    let threshold = f64::from(crate::line::START_LINE_LIT) - 0.5;
+    let dt = |k: usize| line.t_s.get(k + 1).map_or(0.01, |t| t - line.t_s[k]);
+    let passed = |below: f64, above: f64| ((threshold - below) / (above - below)).clamp(0.0, 1.0);
+    let start = match first.checked_sub(1) {
+        Some(p) => line.t_s[first] - dt(p) * (1.0 - passed(count(p), count(first))),
+        None => line.t_s[first] - 0.5 * dt(first),
+    };
+    let end = match line.line.get(last + 1) {
+        Some(_) => line.t_s[last] + dt(last) * (1.0 - passed(count(last + 1), count(last))),
+        None => line.t_s[last] + 0.5 * dt(last),
+    };
+    0.5 * (start + end)
+}
+
+/// A run's laps, found the best way it allows (see the module), each with its figures; the
+/// fastest is marked. `marks` are the student's lap marks (session times). Voltages, where
+/// known (finite), give each lap's time on the clamp.
+pub fn laps_of(
+    t_s: &[f64],
+    w: [&[f64]; 2],
+    voltage_v: Option<[&[f64]; 2]>,
+    line: &LineSeries,
+    marks: &[f64],
+) -> (LapSource, Vec<Lap>) {
+    let index = |t: f64| t_s.partition_point(|&x| x < t).min(t_s.len().saturating_sub(1));
+    let crossings = start_line_crossings(line);
+    let (source, bounds) = if crossings.len() >= 2 {
+        (LapSource::StartLine, crossings.iter().map(|&t| index(t)).collect())
+    } else if marks.len() >= 2 {
+        (LapSource::Marks, marks.iter().map(|&t| index(t)).collect())
+    } else {
+        let poses = odometry::integrate(t_s, w[0], w[1]);
+        let mut b = vec![0];
+        b.extend(closings(&poses));
+        (LapSource::Odometry, b)
+    };
+    (source, laps_between(t_s, w, voltage_v, line, &bounds))
+}
+
+/// The laps odometry finds in a run (see [`laps_of`] for the line byte and marks).
 pub fn laps(t_s: &[f64], w: [&[f64]; 2], voltage_v: Option<[&[f64]; 2]>) -> Vec<Lap> {
+    laps_of(t_s, w, voltage_v, &LineSeries::default(), &[]).1
+}
+
+/// Laps from sample `bounds[i]` to `bounds[i + 1]`, with the line's figures where it has ticks.
+fn laps_between(
+    t_s: &[f64],
+    w: [&[f64]; 2],
+    voltage_v: Option<[&[f64]; 2]>,
+    line: &LineSeries,
+    bounds: &[usize],
+) -> Vec<Lap> {
     let poses = odometry::integrate(t_s, w[0], w[1]);
-    let mut bounds = vec![0];
-    bounds.extend(closings(&poses));
     let mut out: Vec<Lap> = bounds
         .windows(2)
         .enumerate()
+        .filter(|(_, ab)| ab[1] > ab[0])
         .map(|(i, ab)| {
             let (a, b) = (ab[0], ab[1] + 1);
             let f = figures(t_s, w, &poses, a, b);
+            let lf = line_figures(line, t_s[a], t_s[b.min(t_s.len()) - 1]);
             Lap {
                 lap: i + 1,
                 start_s: t_s[a],
@@ -143,9 +253,9 @@ pub fn laps(t_s: &[f64], w: [&[f64]; 2], voltage_v: Option<[&[f64]; 2]>) -> Vec<
                 mean_wheel_speed_rad_s: f.mean_wheel_speed_rad_s,
                 distance_m: f.distance_m,
                 odometry_distance_m: f.odometry_distance_m,
-                line_lost: None,
-                line_lost_s: None,
-                yaw_error_rms: None,
+                line_lost: lf.map(|l| l.0),
+                line_lost_s: lf.map(|l| l.1),
+                yaw_error_rms: lf.map(|l| l.2),
                 clamped_s: voltage_v.and_then(|v| clamped_s(t_s, v, a, b)),
             }
         })
@@ -156,6 +266,27 @@ pub fn laps(t_s: &[f64], w: [&[f64]; 2], voltage_v: Option<[&[f64]; 2]>) -> Vec<
         l.best = true;
     }
     out
+}
+
+/// The line's figures between two times: how often the line was lost (runs of ticks with no
+/// photodiode lit), for how long in all, and the yaw error's RMS; `None` without ticks there.
+fn line_figures(line: &LineSeries, from_s: f64, to_s: f64) -> Option<(usize, f64, f64)> {
+    let (i, j) = (line.t_s.partition_point(|&t| t < from_s), line.t_s.partition_point(|&t| t < to_s));
+    if j <= i {
+        return None;
+    }
+    let (mut lost, mut lost_s, mut sq) = (0usize, 0.0, 0.0);
+    for k in i..j {
+        let e = f64::from(line.yaw_error[k]);
+        sq += e * e;
+        if line.line[k] == 0 {
+            if k == i || line.line[k - 1] != 0 {
+                lost += 1;
+            }
+            lost_s += line.t_s.get(k + 1).map_or(0.01, |t| t - line.t_s[k]);
+        }
+    }
+    Some((lost, lost_s, (sq / (j - i) as f64).sqrt()))
 }
 
 /// Time either motor spent at the ±6 V clamp over samples `a..b`; `None` when a voltage is

@@ -32,6 +32,10 @@ pub struct RunData {
     pub gains: Option<([f32; 2], [f32; 2], bool)>,
     /// What was wrong with the file but did not stop the analysis.
     pub note: Option<String>,
+    /// Protocol v3: the line follower's ticks (empty where the run has none).
+    pub line: crate::store::LineSeries,
+    /// The student's lap marks (the `L` key), session times.
+    pub lap_marks: Vec<f64>,
 }
 
 impl RunData {
@@ -242,6 +246,8 @@ impl RunData {
             reference_rad_s: [col(Signal::Reference(0)), col(Signal::Reference(1))],
             gains: store.params.map(|p| (p.kp, p.ki, p.anti_windup)),
             note,
+            line: store.line.series.since(s.t_s.get(from).copied().unwrap_or(f64::INFINITY)),
+            lap_marks: store.lap_marks(),
         }
     }
 }
@@ -310,5 +316,7 @@ fn load_csv(path: &Path) -> Result<RunData, AnalysisError> {
         reference_rad_s: [r1, r2],
         gains: None,
         note: None,
+        line: Default::default(),
+        lap_marks: Vec::new(),
     })
 }

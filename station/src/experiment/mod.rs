@@ -415,7 +415,8 @@ mod tests {
     use model::EffectsSpec;
 
     fn session() -> Session {
-        let source = Source::Sim { effects: EffectsSpec::lab(), seed: 9, clock: Clock::Stepped, demo: false };
+        let source =
+            Source::Sim { effects: EffectsSpec::lab(), seed: 9, clock: Clock::Stepped, demo: false, track: None };
         let config = LinkConfig { source, legacy: None };
         let mut s = Session::new(std::sync::Arc::new(|| {}));
         s.attach(LinkHandle::stepped(config.clone()).unwrap(), config);

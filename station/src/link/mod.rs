@@ -53,6 +53,8 @@ pub enum Source {
         seed: u64,
         clock: Clock,
         demo: bool,
+        /// A line-following track the simulated robot drives on (its line sensor reads it).
+        track: Option<Box<model::track::Track>>,
     },
     Serial {
         path: String,
@@ -67,7 +69,7 @@ pub enum Source {
 impl Source {
     /// The built-in robot with every effect the lab measured.
     pub fn demo() -> Self {
-        Source::Sim { effects: EffectsSpec::lab(), seed: 1, clock: Clock::RealTime, demo: true }
+        Source::Sim { effects: EffectsSpec::lab(), seed: 1, clock: Clock::RealTime, demo: true, track: None }
     }
 }
 
@@ -337,8 +339,14 @@ struct HungUp;
 
 fn open(source: &Source, legacy: bool) -> std::io::Result<Box<dyn Transport>> {
     Ok(match source {
-        Source::Sim { effects, seed, clock, demo } => Box::new(transport::Sim::new(
-            SimOptions { effects: *effects, seed: *seed, legacy, ..SimOptions::default() },
+        Source::Sim { effects, seed, clock, demo, track } => Box::new(transport::Sim::new(
+            SimOptions {
+                effects: *effects,
+                seed: *seed,
+                legacy,
+                track: track.as_deref().cloned(),
+                ..SimOptions::default()
+            },
             *clock,
             *demo,
         )),

@@ -6,7 +6,7 @@ use super::*;
 /// keeps every command outcome, in order, for when the station catches up.
 #[test]
 fn a_stalled_station_costs_samples_never_a_blocked_port() {
-    let source = Source::Sim { effects: EffectsSpec::none(), seed: 3, clock: Clock::Stepped, demo: false };
+    let source = Source::Sim { effects: EffectsSpec::none(), seed: 3, clock: Clock::Stepped, demo: false, track: None };
     let mut link = LinkHandle::stepped(LinkConfig { source, legacy: None }).expect("a stepped link");
     link.pump(50);
     for k in [protocol::Key::Digit1, protocol::Key::Digit2, protocol::Key::Hash] {
@@ -40,7 +40,7 @@ fn a_stalled_station_costs_samples_never_a_blocked_port() {
 /// station refuses at once with the reason; after it, a SetVoltage goes out and is confirmed.
 #[test]
 fn set_voltage_waits_for_a_v2_robot_and_its_limits() {
-    let source = Source::Sim { effects: EffectsSpec::none(), seed: 3, clock: Clock::Stepped, demo: false };
+    let source = Source::Sim { effects: EffectsSpec::none(), seed: 3, clock: Clock::Stepped, demo: false, track: None };
     let mut link = LinkHandle::stepped(LinkConfig { source, legacy: None }).expect("a stepped link");
     let volts = |v| Command::SetVoltage { motor: protocol::Motor::Left, voltage_v: v };
     let early = link.send(volts(1.0)).unwrap_err().to_string();

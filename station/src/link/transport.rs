@@ -54,7 +54,13 @@ impl Sim {
 
     fn tick(&mut self) {
         self.ticks += 1;
-        if self.demo {
+        if self.demo && self.options.track.is_some() {
+            // On a track the demo is a lap run: the robot starts following the line after a
+            // second, as a student starts it, and keeps going.
+            if self.ticks == 100 {
+                self.robot.start_line_following(&mut self.scratch);
+            }
+        } else if self.demo {
             let phase = self.ticks % DEMO_PERIOD_TICKS;
             if let Some((_, keys)) = DEMO_SCRIPT.iter().find(|(at, _)| *at == phase) {
                 let keys: Vec<protocol::Key> = keys.chars().filter_map(protocol::Key::from_char).collect();
@@ -114,10 +120,11 @@ impl Transport for Sim {
 
     fn describe(&self) -> String {
         format!(
-            "simulated robot ({}effects {}, seed {})",
+            "simulated robot ({}effects {}, seed {}{})",
             if self.options.legacy { "course firmware, " } else { "" },
             self.options.effects,
-            self.options.seed
+            self.options.seed,
+            self.options.track.as_ref().map_or_else(String::new, |t| format!(", on track {}", t.name))
         )
     }
 }

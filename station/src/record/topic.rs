@@ -6,7 +6,7 @@
 //! exhaustive, so nothing falls back to another topic in silence.
 
 use protocol::contract::names;
-use protocol::{Downlink, Uplink};
+use protocol::{Downlink, LineParams, LineSample, Uplink};
 use serde::Serialize;
 
 use super::schema::{AckJson, HelloJson, LogJson, ModeJson, ParamsJson, SampleJson};
@@ -26,11 +26,17 @@ pub enum Topic {
     Downlink,
     /// The station's own: what its model predicted for a step (not on the wire).
     Prediction,
+    /// Protocol v3: the line follower's tick (line byte, yaw error, yaw command).
+    Line,
+    /// Protocol v3: the line follower's read-back (following, base speed, K).
+    LineParams,
+    /// The station's own: a mark the student made (a lap).
+    Mark,
 }
 
 impl Topic {
     /// Every JSON topic, in the order of their Foxglove channel ids (1, 2, …): append only.
-    pub const ALL: [Topic; 8] = [
+    pub const ALL: [Topic; 11] = [
         Topic::Hello,
         Topic::Sample,
         Topic::Ack,
@@ -39,6 +45,9 @@ impl Topic {
         Topic::Mode,
         Topic::Downlink,
         Topic::Prediction,
+        Topic::Line,
+        Topic::LineParams,
+        Topic::Mark,
     ];
 
     /// The topic's path in a recording, e.g. `/uplink/sample`.
@@ -52,6 +61,9 @@ impl Topic {
             Topic::Mode => names::MODE,
             Topic::Downlink => names::DOWNLINK,
             Topic::Prediction => names::PREDICTION,
+            Topic::Line => names::LINE,
+            Topic::LineParams => names::LINE_PARAMS,
+            Topic::Mark => names::MARK,
         }
     }
 
@@ -66,6 +78,9 @@ impl Topic {
             Topic::Mode => "Mode",
             Topic::Downlink => "Downlink",
             Topic::Prediction => "Prediction",
+            Topic::Line => "Line",
+            Topic::LineParams => "LineParams",
+            Topic::Mark => "Mark",
         }
     }
 
@@ -86,6 +101,9 @@ impl Topic {
             Topic::Mode => schemars::schema_for!(ModeJson),
             Topic::Prediction => schemars::schema_for!(crate::recorded::Prediction),
             Topic::Downlink => schemars::schema_for!(Downlink),
+            Topic::Line => schemars::schema_for!(LineSample),
+            Topic::LineParams => schemars::schema_for!(LineParams),
+            Topic::Mark => schemars::schema_for!(crate::recorded::Mark),
         };
         schema.insert("title".into(), self.schema_name().into());
         schema.to_value().to_string()
@@ -155,6 +173,9 @@ impl Topic {
             }
             Topic::Mode => up(Uplink::Mode { open_loop: serde_json::from_slice::<ModeJson>(data).ok()?.open_loop }),
             Topic::Downlink => at(Event::Downlink(serde_json::from_slice::<Downlink>(data).ok()?)),
+            Topic::Line => up(Uplink::Line(serde_json::from_slice(data).ok()?)),
+            Topic::LineParams => up(Uplink::LineParams(serde_json::from_slice(data).ok()?)),
+            Topic::Mark => at(Event::Recorded(StationRecord::Mark(serde_json::from_slice(data).ok()?))),
         }
     }
 }
@@ -172,6 +193,9 @@ enum Message<'a> {
     Mode(ModeJson),
     Prediction(&'a crate::recorded::Prediction),
     Downlink(&'a Downlink),
+    Line(&'a LineSample),
+    LineParams(&'a LineParams),
+    Mark(&'a crate::recorded::Mark),
 }
 
 impl<'a> Message<'a> {
@@ -193,6 +217,8 @@ impl<'a> Message<'a> {
                 Uplink::Params(p) => (Topic::Params, *t, Message::Params(p)),
                 Uplink::Log { text } => (Topic::Log, *t, Message::Log(LogJson { text: text.as_str().to_owned() })),
                 Uplink::Mode { open_loop } => (Topic::Mode, *t, Message::Mode(ModeJson { open_loop: *open_loop })),
+                Uplink::Line(l) => (Topic::Line, *t, Message::Line(l)),
+                Uplink::LineParams(p) => (Topic::LineParams, *t, Message::LineParams(p)),
             },
             Event::Recorded(r) => return Message::of_station(r),
             Event::Legacy { seq, t_us, sample } => {
@@ -212,6 +238,7 @@ impl<'a> Message<'a> {
             StationRecord::Prediction(p) => {
                 Some((Topic::Prediction, crate::link::host_time_ns(), Message::Prediction(p)))
             }
+            StationRecord::Mark(m) => Some((Topic::Mark, crate::link::host_time_ns(), Message::Mark(m))),
             StationRecord::Metadata { .. } => None,
         }
     }

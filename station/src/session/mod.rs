@@ -507,6 +507,14 @@ impl Session {
 
     /// Sends a command; a refusal before it leaves (no link, out of limits, a replay) goes
     /// into the store's command list at once, as the robot's answers do.
+    /// Marks a lap here (the `L` key, the Lap button): recorded, served and stored like the
+    /// station's other records, so `laps` and a replay find it.
+    pub fn mark_lap(&mut self) {
+        self.take_station(crate::recorded::StationRecord::Mark(crate::recorded::Mark {
+            kind: crate::recorded::MarkKind::Lap,
+        }));
+    }
+
     pub fn send(&mut self, cmd: Command) {
         let result = match (&self.link, &self.store.link) {
             // A link still opening (`Idle` with a link) takes commands: they wait for it.
@@ -752,7 +760,13 @@ mod tests {
     fn a_key_while_the_link_is_down_is_not_sent_and_says_so_at_once() {
         let mut s = Session::new(std::sync::Arc::new(|| {}));
         s.send(Command::Key(Key::Digit1));
-        let source = Source::Sim { effects: model::EffectsSpec::none(), seed: 1, clock: Clock::Stepped, demo: false };
+        let source = Source::Sim {
+            effects: model::EffectsSpec::none(),
+            seed: 1,
+            clock: Clock::Stepped,
+            demo: false,
+            track: None,
+        };
         let config = LinkConfig { source, legacy: None };
         s.attach(LinkHandle::stepped(config.clone()).expect("a stepped link"), config);
         s.store.link = LinkState::Lost("unplugged".into());
@@ -773,7 +787,13 @@ mod tests {
     #[test]
     fn a_step_is_predicted_only_for_gains_the_robot_confirmed() {
         let mut s = Session::new(std::sync::Arc::new(|| {}));
-        let source = Source::Sim { effects: model::EffectsSpec::none(), seed: 1, clock: Clock::Stepped, demo: false };
+        let source = Source::Sim {
+            effects: model::EffectsSpec::none(),
+            seed: 1,
+            clock: Clock::Stepped,
+            demo: false,
+            track: None,
+        };
         let config = LinkConfig { source, legacy: None };
         s.attach(LinkHandle::stepped(config.clone()).expect("a stepped link"), config);
         // kp 60 is past the firmware's limit: refused before it leaves.

@@ -5,6 +5,7 @@
 //! live or replayed alike.
 
 pub mod decimate;
+pub mod line;
 
 use std::collections::VecDeque;
 
@@ -13,6 +14,7 @@ use protocol::{Downlink, Params, Sample, Status, Uplink};
 
 use crate::link::{Command, CommandEvent, Event, Failure, Inbound, Lifecycle};
 pub use decimate::{Columns, Trace, columns, decimate, decimate_columns, plan};
+pub use line::{LineSeries, LineState};
 
 /// The eight plotted signals. Index order is the column order.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
@@ -176,6 +178,8 @@ pub enum MarkerKind {
         ki: f32,
     },
     AntiWindup(bool),
+    /// The student marked a lap (the `L` key).
+    Lap,
     LinkLost,
     LinkBack,
     /// `t_us` or `seq` went backwards: the robot rebooted (or was reflashed).
@@ -190,6 +194,7 @@ impl MarkerKind {
             }
             MarkerKind::Gains { motor, kp, ki } => format!("gains {}: kp {kp}, ki {ki}", motor.number()),
             MarkerKind::AntiWindup(on) => format!("anti-windup {}", if *on { "on" } else { "off" }),
+            MarkerKind::Lap => "lap".into(),
             MarkerKind::LinkLost => "link lost".into(),
             MarkerKind::LinkBack => "link back".into(),
             MarkerKind::Reboot => "robot rebooted".into(),
@@ -340,6 +345,8 @@ pub struct Store {
     pub open_loop: [bool; 2],
     /// What the station's model predicted for steps of this session (live or replayed).
     pub predictions: Vec<crate::recorded::Prediction>,
+    /// Protocol v3: the line follower's ticks and read-back.
+    pub line: LineState,
     pub markers: Vec<Marker>,
     /// Robot `Log` messages, bad frames and link notes, newest last.
     pub log: VecDeque<(f64, String)>,
@@ -481,6 +488,24 @@ impl Store {
                     }
                     self.open_loop = open_loop;
                 }
+            }
+            Uplink::Line(l) => {
+                // The sample of the same tick came first; a Line without it (a dropped sample)
+                // is placed one period after the last one.
+                let t = match self.series.seq.last() {
+                    Some(&seq) if seq == l.seq => self.last_t_s(),
+                    Some(&seq) => self.last_t_s() + f64::from(l.seq.wrapping_sub(seq)) * 0.01,
+                    None => 0.0,
+                };
+                self.line.series.push(t, &l);
+            }
+            Uplink::LineParams(p) => {
+                if self.line.params != Some(p) {
+                    let t = self.event_t_s(host_time_ns);
+                    let how = if p.following { "on" } else { "off" };
+                    self.note(t, format!("line following {how}: base speed {} rad/s, K = {}", p.base_speed_rad_s, p.k));
+                }
+                self.line.params = Some(p);
             }
         }
     }
@@ -631,8 +656,19 @@ impl Store {
     pub fn ingest_station(&mut self, record: crate::recorded::StationRecord) {
         match record {
             crate::recorded::StationRecord::Prediction(p) => self.predictions.push(*p),
+            crate::recorded::StationRecord::Mark(m) => match m.kind {
+                crate::recorded::MarkKind::Lap => {
+                    let t_s = self.last_t_s();
+                    self.markers.push(Marker { t_s, kind: MarkerKind::Lap });
+                }
+            },
             crate::recorded::StationRecord::Metadata { .. } => {}
         }
+    }
+
+    /// The session times of the student's lap marks.
+    pub fn lap_marks(&self) -> Vec<f64> {
+        self.markers.iter().filter(|m| m.kind == MarkerKind::Lap).map(|m| m.t_s).collect()
     }
 
     /// A command refused before it was sent (limits, legacy source), shown like any other.
