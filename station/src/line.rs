@@ -3,8 +3,8 @@
 //! [`crate::analysis::laps`].
 
 pub use firmware_shim::line::{LAB_BASE_SPEED_RAD_S, LAB_K, PITCH_M, SENSOR_AHEAD_M, SENSORS, esl_m, yaw_error};
-pub use firmware_shim::sim::{TrackArgError, track_from_arg};
-pub use model::track::{BUILT_IN, Track};
+pub use firmware_shim::sim::{START_BEFORE_M, TrackArgError, track_from_arg};
+pub use model::track::{BUILT_IN, START_LINE_ACROSS_M, Track};
 
 /// Photodiodes that must be lit for the start line: a 2 cm line under an 8 mm pitch lights 3 at
 /// most, the start line across the track all 8 — or 6 or 7 when the robot meets it a little

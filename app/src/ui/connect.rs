@@ -55,7 +55,20 @@ pub fn connect_ui(ui: &mut Ui, form: &mut ConnectForm, ports: &[PortInfo], conne
                 let seed = ui.label("seed").id;
                 ui.add(egui::DragValue::new(&mut form.seed)).labelled_by(seed);
                 ui.checkbox(&mut form.demo, "demo keys")
-                    .on_hover_text("The robot presses its own keypad on a script until you send a command");
+                    .on_hover_text("The robot presses its own keypad on a script until you send a command (on a track: it starts following the line)");
+                let track = ui.label("track").id;
+                let shown = if form.track.is_empty() { "none".to_owned() } else { form.track.clone() };
+                ComboBox::from_id_salt("track")
+                    .selected_text(shown)
+                    .show_ui(ui, |ui| {
+                        ui.selectable_value(&mut form.track, String::new(), "none");
+                        for name in station::line::BUILT_IN {
+                            ui.selectable_value(&mut form.track, name.to_owned(), name);
+                        }
+                    })
+                    .response
+                    .labelled_by(track)
+                    .on_hover_text("A line-following track for the robot's line sensor (gui --track FILE for your own)");
             }
             SourceKind::Serial => {
                 let selected = ports

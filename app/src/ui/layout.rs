@@ -6,8 +6,8 @@ use egui::RichText;
 use super::gains::{GainsForm, GainsState};
 use super::keypad::KeypadState;
 use super::{
-    Intent, StationApp, analysis, experiment, experiment_blocked, foxglove, gains, keypad, path, plots, rec_ui, redraw,
-    replay, saved_ui, status, steps, tune,
+    Intent, StationApp, analysis, experiment, experiment_blocked, foxglove, gains, keypad, line, path, plots, rec_ui,
+    redraw, replay, saved_ui, status, steps, tune,
 };
 
 impl StationApp {
@@ -19,6 +19,17 @@ impl StationApp {
         }
         if self.session.experiment().is_some() && ui.ctx().input(|i| i.key_pressed(egui::Key::Escape)) {
             intents.push(Intent::AbortExperiment);
+        }
+        // `L` marks a lap, live, unless a text field has the focus.
+        let typing = ui.ctx().memory(|m| m.focused().is_some());
+        let live = self.session.link().is_some() && !self.session.replaying();
+        if live
+            && !typing
+            && ui
+                .ctx()
+                .input(|i| i.events.iter().any(|e| matches!(e, egui::Event::Text(t) if t.eq_ignore_ascii_case("l"))))
+        {
+            intents.push(Intent::MarkLap);
         }
         intents
     }
@@ -124,6 +135,7 @@ impl StationApp {
             // The (read-only) fields show the values of the moment, not the first read-back.
             self.gains = GainsForm::default();
         }
+        let on_track = self.session.track().is_some();
         let store = self.session.store();
         let moment = store.moment(at);
         egui::Panel::right("controls").resizable(true).default_size(330.0).show(ui, |ui| {
@@ -142,6 +154,28 @@ impl StationApp {
                     GainsState { params: moment.params.as_ref(), recent: &moment.commands, enabled: can_command };
                 intents.extend(gains::gains_ui(ui, &mut self.gains, &state));
                 ui.separator();
+                // The line follower, for a robot that speaks v3 or a session that has its ticks.
+                let v3 = store.robot.as_ref().is_some_and(|r| r.protocol >= 3);
+                let has_line = !store.line.series.is_empty() || store.line.params.is_some();
+                // Open from the start for a robot on a track, or a session that followed a line.
+                let open_line = !store.line.series.is_empty() || on_track;
+                if v3 || has_line {
+                    let state = line::LineState {
+                        params: store.line.params,
+                        now: at.map_or_else(
+                            || store.line.series.t_s.last().and_then(|&t| store.line.series.at(t)),
+                            |t| store.line.series.at(t),
+                        ),
+                        series: &store.line.series,
+                        at_t_s: at,
+                        recent: &moment.commands,
+                        enabled: can_command,
+                    };
+                    egui::CollapsingHeader::new("Line follower").default_open(open_line).show(ui, |ui| {
+                        intents.extend(line::line_ui(ui, &mut self.line, &state));
+                    });
+                    ui.separator();
+                }
                 let tune_state = tune::TuneState {
                     motors: self.session.analysis().outcome().map(|o| o.report.motors.as_slice()),
                     params: store.params.as_ref(),
@@ -200,7 +234,7 @@ impl StationApp {
                     store.series.len(),
                 ));
             } else if self.path.show {
-                path::path_ui(ui, store, &mut self.path, at);
+                path::path_ui(ui, store, &mut self.path, at, self.session.track());
             } else {
                 plots::plots_ui(ui, store, &mut self.view, self.session.shown_until_t_s(), at);
             }

@@ -10,6 +10,7 @@ pub mod foxglove;
 pub mod gains;
 pub mod keypad;
 mod layout;
+pub mod line;
 pub mod path;
 pub mod plots;
 pub mod redraw;
@@ -39,6 +40,8 @@ use station::settings::SourceSettings;
 pub enum Intent {
     Key(Key),
     Send(Command),
+    /// Mark a lap at this moment (the `L` key, the Lap button).
+    MarkLap,
     Connect(LinkConfig),
     Disconnect,
     RefreshPorts,
@@ -106,6 +109,7 @@ pub struct StationApp {
     pub session: Session,
     pub view: PlotView,
     pub gains: GainsForm,
+    pub line: line::LineForm,
     pub connect: ConnectForm,
     ports: Vec<PortInfo>,
     pub open_dialog: OpenDialog,
@@ -143,6 +147,7 @@ impl StationApp {
             session: Session::new(waker),
             view,
             gains: GainsForm::default(),
+            line: line::LineForm::default(),
             connect: settings.connect,
             ports: ports::list(),
             open_dialog: OpenDialog::default(),
@@ -213,6 +218,7 @@ impl StationApp {
         match intent {
             Intent::Key(k) => self.session.send(Command::Key(k)),
             Intent::Send(c) => self.session.send(c),
+            Intent::MarkLap => self.session.mark_lap(),
             Intent::Connect(c) => {
                 self.session.connect(c);
                 self.forget_session();

@@ -1,18 +1,30 @@
 //! Where the robot went: the wheel speeds integrated into its track (differential-drive
-//! odometry), live or up to the replay's cursor, coloured by time or by speed, with the pose
-//! at the cursor marked.
+//! odometry), live or up to the replay's cursor, coloured by time, by speed or by the line
+//! follower's yaw error, with the pose at the cursor marked. On a known line-following track
+//! (the built-in robot's) the track is drawn under it, and the path starts where the robot
+//! was put on it.
 
 use egui::{Color32, Ui};
 use egui_plot::{Legend, Line, Plot, PlotPoints, Points};
+use station::line::Track;
 use station::odometry::{self, Pose};
 use station::store::{Signal, Store};
+
+/// What the path's colour shows.
+#[derive(Debug, Default, Clone, Copy, PartialEq, Eq)]
+pub enum Colour {
+    #[default]
+    Time,
+    Speed,
+    /// The line follower's yaw error: how far off the line the robot was there.
+    YawError,
+}
 
 /// The view's state.
 #[derive(Debug, Default, Clone, PartialEq)]
 pub struct PathView {
     pub show: bool,
-    /// Colour by speed instead of by time.
-    pub by_speed: bool,
+    pub colour: Colour,
 }
 
 /// Points drawn at most: a long session is thinned evenly (the pose itself is exact).
@@ -32,12 +44,38 @@ fn gradient(x: f64) -> Color32 {
     Color32::from_rgb(lerp(0x1f, 0xff), lerp(0x77, 0x7f), lerp(0xb4, 0x0e))
 }
 
-pub fn path_ui(ui: &mut Ui, store: &Store, view: &mut PathView, until_t_s: Option<f64>) {
-    let poses = poses(store, until_t_s);
+/// `poses` placed on `track` where the robot started (the built-in robot starts
+/// [`firmware_shim`'s] 15 cm before its start line, heading along it).
+fn on_track(poses: Vec<Pose>, track: &Track) -> Vec<Pose> {
+    let (x0, y0, h0) = track.pose_at(-station::line::START_BEFORE_M);
+    let (s, c) = h0.sin_cos();
+    poses
+        .into_iter()
+        .map(|p| Pose {
+            x_m: x0 + c * p.x_m - s * p.y_m,
+            y_m: y0 + s * p.x_m + c * p.y_m,
+            heading_rad: p.heading_rad + h0,
+            ..p
+        })
+        .collect()
+}
+
+pub fn path_ui(ui: &mut Ui, store: &Store, view: &mut PathView, until_t_s: Option<f64>, track: Option<&Track>) {
+    let poses = match track {
+        Some(t) => on_track(poses(store, until_t_s), t),
+        None => poses(store, until_t_s),
+    };
+    let has_line = !store.line.series.is_empty();
+    if view.colour == Colour::YawError && !has_line {
+        view.colour = Colour::Time;
+    }
     ui.horizontal(|ui| {
         ui.heading("Path");
-        ui.selectable_value(&mut view.by_speed, false, "colour by time");
-        ui.selectable_value(&mut view.by_speed, true, "colour by speed");
+        ui.selectable_value(&mut view.colour, Colour::Time, "colour by time");
+        ui.selectable_value(&mut view.colour, Colour::Speed, "colour by speed");
+        if has_line {
+            ui.selectable_value(&mut view.colour, Colour::YawError, "colour by yaw error");
+        }
         match poses.last() {
             Some(p) => {
                 let distance = odometry::distance_m(&poses);
@@ -69,10 +107,23 @@ pub fn path_ui(ui: &mut Ui, store: &Store, view: &mut PathView, until_t_s: Optio
         odometry::forward_speed_m_s(w(0), w(1))
     };
     let top_speed = thin.iter().map(|p| speed_of(p).abs()).fold(1e-9, f64::max);
+    let yaw_of = |p: &Pose| store.line.series.at(p.t_s).map_or(0.0, |l| f64::from(l.yaw_error).abs());
+    // The largest yaw error the sensor can give (28 mm over 85 mm) is full orange.
+    let top_yaw = f64::from(station::line::yaw_error(0b0000_0001));
     let (t0, t1) = (thin.first().map_or(0.0, |p| p.t_s), thin.last().map_or(1.0, |p| p.t_s));
     super::axes::with_axes(Plot::new("path").data_aspect(1.0).legend(Legend::default()), "x [m]", "y [m]").show(
         ui,
         |plot| {
+            if let Some(t) = track {
+                let line: Vec<[f64; 2]> = t.centreline().step_by(5).map(|(x, y)| [x, y]).collect();
+                plot.line(
+                    Line::new(format!("track {}", t.name), PlotPoints::from(line)).color(Color32::GRAY).width(4.0),
+                );
+                let across = station::line::START_LINE_ACROSS_M / 2.0;
+                plot.line(
+                    Line::new("start line", vec![[0.0, -across], [0.0, across]]).color(Color32::WHITE).width(3.0),
+                );
+            }
             let per = thin.len().div_ceil(CHUNKS).max(2);
             for chunk in thin.chunks(per).enumerate().map(|(i, c)| (i, c, thin.get((i + 1) * per))) {
                 let (_, points, next) = chunk;
@@ -81,12 +132,12 @@ pub fn path_ui(ui: &mut Ui, store: &Store, view: &mut PathView, until_t_s: Optio
                     pts.push([n.x_m, n.y_m]);
                 }
                 let mid = points[points.len() / 2];
-                let c = if view.by_speed {
-                    gradient(speed_of(mid).abs() / top_speed)
-                } else {
-                    gradient((mid.t_s - t0) / (t1 - t0).max(1e-9))
+                let c = match view.colour {
+                    Colour::Speed => gradient(speed_of(mid).abs() / top_speed),
+                    Colour::YawError => gradient(yaw_of(mid) / top_yaw),
+                    Colour::Time => gradient((mid.t_s - t0) / (t1 - t0).max(1e-9)),
                 };
-                plot.line(Line::new("track", PlotPoints::from(pts)).color(c).width(2.0));
+                plot.line(Line::new("odometry", PlotPoints::from(pts)).color(c).width(2.0));
             }
             if let Some(p) = poses.last() {
                 plot.points(Points::new("robot", vec![[p.x_m, p.y_m]]).radius(5.0).color(Color32::WHITE));

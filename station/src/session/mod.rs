@@ -481,6 +481,18 @@ impl Session {
         self.link.as_mut()
     }
 
+    /// The line-following track the session's robot drives on, when it is known: the built-in
+    /// robot's.
+    pub fn track(&self) -> Option<&crate::line::Track> {
+        if self.replaying() {
+            return None;
+        }
+        match &self.config()?.source {
+            crate::link::Source::Sim { track, .. } => track.as_deref(),
+            _ => None,
+        }
+    }
+
     pub fn config(&self) -> Option<&LinkConfig> {
         self.config.as_ref()
     }
