@@ -1105,6 +1105,8 @@ fn app_on_track(track: &str) -> StationApp {
     let track = station::line::Track::built_in(track).map(Box::new);
     let source = Source::Sim { effects: EffectsSpec::lab(), seed: 4, clock: Clock::Stepped, demo: false, track };
     let config = LinkConfig { source, legacy: None };
+    // The form shows the source, as `gui --track` fills it.
+    app.connect.source = station::settings::SourceSettings::from_config(&config);
     app.session.attach(LinkHandle::stepped(config.clone()).unwrap(), config);
     app
 }
@@ -1152,6 +1154,8 @@ fn the_line_follower_panel_lights_the_sensor_and_the_path_follows_the_track() {
     h.run_steps(1);
     let marks = h.state().session.store().lap_marks();
     assert_eq!(marks.len(), 1, "one mark per press");
+    // On round the lap (circuit A takes about 18 s), then the path.
+    advance(&mut h, 1600);
     h.get_by_role_and_label(Role::Button, "Path").click();
     h.run_steps(2);
     h.get_by_label("track circuit-a");

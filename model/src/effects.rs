@@ -204,7 +204,12 @@ impl FromStr for EffectsSpec {
 }
 
 impl fmt::Display for EffectsSpec {
+    /// `lab` for the lab's set, as it is typed (the window's form and status bar show it, and a
+    /// list of nine names overflowed them); otherwise the list, or `none`.
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        if *self == Self::lab() {
+            return f.write_str("lab");
+        }
         let mut first = true;
         for e in Effect::ALL {
             let Some(value) = self.get(e) else { continue };

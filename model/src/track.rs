@@ -286,6 +286,9 @@ pub struct TrackRobot {
     pub distance_m: f64,
     /// Each wheel's contact slips by this share of its turn (0 = pure rolling).
     pub slip: f64,
+    /// Where the wheels touch the ground, apart: the nominal track unless a test widens it
+    /// (tyres scrubbing in turns act so), which odometry with the nominal one cannot know.
+    pub track_width_m: f64,
     /// When the sensor bar's centre crossed the start line's centre, each after half a lap or
     /// more of driving: where a lap starts and the last one ends (the first starts lap 1). In
     /// the samples' time: the first step is the firmware's tick 0 at 0 s, and a crossing between
@@ -311,6 +314,7 @@ impl TrackRobot {
             heading_rad: h,
             distance_m: 0.0,
             slip: 0.0,
+            track_width_m: TRACK_WIDTH_M,
             crossings_s: Vec::new(),
             last_sensor_x_m: None,
             last_angle_rad: None,
@@ -330,7 +334,7 @@ impl TrackRobot {
         let dl = (wheel_angle_rad[0] - last[0]) * WHEEL_RADIUS_M * roll;
         let dr = (wheel_angle_rad[1] - last[1]) * WHEEL_RADIUS_M * roll;
         let ds = (dl + dr) / 2.0;
-        let dh = (dr - dl) / TRACK_WIDTH_M;
+        let dh = (dr - dl) / self.track_width_m;
         let mid = self.heading_rad + dh / 2.0;
         self.x_m += ds * libm::cos(mid);
         self.y_m += ds * libm::sin(mid);

@@ -23,11 +23,16 @@ pub fn integrate(t_s: &[f64], left_rad_s: &[f64], right_rad_s: &[f64]) -> Vec<Po
 /// The poses of a session's samples up to `until_t_s` (all of them live): what the path
 /// view draws.
 pub fn of_store(store: &crate::store::Store, until_t_s: Option<f64>) -> Vec<Pose> {
+    of_store_with(store, until_t_s, TRACK_M)
+}
+
+/// [`of_store`] with another track width (the effective one the laps show).
+pub fn of_store_with(store: &crate::store::Store, until_t_s: Option<f64>, track_m: f64) -> Vec<Pose> {
     use crate::store::Signal;
     let s = &store.series;
     let n = until_t_s.map_or(s.t_s.len(), |t| s.t_s.partition_point(|&x| x <= t));
     let col = |sig: Signal| s.trace(sig).values()[..n].iter().map(|v| f64::from(*v)).collect::<Vec<f64>>();
-    integrate(&s.t_s[..n], &col(Signal::Speed(0)), &col(Signal::Speed(1)))
+    integrate_with(&s.t_s[..n], &col(Signal::Speed(0)), &col(Signal::Speed(1)), WHEEL_RADIUS_M, track_m)
 }
 
 /// The robot's forward speed, m/s, from its wheel speeds (rad/s).

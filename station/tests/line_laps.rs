@@ -17,6 +17,11 @@ fn run(track: &str, seconds: f64) -> (Store, SimulatedRobot) {
     let mut robot = SimulatedRobot::new(&SimOptions { track: Track::built_in(track), ..SimOptions::default() });
     // The lab's Lab 5 recovery for a track with a missing stretch (report, Listing 19).
     robot.firmware_mut().set_lost_turn(track == "oval-dashed");
+    run_robot(robot, seconds)
+}
+
+/// [`run`] on a robot made by the caller.
+fn run_robot(mut robot: SimulatedRobot, seconds: f64) -> (Store, SimulatedRobot) {
     let mut store = Store::new();
     let mut bytes = Vec::new();
     let mut decoder = Decoder::<Uplink>::new();
@@ -96,4 +101,32 @@ fn a_dashed_track_loses_the_line_and_says_how_often() {
         assert!(l.line_lost.unwrap() >= 5, "lap {}: lost {:?}", l.lap, l.line_lost);
         assert!(l.line_lost_s.unwrap() > 0.2, "lap {}: lost for {:?} s", l.lap, l.line_lost_s);
     }
+}
+
+#[test]
+fn slipping_wheels_turn_odometry_short_and_the_effective_track_width_says_by_how_much() {
+    // Without slip the laps turn 360° and the width holds the nominal 0.165 m.
+    let (store, _) = run("oval", 75.0);
+    let data = RunData::from_store(&store, "oval".into(), 0, None);
+    let w = [data.speed_rad_s[0].as_slice(), data.speed_rad_s[1].as_slice()];
+    let (source, found) = laps::laps_of(&data.t_s, w, None, &data.line, &[]);
+    let t = laps::effective_track_width(&found, source).unwrap();
+    assert!(!t.differs && (t.effective_m - 0.165).abs() < 0.003, "{t:?}");
+    // The wheels turning the robot as if 0.165 · 310/360 m apart: odometry, with the nominal
+    // width, turns a lap by 310° as the lab's did, and the width comes out at that, its
+    // interval excluding the nominal.
+    let narrow = 0.165 * 310.0 / 360.0;
+    let mut robot = SimulatedRobot::new(&SimOptions { track: Track::built_in("oval"), ..SimOptions::default() });
+    robot.on_track_mut().unwrap().track_width_m = narrow;
+    let (store, _) = run_robot(robot, 75.0);
+    let data = RunData::from_store(&store, "wide".into(), 0, None);
+    let w = [data.speed_rad_s[0].as_slice(), data.speed_rad_s[1].as_slice()];
+    let (source, found) = laps::laps_of(&data.t_s, w, None, &data.line, &[]);
+    assert_eq!(source, LapSource::StartLine);
+    let t = laps::effective_track_width(&found, source).unwrap();
+    eprintln!("{t:?}");
+    assert!(t.differs, "{t:?}");
+    let [lo, hi] = t.interval_m.unwrap();
+    assert!(lo <= narrow + 0.003 && hi >= narrow - 0.003, "{t:?}");
+    assert!((t.turned_deg - 310.0).abs() < 5.0, "{t:?}");
 }

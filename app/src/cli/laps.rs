@@ -3,7 +3,7 @@
 //! it.
 
 use serde::Serialize;
-use station::analysis::laps::{self, Lap, LapSource, RunFigures};
+use station::analysis::laps::{self, Lap, LapSource, RunFigures, TrackWidth};
 use station::analysis::{LoadOptions, load_with};
 
 use super::args::LapsArgs;
@@ -19,6 +19,8 @@ struct RunJson {
     /// How the laps were found: `start_line`, `marks` or `odometry`.
     laps_from: LapSource,
     laps: Vec<Lap>,
+    /// The track width the robot turns with, from laps known to be one circuit each.
+    effective_track: Option<TrackWidth>,
 }
 
 #[derive(Debug, Serialize)]
@@ -41,6 +43,7 @@ pub fn run(args: &LapsArgs) -> anyhow::Result<()> {
             layout: run.note.clone(),
             whole: laps::whole_run(&run.t_s, w),
             laps_from,
+            effective_track: laps::effective_track_width(&found, laps_from),
             laps: found,
         });
     }
@@ -97,4 +100,7 @@ fn print_run(r: &RunJson) {
         );
     }
     println!("  * best lap");
+    if let Some(t) = &r.effective_track {
+        println!("  track width: {}", t.verdict);
+    }
 }

@@ -98,6 +98,16 @@ pub fn path_ui(ui: &mut Ui, store: &Store, view: &mut PathView, until_t_s: Optio
         protocol::contract::WHEEL_RADIUS_M,
         protocol::contract::TRACK_M
     ));
+    // Laps that say the robot turns with another track width: their path beside the raw one.
+    let width = station::analysis::laps::track_width_of_store(store).filter(|w| w.differs);
+    if let Some(w) = &width {
+        ui.small(format!("track width: {}", w.verdict));
+    }
+    let corrected: Vec<Pose> = match (&width, track) {
+        (Some(w), Some(t)) => on_track(odometry::of_store_with(store, until_t_s, w.effective_m), t),
+        (Some(w), None) => odometry::of_store_with(store, until_t_s, w.effective_m),
+        (None, _) => Vec::new(),
+    };
     let step = poses.len().div_ceil(MAX_POINTS).max(1);
     let thin: Vec<&Pose> = poses.iter().step_by(step).chain(poses.last()).collect();
     let speed_of = |p: &Pose| {
@@ -122,6 +132,17 @@ pub fn path_ui(ui: &mut Ui, store: &Store, view: &mut PathView, until_t_s: Optio
                 let across = station::line::START_LINE_ACROSS_M / 2.0;
                 plot.line(
                     Line::new("start line", vec![[0.0, -across], [0.0, across]]).color(Color32::WHITE).width(3.0),
+                );
+            }
+            if !corrected.is_empty() {
+                let step = corrected.len().div_ceil(MAX_POINTS).max(1);
+                let pts: Vec<[f64; 2]> = corrected.iter().step_by(step).map(|p| [p.x_m, p.y_m]).collect();
+                let name = width.as_ref().map_or_else(String::new, |w| format!("odometry with {:.3} m", w.effective_m));
+                plot.line(
+                    Line::new(name, PlotPoints::from(pts))
+                        .color(Color32::from_rgb(120, 220, 140))
+                        .style(egui_plot::LineStyle::dashed_loose())
+                        .width(1.5),
                 );
             }
             let per = thin.len().div_ceil(CHUNKS).max(2);

@@ -83,6 +83,71 @@ pub struct Lap {
     pub yaw_error_rms: Option<f64>,
     /// Time either motor spent on the ±6 V clamp, where the voltage is known.
     pub clamped_s: Option<f64>,
+    /// How far odometry's heading turned over the lap, degrees (counter-clockwise positive);
+    /// the track turns ±360° a lap.
+    pub heading_turned_deg: f64,
+}
+
+/// The track width the robot turns with, from laps known to be one circuit each (from the
+/// start line or lap marks): odometry's heading turns `r·Δω/D`, so a lap that odometry turns
+/// by θ instead of 360° says the wheels act `D·θ/360°` apart — slip and scrub in the turns,
+/// or contact points other than the nominal 0.165 m.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct TrackWidth {
+    pub effective_m: f64,
+    /// 95 % over the laps (Student's t); `None` from a single lap.
+    pub interval_m: Option<[f64; 2]>,
+    pub laps: usize,
+    /// The mean |turn| odometry gives a lap, degrees.
+    pub turned_deg: f64,
+    /// Whether the interval excludes the nominal width: a gap to act on.
+    pub differs: bool,
+    pub verdict: String,
+}
+
+/// The session's effective track width, from its laps (see [`laps_of`]).
+pub fn track_width_of_store(store: &crate::store::Store) -> Option<TrackWidth> {
+    use crate::store::Signal;
+    let s = &store.series;
+    let col = |sig: Signal| s.trace(sig).values().iter().map(|v| f64::from(*v)).collect::<Vec<f64>>();
+    let (w1, w2) = (col(Signal::Speed(0)), col(Signal::Speed(1)));
+    let (source, found) = laps_of(&s.t_s, [&w1, &w2], None, &store.line.series, &store.lap_marks());
+    effective_track_width(&found, source)
+}
+
+/// [`TrackWidth`] from `laps` found by `source`; `None` for laps odometry found itself (they
+/// close where odometry says, not where the track does).
+pub fn effective_track_width(laps: &[Lap], source: LapSource) -> Option<TrackWidth> {
+    if source == LapSource::Odometry || laps.is_empty() {
+        return None;
+    }
+    let nominal = protocol::contract::TRACK_M;
+    let widths: Vec<f64> = laps.iter().map(|l| nominal * l.heading_turned_deg.abs() / 360.0).collect();
+    let n = widths.len();
+    let mean = widths.iter().sum::<f64>() / n as f64;
+    let turned_deg = mean / nominal * 360.0;
+    let interval_m = (n >= 2).then(|| {
+        let sd = (widths.iter().map(|w| (w - mean).powi(2)).sum::<f64>() / (n - 1) as f64).sqrt();
+        let half = ident::stats::t_quantile(n - 1, false) * sd / (n as f64).sqrt();
+        [mean - half, mean + half]
+    });
+    let differs = interval_m.is_some_and(|[lo, hi]| nominal < lo || nominal > hi);
+    let verdict = match interval_m {
+        None => format!(
+            "one lap: odometry turns it by {turned_deg:.0}°, as if the wheels were {mean:.3} m apart (nominal {nominal} \
+             m); two laps or more give an interval"
+        ),
+        Some([lo, hi]) if differs => format!(
+            "odometry turns a lap by {turned_deg:.0}° where the track turns 360°: the robot turns as if its wheels \
+             were {mean:.3} m apart ({lo:.3}–{hi:.3}), not {nominal} m — wheels slipping or scrubbing in the turns, \
+             or contact points off the nominal track; odometry with {mean:.3} m closes the laps"
+        ),
+        Some([lo, hi]) => format!(
+            "odometry turns a lap by {turned_deg:.0}°: the effective track width {mean:.3} m ({lo:.3}–{hi:.3}) holds \
+             the nominal {nominal} m"
+        ),
+    };
+    Some(TrackWidth { effective_m: mean, interval_m, laps: n, turned_deg, differs, verdict })
 }
 
 /// The figures of samples `a..b` (times `t_s`, wheel speeds in rad/s).
@@ -257,6 +322,7 @@ fn laps_between(
                 line_lost_s: lf.map(|l| l.1),
                 yaw_error_rms: lf.map(|l| l.2),
                 clamped_s: voltage_v.and_then(|v| clamped_s(t_s, v, a, b)),
+                heading_turned_deg: f.heading_turned_deg,
             }
         })
         .collect();
