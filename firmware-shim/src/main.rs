@@ -116,6 +116,38 @@ fn start() -> anyhow::Result<()> {
     run(link.as_mut(), &args)
 }
 
+/// The simulated robot's clock: the tick count, and how many ticks the host ran late.
+#[derive(Debug, Default)]
+struct RobotClock {
+    ticks: u64,
+    late: u64,
+    /// `late` when it was last said, so a slow host is reported once a burst, not every tick.
+    said: u64,
+    last_said_tick: u64,
+}
+
+impl RobotClock {
+    /// The scheduled time of the coming tick.
+    fn t_us(&self) -> u64 {
+        self.ticks * u64::from(PERIOD_US)
+    }
+
+    /// Counts a tick run `late_by` after its time; returns what to say about lateness, at most
+    /// once a second.
+    fn ran(&mut self, late_by: Duration, period: Duration) -> Option<String> {
+        self.ticks += 1;
+        if late_by >= period {
+            self.late += 1;
+        }
+        let due = self.late > self.said && self.ticks - self.last_said_tick >= 100;
+        due.then(|| {
+            self.said = self.late;
+            self.last_said_tick = self.ticks;
+            format!("host behind: {} of {} ticks ran late", self.late, self.ticks)
+        })
+    }
+}
+
 /// The link as the robot keeps it: a lost device is reported once and tried again every
 /// `REOPEN_EVERY` while the control loop runs on, as a robot whose cable is pulled does.
 struct Kept<'a> {
@@ -179,14 +211,21 @@ fn run(link: &mut dyn Transport, args: &Args) -> anyhow::Result<()> {
     let mut buf = [0u8; 1024];
     let mut out = Vec::with_capacity(1024);
     let (mut dropped, mut bad) = (0, 0);
+    let mut clock = RobotClock::default();
     loop {
         let now = Instant::now();
         if end.is_some_and(|e| now >= e) {
             return Ok(());
         }
         if now >= next_tick {
-            let t_us = u64::try_from(boot.elapsed().as_micros()).unwrap_or(u64::MAX);
-            robot.tick(t_us, &mut out);
+            // The robot's clock is its timer: tick k is at k × 10 ms, however late the host
+            // runs it. A late tick is counted and said, never stamped with the host's time.
+            let late_by = now.duration_since(next_tick);
+            robot.tick(clock.t_us(), &mut out);
+            if let Some(note) = clock.ran(late_by, period) {
+                eprintln!("firmware-shim: {note}");
+                robot.log(&note, &mut out);
+            }
             next_tick += period;
             // Far behind (machine suspended, debugger): resume the rhythm instead of bursting.
             if now > next_tick + 10 * period {
@@ -204,5 +243,29 @@ fn run(link: &mut dyn Transport, args: &Args) -> anyhow::Result<()> {
             (dropped, bad) = (robot.dropped_copies(), robot.bad_frames());
             eprintln!("firmware-shim: {dropped} first copies dropped on purpose, {bad} bad frames");
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_robots_clock_is_its_ticks_and_late_ticks_are_counted_and_said_once_a_second() {
+        let period = Duration::from_millis(10);
+        let mut c = RobotClock::default();
+        for k in 0..50 {
+            assert_eq!(c.t_us(), k * 10_000);
+            assert_eq!(c.ran(Duration::from_micros(300), period), None, "on time");
+        }
+        // Ticks run back to back after a stall: each keeps its own time, 10 ms apart.
+        let mut said = Vec::new();
+        for k in 50..400 {
+            assert_eq!(c.t_us(), k * 10_000);
+            said.extend(c.ran(Duration::from_millis(25), period));
+        }
+        assert_eq!(said.len(), 4, "{said:?}");
+        assert_eq!(said[0], "host behind: 50 of 100 ticks ran late");
+        assert_eq!(c.late, 350);
     }
 }

@@ -158,6 +158,20 @@ impl SimulatedRobot {
         }
     }
 
+    /// A `Log` from the robot (not in the legacy stream, which has no room for one).
+    pub fn log(&mut self, text: &str, out: &mut Vec<u8>) {
+        if self.legacy {
+            return;
+        }
+        let mut t = protocol::LogText::new();
+        for c in text.chars() {
+            if t.push(c).is_err() {
+                break;
+            }
+        }
+        push_frame(&Uplink::Log { text: t }, out);
+    }
+
     /// The robot's own start button for line following (a student starting it on the track):
     /// like a keypad press, the robot then volunteers its read-back.
     pub fn start_line_following(&mut self, out: &mut Vec<u8>) {

@@ -38,12 +38,13 @@ fn hello_samples_keypad_and_garbage_over_a_pty() {
     let s = samples(&got);
     assert!(s.len() >= 50, "only {} samples in 5 s", s.len());
     // The first sample read may be one the pty buffered before we opened it; from there on
-    // seq must be consecutive and t_us must advance about 10 ms a tick.
+    // seq must be consecutive, and t_us is the robot's timer: tick k at exactly k × 10 ms,
+    // however the host scheduled it (late ticks are said in a Log, not stamped late).
     for w in s.windows(2) {
         assert_eq!(w[1].seq, w[0].seq + 1, "seq gap");
-        let dt = w[1].t_us - w[0].t_us;
-        assert!((2_000..40_000).contains(&dt), "tick spacing {dt} µs");
+        assert_eq!(w[1].t_us - w[0].t_us, 10_000, "tick spacing");
     }
+    assert!(s.iter().all(|x| x.t_us == u64::from(x.seq) * 10_000), "t_us is seq × 10 ms");
     assert!(got.iter().all(|r| r.is_ok()), "clean stream, got {:?}", got.iter().find(|r| r.is_err()));
 
     port.write_all(&frame(&Downlink::Hello { protocol: 1 })).unwrap();
