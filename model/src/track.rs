@@ -215,6 +215,25 @@ impl Track {
         Track { name: name.to_string(), segments, line_width_m, points, painted, closed }
     }
 
+    /// The track in the file format [`Track::parse`] reads: a recording keeps it so that a
+    /// replay can draw it.
+    pub fn to_text(&self) -> String {
+        let mut out = alloc::format!("width {}\n", self.line_width_m);
+        for seg in &self.segments {
+            match seg.piece {
+                Piece::Straight { length_m } => out.push_str(&alloc::format!("straight {length_m}")),
+                Piece::Arc { radius_m, angle_deg } => out.push_str(&alloc::format!("arc {radius_m} {angle_deg}")),
+            }
+            match seg.marking {
+                Marking::Solid => {}
+                Marking::Missing => out.push_str(" missing"),
+                Marking::Dashed { on_m, off_m } => out.push_str(&alloc::format!(" dashed {on_m} {off_m}")),
+            }
+            out.push('\n');
+        }
+        out
+    }
+
     /// The centreline's length.
     pub fn length_m(&self) -> f64 {
         self.points.last().map_or(0.0, |p| p.2)
@@ -471,6 +490,14 @@ mod tests {
             assert!((t.length_m() - len).abs() < 0.01, "{name}: {}", t.length_m());
         }
         assert!(Track::built_in("nope").is_none());
+    }
+
+    #[test]
+    fn a_track_reads_back_from_its_text() {
+        for name in BUILT_IN {
+            let t = Track::built_in(name).unwrap();
+            assert_eq!(Track::parse(name, &t.to_text()).unwrap(), t, "{name}");
+        }
     }
 
     #[test]

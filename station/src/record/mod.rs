@@ -99,8 +99,17 @@ pub fn session_metadata(config: &LinkConfig) -> BTreeMap<String, String> {
         "layout".to_owned(),
         config.legacy.as_ref().map_or_else(|| "protocol v1".to_owned(), |l| format!("legacy {l}")),
     );
+    // The built-in robot's track, so a replay can draw it under the path.
+    if let Source::Sim { track: Some(t), .. } = &config.source {
+        session.insert(TRACK_NAME_KEY.to_owned(), t.name.clone());
+        session.insert(TRACK_KEY.to_owned(), t.to_text());
+    }
     session
 }
+
+/// The session metadata's keys for the built-in robot's track: its name and its segments.
+pub const TRACK_NAME_KEY: &str = "track";
+pub const TRACK_KEY: &str = "track_segments";
 
 impl<W: Write + Seek> Recorder<W> {
     pub fn new(w: W, config: &LinkConfig) -> Result<Self, RecordError> {
@@ -244,6 +253,28 @@ impl<W: Write + Seek> Recorder<W> {
 mod tests {
     use super::*;
     use crate::link::Lifecycle;
+
+    /// The built-in robot's track goes into the session metadata and reads back for a replay;
+    /// a recording without one has none.
+    #[test]
+    fn a_recordings_track_reads_back() {
+        let dir = std::env::temp_dir();
+        for (name, track) in [("with", crate::line::Track::built_in("circuit-b")), ("without", None)] {
+            let path = dir.join(format!("gs-track-{}-{name}.mcap", std::process::id()));
+            let source = Source::Sim {
+                effects: model::EffectsSpec::lab(),
+                seed: 1,
+                clock: crate::link::Clock::Stepped,
+                demo: false,
+                track: track.clone().map(Box::new),
+            };
+            let mut rec = Recorder::create(&path, &LinkConfig { source, legacy: None }).unwrap();
+            rec.record(&Inbound::at(1, Event::Uplink(Uplink::Sample(protocol::Sample::default())))).unwrap();
+            rec.finish().unwrap();
+            assert_eq!(read::track_of(&path), track, "{name}");
+            let _ = std::fs::remove_file(&path);
+        }
+    }
 
     /// Exactly the events with a topic make a JSON message.
     #[test]

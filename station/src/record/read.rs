@@ -140,6 +140,33 @@ impl Iterator for MessageStream {
     }
 }
 
+/// The line-following track a recording's session metadata names (a built-in robot's), read
+/// from the records before the first chunk or message, where the recorder writes it; `None`
+/// for a recording without one or one that does not parse.
+pub fn track_of(path: &Path) -> Option<model::track::Track> {
+    let mut file = File::open(path).ok()?;
+    let options = LinearReaderOptions::default().with_record_length_limit(RECORD_LENGTH_LIMIT);
+    let mut reader = mcap::sans_io::LinearReader::new_with_options(options);
+    while let Some(event) = reader.next_event() {
+        match event.ok()? {
+            mcap::sans_io::LinearReadEvent::ReadRequest(n) => {
+                let read = file.read(reader.insert(n)).ok()?;
+                reader.notify_read(read);
+            }
+            mcap::sans_io::LinearReadEvent::Record { opcode, data } => match mcap::parse_record(opcode, data).ok()? {
+                mcap::records::Record::Metadata(m) if m.name == "groundstation" => {
+                    let name = m.metadata.get(super::TRACK_NAME_KEY)?;
+                    let text = m.metadata.get(super::TRACK_KEY)?;
+                    return model::track::Track::parse(name, text).ok();
+                }
+                mcap::records::Record::Message { .. } | mcap::records::Record::Chunk { .. } => return None,
+                _ => {}
+            },
+        }
+    }
+    None
+}
+
 /// Reads every message that is whole, stopping at the first damage.
 pub fn read_messages(path: &Path) -> Result<Messages, RecordError> {
     read_messages_with(path, None)

@@ -97,6 +97,8 @@ pub struct Session {
     paced: crate::foxglove::paced::PacedReplay,
     /// The gain design running for the Tune panel, if any.
     design: Option<DesignJob>,
+    /// The track a replayed recording's robot drove on, from its metadata.
+    replay_track: Option<crate::line::Track>,
 }
 
 /// Commands sent together and awaited: the robot's answers are counted from the moment the
@@ -187,6 +189,7 @@ impl Session {
             foxglove_note: None,
             paced: Default::default(),
             design: None,
+            replay_track: None,
         }
     }
 
@@ -354,6 +357,7 @@ impl Session {
             Err(e) => self.store.link = LinkState::Failed(format!("cannot start the replay thread: {e}")),
         }
         self.timeline = Some(Timeline { cursor_t_s: window_s, ..Timeline::default() });
+        self.replay_track = crate::record::read::track_of(path);
     }
 
     /// Ends the session so far: recording saved, link closed, store and analysis forgotten.
@@ -372,6 +376,7 @@ impl Session {
         self.last_experiment = None;
         self.pending_predictions = [None, None];
         self.design = None;
+        self.replay_track = None;
     }
 
     /// What the session holds: samples, markers, the robot's answers (the store).
@@ -485,7 +490,7 @@ impl Session {
     /// robot's.
     pub fn track(&self) -> Option<&crate::line::Track> {
         if self.replaying() {
-            return None;
+            return self.replay_track.as_ref();
         }
         match &self.config()?.source {
             crate::link::Source::Sim { track, .. } => track.as_deref(),
