@@ -1166,3 +1166,27 @@ fn the_line_follower_panel_lights_the_sensor_and_the_path_follows_the_track() {
     h.run_steps(2);
     h.snapshot("line_follower");
 }
+
+/// The Laps view: two laps of circuit A timed from the start line, the best marked, and each
+/// lap against the best along the lap.
+#[test]
+fn the_laps_view_times_laps_from_the_start_line() {
+    let mut h = tall_harness(app_on_track("circuit-a"), 900.0);
+    advance(&mut h, 50);
+    h.get_by_role_and_label(Role::Button, "Follow the line").scroll_to_me();
+    h.run_steps(3);
+    h.get_by_role_and_label(Role::Button, "Follow the line").click();
+    h.run_steps(1);
+    advance(&mut h, 4000);
+    h.get_by_role_and_label(Role::Button, "Laps").click();
+    h.run_steps(2);
+    h.get_by_label_contains("from the start line in the line byte");
+    for lap in ["lap 1", "lap 2"] {
+        assert!(h.query_all_by_label_contains(lap).count() >= 1, "{lap} in the delta plot's legend");
+    }
+    let best = (1..=4).filter(|n| h.query_by_label(&format!("{n} best")).is_some()).count();
+    assert_eq!(best, 1, "one best lap in the table");
+    h.get_by_label_contains("(best)");
+    h.get_by_label_contains("track width:");
+    h.snapshot("laps_view");
+}

@@ -6,8 +6,8 @@ use egui::RichText;
 use super::gains::{GainsForm, GainsState};
 use super::keypad::KeypadState;
 use super::{
-    Intent, StationApp, analysis, experiment, experiment_blocked, foxglove, gains, keypad, line, path, plots, rec_ui,
-    redraw, replay, saved_ui, status, steps, tune,
+    Intent, StationApp, analysis, experiment, experiment_blocked, foxglove, gains, keypad, laps, line, path, plots,
+    rec_ui, redraw, replay, saved_ui, status, steps, tune,
 };
 
 impl StationApp {
@@ -41,7 +41,7 @@ impl StationApp {
         egui::Panel::top("connect").show(ui, |ui| {
             ui.add_space(2.0);
             // On a narrow window the view buttons take a second row rather than fall off the edge.
-            let narrow = ui.available_width() < 1180.0;
+            let narrow = ui.available_width() < 1400.0;
             let live = self.session.link().is_some() && !replaying;
             if narrow {
                 ui.horizontal(|ui| {
@@ -233,6 +233,8 @@ impl StationApp {
                     self.session.analysis(),
                     store.series.len(),
                 ));
+            } else if self.path.show && self.path.laps {
+                laps::laps_ui(ui, store, at);
             } else if self.path.show {
                 path::path_ui(ui, store, &mut self.path, at, self.session.track());
             } else {

@@ -9,6 +9,7 @@ pub mod experiment;
 pub mod foxglove;
 pub mod gains;
 pub mod keypad;
+pub mod laps;
 mod layout;
 pub mod line;
 pub mod path;
@@ -333,10 +334,21 @@ impl StationApp {
         {
             intents.push(Intent::ShowAnalysis(show));
         }
-        if ui.toggle_value(&mut self.path.show, "Path").on_hover_text("Where the robot went (odometry)").changed()
-            && self.path.show
-        {
-            intents.push(Intent::ShowAnalysis(false));
+        let mut path = self.path.show && !self.path.laps;
+        if ui.toggle_value(&mut path, "Path").on_hover_text("Where the robot went (odometry)").changed() {
+            self.path.show = path;
+            self.path.laps = false;
+            if path {
+                intents.push(Intent::ShowAnalysis(false));
+            }
+        }
+        let mut laps = self.path.show && self.path.laps;
+        if ui.toggle_value(&mut laps, "Laps").on_hover_text("Lap times, and each lap against the best").changed() {
+            self.path.show = laps;
+            self.path.laps = laps;
+            if laps {
+                intents.push(Intent::ShowAnalysis(false));
+            }
         }
         if !replaying {
             ui.separator();

@@ -25,6 +25,8 @@ pub enum Colour {
 pub struct PathView {
     pub show: bool,
     pub colour: Colour,
+    /// The lap table and the laps against the best, instead of the path.
+    pub laps: bool,
 }
 
 /// Points drawn at most: a long session is thinned evenly (the pose itself is exact).

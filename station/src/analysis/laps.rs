@@ -105,6 +105,37 @@ pub struct TrackWidth {
     pub verdict: String,
 }
 
+/// Each lap against the best one on a distance axis: per lap, `(distance into the lap m, time
+/// gained (−) or lost (+) against the best lap at that distance s)`, from odometry's path
+/// length. The best lap is the zero line; a lap behind it climbs.
+pub fn time_deltas(t_s: &[f64], poses: &[Pose], laps: &[Lap]) -> Vec<Vec<[f64; 2]>> {
+    // Distance travelled since the start, per sample.
+    let mut along = Vec::with_capacity(poses.len());
+    let mut d = 0.0;
+    for (k, p) in poses.iter().enumerate() {
+        if k > 0 {
+            d += (p.x_m - poses[k - 1].x_m).hypot(p.y_m - poses[k - 1].y_m);
+        }
+        along.push(d);
+    }
+    let index = |t: f64| t_s.partition_point(|&x| x < t).min(along.len().saturating_sub(1));
+    // (distance into the lap, time into the lap) per sample of a lap.
+    let profile = |l: &Lap| -> Vec<(f64, f64)> {
+        let (a, b) = (index(l.start_s), index(l.start_s + l.time_s));
+        (a..=b.min(along.len().saturating_sub(1))).map(|k| (along[k] - along[a], t_s[k] - t_s[a])).collect()
+    };
+    let Some(best) = laps.iter().find(|l| l.best) else { return Vec::new() };
+    let reference = profile(best);
+    // The best lap's time at distance `x`, linearly between its samples.
+    let best_time_at = |x: f64| -> Option<f64> {
+        let i = reference.partition_point(|p| p.0 < x);
+        let (hi, lo) = (reference.get(i)?, reference.get(i.checked_sub(1)?)?);
+        let f = if hi.0 > lo.0 { (x - lo.0) / (hi.0 - lo.0) } else { 0.0 };
+        Some(lo.1 + f * (hi.1 - lo.1))
+    };
+    laps.iter().map(|l| profile(l).into_iter().filter_map(|(x, t)| Some([x, t - best_time_at(x)?])).collect()).collect()
+}
+
 /// The session's effective track width, from its laps (see [`laps_of`]).
 pub fn track_width_of_store(store: &crate::store::Store) -> Option<TrackWidth> {
     use crate::store::Signal;
@@ -394,6 +425,45 @@ mod tests {
 
     /// A steady turn closes a circle every period: each lap is one period long and as long as
     /// the circle; no lap is found in a straight run.
+    #[test]
+    fn a_slower_lap_loses_time_in_proportion_to_distance() {
+        // Two laps of 2 m, the first at 0.4 m/s (5 s), the second at 0.5 m/s (4 s): at a
+        // distance d the first is d/0.4 − d/0.5 = 0.5·d s behind the best.
+        let mut t_s = Vec::new();
+        let mut poses = Vec::new();
+        let (mut t, mut x) = (0.0, 0.0);
+        for (v, secs) in [(0.4, 5.0), (0.5, 4.0)] {
+            for _ in 0..(secs * 100.0) as usize {
+                t_s.push(t);
+                poses.push(Pose { t_s: t, x_m: x, y_m: 0.0, heading_rad: 0.0 });
+                t += 0.01;
+                x += v * 0.01;
+            }
+        }
+        t_s.push(t);
+        poses.push(Pose { t_s: t, x_m: x, y_m: 0.0, heading_rad: 0.0 });
+        let lap = |start_s: f64, time_s: f64, best: bool| Lap {
+            lap: 1,
+            start_s,
+            time_s,
+            best,
+            mean_wheel_speed_rad_s: 0.0,
+            distance_m: 0.0,
+            odometry_distance_m: 2.0,
+            line_lost: None,
+            line_lost_s: None,
+            yaw_error_rms: None,
+            clamped_s: None,
+            heading_turned_deg: 0.0,
+        };
+        let d = time_deltas(&t_s, &poses, &[lap(0.0, 5.0, false), lap(5.0, 4.0, true)]);
+        assert_eq!(d.len(), 2);
+        assert!(d[1].iter().all(|p| p[1].abs() < 1e-9), "the best lap is the zero line");
+        for p in d[0].iter().filter(|p| p[0] > 0.1) {
+            assert!((p[1] - 0.5 * p[0]).abs() < 0.02, "{p:?}");
+        }
+    }
+
     #[test]
     fn a_steady_turn_closes_a_lap_every_period() {
         // Left 4, right 6 rad/s: ω = 0.034·2/0.165 rad/s, a circle of radius 0.4125 m.

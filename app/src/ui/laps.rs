@@ -1,0 +1,101 @@
+//! The session's laps (line following): the lap table `groundstation laps` prints, and each
+//! lap against the best on a distance axis, time gained or lost — live, or up to a replay's
+//! cursor.
+
+use egui::{Color32, RichText, Ui};
+use egui_plot::{Legend, Line, Plot, PlotPoints};
+use station::analysis::laps::{self, Lap};
+use station::odometry;
+use station::store::{Signal, Store};
+
+fn cell(v: Option<f64>, digits: usize, unit: &str) -> String {
+    v.map_or_else(|| "—".to_owned(), |x| format!("{x:.digits$}{unit}"))
+}
+
+/// The lap table and the time-delta plot.
+pub fn laps_ui(ui: &mut Ui, store: &Store, until_t_s: Option<f64>) {
+    let s = &store.series;
+    let n = until_t_s.map_or(s.t_s.len(), |t| s.t_s.partition_point(|&x| x <= t));
+    let col = |sig: Signal| s.trace(sig).values()[..n].iter().map(|v| f64::from(*v)).collect::<Vec<f64>>();
+    let (w1, w2, v1, v2) =
+        (col(Signal::Speed(0)), col(Signal::Speed(1)), col(Signal::Voltage(0)), col(Signal::Voltage(1)));
+    let t_s = &s.t_s[..n];
+    let line = until_t_s.map_or_else(|| store.line.series.clone(), |t| cut(&store.line.series, t));
+    let marks: Vec<f64> = store.lap_marks().into_iter().filter(|m| until_t_s.is_none_or(|t| *m <= t)).collect();
+    let (source, found) = laps::laps_of(t_s, [&w1, &w2], Some([&v1, &v2]), &line, &marks);
+    ui.horizontal(|ui| {
+        ui.heading("Laps");
+        ui.label(if found.is_empty() { "none yet".to_owned() } else { source.describe().to_owned() });
+    });
+    if found.is_empty() {
+        ui.label(
+            "A lap is timed from the start line in the line byte, from lap marks (L, or the Lap button), or where \
+             odometry closes on itself.",
+        );
+        return;
+    }
+    table_ui(ui, &found);
+    if let Some(w) = laps::effective_track_width(&found, source) {
+        ui.small(format!("track width: {}", w.verdict));
+    }
+    let poses = odometry::integrate(t_s, &w1, &w2);
+    let deltas = laps::time_deltas(t_s, &poses, &found);
+    ui.label("time gained (−) or lost (+) against the best lap, along the lap");
+    super::axes::with_axes(Plot::new("lap deltas").legend(Legend::default()), "distance into the lap [m]", "Δt [s]")
+        .show(ui, |plot| {
+            for (l, d) in found.iter().zip(deltas) {
+                let name = format!("lap {}{}", l.lap, if l.best { " (best)" } else { "" });
+                let colour = if l.best { Color32::WHITE } else { lap_colour(l.lap) };
+                plot.line(Line::new(name, PlotPoints::from(d)).color(colour).width(if l.best { 2.0 } else { 1.5 }));
+            }
+        });
+}
+
+/// The line ticks up to `t_s`.
+fn cut(line: &station::store::LineSeries, t_s: f64) -> station::store::LineSeries {
+    let j = line.t_s.partition_point(|&t| t <= t_s);
+    station::store::LineSeries {
+        t_s: line.t_s[..j].to_vec(),
+        line: line.line[..j].to_vec(),
+        yaw_error: line.yaw_error[..j].to_vec(),
+        yaw_command: line.yaw_command[..j].to_vec(),
+    }
+}
+
+fn lap_colour(lap: usize) -> Color32 {
+    const COLOURS: [Color32; 6] = [
+        Color32::from_rgb(80, 170, 250),
+        Color32::from_rgb(250, 130, 60),
+        Color32::from_rgb(120, 220, 140),
+        Color32::from_rgb(230, 90, 200),
+        Color32::from_rgb(240, 210, 80),
+        Color32::from_rgb(150, 150, 250),
+    ];
+    COLOURS[lap % COLOURS.len()]
+}
+
+fn table_ui(ui: &mut Ui, found: &[Lap]) {
+    egui::Grid::new("laps table").striped(true).show(ui, |ui| {
+        for h in ["lap", "start", "time", "ω̄ rad/s", "r·ω̄·T m", "odometry m", "on clamp", "line lost", "yaw err RMS"]
+        {
+            ui.label(RichText::new(h).strong());
+        }
+        ui.end_row();
+        for l in found {
+            let time = RichText::new(format!("{:.2} s", l.time_s));
+            ui.label(format!("{}{}", l.lap, if l.best { " best" } else { "" }));
+            ui.label(format!("{:.2} s", l.start_s));
+            ui.label(if l.best { time.strong() } else { time });
+            ui.label(format!("{:.2}", l.mean_wheel_speed_rad_s));
+            ui.label(format!("{:.2}", l.distance_m));
+            ui.label(format!("{:.2}", l.odometry_distance_m));
+            ui.label(cell(l.clamped_s, 2, " s"));
+            ui.label(match (l.line_lost, l.line_lost_s) {
+                (Some(n), Some(s)) => format!("{n}× {s:.2} s"),
+                _ => "—".to_owned(),
+            });
+            ui.label(cell(l.yaw_error_rms, 3, ""));
+            ui.end_row();
+        }
+    });
+}
