@@ -71,3 +71,39 @@ fn a_steady_turn_gives_a_lap_a_period_and_the_whole_run_in_table_7s_form() {
     assert!(straight["runs"][0]["laps"].as_array().unwrap().is_empty());
     assert!((straight["runs"][0]["distance_m"].as_f64().unwrap() - 0.034 * 6.0 * 9.99).abs() < 1e-6);
 }
+
+/// The lab's controller driven from the station: `record --fast --line-follow` on every
+/// simulated track at the lab's base speed, then `laps` on the recording: laps timed from the
+/// start line in the line byte, each with its line figures, and the file sound to the
+/// independent reader, every message valid against its schema.
+#[test]
+fn the_station_starts_the_line_follower_and_times_laps_on_every_track() {
+    for track in ["oval", "circuit-a", "circuit-b"] {
+        let file = std::env::temp_dir().join(format!("gs-laps-{}-{track}.mcap", std::process::id()));
+        let out = Command::new(binary("groundstation", "groundstation"))
+            .args(["record", "--sim", "--track", track, "--fast", "--duration", "60", "--line-follow", "--out"])
+            .arg(&file)
+            .output()
+            .unwrap();
+        assert!(out.status.success(), "{track}: {}", String::from_utf8_lossy(&out.stderr));
+        let j = laps_of(&file);
+        let run = &j["runs"][0];
+        assert_eq!(run["laps_from"], "start_line", "{track}: {run}");
+        let laps = run["laps"].as_array().unwrap();
+        assert!(laps.len() >= 2, "{track}: {} laps in 60 s", laps.len());
+        assert_eq!(laps.iter().filter(|l| l["best"] == true).count(), 1);
+        for l in laps {
+            assert_eq!(l["line_lost"], 0, "{track}: {l}");
+            assert!(l["yaw_error_rms"].as_f64().unwrap() > 0.0);
+            assert!((l["odometry_distance_m"].as_f64().unwrap() - l["distance_m"].as_f64().unwrap()).abs() < 0.1);
+        }
+        assert!(run["effective_track"]["effective_m"].as_f64().is_some(), "{run}");
+        let script = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("python/check_recording.py");
+        let check = Command::new("python3").arg(script).arg(&file).output().unwrap();
+        assert!(check.status.success(), "{track}: {}", String::from_utf8_lossy(&check.stdout));
+        let v: Value = serde_json::from_slice(&check.stdout).unwrap();
+        assert_eq!(v["schema_errors"], 0, "{v}");
+        assert!(v["topics"]["/uplink/line"].as_u64().unwrap() > 5900, "{v}");
+        let _ = std::fs::remove_file(&file);
+    }
+}

@@ -247,6 +247,11 @@ fn a_line_byte_is_said_not_taken_for_references() {
     let how = info(&mat, &[])["imported"].as_str().unwrap().to_owned();
     assert!(how.contains("layout w1,w2,_,_"), "{how}");
     assert!(how.contains("line sensor") && how.contains("12, 14, 24"), "{how}");
+    assert!(how.contains("read as the line follower's ticks") && how.contains("not in the file"), "{how}");
+    // Each sample's byte is a line tick: the cells show it in a replay, laps can time on it.
+    let i = info(&mat, &[]);
+    let topics = i["topics"].to_string();
+    assert!(topics.contains("/uplink/line"), "{topics}");
     // Asked for, another reading is still given.
     let forced = info(&mat, &["--layout", "w1,w2,r1,r2"]);
     assert!(forced["imported"].as_str().unwrap().contains("as given"), "{forced}");

@@ -83,10 +83,11 @@ pub fn line_ui(ui: &mut Ui, form: &mut LineForm, state: &LineState<'_>) -> Vec<I
     match state.now {
         Some(l) => ui.label(
             RichText::new(format!(
-                "esl {:+.1} mm · yaw error {:+.3} · yaw command {:+.2}",
+                "esl {:+.1} mm · yaw error {:+.3} · yaw command {}",
                 station::line::esl_m(l.line) * 1000.0,
                 l.yaw_error,
-                l.yaw_command
+                // A MATLAB file holds the byte alone: its command is not known.
+                if l.yaw_command.is_finite() { format!("{:+.2}", l.yaw_command) } else { "not recorded".into() }
             ))
             .monospace(),
         ),
@@ -135,7 +136,7 @@ fn yaw_plot_ui(ui: &mut Ui, series: &LineSeries, at_t_s: Option<f64>) {
     let end = at_t_s.or_else(|| series.t_s.last().copied()).unwrap_or(0.0);
     let (i, j) = (series.t_s.partition_point(|&t| t < end - TRACE_S), series.t_s.partition_point(|&t| t <= end));
     let pts = |v: &[f32]| -> PlotPoints {
-        (i..j).map(|k| [series.t_s[k], f64::from(v[k])]).collect::<Vec<[f64; 2]>>().into()
+        (i..j).filter(|&k| v[k].is_finite()).map(|k| [series.t_s[k], f64::from(v[k])]).collect::<Vec<[f64; 2]>>().into()
     };
     super::axes::with_axes(Plot::new("yaw").height(110.0).legend(Legend::default()), "t [s]", "yaw").show(ui, |plot| {
         plot.line(Line::new("yaw error", pts(&series.yaw_error)).color(Color32::from_rgb(80, 170, 250)));

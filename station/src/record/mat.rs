@@ -356,7 +356,8 @@ fn line_byte(run: &MatRun) -> Option<String> {
     let shown: Vec<String> = seen.iter().take(8).map(u32::to_string).collect();
     Some(format!(
         "the second pair holds bytes whose lit bits sit side by side ({}{}), as the 8-photodiode line sensor \
-         gives them: the line byte, which this station does not plot yet, so only the speeds w1,w2 are read",
+         gives them: the line byte, read as the line follower's ticks (the yaw error is the lab's esl of it; the \
+         yaw command, which needs the K the robot ran, is not in the file) beside the speeds w1,w2",
         shown.join(", "),
         if seen.len() > 8 { ", …" } else { "" }
     ))
@@ -445,6 +446,9 @@ pub fn to_mcap(path: &Path, run: &MatRun, layout: Option<&Layout>) -> Result<(Ve
         return Err(MatError::Layout { path: path.to_owned(), layout: layout.to_string() });
     }
     let note = format!("{} ({}): layout {layout}, {reason}", path.display(), run.variable);
+    // Line ticks from the second pair where it is the line byte (guessed so, or `w1,w2,_,_`
+    // given for a file whose second pair is one).
+    let line_ticks = line_byte(run).is_some() && layout == speeds_only();
     let mut session = BTreeMap::new();
     session.insert("protocol_version".to_owned(), "none (imported)".to_owned());
     session.insert("station_version".to_owned(), env!("CARGO_PKG_VERSION").to_owned());
@@ -475,6 +479,19 @@ pub fn to_mcap(path: &Path, run: &MatRun, layout: Option<&Layout>) -> Result<(Ve
         // time column, from 0), and the metadata says so.
         let event = Inbound::at(t_us * 1000, crate::link::Event::Legacy { seq: run.seq[k], t_us, sample });
         rec.record(&event).map_err(write)?;
+        // The lab's line byte, as the line follower's tick: the yaw error is the lab's esl of
+        // it; the command needs the K the robot ran, which the file does not hold.
+        if line_ticks && let Some(byte) = as_byte(run.second[1][k]).or_else(|| as_byte(run.second[0][k])) {
+            let byte = u8::try_from(byte).unwrap_or(0);
+            let tick = protocol::LineSample {
+                seq: run.seq[k],
+                line: byte,
+                yaw_error: crate::line::yaw_error(byte),
+                yaw_command: f32::NAN,
+            };
+            let event = Inbound::at(t_us * 1000, crate::link::Event::Uplink(protocol::Uplink::Line(tick)));
+            rec.record(&event).map_err(write)?;
+        }
     }
     rec.finish_into().map(|c| (c.into_inner(), note)).map_err(write)
 }

@@ -117,6 +117,38 @@ pub struct LogJson {
 
 pub type ParamsJson = Params;
 
+/// Protocol v3: one tick of the line follower. `yaw_command` is null where it was not
+/// recorded: a MATLAB file of the lab's holds the line byte alone (the yaw error follows from
+/// the byte, the command needs the K the robot ran).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, JsonSchema)]
+pub struct LineJson {
+    pub seq: u32,
+    pub line: u8,
+    pub yaw_error: f32,
+    pub yaw_command: Option<f32>,
+}
+
+impl LineJson {
+    pub fn from_sample(l: &protocol::LineSample) -> Self {
+        LineJson {
+            seq: l.seq,
+            line: l.line,
+            yaw_error: l.yaw_error,
+            yaw_command: l.yaw_command.is_finite().then_some(l.yaw_command),
+        }
+    }
+
+    /// The tick, NaN for a command not recorded.
+    pub fn to_sample(self) -> protocol::LineSample {
+        protocol::LineSample {
+            seq: self.seq,
+            line: self.line,
+            yaw_error: self.yaw_error,
+            yaw_command: self.yaw_command.unwrap_or(f32::NAN),
+        }
+    }
+}
+
 /// Protocol v2: which motors run open loop (index 0 = motor 1).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, JsonSchema)]
 pub struct ModeJson {

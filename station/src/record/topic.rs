@@ -6,10 +6,10 @@
 //! exhaustive, so nothing falls back to another topic in silence.
 
 use protocol::contract::names;
-use protocol::{Downlink, LineParams, LineSample, Uplink};
+use protocol::{Downlink, LineParams, Uplink};
 use serde::Serialize;
 
-use super::schema::{AckJson, HelloJson, LogJson, ModeJson, ParamsJson, SampleJson};
+use super::schema::{AckJson, HelloJson, LineJson, LogJson, ModeJson, ParamsJson, SampleJson};
 use crate::link::{Event, Inbound};
 use crate::recorded::StationRecord;
 
@@ -101,7 +101,7 @@ impl Topic {
             Topic::Mode => schemars::schema_for!(ModeJson),
             Topic::Prediction => schemars::schema_for!(crate::recorded::Prediction),
             Topic::Downlink => schemars::schema_for!(Downlink),
-            Topic::Line => schemars::schema_for!(LineSample),
+            Topic::Line => schemars::schema_for!(LineJson),
             Topic::LineParams => schemars::schema_for!(LineParams),
             Topic::Mark => schemars::schema_for!(crate::recorded::Mark),
         };
@@ -173,7 +173,7 @@ impl Topic {
             }
             Topic::Mode => up(Uplink::Mode { open_loop: serde_json::from_slice::<ModeJson>(data).ok()?.open_loop }),
             Topic::Downlink => at(Event::Downlink(serde_json::from_slice::<Downlink>(data).ok()?)),
-            Topic::Line => up(Uplink::Line(serde_json::from_slice(data).ok()?)),
+            Topic::Line => up(Uplink::Line(serde_json::from_slice::<LineJson>(data).ok()?.to_sample())),
             Topic::LineParams => up(Uplink::LineParams(serde_json::from_slice(data).ok()?)),
             Topic::Mark => at(Event::Recorded(StationRecord::Mark(serde_json::from_slice(data).ok()?))),
         }
@@ -193,7 +193,7 @@ enum Message<'a> {
     Mode(ModeJson),
     Prediction(&'a crate::recorded::Prediction),
     Downlink(&'a Downlink),
-    Line(&'a LineSample),
+    Line(LineJson),
     LineParams(&'a LineParams),
     Mark(&'a crate::recorded::Mark),
 }
@@ -217,7 +217,7 @@ impl<'a> Message<'a> {
                 Uplink::Params(p) => (Topic::Params, *t, Message::Params(p)),
                 Uplink::Log { text } => (Topic::Log, *t, Message::Log(LogJson { text: text.as_str().to_owned() })),
                 Uplink::Mode { open_loop } => (Topic::Mode, *t, Message::Mode(ModeJson { open_loop: *open_loop })),
-                Uplink::Line(l) => (Topic::Line, *t, Message::Line(l)),
+                Uplink::Line(l) => (Topic::Line, *t, Message::Line(LineJson::from_sample(l))),
                 Uplink::LineParams(p) => (Topic::LineParams, *t, Message::LineParams(p)),
             },
             Event::Recorded(r) => return Message::of_station(r),
