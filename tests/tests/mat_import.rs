@@ -252,6 +252,10 @@ fn a_line_byte_is_said_not_taken_for_references() {
     let i = info(&mat, &[]);
     let topics = i["topics"].to_string();
     assert!(topics.contains("/uplink/line"), "{topics}");
+    // Named, the line layout reads the same.
+    let named = info(&mat, &["--layout", "w1,w2,line"]);
+    assert!(named["imported"].as_str().unwrap().contains("as given"), "{named}");
+    assert!(named["topics"].to_string().contains("/uplink/line"), "{named}");
     // Asked for, another reading is still given.
     let forced = info(&mat, &["--layout", "w1,w2,r1,r2"]);
     assert!(forced["imported"].as_str().unwrap().contains("as given"), "{forced}");

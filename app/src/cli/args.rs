@@ -73,9 +73,10 @@ pub enum Cmd {
 #[derive(Args, Debug, Clone, Default)]
 pub struct MatArgs {
     /// What a MATLAB file's second pair of rows holds: w1,w2,u1,u2 (the applied voltages, the
-    /// course build) or w1,w2,r1,r2 (the wheel-speed references, the yaw-controller build).
-    /// Guessed from the values when not given; the layout used is always said.
-    #[arg(long, value_name = "w1,w2,u1,u2|w1,w2,r1,r2")]
+    /// course build), w1,w2,r1,r2 (the wheel-speed references, the yaw-controller build) or
+    /// w1,w2,line (the line sensor's byte, read as line ticks). Guessed from the values when
+    /// not given; the layout used is always said.
+    #[arg(long, value_name = "w1,w2,u1,u2|w1,w2,r1,r2|w1,w2,line", value_parser = super::values::parse_mat_layout)]
     pub layout: Option<Layout>,
 }
 

@@ -79,16 +79,17 @@ fn print_run(r: &RunJson) {
         return;
     }
     println!("  laps {}:", r.laps_from.describe());
-    println!("  lap   start      time   ω̄ rad/s   r·ω̄·T m   odometry m   on clamp   line lost   yaw err RMS");
+    println!("  lap   start      time   ω̄ rad/s   r·ω̄ m/s   r·ω̄·T m   odometry m   on clamp   line lost   yaw err RMS");
     let dash = || "—".to_owned();
     for l in &r.laps {
         println!(
-            "  {:>3}{} {:>7.2} s {:>7.2} s {:>9.2} {:>10.2} {:>12.2} {:>10} {:>11} {:>13}",
+            "  {:>3}{} {:>7.2} s {:>7.2} s {:>9.2} {:>9.3} {:>10.2} {:>12.2} {:>10} {:>11} {:>13}",
             l.lap,
             if l.best { "*" } else { " " },
             l.start_s,
             l.time_s,
             l.mean_wheel_speed_rad_s,
+            l.mean_speed_m_s,
             l.distance_m,
             l.odometry_distance_m,
             l.clamped_s.map_or_else(dash, |s| format!("{s:.2} s")),

@@ -51,3 +51,12 @@ pub fn parse_on_off(s: &str) -> Result<bool, String> {
 pub fn parse_target(s: &str) -> Result<Target, String> {
     station::analysis::tune::parse_target(s).map_err(|e| e.to_string())
 }
+
+/// A MATLAB file's layout: the course stream's (`w1,w2,u1,u2`, …) or `w1,w2,line`, the line
+/// sensor's byte in the second pair — read as the speeds and, where the byte is one, line
+/// ticks (the reader's `w1,w2,_,_`).
+pub fn parse_mat_layout(s: &str) -> Result<protocol::legacy::Layout, String> {
+    let squashed: String = s.chars().filter(|c| !c.is_whitespace()).collect();
+    let s = if squashed == "w1,w2,line" { "w1,w2,_,_" } else { s };
+    s.parse().map_err(|e| format!("“{s}”: {e}"))
+}

@@ -76,8 +76,18 @@ fn lap_colour(lap: usize) -> Color32 {
 
 fn table_ui(ui: &mut Ui, found: &[Lap]) {
     egui::Grid::new("laps table").striped(true).show(ui, |ui| {
-        for h in ["lap", "start", "time", "ω̄ rad/s", "r·ω̄·T m", "odometry m", "on clamp", "line lost", "yaw err RMS"]
-        {
+        for h in [
+            "lap",
+            "start",
+            "time",
+            "ω̄ rad/s",
+            "r·ω̄ m/s",
+            "r·ω̄·T m",
+            "odometry m",
+            "on clamp",
+            "line lost",
+            "yaw err RMS",
+        ] {
             ui.label(RichText::new(h).strong());
         }
         ui.end_row();
@@ -87,6 +97,7 @@ fn table_ui(ui: &mut Ui, found: &[Lap]) {
             ui.label(format!("{:.2} s", l.start_s));
             ui.label(if l.best { time.strong() } else { time });
             ui.label(format!("{:.2}", l.mean_wheel_speed_rad_s));
+            ui.label(format!("{:.3}", l.mean_speed_m_s));
             ui.label(format!("{:.2}", l.distance_m));
             ui.label(format!("{:.2}", l.odometry_distance_m));
             ui.label(cell(l.clamped_s, 2, " s"));

@@ -75,6 +75,8 @@ pub struct Lap {
     /// The fastest lap of the run.
     pub best: bool,
     pub mean_wheel_speed_rad_s: f64,
+    /// `r·ω̄`, m/s.
+    pub mean_speed_m_s: f64,
     pub distance_m: f64,
     pub odometry_distance_m: f64,
     /// Line-sensor figures, where the run has the line byte (`None` otherwise).
@@ -347,6 +349,7 @@ fn laps_between(
                 time_s: f.duration_s,
                 best: false,
                 mean_wheel_speed_rad_s: f.mean_wheel_speed_rad_s,
+                mean_speed_m_s: f.mean_speed_m_s,
                 distance_m: f.distance_m,
                 odometry_distance_m: f.odometry_distance_m,
                 line_lost: lf.map(|l| l.0),
@@ -448,6 +451,7 @@ mod tests {
             time_s,
             best,
             mean_wheel_speed_rad_s: 0.0,
+            mean_speed_m_s: 0.0,
             distance_m: 0.0,
             odometry_distance_m: 2.0,
             line_lost: None,
