@@ -288,15 +288,17 @@ pub fn set_ripple_amplitudes(m: &mut MotorModel, data: &Data<'_>) {
     }
 }
 
-/// Wheel revolutions per second over `seg`, from the mean speed where the wheel turns: a
-/// wheel-locked ripple's frequency in time in that run.
-fn mean_turns_per_s(s: &Series, seg: Segment) -> f64 {
+/// The mean |speed| over `seg` where the wheel turns (above 0.5 rad/s); `None` if it never
+/// does. A wheel-locked ripple's frequency in time in that run follows from it.
+pub(crate) fn mean_moving_speed_rad_s(s: &Series, seg: Segment) -> Option<f64> {
     let moving: Vec<f64> =
         s.speed_rad_s[seg.start..seg.end.min(s.len())].iter().map(|w| libm::fabs(*w)).filter(|w| *w > 0.5).collect();
-    if moving.is_empty() {
-        return 0.0;
-    }
-    moving.iter().sum::<f64>() / moving.len() as f64 / core::f64::consts::TAU
+    (!moving.is_empty()).then(|| moving.iter().sum::<f64>() / moving.len() as f64)
+}
+
+/// Wheel revolutions per second over `seg` (0 where the wheel never turns).
+fn mean_turns_per_s(s: &Series, seg: Segment) -> f64 {
+    mean_moving_speed_rad_s(s, seg).map_or(0.0, |w| w / core::f64::consts::TAU)
 }
 
 /// `|(a, b)|` less what noise adds to it: a sine fitted to noise has an amplitude too, so

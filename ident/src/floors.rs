@@ -87,12 +87,10 @@ pub fn wheel_ripple_se(m: &MotorModel, data: &Data<'_>) -> Option<f64> {
             continue;
         }
         let fade2: f64 = s.fade[seg.start..end].iter().map(|f| f * f).sum();
-        let moving: Vec<f64> =
-            s.speed_rad_s[seg.start..end].iter().map(|w| libm::fabs(*w)).filter(|w| *w > 0.5).collect();
-        if fade2 <= 0.0 || moving.is_empty() {
+        let Some(mean_speed) = super::fit::mean_moving_speed_rad_s(s, *seg) else { continue };
+        if fade2 <= 0.0 {
             continue;
         }
-        let mean_speed = moving.iter().sum::<f64>() / moving.len() as f64;
         let res = sim::residual(m, s, *seg, false, &mut scratch);
         let omega = r.order * mean_speed * s.dt_s;
         let density = stats::spectral_density_at(&[res], omega, 100);

@@ -20,7 +20,7 @@ pub fn laps_ui(ui: &mut Ui, store: &Store, until_t_s: Option<f64>) {
     let (w1, w2, v1, v2) =
         (col(Signal::Speed(0)), col(Signal::Speed(1)), col(Signal::Voltage(0)), col(Signal::Voltage(1)));
     let t_s = &s.t_s[..n];
-    let line = until_t_s.map_or_else(|| store.line.series.clone(), |t| cut(&store.line.series, t));
+    let line = until_t_s.map_or_else(|| store.line.series.clone(), |t| store.line.series.until(t));
     let marks: Vec<f64> = store.lap_marks().into_iter().filter(|m| until_t_s.is_none_or(|t| *m <= t)).collect();
     let (source, found) = laps::laps_of(t_s, [&w1, &w2], Some([&v1, &v2]), &line, &marks);
     ui.horizontal(|ui| {
@@ -49,17 +49,6 @@ pub fn laps_ui(ui: &mut Ui, store: &Store, until_t_s: Option<f64>) {
                 plot.line(Line::new(name, PlotPoints::from(d)).color(colour).width(if l.best { 2.0 } else { 1.5 }));
             }
         });
-}
-
-/// The line ticks up to `t_s`.
-fn cut(line: &station::store::LineSeries, t_s: f64) -> station::store::LineSeries {
-    let j = line.t_s.partition_point(|&t| t <= t_s);
-    station::store::LineSeries {
-        t_s: line.t_s[..j].to_vec(),
-        line: line.line[..j].to_vec(),
-        yaw_error: line.yaw_error[..j].to_vec(),
-        yaw_command: line.yaw_command[..j].to_vec(),
-    }
 }
 
 fn lap_colour(lap: usize) -> Color32 {

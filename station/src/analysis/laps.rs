@@ -140,11 +140,9 @@ pub fn time_deltas(t_s: &[f64], poses: &[Pose], laps: &[Lap]) -> Vec<Vec<[f64; 2
 
 /// The session's effective track width, from its laps (see [`laps_of`]).
 pub fn track_width_of_store(store: &crate::store::Store) -> Option<TrackWidth> {
-    use crate::store::Signal;
-    let s = &store.series;
-    let col = |sig: Signal| s.trace(sig).values().iter().map(|v| f64::from(*v)).collect::<Vec<f64>>();
-    let (w1, w2) = (col(Signal::Speed(0)), col(Signal::Speed(1)));
-    let (source, found) = laps_of(&s.t_s, [&w1, &w2], None, &store.line.series, &store.lap_marks());
+    let run = super::RunData::from_store(store, String::new(), 0, None);
+    let w = [run.speed_rad_s[0].as_slice(), run.speed_rad_s[1].as_slice()];
+    let (source, found) = laps_of(&run.t_s, w, None, &run.line, &run.lap_marks);
     effective_track_width(&found, source)
 }
 

@@ -34,6 +34,17 @@ impl LineSeries {
         Some(LineSample { seq: 0, line: self.line[i], yaw_error: self.yaw_error[i], yaw_command: self.yaw_command[i] })
     }
 
+    /// The ticks at or before `t_s` (a replay's cursor).
+    pub fn until(&self, t_s: f64) -> LineSeries {
+        let j = self.t_s.partition_point(|&t| t <= t_s);
+        LineSeries {
+            t_s: self.t_s[..j].to_vec(),
+            line: self.line[..j].to_vec(),
+            yaw_error: self.yaw_error[..j].to_vec(),
+            yaw_command: self.yaw_command[..j].to_vec(),
+        }
+    }
+
     /// The ticks at or after `t_s`.
     pub fn since(&self, t_s: f64) -> LineSeries {
         let i = self.t_s.partition_point(|&t| t < t_s);
