@@ -298,24 +298,38 @@ pub fn swing_shortfall(z: f64) -> f64 {
 /// levels above it): the half-width its interval needs at least, and the lowest voltage of a
 /// steady level, where the wheel was seen turning. `None` where the threshold is observed, or
 /// cannot be extrapolated.
+///
+/// Each level bounds the threshold on its own: by half its distance down to it (the bend
+/// below it that no level shows) plus what its voltage swing blurs. The interval takes the
+/// tightest of those bounds, so a level more never widens it: a PI chattering about a low
+/// reference (σ of 2–4 V about a mean of 1 V) used to set the width for every clean level
+/// above it, and left low thresholds on `model`'s plant undecided.
 pub fn extrapolated_breakaway(th: f64, c: &Coverage) -> Option<(f64, f64)> {
     if c.dwells_around(th) {
         return None;
     }
     let levels = c.levels_above(th);
-    let lowest = levels.first()?;
-    // Under a PI the voltage swings about its mean (σ), and where a swing dips below the
-    // threshold the motor still gets the part above it: the mean speed against the mean
-    // voltage bends towards zero near the threshold, so the line through the levels lands low.
-    // For a normal swing about a level `z·σ` above the threshold that bend is
-    // `σ·(φ(z) − z·(1 − Φ(z)))` ([`swing_shortfall`]): the interval widens by it. The lowest
-    // level bounds the threshold from above only to within `σ·φ(0)`, the most a swing about a
-    // mean at or just below the threshold still turns the wheel by.
-    let sd = lowest.voltage_sd_v;
-    let z = if sd > 0.0 { (lowest.voltage_v - th) / sd } else { f64::INFINITY };
-    let jitter = sd * swing_shortfall(z);
-    (levels.len() >= 2)
-        .then_some((EXTRAPOLATION_SHARE * (lowest.voltage_v - th) + jitter, lowest.voltage_v + JITTER_SHARE * sd))
+    if levels.len() < 2 {
+        return None;
+    }
+    let half = levels.iter().map(|l| level_allowance(th, l)).fold(f64::INFINITY, f64::min);
+    let cap = levels.iter().map(|l| l.voltage_v + JITTER_SHARE * l.voltage_sd_v).fold(f64::INFINITY, f64::min);
+    Some((half, cap))
+}
+
+/// How far one steady level `l` above `th` leaves the threshold open.
+///
+/// Under a PI the voltage swings about its mean (σ), and where a swing dips below the
+/// threshold the motor still gets the part above it: the mean speed against the mean voltage
+/// bends towards zero near the threshold, so a line through such levels lands low. For a
+/// normal swing about a level `z·σ` above the threshold that bend is
+/// `σ·(φ(z) − z·(1 − Φ(z)))` ([`swing_shortfall`]). A level bounds the threshold from above
+/// only to within `σ·φ(0)`, the most a swing about a mean at or just below the threshold still
+/// turns the wheel by (the cap in [`extrapolated_breakaway`]).
+fn level_allowance(th: f64, l: &Level) -> f64 {
+    let sd = l.voltage_sd_v;
+    let z = if sd > 0.0 { (l.voltage_v - th) / sd } else { f64::INFINITY };
+    EXTRAPOLATION_SHARE * (l.voltage_v - th) + sd * swing_shortfall(z)
 }
 
 /// A ceiling is seen where, at the highest voltage held, it takes at least this share off
@@ -637,6 +651,15 @@ mod tests {
             Coverage { levels: vec![Level { voltage_sd_v: 1.0, ..level(1.001, 0.5) }, level(3.5, 6.0)], ..c.clone() };
         let (half, _) = extrapolated_breakaway(1.0, &at).unwrap();
         assert!((half - JITTER_SHARE).abs() < 1e-3, "{half}");
+        // A level more never widens it: a PI chattering about a low reference (σ = 2.5 V
+        // about 1.1 V) below two clean levels leaves the clean levels' bound, 0.75 V.
+        let chatter = Coverage {
+            levels: vec![Level { voltage_sd_v: 2.5, ..level(1.1, 2.0) }, level(2.5, 3.0), level(3.5, 6.0)],
+            ..c.clone()
+        };
+        let (half, cap) = extrapolated_breakaway(1.0, &chatter).unwrap();
+        assert!((half - 0.75).abs() < 1e-9, "{half}");
+        assert!((cap - 2.0974).abs() < 1e-3, "the chattering level still caps it where the wheel turned: {cap}");
         let ramped =
             Coverage { held_voltages_v: vec![(0..200).map(|k| (f64::from(k) * 0.01, true)).collect()], ..c.clone() };
         assert_eq!(unpinned(Term::DeadZone, &sticky, &ramped), None);

@@ -453,11 +453,12 @@ fn combined_effects_are_named_exactly() {
 }
 
 /// The lab robot's combination through the firmware's PI on reference steps (the lab's Lab 3
-/// with the keypad's setpoints). The steady levels the PI holds pin the static curve, but the
-/// PI's swing (σ of 1–3 V at a level) widens an extrapolated breakaway's interval so far that
-/// low thresholds stay undecided: what must hold is that a breakaway named there is right
-/// (its interval holds the truth), that every hidden effect is named or undecided rather than
-/// "not seen", and that nothing else is named. The share named exactly is printed.
+/// with the keypad's setpoints). The steady levels the PI holds pin the static curve, as
+/// open-loop steps do: the real robot's combination is named exactly in ≥ 90 % (#21 item 4).
+/// The PI's swing (σ of 1–3 V at a level) widens an extrapolated breakaway's interval, so a
+/// low threshold far below the lowest clean level may stay undecided; what must hold besides
+/// is that a breakaway named there is right (its interval holds the truth), that every hidden
+/// effect is named or undecided rather than "not seen", and that nothing else is named.
 #[test]
 fn combined_effects_in_closed_loop_are_named_or_undecided_never_wrong() {
     let mut exact = 0;
@@ -513,6 +514,7 @@ fn combined_effects_in_closed_loop_are_named_or_undecided_never_wrong() {
         failures.join("\n")
     );
     let fail = failures.join("\n");
+    assert!(exact as f64 >= 0.9 * DATASETS as f64, "{fail}");
     assert!(dz_right as f64 >= 0.95 * dz_named as f64, "{fail}");
     assert!(accounted as f64 >= 0.9 * DATASETS as f64, "{fail}");
     assert!(extra as f64 <= 0.05 * DATASETS as f64, "{fail}");

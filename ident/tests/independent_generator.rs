@@ -307,15 +307,12 @@ fn independent_combined_open_and_closed_loop() {
              else {accounted}/{DATASETS}, a term not there named {extra}/{DATASETS}, clean motor quiet {quiet}/{DATASETS}\n{}",
             failures.join("\n")
         );
-        // Open loop: exactly the three. Closed loop the steady levels the PI holds pin the
-        // static curve as open-loop steps do (the dead zone by extrapolation), but the PI
-        // fights the ripple, so now and then it stays undecided near the floor: there every
-        // hidden effect must be named or undecided, nothing else named, and exactly the three
-        // in ≥ 80 %.
-        if lp == Loop::Open {
-            assert!(at_least(exact, DATASETS as usize, 0.9), "{lp:?}: {}", failures.join("\n"));
-        } else {
-            assert!(at_least(exact, DATASETS as usize, 0.8), "{lp:?}: {}", failures.join("\n"));
+        // Exactly the three in ≥ 90 %, open loop and closed (#21 item 4): the steady levels
+        // the PI holds pin the static curve as open-loop steps do (the dead zone by
+        // extrapolation). The PI fights the ripple, so now and then it stays undecided near the
+        // floor: closed loop every hidden effect must also be named or undecided.
+        assert!(at_least(exact, DATASETS as usize, 0.9), "{lp:?}: {}", failures.join("\n"));
+        if lp == Loop::Closed {
             assert!(at_least(accounted, DATASETS as usize, 0.95), "{lp:?}: {}", failures.join("\n"));
         }
         assert!(at_least(quiet, DATASETS as usize, 0.95), "{lp:?}: {}", failures.join("\n"));
