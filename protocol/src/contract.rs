@@ -84,6 +84,9 @@ pub mod names {
     pub const PREDICTION: &str = "/station/prediction";
     /// The station's own: a mark the student made (a lap with the `L` key).
     pub const MARK: &str = "/station/mark";
+    /// The station's own: a motor's frequency response, measured as an excitation experiment
+    /// (chirp, PRBS) ends.
+    pub const FRF: &str = "/station/frf";
     /// The exact bytes of each frame: postcard ‖ CRC for v1, the floats for the course stream.
     pub const RAW_UPLINK: &str = "/raw/uplink";
     pub const RAW_DOWNLINK: &str = "/raw/downlink";

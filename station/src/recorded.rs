@@ -1,5 +1,6 @@
 //! The plain data the station records, stores and sends beside the robot's own messages:
-//! a step's metrics and a model's prediction of one (`/station/prediction`). At the bottom of
+//! a step's metrics, a model's prediction of one (`/station/prediction`), a lap mark
+//! (`/station/mark`) and a measured frequency response (`/station/frf`). At the bottom of
 //! the crate, so link, store and record use them without reaching up into the analysis that
 //! computes them.
 
@@ -124,6 +125,9 @@ pub enum StationRecord {
     Metadata { name: String, entries: std::collections::BTreeMap<String, String> },
     /// A mark the student made at this moment (`/station/mark`).
     Mark(Mark),
+    /// One motor's frequency response, measured on an excitation experiment when it ended
+    /// (`/station/frf`).
+    Frf(Box<MotorFrf>),
 }
 
 /// A mark the student made: where a lap starts (the `L` key or the Lap button), timed by the
@@ -138,4 +142,58 @@ pub struct Mark {
 pub enum MarkKind {
     /// A lap starts (and the last one ends) here.
     Lap,
+}
+
+/// One frequency of a measured response.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
+pub struct FrfPoint {
+    pub hz: f64,
+    pub magnitude_db: f64,
+    /// Unwrapped from the lowest frequency up.
+    pub phase_deg: f64,
+    pub coherence: f64,
+    /// 95 % band of the magnitude from the coherence and the number of averages.
+    pub magnitude_band_db: [f64; 2],
+    /// Coherence below the limit: shown, not to be trusted.
+    pub flagged: bool,
+}
+
+/// A model's response at one frequency.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
+pub struct ModelPoint {
+    pub hz: f64,
+    pub magnitude_db: f64,
+    pub phase_deg: f64,
+}
+
+/// One motor's measured frequency response, from the voltage it got to its speed (what
+/// `groundstation frf --json` prints per motor, and `/station/frf` records).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
+pub struct MotorFrf {
+    /// Recorded as its number, 1 or 2.
+    pub motor: protocol::Wheel,
+    pub points: Vec<FrfPoint>,
+    /// Welch segments averaged.
+    pub averages: usize,
+    /// Below this coherence a point is flagged.
+    pub coherence_limit: f64,
+    pub bandwidth_hz: Option<f64>,
+    pub bandwidth_interval_hz: Option<[f64; 2]>,
+    pub delay_s: Option<f64>,
+    pub delay_interval_s: Option<[f64; 2]>,
+    /// The fitted models' responses at the same frequencies, where an analysis fitted the
+    /// motor (none in a recording made as an experiment ends: `frf` fits them on the file).
+    pub models: Option<FrfModels>,
+    /// Some runs were closed loop: said, with what it means.
+    pub warning: Option<String>,
+}
+
+/// The baseline's response (analytic) and the extended model's at the runs' own amplitude
+/// (simulated on their voltages, through the same estimate).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
+pub struct FrfModels {
+    pub baseline: Vec<ModelPoint>,
+    pub extended: Vec<ModelPoint>,
+    /// The extended model's terms.
+    pub terms: Vec<String>,
 }

@@ -56,6 +56,36 @@ fn a_prbs_run_gives_a_coherent_response_with_its_bandwidth_and_delay() {
     };
     assert!(miss(ext) < miss(base), "extended {} against baseline {}", miss(ext), miss(base));
 
+    // The experiment recorded what it measured as it ended (`/station/frf`, the estimate
+    // without models), valid against its schema for the independent reader, and a replay
+    // reads it back: the same frequencies as `frf` on the file, the same gains where coherent.
+    recorded_response_matches(&out, points);
+
+    // The same response as CSV and as an HTML page of Bode plots.
+    let csv_path = std::env::temp_dir().join(format!("gs-frf-{}.csv", std::process::id()));
+    let page_dir = std::env::temp_dir().join(format!("gs-frf-report-{}", std::process::id()));
+    let res = station()
+        .arg("frf")
+        .arg(&out)
+        .args(["--motor", "1", "--csv"])
+        .arg(&csv_path)
+        .arg("--report")
+        .arg(&page_dir)
+        .output()
+        .unwrap();
+    assert!(res.status.success(), "{}", String::from_utf8_lossy(&res.stderr));
+    exported_csv_matches(&csv_path, points, base, ext);
+    bode_page_has_its_plots(&page_dir.join("index.html"), &["motor1_bode_magnitude.png", "motor1_bode_phase.png"]);
+    // `analyze --report` on the same run gets the Bode plots too.
+    let analysed = std::env::temp_dir().join(format!("gs-frf-analyze-{}", std::process::id()));
+    let res = station().arg("analyze").arg(&out).arg("--report").arg(&analysed).output().unwrap();
+    assert!(res.status.success(), "{}", String::from_utf8_lossy(&res.stderr));
+    bode_page_has_its_plots(&analysed.join("index.html"), &["motor1_bode_magnitude.png", "motor1_coherence.png"]);
+    for dir in [&page_dir, &analysed] {
+        let _ = std::fs::remove_dir_all(dir);
+    }
+    let _ = std::fs::remove_file(&csv_path);
+
     // A run that holds one voltage excites nothing: said, not a table of noise.
     let still = std::env::temp_dir().join(format!("gs-frf-still-{}.csv", std::process::id()));
     let mut text = String::from("t,w1,w2,u1,u2\n");
@@ -70,4 +100,88 @@ fn a_prbs_run_gives_a_coherent_response_with_its_bandwidth_and_delay() {
         "{}",
         String::from_utf8_lossy(&res.stderr)
     );
+}
+
+/// The CSV holds one row per frequency with the JSON's numbers, the models beside them.
+fn exported_csv_matches(path: &std::path::Path, points: &[Value], base: &[Value], ext: &[Value]) {
+    let mut reader = csv::Reader::from_path(path).unwrap();
+    let headers = reader.headers().unwrap().clone();
+    for column in [
+        "motor",
+        "hz",
+        "magnitude_db",
+        "phase_deg",
+        "coherence",
+        "flagged",
+        "baseline_magnitude_db",
+        "extended_phase_deg",
+    ] {
+        assert!(headers.iter().any(|h| h == column), "{column} in {headers:?}");
+    }
+    let col = |name: &str| headers.iter().position(|h| h == name).unwrap();
+    let rows: Vec<csv::StringRecord> = reader.records().map(Result::unwrap).collect();
+    assert_eq!(rows.len(), points.len(), "one row per frequency");
+    let num = |r: &csv::StringRecord, name: &str| r[col(name)].parse::<f64>().unwrap();
+    for (((r, p), b), e) in rows.iter().zip(points).zip(base).zip(ext) {
+        assert_eq!(&r[col("motor")], "1");
+        assert!((num(r, "hz") - p["hz"].as_f64().unwrap()).abs() < 1e-9);
+        assert!((num(r, "magnitude_db") - p["magnitude_db"].as_f64().unwrap()).abs() < 1e-9);
+        assert!((num(r, "coherence") - p["coherence"].as_f64().unwrap()).abs() < 1e-9);
+        assert_eq!(&r[col("flagged")], if p["flagged"] == true { "true" } else { "false" });
+        assert!((num(r, "baseline_magnitude_db") - b["magnitude_db"].as_f64().unwrap()).abs() < 1e-9);
+        assert!((num(r, "extended_phase_deg") - e["phase_deg"].as_f64().unwrap()).abs() < 1e-9);
+        assert!(
+            num(r, "magnitude_low_db") <= num(r, "magnitude_db")
+                && num(r, "magnitude_db") <= num(r, "magnitude_high_db")
+        );
+    }
+}
+
+/// The page links each plot, and each is a PNG that was written.
+fn bode_page_has_its_plots(page: &std::path::Path, plots: &[&str]) {
+    let html = std::fs::read_to_string(page).unwrap();
+    assert!(html.contains("<h2>Frequency response</h2>"), "{html}");
+    assert!(html.contains("−3 dB bandwidth"), "the bandwidth is said");
+    for plot in plots {
+        assert!(html.contains(&format!("src=\"{plot}\"")), "{plot} linked");
+        let png = std::fs::read(page.with_file_name(plot)).unwrap();
+        assert_eq!(&png[1..4], b"PNG", "{plot}");
+        assert!(png.len() > 5_000, "{plot} has lines drawn: {} bytes", png.len());
+    }
+}
+
+/// The `/station/frf` message the experiment recorded, against `frf`'s own `points`.
+fn recorded_response_matches(file: &std::path::Path, points: &[Value]) {
+    let script = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("python/check_recording.py");
+    let check = Command::new("python3").arg(script).arg(file).output().unwrap();
+    assert!(check.status.success(), "{}", String::from_utf8_lossy(&check.stdout));
+    let v: Value = serde_json::from_slice(&check.stdout).unwrap();
+    assert_eq!(v["schema_errors"], 0, "{v}");
+    assert_eq!(v["topics"]["/station/frf"], 1, "one response, motor 1's: {v}");
+
+    use station::link::{Event, Inbound, Lifecycle};
+    let link = station::record::replay::open(file, std::sync::Arc::new(|| {})).unwrap();
+    let mut store = station::store::Store::new();
+    loop {
+        match link.recv_timeout(std::time::Duration::from_secs(10)) {
+            Some(Inbound { event: Event::Link(Lifecycle::OpenFailed { reason }), .. }) => panic!("{reason}"),
+            Some(Inbound { event: Event::Link(Lifecycle::ReplayLoaded { .. }), .. }) => break,
+            Some(e) => store.ingest(e),
+            None => panic!("the replay ended without saying so"),
+        }
+    }
+    let [f] = store.frequency_responses.as_slice() else { panic!("{:?}", store.frequency_responses) };
+    assert_eq!(f.motor, protocol::Wheel::Left);
+    assert!(f.models.is_none(), "recorded as the experiment ends: the estimate alone");
+    assert_eq!(f.points.len(), points.len());
+    let mut compared = 0;
+    for (q, p) in f.points.iter().zip(points) {
+        assert!((q.hz - p["hz"].as_f64().unwrap()).abs() < 1e-9);
+        if q.hz < 3.0 && !q.flagged && p["flagged"] == false {
+            let db = p["magnitude_db"].as_f64().unwrap();
+            assert!((q.magnitude_db - db).abs() < 1.0, "{} Hz: recorded {} dB, frf {db} dB", q.hz, q.magnitude_db);
+            compared += 1;
+        }
+    }
+    assert!(compared >= 10, "{compared} coherent frequencies compared");
 }

@@ -386,4 +386,10 @@ pub struct FrfArgs {
     pub mat: MatArgs,
     #[arg(long)]
     pub json: bool,
+    /// Also write the response as CSV (one row per motor and frequency, the models beside it).
+    #[arg(long, value_name = "FILE")]
+    pub csv: Option<PathBuf>,
+    /// Also write an HTML page with the Bode plots (magnitude with its band, phase, coherence).
+    #[arg(long, value_name = "DIR")]
+    pub report: Option<PathBuf>,
 }

@@ -8,19 +8,7 @@ use serde::Serialize;
 /// Below this coherence a point is flagged: the output there is mostly not the input's doing.
 pub const COHERENCE_LIMIT: f64 = 0.6;
 
-/// One frequency of the response.
-#[derive(Debug, Clone, PartialEq, Serialize)]
-pub struct FrfPoint {
-    pub hz: f64,
-    pub magnitude_db: f64,
-    /// Unwrapped from the lowest frequency up.
-    pub phase_deg: f64,
-    pub coherence: f64,
-    /// 95 % band of the magnitude from the coherence and the number of averages.
-    pub magnitude_band_db: [f64; 2],
-    /// Coherence below [`COHERENCE_LIMIT`]: shown, not to be trusted.
-    pub flagged: bool,
-}
+pub use crate::recorded::{FrfPoint, ModelPoint};
 
 /// A measured response and what is read off it.
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -32,14 +20,6 @@ pub struct Frf {
     pub bandwidth_interval_hz: Option<[f64; 2]>,
     pub delay_s: Option<f64>,
     pub delay_interval_s: Option<[f64; 2]>,
-}
-
-/// A model's response at one frequency.
-#[derive(Debug, Clone, PartialEq, Serialize)]
-pub struct ModelPoint {
-    pub hz: f64,
-    pub magnitude_db: f64,
-    pub phase_deg: f64,
 }
 
 /// The first-order-plus-delay response `K·e^(−jωθ)/(1 + jωT)` of `m`'s core at `hz`: what the

@@ -9,6 +9,9 @@ use crate::store::{Signal, Store};
 pub enum AnalysisError {
     #[error("cannot read {path}: {source}")]
     Io { path: PathBuf, source: std::io::Error },
+    /// A report, plot or export that could not be written.
+    #[error("cannot write {path}: {source}")]
+    Write { path: PathBuf, source: std::io::Error },
     #[error("{path}:{line}: {reason}")]
     Csv { path: PathBuf, line: usize, reason: String },
     #[error("{path}: no column for {what} (expected one named {names})")]

@@ -2,6 +2,7 @@
 //! motor, named effects with evidence, the extended model, all scored on held-out data.
 //! The maths is `ident`; this gathers runs, adds the closed-loop check, and reports.
 
+pub mod bode;
 pub mod frf;
 mod json;
 pub mod laps;

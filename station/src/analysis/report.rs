@@ -10,15 +10,17 @@ use ident::{MotorAnalysis, MotorModel, Segment, Series, sim};
 use super::plot::{Axes, Extent, Trace, lines};
 use super::{AnalysisError, Report, series};
 
-const MEASURED: [u8; 3] = [120, 120, 120];
-const BASELINE: [u8; 3] = [230, 120, 20];
-const EXTENDED: [u8; 3] = [30, 110, 200];
+pub(crate) const MEASURED: [u8; 3] = [120, 120, 120];
+pub(crate) const BASELINE: [u8; 3] = [230, 120, 20];
+pub(crate) const EXTENDED: [u8; 3] = [30, 110, 200];
+/// Samples per Welch segment of the report's Bode plots: `frf`'s default.
+const BODE_SEGMENT: usize = 512;
 
-fn escape(s: &str) -> String {
+pub(crate) fn escape(s: &str) -> String {
     s.replace('&', "&amp;").replace('<', "&lt;").replace('>', "&gt;").replace('"', "&quot;")
 }
 
-fn swatch(rgb: [u8; 3], label: &str) -> String {
+pub(crate) fn swatch(rgb: [u8; 3], label: &str) -> String {
     format!("<span class=sw style=\"background:rgb({},{},{})\"></span>{}", rgb[0], rgb[1], rgb[2], escape(label))
 }
 
@@ -37,23 +39,23 @@ pub(crate) fn predicted(m: &MotorModel, s: &Series) -> Vec<f64> {
 
 fn write_png(dir: &Path, name: &str, png: &[u8]) -> Result<(), AnalysisError> {
     let path = dir.join(name);
-    std::fs::write(&path, png).map_err(|source| AnalysisError::Io { path, source })
+    std::fs::write(&path, png).map_err(|source| AnalysisError::Write { path, source })
 }
 
 /// One plot of a motor: drawn, saved as `motor{N}_{name}.png`, and linked with its caption.
 #[derive(Debug, Clone, Copy)]
-struct Figure<'a> {
-    dir: &'a Path,
-    motor: usize,
-    size: (u32, u32),
+pub(crate) struct Figure<'a> {
+    pub(crate) dir: &'a Path,
+    pub(crate) motor: usize,
+    pub(crate) size: (u32, u32),
     /// x and y units, for the caption.
-    units: (&'a str, &'a str),
+    pub(crate) units: (&'a str, &'a str),
     /// The axes' names with their units.
-    axes: Axes<'a>,
+    pub(crate) axes: Axes<'a>,
 }
 
 impl Figure<'_> {
-    fn write(
+    pub(crate) fn write(
         &self,
         out: &mut String,
         name: &str,
@@ -170,7 +172,7 @@ fn motor_section(out: &mut String, dir: &Path, report: &Report, a: &MotorAnalysi
 
 /// Writes `dir/index.html` and its PNGs; returns the page's path.
 pub fn write(report: &Report, dir: &Path) -> Result<PathBuf, AnalysisError> {
-    std::fs::create_dir_all(dir).map_err(|source| AnalysisError::Io { path: dir.to_owned(), source })?;
+    std::fs::create_dir_all(dir).map_err(|source| AnalysisError::Write { path: dir.to_owned(), source })?;
     let mut out = String::from(
         "<!doctype html><html><head><meta charset=utf-8><title>TurtleBot analysis</title><style>\
          body{font-family:sans-serif;max-width:960px;margin:2em auto;color:#222}\
@@ -237,11 +239,16 @@ pub fn write(report: &Report, dir: &Path) -> Result<PathBuf, AnalysisError> {
     for a in &report.motors {
         motor_section(&mut out, dir, report, a)?;
     }
+    // Where the runs move the voltage, what they say frequency by frequency.
+    let frfs = super::bode::measure(report, |_| true, BODE_SEGMENT);
+    if !frfs.is_empty() {
+        super::bode::section(&mut out, dir, &frfs)?;
+    }
     if let Some((_, text)) = super::comparison(&report.motors) {
         let _ = writeln!(out, "<h2>Left and right</h2><p>{}</p>", escape(&text));
     }
     out.push_str("</body></html>\n");
     let page = dir.join("index.html");
-    std::fs::write(&page, out).map_err(|source| AnalysisError::Io { path: page.clone(), source })?;
+    std::fs::write(&page, out).map_err(|source| AnalysisError::Write { path: page.clone(), source })?;
     Ok(page)
 }

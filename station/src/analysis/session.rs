@@ -13,6 +13,8 @@ use crate::store::Store;
 pub const MAX_SAMPLES: usize = 60_000;
 /// Points per overlay line: enough for a full-width plot.
 const OVERLAY_POINTS: usize = 4_000;
+/// Samples per Welch segment of the view's Bode plots: `frf`'s default.
+const FRF_SEGMENT: usize = 512;
 
 /// Measured and simulated speed of one motor over the analysed samples.
 #[derive(Debug, Clone, PartialEq)]
@@ -36,6 +38,9 @@ impl Overlay {
 pub struct Outcome {
     pub report: Report,
     pub overlays: Vec<Overlay>,
+    /// The measured frequency response of each motor whose voltage moved, the models beside
+    /// it (what `groundstation frf` gives on the same samples).
+    pub frfs: Vec<super::bode::MotorFrf>,
 }
 
 /// A running analysis.
@@ -82,7 +87,8 @@ fn outcome(run: RunData) -> Result<Outcome, JobError> {
             })
         })
         .collect();
-    Ok(Outcome { report, overlays })
+    let frfs = super::bode::measure(&report, |_| true, FRF_SEGMENT);
+    Ok(Outcome { report, overlays, frfs })
 }
 
 impl Job {

@@ -202,6 +202,9 @@ enum RunState {
     Done(Outcome),
 }
 
+/// Samples per Welch segment of the response recorded after a chirp or PRBS: `frf`'s default.
+const FRF_SEGMENT: usize = 512;
+
 /// How long the robot has to confirm the return to 0 V and its references.
 const RESTORE_TIMEOUT: Duration = Duration::from_secs(3);
 
@@ -302,12 +305,32 @@ impl Run {
                         held_rad_s: self.held,
                         references_rad_s: *references_rad_s,
                     };
+                    if outcome.completed {
+                        self.record_response(session);
+                    }
                     self.state = RunState::Done(outcome);
                 }
             }
             RunState::Done(_) => {}
         }
         self.outcome()
+    }
+
+    /// After a chirp or a PRBS, what they are for: each driven motor's frequency response
+    /// over the run, recorded (`/station/frf`) and stored. The estimate alone, without
+    /// models: a few milliseconds, so the window does not wait (`frf` on the recording lays
+    /// the fitted models beside it).
+    fn record_response(&self, session: &mut Session) {
+        use plan::PlanKind;
+        let (Some(t0), PlanKind::Chirp | PlanKind::Prbs) = (self.start_t_s, self.plan.kind) else { return };
+        let store = session.store();
+        let from = store.series.t_s.partition_point(|&t| t < t0);
+        let name = format!("{} experiment", self.plan.kind.name());
+        let run = crate::analysis::RunData::from_store(store, name, from, None);
+        let frfs = crate::analysis::bode::measure_runs(&[run], None, |m| self.motor.includes(m), FRF_SEGMENT);
+        for f in frfs {
+            session.record_frequency_response(f);
+        }
     }
 
     fn drive(&mut self, session: &mut Session) {

@@ -32,11 +32,13 @@ pub enum Topic {
     LineParams,
     /// The station's own: a mark the student made (a lap).
     Mark,
+    /// The station's own: a motor's frequency response, measured as an excitation ends.
+    Frf,
 }
 
 impl Topic {
     /// Every JSON topic, in the order of their Foxglove channel ids (1, 2, …): append only.
-    pub const ALL: [Topic; 11] = [
+    pub const ALL: [Topic; 12] = [
         Topic::Hello,
         Topic::Sample,
         Topic::Ack,
@@ -48,6 +50,7 @@ impl Topic {
         Topic::Line,
         Topic::LineParams,
         Topic::Mark,
+        Topic::Frf,
     ];
 
     /// The topic's path in a recording, e.g. `/uplink/sample`.
@@ -64,6 +67,7 @@ impl Topic {
             Topic::Line => names::LINE,
             Topic::LineParams => names::LINE_PARAMS,
             Topic::Mark => names::MARK,
+            Topic::Frf => names::FRF,
         }
     }
 
@@ -81,6 +85,7 @@ impl Topic {
             Topic::Line => "Line",
             Topic::LineParams => "LineParams",
             Topic::Mark => "Mark",
+            Topic::Frf => "FrequencyResponse",
         }
     }
 
@@ -104,6 +109,7 @@ impl Topic {
             Topic::Line => schemars::schema_for!(LineJson),
             Topic::LineParams => schemars::schema_for!(LineParams),
             Topic::Mark => schemars::schema_for!(crate::recorded::Mark),
+            Topic::Frf => schemars::schema_for!(crate::recorded::MotorFrf),
         };
         schema.insert("title".into(), self.schema_name().into());
         schema.to_value().to_string()
@@ -176,6 +182,7 @@ impl Topic {
             Topic::Line => up(Uplink::Line(serde_json::from_slice::<LineJson>(data).ok()?.to_sample())),
             Topic::LineParams => up(Uplink::LineParams(serde_json::from_slice(data).ok()?)),
             Topic::Mark => at(Event::Recorded(StationRecord::Mark(serde_json::from_slice(data).ok()?))),
+            Topic::Frf => at(Event::Recorded(StationRecord::Frf(Box::new(serde_json::from_slice(data).ok()?)))),
         }
     }
 }
@@ -196,6 +203,7 @@ enum Message<'a> {
     Line(LineJson),
     LineParams(&'a LineParams),
     Mark(&'a crate::recorded::Mark),
+    Frf(&'a crate::recorded::MotorFrf),
 }
 
 impl<'a> Message<'a> {
@@ -239,6 +247,7 @@ impl<'a> Message<'a> {
                 Some((Topic::Prediction, crate::link::host_time_ns(), Message::Prediction(p)))
             }
             StationRecord::Mark(m) => Some((Topic::Mark, crate::link::host_time_ns(), Message::Mark(m))),
+            StationRecord::Frf(f) => Some((Topic::Frf, crate::link::host_time_ns(), Message::Frf(f))),
             StationRecord::Metadata { .. } => None,
         }
     }

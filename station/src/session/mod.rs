@@ -644,6 +644,12 @@ impl Session {
         self.store.ingest(e);
     }
 
+    /// Records a measured frequency response (`/station/frf`), serves it to Foxglove and
+    /// keeps it in the store, as an excitation experiment does when it ends.
+    pub fn record_frequency_response(&mut self, frf: crate::recorded::MotorFrf) {
+        self.take_station(crate::recorded::StationRecord::Frf(Box::new(frf)));
+    }
+
     /// What the station itself adds (a prediction): to the recording, to Foxglove and to the
     /// store, by its own way rather than as a link event.
     fn take_station(&mut self, record: crate::recorded::StationRecord) {

@@ -345,6 +345,8 @@ pub struct Store {
     pub open_loop: [bool; 2],
     /// What the station's model predicted for steps of this session (live or replayed).
     pub predictions: Vec<crate::recorded::Prediction>,
+    /// The frequency responses measured as excitation experiments ended (live or replayed).
+    pub frequency_responses: Vec<crate::recorded::MotorFrf>,
     /// Protocol v3: the line follower's ticks and read-back.
     pub line: LineState,
     pub markers: Vec<Marker>,
@@ -662,6 +664,7 @@ impl Store {
                     self.markers.push(Marker { t_s, kind: MarkerKind::Lap });
                 }
             },
+            crate::recorded::StationRecord::Frf(f) => self.frequency_responses.push(*f),
             crate::recorded::StationRecord::Metadata { .. } => {}
         }
     }

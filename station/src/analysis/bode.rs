@@ -1,0 +1,281 @@
+//! The measured frequency response of each motor as a student reads it: the H1 estimate of
+//! [`super::frf`] with the fitted models beside it, the bandwidth and delay read off it, and a
+//! sentence where the runs were closed loop. One assembly for `frf`'s text and JSON, its CSV
+//! and the Bode plots of the HTML reports (`frf --report` and `analyze --report`).
+
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+
+use protocol::Wheel;
+use serde::Serialize;
+
+use super::frf::{self, COHERENCE_LIMIT, FrfPoint, ModelPoint};
+use super::plot::{Axes, Trace};
+use super::report::{BASELINE, EXTENDED, Figure, MEASURED, escape, swatch};
+use super::{AnalysisError, Report, RunData};
+
+/// Up to the Nyquist limit's fifth: the 10 ms tick resolves no more.
+pub const MAX_HZ: f64 = 10.0;
+
+pub use crate::recorded::{FrfModels as Models, MotorFrf};
+
+/// `foptd + dead_zone + …` for `f`'s extended model, or the baseline itself where nothing
+/// was added; `None` without models.
+pub fn extended_name(f: &MotorFrf) -> Option<String> {
+    f.models.as_ref().map(|m| {
+        if m.terms.is_empty() { "the baseline itself".to_owned() } else { format!("foptd + {}", m.terms.join(" + ")) }
+    })
+}
+
+const CLOSED_LOOP: &str = "closed loop (references recorded, or a voltage that moves on most samples as a \
+     controller's does): the PI's voltage also answers the speed's own noise and ripple, so the estimate leans \
+     away from the motor's response where those, not the references, drive the loop (low coherence); open-loop \
+     chirp or PRBS runs measure the motor alone";
+
+/// The response of every motor `wanted` whose recorded voltage varies in `report`'s runs,
+/// over Welch segments of `segment` samples; the models are `report`'s fits.
+pub fn measure(report: &Report, wanted: impl Fn(usize) -> bool, segment: usize) -> Vec<MotorFrf> {
+    measure_runs(&report.runs, Some(report), wanted, segment)
+}
+
+/// As [`measure`] on `runs`, with the models of `fitted` where given (none: the estimate
+/// alone, a few milliseconds, as an experiment records it when it ends).
+pub fn measure_runs(
+    runs: &[RunData],
+    fitted: Option<&Report>,
+    wanted: impl Fn(usize) -> bool,
+    segment: usize,
+) -> Vec<MotorFrf> {
+    let Some(dt_s) = runs.iter().find_map(RunData::dt_s) else { return Vec::new() };
+    Wheel::ALL.into_iter().filter(|w| wanted(w.index())).filter_map(|w| motor(runs, fitted, w, dt_s, segment)).collect()
+}
+
+fn motor(runs: &[RunData], fitted: Option<&Report>, wheel: Wheel, dt_s: f64, segment: usize) -> Option<MotorFrf> {
+    let m = wheel.index();
+    // Only the stretches where both are known: a missing voltage is no zero volts.
+    let pairs: Vec<(Vec<f64>, Vec<f64>)> = runs
+        .iter()
+        .map(|r| {
+            r.voltage_v[m]
+                .iter()
+                .zip(&r.speed_rad_s[m])
+                .filter(|(u, w)| u.is_finite() && w.is_finite())
+                .map(|(u, w)| (*u, *w))
+                .unzip()
+        })
+        .filter(|(u, _): &(Vec<f64>, Vec<f64>)| u.iter().any(|v| (v - u[0]).abs() > 1e-9))
+        .collect();
+    if pairs.is_empty() {
+        return None;
+    }
+    let refs: Vec<(&[f64], &[f64])> = pairs.iter().map(|(u, w)| (u.as_slice(), w.as_slice())).collect();
+    let f = frf::h1_runs(&refs, dt_s, segment, MAX_HZ);
+    let hz: Vec<f64> = f.points.iter().map(|p| p.hz).collect();
+    let models = fitted.and_then(|r| r.motors.iter().find(|a| a.motor == m).map(|a| (r, a))).map(|(r, a)| Models {
+        baseline: frf::foptd_response(&a.baseline, &hz),
+        extended: frf::simulated_response(&a.extended, &r.runs, m, segment, MAX_HZ),
+        terms: a.terms.iter().map(|t| t.name().to_owned()).collect(),
+    });
+    // References recorded, or a voltage that moves on most samples as a controller's does.
+    let moves_each_tick = |r: &RunData| {
+        let v = &r.voltage_v[m];
+        let changes = v.windows(2).filter(|w| (w[1] - w[0]).abs() > 1e-9).count();
+        2 * changes > v.len()
+    };
+    let closed = runs.iter().any(|r| r.closed_loop() || moves_each_tick(r));
+    Some(MotorFrf {
+        motor: wheel,
+        points: f.points,
+        averages: f.averages,
+        coherence_limit: COHERENCE_LIMIT,
+        bandwidth_hz: f.bandwidth_hz,
+        bandwidth_interval_hz: f.bandwidth_interval_hz,
+        delay_s: f.delay_s,
+        delay_interval_s: f.delay_interval_s,
+        models,
+        warning: closed.then(|| CLOSED_LOOP.to_owned()),
+    })
+}
+
+/// One CSV row: a frequency of one motor, the measurement and the models there (empty where
+/// the analysis fitted no model).
+#[derive(Debug, Serialize)]
+struct Row {
+    motor: u8,
+    hz: f64,
+    magnitude_db: f64,
+    magnitude_low_db: f64,
+    magnitude_high_db: f64,
+    phase_deg: f64,
+    coherence: f64,
+    flagged: bool,
+    baseline_magnitude_db: Option<f64>,
+    baseline_phase_deg: Option<f64>,
+    extended_magnitude_db: Option<f64>,
+    extended_phase_deg: Option<f64>,
+}
+
+/// Writes `frfs` to `path` as CSV, one row per motor and frequency, for a spreadsheet or
+/// MATLAB's `readtable`.
+pub fn write_csv(frfs: &[MotorFrf], path: &Path) -> Result<(), AnalysisError> {
+    let io = |source: std::io::Error| AnalysisError::Write { path: path.to_owned(), source };
+    let mut w = csv::Writer::from_path(path).map_err(|e| io(e.into()))?;
+    for m in frfs {
+        let at = |list: Option<&Vec<ModelPoint>>, hz: f64| {
+            list.and_then(|l| l.iter().find(|q| (q.hz - hz).abs() < 1e-9)).map(|q| (q.magnitude_db, q.phase_deg))
+        };
+        for p in &m.points {
+            let base = at(m.models.as_ref().map(|x| &x.baseline), p.hz);
+            let ext = at(m.models.as_ref().map(|x| &x.extended), p.hz);
+            w.serialize(Row {
+                motor: m.motor.number(),
+                hz: p.hz,
+                magnitude_db: p.magnitude_db,
+                magnitude_low_db: p.magnitude_band_db[0],
+                magnitude_high_db: p.magnitude_band_db[1],
+                phase_deg: p.phase_deg,
+                coherence: p.coherence,
+                flagged: p.flagged,
+                baseline_magnitude_db: base.map(|b| b.0),
+                baseline_phase_deg: base.map(|b| b.1),
+                extended_magnitude_db: ext.map(|e| e.0),
+                extended_phase_deg: ext.map(|e| e.1),
+            })
+            .map_err(|e| io(e.into()))?;
+        }
+    }
+    w.flush().map_err(io)
+}
+
+/// Writes `dir/index.html` with the Bode plots of `frfs` and their PNGs; returns the page.
+pub fn write_html(frfs: &[MotorFrf], runs: &[RunData], dir: &Path) -> Result<PathBuf, AnalysisError> {
+    std::fs::create_dir_all(dir).map_err(|source| AnalysisError::Write { path: dir.to_owned(), source })?;
+    let mut out = String::from(
+        "<!doctype html><html><head><meta charset=utf-8><title>TurtleBot frequency response</title><style>\
+         body{font-family:sans-serif;max-width:960px;margin:2em auto;color:#222}\
+         .sw{display:inline-block;width:12px;height:12px;margin:0 4px 0 10px}figure{margin:1em 0}\
+         </style></head><body><h1>Frequency response: voltage to wheel speed</h1>\n<ul>",
+    );
+    for r in runs {
+        let _ = writeln!(out, "<li>{}: {} samples, {:.1} s</li>", escape(&r.name), r.t_s.len(), r.duration_s());
+    }
+    out.push_str("</ul>\n");
+    section(&mut out, dir, frfs)?;
+    out.push_str("</body></html>\n");
+    let page = dir.join("index.html");
+    std::fs::write(&page, out).map_err(|source| AnalysisError::Write { path: page.clone(), source })?;
+    Ok(page)
+}
+
+/// The Bode section: per motor the magnitude with its 95 % band, the phase and the
+/// coherence, against frequency on a log axis, the models beside the measurement.
+pub(crate) fn section(out: &mut String, dir: &Path, frfs: &[MotorFrf]) -> Result<(), AnalysisError> {
+    let _ = writeln!(
+        out,
+        "<h2>Frequency response</h2><p>H1 estimate (Welch, Hann window, half overlap) from the voltage the \
+         motor got to its speed. Points whose coherence is below {COHERENCE_LIMIT} are the output's noise more \
+         than the input's doing: they are drawn, and marked in the coherence plot. The frequency axis is \
+         log<sub>10</sub> of hertz: −1 is 0.1 Hz, 0 is 1 Hz, 1 is 10 Hz.</p>"
+    );
+    for m in frfs {
+        motor_section(out, dir, m)?;
+    }
+    Ok(())
+}
+
+fn motor_section(out: &mut String, dir: &Path, m: &MotorFrf) -> Result<(), AnalysisError> {
+    let n = m.motor.number();
+    let read = |v: Option<f64>, i: Option<[f64; 2]>, unit: &str, scale: f64| match (v, i) {
+        (Some(v), Some([lo, hi])) => format!("{:.2} {unit} ({:.2}–{:.2})", v * scale, lo * scale, hi * scale),
+        (Some(v), None) => format!("{:.2} {unit}", v * scale),
+        _ => "not read off these runs".to_owned(),
+    };
+    let _ = writeln!(
+        out,
+        "<h3>{}</h3><p>{} segments averaged. −3 dB bandwidth {}; delay from the phase slope {}.</p>",
+        escape(&m.motor.label().replacen('m', "M", 1)),
+        m.averages,
+        read(m.bandwidth_hz, m.bandwidth_interval_hz, "Hz", 1.0),
+        read(m.delay_s, m.delay_interval_s, "ms", 1000.0)
+    );
+    if let Some(w) = &m.warning {
+        let _ = writeln!(out, "<p><b>Note:</b> {}</p>", escape(w));
+    }
+    let x: Vec<f64> = m.points.iter().map(|p| p.hz.log10()).collect();
+    let pick = |f: fn(&FrfPoint) -> f64| m.points.iter().map(f).collect::<Vec<f64>>();
+    let (mag, low, high, phase, coherence) = (
+        pick(|p| p.magnitude_db),
+        pick(|p| p.magnitude_band_db[0]),
+        pick(|p| p.magnitude_band_db[1]),
+        pick(|p| p.phase_deg),
+        pick(|p| p.coherence),
+    );
+    let model = |list: Option<&Vec<ModelPoint>>, f: fn(&ModelPoint) -> f64| -> Vec<f64> {
+        m.points
+            .iter()
+            .map(|p| list.and_then(|l| l.iter().find(|q| (q.hz - p.hz).abs() < 1e-9)).map_or(f64::NAN, f))
+            .collect()
+    };
+    let base = m.models.as_ref().map(|x| &x.baseline);
+    let ext = m.models.as_ref().map(|x| &x.extended);
+    let (base_db, ext_db) = (model(base, |q| q.magnitude_db), model(ext, |q| q.magnitude_db));
+    let (base_deg, ext_deg) = (model(base, |q| q.phase_deg), model(ext, |q| q.phase_deg));
+    const BAND: [u8; 3] = [190, 190, 190];
+    let legend = match extended_name(m) {
+        Some(e) => format!(
+            "{} {} {} {}",
+            swatch(MEASURED, "measured"),
+            swatch(BAND, "95 % band"),
+            swatch(BASELINE, "baseline (first order plus delay)"),
+            swatch(EXTENDED, &format!("extended ({e}) at these runs' amplitude"))
+        ),
+        None => format!("{} {}", swatch(MEASURED, "measured"), swatch(BAND, "95 % band")),
+    };
+    let f_axis = "log10 frequency [Hz]";
+    let figure = Figure {
+        dir,
+        motor: usize::from(n),
+        size: (900, 300),
+        units: ("log10 Hz", "dB"),
+        axes: Axes { x: f_axis, y: "gain [dB re 1 rad/s/V]" },
+    };
+    figure.write(
+        out,
+        "bode_magnitude",
+        "Bode magnitude",
+        &[
+            Trace { x: &x, y: &low, rgb: BAND, width: 1.0, label: "95 % band" },
+            Trace { x: &x, y: &high, rgb: BAND, width: 1.0, label: "" },
+            Trace { x: &x, y: &base_db, rgb: BASELINE, width: 1.5, label: "baseline" },
+            Trace { x: &x, y: &ext_db, rgb: EXTENDED, width: 1.5, label: "extended" },
+            Trace { x: &x, y: &mag, rgb: MEASURED, width: 2.0, label: "measured" },
+        ],
+        &format!("Magnitude: {legend}"),
+    )?;
+    let figure = Figure { units: ("log10 Hz", "°"), axes: Axes { x: f_axis, y: "phase [°]" }, ..figure };
+    figure.write(
+        out,
+        "bode_phase",
+        "Bode phase",
+        &[
+            Trace { x: &x, y: &base_deg, rgb: BASELINE, width: 1.5, label: "baseline" },
+            Trace { x: &x, y: &ext_deg, rgb: EXTENDED, width: 1.5, label: "extended" },
+            Trace { x: &x, y: &phase, rgb: MEASURED, width: 2.0, label: "measured" },
+        ],
+        "Phase, unwrapped from the lowest frequency up",
+    )?;
+    let limit = vec![COHERENCE_LIMIT; x.len()];
+    let figure =
+        Figure { size: (900, 200), units: ("log10 Hz", ""), axes: Axes { x: f_axis, y: "coherence" }, ..figure };
+    figure.write(
+        out,
+        "coherence",
+        "coherence",
+        &[
+            Trace { x: &x, y: &limit, rgb: BASELINE, width: 1.0, label: "limit" },
+            Trace { x: &x, y: &coherence, rgb: MEASURED, width: 2.0, label: "coherence" },
+        ],
+        &format!("Coherence: below the limit of {COHERENCE_LIMIT} a point is flagged"),
+    )?;
+    Ok(())
+}
