@@ -530,6 +530,15 @@ fn the_analysis_view_analyses_the_session_and_overlays_the_models() {
     let overlays = &h.state().session.analysis().outcome().unwrap().overlays;
     assert_eq!(overlays.len(), 2);
     assert_eq!(overlays[0].t_s.len(), overlays[0].extended.len());
+    // Each motor's frequency response from the session's steps, as `frf` measures it, with
+    // what is read off it on the page.
+    let frfs = &h.state().session.analysis().outcome().unwrap().frfs;
+    assert_eq!(frfs.len(), 2);
+    for f in frfs {
+        assert!(f.points.len() >= 10 && f.models.is_some(), "{f:?}");
+        let line = format!("Frequency response (motor {}", f.motor.number());
+        assert_eq!(h.query_all_by_label_contains(&line).count(), 1, "{line} shown");
+    }
     wheel_scrolls_the_page_and_ctrl_wheel_zooms(&mut h);
     h.get_by_role_and_label(Role::Button, "Back to plots").click();
     h.run_steps(2);
@@ -998,6 +1007,21 @@ fn live_plots_read_values_under_the_mouse_and_between_two_cursors() {
         assert!(h.query_all_by_label(&format!("{v:.3}")).count() >= 1, "{v:.3} shown");
     }
     assert!(h.query_all_by_label(&st.samples.to_string()).count() >= 1);
+
+    // The spectrum of a trace between them: motor 1's speed by default, in dB.
+    h.get_by_role_and_label(Role::Button, "Spectrum A–B").click();
+    h.run_steps(2);
+    h.get_by_label_contains("segments averaged (Hann, half overlap)");
+    // Over the wheel's angle: drawn where the wheel turned 16 revolutions between A and B,
+    // otherwise said so.
+    let turned_rev = st.mean.abs() * (b - a) / std::f64::consts::TAU;
+    h.get_by_label("over wheel angle").click();
+    h.run_steps(2);
+    if turned_rev < 15.0 {
+        h.get_by_label_contains("the wheel turned too little between A and B");
+    } else if turned_rev > 17.0 {
+        h.get_by_label_contains("an eccentric wheel sits at order 1");
+    }
 }
 
 /// New data asks for a frame at most 30 times a second (10 on a software renderer; a setting),

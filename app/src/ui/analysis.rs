@@ -23,9 +23,9 @@ pub struct AnalysisView {
     pub epoch: u64,
 }
 
-const MEASURED: Color32 = Color32::from_rgb(150, 150, 150);
-const BASELINE: Color32 = Color32::from_rgb(0xff, 0x7f, 0x0e);
-const EXTENDED: Color32 = Color32::from_rgb(0x1f, 0x77, 0xb4);
+pub(super) const MEASURED: Color32 = Color32::from_rgb(150, 150, 150);
+pub(super) const BASELINE: Color32 = Color32::from_rgb(0xff, 0x7f, 0x0e);
+pub(super) const EXTENDED: Color32 = Color32::from_rgb(0x1f, 0x77, 0xb4);
 
 fn pts(t: &[f64], y: &[f64]) -> PlotPoints<'static> {
     PlotPoints::from(t.iter().zip(y).map(|(a, b)| [*a, *b]).collect::<Vec<_>>())
@@ -165,6 +165,9 @@ pub fn analysis_ui(ui: &mut Ui, view: &mut AnalysisView, state: &AnalysisRun, sa
                 let reset = std::mem::take(&mut view.reset[m]);
                 let zoomed = overlay_ui(ui, ov, 200.0, reset);
                 view.zoomed[m] = residual_ui(ui, ov, 110.0, reset) || zoomed;
+            }
+            if let Some(f) = o.frfs.iter().find(|f| f.motor.index() == a.motor) {
+                super::bode::bode_ui(ui, f);
             }
             ui.separator();
         }

@@ -96,9 +96,71 @@ pub fn with_axes<'a>(plot: Plot<'a>, x_name: &str, y_name: &str) -> Plot<'a> {
         .y_grid_spacer(spacer(Y_LABEL_PX, labelled[1].clone()))
 }
 
+/// The label of a tick at `log10_hz` on a logarithmic frequency axis: `0.1`, `0.2`, `1`, `10`.
+pub fn log_tick_label(log10_hz: f64) -> String {
+    let hz = 10f64.powf(log10_hz);
+    let decimals = (-log10_hz.floor()).max(0.0) as usize;
+    format!("{hz:.decimals$}")
+}
+
+/// The marks of a logarithmic axis over `[lo, hi]` (in log10 units): each decade's 1…9, the
+/// decades and their 2 and 5 labelled (step sizes 1 and 0.5), the rest fine grid (0.1).
+pub fn log_marks(lo: f64, hi: f64) -> Vec<GridMark> {
+    if !(lo.is_finite() && hi.is_finite()) || hi <= lo || hi - lo > 12.0 {
+        return Vec::new();
+    }
+    let mut marks = Vec::new();
+    for decade in (lo.floor() as i32)..=(hi.ceil() as i32) {
+        for k in 1..=9 {
+            let value = f64::from(decade) + f64::from(k).log10();
+            if value < lo || value > hi {
+                continue;
+            }
+            let step_size = match k {
+                1 => 1.0,
+                2 | 5 => 0.5,
+                _ => 0.1,
+            };
+            marks.push(GridMark { value, step_size });
+        }
+    }
+    marks
+}
+
+/// `plot` with a logarithmic x axis of frequency (the data's x is log10 of hertz, the labels
+/// say hertz: 0.1, 0.2, 0.5, 1, 2 …) named `x_name`, and the window's y axis named `y_name`.
+pub fn with_log_hz_axes<'a>(plot: Plot<'a>, x_name: &str, y_name: &str) -> Plot<'a> {
+    let x = AxisHints::new_x()
+        .label(x_name)
+        .formatter(
+            |mark: GridMark, _range: &std::ops::RangeInclusive<f64>| {
+                if mark.step_size >= 0.5 { log_tick_label(mark.value) } else { String::new() }
+            },
+        )
+        .label_spacing(X_LABEL_PX as f32..=X_LABEL_PX as f32 + 16.0);
+    with_axes(plot, x_name, y_name)
+        .custom_x_axes(vec![x])
+        .x_grid_spacer(|g: GridInput| log_marks(g.bounds.0, g.bounds.1))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A Bode plot's axis from 0.045 to 10 Hz: decades and their 2 and 5 labelled, in hertz.
+    #[test]
+    fn a_log_axis_labels_hertz_at_1_2_5() {
+        let marks = log_marks(0.045f64.log10(), 1.0);
+        let labelled: Vec<String> =
+            marks.iter().filter(|m| m.step_size >= 0.5).map(|m| log_tick_label(m.value)).collect();
+        assert_eq!(labelled, ["0.05", "0.1", "0.2", "0.5", "1", "2", "5", "10"]);
+        assert_eq!(
+            marks.iter().filter(|m| m.step_size < 0.5).count(),
+            4 + 6 + 6,
+            "0.06…0.09, then 3, 4, 6…9 of a decade"
+        );
+        assert!(log_marks(1.0, 0.0).is_empty() && log_marks(f64::NAN, 1.0).is_empty());
+    }
 
     /// The axes: a zoomed speed axis around 4 rad/s, start-up around 0, the ceiling.
     #[test]

@@ -1,5 +1,6 @@
 //! Reading values off the plots: the values under the mouse (live as in replay), and two
-//! cursors A and B with Δt and each trace's mean, RMS, min and max between them.
+//! cursors A and B with Δt and each trace's mean, RMS, min and max between them, and the
+//! spectrum of any trace between them.
 
 use egui::{Color32, RichText, Ui};
 use egui_plot::{LineStyle, VLine};
@@ -15,6 +16,8 @@ pub struct Cursors {
     pub placing: bool,
     pub a_t_s: Option<f64>,
     pub b_t_s: Option<f64>,
+    /// The spectrum of a trace between A and B.
+    pub spectrum: super::spectrum::SpectrumView,
 }
 
 const A_COLOR: Color32 = Color32::from_rgb(0xe0, 0xc0, 0x30);
@@ -82,6 +85,7 @@ pub fn cursors_ui(ui: &mut Ui, c: &mut Cursors, store: &Store) {
             ui.end_row();
         }
     });
+    super::spectrum::spectrum_ui(ui, &mut c.spectrum, store, a, b);
 }
 
 /// A column of the readout: its name (with the unit) and its signal for a motor index.

@@ -3,6 +3,7 @@
 
 pub mod analysis;
 pub mod axes;
+pub mod bode;
 pub mod connect;
 pub mod cursors;
 pub mod experiment;
@@ -16,6 +17,7 @@ pub mod path;
 pub mod plots;
 pub mod redraw;
 pub mod replay;
+pub mod spectrum;
 pub mod status;
 pub mod steps;
 pub mod tune;

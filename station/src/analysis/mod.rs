@@ -10,6 +10,7 @@ pub mod load;
 pub mod plot;
 pub mod report;
 pub mod session;
+pub mod spectrum;
 pub mod steps;
 pub mod tune;
 

@@ -1,0 +1,97 @@
+//! The Bode panel of the Analysis view: one motor's measured frequency response (gain with
+//! its 95 % band, phase, coherence) against frequency on a log axis, the baseline's and the
+//! extended model's responses over it, and what is read off it. Flagged points (coherence
+//! below the limit) are drawn as hollow markers: shown, not trusted.
+
+use egui::{Color32, Ui};
+use egui_plot::{HLine, Legend, Line, MarkerShape, Plot, PlotPoints, Points};
+use station::analysis::bode::MotorFrf;
+use station::analysis::frf::{FrfPoint, ModelPoint};
+
+use super::analysis::{BASELINE, EXTENDED, MEASURED};
+
+const BAND: Color32 = Color32::from_rgb(200, 200, 200);
+
+fn line(points: impl Iterator<Item = [f64; 2]>) -> PlotPoints<'static> {
+    PlotPoints::from(points.collect::<Vec<_>>())
+}
+
+fn measured(f: &MotorFrf, y: fn(&FrfPoint) -> f64) -> PlotPoints<'static> {
+    line(f.points.iter().map(|p| [p.hz.log10(), y(p)]))
+}
+
+fn flagged(f: &MotorFrf, y: fn(&FrfPoint) -> f64) -> PlotPoints<'static> {
+    line(f.points.iter().filter(|p| p.flagged).map(|p| [p.hz.log10(), y(p)]))
+}
+
+fn model(points: &[ModelPoint], y: fn(&ModelPoint) -> f64) -> PlotPoints<'static> {
+    line(points.iter().map(|p| [p.hz.log10(), y(p)]))
+}
+
+fn plot(id: &str, motor: usize, height: f32) -> Plot<'static> {
+    Plot::new((id.to_owned(), motor))
+        .height(height)
+        // The wheel scrolls the page, as on the other Analysis plots.
+        .allow_scroll(false)
+        .legend(Legend::default())
+        .link_axis(egui::Id::unique(("bode_x", motor)), egui::Vec2b::new(true, false))
+}
+
+fn interval(v: Option<f64>, i: Option<[f64; 2]>, unit: &str, scale: f64) -> String {
+    match (v, i) {
+        (Some(v), Some([lo, hi])) => format!("{:.2} {unit} ({:.2}–{:.2})", v * scale, lo * scale, hi * scale),
+        (Some(v), None) => format!("{:.2} {unit}", v * scale),
+        _ => "not read off this session".to_owned(),
+    }
+}
+
+/// Draws motor `f.motor`'s frequency response.
+pub fn bode_ui(ui: &mut Ui, f: &MotorFrf) {
+    let motor = f.motor.index();
+    ui.label(format!(
+        "Frequency response (motor {}, {} segments averaged): −3 dB bandwidth {}, delay {}",
+        f.motor.number(),
+        f.averages,
+        interval(f.bandwidth_hz, f.bandwidth_interval_hz, "Hz", 1.0),
+        interval(f.delay_s, f.delay_interval_s, "ms", 1000.0)
+    ));
+    if let Some(w) = &f.warning {
+        ui.small(format!("Note: {w}."));
+    }
+    let shown = f.points.iter().filter(|p| p.flagged).count();
+    if shown > 0 {
+        ui.small(format!(
+            "{shown} of {} frequencies have a coherence below {}: drawn hollow, mostly not the voltage's doing.",
+            f.points.len(),
+            f.coherence_limit
+        ));
+    }
+    let hz = "frequency [Hz]";
+    super::axes::with_log_hz_axes(plot("bode_magnitude", motor, 150.0), hz, "gain [dB]").show(ui, |p| {
+        p.line(Line::new("95 % band", measured(f, |q| q.magnitude_band_db[0])).color(BAND));
+        p.line(Line::new("95 % band", measured(f, |q| q.magnitude_band_db[1])).color(BAND));
+        if let Some(m) = &f.models {
+            p.line(Line::new("baseline (FOPTD)", model(&m.baseline, |q| q.magnitude_db)).color(BASELINE));
+            p.line(Line::new("extended, at this amplitude", model(&m.extended, |q| q.magnitude_db)).color(EXTENDED));
+        }
+        p.line(Line::new("measured", measured(f, |q| q.magnitude_db)).color(MEASURED).width(2.0));
+        p.points(
+            Points::new("low coherence", flagged(f, |q| q.magnitude_db))
+                .shape(MarkerShape::Circle)
+                .filled(false)
+                .radius(3.0)
+                .color(Color32::from_rgb(0xd0, 0x40, 0x40)),
+        );
+    });
+    super::axes::with_log_hz_axes(plot("bode_phase", motor, 130.0), hz, "phase [°]").show(ui, |p| {
+        if let Some(m) = &f.models {
+            p.line(Line::new("baseline (FOPTD)", model(&m.baseline, |q| q.phase_deg)).color(BASELINE));
+            p.line(Line::new("extended, at this amplitude", model(&m.extended, |q| q.phase_deg)).color(EXTENDED));
+        }
+        p.line(Line::new("measured", measured(f, |q| q.phase_deg)).color(MEASURED).width(2.0));
+    });
+    super::axes::with_log_hz_axes(plot("bode_coherence", motor, 100.0), hz, "coherence").show(ui, |p| {
+        p.hline(HLine::new("limit", f.coherence_limit).color(Color32::from_rgb(0xd0, 0x40, 0x40)));
+        p.line(Line::new("coherence", measured(f, |q| q.coherence)).color(MEASURED).width(2.0));
+    });
+}

@@ -1,0 +1,169 @@
+//! The spectrum of any trace between cursors A and B: Hann/Welch, in dB or linear, over time
+//! (hertz) or over the wheel's angle (orders, where an eccentric wheel sits at 1), with the
+//! wheel's rotation frequency and its harmonics drawn as bands from the speed measured over
+//! the selection (it varies, so a line would lie). Computed once per selection, not per frame.
+
+use egui::{Color32, Ui};
+use egui_plot::{Legend, Line, Plot, PlotPoints, Polygon};
+use station::analysis::spectrum::{self, Domain, RotationBand, Spectrum};
+use station::store::{Signal, Store};
+
+/// Samples per Welch segment in time (5.12 s at 100 Hz: 0.2 Hz resolution).
+const SEGMENT: usize = 512;
+/// Revolutions per segment in angle (orders resolved to 1/8).
+const SEGMENT_REVS: usize = 8;
+/// Harmonics of the rotation drawn as bands.
+const HARMONICS: usize = 3;
+const BAND: Color32 = Color32::from_rgba_premultiplied(60, 50, 10, 60);
+
+/// What the panel shows, and the last result with what it was computed for.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SpectrumView {
+    pub show: bool,
+    pub signal: Signal,
+    pub db: bool,
+    pub angle: bool,
+    cache: Option<(Key, Result<Shown, String>)>,
+}
+
+impl Default for SpectrumView {
+    fn default() -> Self {
+        SpectrumView { show: false, signal: Signal::Speed(0), db: true, angle: false, cache: None }
+    }
+}
+
+/// What a spectrum was computed for: the trace, the domain, the selection and how many
+/// samples the store held (a live session grows).
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Key {
+    signal: Signal,
+    angle: bool,
+    a_t_s: f64,
+    b_t_s: f64,
+    samples: usize,
+}
+
+#[derive(Debug, Clone, PartialEq)]
+struct Shown {
+    spectrum: Spectrum,
+    rotation: Option<RotationBand>,
+    /// The wheel whose speed gives the rotation (the trace's own motor).
+    motor: usize,
+}
+
+fn motor_of(s: Signal) -> usize {
+    match s {
+        Signal::Speed(m) | Signal::Reference(m) | Signal::Voltage(m) | Signal::Command(m) => m,
+    }
+}
+
+/// The spectrum of `key`'s trace in `store`, or why there is none.
+fn compute(store: &Store, key: Key) -> Result<Shown, String> {
+    let s = &store.series;
+    let (lo, hi) = (key.a_t_s.min(key.b_t_s), key.a_t_s.max(key.b_t_s));
+    let (a, b) = (s.t_s.partition_point(|&t| t < lo), s.t_s.partition_point(|&t| t <= hi));
+    let values = |sig: Signal| s.trace(sig).values()[a..b].iter().map(|v| f64::from(*v)).collect::<Vec<f64>>();
+    let x = values(key.signal);
+    let motor = motor_of(key.signal);
+    let speed = values(Signal::Speed(motor));
+    if x.len() < 32 {
+        return Err(format!("only {} samples between A and B: place them further apart", x.len()));
+    }
+    let dt_s = (s.t_s[b - 1] - s.t_s[a]) / (b - a - 1) as f64;
+    let rotation = spectrum::rotation_band(&speed);
+    let result = if key.angle {
+        spectrum::angle_spectrum(&x, &speed, dt_s, SEGMENT_REVS).ok_or_else(|| {
+            format!(
+                "the wheel turned too little between A and B for an angle spectrum (at least {} revolutions)",
+                2 * SEGMENT_REVS
+            )
+        })
+    } else {
+        spectrum::time_spectrum(&x, dt_s, SEGMENT).ok_or_else(|| "a gap in the trace between A and B".to_owned())
+    };
+    result.map(|spectrum| Shown { spectrum, rotation, motor })
+}
+
+/// The panel; `a_t_s`, `b_t_s` are the cursors.
+pub fn spectrum_ui(ui: &mut Ui, view: &mut SpectrumView, store: &Store, a_t_s: f64, b_t_s: f64) {
+    ui.horizontal(|ui| {
+        ui.toggle_value(&mut view.show, "Spectrum A–B").on_hover_text("The spectrum of a trace between the cursors");
+        if !view.show {
+            return;
+        }
+        egui::ComboBox::from_id_salt("spectrum signal").selected_text(view.signal.label()).show_ui(ui, |ui| {
+            for s in Signal::ALL {
+                ui.selectable_value(&mut view.signal, s, s.label());
+            }
+        });
+        ui.selectable_value(&mut view.db, true, "dB");
+        ui.selectable_value(&mut view.db, false, "linear");
+        ui.checkbox(&mut view.angle, "over wheel angle")
+            .on_hover_text("Resampled by the wheel's angle: a ripple locked to the wheel sits at order 1");
+    });
+    if !view.show {
+        return;
+    }
+    let key = Key { signal: view.signal, angle: view.angle, a_t_s, b_t_s, samples: store.series.t_s.len() };
+    if view.cache.as_ref().is_none_or(|(k, _)| *k != key) {
+        view.cache = Some((key, compute(store, key)));
+    }
+    let Some((_, result)) = &view.cache else { return };
+    match result {
+        Err(why) => {
+            ui.colored_label(Color32::from_rgb(0xd0, 0x70, 0x00), why);
+        }
+        Ok(shown) => shown_ui(ui, view, shown),
+    }
+}
+
+fn shown_ui(ui: &mut Ui, view: &SpectrumView, shown: &Shown) {
+    let s = &shown.spectrum;
+    let unit = match view.signal {
+        Signal::Speed(_) | Signal::Reference(_) => "rad/s",
+        Signal::Voltage(_) | Signal::Command(_) => "V",
+    };
+    let y: Vec<f64> =
+        if view.db { s.amplitude.iter().map(|a| 20.0 * a.max(1e-6).log10()).collect() } else { s.amplitude.clone() };
+    let (x_name, y_name) = match (s.domain, view.db) {
+        (Domain::Time, true) => ("frequency [Hz]", format!("amplitude [dB re 1 {unit}]")),
+        (Domain::Time, false) => ("frequency [Hz]", format!("amplitude [{unit}]")),
+        (Domain::Angle, true) => ("order [per wheel revolution]", format!("amplitude [dB re 1 {unit}]")),
+        (Domain::Angle, false) => ("order [per wheel revolution]", format!("amplitude [{unit}]")),
+    };
+    let rotation_text = match (shown.rotation, s.domain) {
+        (Some(r), Domain::Time) => format!(
+            "wheel {} turns at {:.2}–{:.2} Hz here (mean {:.2}): the bands are it and its harmonics",
+            shown.motor + 1,
+            r.low_hz,
+            r.high_hz,
+            r.mean_hz
+        ),
+        (Some(r), Domain::Angle) => format!(
+            "over wheel {}'s angle (turning at {:.2}–{:.2} Hz): an eccentric wheel sits at order 1",
+            shown.motor + 1,
+            r.low_hz,
+            r.high_hz
+        ),
+        (None, _) => format!("wheel {} hardly turns here: no rotation frequency to mark", shown.motor + 1),
+    };
+    ui.small(format!("{} segments averaged (Hann, half overlap); {rotation_text}.", s.averages));
+    let (y_lo, y_hi) = y.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| (a.min(*v), b.max(*v)));
+    let bands: Vec<(f64, f64)> = match (shown.rotation, s.domain) {
+        (Some(r), Domain::Time) => (1..=HARMONICS).map(|h| (h as f64 * r.low_hz, h as f64 * r.high_hz)).collect(),
+        (Some(_), Domain::Angle) => (1..=HARMONICS).map(|h| (h as f64 - 0.05, h as f64 + 0.05)).collect(),
+        (None, _) => Vec::new(),
+    };
+    let plot = Plot::new("spectrum").height(180.0).allow_scroll(false).legend(Legend::default());
+    super::axes::with_axes(plot, x_name, &y_name).show(ui, |p| {
+        if y_lo.is_finite() && y_hi > y_lo {
+            for (i, (lo, hi)) in bands.iter().enumerate() {
+                let name = if i == 0 { "rotation and harmonics" } else { "" };
+                let corners = vec![[*lo, y_lo], [*hi, y_lo], [*hi, y_hi], [*lo, y_hi]];
+                p.polygon(Polygon::new(name, PlotPoints::from(corners)).fill_color(BAND).stroke((0.0, BAND)));
+            }
+        }
+        let points: Vec<[f64; 2]> = s.x.iter().zip(&y).map(|(a, b)| [*a, *b]).collect();
+        p.line(Line::new(view.signal.label(), PlotPoints::from(points)).color(Color32::from_rgb(0x1f, 0x77, 0xb4)));
+    });
+}
