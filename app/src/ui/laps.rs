@@ -12,8 +12,18 @@ fn cell(v: Option<f64>, digits: usize, unit: &str) -> String {
     v.map_or_else(|| "—".to_owned(), |x| format!("{x:.digits$}{unit}"))
 }
 
-/// The lap table and the time-delta plot.
-pub fn laps_ui(ui: &mut Ui, store: &Store, until_t_s: Option<f64>) {
+/// What the view shows, computed from the session up to the moment shown.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Shown {
+    source: laps::LapSource,
+    found: Vec<Lap>,
+    width: Option<laps::TrackWidth>,
+    /// Per lap, time gained or lost against the best along the distance.
+    deltas: Vec<Vec<[f64; 2]>>,
+}
+
+/// The laps of `store` up to `until_t_s` (all of it live).
+fn compute(store: &Store, until_t_s: Option<f64>) -> Shown {
     let s = &store.series;
     let n = until_t_s.map_or(s.t_s.len(), |t| s.t_s.partition_point(|&x| x <= t));
     let col = |sig: Signal| s.trace(sig).values()[..n].iter().map(|v| f64::from(*v)).collect::<Vec<f64>>();
@@ -23,6 +33,19 @@ pub fn laps_ui(ui: &mut Ui, store: &Store, until_t_s: Option<f64>) {
     let line = until_t_s.map_or_else(|| store.line.series.clone(), |t| store.line.series.until(t));
     let marks: Vec<f64> = store.lap_marks().into_iter().filter(|m| until_t_s.is_none_or(|t| *m <= t)).collect();
     let (source, found) = laps::laps_of(t_s, [&w1, &w2], Some([&v1, &v2]), &line, &marks);
+    let width = laps::effective_track_width(&found, source);
+    let deltas =
+        if found.is_empty() { Vec::new() } else { laps::time_deltas(t_s, &odometry::integrate(t_s, &w1, &w2), &found) };
+    Shown { source, found, width, deltas }
+}
+
+/// The lap table and the time-delta plot; `memo` keeps them between frames.
+pub fn laps_ui(ui: &mut Ui, store: &Store, until_t_s: Option<f64>, memo: &mut super::memo::Memo<Shown>) {
+    let s = &store.series;
+    let n = until_t_s.map_or(s.t_s.len(), |t| s.t_s.partition_point(|&x| x <= t));
+    let others = store.line.series.t_s.len() + store.lap_marks().len();
+    let Shown { source, found, width, deltas } = memo.get(n, others, || compute(store, until_t_s));
+    let (source, found) = (*source, found.as_slice());
     ui.horizontal(|ui| {
         ui.heading("Laps");
         ui.label(if found.is_empty() { "none yet".to_owned() } else { source.describe().to_owned() });
@@ -34,16 +57,15 @@ pub fn laps_ui(ui: &mut Ui, store: &Store, until_t_s: Option<f64>) {
         );
         return;
     }
-    table_ui(ui, &found);
-    if let Some(w) = laps::effective_track_width(&found, source) {
+    table_ui(ui, found);
+    if let Some(w) = width {
         ui.small(format!("track width: {}", w.verdict));
     }
-    let poses = odometry::integrate(t_s, &w1, &w2);
-    let deltas = laps::time_deltas(t_s, &poses, &found);
     ui.label("time gained (−) or lost (+) against the best lap, along the lap");
     super::axes::with_axes(Plot::new("lap deltas").legend(Legend::default()), "distance into the lap [m]", "Δt [s]")
         .show(ui, |plot| {
             for (l, d) in found.iter().zip(deltas) {
+                let d = d.clone();
                 let name = format!("lap {}{}", l.lap, if l.best { " (best)" } else { "" });
                 let colour = if l.best { Color32::WHITE } else { lap_colour(l.lap) };
                 plot.line(Line::new(name, PlotPoints::from(d)).color(colour).width(if l.best { 2.0 } else { 1.5 }));

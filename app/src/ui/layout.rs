@@ -234,7 +234,7 @@ impl StationApp {
                     store.series.len(),
                 ));
             } else if self.path.show && self.path.laps {
-                laps::laps_ui(ui, store, at);
+                laps::laps_ui(ui, store, at, &mut self.path.laps_shown);
             } else if self.path.show {
                 path::path_ui(ui, store, &mut self.path, at, self.session.track());
             } else {

@@ -13,6 +13,7 @@ pub mod keypad;
 pub mod laps;
 mod layout;
 pub mod line;
+pub mod memo;
 pub mod path;
 pub mod plots;
 pub mod redraw;

@@ -27,6 +27,10 @@ pub struct PathView {
     pub colour: Colour,
     /// The lap table and the laps against the best, instead of the path.
     pub laps: bool,
+    /// The track width the laps say, kept between frames.
+    pub width: super::memo::Memo<Option<station::analysis::laps::TrackWidth>>,
+    /// The lap table's laps and deltas, kept between frames.
+    pub laps_shown: super::memo::Memo<super::laps::Shown>,
 }
 
 /// Points drawn at most: a long session is thinned evenly (the pose itself is exact).
@@ -101,7 +105,12 @@ pub fn path_ui(ui: &mut Ui, store: &Store, view: &mut PathView, until_t_s: Optio
         protocol::contract::TRACK_M
     ));
     // Laps that say the robot turns with another track width: their path beside the raw one.
-    let width = station::analysis::laps::track_width_of_store(store).filter(|w| w.differs);
+    let others = store.line.series.t_s.len() + store.lap_marks().len();
+    let width = view
+        .width
+        .get(store.series.len(), others, || station::analysis::laps::track_width_of_store(store))
+        .clone()
+        .filter(|w| w.differs);
     if let Some(w) = &width {
         ui.small(format!("track width: {}", w.verdict));
     }
