@@ -186,6 +186,19 @@ pub struct MotorFrf {
     pub models: Option<FrfModels>,
     /// Some runs were closed loop: said, with what it means.
     pub warning: Option<String>,
+    /// The excitation it was measured under, where an experiment recorded it (`frf-pair`
+    /// measures the same PRBS at two amplitudes).
+    #[serde(default)]
+    pub excitation: Option<Excitation>,
+}
+
+/// A PRBS phase's working point and swing.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
+pub struct Excitation {
+    /// The plan's phase, e.g. `frf-pair small`.
+    pub phase: String,
+    pub offset_v: f64,
+    pub amplitude_v: f64,
 }
 
 /// The baseline's response (analytic) and the extended model's at the runs' own amplitude

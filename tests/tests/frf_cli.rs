@@ -185,3 +185,34 @@ fn recorded_response_matches(file: &std::path::Path, points: &[Value]) {
     }
     assert!(compared >= 10, "{compared} coherent frequencies compared");
 }
+
+/// `experiment --plan frf-pair` on the built-in lab robot's motor 1: the same PRBS at ±0.9 V
+/// and at ±2.7 V about 3 V. The small swing stays on the straight part of the static curve;
+/// the large one dips into the dead zone (the wheel stops at 0.3 V) and reaches the ceiling,
+/// so the gain measured there falls — the describing function's view — and the sentence
+/// names why. Both responses are recorded, each with its swing.
+#[test]
+fn the_pair_measures_a_lower_gain_at_the_large_swing_and_says_why() {
+    let out = std::env::temp_dir().join(format!("gs-frf-pair-{}.mcap", std::process::id()));
+    let run = station()
+        .args(["experiment", "--sim", "--seed", "3", "--plan", "frf-pair", "--motor", "1", "--out"])
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(run.status.success(), "{}", String::from_utf8_lossy(&run.stderr));
+    let text = String::from_utf8_lossy(&run.stdout).into_owned();
+    let line = text.lines().find(|l| l.starts_with("motor 1 (left): the gain at ±2.70 V about 3.00 V against ±0.90 V"));
+    let line = line.unwrap_or_else(|| panic!("{text}"));
+    let after = line.split("up to 1 Hz: ").nth(1).unwrap();
+    let shift: f64 = after.split(" dB").next().unwrap().parse().unwrap();
+    assert!(shift < -2.0, "the large swing's gain is lower: {line}");
+    assert!(line.contains("below the dead zone's"), "{line}");
+    assert!(!text.contains("motor 2"), "only motor 1 was driven: {text}");
+
+    let script = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("python/check_recording.py");
+    let check = Command::new("python3").arg(script).arg(&out).output().unwrap();
+    let v: Value = serde_json::from_slice(&check.stdout).unwrap();
+    assert_eq!(v["schema_errors"], 0, "{v}");
+    assert_eq!(v["topics"]["/station/frf"], 2, "one response per amplitude: {v}");
+    let _ = std::fs::remove_file(&out);
+}

@@ -55,6 +55,7 @@ pub fn run(args: &ExperimentArgs) -> anyhow::Result<i32> {
         bail!("--max-voltage {} is outside the motor driver's 0-6 V; nothing was sent", args.max_voltage);
     }
     let plan = Plan::new(args.plan, args.max_voltage);
+    let kind = plan.kind;
     eprint!("{}", preview(&plan, args.motor));
     let Some(out) = args.out.as_ref().filter(|_| !args.preview) else {
         return Ok(0);
@@ -95,6 +96,12 @@ pub fn run(args: &ExperimentArgs) -> anyhow::Result<i32> {
     let saved = matches!(session.last_recording(), Some(Ok(_)));
     if let Some(note) = session.experiment_note() {
         eprintln!("{note}");
+    }
+    if kind == station::experiment::plan::PlanKind::FrfPair {
+        // What the pair is for: how the gain depends on the amplitude, and why.
+        for line in station::analysis::bode::pair_summary(session.store()) {
+            println!("{line}");
+        }
     }
     session.close();
     let Some(outcome) = outcome else { bail!("the experiment ended without an outcome") };

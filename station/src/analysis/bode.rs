@@ -94,7 +94,114 @@ fn motor(runs: &[RunData], fitted: Option<&Report>, wheel: Wheel, dt_s: f64, seg
         delay_interval_s: f.delay_interval_s,
         models,
         warning: closed.then(|| CLOSED_LOOP.to_owned()),
+        excitation: None,
     })
+}
+
+/// Below this the gain shift between two amplitudes is read: the band a PRBS of 0.2 s bits
+/// excites best, where the low-frequency gain (the static curve's slope over the swing) rules.
+pub const SHIFT_BELOW_HZ: f64 = 1.0;
+
+/// How the gain measured at `large` differs from that at `small` (dB): the median over the
+/// frequencies up to [`SHIFT_BELOW_HZ`] where both are coherent, with how many there were.
+/// `None` where fewer than three are.
+pub fn gain_shift_db(small: &MotorFrf, large: &MotorFrf) -> Option<(f64, usize)> {
+    let mut d: Vec<f64> = small
+        .points
+        .iter()
+        .filter(|p| p.hz <= SHIFT_BELOW_HZ && !p.flagged)
+        .filter_map(|p| {
+            large
+                .points
+                .iter()
+                .find(|q| (q.hz - p.hz).abs() < 1e-9 && !q.flagged)
+                .map(|q| q.magnitude_db - p.magnitude_db)
+        })
+        .collect();
+    if d.len() < 3 {
+        return None;
+    }
+    d.sort_by(f64::total_cmp);
+    Some((d[d.len() / 2], d.len()))
+}
+
+/// The sentence for a pair of responses of one motor measured at two amplitudes, naming what
+/// the analysis found that the large swing reaches and the small one does not (`a` is the
+/// motor's analysis of the same run, if any).
+pub fn pair_sentence(small: &MotorFrf, large: &MotorFrf, a: Option<&ident::MotorAnalysis>) -> String {
+    let swing = |f: &MotorFrf| {
+        f.excitation.as_ref().map_or_else(String::new, |e| format!("±{:.2} V about {:.2} V", e.amplitude_v, e.offset_v))
+    };
+    let Some((shift, n)) = gain_shift_db(small, large) else {
+        return format!(
+            "{}: too few coherent frequencies below {SHIFT_BELOW_HZ} Hz at both amplitudes to compare them",
+            small.motor.label()
+        );
+    };
+    let mut why = Vec::new();
+    if let (Some(a), Some(e), Some(se)) = (a, &large.excitation, &small.excitation) {
+        let m = &a.extended;
+        let named = |effect: &str| a.findings.iter().any(|f| f.effect == effect);
+        let (low, small_low) = (e.offset_v - e.amplitude_v, se.offset_v - se.amplitude_v);
+        if named("dead_zone") && low < m.breakaway_v && small_low >= m.breakaway_v {
+            why.push(format!(
+                "the large swing dips to {low:.2} V, below the dead zone's {:.2} V, where the wheel stops",
+                m.breakaway_v
+            ));
+        }
+        // How far the ceiling bends the speed at a swing's top below the straight line.
+        let bend = |v: f64| {
+            let line = m.gain_rad_s_per_v * (v - m.breakaway_v);
+            if line > 0.0 { 1.0 - m.target(v, 0.0) / line } else { 0.0 }
+        };
+        let (top, small_top) = (e.offset_v + e.amplitude_v, se.offset_v + se.amplitude_v);
+        if named("saturation") && bend(top) >= 0.1 && bend(top) > bend(small_top) + 0.05 {
+            why.push(format!(
+                "at its top ({top:.2} V) the ceiling takes {:.0} % off the speed ({:.0} % at the small swing's \
+                 {small_top:.2} V)",
+                100.0 * bend(top),
+                100.0 * bend(small_top)
+            ));
+        }
+    }
+    let verdict = if shift.abs() < 1.0 {
+        "the same gain within 1 dB: linear over these swings".to_owned()
+    } else if why.is_empty() {
+        format!("{shift:+.1} dB, which no effect the analysis named accounts for")
+    } else {
+        format!("{shift:+.1} dB: {}", why.join(", and "))
+    };
+    format!(
+        "{}: the gain at {} against {}, over {n} coherent frequencies up to {SHIFT_BELOW_HZ} Hz: {verdict}",
+        small.motor.label(),
+        swing(large),
+        swing(small)
+    )
+}
+
+/// For a session that ran `frf-pair`: per motor, the sentence of [`pair_sentence`] on the two
+/// responses the experiment recorded, the causes from an analysis of the session (a second or
+/// two). Empty where the store holds no such pair.
+pub fn pair_summary(store: &crate::store::Store) -> Vec<String> {
+    let phase = |f: &&MotorFrf, name: &str| f.excitation.as_ref().is_some_and(|e| e.phase == name);
+    let pairs: Vec<(&MotorFrf, &MotorFrf)> = Wheel::ALL
+        .into_iter()
+        .filter_map(|w| {
+            let of = |name: &str| store.frequency_responses.iter().filter(|f| f.motor == w).rfind(|f| phase(f, name));
+            Some((of("frf-pair small")?, of("frf-pair large")?))
+        })
+        .collect();
+    if pairs.is_empty() {
+        return Vec::new();
+    }
+    let report = super::analyse(vec![RunData::from_store(store, "frf-pair".to_owned(), 0, None)]);
+    pairs
+        .into_iter()
+        .map(|(small, large)| {
+            let a = report.motors.iter().find(|a| a.motor == small.motor.index());
+            pair_sentence(small, large, a)
+        })
+        .collect()
 }
 
 /// One CSV row: a frequency of one motor, the measurement and the models there (empty where
@@ -278,4 +385,51 @@ fn motor_section(out: &mut String, dir: &Path, m: &MotorFrf) -> Result<(), Analy
         &format!("Coherence: below the limit of {COHERENCE_LIMIT} a point is flagged"),
     )?;
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::recorded::Excitation;
+
+    fn response(db: f64, amplitude_v: f64) -> MotorFrf {
+        let points = (1..=20)
+            .map(|k| FrfPoint {
+                hz: f64::from(k) * 0.1,
+                // Above 1 Hz the two differ otherwise: only the band below counts.
+                magnitude_db: if k <= 10 { db } else { 3.0 * db },
+                phase_deg: 0.0,
+                coherence: 0.95,
+                magnitude_band_db: [db - 0.5, db + 0.5],
+                flagged: k == 3,
+            })
+            .collect();
+        MotorFrf {
+            motor: Wheel::Left,
+            points,
+            averages: 4,
+            coherence_limit: COHERENCE_LIMIT,
+            bandwidth_hz: None,
+            bandwidth_interval_hz: None,
+            delay_s: None,
+            delay_interval_s: None,
+            models: None,
+            warning: None,
+            excitation: Some(Excitation { phase: "p".into(), offset_v: 3.0, amplitude_v }),
+        }
+    }
+
+    #[test]
+    fn the_shift_is_the_median_below_1_hz_over_frequencies_coherent_at_both() {
+        let (small, large) = (response(0.0, 0.9), response(-6.0, 2.7));
+        assert_eq!(gain_shift_db(&small, &large), Some((-6.0, 9)), "0.1-1.0 Hz but the flagged 0.3 Hz");
+        let text = pair_sentence(&small, &large, None);
+        assert!(text.contains("±2.70 V about 3.00 V against ±0.90 V about 3.00 V, over 9"), "{text}");
+        assert!(text.contains("-6.0 dB, which no effect the analysis named accounts for"), "{text}");
+        let same = pair_sentence(&small, &response(-0.4, 2.7), None);
+        assert!(same.contains("the same gain within 1 dB: linear over these swings"), "{same}");
+        let mut few = response(0.0, 0.9);
+        few.points.iter_mut().for_each(|p| p.flagged = p.hz > 0.25);
+        assert_eq!(gain_shift_db(&few, &large), None);
+    }
 }

@@ -253,6 +253,23 @@ impl RunData {
             lap_marks: store.lap_marks(),
         }
     }
+
+    /// Keeps the first `n` samples (an experiment's phase out of its session): the line ticks
+    /// and lap marks after the last one go too.
+    pub fn truncate(&mut self, n: usize) {
+        if n >= self.t_s.len() {
+            return;
+        }
+        self.t_s.truncate(n);
+        for m in 0..2 {
+            self.speed_rad_s[m].truncate(n);
+            self.voltage_v[m].truncate(n);
+            self.reference_rad_s[m].truncate(n);
+        }
+        let last = self.t_s.last().copied().unwrap_or(f64::NEG_INFINITY);
+        self.line = self.line.until(last);
+        self.lap_marks.retain(|t| *t <= last);
+    }
 }
 
 /// Column names the CSV reader accepts, per quantity.

@@ -13,6 +13,7 @@ use std::time::{Duration, Instant};
 use protocol::{Command, KEEPALIVE_MS, Motor};
 
 use crate::link::{Clock, LinkConfig, LinkHandle, Source};
+use crate::recorded;
 use crate::session::Session;
 use crate::store::LinkState;
 use plan::{Action, Plan};
@@ -317,19 +318,45 @@ impl Run {
     }
 
     /// After a chirp or a PRBS, what they are for: each driven motor's frequency response
-    /// over the run, recorded (`/station/frf`) and stored. The estimate alone, without
-    /// models: a few milliseconds, so the window does not wait (`frf` on the recording lays
-    /// the fitted models beside it).
+    /// over the run, recorded (`/station/frf`) and stored — for `frf-pair` one per amplitude,
+    /// each with its swing. The estimate alone, without models: a few milliseconds, so the
+    /// window does not wait (`frf` on the recording lays the fitted models beside it).
     fn record_response(&self, session: &mut Session) {
         use plan::PlanKind;
-        let (Some(t0), PlanKind::Chirp | PlanKind::Prbs) = (self.start_t_s, self.plan.kind) else { return };
-        let store = session.store();
-        let from = store.series.t_s.partition_point(|&t| t < t0);
-        let name = format!("{} experiment", self.plan.kind.name());
-        let run = crate::analysis::RunData::from_store(store, name, from, None);
-        let frfs = crate::analysis::bode::measure_runs(&[run], None, |m| self.motor.includes(m), FRF_SEGMENT);
-        for f in frfs {
-            session.record_frequency_response(f);
+        let Some(t0) = self.start_t_s else { return };
+        // (phase, its start and end in session time, its working point and swing)
+        let spans: Vec<(Option<recorded::Excitation>, f64, f64)> = match self.plan.kind {
+            PlanKind::Chirp | PlanKind::Prbs => vec![(None, t0, f64::INFINITY)],
+            PlanKind::FrfPair => self
+                .plan
+                .phases
+                .iter()
+                .enumerate()
+                .zip(plan::PAIR_AMPLITUDES)
+                .map(|((i, (name, start)), share)| {
+                    let end = self.plan.phases.get(i + 1).map_or(f64::INFINITY, |p| t0 + p.1);
+                    let max = self.plan.max_voltage_v;
+                    let e = recorded::Excitation {
+                        phase: name.clone(),
+                        offset_v: plan::PAIR_CENTRE * max,
+                        amplitude_v: share * max,
+                    };
+                    (Some(e), t0 + start, end)
+                })
+                .collect(),
+            _ => return,
+        };
+        for (excitation, from_t, to_t) in spans {
+            let store = session.store();
+            let s = &store.series;
+            let (from, to) = (s.t_s.partition_point(|&t| t < from_t), s.t_s.partition_point(|&t| t < to_t));
+            let name = format!("{} experiment", self.plan.kind.name());
+            let mut run = crate::analysis::RunData::from_store(store, name, from, None);
+            run.truncate(to - from);
+            let frfs = crate::analysis::bode::measure_runs(&[run], None, |m| self.motor.includes(m), FRF_SEGMENT);
+            for f in frfs {
+                session.record_frequency_response(recorded::MotorFrf { excitation: excitation.clone(), ..f });
+            }
         }
     }
 

@@ -29,6 +29,12 @@ pub const PRBS_BITS: usize = 80;
 /// Chirp: sweep range and length per direction.
 pub const CHIRP_HZ: (f64, f64) = (0.1, 5.0);
 pub const CHIRP_S: f64 = 30.0;
+/// Frequency response at two amplitudes: the working point and the two swings, as shares of
+/// the maximum voltage (at 6 V: ±0.9 V and ±2.7 V about 3 V). The small swing stays on the
+/// straight part of the lab motors' static curve; the large one dips into the dead zone and
+/// reaches the ceiling, so the gain measured there is lower — the describing function's view.
+pub const PAIR_CENTRE: f64 = 0.5;
+pub const PAIR_AMPLITUDES: [f64; 2] = [0.15, 0.45];
 /// Step response: each reference held this long.
 pub const STEP_HOLD_S: f64 = 3.0;
 
@@ -41,11 +47,20 @@ pub enum PlanKind {
     Chirp,
     StepResponse,
     Lab,
+    /// The PRBS at a small and a large amplitude about one working point.
+    FrfPair,
 }
 
 impl PlanKind {
-    pub const ALL: [PlanKind; 6] =
-        [PlanKind::Staircase, PlanKind::Ramp, PlanKind::Prbs, PlanKind::Chirp, PlanKind::StepResponse, PlanKind::Lab];
+    pub const ALL: [PlanKind; 7] = [
+        PlanKind::Staircase,
+        PlanKind::Ramp,
+        PlanKind::Prbs,
+        PlanKind::Chirp,
+        PlanKind::StepResponse,
+        PlanKind::Lab,
+        PlanKind::FrfPair,
+    ];
 
     pub fn name(self) -> &'static str {
         match self {
@@ -55,6 +70,7 @@ impl PlanKind {
             PlanKind::Chirp => "chirp",
             PlanKind::StepResponse => "step-response",
             PlanKind::Lab => "lab",
+            PlanKind::FrfPair => "frf-pair",
         }
     }
 
@@ -67,6 +83,10 @@ impl PlanKind {
             PlanKind::Chirp => "a sine sweep from 0.1 to 5 Hz around a working point: the frequency response",
             PlanKind::StepResponse => "closed-loop reference steps, like the lab's PI tests",
             PlanKind::Lab => "staircase, ramp and prbs, one after another",
+            PlanKind::FrfPair => {
+                "a prbs at a small and at a large amplitude about one working point: how the gain depends on the \
+                 amplitude (a dead zone, a ceiling)"
+            }
         }
     }
 }
@@ -141,6 +161,7 @@ impl Plan {
                 b.ramp(max);
                 b.prbs(max);
             }
+            PlanKind::FrfPair => b.frf_pair(max),
         }
         b.plan
     }
@@ -247,6 +268,24 @@ impl Builder {
                 lfsr = (lfsr >> 1) | (bit << 6);
                 let level = centre + if lfsr & 1 == 1 { amp } else { -amp };
                 self.hold(p, Self::volts(sign * level), PRBS_BIT_S);
+            }
+            self.hold(p, Self::volts(0.0), STAIR_REST_S);
+        }
+    }
+
+    /// The PRBS forward at each of [`PAIR_AMPLITUDES`] about [`PAIR_CENTRE`], the same bits,
+    /// a phase each: `frf-pair small` and `frf-pair large`.
+    fn frf_pair(&mut self, max: f64) {
+        let centre = PAIR_CENTRE * max;
+        for (name, share) in ["small", "large"].into_iter().zip(PAIR_AMPLITUDES) {
+            let p = self.phase(format!("frf-pair {name}"));
+            let amp = share * max;
+            let mut lfsr: u8 = 0x5a;
+            self.hold(p, Self::volts(centre), 1.0);
+            for _ in 0..PRBS_BITS {
+                let bit = (lfsr ^ (lfsr >> 1)) & 1;
+                lfsr = (lfsr >> 1) | (bit << 6);
+                self.hold(p, Self::volts(centre + if lfsr & 1 == 1 { amp } else { -amp }), PRBS_BIT_S);
             }
             self.hold(p, Self::volts(0.0), STAIR_REST_S);
         }
@@ -368,6 +407,30 @@ mod tests {
         assert_eq!(s.setpoints.len(), 6);
         assert_eq!(s.at(4.0).map(|s| s.action), Some(Action::Reference(4.0)));
         assert_eq!(s.duration_s, 18.0);
+    }
+
+    #[test]
+    fn frf_pair_runs_the_same_prbs_at_two_amplitudes_about_one_point() {
+        let p = Plan::new(PlanKind::FrfPair, 6.0);
+        let names: Vec<&str> = p.phases.iter().map(|(n, _)| n.as_str()).collect();
+        assert_eq!(names, ["frf-pair small", "frf-pair large"]);
+        let levels = |phase: usize| {
+            let mut v: Vec<f64> = p
+                .setpoints
+                .iter()
+                .filter(|s| s.phase == phase)
+                .filter_map(|s| match s.action {
+                    Action::Voltage(v) => Some(f64::from(v)),
+                    Action::Reference(_) => None,
+                })
+                .collect();
+            v.sort_by(f64::total_cmp);
+            v.dedup();
+            v
+        };
+        assert_eq!(levels(0), [0.0, 2.1, 3.0, 3.9].map(|x: f64| f64::from(x as f32)));
+        assert_eq!(levels(1), [0.0, 0.3, 3.0, 5.7].map(|x: f64| f64::from(x as f32)));
+        assert!((p.duration_s - 2.0 * (1.0 + PRBS_BITS as f64 * PRBS_BIT_S + STAIR_REST_S)).abs() < 1e-6);
     }
 
     #[test]
