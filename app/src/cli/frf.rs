@@ -48,17 +48,13 @@ pub fn run(args: &FrfArgs) -> anyhow::Result<()> {
 }
 
 fn print_motor(m: &MotorFrf) {
-    let interval = |v: Option<f64>, i: Option<[f64; 2]>, unit: &str, scale: f64| match (v, i) {
-        (Some(v), Some([lo, hi])) => format!("{:.2} {unit} ({:.2}–{:.2})", v * scale, lo * scale, hi * scale),
-        (Some(v), None) => format!("{:.2} {unit}", v * scale),
-        _ => "not read off these runs".to_owned(),
-    };
+    let interval =
+        |v, i, unit, scale| bode::reading(v, i, unit, scale).unwrap_or_else(|| "not read off these runs".to_owned());
     println!("{} ({} averaged segments)", m.motor.label(), m.averages);
     println!("  −3 dB bandwidth {}", interval(m.bandwidth_hz, m.bandwidth_interval_hz, "Hz", 1.0));
     println!("  delay from the phase slope {}", interval(m.delay_s, m.delay_interval_s, "ms", 1000.0));
     let model = |list: Option<&Vec<ModelPoint>>, hz: f64| {
-        list.and_then(|l| l.iter().find(|q| (q.hz - hz).abs() < 1e-9))
-            .map_or_else(|| "      —".to_owned(), |q| format!("{:>7.2}", q.magnitude_db))
+        bode::model_at(list, hz).map_or_else(|| "      —".to_owned(), |q| format!("{:>7.2}", q.magnitude_db))
     };
     if let Some(w) = &m.warning {
         println!("  note: {w}");

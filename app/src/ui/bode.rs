@@ -38,11 +38,7 @@ fn plot(id: &str, motor: usize, height: f32) -> Plot<'static> {
 }
 
 fn interval(v: Option<f64>, i: Option<[f64; 2]>, unit: &str, scale: f64) -> String {
-    match (v, i) {
-        (Some(v), Some([lo, hi])) => format!("{:.2} {unit} ({:.2}–{:.2})", v * scale, lo * scale, hi * scale),
-        (Some(v), None) => format!("{:.2} {unit}", v * scale),
-        _ => "not read off this session".to_owned(),
-    }
+    station::analysis::bode::reading(v, i, unit, scale).unwrap_or_else(|| "not read off this session".to_owned())
 }
 
 /// Draws motor `f.motor`'s frequency response.

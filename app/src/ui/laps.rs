@@ -22,10 +22,9 @@ pub struct Shown {
     deltas: Vec<Vec<[f64; 2]>>,
 }
 
-/// The laps of `store` up to `until_t_s` (all of it live).
-fn compute(store: &Store, until_t_s: Option<f64>) -> Shown {
+/// The laps of `store`'s first `n` samples, up to `until_t_s` (all of it live).
+fn compute(store: &Store, n: usize, until_t_s: Option<f64>) -> Shown {
     let s = &store.series;
-    let n = until_t_s.map_or(s.t_s.len(), |t| s.t_s.partition_point(|&x| x <= t));
     let col = |sig: Signal| s.trace(sig).values()[..n].iter().map(|v| f64::from(*v)).collect::<Vec<f64>>();
     let (w1, w2, v1, v2) =
         (col(Signal::Speed(0)), col(Signal::Speed(1)), col(Signal::Voltage(0)), col(Signal::Voltage(1)));
@@ -44,7 +43,7 @@ pub fn laps_ui(ui: &mut Ui, store: &Store, until_t_s: Option<f64>, memo: &mut su
     let s = &store.series;
     let n = until_t_s.map_or(s.t_s.len(), |t| s.t_s.partition_point(|&x| x <= t));
     let others = store.line.series.t_s.len() + store.lap_marks().len();
-    let Shown { source, found, width, deltas } = memo.get(n, others, || compute(store, until_t_s));
+    let Shown { source, found, width, deltas } = memo.get(n, others, || compute(store, n, until_t_s));
     let (source, found) = (*source, found.as_slice());
     ui.horizontal(|ui| {
         ui.heading("Laps");

@@ -19,6 +19,22 @@ pub const MAX_HZ: f64 = 10.0;
 
 pub use crate::recorded::{FrfModels as Models, MotorFrf};
 
+/// A value read off a response with its interval, `v` scaled: `0.57 Hz (0.49–0.74)`; `None`
+/// where it was not read off. The CLI, the report and the window say it alike.
+pub fn reading(v: Option<f64>, interval: Option<[f64; 2]>, unit: &str, scale: f64) -> Option<String> {
+    match (v, interval) {
+        (Some(v), Some([lo, hi])) => Some(format!("{:.2} {unit} ({:.2}–{:.2})", v * scale, lo * scale, hi * scale)),
+        (Some(v), None) => Some(format!("{:.2} {unit}", v * scale)),
+        _ => None,
+    }
+}
+
+/// A model's point at `hz`, if the model has one there (the simulated extended model skips a
+/// frequency where its spectrum is empty, so the lists are matched by frequency).
+pub fn model_at(list: Option<&Vec<ModelPoint>>, hz: f64) -> Option<&ModelPoint> {
+    list.and_then(|l| l.iter().find(|q| (q.hz - hz).abs() < 1e-9))
+}
+
 /// `foptd + dead_zone + …` for `f`'s extended model, or the baseline itself where nothing
 /// was added; `None` without models.
 pub fn extended_name(f: &MotorFrf) -> Option<String> {
@@ -228,9 +244,7 @@ pub fn write_csv(frfs: &[MotorFrf], path: &Path) -> Result<(), AnalysisError> {
     let io = |source: std::io::Error| AnalysisError::Write { path: path.to_owned(), source };
     let mut w = csv::Writer::from_path(path).map_err(|e| io(e.into()))?;
     for m in frfs {
-        let at = |list: Option<&Vec<ModelPoint>>, hz: f64| {
-            list.and_then(|l| l.iter().find(|q| (q.hz - hz).abs() < 1e-9)).map(|q| (q.magnitude_db, q.phase_deg))
-        };
+        let at = |list, hz| model_at(list, hz).map(|q| (q.magnitude_db, q.phase_deg));
         for p in &m.points {
             let base = at(m.models.as_ref().map(|x| &x.baseline), p.hz);
             let ext = at(m.models.as_ref().map(|x| &x.extended), p.hz);
@@ -292,11 +306,7 @@ pub(crate) fn section(out: &mut String, dir: &Path, frfs: &[MotorFrf]) -> Result
 
 fn motor_section(out: &mut String, dir: &Path, m: &MotorFrf) -> Result<(), AnalysisError> {
     let n = m.motor.number();
-    let read = |v: Option<f64>, i: Option<[f64; 2]>, unit: &str, scale: f64| match (v, i) {
-        (Some(v), Some([lo, hi])) => format!("{:.2} {unit} ({:.2}–{:.2})", v * scale, lo * scale, hi * scale),
-        (Some(v), None) => format!("{:.2} {unit}", v * scale),
-        _ => "not read off these runs".to_owned(),
-    };
+    let read = |v, i, unit, scale| reading(v, i, unit, scale).unwrap_or_else(|| "not read off these runs".to_owned());
     let _ = writeln!(
         out,
         "<h3>{}</h3><p>{} segments averaged. −3 dB bandwidth {}; delay from the phase slope {}.</p>",
@@ -318,10 +328,7 @@ fn motor_section(out: &mut String, dir: &Path, m: &MotorFrf) -> Result<(), Analy
         pick(|p| p.coherence),
     );
     let model = |list: Option<&Vec<ModelPoint>>, f: fn(&ModelPoint) -> f64| -> Vec<f64> {
-        m.points
-            .iter()
-            .map(|p| list.and_then(|l| l.iter().find(|q| (q.hz - p.hz).abs() < 1e-9)).map_or(f64::NAN, f))
-            .collect()
+        m.points.iter().map(|p| model_at(list, p.hz).map_or(f64::NAN, f)).collect()
     };
     let base = m.models.as_ref().map(|x| &x.baseline);
     let ext = m.models.as_ref().map(|x| &x.extended);

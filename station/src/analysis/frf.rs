@@ -99,8 +99,7 @@ pub fn h1_runs(runs: &[(&[f64], &[f64])], dt_s: f64, segment: usize, max_hz: f64
             .flat_map(|(r, (u, y))| (0..=u.len().min(y.len()) - segment).step_by(step).map(move |a| (r, a)))
             .collect()
     };
-    let window: Vec<f64> =
-        (0..segment).map(|j| 0.5 - 0.5 * (core::f64::consts::TAU * j as f64 / segment as f64).cos()).collect();
+    let window = super::spectrum::hann(segment);
     let df = 1.0 / (segment as f64 * dt_s);
     let bins = ((max_hz / df).floor() as usize).min(segment / 2);
     let mut points = Vec::new();

@@ -108,6 +108,11 @@ pub fn angle_spectrum(x: &[f64], speed_rad_s: &[f64], dt_s: f64, revolutions: us
     Some(Spectrum { domain: Domain::Angle, x, amplitude, averages })
 }
 
+/// The periodic Hann window of `n` samples, the one every Welch estimate here uses.
+pub(crate) fn hann(n: usize) -> Vec<f64> {
+    (0..n).map(|j| 0.5 - 0.5 * (core::f64::consts::TAU * j as f64 / n as f64).cos()).collect()
+}
+
 /// Welch's amplitude spectrum of `x` over Hann segments of `segment` samples (half overlap):
 /// per bin 1…n/2 the RMS over segments of `2·|X_k|/Σw`, the segments averaged and their
 /// length. `None` below 16 samples or with non-finite values.
@@ -116,7 +121,7 @@ fn welch(x: &[f64], segment: usize) -> Option<(Vec<f64>, usize, usize)> {
     if n < 16 || x.iter().any(|v| !v.is_finite()) {
         return None;
     }
-    let window: Vec<f64> = (0..n).map(|j| 0.5 - 0.5 * (core::f64::consts::TAU * j as f64 / n as f64).cos()).collect();
+    let window = hann(n);
     let gain: f64 = window.iter().sum();
     // cos and sin of 2πm/n, looked up as m = j·k mod n: no trigonometry in the loop.
     let table: Vec<(f64, f64)> = (0..n)
