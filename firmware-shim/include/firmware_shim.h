@@ -55,6 +55,10 @@ typedef struct {
  * SetLineFollow or the keypad's A / # while following. While on, fs_control_tick sets both
  * references from the byte given to fs_line_sensor. */
 #define FS_EVENT_LINE 7
+/* v4: the robot's own excitation generator started on motor: offset value_a V, amplitude
+ * value_b V, waveform in key (0 chirp, 1 PRBS, 2 multisine). fs_control_tick returns its
+ * voltage every tick; its end, or the watchdog, arrives as an FS_EVENT_VOLTAGE of 0 V. */
+#define FS_EVENT_EXCITE 8
 
 /* fs_event_t.motor */
 #define FS_MOTOR_LEFT 0

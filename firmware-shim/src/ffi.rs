@@ -141,6 +141,10 @@ pub const FS_EVENT_VOLTAGE: u8 = 6;
 /// v3: line following `on`, base speed `value_a` rad/s, gain K `value_b` (from the station or
 /// the keypad's `A`/`#` while following).
 pub const FS_EVENT_LINE: u8 = 7;
+/// v4: the robot's generator started on `motor`: offset `value_a` V, amplitude `value_b` V,
+/// waveform in `key` (0 chirp, 1 PRBS, 2 multisine). Its end (or the watchdog) comes as a
+/// `FS_EVENT_VOLTAGE` of 0 V; the voltage each tick is what `fs_control_tick` returns.
+pub const FS_EVENT_EXCITE: u8 = 8;
 
 /// A change the shim applied. `motor`: 0 left (motor 1), 1 right (motor 2), 2 both.
 /// `key`: the protocol's key index (0–9 digits, 10 `*`, 11 `#`, 12–15 `A`–`D`).
@@ -253,6 +257,18 @@ impl From<Event> for FsEvent {
                 out.on = following;
                 out.value_a = base_speed_rad_s;
                 out.value_b = k;
+            }
+            Event::Excite { motor, excitation } => {
+                out.kind = FS_EVENT_EXCITE;
+                out.motor = motor_index(motor);
+                out.on = true;
+                out.key = match excitation.waveform {
+                    protocol::Waveform::Chirp { .. } => 0,
+                    protocol::Waveform::Prbs { .. } => 1,
+                    protocol::Waveform::Multisine { .. } => 2,
+                };
+                out.value_a = excitation.offset_v;
+                out.value_b = excitation.amplitude_v;
             }
         }
         out
@@ -507,6 +523,9 @@ pub unsafe extern "C" fn fs_control_tick(
     }
     if let Some(line) = out.line {
         owner.queue(&Uplink::Line(line));
+    }
+    if let Some(excite) = out.excite {
+        owner.queue(&Uplink::Excite(excite));
     }
 }
 

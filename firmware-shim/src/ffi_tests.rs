@@ -16,6 +16,7 @@ fn header_constants_match() {
     assert_eq!(define("FS_EVENT_STREAM"), usize::from(FS_EVENT_STREAM));
     assert_eq!(define("FS_EVENT_VOLTAGE"), usize::from(FS_EVENT_VOLTAGE));
     assert_eq!(define("FS_EVENT_LINE"), usize::from(FS_EVENT_LINE));
+    assert_eq!(define("FS_EVENT_EXCITE"), usize::from(FS_EVENT_EXCITE));
     assert_eq!(size_of::<FsSample>(), 48);
     assert_eq!(size_of::<FsEvent>(), 12);
 }

@@ -13,14 +13,19 @@
 //! Protocol v3 adds the lab's line follower ([`crate::line`]): `SetLineFollow` lets the line
 //! sensor set both references every tick, a `Line` message follows each tick's `Sample`, and
 //! `LineParams` reads its state back.
+//!
+//! Protocol v4 adds excitation generated on the robot ([`crate::excite`]): `Excite` drives a
+//! motor open loop with a chirp, PRBS or multisine, a new value every tick, under the same
+//! watchdog; an `Excite` message follows each tick's `Sample` while it runs.
 
 use core::fmt::Write;
 
 use protocol::{
-    Decoder, Downlink, FrameError, Key, Limits, LineSample, LogText, MAX_VOLTAGE_V, MIN_PROTOCOL_VERSION, Motor,
+    Decoder, Downlink, ExciteSample, FrameError, Key, Limits, LineSample, LogText, MAX_VOLTAGE_V, MIN_PROTOCOL_VERSION, Motor,
     PERIOD_S, PERIOD_US, PROTOCOL_VERSION, Params, Sample, Status, Uplink, WATCHDOG_MS, WATCHDOG_TICKS,
 };
 
+use crate::excite::Exciter;
 use crate::keypad::{KeyOutcome, Keypad};
 use crate::line::LineFollower;
 use model::pi::Pi;
@@ -96,9 +101,14 @@ pub struct TickOutput {
     /// v3: the line follower's tick, to send right after `sample` (streaming, following, and a
     /// v3 station).
     pub line: Option<LineSample>,
-    /// Motors the watchdog stopped on this tick (their open-loop voltage is now 0).
+    /// v4: the excitation generator's tick, to send after `sample` (streaming, a motor
+    /// excited, and a v4 station).
+    pub excite: Option<ExciteSample>,
+    /// Motors set to 0 V on this tick, by the watchdog or at their excitation's end (their
+    /// loop stays open).
     pub stopped: [bool; 2],
-    /// What the tick has to say besides the sample: the watchdog's `Log`s and `Mode`.
+    /// What the tick has to say besides the sample: the watchdog's and the generator's `Log`s
+    /// and `Mode`.
     pub notices: Replies,
 }
 
@@ -125,6 +135,8 @@ pub struct Firmware {
     /// v3: the line follower, and the sensor byte of the coming tick.
     line: LineFollower,
     line_byte: u8,
+    /// v4: per motor, the excitation it runs (its voltage is then the generator's).
+    excite: [Option<Exciter>; 2],
 }
 
 impl Default for Firmware {
@@ -151,6 +163,7 @@ impl Firmware {
             own_protocol: PROTOCOL_VERSION,
             line: LineFollower::default(),
             line_byte: 0,
+            excite: [None, None],
         }
     }
 
@@ -178,6 +191,11 @@ impl Firmware {
     /// The `LineParams` message, for a station that speaks v3; `None` for an older one.
     pub fn line_params(&self) -> Option<Uplink> {
         (self.peer_protocol >= 3).then(|| Uplink::LineParams(self.line.params()))
+    }
+
+    /// v4: the excitation each motor runs, if any.
+    pub fn excitations(&self) -> [Option<&Exciter>; 2] {
+        [self.excite[0].as_ref(), self.excite[1].as_ref()]
     }
 
     /// The line follower's state.
@@ -266,6 +284,7 @@ impl Firmware {
         self.line.set(following, base_speed_rad_s, k);
         if following {
             self.open_loop_v = [None; 2];
+            self.excite = [None, None];
         } else {
             self.reference_rad_s = [0.0; 2];
         }
@@ -280,6 +299,7 @@ impl Firmware {
             if motor.includes(i) {
                 *r = rad_s;
                 self.open_loop_v[i] = None;
+                self.excite[i] = None;
             }
         }
     }
@@ -373,9 +393,26 @@ impl Firmware {
                     if motor.includes(i) {
                         self.pi[i].reset();
                         self.open_loop_v[i] = Some(voltage_v);
+                        self.excite[i] = None;
                     }
                 }
                 events(Event::SetVoltage { motor, voltage_v });
+                Status::Ok
+            }
+            Downlink::Excite { .. } if self.own_protocol < cmd.since_version() => Status::Unsupported,
+            Downlink::Excite { motor, excitation, .. } => {
+                if !self.limits.excitation_ok(&excitation) {
+                    return Status::OutOfRange;
+                }
+                self.line.following = false;
+                for i in 0..2 {
+                    if motor.includes(i) {
+                        self.pi[i].reset();
+                        self.open_loop_v[i] = Some(excitation.offset_v);
+                        self.excite[i] = Some(Exciter::new(excitation));
+                    }
+                }
+                events(Event::Excite { motor, excitation });
                 Status::Ok
             }
             Downlink::SetLineFollow { .. } if self.own_protocol < cmd.since_version() => Status::Unsupported,
@@ -433,7 +470,8 @@ impl Firmware {
     /// One 10 ms control tick: the watchdog, PI on the measured speeds (or the open-loop
     /// voltage), and the logged sample.
     pub fn tick(&mut self, t_us: u64, speed_rad_s: [f32; 2]) -> TickOutput {
-        let (stopped, notices) = self.watchdog();
+        let (mut stopped, mut notices) = self.watchdog();
+        let excite = self.excite_tick(&mut stopped, &mut notices);
         let line = self.line.following.then(|| {
             let step = self.line.step(self.line_byte);
             let max = self.limits.max_reference_rad_s;
@@ -459,7 +497,36 @@ impl Firmware {
         };
         self.tick_seq = self.tick_seq.wrapping_add(1);
         let line = line.filter(|_| self.streaming && self.peer_protocol >= 3);
-        TickOutput { voltage_v, sample: self.streaming.then_some(sample), line, stopped, notices }
+        let excite = excite.filter(|_| self.streaming && self.peer_protocol >= 4);
+        TickOutput { voltage_v, sample: self.streaming.then_some(sample), line, excite, stopped, notices }
+    }
+
+    /// The generator's value for this tick on every excited motor; at an excitation's end the
+    /// motor goes to 0 V (its loop stays open), logged. `None` when no motor is excited.
+    fn excite_tick(&mut self, stopped: &mut [bool; 2], notices: &mut Replies) -> Option<ExciteSample> {
+        let mut out = ExciteSample { seq: self.tick_seq, ..ExciteSample::default() };
+        for i in 0..2 {
+            let Some(exciter) = &mut self.excite[i] else { continue };
+            let tick = exciter.tick();
+            match exciter.next() {
+                Some(step) => {
+                    self.open_loop_v[i] = Some(step.voltage_v);
+                    out.active[i] = true;
+                    out.tick[i] = tick;
+                    out.frequency_hz[i] = step.frequency_hz;
+                }
+                None => {
+                    let name = exciter.excitation().waveform.name();
+                    self.excite[i] = None;
+                    self.open_loop_v[i] = Some(0.0);
+                    stopped[i] = true;
+                    let mut text = LogText::new();
+                    let _ = write!(text, "excitation done on motor {}: {name} ran its length", i + 1);
+                    notices.push(Uplink::Log { text });
+                }
+            }
+        }
+        out.active.iter().any(|a| *a).then_some(out)
     }
 
     /// Counts a tick without a valid frame; at [`WATCHDOG_TICKS`] every open-loop motor still
@@ -473,8 +540,10 @@ impl Firmware {
             return (stopped, notices);
         }
         for (i, v) in self.open_loop_v.iter_mut().enumerate() {
+            // An excitation counts even at a value of exactly 0 V: it would move on.
+            let excited = self.excite[i].take().is_some();
             if let Some(volts) = v
-                && *volts != 0.0
+                && (*volts != 0.0 || excited)
             {
                 *volts = 0.0;
                 stopped[i] = true;

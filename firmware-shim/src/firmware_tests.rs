@@ -296,3 +296,109 @@ fn the_keypad_tunes_the_line_follower_as_the_lab_did() {
     assert_eq!(press(&mut fw, "3A"), Status::Ok);
     assert_eq!(fw.params().reference_rad_s, [-3.0, -3.0]);
 }
+
+fn excite(seq: u16, motor: Motor, waveform: protocol::Waveform) -> Downlink {
+    Downlink::Excite { seq, motor, excitation: protocol::Excitation { waveform, offset_v: 3.0, amplitude_v: 1.5 } }
+}
+
+const CHIRP_2S: protocol::Waveform = protocol::Waveform::Chirp { f0_hz: 0.5, f1_hz: 10.0, duration_s: 2.0 };
+
+/// v4: the generator drives the motor every tick with exactly the signal `excite` computes,
+/// each tick's `Excite` names the chirp's frequency, and at its end the motor goes to 0 V,
+/// logged, its loop still open; the other motor keeps its PI.
+#[test]
+fn an_excitation_runs_its_length_on_the_robot_and_ends_at_zero_volts() {
+    let mut fw = Firmware::new();
+    fw.handle(Downlink::Hello { protocol: 4 }, &mut no_events);
+    fw.handle(Downlink::SetReference { seq: 1, motor: Motor::Right, rad_s: 5.0 }, &mut no_events);
+    let mut events = Vec::new();
+    let r = fw.handle(excite(2, Motor::Left, CHIRP_2S), &mut |e| events.push(e));
+    assert_eq!(status_of(&r), Some(Status::Ok));
+    assert!(r.iter().any(|m| *m == Uplink::Mode { open_loop: [true, false] }));
+    assert!(matches!(events[..], [Event::Excite { motor: Motor::Left, .. }]));
+    let mut reference = crate::excite::Exciter::new(protocol::Excitation {
+        waveform: CHIRP_2S,
+        offset_v: 3.0,
+        amplitude_v: 1.5,
+    });
+    for k in 0..200u32 {
+        // A station keeps the watchdog fed, as `experiment` does.
+        if k % 20 == 0 {
+            fw.handle(Downlink::Stream { seq: 3 + k as u16, on: true }, &mut no_events);
+        }
+        let out = fw.tick(u64::from(k) * 10_000, [1.0, 4.0]);
+        let want = reference.next().unwrap();
+        assert_eq!(out.voltage_v[0], want.voltage_v, "tick {k}");
+        let ex = out.excite.unwrap();
+        assert_eq!((ex.active, ex.tick[0], ex.frequency_hz[0]), ([true, false], k, want.frequency_hz));
+        assert_eq!(ex.seq, out.sample.unwrap().seq);
+        assert!(out.voltage_v[1] > 0.0, "motor 2 stays on its PI");
+    }
+    let out = fw.tick(2_000_000, [1.0, 4.0]);
+    assert_eq!(out.voltage_v[0], 0.0);
+    assert_eq!(out.excite, None);
+    assert_eq!(out.stopped, [true, false]);
+    let logs: Vec<_> = out.notices.iter().collect();
+    assert!(matches!(logs[..], [Uplink::Log { text }] if text == "excitation done on motor 1: chirp ran its length"));
+    assert_eq!(fw.open_loop(), [true, false], "the loop stays open at 0 V");
+    assert!(fw.excitations()[0].is_none());
+}
+
+/// The station dies mid-chirp: the watchdog stops the excitation after 500 ms, like any
+/// open-loop motor, even when the signal passes through 0 V at that moment.
+#[test]
+fn the_watchdog_stops_an_excitation_when_the_station_goes_quiet() {
+    let mut fw = Firmware::new();
+    fw.handle(Downlink::Hello { protocol: 4 }, &mut no_events);
+    let centred = Downlink::Excite {
+        seq: 1,
+        motor: Motor::Both,
+        excitation: protocol::Excitation { waveform: CHIRP_2S, offset_v: 0.0, amplitude_v: 2.0 },
+    };
+    fw.handle(centred, &mut no_events);
+    let mut stopped_at = None;
+    for k in 0..100u32 {
+        let out = fw.tick(u64::from(k) * 10_000, [0.0; 2]);
+        if out.stopped == [true, true] {
+            stopped_at = Some(k);
+            assert!(out.notices.iter().any(|m| matches!(m, Uplink::Log { text } if text.starts_with("watchdog"))));
+            break;
+        }
+    }
+    assert_eq!(stopped_at, Some(protocol::WATCHDOG_TICKS - 1));
+    for k in 0..20 {
+        assert_eq!(fw.tick(1_000_000 + k * 10_000, [0.0; 2]).voltage_v, [0.0, 0.0]);
+    }
+    assert_eq!(fw.excitations(), [None, None]);
+}
+
+/// A v3 robot refuses `Excite` as it would any newer command; a v3 station never gets an
+/// `Excite` uplink; a reference, a voltage or another excitation ends one at once; limits
+/// refuse what the generator cannot do.
+#[test]
+fn excitation_keeps_to_its_version_its_limits_and_yields_to_other_commands() {
+    let mut old = Firmware::speaking(3);
+    old.handle(Downlink::Hello { protocol: 4 }, &mut no_events);
+    let r = old.handle(excite(1, Motor::Left, CHIRP_2S), &mut no_events);
+    assert_eq!(status_of(&r), Some(Status::Unsupported));
+    assert_eq!(old.open_loop(), [false, false]);
+
+    let mut fw = Firmware::new();
+    fw.handle(Downlink::Hello { protocol: 3 }, &mut no_events);
+    fw.handle(excite(1, Motor::Left, CHIRP_2S), &mut no_events);
+    let out = fw.tick(0, [0.0; 2]);
+    assert!(out.excite.is_none() && out.voltage_v[0] == 3.0, "generated, but not reported to a v3 station");
+    fw.handle(Downlink::SetReference { seq: 2, motor: Motor::Left, rad_s: 0.0 }, &mut no_events);
+    assert!(fw.excitations()[0].is_none() && fw.open_loop() == [false, false]);
+    fw.handle(excite(3, Motor::Both, protocol::Waveform::Prbs { bit_ticks: 5, bits: 100 }), &mut no_events);
+    fw.handle(Downlink::SetVoltage { seq: 4, motor: Motor::Right, voltage_v: 1.0 }, &mut no_events);
+    assert!(fw.excitations()[0].is_some() && fw.excitations()[1].is_none());
+    assert_eq!(fw.tick(10_000, [0.0; 2]).voltage_v[1], 1.0);
+    let bad = Downlink::Excite {
+        seq: 5,
+        motor: Motor::Left,
+        excitation: protocol::Excitation { waveform: CHIRP_2S, offset_v: 5.0, amplitude_v: 1.5 },
+    };
+    assert_eq!(status_of(&fw.handle(bad, &mut no_events)), Some(Status::OutOfRange));
+    assert!(fw.excitations()[0].is_some(), "a refused excitation changes nothing");
+}

@@ -7,6 +7,7 @@
 #![cfg_attr(not(feature = "std"), no_std)]
 #![deny(unsafe_code)]
 
+pub mod excite;
 pub mod ffi;
 pub mod firmware;
 pub mod keypad;

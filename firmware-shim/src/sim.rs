@@ -215,6 +215,9 @@ impl SimulatedRobot {
             if let Some(line) = tick.line {
                 push_frame(&Uplink::Line(line), out);
             }
+            if let Some(excite) = tick.excite {
+                push_frame(&Uplink::Excite(excite), out);
+            }
         }
     }
 }

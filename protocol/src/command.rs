@@ -6,7 +6,7 @@
 
 use core::fmt;
 
-use crate::{Downlink, Key, Limits, Motor};
+use crate::{Downlink, Excitation, Key, Limits, Motor};
 
 /// A write to the robot, before it has a `seq`.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -34,6 +34,11 @@ pub enum Command {
         base_speed_rad_s: f32,
         k: f32,
     },
+    /// v4: the robot generates an excitation on the motor(s).
+    Excite {
+        motor: Motor,
+        excitation: Excitation,
+    },
 }
 
 /// A value outside the firmware's limits (NaN and ∞ included): nothing is sent or changed.
@@ -43,6 +48,7 @@ pub enum OutOfRange {
     Gains { kp: (f32, f32), ki: (f32, f32) },
     Voltage { max_v: f32 },
     LineFollow { max_base_rad_s: f32, max_k: f32 },
+    Excitation { max_v: f32, max_hz: f32, max_s: f32 },
 }
 
 impl fmt::Display for OutOfRange {
@@ -59,6 +65,11 @@ impl fmt::Display for OutOfRange {
                     "outside the line follower's limits: base speed in [0, {max_base_rad_s}] rad/s, K in [0, {max_k}]"
                 )
             }
+            OutOfRange::Excitation { max_v, max_hz, max_s } => write!(
+                f,
+                "outside the generator's limits: |offset| + amplitude ≤ {max_v} V, 0 < f0 < f1 ≤ {max_hz} Hz, at most \
+                 {max_s} s, 1-32 tones, PRBS bits of 1-1000 ticks"
+            ),
         }
     }
 }
@@ -80,6 +91,7 @@ impl Command {
             Command::SetLineFollow { following, base_speed_rad_s, k } => {
                 Downlink::SetLineFollow { seq, following, base_speed_rad_s, k }
             }
+            Command::Excite { motor, excitation } => Downlink::Excite { seq, motor, excitation },
         }
     }
 
@@ -96,6 +108,7 @@ impl Command {
             Downlink::SetLineFollow { seq, following, base_speed_rad_s, k } => {
                 (seq, Command::SetLineFollow { following, base_speed_rad_s, k })
             }
+            Downlink::Excite { seq, motor, excitation } => (seq, Command::Excite { motor, excitation }),
         })
     }
 
@@ -115,6 +128,9 @@ impl Command {
             Command::SetLineFollow { base_speed_rad_s, k, .. } if !limits.line_ok(base_speed_rad_s, k) => {
                 Err(OutOfRange::LineFollow { max_base_rad_s: limits.max_reference_rad_s, max_k: limits.max_line_k })
             }
+            Command::Excite { ref excitation, .. } if !limits.excitation_ok(excitation) => {
+                Err(OutOfRange::Excitation { max_v: crate::MAX_VOLTAGE_V, max_hz: crate::MAX_EXCITE_HZ, max_s: crate::MAX_EXCITE_S })
+            }
             _ => Ok(()),
         }
     }
@@ -132,6 +148,19 @@ impl fmt::Display for Command {
             Command::SetVoltage { motor, voltage_v } => write!(f, "open-loop voltage {} = {voltage_v} V", motor.name()),
             Command::SetLineFollow { following, base_speed_rad_s, k } => {
                 write!(f, "line following {}, base speed {base_speed_rad_s} rad/s, K = {k}", on_off(following))
+            }
+            Command::Excite { motor, excitation: e } => {
+                write!(f, "excite {} with a ", motor.name())?;
+                match e.waveform {
+                    crate::Waveform::Chirp { f0_hz, f1_hz, duration_s } => {
+                        write!(f, "chirp {f0_hz}-{f1_hz} Hz over {duration_s} s")?
+                    }
+                    crate::Waveform::Prbs { bit_ticks, bits } => write!(f, "prbs of {bits} bits of {bit_ticks} ticks")?,
+                    crate::Waveform::Multisine { f0_hz, f1_hz, tones, duration_s } => {
+                        write!(f, "multisine of {tones} tones {f0_hz}-{f1_hz} Hz over {duration_s} s")?
+                    }
+                }
+                write!(f, " about {} V ± {} V", e.offset_v, e.amplitude_v)
             }
         }
     }
@@ -167,6 +196,35 @@ mod tests {
         assert!(line(-1.0, 14.4).check(&l).is_err() && line(12.0, f32::NAN).check(&l).is_err());
     }
 
+    fn chirp(offset_v: f32, amplitude_v: f32, f1_hz: f32) -> Excitation {
+        Excitation { waveform: crate::Waveform::Chirp { f0_hz: 0.1, f1_hz, duration_s: 40.0 }, offset_v, amplitude_v }
+    }
+
+    #[test]
+    fn an_excitation_stays_within_the_driver_and_the_generator() {
+        use crate::Waveform;
+        let l = Limits::FIRMWARE;
+        let ok = |e: Excitation| Command::Excite { motor: Motor::Left, excitation: e }.check(&l);
+        assert!(ok(chirp(3.6, 1.5, 10.0)).is_ok());
+        assert_eq!(chirp(3.6, 1.5, 10.0).waveform.ticks(), 4000);
+        assert_eq!(Command::Excite { motor: Motor::Left, excitation: chirp(3.6, 1.5, 10.0) }.since_version(), 4);
+        let e = ok(chirp(4.6, 1.5, 10.0)).unwrap_err();
+        assert!(e.to_string().contains("|offset| + amplitude ≤ 6 V"), "{e}");
+        assert!(ok(chirp(-4.5, 1.5, 10.0)).is_ok() && ok(chirp(3.0, -0.1, 10.0)).is_err());
+        assert!(ok(chirp(3.0, 1.0, 20.0)).is_ok() && ok(chirp(3.0, 1.0, 25.0)).is_err(), "at most 20 Hz");
+        assert!(ok(chirp(3.0, 1.0, 0.05)).is_err(), "f1 above f0");
+        assert!(ok(chirp(f32::NAN, 1.0, 10.0)).is_err() && ok(chirp(3.0, f32::INFINITY, 10.0)).is_err());
+        let with = |waveform| Excitation { waveform, offset_v: 3.0, amplitude_v: 1.0 };
+        assert!(ok(with(Waveform::Prbs { bit_ticks: 5, bits: 800 })).is_ok());
+        assert!(ok(with(Waveform::Prbs { bit_ticks: 0, bits: 800 })).is_err());
+        assert!(ok(with(Waveform::Prbs { bit_ticks: 1000, bits: 7000 })).is_err(), "70 000 s");
+        let multi = |tones, duration_s| with(Waveform::Multisine { f0_hz: 0.1, f1_hz: 10.0, tones, duration_s });
+        assert!(ok(multi(20, 40.0)).is_ok() && ok(multi(0, 40.0)).is_err() && ok(multi(33, 40.0)).is_err());
+        assert!(ok(multi(20, 601.0)).is_err() && ok(multi(20, 0.0)).is_err());
+        let shown = Command::Excite { motor: Motor::Right, excitation: chirp(3.6, 1.5, 10.0) }.to_string();
+        assert_eq!(shown, "excite right with a chirp 0.1-10 Hz over 40 s about 3.6 V ± 1.5 V");
+    }
+
     #[test]
     fn every_command_survives_a_seq() {
         let all = [
@@ -177,6 +235,7 @@ mod tests {
             Command::SetAntiWindup(false),
             Command::SetVoltage { motor: Motor::Left, voltage_v: -2.5 },
             Command::SetLineFollow { following: true, base_speed_rad_s: 12.0, k: 14.4 },
+            Command::Excite { motor: Motor::Both, excitation: chirp(3.6, 1.5, 10.0) },
         ];
         for c in all {
             assert_eq!(Command::from_downlink(&c.with_seq(7)), Some((7, c)));

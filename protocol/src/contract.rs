@@ -22,6 +22,13 @@ pub const WATCHDOG_TICKS: u32 = WATCHDOG_MS * 1000 / PERIOD_US;
 /// During an experiment the station sends a command at least this often (well inside the
 /// watchdog, so one lost frame does not stop the motor).
 pub const KEEPALIVE_MS: u32 = 200;
+/// v4: the highest frequency the robot's generator takes: well below the 50 Hz Nyquist limit
+/// of the 10 ms tick, so a sine still has five values a period.
+pub const MAX_EXCITE_HZ: f32 = 20.0;
+/// v4: the longest excitation.
+pub const MAX_EXCITE_S: f32 = 600.0;
+/// v4: the most tones a multisine may have.
+pub const MAX_TONES: u8 = 32;
 /// Wheel radius and track width (distance between the wheels' contact points), for odometry.
 pub const WHEEL_RADIUS_M: f64 = 0.034;
 pub const TRACK_M: f64 = 0.165;
@@ -60,6 +67,30 @@ impl Limits {
         voltage_v.is_finite() && voltage_v.abs() <= MAX_VOLTAGE_V
     }
 
+    /// v4: an excitation within the driver (`|offset| + amplitude ≤ 6 V`, amplitude ≥ 0) and
+    /// the generator's range: `0 < f0 < f1 ≤ 20 Hz`, `0 < duration ≤ 600 s`, 1–32 tones, a PRBS
+    /// of 1–1000-tick bits and at most 600 s in all; every number finite.
+    pub fn excitation_ok(&self, e: &crate::Excitation) -> bool {
+        use crate::Waveform;
+        let finite = |x: f32| x.is_finite();
+        let band = |f0: f32, f1: f32| finite(f0) && finite(f1) && f0 > 0.0 && f0 < f1 && f1 <= MAX_EXCITE_HZ;
+        let length = |s: f32| finite(s) && s > 0.0 && s <= MAX_EXCITE_S;
+        let shape = match e.waveform {
+            Waveform::Chirp { f0_hz, f1_hz, duration_s } => band(f0_hz, f1_hz) && length(duration_s),
+            Waveform::Prbs { bit_ticks, bits } => {
+                (1..=1000).contains(&bit_ticks) && bits >= 1 && e.waveform.duration_s() <= MAX_EXCITE_S
+            }
+            Waveform::Multisine { f0_hz, f1_hz, tones, duration_s } => {
+                band(f0_hz, f1_hz) && length(duration_s) && (1..=MAX_TONES).contains(&tones)
+            }
+        };
+        shape
+            && finite(e.offset_v)
+            && finite(e.amplitude_v)
+            && e.amplitude_v >= 0.0
+            && e.offset_v.abs() + e.amplitude_v <= MAX_VOLTAGE_V
+    }
+
     pub fn gains_ok(&self, kp: f32, ki: f32) -> bool {
         let within = |x: f32, (lo, hi): (f32, f32)| x.is_finite() && x >= lo && x <= hi;
         within(kp, self.kp) && within(ki, self.ki)
@@ -79,6 +110,8 @@ pub mod names {
     /// Protocol v3: the line follower's tick and its read-back.
     pub const LINE: &str = "/uplink/line";
     pub const LINE_PARAMS: &str = "/uplink/line_params";
+    /// Protocol v4: the robot's excitation generator, each tick it runs.
+    pub const EXCITE: &str = "/uplink/excite";
     pub const DOWNLINK: &str = "/downlink";
     /// The station's own: what its model predicted for a step (not on the wire).
     pub const PREDICTION: &str = "/station/prediction";

@@ -12,7 +12,9 @@ use serde::{Deserialize, Serialize};
 /// - 2: downlink `SetVoltage` (open loop, with the watchdog), uplink `Mode`.
 /// - 3: line following: downlink `SetLineFollow`, uplink `Line` (each tick while following) and
 ///   `LineParams` (the read-back).
-pub const PROTOCOL_VERSION: u16 = 3;
+/// - 4: excitation generated on the robot: downlink `Excite`, uplink `Excite` (each tick while
+///   a motor is excited).
+pub const PROTOCOL_VERSION: u16 = 4;
 /// The oldest version this crate still speaks.
 pub const MIN_PROTOCOL_VERSION: u16 = 1;
 
@@ -51,10 +53,13 @@ pub enum Uplink {
     /// v3: read-back of the line follower, after `Params` to a v3 station and after every
     /// line-following write or keypad change.
     LineParams(LineParams),
+    /// v4: what the excitation generator applied on one tick, sent right after that tick's
+    /// `Sample` (same `seq`) while a motor is excited.
+    Excite(ExciteSample),
 }
 
 impl Message for Uplink {
-    const VARIANTS: u32 = 8;
+    const VARIANTS: u32 = 9;
 }
 
 impl Uplink {
@@ -63,6 +68,7 @@ impl Uplink {
         match self {
             Uplink::Mode { .. } => 2,
             Uplink::Line(_) | Uplink::LineParams(_) => 3,
+            Uplink::Excite(_) => 4,
             _ => 1,
         }
     }
@@ -94,6 +100,69 @@ pub struct LineParams {
     pub base_speed_rad_s: f32,
     /// The P gain from yaw error to yaw command (the lab's `controller`).
     pub k: f32,
+}
+
+/// v4: one tick of the robot's excitation generator. The voltage it applied is the same
+/// tick's `Sample.voltage_v`.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
+pub struct ExciteSample {
+    /// The `Sample.seq` of the same tick.
+    pub seq: u32,
+    /// Which motors the generator drives on this tick (index 0 = motor 1).
+    pub active: [bool; 2],
+    /// Ticks since the excitation started, per motor (0 on the first tick it applied).
+    pub tick: [u32; 2],
+    /// The chirp's instantaneous frequency; `None` for a PRBS, a multisine or an idle motor.
+    pub frequency_hz: [Option<f32>; 2],
+}
+
+/// v4: the signal the robot generates, one value per 10 ms tick, about an offset.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
+pub enum Waveform {
+    /// A logarithmic sweep `f(t) = f0·(f1/f0)^(t/T)`, `offset ± amplitude·sin`.
+    Chirp { f0_hz: f32, f1_hz: f32, duration_s: f32 },
+    /// `bits` bits of a 15-bit maximal-length sequence, each held `bit_ticks` ticks:
+    /// `offset ± amplitude`.
+    Prbs { bit_ticks: u16, bits: u16 },
+    /// `tones` sines from `f0` to `f1` (log spaced, on the run's frequency grid, Schroeder
+    /// phases), the sum scaled to stay within `offset ± amplitude`.
+    Multisine { f0_hz: f32, f1_hz: f32, tones: u8, duration_s: f32 },
+}
+
+/// v4: what `Excite` asks for. The voltage stays within `offset ± amplitude` (and ±6 V).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
+pub struct Excitation {
+    pub waveform: Waveform,
+    pub offset_v: f32,
+    pub amplitude_v: f32,
+}
+
+impl Waveform {
+    /// How many ticks it runs (at least one).
+    pub fn ticks(&self) -> u32 {
+        let of = |s: f32| (s / crate::PERIOD_S + 0.5) as u32;
+        match *self {
+            Waveform::Chirp { duration_s, .. } | Waveform::Multisine { duration_s, .. } => of(duration_s).max(1),
+            Waveform::Prbs { bit_ticks, bits } => (u32::from(bit_ticks) * u32::from(bits)).max(1),
+        }
+    }
+
+    /// Its length in seconds.
+    pub fn duration_s(&self) -> f32 {
+        self.ticks() as f32 * crate::PERIOD_S
+    }
+
+    /// The word the CLI and the docs use.
+    pub fn name(&self) -> &'static str {
+        match self {
+            Waveform::Chirp { .. } => "chirp",
+            Waveform::Prbs { .. } => "prbs",
+            Waveform::Multisine { .. } => "multisine",
+        }
+    }
 }
 
 /// One 10 ms control tick. Index 0 of every pair is motor 1 (left).
@@ -189,10 +258,19 @@ pub enum Downlink {
         base_speed_rad_s: f32,
         k: f32,
     },
+    /// v4: the robot generates `excitation` on the motor(s), a new value every tick, open loop
+    /// (the PI held as for `SetVoltage`), under the same watchdog. It ends by itself after its
+    /// duration at 0 V; a `SetVoltage`, a reference or another `Excite` on the motor ends it
+    /// sooner.
+    Excite {
+        seq: u16,
+        motor: Motor,
+        excitation: Excitation,
+    },
 }
 
 impl Message for Downlink {
-    const VARIANTS: u32 = 8;
+    const VARIANTS: u32 = 9;
 }
 
 impl Downlink {
@@ -206,7 +284,8 @@ impl Downlink {
             | Downlink::Stream { seq, .. }
             | Downlink::SetAntiWindup { seq, .. }
             | Downlink::SetVoltage { seq, .. }
-            | Downlink::SetLineFollow { seq, .. } => Some(seq),
+            | Downlink::SetLineFollow { seq, .. }
+            | Downlink::Excite { seq, .. } => Some(seq),
         }
     }
 
@@ -216,6 +295,7 @@ impl Downlink {
         match self {
             Downlink::SetVoltage { .. } => 2,
             Downlink::SetLineFollow { .. } => 3,
+            Downlink::Excite { .. } => 4,
             _ => 1,
         }
     }

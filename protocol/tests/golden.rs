@@ -4,8 +4,8 @@
 
 use protocol::frame::{decode_body, encode_body};
 use protocol::{
-    Decoder, Downlink, Key, LineParams, LineSample, MAX_BODY_LEN, MAX_FRAME_LEN, Message, Motor, Params, Sample,
-    Status, Uplink, encode,
+    Decoder, Downlink, ExciteSample, Excitation, Key, LineParams, LineSample, MAX_BODY_LEN, MAX_FRAME_LEN, Message, Motor, Params, Sample,
+    Status, Uplink, Waveform, encode,
 };
 
 fn frame<M: Message>(m: &M) -> Vec<u8> {
@@ -47,6 +47,12 @@ fn uplinks() -> Vec<Uplink> {
         Uplink::Mode { open_loop: [true, false] },
         Uplink::Line(LineSample { seq: 300, line: 0b0000_1100, yaw_error: 0.094_117_65, yaw_command: 1.355_294_1 }),
         Uplink::LineParams(LineParams { following: true, base_speed_rad_s: 12.0, k: 14.4 }),
+        Uplink::Excite(ExciteSample {
+            seq: 300,
+            active: [true, false],
+            tick: [250, 0],
+            frequency_hz: [Some(0.125), None],
+        }),
     ]
 }
 
@@ -60,6 +66,15 @@ fn downlinks() -> Vec<Downlink> {
         Downlink::SetAntiWindup { seq: 300, on: true },
         Downlink::SetVoltage { seq: 6, motor: Motor::Both, voltage_v: -2.5 },
         Downlink::SetLineFollow { seq: 7, following: true, base_speed_rad_s: 12.0, k: 14.4 },
+        Downlink::Excite {
+            seq: 8,
+            motor: Motor::Left,
+            excitation: Excitation {
+                waveform: Waveform::Chirp { f0_hz: 0.125, f1_hz: 10.0, duration_s: 40.0 },
+                offset_v: 3.5,
+                amplitude_v: 1.5,
+            },
+        },
     ]
 }
 
@@ -71,7 +86,7 @@ struct Golden {
     want_frame: &'static str,
 }
 
-const UPLINK_VECTORS: [(&str, &str); 8] = [
+const UPLINK_VECTORS: [(&str, &str); 9] = [
     (
         "00 01 0d 74 75 72 74 6c 65 62 6f 74 20 31 2e 30 90 4e 22 3c c8 e7",
         "01 16 01 0d 74 75 72 74 6c 65 62 6f 74 20 31 2e 30 90 4e 22 3c c8 e7 00",
@@ -91,9 +106,11 @@ const UPLINK_VECTORS: [(&str, &str); 8] = [
     // v3
     ("06 ac 02 0c c1 c0 c0 3d 47 7a ad 3f 13 b0 6c 4d", "11 06 ac 02 0c c1 c0 c0 3d 47 7a ad 3f 13 b0 6c 4d 00"),
     ("07 01 00 00 40 41 66 66 66 41 b3 be 8d 1c", "03 07 01 01 0b 40 41 66 66 66 41 b3 be 8d 1c 00"),
+    // v4
+    ("08 ac 02 01 00 fa 01 00 01 00 00 00 3e 00 f5 70 12 03", "05 08 ac 02 01 03 fa 01 02 01 01 01 02 3e 05 f5 70 12 03 00"),
 ];
 
-const DOWNLINK_VECTORS: [(&str, &str); 8] = [
+const DOWNLINK_VECTORS: [(&str, &str); 9] = [
     ("00 01 69 22 de 36", "01 06 01 69 22 de 36 00"),
     ("01 01 0b ec 5b 4a 70", "08 01 01 0b ec 5b 4a 70 00"),
     ("02 02 00 00 00 20 41 f8 3a 64 d3", "03 02 02 01 01 07 20 41 f8 3a 64 d3 00"),
@@ -104,6 +121,11 @@ const DOWNLINK_VECTORS: [(&str, &str); 8] = [
     ("06 06 02 00 00 20 c0 2b bc c5 5c", "04 06 06 02 01 07 20 c0 2b bc c5 5c 00"),
     // v3
     ("07 07 01 00 00 40 41 66 66 66 41 aa 72 bb bd", "04 07 07 01 01 0b 40 41 66 66 66 41 aa 72 bb bd 00"),
+    // v4
+    (
+        "08 08 00 00 00 00 00 3e 00 00 20 41 00 00 20 42 00 00 60 40 00 00 c0 3f 6e 53 7e 36",
+        "03 08 08 01 01 01 01 02 3e 01 03 20 41 01 03 20 42 01 03 60 40 01 07 c0 3f 6e 53 7e 36 00",
+    ),
 ];
 
 fn golden() -> Vec<Golden> {
