@@ -21,8 +21,8 @@
 use core::fmt::Write;
 
 use protocol::{
-    Decoder, Downlink, ExciteSample, FrameError, Key, Limits, LineSample, LogText, MAX_VOLTAGE_V, MIN_PROTOCOL_VERSION, Motor,
-    PERIOD_S, PERIOD_US, PROTOCOL_VERSION, Params, Sample, Status, Uplink, WATCHDOG_MS, WATCHDOG_TICKS,
+    Decoder, Downlink, ExciteSample, FrameError, Key, Limits, LineSample, LogText, MAX_VOLTAGE_V, MIN_PROTOCOL_VERSION,
+    Motor, PERIOD_S, PERIOD_US, PROTOCOL_VERSION, Params, Sample, Status, Uplink, WATCHDOG_MS, WATCHDOG_TICKS,
 };
 
 use crate::excite::Exciter;

@@ -316,11 +316,8 @@ fn an_excitation_runs_its_length_on_the_robot_and_ends_at_zero_volts() {
     assert_eq!(status_of(&r), Some(Status::Ok));
     assert!(r.iter().any(|m| *m == Uplink::Mode { open_loop: [true, false] }));
     assert!(matches!(events[..], [Event::Excite { motor: Motor::Left, .. }]));
-    let mut reference = crate::excite::Exciter::new(protocol::Excitation {
-        waveform: CHIRP_2S,
-        offset_v: 3.0,
-        amplitude_v: 1.5,
-    });
+    let mut reference =
+        crate::excite::Exciter::new(protocol::Excitation { waveform: CHIRP_2S, offset_v: 3.0, amplitude_v: 1.5 });
     for k in 0..200u32 {
         // A station keeps the watchdog fed, as `experiment` does.
         if k % 20 == 0 {

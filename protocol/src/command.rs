@@ -129,7 +129,11 @@ impl Command {
                 Err(OutOfRange::LineFollow { max_base_rad_s: limits.max_reference_rad_s, max_k: limits.max_line_k })
             }
             Command::Excite { ref excitation, .. } if !limits.excitation_ok(excitation) => {
-                Err(OutOfRange::Excitation { max_v: crate::MAX_VOLTAGE_V, max_hz: crate::MAX_EXCITE_HZ, max_s: crate::MAX_EXCITE_S })
+                Err(OutOfRange::Excitation {
+                    max_v: crate::MAX_VOLTAGE_V,
+                    max_hz: crate::MAX_EXCITE_HZ,
+                    max_s: crate::MAX_EXCITE_S,
+                })
             }
             _ => Ok(()),
         }

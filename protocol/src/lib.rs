@@ -19,12 +19,12 @@ mod wheel;
 
 pub use command::{Command, OutOfRange};
 pub use contract::{
-    BAUD_RATE, KEEPALIVE_MS, MAX_EXCITE_HZ, MAX_EXCITE_S, MAX_TONES, Limits, MAX_VOLTAGE_V, PERIOD_S, PERIOD_US, SPEED_STEP_RAD_S, UDP_PORT, WATCHDOG_MS,
-    WATCHDOG_TICKS,
+    BAUD_RATE, KEEPALIVE_MS, Limits, MAX_EXCITE_HZ, MAX_EXCITE_S, MAX_TONES, MAX_VOLTAGE_V, PERIOD_S, PERIOD_US,
+    SPEED_STEP_RAD_S, UDP_PORT, WATCHDOG_MS, WATCHDOG_TICKS,
 };
 pub use frame::{Decoder, EncodeError, FrameError, MAX_BODY_LEN, MAX_FRAME_LEN, encode, encode_body, with_frame};
 pub use messages::{
-    Downlink, ExciteSample, Excitation, FirmwareName, Key, LineParams, LineSample, LogText, MIN_PROTOCOL_VERSION,
+    Downlink, Excitation, ExciteSample, FirmwareName, Key, LineParams, LineSample, LogText, MIN_PROTOCOL_VERSION,
     Message, Motor, PROTOCOL_VERSION, Params, Sample, Status, Uplink, Waveform,
 };
 pub use wheel::Wheel;

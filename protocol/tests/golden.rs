@@ -4,8 +4,8 @@
 
 use protocol::frame::{decode_body, encode_body};
 use protocol::{
-    Decoder, Downlink, ExciteSample, Excitation, Key, LineParams, LineSample, MAX_BODY_LEN, MAX_FRAME_LEN, Message, Motor, Params, Sample,
-    Status, Uplink, Waveform, encode,
+    Decoder, Downlink, Excitation, ExciteSample, Key, LineParams, LineSample, MAX_BODY_LEN, MAX_FRAME_LEN, Message,
+    Motor, Params, Sample, Status, Uplink, Waveform, encode,
 };
 
 fn frame<M: Message>(m: &M) -> Vec<u8> {
@@ -107,7 +107,10 @@ const UPLINK_VECTORS: [(&str, &str); 9] = [
     ("06 ac 02 0c c1 c0 c0 3d 47 7a ad 3f 13 b0 6c 4d", "11 06 ac 02 0c c1 c0 c0 3d 47 7a ad 3f 13 b0 6c 4d 00"),
     ("07 01 00 00 40 41 66 66 66 41 b3 be 8d 1c", "03 07 01 01 0b 40 41 66 66 66 41 b3 be 8d 1c 00"),
     // v4
-    ("08 ac 02 01 00 fa 01 00 01 00 00 00 3e 00 f5 70 12 03", "05 08 ac 02 01 03 fa 01 02 01 01 01 02 3e 05 f5 70 12 03 00"),
+    (
+        "08 ac 02 01 00 fa 01 00 01 00 00 00 3e 00 f5 70 12 03",
+        "05 08 ac 02 01 03 fa 01 02 01 01 01 02 3e 05 f5 70 12 03 00",
+    ),
 ];
 
 const DOWNLINK_VECTORS: [(&str, &str); 9] = [

@@ -22,6 +22,7 @@ fn runs() -> Vec<RunData> {
                 note: None,
                 line: Default::default(),
                 lap_marks: Vec::new(),
+                robot_excited: [false; 2],
             }
         })
         .collect()

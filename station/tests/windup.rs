@@ -52,6 +52,7 @@ fn as_run(samples: &[Sample]) -> RunData {
         note: None,
         line: Default::default(),
         lap_marks: Vec::new(),
+        robot_excited: [false; 2],
     }
 }
 

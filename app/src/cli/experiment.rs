@@ -28,22 +28,23 @@ fn preview(plan: &Plan, motor: Motor) -> String {
     out.push_str(&format!("  {:<20} {:>8} {:>8}   levels\n", "phase", "start s", "length s"));
     for (i, (name, start)) in plan.phases.iter().enumerate() {
         let end = plan.phases.get(i + 1).map_or(plan.duration_s, |p| p.1);
-        let levels: Vec<f64> = plan
-            .setpoints
-            .iter()
-            .filter(|s| s.phase == i)
-            .map(|s| match s.action {
-                Action::Voltage(v) | Action::Reference(v) => f64::from(v),
-            })
-            .collect();
-        let (lo, hi) = levels.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &v| (a.min(v), b.max(v)));
+        let actions: Vec<Action> = plan.setpoints.iter().filter(|s| s.phase == i).map(|s| s.action).collect();
+        let (lo, hi) = actions.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), act| {
+            let (l, h) = act.range();
+            (a.min(f64::from(l)), b.max(f64::from(h)))
+        });
         let unit = if plan.open_loop() { "V" } else { "rad/s" };
+        let generated = actions.iter().find_map(|a| match a {
+            Action::Excite(e) => Some(format!(", a {} generated on the robot", e.waveform.name())),
+            _ => None,
+        });
         out.push_str(&format!(
-            "  {name:<20} {start:>8.1} {:>8.1}   {} changes, {:.2} to {:.2} {unit}\n",
+            "  {name:<20} {start:>8.1} {:>8.1}   {} changes, {:.2} to {:.2} {unit}{}\n",
             end - start,
-            levels.len(),
+            actions.len(),
             lo + 0.0,
-            hi + 0.0
+            hi + 0.0,
+            generated.unwrap_or_default()
         ));
     }
     out
@@ -68,10 +69,18 @@ pub fn run(args: &ExperimentArgs) -> anyhow::Result<i32> {
     let mut session = Session::new(Arc::new(|| {}));
     let pace = experiment::connect(&mut session, config, args.realtime).context("starting the simulated robot")?;
     experiment::wait_for_robot(&mut session, pace, Duration::from_secs(5));
-    if let Err(why) = session.start_experiment(plan, args.motor, args.stop_after, Some(out)) {
+    if let Err(why) = session.start_experiment(plan.clone(), args.motor, args.stop_after, Some(out)) {
         eprintln!("groundstation: {why}; nothing was sent");
         session.close();
         return Ok(2);
+    }
+    if let Some(run) = session.experiment() {
+        if let Some(side) = run.side_sentence() {
+            eprintln!("{side}");
+        }
+        if run.plan() != &plan {
+            eprint!("{}", preview(run.plan(), args.motor));
+        }
     }
     let mut last_print = -1.0;
     let outcome = experiment::run_to_end(&mut session, pace, &abort, |p| {

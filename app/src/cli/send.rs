@@ -38,6 +38,7 @@ enum CommandJson {
     AntiWindup { on: bool },
     Voltage { motor: &'static str, voltage_v: f64 },
     LineFollow { following: bool, base_speed_rad_s: f64, k: f64 },
+    Excite { motor: &'static str, waveform: &'static str, offset_v: f64, amplitude_v: f64, duration_s: f64 },
 }
 
 impl From<&Command> for CommandJson {
@@ -54,6 +55,13 @@ impl From<&Command> for CommandJson {
             Command::SetLineFollow { following, base_speed_rad_s, k } => {
                 CommandJson::LineFollow { following, base_speed_rad_s: num(base_speed_rad_s), k: num(k) }
             }
+            Command::Excite { motor, excitation: e } => CommandJson::Excite {
+                motor: motor.name(),
+                waveform: e.waveform.name(),
+                offset_v: num(e.offset_v),
+                amplitude_v: num(e.amplitude_v),
+                duration_s: num(e.waveform.duration_s()),
+            },
         }
     }
 }

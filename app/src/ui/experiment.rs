@@ -6,7 +6,7 @@
 use egui::{Color32, RichText, Ui};
 use egui_plot::{Line, Plot, PlotPoints};
 use protocol::Motor;
-use station::experiment::plan::{Action, Plan, PlanKind};
+use station::experiment::plan::{Plan, PlanKind};
 use station::experiment::{Progress, Run};
 
 use super::Intent;
@@ -19,22 +19,35 @@ pub struct ExperimentForm {
     pub max_voltage_v: f64,
     /// The plan as drawn, rebuilt when a choice changes.
     preview: Option<Plan>,
+    /// The connected robot's protocol: a v4 robot generates a chirp, PRBS or multisine itself,
+    /// an older one gets the laptop's levels, and the preview shows which.
+    pub robot_protocol: u16,
 }
 
 impl Default for ExperimentForm {
     fn default() -> Self {
-        ExperimentForm { plan: PlanKind::Ramp, motor: Motor::Both, max_voltage_v: 6.0, preview: None }
+        ExperimentForm {
+            plan: PlanKind::Ramp,
+            motor: Motor::Both,
+            max_voltage_v: 6.0,
+            preview: None,
+            robot_protocol: protocol::PROTOCOL_VERSION,
+        }
     }
 }
 
 impl ExperimentForm {
     /// The plan the choices describe.
     pub fn plan(&mut self) -> &Plan {
-        let stale = self.preview.as_ref().is_none_or(|p| p.kind != self.plan || p.max_voltage_v != self.max_voltage_v);
+        let fresh = || Plan::for_robot(self.plan, self.max_voltage_v, self.robot_protocol);
+        let stale = self.preview.as_ref().is_none_or(|p| {
+            let side = self.plan.robot_side() && self.robot_protocol >= station::experiment::plan::ROBOT_SIDE_SINCE;
+            p.kind != self.plan || p.max_voltage_v != self.max_voltage_v || p.on_robot != side
+        });
         if stale {
-            self.preview = Some(Plan::new(self.plan, self.max_voltage_v));
+            self.preview = Some(fresh());
         }
-        self.preview.get_or_insert_with(|| Plan::new(self.plan, self.max_voltage_v))
+        self.preview.get_or_insert_with(fresh)
     }
 }
 
@@ -63,6 +76,9 @@ pub fn running_ui(ui: &mut Ui, run: &Run) -> Option<Intent> {
             ui.label(
                 RichText::new(format!("Experiment: {} on motor {}", run.plan().kind, run.motor().name())).strong(),
             );
+            if let Some(side) = run.side_sentence() {
+                ui.small(side);
+            }
             ui.add(
                 egui::ProgressBar::new((elapsed_s / total_s.max(1e-9)).clamp(0.0, 1.0) as f32)
                     .text(format!("{phase} · {:.0} s left", (total_s - elapsed_s).max(0.0))),
@@ -95,6 +111,9 @@ pub fn experiment_ui(ui: &mut Ui, form: &mut ExperimentForm, state: &ExperimentS
         });
         let plan = form.plan().clone();
         ui.small(format!("{} — {:.0} s, {} commands", plan.kind.purpose(), plan.duration_s, plan.setpoints.len()));
+        if let Some(side) = plan.side_sentence(form.robot_protocol) {
+            ui.small(side);
+        }
         preview_plot(ui, &plan);
         match state.blocked {
             Some(why) => {
@@ -136,17 +155,7 @@ fn motor_text(m: Motor) -> &'static str {
 
 /// The plan's voltage (or reference) against time, as steps.
 fn preview_plot(ui: &mut Ui, plan: &Plan) {
-    let mut points = Vec::with_capacity(plan.setpoints.len() * 2 + 1);
-    let mut last = 0.0;
-    for s in &plan.setpoints {
-        let v = match s.action {
-            Action::Voltage(v) | Action::Reference(v) => f64::from(v),
-        };
-        points.push([s.t_s, last]);
-        points.push([s.t_s, v]);
-        last = v;
-    }
-    points.push([plan.duration_s, last]);
+    let points = plan.trace();
     let unit = if plan.open_loop() { "voltage [V]" } else { "reference [rad/s]" };
     let plot = Plot::new(("experiment preview", plan.kind.name()))
         .height(110.0)

@@ -187,6 +187,9 @@ impl StationApp {
                 egui::CollapsingHeader::new("Tune").default_open(false).show(ui, |ui| {
                     intents.extend(tune::tune_ui(ui, &mut self.tune, &tune_state));
                 });
+                if let Some(v) = self.session.link().and_then(|l| l.robot_protocol()) {
+                    self.experiment.robot_protocol = v;
+                }
                 let blocked = experiment_blocked(&self.session, self.experiment.plan());
                 let state = experiment::ExperimentState {
                     running: self.session.experiment(),

@@ -301,6 +301,7 @@ mod tests {
             note: None,
             line: Default::default(),
             lap_marks: Vec::new(),
+            robot_excited: [false; 2],
         };
         let report = analyse(vec![run]);
         let mut a = report.motors[0].clone();

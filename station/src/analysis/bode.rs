@@ -92,8 +92,12 @@ fn motor(runs: &[RunData], fitted: Option<&Report>, wheel: Wheel, dt_s: f64, seg
         extended: frf::simulated_response(&a.extended, &r.runs, m, segment, MAX_HZ),
         terms: a.terms.iter().map(|t| t.name().to_owned()).collect(),
     });
-    // References recorded, or a voltage that moves on most samples as a controller's does.
+    // References recorded, or a voltage that moves on most samples as a controller's does
+    // (and not because the robot's own generator made it so).
     let moves_each_tick = |r: &RunData| {
+        if r.robot_excited[m] {
+            return false;
+        }
         let v = &r.voltage_v[m];
         let changes = v.windows(2).filter(|w| (w[1] - w[0]).abs() > 1e-9).count();
         2 * changes > v.len()

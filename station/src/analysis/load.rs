@@ -39,6 +39,9 @@ pub struct RunData {
     pub line: crate::store::LineSeries,
     /// The student's lap marks (the `L` key), session times.
     pub lap_marks: Vec<f64>,
+    /// Protocol v4: per motor, whether the robot's own generator drove it during the run (a
+    /// voltage that moves every tick is then the excitation, not a controller's).
+    pub robot_excited: [bool; 2],
 }
 
 impl RunData {
@@ -251,6 +254,8 @@ impl RunData {
             note,
             line: store.line.series.since(s.t_s.get(from).copied().unwrap_or(f64::INFINITY)),
             lap_marks: store.lap_marks(),
+            robot_excited: [0, 1]
+                .map(|m| store.excite.driven_since(m, s.t_s.get(from).copied().unwrap_or(f64::INFINITY))),
         }
     }
 
@@ -338,5 +343,6 @@ fn load_csv(path: &Path) -> Result<RunData, AnalysisError> {
         note: None,
         line: Default::default(),
         lap_marks: Vec::new(),
+        robot_excited: [false; 2],
     })
 }

@@ -187,6 +187,8 @@ pub struct Run {
     skipped_s: f64,
     abort: Option<String>,
     state: RunState,
+    /// Which side makes the signal, and why (a chirp, PRBS or multisine).
+    side: Option<String>,
 }
 
 #[derive(Debug, Clone)]
@@ -214,7 +216,9 @@ impl Run {
     /// of it if given.
     pub fn start(session: &Session, plan: Plan, motor: Motor, stop_after_s: Option<f64>) -> Run {
         let end_s = stop_after_s.map_or(plan.duration_s, |s| s.clamp(0.0, plan.duration_s));
+        let robot = session.link().and_then(|l| l.robot_protocol()).unwrap_or(protocol::MIN_PROTOCOL_VERSION);
         Run {
+            side: plan.side_sentence(robot),
             held: session.store().params.map_or([0.0; 2], |p| p.reference_rad_s),
             sent: session.await_answers(),
             plan,
@@ -236,6 +240,12 @@ impl Run {
 
     pub fn motor(&self) -> Motor {
         self.motor
+    }
+
+    /// Which side makes the signal, and why: "robot-side chirp: …" or "laptop-side chirp: the
+    /// robot speaks protocol v3, …"; `None` for a plan without one.
+    pub fn side_sentence(&self) -> Option<&str> {
+        self.side.as_deref()
     }
 
     /// Ends the plan at the next poll, for `why` (the user's abort).
@@ -326,7 +336,7 @@ impl Run {
         let Some(t0) = self.start_t_s else { return };
         // (phase, its start and end in session time, its working point and swing)
         let spans: Vec<(Option<recorded::Excitation>, f64, f64)> = match self.plan.kind {
-            PlanKind::Chirp | PlanKind::Prbs => vec![(None, t0, f64::INFINITY)],
+            PlanKind::Chirp | PlanKind::Prbs | PlanKind::Multisine => vec![(None, t0, f64::INFINITY)],
             PlanKind::FrfPair => self
                 .plan
                 .phases
@@ -455,6 +465,7 @@ fn command(action: Action, motor: Motor) -> Command {
     match action {
         Action::Voltage(voltage_v) => Command::SetVoltage { motor, voltage_v },
         Action::Reference(rad_s) => Command::SetReference { motor, rad_s },
+        Action::Excite(excitation) => Command::Excite { motor, excitation },
     }
 }
 

@@ -6,7 +6,7 @@
 //! exhaustive, so nothing falls back to another topic in silence.
 
 use protocol::contract::names;
-use protocol::{Downlink, LineParams, Uplink};
+use protocol::{Downlink, ExciteSample, LineParams, Uplink};
 use serde::Serialize;
 
 use super::schema::{AckJson, HelloJson, LineJson, LogJson, ModeJson, ParamsJson, SampleJson};
@@ -34,11 +34,13 @@ pub enum Topic {
     Mark,
     /// The station's own: a motor's frequency response, measured as an excitation ends.
     Frf,
+    /// Protocol v4: the robot's excitation generator, each tick it runs.
+    Excite,
 }
 
 impl Topic {
     /// Every JSON topic, in the order of their Foxglove channel ids (1, 2, …): append only.
-    pub const ALL: [Topic; 12] = [
+    pub const ALL: [Topic; 13] = [
         Topic::Hello,
         Topic::Sample,
         Topic::Ack,
@@ -51,6 +53,7 @@ impl Topic {
         Topic::LineParams,
         Topic::Mark,
         Topic::Frf,
+        Topic::Excite,
     ];
 
     /// The topic's path in a recording, e.g. `/uplink/sample`.
@@ -68,6 +71,7 @@ impl Topic {
             Topic::LineParams => names::LINE_PARAMS,
             Topic::Mark => names::MARK,
             Topic::Frf => names::FRF,
+            Topic::Excite => names::EXCITE,
         }
     }
 
@@ -86,6 +90,7 @@ impl Topic {
             Topic::LineParams => "LineParams",
             Topic::Mark => "Mark",
             Topic::Frf => "FrequencyResponse",
+            Topic::Excite => "Excite",
         }
     }
 
@@ -110,6 +115,7 @@ impl Topic {
             Topic::LineParams => schemars::schema_for!(LineParams),
             Topic::Mark => schemars::schema_for!(crate::recorded::Mark),
             Topic::Frf => schemars::schema_for!(crate::recorded::MotorFrf),
+            Topic::Excite => schemars::schema_for!(ExciteSample),
         };
         schema.insert("title".into(), self.schema_name().into());
         schema.to_value().to_string()
@@ -183,6 +189,7 @@ impl Topic {
             Topic::LineParams => up(Uplink::LineParams(serde_json::from_slice(data).ok()?)),
             Topic::Mark => at(Event::Recorded(StationRecord::Mark(serde_json::from_slice(data).ok()?))),
             Topic::Frf => at(Event::Recorded(StationRecord::Frf(Box::new(serde_json::from_slice(data).ok()?)))),
+            Topic::Excite => up(Uplink::Excite(serde_json::from_slice(data).ok()?)),
         }
     }
 }
@@ -204,6 +211,7 @@ enum Message<'a> {
     LineParams(&'a LineParams),
     Mark(&'a crate::recorded::Mark),
     Frf(&'a crate::recorded::MotorFrf),
+    Excite(&'a ExciteSample),
 }
 
 impl<'a> Message<'a> {
@@ -227,6 +235,7 @@ impl<'a> Message<'a> {
                 Uplink::Mode { open_loop } => (Topic::Mode, *t, Message::Mode(ModeJson { open_loop: *open_loop })),
                 Uplink::Line(l) => (Topic::Line, *t, Message::Line(LineJson::from_sample(l))),
                 Uplink::LineParams(p) => (Topic::LineParams, *t, Message::LineParams(p)),
+                Uplink::Excite(e) => (Topic::Excite, *t, Message::Excite(e)),
             },
             Event::Recorded(r) => return Message::of_station(r),
             Event::Legacy { seq, t_us, sample } => {
@@ -301,6 +310,15 @@ mod tests {
             Inbound::at(5, Event::Uplink(Uplink::Ack { seq: 7, status: protocol::Status::Ok })),
             Inbound::at(6, Event::Uplink(Uplink::Mode { open_loop: [true, false] })),
             Inbound::at(9, Event::Downlink(Downlink::Stream { seq: 3, on: true })),
+            Inbound::at(
+                11,
+                Event::Uplink(Uplink::Excite(ExciteSample {
+                    seq: 4,
+                    active: [true, false],
+                    tick: [3, 0],
+                    frequency_hz: [Some(0.25), None],
+                })),
+            ),
         ];
         let mut buf = Vec::new();
         for e in events {

@@ -27,6 +27,11 @@ impl Session {
         if self.experiment.is_some() {
             return refused(self, Refusal::AlreadyRunning);
         }
+        // A plan for the robot's own generator goes out as levels to a robot that has none.
+        let plan = match self.link().and_then(|l| l.robot_protocol()) {
+            Some(robot) => plan.adapted_to(robot),
+            None => plan,
+        };
         if let Err(why) = preflight(self, &plan) {
             return refused(self, why);
         }

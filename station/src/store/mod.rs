@@ -304,6 +304,24 @@ impl QuietGaps {
     }
 }
 
+/// Protocol v4: what the robot's own excitation generator reported.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct ExciteState {
+    /// Ticks it reported (one `Excite` per tick while a motor is excited).
+    pub ticks: u64,
+    /// The latest tick, at its session time.
+    pub last: Option<(f64, protocol::ExciteSample)>,
+    /// Per motor, the session time of the last tick the generator drove it.
+    pub last_driven_s: [Option<f64>; 2],
+}
+
+impl ExciteState {
+    /// Whether the generator drove motor `m` at or after `t_s`.
+    pub fn driven_since(&self, m: usize, t_s: f64) -> bool {
+        self.last_driven_s.get(m).copied().flatten().is_some_and(|t| t >= t_s)
+    }
+}
+
 /// Loop timing from `t_us`: how far each tick's spacing is from the robot's period.
 #[derive(Debug, Clone, Default)]
 pub struct Jitter {
@@ -349,6 +367,8 @@ pub struct Store {
     pub frequency_responses: Vec<crate::recorded::MotorFrf>,
     /// Protocol v3: the line follower's ticks and read-back.
     pub line: LineState,
+    /// Protocol v4: the robot's excitation generator, as its ticks report it.
+    pub excite: ExciteState,
     pub markers: Vec<Marker>,
     /// Robot `Log` messages, bad frames and link notes, newest last.
     pub log: VecDeque<(f64, String)>,
@@ -500,6 +520,22 @@ impl Store {
                     None => 0.0,
                 };
                 self.line.series.push(t, &l);
+            }
+            Uplink::Excite(e) => {
+                let t = self.last_t_s();
+                let was = self.excite.last.map_or([false; 2], |(_, l)| l.active);
+                for m in 0..2 {
+                    if e.active[m] && !was[m] {
+                        self.note(t, format!("motor {}: the robot's excitation generator started", m + 1));
+                    }
+                }
+                self.excite.ticks += 1;
+                self.excite.last = Some((t, e));
+                for m in 0..2 {
+                    if e.active[m] {
+                        self.excite.last_driven_s[m] = Some(t);
+                    }
+                }
             }
             Uplink::LineParams(p) => {
                 if self.line.params != Some(p) {
