@@ -505,7 +505,7 @@ impl Firmware {
     /// motor goes to 0 V (its loop stays open), logged. `None` when no motor is excited.
     fn excite_tick(&mut self, stopped: &mut [bool; 2], notices: &mut Replies) -> Option<ExciteSample> {
         let mut out = ExciteSample { seq: self.tick_seq, ..ExciteSample::default() };
-        for i in 0..2 {
+        for (i, stop) in stopped.iter_mut().enumerate() {
             let Some(exciter) = &mut self.excite[i] else { continue };
             let tick = exciter.tick();
             match exciter.next() {
@@ -519,7 +519,7 @@ impl Firmware {
                     let name = exciter.excitation().waveform.name();
                     self.excite[i] = None;
                     self.open_loop_v[i] = Some(0.0);
-                    stopped[i] = true;
+                    *stop = true;
                     let mut text = LogText::new();
                     let _ = write!(text, "excitation done on motor {}: {name} ran its length", i + 1);
                     notices.push(Uplink::Log { text });

@@ -523,19 +523,18 @@ impl Store {
             }
             Uplink::Excite(e) => {
                 let t = self.last_t_s();
-                let was = self.excite.last.map_or([false; 2], |(_, l)| l.active);
-                for m in 0..2 {
-                    if e.active[m] && !was[m] {
+                // Driven on the tick before (a tick apart), or starting again.
+                let was = self.excite.last.filter(|(lt, _)| t - lt < 0.015).map_or([false; 2], |(_, l)| l.active);
+                for (m, (now, before)) in e.active.into_iter().zip(was).enumerate() {
+                    if now && !before {
                         self.note(t, format!("motor {}: the robot's excitation generator started", m + 1));
+                    }
+                    if now {
+                        self.excite.last_driven_s[m] = Some(t);
                     }
                 }
                 self.excite.ticks += 1;
                 self.excite.last = Some((t, e));
-                for m in 0..2 {
-                    if e.active[m] {
-                        self.excite.last_driven_s[m] = Some(t);
-                    }
-                }
             }
             Uplink::LineParams(p) => {
                 if self.line.params != Some(p) {
