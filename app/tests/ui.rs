@@ -1214,3 +1214,42 @@ fn the_laps_view_times_laps_from_the_start_line() {
     h.get_by_label_contains("track width:");
     h.snapshot("laps_view");
 }
+
+/// `experiment --plan frf-pair` recorded on the simulated lab robot, replayed and analysed:
+/// the Analysis view draws both responses on one gain plot and says how far the large swing's
+/// gain falls below the small one's, and why (the dead zone, the ceiling).
+#[test]
+fn the_analysis_view_shows_the_gain_shift_between_two_amplitudes() {
+    let dir = std::env::temp_dir().join(format!("gs-ui-pair-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("pair.mcap");
+    let run = std::process::Command::new(env!("CARGO_BIN_EXE_groundstation"))
+        .args(["experiment", "--sim", "--plan", "frf-pair", "--motor", "left", "--out"])
+        .arg(&path)
+        .output()
+        .unwrap();
+    assert!(run.status.success(), "{}", String::from_utf8_lossy(&run.stderr));
+    let mut h = harness(app(23));
+    h.state_mut().apply(groundstation::ui::Intent::OpenReplayConfirmed(path));
+    wait_loaded(&mut h);
+    assert_eq!(h.state().session.store().frequency_responses.len(), 2, "both responses read back");
+    h.get_by_role_and_label(Role::Button, "Analysis").click();
+    h.run_steps(2);
+    h.get_by_role_and_label(Role::Button, "Analyse this session").click();
+    let deadline = std::time::Instant::now() + std::time::Duration::from_secs(60);
+    while h.state().session.analysis().outcome().is_none() {
+        assert!(h.state().session.analysis().error().is_none(), "{:?}", h.state().session.analysis().error());
+        assert!(std::time::Instant::now() < deadline, "the analysis did not finish");
+        std::thread::sleep(std::time::Duration::from_millis(20));
+        h.run_steps(1);
+    }
+    h.run_steps(2);
+    let pairs = &h.state().session.analysis().outcome().unwrap().pairs;
+    assert_eq!(pairs.len(), 1, "motor 1 only");
+    let shift = pairs[0].shift_db.unwrap();
+    assert!(shift < -3.0, "the large swing's gain is lower: {shift} dB");
+    let sentence = pairs[0].sentence.clone();
+    assert!(sentence.contains("dead zone") && sentence.contains("ceiling"), "{sentence}");
+    h.get_by_label_contains(&format!("Amplitude dependence (frf-pair): {sentence}"));
+    let _ = std::fs::remove_dir_all(dir);
+}

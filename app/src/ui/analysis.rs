@@ -169,6 +169,9 @@ pub fn analysis_ui(ui: &mut Ui, view: &mut AnalysisView, state: &AnalysisRun, sa
             if let Some(f) = o.frfs.iter().find(|f| f.motor.index() == a.motor) {
                 super::bode::bode_ui(ui, f);
             }
+            if let Some(p) = o.pairs.iter().find(|p| p.small.motor.index() == a.motor) {
+                super::bode::pair_ui(ui, p);
+            }
             ui.separator();
         }
     });

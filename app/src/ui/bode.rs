@@ -4,8 +4,8 @@
 //! below the limit) are drawn as hollow markers: shown, not trusted.
 
 use egui::{Color32, Ui};
-use egui_plot::{HLine, Legend, Line, MarkerShape, Plot, PlotPoints, Points};
-use station::analysis::bode::MotorFrf;
+use egui_plot::{HLine, Legend, Line, MarkerShape, Plot, PlotPoints, Points, VLine};
+use station::analysis::bode::{MotorFrf, Pair, SHIFT_BELOW_HZ};
 use station::analysis::frf::{FrfPoint, ModelPoint};
 
 use super::analysis::{BASELINE, EXTENDED, MEASURED};
@@ -89,5 +89,37 @@ pub fn bode_ui(ui: &mut Ui, f: &MotorFrf) {
     super::axes::with_log_hz_axes(plot("bode_coherence", motor, 100.0), hz, "coherence").show(ui, |p| {
         p.hline(HLine::new("limit", f.coherence_limit).color(Color32::from_rgb(0xd0, 0x40, 0x40)));
         p.line(Line::new("coherence", measured(f, |q| q.coherence)).color(MEASURED).width(2.0));
+    });
+}
+
+const SMALL: Color32 = Color32::from_rgb(0x30, 0x80, 0xd0);
+const LARGE: Color32 = Color32::from_rgb(0xe0, 0x80, 0x20);
+
+/// The swing a response was measured at, for its legend.
+fn swing(f: &MotorFrf, fallback: &str) -> String {
+    f.excitation
+        .as_ref()
+        .map_or_else(|| fallback.to_owned(), |e| format!("±{:.2} V about {:.2} V", e.amplitude_v, e.offset_v))
+}
+
+/// `frf-pair`'s two responses of one motor on one gain plot, and what they differ by and why:
+/// the describing function's view of a motor whose gain depends on the amplitude.
+pub fn pair_ui(ui: &mut Ui, p: &Pair) {
+    let motor = p.small.motor.index();
+    ui.label(format!("Amplitude dependence (frf-pair): {}", p.sentence));
+    let plot = plot("bode_pair", motor, 150.0);
+    super::axes::with_log_hz_axes(plot, "frequency [Hz]", "gain [dB]").show(ui, |plot| {
+        plot.vline(VLine::new(format!("shift read below {SHIFT_BELOW_HZ} Hz"), SHIFT_BELOW_HZ.log10()).color(BAND));
+        for (f, name, color) in [(&p.small, "small swing", SMALL), (&p.large, "large swing", LARGE)] {
+            let label = swing(f, name);
+            plot.line(Line::new(label.clone(), measured(f, |q| q.magnitude_db)).color(color).width(2.0));
+            plot.points(
+                Points::new(label, flagged(f, |q| q.magnitude_db))
+                    .shape(MarkerShape::Circle)
+                    .filled(false)
+                    .radius(3.0)
+                    .color(color),
+            );
+        }
     });
 }

@@ -199,29 +199,53 @@ pub fn pair_sentence(small: &MotorFrf, large: &MotorFrf, a: Option<&ident::Motor
     )
 }
 
-/// For a session that ran `frf-pair`: per motor, the sentence of [`pair_sentence`] on the two
-/// responses the experiment recorded, the causes from an analysis of the session (a second or
-/// two). Empty where the store holds no such pair.
-pub fn pair_summary(store: &crate::store::Store) -> Vec<String> {
+/// One motor's responses at `frf-pair`'s two amplitudes, what they differ by and why: what
+/// the window draws and the command line prints.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Pair {
+    pub small: MotorFrf,
+    pub large: MotorFrf,
+    /// [`gain_shift_db`]'s median shift, where enough frequencies are coherent at both.
+    pub shift_db: Option<f64>,
+    pub sentence: String,
+}
+
+/// Per motor, the latest responses recorded at `frf-pair`'s small and large amplitude, where
+/// both are there.
+pub fn pairs_of(responses: &[MotorFrf]) -> Vec<(MotorFrf, MotorFrf)> {
     let phase = |f: &&MotorFrf, name: &str| f.excitation.as_ref().is_some_and(|e| e.phase == name);
-    let pairs: Vec<(&MotorFrf, &MotorFrf)> = Wheel::ALL
+    Wheel::ALL
         .into_iter()
         .filter_map(|w| {
-            let of = |name: &str| store.frequency_responses.iter().filter(|f| f.motor == w).rfind(|f| phase(f, name));
+            let of = |name: &str| responses.iter().filter(|f| f.motor == w).rfind(|f| phase(f, name)).cloned();
             Some((of("frf-pair small")?, of("frf-pair large")?))
         })
-        .collect();
-    if pairs.is_empty() {
-        return Vec::new();
-    }
-    let report = super::analyse(vec![RunData::from_store(store, "frf-pair".to_owned(), 0, None)]);
+        .collect()
+}
+
+/// The [`Pair`]s of `pairs` (from [`pairs_of`]), their causes from `report`, an analysis of
+/// the same session.
+pub fn pairs(pairs: Vec<(MotorFrf, MotorFrf)>, report: &super::Report) -> Vec<Pair> {
     pairs
         .into_iter()
         .map(|(small, large)| {
             let a = report.motors.iter().find(|a| a.motor == small.motor.index());
-            pair_sentence(small, large, a)
+            let sentence = pair_sentence(&small, &large, a);
+            Pair { shift_db: gain_shift_db(&small, &large).map(|(d, _)| d), sentence, small, large }
         })
         .collect()
+}
+
+/// For a session that ran `frf-pair`: per motor, the sentence of [`pair_sentence`] on the two
+/// responses the experiment recorded, the causes from an analysis of the session (a second or
+/// two). Empty where the store holds no such pair.
+pub fn pair_summary(store: &crate::store::Store) -> Vec<String> {
+    let found = pairs_of(&store.frequency_responses);
+    if found.is_empty() {
+        return Vec::new();
+    }
+    let report = super::analyse(vec![RunData::from_store(store, "frf-pair".to_owned(), 0, None)]);
+    pairs(found, &report).into_iter().map(|p| p.sentence).collect()
 }
 
 /// One CSV row: a frequency of one motor, the measurement and the models there (empty where

@@ -41,6 +41,9 @@ pub struct Outcome {
     /// The measured frequency response of each motor whose voltage moved, the models beside
     /// it (what `groundstation frf` gives on the same samples).
     pub frfs: Vec<super::bode::MotorFrf>,
+    /// Per motor, the two responses of an `frf-pair` experiment in the session (recorded as it
+    /// ended) and the gain shift between them, with its cause.
+    pub pairs: Vec<super::bode::Pair>,
 }
 
 /// A running analysis.
@@ -64,7 +67,7 @@ fn thin(v: &[f64], stride: usize) -> Vec<f64> {
     v.iter().step_by(stride.max(1)).copied().collect()
 }
 
-fn outcome(run: RunData) -> Result<Outcome, JobError> {
+fn outcome(run: RunData, pairs: Vec<(super::bode::MotorFrf, super::bode::MotorFrf)>) -> Result<Outcome, JobError> {
     let t0 = run.t_s.first().copied().unwrap_or(0.0);
     let report = analyse(vec![run]);
     if report.motors.is_empty() {
@@ -88,7 +91,8 @@ fn outcome(run: RunData) -> Result<Outcome, JobError> {
         })
         .collect();
     let frfs = super::bode::measure(&report, |_| true, FRF_SEGMENT);
-    Ok(Outcome { report, overlays, frfs })
+    let pairs = super::bode::pairs(pairs, &report);
+    Ok(Outcome { report, overlays, frfs, pairs })
 }
 
 impl Job {
@@ -97,9 +101,10 @@ impl Job {
         let from = store.series.len().saturating_sub(MAX_SAMPLES);
         let note = (from > 0).then(|| format!("the last {MAX_SAMPLES} samples of {}", store.series.len()));
         let run = RunData::from_store(store, name.to_owned(), from, note);
+        let pairs = super::bode::pairs_of(&store.frequency_responses);
         let (tx, rx) = sync_channel(1);
         std::thread::Builder::new().name("analysis".into()).spawn(move || {
-            let _ = tx.send(outcome(run));
+            let _ = tx.send(outcome(run, pairs));
             waker();
         })?;
         Ok(Job { rx })
