@@ -214,5 +214,21 @@ fn the_pair_measures_a_lower_gain_at_the_large_swing_and_says_why() {
     let v: Value = serde_json::from_slice(&check.stdout).unwrap();
     assert_eq!(v["schema_errors"], 0, "{v}");
     assert_eq!(v["topics"]["/station/frf"], 2, "one response per amplitude: {v}");
+
+    // `frf` on the recording says the same, as JSON, and draws both gains in its report.
+    let dir = std::env::temp_dir().join(format!("gs-frf-pair-report-{}", std::process::id()));
+    let frf = station().arg("frf").arg(&out).args(["--json", "--report"]).arg(&dir).output().unwrap();
+    assert!(frf.status.success(), "{}", String::from_utf8_lossy(&frf.stderr));
+    let json: Value = serde_json::from_slice(&frf.stdout).unwrap();
+    let pairs = json["pairs"].as_array().unwrap();
+    assert_eq!(pairs.len(), 1, "{json}");
+    assert_eq!(pairs[0]["motor"], 1);
+    assert!((pairs[0]["shift_db"].as_f64().unwrap() - shift).abs() < 0.05, "{} against {shift}", pairs[0]);
+    assert_eq!(pairs[0]["sentence"].as_str(), Some(line));
+    let png = std::fs::read(dir.join("motor1_frf_pair.png")).unwrap();
+    assert_eq!(&png[..8], b"\x89PNG\r\n\x1a\n");
+    let page = std::fs::read_to_string(dir.join("index.html")).unwrap();
+    assert!(page.contains("Amplitude dependence") && page.contains("motor1_frf_pair.png"), "{page}");
+    let _ = std::fs::remove_dir_all(&dir);
     let _ = std::fs::remove_file(&out);
 }

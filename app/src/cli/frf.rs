@@ -11,6 +11,15 @@ use super::args::FrfArgs;
 #[derive(Debug, Serialize)]
 struct FrfJson<'a> {
     motors: &'a [MotorFrf],
+    /// `frf-pair`'s gain shift per motor, where the files hold such a pair.
+    pairs: Vec<PairJson<'a>>,
+}
+
+#[derive(Debug, Serialize)]
+struct PairJson<'a> {
+    motor: u8,
+    shift_db: Option<f64>,
+    sentence: &'a str,
 }
 
 /// `groundstation frf`.
@@ -24,6 +33,12 @@ pub fn run(args: &FrfArgs) -> anyhow::Result<()> {
     // The models fitted on the same runs, to lay beside the measurement.
     let report = analyse(runs);
     let motors = bode::measure(&report, |m| args.motor.includes(m), args.segment);
+    // An frf-pair experiment recorded its two responses: the gain shift between them.
+    let recorded: Vec<MotorFrf> = args.files.iter().flat_map(|f| bode::recorded_responses(f)).collect();
+    let pairs: Vec<bode::Pair> = bode::pairs(bode::pairs_of(&recorded), &report)
+        .into_iter()
+        .filter(|p| args.motor.includes(p.small.motor.index()))
+        .collect();
     if motors.is_empty() {
         bail!(
             "no motor's recorded voltage varies in these runs: nothing excites a response (record a chirp or PRBS experiment)"
@@ -34,15 +49,22 @@ pub fn run(args: &FrfArgs) -> anyhow::Result<()> {
         eprintln!("wrote {}", path.display());
     }
     if let Some(dir) = &args.report {
-        let page = bode::write_html(&motors, &report.runs, dir)?;
+        let page = bode::write_html(&motors, &pairs, &report.runs, dir)?;
         eprintln!("wrote {}", page.display());
     }
     if args.json {
-        println!("{}", serde_json::to_string(&FrfJson { motors: &motors })?);
+        let pairs = pairs
+            .iter()
+            .map(|p| PairJson { motor: p.small.motor.number(), shift_db: p.shift_db, sentence: &p.sentence })
+            .collect();
+        println!("{}", serde_json::to_string(&FrfJson { motors: &motors, pairs })?);
         return Ok(());
     }
     for m in &motors {
         print_motor(m);
+    }
+    for p in &pairs {
+        println!("amplitude dependence (frf-pair): {}", p.sentence);
     }
     Ok(())
 }

@@ -297,7 +297,7 @@ pub fn write_csv(frfs: &[MotorFrf], path: &Path) -> Result<(), AnalysisError> {
 }
 
 /// Writes `dir/index.html` with the Bode plots of `frfs` and their PNGs; returns the page.
-pub fn write_html(frfs: &[MotorFrf], runs: &[RunData], dir: &Path) -> Result<PathBuf, AnalysisError> {
+pub fn write_html(frfs: &[MotorFrf], pairs: &[Pair], runs: &[RunData], dir: &Path) -> Result<PathBuf, AnalysisError> {
     std::fs::create_dir_all(dir).map_err(|source| AnalysisError::Write { path: dir.to_owned(), source })?;
     let mut out = String::from(
         "<!doctype html><html><head><meta charset=utf-8><title>TurtleBot frequency response</title><style>\
@@ -310,10 +310,75 @@ pub fn write_html(frfs: &[MotorFrf], runs: &[RunData], dir: &Path) -> Result<Pat
     }
     out.push_str("</ul>\n");
     section(&mut out, dir, frfs)?;
+    pair_section(&mut out, dir, pairs)?;
     out.push_str("</body></html>\n");
     let page = dir.join("index.html");
     std::fs::write(&page, out).map_err(|source| AnalysisError::Write { path: page.clone(), source })?;
     Ok(page)
+}
+
+/// The responses an `frf-pair` experiment recorded on `/station/frf` in the MCAP file at
+/// `path` (none for another file, or one that does not read: its loading says why).
+pub fn recorded_responses(path: &Path) -> Vec<MotorFrf> {
+    let Ok(messages) = crate::record::read::read_messages(path) else { return Vec::new() };
+    messages
+        .messages
+        .iter()
+        .filter(|m| m.topic == protocol::contract::names::FRF)
+        .filter_map(crate::record::read::to_inbound)
+        .filter_map(|i| match i.event {
+            crate::link::Event::Recorded(crate::recorded::StationRecord::Frf(f)) => Some(*f),
+            _ => None,
+        })
+        .collect()
+}
+
+/// Amplitude dependence: per motor, `frf-pair`'s two gains on one plot and the sentence.
+fn pair_section(out: &mut String, dir: &Path, pairs: &[Pair]) -> Result<(), AnalysisError> {
+    if pairs.is_empty() {
+        return Ok(());
+    }
+    let _ = writeln!(
+        out,
+        "<h2>Amplitude dependence</h2><p>The same PRBS at a small and a large swing about one working point \
+         (<code>experiment --plan frf-pair</code>): a linear motor has one gain at both; a dead zone or a ceiling \
+         lowers the large swing's.</p>"
+    );
+    const SMALL: [u8; 3] = [0x30, 0x80, 0xd0];
+    const LARGE: [u8; 3] = [0xe0, 0x80, 0x20];
+    for p in pairs {
+        let _ = writeln!(out, "<p>{}</p>", escape(&p.sentence));
+        let xy =
+            |f: &MotorFrf| -> (Vec<f64>, Vec<f64>) { f.points.iter().map(|q| (q.hz.log10(), q.magnitude_db)).unzip() };
+        let ((xs, ys), (xl, yl)) = (xy(&p.small), xy(&p.large));
+        let swing = |f: &MotorFrf, name: &str| {
+            f.excitation
+                .as_ref()
+                .map_or_else(|| name.to_owned(), |e| format!("±{:.2} V about {:.2} V", e.amplitude_v, e.offset_v))
+        };
+        let figure = Figure {
+            dir,
+            motor: usize::from(p.small.motor.number()),
+            size: (900, 300),
+            units: ("log10 Hz", "dB"),
+            axes: Axes { x: "log10 frequency [Hz]", y: "gain [dB re 1 rad/s/V]" },
+        };
+        figure.write(
+            out,
+            "frf_pair",
+            "gain at two amplitudes",
+            &[
+                Trace { x: &xs, y: &ys, rgb: SMALL, width: 2.0, label: "small swing" },
+                Trace { x: &xl, y: &yl, rgb: LARGE, width: 2.0, label: "large swing" },
+            ],
+            &format!(
+                "Gain at two amplitudes: {} {}",
+                swatch(SMALL, &swing(&p.small, "small swing")),
+                swatch(LARGE, &swing(&p.large, "large swing"))
+            ),
+        )?;
+    }
+    Ok(())
 }
 
 /// The Bode section: per motor the magnitude with its 95 % band, the phase and the
