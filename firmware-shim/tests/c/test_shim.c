@@ -34,6 +34,14 @@ static const uint8_t SET_VOLTAGE_BOTH_M2_5_SEQ6[] = {0x04, 0x06, 0x06, 0x02, 0x0
                                                      0xc0, 0x2b, 0xbc, 0xc5, 0x5c, 0x00};
 
 /* Counts 0x00 delimiters, i.e. frames, in the pending output. */
+static const uint8_t HELLO_V4[] = {0x01, 0x06, 0x04, 0xe6, 0xd6, 0xb4, 0x46, 0x00};
+/* v4: Excite { seq 8, Left, Chirp { 0.125 Hz, 10 Hz, 40 s }, offset 3.5 V, amplitude 1.5 V }, the
+ * protocol README's golden frame. */
+static const uint8_t EXCITE_LEFT_CHIRP_SEQ8[] = {0x03, 0x08, 0x08, 0x01, 0x01, 0x01, 0x01, 0x02, 0x3e,
+                                                 0x01, 0x03, 0x20, 0x41, 0x01, 0x03, 0x20, 0x42, 0x01,
+                                                 0x03, 0x60, 0x40, 0x01, 0x07, 0xc0, 0x3f, 0x6e, 0x53,
+                                                 0x7e, 0x36, 0x00};
+
 static int drain_frames(uint8_t *buf, size_t cap, size_t *len) {
     *len = fs_take_output(&shim, buf, cap);
     int frames = 0;
@@ -154,6 +162,34 @@ int main(void) {
     fs_feed(&shim, SET_REF_LEFT_10_SEQ2, sizeof SET_REF_LEFT_10_SEQ2);
     CHECK(fs_open_loop(&shim) == 2);
     drain_frames(out, sizeof out, &n);
+
+    /* v4: the robot's own chirp on motor 1. Its event names it; each tick returns the
+     * generator's voltage (3.5 V at the start, sin 0) and queues the sample and an Excite frame. */
+    fs_feed(&shim, HELLO_V4, sizeof HELLO_V4);
+    CHECK(drain_frames(out, sizeof out, &n) == 4); /* Hello, Params, Mode, LineParams */
+    while (fs_next_event(&shim, &ev)) {
+    }
+    fs_feed(&shim, EXCITE_LEFT_CHIRP_SEQ8, sizeof EXCITE_LEFT_CHIRP_SEQ8);
+    CHECK(fs_next_event(&shim, &ev) && ev.kind == FS_EVENT_EXCITE && ev.motor == FS_MOTOR_LEFT && ev.key == 0 &&
+          ev.value_a == 3.5f && ev.value_b == 1.5f);
+    CHECK(fs_open_loop(&shim) == 3); /* motor 2 still open at 0 V from the watchdog */
+    CHECK(drain_frames(out, sizeof out, &n) == 4); /* Ack, Params, Mode, LineParams */
+    int moved = 0;
+    float last = 0.0f;
+    for (int i = 0; i < 40; i++) {
+        fs_control_tick(&shim, 3000000 + i * 10000, speed, volts);
+        if (i == 0) CHECK(volts[0] == 3.5f);
+        CHECK(volts[0] >= 2.0f && volts[0] <= 5.0f);
+        if (i > 0 && volts[0] != last) moved++;
+        last = volts[0];
+        CHECK(drain_frames(out, sizeof out, &n) == 2); /* Sample, Excite */
+        /* Keep the watchdog fed, as a station running it does. */
+        if (i % 10 == 0) fs_feed(&shim, SET_GAINS_RIGHT_SEQ3, sizeof SET_GAINS_RIGHT_SEQ3);
+        drain_frames(out, sizeof out, &n);
+        while (fs_next_event(&shim, &ev)) {
+        }
+    }
+    CHECK(moved == 39); /* a new value every tick */
 
     /* NULL everywhere is harmless. */
     fs_init(NULL);
