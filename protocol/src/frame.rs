@@ -17,9 +17,15 @@ pub const MAX_FRAME_LEN: usize = corncobs::max_encoded_len(MAX_BODY_LEN);
 const MAX_ENCODED_LEN: usize = MAX_FRAME_LEN - 1;
 const CRC_LEN: usize = 4;
 
-// Slice-by-16 tables cost 16 KiB of flash but make the CRC ~8x faster than the bytewise table;
-// the STM32F767 has 2 MiB of flash and the station decodes millions of frames when replaying.
-static CRC32: crc::Crc<u32, crc::Table<16>> = crc::Crc::<u32, crc::Table<16>>::new(&crc::CRC_32_ISO_HDLC);
+// On the host, slice-by-16 tables (16 KiB) make the CRC ~8x faster than the bytewise table: the
+// station decodes millions of frames when replaying. On the robot (no OS) the bytewise table
+// (1 KiB) keeps the shim inside its 64 KB of flash, and a 50-byte frame costs a few hundred
+// cycles a tick either way. Same polynomial, same bytes.
+#[cfg(not(target_os = "none"))]
+type CrcTable = crc::Table<16>;
+#[cfg(target_os = "none")]
+type CrcTable = crc::Table<1>;
+static CRC32: crc::Crc<u32, CrcTable> = crc::Crc::<u32, CrcTable>::new(&crc::CRC_32_ISO_HDLC);
 
 /// Why a frame was rejected. The decoder reports it and carries on at the next `0x00`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
