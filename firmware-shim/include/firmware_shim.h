@@ -10,7 +10,7 @@
  * Index 0 of every pair is motor 1 (left).
  *
  * CONTEXTS. The shim has two, and each function belongs to one:
- *   receive context  fs_feed only, from ONE place (typically the UART receive interrupt). It
+ *   receive context  fs_feed (and fs_rx_room) only, from ONE place (typically the UART receive interrupt). It
  *                    copies bytes into a lock-free single-producer/single-consumer ring and
  *                    returns; it may preempt the owner context at any instruction.
  *   owner context    every other function, from ONE context: the main loop, or the TIM6
@@ -101,8 +101,15 @@ void fs_init(fs_shim_t *s);
  * answered with a Log when it fails its CRC. Garbage is answered with a Log, never a fault. */
 size_t fs_feed(fs_shim_t *s, const uint8_t *data, size_t len);
 
+/* RECEIVE CONTEXT. How many bytes fs_feed would store now. An interrupt that reads no more
+ * than this from its UART (and masks itself until the owner context has made room) loses
+ * nothing however fast the bytes come: the UART holds the sender off. */
+size_t fs_rx_room(fs_shim_t *s);
+
 /* OWNER CONTEXT, as are all below except fs_rx_overflow and fs_encode_sample.
- * Handles the bytes received so far (every owner call does this first). */
+ * Handles the bytes received so far (every owner call does this first), while the output
+ * queue has room for their answers and the next tick's frames: a burst of commands is
+ * answered over a few ticks, none dropped. */
 void fs_poll(fs_shim_t *s);
 
 /* A press on the physical keypad, through the same state machine as remote keys. */
@@ -123,7 +130,10 @@ bool fs_next_event(fs_shim_t *s, fs_event_t *out);
  * frame while streaming. Runs the watchdog: 50 ticks without a valid frame set every open-loop
  * motor to 0 V (queued: a Log per motor and a Mode; events: VOLTAGE 0 per motor). While line
  * following (v3), the references come from the line sensor and a Line frame follows the
- * sample. */
+ * sample; while exciting (v4), the voltage is the generator's and an Excite frame follows.
+ * Handles at most ONE received command first, so the tick stays within its time (about 7 000
+ * instructions, a command about 10 000 more on a Cortex-M7); fs_poll, or the next ticks, take
+ * the rest. */
 void fs_control_tick(fs_shim_t *s, uint64_t t_us, const float *speed_rad_s, float *voltage_out);
 
 /* Copies queued bytes to transmit (whole frames, in order); returns how many. */

@@ -30,6 +30,12 @@ const EVENT_CAPACITY: usize = 16;
 /// Received bytes waiting for the owner context: 44 ms of a saturated 115200 baud line, so
 /// a main loop that runs every 10 ms tick never lets it fill. A power of two (see [`RxRing`]).
 const RX_CAPACITY: usize = 512;
+/// Output bytes one command's replies take at most (`Ack`, `Params`, `Mode`, `LineParams`:
+/// about 80; a test holds every command to it).
+pub(crate) const REPLY_ROOM: usize = 128;
+/// Output bytes one tick's frames take at most (`Sample`, `Line`, `Excite`, two watchdog or
+/// generator `Log`s and a `Mode`).
+pub(crate) const TICK_ROOM: usize = 320;
 
 /// Opaque storage as C declares it: `typedef struct { uint64_t opaque[FS_SHIM_SIZE/8]; } fs_shim_t;`
 #[repr(C, align(8))]
@@ -104,6 +110,14 @@ impl RxRing {
             self.overflow.fetch_add(lost, Ordering::Relaxed);
         }
         n
+    }
+
+    /// Producer side: bytes that fit now (a UART interrupt that reads only this many leaves
+    /// the rest in the UART, which holds the sender off, rather than losing them).
+    fn room(&self) -> usize {
+        let head = self.head.load(Ordering::Acquire);
+        let tail = self.tail.load(Ordering::Relaxed);
+        RX_CAPACITY - tail.wrapping_sub(head).min(RX_CAPACITY)
     }
 
     /// Consumer side: moves up to `out.len()` bytes out, returns how many.
@@ -281,18 +295,27 @@ impl Owner {
         encode_frame(msg, |f| OwnerPort { output, events, dropped_frames }.frame(f));
     }
 
-    /// Handles every byte the receive context has stored so far.
-    fn poll(&mut self, rx: &RxRing) {
-        let mut chunk = [0u8; 64];
-        loop {
-            let n = rx.pop(&mut chunk);
-            if n == 0 {
-                return;
-            }
+    /// Handles the bytes the receive context has stored so far, as long as the output queue
+    /// has room for a command's replies and the next tick's frames (and the event queue for
+    /// its events): the rest wait in the ring for the next owner call, so a burst of commands
+    /// is answered a few ticks later rather than its answers dropped.
+    ///
+    /// At most `frames` frames (each ends at a `0x00`): the control tick takes one, so it
+    /// stays within its time whatever arrived (a command costs about as much as the tick).
+    fn poll(&mut self, rx: &RxRing, frames: usize) {
+        let mut byte = [0u8; 1];
+        let mut ended = 0;
+        while ended < frames && self.has_room() && rx.pop(&mut byte) == 1 {
             let Owner { firmware, decoder, output, events, dropped_frames } = self;
             let mut port = OwnerPort { output, events, dropped_frames };
-            firmware.receive(decoder, &chunk[..n], &mut port);
+            firmware.receive(decoder, &byte, &mut port);
+            ended += usize::from(byte[0] == 0);
         }
+    }
+
+    fn has_room(&self) -> bool {
+        self.output.capacity() - self.output.len() >= REPLY_ROOM + TICK_ROOM
+            && self.events.capacity() - self.events.len() >= 3
     }
 }
 
@@ -345,10 +368,15 @@ unsafe fn shim<'a>(s: *mut FsShimStorage) -> Option<&'a Shim> {
 /// As [`shim`], and the caller is in the owner context: no other owner call runs at the same
 /// time (the header's contract), so this is the only reference to `Owner`.
 unsafe fn owner<'a>(s: *mut FsShimStorage) -> Option<(&'a Shim, &'a mut Owner)> {
+    unsafe { owner_handling(s, usize::MAX) }
+}
+
+/// As [`owner`], handling at most `frames` received frames first.
+unsafe fn owner_handling<'a>(s: *mut FsShimStorage, frames: usize) -> Option<(&'a Shim, &'a mut Owner)> {
     let shim = unsafe { shim(s) }?;
     // SAFETY: only owner-context calls reach `owner`, and they do not overlap.
     let owner = unsafe { &mut *shim.owner.get() };
-    owner.poll(&shim.rx);
+    owner.poll(&shim.rx, frames);
     Some((shim, owner))
 }
 
@@ -395,6 +423,17 @@ pub unsafe extern "C" fn fs_feed(s: *mut FsShimStorage, data: *const u8, len: us
     // SAFETY: the caller guarantees `data` is valid for `len` bytes.
     let bytes = unsafe { core::slice::from_raw_parts(data, len) };
     shim.rx.push(bytes)
+}
+
+/// Receive context: how many bytes `fs_feed` would store now. A UART interrupt that reads no
+/// more than this from the UART (and masks itself until the owner has made room) loses
+/// nothing however fast bytes come: the UART holds the sender off.
+///
+/// # Safety
+/// `s` as for `fs_init`; the receive context.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn fs_rx_room(s: *mut FsShimStorage) -> usize {
+    unsafe { shim(s) }.map_or(0, |shim| shim.rx.room())
 }
 
 /// Owner context: handles the bytes received so far. Every other owner call does this first;
@@ -496,7 +535,9 @@ pub unsafe extern "C" fn fs_control_tick(
     speed_rad_s: *const f32,
     voltage_out: *mut f32,
 ) {
-    let Some((_, owner)) = (unsafe { owner(s) }) else {
+    // One received frame at most before the control step: the tick's time stays bounded
+    // (a command costs about as much as the tick); fs_poll and the other calls take the rest.
+    let Some((_, owner)) = (unsafe { owner_handling(s, 1) }) else {
         return;
     };
     if speed_rad_s.is_null() || voltage_out.is_null() {
