@@ -9,6 +9,8 @@
 
 pub mod excite;
 pub mod ffi;
+#[cfg(any(feature = "board-sim", test))]
+pub mod ffi_plant;
 pub mod firmware;
 pub mod keypad;
 pub mod line;
