@@ -1,6 +1,6 @@
 #![allow(clippy::unwrap_used)] // test code: a panic is the failure report
 //! Excitation generated on the robot (protocol v4), end to end: `groundstation experiment`
-//! against the real `firmware-shim` over a pty, a v3 robot that gets the laptop's levels and is
+//! against the real `firmware-shim` over a pty, a v2 or v3 robot that gets the laptop's levels and is
 //! told so, the watchdog stopping a robot-side chirp when the station is killed, and the
 //! frequency response such a run measures.
 
@@ -94,32 +94,33 @@ fn a_v4_robot_generates_the_chirp_itself_every_tick() {
     let _ = std::fs::remove_dir_all(out.parent().unwrap());
 }
 
-/// A v3 robot has no generator: the station sends the chirp as levels every 50 ms and says so.
+/// A v2 or v3 robot has no generator: the station sends the chirp as levels every 50 ms and
+/// says so.
 #[test]
-fn a_v3_robot_gets_the_laptop_side_chirp_with_a_sentence_that_says_so() {
-    let (_shim, path) = shim_on_pty(&["--protocol", "3", "--seed", "7"]);
-    let out = tmp("v3");
-    let run = station()
-        .args(["experiment", "--port", &path, "--plan", "chirp", "--motor", "right", "--stop-after", "3", "--out"])
-        .arg(&out)
-        .output()
-        .unwrap();
-    let stderr = String::from_utf8_lossy(&run.stderr);
-    assert!(run.status.success(), "{stderr}");
-    assert!(
-        stderr.contains(
-            "laptop-side chirp: the robot speaks protocol v3, so the station sends it as a level every 50 ms"
-        ),
-        "{stderr}"
-    );
-    let events = events(&out);
-    assert!(!events.iter().any(|e| matches!(e.event, Event::Downlink(Downlink::Excite { .. }))));
-    let levels = events
-        .iter()
-        .filter(|e| matches!(e.event, Event::Downlink(Downlink::SetVoltage { motor: Motor::Right, .. })))
-        .count();
-    assert!(levels >= 30, "2 s of the sweep at 20 levels a second: {levels}");
-    let _ = std::fs::remove_dir_all(out.parent().unwrap());
+fn an_older_robot_gets_the_laptop_side_chirp_with_a_sentence_that_says_so() {
+    for version in ["2", "3"] {
+        let (_shim, path) = shim_on_pty(&["--protocol", version, "--seed", "7"]);
+        let out = tmp(&format!("v{version}"));
+        let run = station()
+            .args(["experiment", "--port", &path, "--plan", "chirp", "--motor", "right", "--stop-after", "3", "--out"])
+            .arg(&out)
+            .output()
+            .unwrap();
+        let stderr = String::from_utf8_lossy(&run.stderr);
+        assert!(run.status.success(), "{stderr}");
+        let said = format!(
+            "laptop-side chirp: the robot speaks protocol v{version}, so the station sends it as a level every 50 ms"
+        );
+        assert!(stderr.contains(&said), "{stderr}");
+        let events = events(&out);
+        assert!(!events.iter().any(|e| matches!(e.event, Event::Downlink(Downlink::Excite { .. }))));
+        let levels = events
+            .iter()
+            .filter(|e| matches!(e.event, Event::Downlink(Downlink::SetVoltage { motor: Motor::Right, .. })))
+            .count();
+        assert!(levels >= 30, "v{version}: 2 s of the sweep at 20 levels a second: {levels}");
+        let _ = std::fs::remove_dir_all(out.parent().unwrap());
+    }
 }
 
 /// SIGKILL the station during a robot-side chirp: the robot's watchdog ends the excitation

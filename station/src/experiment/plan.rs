@@ -622,6 +622,11 @@ mod tests {
             assert!(old.setpoints.len() > 150, "{kind}: levels every 50 ms (a PRBS bit every 0.2 s)");
             let said = old.side_sentence(3).unwrap_or_default();
             assert!(said.starts_with(&format!("laptop-side {kind}: the robot speaks protocol v3")), "{said}");
+            // A v2 robot (open loop, no line follower) the same way.
+            let v2 = Plan::new(kind, 6.0).adapted_to(2);
+            assert!(!v2.on_robot && v2.setpoints.iter().all(|s| !matches!(s.action, Action::Excite(_))));
+            let said = v2.side_sentence(2).unwrap_or_default();
+            assert!(said.starts_with(&format!("laptop-side {kind}: the robot speaks protocol v2")), "{said}");
         }
         assert_eq!(Plan::new(PlanKind::Ramp, 6.0).side_sentence(4), None);
         assert!(!Plan::new(PlanKind::FrfPair, 6.0).on_robot);
