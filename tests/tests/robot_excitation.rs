@@ -1,8 +1,8 @@
 #![allow(clippy::unwrap_used)] // test code: a panic is the failure report
 //! Excitation generated on the robot (protocol v4), end to end: `groundstation experiment`
-//! against the real `firmware-shim` over a pty, a v2 or v3 robot that gets the laptop's levels and is
-//! told so, the watchdog stopping a robot-side chirp when the station is killed, and the
-//! frequency response such a run measures.
+//! against the real `firmware-shim` over a pty, a v2 or v3 robot that gets the laptop's levels
+//! and is told so, the watchdog stopping a robot-side chirp when the station is killed, and
+//! the frequency response such a run measures.
 
 use std::process::{Command, Stdio};
 use std::time::Duration;
