@@ -17,8 +17,10 @@ pub struct ExperimentForm {
     pub plan: PlanKind,
     pub motor: Motor,
     pub max_voltage_v: f64,
-    /// The plan as drawn, rebuilt when a choice changes.
+    /// The plan as drawn, rebuilt when a choice changes, and its trace (the robot's
+    /// generator run tick by tick: computed once, not every frame).
     preview: Option<Plan>,
+    trace: Vec<[f64; 2]>,
     /// The connected robot's protocol: a v4 robot generates a chirp, PRBS or multisine itself,
     /// an older one gets the laptop's levels, and the preview shows which.
     pub robot_protocol: u16,
@@ -31,6 +33,7 @@ impl Default for ExperimentForm {
             motor: Motor::Both,
             max_voltage_v: 6.0,
             preview: None,
+            trace: Vec::new(),
             robot_protocol: protocol::PROTOCOL_VERSION,
         }
     }
@@ -45,7 +48,9 @@ impl ExperimentForm {
             p.kind != self.plan || p.max_voltage_v != self.max_voltage_v || p.on_robot != side
         });
         if stale {
-            self.preview = Some(fresh());
+            let plan = fresh();
+            self.trace = plan.trace();
+            self.preview = Some(plan);
         }
         self.preview.get_or_insert_with(fresh)
     }
@@ -114,7 +119,7 @@ pub fn experiment_ui(ui: &mut Ui, form: &mut ExperimentForm, state: &ExperimentS
         if let Some(side) = plan.side_sentence(form.robot_protocol) {
             ui.small(side);
         }
-        preview_plot(ui, &plan);
+        preview_plot(ui, &plan, &form.trace);
         match state.blocked {
             Some(why) => {
                 ui.add_enabled(false, egui::Button::new("Start"));
@@ -154,8 +159,8 @@ fn motor_text(m: Motor) -> &'static str {
 }
 
 /// The plan's voltage (or reference) against time, as steps.
-fn preview_plot(ui: &mut Ui, plan: &Plan) {
-    let points = plan.trace();
+fn preview_plot(ui: &mut Ui, plan: &Plan, trace: &[[f64; 2]]) {
+    let points = trace.to_vec();
     let unit = if plan.open_loop() { "voltage [V]" } else { "reference [rad/s]" };
     let plot = Plot::new(("experiment preview", plan.kind.name()))
         .height(110.0)
