@@ -477,14 +477,7 @@ fn the_analysis_view_analyses_the_session_and_overlays_the_models() {
     h.run_steps(2);
     h.get_by_role_and_label(Role::Button, "Analyse this session").click();
     h.run_steps(1);
-    let deadline = std::time::Instant::now() + std::time::Duration::from_secs(60);
-    while h.state().session.analysis().outcome().is_none() {
-        assert!(h.state().session.analysis().error().is_none(), "{:?}", h.state().session.analysis().error());
-        assert!(std::time::Instant::now() < deadline, "the analysis did not finish");
-        std::thread::sleep(std::time::Duration::from_millis(20));
-        h.run_steps(1);
-    }
-    h.run_steps(2);
+    wait_for_analysis(&mut h);
     h.get_by_label_contains("fit figures by leave-one-block-out validation");
     assert_eq!(h.query_all_by_label_contains("baseline: gain").count(), 2, "one line per motor");
     h.get_by_label_contains("quantization (motor 1)");
@@ -543,6 +536,18 @@ fn the_analysis_view_analyses_the_session_and_overlays_the_models() {
     h.get_by_role_and_label(Role::Button, "Back to plots").click();
     h.run_steps(2);
     assert!(!h.state().analysis.show);
+}
+
+/// Draws frames until the analysis thread has answered (at most 60 s), and two more.
+fn wait_for_analysis(h: &mut Harness<'static, StationApp>) {
+    let deadline = std::time::Instant::now() + std::time::Duration::from_secs(60);
+    while h.state().session.analysis().outcome().is_none() {
+        assert!(h.state().session.analysis().error().is_none(), "{:?}", h.state().session.analysis().error());
+        assert!(std::time::Instant::now() < deadline, "the analysis did not finish");
+        std::thread::sleep(std::time::Duration::from_millis(20));
+        h.run_steps(1);
+    }
+    h.run_steps(2);
 }
 
 fn wheel(h: &mut Harness<'static, StationApp>, at: egui::Pos2, dy: f32, modifiers: egui::Modifiers) {
@@ -1236,14 +1241,7 @@ fn the_analysis_view_shows_the_gain_shift_between_two_amplitudes() {
     h.get_by_role_and_label(Role::Button, "Analysis").click();
     h.run_steps(2);
     h.get_by_role_and_label(Role::Button, "Analyse this session").click();
-    let deadline = std::time::Instant::now() + std::time::Duration::from_secs(60);
-    while h.state().session.analysis().outcome().is_none() {
-        assert!(h.state().session.analysis().error().is_none(), "{:?}", h.state().session.analysis().error());
-        assert!(std::time::Instant::now() < deadline, "the analysis did not finish");
-        std::thread::sleep(std::time::Duration::from_millis(20));
-        h.run_steps(1);
-    }
-    h.run_steps(2);
+    wait_for_analysis(&mut h);
     let pairs = &h.state().session.analysis().outcome().unwrap().pairs;
     assert_eq!(pairs.len(), 1, "motor 1 only");
     let shift = pairs[0].shift_db.unwrap();

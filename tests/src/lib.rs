@@ -98,3 +98,29 @@ pub fn collect_until(
     }
     got
 }
+
+/// After a station was killed in the middle of an open-loop run on motor index `motor`
+/// (0 = motor 1): reads the robot's own frames from the serial device at `path` for up to 3 s
+/// and finds the watchdog's stop. Asserts that it came and that every sample after it (more
+/// than 50) has that motor at 0 V. Returns the frames read and the stop's index, for the
+/// caller's own checks of what came before it.
+pub fn watchdog_stop(path: &str, motor: usize) -> (Vec<Uplink>, usize) {
+    let mut port = open_port(path);
+    let got = collect_until(
+        |buf| std::io::Read::read(&mut port, buf).unwrap_or(0),
+        Duration::from_secs(3),
+        |got| got.iter().filter(|m| matches!(m, Ok(Uplink::Sample(_)))).count() > 150,
+    );
+    let msgs: Vec<Uplink> = got.into_iter().filter_map(Result::ok).collect();
+    let name = format!("motor {}", motor + 1);
+    let stop = msgs
+        .iter()
+        .position(|m| matches!(m, Uplink::Log { text } if text.contains("watchdog") && text.contains(name.as_str())))
+        .unwrap_or_else(|| panic!("no watchdog log for {name} in {msgs:?}"));
+    let after: Vec<f32> = msgs[stop..]
+        .iter()
+        .filter_map(|m| if let Uplink::Sample(s) = m { Some(s.voltage_v[motor]) } else { None })
+        .collect();
+    assert!(after.len() > 50 && after.iter().all(|v| *v == 0.0), "{name} after the stop: {after:?}");
+    (msgs, stop)
+}

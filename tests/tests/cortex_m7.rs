@@ -13,7 +13,7 @@ use std::process::{Command, Stdio};
 use std::sync::{Arc, Mutex, OnceLock};
 use std::time::{Duration, Instant};
 
-use e2e_tests::{Running, binary, collect_until, frame, open_port};
+use e2e_tests::{Running, binary, frame, open_port, watchdog_stop};
 use protocol::{Downlink, Motor, Status, Uplink};
 
 fn station() -> Command {
@@ -170,24 +170,9 @@ fn a_killed_station_leaves_the_chips_watchdog_to_stop_the_motor() {
     std::thread::sleep(Duration::from_millis(1500));
     station.child.kill().unwrap();
     station.child.wait().unwrap();
-    let mut port = open_port(&chip.pty);
-    let got = collect_until(
-        |buf| std::io::Read::read(&mut port, buf).unwrap_or(0),
-        Duration::from_secs(3),
-        |got| got.iter().filter(|m| matches!(m, Ok(Uplink::Sample(_)))).count() > 150,
-    );
-    let msgs: Vec<&Uplink> = got.iter().filter_map(|m| m.as_ref().ok()).collect();
-    let stop = msgs
-        .iter()
-        .position(|m| matches!(m, Uplink::Log { text } if text.contains("watchdog") && text.contains("motor 2")))
-        .unwrap_or_else(|| panic!("no watchdog log in {msgs:?}"));
+    let (msgs, stop) = watchdog_stop(&chip.pty, 1);
     let driven = msgs[..stop].iter().filter(|m| matches!(m, Uplink::Sample(_))).count();
     assert!(driven <= 50, "{driven} samples before the stop: the last frame came at most 500 ms before it");
-    let after: Vec<f32> = msgs[stop..]
-        .iter()
-        .filter_map(|m| if let Uplink::Sample(s) = m { Some(s.voltage_v[1]) } else { None })
-        .collect();
-    assert!(after.len() > 50 && after.iter().all(|v| *v == 0.0), "{after:?}");
     let _ = std::fs::remove_file(out);
 }
 

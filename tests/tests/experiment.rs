@@ -6,7 +6,7 @@
 use std::process::{Command, Stdio};
 use std::time::Duration;
 
-use e2e_tests::{Running, binary, collect_until, open_port, shim_on_pty};
+use e2e_tests::{Running, binary, shim_on_pty, watchdog_stop};
 use protocol::{Downlink, Motor, Status, Uplink};
 use station::link::{Event, Inbound};
 use station::record::read::{read_messages, to_inbound};
@@ -146,23 +146,7 @@ fn a_killed_station_leaves_the_watchdog_to_stop_the_motor() {
     std::thread::sleep(Duration::from_millis(1500));
     station.child.kill().unwrap();
     station.child.wait().unwrap();
-    let mut port = open_port(&path);
-    let got = collect_until(
-        |buf| std::io::Read::read(&mut port, buf).unwrap_or(0),
-        Duration::from_secs(3),
-        |got| got.iter().filter(|m| matches!(m, Ok(Uplink::Sample(_)))).count() > 150,
-    );
-    let msgs: Vec<&Uplink> = got.iter().filter_map(|m| m.as_ref().ok()).collect();
-    let stop = msgs
-        .iter()
-        .position(|m| matches!(m, Uplink::Log { text } if text.contains("watchdog") && text.contains("motor 2")))
-        .unwrap_or_else(|| panic!("no watchdog log in {msgs:?}"));
-    // Samples after the stop are at 0 V on motor 2; before it (since the last ack) at the step.
-    let after: Vec<f32> = msgs[stop..]
-        .iter()
-        .filter_map(|m| if let Uplink::Sample(s) = m { Some(s.voltage_v[1]) } else { None })
-        .collect();
-    assert!(after.len() > 50 && after.iter().all(|v| *v == 0.0), "{after:?}");
+    let (msgs, stop) = watchdog_stop(&path, 1);
     // The last frame the robot got is at its last Ack, or (if the station read that Ack before
     // it died) before the first byte read here: either way at most 50 ticks before the stop.
     let from = msgs[..stop].iter().rposition(|m| matches!(m, Uplink::Ack { .. })).unwrap_or(0);

@@ -7,7 +7,7 @@
 use std::process::{Command, Stdio};
 use std::time::Duration;
 
-use e2e_tests::{Running, binary, collect_until, open_port, shim_on_pty};
+use e2e_tests::{Running, binary, shim_on_pty, watchdog_stop};
 use firmware_shim::excite::{Exciter, chirp_at};
 use protocol::{Downlink, Motor, Uplink, Waveform};
 use station::link::{Event, Inbound};
@@ -140,26 +140,11 @@ fn the_watchdog_stops_a_robot_side_chirp_when_the_station_dies() {
     std::thread::sleep(Duration::from_millis(2500));
     station.child.kill().unwrap();
     station.child.wait().unwrap();
-    let mut port = open_port(&path);
-    let got = collect_until(
-        |buf| std::io::Read::read(&mut port, buf).unwrap_or(0),
-        Duration::from_secs(3),
-        |got| got.iter().filter(|m| matches!(m, Ok(Uplink::Sample(_)))).count() > 150,
-    );
-    let msgs: Vec<&Uplink> = got.iter().filter_map(|m| m.as_ref().ok()).collect();
-    let stop = msgs
-        .iter()
-        .position(|m| matches!(m, Uplink::Log { text } if text.contains("watchdog") && text.contains("motor 2")))
-        .unwrap_or_else(|| panic!("no watchdog log in {msgs:?}"));
+    let (msgs, stop) = watchdog_stop(&path, 1);
     // Before the stop the generator was running (the station's death did not end it).
     assert!(msgs[..stop].iter().any(|m| matches!(m, Uplink::Excite(x) if x.active[1])), "sweeping when killed");
     let driven = msgs[..stop].iter().filter(|m| matches!(m, Uplink::Sample(_))).count();
     assert!(driven <= 50, "{driven} samples before the stop: the last frame came at most 500 ms before it");
-    let after: Vec<f32> = msgs[stop..]
-        .iter()
-        .filter_map(|m| if let Uplink::Sample(s) = m { Some(s.voltage_v[1]) } else { None })
-        .collect();
-    assert!(after.len() > 50 && after.iter().all(|v| *v == 0.0), "{after:?}");
     assert!(!msgs[stop..].iter().any(|m| matches!(m, Uplink::Excite(_))), "no generator ticks after the stop");
     let _ = std::fs::remove_dir_all(out.parent().unwrap());
 }
