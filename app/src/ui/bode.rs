@@ -95,13 +95,6 @@ pub fn bode_ui(ui: &mut Ui, f: &MotorFrf) {
 const SMALL: Color32 = Color32::from_rgb(0x30, 0x80, 0xd0);
 const LARGE: Color32 = Color32::from_rgb(0xe0, 0x80, 0x20);
 
-/// The swing a response was measured at, for its legend.
-fn swing(f: &MotorFrf, fallback: &str) -> String {
-    f.excitation
-        .as_ref()
-        .map_or_else(|| fallback.to_owned(), |e| format!("±{:.2} V about {:.2} V", e.amplitude_v, e.offset_v))
-}
-
 /// `frf-pair`'s two responses of one motor on one gain plot, and what they differ by and why:
 /// the describing function's view of a motor whose gain depends on the amplitude.
 pub fn pair_ui(ui: &mut Ui, p: &Pair) {
@@ -111,7 +104,7 @@ pub fn pair_ui(ui: &mut Ui, p: &Pair) {
     super::axes::with_log_hz_axes(plot, "frequency [Hz]", "gain [dB]").show(ui, |plot| {
         plot.vline(VLine::new(format!("shift read below {SHIFT_BELOW_HZ} Hz"), SHIFT_BELOW_HZ.log10()).color(BAND));
         for (f, name, color) in [(&p.small, "small swing", SMALL), (&p.large, "large swing", LARGE)] {
-            let label = swing(f, name);
+            let label = station::analysis::bode::swing(f).unwrap_or_else(|| name.to_owned());
             plot.line(Line::new(label.clone(), measured(f, |q| q.magnitude_db)).color(color).width(2.0));
             plot.points(
                 Points::new(label, flagged(f, |q| q.magnitude_db))

@@ -145,13 +145,28 @@ pub fn gain_shift_db(small: &MotorFrf, large: &MotorFrf) -> Option<(f64, usize)>
     Some((d[d.len() / 2], d.len()))
 }
 
+/// The swing a response was measured at, `±2.70 V about 3.00 V`; `None` for a response that
+/// was not one of a pair. The sentence, the report and the window say it alike.
+pub fn swing(f: &MotorFrf) -> Option<String> {
+    f.excitation.as_ref().map(|e| format!("±{:.2} V about {:.2} V", e.amplitude_v, e.offset_v))
+}
+
+/// The gain plot of motor `motor` (1 or 2) in a report: the Bode magnitude and the pair's.
+fn gain_figure(dir: &Path, motor: u8) -> Figure<'_> {
+    Figure {
+        dir,
+        motor: usize::from(motor),
+        size: (900, 300),
+        units: ("log10 Hz", "dB"),
+        axes: Axes { x: "log10 frequency [Hz]", y: "gain [dB re 1 rad/s/V]" },
+    }
+}
+
 /// The sentence for a pair of responses of one motor measured at two amplitudes, naming what
 /// the analysis found that the large swing reaches and the small one does not (`a` is the
 /// motor's analysis of the same run, if any).
 pub fn pair_sentence(small: &MotorFrf, large: &MotorFrf, a: Option<&ident::MotorAnalysis>) -> String {
-    let swing = |f: &MotorFrf| {
-        f.excitation.as_ref().map_or_else(String::new, |e| format!("±{:.2} V about {:.2} V", e.amplitude_v, e.offset_v))
-    };
+    let swing = |f: &MotorFrf| swing(f).unwrap_or_default();
     let Some((shift, n)) = gain_shift_db(small, large) else {
         return format!(
             "{}: too few coherent frequencies below {SHIFT_BELOW_HZ} Hz at both amplitudes to compare them",
@@ -351,19 +366,8 @@ fn pair_section(out: &mut String, dir: &Path, pairs: &[Pair]) -> Result<(), Anal
         let xy =
             |f: &MotorFrf| -> (Vec<f64>, Vec<f64>) { f.points.iter().map(|q| (q.hz.log10(), q.magnitude_db)).unzip() };
         let ((xs, ys), (xl, yl)) = (xy(&p.small), xy(&p.large));
-        let swing = |f: &MotorFrf, name: &str| {
-            f.excitation
-                .as_ref()
-                .map_or_else(|| name.to_owned(), |e| format!("±{:.2} V about {:.2} V", e.amplitude_v, e.offset_v))
-        };
-        let figure = Figure {
-            dir,
-            motor: usize::from(p.small.motor.number()),
-            size: (900, 300),
-            units: ("log10 Hz", "dB"),
-            axes: Axes { x: "log10 frequency [Hz]", y: "gain [dB re 1 rad/s/V]" },
-        };
-        figure.write(
+        let swing = |f: &MotorFrf, name: &str| swing(f).unwrap_or_else(|| name.to_owned());
+        gain_figure(dir, p.small.motor.number()).write(
             out,
             "frf_pair",
             "gain at two amplitudes",
@@ -439,13 +443,7 @@ fn motor_section(out: &mut String, dir: &Path, m: &MotorFrf) -> Result<(), Analy
         None => format!("{} {}", swatch(MEASURED, "measured"), swatch(BAND, "95 % band")),
     };
     let f_axis = "log10 frequency [Hz]";
-    let figure = Figure {
-        dir,
-        motor: usize::from(n),
-        size: (900, 300),
-        units: ("log10 Hz", "dB"),
-        axes: Axes { x: f_axis, y: "gain [dB re 1 rad/s/V]" },
-    };
+    let figure = gain_figure(dir, n);
     figure.write(
         out,
         "bode_magnitude",
