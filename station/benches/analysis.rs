@@ -23,6 +23,7 @@ fn runs() -> Vec<RunData> {
                 line: Default::default(),
                 lap_marks: Vec::new(),
                 robot_excited: [false; 2],
+                frequency_responses: Vec::new(),
             }
         })
         .collect()

@@ -53,6 +53,7 @@ fn as_run(samples: &[Sample]) -> RunData {
         line: Default::default(),
         lap_marks: Vec::new(),
         robot_excited: [false; 2],
+        frequency_responses: Vec::new(),
     }
 }
 

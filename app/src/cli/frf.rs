@@ -34,7 +34,7 @@ pub fn run(args: &FrfArgs) -> anyhow::Result<()> {
     let report = analyse(runs);
     let motors = bode::measure(&report, |m| args.motor.includes(m), args.segment);
     // An frf-pair experiment recorded its two responses: the gain shift between them.
-    let recorded: Vec<MotorFrf> = args.files.iter().flat_map(|f| bode::recorded_responses(f)).collect();
+    let recorded: Vec<MotorFrf> = report.runs.iter().flat_map(|r| r.frequency_responses.iter().cloned()).collect();
     let pairs: Vec<bode::Pair> = bode::pairs(bode::pairs_of(&recorded), &report)
         .into_iter()
         .filter(|p| args.motor.includes(p.small.motor.index()))

@@ -302,6 +302,7 @@ mod tests {
             line: Default::default(),
             lap_marks: Vec::new(),
             robot_excited: [false; 2],
+            frequency_responses: Vec::new(),
         };
         let report = analyse(vec![run]);
         let mut a = report.motors[0].clone();

@@ -255,11 +255,12 @@ pub fn pairs(pairs: Vec<(MotorFrf, MotorFrf)>, report: &super::Report) -> Vec<Pa
 /// responses the experiment recorded, the causes from an analysis of the session (a second or
 /// two). Empty where the store holds no such pair.
 pub fn pair_summary(store: &crate::store::Store) -> Vec<String> {
-    let found = pairs_of(&store.frequency_responses);
+    let run = RunData::from_store(store, "frf-pair".to_owned(), 0, None);
+    let found = pairs_of(&run.frequency_responses);
     if found.is_empty() {
         return Vec::new();
     }
-    let report = super::analyse(vec![RunData::from_store(store, "frf-pair".to_owned(), 0, None)]);
+    let report = super::analyse(vec![run]);
     pairs(found, &report).into_iter().map(|p| p.sentence).collect()
 }
 
@@ -330,22 +331,6 @@ pub fn write_html(frfs: &[MotorFrf], pairs: &[Pair], runs: &[RunData], dir: &Pat
     let page = dir.join("index.html");
     std::fs::write(&page, out).map_err(|source| AnalysisError::Write { path: page.clone(), source })?;
     Ok(page)
-}
-
-/// The responses an `frf-pair` experiment recorded on `/station/frf` in the MCAP file at
-/// `path` (none for another file, or one that does not read: its loading says why).
-pub fn recorded_responses(path: &Path) -> Vec<MotorFrf> {
-    let Ok(messages) = crate::record::read::read_messages(path) else { return Vec::new() };
-    messages
-        .messages
-        .iter()
-        .filter(|m| m.topic == protocol::contract::names::FRF)
-        .filter_map(crate::record::read::to_inbound)
-        .filter_map(|i| match i.event {
-            crate::link::Event::Recorded(crate::recorded::StationRecord::Frf(f)) => Some(*f),
-            _ => None,
-        })
-        .collect()
 }
 
 /// Amplitude dependence: per motor, `frf-pair`'s two gains on one plot and the sentence.

@@ -42,6 +42,9 @@ pub struct RunData {
     /// Protocol v4: per motor, whether the robot's own generator drove it during the run (a
     /// voltage that moves every tick is then the excitation, not a controller's).
     pub robot_excited: [bool; 2],
+    /// The responses the session recorded as its excitation experiments ended
+    /// (`/station/frf`), as the store read them: `frf-pair`'s two amplitudes among them.
+    pub frequency_responses: Vec<crate::recorded::MotorFrf>,
 }
 
 impl RunData {
@@ -254,6 +257,7 @@ impl RunData {
             note,
             line: store.line.series.since(s.t_s.get(from).copied().unwrap_or(f64::INFINITY)),
             lap_marks: store.lap_marks(),
+            frequency_responses: store.frequency_responses.clone(),
             robot_excited: [0, 1]
                 .map(|m| store.excite.driven_since(m, s.t_s.get(from).copied().unwrap_or(f64::INFINITY))),
         }
@@ -344,5 +348,6 @@ fn load_csv(path: &Path) -> Result<RunData, AnalysisError> {
         line: Default::default(),
         lap_marks: Vec::new(),
         robot_excited: [false; 2],
+        frequency_responses: Vec::new(),
     })
 }

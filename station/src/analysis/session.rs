@@ -67,7 +67,7 @@ fn thin(v: &[f64], stride: usize) -> Vec<f64> {
     v.iter().step_by(stride.max(1)).copied().collect()
 }
 
-fn outcome(run: RunData, pairs: Vec<(super::bode::MotorFrf, super::bode::MotorFrf)>) -> Result<Outcome, JobError> {
+fn outcome(run: RunData) -> Result<Outcome, JobError> {
     let t0 = run.t_s.first().copied().unwrap_or(0.0);
     let report = analyse(vec![run]);
     if report.motors.is_empty() {
@@ -91,7 +91,7 @@ fn outcome(run: RunData, pairs: Vec<(super::bode::MotorFrf, super::bode::MotorFr
         })
         .collect();
     let frfs = super::bode::measure(&report, |_| true, FRF_SEGMENT);
-    let pairs = super::bode::pairs(pairs, &report);
+    let pairs = super::bode::pairs(super::bode::pairs_of(&run.frequency_responses), &report);
     Ok(Outcome { report, overlays, frfs, pairs })
 }
 
@@ -101,10 +101,9 @@ impl Job {
         let from = store.series.len().saturating_sub(MAX_SAMPLES);
         let note = (from > 0).then(|| format!("the last {MAX_SAMPLES} samples of {}", store.series.len()));
         let run = RunData::from_store(store, name.to_owned(), from, note);
-        let pairs = super::bode::pairs_of(&store.frequency_responses);
         let (tx, rx) = sync_channel(1);
         std::thread::Builder::new().name("analysis".into()).spawn(move || {
-            let _ = tx.send(outcome(run, pairs));
+            let _ = tx.send(outcome(run));
             waker();
         })?;
         Ok(Job { rx })
