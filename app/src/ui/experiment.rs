@@ -44,8 +44,9 @@ impl ExperimentForm {
     pub fn plan(&mut self) -> &Plan {
         let fresh = || Plan::for_robot(self.plan, self.max_voltage_v, self.robot_protocol);
         let stale = self.preview.as_ref().is_none_or(|p| {
-            let side = self.plan.robot_side() && self.robot_protocol >= station::experiment::plan::ROBOT_SIDE_SINCE;
-            p.kind != self.plan || p.max_voltage_v != self.max_voltage_v || p.on_robot != side
+            p.kind != self.plan
+                || p.max_voltage_v != self.max_voltage_v
+                || p.on_robot != self.plan.on_robot(self.robot_protocol)
         });
         if stale {
             let plan = fresh();

@@ -103,6 +103,12 @@ impl PlanKind {
         matches!(self, PlanKind::Chirp | PlanKind::Prbs | PlanKind::Multisine)
     }
 
+    /// Whether a robot speaking `robot_protocol` generates it itself (so [`Plan::for_robot`]
+    /// lays it out as one `Excite` a direction).
+    pub fn on_robot(self, robot_protocol: u16) -> bool {
+        self.robot_side() && robot_protocol >= ROBOT_SIDE_SINCE
+    }
+
     /// What the plan is for, in a sentence.
     pub fn purpose(self) -> &'static str {
         match self {
@@ -199,7 +205,7 @@ impl Plan {
     /// generated on a v4 robot and sent as levels from the laptop to an older one.
     pub fn for_robot(kind: PlanKind, max_voltage_v: f64, robot_protocol: u16) -> Plan {
         let max = max_voltage_v.clamp(0.25, f64::from(MAX_VOLTAGE_V));
-        let on_robot = kind.robot_side() && robot_protocol >= ROBOT_SIDE_SINCE;
+        let on_robot = kind.on_robot(robot_protocol);
         let plan = Plan { kind, max_voltage_v: max, phases: vec![], setpoints: vec![], duration_s: 0.0, on_robot };
         let mut b = Builder { plan };
         match kind {
