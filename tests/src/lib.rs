@@ -124,3 +124,13 @@ pub fn watchdog_stop(path: &str, motor: usize) -> (Vec<Uplink>, usize) {
     assert!(after.len() > 50 && after.iter().all(|v| *v == 0.0), "{name} after the stop: {after:?}");
     (msgs, stop)
 }
+
+/// Starts `station` (its stderr silenced), lets it run for `after`, then SIGKILLs it: no
+/// goodbye of any kind, as when a laptop dies in the middle of a run.
+pub fn kill_after(station: &mut Command, after: Duration) {
+    let child = station.stderr(Stdio::null()).spawn().expect("starting the station");
+    let mut running = Running { child };
+    std::thread::sleep(after);
+    running.child.kill().expect("killing the station");
+    running.child.wait().expect("reaping the station");
+}

@@ -13,7 +13,7 @@ use std::process::{Command, Stdio};
 use std::sync::{Arc, Mutex, OnceLock};
 use std::time::{Duration, Instant};
 
-use e2e_tests::{Running, binary, frame, open_port, watchdog_stop};
+use e2e_tests::{Running, binary, frame, kill_after, open_port, watchdog_stop};
 use protocol::{Downlink, Motor, Status, Uplink};
 
 fn station() -> Command {
@@ -160,16 +160,12 @@ fn the_station_talks_to_the_image_on_the_cortex_m7() {
 fn a_killed_station_leaves_the_chips_watchdog_to_stop_the_motor() {
     let chip = Chip::start();
     let out = std::env::temp_dir().join(format!("gs-m7-kill-{}.mcap", std::process::id()));
-    let child = station()
-        .args(["experiment", "--port", &chip.pty, "--plan", "staircase", "--motor", "right", "--out"])
-        .arg(&out)
-        .stderr(Stdio::null())
-        .spawn()
-        .unwrap();
-    let mut station = Running { child };
-    std::thread::sleep(Duration::from_millis(1500));
-    station.child.kill().unwrap();
-    station.child.wait().unwrap();
+    kill_after(
+        station()
+            .args(["experiment", "--port", &chip.pty, "--plan", "staircase", "--motor", "right", "--out"])
+            .arg(&out),
+        Duration::from_millis(1500),
+    );
     let (msgs, stop) = watchdog_stop(&chip.pty, 1);
     let driven = msgs[..stop].iter().filter(|m| matches!(m, Uplink::Sample(_))).count();
     assert!(driven <= 50, "{driven} samples before the stop: the last frame came at most 500 ms before it");

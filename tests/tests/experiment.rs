@@ -6,7 +6,7 @@
 use std::process::{Command, Stdio};
 use std::time::Duration;
 
-use e2e_tests::{Running, binary, shim_on_pty, watchdog_stop};
+use e2e_tests::{binary, kill_after, shim_on_pty, watchdog_stop};
 use protocol::{Downlink, Motor, Status, Uplink};
 use station::link::{Event, Inbound};
 use station::record::read::{read_messages, to_inbound};
@@ -135,17 +135,11 @@ fn over_a_pty_the_samples_follow_the_plan_within_one_tick() {
 fn a_killed_station_leaves_the_watchdog_to_stop_the_motor() {
     let (_shim, path) = shim_on_pty(&["--seed", "5"]);
     let out = tmp("kill");
-    let child = station()
-        .args(["experiment", "--port", &path, "--plan", "staircase", "--motor", "right", "--out"])
-        .arg(&out)
-        .stderr(Stdio::null())
-        .spawn()
-        .unwrap();
-    let mut station = Running { child };
     // Into the first step (0.25 V from 0 s, 2.5 s long); then SIGKILL: no goodbye of any kind.
-    std::thread::sleep(Duration::from_millis(1500));
-    station.child.kill().unwrap();
-    station.child.wait().unwrap();
+    kill_after(
+        station().args(["experiment", "--port", &path, "--plan", "staircase", "--motor", "right", "--out"]).arg(&out),
+        Duration::from_millis(1500),
+    );
     let (msgs, stop) = watchdog_stop(&path, 1);
     // The last frame the robot got is at its last Ack, or (if the station read that Ack before
     // it died) before the first byte read here: either way at most 50 ticks before the stop.

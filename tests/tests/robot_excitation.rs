@@ -4,10 +4,10 @@
 //! and is told so, the watchdog stopping a robot-side chirp when the station is killed, and
 //! the frequency response such a run measures.
 
-use std::process::{Command, Stdio};
+use std::process::Command;
 use std::time::Duration;
 
-use e2e_tests::{Running, binary, shim_on_pty, watchdog_stop};
+use e2e_tests::{binary, kill_after, shim_on_pty, watchdog_stop};
 use firmware_shim::excite::{Exciter, chirp_at};
 use protocol::{Downlink, Motor, Uplink, Waveform};
 use station::link::{Event, Inbound};
@@ -129,17 +129,11 @@ fn an_older_robot_gets_the_laptop_side_chirp_with_a_sentence_that_says_so() {
 fn the_watchdog_stops_a_robot_side_chirp_when_the_station_dies() {
     let (_shim, path) = shim_on_pty(&["--seed", "8"]);
     let out = tmp("kill");
-    let child = station()
-        .args(["experiment", "--port", &path, "--plan", "chirp", "--motor", "right", "--out"])
-        .arg(&out)
-        .stderr(Stdio::null())
-        .spawn()
-        .unwrap();
-    let mut station = Running { child };
     // The working point for 1 s, then the sweep; kill it 1.5 s into the sweep.
-    std::thread::sleep(Duration::from_millis(2500));
-    station.child.kill().unwrap();
-    station.child.wait().unwrap();
+    kill_after(
+        station().args(["experiment", "--port", &path, "--plan", "chirp", "--motor", "right", "--out"]).arg(&out),
+        Duration::from_millis(2500),
+    );
     let (msgs, stop) = watchdog_stop(&path, 1);
     // Before the stop the generator was running (the station's death did not end it).
     assert!(msgs[..stop].iter().any(|m| matches!(m, Uplink::Excite(x) if x.active[1])), "sweeping when killed");
