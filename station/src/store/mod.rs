@@ -307,10 +307,6 @@ impl QuietGaps {
 /// Protocol v4: what the robot's own excitation generator reported.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub struct ExciteState {
-    /// Ticks it reported (one `Excite` per tick while a motor is excited).
-    pub ticks: u64,
-    /// The latest tick, at its session time.
-    pub last: Option<(f64, protocol::ExciteSample)>,
     /// Per motor, the session time of the last tick the generator drove it.
     pub last_driven_s: [Option<f64>; 2],
 }
@@ -523,18 +519,13 @@ impl Store {
             }
             Uplink::Excite(e) => {
                 let t = self.last_t_s();
-                // Driven on the tick before (a tick apart), or starting again.
-                let was = self.excite.last.filter(|(lt, _)| t - lt < 0.015).map_or([false; 2], |(_, l)| l.active);
-                for (m, (now, before)) in e.active.into_iter().zip(was).enumerate() {
-                    if now && !before {
+                for m in (0..2).filter(|&m| e.active[m]) {
+                    // Not driven on the tick before (a tick apart): it starts again.
+                    if self.excite.last_driven_s[m].is_none_or(|last| t - last >= 0.015) {
                         self.note(t, format!("motor {}: the robot's excitation generator started", m + 1));
                     }
-                    if now {
-                        self.excite.last_driven_s[m] = Some(t);
-                    }
+                    self.excite.last_driven_s[m] = Some(t);
                 }
-                self.excite.ticks += 1;
-                self.excite.last = Some((t, e));
             }
             Uplink::LineParams(p) => {
                 if self.line.params != Some(p) {
