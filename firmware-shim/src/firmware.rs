@@ -476,7 +476,7 @@ impl Firmware {
             let step = self.line.step(self.line_byte);
             let max = self.limits.max_reference_rad_s;
             // max/min rather than clamp: clamp's check of its bounds would pull core's float
-            // formatting (16 KB) into the robot's flash for a panic that cannot happen.
+            // formatting (about 24 KB) into the robot's flash for a panic that cannot happen.
             self.reference_rad_s = step.reference_rad_s.map(|r| r.max(-max).min(max));
             LineFollower::sample(self.tick_seq, self.line_byte, &step)
         });
