@@ -1,5 +1,5 @@
 use super::*;
-use protocol::{Key, Motor};
+use protocol::{Downlink, Key, Motor};
 
 fn sample(seq: u32, t_us: u64) -> Uplink {
     Uplink::Sample(Sample {
