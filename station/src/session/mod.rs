@@ -5,60 +5,21 @@
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
-use crate::analysis::session::{DesignJob, Job, JobError, Outcome};
-use crate::link::{Command, Failure, LinkConfig, LinkHandle, NotSent, Waker};
-use crate::record::live::{self, LiveRecorder};
+use crate::analysis::session::DesignJob;
+use crate::link::{LinkConfig, LinkHandle, Waker};
+use crate::record::live::LiveRecorder;
 use crate::record::replay::Timeline;
 use crate::store::{LinkState, Store};
 
+mod analysis;
+mod commands;
 mod experiment;
+mod recording;
+mod tune;
 
-/// An analysis of the session: running, done, or failed.
-#[derive(Debug, Default)]
-pub struct AnalysisRun {
-    job: Option<Job>,
-    outcome: Option<Outcome>,
-    error: Option<JobError>,
-    /// Counts the outcomes taken, so what was computed from one is known stale.
-    generation: u64,
-}
-
-impl AnalysisRun {
-    pub fn running(&self) -> bool {
-        self.job.is_some()
-    }
-
-    /// The last finished analysis of this session.
-    pub fn outcome(&self) -> Option<&Outcome> {
-        self.outcome.as_ref()
-    }
-
-    /// Which outcome this is: a new analysis, a new number.
-    pub fn generation(&self) -> u64 {
-        self.generation
-    }
-
-    /// Why the last analysis gave no report.
-    pub fn error(&self) -> Option<&JobError> {
-        self.error.as_ref()
-    }
-
-    /// Takes the result of a finished job; never waits.
-    pub fn poll(&mut self) -> bool {
-        let Some(job) = &self.job else { return false };
-        let Some(result) = job.poll() else { return false };
-        self.job = None;
-        match result {
-            Ok(o) => {
-                self.outcome = Some(o);
-                self.generation += 1;
-                self.error = None;
-            }
-            Err(e) => self.error = Some(e),
-        }
-        true
-    }
-}
+pub use analysis::AnalysisRun;
+pub use commands::{Answers, Awaited};
+use tune::PendingPrediction;
 
 /// Everything one session holds. A new connection or a replay starts a new session: its own
 /// store, recording and analysis.
@@ -99,60 +60,6 @@ pub struct Session {
     design: Option<DesignJob>,
     /// The track a replayed recording's robot drove on, from its metadata.
     replay_track: Option<crate::line::Track>,
-}
-
-/// Commands sent together and awaited: the robot's answers are counted from the moment the
-/// first went out, so a batch is answered when as many answers came as commands left.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub struct Awaited {
-    confirmed_before: u64,
-    failed_before: u64,
-    sent: u64,
-}
-
-/// How far the robot has answered an [`Awaited`] batch.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub struct Answers {
-    pub sent: u64,
-    pub confirmed: u64,
-    /// Refused by the robot, given up after resends, or refused before leaving.
-    pub failed: u64,
-}
-
-impl Awaited {
-    /// How many commands the batch holds.
-    pub fn count(&self) -> u64 {
-        self.sent
-    }
-
-    /// Counts `n` more commands sent by another batch as part of this one too.
-    pub fn add(&mut self, n: u64) {
-        self.sent += n;
-    }
-}
-
-impl Answers {
-    /// Every command answered, one way or the other.
-    pub fn done(&self) -> bool {
-        self.confirmed + self.failed >= self.sent
-    }
-
-    /// Every command confirmed, none failed.
-    pub fn all_confirmed(&self) -> bool {
-        self.failed == 0 && self.confirmed >= self.sent
-    }
-}
-
-/// Gains sent with a model, waiting for the next reference step of that motor.
-#[derive(Debug, Clone)]
-struct PendingPrediction {
-    since_t_s: f64,
-    /// The gain write, awaited: a step is predicted only once the robot confirmed the gains.
-    sent: Awaited,
-    model: ident::MotorModel,
-    terms: Vec<String>,
-    kp: f64,
-    ki: f64,
 }
 
 impl std::fmt::Debug for Session {
@@ -214,110 +121,6 @@ impl Session {
     /// Stops serving Foxglove; its clients are disconnected.
     pub fn stop_foxglove(&mut self) {
         self.foxglove = None;
-    }
-
-    /// Gains `kp`, `ki` went to `motor` (the write `sent`) from a design on `model`: once the
-    /// robot confirms them, the next reference step of that motor gets a prediction (stored,
-    /// recorded, drawn under the step).
-    fn expect_step(
-        &mut self,
-        motor: protocol::Wheel,
-        sent: Awaited,
-        model: ident::MotorModel,
-        terms: Vec<String>,
-        gains: (f64, f64),
-    ) {
-        let (kp, ki) = gains;
-        if let Some(slot) = self.pending_predictions.get_mut(motor.index()) {
-            *slot = Some(PendingPrediction { since_t_s: self.store.last_t_s(), sent, model, terms, kp, ki });
-        }
-    }
-
-    /// Designs gains for `motor` on its fitted extended model, on a thread of its own;
-    /// [`poll_design`](Self::poll_design) takes the result. `false` (nothing started) without
-    /// an analysis of that motor, or while another design runs.
-    pub fn propose_gains(&mut self, motor: protocol::Wheel, target: crate::analysis::tune::Target) -> bool {
-        if self.design.is_some() {
-            return false;
-        }
-        let analysed = self.analysis.outcome().and_then(|o| o.report.motors.iter().find(|a| a.motor == motor.index()));
-        let Some(a) = analysed else {
-            return false;
-        };
-        match DesignJob::start(motor, a.extended.clone(), target, self.waker.clone()) {
-            Ok(job) => {
-                self.design = Some(job);
-                true
-            }
-            Err(e) => {
-                self.analysis.error = Some(JobError::CannotStart { reason: e.to_string() });
-                false
-            }
-        }
-    }
-
-    /// The motor a design runs for now.
-    pub fn designing(&self) -> Option<protocol::Wheel> {
-        self.design.as_ref().map(DesignJob::motor)
-    }
-
-    /// The gains of a design that has just finished, with its motor; never waits.
-    pub fn poll_design(&mut self) -> Option<(protocol::Wheel, crate::analysis::tune::Gains)> {
-        let result = self.design.as_ref()?.poll()?;
-        let job = self.design.take()?;
-        match result {
-            Ok(g) => Some((job.motor(), g)),
-            Err(e) => {
-                self.analysis.error = Some(e);
-                None
-            }
-        }
-    }
-
-    /// Sends gains from the Tune panel to `motor` and, when the session has a model of it,
-    /// awaits its next reference step to predict it.
-    pub fn send_tuned(&mut self, motor: protocol::Wheel, kp: f64, ki: f64) {
-        let sent = self.send_all(&[Command::SetGains { motor: motor.into(), kp: kp as f32, ki: ki as f32 }]);
-        let model = self.analysis.outcome().and_then(|o| {
-            o.report
-                .motors
-                .iter()
-                .find(|a| a.motor == motor.index())
-                .map(|a| (a.extended.clone(), a.terms.iter().map(|t| t.name().to_owned()).collect::<Vec<_>>()))
-        });
-        if let Some((model, terms)) = model {
-            self.expect_step(motor, sent, model, terms, (kp, ki));
-        }
-    }
-
-    /// Predicts each awaited step once it has begun (call after each drain).
-    pub fn poll_predictions(&mut self) {
-        for wheel in protocol::Wheel::ALL {
-            let m = wheel.index();
-            let Some(p) = &self.pending_predictions[m] else { continue };
-            let answers = self.answers(&p.sent);
-            if answers.failed > 0 {
-                // Gains the robot did not take predict nothing it will do.
-                self.pending_predictions[m] = None;
-                let t = self.store.last_t_s();
-                self.store.note(t, format!("{}: the gains were not confirmed, so no step is predicted", wheel.label()));
-                continue;
-            }
-            if !answers.all_confirmed() {
-                continue;
-            }
-            let step = self.store.markers.iter().find_map(|mk| match mk.kind {
-                crate::store::MarkerKind::Reference { motor, from, to } if motor == wheel && mk.t_s > p.since_t_s => {
-                    Some((mk.t_s, f64::from(from), f64::from(to)))
-                }
-                _ => None,
-            });
-            let Some((t_s, from, to)) = step else { continue };
-            let pred =
-                crate::analysis::tune::prediction(&p.model, p.terms.clone(), wheel, (t_s, from, to), (p.kp, p.ki));
-            self.pending_predictions[m] = None;
-            self.take_station(crate::recorded::StationRecord::Prediction(Box::new(pred)));
-        }
     }
 
     /// Connects to a source as a new session; the previous link (and its recording) ends first.
@@ -438,16 +241,6 @@ impl Session {
         tl.playing
     }
 
-    /// The session's analysis: running, done or failed.
-    pub fn analysis(&self) -> &AnalysisRun {
-        &self.analysis
-    }
-
-    /// Takes a finished analysis' result; true when one came in. Never waits.
-    pub fn poll_analysis(&mut self) -> bool {
-        self.analysis.poll()
-    }
-
     /// The experiment running now.
     pub fn experiment(&self) -> Option<&crate::experiment::Run> {
         self.experiment.as_ref()
@@ -522,76 +315,12 @@ impl Session {
         self.timeline.as_ref().map(|t| t.view_end_t_s(self.store.last_t_s()))
     }
 
-    /// Sends a command; a refusal before it leaves (no link, out of limits, a replay) goes
-    /// into the store's command list at once, as the robot's answers do.
     /// Marks a lap here (the `L` key, the Lap button): recorded, served and stored like the
     /// station's other records, so `laps` and a replay find it.
     pub fn mark_lap(&mut self) {
         self.take_station(crate::recorded::StationRecord::Mark(crate::recorded::Mark {
             kind: crate::recorded::MarkKind::Lap,
         }));
-    }
-
-    pub fn send(&mut self, cmd: Command) {
-        let result = match (&self.link, &self.store.link) {
-            // A link still opening (`Idle` with a link) takes commands: they wait for it.
-            (None, _) | (Some(_), LinkState::Failed(_)) => Err(Failure::NotSent(NotSent::NotConnected)),
-            (Some(_), LinkState::Lost(_)) => Err(Failure::NotSent(NotSent::LinkDown)),
-            (Some(l), _) => l.send(cmd),
-        };
-        if let Err(f) = result {
-            self.store.refused_locally(cmd, f);
-        }
-    }
-
-    /// A batch to send into with [`send_awaited`](Self::send_awaited): answers from now on
-    /// count for it.
-    pub fn await_answers(&self) -> Awaited {
-        Awaited { confirmed_before: self.store.commands_confirmed, failed_before: self.store.commands_failed, sent: 0 }
-    }
-
-    /// Sends `cmd` as part of `batch`.
-    pub fn send_awaited(&mut self, batch: &mut Awaited, cmd: Command) {
-        self.send(cmd);
-        batch.sent += 1;
-    }
-
-    /// How far the robot has answered `batch`.
-    pub fn answers(&self, batch: &Awaited) -> Answers {
-        Answers {
-            sent: batch.sent,
-            confirmed: self.store.commands_confirmed - batch.confirmed_before,
-            failed: self.store.commands_failed - batch.failed_before,
-        }
-    }
-
-    /// Sends `cmds` as one batch and returns it, to await with [`answers`](Self::answers).
-    pub fn send_all(&mut self, cmds: &[Command]) -> Awaited {
-        let mut batch = self.await_answers();
-        for c in cmds {
-            self.send_awaited(&mut batch, *c);
-        }
-        batch
-    }
-
-    /// Sends `cmds` and runs `round` (a round of the link: a drain, a stepped robot's ticks)
-    /// until each is answered or `timeout` passes; how far they were answered. The one way
-    /// the command line, the experiments and verification wait for the robot.
-    pub fn send_and_await(
-        &mut self,
-        cmds: &[Command],
-        timeout: Duration,
-        mut round: impl FnMut(&mut Session),
-    ) -> Answers {
-        let batch = self.send_all(cmds);
-        let deadline = Instant::now() + timeout;
-        loop {
-            let answers = self.answers(&batch);
-            if answers.done() || Instant::now() >= deadline {
-                return answers;
-            }
-            round(self);
-        }
     }
 
     /// Moves waiting events into the store (and the recording) for at most `budget`; returns
@@ -682,85 +411,6 @@ impl Session {
         self.timeline = None;
         self.store.link = LinkState::Idle;
     }
-
-    /// Adds a named metadata record to the recording (nothing without one).
-    pub fn add_metadata(&mut self, name: &str, entries: std::collections::BTreeMap<String, String>) {
-        if let Some(r) = &mut self.recorder {
-            r.record_station(&crate::recorded::StationRecord::Metadata { name: name.to_owned(), entries });
-        }
-    }
-
-    /// The file being recorded to, if any.
-    pub fn recording(&self) -> Option<&Path> {
-        self.recorder.as_ref().map(LiveRecorder::path)
-    }
-
-    /// The recording in progress: file, time since it started, size on disk.
-    pub fn recording_status(&mut self) -> Option<crate::record::live::RecordingStatus> {
-        self.recorder.as_mut().map(LiveRecorder::status)
-    }
-
-    /// Starts recording the session into `recordings_dir`, named by the UTC time.
-    pub fn start_recording(&mut self) {
-        if let Err(e) = std::fs::create_dir_all(&self.recordings_dir) {
-            self.record_note = Some(format!("cannot create {}: {e}", self.recordings_dir.display()));
-            return;
-        }
-        let path = self.recordings_dir.join(live::file_name(jiff::Timestamp::now()));
-        self.start_recording_to(&path);
-    }
-
-    /// Starts recording the session into `path`.
-    pub fn start_recording_to(&mut self, path: &Path) {
-        let Some(config) = &self.config else {
-            self.record_note = Some("connect first: a recording belongs to a session".into());
-            return;
-        };
-        match LiveRecorder::start(path, config) {
-            Ok(r) => {
-                self.recorder = Some(r);
-                self.record_note = None;
-            }
-            Err(e) => self.record_note = Some(e.to_string()),
-        }
-    }
-
-    /// Stops recording: how it ended goes into [`Session::last_recording`] (typed) and
-    /// `record_note` (in words).
-    pub fn stop_recording(&mut self) {
-        let Some(r) = self.recorder.take() else { return };
-        let path = r.path().to_owned();
-        let dropped = r.dropped;
-        let result = r.stop().map(|messages| crate::record::live::Saved { path: path.clone(), messages, dropped });
-        self.record_note = Some(match &result {
-            Ok(saved) => saved.describe(),
-            Err(e) => format!("recording {} failed: {e}", path.display()),
-        });
-        self.last_recording = Some(result);
-    }
-
-    /// The file the last recording was saved to, if it was.
-    pub fn last_saved(&self) -> Option<&Path> {
-        match &self.last_recording {
-            Some(Ok(saved)) => Some(&saved.path),
-            _ => None,
-        }
-    }
-
-    /// Analyses the session so far, on its own thread.
-    pub fn run_analysis(&mut self) {
-        let name = match &self.store.link {
-            LinkState::Replay { file, .. } => file.clone(),
-            _ => "this session".to_owned(),
-        };
-        match Job::start(&self.store, &name, self.waker.clone()) {
-            Ok(job) => {
-                self.analysis.job = Some(job);
-                self.analysis.error = None;
-            }
-            Err(e) => self.analysis.error = Some(JobError::CannotStart { reason: e.to_string() }),
-        }
-    }
 }
 
 impl Drop for Session {
@@ -773,16 +423,12 @@ impl Drop for Session {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::link::{Clock, Source};
+    use crate::link::{Clock, Command, Source};
     use crate::store::CommandState;
     use protocol::Key;
 
-    /// A key pressed while the link is down is refused at once, in words, never queued for a
-    /// robot that is not there.
-    #[test]
-    fn a_key_while_the_link_is_down_is_not_sent_and_says_so_at_once() {
-        let mut s = Session::new(std::sync::Arc::new(|| {}));
-        s.send(Command::Key(Key::Digit1));
+    /// Attaches a stepped link to the built-in robot without effects: nothing runs until pumped.
+    fn attach_stepped(s: &mut Session) {
         let source = Source::Sim {
             effects: model::EffectsSpec::none(),
             seed: 1,
@@ -792,6 +438,15 @@ mod tests {
         };
         let config = LinkConfig { source, legacy: None };
         s.attach(LinkHandle::stepped(config.clone()).expect("a stepped link"), config);
+    }
+
+    /// A key pressed while the link is down is refused at once, in words, never queued for a
+    /// robot that is not there.
+    #[test]
+    fn a_key_while_the_link_is_down_is_not_sent_and_says_so_at_once() {
+        let mut s = Session::new(std::sync::Arc::new(|| {}));
+        s.send(Command::Key(Key::Digit1));
+        attach_stepped(&mut s);
         s.store.link = LinkState::Lost("unplugged".into());
         s.send(Command::Key(Key::Digit2));
         let said: Vec<String> = s
@@ -810,15 +465,7 @@ mod tests {
     #[test]
     fn a_step_is_predicted_only_for_gains_the_robot_confirmed() {
         let mut s = Session::new(std::sync::Arc::new(|| {}));
-        let source = Source::Sim {
-            effects: model::EffectsSpec::none(),
-            seed: 1,
-            clock: Clock::Stepped,
-            demo: false,
-            track: None,
-        };
-        let config = LinkConfig { source, legacy: None };
-        s.attach(LinkHandle::stepped(config.clone()).expect("a stepped link"), config);
+        attach_stepped(&mut s);
         // kp 60 is past the firmware's limit: refused before it leaves.
         let refused = s.send_all(&[Command::SetGains { motor: protocol::Motor::Left, kp: 60.0, ki: 1.0 }]);
         let model = ident::MotorModel::foptd(2.0, 0.4, 0.0);

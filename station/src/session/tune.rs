@@ -1,0 +1,124 @@
+//! The Tune panel's side of the session: a gain design on its own thread, gains sent from
+//! it, and the prediction of the next step once the robot confirmed them.
+
+use super::{Awaited, Session};
+use crate::analysis::session::{DesignJob, JobError};
+use crate::link::Command;
+
+/// Gains sent with a model, waiting for the next reference step of that motor.
+#[derive(Debug, Clone)]
+pub(super) struct PendingPrediction {
+    since_t_s: f64,
+    /// The gain write, awaited: a step is predicted only once the robot confirmed the gains.
+    sent: Awaited,
+    model: ident::MotorModel,
+    terms: Vec<String>,
+    kp: f64,
+    ki: f64,
+}
+
+impl Session {
+    /// Gains `kp`, `ki` went to `motor` (the write `sent`) from a design on `model`: once the
+    /// robot confirms them, the next reference step of that motor gets a prediction (stored,
+    /// recorded, drawn under the step).
+    pub(super) fn expect_step(
+        &mut self,
+        motor: protocol::Wheel,
+        sent: Awaited,
+        model: ident::MotorModel,
+        terms: Vec<String>,
+        gains: (f64, f64),
+    ) {
+        let (kp, ki) = gains;
+        if let Some(slot) = self.pending_predictions.get_mut(motor.index()) {
+            *slot = Some(PendingPrediction { since_t_s: self.store.last_t_s(), sent, model, terms, kp, ki });
+        }
+    }
+
+    /// Designs gains for `motor` on its fitted extended model, on a thread of its own;
+    /// [`poll_design`](Self::poll_design) takes the result. `false` (nothing started) without
+    /// an analysis of that motor, or while another design runs.
+    pub fn propose_gains(&mut self, motor: protocol::Wheel, target: crate::analysis::tune::Target) -> bool {
+        if self.design.is_some() {
+            return false;
+        }
+        let analysed = self.analysis.outcome().and_then(|o| o.report.motors.iter().find(|a| a.motor == motor.index()));
+        let Some(a) = analysed else {
+            return false;
+        };
+        match DesignJob::start(motor, a.extended.clone(), target, self.waker.clone()) {
+            Ok(job) => {
+                self.design = Some(job);
+                true
+            }
+            Err(e) => {
+                self.analysis.error = Some(JobError::CannotStart { reason: e.to_string() });
+                false
+            }
+        }
+    }
+
+    /// The motor a design runs for now.
+    pub fn designing(&self) -> Option<protocol::Wheel> {
+        self.design.as_ref().map(DesignJob::motor)
+    }
+
+    /// The gains of a design that has just finished, with its motor; never waits.
+    pub fn poll_design(&mut self) -> Option<(protocol::Wheel, crate::analysis::tune::Gains)> {
+        let result = self.design.as_ref()?.poll()?;
+        let job = self.design.take()?;
+        match result {
+            Ok(g) => Some((job.motor(), g)),
+            Err(e) => {
+                self.analysis.error = Some(e);
+                None
+            }
+        }
+    }
+
+    /// Sends gains from the Tune panel to `motor` and, when the session has a model of it,
+    /// awaits its next reference step to predict it.
+    pub fn send_tuned(&mut self, motor: protocol::Wheel, kp: f64, ki: f64) {
+        let sent = self.send_all(&[Command::SetGains { motor: motor.into(), kp: kp as f32, ki: ki as f32 }]);
+        let model = self.analysis.outcome().and_then(|o| {
+            o.report
+                .motors
+                .iter()
+                .find(|a| a.motor == motor.index())
+                .map(|a| (a.extended.clone(), a.terms.iter().map(|t| t.name().to_owned()).collect::<Vec<_>>()))
+        });
+        if let Some((model, terms)) = model {
+            self.expect_step(motor, sent, model, terms, (kp, ki));
+        }
+    }
+
+    /// Predicts each awaited step once it has begun (call after each drain).
+    pub fn poll_predictions(&mut self) {
+        for wheel in protocol::Wheel::ALL {
+            let m = wheel.index();
+            let Some(p) = &self.pending_predictions[m] else { continue };
+            let answers = self.answers(&p.sent);
+            if answers.failed > 0 {
+                // Gains the robot did not take predict nothing it will do.
+                self.pending_predictions[m] = None;
+                let t = self.store.last_t_s();
+                self.store.note(t, format!("{}: the gains were not confirmed, so no step is predicted", wheel.label()));
+                continue;
+            }
+            if !answers.all_confirmed() {
+                continue;
+            }
+            let step = self.store.markers.iter().find_map(|mk| match mk.kind {
+                crate::store::MarkerKind::Reference { motor, from, to } if motor == wheel && mk.t_s > p.since_t_s => {
+                    Some((mk.t_s, f64::from(from), f64::from(to)))
+                }
+                _ => None,
+            });
+            let Some((t_s, from, to)) = step else { continue };
+            let pred =
+                crate::analysis::tune::prediction(&p.model, p.terms.clone(), wheel, (t_s, from, to), (p.kp, p.ki));
+            self.pending_predictions[m] = None;
+            self.take_station(crate::recorded::StationRecord::Prediction(Box::new(pred)));
+        }
+    }
+}
