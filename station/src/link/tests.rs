@@ -1,6 +1,7 @@
 //! The link under a station that stops draining.
 
 use super::*;
+use protocol::Uplink;
 
 /// A station that stops draining: the link goes on reading, drops samples (counted) and
 /// keeps every command outcome, in order, for when the station catches up.
