@@ -5,7 +5,7 @@
  *     cargo build -p firmware-shim --lib --release --target thumbv7em-none-eabihf --no-default-features
  * (target/thumbv7em-none-eabihf/release/libfirmware_shim.a) into the STM32CubeIDE project.
  *
- * The shim speaks protocol v3 (see protocol/README.md), and v1/v2 to older stations: COBS(postcard ‖ crc32) frames ended by 0x00.
+ * The shim speaks protocol v4 (see protocol/README.md), and v1-v3 to older stations: COBS(postcard ‖ crc32) frames ended by 0x00.
  * Nothing is allocated: the caller owns one fs_shim_t. Every function ignores NULL pointers.
  * Index 0 of every pair is motor 1 (left).
  *

@@ -15,13 +15,19 @@
 //! state is formed, so storage `fs_init` never saw is refused too.
 #![allow(unsafe_code)]
 
+mod rx_ring;
+mod types;
+
 use core::cell::UnsafeCell;
 use core::mem::{align_of, size_of};
-use core::sync::atomic::{AtomicU32, AtomicUsize, Ordering};
+use core::sync::atomic::Ordering;
 
-use protocol::{Decoder, Downlink, Key, Motor, Sample, Uplink};
+use protocol::{Decoder, Downlink, Motor, Sample, Uplink};
 
 use crate::firmware::{Event, Firmware, Port, encode_frame};
+use rx_ring::RxRing;
+use types::key_from_index;
+pub use types::*;
 
 /// Bytes the C side reserves for the shim; checked against the real size at compile time.
 pub const FS_SHIM_SIZE: usize = 4096;
@@ -64,230 +70,10 @@ struct Owner {
     dropped_frames: u32,
 }
 
-/// A single-producer/single-consumer byte ring. `tail` is written only by the producer
-/// (`fs_feed`), `head` only by the consumer (the owner); both count bytes ever pushed/popped and
-/// wrap, which a power-of-two capacity keeps consistent. Hand-written rather than
-/// `heapless::spsc` because that queue hands out its producer and consumer only through a
-/// `&mut` split, which two contexts sharing storage that C owns cannot both hold.
-struct RxRing {
-    buf: [UnsafeCell<u8>; RX_CAPACITY],
-    head: AtomicUsize,
-    tail: AtomicUsize,
-    /// Bytes `fs_feed` could not store because the ring was full.
-    overflow: AtomicU32,
-}
-
-const _: () = assert!(RX_CAPACITY.is_power_of_two());
-
-impl RxRing {
-    const fn new() -> Self {
-        RxRing {
-            buf: [const { UnsafeCell::new(0) }; RX_CAPACITY],
-            head: AtomicUsize::new(0),
-            tail: AtomicUsize::new(0),
-            overflow: AtomicU32::new(0),
-        }
-    }
-
-    /// Producer side: stores as many bytes as fit, returns how many.
-    fn push(&self, bytes: &[u8]) -> usize {
-        let head = self.head.load(Ordering::Acquire);
-        let mut tail = self.tail.load(Ordering::Relaxed);
-        let mut n = 0;
-        for &b in bytes {
-            if tail.wrapping_sub(head) >= RX_CAPACITY {
-                break;
-            }
-            // SAFETY: slot `tail` is outside [head, tail), which only the consumer reads; the
-            // consumer cannot reach it before the Release store below publishes it.
-            unsafe { *self.buf[tail % RX_CAPACITY].get() = b };
-            tail = tail.wrapping_add(1);
-            n += 1;
-        }
-        self.tail.store(tail, Ordering::Release);
-        if n < bytes.len() {
-            let lost = u32::try_from(bytes.len() - n).unwrap_or(u32::MAX);
-            self.overflow.fetch_add(lost, Ordering::Relaxed);
-        }
-        n
-    }
-
-    /// Producer side: bytes that fit now (a UART interrupt that reads only this many leaves
-    /// the rest in the UART, which holds the sender off, rather than losing them).
-    fn room(&self) -> usize {
-        let head = self.head.load(Ordering::Acquire);
-        let tail = self.tail.load(Ordering::Relaxed);
-        RX_CAPACITY - tail.wrapping_sub(head).min(RX_CAPACITY)
-    }
-
-    /// Consumer side: moves up to `out.len()` bytes out, returns how many.
-    fn pop(&self, out: &mut [u8]) -> usize {
-        let tail = self.tail.load(Ordering::Acquire);
-        let mut head = self.head.load(Ordering::Relaxed);
-        let mut n = 0;
-        while head != tail && n < out.len() {
-            // SAFETY: slot `head` is in [head, tail), published by the producer's Release store
-            // and not written again until the Release store below hands it back.
-            out[n] = unsafe { *self.buf[head % RX_CAPACITY].get() };
-            head = head.wrapping_add(1);
-            n += 1;
-        }
-        self.head.store(head, Ordering::Release);
-        n
-    }
-}
-
 const MAGIC: u32 = 0x7572_746c;
 
 const _: () = assert!(size_of::<Shim>() <= FS_SHIM_SIZE, "FS_SHIM_SIZE too small: raise it in Rust and in the header");
 const _: () = assert!(align_of::<Shim>() <= 8);
-
-/// `fs_event_t.kind` values.
-pub const FS_EVENT_KEY: u8 = 1;
-pub const FS_EVENT_REFERENCE: u8 = 2;
-pub const FS_EVENT_GAINS: u8 = 3;
-pub const FS_EVENT_ANTI_WINDUP: u8 = 4;
-pub const FS_EVENT_STREAM: u8 = 5;
-/// v2: motor `motor` runs open loop at `value_a` volts (its PI held, integrator reset) until a
-/// REFERENCE event for it closes the loop again. The watchdog's stop arrives as one of these
-/// with 0 V, per motor.
-pub const FS_EVENT_VOLTAGE: u8 = 6;
-/// v3: line following `on`, base speed `value_a` rad/s, gain K `value_b` (from the station or
-/// the keypad's `A`/`#` while following).
-pub const FS_EVENT_LINE: u8 = 7;
-/// v4: the robot's generator started on `motor`: offset `value_a` V, amplitude `value_b` V,
-/// waveform in `key` (0 chirp, 1 PRBS, 2 multisine). Its end (or the watchdog) comes as a
-/// `FS_EVENT_VOLTAGE` of 0 V; the voltage each tick is what `fs_control_tick` returns.
-pub const FS_EVENT_EXCITE: u8 = 8;
-
-/// A change the shim applied. `motor`: 0 left (motor 1), 1 right (motor 2), 2 both.
-/// `key`: the protocol's key index (0–9 digits, 10 `*`, 11 `#`, 12–15 `A`–`D`).
-#[repr(C)]
-#[derive(Debug, Clone, Copy, Default)]
-pub struct FsEvent {
-    pub kind: u8,
-    pub motor: u8,
-    pub key: u8,
-    pub on: bool,
-    /// Reference in rad/s, kp, or the open-loop voltage.
-    pub value_a: f32,
-    /// ki.
-    pub value_b: f32,
-}
-
-/// A sample as C holds it; index 0 is motor 1 (left).
-#[repr(C)]
-#[derive(Debug, Clone, Copy, Default)]
-pub struct FsSample {
-    pub seq: u32,
-    pub t_us: u64,
-    pub speed_rad_s: [f32; 2],
-    pub reference_rad_s: [f32; 2],
-    pub voltage_v: [f32; 2],
-    pub command_v: [f32; 2],
-}
-
-/// Controller state, as `Params` reports it.
-#[repr(C)]
-#[derive(Debug, Clone, Copy, Default)]
-pub struct FsParams {
-    pub kp: [f32; 2],
-    pub ki: [f32; 2],
-    pub reference_rad_s: [f32; 2],
-    pub anti_windup: bool,
-    pub entry: i32,
-}
-
-fn motor_index(m: Motor) -> u8 {
-    match m {
-        Motor::Left => 0,
-        Motor::Right => 1,
-        Motor::Both => 2,
-    }
-}
-
-fn key_index(k: Key) -> u8 {
-    match k.as_digit() {
-        Some(d) => d,
-        None => match k {
-            Key::Star => 10,
-            Key::Hash => 11,
-            Key::A => 12,
-            Key::B => 13,
-            Key::C => 14,
-            _ => 15,
-        },
-    }
-}
-
-fn key_from_index(i: u8) -> Option<Key> {
-    match i {
-        0..=9 => Key::digit(i),
-        10 => Some(Key::Star),
-        11 => Some(Key::Hash),
-        12 => Some(Key::A),
-        13 => Some(Key::B),
-        14 => Some(Key::C),
-        15 => Some(Key::D),
-        _ => None,
-    }
-}
-
-impl From<Event> for FsEvent {
-    fn from(e: Event) -> Self {
-        let mut out = FsEvent::default();
-        match e {
-            Event::Key(k) => {
-                out.kind = FS_EVENT_KEY;
-                out.key = key_index(k);
-            }
-            Event::SetReference { motor, rad_s } => {
-                out.kind = FS_EVENT_REFERENCE;
-                out.motor = motor_index(motor);
-                out.value_a = rad_s;
-            }
-            Event::SetGains { motor, kp, ki } => {
-                out.kind = FS_EVENT_GAINS;
-                out.motor = motor_index(motor);
-                out.value_a = kp;
-                out.value_b = ki;
-            }
-            Event::SetAntiWindup(on) => {
-                out.kind = FS_EVENT_ANTI_WINDUP;
-                out.on = on;
-            }
-            Event::Stream(on) => {
-                out.kind = FS_EVENT_STREAM;
-                out.on = on;
-            }
-            Event::SetVoltage { motor, voltage_v } => {
-                out.kind = FS_EVENT_VOLTAGE;
-                out.motor = motor_index(motor);
-                out.value_a = voltage_v;
-                out.on = true;
-            }
-            Event::SetLineFollow { following, base_speed_rad_s, k } => {
-                out.kind = FS_EVENT_LINE;
-                out.on = following;
-                out.value_a = base_speed_rad_s;
-                out.value_b = k;
-            }
-            Event::Excite { motor, excitation } => {
-                out.kind = FS_EVENT_EXCITE;
-                out.motor = motor_index(motor);
-                out.on = true;
-                out.key = match excitation.waveform {
-                    protocol::Waveform::Chirp { .. } => 0,
-                    protocol::Waveform::Prbs { .. } => 1,
-                    protocol::Waveform::Multisine { .. } => 2,
-                };
-                out.value_a = excitation.offset_v;
-                out.value_b = excitation.amplitude_v;
-            }
-        }
-        out
-    }
-}
 
 impl Owner {
     fn queue(&mut self, msg: &Uplink) {
