@@ -1,0 +1,261 @@
+//! The Analysis view (fits, models, Bode and pair plots) and the Tune panel designing on it.
+
+use super::*;
+
+#[test]
+fn the_analysis_view_analyses_the_session_and_overlays_the_models() {
+    let mut h = harness(app(21));
+    advance(&mut h, 50);
+    identification_steps(&mut h);
+    h.get_by_role_and_label(Role::Button, "Analysis").click();
+    h.run_steps(2);
+    h.get_by_role_and_label(Role::Button, "Analyse this session").click();
+    h.run_steps(1);
+    wait_for_analysis(&mut h);
+    h.get_by_label_contains("fit figures by leave-one-block-out validation");
+    assert_eq!(h.query_all_by_label_contains("baseline: gain").count(), 2, "one line per motor");
+    h.get_by_label_contains("quantization (motor 1)");
+    h.get_by_label_contains("quantization (motor 2)");
+    let report = &h.state().session.analysis().outcome().unwrap().report;
+    assert_eq!(report.motors.len(), 2);
+    for a in &report.motors {
+        // A session of steps moves enough for every held-out block to be scored.
+        let (ext, base) = (a.extended_fit_percent.unwrap(), a.baseline_fit_percent.unwrap());
+        assert!(ext >= base - 1e-9, "{a:?}");
+        assert!(base > 50.0, "the baseline follows the session: {base}");
+    }
+    // The lab robot has a dead zone and a ceiling: the extended model must add something.
+    assert!(
+        report.motors.iter().any(|a| !a.terms.is_empty()),
+        "{:?}",
+        report.motors.iter().map(|a| &a.findings).collect::<Vec<_>>()
+    );
+    assert_eq!(h.query_all_by_label_contains("extended: foptd").count(), 2);
+    // Each finding shows its parameters with their 95 % intervals, each undecided effect the
+    // experiment that would decide it.
+    for a in &report.motors {
+        for f in &a.findings {
+            let shown = station::analysis::parameters_text(f).join(", ");
+            assert!(shown.contains('–'), "an interval: {shown}");
+            assert!(h.query_all_by_label_contains(&shown).count() >= 1, "{shown} shown");
+        }
+        for u in &a.undecided {
+            let line = format!("To decide: {}", u.suggestion);
+            assert!(h.query_all_by_label_contains(&line).count() >= 1, "{line} shown");
+        }
+        // Every effect of the catalogue has its verdict on the page, not only the findings.
+        assert!(a.considered.len() >= 8, "{:?}", a.considered);
+        for c in &a.considered {
+            let line = format!("{} (motor {})", c.effect, a.motor + 1);
+            assert!(h.query_all_by_label_contains(&line).count() >= 1, "{line} shown");
+        }
+        for c in a.considered.iter().filter(|c| !station::analysis::listed(a, c)) {
+            let line = format!("{} (motor {}): {}", c.effect, a.motor + 1, c.verdict.name());
+            assert!(h.query_all_by_label_contains(&line).count() >= 1, "{line} shown");
+        }
+    }
+    let overlays = &h.state().session.analysis().outcome().unwrap().overlays;
+    assert_eq!(overlays.len(), 2);
+    assert_eq!(overlays[0].t_s.len(), overlays[0].extended.len());
+    // Each motor's frequency response from the session's steps, as `frf` measures it, with
+    // what is read off it on the page.
+    let frfs = &h.state().session.analysis().outcome().unwrap().frfs;
+    assert_eq!(frfs.len(), 2);
+    for f in frfs {
+        assert!(f.points.len() >= 10 && f.models.is_some(), "{f:?}");
+        let line = format!("Frequency response (motor {}", f.motor.number());
+        assert_eq!(h.query_all_by_label_contains(&line).count(), 1, "{line} shown");
+    }
+    wheel_scrolls_the_page_and_ctrl_wheel_zooms(&mut h);
+    h.get_by_role_and_label(Role::Button, "Back to plots").click();
+    h.run_steps(2);
+    assert!(!h.state().analysis.show);
+}
+
+/// Draws frames until the analysis thread has answered (at most 60 s), and two more.
+fn wait_for_analysis(h: &mut Harness<'static, StationApp>) {
+    let deadline = std::time::Instant::now() + std::time::Duration::from_secs(60);
+    while h.state().session.analysis().outcome().is_none() {
+        assert!(h.state().session.analysis().error().is_none(), "{:?}", h.state().session.analysis().error());
+        assert!(std::time::Instant::now() < deadline, "the analysis did not finish");
+        std::thread::sleep(std::time::Duration::from_millis(20));
+        h.run_steps(1);
+    }
+    h.run_steps(2);
+}
+
+fn wheel(h: &mut Harness<'static, StationApp>, at: egui::Pos2, dy: f32, modifiers: egui::Modifiers) {
+    h.hover_at(at);
+    h.run_steps(1);
+    h.event(egui::Event::MouseWheel {
+        unit: egui::MouseWheelUnit::Point,
+        delta: egui::vec2(0.0, dy),
+        phase: egui::TouchPhase::Move,
+        source: egui::MouseWheelSource::Unknown,
+        modifiers,
+    });
+    // egui spreads a wheel step over a few frames.
+    h.run_steps(20);
+}
+
+/// Issue #14: on the Analysis page the wheel over a plot scrolls the page and leaves the plot
+/// alone; Ctrl+wheel zooms it, and then a button (not only a double-click) resets it.
+fn wheel_scrolls_the_page_and_ctrl_wheel_zooms(h: &mut Harness<'static, StationApp>) {
+    let hint = "Wheel: scroll the page";
+    let y = |h: &Harness<'static, StationApp>| h.query_all_by_label_contains(hint).next().unwrap().rect().top();
+    let top = y(h);
+    // Just below the hint: the first motor's overlay plot.
+    let over_plot = h.query_all_by_label_contains(hint).next().unwrap().rect().left_bottom() + egui::vec2(150.0, 60.0);
+    wheel(h, over_plot, -120.0, egui::Modifiers::NONE);
+    let scrolled = y(h);
+    assert!(scrolled < top - 50.0, "the page scrolled: {top} -> {scrolled}");
+    assert!(h.query_by_label("Reset zoom").is_none(), "the plot did not zoom or pan");
+    assert_eq!(h.state().analysis.zoomed, [false, false]);
+
+    let over_plot = h.query_all_by_label_contains(hint).next().unwrap().rect().left_bottom() + egui::vec2(150.0, 60.0);
+    wheel(h, over_plot, -120.0, egui::Modifiers::CTRL);
+    assert!((y(h) - scrolled).abs() < 1.0, "Ctrl+wheel leaves the page where it was");
+    assert_eq!(h.state().analysis.zoomed, [true, false], "motor 1's plots zoomed");
+    h.get_by_role_and_label(Role::Button, "Reset zoom").click();
+    h.run_steps(3);
+    assert_eq!(h.state().analysis.zoomed, [false, false]);
+    assert!(h.query_by_label("Reset zoom").is_none());
+}
+
+/// The Tune panel: after the analysis, Propose fills in gains designed on the model, the
+/// predictions for them and for the gains in use are shown, typing changes the prediction, and
+/// Send gains writes them through the acknowledged path.
+#[test]
+fn the_tune_panel_proposes_predicts_and_sends_gains() {
+    let app = app(22);
+    let mut h = tall_harness(app, 1500.0);
+    advance(&mut h, 50);
+    identification_steps(&mut h);
+    h.get_by_label("Tune").click();
+    h.run_steps(2);
+    h.get_by_label_contains("needs the fitted model");
+    h.state_mut().apply(groundstation::ui::Intent::RunAnalysis);
+    let deadline = std::time::Instant::now() + std::time::Duration::from_secs(60);
+    while h.state().session.analysis().outcome().is_none() {
+        assert!(std::time::Instant::now() < deadline, "the analysis did not finish");
+        std::thread::sleep(std::time::Duration::from_millis(20));
+        h.run_steps(1);
+    }
+    h.state_mut().analysis.show = false;
+    h.run_steps(2);
+    h.get_by_role_and_label(Role::Button, "Propose gains").click();
+    h.run_steps(2);
+    // The design runs in the background: the frames go on meanwhile.
+    h.get_by_label_contains("designing for motor 1");
+    let deadline = std::time::Instant::now() + std::time::Duration::from_secs(30);
+    while h.state().tune.proposed[0].is_none() {
+        assert!(std::time::Instant::now() < deadline, "the design did not finish");
+        std::thread::sleep(std::time::Duration::from_millis(20));
+        h.run_steps(1);
+    }
+    let (kp, ki) = h.state().tune.proposed[0].expect("a proposal for motor 1");
+    // Each prediction is made once for its gains, not on every frame.
+    let computed = h.state().tune.cache.computed;
+    h.run_steps(5);
+    assert_eq!(h.state().tune.cache.computed, computed, "no prediction made again for the same inputs");
+    h.get_by_label_contains(&format!("proposed kp {kp:.3} ki {ki:.3}: overshoot"));
+    h.get_by_label_contains("in use kp 3.980 ki 10.000");
+    // Typing other gains adds their prediction.
+    h.state_mut().tune.kp = "2.5".into();
+    h.run_steps(2);
+    h.get_by_label_contains("typed kp 2.500");
+    let dir = std::env::temp_dir().join(format!("gs-ui-tune-{}", std::process::id()));
+    h.state_mut().session.set_recordings_dir(dir.clone());
+    h.state_mut().apply(groundstation::ui::Intent::StartRecording);
+    h.get_by_role_and_label(Role::Button, "Send gains").click();
+    h.run_steps(1);
+    advance(&mut h, 20);
+    let p = h.state().session.store().params.unwrap();
+    assert_eq!((p.kp[0], p.ki[0]), (2.5, ki as f32), "the robot holds what was sent");
+    // The next setpoint change is predicted, then drawn under the measured step.
+    press(&mut h, "5");
+    press(&mut h, "B");
+    advance_by(&mut h, 350, 10);
+    let preds = &h.state().session.store().predictions;
+    assert_eq!(preds.len(), 1, "{preds:?}");
+    assert_eq!(
+        (preds[0].motor, preds[0].from_rad_s, preds[0].to_rad_s, preds[0].kp),
+        (protocol::Wheel::Left, 0.0, 5.0, 2.5)
+    );
+    h.get_by_label_contains("step 0.00 to 5.00 rad/s");
+    let measured = station::analysis::steps::window(
+        h.state().session.store(),
+        protocol::Wheel::Left,
+        preds[0].t_s - 0.5,
+        preds[0].t_s + 3.0,
+    );
+    let (pi, mi) = (preds[0].predicted.as_ref().unwrap().iae, measured[0].iae);
+    assert!((mi / pi - 1.0).abs() < 0.3, "predicted IAE {pi}, measured {mi}");
+    // Recorded on /station/prediction, so a replay has it too.
+    let path = h.state().session.recording().unwrap().to_owned();
+    h.state_mut().apply(groundstation::ui::Intent::StopRecording);
+    let messages = station::record::read::read_messages(&path).unwrap();
+    let recorded: Vec<_> = messages
+        .messages
+        .iter()
+        .filter(|m| m.topic == "/station/prediction")
+        .filter_map(station::record::read::to_inbound)
+        .collect();
+    use station::recorded::StationRecord;
+    assert!(
+        matches!(&recorded[..], [station::link::Inbound { event: station::link::Event::Recorded(StationRecord::Prediction(p)), .. }] if p.to_rad_s == 5.0),
+        "{recorded:?}"
+    );
+    let _ = std::fs::remove_dir_all(dir);
+}
+
+/// Measure steps in the Analysis view: the session's reference steps, one row per motor.
+#[test]
+fn measure_steps_lists_the_sessions_steps() {
+    let mut h = harness(app(23));
+    advance(&mut h, 20);
+    for key in ["8", "#"] {
+        press(&mut h, key);
+    }
+    advance(&mut h, 300);
+    h.get_by_role_and_label(Role::Button, "Analysis").click();
+    h.run_steps(2);
+    h.get_by_role_and_label(Role::Button, "Measure steps").click();
+    h.run_steps(2);
+    let steps = h.state().analysis.steps.clone().unwrap();
+    assert_eq!(steps.len(), 2, "{steps:?}");
+    assert!(steps.iter().all(|s| s.from_rad_s == 0.0 && s.to_rad_s == 8.0 && s.rise_s.is_some()));
+    assert_eq!(h.query_all_by_label("0.00 -> 8.00").count(), 2);
+}
+
+/// `experiment --plan frf-pair` recorded on the simulated lab robot, replayed and analysed:
+/// the Analysis view draws both responses on one gain plot and says how far the large swing's
+/// gain falls below the small one's, and why (the dead zone, the ceiling).
+#[test]
+fn the_analysis_view_shows_the_gain_shift_between_two_amplitudes() {
+    let dir = std::env::temp_dir().join(format!("gs-ui-pair-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("pair.mcap");
+    let run = std::process::Command::new(env!("CARGO_BIN_EXE_groundstation"))
+        .args(["experiment", "--sim", "--plan", "frf-pair", "--motor", "left", "--out"])
+        .arg(&path)
+        .output()
+        .unwrap();
+    assert!(run.status.success(), "{}", String::from_utf8_lossy(&run.stderr));
+    let mut h = harness(app(23));
+    h.state_mut().apply(groundstation::ui::Intent::OpenReplayConfirmed(path));
+    wait_loaded(&mut h);
+    assert_eq!(h.state().session.store().frequency_responses.len(), 2, "both responses read back");
+    h.get_by_role_and_label(Role::Button, "Analysis").click();
+    h.run_steps(2);
+    h.get_by_role_and_label(Role::Button, "Analyse this session").click();
+    wait_for_analysis(&mut h);
+    let pairs = &h.state().session.analysis().outcome().unwrap().pairs;
+    assert_eq!(pairs.len(), 1, "motor 1 only");
+    let shift = pairs[0].shift_db.unwrap();
+    assert!(shift < -3.0, "the large swing's gain is lower: {shift} dB");
+    let sentence = pairs[0].sentence.clone();
+    assert!(sentence.contains("dead zone") && sentence.contains("ceiling"), "{sentence}");
+    h.get_by_label_contains(&format!("Amplitude dependence (frf-pair): {sentence}"));
+    let _ = std::fs::remove_dir_all(dir);
+}
