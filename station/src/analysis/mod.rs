@@ -225,89 +225,7 @@ impl Report {
             }
         }
         for a in &self.motors {
-            let b = &a.baseline;
-            let _ = writeln!(
-                out,
-                "\nMotor {} baseline (first order plus delay): gain {:.3} rad/s/V, T {:.3} s, delay {:.0} ms, fit {}{}",
-                a.motor + 1,
-                b.gain_rad_s_per_v,
-                b.time_constant_s,
-                b.delay_s * 1000.0,
-                percent(a.baseline_fit_percent),
-                in_sample_text(a.baseline_in_sample_percent)
-            );
-            if let Some(why) = a.unscored.as_ref().or(a.fit_gap.as_ref()) {
-                let _ = writeln!(out, "  ({why})");
-            }
-            if let Some(t) = &a.tangent {
-                let _ = writeln!(
-                    out,
-                    "  lab's tangent method: gain {:.3} rad/s/V, T {:.3} s, delay {:.0} ms",
-                    t.gain_rad_s_per_v,
-                    t.time_constant_s,
-                    t.delay_s * 1000.0
-                );
-            }
-            let r = &a.residuals_before;
-            let _ = writeln!(
-                out,
-                "  residuals: {:.3} rad/s rms, {}; {:.0} % of autocorrelation lags outside the 99 % bounds, so the {} \
-                 samples count as {:.0} independent ones; the measurement resolves {:.3} rad/s rms",
-                r.rms_rad_s,
-                if r.ljung_box_rejects_white { "not white (Ljung-Box)" } else { "white (Ljung-Box)" },
-                r.autocorrelation_outside * 100.0,
-                a.samples,
-                a.effective_samples,
-                a.floor_rad_s
-            );
-            for d in self.disagreements(a) {
-                let _ = writeln!(out, "  ! {d}");
-            }
-            if a.findings.is_empty() {
-                let _ = writeln!(out, "  nothing found beyond noise");
-            }
-            for f in &a.findings {
-                let why = f.statistic.map_or(String::new(), |s| format!("\n    ({})", statistic_text(&s)));
-                let _ = writeln!(
-                    out,
-                    "  * {} ({}): fit {} -> {}\n    {}{why}",
-                    f.effect,
-                    parameters_text(f).join(", "),
-                    percent(f.fit_before_percent),
-                    percent(f.fit_after_percent),
-                    f.evidence
-                );
-            }
-            for u in &a.undecided {
-                let _ = writeln!(out, "  ? {} undecided: {}.\n    To decide: {}.", u.effect, u.reason, u.suggestion);
-            }
-            // The rest of the catalogue, so that no effect goes unmentioned.
-            for c in a.considered.iter().filter(|c| !listed(a, c)) {
-                match &c.suggestion {
-                    Some(s) => {
-                        let _ = writeln!(out, "  ? {} undecided: {}.\n    To decide: {s}.", c.effect, c.reason);
-                    }
-                    None => {
-                        let _ = writeln!(out, "  - {} not seen: {}.", c.effect, c.reason);
-                    }
-                }
-            }
-            let terms: Vec<String> = a
-                .terms
-                .iter()
-                .map(|t| {
-                    let undecided = a.undecided.iter().any(|u| u.effect == t.name());
-                    if undecided { format!("{} (undecided)", t.name()) } else { t.name().to_owned() }
-                })
-                .collect();
-            let _ = writeln!(
-                out,
-                "  extended model: foptd{}{} -> fit {}{}",
-                if terms.is_empty() { "" } else { " + " },
-                terms.join(" + "),
-                percent(a.extended_fit_percent),
-                in_sample_text(a.extended_in_sample_percent)
-            );
+            self.write_motor(&mut out, a);
         }
         for c in &self.closed_loop {
             let _ = writeln!(
@@ -322,5 +240,101 @@ impl Report {
             let _ = writeln!(out, "\n{text}");
         }
         out
+    }
+
+    /// One motor's part of [`to_text`](Self::to_text): its baseline, residuals, verdicts and
+    /// extended model.
+    fn write_motor(&self, out: &mut String, a: &MotorAnalysis) {
+        use std::fmt::Write;
+        let b = &a.baseline;
+        let _ = writeln!(
+            out,
+            "\nMotor {} baseline (first order plus delay): gain {:.3} rad/s/V, T {:.3} s, delay {:.0} ms, fit {}{}",
+            a.motor + 1,
+            b.gain_rad_s_per_v,
+            b.time_constant_s,
+            b.delay_s * 1000.0,
+            percent(a.baseline_fit_percent),
+            in_sample_text(a.baseline_in_sample_percent)
+        );
+        if let Some(why) = a.unscored.as_ref().or(a.fit_gap.as_ref()) {
+            let _ = writeln!(out, "  ({why})");
+        }
+        if let Some(t) = &a.tangent {
+            let _ = writeln!(
+                out,
+                "  lab's tangent method: gain {:.3} rad/s/V, T {:.3} s, delay {:.0} ms",
+                t.gain_rad_s_per_v,
+                t.time_constant_s,
+                t.delay_s * 1000.0
+            );
+        }
+        let r = &a.residuals_before;
+        let _ = writeln!(
+            out,
+            "  residuals: {:.3} rad/s rms, {}; {:.0} % of autocorrelation lags outside the 99 % bounds, so the {} \
+             samples count as {:.0} independent ones; the measurement resolves {:.3} rad/s rms",
+            r.rms_rad_s,
+            if r.ljung_box_rejects_white { "not white (Ljung-Box)" } else { "white (Ljung-Box)" },
+            r.autocorrelation_outside * 100.0,
+            a.samples,
+            a.effective_samples,
+            a.floor_rad_s
+        );
+        for d in self.disagreements(a) {
+            let _ = writeln!(out, "  ! {d}");
+        }
+        write_verdicts(out, a);
+        let terms: Vec<String> = a
+            .terms
+            .iter()
+            .map(|t| {
+                let undecided = a.undecided.iter().any(|u| u.effect == t.name());
+                if undecided { format!("{} (undecided)", t.name()) } else { t.name().to_owned() }
+            })
+            .collect();
+        let _ = writeln!(
+            out,
+            "  extended model: foptd{}{} -> fit {}{}",
+            if terms.is_empty() { "" } else { " + " },
+            terms.join(" + "),
+            percent(a.extended_fit_percent),
+            in_sample_text(a.extended_in_sample_percent)
+        );
+    }
+}
+
+/// Every effect's verdict for one motor, in words: found (with its evidence), undecided (with
+/// the experiment that would decide it) or not seen, so that none goes unmentioned.
+fn write_verdicts(out: &mut String, a: &MotorAnalysis) {
+    use std::fmt::Write;
+    if a.findings.is_empty() {
+        let _ = writeln!(out, "  nothing found beyond noise");
+    }
+    for f in &a.findings {
+        let why = f.statistic.map_or(String::new(), |s| format!("\n    ({})", statistic_text(&s)));
+        let _ = writeln!(
+            out,
+            "  * {} ({}): fit {} -> {}\n    {}{why}",
+            f.effect,
+            parameters_text(f).join(", "),
+            percent(f.fit_before_percent),
+            percent(f.fit_after_percent),
+            f.evidence
+        );
+    }
+    for u in &a.undecided {
+        let _ = writeln!(out, "  ? {} undecided: {}.\n    To decide: {}.", u.effect, u.reason, u.suggestion);
+    }
+    // The rest of the catalogue, so that no effect goes unmentioned.
+    for c in a.considered.iter().filter(|c| !listed(a, c)) {
+        match &c.suggestion {
+            Some(s) => {
+                let _ = writeln!(out, "  ? {} undecided: {}.\n    To decide: {s}.", c.effect, c.reason);
+            }
+            None => {
+                let _ = writeln!(out, "  - {} not seen: {}.", c.effect, c.reason);
+            }
+        }
     }
 }
