@@ -66,6 +66,8 @@ fn on_track(poses: Vec<Pose>, track: &Track) -> Vec<Pose> {
         .collect()
 }
 
+/// The path odometry gives up to `until_t_s`, coloured by time, speed or yaw error, over the
+/// track the robot drove on and beside the path a measured track width gives, where it differs.
 pub fn path_ui(ui: &mut Ui, store: &Store, view: &mut PathView, until_t_s: Option<f64>, track: Option<&Track>) {
     let poses = match track {
         Some(t) => on_track(poses(store, until_t_s), t),
@@ -75,30 +77,7 @@ pub fn path_ui(ui: &mut Ui, store: &Store, view: &mut PathView, until_t_s: Optio
     if view.colour == Colour::YawError && !has_line {
         view.colour = Colour::Time;
     }
-    ui.horizontal(|ui| {
-        ui.heading("Path");
-        ui.selectable_value(&mut view.colour, Colour::Time, "colour by time");
-        ui.selectable_value(&mut view.colour, Colour::Speed, "colour by speed");
-        if has_line {
-            ui.selectable_value(&mut view.colour, Colour::YawError, "colour by yaw error");
-        }
-        match poses.last() {
-            Some(p) => {
-                let distance = odometry::distance_m(&poses);
-                ui.label(format!(
-                    "at {:.2} s: x {:.3} m, y {:.3} m, heading {:.1}°, {:.2} m driven",
-                    p.t_s,
-                    p.x_m,
-                    p.y_m,
-                    p.heading_rad.to_degrees(),
-                    distance
-                ));
-            }
-            None => {
-                ui.label("no samples yet");
-            }
-        }
-    });
+    header_ui(ui, view, &poses, has_line);
     ui.small(format!(
         "odometry from the wheel speeds (r = {} m, track {} m): it drifts as wheels slip",
         protocol::contract::WHEEL_RADIUS_M,
@@ -136,14 +115,7 @@ pub fn path_ui(ui: &mut Ui, store: &Store, view: &mut PathView, until_t_s: Optio
         ui,
         |plot| {
             if let Some(t) = track {
-                let line: Vec<[f64; 2]> = t.centreline().step_by(5).map(|(x, y)| [x, y]).collect();
-                plot.line(
-                    Line::new(format!("track {}", t.name), PlotPoints::from(line)).color(Color32::GRAY).width(4.0),
-                );
-                let across = station::line::START_LINE_ACROSS_M / 2.0;
-                plot.line(
-                    Line::new("start line", vec![[0.0, -across], [0.0, across]]).color(Color32::WHITE).width(3.0),
-                );
+                draw_track(plot, t);
             }
             if !corrected.is_empty() {
                 let step = corrected.len().div_ceil(MAX_POINTS).max(1);
@@ -172,11 +144,52 @@ pub fn path_ui(ui: &mut Ui, store: &Store, view: &mut PathView, until_t_s: Optio
                 plot.line(Line::new("odometry", PlotPoints::from(pts)).color(c).width(2.0));
             }
             if let Some(p) = poses.last() {
-                plot.points(Points::new("robot", vec![[p.x_m, p.y_m]]).radius(5.0).color(Color32::WHITE));
-                let nose = 0.08;
-                let tip = [p.x_m + nose * p.heading_rad.cos(), p.y_m + nose * p.heading_rad.sin()];
-                plot.line(Line::new("heading", vec![[p.x_m, p.y_m], tip]).color(Color32::WHITE).width(2.5));
+                draw_robot(plot, p);
             }
         },
     );
+}
+
+/// The view's title row: the colouring and where the robot is now, how far it drove.
+fn header_ui(ui: &mut Ui, view: &mut PathView, poses: &[Pose], has_line: bool) {
+    ui.horizontal(|ui| {
+        ui.heading("Path");
+        ui.selectable_value(&mut view.colour, Colour::Time, "colour by time");
+        ui.selectable_value(&mut view.colour, Colour::Speed, "colour by speed");
+        if has_line {
+            ui.selectable_value(&mut view.colour, Colour::YawError, "colour by yaw error");
+        }
+        match poses.last() {
+            Some(p) => {
+                let distance = odometry::distance_m(poses);
+                ui.label(format!(
+                    "at {:.2} s: x {:.3} m, y {:.3} m, heading {:.1}°, {:.2} m driven",
+                    p.t_s,
+                    p.x_m,
+                    p.y_m,
+                    p.heading_rad.to_degrees(),
+                    distance
+                ));
+            }
+            None => {
+                ui.label("no samples yet");
+            }
+        }
+    });
+}
+
+/// The track's centreline and its start line, under the path.
+fn draw_track(plot: &mut egui_plot::PlotUi<'_>, t: &Track) {
+    let line: Vec<[f64; 2]> = t.centreline().step_by(5).map(|(x, y)| [x, y]).collect();
+    plot.line(Line::new(format!("track {}", t.name), PlotPoints::from(line)).color(Color32::GRAY).width(4.0));
+    let across = station::line::START_LINE_ACROSS_M / 2.0;
+    plot.line(Line::new("start line", vec![[0.0, -across], [0.0, across]]).color(Color32::WHITE).width(3.0));
+}
+
+/// The robot now: a dot and a nose along its heading.
+fn draw_robot(plot: &mut egui_plot::PlotUi<'_>, p: &Pose) {
+    plot.points(Points::new("robot", vec![[p.x_m, p.y_m]]).radius(5.0).color(Color32::WHITE));
+    let nose = 0.08;
+    let tip = [p.x_m + nose * p.heading_rad.cos(), p.y_m + nose * p.heading_rad.sin()];
+    plot.line(Line::new("heading", vec![[p.x_m, p.y_m], tip]).color(Color32::WHITE).width(2.5));
 }

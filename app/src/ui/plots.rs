@@ -146,122 +146,150 @@ fn markers(store: &Store, range: (f64, f64), until_t_s: f64, motor: usize) -> Ve
         .collect()
 }
 
+/// What every panel of one frame shares: the data, the x plan and range, and the vertical
+/// lines drawn on all of them.
+struct Frame<'a> {
+    store: &'a Store,
+    t_s: &'a [f64],
+    end_t_s: f64,
+    /// The x range to set this frame (following, zooming), if any.
+    target: Option<(f64, f64)>,
+    range: (f64, f64),
+    fixed_y: bool,
+    height: f32,
+    group: egui::Id,
+    replay_cursor: Option<VLine>,
+    cursor_lines: Vec<VLine>,
+}
+
+/// What one panel saw of the user this frame.
+#[derive(Default)]
+struct Seen {
+    hover_t_s: Option<f64>,
+    clicked_t_s: Option<f64>,
+    user_moved: bool,
+    shown: Option<(f64, f64)>,
+}
+
+impl Seen {
+    fn merge(&mut self, other: Seen) {
+        self.hover_t_s = other.hover_t_s.or(self.hover_t_s);
+        self.clicked_t_s = other.clicked_t_s.or(self.clicked_t_s);
+        self.user_moved |= other.user_moved;
+        self.shown = other.shown.or(self.shown);
+    }
+}
+
 /// The plots, showing the session up to `until_t_s` (`None`: everything, live); a replay's
 /// cursor, where it is before that (after a jump to a change), is drawn as a line.
 pub fn plots_ui(ui: &mut Ui, store: &Store, view: &mut PlotView, until_t_s: Option<f64>, cursor_t_s: Option<f64>) {
     controls_ui(ui, view);
     super::cursors::cursors_ui(ui, &mut view.cursors, store);
-    let t_s = shown_t_s(store, until_t_s);
     let end_t_s = until_t_s.unwrap_or_else(|| store.last_t_s());
     let target = target_range(end_t_s, view);
-    let replay_cursor = cursor_t_s
-        .filter(|c| *c < end_t_s - 1e-9)
-        .map(|c| VLine::new("replay cursor", c).color(Color32::from_rgb(230, 200, 60)).width(1.5));
-    let group = ui.scope_id().with("linked_x");
-    let height = ((ui.available_height() - 8.0) / 2.0).max(80.0);
-    let mut shown = None;
-    let mut user_moved = false;
-    let mut hover = None;
-    let mut clicked_at = None;
-    let cursor_lines = view.cursors.lines();
+    let frame = Frame {
+        store,
+        t_s: shown_t_s(store, until_t_s),
+        end_t_s,
+        target,
+        range: target.unwrap_or(view.x_range),
+        fixed_y: view.fixed_y,
+        height: ((ui.available_height() - 8.0) / 2.0).max(80.0),
+        group: ui.scope_id().with("linked_x"),
+        replay_cursor: cursor_t_s
+            .filter(|c| *c < end_t_s - 1e-9)
+            .map(|c| VLine::new("replay cursor", c).color(Color32::from_rgb(230, 200, 60)).width(1.5)),
+        cursor_lines: view.cursors.lines(),
+    };
+    let mut seen = Seen::default();
     ui.columns(2, |cols| {
         for (motor, ui) in cols.iter_mut().enumerate() {
-            let range = target.unwrap_or(view.x_range);
-            let plan = plan(ui.available_width(), t_s, range);
-            let panels = [
-                (
-                    format!("speed{motor}"),
-                    "speed [rad/s]",
-                    [
-                        (Signal::Speed(motor), SPEED, LineStyle::Solid),
-                        (Signal::Reference(motor), REFERENCE, LineStyle::dashed_dense()),
-                    ],
-                ),
-                (
-                    format!("voltage{motor}"),
-                    "voltage [V]",
-                    // The command first, so the applied voltage is drawn over it where they agree.
-                    [
-                        (Signal::Command(motor), COMMAND, LineStyle::dashed_dense()),
-                        (Signal::Voltage(motor), VOLTAGE, LineStyle::Solid),
-                    ],
-                ),
+            let speed = [
+                (Signal::Speed(motor), SPEED, LineStyle::Solid),
+                (Signal::Reference(motor), REFERENCE, LineStyle::dashed_dense()),
             ];
-            for (id, axis, signals) in panels {
-                let voltage = axis.starts_with("voltage");
-                ui.label(format!(
-                    "{} — {}",
-                    protocol::Wheel::from_index(motor).map_or("motor", protocol::Wheel::label),
-                    if voltage { "voltage" } else { "speed" }
-                ));
-                let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
-                let mut drawn = Vec::new();
-                for (signal, color, style) in signals {
-                    let points = decimate_columns(t_s, store.series.trace(signal), &plan);
-                    for p in points.iter().filter(|p| p[1].is_finite()) {
-                        (lo, hi) = (lo.min(p[1]), hi.max(p[1]));
-                    }
-                    drawn.extend(lines(&points, signal, color, style));
-                }
-                let fixed = view.fixed_y.then_some(if voltage { FIXED_VOLTAGE_V } else { FIXED_SPEED_RAD_S });
-                let (y0, y1) = y_extent(lo, hi, fixed);
-                let plot = super::axes::with_axes(
-                    Plot::new(id)
-                        .height(height - 18.0)
-                        .legend(Legend::default())
-                        .link_axis(group, Vec2b::new(true, false))
-                        .link_cursor(group, Vec2b::new(true, false)),
-                    "t [s]",
-                    axis,
-                )
-                .include_y(y0)
-                .include_y(y1)
-                .auto_bounds(Vec2b::new(false, true));
-                let response = plot.show(ui, |plot_ui| {
-                    if let Some((a, b)) = target {
-                        plot_ui.set_plot_bounds_x(a..=b);
-                    }
-                    for line in drawn {
-                        plot_ui.line(line);
-                    }
-                    for v in markers(store, range, end_t_s, motor) {
-                        plot_ui.vline(v);
-                    }
-                    if let Some(c) = &replay_cursor {
-                        plot_ui.vline(c.clone());
-                    }
-                    for v in &cursor_lines {
-                        plot_ui.vline(v.clone());
-                    }
-                    plot_ui.pointer_coordinate().map(|p| p.x)
-                });
-                // Every plot knows where the pointer is in its own coordinates; only the one
-                // it is over says what it points at.
-                if let Some(x) = response.inner.filter(|_| response.response.contains_pointer()) {
-                    hover = Some(x);
-                    if response.response.clicked() {
-                        clicked_at = Some(x);
-                    }
-                }
-                let r = &response.response;
-                let scrolled =
-                    r.hovered() && ui.input(|i| i.smooth_scroll_delta != egui::Vec2::ZERO || i.zoom_delta() != 1.0);
-                user_moved |= r.dragged() || scrolled;
-                let b = response.transform.bounds();
-                shown = Some((b.min()[0], b.max()[0]));
-            }
+            // The command first, so the applied voltage is drawn over it where they agree.
+            let voltage = [
+                (Signal::Command(motor), COMMAND, LineStyle::dashed_dense()),
+                (Signal::Voltage(motor), VOLTAGE, LineStyle::Solid),
+            ];
+            seen.merge(panel_ui(ui, &frame, motor, false, speed));
+            seen.merge(panel_ui(ui, &frame, motor, true, voltage));
         }
     });
-    view.cursors.hover_t_s = hover.map(|t| t.min(end_t_s));
-    if let Some(t) = clicked_at {
+    view.cursors.hover_t_s = seen.hover_t_s.map(|t| t.min(end_t_s));
+    if let Some(t) = seen.clicked_t_s {
         view.cursors.click(t.min(end_t_s));
     }
     // Dragging or zooming means the user wants to look somewhere: stop following.
-    if user_moved {
+    if seen.user_moved {
         view.follow = false;
     }
-    if let Some(r) = shown {
+    if let Some(r) = seen.shown {
         view.x_range = r;
+    }
+}
+
+/// One motor's speed or voltage plot: its two signals decimated to the width, the markers and
+/// cursors over them, and what the user did to it.
+fn panel_ui(ui: &mut Ui, f: &Frame, motor: usize, voltage: bool, signals: [(Signal, Color32, LineStyle); 2]) -> Seen {
+    let (id, axis) =
+        if voltage { (format!("voltage{motor}"), "voltage [V]") } else { (format!("speed{motor}"), "speed [rad/s]") };
+    ui.label(format!(
+        "{} — {}",
+        protocol::Wheel::from_index(motor).map_or("motor", protocol::Wheel::label),
+        if voltage { "voltage" } else { "speed" }
+    ));
+    let plan = plan(ui.available_width(), f.t_s, f.range);
+    let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+    let mut drawn = Vec::new();
+    for (signal, color, style) in signals {
+        let points = decimate_columns(f.t_s, f.store.series.trace(signal), &plan);
+        for p in points.iter().filter(|p| p[1].is_finite()) {
+            (lo, hi) = (lo.min(p[1]), hi.max(p[1]));
+        }
+        drawn.extend(lines(&points, signal, color, style));
+    }
+    let fixed = f.fixed_y.then_some(if voltage { FIXED_VOLTAGE_V } else { FIXED_SPEED_RAD_S });
+    let (y0, y1) = y_extent(lo, hi, fixed);
+    let plot = super::axes::with_axes(
+        Plot::new(id)
+            .height(f.height - 18.0)
+            .legend(Legend::default())
+            .link_axis(f.group, Vec2b::new(true, false))
+            .link_cursor(f.group, Vec2b::new(true, false)),
+        "t [s]",
+        axis,
+    )
+    .include_y(y0)
+    .include_y(y1)
+    .auto_bounds(Vec2b::new(false, true));
+    let response = plot.show(ui, |plot_ui| {
+        if let Some((a, b)) = f.target {
+            plot_ui.set_plot_bounds_x(a..=b);
+        }
+        for line in drawn {
+            plot_ui.line(line);
+        }
+        for v in markers(f.store, f.range, f.end_t_s, motor) {
+            plot_ui.vline(v);
+        }
+        for v in f.replay_cursor.iter().chain(&f.cursor_lines) {
+            plot_ui.vline(v.clone());
+        }
+        plot_ui.pointer_coordinate().map(|p| p.x)
+    });
+    let r = &response.response;
+    // Every plot knows where the pointer is in its own coordinates; only the one it is over
+    // says what it points at.
+    let hover_t_s = response.inner.filter(|_| r.contains_pointer());
+    let scrolled = r.hovered() && ui.input(|i| i.smooth_scroll_delta != egui::Vec2::ZERO || i.zoom_delta() != 1.0);
+    let b = response.transform.bounds();
+    Seen {
+        hover_t_s,
+        clicked_t_s: hover_t_s.filter(|_| r.clicked()),
+        user_moved: r.dragged() || scrolled,
+        shown: Some((b.min()[0], b.max()[0])),
     }
 }
 
