@@ -292,22 +292,7 @@ fn judge(ctx: &Context<'_, '_>, chosen: &Chosen, group: &[Term], m: MotorModel) 
     };
     let gain = improvement(&chosen.folds, &new_folds);
     let (before, after) = (mean_fit(&chosen.folds), mean_fit(&new_folds));
-    // The student must see it: the mean fit rises at one decimal, or the fit of most scored
-    // held-out parts does. A mean alone can fall by one part's loss — a run at a low level
-    // has a small spread, so a ripple slightly too large for it costs that run points that
-    // the runs where it is right do not give back.
-    let pairs: Vec<(i64, i64)> = chosen
-        .folds
-        .iter()
-        .zip(&new_folds)
-        .flat_map(|(o, n)| o.fits.iter().zip(&n.fits))
-        .filter_map(|(o, n)| Some((round1(*o)?, round1(*n)?)))
-        .collect();
-    let most_parts = 2 * pairs.iter().filter(|(o, n)| n > o).count() > pairs.len();
-    let visible = match (round1(before), round1(after)) {
-        (Some(b), Some(a)) => a > b || most_parts,
-        _ => true,
-    };
+    let visible = visible_change(&chosen.folds, &new_folds);
     // Big enough to matter: one floor even one standard error below the mean gain (the
     // one-standard-error rule), or two floors on average where the runs disagree on how much
     // (runs excite an effect unevenly; a marginal term cannot reach two floors).
@@ -339,6 +324,15 @@ fn judge(ctx: &Context<'_, '_>, chosen: &Chosen, group: &[Term], m: MotorModel) 
     let without: Vec<MotorModel> = new_folds.iter().map(|f| f.model.clone()).collect();
     let (ratio, n_eff) = effective_ratio(&m, ctx.all);
     let delta_bic = bic(&m, &with, ctx.all, ratio) - bic(&chosen.model, &chosen.terms, ctx.all, ratio);
+    let statistic = Statistic {
+        delta_bic,
+        effective_samples: n_eff,
+        folds_improved: gain.folds_improved,
+        folds: gain.folds,
+        t: gain.t,
+        explained_rms_rad_s: 0.0,
+        floor_rad_s: floor,
+    };
     let mut accepted = Accepted { findings: Vec::new(), nuisances: Vec::new(), model: m, folds: new_folds };
     for (&t, &explained_rms_rad_s) in group.iter().zip(&carries) {
         let m = &accepted.model;
@@ -346,26 +340,50 @@ fn judge(ctx: &Context<'_, '_>, chosen: &Chosen, group: &[Term], m: MotorModel) 
             accepted.nuisances.push((t, why));
             continue;
         }
-        let params: Vec<Param> = params_of(t, m, &without, ctx);
-        accepted.findings.push(Finding {
-            effect: t.name(),
-            parameters: params.iter().map(|p| (p.name, p.value)).collect(),
-            intervals: params.iter().map(|p| (p.name, p.interval)).collect(),
-            evidence: findings::evidence(t, ctx.motor, m, &params, &ctx.coverage),
-            fit_before_percent: before,
-            fit_after_percent: after,
-            statistic: Some(Statistic {
-                delta_bic,
-                effective_samples: n_eff,
-                folds_improved: gain.folds_improved,
-                folds: gain.folds,
-                t: gain.t,
-                explained_rms_rad_s,
-                floor_rad_s: floor,
-            }),
-        });
+        let statistic = Statistic { explained_rms_rad_s, ..statistic };
+        accepted.findings.push(finding(ctx, t, m, &without, (before, after), statistic));
     }
     Ok(accepted)
+}
+
+/// Whether a student sees the change: the mean fit rises at one decimal, or the fit of most
+/// scored held-out parts does. A mean alone can fall by one part's loss — a run at a low level
+/// has a small spread, so a ripple slightly too large for it costs that run points that the
+/// runs where it is right do not give back.
+fn visible_change(old: &[FoldScore], new: &[FoldScore]) -> bool {
+    let pairs: Vec<(i64, i64)> = old
+        .iter()
+        .zip(new)
+        .flat_map(|(o, n)| o.fits.iter().zip(&n.fits))
+        .filter_map(|(o, n)| Some((round1(*o)?, round1(*n)?)))
+        .collect();
+    let most_parts = 2 * pairs.iter().filter(|(o, n)| n > o).count() > pairs.len();
+    match (round1(mean_fit(old)), round1(mean_fit(new))) {
+        (Some(b), Some(a)) => a > b || most_parts,
+        _ => true,
+    }
+}
+
+/// The finding for an accepted term `t` of model `m`: its parameters with intervals from the
+/// fold refits (`without`), its evidence in words, the fit before and after.
+fn finding(
+    ctx: &Context<'_, '_>,
+    t: Term,
+    m: &MotorModel,
+    without: &[MotorModel],
+    (before, after): (Option<f64>, Option<f64>),
+    statistic: Statistic,
+) -> Finding {
+    let params: Vec<Param> = params_of(t, m, without, ctx);
+    Finding {
+        effect: t.name(),
+        parameters: params.iter().map(|p| (p.name, p.value)).collect(),
+        intervals: params.iter().map(|p| (p.name, p.interval)).collect(),
+        evidence: findings::evidence(t, ctx.motor, m, &params, &ctx.coverage),
+        fit_before_percent: before,
+        fit_after_percent: after,
+        statistic: Some(statistic),
+    }
 }
 
 /// The candidates of one round: every remaining term alone, and the static curve's pair (dead
