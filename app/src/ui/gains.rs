@@ -98,6 +98,8 @@ impl GainsForm {
     }
 }
 
+/// The Gains panel: per motor kp, ki and reference with their set buttons and what is wrong
+/// with each row, anti-windup, then what the robot reports and the writes sent lately.
 pub fn gains_ui(ui: &mut Ui, form: &mut GainsForm, state: &GainsState<'_>) -> Option<Intent> {
     let mut intent = None;
     if let Some(p) = state.params {
@@ -116,22 +118,7 @@ pub fn gains_ui(ui: &mut Ui, form: &mut GainsForm, state: &GainsState<'_>) -> Op
             ui.end_row();
             for (m, motor) in MOTORS.into_iter().enumerate() {
                 let row = ui.label(protocol::Wheel::from_index(m).map_or("motor", protocol::Wheel::label)).id;
-                // Named "motor 1 (left) kp" etc. for screen readers (and UI tests).
-                let edited = form.edited[m];
-                let fields = [(&mut form.kp[m], "kp"), (&mut form.ki[m], "ki"), (&mut form.reference[m], "ref")];
-                let mut changed = [false; 3];
-                for (i, ((text, salt), header)) in fields.into_iter().zip(headers).enumerate() {
-                    let mut edit = TextEdit::singleline(text).desired_width(FIELD_W).id_salt((salt, m));
-                    if edited[i] {
-                        edit = edit.text_color(EDITED);
-                    }
-                    let r = ui.add(edit).labelled_by(row).labelled_by(header);
-                    let r = if edited[i] { r.on_hover_text("edited: not yet taken by the robot") } else { r };
-                    changed[i] = r.changed();
-                }
-                for (i, c) in changed.into_iter().enumerate() {
-                    form.edited[m][i] |= c;
-                }
+                fields_row(ui, form, m, row, headers);
                 ui.end_row();
                 ui.label("");
                 if ui.button(format!("set gains {}", m + 1)).clicked() {
@@ -155,33 +142,7 @@ pub fn gains_ui(ui: &mut Ui, form: &mut GainsForm, state: &GainsState<'_>) -> Op
                     }
                 }
                 ui.end_row();
-                // What is wrong with this row, beside it: a field that is not a number (as
-                // it is typed), or the reason the robot or the station refused the last write.
-                let typed = [("kp", &form.kp[m], 0), ("ki", &form.ki[m], 1), ("reference", &form.reference[m], 2)];
-                let bad: Vec<String> = typed
-                    .iter()
-                    .filter(|(_, t, i)| form.edited[m][*i] && parse(t, "").is_err())
-                    .map(|(w, t, _)| format!("{w}: “{}” is not a number", t.trim()))
-                    .collect();
-                // A refusal is shown while its fields still hold the refused (edited) value.
-                let [kp_edited, ki_edited, reference_edited] = form.edited[m];
-                let refused: Vec<String> =
-                    [("gains", true, kp_edited || ki_edited), ("reference", false, reference_edited)]
-                        .into_iter()
-                        .filter(|(_, _, edited)| *edited)
-                        .filter_map(|(w, g, _)| {
-                            let fields = [form.kp[m].as_str(), form.ki[m].as_str(), form.reference[m].as_str()];
-                            stale_free_refusal(state.recent, motor, g, fields).map(|why| format!("{w} {why}"))
-                        })
-                        .collect();
-                if !bad.is_empty() || !refused.is_empty() {
-                    let all: Vec<String> = bad.into_iter().chain(refused).collect();
-                    notes.push(format!(
-                        "{}: {}",
-                        protocol::Wheel::from_index(m).map_or("motor", protocol::Wheel::label),
-                        all.join("; ")
-                    ));
-                }
+                notes.extend(row_note(form, state, m, motor));
             }
         });
         for n in &notes {
@@ -200,6 +161,52 @@ pub fn gains_ui(ui: &mut Ui, form: &mut GainsForm, state: &GainsState<'_>) -> Op
     ui.separator();
     recent_ui(ui, state.recent);
     intent
+}
+
+/// One motor's kp, ki and reference fields, labelled by the row and the column headers (so
+/// named "motor 1 (left) kp" etc. for screen readers and UI tests); an edited field is coloured
+/// until the robot takes it.
+fn fields_row(ui: &mut Ui, form: &mut GainsForm, m: usize, row: egui::Id, headers: [egui::Id; 3]) {
+    let edited = form.edited[m];
+    let fields = [(&mut form.kp[m], "kp"), (&mut form.ki[m], "ki"), (&mut form.reference[m], "ref")];
+    let mut changed = [false; 3];
+    for (i, ((text, salt), header)) in fields.into_iter().zip(headers).enumerate() {
+        let mut edit = TextEdit::singleline(text).desired_width(FIELD_W).id_salt((salt, m));
+        if edited[i] {
+            edit = edit.text_color(EDITED);
+        }
+        let r = ui.add(edit).labelled_by(row).labelled_by(header);
+        let r = if edited[i] { r.on_hover_text("edited: not yet taken by the robot") } else { r };
+        changed[i] = r.changed();
+    }
+    for (i, c) in changed.into_iter().enumerate() {
+        form.edited[m][i] |= c;
+    }
+}
+
+/// What is wrong with motor `m`'s row, to show beside it: a field that is not a number (as it
+/// is typed), or why the robot or the station refused the last write; `None` when nothing is.
+fn row_note(form: &GainsForm, state: &GainsState<'_>, m: usize, motor: Motor) -> Option<String> {
+    let typed = [("kp", &form.kp[m], 0), ("ki", &form.ki[m], 1), ("reference", &form.reference[m], 2)];
+    let bad: Vec<String> = typed
+        .iter()
+        .filter(|(_, t, i)| form.edited[m][*i] && parse(t, "").is_err())
+        .map(|(w, t, _)| format!("{w}: “{}” is not a number", t.trim()))
+        .collect();
+    // A refusal is shown while its fields still hold the refused (edited) value.
+    let [kp_edited, ki_edited, reference_edited] = form.edited[m];
+    let refused: Vec<String> = [("gains", true, kp_edited || ki_edited), ("reference", false, reference_edited)]
+        .into_iter()
+        .filter(|(_, _, edited)| *edited)
+        .filter_map(|(w, g, _)| {
+            let fields = [form.kp[m].as_str(), form.ki[m].as_str(), form.reference[m].as_str()];
+            stale_free_refusal(state.recent, motor, g, fields).map(|why| format!("{w} {why}"))
+        })
+        .collect();
+    (!bad.is_empty() || !refused.is_empty()).then(|| {
+        let all: Vec<String> = bad.into_iter().chain(refused).collect();
+        format!("{}: {}", protocol::Wheel::from_index(m).map_or("motor", protocol::Wheel::label), all.join("; "))
+    })
 }
 
 /// What the robot says it holds: the only truth about its gains.
