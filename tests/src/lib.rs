@@ -134,3 +134,16 @@ pub fn kill_after(station: &mut Command, after: Duration) {
     running.child.kill().expect("killing the station");
     running.child.wait().expect("reaping the station");
 }
+
+/// Runs `groundstation experiment --port PORT --plan PLAN --motor MOTOR --stop-after S --out
+/// OUT` to its end, asserts it succeeded, and returns what it said on stderr.
+pub fn experiment_ok(port: &str, plan: &str, motor: &str, stop_after_s: &str, out: &Path) -> String {
+    let run = Command::new(binary("groundstation", "groundstation"))
+        .args(["experiment", "--port", port, "--plan", plan, "--motor", motor, "--stop-after", stop_after_s, "--out"])
+        .arg(out)
+        .output()
+        .expect("running groundstation experiment");
+    let stderr = String::from_utf8_lossy(&run.stderr).into_owned();
+    assert!(run.status.success(), "{stderr}");
+    stderr
+}

@@ -13,7 +13,7 @@ use std::process::{Command, Stdio};
 use std::sync::{Arc, Mutex, OnceLock};
 use std::time::{Duration, Instant};
 
-use e2e_tests::{Running, binary, frame, kill_after, open_port, watchdog_stop};
+use e2e_tests::{Running, binary, experiment_ok, frame, kill_after, open_port, watchdog_stop};
 use protocol::{Downlink, Motor, Status, Uplink};
 
 fn station() -> Command {
@@ -143,13 +143,7 @@ fn the_station_talks_to_the_image_on_the_cortex_m7() {
     assert!((last.speed_rad_s[1] - 6.0).abs() < 1.5, "{last:?}");
 
     let out = dir.join("ramp.mcap");
-    let exp = station()
-        .args(["experiment", "--port", &chip.pty, "--plan", "ramp", "--motor", "left", "--stop-after", "3", "--out"])
-        .arg(&out)
-        .output()
-        .unwrap();
-    let stderr = String::from_utf8_lossy(&exp.stderr);
-    assert!(exp.status.success(), "{stderr}");
+    let stderr = experiment_ok(&chip.pty, "ramp", "left", "3", &out);
     assert!(stderr.contains("0 V and the references before it were confirmed"), "{stderr}");
     let _ = std::fs::remove_dir_all(dir);
 }

@@ -6,7 +6,7 @@
 use std::process::{Command, Stdio};
 use std::time::Duration;
 
-use e2e_tests::{binary, kill_after, shim_on_pty, watchdog_stop};
+use e2e_tests::{binary, experiment_ok, kill_after, shim_on_pty, watchdog_stop};
 use protocol::{Downlink, Motor, Status, Uplink};
 use station::link::{Event, Inbound};
 use station::record::read::{read_messages, to_inbound};
@@ -83,12 +83,7 @@ fn a_v1_robot_is_refused_with_exit_code_2_and_nothing_is_sent() {
 fn over_a_pty_the_samples_follow_the_plan_within_one_tick() {
     let (_shim, path) = shim_on_pty(&["--seed", "4"]);
     let out = tmp("pty");
-    let run = station()
-        .args(["experiment", "--port", &path, "--plan", "ramp", "--motor", "left", "--stop-after", "3", "--out"])
-        .arg(&out)
-        .output()
-        .unwrap();
-    assert!(run.status.success(), "{}", String::from_utf8_lossy(&run.stderr));
+    experiment_ok(&path, "ramp", "left", "3", &out);
     let messages = read_messages(&out).unwrap();
     assert!(messages.complete);
     let raw_downlinks: Vec<&[u8]> =

@@ -7,7 +7,7 @@
 use std::process::Command;
 use std::time::Duration;
 
-use e2e_tests::{binary, kill_after, shim_on_pty, watchdog_stop};
+use e2e_tests::{binary, experiment_ok, kill_after, shim_on_pty, watchdog_stop};
 use firmware_shim::excite::{Exciter, chirp_at};
 use protocol::{Downlink, Motor, Uplink, Waveform};
 use station::link::{Event, Inbound};
@@ -36,13 +36,7 @@ fn events(path: &std::path::Path) -> Vec<Inbound> {
 fn a_v4_robot_generates_the_chirp_itself_every_tick() {
     let (_shim, path) = shim_on_pty(&["--seed", "6"]);
     let out = tmp("v4");
-    let run = station()
-        .args(["experiment", "--port", &path, "--plan", "chirp", "--motor", "left", "--stop-after", "5", "--out"])
-        .arg(&out)
-        .output()
-        .unwrap();
-    let stderr = String::from_utf8_lossy(&run.stderr);
-    assert!(run.status.success(), "{stderr}");
+    let stderr = experiment_ok(&path, "chirp", "left", "5", &out);
     assert!(stderr.contains("robot-side chirp: the robot generates it itself (protocol v4)"), "{stderr}");
     let events = events(&out);
     let excites: Vec<protocol::Excitation> = events
@@ -101,13 +95,7 @@ fn an_older_robot_gets_the_laptop_side_chirp_with_a_sentence_that_says_so() {
     for version in ["2", "3"] {
         let (_shim, path) = shim_on_pty(&["--protocol", version, "--seed", "7"]);
         let out = tmp(&format!("v{version}"));
-        let run = station()
-            .args(["experiment", "--port", &path, "--plan", "chirp", "--motor", "right", "--stop-after", "3", "--out"])
-            .arg(&out)
-            .output()
-            .unwrap();
-        let stderr = String::from_utf8_lossy(&run.stderr);
-        assert!(run.status.success(), "{stderr}");
+        let stderr = experiment_ok(&path, "chirp", "right", "3", &out);
         let said = format!(
             "laptop-side chirp: the robot speaks protocol v{version}, so the station sends it as a level every 50 ms"
         );
