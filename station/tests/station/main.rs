@@ -1,0 +1,8 @@
+#![allow(clippy::unwrap_used)] // test code: a panic is the failure report
+//! The station's integration tests, one binary with a module per area.
+
+mod frf_independent;
+#[path = "../../../ident/tests/ident/generator/mod.rs"]
+mod generator;
+mod line_laps;
+mod windup;
