@@ -8,7 +8,6 @@ use std::time::Duration;
 
 use anyhow::{Context, bail};
 use protocol::Motor;
-use station::experiment;
 use station::experiment::plan::{Action, Plan};
 use station::session::Session;
 
@@ -67,8 +66,8 @@ pub fn run(args: &ExperimentArgs) -> anyhow::Result<i32> {
 
     let config = args.source.config(None)?;
     let mut session = Session::new(Arc::new(|| {}));
-    let pace = experiment::connect(&mut session, config, args.realtime).context("starting the simulated robot")?;
-    experiment::wait_for_robot(&mut session, pace, Duration::from_secs(5));
+    let pace = session.connect_for_run(config, args.realtime).context("starting the simulated robot")?;
+    session.wait_for_robot(pace, Duration::from_secs(5));
     if let Err(why) = session.start_experiment(plan.clone(), args.motor, args.stop_after, Some(out)) {
         eprintln!("groundstation: {why}; nothing was sent");
         session.close();
@@ -83,7 +82,7 @@ pub fn run(args: &ExperimentArgs) -> anyhow::Result<i32> {
         }
     }
     let mut last_print = -1.0;
-    let outcome = experiment::run_to_end(&mut session, pace, &abort, |p| {
+    let outcome = session.run_experiment_to_end(pace, &abort, |p| {
         if p.elapsed_s - last_print >= 1.0 {
             last_print = p.elapsed_s;
             let done = (p.elapsed_s / p.total_s).clamp(0.0, 1.0);

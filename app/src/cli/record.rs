@@ -3,8 +3,8 @@
 use std::time::{Duration, Instant};
 
 use anyhow::{Context, bail};
-use station::experiment::{self, Pace};
 use station::link::Command;
+use station::session::Pace;
 use station::session::Session;
 use station::store::LinkState;
 
@@ -24,7 +24,7 @@ pub fn record(args: &RecordArgs) -> anyhow::Result<()> {
     let config = args.gui.config()?;
     let pace = if args.fast {
         // Stepped, the built-in robot keeps no demo script: a lap run needs --line-follow.
-        experiment::connect(&mut session, config, false).context("starting the simulated robot")?
+        session.connect_for_run(config, false).context("starting the simulated robot")?
     } else {
         session.connect(config);
         Pace::Live
@@ -49,7 +49,7 @@ pub fn record(args: &RecordArgs) -> anyhow::Result<()> {
             Pace::Live => {
                 session.wait_and_drain(Duration::from_millis(50), Duration::from_millis(20));
             }
-            Pace::Stepped => experiment::step(&mut session, pace),
+            Pace::Stepped => session.pump(pace),
         }
         if session.store().link == state {
             continue;
@@ -82,7 +82,7 @@ pub fn record(args: &RecordArgs) -> anyhow::Result<()> {
 
 /// Waits for the robot's `Hello`, then starts its line follower and waits for the answer.
 fn start_line_following(session: &mut Session, pace: Pace, args: &RecordArgs) -> anyhow::Result<()> {
-    experiment::wait_for_robot(session, pace, Duration::from_secs(5));
+    session.wait_for_robot(pace, Duration::from_secs(5));
     let cmd = Command::SetLineFollow {
         following: true,
         base_speed_rad_s: args.base_speed.unwrap_or(station::line::LAB_BASE_SPEED_RAD_S),
@@ -91,7 +91,7 @@ fn start_line_following(session: &mut Session, pace: Pace, args: &RecordArgs) ->
     if let Err(e) = cmd.check(&protocol::Limits::FIRMWARE) {
         bail!("{cmd}: {e}; nothing was sent");
     }
-    let answers = session.send_and_await(&[cmd], Duration::from_secs(5), |s| experiment::step(s, pace));
+    let answers = session.send_and_await(&[cmd], Duration::from_secs(5), |s| s.pump(pace));
     if answers.confirmed != 1 {
         let why = session.store().last_failure.as_ref().map_or_else(|| "no answer".to_owned(), |(_, f)| f.to_string());
         bail!("{cmd}: {why}");

@@ -10,7 +10,7 @@ use protocol::{Command, Motor};
 use station::analysis::steps::{self, StepInput, StepMetrics};
 use station::analysis::tune::{self, Gains, MotorTune, Spread, Target};
 use station::experiment::plan::Plan;
-use station::experiment::{self, Pace};
+use station::session::Pace;
 use station::session::Session;
 
 use super::args::{Design, TuneArgs};
@@ -61,15 +61,15 @@ struct Verified {
 
 /// Sends `cmds` and waits until the robot has answered each; true when every one was confirmed.
 fn send_all(session: &mut Session, pace: Pace, cmds: &[Command]) -> bool {
-    session.send_and_await(cmds, Duration::from_secs(3), |s| experiment::step(s, pace)).all_confirmed()
+    session.send_and_await(cmds, Duration::from_secs(3), |s| s.pump(pace)).all_confirmed()
 }
 
 /// --verify: the proposed gains on the robot, the target step run and measured.
 fn verify(args: &TuneArgs, target: &Target, tuned: &[MotorTune]) -> anyhow::Result<(Vec<Verified>, bool)> {
     let config = args.source.config(None)?;
     let mut session = Session::new(Arc::new(|| {}));
-    let pace = experiment::connect(&mut session, config, false).context("starting the simulated robot")?;
-    experiment::wait_for_robot(&mut session, pace, Duration::from_secs(5));
+    let pace = session.connect_for_run(config, false).context("starting the simulated robot")?;
+    session.wait_for_robot(pace, Duration::from_secs(5));
     let Some(before) = session.store().params else { bail!("the robot did not answer with its gains (Params)") };
     let writes: Vec<Command> = tuned
         .iter()
@@ -91,7 +91,7 @@ fn verify(args: &TuneArgs, target: &Target, tuned: &[MotorTune]) -> anyhow::Resu
         bail!("cannot run the verification step: {why}");
     }
     let never = AtomicBool::new(false);
-    let outcome = experiment::run_to_end(&mut session, pace, &never, |_| {});
+    let outcome = session.run_experiment_to_end(pace, &never, |_| {});
     let measured = steps::of_store(session.store());
     if args.restore {
         let back: Vec<Command> = tuned

@@ -424,7 +424,7 @@ fn experiment_blocked(session: &Session, plan: &station::experiment::plan::Plan)
     if session.experiment().is_some() {
         return Some("an experiment is running".into());
     }
-    station::experiment::preflight(session, plan).err().map(|e| e.to_string())
+    session.preflight(plan).err().map(|e| e.to_string())
 }
 
 /// The record toggle. What is being recorded, or what was saved, is on a row of its own

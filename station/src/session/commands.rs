@@ -5,49 +5,7 @@ use std::time::{Duration, Instant};
 
 use super::Session;
 use crate::link::{Command, Failure, NotSent};
-use crate::store::LinkState;
-
-/// Commands sent together and awaited: the robot's answers are counted from the moment the
-/// first went out, so a batch is answered when as many answers came as commands left.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub struct Awaited {
-    confirmed_before: u64,
-    failed_before: u64,
-    sent: u64,
-}
-
-/// How far the robot has answered an [`Awaited`] batch.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub struct Answers {
-    pub sent: u64,
-    pub confirmed: u64,
-    /// Refused by the robot, given up after resends, or refused before leaving.
-    pub failed: u64,
-}
-
-impl Awaited {
-    /// How many commands the batch holds.
-    pub fn count(&self) -> u64 {
-        self.sent
-    }
-
-    /// Counts `n` more commands sent by another batch as part of this one too.
-    pub fn add(&mut self, n: u64) {
-        self.sent += n;
-    }
-}
-
-impl Answers {
-    /// Every command answered, one way or the other.
-    pub fn done(&self) -> bool {
-        self.confirmed + self.failed >= self.sent
-    }
-
-    /// Every command confirmed, none failed.
-    pub fn all_confirmed(&self) -> bool {
-        self.failed == 0 && self.confirmed >= self.sent
-    }
-}
+use crate::store::{Answers, Awaited, LinkState};
 
 impl Session {
     /// Sends a command; a refusal before it leaves (no link, out of limits, a replay) goes
@@ -67,22 +25,18 @@ impl Session {
     /// A batch to send into with [`send_awaited`](Self::send_awaited): answers from now on
     /// count for it.
     pub fn await_answers(&self) -> Awaited {
-        Awaited { confirmed_before: self.store.commands_confirmed, failed_before: self.store.commands_failed, sent: 0 }
+        self.store.await_answers()
     }
 
     /// Sends `cmd` as part of `batch`.
     pub fn send_awaited(&mut self, batch: &mut Awaited, cmd: Command) {
         self.send(cmd);
-        batch.sent += 1;
+        batch.add(1);
     }
 
     /// How far the robot has answered `batch`.
     pub fn answers(&self, batch: &Awaited) -> Answers {
-        Answers {
-            sent: batch.sent,
-            confirmed: self.store.commands_confirmed - batch.confirmed_before,
-            failed: self.store.commands_failed - batch.failed_before,
-        }
+        self.store.answers(batch)
     }
 
     /// Sends `cmds` as one batch and returns it, to await with [`answers`](Self::answers).

@@ -6,11 +6,33 @@ use protocol::Motor;
 
 use super::Session;
 use crate::experiment::plan::Plan;
-use crate::experiment::{Outcome, Refusal, Run, metadata, preflight};
+use crate::experiment::{Outcome, Refusal, Run, metadata};
 use crate::link::Command;
+use crate::store::LinkState;
 
 impl Session {
-    /// Starts `plan` on `motor`, after [`preflight`]: nothing is sent or recorded when it is
+    /// Checks that this session can run `plan` before anything is sent.
+    pub fn preflight(&self, plan: &Plan) -> Result<(), Refusal> {
+        let link = self.link().ok_or_else(|| Refusal::NotConnected("no link".into()))?;
+        if link.is_read_only() {
+            return Err(Refusal::Replay);
+        }
+        if link.is_legacy() {
+            return Err(Refusal::Legacy);
+        }
+        match &self.store().link {
+            LinkState::Failed(why) | LinkState::Lost(why) => return Err(Refusal::NotConnected(why.clone())),
+            LinkState::Mismatch { robot } => return Err(Refusal::OldRobot { robot: *robot }),
+            _ => {}
+        }
+        match link.robot_protocol() {
+            None => Err(Refusal::NoHello),
+            Some(v) if plan.open_loop() && v < 2 => Err(Refusal::OldRobot { robot: v }),
+            Some(_) => Ok(()),
+        }
+    }
+
+    /// Starts `plan` on `motor`, after [`preflight`](Self::preflight): nothing is sent or recorded when it is
     /// refused. Records to `record_to`, or (if nothing is being recorded) into the recordings
     /// folder; the plan goes into the recording's metadata.
     pub fn start_experiment(
@@ -32,7 +54,7 @@ impl Session {
             Some(robot) => plan.adapted_to(robot),
             None => plan,
         };
-        if let Err(why) = preflight(self, &plan) {
+        if let Err(why) = self.preflight(&plan) {
             return refused(self, why);
         }
         match record_to {
@@ -53,7 +75,8 @@ impl Session {
         }
         self.add_metadata("experiment", metadata(&plan, motor));
         self.experiment_note = None;
-        self.experiment = Some(Run::start(self, plan, motor, stop_after_s));
+        let robot = self.link().and_then(|l| l.robot_protocol());
+        self.experiment = Some(Run::start(self.store(), robot, plan, motor, stop_after_s));
         Ok(())
     }
 
@@ -64,11 +87,19 @@ impl Session {
         }
     }
 
-    /// Moves the running experiment on (call after each drain); when it has ended, stops the
-    /// recording it started and says how it went.
+    /// Moves the running experiment on (call after each drain): sends what it found due and
+    /// records the responses it measured; when it has ended, stops the recording it started
+    /// and says how it went.
     pub fn poll_experiment(&mut self) {
         let Some(mut run) = self.experiment.take() else { return };
-        let Some(outcome) = run.poll(self).cloned() else {
+        let due = run.poll(self.store());
+        for c in due.commands {
+            self.send(c);
+        }
+        for f in due.responses {
+            self.record_frequency_response(f);
+        }
+        let Some(outcome) = run.outcome().cloned() else {
             self.experiment = Some(run);
             return;
         };
@@ -134,4 +165,120 @@ fn restorable(o: &Outcome) -> Option<String> {
         .map(|i| format!("motor {} {:.1} rad/s", i + 1, o.held_rad_s[i]))
         .collect();
     (!changed.is_empty()).then(|| changed.join(", "))
+}
+
+#[cfg(test)]
+mod tests {
+    use std::sync::atomic::AtomicBool;
+    use std::time::Duration;
+
+    use super::*;
+    use crate::experiment::plan;
+    use crate::link::{Clock, LinkConfig, LinkHandle, Source};
+    use crate::session::Pace;
+    use model::EffectsSpec;
+
+    fn session() -> Session {
+        let source =
+            Source::Sim { effects: EffectsSpec::lab(), seed: 9, clock: Clock::Stepped, demo: false, track: None };
+        let config = LinkConfig { source, legacy: None };
+        let mut s = Session::new(std::sync::Arc::new(|| {}));
+        s.attach(LinkHandle::stepped(config.clone()).unwrap(), config);
+        s.set_recordings_dir(std::env::temp_dir().join(format!("gs-exp-unit-{}", std::process::id())));
+        s.wait_for_robot(Pace::Stepped, Duration::from_secs(5));
+        s
+    }
+
+    /// Pumps the stepped robot until `done` holds (at most a few seconds of robot time).
+    fn pump_until(s: &mut Session, done: impl Fn(&Session) -> bool) {
+        for _ in 0..400 {
+            if done(s) {
+                return;
+            }
+            s.pump(Pace::Stepped);
+        }
+        panic!("the robot never got there: {:?}", s.store().params);
+    }
+
+    /// An abort leaves the robot still: 0 V, then references 0 on the run's motor (not the
+    /// 8 rad/s held before, which would spin the wheel straight back up); the other motor
+    /// keeps its reference; the old one goes back only when asked.
+    #[test]
+    fn an_abort_ends_with_references_zero_and_restoring_is_asked_for() {
+        let mut s = session();
+        s.send(Command::SetReference { motor: Motor::Both, rad_s: 8.0 });
+        pump_until(&mut s, |s| s.store().params.is_some_and(|p| p.reference_rad_s == [8.0, 8.0]));
+        s.start_experiment(Plan::new(plan::PlanKind::Ramp, 3.0), Motor::Left, None, None).unwrap();
+        for _ in 0..20 {
+            s.pump(Pace::Stepped);
+            s.poll_experiment();
+        }
+        s.abort_experiment();
+        let never = AtomicBool::new(false);
+        let outcome = s.run_experiment_to_end(Pace::Stepped, &never, |_| {}).unwrap();
+        assert!(!outcome.completed && outcome.restored, "{outcome:?}");
+        assert_eq!(outcome.references_rad_s, [0.0, 8.0]);
+        assert_eq!(outcome.held_rad_s, [8.0, 8.0]);
+        pump_until(&mut s, |s| s.store().params.is_some_and(|p| p.reference_rad_s == [0.0, 8.0]));
+        let note = s.experiment_note().unwrap_or_default().to_owned();
+        assert!(note.contains("references 0") && note.contains("motor 1 8.0 rad/s"), "{note}");
+        assert_eq!(s.restorable_references(), Some([8.0, 8.0]));
+        assert!(s.restore_references());
+        pump_until(&mut s, |s| s.store().params.is_some_and(|p| p.reference_rad_s == [8.0, 8.0]));
+        assert_eq!(s.restorable_references(), None, "restored once, nothing left to restore");
+        assert!(!s.restore_references());
+        let _ = std::fs::remove_dir_all(s.recordings_dir());
+    }
+
+    /// Typed outcomes (#22): a second start is refused as such, and the recording the run
+    /// made ends as a typed `Saved` the command line checks, not a sentence it parses.
+    #[test]
+    fn a_second_start_is_refused_and_the_recording_ends_typed() {
+        let mut s = session();
+        s.start_experiment(Plan::new(plan::PlanKind::Ramp, 2.0), Motor::Left, None, None).unwrap();
+        let again = s.start_experiment(Plan::new(plan::PlanKind::Ramp, 2.0), Motor::Left, None, None);
+        assert!(matches!(again, Err(Refusal::AlreadyRunning)), "{again:?}");
+        s.abort_experiment();
+        let never = AtomicBool::new(false);
+        s.run_experiment_to_end(Pace::Stepped, &never, |_| {}).unwrap();
+        match s.last_recording() {
+            Some(Ok(saved)) => {
+                assert!(saved.messages > 0 && saved.path.exists(), "{saved:?}");
+                assert_eq!(s.last_saved(), Some(saved.path.as_path()));
+            }
+            other => panic!("{other:?}"),
+        }
+        let _ = std::fs::remove_dir_all(s.recordings_dir());
+    }
+
+    /// The staircase moves on once a level is steady (after 1.5 s), so the run is shorter
+    /// than its 3 s-per-level bound, every level still held its minimum, and the end is safe.
+    #[test]
+    fn staircase_levels_end_once_steady_but_not_before_their_minimum() {
+        let mut s = session();
+        let plan = Plan::new(plan::PlanKind::Staircase, 3.0);
+        let bound_s = plan.duration_s;
+        s.start_experiment(plan, Motor::Left, None, None).unwrap();
+        let start = s.store().last_t_s();
+        let never = AtomicBool::new(false);
+        let outcome = s.run_experiment_to_end(Pace::Stepped, &never, |_| {}).unwrap();
+        assert!(outcome.completed && outcome.restored, "{outcome:?}");
+        let took_s = s.store().last_t_s() - start;
+        assert!(took_s < 0.9 * bound_s, "{took_s} s of at most {bound_s}");
+        // Level changes on the wire: every non-zero level lasted at least 1.5 s.
+        let u = s.store().series.trace(crate::store::Signal::Voltage(0)).values();
+        let t = &s.store().series.t_s;
+        let mut runs: Vec<(f32, f64)> = Vec::new();
+        for (k, v) in u.iter().enumerate() {
+            match runs.last_mut() {
+                Some((lv, len)) if lv == v => *len += t[k] - t[k.saturating_sub(1)],
+                _ => runs.push((*v, 0.0)),
+            }
+        }
+        // The plan's levels (multiples of 0.25 V), not the PI's output once the loop closed.
+        let levels: Vec<&(f32, f64)> = runs.iter().filter(|(v, _)| *v != 0.0 && (v * 4.0).fract() == 0.0).collect();
+        assert_eq!(levels.len(), 24, "12 levels each way: {runs:?}");
+        assert!(levels.iter().all(|(_, len)| *len >= plan::STAIR_MIN_HOLD_S - 0.05), "{levels:?}");
+        let _ = std::fs::remove_dir_all(s.recordings_dir());
+    }
 }

@@ -14,11 +14,13 @@ use crate::store::{LinkState, Store};
 mod analysis;
 mod commands;
 mod experiment;
+mod pump;
 mod recording;
 mod tune;
 
+pub use crate::store::{Answers, Awaited};
 pub use analysis::AnalysisRun;
-pub use commands::{Answers, Awaited};
+pub use pump::Pace;
 use tune::PendingPrediction;
 
 /// Everything one session holds. A new connection or a replay starts a new session: its own

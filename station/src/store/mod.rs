@@ -4,6 +4,7 @@
 //! pyramid), so an hour at 100 Hz is ~17 MB. The store is fed only through [`Store::ingest`],
 //! live or replayed alike.
 
+mod answers;
 pub mod decimate;
 mod history;
 pub mod line;
@@ -16,6 +17,7 @@ use protocol::legacy::LegacySample;
 use protocol::{Params, Sample, Status, Uplink};
 
 use crate::link::{Command, CommandEvent, Event, Failure, Inbound, Lifecycle};
+pub use answers::{Answers, Awaited};
 pub use decimate::{Columns, Trace, columns, decimate, decimate_columns, plan};
 pub use history::{CommandRecord, CommandState, History, Marker, MarkerKind, Moment};
 pub use line::{LineSeries, LineState};
