@@ -59,13 +59,13 @@ pub enum Cmd {
     /// Propose PI gains per motor, designed on the nonlinear model of this robot, with what
     /// they, the gains in use and a linear design are predicted to do. Sends nothing.
     Tune(TuneArgs),
-    /// Laps of line-following runs, found where odometry closes on itself, and each whole run
-    /// in the form of the lab's Table 7: duration, mean wheel speed ω̄, r·ω̄, distance r·ω̄·T
-    /// beside odometry's.
+    /// Laps of line-following runs — from the start line in the line byte, else the lap marks,
+    /// else where odometry closes on itself — and each whole run in the form of the lab's
+    /// Table 7: duration, mean wheel speed ω̄, r·ω̄, distance r·ω̄·T beside odometry's.
     Laps(LapsArgs),
     /// The measured frequency response from voltage to wheel speed (H1, Welch) with its
     /// coherence, 95 % band, −3 dB bandwidth and delay, from runs that excite the motor
-    /// (chirp, PRBS): `experiment --plan chirp|prbs` records them.
+    /// (chirp, PRBS, multisine): `experiment --plan chirp|prbs|multisine|frf-pair` records them.
     Frf(FrfArgs),
 }
 
@@ -280,8 +280,9 @@ pub struct SendArgs {
 pub struct ExperimentArgs {
     #[command(flatten)]
     pub source: SourceArgs,
-    /// staircase | ramp | prbs | chirp | step-response | lab (staircase, ramp and prbs).
-    #[arg(long, value_name = "PLAN")]
+    /// The plan: staircase, ramp, prbs, chirp, multisine, step-response, lab (staircase, ramp
+    /// and prbs) or frf-pair (the prbs at two amplitudes). `--preview` shows what each does.
+    #[arg(long, value_name = "PLAN", ignore_case = true, value_parser = super::values::plan_parser())]
     pub plan: PlanKind,
     /// Which motor: 1 (left), 2 (right) or both.
     #[arg(long, default_value = "both", value_parser = parse_motor)]

@@ -18,6 +18,9 @@ pub mod steps;
 pub mod tune;
 pub mod values;
 
+#[cfg(test)]
+mod doc_commands;
+
 pub use args::*;
 
 /// Parses the command line; returns the CLI and the raw matches (for argument order).

@@ -60,3 +60,11 @@ pub fn parse_mat_layout(s: &str) -> Result<protocol::legacy::Layout, String> {
     let s = if squashed == "w1,w2,line" { "w1,w2,_,_" } else { s };
     s.parse().map_err(|e| format!("“{s}”: {e}"))
 }
+
+/// `--plan`: one of [`PlanKind::ALL`](station::experiment::plan::PlanKind::ALL) by name, so
+/// `--help` lists every plan the runner knows, from the list itself.
+pub fn plan_parser() -> impl clap::builder::TypedValueParser<Value = station::experiment::plan::PlanKind> {
+    use clap::builder::TypedValueParser as _;
+    use station::experiment::plan::PlanKind;
+    clap::builder::PossibleValuesParser::new(PlanKind::ALL.map(PlanKind::name)).try_map(|s| s.parse::<PlanKind>())
+}
