@@ -6,6 +6,7 @@
 //! a [`session::Session`].
 
 pub mod analysis;
+pub mod compare;
 pub mod experiment;
 pub mod foxglove;
 pub mod line;

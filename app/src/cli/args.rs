@@ -67,6 +67,11 @@ pub enum Cmd {
     /// coherence, 95 % band, −3 dB bandwidth and delay, from runs that excite the motor
     /// (chirp, PRBS, multisine): `experiment --plan chirp|prbs|multisine|frf-pair` records them.
     Frf(FrfArgs),
+    /// Lay 2–8 runs over each other, aligned at an event (a reference step by default), with
+    /// each run's step metrics side by side and each difference from the first run with the
+    /// interval the true difference lies in. A run without the event is named with why; the
+    /// others are still compared.
+    Compare(CompareArgs),
 }
 
 /// How to read the lab's MATLAB files, wherever a recording is opened.
@@ -393,4 +398,29 @@ pub struct FrfArgs {
     /// Also write an HTML page with the Bode plots (magnitude with its band, phase, coherence).
     #[arg(long, value_name = "DIR")]
     pub report: Option<PathBuf>,
+}
+
+#[derive(Args, Debug, Clone)]
+pub struct CompareArgs {
+    /// Runs: MCAP recordings, the lab's MATLAB files, or CSV files; 1 to 8. `FILE@ALIGN`
+    /// aligns that run at its own event (`run.mcap@step:2`: a second part of one run).
+    #[arg(required = true, value_name = "FILE[@ALIGN]")]
+    pub files: Vec<String>,
+    /// Where the runs line up: step[:N] (the N-th reference change; in a run without
+    /// references the voltage leaving rest), trigger:TRACE>VALUE or trigger:TRACE<VALUE (the
+    /// first crossing of speed, reference, voltage or command), offset:S (a shift by hand).
+    #[arg(long, value_name = "step[:N]|trigger:TRACE>VALUE|offset:S", default_value = "step", value_parser = super::values::parse_align)]
+    pub align: station::compare::Align,
+    /// Which motor: 1 (left) or 2 (right).
+    #[arg(long, default_value = "1", value_name = "1|2", value_parser = super::values::parse_wheel)]
+    pub motor: protocol::Wheel,
+    #[command(flatten)]
+    pub mat: MatArgs,
+    /// Print the comparison as JSON instead of a table.
+    #[arg(long)]
+    pub json: bool,
+    /// Also write the aligned traces as CSV: t relative to the alignment, one column per run
+    /// and trace, named with its unit.
+    #[arg(long, value_name = "FILE")]
+    pub csv: Option<PathBuf>,
 }

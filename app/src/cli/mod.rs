@@ -7,6 +7,7 @@ use clap::{ArgMatches, CommandFactory, FromArgMatches};
 
 pub mod analyze;
 pub mod args;
+pub mod compare;
 pub mod experiment;
 pub mod files;
 pub mod frf;

@@ -68,3 +68,16 @@ pub fn plan_parser() -> impl clap::builder::TypedValueParser<Value = station::ex
     use station::experiment::plan::PlanKind;
     clap::builder::PossibleValuesParser::new(PlanKind::ALL.map(PlanKind::name)).try_map(|s| s.parse::<PlanKind>())
 }
+
+pub fn parse_align(s: &str) -> Result<station::compare::Align, String> {
+    s.parse().map_err(|e: station::compare::AlignError| e.to_string())
+}
+
+/// One wheel: 1 (left) or 2 (right); `both` is not one.
+pub fn parse_wheel(s: &str) -> Result<protocol::Wheel, String> {
+    match parse_motor(s)? {
+        Motor::Left => Ok(protocol::Wheel::Left),
+        Motor::Right => Ok(protocol::Wheel::Right),
+        Motor::Both => Err(format!("“{}”: one motor, 1 (left) or 2 (right), not both", s.trim())),
+    }
+}

@@ -4,6 +4,7 @@
 //! (`cargo test -p e2e-tests --test e2e recording::` runs one).
 
 mod analyze;
+mod compare_cli;
 mod cortex_m7;
 mod experiment;
 mod foxglove;

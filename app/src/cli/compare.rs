@@ -1,0 +1,151 @@
+//! `groundstation compare`: runs laid over each other at an event, their step metrics side by
+//! side, each difference from the first run with its interval; as a table or JSON, the aligned
+//! traces as CSV.
+
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+
+use anyhow::Context;
+use station::analysis::LoadOptions;
+use station::compare::{self, Align, Comparison, Interval, MAX_RUNS};
+
+use super::args::CompareArgs;
+
+/// `FILE@ALIGN` → the file and its own alignment; a name that exists as it is stays whole
+/// (a file may have an `@` in its name).
+fn split_spec(spec: &str) -> Result<(PathBuf, Option<Align>), String> {
+    if Path::new(spec).exists() {
+        return Ok((spec.into(), None));
+    }
+    match spec.rsplit_once('@') {
+        Some((file, align)) if !file.is_empty() => {
+            let a = align.parse::<Align>().map_err(|e| format!("{file}: {e}"))?;
+            Ok((file.into(), Some(a)))
+        }
+        _ => Ok((spec.into(), None)),
+    }
+}
+
+pub fn run(args: &CompareArgs) -> anyhow::Result<ExitCode> {
+    if args.files.len() > MAX_RUNS {
+        anyhow::bail!("{} runs given: a comparison lays at most {MAX_RUNS} over each other", args.files.len());
+    }
+    let mut paths = Vec::new();
+    let mut own = Vec::new();
+    for spec in &args.files {
+        let (p, a) = split_spec(spec).map_err(anyhow::Error::msg)?;
+        paths.push(p);
+        own.push(a);
+    }
+    let options = LoadOptions { mat_layout: args.mat.layout.clone(), ..LoadOptions::default() };
+    let mut inputs = Vec::new();
+    let mut kept_align = Vec::new();
+    let mut unreadable = Vec::new();
+    for (p, a) in paths.iter().zip(own) {
+        match compare::Input::load_with(p, &options) {
+            Ok(i) => {
+                inputs.push(i);
+                kept_align.push(a);
+            }
+            Err(e) => unreadable.push((p.display().to_string(), e.to_string())),
+        }
+    }
+    let c = compare::compare_each(&inputs, &kept_align, &args.align, args.motor);
+    if let Some(path) = &args.csv {
+        let traces = compare::export::aligned(&inputs, &c.runs, args.motor);
+        let mut f = std::io::BufWriter::new(
+            std::fs::File::create(path).with_context(|| format!("creating {}", path.display()))?,
+        );
+        compare::export::write_csv(&mut f, &traces, args.motor, model::PERIOD_S)
+            .and_then(|()| std::io::Write::flush(&mut f))
+            .with_context(|| format!("writing {}", path.display()))?;
+    }
+    if args.json {
+        print_json(&c, &unreadable)?;
+    } else {
+        print_table(&c);
+        for (file, why) in &unreadable {
+            eprintln!("{file}: not compared: {why}");
+        }
+    }
+    if inputs.is_empty() {
+        anyhow::bail!("no run could be read");
+    }
+    Ok(if unreadable.is_empty() { ExitCode::SUCCESS } else { ExitCode::FAILURE })
+}
+
+fn print_json(c: &Comparison, unreadable: &[(String, String)]) -> anyhow::Result<()> {
+    let mut v = serde_json::to_value(c)?;
+    v["unreadable"] = unreadable
+        .iter()
+        .map(|(file, reason)| serde_json::json!({ "file": file, "reason": reason }))
+        .collect::<Vec<_>>()
+        .into();
+    println!("{v}");
+    Ok(())
+}
+
+fn opt(x: Option<f64>, digits: usize) -> String {
+    x.map_or_else(|| "—".to_owned(), |v| format!("{v:.digits$}"))
+}
+
+/// "(+0.031 … +0.070)", an unbounded side said as such.
+fn interval(i: &Interval, digits: usize) -> String {
+    let side = |x: Option<f64>| x.map_or_else(|| "unbounded".to_owned(), |v| format!("{v:+.digits$}"));
+    match i {
+        [None, None] => "(unbounded: the noise is as wide as what it measures)".to_owned(),
+        [lo, hi] => format!("({} … {})", side(*lo), side(*hi)),
+    }
+}
+
+fn print_table(c: &Comparison) {
+    println!("Aligned at {} of motor {}.", c.align.spec, c.align.motor);
+    println!("run  t0 s     from → to rad/s   rise s  over %  settle s  steady err   IAE    peak cmd V  file");
+    for r in &c.runs {
+        let Some(m) = &r.metrics else {
+            let why = r.missing.as_deref().unwrap_or("no step measured after the alignment point");
+            println!("{:<3}  {:>7}  {why}  {}", r.label, opt(r.t0_s, 2), r.file);
+            continue;
+        };
+        println!(
+            "{:<3}  {:>7.2}  {:>6.2} → {:<6.2}  {:>7}  {:>6}  {:>8}  {:>10}  {:>6.3}  {:>10}  {}{}",
+            r.label,
+            r.t0_s.unwrap_or(f64::NAN),
+            m.from_rad_s,
+            m.to_rad_s,
+            opt(m.rise_s, 3),
+            opt(m.overshoot_percent, 1),
+            if m.settled { opt(m.settling_s, 3) } else { "never".to_owned() },
+            opt(m.steady_error_rad_s, 3),
+            m.iae,
+            opt(m.peak_command_v, 1),
+            r.file,
+            r.align.as_ref().map(|a| format!(" @{a}")).unwrap_or_default(),
+        );
+    }
+    let Some(first) = c.differences.first() else {
+        println!("No differences: fewer than two runs have a step measured at the alignment.");
+        return;
+    };
+    println!(
+        "Differences from {} (the true difference lies in the interval, given the encoder's counts and the noise; \
+         not the run-to-run spread: repeat a step to see that):",
+        first.against
+    );
+    for d in &c.differences {
+        let digits = if d.metric == "overshoot_percent" || d.metric == "peak_command_v" { 1 } else { 3 };
+        println!("  {}  {:<19} {:+.digits$}  {}", d.run, d.metric, d.value, interval(&d.interval, digits));
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_run_names_its_own_alignment_after_an_at() {
+        assert_eq!(split_spec("a.mcap").unwrap(), (PathBuf::from("a.mcap"), None));
+        assert_eq!(split_spec("a.mcap@step:2").unwrap(), (PathBuf::from("a.mcap"), Some(Align::Step { index: 2 })));
+        assert!(split_spec("a.mcap@wobble").unwrap_err().contains("not an alignment"));
+    }
+}

@@ -1,0 +1,93 @@
+//! The aligned traces of a comparison, on one time axis relative to the alignment point: what
+//! a plot draws and what `--csv` writes (one column per trace, named with its run and unit).
+
+use std::io::Write;
+
+use super::{ComparedRun, Input};
+
+/// One run's traces of one motor, on its own samples, `t` relative to its alignment point.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Aligned {
+    pub label: String,
+    pub t_rel_s: Vec<f64>,
+    pub speed_rad_s: Vec<f64>,
+    pub reference_rad_s: Vec<f64>,
+    pub voltage_v: Vec<f64>,
+}
+
+/// The runs that have an alignment point, shifted to it.
+pub fn aligned(inputs: &[Input], runs: &[ComparedRun], motor: protocol::Wheel) -> Vec<Aligned> {
+    let m = motor.index();
+    inputs
+        .iter()
+        .zip(runs)
+        .filter_map(|(input, run)| {
+            let t0 = run.t0_s?;
+            Some(Aligned {
+                label: run.label.clone(),
+                t_rel_s: input.t_s.iter().map(|t| t - t0).collect(),
+                speed_rad_s: input.speed_rad_s[m].clone(),
+                reference_rad_s: input.reference_rad_s[m].clone(),
+                voltage_v: input.voltage_v[m].clone(),
+            })
+        })
+        .collect()
+}
+
+/// The value of `xs` at the sample of `t` nearest `at`, if one lies within `half_dt`.
+fn at(t: &[f64], xs: &[f64], at: f64, half_dt: f64) -> Option<f64> {
+    let k = t.partition_point(|&x| x < at);
+    let near = [k.checked_sub(1), Some(k)]
+        .into_iter()
+        .flatten()
+        .filter(|&i| i < t.len() && i < xs.len())
+        .min_by(|&a, &b| (t[a] - at).abs().total_cmp(&(t[b] - at).abs()))?;
+    ((t[near] - at).abs() <= half_dt && xs[near].is_finite()).then_some(xs[near])
+}
+
+/// Writes the aligned traces as CSV: `t_rel_s`, then per run `A speed m1 [rad/s]`,
+/// `A reference m1 [rad/s]`, `A voltage m1 [V]`, on a grid of `dt_s` over every run's span;
+/// a cell is empty where the run has no sample within half a tick.
+pub fn write_csv(out: &mut impl Write, traces: &[Aligned], motor: protocol::Wheel, dt_s: f64) -> std::io::Result<()> {
+    let n = motor.number();
+    let mut header = vec!["t_rel_s".to_owned()];
+    for a in traces {
+        header.push(format!("{} speed m{n} [rad/s]", a.label));
+        header.push(format!("{} reference m{n} [rad/s]", a.label));
+        header.push(format!("{} voltage m{n} [V]", a.label));
+    }
+    writeln!(out, "{}", header.join(","))?;
+    let lo = traces.iter().filter_map(|a| a.t_rel_s.first().copied()).fold(f64::INFINITY, f64::min);
+    let hi = traces.iter().filter_map(|a| a.t_rel_s.last().copied()).fold(f64::NEG_INFINITY, f64::max);
+    if !(lo.is_finite() && hi.is_finite() && dt_s > 0.0) {
+        return Ok(());
+    }
+    // Grid points on multiples of dt from the alignment point, so t = 0 is a row.
+    let (first, last) = ((lo / dt_s).floor() as i64, (hi / dt_s).ceil() as i64);
+    let cell = |x: Option<f64>| x.map_or_else(String::new, |v| format!("{v}"));
+    for i in first..=last {
+        let t = i as f64 * dt_s;
+        let mut row = vec![format!("{t:.4}")];
+        for a in traces {
+            for xs in [&a.speed_rad_s, &a.reference_rad_s, &a.voltage_v] {
+                row.push(cell(at(&a.t_rel_s, xs, t, dt_s / 2.0)));
+            }
+        }
+        writeln!(out, "{}", row.join(","))?;
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_cell_takes_the_nearest_sample_within_half_a_tick() {
+        let t = [0.0, 0.01, 0.02];
+        let x = [1.0, 2.0, 3.0];
+        assert_eq!(at(&t, &x, 0.012, 0.005), Some(2.0));
+        assert_eq!(at(&t, &x, 0.035, 0.005), None);
+        assert_eq!(at(&t, &x, -0.004, 0.005), Some(1.0));
+    }
+}

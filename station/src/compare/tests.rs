@@ -1,0 +1,249 @@
+//! Comparisons on runs whose truth is known: the simulated lab robot (dead zone, ceiling,
+//! ripple, noise, encoder counts) in closed loop through the firmware's PI, the wheel's true
+//! motion kept beside what the encoder measured.
+
+use super::*;
+use model::{Pi, RobotConfig, SimRobot};
+
+/// A closed-loop run: references 0 until `step_at_s`, then `to` for 4 s, then half of it for
+/// 3 s; the measured run, and the same run with the wheel's true average speed over each tick
+/// in place of the encoder's.
+fn closed_loop(seed: u64, step_at_s: f64, to: f32, kp: f32, ki: f32, anti_windup: bool) -> (Input, Input) {
+    closed_loop_on(RobotConfig::lab(seed), step_at_s, to, kp, ki, anti_windup)
+}
+
+/// The fitted first-order robot on the encoder's counts, no ripple and no noise: a step can
+/// settle into the band of one count.
+fn smooth(seed: u64) -> RobotConfig {
+    let mut spec = model::EffectsSpec::none();
+    spec.set(model::Effect::Quantization, None);
+    RobotConfig::from_effects(&spec, seed)
+}
+
+fn closed_loop_on(config: RobotConfig, step_at_s: f64, to: f32, kp: f32, ki: f32, anti_windup: bool) -> (Input, Input) {
+    let seed = config.seed;
+    let mut robot = SimRobot::new(config);
+    let mut pi = [Pi::new(kp, ki), Pi::new(kp, ki)];
+    for p in &mut pi {
+        p.anti_windup = anti_windup;
+    }
+    let n = ((step_at_s + 7.0) / 0.01) as usize;
+    let mut measured = Input {
+        file: format!("seed{seed}").into(),
+        t_s: Vec::new(),
+        speed_rad_s: [Vec::new(), Vec::new()],
+        reference_rad_s: [Vec::new(), Vec::new()],
+        voltage_v: [Vec::new(), Vec::new()],
+        command_v: [Some(Vec::new()), Some(Vec::new())],
+        gains: Some(([kp; 2], [ki; 2], anti_windup)),
+        note: None,
+    };
+    let mut truth = measured.clone();
+    let mut u = [0.0f32; 2];
+    for k in 0..n {
+        let before = robot.true_angle_rad();
+        let w = robot.step(u);
+        let after = robot.true_angle_rad();
+        let t = (k + 1) as f64 * 0.01;
+        let r = if t < step_at_s - 1e-9 {
+            0.0
+        } else if t < step_at_s + 4.0 - 1e-9 {
+            to
+        } else {
+            to / 2.0
+        };
+        for m in 0..2 {
+            let out = pi[m].step(r, w[m], 0.01);
+            for (run, speed) in [(&mut measured, f64::from(w[m])), (&mut truth, (after[m] - before[m]) / 0.01)] {
+                run.speed_rad_s[m].push(speed);
+                run.reference_rad_s[m].push(f64::from(r));
+                run.voltage_v[m].push(f64::from(out.voltage_v));
+                if let Some(c) = &mut run.command_v[m] {
+                    c.push(f64::from(out.command_v));
+                }
+            }
+            u[m] = out.voltage_v;
+        }
+        measured.t_s.push(t);
+        truth.t_s.push(t);
+    }
+    (measured, truth)
+}
+
+fn step1() -> Align {
+    Align::Step { index: 1 }
+}
+
+/// Two runs whose first steps lie 1.37 s apart align within a tick, and each run's metrics
+/// are what `steps` measures on it.
+#[test]
+fn runs_align_at_their_first_step_and_the_table_is_steps_own() {
+    let (a, _) = closed_loop(1, 1.0, 8.0, 3.98, 10.0, true);
+    let (b, _) = closed_loop(2, 2.37, 8.0, 2.0, 5.0, true);
+    let c = compare(&[a.clone(), b.clone()], &step1(), Wheel::Left);
+    let (t_a, t_b) = (c.runs[0].t0_s.unwrap(), c.runs[1].t0_s.unwrap());
+    assert!(((t_b - t_a) - 1.37).abs() <= 0.01 + 1e-9, "{t_a} {t_b}");
+    for (input, run) in [&a, &b].into_iter().zip(&c.runs) {
+        let all = steps(&step_input(input, 0, &input.reference_rad_s[0]));
+        assert_eq!(run.metrics.as_ref(), all.first(), "{}", run.label);
+        assert_eq!(run.anchor, Some("reference step"));
+    }
+    // The second step (to half the speed) is `step:2`.
+    let c2 = compare(std::slice::from_ref(&a), &Align::Step { index: 2 }, Wheel::Left);
+    assert!((c2.runs[0].t0_s.unwrap() - 5.0).abs() < 0.011, "{:?}", c2.runs[0].t0_s);
+    assert_eq!(c2.runs[0].metrics.as_ref().unwrap().to_rad_s, 4.0);
+    // Kinds of difference: B against A for every metric both runs have.
+    assert!(c.differences.iter().all(|d| d.run == "B" && d.against == "A"));
+    assert!(c.differences.iter().any(|d| d.metric == "rise_s"));
+}
+
+/// Each difference's interval holds the difference of the wheels' true motion: 20 seeds of
+/// windup against anti-windup at a step into the clamp and of two gain sets on the lab robot,
+/// and of two gain sets on a smooth robot (where steps settle).
+#[test]
+fn each_difference_holds_the_true_one() {
+    let (mut held, mut total, mut bounded, mut settling) = (0, 0, 0, 0);
+    for seed in 0..20u64 {
+        for (kp_b, ki_b, aw_b, to, lab) in
+            [(3.98, 10.0, false, 11.0, true), (2.0, 5.0, true, 8.0, true), (2.0, 5.0, true, 6.0, false)]
+        {
+            let config = |s: u64| if lab { RobotConfig::lab(s) } else { smooth(s) };
+            let shift = 0.37 * (seed % 3) as f64;
+            let (a, ta) = closed_loop_on(config(100 + seed), 1.0, to, 3.98, 10.0, true);
+            let (b, tb) = closed_loop_on(config(200 + seed), 1.0 + shift, to, kp_b, ki_b, aw_b);
+            for wheel in Wheel::ALL {
+                let measured = compare(&[a.clone(), b.clone()], &step1(), wheel);
+                let truth = compare(&[ta.clone(), tb.clone()], &step1(), wheel);
+                for d in &measured.differences {
+                    let Some(t) = truth.differences.iter().find(|x| x.metric == d.metric) else { continue };
+                    total += 1;
+                    settling += usize::from(d.metric == "settling_s");
+                    let [lo, hi] = d.interval;
+                    if lo.is_some() && hi.is_some() {
+                        bounded += 1;
+                    }
+                    let inside = lo.is_none_or(|lo| t.value >= lo - 1e-9) && hi.is_none_or(|hi| t.value <= hi + 1e-9);
+                    if inside {
+                        held += 1;
+                    } else {
+                        println!(
+                            "seed {seed} {wheel:?} {}: true {:.4} in {:?}? measured {:.4}",
+                            d.metric, t.value, d.interval, d.value
+                        );
+                    }
+                }
+            }
+        }
+    }
+    println!(
+        "compare: {held}/{total} differences' intervals hold the true one ({bounded} bounded on both sides, \
+         {settling} settling times)"
+    );
+    assert!(total >= 600 && settling >= 20, "{total} {settling}");
+    assert!(held as f64 >= 0.95 * total as f64, "{held}/{total}");
+    assert!(bounded as f64 >= 0.5 * total as f64, "{bounded}/{total}: intervals this loose say nothing");
+}
+
+/// A run without references aligns at its voltage step and is measured against the level it
+/// reached; a run without the event asked for is named, and the others are still compared.
+#[test]
+fn an_open_loop_run_aligns_at_its_voltage_step_and_one_without_is_named() {
+    let mut robot = SimRobot::new(RobotConfig::lab(5));
+    let mut open = Input {
+        file: "open.mat".into(),
+        t_s: Vec::new(),
+        speed_rad_s: [Vec::new(), Vec::new()],
+        reference_rad_s: [Vec::new(), Vec::new()],
+        voltage_v: [Vec::new(), Vec::new()],
+        command_v: [None, None],
+        gains: None,
+        note: None,
+    };
+    for k in 0..600 {
+        let t = k as f64 * 0.01;
+        let v = if t >= 0.5 { 4.5 } else { 0.0 };
+        let w = robot.step([v, 0.0]);
+        open.t_s.push(t);
+        for (m, wm) in w.iter().enumerate() {
+            open.speed_rad_s[m].push(f64::from(*wm));
+            open.reference_rad_s[m].push(f64::NAN);
+            open.voltage_v[m].push(if m == 0 { f64::from(v) } else { 0.0 });
+        }
+    }
+    let (closed, _) = closed_loop(3, 1.0, 8.0, 3.98, 10.0, true);
+    let c = compare(&[open.clone(), closed], &step1(), Wheel::Left);
+    assert_eq!(c.runs[0].anchor, Some("voltage step (no references recorded)"));
+    assert!((c.runs[0].t0_s.unwrap() - 0.5).abs() < 1e-9);
+    let m = c.runs[0].metrics.as_ref().unwrap();
+    assert!((m.to_rad_s - 10.3).abs() < 1.0, "the lab's 4.5 V level: {m:?}");
+    assert!(m.rise_s.is_some());
+    // Motor 2 of the open-loop run never moves: named, and the closed run still measured.
+    let c = compare(&[open.clone(), closed_loop(4, 1.0, 8.0, 3.98, 10.0, true).0], &step1(), Wheel::Right);
+    assert!(c.runs[0].missing.as_deref().unwrap().contains("never leaves rest"), "{:?}", c.runs[0].missing);
+    assert!(c.runs[1].metrics.is_some());
+    assert!(c.differences.is_empty(), "one run measured: nothing to differ from");
+    // step:2 of a run without references says which alignments it takes.
+    let c = compare(&[open], &Align::Step { index: 2 }, Wheel::Left);
+    assert!(c.runs[0].missing.as_deref().unwrap().contains("only step:1"));
+}
+
+/// A trigger aligns at the crossing, an offset at the run's start plus it.
+#[test]
+fn triggers_and_offsets_align_where_they_say() {
+    let (a, _) = closed_loop(7, 1.0, 8.0, 3.98, 10.0, true);
+    let trig: Align = "trigger:speed>4".parse().unwrap();
+    let c = compare(std::slice::from_ref(&a), &trig, Wheel::Left);
+    let t0 = c.runs[0].t0_s.unwrap();
+    let k = a.t_s.iter().position(|&t| t == t0).unwrap();
+    assert!(a.speed_rad_s[0][k] > 4.0 && a.speed_rad_s[0][k - 1] <= 4.0);
+    let off = compare(std::slice::from_ref(&a), &"offset:2.5".parse().unwrap(), Wheel::Left);
+    assert!((off.runs[0].t0_s.unwrap() - (a.t_s[0] + 2.5)).abs() < 1e-12);
+    let never = compare(&[a], &"trigger:speed>50".parse().unwrap(), Wheel::Left);
+    assert_eq!(never.runs[0].missing.as_deref(), Some("its speed never goes above 50"));
+}
+
+/// The CSV has one column per trace, named with its run and unit, and t = 0 on a row.
+#[test]
+fn the_csv_lays_the_runs_on_one_axis() {
+    let (a, _) = closed_loop(8, 1.0, 8.0, 3.98, 10.0, true);
+    let (b, _) = closed_loop(9, 2.37, 8.0, 3.98, 10.0, true);
+    let inputs = [a, b];
+    let c = compare(&inputs, &step1(), Wheel::Left);
+    let traces = export::aligned(&inputs, &c.runs, Wheel::Left);
+    let mut out = Vec::new();
+    export::write_csv(&mut out, &traces, Wheel::Left, 0.01).unwrap();
+    let text = String::from_utf8(out).unwrap();
+    let mut lines = text.lines();
+    assert_eq!(
+        lines.next().unwrap(),
+        "t_rel_s,A speed m1 [rad/s],A reference m1 [rad/s],A voltage m1 [V],B speed m1 [rad/s],B reference m1 \
+         [rad/s],B voltage m1 [V]"
+    );
+    let zero = text.lines().find(|l| l.starts_with("0.0000,")).unwrap();
+    let cells: Vec<&str> = zero.split(',').collect();
+    assert_eq!((cells[2], cells[5]), ("8", "8"), "both references have just stepped at t = 0: {zero}");
+    let before = text.lines().find(|l| l.starts_with("-0.0100,")).unwrap();
+    let cells: Vec<&str> = before.split(',').collect();
+    assert_eq!((cells[2], cells[5]), ("0", "0"), "{before}");
+}
+
+/// A difference that is there is told: windup (no anti-windup) against anti-windup at a step
+/// into the clamp overshoots more and commands far more, and the intervals say so, not merely
+/// that the two might be the same.
+#[test]
+fn windup_is_told_apart_from_anti_windup() {
+    let mut told = [0usize; 2];
+    for seed in 0..20u64 {
+        let (a, _) = closed_loop(300 + seed, 1.0, 11.0, 3.98, 10.0, true);
+        let (b, _) = closed_loop(400 + seed, 1.0, 11.0, 3.98, 10.0, false);
+        let c = compare(&[a, b], &step1(), Wheel::Left);
+        for (i, metric) in ["overshoot_percent", "peak_command_v"].into_iter().enumerate() {
+            let d = c.differences.iter().find(|d| d.metric == metric).unwrap();
+            if d.interval[0].is_some_and(|lo| lo > 0.0) {
+                told[i] += 1;
+            }
+        }
+    }
+    println!("compare: windup's larger overshoot told in {}/20 seeds, its larger command in {}/20", told[0], told[1]);
+    assert!(told[0] >= 18 && told[1] >= 18, "{told:?}");
+}
