@@ -20,6 +20,7 @@ fn runs() -> Vec<RunData> {
                 reference_rad_s: [vec![f64::NAN; n], vec![f64::NAN; n]],
                 gains: None,
                 note: None,
+                layout: None,
                 line: Default::default(),
                 lap_marks: Vec::new(),
                 robot_excited: [false; 2],

@@ -12,8 +12,10 @@ use super::args::LapsArgs;
 #[derive(Debug, Serialize)]
 struct RunJson {
     file: String,
-    /// How the file was read (a MAT file's layout and why), where it says.
+    /// A MAT file's layout, as its code (`w1,w2,r1,r2`); `null` for the station's own files.
     layout: Option<String>,
+    /// How the file was read and why that layout, where it says.
+    layout_note: Option<String>,
     #[serde(flatten)]
     whole: RunFigures,
     /// How the laps were found: `start_line`, `marks` or `odometry`.
@@ -40,7 +42,8 @@ pub fn run(args: &LapsArgs) -> anyhow::Result<()> {
         let (laps_from, found) = laps::laps_of(&run.t_s, w, Some(v), &run.line, &run.lap_marks);
         runs.push(RunJson {
             file: file.display().to_string(),
-            layout: run.note.clone(),
+            layout: run.layout.clone(),
+            layout_note: run.note.clone(),
             whole: laps::whole_run(&run.t_s, w),
             laps_from,
             effective_track: laps::effective_track_width(&found, laps_from),
@@ -60,7 +63,7 @@ pub fn run(args: &LapsArgs) -> anyhow::Result<()> {
 fn print_run(r: &RunJson) {
     let w = &r.whole;
     println!("{}", r.file);
-    if let Some(how) = &r.layout {
+    if let Some(how) = &r.layout_note {
         println!("  {how}");
     }
     println!(

@@ -35,6 +35,8 @@ pub struct RunData {
     pub gains: Option<([f32; 2], [f32; 2], bool)>,
     /// What was wrong with the file but did not stop the analysis.
     pub note: Option<String>,
+    /// A MATLAB file's layout, as its code (`w1,w2,r1,r2`); `None` for the station's own files.
+    pub layout: Option<String>,
     /// Protocol v3: the line follower's ticks (empty where the run has none).
     pub line: crate::store::LineSeries,
     /// The student's lap marks (the `L` key), session times.
@@ -237,6 +239,7 @@ fn load_mcap(path: &Path, mat_layout: Option<&protocol::legacy::Layout>) -> Resu
     if let Some(how) = info.imported {
         run.add_note(format!("read {how}"));
     }
+    run.layout = info.layout;
     Ok(run)
 }
 
@@ -255,6 +258,7 @@ impl RunData {
             reference_rad_s: [col(Signal::Reference(0)), col(Signal::Reference(1))],
             gains: store.params.map(|p| (p.kp, p.ki, p.anti_windup)),
             note,
+            layout: None,
             line: store.line.series.since(s.t_s.get(from).copied().unwrap_or(f64::INFINITY)),
             lap_marks: store.lap_marks(),
             frequency_responses: store.frequency_responses.clone(),
@@ -345,6 +349,7 @@ fn load_csv(path: &Path) -> Result<RunData, AnalysisError> {
         reference_rad_s: [r1, r2],
         gains: None,
         note: None,
+        layout: None,
         line: Default::default(),
         lap_marks: Vec::new(),
         robot_excited: [false; 2],

@@ -39,6 +39,8 @@ pub struct Messages {
     pub damage: Option<String>,
     /// For a MATLAB file: what was made of it, and how.
     pub import_note: Option<String>,
+    /// For a MATLAB file: the layout its rows were read with, as its code (`w1,w2,r1,r2`).
+    pub import_layout: Option<String>,
 }
 
 /// The messages of a file one at a time, in file order, stopping at the first damage: a
@@ -52,6 +54,8 @@ pub struct MessageStream {
     pub damage: Option<String>,
     /// For a file that was not an MCAP (a MATLAB file): what was made of it, and how.
     pub import_note: Option<String>,
+    /// For a MATLAB file: the layout its rows were read with, as its code.
+    pub import_layout: Option<String>,
 }
 
 impl std::fmt::Debug for MessageStream {
@@ -100,13 +104,24 @@ impl MessageStream {
                 rest.join(", ")
             ));
         }
-        Ok(MessageStream::over(path, Box::new(std::io::Cursor::new(bytes)), true, Some(note)))
+        let code = layout.map_or_else(|| super::mat::guess_layout(run).0.to_string(), ToString::to_string);
+        let mut stream = MessageStream::over(path, Box::new(std::io::Cursor::new(bytes)), true, Some(note));
+        stream.import_layout = Some(code);
+        Ok(stream)
     }
 
     fn over(path: &Path, r: Box<dyn Read + Send>, ends_with_magic: bool, import_note: Option<String>) -> Self {
         let options = LinearReaderOptions::default().with_record_length_limit(RECORD_LENGTH_LIMIT);
         let reader = mcap::io::MessageReader::new_with_options(r, options);
-        MessageStream { path: path.to_owned(), reader, ends_with_magic, any: false, damage: None, import_note }
+        MessageStream {
+            path: path.to_owned(),
+            reader,
+            ends_with_magic,
+            any: false,
+            damage: None,
+            import_note,
+            import_layout: None,
+        }
     }
 
     /// The file ended with a footer and read cleanly to it (meaningful once exhausted).
@@ -176,7 +191,13 @@ pub fn read_messages(path: &Path) -> Result<Messages, RecordError> {
 pub fn read_messages_with(path: &Path, mat_layout: Option<&protocol::legacy::Layout>) -> Result<Messages, RecordError> {
     let mut stream = MessageStream::open_with(path, mat_layout)?;
     let messages: Vec<RawMessage> = stream.by_ref().collect();
-    Ok(Messages { messages, complete: stream.complete(), damage: stream.damage, import_note: stream.import_note })
+    Ok(Messages {
+        messages,
+        complete: stream.complete(),
+        damage: stream.damage,
+        import_note: stream.import_note,
+        import_layout: stream.import_layout,
+    })
 }
 
 fn file_ends_with_magic(file: &mut File) -> bool {
@@ -213,6 +234,9 @@ pub struct Info {
     /// For a MATLAB file: which run and layout were read, and why that layout.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub imported: Option<String>,
+    /// For a MATLAB file: the layout its rows were read with, as its code (`w1,w2,u1,u2`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub layout: Option<String>,
 }
 
 /// Summarises a recording; a damaged one is summarised up to its damage.
@@ -242,6 +266,7 @@ pub fn info_with(path: &Path, mat_layout: Option<&protocol::legacy::Layout>) -> 
         recovered_messages: if m.complete { 0 } else { m.messages.len() as u64 },
         damage: m.damage,
         imported: m.import_note,
+        layout: m.import_layout,
     };
     Ok((info, store))
 }

@@ -49,6 +49,7 @@ fn as_run(samples: &[Sample]) -> RunData {
         reference_rad_s: [col(&|s| s.reference_rad_s[0]), col(&|s| s.reference_rad_s[1])],
         gains: Some(([3.98, 3.6], [10.0, 6.9], false)),
         note: None,
+        layout: None,
         line: Default::default(),
         lap_marks: Vec::new(),
         robot_excited: [false; 2],

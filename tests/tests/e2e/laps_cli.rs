@@ -34,6 +34,7 @@ fn a_steady_turn_gives_a_lap_a_period_and_the_whole_run_in_table_7s_form() {
     for key in [
         "file",
         "layout",
+        "layout_note",
         "duration_s",
         "mean_wheel_speed_rad_s",
         "mean_speed_m_s",

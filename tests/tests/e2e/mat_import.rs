@@ -115,6 +115,12 @@ fn references_without_voltages_are_rebuilt_with_the_firmware_pi_and_analysed() {
     let note = from_mat["runs"][0]["note"].as_str().unwrap();
     assert!(note.contains("rebuilt from its references and speeds with the firmware's PI"), "{note}");
     assert!(note.contains("kp 3.98, ki 10"), "{note}");
+    // `laps --json` gives the layout as its bare code, and how it was read in a field of its own.
+    let out = ok(station().arg("laps").arg(&mat).arg("--json").output().unwrap());
+    let laps: Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(laps["runs"][0]["layout"], "w1,w2,r1,r2", "{laps}");
+    let how = laps["runs"][0]["layout_note"].as_str().unwrap();
+    assert!(how.contains("layout w1,w2,r1,r2") && how.contains("laps_r.mat"), "{how}");
     let motors = |v: &Value| v["baseline"]["motors"].as_array().unwrap().clone();
     let (a, b) = (motors(&from_mat), motors(&original));
     assert_eq!(a.len(), 2);
