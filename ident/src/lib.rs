@@ -235,6 +235,18 @@ pub fn analyse_motor(motor: usize, runs: &[Series]) -> Option<MotorAnalysis> {
         ));
     }
     let considered = considered(motor, &findings, &undecided, &rejected, &coverage, floor_rad_s);
+    // One truth: the undecided are exactly the effects whose verdict is undecided (a borderline
+    // rejection among them), so a list and the verdicts can never disagree.
+    let undecided: Vec<Undecided> = considered
+        .iter()
+        .filter(|c| c.verdict == Verdict::Undecided)
+        .map(|c| Undecided {
+            effect: c.effect,
+            motor,
+            reason: c.reason.clone(),
+            suggestion: c.suggestion.clone().unwrap_or_default(),
+        })
+        .collect();
     let disagreements = disagreements(&runs, floor_rad_s)
         .into_iter()
         .map(|d| Disagreement { runs: d.runs.map(|r| kept[r]), ..d })

@@ -65,7 +65,28 @@ fn record_and_analyze(name: &str, sim_args: &[&str], seconds: u32) -> (Value, St
     assert!(ok.success());
     let (code, stdout, stderr) = analyze(&[&file], true);
     assert_eq!(code, 0, "{stderr}");
-    (serde_json::from_str(&stdout).unwrap(), stdout)
+    let json: Value = serde_json::from_str(&stdout).unwrap();
+    one_truth(&json);
+    (json, stdout)
+}
+
+/// `undecided` lists exactly the effects `considered` gives the verdict undecided, per motor:
+/// one truth, two views of it.
+fn one_truth(json: &Value) {
+    let pairs = |key: &str, pick: &dyn Fn(&Value) -> bool| -> Vec<(String, u64)> {
+        let mut v: Vec<(String, u64)> = json[key]
+            .as_array()
+            .unwrap()
+            .iter()
+            .filter(|e| pick(e))
+            .map(|e| (e["effect"].as_str().unwrap().to_owned(), e["motor"].as_u64().unwrap()))
+            .collect();
+        v.sort();
+        v
+    };
+    let undecided = pairs("undecided", &|_| true);
+    let considered = pairs("considered", &|e| e["verdict"] == "undecided");
+    assert_eq!(undecided, considered, "undecided against the undecided verdicts in considered");
 }
 
 fn findings_of(json: &Value, motor: u64) -> Vec<String> {
