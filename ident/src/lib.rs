@@ -24,6 +24,7 @@
 extern crate alloc;
 
 pub mod closed_loop;
+mod data;
 pub mod experiment;
 pub mod findings;
 pub mod fit;
@@ -38,6 +39,7 @@ use alloc::format;
 use alloc::string::String;
 use alloc::vec::Vec;
 
+pub use data::{Finding, HeldOut, MotorAnalysis, Residuals, Statistic, Undecided};
 pub use findings::Coverage;
 pub use fit::Term;
 use fit::{fit as fit_model, fit_baseline};
@@ -49,121 +51,6 @@ use verdicts::{considered, one_speed_lookalike};
 
 /// Runs the candidates are ranked on.
 const SCREEN_RUNS: usize = 4;
-
-/// The models fitted without one held-out part, and where that part is: for scoring anything
-/// else (the closed loop, the residuals) on data the models did not see.
-#[derive(Debug, Clone, PartialEq)]
-pub struct HeldOut {
-    /// Index into the runs given to [`analyse_motor`].
-    pub run: usize,
-    pub segment: Segment,
-    pub baseline: MotorModel,
-    pub extended: MotorModel,
-}
-
-/// A named effect with its parameters, their intervals, evidence, and the validation fit it
-/// was worth.
-#[derive(Debug, Clone, PartialEq)]
-pub struct Finding {
-    /// Catalogue name (`dead_zone`, …, `quantization`; `periodic_disturbance` for the look-alike).
-    pub effect: &'static str,
-    pub parameters: Vec<(&'static str, f64)>,
-    /// 95 % interval of each parameter, in the order of `parameters`.
-    pub intervals: Vec<(&'static str, [f64; 2])>,
-    /// One plain sentence, with the interval.
-    pub evidence: String,
-    /// Held-out fit without and with the term; `None` where no held-out part moves enough to score.
-    pub fit_before_percent: Option<f64>,
-    pub fit_after_percent: Option<f64>,
-    /// Why the term was accepted. `None` for quantization, which is read off the data.
-    pub statistic: Option<Statistic>,
-}
-
-/// The evidence behind a finding.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Statistic {
-    /// How far the term lowered BIC counted with the effective sample size.
-    pub delta_bic: f64,
-    /// The effective sample size of the residuals the BIC was counted with.
-    pub effective_samples: f64,
-    pub folds_improved: usize,
-    pub folds: usize,
-    /// One-sided t of the held-out improvement across folds.
-    pub t: f64,
-    /// RMS of what the term explains on held-out data, and the resolution floor it beat.
-    pub explained_rms_rad_s: f64,
-    pub floor_rad_s: f64,
-}
-
-/// An effect the runs could neither confirm nor rule out, and what would decide it.
-#[derive(Debug, Clone, PartialEq)]
-pub struct Undecided {
-    pub effect: &'static str,
-    /// 0 = motor 1 (left).
-    pub motor: usize,
-    pub reason: String,
-    pub suggestion: String,
-}
-
-/// Residual diagnostics of a model on its validation data.
-#[derive(Debug, Clone, PartialEq)]
-pub struct Residuals {
-    /// Share of autocorrelation lags 1..=25 outside the 99 % bound.
-    pub autocorrelation_outside: f64,
-    /// Share of input cross-correlation lags 0..=25 outside the 99 % bound.
-    pub cross_correlation_outside: f64,
-    pub ljung_box_q: f64,
-    pub ljung_box_rejects_white: bool,
-    /// Residual amplitude (rad/s) per ripple order against wheel angle, orders 1..=8.
-    pub angle_spectrum: Vec<(f64, f64)>,
-    /// Residual amplitude (rad/s) per frequency in time, 0.1..=10 Hz: a peak here that the
-    /// angle spectrum lacks is a vibration, not the wheel.
-    pub time_spectrum: Vec<(f64, f64)>,
-    pub rms_rad_s: f64,
-}
-
-/// Everything found about one motor.
-#[derive(Debug, Clone, PartialEq)]
-pub struct MotorAnalysis {
-    /// 0 = motor 1 (left).
-    pub motor: usize,
-    pub validation: Validation,
-    pub baseline: MotorModel,
-    /// Mean held-out fit; `None` when no held-out part moves enough to be scored.
-    pub baseline_fit_percent: Option<f64>,
-    /// The lab's tangent-method estimate on the first run's steps, where it has steps.
-    pub tangent: Option<MotorModel>,
-    pub findings: Vec<Finding>,
-    pub undecided: Vec<Undecided>,
-    /// Every effect of the catalogue (and the look-alike vibration) with its verdict.
-    pub considered: Vec<Considered>,
-    /// Runs that held the same voltage and settled at clearly different speeds: the robot
-    /// changed between them (battery, load, another session), which no single model fits.
-    pub disagreements: Vec<Disagreement>,
-    pub extended: MotorModel,
-    pub terms: Vec<Term>,
-    pub extended_fit_percent: Option<f64>,
-    /// Why there is no fit figure, when there is none.
-    pub unscored: Option<String>,
-    /// The same models' fit on the data they were fitted on (mean over the runs that move
-    /// enough to score): the figure a least-squares fit in MATLAB or SciPy shows. Reported
-    /// beside the held-out figure, never instead of it.
-    pub baseline_in_sample_percent: Option<f64>,
-    pub extended_in_sample_percent: Option<f64>,
-    /// Why the held-out figure is well below the in-sample one, when it is.
-    pub fit_gap: Option<String>,
-    /// Per held-out part: baseline and extended fit (`None`: not scored).
-    pub fold_fits: Vec<(Option<f64>, Option<f64>)>,
-    /// Per held-out part, the models fitted without it.
-    pub held_out: Vec<HeldOut>,
-    /// The smallest RMS speed error the measurement resolves, rad/s.
-    pub floor_rad_s: f64,
-    /// What the baseline's residuals are worth in independent samples, and how many there are.
-    pub effective_samples: f64,
-    pub samples: usize,
-    pub residuals_before: Residuals,
-    pub residuals_after: Residuals,
-}
 
 fn mean(v: &[f64]) -> f64 {
     if v.is_empty() { 0.0 } else { v.iter().sum::<f64>() / v.len() as f64 }
@@ -217,36 +104,8 @@ pub fn analyse_motor(motor: usize, runs: &[Series]) -> Option<MotorAnalysis> {
         select::Context { motor, all: &all, sample: &sample, folds: &folds, floor_rad_s, coverage: coverage.clone() };
     let chosen = select::select_terms(&context, &baseline, &baseline_folds);
     let extended_fit = mean_fit(&chosen.folds);
-    let rejected = chosen.rejected;
-    let (terms, model, mut findings, mut undecided) = (chosen.terms, chosen.model, chosen.findings, chosen.undecided);
-    if let Some(q) = lattice {
-        findings.push(quantization_finding(motor, q, extended_fit));
-    }
-    one_speed_lookalike(motor, &runs, &mut findings, &mut undecided);
-    if !terms.contains(&Term::DirectionAsymmetry)
-        && !coverage.both_directions()
-        && !undecided.iter().any(|u| u.effect == Term::DirectionAsymmetry.name())
-    {
-        undecided.push(select::undecided_for(
-            Term::DirectionAsymmetry,
-            motor,
-            findings::unpinned(Term::DirectionAsymmetry, &model, &coverage).unwrap_or_default(),
-            &coverage,
-        ));
-    }
-    let considered = considered(motor, &findings, &undecided, &rejected, &coverage, floor_rad_s);
-    // One truth: the undecided are exactly the effects whose verdict is undecided (a borderline
-    // rejection among them), so a list and the verdicts can never disagree.
-    let undecided: Vec<Undecided> = considered
-        .iter()
-        .filter(|c| c.verdict == Verdict::Undecided)
-        .map(|c| Undecided {
-            effect: c.effect,
-            motor,
-            reason: c.reason.clone(),
-            suggestion: c.suggestion.clone().unwrap_or_default(),
-        })
-        .collect();
+    let (findings, undecided, considered) = verdicts_of(&context, &runs, &chosen, lattice, extended_fit);
+    let (terms, model) = (chosen.terms.clone(), chosen.model.clone());
     let disagreements = disagreements(&runs, floor_rad_s)
         .into_iter()
         .map(|d| Disagreement { runs: d.runs.map(|r| kept[r]), ..d })
@@ -256,26 +115,7 @@ pub fn analyse_motor(motor: usize, runs: &[Series]) -> Option<MotorAnalysis> {
     let baseline_fit = mean_fit(&baseline_folds);
     let baseline_in_sample = in_sample_fit(&baseline, &all, floor_rad_s);
     let extended_in_sample = in_sample_fit(&model, &all, floor_rad_s);
-    let moving_test = folds
-        .iter()
-        .flat_map(|f| &f.test)
-        .any(|&(_, s, seg)| folds::scoreable(&s.speed_rad_s[seg.start..seg.end], floor_rad_s));
-    let in_sample_note = baseline_in_sample
-        .map_or(String::new(), |b| format!("; fitted on all of it, the baseline follows it at {b:.1} % in-sample"));
-    let unscored = baseline_fit.is_none().then(|| {
-        if moving_test {
-            format!(
-                "no held-out part can be scored: the part that moves (the start of the run) was predicted by models \
-                 fitted only on parts that hold one level, which pin no time constant, so a held-out figure would judge \
-                 the split, not the model{in_sample_note}"
-            )
-        } else {
-            format!(
-                "no held-out part moves enough to score a model (a steady state or a single level): the fit figures are \
-                 left out, the findings rest on the held-out error{in_sample_note}"
-            )
-        }
-    });
+    let unscored = baseline_fit.is_none().then(|| unscored(&folds, floor_rad_s, baseline_in_sample));
     let fit_gap = fit_gap(baseline_fit, baseline_in_sample, validation);
     let (s0, seg0) = folds.first().and_then(|f| f.test.first()).map_or((&runs[0], whole(&runs[0])), |t| (t.1, t.2));
     let (b0, e0) = held_out.first().map_or((&baseline, &model), |h| (&h.baseline, &h.extended));
@@ -304,6 +144,69 @@ pub fn analyse_motor(motor: usize, runs: &[Series]) -> Option<MotorAnalysis> {
         effective_samples,
         samples,
     })
+}
+
+/// The findings (the lattice and the one-speed look-alike among them), the undecided and every
+/// effect's verdict. The undecided are exactly the effects whose verdict is undecided (a
+/// borderline rejection among them), so the list and the verdicts can never disagree.
+fn verdicts_of(
+    ctx: &select::Context<'_, '_>,
+    runs: &[Series],
+    chosen: &select::Chosen,
+    lattice: Option<f64>,
+    extended_fit: Option<f64>,
+) -> (Vec<Finding>, Vec<Undecided>, Vec<Considered>) {
+    let (motor, coverage) = (ctx.motor, &ctx.coverage);
+    let (mut findings, mut undecided) = (chosen.findings.clone(), chosen.undecided.clone());
+    if let Some(q) = lattice {
+        findings.push(quantization_finding(motor, q, extended_fit));
+    }
+    one_speed_lookalike(motor, runs, &mut findings, &mut undecided);
+    if !chosen.terms.contains(&Term::DirectionAsymmetry)
+        && !coverage.both_directions()
+        && !undecided.iter().any(|u| u.effect == Term::DirectionAsymmetry.name())
+    {
+        undecided.push(verdicts::undecided_for(
+            Term::DirectionAsymmetry,
+            motor,
+            findings::unpinned(Term::DirectionAsymmetry, &chosen.model, coverage).unwrap_or_default(),
+            coverage,
+        ));
+    }
+    let considered = considered(motor, &findings, &undecided, &chosen.rejected, coverage, ctx.floor_rad_s);
+    let undecided = considered
+        .iter()
+        .filter(|c| c.verdict == Verdict::Undecided)
+        .map(|c| Undecided {
+            effect: c.effect,
+            motor,
+            reason: c.reason.clone(),
+            suggestion: c.suggestion.clone().unwrap_or_default(),
+        })
+        .collect();
+    (findings, undecided, considered)
+}
+
+/// Why no held-out part was scored.
+fn unscored(folds: &[folds::Fold<'_>], floor_rad_s: f64, baseline_in_sample: Option<f64>) -> String {
+    let moving_test = folds
+        .iter()
+        .flat_map(|f| &f.test)
+        .any(|&(_, s, seg)| folds::scoreable(&s.speed_rad_s[seg.start..seg.end], floor_rad_s));
+    let in_sample_note = baseline_in_sample
+        .map_or(String::new(), |b| format!("; fitted on all of it, the baseline follows it at {b:.1} % in-sample"));
+    if moving_test {
+        format!(
+            "no held-out part can be scored: the part that moves (the start of the run) was predicted by models \
+             fitted only on parts that hold one level, which pin no time constant, so a held-out figure would judge \
+             the split, not the model{in_sample_note}"
+        )
+    } else {
+        format!(
+            "no held-out part moves enough to score a model (a steady state or a single level): the fit figures are \
+             left out, the findings rest on the held-out error{in_sample_note}"
+        )
+    }
 }
 
 /// Points by which a held-out figure may fall short of the in-sample one before it is explained.

@@ -3,6 +3,7 @@
 //! held-out improvement above the resolution floor, parameters the runs pin down, and
 //! intervals that exclude "no effect".
 
+use crate::verdicts::undecided_for;
 use alloc::string::String;
 use alloc::vec::Vec;
 
@@ -172,10 +173,6 @@ fn screen(model: &MotorModel, group: &[Term], with: &[Term], data: &Data<'_>, ev
         })
         .min_by(|a, b| a.0.total_cmp(&b.0))
         .map_or(start, |(_, m)| m)
-}
-
-pub fn undecided_for(t: Term, motor: usize, reason: String, c: &Coverage) -> Undecided {
-    Undecided { effect: t.name(), motor, reason, suggestion: findings::suggestion(t, motor + 1, c) }
 }
 
 /// What became of one candidate: the terms it adds to the model, with a finding for each the

@@ -176,6 +176,11 @@ pub(crate) fn one_speed_lookalike(
     }
 }
 
+/// `t` on `motor` undecided for `reason`, with the experiment that would decide it.
+pub fn undecided_for(t: Term, motor: usize, reason: String, c: &Coverage) -> Undecided {
+    Undecided { effect: t.name(), motor, reason, suggestion: findings::suggestion(t, motor + 1, c) }
+}
+
 /// Every term's verdict, in catalogue order, then quantization: named from the findings,
 /// undecided from the undecided list, otherwise not seen with the test it failed.
 pub(crate) fn considered(
