@@ -9,9 +9,9 @@ use std::path::{Path, PathBuf};
 use protocol::Wheel;
 use serde::Serialize;
 
+use super::figure::{BASELINE, EXTENDED, Figure, MEASURED, escape, swatch};
 use super::frf::{self, COHERENCE_LIMIT, FrfPoint, ModelPoint};
 use super::plot::{Axes, Trace};
-use super::report::{BASELINE, EXTENDED, Figure, MEASURED, escape, swatch};
 use super::{AnalysisError, Report, RunData};
 
 /// Up to the Nyquist limit's fifth: the 10 ms tick resolves no more.
@@ -155,7 +155,7 @@ pub fn swing(f: &MotorFrf) -> Option<String> {
 fn gain_figure(dir: &Path, motor: u8) -> Figure<'_> {
     Figure {
         dir,
-        motor: usize::from(motor),
+        motor: if motor == 2 { protocol::Wheel::Right } else { protocol::Wheel::Left },
         size: (900, 300),
         units: ("log10 Hz", "dB"),
         axes: Axes { x: "log10 frequency [Hz]", y: "gain [dB re 1 rad/s/V]" },

@@ -48,7 +48,7 @@ pub fn simulated_response(
     let sims: Vec<(Vec<f64>, Vec<f64>)> = runs
         .iter()
         .filter_map(|r| super::series(r, motor))
-        .map(|s| (s.voltage_v.clone(), super::report::predicted(model, &s)))
+        .map(|s| (s.voltage_v.clone(), super::simulate::predicted(model, &s)))
         .collect();
     let Some(dt_s) = runs.iter().find_map(super::RunData::dt_s) else { return Vec::new() };
     let pairs: Vec<(&[f64], &[f64])> = sims.iter().map(|(u, y)| (u.as_slice(), y.as_slice())).collect();

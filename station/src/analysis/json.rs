@@ -110,6 +110,28 @@ struct ConsideredJson<'a> {
     statistic: ConsideredStatisticJson,
 }
 
+impl<'a> From<&'a ident::Undecided> for UndecidedJson<'a> {
+    fn from(u: &'a ident::Undecided) -> Self {
+        UndecidedJson { effect: u.effect, motor: wheel_of(u.motor), reason: &u.reason, suggestion: &u.suggestion }
+    }
+}
+
+impl<'a> From<&'a ident::Considered> for ConsideredJson<'a> {
+    fn from(c: &'a ident::Considered) -> Self {
+        ConsideredJson {
+            effect: c.effect,
+            motor: wheel_of(c.motor),
+            verdict: c.verdict.name(),
+            reason: &c.reason,
+            suggestion: &c.suggestion,
+            statistic: ConsideredStatisticJson {
+                explained_rms_rad_s: c.explained_rms_rad_s,
+                floor_rad_s: c.floor_rad_s,
+            },
+        }
+    }
+}
+
 #[derive(Debug, Serialize)]
 struct ConsideredStatisticJson {
     explained_rms_rad_s: Option<f64>,
@@ -244,31 +266,8 @@ impl Report {
             validation: self.validation(),
             baseline: BaselineJson { model: "foptd", motors: motors.iter().map(baseline).collect() },
             findings: motors.iter().flat_map(findings).collect(),
-            undecided: motors
-                .iter()
-                .flat_map(|a| a.undecided.iter())
-                .map(|u| UndecidedJson {
-                    effect: u.effect,
-                    motor: wheel_of(u.motor),
-                    reason: &u.reason,
-                    suggestion: &u.suggestion,
-                })
-                .collect(),
-            considered: motors
-                .iter()
-                .flat_map(|a| a.considered.iter())
-                .map(|c| ConsideredJson {
-                    effect: c.effect,
-                    motor: wheel_of(c.motor),
-                    verdict: c.verdict.name(),
-                    reason: &c.reason,
-                    suggestion: &c.suggestion,
-                    statistic: ConsideredStatisticJson {
-                        explained_rms_rad_s: c.explained_rms_rad_s,
-                        floor_rad_s: c.floor_rad_s,
-                    },
-                })
-                .collect(),
+            undecided: motors.iter().flat_map(|a| a.undecided.iter()).map(UndecidedJson::from).collect(),
+            considered: motors.iter().flat_map(|a| a.considered.iter()).map(ConsideredJson::from).collect(),
             disagreements: motors
                 .iter()
                 .flat_map(|a| {

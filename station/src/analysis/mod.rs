@@ -3,6 +3,7 @@
 //! The maths is `ident`; this gathers runs, adds the closed-loop check, and reports.
 
 pub mod bode;
+mod figure;
 pub mod frf;
 mod json;
 pub mod laps;
@@ -10,6 +11,7 @@ pub mod load;
 pub mod plot;
 pub mod report;
 pub mod session;
+pub mod simulate;
 pub mod spectrum;
 pub mod steps;
 pub mod tune;

@@ -5,80 +5,19 @@
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
-use ident::{MotorAnalysis, MotorModel, Segment, Series, sim};
+use ident::MotorAnalysis;
 
-use super::plot::{Axes, Extent, Trace, lines};
+use super::figure::{BASELINE, EXTENDED, Figure, MEASURED, escape, swatch};
+use super::plot::{Axes, Trace};
+use super::simulate::predicted;
 use super::{AnalysisError, Report, series};
 
-pub(crate) const MEASURED: [u8; 3] = [120, 120, 120];
-pub(crate) const BASELINE: [u8; 3] = [230, 120, 20];
-pub(crate) const EXTENDED: [u8; 3] = [30, 110, 200];
 /// Samples per Welch segment of the report's Bode plots: `frf`'s default.
 const BODE_SEGMENT: usize = 512;
 
-pub(crate) fn escape(s: &str) -> String {
-    s.replace('&', "&amp;").replace('<', "&lt;").replace('>', "&gt;").replace('"', "&quot;")
-}
-
-pub(crate) fn swatch(rgb: [u8; 3], label: &str) -> String {
-    format!("<span class=sw style=\"background:rgb({},{},{})\"></span>{}", rgb[0], rgb[1], rgb[2], escape(label))
-}
-
-fn caption(e: &Extent, x_unit: &str, y_unit: &str) -> String {
-    format!(
-        "x {:.3}…{:.3} {x_unit}, y {:.3}…{:.3} {y_unit}; grid every {} {x_unit} and {} {y_unit}",
-        e.x.0, e.x.1, e.y.0, e.y.1, e.grid.0, e.grid.1
-    )
-}
-
-/// The model's simulated output on a whole run (ripple phases fitted to the run).
-pub(crate) fn predicted(m: &MotorModel, s: &Series) -> Vec<f64> {
-    let r = sim::residual(m, s, Segment { start: 0, end: s.len() }, false, &mut Vec::new());
-    s.speed_rad_s.iter().zip(&r).map(|(y, e)| y - e).collect()
-}
-
-fn write_png(dir: &Path, name: &str, png: &[u8]) -> Result<(), AnalysisError> {
-    let path = dir.join(name);
-    std::fs::write(&path, png).map_err(|source| AnalysisError::Write { path, source })
-}
-
-/// One plot of a motor: drawn, saved as `motor{N}_{name}.png`, and linked with its caption.
-#[derive(Debug, Clone, Copy)]
-pub(crate) struct Figure<'a> {
-    pub(crate) dir: &'a Path,
-    pub(crate) motor: usize,
-    pub(crate) size: (u32, u32),
-    /// x and y units, for the caption.
-    pub(crate) units: (&'a str, &'a str),
-    /// The axes' names with their units.
-    pub(crate) axes: Axes<'a>,
-}
-
-impl Figure<'_> {
-    pub(crate) fn write(
-        &self,
-        out: &mut String,
-        name: &str,
-        alt: &str,
-        traces: &[Trace<'_>],
-        legend: &str,
-    ) -> Result<(), AnalysisError> {
-        let Some((png, e)) = lines(traces, self.size.0, self.size.1, self.axes) else { return Ok(()) };
-        let file = format!("motor{}_{name}.png", self.motor);
-        write_png(self.dir, &file, &png)?;
-        let _ = writeln!(
-            out,
-            "<figure><img src=\"{file}\" alt=\"motor {}: {alt}\"><figcaption>{legend} &mdash; {}</figcaption></figure>",
-            self.motor,
-            caption(&e, self.units.0, self.units.1)
-        );
-        Ok(())
-    }
-}
-
 fn motor_section(out: &mut String, dir: &Path, report: &Report, a: &MotorAnalysis) -> Result<(), AnalysisError> {
-    let n = a.motor + 1;
-    let _ = writeln!(out, "<h2>{}</h2>", super::tune::wheel_of(a.motor).label().replacen('m', "M", 1));
+    let wheel = super::tune::wheel_of(a.motor);
+    let _ = writeln!(out, "<h2>{}</h2>", wheel.label().replacen('m', "M", 1));
     let Some((run, s)) = report.runs.iter().find_map(|r| series(r, a.motor).map(|s| (r, s))) else {
         return Ok(());
     };
@@ -98,7 +37,7 @@ fn motor_section(out: &mut String, dir: &Path, report: &Report, a: &MotorAnalysi
         swatch(EXTENDED, &format!("extended (fit {})", super::percent(a.extended_fit_percent)))
     );
     let axes = Axes { x: "t [s]", y: "speed [rad/s]" };
-    let figure = Figure { dir, motor: n, size: (900, 320), units: ("s", "rad/s"), axes };
+    let figure = Figure { dir, motor: wheel, size: (900, 320), units: ("s", "rad/s"), axes };
     figure.write(out, "fit", "measured and simulated speed", &fits, &legend)?;
 
     let rb: Vec<f64> = s.speed_rad_s.iter().zip(&base).map(|(y, p)| y - p).collect();

@@ -4,7 +4,7 @@
 
 use std::sync::mpsc::{Receiver, TryRecvError, sync_channel};
 
-use super::report::predicted;
+use super::simulate::predicted;
 use super::{Report, RunData, analyse, series};
 use crate::link::Waker;
 use crate::store::Store;
