@@ -181,6 +181,15 @@ pub fn send(args: &SendArgs, matches: &ArgMatches) -> anyhow::Result<i32> {
         bail!("the link went quiet with {unanswered} writes unanswered");
     }
 
+    failures += read_back(&mut session, &commands, args.json);
+    session.close();
+    Ok(if failures == 0 { 0 } else { 1 })
+}
+
+/// Says the robot's read-back after the batch (its `Params`, and its `LineParams` when the
+/// batch wrote to the line follower); how many of them never came.
+fn read_back(session: &mut Session, commands: &[Command], json: bool) -> u64 {
+    let mut failures = 0;
     // After the last answer, a moment more for the Params that follows it.
     let params_before = session.store().history.params.len();
     let settle = Instant::now() + Duration::from_millis(300);
@@ -189,7 +198,7 @@ pub fn send(args: &SendArgs, matches: &ArgMatches) -> anyhow::Result<i32> {
     }
     match session.store().params {
         Some(p) => out(
-            args.json,
+            json,
             &Event::params(&p),
             format!(
                 "read-back: motor 1 kp {} ki {} reference {} rad/s · motor 2 kp {} ki {} reference {} rad/s · anti-windup {} · pending {}",
@@ -212,7 +221,7 @@ pub fn send(args: &SendArgs, matches: &ArgMatches) -> anyhow::Result<i32> {
     // The line follower's read-back is said when the batch wrote to it, as `Params` is always.
     match session.store().line.params.filter(|_| line_written) {
         Some(l) => out(
-            args.json,
+            json,
             &Event::LineParams { following: l.following, base_speed_rad_s: num(l.base_speed_rad_s), k: num(l.k) },
             format!(
                 "line follower: {} · base speed {} rad/s · K {}",
@@ -227,6 +236,5 @@ pub fn send(args: &SendArgs, matches: &ArgMatches) -> anyhow::Result<i32> {
         }
         None => {}
     }
-    session.close();
-    Ok(if failures == 0 { 0 } else { 1 })
+    failures
 }
