@@ -394,33 +394,37 @@ pub fn unpinned(t: Term, m: &MotorModel, c: &Coverage) -> Option<String> {
                 c.dt_s * 1000.0
             )
         }),
-        Term::DeadZone => {
-            // A threshold is seen where the voltage dwells on both sides of it (the wheel
-            // stays put below, creeps above), or extrapolated from steady levels at two or more
-            // voltages above it (the static curve's intercept, as the lab found it). One level
-            // pins no line: the threshold then trades against the gain and the ceiling.
-            let th = m.breakaway_v;
-            let levels = c.levels_above(th);
-            (!c.dwells_around(th) && levels.len() < 2).then(|| {
-                let w = (0.5 * th).max(MIN_BAND_V);
-                let seen = match levels.first() {
-                    Some(Level { voltage_v: v, speed_rad_s: speed, .. }) => {
-                        format!("only one steady level above it ({speed:.1} rad/s at {v:.2} V), and a line through one level has no intercept")
-                    }
-                    None => String::from("no steady level above it to extrapolate from"),
-                };
-                format!(
-                    "no run dwells at a voltage on both sides of the fitted threshold ({th:.2} V: {} held samples \
-                     between {:.2} and {th:.2} V, {} above), and {seen}, so the threshold is not pinned",
-                    c.held_between(th - w, th),
-                    (th - w).max(0.0),
-                    c.held_between(th, th + w),
-                )
-            })
-        }
+        Term::DeadZone => unpinned_threshold(m, c),
         // A drift on runs too short for it shows as an interval holding 0 (then undecided).
         Term::SpeedRipple | Term::TimeRipple | Term::GainDrift => None,
     }
+}
+
+/// Why a fitted breakaway is not pinned: no dwell on both sides of it, and fewer than two
+/// steady levels above it to extrapolate from.
+fn unpinned_threshold(m: &MotorModel, c: &Coverage) -> Option<String> {
+    // A threshold is seen where the voltage dwells on both sides of it (the wheel
+    // stays put below, creeps above), or extrapolated from steady levels at two or more
+    // voltages above it (the static curve's intercept, as the lab found it). One level
+    // pins no line: the threshold then trades against the gain and the ceiling.
+    let th = m.breakaway_v;
+    let levels = c.levels_above(th);
+    (!c.dwells_around(th) && levels.len() < 2).then(|| {
+            let w = (0.5 * th).max(MIN_BAND_V);
+            let seen = match levels.first() {
+                Some(Level { voltage_v: v, speed_rad_s: speed, .. }) => {
+                    format!("only one steady level above it ({speed:.1} rad/s at {v:.2} V), and a line through one level has no intercept")
+                }
+                None => String::from("no steady level above it to extrapolate from"),
+            };
+            format!(
+                "no run dwells at a voltage on both sides of the fitted threshold ({th:.2} V: {} held samples \
+                 between {:.2} and {th:.2} V, {} above), and {seen}, so the threshold is not pinned",
+                c.held_between(th - w, th),
+                (th - w).max(0.0),
+                c.held_between(th, th + w),
+            )
+        })
 }
 
 /// The experiment that would decide `t` on motor `n` (1-based).

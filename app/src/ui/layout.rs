@@ -154,28 +154,7 @@ impl StationApp {
                     GainsState { params: moment.params.as_ref(), recent: &moment.commands, enabled: can_command };
                 intents.extend(gains::gains_ui(ui, &mut self.gains, &state));
                 ui.separator();
-                // The line follower, for a robot that speaks v3 or a session that has its ticks.
-                let v3 = store.robot.as_ref().is_some_and(|r| r.protocol >= 3);
-                let has_line = !store.line.series.is_empty() || store.line.params.is_some();
-                // Open from the start for a robot on a track, or a session that followed a line.
-                let open_line = !store.line.series.is_empty() || on_track;
-                if v3 || has_line {
-                    let state = line::LineState {
-                        params: store.line.params,
-                        now: at.map_or_else(
-                            || store.line.series.t_s.last().and_then(|&t| store.line.series.at(t)),
-                            |t| store.line.series.at(t),
-                        ),
-                        series: &store.line.series,
-                        at_t_s: at,
-                        recent: &moment.commands,
-                        enabled: can_command,
-                    };
-                    egui::CollapsingHeader::new("Line follower").default_open(open_line).show(ui, |ui| {
-                        intents.extend(line::line_ui(ui, &mut self.line, &state));
-                    });
-                    ui.separator();
-                }
+                intents.extend(line_section(ui, &mut self.line, store, &moment, at, can_command, on_track));
                 let tune_state = tune::TuneState {
                     motors: self.session.analysis().outcome().map(|o| o.report.motors.as_slice()),
                     params: store.params.as_ref(),
@@ -246,4 +225,40 @@ impl StationApp {
         });
         intents
     }
+}
+
+/// The line follower, for a robot that speaks v3 or a session that has its ticks; open from
+/// the start for a robot on a track, or a session that followed a line.
+fn line_section(
+    ui: &mut egui::Ui,
+    form: &mut line::LineForm,
+    store: &station::store::Store,
+    moment: &station::store::Moment,
+    at: Option<f64>,
+    can_command: bool,
+    on_track: bool,
+) -> Vec<Intent> {
+    let v3 = store.robot.as_ref().is_some_and(|r| r.protocol >= 3);
+    let has_line = !store.line.series.is_empty() || store.line.params.is_some();
+    if !(v3 || has_line) {
+        return Vec::new();
+    }
+    let open_line = !store.line.series.is_empty() || on_track;
+    let state = line::LineState {
+        params: store.line.params,
+        now: at.map_or_else(
+            || store.line.series.t_s.last().and_then(|&t| store.line.series.at(t)),
+            |t| store.line.series.at(t),
+        ),
+        series: &store.line.series,
+        at_t_s: at,
+        recent: &moment.commands,
+        enabled: can_command,
+    };
+    let mut intents = Vec::new();
+    egui::CollapsingHeader::new("Line follower").default_open(open_line).show(ui, |ui| {
+        intents.extend(line::line_ui(ui, form, &state));
+    });
+    ui.separator();
+    intents
 }

@@ -83,21 +83,7 @@ pub fn path_ui(ui: &mut Ui, store: &Store, view: &mut PathView, until_t_s: Optio
         protocol::contract::WHEEL_RADIUS_M,
         protocol::contract::TRACK_M
     ));
-    // Laps that say the robot turns with another track width: their path beside the raw one.
-    let others = store.line.series.t_s.len() + store.lap_marks().len();
-    let width = view
-        .width
-        .get(store.series.len(), others, || station::analysis::laps::track_width_of_store(store))
-        .clone()
-        .filter(|w| w.differs);
-    if let Some(w) = &width {
-        ui.small(format!("track width: {}", w.verdict));
-    }
-    let corrected: Vec<Pose> = match (&width, track) {
-        (Some(w), Some(t)) => on_track(odometry::of_store_with(store, until_t_s, w.effective_m), t),
-        (Some(w), None) => odometry::of_store_with(store, until_t_s, w.effective_m),
-        (None, _) => Vec::new(),
-    };
+    let (width, corrected) = corrected_path(ui, store, view, until_t_s, track);
     let step = poses.len().div_ceil(MAX_POINTS).max(1);
     let thin: Vec<&Pose> = poses.iter().step_by(step).chain(poses.last()).collect();
     let speed_of = |p: &Pose| {
@@ -148,6 +134,32 @@ pub fn path_ui(ui: &mut Ui, store: &Store, view: &mut PathView, until_t_s: Optio
             }
         },
     );
+}
+
+/// Laps that say the robot turns with another track width: that width, said, and the path
+/// odometry gives with it (drawn beside the raw one).
+fn corrected_path(
+    ui: &mut Ui,
+    store: &Store,
+    view: &mut PathView,
+    until_t_s: Option<f64>,
+    track: Option<&Track>,
+) -> (Option<station::analysis::laps::TrackWidth>, Vec<Pose>) {
+    let others = store.line.series.t_s.len() + store.lap_marks().len();
+    let width = view
+        .width
+        .get(store.series.len(), others, || station::analysis::laps::track_width_of_store(store))
+        .clone()
+        .filter(|w| w.differs);
+    if let Some(w) = &width {
+        ui.small(format!("track width: {}", w.verdict));
+    }
+    let corrected: Vec<Pose> = match (&width, track) {
+        (Some(w), Some(t)) => on_track(odometry::of_store_with(store, until_t_s, w.effective_m), t),
+        (Some(w), None) => odometry::of_store_with(store, until_t_s, w.effective_m),
+        (None, _) => Vec::new(),
+    };
+    (width, corrected)
 }
 
 /// The view's title row: the colouring and where the robot is now, how far it drove.

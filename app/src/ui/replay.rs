@@ -25,6 +25,35 @@ pub fn readout(store: &Store, t_s: f64) -> String {
     out
 }
 
+/// Previous change, Next change and the jump-to list: where the user asked to jump, if anywhere.
+fn jump_controls(ui: &mut Ui, timeline: &Timeline, store: &Store) -> Option<f64> {
+    let mut jumped = None;
+    if ui.button("Previous change").clicked()
+        && let Some(m) = timeline.neighbour(&store.markers, false)
+    {
+        jumped = Some(m.t_s);
+    }
+    if ui.button("Next change").clicked()
+        && let Some(m) = timeline.neighbour(&store.markers, true)
+    {
+        jumped = Some(m.t_s);
+    }
+    let jump_label = ui.label("jump to").id;
+    let mut jump = None;
+    egui::ComboBox::from_id_salt("replay_jump")
+        .selected_text(format!("{} changes", store.markers.iter().filter(|m| is_jump_target(m)).count()))
+        .show_ui(ui, |ui| {
+            for m in store.markers.iter().filter(|m| is_jump_target(m)) {
+                if ui.selectable_label(false, format!("{:8.2} s  {}", m.t_s, m.kind.describe())).clicked() {
+                    jump = Some(m.t_s);
+                }
+            }
+        })
+        .response
+        .labelled_by(jump_label);
+    jump.or(jumped)
+}
+
 /// The timeline row; returns true when the user moved the cursor (a jump or a seek), so the
 /// plots follow it again even if they were zoomed or dragged elsewhere.
 pub fn timeline_ui(ui: &mut Ui, timeline: &mut Timeline, store: &Store, window_s: f64) -> bool {
@@ -48,30 +77,7 @@ pub fn timeline_ui(ui: &mut Ui, timeline: &mut Timeline, store: &Store, window_s
             })
             .response
             .labelled_by(speed_label);
-        if ui.button("Previous change").clicked()
-            && let Some(m) = timeline.neighbour(&store.markers, false)
-        {
-            jumped = Some(m.t_s);
-        }
-        if ui.button("Next change").clicked()
-            && let Some(m) = timeline.neighbour(&store.markers, true)
-        {
-            jumped = Some(m.t_s);
-        }
-        let jump_label = ui.label("jump to").id;
-        let mut jump = None;
-        egui::ComboBox::from_id_salt("replay_jump")
-            .selected_text(format!("{} changes", store.markers.iter().filter(|m| is_jump_target(m)).count()))
-            .show_ui(ui, |ui| {
-                for m in store.markers.iter().filter(|m| is_jump_target(m)) {
-                    if ui.selectable_label(false, format!("{:8.2} s  {}", m.t_s, m.kind.describe())).clicked() {
-                        jump = Some(m.t_s);
-                    }
-                }
-            })
-            .response
-            .labelled_by(jump_label);
-        if let Some(t) = jump {
+        if let Some(t) = jump_controls(ui, timeline, store) {
             jumped = Some(t);
         }
         if let Some(t) = jumped {

@@ -454,16 +454,23 @@ fn motor_section(out: &mut String, dir: &Path, m: &MotorFrf) -> Result<(), Analy
         ],
         "Phase, unwrapped from the lowest frequency up",
     )?;
+    coherence_figure(out, &figure, &x, &coherence)?;
+    Ok(())
+}
+
+/// The coherence against its limit, under the Bode plots.
+fn coherence_figure(out: &mut String, figure: &Figure<'_>, x: &[f64], coherence: &[f64]) -> Result<(), AnalysisError> {
+    let f_axis = "log10 frequency [Hz]";
     let limit = vec![COHERENCE_LIMIT; x.len()];
     let figure =
-        Figure { size: (900, 200), units: ("log10 Hz", ""), axes: Axes { x: f_axis, y: "coherence" }, ..figure };
+        Figure { size: (900, 200), units: ("log10 Hz", ""), axes: Axes { x: f_axis, y: "coherence" }, ..*figure };
     figure.write(
         out,
         "coherence",
         "coherence",
         &[
-            Trace { x: &x, y: &limit, rgb: BASELINE, width: 1.0, label: "limit" },
-            Trace { x: &x, y: &coherence, rgb: MEASURED, width: 2.0, label: "coherence" },
+            Trace { x, y: &limit, rgb: BASELINE, width: 1.0, label: "limit" },
+            Trace { x, y: coherence, rgb: MEASURED, width: 2.0, label: "coherence" },
         ],
         &format!("Coherence: below the limit of {COHERENCE_LIMIT} a point is flagged"),
     )?;

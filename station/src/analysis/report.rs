@@ -55,6 +55,26 @@ fn motor_section(out: &mut String, dir: &Path, report: &Report, a: &MotorAnalysi
         &format!("Simulation error: {before_after}"),
     )?;
 
+    spectra(out, &figure, a, &before_after)?;
+    let b = &a.baseline;
+    let _ = writeln!(
+        out,
+        "<p>Baseline: gain {:.3} rad/s/V, T {:.3} s, delay {:.0} ms. Residuals {:.3} rad/s rms, {}.</p>",
+        b.gain_rad_s_per_v,
+        b.time_constant_s,
+        b.delay_s * 1000.0,
+        a.residuals_before.rms_rad_s,
+        if a.residuals_before.ljung_box_rejects_white {
+            "not white (Ljung–Box, 99 %)"
+        } else {
+            "white (Ljung–Box, 99 %)"
+        }
+    );
+    Ok(())
+}
+
+/// The residual spectra before and after, against wheel angle and in time.
+fn spectra(out: &mut String, figure: &Figure<'_>, a: &MotorAnalysis, before_after: &str) -> Result<(), AnalysisError> {
     let spectra = [
         (
             "angle_spectrum",
@@ -80,7 +100,7 @@ fn motor_section(out: &mut String, dir: &Path, report: &Report, a: &MotorAnalysi
         let (yb, ya): (Vec<f64>, Vec<f64>) =
             (before.iter().map(|p| p.1).collect(), after.iter().map(|p| p.1).collect());
         let axes = Axes { x: x_axis, y: "amplitude [rad/s]" };
-        let figure = Figure { size: (450, 260), units: (unit, "rad/s"), axes, ..figure };
+        let figure = Figure { size: (450, 260), units: (unit, "rad/s"), axes, ..*figure };
         figure.write(
             out,
             name,
@@ -92,21 +112,33 @@ fn motor_section(out: &mut String, dir: &Path, report: &Report, a: &MotorAnalysi
             &format!("Residual amplitude {per}, held-out data: {before_after}"),
         )?;
     }
-    let b = &a.baseline;
-    let _ = writeln!(
-        out,
-        "<p>Baseline: gain {:.3} rad/s/V, T {:.3} s, delay {:.0} ms. Residuals {:.3} rad/s rms, {}.</p>",
-        b.gain_rad_s_per_v,
-        b.time_constant_s,
-        b.delay_s * 1000.0,
-        a.residuals_before.rms_rad_s,
-        if a.residuals_before.ljung_box_rejects_white {
-            "not white (Ljung–Box, 99 %)"
-        } else {
-            "white (Ljung–Box, 99 %)"
-        }
-    );
     Ok(())
+}
+
+/// Every effect of the catalogue gets a verdict: what the findings do not name is listed here.
+fn verdicts_table(out: &mut String, report: &Report) {
+    let rest: Vec<&ident::Considered> =
+        report.motors.iter().flat_map(|a| &a.considered).filter(|c| c.verdict != ident::Verdict::Named).collect();
+    if !rest.is_empty() {
+        let _ = writeln!(
+            out,
+            "<h2>Undecided and not seen</h2><p>Every other effect of the catalogue: undecided where these runs can \
+             neither confirm nor rule it out (with the experiment that would decide it), not seen where a test rules \
+             it out.</p><table><tr><th>motor</th><th>effect</th><th>verdict</th><th>why</th><th>to decide</th></tr>"
+        );
+        for c in rest {
+            let _ = writeln!(
+                out,
+                "<tr><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td></tr>",
+                c.motor + 1,
+                c.effect,
+                c.verdict.name(),
+                escape(&c.reason),
+                escape(c.suggestion.as_deref().unwrap_or(""))
+            );
+        }
+        let _ = writeln!(out, "</table>");
+    }
 }
 
 /// Writes `dir/index.html` and its PNGs; returns the page's path.
@@ -152,29 +184,7 @@ pub fn write(report: &Report, dir: &Path) -> Result<PathBuf, AnalysisError> {
         }
     }
     let _ = writeln!(out, "</table>");
-    // Every effect of the catalogue gets a verdict: what is not named above is listed here.
-    let rest: Vec<&ident::Considered> =
-        report.motors.iter().flat_map(|a| &a.considered).filter(|c| c.verdict != ident::Verdict::Named).collect();
-    if !rest.is_empty() {
-        let _ = writeln!(
-            out,
-            "<h2>Undecided and not seen</h2><p>Every other effect of the catalogue: undecided where these runs can \
-             neither confirm nor rule it out (with the experiment that would decide it), not seen where a test rules \
-             it out.</p><table><tr><th>motor</th><th>effect</th><th>verdict</th><th>why</th><th>to decide</th></tr>"
-        );
-        for c in rest {
-            let _ = writeln!(
-                out,
-                "<tr><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td></tr>",
-                c.motor + 1,
-                c.effect,
-                c.verdict.name(),
-                escape(&c.reason),
-                escape(c.suggestion.as_deref().unwrap_or(""))
-            );
-        }
-        let _ = writeln!(out, "</table>");
-    }
+    verdicts_table(&mut out, report);
     for a in &report.motors {
         motor_section(&mut out, dir, report, a)?;
     }
