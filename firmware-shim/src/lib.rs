@@ -24,9 +24,14 @@ pub use keypad::{KeyOutcome, Keypad};
 pub use line::LineFollower;
 pub use model::pi::{Pi, PiOutput};
 
-// The PI (from `model`, pure math with no wire format in it) clamps with its own constant; the
-// contract's clamp is the protocol's. They must be one number, or the build stops here.
+// `model` is pure maths with no wire format in it, so it writes the robot's facts itself; the
+// contract's are the protocol's. Each pair must be one number, or the build stops here (this
+// crate is the one that depends on both).
 const _: () = assert!(model::pi::MAX_VOLTAGE_V == protocol::MAX_VOLTAGE_V);
+const _: () = assert!(model::COUNTS_PER_REV == protocol::contract::COUNTS_PER_REV);
+const _: () = assert!((model::PERIOD_S * 1e6 + 0.5) as u32 == protocol::PERIOD_US);
+const _: () = assert!(model::track::WHEEL_RADIUS_M == protocol::contract::WHEEL_RADIUS_M);
+const _: () = assert!(model::track::TRACK_WIDTH_M == protocol::contract::TRACK_M);
 
 /// On the robot the C firmware links this crate as a staticlib, which must bring its own panic
 /// handler. Nothing in the shim panics on input; this only satisfies the linker.

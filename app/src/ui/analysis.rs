@@ -154,7 +154,7 @@ pub fn analysis_ui(ui: &mut Ui, view: &mut AnalysisView, state: &AnalysisRun, sa
                 analysis::percent(a.extended_fit_percent),
                 analysis::in_sample_text(a.extended_in_sample_percent)
             ));
-            if let Some(ov) = o.overlays.iter().find(|x| x.motor == a.motor) {
+            if let Some(ov) = o.overlays.iter().find(|x| x.motor.index() == a.motor) {
                 let m = a.motor.min(1);
                 ui.horizontal(|ui| {
                     ui.small("Wheel: scroll the page · Ctrl+wheel: zoom · drag: pan · double-click: reset");

@@ -89,7 +89,7 @@ fn motor(runs: &[RunData], fitted: Option<&Report>, wheel: Wheel, dt_s: f64, seg
     let hz: Vec<f64> = f.points.iter().map(|p| p.hz).collect();
     let models = fitted.and_then(|r| r.motors.iter().find(|a| a.motor == m).map(|a| (r, a))).map(|(r, a)| Models {
         baseline: frf::foptd_response(&a.baseline, &hz),
-        extended: frf::simulated_response(&a.extended, &r.runs, m, segment, MAX_HZ),
+        extended: frf::simulated_response(&a.extended, &r.runs, super::tune::wheel_of(m), segment, MAX_HZ),
         terms: a.terms.iter().map(|t| t.name().to_owned()).collect(),
     });
     // References recorded, or a voltage that moves on most samples as a controller's does

@@ -41,13 +41,13 @@ pub fn foptd_response(m: &ident::MotorModel, hz: &[f64]) -> Vec<ModelPoint> {
 pub fn simulated_response(
     model: &ident::MotorModel,
     runs: &[super::RunData],
-    motor: usize,
+    motor: protocol::Wheel,
     segment: usize,
     max_hz: f64,
 ) -> Vec<ModelPoint> {
     let sims: Vec<(Vec<f64>, Vec<f64>)> = runs
         .iter()
-        .filter_map(|r| super::series(r, motor))
+        .filter_map(|r| super::series(r, motor.index()))
         .map(|s| (s.voltage_v.clone(), super::simulate::predicted(model, &s)))
         .collect();
     let Some(dt_s) = runs.iter().find_map(super::RunData::dt_s) else { return Vec::new() };

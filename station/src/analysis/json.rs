@@ -295,7 +295,7 @@ impl Report {
                 .closed_loop
                 .iter()
                 .map(|c| ClosedLoopJson {
-                    motor: wheel_of(c.motor),
+                    motor: c.motor,
                     baseline_fit_percent: c.baseline_fit_percent,
                     extended_fit_percent: c.extended_fit_percent,
                 })

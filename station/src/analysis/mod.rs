@@ -32,7 +32,7 @@ pub const FIRMWARE_GAINS: ([f32; 2], [f32; 2], bool) =
 /// Closed-loop check of one motor: reference → PI → model against the measured speed.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ClosedLoopFit {
-    pub motor: usize,
+    pub motor: protocol::Wheel,
     /// `None` when no held-out part moves enough to be scored.
     pub baseline_fit_percent: Option<f64>,
     pub extended_fit_percent: Option<f64>,
@@ -124,7 +124,11 @@ fn closed_loop_fit(runs: &[RunData], a: &MotorAnalysis) -> Option<ClosedLoopFit>
         n += 1;
     }
     let mean = |x: f64| (n > 0).then(|| x / f64::from(n));
-    any.then(|| ClosedLoopFit { motor: a.motor, baseline_fit_percent: mean(base), extended_fit_percent: mean(ext) })
+    any.then(|| ClosedLoopFit {
+        motor: tune::wheel_of(a.motor),
+        baseline_fit_percent: mean(base),
+        extended_fit_percent: mean(ext),
+    })
 }
 
 /// `" (97.1 % in-sample)"` beside a held-out figure, or nothing.
@@ -233,7 +237,7 @@ impl Report {
             let _ = writeln!(
                 out,
                 "\nMotor {} in closed loop (reference -> PI -> model): baseline fit {}, extended {}",
-                c.motor + 1,
+                c.motor.number(),
                 percent(c.baseline_fit_percent),
                 percent(c.extended_fit_percent)
             );

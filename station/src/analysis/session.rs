@@ -19,7 +19,7 @@ const FRF_SEGMENT: usize = 512;
 /// Measured and simulated speed of one motor over the analysed samples.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Overlay {
-    pub motor: usize,
+    pub motor: protocol::Wheel,
     pub t_s: Vec<f64>,
     pub measured: Vec<f64>,
     pub baseline: Vec<f64>,
@@ -82,7 +82,7 @@ fn outcome(run: RunData) -> Result<Outcome, JobError> {
             let stride = s.len().div_ceil(OVERLAY_POINTS);
             let t: Vec<f64> = (0..s.len()).map(|k| t0 + k as f64 * s.dt_s).collect();
             Some(Overlay {
-                motor: a.motor,
+                motor: super::tune::wheel_of(a.motor),
                 t_s: thin(&t, stride),
                 measured: thin(&s.speed_rad_s, stride),
                 baseline: thin(&predicted(&a.baseline, &s), stride),
