@@ -98,12 +98,12 @@ pub fn run(args: &ExperimentArgs) -> anyhow::Result<i32> {
         }
     });
     eprintln!();
-    if let Some(note) = session.record_note() {
-        eprintln!("{note}");
+    if let Some(end) = session.record_end() {
+        eprintln!("{}", crate::words::recording(end));
     }
     let saved = matches!(session.last_recording(), Some(Ok(_)));
-    if let Some(note) = session.experiment_note() {
-        eprintln!("{note}");
+    if let Some(end) = session.experiment_end() {
+        eprintln!("{}", crate::words::experiment(end));
     }
     if kind == station::experiment::plan::PlanKind::FrfPair {
         // What the pair is for: how the gain depends on the amplitude, and why.

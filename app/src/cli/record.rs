@@ -31,7 +31,8 @@ pub fn record(args: &RecordArgs) -> anyhow::Result<()> {
     };
     session.start_recording_to(&args.out);
     if session.recording().is_none() {
-        bail!("{}", session.record_note().unwrap_or("the recording did not start"));
+        let why = session.record_end().map_or_else(|| "the recording did not start".into(), crate::words::recording);
+        bail!("{why}");
     }
     if args.line_follow {
         start_line_following(&mut session, pace, args)?;

@@ -106,8 +106,8 @@ fn verify(args: &TuneArgs, target: &Target, tuned: &[MotorTune]) -> anyhow::Resu
         }
     }
     session.close();
-    if let Some(note) = session.record_note() {
-        eprintln!("{note}");
+    if let Some(end) = session.record_end() {
+        eprintln!("{}", crate::words::recording(end));
     }
     let restored = outcome.is_some_and(|o| o.restored);
     let verified = tuned

@@ -85,11 +85,14 @@ impl StationApp {
             serving: session.foxglove().map(station::foxglove::FoxgloveServer::addr),
             clients: session.foxglove().map(station::foxglove::FoxgloveServer::clients).unwrap_or_default(),
             dropped: session.foxglove().map_or(0, station::foxglove::FoxgloveServer::dropped_total),
-            note: session.foxglove_note().map(str::to_owned),
+            note: self.foxglove_error.as_ref().map(ToString::to_string),
         };
         let recording = session.recording_status();
-        let saved_note =
-            self.folder_error.clone().or_else(|| session.record_note().map(str::to_owned)).filter(|_| !replaying);
+        let saved_note = self
+            .folder_error
+            .clone()
+            .or_else(|| session.record_end().map(crate::words::recording))
+            .filter(|_| !replaying);
         let (fox_form, redraw) = (&mut self.foxglove, &mut self.redraw);
         egui::Panel::bottom("status").show(ui, |ui| {
             // The recording in progress (or what was saved) first: the bar is always on
@@ -170,10 +173,11 @@ impl StationApp {
                     self.experiment.robot_protocol = v;
                 }
                 let blocked = experiment_blocked(&self.session, self.experiment.plan());
+                let note = self.session.experiment_end().map(crate::words::experiment);
                 let state = experiment::ExperimentState {
                     running: self.session.experiment(),
                     blocked: blocked.as_deref(),
-                    note: self.session.experiment_note(),
+                    note: note.as_deref(),
                     restorable: self.session.restorable_references(),
                 };
                 egui::CollapsingHeader::new("Experiment").default_open(false).show(ui, |ui| {

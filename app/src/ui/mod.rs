@@ -126,6 +126,8 @@ pub struct StationApp {
     last_play_s: Option<f64>,
     /// Why "Open folder" failed, shown in place of what was saved until the next recording.
     folder_error: Option<String>,
+    /// Why the last attempt to serve Foxglove failed, for the status bar.
+    foxglove_error: Option<station::foxglove::FoxgloveError>,
     /// A recording the user asked to open while live, waiting for "end the live session?".
     pub confirm_replay: Option<std::path::PathBuf>,
     /// The fewest milliseconds between repaints that new data asks for, read by the waker
@@ -162,6 +164,7 @@ impl StationApp {
             foxglove: foxglove::FoxgloveForm::default(),
             last_play_s: None,
             folder_error: None,
+            foxglove_error: None,
             confirm_replay: None,
             repaint_pace_ms: Arc::new(std::sync::atomic::AtomicU64::new(33)),
             redraw: redraw::Redraw {
@@ -276,8 +279,8 @@ impl StationApp {
                 self.session.propose_gains(motor, target);
             }
             Intent::Foxglove(Some(addr)) => {
-                // A failure is shown beside the switch (the session keeps the reason).
-                let _ = self.session.serve_foxglove(&addr);
+                // A failure is shown beside the switch.
+                self.foxglove_error = self.session.serve_foxglove(&addr).err();
             }
             Intent::Foxglove(None) => self.session.stop_foxglove(),
             Intent::MeasureSteps => {

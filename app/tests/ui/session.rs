@@ -19,7 +19,7 @@ fn an_experiment_starts_from_the_panel_and_escape_aborts_it_safely() {
     h.get_by_label_contains("slow voltage ramp");
     h.get_by_role_and_label(Role::Button, "Start").click();
     h.run_steps(1);
-    assert!(h.state().session.experiment().is_some(), "{:?}", h.state().session.experiment_note());
+    assert!(h.state().session.experiment().is_some(), "{:?}", h.state().session.experiment_end());
     let path = h.state().session.recording().expect("the experiment records").to_owned();
     // A frame every 10 ticks: the station keeps the watchdog fed as a window drawing at the
     // sample rate does (one frame per 100 ticks would be a station gone quiet for a second).
@@ -117,7 +117,7 @@ fn a_new_session_forgets_the_old_ones_state() {
     let plan = station::experiment::plan::Plan::step(0.0, 4.0, 1.0, 3.0);
     h.state_mut().apply(groundstation::ui::Intent::StartExperiment { plan, motor: protocol::Motor::Left });
     h.run_steps(2);
-    assert!(h.state().session.experiment().is_some(), "{:?}", h.state().session.experiment_note());
+    assert!(h.state().session.experiment().is_some(), "{:?}", h.state().session.experiment_end());
     assert!(h.state().analysis.steps.as_ref().is_some_and(|s| !s.is_empty()));
     h.state_mut().apply(groundstation::ui::Intent::OpenReplayConfirmed(path));
     wait_loaded(&mut h);
@@ -125,7 +125,7 @@ fn a_new_session_forgets_the_old_ones_state() {
     assert!(s.analysis.steps.is_none(), "the step table was the live session's");
     assert_eq!(s.tune.proposed, [None, None]);
     assert!(s.tune.kp.is_empty());
-    assert!(s.session.experiment_note().is_none());
+    assert!(s.session.experiment_end().is_none());
     assert!(s.session.analysis().outcome().is_none());
     assert!(h.query_by_label("Analyse the experiment").is_none());
     let _ = std::fs::remove_dir_all(dir);

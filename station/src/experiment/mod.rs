@@ -117,6 +117,19 @@ enum RunState {
     Done(Outcome),
 }
 
+/// What became of the last experiment, or of the last attempt to start one: kept once, typed;
+/// the face that shows it makes its sentence.
+#[derive(Debug, Clone, PartialEq)]
+pub enum ExperimentEnd {
+    /// Not started, for this reason: nothing was sent.
+    Refused(Refusal),
+    /// It ran, to its end or stopped early: how it ended.
+    Ended { plan: plan::PlanKind, outcome: Outcome },
+    /// The link was closed under it: nothing more could be sent, so the robot's watchdog
+    /// stops an open-loop motor within 500 ms.
+    LinkClosed { plan: plan::PlanKind },
+}
+
 /// What a poll found due, for the session to carry out: commands to send (already counted
 /// into the run's batches), in order, and frequency responses to record and store.
 #[derive(Debug, Clone, Default)]

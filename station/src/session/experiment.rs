@@ -6,7 +6,7 @@ use protocol::Motor;
 
 use super::Session;
 use crate::experiment::plan::Plan;
-use crate::experiment::{Outcome, Refusal, Run, metadata};
+use crate::experiment::{ExperimentEnd, Refusal, Run, metadata};
 use crate::link::Command;
 use crate::store::LinkState;
 
@@ -43,7 +43,7 @@ impl Session {
         record_to: Option<&std::path::Path>,
     ) -> Result<(), Refusal> {
         let refused = |s: &mut Session, why: Refusal| {
-            s.experiment_note = Some(format!("not started: {why}; nothing was sent"));
+            s.experiment_end = Some(ExperimentEnd::Refused(why.clone()));
             Err(why)
         };
         if self.experiment.is_some() {
@@ -70,11 +70,14 @@ impl Session {
             None => self.experiment_recording = false,
         }
         if self.recording().is_none() {
-            let reason = self.record_note.clone().unwrap_or_else(|| "no reason given".into());
+            let reason = match self.record_end() {
+                Some(super::RecordEnd::NotStarted(why)) => why.to_string(),
+                _ => "no reason given".into(),
+            };
             return refused(self, Refusal::NotRecording { reason });
         }
         self.add_metadata("experiment", metadata(&plan, motor));
-        self.experiment_note = None;
+        self.experiment_end = None;
         let robot = self.link().and_then(|l| l.robot_protocol());
         self.experiment = Some(Run::start(self.store(), robot, plan, motor, stop_after_s));
         Ok(())
@@ -106,26 +109,13 @@ impl Session {
         if std::mem::take(&mut self.experiment_recording) {
             self.stop_recording();
         }
-        let plan = run.plan().kind;
-        self.experiment_note = Some(match (&outcome.stopped_because, outcome.restored) {
-            (None, true) => format!("{plan}: ran to its end; 0 V and the references before it were confirmed"),
-            (Some(why), true) => format!(
-                "{plan}: stopped ({why}); 0 V and references 0 were confirmed, so the wheels stay still{}",
-                restorable(&outcome).map(|r| format!(" (not restored: {r}, as before it)")).unwrap_or_default()
-            ),
-            (why, false) => format!(
-                "{plan}: {}the robot did not confirm the return to 0 V and its references: check it (its watchdog \
-                 stops an open-loop motor 500 ms after the station goes quiet)",
-                why.as_ref().map(|w| format!("stopped ({w}); ")).unwrap_or_default()
-            ),
-        });
-        self.last_experiment = Some(outcome);
+        self.experiment_end = Some(ExperimentEnd::Ended { plan: run.plan().kind, outcome });
     }
 
     /// The references the last experiment found, if it ended with others (an early stop sets
     /// 0): what [`Session::restore_references`] would send.
     pub fn restorable_references(&self) -> Option<[f32; 2]> {
-        self.last_experiment.as_ref().filter(|o| o.held_rad_s != o.references_rad_s).map(|o| o.held_rad_s)
+        self.last_experiment().filter(|o| o.held_rad_s != o.references_rad_s).map(|o| o.held_rad_s)
     }
 
     /// Sends the references held before the last experiment, on the user's explicit request
@@ -139,8 +129,8 @@ impl Session {
         for (i, m) in [Motor::Left, Motor::Right].into_iter().enumerate() {
             self.send(Command::SetReference { motor: m, rad_s: held[i] });
         }
-        if let Some(o) = &mut self.last_experiment {
-            o.references_rad_s = held;
+        if let Some(ExperimentEnd::Ended { outcome, .. }) = &mut self.experiment_end {
+            outcome.references_rad_s = held;
         }
         true
     }
@@ -149,22 +139,10 @@ impl Session {
     /// robot's watchdog stops an open-loop motor within 500 ms.
     pub(crate) fn drop_experiment(&mut self) {
         if let Some(run) = self.experiment.take() {
-            self.experiment_note = Some(format!(
-                "{}: ended by closing the link; the robot's watchdog stops an open-loop motor within 500 ms",
-                run.plan().kind
-            ));
+            self.experiment_end = Some(ExperimentEnd::LinkClosed { plan: run.plan().kind });
             self.experiment_recording = false;
         }
     }
-}
-
-/// "motor 1 12.0 rad/s, motor 2 8.0 rad/s" for the references an early stop set to 0.
-fn restorable(o: &Outcome) -> Option<String> {
-    let changed: Vec<String> = (0..2)
-        .filter(|&i| o.held_rad_s[i] != o.references_rad_s[i])
-        .map(|i| format!("motor {} {:.1} rad/s", i + 1, o.held_rad_s[i]))
-        .collect();
-    (!changed.is_empty()).then(|| changed.join(", "))
 }
 
 #[cfg(test)]
@@ -220,8 +198,13 @@ mod tests {
         assert_eq!(outcome.references_rad_s, [0.0, 8.0]);
         assert_eq!(outcome.held_rad_s, [8.0, 8.0]);
         pump_until(&mut s, |s| s.store().params.is_some_and(|p| p.reference_rad_s == [0.0, 8.0]));
-        let note = s.experiment_note().unwrap_or_default().to_owned();
-        assert!(note.contains("references 0") && note.contains("motor 1 8.0 rad/s"), "{note}");
+        match s.experiment_end() {
+            Some(ExperimentEnd::Ended { plan, outcome: o }) => {
+                assert_eq!(*plan, plan::PlanKind::Ramp);
+                assert_eq!((o.held_rad_s, o.references_rad_s), ([8.0, 8.0], [0.0, 8.0]));
+            }
+            other => panic!("{other:?}"),
+        }
         assert_eq!(s.restorable_references(), Some([8.0, 8.0]));
         assert!(s.restore_references());
         pump_until(&mut s, |s| s.store().params.is_some_and(|p| p.reference_rad_s == [8.0, 8.0]));

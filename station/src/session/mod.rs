@@ -21,6 +21,7 @@ mod tune;
 pub use crate::store::{Answers, Awaited};
 pub use analysis::AnalysisRun;
 pub use pump::Pace;
+pub use recording::{NotStarted, RecordEnd};
 use tune::PendingPrediction;
 
 /// Everything one session holds. A new connection or a replay starts a new session: its own
@@ -33,19 +34,15 @@ pub struct Session {
     recorder: Option<LiveRecorder>,
     /// Where recordings go (`recordings/` under the working directory by default).
     recordings_dir: PathBuf,
-    /// What became of the last recording, for the status line.
-    record_note: Option<String>,
-    /// How the last recording ended: saved (where, how much) or why not. `record_note` says
-    /// the same in words for the window, and also why one did not start.
-    last_recording: Option<Result<crate::record::live::Saved, crate::record::RecordError>>,
+    /// What became of the last recording, or of the attempt to start one.
+    record_end: Option<recording::RecordEnd>,
     /// `Some` while replaying: which moment is shown.
     timeline: Option<Timeline>,
     analysis: AnalysisRun,
     /// The experiment running now (see [`crate::experiment`]).
     experiment: Option<crate::experiment::Run>,
     /// How the last experiment ended, and the sentence that says so.
-    last_experiment: Option<crate::experiment::Outcome>,
-    experiment_note: Option<String>,
+    experiment_end: Option<crate::experiment::ExperimentEnd>,
     /// Whether the running experiment started the recording (and so stops it).
     experiment_recording: bool,
     /// Per motor: gains sent from the Tune panel, waiting for the next step to predict.
@@ -55,7 +52,6 @@ pub struct Session {
     /// The Foxglove WebSocket server, when asked for: it serves what the store takes.
     foxglove: Option<crate::foxglove::FoxgloveServer>,
     /// Why the last attempt to serve Foxglove failed, for the status bar.
-    foxglove_note: Option<String>,
     /// A replay's events, served to Foxglove as the cursor passes them.
     paced: crate::foxglove::paced::PacedReplay,
     /// The gain design running for the Tune panel, if any.
@@ -84,18 +80,15 @@ impl Session {
             config: None,
             recorder: None,
             recordings_dir: "recordings".into(),
-            record_note: None,
-            last_recording: None,
+            record_end: None,
             timeline: None,
             analysis: AnalysisRun::default(),
             experiment: None,
-            last_experiment: None,
-            experiment_note: None,
+            experiment_end: None,
             experiment_recording: false,
             pending_predictions: [None, None],
             mat_layout: None,
             foxglove: None,
-            foxglove_note: None,
             paced: Default::default(),
             design: None,
             replay_track: None,
@@ -110,13 +103,9 @@ impl Session {
             Ok(s) => {
                 let at = s.addr();
                 self.foxglove = Some(s);
-                self.foxglove_note = None;
                 Ok(at)
             }
-            Err(e) => {
-                self.foxglove_note = Some(e.to_string());
-                Err(e)
-            }
+            Err(e) => Err(e),
         }
     }
 
@@ -177,8 +166,7 @@ impl Session {
         self.paced = Default::default();
         // What was said about the old session's experiment, and steps awaited in it, are not
         // the new one's ("Analyse the experiment" would analyse another file).
-        self.experiment_note = None;
-        self.last_experiment = None;
+        self.experiment_end = None;
         self.pending_predictions = [None, None];
         self.design = None;
         self.replay_track = None;
@@ -196,21 +184,6 @@ impl Session {
 
     pub fn set_recordings_dir(&mut self, dir: impl Into<PathBuf>) {
         self.recordings_dir = dir.into();
-    }
-
-    /// What became of the last recording (or of the attempt to start one), in words.
-    pub fn record_note(&self) -> Option<&str> {
-        self.record_note.as_deref()
-    }
-
-    /// How the last recording ended, typed; `None` before any ended.
-    pub fn last_recording(&self) -> Option<&Result<crate::record::live::Saved, crate::record::RecordError>> {
-        self.last_recording.as_ref()
-    }
-
-    /// Takes how the last recording ended, to hand its error on (the command line's end).
-    pub fn take_last_recording(&mut self) -> Option<Result<crate::record::live::Saved, crate::record::RecordError>> {
-        self.last_recording.take()
     }
 
     /// Which moment of a replay is shown; `None` live.
@@ -250,12 +223,15 @@ impl Session {
 
     /// How the last experiment ended (typed).
     pub fn last_experiment(&self) -> Option<&crate::experiment::Outcome> {
-        self.last_experiment.as_ref()
+        match &self.experiment_end {
+            Some(crate::experiment::ExperimentEnd::Ended { outcome, .. }) => Some(outcome),
+            _ => None,
+        }
     }
 
-    /// What became of the last experiment, or why one did not start, in words.
-    pub fn experiment_note(&self) -> Option<&str> {
-        self.experiment_note.as_deref()
+    /// What became of the last experiment, or of the last attempt to start one.
+    pub fn experiment_end(&self) -> Option<&crate::experiment::ExperimentEnd> {
+        self.experiment_end.as_ref()
     }
 
     /// How a replayed MATLAB file's rows are laid out (`--layout`); `None` guesses.
@@ -266,11 +242,6 @@ impl Session {
     /// The Foxglove server, while one serves.
     pub fn foxglove(&self) -> Option<&crate::foxglove::FoxgloveServer> {
         self.foxglove.as_ref()
-    }
-
-    /// Why the last attempt to serve Foxglove failed.
-    pub fn foxglove_note(&self) -> Option<&str> {
-        self.foxglove_note.as_deref()
     }
 
     pub fn link(&self) -> Option<&LinkHandle> {

@@ -1,10 +1,31 @@
 //! Recording the session: starting (into the recordings folder or a named file), its
 //! metadata, its status, and how it ended.
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 use super::Session;
-use crate::record::live::{self, LiveRecorder};
+use crate::record::RecordError;
+use crate::record::live::{self, LiveRecorder, Saved};
+
+/// Why a recording did not start.
+#[derive(Debug, thiserror::Error)]
+pub enum NotStarted {
+    #[error("cannot create {}: {source}", dir.display())]
+    Folder { dir: PathBuf, source: std::io::Error },
+    #[error("connect first: a recording belongs to a session")]
+    NotConnected,
+    #[error(transparent)]
+    Start(RecordError),
+}
+
+/// What became of the last recording, or of the last attempt to start one: kept once, typed;
+/// the face that shows it makes its sentence.
+#[derive(Debug)]
+pub enum RecordEnd {
+    NotStarted(NotStarted),
+    Saved(Saved),
+    Failed { path: PathBuf, error: RecordError },
+}
 
 impl Session {
     /// Adds a named metadata record to the recording (nothing without one).
@@ -26,8 +47,9 @@ impl Session {
 
     /// Starts recording the session into `recordings_dir`, named by the UTC time.
     pub fn start_recording(&mut self) {
-        if let Err(e) = std::fs::create_dir_all(&self.recordings_dir) {
-            self.record_note = Some(format!("cannot create {}: {e}", self.recordings_dir.display()));
+        if let Err(source) = std::fs::create_dir_all(&self.recordings_dir) {
+            let dir = self.recordings_dir.clone();
+            self.record_end = Some(RecordEnd::NotStarted(NotStarted::Folder { dir, source }));
             return;
         }
         let path = self.recordings_dir.join(live::file_name(jiff::Timestamp::now()));
@@ -37,36 +59,59 @@ impl Session {
     /// Starts recording the session into `path`.
     pub fn start_recording_to(&mut self, path: &Path) {
         let Some(config) = &self.config else {
-            self.record_note = Some("connect first: a recording belongs to a session".into());
+            self.record_end = Some(RecordEnd::NotStarted(NotStarted::NotConnected));
             return;
         };
         match LiveRecorder::start(path, config) {
             Ok(r) => {
                 self.recorder = Some(r);
-                self.record_note = None;
+                self.record_end = None;
             }
-            Err(e) => self.record_note = Some(e.to_string()),
+            Err(e) => self.record_end = Some(RecordEnd::NotStarted(NotStarted::Start(e))),
         }
     }
 
-    /// Stops recording: how it ended goes into [`Session::last_recording`] (typed) and
-    /// `record_note` (in words).
+    /// Stops recording: how it ended goes into [`Session::record_end`].
     pub fn stop_recording(&mut self) {
         let Some(r) = self.recorder.take() else { return };
         let path = r.path().to_owned();
         let dropped = r.dropped;
-        let result = r.stop().map(|messages| crate::record::live::Saved { path: path.clone(), messages, dropped });
-        self.record_note = Some(match &result {
-            Ok(saved) => saved.describe(),
-            Err(e) => format!("recording {} failed: {e}", path.display()),
+        self.record_end = Some(match r.stop() {
+            Ok(messages) => RecordEnd::Saved(Saved { path, messages, dropped }),
+            Err(error) => RecordEnd::Failed { path, error },
         });
-        self.last_recording = Some(result);
+    }
+
+    /// What became of the last recording, or of the last attempt to start one.
+    pub fn record_end(&self) -> Option<&RecordEnd> {
+        self.record_end.as_ref()
+    }
+
+    /// How the last recording ended, once one has: saved, or why not.
+    pub fn last_recording(&self) -> Option<Result<&Saved, &RecordError>> {
+        match &self.record_end {
+            Some(RecordEnd::Saved(s)) => Some(Ok(s)),
+            Some(RecordEnd::Failed { error, .. }) => Some(Err(error)),
+            _ => None,
+        }
+    }
+
+    /// Takes how the last recording ended, to hand its error on (the command line's end).
+    pub fn take_last_recording(&mut self) -> Option<Result<Saved, RecordError>> {
+        match self.record_end.take() {
+            Some(RecordEnd::Saved(s)) => Some(Ok(s)),
+            Some(RecordEnd::Failed { error, .. }) => Some(Err(error)),
+            other => {
+                self.record_end = other;
+                None
+            }
+        }
     }
 
     /// The file the last recording was saved to, if it was.
     pub fn last_saved(&self) -> Option<&Path> {
-        match &self.last_recording {
-            Some(Ok(saved)) => Some(&saved.path),
+        match &self.record_end {
+            Some(RecordEnd::Saved(saved)) => Some(&saved.path),
             _ => None,
         }
     }

@@ -1,0 +1,78 @@
+//! The sentences the faces make of the session's typed outcomes: how an experiment or a
+//! recording ended, said once here for the window and the command line alike.
+
+use station::experiment::{ExperimentEnd, Outcome};
+use station::session::RecordEnd;
+
+/// "motor 1 12.0 rad/s, motor 2 8.0 rad/s" for the references an early stop set to 0.
+fn restorable(o: &Outcome) -> Option<String> {
+    let changed: Vec<String> = (0..2)
+        .filter(|&i| o.held_rad_s[i] != o.references_rad_s[i])
+        .map(|i| format!("motor {} {:.1} rad/s", i + 1, o.held_rad_s[i]))
+        .collect();
+    (!changed.is_empty()).then(|| changed.join(", "))
+}
+
+/// How the last experiment ended, or why it did not start.
+pub fn experiment(end: &ExperimentEnd) -> String {
+    match end {
+        ExperimentEnd::Refused(why) => format!("not started: {why}; nothing was sent"),
+        ExperimentEnd::LinkClosed { plan } => {
+            format!("{plan}: ended by closing the link; the robot's watchdog stops an open-loop motor within 500 ms")
+        }
+        ExperimentEnd::Ended { plan, outcome } => match (&outcome.stopped_because, outcome.restored) {
+            (None, true) => format!("{plan}: ran to its end; 0 V and the references before it were confirmed"),
+            (Some(why), true) => format!(
+                "{plan}: stopped ({why}); 0 V and references 0 were confirmed, so the wheels stay still{}",
+                restorable(outcome).map(|r| format!(" (not restored: {r}, as before it)")).unwrap_or_default()
+            ),
+            (why, false) => format!(
+                "{plan}: {}the robot did not confirm the return to 0 V and its references: check it (its watchdog \
+                 stops an open-loop motor 500 ms after the station goes quiet)",
+                why.as_ref().map(|w| format!("stopped ({w}); ")).unwrap_or_default()
+            ),
+        },
+    }
+}
+
+/// How the last recording ended (saved, or why not), or why it did not start.
+pub fn recording(end: &RecordEnd) -> String {
+    match end {
+        RecordEnd::NotStarted(why) => why.to_string(),
+        RecordEnd::Saved(saved) => saved.describe(),
+        RecordEnd::Failed { path, error } => format!("recording {} failed: {error}", path.display()),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use station::experiment::Refusal;
+    use station::experiment::plan::PlanKind;
+
+    fn outcome(stopped: Option<&str>, restored: bool) -> Outcome {
+        Outcome {
+            completed: stopped.is_none(),
+            stopped_because: stopped.map(str::to_owned),
+            restored,
+            commands_sent: 12,
+            held_rad_s: [8.0, 8.0],
+            references_rad_s: if stopped.is_some() { [0.0, 8.0] } else { [8.0, 8.0] },
+        }
+    }
+
+    #[test]
+    fn each_ending_is_said_with_what_the_student_must_know() {
+        let plan = PlanKind::Ramp;
+        let ended = |o| experiment(&ExperimentEnd::Ended { plan, outcome: o });
+        assert!(ended(outcome(None, true)).contains("ran to its end"));
+        let aborted = ended(outcome(Some("aborted"), true));
+        assert!(aborted.contains("references 0") && aborted.contains("motor 1 8.0 rad/s"), "{aborted}");
+        assert!(!aborted.contains("motor 2"), "motor 2 kept its reference: {aborted}");
+        assert!(ended(outcome(Some("aborted"), false)).contains("did not confirm the return to 0 V"));
+        assert!(experiment(&ExperimentEnd::Refused(Refusal::Legacy)).ends_with("nothing was sent"));
+        assert!(experiment(&ExperimentEnd::LinkClosed { plan }).contains("watchdog"));
+        let not = recording(&RecordEnd::NotStarted(station::session::NotStarted::NotConnected));
+        assert_eq!(not, "connect first: a recording belongs to a session");
+    }
+}
