@@ -208,6 +208,28 @@ impl Coverage {
         distinct
     }
 
+    /// Why these runs can neither show nor rule out a static curve's bend (a breakaway, a
+    /// ceiling): one steady level at most, and no voltage held below it. A line through one
+    /// level has no intercept and no knee; `None` where the runs have more to go on.
+    pub fn one_level(&self) -> Option<String> {
+        let levels = self.levels_above(0.0);
+        if levels.len() >= 2 {
+            return None;
+        }
+        let below = levels.first().map_or(0.0, |l| l.voltage_v - LEVEL_SPACING_V);
+        if below > 0.05 && self.held_between(0.05, below) >= NEAR_THRESHOLD_SAMPLES {
+            return None;
+        }
+        Some(match levels.first() {
+            Some(l) => format!(
+                "these runs hold one steady level ({:.1} rad/s at {:.2} V) and no voltage below it: a line through one \
+                 level has no intercept and no bend, so this can be neither named nor ruled out",
+                l.speed_rad_s, l.voltage_v
+            ),
+            None => String::from("these runs hold no steady level: nothing to extrapolate a static curve from"),
+        })
+    }
+
     /// Whether a threshold at `th` is seen where the voltage dwells on both sides of it (the
     /// wheel stays put below, creeps above), rather than extrapolated from levels above it.
     pub fn dwells_around(&self, th: f64) -> bool {

@@ -226,6 +226,19 @@ pub(crate) fn considered(
                         Some(r.explained_rms_rad_s),
                     )
                 },
+                // One level can neither show a breakaway or a ceiling nor rule it out: "not
+                // seen" there would be a finding that is not true.
+                Some((_, r)) if matches!(t, Term::DeadZone | Term::Saturation) && coverage.one_level().is_some() => {
+                    Considered {
+                        suggestion: Some(findings::suggestion(t, motor + 1, coverage)),
+                        ..entry(
+                            name,
+                            Verdict::Undecided,
+                            coverage.one_level().unwrap_or_default(),
+                            Some(r.explained_rms_rad_s),
+                        )
+                    }
+                }
                 Some((_, r)) => entry(name, Verdict::NotSeen, r.reason.clone(), Some(r.explained_rms_rad_s)),
                 None => entry(name, Verdict::NotSeen, String::from("not tested on these runs"), None),
             }

@@ -23,6 +23,23 @@ pub(super) struct ReportJson<'a> {
     comparison: Option<ComparisonJson>,
     closed_loop: Vec<ClosedLoopJson>,
     residuals: Vec<ResidualsJson<'a>>,
+    /// Empty for runs of one session; else each session, the main one (the analysis above) first.
+    sessions: Vec<SessionJson<'a>>,
+}
+
+#[derive(Debug, Serialize)]
+struct SessionJson<'a> {
+    /// 0 for the main session.
+    session: usize,
+    runs: Vec<&'a str>,
+    reason: &'static str,
+    differences: &'a [super::sessions::Difference],
+    likely_cause: Option<&'a str>,
+    /// Breakaways extrapolated from the main session's, where this session pins none itself.
+    breakaways: &'a [super::sessions::Breakaway],
+    /// This session's own findings (for the main one, the report's `findings`).
+    findings: Vec<FindingJson<'a>>,
+    undecided: Vec<UndecidedJson<'a>>,
 }
 
 #[derive(Debug, Serialize)]
@@ -73,6 +90,8 @@ struct BaselineMotorJson<'a> {
 struct FindingJson<'a> {
     effect: &'static str,
     motor: Wheel,
+    /// The session it belongs to (0, the main one, for runs of one session).
+    session: usize,
     parameters: serde_json::Map<String, serde_json::Value>,
     intervals: serde_json::Map<String, serde_json::Value>,
     evidence: &'a str,
@@ -226,10 +245,11 @@ fn baseline(a: &MotorAnalysis) -> BaselineMotorJson<'_> {
     }
 }
 
-fn findings(a: &MotorAnalysis) -> impl Iterator<Item = FindingJson<'_>> {
+fn findings(a: &MotorAnalysis, session: usize) -> impl Iterator<Item = FindingJson<'_>> {
     a.findings.iter().map(move |f| FindingJson {
         effect: f.effect,
         motor: wheel_of(a.motor),
+        session,
         parameters: named(&f.parameters),
         intervals: named(&f.intervals),
         evidence: &f.evidence,
@@ -265,7 +285,7 @@ impl Report {
                 .collect(),
             validation: self.validation(),
             baseline: BaselineJson { model: "foptd", motors: motors.iter().map(baseline).collect() },
-            findings: motors.iter().flat_map(findings).collect(),
+            findings: motors.iter().flat_map(|a| findings(a, 0)).collect(),
             undecided: motors.iter().flat_map(|a| a.undecided.iter()).map(UndecidedJson::from).collect(),
             considered: motors.iter().flat_map(|a| a.considered.iter()).map(ConsideredJson::from).collect(),
             disagreements: motors
@@ -308,6 +328,29 @@ impl Report {
                     after: (&a.residuals_after).into(),
                 })
                 .collect(),
+            sessions: self.sessions_json(),
         }
+    }
+}
+
+impl Report {
+    fn sessions_json(&self) -> Vec<SessionJson<'_>> {
+        self.sessions
+            .iter()
+            .enumerate()
+            .map(|(i, s)| {
+                let motors = if i == 0 { &self.motors } else { &s.motors };
+                SessionJson {
+                    session: i,
+                    runs: self.session_names(s),
+                    reason: super::sessions::RULE,
+                    differences: &s.differences,
+                    likely_cause: s.cause.as_deref(),
+                    breakaways: &s.breakaways,
+                    findings: motors.iter().flat_map(|a| findings(a, i)).collect(),
+                    undecided: motors.iter().flat_map(|a| a.undecided.iter()).map(UndecidedJson::from).collect(),
+                }
+            })
+            .collect()
     }
 }

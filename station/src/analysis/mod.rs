@@ -11,6 +11,7 @@ pub mod load;
 pub mod plot;
 pub mod report;
 pub mod session;
+pub mod sessions;
 pub mod simulate;
 pub mod spectrum;
 pub mod steps;
@@ -42,8 +43,30 @@ pub struct ClosedLoopFit {
 #[derive(Debug, Clone)]
 pub struct Report {
     pub runs: Vec<RunData>,
+    /// The analysis of the runs in `analysed`: every run, or the main session's.
     pub motors: Vec<MotorAnalysis>,
     pub closed_loop: Vec<ClosedLoopFit>,
+    /// The runs `motors` were analysed on, indices into `runs`.
+    pub analysed: Vec<usize>,
+    /// When the runs come from more than one session: each session, the main one (the
+    /// largest) first, the others analysed apart. Empty for one session.
+    pub sessions: Vec<SessionReport>,
+}
+
+/// One session of runs that agree with each other.
+#[derive(Debug, Clone)]
+pub struct SessionReport {
+    /// Indices into the report's runs.
+    pub runs: Vec<usize>,
+    /// This session's own analysis; empty for the main session (the report's `motors`).
+    pub motors: Vec<MotorAnalysis>,
+    /// How it differs from the main session at the levels both held (empty for the main one).
+    pub differences: Vec<sessions::Difference>,
+    /// What those differences most likely mean.
+    pub cause: Option<String>,
+    /// Per motor, the breakaway extrapolated from the main session's, where this session's own
+    /// runs cannot pin one.
+    pub breakaways: Vec<sessions::Breakaway>,
 }
 
 /// Whether `run` has a usable series of `motor`: a sample period and every value present.
@@ -60,8 +83,49 @@ pub(crate) fn series(run: &RunData, motor: usize) -> Option<Series> {
     Some(Series::new(run.dt_s()?, run.voltage_v[motor].clone(), run.speed_rad_s[motor].clone()))
 }
 
-/// Analyses both motors, each on its own named thread (they share nothing).
+/// Analyses the runs: when they come from more than one session (runs that settle at one
+/// voltage clearly apart), the largest session is the analysis and each other session is
+/// analysed apart, with how it differs (see [`sessions`]).
 pub fn analyse(runs: Vec<RunData>) -> Report {
+    let grouping = sessions::group(&runs);
+    if grouping.sessions.len() <= 1 {
+        let (motors, closed_loop) = analyse_motors(&runs);
+        let analysed = (0..runs.len()).collect();
+        return Report { runs, motors, closed_loop, analysed, sessions: Vec::new() };
+    }
+    let subset = |idx: &[usize]| idx.iter().map(|&i| runs[i].clone()).collect::<Vec<RunData>>();
+    let (motors, closed_loop) = analyse_motors(&subset(&grouping.sessions[0]));
+    let sessions = grouping
+        .sessions
+        .iter()
+        .enumerate()
+        .map(|(s, idx)| {
+            let differences = if s == 0 { Vec::new() } else { sessions::differences(&grouping, 0, s) };
+            let own = if s == 0 { Vec::new() } else { analyse_motors(&subset(idx)).0 };
+            // Where this session's runs name no breakaway of their own.
+            let breakaways = sessions::breakaways(&motors, &differences)
+                .into_iter()
+                .filter(|b| {
+                    !own.iter().any(|a| {
+                        tune::wheel_of(a.motor) == b.motor && a.findings.iter().any(|f| f.effect == "dead_zone")
+                    })
+                })
+                .collect();
+            SessionReport {
+                runs: idx.clone(),
+                motors: own,
+                cause: (!differences.is_empty()).then(|| sessions::likely_cause(&differences)),
+                differences,
+                breakaways,
+            }
+        })
+        .collect();
+    Report { analysed: grouping.sessions[0].clone(), runs, motors, closed_loop, sessions }
+}
+
+/// Both motors of `runs` analysed, each on its own named thread (they share nothing), and
+/// their closed-loop check.
+fn analyse_motors(runs: &[RunData]) -> (Vec<MotorAnalysis>, Vec<ClosedLoopFit>) {
     let per_motor: [Vec<Series>; 2] = [0, 1].map(|m| runs.iter().filter_map(|r| series(r, m)).collect());
     let motors: Vec<MotorAnalysis> = std::thread::scope(|scope| {
         let handles: Vec<_> = per_motor
@@ -84,8 +148,8 @@ pub fn analyse(runs: Vec<RunData>) -> Report {
             })
             .collect()
     });
-    let closed_loop = motors.iter().filter_map(|a| closed_loop_fit(&runs, a)).collect();
-    Report { runs, motors, closed_loop }
+    let closed_loop = motors.iter().filter_map(|a| closed_loop_fit(runs, a)).collect();
+    (motors, closed_loop)
 }
 
 fn simulate_closed(model: &MotorModel, run: &RunData, motor: usize) -> Option<Vec<f64>> {
@@ -202,8 +266,14 @@ fn comparison(motors: &[MotorAnalysis]) -> Option<(json::ComparisonJson, String)
 impl Report {
     /// Each disagreement between `a`'s runs in words, the runs by name.
     pub fn disagreements(&self, a: &MotorAnalysis) -> Vec<String> {
-        // analyse_motor saw the runs that have this motor's series, in order.
-        let names: Vec<&str> = self.runs.iter().filter(|r| has_series(r, a.motor)).map(|r| r.name.as_str()).collect();
+        // analyse_motor saw the analysed runs that have this motor's series, in order.
+        let names: Vec<&str> = self
+            .analysed
+            .iter()
+            .map(|&i| &self.runs[i])
+            .filter(|r| has_series(r, a.motor))
+            .map(|r| r.name.as_str())
+            .collect();
         let name = |i: usize| names.get(i).copied().unwrap_or("?");
         a.disagreements.iter().map(|d| d.sentence(a.motor, d.runs.map(name))).collect()
     }
@@ -230,9 +300,11 @@ impl Report {
                 let _ = writeln!(out, "    note: {n}");
             }
         }
+        self.write_sessions(&mut out);
         for a in &self.motors {
             self.write_motor(&mut out, a);
         }
+        self.write_other_sessions(&mut out);
         for c in &self.closed_loop {
             let _ = writeln!(
                 out,
@@ -246,6 +318,79 @@ impl Report {
             let _ = writeln!(out, "\n{text}");
         }
         out
+    }
+
+    /// The run names of session `s`.
+    pub fn session_names(&self, s: &SessionReport) -> Vec<&str> {
+        s.runs.iter().map(|&i| self.runs[i].name.as_str()).collect()
+    }
+
+    /// Which runs went to which session, by what rule, and how the sessions differ.
+    fn write_sessions(&self, out: &mut String) {
+        use std::fmt::Write;
+        if self.sessions.is_empty() {
+            return;
+        }
+        let _ = writeln!(
+            out,
+            "\nThese runs come from {} sessions ({}). The analysis below is of session 1; each other session is \
+             analysed apart after it.",
+            self.sessions.len(),
+            sessions::RULE
+        );
+        for (i, s) in self.sessions.iter().enumerate() {
+            let _ = writeln!(out, "  session {}: {}", i + 1, self.session_names(s).join(", "));
+            for d in &s.differences {
+                let _ = writeln!(
+                    out,
+                    "    motor {} at {:.1} V: {:.1} rad/s against {:.1} in session 1, ×{:.2} ({:.2}–{:.2})",
+                    d.motor.number(),
+                    d.voltage_v,
+                    d.this_rad_s,
+                    d.main_rad_s,
+                    d.ratio,
+                    d.ratio_interval[0],
+                    d.ratio_interval[1]
+                );
+            }
+            if let Some(c) = &s.cause {
+                let _ = writeln!(out, "    likely: {c}");
+            }
+            for b in &s.breakaways {
+                let _ = writeln!(
+                    out,
+                    "    motor {} breakaway ≈ {:.2} V ({:.2}–{:.2} V), extrapolated from session 1's and the speeds \
+                     both reached at {:.1} V: {:.2} V if the battery was lower, {:.2} V if the friction was higher \
+                     (this session's runs hold one level and pin none of their own)",
+                    b.motor.number(),
+                    b.breakaway_v,
+                    b.interval_v[0],
+                    b.interval_v[1],
+                    b.voltage_v,
+                    b.if_battery_v,
+                    b.if_friction_v
+                );
+            }
+        }
+    }
+
+    /// Each session but the main one: its own findings and undecided, per motor.
+    fn write_other_sessions(&self, out: &mut String) {
+        use std::fmt::Write;
+        for (i, s) in self.sessions.iter().enumerate().skip(1) {
+            let _ = writeln!(out, "\nSession {} alone ({}):", i + 1, self.session_names(s).join(", "));
+            for a in &s.motors {
+                let _ = writeln!(
+                    out,
+                    "  Motor {} baseline: gain {:.3} rad/s/V, T {:.3} s, delay {:.0} ms",
+                    a.motor + 1,
+                    a.baseline.gain_rad_s_per_v,
+                    a.baseline.time_constant_s,
+                    a.baseline.delay_s * 1000.0
+                );
+                write_verdicts(out, a);
+            }
+        }
     }
 
     /// One motor's part of [`to_text`](Self::to_text): its baseline, residuals, verdicts and

@@ -6,4 +6,5 @@ mod frf_independent;
 #[path = "../../../ident/tests/ident/generator/mod.rs"]
 mod generator;
 mod line_laps;
+mod sessions;
 mod windup;
