@@ -30,8 +30,8 @@ pub use model::pi::{Pi, PiOutput};
 const _: () = assert!(model::pi::MAX_VOLTAGE_V == protocol::MAX_VOLTAGE_V);
 const _: () = assert!(model::COUNTS_PER_REV == protocol::contract::COUNTS_PER_REV);
 const _: () = assert!((model::PERIOD_S * 1e6 + 0.5) as u32 == protocol::PERIOD_US);
-const _: () = assert!(model::track::WHEEL_RADIUS_M == protocol::contract::WHEEL_RADIUS_M);
-const _: () = assert!(model::track::TRACK_WIDTH_M == protocol::contract::TRACK_M);
+const _: () = assert!(model::WHEEL_RADIUS_M == protocol::contract::WHEEL_RADIUS_M);
+const _: () = assert!(model::TRACK_WIDTH_M == protocol::contract::TRACK_M);
 
 /// On the robot the C firmware links this crate as a staticlib, which must bring its own panic
 /// handler. Nothing in the shim panics on input; this only satisfies the linker.

@@ -21,4 +21,4 @@ pub mod track;
 pub use effects::{Effect, EffectsError, EffectsSpec};
 pub use pi::{MAX_VOLTAGE_V, Pi, PiOutput};
 pub use plant::{MotorParams, Plant};
-pub use robot::{COUNTS_PER_REV, PERIOD_S, RobotConfig, SimRobot};
+pub use robot::{COUNTS_PER_REV, PERIOD_S, RobotConfig, SimRobot, TRACK_WIDTH_M, WHEEL_RADIUS_M};

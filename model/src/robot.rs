@@ -12,6 +12,10 @@ use crate::plant::{MotorParams, Plant};
 pub const COUNTS_PER_REV: u32 = 3840;
 /// The firmware's control period.
 pub const PERIOD_S: f64 = 0.01;
+/// The lab's wheel geometry (the protocol's contract holds the same numbers for odometry); here,
+/// not in `track`, so the firmware's no_std build sees them too.
+pub const WHEEL_RADIUS_M: f64 = 0.034;
+pub const TRACK_WIDTH_M: f64 = 0.165;
 /// Plant integration substeps per control period (1 ms).
 const SUBSTEPS: usize = 10;
 

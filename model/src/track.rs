@@ -11,9 +11,7 @@ use alloc::string::{String, ToString};
 use alloc::vec::Vec;
 use core::f64::consts::PI;
 
-/// The lab's wheel geometry (the protocol's contract holds the same numbers for odometry).
-pub const WHEEL_RADIUS_M: f64 = 0.034;
-pub const TRACK_WIDTH_M: f64 = 0.165;
+pub use crate::robot::{TRACK_WIDTH_M, WHEEL_RADIUS_M};
 /// The sensor bar: 8 photodiodes 8 mm apart, 85 mm ahead of the axle (the lab's `HDISTANCE`).
 pub const SENSORS: usize = 8;
 pub const PITCH_M: f64 = 0.008;
