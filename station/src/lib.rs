@@ -45,6 +45,7 @@ pub mod link;
 pub mod odometry;
 pub mod record;
 pub mod recorded;
+pub mod runs;
 pub mod session;
 pub mod settings;
 pub mod store;

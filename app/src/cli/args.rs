@@ -72,6 +72,10 @@ pub enum Cmd {
     /// interval the true difference lies in. A run without the event is named with why; the
     /// others are still compared.
     Compare(CompareArgs),
+    /// List every run in a recordings folder (MCAP, MAT, CSV): when, how long, from what, the
+    /// plan, the gains, the references reached, laps; a file that cannot be read with why.
+    /// Kept in an index beside the recordings, rebuilt where files changed.
+    Runs(RunsArgs),
 }
 
 /// How to read the lab's MATLAB files, wherever a recording is opened.
@@ -423,4 +427,14 @@ pub struct CompareArgs {
     /// and trace, named with its unit.
     #[arg(long, value_name = "FILE")]
     pub csv: Option<PathBuf>,
+}
+
+#[derive(Args, Debug, Clone)]
+pub struct RunsArgs {
+    /// The recordings folder (default: `recordings`, where the window and `experiment` save).
+    #[arg(value_name = "DIR", default_value = "recordings")]
+    pub dir: PathBuf,
+    /// Print `{"dir", "runs": [...], "index": {...}}` instead of a table.
+    #[arg(long)]
+    pub json: bool,
 }

@@ -155,6 +155,33 @@ impl Iterator for MessageStream {
     }
 }
 
+/// Every metadata record of an MCAP recording, by name (`groundstation`: the session, `robot`:
+/// its Hello, `experiment`: the plan, `import`: where a MATLAB file came from), read up to the
+/// first damage; a later record of the same name replaces an earlier one.
+pub fn metadata_of(path: &Path) -> Result<BTreeMap<String, BTreeMap<String, String>>, RecordError> {
+    let mut file = File::open(path).map_err(|source| RecordError::Open { path: path.to_owned(), source })?;
+    let options = LinearReaderOptions::default().with_record_length_limit(RECORD_LENGTH_LIMIT);
+    let mut reader = mcap::sans_io::LinearReader::new_with_options(options);
+    let mut out = BTreeMap::new();
+    while let Some(event) = reader.next_event() {
+        let Ok(event) = event else { break };
+        match event {
+            mcap::sans_io::LinearReadEvent::ReadRequest(n) => {
+                let read = file
+                    .read(reader.insert(n))
+                    .map_err(|source| RecordError::Open { path: path.to_owned(), source })?;
+                reader.notify_read(read);
+            }
+            mcap::sans_io::LinearReadEvent::Record { opcode, data } => {
+                if let Ok(mcap::records::Record::Metadata(m)) = mcap::parse_record(opcode, data) {
+                    out.insert(m.name.clone(), m.metadata.clone());
+                }
+            }
+        }
+    }
+    Ok(out)
+}
+
 /// The line-following track a recording's session metadata names (a built-in robot's), read
 /// from the records before the first chunk or message, where the recorder writes it; `None`
 /// for a recording without one or one that does not parse.
@@ -237,6 +264,10 @@ pub struct Info {
     /// For a MATLAB file: the layout its rows were read with, as its code (`w1,w2,u1,u2`).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub layout: Option<String>,
+    /// The first message's log time, ns since the Unix epoch (an imported file's own clock
+    /// starts at 0: `None` there).
+    #[serde(skip)]
+    pub start_ns: Option<u64>,
 }
 
 /// Summarises a recording; a damaged one is summarised up to its damage.
@@ -265,6 +296,7 @@ pub fn info_with(path: &Path, mat_layout: Option<&protocol::legacy::Layout>) -> 
         complete: m.complete,
         recovered_messages: if m.complete { 0 } else { m.messages.len() as u64 },
         damage: m.damage,
+        start_ns: (m.import_note.is_none() && !m.messages.is_empty()).then_some(first),
         imported: m.import_note,
         layout: m.import_layout,
     };

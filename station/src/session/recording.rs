@@ -63,12 +63,37 @@ impl Session {
             return;
         };
         match LiveRecorder::start(path, config) {
-            Ok(r) => {
+            Ok(mut r) => {
+                for msg in self.in_force() {
+                    r.record(&crate::link::Inbound::now(crate::link::Event::Uplink(msg)));
+                }
                 self.recorder = Some(r);
                 self.record_end = None;
             }
             Err(e) => self.record_end = Some(RecordEnd::NotStarted(NotStarted::Start(e))),
         }
+    }
+
+    /// What is in force, as the robot last said it: its Hello, its Params, its mode (v2 on) and
+    /// its line follower's parameters. A recording starts with these, as if they had just
+    /// come, so that a file says which firmware, gains and mode it ran under even when it
+    /// began long after the robot said so; every later change is recorded as it comes.
+    fn in_force(&self) -> Vec<protocol::Uplink> {
+        let mut out = Vec::new();
+        let Some(robot) = &self.store.robot else { return out };
+        let mut firmware = protocol::FirmwareName::new();
+        let _ = firmware.push_str(&robot.firmware);
+        out.push(protocol::Uplink::Hello { protocol: robot.protocol, firmware, period_us: robot.period_us });
+        if let Some(p) = self.store.params {
+            out.push(protocol::Uplink::Params(p));
+        }
+        if robot.protocol >= 2 {
+            out.push(protocol::Uplink::Mode { open_loop: self.store.open_loop });
+        }
+        if let Some(l) = self.store.line.params {
+            out.push(protocol::Uplink::LineParams(l));
+        }
+        out
     }
 
     /// Stops recording: how it ended goes into [`Session::record_end`].

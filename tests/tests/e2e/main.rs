@@ -13,6 +13,7 @@ mod laps_cli;
 mod mat_import;
 mod recording;
 mod robot_excitation;
+mod runs_cli;
 mod send_cli;
 mod shim_pty;
 mod shim_udp;

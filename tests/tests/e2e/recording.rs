@@ -229,3 +229,57 @@ fn gui_replay_of_a_missing_file_says_so_before_opening_a_window() {
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert!(stderr.contains("cannot replay /nonexistent/run.mcap: no such file"), "{stderr}");
 }
+
+/// A recording started long after the robot said Hello (as the window's REC does) opens with
+/// what is in force: the Hello, the gains just set and the mode, before its first sample, as
+/// the PyPI reader reads the file.
+#[test]
+fn a_recording_started_mid_session_opens_with_the_settings_in_force() {
+    use station::link::{LinkConfig, Source};
+    use station::session::Session;
+    let (_shim, port) = shim_on_pty(&["--seed", "3"]);
+    let mut s = Session::new(std::sync::Arc::new(|| {}));
+    let source = Source::Serial { path: port, baud: 115_200 };
+    let pace = s.connect_for_run(LinkConfig { source, legacy: None }, true).unwrap();
+    s.wait_for_robot(pace, Duration::from_secs(5));
+    let gains = protocol::Command::SetGains { motor: protocol::Motor::Left, kp: 2.5, ki: 7.0 };
+    let answers = s.send_and_await(&[gains], Duration::from_secs(3), |s| s.pump(pace));
+    assert!(answers.done(), "{answers:?}");
+    let settle = Instant::now();
+    while settle.elapsed() < Duration::from_millis(500) {
+        s.pump(pace);
+    }
+    let file = tmp("mid-session.mcap");
+    s.start_recording_to(&file);
+    let rec = Instant::now();
+    while rec.elapsed() < Duration::from_secs(1) {
+        s.pump(pace);
+    }
+    s.stop_recording();
+    s.close();
+    let script = r#"
+import json, sys
+from mcap.reader import make_reader
+first = {}
+order = []
+with open(sys.argv[1], "rb") as f:
+    for _s, ch, m in make_reader(f).iter_messages(log_time_order=True):
+        if ch.topic not in first:
+            first[ch.topic] = json.loads(m.data) if ch.message_encoding == "json" else None
+            order.append(ch.topic)
+print(json.dumps({"order": order, "first": first}))
+"#;
+    let out = Command::new("python3").arg("-c").arg(script).arg(&file).output().expect("python3 runs");
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let v: Value = serde_json::from_slice(&out.stdout).unwrap();
+    let order: Vec<&str> = v["order"].as_array().unwrap().iter().filter_map(Value::as_str).collect();
+    let at = |topic: &str| order.iter().position(|t| *t == topic);
+    let sample = at("/uplink/sample").expect("samples recorded");
+    for topic in ["/uplink/hello", "/uplink/params", "/uplink/mode"] {
+        assert!(at(topic).is_some_and(|k| k < sample), "{topic} before the first sample: {order:?}");
+    }
+    let params = &v["first"]["/uplink/params"];
+    assert!((params["kp"][0].as_f64().unwrap() - 2.5).abs() < 1e-6, "{params}");
+    assert!((params["ki"][0].as_f64().unwrap() - 7.0).abs() < 1e-6, "{params}");
+    assert!(v["first"]["/uplink/hello"]["firmware"].as_str().is_some_and(|f| !f.is_empty()), "{v}");
+}
