@@ -125,3 +125,41 @@ pub struct MotorAnalysis {
     pub residuals_before: Residuals,
     pub residuals_after: Residuals,
 }
+
+impl MotorAnalysis {
+    /// The extended model's terms as a reader should take them: each by its name, and one the
+    /// analysis left undecided marked so (`gain_drift (undecided)`). The model holds it because
+    /// it improved the fit; the verdict says the runs do not pin it.
+    pub fn term_labels(&self) -> Vec<String> {
+        self.terms
+            .iter()
+            .map(|t| {
+                let undecided = self.undecided.iter().any(|u| u.effect == t.name());
+                if undecided { alloc::format!("{} (undecided)", t.name()) } else { t.name().into() }
+            })
+            .collect()
+    }
+}
+
+/// One reported parameter: value, 95 % interval, and the value that means "no effect".
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Param {
+    pub name: &'static str,
+    pub value: f64,
+    pub interval: [f64; 2],
+    /// `None` where the parameter has no neutral value (a ripple's order).
+    pub neutral: Option<f64>,
+}
+
+impl Param {
+    /// Whether the interval holds the neutral value (∞ for a ceiling counts as held when the
+    /// interval is unbounded above).
+    pub fn holds_neutral(&self) -> bool {
+        let [lo, hi] = self.interval;
+        match self.neutral {
+            None => false,
+            Some(n) if n.is_infinite() => hi.is_infinite() || !hi.is_finite(),
+            Some(n) => !(lo.is_finite() && hi.is_finite()) || (lo <= n && n <= hi),
+        }
+    }
+}

@@ -7,31 +7,17 @@ use alloc::string::String;
 use alloc::vec::Vec;
 
 use super::fit::Term;
-use super::sim::{MotorModel, Ripple, Series};
+use super::sim::{MotorModel, Ripple};
 use super::stats::jackknife_interval;
 
-/// One reported parameter: value, 95 % interval, and the value that means "no effect".
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Param {
-    pub name: &'static str,
-    pub value: f64,
-    pub interval: [f64; 2],
-    /// `None` where the parameter has no neutral value (a ripple's order).
-    pub neutral: Option<f64>,
-}
-
-impl Param {
-    /// Whether the interval holds the neutral value (∞ for a ceiling counts as held when the
-    /// interval is unbounded above).
-    pub fn holds_neutral(&self) -> bool {
-        let [lo, hi] = self.interval;
-        match self.neutral {
-            None => false,
-            Some(n) if n.is_infinite() => hi.is_infinite() || !hi.is_finite(),
-            Some(n) => !(lo.is_finite() && hi.is_finite()) || (lo <= n && n <= hi),
-        }
-    }
-}
+#[cfg(test)]
+use super::coverage::JITTER_SHARE;
+use super::coverage::MIN_BAND_V;
+pub use super::coverage::{
+    CONTROLLER_SD_V, Coverage, EXTRAPOLATION_SHARE, Level, SLOW_V_PER_TICK, extrapolated_breakaway, steady_levels,
+    swing_shortfall,
+};
+pub use super::data::Param;
 
 /// `(name, value, log scale, neutral)` of one parameter.
 type RawParam = (&'static str, f64, bool, Option<f64>);
@@ -94,266 +80,6 @@ pub fn parameters(t: Term, full: &MotorModel, without: &[MotorModel], floor_se: 
         .collect()
 }
 
-/// What the runs cover, for deciding whether they can pin a term down.
-#[derive(Debug, Clone, PartialEq)]
-pub struct Coverage {
-    pub max_speed_rad_s: f64,
-    pub max_voltage_v: f64,
-    /// Shares of samples moving forward and in reverse (beyond two resolution floors).
-    pub forward_share: f64,
-    pub reverse_share: f64,
-    pub longest_run_s: f64,
-    pub dt_s: f64,
-    /// Per run, `|v|` of each sample and whether it was held or changed slowly (≤
-    /// [`SLOW_V_PER_TICK`] since the last): where the motor had time to show what a voltage does.
-    pub held_voltages_v: Vec<Vec<(f64, bool)>>,
-    /// Steady levels `(|v|, |ω|)`: half seconds in which the speed had settled and the voltage's
-    /// mean held, open loop or under a PI (whose voltage jitters about the mean the motor's
-    /// static curve asks for). Levels at several voltages pin the static curve — a dead zone's
-    /// threshold by extrapolation, as the lab found it — where no voltage dwells near it.
-    pub levels: Vec<Level>,
-    /// The measurement's resolution floor (rad/s RMS per sample) the coverage was read with.
-    pub resolution_rad_s: f64,
-}
-
-/// One steady level: the means of `|v|` and `|ω|` over half a second, and how much the voltage
-/// jittered about its mean there (0 for a held step, the PI's swing in closed loop).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Level {
-    pub voltage_v: f64,
-    pub speed_rad_s: f64,
-    pub voltage_sd_v: f64,
-}
-
-/// One steady level is the mean over this many samples (0.5 s at 10 ms): a PI holding a
-/// reference for a second or two still gives one after its transient.
-const LEVEL_SAMPLES: usize = 50;
-/// Levels whose voltages differ by less than this are the same level.
-const LEVEL_SPACING_V: f64 = 0.3;
-
-/// Each half second of `s` in which the speed had settled (its mean within three floors, or
-/// 2 %, of the half second before, and the wheel turning) and the voltage's mean held (within
-/// 0.15 V or 3 %). Either may also move by half its own spread inside the half second: under a
-/// PI the voltage jumps with every encoder count and swings against the wheel's ripple (±1 V
-/// at 1–2 Hz), so half-second means wander by that much while the level holds; a step or a
-/// ramp moves the mean by more than it spreads.
-pub fn steady_levels(s: &Series, floor_rad_s: f64) -> Vec<Level> {
-    let n = s.len() / LEVEL_SAMPLES;
-    let stats = |x: &[f64], k: usize| {
-        let part = &x[k * LEVEL_SAMPLES..(k + 1) * LEVEL_SAMPLES];
-        let m = part.iter().sum::<f64>() / LEVEL_SAMPLES as f64;
-        let sd = libm::sqrt(part.iter().map(|y| (y - m) * (y - m)).sum::<f64>() / LEVEL_SAMPLES as f64);
-        (m, sd)
-    };
-    let v: Vec<(f64, f64)> = (0..n).map(|k| stats(&s.voltage_v, k)).collect();
-    let w: Vec<(f64, f64)> = (0..n).map(|k| stats(&s.speed_rad_s, k)).collect();
-    (1..n)
-        .filter(|&k| {
-            let (wk, wj, vk, vj) = (w[k].0, w[k - 1].0, v[k].0, v[k - 1].0);
-            let w_tol = (3.0 * floor_rad_s).max(0.02 * wk.abs()).max(0.5 * w[k].1.max(w[k - 1].1));
-            let v_tol = (0.15f64).max(0.03 * vk.abs()).max(0.5 * v[k].1.max(v[k - 1].1));
-            (wk - wj).abs() <= w_tol && (vk - vj).abs() <= v_tol && wk.abs() > 4.0 * floor_rad_s.max(0.05)
-        })
-        .map(|k| Level { voltage_v: v[k].0.abs(), speed_rad_s: w[k].0.abs(), voltage_sd_v: v[k].1 })
-        .collect()
-}
-
-/// A voltage changing by at most this per sample counts as held (a slow ramp included; a PI
-/// reacting to each encoder count jumps by `kp·0.16 V`, more than this).
-pub const SLOW_V_PER_TICK: f64 = 0.25;
-/// Held samples needed on each side of a fitted threshold to pin it: a fifth of a second, as
-/// a slow ramp (1 V/s) gives in passing.
-const NEAR_THRESHOLD_SAMPLES: usize = 20;
-/// Only stretches of this many consecutive held samples count: a PI's voltage passes through
-/// the band in closed loop too, but never dwells there long enough to show the breakaway.
-const DWELL_SAMPLES: usize = 15;
-/// Each side of the threshold spans half of it, and at least this much.
-const MIN_BAND_V: f64 = 0.3;
-
-impl Coverage {
-    pub fn of(runs: &[Series], floor_rad_s: f64) -> Self {
-        let speeds = || runs.iter().flat_map(|s| s.speed_rad_s.iter().copied());
-        let n = speeds().count().max(1) as f64;
-        let moving = 2.0 * floor_rad_s.max(0.05);
-        Coverage {
-            max_speed_rad_s: speeds().fold(0.0, |a, w| a.max(w.abs())),
-            max_voltage_v: runs.iter().flat_map(|s| s.voltage_v.iter()).fold(0.0, |a: f64, v| a.max(v.abs())),
-            forward_share: speeds().filter(|w| *w > moving).count() as f64 / n,
-            reverse_share: speeds().filter(|w| *w < -moving).count() as f64 / n,
-            longest_run_s: runs.iter().map(|s| s.len() as f64 * s.dt_s).fold(0.0, f64::max),
-            dt_s: runs.first().map_or(0.01, |s| s.dt_s),
-            held_voltages_v: runs
-                .iter()
-                .map(|s| {
-                    let v = &s.voltage_v;
-                    (0..v.len()).map(|k| (v[k].abs(), k > 0 && (v[k] - v[k - 1]).abs() <= SLOW_V_PER_TICK)).collect()
-                })
-                .collect(),
-            levels: runs.iter().flat_map(|s| steady_levels(s, floor_rad_s)).collect(),
-            resolution_rad_s: floor_rad_s,
-        }
-    }
-
-    /// The distinct voltages (at least [`LEVEL_SPACING_V`] apart) of steady levels above `v`,
-    /// lowest first, with the speed held there.
-    pub fn levels_above(&self, v: f64) -> Vec<Level> {
-        let mut above: Vec<Level> = self.levels.iter().copied().filter(|l| l.voltage_v > v).collect();
-        above.sort_by(|a, b| a.voltage_v.total_cmp(&b.voltage_v));
-        let mut distinct: Vec<Level> = Vec::new();
-        for l in above {
-            if distinct.last().is_none_or(|d| l.voltage_v - d.voltage_v >= LEVEL_SPACING_V) {
-                distinct.push(l);
-            }
-        }
-        distinct
-    }
-
-    /// Why these runs can neither show nor rule out a static curve's bend (a breakaway, a
-    /// ceiling): one steady level at most, and no voltage held below it. A line through one
-    /// level has no intercept and no knee; `None` where the runs have more to go on.
-    pub fn one_level(&self) -> Option<String> {
-        let levels = self.levels_above(0.0);
-        if levels.len() >= 2 {
-            return None;
-        }
-        let below = levels.first().map_or(0.0, |l| l.voltage_v - LEVEL_SPACING_V);
-        if below > 0.05 && self.held_between(0.05, below) >= NEAR_THRESHOLD_SAMPLES {
-            return None;
-        }
-        Some(match levels.first() {
-            Some(l) => format!(
-                "these runs hold one steady level ({:.1} rad/s at {:.2} V) and no voltage below it: a line through one \
-                 level has no intercept and no bend, so this can be neither named nor ruled out",
-                l.speed_rad_s, l.voltage_v
-            ),
-            None => String::from("these runs hold no steady level: nothing to extrapolate a static curve from"),
-        })
-    }
-
-    /// Whether a threshold at `th` is seen where the voltage dwells on both sides of it (the
-    /// wheel stays put below, creeps above), rather than extrapolated from levels above it.
-    pub fn dwells_around(&self, th: f64) -> bool {
-        let w = (0.5 * th).max(MIN_BAND_V);
-        self.held_between(th - w, th) >= NEAR_THRESHOLD_SAMPLES
-            && self.held_between(th, th + w) >= NEAR_THRESHOLD_SAMPLES
-    }
-
-    /// Held samples with `|v|` in `[lo, hi]`, counted only in stretches of at least
-    /// [`DWELL_SAMPLES`] in a row.
-    pub fn held_between(&self, lo: f64, hi: f64) -> usize {
-        let mut total = 0;
-        for run in &self.held_voltages_v {
-            let mut stretch = 0;
-            for &(v, slow) in run.iter().chain(core::iter::once(&(f64::NAN, false))) {
-                if slow && lo <= v && v <= hi {
-                    stretch += 1;
-                } else {
-                    if stretch >= DWELL_SAMPLES {
-                        total += stretch;
-                    }
-                    stretch = 0;
-                }
-            }
-        }
-        total
-    }
-
-    /// Where the speeds level off, as measured: the mean speed of the steady levels at the
-    /// highest voltage held, with a 95 % interval from how those half seconds spread (each
-    /// one observation, Student's t). What a reference can get at most, whatever the fitted
-    /// knee's asymptote; `None` without a steady level.
-    pub fn level_off(&self) -> Option<Param> {
-        let top = self.top_held_v();
-        let at: Vec<f64> =
-            self.levels.iter().filter(|l| top - l.voltage_v < LEVEL_SPACING_V).map(|l| l.speed_rad_s).collect();
-        let n = at.len();
-        if n == 0 {
-            return None;
-        }
-        let mean = at.iter().sum::<f64>() / n as f64;
-        let sd = if n > 1 {
-            libm::sqrt(at.iter().map(|w| (w - mean) * (w - mean)).sum::<f64>() / (n - 1) as f64)
-        } else {
-            0.0
-        };
-        // One half second alone says nothing of its spread: then the level is known to the
-        // encoder's step.
-        let half = if n > 1 { super::stats::t_quantile(n - 1, false) * sd / libm::sqrt(n as f64) } else { 0.16 };
-        Some(Param { name: "level_off_rad_s", value: mean, interval: [mean - half, mean + half], neutral: None })
-    }
-
-    /// The highest voltage of a steady level, or the highest voltage applied without one.
-    pub fn top_held_v(&self) -> f64 {
-        let top = self.levels.iter().map(|l| l.voltage_v).fold(0.0, f64::max);
-        if top > 0.0 { top } else { self.max_voltage_v }
-    }
-
-    /// Enough motion both ways to compare them: 5 % of the samples each.
-    pub fn both_directions(&self) -> bool {
-        self.forward_share >= 0.05 && self.reverse_share >= 0.05
-    }
-}
-
-/// How far an extrapolated threshold is trusted: to within this share of the distance the
-/// line is extended over (from the lowest steady level down to the threshold). The static
-/// curve of a real motor bends near its breakaway (friction falls once the wheel turns), so a
-/// line through the levels above says where the threshold is, not how sharp: on the lab's
-/// motors the line through the two lowest levels and the one through all of them land about
-/// that far apart.
-pub const EXTRAPOLATION_SHARE: f64 = 0.5;
-/// The most a normal voltage swing of σ moves a threshold read off mean levels, over σ: `φ(0)`.
-const JITTER_SHARE: f64 = 0.398_942_280_401_432_7;
-
-/// How far a normal voltage swing of σ about a mean `z·σ` above a threshold pulls the mean
-/// speed there below the straight line, over `K·σ`: the part of the swing that dips below
-/// the threshold, `E[max(th − v, 0)]/σ = φ(z) − z·(1 − Φ(z))`. `φ(0)` at the threshold, it
-/// falls off fast above it (0.08 at z = 1, 0.008 at z = 2): a level a swing seldom takes
-/// below the threshold sits on the line.
-pub fn swing_shortfall(z: f64) -> f64 {
-    let z = z.max(0.0);
-    let pdf = JITTER_SHARE * libm::exp(-0.5 * z * z);
-    let upper = 0.5 * libm::erfc(z / core::f64::consts::SQRT_2);
-    (pdf - z * upper).max(0.0)
-}
-
-/// For a threshold `th` the runs only extrapolate to (no dwell around it, two or more steady
-/// levels above it): the half-width its interval needs at least, and the lowest voltage of a
-/// steady level, where the wheel was seen turning. `None` where the threshold is observed, or
-/// cannot be extrapolated.
-///
-/// Each level bounds the threshold on its own: by half its distance down to it (the bend
-/// below it that no level shows) plus what its voltage swing blurs. The interval takes the
-/// tightest of those bounds, so a level more never widens it: a PI chattering about a low
-/// reference (σ of 2–4 V about a mean of 1 V) used to set the width for every clean level
-/// above it, and left low thresholds on `model`'s plant undecided.
-pub fn extrapolated_breakaway(th: f64, c: &Coverage) -> Option<(f64, f64)> {
-    if c.dwells_around(th) {
-        return None;
-    }
-    let levels = c.levels_above(th);
-    if levels.len() < 2 {
-        return None;
-    }
-    let half = levels.iter().map(|l| level_allowance(th, l)).fold(f64::INFINITY, f64::min);
-    let cap = levels.iter().map(|l| l.voltage_v + JITTER_SHARE * l.voltage_sd_v).fold(f64::INFINITY, f64::min);
-    Some((half, cap))
-}
-
-/// How far one steady level `l` above `th` leaves the threshold open.
-///
-/// Under a PI the voltage swings about its mean (σ), and where a swing dips below the
-/// threshold the motor still gets the part above it: the mean speed against the mean voltage
-/// bends towards zero near the threshold, so a line through such levels lands low. For a
-/// normal swing about a level `z·σ` above the threshold that bend is
-/// `σ·(φ(z) − z·(1 − Φ(z)))` ([`swing_shortfall`]). A level bounds the threshold from above
-/// only to within `σ·φ(0)`, the most a swing about a mean at or just below the threshold still
-/// turns the wheel by (the cap in [`extrapolated_breakaway`]).
-fn level_allowance(th: f64, l: &Level) -> f64 {
-    let sd = l.voltage_sd_v;
-    let z = if sd > 0.0 { (l.voltage_v - th) / sd } else { f64::INFINITY };
-    EXTRAPOLATION_SHARE * (l.voltage_v - th) + sd * swing_shortfall(z)
-}
-
 /// A ceiling is seen where, at the highest voltage held, it takes at least this share off
 /// the speed the straight line would reach.
 const MIN_BEND: f64 = 0.05;
@@ -387,7 +113,10 @@ pub fn unpinned(t: Term, m: &MotorModel, c: &Coverage) -> Option<String> {
             // the ceiling reaches clearly less than the straight line would. Where the knee's
             // asymptote lies is not asked — a soft knee's sits above every speed measured, and
             // the speeds still level off (the lab's 11.96 and 12.32 rad/s at 5 and 5.5 V).
-            let top = c.max_voltage_v;
+            if let Some(why) = c.only_references_held() {
+                return Some(why);
+            }
+            let top = c.ceiling_probe_v();
             let linear = MotorModel { max_speed_rad_s: f64::INFINITY, ..m.clone() }.target(top, 0.0).abs();
             let level = m.target(top, 0.0).abs();
             (linear < (1.0 + MIN_BEND) * level || level > 1.25 * c.max_speed_rad_s).then(|| {
@@ -496,6 +225,7 @@ fn span(p: &Param, scale: f64, decimals: usize) -> String {
 /// One sentence that agrees with the numbers, intervals included.
 pub fn evidence(t: Term, motor: usize, m: &MotorModel, params: &[Param], c: &Coverage) -> String {
     let n = motor + 1;
+    let top_v = c.top_held_v().unwrap_or(c.max_voltage_v);
     let p = |i: usize| &params[i];
     match t {
         Term::DeadZone if !c.dwells_around(m.breakaway_v) => {
@@ -519,10 +249,10 @@ pub fn evidence(t: Term, motor: usize, m: &MotorModel, params: &[Param], c: &Cov
         ),
         Term::Saturation => format!(
             "Motor {n}'s speed levels off: at {:.1} V it reaches {:.1} rad/s ({} rad/s) where the first-order model \
-             keeps rising in proportion; no reference above that is reached. The fitted knee approaches {:.1} rad/s \
-             ({} rad/s).",
-            c.top_held_v(),
-            params.get(2).map_or(m.target(c.top_held_v(), 0.0).abs(), |l| l.value),
+             keeps rising in proportion; no speed above that is reached at the voltages held. The fitted knee \
+             approaches {:.1} rad/s ({} rad/s).",
+            top_v,
+            params.get(2).map_or(m.target(top_v, 0.0).abs(), |l| l.value),
             params.get(2).map_or_else(|| String::from("not held long enough for an interval"), |l| span(l, 1.0, 1)),
             m.max_speed_rad_s,
             span(p(0), 1.0, 1)

@@ -24,6 +24,7 @@
 extern crate alloc;
 
 pub mod closed_loop;
+mod coverage;
 mod data;
 pub mod experiment;
 pub mod findings;

@@ -125,53 +125,74 @@ pub fn disagreements(runs: &[Series], floor_rad_s: f64) -> Vec<Disagreement> {
 /// A vibration is told from the eccentric wheel only where the wheel turns at speeds whose
 /// rotation frequencies differ from it by more than this share.
 const LOOKALIKE_SHARE: f64 = 0.1;
+/// Samples over which the wheel's rotation rate is read (half a second at 10 ms).
+const HALF_SECOND: usize = 50;
 
 /// At one steady speed a ripple locked to the wheel's angle and one locked to the clock are the
-/// same signal. Where a vibration was named at a frequency the wheel turns at for most of the
-/// runs (its rotation frequency, or twice it, within [`LOOKALIKE_SHARE`]), the finding says
-/// that it may be the eccentric wheel, and the eccentric wheel is undecided with the
-/// experiment that tells them apart — rather than a confident "not the wheel".
+/// same signal. Where either was named at a frequency the wheel turns at for most of the runs
+/// (its rotation frequency, or twice it, within [`LOOKALIKE_SHARE`]), neither cause is named:
+/// the vibration and the eccentric wheel are both undecided, each saying that the ripple is
+/// there and what it is, with the experiment that tells them apart. A student told "a
+/// fixed-frequency vibration" would look for one that may not exist, and one told "an
+/// eccentric wheel" might true a wheel that is round.
 pub(crate) fn one_speed_lookalike(
     motor: usize,
     runs: &[Series],
-    findings: &mut [Finding],
+    findings: &mut Vec<Finding>,
     undecided: &mut Vec<Undecided>,
 ) {
-    let Some(f) = findings.iter_mut().find(|f| f.effect == Term::TimeRipple.name()) else { return };
-    let Some(&(_, hz)) = f.parameters.iter().find(|p| p.0 == "frequency_hz") else { return };
+    // The wheel's rotation rate over each half second it turns: a PI's speed swings by ±10 %
+    // from tick to tick about its reference, while the rate the angle advances at holds.
     let moving: Vec<f64> = runs
         .iter()
-        .flat_map(|s| s.speed_rad_s.iter().map(|w| w.abs() / core::f64::consts::TAU))
+        .flat_map(|s| {
+            s.speed_rad_s.chunks_exact(HALF_SECOND).map(|c| c.iter().map(|w| w.abs()).sum::<f64>() / c.len() as f64)
+        })
+        .map(|w| w / core::f64::consts::TAU)
         .filter(|rev_hz| *rev_hz > 0.05)
         .collect();
-    let near =
-        |order: f64| moving.iter().filter(|rev_hz| (order * **rev_hz - hz).abs() <= LOOKALIKE_SHARE * hz).count();
-    let (order, count) = [(1.0, near(1.0)), (2.0, near(2.0))].into_iter().max_by_key(|c| c.1).unwrap_or((1.0, 0));
-    if moving.is_empty() || (count as f64) < 0.7 * moving.len() as f64 {
+    if moving.is_empty() {
+        return;
+    }
+    let param = |f: &Finding, name: &str| f.parameters.iter().find(|p| p.0 == name).map(|p| p.1);
+    let is_ripple = |f: &Finding| f.effect == Term::TimeRipple.name() || f.effect == Term::SpeedRipple.name();
+    let Some(f) = findings.iter().find(|f| is_ripple(f)) else { return };
+    let near = |hz: f64, order: f64| {
+        moving.iter().filter(|rev_hz| (order * **rev_hz - hz).abs() <= LOOKALIKE_SHARE * hz).count()
+    };
+    let hz = if f.effect == Term::TimeRipple.name() {
+        let Some(hz) = param(f, "frequency_hz") else { return };
+        hz
+    } else {
+        // The wheel's ripple at the mean rate it turns at: what a vibration would share.
+        param(f, "order").unwrap_or(1.0) * moving.iter().sum::<f64>() / moving.len() as f64
+    };
+    let (order, count) =
+        [(1.0, near(hz, 1.0)), (2.0, near(hz, 2.0))].into_iter().max_by_key(|c| c.1).unwrap_or((1.0, 0));
+    if (count as f64) < 0.7 * moving.len() as f64 {
         return;
     }
     let speed_rad_s = hz / order * core::f64::consts::TAU;
     let n = motor + 1;
-    let amplitude = f.parameters.iter().find(|p| p.0 == "amplitude_rad_s").map_or(0.0, |p| p.1);
-    f.evidence = format!(
-        "Motor {n}'s speed ripples by ±{amplitude:.2} rad/s at {hz:.2} Hz, {} the wheel's rotation frequency at the \
-         {speed_rad_s:.1} rad/s these runs hold: a ripple at the wheel's rotation frequency — the eccentric wheel, or a \
-         fixed-frequency vibration. At one speed the two are the same signal: hold two speeds to tell.",
+    let amplitude = param(f, "amplitude_rad_s").unwrap_or(0.0);
+    let seen = format!(
+        "the speed ripples by ±{amplitude:.2} rad/s at {hz:.2} Hz, {} the wheel's rotation frequency at the \
+         {speed_rad_s:.1} rad/s these runs hold: at one speed a ripple locked to the wheel's angle (an eccentric \
+         wheel) and one locked to the clock (a fixed-frequency vibration) are the same signal",
         if order == 1.0 { "exactly" } else { "twice" }
     );
-    if !findings.iter().any(|f| f.effect == Term::SpeedRipple.name()) {
-        undecided.retain(|u| u.effect != Term::SpeedRipple.name());
+    findings.retain(|f| !is_ripple(f));
+    let suggestion = format!(
+        "hold motor {n} at two different steady speeds for 10 s each (or analyse this run with the open-loop steps): \
+         a ripple whose frequency follows the speed is the wheel, one that keeps its frequency is a vibration"
+    );
+    undecided.retain(|u| u.effect != Term::TimeRipple.name() && u.effect != Term::SpeedRipple.name());
+    for (t, other) in [(Term::SpeedRipple, "a vibration"), (Term::TimeRipple, "the eccentric wheel")] {
         undecided.push(Undecided {
-            effect: Term::SpeedRipple.name(),
+            effect: t.name(),
             motor,
-            reason: format!(
-                "at the one speed these runs hold ({speed_rad_s:.1} rad/s) the ripple at {hz:.2} Hz is locked to the \
-                 wheel's angle and to the clock alike, so it may be the eccentric wheel"
-            ),
-            suggestion: format!(
-                "hold motor {n} at two different steady speeds for 10 s each (or analyse this run with the open-loop \
-                 steps): a ripple whose frequency follows the speed is the wheel"
-            ),
+            reason: format!("{seen}, so it may as well be {other}"),
+            suggestion: suggestion.clone(),
         });
     }
 }
@@ -239,6 +260,17 @@ pub(crate) fn considered(
                         )
                     }
                 }
+                // Speeds a PI held below the clamp cannot show where the speed would level
+                // off: "not seen" there would read as "no ceiling".
+                Some((_, r)) if t == Term::Saturation && coverage.only_references_held().is_some() => Considered {
+                    suggestion: Some(findings::suggestion(t, motor + 1, coverage)),
+                    ..entry(
+                        name,
+                        Verdict::Undecided,
+                        coverage.only_references_held().unwrap_or_default(),
+                        Some(r.explained_rms_rad_s),
+                    )
+                },
                 Some((_, r)) => entry(name, Verdict::NotSeen, r.reason.clone(), Some(r.explained_rms_rad_s)),
                 None => entry(name, Verdict::NotSeen, String::from("not tested on these runs"), None),
             }

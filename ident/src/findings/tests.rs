@@ -54,7 +54,7 @@ fn a_ceiling_above_every_measured_speed_is_unpinned() {
     assert!(why.contains("no steady level above it"), "{why}");
     // One steady level pins no line; two at voltages apart pin its intercept, extrapolated
     // and trusted to half the distance down to it, never above the lowest level.
-    let level = |voltage_v, speed_rad_s| Level { voltage_v, speed_rad_s, voltage_sd_v: 0.0 };
+    let level = |voltage_v, speed_rad_s| Level { voltage_v, speed_rad_s, voltage_sd_v: 0.0, controlled: false };
     let one = Coverage { levels: vec![level(2.5, 3.0), level(2.55, 3.1)], ..c.clone() };
     let why = unpinned(Term::DeadZone, &sticky, &one).unwrap();
     assert!(why.contains("only one steady level above it"), "{why}");

@@ -275,7 +275,16 @@ fn independent_combined_open_and_closed_loop() {
             m.eccentric_rad_s = 0.3 - 0.15 * f;
             let data = dataset(motors, lp, seed);
             let a = analyse_motor(motor, &data[motor]).unwrap();
-            let ok = named(&a) == ["dead_zone", "saturation", "speed_ripple"];
+            // Closed loop, a ceiling above every reference the PI held is not shown by a held
+            // reference: then it is undecided for that reason, and the other two named.
+            let references_only = lp == Loop::Closed
+                && a.considered.iter().any(|c| {
+                    c.effect == "saturation"
+                        && c.verdict == ident::Verdict::Undecided
+                        && c.reason.contains("controller holding its reference")
+                });
+            let ok = named(&a) == ["dead_zone", "saturation", "speed_ripple"]
+                || references_only && named(&a) == ["dead_zone", "speed_ripple"];
             exact += usize::from(ok);
             let hidden = ["dead_zone", "saturation", "speed_ripple"];
             extra += usize::from(named(&a).iter().any(|n| !hidden.contains(n)));

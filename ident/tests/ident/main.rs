@@ -3,6 +3,7 @@
 //! (`hidden_effects`), one written apart from it (`generator`, used by `independent_generator`)
 //! and one shaped as the lab's recordings (`lab_shaped`). One binary, a module per area.
 
+mod closed_loop_honesty;
 mod generator;
 mod hidden_effects;
 mod independent_generator;
