@@ -58,6 +58,7 @@ mod tests {
             commands_sent: 12,
             held_rad_s: [8.0, 8.0],
             references_rad_s: if stopped.is_some() { [0.0, 8.0] } else { [8.0, 8.0] },
+            span_t_s: Some([1.0, 21.0]),
         }
     }
 

@@ -190,6 +190,27 @@ pub struct MotorFrf {
     /// measures the same PRBS at two amplitudes).
     #[serde(default)]
     pub excitation: Option<Excitation>,
+    /// Too few segments averaged or coherent frequencies for a result: then nothing is read
+    /// off it (no bandwidth, no delay), and this says how long a run would give one.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub too_short: Option<TooShort>,
+}
+
+/// Why a measured response is not a result: with one segment the coherence is 1 at every
+/// frequency whatever the noise, and a band from it is no band; with few coherent
+/// frequencies there is no curve to read a bandwidth or a delay off.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
+pub struct TooShort {
+    /// Welch segments averaged, and the fewest that give a result.
+    pub averages: usize,
+    pub min_averages: usize,
+    /// Frequencies whose coherence is above the limit, and the fewest that give a result.
+    pub coherent: usize,
+    pub min_coherent: usize,
+    /// One segment's length, and the run length (one stretch of it) that gives
+    /// `min_averages` segments at that length.
+    pub segment_s: f64,
+    pub needed_s: f64,
 }
 
 /// A PRBS phase's working point and swing.

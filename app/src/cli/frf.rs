@@ -72,7 +72,11 @@ pub fn run(args: &FrfArgs) -> anyhow::Result<()> {
 fn print_motor(m: &MotorFrf) {
     let interval =
         |v, i, unit, scale| bode::reading(v, i, unit, scale).unwrap_or_else(|| "not read off these runs".to_owned());
-    println!("{} ({} averaged segments)", m.motor.label(), m.averages);
+    println!("{} (averaged segments: {})", m.motor.label(), m.averages);
+    if let Some(t) = &m.too_short {
+        println!("  {}", bode::too_short_sentence(t));
+        return;
+    }
     println!("  −3 dB bandwidth {}", interval(m.bandwidth_hz, m.bandwidth_interval_hz, "Hz", 1.0));
     println!("  delay from the phase slope {}", interval(m.delay_s, m.delay_interval_s, "ms", 1000.0));
     let model = |list: Option<&Vec<ModelPoint>>, hz: f64| {

@@ -5,7 +5,8 @@ use egui::{Color32, RichText, Ui};
 use egui_plot::{Legend, Line, Plot, PlotPoints};
 
 use super::Intent;
-use station::analysis::{self, session::Overlay};
+use station::analysis;
+use station::analysis::session::{Overlay, Scope};
 use station::session::AnalysisRun;
 
 /// Whether the central view shows the analysis; the analysis itself is the session's.
@@ -73,14 +74,26 @@ fn overlay_ui(ui: &mut Ui, o: &Overlay, height: f32, reset: bool) -> bool {
         .inner
 }
 
-pub fn analysis_ui(ui: &mut Ui, view: &mut AnalysisView, state: &AnalysisRun, samples: usize) -> Option<Intent> {
+/// The Analysis page; `ab` is the A–B cursors' span, where both are set.
+pub fn analysis_ui(
+    ui: &mut Ui,
+    view: &mut AnalysisView,
+    state: &AnalysisRun,
+    samples: usize,
+    ab: Option<[f64; 2]>,
+) -> Option<Intent> {
     let mut intent = None;
     ui.horizontal(|ui| {
         ui.heading("Analysis");
         let running = state.running();
-        let label = if state.outcome().is_some() { "Analyse again" } else { "Analyse this session" };
-        if ui.add_enabled(!running, egui::Button::new(label)).clicked() {
-            intent = Some(Intent::RunAnalysis);
+        if ui.add_enabled(!running, egui::Button::new("Analyse this session")).clicked() {
+            intent = Some(Intent::RunAnalysis(Scope::Session));
+        }
+        if let Some([a, b]) = ab {
+            let label = format!("Analyse A–B ({a:.1}–{b:.1} s)");
+            if ui.add_enabled(!running, egui::Button::new(label)).clicked() {
+                intent = Some(Intent::RunAnalysis(Scope::Span { from_t_s: a, to_t_s: b }));
+            }
         }
         if running {
             ui.spinner();
@@ -146,7 +159,7 @@ pub fn analysis_ui(ui: &mut Ui, view: &mut AnalysisView, state: &AnalysisRun, sa
                     ui.small(format!("To decide: {s}."));
                 }
             }
-            let terms: Vec<&str> = a.terms.iter().map(|t| t.name()).collect();
+            let terms = a.term_labels();
             ui.label(format!(
                 "extended: foptd{}{}, fit {}{}",
                 if terms.is_empty() { "" } else { " + " },

@@ -44,8 +44,16 @@ fn interval(v: Option<f64>, i: Option<[f64; 2]>, unit: &str, scale: f64) -> Stri
 /// Draws motor `f.motor`'s frequency response.
 pub fn bode_ui(ui: &mut Ui, f: &MotorFrf) {
     let motor = f.motor.index();
+    if let Some(t) = &f.too_short {
+        ui.label(format!(
+            "Frequency response (motor {}): {}.",
+            f.motor.number(),
+            station::analysis::bode::too_short_sentence(t)
+        ));
+        return;
+    }
     ui.label(format!(
-        "Frequency response (motor {}, {} segments averaged): −3 dB bandwidth {}, delay {}",
+        "Frequency response (motor {}, segments averaged: {}): −3 dB bandwidth {}, delay {}",
         f.motor.number(),
         f.averages,
         interval(f.bandwidth_hz, f.bandwidth_interval_hz, "Hz", 1.0),

@@ -144,7 +144,7 @@ pub fn experiment_ui(ui: &mut Ui, form: &mut ExperimentForm, state: &ExperimentS
                 }
             }
             if ui.button("Analyse the experiment").clicked() {
-                intent = Some(Intent::RunAnalysis);
+                intent = Some(Intent::RunAnalysis(station::analysis::session::Scope::Experiment));
             }
         }
     }

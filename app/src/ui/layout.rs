@@ -213,11 +213,16 @@ impl StationApp {
         egui::CentralPanel::default().show(ui, |ui| {
             if self.analysis.show {
                 intents.extend(steps::steps_ui(ui, self.analysis.steps.as_deref()));
+                let ab = match (self.view.cursors.a_t_s, self.view.cursors.b_t_s) {
+                    (Some(a), Some(b)) => Some([a.min(b), a.max(b)]),
+                    _ => None,
+                };
                 intents.extend(analysis::analysis_ui(
                     ui,
                     &mut self.analysis,
                     self.session.analysis(),
                     store.series.len(),
+                    ab,
                 ));
             } else if self.path.show && self.path.laps {
                 laps::laps_ui(ui, store, at, &mut self.path.laps_shown);

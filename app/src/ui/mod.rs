@@ -59,8 +59,8 @@ pub enum Intent {
     ShowOpenDialog,
     /// Switch the central view between plots and analysis.
     ShowAnalysis(bool),
-    /// Analyse the session so far (on its own thread).
-    RunAnalysis,
+    /// Analyse the session, the A–B span or the last experiment (on its own thread).
+    RunAnalysis(station::analysis::session::Scope),
     /// Run an identification experiment (protocol v2).
     StartExperiment {
         plan: station::experiment::plan::Plan,
@@ -262,9 +262,9 @@ impl StationApp {
                     self.path.show = false;
                 }
             }
-            Intent::RunAnalysis => {
+            Intent::RunAnalysis(scope) => {
                 self.analysis.show = true;
-                self.session.run_analysis();
+                self.session.run_analysis(scope);
             }
             Intent::StartExperiment { plan, motor } => {
                 // A refusal is said in the experiment panel (the session keeps the reason).

@@ -130,7 +130,7 @@ pub fn tune_ui(ui: &mut Ui, form: &mut TuneForm, state: &TuneState<'_>) -> Optio
     let Some(motors) = state.motors.filter(|m| !m.is_empty()) else {
         ui.label("The design needs the fitted model of each motor.");
         if ui.button("Analyse this session").clicked() {
-            intent = Some(Intent::RunAnalysis);
+            intent = Some(Intent::RunAnalysis(station::analysis::session::Scope::Session));
         }
         // A replay shows the predictions it recorded, analysed or not.
         for p in &state.store.predictions {
@@ -147,7 +147,7 @@ pub fn tune_ui(ui: &mut Ui, form: &mut TuneForm, state: &TuneState<'_>) -> Optio
         }
     });
     let Some(a) = motors.iter().find(|a| a.motor == form.motor) else { return intent };
-    let terms: Vec<&str> = a.terms.iter().map(|t| t.name()).collect();
+    let terms = a.term_labels();
     ui.small(format!("model: foptd{}{}", if terms.is_empty() { "" } else { " + " }, terms.join(" + ")));
     if let Some(why) = untrusted(a) {
         ui.colored_label(Color32::from_rgb(230, 160, 40), why);

@@ -134,7 +134,7 @@ fn the_tune_panel_proposes_predicts_and_sends_gains() {
     h.get_by_label("Tune").click();
     h.run_steps(2);
     h.get_by_label_contains("needs the fitted model");
-    h.state_mut().apply(groundstation::ui::Intent::RunAnalysis);
+    h.state_mut().apply(groundstation::ui::Intent::RunAnalysis(station::analysis::session::Scope::Session));
     let deadline = std::time::Instant::now() + std::time::Duration::from_secs(60);
     while h.state().session.analysis().outcome().is_none() {
         assert!(std::time::Instant::now() < deadline, "the analysis did not finish");

@@ -29,6 +29,30 @@ pub fn reading(v: Option<f64>, interval: Option<[f64; 2]>, unit: &str, scale: f6
     }
 }
 
+/// Why a response is not a result, and what would give one: the CLI, the report and the
+/// window say it alike.
+pub fn too_short_sentence(t: &crate::recorded::TooShort) -> String {
+    let segments = if t.averages == 1 { "1 segment".to_owned() } else { format!("{} segments", t.averages) };
+    if t.averages < t.min_averages {
+        let why = if t.averages <= 1 {
+            "one segment's coherence is 1 at every frequency, whatever the noise"
+        } else {
+            "with fewer, the coherence and the band say little about the noise"
+        };
+        format!(
+            "not a result: {segments} of {:.1} s averaged where it takes {} ({why}); a run of at least {:.0} s of \
+             excitation (a chirp or a PRBS) gives one",
+            t.segment_s, t.min_averages, t.needed_s
+        )
+    } else {
+        format!(
+            "not a result: only {} of the frequencies are coherent (at least {} are needed to read a bandwidth or a \
+             delay); a stronger or broader excitation (a chirp or a PRBS) gives one",
+            t.coherent, t.min_coherent
+        )
+    }
+}
+
 /// A model's point at `hz`, if the model has one there (the simulated extended model skips a
 /// frequency where its spectrum is empty, so the lists are matched by frequency).
 pub fn model_at(list: Option<&Vec<ModelPoint>>, hz: f64) -> Option<&ModelPoint> {
@@ -90,7 +114,7 @@ fn motor(runs: &[RunData], fitted: Option<&Report>, wheel: Wheel, dt_s: f64, seg
     let models = fitted.and_then(|r| r.motors.iter().find(|a| a.motor == m).map(|a| (r, a))).map(|(r, a)| Models {
         baseline: frf::foptd_response(&a.baseline, &hz),
         extended: frf::simulated_response(&a.extended, &r.runs, super::tune::wheel_of(m), segment, MAX_HZ),
-        terms: a.terms.iter().map(|t| t.name().to_owned()).collect(),
+        terms: a.term_labels(),
     });
     // References recorded, or a voltage that moves on most samples as a controller's does
     // (and not because the robot's own generator made it so).
@@ -115,6 +139,7 @@ fn motor(runs: &[RunData], fitted: Option<&Report>, wheel: Wheel, dt_s: f64, seg
         models,
         warning: closed.then(|| CLOSED_LOOP.to_owned()),
         excitation: None,
+        too_short: f.too_short,
     })
 }
 
@@ -391,7 +416,7 @@ fn motor_section(out: &mut String, dir: &Path, m: &MotorFrf) -> Result<(), Analy
     let read = |v, i, unit, scale| reading(v, i, unit, scale).unwrap_or_else(|| "not read off these runs".to_owned());
     let _ = writeln!(
         out,
-        "<h3>{}</h3><p>{} segments averaged. −3 dB bandwidth {}; delay from the phase slope {}.</p>",
+        "<h3>{}</h3><p>Segments averaged: {}. −3 dB bandwidth {}; delay from the phase slope {}.</p>",
         escape(&m.motor.label().replacen('m', "M", 1)),
         m.averages,
         read(m.bandwidth_hz, m.bandwidth_interval_hz, "Hz", 1.0),
@@ -399,6 +424,10 @@ fn motor_section(out: &mut String, dir: &Path, m: &MotorFrf) -> Result<(), Analy
     );
     if let Some(w) = &m.warning {
         let _ = writeln!(out, "<p><b>Note:</b> {}</p>", escape(w));
+    }
+    if let Some(t) = &m.too_short {
+        let _ = writeln!(out, "<p><b>{}</b></p>", escape(&too_short_sentence(t)));
+        return Ok(());
     }
     let x: Vec<f64> = m.points.iter().map(|p| p.hz.log10()).collect();
     let pick = |f: fn(&FrfPoint) -> f64| m.points.iter().map(f).collect::<Vec<f64>>();
@@ -506,6 +535,7 @@ mod tests {
             models: None,
             warning: None,
             excitation: Some(Excitation { phase: "p".into(), offset_v: 3.0, amplitude_v }),
+            too_short: None,
         }
     }
 

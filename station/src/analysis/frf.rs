@@ -8,10 +8,17 @@ use serde::Serialize;
 /// Below this coherence a point is flagged: the output there is mostly not the input's doing.
 pub const COHERENCE_LIMIT: f64 = 0.6;
 
-pub use crate::recorded::{FrfPoint, ModelPoint};
+pub use crate::recorded::{FrfPoint, ModelPoint, TooShort};
+
+/// Fewer Welch segments than this are not a result: one segment's coherence is 1 at every
+/// frequency, and the band of |H1| narrows as `1/√(2·nd)` only with several.
+pub const MIN_AVERAGES: usize = 4;
+/// Fewer frequencies above the coherence limit than this are not a result: no curve to read
+/// a bandwidth or a delay off.
+pub const MIN_COHERENT: usize = 5;
 
 /// A measured response and what is read off it.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Default)]
 pub struct Frf {
     pub points: Vec<FrfPoint>,
     /// Segments averaged (Welch, Hann window, half overlap).
@@ -20,6 +27,8 @@ pub struct Frf {
     pub bandwidth_interval_hz: Option<[f64; 2]>,
     pub delay_s: Option<f64>,
     pub delay_interval_s: Option<[f64; 2]>,
+    /// Why this is not a result, where it is not: then nothing is read off it.
+    pub too_short: Option<TooShort>,
 }
 
 /// The first-order-plus-delay response `K·e^(−jωθ)/(1 + jωT)` of `m`'s core at `hz`: what the
@@ -87,6 +96,7 @@ pub fn h1(u: &[f64], y: &[f64], dt_s: f64, segment: usize, max_hz: f64) -> Frf {
 /// independent, so their segments add to the averages.
 pub fn h1_runs(runs: &[(&[f64], &[f64])], dt_s: f64, segment: usize, max_hz: f64) -> Frf {
     let shortest = runs.iter().map(|(u, y)| u.len().min(y.len())).filter(|&n| n > 0).min().unwrap_or(0);
+    let asked = segment;
     let segment = segment.min(shortest);
     let step = (segment / 2).max(1);
     // (run, first sample) of every segment.
@@ -143,9 +153,22 @@ pub fn h1_runs(runs: &[(&[f64], &[f64])], dt_s: f64, segment: usize, max_hz: f64
             flagged: coherence < COHERENCE_LIMIT,
         });
     }
+    let coherent = points.iter().filter(|p| !p.flagged).count();
+    let too_short = (averages < MIN_AVERAGES || coherent < MIN_COHERENT).then(|| TooShort {
+        averages,
+        min_averages: MIN_AVERAGES,
+        coherent,
+        min_coherent: MIN_COHERENT,
+        segment_s: asked as f64 * dt_s,
+        // With half overlap, n segments of S samples take S·(n + 1)/2.
+        needed_s: asked as f64 * dt_s * (MIN_AVERAGES + 1) as f64 / 2.0,
+    });
+    if too_short.is_some() {
+        return Frf { points, averages, too_short, ..Frf::default() };
+    }
     let (bandwidth_hz, bandwidth_interval_hz) = bandwidth(&points);
     let (delay_s, delay_interval_s) = delay(&points, bandwidth_hz);
-    Frf { points, averages, bandwidth_hz, bandwidth_interval_hz, delay_s, delay_interval_s }
+    Frf { points, averages, bandwidth_hz, bandwidth_interval_hz, delay_s, delay_interval_s, too_short }
 }
 
 /// Where the magnitude first falls 3 dB below the lowest trusted point's, interpolated; the
@@ -203,13 +226,10 @@ fn delay(points: &[FrfPoint], bandwidth_hz: Option<f64>) -> (Option<f64>, Option
 mod tests {
     use super::*;
 
-    /// A first-order lag with a delay, driven by a random binary signal: the measured response
-    /// is its known one (gain, corner, delay), and the coherence is high where it is excited.
-    #[test]
-    fn a_known_lag_reads_back_its_gain_corner_and_delay() {
+    /// A random binary input (a new level of ±3 V every 30 ms, xorshift64 bits) of `n` samples
+    /// and the response of a lag `k/(1 + s·0.4)` delayed by 5 samples (`k = 2`, 10 ms).
+    fn prbs_lag(n: usize) -> (Vec<f64>, Vec<f64>) {
         let (k, tau, delay_samples, dt) = (2.0_f64, 0.4_f64, 5usize, 0.01_f64);
-        let n = 12_000;
-        // A random binary input, a new level every 30 ms (xorshift64: white bits).
         let mut state = 0x2545_F491_4F6C_DD1D_u64;
         let mut level = 3.0;
         let u: Vec<f64> = (0..n)
@@ -229,6 +249,16 @@ mod tests {
             let uj = if j > delay_samples { u[j - 1 - delay_samples] } else { 0.0 };
             y[j] = a * y[j - 1] + (1.0 - a) * k * uj;
         }
+        (u, y)
+    }
+
+    /// A first-order lag with a delay, driven by a random binary signal: the measured response
+    /// is its known one (gain, corner, delay), and the coherence is high where it is excited.
+    #[test]
+    fn a_known_lag_reads_back_its_gain_corner_and_delay() {
+        let (k, tau, delay_samples, dt) = (2.0_f64, 0.4_f64, 5usize, 0.01_f64);
+        let (u, y) = prbs_lag(12_000);
+        let a = (-dt / tau).exp();
         let f = h1(&u, &y, dt, 1024, 10.0);
         assert!(f.averages >= 20, "{}", f.averages);
         // Against the simulated plant's exact response, K(1−a)·z^−(d+1)/(1 − a·z^−1) at
@@ -257,6 +287,25 @@ mod tests {
         let truth = (delay_samples as f64 + 1.0) * dt;
         assert!((d - truth).abs() < 0.02, "{d} against {truth}");
         assert!(f.points.iter().take(20).all(|p| p.coherence > 0.95), "noise-free: coherent");
+    }
+
+    /// A 5-s run at 10.24-s segments is one segment: its coherence is 1 everywhere and nothing
+    /// is read off it; the run length that gives four is named, and such a run gives a result.
+    #[test]
+    fn one_segment_is_not_a_result_and_says_how_long_a_run_would_give_one() {
+        let (u, y) = prbs_lag(500);
+        let f = h1(&u, &y, 0.01, 1024, 10.0);
+        assert_eq!(f.averages, 1);
+        assert!(f.points.iter().all(|p| p.coherence > 0.999), "one segment: coherence 1");
+        let t = f.too_short.expect("not a result");
+        assert_eq!((t.averages, t.min_averages), (1, MIN_AVERAGES));
+        assert!((t.needed_s - 25.6).abs() < 1e-9, "{t:?}");
+        assert_eq!((f.bandwidth_hz, f.delay_s), (None, None));
+        let (u, y) = prbs_lag(2560);
+        let f = h1(&u, &y, 0.01, 1024, 10.0);
+        assert_eq!(f.averages, MIN_AVERAGES);
+        assert_eq!(f.too_short, None);
+        assert!(f.bandwidth_hz.is_some_and(|b| (b - 0.398).abs() < 0.1), "{:?}", f.bandwidth_hz);
     }
 
     /// The baseline's promise: K at low frequency, 3 dB down at the corner, 45° plus the

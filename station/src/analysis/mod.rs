@@ -436,14 +436,7 @@ impl Report {
             let _ = writeln!(out, "  ! {d}");
         }
         write_verdicts(out, a);
-        let terms: Vec<String> = a
-            .terms
-            .iter()
-            .map(|t| {
-                let undecided = a.undecided.iter().any(|u| u.effect == t.name());
-                if undecided { format!("{} (undecided)", t.name()) } else { t.name().to_owned() }
-            })
-            .collect();
+        let terms = a.term_labels();
         let _ = writeln!(
             out,
             "  extended model: foptd{}{} -> fit {}{}",

@@ -57,6 +57,10 @@ pub struct Job {
 pub enum JobError {
     #[error("no motor's voltage varies in this session yet: drive the robot (steps both ways) first")]
     NothingVaries,
+    #[error("no experiment has run in this session yet: run one (Experiment panel), or analyse the session")]
+    NoExperiment,
+    #[error("the span from {from_t_s:.2} s to {to_t_s:.2} s holds too few samples to analyse: widen it")]
+    EmptySpan { from_t_s: f64, to_t_s: f64 },
     #[error("the analysis stopped unexpectedly")]
     Died,
     #[error("cannot start the analysis thread: {reason}")]
@@ -95,12 +99,39 @@ fn outcome(run: RunData) -> Result<Outcome, JobError> {
     Ok(Outcome { report, overlays, frfs, pairs })
 }
 
+/// What of the session to analyse.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Scope {
+    /// All of it, up to the last [`MAX_SAMPLES`].
+    Session,
+    /// The samples from `from_t_s` to `to_t_s` (session time): the A–B cursors' span.
+    Span { from_t_s: f64, to_t_s: f64 },
+    /// The last experiment's span, from its first command to its end: what its own recording
+    /// holds, not the demo or the runs before it.
+    Experiment,
+}
+
+/// The samples of `store` in `[from_t_s, to_t_s]`, as one run named `name`.
+fn span_run(store: &Store, name: String, from_t_s: f64, to_t_s: f64) -> RunData {
+    let t = &store.series.t_s;
+    let (from, to) = (t.partition_point(|&x| x < from_t_s), t.partition_point(|&x| x <= to_t_s));
+    let mut run = RunData::from_store(store, name, from, None);
+    run.truncate(to.saturating_sub(from));
+    run
+}
+
 impl Job {
-    /// Analyses the last [`MAX_SAMPLES`] of `store` on a thread named `analysis`.
-    pub fn start(store: &Store, name: &str, waker: Waker) -> std::io::Result<Job> {
-        let from = store.series.len().saturating_sub(MAX_SAMPLES);
-        let note = (from > 0).then(|| format!("the last {MAX_SAMPLES} samples of {}", store.series.len()));
-        let run = RunData::from_store(store, name.to_owned(), from, note);
+    /// Analyses `span` of `store` (`None`: the last [`MAX_SAMPLES`]) on a thread named
+    /// `analysis`.
+    pub fn start(store: &Store, name: &str, span: Option<[f64; 2]>, waker: Waker) -> std::io::Result<Job> {
+        let run = match span {
+            Some([a, b]) => span_run(store, name.to_owned(), a.min(b), a.max(b)),
+            None => {
+                let from = store.series.len().saturating_sub(MAX_SAMPLES);
+                let note = (from > 0).then(|| format!("the last {MAX_SAMPLES} samples of {}", store.series.len()));
+                RunData::from_store(store, name.to_owned(), from, note)
+            }
+        };
         let (tx, rx) = sync_channel(1);
         std::thread::Builder::new().name("analysis".into()).spawn(move || {
             let _ = tx.send(outcome(run));

@@ -135,7 +135,8 @@ pub fn wheel_of(index: usize) -> protocol::Wheel {
 pub struct MotorTune {
     /// Printed as its number, 1 or 2.
     pub motor: protocol::Wheel,
-    pub terms: Vec<&'static str>,
+    /// The model's terms, an undecided one marked so.
+    pub terms: Vec<String>,
     pub proposed: Gains,
     pub current: Gains,
     pub linear: Gains,
@@ -405,7 +406,7 @@ pub fn tune_motor(
     }
     MotorTune {
         motor,
-        terms: a.terms.iter().map(|t| t.name()).collect(),
+        terms: a.term_labels(),
         current: mine_gains(gains(model, current.0, current.1, target)),
         linear: mine_gains(gains(model, lkp, lki, target)),
         linear_on_its_model: mine(predict(&a.baseline, lkp, lki, target)),

@@ -65,6 +65,9 @@ pub struct Outcome {
     /// motors after one stopped early (an abort wants the robot still, not the wheels spun
     /// back up); the session's `restore_references` sends the old ones on request.
     pub references_rad_s: [f32; 2],
+    /// The session time (s) from the plan's first command to its end, where it sent one:
+    /// what "analyse the experiment" takes out of the session.
+    pub span_t_s: Option<[f64; 2]>,
 }
 
 /// The plan's metadata record: what ran, so a recording says how it was made.
@@ -257,6 +260,7 @@ impl Run {
                         commands_sent: self.sent.count(),
                         held_rad_s: self.held,
                         references_rad_s: *references_rad_s,
+                        span_t_s: self.start_t_s.map(|t0| [t0, store.last_t_s()]),
                     };
                     if outcome.completed {
                         due.responses = self.responses(store);

@@ -2,14 +2,15 @@
 //! became of the last one.
 
 use super::Session;
-use crate::analysis::session::{Job, JobError, Outcome};
+use crate::analysis::session::{Job, JobError, Outcome as AnalysisOutcome, Scope};
+use crate::experiment::{ExperimentEnd, Outcome};
 use crate::store::LinkState;
 
 /// An analysis of the session: running, done, or failed.
 #[derive(Debug, Default)]
 pub struct AnalysisRun {
     job: Option<Job>,
-    outcome: Option<Outcome>,
+    outcome: Option<AnalysisOutcome>,
     pub(super) error: Option<JobError>,
     /// Counts the outcomes taken, so what was computed from one is known stale.
     generation: u64,
@@ -21,7 +22,7 @@ impl AnalysisRun {
     }
 
     /// The last finished analysis of this session.
-    pub fn outcome(&self) -> Option<&Outcome> {
+    pub fn outcome(&self) -> Option<&AnalysisOutcome> {
         self.outcome.as_ref()
     }
 
@@ -63,13 +64,37 @@ impl Session {
         self.analysis.poll()
     }
 
-    /// Analyses the session so far, on its own thread.
-    pub fn run_analysis(&mut self) {
-        let name = match &self.store.link {
+    /// Analyses `scope` of the session (all of it, the A–B span, or the last experiment), on
+    /// its own thread. A scope that holds nothing says why in [`AnalysisRun::error`].
+    pub fn run_analysis(&mut self, scope: Scope) {
+        let session = match &self.store.link {
             LinkState::Replay { file, .. } => file.clone(),
             _ => "this session".to_owned(),
         };
-        match Job::start(&self.store, &name, self.waker.clone()) {
+        let (name, span) = match scope {
+            Scope::Session => (session, None),
+            Scope::Span { from_t_s, to_t_s } => {
+                (format!("{session}, {from_t_s:.2}–{to_t_s:.2} s"), Some([from_t_s, to_t_s]))
+            }
+            Scope::Experiment => match &self.experiment_end {
+                Some(ExperimentEnd::Ended { plan, outcome: Outcome { span_t_s: Some(span), .. } }) => {
+                    (format!("the {} experiment, {:.2}–{:.2} s", plan.name(), span[0], span[1]), Some(*span))
+                }
+                _ => {
+                    self.analysis.error = Some(JobError::NoExperiment);
+                    return;
+                }
+            },
+        };
+        if let Some([a, b]) = span {
+            let t = &self.store.series.t_s;
+            let n = t.partition_point(|&x| x <= a.max(b)) - t.partition_point(|&x| x < a.min(b));
+            if n < MIN_SPAN_SAMPLES {
+                self.analysis.error = Some(JobError::EmptySpan { from_t_s: a.min(b), to_t_s: a.max(b) });
+                return;
+            }
+        }
+        match Job::start(&self.store, &name, span, self.waker.clone()) {
             Ok(job) => {
                 self.analysis.job = Some(job);
                 self.analysis.error = None;
@@ -78,3 +103,6 @@ impl Session {
         }
     }
 }
+
+/// Fewer samples than this (a second at 100 Hz) are no span to analyse.
+const MIN_SPAN_SAMPLES: usize = 100;

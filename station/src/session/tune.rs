@@ -81,11 +81,7 @@ impl Session {
     pub fn send_tuned(&mut self, motor: protocol::Wheel, kp: f64, ki: f64) {
         let sent = self.send_all(&[Command::SetGains { motor: motor.into(), kp: kp as f32, ki: ki as f32 }]);
         let model = self.analysis.outcome().and_then(|o| {
-            o.report
-                .motors
-                .iter()
-                .find(|a| a.motor == motor.index())
-                .map(|a| (a.extended.clone(), a.terms.iter().map(|t| t.name().to_owned()).collect::<Vec<_>>()))
+            o.report.motors.iter().find(|a| a.motor == motor.index()).map(|a| (a.extended.clone(), a.term_labels()))
         });
         if let Some((model, terms)) = model {
             self.expect_step(motor, sent, model, terms, (kp, ki));
