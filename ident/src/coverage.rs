@@ -287,6 +287,13 @@ impl Coverage {
         }
     }
 
+    /// How far the voltage swings (SD) over the free levels at the top ([`Self::top_held_v`]):
+    /// 0 for held steps, an excitation's swing where the top levels are a PRBS's or a chirp's.
+    pub fn top_swing_v(&self) -> f64 {
+        let Some(top) = self.top_held_v() else { return 0.0 };
+        self.free_levels().filter(|l| top - l.voltage_v < LEVEL_SPACING_V).map(|l| l.voltage_sd_v).fold(0.0, f64::max)
+    }
+
     /// The voltage at which the runs must show a ceiling's bend: the highest applied in open
     /// loop (a step, or the peaks of a PRBS or a chirp, run into the knee). Where a controller
     /// held references, its transients reach the clamp without the speed settling there, so

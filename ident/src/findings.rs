@@ -247,6 +247,19 @@ pub fn evidence(t: Term, motor: usize, m: &MotorModel, params: &[Param], c: &Cov
             m.breakaway_v,
             span(p(0), 1.0, 2)
         ),
+        // The highest levels are half-second means of an excitation (a PRBS, a chirp) rather than
+        // voltages held: the sentence names the voltage applied, not a mean the plan never held.
+        Term::Saturation if c.top_swing_v() >= CONTROLLER_SD_V => format!(
+            "Motor {n}'s speed levels off: driven up to {:.1} V, it averages {:.1} rad/s ({} rad/s) over its fastest \
+             half seconds (their voltage swinging by ±{:.1} V about {top_v:.1} V), where the first-order model keeps \
+             rising in proportion. The fitted knee approaches {:.1} rad/s ({} rad/s).",
+            c.max_voltage_v,
+            params.get(2).map_or(m.target(top_v, 0.0).abs(), |l| l.value),
+            params.get(2).map_or_else(|| String::from("not held long enough for an interval"), |l| span(l, 1.0, 1)),
+            c.top_swing_v(),
+            m.max_speed_rad_s,
+            span(p(0), 1.0, 1)
+        ),
         Term::Saturation => format!(
             "Motor {n}'s speed levels off: at {:.1} V it reaches {:.1} rad/s ({} rad/s) where the first-order model \
              keeps rising in proportion; no speed above that is reached at the voltages held. The fitted knee \

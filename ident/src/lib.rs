@@ -163,6 +163,7 @@ fn verdicts_of(
         findings.push(quantization_finding(motor, q, extended_fit));
     }
     one_speed_lookalike(motor, runs, &mut findings, &mut undecided);
+    verdicts::not_followed(motor, extended_fit, &mut findings, &mut undecided, coverage);
     if !chosen.terms.contains(&Term::DirectionAsymmetry)
         && !coverage.both_directions()
         && !undecided.iter().any(|u| u.effect == Term::DirectionAsymmetry.name())

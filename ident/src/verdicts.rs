@@ -288,6 +288,38 @@ pub(crate) fn considered(
     out
 }
 
+/// Where even the extended model does worse than a constant on held-out data, it does not
+/// follow this motor (a voltage column that is not what the motor got, a run the model cannot
+/// describe), and no term fitted on top of it can be trusted: each named effect but the
+/// encoder's lattice (read off the speeds alone) becomes undecided, saying so.
+pub(crate) fn not_followed(
+    motor: usize,
+    extended_fit: Option<f64>,
+    findings: &mut Vec<Finding>,
+    undecided: &mut Vec<Undecided>,
+    c: &Coverage,
+) {
+    let Some(fit) = extended_fit.filter(|f| *f < 0.0) else { return };
+    let (gone, kept): (Vec<Finding>, Vec<Finding>) =
+        findings.drain(..).partition(|f| Term::ALL.iter().any(|t| t.name() == f.effect));
+    *findings = kept;
+    for f in gone {
+        let Some(t) = Term::ALL.into_iter().find(|t| t.name() == f.effect) else { continue };
+        undecided.retain(|u| u.effect != f.effect);
+        undecided.push(undecided_for(
+            t,
+            motor,
+            format!(
+                "the model does not follow motor {} even with it (held out it fits {fit:.1} %, worse than a \
+                 constant): a term fitted on top of a model that far off cannot be trusted; check that the voltage \
+                 column is what the motor got",
+                motor + 1
+            ),
+            c,
+        ));
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -313,5 +345,33 @@ mod tests {
         assert!(s.contains("motor 2 at 3.5 V reached 11.9 rad/s in a.mat and 8.7 rad/s in b.mat"), "{s}");
         // The same voltage, the same speed to within the ripple: no disagreement.
         assert!(disagreements(&[step(3.5, 11.9), step(3.5, 11.7)], floor).is_empty());
+    }
+
+    /// A model worse than a constant keeps only the lattice; a model that follows keeps all.
+    #[test]
+    fn effects_on_a_model_that_does_not_follow_are_undecided() {
+        let finding = |effect| Finding {
+            effect,
+            parameters: alloc::vec![],
+            intervals: alloc::vec![],
+            evidence: String::new(),
+            fit_before_percent: None,
+            fit_after_percent: None,
+            statistic: None,
+        };
+        let s = Series::new(0.01, alloc::vec![3.0; 200], alloc::vec![6.0; 200]);
+        let c = Coverage::of(&[s], 0.05);
+        let named = || alloc::vec![finding("saturation"), finding("quantization")];
+        let (mut f, mut u) = (named(), alloc::vec![]);
+        not_followed(1, Some(12.0), &mut f, &mut u, &c);
+        assert_eq!((f.len(), u.len()), (2, 0), "a model that follows keeps its findings");
+        not_followed(1, None, &mut f, &mut u, &c);
+        assert_eq!((f.len(), u.len()), (2, 0), "an unscored fit is no evidence against them");
+        not_followed(1, Some(-65.8), &mut f, &mut u, &c);
+        assert_eq!(f.iter().map(|f| f.effect).collect::<Vec<_>>(), ["quantization"]);
+        assert_eq!(u.len(), 1);
+        assert_eq!(u[0].effect, "saturation");
+        assert!(u[0].reason.contains("does not follow motor 2") && u[0].reason.contains("-65.8 %"), "{}", u[0].reason);
+        assert!(!u[0].suggestion.is_empty());
     }
 }
