@@ -257,5 +257,14 @@ fn the_analysis_view_shows_the_gain_shift_between_two_amplitudes() {
     let sentence = pairs[0].sentence.clone();
     assert!(sentence.contains("dead zone") && sentence.contains("ceiling"), "{sentence}");
     h.get_by_label_contains(&format!("Amplitude dependence (frf-pair): {sentence}"));
+    // The PRBS holds no voltage of its own: the ceiling's sentence names the highest applied,
+    // and says its fastest half seconds swing, rather than a mean voltage as if held.
+    let report = &h.state().session.analysis().outcome().unwrap().report;
+    let ceiling = report.motors[0].findings.iter().find(|f| f.effect == "saturation").expect("the ceiling named");
+    assert!(
+        ceiling.evidence.contains("driven up to 5.7 V") && ceiling.evidence.contains("swinging"),
+        "{}",
+        ceiling.evidence
+    );
     let _ = std::fs::remove_dir_all(dir);
 }
