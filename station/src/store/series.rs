@@ -76,6 +76,9 @@ impl Series {
         self.t_s.capacity() * 8 + self.seq.capacity() * 4 + self.traces.iter().map(Trace::memory_bytes).sum::<usize>()
     }
 
+    // Inlined into the store's per-sample path: in a file of its own it landed in another
+    // codegen unit and stayed a call (ingest 6.6 → 7.5 ms per 100 k samples).
+    #[inline]
     pub(super) fn push(&mut self, t_s: f64, seq: u32, values: [f32; 8]) {
         self.t_s.push(t_s);
         self.seq.push(seq);
