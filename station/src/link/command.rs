@@ -50,6 +50,9 @@ pub enum NotSent {
     OldRobot { cmd: Command, needs: u16, robot: u16 },
     #[error("too many commands queued")]
     QueueFull,
+    /// A set key (`#`, `A`, `B`, `C`) with no number typed: the robot would set 0.
+    #[error("nothing typed: type a number first (`0` then `{key}` sets 0 on purpose)")]
+    NothingTyped { key: char },
     #[error("the link has ended")]
     LinkEnded,
 }

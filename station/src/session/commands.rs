@@ -11,6 +11,12 @@ impl Session {
     /// Sends a command; a refusal before it leaves (no link, out of limits, a replay) goes
     /// into the store's command list at once, as the robot's answers do.
     pub fn send(&mut self, cmd: Command) {
+        if let Command::Key(key) = cmd
+            && let Err(f) = self.typed_first(key)
+        {
+            self.store.refused_locally(cmd, f);
+            return;
+        }
         let result = match (&self.link, &self.store.link) {
             // A link still opening (`Idle` with a link) takes commands: they wait for it.
             (None, _) | (Some(_), LinkState::Failed(_)) => Err(Failure::NotSent(NotSent::NotConnected)),
@@ -20,6 +26,26 @@ impl Session {
         if let Err(f) = result {
             self.store.refused_locally(cmd, f);
         }
+    }
+
+    /// A set key with nothing typed (here or on the robot's own keypad) would set 0: a click
+    /// on `C` to see what it does, or a stray `c` typed, would stop motor 2. It is refused
+    /// with what to type instead; `0` then the key still sets 0 on purpose.
+    fn typed_first(&mut self, key: protocol::Key) -> Result<(), Failure> {
+        use protocol::Key;
+        match key {
+            Key::Star => self.keys_typed = false,
+            Key::D => {}
+            Key::Hash | Key::A | Key::B | Key::C => {
+                let robot_has_one = self.store.params.is_some_and(|p| p.entry != 0);
+                if !self.keys_typed && !robot_has_one {
+                    return Err(Failure::NotSent(NotSent::NothingTyped { key: key.as_char() }));
+                }
+                self.keys_typed = false;
+            }
+            _ => self.keys_typed = true,
+        }
+        Ok(())
     }
 
     /// A batch to send into with [`send_awaited`](Self::send_awaited): answers from now on

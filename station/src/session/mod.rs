@@ -58,6 +58,8 @@ pub struct Session {
     design: Option<DesignJob>,
     /// The track a replayed recording's robot drove on, from its metadata.
     replay_track: Option<crate::line::Track>,
+    /// A digit was pressed here since the last set key or `*`: a set key then means a number.
+    keys_typed: bool,
 }
 
 impl std::fmt::Debug for Session {
@@ -92,6 +94,7 @@ impl Session {
             paced: Default::default(),
             design: None,
             replay_track: None,
+            keys_typed: false,
         }
     }
 
@@ -396,7 +399,8 @@ impl Drop for Session {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::link::{Clock, Command, Source};
+    use crate::link::{Clock, Command, Failure, NotSent, Source};
+    use crate::session::Pace;
     use crate::store::CommandState;
     use protocol::Key;
 
@@ -432,6 +436,46 @@ mod tests {
             })
             .collect();
         assert_eq!(said, ["not sent: not connected", "not sent: not connected: the link is down, reconnecting"]);
+    }
+
+    /// A set key with nothing typed is refused in words before it reaches the robot (it would
+    /// set 0 and stop the motor); a number typed, `0` included, is sent and set.
+    #[test]
+    fn a_set_key_with_nothing_typed_is_not_sent_and_a_typed_number_is() {
+        let mut s = Session::new(std::sync::Arc::new(|| {}));
+        attach_stepped(&mut s);
+        s.wait_for_robot(Pace::Stepped, std::time::Duration::from_secs(5));
+        let press = |s: &mut Session, keys: &[Key]| {
+            for k in keys {
+                s.send(Command::Key(*k));
+            }
+            for _ in 0..20 {
+                s.pump(Pace::Stepped);
+            }
+        };
+        let last = |s: &Session| s.store.commands.back().map(|c| c.state.clone());
+        let right = |s: &Session| s.store.params.map(|p| p.reference_rad_s[1]);
+        press(&mut s, &[Key::Digit7, Key::C]);
+        assert_eq!(right(&s), Some(7.0), "a typed number is set");
+        press(&mut s, &[Key::C]);
+        match last(&s) {
+            Some(CommandState::Failed(f)) => {
+                assert_eq!(
+                    f.to_string(),
+                    "not sent: nothing typed: type a number first (`0` then `C` sets 0 on purpose)"
+                )
+            }
+            other => panic!("C with nothing typed was not refused: {other:?}"),
+        }
+        assert_eq!(right(&s), Some(7.0), "and motor 2 keeps its reference");
+        press(&mut s, &[Key::Digit3, Key::Star, Key::Hash]);
+        let hash_refused = s.store.commands.iter().any(|c| {
+            c.cmd == Command::Key(Key::Hash)
+                && matches!(c.state, CommandState::Failed(Failure::NotSent(NotSent::NothingTyped { key: '#' })))
+        });
+        assert!(hash_refused, "`*` clears what was typed: {:?}", s.store.commands);
+        press(&mut s, &[Key::Digit0, Key::C]);
+        assert_eq!(right(&s), Some(0.0), "`0` then C sets 0 on purpose");
     }
 
     /// Gains the robot never took get no prediction, and the log says why.
