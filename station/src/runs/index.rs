@@ -61,8 +61,8 @@ fn save(path: &Path, index: &Index) -> Result<(), String> {
     std::fs::rename(&tmp, path).map_err(|e| format!("cannot replace {}: {e}", path.display()))
 }
 
-/// The entries of `files` (in `dir`), from the index where it still holds them; the index is
-/// then written again with exactly these files.
+/// The entries of `files` (in `dir`), from the index where it still holds them; where any
+/// entry was read again or a file went, the index is written again with exactly these files.
 pub fn through(dir: &Path, files: &[PathBuf]) -> (Vec<RunEntry>, IndexNote) {
     let path = dir.join(INDEX_NAME);
     let old = load(&path);
@@ -87,6 +87,8 @@ pub fn through(dir: &Path, files: &[PathBuf]) -> (Vec<RunEntry>, IndexNote) {
         }
         out.push(entry);
     }
-    let not_written = save(&path, &new).err();
+    // Rewritten only when something changed: a listing of an unchanged folder writes nothing.
+    let unchanged = read_again == 0 && old.files.len() == new.files.len();
+    let not_written = if unchanged { None } else { save(&path, &new).err() };
     (out, IndexNote { path, reused, read_again, not_written })
 }

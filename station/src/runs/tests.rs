@@ -62,10 +62,13 @@ fn a_folder_lists_every_run_and_names_what_it_cannot_read() {
     assert!(c.unreadable.as_deref().is_some_and(|r| !r.is_empty()), "{c:?}");
     assert_eq!((l.index.reused, l.index.read_again, l.index.not_written.as_deref()), (0, 3, None));
 
-    // Listed again: every entry from the index, the same.
+    // Listed again: every entry from the index, the same, and the index not written again.
+    let stamp = || std::fs::metadata(dir.join(INDEX_NAME)).unwrap().modified().unwrap();
+    let before = stamp();
     let again = list(&dir).unwrap();
     assert_eq!((again.index.reused, again.index.read_again), (3, 0));
     assert_eq!(again.runs, l.runs);
+    assert_eq!(stamp(), before, "an unchanged folder's listing writes nothing");
     // A file changed is read again; a file gone leaves the list and the index.
     std::fs::write(dir.join("b.csv"), "t,w1,w2,u1,u2\n0,0,0,0,0\n").unwrap();
     std::fs::remove_file(dir.join("c.mcap")).unwrap();
