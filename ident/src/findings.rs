@@ -247,29 +247,31 @@ pub fn evidence(t: Term, motor: usize, m: &MotorModel, params: &[Param], c: &Cov
             m.breakaway_v,
             span(p(0), 1.0, 2)
         ),
-        // The highest levels are half-second means of an excitation (a PRBS, a chirp) rather than
-        // voltages held: the sentence names the voltage applied, not a mean the plan never held.
-        Term::Saturation if c.top_swing_v() >= CONTROLLER_SD_V => format!(
-            "Motor {n}'s speed levels off: driven up to {:.1} V, it averages {:.1} rad/s ({} rad/s) over its fastest \
-             half seconds (their voltage swinging by ±{:.1} V about {top_v:.1} V), where the first-order model keeps \
-             rising in proportion. The fitted knee approaches {:.1} rad/s ({} rad/s).",
-            c.max_voltage_v,
-            params.get(2).map_or(m.target(top_v, 0.0).abs(), |l| l.value),
-            params.get(2).map_or_else(|| String::from("not held long enough for an interval"), |l| span(l, 1.0, 1)),
-            c.top_swing_v(),
-            m.max_speed_rad_s,
-            span(p(0), 1.0, 1)
-        ),
-        Term::Saturation => format!(
-            "Motor {n}'s speed levels off: at {:.1} V it reaches {:.1} rad/s ({} rad/s) where the first-order model \
-             keeps rising in proportion; no speed above that is reached at the voltages held. The fitted knee \
-             approaches {:.1} rad/s ({} rad/s).",
-            top_v,
-            params.get(2).map_or(m.target(top_v, 0.0).abs(), |l| l.value),
-            params.get(2).map_or_else(|| String::from("not held long enough for an interval"), |l| span(l, 1.0, 1)),
-            m.max_speed_rad_s,
-            span(p(0), 1.0, 1)
-        ),
+        Term::Saturation => {
+            let level = params.get(2).map_or(m.target(top_v, 0.0).abs(), |l| l.value);
+            let interval =
+                params.get(2).map_or_else(|| String::from("not held long enough for an interval"), |l| span(l, 1.0, 1));
+            let knee =
+                format!("The fitted knee approaches {:.1} rad/s ({} rad/s).", m.max_speed_rad_s, span(p(0), 1.0, 1));
+            let swing = c.top_swing_v();
+            if swing >= CONTROLLER_SD_V {
+                // The highest levels are half-second means of an excitation (a PRBS, a chirp),
+                // not voltages held: the sentence names the voltage applied, not a mean the
+                // plan never held.
+                format!(
+                    "Motor {n}'s speed levels off: driven up to {:.1} V, it averages {level:.1} rad/s ({interval} \
+                     rad/s) over its fastest half seconds (their voltage swinging by ±{swing:.1} V about {top_v:.1} \
+                     V), where the first-order model keeps rising in proportion. {knee}",
+                    c.max_voltage_v
+                )
+            } else {
+                format!(
+                    "Motor {n}'s speed levels off: at {top_v:.1} V it reaches {level:.1} rad/s ({interval} rad/s) \
+                     where the first-order model keeps rising in proportion; no speed above that is reached at the \
+                     voltages held. {knee}"
+                )
+            }
+        }
         Term::SpeedRipple => {
             let r = m.ripple.clone().unwrap_or(Ripple { order: 1.0, amplitude_rad_s: 0.0 });
             let small = r.amplitude_rad_s / core::f64::consts::SQRT_2 < c.resolution_rad_s;
