@@ -44,6 +44,43 @@ pub fn recording(end: &RecordEnd) -> String {
     }
 }
 
+/// A value to `digits` decimals, or "—" where there is none.
+pub fn value(x: Option<f64>, digits: usize) -> String {
+    x.map_or_else(|| "—".to_owned(), |v| format!("{v:.digits$}"))
+}
+
+/// Where a difference lies: "(+0.031 … +0.070)", an unbounded side said as such.
+pub fn interval(i: &station::compare::Interval, digits: usize) -> String {
+    let side = |x: Option<f64>| x.map_or_else(|| "unbounded".to_owned(), |v| format!("{v:+.digits$}"));
+    match i {
+        [None, None] => "(unbounded: the noise is as wide as what it measures)".to_owned(),
+        [lo, hi] => format!("({} … {})", side(*lo), side(*hi)),
+    }
+}
+
+/// The decimals a comparison's metric is said to: percent and volts to one, seconds and
+/// rad/s to three.
+pub fn metric_digits(metric: &str) -> usize {
+    if metric == "overshoot_percent" || metric == "peak_command_v" { 1 } else { 3 }
+}
+
+/// A comparison's metric as a reader says it: "steady error [rad/s]" for `steady_error_rad_s`.
+pub fn metric_name(metric: &str) -> &str {
+    match metric {
+        "rise_s" => "rise time [s]",
+        "overshoot_percent" => "overshoot [%]",
+        "settling_s" => "settling time [s]",
+        "steady_error_rad_s" => "steady error [rad/s]",
+        "iae" => "IAE [rad]",
+        "peak_command_v" => "peak command [V]",
+        other => other,
+    }
+}
+
+/// Why differences measured on one run each are not the run-to-run spread.
+pub const DIFFERENCE_CAVEAT: &str = "the true difference lies in the interval, given the encoder's counts and the \
+                                     noise; not the run-to-run spread: repeat a step to see that";
+
 #[cfg(test)]
 mod tests {
     use super::*;

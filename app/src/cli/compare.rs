@@ -7,7 +7,9 @@ use std::process::ExitCode;
 
 use anyhow::Context;
 use station::analysis::LoadOptions;
-use station::compare::{self, Align, Comparison, Interval, MAX_RUNS};
+use station::compare::{self, Align, Comparison, MAX_RUNS};
+
+use crate::words::{DIFFERENCE_CAVEAT, interval, metric_digits, value as opt};
 
 use super::args::CompareArgs;
 
@@ -85,19 +87,6 @@ fn print_json(c: &Comparison, unreadable: &[(String, String)]) -> anyhow::Result
     Ok(())
 }
 
-fn opt(x: Option<f64>, digits: usize) -> String {
-    x.map_or_else(|| "—".to_owned(), |v| format!("{v:.digits$}"))
-}
-
-/// "(+0.031 … +0.070)", an unbounded side said as such.
-fn interval(i: &Interval, digits: usize) -> String {
-    let side = |x: Option<f64>| x.map_or_else(|| "unbounded".to_owned(), |v| format!("{v:+.digits$}"));
-    match i {
-        [None, None] => "(unbounded: the noise is as wide as what it measures)".to_owned(),
-        [lo, hi] => format!("({} … {})", side(*lo), side(*hi)),
-    }
-}
-
 fn print_table(c: &Comparison) {
     println!("Aligned at {} of motor {}.", c.align.spec, c.align.motor);
     println!("run  t0 s     from → to rad/s   rise s  over %  settle s  steady err   IAE    peak cmd V  file");
@@ -127,13 +116,9 @@ fn print_table(c: &Comparison) {
         println!("No differences: fewer than two runs have a step measured at the alignment.");
         return;
     };
-    println!(
-        "Differences from {} (the true difference lies in the interval, given the encoder's counts and the noise; \
-         not the run-to-run spread: repeat a step to see that):",
-        first.against
-    );
+    println!("Differences from {} ({DIFFERENCE_CAVEAT}):", first.against);
     for d in &c.differences {
-        let digits = if d.metric == "overshoot_percent" || d.metric == "peak_command_v" { 1 } else { 3 };
+        let digits = metric_digits(d.metric);
         println!("  {}  {:<19} {:+.digits$}  {}", d.run, d.metric, d.value, interval(&d.interval, digits));
     }
 }

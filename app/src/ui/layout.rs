@@ -6,8 +6,8 @@ use egui::RichText;
 use super::gains::{GainsForm, GainsState};
 use super::keypad::KeypadState;
 use super::{
-    Intent, StationApp, analysis, experiment, experiment_blocked, foxglove, gains, keypad, laps, line, path, plots,
-    rec_ui, redraw, replay, saved_ui, status, steps, tune,
+    Intent, StationApp, analysis, compare, experiment, experiment_blocked, foxglove, gains, keypad, laps, line, path,
+    plots, rec_ui, redraw, replay, saved_ui, status, steps, tune,
 };
 
 impl StationApp {
@@ -211,7 +211,10 @@ impl StationApp {
         let at = self.session.shown_moment_t_s();
         let store = self.session.store();
         egui::CentralPanel::default().show(ui, |ui| {
-            if self.analysis.show {
+            if self.compare.show {
+                let recorded = self.session.saved_recordings();
+                intents.extend(compare::compare_ui(ui, &mut self.compare, self.session.comparison(), recorded));
+            } else if self.analysis.show {
                 intents.extend(steps::steps_ui(ui, self.analysis.steps.as_deref()));
                 let ab = match (self.view.cursors.a_t_s, self.view.cursors.b_t_s) {
                     (Some(a), Some(b)) => Some([a.min(b), a.max(b)]),

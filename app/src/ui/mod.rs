@@ -4,6 +4,7 @@
 pub mod analysis;
 pub mod axes;
 pub mod bode;
+pub mod compare;
 pub mod connect;
 pub mod cursors;
 pub mod experiment;
@@ -86,6 +87,16 @@ pub enum Intent {
     OpenFolder(std::path::PathBuf),
     /// Serve the session over the Foxglove WebSocket protocol at this address, or stop.
     Foxglove(Option<String>),
+    /// Show the Compare view, or leave it.
+    ShowCompare(bool),
+    /// Add these runs (ticked in the open dialog) to the Compare view, and compare them.
+    PickForCompare(Vec<std::path::PathBuf>),
+    /// Lay these runs over each other at `align` on `motor` (on the session's thread).
+    Compare {
+        files: Vec<std::path::PathBuf>,
+        align: station::compare::Align,
+        motor: protocol::Wheel,
+    },
 }
 
 /// What is remembered between sessions.
@@ -122,6 +133,7 @@ pub struct StationApp {
     pub path: path::PathView,
     pub tune: tune::TuneForm,
     pub foxglove: foxglove::FoxgloveForm,
+    pub compare: compare::CompareForm,
     /// When the last frame of a playing replay was drawn (egui's clock, s).
     last_play_s: Option<f64>,
     /// Why "Open folder" failed, shown in place of what was saved until the next recording.
@@ -162,6 +174,7 @@ impl StationApp {
             path: path::PathView::default(),
             tune: tune::TuneForm::default(),
             foxglove: foxglove::FoxgloveForm::default(),
+            compare: compare::CompareForm::default(),
             last_play_s: None,
             folder_error: None,
             foxglove_error: None,
@@ -260,8 +273,24 @@ impl StationApp {
                 self.analysis.show = on;
                 if on {
                     self.path.show = false;
+                    self.compare.show = false;
                 }
             }
+            Intent::ShowCompare(on) => {
+                self.compare.show = on;
+                if on {
+                    self.path.show = false;
+                    self.analysis.show = false;
+                }
+            }
+            Intent::PickForCompare(files) => {
+                self.compare.add(files);
+                self.apply(Intent::ShowCompare(true));
+                if let Ok(i) = self.compare.request() {
+                    self.apply(i);
+                }
+            }
+            Intent::Compare { files, align, motor } => self.session.compare_runs(files, align, motor),
             Intent::RunAnalysis(scope) => {
                 self.analysis.show = true;
                 self.session.run_analysis(scope);
@@ -345,7 +374,7 @@ impl StationApp {
             self.path.show = path;
             self.path.laps = false;
             if path {
-                intents.push(Intent::ShowAnalysis(false));
+                intents.extend([Intent::ShowAnalysis(false), Intent::ShowCompare(false)]);
             }
         }
         let mut laps = self.path.show && self.path.laps;
@@ -353,8 +382,12 @@ impl StationApp {
             self.path.show = laps;
             self.path.laps = laps;
             if laps {
-                intents.push(Intent::ShowAnalysis(false));
+                intents.extend([Intent::ShowAnalysis(false), Intent::ShowCompare(false)]);
             }
+        }
+        let mut compare = self.compare.show;
+        if ui.toggle_value(&mut compare, "Compare").on_hover_text("Runs laid over each other at a step").changed() {
+            intents.push(Intent::ShowCompare(compare));
         }
         if !replaying {
             ui.separator();
@@ -390,6 +423,7 @@ impl StationApp {
         self.play(ui);
         self.repaint_pace_ms.store(self.repaint_pace(), std::sync::atomic::Ordering::Relaxed);
         self.session.poll_analysis();
+        self.session.poll_compare();
         let mut intents = self.window_input(ui);
         intents.extend(self.top_bar(ui));
         intents.extend(self.dialogs(ui));

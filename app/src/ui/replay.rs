@@ -117,18 +117,22 @@ pub fn timeline_ui(ui: &mut Ui, timeline: &mut Timeline, store: &Store, window_s
     timeline.cursor_t_s != before
 }
 
-/// The "Open recording" dialog: the recordings folder, newest first, and a path field.
+/// The "Open recording" dialog: the recordings folder, newest first, and a path field. A
+/// click opens one run; ticks pick several for the Compare view.
 #[derive(Debug, Clone, Default)]
 pub struct OpenDialog {
     pub open: bool,
     pub path: String,
     files: Vec<(PathBuf, String)>,
+    /// The runs ticked for comparing, in the order ticked (A, B, C…).
+    ticked: Vec<PathBuf>,
 }
 
 impl OpenDialog {
     pub fn show(&mut self, dir: &Path) {
         self.open = true;
         self.files = list_recordings(dir);
+        self.ticked.retain(|p| self.files.iter().any(|(f, _)| f == p));
     }
 }
 
@@ -166,11 +170,28 @@ pub fn open_dialog_ui(ctx: &egui::Context, dialog: &mut OpenDialog, dir: &Path) 
         }
         egui::ScrollArea::vertical().max_height(240.0).show(ui, |ui| {
             for (path, text) in &dialog.files {
-                if ui.selectable_label(false, text).clicked() {
-                    intent = Some(Intent::OpenReplay(path.clone()));
-                }
+                ui.horizontal(|ui| {
+                    let at = dialog.ticked.iter().position(|p| p == path);
+                    let mut on = at.is_some();
+                    let tick = ui.checkbox(&mut on, "compare").on_hover_text("tick runs, then Compare ticked");
+                    if tick.changed() {
+                        match at {
+                            Some(i) => drop(dialog.ticked.remove(i)),
+                            None => dialog.ticked.push(path.clone()),
+                        }
+                    }
+                    if ui.selectable_label(false, text).on_hover_text("open as a replay").clicked() {
+                        intent = Some(Intent::OpenReplay(path.clone()));
+                    }
+                });
             }
         });
+        let n = dialog.ticked.len();
+        let max = station::compare::MAX_RUNS;
+        let compare = ui.add_enabled((1..=max).contains(&n), egui::Button::new(format!("Compare ticked ({n})")));
+        if compare.on_disabled_hover_text(format!("tick 1 to {max} runs")).clicked() {
+            intent = Some(Intent::PickForCompare(std::mem::take(&mut dialog.ticked)));
+        }
         ui.separator();
         ui.horizontal(|ui| {
             let label = ui.label("file").id;

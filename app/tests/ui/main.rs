@@ -14,6 +14,7 @@ use station::link::{Clock, LinkConfig, LinkHandle, Source};
 use station::store::{LinkState, Signal};
 
 mod analysis;
+mod compare;
 mod line;
 mod live;
 mod replay;

@@ -190,7 +190,7 @@ impl RunData {
 }
 
 /// How to read files that do not say everything themselves.
-#[derive(Debug, Clone, Default)]
+#[derive(Debug, Clone, Default, PartialEq)]
 pub struct LoadOptions {
     /// The layout of a MATLAB file's rows; guessed from the values when not given.
     pub mat_layout: Option<protocol::legacy::Layout>,

@@ -17,6 +17,7 @@
 pub mod align;
 pub mod bounds;
 pub mod export;
+pub mod job;
 
 use std::path::{Path, PathBuf};
 

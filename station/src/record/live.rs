@@ -173,9 +173,34 @@ pub fn file_name(now: jiff::Timestamp) -> String {
     format!("turtlebot-{}.mcap", now.strftime("%Y%m%d-%H%M%S"))
 }
 
+/// Where a recording started at `now` goes in `dir`: [`file_name`], or with `-2`, `-3`… when
+/// a recording of the same second is already there, so a quick Stop and Record loses nothing.
+pub fn free_path(dir: &Path, now: jiff::Timestamp) -> PathBuf {
+    let first = dir.join(file_name(now));
+    if !first.exists() {
+        return first;
+    }
+    let stem = format!("turtlebot-{}", now.strftime("%Y%m%d-%H%M%S"));
+    (2..).map(|n| dir.join(format!("{stem}-{n}.mcap"))).find(|p| !p.exists()).unwrap_or(first)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_second_recording_in_the_same_second_gets_a_name_of_its_own() {
+        let dir = std::env::temp_dir().join(format!("gs-free-path-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let t: jiff::Timestamp = "2026-12-14T21:05:09Z".parse().expect("a timestamp");
+        let a = free_path(&dir, t);
+        std::fs::write(&a, b"x").unwrap();
+        let b = free_path(&dir, t);
+        std::fs::write(&b, b"y").unwrap();
+        assert_eq!(b.file_name().unwrap(), "turtlebot-20261214-210509-2.mcap");
+        assert_eq!(free_path(&dir, t).file_name().unwrap(), "turtlebot-20261214-210509-3.mcap");
+        let _ = std::fs::remove_dir_all(dir);
+    }
 
     #[test]
     fn sizes_and_times_read_as_a_file_manager_shows_them() {

@@ -13,6 +13,7 @@ use crate::store::{LinkState, Store};
 
 mod analysis;
 mod commands;
+mod compare;
 mod experiment;
 mod pump;
 mod recording;
@@ -20,6 +21,7 @@ mod tune;
 
 pub use crate::store::{Answers, Awaited};
 pub use analysis::AnalysisRun;
+pub use compare::CompareRun;
 pub use pump::Pace;
 pub use recording::{NotStarted, RecordEnd};
 use tune::PendingPrediction;
@@ -60,6 +62,10 @@ pub struct Session {
     replay_track: Option<crate::line::Track>,
     /// A digit was pressed here since the last set key or `*`: a set key then means a number.
     keys_typed: bool,
+    /// Every recording saved since the station started, oldest first.
+    saved: Vec<PathBuf>,
+    /// The last comparison of runs, running or done (it outlives a new connection).
+    compare: CompareRun,
 }
 
 impl std::fmt::Debug for Session {
@@ -95,6 +101,8 @@ impl Session {
             design: None,
             replay_track: None,
             keys_typed: false,
+            saved: Vec::new(),
+            compare: CompareRun::default(),
         }
     }
 

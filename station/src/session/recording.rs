@@ -45,14 +45,15 @@ impl Session {
         self.recorder.as_mut().map(LiveRecorder::status)
     }
 
-    /// Starts recording the session into `recordings_dir`, named by the UTC time.
+    /// Starts recording the session into `recordings_dir`, named by the UTC time (a second
+    /// recording within the same second gets `-2`, never the first one's file).
     pub fn start_recording(&mut self) {
         if let Err(source) = std::fs::create_dir_all(&self.recordings_dir) {
             let dir = self.recordings_dir.clone();
             self.record_end = Some(RecordEnd::NotStarted(NotStarted::Folder { dir, source }));
             return;
         }
-        let path = self.recordings_dir.join(live::file_name(jiff::Timestamp::now()));
+        let path = live::free_path(&self.recordings_dir, jiff::Timestamp::now());
         self.start_recording_to(&path);
     }
 
@@ -102,7 +103,10 @@ impl Session {
         let path = r.path().to_owned();
         let dropped = r.dropped;
         self.record_end = Some(match r.stop() {
-            Ok(messages) => RecordEnd::Saved(Saved { path, messages, dropped }),
+            Ok(messages) => {
+                self.saved.push(path.clone());
+                RecordEnd::Saved(Saved { path, messages, dropped })
+            }
             Err(error) => RecordEnd::Failed { path, error },
         });
     }
@@ -131,6 +135,12 @@ impl Session {
                 None
             }
         }
+    }
+
+    /// Every recording saved since the station started, oldest first: what "compare the runs
+    /// just recorded" takes.
+    pub fn saved_recordings(&self) -> &[PathBuf] {
+        &self.saved
     }
 
     /// The file the last recording was saved to, if it was.

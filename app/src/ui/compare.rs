@@ -1,0 +1,323 @@
+//! The Compare view: two to eight runs laid over each other at an event, each in its own
+//! colour, with their step metrics side by side and each difference from the first run with
+//! its interval. The same comparison as `groundstation compare`; the session computes it.
+
+use std::path::PathBuf;
+
+use egui::{Color32, RichText, Ui};
+use egui_plot::{Legend, Line, LineStyle, Plot, PlotPoints, VLine};
+use protocol::Wheel;
+use station::compare::job::Outcome;
+use station::compare::{Align, ComparedRun, MAX_RUNS, label};
+use station::session::CompareRun;
+
+use super::Intent;
+use crate::words;
+
+/// One colour per run, in the legend's order (A, B, C…).
+pub const RUN_COLOURS: [Color32; MAX_RUNS] = [
+    Color32::from_rgb(0x1f, 0x77, 0xb4),
+    Color32::from_rgb(0xd6, 0x27, 0x28),
+    Color32::from_rgb(0x2c, 0xa0, 0x2c),
+    Color32::from_rgb(0x94, 0x67, 0xbd),
+    Color32::from_rgb(0xff, 0x7f, 0x0e),
+    Color32::from_rgb(0x8c, 0x56, 0x4b),
+    Color32::from_rgb(0xe3, 0x77, 0xc2),
+    Color32::from_rgb(0x17, 0xbe, 0xcf),
+];
+
+/// What the Compare view holds between frames: the runs picked, the alignment as typed, the
+/// motor, and which comparison the plot last fitted itself to.
+#[derive(Debug, Clone)]
+pub struct CompareForm {
+    pub show: bool,
+    pub files: Vec<PathBuf>,
+    pub align: String,
+    pub motor: Wheel,
+    /// Also draw each run's voltage, on a plot of its own.
+    pub voltage: bool,
+    fitted: u64,
+}
+
+impl Default for CompareForm {
+    fn default() -> Self {
+        CompareForm {
+            show: false,
+            files: Vec::new(),
+            align: "step:1".into(),
+            motor: Wheel::Left,
+            voltage: true,
+            fitted: 0,
+        }
+    }
+}
+
+impl CompareForm {
+    /// Adds `files` to the runs picked (a file already picked is not picked twice), at most
+    /// [`MAX_RUNS`]; says how many did not fit.
+    pub fn add(&mut self, files: impl IntoIterator<Item = PathBuf>) -> usize {
+        let mut left_out = 0;
+        for f in files {
+            if self.files.contains(&f) {
+                continue;
+            }
+            if self.files.len() < MAX_RUNS {
+                self.files.push(f);
+            } else {
+                left_out += 1;
+            }
+        }
+        left_out
+    }
+
+    /// The comparison the form asks for, or why the alignment cannot be read.
+    pub fn request(&self) -> Result<Intent, String> {
+        let align: Align = self.align.trim().parse().map_err(|e: station::compare::AlignError| e.to_string())?;
+        Ok(Intent::Compare { files: self.files.clone(), align, motor: self.motor })
+    }
+}
+
+fn file_name(p: &std::path::Path) -> String {
+    p.file_name().map_or_else(|| p.display().to_string(), |n| n.to_string_lossy().into_owned())
+}
+
+/// The runs picked, each removable, and where to add more.
+fn picked_ui(ui: &mut Ui, form: &mut CompareForm, recorded: &[PathBuf]) -> Vec<Intent> {
+    let mut intents = Vec::new();
+    let mut remove = None;
+    for (i, f) in form.files.iter().enumerate() {
+        ui.horizontal(|ui| {
+            ui.label(RichText::new(label(i)).strong().color(RUN_COLOURS[i % MAX_RUNS]));
+            ui.label(file_name(f)).on_hover_text(f.display().to_string());
+            if ui.small_button("remove").clicked() {
+                remove = Some(i);
+            }
+        });
+    }
+    if let Some(i) = remove {
+        form.files.remove(i);
+    }
+    ui.horizontal(|ui| {
+        if ui.button("Pick runs…").on_hover_text("Tick runs in the recordings folder").clicked() {
+            intents.push(Intent::ShowOpenDialog);
+        }
+        let fresh: Vec<PathBuf> = recorded.iter().filter(|p| !form.files.contains(p)).cloned().collect();
+        let add =
+            ui.add_enabled(!fresh.is_empty(), egui::Button::new(format!("Add runs recorded here ({})", fresh.len())));
+        if add.on_disabled_hover_text("nothing recorded since the station started").clicked() {
+            form.add(fresh);
+        }
+        if !form.files.is_empty() && ui.button("Clear").clicked() {
+            form.files.clear();
+        }
+    });
+    intents
+}
+
+/// The alignment, the motor and the Compare button.
+fn request_ui(ui: &mut Ui, form: &mut CompareForm, running: bool) -> Option<Intent> {
+    let mut intent = None;
+    let parsed = form.align.trim().parse::<Align>();
+    ui.horizontal(|ui| {
+        let label = ui.label("align at").id;
+        ui.add(egui::TextEdit::singleline(&mut form.align).desired_width(140.0)).labelled_by(label).on_hover_text(
+            "step:N (the N-th reference change; the start of motion where none are recorded), \
+             trigger:speed>5 or trigger:voltage<1, offset:1.5",
+        );
+        let motor = ui.label("motor").id;
+        egui::ComboBox::from_id_salt("compare_motor")
+            .selected_text(format!("motor {}", form.motor.number()))
+            .show_ui(ui, |ui| {
+                for w in Wheel::ALL {
+                    ui.selectable_value(&mut form.motor, w, w.label());
+                }
+            })
+            .response
+            .labelled_by(motor);
+        ui.checkbox(&mut form.voltage, "voltage");
+        let can = !form.files.is_empty() && parsed.is_ok() && !running;
+        if ui.add_enabled(can, egui::Button::new("Compare runs")).clicked() {
+            intent = form.request().ok();
+        }
+    });
+    if let Err(e) = parsed {
+        ui.colored_label(Color32::from_rgb(200, 60, 60), e.to_string());
+    }
+    intent
+}
+
+/// The whole Compare view.
+pub fn compare_ui(ui: &mut Ui, form: &mut CompareForm, run: &CompareRun, recorded: &[PathBuf]) -> Vec<Intent> {
+    ui.heading("Runs laid over each other");
+    let mut intents = picked_ui(ui, form, recorded);
+    if form.files.is_empty() {
+        ui.label(format!(
+            "Pick 2 to {MAX_RUNS} runs (MCAP, MATLAB or CSV) to lay over each other, aligned at a step, a trigger or \
+             a shift."
+        ));
+    }
+    intents.extend(request_ui(ui, form, run.running()));
+    if run.running() {
+        ui.horizontal(|ui| {
+            ui.spinner();
+            ui.label("reading and comparing…");
+        });
+    }
+    if let Some(e) = run.error() {
+        ui.colored_label(Color32::from_rgb(200, 60, 60), e.to_string());
+    }
+    if let Some(o) = run.outcome() {
+        ui.separator();
+        let refit = form.fitted != run.generation();
+        form.fitted = run.generation();
+        egui::ScrollArea::vertical().show(ui, |ui| outcome_ui(ui, o, form.voltage, refit));
+    }
+    intents
+}
+
+fn outcome_ui(ui: &mut Ui, o: &Outcome, voltage: bool, refit: bool) {
+    let c = &o.comparison;
+    ui.label(format!(
+        "Aligned at {} of motor {}: t = 0 is each run's own alignment point.",
+        c.align.spec, c.align.motor
+    ));
+    for (p, e) in &o.unreadable {
+        ui.colored_label(Color32::from_rgb(200, 60, 60), format!("{}: not compared: {e}", file_name(p)));
+    }
+    let n = o.request.motor.number();
+    let plot = |id: &str, y: &str, h: f32| {
+        let p = Plot::new(id).height(h).legend(Legend::default()).allow_scroll(false);
+        let p = super::axes::with_axes(p, "time from the alignment point [s]", y);
+        let p = p.link_axis(egui::Id::unique("compare_x"), egui::Vec2b::new(true, false));
+        if refit { p.reset() } else { p }
+    };
+    let colour = |a: &station::compare::export::Aligned| {
+        let i = c.runs.iter().position(|r| r.label == a.label).unwrap_or(0);
+        RUN_COLOURS[i % MAX_RUNS]
+    };
+    plot("compare_speed", &format!("speed m{n} [rad/s]"), 240.0).show(ui, |p| {
+        p.vline(VLine::new("alignment point", 0.0).color(Color32::from_gray(140)));
+        for a in &o.traces {
+            let col = colour(a);
+            p.line(Line::new(format!("{} speed", a.label), points(&a.t_rel_s, &a.speed_rad_s)).color(col).width(1.5));
+            p.line(
+                Line::new(format!("{} reference", a.label), points(&a.t_rel_s, &a.reference_rad_s))
+                    .color(col.gamma_multiply(0.7))
+                    .style(LineStyle::Dashed { length: 6.0 }),
+            );
+        }
+    });
+    if voltage {
+        plot("compare_voltage", &format!("voltage m{n} [V]"), 120.0).show(ui, |p| {
+            for a in &o.traces {
+                p.line(Line::new(format!("{} voltage", a.label), points(&a.t_rel_s, &a.voltage_v)).color(colour(a)));
+            }
+        });
+    }
+    metrics_ui(ui, &c.runs, o.request.motor.index());
+    differences_ui(ui, c);
+}
+
+/// The points of one trace; a missing value breaks the line rather than bridging it.
+fn points(t: &[f64], x: &[f64]) -> PlotPoints<'static> {
+    PlotPoints::from(t.iter().zip(x).map(|(t, x)| [*t, if x.is_finite() { *x } else { f64::NAN }]).collect::<Vec<_>>())
+}
+
+/// Each run's step metrics, side by side (what `groundstation steps` measures at its point).
+fn metrics_ui(ui: &mut Ui, runs: &[ComparedRun], m: usize) {
+    ui.label(RichText::new("Step metrics at the alignment point").strong());
+    egui::Grid::new("compare_metrics").striped(true).show(ui, |ui| {
+        for h in ["run", "t0 s", "from rad/s", "to rad/s", "rise s", "overshoot %", "settling s", "steady error", "IAE"]
+        {
+            ui.label(RichText::new(h).strong());
+        }
+        ui.label(RichText::new("peak command V").strong());
+        ui.label(RichText::new("gains").strong());
+        ui.end_row();
+        for (i, r) in runs.iter().enumerate() {
+            // Which file is which letter is in the list above; the path on hover.
+            ui.label(RichText::new(&r.label).strong().color(RUN_COLOURS[i % MAX_RUNS])).on_hover_text(&r.file);
+            ui.label(words::value(r.t0_s, 2));
+            match &r.metrics {
+                Some(m) => {
+                    ui.label(format!("{:.2}", m.from_rad_s));
+                    ui.label(format!("{:.2}", m.to_rad_s));
+                    ui.label(words::value(m.rise_s, 3));
+                    ui.label(words::value(m.overshoot_percent, 1));
+                    ui.label(if m.settled { words::value(m.settling_s, 3) } else { "never".into() });
+                    ui.label(words::value(m.steady_error_rad_s, 3));
+                    ui.label(format!("{:.3}", m.iae));
+                    ui.label(words::value(m.peak_command_v, 1));
+                }
+                None => {
+                    let why = r.missing.as_deref().unwrap_or("no step measured after the alignment point");
+                    ui.label(why);
+                    for _ in 0..7 {
+                        ui.label("");
+                    }
+                }
+            }
+            ui.label(gains(r, m));
+            ui.end_row();
+        }
+    });
+}
+
+/// "kp 3.98 ki 10 · anti-windup off" for the compared motor, as the run reports them.
+fn gains(r: &ComparedRun, m: usize) -> String {
+    r.gains.map_or_else(
+        || "not recorded".to_owned(),
+        |g| {
+            let aw = if g.anti_windup { "on" } else { "off" };
+            format!("kp {} ki {} · anti-windup {aw}", g.kp[m], g.ki[m])
+        },
+    )
+}
+
+/// Each difference from the first run, with where it truly lies.
+fn differences_ui(ui: &mut Ui, c: &station::compare::Comparison) {
+    let Some(first) = c.differences.first() else {
+        ui.label("No differences: fewer than two runs have a step measured at the alignment point.");
+        return;
+    };
+    ui.label(RichText::new(format!("Differences from {}", first.against)).strong());
+    ui.small(format!("{}.", capitalised(words::DIFFERENCE_CAVEAT)));
+    egui::Grid::new("compare_differences").striped(true).show(ui, |ui| {
+        for d in &c.differences {
+            let digits = words::metric_digits(d.metric);
+            ui.label(format!("{} − {}", d.run, d.against));
+            ui.label(words::metric_name(d.metric));
+            ui.label(format!("{:+.digits$}", d.value));
+            ui.label(words::interval(&d.interval, digits));
+            ui.end_row();
+        }
+    });
+}
+
+fn capitalised(s: &str) -> String {
+    let mut c = s.chars();
+    c.next().map(|f| f.to_uppercase().collect::<String>() + c.as_str()).unwrap_or_default()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn runs_are_picked_once_and_at_most_eight() {
+        let mut f = CompareForm::default();
+        assert_eq!(f.add((0..6).map(|i| PathBuf::from(format!("{i}.mcap")))), 0);
+        assert_eq!(f.add((4..10).map(|i| PathBuf::from(format!("{i}.mcap")))), 2);
+        assert_eq!(f.files.len(), MAX_RUNS);
+        assert_eq!(f.files[6], PathBuf::from("6.mcap"));
+    }
+
+    #[test]
+    fn an_alignment_that_cannot_be_read_is_said_not_sent() {
+        let mut f = CompareForm { align: "step:two".into(), ..Default::default() };
+        f.add([PathBuf::from("a.mcap")]);
+        assert!(f.request().is_err());
+        f.align = " trigger:speed>5 ".into();
+        assert!(matches!(f.request(), Ok(Intent::Compare { .. })));
+    }
+}
