@@ -7,7 +7,7 @@ use super::gains::{GainsForm, GainsState};
 use super::keypad::KeypadState;
 use super::{
     Intent, StationApp, analysis, compare, experiment, experiment_blocked, foxglove, gains, keypad, laps, line, path,
-    plots, rec_ui, redraw, replay, saved_ui, status, steps, tune,
+    plots, rec_ui, redraw, replay, saved_ui, status, steps, trigger, tune,
 };
 
 impl StationApp {
@@ -209,8 +209,13 @@ impl StationApp {
     pub(super) fn central_panel(&mut self, ui: &mut egui::Ui) -> Vec<Intent> {
         let mut intents = Vec::new();
         let at = self.session.shown_moment_t_s();
-        let store = self.session.store();
         egui::CentralPanel::default().show(ui, |ui| {
+            if self.trigger.on && !self.compare.show && !self.analysis.show && !self.path.show {
+                plots::controls_ui(ui, &mut self.view, &mut self.trigger.on);
+                trigger::trigger_ui(ui, &mut self.trigger, &mut self.session);
+                return;
+            }
+            let store = self.session.store();
             if self.compare.show {
                 let recorded = self.session.saved_recordings();
                 intents.extend(compare::compare_ui(ui, &mut self.compare, self.session.comparison(), recorded));
@@ -232,7 +237,8 @@ impl StationApp {
             } else if self.path.show {
                 path::path_ui(ui, store, &mut self.path, at, self.session.track());
             } else {
-                plots::plots_ui(ui, store, &mut self.view, self.session.shown_until_t_s(), at);
+                let until = self.session.shown_until_t_s();
+                plots::plots_ui(ui, store, &mut self.view, &mut self.trigger.on, until, at);
             }
         });
         intents

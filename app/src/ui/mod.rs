@@ -22,6 +22,7 @@ pub mod replay;
 pub mod spectrum;
 pub mod status;
 pub mod steps;
+pub mod trigger;
 pub mod tune;
 
 use std::sync::Arc;
@@ -134,6 +135,7 @@ pub struct StationApp {
     pub tune: tune::TuneForm,
     pub foxglove: foxglove::FoxgloveForm,
     pub compare: compare::CompareForm,
+    pub trigger: trigger::TriggerForm,
     /// When the last frame of a playing replay was drawn (egui's clock, s).
     last_play_s: Option<f64>,
     /// Why "Open folder" failed, shown in place of what was saved until the next recording.
@@ -175,6 +177,7 @@ impl StationApp {
             tune: tune::TuneForm::default(),
             foxglove: foxglove::FoxgloveForm::default(),
             compare: compare::CompareForm::default(),
+            trigger: trigger::TriggerForm::default(),
             last_play_s: None,
             folder_error: None,
             foxglove_error: None,

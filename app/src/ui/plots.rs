@@ -63,8 +63,9 @@ const REFERENCE: Color32 = Color32::from_rgb(0xff, 0x7f, 0x0e);
 const VOLTAGE: Color32 = Color32::from_rgb(0x2c, 0xa0, 0x2c);
 const COMMAND: Color32 = Color32::from_rgb(0xd6, 0x27, 0x28);
 
-fn controls_ui(ui: &mut Ui, view: &mut PlotView) {
-    ui.horizontal(|ui| {
+/// The plots' toolbar; `trigger` switches trigger mode (see [`super::trigger`]).
+pub fn controls_ui(ui: &mut Ui, view: &mut PlotView, trigger: &mut bool) {
+    ui.horizontal_wrapped(|ui| {
         if ui.toggle_value(&mut view.follow, "Follow").on_hover_text("Keep the latest seconds in view").changed()
             && view.follow
         {
@@ -89,6 +90,8 @@ fn controls_ui(ui: &mut Ui, view: &mut PlotView) {
             view.follow = true;
             view.paused = false;
         }
+        ui.toggle_value(trigger, "Trigger")
+            .on_hover_text("Each new step laid at t = 0 over the last few, with the gains it ran under");
     });
 }
 
@@ -182,8 +185,15 @@ impl Seen {
 
 /// The plots, showing the session up to `until_t_s` (`None`: everything, live); a replay's
 /// cursor, where it is before that (after a jump to a change), is drawn as a line.
-pub fn plots_ui(ui: &mut Ui, store: &Store, view: &mut PlotView, until_t_s: Option<f64>, cursor_t_s: Option<f64>) {
-    controls_ui(ui, view);
+pub fn plots_ui(
+    ui: &mut Ui,
+    store: &Store,
+    view: &mut PlotView,
+    trigger: &mut bool,
+    until_t_s: Option<f64>,
+    cursor_t_s: Option<f64>,
+) {
+    controls_ui(ui, view, trigger);
     super::cursors::cursors_ui(ui, &mut view.cursors, store);
     let end_t_s = until_t_s.unwrap_or_else(|| store.last_t_s());
     let target = target_range(end_t_s, view);

@@ -73,7 +73,7 @@ fn the_analysis_view_analyses_the_session_and_overlays_the_models() {
 }
 
 /// Draws frames until the analysis thread has answered (at most 60 s), and two more.
-fn wait_for_analysis(h: &mut Harness<'static, StationApp>) {
+pub(super) fn wait_for_analysis(h: &mut Harness<'static, StationApp>) {
     let deadline = std::time::Instant::now() + std::time::Duration::from_secs(60);
     while h.state().session.analysis().outcome().is_none() {
         assert!(h.state().session.analysis().error().is_none(), "{:?}", h.state().session.analysis().error());

@@ -116,3 +116,82 @@ fn two_runs_ticked_in_the_dialog_are_laid_over_each_other_at_their_step() {
     h.snapshot("compare_view");
     let _ = std::fs::remove_dir_all(dir);
 }
+
+/// The sweep's value of `xs` at the first sample at or after `t_rel`.
+fn at(s: &station::compare::trigger::Sweep, xs: &[f64], t_rel: f64) -> f64 {
+    xs[s.t_rel_s.partition_point(|&t| t < t_rel - 1e-9)]
+}
+
+#[test]
+fn trigger_mode_lays_three_steps_with_three_gains_over_each_other_with_their_predictions() {
+    let mut h = tall_harness(app(21), 900.0);
+    advance(&mut h, 50);
+    identification_steps(&mut h);
+    h.get_by_role_and_label(Role::Button, "Analysis").click();
+    h.run_steps(2);
+    h.get_by_role_and_label(Role::Button, "Analyse this session").click();
+    h.run_steps(1);
+    super::analysis::wait_for_analysis(&mut h);
+    h.get_by_role_and_label(Role::Button, "Analysis").click();
+    h.run_steps(2);
+    h.get_by_role_and_label(Role::Button, "Trigger").click();
+    h.run_steps(1);
+    h.run_steps(2);
+    assert_eq!(h.query_all_by_label_contains("dashed: what the model fitted in Analysis").count(), 2, "per motor");
+    let mut shown_kp = "3.98";
+    for kp in ["2", "3.98", "6"] {
+        // Typed over the kp field of motor 1 (the first widget showing its value).
+        h.get_all_by_value(shown_kp).next().unwrap().focus();
+        h.run_steps(1);
+        h.key_press_modifiers(egui::Modifiers::COMMAND, egui::Key::A);
+        h.get_all_by_value(shown_kp).next().unwrap().type_text(kp);
+        h.run_steps(1);
+        shown_kp = kp;
+        h.get_by_role_and_label(Role::Button, "set gains 1").click();
+        h.run_steps(1);
+        advance(&mut h, 20);
+        for k in ["6", "B"] {
+            press(&mut h, k);
+        }
+        advance(&mut h, 300);
+        if kp == "6" {
+            break;
+        }
+        for k in ["0", "B"] {
+            press(&mut h, k);
+        }
+        advance(&mut h, 200);
+    }
+    let shown = h.state_mut().session.trigger_sweeps(
+        protocol::Wheel::Left,
+        &station::compare::trigger::Event::Step,
+        5,
+        station::compare::trigger::Span::default(),
+    );
+    let up: Vec<_> = shown.sweeps.iter().filter(|s| s.step_rad_s == Some((0.0, 6.0))).collect();
+    assert_eq!(up.len(), 3, "three steps up among the last five events");
+    for (s, kp) in up.iter().zip([2.0, 3.98, 6.0]) {
+        let (got, ..) = s.gains.expect("gains reported");
+        assert!((f64::from(got) - kp).abs() < 1e-6, "{got} vs {kp}");
+        // Aligned within a tick: the reference is 0 just before t = 0 and 6 from it.
+        assert_eq!(at(s, &s.reference_rad_s, -0.01), 0.0);
+        assert_eq!(at(s, &s.reference_rad_s, 0.0), 6.0);
+        // The prediction is on the same axis: a second after the step it is near the wheel.
+        let p = s.prediction.as_ref().expect("predicted with the fitted model");
+        let k = p.trace_t_s.partition_point(|&t| t < 1.0);
+        let (predicted, measured) = (p.trace_speed_rad_s[k], at(s, &s.speed_rad_s, 1.0));
+        assert!((predicted - measured).abs() < 1.0, "kp {kp}: predicted {predicted}, measured {measured}");
+    }
+    // The gains differ, so do the responses (kp 6 rings on this robot; both start on the
+    // clamp, so their first ticks are the same).
+    let iae = |s: &station::compare::trigger::Sweep| -> f64 {
+        let k = |t: f64| s.t_rel_s.partition_point(|&x| x < t);
+        (k(0.0)..k(1.5)).map(|i| (s.reference_rad_s[i] - s.speed_rad_s[i]).abs() * 0.01).sum()
+    };
+    assert!((iae(up[0]) - iae(up[2])).abs() > 0.2, "IAE kp 2 {} vs kp 6 {}", iae(up[0]), iae(up[2]));
+    // Each is in the legend, with its gains.
+    for kp in ["kp 2 ki 10", "kp 3.98 ki 10", "kp 6 ki 10"] {
+        assert!(h.query_all_by_label_contains(kp).count() >= 1, "{kp} in the legend");
+    }
+    h.snapshot("trigger_view");
+}

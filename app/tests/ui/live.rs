@@ -323,7 +323,8 @@ fn a_small_screen_shows_everything() {
     let mut h = sized_harness(app(14), [1024.0, 700.0]);
     advance(&mut h, 100);
     let screen = egui::Rect::from_min_size(egui::Pos2::ZERO, egui::vec2(1024.0, 700.0));
-    for button in ["Open recording", "Analysis", "Path", "Compare", "Record", "Serve Foxglove", "Pause", "A/B cursors"] {
+    for button in ["Open recording", "Analysis", "Path", "Compare", "Record", "Serve Foxglove", "Pause", "A/B cursors"]
+    {
         let r = h.get_by_role_and_label(Role::Button, button).rect();
         assert!(screen.contains_rect(r), "{button} at {r:?} is off screen");
     }

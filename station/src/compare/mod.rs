@@ -18,6 +18,7 @@ pub mod align;
 pub mod bounds;
 pub mod export;
 pub mod job;
+pub mod trigger;
 
 use std::path::{Path, PathBuf};
 

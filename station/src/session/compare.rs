@@ -85,3 +85,76 @@ impl Session {
         }
     }
 }
+
+/// What trigger mode shows of one motor: the last events' sweeps, and where their predictions
+/// come from, or why there are none.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Triggered {
+    pub sweeps: Vec<crate::compare::trigger::Sweep>,
+    pub predicted: Predicted,
+}
+
+/// Where trigger mode's predictions come from.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Predicted {
+    /// The session's fitted extended model of the motor, with these terms.
+    Model { terms: Vec<String> },
+    /// No analysis of this motor yet: nothing to predict with.
+    NoModel,
+    /// The events are crossings, not steps: a prediction needs a step's from and to.
+    NotSteps,
+}
+
+/// A prediction kept for trigger mode: the same step, gains and model are not simulated again.
+#[derive(Debug, Clone)]
+pub(super) struct KeptPrediction {
+    key: (Wheel, u64, [u32; 4], u64),
+    prediction: crate::analysis::tune::Prediction,
+}
+
+/// Predictions trigger mode keeps: a few more than the sweeps it shows.
+const KEPT_PREDICTIONS: usize = 32;
+
+impl Session {
+    /// Trigger mode's view of `motor`: its last `last` events (see
+    /// [`crate::compare::trigger::sweeps`]), each step with what the session's fitted model
+    /// predicts for it with the gains it ran under. A prediction is simulated once per step,
+    /// gains and analysis, then kept.
+    pub fn trigger_sweeps(
+        &mut self,
+        motor: Wheel,
+        event: &crate::compare::trigger::Event,
+        last: usize,
+        span: crate::compare::trigger::Span,
+    ) -> Triggered {
+        use crate::compare::trigger;
+        let mut sweeps = trigger::sweeps(&self.store, motor, event, last, span);
+        if *event != trigger::Event::Step {
+            return Triggered { sweeps, predicted: Predicted::NotSteps };
+        }
+        let generation = self.analysis.generation();
+        let analysed =
+            self.analysis.outcome().and_then(|o| o.report.motors.iter().find(|a| a.motor == motor.index())).cloned();
+        let Some(a) = analysed else {
+            return Triggered { sweeps, predicted: Predicted::NoModel };
+        };
+        let terms = a.term_labels();
+        for s in &mut sweeps {
+            let (Some((from, to)), Some((kp, ki, _))) = (s.step_rad_s, s.gains) else { continue };
+            let bits = [(from as f32).to_bits(), (to as f32).to_bits(), kp.to_bits(), ki.to_bits()];
+            let key = (motor, s.t0_s.to_bits(), bits, generation);
+            if let Some(k) = self.kept_predictions.iter().find(|k| k.key == key) {
+                s.prediction = Some(k.prediction.clone());
+                continue;
+            }
+            s.prediction = trigger::predict(s, &a.extended, motor, &terms);
+            if let Some(p) = &s.prediction {
+                if self.kept_predictions.len() >= KEPT_PREDICTIONS {
+                    self.kept_predictions.remove(0);
+                }
+                self.kept_predictions.push(KeptPrediction { key, prediction: p.clone() });
+            }
+        }
+        Triggered { sweeps, predicted: Predicted::Model { terms } }
+    }
+}

@@ -21,7 +21,7 @@ mod tune;
 
 pub use crate::store::{Answers, Awaited};
 pub use analysis::AnalysisRun;
-pub use compare::CompareRun;
+pub use compare::{CompareRun, Predicted, Triggered};
 pub use pump::Pace;
 pub use recording::{NotStarted, RecordEnd};
 use tune::PendingPrediction;
@@ -66,6 +66,8 @@ pub struct Session {
     saved: Vec<PathBuf>,
     /// The last comparison of runs, running or done (it outlives a new connection).
     compare: CompareRun,
+    /// Trigger mode's predictions, each simulated once.
+    kept_predictions: Vec<compare::KeptPrediction>,
 }
 
 impl std::fmt::Debug for Session {
@@ -103,6 +105,7 @@ impl Session {
             keys_typed: false,
             saved: Vec::new(),
             compare: CompareRun::default(),
+            kept_predictions: Vec::new(),
         }
     }
 

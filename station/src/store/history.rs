@@ -72,10 +72,15 @@ fn last_until<T>(items: &[T], t_s: f64, time: impl Fn(&T) -> f64) -> usize {
 }
 
 impl History {
+    /// The robot's parameters as last reported at or before `t_s`.
+    pub fn at_params(&self, t_s: f64) -> Option<Params> {
+        self.params[..last_until(&self.params, t_s, |x| x.0)].last().map(|x| x.1)
+    }
+
     /// The panels as they were at `t_s`. Writes are the sent frames (a resend, same `seq`,
     /// counts as another try), confirmed when their ack had come by then.
     pub fn at(&self, t_s: f64) -> Moment {
-        let params = self.params[..last_until(&self.params, t_s, |x| x.0)].last().map(|x| x.1);
+        let params = self.at_params(t_s);
         let acks = &self.acks[..last_until(&self.acks, t_s, |x| x.0)];
         let mut commands: Vec<CommandRecord> = Vec::new();
         for (_, msg) in &self.sent[..last_until(&self.sent, t_s, |x| x.0)] {
