@@ -100,12 +100,49 @@ fn replay(c: &mut Criterion) {
         })
     });
     g.finish();
+    compare_hours(c, &path);
     eprintln!(
         "1 h recording: {:.1} MB on disk, {} markers",
         std::fs::metadata(&path).map_or(0, |m| m.len()) as f64 / 1e6,
         store.markers.len()
     );
     let _ = std::fs::remove_dir_all(dir);
+}
+
+/// Comparing 8 one-hour runs: reading and aligning them (the Compare view's thread), and a
+/// frame of the view (8 runs × speed, reference, voltage decimated to 800 columns) over the
+/// whole hour and over 10 s around the alignment point.
+fn compare_hours(c: &mut Criterion, hour: &Path) {
+    use station::compare::job::{Request, run};
+    // The synthetic hour holds its reference: every run is aligned half an hour in.
+    let request = Request {
+        files: vec![hour.to_owned(); station::compare::MAX_RUNS],
+        align: station::compare::Align::Offset { offset_s: 1800.0 },
+        motor: protocol::Wheel::Left,
+        options: Default::default(),
+    };
+    let mut g = c.benchmark_group("compare_8x1h");
+    g.sample_size(10);
+    g.bench_function("read_and_align", |b| b.iter(|| run(request.clone()).map(|o| o.traces.len())));
+    let outcome = run(request).unwrap_or_else(|e| panic!("{e}"));
+    assert_eq!(outcome.traces.len(), station::compare::MAX_RUNS, "{:?}", outcome.comparison.runs[0].missing);
+    let end = outcome.traces[0].span_s().map_or(0.0, |s| s.1);
+    g.sample_size(100);
+    for (name, range) in [("frame_whole_hour", (-end, end)), ("frame_10s", (-2.0, 8.0))] {
+        g.bench_function(name, |b| {
+            b.iter(|| {
+                let mut n = 0;
+                for d in &outcome.traces {
+                    let plan = plan(800.0, &d.t_rel_s, range);
+                    for t in [&d.speed_rad_s, &d.reference_rad_s, &d.voltage_v] {
+                        n += decimate_columns(&d.t_rel_s, t, &plan).len();
+                    }
+                }
+                black_box(n)
+            })
+        });
+    }
+    g.finish();
 }
 
 criterion_group!(benches, replay);

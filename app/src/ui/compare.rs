@@ -7,9 +7,10 @@ use std::path::PathBuf;
 use egui::{Color32, RichText, Ui};
 use egui_plot::{Legend, Line, LineStyle, Plot, PlotPoints, VLine};
 use protocol::Wheel;
-use station::compare::job::Outcome;
+use station::compare::job::{Drawn, Outcome};
 use station::compare::{Align, ComparedRun, MAX_RUNS, label};
 use station::session::CompareRun;
+use station::store::{decimate_columns, plan};
 
 use super::Intent;
 use crate::words;
@@ -37,7 +38,18 @@ pub struct CompareForm {
     /// Also draw each run's voltage, on a plot of its own.
     pub voltage: bool,
     fitted: u64,
+    /// The time span shown (from the alignment point), as the user left it last frame.
+    x_range: Option<(f64, f64)>,
+    /// The points drawn last frame, per run speed, reference and voltage, and the range and
+    /// width they were decimated for: a frame that shows the same span (a hover, a table
+    /// scrolled) draws them again instead of decimating eight hour-long runs anew.
+    drawn: Option<(DrawnKey, Vec<RunPoints>)>,
 }
+
+/// What decimated points depend on: the comparison, the x range and the plot's width.
+type DrawnKey = (u64, u64, u64, u32);
+/// One run's decimated speed, reference and voltage.
+type RunPoints = [Vec<[f64; 2]>; 3];
 
 impl Default for CompareForm {
     fn default() -> Self {
@@ -48,6 +60,8 @@ impl Default for CompareForm {
             motor: Wheel::Left,
             voltage: true,
             fitted: 0,
+            x_range: None,
+            drawn: None,
         }
     }
 }
@@ -168,14 +182,38 @@ pub fn compare_ui(ui: &mut Ui, form: &mut CompareForm, run: &CompareRun, recorde
     }
     if let Some(o) = run.outcome() {
         ui.separator();
-        let refit = form.fitted != run.generation();
-        form.fitted = run.generation();
-        egui::ScrollArea::vertical().show(ui, |ui| outcome_ui(ui, o, form.voltage, refit));
+        if form.fitted != run.generation() {
+            form.fitted = run.generation();
+            form.x_range = None;
+        }
+        egui::ScrollArea::vertical().show(ui, |ui| outcome_ui(ui, o, form));
     }
     intents
 }
 
-fn outcome_ui(ui: &mut Ui, o: &Outcome, voltage: bool, refit: bool) {
+/// The first view of a comparison: every run's span, but no more than 5 s before the
+/// alignment point and 15 s after it (an hour-long run is zoomed out by hand).
+fn first_view(traces: &[Drawn]) -> (f64, f64) {
+    let (lo, hi) = traces
+        .iter()
+        .filter_map(Drawn::span_s)
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), (lo, hi)| (a.min(lo), b.max(hi)));
+    if lo < hi { (lo.max(-5.0), hi.min(15.0)) } else { (-1.0, 5.0) }
+}
+
+/// Each run's speed, reference and voltage over `range`, decimated to the plot's width (one
+/// column plan per run serves its three traces).
+fn decimated(traces: &[Drawn], width: f32, range: (f64, f64)) -> Vec<RunPoints> {
+    traces
+        .iter()
+        .map(|d| {
+            let plan = plan(width, &d.t_rel_s, range);
+            [&d.speed_rad_s, &d.reference_rad_s, &d.voltage_v].map(|t| decimate_columns(&d.t_rel_s, t, &plan))
+        })
+        .collect()
+}
+
+fn outcome_ui(ui: &mut Ui, o: &Outcome, form: &mut CompareForm) {
     let c = &o.comparison;
     ui.label(format!(
         "Aligned at {} of motor {}: t = 0 is each run's own alignment point.",
@@ -185,42 +223,53 @@ fn outcome_ui(ui: &mut Ui, o: &Outcome, voltage: bool, refit: bool) {
         ui.colored_label(Color32::from_rgb(200, 60, 60), format!("{}: not compared: {e}", file_name(p)));
     }
     let n = o.request.motor.number();
+    let refit = form.x_range.is_none();
+    let range = *form.x_range.get_or_insert_with(|| first_view(&o.traces));
+    let width = ui.available_width();
+    let key = (form.fitted, range.0.to_bits(), range.1.to_bits(), width.to_bits());
+    if form.drawn.as_ref().is_none_or(|(k, _)| *k != key) {
+        form.drawn = Some((key, decimated(&o.traces, width, range)));
+    }
+    let points: &[RunPoints] = form.drawn.as_ref().map_or(&[], |(_, p)| p);
     let plot = |id: &str, y: &str, h: f32| {
         let p = Plot::new(id).height(h).legend(Legend::default()).allow_scroll(false);
         let p = super::axes::with_axes(p, "time from the alignment point [s]", y);
         let p = p.link_axis(egui::Id::unique("compare_x"), egui::Vec2b::new(true, false));
         if refit { p.reset() } else { p }
     };
-    let colour = |a: &station::compare::export::Aligned| {
-        let i = c.runs.iter().position(|r| r.label == a.label).unwrap_or(0);
+    let colour = |d: &Drawn| {
+        let i = c.runs.iter().position(|r| r.label == d.label).unwrap_or(0);
         RUN_COLOURS[i % MAX_RUNS]
     };
-    plot("compare_speed", &format!("speed m{n} [rad/s]"), 240.0).show(ui, |p| {
+    let shown = plot("compare_speed", &format!("speed m{n} [rad/s]"), 240.0).show(ui, |p| {
+        if refit {
+            p.set_plot_bounds_x(range.0..=range.1);
+        }
         p.vline(VLine::new("alignment point", 0.0).color(Color32::from_gray(140)));
-        for a in &o.traces {
-            let col = colour(a);
-            p.line(Line::new(format!("{} speed", a.label), points(&a.t_rel_s, &a.speed_rad_s)).color(col).width(1.5));
+        for (d, [speed, reference, _]) in o.traces.iter().zip(points) {
+            let col = colour(d);
+            p.line(Line::new(format!("{} speed", d.label), PlotPoints::from(speed.clone())).color(col).width(1.5));
             p.line(
-                Line::new(format!("{} reference", a.label), points(&a.t_rel_s, &a.reference_rad_s))
+                Line::new(format!("{} reference", d.label), PlotPoints::from(reference.clone()))
                     .color(col.gamma_multiply(0.7))
                     .style(LineStyle::Dashed { length: 6.0 }),
             );
         }
     });
-    if voltage {
+    let b = shown.transform.bounds();
+    form.x_range = Some((b.min()[0], b.max()[0]));
+    if form.voltage {
         plot("compare_voltage", &format!("voltage m{n} [V]"), 120.0).show(ui, |p| {
-            for a in &o.traces {
-                p.line(Line::new(format!("{} voltage", a.label), points(&a.t_rel_s, &a.voltage_v)).color(colour(a)));
+            if refit {
+                p.set_plot_bounds_x(range.0..=range.1);
+            }
+            for (d, [_, _, voltage]) in o.traces.iter().zip(points) {
+                p.line(Line::new(format!("{} voltage", d.label), PlotPoints::from(voltage.clone())).color(colour(d)));
             }
         });
     }
     metrics_ui(ui, &c.runs, o.request.motor.index());
     differences_ui(ui, c);
-}
-
-/// The points of one trace; a missing value breaks the line rather than bridging it.
-fn points(t: &[f64], x: &[f64]) -> PlotPoints<'static> {
-    PlotPoints::from(t.iter().zip(x).map(|(t, x)| [*t, if x.is_finite() { *x } else { f64::NAN }]).collect::<Vec<_>>())
 }
 
 /// Each run's step metrics, side by side (what `groundstation steps` measures at its point).

@@ -11,10 +11,45 @@ use super::export::{Aligned, aligned};
 use super::{Align, Comparison, MAX_RUNS, compare_each, load_inputs_with};
 use crate::analysis::{AnalysisError, LoadOptions};
 use crate::link::Waker;
+use crate::store::Trace;
 
-/// Points per drawn trace: each column of a full-width plot keeps its lowest and highest
-/// sample, so a ripple or a spike is never thinned away.
-pub const PLOT_POINTS: usize = 4_000;
+/// One aligned run as a plot draws it: its samples on the time from the alignment point, each
+/// trace with its min/max pyramid, so a frame decimates any span of an hour-long run to the
+/// plot's width in the same time as a short one's (the live plots' [`Trace`]).
+#[derive(Debug, Clone)]
+pub struct Drawn {
+    pub label: String,
+    pub t_rel_s: Vec<f64>,
+    pub speed_rad_s: Trace,
+    pub reference_rad_s: Trace,
+    pub voltage_v: Trace,
+}
+
+impl Drawn {
+    pub fn of(a: &Aligned) -> Drawn {
+        let trace = |xs: &[f64]| {
+            let mut t = Trace::default();
+            t.reserve(xs.len());
+            for &x in xs {
+                t.push(x as f32);
+            }
+            t
+        };
+        let n = a.t_rel_s.len().min(a.speed_rad_s.len()).min(a.reference_rad_s.len()).min(a.voltage_v.len());
+        Drawn {
+            label: a.label.clone(),
+            t_rel_s: a.t_rel_s[..n].to_vec(),
+            speed_rad_s: trace(&a.speed_rad_s[..n]),
+            reference_rad_s: trace(&a.reference_rad_s[..n]),
+            voltage_v: trace(&a.voltage_v[..n]),
+        }
+    }
+
+    /// The span of the run on the aligned axis.
+    pub fn span_s(&self) -> Option<(f64, f64)> {
+        Some((*self.t_rel_s.first()?, *self.t_rel_s.last()?))
+    }
+}
 
 /// What to compare: the files, where to align them, on which motor.
 #[derive(Debug, Clone, PartialEq)]
@@ -30,10 +65,8 @@ pub struct Request {
 pub struct Outcome {
     pub request: Request,
     pub comparison: Comparison,
-    /// Each aligned run's traces, thinned to at most [`PLOT_POINTS`] columns.
-    pub traces: Vec<Aligned>,
-    /// The whole traces, for a CSV of what is compared.
-    pub full: Vec<Aligned>,
+    /// Each aligned run's traces, ready to be drawn at any zoom.
+    pub traces: Vec<Drawn>,
     pub unreadable: Vec<(PathBuf, AnalysisError)>,
 }
 
@@ -61,9 +94,8 @@ pub fn run(request: Request) -> Result<Outcome, CompareError> {
         return Err(CompareError::NoneReadable { given: request.files.len(), first });
     }
     let comparison = compare_each(&loaded.ok, &[], &request.align, request.motor);
-    let full = aligned(&loaded.ok, &comparison.runs, request.motor);
-    let traces = full.iter().map(|a| thin(a, PLOT_POINTS)).collect();
-    Ok(Outcome { request, comparison, traces, full, unreadable: loaded.failed })
+    let traces = aligned(&loaded.ok, &comparison.runs, request.motor).iter().map(Drawn::of).collect();
+    Ok(Outcome { request, comparison, traces, unreadable: loaded.failed })
 }
 
 fn check(files: &[PathBuf]) -> Result<(), CompareError> {
@@ -106,76 +138,31 @@ impl Job {
     }
 }
 
-/// `a` with at most `columns` columns of samples, each kept as its lowest and highest speed
-/// (and the reference and voltage at those samples), in time order.
-pub fn thin(a: &Aligned, columns: usize) -> Aligned {
-    let n = a.t_rel_s.len().min(a.speed_rad_s.len()).min(a.reference_rad_s.len()).min(a.voltage_v.len());
-    if n <= 2 * columns.max(1) {
-        return a.clone();
-    }
-    let per = n.div_ceil(columns.max(1));
-    let mut keep = Vec::with_capacity(2 * columns);
-    for start in (0..n).step_by(per) {
-        let span = start..(start + per).min(n);
-        let finite = span.clone().filter(|&k| a.speed_rad_s[k].is_finite());
-        let lo = finite.clone().min_by(|&x, &y| a.speed_rad_s[x].total_cmp(&a.speed_rad_s[y]));
-        let hi = finite.max_by(|&x, &y| a.speed_rad_s[x].total_cmp(&a.speed_rad_s[y]));
-        match (lo, hi) {
-            (Some(lo), Some(hi)) => {
-                keep.push(lo.min(hi));
-                if lo != hi {
-                    keep.push(lo.max(hi));
-                }
-            }
-            // A column with no speed at all is kept as a gap, not drawn across.
-            _ => keep.push(span.start),
-        }
-    }
-    let pick = |xs: &[f64]| keep.iter().map(|&k| xs[k]).collect();
-    Aligned {
-        label: a.label.clone(),
-        t_rel_s: pick(&a.t_rel_s),
-        speed_rad_s: pick(&a.speed_rad_s),
-        reference_rad_s: pick(&a.reference_rad_s),
-        voltage_v: pick(&a.voltage_v),
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
 
-    fn ramp(n: usize) -> Aligned {
-        let t: Vec<f64> = (0..n).map(|k| k as f64 * 0.01).collect();
+    #[test]
+    fn a_drawn_run_keeps_every_sample_and_decimates_to_its_extremes() {
+        let n = 100_000;
+        let t: Vec<f64> = (0..n).map(|k| k as f64 * 0.01 - 10.0).collect();
         let w: Vec<f64> = (0..n).map(|k| if k == n / 2 { 100.0 } else { (k % 7) as f64 }).collect();
-        Aligned {
+        let a = Aligned {
             label: "A".into(),
             t_rel_s: t,
             speed_rad_s: w.clone(),
             reference_rad_s: vec![1.0; n],
             voltage_v: w.iter().map(|x| x / 2.0).collect(),
-        }
-    }
-
-    #[test]
-    fn thinning_keeps_each_columns_extremes_in_time_order() {
-        let a = ramp(100_000);
-        let t = thin(&a, 1000);
-        assert!(t.t_rel_s.len() <= 2000, "{}", t.t_rel_s.len());
-        assert!(t.t_rel_s.windows(2).all(|w| w[0] < w[1]));
-        // The single spike survives, and so does the lowest value.
-        assert!(t.speed_rad_s.contains(&100.0));
-        assert!(t.speed_rad_s.contains(&0.0));
-        // Voltage stays paired with its own sample.
-        for (w, u) in t.speed_rad_s.iter().zip(&t.voltage_v) {
-            assert_eq!(*u, w / 2.0);
-        }
-    }
-
-    #[test]
-    fn a_short_trace_is_kept_whole() {
-        let a = ramp(500);
-        assert_eq!(thin(&a, 1000), a);
+        };
+        let d = Drawn::of(&a);
+        assert_eq!(d.speed_rad_s.len(), n);
+        assert_eq!(d.span_s(), Some((-10.0, (n - 1) as f64 * 0.01 - 10.0)));
+        // A whole-run view of 800 columns keeps the single spike and the lowest value.
+        let plan = crate::store::plan(800.0, &d.t_rel_s, d.span_s().unwrap());
+        let points = crate::store::decimate_columns(&d.t_rel_s, &d.speed_rad_s, &plan);
+        assert!(points.len() <= 1600, "{}", points.len());
+        assert!(points.iter().any(|p| p[1] == 100.0));
+        assert!(points.iter().any(|p| p[1] == 0.0));
     }
 
     #[test]

@@ -102,13 +102,41 @@ pub fn load_inputs(paths: &[PathBuf]) -> Loaded {
     load_inputs_with(paths, &LoadOptions::default())
 }
 
-/// As [`load_inputs`], with how to read MATLAB files.
+/// As [`load_inputs`], with how to read MATLAB files. The files are read side by side, one
+/// thread per core (an hour-long MCAP takes most of a second to decode), in their order.
 pub fn load_inputs_with(paths: &[PathBuf], options: &LoadOptions) -> Loaded {
+    let threads = std::thread::available_parallelism().map_or(1, std::num::NonZeroUsize::get).min(paths.len()).max(1);
+    let next = std::sync::atomic::AtomicUsize::new(0);
+    let mut read: Vec<Option<Result<Input, AnalysisError>>> = Vec::new();
+    read.resize_with(paths.len(), || None);
+    let slots = std::sync::Mutex::new(read);
+    let work = || {
+        loop {
+            let i = next.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+            let Some(p) = paths.get(i) else { break };
+            let r = Input::load_with(p, options);
+            if let Ok(mut s) = slots.lock() {
+                s[i] = Some(r);
+            }
+        }
+    };
+    std::thread::scope(|scope| {
+        for _ in 1..threads {
+            // A thread that cannot start leaves its share to the others.
+            let _ = std::thread::Builder::new().name("compare-read".into()).spawn_scoped(scope, work);
+        }
+        work();
+    });
     let mut out = Loaded::default();
-    for p in paths {
-        match Input::load_with(p, options) {
-            Ok(i) => out.ok.push(i),
-            Err(e) => out.failed.push((p.clone(), e)),
+    let read = slots.into_inner().unwrap_or_else(std::sync::PoisonError::into_inner);
+    for (p, r) in paths.iter().zip(read) {
+        match r {
+            Some(Ok(i)) => out.ok.push(i),
+            Some(Err(e)) => out.failed.push((p.clone(), e)),
+            None => {
+                let reason = "the thread reading it stopped".to_owned();
+                out.failed.push((p.clone(), AnalysisError::Unusable { path: p.clone(), reason }));
+            }
         }
     }
     out
