@@ -73,7 +73,7 @@ pub const CONTROLLER_SD_V: f64 = 0.1;
 
 /// One steady level is the mean over this many samples (0.5 s at 10 ms): a PI holding a
 /// reference for a second or two still gives one after its transient.
-const LEVEL_SAMPLES: usize = 50;
+pub(crate) const LEVEL_SAMPLES: usize = 50;
 /// Levels whose voltages differ by less than this are the same level.
 const LEVEL_SPACING_V: f64 = 0.3;
 
@@ -84,6 +84,11 @@ const LEVEL_SPACING_V: f64 = 0.3;
 /// at 1–2 Hz), so half-second means wander by that much while the level holds; a step or a
 /// ramp moves the mean by more than it spreads.
 pub fn steady_levels(s: &Series, floor_rad_s: f64) -> Vec<Level> {
+    steady_halves(s, floor_rad_s).into_iter().map(|(_, l)| l).collect()
+}
+
+/// As [`steady_levels`], each with its half second's index `k` (samples `k·50..(k+1)·50`).
+pub(crate) fn steady_halves(s: &Series, floor_rad_s: f64) -> Vec<(usize, Level)> {
     let n = s.len() / LEVEL_SAMPLES;
     let stats = |x: &[f64], k: usize| {
         let part = &x[k * LEVEL_SAMPLES..(k + 1) * LEVEL_SAMPLES];
@@ -102,12 +107,13 @@ pub fn steady_levels(s: &Series, floor_rad_s: f64) -> Vec<Level> {
         })
         .map(|k| {
             let part = k * LEVEL_SAMPLES..(k + 1) * LEVEL_SAMPLES;
-            Level {
+            let level = Level {
                 voltage_v: v[k].0.abs(),
                 speed_rad_s: w[k].0.abs(),
                 voltage_sd_v: v[k].1,
                 controlled: controlled(&s.voltage_v[part.clone()], &s.speed_rad_s[part], v[k].1),
-            }
+            };
+            (k, level)
         })
         .collect()
 }

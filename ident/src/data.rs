@@ -126,7 +126,19 @@ pub struct MotorAnalysis {
     pub residuals_after: Residuals,
 }
 
+/// A fit figure that says the model follows the motor worse than a constant would (a negative
+/// fit): what it designs or predicts is for another motor. The held-out figure where one was
+/// scored, else the in-sample one; `None` where neither is negative (or neither exists).
+pub fn worse_than_constant(held_out_percent: Option<f64>, in_sample_percent: Option<f64>) -> Option<f64> {
+    held_out_percent.or(in_sample_percent).filter(|f| *f < 0.0)
+}
+
 impl MotorAnalysis {
+    /// [`worse_than_constant`] of the extended model: why nothing designed on it is trusted.
+    pub fn extended_worse_than_constant(&self) -> Option<f64> {
+        worse_than_constant(self.extended_fit_percent, self.extended_in_sample_percent)
+    }
+
     /// The extended model's terms as a reader should take them: each by its name, and one the
     /// analysis left undecided marked so (`gain_drift (undecided)`). The model holds it because
     /// it improved the fit; the verdict says the runs do not pin it.

@@ -26,6 +26,7 @@ extern crate alloc;
 pub mod closed_loop;
 mod coverage;
 mod data;
+mod drift;
 pub mod experiment;
 pub mod findings;
 pub mod fit;
@@ -40,7 +41,7 @@ use alloc::format;
 use alloc::string::String;
 use alloc::vec::Vec;
 
-pub use data::{Finding, HeldOut, MotorAnalysis, Residuals, Statistic, Undecided};
+pub use data::{Finding, HeldOut, MotorAnalysis, Residuals, Statistic, Undecided, worse_than_constant};
 pub use findings::Coverage;
 pub use fit::Term;
 use fit::{fit as fit_model, fit_baseline};
@@ -164,6 +165,9 @@ fn verdicts_of(
     }
     one_speed_lookalike(motor, runs, &mut findings, &mut undecided);
     verdicts::not_followed(motor, extended_fit, &mut findings, &mut undecided, coverage);
+    // The step's tail is not a creep: five time constants of the fitted model are skipped.
+    let settle_s = (5.0 * chosen.model.time_constant_s).clamp(1.0, 3.0);
+    drift::one_drift(motor, runs, (ctx.floor_rad_s, settle_s), &mut findings, &mut undecided, coverage);
     if !chosen.terms.contains(&Term::DirectionAsymmetry)
         && !coverage.both_directions()
         && !undecided.iter().any(|u| u.effect == Term::DirectionAsymmetry.name())

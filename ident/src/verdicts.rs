@@ -299,7 +299,8 @@ pub(crate) fn not_followed(
     undecided: &mut Vec<Undecided>,
     c: &Coverage,
 ) {
-    let Some(fit) = extended_fit.filter(|f| *f < 0.0) else { return };
+    // Held out only: an unscored fit is no evidence against the terms.
+    let Some(fit) = crate::data::worse_than_constant(extended_fit, None) else { return };
     let (gone, kept): (Vec<Finding>, Vec<Finding>) =
         findings.drain(..).partition(|f| Term::ALL.iter().any(|t| t.name() == f.effect));
     *findings = kept;
