@@ -12,20 +12,13 @@ fn runs() -> Vec<RunData> {
             let v = [excitation(r, 1500, 6.0), excitation(r + 50, 1500, 6.0)];
             let run = open_loop(RobotConfig::lab(r), &v);
             let n = v[0].len();
-            RunData {
-                name: format!("run{r}"),
-                t_s: (0..n).map(|k| k as f64 * 0.01).collect(),
-                speed_rad_s: [run.measured[0].speed_rad_s.clone(), run.measured[1].speed_rad_s.clone()],
-                voltage_v: v,
-                reference_rad_s: [vec![f64::NAN; n], vec![f64::NAN; n]],
-                gains: None,
-                note: None,
-                layout: None,
-                line: Default::default(),
-                lap_marks: Vec::new(),
-                robot_excited: [false; 2],
-                frequency_responses: Vec::new(),
-            }
+            RunData::from_columns(
+                format!("run{r}"),
+                (0..n).map(|k| k as f64 * 0.01).collect(),
+                [run.measured[0].speed_rad_s.clone(), run.measured[1].speed_rad_s.clone()],
+                v,
+                [vec![f64::NAN; n], vec![f64::NAN; n]],
+            )
         })
         .collect()
 }

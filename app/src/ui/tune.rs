@@ -266,8 +266,7 @@ fn measured_ui(ui: &mut Ui, p: &station::analysis::tune::Prediction, store: &sta
 /// follows the motor worse than a constant would (a negative fit, held out where scored, else
 /// in-sample) designs for another motor.
 pub fn untrusted(a: &MotorAnalysis) -> Option<String> {
-    let fit = a.extended_fit_percent.or(a.extended_in_sample_percent)?;
-    (fit < 0.0).then(|| {
+    a.extended_worse_than_constant().map(|fit| {
         format!(
             "the model fits motor {} worse than a constant ({fit:.1} %): gains proposed on it design for another \
              motor — run an identification experiment (Experiment: lab) and analyse it first",
@@ -291,20 +290,9 @@ mod tests {
         for k in 1..n {
             w[k] = w[k - 1] + 0.01 / 0.4 * (2.0 * v[k - 1] - w[k - 1]);
         }
-        let run = RunData {
-            name: "steps".into(),
-            t_s: (0..n).map(|k| k as f64 * 0.01).collect(),
-            speed_rad_s: [w.clone(), w],
-            voltage_v: [v.clone(), v],
-            reference_rad_s: [vec![f64::NAN; n], vec![f64::NAN; n]],
-            gains: None,
-            note: None,
-            layout: None,
-            line: Default::default(),
-            lap_marks: Vec::new(),
-            robot_excited: [false; 2],
-            frequency_responses: Vec::new(),
-        };
+        let t_s = (0..n).map(|k| k as f64 * 0.01).collect();
+        let run =
+            RunData::from_columns("steps", t_s, [w.clone(), w], [v.clone(), v], [vec![f64::NAN; n], vec![f64::NAN; n]]);
         let report = analyse(vec![run]);
         let mut a = report.motors[0].clone();
         assert_eq!(untrusted(&a), None, "a model that follows the motor: {:?}", a.extended_fit_percent);

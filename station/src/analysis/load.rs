@@ -244,6 +244,31 @@ fn load_mcap(path: &Path, mat_layout: Option<&protocol::legacy::Layout>) -> Resu
 }
 
 impl RunData {
+    /// A run of plain columns (per motor speed, voltage and reference, NaN where missing) and
+    /// nothing else: no gains, notes, line ticks or laps. What a CSV reads and a test builds.
+    pub fn from_columns(
+        name: impl Into<String>,
+        t_s: Vec<f64>,
+        speed_rad_s: [Vec<f64>; 2],
+        voltage_v: [Vec<f64>; 2],
+        reference_rad_s: [Vec<f64>; 2],
+    ) -> Self {
+        RunData {
+            name: name.into(),
+            t_s,
+            speed_rad_s,
+            voltage_v,
+            reference_rad_s,
+            gains: None,
+            note: None,
+            layout: None,
+            line: Default::default(),
+            lap_marks: Vec::new(),
+            robot_excited: [false; 2],
+            frequency_responses: Vec::new(),
+        }
+    }
+
     /// The session in a store as one run, from sample `from` on (the live session and a replay
     /// are analysed this way).
     pub fn from_store(store: &Store, name: String, from: usize, note: Option<String>) -> Self {
@@ -341,18 +366,5 @@ fn load_csv(path: &Path) -> Result<RunData, AnalysisError> {
     let mut next = || it.next().unwrap_or_default();
     let t_s = next();
     let (w1, w2, u1, u2, r1, r2) = (next(), next(), next(), next(), next(), next());
-    Ok(RunData {
-        name: name_of(path),
-        t_s,
-        speed_rad_s: [w1, w2],
-        voltage_v: [u1, u2],
-        reference_rad_s: [r1, r2],
-        gains: None,
-        note: None,
-        layout: None,
-        line: Default::default(),
-        lap_marks: Vec::new(),
-        robot_excited: [false; 2],
-        frequency_responses: Vec::new(),
-    })
+    Ok(RunData::from_columns(name_of(path), t_s, [w1, w2], [u1, u2], [r1, r2]))
 }

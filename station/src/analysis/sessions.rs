@@ -274,20 +274,13 @@ mod tests {
                 })
                 .collect()
         };
-        RunData {
-            name: name.into(),
-            t_s: (0..n).map(|k| k as f64 * 0.01).collect(),
-            speed_rad_s: [col(levels[0], true), col(levels[1], true)],
-            voltage_v: [col(levels[0], false), col(levels[1], false)],
-            reference_rad_s: [vec![f64::NAN; n], vec![f64::NAN; n]],
-            gains: None,
-            note: None,
-            layout: None,
-            line: Default::default(),
-            lap_marks: Vec::new(),
-            robot_excited: [false; 2],
-            frequency_responses: Vec::new(),
-        }
+        RunData::from_columns(
+            name,
+            (0..n).map(|k| k as f64 * 0.01).collect(),
+            [col(levels[0], true), col(levels[1], true)],
+            [col(levels[0], false), col(levels[1], false)],
+            [vec![f64::NAN; n], vec![f64::NAN; n]],
+        )
     }
 
     /// The development set's shape: seven runs of one session, one of another where both

@@ -8,20 +8,13 @@ use station::analysis::{RunData, analyse, sessions};
 
 fn as_run(name: String, s: &ident::Series) -> RunData {
     let n = s.speed_rad_s.len();
-    RunData {
+    RunData::from_columns(
         name,
-        t_s: (0..n).map(|k| k as f64 * s.dt_s).collect(),
-        speed_rad_s: [s.speed_rad_s.clone(), vec![0.0; n]],
-        voltage_v: [s.voltage_v.clone(), vec![0.0; n]],
-        reference_rad_s: [vec![f64::NAN; n], vec![f64::NAN; n]],
-        gains: None,
-        note: None,
-        layout: None,
-        line: Default::default(),
-        lap_marks: Vec::new(),
-        robot_excited: [false; 2],
-        frequency_responses: Vec::new(),
-    }
+        (0..n).map(|k| k as f64 * s.dt_s).collect(),
+        [s.speed_rad_s.clone(), vec![0.0; n]],
+        [s.voltage_v.clone(), vec![0.0; n]],
+        [vec![f64::NAN; n], vec![f64::NAN; n]],
+    )
 }
 
 fn runs(seed: u64) -> Vec<RunData> {

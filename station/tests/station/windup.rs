@@ -41,20 +41,14 @@ fn robot_run(anti_windup: bool) -> Vec<Sample> {
 
 fn as_run(samples: &[Sample]) -> RunData {
     let col = |f: &dyn Fn(&Sample) -> f32| samples.iter().map(|s| f64::from(f(s))).collect::<Vec<f64>>();
-    RunData {
-        name: "windup".into(),
-        t_s: samples.iter().map(|s| s.t_us as f64 * 1e-6).collect(),
-        speed_rad_s: [col(&|s| s.speed_rad_s[0]), col(&|s| s.speed_rad_s[1])],
-        voltage_v: [col(&|s| s.voltage_v[0]), col(&|s| s.voltage_v[1])],
-        reference_rad_s: [col(&|s| s.reference_rad_s[0]), col(&|s| s.reference_rad_s[1])],
-        gains: Some(([3.98, 3.6], [10.0, 6.9], false)),
-        note: None,
-        layout: None,
-        line: Default::default(),
-        lap_marks: Vec::new(),
-        robot_excited: [false; 2],
-        frequency_responses: Vec::new(),
-    }
+    let run = RunData::from_columns(
+        "windup",
+        samples.iter().map(|s| s.t_us as f64 * 1e-6).collect(),
+        [col(&|s| s.speed_rad_s[0]), col(&|s| s.speed_rad_s[1])],
+        [col(&|s| s.voltage_v[0]), col(&|s| s.voltage_v[1])],
+        [col(&|s| s.reference_rad_s[0]), col(&|s| s.reference_rad_s[1])],
+    );
+    RunData { gains: Some(([3.98, 3.6], [10.0, 6.9], false)), ..run }
 }
 
 /// Seconds after `from` until `speed` stays within 1 rad/s of 5.
