@@ -40,6 +40,7 @@ pub mod analysis;
 pub mod compare;
 pub mod experiment;
 pub mod foxglove;
+pub mod labreport;
 pub mod line;
 pub mod link;
 pub mod odometry;

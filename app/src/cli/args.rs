@@ -76,6 +76,11 @@ pub enum Cmd {
     /// plan, the gains, the references reached, laps; a file that cannot be read with why.
     /// Kept in an index beside the recordings, rebuilt where files changed.
     Runs(RunsArgs),
+    /// The lab report's quantitative half from the recordings: the open-loop steps (Tables
+    /// 2–4) with the lab's tangent method, the gap the analysis names, closed-loop pairs
+    /// compared (windup, drive mode), the laps (Table 7), what was left out and why, and where
+    /// every number came from. Writes DIR/report.md, DIR/report.html and a CSV per table.
+    Report(ReportArgs),
 }
 
 /// How to read the lab's MATLAB files, wherever a recording is opened.
@@ -427,6 +432,21 @@ pub struct CompareArgs {
     /// and trace, named with its unit.
     #[arg(long, value_name = "FILE")]
     pub csv: Option<PathBuf>,
+}
+
+#[derive(Args, Debug, Clone)]
+pub struct ReportArgs {
+    /// Recordings (MCAP, the lab's MATLAB files, CSV), or folders holding them.
+    #[arg(required = true, value_name = "FILE|DIR")]
+    pub files: Vec<PathBuf>,
+    /// Where to write report.md, report.html and the tables' CSV files.
+    #[arg(long, value_name = "DIR")]
+    pub out: PathBuf,
+    #[command(flatten)]
+    pub mat: MatArgs,
+    /// Also print the tables as JSON.
+    #[arg(long)]
+    pub json: bool,
 }
 
 #[derive(Args, Debug, Clone)]

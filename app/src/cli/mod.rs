@@ -14,6 +14,7 @@ pub mod frf;
 pub mod hiargs;
 pub mod laps;
 pub mod record;
+pub mod report;
 pub mod runs;
 pub mod send;
 pub mod steps;

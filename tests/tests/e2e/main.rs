@@ -12,6 +12,7 @@ mod frf_cli;
 mod laps_cli;
 mod mat_import;
 mod recording;
+mod report;
 mod robot_excitation;
 mod runs_cli;
 mod send_cli;

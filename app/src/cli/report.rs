@@ -1,0 +1,36 @@
+//! `groundstation report`: the lab report made from the recordings (see
+//! [`station::labreport`]), written as Markdown, HTML and CSV, and as JSON on request.
+
+use anyhow::Context;
+use station::analysis::LoadOptions;
+use station::labreport;
+
+use super::args::ReportArgs;
+
+pub fn run(args: &ReportArgs) -> anyhow::Result<()> {
+    let files = labreport::expand(&args.files)?;
+    // The command as given, without the program's own path: the same on every machine.
+    let command =
+        std::iter::once("groundstation".to_owned()).chain(std::env::args().skip(1)).collect::<Vec<_>>().join(" ");
+    let options = LoadOptions { mat_layout: args.mat.layout.clone(), ..LoadOptions::default() };
+    let report = labreport::build(&files, command, &options)?;
+    let md = labreport::write::write(&report, &args.out)
+        .with_context(|| format!("writing the report into {}", args.out.display()))?;
+    if args.json {
+        println!("{}", serde_json::to_string(&report)?);
+    } else {
+        let unread = report.provenance.files.iter().filter(|f| !f.read).count();
+        println!(
+            "wrote {} and report.html beside it: {} open-loop steps, {} effects named, {} closed-loop comparisons, {} \
+             lap rows; {} sections left out{}",
+            md.display(),
+            report.per_run.len(),
+            report.gap.len(),
+            report.pairs.len(),
+            report.laps.len(),
+            report.omitted.len(),
+            if unread == 0 { String::new() } else { format!("; {unread} files not read (see its provenance)") }
+        );
+    }
+    Ok(())
+}

@@ -1,0 +1,505 @@
+//! The lab report's quantitative half, made from the recordings: each lab part the files
+//! support as the lab's own tables (the open-loop steps of Tables 2–4, the gap the analysis
+//! names, windup and drive-mode pairs compared, the laps of Table 7), what it left out and
+//! why, and where every number came from. It assembles what the analysis, `compare` and
+//! `laps` compute; the only numbers of its own are the steps' steady speeds and the lab's
+//! tangent method per run. [`write`] lays it out as Markdown, HTML, CSV and JSON.
+
+pub mod write;
+
+use std::path::{Path, PathBuf};
+
+use serde::Serialize;
+
+use crate::analysis::{self, LoadOptions, RunData, laps};
+use crate::compare::{self, Align, Difference};
+
+/// The whole report, in the issue's JSON shape.
+#[derive(Debug, Clone, Serialize)]
+pub struct LabReport {
+    /// One row per run and motor driven by a held voltage step from rest (Tables 2–4).
+    pub per_run: Vec<StepRow>,
+    /// What the first-order simulation gets wrong: each named effect per motor and session.
+    pub gap: Vec<GapRow>,
+    /// Closed-loop pairs (windup against anti-windup, coast against brake), compared.
+    pub pairs: Vec<Pair>,
+    /// Table 7: each lap file as a whole, and its laps.
+    pub laps: Vec<LapRow>,
+    pub omitted: Vec<Omitted>,
+    pub provenance: Provenance,
+}
+
+/// One open-loop step (Tables 2–3; Table 4 where both motors were driven together).
+#[derive(Debug, Clone, Serialize)]
+pub struct StepRow {
+    pub file: String,
+    pub motor: u8,
+    /// Both motors driven in the run (the lab's Table 4).
+    pub combined: bool,
+    pub input_v: f64,
+    /// The mean speed over the hold's last second.
+    pub omega_rad_s: f64,
+    /// `ω / u`, rad/s/V.
+    pub mu: f64,
+    /// The lab's tangent method on this run: time constant and delay.
+    pub t_s: Option<f64>,
+    pub tau_s: Option<f64>,
+    /// The span the row was read from, s on the run's clock: the hold.
+    pub span_s: [f64; 2],
+    /// What the tangent method misreads here.
+    pub note: Option<String>,
+}
+
+/// One named effect of the gap.
+#[derive(Debug, Clone, Serialize)]
+pub struct GapRow {
+    /// 1 = the main session; others are runs from another session, analysed apart.
+    pub session: usize,
+    pub motor: u8,
+    pub effect: &'static str,
+    /// `name = value (lo–hi)` per parameter.
+    pub parameters: Vec<String>,
+    pub fit_before_percent: Option<f64>,
+    pub fit_after_percent: Option<f64>,
+    pub sentence: String,
+}
+
+/// Two closed-loop runs that differ in one thing, compared at their first step.
+#[derive(Debug, Clone, Serialize)]
+pub struct Pair {
+    /// `windup` or `drive_mode`.
+    pub kind: &'static str,
+    pub a: String,
+    pub b: String,
+    pub motor: u8,
+    /// Which reference step of the motor the pair is aligned at (1 = the first).
+    pub step: usize,
+    pub differences: Vec<Difference>,
+    /// Why a pair found by name could not be compared.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub missing: Option<String>,
+}
+
+/// One lap file as Table 7 gives it (`lap: 0`: the whole run), or one of its laps.
+#[derive(Debug, Clone, Serialize)]
+pub struct LapRow {
+    pub file: String,
+    /// 0 for the whole run.
+    pub lap: usize,
+    pub duration_s: f64,
+    pub mean_wheel_speed_rad_s: f64,
+    pub mean_speed_m_s: f64,
+    pub distance_m: f64,
+}
+
+/// A section the files do not support, and why.
+#[derive(Debug, Clone, Serialize)]
+pub struct Omitted {
+    pub section: &'static str,
+    pub reason: String,
+}
+
+/// Where the numbers came from.
+#[derive(Debug, Clone, Serialize)]
+pub struct Provenance {
+    pub version: &'static str,
+    pub command: String,
+    pub files: Vec<FileRead>,
+}
+
+#[derive(Debug, Clone, Serialize)]
+pub struct FileRead {
+    pub file: String,
+    pub read: bool,
+    /// What the file was taken as, or why it could not be read.
+    pub reason: String,
+}
+
+/// Why a report cannot be made at all.
+#[derive(Debug, thiserror::Error)]
+pub enum ReportError {
+    #[error("no recordings given: name MCAP, MATLAB or CSV files, or folders holding them")]
+    NoFiles,
+    #[error("cannot read the folder {dir}: {source}")]
+    Folder { dir: PathBuf, source: std::io::Error },
+    #[error("none of the {given} files could be read ({first})")]
+    NoneReadable { given: usize, first: String },
+    #[error(transparent)]
+    Write(#[from] analysis::AnalysisError),
+}
+
+/// The files `inputs` name: each file as given, each folder's `.mcap`, `.mat` and `.csv`
+/// files, sorted by name (so a report of a folder is the same on every machine).
+pub fn expand(inputs: &[PathBuf]) -> Result<Vec<PathBuf>, ReportError> {
+    let mut out = Vec::new();
+    for p in inputs {
+        if !p.is_dir() {
+            out.push(p.clone());
+            continue;
+        }
+        let read = std::fs::read_dir(p).map_err(|source| ReportError::Folder { dir: p.clone(), source })?;
+        let mut files: Vec<PathBuf> = read
+            .filter_map(Result::ok)
+            .map(|e| e.path())
+            .filter(|f| {
+                f.extension().and_then(|x| x.to_str()).is_some_and(|x| {
+                    let x = x.to_ascii_lowercase();
+                    x == "mcap" || x == "mat" || x == "csv"
+                })
+            })
+            .collect();
+        files.sort();
+        out.extend(files);
+    }
+    if out.is_empty() {
+        return Err(ReportError::NoFiles);
+    }
+    Ok(out)
+}
+
+fn file_name(p: &Path) -> String {
+    p.file_name().map_or_else(|| p.display().to_string(), |n| n.to_string_lossy().into_owned())
+}
+
+/// What a run is, for the report's sections.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Kind {
+    OpenLoop,
+    ClosedLoop,
+    Laps,
+    /// Neither: the wheels do not move, or no voltage or reference is known.
+    Other,
+}
+
+/// A lap file drives both wheels under references (or has the line byte or lap marks) and
+/// turns the robot round: half a lap at least.
+const LAP_TURN_DEG: f64 = 180.0;
+/// A wheel moves when its mean speed is above this.
+const MOVING_RAD_S: f64 = 1.0;
+
+/// The share of samples on which a motor's voltage changes: a held step changes almost
+/// never, a controller's output almost always.
+fn changing(u: &[f64]) -> f64 {
+    let n = u.windows(2).filter(|w| w[0].is_finite() && w[1].is_finite()).count().max(1);
+    u.windows(2).filter(|w| w[0].is_finite() && w[1].is_finite() && (w[1] - w[0]).abs() > 1e-6).count() as f64
+        / n as f64
+}
+
+/// The lab names its closed-loop runs: `…_WINDUP`, `pi…`, `…KpKi…`. A run whose PI sat on the
+/// clamp throughout logs a held 6 V and would pass for an open-loop step without its name.
+fn named_closed_loop(name: &str) -> bool {
+    let n = name.to_ascii_lowercase();
+    n.contains("windup") || n.contains("kpki") || n.starts_with("pi")
+}
+
+fn kind(run: &RunData, name: &str) -> Kind {
+    let mean_abs = |x: &[f64]| {
+        let f: Vec<f64> = x.iter().copied().filter(|v| v.is_finite()).collect();
+        f.iter().map(|v| v.abs()).sum::<f64>() / f.len().max(1) as f64
+    };
+    let both_moving = run.speed_rad_s.iter().all(|w| mean_abs(w) > MOVING_RAD_S);
+    let w = [run.speed_rad_s[0].as_slice(), run.speed_rad_s[1].as_slice()];
+    let turned = laps::whole_run(&run.t_s, w).heading_turned_deg.abs();
+    let marked = !run.line.is_empty() || !run.lap_marks.is_empty();
+    let driven = |m: usize| run.voltage_v[m].iter().any(|u| u.abs() > REST_V);
+    let controller = (0..2).any(|m| driven(m) && changing(&run.voltage_v[m]) > 0.5);
+    if both_moving && (marked || (run.closed_loop() && turned >= LAP_TURN_DEG)) {
+        Kind::Laps
+    } else if run.closed_loop() || controller || named_closed_loop(name) {
+        Kind::ClosedLoop
+    } else if (0..2).any(driven) {
+        Kind::OpenLoop
+    } else {
+        Kind::Other
+    }
+}
+
+/// Makes the report of `files`; `command` is the command line, for the provenance.
+pub fn build(files: &[PathBuf], command: String, options: &LoadOptions) -> Result<LabReport, ReportError> {
+    let mut read = Vec::new();
+    let mut provenance = Vec::new();
+    for f in files {
+        match analysis::load_with(f, options) {
+            Ok(run) => {
+                let k = kind(&run, &file_name(f));
+                let what = match k {
+                    Kind::OpenLoop => "open-loop voltage steps (Lab 2)",
+                    Kind::ClosedLoop => "a closed-loop run (Lab 3)",
+                    Kind::Laps => "laps (Lab 4)",
+                    Kind::Other => "no section: neither held voltage steps, a controller's run nor laps",
+                };
+                provenance.push(FileRead { file: file_name(f), read: true, reason: what.into() });
+                read.push((f.clone(), run, k));
+            }
+            Err(e) => provenance.push(FileRead { file: file_name(f), read: false, reason: e.to_string() }),
+        }
+    }
+    if read.is_empty() {
+        let first = provenance.first().map(|p| format!("{}: {}", p.file, p.reason)).unwrap_or_default();
+        return Err(ReportError::NoneReadable { given: files.len(), first });
+    }
+    let of = |k: Kind| read.iter().filter(move |r| r.2 == k);
+    let open: Vec<&(PathBuf, RunData, Kind)> = of(Kind::OpenLoop).collect();
+    let mut omitted = Vec::new();
+    let per_run: Vec<StepRow> = open.iter().flat_map(|(f, run, _)| step_rows(f, run)).collect();
+    let gap = if open.is_empty() {
+        omitted.push(Omitted {
+            section: "open-loop identification (Lab 2) and the gap",
+            reason: "no open-loop run: no Lab 2 section".into(),
+        });
+        Vec::new()
+    } else {
+        gap_rows(&analysis::analyse(open.iter().map(|r| r.1.clone()).collect()))
+    };
+    let closed: Vec<(PathBuf, RunData)> = of(Kind::ClosedLoop).map(|r| (r.0.clone(), r.1.clone())).collect();
+    let pairs = if closed.is_empty() {
+        omitted.push(Omitted { section: "closed loop (Lab 3)", reason: "no closed-loop run: no Lab 3 section".into() });
+        Vec::new()
+    } else {
+        let p = pairs(&closed);
+        if p.is_empty() {
+            omitted.push(Omitted {
+                section: "closed-loop pairs (Lab 3)",
+                reason: "no two closed-loop runs differ by `_WINDUP` or by `FC`/`FB` alone in their names".into(),
+            });
+        }
+        p
+    };
+    let lap_files: Vec<&(PathBuf, RunData, Kind)> = of(Kind::Laps).collect();
+    if lap_files.is_empty() {
+        omitted.push(Omitted {
+            section: "line following (Lab 4)",
+            reason: "no run turns the robot round a track: no Lab 4 section".into(),
+        });
+    }
+    let laps = lap_files.iter().flat_map(|(f, run, _)| lap_rows(f, run)).collect();
+    omitted.push(Omitted {
+        section: "PI design (Table 6)",
+        reason: "the designs (Ziegler–Nichols, phase margin, SIMC) are not made by this version; `groundstation tune` \
+                 proposes gains on the extended model"
+            .into(),
+    });
+    Ok(LabReport {
+        per_run,
+        gap,
+        pairs,
+        laps,
+        omitted,
+        provenance: Provenance { version: env!("CARGO_PKG_VERSION"), command, files: provenance },
+    })
+}
+
+/// Below this a voltage is at rest (a logged 0 V reads back a hair off).
+const REST_V: f64 = 0.05;
+/// A tangent delay under this many ticks is the speed moving at once (the lab's recordings
+/// move within 0–20 ms of a step).
+const AT_ONCE_TICKS: f64 = 2.5;
+/// A held step must last this long to give a steady speed (the last second of it).
+const MIN_HOLD_S: f64 = 2.0;
+
+/// Each motor's first held voltage step from rest in an open-loop run, as a row.
+fn step_rows(file: &Path, run: &RunData) -> Vec<StepRow> {
+    let Some(dt) = run.dt_s() else { return Vec::new() };
+    let driven: Vec<usize> = (0..2).filter(|&m| run.voltage_v[m].iter().any(|u| u.abs() > REST_V)).collect();
+    let mut out = Vec::new();
+    for &m in &driven {
+        let (u, w) = (&run.voltage_v[m], &run.speed_rad_s[m]);
+        let Some(k0) = u.iter().position(|x| x.abs() > REST_V) else { continue };
+        let level = u[k0];
+        let k1 = (k0..u.len()).find(|&k| !u[k].is_finite() || (u[k] - level).abs() > 0.02).unwrap_or(u.len());
+        if (k1 - k0) as f64 * dt < MIN_HOLD_S {
+            continue;
+        }
+        let last = (1.0 / dt).round() as usize;
+        let tail: Vec<f64> = w[k1 - last..k1].iter().copied().filter(|x| x.is_finite()).collect();
+        if tail.is_empty() {
+            continue;
+        }
+        let omega = tail.iter().sum::<f64>() / tail.len() as f64;
+        let tangent = analysis::series(run, m).and_then(|s| ident::stats::tangent_method(&s));
+        let (t_s, tau_s) = (tangent.as_ref().map(|t| t.time_constant_s), tangent.as_ref().map(|t| t.delay_s));
+        let note = match tau_s {
+            None => Some("the tangent method found no step it could read (one that settles for 1.5 s)".to_owned()),
+            Some(tau) if tau < AT_ONCE_TICKS * dt => Some(format!(
+                "the speed moves within {:.0} ms of the step, so the tangent's delay is no delay: Ziegler–Nichols (the \
+                 lab's Eq. 2, Kp = 0.9/μ·T/τ) has no finite answer here, and a delay read off a plot is the reader's, \
+                 not the motor's",
+                tau * 1000.0
+            )),
+            Some(_) => None,
+        };
+        let t0 = run.t_s.first().copied().unwrap_or(0.0);
+        out.push(StepRow {
+            file: file_name(file),
+            motor: m as u8 + 1,
+            combined: driven.len() == 2,
+            input_v: level,
+            omega_rad_s: omega,
+            mu: omega / level,
+            t_s,
+            tau_s,
+            span_s: [run.t_s[k0] - t0, run.t_s[k1 - 1] - t0],
+            note,
+        });
+    }
+    out
+}
+
+fn gap_rows(report: &analysis::Report) -> Vec<GapRow> {
+    let main = std::iter::once((1, &report.motors));
+    let others = report.sessions.iter().enumerate().skip(1).map(|(i, s)| (i + 1, &s.motors));
+    main.chain(others)
+        .flat_map(|(session, motors)| {
+            motors.iter().flat_map(move |a| {
+                a.findings.iter().map(move |f| GapRow {
+                    session,
+                    motor: a.motor as u8 + 1,
+                    effect: f.effect,
+                    parameters: analysis::parameters_text(f),
+                    fit_before_percent: f.fit_before_percent,
+                    fit_after_percent: f.fit_after_percent,
+                    sentence: f.evidence.clone(),
+                })
+            })
+        })
+        .collect()
+}
+
+/// The name with the part that tells a pair apart taken out: `_WINDUP`, or `FC`/`FB`.
+fn pair_key(name: &str) -> Option<(&'static str, String, bool)> {
+    let stem = name.rsplit_once('.').map_or(name, |s| s.0);
+    let upper = stem.to_ascii_uppercase();
+    if let Some(i) = upper.find("_WINDUP") {
+        return Some(("windup", format!("{}{}", &stem[..i], &stem[i + 7..]), true));
+    }
+    for (tag, brake) in [("FB", true), ("FC", false)] {
+        if let Some(i) = upper.rfind(tag) {
+            return Some(("drive_mode", format!("{}{}", &stem[..i], &stem[i + 2..]), brake));
+        }
+    }
+    None
+}
+
+/// Most steps of one pair compared: a lab run holds two or three references.
+const MOST_STEPS: usize = 4;
+
+/// Closed-loop runs that differ by `_WINDUP` alone (against the run without it), or by `FC`
+/// against `FB`, compared on each motor at each reference step both runs have (windup shows
+/// at the step after the clamp, not the first), up to [`MOST_STEPS`].
+fn pairs(closed: &[(PathBuf, RunData)]) -> Vec<Pair> {
+    let names: Vec<String> = closed.iter().map(|(f, _)| file_name(f)).collect();
+    let stems: Vec<String> = names.iter().map(|n| n.rsplit_once('.').map_or(n.clone(), |s| s.0.to_owned())).collect();
+    let mut out = Vec::new();
+    for (i, name) in names.iter().enumerate() {
+        let Some((kind, rest, marked)) = pair_key(name) else { continue };
+        // The run it is paired with: the same name without `_WINDUP`; or with FC for an FB.
+        let other = match kind {
+            "windup" => stems.iter().position(|s| *s == rest),
+            _ if marked => (0..names.len())
+                .find(|&j| j != i && pair_key(&names[j]).is_some_and(|(k, r, b)| k == "drive_mode" && r == rest && !b)),
+            _ => None,
+        };
+        let Some(j) = other else { continue };
+        // A is the reference run (anti-windup, or coast), B the one that differs.
+        let (a, b) = (j, i);
+        let inputs = [
+            compare::Input::from_run(closed[a].0.clone(), closed[a].1.clone()),
+            compare::Input::from_run(closed[b].0.clone(), closed[b].1.clone()),
+        ];
+        for wheel in protocol::Wheel::ALL {
+            let m = wheel.index();
+            let shared = inputs
+                .iter()
+                .map(|i| compare::align::reference_changes(&i.reference_rad_s[m]).len())
+                .min()
+                .unwrap_or(0)
+                .clamp(1, MOST_STEPS);
+            for step in 1..=shared {
+                let c = compare::compare(&inputs, &Align::Step { index: step }, wheel);
+                let missing = c.runs.iter().find_map(|r| r.missing.clone());
+                out.push(Pair {
+                    kind,
+                    a: names[a].clone(),
+                    b: names[b].clone(),
+                    motor: wheel.number(),
+                    step,
+                    differences: c.differences,
+                    missing,
+                });
+            }
+        }
+    }
+    out
+}
+
+fn lap_rows(file: &Path, run: &RunData) -> Vec<LapRow> {
+    let w = [run.speed_rad_s[0].as_slice(), run.speed_rad_s[1].as_slice()];
+    let whole = laps::whole_run(&run.t_s, w);
+    let mut out = vec![LapRow {
+        file: file_name(file),
+        lap: 0,
+        duration_s: whole.duration_s,
+        mean_wheel_speed_rad_s: whole.mean_wheel_speed_rad_s,
+        mean_speed_m_s: whole.mean_speed_m_s,
+        distance_m: whole.distance_m,
+    }];
+    let (_, found) = laps::laps_of(&run.t_s, w, None, &run.line, &run.lap_marks);
+    out.extend(found.into_iter().map(|l| LapRow {
+        file: file_name(file),
+        lap: l.lap,
+        duration_s: l.time_s,
+        mean_wheel_speed_rad_s: l.mean_wheel_speed_rad_s,
+        mean_speed_m_s: l.mean_speed_m_s,
+        distance_m: l.distance_m,
+    }));
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn pairs_are_found_by_the_part_of_the_name_that_differs() {
+        assert_eq!(
+            pair_key("dataM1_10M2_10FB_WINDUP.mat").map(|k| (k.0, k.1)),
+            Some(("windup", "dataM1_10M2_10FB".into()))
+        );
+        assert_eq!(
+            pair_key("track_acq_01_FC.mat").map(|k| (k.0, k.1, k.2)),
+            Some(("drive_mode", "track_acq_01_".into(), false))
+        );
+        assert_eq!(pair_key("piM1_10_M2_10.mat"), None);
+    }
+
+    /// An open-loop step to `v` from rest at 1 s, held `hold_s`, settling at `w`.
+    fn step(name: &str, v: f64, w: f64, hold_s: f64) -> (PathBuf, RunData) {
+        let n = ((1.0 + hold_s) / 0.01) as usize;
+        let t: Vec<f64> = (0..n).map(|k| k as f64 * 0.01).collect();
+        let u: Vec<f64> = t.iter().map(|&t| if t >= 1.0 { v } else { 0.0 }).collect();
+        let speed: Vec<f64> =
+            t.iter().map(|&t| if t >= 1.0 { w * (1.0 - (-(t - 1.0) / 0.3).exp()) } else { 0.0 }).collect();
+        let run = RunData::from_columns(
+            name,
+            t,
+            [speed, vec![0.0; n]],
+            [u, vec![0.0; n]],
+            [vec![f64::NAN; n], vec![f64::NAN; n]],
+        );
+        (PathBuf::from(format!("{name}.csv")), run)
+    }
+
+    #[test]
+    fn a_held_step_gives_its_steady_speed_gain_and_tangent() {
+        let (f, run) = step("dataM1_35M2_0", 3.5, 6.9, 8.0);
+        let rows = step_rows(&f, &run);
+        assert_eq!(rows.len(), 1, "{rows:?}");
+        let r = &rows[0];
+        assert_eq!((r.motor, r.combined), (1, false));
+        assert!((r.omega_rad_s - 6.9).abs() < 0.01 && (r.mu - 6.9 / 3.5).abs() < 0.01, "{r:?}");
+        assert!((r.t_s.unwrap() - 0.3).abs() < 0.05, "{r:?}");
+        // This motor moves on the first sample: the tangent's delay is no delay.
+        assert!(r.note.as_deref().is_some_and(|n| n.contains("no finite answer")), "{r:?}");
+        assert_eq!(r.span_s, [1.0, 8.99]);
+    }
+}

@@ -1,0 +1,280 @@
+//! The report laid out: one list of blocks (headings, paragraphs, tables) rendered as
+//! Markdown and as HTML, so the two hold the same content, and each table as a CSV of its
+//! own. Nothing here depends on the clock or the machine: the same files give the same bytes.
+
+use std::path::{Path, PathBuf};
+
+use super::LabReport;
+use crate::analysis::AnalysisError;
+
+/// A piece of the report.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Block {
+    Heading(u8, String),
+    Para(String),
+    /// A table: its CSV's name, the header and the rows.
+    Table {
+        csv: &'static str,
+        header: Vec<&'static str>,
+        rows: Vec<Vec<String>>,
+    },
+}
+
+fn opt(x: Option<f64>, digits: usize) -> String {
+    x.map_or_else(|| "—".to_owned(), |v| format!("{v:.digits$}"))
+}
+
+fn fit(before: Option<f64>, after: Option<f64>) -> String {
+    let p = |x: Option<f64>| x.map_or_else(|| "not scored".to_owned(), |v| format!("{v:.1} %"));
+    format!("{} → {}", p(before), p(after))
+}
+
+/// The report as blocks, in the order it reads.
+pub fn blocks(r: &LabReport) -> Vec<Block> {
+    let mut b = vec![
+        Block::Heading(1, "Lab report from the recordings".into()),
+        Block::Para(format!(
+            "Made by groundstation {} with `{}`. Every number names the file it came from; the provenance at the \
+             end lists every file given.",
+            r.provenance.version, r.provenance.command
+        )),
+    ];
+    if !r.per_run.is_empty() {
+        b.push(Block::Heading(2, "Open-loop identification (Lab 2)".into()));
+        b.push(Block::Para(
+            "One row per held voltage step from rest: ω is the mean speed over the hold's last second, μ = ω/u, and \
+             T and τ are the lab's tangent method on that run. Runs that drove both motors are the lab's Table 4."
+                .into(),
+        ));
+        let rows = r
+            .per_run
+            .iter()
+            .map(|s| {
+                vec![
+                    s.file.clone(),
+                    s.motor.to_string(),
+                    if s.combined { "both (Table 4)".into() } else { "one".into() },
+                    format!("{:.2}", s.input_v),
+                    format!("{:.2}", s.omega_rad_s),
+                    format!("{:.3}", s.mu),
+                    opt(s.t_s, 3),
+                    opt(s.tau_s, 3),
+                    format!("{:.2}–{:.2}", s.span_s[0], s.span_s[1]),
+                ]
+            })
+            .collect();
+        b.push(Block::Table {
+            csv: "per_run.csv",
+            header: vec![
+                "file",
+                "motor",
+                "motors driven",
+                "u [V]",
+                "ω [rad/s]",
+                "μ [rad/s/V]",
+                "T [s]",
+                "τ [s]",
+                "hold [s]",
+            ],
+            rows,
+        });
+        let notes: Vec<String> = r
+            .per_run
+            .iter()
+            .filter_map(|s| s.note.as_ref().map(|n| format!("{} motor {}: {n}.", s.file, s.motor)))
+            .collect();
+        if !notes.is_empty() {
+            b.push(Block::Para(format!("What the tangent method misreads here: {}", notes.join(" "))));
+        }
+    }
+    if !r.gap.is_empty() {
+        b.push(Block::Heading(2, "The gap: what the first-order simulation gets wrong".into()));
+        b.push(Block::Para(
+            "Each effect the analysis names on these runs, with its parameters' 95 % intervals and the held-out fit \
+             without and with it. Runs from another session (another battery, another load) are analysed apart."
+                .into(),
+        ));
+        let rows = r
+            .gap
+            .iter()
+            .map(|g| {
+                vec![
+                    g.session.to_string(),
+                    g.motor.to_string(),
+                    g.effect.to_owned(),
+                    g.parameters.join(", "),
+                    fit(g.fit_before_percent, g.fit_after_percent),
+                ]
+            })
+            .collect();
+        b.push(Block::Table { csv: "gap.csv", header: vec!["session", "motor", "effect", "parameters", "fit"], rows });
+        for g in &r.gap {
+            b.push(Block::Para(format!("Session {}, {}: {}", g.session, g.effect, g.sentence)));
+        }
+    }
+    if !r.pairs.is_empty() {
+        b.push(Block::Heading(2, "Closed loop (Lab 3)".into()));
+        b.push(Block::Para(
+            "Each pair aligned at each reference step both runs have and compared as `groundstation compare` does: \
+             B − A, and the interval the true difference lies in given the encoder's counts and the noise."
+                .into(),
+        ));
+        let rows = r
+            .pairs
+            .iter()
+            .flat_map(|p| {
+                let head = [p.kind.to_owned(), p.a.clone(), p.b.clone(), p.motor.to_string(), p.step.to_string()];
+                if let Some(why) = &p.missing {
+                    return vec![head.into_iter().chain([why.clone(), String::new(), String::new()]).collect()];
+                }
+                p.differences
+                    .iter()
+                    .map(|d| {
+                        let side = |x: Option<f64>| x.map_or_else(|| "unbounded".to_owned(), |v| format!("{v:+.3}"));
+                        head.iter()
+                            .cloned()
+                            .chain([
+                                d.metric.to_owned(),
+                                format!("{:+.3}", d.value),
+                                format!("{} … {}", side(d.interval[0]), side(d.interval[1])),
+                            ])
+                            .collect()
+                    })
+                    .collect()
+            })
+            .collect();
+        b.push(Block::Table {
+            csv: "pairs.csv",
+            header: vec!["pair", "A", "B", "motor", "step", "metric", "B − A", "interval"],
+            rows,
+        });
+    }
+    if !r.laps.is_empty() {
+        b.push(Block::Heading(2, "Line following (Lab 4)".into()));
+        b.push(Block::Para(
+            "Table 7's figures: lap 0 is the whole run as the lab's script gives it (mean wheel speed ω̄, r·ω̄, \
+             r·ω̄·T), then each lap found."
+                .into(),
+        ));
+        let rows = r
+            .laps
+            .iter()
+            .map(|l| {
+                vec![
+                    l.file.clone(),
+                    if l.lap == 0 { "whole run".into() } else { l.lap.to_string() },
+                    format!("{:.2}", l.duration_s),
+                    format!("{:.2}", l.mean_wheel_speed_rad_s),
+                    format!("{:.3}", l.mean_speed_m_s),
+                    format!("{:.2}", l.distance_m),
+                ]
+            })
+            .collect();
+        b.push(Block::Table {
+            csv: "laps.csv",
+            header: vec!["file", "lap", "time [s]", "mean wheel speed [rad/s]", "mean speed [m/s]", "distance [m]"],
+            rows,
+        });
+    }
+    if !r.omitted.is_empty() {
+        b.push(Block::Heading(2, "Left out".into()));
+        for o in &r.omitted {
+            b.push(Block::Para(format!("{}: {}.", o.section, o.reason)));
+        }
+    }
+    b.push(Block::Heading(2, "Provenance".into()));
+    let rows = r
+        .provenance
+        .files
+        .iter()
+        .map(|f| vec![f.file.clone(), if f.read { "read".into() } else { "not read".into() }, f.reason.clone()])
+        .collect();
+    b.push(Block::Table { csv: "provenance.csv", header: vec!["file", "read", "as, or why not"], rows });
+    b
+}
+
+fn md_cell(s: &str) -> String {
+    s.replace('|', "\\|").replace('\n', " ")
+}
+
+/// The blocks as Markdown.
+pub fn markdown(blocks: &[Block]) -> String {
+    let mut out = String::new();
+    for b in blocks {
+        match b {
+            Block::Heading(level, text) => out.push_str(&format!("{} {text}\n\n", "#".repeat(usize::from(*level)))),
+            Block::Para(text) => out.push_str(&format!("{text}\n\n")),
+            Block::Table { header, rows, .. } => {
+                out.push_str(&format!("| {} |\n", header.join(" | ")));
+                out.push_str(&format!("|{}\n", "---|".repeat(header.len())));
+                for r in rows {
+                    out.push_str(&format!("| {} |\n", r.iter().map(|c| md_cell(c)).collect::<Vec<_>>().join(" | ")));
+                }
+                out.push('\n');
+            }
+        }
+    }
+    out
+}
+
+fn esc(s: &str) -> String {
+    s.replace('&', "&amp;").replace('<', "&lt;").replace('>', "&gt;")
+}
+
+/// The blocks as one HTML page.
+pub fn html(blocks: &[Block]) -> String {
+    let mut out = String::from(
+        "<!DOCTYPE html>\n<html><head><meta charset=\"utf-8\"><title>Lab report</title><style>body{font-family:sans-serif;\
+         max-width:70em;margin:2em auto}table{border-collapse:collapse}td,th{border:1px solid #ccc;padding:2px 6px}\
+         </style></head><body>\n",
+    );
+    for b in blocks {
+        match b {
+            Block::Heading(level, text) => out.push_str(&format!("<h{level}>{}</h{level}>\n", esc(text))),
+            Block::Para(text) => out.push_str(&format!("<p>{}</p>\n", esc(text))),
+            Block::Table { header, rows, .. } => {
+                out.push_str("<table><tr>");
+                for h in header {
+                    out.push_str(&format!("<th>{}</th>", esc(h)));
+                }
+                out.push_str("</tr>\n");
+                for r in rows {
+                    out.push_str("<tr>");
+                    for c in r {
+                        out.push_str(&format!("<td>{}</td>", esc(c)));
+                    }
+                    out.push_str("</tr>\n");
+                }
+                out.push_str("</table>\n");
+            }
+        }
+    }
+    out.push_str("</body></html>\n");
+    out
+}
+
+fn csv_cell(s: &str) -> String {
+    if s.contains([',', '"', '\n']) { format!("\"{}\"", s.replace('"', "\"\"")) } else { s.to_owned() }
+}
+
+/// Writes `report.md`, `report.html` and a CSV per table into `dir`; gives the Markdown's path.
+pub fn write(report: &LabReport, dir: &Path) -> Result<PathBuf, AnalysisError> {
+    let io = |path: PathBuf| move |source| AnalysisError::Write { path: path.clone(), source };
+    std::fs::create_dir_all(dir).map_err(io(dir.to_owned()))?;
+    let b = blocks(report);
+    let md = dir.join("report.md");
+    std::fs::write(&md, markdown(&b)).map_err(io(md.clone()))?;
+    let page = dir.join("report.html");
+    std::fs::write(&page, html(&b)).map_err(io(page.clone()))?;
+    for block in &b {
+        if let Block::Table { csv, header, rows } = block {
+            let mut text = header.iter().map(|h| csv_cell(h)).collect::<Vec<_>>().join(",") + "\n";
+            for r in rows {
+                text.push_str(&(r.iter().map(|c| csv_cell(c)).collect::<Vec<_>>().join(",") + "\n"));
+            }
+            let path = dir.join(csv);
+            std::fs::write(&path, text).map_err(io(path.clone()))?;
+        }
+    }
+    Ok(md)
+}

@@ -1,0 +1,183 @@
+//! `groundstation report` on a folder of runs of the simulated lab robot: three open-loop
+//! steps of motor 1 and a closed-loop pair (anti-windup against windup), written as the lab
+//! writes its files, plus a file that is not a recording. The report must hold each lab part
+//! the files support, leave out the rest with why, list every file, and be the same bytes
+//! when made twice.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+use e2e_tests::binary;
+use model::{Pi, RobotConfig, SimRobot};
+use serde_json::Value;
+
+fn station() -> Command {
+    Command::new(binary("groundstation", "groundstation"))
+}
+
+fn dir(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("gs-report-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+/// One logged tick: time, speeds, voltages and, in closed loop, references.
+type Row = (f64, [f32; 2], [f32; 2], Option<[f32; 2]>);
+
+/// Writes `t,w1,w2,u1,u2[,r1,r2]` rows as the station's CSV import reads them.
+fn write_csv(path: &Path, rows: &[Row]) {
+    let refs = rows.first().is_some_and(|r| r.3.is_some());
+    let mut s = String::from(if refs { "t,w1,w2,u1,u2,r1,r2\n" } else { "t,w1,w2,u1,u2\n" });
+    for (t, w, u, r) in rows {
+        s.push_str(&format!("{t:.2},{},{},{},{}", w[0], w[1], u[0], u[1]));
+        if let Some(r) = r {
+            s.push_str(&format!(",{},{}", r[0], r[1]));
+        }
+        s.push('\n');
+    }
+    std::fs::write(path, s).unwrap();
+}
+
+/// Motor 1 at `v` volts from rest at 1 s for 8 s; gives the mean true speed of the last second.
+fn open_step(path: &Path, v: f32, seed: u64) -> f64 {
+    let mut robot = SimRobot::new(RobotConfig::lab(seed));
+    let (mut rows, mut speed, mut truth) = (Vec::new(), [0.0f32; 2], Vec::new());
+    for k in 0..900 {
+        let u = if k >= 100 { [v, 0.0] } else { [0.0, 0.0] };
+        rows.push((k as f64 * 0.01, speed, u, None));
+        truth.push(robot.true_speed_rad_s()[0]);
+        speed = robot.step(u);
+    }
+    write_csv(path, &rows);
+    truth[800..].iter().sum::<f64>() / 100.0
+}
+
+/// Both motors under the firmware's PI: 20 rad/s (past the ceiling) for 3 s, then 5 rad/s.
+fn pi_run(path: &Path, anti_windup: bool) {
+    let mut robot = SimRobot::new(RobotConfig::lab(3));
+    let mut pi = [Pi::new(3.98, 10.0), Pi::new(3.6, 6.9)];
+    for p in &mut pi {
+        p.anti_windup = anti_windup;
+    }
+    let (mut rows, mut speed) = (Vec::new(), [0.0f32; 2]);
+    for k in 0..800 {
+        let r = if k < 50 {
+            0.0
+        } else if k < 350 {
+            20.0
+        } else {
+            5.0
+        };
+        let u = [0, 1].map(|m| pi[m].step(r, speed[m], 0.01).voltage_v);
+        rows.push((k as f64 * 0.01, speed, u, Some([r, r])));
+        speed = robot.step(u);
+    }
+    write_csv(path, &rows);
+}
+
+fn report(args: &[&Path], out: &Path) -> Output {
+    station().arg("report").args(args).arg("--out").arg(out).arg("--json").output().unwrap()
+}
+
+#[test]
+fn a_folder_of_lab_runs_gives_each_part_it_supports_and_the_same_bytes_twice() {
+    let runs = dir("runs");
+    let truth: Vec<(f32, f64)> = [2.5f32, 3.5, 4.5]
+        .iter()
+        .enumerate()
+        .map(|(i, &v)| (v, open_step(&runs.join(format!("dataM1_{}M2_0.csv", (v * 10.0) as u32)), v, i as u64 + 1)))
+        .collect();
+    pi_run(&runs.join("pi20.csv"), true);
+    pi_run(&runs.join("pi20_WINDUP.csv"), false);
+    std::fs::write(runs.join("notes.csv"), "what,where\nbattery,charged\n").unwrap();
+
+    let out = dir("out");
+    let first = report(&[&runs], &out);
+    assert!(first.status.success(), "{}", String::from_utf8_lossy(&first.stderr));
+    let v: Value = serde_json::from_slice(&first.stdout).unwrap();
+
+    // Lab 2: one row per step, its steady speed that of the wheel, μ = ω/u.
+    let rows = v["per_run"].as_array().unwrap();
+    assert_eq!(rows.len(), 3, "{rows:?}");
+    for (row, (volts, w)) in rows.iter().zip(&truth) {
+        assert_eq!(row["motor"], 1);
+        assert!((row["input_v"].as_f64().unwrap() - f64::from(*volts)).abs() < 1e-6);
+        let omega = row["omega_rad_s"].as_f64().unwrap();
+        assert!((omega - w).abs() < 0.1, "{volts} V: {omega} against the wheel's {w}");
+        assert!((row["mu"].as_f64().unwrap() - omega / f64::from(*volts)).abs() < 1e-9);
+    }
+    assert!(v["gap"].as_array().unwrap().iter().any(|g| g["effect"] == "quantization"), "{}", v["gap"]);
+
+    // Lab 3: the windup pair, found by name, compared on both motors at both steps: the same
+    // up to the clamp, and windup errs far longer on the step down after it.
+    let pairs = v["pairs"].as_array().unwrap();
+    assert_eq!(pairs.len(), 4, "{pairs:?}");
+    let at = |motor: u64, step: u64| {
+        let p = pairs.iter().find(|p| p["motor"] == motor && p["step"] == step).unwrap();
+        assert_eq!(
+            (p["kind"].as_str(), p["a"].as_str(), p["b"].as_str()),
+            (Some("windup"), Some("pi20.csv"), Some("pi20_WINDUP.csv"))
+        );
+        let d = p["differences"].as_array().unwrap().iter().find(|d| d["metric"] == "iae").unwrap().clone();
+        d["value"].as_f64().unwrap()
+    };
+    assert!(at(1, 1).abs() < 0.5, "the step up is the same: {}", at(1, 1));
+    assert!(at(1, 2) > 5.0, "the step down from the clamp: {}", at(1, 2));
+
+    // What is not there is said, and every file is listed, the foreign one with why.
+    let omitted: Vec<&str> = v["omitted"].as_array().unwrap().iter().map(|o| o["reason"].as_str().unwrap()).collect();
+    assert!(omitted.iter().any(|r| r.contains("no Lab 4 section")), "{omitted:?}");
+    let files = v["provenance"]["files"].as_array().unwrap();
+    assert_eq!(files.len(), 6);
+    let notes = files.iter().find(|f| f["file"] == "notes.csv").unwrap();
+    assert_eq!(notes["read"], false);
+    assert!(!notes["reason"].as_str().unwrap().is_empty());
+
+    // The same content in Markdown and HTML, a CSV per table; twice, the same bytes.
+    let md = std::fs::read_to_string(out.join("report.md")).unwrap();
+    let page = std::fs::read_to_string(out.join("report.html")).unwrap();
+    for heading in ["Open-loop identification (Lab 2)", "The gap", "Closed loop (Lab 3)", "Left out", "Provenance"] {
+        assert!(md.contains(&format!("## {heading}")) && page.contains(heading), "{heading}");
+    }
+    assert_eq!(md.matches("| dataM1_").count(), 3 + 3, "the steps' rows and their provenance rows");
+    assert_eq!(page.matches("<td>dataM1_").count(), 3 + 3);
+    let written = ["report.md", "report.html", "per_run.csv", "gap.csv", "pairs.csv", "provenance.csv"];
+    let before: Vec<Vec<u8>> = written.iter().map(|f| std::fs::read(out.join(f)).unwrap()).collect();
+    assert!(report(&[&runs], &out).status.success());
+    for (f, a) in written.iter().zip(before) {
+        assert!(a == std::fs::read(out.join(f)).unwrap(), "{f} differs between two runs of the same command");
+    }
+    assert!(!out.join("laps.csv").exists(), "no lap table, no lap CSV");
+    for d in [runs, out] {
+        let _ = std::fs::remove_dir_all(d);
+    }
+}
+
+#[test]
+fn bad_input_gets_one_sentence_and_exit_code_2() {
+    let empty = dir("empty");
+    let out = dir("bad-out");
+    let o = report(&[&empty], &out);
+    assert_eq!(o.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(err.lines().count(), 1, "{err}");
+    assert!(err.contains("no recordings given"), "{err}");
+
+    std::fs::write(empty.join("photo.mcap"), b"\x89PNG not a recording").unwrap();
+    let o = report(&[&empty], &out);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("none of the 1 files could be read"));
+
+    let good = dir("good");
+    open_step(&good.join("dataM1_35M2_0.csv"), 3.5, 1);
+    let blocked = good.join("report-here");
+    std::fs::write(&blocked, b"a file where the folder should go").unwrap();
+    let o = report(&[&good.join("dataM1_35M2_0.csv")], &blocked);
+    assert_eq!(o.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("report-here") && err.lines().count() == 1, "{err}");
+    for d in [empty, out, good] {
+        let _ = std::fs::remove_dir_all(d);
+    }
+}
