@@ -37,6 +37,7 @@
 //! ```
 
 pub mod analysis;
+pub mod background;
 pub mod compare;
 pub mod experiment;
 pub mod foxglove;

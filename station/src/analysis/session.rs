@@ -2,10 +2,9 @@
 //! window never waits; the result comes back through a bounded channel with the overlays
 //! already computed and thinned for drawing.
 
-use std::sync::mpsc::{Receiver, TryRecvError, sync_channel};
-
 use super::simulate::predicted;
 use super::{Report, RunData, analyse, series};
+use crate::background::Background;
 use crate::link::Waker;
 use crate::store::Store;
 
@@ -49,7 +48,7 @@ pub struct Outcome {
 /// A running analysis.
 #[derive(Debug)]
 pub struct Job {
-    rx: Receiver<Result<Outcome, JobError>>,
+    work: Background<Result<Outcome, JobError>>,
 }
 
 /// Why an analysis gave no report.
@@ -132,21 +131,12 @@ impl Job {
                 RunData::from_store(store, name.to_owned(), from, note)
             }
         };
-        let (tx, rx) = sync_channel(1);
-        std::thread::Builder::new().name("analysis".into()).spawn(move || {
-            let _ = tx.send(outcome(run));
-            waker();
-        })?;
-        Ok(Job { rx })
+        Ok(Job { work: Background::spawn("analysis", waker, move || outcome(run))? })
     }
 
     /// The result once it is there; an analysis thread that died says so.
     pub fn poll(&self) -> Option<Result<Outcome, JobError>> {
-        match self.rx.try_recv() {
-            Ok(r) => Some(r),
-            Err(TryRecvError::Empty) => None,
-            Err(TryRecvError::Disconnected) => Some(Err(JobError::Died)),
-        }
+        self.work.poll().map(|r| r.unwrap_or(Err(JobError::Died)))
     }
 }
 
@@ -155,7 +145,7 @@ impl Job {
 #[derive(Debug)]
 pub struct DesignJob {
     motor: protocol::Wheel,
-    rx: Receiver<crate::analysis::tune::Gains>,
+    work: Background<crate::analysis::tune::Gains>,
 }
 
 impl DesignJob {
@@ -167,12 +157,8 @@ impl DesignJob {
         target: crate::analysis::tune::Target,
         waker: Waker,
     ) -> std::io::Result<DesignJob> {
-        let (tx, rx) = sync_channel(1);
-        std::thread::Builder::new().name("design".into()).spawn(move || {
-            let _ = tx.send(crate::analysis::tune::design(&model, &target));
-            waker();
-        })?;
-        Ok(DesignJob { motor, rx })
+        let work = Background::spawn("design", waker, move || crate::analysis::tune::design(&model, &target))?;
+        Ok(DesignJob { motor, work })
     }
 
     /// The motor being designed for.
@@ -182,10 +168,6 @@ impl DesignJob {
 
     /// The gains once they are there; `Err` when the design thread died.
     pub fn poll(&self) -> Option<Result<crate::analysis::tune::Gains, JobError>> {
-        match self.rx.try_recv() {
-            Ok(g) => Some(Ok(g)),
-            Err(TryRecvError::Empty) => None,
-            Err(TryRecvError::Disconnected) => Some(Err(JobError::Died)),
-        }
+        self.work.poll().map(|r| r.map_err(|_| JobError::Died))
     }
 }

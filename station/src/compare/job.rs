@@ -3,13 +3,13 @@
 //! channel with the aligned traces already thinned for drawing.
 
 use std::path::PathBuf;
-use std::sync::mpsc::{Receiver, TryRecvError, sync_channel};
 
 use protocol::Wheel;
 
 use super::export::{Aligned, aligned};
 use super::{Align, Comparison, MAX_RUNS, compare_each, load_inputs_with};
 use crate::analysis::{AnalysisError, LoadOptions};
+use crate::background::Background;
 use crate::link::Waker;
 use crate::store::Trace;
 
@@ -109,7 +109,7 @@ fn check(files: &[PathBuf]) -> Result<(), CompareError> {
 /// A running comparison.
 #[derive(Debug)]
 pub struct Job {
-    rx: Receiver<Result<Outcome, CompareError>>,
+    work: Background<Result<Outcome, CompareError>>,
 }
 
 impl Job {
@@ -117,24 +117,14 @@ impl Job {
     /// that cannot be compared (none, or too many runs) is refused at once.
     pub fn start(request: Request, waker: Waker) -> Result<Job, CompareError> {
         check(&request.files)?;
-        let (tx, rx) = sync_channel(1);
-        std::thread::Builder::new()
-            .name("compare".into())
-            .spawn(move || {
-                let _ = tx.send(run(request));
-                waker();
-            })
+        let work = Background::spawn("compare", waker, move || run(request))
             .map_err(|e| CompareError::CannotStart { reason: e.to_string() })?;
-        Ok(Job { rx })
+        Ok(Job { work })
     }
 
     /// The result once it is there; a thread that died says so.
     pub fn poll(&self) -> Option<Result<Outcome, CompareError>> {
-        match self.rx.try_recv() {
-            Ok(r) => Some(r),
-            Err(TryRecvError::Empty) => None,
-            Err(TryRecvError::Disconnected) => Some(Err(CompareError::Died)),
-        }
+        self.work.poll().map(|r| r.unwrap_or(Err(CompareError::Died)))
     }
 }
 

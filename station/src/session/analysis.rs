@@ -2,56 +2,12 @@
 //! became of the last one.
 
 use super::Session;
-use crate::analysis::session::{Job, JobError, Outcome as AnalysisOutcome, Scope};
+use crate::analysis::session::{Job, JobError, Scope};
 use crate::experiment::{ExperimentEnd, Outcome};
 use crate::store::LinkState;
 
 /// An analysis of the session: running, done, or failed.
-#[derive(Debug, Default)]
-pub struct AnalysisRun {
-    job: Option<Job>,
-    outcome: Option<AnalysisOutcome>,
-    pub(super) error: Option<JobError>,
-    /// Counts the outcomes taken, so what was computed from one is known stale.
-    generation: u64,
-}
-
-impl AnalysisRun {
-    pub fn running(&self) -> bool {
-        self.job.is_some()
-    }
-
-    /// The last finished analysis of this session.
-    pub fn outcome(&self) -> Option<&AnalysisOutcome> {
-        self.outcome.as_ref()
-    }
-
-    /// Which outcome this is: a new analysis, a new number.
-    pub fn generation(&self) -> u64 {
-        self.generation
-    }
-
-    /// Why the last analysis gave no report.
-    pub fn error(&self) -> Option<&JobError> {
-        self.error.as_ref()
-    }
-
-    /// Takes the result of a finished job; never waits.
-    pub fn poll(&mut self) -> bool {
-        let Some(job) = &self.job else { return false };
-        let Some(result) = job.poll() else { return false };
-        self.job = None;
-        match result {
-            Ok(o) => {
-                self.outcome = Some(o);
-                self.generation += 1;
-                self.error = None;
-            }
-            Err(e) => self.error = Some(e),
-        }
-        true
-    }
-}
+pub type AnalysisRun = super::pending::Pending<Job>;
 
 impl Session {
     /// The session's analysis: running, done or failed.
@@ -81,7 +37,7 @@ impl Session {
                     (format!("the {} experiment, {:.2}–{:.2} s", plan.name(), span[0], span[1]), Some(*span))
                 }
                 _ => {
-                    self.analysis.error = Some(JobError::NoExperiment);
+                    self.analysis.fail(JobError::NoExperiment);
                     return;
                 }
             },
@@ -90,16 +46,13 @@ impl Session {
             let t = &self.store.series.t_s;
             let n = t.partition_point(|&x| x <= a.max(b)) - t.partition_point(|&x| x < a.min(b));
             if n < MIN_SPAN_SAMPLES {
-                self.analysis.error = Some(JobError::EmptySpan { from_t_s: a.min(b), to_t_s: a.max(b) });
+                self.analysis.fail(JobError::EmptySpan { from_t_s: a.min(b), to_t_s: a.max(b) });
                 return;
             }
         }
         match Job::start(&self.store, &name, span, self.waker.clone()) {
-            Ok(job) => {
-                self.analysis.job = Some(job);
-                self.analysis.error = None;
-            }
-            Err(e) => self.analysis.error = Some(JobError::CannotStart { reason: e.to_string() }),
+            Ok(job) => self.analysis.start(job),
+            Err(e) => self.analysis.fail(JobError::CannotStart { reason: e.to_string() }),
         }
     }
 }

@@ -8,53 +8,10 @@ use protocol::Wheel;
 use super::Session;
 use crate::analysis::LoadOptions;
 use crate::compare::Align;
-use crate::compare::job::{CompareError, Job, Outcome, Request};
+use crate::compare::job::{Job, Request};
 
 /// A comparison of runs: running, done, or failed.
-#[derive(Debug, Default)]
-pub struct CompareRun {
-    job: Option<Job>,
-    outcome: Option<Outcome>,
-    error: Option<CompareError>,
-    /// Counts the outcomes taken, so a face knows when to refit its view.
-    generation: u64,
-}
-
-impl CompareRun {
-    pub fn running(&self) -> bool {
-        self.job.is_some()
-    }
-
-    /// The last finished comparison.
-    pub fn outcome(&self) -> Option<&Outcome> {
-        self.outcome.as_ref()
-    }
-
-    /// Why the last comparison gave nothing.
-    pub fn error(&self) -> Option<&CompareError> {
-        self.error.as_ref()
-    }
-
-    /// A new comparison, a new number.
-    pub fn generation(&self) -> u64 {
-        self.generation
-    }
-
-    fn poll(&mut self) -> bool {
-        let Some(job) = &self.job else { return false };
-        let Some(result) = job.poll() else { return false };
-        self.job = None;
-        match result {
-            Ok(o) => {
-                self.outcome = Some(o);
-                self.generation += 1;
-                self.error = None;
-            }
-            Err(e) => self.error = Some(e),
-        }
-        true
-    }
-}
+pub type CompareRun = super::pending::Pending<Job>;
 
 impl Session {
     /// The last comparison of runs: running, done or failed.
@@ -74,14 +31,8 @@ impl Session {
         let options = LoadOptions { mat_layout: self.mat_layout.clone(), ..LoadOptions::default() };
         let request = Request { files, align, motor, options };
         match Job::start(request, self.waker.clone()) {
-            Ok(job) => {
-                self.compare.job = Some(job);
-                self.compare.error = None;
-            }
-            Err(e) => {
-                self.compare.job = None;
-                self.compare.error = Some(e);
-            }
+            Ok(job) => self.compare.start(job),
+            Err(e) => self.compare.fail(e),
         }
     }
 }

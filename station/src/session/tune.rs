@@ -52,7 +52,7 @@ impl Session {
                 true
             }
             Err(e) => {
-                self.analysis.error = Some(JobError::CannotStart { reason: e.to_string() });
+                self.analysis.note(JobError::CannotStart { reason: e.to_string() });
                 false
             }
         }
@@ -70,7 +70,7 @@ impl Session {
         match result {
             Ok(g) => Some((job.motor(), g)),
             Err(e) => {
-                self.analysis.error = Some(e);
+                self.analysis.note(e);
                 None
             }
         }
