@@ -43,6 +43,7 @@ fn run() -> anyhow::Result<ExitCode> {
         Some(Cmd::Compare(args)) => cli::compare::run(&args),
         Some(Cmd::Runs(args)) => cli::runs::run(&args).map(|()| ExitCode::SUCCESS),
         Some(Cmd::Report(args)) => cli::report::run(&args).map(|()| ExitCode::SUCCESS),
+        Some(Cmd::Margins(args)) => cli::tune::margins(&args).map(|()| ExitCode::SUCCESS),
         Some(Cmd::Experiment(args)) => {
             let code = cli::experiment::run(&args)?;
             Ok(ExitCode::from(u8::try_from(code).unwrap_or(1)))

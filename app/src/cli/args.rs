@@ -81,6 +81,10 @@ pub enum Cmd {
     /// compared (windup, drive mode), the laps (Table 7), what was left out and why, and where
     /// every number came from. Writes DIR/report.md, DIR/report.html and a CSV per table.
     Report(ReportArgs),
+    /// Stability margins (gain, phase, delay, crossover) of a PI on a first-order-plus-delay
+    /// model, sampled as the robot runs the loop and continuous as MATLAB's `margin` takes it:
+    /// the lab's Table 5 model and gains are `--plant 2.668,0.47,0.0636 --kp 4 --ki 10`.
+    Margins(MarginsArgs),
 }
 
 /// How to read the lab's MATLAB files, wherever a recording is opened.
@@ -432,6 +436,20 @@ pub struct CompareArgs {
     /// and trace, named with its unit.
     #[arg(long, value_name = "FILE")]
     pub csv: Option<PathBuf>,
+}
+
+#[derive(Args, Debug, Clone)]
+pub struct MarginsArgs {
+    /// The model: gain rad/s/V, time constant s, delay s.
+    #[arg(long, value_name = "K,T,L", value_parser = super::values::parse_plant)]
+    pub plant: (f64, f64, f64),
+    #[arg(long)]
+    pub kp: f64,
+    #[arg(long)]
+    pub ki: f64,
+    /// Print `{"sampled": {…}, "continuous": {…}}` instead of text.
+    #[arg(long)]
+    pub json: bool,
 }
 
 #[derive(Args, Debug, Clone)]

@@ -150,6 +150,48 @@ fn metrics(m: Option<&StepMetrics>) -> String {
     )
 }
 
+/// "phase margin 48° [61°], gain margin 9.1 dB [12.0 dB], delay margin 36 ms, crossover 3.5 Hz",
+/// or what makes the loop unstable.
+fn margins_said(s: &station::analysis::margins::Margins, c: &station::analysis::margins::Margins) -> String {
+    let deg = |x: Option<f64>| x.map_or_else(|| "none".to_owned(), |v| format!("{v:.1}°"));
+    let db = |x: Option<f64>| x.map_or_else(|| "infinite".to_owned(), |v| format!("{v:.1} dB"));
+    let mut out = format!(
+        "phase margin {} [{}], gain margin {} [{}]",
+        deg(s.phase_margin_deg),
+        deg(c.phase_margin_deg),
+        db(s.gain_margin_db),
+        db(c.gain_margin_db)
+    );
+    if let (Some(d), Some(f)) = (s.delay_margin_s, s.crossover_hz) {
+        out.push_str(&format!(", delay margin {:.0} ms, crossover {f:.2} Hz", d * 1000.0));
+    }
+    if s.phase_margin_deg.is_some_and(|p| p < 0.0) {
+        out.push_str(": unstable on this model as the robot samples it");
+    }
+    out
+}
+
+/// `groundstation margins`.
+pub fn margins(args: &super::args::MarginsArgs) -> anyhow::Result<()> {
+    use station::analysis::margins::{Loop, margins};
+    let sampled = margins(&Loop::sampled(args.plant, args.kp, args.ki));
+    let continuous = margins(&Loop::continuous(args.plant, args.kp, args.ki));
+    if args.json {
+        println!("{}", serde_json::json!({ "sampled": sampled, "continuous": continuous }));
+        return Ok(());
+    }
+    let (k, t, l) = args.plant;
+    println!(
+        "kp {} ki {} on {k} rad/s/V, {t} s, {:.1} ms, sampled as the robot runs the loop [continuous, as MATLAB's \
+         margin]:",
+        args.kp,
+        args.ki,
+        l * 1000.0
+    );
+    println!("  {}", margins_said(&sampled, &continuous));
+    Ok(())
+}
+
 fn text(t: &MotorTune, target: &Target) {
     println!(
         "Motor {} — model: foptd{}{}; target: {} → {} rad/s, overshoot ≤ {} %{}",
@@ -165,6 +207,17 @@ fn text(t: &MotorTune, target: &Target) {
     println!("{}", line("in use (recording)", &t.current));
     println!("{}", line("linear FOPTD (SIMC)", &t.linear));
     println!("  {:<22} the linear model itself promises: {}", "", metrics(t.linear_on_its_model.as_ref()));
+    if let Some(first) = t.margins.first() {
+        let (k, tc, l) = first.model;
+        println!(
+            "  stability margins on the fitted first-order model ({k:.3} rad/s/V, {tc:.3} s, {:.0} ms), sampled as \
+             the robot runs the loop [continuous, as MATLAB's margin]:",
+            l * 1000.0
+        );
+        for m in &t.margins {
+            println!("    {:<9} kp {:.3} ki {:.3}: {}", m.design, m.kp, m.ki, margins_said(&m.sampled, &m.continuous));
+        }
+    }
     if !t.tried.is_empty() {
         println!("  try before send — the recording's own steps through the model:");
         for s in &t.tried {

@@ -81,3 +81,17 @@ pub fn parse_wheel(s: &str) -> Result<protocol::Wheel, String> {
         Motor::Both => Err(format!("“{}”: one motor, 1 (left) or 2 (right), not both", s.trim())),
     }
 }
+
+/// `K,T,L`: a first-order-plus-delay model's gain (rad/s/V), time constant (s) and delay (s).
+pub fn parse_plant(s: &str) -> Result<(f64, f64, f64), String> {
+    let v: Vec<f64> = s
+        .split(',')
+        .map(|x| x.trim().parse::<f64>())
+        .collect::<Result<_, _>>()
+        .map_err(|_| format!("{s:?} is not a model: expected gain,time constant,delay, e.g. 2.668,0.47,0.0636"))?;
+    match v[..] {
+        [k, t, l] if k > 0.0 && t > 0.0 && l >= 0.0 && k.is_finite() && t.is_finite() && l.is_finite() => Ok((k, t, l)),
+        [_, _, _] => Err(format!("{s:?}: the gain and time constant must be above 0, the delay at least 0")),
+        _ => Err(format!("{s:?} is not a model: expected three numbers, gain,time constant,delay")),
+    }
+}

@@ -8,6 +8,7 @@ pub mod frf;
 mod json;
 pub mod laps;
 pub mod load;
+pub mod margins;
 pub mod plot;
 pub mod report;
 pub mod session;

@@ -144,6 +144,41 @@ pub struct MotorTune {
     pub linear_on_its_model: Option<StepMetrics>,
     #[serde(rename = "try")]
     pub tried: Vec<Tried>,
+    /// Each design's stability margins on the fitted first-order model, sampled as the robot
+    /// runs the loop and continuous as MATLAB's `margin` takes it.
+    pub margins: Vec<DesignMargins>,
+}
+
+/// One design's margins (see [`super::margins`]).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct DesignMargins {
+    /// `proposed`, `current` or `linear`.
+    pub design: &'static str,
+    pub kp: f64,
+    pub ki: f64,
+    /// The first-order model they are computed on: gain rad/s/V, time constant s, delay s.
+    pub model: (f64, f64, f64),
+    /// The loop as the robot runs it: discrete PI, the 10 ms hold, the encoder's average.
+    pub sampled: super::margins::Margins,
+    /// The textbook continuous loop, as MATLAB's `margin` gives it.
+    pub continuous: super::margins::Margins,
+}
+
+/// The margins of each design on `baseline`'s first-order model.
+fn design_margins(baseline: &ident::MotorModel, designs: [(&'static str, f64, f64); 3]) -> Vec<DesignMargins> {
+    use super::margins::{Loop, margins};
+    let model = (baseline.gain_rad_s_per_v, baseline.time_constant_s, baseline.delay_s);
+    designs
+        .into_iter()
+        .map(|(design, kp, ki)| DesignMargins {
+            design,
+            kp,
+            ki,
+            model,
+            sampled: margins(&Loop::sampled(model, kp, ki)),
+            continuous: margins(&Loop::continuous(model, kp, ki)),
+        })
+        .collect()
 }
 
 const DT_S: f64 = 0.01;
@@ -404,8 +439,13 @@ pub fn tune_motor(
         t.current = mine(t.current.take());
         t.proposed = mine(t.proposed.take());
     }
+    let margins = design_margins(
+        &a.baseline,
+        [("proposed", proposed.kp, proposed.ki), ("current", current.0, current.1), ("linear", lkp, lki)],
+    );
     MotorTune {
         motor,
+        margins,
         terms: a.term_labels(),
         current: mine_gains(gains(model, current.0, current.1, target)),
         linear: mine_gains(gains(model, lkp, lki, target)),

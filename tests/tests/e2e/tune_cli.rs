@@ -33,6 +33,18 @@ fn tune_proposes_gains_that_meet_the_target_and_tries_them_on_the_recording() {
         assert!(p["predicted"]["overshoot_percent"].as_f64().unwrap() <= 5.0, "{p}");
         let iae = |x: &serde_json::Value| x["predicted"]["iae"].as_f64().unwrap();
         assert!(iae(p) < iae(&m["current"]), "the proposal beats the gains in use: {m}");
+        // Each design's margins on the fitted first-order model: the tick the robot samples
+        // at costs phase, so the sampled loop's margin is below the continuous one's.
+        let margins = m["margins"].as_array().unwrap();
+        let designs: Vec<&str> = margins.iter().map(|d| d["design"].as_str().unwrap()).collect();
+        assert_eq!(designs, ["proposed", "current", "linear"]);
+        for d in margins {
+            let pm = |k: &str| d[k]["phase_margin_deg"].as_f64().unwrap();
+            assert!(pm("sampled") < pm("continuous"), "{d}");
+            if d["design"] == "proposed" {
+                assert_eq!((&d["kp"], &d["ki"]), (&p["kp"], &p["ki"]), "the margins are the proposal's");
+            }
+        }
         // The gains in use are the recording's (the lab's), predicted too.
         let cur = &m["current"];
         assert!(cur["kp"] == 3.98 || cur["kp"] == 3.6, "{cur}");
