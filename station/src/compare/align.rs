@@ -18,6 +18,9 @@ pub enum Align {
     Trigger { trace: TraceName, above: bool, level: f64 },
     /// A shift by hand: every run's t = 0 is its own `offset_s`.
     Offset { offset_s: f64 },
+    /// The `index`-th gain change of the motor the robot confirmed (1-based): before against
+    /// after tuning, measured on the step that follows it.
+    Gain { index: usize },
 }
 
 /// A trace a trigger watches, on the compared motor.
@@ -46,11 +49,13 @@ impl TraceName {
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
 pub enum AlignError {
     #[error(
-        "{given:?} is not an alignment: expected step[:N], trigger:TRACE>VALUE (or <), or offset:S, with TRACE one \
+        "{given:?} is not an alignment: expected step[:N], trigger:TRACE>VALUE (or <), offset:S or gain[:N], with TRACE one \
          of speed, reference, voltage, command"
     )]
     Unknown { given: String },
-    #[error("{given:?}: {kind} alignment is not available yet; use step[:N], trigger:TRACE>VALUE or offset:S")]
+    #[error(
+        "{given:?}: {kind} alignment is not available yet; use step[:N], trigger:TRACE>VALUE, offset:S or gain[:N]"
+    )]
     NotYet { given: String, kind: &'static str },
     #[error("{given:?}: {why}")]
     Bad { given: String, why: String },
@@ -62,15 +67,15 @@ impl std::str::FromStr for Align {
         let bad = |why: &str| AlignError::Bad { given: given.to_owned(), why: why.to_owned() };
         let (kind, arg) = given.split_once(':').map_or((given, None), |(k, a)| (k, Some(a)));
         match kind.trim().to_ascii_lowercase().as_str() {
-            "step" => {
+            k @ ("step" | "gain") => {
                 let index = match arg {
                     None => 1,
                     Some(a) => a.trim().parse::<usize>().map_err(|_| bad("N must be a whole number from 1"))?,
                 };
                 if index == 0 {
-                    return Err(bad("steps count from 1"));
+                    return Err(bad(if k == "step" { "steps count from 1" } else { "gain changes count from 1" }));
                 }
-                Ok(Align::Step { index })
+                Ok(if k == "step" { Align::Step { index } } else { Align::Gain { index } })
             }
             "offset" => {
                 let s = arg.ok_or_else(|| bad("offset needs its shift in seconds, as offset:1.5"))?;
@@ -98,7 +103,6 @@ impl std::str::FromStr for Align {
                 }
                 Ok(Align::Trigger { trace, above, level })
             }
-            "gain" => Err(AlignError::NotYet { given: given.to_owned(), kind: "gain-change" }),
             "segment" => Err(AlignError::NotYet { given: given.to_owned(), kind: "segment" }),
             "lap" => Err(AlignError::NotYet { given: given.to_owned(), kind: "lap" }),
             _ => Err(AlignError::Unknown { given: given.to_owned() }),
@@ -114,6 +118,7 @@ impl std::fmt::Display for Align {
                 write!(f, "trigger:{}{}{level}", trace.name(), if *above { '>' } else { '<' })
             }
             Align::Offset { offset_s } => write!(f, "offset:{offset_s}"),
+            Align::Gain { index } => write!(f, "gain:{index}"),
         }
     }
 }
@@ -129,6 +134,8 @@ pub enum Anchor {
     Crossing { k: usize },
     /// A manual shift: `t0_s` on the run's clock.
     Shift { t0_s: f64 },
+    /// A gain change the robot confirmed, at sample `k`.
+    GainChange { k: usize },
 }
 
 /// Why a run has no such event: it is named and left out, the others are still compared.
@@ -144,6 +151,12 @@ pub enum NoEvent {
     NoCrossing { trace: &'static str, direction: &'static str, level: String },
     #[error("it does not record the {trace} of this motor")]
     NoTrace { trace: &'static str },
+    #[error(
+        "it records no gain change on this motor (the station's own recordings keep them; a CSV or MATLAB file does not)"
+    )]
+    NoGainChanges,
+    #[error("it has {found} gain change(s) on this motor, not {wanted}")]
+    TooFewGainChanges { found: usize, wanted: usize },
     #[error("it has no samples")]
     Empty,
 }
@@ -152,7 +165,9 @@ impl Anchor {
     /// The alignment point on the run's own clock.
     pub fn t0_s(&self, input: &Input) -> f64 {
         match *self {
-            Anchor::Reference { k } | Anchor::VoltageStep { k } | Anchor::Crossing { k } => input.t_s[k],
+            Anchor::Reference { k } | Anchor::VoltageStep { k } | Anchor::Crossing { k } | Anchor::GainChange { k } => {
+                input.t_s[k]
+            }
             Anchor::Shift { t0_s } => t0_s,
         }
     }
@@ -245,6 +260,17 @@ pub fn anchor(input: &Input, m: usize, align: &Align) -> Result<Anchor, NoEvent>
                 })
         }
         Align::Offset { offset_s } => Ok(Anchor::Shift { t0_s: input.t_s[0] + offset_s }),
+        Align::Gain { index } => {
+            let changes = &input.gain_changes_t_s[m];
+            if changes.is_empty() {
+                return Err(NoEvent::NoGainChanges);
+            }
+            let t =
+                changes.get(index - 1).ok_or(NoEvent::TooFewGainChanges { found: changes.len(), wanted: *index })?;
+            // The first sample at or after the change (the last one if it came after them all).
+            let k = input.t_s.partition_point(|x| x < t).min(input.t_s.len() - 1);
+            Ok(Anchor::GainChange { k })
+        }
     }
 }
 
@@ -275,11 +301,13 @@ mod tests {
             ("trigger:speed>fast", "number"),
             ("wobble", "not an alignment"),
             ("lap:2", "not available yet"),
+            ("gain:0", "count from 1"),
         ] {
             let e = given.parse::<Align>().unwrap_err().to_string();
             assert!(e.contains(says), "{given}: {e}");
         }
-        for a in ["step:2", "trigger:command<-7", "offset:0.5"] {
+        assert_eq!("gain".parse::<Align>(), Ok(Align::Gain { index: 1 }));
+        for a in ["step:2", "trigger:command<-7", "offset:0.5", "gain:3"] {
             assert_eq!(a.parse::<Align>().unwrap().to_string(), a);
         }
     }

@@ -31,7 +31,7 @@ pub use bounds::{Interval, MetricIntervals};
 use crate::analysis::steps::{StepInput, steps};
 use crate::analysis::{AnalysisError, LoadOptions, RunData};
 use crate::recorded::StepMetrics;
-use crate::store::Signal;
+use crate::store::{MarkerKind, Signal};
 
 /// The most runs one comparison lays over each other.
 pub const MAX_RUNS: usize = 8;
@@ -49,6 +49,8 @@ pub struct Input {
     pub command_v: [Option<Vec<f64>>; 2],
     /// kp, ki and anti-windup, where the run says.
     pub gains: Option<([f32; 2], [f32; 2], bool)>,
+    /// Per motor, when the robot confirmed new gains (the station's own recordings).
+    pub gain_changes_t_s: [Vec<f64>; 2],
     pub note: Option<String>,
 }
 
@@ -63,6 +65,7 @@ impl Input {
             voltage_v: run.voltage_v,
             command_v: [None, None],
             gains: run.gains,
+            gain_changes_t_s: [Vec::new(), Vec::new()],
             note: run.note,
         }
     }
@@ -86,7 +89,15 @@ impl Input {
             let c: Vec<f64> = s.trace(Signal::Command(m)).values().iter().map(|v| f64::from(*v)).collect();
             c.iter().any(|x| x.is_finite()).then_some(c)
         };
-        Ok(Input { command_v: [command(0), command(1)], ..Input::from_run(path.to_owned(), run) })
+        let gain_changes = |m: usize| {
+            let changed = |k: &MarkerKind| matches!(k, MarkerKind::Gains { motor, .. } if motor.index() == m);
+            store.markers.iter().filter(|mk| changed(&mk.kind)).map(|mk| mk.t_s).collect()
+        };
+        Ok(Input {
+            command_v: [command(0), command(1)],
+            gain_changes_t_s: [gain_changes(0), gain_changes(1)],
+            ..Input::from_run(path.to_owned(), run)
+        })
     }
 }
 
@@ -239,6 +250,7 @@ pub fn compare_each(inputs: &[Input], own: &[Option<Align>], align: &Align, moto
         Align::Step { index } => ("step", Some(*index)),
         Align::Trigger { .. } => ("trigger", None),
         Align::Offset { .. } => ("offset", None),
+        Align::Gain { index } => ("gain", Some(*index)),
     };
     Comparison { align: AlignJson { kind, index, motor: motor.number(), spec: align.to_string() }, runs, differences }
 }
@@ -270,6 +282,7 @@ fn compared(i: usize, input: &Input, align: &Align, m: usize) -> ComparedRun {
         Anchor::VoltageStep { .. } => "voltage step (no references recorded)",
         Anchor::Crossing { .. } => "crossing",
         Anchor::Shift { .. } => "manual shift",
+        Anchor::GainChange { .. } => "gain change (measured on the step after it)",
     });
     let kp = input.gains.map(|(kp, _, _)| f64::from(kp[m]));
     let measured = match anchor {

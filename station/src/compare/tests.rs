@@ -36,6 +36,7 @@ fn closed_loop_on(config: RobotConfig, step_at_s: f64, to: f32, kp: f32, ki: f32
         voltage_v: [Vec::new(), Vec::new()],
         command_v: [Some(Vec::new()), Some(Vec::new())],
         gains: Some(([kp; 2], [ki; 2], anti_windup)),
+        gain_changes_t_s: [Vec::new(), Vec::new()],
         note: None,
     };
     let mut truth = measured.clone();
@@ -157,6 +158,7 @@ fn an_open_loop_run_aligns_at_its_voltage_step_and_one_without_is_named() {
         voltage_v: [Vec::new(), Vec::new()],
         command_v: [None, None],
         gains: None,
+        gain_changes_t_s: [Vec::new(), Vec::new()],
         note: None,
     };
     for k in 0..600 {
@@ -246,4 +248,67 @@ fn windup_is_told_apart_from_anti_windup() {
     }
     println!("compare: windup's larger overshoot told in {}/20 seeds, its larger command in {}/20", told[0], told[1]);
     assert!(told[0] >= 18 && told[1] >= 18, "{told:?}");
+}
+
+/// Aligned at a gain change, each run is measured on the step that follows it; a run that
+/// records no gain change (a CSV, a MATLAB file) is named with why and left out.
+#[test]
+fn runs_align_at_a_gain_change_and_measure_the_step_after_it() {
+    let (mut a, _) = closed_loop(1, 1.0, 8.0, 3.98, 10.0, true);
+    let (mut b, _) = closed_loop(2, 2.37, 8.0, 2.0, 5.0, true);
+    // New gains confirmed half a second before each run's first step.
+    a.gain_changes_t_s[0] = vec![0.5];
+    b.gain_changes_t_s[0] = vec![1.87];
+    let (plain, _) = closed_loop(3, 1.0, 8.0, 3.98, 10.0, true);
+    let c = compare(&[a.clone(), b.clone(), plain], &Align::Gain { index: 1 }, Wheel::Left);
+    assert_eq!(c.align.kind, "gain");
+    let (t_a, t_b) = (c.runs[0].t0_s.unwrap(), c.runs[1].t0_s.unwrap());
+    assert!((t_a - 0.5).abs() <= 0.01 && (t_b - 1.87).abs() <= 0.01, "{t_a} {t_b}");
+    for (input, run) in [&a, &b].into_iter().zip(&c.runs) {
+        let first = steps(&step_input(input, 0, &input.reference_rad_s[0])).into_iter().next();
+        assert_eq!(run.metrics, first, "the step after the change: {}", run.label);
+    }
+    assert!(c.runs[2].missing.as_deref().is_some_and(|m| m.contains("records no gain change")), "{:?}", c.runs[2]);
+    assert!(c.differences.iter().all(|d| d.run == "B"), "the run without the event is left out");
+    let too_far = compare(&[a], &Align::Gain { index: 2 }, Wheel::Left);
+    assert_eq!(too_far.runs[0].missing.as_deref(), Some("it has 1 gain change(s) on this motor, not 2"));
+}
+
+/// A recording's confirmed gain changes come back from its MCAP as the run's gain changes,
+/// per motor, on the run's clock.
+#[test]
+fn a_recordings_gain_changes_are_read_back_per_motor() {
+    use crate::link::{Event, Inbound, LinkConfig, Source};
+    use protocol::{Params, Sample, Uplink};
+    let path = std::env::temp_dir().join(format!("gs-compare-gains-{}.mcap", std::process::id()));
+    let config = LinkConfig { source: Source::demo(), legacy: None };
+    let file = std::fs::File::create(&path).unwrap();
+    let mut rec = crate::record::Recorder::new(std::io::BufWriter::new(file), &config).unwrap();
+    let t0_ns = 1_700_000_000_000_000_000u64;
+    let params =
+        |kp: f32| Params { kp: [kp, 3.6], ki: [10.0, 6.9], reference_rad_s: [0.0; 2], entry: 0, anti_windup: true };
+    for seq in 0..300u32 {
+        let t = t0_ns + u64::from(seq) * 10_000_000;
+        if seq == 0 || seq == 120 {
+            let p = params(if seq == 0 { 3.98 } else { 2.5 });
+            rec.record(&Inbound::at(t, Event::Uplink(Uplink::Params(p)))).unwrap();
+        }
+        let s = Sample {
+            seq,
+            t_us: u64::from(seq) * 10_000,
+            speed_rad_s: [0.0; 2],
+            reference_rad_s: [0.0; 2],
+            voltage_v: [0.0; 2],
+            command_v: [0.0; 2],
+        };
+        rec.record(&Inbound::at(t, Event::Uplink(Uplink::Sample(s)))).unwrap();
+    }
+    rec.finish().unwrap();
+    let input = Input::load(&path).unwrap();
+    assert_eq!(input.gain_changes_t_s[1], Vec::<f64>::new(), "motor 2's gains never changed");
+    let at = &input.gain_changes_t_s[0];
+    assert_eq!(at.len(), 1, "{at:?}");
+    let t_change = input.t_s[120];
+    assert!((at[0] - t_change).abs() < 0.011, "{at:?} against {t_change}");
+    let _ = std::fs::remove_file(path);
 }
