@@ -44,6 +44,8 @@ pub struct CompareForm {
     /// width they were decimated for: a frame that shows the same span (a hover, a table
     /// scrolled) draws them again instead of decimating eight hour-long runs anew.
     drawn: Option<(DrawnKey, Vec<RunPoints>)>,
+    /// How many runs the last add could not take (the list was full).
+    left_out: usize,
 }
 
 /// What decimated points depend on: the comparison, the x range and the plot's width.
@@ -62,15 +64,17 @@ impl Default for CompareForm {
             fitted: 0,
             x_range: None,
             drawn: None,
+            left_out: 0,
         }
     }
 }
 
 impl CompareForm {
     /// Adds `files` to the runs picked (a file already picked is not picked twice), at most
-    /// [`MAX_RUNS`]; says how many did not fit.
+    /// [`MAX_RUNS`]; says how many did not fit, and keeps that to show beside the list.
     pub fn add(&mut self, files: impl IntoIterator<Item = PathBuf>) -> usize {
         let mut left_out = 0;
+        self.left_out = 0;
         for f in files {
             if self.files.contains(&f) {
                 continue;
@@ -81,6 +85,7 @@ impl CompareForm {
                 left_out += 1;
             }
         }
+        self.left_out = left_out;
         left_out
     }
 
@@ -111,6 +116,15 @@ fn picked_ui(ui: &mut Ui, form: &mut CompareForm, recorded: &[PathBuf]) -> Vec<I
     if let Some(i) = remove {
         form.files.remove(i);
     }
+    if form.left_out > 0 {
+        ui.colored_label(
+            Color32::from_rgb(200, 160, 60),
+            format!(
+                "{} more runs not added: a comparison lays at most {MAX_RUNS} over each other (remove one to add another)",
+                form.left_out
+            ),
+        );
+    }
     ui.horizontal(|ui| {
         if ui.button("Pick runs…").on_hover_text("Tick runs in the recordings folder").clicked() {
             intents.push(Intent::ShowOpenDialog);
@@ -123,6 +137,7 @@ fn picked_ui(ui: &mut Ui, form: &mut CompareForm, recorded: &[PathBuf]) -> Vec<I
         }
         if !form.files.is_empty() && ui.button("Clear").clicked() {
             form.files.clear();
+            form.left_out = 0;
         }
     });
     intents
@@ -358,6 +373,7 @@ mod tests {
         assert_eq!(f.add((0..6).map(|i| PathBuf::from(format!("{i}.mcap")))), 0);
         assert_eq!(f.add((4..10).map(|i| PathBuf::from(format!("{i}.mcap")))), 2);
         assert_eq!(f.files.len(), MAX_RUNS);
+        assert_eq!(f.left_out, 2, "kept, to be said beside the list");
         assert_eq!(f.files[6], PathBuf::from("6.mcap"));
     }
 
