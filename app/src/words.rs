@@ -77,6 +77,21 @@ pub fn metric_name(metric: &str) -> &str {
     }
 }
 
+/// "phase margin 61°, gain margin 17.0 dB, delay margin 38 ms", or "unstable (phase margin
+/// −5°)" where the loop would not hold.
+pub fn margins(m: &station::analysis::margins::Margins) -> String {
+    let Some(pm) = m.phase_margin_deg else { return "no crossover: the loop's gain never reaches 1".to_owned() };
+    let gm = m.gain_margin_db.map_or_else(|| "infinite".to_owned(), |g| format!("{g:.1} dB"));
+    if pm < 0.0 {
+        return format!("unstable (phase margin {pm:.0}°, gain margin {gm})");
+    }
+    let dm = m.delay_margin_s.map_or_else(String::new, |d| format!(", delay margin {:.0} ms", d * 1000.0));
+    format!("phase margin {pm:.0}°, gain margin {gm}{dm}")
+}
+
+/// Below this phase margin a loop rings: what a design for 45–60° avoids.
+pub const THIN_PHASE_MARGIN_DEG: f64 = 30.0;
+
 /// Why differences measured on one run each are not the run-to-run spread.
 pub const DIFFERENCE_CAVEAT: &str = "the true difference lies in the interval, given the encoder's counts and the \
                                      noise; not the run-to-run spread: repeat a step to see that";

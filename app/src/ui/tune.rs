@@ -200,8 +200,16 @@ pub fn tune_ui(ui: &mut Ui, form: &mut TuneForm, state: &TuneState<'_>) -> Optio
         if let Some((_, p)) = kept.last() {
             ui.small(format!("{name} kp {kp:.3} ki {ki:.3}: {}", summary(p.metrics.as_ref())));
         }
+        ui.small(format!("  {}", crate::words::margins(&sampled_margins(a, kp, ki))));
         shown.push((name, *color));
     }
+    let b = &a.baseline;
+    ui.small(format!(
+        "Margins on the fitted first-order model ({:.2} rad/s/V, {:.2} s, {:.0} ms), sampled as the robot runs the loop.",
+        b.gain_rad_s_per_v,
+        b.time_constant_s,
+        b.delay_s * 1000.0
+    ));
     let plot = Plot::new(("tune prediction", m)).height(140.0).allow_scroll(false).legend(Legend::default());
     super::axes::with_axes(plot, "t [s] from the step", "speed [rad/s]").show(ui, |plot| {
         for ((name, color), (_, p)) in shown.iter().zip(&kept) {
@@ -212,6 +220,9 @@ pub fn tune_ui(ui: &mut Ui, form: &mut TuneForm, state: &TuneState<'_>) -> Optio
     form.cache.entries = kept;
     if typed.is_none() && !(form.kp.is_empty() && form.ki.is_empty()) {
         ui.colored_label(Color32::from_rgb(230, 160, 40), "kp and ki must be numbers");
+    }
+    if let Some(why) = typed.and_then(|(kp, ki)| thin_margin(a, kp, ki)) {
+        ui.colored_label(Color32::from_rgb(230, 160, 40), why);
     }
     ui.add_enabled_ui(state.can_send && typed.is_some(), |ui| {
         if ui.button("Send gains").on_hover_text("Acknowledged write, as the gains panel").clicked()
@@ -262,6 +273,27 @@ fn measured_ui(ui: &mut Ui, p: &station::analysis::tune::Prediction, store: &sta
     });
 }
 
+/// The margins of `kp`, `ki` on `a`'s fitted first-order model, the loop sampled as the robot
+/// runs it.
+fn sampled_margins(a: &MotorAnalysis, kp: f64, ki: f64) -> station::analysis::margins::Margins {
+    use station::analysis::margins::{Loop, margins};
+    let b = &a.baseline;
+    margins(&Loop::sampled((b.gain_rad_s_per_v, b.time_constant_s, b.delay_s), kp, ki))
+}
+
+/// What to say before gains with a thin or negative phase margin are sent.
+pub fn thin_margin(a: &MotorAnalysis, kp: f64, ki: f64) -> Option<String> {
+    let m = sampled_margins(a, kp, ki);
+    let pm = m.phase_margin_deg?;
+    (pm < crate::words::THIN_PHASE_MARGIN_DEG).then(|| {
+        if pm < 0.0 {
+            format!("these gains are unstable on the fitted model as the robot samples it ({pm:.0}° of phase): expect the wheel to oscillate")
+        } else {
+            format!("these gains leave {pm:.0}° of phase margin on the fitted model: expect the loop to ring")
+        }
+    })
+}
+
 /// Why gains designed on `a`'s model are not to be trusted, if they are not: a model that
 /// follows the motor worse than a constant would (a negative fit, held out where scored, else
 /// in-sample) designs for another motor.
@@ -296,6 +328,10 @@ mod tests {
         let report = analyse(vec![run]);
         let mut a = report.motors[0].clone();
         assert_eq!(untrusted(&a), None, "a model that follows the motor: {:?}", a.extended_fit_percent);
+        // The lab's gains leave a wide margin on this motor; gains ten times as high do not.
+        assert_eq!(thin_margin(&a, 3.98, 10.0), None);
+        let why = thin_margin(&a, 40.0, 100.0).expect("gains near the sampling's limit");
+        assert!(why.contains("unstable") || why.contains("ring"), "{why}");
         a.extended_fit_percent = Some(-12.0);
         let why = untrusted(&a).unwrap();
         assert!(why.contains("worse than a constant (-12.0 %)"), "{why}");

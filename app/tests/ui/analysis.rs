@@ -160,6 +160,19 @@ fn the_tune_panel_proposes_predicts_and_sends_gains() {
     assert_eq!(h.state().tune.cache.computed, computed, "no prediction made again for the same inputs");
     h.get_by_label_contains(&format!("proposed kp {kp:.3} ki {ki:.3}: overshoot"));
     h.get_by_label_contains("in use kp 3.980 ki 10.000");
+    // Each design's margins on the fitted first-order model, and which model they are on.
+    assert!(h.query_all_by_label_contains("phase margin").count() >= 2, "the proposal's and the gains in use");
+    h.get_by_label_contains("Margins on the fitted first-order model");
+    // Gains that would ring are said before they are sent.
+    h.state_mut().tune.kp = "45".into();
+    h.state_mut().tune.ki = "150".into();
+    h.run_steps(2);
+    assert!(
+        h.query_all_by_label_contains("expect the loop to ring").count()
+            + h.query_all_by_label_contains("expect the wheel to oscillate").count()
+            == 1
+    );
+    h.state_mut().tune.ki = format!("{ki}");
     // Typing other gains adds their prediction.
     h.state_mut().tune.kp = "2.5".into();
     h.run_steps(2);
