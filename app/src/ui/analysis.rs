@@ -118,6 +118,28 @@ pub fn analysis_ui(
         r.runs.iter().map(|x| x.t_s.len()).sum::<usize>(),
         r.validation()
     ));
+    if r.runs.len() > 1 {
+        let names = |idx: &[usize]| {
+            idx.iter().filter_map(|&i| r.runs.get(i)).map(|x| x.name.as_str()).collect::<Vec<_>>().join(", ")
+        };
+        if r.sessions.len() > 1 {
+            ui.small(format!(
+                "{} runs from {} sessions; below is session 1: {}.",
+                r.runs.len(),
+                r.sessions.len(),
+                names(&r.analysed)
+            ));
+            for (i, sess) in r.sessions.iter().enumerate().skip(1) {
+                let cause = sess.cause.as_deref().map(|c| format!(" ({c})")).unwrap_or_default();
+                ui.small(format!("Session {}: {}, another battery or load{cause}: analysed apart, on the command line (`groundstation analyze`).", i + 1, names(&sess.runs)));
+            }
+        } else {
+            ui.small(format!("{} runs analysed together: {}.", r.runs.len(), names(&r.analysed)));
+        }
+    }
+    for (path, why) in &o.unreadable {
+        ui.colored_label(Color32::from_rgb(0xd0, 0x70, 0x00), format!("{}: not analysed: {why}", path.display()));
+    }
     egui::ScrollArea::vertical().id_salt(("analysis page", view.epoch)).show(ui, |ui| {
         for a in &r.motors {
             let b = &a.baseline;

@@ -135,6 +135,14 @@ fn picked_ui(ui: &mut Ui, form: &mut CompareForm, recorded: &[PathBuf]) -> Vec<I
         if add.on_disabled_hover_text("nothing recorded since the station started").clicked() {
             form.add(fresh);
         }
+        if !form.files.is_empty()
+            && ui
+                .button("Analyse these together")
+                .on_hover_text("Fit the models on all of them, as `analyze` does")
+                .clicked()
+        {
+            intents.push(Intent::AnalyseFiles(form.files.clone()));
+        }
         if !form.files.is_empty() && ui.button("Clear").clicked() {
             form.files.clear();
             form.left_out = 0;

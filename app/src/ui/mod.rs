@@ -92,6 +92,8 @@ pub enum Intent {
     ShowCompare(bool),
     /// Add these runs (ticked in the open dialog) to the Compare view, and compare them.
     PickForCompare(Vec<std::path::PathBuf>),
+    /// Analyse these files together (ticked in the open dialog, a folder, the Compare view's runs).
+    AnalyseFiles(Vec<std::path::PathBuf>),
     /// Lay these runs over each other at `align` on `motor` (on the session's thread).
     Compare {
         files: Vec<std::path::PathBuf>,
@@ -294,6 +296,10 @@ impl StationApp {
                 }
             }
             Intent::Compare { files, align, motor } => self.session.compare_runs(files, align, motor),
+            Intent::AnalyseFiles(files) => {
+                self.apply(Intent::ShowAnalysis(true));
+                self.session.analyse_files(files);
+            }
             Intent::RunAnalysis(scope) => {
                 self.analysis.show = true;
                 self.session.run_analysis(scope);

@@ -189,19 +189,31 @@ pub fn open_dialog_ui(ctx: &egui::Context, dialog: &mut OpenDialog, dir: &Path) 
         let n = dialog.ticked.len();
         let max = station::compare::MAX_RUNS;
         let compare = ui.add_enabled((1..=max).contains(&n), egui::Button::new(format!("Compare ticked ({n})")));
-        if compare.on_disabled_hover_text(format!("tick 1 to {max} runs")).clicked() {
-            intent = Some(Intent::PickForCompare(std::mem::take(&mut dialog.ticked)));
-        }
+        ui.horizontal(|ui| {
+            if compare.on_disabled_hover_text(format!("tick 1 to {max} runs")).clicked() {
+                intent = Some(Intent::PickForCompare(std::mem::take(&mut dialog.ticked)));
+            }
+            let analyse = ui.add_enabled(n > 0, egui::Button::new(format!("Analyse ticked ({n})")));
+            if analyse.on_hover_text("Fit the models on all of them together, as `analyze` does").clicked() {
+                intent = Some(Intent::AnalyseFiles(std::mem::take(&mut dialog.ticked)));
+            }
+        });
         ui.separator();
         ui.horizontal(|ui| {
             let label = ui.label("file").id;
             let r = ui.add(egui::TextEdit::singleline(&mut dialog.path).desired_width(320.0)).labelled_by(label);
             let enter = r.lost_focus() && ui.input(|i| i.key_pressed(egui::Key::Enter));
             if (ui.button("Open").clicked() || enter) && !dialog.path.trim().is_empty() {
-                intent = Some(Intent::OpenReplay(PathBuf::from(dialog.path.trim())));
+                let path = PathBuf::from(dialog.path.trim());
+                // A folder is its runs, analysed together; a file is replayed.
+                intent = Some(if path.is_dir() {
+                    Intent::AnalyseFiles(station::labreport::expand(std::slice::from_ref(&path)).unwrap_or_default())
+                } else {
+                    Intent::OpenReplay(path)
+                });
             }
         });
-        ui.small("Or drop an .mcap file on the window.");
+        ui.small("A folder's runs are analysed together. Or drop an .mcap file on the window.");
     });
     dialog.open = open && intent.is_none();
     intent

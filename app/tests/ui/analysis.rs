@@ -281,3 +281,58 @@ fn the_analysis_view_shows_the_gain_shift_between_two_amplitudes() {
     );
     let _ = std::fs::remove_dir_all(dir);
 }
+
+/// Motor 1 of the lab robot at `v` volts from rest at 1 s for 7 s, as a CSV the station reads.
+fn open_step_csv(path: &std::path::Path, v: f32, seed: u64) {
+    let mut robot = model::SimRobot::new(model::RobotConfig::lab(seed));
+    let mut speed = [0.0f32; 2];
+    let mut text = String::from("t,w1,w2,u1,u2\n");
+    for k in 0..800 {
+        let u = if k >= 100 { [v, 0.0] } else { [0.0, 0.0] };
+        text.push_str(&format!("{:.2},{},{},{},{}\n", k as f64 * 0.01, speed[0], speed[1], u[0], u[1]));
+        speed = robot.step(u);
+    }
+    std::fs::write(path, text).unwrap();
+}
+
+/// A folder of the lab's steps typed into the open dialog is analysed as one: the window then
+/// names what the command line names on the same files.
+#[test]
+fn a_folder_of_runs_opened_in_the_dialog_is_analysed_together() {
+    let dir = std::env::temp_dir().join(format!("gs-ui-folder-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    for (i, v) in [2.5f32, 3.5, 4.5, 5.5].into_iter().enumerate() {
+        open_step_csv(&dir.join(format!("dataM1_{}M2_0.csv", (v * 10.0) as u32)), v, i as u64 + 1);
+    }
+    std::fs::write(dir.join("notes.csv"), "what,where\nbattery,charged\n").unwrap();
+    let mut h = tall_harness(StationApp::new(Arc::new(|| {}), Settings::default()), 1000.0);
+    h.get_by_role_and_label(Role::Button, "Open recording").click();
+    h.run_steps(3);
+    h.get_by_role_and_label(Role::TextInput, "file").focus();
+    h.run_steps(1);
+    h.get_by_role_and_label(Role::TextInput, "file").type_text(&dir.display().to_string());
+    h.run_steps(1);
+    h.get_by_role_and_label(Role::Button, "Open").click();
+    h.run_steps(2);
+    wait_for_analysis(&mut h);
+    let o = h.state().session.analysis().outcome().unwrap();
+    assert_eq!(o.report.runs.len(), 4, "the four steps, the notes not among them");
+    assert_eq!(o.unreadable.len(), 1, "{:?}", o.unreadable);
+    h.get_by_label_contains("4 runs analysed together");
+    h.get_by_label_contains("notes.csv: not analysed");
+    // What the command line's analysis of the same files names, the window names.
+    let cli = station::analysis::analyse(
+        ["dataM1_25M2_0", "dataM1_35M2_0", "dataM1_45M2_0", "dataM1_55M2_0"]
+            .iter()
+            .map(|n| station::analysis::load(&dir.join(format!("{n}.csv"))).unwrap())
+            .collect(),
+    );
+    let named = |r: &station::analysis::Report| r.motors[0].findings.iter().map(|f| f.effect).collect::<Vec<_>>();
+    assert_eq!(named(&o.report), named(&cli));
+    assert!(named(&cli).contains(&"dead_zone"), "{:?}", named(&cli));
+    for effect in named(&cli) {
+        h.get_by_label_contains(&format!("{effect} (motor 1): fit"));
+    }
+    let _ = std::fs::remove_dir_all(dir);
+}

@@ -43,6 +43,8 @@ pub struct Outcome {
     /// Per motor, the two responses of an `frf-pair` experiment in the session (recorded as it
     /// ended) and the gain shift between them, with its cause.
     pub pairs: Vec<super::bode::Pair>,
+    /// Files asked for that could not be read, each with why (an analysis of files).
+    pub unreadable: Vec<(std::path::PathBuf, String)>,
 }
 
 /// A running analysis.
@@ -64,23 +66,36 @@ pub enum JobError {
     Died,
     #[error("cannot start the analysis thread: {reason}")]
     CannotStart { reason: String },
+    #[error("no runs to analyse: pick files, or a folder holding MCAP, MATLAB or CSV files")]
+    NoFiles,
+    #[error("none of the {given} files could be read ({first})")]
+    NoneReadable { given: usize, first: String },
 }
 
 fn thin(v: &[f64], stride: usize) -> Vec<f64> {
     v.iter().step_by(stride.max(1)).copied().collect()
 }
 
-fn outcome(run: RunData) -> Result<Outcome, JobError> {
-    let t0 = run.t_s.first().copied().unwrap_or(0.0);
-    let report = analyse(vec![run]);
+/// Whether `run` drives `motor`: its voltage moves by more than a tenth of a volt.
+fn drives(run: &RunData, motor: usize) -> bool {
+    let u = run.voltage_v[motor].iter().copied().filter(|v| v.is_finite());
+    let (lo, hi) = u.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| (a.min(v), b.max(v)));
+    hi - lo > 0.1
+}
+
+fn outcome(runs: Vec<RunData>) -> Result<Outcome, JobError> {
+    let report = analyse(runs);
     if report.motors.is_empty() {
         return Err(JobError::NothingVaries);
     }
-    let run = &report.runs[0];
     let overlays = report
         .motors
         .iter()
         .filter_map(|a| {
+            // Each motor's overlay is drawn on the first analysed run that drives it.
+            let analysed = report.analysed.iter().filter_map(|&i| report.runs.get(i));
+            let run = analysed.clone().find(|r| drives(r, a.motor)).or_else(|| analysed.clone().next())?;
+            let t0 = run.t_s.first().copied().unwrap_or(0.0);
             let s = series(run, a.motor)?;
             let stride = s.len().div_ceil(OVERLAY_POINTS);
             let t: Vec<f64> = (0..s.len()).map(|k| t0 + k as f64 * s.dt_s).collect();
@@ -94,8 +109,9 @@ fn outcome(run: RunData) -> Result<Outcome, JobError> {
         })
         .collect();
     let frfs = super::bode::measure(&report, |_| true, FRF_SEGMENT);
-    let pairs = super::bode::pairs(super::bode::pairs_of(&run.frequency_responses), &report);
-    Ok(Outcome { report, overlays, frfs, pairs })
+    let responses = report.runs.iter().flat_map(|r| r.frequency_responses.iter().cloned()).collect::<Vec<_>>();
+    let pairs = super::bode::pairs(super::bode::pairs_of(&responses), &report);
+    Ok(Outcome { report, overlays, frfs, pairs, unreadable: Vec::new() })
 }
 
 /// What of the session to analyse.
@@ -131,7 +147,36 @@ impl Job {
                 RunData::from_store(store, name.to_owned(), from, note)
             }
         };
-        Ok(Job { work: Background::spawn("analysis", waker, move || outcome(run))? })
+        Ok(Job { work: Background::spawn("analysis", waker, move || outcome(vec![run]))? })
+    }
+
+    /// Reads `files` (MCAP, MATLAB, CSV) and analyses them together, as `groundstation analyze`
+    /// does, on a thread named `analysis`. A file that cannot be read is named in the outcome;
+    /// the others are still analysed.
+    pub fn start_files(
+        files: Vec<std::path::PathBuf>,
+        options: super::LoadOptions,
+        waker: Waker,
+    ) -> std::io::Result<Job> {
+        Ok(Job {
+            work: Background::spawn("analysis", waker, move || {
+                if files.is_empty() {
+                    return Err(JobError::NoFiles);
+                }
+                let (mut runs, mut unreadable) = (Vec::new(), Vec::new());
+                for f in &files {
+                    match super::load_with(f, &options) {
+                        Ok(r) => runs.push(r),
+                        Err(e) => unreadable.push((f.clone(), e.to_string())),
+                    }
+                }
+                if runs.is_empty() {
+                    let first = unreadable.first().map(|(p, e)| format!("{}: {e}", p.display())).unwrap_or_default();
+                    return Err(JobError::NoneReadable { given: files.len(), first });
+                }
+                outcome(runs).map(|o| Outcome { unreadable, ..o })
+            })?,
+        })
     }
 
     /// The result once it is there; an analysis thread that died says so.

@@ -57,5 +57,17 @@ impl Session {
     }
 }
 
+impl Session {
+    /// Reads `files` and analyses them together (a folder of the lab's runs), on its own
+    /// thread, as `groundstation analyze` does: the Analysis view shows it like the session's.
+    pub fn analyse_files(&mut self, files: Vec<std::path::PathBuf>) {
+        let options = crate::analysis::LoadOptions { mat_layout: self.mat_layout.clone(), ..Default::default() };
+        match Job::start_files(files, options, self.waker.clone()) {
+            Ok(job) => self.analysis.start(job),
+            Err(e) => self.analysis.fail(JobError::CannotStart { reason: e.to_string() }),
+        }
+    }
+}
+
 /// Fewer samples than this (a second at 100 Hz) are no span to analyse.
 const MIN_SPAN_SAMPLES: usize = 100;
