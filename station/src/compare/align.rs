@@ -4,7 +4,7 @@
 use super::Input;
 
 /// Above this a voltage is no longer at rest (a logged 0 V reads back a hair off).
-const REST_V: f64 = 0.05;
+pub(crate) const REST_V: f64 = 0.05;
 /// Samples at rest before a voltage step counts as one.
 const REST_SAMPLES: usize = 5;
 

@@ -6,7 +6,7 @@
 
 use protocol::Wheel;
 
-use super::align::TraceName;
+use super::align::{Align, TraceName};
 use crate::analysis::tune::{Prediction, prediction};
 use crate::store::{Signal, Store};
 
@@ -32,20 +32,16 @@ pub struct EventError {
 impl std::str::FromStr for Event {
     type Err = EventError;
 
+    /// `step`, or what `--align trigger:…` reads (`speed>5`), parsed by [`Align`]'s own parser.
     fn from_str(s: &str) -> Result<Event, EventError> {
         let t = s.trim();
         if t == "step" {
             return Ok(Event::Step);
         }
-        let err = || EventError { given: s.to_owned() };
-        let at = t.find(['>', '<']).ok_or_else(err)?;
-        let (name, rest) = t.split_at(at);
-        let trace = TraceName::ALL.into_iter().find(|n| n.name() == name.trim()).ok_or_else(err)?;
-        let level: f64 = rest[1..].trim().parse().map_err(|_| err())?;
-        if !level.is_finite() {
-            return Err(err());
+        match format!("trigger:{t}").parse::<Align>() {
+            Ok(Align::Trigger { trace, above, level }) => Ok(Event::Crossing { trace, above, level }),
+            _ => Err(EventError { given: s.to_owned() }),
         }
-        Ok(Event::Crossing { trace, above: rest.starts_with('>'), level })
     }
 }
 

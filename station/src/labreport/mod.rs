@@ -12,6 +12,7 @@ use std::path::{Path, PathBuf};
 use serde::Serialize;
 
 use crate::analysis::{self, LoadOptions, RunData, laps};
+use crate::compare::align::REST_V;
 use crate::compare::{self, Align, Difference};
 
 /// The whole report, in the JSON shape.
@@ -289,8 +290,6 @@ pub fn build(files: &[PathBuf], command: String, options: &LoadOptions) -> Resul
     })
 }
 
-/// Below this a voltage is at rest (a logged 0 V reads back a hair off).
-const REST_V: f64 = 0.05;
 /// A tangent delay under this many ticks is the speed moving at once (the lab's recordings
 /// move within 0–20 ms of a step).
 const AT_ONCE_TICKS: f64 = 2.5;

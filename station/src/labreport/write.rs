@@ -253,10 +253,6 @@ pub fn html(blocks: &[Block]) -> String {
     out
 }
 
-fn csv_cell(s: &str) -> String {
-    if s.contains([',', '"', '\n']) { format!("\"{}\"", s.replace('"', "\"\"")) } else { s.to_owned() }
-}
-
 /// Writes `report.md`, `report.html` and a CSV per table into `dir`; gives the Markdown's path.
 pub fn write(report: &LabReport, dir: &Path) -> Result<PathBuf, AnalysisError> {
     let io = |path: PathBuf| move |source| AnalysisError::Write { path: path.clone(), source };
@@ -268,12 +264,14 @@ pub fn write(report: &LabReport, dir: &Path) -> Result<PathBuf, AnalysisError> {
     std::fs::write(&page, html(&b)).map_err(io(page.clone()))?;
     for block in &b {
         if let Block::Table { csv, header, rows } = block {
-            let mut text = header.iter().map(|h| csv_cell(h)).collect::<Vec<_>>().join(",") + "\n";
-            for r in rows {
-                text.push_str(&(r.iter().map(|c| csv_cell(c)).collect::<Vec<_>>().join(",") + "\n"));
-            }
             let path = dir.join(csv);
-            std::fs::write(&path, text).map_err(io(path.clone()))?;
+            let fail = |e: csv::Error| AnalysisError::Write { path: path.clone(), source: e.into() };
+            let mut w = csv::Writer::from_path(&path).map_err(fail)?;
+            w.write_record(header).map_err(fail)?;
+            for r in rows {
+                w.write_record(r).map_err(fail)?;
+            }
+            w.flush().map_err(io(path.clone()))?;
         }
     }
     Ok(md)

@@ -84,26 +84,29 @@ impl Session {
             return Triggered { sweeps, predicted: Predicted::NotSteps };
         }
         let generation = self.analysis.generation();
-        let analysed =
-            self.analysis.outcome().and_then(|o| o.report.motors.iter().find(|a| a.motor == motor.index())).cloned();
+        // Borrowed, not cloned: this runs on every new sample while trigger mode is on, and the
+        // analysis (its held-out residuals among it) is large. The kept predictions are another
+        // field of the session, so both borrows stand.
+        let analysed = self.analysis.outcome().and_then(|o| o.report.motors.iter().find(|a| a.motor == motor.index()));
         let Some(a) = analysed else {
             return Triggered { sweeps, predicted: Predicted::NoModel };
         };
         let terms = a.term_labels();
+        let kept = &mut self.kept_predictions;
         for s in &mut sweeps {
             let (Some((from, to)), Some((kp, ki, _))) = (s.step_rad_s, s.gains) else { continue };
             let bits = [(from as f32).to_bits(), (to as f32).to_bits(), kp.to_bits(), ki.to_bits()];
             let key = (motor, s.t0_s.to_bits(), bits, generation);
-            if let Some(k) = self.kept_predictions.iter().find(|k| k.key == key) {
+            if let Some(k) = kept.iter().find(|k| k.key == key) {
                 s.prediction = Some(k.prediction.clone());
                 continue;
             }
             s.prediction = trigger::predict(s, &a.extended, motor, &terms);
             if let Some(p) = &s.prediction {
-                if self.kept_predictions.len() >= KEPT_PREDICTIONS {
-                    self.kept_predictions.remove(0);
+                if kept.len() >= KEPT_PREDICTIONS {
+                    kept.remove(0);
                 }
-                self.kept_predictions.push(KeptPrediction { key, prediction: p.clone() });
+                kept.push(KeptPrediction { key, prediction: p.clone() });
             }
         }
         Triggered { sweeps, predicted: Predicted::Model { terms } }
