@@ -111,6 +111,7 @@ mod tests {
             held_rad_s: [8.0, 8.0],
             references_rad_s: if stopped.is_some() { [0.0, 8.0] } else { [8.0, 8.0] },
             span_t_s: Some([1.0, 21.0]),
+            segments: Vec::new(),
         }
     }
 

@@ -159,7 +159,8 @@ fn request_ui(ui: &mut Ui, form: &mut CompareForm, running: bool) -> Option<Inte
         let label = ui.label("align at").id;
         ui.add(egui::TextEdit::singleline(&mut form.align).desired_width(140.0)).labelled_by(label).on_hover_text(
             "step:N (the N-th reference change; the start of motion where none are recorded), \
-             trigger:speed>5 or trigger:voltage<1, offset:1.5, gain:N (the N-th gain change)",
+             trigger:speed>5 or trigger:voltage<1, offset:1.5, gain:N (the N-th gain change), \
+             segment:ramp reverse (an experiment segment's start)",
         );
         let motor = ui.label("motor").id;
         egui::ComboBox::from_id_salt("compare_motor")

@@ -21,6 +21,9 @@ pub enum Align {
     /// The `index`-th gain change of the motor the robot confirmed (1-based): before against
     /// after tuning, measured on the step that follows it.
     Gain { index: usize },
+    /// The start of the experiment segment named `name` (case aside; a part of a name that
+    /// only one segment holds will do): `ramp reverse`, `staircase forward`.
+    Segment { name: String },
 }
 
 /// A trace a trigger watches, on the compared motor.
@@ -49,12 +52,13 @@ impl TraceName {
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
 pub enum AlignError {
     #[error(
-        "{given:?} is not an alignment: expected step[:N], trigger:TRACE>VALUE (or <), offset:S or gain[:N], with TRACE one \
-         of speed, reference, voltage, command"
+        "{given:?} is not an alignment: expected step[:N], trigger:TRACE>VALUE (or <), offset:S, gain[:N] or segment:NAME, \
+         with TRACE one of speed, reference, voltage, command"
     )]
     Unknown { given: String },
     #[error(
-        "{given:?}: {kind} alignment is not available yet; use step[:N], trigger:TRACE>VALUE, offset:S or gain[:N]"
+        "{given:?}: {kind} alignment is not available yet; use step[:N], trigger:TRACE>VALUE, offset:S, gain[:N] or \
+         segment:NAME"
     )]
     NotYet { given: String, kind: &'static str },
     #[error("{given:?}: {why}")]
@@ -103,7 +107,11 @@ impl std::str::FromStr for Align {
                 }
                 Ok(Align::Trigger { trace, above, level })
             }
-            "segment" => Err(AlignError::NotYet { given: given.to_owned(), kind: "segment" }),
+            "segment" => {
+                let name = arg.map(str::trim).filter(|a| !a.is_empty());
+                let name = name.ok_or_else(|| bad("segment needs a segment's name, as segment:ramp reverse"))?;
+                Ok(Align::Segment { name: name.to_owned() })
+            }
             "lap" => Err(AlignError::NotYet { given: given.to_owned(), kind: "lap" }),
             _ => Err(AlignError::Unknown { given: given.to_owned() }),
         }
@@ -119,6 +127,7 @@ impl std::fmt::Display for Align {
             }
             Align::Offset { offset_s } => write!(f, "offset:{offset_s}"),
             Align::Gain { index } => write!(f, "gain:{index}"),
+            Align::Segment { name } => write!(f, "segment:{name}"),
         }
     }
 }
@@ -136,6 +145,8 @@ pub enum Anchor {
     Shift { t0_s: f64 },
     /// A gain change the robot confirmed, at sample `k`.
     GainChange { k: usize },
+    /// An experiment segment's start, at sample `k`.
+    SegmentStart { k: usize },
 }
 
 /// Why a run has no such event: it is named and left out, the others are still compared.
@@ -157,6 +168,15 @@ pub enum NoEvent {
     NoGainChanges,
     #[error("it has {found} gain change(s) on this motor, not {wanted}")]
     TooFewGainChanges { found: usize, wanted: usize },
+    #[error(
+        "it records no experiment segments (the station records them for an experiment it ran; an older recording, a CSV \
+         or a MATLAB file has none)"
+    )]
+    NoSegments,
+    #[error("it has no segment named {name:?}; its segments are {have}")]
+    NoSegment { name: String, have: String },
+    #[error("{name:?} names more than one of its segments ({have}); give the whole name")]
+    AmbiguousSegment { name: String, have: String },
     #[error("it has no samples")]
     Empty,
 }
@@ -165,9 +185,11 @@ impl Anchor {
     /// The alignment point on the run's own clock.
     pub fn t0_s(&self, input: &Input) -> f64 {
         match *self {
-            Anchor::Reference { k } | Anchor::VoltageStep { k } | Anchor::Crossing { k } | Anchor::GainChange { k } => {
-                input.t_s[k]
-            }
+            Anchor::Reference { k }
+            | Anchor::VoltageStep { k }
+            | Anchor::Crossing { k }
+            | Anchor::GainChange { k }
+            | Anchor::SegmentStart { k } => input.t_s[k],
             Anchor::Shift { t0_s } => t0_s,
         }
     }
@@ -267,10 +289,36 @@ pub fn anchor(input: &Input, m: usize, align: &Align) -> Result<Anchor, NoEvent>
             }
             let t =
                 changes.get(index - 1).ok_or(NoEvent::TooFewGainChanges { found: changes.len(), wanted: *index })?;
-            // The first sample at or after the change (the last one if it came after them all).
-            let k = input.t_s.partition_point(|x| x < t).min(input.t_s.len() - 1);
-            Ok(Anchor::GainChange { k })
+            Ok(Anchor::GainChange { k: sample_at(&input.t_s, *t) })
         }
+        Align::Segment { name } => {
+            let (_, t) = segment_named(&input.segments, name)?;
+            Ok(Anchor::SegmentStart { k: sample_at(&input.t_s, t) })
+        }
+    }
+}
+
+/// The first sample at or after `t` (the last one if `t` came after them all).
+fn sample_at(t_s: &[f64], t: f64) -> usize {
+    t_s.partition_point(|x| *x < t).min(t_s.len() - 1)
+}
+
+/// The segment `name` names: the one of that name (case aside), else the only one whose name
+/// holds it.
+pub fn segment_named<'a>(segments: &'a [(String, f64)], name: &str) -> Result<(&'a str, f64), NoEvent> {
+    if segments.is_empty() {
+        return Err(NoEvent::NoSegments);
+    }
+    let want = name.trim().to_lowercase();
+    let have = || segments.iter().map(|(n, _)| format!("{n:?}")).collect::<Vec<_>>().join(", ");
+    if let Some((n, t)) = segments.iter().find(|(n, _)| n.to_lowercase() == want) {
+        return Ok((n, *t));
+    }
+    let holding: Vec<&(String, f64)> = segments.iter().filter(|(n, _)| n.to_lowercase().contains(&want)).collect();
+    match holding.as_slice() {
+        [(n, t)] => Ok((n, *t)),
+        [] => Err(NoEvent::NoSegment { name: name.to_owned(), have: have() }),
+        _ => Err(NoEvent::AmbiguousSegment { name: name.to_owned(), have: have() }),
     }
 }
 
@@ -301,13 +349,16 @@ mod tests {
             ("trigger:speed>fast", "number"),
             ("wobble", "not an alignment"),
             ("lap:2", "not available yet"),
+            ("segment", "segment's name"),
+            ("segment: ", "segment's name"),
             ("gain:0", "count from 1"),
         ] {
             let e = given.parse::<Align>().unwrap_err().to_string();
             assert!(e.contains(says), "{given}: {e}");
         }
         assert_eq!("gain".parse::<Align>(), Ok(Align::Gain { index: 1 }));
-        for a in ["step:2", "trigger:command<-7", "offset:0.5", "gain:3"] {
+        assert_eq!("segment: Ramp reverse".parse::<Align>(), Ok(Align::Segment { name: "Ramp reverse".into() }));
+        for a in ["step:2", "trigger:command<-7", "offset:0.5", "gain:3", "segment:ramp reverse"] {
             assert_eq!(a.parse::<Align>().unwrap().to_string(), a);
         }
     }
@@ -319,5 +370,18 @@ mod tests {
         assert_eq!(voltage_step(&[4.5, 0.0, 0.0, 4.5, 4.5]), None, "too short a rest");
         assert_eq!(voltage_step(&[f64::NAN; 8]), None);
         assert_eq!(reference_changes(&[0.0, 0.0, 5.0, 5.0, f64::NAN, 3.0, 2.0]), vec![2, 6]);
+    }
+
+    #[test]
+    fn a_segment_is_named_whole_or_by_a_part_only_it_holds() {
+        let segs: Vec<(String, f64)> =
+            [("ramp forward", 1.0), ("ramp reverse", 9.5), ("step response", 20.0)].map(|(n, t)| (n.into(), t)).into();
+        assert_eq!(segment_named(&segs, "Ramp Reverse"), Ok(("ramp reverse", 9.5)));
+        assert_eq!(segment_named(&segs, "step"), Ok(("step response", 20.0)));
+        let e = segment_named(&segs, "ramp").unwrap_err().to_string();
+        assert!(e.contains("more than one") && e.contains("\"ramp forward\""), "{e}");
+        let e = segment_named(&segs, "chirp").unwrap_err().to_string();
+        assert!(e.contains("no segment named \"chirp\"") && e.contains("\"step response\""), "{e}");
+        assert_eq!(segment_named(&[], "ramp"), Err(NoEvent::NoSegments));
     }
 }

@@ -51,6 +51,9 @@ pub struct Input {
     pub gains: Option<([f32; 2], [f32; 2], bool)>,
     /// Per motor, when the robot confirmed new gains (the station's own recordings).
     pub gain_changes_t_s: [Vec<f64>; 2],
+    /// The experiment segments the run entered, with their session times (the station's own
+    /// recordings of an experiment).
+    pub segments: Vec<(String, f64)>,
     pub note: Option<String>,
 }
 
@@ -66,6 +69,7 @@ impl Input {
             command_v: [None, None],
             gains: run.gains,
             gain_changes_t_s: [Vec::new(), Vec::new()],
+            segments: Vec::new(),
             note: run.note,
         }
     }
@@ -93,8 +97,13 @@ impl Input {
             let changed = |k: &MarkerKind| matches!(k, MarkerKind::Gains { motor, .. } if motor.index() == m);
             store.markers.iter().filter(|mk| changed(&mk.kind)).map(|mk| mk.t_s).collect()
         };
+        let segments = crate::record::read::metadata_of(path)
+            .ok()
+            .and_then(|m| m.get("experiment").map(crate::experiment::segments_of))
+            .unwrap_or_default();
         Ok(Input {
             command_v: [command(0), command(1)],
+            segments,
             gain_changes_t_s: [gain_changes(0), gain_changes(1)],
             ..Input::from_run(path.to_owned(), run)
         })
@@ -251,6 +260,7 @@ pub fn compare_each(inputs: &[Input], own: &[Option<Align>], align: &Align, moto
         Align::Trigger { .. } => ("trigger", None),
         Align::Offset { .. } => ("offset", None),
         Align::Gain { index } => ("gain", Some(*index)),
+        Align::Segment { .. } => ("segment", None),
     };
     Comparison { align: AlignJson { kind, index, motor: motor.number(), spec: align.to_string() }, runs, differences }
 }
@@ -283,10 +293,14 @@ fn compared(i: usize, input: &Input, align: &Align, m: usize) -> ComparedRun {
         Anchor::Crossing { .. } => "crossing",
         Anchor::Shift { .. } => "manual shift",
         Anchor::GainChange { .. } => "gain change (measured on the step after it)",
+        Anchor::SegmentStart { .. } => "experiment segment's start (measured on its first step)",
     });
     let kp = input.gains.map(|(kp, _, _)| f64::from(kp[m]));
     let measured = match anchor {
         Anchor::VoltageStep { k } => open_loop_step(input, m, k),
+        Anchor::SegmentStart { k } if !align::has_reference(&input.reference_rad_s[m]) => {
+            first_level_change(&input.voltage_v[m], k).and_then(|k0| open_loop_step(input, m, k0))
+        }
         _ => closed_loop_step(input, m, t0),
     };
     if let Some((metrics, k0, k1)) = measured {
@@ -306,6 +320,13 @@ fn closed_loop_step(input: &Input, m: usize, t0: f64) -> Option<(StepMetrics, us
     let k0 = input.t_s.partition_point(|&t| t < metrics.t_s);
     let k1 = changes.into_iter().find(|&k| k > k0).unwrap_or(input.t_s.len());
     Some((metrics, k0, k1))
+}
+
+/// The first sample from `k` on where the voltage leaves the level held before `k`: an open-loop
+/// segment's first step, a tick or two after the segment starts (the command's way to the robot).
+fn first_level_change(u: &[f64], k: usize) -> Option<usize> {
+    let before = u[..k].iter().rev().find(|x| x.is_finite()).copied().unwrap_or(0.0);
+    (k..u.len()).find(|&j| u[j].is_finite() && (u[j] - before).abs() > align::REST_V)
 }
 
 /// Below this a voltage that changes is a controller's output, not a held level.

@@ -37,6 +37,7 @@ fn closed_loop_on(config: RobotConfig, step_at_s: f64, to: f32, kp: f32, ki: f32
         command_v: [Some(Vec::new()), Some(Vec::new())],
         gains: Some(([kp; 2], [ki; 2], anti_windup)),
         gain_changes_t_s: [Vec::new(), Vec::new()],
+        segments: Vec::new(),
         note: None,
     };
     let mut truth = measured.clone();
@@ -159,6 +160,7 @@ fn an_open_loop_run_aligns_at_its_voltage_step_and_one_without_is_named() {
         command_v: [None, None],
         gains: None,
         gain_changes_t_s: [Vec::new(), Vec::new()],
+        segments: Vec::new(),
         note: None,
     };
     for k in 0..600 {

@@ -68,6 +68,10 @@ pub struct Outcome {
     /// The session time (s) from the plan's first command to its end, where it sent one:
     /// what "analyse the experiment" takes out of the session.
     pub span_t_s: Option<[f64; 2]>,
+    /// Each segment (the plan's phase) the run entered, with the session time it entered it:
+    /// a staircase level that ended early moves the later ones earlier than the plan lays
+    /// them out. Recorded (`segments` in the `experiment` metadata) for `--align segment:NAME`.
+    pub segments: Vec<(String, f64)>,
 }
 
 /// The plan's metadata record: what ran, so a recording says how it was made.
@@ -79,6 +83,31 @@ pub fn metadata(plan: &Plan, motor: Motor) -> BTreeMap<String, String> {
     m.insert("duration_s".to_owned(), format!("{:.2}", plan.duration_s));
     m.insert("phases".to_owned(), plan.phases.iter().map(|(n, t)| format!("{n}@{t:.2}")).collect::<Vec<_>>().join(";"));
     m
+}
+
+/// The plan's metadata record once it has ended: [`metadata`] and the segments it entered, on
+/// the session's clock (`name@t_s;…`, read back by [`segments_of`]).
+pub fn metadata_ended(plan: &Plan, motor: Motor, outcome: &Outcome) -> BTreeMap<String, String> {
+    let mut m = metadata(plan, motor);
+    let segments: Vec<String> = outcome.segments.iter().map(|(n, t)| format!("{n}@{t:.3}")).collect();
+    m.insert(SEGMENTS_KEY.to_owned(), segments.join(";"));
+    m
+}
+
+/// The `experiment` metadata's key for the segments a run entered.
+pub const SEGMENTS_KEY: &str = "segments";
+
+/// The segments an `experiment` metadata record names (see [`metadata_ended`]); a part that
+/// does not read as `name@t_s` is skipped.
+pub fn segments_of(entries: &BTreeMap<String, String>) -> Vec<(String, f64)> {
+    let Some(list) = entries.get(SEGMENTS_KEY) else { return Vec::new() };
+    list.split(';')
+        .filter_map(|part| {
+            let (name, t) = part.rsplit_once('@')?;
+            let t: f64 = t.trim().parse().ok()?;
+            (t.is_finite() && !name.trim().is_empty()).then(|| (name.trim().to_owned(), t))
+        })
+        .collect()
 }
 
 /// A plan being run, a step at a time: [`Run::poll`] after every drain reads the store and
@@ -95,6 +124,8 @@ pub struct Run {
     sent: Awaited,
     next: usize,
     start_t_s: Option<f64>,
+    /// The segments entered so far, with the session time of each.
+    segments: Vec<(String, f64)>,
     last_cmd_t_s: f64,
     end_s: f64,
     elapsed_s: f64,
@@ -167,6 +198,7 @@ impl Run {
             motor,
             next: 0,
             start_t_s: None,
+            segments: Vec::new(),
             last_cmd_t_s: f64::NEG_INFINITY,
             end_s,
             elapsed_s: 0.0,
@@ -261,6 +293,7 @@ impl Run {
                         held_rad_s: self.held,
                         references_rad_s: *references_rad_s,
                         span_t_s: self.start_t_s.map(|t0| [t0, store.last_t_s()]),
+                        segments: self.segments.clone(),
                     };
                     if outcome.completed {
                         due.responses = self.responses(store);
@@ -361,6 +394,10 @@ impl Run {
             Self::emit(&mut self.sent, out, command(self.plan.setpoints[self.next].action, self.motor));
             self.last_cmd_t_s = self.elapsed_s;
             self.next += 1;
+        }
+        let phase = self.plan.phase_at(self.elapsed_s + self.skipped_s);
+        if !phase.is_empty() && self.segments.last().is_none_or(|(name, _)| name != phase) {
+            self.segments.push((phase.to_owned(), now));
         }
         if self.elapsed_s - self.last_cmd_t_s >= f64::from(KEEPALIVE_MS) / 1000.0 {
             Self::emit(&mut self.sent, out, Command::Stream(true));

@@ -157,10 +157,11 @@ impl Iterator for MessageStream {
 
 /// Every metadata record of an MCAP recording, by name (`groundstation`: the session, `robot`:
 /// its Hello, `experiment`: the plan, `import`: where a MATLAB file came from), read up to the
-/// first damage; a later record of the same name replaces an earlier one.
+/// first damage; a later record of the same name replaces an earlier one. Metadata never sits
+/// inside a chunk, so the chunks are passed over whole, not decompressed.
 pub fn metadata_of(path: &Path) -> Result<BTreeMap<String, BTreeMap<String, String>>, RecordError> {
     let mut file = File::open(path).map_err(|source| RecordError::Open { path: path.to_owned(), source })?;
-    let options = LinearReaderOptions::default().with_record_length_limit(RECORD_LENGTH_LIMIT);
+    let options = LinearReaderOptions::default().with_record_length_limit(RECORD_LENGTH_LIMIT).with_emit_chunks(true);
     let mut reader = mcap::sans_io::LinearReader::new_with_options(options);
     let mut out = BTreeMap::new();
     while let Some(event) = reader.next_event() {
@@ -172,11 +173,12 @@ pub fn metadata_of(path: &Path) -> Result<BTreeMap<String, BTreeMap<String, Stri
                     .map_err(|source| RecordError::Open { path: path.to_owned(), source })?;
                 reader.notify_read(read);
             }
-            mcap::sans_io::LinearReadEvent::Record { opcode, data } => {
+            mcap::sans_io::LinearReadEvent::Record { opcode, data } if opcode == mcap::records::op::METADATA => {
                 if let Ok(mcap::records::Record::Metadata(m)) = mcap::parse_record(opcode, data) {
                     out.insert(m.name.clone(), m.metadata.clone());
                 }
             }
+            mcap::sans_io::LinearReadEvent::Record { .. } => {}
         }
     }
     Ok(out)

@@ -106,6 +106,8 @@ impl Session {
             self.experiment = Some(run);
             return;
         };
+        // The segments as run, on the recording's clock, before it closes.
+        self.add_metadata("experiment", crate::experiment::metadata_ended(run.plan(), run.motor(), &outcome));
         if std::mem::take(&mut self.experiment_recording) {
             self.stop_recording();
         }
@@ -231,6 +233,46 @@ mod tests {
             }
             other => panic!("{other:?}"),
         }
+        let _ = std::fs::remove_dir_all(s.recordings_dir());
+    }
+
+    /// The segments are recorded as the run entered them, on the recording's clock, and a
+    /// comparison aligns the recording at each: the ramp's reverse half starts where the
+    /// voltage turns negative.
+    #[test]
+    fn the_segments_as_run_are_recorded_and_align_a_comparison() {
+        use crate::compare::{Align, Input, compare_each};
+        let mut s = session();
+        s.start_experiment(Plan::new(plan::PlanKind::Ramp, 2.0), Motor::Left, None, None).unwrap();
+        let never = AtomicBool::new(false);
+        let outcome = s.run_experiment_to_end(Pace::Stepped, &never, |_| {}).unwrap();
+        let names: Vec<&str> = outcome.segments.iter().map(|(n, _)| n.as_str()).collect();
+        assert_eq!(names, ["ramp forward", "ramp reverse"]);
+        let path = match s.last_recording() {
+            Some(Ok(saved)) => saved.path.clone(),
+            other => panic!("{other:?}"),
+        };
+        let input = Input::load(&path).unwrap();
+        assert_eq!(input.segments.len(), 2, "{:?}", input.segments);
+        for ((name, t), (read, t_read)) in outcome.segments.iter().zip(&input.segments) {
+            assert_eq!(name, read);
+            assert!((t - t_read).abs() < 0.002, "{name}: {t} recorded as {t_read}");
+        }
+        let forward: Align = "segment:ramp forward".parse().unwrap();
+        let c = compare_each(
+            &[input.clone(), input.clone()],
+            &[None, Some("segment:reverse".parse().unwrap())],
+            &forward,
+            protocol::Wheel::Left,
+        );
+        let t0: Vec<f64> = c.runs.iter().map(|r| r.t0_s.unwrap()).collect();
+        assert!((t0[0] - input.segments[0].1).abs() <= 0.011 && (t0[1] - input.segments[1].1).abs() <= 0.011, "{t0:?}");
+        // The voltage turns negative within a few ticks of the reverse segment's start.
+        let k = input.t_s.partition_point(|&t| t < t0[1]);
+        let u = &input.voltage_v[0];
+        assert!(u[k.saturating_sub(3)] >= 0.0, "still forward just before: {}", u[k.saturating_sub(3)]);
+        let turned = (k..u.len()).find(|&j| u[j] < -0.01).unwrap();
+        assert!(input.t_s[turned] - t0[1] <= 0.1, "turned {} s after", input.t_s[turned] - t0[1]);
         let _ = std::fs::remove_dir_all(s.recordings_dir());
     }
 
