@@ -100,16 +100,26 @@ pub fn experiment_ui(ui: &mut Ui, form: &mut ExperimentForm, state: &ExperimentS
     let mut intent = None;
     ui.add_enabled_ui(state.running.is_none(), |ui| {
         ui.horizontal(|ui| {
-            egui::ComboBox::from_id_salt("experiment plan").selected_text(form.plan.name()).show_ui(ui, |ui| {
-                for k in PlanKind::ALL {
-                    ui.selectable_value(&mut form.plan, k, k.name()).on_hover_text(k.purpose());
-                }
-            });
-            egui::ComboBox::from_id_salt("experiment motor").selected_text(motor_text(form.motor)).show_ui(ui, |ui| {
-                for m in [Motor::Left, Motor::Right, Motor::Both] {
-                    ui.selectable_value(&mut form.motor, m, motor_text(m));
-                }
-            });
+            let plan = ui.label("plan").id;
+            egui::ComboBox::from_id_salt("experiment plan")
+                .selected_text(form.plan.name())
+                .show_ui(ui, |ui| {
+                    for k in PlanKind::ALL {
+                        ui.selectable_value(&mut form.plan, k, k.name()).on_hover_text(k.purpose());
+                    }
+                })
+                .response
+                .labelled_by(plan);
+            let motor = ui.label("on").id;
+            egui::ComboBox::from_id_salt("experiment motor")
+                .selected_text(motor_text(form.motor))
+                .show_ui(ui, |ui| {
+                    for m in [Motor::Left, Motor::Right, Motor::Both] {
+                        ui.selectable_value(&mut form.motor, m, motor_text(m));
+                    }
+                })
+                .response
+                .labelled_by(motor);
         });
         ui.horizontal(|ui| {
             ui.label("max");

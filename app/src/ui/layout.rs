@@ -7,7 +7,7 @@ use super::gains::{GainsForm, GainsState};
 use super::keypad::KeypadState;
 use super::{
     Intent, StationApp, analysis, compare, experiment, experiment_blocked, foxglove, gains, keypad, laps, line, path,
-    plots, rec_ui, redraw, replay, saved_ui, status, steps, trigger, tune,
+    plots, rec_ui, redraw, replay, saved_ui, status, steps, trigger, tune, xy,
 };
 
 impl StationApp {
@@ -210,10 +210,20 @@ impl StationApp {
         let mut intents = Vec::new();
         let at = self.session.shown_moment_t_s();
         egui::CentralPanel::default().show(ui, |ui| {
-            if self.trigger.on && !self.compare.show && !self.analysis.show && !self.path.show {
-                plots::controls_ui(ui, &mut self.view, &mut self.trigger.on);
-                trigger::trigger_ui(ui, &mut self.trigger, &mut self.session);
-                return;
+            if !self.compare.show && !self.analysis.show && !self.path.show {
+                match self.view.mode {
+                    plots::Mode::Trigger => {
+                        plots::controls_ui(ui, &mut self.view);
+                        trigger::trigger_ui(ui, &mut self.trigger, &mut self.session);
+                        return;
+                    }
+                    plots::Mode::Xy => {
+                        plots::controls_ui(ui, &mut self.view);
+                        xy::xy_ui(ui, &mut self.xy, &self.view, &self.session);
+                        return;
+                    }
+                    plots::Mode::Time => {}
+                }
             }
             let store = self.session.store();
             if self.compare.show {
@@ -238,7 +248,7 @@ impl StationApp {
                 path::path_ui(ui, store, &mut self.path, at, self.session.track());
             } else {
                 let until = self.session.shown_until_t_s();
-                plots::plots_ui(ui, store, &mut self.view, &mut self.trigger.on, until, at);
+                plots::plots_ui(ui, store, &mut self.view, until, at);
             }
         });
         intents

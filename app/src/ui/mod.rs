@@ -24,6 +24,7 @@ pub mod status;
 pub mod steps;
 pub mod trigger;
 pub mod tune;
+pub mod xy;
 
 use std::sync::Arc;
 use std::time::Duration;
@@ -138,6 +139,7 @@ pub struct StationApp {
     pub foxglove: foxglove::FoxgloveForm,
     pub compare: compare::CompareForm,
     pub trigger: trigger::TriggerForm,
+    pub xy: xy::XyForm,
     /// When the last frame of a playing replay was drawn (egui's clock, s).
     last_play_s: Option<f64>,
     /// Why "Open folder" failed, shown in place of what was saved until the next recording.
@@ -180,6 +182,7 @@ impl StationApp {
             foxglove: foxglove::FoxgloveForm::default(),
             compare: compare::CompareForm::default(),
             trigger: trigger::TriggerForm::default(),
+            xy: xy::XyForm::default(),
             last_play_s: None,
             folder_error: None,
             foxglove_error: None,

@@ -23,6 +23,19 @@ pub struct PlotView {
     pub fixed_y: bool,
     /// The values under the mouse, and the A/B cursors.
     pub cursors: super::cursors::Cursors,
+    /// Time plots, trigger mode or the XY view.
+    pub mode: Mode,
+}
+
+/// What the plot area shows.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Mode {
+    #[default]
+    Time,
+    /// Each new event at t = 0 over the last few (see [`super::trigger`]).
+    Trigger,
+    /// One trace against another (see [`super::xy`]).
+    Xy,
 }
 
 impl Default for PlotView {
@@ -35,6 +48,7 @@ impl Default for PlotView {
             zoom_request: None,
             fixed_y: false,
             cursors: super::cursors::Cursors::default(),
+            mode: Mode::Time,
         }
     }
 }
@@ -63,8 +77,8 @@ const REFERENCE: Color32 = Color32::from_rgb(0xff, 0x7f, 0x0e);
 const VOLTAGE: Color32 = Color32::from_rgb(0x2c, 0xa0, 0x2c);
 const COMMAND: Color32 = Color32::from_rgb(0xd6, 0x27, 0x28);
 
-/// The plots' toolbar; `trigger` switches trigger mode (see [`super::trigger`]).
-pub fn controls_ui(ui: &mut Ui, view: &mut PlotView, trigger: &mut bool) {
+/// The plots' toolbar; Trigger and XY switch the plot area's [`Mode`].
+pub fn controls_ui(ui: &mut Ui, view: &mut PlotView) {
     ui.horizontal_wrapped(|ui| {
         if ui.toggle_value(&mut view.follow, "Follow").on_hover_text("Keep the latest seconds in view").changed()
             && view.follow
@@ -90,8 +104,19 @@ pub fn controls_ui(ui: &mut Ui, view: &mut PlotView, trigger: &mut bool) {
             view.follow = true;
             view.paused = false;
         }
-        ui.toggle_value(trigger, "Trigger")
-            .on_hover_text("Each new step laid at t = 0 over the last few, with the gains it ran under");
+        for (mode, name, hover) in [
+            (Mode::Trigger, "Trigger", "Each new step laid at t = 0 over the last few, with the gains it ran under"),
+            (
+                Mode::Xy,
+                "XY",
+                "Any trace against another: speed against voltage (the static curve), command against voltage",
+            ),
+        ] {
+            let mut on = view.mode == mode;
+            if ui.toggle_value(&mut on, name).on_hover_text(hover).changed() {
+                view.mode = if on { mode } else { Mode::Time };
+            }
+        }
     });
 }
 
@@ -185,15 +210,8 @@ impl Seen {
 
 /// The plots, showing the session up to `until_t_s` (`None`: everything, live); a replay's
 /// cursor, where it is before that (after a jump to a change), is drawn as a line.
-pub fn plots_ui(
-    ui: &mut Ui,
-    store: &Store,
-    view: &mut PlotView,
-    trigger: &mut bool,
-    until_t_s: Option<f64>,
-    cursor_t_s: Option<f64>,
-) {
-    controls_ui(ui, view, trigger);
+pub fn plots_ui(ui: &mut Ui, store: &Store, view: &mut PlotView, until_t_s: Option<f64>, cursor_t_s: Option<f64>) {
+    controls_ui(ui, view);
     super::cursors::cursors_ui(ui, &mut view.cursors, store);
     let end_t_s = until_t_s.unwrap_or_else(|| store.last_t_s());
     let target = target_range(end_t_s, view);

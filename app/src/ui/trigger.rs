@@ -14,7 +14,6 @@ use super::compare::RUN_COLOURS;
 /// Trigger mode's settings and what it last computed.
 #[derive(Debug, Clone)]
 pub struct TriggerForm {
-    pub on: bool,
     /// The event as typed: `step`, `speed>5`, `voltage<1`.
     pub event: String,
     /// How many events are laid over each other.
@@ -27,7 +26,7 @@ pub struct TriggerForm {
 
 impl Default for TriggerForm {
     fn default() -> Self {
-        TriggerForm { on: false, event: "step".into(), last: 5, span: Span::default(), shown: None }
+        TriggerForm { event: "step".into(), last: 5, span: Span::default(), shown: None }
     }
 }
 

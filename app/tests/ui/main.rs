@@ -19,6 +19,7 @@ mod line;
 mod live;
 mod replay;
 mod session;
+mod xy;
 
 fn app(seed: u64) -> StationApp {
     let mut app = StationApp::new(Arc::new(|| {}), Settings::default());

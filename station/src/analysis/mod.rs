@@ -17,6 +17,7 @@ pub mod simulate;
 pub mod spectrum;
 pub mod steps;
 pub mod tune;
+pub mod xy;
 
 use ident::folds::scoreable;
 use ident::{Finding, Series, Statistic, analyse_motor, closed_loop, fit_percent};
