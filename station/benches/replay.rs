@@ -120,6 +120,7 @@ fn compare_hours(c: &mut Criterion, hour: &Path) {
         align: station::compare::Align::Offset { offset_s: 1800.0 },
         motor: protocol::Wheel::Left,
         options: Default::default(),
+        model: None,
     };
     let mut g = c.benchmark_group("compare_8x1h");
     g.sample_size(10);

@@ -438,6 +438,11 @@ pub struct CompareArgs {
     /// and trace, named with its unit.
     #[arg(long, value_name = "FILE")]
     pub csv: Option<PathBuf>,
+    /// Also predict each run: the extended model `analyze` fits on these runs (each run's own
+    /// session's where they come from several), driven as the run was (its gains, anti-windup
+    /// and references; an open-loop run's voltages), measured at the same point.
+    #[arg(long)]
+    pub predict: bool,
 }
 
 #[derive(Args, Debug, Clone)]

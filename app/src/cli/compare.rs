@@ -52,9 +52,20 @@ pub fn run(args: &CompareArgs) -> anyhow::Result<ExitCode> {
             Err(e) => unreadable.push((p.display().to_string(), e.to_string())),
         }
     }
-    let c = compare::compare_each(&inputs, &kept_align, &args.align, args.motor);
+    let models = if args.predict && !inputs.is_empty() {
+        match compare::predict::fitted_on_runs(&inputs, args.motor) {
+            Ok(m) => m,
+            Err(why) => {
+                eprintln!("no predictions: {why}");
+                Vec::new()
+            }
+        }
+    } else {
+        Vec::new()
+    };
+    let c = compare::compare_predicted(&inputs, &kept_align, &args.align, args.motor, &models);
     if let Some(path) = &args.csv {
-        let traces = compare::export::aligned(&inputs, &c.runs, args.motor);
+        let traces = compare::export::aligned_predicted(&inputs, &c.runs, args.motor, &models);
         let mut f = std::io::BufWriter::new(
             std::fs::File::create(path).with_context(|| format!("creating {}", path.display()))?,
         );
@@ -90,27 +101,29 @@ fn print_json(c: &Comparison, unreadable: &[(String, String)]) -> anyhow::Result
 fn print_table(c: &Comparison) {
     println!("Aligned at {} of motor {}.", c.align.spec, c.align.motor);
     println!("run  t0 s     from → to rad/s   rise s  over %  settle s  steady err   IAE    peak cmd V  file");
+    let mut models = Vec::new();
     for r in &c.runs {
         let Some(m) = &r.metrics else {
             let why = r.missing.as_deref().unwrap_or("no step measured after the alignment point");
             println!("{:<3}  {:>7}  {why}  {}", r.label, opt(r.t0_s, 2), r.file);
             continue;
         };
-        println!(
-            "{:<3}  {:>7.2}  {:>6.2} → {:<6.2}  {:>7}  {:>6}  {:>8}  {:>10}  {:>6.3}  {:>10}  {}{}",
-            r.label,
-            r.t0_s.unwrap_or(f64::NAN),
-            m.from_rad_s,
-            m.to_rad_s,
-            opt(m.rise_s, 3),
-            opt(m.overshoot_percent, 1),
-            if m.settled { opt(m.settling_s, 3) } else { "never".to_owned() },
-            opt(m.steady_error_rad_s, 3),
-            m.iae,
-            opt(m.peak_command_v, 1),
-            r.file,
-            r.align.as_ref().map(|a| format!(" @{a}")).unwrap_or_default(),
-        );
+        let own = r.align.as_ref().map(|a| format!(" @{a}")).unwrap_or_default();
+        println!("{:<3}  {:>7.2}  {}  {}{own}", r.label, r.t0_s.unwrap_or(f64::NAN), metric_cells(m), r.file);
+        if let Some(p) = &r.prediction {
+            println!("{:<3}  {:>7}  {}  predicted", format!("{}'", r.label), "", metric_cells(p));
+        } else if let Some(why) = &r.prediction_missing {
+            println!("{:<3}  {:>7}  not predicted: {why}", format!("{}'", r.label), "");
+        }
+        if let Some(pm) = &r.prediction_model {
+            let said = format!("{} fitted on {}", pm.model, pm.fitted_on);
+            if !models.contains(&said) {
+                models.push(said);
+            }
+        }
+    }
+    for said in &models {
+        println!("Predicted (rows marked ') by {said}.");
     }
     let Some(first) = c.differences.first() else {
         println!("No differences: fewer than two runs have a step measured at the alignment.");
@@ -121,6 +134,21 @@ fn print_table(c: &Comparison) {
         let digits = metric_digits(d.metric);
         println!("  {}  {:<19} {:+.digits$}  {}", d.run, d.metric, d.value, interval(&d.interval, digits));
     }
+}
+
+/// One step's metrics as the table's columns, from `from → to` to the peak command.
+fn metric_cells(m: &station::recorded::StepMetrics) -> String {
+    format!(
+        "{:>6.2} → {:<6.2}  {:>7}  {:>6}  {:>8}  {:>10}  {:>6.3}  {:>10}",
+        m.from_rad_s,
+        m.to_rad_s,
+        opt(m.rise_s, 3),
+        opt(m.overshoot_percent, 1),
+        if m.settled { opt(m.settling_s, 3) } else { "never".to_owned() },
+        opt(m.steady_error_rad_s, 3),
+        m.iae,
+        opt(m.peak_command_v, 1),
+    )
 }
 
 #[cfg(test)]

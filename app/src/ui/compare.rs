@@ -9,6 +9,7 @@ use egui_plot::{Legend, Line, LineStyle, Plot, PlotPoints, VLine};
 use protocol::Wheel;
 use station::compare::job::{Drawn, Outcome};
 use station::compare::{Align, ComparedRun, MAX_RUNS, label};
+use station::recorded::StepMetrics;
 use station::session::CompareRun;
 use station::store::{decimate_columns, plan};
 
@@ -51,7 +52,8 @@ pub struct CompareForm {
 /// What decimated points depend on: the comparison, the x range and the plot's width.
 type DrawnKey = (u64, u64, u64, u32);
 /// One run's decimated speed, reference and voltage.
-type RunPoints = [Vec<[f64; 2]>; 3];
+/// Speed, reference, voltage and the predicted speed (empty without a prediction).
+type RunPoints = [Vec<[f64; 2]>; 4];
 
 impl Default for CompareForm {
     fn default() -> Self {
@@ -232,7 +234,10 @@ fn decimated(traces: &[Drawn], width: f32, range: (f64, f64)) -> Vec<RunPoints> 
         .iter()
         .map(|d| {
             let plan = plan(width, &d.t_rel_s, range);
-            [&d.speed_rad_s, &d.reference_rad_s, &d.voltage_v].map(|t| decimate_columns(&d.t_rel_s, t, &plan))
+            let [a, b, c] =
+                [&d.speed_rad_s, &d.reference_rad_s, &d.voltage_v].map(|t| decimate_columns(&d.t_rel_s, t, &plan));
+            let predicted = d.predicted_speed_rad_s.as_ref().map(|t| decimate_columns(&d.t_rel_s, t, &plan));
+            [a, b, c, predicted.unwrap_or_default()]
         })
         .collect()
 }
@@ -270,7 +275,7 @@ fn outcome_ui(ui: &mut Ui, o: &Outcome, form: &mut CompareForm) {
             p.set_plot_bounds_x(range.0..=range.1);
         }
         p.vline(VLine::new("alignment point", 0.0).color(Color32::from_gray(140)));
-        for (d, [speed, reference, _]) in o.traces.iter().zip(points) {
+        for (d, [speed, reference, _, predicted]) in o.traces.iter().zip(points) {
             let col = colour(d);
             p.line(Line::new(format!("{} speed", d.label), PlotPoints::from(speed.clone())).color(col).width(1.5));
             p.line(
@@ -278,6 +283,13 @@ fn outcome_ui(ui: &mut Ui, o: &Outcome, form: &mut CompareForm) {
                     .color(col.gamma_multiply(0.7))
                     .style(LineStyle::Dashed { length: 6.0 }),
             );
+            if !predicted.is_empty() {
+                p.line(
+                    Line::new(format!("{} predicted", d.label), PlotPoints::from(predicted.clone()))
+                        .color(col)
+                        .style(LineStyle::dotted_dense()),
+                );
+            }
         }
     });
     let b = shown.transform.bounds();
@@ -287,13 +299,49 @@ fn outcome_ui(ui: &mut Ui, o: &Outcome, form: &mut CompareForm) {
             if refit {
                 p.set_plot_bounds_x(range.0..=range.1);
             }
-            for (d, [_, _, voltage]) in o.traces.iter().zip(points) {
+            for (d, [_, _, voltage, _]) in o.traces.iter().zip(points) {
                 p.line(Line::new(format!("{} voltage", d.label), PlotPoints::from(voltage.clone())).color(colour(d)));
             }
         });
     }
+    ui.small(prediction_sentence(c));
     metrics_ui(ui, &c.runs, o.request.motor.index());
     differences_ui(ui, c);
+}
+
+/// Where the dotted predictions and the ′ rows come from, or how to get them.
+fn prediction_sentence(c: &station::compare::Comparison) -> String {
+    match c.runs.iter().find_map(|r| r.prediction_model.as_ref()) {
+        Some(pm) => format!(
+            "Dotted, and the rows marked ': each run as {} fitted on {} predicts it, driven as the run was (its gains, \
+             anti-windup and references; an open-loop run's voltages), measured at the same point.",
+            pm.model, pm.fitted_on
+        ),
+        None => {
+            "Analyse the runs (Analyse these together), then Compare again, to see each run's prediction beside it."
+                .to_owned()
+        }
+    }
+}
+
+/// One step's metrics as the table's cells, from `from` to the peak command.
+fn metric_cells(ui: &mut Ui, m: &StepMetrics) {
+    ui.label(format!("{:.2}", m.from_rad_s));
+    ui.label(format!("{:.2}", m.to_rad_s));
+    ui.label(words::value(m.rise_s, 3));
+    ui.label(words::value(m.overshoot_percent, 1));
+    ui.label(if m.settled { words::value(m.settling_s, 3) } else { "never".into() });
+    ui.label(words::value(m.steady_error_rad_s, 3));
+    ui.label(format!("{:.3}", m.iae));
+    ui.label(words::value(m.peak_command_v, 1));
+}
+
+/// A row's message in place of its eight metric cells.
+fn missing_cells(ui: &mut Ui, why: &str) {
+    ui.label(why);
+    for _ in 0..7 {
+        ui.label("");
+    }
 }
 
 /// Each run's step metrics, side by side (what `groundstation steps` measures at its point).
@@ -312,25 +360,22 @@ fn metrics_ui(ui: &mut Ui, runs: &[ComparedRun], m: usize) {
             ui.label(RichText::new(&r.label).strong().color(RUN_COLOURS[i % MAX_RUNS])).on_hover_text(&r.file);
             ui.label(words::value(r.t0_s, 2));
             match &r.metrics {
-                Some(m) => {
-                    ui.label(format!("{:.2}", m.from_rad_s));
-                    ui.label(format!("{:.2}", m.to_rad_s));
-                    ui.label(words::value(m.rise_s, 3));
-                    ui.label(words::value(m.overshoot_percent, 1));
-                    ui.label(if m.settled { words::value(m.settling_s, 3) } else { "never".into() });
-                    ui.label(words::value(m.steady_error_rad_s, 3));
-                    ui.label(format!("{:.3}", m.iae));
-                    ui.label(words::value(m.peak_command_v, 1));
-                }
-                None => {
-                    let why = r.missing.as_deref().unwrap_or("no step measured after the alignment point");
-                    ui.label(why);
-                    for _ in 0..7 {
-                        ui.label("");
-                    }
-                }
+                Some(m) => metric_cells(ui, m),
+                None => missing_cells(ui, r.missing.as_deref().unwrap_or("no step measured after the alignment point")),
             }
             ui.label(gains(r, m));
+            ui.end_row();
+            if r.prediction.is_none() && r.prediction_missing.is_none() {
+                continue;
+            }
+            ui.label(RichText::new(format!("{}'", r.label)).color(RUN_COLOURS[i % MAX_RUNS]))
+                .on_hover_text("the model's prediction of this run");
+            ui.label("");
+            match (&r.prediction, &r.prediction_missing) {
+                (Some(p), _) => metric_cells(ui, p),
+                (None, why) => missing_cells(ui, &format!("not predicted: {}", why.as_deref().unwrap_or("no step"))),
+            }
+            ui.label("predicted");
             ui.end_row();
         }
     });

@@ -112,7 +112,38 @@ fn two_runs_ticked_in_the_dialog_are_laid_over_each_other_at_their_step() {
     assert!(iae.value > 0.0, "without anti-windup the step down from the clamp errs longer: {iae:?}");
     h.get_by_label(&format!("{:+.3}", iae.value));
     assert!(h.get_all_by_label("B − A").count() >= 3);
-    // The docs' comparison figure (docs/compare.md): anti-windup against windup, at the step.
+
+    // Analysed together, then compared again: each run beside the model's prediction of it,
+    // driven with its own anti-windup setting, and the model reproduces what windup costs.
+    h.get_by_role_and_label(Role::Button, "Analyse these together").click();
+    h.run_steps(1);
+    super::analysis::wait_for_analysis(&mut h);
+    h.get_by_role_and_label(Role::Button, "Compare").click();
+    h.run_steps(2);
+    h.get_by_role_and_label(Role::Button, "Compare runs").click();
+    h.run_steps(1);
+    wait_compared(&mut h);
+    let o = h.state().session.comparison().outcome().expect("compared");
+    let runs = &o.comparison.runs;
+    let predicted: Vec<&station::recorded::StepMetrics> =
+        runs.iter().map(|r| r.prediction.as_ref().expect("each run predicted")).collect();
+    assert!(predicted[1].iae > predicted[0].iae, "the model's windup errs longer too: {predicted:?}");
+    let (measured_b, predicted_b) = (runs[1].metrics.as_ref().unwrap(), predicted[1]);
+    assert!(
+        (measured_b.iae - predicted_b.iae).abs() < 0.5 * measured_b.iae,
+        "windup's IAE predicted: {} against {}",
+        predicted_b.iae,
+        measured_b.iae
+    );
+    assert!(o.traces.iter().all(|d| d.predicted_speed_rad_s.is_some()), "dotted lines to draw");
+    let pm = runs[0].prediction_model.as_ref().unwrap();
+    assert!(pm.fitted_on.starts_with("the last analysis"), "{pm:?}");
+    h.get_by_label_contains(&format!("each run as {} fitted on {}", pm.model, pm.fitted_on));
+    h.get_by_label("A'");
+    h.get_by_label("B'");
+    h.get_by_label(&format!("{:.3}", predicted_b.iae));
+    // The docs' comparison figure (docs/compare.md): anti-windup against windup, at the step,
+    // each beside its prediction.
     h.snapshot("compare_view");
     let _ = std::fs::remove_dir_all(dir);
 }

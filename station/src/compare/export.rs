@@ -13,22 +13,38 @@ pub struct Aligned {
     pub speed_rad_s: Vec<f64>,
     pub reference_rad_s: Vec<f64>,
     pub voltage_v: Vec<f64>,
+    /// The model's prediction of the speed, on the same samples, where one was asked for.
+    pub predicted_speed_rad_s: Option<Vec<f64>>,
 }
 
 /// The runs that have an alignment point, shifted to it.
 pub fn aligned(inputs: &[Input], runs: &[ComparedRun], motor: protocol::Wheel) -> Vec<Aligned> {
+    aligned_predicted(inputs, runs, motor, &[])
+}
+
+/// As [`aligned`], with run `i`'s speed as `models[i]` predicts it (see [`super::predict`]).
+pub fn aligned_predicted(
+    inputs: &[Input],
+    runs: &[ComparedRun],
+    motor: protocol::Wheel,
+    models: &[Option<super::predict::PredictModel>],
+) -> Vec<Aligned> {
     let m = motor.index();
     inputs
         .iter()
         .zip(runs)
-        .filter_map(|(input, run)| {
+        .enumerate()
+        .filter_map(|(i, (input, run))| {
             let t0 = run.t0_s?;
+            let model = models.get(i).and_then(Option::as_ref);
+            let predicted = model.and_then(|p| super::predict::predicted_input(input, m, &p.model).ok());
             Some(Aligned {
                 label: run.label.clone(),
                 t_rel_s: input.t_s.iter().map(|t| t - t0).collect(),
                 speed_rad_s: input.speed_rad_s[m].clone(),
                 reference_rad_s: input.reference_rad_s[m].clone(),
                 voltage_v: input.voltage_v[m].clone(),
+                predicted_speed_rad_s: predicted.map(|p| p.speed_rad_s[m].clone()),
             })
         })
         .collect()
@@ -46,8 +62,9 @@ fn at(t: &[f64], xs: &[f64], at: f64, half_dt: f64) -> Option<f64> {
 }
 
 /// Writes the aligned traces as CSV: `t_rel_s`, then per run `A speed m1 [rad/s]`,
-/// `A reference m1 [rad/s]`, `A voltage m1 [V]`, on a grid of `dt_s` over every run's span;
-/// a cell is empty where the run has no sample within half a tick.
+/// `A reference m1 [rad/s]`, `A voltage m1 [V]` (and `A predicted speed m1 [rad/s]` for a run
+/// with a prediction), on a grid of `dt_s` over every run's span; a cell is empty where the run
+/// has no sample within half a tick.
 pub fn write_csv(out: &mut impl Write, traces: &[Aligned], motor: protocol::Wheel, dt_s: f64) -> std::io::Result<()> {
     let n = motor.number();
     let mut header = vec!["t_rel_s".to_owned()];
@@ -55,6 +72,9 @@ pub fn write_csv(out: &mut impl Write, traces: &[Aligned], motor: protocol::Whee
         header.push(format!("{} speed m{n} [rad/s]", a.label));
         header.push(format!("{} reference m{n} [rad/s]", a.label));
         header.push(format!("{} voltage m{n} [V]", a.label));
+        if a.predicted_speed_rad_s.is_some() {
+            header.push(format!("{} predicted speed m{n} [rad/s]", a.label));
+        }
     }
     writeln!(out, "{}", header.join(","))?;
     let lo = traces.iter().filter_map(|a| a.t_rel_s.first().copied()).fold(f64::INFINITY, f64::min);
@@ -69,7 +89,7 @@ pub fn write_csv(out: &mut impl Write, traces: &[Aligned], motor: protocol::Whee
         let t = i as f64 * dt_s;
         let mut row = vec![format!("{t:.4}")];
         for a in traces {
-            for xs in [&a.speed_rad_s, &a.reference_rad_s, &a.voltage_v] {
+            for xs in [&a.speed_rad_s, &a.reference_rad_s, &a.voltage_v].into_iter().chain(&a.predicted_speed_rad_s) {
                 row.push(cell(at(&a.t_rel_s, xs, t, dt_s / 2.0)));
             }
         }

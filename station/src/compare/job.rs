@@ -6,8 +6,9 @@ use std::path::PathBuf;
 
 use protocol::Wheel;
 
-use super::export::{Aligned, aligned};
-use super::{Align, Comparison, MAX_RUNS, compare_each, load_inputs_with};
+use super::export::{Aligned, aligned_predicted};
+use super::predict::PredictModel;
+use super::{Align, Comparison, MAX_RUNS, compare_predicted, load_inputs_with};
 use crate::analysis::{AnalysisError, LoadOptions};
 use crate::background::Background;
 use crate::link::Waker;
@@ -23,6 +24,8 @@ pub struct Drawn {
     pub speed_rad_s: Trace,
     pub reference_rad_s: Trace,
     pub voltage_v: Trace,
+    /// The model's prediction of the speed, where the comparison had a model.
+    pub predicted_speed_rad_s: Option<Trace>,
 }
 
 impl Drawn {
@@ -42,6 +45,7 @@ impl Drawn {
             speed_rad_s: trace(&a.speed_rad_s[..n]),
             reference_rad_s: trace(&a.reference_rad_s[..n]),
             voltage_v: trace(&a.voltage_v[..n]),
+            predicted_speed_rad_s: a.predicted_speed_rad_s.as_ref().map(|p| trace(&p[..n.min(p.len())])),
         }
     }
 
@@ -58,6 +62,8 @@ pub struct Request {
     pub align: Align,
     pub motor: Wheel,
     pub options: LoadOptions,
+    /// The model every run is predicted with (the session's last analysis), if any.
+    pub model: Option<PredictModel>,
 }
 
 /// A finished comparison: the table, the traces to draw, and the files that could not be read.
@@ -93,8 +99,10 @@ pub fn run(request: Request) -> Result<Outcome, CompareError> {
         let first = loaded.failed.first().map(|(p, e)| format!("{}: {e}", p.display())).unwrap_or_default();
         return Err(CompareError::NoneReadable { given: request.files.len(), first });
     }
-    let comparison = compare_each(&loaded.ok, &[], &request.align, request.motor);
-    let traces = aligned(&loaded.ok, &comparison.runs, request.motor).iter().map(Drawn::of).collect();
+    let models = vec![request.model.clone(); loaded.ok.len()];
+    let comparison = compare_predicted(&loaded.ok, &[], &request.align, request.motor, &models);
+    let traces =
+        aligned_predicted(&loaded.ok, &comparison.runs, request.motor, &models).iter().map(Drawn::of).collect();
     Ok(Outcome { request, comparison, traces, unreadable: loaded.failed })
 }
 
@@ -143,6 +151,7 @@ mod tests {
             speed_rad_s: w.clone(),
             reference_rad_s: vec![1.0; n],
             voltage_v: w.iter().map(|x| x / 2.0).collect(),
+            predicted_speed_rad_s: None,
         };
         let d = Drawn::of(&a);
         assert_eq!(d.speed_rad_s.len(), n);
@@ -163,6 +172,7 @@ mod tests {
             align: Align::Step { index: 1 },
             motor: Wheel::Left,
             options: LoadOptions::default(),
+            model: None,
         };
         assert_eq!(Job::start(request(0), waker.clone()).unwrap_err(), CompareError::NoRuns);
         assert_eq!(Job::start(request(9), waker).unwrap_err(), CompareError::TooMany { given: 9 });

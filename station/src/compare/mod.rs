@@ -18,6 +18,7 @@ pub mod align;
 pub mod bounds;
 pub mod export;
 pub mod job;
+pub mod predict;
 pub mod trigger;
 
 use std::path::{Path, PathBuf};
@@ -170,6 +171,14 @@ pub struct Comparison {
     pub differences: Vec<Difference>,
 }
 
+/// The prediction's model, as the JSON says it.
+#[derive(Debug, Clone, Serialize)]
+pub struct PredictionModelJson {
+    /// `foptd + dead_zone + …`
+    pub model: String,
+    pub fitted_on: String,
+}
+
 /// How the runs were aligned, as the JSON says it.
 #[derive(Debug, Clone, Serialize)]
 pub struct AlignJson {
@@ -204,6 +213,15 @@ pub struct ComparedRun {
     pub metrics: Option<StepMetrics>,
     /// Where each metric truly lies, given the encoder and the noise (see [`bounds`]).
     pub intervals: Option<MetricIntervals>,
+    /// The same metrics on the model's prediction of this run (see [`predict`]), measured at
+    /// the same point; `None` without a model, or with `prediction_missing` saying why.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub prediction: Option<StepMetrics>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub prediction_missing: Option<String>,
+    /// The model the prediction comes from, and what it was fitted on.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub prediction_model: Option<PredictionModelJson>,
     /// The gains the run reports (kp, ki per motor; anti-windup).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub gains: Option<GainsJson>,
@@ -243,13 +261,28 @@ pub fn compare(inputs: &[Input], align: &Align, motor: Wheel) -> Comparison {
 /// As [`compare`], with run `i` aligned at `own[i]` where given (two parts of one run: the
 /// same file at `step:1` and `step:2`).
 pub fn compare_each(inputs: &[Input], own: &[Option<Align>], align: &Align, motor: Wheel) -> Comparison {
+    compare_predicted(inputs, own, align, motor, &[])
+}
+
+/// As [`compare_each`], with run `i`'s prediction by `models[i]` measured beside it (no
+/// prediction where `models` has none for it).
+pub fn compare_predicted(
+    inputs: &[Input],
+    own: &[Option<Align>],
+    align: &Align,
+    motor: Wheel,
+    models: &[Option<predict::PredictModel>],
+) -> Comparison {
     let m = motor.index();
     let runs: Vec<ComparedRun> = inputs
         .iter()
         .enumerate()
         .map(|(i, input)| {
             let a = own.get(i).and_then(Option::as_ref);
-            let mut run = compared(i, input, a.unwrap_or(align), m);
+            let model = models.get(i).and_then(Option::as_ref);
+            let mut run = compared(i, input, a.unwrap_or(align), m, model.map(|p| &p.model));
+            run.prediction_model =
+                model.map(|p| PredictionModelJson { model: p.name(), fitted_on: p.fitted_on.clone() });
             run.align = a.map(ToString::to_string);
             run
         })
@@ -265,7 +298,7 @@ pub fn compare_each(inputs: &[Input], own: &[Option<Align>], align: &Align, moto
     Comparison { align: AlignJson { kind, index, motor: motor.number(), spec: align.to_string() }, runs, differences }
 }
 
-fn compared(i: usize, input: &Input, align: &Align, m: usize) -> ComparedRun {
+fn compared(i: usize, input: &Input, align: &Align, m: usize, model: Option<&ident::MotorModel>) -> ComparedRun {
     let mut run = ComparedRun {
         file: input.file.display().to_string(),
         label: label(i),
@@ -275,6 +308,9 @@ fn compared(i: usize, input: &Input, align: &Align, m: usize) -> ComparedRun {
         missing: None,
         metrics: None,
         intervals: None,
+        prediction: None,
+        prediction_missing: None,
+        prediction_model: None,
         gains: input.gains.map(|(kp, ki, anti_windup)| GainsJson { kp, ki, anti_windup }),
         note: input.note.clone(),
     };
@@ -296,19 +332,32 @@ fn compared(i: usize, input: &Input, align: &Align, m: usize) -> ComparedRun {
         Anchor::SegmentStart { .. } => "experiment segment's start (measured on its first step)",
     });
     let kp = input.gains.map(|(kp, _, _)| f64::from(kp[m]));
-    let measured = match anchor {
-        Anchor::VoltageStep { k } => open_loop_step(input, m, k),
-        Anchor::SegmentStart { k } if !align::has_reference(&input.reference_rad_s[m]) => {
-            first_level_change(&input.voltage_v[m], k).and_then(|k0| open_loop_step(input, m, k0))
+    if let Some(model) = model {
+        match predict::predicted_input(input, m, model) {
+            Ok(p) => match measure(&p, m, anchor, t0) {
+                Some((metrics, _, _)) => run.prediction = Some(metrics),
+                None => run.prediction_missing = Some("the model's run shows no step at this point".into()),
+            },
+            Err(why) => run.prediction_missing = Some(why.to_string()),
         }
-        _ => closed_loop_step(input, m, t0),
-    };
-    if let Some((metrics, k0, k1)) = measured {
+    }
+    if let Some((metrics, k0, k1)) = measure(input, m, anchor, t0) {
         let span = bounds::StepSpan { t_s: &input.t_s, speed_rad_s: &input.speed_rad_s[m], k0, k1, kp };
         run.intervals = Some(bounds::intervals(&metrics, &span));
         run.metrics = Some(metrics);
     }
     run
+}
+
+/// The step measured from the alignment point, with its span.
+fn measure(input: &Input, m: usize, anchor: Anchor, t0: f64) -> Option<(StepMetrics, usize, usize)> {
+    match anchor {
+        Anchor::VoltageStep { k } => open_loop_step(input, m, k),
+        Anchor::SegmentStart { k } if !align::has_reference(&input.reference_rad_s[m]) => {
+            first_level_change(&input.voltage_v[m], k).and_then(|k0| open_loop_step(input, m, k0))
+        }
+        _ => closed_loop_step(input, m, t0),
+    }
 }
 
 /// The step `steps` measures at or after `t0` (reference changes), with its span.

@@ -314,3 +314,52 @@ fn a_recordings_gain_changes_are_read_back_per_motor() {
     assert!((at[0] - t_change).abs() < 0.011, "{at:?} against {t_change}");
     let _ = std::fs::remove_file(path);
 }
+
+/// The generator's own motor as the identification names it.
+fn generator_model(p: &model::MotorParams) -> ident::MotorModel {
+    let mut m = ident::MotorModel::foptd(p.gain_rad_s_per_v, p.time_constant_s, p.delay_s);
+    m.breakaway_v = p.breakaway_v;
+    m.max_speed_rad_s = p.max_speed_rad_s;
+    m.ceiling_sharpness = p.ceiling_sharpness;
+    m.second_pole_s = p.second_pole_s;
+    m.reverse_gain_ratio = p.reverse_gain_ratio;
+    m.ripple = (p.ripple_amplitude_rad_s > 0.0)
+        .then(|| ident::Ripple { order: f64::from(p.ripple_order), amplitude_rad_s: p.ripple_amplitude_rad_s });
+    m
+}
+
+/// With the model that made the runs, each run's prediction (its own gains and anti-windup,
+/// its own references) measures as the run does: windup's overshoot and wound-up command are
+/// predicted, anti-windup's absence of both too; a run whose gains are not recorded is named.
+#[test]
+fn the_generators_own_model_predicts_each_runs_metrics() {
+    let lab = RobotConfig::lab(0);
+    let pm = predict::PredictModel {
+        model: generator_model(&lab.motors[0]),
+        terms: vec!["dead_zone", "saturation", "speed_ripple"],
+        fitted_on: "the generator".into(),
+    };
+    let mut close = [0usize; 2];
+    for seed in 0..10u64 {
+        let (a, _) = closed_loop(500 + seed, 1.0, 11.0, 3.98, 10.0, true);
+        let (b, _) = closed_loop(600 + seed, 1.0, 11.0, 3.98, 10.0, false);
+        let c = compare_predicted(&[a, b], &[], &step1(), Wheel::Left, &[Some(pm.clone()), Some(pm.clone())]);
+        for (i, run) in c.runs.iter().enumerate() {
+            let (m, p) = (run.metrics.as_ref().unwrap(), run.prediction.as_ref().unwrap());
+            let (mo, po) = (m.overshoot_percent.unwrap_or(0.0), p.overshoot_percent.unwrap_or(0.0));
+            let (mc, pc) = (m.peak_command_v.unwrap(), p.peak_command_v.unwrap());
+            println!("seed {seed} run {i}: overshoot {mo:.1} vs {po:.1} %, peak command {mc:.1} vs {pc:.1} V");
+            let (mr, pr) = (m.rise_s.unwrap(), p.rise_s.unwrap());
+            if (mo - po).abs() <= 5.0 && (mc - pc).abs() <= 0.15 * mc.abs().max(6.0) && (mr - pr).abs() <= 0.05 {
+                close[i] += 1;
+            }
+        }
+        assert_eq!(c.runs[1].prediction_model.as_ref().unwrap().model, "foptd + dead_zone + saturation + speed_ripple");
+    }
+    assert!(close[0] >= 9 && close[1] >= 9, "{close:?}");
+    let (mut no_gains, _) = closed_loop(7, 1.0, 8.0, 3.98, 10.0, true);
+    no_gains.gains = None;
+    let c = compare_predicted(&[no_gains], &[], &step1(), Wheel::Left, &[Some(pm)]);
+    assert!(c.runs[0].prediction.is_none());
+    assert!(c.runs[0].prediction_missing.as_deref().unwrap().contains("not the gains"), "{:?}", c.runs[0]);
+}

@@ -9,6 +9,7 @@ use super::Session;
 use crate::analysis::LoadOptions;
 use crate::compare::Align;
 use crate::compare::job::{Job, Request};
+use crate::compare::predict::PredictModel;
 
 /// A comparison of runs: running, done, or failed.
 pub type CompareRun = super::pending::Pending<Job>;
@@ -29,11 +30,32 @@ impl Session {
     /// [`CompareRun::error`]; the previous comparison stays in view until a new one is done.
     pub fn compare_runs(&mut self, files: Vec<PathBuf>, align: Align, motor: Wheel) {
         let options = LoadOptions { mat_layout: self.mat_layout.clone(), ..LoadOptions::default() };
-        let request = Request { files, align, motor, options };
+        let request = Request { files, align, motor, options, model: self.prediction_model(motor) };
         match Job::start(request, self.waker.clone()) {
             Ok(job) => self.compare.start(job),
             Err(e) => self.compare.fail(e),
         }
+    }
+}
+
+impl Session {
+    /// The model a comparison predicts each run with: the last analysis's extended model of
+    /// `motor` (its main session's), named with what it was fitted on.
+    fn prediction_model(&self, motor: Wheel) -> Option<PredictModel> {
+        let report = &self.analysis.outcome()?.report;
+        let a = report.motors.iter().find(|a| a.motor == motor.index())?;
+        let names: Vec<&str> =
+            report.analysed.iter().filter_map(|&i| report.runs.get(i)).map(|r| r.name.as_str()).collect();
+        let shown = match names.as_slice() {
+            [one] => (*one).to_owned(),
+            [first, rest @ ..] => format!("{first} and {} more", rest.len()),
+            [] => "no run".to_owned(),
+        };
+        Some(PredictModel {
+            model: a.extended.clone(),
+            terms: a.terms.iter().map(|t| t.name()).collect(),
+            fitted_on: format!("the last analysis ({shown})"),
+        })
     }
 }
 

@@ -133,6 +133,25 @@ fn runs_align_at_their_step_and_the_table_is_what_steps_measures() {
     let v: Value = serde_json::from_slice(&ok(&out).stdout).unwrap();
     assert_eq!(v["runs"][1]["align"], "step:2");
     assert_eq!(v["runs"][1]["metrics"]["from_rad_s"], 4.0, "{v}");
+
+    // Each run beside its prediction: the model fitted on these runs, driven with each run's
+    // own gains; the CSV export keeps no gains, so its run is named with why it has none.
+    let (code, v, stderr) = compare_json(&["--predict"], &[&fitted, &b]);
+    assert_eq!(code, Some(0), "{stderr}");
+    let runs = v["runs"].as_array().unwrap();
+    let (m, p) = (&runs[0]["metrics"], &runs[0]["prediction"]);
+    assert!(p.is_object(), "{v}");
+    let (mr, pr) = (m["rise_s"].as_f64().unwrap(), p["rise_s"].as_f64().unwrap());
+    assert!((mr - pr).abs() <= 0.05, "the fitted first-order robot's rise predicted: {pr} against {mr}");
+    assert!(runs[0]["prediction_model"]["fitted_on"].as_str().unwrap().contains("in-sample"), "{v}");
+    assert!(runs[1]["prediction"].is_null());
+    assert!(runs[1]["prediction_missing"].as_str().unwrap().contains("not the gains"), "{v}");
+    let csv = d.join("predicted.csv");
+    let out = station().arg("compare").args([&fitted, &b]).arg("--predict").arg("--csv").arg(&csv).output().unwrap();
+    let text = String::from_utf8_lossy(&ok(&out).stdout).into_owned();
+    assert!(text.contains("\nA'") && text.contains("predicted") && text.contains("not predicted"), "{text}");
+    let header = std::fs::read_to_string(&csv).unwrap().lines().next().unwrap().to_owned();
+    assert!(header.contains("A predicted speed m1 [rad/s]") && !header.contains("B predicted"), "{header}");
     let _ = std::fs::remove_dir_all(d);
 }
 
