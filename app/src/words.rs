@@ -61,7 +61,11 @@ pub fn interval(i: &station::compare::Interval, digits: usize) -> String {
 /// The decimals a comparison's metric is said to: percent and volts to one, seconds and
 /// rad/s to three.
 pub fn metric_digits(metric: &str) -> usize {
-    if metric == "overshoot_percent" || metric == "peak_command_v" { 1 } else { 3 }
+    match metric {
+        "overshoot_percent" | "peak_command_v" => 1,
+        "mean_speed_m_s" => 4,
+        _ => 3,
+    }
 }
 
 /// A comparison's metric as a reader says it: "steady error [rad/s]" for `steady_error_rad_s`.
@@ -73,6 +77,8 @@ pub fn metric_name(metric: &str) -> &str {
         "steady_error_rad_s" => "steady error [rad/s]",
         "iae" => "IAE [rad]",
         "peak_command_v" => "peak command [V]",
+        "lap_time_s" => "lap time [s]",
+        "mean_speed_m_s" => "mean speed [m/s]",
         other => other,
     }
 }

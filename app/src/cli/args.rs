@@ -423,8 +423,9 @@ pub struct CompareArgs {
     /// references the voltage leaving rest), trigger:TRACE>VALUE or trigger:TRACE<VALUE (the
     /// first crossing of speed, reference, voltage or command), offset:S (a shift by hand),
     /// gain[:N] (the N-th confirmed gain change, measured on the step after it),
-    /// segment:NAME (the start of an experiment's segment, as `segment:ramp reverse`).
-    #[arg(long, value_name = "step[:N]|trigger:TRACE>VALUE|offset:S|gain[:N]|segment:NAME", default_value = "step", value_parser = super::values::parse_align)]
+    /// segment:NAME (the start of an experiment's segment, as `segment:ramp reverse`), lap[:N]
+    /// (the N-th lap's start, as `laps` finds it; the traces laid on the distance from it).
+    #[arg(long, value_name = "step[:N]|trigger:TRACE>VALUE|offset:S|gain[:N]|segment:NAME|lap[:N]", default_value = "step", value_parser = super::values::parse_align)]
     pub align: station::compare::Align,
     /// Which motor: 1 (left) or 2 (right).
     #[arg(long, default_value = "1", value_name = "1|2", value_parser = super::values::parse_wheel)]

@@ -100,6 +100,10 @@ fn print_json(c: &Comparison, unreadable: &[(String, String)]) -> anyhow::Result
 
 fn print_table(c: &Comparison) {
     println!("Aligned at {} of motor {}.", c.align.spec, c.align.motor);
+    if c.align.kind == "lap" {
+        print_laps(c);
+        return;
+    }
     println!("run  t0 s     from → to rad/s   rise s  over %  settle s  steady err   IAE    peak cmd V  file");
     let mut models = Vec::new();
     for r in &c.runs {
@@ -125,8 +129,31 @@ fn print_table(c: &Comparison) {
     for said in &models {
         println!("Predicted (rows marked ') by {said}.");
     }
+    print_differences(c, "a step measured at the alignment");
+}
+
+/// Each run's lap at the alignment: `laps`' figures side by side, and the differences.
+fn print_laps(c: &Comparison) {
+    println!("run  lap  start s   time s (interval)        mean speed m/s (interval)   ω̄ rad/s  distance m  file");
+    for r in &c.runs {
+        let Some(l) = &r.lap else {
+            let why = r.missing.as_deref().unwrap_or("no lap there");
+            println!("{:<3}  {why}  {}", r.label, r.file);
+            continue;
+        };
+        let [t0, t1] = l.time_interval_s;
+        let [v0, v1] = l.mean_speed_interval_m_s;
+        println!(
+            "{:<3}  {:>3}  {:>7.2}  {:>7.2} ({t0:.2} … {t1:.2})  {:>9.4} ({v0:.4} … {v1:.4})  {:>7.2}  {:>10.3}  {}",
+            r.label, l.lap, l.start_s, l.time_s, l.mean_speed_m_s, l.mean_wheel_speed_rad_s, l.distance_m, r.file
+        );
+    }
+    print_differences(c, "a lap at the alignment");
+}
+
+fn print_differences(c: &Comparison, what: &str) {
     let Some(first) = c.differences.first() else {
-        println!("No differences: fewer than two runs have a step measured at the alignment.");
+        println!("No differences: fewer than two runs have {what}.");
         return;
     };
     println!("Differences from {} ({DIFFERENCE_CAVEAT}):", first.against);

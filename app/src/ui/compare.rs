@@ -162,7 +162,7 @@ fn request_ui(ui: &mut Ui, form: &mut CompareForm, running: bool) -> Option<Inte
         ui.add(egui::TextEdit::singleline(&mut form.align).desired_width(140.0)).labelled_by(label).on_hover_text(
             "step:N (the N-th reference change; the start of motion where none are recorded), \
              trigger:speed>5 or trigger:voltage<1, offset:1.5, gain:N (the N-th gain change), \
-             segment:ramp reverse (an experiment segment's start)",
+             segment:ramp reverse (an experiment segment's start), lap:N (a lap's start, on the distance from it)",
         );
         let motor = ui.label("motor").id;
         egui::ComboBox::from_id_salt("compare_motor")
@@ -244,14 +244,20 @@ fn decimated(traces: &[Drawn], width: f32, range: (f64, f64)) -> Vec<RunPoints> 
 
 fn outcome_ui(ui: &mut Ui, o: &Outcome, form: &mut CompareForm) {
     let c = &o.comparison;
-    ui.label(format!(
-        "Aligned at {} of motor {}: t = 0 is each run's own alignment point.",
-        c.align.spec, c.align.motor
-    ));
+    ui.label(if c.align.axis == "distance_m" {
+        format!("Aligned at {} (motor {} shown): 0 m is each run's own lap start.", c.align.spec, c.align.motor)
+    } else {
+        format!("Aligned at {} of motor {}: t = 0 is each run's own alignment point.", c.align.spec, c.align.motor)
+    });
     for (p, e) in &o.unreadable {
         ui.colored_label(Color32::from_rgb(200, 60, 60), format!("{}: not compared: {e}", file_name(p)));
     }
     let n = o.request.motor.number();
+    let x_name = if c.align.axis == "distance_m" {
+        "distance from the lap's start [m]"
+    } else {
+        "time from the alignment point [s]"
+    };
     let refit = form.x_range.is_none();
     let range = *form.x_range.get_or_insert_with(|| first_view(&o.traces));
     let width = ui.available_width();
@@ -262,7 +268,7 @@ fn outcome_ui(ui: &mut Ui, o: &Outcome, form: &mut CompareForm) {
     let points: &[RunPoints] = form.drawn.as_ref().map_or(&[], |(_, p)| p);
     let plot = |id: &str, y: &str, h: f32| {
         let p = Plot::new(id).height(h).legend(Legend::default()).allow_scroll(false);
-        let p = super::axes::with_axes(p, "time from the alignment point [s]", y);
+        let p = super::axes::with_axes(p, x_name, y);
         let p = p.link_axis(egui::Id::unique("compare_x"), egui::Vec2b::new(true, false));
         if refit { p.reset() } else { p }
     };
@@ -304,8 +310,12 @@ fn outcome_ui(ui: &mut Ui, o: &Outcome, form: &mut CompareForm) {
             }
         });
     }
-    ui.small(prediction_sentence(c));
-    metrics_ui(ui, &c.runs, o.request.motor.index());
+    if c.align.kind == "lap" {
+        laps_ui(ui, &c.runs);
+    } else {
+        ui.small(prediction_sentence(c));
+        metrics_ui(ui, &c.runs, o.request.motor.index());
+    }
     differences_ui(ui, c);
 }
 
@@ -376,6 +386,41 @@ fn metrics_ui(ui: &mut Ui, runs: &[ComparedRun], m: usize) {
                 (None, why) => missing_cells(ui, &format!("not predicted: {}", why.as_deref().unwrap_or("no step"))),
             }
             ui.label("predicted");
+            ui.end_row();
+        }
+    });
+}
+
+/// Each run's lap at the alignment point, side by side (what `groundstation laps` finds).
+fn laps_ui(ui: &mut Ui, runs: &[ComparedRun]) {
+    ui.label(RichText::new("The lap at the alignment point").strong());
+    egui::Grid::new("compare_laps").striped(true).show(ui, |ui| {
+        for h in ["run", "lap", "start s", "time s", "mean speed m/s", "mean wheel speed rad/s", "distance m", "found"]
+        {
+            ui.label(RichText::new(h).strong());
+        }
+        ui.end_row();
+        for (i, r) in runs.iter().enumerate() {
+            ui.label(RichText::new(&r.label).strong().color(RUN_COLOURS[i % MAX_RUNS])).on_hover_text(&r.file);
+            match &r.lap {
+                Some(l) => {
+                    let [t0, t1] = l.time_interval_s;
+                    let [v0, v1] = l.mean_speed_interval_m_s;
+                    ui.label(l.lap.to_string());
+                    ui.label(format!("{:.2}", l.start_s));
+                    ui.label(format!("{:.2}", l.time_s)).on_hover_text(format!("{t0:.2} … {t1:.2}"));
+                    ui.label(format!("{:.4}", l.mean_speed_m_s)).on_hover_text(format!("{v0:.4} … {v1:.4}"));
+                    ui.label(format!("{:.2}", l.mean_wheel_speed_rad_s));
+                    ui.label(format!("{:.3}", l.distance_m));
+                    ui.label(l.source.describe());
+                }
+                None => {
+                    ui.label(r.missing.as_deref().unwrap_or("no lap there"));
+                    for _ in 0..6 {
+                        ui.label("");
+                    }
+                }
+            }
             ui.end_row();
         }
     });

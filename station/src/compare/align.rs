@@ -24,6 +24,9 @@ pub enum Align {
     /// The start of the experiment segment named `name` (case aside; a part of a name that
     /// only one segment holds will do): `ramp reverse`, `staircase forward`.
     Segment { name: String },
+    /// The start of the `index`-th lap (1-based), found as `laps` finds them; the runs are laid
+    /// over each other on the distance from it.
+    Lap { index: usize },
 }
 
 /// A trace a trigger watches, on the compared motor.
@@ -52,15 +55,10 @@ impl TraceName {
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
 pub enum AlignError {
     #[error(
-        "{given:?} is not an alignment: expected step[:N], trigger:TRACE>VALUE (or <), offset:S, gain[:N] or segment:NAME, \
-         with TRACE one of speed, reference, voltage, command"
+        "{given:?} is not an alignment: expected step[:N], trigger:TRACE>VALUE (or <), offset:S, gain[:N], segment:NAME \
+         or lap[:N], with TRACE one of speed, reference, voltage, command"
     )]
     Unknown { given: String },
-    #[error(
-        "{given:?}: {kind} alignment is not available yet; use step[:N], trigger:TRACE>VALUE, offset:S, gain[:N] or \
-         segment:NAME"
-    )]
-    NotYet { given: String, kind: &'static str },
     #[error("{given:?}: {why}")]
     Bad { given: String, why: String },
 }
@@ -71,15 +69,19 @@ impl std::str::FromStr for Align {
         let bad = |why: &str| AlignError::Bad { given: given.to_owned(), why: why.to_owned() };
         let (kind, arg) = given.split_once(':').map_or((given, None), |(k, a)| (k, Some(a)));
         match kind.trim().to_ascii_lowercase().as_str() {
-            k @ ("step" | "gain") => {
+            k @ ("step" | "gain" | "lap") => {
                 let index = match arg {
                     None => 1,
                     Some(a) => a.trim().parse::<usize>().map_err(|_| bad("N must be a whole number from 1"))?,
                 };
-                if index == 0 {
-                    return Err(bad(if k == "step" { "steps count from 1" } else { "gain changes count from 1" }));
+                match (k, index) {
+                    ("step", 0) => Err(bad("steps count from 1")),
+                    ("gain", 0) => Err(bad("gain changes count from 1")),
+                    (_, 0) => Err(bad("laps count from 1")),
+                    ("step", _) => Ok(Align::Step { index }),
+                    ("gain", _) => Ok(Align::Gain { index }),
+                    _ => Ok(Align::Lap { index }),
                 }
-                Ok(if k == "step" { Align::Step { index } } else { Align::Gain { index } })
             }
             "offset" => {
                 let s = arg.ok_or_else(|| bad("offset needs its shift in seconds, as offset:1.5"))?;
@@ -112,7 +114,6 @@ impl std::str::FromStr for Align {
                 let name = name.ok_or_else(|| bad("segment needs a segment's name, as segment:ramp reverse"))?;
                 Ok(Align::Segment { name: name.to_owned() })
             }
-            "lap" => Err(AlignError::NotYet { given: given.to_owned(), kind: "lap" }),
             _ => Err(AlignError::Unknown { given: given.to_owned() }),
         }
     }
@@ -128,6 +129,7 @@ impl std::fmt::Display for Align {
             Align::Offset { offset_s } => write!(f, "offset:{offset_s}"),
             Align::Gain { index } => write!(f, "gain:{index}"),
             Align::Segment { name } => write!(f, "segment:{name}"),
+            Align::Lap { index } => write!(f, "lap:{index}"),
         }
     }
 }
@@ -147,6 +149,8 @@ pub enum Anchor {
     GainChange { k: usize },
     /// An experiment segment's start, at sample `k`.
     SegmentStart { k: usize },
+    /// A lap's start, at sample `k`.
+    LapStart { k: usize },
 }
 
 /// Why a run has no such event: it is named and left out, the others are still compared.
@@ -177,6 +181,12 @@ pub enum NoEvent {
     NoSegment { name: String, have: String },
     #[error("{name:?} names more than one of its segments ({have}); give the whole name")]
     AmbiguousSegment { name: String, have: String },
+    #[error(
+        "it has no laps: no start line in a line byte, no lap marks (the L key), and its odometry never closes on itself"
+    )]
+    NoLaps,
+    #[error("it has {found} lap(s), not {wanted}")]
+    TooFewLaps { found: usize, wanted: usize },
     #[error("it has no samples")]
     Empty,
 }
@@ -189,7 +199,8 @@ impl Anchor {
             | Anchor::VoltageStep { k }
             | Anchor::Crossing { k }
             | Anchor::GainChange { k }
-            | Anchor::SegmentStart { k } => input.t_s[k],
+            | Anchor::SegmentStart { k }
+            | Anchor::LapStart { k } => input.t_s[k],
             Anchor::Shift { t0_s } => t0_s,
         }
     }
@@ -295,6 +306,10 @@ pub fn anchor(input: &Input, m: usize, align: &Align) -> Result<Anchor, NoEvent>
             let (_, t) = segment_named(&input.segments, name)?;
             Ok(Anchor::SegmentStart { k: sample_at(&input.t_s, t) })
         }
+        Align::Lap { index } => {
+            let lap = super::lap::lap(input, *index)?;
+            Ok(Anchor::LapStart { k: sample_at(&input.t_s, lap.start_s) })
+        }
     }
 }
 
@@ -348,7 +363,7 @@ mod tests {
             ("trigger:torque>1", "speed, reference"),
             ("trigger:speed>fast", "number"),
             ("wobble", "not an alignment"),
-            ("lap:2", "not available yet"),
+            ("lap:0", "laps count from 1"),
             ("segment", "segment's name"),
             ("segment: ", "segment's name"),
             ("gain:0", "count from 1"),
@@ -358,7 +373,8 @@ mod tests {
         }
         assert_eq!("gain".parse::<Align>(), Ok(Align::Gain { index: 1 }));
         assert_eq!("segment: Ramp reverse".parse::<Align>(), Ok(Align::Segment { name: "Ramp reverse".into() }));
-        for a in ["step:2", "trigger:command<-7", "offset:0.5", "gain:3", "segment:ramp reverse"] {
+        assert_eq!("lap".parse::<Align>(), Ok(Align::Lap { index: 1 }));
+        for a in ["step:2", "trigger:command<-7", "offset:0.5", "gain:3", "segment:ramp reverse", "lap:2"] {
             assert_eq!(a.parse::<Align>().unwrap().to_string(), a);
         }
     }

@@ -10,6 +10,9 @@ use super::{ComparedRun, Input};
 pub struct Aligned {
     pub label: String,
     pub t_rel_s: Vec<f64>,
+    /// Aligned at a lap: the distance travelled from the lap's start at each sample, m (the
+    /// axis the traces are laid along).
+    pub distance_rel_m: Option<Vec<f64>>,
     pub speed_rad_s: Vec<f64>,
     pub reference_rad_s: Vec<f64>,
     pub voltage_v: Vec<f64>,
@@ -38,9 +41,16 @@ pub fn aligned_predicted(
             let t0 = run.t0_s?;
             let model = models.get(i).and_then(Option::as_ref);
             let predicted = model.and_then(|p| super::predict::predicted_input(input, m, &p.model).ok());
+            let distance_rel_m = run.lap.as_ref().map(|_| {
+                let d = super::lap::distance_along(input);
+                let k0 = input.t_s.partition_point(|&t| t < t0).min(d.len().saturating_sub(1));
+                let d0 = d.get(k0).copied().unwrap_or(0.0);
+                d.iter().map(|x| x - d0).collect()
+            });
             Some(Aligned {
                 label: run.label.clone(),
                 t_rel_s: input.t_s.iter().map(|t| t - t0).collect(),
+                distance_rel_m,
                 speed_rad_s: input.speed_rad_s[m].clone(),
                 reference_rad_s: input.reference_rad_s[m].clone(),
                 voltage_v: input.voltage_v[m].clone(),
@@ -61,13 +71,24 @@ fn at(t: &[f64], xs: &[f64], at: f64, half_dt: f64) -> Option<f64> {
     ((t[near] - at).abs() <= half_dt && xs[near].is_finite()).then_some(xs[near])
 }
 
-/// Writes the aligned traces as CSV: `t_rel_s`, then per run `A speed m1 [rad/s]`,
+/// The grid step of a CSV laid along the distance from a lap's start, m (a few samples' travel
+/// at the lab's 0.2 m/s).
+pub const DISTANCE_STEP_M: f64 = 0.01;
+
+/// Writes the aligned traces as CSV: `t_rel_s` (`d_rel_m` for runs aligned at a lap, on a grid of
+/// [`DISTANCE_STEP_M`]), then per run `A speed m1 [rad/s]`,
 /// `A reference m1 [rad/s]`, `A voltage m1 [V]` (and `A predicted speed m1 [rad/s]` for a run
 /// with a prediction), on a grid of `dt_s` over every run's span; a cell is empty where the run
 /// has no sample within half a tick.
 pub fn write_csv(out: &mut impl Write, traces: &[Aligned], motor: protocol::Wheel, dt_s: f64) -> std::io::Result<()> {
     let n = motor.number();
-    let mut header = vec!["t_rel_s".to_owned()];
+    let by_distance = traces.iter().any(|a| a.distance_rel_m.is_some());
+    let x = |a: &'_ Aligned| -> Vec<f64> {
+        if by_distance { a.distance_rel_m.clone().unwrap_or_default() } else { a.t_rel_s.clone() }
+    };
+    let xs: Vec<Vec<f64>> = traces.iter().map(x).collect();
+    let dt_s = if by_distance { DISTANCE_STEP_M } else { dt_s };
+    let mut header = vec![if by_distance { "d_rel_m" } else { "t_rel_s" }.to_owned()];
     for a in traces {
         header.push(format!("{} speed m{n} [rad/s]", a.label));
         header.push(format!("{} reference m{n} [rad/s]", a.label));
@@ -77,8 +98,8 @@ pub fn write_csv(out: &mut impl Write, traces: &[Aligned], motor: protocol::Whee
         }
     }
     writeln!(out, "{}", header.join(","))?;
-    let lo = traces.iter().filter_map(|a| a.t_rel_s.first().copied()).fold(f64::INFINITY, f64::min);
-    let hi = traces.iter().filter_map(|a| a.t_rel_s.last().copied()).fold(f64::NEG_INFINITY, f64::max);
+    let lo = xs.iter().filter_map(|x| x.first().copied()).fold(f64::INFINITY, f64::min);
+    let hi = xs.iter().filter_map(|x| x.last().copied()).fold(f64::NEG_INFINITY, f64::max);
     if !(lo.is_finite() && hi.is_finite() && dt_s > 0.0) {
         return Ok(());
     }
@@ -88,9 +109,9 @@ pub fn write_csv(out: &mut impl Write, traces: &[Aligned], motor: protocol::Whee
     for i in first..=last {
         let t = i as f64 * dt_s;
         let mut row = vec![format!("{t:.4}")];
-        for a in traces {
-            for xs in [&a.speed_rad_s, &a.reference_rad_s, &a.voltage_v].into_iter().chain(&a.predicted_speed_rad_s) {
-                row.push(cell(at(&a.t_rel_s, xs, t, dt_s / 2.0)));
+        for (a, x) in traces.iter().zip(&xs) {
+            for ys in [&a.speed_rad_s, &a.reference_rad_s, &a.voltage_v].into_iter().chain(&a.predicted_speed_rad_s) {
+                row.push(cell(at(x, ys, t, dt_s / 2.0)));
             }
         }
         writeln!(out, "{}", row.join(","))?;

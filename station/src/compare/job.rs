@@ -20,6 +20,8 @@ use crate::store::Trace;
 #[derive(Debug, Clone)]
 pub struct Drawn {
     pub label: String,
+    /// The axis the traces are laid along: time from the alignment point (s), or for runs
+    /// aligned at a lap the distance from its start (m; see the comparison's `axis`).
     pub t_rel_s: Vec<f64>,
     pub speed_rad_s: Trace,
     pub reference_rad_s: Trace,
@@ -38,10 +40,11 @@ impl Drawn {
             }
             t
         };
-        let n = a.t_rel_s.len().min(a.speed_rad_s.len()).min(a.reference_rad_s.len()).min(a.voltage_v.len());
+        let x = a.distance_rel_m.as_ref().unwrap_or(&a.t_rel_s);
+        let n = x.len().min(a.speed_rad_s.len()).min(a.reference_rad_s.len()).min(a.voltage_v.len());
         Drawn {
             label: a.label.clone(),
-            t_rel_s: a.t_rel_s[..n].to_vec(),
+            t_rel_s: x[..n].to_vec(),
             speed_rad_s: trace(&a.speed_rad_s[..n]),
             reference_rad_s: trace(&a.reference_rad_s[..n]),
             voltage_v: trace(&a.voltage_v[..n]),
@@ -152,6 +155,7 @@ mod tests {
             reference_rad_s: vec![1.0; n],
             voltage_v: w.iter().map(|x| x / 2.0).collect(),
             predicted_speed_rad_s: None,
+            distance_rel_m: None,
         };
         let d = Drawn::of(&a);
         assert_eq!(d.speed_rad_s.len(), n);

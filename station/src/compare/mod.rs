@@ -18,6 +18,7 @@ pub mod align;
 pub mod bounds;
 pub mod export;
 pub mod job;
+pub mod lap;
 pub mod predict;
 pub mod trigger;
 
@@ -55,6 +56,10 @@ pub struct Input {
     /// The experiment segments the run entered, with their session times (the station's own
     /// recordings of an experiment).
     pub segments: Vec<(String, f64)>,
+    /// The line follower's ticks and the student's lap marks, where the run has them: what
+    /// its laps are found from.
+    pub line: crate::store::LineSeries,
+    pub lap_marks: Vec<f64>,
     pub note: Option<String>,
 }
 
@@ -71,6 +76,8 @@ impl Input {
             gains: run.gains,
             gain_changes_t_s: [Vec::new(), Vec::new()],
             segments: Vec::new(),
+            line: run.line,
+            lap_marks: run.lap_marks,
             note: run.note,
         }
     }
@@ -188,6 +195,9 @@ pub struct AlignJson {
     pub motor: u8,
     /// The alignment as given (`step:2`, `trigger:speed>5`, `offset:1.5`).
     pub spec: String,
+    /// What the traces are laid along: `time_s` from the alignment point, or `distance_m`
+    /// from a lap's start.
+    pub axis: &'static str,
 }
 
 /// One run at the alignment point.
@@ -222,6 +232,9 @@ pub struct ComparedRun {
     /// The model the prediction comes from, and what it was fitted on.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub prediction_model: Option<PredictionModelJson>,
+    /// The lap at the alignment point (`lap:N`), in place of step metrics.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub lap: Option<lap::LapJson>,
     /// The gains the run reports (kp, ki per motor; anti-windup).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub gains: Option<GainsJson>,
@@ -287,15 +300,21 @@ pub fn compare_predicted(
             run
         })
         .collect();
-    let differences = differences(&runs);
+    let differences = if matches!(align, Align::Lap { .. }) { lap::differences(&runs) } else { differences(&runs) };
     let (kind, index) = match align {
         Align::Step { index } => ("step", Some(*index)),
         Align::Trigger { .. } => ("trigger", None),
         Align::Offset { .. } => ("offset", None),
         Align::Gain { index } => ("gain", Some(*index)),
         Align::Segment { .. } => ("segment", None),
+        Align::Lap { index } => ("lap", Some(*index)),
     };
-    Comparison { align: AlignJson { kind, index, motor: motor.number(), spec: align.to_string() }, runs, differences }
+    let axis = if matches!(align, Align::Lap { .. }) { "distance_m" } else { "time_s" };
+    Comparison {
+        align: AlignJson { kind, index, motor: motor.number(), spec: align.to_string(), axis },
+        runs,
+        differences,
+    }
 }
 
 fn compared(i: usize, input: &Input, align: &Align, m: usize, model: Option<&ident::MotorModel>) -> ComparedRun {
@@ -311,6 +330,7 @@ fn compared(i: usize, input: &Input, align: &Align, m: usize, model: Option<&ide
         prediction: None,
         prediction_missing: None,
         prediction_model: None,
+        lap: None,
         gains: input.gains.map(|(kp, ki, anti_windup)| GainsJson { kp, ki, anti_windup }),
         note: input.note.clone(),
     };
@@ -330,7 +350,12 @@ fn compared(i: usize, input: &Input, align: &Align, m: usize, model: Option<&ide
         Anchor::Shift { .. } => "manual shift",
         Anchor::GainChange { .. } => "gain change (measured on the step after it)",
         Anchor::SegmentStart { .. } => "experiment segment's start (measured on its first step)",
+        Anchor::LapStart { .. } => "lap start (laid on the distance from it)",
     });
+    if let (Anchor::LapStart { .. }, Align::Lap { index }) = (anchor, align) {
+        run.lap = lap::lap(input, *index).ok();
+        return run;
+    }
     let kp = input.gains.map(|(kp, _, _)| f64::from(kp[m]));
     if let Some(model) = model {
         match predict::predicted_input(input, m, model) {

@@ -38,6 +38,8 @@ fn closed_loop_on(config: RobotConfig, step_at_s: f64, to: f32, kp: f32, ki: f32
         gains: Some(([kp; 2], [ki; 2], anti_windup)),
         gain_changes_t_s: [Vec::new(), Vec::new()],
         segments: Vec::new(),
+        line: Default::default(),
+        lap_marks: Vec::new(),
         note: None,
     };
     let mut truth = measured.clone();
@@ -161,6 +163,8 @@ fn an_open_loop_run_aligns_at_its_voltage_step_and_one_without_is_named() {
         gains: None,
         gain_changes_t_s: [Vec::new(), Vec::new()],
         segments: Vec::new(),
+        line: Default::default(),
+        lap_marks: Vec::new(),
         note: None,
     };
     for k in 0..600 {
@@ -362,4 +366,62 @@ fn the_generators_own_model_predicts_each_runs_metrics() {
     let c = compare_predicted(&[no_gains], &[], &step1(), Wheel::Left, &[Some(pm)]);
     assert!(c.runs[0].prediction.is_none());
     assert!(c.runs[0].prediction_missing.as_deref().unwrap().contains("not the gains"), "{:?}", c.runs[0]);
+}
+
+/// A run of steady turns at wheel speeds `w` (left, right) for `secs`, as a CSV import reads it.
+fn turning(name: &str, w: [f64; 2], secs: f64) -> Input {
+    let n = (secs / 0.01) as usize;
+    Input {
+        file: name.into(),
+        t_s: (0..n).map(|k| k as f64 * 0.01).collect(),
+        speed_rad_s: [vec![w[0]; n], vec![w[1]; n]],
+        reference_rad_s: [vec![f64::NAN; n], vec![f64::NAN; n]],
+        voltage_v: [vec![3.0; n], vec![4.0; n]],
+        command_v: [None, None],
+        gains: None,
+        gain_changes_t_s: [Vec::new(), Vec::new()],
+        segments: Vec::new(),
+        line: Default::default(),
+        lap_marks: Vec::new(),
+        note: None,
+    }
+}
+
+/// Two runs of laps, the second 10 % faster: aligned at their first lap, on the distance
+/// from its start, the lap times differ by the period's tenth and the interval holds it; a
+/// straight run has no laps, and a fifth lap of three is named as such.
+#[test]
+fn laps_align_at_their_start_on_a_distance_axis_and_differ_in_time() {
+    let omega = model::WHEEL_RADIUS_M * 2.0 / protocol::contract::TRACK_M;
+    let period_s = std::f64::consts::TAU / omega;
+    let slow = turning("slow.csv", [4.0, 6.0], 3.5 * period_s);
+    let fast = turning("fast.csv", [4.4, 6.6], 3.5 * period_s);
+    let straight = turning("straight.csv", [5.0, 5.0], 10.0);
+    let c = compare(&[slow.clone(), fast.clone(), straight], &Align::Lap { index: 1 }, Wheel::Left);
+    assert_eq!((c.align.kind, c.align.axis), ("lap", "distance_m"));
+    let (a, b) = (c.runs[0].lap.as_ref().unwrap(), c.runs[1].lap.as_ref().unwrap());
+    assert!((a.time_s - period_s).abs() < 0.03 && (b.time_s - period_s / 1.1).abs() < 0.03, "{a:?} {b:?}");
+    let truth = period_s / 1.1 - period_s;
+    let d = c.differences.iter().find(|d| d.metric == "lap_time_s").unwrap();
+    let [lo, hi] = [d.interval[0].unwrap(), d.interval[1].unwrap()];
+    assert!(lo <= truth && truth <= hi && hi - lo <= 0.081, "{truth} in {d:?}");
+    let v = c.differences.iter().find(|d| d.metric == "mean_speed_m_s").unwrap();
+    assert!((v.value - 0.1 * a.mean_speed_m_s).abs() < 0.01 * a.mean_speed_m_s, "{v:?}");
+    assert!(c.runs[0].metrics.is_none(), "a lap, not a step");
+    assert!(c.runs[2].missing.as_deref().unwrap().contains("no laps"), "{:?}", c.runs[2]);
+    let fifth = compare(std::slice::from_ref(&slow), &Align::Lap { index: 5 }, Wheel::Left);
+    assert_eq!(fifth.runs[0].missing.as_deref(), Some("it has 3 lap(s), not 5"));
+    // On the distance axis, both runs are at 0 at their lap's start and one circle on at its end.
+    let traces = export::aligned(&[slow, fast], &c.runs[..2], Wheel::Left);
+    let circle = std::f64::consts::TAU * 0.4125;
+    for (t, l) in traces.iter().zip([a, b]) {
+        let d = t.distance_rel_m.as_ref().unwrap();
+        let k0 = t.t_rel_s.partition_point(|&x| x < 0.0);
+        let k1 = t.t_rel_s.partition_point(|&x| x < l.time_s - 1e-9);
+        assert!(d[k0].abs() < 1e-9 && (d[k1] - circle).abs() < 0.02 * circle, "{} {}", d[k0], d[k1]);
+    }
+    let mut out = Vec::new();
+    export::write_csv(&mut out, &traces, Wheel::Left, 0.01).unwrap();
+    let text = String::from_utf8(out).unwrap();
+    assert!(text.starts_with("d_rel_m,A speed m1 [rad/s]"), "{}", &text[..80]);
 }

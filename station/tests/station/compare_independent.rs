@@ -26,6 +26,8 @@ fn run(m: Motor, seed: u64, step_at_s: f64, to: f64, kp: f32, ki: f32, anti_wind
         gains: Some(([kp; 2], [ki; 2], anti_windup)),
         gain_changes_t_s: [Vec::new(), Vec::new()],
         segments: Vec::new(),
+        line: Default::default(),
+        lap_marks: Vec::new(),
         note: None,
     };
     let (mut measured, mut truth) = (empty.clone(), empty);

@@ -78,6 +78,7 @@ fn a_steady_turn_gives_a_lap_a_period_and_the_whole_run_in_table_7s_form() {
 /// independent reader, every message valid against its schema.
 #[test]
 fn the_station_starts_the_line_follower_and_times_laps_on_every_track() {
+    let mut kept = Vec::new();
     for track in ["oval", "circuit-a", "circuit-b"] {
         let file = std::env::temp_dir().join(format!("gs-laps-{}-{track}.mcap", std::process::id()));
         let out = Command::new(binary("groundstation", "groundstation"))
@@ -104,6 +105,29 @@ fn the_station_starts_the_line_follower_and_times_laps_on_every_track() {
         let v: Value = serde_json::from_slice(&check.stdout).unwrap();
         assert_eq!(v["schema_errors"], 0, "{v}");
         assert!(v["topics"]["/uplink/line"].as_u64().unwrap() > 5900, "{v}");
-        let _ = std::fs::remove_file(&file);
+        kept.push((file, laps.clone()));
+    }
+    // Circuit A against circuit B, at each one's second lap: `laps`' own lap, side by side on
+    // the distance from its start, and the difference of their times.
+    let (a, b) = (&kept[1], &kept[2]);
+    let out = Command::new(binary("groundstation", "groundstation"))
+        .arg("compare")
+        .args([&a.0, &b.0])
+        .args(["--align", "lap:2", "--json"])
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let c: Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!((c["align"]["kind"].as_str(), c["align"]["axis"].as_str()), (Some("lap"), Some("distance_m")));
+    for (run, (_, laps)) in c["runs"].as_array().unwrap().iter().zip([a, b]) {
+        assert_eq!(run["lap"]["source"], "start_line", "{run}");
+        assert_eq!(run["lap"]["time_s"], laps[1]["time_s"], "the lap `laps` times: {run}");
+        assert_eq!(run["lap"]["start_s"], laps[1]["start_s"]);
+    }
+    let d = c["differences"].as_array().unwrap().iter().find(|d| d["metric"] == "lap_time_s").unwrap().clone();
+    let want = b.1[1]["time_s"].as_f64().unwrap() - a.1[1]["time_s"].as_f64().unwrap();
+    assert!((d["value"].as_f64().unwrap() - want).abs() < 1e-9, "{d}");
+    for (file, _) in kept {
+        let _ = std::fs::remove_file(file);
     }
 }
