@@ -40,6 +40,7 @@ pub mod analysis;
 pub mod background;
 pub mod compare;
 pub mod experiment;
+pub mod export;
 pub mod foxglove;
 pub mod labreport;
 pub mod line;

@@ -9,8 +9,9 @@ use egui_plot::{Legend, Line, LineStyle, Plot, PlotPoints, VLine};
 use protocol::Wheel;
 use station::compare::job::{Drawn, Outcome};
 use station::compare::{Align, ComparedRun, MAX_RUNS, label};
+use station::export::{Figure, FigureLine, FigurePanel, Table};
 use station::recorded::StepMetrics;
-use station::session::CompareRun;
+use station::session::Session;
 use station::store::{decimate_columns, plan};
 
 use super::Intent;
@@ -47,12 +48,13 @@ pub struct CompareForm {
     drawn: Option<(DrawnKey, Vec<RunPoints>)>,
     /// How many runs the last add could not take (the list was full).
     left_out: usize,
+    /// The last "Save PNG + CSV" of the comparison.
+    exported: super::export::Exported,
 }
 
 /// What decimated points depend on: the comparison, the x range and the plot's width.
 type DrawnKey = (u64, u64, u64, u32);
-/// One run's decimated speed, reference and voltage.
-/// Speed, reference, voltage and the predicted speed (empty without a prediction).
+/// One run's decimated speed, reference, voltage and the predicted speed (empty without a prediction).
 type RunPoints = [Vec<[f64; 2]>; 4];
 
 impl Default for CompareForm {
@@ -67,6 +69,7 @@ impl Default for CompareForm {
             x_range: None,
             drawn: None,
             left_out: 0,
+            exported: super::export::Exported::default(),
         }
     }
 }
@@ -187,7 +190,8 @@ fn request_ui(ui: &mut Ui, form: &mut CompareForm, running: bool) -> Option<Inte
 }
 
 /// The whole Compare view.
-pub fn compare_ui(ui: &mut Ui, form: &mut CompareForm, run: &CompareRun, recorded: &[PathBuf]) -> Vec<Intent> {
+pub fn compare_ui(ui: &mut Ui, form: &mut CompareForm, session: &Session) -> Vec<Intent> {
+    let (run, recorded) = (session.comparison(), session.saved_recordings());
     ui.heading("Runs laid over each other");
     let mut intents = picked_ui(ui, form, recorded);
     if form.files.is_empty() {
@@ -212,7 +216,7 @@ pub fn compare_ui(ui: &mut Ui, form: &mut CompareForm, run: &CompareRun, recorde
             form.fitted = run.generation();
             form.x_range = None;
         }
-        egui::ScrollArea::vertical().show(ui, |ui| outcome_ui(ui, o, form));
+        egui::ScrollArea::vertical().show(ui, |ui| outcome_ui(ui, o, form, session));
     }
     intents
 }
@@ -242,7 +246,7 @@ fn decimated(traces: &[Drawn], width: f32, range: (f64, f64)) -> Vec<RunPoints> 
         .collect()
 }
 
-fn outcome_ui(ui: &mut Ui, o: &Outcome, form: &mut CompareForm) {
+fn outcome_ui(ui: &mut Ui, o: &Outcome, form: &mut CompareForm, session: &Session) {
     let c = &o.comparison;
     ui.label(if c.align.axis == "distance_m" {
         format!("Aligned at {} (motor {} shown): 0 m is each run's own lap start.", c.align.spec, c.align.motor)
@@ -310,6 +314,8 @@ fn outcome_ui(ui: &mut Ui, o: &Outcome, form: &mut CompareForm) {
             }
         });
     }
+    let span = form.x_range.unwrap_or(range);
+    super::export::export_ui(ui, &mut form.exported, session, "compare", || figure(o, span, x_name, form.voltage));
     if c.align.kind == "lap" {
         laps_ui(ui, &c.runs);
     } else {
@@ -319,7 +325,50 @@ fn outcome_ui(ui: &mut Ui, o: &Outcome, form: &mut CompareForm) {
     differences_ui(ui, c);
 }
 
-/// Where the dotted predictions and the ′ rows come from, or how to get them.
+/// The comparison over `span` of its axis: speed (and voltage) of every run as a figure, and
+/// each run's samples in the span as columns of a table (a run's own axis beside its traces).
+fn figure(o: &Outcome, span: (f64, f64), x_name: &str, voltage: bool) -> (Figure, Table) {
+    let n = o.request.motor.number();
+    let mut table = Table::default();
+    let mut speed = FigurePanel {
+        title: format!("aligned at {}", o.comparison.align.spec),
+        x_name: x_name.to_owned(),
+        y_name: format!("speed m{n} [rad/s]"),
+        x_span: Some(span),
+        ..FigurePanel::default()
+    };
+    let mut volts = FigurePanel { y_name: format!("voltage m{n} [V]"), ..speed.clone() };
+    volts.title = String::new();
+    let x_unit = if o.comparison.align.axis == "distance_m" {
+        "distance from the lap's start [m]"
+    } else {
+        "t from the alignment [s]"
+    };
+    for (i, d) in o.traces.iter().enumerate() {
+        let c = RUN_COLOURS[i % MAX_RUNS];
+        let rgb = [c.r(), c.g(), c.b()];
+        let (a, b) = (d.t_rel_s.partition_point(|&t| t < span.0), d.t_rel_s.partition_point(|&t| t <= span.1));
+        let x = d.t_rel_s[a..b].to_vec();
+        let ys = |t: &station::store::Trace| -> Vec<f64> { t.values()[a..b].iter().map(|v| f64::from(*v)).collect() };
+        let line =
+            |name: String, y: Vec<f64>, width: f32| FigureLine { name, x: x.clone(), y, rgb, width, dots: false };
+        speed.lines.push(line(format!("{} speed", d.label), ys(&d.speed_rad_s), 2.0));
+        speed.lines.push(line(format!("{} reference", d.label), ys(&d.reference_rad_s), 1.0));
+        volts.lines.push(line(format!("{} voltage", d.label), ys(&d.voltage_v), 2.0));
+        table.push(format!("{} {x_unit}", d.label), x.clone());
+        table.push(format!("{} speed m{n} [rad/s]", d.label), ys(&d.speed_rad_s));
+        table.push(format!("{} reference m{n} [rad/s]", d.label), ys(&d.reference_rad_s));
+        table.push(format!("{} voltage m{n} [V]", d.label), ys(&d.voltage_v));
+        if let Some(p) = &d.predicted_speed_rad_s {
+            speed.lines.push(line(format!("{} predicted", d.label), ys(p), 1.0));
+            table.push(format!("{} predicted speed m{n} [rad/s]", d.label), ys(p));
+        }
+    }
+    let panels = if voltage { vec![speed, volts] } else { vec![speed] };
+    (Figure { panels, cols: 1 }, table)
+}
+
+/// Where the dotted predictions and the ' rows come from, or how to get them.
 fn prediction_sentence(c: &station::compare::Comparison) -> String {
     match c.runs.iter().find_map(|r| r.prediction_model.as_ref()) {
         Some(pm) => format!(

@@ -227,8 +227,7 @@ impl StationApp {
             }
             let store = self.session.store();
             if self.compare.show {
-                let recorded = self.session.saved_recordings();
-                intents.extend(compare::compare_ui(ui, &mut self.compare, self.session.comparison(), recorded));
+                intents.extend(compare::compare_ui(ui, &mut self.compare, &self.session));
             } else if self.analysis.show {
                 intents.extend(steps::steps_ui(ui, self.analysis.steps.as_deref()));
                 let ab = match (self.view.cursors.a_t_s, self.view.cursors.b_t_s) {
@@ -247,8 +246,7 @@ impl StationApp {
             } else if self.path.show {
                 path::path_ui(ui, store, &mut self.path, at, self.session.track());
             } else {
-                let until = self.session.shown_until_t_s();
-                plots::plots_ui(ui, store, &mut self.view, until, at);
+                plots::plots_ui(ui, &self.session, &mut self.view, at);
             }
         });
         intents

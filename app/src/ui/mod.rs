@@ -8,6 +8,7 @@ pub mod compare;
 pub mod connect;
 pub mod cursors;
 pub mod experiment;
+pub mod export;
 pub mod foxglove;
 pub mod gains;
 pub mod keypad;

@@ -7,7 +7,7 @@ use egui_plot::{Legend, Line, LineStyle, Plot, PlotPoints, VLine};
 use station::store::{MarkerKind, Signal, Store, decimate_columns, plan, shown_t_s};
 
 /// How the plots look at the data; survives frames, not sessions.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone)]
 pub struct PlotView {
     /// Keep the last `window_s` seconds in view as data arrives.
     pub follow: bool,
@@ -25,6 +25,8 @@ pub struct PlotView {
     pub cursors: super::cursors::Cursors,
     /// Time plots, trigger mode or the XY view.
     pub mode: Mode,
+    /// The last "Save PNG + CSV" of the time plots.
+    pub exported: super::export::Exported,
 }
 
 /// What the plot area shows.
@@ -49,6 +51,7 @@ impl Default for PlotView {
             fixed_y: false,
             cursors: super::cursors::Cursors::default(),
             mode: Mode::Time,
+            exported: super::export::Exported::default(),
         }
     }
 }
@@ -79,6 +82,11 @@ const COMMAND: Color32 = Color32::from_rgb(0xd6, 0x27, 0x28);
 
 /// The plots' toolbar; Trigger and XY switch the plot area's [`Mode`].
 pub fn controls_ui(ui: &mut Ui, view: &mut PlotView) {
+    controls_with(ui, view, |_| {});
+}
+
+/// The toolbar with `extra` at its end (the time plots' Save).
+fn controls_with(ui: &mut Ui, view: &mut PlotView, extra: impl FnOnce(&mut Ui)) {
     ui.horizontal_wrapped(|ui| {
         if ui.toggle_value(&mut view.follow, "Follow").on_hover_text("Keep the latest seconds in view").changed()
             && view.follow
@@ -117,6 +125,7 @@ pub fn controls_ui(ui: &mut Ui, view: &mut PlotView) {
                 view.mode = if on { mode } else { Mode::Time };
             }
         }
+        extra(ui);
     });
 }
 
@@ -210,10 +219,17 @@ impl Seen {
 
 /// The plots, showing the session up to `until_t_s` (`None`: everything, live); a replay's
 /// cursor, where it is before that (after a jump to a change), is drawn as a line.
-pub fn plots_ui(ui: &mut Ui, store: &Store, view: &mut PlotView, until_t_s: Option<f64>, cursor_t_s: Option<f64>) {
-    controls_ui(ui, view);
-    super::cursors::cursors_ui(ui, &mut view.cursors, store);
+pub fn plots_ui(ui: &mut Ui, session: &station::session::Session, view: &mut PlotView, cursor_t_s: Option<f64>) {
+    let store = session.store();
+    let until_t_s = session.shown_until_t_s();
     let end_t_s = until_t_s.unwrap_or_else(|| store.last_t_s());
+    let span = (view.x_range.0, view.x_range.1.min(end_t_s));
+    let mut exported = std::mem::take(&mut view.exported);
+    controls_with(ui, view, |ui| {
+        super::export::export_ui(ui, &mut exported, session, "plots", || figure(store, span));
+    });
+    view.exported = exported;
+    super::cursors::cursors_ui(ui, &mut view.cursors, store);
     let target = target_range(end_t_s, view);
     let frame = Frame {
         store,
@@ -319,6 +335,47 @@ fn panel_ui(ui: &mut Ui, f: &Frame, motor: usize, voltage: bool, signals: [(Sign
         user_moved: r.dragged() || scrolled,
         shown: Some((b.min()[0], b.max()[0])),
     }
+}
+
+/// The four plots over `span`, as a figure (motor 1 left, motor 2 right; speed above, voltage
+/// below) and a table (time and the eight traces) of every sample in it.
+pub fn figure(store: &Store, span: (f64, f64)) -> (station::export::Figure, station::export::Table) {
+    use station::export::{Figure, FigureLine, FigurePanel, Table};
+    let s = &store.series;
+    let (a, b) = (s.t_s.partition_point(|&t| t < span.0), s.t_s.partition_point(|&t| t <= span.1));
+    let t = s.t_s[a..b].to_vec();
+    let values = |sig: Signal| -> Vec<f64> { s.trace(sig).values()[a..b].iter().map(|v| f64::from(*v)).collect() };
+    let rgb = |c: Color32| [c.r(), c.g(), c.b()];
+    let mut panels = Vec::new();
+    for (m, voltage) in [(0, false), (1, false), (0, true), (1, true)] {
+        let pair = if voltage {
+            [(Signal::Command(m), COMMAND), (Signal::Voltage(m), VOLTAGE)]
+        } else {
+            [(Signal::Speed(m), SPEED), (Signal::Reference(m), REFERENCE)]
+        };
+        let line = |(sig, c): &(Signal, Color32)| FigureLine {
+            name: sig.label(),
+            x: t.clone(),
+            y: values(*sig),
+            rgb: rgb(*c),
+            width: 2.0,
+            dots: false,
+        };
+        let motor = protocol::Wheel::from_index(m).map_or("motor", protocol::Wheel::label);
+        panels.push(FigurePanel {
+            title: format!("{motor} — {}", if voltage { "voltage" } else { "speed" }),
+            x_name: "t [s]".into(),
+            y_name: if voltage { "voltage [V]" } else { "speed [rad/s]" }.into(),
+            lines: pair.iter().map(line).collect(),
+            x_span: Some(span),
+        });
+    }
+    let mut table = Table::default();
+    table.push("t [s]", t);
+    for sig in Signal::ALL {
+        table.push(sig.label(), values(sig));
+    }
+    (Figure { panels, cols: 2 }, table)
 }
 
 #[cfg(test)]

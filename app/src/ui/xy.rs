@@ -6,6 +6,7 @@
 use egui::{Color32, RichText, Ui};
 use egui_plot::{FilledArea, Legend, Line, LineStyle, MarkerShape, Plot, Points};
 use station::analysis::xy::{StaticCurve, TRACES, Xy, xy};
+use station::export::{Figure, FigureLine, FigurePanel, Table};
 use station::session::Session;
 use station::store::Signal;
 
@@ -24,20 +25,27 @@ pub enum XySpan {
 /// The XY view's settings and what it last computed.
 #[derive(Debug, Clone)]
 pub struct XyForm {
-    pub on: bool,
     pub x: Signal,
     pub y: Signal,
     pub span: XySpan,
     /// The last computation and what it is of (samples, traces, span, analysis), recomputed
     /// when one of them changes, not on every frame.
     shown: Option<(XyKey, Xy)>,
+    /// The last "Save PNG + CSV" of the view.
+    exported: super::export::Exported,
 }
 
 type XyKey = (usize, Signal, Signal, [u64; 2], u64);
 
 impl Default for XyForm {
     fn default() -> Self {
-        XyForm { on: false, x: Signal::Voltage(0), y: Signal::Speed(0), span: XySpan::Visible, shown: None }
+        XyForm {
+            x: Signal::Voltage(0),
+            y: Signal::Speed(0),
+            span: XySpan::Visible,
+            shown: None,
+            exported: super::export::Exported::default(),
+        }
     }
 }
 
@@ -138,11 +146,65 @@ pub fn xy_ui(ui: &mut Ui, form: &mut XyForm, view: &PlotView, session: &Session)
         form.shown = Some((key, xy(store, form.x, form.y, span, motors)));
     }
     let Some((_, shown)) = &form.shown else { return };
+    ui.horizontal(|ui| {
+        super::export::export_ui(ui, &mut form.exported, session, "xy", || figure(shown, store));
+    });
     ui.label(summary(shown));
     if let Some(s) = steady_sentence(shown, analysis.outcome().is_some()) {
         ui.label(s);
     }
     plot_ui(ui, shown);
+}
+
+fn rgb(c: Color32) -> [u8; 3] {
+    [c.r(), c.g(), c.b()]
+}
+
+/// What the view shows, as a figure, and as a table: every sample of the span (time and the
+/// two traces), then the steady levels and the curves, each a column of its own.
+fn figure(x: &Xy, store: &station::store::Store) -> (Figure, Table) {
+    let line = |name: &str, pts: &[[f64; 2]], c: Color32, width: f32, dots: bool| FigureLine {
+        name: name.to_owned(),
+        x: pts.iter().map(|p| p[0]).collect(),
+        y: pts.iter().map(|p| p[1]).collect(),
+        rgb: rgb(c),
+        width,
+        dots,
+    };
+    let mut lines = vec![line("samples", &x.points, POINTS, 1.0, true)];
+    let mut table = Table::default();
+    let s = &store.series;
+    let (a, b) = (s.t_s.partition_point(|&t| t < x.span_t_s[0]), s.t_s.partition_point(|&t| t <= x.span_t_s[1]));
+    let values = |sig: Signal| s.trace(sig).values()[a..b].iter().map(|v| f64::from(*v)).collect::<Vec<_>>();
+    table.push("t [s]", s.t_s[a..b].to_vec());
+    table.push(x.x.label(), values(x.x));
+    table.push(x.y.label(), values(x.y));
+    if let Some(c) = &x.curve {
+        let lo: Vec<[f64; 2]> = c.band.iter().map(|b| [b[0], b[1]]).collect();
+        let hi: Vec<[f64; 2]> = c.band.iter().map(|b| [b[0], b[2]]).collect();
+        lines.push(line("band, low", &lo, FITTED.linear_multiply(0.4), 1.0, false));
+        lines.push(line("band, high", &hi, FITTED.linear_multiply(0.4), 1.0, false));
+        lines.push(line("baseline (foptd)", &c.baseline, BASELINE, 1.0, false));
+        lines.push(line("fitted static curve", &c.fitted, FITTED, 2.0, false));
+        table.push("curve voltage [V]", c.fitted.iter().map(|p| p[0]).collect());
+        table.push("fitted speed [rad/s]", c.fitted.iter().map(|p| p[1]).collect());
+        table.push("band low [rad/s]", c.band.iter().map(|b| b[1]).collect());
+        table.push("band high [rad/s]", c.band.iter().map(|b| b[2]).collect());
+        table.push("baseline speed [rad/s]", c.baseline.iter().map(|p| p[1]).collect());
+    }
+    if !x.steady.is_empty() {
+        lines.push(line("steady levels", &x.steady, STEADY, 4.0, true));
+        table.push("steady voltage [V]", x.steady.iter().map(|p| p[0]).collect());
+        table.push("steady speed [rad/s]", x.steady.iter().map(|p| p[1]).collect());
+    }
+    let panel = FigurePanel {
+        title: format!("{} against {}", x.y.label(), x.x.label()),
+        x_name: x.x.label(),
+        y_name: x.y.label(),
+        lines,
+        x_span: None,
+    };
+    (Figure { panels: vec![panel], cols: 1 }, table)
 }
 
 /// How many samples, from when to when.

@@ -145,6 +145,21 @@ fn two_runs_ticked_in_the_dialog_are_laid_over_each_other_at_their_step() {
     // The docs' comparison figure (docs/compare.md): anti-windup against windup, at the step,
     // each beside its prediction.
     h.snapshot("compare_view");
+    // Saved as shown: each run's samples over the span on the screen, its prediction beside.
+    h.get_by_role_and_label(Role::Button, "Save PNG + CSV").click();
+    h.run_steps(2);
+    let (png, csv) = super::xy::saved(&dir.join("exports"), "compare");
+    assert!(tiny_skia::Pixmap::decode_png(&std::fs::read(png).unwrap()).is_ok());
+    let mut reader = csv::Reader::from_path(&csv).unwrap();
+    let header: Vec<String> = reader.headers().unwrap().iter().map(str::to_owned).collect();
+    for name in ["A t from the alignment [s]", "A speed m1 [rad/s]", "B predicted speed m1 [rad/s]"] {
+        assert!(header.contains(&name.to_owned()), "{name} in {header:?}");
+    }
+    // A's own axis: its column ends where its samples do (B's may run on).
+    let t: Vec<f64> = reader.records().filter_map(|r| r.unwrap()[0].parse::<f64>().ok()).collect();
+    let (lo, hi) = (t.first().copied().unwrap(), t.last().copied().unwrap());
+    // The plot shows −5 s to 3 s (the figure); A's run starts 4.16 s before its step.
+    assert!((lo + 4.16).abs() < 0.011 && (2.9..=3.1).contains(&hi), "the span shown: {lo} … {hi}");
     let _ = std::fs::remove_dir_all(dir);
 }
 

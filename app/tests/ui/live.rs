@@ -330,3 +330,40 @@ fn a_small_screen_shows_everything() {
     }
     h.snapshot("small_screen");
 }
+
+/// Save PNG + CSV on the time plots: the four plots as a PNG, and every sample of the span on
+/// the screen, time and the eight traces, each named with its unit.
+#[test]
+fn the_time_plots_save_what_they_show() {
+    let dir = std::env::temp_dir().join(format!("gs-ui-export-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let mut app = app(3);
+    app.session.set_recordings_dir(dir.clone());
+    let mut h = harness(app);
+    advance(&mut h, 50);
+    for k in ["5", "#"] {
+        press(&mut h, k);
+    }
+    advance(&mut h, 1500);
+    h.get_by_role_and_label(Role::Button, "Save PNG + CSV").click();
+    h.run_steps(2);
+    let (png, csv) = super::xy::saved(&dir.join("exports"), "plots");
+    let pm = tiny_skia::Pixmap::decode_png(&std::fs::read(png).unwrap()).unwrap();
+    assert_eq!((pm.width(), pm.height()), (1600, 900));
+    let mut reader = csv::Reader::from_path(&csv).unwrap();
+    let header: Vec<String> = reader.headers().unwrap().iter().map(str::to_owned).collect();
+    let mut want = vec!["t [s]".to_owned()];
+    want.extend(Signal::ALL.map(Signal::label));
+    assert_eq!(header, want);
+    let rows: Vec<csv::StringRecord> = reader.records().map(Result::unwrap).collect();
+    let t: Vec<f64> = rows.iter().map(|r| r[0].parse().unwrap()).collect();
+    let (lo, hi) = h.state().view.x_range;
+    let store = h.state().session.store();
+    let shown = store.series.t_s.iter().filter(|&&x| x >= lo && x <= hi.min(store.last_t_s())).count();
+    assert_eq!(t.len(), shown, "every sample in {lo} … {hi}");
+    assert!(t.iter().all(|&x| x >= lo && x <= hi), "{lo} … {hi}");
+    assert!(hi - lo >= 9.9, "the 10-s window followed");
+    let speed: f64 = rows.last().unwrap()[1].parse().unwrap();
+    assert!((speed - 5.0).abs() < 1.0, "motor 1 holds 5 rad/s: {speed}");
+    let _ = std::fs::remove_dir_all(dir);
+}

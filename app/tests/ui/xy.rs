@@ -4,6 +4,18 @@
 use super::*;
 use station::analysis::xy::Xy;
 
+/// The one PNG and CSV saved under `stem` in `exports`.
+pub(super) fn saved(exports: &std::path::Path, stem: &str) -> (std::path::PathBuf, std::path::PathBuf) {
+    let files: Vec<std::path::PathBuf> = std::fs::read_dir(exports)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.file_name().unwrap().to_string_lossy().starts_with(&format!("{stem}-")))
+        .collect();
+    let pick = |ext: &str| files.iter().find(|p| p.extension().is_some_and(|e| e == ext)).cloned().unwrap();
+    assert_eq!(files.len(), 2, "{files:?}");
+    (pick("png"), pick("csv"))
+}
+
 fn shown(h: &Harness<'static, StationApp>) -> Xy {
     h.state().xy.shown().cloned().expect("the XY view computed what it shows")
 }
@@ -24,6 +36,7 @@ fn at(curve: &[[f64; 2]], v: f64) -> f64 {
 fn the_static_curve_is_drawn_over_the_steady_levels() {
     // A fixed file name: the status bar names it, and the figure must be the same every run.
     let dir = std::env::temp_dir().join("gs-ui-xy");
+    let _ = std::fs::remove_dir_all(&dir);
     let mut app = app(21);
     app.session.set_recordings_dir(dir.clone());
     let mut h = tall_harness(app, 1300.0);
@@ -77,6 +90,24 @@ fn the_static_curve_is_drawn_over_the_steady_levels() {
     if std::env::var_os("UPDATE_SNAPSHOTS").is_some() {
         h.snapshot("xy_static_curve");
     }
+
+    // Saved as shown: a PNG with the figure, and a CSV of every sample of the span with the
+    // levels and curves beside them.
+    h.get_by_role_and_label(Role::Button, "Save PNG + CSV").click();
+    h.run_steps(2);
+    let exports = dir.join("exports");
+    let (png, csv) = saved(&exports, "xy");
+    let pm = tiny_skia::Pixmap::decode_png(&std::fs::read(&png).unwrap()).unwrap();
+    assert_eq!((pm.width(), pm.height()), (1600, 900));
+    let mut reader = csv::Reader::from_path(&csv).unwrap();
+    let header: Vec<String> = reader.headers().unwrap().iter().map(str::to_owned).collect();
+    assert_eq!(header[..3], ["t [s]", "voltage 1 [V]", "speed 1 [rad/s]"]);
+    assert!(header.contains(&"fitted speed [rad/s]".to_owned()) && header.contains(&"steady speed [rad/s]".to_owned()));
+    let rows: Vec<csv::StringRecord> = reader.records().map(Result::unwrap).collect();
+    assert_eq!(rows.len(), xy.samples, "every sample of the span");
+    let steady_col = header.iter().position(|h| h == "steady speed [rad/s]").unwrap();
+    assert_eq!(rows.iter().filter(|r| !r[steady_col].is_empty()).count(), xy.steady.len());
+    h.get_by_label_contains(&format!("saved {}", csv.file_name().unwrap().to_string_lossy()));
 
     h.get_by_role_and_label(Role::Button, "command against voltage").click();
     h.run_steps(3);

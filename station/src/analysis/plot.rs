@@ -95,21 +95,87 @@ fn draw(
 ) -> DrawResult {
     let root = BitMapBackend::with_buffer(rgb, size).into_drawing_area();
     root.fill(&WHITE)?;
-    let mut chart = ChartBuilder::on(&root)
-        .margin(8)
-        .x_label_area_size(34)
-        .y_label_area_size(58)
-        .build_cartesian_2d(x.0..x.1, y.0..y.1)?;
+    let panel = Panel { title: "", axes, lines: traces.to_vec(), points: Vec::new(), x_span: Some(x) };
+    draw_panel(&root, &panel, y)?;
+    root.present()?;
+    Ok(())
+}
+
+/// One panel of a figure: its lines and scattered points, its axes and title, and the x span
+/// it shows (the data's own when `None`).
+#[derive(Debug, Clone)]
+pub struct Panel<'a> {
+    pub title: &'a str,
+    pub axes: Axes<'a>,
+    pub lines: Vec<Trace<'a>>,
+    /// Drawn as dots of `width` pixels' radius.
+    pub points: Vec<Trace<'a>>,
+    pub x_span: Option<(f64, f64)>,
+}
+
+/// `panels` in a grid of `cols` columns (row by row) as one `w`×`h` PNG, each with its axes,
+/// title and legend; `None` if it cannot be drawn.
+pub fn panels(panels: &[Panel<'_>], cols: usize, w: u32, h: u32) -> Option<Vec<u8>> {
+    if !font_ready() || panels.is_empty() {
+        return None;
+    }
+    let cols = cols.clamp(1, panels.len());
+    let rows = panels.len().div_ceil(cols);
+    let mut rgb = vec![255u8; usize::try_from(w).ok()? * usize::try_from(h).ok()? * 3];
+    {
+        let root = BitMapBackend::with_buffer(&mut rgb, (w, h)).into_drawing_area();
+        root.fill(&WHITE).ok()?;
+        for (area, p) in root.split_evenly((rows, cols)).iter().zip(panels) {
+            let inside = |x: f64| p.x_span.is_none_or(|(a, b)| x >= a && x <= b);
+            let ys = p.lines.iter().chain(&p.points).flat_map(|t| t.x.iter().zip(t.y).filter(|(x, _)| inside(**x)));
+            let y = range(ys.map(|(_, y)| *y));
+            let pad = 0.05 * (y.1 - y.0);
+            draw_panel(area, p, (y.0 - pad, y.1 + pad)).ok()?;
+        }
+        root.present().ok()?;
+    }
+    let mut pm = Pixmap::new(w, h)?;
+    for (px, c) in pm.pixels_mut().iter_mut().zip(rgb.chunks_exact(3)) {
+        *px = tiny_skia::PremultipliedColorU8::from_rgba(c[0], c[1], c[2], 255)?;
+    }
+    pm.encode_png().ok()
+}
+
+fn draw_panel<DB: DrawingBackend>(
+    area: &DrawingArea<DB, plotters::coord::Shift>,
+    p: &Panel<'_>,
+    y: (f64, f64),
+) -> Result<(), Box<dyn std::error::Error>>
+where
+    DB::ErrorType: 'static,
+{
+    let x = p.x_span.unwrap_or_else(|| range(p.lines.iter().chain(&p.points).flat_map(|t| t.x.iter().copied())));
+    let mut builder = ChartBuilder::on(area);
+    builder.margin(8).x_label_area_size(34).y_label_area_size(58);
+    if !p.title.is_empty() {
+        builder.caption(p.title, (FONT, 15));
+    }
+    let mut chart = builder.build_cartesian_2d(x.0..x.1, y.0..y.1)?;
     chart
         .configure_mesh()
-        .x_desc(axes.x)
-        .y_desc(axes.y)
+        .x_desc(p.axes.x)
+        .y_desc(p.axes.y)
         .label_style((FONT, 13))
         .axis_desc_style((FONT, 14))
         .light_line_style(RGBColor(238, 238, 238))
         .bold_line_style(RGBColor(215, 215, 215))
         .draw()?;
-    for t in traces {
+    let shown = |a: f64| a >= x.0 && a <= x.1;
+    for t in &p.points {
+        let color = RGBColor(t.rgb[0], t.rgb[1], t.rgb[2]);
+        let r = t.width.round().max(1.0) as u32;
+        let dots = t.x.iter().zip(t.y).filter(|(a, b)| a.is_finite() && b.is_finite() && shown(**a));
+        let series = chart.draw_series(dots.map(|(a, b)| Circle::new((*a, *b), r, color.filled())))?;
+        if !t.label.is_empty() {
+            series.label(t.label).legend(move |(lx, ly)| Circle::new((lx + 9, ly), r.max(3), color.filled()));
+        }
+    }
+    for t in &p.lines {
         let color = RGBColor(t.rgb[0], t.rgb[1], t.rgb[2]);
         let style = color.stroke_width(t.width.round().max(1.0) as u32);
         // NaN separates segments (gaps); the first one carries the legend entry.
@@ -132,7 +198,6 @@ fn draw(
         .background_style(WHITE.mix(0.85))
         .border_style(RGBColor(150, 150, 150))
         .draw()?;
-    root.present()?;
     Ok(())
 }
 

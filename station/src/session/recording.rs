@@ -35,6 +35,17 @@ impl Session {
         }
     }
 
+    /// Saves what a view shows (its PNG, if drawn, and its traces as CSV) into the recordings
+    /// folder's `exports/`, named `STEM-` and the time.
+    pub fn export_view(
+        &self,
+        stem: &str,
+        png: Option<&[u8]>,
+        table: &crate::export::Table,
+    ) -> Result<crate::export::Saved, crate::export::ExportError> {
+        crate::export::save(&self.recordings_dir.join("exports"), stem, png, table)
+    }
+
     /// The file being recorded to, if any.
     pub fn recording(&self) -> Option<&Path> {
         self.recorder.as_ref().map(LiveRecorder::path)
