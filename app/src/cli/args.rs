@@ -444,6 +444,11 @@ pub struct CompareArgs {
     /// and references; an open-loop run's voltages), measured at the same point.
     #[arg(long)]
     pub predict: bool,
+    /// Also write the comparison into DIR: `compare.md` (the table and the figure), `compare.png`
+    /// (speed and voltage of every run, as the Compare view first shows them) and `compare.csv`
+    /// (each run's samples over that span).
+    #[arg(long, value_name = "DIR")]
+    pub report: Option<PathBuf>,
 }
 
 #[derive(Args, Debug, Clone)]

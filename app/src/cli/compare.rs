@@ -2,6 +2,7 @@
 //! side, each difference from the first run with its interval; as a table or JSON, the aligned
 //! traces as CSV.
 
+use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
@@ -73,10 +74,14 @@ pub fn run(args: &CompareArgs) -> anyhow::Result<ExitCode> {
             .and_then(|()| std::io::Write::flush(&mut f))
             .with_context(|| format!("writing {}", path.display()))?;
     }
+    if let Some(dir) = &args.report {
+        let traces = compare::export::aligned_predicted(&inputs, &c.runs, args.motor, &models);
+        write_report(dir, &c, &traces)?;
+    }
     if args.json {
         print_json(&c, &unreadable)?;
     } else {
-        print_table(&c);
+        print!("{}", table_text(&c));
         for (file, why) in &unreadable {
             eprintln!("{file}: not compared: {why}");
         }
@@ -85,6 +90,40 @@ pub fn run(args: &CompareArgs) -> anyhow::Result<ExitCode> {
         anyhow::bail!("no run could be read");
     }
     Ok(if unreadable.is_empty() { ExitCode::SUCCESS } else { ExitCode::FAILURE })
+}
+
+/// `--report DIR`: the table in Markdown with the figure beside it, the PNG, and the CSV of
+/// what the figure shows.
+fn write_report(dir: &Path, c: &Comparison, traces: &[compare::export::Aligned]) -> anyhow::Result<()> {
+    std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+    let span = compare::export::first_view(traces.iter().filter_map(|a| Some((*a.x().first()?, *a.x().last()?))));
+    let (figure, table) = compare::export::figure(c, traces, span, true);
+    let write = |name: &str, bytes: &[u8]| {
+        let path = dir.join(name);
+        std::fs::write(&path, bytes).with_context(|| format!("writing {}", path.display()))
+    };
+    let png = figure.png(1600, 900);
+    if let Some(png) = &png {
+        write("compare.png", png)?;
+    }
+    let mut csv = Vec::new();
+    station::export::write_csv(&mut csv, &table).context("writing the CSV")?;
+    write("compare.csv", &csv)?;
+    let mut md = format!("# Runs compared at {} (motor {})\n\n", c.align.spec, c.align.motor);
+    for r in &c.runs {
+        _ = writeln!(md, "- **{}**: `{}`", r.label, r.file);
+    }
+    _ = write!(md, "\n```text\n{}```\n\n", table_text(c));
+    let (unit, lo, hi) =
+        if c.align.axis == "distance_m" { ("m from the lap's start", span.0, span.1) } else { ("s", span.0, span.1) };
+    match png {
+        Some(_) => _ = writeln!(md, "![Every run from {lo:.2} to {hi:.2} {unit}](compare.png)\n"),
+        None => _ = writeln!(md, "(The figure could not be drawn.)\n"),
+    }
+    _ = writeln!(md, "`compare.csv` holds each run's samples over that span, one column per trace with its unit.");
+    write("compare.md", md.as_bytes())?;
+    eprintln!("wrote compare.md, compare.png and compare.csv in {}", dir.display());
+    Ok(())
 }
 
 fn print_json(c: &Comparison, unreadable: &[(String, String)]) -> anyhow::Result<()> {
@@ -98,26 +137,38 @@ fn print_json(c: &Comparison, unreadable: &[(String, String)]) -> anyhow::Result
     Ok(())
 }
 
-fn print_table(c: &Comparison) {
-    println!("Aligned at {} of motor {}.", c.align.spec, c.align.motor);
+/// The comparison as the table prints it.
+fn table_text(c: &Comparison) -> String {
+    let mut out = String::new();
+    _ = writeln!(&mut out, "Aligned at {} of motor {}.", c.align.spec, c.align.motor);
     if c.align.kind == "lap" {
-        print_laps(c);
-        return;
+        laps_text(&mut out, c);
+        return out;
     }
-    println!("run  t0 s     from → to rad/s   rise s  over %  settle s  steady err   IAE    peak cmd V  file");
+    _ = writeln!(
+        &mut out,
+        "run  t0 s     from → to rad/s   rise s  over %  settle s  steady err   IAE    peak cmd V  file"
+    );
     let mut models = Vec::new();
     for r in &c.runs {
         let Some(m) = &r.metrics else {
             let why = r.missing.as_deref().unwrap_or("no step measured after the alignment point");
-            println!("{:<3}  {:>7}  {why}  {}", r.label, opt(r.t0_s, 2), r.file);
+            _ = writeln!(&mut out, "{:<3}  {:>7}  {why}  {}", r.label, opt(r.t0_s, 2), r.file);
             continue;
         };
         let own = r.align.as_ref().map(|a| format!(" @{a}")).unwrap_or_default();
-        println!("{:<3}  {:>7.2}  {}  {}{own}", r.label, r.t0_s.unwrap_or(f64::NAN), metric_cells(m), r.file);
+        _ = writeln!(
+            &mut out,
+            "{:<3}  {:>7.2}  {}  {}{own}",
+            r.label,
+            r.t0_s.unwrap_or(f64::NAN),
+            metric_cells(m),
+            r.file
+        );
         if let Some(p) = &r.prediction {
-            println!("{:<3}  {:>7}  {}  predicted", format!("{}'", r.label), "", metric_cells(p));
+            _ = writeln!(&mut out, "{:<3}  {:>7}  {}  predicted", format!("{}'", r.label), "", metric_cells(p));
         } else if let Some(why) = &r.prediction_missing {
-            println!("{:<3}  {:>7}  not predicted: {why}", format!("{}'", r.label), "");
+            _ = writeln!(&mut out, "{:<3}  {:>7}  not predicted: {why}", format!("{}'", r.label), "");
         }
         if let Some(pm) = &r.prediction_model {
             let said = format!("{} fitted on {}", pm.model, pm.fitted_on);
@@ -127,39 +178,44 @@ fn print_table(c: &Comparison) {
         }
     }
     for said in &models {
-        println!("Predicted (rows marked ') by {said}.");
+        _ = writeln!(&mut out, "Predicted (rows marked ') by {said}.");
     }
-    print_differences(c, "a step measured at the alignment");
+    differences_text(&mut out, c, "a step measured at the alignment");
+    out
 }
 
 /// Each run's lap at the alignment: `laps`' figures side by side, and the differences.
-fn print_laps(c: &Comparison) {
-    println!("run  lap  start s   time s (interval)        mean speed m/s (interval)   ω̄ rad/s  distance m  file");
+fn laps_text(out: &mut String, c: &Comparison) {
+    _ = writeln!(
+        out,
+        "run  lap  start s   time s (interval)        mean speed m/s (interval)   ω̄ rad/s  distance m  file"
+    );
     for r in &c.runs {
         let Some(l) = &r.lap else {
             let why = r.missing.as_deref().unwrap_or("no lap there");
-            println!("{:<3}  {why}  {}", r.label, r.file);
+            _ = writeln!(out, "{:<3}  {why}  {}", r.label, r.file);
             continue;
         };
         let [t0, t1] = l.time_interval_s;
         let [v0, v1] = l.mean_speed_interval_m_s;
-        println!(
+        _ = writeln!(
+            out,
             "{:<3}  {:>3}  {:>7.2}  {:>7.2} ({t0:.2} … {t1:.2})  {:>9.4} ({v0:.4} … {v1:.4})  {:>7.2}  {:>10.3}  {}",
             r.label, l.lap, l.start_s, l.time_s, l.mean_speed_m_s, l.mean_wheel_speed_rad_s, l.distance_m, r.file
         );
     }
-    print_differences(c, "a lap at the alignment");
+    differences_text(out, c, "a lap at the alignment");
 }
 
-fn print_differences(c: &Comparison, what: &str) {
+fn differences_text(out: &mut String, c: &Comparison, what: &str) {
     let Some(first) = c.differences.first() else {
-        println!("No differences: fewer than two runs have {what}.");
+        _ = writeln!(out, "No differences: fewer than two runs have {what}.");
         return;
     };
-    println!("Differences from {} ({DIFFERENCE_CAVEAT}):", first.against);
+    _ = writeln!(out, "Differences from {} ({DIFFERENCE_CAVEAT}):", first.against);
     for d in &c.differences {
         let digits = metric_digits(d.metric);
-        println!("  {}  {:<19} {:+.digits$}  {}", d.run, d.metric, d.value, interval(&d.interval, digits));
+        _ = writeln!(out, "  {}  {:<19} {:+.digits$}  {}", d.run, d.metric, d.value, interval(&d.interval, digits));
     }
 }
 

@@ -7,9 +7,10 @@ use std::path::PathBuf;
 use egui::{Color32, RichText, Ui};
 use egui_plot::{Legend, Line, LineStyle, Plot, PlotPoints, VLine};
 use protocol::Wheel;
+use station::compare::export::Aligned;
 use station::compare::job::{Drawn, Outcome};
 use station::compare::{Align, ComparedRun, MAX_RUNS, label};
-use station::export::{Figure, FigureLine, FigurePanel, Table};
+use station::export::{Figure, Table};
 use station::recorded::StepMetrics;
 use station::session::Session;
 use station::store::{decimate_columns, plan};
@@ -18,16 +19,13 @@ use super::Intent;
 use crate::words;
 
 /// One colour per run, in the legend's order (A, B, C…).
-pub const RUN_COLOURS: [Color32; MAX_RUNS] = [
-    Color32::from_rgb(0x1f, 0x77, 0xb4),
-    Color32::from_rgb(0xd6, 0x27, 0x28),
-    Color32::from_rgb(0x2c, 0xa0, 0x2c),
-    Color32::from_rgb(0x94, 0x67, 0xbd),
-    Color32::from_rgb(0xff, 0x7f, 0x0e),
-    Color32::from_rgb(0x8c, 0x56, 0x4b),
-    Color32::from_rgb(0xe3, 0x77, 0xc2),
-    Color32::from_rgb(0x17, 0xbe, 0xcf),
-];
+pub const RUN_COLOURS: [Color32; MAX_RUNS] = {
+    const fn c(rgb: [u8; 3]) -> Color32 {
+        Color32::from_rgb(rgb[0], rgb[1], rgb[2])
+    }
+    let p = station::compare::RUN_RGB;
+    [c(p[0]), c(p[1]), c(p[2]), c(p[3]), c(p[4]), c(p[5]), c(p[6]), c(p[7])]
+};
 
 /// What the Compare view holds between frames: the runs picked, the alignment as typed, the
 /// motor, and which comparison the plot last fitted itself to.
@@ -221,14 +219,9 @@ pub fn compare_ui(ui: &mut Ui, form: &mut CompareForm, session: &Session) -> Vec
     intents
 }
 
-/// The first view of a comparison: every run's span, but no more than 5 s before the
-/// alignment point and 15 s after it (an hour-long run is zoomed out by hand).
+/// The first view of a comparison (see [`station::compare::export::first_view`]).
 fn first_view(traces: &[Drawn]) -> (f64, f64) {
-    let (lo, hi) = traces
-        .iter()
-        .filter_map(Drawn::span_s)
-        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), (lo, hi)| (a.min(lo), b.max(hi)));
-    if lo < hi { (lo.max(-5.0), hi.min(15.0)) } else { (-1.0, 5.0) }
+    station::compare::export::first_view(traces.iter().filter_map(Drawn::span_s))
 }
 
 /// Each run's speed, reference and voltage over `range`, decimated to the plot's width (one
@@ -315,7 +308,7 @@ fn outcome_ui(ui: &mut Ui, o: &Outcome, form: &mut CompareForm, session: &Sessio
         });
     }
     let span = form.x_range.unwrap_or(range);
-    super::export::export_ui(ui, &mut form.exported, session, "compare", || figure(o, span, x_name, form.voltage));
+    super::export::export_ui(ui, &mut form.exported, session, "compare", || figure(o, span, form.voltage));
     if c.align.kind == "lap" {
         laps_ui(ui, &c.runs);
     } else {
@@ -325,47 +318,24 @@ fn outcome_ui(ui: &mut Ui, o: &Outcome, form: &mut CompareForm, session: &Sessio
     differences_ui(ui, c);
 }
 
-/// The comparison over `span` of its axis: speed (and voltage) of every run as a figure, and
-/// each run's samples in the span as columns of a table (a run's own axis beside its traces).
-fn figure(o: &Outcome, span: (f64, f64), x_name: &str, voltage: bool) -> (Figure, Table) {
-    let n = o.request.motor.number();
-    let mut table = Table::default();
-    let mut speed = FigurePanel {
-        title: format!("aligned at {}", o.comparison.align.spec),
-        x_name: x_name.to_owned(),
-        y_name: format!("speed m{n} [rad/s]"),
-        x_span: Some(span),
-        ..FigurePanel::default()
-    };
-    let mut volts = FigurePanel { y_name: format!("voltage m{n} [V]"), ..speed.clone() };
-    volts.title = String::new();
-    let x_unit = if o.comparison.align.axis == "distance_m" {
-        "distance from the lap's start [m]"
-    } else {
-        "t from the alignment [s]"
-    };
-    for (i, d) in o.traces.iter().enumerate() {
-        let c = RUN_COLOURS[i % MAX_RUNS];
-        let rgb = [c.r(), c.g(), c.b()];
-        let (a, b) = (d.t_rel_s.partition_point(|&t| t < span.0), d.t_rel_s.partition_point(|&t| t <= span.1));
-        let x = d.t_rel_s[a..b].to_vec();
-        let ys = |t: &station::store::Trace| -> Vec<f64> { t.values()[a..b].iter().map(|v| f64::from(*v)).collect() };
-        let line =
-            |name: String, y: Vec<f64>, width: f32| FigureLine { name, x: x.clone(), y, rgb, width, dots: false };
-        speed.lines.push(line(format!("{} speed", d.label), ys(&d.speed_rad_s), 2.0));
-        speed.lines.push(line(format!("{} reference", d.label), ys(&d.reference_rad_s), 1.0));
-        volts.lines.push(line(format!("{} voltage", d.label), ys(&d.voltage_v), 2.0));
-        table.push(format!("{} {x_unit}", d.label), x.clone());
-        table.push(format!("{} speed m{n} [rad/s]", d.label), ys(&d.speed_rad_s));
-        table.push(format!("{} reference m{n} [rad/s]", d.label), ys(&d.reference_rad_s));
-        table.push(format!("{} voltage m{n} [V]", d.label), ys(&d.voltage_v));
-        if let Some(p) = &d.predicted_speed_rad_s {
-            speed.lines.push(line(format!("{} predicted", d.label), ys(p), 1.0));
-            table.push(format!("{} predicted speed m{n} [rad/s]", d.label), ys(p));
-        }
-    }
-    let panels = if voltage { vec![speed, volts] } else { vec![speed] };
-    (Figure { panels, cols: 1 }, table)
+/// The comparison over `span`, as the station draws and tabulates it (the runs' traces back
+/// from the drawn pyramids' samples).
+fn figure(o: &Outcome, span: (f64, f64), voltage: bool) -> (Figure, Table) {
+    let values = |t: &station::store::Trace| t.values().iter().map(|v| f64::from(*v)).collect::<Vec<f64>>();
+    let aligned: Vec<Aligned> = o
+        .traces
+        .iter()
+        .map(|d| Aligned {
+            label: d.label.clone(),
+            t_rel_s: d.t_rel_s.clone(),
+            distance_rel_m: None,
+            speed_rad_s: values(&d.speed_rad_s),
+            reference_rad_s: values(&d.reference_rad_s),
+            voltage_v: values(&d.voltage_v),
+            predicted_speed_rad_s: d.predicted_speed_rad_s.as_ref().map(values),
+        })
+        .collect();
+    station::compare::export::figure(&o.comparison, &aligned, span, voltage)
 }
 
 /// Where the dotted predictions and the ' rows come from, or how to get them.

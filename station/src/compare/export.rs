@@ -3,7 +3,8 @@
 
 use std::io::Write;
 
-use super::{ComparedRun, Input};
+use super::{ComparedRun, Comparison, Input, MAX_RUNS, RUN_RGB};
+use crate::export::{Figure, FigureLine, FigurePanel, Table};
 
 /// One run's traces of one motor, on its own samples, `t` relative to its alignment point.
 #[derive(Debug, Clone, PartialEq)]
@@ -58,6 +59,63 @@ pub fn aligned_predicted(
             })
         })
         .collect()
+}
+
+impl Aligned {
+    /// The axis the run is laid along: the distance from its lap's start, or the time.
+    pub fn x(&self) -> &[f64] {
+        self.distance_rel_m.as_deref().unwrap_or(&self.t_rel_s)
+    }
+}
+
+/// The comparison over `span` of its axis, as a figure (each run's speed, reference and
+/// prediction; its voltage on a panel below when `voltage`) and a table (each run's samples in
+/// the span: its own axis column beside its traces).
+pub fn figure(c: &Comparison, traces: &[Aligned], span: (f64, f64), voltage: bool) -> (Figure, Table) {
+    let n = c.align.motor;
+    let (x_name, x_unit) = if c.align.axis == "distance_m" {
+        ("distance from the lap's start [m]", "distance from the lap's start [m]")
+    } else {
+        ("time from the alignment point [s]", "t from the alignment [s]")
+    };
+    let mut speed = FigurePanel {
+        title: format!("aligned at {} (motor {n})", c.align.spec),
+        x_name: x_name.to_owned(),
+        y_name: format!("speed m{n} [rad/s]"),
+        x_span: Some(span),
+        ..FigurePanel::default()
+    };
+    let mut volts = FigurePanel { title: String::new(), y_name: format!("voltage m{n} [V]"), ..speed.clone() };
+    let mut table = Table::default();
+    for a in traces {
+        let i = c.runs.iter().position(|r| r.label == a.label).unwrap_or(0);
+        let rgb = RUN_RGB[i % MAX_RUNS];
+        let x = a.x();
+        let (lo, hi) = (x.partition_point(|&t| t < span.0), x.partition_point(|&t| t <= span.1));
+        let cut = |ys: &[f64]| ys.get(lo..hi.min(ys.len())).unwrap_or_default().to_vec();
+        let line =
+            |name: String, ys: &[f64], width: f32| FigureLine { name, x: cut(x), y: cut(ys), rgb, width, dots: false };
+        speed.lines.push(line(format!("{} speed", a.label), &a.speed_rad_s, 2.0));
+        speed.lines.push(line(format!("{} reference", a.label), &a.reference_rad_s, 1.0));
+        volts.lines.push(line(format!("{} voltage", a.label), &a.voltage_v, 2.0));
+        table.push(format!("{} {x_unit}", a.label), cut(x));
+        table.push(format!("{} speed m{n} [rad/s]", a.label), cut(&a.speed_rad_s));
+        table.push(format!("{} reference m{n} [rad/s]", a.label), cut(&a.reference_rad_s));
+        table.push(format!("{} voltage m{n} [V]", a.label), cut(&a.voltage_v));
+        if let Some(p) = &a.predicted_speed_rad_s {
+            speed.lines.push(line(format!("{} predicted", a.label), p, 1.0));
+            table.push(format!("{} predicted speed m{n} [rad/s]", a.label), cut(p));
+        }
+    }
+    let panels = if voltage { vec![speed, volts] } else { vec![speed] };
+    (Figure { panels, cols: 1 }, table)
+}
+
+/// The span a comparison is first shown over: every run's, but no more than 5 before the
+/// alignment point and 15 after it (s, or m on a lap's distance).
+pub fn first_view(spans: impl Iterator<Item = (f64, f64)>) -> (f64, f64) {
+    let (lo, hi) = spans.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), (lo, hi)| (a.min(lo), b.max(hi)));
+    if lo < hi { (lo.max(-5.0), hi.min(15.0)) } else { (-1.0, 5.0) }
 }
 
 /// The value of `xs` at the sample of `t` nearest `at`, if one lies within `half_dt`.

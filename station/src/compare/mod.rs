@@ -38,6 +38,18 @@ use crate::store::{MarkerKind, Signal};
 /// The most runs one comparison lays over each other.
 pub const MAX_RUNS: usize = 8;
 
+/// Each run's colour, A first (the window's lines and the reports' figures alike).
+pub const RUN_RGB: [[u8; 3]; MAX_RUNS] = [
+    [0x1f, 0x77, 0xb4],
+    [0xd6, 0x27, 0x28],
+    [0x2c, 0xa0, 0x2c],
+    [0x94, 0x67, 0xbd],
+    [0xff, 0x7f, 0x0e],
+    [0x8c, 0x56, 0x4b],
+    [0xe3, 0x77, 0xc2],
+    [0x17, 0xbe, 0xcf],
+];
+
 /// One run as a comparison takes it: the analysis's run, and the PI's command before the
 /// clamp where the recording has it (the station's own MCAP).
 #[derive(Debug, Clone)]

@@ -152,6 +152,22 @@ fn runs_align_at_their_step_and_the_table_is_what_steps_measures() {
     assert!(text.contains("\nA'") && text.contains("predicted") && text.contains("not predicted"), "{text}");
     let header = std::fs::read_to_string(&csv).unwrap().lines().next().unwrap().to_owned();
     assert!(header.contains("A predicted speed m1 [rad/s]") && !header.contains("B predicted"), "{header}");
+
+    // --report: the table in Markdown beside its figure, the PNG, the figure's samples as CSV.
+    let report = d.join("report");
+    let out =
+        station().arg("compare").args([&fitted, &b]).arg("--predict").arg("--report").arg(&report).output().unwrap();
+    ok(&out);
+    let md = std::fs::read_to_string(report.join("compare.md")).unwrap();
+    assert!(md.starts_with("# Runs compared at step:1 (motor 1)") && md.contains("](compare.png)"), "{md}");
+    assert!(md.contains("Differences from A") && md.contains("\nA'"), "the table as printed: {md}");
+    let png = std::fs::read(report.join("compare.png")).unwrap();
+    assert_eq!(&png[1..4], b"PNG");
+    let mut reader = csv::Reader::from_path(report.join("compare.csv")).unwrap();
+    let header: Vec<String> = reader.headers().unwrap().iter().map(str::to_owned).collect();
+    assert_eq!(header[..2], ["A t from the alignment [s]", "A speed m1 [rad/s]"]);
+    let t: Vec<f64> = reader.records().filter_map(|r| r.unwrap()[0].parse().ok()).collect();
+    assert!(t.first().unwrap() >= &-5.0 && t.last().unwrap() <= &15.0, "the first view's span");
     let _ = std::fs::remove_dir_all(d);
 }
 
@@ -179,7 +195,7 @@ fn a_run_without_the_event_or_unreadable_is_named_and_the_rest_compared() {
     assert_eq!(v["runs"][0]["missing"], "it has 5 reference change(s) on this motor, not 9");
     // A bad alignment or motor: one sentence, before anything is read.
     for (args, says) in [
-        (["--align", "lap:x"], "not available yet"),
+        (["--align", "lap:x"], "N must be a whole number"),
         (["--motor", "both"], "not both"),
         (["--align", "wobble"], "not an alignment"),
     ] {
