@@ -6,8 +6,8 @@ use egui::RichText;
 use super::gains::{GainsForm, GainsState};
 use super::keypad::KeypadState;
 use super::{
-    Intent, StationApp, analysis, compare, experiment, experiment_blocked, foxglove, gains, keypad, laps, line, path,
-    plots, rec_ui, redraw, replay, saved_ui, status, steps, trigger, tune, xy,
+    Intent, StationApp, analysis, compare, experiment, experiment_blocked, foxglove, gains, keypad, laps, line,
+    open_dialog, path, plots, rec_ui, redraw, replay, saved_ui, status, steps, trigger, tune, xy,
 };
 
 impl StationApp {
@@ -66,9 +66,7 @@ impl StationApp {
     /// The open-file dialog and the "end the live session?" question, when they are up.
     pub(super) fn dialogs(&mut self, ui: &egui::Ui) -> Vec<Intent> {
         let mut intents: Vec<Intent> =
-            replay::open_dialog_ui(ui.ctx(), &mut self.open_dialog, self.session.recordings_dir())
-                .into_iter()
-                .collect();
+            open_dialog::open_dialog_ui(ui.ctx(), &mut self.open_dialog).into_iter().collect();
         if let Some(path) = self.confirm_replay.clone() {
             intents.extend(self.confirm_replay_ui(ui.ctx(), &path));
         }

@@ -16,6 +16,7 @@ pub mod laps;
 mod layout;
 pub mod line;
 pub mod memo;
+pub mod open_dialog;
 pub mod path;
 pub mod plots;
 pub mod redraw;
@@ -36,8 +37,8 @@ use serde::{Deserialize, Serialize};
 
 use connect::ConnectForm;
 use gains::GainsForm;
+use open_dialog::OpenDialog;
 use plots::PlotView;
-use replay::OpenDialog;
 use station::link::ports::{self, PortInfo};
 use station::link::{Command, LinkConfig, Waker};
 use station::session::Session;
@@ -277,7 +278,10 @@ impl StationApp {
                 self.view.follow = true;
                 self.view.paused = false;
             }
-            Intent::ShowOpenDialog => self.open_dialog.show(self.session.recordings_dir()),
+            Intent::ShowOpenDialog => {
+                let waker = self.session.waker();
+                self.open_dialog.show(self.session.recordings_dir(), waker);
+            }
             Intent::ShowAnalysis(on) => {
                 self.analysis.show = on;
                 if on {

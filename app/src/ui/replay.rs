@@ -1,11 +1,8 @@
-//! The replay's timeline (play/pause, speed, scrub, jump to changes, the values at the cursor)
-//! and the dialog that opens a recording.
-
-use std::path::{Path, PathBuf};
+//! The replay's timeline (play/pause, speed, scrub, jump to changes, the values at the cursor);
+//! the dialog that opens a recording is [`super::open_dialog`].
 
 use egui::{RichText, Ui};
 
-use super::Intent;
 use station::record::replay::{SPEEDS, Timeline, is_jump_target};
 use station::store::{Signal, Store};
 
@@ -115,106 +112,4 @@ pub fn timeline_ui(ui: &mut Ui, timeline: &mut Timeline, store: &Store, window_s
         }
     }
     timeline.cursor_t_s != before
-}
-
-/// The "Open recording" dialog: the recordings folder, newest first, and a path field. A
-/// click opens one run; ticks pick several for the Compare view.
-#[derive(Debug, Clone, Default)]
-pub struct OpenDialog {
-    pub open: bool,
-    pub path: String,
-    files: Vec<(PathBuf, String)>,
-    /// The runs ticked for comparing, in the order ticked (A, B, C…).
-    ticked: Vec<PathBuf>,
-}
-
-impl OpenDialog {
-    pub fn show(&mut self, dir: &Path) {
-        self.open = true;
-        self.files = list_recordings(dir);
-        self.ticked.retain(|p| self.files.iter().any(|(f, _)| f == p));
-    }
-}
-
-/// Recordings in `dir` (`*.mcap`, and the lab's MATLAB `*.mat`), newest first, each with its
-/// size for the list.
-pub fn list_recordings(dir: &Path) -> Vec<(PathBuf, String)> {
-    let Ok(entries) = std::fs::read_dir(dir) else { return Vec::new() };
-    let mut files: Vec<(PathBuf, std::time::SystemTime, u64)> = entries
-        .filter_map(Result::ok)
-        .filter(|e| {
-            e.path().extension().is_some_and(|x| x.eq_ignore_ascii_case("mcap") || x.eq_ignore_ascii_case("mat"))
-        })
-        .filter_map(|e| {
-            let meta = e.metadata().ok()?;
-            Some((e.path(), meta.modified().ok()?, meta.len()))
-        })
-        .collect();
-    files.sort_by_key(|f| std::cmp::Reverse(f.1));
-    files
-        .into_iter()
-        .map(|(p, _, len)| {
-            let name = p.file_name().map_or_else(String::new, |n| n.to_string_lossy().into_owned());
-            (p, format!("{name}  ({:.1} MB)", len as f64 / 1e6))
-        })
-        .collect()
-}
-
-pub fn open_dialog_ui(ctx: &egui::Context, dialog: &mut OpenDialog, dir: &Path) -> Option<Intent> {
-    let mut intent = None;
-    let mut open = dialog.open;
-    egui::Window::new("Open recording").open(&mut open).collapsible(false).show(ctx, |ui| {
-        ui.label(RichText::new(format!("In {}:", dir.display())).strong());
-        if dialog.files.is_empty() {
-            ui.label("no recordings yet");
-        }
-        egui::ScrollArea::vertical().max_height(240.0).show(ui, |ui| {
-            for (path, text) in &dialog.files {
-                ui.horizontal(|ui| {
-                    let at = dialog.ticked.iter().position(|p| p == path);
-                    let mut on = at.is_some();
-                    let tick = ui.checkbox(&mut on, "compare").on_hover_text("tick runs, then Compare ticked");
-                    if tick.changed() {
-                        match at {
-                            Some(i) => drop(dialog.ticked.remove(i)),
-                            None => dialog.ticked.push(path.clone()),
-                        }
-                    }
-                    if ui.selectable_label(false, text).on_hover_text("open as a replay").clicked() {
-                        intent = Some(Intent::OpenReplay(path.clone()));
-                    }
-                });
-            }
-        });
-        let n = dialog.ticked.len();
-        let max = station::compare::MAX_RUNS;
-        let compare = ui.add_enabled((1..=max).contains(&n), egui::Button::new(format!("Compare ticked ({n})")));
-        ui.horizontal(|ui| {
-            if compare.on_disabled_hover_text(format!("tick 1 to {max} runs")).clicked() {
-                intent = Some(Intent::PickForCompare(std::mem::take(&mut dialog.ticked)));
-            }
-            let analyse = ui.add_enabled(n > 0, egui::Button::new(format!("Analyse ticked ({n})")));
-            if analyse.on_hover_text("Fit the models on all of them together, as `analyze` does").clicked() {
-                intent = Some(Intent::AnalyseFiles(std::mem::take(&mut dialog.ticked)));
-            }
-        });
-        ui.separator();
-        ui.horizontal(|ui| {
-            let label = ui.label("file").id;
-            let r = ui.add(egui::TextEdit::singleline(&mut dialog.path).desired_width(320.0)).labelled_by(label);
-            let enter = r.lost_focus() && ui.input(|i| i.key_pressed(egui::Key::Enter));
-            if (ui.button("Open").clicked() || enter) && !dialog.path.trim().is_empty() {
-                let path = PathBuf::from(dialog.path.trim());
-                // A folder is its runs, analysed together; a file is replayed.
-                intent = Some(if path.is_dir() {
-                    Intent::AnalyseFiles(station::labreport::expand(std::slice::from_ref(&path)).unwrap_or_default())
-                } else {
-                    Intent::OpenReplay(path)
-                });
-            }
-        });
-        ui.small("A folder's runs are analysed together. Or drop an .mcap file on the window.");
-    });
-    dialog.open = open && intent.is_none();
-    intent
 }

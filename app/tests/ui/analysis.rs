@@ -309,6 +309,7 @@ fn a_folder_of_runs_opened_in_the_dialog_is_analysed_together() {
     let mut h = tall_harness(StationApp::new(Arc::new(|| {}), Settings::default()), 1000.0);
     h.get_by_role_and_label(Role::Button, "Open recording").click();
     h.run_steps(3);
+    wait_listed(&mut h);
     h.get_by_role_and_label(Role::TextInput, "file").focus();
     h.run_steps(1);
     h.get_by_role_and_label(Role::TextInput, "file").type_text(&dir.display().to_string());

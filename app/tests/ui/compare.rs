@@ -70,7 +70,22 @@ fn two_runs_ticked_in_the_dialog_are_laid_over_each_other_at_their_step() {
     h.run_steps(2);
     h.get_by_role_and_label(Role::Button, "Pick runs…").click();
     h.run_steps(3);
+    wait_listed(&mut h);
     assert_eq!(h.get_all_by_role_and_label(Role::CheckBox, "compare").count(), 2, "one tick per recording");
+    // Each run as `runs` lists it, and the filters narrow the list: both drove motor 1 only.
+    let listed = h.state().open_dialog.runs().to_vec();
+    assert_eq!(listed.len(), 2);
+    for r in &listed {
+        assert_eq!(r.source, "simulated", "{r:?}");
+        assert!(h.query_all_by_label_contains(&format!("{} · ", r.file)).count() >= 1, "{} listed", r.file);
+    }
+    h.state_mut().open_dialog.filter.motor = Some(1);
+    h.run_steps(2);
+    h.get_by_label("0 of 2 runs match the filters");
+    assert_eq!(h.query_all_by_role_and_label(Role::CheckBox, "compare").count(), 0);
+    h.state_mut().open_dialog.filter.motor = Some(0);
+    h.run_steps(2);
+    assert_eq!(h.get_all_by_role_and_label(Role::CheckBox, "compare").count(), 2);
     // Newest first: tick the anti-windup run first, so it is A.
     h.get_all_by_role_and_label(Role::CheckBox, "compare").nth(1).unwrap().click();
     h.run_steps(1);

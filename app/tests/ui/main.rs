@@ -72,6 +72,17 @@ fn advance_by(h: &mut Harness<'static, StationApp>, ticks: usize, step: usize) {
     }
 }
 
+/// Draws frames until the open dialog has read its folder (on its own thread).
+fn wait_listed(h: &mut Harness<'static, StationApp>) {
+    let deadline = std::time::Instant::now() + std::time::Duration::from_secs(30);
+    while h.state().open_dialog.reading() {
+        assert!(std::time::Instant::now() < deadline, "the folder was never listed");
+        std::thread::sleep(std::time::Duration::from_millis(5));
+        h.run_steps(1);
+    }
+    h.run_steps(2);
+}
+
 fn press(h: &mut Harness<'static, StationApp>, key: &str) {
     h.get_by_role_and_label(Role::Button, key).click();
     h.run_steps(1);

@@ -49,6 +49,7 @@ fn a_recording_replays_with_timeline_jumps_and_scrubbing() {
     let mut h = harness(app);
     h.get_by_role_and_label(Role::Button, "Open recording").click();
     h.run_steps(3);
+    wait_listed(&mut h);
     let name = path.file_name().unwrap().to_string_lossy().into_owned();
     h.get_by_label_contains(&name).click();
     h.run_steps(1);

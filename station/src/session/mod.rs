@@ -83,6 +83,12 @@ impl std::fmt::Debug for Session {
 }
 
 impl Session {
+    /// What wakes the window when a background result is in (for the faces' own threads: the
+    /// open dialog's listing).
+    pub fn waker(&self) -> Waker {
+        self.waker.clone()
+    }
+
     /// A session with no link yet; `waker` is called from I/O threads when there is news.
     pub fn new(waker: Waker) -> Self {
         Session {
