@@ -124,6 +124,17 @@ fn compare_hours(c: &mut Criterion, hour: &Path) {
     };
     let mut g = c.benchmark_group("compare_8x1h");
     g.sample_size(10);
+    // The first comparison of a run decodes it (and keeps its columns beside it); every later
+    // one reads the kept columns. One run the first time: eight distinct ones take four times
+    // that on two cores.
+    let kept = station::compare::cache::path_for(hour).unwrap_or_else(|| panic!("no cache path"));
+    let one = Request { files: vec![hour.to_owned()], ..request.clone() };
+    g.bench_function("read_one_first_time", |b| {
+        b.iter(|| {
+            let _ = std::fs::remove_file(&kept);
+            run(one.clone()).map(|o| o.traces.len())
+        })
+    });
     g.bench_function("read_and_align", |b| b.iter(|| run(request.clone()).map(|o| o.traces.len())));
     let outcome = run(request).unwrap_or_else(|e| panic!("{e}"));
     assert_eq!(outcome.traces.len(), station::compare::MAX_RUNS, "{:?}", outcome.comparison.runs[0].missing);

@@ -16,6 +16,7 @@
 
 pub mod align;
 pub mod bounds;
+pub mod cache;
 pub mod export;
 pub mod job;
 pub mod lap;
@@ -104,6 +105,18 @@ impl Input {
         if !crate::record::read::starts_with_magic(path) {
             return crate::analysis::load_with(path, options).map(|run| Input::from_run(path.to_owned(), run));
         }
+        if let Some(kept) = cache::load(path) {
+            return Ok(kept);
+        }
+        let input = Input::decode_mcap(path)?;
+        // The next comparison of this run reads these columns instead of decoding it again.
+        cache::store(path, &input);
+        Ok(input)
+    }
+
+    /// Decodes a station recording: the analysis's run, the PI's command, the confirmed gain
+    /// changes and the experiment's segments.
+    fn decode_mcap(path: &Path) -> Result<Input, AnalysisError> {
         let (info, store) = crate::record::read::info(path)?;
         let damaged =
             (!info.complete).then(|| format!("incomplete recording: {} messages recovered", info.recovered_messages));

@@ -316,6 +316,22 @@ fn a_recordings_gain_changes_are_read_back_per_motor() {
     assert_eq!(at.len(), 1, "{at:?}");
     let t_change = input.t_s[120];
     assert!((at[0] - t_change).abs() < 0.011, "{at:?} against {t_change}");
+
+    // The decoded columns were kept beside it: read back from there, the run is the same.
+    let kept = cache::load(&path).expect("the columns kept beside the recording");
+    assert_eq!(format!("{kept:?}"), format!("{input:?}"));
+    assert_eq!(format!("{:?}", Input::load(&path).unwrap()), format!("{input:?}"));
+    // A cache cut short is passed over (and written anew); one older than its recording too.
+    let cols = cache::path_for(&path).unwrap();
+    let bytes = std::fs::read(&cols).unwrap();
+    std::fs::write(&cols, &bytes[..bytes.len() - 3]).unwrap();
+    assert!(cache::load(&path).is_none(), "a cut cache is not read");
+    assert_eq!(format!("{:?}", Input::load(&path).unwrap()), format!("{input:?}"));
+    assert!(cache::load(&path).is_some(), "written anew");
+    std::thread::sleep(std::time::Duration::from_millis(20));
+    std::fs::write(&path, std::fs::read(&path).unwrap()).unwrap();
+    assert!(cache::load(&path).is_none(), "the recording was written after its cache");
+    let _ = std::fs::remove_file(&cols);
     let _ = std::fs::remove_file(path);
 }
 
