@@ -7,7 +7,6 @@ use egui_plot::{Legend, Line, Plot, PlotPoints};
 use super::Intent;
 use station::analysis;
 use station::analysis::session::{Overlay, Scope};
-use station::session::AnalysisRun;
 
 /// Whether the central view shows the analysis; the analysis itself is the session's.
 #[derive(Debug, Default)]
@@ -22,6 +21,8 @@ pub struct AnalysisView {
     /// Counts the sessions shown, so a new one starts the page at its top (the scroll
     /// position is egui's, kept per id).
     pub epoch: u64,
+    /// Per motor, the last "Save PNG + CSV" of its Bode plots.
+    pub bode_exported: [super::export::Exported; 2],
 }
 
 pub(super) const MEASURED: Color32 = Color32::from_rgb(150, 150, 150);
@@ -78,10 +79,11 @@ fn overlay_ui(ui: &mut Ui, o: &Overlay, height: f32, reset: bool) -> bool {
 pub fn analysis_ui(
     ui: &mut Ui,
     view: &mut AnalysisView,
-    state: &AnalysisRun,
+    session: &station::session::Session,
     samples: usize,
     ab: Option<[f64; 2]>,
 ) -> Option<Intent> {
+    let state = session.analysis();
     let mut intent = None;
     ui.horizontal(|ui| {
         ui.heading("Analysis");
@@ -202,7 +204,7 @@ pub fn analysis_ui(
                 view.zoomed[m] = residual_ui(ui, ov, 110.0, reset) || zoomed;
             }
             if let Some(f) = o.frfs.iter().find(|f| f.motor.index() == a.motor) {
-                super::bode::bode_ui(ui, f);
+                super::bode::bode_ui(ui, f, session, &mut view.bode_exported[a.motor.min(1)]);
             }
             if let Some(p) = o.pairs.iter().find(|p| p.small.motor.index() == a.motor) {
                 super::bode::pair_ui(ui, p);

@@ -42,7 +42,7 @@ fn interval(v: Option<f64>, i: Option<[f64; 2]>, unit: &str, scale: f64) -> Stri
 }
 
 /// Draws motor `f.motor`'s frequency response.
-pub fn bode_ui(ui: &mut Ui, f: &MotorFrf) {
+pub fn bode_ui(ui: &mut Ui, f: &MotorFrf, session: &station::session::Session, exported: &mut super::export::Exported) {
     let motor = f.motor.index();
     if let Some(t) = &f.too_short {
         ui.label(format!(
@@ -70,6 +70,8 @@ pub fn bode_ui(ui: &mut Ui, f: &MotorFrf) {
             f.coherence_limit
         ));
     }
+    let stem = format!("bode-motor{}", f.motor.number());
+    super::export::export_ui(ui, exported, session, &stem, || figure(f));
     let hz = "frequency [Hz]";
     super::axes::with_log_hz_axes(plot("bode_magnitude", motor, 150.0), hz, "gain [dB]").show(ui, |p| {
         p.line(Line::new("95 % band", measured(f, |q| q.magnitude_band_db[0])).color(BAND));
@@ -98,6 +100,55 @@ pub fn bode_ui(ui: &mut Ui, f: &MotorFrf) {
         p.hline(HLine::new("limit", f.coherence_limit).color(Color32::from_rgb(0xd0, 0x40, 0x40)));
         p.line(Line::new("coherence", measured(f, |q| q.coherence)).color(MEASURED).width(2.0));
     });
+}
+
+/// The Bode plots as a figure (on log10 of the frequency, the PNG's axes being linear) and a
+/// table: each measured frequency with its gain, band, phase and coherence, then the models'.
+fn figure(f: &MotorFrf) -> (station::export::Figure, station::export::Table) {
+    use station::export::{Figure, FigureLine, FigurePanel, Table};
+    let rgb = |c: Color32| [c.r(), c.g(), c.b()];
+    let lg = |hz: f64| hz.max(1e-9).log10();
+    let measured_x: Vec<f64> = f.points.iter().map(|p| lg(p.hz)).collect();
+    let line = |name: &str, x: &[f64], y: Vec<f64>, c: Color32| FigureLine {
+        name: name.to_owned(),
+        x: x.to_vec(),
+        y,
+        rgb: rgb(c),
+        width: 2.0,
+        dots: false,
+    };
+    let col = |g: fn(&FrfPoint) -> f64| f.points.iter().map(g).collect::<Vec<f64>>();
+    let mut gain = vec![line("measured", &measured_x, col(|q| q.magnitude_db), Color32::from_gray(90))];
+    let mut phase = vec![line("measured", &measured_x, col(|q| q.phase_deg), Color32::from_gray(90))];
+    let mut table = Table::default();
+    table.push("frequency [Hz]", col(|q| q.hz));
+    table.push("gain [dB]", col(|q| q.magnitude_db));
+    table.push("gain band low [dB]", col(|q| q.magnitude_band_db[0]));
+    table.push("gain band high [dB]", col(|q| q.magnitude_band_db[1]));
+    table.push("phase [°]", col(|q| q.phase_deg));
+    table.push("coherence", col(|q| q.coherence));
+    if let Some(m) = &f.models {
+        for (name, pts, c) in [("baseline (FOPTD)", &m.baseline, BASELINE), ("extended", &m.extended, EXTENDED)] {
+            let x: Vec<f64> = pts.iter().map(|p| lg(p.hz)).collect();
+            gain.push(line(name, &x, pts.iter().map(|p| p.magnitude_db).collect(), c));
+            phase.push(line(name, &x, pts.iter().map(|p| p.phase_deg).collect(), c));
+            table.push(format!("{name} frequency [Hz]"), pts.iter().map(|p| p.hz).collect());
+            table.push(format!("{name} gain [dB]"), pts.iter().map(|p| p.magnitude_db).collect());
+            table.push(format!("{name} phase [°]"), pts.iter().map(|p| p.phase_deg).collect());
+        }
+    }
+    let panel = |title: String, y: &str, lines| FigurePanel {
+        title,
+        x_name: "log10 of frequency [Hz]".into(),
+        y_name: y.into(),
+        lines,
+        x_span: None,
+    };
+    let panels = vec![
+        panel(format!("motor {}: frequency response", f.motor.number()), "gain [dB]", gain),
+        panel(String::new(), "phase [°]", phase),
+    ];
+    (Figure { panels, cols: 1 }, table)
 }
 
 const SMALL: Color32 = Color32::from_rgb(0x30, 0x80, 0xd0);

@@ -48,7 +48,8 @@ impl Cursors {
 }
 
 /// The controls and the readouts, above the plots.
-pub fn cursors_ui(ui: &mut Ui, c: &mut Cursors, store: &Store) {
+pub fn cursors_ui(ui: &mut Ui, c: &mut Cursors, session: &station::session::Session) {
+    let store = session.store();
     ui.horizontal(|ui| {
         if ui
             .toggle_value(&mut c.placing, "A/B cursors")
@@ -85,7 +86,7 @@ pub fn cursors_ui(ui: &mut Ui, c: &mut Cursors, store: &Store) {
             ui.end_row();
         }
     });
-    super::spectrum::spectrum_ui(ui, &mut c.spectrum, store, a, b);
+    super::spectrum::spectrum_ui(ui, &mut c.spectrum, session, a, b);
 }
 
 /// A column of the readout: its name (with the unit) and its signal for a motor index.

@@ -7,7 +7,7 @@ use station::export::{Figure, Saved, Table};
 use station::session::Session;
 
 /// The last export of a view, said beside its button.
-#[derive(Debug, Clone, Default)]
+#[derive(Debug, Clone, Default, PartialEq)]
 pub struct Exported(pub Option<Result<Saved, String>>);
 
 /// The PNG's size, px: wide enough for two panels side by side with their legends.

@@ -39,7 +39,14 @@ fn compute(store: &Store, n: usize, until_t_s: Option<f64>) -> Shown {
 }
 
 /// The lap table and the time-delta plot; `memo` keeps them between frames.
-pub fn laps_ui(ui: &mut Ui, store: &Store, until_t_s: Option<f64>, memo: &mut super::memo::Memo<Shown>) {
+pub fn laps_ui(
+    ui: &mut Ui,
+    session: &station::session::Session,
+    until_t_s: Option<f64>,
+    memo: &mut super::memo::Memo<Shown>,
+    exported: &mut super::export::Exported,
+) {
+    let store = session.store();
     let s = &store.series;
     let n = until_t_s.map_or(s.t_s.len(), |t| s.t_s.partition_point(|&x| x <= t));
     let others = store.line.series.t_s.len() + store.lap_marks().len();
@@ -56,6 +63,7 @@ pub fn laps_ui(ui: &mut Ui, store: &Store, until_t_s: Option<f64>, memo: &mut su
         );
         return;
     }
+    super::export::export_ui(ui, exported, session, "laps", || figure(found, deltas));
     table_ui(ui, found);
     if let Some(w) = width {
         ui.small(format!("track width: {}", w.verdict));
@@ -70,6 +78,37 @@ pub fn laps_ui(ui: &mut Ui, store: &Store, until_t_s: Option<f64>, memo: &mut su
                 plot.line(Line::new(name, PlotPoints::from(d)).color(colour).width(if l.best { 2.0 } else { 1.5 }));
             }
         });
+}
+
+/// The time-delta plot as a figure, and a table: each lap's figures as `laps` prints them,
+/// then each lap's distance and time delta, a pair of columns per lap.
+fn figure(found: &[Lap], deltas: &[Vec<[f64; 2]>]) -> (station::export::Figure, station::export::Table) {
+    use station::export::{Figure, FigureLine, FigurePanel, Table};
+    let mut lines = Vec::new();
+    let mut table = Table::default();
+    let col = |f: &dyn Fn(&Lap) -> f64| found.iter().map(f).collect::<Vec<f64>>();
+    table.push("lap", col(&|l| l.lap as f64));
+    table.push("start [s]", col(&|l| l.start_s));
+    table.push("time [s]", col(&|l| l.time_s));
+    table.push("mean wheel speed [rad/s]", col(&|l| l.mean_wheel_speed_rad_s));
+    table.push("mean speed [m/s]", col(&|l| l.mean_speed_m_s));
+    table.push("distance [m]", col(&|l| l.distance_m));
+    for (l, d) in found.iter().zip(deltas) {
+        let c = if l.best { Color32::from_gray(60) } else { lap_colour(l.lap) };
+        let (x, y): (Vec<f64>, Vec<f64>) = d.iter().map(|p| (p[0], p[1])).unzip();
+        let name = format!("lap {}{}", l.lap, if l.best { " (best)" } else { "" });
+        table.push(format!("lap {} distance into the lap [m]", l.lap), x.clone());
+        table.push(format!("lap {} Δt against the best [s]", l.lap), y.clone());
+        lines.push(FigureLine { name, x, y, rgb: [c.r(), c.g(), c.b()], width: 2.0, dots: false });
+    }
+    let panel = FigurePanel {
+        title: "time gained (−) or lost (+) against the best lap".into(),
+        x_name: "distance into the lap [m]".into(),
+        y_name: "Δt [s]".into(),
+        lines,
+        x_span: None,
+    };
+    (Figure { panels: vec![panel], cols: 1 }, table)
 }
 
 fn lap_colour(lap: usize) -> Color32 {

@@ -232,15 +232,9 @@ impl StationApp {
                     (Some(a), Some(b)) => Some([a.min(b), a.max(b)]),
                     _ => None,
                 };
-                intents.extend(analysis::analysis_ui(
-                    ui,
-                    &mut self.analysis,
-                    self.session.analysis(),
-                    store.series.len(),
-                    ab,
-                ));
+                intents.extend(analysis::analysis_ui(ui, &mut self.analysis, &self.session, store.series.len(), ab));
             } else if self.path.show && self.path.laps {
-                laps::laps_ui(ui, store, at, &mut self.path.laps_shown);
+                laps::laps_ui(ui, &self.session, at, &mut self.path.laps_shown, &mut self.path.laps_exported);
             } else if self.path.show {
                 path::path_ui(ui, store, &mut self.path, at, self.session.track());
             } else {

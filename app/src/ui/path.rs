@@ -31,6 +31,8 @@ pub struct PathView {
     pub width: super::memo::Memo<Option<station::analysis::laps::TrackWidth>>,
     /// The lap table's laps and deltas, kept between frames.
     pub laps_shown: super::memo::Memo<super::laps::Shown>,
+    /// The last "Save PNG + CSV" of the Laps view.
+    pub laps_exported: super::export::Exported,
 }
 
 /// Points drawn at most: a long session is thinned evenly (the pose itself is exact).

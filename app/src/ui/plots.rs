@@ -229,7 +229,7 @@ pub fn plots_ui(ui: &mut Ui, session: &station::session::Session, view: &mut Plo
         super::export::export_ui(ui, &mut exported, session, "plots", || figure(store, span));
     });
     view.exported = exported;
-    super::cursors::cursors_ui(ui, &mut view.cursors, store);
+    super::cursors::cursors_ui(ui, &mut view.cursors, session);
     let target = target_range(end_t_s, view);
     let frame = Frame {
         store,

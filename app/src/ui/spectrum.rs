@@ -24,11 +24,19 @@ pub struct SpectrumView {
     pub db: bool,
     pub angle: bool,
     cache: Option<(Key, Result<Shown, String>)>,
+    exported: super::export::Exported,
 }
 
 impl Default for SpectrumView {
     fn default() -> Self {
-        SpectrumView { show: false, signal: Signal::Speed(0), db: true, angle: false, cache: None }
+        SpectrumView {
+            show: false,
+            signal: Signal::Speed(0),
+            db: true,
+            angle: false,
+            cache: None,
+            exported: super::export::Exported::default(),
+        }
     }
 }
 
@@ -85,7 +93,8 @@ fn compute(store: &Store, key: Key) -> Result<Shown, String> {
 }
 
 /// The panel; `a_t_s`, `b_t_s` are the cursors.
-pub fn spectrum_ui(ui: &mut Ui, view: &mut SpectrumView, store: &Store, a_t_s: f64, b_t_s: f64) {
+pub fn spectrum_ui(ui: &mut Ui, view: &mut SpectrumView, session: &station::session::Session, a_t_s: f64, b_t_s: f64) {
+    let store = session.store();
     ui.horizontal(|ui| {
         ui.toggle_value(&mut view.show, "Spectrum A–B").on_hover_text("The spectrum of a trace between the cursors");
         if !view.show {
@@ -113,24 +122,56 @@ pub fn spectrum_ui(ui: &mut Ui, view: &mut SpectrumView, store: &Store, a_t_s: f
         Err(why) => {
             ui.colored_label(Color32::from_rgb(0xd0, 0x70, 0x00), why);
         }
-        Ok(shown) => shown_ui(ui, view, shown),
+        Ok(shown) => {
+            let mut exported = std::mem::take(&mut view.exported);
+            let (db, signal) = (view.db, view.signal);
+            super::export::export_ui(ui, &mut exported, session, "spectrum", || figure(shown, signal, db));
+            view.exported = exported;
+            shown_ui(ui, view, shown);
+        }
     }
+}
+
+/// The axes' names for `signal` in `domain`, in dB or linear.
+fn axis_names(domain: Domain, signal: Signal, db: bool) -> (&'static str, String) {
+    let unit = match signal {
+        Signal::Speed(_) | Signal::Reference(_) => "rad/s",
+        Signal::Voltage(_) | Signal::Command(_) => "V",
+    };
+    let x = if domain == Domain::Time { "frequency [Hz]" } else { "order [per wheel revolution]" };
+    (x, if db { format!("amplitude [dB re 1 {unit}]") } else { format!("amplitude [{unit}]") })
+}
+
+/// The amplitudes as shown: in dB re 1 unit, or linear.
+fn shown_amplitude(s: &Spectrum, db: bool) -> Vec<f64> {
+    if db { s.amplitude.iter().map(|a| 20.0 * a.max(1e-6).log10()).collect() } else { s.amplitude.clone() }
+}
+
+/// The spectrum as a figure and a table: frequency (or order) and amplitude, as shown.
+fn figure(shown: &Shown, signal: Signal, db: bool) -> (station::export::Figure, station::export::Table) {
+    use station::export::{Figure, FigureLine, FigurePanel, Table};
+    let s = &shown.spectrum;
+    let (x_name, y_name) = axis_names(s.domain, signal, db);
+    let y = shown_amplitude(s, db);
+    let line =
+        FigureLine { name: signal.label(), x: s.x.clone(), y: y.clone(), rgb: [31, 119, 180], width: 2.0, dots: false };
+    let panel = FigurePanel {
+        title: format!("spectrum of {} ({} segments averaged)", signal.label(), s.averages),
+        x_name: x_name.to_owned(),
+        y_name: y_name.clone(),
+        lines: vec![line],
+        x_span: None,
+    };
+    let mut table = Table::default();
+    table.push(x_name, s.x.clone());
+    table.push(y_name, y);
+    (Figure { panels: vec![panel], cols: 1 }, table)
 }
 
 fn shown_ui(ui: &mut Ui, view: &SpectrumView, shown: &Shown) {
     let s = &shown.spectrum;
-    let unit = match view.signal {
-        Signal::Speed(_) | Signal::Reference(_) => "rad/s",
-        Signal::Voltage(_) | Signal::Command(_) => "V",
-    };
-    let y: Vec<f64> =
-        if view.db { s.amplitude.iter().map(|a| 20.0 * a.max(1e-6).log10()).collect() } else { s.amplitude.clone() };
-    let (x_name, y_name) = match (s.domain, view.db) {
-        (Domain::Time, true) => ("frequency [Hz]", format!("amplitude [dB re 1 {unit}]")),
-        (Domain::Time, false) => ("frequency [Hz]", format!("amplitude [{unit}]")),
-        (Domain::Angle, true) => ("order [per wheel revolution]", format!("amplitude [dB re 1 {unit}]")),
-        (Domain::Angle, false) => ("order [per wheel revolution]", format!("amplitude [{unit}]")),
-    };
+    let y = shown_amplitude(s, view.db);
+    let (x_name, y_name) = axis_names(s.domain, view.signal, view.db);
     let rotation_text = match (shown.rotation, s.domain) {
         (Some(r), Domain::Time) => format!(
             "wheel {} turns at {:.2}–{:.2} Hz here (mean {:.2}): the bands are it and its harmonics",

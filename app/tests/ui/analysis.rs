@@ -279,6 +279,23 @@ fn the_analysis_view_shows_the_gain_shift_between_two_amplitudes() {
         "{}",
         ceiling.evidence
     );
+    // The Bode plots save what they show: every measured frequency, and the models'.
+    let frfs = &h.state().session.analysis().outcome().unwrap().frfs;
+    let f = frfs.iter().find(|f| f.motor.number() == 1 && f.too_short.is_none()).expect("motor 1's response");
+    let points = f.points.len();
+    h.state_mut().session.set_recordings_dir(dir.clone());
+    h.get_by_label_contains("Frequency response (motor 1").scroll_to_me();
+    h.run_steps(3);
+    h.get_all_by_role_and_label(Role::Button, "Save PNG + CSV").next().unwrap().click();
+    h.run_steps(2);
+    let (png, csv) = super::xy::saved(&dir.join("exports"), "bode-motor1");
+    assert!(tiny_skia::Pixmap::decode_png(&std::fs::read(png).unwrap()).is_ok());
+    let mut reader = csv::Reader::from_path(&csv).unwrap();
+    let header: Vec<String> = reader.headers().unwrap().iter().map(str::to_owned).collect();
+    assert_eq!(header[..2], ["frequency [Hz]", "gain [dB]"]);
+    assert!(header.contains(&"extended gain [dB]".to_owned()), "{header:?}");
+    let rows = reader.records().filter(|r| !r.as_ref().unwrap()[0].is_empty()).count();
+    assert_eq!(rows, points, "every measured frequency");
     let _ = std::fs::remove_dir_all(dir);
 }
 

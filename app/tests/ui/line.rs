@@ -92,4 +92,20 @@ fn the_laps_view_times_laps_from_the_start_line() {
     h.get_by_label_contains("(best)");
     h.get_by_label_contains("track width:");
     h.snapshot("laps_view");
+    // Saved as shown: the lap table's figures, then each lap's Δt along its distance.
+    let dir = std::env::temp_dir().join(format!("gs-ui-laps-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    h.state_mut().session.set_recordings_dir(dir.clone());
+    h.get_by_role_and_label(Role::Button, "Save PNG + CSV").click();
+    h.run_steps(2);
+    let (png, csv) = super::xy::saved(&dir.join("exports"), "laps");
+    assert!(tiny_skia::Pixmap::decode_png(&std::fs::read(png).unwrap()).is_ok());
+    let mut reader = csv::Reader::from_path(&csv).unwrap();
+    let header: Vec<String> = reader.headers().unwrap().iter().map(str::to_owned).collect();
+    assert_eq!(header[..3], ["lap", "start [s]", "time [s]"]);
+    assert!(header.contains(&"lap 2 Δt against the best [s]".to_owned()), "{header:?}");
+    let rows: Vec<csv::StringRecord> = reader.records().map(Result::unwrap).collect();
+    let laps = rows.iter().filter(|r| !r[0].is_empty()).count();
+    assert!(laps >= 2 && rows.len() > 100, "{laps} laps, {} rows of Δt", rows.len());
+    let _ = std::fs::remove_dir_all(dir);
 }

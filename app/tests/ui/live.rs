@@ -257,6 +257,18 @@ fn live_plots_read_values_under_the_mouse_and_between_two_cursors() {
     h.get_by_role_and_label(Role::Button, "Spectrum A–B").click();
     h.run_steps(2);
     h.get_by_label_contains("segments averaged (Hann, half overlap)");
+    // It saves what it shows (the plots' toolbar has its own Save, first).
+    let dir = std::env::temp_dir().join(format!("gs-ui-spectrum-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    h.state_mut().session.set_recordings_dir(dir.clone());
+    h.get_all_by_role_and_label(Role::Button, "Save PNG + CSV").nth(1).expect("the spectrum's Save").click();
+    h.run_steps(2);
+    let (_, csv) = super::xy::saved(&dir.join("exports"), "spectrum");
+    let mut reader = csv::Reader::from_path(&csv).unwrap();
+    let header: Vec<String> = reader.headers().unwrap().iter().map(str::to_owned).collect();
+    assert_eq!(header, ["frequency [Hz]", "amplitude [dB re 1 rad/s]"]);
+    assert!(reader.records().count() > 10);
+    let _ = std::fs::remove_dir_all(dir);
     // Over the wheel's angle: drawn where the wheel turned 16 revolutions between A and B,
     // otherwise said so.
     let turned_rev = st.mean.abs() * (b - a) / std::f64::consts::TAU;
