@@ -138,7 +138,15 @@ fn yaw_plot_ui(ui: &mut Ui, series: &LineSeries, at_t_s: Option<f64>) {
     let pts = |v: &[f32]| -> PlotPoints {
         (i..j).filter(|&k| v[k].is_finite()).map(|k| [series.t_s[k], f64::from(v[k])]).collect::<Vec<[f64; 2]>>().into()
     };
-    super::axes::with_axes(Plot::new("yaw").height(110.0).legend(Legend::default()), "t [s]", "yaw").show(ui, |plot| {
+    // In the side panel the wheel scrolls the panel: the plot follows the moment and takes no
+    // zoom or pan of its own (the traces would vanish and it would stop following).
+    let plot = Plot::new("yaw")
+        .height(110.0)
+        .legend(Legend::default())
+        .allow_scroll(false)
+        .allow_zoom(false)
+        .allow_drag(false);
+    super::axes::with_axes(plot, "t [s]", "yaw").show(ui, |plot| {
         plot.line(Line::new("yaw error", pts(&series.yaw_error)).color(Color32::from_rgb(80, 170, 250)));
         plot.line(Line::new("yaw command", pts(&series.yaw_command)).color(Color32::from_rgb(250, 130, 60)));
     });

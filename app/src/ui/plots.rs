@@ -27,6 +27,11 @@ pub struct PlotView {
     pub mode: Mode,
     /// The last "Save PNG + CSV" of the time plots.
     pub exported: super::export::Exported,
+    /// Give the plots their automatic bounds back next frame (Follow, Resume, Reset view): a
+    /// Ctrl+wheel zoom of the y axis is undone with the rest.
+    pub reset_view: bool,
+    /// The y range each plot showed last frame: motor 1's speed and voltage, then motor 2's.
+    pub y_ranges: [(f64, f64); 4],
 }
 
 /// What the plot area shows.
@@ -52,6 +57,8 @@ impl Default for PlotView {
             cursors: super::cursors::Cursors::default(),
             mode: Mode::Time,
             exported: super::export::Exported::default(),
+            reset_view: false,
+            y_ranges: [(0.0, 0.0); 4],
         }
     }
 }
@@ -92,6 +99,7 @@ fn controls_with(ui: &mut Ui, view: &mut PlotView, extra: impl FnOnce(&mut Ui)) 
             && view.follow
         {
             view.paused = false;
+            view.reset_view = true;
         }
         ui.add(egui::Slider::new(&mut view.window_s, 1.0..=120.0).logarithmic(true).suffix(" s").text("window"));
         let pause_label = if view.paused { "Resume" } else { "Pause" };
@@ -99,6 +107,7 @@ fn controls_with(ui: &mut Ui, view: &mut PlotView, extra: impl FnOnce(&mut Ui)) 
             // A paused view does not follow; resuming follows again.
             view.paused = !view.paused;
             view.follow = !view.paused;
+            view.reset_view |= view.follow;
         }
         if ui.button("Zoom in").clicked() {
             view.zoom_request = Some(0.5);
@@ -108,9 +117,12 @@ fn controls_with(ui: &mut Ui, view: &mut PlotView, extra: impl FnOnce(&mut Ui)) 
         }
         ui.toggle_value(&mut view.fixed_y, "Fixed y")
             .on_hover_text("0–13 rad/s and ±6.5 V instead of autoscale (autoscale never shows less than 2 units)");
-        if ui.button("Latest").on_hover_text("Back to follow mode").clicked() {
+        let reset = "The latest seconds, followed, with each plot's own range: undoes any zoom or pan \
+                     (Ctrl+wheel zooms, drag pans, double-click resets one plot)";
+        if ui.button("Reset view").on_hover_text(reset).clicked() {
             view.follow = true;
             view.paused = false;
+            view.reset_view = true;
         }
         for (mode, name, hover) in [
             (Mode::Trigger, "Trigger", "Each new step laid at t = 0 over the last few, with the gains it ran under"),
@@ -197,6 +209,8 @@ struct Frame<'a> {
     group: egui::Id,
     replay_cursor: Option<VLine>,
     cursor_lines: Vec<VLine>,
+    /// Forget each plot's own zoom this frame.
+    reset: bool,
 }
 
 /// What one panel saw of the user this frame.
@@ -206,6 +220,7 @@ struct Seen {
     clicked_t_s: Option<f64>,
     user_moved: bool,
     shown: Option<(f64, f64)>,
+    y_shown: (f64, f64),
 }
 
 impl Seen {
@@ -244,8 +259,10 @@ pub fn plots_ui(ui: &mut Ui, session: &station::session::Session, view: &mut Plo
             .filter(|c| *c < end_t_s - 1e-9)
             .map(|c| VLine::new("replay cursor", c).color(Color32::from_rgb(230, 200, 60)).width(1.5)),
         cursor_lines: view.cursors.lines(),
+        reset: std::mem::take(&mut view.reset_view),
     };
     let mut seen = Seen::default();
+    let mut y_ranges = view.y_ranges;
     ui.columns(2, |cols| {
         for (motor, ui) in cols.iter_mut().enumerate() {
             let speed = [
@@ -257,10 +274,14 @@ pub fn plots_ui(ui: &mut Ui, session: &station::session::Session, view: &mut Plo
                 (Signal::Command(motor), COMMAND, LineStyle::dashed_dense()),
                 (Signal::Voltage(motor), VOLTAGE, LineStyle::Solid),
             ];
-            seen.merge(panel_ui(ui, &frame, motor, false, speed));
-            seen.merge(panel_ui(ui, &frame, motor, true, voltage));
+            for (i, voltage, signals) in [(2 * motor, false, speed), (2 * motor + 1, true, voltage)] {
+                let one = panel_ui(ui, &frame, motor, voltage, signals);
+                y_ranges[i] = one.y_shown;
+                seen.merge(one);
+            }
         }
     });
+    view.y_ranges = y_ranges;
     view.cursors.hover_t_s = seen.hover_t_s.map(|t| t.min(end_t_s));
     if let Some(t) = seen.clicked_t_s {
         view.cursors.click(t.min(end_t_s));
@@ -308,6 +329,7 @@ fn panel_ui(ui: &mut Ui, f: &Frame, motor: usize, voltage: bool, signals: [(Sign
     .include_y(y0)
     .include_y(y1)
     .auto_bounds(Vec2b::new(false, true));
+    let plot = if f.reset { plot.reset() } else { plot };
     let response = plot.show(ui, |plot_ui| {
         if let Some((a, b)) = f.target {
             plot_ui.set_plot_bounds_x(a..=b);
@@ -334,6 +356,7 @@ fn panel_ui(ui: &mut Ui, f: &Frame, motor: usize, voltage: bool, signals: [(Sign
         clicked_t_s: hover_t_s.filter(|_| r.clicked()),
         user_moved: r.dragged() || scrolled,
         shown: Some((b.min()[0], b.max()[0])),
+        y_shown: (b.min()[1], b.max()[1]),
     }
 }
 

@@ -84,7 +84,7 @@ pub(super) fn wait_for_analysis(h: &mut Harness<'static, StationApp>) {
     h.run_steps(2);
 }
 
-fn wheel(h: &mut Harness<'static, StationApp>, at: egui::Pos2, dy: f32, modifiers: egui::Modifiers) {
+pub(super) fn wheel(h: &mut Harness<'static, StationApp>, at: egui::Pos2, dy: f32, modifiers: egui::Modifiers) {
     h.hover_at(at);
     h.run_steps(1);
     h.event(egui::Event::MouseWheel {

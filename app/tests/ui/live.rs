@@ -172,7 +172,7 @@ fn pause_freezes_the_view_and_zoom_narrows_it() {
     assert!((w1 - w0 / 2.0).abs() < 0.05 * w0, "zoom in halves the window: {w0} → {w1}");
     assert!(!h.state().view.follow, "zooming leaves follow mode");
 
-    h.get_by_role_and_label(Role::Button, "Latest").click();
+    h.get_by_role_and_label(Role::Button, "Reset view").click();
     h.run_steps(2);
     assert!(h.state().view.follow);
 }
@@ -378,4 +378,35 @@ fn the_time_plots_save_what_they_show() {
     let speed: f64 = rows.last().unwrap()[1].parse().unwrap();
     assert!((speed - 5.0).abs() < 1.0, "motor 1 holds 5 rad/s: {speed}");
     let _ = std::fs::remove_dir_all(dir);
+}
+
+/// A Ctrl+wheel zoom on a live plot narrows its y range and leaves follow mode; Follow gives
+/// the plot its own range back, and so does Reset view, which says on hover what it undoes.
+#[test]
+fn follow_and_reset_view_undo_a_zoom() {
+    let mut h = harness(app(4));
+    advance(&mut h, 50);
+    for k in ["8", "#"] {
+        press(&mut h, k);
+    }
+    advance(&mut h, 400);
+    let auto = h.state().view.y_ranges[0];
+    let over = h.get_by_label("motor 1 (left) — speed").rect().left_bottom() + egui::vec2(150.0, 80.0);
+    super::analysis::wheel(&mut h, over, 240.0, egui::Modifiers::CTRL);
+    let zoomed = h.state().view.y_ranges[0];
+    assert!(zoomed.1 - zoomed.0 < 0.8 * (auto.1 - auto.0), "Ctrl+wheel zoomed: {auto:?} -> {zoomed:?}");
+    assert!(!h.state().view.follow, "a zoom leaves follow mode");
+    h.get_by_role_and_label(Role::Button, "Follow").click();
+    h.run_steps(3);
+    let back = h.state().view.y_ranges[0];
+    assert!(
+        h.state().view.follow && (back.1 - back.0 - (auto.1 - auto.0)).abs() < 0.05 * (auto.1 - auto.0),
+        "{auto:?} {back:?}"
+    );
+    super::analysis::wheel(&mut h, over, 240.0, egui::Modifiers::CTRL);
+    assert!(h.state().view.y_ranges[0].1 - h.state().view.y_ranges[0].0 < 0.8 * (auto.1 - auto.0));
+    h.get_by_role_and_label(Role::Button, "Reset view").click();
+    h.run_steps(3);
+    let again = h.state().view.y_ranges[0];
+    assert!((again.1 - again.0 - (auto.1 - auto.0)).abs() < 0.05 * (auto.1 - auto.0), "{auto:?} {again:?}");
 }
