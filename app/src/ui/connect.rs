@@ -16,6 +16,10 @@ pub struct ConnectForm {
     pub source: SourceSettings,
     #[serde(skip)]
     pub error: Option<String>,
+    /// The settings the link in use was made with: a field changed since then takes effect only
+    /// on the next Connect, and the bar says so.
+    #[serde(skip)]
+    pub applied: Option<SourceSettings>,
 }
 
 const BAUDS: [u32; 6] = [9_600, 38_400, 57_600, 115_200, 230_400, 921_600];
@@ -24,7 +28,12 @@ const BAUDS: [u32; 6] = [9_600, 38_400, 57_600, 115_200, 230_400, 921_600];
 /// Connect or Disconnect; a form that does not make a link says why under it.
 pub fn connect_ui(ui: &mut Ui, form: &mut ConnectForm, ports: &[PortInfo], connected: bool) -> Option<Intent> {
     let mut intent = None;
-    let ConnectForm { source: form, error } = form;
+    let ConnectForm { source: form, error, applied } = form;
+    if !connected {
+        *applied = None;
+    } else if applied.is_none() {
+        *applied = Some(form.clone());
+    }
     ui.horizontal_wrapped(|ui| {
         let robot_label = ui.label("Robot:").id;
         ComboBox::from_id_salt("source")
@@ -52,6 +61,10 @@ pub fn connect_ui(ui: &mut Ui, form: &mut ConnectForm, ports: &[PortInfo], conne
                 .on_hover_text("w = speed, r = reference, u = voltage, c = PI command, _ = ignore");
         }
         if connected {
+            if applied.as_ref().is_some_and(|a| a != form) {
+                ui.colored_label(Color32::from_rgb(0xd0, 0xa0, 0x30), "changed: takes effect when you connect again")
+                    .on_hover_text("The link in use keeps the settings it was made with: Disconnect, then Connect");
+            }
             if ui.button("Disconnect").clicked() {
                 intent = Some(Intent::Disconnect);
             }

@@ -27,6 +27,8 @@ pub struct GainsState<'a> {
     pub params: Option<&'a Params>,
     pub recent: &'a [CommandRecord],
     pub enabled: bool,
+    /// The robot's line follower is driving: it sets the wheel references every tick.
+    pub line_following: bool,
 }
 
 const MOTORS: [Motor; 2] = [Motor::Left, Motor::Right];
@@ -157,7 +159,7 @@ pub fn gains_ui(ui: &mut Ui, form: &mut GainsForm, state: &GainsState<'_>) -> Op
         ui.colored_label(Color32::RED, e);
     }
     ui.separator();
-    readback_ui(ui, state.params);
+    readback_ui(ui, state.params, state.line_following);
     ui.separator();
     recent_ui(ui, state.recent);
     intent
@@ -210,20 +212,23 @@ fn row_note(form: &GainsForm, state: &GainsState<'_>, m: usize, motor: Motor) ->
 }
 
 /// What the robot says it holds: the only truth about its gains.
-fn readback_ui(ui: &mut Ui, params: Option<&Params>) {
+fn readback_ui(ui: &mut Ui, params: Option<&Params>, line_following: bool) {
     ui.label(RichText::new("Read-back from the robot").strong());
     let Some(p) = params else {
         ui.label("– (no Params received yet)");
         return;
     };
     for m in 0..2 {
-        ui.monospace(format!(
-            "motor {}: kp {:.3}  ki {:.3}  reference {:.2} rad/s",
-            m + 1,
-            p.kp[m],
-            p.ki[m],
-            p.reference_rad_s[m]
-        ));
+        // While the line follower drives, the held reference is not what the wheel follows.
+        let reference = if line_following {
+            "reference: the line follower's".to_owned()
+        } else {
+            format!("reference {:.2} rad/s", p.reference_rad_s[m])
+        };
+        ui.monospace(format!("motor {}: kp {:.3}  ki {:.3}  {reference}", m + 1, p.kp[m], p.ki[m]));
+    }
+    if line_following {
+        ui.small("The line follower sets both wheel references every tick (the plots draw them).");
     }
     ui.monospace(format!("anti-windup {}", if p.anti_windup { "on" } else { "off" }));
 }

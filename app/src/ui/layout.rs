@@ -151,8 +151,12 @@ impl StationApp {
                 };
                 intents.extend(keypad::keypad_ui(ui, &keypad));
                 ui.separator();
-                let state =
-                    GainsState { params: moment.params.as_ref(), recent: &moment.commands, enabled: can_command };
+                let state = GainsState {
+                    params: moment.params.as_ref(),
+                    recent: &moment.commands,
+                    enabled: can_command,
+                    line_following: store.line.params.is_some_and(|p| p.following),
+                };
                 intents.extend(gains::gains_ui(ui, &mut self.gains, &state));
                 ui.separator();
                 intents.extend(line_section(ui, &mut self.line, store, &moment, at, can_command, on_track));
@@ -272,6 +276,10 @@ fn line_section(
         at_t_s: at,
         recent: &moment.commands,
         enabled: can_command,
+        last_lap_mark: {
+            let marks = store.lap_marks();
+            marks.last().map(|t| (marks.len(), *t))
+        },
     };
     let mut intents = Vec::new();
     egui::CollapsingHeader::new("Line follower").default_open(open_line).show(ui, |ui| {

@@ -30,6 +30,8 @@ pub struct LineState<'a> {
     pub at_t_s: Option<f64>,
     pub recent: &'a [CommandRecord],
     pub enabled: bool,
+    /// How many lap marks were made (the `L` key, the Lap button), and the last one's time.
+    pub last_lap_mark: Option<(usize, f64)>,
 }
 
 const LIT: Color32 = Color32::from_rgb(250, 210, 60);
@@ -124,6 +126,9 @@ pub fn line_ui(ui: &mut Ui, form: &mut LineForm, state: &LineState<'_>) -> Vec<I
                 intents.push(Intent::MarkLap);
             }
         });
+        if let Some((n, t)) = state.last_lap_mark {
+            ui.small(format!("lap mark {n} at {t:.2} s (Laps times the laps between marks)"));
+        }
     });
     if let Some(w) = last_write(state.recent) {
         ui.small(w);

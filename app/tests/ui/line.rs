@@ -34,6 +34,9 @@ fn the_line_follower_panel_lights_the_sensor_and_the_path_follows_the_track() {
         Some(station::store::CommandState::Confirmed { attempts: 1 })
     );
     h.get_by_label_contains("line following on, base speed 7.5 rad/s, K = 9: ok");
+    // The read-back says who sets the references now, rather than the 0 the robot holds.
+    assert_eq!(h.query_all_by_label_contains("reference: the line follower's").count(), 2, "both motors");
+    h.get_by_label_contains("The line follower sets both wheel references every tick");
     // 15 cm before the start line at 0.2 m/s: on it within a second.
     let mut saw_start_line = false;
     for _ in 0..40 {
@@ -57,6 +60,18 @@ fn the_line_follower_panel_lights_the_sensor_and_the_path_follows_the_track() {
     h.run_steps(1);
     let marks = h.state().session.store().lap_marks();
     assert_eq!(marks.len(), 1, "one mark per press");
+    // It is seen: in the panel, and in the log (the panel may be closed).
+    h.run_steps(1);
+    h.get_by_label_contains(&format!("lap mark 1 at {:.2} s", marks[0]));
+    assert!(h.state().session.store().log.iter().any(|(_, t)| t == "lap mark 1"));
+    // A track chosen while connected says it waits for the next Connect.
+    assert!(h.query_by_label_contains("takes effect when you connect again").is_none());
+    h.state_mut().connect.source.track = "oval".into();
+    h.run_steps(1);
+    h.get_by_label_contains("changed: takes effect when you connect again");
+    h.state_mut().connect.source.track = "circuit-a".into();
+    h.run_steps(1);
+    assert!(h.query_by_label_contains("takes effect when you connect again").is_none());
     // On round the lap (circuit A takes about 18 s), then the path.
     advance(&mut h, 1600);
     h.get_by_role_and_label(Role::Button, "Path").click();

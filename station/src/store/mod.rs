@@ -366,6 +366,9 @@ impl Store {
                 crate::recorded::MarkKind::Lap => {
                     let t_s = self.last_t_s();
                     self.markers.push(Marker { t_s, kind: MarkerKind::Lap });
+                    // Said in the log, so a lap marked with `L` and the panel closed is seen.
+                    let n = self.markers.iter().filter(|m| m.kind == MarkerKind::Lap).count();
+                    self.note(t_s, format!("lap mark {n}"));
                 }
             },
             crate::recorded::StationRecord::Frf(f) => self.frequency_responses.push(*f),
