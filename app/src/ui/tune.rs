@@ -276,20 +276,35 @@ fn measured_ui(ui: &mut Ui, p: &station::analysis::tune::Prediction, store: &sta
 /// The margins of `kp`, `ki` on `a`'s fitted first-order model, the loop sampled as the robot
 /// runs it.
 fn sampled_margins(a: &MotorAnalysis, kp: f64, ki: f64) -> station::analysis::margins::Margins {
-    use station::analysis::margins::{Loop, margins};
-    let b = &a.baseline;
-    margins(&Loop::sampled((b.gain_rad_s_per_v, b.time_constant_s, b.delay_s), kp, ki))
+    station::analysis::margins::fitted(a, kp, ki).nominal
 }
 
 /// What to say before gains with a thin or negative phase margin are sent.
 pub fn thin_margin(a: &MotorAnalysis, kp: f64, ki: f64) -> Option<String> {
-    let m = sampled_margins(a, kp, ki);
-    let pm = m.phase_margin_deg?;
+    // Margins are the first-order model's: the dead zone and the ceiling it leaves out can hold
+    // a loop it calls unstable (the lab's hand-tuned gains on its own Table 5 model), so the
+    // warning says where the better guide is.
+    const CAVEAT: &str = "unless the dead zone and the ceiling the first-order model leaves out hold it: the \
+                          extended model's prediction above takes them in";
+    let m = station::analysis::margins::fitted(a, kp, ki);
+    if m.unstable_on_every_fit() {
+        return Some(format!(
+            "on the first-order model, sampled as the robot runs the loop, these gains are unstable on every fit of it \
+             ({}): expect the wheel to oscillate, {CAVEAT}",
+            m.range_text()
+        ));
+    }
+    let pm = m.nominal.phase_margin_deg?;
     (pm < crate::words::THIN_PHASE_MARGIN_DEG).then(|| {
         if pm < 0.0 {
-            format!("these gains are unstable on the fitted model as the robot samples it ({pm:.0}° of phase): expect the wheel to oscillate")
+            format!(
+                "on the first-order model these gains are unstable ({pm:.0}° of phase), though not on every refit of \
+                 it: expect the wheel to oscillate, {CAVEAT}"
+            )
         } else {
-            format!("these gains leave {pm:.0}° of phase margin on the fitted model: expect the loop to ring")
+            format!(
+                "these gains leave {pm:.0}° of phase margin on the first-order model: expect the loop to ring, {CAVEAT}"
+            )
         }
     })
 }

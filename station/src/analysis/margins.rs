@@ -200,8 +200,13 @@ mod tests {
         // hold and the encoder's average add a tick of delay to the 64 ms.
         let m = margins(&Loop::sampled(TABLE5, 4.0, 10.0));
         assert!(close(m.phase_margin_deg, -5.3, 0.5) && m.gain_margin_db.unwrap() < 0.0, "{m:?}");
+        assert!(m.unstable(), "no phase margin and no gain margin: {m:?}");
         let m = margins(&Loop::sampled((2.668, 0.47, 0.02), 4.0, 10.0));
         assert!(close(m.phase_margin_deg, 50.6, 0.5), "{m:?}");
+        assert!(!m.unstable());
+        // Past the sampling's reach the gain never falls to 1: the gain margin says it.
+        let wild = margins(&Loop::sampled((2.668, 0.47, 0.02), 50.0, 200.0));
+        assert!(wild.unstable(), "{wild:?}");
         // One tick of delay more, continuous, is close to the sampled loop at crossover.
         let c = margins(&Loop::continuous((2.668, 0.47, 0.03), 4.0, 10.0));
         assert!((c.phase_margin_deg.unwrap() - m.phase_margin_deg.unwrap()).abs() < 2.0, "{c:?} vs {m:?}");
@@ -213,5 +218,66 @@ mod tests {
         let m = margins(&Loop::continuous((2.0, 0.4, 0.0), 0.0, 1.0));
         assert!(m.phase_crossover_hz.is_none() && m.gain_margin_db.is_none(), "{m:?}");
         assert!(m.phase_margin_deg.unwrap() > 0.0);
+    }
+}
+
+/// The margins of `kp`, `ki` on an analysis's first-order model (the loop sampled as the robot
+/// runs it), and over that model and its refits without each held-out part: what the data
+/// allow, not one fit's word.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FittedMargins {
+    pub nominal: Margins,
+    /// The lowest and highest phase margin over the fits (`None` where no fit crosses 0 dB
+    /// below the sampling's Nyquist frequency).
+    pub phase_margin_range_deg: Option<[f64; 2]>,
+    /// The lowest and highest gain margin over the fits, dB.
+    pub gain_margin_range_db: Option<[f64; 2]>,
+    pub fits: usize,
+    /// Fits on which the closed loop is unstable: no phase margin, or no gain margin.
+    pub unstable_fits: usize,
+}
+
+impl Margins {
+    /// The closed loop is unstable: negative phase margin, or gain above 0 dB where the phase
+    /// crosses −180°.
+    pub fn unstable(&self) -> bool {
+        self.phase_margin_deg.is_some_and(|p| p < 0.0) || self.gain_margin_db.is_some_and(|g| g < 0.0)
+    }
+}
+
+impl FittedMargins {
+    /// Unstable on every fit: even the most favourable refit has no margin left.
+    pub fn unstable_on_every_fit(&self) -> bool {
+        self.fits > 0 && self.unstable_fits == self.fits
+    }
+
+    /// "phase margin −12° to −5°", or the gain margins where no fit crosses 0 dB.
+    pub fn range_text(&self) -> String {
+        match (self.phase_margin_range_deg, self.gain_margin_range_db) {
+            // Past −180° the phase margin's number says only how far the delay turned it.
+            (Some([lo, hi]), _) if lo >= -180.0 => format!("phase margin {lo:.0}° to {hi:.0}°"),
+            (_, Some([lo, hi])) => format!("gain margin {lo:.1} to {hi:.1} dB"),
+            (Some(_), None) => "the phase passes −180° long before the gain falls to 1".to_owned(),
+            (None, None) => "no margins found".to_owned(),
+        }
+    }
+}
+
+pub fn fitted(a: &ident::MotorAnalysis, kp: f64, ki: f64) -> FittedMargins {
+    let of =
+        |m: &ident::MotorModel| margins(&Loop::sampled((m.gain_rad_s_per_v, m.time_constant_s, m.delay_s), kp, ki));
+    let all: Vec<Margins> =
+        std::iter::once(&a.baseline).chain(a.held_out.iter().map(|h| &h.baseline)).map(of).collect();
+    let range = |xs: Vec<f64>| {
+        (!xs.is_empty()).then(|| {
+            [xs.iter().copied().fold(f64::INFINITY, f64::min), xs.iter().copied().fold(f64::NEG_INFINITY, f64::max)]
+        })
+    };
+    FittedMargins {
+        nominal: all[0],
+        phase_margin_range_deg: range(all.iter().filter_map(|m| m.phase_margin_deg).collect()),
+        gain_margin_range_db: range(all.iter().filter_map(|m| m.gain_margin_db).collect()),
+        fits: all.len(),
+        unstable_fits: all.iter().filter(|m| m.unstable()).count(),
     }
 }
