@@ -98,14 +98,12 @@ fn steady(t_s: &[f64], r: &[f32], u: &[f32], w: &[f32]) -> Vec<[f64; 2]> {
     let step = f64::from(protocol::SPEED_STEP_RAD_S);
     let level = |hold: core::ops::Range<usize>| {
         let end = hold.end;
-        let long = t_s[end - 1] - t_s[hold.start] >= MIN_HOLD_S - 1e-9 && hold.len() >= 2 * TAIL_SAMPLES;
-        let (tail, before) =
-            (end.saturating_sub(TAIL_SAMPLES)..end, end.saturating_sub(2 * TAIL_SAMPLES)..end - TAIL_SAMPLES.min(end));
-        let settled = long && {
-            let (w1, w0) = (mean(&w[tail.clone()]), mean(&w[before]));
-            (w1 - w0).abs() <= (2.0 * step).max(0.03 * w1.abs())
-        };
-        settled.then(|| (tail.clone(), [mean(&u[tail.clone()]), mean(&w[tail])]))
+        if hold.len() < 2 * TAIL_SAMPLES || t_s[end - 1] - t_s[hold.start] < MIN_HOLD_S - 1e-9 {
+            return None;
+        }
+        let (tail, before) = (end - TAIL_SAMPLES..end, end - 2 * TAIL_SAMPLES..end - TAIL_SAMPLES);
+        let (w1, w0) = (mean(&w[tail.clone()]), mean(&w[before]));
+        ((w1 - w0).abs() <= (2.0 * step).max(0.03 * w1.abs())).then(|| (tail.clone(), [mean(&u[tail.clone()]), w1]))
     };
     let voltage_held = |k: usize, first: usize| (u[k] - u[first]).abs() <= SAME_LEVEL_V as f32;
     let reference_held = |k: usize, first: usize| r[first].is_finite() && r[k] == r[first];

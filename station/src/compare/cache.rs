@@ -62,7 +62,7 @@ pub fn load(recording: &Path) -> Option<Input> {
     if n > MAX_HEADER {
         return None;
     }
-    let (head, mut body) = rest.split_at_checked(n as usize)?;
+    let (head, body) = rest.split_at_checked(n as usize)?;
     let h: Header = serde_json::from_slice(head).ok()?;
     if (h.source_len, h.source_modified_ns) != (len, modified) {
         return None;
@@ -73,35 +73,14 @@ pub fn load(recording: &Path) -> Option<Input> {
     if body.len() != want {
         return None;
     }
-    let mut f64s = |k: usize| -> Vec<f64> {
-        let (a, b) = body.split_at(8 * k);
-        body = b;
-        a.chunks_exact(8).map(|c| f64::from_le_bytes(c.try_into().unwrap_or_default())).collect()
-    };
-    let t_s = f64s(s);
-    let mut f32s = |k: usize| -> Vec<f32> {
-        let (a, b) = body.split_at(4 * k);
-        body = b;
-        a.chunks_exact(4).map(|c| f32::from_le_bytes(c.try_into().unwrap_or_default())).collect()
-    };
-    let wide = |v: Vec<f32>| v.into_iter().map(f64::from).collect::<Vec<f64>>();
-    let speed = [wide(f32s(s)), wide(f32s(s))];
-    let reference = [wide(f32s(s)), wide(f32s(s))];
-    let voltage = [wide(f32s(s)), wide(f32s(s))];
-    let command = h.command.map(|on| on.then(|| wide(f32s(s))));
-    let line_t = {
-        let (a, b) = body.split_at(8 * m);
-        body = b;
-        a.chunks_exact(8).map(|c| f64::from_le_bytes(c.try_into().unwrap_or_default())).collect()
-    };
-    let (line_bytes, b) = body.split_at(m);
-    body = b;
-    let mut f32s = |k: usize| -> Vec<f32> {
-        let (a, b) = body.split_at(4 * k);
-        body = b;
-        a.chunks_exact(4).map(|c| f32::from_le_bytes(c.try_into().unwrap_or_default())).collect()
-    };
-    let line = LineSeries { t_s: line_t, line: line_bytes.to_vec(), yaw_error: f32s(m), yaw_command: f32s(m) };
+    let mut r = Columns(body);
+    let t_s = r.f64s(s);
+    let mut wide = || r.f32s(s).into_iter().map(f64::from).collect::<Vec<f64>>();
+    let speed = [wide(), wide()];
+    let reference = [wide(), wide()];
+    let voltage = [wide(), wide()];
+    let command = h.command.map(|on| on.then(&mut wide));
+    let line = LineSeries { t_s: r.f64s(m), line: r.bytes(m).to_vec(), yaw_error: r.f32s(m), yaw_command: r.f32s(m) };
     Some(Input {
         file: recording.to_owned(),
         t_s,
@@ -116,6 +95,25 @@ pub fn load(recording: &Path) -> Option<Input> {
         lap_marks: h.lap_marks,
         note: h.note,
     })
+}
+
+/// The body of a cache, read column by column (its length checked against the header first).
+struct Columns<'a>(&'a [u8]);
+
+impl<'a> Columns<'a> {
+    fn bytes(&mut self, n: usize) -> &'a [u8] {
+        let (a, b) = self.0.split_at(n.min(self.0.len()));
+        self.0 = b;
+        a
+    }
+
+    fn f64s(&mut self, n: usize) -> Vec<f64> {
+        self.bytes(8 * n).chunks_exact(8).map(|c| f64::from_le_bytes(c.try_into().unwrap_or_default())).collect()
+    }
+
+    fn f32s(&mut self, n: usize) -> Vec<f32> {
+        self.bytes(4 * n).chunks_exact(4).map(|c| f32::from_le_bytes(c.try_into().unwrap_or_default())).collect()
+    }
 }
 
 /// Keeps `input`'s columns beside `recording` (written whole to a temporary file, then moved

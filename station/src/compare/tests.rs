@@ -29,18 +29,9 @@ fn closed_loop_on(config: RobotConfig, step_at_s: f64, to: f32, kp: f32, ki: f32
     }
     let n = ((step_at_s + 7.0) / 0.01) as usize;
     let mut measured = Input {
-        file: format!("seed{seed}").into(),
-        t_s: Vec::new(),
-        speed_rad_s: [Vec::new(), Vec::new()],
-        reference_rad_s: [Vec::new(), Vec::new()],
-        voltage_v: [Vec::new(), Vec::new()],
         command_v: [Some(Vec::new()), Some(Vec::new())],
         gains: Some(([kp; 2], [ki; 2], anti_windup)),
-        gain_changes_t_s: [Vec::new(), Vec::new()],
-        segments: Vec::new(),
-        line: Default::default(),
-        lap_marks: Vec::new(),
-        note: None,
+        ..blank(&format!("seed{seed}"))
     };
     let mut truth = measured.clone();
     let mut u = [0.0f32; 2];
@@ -153,20 +144,7 @@ fn each_difference_holds_the_true_one() {
 #[test]
 fn an_open_loop_run_aligns_at_its_voltage_step_and_one_without_is_named() {
     let mut robot = SimRobot::new(RobotConfig::lab(5));
-    let mut open = Input {
-        file: "open.mat".into(),
-        t_s: Vec::new(),
-        speed_rad_s: [Vec::new(), Vec::new()],
-        reference_rad_s: [Vec::new(), Vec::new()],
-        voltage_v: [Vec::new(), Vec::new()],
-        command_v: [None, None],
-        gains: None,
-        gain_changes_t_s: [Vec::new(), Vec::new()],
-        segments: Vec::new(),
-        line: Default::default(),
-        lap_marks: Vec::new(),
-        note: None,
-    };
+    let mut open = blank("open.mat");
     for k in 0..600 {
         let t = k as f64 * 0.01;
         let v = if t >= 0.5 { 4.5 } else { 0.0 };
@@ -388,11 +366,22 @@ fn the_generators_own_model_predicts_each_runs_metrics() {
 fn turning(name: &str, w: [f64; 2], secs: f64) -> Input {
     let n = (secs / 0.01) as usize;
     Input {
-        file: name.into(),
         t_s: (0..n).map(|k| k as f64 * 0.01).collect(),
         speed_rad_s: [vec![w[0]; n], vec![w[1]; n]],
         reference_rad_s: [vec![f64::NAN; n], vec![f64::NAN; n]],
         voltage_v: [vec![3.0; n], vec![4.0; n]],
+        ..blank(name)
+    }
+}
+
+/// A run with no samples and nothing recorded beside them, as a file that says nothing else.
+fn blank(name: &str) -> Input {
+    Input {
+        file: name.into(),
+        t_s: Vec::new(),
+        speed_rad_s: [Vec::new(), Vec::new()],
+        reference_rad_s: [Vec::new(), Vec::new()],
+        voltage_v: [Vec::new(), Vec::new()],
         command_v: [None, None],
         gains: None,
         gain_changes_t_s: [Vec::new(), Vec::new()],
