@@ -37,8 +37,10 @@ fn line(e: &RunEntry) -> String {
         String::new()
     };
     let mode = e.drive_mode.as_ref().map_or_else(String::new, |m| format!("  {m}"));
+    let found =
+        if e.findings.is_empty() { String::new() } else { format!("\n    found {}", e.findings.join("\n    found ")) };
     format!(
-        "{:<32} {:<4}  {:<20} {:>7.1} s  {:<9}  {}  plan {plan}  gains {gains}  references m1 [{}] m2 [{}]{mode}{laps}",
+        "{:<32} {:<4}  {:<20} {:>7.1} s  {:<9}  {}  plan {plan}  gains {gains}  references m1 [{}] m2 [{}]{mode}{laps}{found}",
         e.file,
         e.format,
         e.start.as_deref().unwrap_or("no clock"),

@@ -181,6 +181,20 @@ fn described(r: &RunEntry) -> String {
     if let Some(d) = &r.drive_mode {
         parts.push(d.clone());
     }
+    // What a recorded analysis found, by effect (the parameters are in `runs`).
+    let effects: Vec<&str> = r
+        .findings
+        .iter()
+        .flat_map(|f| f.split_once(": ").map_or("", |(_, rest)| rest).split("; "))
+        .filter_map(|f| f.split(' ').next())
+        .filter(|e| !e.is_empty())
+        .collect();
+    if !effects.is_empty() {
+        let mut unique = effects.clone();
+        unique.sort_unstable();
+        unique.dedup();
+        parts.push(format!("found {}", unique.join(", ")));
+    }
     parts.join(" · ")
 }
 
@@ -285,6 +299,7 @@ mod tests {
             lap_marks: 0,
             line_ticks: 0,
             drive_mode: None,
+            findings: Vec::new(),
             note: None,
         }
     }

@@ -4,8 +4,12 @@ use super::*;
 
 #[test]
 fn the_analysis_view_analyses_the_session_and_overlays_the_models() {
+    let dir = std::env::temp_dir().join(format!("gs-ui-analysed-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
     let mut h = harness(app(21));
+    h.state_mut().session.set_recordings_dir(dir.clone());
     advance(&mut h, 50);
+    h.state_mut().apply(groundstation::ui::Intent::StartRecording);
     identification_steps(&mut h);
     h.get_by_role_and_label(Role::Button, "Analysis").click();
     h.run_steps(2);
@@ -18,6 +22,21 @@ fn the_analysis_view_analyses_the_session_and_overlays_the_models() {
     h.get_by_label_contains("quantization (motor 2)");
     let report = &h.state().session.analysis().outcome().unwrap().report;
     assert_eq!(report.motors.len(), 2);
+    // The session was being recorded: its findings went into the recording, and the listing
+    // of the recordings says them.
+    let kept = station::session::findings_metadata(report);
+    h.state_mut().apply(groundstation::ui::Intent::StopRecording);
+    h.run_steps(2);
+    let listing = station::runs::list(&dir).unwrap();
+    assert_eq!(listing.runs.len(), 1);
+    let said = &listing.runs[0].findings;
+    assert_eq!(said.len(), kept.len(), "{said:?}");
+    assert!(
+        said.iter().any(|f| f.starts_with("motor 1: ") && f.contains("quantization (step_rad_s = 0.16")),
+        "{said:?}"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+    let report = &h.state().session.analysis().outcome().unwrap().report;
     for a in &report.motors {
         // A session of steps moves enough for every held-out block to be scored.
         let (ext, base) = (a.extended_fit_percent.unwrap(), a.baseline_fit_percent.unwrap());

@@ -14,7 +14,7 @@ use super::{RunEntry, entry_of};
 pub const INDEX_NAME: &str = ".groundstation-runs.json";
 
 /// Bumped when an entry's shape changes: an index of another version is rebuilt.
-const VERSION: u32 = 1;
+const VERSION: u32 = 2;
 
 #[derive(Debug, Default, Serialize, Deserialize)]
 struct Index {

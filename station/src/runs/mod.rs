@@ -46,6 +46,9 @@ pub struct RunEntry {
     /// Forward&Coast or Forward&Brake where the run's name says (the lab's `…FB_WINDUP`,
     /// `…_coast`); the wire does not carry the mode yet, so nothing else can.
     pub drive_mode: Option<String>,
+    /// What an analysis recorded in the run found, per motor (`motor 1: dead_zone (…); …`).
+    #[serde(default)]
+    pub findings: Vec<String>,
     pub note: Option<String>,
 }
 
@@ -142,6 +145,7 @@ pub fn entry_of(path: &Path) -> RunEntry {
         lap_marks: 0,
         line_ticks: 0,
         drive_mode: drive_mode_of_name(&file).map(String::from),
+        findings: Vec::new(),
         note: None,
     };
     let run = match crate::analysis::load(path) {
@@ -180,6 +184,10 @@ pub fn entry_of(path: &Path) -> RunEntry {
             if let Some(x) = meta.get("experiment") {
                 e.plan = x.get("plan").cloned();
                 e.plan_motor = x.get("motor").cloned();
+            }
+            if let Some(a) = meta.get(crate::session::ANALYSIS_METADATA) {
+                e.findings =
+                    a.iter().map(|(motor, said)| format!("{}: {said}", motor.replace("motor", "motor "))).collect();
             }
             if let Some(r) = meta.get("robot") {
                 e.firmware = e.firmware.or_else(|| r.get("firmware").cloned());

@@ -15,9 +15,18 @@ impl Session {
         &self.analysis
     }
 
-    /// Takes a finished analysis' result; true when one came in. Never waits.
+    /// Takes a finished analysis' result; true when one came in. Never waits. An analysis of
+    /// the session while it is being recorded goes into the recording (`analysis` metadata:
+    /// each motor's findings), so the recordings listing can say what was found in it.
     pub fn poll_analysis(&mut self) -> bool {
-        self.analysis.poll()
+        let came = self.analysis.poll();
+        if came && std::mem::take(&mut self.analysis_of_session) {
+            let entries = self.analysis.outcome().map(|o| findings_metadata(&o.report));
+            if let Some(entries) = entries.filter(|e| !e.is_empty()) {
+                self.add_metadata(ANALYSIS_METADATA, entries);
+            }
+        }
+        came
     }
 
     /// Analyses `scope` of the session (all of it, the A–B span, or the last experiment), on
@@ -51,7 +60,10 @@ impl Session {
             }
         }
         match Job::start(&self.store, &name, span, self.waker.clone()) {
-            Ok(job) => self.analysis.start(job),
+            Ok(job) => {
+                self.analysis_of_session = true;
+                self.analysis.start(job);
+            }
             Err(e) => self.analysis.fail(JobError::CannotStart { reason: e.to_string() }),
         }
     }
@@ -63,10 +75,34 @@ impl Session {
     pub fn analyse_files(&mut self, files: Vec<std::path::PathBuf>) {
         let options = crate::analysis::LoadOptions { mat_layout: self.mat_layout.clone(), ..Default::default() };
         match Job::start_files(files, options, self.waker.clone()) {
-            Ok(job) => self.analysis.start(job),
+            Ok(job) => {
+                self.analysis_of_session = false;
+                self.analysis.start(job);
+            }
             Err(e) => self.analysis.fail(JobError::CannotStart { reason: e.to_string() }),
         }
     }
+}
+
+/// The metadata record an analysis of a recorded session is kept in.
+pub const ANALYSIS_METADATA: &str = "analysis";
+
+/// Each motor's findings as the recording keeps them: `motor1` = `dead_zone (breakaway_v =
+/// 2.0463 (1.8194–2.2731)); saturation (…)`, one entry per motor that has any.
+pub fn findings_metadata(report: &crate::analysis::Report) -> std::collections::BTreeMap<String, String> {
+    report
+        .motors
+        .iter()
+        .filter(|a| !a.findings.is_empty())
+        .map(|a| {
+            let said: Vec<String> = a
+                .findings
+                .iter()
+                .map(|f| format!("{} ({})", f.effect, crate::analysis::parameters_text(f).join(", ")))
+                .collect();
+            (format!("motor{}", a.motor + 1), said.join("; "))
+        })
+        .collect()
 }
 
 /// Fewer samples than this (a second at 100 Hz) are no span to analyse.

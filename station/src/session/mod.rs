@@ -21,7 +21,7 @@ mod recording;
 mod tune;
 
 pub use crate::store::{Answers, Awaited};
-pub use analysis::AnalysisRun;
+pub use analysis::{ANALYSIS_METADATA, AnalysisRun, findings_metadata};
 pub use compare::{CompareRun, Predicted, Triggered};
 pub use pending::{Pending, Work};
 pub use pump::Pace;
@@ -34,6 +34,9 @@ pub struct Session {
     store: Store,
     link: Option<LinkHandle>,
     waker: Waker,
+    /// The analysis running is of the session (not of files): its findings go into the
+    /// recording when it ends.
+    analysis_of_session: bool,
     config: Option<LinkConfig>,
     recorder: Option<LiveRecorder>,
     /// Where recordings go (`recordings/` under the working directory by default).
@@ -95,6 +98,7 @@ impl Session {
             store: Store::new(),
             link: None,
             waker,
+            analysis_of_session: false,
             config: None,
             recorder: None,
             recordings_dir: "recordings".into(),
