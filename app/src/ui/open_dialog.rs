@@ -213,10 +213,12 @@ pub fn open_dialog_ui(ctx: &egui::Context, dialog: &mut OpenDialog) -> Option<In
         if let Err(e) = &dialog.runs {
             ui.colored_label(Color32::from_rgb(200, 60, 60), e);
         }
-        let runs: Vec<RunEntry> = dialog.runs().to_vec();
-        filters_ui(ui, &mut dialog.filter, &runs);
+        let reading = dialog.reading();
+        // The list is borrowed beside the filter and the ticks, not copied every frame.
+        let runs: &[RunEntry] = dialog.runs.as_deref().unwrap_or(&[]);
+        filters_ui(ui, &mut dialog.filter, runs);
         let shown: Vec<&RunEntry> = runs.iter().filter(|r| dialog.filter.admits(r)).collect();
-        if runs.is_empty() && !dialog.reading() {
+        if runs.is_empty() && !reading {
             ui.label("no recordings yet");
         } else if shown.len() < runs.len() {
             ui.small(format!("{} of {} runs match the filters", shown.len(), runs.len()));

@@ -59,12 +59,6 @@ struct Shown {
     motor: usize,
 }
 
-fn motor_of(s: Signal) -> usize {
-    match s {
-        Signal::Speed(m) | Signal::Reference(m) | Signal::Voltage(m) | Signal::Command(m) => m,
-    }
-}
-
 /// The spectrum of `key`'s trace in `store`, or why there is none.
 fn compute(store: &Store, key: Key) -> Result<Shown, String> {
     let s = &store.series;
@@ -72,7 +66,7 @@ fn compute(store: &Store, key: Key) -> Result<Shown, String> {
     let (a, b) = (s.t_s.partition_point(|&t| t < lo), s.t_s.partition_point(|&t| t <= hi));
     let values = |sig: Signal| s.trace(sig).values()[a..b].iter().map(|v| f64::from(*v)).collect::<Vec<f64>>();
     let x = values(key.signal);
-    let motor = motor_of(key.signal);
+    let motor = key.signal.motor();
     let speed = values(Signal::Speed(motor));
     if x.len() < 32 {
         return Err(format!("only {} samples between A and B: place them further apart", x.len()));

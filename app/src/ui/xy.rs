@@ -61,12 +61,6 @@ const STEADY: Color32 = Color32::from_rgb(0xff, 0x7f, 0x0e);
 const FITTED: Color32 = Color32::from_rgb(0xd6, 0x27, 0x28);
 const BASELINE: Color32 = Color32::from_gray(150);
 
-fn motor_of(s: Signal) -> usize {
-    match s {
-        Signal::Speed(m) | Signal::Reference(m) | Signal::Voltage(m) | Signal::Command(m) => m,
-    }
-}
-
 /// The traces, the ready-made pairs and the span.
 fn controls_ui(ui: &mut Ui, form: &mut XyForm, cursors: Option<[f64; 2]>, visible: [f64; 2]) {
     ui.horizontal_wrapped(|ui| {
@@ -82,7 +76,7 @@ fn controls_ui(ui: &mut Ui, form: &mut XyForm, cursors: Option<[f64; 2]>, visibl
                 .response
                 .labelled_by(label);
         }
-        let m = motor_of(form.x);
+        let m = form.x.motor();
         if ui.button("speed against voltage").on_hover_text("The static curve: dead zone, ceiling").clicked() {
             (form.x, form.y) = (Signal::Voltage(m), Signal::Speed(m));
         }

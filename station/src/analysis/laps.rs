@@ -107,19 +107,26 @@ pub struct TrackWidth {
     pub verdict: String,
 }
 
+/// The distance travelled since the first pose at each pose, m: odometry's path length.
+pub fn path_length(poses: &[Pose]) -> Vec<f64> {
+    let mut d = 0.0;
+    poses
+        .iter()
+        .enumerate()
+        .map(|(k, p)| {
+            if k > 0 {
+                d += (p.x_m - poses[k - 1].x_m).hypot(p.y_m - poses[k - 1].y_m);
+            }
+            d
+        })
+        .collect()
+}
+
 /// Each lap against the best one on a distance axis: per lap, `(distance into the lap m, time
 /// gained (−) or lost (+) against the best lap at that distance s)`, from odometry's path
 /// length. The best lap is the zero line; a lap behind it climbs.
 pub fn time_deltas(t_s: &[f64], poses: &[Pose], laps: &[Lap]) -> Vec<Vec<[f64; 2]>> {
-    // Distance travelled since the start, per sample.
-    let mut along = Vec::with_capacity(poses.len());
-    let mut d = 0.0;
-    for (k, p) in poses.iter().enumerate() {
-        if k > 0 {
-            d += (p.x_m - poses[k - 1].x_m).hypot(p.y_m - poses[k - 1].y_m);
-        }
-        along.push(d);
-    }
+    let along = path_length(poses);
     let index = |t: f64| t_s.partition_point(|&x| x < t).min(along.len().saturating_sub(1));
     // (distance into the lap, time into the lap) per sample of a lap.
     let profile = |l: &Lap| -> Vec<(f64, f64)> {

@@ -75,16 +75,11 @@ pub fn lap(input: &Input, index: usize) -> Result<LapJson, super::NoEvent> {
 /// The distance the robot has travelled since the run's start at each sample, m (odometry's
 /// path length, as the Laps view's distance axis).
 pub fn distance_along(input: &Input) -> Vec<f64> {
-    let poses = crate::odometry::integrate(&input.t_s, &input.speed_rad_s[0], &input.speed_rad_s[1]);
-    let mut d = 0.0;
-    let mut out = Vec::with_capacity(poses.len());
-    for (k, p) in poses.iter().enumerate() {
-        if k > 0 {
-            d += (p.x_m - poses[k - 1].x_m).hypot(p.y_m - poses[k - 1].y_m);
-        }
-        out.push(d);
-    }
-    out
+    crate::analysis::laps::path_length(&crate::odometry::integrate(
+        &input.t_s,
+        &input.speed_rad_s[0],
+        &input.speed_rad_s[1],
+    ))
 }
 
 /// Each run's lap against the first run's: lap time and mean speed, each with its interval.

@@ -33,6 +33,13 @@ impl Signal {
         }
     }
 
+    /// The motor the signal is of (0 = motor 1).
+    pub fn motor(self) -> usize {
+        match self {
+            Signal::Speed(m) | Signal::Reference(m) | Signal::Voltage(m) | Signal::Command(m) => m,
+        }
+    }
+
     pub fn label(self) -> String {
         match self {
             Signal::Speed(m) => format!("speed {} [rad/s]", m + 1),
