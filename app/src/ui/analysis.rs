@@ -2,9 +2,10 @@
 //! with measured vs baseline vs extended overlaid per motor and the findings listed.
 
 use egui::{Color32, RichText, Ui};
-use egui_plot::{Legend, Line, Plot, PlotPoints};
+use egui_plot::{Line, Plot, PlotPoints};
 
 use super::Intent;
+use super::legend::Entry;
 use station::analysis;
 use station::analysis::session::{Overlay, Scope};
 
@@ -43,11 +44,13 @@ fn zoom_state(p: &mut egui_plot::PlotUi<'_>, reset: bool) -> bool {
 
 fn residual_ui(ui: &mut Ui, o: &Overlay, height: f32, reset: bool) -> bool {
     let (before, after) = (o.residual(&o.baseline), o.residual(&o.extended));
+    let entries = [Entry::line("baseline error", BASELINE), Entry::line("extended error", EXTENDED)];
+    let id = super::legend::row(ui, ("analysis_residual", o.motor), &entries);
     let plot = Plot::new(("analysis_residual", o.motor))
+        .id(id)
         .height(height)
         // The wheel scrolls the page; Ctrl+wheel zooms, drag pans, double-click resets.
         .allow_scroll(false)
-        .legend(Legend::default())
         .link_axis(egui::Id::unique(("analysis_x", o.motor)), egui::Vec2b::new(true, false));
     super::axes::with_axes(plot, "t [s]", "error [rad/s]")
         .show(ui, |p| {
@@ -59,11 +62,17 @@ fn residual_ui(ui: &mut Ui, o: &Overlay, height: f32, reset: bool) -> bool {
 }
 
 fn overlay_ui(ui: &mut Ui, o: &Overlay, height: f32, reset: bool) -> bool {
+    let entries = [
+        Entry::line("measured", MEASURED),
+        Entry::line("baseline (FOPTD)", BASELINE),
+        Entry::line("extended", EXTENDED),
+    ];
+    let id = super::legend::row(ui, ("analysis_overlay", o.motor), &entries);
     let plot = Plot::new(("analysis_overlay", o.motor))
+        .id(id)
         .height(height)
         // The wheel scrolls the page; Ctrl+wheel zooms, drag pans, double-click resets.
         .allow_scroll(false)
-        .legend(Legend::default())
         .link_axis(egui::Id::unique(("analysis_x", o.motor)), egui::Vec2b::new(true, false));
     super::axes::with_axes(plot, "t [s]", "speed [rad/s]")
         .show(ui, |p| {

@@ -10,7 +10,7 @@
 use std::cell::Cell;
 use std::rc::Rc;
 
-use egui_plot::{AxisHints, GridInput, GridMark, Plot};
+use egui_plot::{AxisHints, GridInput, GridMark, HoverPosition, Plot};
 
 /// Most labelled ticks wanted on an axis; fewer on a small plot.
 const MOST_LABELS: f64 = 8.0;
@@ -138,9 +138,31 @@ pub fn with_log_hz_axes<'a>(plot: Plot<'a>, x_name: &str, y_name: &str) -> Plot<
             },
         )
         .label_spacing(X_LABEL_PX as f32..=X_LABEL_PX as f32 + 16.0);
+    let y_unit = axis_unit(y_name).to_owned();
     with_axes(plot, x_name, y_name)
         .custom_x_axes(vec![x])
         .x_grid_spacer(|g: GridInput| log_marks(g.bounds.0, g.bounds.1))
+        .label_formatter(move |pos| hover_text(pos, true, "Hz", &y_unit))
+}
+
+/// The unit inside an axis name's brackets: `rad/s` of `amplitude [rad/s]`, `dB re 1 V` of
+/// `amplitude [dB re 1 V]`; nothing where there are none.
+pub fn axis_unit(name: &str) -> &str {
+    name.rsplit_once('[').and_then(|(_, u)| u.strip_suffix(']')).unwrap_or("")
+}
+
+/// The hover label: the nearest line's name, then x and y with their units. On a log axis
+/// the x is log10 of hertz and is said in hertz.
+pub fn hover_text(pos: &HoverPosition<'_>, log_x: bool, x_unit: &str, y_unit: &str) -> Option<String> {
+    let (name, p) = match pos {
+        HoverPosition::NearDataPoint { plot_name, position, .. } => (*plot_name, position),
+        HoverPosition::Elsewhere { position } => ("", position),
+    };
+    let x = if log_x { 10f64.powf(p.x) } else { p.x };
+    let x = if x.abs() >= 10.0 { format!("{x:.1}") } else { format!("{x:.2}") };
+    let y = format!("{:.2}", p.y);
+    let head = if name.is_empty() { String::new() } else { format!("{name}\n") };
+    Some(format!("{head}{x} {x_unit}, {y} {y_unit}").trim_end().to_owned())
 }
 
 #[cfg(test)]
@@ -148,6 +170,23 @@ mod tests {
     use super::*;
 
     /// A Bode plot's axis from 0.045 to 10 Hz: decades and their 2 and 5 labelled, in hertz.
+    /// Hovering a log-frequency plot says hertz, not log10 of them, with the y axis's unit.
+    #[test]
+    fn hover_says_hertz_and_units() {
+        let near = HoverPosition::NearDataPoint {
+            plot_name: "measured",
+            position: egui_plot::PlotPoint::new(0.2, -3.214),
+            index: 0,
+        };
+        assert_eq!(
+            hover_text(&near, true, "Hz", axis_unit("gain [dB]")).as_deref(),
+            Some("measured\n1.58 Hz, -3.21 dB")
+        );
+        let elsewhere = HoverPosition::Elsewhere { position: egui_plot::PlotPoint::new(1.0, 0.5) };
+        assert_eq!(hover_text(&elsewhere, true, "Hz", axis_unit("coherence")).as_deref(), Some("10.0 Hz, 0.50"));
+        assert_eq!(axis_unit("amplitude [dB re 1 rad/s]"), "dB re 1 rad/s");
+    }
+
     #[test]
     fn a_log_axis_labels_hertz_at_1_2_5() {
         let marks = log_marks(0.045f64.log10(), 1.0);

@@ -4,13 +4,15 @@
 //! below the limit) are drawn as hollow markers: shown, not trusted.
 
 use egui::{Color32, Ui};
-use egui_plot::{HLine, Legend, Line, MarkerShape, Plot, PlotPoints, Points, VLine};
+use egui_plot::{HLine, Line, MarkerShape, Plot, PlotPoints, Points, VLine};
 use station::analysis::bode::{MotorFrf, Pair, SHIFT_BELOW_HZ};
 use station::analysis::frf::{FrfPoint, ModelPoint};
 
 use super::analysis::{BASELINE, EXTENDED, MEASURED};
+use super::legend::{Entry, Mark};
 
 const BAND: Color32 = Color32::from_rgb(200, 200, 200);
+const LOW_COHERENCE: Color32 = Color32::from_rgb(0xd0, 0x40, 0x40);
 
 fn line(points: impl Iterator<Item = [f64; 2]>) -> PlotPoints<'static> {
     PlotPoints::from(points.collect::<Vec<_>>())
@@ -28,12 +30,17 @@ fn model(points: &[ModelPoint], y: fn(&ModelPoint) -> f64) -> PlotPoints<'static
     line(points.iter().map(|p| [p.hz.log10(), y(p)]))
 }
 
-fn plot(id: &str, motor: usize, height: f32) -> Plot<'static> {
+/// The id of one of motor `motor`'s Bode plots.
+fn plot_id(ui: &Ui, id: &str, motor: usize) -> egui::Id {
+    ui.make_persistent_id((id, motor))
+}
+
+fn plot(ui: &Ui, id: &str, motor: usize, height: f32) -> Plot<'static> {
     Plot::new((id.to_owned(), motor))
+        .id(plot_id(ui, id, motor))
         .height(height)
         // The wheel scrolls the page, as on the other Analysis plots.
         .allow_scroll(false)
-        .legend(Legend::default())
         .link_axis(egui::Id::unique(("bode_x", motor)), egui::Vec2b::new(true, false))
 }
 
@@ -73,7 +80,19 @@ pub fn bode_ui(ui: &mut Ui, f: &MotorFrf, session: &station::session::Session, e
     let stem = format!("bode-motor{}", f.motor.number());
     super::export::export_ui(ui, exported, session, &stem, || figure(f));
     let hz = "frequency [Hz]";
-    super::axes::with_log_hz_axes(plot("bode_magnitude", motor, 150.0), hz, "gain [dB]").show(ui, |p| {
+    let ids = ["bode_magnitude", "bode_phase", "bode_coherence"].map(|id| plot_id(ui, id, motor));
+    let mut entries = vec![Entry { name: "95 % band", color: BAND, mark: Mark::Line }];
+    if f.models.is_some() {
+        entries
+            .extend([Entry::line("baseline (FOPTD)", BASELINE), Entry::line("extended, at this amplitude", EXTENDED)]);
+    }
+    entries.push(Entry { name: "measured", color: MEASURED, mark: Mark::Line });
+    if shown > 0 {
+        entries.push(Entry { name: "low coherence", color: LOW_COHERENCE, mark: Mark::Hollow });
+    }
+    entries.extend([Entry::line("coherence", MEASURED), Entry::line("limit", LOW_COHERENCE)]);
+    super::legend::legend_ui(ui, &ids, &entries);
+    super::axes::with_log_hz_axes(plot(ui, "bode_magnitude", motor, 150.0), hz, "gain [dB]").show(ui, |p| {
         p.line(Line::new("95 % band", measured(f, |q| q.magnitude_band_db[0])).color(BAND));
         p.line(Line::new("95 % band", measured(f, |q| q.magnitude_band_db[1])).color(BAND));
         if let Some(m) = &f.models {
@@ -86,18 +105,18 @@ pub fn bode_ui(ui: &mut Ui, f: &MotorFrf, session: &station::session::Session, e
                 .shape(MarkerShape::Circle)
                 .filled(false)
                 .radius(3.0)
-                .color(Color32::from_rgb(0xd0, 0x40, 0x40)),
+                .color(LOW_COHERENCE),
         );
     });
-    super::axes::with_log_hz_axes(plot("bode_phase", motor, 130.0), hz, "phase [°]").show(ui, |p| {
+    super::axes::with_log_hz_axes(plot(ui, "bode_phase", motor, 130.0), hz, "phase [°]").show(ui, |p| {
         if let Some(m) = &f.models {
             p.line(Line::new("baseline (FOPTD)", model(&m.baseline, |q| q.phase_deg)).color(BASELINE));
             p.line(Line::new("extended, at this amplitude", model(&m.extended, |q| q.phase_deg)).color(EXTENDED));
         }
         p.line(Line::new("measured", measured(f, |q| q.phase_deg)).color(MEASURED).width(2.0));
     });
-    super::axes::with_log_hz_axes(plot("bode_coherence", motor, 100.0), hz, "coherence").show(ui, |p| {
-        p.hline(HLine::new("limit", f.coherence_limit).color(Color32::from_rgb(0xd0, 0x40, 0x40)));
+    super::axes::with_log_hz_axes(plot(ui, "bode_coherence", motor, 100.0), hz, "coherence").show(ui, |p| {
+        p.hline(HLine::new("limit", f.coherence_limit).color(LOW_COHERENCE));
         p.line(Line::new("coherence", measured(f, |q| q.coherence)).color(MEASURED).width(2.0));
     });
 }
@@ -159,11 +178,16 @@ const LARGE: Color32 = Color32::from_rgb(0xe0, 0x80, 0x20);
 pub fn pair_ui(ui: &mut Ui, p: &Pair) {
     let motor = p.small.motor.index();
     ui.label(format!("Amplitude dependence (frf-pair): {}", p.sentence));
-    let plot = plot("bode_pair", motor, 150.0);
+    let labels = [(&p.small, "small swing", SMALL), (&p.large, "large swing", LARGE)]
+        .map(|(f, name, color)| (f, station::analysis::bode::swing(f).unwrap_or_else(|| name.to_owned()), color));
+    let shift = format!("shift read below {SHIFT_BELOW_HZ} Hz");
+    let mut entries: Vec<Entry<'_>> = labels.iter().map(|(_, l, c)| Entry::line(l, *c)).collect();
+    entries.push(Entry::line(&shift, BAND));
+    super::legend::legend_ui(ui, &[plot_id(ui, "bode_pair", motor)], &entries);
+    let plot = plot(ui, "bode_pair", motor, 150.0);
     super::axes::with_log_hz_axes(plot, "frequency [Hz]", "gain [dB]").show(ui, |plot| {
-        plot.vline(VLine::new(format!("shift read below {SHIFT_BELOW_HZ} Hz"), SHIFT_BELOW_HZ.log10()).color(BAND));
-        for (f, name, color) in [(&p.small, "small swing", SMALL), (&p.large, "large swing", LARGE)] {
-            let label = station::analysis::bode::swing(f).unwrap_or_else(|| name.to_owned());
+        plot.vline(VLine::new(shift.as_str(), SHIFT_BELOW_HZ.log10()).color(BAND));
+        for (f, label, color) in labels {
             plot.line(Line::new(label.clone(), measured(f, |q| q.magnitude_db)).color(color).width(2.0));
             plot.points(
                 Points::new(label, flagged(f, |q| q.magnitude_db))

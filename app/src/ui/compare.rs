@@ -5,7 +5,7 @@
 use std::path::PathBuf;
 
 use egui::{Color32, RichText, Ui};
-use egui_plot::{Legend, Line, LineStyle, Plot, PlotPoints, VLine};
+use egui_plot::{Line, LineStyle, Plot, PlotPoints, VLine};
 use protocol::Wheel;
 use station::compare::export::Aligned;
 use station::compare::job::{Drawn, Outcome};
@@ -16,6 +16,7 @@ use station::session::Session;
 use station::store::{decimate_columns, plan};
 
 use super::Intent;
+use super::legend::Entry;
 use crate::words;
 
 /// One colour per run, in the legend's order (A, B, C…).
@@ -263,8 +264,17 @@ fn outcome_ui(ui: &mut Ui, o: &Outcome, form: &mut CompareForm, session: &Sessio
         form.drawn = Some((key, decimated(&o.traces, width, range)));
     }
     let points: &[RunPoints] = form.drawn.as_ref().map_or(&[], |(_, p)| p);
+    let ids = ["compare_speed", "compare_voltage"].map(|id| ui.make_persistent_id(id));
+    let labels: Vec<(&str, Color32)> =
+        c.runs.iter().enumerate().map(|(i, r)| (r.label.as_str(), RUN_COLOURS[i % MAX_RUNS])).collect();
+    ui.horizontal_wrapped(|ui| {
+        let entries: Vec<Entry<'_>> = labels.iter().map(|(l, c)| Entry::line(l, *c)).collect();
+        super::legend::legend_ui(ui, &ids, &entries);
+        ui.small("(solid: speed, dashed: reference, dotted: predicted; click a run to hide it)");
+    });
     let plot = |id: &str, y: &str, h: f32| {
-        let p = Plot::new(id).height(h).legend(Legend::default()).allow_scroll(false);
+        let pid = if id == "compare_speed" { ids[0] } else { ids[1] };
+        let p = Plot::new(id).id(pid).height(h).allow_scroll(false);
         let p = super::axes::with_axes(p, x_name, y);
         let p = p.link_axis(egui::Id::unique("compare_x"), egui::Vec2b::new(true, false));
         if refit { p.reset() } else { p }
@@ -280,15 +290,20 @@ fn outcome_ui(ui: &mut Ui, o: &Outcome, form: &mut CompareForm, session: &Sessio
         p.vline(VLine::new("alignment point", 0.0).color(Color32::from_gray(140)));
         for (d, [speed, reference, _, predicted]) in o.traces.iter().zip(points) {
             let col = colour(d);
-            p.line(Line::new(format!("{} speed", d.label), PlotPoints::from(speed.clone())).color(col).width(1.5));
+            let run = d.label.as_str();
+            p.line(
+                Line::new(format!("{} speed", d.label), PlotPoints::from(speed.clone())).id(run).color(col).width(1.5),
+            );
             p.line(
                 Line::new(format!("{} reference", d.label), PlotPoints::from(reference.clone()))
+                    .id(run)
                     .color(col.gamma_multiply(0.7))
                     .style(LineStyle::Dashed { length: 6.0 }),
             );
             if !predicted.is_empty() {
                 p.line(
                     Line::new(format!("{} predicted", d.label), PlotPoints::from(predicted.clone()))
+                        .id(run)
                         .color(col)
                         .style(LineStyle::dotted_dense()),
                 );
@@ -303,7 +318,12 @@ fn outcome_ui(ui: &mut Ui, o: &Outcome, form: &mut CompareForm, session: &Sessio
                 p.set_plot_bounds_x(range.0..=range.1);
             }
             for (d, [_, _, voltage, _]) in o.traces.iter().zip(points) {
-                p.line(Line::new(format!("{} voltage", d.label), PlotPoints::from(voltage.clone())).color(colour(d)));
+                let run = d.label.as_str();
+                p.line(
+                    Line::new(format!("{} voltage", d.label), PlotPoints::from(voltage.clone()))
+                        .id(run)
+                        .color(colour(d)),
+                );
             }
         });
     }

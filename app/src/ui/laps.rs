@@ -3,10 +3,12 @@
 //! cursor.
 
 use egui::{Color32, RichText, Ui};
-use egui_plot::{Legend, Line, Plot, PlotPoints};
+use egui_plot::{Line, Plot, PlotPoints};
 use station::analysis::laps::{self, Lap};
 use station::odometry;
 use station::store::{Signal, Store};
+
+use super::legend::Entry;
 
 fn cell(v: Option<f64>, digits: usize, unit: &str) -> String {
     v.map_or_else(|| "—".to_owned(), |x| format!("{x:.digits$}{unit}"))
@@ -69,15 +71,21 @@ pub fn laps_ui(
         ui.small(format!("track width: {}", w.verdict));
     }
     ui.label("time gained (−) or lost (+) against the best lap, along the lap");
-    super::axes::with_axes(Plot::new("lap deltas").legend(Legend::default()), "distance into the lap [m]", "Δt [s]")
-        .show(ui, |plot| {
-            for (l, d) in found.iter().zip(deltas) {
-                let d = d.clone();
-                let name = format!("lap {}{}", l.lap, if l.best { " (best)" } else { "" });
-                let colour = if l.best { Color32::WHITE } else { lap_colour(l.lap) };
-                plot.line(Line::new(name, PlotPoints::from(d)).color(colour).width(if l.best { 2.0 } else { 1.5 }));
-            }
-        });
+    let named: Vec<(String, Color32)> = found
+        .iter()
+        .map(|l| {
+            let name = format!("lap {}{}", l.lap, if l.best { " (best)" } else { "" });
+            (name, if l.best { Color32::WHITE } else { lap_colour(l.lap) })
+        })
+        .collect();
+    let entries: Vec<Entry<'_>> = named.iter().map(|(n, c)| Entry::line(n, *c)).collect();
+    let id = super::legend::row(ui, "lap deltas", &entries);
+    super::axes::with_axes(Plot::new("lap deltas").id(id), "distance into the lap [m]", "Δt [s]").show(ui, |plot| {
+        for ((l, d), (name, colour)) in found.iter().zip(deltas).zip(&named) {
+            let line = Line::new(name.as_str(), PlotPoints::from(d.clone())).color(*colour);
+            plot.line(line.width(if l.best { 2.0 } else { 1.5 }));
+        }
+    });
 }
 
 /// The time-delta plot as a figure, and a table: each lap's figures as `laps` prints them,

@@ -3,12 +3,13 @@
 //! base speed and K, each write confirmed by the robot's read-back.
 
 use egui::{Color32, RichText, Sense, TextEdit, Ui, vec2};
-use egui_plot::{Legend, Line, Plot, PlotPoints};
+use egui_plot::{Line, Plot, PlotPoints};
 use protocol::{LineParams, LineSample};
 use station::link::Command;
 use station::store::{CommandRecord, CommandState, LineSeries};
 
 use super::Intent;
+use super::legend::Entry;
 
 /// What the user is typing; fields nobody edits follow the robot's read-back.
 #[derive(Debug, Clone, Default, PartialEq)]
@@ -145,14 +146,11 @@ fn yaw_plot_ui(ui: &mut Ui, series: &LineSeries, at_t_s: Option<f64>) {
     };
     // In the side panel the wheel scrolls the panel: the plot follows the moment and takes no
     // zoom or pan of its own (the traces would vanish and it would stop following).
-    let plot = Plot::new("yaw")
-        .height(110.0)
-        .legend(Legend::default())
-        .allow_scroll(false)
-        .allow_zoom(false)
-        .allow_drag(false);
+    let (error, command) = (Color32::from_rgb(80, 170, 250), Color32::from_rgb(250, 130, 60));
+    let id = super::legend::row(ui, "yaw", &[Entry::line("yaw error", error), Entry::line("yaw command", command)]);
+    let plot = Plot::new("yaw").id(id).height(110.0).allow_scroll(false).allow_zoom(false).allow_drag(false);
     super::axes::with_axes(plot, "t [s]", "yaw").show(ui, |plot| {
-        plot.line(Line::new("yaw error", pts(&series.yaw_error)).color(Color32::from_rgb(80, 170, 250)));
-        plot.line(Line::new("yaw command", pts(&series.yaw_command)).color(Color32::from_rgb(250, 130, 60)));
+        plot.line(Line::new("yaw error", pts(&series.yaw_error)).color(error));
+        plot.line(Line::new("yaw command", pts(&series.yaw_command)).color(command));
     });
 }

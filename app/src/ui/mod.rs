@@ -14,6 +14,7 @@ pub mod gains;
 pub mod keypad;
 pub mod laps;
 mod layout;
+pub mod legend;
 pub mod line;
 pub mod memo;
 pub mod open_dialog;

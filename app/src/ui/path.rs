@@ -5,10 +5,12 @@
 //! was put on it.
 
 use egui::{Color32, Ui};
-use egui_plot::{Legend, Line, Plot, PlotPoints, Points};
+use egui_plot::{Line, Plot, PlotPoints, Points};
 use station::line::Track;
 use station::odometry::{self, Pose};
 use station::store::{Signal, Store};
+
+use super::legend::{Entry, Mark};
 
 /// What the path's colour shows.
 #[derive(Debug, Default, Clone, Copy, PartialEq, Eq)]
@@ -99,43 +101,53 @@ pub fn path_ui(ui: &mut Ui, store: &Store, view: &mut PathView, until_t_s: Optio
     // The largest yaw error the sensor can give (28 mm over 85 mm) is full orange.
     let top_yaw = f64::from(station::line::yaw_error(0b0000_0001));
     let (t0, t1) = (thin.first().map_or(0.0, |p| p.t_s), thin.last().map_or(1.0, |p| p.t_s));
-    super::axes::with_axes(Plot::new("path").data_aspect(1.0).legend(Legend::default()), "x [m]", "y [m]").show(
-        ui,
-        |plot| {
-            if let Some(t) = track {
-                draw_track(plot, t);
+    let track_name = track.map(|t| format!("track {}", t.name));
+    let corrected_name = width.as_ref().map(|w| format!("odometry with {:.3} m", w.effective_m));
+    let mut entries = vec![Entry::line("odometry", gradient(0.5))];
+    if let Some(n) = corrected_name.as_deref().filter(|_| !corrected.is_empty()) {
+        entries.push(Entry { name: n, color: Color32::from_rgb(120, 220, 140), mark: Mark::Dashed });
+    }
+    if let Some(n) = &track_name {
+        entries.extend([Entry::line(n, Color32::GRAY), Entry::line("start line", Color32::WHITE)]);
+    }
+    if !poses.is_empty() {
+        entries.push(Entry { name: "robot", color: Color32::WHITE, mark: Mark::Dot });
+    }
+    let id = super::legend::row(ui, "path", &entries);
+    super::axes::with_axes(Plot::new("path").id(id).data_aspect(1.0), "x [m]", "y [m]").show(ui, |plot| {
+        if let Some(t) = track {
+            draw_track(plot, t);
+        }
+        if !corrected.is_empty() {
+            let step = corrected.len().div_ceil(MAX_POINTS).max(1);
+            let pts: Vec<[f64; 2]> = corrected.iter().step_by(step).map(|p| [p.x_m, p.y_m]).collect();
+            let name = width.as_ref().map_or_else(String::new, |w| format!("odometry with {:.3} m", w.effective_m));
+            plot.line(
+                Line::new(name, PlotPoints::from(pts))
+                    .color(Color32::from_rgb(120, 220, 140))
+                    .style(egui_plot::LineStyle::dashed_loose())
+                    .width(1.5),
+            );
+        }
+        let per = thin.len().div_ceil(CHUNKS).max(2);
+        for chunk in thin.chunks(per).enumerate().map(|(i, c)| (i, c, thin.get((i + 1) * per))) {
+            let (_, points, next) = chunk;
+            let mut pts: Vec<[f64; 2]> = points.iter().map(|p| [p.x_m, p.y_m]).collect();
+            if let Some(n) = next {
+                pts.push([n.x_m, n.y_m]);
             }
-            if !corrected.is_empty() {
-                let step = corrected.len().div_ceil(MAX_POINTS).max(1);
-                let pts: Vec<[f64; 2]> = corrected.iter().step_by(step).map(|p| [p.x_m, p.y_m]).collect();
-                let name = width.as_ref().map_or_else(String::new, |w| format!("odometry with {:.3} m", w.effective_m));
-                plot.line(
-                    Line::new(name, PlotPoints::from(pts))
-                        .color(Color32::from_rgb(120, 220, 140))
-                        .style(egui_plot::LineStyle::dashed_loose())
-                        .width(1.5),
-                );
-            }
-            let per = thin.len().div_ceil(CHUNKS).max(2);
-            for chunk in thin.chunks(per).enumerate().map(|(i, c)| (i, c, thin.get((i + 1) * per))) {
-                let (_, points, next) = chunk;
-                let mut pts: Vec<[f64; 2]> = points.iter().map(|p| [p.x_m, p.y_m]).collect();
-                if let Some(n) = next {
-                    pts.push([n.x_m, n.y_m]);
-                }
-                let mid = points[points.len() / 2];
-                let c = match view.colour {
-                    Colour::Speed => gradient(speed_of(mid).abs() / top_speed),
-                    Colour::YawError => gradient(yaw_of(mid) / top_yaw),
-                    Colour::Time => gradient((mid.t_s - t0) / (t1 - t0).max(1e-9)),
-                };
-                plot.line(Line::new("odometry", PlotPoints::from(pts)).color(c).width(2.0));
-            }
-            if let Some(p) = poses.last() {
-                draw_robot(plot, p);
-            }
-        },
-    );
+            let mid = points[points.len() / 2];
+            let c = match view.colour {
+                Colour::Speed => gradient(speed_of(mid).abs() / top_speed),
+                Colour::YawError => gradient(yaw_of(mid) / top_yaw),
+                Colour::Time => gradient((mid.t_s - t0) / (t1 - t0).max(1e-9)),
+            };
+            plot.line(Line::new("odometry", PlotPoints::from(pts)).color(c).width(2.0));
+        }
+        if let Some(p) = poses.last() {
+            draw_robot(plot, p);
+        }
+    });
 }
 
 /// Laps that say the robot turns with another track width: that width, said, and the path

@@ -2,9 +2,10 @@
 //! linked; follow mode, pause, zoom and pan; markers where setpoints or gains changed.
 
 use egui::{Color32, Ui, Vec2b};
-use egui_plot::{Legend, Line, LineStyle, Plot, PlotPoints, VLine};
-
+use egui_plot::{Line, LineStyle, Plot, PlotPoints, VLine};
 use station::store::{MarkerKind, Signal, Store, decimate_columns, plan, shown_t_s};
+
+use super::legend::{Entry, Mark};
 
 /// How the plots look at the data; survives frames, not sessions.
 #[derive(Debug, Clone)]
@@ -65,6 +66,8 @@ impl Default for PlotView {
 
 /// Autoscale never shows less than this much of an axis: 2 rad/s of speed, 2 V of voltage.
 const MIN_SPAN: f64 = 2.0;
+/// The least height of one plot with its title row (px): below it the page scrolls.
+const MIN_PANEL_PX: f32 = 160.0;
 /// The fixed ranges: the ceiling is near 12 rad/s; the clamp (±6 V) with half a volt to spare.
 const FIXED_SPEED_RAD_S: f64 = 13.0;
 const FIXED_VOLTAGE_V: f64 = protocol::MAX_VOLTAGE_V as f64 + 0.5;
@@ -171,7 +174,8 @@ fn lines(points: &[[f64; 2]], signal: Signal, color: Color32, style: LineStyle) 
         .collect()
 }
 
-fn markers(store: &Store, range: (f64, f64), until_t_s: f64, motor: usize) -> Vec<VLine> {
+/// The markers on motor `motor`'s plots over `range`: their name, colour and time.
+fn markers(store: &Store, range: (f64, f64), until_t_s: f64, motor: usize) -> Vec<(&'static str, Color32, f64)> {
     store
         .markers
         .iter()
@@ -190,7 +194,7 @@ fn markers(store: &Store, range: (f64, f64), until_t_s: f64, motor: usize) -> Ve
                 }
                 _ => return None,
             };
-            Some(VLine::new(name, m.t_s).color(color).style(LineStyle::dashed_loose()))
+            Some((name, color, m.t_s))
         })
         .collect()
 }
@@ -244,42 +248,47 @@ pub fn plots_ui(ui: &mut Ui, session: &station::session::Session, view: &mut Plo
         super::export::export_ui(ui, &mut exported, session, "plots", || figure(store, span));
     });
     view.exported = exported;
-    super::cursors::cursors_ui(ui, &mut view.cursors, session);
-    let target = target_range(end_t_s, view);
-    let frame = Frame {
-        store,
-        t_s: shown_t_s(store, until_t_s),
-        end_t_s,
-        target,
-        range: target.unwrap_or(view.x_range),
-        fixed_y: view.fixed_y,
-        height: ((ui.available_height() - 8.0) / 2.0).max(80.0),
-        group: ui.scope_id().with("linked_x"),
-        replay_cursor: cursor_t_s
-            .filter(|c| *c < end_t_s - 1e-9)
-            .map(|c| VLine::new("replay cursor", c).color(Color32::from_rgb(230, 200, 60)).width(1.5)),
-        cursor_lines: view.cursors.lines(),
-        reset: std::mem::take(&mut view.reset_view),
-    };
+    // Below the toolbar the page scrolls: the cursors, the spectrum and the plots, each plot
+    // at least MIN_PANEL_PX tall (with the spectrum open they shrank to 40-px strips and
+    // the voltage plots fell off the screen).
     let mut seen = Seen::default();
     let mut y_ranges = view.y_ranges;
-    ui.columns(2, |cols| {
-        for (motor, ui) in cols.iter_mut().enumerate() {
-            let speed = [
-                (Signal::Speed(motor), SPEED, LineStyle::Solid),
-                (Signal::Reference(motor), REFERENCE, LineStyle::dashed_dense()),
-            ];
-            // The command first, so the applied voltage is drawn over it where they agree.
-            let voltage = [
-                (Signal::Command(motor), COMMAND, LineStyle::dashed_dense()),
-                (Signal::Voltage(motor), VOLTAGE, LineStyle::Solid),
-            ];
-            for (i, voltage, signals) in [(2 * motor, false, speed), (2 * motor + 1, true, voltage)] {
-                let one = panel_ui(ui, &frame, motor, voltage, signals);
-                y_ranges[i] = one.y_shown;
-                seen.merge(one);
+    egui::ScrollArea::vertical().id_salt("plots page").auto_shrink([false, false]).show(ui, |ui| {
+        super::cursors::cursors_ui(ui, &mut view.cursors, session);
+        let target = target_range(end_t_s, view);
+        let frame = Frame {
+            store,
+            t_s: shown_t_s(store, until_t_s),
+            end_t_s,
+            target,
+            range: target.unwrap_or(view.x_range),
+            fixed_y: view.fixed_y,
+            height: ((ui.available_height() - 8.0) / 2.0).max(MIN_PANEL_PX),
+            group: ui.scope_id().with("linked_x"),
+            replay_cursor: cursor_t_s
+                .filter(|c| *c < end_t_s - 1e-9)
+                .map(|c| VLine::new("replay cursor", c).color(Color32::from_rgb(230, 200, 60)).width(1.5)),
+            cursor_lines: view.cursors.lines(),
+            reset: std::mem::take(&mut view.reset_view),
+        };
+        ui.columns(2, |cols| {
+            for (motor, ui) in cols.iter_mut().enumerate() {
+                let speed = [
+                    (Signal::Speed(motor), SPEED, LineStyle::Solid),
+                    (Signal::Reference(motor), REFERENCE, LineStyle::dashed_dense()),
+                ];
+                // The command first, so the applied voltage is drawn over it where they agree.
+                let voltage = [
+                    (Signal::Command(motor), COMMAND, LineStyle::dashed_dense()),
+                    (Signal::Voltage(motor), VOLTAGE, LineStyle::Solid),
+                ];
+                for (i, voltage, signals) in [(2 * motor, false, speed), (2 * motor + 1, true, voltage)] {
+                    let one = panel_ui(ui, &frame, motor, voltage, signals);
+                    y_ranges[i] = one.y_shown;
+                    seen.merge(one);
+                }
             }
-        }
+        });
     });
     view.y_ranges = y_ranges;
     view.cursors.hover_t_s = seen.hover_t_s.map(|t| t.min(end_t_s));
@@ -300,11 +309,32 @@ pub fn plots_ui(ui: &mut Ui, session: &station::session::Session, view: &mut Plo
 fn panel_ui(ui: &mut Ui, f: &Frame, motor: usize, voltage: bool, signals: [(Signal, Color32, LineStyle); 2]) -> Seen {
     let (id, axis) =
         if voltage { (format!("voltage{motor}"), "voltage [V]") } else { (format!("speed{motor}"), "speed [rad/s]") };
-    ui.label(format!(
-        "{} — {}",
-        protocol::Wheel::from_index(motor).map_or("motor", protocol::Wheel::label),
-        if voltage { "voltage" } else { "speed" }
-    ));
+    let plot_id = ui.make_persistent_id(&id);
+    let marks = markers(f.store, f.range, f.end_t_s, motor);
+    ui.horizontal(|ui| {
+        ui.label(format!(
+            "{} — {}",
+            protocol::Wheel::from_index(motor).map_or("motor", protocol::Wheel::label),
+            if voltage { "voltage" } else { "speed" }
+        ));
+        ui.add_space(8.0);
+        let names: Vec<String> = signals.iter().map(|(s, _, _)| s.label()).collect();
+        let mut entries: Vec<Entry<'_>> = signals
+            .iter()
+            .zip(&names)
+            .map(|((_, color, style), name)| Entry {
+                name,
+                color: *color,
+                mark: if *style == LineStyle::Solid { Mark::Line } else { Mark::Dashed },
+            })
+            .collect();
+        for (name, color, _) in &marks {
+            if !entries.iter().any(|e| e.name == *name) {
+                entries.push(Entry { name, color: *color, mark: Mark::Dashed });
+            }
+        }
+        super::legend::legend_ui(ui, &[plot_id], &entries);
+    });
     let plan = plan(ui.available_width(), f.t_s, f.range);
     let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
     let mut drawn = Vec::new();
@@ -319,8 +349,10 @@ fn panel_ui(ui: &mut Ui, f: &Frame, motor: usize, voltage: bool, signals: [(Sign
     let (y0, y1) = y_extent(lo, hi, fixed);
     let plot = super::axes::with_axes(
         Plot::new(id)
+            .id(plot_id)
             .height(f.height - 18.0)
-            .legend(Legend::default())
+            // The wheel scrolls the page; Ctrl+wheel zooms, drag pans, double-click resets.
+            .allow_scroll(false)
             .link_axis(f.group, Vec2b::new(true, false))
             .link_cursor(f.group, Vec2b::new(true, false)),
         "t [s]",
@@ -337,8 +369,8 @@ fn panel_ui(ui: &mut Ui, f: &Frame, motor: usize, voltage: bool, signals: [(Sign
         for line in drawn {
             plot_ui.line(line);
         }
-        for v in markers(f.store, f.range, f.end_t_s, motor) {
-            plot_ui.vline(v);
+        for (name, color, t_s) in marks {
+            plot_ui.vline(VLine::new(name, t_s).color(color).style(LineStyle::dashed_loose()));
         }
         for v in f.replay_cursor.iter().chain(&f.cursor_lines) {
             plot_ui.vline(v.clone());
@@ -349,7 +381,7 @@ fn panel_ui(ui: &mut Ui, f: &Frame, motor: usize, voltage: bool, signals: [(Sign
     // Every plot knows where the pointer is in its own coordinates; only the one it is over
     // says what it points at.
     let hover_t_s = response.inner.filter(|_| r.contains_pointer());
-    let scrolled = r.hovered() && ui.input(|i| i.smooth_scroll_delta != egui::Vec2::ZERO || i.zoom_delta() != 1.0);
+    let scrolled = r.hovered() && ui.input(|i| i.zoom_delta() != 1.0);
     let b = response.transform.bounds();
     Seen {
         hover_t_s,

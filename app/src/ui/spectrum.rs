@@ -4,9 +4,11 @@
 //! the selection (it varies, so a line would lie). Computed once per selection, not per frame.
 
 use egui::{Color32, Ui};
-use egui_plot::{Legend, Line, Plot, PlotPoints, Polygon};
+use egui_plot::{Line, Plot, PlotPoints, Polygon};
 use station::analysis::spectrum::{self, Domain, RotationBand, Spectrum};
 use station::store::{Signal, Store};
+
+use super::legend::{Entry, Mark};
 
 /// Samples per Welch segment in time (5.12 s at 100 Hz: 0.2 Hz resolution).
 const SEGMENT: usize = 512;
@@ -162,6 +164,57 @@ fn figure(shown: &Shown, signal: Signal, db: bool) -> (station::export::Figure, 
     (Figure { panels: vec![panel], cols: 1 }, table)
 }
 
+/// The rotation's band and its harmonics' in the spectrum's unit (hertz or orders).
+fn bands(shown: &Shown) -> Vec<(f64, f64)> {
+    match (shown.rotation, shown.spectrum.domain) {
+        (Some(r), Domain::Time) => (1..=HARMONICS).map(|h| (h as f64 * r.low_hz, h as f64 * r.high_hz)).collect(),
+        (Some(_), Domain::Angle) => (1..=HARMONICS).map(|h| (h as f64 - 0.05, h as f64 + 0.05)).collect(),
+        (None, _) => Vec::new(),
+    }
+}
+
+/// What the strongest peak is, against the wheel's bands: the wheel's own (an eccentric
+/// wheel, or whatever turns with it), or a fixed frequency (in closed loop most often the
+/// loop's own oscillation), or that nothing stands out.
+fn peak_sentence(peak: Option<spectrum::Peak>, shown: &Shown, signal: Signal) -> String {
+    let Some(p) = peak else {
+        return "No peak stands out of the spectrum (none 10 dB above its surroundings).".to_owned();
+    };
+    let unit = match signal {
+        Signal::Speed(_) | Signal::Reference(_) => "rad/s",
+        Signal::Voltage(_) | Signal::Command(_) => "V",
+    };
+    let wheel = shown.motor + 1;
+    let (at, what) = match (shown.spectrum.domain, p.harmonic) {
+        (Domain::Time, Some(1)) => (
+            format!("{:.2} Hz", p.x),
+            format!(
+                "inside wheel {wheel}'s rotation band: turning with the wheel (an eccentric wheel) or a fixed frequency \
+                 that happens to sit there; the spectrum over the wheel's angle, on a run whose speed changes, tells them apart"
+            ),
+        ),
+        (Domain::Time, Some(h)) => (
+            format!("{:.2} Hz", p.x),
+            format!("inside harmonic {h} of wheel {wheel}'s rotation: turning with the wheel"),
+        ),
+        (Domain::Time, None) => (
+            format!("{:.2} Hz", p.x),
+            format!(
+                "outside wheel {wheel}'s rotation and its harmonics, so not the wheel: a fixed frequency, in closed loop most \
+                 often the loop's own oscillation near its crossover (less phase margin shows as a taller peak)"
+            ),
+        ),
+        (Domain::Angle, Some(h)) => {
+            (format!("order {h}"), "locked to the wheel's angle: it turns with the wheel".to_owned())
+        }
+        (Domain::Angle, None) => (
+            format!("order {:.2}", p.x),
+            "not at a whole order: not locked to the wheel's angle (a fixed frequency smears over orders)".to_owned(),
+        ),
+    };
+    format!("Strongest peak at {at}: {:.3} {unit}, {:.0} dB above its surroundings, {what}.", p.amplitude, p.above_db)
+}
+
 fn shown_ui(ui: &mut Ui, view: &SpectrumView, shown: &Shown) {
     let s = &shown.spectrum;
     let y = shown_amplitude(s, view.db);
@@ -184,21 +237,36 @@ fn shown_ui(ui: &mut Ui, view: &SpectrumView, shown: &Shown) {
     };
     ui.small(format!("{} segments averaged (Hann, half overlap); {rotation_text}.", s.averages));
     let (y_lo, y_hi) = y.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| (a.min(*v), b.max(*v)));
-    let bands: Vec<(f64, f64)> = match (shown.rotation, s.domain) {
-        (Some(r), Domain::Time) => (1..=HARMONICS).map(|h| (h as f64 * r.low_hz, h as f64 * r.high_hz)).collect(),
-        (Some(_), Domain::Angle) => (1..=HARMONICS).map(|h| (h as f64 - 0.05, h as f64 + 0.05)).collect(),
-        (None, _) => Vec::new(),
+    let bands = bands(shown);
+    ui.small(peak_sentence(spectrum::strongest_peak(s, &bands), shown, view.signal));
+    // Over time the axis is logarithmic: the loop and the wheel live in 0.2–5 Hz, which a
+    // linear 0–50 Hz axis squeezes into a tenth of the width.
+    let log = s.domain == Domain::Time;
+    let at = move |x: f64| if log { x.log10() } else { x };
+    const LINE: Color32 = Color32::from_rgb(0x1f, 0x77, 0xb4);
+    const BANDS: &str = "rotation and harmonics";
+    let name = view.signal.label();
+    let mut entries = vec![Entry::line(&name, LINE)];
+    if !bands.is_empty() {
+        entries.push(Entry { name: BANDS, color: BAND, mark: Mark::Fill });
+    }
+    let id = super::legend::row(ui, "spectrum", &entries);
+    let plot = Plot::new("spectrum").id(id).height(180.0).allow_scroll(false);
+    let plot = if log {
+        super::axes::with_log_hz_axes(plot, x_name, &y_name)
+    } else {
+        let y_unit = super::axes::axis_unit(&y_name).to_owned();
+        super::axes::with_axes(plot, x_name, &y_name)
+            .label_formatter(move |pos| super::axes::hover_text(pos, false, "per revolution", &y_unit))
     };
-    let plot = Plot::new("spectrum").height(180.0).allow_scroll(false).legend(Legend::default());
-    super::axes::with_axes(plot, x_name, &y_name).show(ui, |p| {
+    plot.show(ui, |p| {
         if y_lo.is_finite() && y_hi > y_lo {
-            for (i, (lo, hi)) in bands.iter().enumerate() {
-                let name = if i == 0 { "rotation and harmonics" } else { "" };
-                let corners = vec![[*lo, y_lo], [*hi, y_lo], [*hi, y_hi], [*lo, y_hi]];
-                p.polygon(Polygon::new(name, PlotPoints::from(corners)).fill_color(BAND).stroke((0.0, BAND)));
+            for (lo, hi) in &bands {
+                let corners = vec![[at(*lo), y_lo], [at(*hi), y_lo], [at(*hi), y_hi], [at(*lo), y_hi]];
+                p.polygon(Polygon::new(BANDS, PlotPoints::from(corners)).fill_color(BAND).stroke((0.0, BAND)));
             }
         }
-        let points: Vec<[f64; 2]> = s.x.iter().zip(&y).map(|(a, b)| [*a, *b]).collect();
-        p.line(Line::new(view.signal.label(), PlotPoints::from(points)).color(Color32::from_rgb(0x1f, 0x77, 0xb4)));
+        let points: Vec<[f64; 2]> = s.x.iter().zip(&y).filter(|(a, _)| **a > 0.0).map(|(a, b)| [at(*a), *b]).collect();
+        p.line(Line::new(name, PlotPoints::from(points)).color(LINE));
     });
 }

@@ -4,12 +4,13 @@
 //! it. Change the gains, step again, and the new response is drawn over the old ones.
 
 use egui::{Color32, RichText, Ui};
-use egui_plot::{Legend, Line, LineStyle, Plot, PlotPoints, VLine};
+use egui_plot::{Line, LineStyle, Plot, PlotPoints, VLine};
 use protocol::Wheel;
 use station::compare::trigger::{Event, Span, Sweep};
 use station::session::{Predicted, Session, Triggered};
 
 use super::compare::RUN_COLOURS;
+use super::legend::Entry;
 
 /// Trigger mode's settings and what it last computed.
 #[derive(Debug, Clone)]
@@ -72,7 +73,15 @@ fn motor_plot(ui: &mut Ui, motor: Wheel, t: &Triggered, height: f32) {
     ui.label(format!("{} — speed from each event", motor.label()));
     ui.small(predicted_sentence(&t.predicted));
     let n = t.sweeps.len();
-    let plot = Plot::new(("trigger", motor.index())).height(height).legend(Legend::default()).allow_scroll(false);
+    let labels: Vec<(String, Color32)> = t
+        .sweeps
+        .iter()
+        .enumerate()
+        .map(|(i, s)| (name(s), RUN_COLOURS[i % MOST].gamma_multiply(0.3 + 0.7 * (i + 1) as f32 / n as f32)))
+        .collect();
+    let entries: Vec<Entry<'_>> = labels.iter().map(|(l, c)| Entry::line(l, *c)).collect();
+    let id = super::legend::row(ui, ("trigger", motor.index()), &entries);
+    let plot = Plot::new(("trigger", motor.index())).id(id).height(height).allow_scroll(false);
     super::axes::with_axes(plot, "time from the event [s]", "speed [rad/s]").show(ui, |p| {
         p.vline(VLine::new("event", 0.0).color(Color32::from_gray(140)));
         for (i, s) in t.sweeps.iter().enumerate() {

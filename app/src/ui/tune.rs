@@ -3,13 +3,14 @@
 //! Send gains through the same acknowledged write as the gains panel.
 
 use egui::{Color32, Ui};
-use egui_plot::{Legend, Line, Plot, PlotPoints};
+use egui_plot::{Line, Plot, PlotPoints};
 use protocol::Params;
 use station::analysis::MotorAnalysis;
 use station::analysis::steps::StepMetrics;
 use station::analysis::tune::{self, Target};
 
 use super::Intent;
+use super::legend::Entry;
 
 /// What is typed, and the last proposal per motor.
 #[derive(Debug, Clone, Default, PartialEq)]
@@ -210,7 +211,9 @@ pub fn tune_ui(ui: &mut Ui, form: &mut TuneForm, state: &TuneState<'_>) -> Optio
         b.time_constant_s,
         b.delay_s * 1000.0
     ));
-    let plot = Plot::new(("tune prediction", m)).height(140.0).allow_scroll(false).legend(Legend::default());
+    let entries: Vec<Entry<'_>> = shown.iter().map(|(name, color)| Entry::line(name, *color)).collect();
+    let id = super::legend::row(ui, ("tune prediction", m), &entries);
+    let plot = Plot::new(("tune prediction", m)).id(id).height(140.0).allow_scroll(false);
     super::axes::with_axes(plot, "t [s] from the step", "speed [rad/s]").show(ui, |plot| {
         for ((name, color), (_, p)) in shown.iter().zip(&kept) {
             let pts: Vec<[f64; 2]> = p.trace_t_s.iter().zip(&p.trace_speed_rad_s).map(|(&a, &b)| [a, b]).collect();
@@ -266,10 +269,13 @@ fn measured_ui(ui: &mut Ui, p: &station::analysis::tune::Prediction, store: &sta
     let w = s.trace(station::store::Signal::Speed(m)).values();
     let meas: Vec<[f64; 2]> = (a..b).map(|k| [s.t_s[k] - p.t_s, f64::from(w[k])]).collect();
     let pred: Vec<[f64; 2]> = p.trace_t_s.iter().zip(&p.trace_speed_rad_s).map(|(t, v)| [*t, *v]).collect();
-    let plot = Plot::new(("tune measured", m)).height(120.0).allow_scroll(false).legend(Legend::default());
+    let (green, blue) = (Color32::from_rgb(0x2c, 0xa0, 0x2c), Color32::from_rgb(0x1f, 0x77, 0xb4));
+    let id =
+        super::legend::row(ui, ("tune measured", m), &[Entry::line("predicted", green), Entry::line("measured", blue)]);
+    let plot = Plot::new(("tune measured", m)).id(id).height(120.0).allow_scroll(false);
     super::axes::with_axes(plot, "t [s] from the step", "speed [rad/s]").show(ui, |pl| {
-        pl.line(Line::new("predicted", PlotPoints::from(pred)).color(Color32::from_rgb(0x2c, 0xa0, 0x2c)));
-        pl.line(Line::new("measured", PlotPoints::from(meas)).color(Color32::from_rgb(0x1f, 0x77, 0xb4)));
+        pl.line(Line::new("predicted", PlotPoints::from(pred)).color(green));
+        pl.line(Line::new("measured", PlotPoints::from(meas)).color(blue));
     });
 }
 

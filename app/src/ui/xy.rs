@@ -4,12 +4,13 @@
 //! beside the baseline's straight line.
 
 use egui::{Color32, RichText, Ui};
-use egui_plot::{FilledArea, Legend, Line, LineStyle, MarkerShape, Plot, Points};
+use egui_plot::{FilledArea, Line, LineStyle, MarkerShape, Plot, Points};
 use station::analysis::xy::{StaticCurve, TRACES, Xy, xy};
 use station::export::{Figure, FigureLine, FigurePanel, Table};
 use station::session::Session;
 use station::store::Signal;
 
+use super::legend::{Entry, Mark};
 use super::plots::PlotView;
 
 /// Which samples the XY view takes.
@@ -242,7 +243,19 @@ fn curve_sentence(c: &StaticCurve) -> String {
 }
 
 fn plot_ui(ui: &mut Ui, x: &Xy) {
-    let plot = Plot::new("xy").legend(Legend::default()).height(ui.available_height() - 4.0);
+    let mut entries = vec![Entry { name: "samples", color: POINTS, mark: Mark::Dot }];
+    if x.curve.is_some() {
+        entries.extend([
+            Entry { name: "fitted curve's band", color: FITTED.linear_multiply(0.3), mark: Mark::Fill },
+            Entry { name: "baseline (foptd)", color: BASELINE, mark: Mark::Dashed },
+            Entry::line("fitted static curve", FITTED),
+        ]);
+    }
+    if !x.steady.is_empty() {
+        entries.push(Entry { name: "steady levels", color: STEADY, mark: Mark::Dot });
+    }
+    let id = super::legend::row(ui, "xy", &entries);
+    let plot = Plot::new("xy").id(id).height(ui.available_height() - 4.0);
     super::axes::with_axes(plot, &x.x.label(), &x.y.label()).show(ui, |p| {
         if let Some(c) = &x.curve {
             let vs: Vec<f64> = c.band.iter().map(|b| b[0]).collect();

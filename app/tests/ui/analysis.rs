@@ -31,10 +31,7 @@ fn the_analysis_view_analyses_the_session_and_overlays_the_models() {
     assert_eq!(listing.runs.len(), 1);
     let said = &listing.runs[0].findings;
     assert_eq!(said.len(), kept.len(), "{said:?}");
-    assert!(
-        said.iter().any(|f| f.starts_with("motor 1: ") && f.contains("quantization (step_rad_s = 0.16")),
-        "{said:?}"
-    );
+    assert!(said.iter().any(|f| f.starts_with("motor 1: ") && f.contains("quantization (step 0.16")), "{said:?}");
     let _ = std::fs::remove_dir_all(&dir);
     let report = &h.state().session.analysis().outcome().unwrap().report;
     for a in &report.motors {

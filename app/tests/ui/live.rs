@@ -257,6 +257,37 @@ fn live_plots_read_values_under_the_mouse_and_between_two_cursors() {
     h.get_by_role_and_label(Role::Button, "Spectrum A–B").click();
     h.run_steps(2);
     h.get_by_label_contains("segments averaged (Hann, half overlap)");
+    // Its strongest peak is placed against the wheel's bands, or it is said that none stands out.
+    let peak = h.query_all_by_label_contains("Strongest peak at").count()
+        + h.query_all_by_label_contains("No peak stands out").count();
+    assert_eq!(peak, 1, "the spectrum names its strongest peak");
+    // The spectrum takes room, the plots keep theirs: the page scrolls to them.
+    let top = |h: &Harness<'static, StationApp>, s: &str| h.get_by_label(s).rect().top();
+    let panel_px = top(&h, "motor 1 (left) — voltage") - top(&h, "motor 1 (left) — speed");
+    assert!(panel_px >= 150.0, "a speed plot of {panel_px} px with the spectrum open");
+    // The legend sits in the plot's title row, outside the data; a click hides the trace.
+    let title = h.get_by_label("motor 1 (left) — speed").rect();
+    let in_title_row = |r: egui::Rect| (r.center().y - title.center().y).abs() < 8.0 && r.left() > title.right();
+    let entry = |h: &Harness<'static, StationApp>| {
+        h.query_all_by_label("speed 1 [rad/s]").map(|n| n.rect()).find(|r| in_title_row(*r)).expect("the legend")
+    };
+    let at = entry(&h).center();
+    h.hover_at(at);
+    // egui shows a tooltip after half a second of hovering: 40 frames of the harness.
+    h.run_steps(40);
+    h.get_by_label("Click to hide");
+    h.drag_at(at);
+    h.run_steps(1);
+    h.event(egui::Event::PointerButton {
+        pos: at,
+        button: egui::PointerButton::Primary,
+        pressed: false,
+        modifiers: egui::Modifiers::NONE,
+    });
+    h.run_steps(2);
+    h.hover_at(at + egui::vec2(0.0, 1.0));
+    h.run_steps(40);
+    h.get_by_label("Click to show");
     // It saves what it shows (the plots' toolbar has its own Save, first).
     let dir = std::env::temp_dir().join(format!("gs-ui-spectrum-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);

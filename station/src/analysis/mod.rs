@@ -217,15 +217,50 @@ pub fn percent(fit: Option<f64>) -> String {
     }
 }
 
-/// `name = value (lo–hi)` for each parameter of a finding.
+/// Each parameter of a finding in words with its unit: `breakaway 2.02 V (1.82–2.27)`.
 pub fn parameters_text(f: &Finding) -> Vec<String> {
     f.parameters
         .iter()
-        .map(|(k, v)| match f.intervals.iter().find(|(n, _)| n == k) {
-            Some((_, [lo, hi])) if lo != hi => format!("{k} = {v:.4} ({lo:.4}–{hi:.4})"),
-            _ => format!("{k} = {v:.4}"),
+        .map(|(k, v)| {
+            let (word, unit) = parameter_words(k);
+            let n = |x: f64| number(x, unit);
+            match f.intervals.iter().find(|(n, _)| n == k) {
+                Some((_, [lo, hi])) if lo != hi => format!("{word} {} ({}–{})", n(*v), number(*lo, ""), n(*hi)),
+                _ => format!("{word} {}", n(*v)),
+            }
         })
         .collect()
+}
+
+/// A parameter's name in words, and its unit, for `name` as ident spells it.
+pub fn parameter_words(name: &str) -> (&str, &'static str) {
+    match name {
+        "breakaway_v" => ("breakaway", "V"),
+        "max_speed_rad_s" => ("ceiling", "rad/s"),
+        "knee_sharpness" => ("knee sharpness", ""),
+        "amplitude_rad_s" => ("amplitude", "rad/s"),
+        "order" => ("order", "per wheel revolution"),
+        "frequency_hz" => ("frequency", "Hz"),
+        "time_constant_s" => ("time constant", "s"),
+        "percent_per_min" => ("drift", "% per minute"),
+        "reverse_gain_ratio" => ("reverse gain against forward", ""),
+        "creep_percent" => ("creep", "%"),
+        "step_rad_s" => ("step", "rad/s"),
+        other => (other, ""),
+    }
+}
+
+/// `x` to the precision a reader needs (about three significant figures; a whole number as
+/// one), with its unit.
+fn number(x: f64, unit: &str) -> String {
+    let decimals = match x.abs() {
+        a if a >= 100.0 || a.fract() == 0.0 => 0,
+        a if a >= 10.0 => 1,
+        a if a >= 0.1 || a == 0.0 => 2,
+        _ => 4,
+    };
+    let sep = if unit.is_empty() { "" } else { " " };
+    format!("{x:.decimals$}{sep}{unit}")
 }
 
 /// How a finding's statistic reads: `BIC −77 (n_eff 34), better on 4/4 held out (t 4.6), explains 0.36 rad/s rms > floor 0.047`.
@@ -482,5 +517,27 @@ fn write_verdicts(out: &mut String, a: &MotorAnalysis) {
                 let _ = writeln!(out, "  - {} not seen: {}.", c.effect, c.reason);
             }
         }
+    }
+}
+
+#[cfg(test)]
+mod words_tests {
+    use super::*;
+
+    #[test]
+    fn parameters_are_said_in_words_with_units() {
+        let f = Finding {
+            effect: "dead_zone",
+            parameters: vec![("breakaway_v", 2.0213), ("order", 1.0), ("percent_per_min", 1.234)],
+            intervals: vec![("breakaway_v", [1.8234, 2.2671]), ("order", [1.0, 1.0])],
+            evidence: String::new(),
+            fit_before_percent: None,
+            fit_after_percent: None,
+            statistic: None,
+        };
+        assert_eq!(
+            parameters_text(&f),
+            ["breakaway 2.02 V (1.82–2.27 V)", "order 1 per wheel revolution", "drift 1.23 % per minute"]
+        );
     }
 }

@@ -108,6 +108,55 @@ pub fn angle_spectrum(x: &[f64], speed_rad_s: &[f64], dt_s: f64, revolutions: us
     Some(Spectrum { domain: Domain::Angle, x, amplitude, averages })
 }
 
+/// A peak that stands out of a spectrum, and which band it sits in.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Peak {
+    /// Hertz or order, as the spectrum's `x`.
+    pub x: f64,
+    pub amplitude: f64,
+    /// How far it stands above the median of the bins around it (dB).
+    pub above_db: f64,
+    /// The band of `bands` (counted from 1: the rotation, then its harmonics) that holds it,
+    /// widened by half a bin on each side.
+    pub harmonic: Option<usize>,
+}
+
+/// A peak counts if it stands this far above its surroundings (dB).
+const PEAK_DB: f64 = 10.0;
+/// The surroundings: this many bins on each side, the peak's own three left out.
+const AROUND_BINS: usize = 10;
+
+/// The strongest local maximum of `s` that stands [`PEAK_DB`] above the median of the bins
+/// around it, and which of `bands` (low, high in `s.x`'s unit) holds it; `None` if nothing
+/// stands out. The first bin is left out: a trend's leakage sits there.
+pub fn strongest_peak(s: &Spectrum, bands: &[(f64, f64)]) -> Option<Peak> {
+    let a = &s.amplitude;
+    let bin = if s.x.len() > 1 { s.x[1] - s.x[0] } else { 0.0 };
+    let mut best: Option<Peak> = None;
+    for i in 1..a.len().saturating_sub(1) {
+        if a[i] < a[i - 1] || a[i] < a[i + 1] || a[i] <= 0.0 {
+            continue;
+        }
+        let mut around: Vec<f64> = (i.saturating_sub(AROUND_BINS)..(i + AROUND_BINS + 1).min(a.len()))
+            .filter(|j| j.abs_diff(i) > 1)
+            .map(|j| a[j])
+            .collect();
+        if around.len() < 4 {
+            continue;
+        }
+        around.sort_by(f64::total_cmp);
+        let median = around[around.len() / 2].max(1e-12);
+        let above_db = 20.0 * (a[i] / median).log10();
+        if above_db < PEAK_DB || best.is_some_and(|b| b.amplitude >= a[i]) {
+            continue;
+        }
+        let x = s.x[i];
+        let harmonic = bands.iter().position(|(lo, hi)| lo - bin / 2.0 <= x && x <= hi + bin / 2.0).map(|k| k + 1);
+        best = Some(Peak { x, amplitude: a[i], above_db, harmonic });
+    }
+    best
+}
+
 /// The periodic Hann window of `n` samples, the one every Welch estimate here uses.
 pub(crate) fn hann(n: usize) -> Vec<f64> {
     (0..n).map(|j| 0.5 - 0.5 * (core::f64::consts::TAU * j as f64 / n as f64).cos()).collect()
@@ -210,5 +259,35 @@ mod tests {
         let still = vec![0.0; 1000];
         assert_eq!(rotation_band(&still), None);
         assert!(angle_spectrum(&still, &still, 0.01, 8).is_none());
+    }
+
+    /// The loop's own 3.2 Hz oscillation on a wheel turning at 1.4 Hz: the strongest peak,
+    /// outside the wheel's band; a ripple at the wheel's rate sits in band 1; noise alone
+    /// has no peak.
+    #[test]
+    fn the_strongest_peak_is_found_and_placed_against_the_wheel() {
+        let tau = core::f64::consts::TAU;
+        // White noise of ±0.01 from a linear congruential generator, the same every run.
+        let noise: Vec<f64> = (0..3000u64)
+            .scan(1u64, |s, _| {
+                *s = s.wrapping_mul(6_364_136_223_846_793_005).wrapping_add(1_442_695_040_888_963_407);
+                Some(0.02 * ((*s >> 11) as f64 / (1u64 << 53) as f64 - 0.5))
+            })
+            .collect();
+        let noise = |k: usize| noise[k];
+        let bands = [(1.3, 1.5), (2.6, 3.0), (3.9, 4.5)];
+        let x: Vec<f64> = (0..3000)
+            .map(|k| {
+                10.0 + 0.3 * (tau * 3.2 * k as f64 * 0.01).sin() + 0.05 * (tau * 1.4 * k as f64 * 0.01).sin() + noise(k)
+            })
+            .collect();
+        let s = time_spectrum(&x, 0.01, 512).unwrap();
+        let p = strongest_peak(&s, &bands).unwrap();
+        assert!((p.x - 3.2).abs() < 0.2 && p.harmonic.is_none() && p.above_db > 20.0, "{p:?}");
+        let wheel: Vec<f64> = (0..3000).map(|k| 10.0 + 0.2 * (tau * 1.4 * k as f64 * 0.01).sin() + noise(k)).collect();
+        let p = strongest_peak(&time_spectrum(&wheel, 0.01, 512).unwrap(), &bands).unwrap();
+        assert_eq!(p.harmonic, Some(1), "{p:?}");
+        let flat: Vec<f64> = (0..3000).map(noise).collect();
+        assert_eq!(strongest_peak(&time_spectrum(&flat, 0.01, 512).unwrap(), &bands), None);
     }
 }

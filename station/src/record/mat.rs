@@ -317,7 +317,8 @@ pub fn guess_layout(run: &MatRun) -> (Layout, String) {
         (
             voltages(),
             format!(
-                "the second pair is held steps the speeds do not settle on (they miss by {:.0} %): open-loop voltage steps u1,u2",
+                "the second pair is held steps the speeds do not settle on, as they would on references (read as rad/s, \
+                 the speeds end {:.0} % away from them): open-loop voltage steps u1,u2",
                 100.0 * miss
             ),
         )

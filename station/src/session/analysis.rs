@@ -87,8 +87,8 @@ impl Session {
 /// The metadata record an analysis of a recorded session is kept in.
 pub const ANALYSIS_METADATA: &str = "analysis";
 
-/// Each motor's findings as the recording keeps them: `motor1` = `dead_zone (breakaway_v =
-/// 2.0463 (1.8194–2.2731)); saturation (…)`, one entry per motor that has any.
+/// Each motor's findings as the recording keeps them: `motor1` = `dead_zone (breakaway
+/// 2.05 V (1.82–2.27 V)); saturation (…)`, one entry per motor that has any.
 pub fn findings_metadata(report: &crate::analysis::Report) -> std::collections::BTreeMap<String, String> {
     report
         .motors

@@ -136,7 +136,7 @@ fn a_hidden_dead_zone_is_named_on_its_motor_from_csv_runs() {
     let (code, text, _) = analyze(&refs, false);
     assert_eq!(code, 0);
     assert!(text.contains("fit figures by leave-one-run-out validation"), "{text}");
-    assert!(text.contains("* dead_zone (breakaway_v = 0."), "{text}");
+    assert!(text.contains("* dead_zone (breakaway 0."), "{text}");
     assert!(text.contains("effective samples"), "the evidence says what it counted: {text}");
     assert!(text.contains("Motor 2 baseline (first order plus delay)"), "{text}");
 
@@ -145,9 +145,9 @@ fn a_hidden_dead_zone_is_named_on_its_motor_from_csv_runs() {
     let out = Command::new(station()).arg("analyze").args(&refs).arg("--report").arg(&dir).output().unwrap();
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     let html = std::fs::read_to_string(dir.join("index.html")).unwrap();
-    assert!(html.contains("<td>1</td><td>dead_zone</td><td>breakaway_v = 0."), "{html}");
+    assert!(html.contains("<td>1</td><td>dead_zone</td><td>breakaway 0."), "{html}");
     // Motor 2's dead zone is no finding (it stands among the effects not seen, further down).
-    assert!(!html.contains("<td>2</td><td>dead_zone</td><td>breakaway_v"), "{html}");
+    assert!(!html.contains("<td>2</td><td>dead_zone</td><td>breakaway "), "{html}");
     for motor in [1, 2] {
         for plot in ["fit", "residuals", "angle_spectrum"] {
             let name = format!("motor{motor}_{plot}.png");
