@@ -179,5 +179,7 @@ fn preview_plot(ui: &mut Ui, plan: &Plan, trace: &[[f64; 2]]) {
         .allow_zoom(false)
         .allow_scroll(false);
     super::axes::with_axes(plot, "t [s]", unit)
-        .show(ui, |p| p.line(Line::new(plan.kind.name(), PlotPoints::from(points))));
+        // Drawn as a line, not as egui_plot's band: the band joins the two ends of each
+        // vertical step to the next step's, and drew the steps as a slanted ribbon.
+        .show(ui, |p| p.line(Line::new(plan.kind.name(), PlotPoints::from(points)).allow_band(false)));
 }

@@ -31,6 +31,10 @@ fn an_experiment_starts_from_the_panel_and_escape_aborts_it_safely() {
     assert!(v > 0.5 && v < 3.0, "4 s into the ramp: {v} V");
 
     assert_eq!(store.open_loop, [true, true]);
+    // No reference is drawn while the plan drives the voltage: the firmware's held one is
+    // not in force.
+    let r = store.series.value_at(Signal::Reference(0), store.last_t_s());
+    assert!(r.is_some_and(f32::is_nan), "reference {r:?} during the open-loop ramp");
     h.key_press(egui::Key::Escape);
     advance_by(&mut h, 30, 10);
     let s = &h.state().session;
@@ -187,4 +191,19 @@ fn after_disconnect_the_robot_is_history() {
     h.run_steps(3);
     h.get_by_label_contains("last robot: turtlebot-shim 0.1.0 (not connected)");
     assert!(h.query_by_label_contains(&said).is_none());
+}
+
+/// The step-response preview is the plan's steps: egui_plot's band drawing (for dense
+/// traces) joined each vertical step to the next and drew a slanted ribbon. The snapshot
+/// holds the steps.
+#[test]
+fn the_step_response_preview_draws_the_plans_steps() {
+    let mut h = tall_harness(app(8), 1300.0);
+    advance(&mut h, 20);
+    h.get_by_label("Experiment").click();
+    h.run_steps(2);
+    h.state_mut().experiment.plan = station::experiment::plan::PlanKind::StepResponse;
+    h.run_steps(3);
+    h.get_by_label_contains("closed-loop reference steps, like the lab's PI tests");
+    h.snapshot("step_response_preview");
 }

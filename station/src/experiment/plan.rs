@@ -288,13 +288,20 @@ impl Plan {
     /// The signal as it will be applied, `[t_s, value]` corners: levels as steps, an excitation
     /// the robot generates as the generator's own values, tick by tick (for the preview).
     pub fn trace(&self) -> Vec<[f64; 2]> {
+        // A point the same as the one before would be a segment of no length, which the
+        // plot's tessellator turns into a slanted band.
+        fn push(points: &mut Vec<[f64; 2]>, p: [f64; 2]) {
+            if points.last() != Some(&p) {
+                points.push(p);
+            }
+        }
         let mut points = Vec::with_capacity(self.setpoints.len() * 2 + 1);
         let mut last = 0.0;
         for (i, s) in self.setpoints.iter().enumerate() {
             match s.action {
                 Action::Voltage(v) | Action::Reference(v) => {
-                    points.push([s.t_s, last]);
-                    points.push([s.t_s, f64::from(v)]);
+                    push(&mut points, [s.t_s, last]);
+                    push(&mut points, [s.t_s, f64::from(v)]);
                     last = f64::from(v);
                 }
                 Action::Excite(e) => {
@@ -308,15 +315,15 @@ impl Plan {
                             break;
                         }
                         last = f64::from(step.voltage_v);
-                        points.push([t, last]);
+                        push(&mut points, [t, last]);
                         k += 1;
                     }
                     last = 0.0;
-                    points.push([s.t_s + f64::from(k) * tick_s, last]);
+                    push(&mut points, [s.t_s + f64::from(k) * tick_s, last]);
                 }
             }
         }
-        points.push([self.duration_s, last]);
+        push(&mut points, [self.duration_s, last]);
         points
     }
 

@@ -251,11 +251,15 @@ impl Store {
     }
 
     fn sample(&mut self, s: &Sample, host_time_ns: u64) {
+        // An open-loop motor has no reference in force: the firmware still reports the one
+        // its PI held before, which drawn (and analysed) would read as a reference the robot
+        // ignores. It is kept as missing until a reference closes the loop again.
+        let reference = |m: usize| if self.open_loop[m] { f32::NAN } else { s.reference_rad_s[m] };
         let values = [
             s.speed_rad_s[0],
             s.speed_rad_s[1],
-            s.reference_rad_s[0],
-            s.reference_rad_s[1],
+            reference(0),
+            reference(1),
             s.voltage_v[0],
             s.voltage_v[1],
             s.command_v[0],

@@ -239,3 +239,23 @@ fn stats_between_two_cursors_are_mean_rms_min_max_of_the_samples_between() {
     assert_eq!(s.series.stats_between(Signal::Voltage(1), t(0), t(9)).unwrap().rms, 5.0);
     assert!(s.series.stats_between(Signal::Speed(0), 100.0, 200.0).is_none(), "nothing there");
 }
+
+/// An open-loop motor's reference is missing, not the one its PI held before: drawn, it read
+/// as a reference in force while the plan drove the voltage. A reference that closes the
+/// loop again is kept.
+#[test]
+fn an_open_loop_motor_has_no_reference_in_force() {
+    let mut store = Store::default();
+    // Every sample reports references of 10 rad/s, as the firmware's PI holds them.
+    let with_reference = |seq: u32| sample(seq, u64::from(seq) * 10_000);
+    up(&mut store, with_reference(0), 0);
+    up(&mut store, Uplink::Mode { open_loop: [true, false] }, 1);
+    up(&mut store, with_reference(1), 2);
+    up(&mut store, Uplink::Mode { open_loop: [false, false] }, 3);
+    up(&mut store, with_reference(2), 4);
+    let r = |m: usize| store.series.trace(Signal::Reference(m)).values().to_vec();
+    assert_eq!(r(0)[0], 10.0);
+    assert!(r(0)[1].is_nan(), "motor 1 open loop: {:?}", r(0));
+    assert_eq!(r(0)[2], 10.0, "closed again");
+    assert_eq!(r(1), [10.0, 10.0, 10.0], "motor 2 stayed closed");
+}

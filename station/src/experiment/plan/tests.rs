@@ -183,3 +183,17 @@ fn lab_runs_its_three_parts_within_five_minutes() {
     assert_eq!("Step-Response".parse::<PlanKind>(), Ok(PlanKind::StepResponse));
     assert!("walk".parse::<PlanKind>().unwrap_err().to_string().contains("not a plan"));
 }
+
+/// The preview's trace is the plan's steps with no point twice in a row: a zero-length
+/// segment has no direction, and egui's tessellator drew the step-response preview as a
+/// slanted band from it.
+#[test]
+fn the_trace_is_steps_without_a_repeated_point() {
+    for kind in PlanKind::ALL {
+        let t = Plan::new(kind, 6.0).trace();
+        assert!(t.windows(2).all(|w| w[0] != w[1]), "{kind}: {t:?}");
+        assert!(t.windows(2).all(|w| w[1][0] >= w[0][0]), "{kind}: time runs forward");
+    }
+    let steps = Plan::new(PlanKind::StepResponse, 6.0).trace();
+    assert_eq!(steps[..4], [[0.0, 0.0], [3.0, 0.0], [3.0, 4.0], [6.0, 4.0]]);
+}
