@@ -231,14 +231,37 @@ pub fn evidence(t: Term, motor: usize, m: &MotorModel, params: &[Param], c: &Cov
         Term::DeadZone if !c.dwells_around(m.breakaway_v) => {
             let levels = c.levels_above(m.breakaway_v);
             let (lo, hi) = (levels.first().map_or(0.0, |l| l.voltage_v), levels.last().map_or(0.0, |l| l.voltage_v));
+            let swing = levels.iter().filter(|l| !l.controlled).map(|l| l.voltage_sd_v).fold(0.0, f64::max);
+            let lowest =
+                c.held_voltages_v.iter().flatten().map(|(v, _)| *v).filter(|v| *v > 0.05).fold(f64::INFINITY, f64::min);
+            let (levels_said, below) = if swing >= CONTROLLER_SD_V {
+                // Half-second means of an excitation (a PRBS, a chirp): voltages the plan never
+                // held, and it did apply voltages below them, only never long enough to settle.
+                let dips = if lowest < lo {
+                    format!("the excitation dips to {lowest:.1} V but dwells nowhere near the threshold")
+                } else {
+                    format!("no run applies a voltage below {lo:.1} V")
+                };
+                (
+                    format!(
+                        "its mean speeds over {} half-second windows of the excitation, at mean voltages between {lo:.1} and \
+                         {hi:.1} V (the voltage swinging by up to ±{swing:.1} V within them)",
+                        levels.len()
+                    ),
+                    dips,
+                )
+            } else {
+                (
+                    format!("the steady speeds it holds at {} voltages between {lo:.1} and {hi:.1} V", levels.len()),
+                    format!("no run holds a voltage below {lo:.1} V"),
+                )
+            };
             format!(
-                "Motor {n} needs about {:.2} V ({} V) to move (static friction): extrapolated from the steady speeds \
-                 it holds at {} voltages between {lo:.1} and {hi:.1} V, which grow faster than the voltage; no run \
-                 holds a voltage below {lo:.1} V, so the threshold itself is not observed. The first-order model \
+                "Motor {n} needs about {:.2} V ({} V) to move (static friction): extrapolated from {levels_said}, which \
+                 grow faster than the voltage; {below}, so the threshold itself is not observed. The first-order model \
                  predicts motion from the first volt.",
                 m.breakaway_v,
                 span(p(0), 1.0, 2),
-                levels.len()
             )
         }
         Term::DeadZone => format!(

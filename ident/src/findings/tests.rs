@@ -111,3 +111,40 @@ fn the_asymmetry_sentence_never_says_100_percent_for_a_real_one() {
     let s = evidence(Term::DirectionAsymmetry, 0, &m, &p, &c);
     assert!(s.contains("reaches 78 % (74–82 %) of the speed it reaches forward"), "{s}");
 }
+
+/// On a PRBS the levels a breakaway is extrapolated from are half-second means the plan never
+/// held, and it did apply lower voltages: the sentence says so instead of naming held
+/// voltages (the frf-pair's "holds at 3 voltages between 2.8 and 5.2 V … no run holds a
+/// voltage below 2.8 V" where the PRBS held 0.3 and 5.7 V).
+#[test]
+fn a_breakaway_from_an_excitation_says_its_levels_are_means() {
+    let mut m = MotorModel::foptd(2.0, 0.5, 0.05);
+    m.breakaway_v = 2.02;
+    let p = [param(2.02, [1.55, 2.49], 0.0)];
+    let level =
+        |voltage_v, speed_rad_s, voltage_sd_v| Level { voltage_v, speed_rad_s, voltage_sd_v, controlled: false };
+    let prbs: Vec<(f64, bool)> = (0..400).map(|k| (if (k / 37) % 2 == 0 { 0.3 } else { 5.7 }, false)).collect();
+    let c = Coverage {
+        max_speed_rad_s: 8.0,
+        max_voltage_v: 5.7,
+        forward_share: 1.0,
+        reverse_share: 0.0,
+        longest_run_s: 36.0,
+        dt_s: 0.01,
+        held_voltages_v: vec![prbs],
+        levels: vec![level(2.8, 2.0, 2.6), level(4.1, 5.0, 2.2), level(5.2, 7.2, 1.6)],
+        resolution_rad_s: 0.047,
+    };
+    let s = evidence(Term::DeadZone, 0, &m, &p, &c);
+    assert!(
+        s.contains("mean speeds over 3 half-second windows of the excitation, at mean voltages between 2.8 and 5.2 V"),
+        "{s}"
+    );
+    assert!(s.contains("the excitation dips to 0.3 V but dwells nowhere near the threshold"), "{s}");
+    assert!(!s.contains("holds"), "{s}");
+    // Held steps keep their words.
+    let held = Coverage { levels: c.levels.iter().map(|l| Level { voltage_sd_v: 0.0, ..*l }).collect(), ..c };
+    let s = evidence(Term::DeadZone, 0, &m, &p, &held);
+    assert!(s.contains("the steady speeds it holds at 3 voltages between 2.8 and 5.2 V"), "{s}");
+    assert!(s.contains("no run holds a voltage below 2.8 V"), "{s}");
+}
