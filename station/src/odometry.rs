@@ -4,7 +4,9 @@
 use protocol::contract::{TRACK_M, WHEEL_RADIUS_M};
 
 /// The robot's pose: position in metres from where the session began, heading in radians
-/// (0 = the starting direction, counter-clockwise positive).
+/// (0 = the starting direction, counter-clockwise positive). A recording started mid-run
+/// carries the pose it began at (its session metadata's `start_x_m`, `start_y_m`,
+/// `start_heading_rad`), so its replay is drawn where the robot was.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct Pose {
     pub t_s: f64,
@@ -32,7 +34,24 @@ pub fn of_store_with(store: &crate::store::Store, until_t_s: Option<f64>, track_
     let s = &store.series;
     let n = until_t_s.map_or(s.t_s.len(), |t| s.t_s.partition_point(|&x| x <= t));
     let col = |sig: Signal| s.trace(sig).values()[..n].iter().map(|v| f64::from(*v)).collect::<Vec<f64>>();
-    integrate_with(&s.t_s[..n], &col(Signal::Speed(0)), &col(Signal::Speed(1)), WHEEL_RADIUS_M, track_m)
+    let (left, right) = (col(Signal::Speed(0)), col(Signal::Speed(1)));
+    integrate_from(store.start_pose, &s.t_s[..n], &left, &right, WHEEL_RADIUS_M, track_m)
+}
+
+/// The session metadata's keys for the pose a recording began at.
+pub const START_KEYS: [&str; 3] = ["start_x_m", "start_y_m", "start_heading_rad"];
+
+/// `pose` as session metadata entries.
+pub fn start_entries(pose: Pose) -> [(String, String); 3] {
+    let [x, y, h] = START_KEYS;
+    [(x.into(), pose.x_m.to_string()), (y.into(), pose.y_m.to_string()), (h.into(), pose.heading_rad.to_string())]
+}
+
+/// The pose session metadata says a recording began at; `None` without all three, or with
+/// one that is not a finite number.
+pub fn start_of(metadata: &std::collections::BTreeMap<String, String>) -> Option<Pose> {
+    let [x, y, h] = START_KEYS.map(|k| metadata.get(k).and_then(|v| v.parse::<f64>().ok()).filter(|v| v.is_finite()));
+    Some(Pose { t_s: 0.0, x_m: x?, y_m: y?, heading_rad: h? })
 }
 
 /// The robot's forward speed, m/s, from its wheel speeds (rad/s).
@@ -47,9 +66,14 @@ pub fn distance_m(poses: &[Pose]) -> f64 {
 
 /// [`integrate`] for another robot's wheel radius and track.
 pub fn integrate_with(t_s: &[f64], left: &[f64], right: &[f64], radius_m: f64, track_m: f64) -> Vec<Pose> {
+    integrate_from(Pose::default(), t_s, left, right, radius_m, track_m)
+}
+
+/// [`integrate_with`] from the pose `start` (its time is the first sample's).
+pub fn integrate_from(start: Pose, t_s: &[f64], left: &[f64], right: &[f64], radius_m: f64, track_m: f64) -> Vec<Pose> {
     let n = t_s.len().min(left.len()).min(right.len());
     let mut out = Vec::with_capacity(n);
-    let mut p = Pose { t_s: t_s.first().copied().unwrap_or(0.0), ..Pose::default() };
+    let mut p = Pose { t_s: t_s.first().copied().unwrap_or(0.0), ..start };
     for k in 0..n {
         if k > 0 {
             let dt = t_s[k] - t_s[k - 1];

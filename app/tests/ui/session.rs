@@ -154,6 +154,27 @@ fn the_path_view_shows_where_the_robot_went() {
     assert!(end.heading_rad.abs() > 0.01 && end.heading_rad.abs() < 1.0, "{end:?}");
     h.get_by_label_contains(&format!("x {:.3} m, y {:.3} m", end.x_m, end.y_m));
     h.snapshot("path_view");
+
+    // A recording started mid-run is replayed from where the robot was when it began, not
+    // from the origin facing +x (which drew it rotated and shifted against the track).
+    let dir = std::env::temp_dir().join(format!("gs-ui-path-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let file = dir.join("mid-run.mcap");
+    h.state_mut().session.start_recording_to(&file);
+    advance(&mut h, 200);
+    h.state_mut().session.stop_recording();
+    let live = groundstation::ui::path::poses(h.state().session.store(), None);
+    h.state_mut().session.open_replay(&file, 60.0);
+    super::wait_loaded(&mut h);
+    let replayed = groundstation::ui::path::poses(h.state().session.store(), None);
+    let (first, last) = (replayed[0], *replayed.last().unwrap());
+    let near = |a: &station::odometry::Pose, b: &station::odometry::Pose| {
+        (a.x_m - b.x_m).hypot(a.y_m - b.y_m) < 0.01 && (a.heading_rad - b.heading_rad).abs() < 0.01
+    };
+    assert!(near(&first, &end), "the replay starts at {first:?}, the robot was at {end:?}");
+    assert!(near(&last, live.last().unwrap()), "the replay ends at {last:?}, the robot at {:?}", live.last());
+    let _ = std::fs::remove_dir_all(dir);
 }
 
 /// The Foxglove switch serves the session where the user says, and the status bar shows the

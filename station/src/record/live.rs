@@ -1,6 +1,7 @@
 //! Recording alongside the live UI: the file is written on its own named thread, fed through a
 //! bounded channel, so a slow disk never stalls a frame.
 
+use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::sync::mpsc::{Receiver, RecvTimeoutError, SyncSender, TrySendError, sync_channel};
 use std::thread::JoinHandle;
@@ -89,8 +90,9 @@ pub fn human_bytes(n: u64) -> String {
 
 impl LiveRecorder {
     /// Creates the file and starts the `recorder` thread.
-    pub fn start(path: &Path, config: &LinkConfig) -> Result<Self, RecordError> {
-        let recorder = Recorder::create(path, config)?;
+    /// Starts recording to `path`, with `extra` entries in the session metadata.
+    pub fn start(path: &Path, config: &LinkConfig, extra: BTreeMap<String, String>) -> Result<Self, RecordError> {
+        let recorder = Recorder::create_with(path, config, extra)?;
         let (tx, rx) = sync_channel(CAPACITY);
         let thread = std::thread::Builder::new()
             .name("recorder".into())

@@ -84,8 +84,16 @@ impl<W: Write + Seek> std::fmt::Debug for Recorder<W> {
 impl Recorder<BufWriter<File>> {
     /// Creates `path` (replacing it) for a session from `config`.
     pub fn create(path: &Path, config: &LinkConfig) -> Result<Self, RecordError> {
+        Recorder::create_with(path, config, BTreeMap::new())
+    }
+
+    /// [`Recorder::create`] with `extra` entries in the session metadata (the pose a
+    /// recording started mid-run begins at).
+    pub fn create_with(path: &Path, config: &LinkConfig, extra: BTreeMap<String, String>) -> Result<Self, RecordError> {
         let file = File::create(path).map_err(|source| RecordError::Create { path: path.to_owned(), source })?;
-        Recorder::new(BufWriter::new(file), config)
+        let mut session = session_metadata(config);
+        session.extend(extra);
+        Recorder::with_metadata(BufWriter::new(file), config.legacy.is_some(), session)
     }
 }
 

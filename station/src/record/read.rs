@@ -184,10 +184,22 @@ pub fn metadata_of(path: &Path) -> Result<BTreeMap<String, BTreeMap<String, Stri
     Ok(out)
 }
 
-/// The line-following track a recording's session metadata names (a built-in robot's), read
-/// from the records before the first chunk or message, where the recorder writes it; `None`
+/// The line-following track a recording's session metadata names (a built-in robot's); `None`
 /// for a recording without one or one that does not parse.
 pub fn track_of(path: &Path) -> Option<model::track::Track> {
+    let m = session_metadata_of(path)?;
+    model::track::Track::parse(m.get(super::TRACK_NAME_KEY)?, m.get(super::TRACK_KEY)?).ok()
+}
+
+/// The pose a recording began at, where its session metadata has one (a recording started
+/// mid-run; see [`crate::odometry::start_of`]).
+pub fn start_pose_of(path: &Path) -> Option<crate::odometry::Pose> {
+    crate::odometry::start_of(&session_metadata_of(path)?)
+}
+
+/// A recording's session metadata (the `groundstation` record), read from the records before
+/// the first chunk or message, where the recorder writes it.
+fn session_metadata_of(path: &Path) -> Option<BTreeMap<String, String>> {
     let mut file = File::open(path).ok()?;
     let options = LinearReaderOptions::default().with_record_length_limit(RECORD_LENGTH_LIMIT);
     let mut reader = mcap::sans_io::LinearReader::new_with_options(options);
@@ -198,11 +210,7 @@ pub fn track_of(path: &Path) -> Option<model::track::Track> {
                 reader.notify_read(read);
             }
             mcap::sans_io::LinearReadEvent::Record { opcode, data } => match mcap::parse_record(opcode, data).ok()? {
-                mcap::records::Record::Metadata(m) if m.name == "groundstation" => {
-                    let name = m.metadata.get(super::TRACK_NAME_KEY)?;
-                    let text = m.metadata.get(super::TRACK_KEY)?;
-                    return model::track::Track::parse(name, text).ok();
-                }
+                mcap::records::Record::Metadata(m) if m.name == "groundstation" => return Some(m.metadata),
                 mcap::records::Record::Message { .. } | mcap::records::Record::Chunk { .. } => return None,
                 _ => {}
             },

@@ -178,6 +178,7 @@ impl Session {
         }
         self.timeline = Some(Timeline { cursor_t_s: window_s, ..Timeline::default() });
         self.replay_track = crate::record::read::track_of(path);
+        self.store.start_pose = crate::record::read::start_pose_of(path).unwrap_or_default();
     }
 
     /// Ends the session so far: recording saved, link closed, store and analysis forgotten.

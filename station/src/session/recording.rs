@@ -74,7 +74,11 @@ impl Session {
             self.record_end = Some(RecordEnd::NotStarted(NotStarted::NotConnected));
             return;
         };
-        match LiveRecorder::start(path, config) {
+        // A recording started mid-run begins where odometry had the robot, so its replay is
+        // drawn from there (on the track, not rotated about where the file began).
+        let pose = crate::odometry::of_store(&self.store, None).last().copied();
+        let extra = pose.map(crate::odometry::start_entries).into_iter().flatten().collect();
+        match LiveRecorder::start(path, config, extra) {
             Ok(mut r) => {
                 for msg in self.in_force() {
                     r.record(&crate::link::Inbound::now(crate::link::Event::Uplink(msg)));

@@ -35,6 +35,9 @@ pub struct Store {
     pub params: Option<Params>,
     /// Protocol v2: which motors the robot last said run open loop.
     pub open_loop: [bool; 2],
+    /// Where odometry starts: the origin for a live session, the pose the station had
+    /// integrated when a replayed recording began (a recording started mid-run).
+    pub start_pose: crate::odometry::Pose,
     /// What the station's model predicted for steps of this session (live or replayed).
     pub predictions: Vec<crate::recorded::Prediction>,
     /// The frequency responses measured as excitation experiments ended (live or replayed).
