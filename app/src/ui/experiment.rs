@@ -66,6 +66,8 @@ pub struct ExperimentState<'a> {
     pub note: Option<&'a str>,
     /// The references held before an experiment that stopped early (which left them 0).
     pub restorable: Option<[f32; 2]>,
+    /// The segments the last experiment entered (name, session time), each analysable alone.
+    pub segments: &'a [(String, f64)],
 }
 
 /// The running experiment, as a bar of its own under the top bar: the big Abort button, the
@@ -155,6 +157,18 @@ pub fn experiment_ui(ui: &mut Ui, form: &mut ExperimentForm, state: &ExperimentS
             }
             if ui.button("Analyse the experiment").clicked() {
                 intent = Some(Intent::RunAnalysis(station::analysis::session::Scope::Experiment));
+            }
+            // A plan of several parts (the Lab plan, the frf-pair) analyses each alone too.
+            if state.segments.len() > 1 {
+                ui.horizontal_wrapped(|ui| {
+                    ui.small("or only:");
+                    for (index, (name, _)) in state.segments.iter().enumerate() {
+                        if ui.small_button(name).on_hover_text("Analyse this segment of the experiment alone").clicked()
+                        {
+                            intent = Some(Intent::RunAnalysis(station::analysis::session::Scope::Segment { index }));
+                        }
+                    }
+                });
             }
         }
     }

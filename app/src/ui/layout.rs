@@ -181,6 +181,10 @@ impl StationApp {
                     blocked: blocked.as_deref(),
                     note: note.as_deref(),
                     restorable: self.session.restorable_references(),
+                    segments: match self.session.experiment_end() {
+                        Some(station::experiment::ExperimentEnd::Ended { outcome, .. }) => &outcome.segments,
+                        _ => &[],
+                    },
                 };
                 egui::CollapsingHeader::new("Experiment").default_open(false).show(ui, |ui| {
                     intents.extend(experiment::experiment_ui(ui, &mut self.experiment, &state));

@@ -135,6 +135,46 @@ fn a_new_session_forgets_the_old_ones_state() {
     let _ = std::fs::remove_dir_all(dir);
 }
 
+/// After a plan of two parts (the frf-pair), the Experiment panel offers each part alone
+/// beside "Analyse the experiment", and the analysis covers that part only.
+#[test]
+fn each_segment_of_an_experiment_can_be_analysed_alone() {
+    let dir = std::env::temp_dir().join(format!("gs-ui-segment-{}", std::process::id()));
+    let mut app = app(5);
+    app.session.set_recordings_dir(dir.clone());
+    let mut h = tall_harness(app, 1300.0);
+    advance(&mut h, 20);
+    h.get_by_label("Experiment").click();
+    h.run_steps(2);
+    let plan = station::experiment::plan::Plan::new(station::experiment::plan::PlanKind::FrfPair, 6.0);
+    h.state_mut().apply(groundstation::ui::Intent::StartExperiment { plan, motor: protocol::Motor::Left });
+    advance_by(&mut h, 3700, 10);
+    for _ in 0..50 {
+        if h.state().session.experiment().is_none() {
+            break;
+        }
+        advance_by(&mut h, 100, 10);
+    }
+    assert!(
+        h.state().session.experiment().is_none(),
+        "the frf-pair ran to its end: {:?}",
+        h.state().session.store().last_t_s()
+    );
+    h.get_by_role_and_label(Role::Button, "Analyse the experiment");
+    h.get_by_role_and_label(Role::Button, "frf-pair small");
+    h.get_by_role_and_label(Role::Button, "frf-pair large").click();
+    h.run_steps(1);
+    let deadline = std::time::Instant::now() + std::time::Duration::from_secs(60);
+    while h.state().session.analysis().outcome().is_none() {
+        assert!(std::time::Instant::now() < deadline, "the analysis did not finish");
+        std::thread::sleep(std::time::Duration::from_millis(20));
+        h.run_steps(1);
+    }
+    let run = &h.state().session.analysis().outcome().unwrap().report.runs[0];
+    assert!(run.name.starts_with("frf-pair large of the frf-pair experiment"), "{}", run.name);
+    let _ = std::fs::remove_dir_all(dir);
+}
+
 /// The Path view integrates the wheel speeds: after `10#` and 3 s, the robot has driven
 /// forward (+x), the readout says where it is, and the plot is the track.
 #[test]

@@ -60,6 +60,8 @@ pub enum JobError {
     NothingVaries,
     #[error("no experiment has run in this session yet: run one (Experiment panel), or analyse the session")]
     NoExperiment,
+    #[error("the last experiment entered {segments} segments: it has no segment {}", index + 1)]
+    NoSegment { index: usize, segments: usize },
     #[error("the span from {from_t_s:.2} s to {to_t_s:.2} s holds too few samples to analyse: widen it")]
     EmptySpan { from_t_s: f64, to_t_s: f64 },
     #[error("the analysis stopped unexpectedly")]
@@ -124,6 +126,10 @@ pub enum Scope {
     /// The last experiment's span, from its first command to its end: what its own recording
     /// holds, not the demo or the runs before it.
     Experiment,
+    /// One segment of the last experiment (its `index`-th, as it entered them: the Lab plan's
+    /// staircase, ramp or PRBS, the frf-pair's small or large swing), from its start to the
+    /// next one's, or to the experiment's end.
+    Segment { index: usize },
 }
 
 /// The samples of `store` in `[from_t_s, to_t_s]`, as one run named `name`.

@@ -50,6 +50,19 @@ impl Session {
                     return;
                 }
             },
+            Scope::Segment { index } => match &self.experiment_end {
+                Some(ExperimentEnd::Ended { plan, outcome: o @ Outcome { span_t_s: Some(span), .. } }) => {
+                    let Some((segment, [a, b])) = segment_span(&o.segments, *span, index) else {
+                        self.analysis.fail(JobError::NoSegment { index, segments: o.segments.len() });
+                        return;
+                    };
+                    (format!("{segment} of the {} experiment, {a:.2}–{b:.2} s", plan.name()), Some([a, b]))
+                }
+                _ => {
+                    self.analysis.fail(JobError::NoExperiment);
+                    return;
+                }
+            },
         };
         if let Some([a, b]) = span {
             let t = &self.store.series.t_s;
@@ -107,3 +120,11 @@ pub fn findings_metadata(report: &crate::analysis::Report) -> std::collections::
 
 /// Fewer samples than this (a second at 100 Hz) are no span to analyse.
 const MIN_SPAN_SAMPLES: usize = 100;
+
+/// The `index`-th of `segments` (name and start, session time) of an experiment that spanned
+/// `span`: its name and its span, to the next segment's start or the experiment's end.
+fn segment_span(segments: &[(String, f64)], span: [f64; 2], index: usize) -> Option<(&str, [f64; 2])> {
+    let (name, start) = segments.get(index)?;
+    let end = segments.get(index + 1).map_or(span[1], |(_, t)| *t);
+    Some((name.as_str(), [start.max(span[0]), end.min(span[1])]))
+}

@@ -75,3 +75,40 @@ fn analysing_the_experiment_gives_its_own_recordings_frequency_response() {
     assert!(elo <= hi && lo <= ehi, "intervals overlap: {elo}–{ehi} vs {lo}–{hi}");
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// "Analyse" one segment of an experiment: the frf-pair's large swing alone, from the moment
+/// the run entered it to the experiment's end; a segment it never entered is said so.
+#[test]
+fn one_segment_of_an_experiment_is_analysed_alone() {
+    let source =
+        Source::Sim { effects: model::EffectsSpec::lab(), seed: 4, clock: Clock::Stepped, demo: false, track: None };
+    let mut s = Session::new(std::sync::Arc::new(|| {}));
+    let pace = s.connect_for_run(LinkConfig { source, legacy: None }, false).unwrap();
+    s.wait_for_robot(pace, Duration::from_secs(5));
+    let never = AtomicBool::new(false);
+    s.start_experiment(Plan::new(PlanKind::FrfPair, 6.0), protocol::Motor::Left, None, None).unwrap();
+    let outcome = s.run_experiment_to_end(pace, &never, |_| {}).unwrap();
+    let names: Vec<&str> = outcome.segments.iter().map(|(n, _)| n.as_str()).collect();
+    assert_eq!(names, ["frf-pair small", "frf-pair large"]);
+    let (start, end) = (outcome.segments[1].1, outcome.span_t_s.unwrap()[1]);
+
+    s.run_analysis(Scope::Segment { index: 1 });
+    let deadline = Instant::now() + Duration::from_secs(120);
+    while !s.poll_analysis() {
+        assert!(Instant::now() < deadline, "the analysis never finished");
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    let report = &s.analysis().outcome().expect("analysed").report;
+    let t = &report.runs[0].t_s;
+    let (a, b) = (t[0], *t.last().unwrap());
+    assert!(
+        (a - start).abs() <= 0.011 && (b - end).abs() <= 0.011,
+        "analysed {a}–{b} s, the segment is {start}–{end} s"
+    );
+    assert!(report.runs[0].name.starts_with("frf-pair large of the frf-pair experiment"), "{}", report.runs[0].name);
+
+    s.run_analysis(Scope::Segment { index: 2 });
+    let e = s.analysis().error().map(ToString::to_string).unwrap_or_default();
+    assert_eq!(e, "the last experiment entered 2 segments: it has no segment 3");
+    s.close();
+}
