@@ -80,8 +80,15 @@ impl Session {
         let extra = pose.map(crate::odometry::start_entries).into_iter().flatten().collect();
         match LiveRecorder::start(path, config, extra) {
             Ok(mut r) => {
+                // Stamped at the last event taken in, not now: samples still queued in the link
+                // were received before now, and in log-time order (Foxglove, the MCAP readers)
+                // they would come before what was in force.
+                let at = match self.store.last_host_time_ns {
+                    0 => crate::link::host_time_ns(),
+                    t => t,
+                };
                 for msg in self.in_force() {
-                    r.record(&crate::link::Inbound::now(crate::link::Event::Uplink(msg)));
+                    r.record(&crate::link::Inbound::at(at, crate::link::Event::Uplink(msg)));
                 }
                 self.recorder = Some(r);
                 self.record_end = None;

@@ -75,6 +75,9 @@ pub struct Store {
     anchor: Option<(u64, f64)>,
     last: Option<(u64, u32, u64)>,
     gap_pending: bool,
+    /// The host time of the last event taken in (0 before any): a recording that starts now
+    /// stamps what is in force no later than what is still queued behind it.
+    pub last_host_time_ns: u64,
 }
 
 impl Store {
@@ -105,6 +108,7 @@ impl Store {
     /// Takes one event from a link or a replay.
     pub fn ingest(&mut self, inbound: Inbound) {
         let host_time_ns = inbound.host_time_ns;
+        self.last_host_time_ns = self.last_host_time_ns.max(host_time_ns);
         match inbound.event {
             Event::Uplink(msg) => self.uplink(msg, host_time_ns),
             Event::Legacy { seq, t_us, sample } => self.legacy(seq, t_us, &sample, host_time_ns),
