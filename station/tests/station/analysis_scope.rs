@@ -82,7 +82,9 @@ fn analysing_the_experiment_gives_its_own_recordings_frequency_response() {
 fn one_segment_of_an_experiment_is_analysed_alone() {
     let source =
         Source::Sim { effects: model::EffectsSpec::lab(), seed: 4, clock: Clock::Stepped, demo: false, track: None };
+    let dir = std::env::temp_dir().join(format!("gs-segment-{}", std::process::id()));
     let mut s = Session::new(std::sync::Arc::new(|| {}));
+    s.set_recordings_dir(dir.clone());
     let pace = s.connect_for_run(LinkConfig { source, legacy: None }, false).unwrap();
     s.wait_for_robot(pace, Duration::from_secs(5));
     let never = AtomicBool::new(false);
@@ -111,4 +113,5 @@ fn one_segment_of_an_experiment_is_analysed_alone() {
     let e = s.analysis().error().map(ToString::to_string).unwrap_or_default();
     assert_eq!(e, "the last experiment entered 2 segments: it has no segment 3");
     s.close();
+    let _ = std::fs::remove_dir_all(dir);
 }
