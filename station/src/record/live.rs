@@ -179,11 +179,19 @@ pub fn file_name(now: jiff::Timestamp) -> String {
 /// a recording of the same second is already there, so a quick Stop and Record loses nothing.
 pub fn free_path(dir: &Path, now: jiff::Timestamp) -> PathBuf {
     let first = dir.join(file_name(now));
-    if !first.exists() {
-        return first;
-    }
     let stem = format!("turtlebot-{}", now.strftime("%Y%m%d-%H%M%S"));
-    (2..).map(|n| dir.join(format!("{stem}-{n}.mcap"))).find(|p| !p.exists()).unwrap_or(first)
+    // Claimed by creating it (empty) where nothing is: two recorders starting in the same
+    // second, in two windows or two threads, cannot both find one name free and write it.
+    let claim = |p: &Path| match std::fs::OpenOptions::new().write(true).create_new(true).open(p) {
+        Ok(_) => Some(true),
+        Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => None,
+        // Not creatable at all (a read-only folder): the recorder says why when it opens it.
+        Err(_) => Some(false),
+    };
+    std::iter::once(first.clone())
+        .chain((2..10_000).map(|n| dir.join(format!("{stem}-{n}.mcap"))))
+        .find(|p| claim(p).is_some())
+        .unwrap_or(first)
 }
 
 #[cfg(test)]
@@ -201,6 +209,20 @@ mod tests {
         std::fs::write(&b, b"y").unwrap();
         assert_eq!(b.file_name().unwrap(), "turtlebot-20261214-210509-2.mcap");
         assert_eq!(free_path(&dir, t).file_name().unwrap(), "turtlebot-20261214-210509-3.mcap");
+        let _ = std::fs::remove_dir_all(dir);
+    }
+
+    /// Eight recorders starting in the same second, side by side, get eight files.
+    #[test]
+    fn recorders_starting_together_never_share_a_file() {
+        let dir = std::env::temp_dir().join(format!("gs-free-path-race-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let t: jiff::Timestamp = "2026-12-14T21:05:09Z".parse().expect("a timestamp");
+        let names: std::collections::BTreeSet<PathBuf> = std::thread::scope(|sc| {
+            let all: Vec<_> = (0..8).map(|_| sc.spawn(|| free_path(&dir, t))).collect();
+            all.into_iter().map(|h| h.join().unwrap()).collect()
+        });
+        assert_eq!(names.len(), 8, "{names:?}");
         let _ = std::fs::remove_dir_all(dir);
     }
 

@@ -164,7 +164,11 @@ mod tests {
         let config = LinkConfig { source, legacy: None };
         let mut s = Session::new(std::sync::Arc::new(|| {}));
         s.attach(LinkHandle::stepped(config.clone()).unwrap(), config);
-        s.set_recordings_dir(std::env::temp_dir().join(format!("gs-exp-unit-{}", std::process::id())));
+        // A folder per session: tests run side by side, and two experiments ending in the same
+        // second would otherwise share a folder and a file name.
+        static SESSIONS: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
+        let n = SESSIONS.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+        s.set_recordings_dir(std::env::temp_dir().join(format!("gs-exp-unit-{}-{n}", std::process::id())));
         s.wait_for_robot(Pace::Stepped, Duration::from_secs(5));
         s
     }
