@@ -20,6 +20,7 @@ pub fn info(args: &InfoArgs) -> anyhow::Result<()> {
     for (topic, n) in &info.topics {
         println!("  {topic:<16} {n}");
     }
+    print_in_force(&info.in_force);
     if info.complete {
         println!("  complete");
     } else {
@@ -30,6 +31,49 @@ pub fn info(args: &InfoArgs) -> anyhow::Result<()> {
         );
     }
     Ok(())
+}
+
+/// What was in force at the recording's start, and what changed during it.
+fn print_in_force(f: &station::record::read::InForce) {
+    if f.firmware.is_none() && f.params.is_none() && f.line.is_none() {
+        println!("  in force  not recorded (no read-back from the robot: a course stream or a lab file)");
+        return;
+    }
+    println!("  in force at the start");
+    if let Some(firmware) = &f.firmware {
+        println!("    firmware   {firmware} (protocol v{})", f.protocol.unwrap_or(1));
+    }
+    if let Some(p) = &f.params {
+        for wheel in protocol::Wheel::ALL {
+            let m = wheel.index();
+            let open = f.open_loop.is_some_and(|o| o[m]);
+            let loop_ =
+                if open { "open loop".to_owned() } else { format!("reference {:.2} rad/s", p.reference_rad_s[m]) };
+            println!("    {:<10} kp {:.3}  ki {:.3}  {loop_}", wheel.label(), p.kp[m], p.ki[m]);
+        }
+        println!("    anti-windup {}", if p.anti_windup { "on" } else { "off" });
+    }
+    if let Some(l) = &f.line {
+        println!(
+            "    line follower {}, base speed {:.2} rad/s, K {:.3}",
+            if l.following { "following" } else { "off" },
+            l.base_speed_rad_s,
+            l.k
+        );
+    }
+    let times = |n: usize| if n == 1 { "once".to_owned() } else { format!("{n} times") };
+    let changes: Vec<String> = [
+        ("gains, references or anti-windup", f.params_changes),
+        ("mode", f.mode_changes),
+        ("line follower", f.line_changes),
+    ]
+    .into_iter()
+    .filter(|(_, n)| *n > 0)
+    .map(|(what, n)| format!("{what} {}", times(n)))
+    .collect();
+    if !changes.is_empty() {
+        println!("    changed during the run: {}", changes.join(", "));
+    }
 }
 
 /// `groundstation recover`.

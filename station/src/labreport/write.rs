@@ -187,10 +187,29 @@ pub fn blocks(r: &LabReport) -> Vec<Block> {
         .provenance
         .files
         .iter()
-        .map(|f| vec![f.file.clone(), if f.read { "read".into() } else { "not read".into() }, f.reason.clone()])
+        .map(|f| {
+            let read = if f.read { "read".into() } else { "not read".into() };
+            vec![f.file.clone(), read, f.reason.clone(), gains_text(f.gains.as_ref())]
+        })
         .collect();
-    b.push(Block::Table { csv: "provenance.csv", header: vec!["file", "read", "as, or why not"], rows });
+    let header = vec!["file", "read", "as, or why not", "gains (the robot's last read-back)"];
+    b.push(Block::Table { csv: "provenance.csv", header, rows });
     b
+}
+
+/// `kp 3.98 / 3.6, ki 10 / 6.9, anti-windup on` (motor 1 / motor 2), or why there are none.
+fn gains_text(g: Option<&super::RunGains>) -> String {
+    match g {
+        Some(g) => format!(
+            "kp {} / {}, ki {} / {}, anti-windup {}",
+            g.kp[0],
+            g.kp[1],
+            g.ki[0],
+            g.ki[1],
+            if g.anti_windup { "on" } else { "off" }
+        ),
+        None => "not in the file".into(),
+    }
 }
 
 fn md_cell(s: &str) -> String {
@@ -275,4 +294,14 @@ pub fn write(report: &LabReport, dir: &Path) -> Result<PathBuf, AnalysisError> {
         }
     }
     Ok(md)
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn a_runs_gains_read_motor_1_then_motor_2() {
+        let g = super::super::RunGains { kp: [3.98, 3.6], ki: [10.0, 6.9], anti_windup: true };
+        assert_eq!(super::gains_text(Some(&g)), "kp 3.98 / 3.6, ki 10 / 6.9, anti-windup on");
+        assert_eq!(super::gains_text(None), "not in the file");
+    }
 }

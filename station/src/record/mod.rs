@@ -284,6 +284,49 @@ mod tests {
         }
     }
 
+    /// `info` says what a recording started with (the first read-back of each kind) and how
+    /// often each changed after; the keypad's typing alone is not a change.
+    #[test]
+    fn info_reads_what_was_in_force_at_the_start_and_the_changes() {
+        let path = std::env::temp_dir().join(format!("gs-in-force-{}.mcap", std::process::id()));
+        let mut rec = Recorder::create(&path, &LinkConfig { source: Source::demo(), legacy: None }).unwrap();
+        let params = |kp: f32, entry: i32| protocol::Params {
+            kp: [kp, 3.6],
+            ki: [10.0, 6.9],
+            reference_rad_s: [8.0, 8.0],
+            entry,
+            anti_windup: true,
+        };
+        let line = protocol::LineParams { following: false, base_speed_rad_s: 6.0, k: 2.5 };
+        let hello = Uplink::Hello { protocol: 4, firmware: "shim 0.1".try_into().unwrap(), period_us: 10_000 };
+        let events = [
+            hello,
+            Uplink::Params(params(3.98, 0)),
+            Uplink::Mode { open_loop: [false, false] },
+            Uplink::LineParams(line),
+            Uplink::Sample(protocol::Sample::default()),
+            Uplink::Params(params(3.98, 5)),
+            Uplink::Params(params(2.0, 0)),
+            Uplink::Mode { open_loop: [true, false] },
+            Uplink::Mode { open_loop: [true, false] },
+        ];
+        for (i, e) in events.into_iter().enumerate() {
+            rec.record(&Inbound::at(1 + i as u64 * 10_000_000, Event::Uplink(e))).unwrap();
+        }
+        rec.finish().unwrap();
+        let (info, _) = read::info(&path).unwrap();
+        let f = &info.in_force;
+        assert_eq!(f.firmware.as_deref(), Some("shim 0.1"));
+        assert_eq!(f.protocol, Some(4));
+        assert_eq!(f.params, Some(params(3.98, 0)));
+        assert_eq!(f.open_loop, Some([false, false]));
+        assert_eq!(f.line, Some(line));
+        assert_eq!((f.params_changes, f.mode_changes, f.line_changes), (1, 1, 0));
+        let json = serde_json::to_value(&info).unwrap();
+        assert_eq!(json["in_force"]["params"]["kp"][0].as_f64(), Some(f64::from(3.98f32)));
+        let _ = std::fs::remove_file(&path);
+    }
+
     /// Exactly the events with a topic make a JSON message.
     #[test]
     fn the_events_with_a_topic_are_the_ones_with_a_message() {

@@ -278,6 +278,71 @@ pub struct Info {
     /// starts at 0: `None` there).
     #[serde(skip)]
     pub start_ns: Option<u64>,
+    /// What was in force when the recording began: the first of each read-back it holds
+    /// (a station's recording opens with them), and how often each changed after.
+    pub in_force: InForce,
+}
+
+/// The robot's settings a recording starts with, and how many times each changed later.
+#[derive(Debug, Clone, PartialEq, Default, Serialize)]
+pub struct InForce {
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub firmware: Option<String>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub protocol: Option<u16>,
+    /// Gains, references, anti-windup (the first `Params`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub params: Option<protocol::Params>,
+    /// Which motors ran open loop (index 0 = motor 1).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub open_loop: Option<[bool; 2]>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub line: Option<protocol::LineParams>,
+    /// Read-backs after the first that differ from the one before: a change made during the run.
+    pub params_changes: usize,
+    pub mode_changes: usize,
+    pub line_changes: usize,
+}
+
+/// [`InForce`] as a recording's events are read, with the last read-back of each kind.
+#[derive(Debug, Default)]
+struct InForceScan {
+    out: InForce,
+    last_params: Option<protocol::Params>,
+    last_mode: Option<[bool; 2]>,
+    last_line: Option<protocol::LineParams>,
+}
+
+/// The first `v` into `first`; a later one that differs from `last` counts as a change.
+fn keep<T: PartialEq + Copy>(first: &mut Option<T>, last: &mut Option<T>, v: T, changes: &mut usize) {
+    if first.is_none() {
+        *first = Some(v);
+    } else if *last != Some(v) {
+        *changes += 1;
+    }
+    *last = Some(v);
+}
+
+impl InForceScan {
+    /// Takes in one event of the recording, in order.
+    fn see(&mut self, event: &crate::link::Event) {
+        use protocol::Uplink;
+        let crate::link::Event::Uplink(up) = event else { return };
+        let o = &mut self.out;
+        match up {
+            Uplink::Hello { protocol, firmware, .. } if o.firmware.is_none() => {
+                o.firmware = Some(firmware.as_str().to_owned());
+                o.protocol = Some(*protocol);
+            }
+            // The keypad's pending entry changes with every key: it is not a setting.
+            Uplink::Params(p) => {
+                keep(&mut o.params, &mut self.last_params, protocol::Params { entry: 0, ..*p }, &mut o.params_changes)
+            }
+            Uplink::Mode { open_loop } => keep(&mut o.open_loop, &mut self.last_mode, *open_loop, &mut o.mode_changes),
+            Uplink::LineParams(l) => keep(&mut o.line, &mut self.last_line, *l, &mut o.line_changes),
+            _ => {}
+        }
+    }
 }
 
 /// Summarises a recording; a damaged one is summarised up to its damage.
@@ -290,9 +355,11 @@ pub fn info_with(path: &Path, mat_layout: Option<&protocol::legacy::Layout>) -> 
     let m = read_messages_with(path, mat_layout)?;
     let mut topics: BTreeMap<String, u64> = BTreeMap::new();
     let mut store = Store::new();
+    let mut in_force = InForceScan::default();
     for msg in &m.messages {
         *topics.entry(msg.topic.clone()).or_default() += 1;
         if let Some(e) = to_inbound(msg) {
+            in_force.see(&e.event);
             store.ingest(e);
         }
     }
@@ -309,6 +376,7 @@ pub fn info_with(path: &Path, mat_layout: Option<&protocol::legacy::Layout>) -> 
         start_ns: (m.import_note.is_none() && !m.messages.is_empty()).then_some(first),
         imported: m.import_note,
         layout: m.import_layout,
+        in_force: in_force.out,
     };
     Ok((info, store))
 }

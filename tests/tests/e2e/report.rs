@@ -133,6 +133,7 @@ fn a_folder_of_lab_runs_gives_each_part_it_supports_and_the_same_bytes_twice() {
     let notes = files.iter().find(|f| f["file"] == "notes.csv").unwrap();
     assert_eq!(notes["read"], false);
     assert!(!notes["reason"].as_str().unwrap().is_empty());
+    assert!(files.iter().all(|f| f["gains"].is_null()), "a CSV holds no read-back of the gains");
 
     // The same content in Markdown and HTML, a CSV per table; twice, the same bytes.
     let md = std::fs::read_to_string(out.join("report.md")).unwrap();
