@@ -274,8 +274,17 @@ pub fn evidence(t: Term, motor: usize, m: &MotorModel, params: &[Param], c: &Cov
             let level = params.get(2).map_or(m.target(top_v, 0.0).abs(), |l| l.value);
             let interval =
                 params.get(2).map_or_else(|| String::from("not held long enough for an interval"), |l| span(l, 1.0, 1));
-            let knee =
-                format!("The fitted knee approaches {:.1} rad/s ({} rad/s).", m.max_speed_rad_s, span(p(0), 1.0, 1));
+            let [knee_lo, knee_hi] = p(0).interval;
+            // Runs that reach one top level (a PI on its clamp) show the level, not the knee's
+            // shape: an asymptote the interval cannot place within half again is no ceiling.
+            let knee = if knee_hi > 1.5 * knee_lo.max(level) {
+                format!(
+                    "Where the curve would level off beyond that is not pinned by these runs ({} rad/s): the level                      reached is what they show.",
+                    span(p(0), 1.0, 1)
+                )
+            } else {
+                format!("The fitted knee approaches {:.1} rad/s ({} rad/s).", m.max_speed_rad_s, span(p(0), 1.0, 1))
+            };
             let swing = c.top_swing_v();
             if swing >= CONTROLLER_SD_V {
                 // The highest levels are half-second means of an excitation (a PRBS, a chirp),

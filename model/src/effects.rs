@@ -99,7 +99,8 @@ pub struct EffectsSpec {
 }
 
 impl EffectsSpec {
-    /// No effect at all: the lab's fitted first-order-plus-delay motors.
+    /// No effect at all: the lab's fitted first-order-plus-delay motors (its Table 5; `table5`
+    /// names the same).
     pub fn none() -> Self {
         Self::default()
     }
@@ -147,7 +148,7 @@ impl fmt::Display for EffectsError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
             EffectsError::Unknown { index } => {
-                write!(f, "item {} is not an effect; use lab, none, or a list of ", index + 1)?;
+                write!(f, "item {} is not an effect; use lab, none (or table5), or a list of ", index + 1)?;
                 for (i, e) in Effect::ALL.iter().enumerate() {
                     if i > 0 {
                         f.write_str(", ")?;
@@ -172,7 +173,8 @@ impl FromStr for EffectsSpec {
     fn from_str(s: &str) -> Result<Self, Self::Err> {
         match s.trim() {
             "lab" => return Ok(Self::lab()),
-            "none" | "" => return Ok(Self::none()),
+            // The lab's own first-order model (its report's Table 5), as the students named it.
+            "none" | "table5" | "" => return Ok(Self::none()),
             _ => {}
         }
         let mut spec = Self::none();

@@ -19,17 +19,20 @@ pub const TRACK_WIDTH_M: f64 = 0.165;
 /// Plant integration substeps per control period (1 ms).
 const SUBSTEPS: usize = 10;
 
-/// Motor 1 (left) as the lab measured it: incremental gain above a 2.02 V breakaway, soft
-/// ceiling at 12.6 rad/s, ~0.3 rad/s eccentric-wheel ripple. Reproduces the lab's step table
-/// (2.5…5.5 V → 2.2…12.3 rad/s) within 10 %.
+/// Motor 1 (left) as the lab's recordings show it: incremental gain above a 2.02 V breakaway,
+/// soft ceiling at 12.6 rad/s, a 0.25 rad/s eccentric-wheel ripple, 63 % of a step in about
+/// 0.3 s, and motion on the first sample after a step (5 ms, not Table 5's 64 ms, which the
+/// tangent method read off the plots). Reproduces the lab's step table (2.5…5.5 V →
+/// 2.2…12.3 rad/s) within 10 %, and with the lab's gains holds 10 rad/s as `piM1_10_M2_10`
+/// does (voltage and speed spread, the ripple's 1.6 Hz): see the closed-loop test below.
 pub const LAB_MOTOR_1: MotorParams = MotorParams {
     gain_rad_s_per_v: 4.6,
-    time_constant_s: 0.60,
-    delay_s: 0.064,
+    time_constant_s: 0.33,
+    delay_s: 0.005,
     breakaway_v: 2.02,
     max_speed_rad_s: 12.6,
     ceiling_sharpness: 6.0,
-    ripple_amplitude_rad_s: 0.3,
+    ripple_amplitude_rad_s: 0.25,
     ripple_order: 1,
     ripple_phase_rad: 0.0,
     second_pole_s: 0.0,
@@ -37,15 +40,16 @@ pub const LAB_MOTOR_1: MotorParams = MotorParams {
     reverse_gain_ratio: 1.0,
 };
 
-/// Motor 2 (right): the more efficient one (breakaway 0.98 V), ceiling 12.2 rad/s.
+/// Motor 2 (right): the more efficient one (breakaway 0.98 V), ceiling 12.2 rad/s, a rounder
+/// wheel (0.09 rad/s of ripple), a little slower (63 % in about 0.42 s).
 pub const LAB_MOTOR_2: MotorParams = MotorParams {
     gain_rad_s_per_v: 6.0,
-    time_constant_s: 0.72,
-    delay_s: 0.075,
+    time_constant_s: 0.42,
+    delay_s: 0.005,
     breakaway_v: 0.98,
     max_speed_rad_s: 12.2,
     ceiling_sharpness: 8.0,
-    ripple_amplitude_rad_s: 0.3,
+    ripple_amplitude_rad_s: 0.09,
     ripple_order: 1,
     ripple_phase_rad: 1.3,
     second_pole_s: 0.0,
@@ -53,9 +57,10 @@ pub const LAB_MOTOR_2: MotorParams = MotorParams {
     reverse_gain_ratio: 1.0,
 };
 
-/// The lab's fitted linear gains (report, Table 5): what a motor without dead zone has.
-const LAB_FOPTD_GAIN: [f64; 2] = [2.668, 3.9845];
-const LAB_NOISE_RMS_RAD_S: f64 = 0.03;
+/// The lab's own first-order-plus-delay model (report, Table 5: gain rad/s/V, time constant
+/// s, delay s), the simulation the students tuned against: what a motor without dead zone is.
+pub const TABLE5: [(f64, f64, f64); 2] = [(2.668, 0.47, 0.0636), (3.9845, 0.58, 0.0747)];
+const LAB_NOISE_RMS_RAD_S: f64 = 0.01;
 const DEFAULT_SECOND_POLE_S: f64 = 0.12;
 const DEFAULT_GAIN_DRIFT_PERCENT_PER_MIN: f64 = -3.0;
 const DEFAULT_REVERSE_GAIN_RATIO: f64 = 0.85;
@@ -79,16 +84,20 @@ impl RobotConfig {
     }
 
     /// The robot a chosen set of effects describes. With the dead zone off, each motor is the
-    /// lab's fitted first-order-plus-delay model (the student's simulation); with it on, the
-    /// gain is the incremental one above breakaway, as the step table shows.
+    /// lab's first-order-plus-delay model of Table 5 (the student's simulation); with it on,
+    /// it is the motor the recordings show: the incremental gain above breakaway, as the step
+    /// table has it, and their time constant and delay.
     pub fn from_effects(spec: &EffectsSpec, seed: u64) -> Self {
         let lab = if spec.is_on(Effect::UnequalMotors) { [LAB_MOTOR_1, LAB_MOTOR_2] } else { [LAB_MOTOR_1; 2] };
-        let gains = if spec.is_on(Effect::UnequalMotors) { LAB_FOPTD_GAIN } else { [LAB_FOPTD_GAIN[0]; 2] };
+        let table5 = if spec.is_on(Effect::UnequalMotors) { TABLE5 } else { [TABLE5[0]; 2] };
         let mut motors = [0, 1].map(|i| {
             let l = lab[i];
-            let mut m = MotorParams::foptd(gains[i], l.time_constant_s, l.delay_s);
+            let (gain, time_constant_s, delay_s) = table5[i];
+            let mut m = MotorParams::foptd(gain, time_constant_s, delay_s);
             if let Some(v) = spec.get(Effect::DeadZone) {
                 m.gain_rad_s_per_v = l.gain_rad_s_per_v;
+                m.time_constant_s = l.time_constant_s;
+                m.delay_s = l.delay_s;
                 m.breakaway_v = v.unwrap_or(l.breakaway_v);
             }
             if let Some(v) = spec.get(Effect::Saturation) {
@@ -247,6 +256,99 @@ mod tests {
         }
     }
 
+    /// Mean and standard deviation.
+    fn spread(x: &[f64]) -> (f64, f64) {
+        let n = x.len() as f64;
+        let mean = x.iter().sum::<f64>() / n;
+        (mean, libm::sqrt(x.iter().map(|a| (a - mean) * (a - mean)).sum::<f64>() / n))
+    }
+
+    /// The strongest frequency of `x` (sampled every 10 ms) between 0.3 and 20 Hz, Hann window.
+    fn dominant_hz(x: &[f64]) -> f64 {
+        let (mean, _) = spread(x);
+        let n = x.len() as f64;
+        let mut best = (0.0, f64::MIN);
+        for k in 15..1000 {
+            let f_hz = f64::from(k) * 0.02;
+            let (mut re, mut im) = (0.0, 0.0);
+            for (i, a) in x.iter().enumerate() {
+                let i = i as f64;
+                let w = 0.5 - 0.5 * libm::cos(core::f64::consts::TAU * i / n);
+                let ph = core::f64::consts::TAU * f_hz * i * PERIOD_S;
+                re += (a - mean) * w * libm::cos(ph);
+                im += (a - mean) * w * libm::sin(ph);
+            }
+            if re * re + im * im > best.1 {
+                best = (f_hz, re * re + im * im);
+            }
+        }
+        best.0
+    }
+
+    /// The lab's gains (Table 6's manual row) holding 10 rad/s, as in the lab's `piM1_10_M2_10`
+    /// (second half of the run, measured by hand from the recording): motor 1's voltage varies
+    /// by 0.376 V (sd) at 1.64 Hz, the wheel's own rate, and its speed by 0.092 rad/s; motor 2's
+    /// by 0.207 V and 0.079 rad/s (its spectrum has no peak above the encoder's flicker). The
+    /// built-in robot must come within 30 % of each, and not ring: with Table 5's 64 ms delay it
+    /// oscillated at 3 Hz with 0.82 V and 1.76 V.
+    #[test]
+    fn lab_gains_hold_10_rad_s_as_the_real_robot_does() {
+        let real = [(0.376, 0.092), (0.207, 0.079)];
+        for seed in [7, 8, 9] {
+            let mut robot = SimRobot::new(RobotConfig::lab(seed));
+            let mut pi = [crate::Pi::new(3.98, 10.0), crate::Pi::new(3.6, 6.9)];
+            let mut w = [0.0f32; 2];
+            let mut speed = [[0.0f64; 750]; 2];
+            let mut voltage = [[0.0f64; 750]; 2];
+            for k in 0..1500 {
+                let u = [0, 1].map(|m| pi[m].step(10.0, w[m], PERIOD_S as f32).voltage_v);
+                w = robot.step(u);
+                if k >= 750 {
+                    for m in 0..2 {
+                        speed[m][k - 750] = f64::from(w[m]);
+                        voltage[m][k - 750] = f64::from(u[m]);
+                    }
+                }
+            }
+            for m in 0..2 {
+                let (mean, speed_sd) = spread(&speed[m]);
+                let (_, voltage_sd) = spread(&voltage[m]);
+                let (real_v, real_w) = real[m];
+                let close = |got: f64, want: f64| (got / want - 1.0).abs() <= 0.3;
+                assert!((mean - 10.0).abs() < 0.05, "motor {} holds {mean}", m + 1);
+                assert!(close(voltage_sd, real_v), "motor {} voltage sd {voltage_sd:.3} V vs {real_v}", m + 1);
+                assert!(close(speed_sd, real_w), "motor {} speed sd {speed_sd:.3} rad/s vs {real_w}", m + 1);
+            }
+            let f_hz = dominant_hz(&voltage[0]);
+            assert!((f_hz / 1.64 - 1.0).abs() <= 0.3, "motor 1's voltage swings at {f_hz} Hz, the real one at 1.64");
+        }
+    }
+
+    /// The lab's Table 5 model (`none`) with the same gains is a different loop: its 64 ms
+    /// delay leaves the sampled PI without phase margin, and the speed swings where the robot
+    /// holds calmly. What the students' simulation showed them, kept so that it stays shown.
+    #[test]
+    fn the_table5_model_rings_with_the_lab_gains() {
+        let mut robot = SimRobot::new(RobotConfig::from_effects(&EffectsSpec::none(), 1));
+        let mut pi = crate::Pi::new(3.98, 10.0);
+        let mut w = 0.0f32;
+        let mut speed = [0.0f64; 500];
+        let mut voltage = [0.0f64; 500];
+        for k in 0..1500 {
+            let u = pi.step(10.0, w, PERIOD_S as f32).voltage_v;
+            w = robot.step([u, 0.0])[0];
+            if k >= 1000 {
+                speed[k - 1000] = f64::from(w);
+                voltage[k - 1000] = f64::from(u);
+            }
+        }
+        let (_, speed_sd) = spread(&speed);
+        let (_, voltage_sd) = spread(&voltage);
+        let f_hz = dominant_hz(&speed);
+        assert!(speed_sd > 4.0 * 0.092 && voltage_sd > 3.0 * 0.376, "{speed_sd} rad/s, {voltage_sd} V");
+        assert!((2.0..5.0).contains(&f_hz), "it rings at the loop's own frequency, not the wheel's: {f_hz} Hz");
+    }
+
     #[test]
     fn no_motion_below_breakaway() {
         assert_eq!(settle(RobotConfig::lab(1), 0, 1.9), 0.0);
@@ -267,7 +369,7 @@ mod tests {
     }
 
     #[test]
-    fn ripple_is_about_0_3_rad_s_and_locked_to_the_wheel_angle() {
+    fn ripple_is_about_0_25_rad_s_and_locked_to_the_wheel_angle() {
         let mut spec = EffectsSpec::none();
         spec.set(Effect::SpeedRipple, None);
         let mut robot = SimRobot::new(RobotConfig::from_effects(&spec, 0));
@@ -280,7 +382,7 @@ mod tests {
             }
         }
         let amplitude = f64::from(hi - lo) / 2.0;
-        assert!((amplitude - 0.3).abs() < 0.03, "{amplitude}");
+        assert!((amplitude - 0.25).abs() < 0.03, "{amplitude}");
     }
 
     #[test]
@@ -296,7 +398,15 @@ mod tests {
     #[test]
     fn effects_switch_one_at_a_time() {
         let none = RobotConfig::from_effects(&EffectsSpec::none(), 0);
-        assert_eq!(none.motors[0], MotorParams::foptd(2.668, 0.60, 0.064));
+        assert_eq!(none.motors[0], MotorParams::foptd(2.668, 0.47, 0.0636));
+        let first_order = |m: MotorParams| (m.gain_rad_s_per_v, m.time_constant_s, m.delay_s);
+        assert_eq!(first_order(none.motors[1]), TABLE5[0]);
+        let table5: EffectsSpec = "table5".parse().unwrap();
+        assert_eq!(table5, EffectsSpec::none());
+        let unequal: EffectsSpec = "unequal_motors".parse().unwrap();
+        assert_eq!(first_order(RobotConfig::from_effects(&unequal, 0).motors[1]), TABLE5[1]);
+        let lab = RobotConfig::lab(0);
+        assert_eq!(first_order(lab.motors[0]), (4.6, 0.33, 0.005));
         assert_eq!(none.counts_per_rev, None);
         assert_eq!(none.noise_rms_rad_s, 0.0);
         let spec: EffectsSpec = "saturation=10".parse().unwrap();

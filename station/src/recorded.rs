@@ -43,6 +43,10 @@ pub struct Spread {
     pub rise_s: Option<[f64; 2]>,
     pub overshoot_percent: Option<[f64; 2]>,
     pub settling_s: Option<[f64; 2]>,
+    /// Over the places from which the step settles, where it does not from all of them
+    /// (`settling_s` is then `None`): a measured step that settles may still be one of those.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub settling_where_settled_s: Option<[f64; 2]>,
     pub iae: [f64; 2],
 }
 
@@ -61,10 +65,13 @@ impl Spread {
             (None, None) => true,
             _ => false,
         };
+        let within = |v: f64, [a, b]: [f64; 2]| v >= a * (1.0 - rel) && v <= b * (1.0 + rel);
         let settling = match (m.settling_s.filter(|_| m.settled), self.settling_s) {
-            (Some(v), Some([a, b])) => v >= a * (1.0 - rel) && v <= b * (1.0 + rel),
+            (Some(v), Some(span)) => within(v, span),
             (None, None) => true,
-            _ => false,
+            // From some places the step never settles; from the others it does, like this one.
+            (Some(v), None) => self.settling_where_settled_s.is_some_and(|span| within(v, span)),
+            (None, Some(_)) => false,
         };
         let [ia, ib] = self.iae;
         overshoot && settling && m.iae >= ia * (1.0 - rel) && m.iae <= ib * (1.0 + rel)

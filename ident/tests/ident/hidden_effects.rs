@@ -16,6 +16,7 @@
 use ident::experiment::{Run, closed_loop, excitation, open_loop, reference_steps};
 use ident::{MotorAnalysis, Series, analyse_motor};
 use model::{MotorParams, RobotConfig};
+use std::sync::OnceLock;
 
 const DATASETS: u64 = 20;
 const RUNS: u64 = 4;
@@ -92,6 +93,21 @@ fn dataset(motors: [MotorParams; 2], inputs: Inputs, seed: u64, vibration: Optio
 fn analyse(runs: &[Run], motor: usize) -> MotorAnalysis {
     let series: Vec<Series> = runs.iter().map(|r| r.measured[motor].clone()).collect();
     analyse_motor(motor, &series).unwrap()
+}
+
+/// The clean motor of hidden-effect dataset `seed`, analysed once for all six hidden-effect
+/// tests: its voltages, noise and counts do not depend on the other motor, so each test would
+/// analyse the very same data again (a hundred analyses of the suite's longest binary). The
+/// data are checked equal to those first analysed, so a change that made them differ fails
+/// here rather than passing on another test's data.
+fn quiet(runs: &[Run], motor: usize, seed: u64) -> &'static MotorAnalysis {
+    type Kept = (Vec<Series>, MotorAnalysis);
+    static KEPT: [OnceLock<Kept>; DATASETS as usize] = [const { OnceLock::new() }; DATASETS as usize];
+    let series: Vec<Series> = runs.iter().map(|r| r.measured[motor].clone()).collect();
+    let (kept, a) = KEPT[seed as usize].get_or_init(|| (series.clone(), analyse_motor(motor, &series).unwrap()));
+    assert!(kept == &series, "dataset {seed}: the clean motor's data differ between hidden-effect tests");
+    assert_eq!(a.motor, motor);
+    a
 }
 
 fn named(a: &MotorAnalysis) -> Vec<&'static str> {
@@ -198,7 +214,7 @@ fn hidden(effect: &'static str, set: fn(&mut MotorParams, f64), range: (f64, f64
         motors[motor] = m;
         let runs = dataset(motors, Inputs::Mixed, seed, None);
         let a = analyse(&runs, motor);
-        let quiet = analyse(&runs, 1 - motor);
+        let quiet = quiet(&runs, 1 - motor, seed);
         assert_quantization(&a);
         t.total += 1;
         let names = named(&a);
@@ -219,7 +235,7 @@ fn hidden(effect: &'static str, set: fn(&mut MotorParams, f64), range: (f64, f64
             t.widths.push((hi - lo) / truth(value).abs());
         }
         t.extended_better += usize::from(better(&a));
-        t.clean_quiet += usize::from(named(&quiet).is_empty());
+        t.clean_quiet += usize::from(named(quiet).is_empty());
         if !ok_name || !ok_params || !ok_interval {
             t.failures.push(format!(
                 "  seed {seed} value {value:.4} motor {}: {:?} undecided {:?}",
@@ -389,7 +405,9 @@ fn the_lab_robot_shows_what_the_lab_measured() {
             open_loop(RobotConfig::lab(90 + r), &v)
         })
         .collect();
-    for (motor, expected_ceiling) in [12.6, 12.2].into_iter().enumerate() {
+    let lab = [model::robot::LAB_MOTOR_1, model::robot::LAB_MOTOR_2];
+    for (motor, truth) in lab.into_iter().enumerate() {
+        let expected_ceiling = truth.max_speed_rad_s;
         let a = analyse(&runs, motor);
         let mut names = named(&a);
         names.sort_unstable();
@@ -398,11 +416,11 @@ fn the_lab_robot_shows_what_the_lab_measured() {
         let ceiling = param(&a, "saturation", "max_speed_rad_s").unwrap();
         assert!((ceiling / expected_ceiling - 1.0).abs() < 0.2, "motor {} ceiling {ceiling}", motor + 1);
         let ripple = param(&a, "speed_ripple", "amplitude_rad_s").unwrap();
-        assert!((ripple / 0.3 - 1.0).abs() < 0.2, "motor {} ripple {ripple}", motor + 1);
+        assert!((ripple / truth.ripple_amplitude_rad_s - 1.0).abs() < 0.2, "motor {} ripple {ripple}", motor + 1);
         let (ext, base) = (a.extended_fit_percent.unwrap(), a.baseline_fit_percent.unwrap());
         assert!(ext > base + 5.0, "{a:?}");
         for (effect, name, truth) in
-            [("dead_zone", "breakaway_v", [2.02, 0.98][motor]), ("saturation", "max_speed_rad_s", expected_ceiling)]
+            [("dead_zone", "breakaway_v", truth.breakaway_v), ("saturation", "max_speed_rad_s", expected_ceiling)]
         {
             let [lo, hi] = interval(&a, effect, name).unwrap();
             assert!(lo <= truth && truth <= hi, "motor {} {effect} {name}: {lo}..{hi} vs {truth}", motor + 1);

@@ -260,6 +260,12 @@ fn summarise(all: Vec<Phase>, skip: usize) -> Predicted {
         rise_s: range(&|m| m.rise_s),
         overshoot_percent: range(&|m| m.overshoot_percent),
         settling_s: range(&|m| m.settling_s.filter(|_| m.settled)),
+        settling_where_settled_s: {
+            let v: Vec<f64> = got.iter().filter(|(m, _)| m.settled).filter_map(|(m, _)| m.settling_s).collect();
+            (!v.is_empty()).then(|| {
+                [v.iter().copied().fold(f64::INFINITY, f64::min), v.iter().copied().fold(f64::NEG_INFINITY, f64::max)]
+            })
+        },
         iae: range(&|m| Some(m.iae)).unwrap_or([0.0, 0.0]),
     };
     let mut order: Vec<usize> = (0..n).collect();
@@ -558,5 +564,23 @@ mod tests {
         let g = design(&m, &target);
         let worst_overshoot = g.spread.unwrap().overshoot_percent.unwrap()[1];
         assert!(worst_overshoot <= target.overshoot_pct, "{worst_overshoot}");
+    }
+
+    /// Where the step settles from some places on the wheel and not from others, a measured
+    /// step that settles confirms the prediction if it settles as those places do.
+    #[test]
+    fn a_step_that_settles_from_some_places_confirms_a_settled_measurement_like_theirs() {
+        let m = MotorModel::foptd(4.6, 0.6, 0.064);
+        let target = Target::default();
+        let p = predict_step(&m, 3.98, 10.0, &target);
+        let (median, mut spread) = (p.metrics.unwrap(), p.spread.unwrap());
+        let settled = StepMetrics { settled: true, settling_s: Some(1.0), ..median };
+        spread.settling_s = None;
+        spread.settling_where_settled_s = Some([0.9, 1.1]);
+        assert!(spread.holds(&settled, 2.0, 0.2));
+        let late = StepMetrics { settling_s: Some(2.0), ..settled.clone() };
+        assert!(!spread.holds(&late, 2.0, 0.2), "twice as late as any place that settles");
+        spread.settling_where_settled_s = None;
+        assert!(!spread.holds(&settled, 2.0, 0.2), "no place settles, but the robot did");
     }
 }

@@ -12,11 +12,14 @@ fn closed_loop(seed: u64, step_at_s: f64, to: f32, kp: f32, ki: f32, anti_windup
     closed_loop_on(RobotConfig::lab(seed), step_at_s, to, kp, ki, anti_windup)
 }
 
-/// The fitted first-order robot on the encoder's counts, no ripple and no noise: a step can
-/// settle into the band of one count.
+/// The lab robot's motors as recorded (dead zone, ceiling, their lag) on the encoder's counts,
+/// no ripple and no noise: a step can settle into the band of one count. (The lab's Table 5
+/// model, `none`, rings with the lab's gains.)
 fn smooth(seed: u64) -> RobotConfig {
     let mut spec = model::EffectsSpec::none();
-    spec.set(model::Effect::Quantization, None);
+    for e in [model::Effect::DeadZone, model::Effect::Saturation, model::Effect::Quantization] {
+        spec.set(e, None);
+    }
     RobotConfig::from_effects(&spec, seed)
 }
 
@@ -213,17 +216,18 @@ fn the_csv_lays_the_runs_on_one_axis() {
     assert_eq!((cells[2], cells[5]), ("0", "0"), "{before}");
 }
 
-/// A difference that is there is told: windup (no anti-windup) against anti-windup at a step
-/// into the clamp overshoots more and commands far more, and the intervals say so, not merely
-/// that the two might be the same.
+/// A difference that is there is told: windup (no anti-windup) against anti-windup overshoots
+/// more on a step up to near the ceiling, and on a step past it (held on the clamp, as the lab's
+/// 20 rad/s run) commands far more; the intervals say so, not merely that the two might be the
+/// same. (On a step the wheel reaches quickly both peak at the first tick's `kp·e`.)
 #[test]
 fn windup_is_told_apart_from_anti_windup() {
     let mut told = [0usize; 2];
     for seed in 0..20u64 {
-        let (a, _) = closed_loop(300 + seed, 1.0, 11.0, 3.98, 10.0, true);
-        let (b, _) = closed_loop(400 + seed, 1.0, 11.0, 3.98, 10.0, false);
-        let c = compare(&[a, b], &step1(), Wheel::Left);
-        for (i, metric) in ["overshoot_percent", "peak_command_v"].into_iter().enumerate() {
+        for (i, (to, metric)) in [(12.0, "overshoot_percent"), (14.0, "peak_command_v")].into_iter().enumerate() {
+            let (a, _) = closed_loop(300 + seed, 1.0, to, 3.98, 10.0, true);
+            let (b, _) = closed_loop(400 + seed, 1.0, to, 3.98, 10.0, false);
+            let c = compare(&[a, b], &step1(), Wheel::Left);
             let d = c.differences.iter().find(|d| d.metric == metric).unwrap();
             if d.interval[0].is_some_and(|lo| lo > 0.0) {
                 told[i] += 1;

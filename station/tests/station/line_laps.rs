@@ -52,7 +52,7 @@ fn run_robot(mut robot: SimulatedRobot, seconds: f64) -> (Store, SimulatedRobot)
 }
 
 #[test]
-fn lap_times_from_the_line_byte_are_the_ground_truths_to_a_tick() {
+fn lap_times_from_the_line_byte_are_the_ground_truths_within_a_tick_and_a_half() {
     for track in ["oval", "circuit-a", "circuit-b"] {
         let (store, robot) = run(track, 75.0);
         let body = robot.on_track().unwrap();
@@ -68,7 +68,9 @@ fn lap_times_from_the_line_byte_are_the_ground_truths_to_a_tick() {
         eprintln!("{track}: laps {times:?}, ground truth {truth:?}, track {:.3} m", body.track.length_m());
         assert_eq!(times.len(), truth.len(), "{track}: {times:?} against {truth:?}");
         for (got, want) in times.iter().zip(&truth) {
-            assert!((got - want).abs() <= 0.0101, "{track}: lap of {got} s, ground truth {want} s");
+            // Each end is placed on the tick grid, half a tick either way, plus what the
+            // sensor's 8 mm pitch adds at the crossing's speed.
+            assert!((got - want).abs() <= 0.015, "{track}: lap of {got} s, ground truth {want} s");
         }
         // With no slip, odometry's path is the body's: within 3 % of the track per lap.
         for l in &found {

@@ -368,8 +368,13 @@ fn a_log_of_the_pi_command_is_clamped_and_said_so() {
     for f in json["findings"].as_array().unwrap() {
         assert!(lab.contains(&f["effect"].as_str().unwrap()), "the lab robot has no {}: {f}", f["effect"]);
         if f["effect"] == "saturation" {
+            // The knee's asymptote is a ceiling only where the runs pin it; where they show one
+            // level (the clamp), the finding says so and quotes the level reached.
             let c = f["parameters"]["max_speed_rad_s"].as_f64().unwrap();
-            assert!(c < fastest * 1.25, "no ceiling quoted above the data: {f}");
+            let [lo, hi] = [0, 1].map(|i| f["intervals"]["max_speed_rad_s"][i].as_f64().unwrap());
+            let unpinned = hi > 1.5 * lo && f["evidence"].as_str().unwrap().contains("not pinned");
+            assert!(c < fastest * 1.25 || unpinned, "no ceiling quoted above the data: {f}");
+            assert!(f["parameters"]["level_off_rad_s"].as_f64().unwrap() < fastest, "{f}");
         }
     }
     for m in json["baseline"]["motors"].as_array().unwrap() {

@@ -32,11 +32,12 @@ fn the_lab_plan_recovers_the_presets_dead_zone_ceiling_and_ripple() {
         .unwrap();
     assert!(run.status.success(), "{}", String::from_utf8_lossy(&run.stderr));
     let report: serde_json::Value = serde_json::from_slice(&run.stdout).unwrap();
+    let (m1, m2) = (model::robot::LAB_MOTOR_1, model::robot::LAB_MOTOR_2);
     let presets = [
-        // (effect, parameter, [motor 1, motor 2]) from model::RobotConfig::lab.
-        ("dead_zone", "breakaway_v", [2.02, 0.98]),
-        ("saturation", "max_speed_rad_s", [12.6, 12.2]),
-        ("speed_ripple", "amplitude_rad_s", [0.3, 0.3]),
+        // (effect, parameter, [motor 1, motor 2]) of model::RobotConfig::lab.
+        ("dead_zone", "breakaway_v", [m1.breakaway_v, m2.breakaway_v]),
+        ("saturation", "max_speed_rad_s", [m1.max_speed_rad_s, m2.max_speed_rad_s]),
+        ("speed_ripple", "amplitude_rad_s", [m1.ripple_amplitude_rad_s, m2.ripple_amplitude_rad_s]),
     ];
     let findings = report["findings"].as_array().unwrap();
     for (effect, param, truth) in presets {

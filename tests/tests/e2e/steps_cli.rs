@@ -14,9 +14,18 @@ fn the_step_response_plan_measures_every_step_of_both_motors() {
     let dir = std::env::temp_dir().join(format!("gs-steps-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let mcap = dir.join("steps.mcap");
-    // The lab's fitted first-order motors (no ripple), so a step can settle into one count.
+    // The motors as the recordings show them, without the ripple, noise and encoder, so a step
+    // can settle into one count. (`none`, the lab's Table 5 model, rings with the lab's gains.)
     let run = station()
-        .args(["experiment", "--sim", "--effects", "none", "--plan", "step-response", "--out"])
+        .args([
+            "experiment",
+            "--sim",
+            "--effects",
+            "dead_zone,saturation,unequal_motors",
+            "--plan",
+            "step-response",
+            "--out",
+        ])
         .arg(&mcap)
         .output()
         .unwrap();
@@ -74,17 +83,19 @@ fn the_step_response_plan_measures_every_step_of_both_motors() {
     let err = String::from_utf8_lossy(&out.stderr);
     assert_eq!(out.status.code(), Some(2), "{err}");
     assert!(err.contains("bare.csv") && err.contains("no reference column"), "{err}");
-    // The lab robot's eccentric wheel wobbles ±0.3 rad/s, wider than the ±1-count band: its
-    // steps never settle by that definition, and the steady sd shows the ripple.
+    // Motor 1's eccentric wheel wobbles ±0.25 rad/s: at 8 rad/s (1.3 revolutions a second,
+    // too fast for the PI to follow) it leaves the ±1-count band, so the step never settles by
+    // that definition, and the steady sd shows it. (At 4 rad/s the PI holds the ripple down.)
     let lab = dir.join("lab.mcap");
     let run = station().args(["experiment", "--sim", "--plan", "step-response", "--out"]).arg(&lab).output().unwrap();
     assert!(run.status.success());
     let out = station().args(["steps", "--json"]).arg(&lab).output().unwrap();
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
-    let up = &v["steps"][0];
+    let steps = v["steps"].as_array().unwrap();
+    let up = steps.iter().find(|s| s["motor"] == 1 && s["from_rad_s"] == 4.0 && s["to_rad_s"] == 8.0).unwrap();
     assert_eq!(up["settled"], false, "{up}");
     assert!(up["settling_s"].is_null());
     let sd = up["steady_sd_rad_s"].as_f64().unwrap();
-    assert!(sd > 0.1 && sd < 0.4, "{up}");
+    assert!(sd > 0.05 && sd < 0.4, "{up}");
     let _ = std::fs::remove_dir_all(dir);
 }

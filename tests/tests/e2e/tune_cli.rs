@@ -27,9 +27,11 @@ fn tune_proposes_gains_that_meet_the_target_and_tries_them_on_the_recording() {
         let p = &m["proposed"];
         let (kp, ki) = (p["kp"].as_f64().unwrap(), p["ki"].as_f64().unwrap());
         assert!((0.0..=50.0).contains(&kp) && (0.0..=200.0).contains(&ki), "{p}");
-        // The eccentric wheel's ±0.3 rad/s wobble is wider than one count: nothing settles
-        // into the band on this robot, and the prediction knows it.
-        assert_eq!(p["predicted"]["settled"], false, "{p}");
+        // Motor 1's eccentric wheel wobbles ±0.25 rad/s, wider than one count: it never
+        // settles into the band, and the prediction knows it. (Motor 2's is rounder.)
+        if m["motor"] == 1 {
+            assert_eq!(p["predicted"]["settled"], false, "{p}");
+        }
         assert!(p["predicted"]["overshoot_percent"].as_f64().unwrap() <= 5.0, "{p}");
         let iae = |x: &serde_json::Value| x["predicted"]["iae"].as_f64().unwrap();
         assert!(iae(p) < iae(&m["current"]), "the proposal beats the gains in use: {m}");
@@ -91,8 +93,8 @@ fn robot_and_its_recording(effects: &str) -> (e2e_tests::Running, String, std::p
 #[test]
 fn on_the_whole_lab_robot_the_measurement_is_within_the_predicted_span() {
     let (_shim, path, dir, rec) = robot_and_its_recording("lab");
-    let v = verify(&path, &rec, "proposed", &dir.join("verify.mcap"));
-    let cur = verify(&path, &rec, "current", &dir.join("current.mcap"));
+    let v = verify(&path, &rec, "proposed", &dir.join("verify.mcap"), None);
+    let cur = verify(&path, &rec, "current", &dir.join("current.mcap"), None);
     for (m, c) in v["motors"].as_array().unwrap().iter().zip(cur["motors"].as_array().unwrap()) {
         for x in [m, c] {
             let ver = &x["verify"];
@@ -106,15 +108,21 @@ fn on_the_whole_lab_robot_the_measurement_is_within_the_predicted_span() {
     let _ = std::fs::remove_dir_all(dir);
 }
 
-/// `tune --verify` of one design on the robot at `port`, tuned on `rec`, recorded to `out`.
-fn verify(port: &str, rec: &std::path::Path, design: &str, out: &std::path::Path) -> serde_json::Value {
-    let run = station()
-        .args(["tune", "--json", "--verify", "--verify-gains", design, "--restore", "--port", port])
-        .arg(rec)
-        .arg("--out")
-        .arg(out)
-        .output()
-        .unwrap();
+/// `tune --verify` of one design on the robot at `port`, tuned on `rec` (for `target`, else
+/// the default), recorded to `out`.
+fn verify(
+    port: &str,
+    rec: &std::path::Path,
+    design: &str,
+    out: &std::path::Path,
+    target: Option<&str>,
+) -> serde_json::Value {
+    let mut cmd = station();
+    cmd.args(["tune", "--json", "--verify", "--verify-gains", design, "--restore", "--port", port]);
+    if let Some(t) = target {
+        cmd.args(["--target", t]);
+    }
+    let run = cmd.arg(rec).arg("--out").arg(out).output().unwrap();
     assert!(run.status.success(), "{}", String::from_utf8_lossy(&run.stderr));
     serde_json::from_slice(&run.stdout).unwrap()
 }
@@ -128,7 +136,9 @@ fn verify(port: &str, rec: &std::path::Path, design: &str, out: &std::path::Path
 #[test]
 fn verify_on_the_robot_measures_what_the_model_predicted() {
     let (_shim, path, dir, rec) = robot_and_its_recording("dead_zone,saturation,quantization,unequal_motors");
-    let v = verify(&path, &rec, "proposed", &dir.join("verify.mcap"));
+    // To 10 rad/s, whose 2 % band holds three encoder levels: at 8 rad/s it holds two, and
+    // whether the count's flicker stays inside for half a second is a coin toss, not a model.
+    let v = verify(&path, &rec, "proposed", &dir.join("verify.mcap"), Some("step=0:10"));
     for m in v["motors"].as_array().unwrap() {
         let (p, meas) = (&m["verify"]["predicted"], &m["verify"]["measured"]);
         assert!(meas.is_object(), "the target step was measured: {m}");
@@ -145,14 +155,14 @@ fn verify_on_the_robot_measures_what_the_model_predicted() {
     }
     assert!(dir.join("verify.mcap").exists());
     // The gains in use, measured the same way: the proposal beats them on the robot too.
-    let cur = verify(&path, &rec, "current", &dir.join("current.mcap"));
+    let cur = verify(&path, &rec, "current", &dir.join("current.mcap"), Some("step=0:10"));
     for (m, c) in v["motors"].as_array().unwrap().iter().zip(cur["motors"].as_array().unwrap()) {
         let measured = |x: &serde_json::Value| x["verify"]["measured"]["iae"].as_f64().unwrap();
         assert!(measured(m) < measured(c), "proposed {} vs in use {}", m["verify"], c["verify"]);
     }
     // The linear design on the same robot: its own model's promise misses what the robot does
     // by far more than the extended model's prediction of the same gains.
-    let v = verify(&path, &rec, "linear", &dir.join("linear.mcap"));
+    let v = verify(&path, &rec, "linear", &dir.join("linear.mcap"), Some("step=0:10"));
     for m in v["motors"].as_array().unwrap() {
         let ver = &m["verify"];
         let iae = |k: &str| ver[k]["iae"].as_f64().unwrap();
