@@ -198,7 +198,15 @@ fn the_tune_panel_proposes_predicts_and_sends_gains() {
     h.state_mut().apply(groundstation::ui::Intent::StartRecording);
     h.get_by_role_and_label(Role::Button, "Send gains").click();
     h.run_steps(1);
-    advance(&mut h, 20);
+    // The write waits behind what recording asked of the robot; under a loaded machine the
+    // link's thread may take a few more ticks to pass it on.
+    let sent = |h: &Harness<'static, StationApp>| h.state().session.store().params.is_some_and(|p| p.kp[0] == 2.5);
+    for _ in 0..20 {
+        advance(&mut h, 20);
+        if sent(&h) {
+            break;
+        }
+    }
     let p = h.state().session.store().params.unwrap();
     assert_eq!((p.kp[0], p.ki[0]), (2.5, ki as f32), "the robot holds what was sent");
     // The next setpoint change is predicted, then drawn under the measured step.

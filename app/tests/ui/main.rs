@@ -29,6 +29,26 @@ fn app(seed: u64) -> StationApp {
     app
 }
 
+/// Holds the UI tests to one window at a time, from a test's first window to its end (the
+/// lock is dropped with the test's thread). Side by side, with the renderer's threads and the
+/// links' on two cores, a recording made in one could start a tick later than on a quiet
+/// machine and move every trace of its snapshot; the other test binaries still run eight at
+/// a time.
+fn one_window_at_a_time() {
+    static LOCK: std::sync::Mutex<()> = std::sync::Mutex::new(());
+    thread_local! {
+        static HELD: std::cell::RefCell<Option<std::sync::MutexGuard<'static, ()>>> =
+            const { std::cell::RefCell::new(None) };
+    }
+    HELD.with(|held| {
+        let mut held = held.borrow_mut();
+        if held.is_none() {
+            // A test that failed while holding it poisons it; the next one may still run.
+            *held = Some(LOCK.lock().unwrap_or_else(std::sync::PoisonError::into_inner));
+        }
+    });
+}
+
 fn harness(app: StationApp) -> Harness<'static, StationApp> {
     tall_harness(app, 760.0)
 }
@@ -40,6 +60,7 @@ fn tall_harness(app: StationApp, height: f32) -> Harness<'static, StationApp> {
 
 /// The window at `size` px (the small screen is 1024×700).
 fn sized_harness(app: StationApp, size: [f32; 2]) -> Harness<'static, StationApp> {
+    one_window_at_a_time();
     Harness::builder().with_size(size).build_ui_state(|ui, app: &mut StationApp| app.show(ui), app)
 }
 
