@@ -3,17 +3,9 @@
 
 use protocol::contract::{TRACK_M, WHEEL_RADIUS_M};
 
-/// The robot's pose: position in metres from where the session began, heading in radians
-/// (0 = the starting direction, counter-clockwise positive). A recording started mid-run
-/// carries the pose it began at (its session metadata's `start_x_m`, `start_y_m`,
-/// `start_heading_rad`), so its replay is drawn where the robot was.
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
-pub struct Pose {
-    pub t_s: f64,
-    pub x_m: f64,
-    pub y_m: f64,
-    pub heading_rad: f64,
-}
+/// The pose type lives with the store, which keeps where a replay's odometry starts; it is
+/// this module's output.
+pub use crate::store::Pose;
 
 /// Integrates wheel speeds (rad/s, sampled at `t_s`) into poses, one per sample, starting at
 /// the origin facing +x. Each interval moves along an arc at the interval's start speeds

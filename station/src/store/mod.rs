@@ -8,6 +8,7 @@ mod answers;
 pub mod decimate;
 mod history;
 pub mod line;
+mod pose;
 mod series;
 mod status;
 
@@ -21,6 +22,7 @@ pub use answers::{Answers, Awaited};
 pub use decimate::{Columns, Trace, columns, decimate, decimate_columns, plan};
 pub use history::{CommandRecord, CommandState, History, Marker, MarkerKind, Moment};
 pub use line::{LineSeries, LineState};
+pub use pose::Pose;
 pub use series::{Series, Signal, TraceStats};
 pub use status::{ExciteState, Jitter, LinkState, QuietGaps, RobotInfo};
 
@@ -37,7 +39,7 @@ pub struct Store {
     pub open_loop: [bool; 2],
     /// Where odometry starts: the origin for a live session, the pose the station had
     /// integrated when a replayed recording began (a recording started mid-run).
-    pub start_pose: crate::odometry::Pose,
+    pub start_pose: Pose,
     /// What the station's model predicted for steps of this session (live or replayed).
     pub predictions: Vec<crate::recorded::Prediction>,
     /// The frequency responses measured as excitation experiments ended (live or replayed).
