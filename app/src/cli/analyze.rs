@@ -9,8 +9,8 @@ pub fn analyze(args: &AnalyzeArgs) -> anyhow::Result<()> {
         gains: args.gains.map(|(kp, ki)| (kp, ki, true)),
         recorded_only: false,
     };
-    let mut runs =
-        args.files.iter().map(|f| station::analysis::load_with(f, &options)).collect::<Result<Vec<_>, _>>()?;
+    let files = station::labreport::expand(&args.files)?;
+    let mut runs = files.iter().map(|f| station::analysis::load_with(f, &options)).collect::<Result<Vec<_>, _>>()?;
     for r in &mut runs {
         r.interpret_voltage(args.voltage);
     }

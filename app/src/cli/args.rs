@@ -113,8 +113,8 @@ pub struct ImportArgs {
 #[derive(Args, Debug, Clone)]
 pub struct AnalyzeArgs {
     /// Runs: MCAP recordings, the lab's MATLAB files, or CSV files with a header (t, w1, w2,
-    /// u1, u2[, r1, r2] or the export's names).
-    #[arg(required = true, value_name = "FILE")]
+    /// u1, u2[, r1, r2] or the export's names), or folders holding them.
+    #[arg(required = true, value_name = "FILE|DIR")]
     pub files: Vec<std::path::PathBuf>,
     #[command(flatten)]
     pub mat: MatArgs,
@@ -330,8 +330,8 @@ pub struct ExperimentArgs {
 
 #[derive(Args, Debug, Clone)]
 pub struct TuneArgs {
-    /// Recordings (MCAP) or CSV files, as for `analyze`.
-    #[arg(required = true, value_name = "FILE")]
+    /// Recordings (MCAP) or CSV files, as for `analyze`, or folders holding them.
+    #[arg(required = true, value_name = "FILE|DIR")]
     pub files: Vec<std::path::PathBuf>,
     /// Which motor: 1 (left), 2 (right) or both.
     #[arg(long, default_value = "both", value_parser = parse_motor)]
@@ -370,8 +370,8 @@ pub enum Design {
 
 #[derive(Args, Debug, Clone)]
 pub struct StepsArgs {
-    /// Recordings (MCAP) or CSV files with reference columns (r1, r2).
-    #[arg(required = true, value_name = "FILE")]
+    /// Recordings (MCAP) or CSV files with reference columns (r1, r2), or folders holding them.
+    #[arg(required = true, value_name = "FILE|DIR")]
     pub files: Vec<std::path::PathBuf>,
     /// Print `{"steps": [...]}` instead of a table.
     #[arg(long)]
@@ -380,8 +380,8 @@ pub struct StepsArgs {
 
 #[derive(Args, Debug, Clone)]
 pub struct LapsArgs {
-    /// Recordings (MCAP), the lab's MATLAB files, or CSV files.
-    #[arg(required = true, value_name = "FILE")]
+    /// Recordings (MCAP), the lab's MATLAB files, or CSV files, or folders holding them.
+    #[arg(required = true, value_name = "FILE|DIR")]
     pub files: Vec<PathBuf>,
     #[command(flatten)]
     pub mat: MatArgs,
@@ -392,8 +392,9 @@ pub struct LapsArgs {
 
 #[derive(Args, Debug, Clone)]
 pub struct FrfArgs {
-    /// Runs: MCAP recordings, the lab's MATLAB files, or CSV files (their segments are averaged).
-    #[arg(required = true, value_name = "FILE")]
+    /// Runs: MCAP recordings, the lab's MATLAB files, or CSV files (their segments are
+    /// averaged), or folders holding them.
+    #[arg(required = true, value_name = "FILE|DIR")]
     pub files: Vec<PathBuf>,
     /// Which motor: 1 (left), 2 (right) or both.
     #[arg(long, default_value = "both", value_parser = parse_motor)]

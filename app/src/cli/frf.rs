@@ -26,7 +26,8 @@ struct PairJson<'a> {
 pub fn run(args: &FrfArgs) -> anyhow::Result<()> {
     // What the motor got: a voltage the file lacks stays unknown rather than rebuilt.
     let options = LoadOptions { mat_layout: args.mat.layout.clone(), gains: None, recorded_only: true };
-    let runs = args.files.iter().map(|f| load_with(f, &options)).collect::<Result<Vec<_>, _>>()?;
+    let files = station::labreport::expand(&args.files)?;
+    let runs = files.iter().map(|f| load_with(f, &options)).collect::<Result<Vec<_>, _>>()?;
     if !runs.iter().any(|r| r.dt_s().is_some()) {
         bail!("no run has a sample period");
     }

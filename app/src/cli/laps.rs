@@ -35,7 +35,7 @@ pub fn run(args: &LapsArgs) -> anyhow::Result<()> {
     // A lap's time on the clamp must be measured: a voltage the file lacks stays unknown.
     let options = LoadOptions { mat_layout: args.mat.layout.clone(), gains: None, recorded_only: true };
     let mut runs = Vec::new();
-    for file in &args.files {
+    for file in &station::labreport::expand(&args.files)? {
         let run = load_with(file, &options)?;
         let w = [run.speed_rad_s[0].as_slice(), run.speed_rad_s[1].as_slice()];
         let v = [run.voltage_v[0].as_slice(), run.voltage_v[1].as_slice()];

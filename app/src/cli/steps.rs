@@ -32,7 +32,7 @@ fn line(m: &StepMetrics) -> String {
 
 pub fn run(args: &StepsArgs) -> anyhow::Result<()> {
     let mut all = Vec::new();
-    for f in &args.files {
+    for f in &station::labreport::expand(&args.files)? {
         let found = steps::of_file(f)?;
         if !args.json {
             println!("{}: {} steps", f.display(), found.len());

@@ -248,7 +248,8 @@ fn text(t: &MotorTune, target: &Target) {
 
 pub fn run(args: &TuneArgs) -> anyhow::Result<()> {
     let target = args.target.unwrap_or_default();
-    let runs = args.files.iter().map(|f| station::analysis::load(f)).collect::<Result<Vec<_>, _>>()?;
+    let files = station::labreport::expand(&args.files)?;
+    let runs = files.iter().map(|f| station::analysis::load(f)).collect::<Result<Vec<_>, _>>()?;
     let first = runs[0].clone();
     let report = station::analysis::analyse(runs);
     if report.motors.is_empty() {

@@ -124,6 +124,25 @@ fn a_hidden_dead_zone_is_named_on_its_motor_from_csv_runs() {
 
     assert_eq!(findings_of(&json, 1), ["dead_zone", "quantization"], "{stdout}");
     assert_eq!(findings_of(&json, 2), ["quantization"], "the clean motor: {stdout}");
+    // The folder they are in, given instead of them: the same runs in the same order (by
+    // name), the same analysis; a folder with no run in it is one sentence.
+    let dir = files[0].parent().unwrap().join("runs-folder");
+    std::fs::create_dir_all(&dir).unwrap();
+    for f in &files {
+        std::fs::copy(f, dir.join(f.file_name().unwrap())).unwrap();
+    }
+    std::fs::write(dir.join("notes.txt"), "not a run").unwrap();
+    let copied: Vec<PathBuf> = files.iter().map(|f| dir.join(f.file_name().unwrap())).collect();
+    let copied: Vec<&Path> = copied.iter().map(PathBuf::as_path).collect();
+    let (_, of_files, _) = analyze(&copied, true);
+    let (code, of_folder, stderr) = analyze(&[dir.as_path()], true);
+    assert_eq!(code, 0, "{stderr}");
+    assert_eq!(of_folder, of_files, "a folder is its runs");
+    let empty = dir.join("empty");
+    std::fs::create_dir_all(&empty).unwrap();
+    let (code, _, stderr) = analyze(&[empty.as_path()], true);
+    assert_ne!(code, 0);
+    assert!(stderr.contains("no recordings given"), "{stderr}");
     let dz = json["findings"].as_array().unwrap().iter().find(|f| f["effect"] == "dead_zone").unwrap();
     let threshold = dz["parameters"]["breakaway_v"].as_f64().unwrap();
     assert!((threshold / 0.4 - 1.0).abs() < 0.2, "{threshold}");
