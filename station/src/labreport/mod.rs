@@ -115,15 +115,7 @@ pub struct FileRead {
     /// What the file was taken as, or why it could not be read.
     pub reason: String,
     /// The gains the robot last reported in the run, where the file holds its read-back.
-    pub gains: Option<RunGains>,
-}
-
-/// A run's PI gains per motor (index 0 = motor 1) and anti-windup.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
-pub struct RunGains {
-    pub kp: [f32; 2],
-    pub ki: [f32; 2],
-    pub anti_windup: bool,
+    pub gains: Option<crate::runs::Gains>,
 }
 
 /// Why a report cannot be made at all.
@@ -239,7 +231,7 @@ pub fn build(files: &[PathBuf], command: String, options: &LoadOptions) -> Resul
                     Kind::Laps => "laps (Lab 4)",
                     Kind::Other => "no section: neither held voltage steps, a controller's run nor laps",
                 };
-                let gains = run.gains.map(|(kp, ki, anti_windup)| RunGains { kp, ki, anti_windup });
+                let gains = run.gains.map(|(kp, ki, anti_windup)| crate::runs::Gains { kp, ki, anti_windup });
                 provenance.push(FileRead { file: file_name(f), read: true, reason: what.into(), gains });
                 read.push((f.clone(), run, k));
             }

@@ -198,7 +198,7 @@ pub fn blocks(r: &LabReport) -> Vec<Block> {
 }
 
 /// `kp 3.98 / 3.6, ki 10 / 6.9, anti-windup on` (motor 1 / motor 2), or why there are none.
-fn gains_text(g: Option<&super::RunGains>) -> String {
+fn gains_text(g: Option<&crate::runs::Gains>) -> String {
     match g {
         Some(g) => format!(
             "kp {} / {}, ki {} / {}, anti-windup {}",
@@ -300,7 +300,7 @@ pub fn write(report: &LabReport, dir: &Path) -> Result<PathBuf, AnalysisError> {
 mod tests {
     #[test]
     fn a_runs_gains_read_motor_1_then_motor_2() {
-        let g = super::super::RunGains { kp: [3.98, 3.6], ki: [10.0, 6.9], anti_windup: true };
+        let g = crate::runs::Gains { kp: [3.98, 3.6], ki: [10.0, 6.9], anti_windup: true };
         assert_eq!(super::gains_text(Some(&g)), "kp 3.98 / 3.6, ki 10 / 6.9, anti-windup on");
         assert_eq!(super::gains_text(None), "not in the file");
     }
