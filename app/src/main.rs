@@ -20,6 +20,21 @@ fn main() -> ExitCode {
 
 fn run() -> anyhow::Result<ExitCode> {
     let (cli, matches) = cli::parse();
+    if matches!(
+        cli.command,
+        Some(
+            Cmd::Info(_)
+                | Cmd::Analyze(_)
+                | Cmd::Steps(_)
+                | Cmd::Laps(_)
+                | Cmd::Frf(_)
+                | Cmd::Compare(_)
+                | Cmd::Runs(_)
+                | Cmd::Margins(_)
+        )
+    ) {
+        end_quietly_on_a_closed_pipe();
+    }
     match cli.command {
         None => gui(None, None, None, None, cli::Renderer::Glow),
         Some(Cmd::Gui(args)) => {
@@ -50,6 +65,22 @@ fn run() -> anyhow::Result<ExitCode> {
         }
     }
 }
+
+/// `groundstation info run.mcap | head` ends when `head` does, as `cat` would, instead of
+/// panicking in `println!` on the broken pipe. Only for the commands that read files and print:
+/// the window, the recorder and the robot's commands keep Rust's default (a write to a closed
+/// socket or pty is an error they handle).
+#[cfg(unix)]
+fn end_quietly_on_a_closed_pipe() {
+    // SAFETY: restores the default disposition of one signal before any thread starts; it
+    // takes plain integers.
+    unsafe {
+        libc::signal(libc::SIGPIPE, libc::SIG_DFL);
+    }
+}
+
+#[cfg(not(unix))]
+fn end_quietly_on_a_closed_pipe() {}
 
 /// glibc hands the top of the heap back to the kernel whenever 128 kB of it is free, and the
 /// window frees about that much at the end of every frame: the next frame faults the pages back

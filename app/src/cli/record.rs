@@ -22,9 +22,13 @@ pub fn record(args: &RecordArgs) -> anyhow::Result<()> {
         eprintln!("serving Foxglove on ws://{at} (foxglove.websocket.v1)");
     }
     let config = args.gui.config()?;
-    let pace = if args.fast {
-        // Stepped, the built-in robot keeps no demo script: a lap run needs --line-follow.
+    let pace = if args.fast && args.line_follow {
+        // A lap run: the line follower drives, not the demo's keypad.
         session.connect_for_run(config, false).context("starting the simulated robot")?
+    } else if args.fast {
+        // Stepped, the demo script (unless --no-demo) presses its keys on the robot's ticks,
+        // as it does in real time: a fast recording is not a robot at rest.
+        session.connect_stepped(config).context("starting the simulated robot")?
     } else {
         session.connect(config);
         Pace::Live

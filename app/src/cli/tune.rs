@@ -194,7 +194,7 @@ pub fn margins(args: &super::args::MarginsArgs) -> anyhow::Result<()> {
 
 fn text(t: &MotorTune, target: &Target) {
     println!(
-        "Motor {} — model: foptd{}{}; target: {} → {} rad/s, overshoot ≤ {} %{}",
+        "{} — model: foptd{}{}; target: {} → {} rad/s, overshoot ≤ {} %{}",
         t.motor,
         if t.terms.is_empty() { "" } else { " + " },
         t.terms.join(" + "),
@@ -276,7 +276,7 @@ pub fn run(args: &TuneArgs) -> anyhow::Result<()> {
         }
         if let Some((v, _)) = &verified {
             for (t, v) in out.iter().zip(v) {
-                println!("Motor {} on the robot with kp {:.3} ki {:.3}:", t.motor, v.kp, v.ki);
+                println!("{} on the robot with kp {:.3} ki {:.3}:", t.motor, v.kp, v.ki);
                 println!("  predicted  {}", metrics(v.predicted.as_ref()));
                 if let Some(p) = &v.promised_by_linear_model {
                     println!("  promised   {} (by the linear model)", metrics(Some(p)));

@@ -2,7 +2,7 @@
 //! hands them to the station without ever waiting, sends commands and drives their resends,
 //! says hello, and reconnects after a vanished port.
 
-use std::cell::RefCell;
+use std::cell::{Cell, RefCell};
 use std::collections::VecDeque;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicU16, Ordering};
@@ -41,6 +41,28 @@ pub(super) struct Worker {
     hello: Option<(Instant, u32)>,
     /// What the robot's `Hello` said, for [`LinkHandle::robot_protocol`]; 0 while unknown.
     robot_protocol: Arc<AtomicU16>,
+    /// A stepped built-in robot's clock; `None` stamps events with the host's.
+    robot_clock: Option<RobotClock>,
+}
+
+/// The clock of a built-in robot stepped as fast as it computes: its events are stamped with
+/// the robot's time since the link began (from each sample's `t_us`), not the host's, so a
+/// recording of a minute that took 50 ms to compute reads as the minute it was (in `info`,
+/// `runs`, Foxglove's timeline).
+#[derive(Debug)]
+struct RobotClock {
+    start_ns: u64,
+    now_ns: Cell<u64>,
+}
+
+impl RobotClock {
+    /// The stamp of a frame that decoded to `msg`: a sample moves the clock to its own time.
+    fn at(&self, msg: Option<&Uplink>) -> u64 {
+        if let Some(Uplink::Sample(s)) = msg {
+            self.now_ns.set(self.start_ns.saturating_add(s.t_us.saturating_mul(1000)));
+        }
+        self.now_ns.get()
+    }
 }
 
 /// The worker stops when the station hangs up.
@@ -93,6 +115,11 @@ impl Worker {
             }
             None => Codec::V1(Decoder::new()),
         };
+        let stepped = matches!(config.source, Source::Sim { clock: transport::Clock::Stepped, .. });
+        let robot_clock = stepped.then(|| {
+            let start_ns = host_time_ns();
+            RobotClock { start_ns, now_ns: Cell::new(start_ns) }
+        });
         Ok(Worker {
             transport,
             codec,
@@ -104,6 +131,7 @@ impl Worker {
             waker,
             hello: None,
             robot_protocol,
+            robot_clock,
         })
     }
 
@@ -126,6 +154,11 @@ impl Worker {
     }
 
     /// Hands an event to the station without ever waiting (see [`Backlog`]).
+    /// `event`, stamped now: by the robot's clock where it has one, else the host's.
+    fn inbound(&self, event: Event) -> Inbound {
+        Inbound::at(self.robot_clock.as_ref().map_or_else(host_time_ns, |c| c.now_ns.get()), event)
+    }
+
     fn emit(&self, e: Inbound) -> Result<(), HungUp> {
         let mut held = self.held.borrow_mut();
         self.flush(&mut held)?;
@@ -211,7 +244,7 @@ impl Worker {
     pub(super) fn connected(&mut self) -> Result<(), HungUp> {
         // A reconnected robot may have been reflashed: its version is asked again.
         self.robot_protocol.store(0, Ordering::Release);
-        self.emit(Inbound::now(Event::Link(Lifecycle::Connected { description: self.transport.describe() })))?;
+        self.emit(self.inbound(Event::Link(Lifecycle::Connected { description: self.transport.describe() })))?;
         match &mut self.codec {
             Codec::V1(d) => {
                 d.reset();
@@ -242,7 +275,7 @@ impl Worker {
         if let Err(e) = written {
             return self.reconnect(&e.to_string());
         }
-        self.emit(Inbound::now(Event::Downlink(msg)))
+        self.emit(self.inbound(Event::Downlink(msg)))
     }
 
     fn drive_hello(&mut self) -> Result<(), HungUp> {
@@ -254,7 +287,7 @@ impl Worker {
         }
         if tries >= HELLO_TRIES {
             self.hello = None;
-            return self.emit(Inbound::now(Event::Link(Lifecycle::NoHello)));
+            return self.emit(self.inbound(Event::Link(Lifecycle::NoHello)));
         }
         self.hello = Some((Instant::now() + HELLO_EVERY, tries + 1));
         self.send_frame(Downlink::Hello { protocol: PROTOCOL_VERSION })
@@ -264,10 +297,10 @@ impl Worker {
         while let Some(action) = self.tracker.poll(Instant::now()) {
             match action {
                 Action::Send(msg, event) => {
-                    self.emit(Inbound::now(Event::Command(event)))?;
+                    self.emit(self.inbound(Event::Command(event)))?;
                     self.send_frame(msg)?;
                 }
-                Action::Report(event) => self.emit(Inbound::now(Event::Command(event)))?,
+                Action::Report(event) => self.emit(self.inbound(Event::Command(event)))?,
             }
         }
         Ok(())
@@ -279,11 +312,15 @@ impl Worker {
         let mut out = Vec::new();
         match &mut self.codec {
             Codec::V1(decoder) => {
+                let clock = self.robot_clock.as_ref();
                 decoder.feed_each(bytes, |r, body| {
-                    out.push(Inbound::at(host_time_ns, Event::RawUplink(body.to_vec())));
+                    // A frame's bytes and its message share a stamp: the sample's own time on a
+                    // stepped robot.
+                    let t = clock.map_or(host_time_ns, |c| c.at(r.as_ref().ok()));
+                    out.push(Inbound::at(t, Event::RawUplink(body.to_vec())));
                     out.push(match r {
-                        Ok(msg) => Inbound::at(host_time_ns, Event::Uplink(msg)),
-                        Err(e) => Inbound::at(host_time_ns, Event::BadFrame(BadFrame::V1(e))),
+                        Ok(msg) => Inbound::at(t, Event::Uplink(msg)),
+                        Err(e) => Inbound::at(t, Event::BadFrame(BadFrame::V1(e))),
                     });
                 });
             }
@@ -311,9 +348,9 @@ impl Worker {
                             self.robot_protocol.store(protocol, Ordering::Release);
                         } else {
                             self.emit(e)?;
-                            self.emit(Inbound::now(Event::Link(Lifecycle::ProtocolMismatch { robot: protocol })))?;
+                            self.emit(self.inbound(Event::Link(Lifecycle::ProtocolMismatch { robot: protocol })))?;
                             for f in self.tracker.fail_all() {
-                                self.emit(Inbound::now(Event::Command(f)))?;
+                                self.emit(self.inbound(Event::Command(f)))?;
                             }
                             return Ok(true);
                         }
@@ -321,7 +358,7 @@ impl Worker {
                     Uplink::Ack { seq, status } => {
                         self.emit(e)?;
                         if let Some(ev) = self.tracker.on_ack(seq, status) {
-                            self.emit(Inbound::now(Event::Command(ev)))?;
+                            self.emit(self.inbound(Event::Command(ev)))?;
                         }
                         continue;
                     }
@@ -335,9 +372,9 @@ impl Worker {
 
     /// The link is down: fail what was pending, then retry until it is back or the station quits.
     fn reconnect(&mut self, reason: &str) -> Result<(), HungUp> {
-        self.emit(Inbound::now(Event::Link(Lifecycle::Lost { reason: reason.to_owned() })))?;
+        self.emit(self.inbound(Event::Link(Lifecycle::Lost { reason: reason.to_owned() })))?;
         for f in self.tracker.fail_all() {
-            self.emit(Inbound::now(Event::Command(f)))?;
+            self.emit(self.inbound(Event::Command(f)))?;
         }
         (self.waker)();
         loop {
@@ -363,7 +400,7 @@ impl Worker {
             match self.commands.try_recv() {
                 Ok(Outbound::Command(cmd)) => {
                     let failure = Failure::NotSent(NotSent::LinkDown);
-                    self.emit(Inbound::now(Event::Command(CommandEvent::Failed { seq: None, cmd, failure })))?;
+                    self.emit(self.inbound(Event::Command(CommandEvent::Failed { seq: None, cmd, failure })))?;
                     (self.waker)();
                 }
                 Ok(Outbound::Shutdown) | Err(TryRecvError::Disconnected) => return Ok(true),

@@ -22,17 +22,24 @@ impl Session {
     /// Connects for a run from the command line: the built-in robot without its demo script,
     /// stepped (as fast as it computes) unless `realtime`; any other source live.
     pub fn connect_for_run(&mut self, mut config: LinkConfig, realtime: bool) -> std::io::Result<Pace> {
+        if let Source::Sim { demo, .. } = &mut config.source {
+            *demo = false;
+        }
+        if realtime {
+            self.connect(config);
+            return Ok(Pace::Live);
+        }
+        self.connect_stepped(config)
+    }
+
+    /// Connects the built-in robot stepped, as fast as it computes, its demo script as
+    /// `config` says (it plays on the robot's ticks); any other source live.
+    pub fn connect_stepped(&mut self, mut config: LinkConfig) -> std::io::Result<Pace> {
         Ok(match &mut config.source {
-            Source::Sim { clock, demo, .. } => {
-                *demo = false;
-                if realtime {
-                    self.connect(config);
-                    Pace::Live
-                } else {
-                    *clock = Clock::Stepped;
-                    self.attach(LinkHandle::stepped(config.clone())?, config);
-                    Pace::Stepped
-                }
+            Source::Sim { clock, .. } => {
+                *clock = Clock::Stepped;
+                self.attach(LinkHandle::stepped(config.clone())?, config);
+                Pace::Stepped
             }
             _ => {
                 self.connect(config);

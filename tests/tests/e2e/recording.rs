@@ -283,3 +283,47 @@ print(json.dumps({"order": order, "first": first}))
     assert!((params["ki"][0].as_f64().unwrap() - 7.0).abs() < 1e-6, "{params}");
     assert!(v["first"]["/uplink/hello"]["firmware"].as_str().is_some_and(|f| !f.is_empty()), "{v}");
 }
+
+/// `record --sim --fast`: the built-in robot as fast as it computes, its demo script playing
+/// on the robot's ticks, and the file stamped with the robot's clock, so it reads as the ten
+/// seconds it was (to `info`), every sample intact (the PyPI reader).
+#[test]
+fn a_fast_recording_plays_the_demo_and_reads_as_the_run_it_was() {
+    let out = tmp("fast-demo.mcap");
+    let rec = Command::new(station())
+        .args(["record", "--sim", "--fast", "--duration", "10", "--out"])
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(rec.status.success(), "{}", String::from_utf8_lossy(&rec.stderr));
+    let (code, info, stderr) = run_info(&out);
+    assert_eq!(code, 0, "{stderr}");
+    let info = info.unwrap();
+    let duration = info["duration_s"].as_f64().unwrap();
+    assert!((duration - 10.0).abs() < 0.1, "a 10 s run read as {duration} s");
+    let params = info["topics"]["/uplink/params"].as_u64().unwrap();
+    assert!(params > 2, "the demo's keypad presses read back: {params} Params");
+    let checked = python_check(&out, true);
+    assert_eq!((checked["mismatches"].as_u64(), checked["seq_gaps"].as_u64()), (Some(0), Some(0)), "{checked}");
+    let _ = std::fs::remove_file(&out);
+}
+
+/// A printing command whose reader stops early (`info … | head -1`) ends as `cat` would,
+/// without a panic on the closed pipe.
+#[test]
+fn info_into_a_closed_pipe_ends_without_a_panic() {
+    let out = tmp("pipe.mcap");
+    let rec = Command::new(station())
+        .args(["record", "--sim", "--fast", "--duration", "1", "--out"])
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(rec.status.success());
+    let mut child =
+        Command::new(station()).arg("info").arg(&out).stdout(Stdio::piped()).stderr(Stdio::piped()).spawn().unwrap();
+    drop(child.stdout.take());
+    let done = child.wait_with_output().unwrap();
+    let stderr = String::from_utf8_lossy(&done.stderr);
+    assert!(!stderr.contains("panicked"), "{stderr}");
+    let _ = std::fs::remove_file(&out);
+}
