@@ -267,8 +267,12 @@ pub struct ComparedRun {
     pub note: Option<String>,
 }
 
-/// A run's gains as `runs` lists them: kp, ki per motor, anti-windup.
-pub use crate::runs::Gains as GainsJson;
+#[derive(Debug, Clone, Copy, Serialize)]
+pub struct GainsJson {
+    pub kp: [f32; 2],
+    pub ki: [f32; 2],
+    pub anti_windup: bool,
+}
 
 /// One metric of one run against the first run's.
 #[derive(Debug, Clone, Serialize)]
