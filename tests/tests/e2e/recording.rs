@@ -284,18 +284,24 @@ print(json.dumps({"order": order, "first": first}))
     assert!(v["first"]["/uplink/hello"]["firmware"].as_str().is_some_and(|f| !f.is_empty()), "{v}");
 }
 
+/// `record --sim --fast --duration SECS` into the scratch folder's `name`.
+fn fast_recording(name: &str, secs: u32) -> PathBuf {
+    let out = tmp(name);
+    let rec = Command::new(station())
+        .args(["record", "--sim", "--fast", "--duration", &secs.to_string(), "--out"])
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(rec.status.success(), "{}", String::from_utf8_lossy(&rec.stderr));
+    out
+}
+
 /// `record --sim --fast`: the built-in robot as fast as it computes, its demo script playing
 /// on the robot's ticks, and the file stamped with the robot's clock, so it reads as the ten
 /// seconds it was (to `info`), every sample intact (the PyPI reader).
 #[test]
 fn a_fast_recording_plays_the_demo_and_reads_as_the_run_it_was() {
-    let out = tmp("fast-demo.mcap");
-    let rec = Command::new(station())
-        .args(["record", "--sim", "--fast", "--duration", "10", "--out"])
-        .arg(&out)
-        .output()
-        .unwrap();
-    assert!(rec.status.success(), "{}", String::from_utf8_lossy(&rec.stderr));
+    let out = fast_recording("fast-demo.mcap", 10);
     let (code, info, stderr) = run_info(&out);
     assert_eq!(code, 0, "{stderr}");
     let info = info.unwrap();
@@ -312,13 +318,7 @@ fn a_fast_recording_plays_the_demo_and_reads_as_the_run_it_was() {
 /// without a panic on the closed pipe.
 #[test]
 fn info_into_a_closed_pipe_ends_without_a_panic() {
-    let out = tmp("pipe.mcap");
-    let rec = Command::new(station())
-        .args(["record", "--sim", "--fast", "--duration", "1", "--out"])
-        .arg(&out)
-        .output()
-        .unwrap();
-    assert!(rec.status.success());
+    let out = fast_recording("pipe.mcap", 1);
     let mut child =
         Command::new(station()).arg("info").arg(&out).stdout(Stdio::piped()).stderr(Stdio::piped()).spawn().unwrap();
     drop(child.stdout.take());
