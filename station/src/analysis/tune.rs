@@ -249,23 +249,23 @@ fn summarise(all: Vec<Phase>, skip: usize) -> Predicted {
     if got.len() < n || got.is_empty() {
         return Predicted { metrics: None, spread: None, trace_t_s: Vec::new(), trace_speed_rad_s: Vec::new() };
     }
-    let range = |f: &dyn Fn(&StepMetrics) -> Option<f64>| -> Option<[f64; 2]> {
-        let v: Option<Vec<f64>> = got.iter().map(|(m, _)| f(m)).collect();
-        v.map(|v| {
+    let span = |v: Vec<f64>| -> Option<[f64; 2]> {
+        (!v.is_empty()).then(|| {
             [v.iter().copied().fold(f64::INFINITY, f64::min), v.iter().copied().fold(f64::NEG_INFINITY, f64::max)]
         })
+    };
+    // Over every place, or none where one place has no figure.
+    let range = |f: &dyn Fn(&StepMetrics) -> Option<f64>| -> Option<[f64; 2]> {
+        got.iter().map(|(m, _)| f(m)).collect::<Option<Vec<f64>>>().and_then(span)
     };
     let spread = Spread {
         phases: n,
         rise_s: range(&|m| m.rise_s),
         overshoot_percent: range(&|m| m.overshoot_percent),
         settling_s: range(&|m| m.settling_s.filter(|_| m.settled)),
-        settling_where_settled_s: {
-            let v: Vec<f64> = got.iter().filter(|(m, _)| m.settled).filter_map(|(m, _)| m.settling_s).collect();
-            (!v.is_empty()).then(|| {
-                [v.iter().copied().fold(f64::INFINITY, f64::min), v.iter().copied().fold(f64::NEG_INFINITY, f64::max)]
-            })
-        },
+        settling_where_settled_s: span(
+            got.iter().filter(|(m, _)| m.settled).filter_map(|(m, _)| m.settling_s).collect(),
+        ),
         iae: range(&|m| Some(m.iae)).unwrap_or([0.0, 0.0]),
     };
     let mut order: Vec<usize> = (0..n).collect();

@@ -153,12 +153,12 @@ impl Worker {
         }
     }
 
-    /// Hands an event to the station without ever waiting (see [`Backlog`]).
     /// `event`, stamped now: by the robot's clock where it has one, else the host's.
     fn inbound(&self, event: Event) -> Inbound {
         Inbound::at(self.robot_clock.as_ref().map_or_else(host_time_ns, |c| c.now_ns.get()), event)
     }
 
+    /// Hands an event to the station without ever waiting (see [`Backlog`]).
     fn emit(&self, e: Inbound) -> Result<(), HungUp> {
         let mut held = self.held.borrow_mut();
         self.flush(&mut held)?;
