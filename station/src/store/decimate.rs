@@ -50,9 +50,20 @@ impl Trace {
         self.values.reserve(n);
     }
 
+    /// Appends a value: a `Vec` push and one test on the sample path (inlined into the
+    /// store's per-sample push), the pyramid's blocks completed out of line every 16th.
+    #[inline]
     pub fn push(&mut self, v: f32) {
         self.values.push(v);
-        // Complete the blocks this value closes, bottom up.
+        if self.values.len().is_multiple_of(FAN_OUT) {
+            self.complete_blocks();
+        }
+    }
+
+    /// Completes the blocks the last value closed, bottom up.
+    #[cold]
+    #[inline(never)]
+    fn complete_blocks(&mut self) {
         let mut len = self.values.len();
         let mut level = 0;
         while len.is_multiple_of(FAN_OUT) {
@@ -123,6 +134,71 @@ fn gallop(t_s: &[f64], lo: usize, hi: usize, edge: f64) -> usize {
     prev + t_s[prev..probe].partition_point(|&t| t < edge)
 }
 
+/// The first index `lo + j·block` whose time is at or past `edge`, `hi` if none: a column's
+/// edge moved forward onto a block boundary of the min/max pyramid. Guessed from the span's
+/// average sampling rate, which a steady 100 Hz makes exact, then galloped and bisected in
+/// blocks from the guess (a gap in the data costs reads, never the answer): two or three reads
+/// of the time column per column, where galloping from the last edge read a dozen lines of an
+/// array too large for the cache.
+fn edge_on_blocks(t_s: &[f64], lo: usize, hi: usize, block: usize, edge: f64, rate: f64) -> usize {
+    // Block j starts at lo + j·block; j = last is at or past hi, so always "past".
+    let last = (hi - lo).div_ceil(block);
+    let past = |j: usize| {
+        let i = lo + j * block;
+        i >= hi || t_s[i] >= edge
+    };
+    let guess = ((((edge - t_s[lo]) * rate).max(0.0) as usize) / block).min(last);
+    // Gallop from the guess to a bracket: `below` is not past (or -1), `above` is past.
+    let (mut below, mut above): (Option<usize>, usize);
+    if past(guess) {
+        above = guess;
+        below = None;
+        let mut step = 1;
+        while let Some(j) = above.checked_sub(step) {
+            if !past(j) {
+                below = Some(j);
+                break;
+            }
+            above = j;
+            step *= 2;
+        }
+    } else {
+        below = Some(guess);
+        let mut step = 1;
+        loop {
+            let j = (guess + step).min(last);
+            if past(j) {
+                above = j;
+                break;
+            }
+            below = Some(j);
+            step *= 2;
+        }
+    }
+    // The first past block in (below, above].
+    let mut first = below.map_or(0, |b| b + 1);
+    while first < above {
+        let mid = first + (above - first) / 2;
+        if past(mid) {
+            above = mid;
+        } else {
+            first = mid + 1;
+        }
+    }
+    (lo + above * block).min(hi)
+}
+
+/// The pyramid block a column's edges are moved onto: the largest `16^k` at most a
+/// sixteenth of a column, so an edge moves by under a sixteenth of a pixel and every level
+/// below `k` is left out of each column's min/max.
+fn edge_block(samples_per_column: usize) -> usize {
+    let mut block = 1;
+    while block * FAN_OUT * FAN_OUT <= samples_per_column {
+        block *= FAN_OUT;
+    }
+    block
+}
+
 /// Plans `columns` pixel columns over `[t0, t1]`, one sample beyond either edge included so
 /// lines run to the border.
 pub fn columns(t_s: &[f64], t0: f64, t1: f64, columns: usize) -> Columns {
@@ -136,10 +212,22 @@ pub fn columns(t_s: &[f64], t0: f64, t1: f64, columns: usize) -> Columns {
         return Columns::Raw { start: i0, end: i1 };
     }
     let width = (t1 - t0) / columns as f64;
+    let block = edge_block((i1 - i0) / columns);
+    let span_s = t_s[i1 - 1] - t_s[i0];
+    let rate = if span_s > 0.0 { (i1 - 1 - i0) as f64 / span_s } else { 0.0 };
     let mut bins = Vec::with_capacity(columns);
     let mut start = i0;
     for c in 0..columns {
-        let end = if c + 1 == columns { i1 } else { gallop(t_s, start, i1, t0 + width * (c + 1) as f64) };
+        let edge = t0 + width * (c + 1) as f64;
+        let end = if c + 1 == columns {
+            i1
+        } else if block == 1 {
+            gallop(t_s, start, i1, edge)
+        } else {
+            // On the blocks counted from a block boundary, so the pyramid's levels line up.
+            let base = i0 / block * block;
+            edge_on_blocks(t_s, base, i1, block, edge, rate).max(start)
+        };
         bins.push((start, end));
         start = end;
     }
@@ -266,6 +354,46 @@ mod tests {
         for (lo, edge) in [(0, 0.0), (0, 0.005), (10, 20.0), (4990, 52.0), (0, 1e9), (9999, 1e9), (300, 2.0)] {
             let expect = lo + t_s[lo..].partition_point(|&t| t < edge);
             assert_eq!(gallop(&t_s, lo, t_s.len(), edge), expect, "lo {lo} edge {edge}");
+        }
+    }
+
+    #[test]
+    fn an_edge_on_the_blocks_is_the_first_block_at_or_past_it_however_far_the_guess() {
+        // Steady 100 Hz, a 3 s gap, then 100 Hz again: the guess is exact, then far off.
+        let t_s: Vec<f64> = (0..100_000).map(|i| f64::from(i) * 0.01 + if i > 50_000 { 3.0 } else { 0.0 }).collect();
+        let rate = (t_s.len() - 1) as f64 / (t_s[t_s.len() - 1] - t_s[0]);
+        for block in [16, 256] {
+            for lo in [0, 4096] {
+                for edge in [-1.0, 0.0, 0.005, 41.3, 500.0, 500.015, 502.5, 503.01, 700.0, 1003.0, 1e9] {
+                    let want = (lo..=t_s.len())
+                        .step_by(block)
+                        .find(|&i| i >= t_s.len() || t_s[i] >= edge)
+                        .map_or(t_s.len(), |i| i.min(t_s.len()));
+                    let got = edge_on_blocks(&t_s, lo, t_s.len(), block, edge, rate);
+                    assert_eq!(got, want, "block {block} lo {lo} edge {edge}");
+                    // A wrong rate only costs reads, never the answer.
+                    assert_eq!(edge_on_blocks(&t_s, lo, t_s.len(), block, edge, rate * 7.0), want);
+                    assert_eq!(edge_on_blocks(&t_s, lo, t_s.len(), block, edge, 0.0), want);
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn wide_columns_lie_on_pyramid_blocks_and_cover_every_sample_once() {
+        let n = 2_000_000;
+        let t_s: Vec<f64> = (0..n).map(|i| i as f64 * 0.01).collect();
+        let Columns::Bins(bins) = columns(&t_s, 1234.5, t_s[n - 1], 700) else { panic!("many samples") };
+        // About 2.7 k samples a column: the edges on blocks of 16 (16·16 ≤ 2.7 k < 16·16·16).
+        assert_eq!(edge_block(2700), 16);
+        assert!(bins.windows(2).all(|w| w[0].1 == w[1].0), "contiguous");
+        assert!(bins[..bins.len() - 1].iter().all(|b| b.1 % 16 == 0), "on the blocks");
+        assert_eq!((bins[0].0, bins[bins.len() - 1].1), (123_449, n));
+        // Each edge within one block of where the exact time edge falls.
+        let width = (t_s[n - 1] - 1234.5) / 700.0;
+        for (c, b) in bins[..bins.len() - 1].iter().enumerate() {
+            let exact = t_s.partition_point(|&t| t < 1234.5 + width * (c + 1) as f64);
+            assert!(b.1 >= exact && b.1 - exact < 16, "column {c}: {} against {exact}", b.1);
         }
     }
 

@@ -1,7 +1,6 @@
 //! The link's and the robot's state as the status bar reports it: who the robot is, the
 //! link, breaks in the traces, loop timing and the robot's own excitation.
 
-use std::collections::VecDeque;
 
 /// What the robot said about itself.
 #[derive(Debug, Clone, PartialEq)]
@@ -81,17 +80,23 @@ impl ExciteState {
 /// Loop timing from `t_us`: how far each tick's spacing is from the robot's period.
 #[derive(Debug, Clone, Default)]
 pub struct Jitter {
-    recent_us: VecDeque<f32>,
+    /// The last [`Jitter::WINDOW`] deviations, oldest overwritten first (their order does not
+    /// matter to an RMS and a maximum): a store per tick on the sample path, no shifting.
+    recent_us: Vec<f32>,
+    next: usize,
 }
 
 impl Jitter {
     const WINDOW: usize = 1000;
 
+    #[inline]
     pub(super) fn push(&mut self, deviation_us: f32) {
-        if self.recent_us.len() == Self::WINDOW {
-            self.recent_us.pop_front();
+        if self.recent_us.len() < Self::WINDOW {
+            self.recent_us.push(deviation_us);
+        } else {
+            self.recent_us[self.next] = deviation_us;
+            self.next = (self.next + 1) % Self::WINDOW;
         }
-        self.recent_us.push_back(deviation_us);
     }
 
     /// RMS and largest deviation over the last 1000 ticks, µs.
