@@ -31,6 +31,9 @@ fn run() -> anyhow::Result<ExitCode> {
                 | Cmd::Compare(_)
                 | Cmd::Runs(_)
                 | Cmd::Margins(_)
+                | Cmd::Send(_)
+                | Cmd::Tune(_)
+                | Cmd::Report(_)
         )
     ) {
         end_quietly_on_a_closed_pipe();

@@ -102,11 +102,77 @@ pub const THIN_PHASE_MARGIN_DEG: f64 = 30.0;
 pub const DIFFERENCE_CAVEAT: &str = "the true difference lies in the interval, given the encoder's counts and the \
                                      noise; not the run-to-run spread: repeat a step to see that";
 
+/// One limit gains break, naming the margin and the limit: "the phase margin would be 12°
+/// (the limit is 30°)".
+fn breach(b: &station::analysis::gate::Breach) -> String {
+    use station::analysis::gate::Breach;
+    match *b {
+        Breach::PhaseMargin { phase_margin_deg, limit_deg } => {
+            format!("the phase margin would be {phase_margin_deg:.0}° (the limit is {limit_deg:.0}°)")
+        }
+        Breach::GainMargin { gain_margin_db, limit_db } => {
+            format!("the gain margin would be {gain_margin_db:.1} dB (the limit is {limit_db:.0} dB)")
+        }
+        Breach::NoCrossover => "the loop's gain would never fall to 1 below the sampling's limit".to_owned(),
+        Breach::Oscillates { sd_rad_s, limit_rad_s } => format!(
+            "the predicted speed keeps swinging by {sd_rad_s:.2} rad/s after the step (the limit is {limit_rad_s:.2})"
+        ),
+        Breach::Buzzes { sd_v, limit_v } => format!(
+            "the predicted voltage keeps swinging by {sd_v:.1} V after the step, the loop buzzing on the clamp (the \
+             limit is {limit_v:.1} V)"
+        ),
+        Breach::Clamped { clamped_s, limit_s } => {
+            format!("the predicted step holds the ±6 V clamp for {clamped_s:.1} s (the limit is {limit_s:.1} s)")
+        }
+        Breach::NoStep => "the predicted speed makes no step to measure".to_owned(),
+    }
+}
+
+/// The gate's judgement in one sentence: "motor 1: kp 8, ki 10 not sent: the phase margin
+/// would be 4° (the limit is 30°), on the built-in model of the lab's robot".
+pub fn gate(check: &station::analysis::gate::GateCheck, decision: station::analysis::gate::GateDecision) -> String {
+    use station::analysis::gate::{GateDecision, GateModel};
+    let on = match check.model {
+        GateModel::Fitted => "on the model the analysis fitted to this robot",
+        GateModel::BuiltIn => "on the built-in model of the lab's robot (no fit of this robot yet)",
+    };
+    // The gains as typed: a write carries f32, whose widening shows digits nobody typed.
+    let typed = |x: f64| (x * 1e4).round() / 1e4;
+    let gains = format!("{}: kp {}, ki {}", check.motor.label(), typed(check.kp), typed(check.ki));
+    let why = check.breaches.iter().map(breach).collect::<Vec<_>>().join("; ");
+    let step = format!("from {:.0} to {:.0} rad/s", check.step_rad_s.0, check.step_rad_s.1);
+    match decision {
+        GateDecision::Sent => format!("{gains} sent: {}, {on}, for a step {step}", margins(&check.margins)),
+        GateDecision::Refused => format!("{gains} not sent: {why}, {on}, for a step {step}"),
+        GateDecision::Forced => format!("{gains} sent anyway: {why}, {on}, for a step {step}"),
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
     use station::experiment::Refusal;
     use station::experiment::plan::PlanKind;
+
+    /// The refusal is one sentence naming each margin and its limit, the model and the step;
+    /// gains carried as f32 read as typed.
+    #[test]
+    fn the_gate_says_what_it_refused_and_why_in_one_sentence() {
+        use station::analysis::gate::{self, GateDecision, GateLimits, GateModel};
+        let w = protocol::Wheel::Left;
+        let kp = f64::from(8.2f32);
+        let target = station::analysis::tune::Target::default();
+        let c = gate::check(w, &gate::built_in(w), GateModel::BuiltIn, (kp, 10.0), &target, &GateLimits::default());
+        let said = gate(&c, GateDecision::Refused);
+        assert!(said.starts_with("motor 1 (left): kp 8.2, ki 10 not sent: the phase margin would be "), "{said}");
+        assert!(said.contains("(the limit is 30°); the gain margin would be"), "{said}");
+        assert!(
+            said.contains("on the built-in model of the lab's robot") && said.ends_with("from 0 to 8 rad/s"),
+            "{said}"
+        );
+        assert_eq!(said.matches(". ").count(), 0, "one sentence: {said}");
+        assert!(gate(&c, GateDecision::Forced).contains("sent anyway: the phase margin"));
+    }
 
     fn outcome(stopped: Option<&str>, restored: bool) -> Outcome {
         Outcome {

@@ -69,6 +69,42 @@ impl MotorModel {
         }
     }
 
+    /// A simulated motor as the identification names it: the same plant, term by term (the
+    /// built-in robot's model, where no fit of the robot exists yet).
+    pub fn of_params(p: &model::MotorParams) -> Self {
+        MotorModel {
+            breakaway_v: p.breakaway_v,
+            max_speed_rad_s: p.max_speed_rad_s,
+            ceiling_sharpness: p.ceiling_sharpness,
+            second_pole_s: p.second_pole_s,
+            gain_drift_percent_per_min: p.gain_drift_percent_per_min,
+            reverse_gain_ratio: p.reverse_gain_ratio,
+            ripple: (p.ripple_amplitude_rad_s > 0.0)
+                .then(|| Ripple { order: f64::from(p.ripple_order), amplitude_rad_s: p.ripple_amplitude_rad_s }),
+            ..MotorModel::foptd(p.gain_rad_s_per_v, p.time_constant_s, p.delay_s)
+        }
+    }
+
+    /// The slope of the steady speed against the voltage at `speed_rad_s` (rad/s per V):
+    /// the gain of the model linearised where the wheel turns at that speed. `None` where the
+    /// model cannot reach it.
+    pub fn local_gain_at(&self, speed_rad_s: f64) -> Option<f64> {
+        let dir = if speed_rad_s < 0.0 { -1.0 } else { 1.0 };
+        let want = speed_rad_s.abs();
+        let steady = |v: f64| self.target(dir * v, 0.0).abs();
+        let (mut lo, mut hi) = (self.breakaway_v, self.breakaway_v + 100.0);
+        if steady(hi) < want {
+            return None;
+        }
+        for _ in 0..80 {
+            let mid = 0.5 * (lo + hi);
+            if steady(mid) < want { lo = mid } else { hi = mid }
+        }
+        let v = 0.5 * (lo + hi);
+        let (a, b) = ((v - 0.01).max(self.breakaway_v), v + 0.01);
+        Some((steady(b) - steady(a)) / (b - a))
+    }
+
     /// Speed the core settles at under `voltage_v`, `t_s` into a run.
     pub fn target(&self, voltage_v: f64, t_s: f64) -> f64 {
         let dir = if f64::abs(voltage_v) > self.breakaway_v { f64::copysign(1.0, voltage_v) } else { 0.0 };

@@ -120,6 +120,9 @@ pub mod names {
     /// The station's own: a motor's frequency response, measured as an excitation experiment
     /// (chirp, PRBS) ends.
     pub const FRF: &str = "/station/frf";
+    /// The station's own: gains the gate judged before they went to the robot, and whether
+    /// they were sent, refused or sent anyway.
+    pub const GATE: &str = "/station/gate";
     /// The exact bytes of each frame: postcard ‖ CRC for v1, the floats for the course stream.
     pub const RAW_UPLINK: &str = "/raw/uplink";
     pub const RAW_DOWNLINK: &str = "/raw/downlink";

@@ -135,6 +135,8 @@ pub enum StationRecord {
     /// One motor's frequency response, measured on an excitation experiment when it ended
     /// (`/station/frf`).
     Frf(Box<MotorFrf>),
+    /// Gains the gate judged, and what became of them (`/station/gate`).
+    Gate(Box<GateRecord>),
 }
 
 /// A mark the student made: where a lap starts (the `L` key or the Lap button), timed by the
@@ -237,4 +239,109 @@ pub struct FrfModels {
     pub extended: Vec<ModelPoint>,
     /// The extended model's terms.
     pub terms: Vec<String>,
+}
+
+/// The stability margins of a speed loop ([`crate::analysis::margins`]).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
+pub struct Margins {
+    /// Where the loop's gain crosses 1 (0 dB); `None` when it never does.
+    pub crossover_hz: Option<f64>,
+    /// 180° plus the phase there: negative means the closed loop is unstable.
+    pub phase_margin_deg: Option<f64>,
+    /// How much more delay the loop takes before it goes unstable, s (negative: unstable).
+    pub delay_margin_s: Option<f64>,
+    /// Where the phase crosses −180°.
+    pub phase_crossover_hz: Option<f64>,
+    /// How far the gain there is below 0 dB (negative: unstable).
+    pub gain_margin_db: Option<f64>,
+}
+
+/// Which model judged the gains.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
+#[serde(rename_all = "snake_case", tag = "kind")]
+pub enum GateModel {
+    /// The extended model the session's analysis fitted to this robot.
+    Fitted,
+    /// No fit of this robot yet: the built-in model of the lab's robot.
+    BuiltIn,
+}
+
+/// One limit the gains break.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
+#[serde(rename_all = "snake_case", tag = "limit")]
+pub enum Breach {
+    PhaseMargin {
+        phase_margin_deg: f64,
+        limit_deg: f64,
+    },
+    GainMargin {
+        gain_margin_db: f64,
+        limit_db: f64,
+    },
+    /// The loop's gain does not fall to 1 below the sampling's Nyquist frequency: no margin at
+    /// all.
+    NoCrossover,
+    /// The predicted speed keeps oscillating after the step.
+    Oscillates {
+        sd_rad_s: f64,
+        limit_rad_s: f64,
+    },
+    /// The predicted voltage keeps swinging after the step: the loop buzzes, held by the clamp.
+    Buzzes {
+        sd_v: f64,
+        limit_v: f64,
+    },
+    /// The predicted step holds the voltage on the clamp too long.
+    Clamped {
+        clamped_s: f64,
+        limit_s: f64,
+    },
+    /// The prediction has no step to measure: the speed never leaves where it started.
+    NoStep,
+}
+
+/// The gate's judgement of one motor's gains, before they go to the robot
+/// ([`crate::analysis::gate`]).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
+pub struct GateCheck {
+    pub motor: protocol::Wheel,
+    pub kp: f64,
+    pub ki: f64,
+    pub model: GateModel,
+    /// The linearised plant the margins are of: gain (rad/s per V), time constant, delay (s).
+    pub plant: (f64, f64, f64),
+    /// The step the prediction took, rad/s.
+    pub step_rad_s: (f64, f64),
+    pub margins: Margins,
+    /// The worst over the wheel's starting places.
+    pub oscillation_rad_s: Option<f64>,
+    /// The applied voltage's standard deviation over the step's last second, the worst place.
+    pub voltage_swing_v: Option<f64>,
+    pub clamped_s: Option<f64>,
+    /// Empty: the gains pass.
+    pub breaches: Vec<Breach>,
+}
+
+impl GateCheck {
+    pub fn passed(&self) -> bool {
+        self.breaches.is_empty()
+    }
+}
+
+/// What became of gains the gate judged (`/station/gate`): sent, refused, or sent past a
+/// refusal because the student insisted.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, schemars::JsonSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum GateDecision {
+    Sent,
+    Refused,
+    Forced,
+}
+
+/// One gate judgement as recorded: the check and what was done with it.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
+pub struct GateRecord {
+    pub decision: GateDecision,
+    #[serde(flatten)]
+    pub check: GateCheck,
 }

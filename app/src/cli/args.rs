@@ -13,7 +13,8 @@ use station::analysis::tune::Target;
 use station::experiment::plan::PlanKind;
 
 use super::values::{
-    parse_four_gains, parse_gains, parse_key, parse_motor, parse_on_off, parse_reference, parse_target,
+    parse_four_gains, parse_gains, parse_gate, parse_key, parse_motor, parse_on_off, parse_range, parse_reference,
+    parse_target,
 };
 
 /// Ground station for the TurtleBot: live plots, remote setpoints and gains.
@@ -286,12 +287,27 @@ pub struct SendArgs {
     /// The line follower's P gain K (yaw command per unit of yaw error).
     #[arg(long, value_name = "K", requires = "line_follow")]
     pub line_k: Option<f32>,
+    #[command(flatten)]
+    pub gate: GateArgs,
     /// One JSON object per line instead of text.
     #[arg(long)]
     pub json: bool,
     /// How long to wait for the robot to answer Hello.
     #[arg(long, value_name = "SECS", default_value_t = 5.0)]
     pub timeout: f64,
+}
+
+/// The gate gains pass before they go to the robot.
+#[derive(Args, Debug, Clone)]
+pub struct GateArgs {
+    /// Send gains the gate refuses (too little phase or gain margin, a predicted step that
+    /// rings or sits on the clamp); the send is recorded as forced.
+    #[arg(long)]
+    pub force: bool,
+    /// The gate's limits, over the defaults phase_margin_deg=30,gain_margin_db=6,
+    /// oscillation_rad_s=0.5,clamped_s=1.5 (any subset).
+    #[arg(long, value_name = "LIMITS", value_parser = parse_gate)]
+    pub gate: Option<station::analysis::gate::GateLimits>,
 }
 
 #[derive(Args, Debug, Clone)]
@@ -351,6 +367,9 @@ pub struct TuneArgs {
     /// With --verify: the recording of the verification step.
     #[arg(long, value_name = "F.mcap", requires = "verify")]
     pub out: Option<std::path::PathBuf>,
+    /// With --verify: the gate the gains pass before they are sent.
+    #[command(flatten)]
+    pub gate: GateArgs,
     /// With --verify: put the previous gains back afterwards.
     #[arg(long, requires = "verify")]
     pub restore: bool,
@@ -476,6 +495,14 @@ pub struct ReportArgs {
     pub out: PathBuf,
     #[command(flatten)]
     pub mat: MatArgs,
+    /// The PI gains the closed-loop runs ran with where the file does not say (the lab's
+    /// MATLAB files and CSV do not), KP1,KI1,KP2,KI2: their steps are then measured against
+    /// the design of those gains, and the provenance says the gains were given.
+    #[arg(long, value_name = "KP1,KI1,KP2,KI2", value_parser = parse_four_gains)]
+    pub gains: Option<([f32; 2], [f32; 2])>,
+    /// The steady speeds the averaged model (Table 5) is taken over, rad/s, as the lab chose.
+    #[arg(long, value_name = "LO:HI", default_value = "9:12", value_parser = parse_range)]
+    pub range: [f64; 2],
     /// Also print the tables as JSON.
     #[arg(long)]
     pub json: bool,

@@ -9,6 +9,7 @@ use anyhow::bail;
 use clap::ArgMatches;
 use protocol::Params;
 use serde::Serialize;
+use station::analysis::gate::{GateCheck, GateDecision};
 use station::link::Command;
 use station::session::Session;
 use station::store::{CommandState, LinkState};
@@ -20,11 +21,40 @@ use super::num;
 #[derive(Debug, Serialize)]
 #[serde(tag = "event", rename_all = "snake_case")]
 enum Event<'a> {
-    Hello { firmware: &'a str, protocol: u16, period_us: u32 },
-    Ack { seq: Option<u16>, status: &'static str, attempts: u8, command: CommandJson },
-    Failed { seq: Option<u16>, reason: String, command: CommandJson },
-    Params { kp: [f64; 2], ki: [f64; 2], reference_rad_s: [f64; 2], anti_windup: bool, entry: i32 },
-    LineParams { following: bool, base_speed_rad_s: f64, k: f64 },
+    Hello {
+        firmware: &'a str,
+        protocol: u16,
+        period_us: u32,
+    },
+    Ack {
+        seq: Option<u16>,
+        status: &'static str,
+        attempts: u8,
+        command: CommandJson,
+    },
+    Failed {
+        seq: Option<u16>,
+        reason: String,
+        command: CommandJson,
+    },
+    Params {
+        kp: [f64; 2],
+        ki: [f64; 2],
+        reference_rad_s: [f64; 2],
+        anti_windup: bool,
+        entry: i32,
+    },
+    LineParams {
+        following: bool,
+        base_speed_rad_s: f64,
+        k: f64,
+    },
+    /// The gate's judgement of a gain write, before anything of the batch is sent.
+    Gate {
+        decision: GateDecision,
+        sentence: String,
+        check: &'a GateCheck,
+    },
 }
 
 /// A write, as `--json` names it.
@@ -159,6 +189,8 @@ pub fn send(args: &SendArgs, matches: &ArgMatches) -> anyhow::Result<i32> {
         out(args.json, &Event::Hello { firmware: &r.firmware, protocol: r.protocol, period_us: r.period_us }, text);
     }
 
+    gate(&mut session, args, &commands)?;
+
     // Each write is answered (or given up on by the link's resends) well within this.
     let timeout = Duration::from_secs(5) + Duration::from_secs(2) * commands.len() as u32;
     let first = session.store().commands.len();
@@ -184,6 +216,36 @@ pub fn send(args: &SendArgs, matches: &ArgMatches) -> anyhow::Result<i32> {
     failures += read_back(&mut session, &commands, args.json);
     session.close();
     Ok(if failures == 0 { 0 } else { 1 })
+}
+
+/// The gate over the batch's gain writes: each judgement said; refused gains stop the whole
+/// batch before anything is sent, unless `--force`.
+fn gate(session: &mut Session, args: &SendArgs, commands: &[Command]) -> anyhow::Result<()> {
+    if let Some(limits) = args.gate.gate {
+        session.set_gate_limits(limits);
+    }
+    let say = |check: &GateCheck, decision: GateDecision| {
+        let sentence = crate::words::gate(check, decision);
+        out(args.json, &Event::Gate { decision, sentence: sentence.clone(), check }, sentence);
+    };
+    match session.gate_batch(commands, args.gate.force, None) {
+        Ok(judged) => {
+            for (check, decision) in &judged {
+                say(check, *decision);
+            }
+            Ok(())
+        }
+        Err(refused) => {
+            if args.json {
+                for check in &refused {
+                    say(check, GateDecision::Refused);
+                }
+            }
+            session.close();
+            let why: Vec<String> = refused.iter().map(|c| crate::words::gate(c, GateDecision::Refused)).collect();
+            bail!("{}; nothing was sent (--force sends them anyway)", why.join("; "))
+        }
+    }
 }
 
 /// Says the robot's read-back after the batch (its `Params`, and its `LineParams` when the

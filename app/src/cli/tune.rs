@@ -7,6 +7,7 @@ use std::time::Duration;
 
 use anyhow::{Context, bail};
 use protocol::{Command, Motor};
+use station::analysis::gate::GateDecision;
 use station::analysis::steps::{self, StepInput, StepMetrics};
 use station::analysis::tune::{self, Gains, MotorTune, Spread, Target};
 use station::experiment::plan::Plan;
@@ -65,7 +66,12 @@ fn send_all(session: &mut Session, pace: Pace, cmds: &[Command]) -> bool {
 }
 
 /// --verify: the proposed gains on the robot, the target step run and measured.
-fn verify(args: &TuneArgs, target: &Target, tuned: &[MotorTune]) -> anyhow::Result<(Vec<Verified>, bool)> {
+fn verify(
+    args: &TuneArgs,
+    target: &Target,
+    tuned: &[MotorTune],
+    fitted: &[station::analysis::MotorAnalysis],
+) -> anyhow::Result<(Vec<Verified>, bool)> {
     let config = args.source.config(None)?;
     let mut session = Session::new(Arc::new(|| {}));
     let pace = session.connect_for_run(config, false).context("starting the simulated robot")?;
@@ -78,6 +84,25 @@ fn verify(args: &TuneArgs, target: &Target, tuned: &[MotorTune]) -> anyhow::Resu
             Command::SetGains { motor: t.motor.into(), kp: g.kp as f32, ki: g.ki as f32 }
         })
         .collect();
+    // The gate judges on the models just fitted, for the target step.
+    if let Some(limits) = args.gate.gate {
+        session.set_gate_limits(limits);
+    }
+    for a in fitted {
+        session.set_gate_model(tune::wheel_of(a.motor), a.extended.clone());
+    }
+    match session.gate_batch(&writes, args.gate.force, Some(target)) {
+        Ok(judged) => {
+            for (check, decision) in judged.iter().filter(|(_, d)| *d == GateDecision::Forced) {
+                eprintln!("{}", crate::words::gate(check, *decision));
+            }
+        }
+        Err(refused) => {
+            session.close();
+            let why: Vec<String> = refused.iter().map(|c| crate::words::gate(c, GateDecision::Refused)).collect();
+            bail!("{}; nothing was sent (--force sends them anyway)", why.join("; "));
+        }
+    }
     let acked = send_all(&mut session, pace, &writes);
     if !acked {
         session.close();
@@ -265,7 +290,7 @@ pub fn run(args: &TuneArgs) -> anyhow::Result<()> {
             .then(|| StepInput::of_run(&first, tune::wheel_of(m)));
         out.push(tune::tune_motor(a, (num(gains.0[m]), num(gains.1[m])), &target, recorded.as_ref()));
     }
-    let verified = if args.verify { Some(verify(args, &target, &out)?) } else { None };
+    let verified = if args.verify { Some(verify(args, &target, &out, &report.motors)?) } else { None };
     if args.json {
         let checks = verified.as_ref().map(|(v, _)| v.as_slice()).unwrap_or_default();
         let motors = out.iter().enumerate().map(|(i, tune)| Tuned { tune, verify: checks.get(i) }).collect();

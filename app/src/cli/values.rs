@@ -47,6 +47,23 @@ pub fn parse_on_off(s: &str) -> Result<bool, String> {
     }
 }
 
+/// `LO:HI`, two numbers with LO < HI: a range of speeds.
+pub fn parse_range(s: &str) -> Result<[f64; 2], String> {
+    let bad = || format!("“{s}”: expected LO:HI, e.g. 9:12");
+    let (a, b) = s.split_once(':').ok_or_else(bad)?;
+    let (lo, hi) = (a.trim().parse::<f64>().map_err(|_| bad())?, b.trim().parse::<f64>().map_err(|_| bad())?);
+    if !(lo.is_finite() && hi.is_finite() && lo < hi) {
+        return Err(bad());
+    }
+    Ok([lo, hi])
+}
+
+/// `phase_margin_deg=D,gain_margin_db=G,oscillation_rad_s=W,clamped_s=S`, as
+/// [`station::analysis::gate::parse_limits`].
+pub fn parse_gate(s: &str) -> Result<station::analysis::gate::GateLimits, String> {
+    station::analysis::gate::parse_limits(s).map_err(|e| e.to_string())
+}
+
 /// `settle_s=S,overshoot_pct=P,step=FROM:TO`, as [`station::analysis::tune::parse_target`].
 pub fn parse_target(s: &str) -> Result<Target, String> {
     station::analysis::tune::parse_target(s).map_err(|e| e.to_string())

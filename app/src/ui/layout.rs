@@ -70,6 +70,9 @@ impl StationApp {
         if let Some(path) = self.confirm_replay.clone() {
             intents.extend(self.confirm_replay_ui(ui.ctx(), &path));
         }
+        if let Some((check, tuned)) = &self.gate_refused {
+            intents.extend(super::gate::gate_ui(ui.ctx(), check, *tuned));
+        }
         intents
     }
 
@@ -170,6 +173,7 @@ impl StationApp {
                 };
                 egui::CollapsingHeader::new("Tune").default_open(false).show(ui, |ui| {
                     intents.extend(tune::tune_ui(ui, &mut self.tune, &tune_state));
+                    intents.extend(super::gate::limits_ui(ui, self.session.gate_limits()));
                 });
                 if let Some(v) = self.session.link().and_then(|l| l.robot_protocol()) {
                     self.experiment.robot_protocol = v;

@@ -11,6 +11,7 @@ pub mod experiment;
 pub mod export;
 pub mod foxglove;
 pub mod gains;
+pub mod gate;
 pub mod keypad;
 pub mod laps;
 mod layout;
@@ -82,12 +83,25 @@ pub enum Intent {
         motor: protocol::Wheel,
         target: station::analysis::tune::Target,
     },
-    /// Gains from the Tune panel for `motor`: sent, and the next step predicted.
+    /// Gains from the Tune panel for `motor`: sent through the gate (or past it, `force`),
+    /// and the next step predicted.
     SendTuned {
         motor: protocol::Wheel,
         kp: f64,
         ki: f64,
+        target: station::analysis::tune::Target,
+        force: bool,
     },
+    /// Gains from the gains form sent past the gate's refusal, the user having confirmed.
+    SendGainsForced {
+        motor: protocol::Wheel,
+        kp: f64,
+        ki: f64,
+    },
+    /// New limits for the gate.
+    SetGateLimits(station::analysis::gate::GateLimits),
+    /// Leave refused gains unsent.
+    DismissGate,
     /// Show this folder (where a recording was saved) in the file manager.
     OpenFolder(std::path::PathBuf),
     /// Serve the session over the Foxglove WebSocket protocol at this address, or stop.
@@ -117,6 +131,8 @@ pub struct Settings {
     /// the software pace saved their 30 Hz as `max_repaint_hz` whether chosen or not; that
     /// key is no longer read, so it cannot pin a software renderer at 30 Hz.
     pub redraw_hz: Option<f64>,
+    /// What gains must keep to be sent without asking.
+    pub gate: station::analysis::gate::GateLimits,
 }
 
 const SETTINGS_KEY: &str = "groundstation.settings";
@@ -151,6 +167,9 @@ pub struct StationApp {
     foxglove_error: Option<station::foxglove::FoxgloveError>,
     /// A recording the user asked to open while live, waiting for "end the live session?".
     pub confirm_replay: Option<std::path::PathBuf>,
+    /// Gains the gate refused, waiting for "send anyway?" (and the Tune panel's step, when
+    /// they came from it).
+    pub gate_refused: Option<(station::analysis::gate::GateCheck, Option<station::analysis::tune::Target>)>,
     /// The fewest milliseconds between repaints that new data asks for, read by the waker
     /// the link threads call: set every frame from the view (following, or paused).
     pub repaint_pace_ms: Arc<std::sync::atomic::AtomicU64>,
@@ -170,8 +189,10 @@ impl StationApp {
         if let Some(w) = settings.window_s {
             view.window_s = w;
         }
+        let mut session = Session::new(waker);
+        session.set_gate_limits(settings.gate);
         StationApp {
-            session: Session::new(waker),
+            session,
             view,
             gains: GainsForm::default(),
             line: line::LineForm::default(),
@@ -190,6 +211,7 @@ impl StationApp {
             folder_error: None,
             foxglove_error: None,
             confirm_replay: None,
+            gate_refused: None,
             repaint_pace_ms: Arc::new(std::sync::atomic::AtomicU64::new(33)),
             redraw: redraw::Redraw {
                 chosen_hz: settings.redraw_hz.filter(|h| h.is_finite() && *h >= 1.0),
@@ -232,7 +254,12 @@ impl StationApp {
     }
 
     pub fn settings(&self) -> Settings {
-        Settings { connect: self.connect.clone(), window_s: Some(self.view.window_s), redraw_hz: self.redraw.chosen_hz }
+        Settings {
+            connect: self.connect.clone(),
+            window_s: Some(self.view.window_s),
+            redraw_hz: self.redraw.chosen_hz,
+            gate: self.session.gate_limits(),
+        }
     }
 
     /// Moves waiting events into the store, for at most `DRAIN_BUDGET`, and the experiment on.
@@ -248,7 +275,26 @@ impl StationApp {
     pub fn apply(&mut self, intent: Intent) {
         match intent {
             Intent::Key(k) => self.session.send(Command::Key(k)),
+            // Outside the firmware's limits: refused as such on the way out, before any gate.
+            Intent::Send(c @ Command::SetGains { .. }) if c.check(&protocol::Limits::FIRMWARE).is_err() => {
+                self.session.send(c);
+            }
+            Intent::Send(Command::SetGains { motor, kp, ki }) => {
+                // Each wheel through the gate (a write to both is one per wheel).
+                for wheel in protocol::Wheel::ALL.into_iter().filter(|w| motor.includes(w.index())) {
+                    let gated = self.session.send_gains(wheel, f64::from(kp), f64::from(ki), false, None);
+                    if gated.sent.is_none() {
+                        self.gate_refused = Some((gated.check, None));
+                    }
+                }
+            }
             Intent::Send(c) => self.session.send(c),
+            Intent::SendGainsForced { motor, kp, ki } => {
+                self.gate_refused = None;
+                self.session.send_gains(motor, kp, ki, true, None);
+            }
+            Intent::SetGateLimits(limits) => self.session.set_gate_limits(limits),
+            Intent::DismissGate => self.gate_refused = None,
             Intent::MarkLap => self.session.mark_lap(),
             Intent::Connect(c) => {
                 self.session.connect(c);
@@ -321,7 +367,10 @@ impl StationApp {
             Intent::RestoreReferences => {
                 self.session.restore_references();
             }
-            Intent::SendTuned { motor, kp, ki } => self.session.send_tuned(motor, kp, ki),
+            Intent::SendTuned { motor, kp, ki, target, force } => {
+                let gated = self.session.send_tuned(motor, (kp, ki), &target, force);
+                self.gate_refused = gated.sent.is_none().then_some((gated.check, Some(target)));
+            }
             Intent::ProposeGains { motor, target } => {
                 self.session.propose_gains(motor, target);
             }

@@ -231,7 +231,7 @@ pub fn tune_ui(ui: &mut Ui, form: &mut TuneForm, state: &TuneState<'_>) -> Optio
         if ui.button("Send gains").on_hover_text("Acknowledged write, as the gains panel").clicked()
             && let Some((kp, ki)) = typed
         {
-            intent = Some(Intent::SendTuned { motor: wheel, kp, ki });
+            intent = Some(Intent::SendTuned { motor: wheel, kp, ki, target, force: false });
         }
     });
     if let Some(p) = state.store.predictions.iter().rev().find(|p| p.motor == wheel) {

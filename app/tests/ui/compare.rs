@@ -210,6 +210,15 @@ fn trigger_mode_lays_three_steps_with_three_gains_over_each_other_with_their_pre
         shown_kp = kp;
         h.get_by_role_and_label(Role::Button, "set gains 1").click();
         h.run_steps(1);
+        if kp == "6" {
+            // kp 6 rings on this robot: the gate, judging on the model Analysis fitted, asks.
+            let (check, _) = h.state().gate_refused.clone().expect("the gate asks");
+            assert_eq!(check.model, station::analysis::gate::GateModel::Fitted, "{check:?}");
+            h.run_steps(2);
+            h.get_by_label("Gains not sent");
+            h.get_by_role_and_label(Role::Button, "Send anyway").click();
+            h.run_steps(1);
+        }
         advance(&mut h, 20);
         for k in ["6", "B"] {
             press(&mut h, k);

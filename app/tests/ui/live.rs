@@ -102,6 +102,34 @@ fn out_of_range_gains_are_refused_before_sending_and_by_the_robot() {
     assert_eq!(h.state().session.store().params.unwrap().reference_rad_s, [0.0, 0.0]);
 }
 
+/// Gains with too little margin are held at the gate: the window asks, names the margin and
+/// the limit, and sends them only when told to (recorded as forced).
+#[test]
+fn gains_without_margin_wait_for_send_anyway() {
+    let mut h = harness(app(6));
+    advance(&mut h, 20);
+    h.get_all_by_value("3.98").next().unwrap().focus();
+    h.run_steps(1);
+    h.key_press_modifiers(egui::Modifiers::COMMAND, egui::Key::A);
+    h.get_all_by_value("3.98").next().unwrap().type_text("8");
+    h.run_steps(1);
+    h.get_by_role_and_label(Role::Button, "set gains 1").click();
+    h.run_steps(1);
+    advance(&mut h, 10);
+    h.get_by_label("Gains not sent");
+    h.get_by_label_contains("the phase margin would be");
+    h.get_by_label_contains("(the limit is 30°)");
+    assert_eq!(h.state().session.store().params.unwrap().kp, [3.98, 3.6], "nothing went to the robot");
+    h.get_by_role_and_label(Role::Button, "Send anyway").click();
+    h.run_steps(1);
+    advance(&mut h, 20);
+    assert!(h.query_by_label("Gains not sent").is_none(), "the question is gone");
+    assert_eq!(h.state().session.store().params.unwrap().kp, [8.0, 3.6], "sent when told to");
+    let decisions: Vec<_> = h.state().session.store().gate.iter().map(|(_, g)| g.decision).collect();
+    use station::analysis::gate::GateDecision;
+    assert_eq!(decisions, [GateDecision::Refused, GateDecision::Forced]);
+}
+
 /// The fields show the robot's read-back until the user types; a typed field keeps its text
 /// (marked) until the robot takes it; "abc" says why at once.
 #[test]

@@ -86,20 +86,7 @@ impl Loop {
     }
 }
 
-/// What the margins are.
-#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
-pub struct Margins {
-    /// Where the loop's gain crosses 1 (0 dB); `None` when it never does.
-    pub crossover_hz: Option<f64>,
-    /// 180° plus the phase there: negative means the closed loop is unstable.
-    pub phase_margin_deg: Option<f64>,
-    /// How much more delay the loop takes before it goes unstable, s (negative: unstable).
-    pub delay_margin_s: Option<f64>,
-    /// Where the phase crosses −180°.
-    pub phase_crossover_hz: Option<f64>,
-    /// How far the gain there is below 0 dB (negative: unstable).
-    pub gain_margin_db: Option<f64>,
-}
+pub use crate::recorded::Margins;
 
 /// Points per decade of the search before each crossing is refined.
 const PER_DECADE: usize = 400;
@@ -237,7 +224,27 @@ pub struct FittedMargins {
     pub unstable_fits: usize,
 }
 
+/// The least phase margin and gain margin gains may leave to go to the robot unasked: the
+/// gate's defaults, and what the station's own design keeps.
+pub const SAFE_PHASE_MARGIN_DEG: f64 = 30.0;
+pub const SAFE_GAIN_MARGIN_DB: f64 = 6.0;
+
+/// `model` linearised halfway up the step `from → to`, where the loop spends its transient:
+/// the slope of its steady speed against the voltage there (its own gain where it cannot
+/// reach that speed), its lags summed, its delay. What the gate's margins are of.
+pub fn linearised(model: &ident::MotorModel, from_rad_s: f64, to_rad_s: f64) -> (f64, f64, f64) {
+    let local = model.local_gain_at(0.5 * (from_rad_s + to_rad_s)).filter(|g| g.is_finite() && *g > 0.0);
+    (local.unwrap_or(model.gain_rad_s_per_v), model.time_constant_s + model.second_pole_s, model.delay_s)
+}
+
 impl Margins {
+    /// At least `phase_deg` of phase margin and `gain_db` of gain margin (a loop whose gain
+    /// never reaches 1, or whose phase never reaches −180°, has that margin without limit).
+    pub fn meets(&self, phase_deg: f64, gain_db: f64) -> bool {
+        self.phase_margin_deg.map_or(!self.unstable(), |p| p >= phase_deg)
+            && self.gain_margin_db.is_none_or(|g| g >= gain_db)
+    }
+
     /// The closed loop is unstable: negative phase margin, or gain above 0 dB where the phase
     /// crosses −180°.
     pub fn unstable(&self) -> bool {

@@ -5,6 +5,7 @@
 pub mod bode;
 mod figure;
 pub mod frf;
+pub mod gate;
 mod json;
 pub mod laps;
 pub mod load;

@@ -290,6 +290,26 @@ pub fn predict_step(model: &MotorModel, kp: f64, ki: f64, target: &Target) -> Pr
     summarise(predict_phases(model, kp, ki, target), preroll_samples(target))
 }
 
+/// The target step through `model` with `kp`, `ki`, from each place on the wheel: its
+/// metrics (`None` where the speed made no step to measure) and the standard deviation of the
+/// applied voltage over the step's last second, V (what a loop buzzing on the clamp shows
+/// where the speed, filtered by the motor, hardly does).
+pub(crate) fn phase_metrics(model: &MotorModel, kp: f64, ki: f64, target: &Target) -> Vec<(Option<StepMetrics>, f64)> {
+    let reference = target_reference(target);
+    let last = (1.0 / DT_S) as usize;
+    phases(model)
+        .map(|ph| {
+            let c = simulate(model, kp, ki, &reference, ph);
+            let metrics = metrics_of(&reference, &c).into_iter().find(|m| (m.to_rad_s - target.to_rad_s).abs() < 1e-9);
+            let tail = &c.voltage_v[c.voltage_v.len().saturating_sub(last)..];
+            let n = tail.len().max(1) as f64;
+            let mean = tail.iter().sum::<f64>() / n;
+            let sd = (tail.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / n).sqrt();
+            (metrics, sd)
+        })
+        .collect()
+}
+
 /// The target step through `model` with `kp`, `ki`: the metrics from the median phase.
 pub fn predict(model: &MotorModel, kp: f64, ki: f64, target: &Target) -> Option<StepMetrics> {
     predict_step(model, kp, ki, target).metrics
@@ -346,14 +366,25 @@ fn logspace(lo: f64, hi: f64, n: usize) -> impl Iterator<Item = f64> {
     (0..n).map(move |i| lo * (hi / lo).powf(i as f64 / (n - 1) as f64))
 }
 
-/// The best gains for `target` on `model`, within the firmware's limits: a coarse log grid,
-/// then a finer one around the best.
+/// The best gains for `target` on `model`, within the firmware's limits and the margins the
+/// gate asks for (with a little to spare, so the rounded winner passes too): a coarse log
+/// grid, then a finer one around the best.
 pub fn design(model: &MotorModel, target: &Target) -> Gains {
     let limits = Limits::FIRMWARE;
     let (kp_max, ki_max) = (f64::from(limits.kp.1).min(30.0), f64::from(limits.ki.1).min(120.0));
     // (kp, ki, score): the prediction is made once more for the rounded winner, below.
     let mut best = (0.5, 1.0, (u8::MAX, f64::INFINITY));
+    // Only gains the gate lets through unasked: the margins on the model linearised as the
+    // gate linearises it.
+    use super::margins::{Loop, SAFE_GAIN_MARGIN_DB, SAFE_PHASE_MARGIN_DEG, linearised, margins};
+    let plant = linearised(model, target.from_rad_s, target.to_rad_s);
+    let safe = |kp: f64, ki: f64| {
+        margins(&Loop::sampled(plant, kp, ki)).meets(SAFE_PHASE_MARGIN_DEG + 1.0, SAFE_GAIN_MARGIN_DB + 0.2)
+    };
     let consider = |kp: f64, ki: f64, best: &mut (f64, f64, (u8, f64))| {
+        if !safe(kp, ki) {
+            return;
+        }
         let s = score(&worst(&predict_phases(model, kp, ki, target)), target);
         if s.0 < best.2.0 || (s.0 == best.2.0 && s.1 < best.2.1) {
             *best = (kp, ki, s);
@@ -561,9 +592,18 @@ mod tests {
         let one = StepMetrics { overshoot_percent: Some(top + count_pct), ..median.clone() };
         let two = StepMetrics { overshoot_percent: Some(top + 2.0 * count_pct), ..median };
         assert!(spread.holds(&one, 2.0, 0.2) && !spread.holds(&two, 2.0, 0.2));
+        // With Table 5's 64 ms of delay the gate's margins bind: the design keeps them rather
+        // than the target (no gains with 31° and 6.2 dB hold 5 % over the ripple here).
+        use crate::analysis::margins::{Loop, linearised, margins};
+        let g = design(&m, &target);
+        let kept = margins(&Loop::sampled(linearised(&m, 0.0, 8.0), g.kp, g.ki));
+        assert!(kept.meets(30.0, 6.0), "{g:?} {kept:?}");
+        // With the 5 ms the recordings show, it holds the target from every place on the wheel.
+        m.delay_s = 0.005;
         let g = design(&m, &target);
         let worst_overshoot = g.spread.unwrap().overshoot_percent.unwrap()[1];
         assert!(worst_overshoot <= target.overshoot_pct, "{worst_overshoot}");
+        assert!(margins(&Loop::sampled(linearised(&m, 0.0, 8.0), g.kp, g.ki)).meets(30.0, 6.0));
     }
 
     /// Where the step settles from some places on the wheel and not from others, a measured

@@ -319,15 +319,7 @@ fn a_recordings_gain_changes_are_read_back_per_motor() {
 
 /// The generator's own motor as the identification names it.
 fn generator_model(p: &model::MotorParams) -> ident::MotorModel {
-    let mut m = ident::MotorModel::foptd(p.gain_rad_s_per_v, p.time_constant_s, p.delay_s);
-    m.breakaway_v = p.breakaway_v;
-    m.max_speed_rad_s = p.max_speed_rad_s;
-    m.ceiling_sharpness = p.ceiling_sharpness;
-    m.second_pole_s = p.second_pole_s;
-    m.reverse_gain_ratio = p.reverse_gain_ratio;
-    m.ripple = (p.ripple_amplitude_rad_s > 0.0)
-        .then(|| ident::Ripple { order: f64::from(p.ripple_order), amplitude_rad_s: p.ripple_amplitude_rad_s });
-    m
+    ident::MotorModel::of_params(p)
 }
 
 /// With the model that made the runs, each run's prediction (its own gains and anti-windup,

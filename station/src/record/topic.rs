@@ -36,11 +36,13 @@ pub enum Topic {
     Frf,
     /// Protocol v4: the robot's excitation generator, each tick it runs.
     Excite,
+    /// The station's own: gains judged by the gate before they went to the robot.
+    Gate,
 }
 
 impl Topic {
     /// Every JSON topic, in the order of their Foxglove channel ids (1, 2, …): append only.
-    pub const ALL: [Topic; 13] = [
+    pub const ALL: [Topic; 14] = [
         Topic::Hello,
         Topic::Sample,
         Topic::Ack,
@@ -54,6 +56,7 @@ impl Topic {
         Topic::Mark,
         Topic::Frf,
         Topic::Excite,
+        Topic::Gate,
     ];
 
     /// The topic's path in a recording, e.g. `/uplink/sample`.
@@ -72,6 +75,7 @@ impl Topic {
             Topic::Mark => names::MARK,
             Topic::Frf => names::FRF,
             Topic::Excite => names::EXCITE,
+            Topic::Gate => names::GATE,
         }
     }
 
@@ -91,6 +95,7 @@ impl Topic {
             Topic::Mark => "Mark",
             Topic::Frf => "FrequencyResponse",
             Topic::Excite => "Excite",
+            Topic::Gate => "Gate",
         }
     }
 
@@ -116,6 +121,7 @@ impl Topic {
             Topic::Mark => schemars::schema_for!(crate::recorded::Mark),
             Topic::Frf => schemars::schema_for!(crate::recorded::MotorFrf),
             Topic::Excite => schemars::schema_for!(ExciteSample),
+            Topic::Gate => schemars::schema_for!(crate::recorded::GateRecord),
         };
         schema.insert("title".into(), self.schema_name().into());
         schema.to_value().to_string()
@@ -190,6 +196,7 @@ impl Topic {
             Topic::Mark => at(Event::Recorded(StationRecord::Mark(serde_json::from_slice(data).ok()?))),
             Topic::Frf => at(Event::Recorded(StationRecord::Frf(Box::new(serde_json::from_slice(data).ok()?)))),
             Topic::Excite => up(Uplink::Excite(serde_json::from_slice(data).ok()?)),
+            Topic::Gate => at(Event::Recorded(StationRecord::Gate(Box::new(serde_json::from_slice(data).ok()?)))),
         }
     }
 }
@@ -212,6 +219,7 @@ enum Message<'a> {
     Mark(&'a crate::recorded::Mark),
     Frf(&'a crate::recorded::MotorFrf),
     Excite(&'a ExciteSample),
+    Gate(&'a crate::recorded::GateRecord),
 }
 
 impl<'a> Message<'a> {
@@ -257,6 +265,7 @@ impl<'a> Message<'a> {
             }
             StationRecord::Mark(m) => Some((Topic::Mark, crate::link::host_time_ns(), Message::Mark(m))),
             StationRecord::Frf(f) => Some((Topic::Frf, crate::link::host_time_ns(), Message::Frf(f))),
+            StationRecord::Gate(g) => Some((Topic::Gate, crate::link::host_time_ns(), Message::Gate(g))),
             StationRecord::Metadata { .. } => None,
         }
     }

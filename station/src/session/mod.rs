@@ -15,6 +15,7 @@ mod analysis;
 mod commands;
 mod compare;
 mod experiment;
+mod gate;
 mod pending;
 mod pump;
 mod recording;
@@ -23,6 +24,7 @@ mod tune;
 pub use crate::store::{Answers, Awaited};
 pub use analysis::{ANALYSIS_METADATA, AnalysisRun, findings_metadata};
 pub use compare::{CompareRun, Predicted, Triggered};
+pub use gate::Gated;
 pub use pending::{Pending, Work};
 pub use pump::Pace;
 pub use recording::{NotStarted, RecordEnd};
@@ -73,6 +75,10 @@ pub struct Session {
     compare: CompareRun,
     /// Trigger mode's predictions, each simulated once.
     kept_predictions: Vec<compare::KeptPrediction>,
+    /// What gains must keep to be sent unasked.
+    gate_limits: crate::analysis::gate::GateLimits,
+    /// Per motor: a model given for the gate to judge by, before the session's analysis.
+    gate_models: [Option<ident::MotorModel>; 2],
 }
 
 impl std::fmt::Debug for Session {
@@ -118,6 +124,8 @@ impl Session {
             saved: Vec::new(),
             compare: CompareRun::default(),
             kept_predictions: Vec::new(),
+            gate_limits: Default::default(),
+            gate_models: [None, None],
         }
     }
 

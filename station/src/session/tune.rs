@@ -3,7 +3,6 @@
 
 use super::{Awaited, Session};
 use crate::analysis::session::{DesignJob, JobError};
-use crate::link::Command;
 
 /// Gains sent with a model, waiting for the next reference step of that motor.
 #[derive(Debug, Clone)]
@@ -76,16 +75,24 @@ impl Session {
         }
     }
 
-    /// Sends gains from the Tune panel to `motor` and, when the session has a model of it,
-    /// awaits its next reference step to predict it.
-    pub fn send_tuned(&mut self, motor: protocol::Wheel, kp: f64, ki: f64) {
-        let sent = self.send_all(&[Command::SetGains { motor: motor.into(), kp: kp as f32, ki: ki as f32 }]);
+    /// Sends gains from the Tune panel to `motor` through the gate, judged for the panel's
+    /// step `target` (see [`send_gains`](Self::send_gains)), and, when they went and the session has a model of
+    /// it, awaits its next reference step to predict it.
+    pub fn send_tuned(
+        &mut self,
+        motor: protocol::Wheel,
+        (kp, ki): (f64, f64),
+        target: &crate::analysis::tune::Target,
+        force: bool,
+    ) -> super::Gated {
+        let gated = self.send_gains(motor, kp, ki, force, Some(target));
         let model = self.analysis.outcome().and_then(|o| {
             o.report.motors.iter().find(|a| a.motor == motor.index()).map(|a| (a.extended.clone(), a.term_labels()))
         });
-        if let Some((model, terms)) = model {
+        if let (Some(sent), Some((model, terms))) = (gated.sent, model) {
             self.expect_step(motor, sent, model, terms, (kp, ki));
         }
+        gated
     }
 
     /// Predicts each awaited step once it has begun (call after each drain).

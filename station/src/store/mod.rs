@@ -44,6 +44,8 @@ pub struct Store {
     pub predictions: Vec<crate::recorded::Prediction>,
     /// The frequency responses measured as excitation experiments ended (live or replayed).
     pub frequency_responses: Vec<crate::recorded::MotorFrf>,
+    /// Gains the gate judged (session time, the judgement and what was done with it).
+    pub gate: Vec<(f64, crate::recorded::GateRecord)>,
     /// Protocol v3: the line follower's ticks and read-back.
     pub line: LineState,
     /// Protocol v4: the robot's excitation generator, as its ticks report it.
@@ -385,6 +387,10 @@ impl Store {
                 }
             },
             crate::recorded::StationRecord::Frf(f) => self.frequency_responses.push(*f),
+            crate::recorded::StationRecord::Gate(g) => {
+                let t = self.last_t_s();
+                self.gate.push((t, *g));
+            }
             crate::recorded::StationRecord::Metadata { .. } => {}
         }
     }

@@ -1,7 +1,6 @@
 //! The link's and the robot's state as the status bar reports it: who the robot is, the
 //! link, breaks in the traces, loop timing and the robot's own excitation.
 
-
 /// What the robot said about itself.
 #[derive(Debug, Clone, PartialEq)]
 pub struct RobotInfo {
