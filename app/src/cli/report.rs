@@ -12,8 +12,12 @@ pub fn run(args: &ReportArgs) -> anyhow::Result<()> {
     // The command as given, without the program's own path: the same on every machine.
     let command =
         std::iter::once("groundstation".to_owned()).chain(std::env::args().skip(1)).collect::<Vec<_>>().join(" ");
-    let options = LoadOptions { mat_layout: args.mat.layout.clone(), ..LoadOptions::default() };
-    let report = labreport::build(&files, command, &options)?;
+    let options = LoadOptions {
+        mat_layout: args.mat.layout.clone(),
+        gains: args.gains.map(|(kp, ki)| (kp, ki, true)),
+        ..LoadOptions::default()
+    };
+    let report = labreport::build(&files, command, &options, args.range)?;
     let md = labreport::write::write(&report, &args.out)
         .with_context(|| format!("writing the report into {}", args.out.display()))?;
     if args.json {

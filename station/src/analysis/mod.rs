@@ -17,6 +17,7 @@ pub mod sessions;
 pub mod simulate;
 pub mod spectrum;
 pub mod steps;
+pub mod target;
 pub mod tune;
 pub mod xy;
 

@@ -5,7 +5,12 @@
 //! `laps` compute; the only numbers of its own are the steps' steady speeds and the lab's
 //! tangent method per run. [`write`] lays it out as Markdown, HTML, CSV and JSON.
 
+pub mod designs;
+mod twin;
 pub mod write;
+
+pub use twin::BuiltIn;
+use twin::built_in_twin;
 
 use std::path::{Path, PathBuf};
 
@@ -20,8 +25,12 @@ use crate::compare::{self, Align, Difference};
 pub struct LabReport {
     /// One row per run and motor driven by a held voltage step from rest (Tables 2–4).
     pub per_run: Vec<StepRow>,
+    /// Table 5: each motor's first-order model averaged over the operating range.
+    pub averaged: Vec<designs::Averaged>,
     /// What the first-order simulation gets wrong: each named effect per motor and session.
     pub gap: Vec<GapRow>,
+    /// Table 6: the PI designs, each with its predicted and measured step.
+    pub designs: Vec<designs::DesignRow>,
     /// Closed-loop pairs (windup against anti-windup, coast against brake), compared.
     pub pairs: Vec<Pair>,
     /// Table 7: each lap file as a whole, and its laps.
@@ -49,6 +58,9 @@ pub struct StepRow {
     pub span_s: [f64; 2],
     /// What the tangent method misreads here.
     pub note: Option<String>,
+    /// The built-in robot (the lab's, as the station simulates it) driven by the same voltages:
+    /// its steady speed and tangent T over the same hold, for the gap.
+    pub built_in: Option<BuiltIn>,
 }
 
 /// One named effect of the gap.
@@ -217,27 +229,15 @@ fn kind(run: &RunData, name: &str) -> Kind {
     }
 }
 
-/// Makes the report of `files`; `command` is the command line, for the provenance.
-pub fn build(files: &[PathBuf], command: String, options: &LoadOptions) -> Result<LabReport, ReportError> {
-    let mut read = Vec::new();
-    let mut provenance = Vec::new();
-    for f in files {
-        match analysis::load_with(f, options) {
-            Ok(run) => {
-                let k = kind(&run, &file_name(f));
-                let what = match k {
-                    Kind::OpenLoop => "open-loop voltage steps (Lab 2)",
-                    Kind::ClosedLoop => "a closed-loop run (Lab 3)",
-                    Kind::Laps => "laps (Lab 4)",
-                    Kind::Other => "no section: neither held voltage steps, a controller's run nor laps",
-                };
-                let gains = run.gains.map(|(kp, ki, anti_windup)| crate::runs::Gains { kp, ki, anti_windup });
-                provenance.push(FileRead { file: file_name(f), read: true, reason: what.into(), gains });
-                read.push((f.clone(), run, k));
-            }
-            Err(e) => provenance.push(FileRead { file: file_name(f), read: false, reason: e.to_string(), gains: None }),
-        }
-    }
+/// Makes the report of `files`; `command` is the command line, for the provenance; `range`
+/// the steady speeds the averaged model (Table 5) is taken over, rad/s.
+pub fn build(
+    files: &[PathBuf],
+    command: String,
+    options: &LoadOptions,
+    range: [f64; 2],
+) -> Result<LabReport, ReportError> {
+    let (read, provenance) = read_all(files, options);
     if read.is_empty() {
         let first = provenance.first().map(|p| format!("{}: {}", p.file, p.reason)).unwrap_or_default();
         return Err(ReportError::NoneReadable { given: files.len(), first });
@@ -245,17 +245,37 @@ pub fn build(files: &[PathBuf], command: String, options: &LoadOptions) -> Resul
     let of = |k: Kind| read.iter().filter(move |r| r.2 == k);
     let open: Vec<&(PathBuf, RunData, Kind)> = of(Kind::OpenLoop).collect();
     let mut omitted = Vec::new();
-    let per_run: Vec<StepRow> = open.iter().flat_map(|(f, run, _)| step_rows(f, run)).collect();
-    let gap = if open.is_empty() {
-        omitted.push(Omitted {
-            section: "open-loop identification (Lab 2) and the gap",
-            reason: "no open-loop run: no Lab 2 section".into(),
-        });
-        Vec::new()
-    } else {
-        gap_rows(&analysis::analyse(open.iter().map(|r| r.1.clone()).collect()))
+    let per_run: Vec<StepRow> = open.iter().flat_map(|(f, run, _)| step_rows_beside_built_in(f, run)).collect();
+    let fitted = (!open.is_empty()).then(|| analysis::analyse(open.iter().map(|r| r.1.clone()).collect()));
+    let gap = match &fitted {
+        Some(report) => gap_rows(report),
+        None => {
+            omitted.push(Omitted {
+                section: "open-loop identification (Lab 2) and the gap",
+                reason: "no open-loop run: no Lab 2 section".into(),
+            });
+            Vec::new()
+        }
     };
+    let averaged = designs::averaged(&per_run, range);
+    if !open.is_empty() && averaged.is_empty() {
+        omitted.push(Omitted {
+            section: "the averaged model (Table 5)",
+            reason: format!("no single-motor step settles between {} and {} rad/s (--range)", range[0], range[1]),
+        });
+    }
     let closed: Vec<(PathBuf, RunData)> = of(Kind::ClosedLoop).map(|r| (r.0.clone(), r.1.clone())).collect();
+    let named: Vec<(String, RunData)> = closed.iter().map(|(f, r)| (file_name(f), r.clone())).collect();
+    let designs = match &fitted {
+        Some(report) => design_rows(report, &averaged, &named),
+        None => {
+            omitted.push(Omitted {
+                section: "PI design (Table 6)",
+                reason: "no open-loop run: no model to design the gains on".into(),
+            });
+            Vec::new()
+        }
+    };
     let pairs = if closed.is_empty() {
         omitted.push(Omitted { section: "closed loop (Lab 3)", reason: "no closed-loop run: no Lab 3 section".into() });
         Vec::new()
@@ -277,20 +297,78 @@ pub fn build(files: &[PathBuf], command: String, options: &LoadOptions) -> Resul
         });
     }
     let laps = lap_files.iter().flat_map(|(f, run, _)| lap_rows(f, run)).collect();
-    omitted.push(Omitted {
-        section: "PI design (Table 6)",
-        reason: "the designs (Ziegler–Nichols, phase margin, SIMC) are not made by this version; `groundstation tune` \
-                 proposes gains on the extended model"
-            .into(),
-    });
     Ok(LabReport {
         per_run,
+        averaged,
         gap,
+        designs,
         pairs,
         laps,
         omitted,
         provenance: Provenance { version: env!("CARGO_PKG_VERSION"), command, files: provenance },
     })
+}
+
+/// Each file read and taken as a lab part, and every file's provenance (a file that cannot be
+/// read is listed with why, never stops the report).
+fn read_all(files: &[PathBuf], options: &LoadOptions) -> (Vec<(PathBuf, RunData, Kind)>, Vec<FileRead>) {
+    let mut read = Vec::new();
+    let mut provenance = Vec::new();
+    for f in files {
+        match analysis::load_with(f, options) {
+            Ok(mut run) => {
+                let k = kind(&run, &file_name(f));
+                let mut what = match k {
+                    Kind::OpenLoop => "open-loop voltage steps (Lab 2)",
+                    Kind::ClosedLoop => "a closed-loop run (Lab 3)",
+                    Kind::Laps => "laps (Lab 4)",
+                    Kind::Other => "no section: neither held voltage steps, a controller's run nor laps",
+                }
+                .to_owned();
+                // A closed-loop file that does not say its gains runs with those given, said so.
+                // A `…_WINDUP` file is the lab's run without anti-windup.
+                if let (Kind::ClosedLoop, None, Some((kp, ki, _))) = (k, run.gains, options.gains) {
+                    let windup = file_name(f).to_ascii_uppercase().contains("_WINDUP");
+                    run.gains = Some((kp, ki, !windup));
+                    what.push_str(", its gains as given by --gains");
+                }
+                let gains = run.gains.map(|(kp, ki, anti_windup)| crate::runs::Gains { kp, ki, anti_windup });
+                provenance.push(FileRead { file: file_name(f), read: true, reason: what, gains });
+                read.push((f.clone(), run, k));
+            }
+            Err(e) => provenance.push(FileRead { file: file_name(f), read: false, reason: e.to_string(), gains: None }),
+        }
+    }
+    (read, provenance)
+}
+
+/// A run's step rows, each with the built-in robot's answer to the same voltages.
+fn step_rows_beside_built_in(file: &Path, run: &RunData) -> Vec<StepRow> {
+    let twin = built_in_twin(run).map(|t| step_rows(file, &t)).unwrap_or_default();
+    step_rows(file, run)
+        .into_iter()
+        .map(|mut row| {
+            row.built_in =
+                twin.iter().find(|t| t.motor == row.motor).map(|t| BuiltIn { omega_rad_s: t.omega_rad_s, t_s: t.t_s });
+            row
+        })
+        .collect()
+}
+
+/// Table 6 for each analysed motor, on its averaged model where there is one.
+fn design_rows(
+    report: &analysis::Report,
+    averaged: &[designs::Averaged],
+    closed: &[(String, RunData)],
+) -> Vec<designs::DesignRow> {
+    report
+        .motors
+        .iter()
+        .flat_map(|a| {
+            let t5 = averaged.iter().find(|t| usize::from(t.motor) == a.motor + 1);
+            designs::designs(a, t5, closed)
+        })
+        .collect()
 }
 
 /// A tangent delay under this many ticks is the speed moving at once (the lab's recordings
@@ -342,6 +420,7 @@ fn step_rows(file: &Path, run: &RunData) -> Vec<StepRow> {
             tau_s,
             span_s: [run.t_s[k0] - t0, run.t_s[k1 - 1] - t0],
             note,
+            built_in: None,
         });
     }
     out

@@ -39,6 +39,20 @@ pub fn blocks(r: &LabReport) -> Vec<Block> {
             r.provenance.version, r.provenance.command
         )),
     ];
+    b.extend(open_loop_blocks(r));
+    b.extend(averaged_blocks(r));
+    b.extend(gap_blocks(r));
+    b.extend(built_in_blocks(r));
+    b.extend(design_blocks(r));
+    b.extend(pairs_blocks(r));
+    b.extend(laps_blocks(r));
+    b.extend(omitted_and_provenance_blocks(r));
+    b
+}
+
+/// Lab 2: one row per held step (Tables 2–4), and what the tangent method misreads.
+fn open_loop_blocks(r: &LabReport) -> Vec<Block> {
+    let mut b = Vec::new();
     if !r.per_run.is_empty() {
         b.push(Block::Heading(2, "Open-loop identification (Lab 2)".into()));
         b.push(Block::Para(
@@ -87,6 +101,12 @@ pub fn blocks(r: &LabReport) -> Vec<Block> {
             b.push(Block::Para(format!("What the tangent method misreads here: {}", notes.join(" "))));
         }
     }
+    b
+}
+
+/// The gap: each effect named, its parameters and fit.
+fn gap_blocks(r: &LabReport) -> Vec<Block> {
+    let mut b = Vec::new();
     if !r.gap.is_empty() {
         b.push(Block::Heading(2, "The gap: what the first-order simulation gets wrong".into()));
         b.push(Block::Para(
@@ -112,6 +132,12 @@ pub fn blocks(r: &LabReport) -> Vec<Block> {
             b.push(Block::Para(format!("Session {}, {}: {}", g.session, g.effect, g.sentence)));
         }
     }
+    b
+}
+
+/// Lab 3: the closed-loop pairs, compared at each step.
+fn pairs_blocks(r: &LabReport) -> Vec<Block> {
+    let mut b = Vec::new();
     if !r.pairs.is_empty() {
         b.push(Block::Heading(2, "Closed loop (Lab 3)".into()));
         b.push(Block::Para(
@@ -149,6 +175,12 @@ pub fn blocks(r: &LabReport) -> Vec<Block> {
             rows,
         });
     }
+    b
+}
+
+/// Lab 4: Table 7, each lap file and its laps.
+fn laps_blocks(r: &LabReport) -> Vec<Block> {
+    let mut b = Vec::new();
     if !r.laps.is_empty() {
         b.push(Block::Heading(2, "Line following (Lab 4)".into()));
         b.push(Block::Para(
@@ -176,6 +208,12 @@ pub fn blocks(r: &LabReport) -> Vec<Block> {
             rows,
         });
     }
+    b
+}
+
+/// What was left out and why, then where every number came from.
+fn omitted_and_provenance_blocks(r: &LabReport) -> Vec<Block> {
+    let mut b = Vec::new();
     if !r.omitted.is_empty() {
         b.push(Block::Heading(2, "Left out".into()));
         for o in &r.omitted {
@@ -194,6 +232,157 @@ pub fn blocks(r: &LabReport) -> Vec<Block> {
         .collect();
     let header = vec!["file", "read", "as, or why not", "gains (the robot's last read-back)"];
     b.push(Block::Table { csv: "provenance.csv", header, rows });
+    b
+}
+
+fn span(i: Option<[f64; 2]>, digits: usize) -> String {
+    i.map_or_else(|| "—".to_owned(), |[lo, hi]| format!("{lo:.digits$}–{hi:.digits$}"))
+}
+
+/// Table 5: the averaged model per motor, with its intervals and the runs it came from.
+fn averaged_blocks(r: &LabReport) -> Vec<Block> {
+    let Some(first) = r.averaged.first() else { return Vec::new() };
+    let mut b = vec![
+        Block::Heading(2, "The averaged model (Table 5)".into()),
+        Block::Para(format!(
+            "The single-motor rows above whose steady speed lies in {}–{} rad/s, averaged as the lab did; each \
+             interval is the mean's 95 % (Student's t over the runs).",
+            first.range_rad_s[0], first.range_rad_s[1]
+        )),
+    ];
+    let rows = r
+        .averaged
+        .iter()
+        .map(|a| {
+            let i = a.intervals.as_ref();
+            vec![
+                a.motor.to_string(),
+                format!("{:.3}", a.mu),
+                span(i.map(|i| i.mu), 3),
+                format!("{:.3}", a.t_s),
+                span(i.map(|i| i.t_s), 3),
+                format!("{:.3}", a.tau_s),
+                span(i.map(|i| i.tau_s), 3),
+                a.runs.join(" "),
+            ]
+        })
+        .collect();
+    b.push(Block::Table {
+        csv: "averaged.csv",
+        header: vec!["motor", "μ [rad/s/V]", "μ 95 %", "T [s]", "T 95 %", "τ [s]", "τ 95 %", "runs"],
+        rows,
+    });
+    b
+}
+
+/// The built-in robot beside each open-loop step: the simulation the station offers, driven by
+/// the run's own voltages.
+fn built_in_blocks(r: &LabReport) -> Vec<Block> {
+    let rows: Vec<Vec<String>> = r
+        .per_run
+        .iter()
+        .filter_map(|s| {
+            let t = s.built_in.as_ref()?;
+            let off = 100.0 * (t.omega_rad_s - s.omega_rad_s) / s.omega_rad_s.abs().max(1e-9);
+            Some(vec![
+                s.file.clone(),
+                s.motor.to_string(),
+                format!("{:.2}", s.input_v),
+                format!("{:.2}", s.omega_rad_s),
+                format!("{:.2}", t.omega_rad_s),
+                format!("{off:+.1} %"),
+                opt(s.t_s, 3),
+                opt(t.t_s, 3),
+            ])
+        })
+        .collect();
+    if rows.is_empty() {
+        return Vec::new();
+    }
+    vec![
+        Block::Heading(3, "The built-in robot beside each run".into()),
+        Block::Para(
+            "The station's simulated lab robot (dead zone, ceiling, ripple, encoder counts), driven by each run's own \
+             voltages: its steady speed and tangent T over the same hold, beside the run's."
+                .into(),
+        ),
+        Block::Table {
+            csv: "built_in.csv",
+            header: vec!["file", "motor", "u [V]", "ω [rad/s]", "built-in ω [rad/s]", "off", "T [s]", "built-in T [s]"],
+            rows,
+        },
+    ]
+}
+
+/// Overshoot, settling and IAE of a step, or "—".
+fn step_text(m: Option<&crate::analysis::steps::StepMetrics>) -> String {
+    let Some(m) = m else { return "—".to_owned() };
+    let settled = if m.settled { format!("{} s", opt(m.settling_s, 2)) } else { "never".to_owned() };
+    format!("{} % / {settled} / {:.2}", opt(m.overshoot_percent, 1), m.iae)
+}
+
+/// Table 6: each design's gains, what it was designed on, its predicted steps and margins,
+/// and the measured step where a run used it.
+fn design_blocks(r: &LabReport) -> Vec<Block> {
+    if r.designs.is_empty() {
+        return Vec::new();
+    }
+    let mut b = vec![
+        Block::Heading(2, "PI design (Table 6)".into()),
+        Block::Para(format!(
+            "Each design's step {} → {} rad/s as predicted on the linear model it came from and on the extended \
+             model the analysis fitted (dead zone, ceiling, ripple behind the firmware's PI, ±6 V clamp and \
+             anti-windup), as overshoot / settling / IAE; the phase margin is of the linear model sampled as the \
+             robot runs the loop. Ziegler–Nichols is the lab's Eqs 2–3; the margin design is pidtune's rule (the \
+             PI's zero at a crossover with 60°), which gives the lab's 0.54/2.07 on its Table 5 model.",
+            super::designs::DESIGN_STEP.from_rad_s,
+            super::designs::DESIGN_STEP.to_rad_s
+        )),
+    ];
+    let rows = r
+        .designs
+        .iter()
+        .map(|d| {
+            vec![
+                d.motor.to_string(),
+                d.design.to_owned(),
+                opt(d.kp, 3),
+                opt(d.ki, 3),
+                d.designed_on.clone(),
+                step_text(d.predicted_linear.as_ref()),
+                step_text(d.predicted_extended.as_ref()),
+                opt(d.margins.as_ref().and_then(|m| m.phase_margin_deg), 0),
+                match (&d.measured, &d.measured_in) {
+                    (Some(m), Some(f)) => format!("{} ({f})", step_text(Some(m))),
+                    // Why not is in the notes below: no run used the gains, or none records a step.
+                    _ => "—".to_owned(),
+                },
+            ]
+        })
+        .collect();
+    b.push(Block::Table {
+        csv: "designs.csv",
+        header: vec![
+            "motor",
+            "design",
+            "kp",
+            "ki",
+            "designed on",
+            "linear model",
+            "extended model",
+            "phase margin [°]",
+            "measured",
+        ],
+        rows,
+    });
+    let notes: Vec<String> = r
+        .designs
+        .iter()
+        .filter_map(|d| d.note.as_ref().map(|n| format!("motor {} {}: {n}.", d.motor, d.design)))
+        .collect();
+    if !notes.is_empty() {
+        b.push(Block::Para(notes.join(" ")));
+    }
     b
 }
 

@@ -109,6 +109,32 @@ fn a_folder_of_lab_runs_gives_each_part_it_supports_and_the_same_bytes_twice() {
     }
     assert!(v["gap"].as_array().unwrap().iter().any(|g| g["effect"] == "quantization"), "{}", v["gap"]);
 
+    // Table 5 over the lab's 9–12 rad/s: only the 4.5 V step settles there; one run, no interval.
+    let avg = v["averaged"].as_array().unwrap();
+    assert_eq!(avg.len(), 1, "{avg:?}");
+    assert_eq!(avg[0]["runs"], serde_json::json!(["dataM1_45M2_0.csv"]));
+    assert_eq!(avg[0]["range_rad_s"], serde_json::json!([9.0, 12.0]));
+    assert!(avg[0]["intervals"].is_null());
+    assert!((avg[0]["mu"].as_f64().unwrap() - rows[2]["mu"].as_f64().unwrap()).abs() < 1e-9);
+
+    // Table 6: each design for motor 1, in the lab's order, each with its predicted steps.
+    let designs = v["designs"].as_array().unwrap();
+    let names: Vec<&str> = designs.iter().map(|d| d["design"].as_str().unwrap()).collect();
+    assert_eq!(names, ["zn", "margin", "simc", "nonlinear", "in_use"], "{designs:?}");
+    let design = |name: &str| designs.iter().find(|d| d["design"] == name).unwrap();
+    let margin = design("margin");
+    assert!(margin["kp"].as_f64().unwrap() > 0.0 && margin["ki"].as_f64().unwrap() > 0.0, "{margin}");
+    assert!(margin["predicted_linear"]["settled"].as_bool().unwrap(), "{margin}");
+    // The station's design meets its target on the extended model; the gains in use are the
+    // course firmware's, said so, as CSV files hold no gains; no run recorded gains to measure.
+    let nonlinear = design("nonlinear");
+    assert!(nonlinear["predicted_extended"]["settled"].as_bool().unwrap(), "{nonlinear}");
+    assert!(nonlinear["predicted_extended"]["overshoot_percent"].as_f64().unwrap() <= 5.0 + 1e-9, "{nonlinear}");
+    let in_use = design("in_use");
+    assert_eq!(in_use["kp"].as_f64().unwrap() as f32, 3.98);
+    assert!(in_use["note"].as_str().unwrap().contains("not in the files"), "{in_use}");
+    assert!(designs.iter().all(|d| d["measured"].is_null()));
+
     // Lab 3: the windup pair, found by name, compared on both motors at both steps: the same
     // up to the clamp, and windup errs far longer on the step down after it.
     let pairs = v["pairs"].as_array().unwrap();
@@ -138,12 +164,38 @@ fn a_folder_of_lab_runs_gives_each_part_it_supports_and_the_same_bytes_twice() {
     // The same content in Markdown and HTML, a CSV per table; twice, the same bytes.
     let md = std::fs::read_to_string(out.join("report.md")).unwrap();
     let page = std::fs::read_to_string(out.join("report.html")).unwrap();
-    for heading in ["Open-loop identification (Lab 2)", "The gap", "Closed loop (Lab 3)", "Left out", "Provenance"] {
+    for heading in [
+        "Open-loop identification (Lab 2)",
+        "The averaged model (Table 5)",
+        "The gap",
+        "PI design (Table 6)",
+        "Closed loop (Lab 3)",
+        "Left out",
+        "Provenance",
+    ] {
         assert!(md.contains(&format!("## {heading}")) && page.contains(heading), "{heading}");
     }
-    assert_eq!(md.matches("| dataM1_").count(), 3 + 3, "the steps' rows and their provenance rows");
-    assert_eq!(page.matches("<td>dataM1_").count(), 3 + 3);
-    let written = ["report.md", "report.html", "per_run.csv", "gap.csv", "pairs.csv", "provenance.csv"];
+    // The steps' rows, the built-in robot's beside them, the averaged model's runs, provenance.
+    assert_eq!(md.matches("| dataM1_").count(), 3 + 3 + 1 + 3);
+    assert_eq!(page.matches("<td>dataM1_").count(), 3 + 3 + 1 + 3);
+    // The built-in robot driven by each run's voltages settles where the wheel did: it is the
+    // same simulated robot (another seed).
+    for row in rows {
+        let twin = row["built_in"]["omega_rad_s"].as_f64().unwrap();
+        let omega = row["omega_rad_s"].as_f64().unwrap();
+        assert!((twin - omega).abs() < 0.3, "{row}");
+    }
+    let written = [
+        "report.md",
+        "report.html",
+        "per_run.csv",
+        "averaged.csv",
+        "gap.csv",
+        "built_in.csv",
+        "designs.csv",
+        "pairs.csv",
+        "provenance.csv",
+    ];
     let before: Vec<Vec<u8>> = written.iter().map(|f| std::fs::read(out.join(f)).unwrap()).collect();
     assert!(report(&[&runs], &out).status.success());
     for (f, a) in written.iter().zip(before) {
