@@ -373,18 +373,35 @@ pub struct TuneArgs {
     /// With --verify: put the previous gains back afterwards.
     #[arg(long, requires = "verify")]
     pub restore: bool,
-    /// With --verify: which design to try on the robot (the linear one shows how far its own
-    /// model's promise is from what the robot does).
-    #[arg(long, value_name = "proposed|linear|current", default_value = "proposed", requires = "verify")]
+    /// With --verify: which design to try on the robot: proposed (nonlinear), linear (simc),
+    /// current (in-use), zn or margin. A linear one shows how far its own model's promise is
+    /// from what the robot does.
+    #[arg(
+        long,
+        visible_alias = "design",
+        value_name = "proposed|linear|current|zn|margin",
+        default_value = "proposed",
+        requires = "verify"
+    )]
     pub verify_gains: Design,
 }
 
 /// Which of the three designs `tune --verify` sends.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
 pub enum Design {
+    /// The station's design on the nonlinear model (also `nonlinear`).
+    #[value(alias = "nonlinear")]
     Proposed,
+    /// SIMC on the fitted first-order model (also `simc`).
+    #[value(alias = "simc")]
     Linear,
+    /// The gains in use (also `in-use`).
+    #[value(alias = "in-use")]
     Current,
+    /// Ziegler–Nichols open loop, the lab's Eqs 2–3, on the fitted first-order model.
+    Zn,
+    /// The phase-margin design pidtune makes (60°) on the fitted first-order model.
+    Margin,
 }
 
 #[derive(Args, Debug, Clone)]

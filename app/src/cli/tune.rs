@@ -18,11 +18,14 @@ use super::args::{Design, TuneArgs};
 use super::num;
 
 impl Design {
-    fn of(self, t: &MotorTune) -> &Gains {
+    /// The design's gains for `t`; `None` where the rule has no answer on its model.
+    fn of(self, t: &MotorTune) -> Option<&Gains> {
         match self {
-            Design::Proposed => &t.proposed,
-            Design::Linear => &t.linear,
-            Design::Current => &t.current,
+            Design::Proposed => Some(&t.proposed),
+            Design::Linear => Some(&t.linear),
+            Design::Current => Some(&t.current),
+            Design::Zn => t.zn.as_ref(),
+            Design::Margin => t.margin.as_ref(),
         }
     }
 }
@@ -65,13 +68,62 @@ fn send_all(session: &mut Session, pace: Pace, cmds: &[Command]) -> bool {
     session.send_and_await(cmds, Duration::from_secs(3), |s| s.pump(pace)).all_confirmed()
 }
 
-/// --verify: the proposed gains on the robot, the target step run and measured.
+/// The chosen design's gains for each motor; an error naming the motor where the rule has
+/// no answer on its model.
+fn chosen<'a>(args: &TuneArgs, tuned: &'a [MotorTune]) -> anyhow::Result<Vec<&'a Gains>> {
+    tuned
+        .iter()
+        .map(|t| {
+            args.verify_gains.of(t).with_context(|| {
+                format!(
+                    "{}: the {:?} design has no answer on its fitted first-order model (Ziegler–Nichols has none for \
+                     a delay under a tick); nothing was sent",
+                    t.motor.label(),
+                    args.verify_gains
+                )
+            })
+        })
+        .collect()
+}
+
+/// The gate over the verification's gain writes, on the models just fitted and for the target
+/// step; an error (nothing sent) when it refuses them.
+fn gate(
+    session: &mut Session,
+    args: &TuneArgs,
+    target: &Target,
+    fitted: &[station::analysis::MotorAnalysis],
+    writes: &[Command],
+) -> anyhow::Result<()> {
+    if let Some(limits) = args.gate.gate {
+        session.set_gate_limits(limits);
+    }
+    for a in fitted {
+        session.set_gate_model(tune::wheel_of(a.motor), a.extended.clone());
+    }
+    match session.gate_batch(writes, args.gate.force, Some(target)) {
+        Ok(judged) => {
+            for (check, decision) in judged.iter().filter(|(_, d)| *d == GateDecision::Forced) {
+                eprintln!("{}", crate::words::gate(check, *decision));
+            }
+            Ok(())
+        }
+        Err(refused) => {
+            session.close();
+            let why: Vec<String> = refused.iter().map(|c| crate::words::gate(c, GateDecision::Refused)).collect();
+            bail!("{}; nothing was sent (--force sends them anyway)", why.join("; "))
+        }
+    }
+}
+
+/// --verify: the chosen design's gains on the robot, the target step run and measured.
 fn verify(
     args: &TuneArgs,
     target: &Target,
     tuned: &[MotorTune],
     fitted: &[station::analysis::MotorAnalysis],
 ) -> anyhow::Result<(Vec<Verified>, bool)> {
+    let gains = chosen(args, tuned)?;
     let config = args.source.config(None)?;
     let mut session = Session::new(Arc::new(|| {}));
     let pace = session.connect_for_run(config, false).context("starting the simulated robot")?;
@@ -79,32 +131,11 @@ fn verify(
     let Some(before) = session.store().params else { bail!("the robot did not answer with its gains (Params)") };
     let writes: Vec<Command> = tuned
         .iter()
-        .map(|t| {
-            let g = args.verify_gains.of(t);
-            Command::SetGains { motor: t.motor.into(), kp: g.kp as f32, ki: g.ki as f32 }
-        })
+        .zip(&gains)
+        .map(|(t, g)| Command::SetGains { motor: t.motor.into(), kp: g.kp as f32, ki: g.ki as f32 })
         .collect();
-    // The gate judges on the models just fitted, for the target step.
-    if let Some(limits) = args.gate.gate {
-        session.set_gate_limits(limits);
-    }
-    for a in fitted {
-        session.set_gate_model(tune::wheel_of(a.motor), a.extended.clone());
-    }
-    match session.gate_batch(&writes, args.gate.force, Some(target)) {
-        Ok(judged) => {
-            for (check, decision) in judged.iter().filter(|(_, d)| *d == GateDecision::Forced) {
-                eprintln!("{}", crate::words::gate(check, *decision));
-            }
-        }
-        Err(refused) => {
-            session.close();
-            let why: Vec<String> = refused.iter().map(|c| crate::words::gate(c, GateDecision::Refused)).collect();
-            bail!("{}; nothing was sent (--force sends them anyway)", why.join("; "));
-        }
-    }
-    let acked = send_all(&mut session, pace, &writes);
-    if !acked {
+    gate(&mut session, args, target, fitted, &writes)?;
+    if !send_all(&mut session, pace, &writes) {
         session.close();
         bail!("the robot did not confirm the gains; nothing was verified");
     }
@@ -135,26 +166,24 @@ fn verify(
         eprintln!("{}", crate::words::recording(end));
     }
     let restored = outcome.is_some_and(|o| o.restored);
-    let verified = tuned
-        .iter()
-        .map(|t| {
-            let g = args.verify_gains.of(t);
-            let measured =
-                measured.iter().find(|m| m.motor == t.motor && (m.to_rad_s - target.to_rad_s).abs() < 1e-6).cloned();
-            Verified {
-                kp: g.kp,
-                ki: g.ki,
-                predicted: g.predicted.clone(),
-                within_prediction: g.spread.as_ref().zip(measured.as_ref()).map(|(s, m)| s.confirms(m)),
-                spread: g.spread.clone(),
-                promised_by_linear_model: (args.verify_gains == Design::Linear)
-                    .then(|| t.linear_on_its_model.clone())
-                    .flatten(),
-                measured,
-            }
-        })
-        .collect();
+    let verified = tuned.iter().zip(gains).map(|(t, g)| verified(args, target, t, g, &measured)).collect();
     Ok((verified, restored))
+}
+
+/// What --verify measured for one motor beside what was predicted.
+fn verified(args: &TuneArgs, target: &Target, t: &MotorTune, g: &Gains, measured: &[StepMetrics]) -> Verified {
+    let measured = measured.iter().find(|m| m.motor == t.motor && (m.to_rad_s - target.to_rad_s).abs() < 1e-6).cloned();
+    Verified {
+        kp: g.kp,
+        ki: g.ki,
+        predicted: g.predicted.clone(),
+        within_prediction: g.spread.as_ref().zip(measured.as_ref()).map(|(s, m)| s.confirms(m)),
+        spread: g.spread.clone(),
+        promised_by_linear_model: (args.verify_gains == Design::Linear)
+            .then(|| t.linear_on_its_model.clone())
+            .flatten(),
+        measured,
+    }
 }
 
 fn line(name: &str, g: &Gains) -> String {
@@ -232,6 +261,13 @@ fn text(t: &MotorTune, target: &Target) {
     println!("{}", line("in use (recording)", &t.current));
     println!("{}", line("linear FOPTD (SIMC)", &t.linear));
     println!("  {:<22} the linear model itself promises: {}", "", metrics(t.linear_on_its_model.as_ref()));
+    match &t.zn {
+        Some(g) => println!("{}", line("Ziegler–Nichols (lab)", g)),
+        None => println!("  {:<22} no finite answer: the fitted delay is under a tick", "Ziegler–Nichols (lab)"),
+    }
+    if let Some(g) = &t.margin {
+        println!("{}", line("60° margin (pidtune)", g));
+    }
     if let Some(first) = t.margins.first() {
         let (k, tc, l) = first.model;
         println!(

@@ -174,6 +174,7 @@ pub fn tune_ui(ui: &mut Ui, form: &mut TuneForm, state: &TuneState<'_>) -> Optio
             ui.small(format!("designing for motor {}…", d.number()));
         }
     });
+    textbook_ui(ui, form, a);
     ui.horizontal(|ui| {
         ui.label("kp");
         ui.add(egui::TextEdit::singleline(&mut form.kp).desired_width(52.0));
@@ -240,6 +241,34 @@ pub fn tune_ui(ui: &mut Ui, form: &mut TuneForm, state: &TuneState<'_>) -> Optio
         ui.small("After Send gains, the next setpoint change is drawn over its prediction.");
     }
     intent
+}
+
+/// The lab's textbook designs on the fitted first-order model, each a button that types its
+/// gains into the fields (their step is then predicted on the extended model below, and
+/// Send gains takes them through the gate like any other).
+fn textbook_ui(ui: &mut Ui, form: &mut TuneForm, a: &MotorAnalysis) {
+    use station::analysis::rules;
+    let b = &a.baseline;
+    let fit = (b.gain_rad_s_per_v, b.time_constant_s, b.delay_s);
+    let designs = [
+        (
+            "Ziegler–Nichols",
+            "The lab's Eqs 2–3 (none where the fitted delay is under a tick)",
+            rules::ziegler_nichols(fit.0, fit.1, fit.2),
+        ),
+        ("60° margin", "The phase-margin design MATLAB's pidtune makes", rules::phase_margin_design(fit, 60.0)),
+        ("SIMC", "Skogestad's rules", Some(rules::simc(b))),
+    ];
+    ui.horizontal(|ui| {
+        ui.small("on the first-order fit:");
+        for (name, hover, gains) in designs {
+            let button = ui.add_enabled(gains.is_some(), egui::Button::new(name).small()).on_hover_text(hover);
+            if let (true, Some((kp, ki))) = (button.clicked(), gains) {
+                form.kp = format!("{kp:.3}");
+                form.ki = format!("{ki:.3}");
+            }
+        }
+    });
 }
 
 /// The step the robot made after gains were sent, over what the model predicted for it.

@@ -188,6 +188,16 @@ fn the_tune_panel_proposes_predicts_and_sends_gains() {
             + h.query_all_by_label_contains("expect the wheel to oscillate").count()
             == 1
     );
+    // The lab's textbook designs on the first-order fit type their gains into the fields.
+    h.get_by_role_and_label(Role::Button, "60° margin").click();
+    h.run_steps(2);
+    let fit = {
+        let b = &h.state().session.analysis().outcome().unwrap().report.motors[0].baseline;
+        (b.gain_rad_s_per_v, b.time_constant_s, b.delay_s)
+    };
+    let (mkp, mki) = station::analysis::rules::phase_margin_design(fit, 60.0).unwrap();
+    assert_eq!((h.state().tune.kp.clone(), h.state().tune.ki.clone()), (format!("{mkp:.3}"), format!("{mki:.3}")));
+    h.get_by_label_contains(&format!("typed kp {mkp:.3}"));
     h.state_mut().tune.ki = format!("{ki}");
     // Typing other gains adds their prediction.
     h.state_mut().tune.kp = "2.5".into();

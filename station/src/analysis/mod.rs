@@ -12,6 +12,7 @@ pub mod load;
 pub mod margins;
 pub mod plot;
 pub mod report;
+pub mod rules;
 pub mod session;
 pub mod sessions;
 pub mod simulate;

@@ -78,9 +78,15 @@ pub struct MotorTune {
     pub terms: Vec<String>,
     pub proposed: Gains,
     pub current: Gains,
+    /// SIMC on the fitted first-order model.
     pub linear: Gains,
     /// What the linear model itself predicts for its own design (what `pidtune` would show).
     pub linear_on_its_model: Option<StepMetrics>,
+    /// Ziegler–Nichols open loop (the lab's Eqs 2–3) on the fitted first-order model; `None`
+    /// where its delay is under a tick (no finite gain).
+    pub zn: Option<Gains>,
+    /// The phase-margin design pidtune makes (60°) on the fitted first-order model.
+    pub margin: Option<Gains>,
     #[serde(rename = "try")]
     pub tried: Vec<Tried>,
     /// Each design's stability margins on the fitted first-order model, sampled as the robot
@@ -91,7 +97,7 @@ pub struct MotorTune {
 /// One design's margins (see [`super::margins`]).
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct DesignMargins {
-    /// `proposed`, `current` or `linear`.
+    /// `proposed`, `current`, `linear`, `zn` or `margin`.
     pub design: &'static str,
     pub kp: f64,
     pub ki: f64,
@@ -104,12 +110,12 @@ pub struct DesignMargins {
 }
 
 /// The margins of each design on `baseline`'s first-order model.
-fn design_margins(baseline: &ident::MotorModel, designs: [(&'static str, f64, f64); 3]) -> Vec<DesignMargins> {
+fn design_margins(baseline: &ident::MotorModel, designs: &[(&'static str, f64, f64)]) -> Vec<DesignMargins> {
     use super::margins::{Loop, margins};
     let model = (baseline.gain_rad_s_per_v, baseline.time_constant_s, baseline.delay_s);
     designs
-        .into_iter()
-        .map(|(design, kp, ki)| DesignMargins {
+        .iter()
+        .map(|&(design, kp, ki)| DesignMargins {
             design,
             kp,
             ki,
@@ -367,14 +373,7 @@ fn round3(x: f64) -> f64 {
     (x * 1000.0).round() / 1000.0
 }
 
-/// SIMC rules on a first-order-plus-delay model (Skogestad 2003, closed-loop time constant
-/// equal to the delay, at least 50 ms): `kp = τ/(K(τc+θ))`, `ki = kp/min(τ, 4(τc+θ))`.
-pub fn simc(baseline: &MotorModel) -> (f64, f64) {
-    let (k, tau, theta) = (baseline.gain_rad_s_per_v, baseline.time_constant_s, baseline.delay_s);
-    let tc = theta.max(0.05);
-    let kp = tau / (k * (tc + theta));
-    (round3(kp), round3(kp / tau.min(4.0 * (tc + theta))))
-}
+pub use super::rules::simc;
 
 /// The whole design for one analysed motor. `current` are the gains the recording ran with;
 /// `recorded` the recording's own signals for this motor (for try-before-send).
@@ -415,10 +414,16 @@ pub fn tune_motor(
         t.current = mine(t.current.take());
         t.proposed = mine(t.proposed.take());
     }
-    let margins = design_margins(
-        &a.baseline,
-        [("proposed", proposed.kp, proposed.ki), ("current", current.0, current.1), ("linear", lkp, lki)],
-    );
+    let b = &a.baseline;
+    let fit = (b.gain_rad_s_per_v, b.time_constant_s, b.delay_s);
+    let rounded = |(kp, ki): (f64, f64)| (round3(kp), round3(ki));
+    let zn = super::rules::ziegler_nichols(fit.0, fit.1, fit.2).map(rounded);
+    let margin = super::rules::phase_margin_design(fit, 60.0).map(rounded);
+    let mut listed =
+        vec![("proposed", proposed.kp, proposed.ki), ("current", current.0, current.1), ("linear", lkp, lki)];
+    listed.extend(zn.map(|(kp, ki)| ("zn", kp, ki)));
+    listed.extend(margin.map(|(kp, ki)| ("margin", kp, ki)));
+    let margins = design_margins(&a.baseline, &listed);
     MotorTune {
         motor,
         margins,
@@ -426,6 +431,8 @@ pub fn tune_motor(
         current: mine_gains(gains(model, current.0, current.1, target)),
         linear: mine_gains(gains(model, lkp, lki, target)),
         linear_on_its_model: mine(predict(&a.baseline, lkp, lki, target)),
+        zn: zn.map(|(kp, ki)| mine_gains(gains(model, kp, ki, target))),
+        margin: margin.map(|(kp, ki)| mine_gains(gains(model, kp, ki, target))),
         proposed,
         tried,
     }

@@ -17,6 +17,7 @@
 use serde::Serialize;
 
 use crate::analysis::margins::{Loop, Margins, margins};
+use crate::analysis::rules::{phase_margin_design, ziegler_nichols};
 use crate::analysis::steps::{StepInput, StepMetrics, steps};
 use crate::analysis::tune::{self, Target};
 use crate::analysis::{FIRMWARE_GAINS, MotorAnalysis, MotorModel, RunData};
@@ -126,44 +127,6 @@ pub struct DesignRow {
     pub note: Option<String>,
 }
 
-/// Ziegler–Nichols open loop, the lab's Eqs 2–3; `None` where τ is under a tick (the speed
-/// moves at once: no finite gain).
-pub fn ziegler_nichols(mu: f64, t_s: f64, tau_s: f64) -> Option<(f64, f64)> {
-    if tau_s < 0.5 * model::PERIOD_S || mu <= 0.0 || t_s <= 0.0 {
-        return None;
-    }
-    let kp = 0.9 / mu * t_s / tau_s;
-    Some((kp, kp / (3.0 * tau_s)))
-}
-
-/// The phase-margin design on `K e^{−Ls}/(Ts + 1)`, continuous: the PI's zero at the
-/// crossover (`ki = kp·ωc`), where the PI takes 45°, so the plant's phase there is
-/// `−180° + pm + 45°`; `kp` puts the loop's gain at 1 there.
-pub fn phase_margin_design(plant: (f64, f64, f64), pm_deg: f64) -> Option<(f64, f64)> {
-    let (k, t, l) = plant;
-    let want = (180.0 - pm_deg - 45.0).to_radians();
-    let lag = |w: f64| (w * t).atan() + w * l;
-    if k <= 0.0 || want <= 0.0 || (l == 0.0 && want >= core::f64::consts::FRAC_PI_2) {
-        return None;
-    }
-    let (mut lo, mut hi) = (1e-4, 1e4);
-    if lag(hi) < want {
-        return None;
-    }
-    for _ in 0..200 {
-        let m = (lo * hi).sqrt();
-        if lag(m) < want {
-            lo = m;
-        } else {
-            hi = m;
-        }
-    }
-    let wc = (lo * hi).sqrt();
-    let gain = k / (1.0 + (wc * t).powi(2)).sqrt();
-    let kp = 1.0 / (gain * core::f64::consts::SQRT_2);
-    Some((kp, kp * wc))
-}
-
 /// The measured step of a closed-loop run on `motor` whose recorded gains are `(kp, ki)`
 /// (within 1 %), with the run's name: the first step like the design's (from rest to its
 /// speed, within 0.5 rad/s) in any such run, else the first step of the first.
@@ -253,7 +216,7 @@ fn candidates(a: &MotorAnalysis, table5: Option<&Averaged>, closed: &[(String, R
             zn_note.or_else(|| table5.is_none().then(|| "no averaged model: on the station's fit".to_owned())),
         ),
         c("margin", phase_margin_design(lin, 60.0), on_linear, None),
-        c("simc", Some(tune::simc(b)), fit, None),
+        c("simc", Some(crate::analysis::rules::simc(b)), fit, None),
         c("nonlinear", Some((nonlinear.kp, nonlinear.ki)), format!("the extended model ({})", extended_terms(a)), None),
         c(
             "in_use",
@@ -305,27 +268,6 @@ fn extended_terms(a: &MotorAnalysis) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn the_margin_rule_gives_the_labs_pidtune_gains_on_table5() {
-        // The lab's pidtune on its Table 5 model of motor 1 proposed kp ≈ 0.54, ki ≈ 2.07.
-        let (kp, ki) = phase_margin_design(model::robot::TABLE5[0], 60.0).unwrap();
-        assert!((kp - 0.54).abs() < 0.01 && (ki - 2.07).abs() < 0.03, "{kp} {ki}");
-        // And it has the 60° it aimed for, continuous, as pidtune reports it.
-        let m = margins(&Loop::continuous(model::robot::TABLE5[0], kp, ki));
-        assert!((m.phase_margin_deg.unwrap() - 60.0).abs() < 0.5, "{m:?}");
-        // No delay and a lag: 60° is reached at any crossover short of 90°'s.
-        assert!(phase_margin_design((2.0, 0.4, 0.0), 60.0).is_some());
-        assert!(phase_margin_design((2.0, 0.4, 0.0), 10.0).is_none(), "needs more than the lag's 90°");
-    }
-
-    #[test]
-    fn ziegler_nichols_follows_the_labs_equations_and_has_no_answer_without_delay() {
-        let (kp, ki) = ziegler_nichols(2.668, 0.47, 0.0636).unwrap();
-        assert!((kp - 0.9 / 2.668 * 0.47 / 0.0636).abs() < 1e-9);
-        assert!((ki - kp / (3.0 * 0.0636)).abs() < 1e-9);
-        assert_eq!(ziegler_nichols(2.668, 0.47, 0.002), None);
-    }
 
     /// A closed-loop run of the lab robot under `gains`, 0 → 10 rad/s at 1 s; with its
     /// references, or without them (as the lab's MATLAB files).

@@ -39,7 +39,18 @@ fn tune_proposes_gains_that_meet_the_target_and_tries_them_on_the_recording() {
         // at costs phase, so the sampled loop's margin is below the continuous one's.
         let margins = m["margins"].as_array().unwrap();
         let designs: Vec<&str> = margins.iter().map(|d| d["design"].as_str().unwrap()).collect();
-        assert_eq!(designs, ["proposed", "current", "linear"]);
+        // Beside them the lab's textbook designs on the same first-order fit: Ziegler–Nichols
+        // where the fitted delay gives it a finite answer, pidtune's 60° design always.
+        let mut want = vec!["proposed", "current", "linear"];
+        if !m["zn"].is_null() {
+            want.push("zn");
+        }
+        want.push("margin");
+        assert_eq!(designs, want, "{m}");
+        let margin = margins.iter().find(|d| d["design"] == "margin").unwrap();
+        let pm = margin["continuous"]["phase_margin_deg"].as_f64().unwrap();
+        assert!((pm - 60.0).abs() < 1.0, "pidtune's rule keeps 60° on its own model: {margin}");
+        assert!(m["margin"]["predicted"].is_object(), "and its step is predicted on the extended model: {m}");
         for d in margins {
             let pm = |k: &str| d[k]["phase_margin_deg"].as_f64().unwrap();
             assert!(pm("sampled") < pm("continuous"), "{d}");
