@@ -202,26 +202,14 @@ impl StationApp {
     pub fn apply(&mut self, intent: Intent) {
         match intent {
             Intent::Key(k) => self.session.send(Command::Key(k)),
-            // Outside the firmware's limits: refused as such on the way out, before any gate.
-            Intent::Send(c @ Command::SetGains { .. }) if c.check(&protocol::Limits::FIRMWARE).is_err() => {
-                self.session.send(c);
+            Intent::Send(_)
+            | Intent::SendGainsForced { .. }
+            | Intent::SetGateLimits(_)
+            | Intent::DismissGate
+            | Intent::SendTuned { .. } => self.apply_gains(intent),
+            Intent::ShowOpenDialog | Intent::ShowAnalysis(_) | Intent::ShowCompare(_) | Intent::PickForCompare(_) => {
+                self.apply_view(intent)
             }
-            Intent::Send(Command::SetGains { motor, kp, ki }) => {
-                // Each wheel through the gate (a write to both is one per wheel).
-                for wheel in protocol::Wheel::ALL.into_iter().filter(|w| motor.includes(w.index())) {
-                    let gated = self.session.send_gains(wheel, f64::from(kp), f64::from(ki), false, None);
-                    if gated.sent.is_none() {
-                        self.gate_refused = Some((gated.check, None));
-                    }
-                }
-            }
-            Intent::Send(c) => self.session.send(c),
-            Intent::SendGainsForced { motor, kp, ki } => {
-                self.gate_refused = None;
-                self.session.send_gains(motor, kp, ki, true, None);
-            }
-            Intent::SetGateLimits(limits) => self.session.set_gate_limits(limits),
-            Intent::DismissGate => self.gate_refused = None,
             Intent::MarkLap => self.session.mark_lap(),
             Intent::Connect(c) => {
                 self.session.connect(c);
@@ -252,6 +240,71 @@ impl StationApp {
                 self.view.follow = true;
                 self.view.paused = false;
             }
+            Intent::Compare { files, align, motor } => self.session.compare_runs(files, align, motor),
+            Intent::AnalyseFiles(files) => {
+                self.apply(Intent::ShowAnalysis(true));
+                self.session.analyse_files(files);
+            }
+            Intent::RunAnalysis(scope) => {
+                self.analysis.show = true;
+                self.session.run_analysis(scope);
+            }
+            Intent::StartExperiment { plan, motor } => {
+                // A refusal is said in the experiment panel (the session keeps the reason).
+                let _ = self.session.start_experiment(plan, motor, None, None);
+            }
+            Intent::AbortExperiment => self.session.abort_experiment(),
+            Intent::RestoreReferences => {
+                self.session.restore_references();
+            }
+            Intent::ProposeGains { motor, target } => {
+                self.session.propose_gains(motor, target);
+            }
+            Intent::Foxglove(Some(addr)) => {
+                // A failure is shown beside the switch.
+                self.foxglove_error = self.session.serve_foxglove(&addr).err();
+            }
+            Intent::Foxglove(None) => self.session.stop_foxglove(),
+            Intent::MeasureSteps => {
+                self.analysis.steps = Some(station::analysis::steps::of_store(self.session.store()));
+            }
+        }
+    }
+
+    /// Writes and the gate: gains go through it, a refusal waits for "send anyway?".
+    fn apply_gains(&mut self, intent: Intent) {
+        match intent {
+            // Outside the firmware's limits: refused as such on the way out, before any gate.
+            Intent::Send(c @ Command::SetGains { .. }) if c.check(&protocol::Limits::FIRMWARE).is_err() => {
+                self.session.send(c);
+            }
+            Intent::Send(Command::SetGains { motor, kp, ki }) => {
+                // Each wheel through the gate (a write to both is one per wheel).
+                for wheel in protocol::Wheel::ALL.into_iter().filter(|w| motor.includes(w.index())) {
+                    let gated = self.session.send_gains(wheel, f64::from(kp), f64::from(ki), false, None);
+                    if gated.sent.is_none() {
+                        self.gate_refused = Some((gated.check, None));
+                    }
+                }
+            }
+            Intent::Send(c) => self.session.send(c),
+            Intent::SendGainsForced { motor, kp, ki } => {
+                self.gate_refused = None;
+                self.session.send_gains(motor, kp, ki, true, None);
+            }
+            Intent::SetGateLimits(limits) => self.session.set_gate_limits(limits),
+            Intent::DismissGate => self.gate_refused = None,
+            Intent::SendTuned { motor, kp, ki, target, force } => {
+                let gated = self.session.send_tuned(motor, (kp, ki), &target, force);
+                self.gate_refused = gated.sent.is_none().then_some((gated.check, Some(target)));
+            }
+            _ => {}
+        }
+    }
+
+    /// Which view is up: the open dialog, Analysis, Compare.
+    fn apply_view(&mut self, intent: Intent) {
+        match intent {
             Intent::ShowOpenDialog => {
                 let waker = self.session.waker();
                 self.open_dialog.show(self.session.recordings_dir(), waker);
@@ -277,38 +330,7 @@ impl StationApp {
                     self.apply(i);
                 }
             }
-            Intent::Compare { files, align, motor } => self.session.compare_runs(files, align, motor),
-            Intent::AnalyseFiles(files) => {
-                self.apply(Intent::ShowAnalysis(true));
-                self.session.analyse_files(files);
-            }
-            Intent::RunAnalysis(scope) => {
-                self.analysis.show = true;
-                self.session.run_analysis(scope);
-            }
-            Intent::StartExperiment { plan, motor } => {
-                // A refusal is said in the experiment panel (the session keeps the reason).
-                let _ = self.session.start_experiment(plan, motor, None, None);
-            }
-            Intent::AbortExperiment => self.session.abort_experiment(),
-            Intent::RestoreReferences => {
-                self.session.restore_references();
-            }
-            Intent::SendTuned { motor, kp, ki, target, force } => {
-                let gated = self.session.send_tuned(motor, (kp, ki), &target, force);
-                self.gate_refused = gated.sent.is_none().then_some((gated.check, Some(target)));
-            }
-            Intent::ProposeGains { motor, target } => {
-                self.session.propose_gains(motor, target);
-            }
-            Intent::Foxglove(Some(addr)) => {
-                // A failure is shown beside the switch.
-                self.foxglove_error = self.session.serve_foxglove(&addr).err();
-            }
-            Intent::Foxglove(None) => self.session.stop_foxglove(),
-            Intent::MeasureSteps => {
-                self.analysis.steps = Some(station::analysis::steps::of_store(self.session.store()));
-            }
+            _ => {}
         }
     }
 
