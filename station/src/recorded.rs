@@ -241,7 +241,7 @@ pub struct FrfModels {
     pub terms: Vec<String>,
 }
 
-/// The stability margins of a speed loop ([`crate::analysis::margins`]).
+/// The stability margins of a speed loop, as the analysis computes them.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 pub struct Margins {
     /// Where the loop's gain crosses 1 (0 dB); `None` when it never does.
@@ -301,7 +301,7 @@ pub enum Breach {
 }
 
 /// The gate's judgement of one motor's gains, before they go to the robot
-/// ([`crate::analysis::gate`]).
+/// (the analysis' gate).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 pub struct GateCheck {
     pub motor: protocol::Wheel,

@@ -153,73 +153,86 @@ pub fn analysis_ui(
     }
     egui::ScrollArea::vertical().id_salt(("analysis page", view.epoch)).show(ui, |ui| {
         for a in &r.motors {
-            let b = &a.baseline;
-            ui.label(RichText::new(format!("Motor {}", a.motor + 1)).strong());
-            ui.label(format!(
-                "baseline: gain {:.3} rad/s/V, T {:.3} s, delay {:.0} ms, fit {}{}",
-                b.gain_rad_s_per_v,
-                b.time_constant_s,
-                b.delay_s * 1000.0,
-                analysis::percent(a.baseline_fit_percent),
-                analysis::in_sample_text(a.baseline_in_sample_percent)
-            ));
-            if let Some(why) = a.unscored.as_ref().or(a.fit_gap.as_ref()) {
-                ui.small(why);
-            }
-            for d in r.disagreements(a) {
-                ui.colored_label(Color32::from_rgb(0xd0, 0x70, 0x00), d);
-            }
-            for f in &a.findings {
-                ui.label(format!(
-                    "{} (motor {}): fit {} -> {}",
-                    f.effect,
-                    a.motor + 1,
-                    analysis::percent(f.fit_before_percent),
-                    analysis::percent(f.fit_after_percent)
-                ));
-                ui.small(analysis::parameters_text(f).join(", "));
-                ui.small(&f.evidence);
-            }
-            for u in &a.undecided {
-                ui.label(RichText::new(format!("{} (motor {}): undecided", u.effect, a.motor + 1)).italics());
-                ui.small(format!("{}.", u.reason));
-                ui.small(format!("To decide: {}.", u.suggestion));
-            }
-            for c in a.considered.iter().filter(|c| !analysis::listed(a, c)) {
-                ui.label(RichText::new(format!("{} (motor {}): {}", c.effect, a.motor + 1, c.verdict.name())).weak());
-                ui.small(format!("{}.", c.reason));
-                if let Some(s) = &c.suggestion {
-                    ui.small(format!("To decide: {s}."));
-                }
-            }
-            let terms = a.term_labels();
-            ui.label(format!(
-                "extended: foptd{}{}, fit {}{}",
-                if terms.is_empty() { "" } else { " + " },
-                terms.join(" + "),
-                analysis::percent(a.extended_fit_percent),
-                analysis::in_sample_text(a.extended_in_sample_percent)
-            ));
-            if let Some(ov) = o.overlays.iter().find(|x| x.motor.index() == a.motor) {
-                let m = a.motor.min(1);
-                ui.horizontal(|ui| {
-                    ui.small("Wheel: scroll the page · Ctrl+wheel: zoom · drag: pan · double-click: reset");
-                    if view.zoomed[m] && ui.small_button("Reset zoom").clicked() {
-                        view.reset[m] = true;
-                    }
-                });
-                let reset = std::mem::take(&mut view.reset[m]);
-                let zoomed = overlay_ui(ui, ov, 200.0, reset);
-                view.zoomed[m] = residual_ui(ui, ov, 110.0, reset) || zoomed;
-            }
-            if let Some(f) = o.frfs.iter().find(|f| f.motor.index() == a.motor) {
-                super::bode::bode_ui(ui, f, session, &mut view.bode_exported[a.motor.min(1)]);
-            }
-            if let Some(p) = o.pairs.iter().find(|p| p.small.motor.index() == a.motor) {
-                super::bode::pair_ui(ui, p);
-            }
-            ui.separator();
+            motor_ui(ui, view, session, o, a);
         }
     });
     intent
+}
+
+/// One motor's part of the Analysis page: its baseline, what it names, leaves undecided or
+/// rules out, the extended model, and its overlay, Bode and pair plots.
+fn motor_ui(
+    ui: &mut Ui,
+    view: &mut AnalysisView,
+    session: &station::session::Session,
+    o: &station::analysis::session::Outcome,
+    a: &station::analysis::MotorAnalysis,
+) {
+    let r = &o.report;
+    let b = &a.baseline;
+    ui.label(RichText::new(format!("Motor {}", a.motor + 1)).strong());
+    ui.label(format!(
+        "baseline: gain {:.3} rad/s/V, T {:.3} s, delay {:.0} ms, fit {}{}",
+        b.gain_rad_s_per_v,
+        b.time_constant_s,
+        b.delay_s * 1000.0,
+        analysis::percent(a.baseline_fit_percent),
+        analysis::in_sample_text(a.baseline_in_sample_percent)
+    ));
+    if let Some(why) = a.unscored.as_ref().or(a.fit_gap.as_ref()) {
+        ui.small(why);
+    }
+    for d in r.disagreements(a) {
+        ui.colored_label(Color32::from_rgb(0xd0, 0x70, 0x00), d);
+    }
+    for f in &a.findings {
+        ui.label(format!(
+            "{} (motor {}): fit {} -> {}",
+            f.effect,
+            a.motor + 1,
+            analysis::percent(f.fit_before_percent),
+            analysis::percent(f.fit_after_percent)
+        ));
+        ui.small(analysis::parameters_text(f).join(", "));
+        ui.small(&f.evidence);
+    }
+    for u in &a.undecided {
+        ui.label(RichText::new(format!("{} (motor {}): undecided", u.effect, a.motor + 1)).italics());
+        ui.small(format!("{}.", u.reason));
+        ui.small(format!("To decide: {}.", u.suggestion));
+    }
+    for c in a.considered.iter().filter(|c| !analysis::listed(a, c)) {
+        ui.label(RichText::new(format!("{} (motor {}): {}", c.effect, a.motor + 1, c.verdict.name())).weak());
+        ui.small(format!("{}.", c.reason));
+        if let Some(s) = &c.suggestion {
+            ui.small(format!("To decide: {s}."));
+        }
+    }
+    let terms = a.term_labels();
+    ui.label(format!(
+        "extended: foptd{}{}, fit {}{}",
+        if terms.is_empty() { "" } else { " + " },
+        terms.join(" + "),
+        analysis::percent(a.extended_fit_percent),
+        analysis::in_sample_text(a.extended_in_sample_percent)
+    ));
+    if let Some(ov) = o.overlays.iter().find(|x| x.motor.index() == a.motor) {
+        let m = a.motor.min(1);
+        ui.horizontal(|ui| {
+            ui.small("Wheel: scroll the page · Ctrl+wheel: zoom · drag: pan · double-click: reset");
+            if view.zoomed[m] && ui.small_button("Reset zoom").clicked() {
+                view.reset[m] = true;
+            }
+        });
+        let reset = std::mem::take(&mut view.reset[m]);
+        let zoomed = overlay_ui(ui, ov, 200.0, reset);
+        view.zoomed[m] = residual_ui(ui, ov, 110.0, reset) || zoomed;
+    }
+    if let Some(f) = o.frfs.iter().find(|f| f.motor.index() == a.motor) {
+        super::bode::bode_ui(ui, f, session, &mut view.bode_exported[a.motor.min(1)]);
+    }
+    if let Some(p) = o.pairs.iter().find(|p| p.small.motor.index() == a.motor) {
+        super::bode::pair_ui(ui, p);
+    }
+    ui.separator();
 }

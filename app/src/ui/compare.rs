@@ -240,7 +240,8 @@ fn decimated(traces: &[Drawn], width: f32, range: (f64, f64)) -> Vec<RunPoints> 
         .collect()
 }
 
-fn outcome_ui(ui: &mut Ui, o: &Outcome, form: &mut CompareForm, session: &Session) {
+/// Where the runs are aligned, and the files that could not be compared.
+fn alignment_ui(ui: &mut Ui, o: &Outcome) {
     let c = &o.comparison;
     ui.label(if c.align.axis == "distance_m" {
         format!("Aligned at {} (motor {} shown): 0 m is each run's own lap start.", c.align.spec, c.align.motor)
@@ -250,6 +251,34 @@ fn outcome_ui(ui: &mut Ui, o: &Outcome, form: &mut CompareForm, session: &Sessio
     for (p, e) in &o.unreadable {
         ui.colored_label(Color32::from_rgb(200, 60, 60), format!("{}: not compared: {e}", file_name(p)));
     }
+}
+
+/// Each run's speed (solid), reference (dashed) and prediction (dotted) in its colour.
+fn speed_lines(p: &mut egui_plot::PlotUi<'_>, o: &Outcome, points: &[RunPoints], colour: &dyn Fn(&Drawn) -> Color32) {
+    for (d, [speed, reference, _, predicted]) in o.traces.iter().zip(points) {
+        let col = colour(d);
+        let run = d.label.as_str();
+        p.line(Line::new(format!("{} speed", d.label), PlotPoints::from(speed.clone())).id(run).color(col).width(1.5));
+        p.line(
+            Line::new(format!("{} reference", d.label), PlotPoints::from(reference.clone()))
+                .id(run)
+                .color(col.gamma_multiply(0.7))
+                .style(LineStyle::Dashed { length: 6.0 }),
+        );
+        if !predicted.is_empty() {
+            p.line(
+                Line::new(format!("{} predicted", d.label), PlotPoints::from(predicted.clone()))
+                    .id(run)
+                    .color(col)
+                    .style(LineStyle::dotted_dense()),
+            );
+        }
+    }
+}
+
+fn outcome_ui(ui: &mut Ui, o: &Outcome, form: &mut CompareForm, session: &Session) {
+    let c = &o.comparison;
+    alignment_ui(ui, o);
     let n = o.request.motor.number();
     let x_name = if c.align.axis == "distance_m" {
         "distance from the lap's start [m]"
@@ -288,27 +317,7 @@ fn outcome_ui(ui: &mut Ui, o: &Outcome, form: &mut CompareForm, session: &Sessio
             p.set_plot_bounds_x(range.0..=range.1);
         }
         p.vline(VLine::new("alignment point", 0.0).color(Color32::from_gray(140)));
-        for (d, [speed, reference, _, predicted]) in o.traces.iter().zip(points) {
-            let col = colour(d);
-            let run = d.label.as_str();
-            p.line(
-                Line::new(format!("{} speed", d.label), PlotPoints::from(speed.clone())).id(run).color(col).width(1.5),
-            );
-            p.line(
-                Line::new(format!("{} reference", d.label), PlotPoints::from(reference.clone()))
-                    .id(run)
-                    .color(col.gamma_multiply(0.7))
-                    .style(LineStyle::Dashed { length: 6.0 }),
-            );
-            if !predicted.is_empty() {
-                p.line(
-                    Line::new(format!("{} predicted", d.label), PlotPoints::from(predicted.clone()))
-                        .id(run)
-                        .color(col)
-                        .style(LineStyle::dotted_dense()),
-                );
-            }
-        }
+        speed_lines(p, o, points, &colour);
     });
     let b = shown.transform.bounds();
     form.x_range = Some((b.min()[0], b.max()[0]));

@@ -306,11 +306,15 @@ pub fn plots_ui(ui: &mut Ui, session: &station::session::Session, view: &mut Plo
 
 /// One motor's speed or voltage plot: its two signals decimated to the width, the markers and
 /// cursors over them, and what the user did to it.
-fn panel_ui(ui: &mut Ui, f: &Frame, motor: usize, voltage: bool, signals: [(Signal, Color32, LineStyle); 2]) -> Seen {
-    let (id, axis) =
-        if voltage { (format!("voltage{motor}"), "voltage [V]") } else { (format!("speed{motor}"), "speed [rad/s]") };
-    let plot_id = ui.make_persistent_id(&id);
-    let marks = markers(f.store, f.range, f.end_t_s, motor);
+/// A plot's heading: which motor and what, and the legend of its traces and marks.
+fn heading_ui(
+    ui: &mut Ui,
+    plot_id: egui::Id,
+    motor: usize,
+    voltage: bool,
+    signals: &[(Signal, Color32, LineStyle); 2],
+    marks: &[(&'static str, Color32, f64)],
+) {
     ui.horizontal(|ui| {
         ui.label(format!(
             "{} — {}",
@@ -328,13 +332,21 @@ fn panel_ui(ui: &mut Ui, f: &Frame, motor: usize, voltage: bool, signals: [(Sign
                 mark: if *style == LineStyle::Solid { Mark::Line } else { Mark::Dashed },
             })
             .collect();
-        for (name, color, _) in &marks {
+        for (name, color, _) in marks {
             if !entries.iter().any(|e| e.name == *name) {
                 entries.push(Entry { name, color: *color, mark: Mark::Dashed });
             }
         }
         super::legend::legend_ui(ui, &[plot_id], &entries);
     });
+}
+
+fn panel_ui(ui: &mut Ui, f: &Frame, motor: usize, voltage: bool, signals: [(Signal, Color32, LineStyle); 2]) -> Seen {
+    let (id, axis) =
+        if voltage { (format!("voltage{motor}"), "voltage [V]") } else { (format!("speed{motor}"), "speed [rad/s]") };
+    let plot_id = ui.make_persistent_id(&id);
+    let marks = markers(f.store, f.range, f.end_t_s, motor);
+    heading_ui(ui, plot_id, motor, voltage, &signals, &marks);
     let plan = plan(ui.available_width(), f.t_s, f.range);
     let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
     let mut drawn = Vec::new();

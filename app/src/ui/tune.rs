@@ -185,6 +185,38 @@ pub fn tune_ui(ui: &mut Ui, form: &mut TuneForm, state: &TuneState<'_>) -> Optio
         (Ok(kp), Ok(ki)) if kp.is_finite() && ki.is_finite() => Some((kp, ki)),
         _ => None,
     };
+    predictions_ui(ui, form, state, a, (target, typed));
+    if typed.is_none() && !(form.kp.is_empty() && form.ki.is_empty()) {
+        ui.colored_label(Color32::from_rgb(230, 160, 40), "kp and ki must be numbers");
+    }
+    if let Some(why) = typed.and_then(|(kp, ki)| thin_margin(a, kp, ki)) {
+        ui.colored_label(Color32::from_rgb(230, 160, 40), why);
+    }
+    ui.add_enabled_ui(state.can_send && typed.is_some(), |ui| {
+        if ui.button("Send gains").on_hover_text("Acknowledged write, as the gains panel").clicked()
+            && let Some((kp, ki)) = typed
+        {
+            intent = Some(Intent::SendTuned { motor: wheel, kp, ki, target, force: false });
+        }
+    });
+    if let Some(p) = state.store.predictions.iter().rev().find(|p| p.motor == wheel) {
+        measured_ui(ui, p, state.store);
+    } else if state.can_send {
+        ui.small("After Send gains, the next setpoint change is drawn over its prediction.");
+    }
+    intent
+}
+
+/// The predicted step of the proposal, the gains in use and the typed gains: a line of
+/// figures and margins each, and their curves in one plot.
+fn predictions_ui(
+    ui: &mut Ui,
+    form: &mut TuneForm,
+    state: &TuneState<'_>,
+    a: &MotorAnalysis,
+    (target, typed): (Target, Option<(f64, f64)>),
+) {
+    let m = form.motor;
     let in_use = state.params.map(|p| (f64::from(p.kp[m]), f64::from(p.ki[m])));
     let curves = [
         ("proposed", form.proposed[m], Color32::from_rgb(0x2c, 0xa0, 0x2c)),
@@ -222,25 +254,6 @@ pub fn tune_ui(ui: &mut Ui, form: &mut TuneForm, state: &TuneState<'_>) -> Optio
         }
     });
     form.cache.entries = kept;
-    if typed.is_none() && !(form.kp.is_empty() && form.ki.is_empty()) {
-        ui.colored_label(Color32::from_rgb(230, 160, 40), "kp and ki must be numbers");
-    }
-    if let Some(why) = typed.and_then(|(kp, ki)| thin_margin(a, kp, ki)) {
-        ui.colored_label(Color32::from_rgb(230, 160, 40), why);
-    }
-    ui.add_enabled_ui(state.can_send && typed.is_some(), |ui| {
-        if ui.button("Send gains").on_hover_text("Acknowledged write, as the gains panel").clicked()
-            && let Some((kp, ki)) = typed
-        {
-            intent = Some(Intent::SendTuned { motor: wheel, kp, ki, target, force: false });
-        }
-    });
-    if let Some(p) = state.store.predictions.iter().rev().find(|p| p.motor == wheel) {
-        measured_ui(ui, p, state.store);
-    } else if state.can_send {
-        ui.small("After Send gains, the next setpoint change is drawn over its prediction.");
-    }
-    intent
 }
 
 /// The lab's textbook designs on the fitted first-order model, each a button that types its
