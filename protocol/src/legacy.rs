@@ -1,8 +1,9 @@
 //! The course firmware's own stream: `COBS(f32_le × N) ‖ 0x00`, no CRC, no header.
 //!
 //! The course's logger sends `{w1, w2, u1, u2}`; other lab versions send other floats, so the
-//! station is told the layout (`"w1,w2,u1,u2"`, `_` for a float to ignore). The robot starts on
-//! `START` and stops on `STOP`.
+//! station is told the layout (`"w1,w2,u1,u2"`, `_` for a float to ignore). Any other float a
+//! student logs is named with its unit, `integral1[V]` or `error1[rad/s]`: a user signal. The
+//! robot starts on `START` and stops on `STOP`.
 
 use core::fmt;
 use core::str::FromStr;
@@ -15,6 +16,11 @@ pub const START: u8 = 0x41;
 pub const STOP: u8 = 0x42;
 /// Most floats a layout may name.
 pub const MAX_FIELDS: usize = 16;
+/// Most user signals (`name[unit]`) a layout may name.
+pub const MAX_USER: usize = 8;
+/// The longest user signal name and unit, in bytes.
+pub const MAX_NAME: usize = 24;
+pub const MAX_UNIT: usize = 12;
 const MAX_BODY: usize = MAX_FIELDS * 4;
 const MAX_ENCODED: usize = corncobs::max_encoded_len(MAX_BODY) - 1;
 
@@ -31,6 +37,15 @@ pub enum Field {
     Command(u8),
     /// `_`: present on the wire, ignored.
     Ignore,
+    /// `name[unit]`: a signal of the student's own, the layout's `n`-th (see [`Layout::users`]).
+    User(u8),
+}
+
+/// A user signal's name and unit, as the layout names them.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct UserSignal {
+    pub name: heapless::String<MAX_NAME>,
+    pub unit: heapless::String<MAX_UNIT>,
 }
 
 impl fmt::Display for Field {
@@ -41,6 +56,7 @@ impl fmt::Display for Field {
             Field::Voltage(m) => ('u', m),
             Field::Command(m) => ('c', m),
             Field::Ignore => return f.write_str("_"),
+            Field::User(n) => return write!(f, "user{}", n + 1),
         };
         write!(f, "{c}{}", m + 1)
     }
@@ -59,6 +75,16 @@ pub enum LayoutError {
     Duplicate {
         index: usize,
     },
+    /// More than [`MAX_USER`] user signals.
+    TooManyUsers,
+    /// A user signal's name is not a letter then letters, digits or `_`, at most [`MAX_NAME`].
+    BadName {
+        index: usize,
+    },
+    /// A user signal's unit is empty, longer than [`MAX_UNIT`] bytes, or not text.
+    BadUnit {
+        index: usize,
+    },
 }
 
 impl fmt::Display for LayoutError {
@@ -68,7 +94,19 @@ impl fmt::Display for LayoutError {
             LayoutError::TooManyFields => write!(f, "more than {MAX_FIELDS} fields"),
             LayoutError::UnknownField { index } => write!(
                 f,
-                "field {} is not one of w1 w2 r1 r2 u1 u2 c1 c2 _ (w = speed, r = reference, u = voltage, c = command)",
+                "field {} is not one of w1 w2 r1 r2 u1 u2 c1 c2 _ (w = speed, r = reference, u = voltage, c = command) \
+                 nor a signal of your own with its unit, name[unit] (e.g. integral1[V])",
+                index + 1
+            ),
+            LayoutError::TooManyUsers => write!(f, "more than {MAX_USER} signals of your own"),
+            LayoutError::BadName { index } => write!(
+                f,
+                "field {}: a signal's name is a letter then letters, digits or _, at most {MAX_NAME}",
+                index + 1
+            ),
+            LayoutError::BadUnit { index } => write!(
+                f,
+                "field {}: a signal's unit is text of 1 to {MAX_UNIT} bytes between [ and ], e.g. [V] or [rad/s]",
                 index + 1
             ),
             LayoutError::Duplicate { index } => {
@@ -84,6 +122,7 @@ impl core::error::Error for LayoutError {}
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct Layout {
     fields: heapless::Vec<Field, MAX_FIELDS>,
+    users: heapless::Vec<UserSignal, MAX_USER>,
 }
 
 impl Default for Layout {
@@ -99,11 +138,16 @@ impl Layout {
         for f in [Field::Speed(0), Field::Speed(1), Field::Voltage(0), Field::Voltage(1)] {
             let _ = fields.push(f);
         }
-        Layout { fields }
+        Layout { fields, users: heapless::Vec::new() }
     }
 
     pub fn fields(&self) -> &[Field] {
         &self.fields
+    }
+
+    /// The user signals, in the order the layout names them (`Field::User(n)` is the `n`-th).
+    pub fn users(&self) -> &[UserSignal] {
+        &self.users
     }
 
     /// Body bytes of one frame (before COBS).
@@ -124,6 +168,10 @@ impl Layout {
                 Field::Reference(m) => (&mut s.reference_rad_s, m),
                 Field::Voltage(m) => (&mut s.voltage_v, m),
                 Field::Command(m) => (&mut s.command_v, m),
+                Field::User(n) => {
+                    s.user[usize::from(n)] = Some(v);
+                    continue;
+                }
                 Field::Ignore => continue,
             };
             slot[usize::from(m)] = Some(v);
@@ -142,15 +190,48 @@ impl FromStr for Layout {
             return Err(LayoutError::Empty);
         }
         let mut fields: heapless::Vec<Field, MAX_FIELDS> = heapless::Vec::new();
+        let mut users: heapless::Vec<UserSignal, MAX_USER> = heapless::Vec::new();
         for (index, token) in s.split(',').map(str::trim).enumerate() {
-            let field = parse_field(token).ok_or(LayoutError::UnknownField { index })?;
+            let field = match parse_field(token) {
+                Some(f) => f,
+                None => {
+                    let user = parse_user(token, index)?;
+                    if users.iter().any(|u| u.name == user.name) {
+                        return Err(LayoutError::Duplicate { index });
+                    }
+                    let n = users.len() as u8;
+                    users.push(user).map_err(|_| LayoutError::TooManyUsers)?;
+                    Field::User(n)
+                }
+            };
             if field != Field::Ignore && fields.contains(&field) {
                 return Err(LayoutError::Duplicate { index });
             }
             fields.push(field).map_err(|_| LayoutError::TooManyFields)?;
         }
-        Ok(Layout { fields })
+        Ok(Layout { fields, users })
     }
+}
+
+/// `name[unit]`: a user signal; the field's `index` for the error.
+fn parse_user(token: &str, index: usize) -> Result<UserSignal, LayoutError> {
+    let unknown = LayoutError::UnknownField { index };
+    let (name, rest) = token.split_once('[').ok_or(unknown.clone())?;
+    let unit = rest.strip_suffix(']').ok_or(unknown)?;
+    let name = name.trim();
+    let good_name = name.chars().next().is_some_and(|c| c.is_ascii_alphabetic())
+        && name.chars().all(|c| c.is_ascii_alphanumeric() || c == '_');
+    let mut n = heapless::String::new();
+    if !good_name || n.push_str(name).is_err() {
+        return Err(LayoutError::BadName { index });
+    }
+    let unit = unit.trim();
+    let good_unit = !unit.is_empty() && unit.chars().all(|c| !c.is_control() && !matches!(c, '[' | ']' | ','));
+    let mut u = heapless::String::new();
+    if !good_unit || u.push_str(unit).is_err() {
+        return Err(LayoutError::BadUnit { index });
+    }
+    Ok(UserSignal { name: n, unit: u })
 }
 
 fn parse_field(token: &str) -> Option<Field> {
@@ -182,7 +263,13 @@ impl fmt::Display for Layout {
             if i > 0 {
                 f.write_str(",")?;
             }
-            write!(f, "{field}")?;
+            match field {
+                Field::User(n) => match self.users.get(usize::from(*n)) {
+                    Some(u) => write!(f, "{}[{}]", u.name, u.unit)?,
+                    None => write!(f, "{field}")?,
+                },
+                _ => write!(f, "{field}")?,
+            }
         }
         Ok(())
     }
@@ -195,6 +282,8 @@ pub struct LegacySample {
     pub reference_rad_s: [Option<f32>; 2],
     pub voltage_v: [Option<f32>; 2],
     pub command_v: [Option<f32>; 2],
+    /// The layout's user signals, in its order (`Field::User(n)` at `n`).
+    pub user: [Option<f32>; MAX_USER],
 }
 
 /// Why a legacy frame was rejected.

@@ -27,6 +27,9 @@ pub struct Cli {
     pub command: Option<Cmd>,
 }
 
+// Parsed once per run: a layout naming user signals in place makes a variant large, and
+// boxing it would buy nothing.
+#[allow(clippy::large_enum_variant)]
 #[derive(Subcommand, Debug)]
 pub enum Cmd {
     /// Open the station's window on a chosen robot, or on a recording (`--replay`).

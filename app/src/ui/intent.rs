@@ -5,6 +5,9 @@ use protocol::Key;
 use station::link::{Command, LinkConfig};
 
 /// What the user asked for this frame.
+// A few a frame, applied at once: a layout naming user signals in place makes `Connect` large,
+// and boxing it would buy nothing.
+#[allow(clippy::large_enum_variant)]
 #[derive(Debug, Clone, PartialEq)]
 pub enum Intent {
     Key(Key),

@@ -289,6 +289,9 @@ pub fn plots_ui(ui: &mut Ui, session: &station::session::Session, view: &mut Plo
                 }
             }
         });
+        if !store.user.is_empty() {
+            seen.merge(user_panel_ui(ui, &frame));
+        }
     });
     view.y_ranges = y_ranges;
     view.cursors.hover_t_s = seen.hover_t_s.map(|t| t.min(end_t_s));
@@ -399,6 +402,84 @@ fn panel_ui(ui: &mut Ui, f: &Frame, motor: usize, voltage: bool, signals: [(Sign
         hover_t_s,
         clicked_t_s: hover_t_s.filter(|_| r.clicked()),
         user_moved: r.dragged() || scrolled,
+        shown: Some((b.min()[0], b.max()[0])),
+        y_shown: (b.min()[1], b.max()[1]),
+    }
+}
+
+/// Colours of the student's own signals, in the layout's order.
+const USER_COLOURS: [Color32; 4] = [
+    Color32::from_rgb(0x8c, 0x56, 0x4b),
+    Color32::from_rgb(0xe3, 0x77, 0xc2),
+    Color32::from_rgb(0x17, 0xbe, 0xcf),
+    Color32::from_rgb(0xbc, 0xbd, 0x22),
+];
+
+/// The course stream's signals of the student's own (`name[unit]` in the layout), under the
+/// four plots, on the same time axis; a missing value (a NaN sent) breaks the line.
+fn user_panel_ui(ui: &mut Ui, f: &Frame) -> Seen {
+    let user = &f.store.user;
+    let names: Vec<String> = user
+        .names
+        .iter()
+        .zip(&user.missing)
+        .map(
+            |((name, unit), missing)| {
+                if *missing == 0 { format!("{name} [{unit}]") } else { format!("{name} [{unit}], {missing} missing") }
+            },
+        )
+        .collect();
+    let plot_id = ui.make_persistent_id("user signals");
+    ui.horizontal(|ui| {
+        ui.label("your signals");
+        ui.add_space(8.0);
+        let entries: Vec<Entry<'_>> = names
+            .iter()
+            .enumerate()
+            .map(|(i, name)| Entry { name, color: USER_COLOURS[i % USER_COLOURS.len()], mark: Mark::Line })
+            .collect();
+        super::legend::legend_ui(ui, &[plot_id], &entries);
+    });
+    let plan = plan(ui.available_width(), f.t_s, f.range);
+    let mut drawn = Vec::new();
+    for (i, name) in names.iter().enumerate() {
+        let Some(trace) = user.trace(i) else { continue };
+        let len = trace.len().min(f.t_s.len());
+        let points = decimate_columns(&f.t_s[..len], trace, &plan);
+        let color = USER_COLOURS[i % USER_COLOURS.len()];
+        drawn.extend(
+            points
+                .split(|p| p[0].is_nan() || p[1].is_nan())
+                .filter(|seg| !seg.is_empty())
+                .map(|seg| Line::new(name.clone(), PlotPoints::from(seg.to_vec())).color(color)),
+        );
+    }
+    let plot = super::axes::with_axes(
+        Plot::new("user signals")
+            .id(plot_id)
+            .height(f.height - 18.0)
+            .allow_scroll(false)
+            .link_axis(f.group, Vec2b::new(true, false))
+            .link_cursor(f.group, Vec2b::new(true, false)),
+        "t [s]",
+        "as each is named",
+    );
+    let response = plot.show(ui, |plot_ui| {
+        if let Some((a, b)) = f.target {
+            plot_ui.set_plot_bounds_x(a..=b);
+        }
+        for line in drawn {
+            plot_ui.line(line);
+        }
+        plot_ui.pointer_coordinate().map(|p| p.x)
+    });
+    let r = &response.response;
+    let hover_t_s = response.inner.filter(|_| r.contains_pointer());
+    let b = response.transform.bounds();
+    Seen {
+        hover_t_s,
+        clicked_t_s: hover_t_s.filter(|_| r.clicked()),
+        user_moved: r.dragged(),
         shown: Some((b.min()[0], b.max()[0])),
         y_shown: (b.min()[1], b.max()[1]),
     }

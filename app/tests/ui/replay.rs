@@ -258,3 +258,35 @@ fn opening_a_recording_while_live_asks_first() {
     assert!(h.state().session.replaying());
     let _ = std::fs::remove_dir_all(dir);
 }
+
+/// A course-stream recording with two signals of the student's own replays with a plot of
+/// them under the four, each named with its unit, the NaNs counted as missing in its legend.
+#[test]
+fn a_students_own_signals_get_a_plot_of_their_own() {
+    use station::link::{Event, Inbound, LinkConfig, Source};
+    let dir = std::env::temp_dir().join(format!("gs-ui-user-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("user.mcap");
+    let layout: protocol::legacy::Layout = "w1,w2,u1,u2,integral1[V],error1[rad/s]".parse().unwrap();
+    let config =
+        LinkConfig { source: Source::Serial { path: "/dev/ttyACM0".into(), baud: 115_200 }, legacy: Some(layout) };
+    let mut rec = station::record::Recorder::create_with(&path, &config, Default::default()).unwrap();
+    for k in 0..500u32 {
+        let mut sample = protocol::legacy::LegacySample {
+            speed_rad_s: [Some(5.0), Some(5.0)],
+            voltage_v: [Some(2.0), Some(2.0)],
+            ..Default::default()
+        };
+        sample.user[0] = Some(0.01 * k as f32);
+        sample.user[1] = Some(if k % 100 == 3 { f32::NAN } else { (k as f32 * 0.05).sin() });
+        let t_us = u64::from(k) * 10_000;
+        rec.record(&Inbound::at(1_000_000 + t_us * 1000, Event::Legacy { seq: k, t_us, sample: Box::new(sample) })).unwrap();
+    }
+    rec.finish().unwrap();
+    let h = dropped_on_the_window(path);
+    h.get_by_label("your signals");
+    h.get_by_label("integral1 [V]");
+    h.get_by_label("error1 [rad/s], 5 missing");
+    assert_eq!(h.state().session.store().user.missing, [0, 5]);
+    let _ = std::fs::remove_dir_all(dir);
+}

@@ -225,6 +225,37 @@ fn legacy_layouts_parse_and_name_their_errors() {
     assert_eq!(s.reference_rad_s, [Some(10.0), None]);
 }
 
+/// A student's own floats, named with their units, beside the course's: parsed, written back
+/// as given, and carried by index; a NaN stays a NaN (the station counts it as missing).
+#[test]
+fn user_signals_are_named_with_their_units_and_bad_ones_are_told_why() {
+    let l: Layout = "w1,w2,u1,u2,integral1[V],error1[rad/s]".parse().unwrap();
+    assert_eq!(l.to_string(), "w1,w2,u1,u2,integral1[V],error1[rad/s]");
+    assert_eq!(l.body_len(), 24);
+    let names: Vec<(&str, &str)> = l.users().iter().map(|u| (u.name.as_str(), u.unit.as_str())).collect();
+    assert_eq!(names, [("integral1", "V"), ("error1", "rad/s")]);
+    let mut out = [0u8; 64];
+    let n = legacy::encode(&[1.0, 2.0, 3.0, 4.0, 0.25, f32::NAN], &mut out).unwrap();
+    let mut d = LegacyDecoder::new(l);
+    let s = out[..n].iter().find_map(|&b| d.push(b)).unwrap().unwrap();
+    assert_eq!(s.voltage_v, [Some(3.0), Some(4.0)]);
+    assert_eq!(s.user[0], Some(0.25));
+    assert!(s.user[1].is_some_and(f32::is_nan));
+    assert_eq!(s.user[2], None);
+
+    let err = |text: &str| text.parse::<Layout>().unwrap_err();
+    assert_eq!(err("w1,integral1"), LayoutError::UnknownField { index: 1 }, "a name needs its unit");
+    assert_eq!(err("w1,e[V],e[A]"), LayoutError::Duplicate { index: 2 });
+    assert_eq!(err("w1,1st[V]"), LayoutError::BadName { index: 1 });
+    assert_eq!(err("w1,a-b[V]"), LayoutError::BadName { index: 1 });
+    assert_eq!(err("w1,e[]"), LayoutError::BadUnit { index: 1 });
+    assert_eq!(err("w1,e[\u{7}]"), LayoutError::BadUnit { index: 1 });
+    assert_eq!(err("w1,e[a unit far too long]"), LayoutError::BadUnit { index: 1 });
+    let nine: Vec<String> = (0..9).map(|i| format!("s{i}[V]")).collect();
+    assert_eq!(err(&nine.join(",")), LayoutError::TooManyUsers);
+    assert!(err("w1,x2").to_string().contains("name[unit]"), "the sentence says how to name one");
+}
+
 #[test]
 fn feed_each_hands_over_the_exact_body() {
     let m = sample(9);

@@ -135,7 +135,7 @@ mod tests {
         let mut r = PacedReplay::default();
         for seq in 0..1000u32 {
             let sample = protocol::legacy::LegacySample::default();
-            let e = Inbound::at(0, Event::Legacy { seq, t_us: u64::from(seq) * 10_000, sample });
+            let e = Inbound::at(0, Event::Legacy { seq, t_us: u64::from(seq) * 10_000, sample: Box::new(sample) });
             r.push(f64::from(seq) * 0.01, e);
         }
         assert_eq!(r.len(), 1000, "a course-stream replay is served too");

@@ -41,10 +41,12 @@ pub enum Event {
     Link(Lifecycle),
     Uplink(Uplink),
     /// A course-firmware frame; `seq` is counted by the station, `t_us` is host time since connect.
+    /// Boxed: with the student's own signals it is the largest event, and a replay keeps one
+    /// per sample for Foxglove.
     Legacy {
         seq: u32,
         t_us: u64,
-        sample: LegacySample,
+        sample: Box<LegacySample>,
     },
     /// A frame that did not decode, with the decoder's own error.
     BadFrame(BadFrame),

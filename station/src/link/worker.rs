@@ -23,7 +23,8 @@ use super::{
 
 enum Codec {
     V1(Decoder<Uplink>),
-    Legacy { decoder: LegacyDecoder, seq: u32, since: Instant },
+    // Boxed: a layout names its user signals in place, which makes the decoder large.
+    Legacy { decoder: Box<LegacyDecoder>, seq: u32, since: Instant },
 }
 
 #[allow(missing_debug_implementations)]
@@ -111,7 +112,7 @@ impl Worker {
         let transport = open(&config.source, config.legacy.is_some())?;
         let codec = match &config.legacy {
             Some(layout) => {
-                Codec::Legacy { decoder: LegacyDecoder::new(layout.clone()), seq: 0, since: Instant::now() }
+                Codec::Legacy { decoder: Box::new(LegacyDecoder::new(layout.clone())), seq: 0, since: Instant::now() }
             }
             None => Codec::V1(Decoder::new()),
         };
@@ -332,7 +333,7 @@ impl Worker {
                         Ok(sample) => {
                             let t_us = u64::try_from(since.elapsed().as_micros()).unwrap_or(u64::MAX);
                             *seq = seq.wrapping_add(1);
-                            Inbound::at(host_time_ns, Event::Legacy { seq: *seq - 1, t_us, sample })
+                            Inbound::at(host_time_ns, Event::Legacy { seq: *seq - 1, t_us, sample: Box::new(sample) })
                         }
                         Err(e) => Inbound::at(host_time_ns, Event::BadFrame(BadFrame::Legacy(e))),
                     });

@@ -21,15 +21,23 @@ pub const COLUMNS: [&str; 10] = [
 ];
 
 /// Writes every sample in `store`; `progress` hears the rows written every 10 000. Returns the
-/// number of rows.
+/// number of rows. The course stream's signals of the student's own follow the built-in
+/// columns, each headed `name[unit]` as its layout names it, empty where missing.
 pub fn csv<W: Write>(store: &Store, out: W, progress: impl FnMut(usize)) -> Result<usize, csv::Error> {
     let s = &store.series;
+    let user = &store.user;
+    let user_headers: Vec<String> = user.names.iter().map(|(name, unit)| format!("{name}[{unit}]")).collect();
+    let mut headers: Vec<&str> = COLUMNS.to_vec();
+    headers.extend(user_headers.iter().map(String::as_str));
     let rows = (0..s.len()).map(|i| {
-        let mut row = Vec::with_capacity(COLUMNS.len());
+        let mut row = Vec::with_capacity(headers.len());
         row.push(format!("{:.6}", s.t_s[i]));
         row.push(s.seq[i].to_string());
         row.extend(Signal::ALL.iter().map(|&c| cell_f32(s.trace(c).values()[i])));
+        for k in 0..user.names.len() {
+            row.push(cell_f32(user.trace(k).and_then(|t| t.values().get(i).copied()).unwrap_or(f32::NAN)));
+        }
         row
     });
-    write_rows(out, &COLUMNS, rows, progress)
+    write_rows(out, &headers, rows, progress)
 }

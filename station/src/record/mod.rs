@@ -333,7 +333,7 @@ mod tests {
         let events = [
             Inbound::at(1, Event::Uplink(Uplink::Sample(protocol::Sample::default()))),
             Inbound::at(1, Event::Uplink(Uplink::Mode { open_loop: [false; 2] })),
-            Inbound::at(1, Event::Legacy { seq: 0, t_us: 0, sample: protocol::legacy::LegacySample::default() }),
+            Inbound::at(1, Event::Legacy { seq: 0, t_us: 0, sample: Box::default() }),
             Inbound::at(1, Event::Downlink(protocol::Downlink::Hello { protocol: 2 })),
             Inbound::at(1, Event::RawUplink(vec![1, 2])),
             Inbound::at(1, Event::Link(Lifecycle::Connected { description: "x".into() })),

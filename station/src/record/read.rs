@@ -191,6 +191,12 @@ pub fn track_of(path: &Path) -> Option<model::track::Track> {
     model::track::Track::parse(m.get(super::TRACK_NAME_KEY)?, m.get(super::TRACK_KEY)?).ok()
 }
 
+/// The course stream's layout a recording was made with (its session metadata's
+/// `legacy w1,w2,…`), user signals and all; `None` for protocol v1 or a file without it.
+pub fn legacy_layout_of(path: &Path) -> Option<protocol::legacy::Layout> {
+    session_metadata_of(path)?.get("layout")?.strip_prefix("legacy ")?.parse().ok()
+}
+
 /// The pose a recording began at, where its session metadata has one (a recording started
 /// mid-run; see [`crate::odometry::start_of`]).
 pub fn start_pose_of(path: &Path) -> Option<crate::odometry::Pose> {
@@ -355,6 +361,9 @@ pub fn info_with(path: &Path, mat_layout: Option<&protocol::legacy::Layout>) -> 
     let m = read_messages_with(path, mat_layout)?;
     let mut topics: BTreeMap<String, u64> = BTreeMap::new();
     let mut store = Store::new();
+    if let Some(layout) = legacy_layout_of(path) {
+        store.user.declare(&layout);
+    }
     let mut in_force = InForceScan::default();
     for msg in &m.messages {
         *topics.entry(msg.topic.clone()).or_default() += 1;

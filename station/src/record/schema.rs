@@ -15,7 +15,7 @@ pub use protocol::contract::names::{
 /// One 10 ms control tick. Index 0 of every pair is motor 1 (left). A course-firmware frame
 /// leaves out what its layout does not carry; a pair with only one motor's value has `null`
 /// for the other.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
 pub struct SampleJson {
     /// +1 every control tick; gaps are lost samples.
     pub seq: u32,
@@ -33,6 +33,11 @@ pub struct SampleJson {
     /// PI output before the clamp, V: it runs away from `voltage_v` when the integrator winds up.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub command_v: Option<[Option<f32>; 2]>,
+    /// The course stream's signals of the student's own, in its layout's order (their names
+    /// and units are the session metadata's `layout`); `null` where the float was NaN or
+    /// infinite.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub user: Option<Vec<Option<f32>>>,
 }
 
 fn pair(p: [f32; 2]) -> Option<[Option<f32>; 2]> {
@@ -52,6 +57,7 @@ impl SampleJson {
             reference_rad_s: pair(s.reference_rad_s),
             voltage_v: pair(s.voltage_v),
             command_v: pair(s.command_v),
+            user: None,
         }
     }
 
@@ -63,6 +69,10 @@ impl SampleJson {
             reference_rad_s: opt_pair(s.reference_rad_s),
             voltage_v: opt_pair(s.voltage_v),
             command_v: opt_pair(s.command_v),
+            user: {
+                let n = s.user.iter().rposition(Option::is_some).map_or(0, |i| i + 1);
+                (n > 0).then(|| s.user[..n].iter().map(|v| v.filter(|x| x.is_finite())).collect())
+            },
         }
     }
 
@@ -70,15 +80,25 @@ impl SampleJson {
     /// legacy sample with the fields it has.
     pub fn to_legacy(&self) -> LegacySample {
         let f = |p: Option<[Option<f32>; 2]>| p.unwrap_or([None, None]);
+        let mut user = [None; protocol::legacy::MAX_USER];
+        for (slot, v) in user.iter_mut().zip(self.user.iter().flatten()) {
+            // A missing value read back is the NaN it was sent as, counted again as missing.
+            *slot = Some(v.unwrap_or(f32::NAN));
+        }
         LegacySample {
             speed_rad_s: f(self.speed_rad_s),
             reference_rad_s: f(self.reference_rad_s),
             voltage_v: f(self.voltage_v),
             command_v: f(self.command_v),
+            user,
         }
     }
 
     pub fn to_sample(&self) -> Option<Sample> {
+        // A course stream with signals of its own stays one: a v1 sample has no room for them.
+        if self.user.is_some() {
+            return None;
+        }
         let full = |p: Option<[Option<f32>; 2]>| match p {
             Some([Some(a), Some(b)]) => Some([a, b]),
             _ => None,

@@ -157,7 +157,7 @@ impl Topic {
                 let s: SampleJson = serde_json::from_slice(data).ok()?;
                 match s.to_sample() {
                     Some(full) => up(Uplink::Sample(full)),
-                    None => at(Event::Legacy { seq: s.seq, t_us: s.t_us, sample: s.to_legacy() }),
+                    None => at(Event::Legacy { seq: s.seq, t_us: s.t_us, sample: Box::new(s.to_legacy()) }),
                 }
             }
             Topic::Hello => {

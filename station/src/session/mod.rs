@@ -151,6 +151,7 @@ impl Session {
     /// Connects to a source as a new session; the previous link (and its recording) ends first.
     pub fn connect(&mut self, config: LinkConfig) {
         self.end();
+        self.declare_user_signals(&config);
         self.config = Some(config.clone());
         match LinkHandle::spawn(config, self.waker.clone()) {
             Ok(h) => self.link = Some(h),
@@ -160,10 +161,16 @@ impl Session {
 
     /// Uses an already built link (tests drive a stepped one); the store is kept.
     pub fn attach(&mut self, link: LinkHandle, config: LinkConfig) {
+        self.declare_user_signals(&config);
         self.link = Some(link);
         self.config = Some(config);
         self.timeline = None;
         self.paced = Default::default();
+    }
+
+    /// The course stream's user signals, as its layout names them (none for protocol v1).
+    fn declare_user_signals(&mut self, config: &LinkConfig) {
+        self.store.user.declare(config.legacy.as_ref().unwrap_or(&protocol::legacy::Layout::course()));
     }
 
     /// Closes the link (or the replay) and its recording; the data stays in view.
@@ -186,6 +193,9 @@ impl Session {
         }
         self.timeline = Some(Timeline { cursor_t_s: window_s, ..Timeline::default() });
         self.replay_track = crate::record::read::track_of(path);
+        if let Some(layout) = crate::record::read::legacy_layout_of(path) {
+            self.store.user.declare(&layout);
+        }
         self.store.start_pose = crate::record::read::start_pose_of(path).unwrap_or_default();
     }
 

@@ -11,6 +11,7 @@ pub mod line;
 mod pose;
 mod series;
 mod status;
+mod user;
 
 use std::collections::VecDeque;
 
@@ -25,6 +26,7 @@ pub use line::{LineSeries, LineState};
 pub use pose::Pose;
 pub use series::{Series, Signal, TraceStats};
 pub use status::{ExciteState, Jitter, LinkState, QuietGaps, RobotInfo};
+pub use user::UserSignals;
 
 const MAX_LOG: usize = 500;
 const MAX_COMMANDS: usize = 200;
@@ -46,6 +48,8 @@ pub struct Store {
     pub frequency_responses: Vec<crate::recorded::MotorFrf>,
     /// Gains the gate judged (session time, the judgement and what was done with it).
     pub gate: Vec<(f64, crate::recorded::GateRecord)>,
+    /// The course stream's signals of the student's own (`name[unit]` in its layout).
+    pub user: UserSignals,
     /// Protocol v3: the line follower's ticks and read-back.
     pub line: LineState,
     /// Protocol v4: the robot's excitation generator, as its ticks report it.
@@ -298,6 +302,9 @@ impl Store {
         // The station counts legacy seq itself, so gaps cannot be seen; jitter would only
         // measure the host, so neither is tracked.
         self.push_sample(seq, t_us, values, host_time_ns, false);
+        if !self.user.is_empty() {
+            self.user.push(&s.user, self.series.len() - 1);
+        }
     }
 
     fn push_sample(&mut self, seq: u32, t_us: u64, values: [f32; 8], host_time_ns: u64, robot_clock: bool) {

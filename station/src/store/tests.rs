@@ -79,7 +79,7 @@ fn a_gap_without_lost_samples_is_said() {
     let mut legacy = Store::new();
     let frame = LegacySample { speed_rad_s: [Some(1.0), Some(2.0)], ..Default::default() };
     for (k, t_us) in [0u64, 10_000, 20_000, 520_000].into_iter().enumerate() {
-        legacy.ingest(Inbound::at(T0 + t_us * 1000, Event::Legacy { seq: k as u32, t_us, sample: frame }));
+        legacy.ingest(Inbound::at(T0 + t_us * 1000, Event::Legacy { seq: k as u32, t_us, sample: Box::new(frame) }));
     }
     assert_eq!(legacy.quiet_gaps.count, 1);
     assert!(legacy.quiet_gaps.describe().unwrap().contains("the link was quiet"));
@@ -143,8 +143,8 @@ fn legacy_frames_leave_absent_fields_nan() {
     let mut s = Store::new();
     let sample =
         LegacySample { speed_rad_s: [Some(1.0), Some(2.0)], voltage_v: [Some(3.0), Some(4.0)], ..Default::default() };
-    s.ingest(Inbound::at(T0, Event::Legacy { seq: 0, t_us: 0, sample }));
-    s.ingest(Inbound::at(T0 + 10_000_000, Event::Legacy { seq: 1, t_us: 10_000, sample }));
+    s.ingest(Inbound::at(T0, Event::Legacy { seq: 0, t_us: 0, sample: Box::new(sample) }));
+    s.ingest(Inbound::at(T0 + 10_000_000, Event::Legacy { seq: 1, t_us: 10_000, sample: Box::new(sample) }));
     assert_eq!(s.series.len(), 2);
     assert!(s.series.trace(Signal::Reference(0)).values()[0].is_nan());
     assert_eq!(s.series.trace(Signal::Voltage(1)).values()[1], 4.0);

@@ -21,3 +21,4 @@ mod shim_udp;
 mod station_link;
 mod steps_cli;
 mod tune_cli;
+mod user_signals;
