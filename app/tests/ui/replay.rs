@@ -280,7 +280,8 @@ fn a_students_own_signals_get_a_plot_of_their_own() {
         sample.user[0] = Some(0.01 * k as f32);
         sample.user[1] = Some(if k % 100 == 3 { f32::NAN } else { (k as f32 * 0.05).sin() });
         let t_us = u64::from(k) * 10_000;
-        rec.record(&Inbound::at(1_000_000 + t_us * 1000, Event::Legacy { seq: k, t_us, sample: Box::new(sample) })).unwrap();
+        rec.record(&Inbound::at(1_000_000 + t_us * 1000, Event::Legacy { seq: k, t_us, sample: Box::new(sample) }))
+            .unwrap();
     }
     rec.finish().unwrap();
     let h = dropped_on_the_window(path);

@@ -478,7 +478,8 @@ pub fn to_mcap(path: &Path, run: &MatRun, layout: Option<&Layout>) -> Result<(Ve
         let t_us = (run.t_s[k] * 1e6).round().max(0.0) as u64;
         // The file has no wall-clock time: messages are logged on the run's own clock (its
         // time column, from 0), and the metadata says so.
-        let event = Inbound::at(t_us * 1000, crate::link::Event::Legacy { seq: run.seq[k], t_us, sample: Box::new(sample) });
+        let event =
+            Inbound::at(t_us * 1000, crate::link::Event::Legacy { seq: run.seq[k], t_us, sample: Box::new(sample) });
         rec.record(&event).map_err(write)?;
         // The lab's line byte, as the line follower's tick: the yaw error is the lab's esl of
         // it; the command needs the K the robot ran, which the file does not hold.
