@@ -362,21 +362,7 @@ fn panel_ui(ui: &mut Ui, f: &Frame, motor: usize, voltage: bool, signals: [(Sign
     }
     let fixed = f.fixed_y.then_some(if voltage { FIXED_VOLTAGE_V } else { FIXED_SPEED_RAD_S });
     let (y0, y1) = y_extent(lo, hi, fixed);
-    let plot = super::axes::with_axes(
-        Plot::new(id)
-            .id(plot_id)
-            .height(f.height - 18.0)
-            // The wheel scrolls the page; Ctrl+wheel zooms, drag pans, double-click resets.
-            .allow_scroll(false)
-            .link_axis(f.group, Vec2b::new(true, false))
-            .link_cursor(f.group, Vec2b::new(true, false)),
-        "t [s]",
-        axis,
-    )
-    .include_y(y0)
-    .include_y(y1)
-    .auto_bounds(Vec2b::new(false, true));
-    let plot = if f.reset { plot.reset() } else { plot };
+    let plot = f.plot(&id, plot_id, axis).include_y(y0).include_y(y1).auto_bounds(Vec2b::new(false, true));
     let response = plot.show(ui, |plot_ui| {
         if let Some((a, b)) = f.target {
             plot_ui.set_plot_bounds_x(a..=b);
@@ -392,9 +378,32 @@ fn panel_ui(ui: &mut Ui, f: &Frame, motor: usize, voltage: bool, signals: [(Sign
         }
         plot_ui.pointer_coordinate().map(|p| p.x)
     });
+    seen(ui, &response)
+}
+
+impl Frame<'_> {
+    /// A plot on the page's shared time axis: its x and cursor linked to the others', the
+    /// wheel left to the page (Ctrl+wheel zooms, drag pans, double-click resets), its own
+    /// zoom forgotten when the view is reset.
+    fn plot(&self, id: &str, plot_id: egui::Id, axis: &str) -> Plot<'static> {
+        let plot = super::axes::with_axes(
+            Plot::new(id.to_owned())
+                .id(plot_id)
+                .height(self.height - 18.0)
+                .allow_scroll(false)
+                .link_axis(self.group, Vec2b::new(true, false))
+                .link_cursor(self.group, Vec2b::new(true, false)),
+            "t [s]",
+            axis,
+        );
+        if self.reset { plot.reset() } else { plot }
+    }
+}
+
+/// What a plot saw of the user: every plot knows where the pointer is in its own coordinates;
+/// only the one it is over says what it points at.
+fn seen(ui: &Ui, response: &egui_plot::PlotResponse<Option<f64>>) -> Seen {
     let r = &response.response;
-    // Every plot knows where the pointer is in its own coordinates; only the one it is over
-    // says what it points at.
     let hover_t_s = response.inner.filter(|_| r.contains_pointer());
     let scrolled = r.hovered() && ui.input(|i| i.zoom_delta() != 1.0);
     let b = response.transform.bounds();
@@ -454,17 +463,7 @@ fn user_panel_ui(ui: &mut Ui, f: &Frame) -> Seen {
                 .map(|seg| Line::new(name.clone(), PlotPoints::from(seg.to_vec())).color(color)),
         );
     }
-    let plot = super::axes::with_axes(
-        Plot::new("user signals")
-            .id(plot_id)
-            .height(f.height - 18.0)
-            .allow_scroll(false)
-            .link_axis(f.group, Vec2b::new(true, false))
-            .link_cursor(f.group, Vec2b::new(true, false)),
-        "t [s]",
-        "as each is named",
-    );
-    let response = plot.show(ui, |plot_ui| {
+    let response = f.plot("user signals", plot_id, "as each is named").show(ui, |plot_ui| {
         if let Some((a, b)) = f.target {
             plot_ui.set_plot_bounds_x(a..=b);
         }
@@ -473,16 +472,7 @@ fn user_panel_ui(ui: &mut Ui, f: &Frame) -> Seen {
         }
         plot_ui.pointer_coordinate().map(|p| p.x)
     });
-    let r = &response.response;
-    let hover_t_s = response.inner.filter(|_| r.contains_pointer());
-    let b = response.transform.bounds();
-    Seen {
-        hover_t_s,
-        clicked_t_s: hover_t_s.filter(|_| r.clicked()),
-        user_moved: r.dragged(),
-        shown: Some((b.min()[0], b.max()[0])),
-        y_shown: (b.min()[1], b.max()[1]),
-    }
+    seen(ui, &response)
 }
 
 /// The four plots over `span`, as a figure (motor 1 left, motor 2 right; speed above, voltage

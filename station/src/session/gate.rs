@@ -150,21 +150,13 @@ impl Session {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::link::{Clock, Event, LinkConfig, LinkHandle, Source};
+    use crate::link::Event;
     use crate::session::Pace;
     use protocol::Wheel;
 
     fn stepped_session() -> Session {
         let mut s = Session::new(std::sync::Arc::new(|| {}));
-        let source = Source::Sim {
-            effects: model::EffectsSpec::lab(),
-            seed: 1,
-            clock: Clock::Stepped,
-            demo: false,
-            track: None,
-        };
-        let config = LinkConfig { source, legacy: None };
-        s.attach(LinkHandle::stepped(config.clone()).expect("a stepped link"), config);
+        crate::session::attach_stepped(&mut s, model::EffectsSpec::lab());
         s.wait_for_robot(Pace::Stepped, std::time::Duration::from_secs(5));
         s
     }

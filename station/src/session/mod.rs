@@ -438,25 +438,26 @@ impl Drop for Session {
     }
 }
 
+/// Attaches a stepped link to the built-in robot with `effects`: nothing runs until pumped.
+/// For the session's tests.
+#[cfg(test)]
+pub(super) fn attach_stepped(s: &mut Session, effects: model::EffectsSpec) {
+    let source =
+        crate::link::Source::Sim { effects, seed: 1, clock: crate::link::Clock::Stepped, demo: false, track: None };
+    let config = LinkConfig { source, legacy: None };
+    s.attach(LinkHandle::stepped(config.clone()).expect("a stepped link"), config);
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::link::{Clock, Command, Failure, NotSent, Source};
+    use crate::link::{Command, Failure, NotSent};
     use crate::session::Pace;
     use crate::store::CommandState;
     use protocol::Key;
 
-    /// Attaches a stepped link to the built-in robot without effects: nothing runs until pumped.
     fn attach_stepped(s: &mut Session) {
-        let source = Source::Sim {
-            effects: model::EffectsSpec::none(),
-            seed: 1,
-            clock: Clock::Stepped,
-            demo: false,
-            track: None,
-        };
-        let config = LinkConfig { source, legacy: None };
-        s.attach(LinkHandle::stepped(config.clone()).expect("a stepped link"), config);
+        super::attach_stepped(s, model::EffectsSpec::none());
     }
 
     /// A key pressed while the link is down is refused at once, in words, never queued for a
