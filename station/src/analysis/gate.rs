@@ -94,6 +94,12 @@ pub fn check(
     target: &Target,
     limits: &GateLimits,
 ) -> GateCheck {
+    // A step beyond what the motor reaches holds the clamp with any gains: it is judged up to
+    // 90 % of the model's ceiling, so a refusal is about the gains, not the reference.
+    let reach = 0.9 * model.max_speed_rad_s;
+    let (from, to) = (target.from_rad_s.clamp(-reach, reach), target.to_rad_s.clamp(-reach, reach));
+    let from = if (to - from).abs() < 1.0 { 0.0 } else { from };
+    let target = &Target { from_rad_s: from, to_rad_s: to, ..*target };
     let plant = linearised(model, target.from_rad_s, target.to_rad_s);
     let m = margins(&Loop::sampled(plant, kp, ki));
     let mut breaches = Vec::new();
@@ -197,17 +203,15 @@ mod tests {
         // Far past the sampling's reach.
         let c = judge(Wheel::Left, (40.0, 10.0));
         assert!(c.margins.unstable() && !c.passed(), "{c:?}");
-        // A reference beyond the ceiling holds the voltage on the clamp the whole step.
-        let beyond = Target { to_rad_s: 14.0, ..Target::default() };
-        let c = check(
-            Wheel::Left,
-            &built_in(Wheel::Left),
-            GateModel::BuiltIn,
-            (3.98, 10.0),
-            &beyond,
-            &GateLimits::default(),
-        );
+        // So much integral for so little proportional gain holds the clamp most of the step.
+        let c = judge(Wheel::Left, (0.3, 60.0));
         assert!(c.breaches.iter().any(|b| matches!(b, Breach::Clamped { .. })), "{c:?}");
+        // A reference beyond the ceiling would hold it with any gains: the step is judged up
+        // to 90 % of the ceiling (12.6 rad/s), where the lab's gains pass.
+        let beyond = Target { to_rad_s: 14.0, ..Target::default() };
+        let lab = (3.98, 10.0);
+        let c = check(Wheel::Left, &built_in(Wheel::Left), GateModel::BuiltIn, lab, &beyond, &GateLimits::default());
+        assert!(c.passed() && (c.step_rad_s.1 - 0.9 * 12.6).abs() < 1e-9, "{c:?}");
         // The limits are settings: a stricter phase margin refuses the lab's own gains.
         let strict = GateLimits { min_phase_margin_deg: 89.0, ..GateLimits::default() };
         let c =
