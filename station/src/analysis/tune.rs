@@ -163,6 +163,16 @@ fn phases(model: &MotorModel) -> impl Iterator<Item = f64> {
 struct Phase {
     metrics: Option<StepMetrics>,
     speed_rad_s: Vec<f64>,
+    /// The applied voltage's standard deviation over the step's last second, V.
+    voltage_sd_v: f64,
+}
+
+/// The standard deviation of the last second of `v`.
+fn tail_sd(v: &[f64]) -> f64 {
+    let tail = &v[v.len().saturating_sub((1.0 / DT_S) as usize)..];
+    let n = tail.len().max(1) as f64;
+    let mean = tail.iter().sum::<f64>() / n;
+    (tail.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / n).sqrt()
 }
 
 /// The target step through `model` with `kp`, `ki`, from every phase.
@@ -172,7 +182,7 @@ fn predict_phases(model: &MotorModel, kp: f64, ki: f64, target: &Target) -> Vec<
         .map(|ph| {
             let c = simulate(model, kp, ki, &reference, ph);
             let metrics = metrics_of(&reference, &c).into_iter().find(|m| (m.to_rad_s - target.to_rad_s).abs() < 1e-9);
-            Phase { metrics, speed_rad_s: c.speed_rad_s }
+            Phase { metrics, voltage_sd_v: tail_sd(&c.voltage_v), speed_rad_s: c.speed_rad_s }
         })
         .collect()
 }
@@ -240,19 +250,7 @@ pub fn predict_step(model: &MotorModel, kp: f64, ki: f64, target: &Target) -> Pr
 /// applied voltage over the step's last second, V (what a loop buzzing on the clamp shows
 /// where the speed, filtered by the motor, hardly does).
 pub(crate) fn phase_metrics(model: &MotorModel, kp: f64, ki: f64, target: &Target) -> Vec<(Option<StepMetrics>, f64)> {
-    let reference = target_reference(target);
-    let last = (1.0 / DT_S) as usize;
-    phases(model)
-        .map(|ph| {
-            let c = simulate(model, kp, ki, &reference, ph);
-            let metrics = metrics_of(&reference, &c).into_iter().find(|m| (m.to_rad_s - target.to_rad_s).abs() < 1e-9);
-            let tail = &c.voltage_v[c.voltage_v.len().saturating_sub(last)..];
-            let n = tail.len().max(1) as f64;
-            let mean = tail.iter().sum::<f64>() / n;
-            let sd = (tail.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / n).sqrt();
-            (metrics, sd)
-        })
-        .collect()
+    predict_phases(model, kp, ki, target).into_iter().map(|p| (p.metrics, p.voltage_sd_v)).collect()
 }
 
 /// The target step through `model` with `kp`, `ki`: the metrics from the median phase.
