@@ -35,6 +35,7 @@ pub mod folds;
 mod select;
 pub mod sim;
 pub mod stats;
+pub mod stepfit;
 mod verdicts;
 
 use alloc::format;

@@ -318,7 +318,8 @@ pub struct ExperimentArgs {
     #[command(flatten)]
     pub source: SourceArgs,
     /// The plan: staircase, ramp, prbs, chirp, multisine, step-response, lab (staircase, ramp
-    /// and prbs) or frf-pair (the prbs at two amplitudes). `--preview` shows what each does.
+    /// and prbs), frf-pair (the prbs at two amplitudes) or voltage-step (the lab's open-loop run:
+    /// the maximum voltage held from rest). `--preview` shows what each does.
     #[arg(long, value_name = "PLAN", ignore_case = true, value_parser = super::values::plan_parser())]
     pub plan: PlanKind,
     /// Which motor: 1 (left), 2 (right) or both.

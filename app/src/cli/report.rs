@@ -24,16 +24,21 @@ pub fn run(args: &ReportArgs) -> anyhow::Result<()> {
         println!("{}", serde_json::to_string(&report)?);
     } else {
         let unread = report.provenance.files.iter().filter(|f| !f.read).count();
+        let n = |count: usize, one: &str, many: &str| format!("{count} {}", if count == 1 { one } else { many });
         println!(
-            "wrote {} and report.html beside it: {} open-loop steps, {} effects named, {} closed-loop comparisons, {} \
-             lap rows; {} sections left out{}",
+            "wrote {} and report.html beside it: {}, {}, {}, {}, {}; {} left out{}",
             md.display(),
-            report.per_run.len(),
-            report.gap.len(),
-            report.pairs.len(),
-            report.laps.len(),
-            report.omitted.len(),
-            if unread == 0 { String::new() } else { format!("; {unread} files not read (see its provenance)") }
+            n(report.per_run.len(), "open-loop step", "open-loop steps"),
+            n(report.gap.len(), "effect named", "effects named"),
+            n(report.pairs.len(), "closed-loop comparison", "closed-loop comparisons"),
+            n(report.laps.len(), "lap row", "lap rows"),
+            n(report.figures.len(), "figure", "figures"),
+            n(report.omitted.len(), "section", "sections"),
+            if unread == 0 {
+                String::new()
+            } else {
+                format!("; {} not read (see its provenance)", n(unread, "file", "files"))
+            }
         );
     }
     Ok(())

@@ -3,7 +3,7 @@
 //! The maths is `ident`; this gathers runs, adds the closed-loop check, and reports.
 
 pub mod bode;
-mod figure;
+pub(crate) mod figure;
 pub mod frf;
 pub mod gate;
 mod json;

@@ -55,6 +55,10 @@ pub const ROBOT_PRBS_BIT_TICKS: u16 = 5;
 pub const ROBOT_PRBS_BITS: u16 = 800;
 /// The protocol version that generates excitation on the robot.
 pub const ROBOT_SIDE_SINCE: u16 = 4;
+/// The voltage step's rest before and after the held voltage, and the hold: long enough to
+/// settle and read the last second's speed, as the lab's runs do.
+pub const VOLTAGE_STEP_REST_S: f64 = 1.0;
+pub const VOLTAGE_STEP_HOLD_S: f64 = 8.0;
 /// Step response: each reference held this long.
 pub const STEP_HOLD_S: f64 = 3.0;
 
@@ -71,10 +75,12 @@ pub enum PlanKind {
     FrfPair,
     /// A sum of sines across the band, all at once.
     Multisine,
+    /// The lab's open-loop run (Lab 2): one voltage held from rest, then rest.
+    VoltageStep,
 }
 
 impl PlanKind {
-    pub const ALL: [PlanKind; 8] = [
+    pub const ALL: [PlanKind; 9] = [
         PlanKind::Staircase,
         PlanKind::Ramp,
         PlanKind::Prbs,
@@ -83,6 +89,7 @@ impl PlanKind {
         PlanKind::StepResponse,
         PlanKind::Lab,
         PlanKind::FrfPair,
+        PlanKind::VoltageStep,
     ];
 
     pub fn name(self) -> &'static str {
@@ -95,6 +102,7 @@ impl PlanKind {
             PlanKind::Lab => "lab",
             PlanKind::FrfPair => "frf-pair",
             PlanKind::Multisine => "multisine",
+            PlanKind::VoltageStep => "voltage-step",
         }
     }
 
@@ -118,6 +126,9 @@ impl PlanKind {
             PlanKind::Chirp => "a sine sweep around a working point: the frequency response",
             PlanKind::Multisine => "sines across the band at once around a working point: the frequency response",
             PlanKind::StepResponse => "closed-loop reference steps, like the lab's PI tests",
+            PlanKind::VoltageStep => {
+                "the lab's open-loop run (Tables 2-4): the maximum voltage held from rest, where the wheel settles"
+            }
             PlanKind::Lab => "staircase, ramp and prbs, one after another",
             PlanKind::FrfPair => {
                 "a prbs at a small and at a large amplitude about one working point: how the gain depends on the \
@@ -135,7 +146,9 @@ impl fmt::Display for PlanKind {
 
 /// The word typed is not a plan.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
-#[error("“{0}” is not a plan: use staircase, ramp, prbs, chirp, multisine, step-response, lab or frf-pair")]
+#[error(
+    "“{0}” is not a plan: use staircase, ramp, prbs, chirp, multisine, step-response, lab, frf-pair or voltage-step"
+)]
 pub struct UnknownPlan(pub String);
 
 impl FromStr for PlanKind {
@@ -216,6 +229,7 @@ impl Plan {
             PlanKind::Chirp => b.chirp(max),
             PlanKind::Multisine => b.multisine(max),
             PlanKind::StepResponse => b.step_response(),
+            PlanKind::VoltageStep => b.voltage_step(max),
             PlanKind::Lab => {
                 b.staircase(max);
                 b.ramp(max);
@@ -493,6 +507,15 @@ impl Builder {
             self.hold(p, Action::Excite(e), f64::from(waveform.duration_s()));
             self.hold(p, Self::volts(0.0), STAIR_REST_S);
         }
+    }
+
+    /// [`VOLTAGE_STEP_REST_S`] at rest, `max` for [`VOLTAGE_STEP_HOLD_S`], and rest again: the
+    /// lab's `dataM1_45M2_0` run.
+    fn voltage_step(&mut self, max: f64) {
+        let p = self.phase(format!("{max} V from rest"));
+        self.hold(p, Self::volts(0.0), VOLTAGE_STEP_REST_S);
+        self.hold(p, Self::volts(max), VOLTAGE_STEP_HOLD_S);
+        self.hold(p, Self::volts(0.0), VOLTAGE_STEP_REST_S);
     }
 
     /// 0 → 4 → 8 → 0 → −8 → 0 rad/s, each held [`STEP_HOLD_S`].

@@ -315,6 +315,7 @@ mod tests {
             t_s: Some(t),
             tau_s: Some(tau),
             span_s: [1.0, 9.0],
+            fit: None,
             note: None,
             built_in: None,
         };

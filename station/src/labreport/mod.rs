@@ -6,11 +6,14 @@
 //! tangent method per run. [`write`] lays it out as Markdown, HTML, CSV and JSON.
 
 pub mod designs;
+pub mod figures;
+pub mod open_loop;
 mod twin;
 pub mod write;
 
+use open_loop::step_rows_beside_built_in;
+pub use open_loop::{Fit, FitIntervals, StepRow};
 pub use twin::BuiltIn;
-use twin::built_in_twin;
 
 use std::path::{Path, PathBuf};
 
@@ -29,6 +32,9 @@ pub struct LabReport {
     pub averaged: Vec<designs::Averaged>,
     /// What the first-order simulation gets wrong: each named effect per motor and session.
     pub gap: Vec<GapRow>,
+    /// Every effect of the catalogue with its verdict (named, undecided, not seen), per motor
+    /// and session: none is dropped in silence.
+    pub verdicts: Vec<VerdictRow>,
     /// Table 6: the PI designs, each with its predicted and measured step.
     pub designs: Vec<designs::DesignRow>,
     /// Closed-loop pairs (windup against anti-windup, coast against brake), compared.
@@ -37,30 +43,9 @@ pub struct LabReport {
     pub laps: Vec<LapRow>,
     pub omitted: Vec<Omitted>,
     pub provenance: Provenance,
-}
-
-/// One open-loop step (Tables 2–3; Table 4 where both motors were driven together).
-#[derive(Debug, Clone, Serialize)]
-pub struct StepRow {
-    pub file: String,
-    pub motor: u8,
-    /// Both motors driven in the run (the lab's Table 4).
-    pub combined: bool,
-    pub input_v: f64,
-    /// The mean speed over the hold's last second.
-    pub omega_rad_s: f64,
-    /// `ω / u`, rad/s/V.
-    pub mu: f64,
-    /// The lab's tangent method on this run: time constant and delay.
-    pub t_s: Option<f64>,
-    pub tau_s: Option<f64>,
-    /// The span the row was read from, s on the run's clock: the hold.
-    pub span_s: [f64; 2],
-    /// What the tangent method misreads here.
-    pub note: Option<String>,
-    /// The built-in robot (the lab's, as the station simulates it) driven by the same voltages:
-    /// its steady speed and tangent T over the same hold, for the gap.
-    pub built_in: Option<BuiltIn>,
+    /// A figure per open-loop run and motor, drawn when the report is written.
+    #[serde(skip)]
+    pub figures: Vec<figures::RunFigure>,
 }
 
 /// One named effect of the gap.
@@ -75,6 +60,20 @@ pub struct GapRow {
     pub fit_before_percent: Option<f64>,
     pub fit_after_percent: Option<f64>,
     pub sentence: String,
+}
+
+/// One effect's verdict on one motor and session.
+#[derive(Debug, Clone, Serialize)]
+pub struct VerdictRow {
+    pub session: usize,
+    pub motor: u8,
+    pub effect: &'static str,
+    /// `named`, `undecided` or `not seen`.
+    pub verdict: &'static str,
+    /// The evidence, why it is undecided, or the test that rules it out.
+    pub reason: String,
+    /// For an undecided effect, the experiment that would decide it.
+    pub suggestion: Option<String>,
 }
 
 /// Two closed-loop runs that differ in one thing, compared at their first step.
@@ -172,7 +171,7 @@ pub fn expand(inputs: &[PathBuf]) -> Result<Vec<PathBuf>, ReportError> {
     Ok(out)
 }
 
-fn file_name(p: &Path) -> String {
+pub(crate) fn file_name(p: &Path) -> String {
     p.file_name().map_or_else(|| p.display().to_string(), |n| n.to_string_lossy().into_owned())
 }
 
@@ -247,6 +246,9 @@ pub fn build(
     let mut omitted = Vec::new();
     let per_run: Vec<StepRow> = open.iter().flat_map(|(f, run, _)| step_rows_beside_built_in(f, run)).collect();
     let fitted = (!open.is_empty()).then(|| analysis::analyse(open.iter().map(|r| r.1.clone()).collect()));
+    let open_names: Vec<String> = open.iter().map(|r| file_name(&r.0)).collect();
+    let figures = fitted.as_ref().map(|f| figures::run_figures(f, &open_names)).unwrap_or_default();
+    let verdicts = fitted.as_ref().map(verdict_rows).unwrap_or_default();
     let gap = match &fitted {
         Some(report) => gap_rows(report),
         None => {
@@ -301,11 +303,13 @@ pub fn build(
         per_run,
         averaged,
         gap,
+        verdicts,
         designs,
         pairs,
         laps,
         omitted,
         provenance: Provenance { version: env!("CARGO_PKG_VERSION"), command, files: provenance },
+        figures,
     })
 }
 
@@ -342,19 +346,6 @@ fn read_all(files: &[PathBuf], options: &LoadOptions) -> (Vec<(PathBuf, RunData,
     (read, provenance)
 }
 
-/// A run's step rows, each with the built-in robot's answer to the same voltages.
-fn step_rows_beside_built_in(file: &Path, run: &RunData) -> Vec<StepRow> {
-    let twin = built_in_twin(run).map(|t| step_rows(file, &t)).unwrap_or_default();
-    step_rows(file, run)
-        .into_iter()
-        .map(|mut row| {
-            row.built_in =
-                twin.iter().find(|t| t.motor == row.motor).map(|t| BuiltIn { omega_rad_s: t.omega_rad_s, t_s: t.t_s });
-            row
-        })
-        .collect()
-}
-
 /// Table 6 for each analysed motor, on its averaged model where there is one.
 fn design_rows(
     report: &analysis::Report,
@@ -371,65 +362,31 @@ fn design_rows(
         .collect()
 }
 
-/// A tangent delay under this many ticks is the speed moving at once (the lab's recordings
-/// move within 0–20 ms of a step).
-const AT_ONCE_TICKS: f64 = 2.5;
-/// A held step must last this long to give a steady speed (the last second of it).
-const MIN_HOLD_S: f64 = 2.0;
+/// Each session's analysis, numbered from 1 (the main session).
+fn by_session(report: &analysis::Report) -> impl Iterator<Item = (usize, &Vec<ident::MotorAnalysis>)> {
+    let main = std::iter::once((1, &report.motors));
+    main.chain(report.sessions.iter().enumerate().skip(1).map(|(i, s)| (i + 1, &s.motors)))
+}
 
-/// Each motor's first held voltage step from rest in an open-loop run, as a row.
-fn step_rows(file: &Path, run: &RunData) -> Vec<StepRow> {
-    let Some(dt) = run.dt_s() else { return Vec::new() };
-    let driven: Vec<usize> = (0..2).filter(|&m| run.voltage_v[m].iter().any(|u| u.abs() > REST_V)).collect();
-    let mut out = Vec::new();
-    for &m in &driven {
-        let (u, w) = (&run.voltage_v[m], &run.speed_rad_s[m]);
-        let Some(k0) = u.iter().position(|x| x.abs() > REST_V) else { continue };
-        let level = u[k0];
-        let k1 = (k0..u.len()).find(|&k| !u[k].is_finite() || (u[k] - level).abs() > 0.02).unwrap_or(u.len());
-        if (k1 - k0) as f64 * dt < MIN_HOLD_S {
-            continue;
-        }
-        let last = (1.0 / dt).round() as usize;
-        let tail: Vec<f64> = w[k1 - last..k1].iter().copied().filter(|x| x.is_finite()).collect();
-        if tail.is_empty() {
-            continue;
-        }
-        let omega = tail.iter().sum::<f64>() / tail.len() as f64;
-        let tangent = analysis::series(run, m).and_then(|s| ident::stats::tangent_method(&s));
-        let (t_s, tau_s) = (tangent.as_ref().map(|t| t.time_constant_s), tangent.as_ref().map(|t| t.delay_s));
-        let note = match tau_s {
-            None => Some("the tangent method found no step it could read (one that settles for 1.5 s)".to_owned()),
-            Some(tau) if tau < AT_ONCE_TICKS * dt => Some(format!(
-                "the speed moves within {:.0} ms of the step, so the tangent's delay is no delay: Ziegler–Nichols (the \
-                 lab's Eq. 2, Kp = 0.9/μ·T/τ) has no finite answer here, and a delay read off a plot is the reader's, \
-                 not the motor's",
-                tau * 1000.0
-            )),
-            Some(_) => None,
-        };
-        let t0 = run.t_s.first().copied().unwrap_or(0.0);
-        out.push(StepRow {
-            file: file_name(file),
-            motor: m as u8 + 1,
-            combined: driven.len() == 2,
-            input_v: level,
-            omega_rad_s: omega,
-            mu: omega / level,
-            t_s,
-            tau_s,
-            span_s: [run.t_s[k0] - t0, run.t_s[k1 - 1] - t0],
-            note,
-            built_in: None,
-        });
-    }
-    out
+fn verdict_rows(report: &analysis::Report) -> Vec<VerdictRow> {
+    by_session(report)
+        .flat_map(|(session, motors)| {
+            motors.iter().flat_map(move |a| {
+                a.considered.iter().map(move |c| VerdictRow {
+                    session,
+                    motor: a.motor as u8 + 1,
+                    effect: c.effect,
+                    verdict: c.verdict.name(),
+                    reason: c.reason.clone(),
+                    suggestion: c.suggestion.clone(),
+                })
+            })
+        })
+        .collect()
 }
 
 fn gap_rows(report: &analysis::Report) -> Vec<GapRow> {
-    let main = std::iter::once((1, &report.motors));
-    let others = report.sessions.iter().enumerate().skip(1).map(|(i, s)| (i + 1, &s.motors));
-    main.chain(others)
+    by_session(report)
         .flat_map(|(session, motors)| {
             motors.iter().flat_map(move |a| {
                 a.findings.iter().map(move |f| GapRow {
@@ -551,36 +508,5 @@ mod tests {
             Some(("drive_mode", "track_acq_01_".into(), false))
         );
         assert_eq!(pair_key("piM1_10_M2_10.mat"), None);
-    }
-
-    /// An open-loop step to `v` from rest at 1 s, held `hold_s`, settling at `w`.
-    fn step(name: &str, v: f64, w: f64, hold_s: f64) -> (PathBuf, RunData) {
-        let n = ((1.0 + hold_s) / 0.01) as usize;
-        let t: Vec<f64> = (0..n).map(|k| k as f64 * 0.01).collect();
-        let u: Vec<f64> = t.iter().map(|&t| if t >= 1.0 { v } else { 0.0 }).collect();
-        let speed: Vec<f64> =
-            t.iter().map(|&t| if t >= 1.0 { w * (1.0 - (-(t - 1.0) / 0.3).exp()) } else { 0.0 }).collect();
-        let run = RunData::from_columns(
-            name,
-            t,
-            [speed, vec![0.0; n]],
-            [u, vec![0.0; n]],
-            [vec![f64::NAN; n], vec![f64::NAN; n]],
-        );
-        (PathBuf::from(format!("{name}.csv")), run)
-    }
-
-    #[test]
-    fn a_held_step_gives_its_steady_speed_gain_and_tangent() {
-        let (f, run) = step("dataM1_35M2_0", 3.5, 6.9, 8.0);
-        let rows = step_rows(&f, &run);
-        assert_eq!(rows.len(), 1, "{rows:?}");
-        let r = &rows[0];
-        assert_eq!((r.motor, r.combined), (1, false));
-        assert!((r.omega_rad_s - 6.9).abs() < 0.01 && (r.mu - 6.9 / 3.5).abs() < 0.01, "{r:?}");
-        assert!((r.t_s.unwrap() - 0.3).abs() < 0.05, "{r:?}");
-        // This motor moves on the first sample: the tangent's delay is no delay.
-        assert!(r.note.as_deref().is_some_and(|n| n.contains("no finite answer")), "{r:?}");
-        assert_eq!(r.span_s, [1.0, 8.99]);
     }
 }

@@ -18,6 +18,12 @@ pub enum Block {
         header: Vec<&'static str>,
         rows: Vec<Vec<String>>,
     },
+    /// A figure: its PNG's name in the report's folder, the alternative text and the caption.
+    Figure {
+        png: String,
+        alt: String,
+        caption: String,
+    },
 }
 
 fn opt(x: Option<f64>, digits: usize) -> String {
@@ -57,7 +63,10 @@ fn open_loop_blocks(r: &LabReport) -> Vec<Block> {
         b.push(Block::Heading(2, "Open-loop identification (Lab 2)".into()));
         b.push(Block::Para(
             "One row per held voltage step from rest: ω is the mean speed over the hold's last second, μ = ω/u, and \
-             T and τ are the lab's tangent method on that run. Runs that drove both motors are the lab's Table 4."
+             T and τ are the lab's tangent method on that run. Beside them, the station fits first order plus delay \
+             to the same step, from rest to the end of the hold, with 95 % intervals counted on the residuals' \
+             effective samples (they are correlated over tens of ticks). Runs that drove both motors are the lab's \
+             Table 4."
                 .into(),
         ));
         let rows = r
@@ -73,6 +82,9 @@ fn open_loop_blocks(r: &LabReport) -> Vec<Block> {
                     format!("{:.3}", s.mu),
                     opt(s.t_s, 3),
                     opt(s.tau_s, 3),
+                    fit_cell(s.fit.as_ref().map(|f| (f.gain, f.intervals.gain)), 1.0, 3),
+                    fit_cell(s.fit.as_ref().map(|f| (f.time_constant_s, f.intervals.time_constant_s)), 1.0, 3),
+                    fit_cell(s.fit.as_ref().map(|f| (f.delay_s, f.intervals.delay_s)), 1000.0, 0),
                     format!("{:.2}–{:.2}", s.span_s[0], s.span_s[1]),
                 ]
             })
@@ -88,6 +100,9 @@ fn open_loop_blocks(r: &LabReport) -> Vec<Block> {
                 "μ [rad/s/V]",
                 "T [s]",
                 "τ [s]",
+                "fit μ [rad/s/V]",
+                "fit T [s]",
+                "fit τ [ms]",
                 "hold [s]",
             ],
             rows,
@@ -100,6 +115,47 @@ fn open_loop_blocks(r: &LabReport) -> Vec<Block> {
         if !notes.is_empty() {
             b.push(Block::Para(format!("What the tangent method misreads here: {}", notes.join(" "))));
         }
+        if r.per_run.iter().any(|s| s.note.as_deref().is_some_and(|n| n.contains(super::open_loop::AT_ONCE_NOTE))) {
+            b.push(Block::Para(
+                "Where the speed moves at once, the tangent reads no delay, and Ziegler–Nichols (the lab's Eq. 2, \
+                 Kp = 0.9/μ·T/τ) has no finite answer: a delay read off a plot is the reader's, not the motor's. The \
+                 fit's delay interval says what the data allow."
+                    .into(),
+            ));
+        }
+        b.extend(figure_blocks(r));
+    }
+    b
+}
+
+/// `value (lo–hi)` of a fitted parameter, scaled (1000: s to ms).
+fn fit_cell(p: Option<(f64, [f64; 2])>, scale: f64, digits: usize) -> String {
+    p.map_or_else(
+        || "—".to_owned(),
+        |(v, [lo, hi])| format!("{:.digits$} ({:.digits$}–{:.digits$})", v * scale, lo * scale, hi * scale),
+    )
+}
+
+/// A figure per run and motor: measured, baseline, extended.
+fn figure_blocks(r: &LabReport) -> Vec<Block> {
+    if r.figures.is_empty() {
+        return Vec::new();
+    }
+    let mut b = vec![Block::Para(
+        "Each run's speed, measured (grey), beside the first-order baseline (orange) and the extended model \
+         (blue), both simulated on the run's own voltages. The fit figures are in-sample: each run was among those \
+         the models were fitted on; the gap section gives the held-out figures."
+            .into(),
+    )];
+    for f in &r.figures {
+        b.push(Block::Figure {
+            png: f.png.clone(),
+            alt: format!("{} motor {}: measured and simulated speed", f.file, f.motor),
+            caption: format!(
+                "{}, motor {}: baseline fit {:.1} %, extended fit {:.1} % ({}).",
+                f.file, f.motor, f.baseline_fit_percent, f.extended_fit_percent, f.terms
+            ),
+        });
     }
     b
 }
@@ -131,6 +187,34 @@ fn gap_blocks(r: &LabReport) -> Vec<Block> {
         for g in &r.gap {
             b.push(Block::Para(format!("Session {}, {}: {}", g.session, g.effect, g.sentence)));
         }
+    }
+    if !r.verdicts.is_empty() {
+        b.push(Block::Heading(3, "Every effect considered".into()));
+        b.push(Block::Para(
+            "Each effect the analysis looks for, with its verdict: named (above), undecided (the runs can neither \
+             confirm nor rule it out, and the experiment that would decide it), or not seen (tested, and the test that \
+             rules it out)."
+                .into(),
+        ));
+        let rows = r
+            .verdicts
+            .iter()
+            .map(|v| {
+                vec![
+                    v.session.to_string(),
+                    v.motor.to_string(),
+                    v.effect.to_owned(),
+                    v.verdict.to_owned(),
+                    v.reason.clone(),
+                    v.suggestion.clone().unwrap_or_default(),
+                ]
+            })
+            .collect();
+        b.push(Block::Table {
+            csv: "verdicts.csv",
+            header: vec!["session", "motor", "effect", "verdict", "why", "the experiment that would decide it"],
+            rows,
+        });
     }
     b
 }
@@ -353,7 +437,11 @@ fn design_blocks(r: &LabReport) -> Vec<Block> {
                 step_text(d.predicted_extended.as_ref()),
                 opt(d.margins.as_ref().and_then(|m| m.phase_margin_deg), 0),
                 match (&d.measured, &d.measured_in) {
-                    (Some(m), Some(f)) => format!("{} ({f})", step_text(Some(m))),
+                    // The step it was measured at: the predicted one is 0 → 10 rad/s, a run may hold
+                    // only another, and its IAE scales with the step.
+                    (Some(m), Some(f)) => {
+                        format!("{} ({f}, {:.1} → {:.1} rad/s)", step_text(Some(m)), m.from_rad_s, m.to_rad_s)
+                    }
                     // Why not is in the notes below: no run used the gains, or none records a step.
                     _ => "—".to_owned(),
                 },
@@ -420,6 +508,9 @@ pub fn markdown(blocks: &[Block]) -> String {
                 }
                 out.push('\n');
             }
+            Block::Figure { png, alt, caption } => {
+                out.push_str(&format!("![{}]({png})\n\n*{caption}*\n\n", md_cell(alt)))
+            }
         }
     }
     out
@@ -455,6 +546,12 @@ pub fn html(blocks: &[Block]) -> String {
                 }
                 out.push_str("</table>\n");
             }
+            Block::Figure { png, alt, caption } => out.push_str(&format!(
+                "<figure><img src=\"{}\" alt=\"{}\"><figcaption>{}</figcaption></figure>\n",
+                esc(png),
+                esc(alt).replace('"', "&quot;"),
+                esc(caption)
+            )),
         }
     }
     out.push_str("</body></html>\n");
@@ -470,6 +567,13 @@ pub fn write(report: &LabReport, dir: &Path) -> Result<PathBuf, AnalysisError> {
     std::fs::write(&md, markdown(&b)).map_err(io(md.clone()))?;
     let page = dir.join("report.html");
     std::fs::write(&page, html(&b)).map_err(io(page.clone()))?;
+    for f in &report.figures {
+        // A figure that cannot be drawn (no font) is left out; its caption still says what it was.
+        if let Some(png) = super::figures::draw(f) {
+            let path = dir.join(&f.png);
+            std::fs::write(&path, png).map_err(io(path.clone()))?;
+        }
+    }
     for block in &b {
         if let Block::Table { csv, header, rows } = block {
             let path = dir.join(csv);

@@ -2,7 +2,8 @@
 //! steps of motor 1 and a closed-loop pair (anti-windup against windup), written as the lab
 //! writes its files, plus a file that is not a recording. The report must hold each lab part
 //! the files support, leave out the rest with why, list every file, and be the same bytes
-//! when made twice.
+//! when made twice. And the route the docs show: the built-in robot's own experiments, recorded
+//! to MCAP and reported.
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
@@ -106,8 +107,26 @@ fn a_folder_of_lab_runs_gives_each_part_it_supports_and_the_same_bytes_twice() {
         let omega = row["omega_rad_s"].as_f64().unwrap();
         assert!((omega - w).abs() < 0.1, "{volts} V: {omega} against the wheel's {w}");
         assert!((row["mu"].as_f64().unwrap() - omega / f64::from(*volts)).abs() < 1e-9);
+        // The station's own fit beside the tangent: its gain near μ, inside its own interval,
+        // and a delay interval that never goes below 0.
+        let fit = &row["fit"];
+        let (gain, [lo, hi]) =
+            (fit["gain"].as_f64().unwrap(), [0, 1].map(|i| fit["intervals"]["gain"][i].as_f64().unwrap()));
+        assert!(lo <= gain && gain <= hi && (gain - omega / f64::from(*volts)).abs() < 0.1 * gain, "{fit}");
+        assert!(fit["intervals"]["delay_s"][0].as_f64().unwrap() >= 0.0, "{fit}");
+        assert!(fit["effective_samples"].as_f64().unwrap() > 3.0, "{fit}");
     }
     assert!(v["gap"].as_array().unwrap().iter().any(|g| g["effect"] == "quantization"), "{}", v["gap"]);
+    // Every effect gets a verdict, the named ones those of the gap, an undecided one with the
+    // experiment that would decide it.
+    let verdicts = v["verdicts"].as_array().unwrap();
+    for g in v["gap"].as_array().unwrap() {
+        assert!(verdicts.iter().any(|x| x["effect"] == g["effect"] && x["verdict"] == "named"), "{g}");
+    }
+    assert!(verdicts.iter().any(|x| x["verdict"] == "not seen"), "{verdicts:?}");
+    for x in verdicts.iter().filter(|x| x["verdict"] == "undecided") {
+        assert!(!x["suggestion"].as_str().unwrap_or("").is_empty(), "{x}");
+    }
 
     // Table 5 over the lab's 9–12 rad/s: only the 4.5 V step settles there; one run, no interval.
     let avg = v["averaged"].as_array().unwrap();
@@ -185,6 +204,14 @@ fn a_folder_of_lab_runs_gives_each_part_it_supports_and_the_same_bytes_twice() {
         let omega = row["omega_rad_s"].as_f64().unwrap();
         assert!((twin - omega).abs() < 0.3, "{row}");
     }
+    // A figure per run: a PNG, named in both pages.
+    let pngs: Vec<String> =
+        truth.iter().map(|(v, _)| format!("run_dataM1_{}M2_0_motor1.png", (v * 10.0) as u32)).collect();
+    for png in &pngs {
+        let bytes = std::fs::read(out.join(png)).unwrap_or_else(|e| panic!("{png}: {e}"));
+        assert!(bytes.starts_with(b"\x89PNG\r\n\x1a\n") && bytes.len() > 5_000, "{png}");
+        assert!(md.contains(&format!("]({png})")) && page.contains(&format!("src=\"{png}\"")), "{png}");
+    }
     let written = [
         "report.md",
         "report.html",
@@ -195,6 +222,8 @@ fn a_folder_of_lab_runs_gives_each_part_it_supports_and_the_same_bytes_twice() {
         "designs.csv",
         "pairs.csv",
         "provenance.csv",
+        "verdicts.csv",
+        pngs[0].as_str(),
     ];
     let before: Vec<Vec<u8>> = written.iter().map(|f| std::fs::read(out.join(f)).unwrap()).collect();
     assert!(report(&[&runs], &out).status.success());
@@ -231,6 +260,46 @@ fn bad_input_gets_one_sentence_and_exit_code_2() {
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(err.contains("report-here") && err.lines().count() == 1, "{err}");
     for d in [empty, out, good] {
+        let _ = std::fs::remove_dir_all(d);
+    }
+}
+
+/// The docs' own route (docs/report-example.md): the lab's open-loop runs made by
+/// `experiment --plan voltage-step` on the built-in robot, recorded to MCAP, and a closed-loop
+/// run with the lab's gains; the report reads them back as Lab 2 and measures the gains in use.
+#[test]
+fn a_report_of_the_built_in_robots_own_experiments_reads_them_as_the_lab_does() {
+    let runs = dir("sim-experiments");
+    let experiment = |args: &[&str], out: &str| {
+        let o = station().args(["experiment", "--sim", "--out"]).arg(runs.join(out)).args(args).output().unwrap();
+        assert!(o.status.success(), "{args:?}: {}", String::from_utf8_lossy(&o.stderr));
+    };
+    experiment(&["--plan", "voltage-step", "--motor", "1", "--max-voltage", "4.5"], "dataM1_45M2_0.mcap");
+    experiment(&["--plan", "voltage-step", "--motor", "2", "--max-voltage", "2.5"], "dataM1_0M2_25.mcap");
+    experiment(&["--plan", "step-response"], "pi_steps.mcap");
+    let out = dir("sim-experiments-out");
+    let o = report(&[&runs], &out);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let v: Value = serde_json::from_slice(&o.stdout).unwrap();
+    let rows = v["per_run"].as_array().unwrap();
+    // The lab's Tables 2–3 at these voltages: 10.32 and 9.23 rad/s, within 3 %.
+    for (motor, volts, lab) in [(1, 4.5, 10.32), (2, 2.5, 9.23)] {
+        let row = rows.iter().find(|r| r["motor"] == motor).unwrap_or_else(|| panic!("motor {motor}: {rows:?}"));
+        assert!((row["input_v"].as_f64().unwrap() - volts).abs() < 1e-6, "{row}");
+        let omega = row["omega_rad_s"].as_f64().unwrap();
+        assert!((omega / lab - 1.0).abs() < 0.03, "motor {motor}: {omega} against the lab's {lab}");
+        assert!(row["fit"]["intervals"]["delay_s"][1].as_f64().unwrap() < 0.064, "no 64 ms delay: {row}");
+    }
+    let files = v["provenance"]["files"].as_array().unwrap();
+    let pi = files.iter().find(|f| f["file"] == "pi_steps.mcap").unwrap();
+    assert!(pi["reason"].as_str().unwrap().contains("closed-loop"), "{pi}");
+    let in_use: Vec<&Value> = v["designs"].as_array().unwrap().iter().filter(|d| d["design"] == "in_use").collect();
+    assert_eq!(in_use.len(), 2, "{in_use:?}");
+    assert!(in_use.iter().all(|d| d["measured"]["iae"].as_f64().is_some()), "the recorded gains' step: {in_use:?}");
+    for png in ["run_dataM1_45M2_0_motor1.png", "run_dataM1_0M2_25_motor2.png"] {
+        assert!(std::fs::read(out.join(png)).is_ok_and(|b| b.starts_with(b"\x89PNG")), "{png}");
+    }
+    for d in [runs, out] {
         let _ = std::fs::remove_dir_all(d);
     }
 }
