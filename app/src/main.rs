@@ -39,9 +39,10 @@ fn run() -> anyhow::Result<ExitCode> {
         end_quietly_on_a_closed_pipe();
     }
     match cli.command {
-        None => gui(None, None, None, None, cli::Renderer::Glow),
+        None => gui(None, None, None, None, None, cli::Renderer::Glow),
         Some(Cmd::Gui(args)) => {
-            gui(Some(args.gui.config()?), args.replay, args.mat.layout, args.gui.foxglove, args.renderer)
+            let mode = args.gui.source.drive_mode;
+            gui(Some(args.gui.config()?), args.replay, args.mat.layout, args.gui.foxglove, mode, args.renderer)
         }
         Some(Cmd::Send(args)) => {
             let sub = matches.subcommand_matches("send").context("send arguments")?;
@@ -108,6 +109,7 @@ fn gui(
     replay: Option<std::path::PathBuf>,
     mat_layout: Option<protocol::legacy::Layout>,
     foxglove: Option<String>,
+    drive_mode: Option<station::recorded::DriveMode>,
     renderer: cli::Renderer,
 ) -> anyhow::Result<ExitCode> {
     keep_freed_heap();
@@ -134,6 +136,7 @@ fn gui(
         options,
         Box::new(move |cc| {
             let mut app = StationApp::from_creation_context(cc, config, replay, mat_layout);
+            app.session.set_drive_mode(drive_mode)?;
             // A taken port ends the start here, said once, rather than in a corner of the bar.
             if let Some(addr) = &foxglove {
                 app.session.serve_foxglove(addr)?;

@@ -148,6 +148,18 @@ pub fn gate(check: &station::analysis::gate::GateCheck, decision: station::analy
     }
 }
 
+/// The runs' drive modes, where they differ: a difference after a step down may be the driver's.
+pub fn drive_modes(c: &station::compare::Comparison) -> Option<String> {
+    (!c.drive_modes_differ.is_empty()).then(|| {
+        let each: Vec<String> = c.drive_modes_differ.iter().map(|(run, m)| format!("{run} {}", m.label())).collect();
+        format!(
+            "The runs were made in different drive modes ({}): a difference after a step down may be the driver's (a \
+             coasting wheel runs down slower), not the tuning's.",
+            each.join(", ")
+        )
+    })
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

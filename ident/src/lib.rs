@@ -36,6 +36,7 @@ mod select;
 pub mod sim;
 pub mod stats;
 pub mod stepfit;
+pub mod stopping;
 mod verdicts;
 
 use alloc::format;
@@ -180,7 +181,10 @@ fn verdicts_of(
             coverage,
         ));
     }
-    let considered = considered(motor, &findings, &undecided, &chosen.rejected, coverage, ctx.floor_rad_s);
+    let (coast, coast_verdict) = stopping::verdict(motor, runs, chosen.model.delay_s, ctx.floor_rad_s);
+    findings.extend(coast);
+    let mut considered = considered(motor, &findings, &undecided, &chosen.rejected, coverage, ctx.floor_rad_s);
+    considered.push(coast_verdict);
     let undecided = considered
         .iter()
         .filter(|c| c.verdict == Verdict::Undecided)

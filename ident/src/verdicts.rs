@@ -204,6 +204,9 @@ pub fn undecided_for(t: Term, motor: usize, reason: String, c: &Coverage) -> Und
 
 /// Every term's verdict, in catalogue order, then quantization: named from the findings,
 /// undecided from the undecided list, otherwise not seen with the test it failed.
+/// At most this many steady levels leave too few, once one is held out, for a static curve.
+const FEW_LEVELS: usize = 3;
+
 pub(crate) fn considered(
     motor: usize,
     findings: &[Finding],
@@ -256,6 +259,29 @@ pub(crate) fn considered(
                             name,
                             Verdict::Undecided,
                             coverage.one_level().unwrap_or_default(),
+                            Some(r.explained_rms_rad_s),
+                        )
+                    }
+                }
+                // Three steady levels or fewer: each held-out part takes one away, and the rest
+                // cannot pin the static curve's intercept or bend, so a failure on held-out
+                // data rules nothing out ("not seen" there would be a finding that is not true).
+                Some((_, r))
+                    if matches!(t, Term::DeadZone | Term::Saturation)
+                        && coverage.levels_above(0.0).len() <= FEW_LEVELS
+                        && r.explained_rms_rad_s < r.floor_rad_s =>
+                {
+                    Considered {
+                        suggestion: Some(findings::suggestion(t, motor + 1, coverage)),
+                        ..entry(
+                            name,
+                            Verdict::Undecided,
+                            format!(
+                                "these runs hold {} steady levels: each held-out part takes one away, and the rest \
+                                 cannot pin the static curve ({})",
+                                coverage.levels_above(0.0).len(),
+                                r.reason
+                            ),
                             Some(r.explained_rms_rad_s),
                         )
                     }

@@ -28,10 +28,15 @@ pub enum Effect {
     Noise,
     /// Motor 1 and motor 2 differ as the lab's did; off, both are motor 1. No value.
     UnequalMotors,
+    /// The driver coasts (Forward&Coast): it leaves the winding open where it would brake, so
+    /// a slowing wheel runs down on friction alone. Value: that run-down's time constant in s.
+    /// Off, it brakes (Forward&Brake): the back-EMF drives current through the shorted winding
+    /// and the wheel slows on the motor's own time constant, as the first-order model has it.
+    Coast,
 }
 
 impl Effect {
-    pub const ALL: [Effect; 9] = [
+    pub const ALL: [Effect; 10] = [
         Effect::DeadZone,
         Effect::Saturation,
         Effect::SpeedRipple,
@@ -41,6 +46,7 @@ impl Effect {
         Effect::Quantization,
         Effect::Noise,
         Effect::UnequalMotors,
+        Effect::Coast,
     ];
 
     /// The effects the lab measured on the real TurtleBot.
@@ -64,6 +70,7 @@ impl Effect {
             Effect::Quantization => "quantization",
             Effect::Noise => "noise",
             Effect::UnequalMotors => "unequal_motors",
+            Effect::Coast => "coast",
         }
     }
 
@@ -72,7 +79,7 @@ impl Effect {
         match self {
             Effect::DeadZone => "V",
             Effect::Saturation | Effect::SpeedRipple | Effect::Noise => "rad/s",
-            Effect::SecondPole => "s",
+            Effect::SecondPole | Effect::Coast => "s",
             Effect::GainDrift => "%/min",
             Effect::DirectionAsymmetry => "ratio",
             Effect::Quantization => "counts/rev",
@@ -95,7 +102,7 @@ impl fmt::Display for Effect {
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct EffectsSpec {
     /// Indexed like [`Effect::ALL`].
-    on: [Option<Option<f64>>; 9],
+    on: [Option<Option<f64>>; 10],
 }
 
 impl EffectsSpec {
@@ -117,6 +124,11 @@ impl EffectsSpec {
     /// Switches `effect` on, with `value` replacing its lab value when given.
     pub fn set(&mut self, effect: Effect, value: Option<f64>) {
         self.on[index(effect)] = Some(value);
+    }
+
+    /// Switches `effect` off.
+    pub fn unset(&mut self, effect: Effect) {
+        self.on[index(effect)] = None;
     }
 
     /// `None` if off; `Some(None)` if on at the lab's value; `Some(Some(v))` if on at `v`.
@@ -183,6 +195,13 @@ impl FromStr for EffectsSpec {
                 Some((n, v)) => (n.trim(), Some(v.trim())),
                 None => (item, None),
             };
+            // `lab` inside a list is the lab's set, with the rest added: `lab,coast`.
+            if name == "lab" && value.is_none() {
+                for e in Effect::LAB {
+                    spec.set(e, None);
+                }
+                continue;
+            }
             let effect = Effect::from_name(name).ok_or(EffectsError::Unknown { index })?;
             let value = match value {
                 None => None,

@@ -34,6 +34,11 @@ pub struct MotorParams {
     pub gain_drift_percent_per_min: f64,
     /// Gain in reverse relative to forward. 1 = symmetric.
     pub reverse_gain_ratio: f64,
+    /// The driver coasts (Forward&Coast): where the wheel slows towards a smaller speed of the
+    /// same sign (or to rest), the winding is open and only friction slows it, on this time
+    /// constant. 0 = it brakes (Forward&Brake): the shorted winding's back-EMF current slows it
+    /// on `time_constant_s`, as it speeds it up.
+    pub coast_time_constant_s: f64,
 }
 
 impl MotorParams {
@@ -52,6 +57,7 @@ impl MotorParams {
             second_pole_s: 0.0,
             gain_drift_percent_per_min: 0.0,
             reverse_gain_ratio: 1.0,
+            coast_time_constant_s: 0.0,
         }
     }
 
@@ -140,7 +146,11 @@ impl Plant {
         self.head = (self.head + 1) % DELAY_CAPACITY;
 
         let target = p.steady_speed_rad_s(delayed_v, self.t_s);
-        self.lag1_rad_s += (target - self.lag1_rad_s) * alpha(self.dt_s, p.time_constant_s);
+        // Slowing towards a smaller speed the same way round: a coasting driver leaves the
+        // winding open, so no current brakes the wheel.
+        let slowing = target * self.lag1_rad_s >= 0.0 && f64::abs(target) < f64::abs(self.lag1_rad_s);
+        let tau = if slowing && p.coast_time_constant_s > 0.0 { p.coast_time_constant_s } else { p.time_constant_s };
+        self.lag1_rad_s += (target - self.lag1_rad_s) * alpha(self.dt_s, tau);
         let core = if p.second_pole_s > 0.0 {
             self.lag2_rad_s += (self.lag1_rad_s - self.lag2_rad_s) * alpha(self.dt_s, p.second_pole_s);
             self.lag2_rad_s
@@ -203,6 +213,27 @@ mod tests {
         assert!(soft_ceiling(100.0, 12.0, 6.0) < 12.0);
         assert!(soft_ceiling(100.0, 12.0, 6.0) > 11.9);
         assert!((soft_ceiling(-100.0, 12.0, 6.0) + soft_ceiling(100.0, 12.0, 6.0)).abs() < 1e-12);
+    }
+
+    #[test]
+    fn a_coasting_driver_lets_the_wheel_run_down_slower_than_a_braking_one() {
+        let run_down = |coast_s: f64| {
+            let mut m = MotorParams::foptd(2.0, 0.3, 0.0);
+            m.coast_time_constant_s = coast_s;
+            let mut p = Plant::new(m, 0.001);
+            for _ in 0..3000 {
+                p.substep(5.0);
+            }
+            let up = p.speed_rad_s();
+            // Time to lose 63 % of the speed at 0 V.
+            (0..10_000).find(|_| {
+                p.substep(0.0);
+                p.speed_rad_s() < up * (1.0 - 0.632)
+            })
+        };
+        // Braking: the motor's own 0.3 s; coasting: the run-down's 1.2 s.
+        assert!(run_down(0.0).is_some_and(|k| (k as f64 / 1000.0 - 0.3).abs() < 0.005));
+        assert!(run_down(1.2).is_some_and(|k| (k as f64 / 1000.0 - 1.2).abs() < 0.005));
     }
 
     #[test]

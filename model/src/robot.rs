@@ -38,6 +38,7 @@ pub const LAB_MOTOR_1: MotorParams = MotorParams {
     second_pole_s: 0.0,
     gain_drift_percent_per_min: 0.0,
     reverse_gain_ratio: 1.0,
+    coast_time_constant_s: 0.0,
 };
 
 /// Motor 2 (right): the more efficient one (breakaway 0.98 V), ceiling 12.2 rad/s, a rounder
@@ -55,6 +56,7 @@ pub const LAB_MOTOR_2: MotorParams = MotorParams {
     second_pole_s: 0.0,
     gain_drift_percent_per_min: 0.0,
     reverse_gain_ratio: 1.0,
+    coast_time_constant_s: 0.0,
 };
 
 /// The lab's own first-order-plus-delay model (report, Table 5: gain rad/s/V, time constant
@@ -64,6 +66,9 @@ const LAB_NOISE_RMS_RAD_S: f64 = 0.01;
 const DEFAULT_SECOND_POLE_S: f64 = 0.12;
 const DEFAULT_GAIN_DRIFT_PERCENT_PER_MIN: f64 = -3.0;
 const DEFAULT_REVERSE_GAIN_RATIO: f64 = 0.85;
+/// A coasting wheel's run-down on friction alone: about three times the motor's own time
+/// constant (the shorted winding's back-EMF current is most of what slows a braked one).
+const DEFAULT_COAST_TIME_CONSTANT_S: f64 = 1.0;
 
 /// Everything that defines a simulated robot.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -116,6 +121,9 @@ impl RobotConfig {
             }
             if let Some(v) = spec.get(Effect::DirectionAsymmetry) {
                 m.reverse_gain_ratio = v.unwrap_or(DEFAULT_REVERSE_GAIN_RATIO);
+            }
+            if let Some(v) = spec.get(Effect::Coast) {
+                m.coast_time_constant_s = v.unwrap_or(DEFAULT_COAST_TIME_CONSTANT_S);
             }
             m
         });

@@ -345,3 +345,58 @@ pub struct GateRecord {
     #[serde(flatten)]
     pub check: GateCheck,
 }
+
+/// The motor driver's mode, as the lab labels its runs (`…FC…`, `…FB…`): Forward&Coast leaves
+/// the winding open where it would brake, Forward&Brake shorts it. A recording's session
+/// metadata carries it (`drive_mode`), as the student set it or as the file's name says.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum DriveMode {
+    Coast,
+    Brake,
+}
+
+impl DriveMode {
+    pub const ALL: [DriveMode; 2] = [DriveMode::Coast, DriveMode::Brake];
+    /// The session metadata's key.
+    pub const METADATA_KEY: &'static str = "drive_mode";
+
+    /// As typed and recorded: `coast`, `brake`.
+    pub fn name(self) -> &'static str {
+        match self {
+            DriveMode::Coast => "coast",
+            DriveMode::Brake => "brake",
+        }
+    }
+
+    /// As the lab writes it.
+    pub fn label(self) -> &'static str {
+        match self {
+            DriveMode::Coast => "Forward&Coast",
+            DriveMode::Brake => "Forward&Brake",
+        }
+    }
+}
+
+impl std::fmt::Display for DriveMode {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+/// A word that is not a drive mode.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("“{0}” is not a drive mode: use coast (Forward&Coast, FC) or brake (Forward&Brake, FB)")]
+pub struct UnknownDriveMode(pub String);
+
+impl std::str::FromStr for DriveMode {
+    type Err = UnknownDriveMode;
+
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        match s.trim().to_ascii_lowercase().as_str() {
+            "coast" | "fc" | "forward&coast" => Ok(DriveMode::Coast),
+            "brake" | "fb" | "forward&brake" => Ok(DriveMode::Brake),
+            other => Err(UnknownDriveMode(other.to_owned())),
+        }
+    }
+}

@@ -247,6 +247,11 @@ pub struct SourceArgs {
     /// oval-dashed, or a track file (`straight M`, `arc RADIUS_M ANGLE_DEG` per line).
     #[arg(long, value_name = "NAME|FILE", conflicts_with_all = ["port", "udp"])]
     pub track: Option<String>,
+    /// The motor driver's mode, recorded with every run (the lab's Forward&Coast, `FC`, or
+    /// Forward&Brake, `FB`): coast or brake. On the built-in robot it also sets its driver
+    /// (coast adds the coast effect), which otherwise brakes.
+    #[arg(long, value_name = "coast|brake")]
+    pub drive_mode: Option<station::recorded::DriveMode>,
 }
 
 #[derive(Args, Debug, Clone)]

@@ -208,6 +208,9 @@ fn laps_text(out: &mut String, c: &Comparison) {
 }
 
 fn differences_text(out: &mut String, c: &Comparison, what: &str) {
+    if let Some(s) = crate::words::drive_modes(c) {
+        _ = writeln!(out, "{s}");
+    }
     let Some(first) = c.differences.first() else {
         _ = writeln!(out, "No differences: fewer than two runs have {what}.");
         return;

@@ -66,6 +66,7 @@ pub fn run(args: &ExperimentArgs) -> anyhow::Result<i32> {
 
     let config = args.source.config(None)?;
     let mut session = Session::new(Arc::new(|| {}));
+    session.set_drive_mode(args.source.drive_mode)?;
     let pace = session.connect_for_run(config, args.realtime).context("starting the simulated robot")?;
     session.wait_for_robot(pace, Duration::from_secs(5));
     if let Err(why) = session.start_experiment(plan.clone(), args.motor, args.stop_after, Some(out)) {

@@ -2,8 +2,10 @@
 //! in the order they were given.
 
 use clap::ArgMatches;
+use model::Effect;
 use protocol::legacy::Layout;
 use station::link::{Command, LinkConfig};
+use station::recorded::DriveMode;
 use station::settings::{SettingsError, SourceKind, SourceSettings};
 
 use super::args::{GuiArgs, SendArgs, SourceArgs};
@@ -23,6 +25,15 @@ impl SourceArgs {
         }
         s.baud = self.baud.unwrap_or(s.baud);
         if let Some(e) = self.effects {
+            s.effects = e.to_string();
+        }
+        // The built-in robot's driver is in the mode the run is labelled with.
+        if let (Some(mode), Ok(mut e)) = (self.drive_mode, s.effects.parse::<model::EffectsSpec>()) {
+            match mode {
+                DriveMode::Coast if !e.is_on(Effect::Coast) => e.set(Effect::Coast, None),
+                DriveMode::Coast => {}
+                DriveMode::Brake => e.unset(Effect::Coast),
+            }
             s.effects = e.to_string();
         }
         s.seed = self.seed.unwrap_or(s.seed);

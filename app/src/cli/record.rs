@@ -17,6 +17,7 @@ pub fn record(args: &RecordArgs) -> anyhow::Result<()> {
     let flag = stop.clone();
     ctrlc::set_handler(move || flag.store(true, Ordering::SeqCst)).context("installing the Ctrl-C/SIGTERM handler")?;
     let mut session = Session::new(std::sync::Arc::new(|| {}));
+    session.set_drive_mode(args.gui.source.drive_mode)?;
     if let Some(addr) = &args.gui.foxglove {
         let at = session.serve_foxglove(addr)?;
         eprintln!("serving Foxglove on ws://{at} (foxglove.websocket.v1)");

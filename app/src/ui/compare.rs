@@ -487,6 +487,9 @@ fn gains(r: &ComparedRun, m: usize) -> String {
 
 /// Each difference from the first run, with where it truly lies.
 fn differences_ui(ui: &mut Ui, c: &station::compare::Comparison) {
+    if let Some(s) = crate::words::drive_modes(c) {
+        ui.label(s);
+    }
     let Some(first) = c.differences.first() else {
         ui.label("No differences: fewer than two runs have a step measured at the alignment point.");
         return;

@@ -18,6 +18,8 @@ pub enum Intent {
     Disconnect,
     RefreshPorts,
     StartRecording,
+    /// Label the recordings with this motor driver's mode (`None`: not set).
+    SetDriveMode(Option<station::recorded::DriveMode>),
     StopRecording,
     /// Replay a recording (dialog, drag-and-drop, `gui --replay`); asks first if it would end
     /// a live session.

@@ -7,6 +7,7 @@ pub mod bode;
 pub mod compare;
 pub mod connect;
 pub mod cursors;
+pub mod drive_mode;
 pub mod experiment;
 pub mod export;
 pub mod foxglove;
@@ -225,6 +226,12 @@ impl StationApp {
                 self.folder_error = None;
                 self.session.stop_recording();
             }
+            Intent::SetDriveMode(mode) => {
+                // The control is fixed while recording; a change that slips through is refused.
+                if let Err(refused) = self.session.set_drive_mode(mode) {
+                    self.folder_error = Some(refused.to_string());
+                }
+            }
             Intent::OpenFolder(folder) => {
                 if let Err(e) = open_folder(&folder) {
                     self.folder_error = Some(format!("cannot open {}: {e}", folder.display()));
@@ -408,6 +415,8 @@ impl StationApp {
         if !replaying {
             ui.separator();
             intents.extend(record_ui(ui, self.session.recording().is_some()));
+            let recording = self.session.recording().is_some();
+            intents.extend(drive_mode::drive_mode_ui(ui, self.session.drive_mode(), recording));
         }
         intents
     }

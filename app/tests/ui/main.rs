@@ -7,10 +7,11 @@ use std::sync::Arc;
 
 use egui::accesskit::Role;
 use egui_kittest::Harness;
-use egui_kittest::kittest::Queryable;
+use egui_kittest::kittest::{NodeT, Queryable};
 use groundstation::ui::{Settings, StationApp};
 use model::EffectsSpec;
 use station::link::{Clock, LinkConfig, LinkHandle, Source};
+use station::recorded::DriveMode;
 use station::store::{LinkState, Signal};
 
 mod analysis;

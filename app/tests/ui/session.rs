@@ -268,3 +268,36 @@ fn the_step_response_preview_draws_the_plans_steps() {
     h.get_by_label_contains("closed-loop reference steps, like the lab's PI tests");
     h.snapshot("step_response_preview");
 }
+
+/// The drive-mode choice showing `shown` (its label is its hover text).
+fn driver(shown: &str) -> egui_kittest::kittest::By<'_> {
+    egui_kittest::kittest::By::new().role(Role::ComboBox).value(shown)
+}
+
+/// The drive mode beside Record: the built-in robot brakes unless told, a student's choice of
+/// Forward&Coast goes into the recording's metadata, and the choice is fixed while a
+/// recording runs (a recording is of one mode).
+#[test]
+fn the_drive_mode_chosen_beside_record_labels_the_recording_and_holds_while_it_runs() {
+    let dir = std::env::temp_dir().join(format!("gs-ui-drive-{}", std::process::id()));
+    let mut app = app(9);
+    app.session.set_recordings_dir(dir.clone());
+    let mut h = harness(app);
+    advance(&mut h, 10);
+    h.get(driver("Driver: brake (FB)")).click();
+    h.run_steps(2);
+    h.get_by_label("Driver: coast (FC)").click();
+    h.run_steps(2);
+    assert_eq!(h.state().session.drive_mode(), Some(DriveMode::Coast));
+    h.get_by_role_and_label(Role::Button, "Record").click();
+    h.run_steps(1);
+    let path = h.state().session.recording().expect("recording").to_owned();
+    h.run_steps(1);
+    assert!(h.get(driver("Driver: coast (FC)")).accesskit_node().is_disabled(), "fixed while recording");
+    advance(&mut h, 100);
+    h.get_by_role_and_label(Role::Button, "Stop recording").click();
+    h.run_steps(2);
+    assert_eq!(station::record::read::drive_mode_of(&path), Some(DriveMode::Coast));
+    assert!(!h.get(driver("Driver: coast (FC)")).accesskit_node().is_disabled());
+    let _ = std::fs::remove_dir_all(dir);
+}

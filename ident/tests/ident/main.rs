@@ -4,6 +4,7 @@
 //! and one shaped as the lab's recordings (`lab_shaped`). One binary, a module per area.
 
 mod closed_loop_honesty;
+mod drive_mode;
 mod generator;
 mod hidden_effects;
 mod independent_generator;

@@ -47,6 +47,9 @@ pub struct RunData {
     /// The responses the session recorded as its excitation experiments ended
     /// (`/station/frf`), as the store read them: `frf-pair`'s two amplitudes among them.
     pub frequency_responses: Vec<crate::recorded::MotorFrf>,
+    /// The motor driver's mode: as the recording says, else as the file's name does (the
+    /// lab's `…FC…`, `…FB…`).
+    pub drive_mode: Option<crate::recorded::DriveMode>,
 }
 
 impl RunData {
@@ -217,6 +220,8 @@ pub fn load_with(path: &Path, options: &LoadOptions) -> Result<RunData, Analysis
     if !options.recorded_only {
         run.rebuild_voltage(options.gains);
     }
+    let file = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+    run.drive_mode = crate::runs::drive_mode_of(path, &file);
     if run.t_s.len() < 50 {
         return Err(AnalysisError::Unusable {
             path: path.to_owned(),
@@ -266,6 +271,7 @@ impl RunData {
             lap_marks: Vec::new(),
             robot_excited: [false; 2],
             frequency_responses: Vec::new(),
+            drive_mode: None,
         }
     }
 
@@ -287,6 +293,7 @@ impl RunData {
             line: store.line.series.since(s.t_s.get(from).copied().unwrap_or(f64::INFINITY)),
             lap_marks: store.lap_marks(),
             frequency_responses: store.frequency_responses.clone(),
+            drive_mode: None,
             robot_excited: [0, 1]
                 .map(|m| store.excite.driven_since(m, s.t_s.get(from).copied().unwrap_or(f64::INFINITY))),
         }

@@ -249,6 +249,8 @@ pub fn parameter_words(name: &str) -> (&str, &'static str) {
         "reverse_gain_ratio" => ("reverse gain against forward", ""),
         "creep_percent" => ("creep", "%"),
         "step_rad_s" => ("step", "rad/s"),
+        "stop_time_ratio" => ("step down's time against a step up's", ""),
+        "stop_time_s" => ("63 % of a step down", "s"),
         other => (other, ""),
     }
 }

@@ -94,6 +94,8 @@ pub fn load(recording: &Path) -> Option<Input> {
         line,
         lap_marks: h.lap_marks,
         note: h.note,
+        // Read beside the cache: it is the recording's metadata, or its name.
+        drive_mode: None,
     })
 }
 

@@ -74,6 +74,8 @@ pub struct Input {
     pub line: crate::store::LineSeries,
     pub lap_marks: Vec<f64>,
     pub note: Option<String>,
+    /// The motor driver's mode, where the recording or its name says.
+    pub drive_mode: Option<crate::recorded::DriveMode>,
 }
 
 impl Input {
@@ -92,6 +94,7 @@ impl Input {
             line: run.line,
             lap_marks: run.lap_marks,
             note: run.note,
+            drive_mode: run.drive_mode,
         }
     }
 
@@ -105,10 +108,13 @@ impl Input {
         if !crate::record::read::starts_with_magic(path) {
             return crate::analysis::load_with(path, options).map(|run| Input::from_run(path.to_owned(), run));
         }
-        if let Some(kept) = cache::load(path) {
+        let file = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+        if let Some(mut kept) = cache::load(path) {
+            kept.drive_mode = crate::runs::drive_mode_of(path, &file);
             return Ok(kept);
         }
-        let input = Input::decode_mcap(path)?;
+        let mut input = Input::decode_mcap(path)?;
+        input.drive_mode = crate::runs::drive_mode_of(path, &file);
         // The next comparison of this run reads these columns instead of decoding it again.
         cache::store(path, &input);
         Ok(input)
@@ -201,6 +207,10 @@ pub struct Comparison {
     pub align: AlignJson,
     pub runs: Vec<ComparedRun>,
     pub differences: Vec<Difference>,
+    /// The runs were made in different drive modes: each run's, by label. A difference after a
+    /// step down may then be the driver's (a coasting wheel runs down slower), not the tuning's.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub drive_modes_differ: Vec<(String, crate::recorded::DriveMode)>,
 }
 
 /// The prediction's model, as the JSON says it.
@@ -265,6 +275,9 @@ pub struct ComparedRun {
     pub gains: Option<GainsJson>,
     #[serde(skip_serializing_if = "Option::is_none")]
     pub note: Option<String>,
+    /// The motor driver's mode, where the run says.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub drive_mode: Option<crate::recorded::DriveMode>,
 }
 
 #[derive(Debug, Clone, Copy, Serialize)]
@@ -335,10 +348,14 @@ pub fn compare_predicted(
         Align::Lap { index } => ("lap", Some(*index)),
     };
     let axis = if matches!(align, Align::Lap { .. }) { "distance_m" } else { "time_s" };
+    let modes: Vec<(String, crate::recorded::DriveMode)> =
+        runs.iter().filter_map(|r| r.drive_mode.map(|m| (r.label.clone(), m))).collect();
+    let differ = modes.windows(2).any(|w| w[0].1 != w[1].1);
     Comparison {
         align: AlignJson { kind, index, motor: motor.number(), spec: align.to_string(), axis },
         runs,
         differences,
+        drive_modes_differ: if differ { modes } else { Vec::new() },
     }
 }
 
@@ -358,6 +375,7 @@ fn compared(i: usize, input: &Input, align: &Align, m: usize, model: Option<&ide
         lap: None,
         gains: input.gains.map(|(kp, ki, anti_windup)| GainsJson { kp, ki, anti_windup }),
         note: input.note.clone(),
+        drive_mode: input.drive_mode,
     };
     let anchor = match align::anchor(input, m, align) {
         Ok(a) => a,

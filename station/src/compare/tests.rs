@@ -385,6 +385,7 @@ fn blank(name: &str) -> Input {
         line: Default::default(),
         lap_marks: Vec::new(),
         note: None,
+        drive_mode: None,
     }
 }
 

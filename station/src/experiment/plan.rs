@@ -55,10 +55,13 @@ pub const ROBOT_PRBS_BIT_TICKS: u16 = 5;
 pub const ROBOT_PRBS_BITS: u16 = 800;
 /// The protocol version that generates excitation on the robot.
 pub const ROBOT_SIDE_SINCE: u16 = 4;
-/// The voltage step's rest before and after the held voltage, and the hold: long enough to
-/// settle and read the last second's speed, as the lab's runs do.
+/// The voltage step's rest before the held voltage, the hold (long enough to settle and read
+/// the last second's speed, as the lab's runs do) and the rest after it: long enough for the
+/// step down to be timed (it shows the drive mode). Longer rests at 0 V made the held-out
+/// scoring of three such runs reject motor 2's dead zone and ceiling.
 pub const VOLTAGE_STEP_REST_S: f64 = 1.0;
 pub const VOLTAGE_STEP_HOLD_S: f64 = 8.0;
+pub const VOLTAGE_STEP_RUN_DOWN_S: f64 = 1.5;
 /// Step response: each reference held this long.
 pub const STEP_HOLD_S: f64 = 3.0;
 
@@ -509,13 +512,13 @@ impl Builder {
         }
     }
 
-    /// [`VOLTAGE_STEP_REST_S`] at rest, `max` for [`VOLTAGE_STEP_HOLD_S`], and rest again: the
-    /// lab's `dataM1_45M2_0` run.
+    /// [`VOLTAGE_STEP_REST_S`] at rest, `max` for [`VOLTAGE_STEP_HOLD_S`], and 0 V for
+    /// [`VOLTAGE_STEP_RUN_DOWN_S`]: the lab's `dataM1_45M2_0` run, and its run-down.
     fn voltage_step(&mut self, max: f64) {
         let p = self.phase(format!("{max} V from rest"));
         self.hold(p, Self::volts(0.0), VOLTAGE_STEP_REST_S);
         self.hold(p, Self::volts(max), VOLTAGE_STEP_HOLD_S);
-        self.hold(p, Self::volts(0.0), VOLTAGE_STEP_REST_S);
+        self.hold(p, Self::volts(0.0), VOLTAGE_STEP_RUN_DOWN_S);
     }
 
     /// 0 → 4 → 8 → 0 → −8 → 0 rad/s, each held [`STEP_HOLD_S`].

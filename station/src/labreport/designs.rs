@@ -309,6 +309,7 @@ mod tests {
             file: file.into(),
             motor,
             combined: false,
+            drive_mode: None,
             input_v: omega / mu,
             omega_rad_s: omega,
             mu,

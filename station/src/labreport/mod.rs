@@ -53,6 +53,8 @@ pub struct LabReport {
 pub struct GapRow {
     /// 1 = the main session; others are runs from another session, analysed apart.
     pub session: usize,
+    /// The drive mode of the runs it was found on (runs of each mode are analysed apart).
+    pub drive_mode: Option<crate::recorded::DriveMode>,
     pub motor: u8,
     pub effect: &'static str,
     /// `name = value (lo–hi)` per parameter.
@@ -66,6 +68,8 @@ pub struct GapRow {
 #[derive(Debug, Clone, Serialize)]
 pub struct VerdictRow {
     pub session: usize,
+    /// The drive mode of the runs it was found on, where they say.
+    pub drive_mode: Option<crate::recorded::DriveMode>,
     pub motor: u8,
     pub effect: &'static str,
     /// `named`, `undecided` or `not seen`.
@@ -96,6 +100,7 @@ pub struct Pair {
 #[derive(Debug, Clone, Serialize)]
 pub struct LapRow {
     pub file: String,
+    pub drive_mode: Option<crate::recorded::DriveMode>,
     /// 0 for the whole run.
     pub lap: usize,
     pub duration_s: f64,
@@ -245,20 +250,26 @@ pub fn build(
     let open: Vec<&(PathBuf, RunData, Kind)> = of(Kind::OpenLoop).collect();
     let mut omitted = Vec::new();
     let per_run: Vec<StepRow> = open.iter().flat_map(|(f, run, _)| step_rows_beside_built_in(f, run)).collect();
-    let fitted = (!open.is_empty()).then(|| analysis::analyse(open.iter().map(|r| r.1.clone()).collect()));
-    let open_names: Vec<String> = open.iter().map(|r| file_name(&r.0)).collect();
-    let figures = fitted.as_ref().map(|f| figures::run_figures(f, &open_names)).unwrap_or_default();
-    let verdicts = fitted.as_ref().map(verdict_rows).unwrap_or_default();
-    let gap = match &fitted {
-        Some(report) => gap_rows(report),
-        None => {
-            omitted.push(Omitted {
-                section: "open-loop identification (Lab 2) and the gap",
-                reason: "no open-loop run: no Lab 2 section".into(),
-            });
-            Vec::new()
-        }
-    };
+    // Runs of each drive mode are analysed apart (a coasting driver slows the wheel another
+    // way); the largest group's analysis designs the gains.
+    let groups = by_drive_mode(&open);
+    let mut figures = Vec::new();
+    let (mut verdicts, mut gap) = (Vec::new(), Vec::new());
+    let mut fitted: Option<analysis::Report> = None;
+    for (mode, members) in &groups {
+        let report = analysis::analyse(members.iter().map(|r| r.1.clone()).collect());
+        let names: Vec<String> = members.iter().map(|r| file_name(&r.0)).collect();
+        figures.extend(figures::run_figures(&report, &names));
+        verdicts.extend(verdict_rows(&report, *mode));
+        gap.extend(gap_rows(&report, *mode));
+        fitted.get_or_insert(report);
+    }
+    if open.is_empty() {
+        omitted.push(Omitted {
+            section: "open-loop identification (Lab 2) and the gap",
+            reason: "no open-loop run: no Lab 2 section".into(),
+        });
+    }
     let averaged = designs::averaged(&per_run, range);
     if !open.is_empty() && averaged.is_empty() {
         omitted.push(Omitted {
@@ -286,7 +297,7 @@ pub fn build(
         if p.is_empty() {
             omitted.push(Omitted {
                 section: "closed-loop pairs (Lab 3)",
-                reason: "no two closed-loop runs differ by `_WINDUP` or by `FC`/`FB` alone in their names".into(),
+                reason: "no two closed-loop runs differ by `_WINDUP` alone in their names, or by their drive mode alone (`FC`/`FB`, coast/brake)".into(),
             });
         }
         p
@@ -362,18 +373,34 @@ fn design_rows(
         .collect()
 }
 
+/// A file read: its path, its run and what it was taken as.
+type Read = (PathBuf, RunData, Kind);
+
+/// The open-loop runs by drive mode, the largest group first (ties: in the modes' order,
+/// unknown last), each in the order given.
+fn by_drive_mode<'a>(open: &[&'a Read]) -> Vec<(Option<crate::recorded::DriveMode>, Vec<&'a Read>)> {
+    let modes = crate::recorded::DriveMode::ALL.map(Some).into_iter().chain([None]);
+    let mut groups: Vec<_> = modes
+        .map(|m| (m, open.iter().copied().filter(|r| r.1.drive_mode == m).collect::<Vec<_>>()))
+        .filter(|(_, g)| !g.is_empty())
+        .collect();
+    groups.sort_by_key(|(_, g)| std::cmp::Reverse(g.len()));
+    groups
+}
+
 /// Each session's analysis, numbered from 1 (the main session).
 fn by_session(report: &analysis::Report) -> impl Iterator<Item = (usize, &Vec<ident::MotorAnalysis>)> {
     let main = std::iter::once((1, &report.motors));
     main.chain(report.sessions.iter().enumerate().skip(1).map(|(i, s)| (i + 1, &s.motors)))
 }
 
-fn verdict_rows(report: &analysis::Report) -> Vec<VerdictRow> {
+fn verdict_rows(report: &analysis::Report, drive_mode: Option<crate::recorded::DriveMode>) -> Vec<VerdictRow> {
     by_session(report)
         .flat_map(|(session, motors)| {
             motors.iter().flat_map(move |a| {
                 a.considered.iter().map(move |c| VerdictRow {
                     session,
+                    drive_mode,
                     motor: a.motor as u8 + 1,
                     effect: c.effect,
                     verdict: c.verdict.name(),
@@ -385,12 +412,13 @@ fn verdict_rows(report: &analysis::Report) -> Vec<VerdictRow> {
         .collect()
 }
 
-fn gap_rows(report: &analysis::Report) -> Vec<GapRow> {
+fn gap_rows(report: &analysis::Report, drive_mode: Option<crate::recorded::DriveMode>) -> Vec<GapRow> {
     by_session(report)
         .flat_map(|(session, motors)| {
             motors.iter().flat_map(move |a| {
                 a.findings.iter().map(move |f| GapRow {
                     session,
+                    drive_mode,
                     motor: a.motor as u8 + 1,
                     effect: f.effect,
                     parameters: analysis::parameters_text(f),
@@ -403,19 +431,25 @@ fn gap_rows(report: &analysis::Report) -> Vec<GapRow> {
         .collect()
 }
 
-/// The name with the part that tells a pair apart taken out: `_WINDUP`, or `FC`/`FB`.
-fn pair_key(name: &str) -> Option<(&'static str, String, bool)> {
+/// The name with the part that tells a windup pair apart taken out: `_WINDUP`.
+fn windup_key(name: &str) -> Option<String> {
     let stem = name.rsplit_once('.').map_or(name, |s| s.0);
-    let upper = stem.to_ascii_uppercase();
-    if let Some(i) = upper.find("_WINDUP") {
-        return Some(("windup", format!("{}{}", &stem[..i], &stem[i + 7..]), true));
-    }
-    for (tag, brake) in [("FB", true), ("FC", false)] {
-        if let Some(i) = upper.rfind(tag) {
-            return Some(("drive_mode", format!("{}{}", &stem[..i], &stem[i + 2..]), brake));
+    let i = stem.to_ascii_uppercase().find("_WINDUP")?;
+    Some(format!("{}{}", &stem[..i], &stem[i + 7..]))
+}
+
+/// The name with its drive-mode token taken out (`FC`/`FB`, or the words `coast`/`brake`):
+/// two runs whose modes differ and whose names are the same without it are a drive-mode pair.
+fn mode_key(name: &str) -> String {
+    let stem = name.rsplit_once('.').map_or(name, |s| s.0);
+    let lower = stem.to_ascii_lowercase();
+    for (token, exact) in [("FB", true), ("FC", true), ("brake", false), ("coast", false)] {
+        let hay = if exact { stem } else { lower.as_str() };
+        if let Some(i) = hay.rfind(token) {
+            return format!("{}{}", &stem[..i], &stem[i + token.len()..]);
         }
     }
-    None
+    stem.to_owned()
 }
 
 /// Most steps of one pair compared: a lab run holds two or three references.
@@ -427,19 +461,22 @@ const MOST_STEPS: usize = 4;
 fn pairs(closed: &[(PathBuf, RunData)]) -> Vec<Pair> {
     let names: Vec<String> = closed.iter().map(|(f, _)| file_name(f)).collect();
     let stems: Vec<String> = names.iter().map(|n| n.rsplit_once('.').map_or(n.clone(), |s| s.0.to_owned())).collect();
-    let mut out = Vec::new();
+    let mut found: Vec<(&'static str, usize, usize)> = Vec::new();
     for (i, name) in names.iter().enumerate() {
-        let Some((kind, rest, marked)) = pair_key(name) else { continue };
-        // The run it is paired with: the same name without `_WINDUP`; or with FC for an FB.
-        let other = match kind {
-            "windup" => stems.iter().position(|s| *s == rest),
-            _ if marked => (0..names.len())
-                .find(|&j| j != i && pair_key(&names[j]).is_some_and(|(k, r, b)| k == "drive_mode" && r == rest && !b)),
-            _ => None,
-        };
-        let Some(j) = other else { continue };
         // A is the reference run (anti-windup, or coast), B the one that differs.
-        let (a, b) = (j, i);
+        if let Some(j) = windup_key(name).and_then(|rest| stems.iter().position(|s| *s == rest)) {
+            found.push(("windup", j, i));
+        }
+        if closed[i].1.drive_mode == Some(crate::recorded::DriveMode::Brake) {
+            let coast = (0..names.len()).find(|&j| {
+                closed[j].1.drive_mode == Some(crate::recorded::DriveMode::Coast)
+                    && mode_key(&names[j]) == mode_key(name)
+            });
+            found.extend(coast.map(|j| ("drive_mode", j, i)));
+        }
+    }
+    let mut out = Vec::new();
+    for (kind, a, b) in found {
         let inputs = [
             compare::Input::from_run(closed[a].0.clone(), closed[a].1.clone()),
             compare::Input::from_run(closed[b].0.clone(), closed[b].1.clone()),
@@ -475,6 +512,7 @@ fn lap_rows(file: &Path, run: &RunData) -> Vec<LapRow> {
     let whole = laps::whole_run(&run.t_s, w);
     let mut out = vec![LapRow {
         file: file_name(file),
+        drive_mode: run.drive_mode,
         lap: 0,
         duration_s: whole.duration_s,
         mean_wheel_speed_rad_s: whole.mean_wheel_speed_rad_s,
@@ -484,6 +522,7 @@ fn lap_rows(file: &Path, run: &RunData) -> Vec<LapRow> {
     let (_, found) = laps::laps_of(&run.t_s, w, None, &run.line, &run.lap_marks);
     out.extend(found.into_iter().map(|l| LapRow {
         file: file_name(file),
+        drive_mode: run.drive_mode,
         lap: l.lap,
         duration_s: l.time_s,
         mean_wheel_speed_rad_s: l.mean_wheel_speed_rad_s,
@@ -499,14 +538,10 @@ mod tests {
 
     #[test]
     fn pairs_are_found_by_the_part_of_the_name_that_differs() {
-        assert_eq!(
-            pair_key("dataM1_10M2_10FB_WINDUP.mat").map(|k| (k.0, k.1)),
-            Some(("windup", "dataM1_10M2_10FB".into()))
-        );
-        assert_eq!(
-            pair_key("track_acq_01_FC.mat").map(|k| (k.0, k.1, k.2)),
-            Some(("drive_mode", "track_acq_01_".into(), false))
-        );
-        assert_eq!(pair_key("piM1_10_M2_10.mat"), None);
+        assert_eq!(windup_key("dataM1_10M2_10FB_WINDUP.mat").as_deref(), Some("dataM1_10M2_10FB"));
+        assert_eq!(windup_key("piM1_10_M2_10.mat"), None);
+        assert_eq!(mode_key("track_acq_01_FC.mat"), "track_acq_01_");
+        assert_eq!(mode_key("pi_10_brake.mcap"), mode_key("pi_10_coast.mcap"));
+        assert_ne!(mode_key("dataM1_10M2_10FB.mat"), mode_key("dataM1_20M2_20FC.mat"));
     }
 }

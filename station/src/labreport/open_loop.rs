@@ -19,6 +19,8 @@ pub struct StepRow {
     pub motor: u8,
     /// Both motors driven in the run (the lab's Table 4).
     pub combined: bool,
+    /// The motor driver's mode, where the recording or its name says.
+    pub drive_mode: Option<crate::recorded::DriveMode>,
     pub input_v: f64,
     /// The mean speed over the hold's last second.
     pub omega_rad_s: f64,
@@ -163,6 +165,7 @@ fn step_rows(file: &Path, run: &RunData, with_fit: bool) -> Vec<StepRow> {
             file: file_name(file),
             motor: m as u8 + 1,
             combined: driven.len() == 2,
+            drive_mode: run.drive_mode,
             input_v: level,
             omega_rad_s: omega,
             mu: omega / level,

@@ -77,6 +77,7 @@ fn open_loop_blocks(r: &LabReport) -> Vec<Block> {
                     s.file.clone(),
                     s.motor.to_string(),
                     if s.combined { "both (Table 4)".into() } else { "one".into() },
+                    mode_cell(s.drive_mode),
                     format!("{:.2}", s.input_v),
                     format!("{:.2}", s.omega_rad_s),
                     format!("{:.3}", s.mu),
@@ -95,6 +96,7 @@ fn open_loop_blocks(r: &LabReport) -> Vec<Block> {
                 "file",
                 "motor",
                 "motors driven",
+                "driver",
                 "u [V]",
                 "ω [rad/s]",
                 "μ [rad/s/V]",
@@ -126,6 +128,11 @@ fn open_loop_blocks(r: &LabReport) -> Vec<Block> {
         b.extend(figure_blocks(r));
     }
     b
+}
+
+/// The drive mode as the lab writes it, or a dash where the run does not say.
+fn mode_cell(m: Option<crate::recorded::DriveMode>) -> String {
+    m.map_or_else(|| "—".to_owned(), |m| m.label().to_owned())
 }
 
 /// `value (lo–hi)` of a fitted parameter, scaled (1000: s to ms).
@@ -167,7 +174,7 @@ fn gap_blocks(r: &LabReport) -> Vec<Block> {
         b.push(Block::Heading(2, "The gap: what the first-order simulation gets wrong".into()));
         b.push(Block::Para(
             "Each effect the analysis names on these runs, with its parameters' 95 % intervals and the held-out fit \
-             without and with it. Runs from another session (another battery, another load) are analysed apart."
+             without and with it. Runs from another session (another battery, another load) are analysed apart, and so are runs of each drive mode."
                 .into(),
         ));
         let rows = r
@@ -176,6 +183,7 @@ fn gap_blocks(r: &LabReport) -> Vec<Block> {
             .map(|g| {
                 vec![
                     g.session.to_string(),
+                    mode_cell(g.drive_mode),
                     g.motor.to_string(),
                     g.effect.to_owned(),
                     g.parameters.join(", "),
@@ -183,7 +191,11 @@ fn gap_blocks(r: &LabReport) -> Vec<Block> {
                 ]
             })
             .collect();
-        b.push(Block::Table { csv: "gap.csv", header: vec!["session", "motor", "effect", "parameters", "fit"], rows });
+        b.push(Block::Table {
+            csv: "gap.csv",
+            header: vec!["session", "driver", "motor", "effect", "parameters", "fit"],
+            rows,
+        });
         for g in &r.gap {
             b.push(Block::Para(format!("Session {}, {}: {}", g.session, g.effect, g.sentence)));
         }
@@ -202,6 +214,7 @@ fn gap_blocks(r: &LabReport) -> Vec<Block> {
             .map(|v| {
                 vec![
                     v.session.to_string(),
+                    mode_cell(v.drive_mode),
                     v.motor.to_string(),
                     v.effect.to_owned(),
                     v.verdict.to_owned(),
@@ -212,7 +225,15 @@ fn gap_blocks(r: &LabReport) -> Vec<Block> {
             .collect();
         b.push(Block::Table {
             csv: "verdicts.csv",
-            header: vec!["session", "motor", "effect", "verdict", "why", "the experiment that would decide it"],
+            header: vec![
+                "session",
+                "driver",
+                "motor",
+                "effect",
+                "verdict",
+                "why",
+                "the experiment that would decide it",
+            ],
             rows,
         });
     }
@@ -278,6 +299,7 @@ fn laps_blocks(r: &LabReport) -> Vec<Block> {
             .map(|l| {
                 vec![
                     l.file.clone(),
+                    mode_cell(l.drive_mode),
                     if l.lap == 0 { "whole run".into() } else { l.lap.to_string() },
                     format!("{:.2}", l.duration_s),
                     format!("{:.2}", l.mean_wheel_speed_rad_s),
@@ -288,7 +310,15 @@ fn laps_blocks(r: &LabReport) -> Vec<Block> {
             .collect();
         b.push(Block::Table {
             csv: "laps.csv",
-            header: vec!["file", "lap", "time [s]", "mean wheel speed [rad/s]", "mean speed [m/s]", "distance [m]"],
+            header: vec![
+                "file",
+                "driver",
+                "lap",
+                "time [s]",
+                "mean wheel speed [rad/s]",
+                "mean speed [m/s]",
+                "distance [m]",
+            ],
             rows,
         });
     }

@@ -197,6 +197,12 @@ pub fn legacy_layout_of(path: &Path) -> Option<protocol::legacy::Layout> {
     session_metadata_of(path)?.get("layout")?.strip_prefix("legacy ")?.parse().ok()
 }
 
+/// The drive mode a recording's session metadata says it was made in; `None` where it does
+/// not say (or the file is no recording).
+pub fn drive_mode_of(path: &Path) -> Option<crate::recorded::DriveMode> {
+    session_metadata_of(path)?.get(crate::recorded::DriveMode::METADATA_KEY)?.parse().ok()
+}
+
 /// The pose a recording began at, where its session metadata has one (a recording started
 /// mid-run; see [`crate::odometry::start_of`]).
 pub fn start_pose_of(path: &Path) -> Option<crate::odometry::Pose> {

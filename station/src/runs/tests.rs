@@ -113,10 +113,11 @@ fn held_references_are_the_levels_held_a_second_or_more() {
 
 #[test]
 fn the_drive_mode_is_read_off_the_labs_names_and_nothing_else() {
-    assert_eq!(drive_mode_of_name("dataM1_10M2_10FB_WINDUP.mat"), Some("Forward&Brake"));
-    assert_eq!(drive_mode_of_name("dataM1_10M2_10FC.mat"), Some("Forward&Coast"));
-    assert_eq!(drive_mode_of_name("step_coast.mcap"), Some("Forward&Coast"));
-    assert_eq!(drive_mode_of_name("run-Brake-2.csv"), Some("Forward&Brake"));
+    use crate::recorded::DriveMode;
+    assert_eq!(drive_mode_of_name("dataM1_10M2_10FB_WINDUP.mat"), Some(DriveMode::Brake));
+    assert_eq!(drive_mode_of_name("dataM1_10M2_10FC.mat"), Some(DriveMode::Coast));
+    assert_eq!(drive_mode_of_name("step_coast.mcap"), Some(DriveMode::Coast));
+    assert_eq!(drive_mode_of_name("run-Brake-2.csv"), Some(DriveMode::Brake));
     // Letters that only happen to spell it, or both at once, say nothing.
     assert_eq!(drive_mode_of_name("FBIdata.mat"), None);
     assert_eq!(drive_mode_of_name("piM1_10_M2_10.mat"), None);

@@ -27,7 +27,7 @@ pub use compare::{CompareRun, Predicted, Triggered};
 pub use gate::Gated;
 pub use pending::{Pending, Work};
 pub use pump::Pace;
-pub use recording::{NotStarted, RecordEnd};
+pub use recording::{DriveModeRefused, NotStarted, RecordEnd};
 use tune::PendingPrediction;
 
 /// Everything one session holds. A new connection or a replay starts a new session: its own
@@ -73,6 +73,8 @@ pub struct Session {
     saved: Vec<PathBuf>,
     /// The last comparison of runs, running or done (it outlives a new connection).
     compare: CompareRun,
+    /// The motor driver's mode as the student set it, for the recordings' metadata.
+    drive_mode: Option<crate::recorded::DriveMode>,
     /// Trigger mode's predictions, each simulated once.
     kept_predictions: Vec<compare::KeptPrediction>,
     /// What gains must keep to be sent unasked.
@@ -123,6 +125,7 @@ impl Session {
             keys_typed: false,
             saved: Vec::new(),
             compare: CompareRun::default(),
+            drive_mode: None,
             kept_predictions: Vec::new(),
             gate_limits: Default::default(),
             gate_models: [None, None],

@@ -6,6 +6,7 @@ use std::path::{Path, PathBuf};
 use super::Session;
 use crate::record::RecordError;
 use crate::record::live::{self, LiveRecorder, Saved};
+use crate::recorded::DriveMode;
 
 /// Why a recording did not start.
 #[derive(Debug, thiserror::Error)]
@@ -16,6 +17,13 @@ pub enum NotStarted {
     NotConnected,
     #[error(transparent)]
     Start(RecordError),
+}
+
+/// A drive mode changed while a recording ran: a recording is of one mode.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, thiserror::Error)]
+#[error("a recording is running in {}: stop it before changing the drive mode", .recording_in.map_or("an unknown drive mode", DriveMode::label))]
+pub struct DriveModeRefused {
+    pub recording_in: Option<DriveMode>,
 }
 
 /// What became of the last recording, or of the last attempt to start one: kept once, typed;
@@ -56,6 +64,29 @@ impl Session {
         self.recorder.as_mut().map(LiveRecorder::status)
     }
 
+    /// Sets the motor driver's mode the recordings are labelled with (the lab's Forward&Coast
+    /// or Forward&Brake; `None`: not known). A recording is of one mode: while one runs, the
+    /// change is refused and the mode in force is given back.
+    pub fn set_drive_mode(&mut self, mode: Option<DriveMode>) -> Result<(), DriveModeRefused> {
+        if self.recorder.is_some() && mode != self.drive_mode() {
+            return Err(DriveModeRefused { recording_in: self.drive_mode() });
+        }
+        self.drive_mode = mode;
+        Ok(())
+    }
+
+    /// The driver's mode the next recording is labelled with: as set, else the built-in
+    /// robot's own (it brakes unless its effects make it coast); `None` for a robot that was
+    /// not told.
+    pub fn drive_mode(&self) -> Option<DriveMode> {
+        self.drive_mode.or_else(|| match &self.config.as_ref()?.source {
+            crate::link::Source::Sim { effects, .. } => {
+                Some(if effects.is_on(model::Effect::Coast) { DriveMode::Coast } else { DriveMode::Brake })
+            }
+            _ => None,
+        })
+    }
+
     /// Starts recording the session into `recordings_dir`, named by the UTC time (a second
     /// recording within the same second gets `-2`, never the first one's file).
     pub fn start_recording(&mut self) {
@@ -77,7 +108,11 @@ impl Session {
         // A recording started mid-run begins where odometry had the robot, so its replay is
         // drawn from there (on the track, not rotated about where the file began).
         let pose = crate::odometry::of_store(&self.store, None).last().copied();
-        let extra = pose.map(crate::odometry::start_entries).into_iter().flatten().collect();
+        let mut extra: std::collections::BTreeMap<String, String> =
+            pose.map(crate::odometry::start_entries).into_iter().flatten().collect();
+        if let Some(mode) = self.drive_mode() {
+            extra.insert(DriveMode::METADATA_KEY.to_owned(), mode.name().to_owned());
+        }
         match LiveRecorder::start(path, config, extra) {
             Ok(mut r) => {
                 // Stamped at the last event taken in, not now: samples still queued in the link

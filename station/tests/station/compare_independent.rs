@@ -29,6 +29,7 @@ fn run(m: Motor, seed: u64, step_at_s: f64, to: f64, kp: f32, ki: f32, anti_wind
         line: Default::default(),
         lap_marks: Vec::new(),
         note: None,
+        drive_mode: None,
     };
     let (mut measured, mut truth) = (empty.clone(), empty);
     let (mut last_counts, mut last_angle) = (st.counts(), st.angle_rad());

@@ -303,3 +303,72 @@ fn a_report_of_the_built_in_robots_own_experiments_reads_them_as_the_lab_does() 
         let _ = std::fs::remove_dir_all(d);
     }
 }
+
+/// Forward&Coast against Forward&Brake, as a student records them: `--drive-mode` on each
+/// experiment labels the recording (and sets the built-in robot's driver). The report keeps
+/// the two apart: each row says its mode, each mode's runs are analysed apart, the coast is
+/// named on the coasting runs only, and the two closed-loop runs are compared as a pair.
+#[test]
+fn runs_of_each_drive_mode_are_kept_apart_and_the_coast_named_where_it_coasts() {
+    let runs = dir("drive-modes");
+    let experiment = |args: &[&str], out: &str| {
+        let o = station().args(["experiment", "--sim", "--out"]).arg(runs.join(out)).args(args).output().unwrap();
+        assert!(o.status.success(), "{args:?}: {}", String::from_utf8_lossy(&o.stderr));
+    };
+    for (mode, tag) in [("coast", "FC"), ("brake", "FB")] {
+        for volts in ["3.5", "4.5", "5.5"] {
+            let name = format!("dataM1_{}M2_0{tag}.mcap", volts.replace('.', ""));
+            experiment(
+                &["--drive-mode", mode, "--plan", "voltage-step", "--motor", "1", "--max-voltage", volts],
+                &name,
+            );
+        }
+        experiment(&["--drive-mode", mode, "--plan", "step-response"], &format!("pi_steps_{mode}.mcap"));
+    }
+    let out = dir("drive-modes-out");
+    let o = report(&[&runs], &out);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let v: Value = serde_json::from_slice(&o.stdout).unwrap();
+    let rows = v["per_run"].as_array().unwrap();
+    assert_eq!(rows.len(), 6, "{rows:?}");
+    for row in rows {
+        let tag = if row["file"].as_str().unwrap().contains("FC") { "coast" } else { "brake" };
+        assert_eq!(row["drive_mode"], tag, "{row}");
+    }
+    let coast = |mode: &str| {
+        v["verdicts"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|c| c["effect"] == "coast" && c["motor"] == 1 && c["drive_mode"] == mode)
+            .unwrap_or_else(|| panic!("no coast verdict on the {mode} runs: {}", v["verdicts"]))
+            .clone()
+    };
+    assert_eq!(coast("coast")["verdict"], "named", "{}", coast("coast"));
+    assert_eq!(coast("brake")["verdict"], "not seen", "{}", coast("brake"));
+    let gap = v["gap"].as_array().unwrap();
+    assert!(gap.iter().any(|g| g["effect"] == "coast" && g["drive_mode"] == "coast"), "{gap:?}");
+    assert!(!gap.iter().any(|g| g["effect"] == "coast" && g["drive_mode"] == "brake"), "{gap:?}");
+    let pairs = v["pairs"].as_array().unwrap();
+    let pair =
+        pairs.iter().find(|p| p["kind"] == "drive_mode").unwrap_or_else(|| panic!("no drive-mode pair: {pairs:?}"));
+    assert_eq!((pair["a"].as_str(), pair["b"].as_str()), (Some("pi_steps_coast.mcap"), Some("pi_steps_brake.mcap")));
+    // `compare` says each run's mode, and that they differ.
+    let o = station()
+        .arg("compare")
+        .args([runs.join("pi_steps_coast.mcap"), runs.join("pi_steps_brake.mcap")])
+        .arg("--json")
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let c: Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(c["drive_modes_differ"], serde_json::json!([["A", "coast"], ["B", "brake"]]), "{c}");
+    assert_eq!(c["runs"][0]["drive_mode"], "coast");
+    let o =
+        station().arg("compare").args([runs.join("pi_steps_coast.mcap"), runs.join("pi_steps_brake.mcap")]).output();
+    let text = String::from_utf8_lossy(&o.unwrap().stdout).into_owned();
+    assert!(text.contains("different drive modes (A Forward&Coast, B Forward&Brake)"), "{text}");
+    for d in [runs, out] {
+        let _ = std::fs::remove_dir_all(d);
+    }
+}

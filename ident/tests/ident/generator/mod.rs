@@ -76,6 +76,9 @@ pub struct Motor {
     pub ripple_full_rad_s: f64,
     /// Each run's ripple amplitude is the motor's times a factor drawn in `1 ± this`.
     pub ripple_spread: f64,
+    /// A coasting driver (Forward&Coast): while the wheel slows, the winding is open and the
+    /// lag is this one, not `tau_s`. 0 = a braking driver.
+    pub coast_tau_s: f64,
 }
 
 impl Motor {
@@ -96,6 +99,7 @@ impl Motor {
             drag_cubic: 0.0,
             ripple_full_rad_s: 1.0,
             ripple_spread: 0.0,
+            coast_tau_s: 0.0,
         }
     }
 
@@ -202,6 +206,9 @@ impl State {
         } else {
             let dir = if self.speed != 0.0 { self.speed.signum() } else { push.signum() };
             let target = push - friction * dir - m.drag_cubic * self.speed.powi(3);
+            // Slowing with the winding open: no back-EMF current brakes the wheel.
+            let slowing = (target - self.speed) * dir < 0.0;
+            let decay = if slowing && m.coast_tau_s > 0.0 { (-h / m.coast_tau_s).exp() } else { decay };
             let next = target + (self.speed - target) * decay;
             // Friction stops the wheel rather than reversing it.
             self.speed = if friction > 0.0 && next * dir < 0.0 { 0.0 } else { next };
@@ -218,6 +225,11 @@ impl State {
     /// The wheel's true angle: what it rolled, not what the encoder counted.
     pub fn angle_rad(&self) -> f64 {
         self.angle
+    }
+
+    /// The wheel's true speed, ripple aside.
+    pub fn speed_rad_s(&self) -> f64 {
+        self.speed
     }
 
     pub fn counts(&self) -> f64 {
