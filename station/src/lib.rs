@@ -38,6 +38,7 @@
 
 pub mod analysis;
 pub mod background;
+pub mod c_header;
 pub mod compare;
 pub mod experiment;
 pub mod export;

@@ -382,17 +382,21 @@ pub struct TuneArgs {
     /// With --verify: put the previous gains back afterwards.
     #[arg(long, requires = "verify")]
     pub restore: bool,
-    /// With --verify: which design to try on the robot: proposed (nonlinear), linear (simc),
-    /// current (in-use), zn or margin. A linear one shows how far its own model's promise is
-    /// from what the robot does.
+    /// Which design --verify tries on the robot and --export-c writes: proposed (nonlinear),
+    /// linear (simc), current (in-use), zn or margin. A linear one shows how far its own
+    /// model's promise is from what the robot does.
     #[arg(
         long,
         visible_alias = "design",
         value_name = "proposed|linear|current|zn|margin",
-        default_value = "proposed",
-        requires = "verify"
+        default_value = "proposed"
     )]
     pub verify_gains: Design,
+    /// Write the design's gains as a C header for the firmware: kp, ki and the back-calculation
+    /// gain per motor, the anti-windup switch, where they came from (model, predicted step,
+    /// margins, and the step --verify measured) and `_Static_assert`s on the firmware's limits.
+    #[arg(long, value_name = "FILE.h")]
+    pub export_c: Option<std::path::PathBuf>,
 }
 
 /// Which of the three designs `tune --verify` sends.

@@ -63,6 +63,53 @@ struct Verified {
     measured: Option<StepMetrics>,
 }
 
+/// Writes the chosen design's gains as a C header (`tune --export-c`).
+fn export_c(
+    args: &TuneArgs,
+    path: &std::path::Path,
+    files: &[std::path::PathBuf],
+    tuned: &[MotorTune],
+    measured: &[Verified],
+    anti_windup: bool,
+) -> anyhow::Result<()> {
+    use station::c_header::{HeaderMotor, HeaderSource, c_header};
+    let chosen = chosen(args, tuned)?;
+    let name = |p: &std::path::PathBuf| {
+        p.file_name().map_or_else(|| p.display().to_string(), |n| n.to_string_lossy().into_owned())
+    };
+    let recording = args.out.as_ref().map_or_else(|| "the verification run".to_owned(), name);
+    let motors: Vec<HeaderMotor> = tuned
+        .iter()
+        .zip(chosen)
+        .enumerate()
+        .map(|(i, (t, g))| HeaderMotor {
+            motor: t.motor,
+            design: format!("{:?}", args.verify_gains).to_ascii_lowercase(),
+            kp: g.kp,
+            ki: g.ki,
+            model: format!(
+                "the extended model ({})",
+                if t.terms.is_empty() { "first order".into() } else { t.terms.join(", ") }
+            ),
+            predicted: g.predicted.clone(),
+            margins: t
+                .margins
+                .iter()
+                .find(|m| (m.kp - g.kp).abs() < 1e-9 && (m.ki - g.ki).abs() < 1e-9)
+                .map(|m| m.sampled),
+            measured: measured.get(i).and_then(|v| v.measured.clone()).map(|m| (m, recording.clone())),
+        })
+        .collect();
+    let source = HeaderSource {
+        command: std::env::args().collect::<Vec<_>>().join(" "),
+        files: files.iter().map(name).collect(),
+        anti_windup,
+    };
+    std::fs::write(path, c_header(&motors, &source)).with_context(|| format!("writing {}", path.display()))?;
+    eprintln!("wrote {} ({} gains)", path.display(), motors.len());
+    Ok(())
+}
+
 /// Sends `cmds` and waits until the robot has answered each; true when every one was confirmed.
 fn send_all(session: &mut Session, pace: Pace, cmds: &[Command]) -> bool {
     session.send_and_await(cmds, Duration::from_secs(3), |s| s.pump(pace)).all_confirmed()
@@ -327,6 +374,11 @@ pub fn run(args: &TuneArgs) -> anyhow::Result<()> {
         out.push(tune::tune_motor(a, (num(gains.0[m]), num(gains.1[m])), &target, recorded.as_ref()));
     }
     let verified = if args.verify { Some(verify(args, &target, &out, &report.motors)?) } else { None };
+    if let Some(path) = &args.export_c {
+        let measured = verified.as_ref().map(|(v, _)| v.as_slice()).unwrap_or_default();
+        let anti_windup = first.gains.is_none_or(|g| g.2);
+        export_c(args, path, &files, &out, measured, anti_windup)?;
+    }
     if args.json {
         let checks = verified.as_ref().map(|(v, _)| v.as_slice()).unwrap_or_default();
         let motors = out.iter().enumerate().map(|(i, tune)| Tuned { tune, verify: checks.get(i) }).collect();

@@ -18,6 +18,11 @@ pub enum Intent {
     Disconnect,
     RefreshPorts,
     StartRecording,
+    /// Write these gains (per motor index: design, kp, ki) as a C header for the firmware.
+    ExportHeader {
+        gains: Vec<(usize, String, f64, f64)>,
+        target: station::analysis::tune::Target,
+    },
     /// Label the recordings with this motor driver's mode (`None`: not set).
     SetDriveMode(Option<station::recorded::DriveMode>),
     StopRecording,

@@ -226,6 +226,13 @@ impl StationApp {
                 self.folder_error = None;
                 self.session.stop_recording();
             }
+            Intent::ExportHeader { gains, target } => {
+                self.tune.exported = Some(match self.session.export_c_header(&gains, &target) {
+                    Some(Ok(path)) => format!("wrote {}: #include it in main.c", path.display()),
+                    Some(Err(e)) => format!("the header could not be written: {e}"),
+                    None => "no analysis of these motors to write the header from".to_owned(),
+                });
+            }
             Intent::SetDriveMode(mode) => {
                 // The control is fixed while recording; a change that slips through is refused.
                 if let Err(refused) = self.session.set_drive_mode(mode) {

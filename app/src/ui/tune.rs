@@ -24,6 +24,8 @@ pub struct TuneForm {
     /// The predictions drawn last frame: made again only when their gains, target or model
     /// change, not on every frame.
     pub cache: PredictionCache,
+    /// What became of the last Export C header.
+    pub exported: Option<String>,
 }
 
 impl TuneForm {
@@ -199,12 +201,50 @@ pub fn tune_ui(ui: &mut Ui, form: &mut TuneForm, state: &TuneState<'_>) -> Optio
             intent = Some(Intent::SendTuned { motor: wheel, kp, ki, target, force: false });
         }
     });
+    let export = ui.add_enabled(typed.is_some(), egui::Button::new("Export C header")).on_hover_text(
+        "tuned_gains.h in the recordings folder: these gains for this motor, the proposal (or the gains in use) for \
+         the other, with the model, predicted step and margins, and limits checked at compile time",
+    );
+    if export.clicked()
+        && let Some(typed) = typed
+    {
+        intent = Some(Intent::ExportHeader { gains: header_gains(form, state, motors, typed), target });
+    }
+    if let Some(note) = &form.exported {
+        ui.small(note);
+    }
     if let Some(p) = state.store.predictions.iter().rev().find(|p| p.motor == wheel) {
         measured_ui(ui, p, state.store);
     } else if state.can_send {
         ui.small("After Send gains, the next setpoint change is drawn over its prediction.");
     }
     intent
+}
+
+/// The gains the header holds: the typed ones for the motor shown (named `proposed` when they
+/// are the proposal), and for each other motor its proposal, else the gains in use.
+fn header_gains(
+    form: &TuneForm,
+    state: &TuneState<'_>,
+    motors: &[MotorAnalysis],
+    typed: (f64, f64),
+) -> Vec<(usize, String, f64, f64)> {
+    motors
+        .iter()
+        .filter_map(|a| {
+            let m = a.motor;
+            let proposed = form.proposed.get(m).copied().flatten();
+            let (design, (kp, ki)) = if m == form.motor {
+                (if proposed == Some(typed) { "proposed" } else { "typed in the Tune panel" }, typed)
+            } else if let Some(p) = proposed {
+                ("proposed", p)
+            } else {
+                let p = state.params?;
+                ("in use", (f64::from(p.kp[m]), f64::from(p.ki[m])))
+            };
+            Some((m, design.to_owned(), kp, ki))
+        })
+        .collect()
 }
 
 /// The predicted step of the proposal, the gains in use and the typed gains: a line of

@@ -205,6 +205,21 @@ fn the_tune_panel_proposes_predicts_and_sends_gains() {
     h.get_by_label_contains("typed kp 2.500");
     let dir = std::env::temp_dir().join(format!("gs-ui-tune-{}", std::process::id()));
     h.state_mut().session.set_recordings_dir(dir.clone());
+    // Export C header writes the typed gains for motor 1 and the gains in use for motor 2
+    // (it has no proposal), with their prediction and margins, into the recordings folder.
+    h.get_by_role_and_label(Role::Button, "Export C header").click();
+    h.run_steps(2);
+    h.get_by_label_contains("tuned_gains.h: #include it");
+    let header = std::fs::read_to_string(dir.join("tuned_gains.h")).expect("the header");
+    let define = |name: &str| -> f32 {
+        let line =
+            header.lines().find(|l| l.starts_with(&format!("#define {name} "))).unwrap_or_else(|| panic!("{header}"));
+        line.split_whitespace().nth(2).unwrap().trim_end_matches('f').parse().unwrap()
+    };
+    assert_eq!((define("TUNED_KP_M1"), define("TUNED_KI_M1")), (2.5, ki as f32), "{header}");
+    assert_eq!((define("TUNED_KP_M2"), define("TUNED_KI_M2")), (3.6, 6.9), "{header}");
+    assert!(header.contains("(design: typed in the Tune panel)") && header.contains("(design: in use)"), "{header}");
+    assert!(header.contains("margins: phase") && header.contains("predicted step"), "{header}");
     h.state_mut().apply(groundstation::ui::Intent::StartRecording);
     h.get_by_role_and_label(Role::Button, "Send gains").click();
     h.run_steps(1);

@@ -17,6 +17,40 @@ pub(super) struct PendingPrediction {
 }
 
 impl Session {
+    /// Writes `gains` (per motor index: the design's name, kp, ki) as a C header into the
+    /// recordings folder (`tuned_gains.h`), designed on the session's analysis; gives its path.
+    /// `None` without an analysis of those motors.
+    pub fn export_c_header(
+        &self,
+        gains: &[(usize, String, f64, f64)],
+        target: &crate::analysis::tune::Target,
+    ) -> Option<std::io::Result<std::path::PathBuf>> {
+        let outcome = self.analysis.outcome()?;
+        let motors = &outcome.report.motors;
+        let header: Vec<crate::c_header::HeaderMotor> = gains
+            .iter()
+            .filter_map(|(m, design, kp, ki)| {
+                let a = motors.iter().find(|a| a.motor == *m)?;
+                Some(crate::c_header::header_motor(a, design, (*kp, *ki), target))
+            })
+            .collect();
+        if header.is_empty() {
+            return None;
+        }
+        let anti_windup = self.store.params.is_none_or(|p| p.anti_windup);
+        let source = crate::c_header::HeaderSource {
+            command: "the window's Tune panel".into(),
+            files: outcome.report.runs.iter().map(|r| r.name.clone()).collect(),
+            anti_windup,
+        };
+        let path = self.recordings_dir.join("tuned_gains.h");
+        Some(
+            std::fs::create_dir_all(&self.recordings_dir)
+                .and_then(|()| std::fs::write(&path, crate::c_header::c_header(&header, &source)))
+                .map(|()| path),
+        )
+    }
+
     /// Gains `kp`, `ki` went to `motor` (the write `sent`) from a design on `model`: once the
     /// robot confirms them, the next reference step of that motor gets a prediction (stored,
     /// recorded, drawn under the step).

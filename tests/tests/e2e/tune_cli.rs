@@ -78,7 +78,97 @@ fn tune_proposes_gains_that_meet_the_target_and_tries_them_on_the_recording() {
     let out = station().args(["tune", "--target", "speed=3"]).arg(&steps).output().unwrap();
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).contains("not a target key"));
+    the_proposal_written_as_a_c_header_compiles_and_reads_back(&dir, &steps, &lab, motors);
     let _ = std::fs::remove_dir_all(dir);
+}
+
+/// `tune --export-c`: the header compiles beside the shim's own header with the host's gcc
+/// (run: it prints the values) and with arm-none-eabi-gcc for the Cortex-M7 (its `.rodata`
+/// read back), both giving exactly the proposal's f32 gains; one edited past the firmware's
+/// limit does not compile.
+fn the_proposal_written_as_a_c_header_compiles_and_reads_back(
+    dir: &std::path::Path,
+    steps: &std::path::Path,
+    lab: &std::path::Path,
+    motors: &[serde_json::Value],
+) {
+    let header = dir.join("tuned_gains.h");
+    let out = station().args(["tune", "--export-c"]).arg(&header).arg(steps).arg(lab).output().unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let text = std::fs::read_to_string(&header).unwrap();
+    assert!(text.contains("(design: proposed)") && text.contains("margins: phase"), "{text}");
+    let want: Vec<f32> = motors
+        .iter()
+        .flat_map(|m| [&m["proposed"]["kp"], &m["proposed"]["ki"]].map(|x| x.as_f64().unwrap() as f32))
+        .collect();
+    let shim = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../firmware-shim/include");
+    let c = dir.join("gains.c");
+    std::fs::write(
+        &c,
+        "#include <stdio.h>\n#include \"firmware_shim.h\"\n#include \"tuned_gains.h\"\nconst float tuned[4] = \
+         {TUNED_KP_M1, TUNED_KI_M1, TUNED_KP_M2, TUNED_KI_M2};\nint main(void) {\n  for (int i = 0; i < 4; i++) \
+         printf(\"%a\\n\", (double)tuned[i]);\n  return TUNED_ANTI_WINDUP == 1 ? 0 : 1;\n}\n",
+    )
+    .unwrap();
+    let cc = |compiler: &str, extra: &[&str], out: &std::path::Path| {
+        Command::new(compiler)
+            .args(["-std=c11", "-Wall", "-Wextra", "-Werror", "-I"])
+            .arg(dir)
+            .arg("-I")
+            .arg(&shim)
+            .args(extra)
+            .arg(&c)
+            .arg("-o")
+            .arg(out)
+            .output()
+            .unwrap_or_else(|e| panic!("{compiler}: {e}"))
+    };
+    let host = dir.join("gains");
+    let built = cc("gcc", &[], &host);
+    assert!(built.status.success(), "{}", String::from_utf8_lossy(&built.stderr));
+    let ran = Command::new(&host).output().unwrap();
+    assert!(ran.status.success());
+    let read: Vec<f32> = String::from_utf8_lossy(&ran.stdout)
+        .lines()
+        .map(|l| hex_float(l).unwrap_or_else(|| panic!("{l}")) as f32)
+        .collect();
+    assert_eq!(read, want, "gcc");
+    let object = dir.join("gains.o");
+    let built = cc("arm-none-eabi-gcc", &["-mcpu=cortex-m7", "-mthumb", "-mfloat-abi=hard", "-c"], &object);
+    assert!(built.status.success(), "{}", String::from_utf8_lossy(&built.stderr));
+    let rodata = dir.join("rodata.bin");
+    let copied = Command::new("arm-none-eabi-objcopy")
+        .args(["-O", "binary", "--only-section=.rodata"])
+        .arg(&object)
+        .arg(&rodata)
+        .status()
+        .unwrap();
+    assert!(copied.success());
+    let bytes = std::fs::read(&rodata).unwrap();
+    let floats: Vec<f32> =
+        bytes.chunks_exact(4).take(4).map(|b| f32::from_le_bytes([b[0], b[1], b[2], b[3]])).collect();
+    assert_eq!(floats, want, "arm-none-eabi-gcc");
+    // Edited past the firmware's kp limit, it does not compile, and says which gain.
+    let edited = text.replacen("#define TUNED_KP_M1 ", "#define TUNED_KP_M1 60.0f //", 1);
+    std::fs::write(&header, edited).unwrap();
+    let refused = cc("gcc", &[], &host);
+    assert!(!refused.status.success());
+    assert!(String::from_utf8_lossy(&refused.stderr).contains("motor 1 (left) kp outside the firmware's 0-50"));
+}
+
+/// `0x1.8p+1` as printf's `%a` writes it.
+fn hex_float(s: &str) -> Option<f64> {
+    let s = s.trim();
+    let (neg, s) = s.strip_prefix('-').map_or((false, s), |r| (true, r));
+    let s = s.strip_prefix("0x")?;
+    let (mantissa, exp) = s.split_once('p')?;
+    let (int, frac) = mantissa.split_once('.').unwrap_or((mantissa, ""));
+    let mut v = f64::from(u32::from_str_radix(int, 16).ok()?);
+    for (i, c) in frac.chars().enumerate() {
+        v += f64::from(c.to_digit(16)?) / 16f64.powi(i as i32 + 1);
+    }
+    let v = v * 2f64.powi(exp.parse().ok()?);
+    Some(if neg { -v } else { v })
 }
 
 /// The `firmware-shim` on a pty with `effects` (seed 3), a scratch folder, and a `lab`
