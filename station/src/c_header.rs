@@ -187,8 +187,9 @@ mod tests {
 
     #[test]
     fn a_comment_cannot_be_closed_by_a_file_name() {
+        let clean = HeaderSource { command: "tune evil.mcap".into(), files: vec!["ab".into()], anti_windup: true };
         let src = HeaderSource { command: "tune */evil.mcap".into(), files: vec!["a*/b".into()], anti_windup: true };
-        let h = c_header(&[], &src);
-        assert_eq!(h.matches("*/").count(), 1, "{h}");
+        let closers = |h: &str| h.matches("*/").count();
+        assert_eq!(closers(&c_header(&[], &src)), closers(&c_header(&[], &clean)));
     }
 }

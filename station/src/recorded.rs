@@ -400,3 +400,22 @@ impl std::str::FromStr for DriveMode {
         }
     }
 }
+
+/// The drive mode the lab's naming gives a run: `FB`/`FC` as a token of its own (after a digit
+/// or `_`, before `_`, `.` or the end: `dataM1_10M2_10FB_WINDUP`), or the words `brake`/`coast`.
+pub fn drive_mode_of_name(file: &str) -> Option<DriveMode> {
+    let stem = file.rsplit_once('.').map_or(file, |(s, _)| s);
+    let lower = stem.to_ascii_lowercase();
+    let token = |code: &str| {
+        stem.match_indices(code).any(|(i, _)| {
+            let before = stem[..i].chars().next_back();
+            let after = stem[i + code.len()..].chars().next();
+            before.is_none_or(|c| !c.is_ascii_alphabetic()) && after.is_none_or(|c| !c.is_ascii_alphanumeric())
+        })
+    };
+    match (token("FB") || lower.contains("brake"), token("FC") || lower.contains("coast")) {
+        (true, false) => Some(DriveMode::Brake),
+        (false, true) => Some(DriveMode::Coast),
+        _ => None,
+    }
+}

@@ -220,8 +220,7 @@ pub fn load_with(path: &Path, options: &LoadOptions) -> Result<RunData, Analysis
     if !options.recorded_only {
         run.rebuild_voltage(options.gains);
     }
-    let file = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
-    run.drive_mode = crate::runs::drive_mode_of(path, &file);
+    run.drive_mode = crate::record::read::drive_mode_of_file(path);
     if run.t_s.len() < 50 {
         return Err(AnalysisError::Unusable {
             path: path.to_owned(),

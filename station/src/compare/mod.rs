@@ -108,13 +108,12 @@ impl Input {
         if !crate::record::read::starts_with_magic(path) {
             return crate::analysis::load_with(path, options).map(|run| Input::from_run(path.to_owned(), run));
         }
-        let file = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
         if let Some(mut kept) = cache::load(path) {
-            kept.drive_mode = crate::runs::drive_mode_of(path, &file);
+            kept.drive_mode = crate::record::read::drive_mode_of_file(path);
             return Ok(kept);
         }
         let mut input = Input::decode_mcap(path)?;
-        input.drive_mode = crate::runs::drive_mode_of(path, &file);
+        input.drive_mode = crate::record::read::drive_mode_of_file(path);
         // The next comparison of this run reads these columns instead of decoding it again.
         cache::store(path, &input);
         Ok(input)

@@ -203,6 +203,12 @@ pub fn drive_mode_of(path: &Path) -> Option<crate::recorded::DriveMode> {
     session_metadata_of(path)?.get(crate::recorded::DriveMode::METADATA_KEY)?.parse().ok()
 }
 
+/// A file's drive mode: as its recording says, else as its name does (the lab's `…FC…`).
+pub fn drive_mode_of_file(path: &Path) -> Option<crate::recorded::DriveMode> {
+    let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+    drive_mode_of(path).or_else(|| crate::recorded::drive_mode_of_name(&name))
+}
+
 /// The pose a recording began at, where its session metadata has one (a recording started
 /// mid-run; see [`crate::odometry::start_of`]).
 pub fn start_pose_of(path: &Path) -> Option<crate::odometry::Pose> {

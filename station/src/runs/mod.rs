@@ -97,29 +97,7 @@ fn held_references(t: &[f64], r: &[f64]) -> Vec<f32> {
     out
 }
 
-/// The drive mode the lab's naming gives a run: `FB`/`FC` as a token of its own (after a digit
-/// or `_`, before `_`, `.` or the end: `dataM1_10M2_10FB_WINDUP`), or the words `brake`/`coast`.
-pub fn drive_mode_of_name(file: &str) -> Option<crate::recorded::DriveMode> {
-    let stem = file.rsplit_once('.').map_or(file, |(s, _)| s);
-    let lower = stem.to_ascii_lowercase();
-    let token = |code: &str| {
-        stem.match_indices(code).any(|(i, _)| {
-            let before = stem[..i].chars().next_back();
-            let after = stem[i + code.len()..].chars().next();
-            before.is_none_or(|c| !c.is_ascii_alphabetic()) && after.is_none_or(|c| !c.is_ascii_alphanumeric())
-        })
-    };
-    match (token("FB") || lower.contains("brake"), token("FC") || lower.contains("coast")) {
-        (true, false) => Some(crate::recorded::DriveMode::Brake),
-        (false, true) => Some(crate::recorded::DriveMode::Coast),
-        _ => None,
-    }
-}
-
-/// A run's drive mode: as its recording says, else as its name does.
-pub fn drive_mode_of(path: &Path, file: &str) -> Option<crate::recorded::DriveMode> {
-    crate::record::read::drive_mode_of(path).or_else(|| drive_mode_of_name(file))
-}
+pub use crate::recorded::drive_mode_of_name;
 
 /// Reads one run's entry; a file that cannot be read gets its reason.
 pub fn entry_of(path: &Path) -> RunEntry {
@@ -149,7 +127,7 @@ pub fn entry_of(path: &Path) -> RunEntry {
         references_rad_s: [Vec::new(), Vec::new()],
         lap_marks: 0,
         line_ticks: 0,
-        drive_mode: drive_mode_of(path, &file).map(|m| m.label().to_owned()),
+        drive_mode: crate::record::read::drive_mode_of_file(path).map(|m| m.label().to_owned()),
         findings: Vec::new(),
         note: None,
     };
