@@ -66,6 +66,8 @@ pub struct Rejection {
     /// Fitted on the runs it explained more than the floor, but not on held-out data: too close
     /// to the resolution to say it is absent.
     pub borderline: bool,
+    /// It failed on held-out data (rather than explaining nothing on the runs it was fitted on).
+    pub held_out: bool,
 }
 
 /// The parameter count: the core's three, one per term, and a ripple's phase per run.
@@ -256,7 +258,7 @@ fn judge(ctx: &Context<'_, '_>, chosen: &Chosen, group: &[Term], m: MotorModel) 
     // the resolution to call the effect absent.
     let reject = |explained: f64, reason: String, held_out: bool| {
         let borderline = held_out && explained >= 0.5 * floor;
-        Err(Rejection { explained_rms_rad_s: explained, floor_rad_s: floor, reason, borderline })
+        Err(Rejection { explained_rms_rad_s: explained, floor_rad_s: floor, reason, borderline, held_out })
     };
     // What each term carries as first fitted; the finding reports it for the model kept.
     let carries: Vec<f64> = group.iter().map(|&t| carried(&m, t, ctx.all)).collect();
@@ -443,6 +445,7 @@ pub fn select_terms(ctx: &Context<'_, '_>, baseline: &MotorModel, baseline_folds
                         explained_rms_rad_s: *gain,
                         floor_rad_s: floor,
                         borderline: *gain >= floor,
+                        held_out: false,
                         reason: if *gain < floor {
                             alloc::format!(
                                 "fitted on the runs, it explains {gain:.3} rad/s RMS, below the floor of {floor:.3}"

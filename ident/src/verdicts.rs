@@ -269,7 +269,7 @@ pub(crate) fn considered(
                 Some((_, r))
                     if matches!(t, Term::DeadZone | Term::Saturation)
                         && coverage.levels_above(0.0).len() <= FEW_LEVELS
-                        && r.explained_rms_rad_s < r.floor_rad_s =>
+                        && r.held_out =>
                 {
                     Considered {
                         suggestion: Some(findings::suggestion(t, motor + 1, coverage)),
@@ -277,8 +277,8 @@ pub(crate) fn considered(
                             name,
                             Verdict::Undecided,
                             format!(
-                                "these runs hold {} steady levels: each held-out part takes one away, and the rest \
-                                 cannot pin the static curve ({})",
+                                "these runs hold only {} steady level(s): each held-out part takes one away, and \
+                                 the rest cannot pin the static curve ({})",
                                 coverage.levels_above(0.0).len(),
                                 r.reason
                             ),
