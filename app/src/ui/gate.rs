@@ -8,29 +8,28 @@ use super::Intent;
 /// The refusal, with what it is judged on, and the two ways on: keep the gains in force, or
 /// send these anyway (recorded as forced). `tuned`: the Tune panel's step, when they came
 /// from it.
-pub fn gate_ui(ctx: &Context, check: &GateCheck, tuned: Option<station::analysis::tune::Target>) -> Option<Intent> {
+pub fn gate_ui(ctx: &Context, refused: &[(GateCheck, Option<station::analysis::tune::Target>)]) -> Option<Intent> {
     let mut intent = None;
     let modal = egui::Modal::new(egui::Id::unique("gate refused")).show(ctx, |ui| {
         ui.set_max_width(520.0);
         ui.heading("Gains not sent");
-        ui.label(crate::words::gate(check, GateDecision::Refused));
-        ui.label(format!(
-            "The margins are of the loop linearised where the wheel turns ({:.2} rad/s per V, {:.0} ms time \
-             constant, {:.0} ms delay): the dead zone and the ceiling are outside them.",
-            check.plant.0,
-            check.plant.1 * 1000.0,
-            check.plant.2 * 1000.0
-        ));
+        for (check, _) in refused {
+            ui.label(crate::words::gate(check, GateDecision::Refused));
+            ui.small(format!(
+                "The margins are of the loop linearised where the wheel turns ({:.2} rad/s per V, {:.0} ms time \
+                 constant, {:.0} ms delay): the dead zone and the ceiling are outside them.",
+                check.plant.0,
+                check.plant.1 * 1000.0,
+                check.plant.2 * 1000.0
+            ));
+        }
         ui.horizontal(|ui| {
             if ui.button("Keep the gains in force").clicked() {
                 intent = Some(Intent::DismissGate);
             }
-            let (motor, kp, ki) = (check.motor, check.kp, check.ki);
-            if ui.button("Send anyway").on_hover_text("Sent, and recorded as forced past the gate").clicked() {
-                intent = Some(match tuned {
-                    Some(target) => Intent::SendTuned { motor, kp, ki, target, force: true },
-                    None => Intent::SendGainsForced { motor, kp, ki },
-                });
+            let hover = "Sent, and recorded as forced past the gate";
+            if ui.button("Send anyway").on_hover_text(hover).clicked() {
+                intent = Some(Intent::SendRefusedAnyway);
             }
         });
     });

@@ -60,12 +60,9 @@ pub enum Intent {
         target: station::analysis::tune::Target,
         force: bool,
     },
-    /// Gains from the gains form sent past the gate's refusal, the user having confirmed.
-    SendGainsForced {
-        motor: protocol::Wheel,
-        kp: f64,
-        ki: f64,
-    },
+    /// Every gain the gate refused, sent past it, the user having confirmed (recorded as
+    /// forced).
+    SendRefusedAnyway,
     /// New limits for the gate.
     SetGateLimits(station::analysis::gate::GateLimits),
     /// Leave refused gains unsent.

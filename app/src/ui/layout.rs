@@ -70,8 +70,8 @@ impl StationApp {
         if let Some(path) = self.confirm_replay.clone() {
             intents.extend(self.confirm_replay_ui(ui.ctx(), &path));
         }
-        if let Some((check, tuned)) = &self.gate_refused {
-            intents.extend(super::gate::gate_ui(ui.ctx(), check, *tuned));
+        if !self.gate_refused.is_empty() {
+            intents.extend(super::gate::gate_ui(ui.ctx(), &self.gate_refused));
         }
         intents
     }

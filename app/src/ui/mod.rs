@@ -97,7 +97,9 @@ pub struct StationApp {
     pub confirm_replay: Option<std::path::PathBuf>,
     /// Gains the gate refused, waiting for "send anyway?" (and the Tune panel's step, when
     /// they came from it).
-    pub gate_refused: Option<(station::analysis::gate::GateCheck, Option<station::analysis::tune::Target>)>,
+    /// The gate's refusals waiting for "send anyway?": one per motor (a write to both is
+    /// judged per wheel), each with the Tune panel's step when it came from there.
+    pub gate_refused: Vec<(station::analysis::gate::GateCheck, Option<station::analysis::tune::Target>)>,
     /// The fewest milliseconds between repaints that new data asks for, read by the waker
     /// the link threads call: set every frame from the view (following, or paused).
     pub repaint_pace_ms: Arc<std::sync::atomic::AtomicU64>,
@@ -139,7 +141,7 @@ impl StationApp {
             folder_error: None,
             foxglove_error: None,
             confirm_replay: None,
-            gate_refused: None,
+            gate_refused: Vec::new(),
             repaint_pace_ms: Arc::new(std::sync::atomic::AtomicU64::new(33)),
             redraw: redraw::Redraw {
                 chosen_hz: settings.redraw_hz.filter(|h| h.is_finite() && *h >= 1.0),
@@ -204,7 +206,7 @@ impl StationApp {
         match intent {
             Intent::Key(k) => self.session.send(Command::Key(k)),
             Intent::Send(_)
-            | Intent::SendGainsForced { .. }
+            | Intent::SendRefusedAnyway
             | Intent::SetGateLimits(_)
             | Intent::DismissGate
             | Intent::SendTuned { .. } => self.apply_gains(intent),
@@ -293,24 +295,34 @@ impl StationApp {
                 self.session.send(c);
             }
             Intent::Send(Command::SetGains { motor, kp, ki }) => {
-                // Each wheel through the gate (a write to both is one per wheel).
+                // Each wheel through the gate (a write to both is one per wheel); every refusal
+                // is asked about, not only the last.
+                self.gate_refused.clear();
                 for wheel in protocol::Wheel::ALL.into_iter().filter(|w| motor.includes(w.index())) {
                     let gated = self.session.send_gains(wheel, f64::from(kp), f64::from(ki), false, None);
                     if gated.sent.is_none() {
-                        self.gate_refused = Some((gated.check, None));
+                        self.gate_refused.push((gated.check, None));
                     }
                 }
             }
             Intent::Send(c) => self.session.send(c),
-            Intent::SendGainsForced { motor, kp, ki } => {
-                self.gate_refused = None;
-                self.session.send_gains(motor, kp, ki, true, None);
+            Intent::SendRefusedAnyway => {
+                for (check, tuned) in std::mem::take(&mut self.gate_refused) {
+                    match tuned {
+                        Some(target) => {
+                            self.session.send_tuned(check.motor, (check.kp, check.ki), &target, true);
+                        }
+                        None => {
+                            self.session.send_gains(check.motor, check.kp, check.ki, true, None);
+                        }
+                    }
+                }
             }
             Intent::SetGateLimits(limits) => self.session.set_gate_limits(limits),
-            Intent::DismissGate => self.gate_refused = None,
+            Intent::DismissGate => self.gate_refused.clear(),
             Intent::SendTuned { motor, kp, ki, target, force } => {
                 let gated = self.session.send_tuned(motor, (kp, ki), &target, force);
-                self.gate_refused = gated.sent.is_none().then_some((gated.check, Some(target)));
+                self.gate_refused = gated.sent.is_none().then_some((gated.check, Some(target))).into_iter().collect();
             }
             _ => {}
         }

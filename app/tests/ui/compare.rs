@@ -212,7 +212,7 @@ fn trigger_mode_lays_three_steps_with_three_gains_over_each_other_with_their_pre
         h.run_steps(1);
         if kp == "6" {
             // kp 6 rings on this robot: the gate, judging on the model Analysis fitted, asks.
-            let (check, _) = h.state().gate_refused.clone().expect("the gate asks");
+            let (check, _) = h.state().gate_refused.first().cloned().expect("the gate asks");
             assert_eq!(check.model, station::analysis::gate::GateModel::Fitted, "{check:?}");
             h.run_steps(2);
             h.get_by_label("Gains not sent");

@@ -130,6 +130,31 @@ fn gains_without_margin_wait_for_send_anyway() {
     assert_eq!(decisions, [GateDecision::Refused, GateDecision::Forced]);
 }
 
+/// A write to both motors that the gate refuses for both asks about both, and Send anyway
+/// sends both, each recorded as forced.
+#[test]
+fn a_refusal_for_both_motors_asks_about_both() {
+    let mut h = harness(app(6));
+    advance(&mut h, 20);
+    h.state_mut().apply(groundstation::ui::Intent::Send(protocol::Command::SetGains {
+        motor: protocol::Motor::Both,
+        kp: 8.0,
+        ki: 10.0,
+    }));
+    h.run_steps(2);
+    assert_eq!(h.state().gate_refused.len(), 2, "one refusal per motor");
+    h.get_by_label("Gains not sent");
+    assert_eq!(h.query_all_by_label_contains("the phase margin would be").count(), 2);
+    h.get_by_role_and_label(Role::Button, "Send anyway").click();
+    h.run_steps(1);
+    advance(&mut h, 20);
+    assert!(h.state().gate_refused.is_empty());
+    assert_eq!(h.state().session.store().params.unwrap().kp, [8.0, 8.0], "both sent when told to");
+    use station::analysis::gate::GateDecision;
+    let forced = h.state().session.store().gate.iter().filter(|(_, g)| g.decision == GateDecision::Forced).count();
+    assert_eq!(forced, 2);
+}
+
 /// The fields show the robot's read-back until the user types; a typed field keeps its text
 /// (marked) until the robot takes it; "abc" says why at once.
 #[test]

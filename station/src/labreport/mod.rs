@@ -83,7 +83,7 @@ pub struct VerdictRow {
 /// Two closed-loop runs that differ in one thing, compared at their first step.
 #[derive(Debug, Clone, Serialize)]
 pub struct Pair {
-    /// `windup` or `drive_mode`.
+    /// `windup`, `drive_mode` or `tuning` (before against after).
     pub kind: &'static str,
     pub a: String,
     pub b: String,
@@ -297,7 +297,7 @@ pub fn build(
         if p.is_empty() {
             omitted.push(Omitted {
                 section: "closed-loop pairs (Lab 3)",
-                reason: "no two closed-loop runs differ by `_WINDUP` alone in their names, or by their drive mode alone (`FC`/`FB`, coast/brake)".into(),
+                reason: "no two closed-loop runs differ by `_WINDUP` alone in their names, by their drive mode alone (`FC`/`FB`, coast/brake), or by their recorded gains".into(),
             });
         }
         p
@@ -458,6 +458,43 @@ const MOST_STEPS: usize = 4;
 /// Closed-loop runs that differ by `_WINDUP` alone (against the run without it), or by `FC`
 /// against `FB`, compared on each motor at each reference step both runs have (windup shows
 /// at the step after the clamp, not the first), up to [`MOST_STEPS`].
+/// Before against after tuning: closed-loop runs in one drive mode and anti-windup setting
+/// whose recorded gains differ. A (before) is the run with the firmware's own gains where
+/// there is one, else the first by name; each run with other gains is paired with it.
+fn tuning_pairs(closed: &[(PathBuf, RunData)]) -> Vec<(usize, usize)> {
+    let differ = |a: &[f32; 2], b: &[f32; 2]| a.iter().zip(b).any(|(x, y)| (x - y).abs() > 0.01 * y.abs().max(1e-6));
+    let (lab_kp, lab_ki, _) = analysis::FIRMWARE_GAINS;
+    let mut out = Vec::new();
+    let mut grouped = vec![false; closed.len()];
+    for i in 0..closed.len() {
+        let Some((_, _, aw)) = closed[i].1.gains else { continue };
+        if grouped[i] {
+            continue;
+        }
+        let group: Vec<usize> = (0..closed.len())
+            .filter(|&j| {
+                closed[j].1.gains.is_some_and(|g| g.2 == aw) && closed[j].1.drive_mode == closed[i].1.drive_mode
+            })
+            .collect();
+        for &j in &group {
+            grouped[j] = true;
+        }
+        let gains = |k: usize| closed[k].1.gains.map(|(kp, ki, _)| (kp, ki));
+        let lab = group
+            .iter()
+            .copied()
+            .find(|&k| gains(k).is_some_and(|(kp, ki)| !differ(&kp, &lab_kp) && !differ(&ki, &lab_ki)));
+        let a = lab.unwrap_or(group[0]);
+        let Some((akp, aki)) = gains(a) else { continue };
+        for &b in &group {
+            if b != a && gains(b).is_some_and(|(kp, ki)| differ(&kp, &akp) || differ(&ki, &aki)) {
+                out.push((a, b));
+            }
+        }
+    }
+    out
+}
+
 fn pairs(closed: &[(PathBuf, RunData)]) -> Vec<Pair> {
     let names: Vec<String> = closed.iter().map(|(f, _)| file_name(f)).collect();
     let stems: Vec<String> = names.iter().map(|n| n.rsplit_once('.').map_or(n.clone(), |s| s.0.to_owned())).collect();
@@ -475,6 +512,7 @@ fn pairs(closed: &[(PathBuf, RunData)]) -> Vec<Pair> {
             found.extend(coast.map(|j| ("drive_mode", j, i)));
         }
     }
+    found.extend(tuning_pairs(closed).into_iter().map(|(a, b)| ("tuning", a, b)));
     let mut out = Vec::new();
     for (kind, a, b) in found {
         let inputs = [
@@ -535,6 +573,27 @@ fn lap_rows(file: &Path, run: &RunData) -> Vec<LapRow> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn runs_whose_recorded_gains_differ_are_before_and_after_tuning() {
+        let run = |kp: f32, aw: bool| {
+            let mut r = RunData::from_columns(
+                "r",
+                vec![0.0; 3],
+                [vec![0.0; 3], vec![0.0; 3]],
+                [vec![0.0; 3], vec![0.0; 3]],
+                [vec![0.0; 3], vec![0.0; 3]],
+            );
+            r.gains = Some(([kp, 3.6], [10.0, 6.9], aw));
+            (PathBuf::from(format!("run_{kp}_{aw}.mcap")), r)
+        };
+        // The firmware's own gains are "before", whatever the order; windup is another group.
+        let closed = [run(6.0, true), run(3.98, true), run(5.0, true), run(6.0, false)];
+        assert_eq!(tuning_pairs(&closed), [(1, 0), (1, 2)]);
+        let mut coast = run(6.0, true);
+        coast.1.drive_mode = Some(crate::recorded::DriveMode::Coast);
+        assert_eq!(tuning_pairs(&[run(3.98, true), coast]), [], "another drive mode is not a tuning pair");
+    }
 
     #[test]
     fn pairs_are_found_by_the_part_of_the_name_that_differs() {

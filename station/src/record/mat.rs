@@ -455,6 +455,12 @@ pub fn to_mcap(path: &Path, run: &MatRun, layout: Option<&Layout>) -> Result<(Ve
     session.insert("station_version".to_owned(), env!("CARGO_PKG_VERSION").to_owned());
     session.insert("source".to_owned(), format!("MATLAB file {} (variable {})", path.display(), run.variable));
     session.insert("layout".to_owned(), format!("legacy {layout}"));
+    // The lab names its runs by the driver's mode (`…FC…`, `…FB…`): the import keeps it, so
+    // the recording says it even renamed.
+    let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+    if let Some(mode) = crate::recorded::drive_mode_of_name(&name) {
+        session.insert(crate::recorded::DriveMode::METADATA_KEY.to_owned(), mode.name().to_owned());
+    }
     let write = |e: RecordError| MatError::Damaged { path: path.to_owned(), reason: e.to_string() };
     let mut rec = Recorder::with_metadata(Cursor::new(Vec::new()), true, session).map_err(write)?;
     let mut entries = BTreeMap::new();

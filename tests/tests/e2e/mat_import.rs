@@ -164,6 +164,21 @@ fn import_converts_every_run_and_the_recordings_say_where_they_came_from() {
         assert!(import["source_file"].as_str().unwrap().ends_with("two_runs.mat"), "{v}");
         assert_eq!(import["layout"], "w1,w2,u1,u2", "{v}");
     }
+    // The lab's name for the driver's mode goes into the recording's session metadata.
+    let braked = dir().join("dataM1_10M2_10FB.mat");
+    write_mat(&braked, &[csv], "u", false);
+    let file = dir().join("braked.mcap");
+    ok(station().arg("import").arg(&braked).arg("--out").arg(&file).output().unwrap());
+    let py = Command::new("python3")
+        .arg("-c")
+        .arg(
+            "import sys\nfrom mcap.reader import make_reader\nr = make_reader(open(sys.argv[1], 'rb'))\n\
+             print({m.name: dict(m.metadata) for m in r.iter_metadata()}['groundstation'].get('drive_mode'))",
+        )
+        .arg(&file)
+        .output()
+        .unwrap();
+    assert_eq!(String::from_utf8_lossy(&ok(py).stdout).trim(), "brake");
     let one = station().arg("import").arg(&mat).arg("--out").arg(dir().join("one.mcap")).output().unwrap();
     assert_eq!(one.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&one.stderr).contains("name a folder"));
