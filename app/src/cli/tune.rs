@@ -67,37 +67,27 @@ struct Verified {
 fn export_c(
     args: &TuneArgs,
     path: &std::path::Path,
-    files: &[std::path::PathBuf],
-    tuned: &[MotorTune],
+    (files, analyses): (&[std::path::PathBuf], &[station::analysis::MotorAnalysis]),
+    (tuned, target): (&[MotorTune], &Target),
     measured: &[Verified],
     anti_windup: bool,
 ) -> anyhow::Result<()> {
-    use station::c_header::{HeaderMotor, HeaderSource, c_header};
+    use station::c_header::{HeaderMotor, HeaderSource, c_header, header_motor};
     let chosen = chosen(args, tuned)?;
     let name = |p: &std::path::PathBuf| {
         p.file_name().map_or_else(|| p.display().to_string(), |n| n.to_string_lossy().into_owned())
     };
     let recording = args.out.as_ref().map_or_else(|| "the verification run".to_owned(), name);
+    let design = format!("{:?}", args.verify_gains).to_ascii_lowercase();
     let motors: Vec<HeaderMotor> = tuned
         .iter()
         .zip(chosen)
         .enumerate()
-        .map(|(i, (t, g))| HeaderMotor {
-            motor: t.motor,
-            design: format!("{:?}", args.verify_gains).to_ascii_lowercase(),
-            kp: g.kp,
-            ki: g.ki,
-            model: format!(
-                "the extended model ({})",
-                if t.terms.is_empty() { "first order".into() } else { t.terms.join(", ") }
-            ),
-            predicted: g.predicted.clone(),
-            margins: t
-                .margins
-                .iter()
-                .find(|m| (m.kp - g.kp).abs() < 1e-9 && (m.ki - g.ki).abs() < 1e-9)
-                .map(|m| m.sampled),
-            measured: measured.get(i).and_then(|v| v.measured.clone()).map(|m| (m, recording.clone())),
+        .filter_map(|(i, (t, g))| {
+            let a = analyses.iter().find(|a| tune::wheel_of(a.motor) == t.motor)?;
+            let mut m = header_motor(a, &design, (g.kp, g.ki), target);
+            m.measured = measured.get(i).and_then(|v| v.measured.clone()).map(|s| (s, recording.clone()));
+            Some(m)
         })
         .collect();
     let source = HeaderSource {
@@ -377,7 +367,7 @@ pub fn run(args: &TuneArgs) -> anyhow::Result<()> {
     if let Some(path) = &args.export_c {
         let measured = verified.as_ref().map(|(v, _)| v.as_slice()).unwrap_or_default();
         let anti_windup = first.gains.is_none_or(|g| g.2);
-        export_c(args, path, &files, &out, measured, anti_windup)?;
+        export_c(args, path, (&files, &report.motors), (&out, &target), measured, anti_windup)?;
     }
     if args.json {
         let checks = verified.as_ref().map(|(v, _)| v.as_slice()).unwrap_or_default();
