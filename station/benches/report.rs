@@ -1,5 +1,6 @@
 //! Report budget: `groundstation report` on a lab's worth of runs (16 open-loop steps, 14
-//! closed-loop runs, 5 lap runs, as CSV files of the built-in robot) in ≤ 5 s, release.
+//! closed-loop runs, 5 lap runs, as CSV files of the built-in robot), made and written with
+//! its figures, in ≤ 5 s, release.
 
 use std::path::{Path, PathBuf};
 
@@ -76,12 +77,14 @@ fn report(c: &mut Criterion) {
     assert_eq!(files.len(), 35);
     let mut g = c.benchmark_group("report");
     g.sample_size(10);
+    // Made and written, as `groundstation report` does: the tables, the pages and a PNG per run.
+    let out = dir.join("out");
     g.bench_function("35_lab_runs", |b| {
         b.iter(|| {
-            station::labreport::build(&files, "bench".into(), &LoadOptions::default(), [9.0, 12.0])
-                .expect("a report")
-                .designs
-                .len()
+            let r = station::labreport::build(&files, "bench".into(), &LoadOptions::default(), [9.0, 12.0])
+                .expect("a report");
+            station::labreport::write::write(&r, &out).expect("written");
+            r.figures.len()
         })
     });
     g.finish();
