@@ -28,7 +28,7 @@ pub fn run(args: &ReportArgs) -> anyhow::Result<()> {
         println!(
             "wrote {} and report.html beside it: {}, {}, {}, {}, {}; {} left out{}",
             md.display(),
-            n(report.per_run.len(), "open-loop step", "open-loop steps"),
+            n(report.steps().count(), "open-loop step", "open-loop steps"),
             n(report.gap.len(), "effect named", "effects named"),
             n(report.pairs.len(), "closed-loop comparison", "closed-loop comparisons"),
             n(report.laps.len(), "lap row", "lap rows"),

@@ -28,6 +28,8 @@ use crate::compare::{self, Align, Difference};
 pub struct LabReport {
     /// One row per run and motor driven by a held voltage step from rest (Tables 2–4).
     pub per_run: Vec<StepRow>,
+    /// The lab's Table 4: the same rows for runs that drove both motors together.
+    pub combined: Vec<StepRow>,
     /// Table 5: each motor's first-order model averaged over the operating range.
     pub averaged: Vec<designs::Averaged>,
     /// What the first-order simulation gets wrong: each named effect per motor and session.
@@ -46,6 +48,13 @@ pub struct LabReport {
     /// A figure per open-loop run and motor, drawn when the report is written.
     #[serde(skip)]
     pub figures: Vec<figures::RunFigure>,
+}
+
+impl LabReport {
+    /// Every open-loop step: the single-motor rows (Tables 2–3), then the combined (Table 4).
+    pub fn steps(&self) -> impl Iterator<Item = &StepRow> {
+        self.per_run.iter().chain(&self.combined)
+    }
 }
 
 /// One named effect of the gap.
@@ -249,7 +258,8 @@ pub fn build(
     let of = |k: Kind| read.iter().filter(move |r| r.2 == k);
     let open: Vec<&(PathBuf, RunData, Kind)> = of(Kind::OpenLoop).collect();
     let mut omitted = Vec::new();
-    let per_run: Vec<StepRow> = open.iter().flat_map(|(f, run, _)| step_rows_beside_built_in(f, run)).collect();
+    let (combined, per_run): (Vec<StepRow>, Vec<StepRow>) =
+        open.iter().flat_map(|(f, run, _)| step_rows_beside_built_in(f, run)).partition(|r| r.combined);
     // Runs of each drive mode are analysed apart (a coasting driver slows the wheel another
     // way); the largest group's analysis designs the gains.
     let groups = by_drive_mode(&open);
@@ -312,6 +322,7 @@ pub fn build(
     let laps = lap_files.iter().flat_map(|(f, run, _)| lap_rows(f, run)).collect();
     Ok(LabReport {
         per_run,
+        combined,
         averaged,
         gap,
         verdicts,

@@ -56,68 +56,74 @@ pub fn blocks(r: &LabReport) -> Vec<Block> {
     b
 }
 
-/// Lab 2: one row per held step (Tables 2–4), and what the tangent method misreads.
+/// One table of held steps (Tables 2–3, or Table 4 for the combined runs).
+fn steps_table(rows: &[super::StepRow], csv: &'static str) -> Block {
+    let rows = rows
+        .iter()
+        .map(|s| {
+            vec![
+                s.file.clone(),
+                s.motor.to_string(),
+                mode_cell(s.drive_mode),
+                format!("{:.2}", s.input_v),
+                format!("{:.2}", s.omega_rad_s),
+                format!("{:.3}", s.mu),
+                opt(s.t_s, 3),
+                opt(s.tau_s, 3),
+                fit_cell(s.fit.as_ref().map(|f| (f.gain, f.intervals.gain)), 1.0, 3),
+                fit_cell(s.fit.as_ref().map(|f| (f.time_constant_s, f.intervals.time_constant_s)), 1.0, 3),
+                fit_cell(s.fit.as_ref().map(|f| (f.delay_s, f.intervals.delay_s)), 1000.0, 0),
+                format!("{:.2}–{:.2}", s.span_s[0], s.span_s[1]),
+            ]
+        })
+        .collect();
+    Block::Table {
+        csv,
+        header: vec![
+            "file",
+            "motor",
+            "driver",
+            "u [V]",
+            "ω [rad/s]",
+            "μ [rad/s/V]",
+            "T [s]",
+            "τ [s]",
+            "fit μ [rad/s/V]",
+            "fit T [s]",
+            "fit τ [ms]",
+            "hold [s]",
+        ],
+        rows,
+    }
+}
+
+/// Lab 2: one row per held step (Tables 2–3, and Table 4 for the runs that drove both
+/// motors), and what the tangent method misreads.
 fn open_loop_blocks(r: &LabReport) -> Vec<Block> {
     let mut b = Vec::new();
-    if !r.per_run.is_empty() {
+    if r.steps().next().is_some() {
         b.push(Block::Heading(2, "Open-loop identification (Lab 2)".into()));
         b.push(Block::Para(
             "One row per held voltage step from rest: ω is the mean speed over the hold's last second, μ = ω/u, and \
              T and τ are the lab's tangent method on that run. Beside them, the station fits first order plus delay \
              to the same step, from rest to the end of the hold, with 95 % intervals counted on the residuals' \
-             effective samples (they are correlated over tens of ticks). Runs that drove both motors are the lab's \
-             Table 4."
+             effective samples (they are correlated over tens of ticks)."
                 .into(),
         ));
-        let rows = r
-            .per_run
-            .iter()
-            .map(|s| {
-                vec![
-                    s.file.clone(),
-                    s.motor.to_string(),
-                    if s.combined { "both (Table 4)".into() } else { "one".into() },
-                    mode_cell(s.drive_mode),
-                    format!("{:.2}", s.input_v),
-                    format!("{:.2}", s.omega_rad_s),
-                    format!("{:.3}", s.mu),
-                    opt(s.t_s, 3),
-                    opt(s.tau_s, 3),
-                    fit_cell(s.fit.as_ref().map(|f| (f.gain, f.intervals.gain)), 1.0, 3),
-                    fit_cell(s.fit.as_ref().map(|f| (f.time_constant_s, f.intervals.time_constant_s)), 1.0, 3),
-                    fit_cell(s.fit.as_ref().map(|f| (f.delay_s, f.intervals.delay_s)), 1000.0, 0),
-                    format!("{:.2}–{:.2}", s.span_s[0], s.span_s[1]),
-                ]
-            })
-            .collect();
-        b.push(Block::Table {
-            csv: "per_run.csv",
-            header: vec![
-                "file",
-                "motor",
-                "motors driven",
-                "driver",
-                "u [V]",
-                "ω [rad/s]",
-                "μ [rad/s/V]",
-                "T [s]",
-                "τ [s]",
-                "fit μ [rad/s/V]",
-                "fit T [s]",
-                "fit τ [ms]",
-                "hold [s]",
-            ],
-            rows,
-        });
-        let notes: Vec<String> = r
-            .per_run
-            .iter()
-            .filter_map(|s| s.note.as_ref().map(|n| format!("{} motor {}: {n}.", s.file, s.motor)))
-            .collect();
+        if !r.per_run.is_empty() {
+            b.push(steps_table(&r.per_run, "per_run.csv"));
+        }
+        if !r.combined.is_empty() {
+            b.push(Block::Heading(3, "Combined runs (Table 4)".into()));
+            b.push(Block::Para("The runs that drove both motors together, one row per motor.".into()));
+            b.push(steps_table(&r.combined, "combined.csv"));
+        }
+        let notes: Vec<String> =
+            r.steps().filter_map(|s| s.note.as_ref().map(|n| format!("{} motor {}: {n}.", s.file, s.motor))).collect();
         if !notes.is_empty() {
             b.push(Block::Para(format!("What the tangent method misreads here: {}", notes.join(" "))));
         }
-        if r.per_run.iter().any(|s| s.note.as_deref().is_some_and(|n| n.contains(super::open_loop::AT_ONCE_NOTE))) {
+        if r.steps().any(|s| s.note.as_deref().is_some_and(|n| n.contains(super::open_loop::AT_ONCE_NOTE))) {
             b.push(Block::Para(
                 "Where the speed moves at once, the tangent reads no delay, and Ziegler–Nichols (the lab's Eq. 2, \
                  Kp = 0.9/μ·T/τ) has no finite answer: a delay read off a plot is the reader's, not the motor's. The \
@@ -393,8 +399,7 @@ fn averaged_blocks(r: &LabReport) -> Vec<Block> {
 /// the run's own voltages.
 fn built_in_blocks(r: &LabReport) -> Vec<Block> {
     let rows: Vec<Vec<String>> = r
-        .per_run
-        .iter()
+        .steps()
         .filter_map(|s| {
             let t = s.built_in.as_ref()?;
             let off = 100.0 * (t.omega_rad_s - s.omega_rad_s) / s.omega_rad_s.abs().max(1e-9);
