@@ -103,6 +103,10 @@ pub struct Pair {
     /// Why a pair found by name could not be compared.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub missing: Option<String>,
+    /// The two runs laid over each other at the step, speed and voltage, as `compare` draws
+    /// them; drawn into `pair_N.png` when the report is written.
+    #[serde(skip)]
+    pub figure: Option<crate::export::Figure>,
 }
 
 /// One lap file as Table 7 gives it (`lap: 0`: the whole run), or one of its laps.
@@ -541,6 +545,10 @@ fn pairs(closed: &[(PathBuf, RunData)]) -> Vec<Pair> {
             for step in 1..=shared {
                 let c = compare::compare(&inputs, &Align::Step { index: step }, wheel);
                 let missing = c.runs.iter().find_map(|r| r.missing.clone());
+                let aligned = compare::export::aligned(&inputs, &c.runs, wheel);
+                let span =
+                    compare::export::first_view(aligned.iter().filter_map(|a| Some((*a.x().first()?, *a.x().last()?))));
+                let figure = (aligned.len() == 2).then(|| compare::export::figure(&c, &aligned, span, true).0);
                 out.push(Pair {
                     kind,
                     a: names[a].clone(),
@@ -549,6 +557,7 @@ fn pairs(closed: &[(PathBuf, RunData)]) -> Vec<Pair> {
                     step,
                     differences: c.differences,
                     missing,
+                    figure,
                 });
             }
         }

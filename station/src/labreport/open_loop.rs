@@ -110,7 +110,10 @@ fn misreads(t_s: Option<f64>, tau_s: Option<f64>, fit: Option<&Fit>, dt: f64) ->
             ));
         }
     }
-    (!notes.is_empty()).then(|| notes.join("; "))
+    if notes.is_empty() {
+        notes.push("nothing the fit disputes: the tangent's T and τ lie inside its intervals".to_owned());
+    }
+    Some(notes.join("; "))
 }
 
 /// A run's step rows, each with the built-in robot's answer to the same voltages.

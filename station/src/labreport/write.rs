@@ -136,6 +136,11 @@ fn open_loop_blocks(r: &LabReport) -> Vec<Block> {
     b
 }
 
+/// The PNG of the report's pair `i`.
+fn pair_png(i: usize) -> String {
+    format!("pair_{}.png", i + 1)
+}
+
 /// The drive mode as the lab writes it, or a dash where the run does not say.
 fn mode_cell(m: Option<crate::recorded::DriveMode>) -> String {
     m.map_or_else(|| "—".to_owned(), |m| m.label().to_owned())
@@ -285,6 +290,16 @@ fn pairs_blocks(r: &LabReport) -> Vec<Block> {
             header: vec!["pair", "A", "B", "motor", "step", "metric", "B − A", "interval"],
             rows,
         });
+        for (i, p) in r.pairs.iter().enumerate().filter(|(_, p)| p.figure.is_some()) {
+            b.push(Block::Figure {
+                png: pair_png(i),
+                alt: format!("{} against {}, motor {}, step {}", p.b, p.a, p.motor, p.step),
+                caption: format!(
+                    "{} pair, motor {}, step {}: A {} and B {} aligned at the step, speed and voltage.",
+                    p.kind, p.motor, p.step, p.a, p.b
+                ),
+            });
+        }
     }
     b
 }
@@ -602,6 +617,12 @@ pub fn write(report: &LabReport, dir: &Path) -> Result<PathBuf, AnalysisError> {
     std::fs::write(&md, markdown(&b)).map_err(io(md.clone()))?;
     let page = dir.join("report.html");
     std::fs::write(&page, html(&b)).map_err(io(page.clone()))?;
+    for (i, p) in report.pairs.iter().enumerate() {
+        if let Some(png) = p.figure.as_ref().and_then(|f| f.png(900, 480)) {
+            let path = dir.join(pair_png(i));
+            std::fs::write(&path, png).map_err(io(path.clone()))?;
+        }
+    }
     for f in &report.figures {
         // A figure that cannot be drawn (no font) is left out; its caption still says what it was.
         if let Some(png) = super::figures::draw(f) {

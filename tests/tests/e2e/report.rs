@@ -212,6 +212,14 @@ fn a_folder_of_lab_runs_gives_each_part_it_supports_and_the_same_bytes_twice() {
         assert!(bytes.starts_with(b"\x89PNG\r\n\x1a\n") && bytes.len() > 5_000, "{png}");
         assert!(md.contains(&format!("]({png})")) && page.contains(&format!("src=\"{png}\"")), "{png}");
     }
+    // Each pair laid over each other, as `compare` draws it.
+    for i in 1..=4 {
+        let png = format!("pair_{i}.png");
+        let bytes = std::fs::read(out.join(&png)).unwrap_or_else(|e| panic!("{png}: {e}"));
+        assert!(bytes.starts_with(b"\x89PNG") && md.contains(&format!("]({png})")), "{png}");
+    }
+    // Every step's row says what the tangent misreads there, or that the fit disputes nothing.
+    assert!(rows.iter().all(|r| r["note"].is_string()), "{rows:?}");
     let written = [
         "report.md",
         "report.html",
