@@ -95,11 +95,17 @@ pub fn timed_steps(s: &Series) -> Vec<TimedStep> {
     out
 }
 
-/// A controller's voltage changes on most samples; a held step's almost never.
-fn changes_on_most_samples(u: &[f64]) -> bool {
+/// The share of samples on which a voltage changes: a held step's changes almost never, a
+/// controller's output almost always.
+pub fn changing_share(u: &[f64]) -> f64 {
     let pairs = u.windows(2).filter(|p| p[0].is_finite() && p[1].is_finite());
     let (n, changed) = pairs.fold((0usize, 0usize), |(n, c), p| (n + 1, c + usize::from((p[1] - p[0]).abs() > 1e-6)));
-    n > 0 && changed * 2 > n
+    changed as f64 / n.max(1) as f64
+}
+
+/// A controller's voltage changes on most samples.
+fn changes_on_most_samples(u: &[f64]) -> bool {
+    changing_share(u) > 0.5
 }
 
 /// What the steps say about the driver.

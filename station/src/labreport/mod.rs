@@ -191,14 +191,6 @@ const LAP_TURN_DEG: f64 = 180.0;
 /// A wheel moves when its mean speed is above this.
 const MOVING_RAD_S: f64 = 1.0;
 
-/// The share of samples on which a motor's voltage changes: a held step changes almost
-/// never, a controller's output almost always.
-fn changing(u: &[f64]) -> f64 {
-    let n = u.windows(2).filter(|w| w[0].is_finite() && w[1].is_finite()).count().max(1);
-    u.windows(2).filter(|w| w[0].is_finite() && w[1].is_finite() && (w[1] - w[0]).abs() > 1e-6).count() as f64
-        / n as f64
-}
-
 /// The lab names its closed-loop runs: `…_WINDUP`, `pi…`, `…KpKi…`. A run whose PI sat on the
 /// clamp throughout logs a held 6 V and would pass for an open-loop step without its name.
 fn named_closed_loop(name: &str) -> bool {
@@ -216,7 +208,7 @@ fn kind(run: &RunData, name: &str) -> Kind {
     let turned = laps::whole_run(&run.t_s, w).heading_turned_deg.abs();
     let marked = !run.line.is_empty() || !run.lap_marks.is_empty();
     let driven = |m: usize| run.voltage_v[m].iter().any(|u| u.abs() > REST_V);
-    let controller = (0..2).any(|m| driven(m) && changing(&run.voltage_v[m]) > 0.5);
+    let controller = (0..2).any(|m| driven(m) && ident::stopping::changing_share(&run.voltage_v[m]) > 0.5);
     if both_moving && (marked || (run.closed_loop() && turned >= LAP_TURN_DEG)) {
         Kind::Laps
     } else if run.closed_loop() || controller || named_closed_loop(name) {

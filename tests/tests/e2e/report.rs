@@ -272,16 +272,19 @@ fn bad_input_gets_one_sentence_and_exit_code_2() {
     }
 }
 
+/// `experiment --sim ARGS --out DIR/OUT`, which must succeed.
+fn experiment(dir: &Path, args: &[&str], out: &str) {
+    let o = station().args(["experiment", "--sim", "--out"]).arg(dir.join(out)).args(args).output().unwrap();
+    assert!(o.status.success(), "{args:?}: {}", String::from_utf8_lossy(&o.stderr));
+}
+
 /// The docs' own route (docs/report-example.md): the lab's open-loop runs made by
 /// `experiment --plan voltage-step` on the built-in robot, recorded to MCAP, and a closed-loop
 /// run with the lab's gains; the report reads them back as Lab 2 and measures the gains in use.
 #[test]
 fn a_report_of_the_built_in_robots_own_experiments_reads_them_as_the_lab_does() {
     let runs = dir("sim-experiments");
-    let experiment = |args: &[&str], out: &str| {
-        let o = station().args(["experiment", "--sim", "--out"]).arg(runs.join(out)).args(args).output().unwrap();
-        assert!(o.status.success(), "{args:?}: {}", String::from_utf8_lossy(&o.stderr));
-    };
+    let experiment = |args: &[&str], out: &str| experiment(&runs, args, out);
     experiment(&["--plan", "voltage-step", "--motor", "1", "--max-voltage", "4.5"], "dataM1_45M2_0.mcap");
     experiment(&["--plan", "voltage-step", "--motor", "2", "--max-voltage", "2.5"], "dataM1_0M2_25.mcap");
     experiment(&["--plan", "step-response"], "pi_steps.mcap");
@@ -319,10 +322,7 @@ fn a_report_of_the_built_in_robots_own_experiments_reads_them_as_the_lab_does() 
 #[test]
 fn runs_of_each_drive_mode_are_kept_apart_and_the_coast_named_where_it_coasts() {
     let runs = dir("drive-modes");
-    let experiment = |args: &[&str], out: &str| {
-        let o = station().args(["experiment", "--sim", "--out"]).arg(runs.join(out)).args(args).output().unwrap();
-        assert!(o.status.success(), "{args:?}: {}", String::from_utf8_lossy(&o.stderr));
-    };
+    let experiment = |args: &[&str], out: &str| experiment(&runs, args, out);
     for (mode, tag) in [("coast", "FC"), ("brake", "FB")] {
         for volts in ["3.5", "4.5", "5.5"] {
             let name = format!("dataM1_{}M2_0{tag}.mcap", volts.replace('.', ""));
